@@ -1,0 +1,197 @@
+//! The interface between a model (generated at build time, or later interpreted) and the runtime.
+//!
+//! Notation follows the paper: coordinates `q` (length `nq`), quasi-velocities `u` (length `n`),
+//! `q̇ = W(t,q) u + w(t,q)`, equations of motion `M u̇ = F + A'λ`, constraints at acceleration
+//! level `A u̇ = b`.
+//!
+//! Every size is a nalgebra dimension, so that a generated model uses `Const<N>` (stack storage,
+//! no allocation on the hot path) while an interpreted model with sizes known only at run time
+//! can use `Dyn` through the same trait.
+
+use nalgebra::allocator::Allocator;
+use nalgebra::{DefaultAllocator, Dim, OMatrix, OVector};
+
+/// The storage every runtime algorithm needs for a model with coordinate dimension `Q`,
+/// velocity dimension `U`, at most `C` constraint rows per mode and state dimension `X = Q + U`.
+///
+/// A bound `DefaultAllocator: ModelAllocator<Q, U, C, X>` implies all of its supertraits, which
+/// keeps the `where` clauses of generic code to one line.
+pub trait ModelAllocator<Q: Dim, U: Dim, C: Dim, X: Dim>:
+    Allocator<Q>
+    + Allocator<U>
+    + Allocator<C>
+    + Allocator<X>
+    + Allocator<U, U>
+    + Allocator<C, U>
+    + Allocator<U, C>
+    + Allocator<C, C>
+    + Allocator<C, Q>
+    + Allocator<Q, C>
+{
+}
+
+impl<Q: Dim, U: Dim, C: Dim, X: Dim, T> ModelAllocator<Q, U, C, X> for T where
+    T: Allocator<Q>
+        + Allocator<U>
+        + Allocator<C>
+        + Allocator<X>
+        + Allocator<U, U>
+        + Allocator<C, U>
+        + Allocator<U, C>
+        + Allocator<C, C>
+        + Allocator<C, Q>
+        + Allocator<Q, C>
+{
+}
+
+/// The four dimensions of a model, as values (needed to build `Dyn`-sized storage).
+#[derive(Clone, Copy, Debug)]
+pub struct Dims<Q, U, C, X> {
+    /// Coordinates `q`.
+    pub q: Q,
+    /// Quasi-velocities `u`.
+    pub u: U,
+    /// The largest number of constraint rows of any mode (at least 1, so storage is never empty).
+    pub c: C,
+    /// State `x = (q, u)`, `nq + n`.
+    pub x: X,
+}
+
+/// Whether a constraint is given at position level `φ(t,q) = 0` or velocity level `a(t,q,u) = 0`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ConstraintKind {
+    Position,
+    Velocity,
+}
+
+/// One named constraint of the model file (one or more scalar rows).
+#[derive(Clone, Copy, Debug)]
+pub struct ConstraintInfo {
+    pub name: &'static str,
+    pub kind: ConstraintKind,
+    pub rows: usize,
+}
+
+/// A named set of active constraints.
+#[derive(Clone, Copy, Debug)]
+pub struct ModeInfo {
+    pub name: &'static str,
+    /// Indices into [`ModelInfo::constraints`], in row order.
+    pub constraints: &'static [usize],
+    /// Rows of `A u̇ = b` (all constraints of the mode).
+    pub rows: usize,
+    /// Rows of `φ(t,q) = 0` (the position constraints of the mode only).
+    pub position_rows: usize,
+}
+
+/// A run-time parameter with its default from the model file.
+#[derive(Clone, Copy, Debug)]
+pub struct ParamInfo {
+    pub name: &'static str,
+    pub default: f64,
+}
+
+/// Everything about a model that is known at build time and is not a number crunched per call.
+#[derive(Clone, Copy, Debug)]
+pub struct ModelInfo {
+    pub name: &'static str,
+    pub doc: &'static str,
+    pub coordinates: &'static [&'static str],
+    pub velocities: &'static [&'static str],
+    pub parameters: &'static [ParamInfo],
+    pub constraints: &'static [ConstraintInfo],
+    pub modes: &'static [ModeInfo],
+    pub default_mode: usize,
+    pub outputs: &'static [&'static str],
+    /// Per coordinate: `true` if its initial value is prescribed, `false` if it is only a guess
+    /// to be corrected by consistent initialization.
+    pub fixed_coordinates: &'static [bool],
+}
+
+impl ModelInfo {
+    /// The index of the mode called `name`.
+    pub fn mode_index(&self, name: &str) -> Option<usize> {
+        self.modes.iter().position(|m| m.name == name)
+    }
+}
+
+/// A mechanical system `M u̇ = F + A'λ`, `A u̇ = b`, `q̇ = W u + w`.
+///
+/// Functions that fill constraint rows write the rows of the mode's constraints at the top of the
+/// output, in mode order, and return how many rows they wrote; rows below are left untouched.
+/// No function allocates.
+pub trait Model
+where
+    DefaultAllocator: ModelAllocator<Self::Q, Self::U, Self::C, Self::X>,
+{
+    type Q: Dim;
+    type U: Dim;
+    type C: Dim;
+    type X: Dim;
+
+    fn info(&self) -> &'static ModelInfo;
+    fn dims(&self) -> Dims<Self::Q, Self::U, Self::C, Self::X>;
+
+    /// The current value of parameter `index` (order of [`ModelInfo::parameters`]).
+    fn param(&self, index: usize) -> f64;
+    /// Sets parameter `index` and recomputes everything that depends on parameters only.
+    fn set_param(&mut self, index: usize, value: f64);
+
+    /// `q̇ = W(t,q) u + w(t,q)`.
+    fn rates(&self, t: f64, q: &OVector<f64, Self::Q>, u: &OVector<f64, Self::U>, qdot: &mut OVector<f64, Self::Q>);
+    /// The mass matrix `M(t,q)` (symmetric positive definite).
+    fn mass(&self, t: f64, q: &OVector<f64, Self::Q>, m: &mut OMatrix<f64, Self::U, Self::U>);
+    /// The applied and inertial forces `F(t,q,u)`.
+    fn force(&self, t: f64, q: &OVector<f64, Self::Q>, u: &OVector<f64, Self::U>, f: &mut OVector<f64, Self::U>);
+
+    /// `A(t,q,u)` and `b(t,q,u)` of `A u̇ = b` for `mode`.
+    fn constraint_accel(
+        &self,
+        mode: usize,
+        t: f64,
+        q: &OVector<f64, Self::Q>,
+        u: &OVector<f64, Self::U>,
+        a: &mut OMatrix<f64, Self::C, Self::U>,
+        b: &mut OVector<f64, Self::C>,
+    ) -> usize;
+
+    /// `φ(t,q)` of the mode's position constraints.
+    fn position_residual(&self, mode: usize, t: f64, q: &OVector<f64, Self::Q>, phi: &mut OVector<f64, Self::C>) -> usize;
+
+    /// `∂φ/∂q` of the mode's position constraints.
+    fn position_jacobian(
+        &self,
+        mode: usize,
+        t: f64,
+        q: &OVector<f64, Self::Q>,
+        jac: &mut OMatrix<f64, Self::C, Self::Q>,
+    ) -> usize;
+
+    /// The velocity-level form of every constraint of the mode: `a(t,q,u)` for velocity
+    /// constraints, `(∂φ/∂q)(W u + w) + ∂φ/∂t` for position constraints. Its `u`-Jacobian is `A`.
+    fn velocity_residual(
+        &self,
+        mode: usize,
+        t: f64,
+        q: &OVector<f64, Self::Q>,
+        u: &OVector<f64, Self::U>,
+        r: &mut OVector<f64, Self::C>,
+    ) -> usize;
+
+    /// The `[outputs]` of the model file; `out.len() == info().outputs.len()`.
+    fn outputs(&self, t: f64, q: &OVector<f64, Self::Q>, u: &OVector<f64, Self::U>, out: &mut [f64]);
+
+    /// Initial coordinates from the model file: values for fixed coordinates, guesses for the rest.
+    fn initial_coordinates(&self, q: &mut OVector<f64, Self::Q>);
+    /// Initial velocities from the model file, evaluated at the (consistent) initial coordinates.
+    fn initial_velocities(&self, t: f64, q: &OVector<f64, Self::Q>, u: &mut OVector<f64, Self::U>);
+}
+
+/// Calls [`ModelVisitor::visit`] with a concrete model type; lets a registry of compiled models
+/// hand each one to generic code (the CLI) without trait objects.
+pub trait ModelVisitor {
+    type Output;
+    fn visit<M: Model>(self, model: M) -> Self::Output
+    where
+        DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>;
+}

@@ -1,0 +1,624 @@
+//! A hash-consed expression graph (DAG) over `t`, `q`, `u` and parameters.
+//!
+//! Every node is stored once: building the same expression twice returns the same [`NodeId`], so
+//! common subexpressions are shared by construction and emission only has to bind each node once.
+//! Constructors simplify as they build (constant folding, neutral elements, flattening of sums and
+//! products, combining like terms and powers, canonical operand order), so that derivatives stay
+//! small and structural zeros are exact zeros known at build time.
+
+use std::collections::HashMap;
+
+/// Index of a node in its [`Graph`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct NodeId(pub u32);
+
+/// An input of the generated functions.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Var {
+    Time,
+    Q(usize),
+    U(usize),
+    Param(usize),
+}
+
+/// Unary functions of the model language.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Func {
+    Sin,
+    Cos,
+    Tan,
+    Asin,
+    Acos,
+    Atan,
+    Sinh,
+    Cosh,
+    Tanh,
+    Exp,
+    Ln,
+    Sqrt,
+    Abs,
+    /// `sign(x)`: the derivative of `abs`; not in the model language.
+    Signum,
+}
+
+impl Func {
+    pub fn from_name(name: &str) -> Option<Func> {
+        Some(match name {
+            "sin" => Func::Sin,
+            "cos" => Func::Cos,
+            "tan" => Func::Tan,
+            "asin" => Func::Asin,
+            "acos" => Func::Acos,
+            "atan" => Func::Atan,
+            "sinh" => Func::Sinh,
+            "cosh" => Func::Cosh,
+            "tanh" => Func::Tanh,
+            "exp" => Func::Exp,
+            "ln" => Func::Ln,
+            "sqrt" => Func::Sqrt,
+            "abs" => Func::Abs,
+            _ => return None,
+        })
+    }
+
+    /// The name of the `f64` method that evaluates it.
+    pub fn method(self) -> &'static str {
+        match self {
+            Func::Sin => "sin",
+            Func::Cos => "cos",
+            Func::Tan => "tan",
+            Func::Asin => "asin",
+            Func::Acos => "acos",
+            Func::Atan => "atan",
+            Func::Sinh => "sinh",
+            Func::Cosh => "cosh",
+            Func::Tanh => "tanh",
+            Func::Exp => "exp",
+            Func::Ln => "ln",
+            Func::Sqrt => "sqrt",
+            Func::Abs => "abs",
+            Func::Signum => "signum",
+        }
+    }
+
+    pub fn apply(self, x: f64) -> f64 {
+        match self {
+            Func::Sin => x.sin(),
+            Func::Cos => x.cos(),
+            Func::Tan => x.tan(),
+            Func::Asin => x.asin(),
+            Func::Acos => x.acos(),
+            Func::Atan => x.atan(),
+            Func::Sinh => x.sinh(),
+            Func::Cosh => x.cosh(),
+            Func::Tanh => x.tanh(),
+            Func::Exp => x.exp(),
+            Func::Ln => x.ln(),
+            Func::Sqrt => x.sqrt(),
+            Func::Abs => x.abs(),
+            // `f64::signum(0.0)` is 1; the derivative of |x| at 0 is taken as 0.
+            Func::Signum => {
+                if x == 0.0 {
+                    0.0
+                } else {
+                    x.signum()
+                }
+            }
+        }
+    }
+}
+
+/// Binary functions of the model language.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Func2 {
+    Atan2,
+    Powf,
+    Min,
+    Max,
+}
+
+impl Func2 {
+    pub fn method(self) -> &'static str {
+        match self {
+            Func2::Atan2 => "atan2",
+            Func2::Powf => "powf",
+            Func2::Min => "min",
+            Func2::Max => "max",
+        }
+    }
+
+    pub fn apply(self, x: f64, y: f64) -> f64 {
+        match self {
+            Func2::Atan2 => x.atan2(y),
+            Func2::Powf => x.powf(y),
+            Func2::Min => x.min(y),
+            Func2::Max => x.max(y),
+        }
+    }
+}
+
+/// A node. Sums and products are n-ary with operands in canonical (sorted) order.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub enum Node {
+    /// A constant, stored by its bits (never `-0.0`, never NaN).
+    Const(u64),
+    Var(Var),
+    /// `Σ cᵢ·xᵢ + c₀`: terms `(coefficient bits, operand)` sorted by operand, and a constant.
+    Add(Box<[(u64, NodeId)]>, u64),
+    /// `c · Π xᵢ`: factors sorted, none of them a constant, a product or a power of the same base.
+    Mul(u64, Box<[NodeId]>),
+    /// `x^k`, integer `k ∉ {0, 1}`.
+    Pow(NodeId, i32),
+    Call(Func, NodeId),
+    Call2(Func2, NodeId, NodeId),
+}
+
+fn bits(x: f64) -> u64 {
+    // One zero, so that `0.0` and `-0.0` hash alike.
+    if x == 0.0 {
+        0
+    } else {
+        x.to_bits()
+    }
+}
+
+/// The expression graph: nodes, their unique ids, and caches.
+#[derive(Default)]
+pub struct Graph {
+    nodes: Vec<Node>,
+    ids: HashMap<Node, NodeId>,
+    /// Memoized derivatives: `(node, variable) -> derivative`.
+    pub(crate) diff_cache: HashMap<(NodeId, Var), NodeId>,
+}
+
+impl Graph {
+    pub fn new() -> Graph {
+        Graph::default()
+    }
+
+    pub fn node(&self, id: NodeId) -> &Node {
+        &self.nodes[id.0 as usize]
+    }
+
+    pub fn len(&self) -> usize {
+        self.nodes.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.nodes.is_empty()
+    }
+
+    fn intern(&mut self, node: Node) -> NodeId {
+        if let Some(&id) = self.ids.get(&node) {
+            return id;
+        }
+        let id = NodeId(self.nodes.len() as u32);
+        self.nodes.push(node.clone());
+        self.ids.insert(node, id);
+        id
+    }
+
+    // ---- leaves -------------------------------------------------------------------------
+
+    /// A constant. NaN and infinities are folded by the caller into errors before they get here;
+    /// if one slips through (e.g. `ln(0)` folded), it is kept as the computation that made it.
+    pub fn constant(&mut self, x: f64) -> NodeId {
+        self.intern(Node::Const(bits(x)))
+    }
+
+    pub fn var(&mut self, v: Var) -> NodeId {
+        self.intern(Node::Var(v))
+    }
+
+    pub fn zero(&mut self) -> NodeId {
+        self.constant(0.0)
+    }
+
+    pub fn one(&mut self) -> NodeId {
+        self.constant(1.0)
+    }
+
+    /// The value of a constant node.
+    pub fn as_const(&self, id: NodeId) -> Option<f64> {
+        match self.node(id) {
+            Node::Const(b) => Some(f64::from_bits(*b)),
+            _ => None,
+        }
+    }
+
+    pub fn is_zero(&self, id: NodeId) -> bool {
+        self.as_const(id) == Some(0.0)
+    }
+
+    // ---- sums ---------------------------------------------------------------------------
+
+    pub fn add(&mut self, a: NodeId, b: NodeId) -> NodeId {
+        self.sum(&[a, b])
+    }
+
+    pub fn sub(&mut self, a: NodeId, b: NodeId) -> NodeId {
+        let nb = self.neg(b);
+        self.sum(&[a, nb])
+    }
+
+    pub fn neg(&mut self, a: NodeId) -> NodeId {
+        self.scale(-1.0, a)
+    }
+
+    /// `c · a`.
+    pub fn scale(&mut self, c: f64, a: NodeId) -> NodeId {
+        let k = self.constant(c);
+        self.mul(k, a)
+    }
+
+    /// The sum of `terms`, flattened, like terms combined, in canonical order.
+    pub fn sum(&mut self, terms: &[NodeId]) -> NodeId {
+        let mut acc: Vec<(NodeId, f64)> = Vec::new();
+        let mut constant = 0.0;
+        for &t in terms {
+            self.collect_sum(t, 1.0, &mut acc, &mut constant);
+        }
+        self.make_sum(acc, constant)
+    }
+
+    /// Adds `scale · t` to the terms of a sum under construction.
+    fn collect_sum(&self, t: NodeId, scale: f64, acc: &mut Vec<(NodeId, f64)>, constant: &mut f64) {
+        match self.node(t) {
+            Node::Const(b) => *constant += scale * f64::from_bits(*b),
+            Node::Add(terms, c0) => {
+                *constant += scale * f64::from_bits(*c0);
+                for &(c, x) in terms.iter() {
+                    acc.push((x, scale * f64::from_bits(c)));
+                }
+            }
+            Node::Mul(c, factors) if f64::from_bits(*c) != 1.0 => {
+                // `c·rest` contributes to the term `rest` (interned by `intern_mul`).
+                let rest = if factors.len() == 1 {
+                    factors[0]
+                } else {
+                    self.ids[&Node::Mul(bits(1.0), factors.clone())]
+                };
+                acc.push((rest, scale * f64::from_bits(*c)));
+            }
+            _ => acc.push((t, scale)),
+        }
+    }
+
+    fn make_sum(&mut self, mut acc: Vec<(NodeId, f64)>, constant: f64) -> NodeId {
+        acc.sort_by_key(|&(x, _)| x);
+        let mut terms: Vec<(u64, NodeId)> = Vec::with_capacity(acc.len());
+        let mut i = 0;
+        while i < acc.len() {
+            let x = acc[i].0;
+            let mut c = 0.0;
+            while i < acc.len() && acc[i].0 == x {
+                c += acc[i].1;
+                i += 1;
+            }
+            if c != 0.0 {
+                terms.push((bits(c), x));
+            }
+        }
+        match terms.len() {
+            0 => self.constant(constant),
+            1 if constant == 0.0 => {
+                let (c, x) = terms[0];
+                let k = self.constant(f64::from_bits(c));
+                self.mul(k, x)
+            }
+            _ => self.intern(Node::Add(terms.into_boxed_slice(), bits(constant))),
+        }
+    }
+
+    // ---- products -----------------------------------------------------------------------
+
+    pub fn mul(&mut self, a: NodeId, b: NodeId) -> NodeId {
+        self.product(&[a, b])
+    }
+
+    pub fn div(&mut self, a: NodeId, b: NodeId) -> NodeId {
+        let inv = self.powi(b, -1);
+        self.mul(a, inv)
+    }
+
+    /// The product of `factors`, flattened, powers of a common base combined, in canonical order.
+    pub fn product(&mut self, factors: &[NodeId]) -> NodeId {
+        let mut coef = 1.0;
+        let mut acc: Vec<(NodeId, i32)> = Vec::new();
+        for &f in factors {
+            match self.node(f) {
+                Node::Const(b) => coef *= f64::from_bits(*b),
+                Node::Mul(c, fs) => {
+                    coef *= f64::from_bits(*c);
+                    for &x in fs.iter() {
+                        self.push_factor(x, &mut acc);
+                    }
+                }
+                _ => self.push_factor(f, &mut acc),
+            }
+        }
+        if coef == 0.0 {
+            return self.zero();
+        }
+        acc.sort_by_key(|&(x, _)| x);
+        let mut merged: Vec<NodeId> = Vec::with_capacity(acc.len());
+        let mut i = 0;
+        while i < acc.len() {
+            let x = acc[i].0;
+            let mut k = 0;
+            while i < acc.len() && acc[i].0 == x {
+                k += acc[i].1;
+                i += 1;
+            }
+            if k != 0 {
+                let p = self.powi(x, k);
+                match self.node(p) {
+                    Node::Const(b) => coef *= f64::from_bits(*b),
+                    _ => merged.push(p),
+                }
+            }
+        }
+        // `powi` may have produced factors that no longer sort in place (e.g. `sqrt(x)^2 = x`).
+        merged.sort();
+        match merged.len() {
+            0 => self.constant(coef),
+            1 if coef == 1.0 => merged[0],
+            1 => {
+                // A scaled sum is distributed, so that sums stay flat: `2·(x + y) = 2x + 2y`.
+                if let Node::Add(..) = self.node(merged[0]) {
+                    let mut acc = Vec::new();
+                    let mut c0 = 0.0;
+                    self.collect_sum(merged[0], coef, &mut acc, &mut c0);
+                    return self.make_sum(acc, c0);
+                }
+                self.intern_mul(coef, merged)
+            }
+            _ => self.intern_mul(coef, merged),
+        }
+    }
+
+    fn intern_mul(&mut self, coef: f64, factors: Vec<NodeId>) -> NodeId {
+        let factors = factors.into_boxed_slice();
+        if coef != 1.0 && factors.len() > 1 {
+            // The unscaled product is interned too, so that sums can find the term `rest`.
+            self.intern(Node::Mul(bits(1.0), factors.clone()));
+        }
+        self.intern(Node::Mul(bits(coef), factors))
+    }
+
+    /// Splits a factor into base and integer exponent.
+    fn push_factor(&self, f: NodeId, acc: &mut Vec<(NodeId, i32)>) {
+        match self.node(f) {
+            Node::Pow(x, k) => acc.push((*x, *k)),
+            _ => acc.push((f, 1)),
+        }
+    }
+
+    // ---- powers and functions -------------------------------------------------------------
+
+    /// `x^k` for an integer `k`.
+    pub fn powi(&mut self, x: NodeId, k: i32) -> NodeId {
+        if k == 0 {
+            return self.one();
+        }
+        if k == 1 {
+            return x;
+        }
+        match self.node(x).clone() {
+            Node::Const(b) => self.constant(f64::from_bits(b).powi(k)),
+            Node::Pow(y, j) => match j.checked_mul(k) {
+                Some(jk) => self.powi(y, jk),
+                None => self.intern(Node::Pow(x, k)),
+            },
+            // sqrt(y)^(2j) = y^j wherever sqrt(y) is real.
+            Node::Call(Func::Sqrt, y) if k % 2 == 0 => self.powi(y, k / 2),
+            Node::Mul(c, fs) => {
+                // (c·Πxᵢ)^k = c^k·Πxᵢ^k keeps products flat.
+                let mut factors = vec![self.constant(f64::from_bits(c).powi(k))];
+                for &f in fs.iter() {
+                    factors.push(self.powi(f, k));
+                }
+                self.product(&factors)
+            }
+            _ => self.intern(Node::Pow(x, k)),
+        }
+    }
+
+    pub fn call(&mut self, f: Func, x: NodeId) -> NodeId {
+        if let Some(c) = self.as_const(x) {
+            let v = f.apply(c);
+            if v.is_finite() {
+                return self.constant(v);
+            }
+        }
+        match (f, self.node(x).clone()) {
+            // sqrt(y²) = |y|
+            (Func::Sqrt, Node::Pow(y, 2)) => self.call(Func::Abs, y),
+            (Func::Abs, Node::Call(Func::Abs, _)) => x,
+            (Func::Abs, Node::Call(Func::Sqrt, _)) => x,
+            (Func::Abs, Node::Call(Func::Exp, _)) => x,
+            _ => self.intern(Node::Call(f, x)),
+        }
+    }
+
+    pub fn call2(&mut self, f: Func2, x: NodeId, y: NodeId) -> NodeId {
+        if let (Some(a), Some(b)) = (self.as_const(x), self.as_const(y)) {
+            let v = f.apply(a, b);
+            if v.is_finite() {
+                return self.constant(v);
+            }
+        }
+        if f == Func2::Powf {
+            if let Some(e) = self.as_const(y) {
+                if e.fract() == 0.0 && e.abs() < 1e6 {
+                    return self.powi(x, e as i32);
+                }
+                if e == 0.5 {
+                    return self.call(Func::Sqrt, x);
+                }
+            }
+        }
+        if matches!(f, Func2::Min | Func2::Max) && x == y {
+            return x;
+        }
+        self.intern(Node::Call2(f, x, y))
+    }
+
+    // ---- structure ----------------------------------------------------------------------
+
+    /// The operands of a node.
+    pub fn children(&self, id: NodeId) -> Vec<NodeId> {
+        match self.node(id) {
+            Node::Const(_) | Node::Var(_) => Vec::new(),
+            Node::Add(terms, _) => terms.iter().map(|&(_, x)| x).collect(),
+            Node::Mul(_, fs) => fs.to_vec(),
+            Node::Pow(x, _) | Node::Call(_, x) => vec![*x],
+            Node::Call2(_, x, y) => vec![*x, *y],
+        }
+    }
+
+    /// Every node reachable from `roots`, operands before the nodes that use them.
+    pub fn topo_order(&self, roots: &[NodeId]) -> Vec<NodeId> {
+        let mut seen = vec![false; self.nodes.len()];
+        let mut order = Vec::new();
+        let mut stack: Vec<(NodeId, bool)> = roots.iter().rev().map(|&r| (r, false)).collect();
+        while let Some((id, expanded)) = stack.pop() {
+            if expanded {
+                order.push(id);
+                continue;
+            }
+            if seen[id.0 as usize] {
+                continue;
+            }
+            seen[id.0 as usize] = true;
+            stack.push((id, true));
+            for c in self.children(id).into_iter().rev() {
+                if !seen[c.0 as usize] {
+                    stack.push((c, false));
+                }
+            }
+        }
+        order
+    }
+
+    /// Which kinds of input a node depends on.
+    pub fn depends(&self, id: NodeId) -> Depends {
+        // Computed on demand for all nodes up to `id` (ids are topologically ordered).
+        let mut deps = vec![Depends::default(); id.0 as usize + 1];
+        for i in 0..=id.0 as usize {
+            let d = match &self.nodes[i] {
+                Node::Const(_) => Depends::default(),
+                Node::Var(v) => Depends::of(*v),
+                _ => {
+                    let mut d = Depends::default();
+                    for c in self.children(NodeId(i as u32)) {
+                        d = d.union(deps[c.0 as usize]);
+                    }
+                    d
+                }
+            };
+            deps[i] = d;
+        }
+        deps[id.0 as usize]
+    }
+
+    /// Dependencies of every node (indexed by node id).
+    pub fn all_depends(&self) -> Vec<Depends> {
+        let mut deps = vec![Depends::default(); self.nodes.len()];
+        for i in 0..self.nodes.len() {
+            deps[i] = match &self.nodes[i] {
+                Node::Const(_) => Depends::default(),
+                Node::Var(v) => Depends::of(*v),
+                _ => {
+                    let mut d = Depends::default();
+                    for c in self.children(NodeId(i as u32)) {
+                        d = d.union(deps[c.0 as usize]);
+                    }
+                    d
+                }
+            };
+        }
+        deps
+    }
+}
+
+/// The kinds of input an expression depends on.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Depends {
+    pub t: bool,
+    pub q: bool,
+    pub u: bool,
+    pub p: bool,
+}
+
+impl Depends {
+    fn of(v: Var) -> Depends {
+        let mut d = Depends::default();
+        match v {
+            Var::Time => d.t = true,
+            Var::Q(_) => d.q = true,
+            Var::U(_) => d.u = true,
+            Var::Param(_) => d.p = true,
+        }
+        d
+    }
+
+    fn union(self, o: Depends) -> Depends {
+        Depends { t: self.t || o.t, q: self.q || o.q, u: self.u || o.u, p: self.p || o.p }
+    }
+
+    /// Depends on parameters (or nothing) only: computable once per parameter set.
+    pub fn params_only(self) -> bool {
+        !self.t && !self.q && !self.u
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn like_terms_and_powers_combine() {
+        let mut g = Graph::new();
+        let x = g.var(Var::Q(0));
+        let y = g.var(Var::Q(1));
+        let xy = g.mul(x, y);
+        let yx = g.mul(y, x);
+        assert_eq!(xy, yx, "canonical order");
+        let s = g.sum(&[xy, yx]);
+        let two_xy = g.scale(2.0, xy);
+        assert_eq!(s, two_xy);
+        let d = g.sub(s, two_xy);
+        assert!(g.is_zero(d));
+        let xx = g.mul(x, x);
+        assert_eq!(xx, g.powi(x, 2));
+        let q = g.div(xx, x);
+        assert_eq!(q, x);
+        let r = g.call(Func::Sqrt, x);
+        let r2 = g.mul(r, r);
+        assert_eq!(r2, x);
+    }
+
+    #[test]
+    fn scaled_sums_stay_flat() {
+        let mut g = Graph::new();
+        let x = g.var(Var::Q(0));
+        let y = g.var(Var::U(0));
+        let s = g.add(x, y);
+        let s2 = g.scale(2.0, s);
+        let back = g.sub(s2, x);
+        let back = g.sub(back, x);
+        let two_y = g.scale(2.0, y);
+        assert_eq!(back, two_y);
+        let c = g.constant(3.0);
+        let five = g.constant(5.0);
+        let e = g.sum(&[c, five, x]);
+        match g.node(e) {
+            Node::Add(terms, c0) => {
+                assert_eq!(terms.len(), 1);
+                assert_eq!(f64::from_bits(*c0), 8.0);
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+}

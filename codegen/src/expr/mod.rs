@@ -1,0 +1,10 @@
+//! The symbolic core: expression graph, differentiation, parsing, numeric evaluation.
+
+pub mod diff;
+pub mod eval;
+pub mod graph;
+pub mod parse;
+
+pub use eval::Env;
+pub use graph::{Depends, Func, Func2, Graph, Node, NodeId, Var};
+pub use parse::{parse_expr, ExprError, Scope, TextPos, Value};

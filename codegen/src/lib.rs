@@ -1,4 +1,205 @@
 //! mechgen-codegen: model files to specialized Rust at build time.
+//!
+//! Use it from `build.rs` like `prost-build`:
+//!
+//! ```no_run
+//! // build.rs
+//! fn main() {
+//!     if let Err(e) = mechgen_codegen::compile_models("models") {
+//!         eprintln!("{e}");
+//!         std::process::exit(1);
+//!     }
+//! }
+//! ```
+//! and in the crate (which depends on `mechgen-runtime`):
+//! ```ignore
+//! include!(concat!(env!("OUT_DIR"), "/mechgen_models.rs"));
+//! ```
+//! Every `*.toml` in the folder becomes a module named after its `[model] name`, with a
+//! `Params` struct, a `Model` type implementing `mechgen_runtime::Model`, and a static `INFO`;
+//! `MODELS` lists them all and `visit_model` hands one, by name, to generic code.
 #![forbid(unsafe_code)]
 
+pub mod derive;
+pub mod diag;
+pub mod emit;
 pub mod expr;
+pub mod model;
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use quote::{format_ident, quote};
+
+pub use diag::{Diagnostic, FileErrors};
+
+/// The generated source of one model, with figures about it.
+pub struct Generated {
+    pub name: String,
+    pub source: String,
+    /// Nodes in the expression graph (after sharing).
+    pub graph_nodes: usize,
+    /// Arithmetic operations per call over all emitted functions, after sharing.
+    pub ops: usize,
+    /// Parameter-only subexpressions hoisted out of the per-call functions.
+    pub hoisted: usize,
+    pub derive_seconds: f64,
+}
+
+/// Parses, checks, derives and emits one model file's text. `path` is used in messages.
+pub fn generate(path: &str, source: &str) -> Result<Generated, FileErrors> {
+    let start = Instant::now();
+    let mut model = model::load_model(path, source)?;
+    let derived = derive::derive(&mut model);
+    let emitted = emit::emit_model(&model, &derived);
+    Ok(Generated {
+        name: model.name.clone(),
+        source: emitted.source,
+        graph_nodes: model.graph.len(),
+        ops: emitted.ops,
+        hoisted: emitted.hoisted,
+        derive_seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// Why a build failed.
+#[derive(Debug)]
+pub enum Error {
+    Io { path: PathBuf, error: std::io::Error },
+    /// Errors in one or more model files, all of them.
+    Models(Vec<FileErrors>),
+    /// Two files declare the same model name.
+    DuplicateName { name: String, first: PathBuf, second: PathBuf },
+    NoOutDir,
+}
+
+impl fmt::Display for Error {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Error::Io { path, error } => write!(f, "error: {}: {error}", path.display()),
+            Error::Models(files) => {
+                for (i, e) in files.iter().enumerate() {
+                    if i > 0 {
+                        writeln!(f)?;
+                    }
+                    write!(f, "{e}")?;
+                }
+                Ok(())
+            }
+            Error::DuplicateName { name, first, second } => {
+                write!(f, "error: model name `{name}` is used by both {} and {}", first.display(), second.display())
+            }
+            Error::NoOutDir => write!(f, "error: OUT_DIR is not set (call compile_models from a build script, or use Config::out_dir)"),
+        }
+    }
+}
+
+impl std::error::Error for Error {}
+
+/// Options of [`Config::compile`]; [`compile_models`] uses the defaults.
+#[derive(Clone, Debug, Default)]
+pub struct Config {
+    out_dir: Option<PathBuf>,
+}
+
+impl Config {
+    pub fn new() -> Config {
+        Config::default()
+    }
+
+    /// Where to write (default: `$OUT_DIR`).
+    pub fn out_dir(&mut self, dir: impl Into<PathBuf>) -> &mut Config {
+        self.out_dir = Some(dir.into());
+        self
+    }
+
+    /// Compiles every `*.toml` in `dir` (sorted by file name) and writes one `<name>.rs` per
+    /// model plus `mechgen_models.rs`, each only if its content changed. Prints
+    /// `cargo:rerun-if-changed` for the folder and every file.
+    pub fn compile(&self, dir: impl AsRef<Path>) -> Result<Vec<Generated>, Error> {
+        let dir = dir.as_ref();
+        let out = match &self.out_dir {
+            Some(d) => d.clone(),
+            None => PathBuf::from(std::env::var_os("OUT_DIR").ok_or(Error::NoOutDir)?),
+        };
+        println!("cargo:rerun-if-changed={}", dir.display());
+        let io = |path: &Path| {
+            let path = path.to_path_buf();
+            move |error| Error::Io { path, error }
+        };
+        let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+            .map_err(io(dir))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+            .collect();
+        files.sort();
+        let mut generated: Vec<(PathBuf, Generated)> = Vec::new();
+        let mut errors = Vec::new();
+        for path in &files {
+            println!("cargo:rerun-if-changed={}", path.display());
+            let source = std::fs::read_to_string(path).map_err(io(path))?;
+            match generate(&path.display().to_string(), &source) {
+                Ok(g) => {
+                    if let Some((first, _)) = generated.iter().find(|(_, o)| o.name == g.name) {
+                        return Err(Error::DuplicateName { name: g.name, first: first.clone(), second: path.clone() });
+                    }
+                    generated.push((path.clone(), g));
+                }
+                Err(e) => errors.push(e),
+            }
+        }
+        if !errors.is_empty() {
+            return Err(Error::Models(errors));
+        }
+        std::fs::create_dir_all(&out).map_err(io(&out))?;
+        for (_, g) in &generated {
+            let path = out.join(format!("{}.rs", g.name));
+            write_if_changed(&path, &g.source).map_err(io(&path))?;
+        }
+        let registry = registry(generated.iter().map(|(_, g)| g.name.as_str()));
+        let path = out.join("mechgen_models.rs");
+        write_if_changed(&path, &registry).map_err(io(&path))?;
+        Ok(generated.into_iter().map(|(_, g)| g).collect())
+    }
+}
+
+/// Compiles the model files in `dir` into `$OUT_DIR` (see the crate documentation).
+pub fn compile_models(dir: impl AsRef<Path>) -> Result<Vec<Generated>, Error> {
+    Config::new().compile(dir)
+}
+
+/// Writes `content` to `path` unless it already holds exactly that, so that an unchanged model
+/// does not make cargo rebuild what includes it. Writes to a temporary file and renames it, so
+/// an interrupted build never leaves a truncated file.
+pub fn write_if_changed(path: &Path, content: &str) -> std::io::Result<()> {
+    if std::fs::read_to_string(path).is_ok_and(|old| old == content) {
+        return Ok(());
+    }
+    let tmp = path.with_extension("rs.tmp");
+    std::fs::write(&tmp, content)?;
+    std::fs::rename(&tmp, path)
+}
+
+/// `mechgen_models.rs`: includes every model module, `MODELS`, and `visit_model`.
+fn registry<'a>(names: impl Iterator<Item = &'a str>) -> String {
+    let names: Vec<&str> = names.collect();
+    let files = names.iter().map(|n| format!("/{n}.rs"));
+    let idents: Vec<_> = names.iter().map(|n| format_ident!("{}", n)).collect();
+    let tokens = quote! {
+        #(include!(concat!(env!("OUT_DIR"), #files));)*
+
+        /// Every compiled model, in file-name order.
+        pub static MODELS: &[&::mechgen_runtime::ModelInfo] = &[#(&#idents::INFO),*];
+
+        /// Hands the compiled model called `name`, with default parameters, to `visitor`.
+        pub fn visit_model<V: ::mechgen_runtime::ModelVisitor>(name: &str, visitor: V) -> Option<V::Output> {
+            match name {
+                #(#names => Some(visitor.visit(#idents::Model::default())),)*
+                _ => None,
+            }
+        }
+    };
+    let file: syn::File = syn::parse2(tokens).expect("registry is valid Rust syntax");
+    format!("// @generated by mechgen-codegen. Do not edit.\n\n{}", prettyplease::unparse(&file))
+}

@@ -1,0 +1,67 @@
+//! The quantities of the paper derived from a checked model (SPEC §4):
+//! constraints at velocity level `a(t,q,u)`, `A = ∂a/∂u`, `b = −(∂a/∂q) q̇ − ∂a/∂t`, and for
+//! position constraints also `φ` and `∂φ/∂q`.
+
+use crate::expr::{Graph, NodeId, Var};
+use crate::model::ModelDef;
+
+/// The rows one constraint contributes.
+#[derive(Clone, Debug)]
+pub struct ConstraintRows {
+    /// `a(t,q,u)`: the constraint itself (velocity level) or `φ_q q̇ + φ_t` (position level).
+    pub velocity_form: Vec<NodeId>,
+    /// `A`, one row per scalar constraint, `n` columns.
+    pub a: Vec<Vec<NodeId>>,
+    /// `b` of `A u̇ = b`.
+    pub b: Vec<NodeId>,
+    /// `φ(t,q)` (empty for velocity constraints).
+    pub phi: Vec<NodeId>,
+    /// `∂φ/∂q`, `nq` columns.
+    pub phi_q: Vec<Vec<NodeId>>,
+}
+
+/// Everything derived from a model, per constraint (modes select and concatenate them).
+pub struct Derived {
+    pub constraints: Vec<ConstraintRows>,
+}
+
+/// The total time derivative along the motion with `u` frozen: `(∂e/∂q) q̇ + ∂e/∂t`.
+fn along_motion(g: &mut Graph, e: NodeId, rates: &[NodeId]) -> NodeId {
+    let mut terms = Vec::with_capacity(rates.len() + 1);
+    for (i, &r) in rates.iter().enumerate() {
+        let d = g.diff(e, Var::Q(i));
+        terms.push(g.mul(d, r));
+    }
+    terms.push(g.diff(e, Var::Time));
+    g.sum(&terms)
+}
+
+pub fn derive(model: &mut ModelDef) -> Derived {
+    let n = model.velocities.len();
+    let nq = model.coordinates.len();
+    let rates = model.rates.clone();
+    let g = &mut model.graph;
+    let constraints = model
+        .constraints
+        .iter()
+        .map(|c| {
+            let (phi, phi_q, velocity_form) = if c.position {
+                let phi_q: Vec<Vec<NodeId>> = c.rows.iter().map(|&p| (0..nq).map(|i| g.diff(p, Var::Q(i))).collect()).collect();
+                let vf = c.rows.iter().map(|&p| along_motion(g, p, &rates)).collect();
+                (c.rows.clone(), phi_q, vf)
+            } else {
+                (Vec::new(), Vec::new(), c.rows.clone())
+            };
+            let a: Vec<Vec<NodeId>> = velocity_form.iter().map(|&r| (0..n).map(|j| g.diff(r, Var::U(j))).collect()).collect();
+            let b = velocity_form
+                .iter()
+                .map(|&r| {
+                    let d = along_motion(g, r, &rates);
+                    g.neg(d)
+                })
+                .collect();
+            ConstraintRows { velocity_form, a, b, phi, phi_q }
+        })
+        .collect();
+    Derived { constraints }
+}

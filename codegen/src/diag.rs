@@ -1,0 +1,97 @@
+//! Diagnostics located in model files: `file:line:col`, the line with a caret under the
+//! offending text, and a hint. Errors are collected and reported together.
+
+use std::fmt;
+use std::ops::Range;
+
+/// One error in a model file. `span` is a byte range into the file's text.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Diagnostic {
+    pub message: String,
+    pub span: Range<usize>,
+    pub hint: Option<String>,
+}
+
+impl Diagnostic {
+    pub fn new(message: impl Into<String>, span: Range<usize>) -> Diagnostic {
+        Diagnostic { message: message.into(), span, hint: None }
+    }
+
+    pub fn with_hint(mut self, hint: impl Into<String>) -> Diagnostic {
+        self.hint = Some(hint.into());
+        self
+    }
+}
+
+/// All errors of one model file, with what is needed to render them.
+#[derive(Clone, Debug)]
+pub struct FileErrors {
+    pub path: String,
+    pub source: String,
+    pub diagnostics: Vec<Diagnostic>,
+}
+
+/// 1-based line and column (in characters) of byte offset `at`.
+pub fn line_col(source: &str, at: usize) -> (usize, usize) {
+    let at = at.min(source.len());
+    let before = &source[..floor_char_boundary(source, at)];
+    let line = before.matches('\n').count() + 1;
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    (line, before[line_start..].chars().count() + 1)
+}
+
+fn floor_char_boundary(s: &str, mut i: usize) -> usize {
+    while i > 0 && !s.is_char_boundary(i) {
+        i -= 1;
+    }
+    i
+}
+
+impl fmt::Display for FileErrors {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for (k, d) in self.diagnostics.iter().enumerate() {
+            if k > 0 {
+                writeln!(f)?;
+            }
+            let (line, col) = line_col(&self.source, d.span.start);
+            writeln!(f, "error: {}", d.message)?;
+            writeln!(f, "  --> {}:{}:{}", self.path, line, col)?;
+            let text = self.source.lines().nth(line - 1).unwrap_or("");
+            let gutter = line.to_string().len();
+            writeln!(f, "{:gutter$} |", "")?;
+            writeln!(f, "{line} | {text}")?;
+            // Underline to the end of the span or of the line, whichever comes first.
+            let line_chars = text.chars().count();
+            let end = floor_char_boundary(&self.source, d.span.end.min(self.source.len()));
+            let (end_line, end_col) = line_col(&self.source, end);
+            let width = if end_line == line && end_col > col { end_col - col } else { line_chars.saturating_sub(col - 1).max(1) };
+            writeln!(f, "{:gutter$} | {}{}", "", " ".repeat(col - 1), "^".repeat(width.max(1)))?;
+            if let Some(h) = &d.hint {
+                writeln!(f, "{:gutter$} = hint: {h}", "")?;
+            }
+        }
+        let n = self.diagnostics.len();
+        write!(f, "{} error{} in {}", n, if n == 1 { "" } else { "s" }, self.path)
+    }
+}
+
+impl std::error::Error for FileErrors {}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn renders_location_caret_and_hint() {
+        let source = "[model]\nname = \"x\"\nfoo = \"a ^ 2\"\n".to_string();
+        let at = source.find('^').unwrap();
+        let e = FileErrors {
+            path: "m.toml".into(),
+            source,
+            diagnostics: vec![Diagnostic::new("bad power", at..at + 1).with_hint("use powi")],
+        };
+        let text = e.to_string();
+        assert!(text.contains("--> m.toml:3:10"), "{text}");
+        assert!(text.contains("3 | foo = \"a ^ 2\"\n  |          ^\n  = hint: use powi"), "{text}");
+    }
+}

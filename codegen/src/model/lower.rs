@@ -1,0 +1,546 @@
+//! From the raw model file to a checked symbolic model: names resolved and validated,
+//! expressions parsed into the graph, sizes and dependencies checked. All errors of a file are
+//! collected and reported together.
+
+use std::collections::HashMap;
+use std::ops::Range;
+
+use toml::Spanned;
+
+use super::raw::{self, RawExpr, RawMatrix, RawVector};
+use crate::diag::{Diagnostic, FileErrors};
+use crate::expr::{parse_expr, Env, Graph, NodeId, Scope, Value, Var};
+
+/// A constraint of the model file, as symbolic rows.
+#[derive(Clone, Debug)]
+pub struct ConstraintDef {
+    pub name: String,
+    /// `true`: `φ(t,q) = 0`; `false`: `a(t,q,u) = 0`.
+    pub position: bool,
+    pub rows: Vec<NodeId>,
+}
+
+#[derive(Clone, Debug)]
+pub struct ModeDef {
+    pub name: String,
+    /// Indices into [`ModelDef::constraints`].
+    pub constraints: Vec<usize>,
+}
+
+/// A checked model: everything is a node of `graph`.
+pub struct ModelDef {
+    pub name: String,
+    pub doc: String,
+    /// The file it came from (for messages and the generated header).
+    pub path: String,
+    pub graph: Graph,
+    pub params: Vec<(String, f64)>,
+    pub coordinates: Vec<String>,
+    pub velocities: Vec<String>,
+    /// `q̇ = W u + w`, one expression per coordinate.
+    pub rates: Vec<NodeId>,
+    /// `M`, `n × n`, symmetric.
+    pub mass: Vec<Vec<NodeId>>,
+    /// `F`, length `n`.
+    pub force: Vec<NodeId>,
+    pub constraints: Vec<ConstraintDef>,
+    pub modes: Vec<ModeDef>,
+    pub default_mode: usize,
+    /// Initial coordinates (over parameters), and which of them are prescribed.
+    pub initial_q: Vec<NodeId>,
+    pub fixed: Vec<bool>,
+    /// Initial velocities (over `t`, `q`, parameters).
+    pub initial_u: Vec<NodeId>,
+    pub outputs: Vec<(String, NodeId)>,
+}
+
+/// Names the generated code uses itself; a model may not declare them.
+const RESERVED: &[&str] = &["t", "q", "u", "p", "k", "PI", "E", "Model", "Params", "INFO", "self", "Self"];
+const FUNCTIONS: &[&str] = &[
+    "sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh", "exp", "ln", "sqrt", "abs", "powi", "powf", "min",
+    "max", "dot", "cross", "norm", "diag",
+];
+
+/// Reads, parses and checks the model file at `path`.
+pub fn load_model(path: &str, source: &str) -> Result<ModelDef, FileErrors> {
+    let errors = |diagnostics| FileErrors { path: path.to_string(), source: source.to_string(), diagnostics };
+    let raw = match raw::parse(source) {
+        Ok(r) => r,
+        Err((message, span)) => {
+            let span = span.unwrap_or(0..0);
+            let hint = toml_hint(&message);
+            let mut d = Diagnostic::new(format!("model file: {message}"), span);
+            d.hint = hint;
+            return Err(errors(vec![d]));
+        }
+    };
+    let mut l = Lowerer { source, graph: Graph::new(), names: HashMap::new(), defs: HashMap::new(), diags: Vec::new() };
+    let model = l.lower(raw, path);
+    if l.diags.is_empty() {
+        Ok(model.expect("a model without errors"))
+    } else {
+        l.diags.sort_by_key(|d| d.span.start);
+        Err(errors(l.diags))
+    }
+}
+
+fn toml_hint(message: &str) -> Option<String> {
+    if message.contains("unknown field") {
+        Some("the sections are [model] [parameters] [coordinates] [velocities] [definitions] [dynamics] [[constraints]] [modes] [initial] [outputs]".into())
+    } else if message.contains("missing field") {
+        Some("see the README's model format for the required keys".into())
+    } else {
+        None
+    }
+}
+
+/// What a declared name stands for.
+#[derive(Clone, Copy, Debug)]
+enum Name {
+    Param(usize),
+    Coordinate(usize),
+    Velocity(usize),
+    Definition,
+}
+
+struct Lowerer<'s> {
+    source: &'s str,
+    graph: Graph,
+    names: HashMap<String, (Name, Range<usize>)>,
+    defs: HashMap<String, Value>,
+    diags: Vec<Diagnostic>,
+}
+
+/// What an expression may depend on.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Allowed {
+    /// Numbers only (parameter defaults).
+    Constant,
+    /// Parameters and constants (initial coordinates).
+    Params,
+    /// `t`, `q`, parameters (no velocities).
+    NoVelocity,
+    /// Anything.
+    All,
+}
+
+struct ModelScope<'a> {
+    names: &'a HashMap<String, (Name, Range<usize>)>,
+    defs: &'a HashMap<String, Value>,
+    allowed: Allowed,
+}
+
+impl Scope for ModelScope<'_> {
+    fn lookup(&mut self, name: &str, g: &mut Graph) -> Option<Value> {
+        if name == "t" && self.allowed != Allowed::Constant && self.allowed != Allowed::Params {
+            return Some(Value::Scalar(g.var(Var::Time)));
+        }
+        if self.allowed == Allowed::Constant {
+            return None;
+        }
+        let (kind, _) = self.names.get(name)?;
+        Some(match *kind {
+            Name::Param(i) => Value::Scalar(g.var(Var::Param(i))),
+            Name::Coordinate(i) if self.allowed != Allowed::Params => Value::Scalar(g.var(Var::Q(i))),
+            Name::Velocity(i) if self.allowed == Allowed::All => Value::Scalar(g.var(Var::U(i))),
+            Name::Definition => self.defs.get(name)?.clone(),
+            _ => return None,
+        })
+    }
+
+    fn names(&self) -> Vec<String> {
+        let mut v: Vec<String> = self.names.keys().cloned().collect();
+        v.push("t".into());
+        v.sort();
+        v
+    }
+}
+
+impl Lowerer<'_> {
+    fn error(&mut self, message: impl Into<String>, span: Range<usize>, hint: Option<&str>) {
+        let mut d = Diagnostic::new(message, span);
+        d.hint = hint.map(str::to_string);
+        self.diags.push(d);
+    }
+
+    /// Declares `name` (a validated identifier, unique among all declared names).
+    fn declare(&mut self, name: &Spanned<String>, kind: Name) -> bool {
+        let span = name.span();
+        let n = name.get_ref();
+        if !self.valid_identifier(n, span.clone()) {
+            return false;
+        }
+        if let Some((_, first)) = self.names.get(n) {
+            let (line, col) = crate::diag::line_col(self.source, first.start);
+            self.error(format!("`{n}` is declared twice"), span, Some(&format!("first declared at line {line}, column {col}")));
+            return false;
+        }
+        self.names.insert(n.clone(), (kind, span));
+        true
+    }
+
+    fn valid_identifier(&mut self, n: &str, span: Range<usize>) -> bool {
+        let plain = !n.is_empty()
+            && n.chars().next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+            && n.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+        if !plain {
+            self.error(format!("`{n}` is not a plain identifier"), span, Some("use ASCII letters, digits and `_`, starting with a letter"));
+            return false;
+        }
+        if syn::parse_str::<syn::Ident>(n).is_err() || n == "_" {
+            self.error(format!("`{n}` is a Rust keyword"), span, Some("choose another name, e.g. with a suffix: `{n}_`"));
+            return false;
+        }
+        if RESERVED.contains(&n) || FUNCTIONS.contains(&n) || n.starts_with("__") {
+            self.error(format!("`{n}` is reserved"), span, Some("`t` is time; function names, PI, E and the generated code's own names cannot be redeclared"));
+            return false;
+        }
+        true
+    }
+
+    /// Parses one expression, mapping its errors into the file.
+    fn expr(&mut self, e: &Spanned<RawExpr>, allowed: Allowed) -> Option<Value> {
+        let text = e.get_ref().text();
+        let mut scope = ModelScope { names: &self.names, defs: &self.defs, allowed };
+        match parse_expr(&text, &mut self.graph, &mut scope) {
+            Ok(v) => Some(v),
+            Err(errs) => {
+                for er in errs {
+                    let span = self.inner_span(e.span(), &text, er.pos.line, er.pos.column, er.pos.len);
+                    let mut message = er.message;
+                    let mut hint = er.hint;
+                    if message.starts_with("unknown name") && hint.is_none() {
+                        hint = Some(match allowed {
+                            Allowed::Constant => "parameter defaults are numbers or constant expressions; derived quantities go in [definitions]".into(),
+                            Allowed::Params => "initial coordinates may use parameters only".into(),
+                            Allowed::NoVelocity => "this expression may not use velocities".into(),
+                            Allowed::All => "names must be declared before this point (definitions can use only earlier definitions)".into(),
+                        });
+                        if allowed != Allowed::All {
+                            let word = message.trim_start_matches("unknown name ").to_string();
+                            if self.names.contains_key(word.trim_matches('`')) {
+                                message = format!("{word} cannot be used here");
+                            }
+                        }
+                    }
+                    self.diags.push(Diagnostic { message, span, hint });
+                }
+                None
+            }
+        }
+    }
+
+    fn scalar(&mut self, e: &Spanned<RawExpr>, allowed: Allowed, what: &str) -> Option<NodeId> {
+        match self.expr(e, allowed)? {
+            Value::Scalar(s) => Some(s),
+            other => {
+                self.error(format!("{what} must be a scalar, found {}", other.describe()), e.span(), None);
+                None
+            }
+        }
+    }
+
+    /// The byte span in the file of a position inside an expression string. Exact when the TOML
+    /// string has no escapes (the usual case); otherwise the whole string.
+    fn inner_span(&self, outer: Range<usize>, text: &str, line: usize, column: usize, len: usize) -> Range<usize> {
+        let raw = &self.source[outer.clone()];
+        let quoted = raw.len() >= 2 && (raw.starts_with('"') || raw.starts_with('\'')) && &raw[1..raw.len() - 1] == text;
+        if !quoted {
+            return outer;
+        }
+        let mut offset = 0;
+        for (i, l) in text.split('\n').enumerate() {
+            if i + 1 == line {
+                let start = l.char_indices().nth(column).map_or(l.len(), |(b, _)| b);
+                let end = l.char_indices().nth(column + len).map_or(l.len(), |(b, _)| b);
+                let base = outer.start + 1 + offset;
+                return base + start..base + end.max(start + 1).min(l.len().max(start + 1));
+            }
+            offset += l.len() + 1;
+        }
+        outer
+    }
+
+    fn vector(&mut self, v: &Spanned<RawVector>, allowed: Allowed, what: &str) -> Option<Vec<NodeId>> {
+        let items: Vec<Spanned<RawExpr>> = match v.get_ref() {
+            RawVector::One(e) => vec![Spanned::new(v.span(), e.clone())],
+            RawVector::Many(items) => items.clone(),
+        };
+        let mut out = Vec::new();
+        let mut ok = true;
+        for e in &items {
+            match self.expr(e, allowed) {
+                Some(val) => match val.flatten() {
+                    Some(xs) => out.extend(xs),
+                    None => {
+                        self.error(format!("{what}: expected scalars or vectors, found {}", val.describe()), e.span(), None);
+                        ok = false;
+                    }
+                },
+                None => ok = false,
+            }
+        }
+        ok.then_some(out)
+    }
+
+    fn depends_on_u(&self, id: NodeId) -> bool {
+        self.graph.depends(id).u
+    }
+
+    fn lower(&mut self, raw: raw::RawFile, path: &str) -> Option<ModelDef> {
+        let model = raw.model.into_inner();
+        let name = model.name.get_ref().clone();
+        self.valid_identifier(&name, model.name.span());
+
+        // Parameters: defaults are constant expressions.
+        let mut params = Vec::new();
+        for (k, v) in &raw.parameters.0 {
+            let value = self.scalar(v, Allowed::Constant, "a parameter").map(|s| self.graph.eval(s, &Env { t: 0.0, q: &[], u: &[], p: &[] }));
+            if let Some(x) = value {
+                if !x.is_finite() {
+                    self.error(format!("parameter `{}` is not finite ({x})", k.get_ref()), v.span(), None);
+                }
+            }
+            if self.declare(k, Name::Param(params.len())) {
+                params.push((k.get_ref().clone(), value.unwrap_or(0.0)));
+            }
+        }
+
+        // Coordinates and velocities are declared before any expression is read, so that rates,
+        // definitions and everything after can use all of them.
+        let coords = &raw.coordinates.get_ref().0;
+        let mut coordinates = Vec::new();
+        for (k, _) in coords {
+            if self.declare(k, Name::Coordinate(coordinates.len())) {
+                coordinates.push(k.get_ref().clone());
+            }
+        }
+        if coords.is_empty() {
+            self.error("a model needs at least one coordinate", raw.coordinates.span(), Some("e.g. [coordinates]\nx = \"vx\""));
+        }
+        let mut velocities = Vec::new();
+        for k in &raw.velocities.get_ref().u {
+            if self.declare(k, Name::Velocity(velocities.len())) {
+                velocities.push(k.get_ref().clone());
+            }
+        }
+        if velocities.is_empty() {
+            self.error("a model needs at least one quasi-velocity", raw.velocities.span(), None);
+        }
+        let n = velocities.len();
+
+        // Definitions, in order: each can use the ones before it.
+        for (k, v) in &raw.definitions.0 {
+            let value = self.expr(v, Allowed::All);
+            if self.declare(k, Name::Definition) {
+                let zero = self.graph.zero();
+                self.defs.insert(k.get_ref().clone(), value.unwrap_or(Value::Scalar(zero)));
+            }
+        }
+
+        // q̇ = W u + w: linear in u.
+        let mut rates = Vec::new();
+        for (k, v) in coords {
+            let Some(r) = self.scalar(v, Allowed::All, "a coordinate rate") else { continue };
+            for j in 0..n {
+                let d = self.graph.diff(r, Var::U(j));
+                if self.depends_on_u(d) {
+                    self.error(
+                        format!("the rate of `{}` is not linear in the quasi-velocities", k.get_ref()),
+                        v.span(),
+                        Some("rates have the form q̇ = W(t,q) u + w(t,q)"),
+                    );
+                    break;
+                }
+            }
+            rates.push(r);
+        }
+
+        // Dynamics: M u̇ = F + A'λ.
+        let dynamics = raw.dynamics.get_ref();
+        let mass = self.mass(&dynamics.mass, n);
+        let force = self.vector(&dynamics.force, Allowed::All, "force");
+        if let Some(f) = &force {
+            if f.len() != n {
+                self.error(format!("force has {} entries, the model has {n} quasi-velocities", f.len()), dynamics.force.span(), None);
+            }
+        }
+
+        // Constraints.
+        let mut constraints = Vec::new();
+        let mut constraint_names: HashMap<String, Range<usize>> = HashMap::new();
+        for c in &raw.constraints {
+            let c_ref = c.get_ref();
+            let cname = c_ref.name.get_ref().clone();
+            self.valid_identifier(&cname, c_ref.name.span());
+            if let Some(first) = constraint_names.get(&cname) {
+                let (line, col) = crate::diag::line_col(self.source, first.start);
+                self.error(format!("constraint `{cname}` is declared twice"), c_ref.name.span(), Some(&format!("first declared at line {line}, column {col}")));
+            }
+            constraint_names.insert(cname.clone(), c_ref.name.span());
+            let (rows, position) = match (&c_ref.position, &c_ref.velocity) {
+                (Some(p), None) => (self.vector(p, Allowed::NoVelocity, "a position constraint"), true),
+                (None, Some(v)) => {
+                    let rows = self.vector(v, Allowed::All, "a velocity constraint");
+                    if let Some(rows) = &rows {
+                        for (i, &r) in rows.iter().enumerate() {
+                            if !self.depends_on_u(r) {
+                                self.error(
+                                    format!("row {i} of velocity constraint `{cname}` does not depend on any velocity"),
+                                    v.span(),
+                                    Some("a constraint on coordinates only is a position constraint: write `position = ...`"),
+                                );
+                            }
+                        }
+                    }
+                    (rows, false)
+                }
+                _ => {
+                    self.error(format!("constraint `{cname}` needs exactly one of `position` and `velocity`"), c.span(), None);
+                    (None, false)
+                }
+            };
+            constraints.push(ConstraintDef { name: cname, position, rows: rows.unwrap_or_default() });
+        }
+
+        // Modes.
+        let mut modes = Vec::new();
+        for (k, list) in &raw.modes.0 {
+            self.valid_identifier(k.get_ref(), k.span());
+            let mut idx = Vec::new();
+            for c in list.get_ref() {
+                match constraints.iter().position(|d| &d.name == c.get_ref()) {
+                    Some(i) if idx.contains(&i) => self.error(format!("mode `{}` lists `{}` twice", k.get_ref(), c.get_ref()), c.span(), None),
+                    Some(i) => idx.push(i),
+                    None => {
+                        let names: Vec<String> = constraints.iter().map(|d| d.name.clone()).collect();
+                        let hint = crate::expr::parse::did_you_mean(c.get_ref(), &names)
+                            .map(|s| format!("did you mean `{s}`?"))
+                            .unwrap_or_else(|| format!("the constraints are: {}", names.join(", ")));
+                        self.error(format!("mode `{}` names an unknown constraint `{}`", k.get_ref(), c.get_ref()), c.span(), Some(&hint));
+                    }
+                }
+            }
+            modes.push(ModeDef { name: k.get_ref().clone(), constraints: idx });
+        }
+        if modes.is_empty() {
+            modes.push(ModeDef { name: "all".into(), constraints: (0..constraints.len()).collect() });
+        }
+        let default_mode = match &model.default_mode {
+            None => 0,
+            Some(d) => modes.iter().position(|m| &m.name == d.get_ref()).unwrap_or_else(|| {
+                let names: Vec<String> = modes.iter().map(|m| m.name.clone()).collect();
+                self.error(format!("default mode `{}` is not a mode", d.get_ref()), d.span(), Some(&format!("the modes are: {}", names.join(", "))));
+                0
+            }),
+        };
+
+        // Initial values.
+        let init = &raw.initial;
+        let mut fixed = vec![false; coordinates.len()];
+        for f in &init.fixed {
+            match coordinates.iter().position(|c| c == f.get_ref()) {
+                Some(i) => fixed[i] = true,
+                None => self.error(format!("`{}` in `fixed` is not a coordinate", f.get_ref()), f.span(), None),
+            }
+        }
+        let zero = self.graph.zero();
+        let mut initial_q = vec![zero; coordinates.len()];
+        for (k, v) in &init.q.0 {
+            let value = self.scalar(v, Allowed::Params, "an initial coordinate");
+            match coordinates.iter().position(|c| c == k.get_ref()) {
+                Some(i) => initial_q[i] = value.unwrap_or(zero),
+                None => self.error(format!("`{}` in [initial.q] is not a coordinate", k.get_ref()), k.span(), None),
+            }
+        }
+        let mut initial_u = vec![zero; n];
+        for (k, v) in &init.u.0 {
+            let value = self.scalar(v, Allowed::All, "an initial velocity");
+            if let Some(x) = value {
+                if self.depends_on_u(x) {
+                    self.error("an initial velocity cannot depend on velocities", v.span(), Some("use coordinates, parameters and definitions of them"));
+                }
+            }
+            match velocities.iter().position(|c| c == k.get_ref()) {
+                Some(i) => initial_u[i] = value.unwrap_or(zero),
+                None => self.error(format!("`{}` in [initial.u] is not a quasi-velocity", k.get_ref()), k.span(), None),
+            }
+        }
+
+        // Outputs: scalars, or vectors written as `name[i]`.
+        let mut outputs = Vec::new();
+        for (k, v) in &raw.outputs.0 {
+            match self.expr(v, Allowed::All) {
+                Some(Value::Scalar(s)) => outputs.push((k.get_ref().clone(), s)),
+                Some(Value::Vector(xs)) => outputs.extend(xs.iter().enumerate().map(|(i, &x)| (format!("{}[{i}]", k.get_ref()), x))),
+                Some(other) => self.error(format!("an output must be a scalar or a vector, found {}", other.describe()), v.span(), None),
+                None => {}
+            }
+        }
+
+        if !self.diags.is_empty() {
+            return None;
+        }
+        Some(ModelDef {
+            name,
+            doc: model.doc,
+            path: path.to_string(),
+            graph: std::mem::take(&mut self.graph),
+            params,
+            coordinates,
+            velocities,
+            rates,
+            mass: mass?,
+            force: force?,
+            constraints,
+            modes,
+            default_mode,
+            initial_q,
+            fixed,
+            initial_u,
+            outputs,
+        })
+    }
+
+    fn mass(&mut self, m: &Spanned<RawMatrix>, n: usize) -> Option<Vec<Vec<NodeId>>> {
+        let rows: Vec<Vec<NodeId>> = match m.get_ref() {
+            RawMatrix::One(e) => match self.expr(&Spanned::new(m.span(), e.clone()), Allowed::NoVelocity)? {
+                Value::Matrix(rows) => rows,
+                other => {
+                    self.error(format!("mass must be a matrix, found {}", other.describe()), m.span(), Some("write `diag(m, m, J)` or an array of rows"));
+                    return None;
+                }
+            },
+            RawMatrix::Rows(rows) => {
+                let mut out = Vec::new();
+                for r in rows {
+                    out.push(self.vector(r, Allowed::NoVelocity, "a mass matrix row")?);
+                }
+                out
+            }
+        };
+        if rows.len() != n || rows.iter().any(|r| r.len() != n) {
+            let shape = format!("{}×{}", rows.len(), rows.first().map_or(0, |r| r.len()));
+            self.error(format!("mass is {shape}, the model has {n} quasi-velocities (needs {n}×{n})"), m.span(), None);
+            return None;
+        }
+        for i in 0..n {
+            for j in 0..i {
+                let d = self.graph.sub(rows[i][j], rows[j][i]);
+                if !self.graph.is_zero(d) {
+                    self.error(format!("mass is not symmetric: entry ({i},{j}) differs from ({j},{i})"), m.span(), Some("M is the matrix of the kinetic energy's quadratic form; it is symmetric"));
+                    return None;
+                }
+            }
+        }
+        for r in &rows {
+            for &x in r {
+                if self.depends_on_u(x) {
+                    self.error("mass depends on the quasi-velocities", m.span(), Some("M = M(t, q)"));
+                    return None;
+                }
+            }
+        }
+        Some(rows)
+    }
+}

@@ -1,0 +1,235 @@
+//! The model file as written: TOML read with serde, every value that can be wrong kept with its
+//! byte span so that errors point at it. Nothing here is checked beyond TOML's types; meaning is
+//! given (and checked) by [`super::lower`].
+
+use std::fmt;
+use std::marker::PhantomData;
+
+use serde::de::{self, Deserializer, MapAccess, SeqAccess, Visitor};
+use serde::Deserialize;
+use toml::Spanned;
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct RawFile {
+    pub model: Spanned<RawModel>,
+    #[serde(default)]
+    pub parameters: Ordered<Spanned<RawExpr>>,
+    pub coordinates: Spanned<Ordered<Spanned<RawExpr>>>,
+    pub velocities: Spanned<RawVelocities>,
+    #[serde(default)]
+    pub definitions: Ordered<Spanned<RawExpr>>,
+    pub dynamics: Spanned<RawDynamics>,
+    #[serde(default)]
+    pub constraints: Vec<Spanned<RawConstraint>>,
+    #[serde(default)]
+    pub modes: Ordered<Spanned<Vec<Spanned<String>>>>,
+    #[serde(default)]
+    pub initial: RawInitial,
+    #[serde(default)]
+    pub outputs: Ordered<Spanned<RawExpr>>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct RawModel {
+    pub name: Spanned<String>,
+    #[serde(default)]
+    pub doc: String,
+    pub default_mode: Option<Spanned<String>>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct RawVelocities {
+    /// The ordered quasi-velocities.
+    pub u: Vec<Spanned<String>>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct RawDynamics {
+    pub mass: Spanned<RawMatrix>,
+    pub force: Spanned<RawVector>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct RawConstraint {
+    pub name: Spanned<String>,
+    pub position: Option<Spanned<RawVector>>,
+    pub velocity: Option<Spanned<RawVector>>,
+}
+
+#[derive(Deserialize, Debug, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RawInitial {
+    /// Coordinates whose initial value is prescribed; the others are guesses.
+    #[serde(default)]
+    pub fixed: Vec<Spanned<String>>,
+    #[serde(default)]
+    pub q: Ordered<Spanned<RawExpr>>,
+    #[serde(default)]
+    pub u: Ordered<Spanned<RawExpr>>,
+}
+
+/// An expression: a string in Rust expression syntax, or a plain TOML number.
+#[derive(Debug, Clone)]
+pub enum RawExpr {
+    Text(String),
+    Number(f64),
+}
+
+impl RawExpr {
+    pub fn text(&self) -> String {
+        match self {
+            RawExpr::Text(s) => s.clone(),
+            RawExpr::Number(x) => format!("{x:?}"),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for RawExpr {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = RawExpr;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("an expression (a string such as \"m * g\") or a number")
+            }
+            fn visit_str<E: de::Error>(self, s: &str) -> Result<RawExpr, E> {
+                Ok(RawExpr::Text(s.to_string()))
+            }
+            fn visit_string<E: de::Error>(self, s: String) -> Result<RawExpr, E> {
+                Ok(RawExpr::Text(s))
+            }
+            fn visit_f64<E: de::Error>(self, x: f64) -> Result<RawExpr, E> {
+                Ok(RawExpr::Number(x))
+            }
+            fn visit_i64<E: de::Error>(self, x: i64) -> Result<RawExpr, E> {
+                Ok(RawExpr::Number(x as f64))
+            }
+            fn visit_u64<E: de::Error>(self, x: u64) -> Result<RawExpr, E> {
+                Ok(RawExpr::Number(x as f64))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// One expression (which may itself be a vector) or an array of them, concatenated.
+#[derive(Debug)]
+pub enum RawVector {
+    One(RawExpr),
+    Many(Vec<Spanned<RawExpr>>),
+}
+
+impl<'de> Deserialize<'de> for RawVector {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = RawVector;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("an expression or an array of expressions")
+            }
+            fn visit_str<E: de::Error>(self, s: &str) -> Result<RawVector, E> {
+                Ok(RawVector::One(RawExpr::Text(s.to_string())))
+            }
+            fn visit_f64<E: de::Error>(self, x: f64) -> Result<RawVector, E> {
+                Ok(RawVector::One(RawExpr::Number(x)))
+            }
+            fn visit_i64<E: de::Error>(self, x: i64) -> Result<RawVector, E> {
+                Ok(RawVector::One(RawExpr::Number(x as f64)))
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<RawVector, A::Error> {
+                let mut items = Vec::new();
+                while let Some(x) = seq.next_element()? {
+                    items.push(x);
+                }
+                Ok(RawVector::Many(items))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// A matrix: one expression (`"diag(m, m)"`, `"[[a, b], [b, c]]"`) or an array of rows.
+#[derive(Debug)]
+pub enum RawMatrix {
+    One(RawExpr),
+    Rows(Vec<Spanned<RawVector>>),
+}
+
+impl<'de> Deserialize<'de> for RawMatrix {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = RawMatrix;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a matrix expression such as \"diag(m, m)\" or an array of rows")
+            }
+            fn visit_str<E: de::Error>(self, s: &str) -> Result<RawMatrix, E> {
+                Ok(RawMatrix::One(RawExpr::Text(s.to_string())))
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<RawMatrix, A::Error> {
+                let mut rows = Vec::new();
+                while let Some(x) = seq.next_element()? {
+                    rows.push(x);
+                }
+                Ok(RawMatrix::Rows(rows))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// A TOML table read in document order, keys with their spans.
+#[derive(Debug)]
+pub struct Ordered<V>(pub Vec<(Spanned<String>, V)>);
+
+impl<V> Default for Ordered<V> {
+    fn default() -> Self {
+        Ordered(Vec::new())
+    }
+}
+
+impl<'de, V: Deserialize<'de>> Deserialize<'de> for Ordered<V> {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Vis<V>(PhantomData<V>);
+        impl<'de, V: Deserialize<'de>> Visitor<'de> for Vis<V> {
+            type Value = Ordered<V>;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a table")
+            }
+            fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Ordered<V>, A::Error> {
+                let mut items = Vec::new();
+                while let Some((k, v)) = map.next_entry()? {
+                    items.push((k, v));
+                }
+                Ok(Ordered(items))
+            }
+        }
+        d.deserialize_map(Vis(PhantomData))
+    }
+}
+
+/// Parses the TOML text; the error carries the span TOML reports.
+pub fn parse(source: &str) -> Result<RawFile, (String, Option<std::ops::Range<usize>>)> {
+    toml::from_str::<RawFile>(source).map_err(|e| (e.message().to_string(), e.span()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tables_keep_document_order_and_spans() {
+        let src = "[model]\nname = \"m\"\n[coordinates]\nz = \"u1\"\na = 2\n[velocities]\nu = [\"u1\"]\n[dynamics]\nmass = \"diag(1)\"\nforce = [\"0\"]\n";
+        let f = parse(src).unwrap();
+        let names: Vec<&str> = f.coordinates.get_ref().0.iter().map(|(k, _)| k.get_ref().as_str()).collect();
+        assert_eq!(names, ["z", "a"]);
+        let (k, v) = &f.coordinates.get_ref().0[0];
+        assert_eq!(&src[k.span()], "z");
+        assert_eq!(&src[v.span()], "\"u1\"");
+    }
+}

@@ -1,0 +1,9 @@
+//! Small dense linear algebra the runtime needs and nalgebra does not provide in the form needed.
+//!
+//! - [`pivoted_cholesky`]: a rank-revealing Cholesky with symmetric pivoting (LAPACK `dpstrf`
+//!   style) and a relative pivot tolerance, plus the unpivoted attempt used on the full-rank fast
+//!   path. It solves `G λ = c` for a basic solution, which is all the reaction formula (2.5) needs.
+
+pub mod pivoted_cholesky;
+
+pub use pivoted_cholesky::{LinalgError, PivotedCholesky};

@@ -1,0 +1,339 @@
+//! The reaction of ideal constraints (seed paper §2, SPEC §4).
+//!
+//! Given `M u̇ = F + A'λ` and `A u̇ = b` (the first `m` rows of `C`-sized storage):
+//! free accelerations `a = M⁻¹F`, residual `c = b − A a`, `G = A M⁻¹ A'`, then
+//! `A'λ = A' G⁺ c` (2.5) and `u̇ = a + M⁻¹ A'λ`.
+//!
+//! How it is computed, and why:
+//! - `M = L L'` by nalgebra's `Cholesky` (fixed-size: no allocation); `G = B B'` with
+//!   `B' = L⁻¹ A'` obtained by a triangular solve, never by inverting `M`.
+//! - `G⁺ c` is never formed. When the system is consistent every solution of `G λ = c` gives the
+//!   same `A'λ` (if `G d = 0` then `|L⁻¹ A' d|² = d'G d = 0`, so `A'd = 0`), so the basic solution of
+//!   a rank-revealing pivoted Cholesky of `G` gives exactly the paper's reaction (2.5).
+//!   With full row rank this *is* (2.6), and an unpivoted Cholesky is tried first.
+//! - The consistency residual `|G λ − c|` is always computed and reported; an inconsistent
+//!   constraint set is an error ([`ReactionError::Inconsistent`]), never hidden.
+
+use crate::linalg::{LinalgError, PivotedCholesky};
+use nalgebra::allocator::Allocator;
+use nalgebra::{Cholesky, DefaultAllocator, Dim, OMatrix, OVector, U1};
+use std::fmt;
+
+/// Which formula to use for `λ`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum ReactionMethod {
+    /// Unpivoted Cholesky of `G` (2.6) while the mode was full-rank at the previous call, falling
+    /// back to the pivoted factorization (2.5) on a small pivot; pivoted while it was rank-deficient.
+    #[default]
+    Auto,
+    /// (2.6) only: an error ([`ReactionError::RankDeficient`]) if `G` is (numerically) singular.
+    FullRank,
+    /// (2.5) always, through the pivoted Cholesky.
+    PseudoInverse,
+}
+
+/// Tolerances and method of the reaction computation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReactionOptions {
+    /// Pivots of `G` below `rank_tol_rel · max_i G_ii` are treated as zero (rank decision).
+    ///
+    /// Default `1e-12`. Why: forming `G = B B'` and eliminating costs a relative round-off of
+    /// about `m · ε ≈ 1e-15` of `max G_ii`, which is what a truly dependent row leaves as its Schur
+    /// pivot; `1e-12` keeps three orders of margin above that. Pivots of `G` are squares of those of
+    /// `B` (`cond G = cond B²`), so a row is declared dependent when its independent part relative
+    /// to the others is below about `1e-6`: a constraint set that close to redundancy is redundant for
+    /// all practical purposes, and treating it as independent would produce a `λ` amplified by 1e12.
+    pub rank_tol_rel: f64,
+    /// `|G λ − c| / |c|` above this is reported as [`ReactionError::Inconsistent`]. Default `1e-8`.
+    pub consistency_tol_rel: f64,
+    pub method: ReactionMethod,
+}
+
+impl Default for ReactionOptions {
+    fn default() -> Self {
+        Self { rank_tol_rel: 1e-12, consistency_tol_rel: 1e-8, method: ReactionMethod::Auto }
+    }
+}
+
+/// Failures of the reaction computation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ReactionError {
+    /// A NaN or infinity in the named input (`"M"`, `"F"`, `"A"`, `"b"`) or intermediate (`"G"`).
+    NonFinite { quantity: &'static str },
+    /// The Cholesky factorization of `M` failed.
+    MassNotPositiveDefinite,
+    /// `G λ = c` has no solution: the constraints at acceleration level contradict each other.
+    Inconsistent { residual: f64, relative: f64, rank: usize, rows: usize },
+    /// [`ReactionMethod::FullRank`] was asked for but `A` does not have full row rank.
+    RankDeficient { rank: usize, rows: usize },
+}
+
+impl fmt::Display for ReactionError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            ReactionError::NonFinite { quantity } => write!(f, "non-finite value in {quantity}"),
+            ReactionError::MassNotPositiveDefinite => write!(f, "mass matrix M is not positive definite"),
+            ReactionError::Inconsistent { residual, relative, rank, rows } => write!(
+                f,
+                "inconsistent constraints: |G λ − c| = {residual:e} ({relative:e} relative to |c|), rank {rank} of {rows} rows"
+            ),
+            ReactionError::RankDeficient { rank, rows } => {
+                write!(f, "constraint matrix A is rank-deficient (rank {rank} of {rows} rows); formula (2.6) does not apply")
+            }
+        }
+    }
+}
+
+impl std::error::Error for ReactionError {}
+
+/// Figures of one reaction computation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReactionStats {
+    /// Active rows `m`.
+    pub rows: usize,
+    /// Numerical rank of `A` (of `G`).
+    pub rank: usize,
+    /// `|G λ − c|₂`.
+    pub residual: f64,
+    /// `|G λ − c|₂ / |c|₂` (0 when both are 0).
+    pub residual_rel: f64,
+    /// Whether the pivoted factorization (2.5) was used.
+    pub pivoted: bool,
+}
+
+fn all_finite<R: Dim, C: Dim>(a: &OMatrix<f64, R, C>, rows: usize) -> bool
+where
+    DefaultAllocator: Allocator<R, C>,
+{
+    (0..a.ncols()).all(|j| (0..rows).all(|i| a[(i, j)].is_finite()))
+}
+
+/// Workspace computing the reaction for systems with `U` velocities and up to `C` rows.
+/// Construct once; [`ReactionSolver::solve`] does not allocate for fixed sizes.
+#[derive(Clone, Debug)]
+pub struct ReactionSolver<U: Dim, C: Dim>
+where
+    DefaultAllocator: Allocator<U, U> + Allocator<U> + Allocator<C> + Allocator<C, C> + Allocator<U, C>,
+{
+    pub options: ReactionOptions,
+    chol: Option<Cholesky<f64, U>>,
+    /// `B' = L⁻¹ A'` (first `m` columns).
+    bt: OMatrix<f64, U, C>,
+    g: OMatrix<f64, C, C>,
+    factor: PivotedCholesky<C>,
+    a_free: OVector<f64, U>,
+    c: OVector<f64, C>,
+    lambda: OVector<f64, C>,
+    reaction: OVector<f64, U>,
+    udot: OVector<f64, U>,
+    tmp_u: OVector<f64, U>,
+    rows: usize,
+    last_full_rank: bool,
+}
+
+impl<U: Dim, C: Dim> ReactionSolver<U, C>
+where
+    DefaultAllocator:
+        Allocator<U, U> + Allocator<U> + Allocator<C> + Allocator<C, C> + Allocator<U, C> + Allocator<C, U>,
+{
+    pub fn new(u: U, c: C, options: ReactionOptions) -> Self {
+        Self {
+            options,
+            chol: None,
+            bt: OMatrix::zeros_generic(u, c),
+            g: OMatrix::zeros_generic(c, c),
+            factor: PivotedCholesky::new(c),
+            a_free: OVector::zeros_generic(u, U1),
+            c: OVector::zeros_generic(c, U1),
+            lambda: OVector::zeros_generic(c, U1),
+            reaction: OVector::zeros_generic(u, U1),
+            udot: OVector::zeros_generic(u, U1),
+            tmp_u: OVector::zeros_generic(u, U1),
+            rows: 0,
+            last_full_rank: true,
+        }
+    }
+
+    /// Computes `λ`, `A'λ` and `u̇` for `M u̇ = F + A'λ`, `A u̇ = b`, using the first `m` rows of
+    /// `a_mat` and `b`.
+    pub fn solve(
+        &mut self,
+        m: usize,
+        mass: &OMatrix<f64, U, U>,
+        force: &OVector<f64, U>,
+        a_mat: &OMatrix<f64, C, U>,
+        b: &OVector<f64, C>,
+    ) -> Result<ReactionStats, ReactionError> {
+        assert!(m <= b.nrows(), "ReactionSolver: {m} rows exceed the storage");
+        let n = mass.nrows();
+        self.rows = m;
+        if !all_finite(mass, n) {
+            return Err(ReactionError::NonFinite { quantity: "M" });
+        }
+        if !force.iter().all(|v| v.is_finite()) {
+            return Err(ReactionError::NonFinite { quantity: "F" });
+        }
+        if !all_finite(a_mat, m) {
+            return Err(ReactionError::NonFinite { quantity: "A" });
+        }
+        if !(0..m).all(|i| b[i].is_finite()) {
+            return Err(ReactionError::NonFinite { quantity: "b" });
+        }
+
+        // M = L L'. (Clone of fixed-size storage is a stack copy.)
+        let chol = Cholesky::new(mass.clone()).ok_or(ReactionError::MassNotPositiveDefinite)?;
+        // a = M⁻¹ F
+        self.a_free.copy_from(force);
+        chol.solve_mut(&mut self.a_free);
+        self.lambda.fill(0.0);
+        self.reaction.fill(0.0);
+
+        if m == 0 {
+            self.udot.copy_from(&self.a_free);
+            self.chol = Some(chol);
+            return Ok(ReactionStats { rows: 0, rank: 0, residual: 0.0, residual_rel: 0.0, pivoted: false });
+        }
+
+        // c = b − A a
+        for i in 0..m {
+            let mut s = b[i];
+            for j in 0..n {
+                s -= a_mat[(i, j)] * self.a_free[j];
+            }
+            self.c[i] = s;
+        }
+        // B' = L⁻¹ A' (columns beyond m zeroed so the triangular solve stays finite).
+        self.bt.fill(0.0);
+        for i in 0..m {
+            for j in 0..n {
+                self.bt[(j, i)] = a_mat[(i, j)];
+            }
+        }
+        if !chol.l_dirty().solve_lower_triangular_mut(&mut self.bt) {
+            return Err(ReactionError::MassNotPositiveDefinite);
+        }
+        // G = B B' (leading m × m, symmetric).
+        for i in 0..m {
+            for j in 0..=i {
+                let gij = self.bt.column(i).dot(&self.bt.column(j));
+                self.g[(i, j)] = gij;
+                self.g[(j, i)] = gij;
+            }
+        }
+
+        let tol = self.options.rank_tol_rel;
+        let to_reaction_err = |e: LinalgError| match e {
+            LinalgError::NonFinite { .. } => ReactionError::NonFinite { quantity: "G" },
+            LinalgError::SmallPivot { .. } => unreachable!("pivoted factorization does not fail on small pivots"),
+        };
+        let rank = match self.options.method {
+            ReactionMethod::PseudoInverse => self.factor.factor_pivoted(&self.g, m, tol).map_err(to_reaction_err)?,
+            ReactionMethod::FullRank => match self.factor.factor_unpivoted(&self.g, m, tol) {
+                Ok(()) => m,
+                Err(LinalgError::SmallPivot { .. }) => {
+                    let rank = self.factor.factor_pivoted(&self.g, m, tol).map_err(to_reaction_err)?;
+                    return Err(ReactionError::RankDeficient { rank, rows: m });
+                }
+                Err(e) => return Err(to_reaction_err(e)),
+            },
+            ReactionMethod::Auto => {
+                let fast = if self.last_full_rank {
+                    match self.factor.factor_unpivoted(&self.g, m, tol) {
+                        Ok(()) => true,
+                        Err(LinalgError::SmallPivot { .. }) => false,
+                        Err(e) => return Err(to_reaction_err(e)),
+                    }
+                } else {
+                    false
+                };
+                if fast {
+                    m
+                } else {
+                    self.factor.factor_pivoted(&self.g, m, tol).map_err(to_reaction_err)?
+                }
+            }
+        };
+        self.last_full_rank = rank == m;
+        self.factor.solve_basic(&self.c, &mut self.lambda);
+
+        // Consistency residual |G λ − c| with the G that was factorized.
+        let (mut r2, mut c2) = (0.0, 0.0);
+        for i in 0..m {
+            let mut s = -self.c[i];
+            for j in 0..m {
+                s += self.g[(i, j)] * self.lambda[j];
+            }
+            r2 += s * s;
+            c2 += self.c[i] * self.c[i];
+        }
+        let residual = r2.sqrt();
+        let cn = c2.sqrt();
+        let residual_rel = if cn > 0.0 {
+            residual / cn
+        } else if residual == 0.0 {
+            0.0
+        } else {
+            f64::INFINITY
+        };
+        let stats = ReactionStats { rows: m, rank, residual, residual_rel, pivoted: self.factor.was_pivoted() };
+        // Anything but "at most the tolerance" (NaN included) is inconsistent.
+        let within = matches!(
+            residual_rel.partial_cmp(&self.options.consistency_tol_rel),
+            Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
+        );
+        if !within {
+            return Err(ReactionError::Inconsistent { residual, relative: residual_rel, rank, rows: m });
+        }
+
+        // A'λ and u̇ = a + M⁻¹ A'λ.
+        for j in 0..n {
+            let mut s = 0.0;
+            for i in 0..m {
+                s += a_mat[(i, j)] * self.lambda[i];
+            }
+            self.reaction[j] = s;
+        }
+        self.tmp_u.copy_from(&self.reaction);
+        chol.solve_mut(&mut self.tmp_u);
+        self.udot.copy_from(&self.a_free);
+        self.udot += &self.tmp_u;
+        if !self.udot.iter().all(|v| v.is_finite()) {
+            return Err(ReactionError::NonFinite { quantity: "u̇" });
+        }
+        self.chol = Some(chol);
+        Ok(stats)
+    }
+
+    /// `u̇` of the last successful [`solve`](Self::solve).
+    pub fn udot(&self) -> &OVector<f64, U> {
+        &self.udot
+    }
+    /// The generalized reaction `A'λ` (unique, whatever the rank).
+    pub fn reaction(&self) -> &OVector<f64, U> {
+        &self.reaction
+    }
+    /// `λ` (first `rows()` entries; a basic solution: zero outside the pivot rows when rank-deficient).
+    pub fn lambda(&self) -> &OVector<f64, C> {
+        &self.lambda
+    }
+    /// Free accelerations `a = M⁻¹F`.
+    pub fn free_acceleration(&self) -> &OVector<f64, U> {
+        &self.a_free
+    }
+    /// `c = b − A a` (first `rows()` entries).
+    pub fn c(&self) -> &OVector<f64, C> {
+        &self.c
+    }
+    /// `G = A M⁻¹ A'` (leading `rows() × rows()` block).
+    pub fn g(&self) -> &OMatrix<f64, C, C> {
+        &self.g
+    }
+    /// Rows of the last call.
+    pub fn rows(&self) -> usize {
+        self.rows
+    }
+    /// The Cholesky factor of `M` from the last successful call.
+    pub fn mass_cholesky(&self) -> Option<&Cholesky<f64, U>> {
+        self.chol.as_ref()
+    }
+}

@@ -1,0 +1,208 @@
+//! The reaction solver: (2.5) vs (2.6), redundancy, inconsistency, m = 0, bad input.
+
+mod common;
+
+use common::Rng;
+use mechgen_runtime::nalgebra::{Matrix4, OMatrix, SMatrix, SVector, Vector4, U3, U4};
+use mechgen_runtime::{ReactionError, ReactionMethod, ReactionOptions, ReactionSolver};
+
+type A3 = OMatrix<f64, U3, U4>;
+
+fn random_spd(rng: &mut Rng) -> Matrix4<f64> {
+    let r = Matrix4::from_fn(|_, _| rng.uniform());
+    r * r.transpose() + Matrix4::identity() * 0.5
+}
+
+fn solver(method: ReactionMethod) -> ReactionSolver<U4, U3> {
+    ReactionSolver::new(U4, U3, ReactionOptions { method, ..ReactionOptions::default() })
+}
+
+/// (2.6) written out with dense inverses, as an independent check.
+fn direct_26(m: &Matrix4<f64>, f: &Vector4<f64>, a: &SMatrix<f64, 2, 4>, b: &SVector<f64, 2>) -> Vector4<f64> {
+    let minv = m.try_inverse().unwrap();
+    let g = a * minv * a.transpose();
+    a.transpose() * g.try_inverse().unwrap() * (b - a * minv * f)
+}
+
+fn rel(x: &Vector4<f64>, y: &Vector4<f64>) -> f64 {
+    (x - y).norm() / y.norm().max(1e-300)
+}
+
+#[test]
+fn formulas_25_and_26_agree_on_full_rank() {
+    let mut rng = Rng(11);
+    let mut worst: f64 = 0.0;
+    for _ in 0..100 {
+        let m = random_spd(&mut rng);
+        let f = Vector4::from_fn(|_, _| rng.uniform());
+        let a2 = SMatrix::<f64, 2, 4>::from_fn(|_, _| rng.uniform());
+        let b2 = SVector::<f64, 2>::from_fn(|_, _| rng.uniform());
+        let mut a = A3::zeros();
+        a.fixed_view_mut::<2, 4>(0, 0).copy_from(&a2);
+        let mut b = SVector::<f64, 3>::zeros();
+        b.fixed_rows_mut::<2>(0).copy_from(&b2);
+        let expected = direct_26(&m, &f, &a2, &b2);
+        let mut results = Vec::new();
+        for method in [ReactionMethod::Auto, ReactionMethod::FullRank, ReactionMethod::PseudoInverse] {
+            let mut s = solver(method);
+            let st = s.solve(2, &m, &f, &a, &b).unwrap();
+            assert_eq!((st.rank, st.rows), (2, 2));
+            assert_eq!(st.pivoted, method == ReactionMethod::PseudoInverse);
+            assert!(st.residual_rel < 1e-12);
+            worst = worst.max(rel(s.reaction(), &expected));
+            // The constraints hold: A u̇ = b, and M u̇ = F + A'λ.
+            let udot = *s.udot();
+            assert!((a2 * udot - b2).norm() < 1e-10 * (1.0 + b2.norm() + (a2 * m.try_inverse().unwrap() * f).norm()));
+            assert!((m * udot - f - s.reaction()).norm() < 1e-10 * (1.0 + f.norm()));
+            results.push(*s.reaction());
+        }
+        assert!(rel(&results[0], &results[2]) < 1e-10 && rel(&results[1], &results[2]) < 1e-10);
+    }
+    eprintln!("(2.5)/(2.6) vs dense (2.6): worst relative difference {worst:e}");
+    assert!(worst < 1e-10);
+}
+
+#[test]
+fn redundant_rows_give_the_same_reaction() {
+    let mut rng = Rng(12);
+    let mut worst: f64 = 0.0;
+    for trial in 0..100 {
+        let m = random_spd(&mut rng);
+        let f = Vector4::from_fn(|_, _| rng.uniform());
+        let a2 = SMatrix::<f64, 2, 4>::from_fn(|_, _| rng.uniform());
+        let b2 = SVector::<f64, 2>::from_fn(|_, _| rng.uniform());
+        // Third row: a duplicate of row 0, or a combination of rows 0 and 1 (and b to match).
+        let (c0, c1) = if trial % 2 == 0 { (1.0, 0.0) } else { (rng.uniform(), rng.uniform()) };
+        let mut a = A3::zeros();
+        a.fixed_view_mut::<2, 4>(0, 0).copy_from(&a2);
+        let row = a2.row(0) * c0 + a2.row(1) * c1;
+        a.set_row(2, &row);
+        let b = SVector::<f64, 3>::new(b2[0], b2[1], c0 * b2[0] + c1 * b2[1]);
+
+        let mut plain = solver(ReactionMethod::Auto);
+        plain.solve(2, &m, &f, &a, &b).unwrap();
+        for method in [ReactionMethod::Auto, ReactionMethod::PseudoInverse] {
+            let mut s = solver(method);
+            let st = s.solve(3, &m, &f, &a, &b).unwrap();
+            assert_eq!((st.rank, st.rows), (2, 3));
+            assert!(st.pivoted);
+            assert!(st.residual_rel < 1e-10, "{:e}", st.residual_rel);
+            worst = worst.max(rel(s.reaction(), plain.reaction()));
+            assert!(rel(s.udot(), plain.udot()) < 1e-10);
+        }
+        let mut full = solver(ReactionMethod::FullRank);
+        assert_eq!(full.solve(3, &m, &f, &a, &b), Err(ReactionError::RankDeficient { rank: 2, rows: 3 }));
+    }
+    eprintln!("redundant vs non-redundant: worst relative A'λ difference {worst:e}");
+    assert!(worst < 1e-10);
+}
+
+#[test]
+fn auto_switches_between_fast_and_pivoted_paths() {
+    let mut rng = Rng(13);
+    let m = random_spd(&mut rng);
+    let f = Vector4::from_fn(|_, _| rng.uniform());
+    let mut a = A3::from_fn(|_, _| rng.uniform());
+    let b = SVector::<f64, 3>::from_fn(|_, _| rng.uniform());
+    let mut s = solver(ReactionMethod::Auto);
+    assert!(!s.solve(3, &m, &f, &a, &b).unwrap().pivoted);
+    let r0 = a.row(0).into_owned();
+    a.set_row(2, &r0);
+    let b_red = SVector::<f64, 3>::new(b[0], b[1], b[0]);
+    let st = s.solve(3, &m, &f, &a, &b_red).unwrap();
+    assert!(st.pivoted && st.rank == 2);
+    // Still rank-deficient: goes straight to the pivoted factorization.
+    assert!(s.solve(3, &m, &f, &a, &b_red).unwrap().pivoted);
+    let a_full = A3::from_fn(|_, _| rng.uniform());
+    let st = s.solve(3, &m, &f, &a_full, &b).unwrap();
+    assert!(st.pivoted && st.rank == 3); // detected full rank again …
+    assert!(!s.solve(3, &m, &f, &a_full, &b).unwrap().pivoted); // … so the fast path is back
+}
+
+#[test]
+fn inconsistent_constraints_are_reported() {
+    let mut rng = Rng(14);
+    let m = random_spd(&mut rng);
+    let f = Vector4::from_fn(|_, _| rng.uniform());
+    let mut a = A3::from_fn(|_, _| rng.uniform());
+    let r0 = a.row(0).into_owned();
+    a.set_row(2, &r0);
+    let b = SVector::<f64, 3>::new(0.3, -0.2, 0.3 + 1e-3); // row 2 = row 0 but b differs
+    for method in [ReactionMethod::Auto, ReactionMethod::PseudoInverse] {
+        let mut s = solver(method);
+        match s.solve(3, &m, &f, &a, &b) {
+            Err(ReactionError::Inconsistent { residual, relative, rank, rows }) => {
+                assert_eq!((rank, rows), (2, 3));
+                assert!(residual > 0.0 && relative > 1e-8);
+                eprintln!("inconsistent: |Gλ − c| = {residual:e}, relative {relative:e}");
+            }
+            other => panic!("expected Inconsistent, got {other:?}"),
+        }
+    }
+}
+
+#[test]
+fn no_constraints_gives_free_acceleration() {
+    let mut rng = Rng(15);
+    let m = random_spd(&mut rng);
+    let f = Vector4::from_fn(|_, _| rng.uniform());
+    let a = A3::from_element(f64::NAN); // rows beyond m are never read
+    let b = SVector::<f64, 3>::from_element(f64::NAN);
+    let mut s = solver(ReactionMethod::Auto);
+    let st = s.solve(0, &m, &f, &a, &b).unwrap();
+    assert_eq!((st.rank, st.rows), (0, 0));
+    assert!((s.udot() - m.try_inverse().unwrap() * f).norm() < 1e-12);
+    assert_eq!(*s.reaction(), Vector4::zeros());
+}
+
+#[test]
+fn bad_input_is_an_error() {
+    let mut rng = Rng(16);
+    let m = random_spd(&mut rng);
+    let f = Vector4::from_fn(|_, _| rng.uniform());
+    let a = A3::from_fn(|_, _| rng.uniform());
+    let b = SVector::<f64, 3>::from_fn(|_, _| rng.uniform());
+    let mut s = solver(ReactionMethod::Auto);
+    let mut m_nan = m;
+    m_nan[(1, 2)] = f64::NAN;
+    assert_eq!(s.solve(3, &m_nan, &f, &a, &b), Err(ReactionError::NonFinite { quantity: "M" }));
+    let mut f_inf = f;
+    f_inf[3] = f64::INFINITY;
+    assert_eq!(s.solve(3, &m, &f_inf, &a, &b), Err(ReactionError::NonFinite { quantity: "F" }));
+    let mut a_nan = a;
+    a_nan[(2, 0)] = f64::NAN;
+    assert_eq!(s.solve(3, &m, &f, &a_nan, &b), Err(ReactionError::NonFinite { quantity: "A" }));
+    assert_eq!(s.solve(2, &m, &f, &a_nan, &b).map(|st| st.rank), Ok(2)); // row 2 inactive
+    let mut b_nan = b;
+    b_nan[0] = f64::NAN;
+    assert_eq!(s.solve(3, &m, &f, &a, &b_nan), Err(ReactionError::NonFinite { quantity: "b" }));
+    let indefinite = Matrix4::from_diagonal(&Vector4::new(1.0, -1.0, 1.0, 1.0));
+    assert_eq!(s.solve(3, &indefinite, &f, &a, &b), Err(ReactionError::MassNotPositiveDefinite));
+}
+
+#[test]
+fn dynamic_sizes_work_too() {
+    // The interpreter will use `Dyn`; same numbers as the fixed-size solver.
+    use mechgen_runtime::nalgebra::{DMatrix, DVector, Dyn};
+    let mut rng = Rng(17);
+    let m = random_spd(&mut rng);
+    let f = Vector4::from_fn(|_, _| rng.uniform());
+    let a = A3::from_fn(|_, _| rng.uniform());
+    let b = SVector::<f64, 3>::from_fn(|_, _| rng.uniform());
+    let mut fixed = solver(ReactionMethod::Auto);
+    fixed.solve(3, &m, &f, &a, &b).unwrap();
+    let mut dynamic = ReactionSolver::new(Dyn(4), Dyn(3), ReactionOptions::default());
+    let st = dynamic
+        .solve(
+            3,
+            &DMatrix::from_fn(4, 4, |i, j| m[(i, j)]),
+            &DVector::from_fn(4, |i, _| f[i]),
+            &DMatrix::from_fn(3, 4, |i, j| a[(i, j)]),
+            &DVector::from_fn(3, |i, _| b[i]),
+        )
+        .unwrap();
+    assert_eq!(st.rank, 3);
+    for i in 0..4 {
+        assert!((dynamic.udot()[i] - fixed.udot()[i]).abs() < 1e-12);
+    }
+}

@@ -75,9 +75,9 @@ where
     pub stopped: bool,
     /// Maxima over the initial state and every accepted step.
     pub max_constraint_residual: ConstraintResidual,
-    /// Largest `|G λ − c|` over all right-hand-side evaluations.
+    /// Largest `|G λ − c|` at the initial and the accepted states.
     pub max_consistency_residual: f64,
-    /// Largest `|G λ − c| / |c|` over all right-hand-side evaluations.
+    /// Largest `|G λ − c| / |c|` at the initial and the accepted states.
     pub max_consistency_residual_rel: f64,
     /// Smallest and largest rank of `A` seen (equal to the row count for a full-rank mode).
     pub min_rank: usize,
@@ -248,8 +248,13 @@ impl<'m, M: Model> ModeRhs<'m, M>
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
+    /// The consistency of redundant constraints (the paper's (1.3)) holds on the constraint
+    /// manifold only; the trial states of a Runge–Kutta step are off it by the local error, so
+    /// `eval` never rejects them for inconsistency. [`simulate`] checks `last` at the initial
+    /// state and at every accepted state instead, against `options.consistency_tol_rel`.
     pub fn new(model: &'m M, mode: usize, options: ReactionOptions) -> Self {
         let d = model.dims();
+        let options = ReactionOptions { consistency_tol_rel: f64::INFINITY, ..options };
         Self {
             model,
             mode,
@@ -351,6 +356,27 @@ where
     }
 }
 
+/// Along the motion, `|Gλ − c|/|c|` may reach `CONSISTENCY_DRIFT_FACTOR · rtol` before the run is
+/// stopped as inconsistent (see [`simulate`]).
+pub const CONSISTENCY_DRIFT_FACTOR: f64 = 1e3;
+
+/// The consistency residual `|G λ − c|` at the initial and accepted states.
+struct ConsistencyCheck {
+    tol_rel: f64,
+    max: f64,
+    max_rel: f64,
+    failed: Option<(f64, ReactionStats)>,
+}
+
+impl ConsistencyCheck {
+    /// Records `st`; `true` if it exceeds the tolerance.
+    fn record(&mut self, st: ReactionStats) -> bool {
+        self.max = self.max.max(st.residual);
+        self.max_rel = self.max_rel.max(st.residual_rel);
+        st.residual_rel > self.tol_rel
+    }
+}
+
 /// Simulates `mode` from consistent initial values at `t0` to `t_end`; `observer(t, q, u)` is
 /// called as described at [`SimOptions::sample`] and may stop the run.
 pub fn simulate<M, O>(model: &M, options: &SimOptions, mut observer: O) -> Result<Summary<M>, SimError>
@@ -380,7 +406,27 @@ where
     let mut x0 = OVector::<f64, M::X>::zeros_generic(d.x, U1);
     join_state(&init.q, &init.u, &mut x0);
 
-    let mut rhs = ModeRhs::new(model, mode, options.reaction);
+    let rhs = std::cell::RefCell::new(ModeRhs::new(model, mode, options.reaction));
+    // Consistency at the initial state (exactly on the manifold after initialization): a failure
+    // here is a contradiction in the model's constraints, not drift.
+    let mut consistency = ConsistencyCheck { tol_rel: options.reaction.consistency_tol_rel, max: 0.0, max_rel: 0.0, failed: None };
+    {
+        let mut xdot = OVector::<f64, M::X>::zeros_generic(d.x, U1);
+        rhs.borrow_mut().eval(t0, &x0, &mut xdot)?;
+        if let Some(st) = rhs.borrow().last {
+            if consistency.record(st) {
+                return Err(SimError::Reaction {
+                    error: ReactionError::Inconsistent { residual: st.residual, relative: st.residual_rel, rank: st.rank, rows: st.rows },
+                    at: StateReport::new(model, mode, t0, &init.q, &init.u),
+                });
+            }
+        }
+    }
+    // Along the motion, redundant constraints are consistent only up to the drift off the
+    // constraint manifold, which the integration tolerance controls: measured on the seed's S1
+    // (8 rows, rank 5) over 30 s, max |Gλ − c|/|c| ≈ 5·rtol … 20·rtol for rtol = 1e-6 … 1e-10.
+    // A factor 1e3 leaves room for long runs; a contradiction among the constraints gives O(1).
+    consistency.tol_rel = consistency.tol_rel.max(CONSISTENCY_DRIFT_FACTOR * options.rtol);
     let mut mon = Monitor::<M>::new(model);
     mon.q.copy_from(&init.q);
     mon.u.copy_from(&init.u);
@@ -408,8 +454,15 @@ where
             t0,
             &x0,
             t_end,
-            |t, x, xdot| rhs.eval(t, x, xdot),
+            |t, x, xdot| rhs.borrow_mut().eval(t, x, xdot),
             |step| {
+                // The last evaluation of a Dormand–Prince step (FSAL) is at the accepted state.
+                if let Some(st) = rhs.borrow().last {
+                    if consistency.record(st) {
+                        consistency.failed = Some((step.t_new, st));
+                        return Control::Stop;
+                    }
+                }
                 split_state(step.x_new, &mut mon.q, &mut mon.u);
                 mon.track(model, mode, step.t_new);
                 match options.sample {
@@ -461,6 +514,13 @@ where
     let mut q = OVector::<f64, M::Q>::zeros_generic(d.q, U1);
     let mut u = OVector::<f64, M::U>::zeros_generic(d.u, U1);
     split_state(&x_final, &mut q, &mut u);
+    if let Some((t, st)) = consistency.failed {
+        return Err(SimError::Reaction {
+            error: ReactionError::Inconsistent { residual: st.residual, relative: st.residual_rel, rank: st.rank, rows: st.rows },
+            at: StateReport::new(model, mode, t, &q, &u),
+        });
+    }
+    let rhs = rhs.into_inner();
     if !stopped && options.sample.is_some() && t_final > t0 {
         observer(t_final, &q, &u);
     }
@@ -476,8 +536,8 @@ where
         u,
         stopped,
         max_constraint_residual: mon.max,
-        max_consistency_residual: rhs.max_consistency_residual,
-        max_consistency_residual_rel: rhs.max_consistency_residual_rel,
+        max_consistency_residual: consistency.max,
+        max_consistency_residual_rel: consistency.max_rel,
         min_rank,
         max_rank,
         init,

@@ -1,1 +1,9 @@
-fn main() {}
+//! The `mechgen` command; see [`cli`] and SPEC §8.
+#![forbid(unsafe_code)]
+
+mod cli;
+
+fn main() -> std::process::ExitCode {
+    let args: Vec<String> = std::env::args_os().skip(1).map(|a| a.to_string_lossy().into_owned()).collect();
+    cli::main(&args)
+}

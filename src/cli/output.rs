@@ -1,0 +1,313 @@
+//! What `mechgen` prints and writes: the model list, the human and JSON summaries, the CSV file.
+
+use super::run::{Named, RunReport, StateValues};
+use super::CliError;
+use mechgen::runtime::ModelInfo;
+use serde_json::{json, Map, Value};
+use std::fmt::Write as _;
+use std::fs::{self, File, OpenOptions};
+use std::io::{self, BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+/// `mechgen list`: `name  nq=.. n=..  modes: A(rows) B(rows)  default A`, names aligned.
+pub fn list(models: &[&ModelInfo]) -> String {
+    let width = models.iter().map(|m| m.name.len()).max().unwrap_or(0);
+    let mut s = String::new();
+    for m in models {
+        let modes: Vec<String> = m.modes.iter().map(|md| format!("{}({})", md.name, md.rows)).collect();
+        let default = m.modes.get(m.default_mode).map_or("?", |md| md.name);
+        let _ = writeln!(
+            s,
+            "{:<width$}  nq={} n={}  modes: {}  default {}",
+            m.name,
+            m.coordinates.len(),
+            m.velocities.len(),
+            modes.join(" "),
+            default
+        );
+    }
+    s
+}
+
+/// A JSON number, or `null` when not finite.
+fn num(x: f64) -> Value {
+    serde_json::Number::from_f64(x).map_or(Value::Null, Value::Number)
+}
+
+fn object(values: &Named) -> Value {
+    Value::Object(values.iter().map(|&(k, v)| (k.to_string(), num(v))).collect::<Map<_, _>>())
+}
+
+fn opt(x: Option<f64>) -> Value {
+    x.map_or(Value::Null, num)
+}
+
+fn state_json(s: &StateValues) -> Value {
+    json!({ "t": num(s.t), "q": object(&s.q), "u": object(&s.u), "outputs": object(&s.outputs) })
+}
+
+/// The `--json` summary (SPEC §8 keys, and more).
+pub fn json(r: &RunReport) -> String {
+    let v = json!({
+        "model": r.model,
+        "mode": r.mode,
+        "final_mode": r.mode,
+        "method": r.method,
+        "backend": r.backend,
+        "no_switch": r.no_switch,
+        "rtol": num(r.rtol),
+        "atol": num(r.atol),
+        "dt": opt(r.dt),
+        "sample": opt(r.sample),
+        "t0": num(r.t0),
+        "t_end": num(r.t_end),
+        "params": object(&r.params),
+        "steps": r.steps,
+        "rejected": r.rejected,
+        "rhs_evals": r.rhs_evals,
+        "wall_s": num(r.wall_s),
+        "init": {
+            "t": num(r.initial.t),
+            "q": object(&r.initial.q),
+            "u": object(&r.initial.u),
+            "outputs": object(&r.initial.outputs),
+            "position_iterations": r.init_position_iterations,
+            "position_residual": num(r.init_position_residual),
+            "velocity_residual_before": num(r.init_velocity_residual_before),
+            "velocity_residual": num(r.init_velocity_residual),
+            "velocity_iterations": r.init_velocity_iterations,
+            "velocity_change": num(r.init_velocity_change),
+        },
+        "final": state_json(&r.final_state),
+        "max_constraint_residual": { "position": num(r.max_position_residual), "velocity": num(r.max_velocity_residual) },
+        "rank": { "min": r.min_rank, "max": r.max_rank, "rows": r.mode_rows },
+        "consistency_residual": num(r.consistency_residual),
+        "consistency_residual_rel": num(r.consistency_residual_rel),
+        "events": [],
+        "csv": r.csv.as_ref().map_or(Value::Null, |(path, rows)| json!({ "path": path, "rows": rows })),
+    });
+    serde_json::to_string_pretty(&v).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+}
+
+/// About 10 significant digits, for people.
+fn h(x: f64) -> String {
+    if !x.is_finite() {
+        return format!("{x}");
+    }
+    if x == 0.0 {
+        return "0".into();
+    }
+    let a = x.abs();
+    if (1e-4..1e7).contains(&a) {
+        let digits = (9 - a.log10().floor() as i32).clamp(0, 15) as usize;
+        let s = format!("{x:.digits$}");
+        let s = if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s };
+        if s == "-0" {
+            "0".into()
+        } else {
+            s
+        }
+    } else {
+        format!("{x:.9e}")
+    }
+}
+
+/// A residual or tolerance: 3 significant digits in scientific notation.
+fn e3(x: f64) -> String {
+    if x == 0.0 {
+        "0".into()
+    } else {
+        format!("{x:.3e}")
+    }
+}
+
+fn rows(n: usize) -> String {
+    if n == 1 {
+        "1 row".into()
+    } else {
+        format!("{n} rows")
+    }
+}
+
+/// The summary for people (the default output of `mechgen run` and `mechgen`).
+pub fn human(r: &RunReport) -> String {
+    fn line(s: &mut String, k: &str, v: String) {
+        let _ = writeln!(s, "{k:<22}{v}");
+    }
+    let mut s = String::new();
+    line(&mut s, "model", r.model.to_string());
+    if !r.doc.is_empty() {
+        line(&mut s, "", r.doc.to_string());
+    }
+    line(
+        &mut s,
+        "mode",
+        format!(
+            "{} ({} of A u' = b: {})",
+            r.mode,
+            rows(r.mode_rows),
+            if r.mode_constraints.is_empty() { "none".into() } else { r.mode_constraints.join(", ") }
+        ),
+    );
+    line(&mut s, "method", format!("{} ({} backend), rtol {:e}, atol {:e}", r.method, r.backend, r.rtol, r.atol));
+    if let Some(dt) = r.dt {
+        line(&mut s, "initial step", h(dt));
+    }
+    line(&mut s, "parameters", r.params.iter().map(|(k, v)| format!("{k} = {}", h(*v))).collect::<Vec<_>>().join(", "));
+    line(&mut s, "interval", format!("t = {} .. {}", h(r.t0), h(r.t_end)));
+    line(&mut s, "steps", format!("{} accepted, {} rejected, {} rhs evaluations", r.steps, r.rejected, r.rhs_evals));
+    line(&mut s, "wall time", format!("{:.3} ms", r.wall_s * 1e3));
+    line(
+        &mut s,
+        "initial position",
+        format!("{} Newton iterations, max |phi| = {}", r.init_position_iterations, e3(r.init_position_residual)),
+    );
+    line(
+        &mut s,
+        "initial velocity",
+        format!(
+            "projection |du|_M = {} ({} iterations), max |r| {} -> {}",
+            e3(r.init_velocity_change),
+            r.init_velocity_iterations,
+            e3(r.init_velocity_residual_before),
+            e3(r.init_velocity_residual)
+        ),
+    );
+    if let Some((path, rows)) = &r.csv {
+        line(&mut s, "trajectory", format!("{path} ({rows} rows)"));
+    }
+    s.push('\n');
+
+    // State table: initial (consistent) and final values side by side.
+    let names = r.initial.q.iter().chain(&r.initial.u).chain(&r.initial.outputs).map(|(k, _)| k.len());
+    let nw = names.max().unwrap_or(1).max(6);
+    let cw = 22;
+    let init_head = format!("initial (t = {})", h(r.initial.t));
+    let final_head = format!("final (t = {})", h(r.final_state.t));
+    let _ = writeln!(s, "{:<11}{:<nw$}  {:>cw$}  {:>cw$}", "", "", init_head, final_head);
+    let group = |s: &mut String, title: &str, a: &Named, b: &Named| {
+        for (i, ((k, v0), (_, v1))) in a.iter().zip(b).enumerate() {
+            let t = if i == 0 { title } else { "" };
+            let _ = writeln!(s, "  {t:<9}{k:<nw$}  {:>cw$}  {:>cw$}", h(*v0), h(*v1));
+        }
+    };
+    group(&mut s, "q", &r.initial.q, &r.final_state.q);
+    group(&mut s, "u", &r.initial.u, &r.final_state.u);
+    group(&mut s, "outputs", &r.initial.outputs, &r.final_state.outputs);
+    s.push('\n');
+
+    line(
+        &mut s,
+        "constraint residual",
+        format!(
+            "position {}, velocity {} (max over the run)",
+            e3(r.max_position_residual),
+            e3(r.max_velocity_residual)
+        ),
+    );
+    line(&mut s, "rank of A", format!("min {}, max {} ({})", r.min_rank, r.max_rank, rows(r.mode_rows)));
+    line(
+        &mut s,
+        "reaction consistency",
+        format!("max |G lambda - c| = {} ({} relative)", e3(r.consistency_residual), e3(r.consistency_residual_rel)),
+    );
+    s
+}
+
+/// A CSV cell with full precision (shortest round-trip digits).
+pub fn csv_number(x: f64) -> String {
+    let a = x.abs();
+    if x == 0.0 || !x.is_finite() || (1e-5..1e16).contains(&a) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+/// A CSV written under a temporary name next to its destination and renamed by [`finish`];
+/// dropped without `finish` (a failed run), the temporary file is removed.
+///
+/// [`finish`]: CsvFile::finish
+pub struct CsvFile {
+    path: PathBuf,
+    tmp: PathBuf,
+    writer: Option<BufWriter<File>>,
+    renamed: bool,
+}
+
+impl CsvFile {
+    /// Creates the temporary file; a bad destination is bad input (exit 2).
+    pub fn create(path: &Path) -> Result<Self, CliError> {
+        let shown = path.display();
+        if path.is_dir() {
+            return Err(CliError::usage(format!("--csv '{shown}' is a directory")));
+        }
+        let file_name = path
+            .file_name()
+            .ok_or_else(|| CliError::usage(format!("--csv '{shown}' has no file name")))?
+            .to_string_lossy()
+            .into_owned();
+        let dir = path.parent().unwrap_or(Path::new(""));
+        let tmp = dir.join(format!(".{file_name}.{}.tmp", std::process::id()));
+        let file = OpenOptions::new()
+            .write(true)
+            .create(true)
+            .truncate(true)
+            .open(&tmp)
+            .map_err(|e| CliError::usage(format!("cannot create the CSV '{shown}': {e}")))?;
+        Ok(Self { path: path.to_path_buf(), tmp, writer: Some(BufWriter::new(file)), renamed: false })
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Writes one comma-separated line.
+    pub fn line<S: AsRef<str>>(&mut self, cells: impl IntoIterator<Item = S>) -> io::Result<()> {
+        let w = self.writer.as_mut().ok_or_else(|| io::Error::other("CSV already closed"))?;
+        for (i, c) in cells.into_iter().enumerate() {
+            if i > 0 {
+                w.write_all(b",")?;
+            }
+            w.write_all(c.as_ref().as_bytes())?;
+        }
+        w.write_all(b"\n")
+    }
+
+    /// Flushes, syncs and renames the temporary file to the destination.
+    pub fn finish(mut self) -> io::Result<()> {
+        let w = self.writer.take().ok_or_else(|| io::Error::other("CSV already closed"))?;
+        let file = w.into_inner().map_err(|e| e.into_error())?;
+        file.sync_all()?;
+        drop(file);
+        fs::rename(&self.tmp, &self.path)?;
+        self.renamed = true;
+        Ok(())
+    }
+}
+
+impl Drop for CsvFile {
+    fn drop(&mut self) {
+        // After a successful rename there is no temporary file; otherwise remove it.
+        if !self.renamed {
+            drop(self.writer.take());
+            let _ = fs::remove_file(&self.tmp);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers() {
+        for x in [0.1, 1.0 / 3.0, -2.5e-17, 6.02e23, 123456.789, 0.0] {
+            assert_eq!(csv_number(x).parse::<f64>().unwrap(), x);
+        }
+        assert_eq!(csv_number(1e-20), "1e-20");
+        assert_eq!(h(2.5), "2.5");
+        assert_eq!(h(-1.55), "-1.55");
+        assert_eq!(num(f64::NAN), Value::Null);
+    }
+}

@@ -1,0 +1,355 @@
+//! The `mechgen` command line (SPEC §8): output formats, exit codes, no half-written files.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn mechgen(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_mechgen")).args(args).output().expect("run mechgen")
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// A fresh directory per test (tests run in parallel).
+fn tmpdir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("mechgen-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn entries(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> =
+        std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    v.sort();
+    v
+}
+
+/// Header and numeric rows of a CSV written by `--csv`.
+fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<String> = lines.next().unwrap().split(',').map(str::to_string).collect();
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| {
+            let r: Vec<f64> =
+                l.split(',').map(|c| c.parse::<f64>().unwrap_or_else(|_| panic!("bad cell '{c}'"))).collect();
+            assert_eq!(r.len(), header.len(), "row length: {l}");
+            r
+        })
+        .collect();
+    (header, rows)
+}
+
+fn json_of(o: &Output) -> Value {
+    assert_eq!(o.status.code(), Some(0), "stderr: {}", stderr(o));
+    serde_json::from_str(&stdout(o)).unwrap_or_else(|e| panic!("not JSON ({e}): {}", stdout(o)))
+}
+
+/// Exit code 2 with a one-line `error:` and no panic.
+fn assert_bad_input(args: &[&str]) -> String {
+    let o = mechgen(args);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{args:?}: stderr {err}");
+    assert!(err.starts_with("error: "), "{args:?}: {err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+    assert!(!err.contains("panicked"), "{args:?}: {err}");
+    assert!(stdout(&o).is_empty(), "{args:?}: stdout {}", stdout(&o));
+    err
+}
+
+#[test]
+fn list_shows_every_model_and_the_sphere_modes() {
+    let o = mechgen(&["list"]);
+    assert_eq!(o.status.code(), Some(0));
+    let out = stdout(&o);
+    assert_eq!(out.lines().count(), 3, "{out}");
+    for name in ["knife_edge", "pendulum", "sphere_skew_lines"] {
+        assert!(out.lines().any(|l| l.starts_with(name)), "{name} missing: {out}");
+    }
+    let sphere = out.lines().find(|l| l.starts_with("sphere_skew_lines")).unwrap();
+    for part in ["nq=3", "n=6", "S1(8)", "S2(5)", "S4(2)", "default S2"] {
+        assert!(sphere.contains(part), "{part} missing: {sphere}");
+    }
+}
+
+#[test]
+fn help_texts() {
+    for args in [&["--help"][..], &["help"], &["-h"]] {
+        let o = mechgen(args);
+        assert_eq!(o.status.code(), Some(0));
+        let out = stdout(&o);
+        assert!(out.contains("mechgen run MODEL") && out.contains("mechgen list"), "{out}");
+    }
+    for args in [&["run", "--help"][..], &["help", "run"], &["run", "pendulum", "-h"]] {
+        let o = mechgen(args);
+        assert_eq!(o.status.code(), Some(0));
+        let out = stdout(&o);
+        for opt in [
+            "--mode",
+            "--t-end",
+            "--method",
+            "--rtol",
+            "--atol",
+            "--dt",
+            "--set",
+            "--backend",
+            "--no-switch",
+            "--csv",
+            "--sample",
+            "--json",
+        ] {
+            assert!(out.contains(opt), "{opt} missing from run help");
+        }
+    }
+}
+
+#[test]
+fn json_summary_has_the_spec_keys() {
+    let v = json_of(&mechgen(&["run", "pendulum", "--t-end", "1", "--json"]));
+    for key in [
+        "model",
+        "mode",
+        "final_mode",
+        "method",
+        "rtol",
+        "atol",
+        "t_end",
+        "steps",
+        "rejected",
+        "rhs_evals",
+        "wall_s",
+        "final",
+        "max_constraint_residual",
+        "events",
+        "params",
+        "rank",
+        "consistency_residual",
+        "init",
+    ] {
+        assert!(v.get(key).is_some(), "key {key} missing: {v}");
+    }
+    assert_eq!(v["model"], "pendulum");
+    assert_eq!(v["mode"], "swinging");
+    assert_eq!(v["final_mode"], "swinging");
+    assert_eq!(v["method"], "dopri5");
+    assert_eq!(v["rtol"].as_f64(), Some(1e-8));
+    assert_eq!(v["atol"].as_f64(), Some(1e-10));
+    assert_eq!(v["t_end"].as_f64(), Some(1.0));
+    assert!(v["steps"].as_u64().unwrap() > 0);
+    assert!(v["rhs_evals"].as_u64().unwrap() > v["steps"].as_u64().unwrap());
+    assert!(v["wall_s"].as_f64().unwrap() >= 0.0);
+    assert_eq!(v["events"], Value::Array(vec![]));
+    let fin = &v["final"];
+    assert_eq!(fin["t"].as_f64(), Some(1.0));
+    for (group, names) in [("q", &["x", "y"][..]), ("u", &["vx", "vy"]), ("outputs", &["energy", "theta"])] {
+        for n in names {
+            assert!(fin[group][n].as_f64().is_some(), "final.{group}.{n}: {fin}");
+        }
+    }
+    let (x, y) = (fin["q"]["x"].as_f64().unwrap(), fin["q"]["y"].as_f64().unwrap());
+    assert!(((x * x + y * y).sqrt() - 1.0).abs() < 1e-6, "left the rod: {x}, {y}");
+    assert!(v["max_constraint_residual"]["position"].as_f64().unwrap() < 1e-6);
+    assert!(v["max_constraint_residual"]["velocity"].as_f64().is_some());
+    assert_eq!(v["params"]["g"].as_f64(), Some(9.81));
+    assert_eq!(v["rank"]["min"].as_u64(), Some(1));
+    assert_eq!(v["rank"]["max"].as_u64(), Some(1));
+    assert!(v["consistency_residual"].as_f64().is_some());
+    assert!(v["init"]["position_iterations"].as_u64().is_some());
+    assert!(v["init"]["velocity_change"].as_f64().is_some());
+}
+
+#[test]
+fn pendulum_csv_conserves_energy() {
+    let dir = tmpdir("energy");
+    let csv = dir.join("p.csv");
+    let o = mechgen(&["run", "pendulum", "--t-end", "2", "--csv", csv.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let (header, rows) = read_csv(&csv);
+    assert_eq!(header, ["t", "x", "y", "vx", "vy", "energy", "theta"]);
+    let v = json_of(&mechgen(&["run", "pendulum", "--t-end", "2", "--json"]));
+    // Without --sample: a row at t = 0 and at every accepted step.
+    assert_eq!(rows.len() as u64, v["steps"].as_u64().unwrap() + 1);
+    assert_eq!(rows[0][0], 0.0);
+    assert_eq!(rows.last().unwrap()[0], 2.0);
+    assert!(rows.windows(2).all(|w| w[1][0] > w[0][0]), "time not increasing");
+    let e0 = rows[0][5];
+    let drift = rows.iter().map(|r| (r[5] - e0).abs()).fold(0.0, f64::max);
+    assert!(drift < 1e-5, "energy drift {drift} (m g l = 9.81)");
+    // It really swings: the bob goes down.
+    assert!(rows.iter().any(|r| r[2] < -0.9));
+    assert_eq!(entries(&dir), ["p.csv"], "temporary file left behind");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn sphere_s4_sampled_csv() {
+    let dir = tmpdir("sphere");
+    let csv = dir.join("x.csv");
+    let o = mechgen(&[
+        "run",
+        "sphere_skew_lines",
+        "--mode",
+        "S4",
+        "--t-end",
+        "0.5",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--sample",
+        "0.1",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(stdout(&o).contains("S4"));
+    let (header, rows) = read_csv(&csv);
+    assert_eq!(
+        header,
+        ["t", "X", "Y", "Z", "vX", "vY", "vZ", "wx", "wy", "wz", "omega_c1c2", "v_c1", "v_c2x", "energy", "dist_c1c2"]
+    );
+    assert_eq!(rows.len(), 6);
+    for (k, r) in rows.iter().enumerate() {
+        assert!((r[0] - 0.1 * k as f64).abs() < 1e-12, "row {k}: t = {}", r[0]);
+    }
+    assert_eq!(rows[5][0], 0.5);
+    // X is fixed initially; the sphere stays on both lines.
+    assert_eq!(rows[0][1], 2.5);
+    assert_eq!(entries(&dir), ["x.csv"]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn set_parameters() {
+    let base = json_of(&mechgen(&["run", "pendulum", "--t-end", "1", "--json"]));
+    let v = json_of(&mechgen(&["run", "pendulum", "--t-end", "1", "--json", "--set", "g=0"]));
+    assert_eq!(v["params"]["g"].as_f64(), Some(0.0));
+    // Released at rest without gravity: it stays where it is.
+    let (y0, y1) = (v["init"]["q"]["y"].as_f64().unwrap(), v["final"]["q"]["y"].as_f64().unwrap());
+    assert!((y1 - y0).abs() < 1e-12, "y moved from {y0} to {y1} with g = 0");
+    let yb = base["final"]["q"]["y"].as_f64().unwrap();
+    assert!((yb - y0).abs() > 0.1, "with gravity the pendulum swings: {yb}");
+    // Longer rod, several settings.
+    let v = json_of(&mechgen(&["run", "pendulum", "--t-end", "0.5", "--json", "--set", "l=2", "--set=m=3"]));
+    assert_eq!(v["params"]["l"].as_f64(), Some(2.0));
+    assert_eq!(v["params"]["m"].as_f64(), Some(3.0));
+    let (x, y) = (v["final"]["q"]["x"].as_f64().unwrap(), v["final"]["q"]["y"].as_f64().unwrap());
+    assert!(((x * x + y * y).sqrt() - 2.0).abs() < 1e-6);
+
+    let err = assert_bad_input(&["run", "pendulum", "--set", "nosuch=1"]);
+    assert!(err.contains("nosuch") && err.contains("parameters"), "{err}");
+    for p in ["m", "l", "g", "theta0"] {
+        assert!(err.contains(p), "{err}");
+    }
+    let err = assert_bad_input(&["run", "pendulum", "--set", "gg=1"]);
+    assert!(err.contains("did you mean 'g'"), "{err}");
+    assert_bad_input(&["run", "pendulum", "--set", "g=abc"]);
+    assert_bad_input(&["run", "pendulum", "--set", "g"]);
+}
+
+#[test]
+fn bad_input_exits_2() {
+    let err = assert_bad_input(&["run", "pendulm"]);
+    assert!(err.contains("did you mean 'pendulum'"), "{err}");
+    assert!(err.contains("knife_edge") && err.contains("sphere_skew_lines"), "{err}");
+    let err = assert_bad_input(&["run", "sphere_skew_lines", "--mode", "S3"]);
+    assert!(err.contains("S1") && err.contains("S4"), "{err}");
+    let err = assert_bad_input(&["run", "pendulum", "--frobnicate"]);
+    assert!(err.contains("--frobnicate"), "{err}");
+    let err = assert_bad_input(&["run", "pendulum", "--t_end", "1"]);
+    assert!(err.contains("did you mean '--t-end'"), "{err}");
+    assert_bad_input(&["run", "pendulum", "--rtol", "abc"]);
+    assert_bad_input(&["run", "pendulum", "--rtol", "-1e-6"]);
+    assert_bad_input(&["run", "pendulum", "--atol", "-1"]);
+    assert_bad_input(&["run", "pendulum", "--t-end", "0"]);
+    assert_bad_input(&["run", "pendulum", "--t-end", "-1"]);
+    assert_bad_input(&["run", "pendulum", "--t-end", "inf"]);
+    assert_bad_input(&["run", "pendulum", "--t-end"]);
+    assert_bad_input(&["run", "pendulum", "--dt", "0"]);
+    assert_bad_input(&["run", "pendulum", "--sample", "-0.1"]);
+    assert_bad_input(&["run", "pendulum", "--json=yes"]);
+    assert_bad_input(&["run"]);
+    assert_bad_input(&["run", "pendulum", "knife_edge"]);
+    assert_bad_input(&["frobnicate"]);
+    let err = assert_bad_input(&["run", "pendulum", "--method", "rk4"]);
+    assert!(err.contains("dopri5"), "{err}");
+    let err = assert_bad_input(&["run", "pendulum", "--backend", "interpreted"]);
+    assert!(err.contains("interpreted backend is not available yet"), "{err}");
+    assert_bad_input(&["run", "pendulum", "--backend", "jit"]);
+    let model_file = concat!(env!("CARGO_MANIFEST_DIR"), "/models/pendulum.toml");
+    let err = assert_bad_input(&["run", model_file]);
+    assert!(err.contains("interpreted backend") && err.contains("pendulum"), "{err}");
+    let dir = tmpdir("badcsv");
+    let missing = dir.join("no/such/dir/x.csv");
+    assert_bad_input(&["run", "pendulum", "--csv", missing.to_str().unwrap()]);
+    assert_bad_input(&["run", "pendulum", "--csv", dir.to_str().unwrap()]);
+    assert!(entries(&dir).is_empty());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn options_that_change_nothing_yet_are_accepted() {
+    let a = json_of(&mechgen(&["run", "pendulum", "--t-end", "0.5", "--json"]));
+    let b = json_of(&mechgen(&[
+        "run",
+        "pendulum",
+        "--t-end",
+        "0.5",
+        "--json",
+        "--no-switch",
+        "--method",
+        "dopri5",
+        "--backend",
+        "generated",
+    ]));
+    assert_eq!(a["final"], b["final"]);
+    let c = json_of(&mechgen(&[
+        "run", "pendulum", "--t-end", "0.5", "--json", "--rtol", "1e-10", "--atol", "1e-12", "--dt", "1e-4",
+    ]));
+    assert!(c["steps"].as_u64() > a["steps"].as_u64());
+    assert_eq!(c["rtol"].as_f64(), Some(1e-10));
+}
+
+#[test]
+fn no_arguments_runs_the_sphere_in_s2() {
+    let o = mechgen(&[]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(out.contains("sphere_skew_lines"), "{out}");
+    assert!(out.lines().any(|l| l.starts_with("mode") && l.contains("S2")), "{out}");
+    for part in
+        ["dopri5", "steps", "Newton", "energy", "constraint residual", "rank of A", "consistency", "final (t = 10)"]
+    {
+        assert!(out.contains(part), "{part} missing: {out}");
+    }
+}
+
+#[test]
+fn simulation_failure_exits_1_and_leaves_no_csv() {
+    let dir = tmpdir("failure");
+    let csv = dir.join("k.csv");
+    // J = 0: singular mass matrix, the reaction solver refuses it at the first evaluation.
+    let o = mechgen(&["run", "knife_edge", "--set", "J=0", "--csv", csv.to_str().unwrap()]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.starts_with("error: ") && !err.contains("panicked"), "{err}");
+    assert!(err.contains("not positive definite"), "{err}");
+    assert!(err.contains("t =") && err.contains("'all'") && err.contains("theta"), "{err}");
+    assert!(!csv.exists());
+    assert!(entries(&dir).is_empty(), "left behind: {:?}", entries(&dir));
+
+    // Failing initialization (rod of length 0) also names time, mode and state; an existing
+    // file of that name is left as it was.
+    std::fs::write(&csv, "keep\n").unwrap();
+    let o = mechgen(&["run", "pendulum", "--set", "l=0", "--csv", csv.to_str().unwrap(), "--json"]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("t =") && err.contains("'swinging'"), "{err}");
+    assert!(stdout(&o).is_empty());
+    assert_eq!(std::fs::read_to_string(&csv).unwrap(), "keep\n");
+    assert_eq!(entries(&dir), ["k.csv"]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

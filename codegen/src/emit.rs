@@ -391,7 +391,6 @@ pub fn emit_model(model: &ModelDef, derived: &Derived) -> Emitted {
     }
     roots.extend(model.outputs.iter().map(|(_, x)| *x));
     roots.extend(&model.initial_u);
-    let deps = g.all_depends();
     let mut hoisted: HashMap<NodeId, usize> = HashMap::new();
     let mut hoist_order: Vec<NodeId> = Vec::new();
     {
@@ -405,7 +404,7 @@ pub fn emit_model(model: &ModelDef, derived: &Derived) -> Emitted {
             if leaf {
                 continue;
             }
-            if deps[id.0 as usize].params_only() {
+            if g.depends(id).params_only() {
                 hoisted.insert(id, hoist_order.len());
                 hoist_order.push(id);
                 continue;

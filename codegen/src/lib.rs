@@ -3,12 +3,10 @@
 //! Use it from `build.rs` like `prost-build`:
 //!
 //! ```no_run
-//! // build.rs
-//! fn main() {
-//!     if let Err(e) = mechgen_codegen::compile_models("models") {
-//!         eprintln!("{e}");
-//!         std::process::exit(1);
-//!     }
+//! // build.rs: `fn main() { ... }` around this
+//! if let Err(e) = mechgen_codegen::compile_models("models") {
+//!     eprintln!("{e}");
+//!     std::process::exit(1);
 //! }
 //! ```
 //! and in the crate (which depends on `mechgen-runtime`):

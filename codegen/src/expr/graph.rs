@@ -166,6 +166,8 @@ fn bits(x: f64) -> u64 {
 #[derive(Default)]
 pub struct Graph {
     nodes: Vec<Node>,
+    /// What each node depends on, maintained as nodes are interned.
+    deps: Vec<Depends>,
     ids: HashMap<Node, NodeId>,
     /// Memoized derivatives: `(node, variable) -> derivative`.
     pub(crate) diff_cache: HashMap<(NodeId, Var), NodeId>,
@@ -193,6 +195,12 @@ impl Graph {
             return id;
         }
         let id = NodeId(self.nodes.len() as u32);
+        let d = match &node {
+            Node::Const(_) => Depends::default(),
+            Node::Var(v) => Depends::of(*v),
+            _ => self.children_of(&node).iter().fold(Depends::default(), |d, c| d.union(self.deps[c.0 as usize])),
+        };
+        self.deps.push(d);
         self.nodes.push(node.clone());
         self.ids.insert(node, id);
         id
@@ -468,7 +476,11 @@ impl Graph {
 
     /// The operands of a node.
     pub fn children(&self, id: NodeId) -> Vec<NodeId> {
-        match self.node(id) {
+        self.children_of(self.node(id))
+    }
+
+    fn children_of(&self, node: &Node) -> Vec<NodeId> {
+        match node {
             Node::Const(_) | Node::Var(_) => Vec::new(),
             Node::Add(terms, _) => terms.iter().map(|&(_, x)| x).collect(),
             Node::Mul(_, fs) => fs.to_vec(),
@@ -503,42 +515,7 @@ impl Graph {
 
     /// Which kinds of input a node depends on.
     pub fn depends(&self, id: NodeId) -> Depends {
-        // Computed on demand for all nodes up to `id` (ids are topologically ordered).
-        let mut deps = vec![Depends::default(); id.0 as usize + 1];
-        for i in 0..=id.0 as usize {
-            let d = match &self.nodes[i] {
-                Node::Const(_) => Depends::default(),
-                Node::Var(v) => Depends::of(*v),
-                _ => {
-                    let mut d = Depends::default();
-                    for c in self.children(NodeId(i as u32)) {
-                        d = d.union(deps[c.0 as usize]);
-                    }
-                    d
-                }
-            };
-            deps[i] = d;
-        }
-        deps[id.0 as usize]
-    }
-
-    /// Dependencies of every node (indexed by node id).
-    pub fn all_depends(&self) -> Vec<Depends> {
-        let mut deps = vec![Depends::default(); self.nodes.len()];
-        for i in 0..self.nodes.len() {
-            deps[i] = match &self.nodes[i] {
-                Node::Const(_) => Depends::default(),
-                Node::Var(v) => Depends::of(*v),
-                _ => {
-                    let mut d = Depends::default();
-                    for c in self.children(NodeId(i as u32)) {
-                        d = d.union(deps[c.0 as usize]);
-                    }
-                    d
-                }
-            };
-        }
-        deps
+        self.deps[id.0 as usize]
     }
 }
 

@@ -99,7 +99,7 @@ pub fn did_you_mean(name: &str, candidates: &[String]) -> Option<String> {
     let mut best: Option<(usize, &String)> = None;
     for c in candidates {
         let d = edit_distance(name, c);
-        if d <= (name.len().max(2) / 3).max(1) && d < name.chars().count() && best.map_or(true, |(bd, _)| d < bd) {
+        if d <= (name.len().max(2) / 3).max(1) && d < name.chars().count() && best.is_none_or(|(bd, _)| d < bd) {
             best = Some((d, c));
         }
     }

@@ -54,8 +54,10 @@ pub struct ModelDef {
     pub outputs: Vec<(String, NodeId)>,
 }
 
-/// Names the generated code uses itself; a model may not declare them.
-const RESERVED: &[&str] = &["t", "q", "u", "p", "k", "PI", "E", "Model", "Params", "INFO", "self", "Self"];
+/// Names of the model language itself; a model may not declare them. (Declared names never
+/// become identifiers of the generated code except as `Params` fields and the module name, so
+/// nothing else can clash.)
+const RESERVED: &[&str] = &["t", "PI", "E", "MODELS", "visit_model"];
 const FUNCTIONS: &[&str] = &[
     "sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh", "exp", "ln", "sqrt", "abs", "powi", "powf", "min",
     "max", "dot", "cross", "norm", "diag",
@@ -167,16 +169,15 @@ impl Lowerer<'_> {
     fn declare(&mut self, name: &Spanned<String>, kind: Name) -> bool {
         let span = name.span();
         let n = name.get_ref();
-        if !self.valid_identifier(n, span.clone()) {
-            return false;
-        }
+        let valid = self.valid_identifier(n, span.clone());
         if let Some((_, first)) = self.names.get(n) {
             let (line, col) = crate::diag::line_col(self.source, first.start);
             self.error(format!("`{n}` is declared twice"), span, Some(&format!("first declared at line {line}, column {col}")));
             return false;
         }
+        // An invalid name is still declared, so that its uses do not add "unknown name" errors.
         self.names.insert(n.clone(), (kind, span));
-        true
+        valid
     }
 
     fn valid_identifier(&mut self, n: &str, span: Range<usize>) -> bool {
@@ -192,7 +193,7 @@ impl Lowerer<'_> {
             return false;
         }
         if RESERVED.contains(&n) || FUNCTIONS.contains(&n) || n.starts_with("__") {
-            self.error(format!("`{n}` is reserved"), span, Some("`t` is time; function names, PI, E and the generated code's own names cannot be redeclared"));
+            self.error(format!("`{n}` is reserved"), span, Some("`t` is time; function names, PI, E, MODELS and visit_model cannot be redeclared"));
             return false;
         }
         true
@@ -524,9 +525,9 @@ impl Lowerer<'_> {
             self.error(format!("mass is {shape}, the model has {n} quasi-velocities (needs {n}×{n})"), m.span(), None);
             return None;
         }
-        for i in 0..n {
-            for j in 0..i {
-                let d = self.graph.sub(rows[i][j], rows[j][i]);
+        for (i, row) in rows.iter().enumerate() {
+            for (j, &mij) in row.iter().enumerate().take(i) {
+                let d = self.graph.sub(mij, rows[j][i]);
                 if !self.graph.is_zero(d) {
                     self.error(format!("mass is not symmetric: entry ({i},{j}) differs from ({j},{i})"), m.span(), Some("M is the matrix of the kinetic energy's quadratic form; it is symmetric"));
                     return None;

@@ -1,0 +1,65 @@
+//! Bad model files get located errors (file:line:col, caret, hint), all of them together.
+
+fn errors(source: &str) -> String {
+    match mechgen_codegen::generate("bad.toml", source) {
+        Ok(_) => panic!("expected errors"),
+        Err(e) => e.to_string(),
+    }
+}
+
+const GOOD_HEAD: &str = r#"[model]
+name = "m"
+
+[parameters]
+k = 2.0
+
+[coordinates]
+x = "v"
+
+[velocities]
+u = ["v"]
+
+[dynamics]
+mass = "diag(1.0)"
+"#;
+
+#[test]
+fn several_errors_are_reported_together_with_locations_and_hints() {
+    let src = format!(
+        "{GOOD_HEAD}force = [\"-k * xx + v ^ 2\"]\n\n[[constraints]]\nname = \"c\"\nvelocity = \"x - 1\"\n\n[modes]\nall = [\"c\", \"d\"]\n"
+    );
+    let text = errors(&src);
+    assert!(text.contains("error: unknown name `xx`\n  --> bad.toml:15:16"), "{text}");
+    assert!(text.contains("hint: did you mean `x`?"), "{text}");
+    assert!(text.contains("`^` is not a power"), "{text}");
+    assert!(text.contains("hint: write `x.powi(2)`"), "{text}");
+    assert!(text.contains("does not depend on any velocity"), "{text}");
+    assert!(text.contains("mode `all` names an unknown constraint `d`"), "{text}");
+    assert!(text.contains("4 errors in bad.toml"), "{text}");
+    // The caret sits under the offending text.
+    assert!(text.contains("15 | force = [\"-k * xx + v ^ 2\"]\n   |                ^^"), "{text}");
+}
+
+#[test]
+fn names_are_validated() {
+    let src = GOOD_HEAD.replace("k = 2.0", "k = 2.0\nx = 1.0\nfn = 3.0\nt = 1.0") + "force = [\"0\"]\n";
+    let text = errors(&src);
+    assert!(text.contains("`x` is declared twice"), "{text}");
+    assert!(text.contains("`fn` is a Rust keyword"), "{text}");
+    assert!(text.contains("`t` is reserved"), "{text}");
+}
+
+#[test]
+fn toml_and_structure_errors_are_located() {
+    let text = errors("[model]\nname = \"m\"\n[coordinates\n");
+    assert!(text.contains("--> bad.toml:3:"), "{text}");
+    let text = errors(&format!("{GOOD_HEAD}force = [\"0\"]\ncolour = 1\n"));
+    assert!(text.contains("unknown field `colour`"), "{text}");
+    let two = GOOD_HEAD.replace("diag(1.0)", "[[1.0, 2.0], [3.0, 4.0]]").replace("u = [\"v\"]", "u = [\"v\", \"w\"]");
+    let text = errors(&(two + "force = [\"0\", \"0\"]\n"));
+    assert!(text.contains("mass is not symmetric"), "{text}");
+    let text = errors(&format!("{GOOD_HEAD}force = [\"0\", \"1\"]\n"));
+    assert!(text.contains("force has 2 entries, the model has 1 quasi-velocities"), "{text}");
+    let text = errors(&(GOOD_HEAD.replace("k = 2.0", "k = \"x + 1\"") + "force = [\"0\"]\n"));
+    assert!(text.contains("parameter defaults are numbers or constant expressions"), "{text}");
+}

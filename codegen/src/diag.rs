@@ -55,9 +55,9 @@ impl fmt::Display for FileErrors {
             }
             let (line, col) = line_col(&self.source, d.span.start);
             writeln!(f, "error: {}", d.message)?;
-            writeln!(f, "  --> {}:{}:{}", self.path, line, col)?;
-            let text = self.source.lines().nth(line - 1).unwrap_or("");
             let gutter = line.to_string().len();
+            writeln!(f, "{:gutter$}--> {}:{}:{}", "", self.path, line, col)?;
+            let text = self.source.lines().nth(line - 1).unwrap_or("");
             writeln!(f, "{:gutter$} |", "")?;
             writeln!(f, "{line} | {text}")?;
             // Underline to the end of the span or of the line, whichever comes first.

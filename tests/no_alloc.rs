@@ -1,0 +1,56 @@
+//! The hot path does not allocate: evaluating a compiled model and its reaction (`ModeRhs::eval`:
+//! `q̇`, `M`, `F`, `A`, `b`, the pivoted or unpivoted factorization, `u̇`), and whole
+//! Dormand–Prince integrations with it, make no heap allocation once the buffers exist.
+//! One test only in this binary, so that no other test allocates while it counts.
+
+use mechgen::models::{pendulum, sphere_skew_lines as sphere};
+use mechgen::runtime::nalgebra::{DefaultAllocator, OVector, U1};
+use mechgen::runtime::{consistent_initial_values, join_state, Control, Dopri5, Dopri5Options, Model, ModelAllocator, ModeRhs};
+use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
+use std::alloc::System;
+
+#[global_allocator]
+static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
+
+/// Allocations made by 1000 right-hand-side calls and by a 2-second integration in `mode`.
+fn allocations<M: Model>(model: &M, mode: usize) -> (usize, usize)
+where
+    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+{
+    let d = model.dims();
+    let init = consistent_initial_values(model, mode, 0.0, &Default::default()).unwrap();
+    let mut x = OVector::<f64, M::X>::zeros_generic(d.x, U1);
+    join_state(&init.q, &init.u, &mut x);
+    let mut xdot = x.clone();
+    let mut rhs = ModeRhs::new(model, mode, Default::default());
+    let mut dopri = Dopri5::new(d.x, Dopri5Options::with_tolerances(1e-10, 1e-10));
+    rhs.eval(0.0, &x, &mut xdot).unwrap(); // warm-up outside the counted region
+
+    let region = Region::new(GLOBAL);
+    for k in 0..1000 {
+        x[0] += 1e-9 * k as f64;
+        rhs.eval(0.0, &x, &mut xdot).unwrap();
+    }
+    let per_call = region.change().allocations;
+
+    join_state(&init.q, &init.u, &mut x);
+    let region = Region::new(GLOBAL);
+    let mut steps = 0;
+    let outcome = dopri.integrate(0.0, &x, 2.0, |t, x, xdot| rhs.eval(t, x, xdot), |_| {
+        steps += 1;
+        Control::Continue
+    });
+    let integration = region.change().allocations;
+    assert!(outcome.is_ok() && steps > 10);
+    (per_call, integration)
+}
+
+#[test]
+fn generated_evaluation_and_reaction_do_not_allocate() {
+    let s = sphere::Model::default();
+    for name in ["S1", "S2", "S4"] {
+        let mode = sphere::INFO.mode_index(name).unwrap();
+        assert_eq!(allocations(&s, mode), (0, 0), "sphere {name}: heap allocations (per 1000 calls, per integration)");
+    }
+    assert_eq!(allocations(&pendulum::Model::default(), 0), (0, 0), "pendulum");
+}

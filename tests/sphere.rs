@@ -197,3 +197,40 @@ fn s2_rolls_on_line_one_and_turns_near_1_25() {
     println!("S2 first stop at X = {first}");
     assert!((first - 1.25).abs() < 0.05 * 1.25, "first stop at X = {first}, paper 1.25");
 }
+
+/// The generated `H` against the paper's (3.3): `H x = (R1 + R2, ρ1 × R1 + ρ2 × R2)` with
+/// `R_i` free (rolling) or `μ_i ρ_i` (sliding), at random states and unknowns.
+#[test]
+fn reaction_basis_is_the_papers_3_3() {
+    use mechgen::runtime::nalgebra::{DMatrix, Vector3};
+    let model = sphere::Model::default();
+    let mut h = DMatrix::zeros(sphere::N, sphere::INFO.max_reaction_columns);
+    let mut seed = 1u64;
+    let mut rnd = || {
+        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    for _ in 0..20 {
+        let q = SVector::<f64, 3>::from_fn(|i, _| [2.5, 1.98, 1.72][i] + 0.3 * rnd());
+        let u = SVector::<f64, 6>::from_fn(|_, _| rnd());
+        let c = Vector3::new(q[0], q[1], q[2]);
+        let (beta, a) = (std::f64::consts::PI / 6.0, 3.0);
+        let d1 = Vector3::new(beta.cos(), 0.0, beta.sin());
+        let rho1 = d1 * d1.dot(&c) - c;
+        let rho2 = Vector3::new(q[0], a, 0.0) - c;
+        for (name, free1, free2) in [("S1", true, true), ("S2", true, false), ("S4", false, false)] {
+            let k = mode(name);
+            let cols = model.reaction_basis(k, 0.0, &q, &u, &mut h);
+            assert_eq!(cols, sphere::INFO.modes[k].reaction_columns);
+            let x: Vec<f64> = (0..cols).map(|_| rnd()).collect();
+            let hx = h.columns(0, cols) * DVector::from_column_slice(&x);
+            let (r1, rest) = if free1 { (Vector3::new(x[0], x[1], x[2]), &x[3..]) } else { (rho1 * x[0], &x[1..]) };
+            let r2 = if free2 { Vector3::new(rest[0], rest[1], rest[2]) } else { rho2 * rest[0] };
+            let force = r1 + r2;
+            let torque = rho1.cross(&r1) + rho2.cross(&r2);
+            for i in 0..3 {
+                assert!((hx[i] - force[i]).abs() < 1e-12 && (hx[3 + i] - torque[i]).abs() < 1e-12, "{name}: H x = {hx:?}, (3.3) gives {force:?} {torque:?}");
+            }
+        }
+    }
+}

@@ -3,6 +3,7 @@
 //! position constraints also `φ` and `∂φ/∂q`.
 
 use crate::expr::{Graph, NodeId, Var};
+
 use crate::model::ModelDef;
 
 /// The rows one constraint contributes.
@@ -20,9 +21,16 @@ pub struct ConstraintRows {
     pub phi_q: Vec<Vec<NodeId>>,
 }
 
-/// Everything derived from a model, per constraint (modes select and concatenate them).
+/// Everything derived from a model, per constraint and per reaction (modes select and
+/// concatenate them).
 pub struct Derived {
     pub constraints: Vec<ConstraintRows>,
+    /// Per reaction: its columns of `H`, each of length `n`: `(∂v_P/∂u)'` (one column per
+    /// component) for free components, `(∂v_P/∂u)' d` along a direction.
+    pub reaction_columns: Vec<Vec<Vec<NodeId>>>,
+    /// Per mode: `(reaction, g)` for each active reaction with a condition, `g` over
+    /// `Var::Reaction(i)` with `i` the column of the component in the mode's `H`.
+    pub mode_conditions: Vec<Vec<(usize, NodeId)>>,
 }
 
 /// The total time derivative along the motion with `u` frozen: `(∂e/∂q) q̇ + ∂e/∂t`.
@@ -63,5 +71,42 @@ pub fn derive(model: &mut ModelDef) -> Derived {
             ConstraintRows { velocity_form, a, b, phi, phi_q }
         })
         .collect();
-    Derived { constraints }
+    let reaction_columns = model
+        .reactions
+        .iter()
+        .map(|r| {
+            // Partial velocities ∂v_P[k]/∂u_j.
+            let partial: Vec<Vec<NodeId>> = r.at.iter().map(|&v| (0..n).map(|j| g.diff(v, Var::U(j))).collect()).collect();
+            match &r.direction {
+                None => partial,
+                Some(d) => {
+                    let col = (0..n)
+                        .map(|j| {
+                            let terms: Vec<NodeId> = partial.iter().zip(d).map(|(p, &dk)| g.mul(p[j], dk)).collect();
+                            g.sum(&terms)
+                        })
+                        .collect();
+                    vec![col]
+                }
+            }
+        })
+        .collect();
+    let mode_conditions = model
+        .modes
+        .iter()
+        .map(|m| {
+            let mut offset = 0;
+            let mut out = Vec::new();
+            for &r in &m.reactions {
+                let def = &model.reactions[r];
+                if let Some(c) = def.condition {
+                    let map = (0..def.columns()).map(|j| (Var::Reaction(j), g.var(Var::Reaction(offset + j)))).collect();
+                    out.push((r, g.substitute(c, &map)));
+                }
+                offset += def.columns();
+            }
+            out
+        })
+        .collect();
+    Derived { constraints, reaction_columns, mode_conditions }
 }

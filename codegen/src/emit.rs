@@ -154,6 +154,10 @@ impl Emitter<'_> {
                 let i = idx(*i);
                 (quote!(u[#i]), Prec::Atom)
             }
+            Node::Var(Var::Reaction(i)) => {
+                let i = idx(*i);
+                (quote!(x[#i]), Prec::Atom)
+            }
             Node::Var(Var::Param(i)) => {
                 let name = &self.params[*i];
                 match self.access {
@@ -358,12 +362,23 @@ pub fn emit_model(model: &ModelDef, derived: &Derived) -> Emitted {
         vf: Vec<NodeId>,
         phi: Vec<NodeId>,
         phi_q: Vec<Vec<NodeId>>,
+        /// `H`, `n` rows, one column per unknown reaction component.
+        h: Vec<Vec<NodeId>>,
+        conditions: Vec<(usize, NodeId)>,
     }
     let modes: Vec<ModeRows> = model
         .modes
         .iter()
-        .map(|m| {
-            let mut r = ModeRows { a: vec![], b: vec![], vf: vec![], phi: vec![], phi_q: vec![] };
+        .enumerate()
+        .map(|(k, m)| {
+            let mut r = ModeRows { a: vec![], b: vec![], vf: vec![], phi: vec![], phi_q: vec![], h: vec![vec![]; n], conditions: derived.mode_conditions[k].clone() };
+            for &re in &m.reactions {
+                for col in &derived.reaction_columns[re] {
+                    for (j, &x) in col.iter().enumerate() {
+                        r.h[j].push(x);
+                    }
+                }
+            }
             for &c in &m.constraints {
                 let d = &derived.constraints[c];
                 r.a.extend(d.a.iter().cloned());
@@ -388,9 +403,13 @@ pub fn emit_model(model: &ModelDef, derived: &Derived) -> Emitted {
         roots.extend(&m.vf);
         roots.extend(&m.phi);
         roots.extend(m.phi_q.iter().flatten());
+        roots.extend(m.h.iter().flatten());
+        roots.extend(m.conditions.iter().map(|c| c.1));
     }
     roots.extend(model.outputs.iter().map(|(_, x)| *x));
     roots.extend(&model.initial_u);
+    roots.extend(model.contacts.iter().filter_map(|c| c.gap));
+    roots.extend(model.events.iter().map(|e| e.expr));
     let mut hoisted: HashMap<NodeId, usize> = HashMap::new();
     let mut hoist_order: Vec<NodeId> = Vec::new();
     {
@@ -466,6 +485,8 @@ pub fn emit_model(model: &ModelDef, derived: &Derived) -> Emitted {
     let mut pos_arms = Vec::new();
     let mut jac_arms = Vec::new();
     let mut vel_arms = Vec::new();
+    let mut basis_arms = Vec::new();
+    let mut cond_arms = Vec::new();
     for (k, m) in modes.iter().enumerate() {
         let k = idx(k);
         let rows = idx(m.b.len());
@@ -483,7 +504,40 @@ pub fn emit_model(model: &ModelDef, derived: &Derived) -> Emitted {
         stores.vector(g, quote!(r), &m.vf);
         let body = finish(std::mem::take(&mut stores), &mut ops);
         vel_arms.push(quote!(#k => { #body #rows }));
+        let cols = idx(m.h.first().map_or(0, |r| r.len()));
+        if m.h.first().is_some_and(|r| !r.is_empty()) {
+            stores.matrix(g, quote!(h), &m.h, false);
+        }
+        let body = finish(std::mem::take(&mut stores), &mut ops);
+        basis_arms.push(quote!(#k => { #body #cols }));
+        let conds: Vec<NodeId> = m.conditions.iter().map(|c| c.1).collect();
+        let ncond = idx(conds.len());
+        stores.vector(g, quote!(g), &conds);
+        let body = finish(std::mem::take(&mut stores), &mut ops);
+        cond_arms.push(quote!(#k => { #body #ncond }));
     }
+    let gaps_body = {
+        let mut body = TokenStream::new();
+        for (i, c) in model.contacts.iter().enumerate() {
+            if c.gap.is_none() {
+                let i = idx(i);
+                body.extend(quote!(g[#i] = f64::NAN;));
+            }
+        }
+        let with_gap: Vec<NodeId> = model.contacts.iter().filter_map(|c| c.gap).collect();
+        let mut s = Stores::default();
+        s.vector(g, quote!(gap), &with_gap);
+        let inner = finish(s, &mut ops);
+        // Gaps are stored densely in `gap` first, then scattered to their contacts.
+        let scatter = model.contacts.iter().enumerate().filter(|(_, c)| c.gap.is_some()).enumerate().map(|(k, (i, _))| {
+            let (k, i) = (idx(k), idx(i));
+            quote!(g[#i] = gap[#k];)
+        });
+        let ng = idx(with_gap.len());
+        quote! { let mut gap = [0.0f64; #ng]; #inner #body #(#scatter)* }
+    };
+    stores.vector(g, quote!(e), &model.events.iter().map(|e| e.expr).collect::<Vec<_>>());
+    let events_body = finish(std::mem::take(&mut stores), &mut ops);
 
     // Initial coordinates: parameter expressions, evaluated once.
     let init_q_body = {
@@ -519,8 +573,47 @@ pub fn emit_model(model: &ModelDef, derived: &Derived) -> Emitted {
         let cs = m.constraints.iter().map(|&c| idx(c));
         let rows = idx(r.b.len());
         let prows = idx(r.phi.len());
-        quote!(ModeInfo { name: #mname, constraints: &[#(#cs),*], rows: #rows, position_rows: #prows })
+        let reactions = m.reactions.iter().map(|&x| idx(x));
+        let columns = idx(r.h.first().map_or(0, |row| row.len()));
+        let conditions = r.conditions.iter().map(|c| idx(c.0));
+        let releases = m.releases.iter().map(|&(c, t)| {
+            let (c, t) = (idx(c), idx(t));
+            quote!((#c, #t))
+        });
+        let implicit = m.implicit;
+        quote!(ModeInfo {
+            name: #mname,
+            constraints: &[#(#cs),*],
+            rows: #rows,
+            position_rows: #prows,
+            reactions: &[#(#reactions),*],
+            reaction_columns: #columns,
+            conditions: &[#(#conditions),*],
+            releases: &[#(#releases),*],
+            implicit: #implicit,
+        })
     });
+    let reaction_infos = model.reactions.iter().map(|r| {
+        let rname = &r.name;
+        let contact = idx(r.contact);
+        let kind = if r.direction.is_some() { quote!(ReactionKind::Direction) } else { quote!(ReactionKind::Free) };
+        let columns = idx(r.columns());
+        let cs = r.constraints.iter().map(|&c| idx(c));
+        let has = r.condition.is_some();
+        quote!(ReactionInfo { name: #rname, contact: #contact, kind: #kind, columns: #columns, constraints: &[#(#cs),*], has_condition: #has })
+    });
+    let contact_infos = model.contacts.iter().map(|c| {
+        let cname = &c.name;
+        let cs = c.constraints.iter().map(|&x| idx(x));
+        let has = c.gap.is_some();
+        quote!(ContactInfo { name: #cname, constraints: &[#(#cs),*], has_gap: #has })
+    });
+    let event_infos = model.events.iter().map(|e| {
+        let ename = &e.name;
+        let stop = e.stop;
+        quote!(EventInfo { name: #ename, stop: #stop })
+    });
+    let max_columns = idx(modes.iter().map(|m| m.h.first().map_or(0, |r| r.len())).max().unwrap_or(0));
     let default_mode = model.default_mode;
     let param_defaults = model.params.iter().zip(&params).map(|((_, v), id)| {
         let v = lit(*v);
@@ -537,10 +630,11 @@ pub fn emit_model(model: &ModelDef, derived: &Derived) -> Emitted {
 
     let tokens = quote! {
         #[doc = #doc]
-        #[allow(clippy::all, unused_variables, unused_mut, non_snake_case)]
+        #[allow(clippy::all, unused_variables, unused_mut, unused_imports, non_snake_case)]
         pub mod #name_ident {
             use ::mechgen_runtime::nalgebra::{Const, OMatrix, OVector};
-            use ::mechgen_runtime::{ConstraintInfo, ConstraintKind, Dims, ModeInfo, ModelInfo, ParamInfo};
+            use ::mechgen_runtime::nalgebra::DMatrix;
+            use ::mechgen_runtime::{ConstraintInfo, ConstraintKind, ContactInfo, Dims, EventInfo, ModeInfo, ModelInfo, ParamInfo, ReactionInfo, ReactionKind};
 
             pub const NQ: usize = #nq;
             pub const N: usize = #n;
@@ -569,6 +663,10 @@ pub fn emit_model(model: &ModelDef, derived: &Derived) -> Emitted {
                 default_mode: #default_mode,
                 outputs: &[#(#outputs),*],
                 fixed_coordinates: &[#(#fixed),*],
+                reactions: &[#(#reaction_infos),*],
+                contacts: &[#(#contact_infos),*],
+                events: &[#(#event_infos),*],
+                max_reaction_columns: #max_columns,
             };
 
             #[doc = #model_doc]
@@ -686,6 +784,28 @@ pub fn emit_model(model: &ModelDef, derived: &Derived) -> Emitted {
                 fn outputs(&self, t: f64, q: &OVector<f64, Self::Q>, u: &OVector<f64, Self::U>, out: &mut [f64]) {
                     debug_assert_eq!(out.len(), #n_out);
                     #out_body
+                }
+
+                fn reaction_basis(&self, mode: usize, t: f64, q: &OVector<f64, Self::Q>, u: &OVector<f64, Self::U>, h: &mut DMatrix<f64>) -> usize {
+                    match mode {
+                        #(#basis_arms)*
+                        _ => panic!("mode index out of range"),
+                    }
+                }
+
+                fn conditions(&self, mode: usize, t: f64, q: &OVector<f64, Self::Q>, u: &OVector<f64, Self::U>, x: &[f64], g: &mut [f64]) -> usize {
+                    match mode {
+                        #(#cond_arms)*
+                        _ => panic!("mode index out of range"),
+                    }
+                }
+
+                fn gaps(&self, t: f64, q: &OVector<f64, Self::Q>, g: &mut [f64]) {
+                    #gaps_body
+                }
+
+                fn events(&self, t: f64, q: &OVector<f64, Self::Q>, u: &OVector<f64, Self::U>, e: &mut [f64]) {
+                    #events_body
                 }
 
                 fn initial_coordinates(&self, q: &mut OVector<f64, Self::Q>) {

@@ -14,7 +14,10 @@ pub mod model;
 pub mod reaction;
 pub mod simulate;
 
-pub use model::{ConstraintInfo, ConstraintKind, Dims, Model, ModelAllocator, ModelInfo, ModelVisitor, ModeInfo, ParamInfo};
+pub use model::{
+    ConstraintInfo, ConstraintKind, ContactInfo, Dims, EventInfo, Model, ModelAllocator, ModelInfo, ModelVisitor, ModeInfo, ParamInfo, ReactionInfo,
+    ReactionKind,
+};
 pub use nalgebra;
 pub use integrate::{Control, Dopri5, Dopri5Options, IntegrateError, IntegrationStats, Outcome, Step};
 pub use linalg::{LinalgError, PivotedCholesky};

@@ -82,6 +82,63 @@ pub struct ModeInfo {
     pub rows: usize,
     /// Rows of `φ(t,q) = 0` (the position constraints of the mode only).
     pub position_rows: usize,
+    /// Reactions whose constraints are exactly the mode's constraints of their contact, in the
+    /// column order of [`Model::reaction_basis`] (indices into [`ModelInfo::reactions`]).
+    pub reactions: &'static [usize],
+    /// Unknown reaction components of the mode: the sum of the reactions' `columns`.
+    pub reaction_columns: usize,
+    /// One entry per unilateral condition of the mode, in the order of [`Model::conditions`]:
+    /// the index of the reaction (into [`ModelInfo::reactions`]) whose `holds` it is.
+    pub conditions: &'static [usize],
+    /// `(contact, mode)`: releasing `contact` (removing all its constraints) leads to `mode`.
+    /// One entry per contact that has constraints active in this mode.
+    pub releases: &'static [(usize, usize)],
+    /// `true` for a mode the generator added because a release leads to it.
+    pub implicit: bool,
+}
+
+/// How the unknown components of a physical reaction force are described.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ReactionKind {
+    /// A free 3-vector `R` (three unknowns), e.g. the force of a rolling contact.
+    Free,
+    /// `R = μ d` along a given direction `d` (one unknown `μ`), e.g. a frictionless contact.
+    Direction,
+}
+
+/// A physical reaction force (or couple) acting where the velocity `v_P(t,q,u)` is declared; its
+/// generalized force is `(∂v_P/∂u)' R` (SPEC §5).
+#[derive(Clone, Copy, Debug)]
+pub struct ReactionInfo {
+    pub name: &'static str,
+    /// Index into [`ModelInfo::contacts`].
+    pub contact: usize,
+    pub kind: ReactionKind,
+    /// Unknowns: 3 for [`ReactionKind::Free`], 1 for [`ReactionKind::Direction`].
+    pub columns: usize,
+    /// The constraints whose reaction this force is (indices into [`ModelInfo::constraints`]).
+    /// It is active in a mode when exactly these constraints of its contact are active.
+    pub constraints: &'static [usize],
+    /// Whether it has a unilateral condition (`holds`).
+    pub has_condition: bool,
+}
+
+/// A group of constraints that hold or release together.
+#[derive(Clone, Copy, Debug)]
+pub struct ContactInfo {
+    pub name: &'static str,
+    /// Indices into [`ModelInfo::constraints`].
+    pub constraints: &'static [usize],
+    /// Whether a gap function is declared (`> 0` when apart; its return to 0 is re-contact).
+    pub has_gap: bool,
+}
+
+/// A user-declared event: a zero of an expression over `t, q, u`.
+#[derive(Clone, Copy, Debug)]
+pub struct EventInfo {
+    pub name: &'static str,
+    /// Stop the run at this event (otherwise it is only recorded).
+    pub stop: bool,
 }
 
 /// A run-time parameter with its default from the model file.
@@ -106,6 +163,11 @@ pub struct ModelInfo {
     /// Per coordinate: `true` if its initial value is prescribed, `false` if it is only a guess
     /// to be corrected by consistent initialization.
     pub fixed_coordinates: &'static [bool],
+    pub reactions: &'static [ReactionInfo],
+    pub contacts: &'static [ContactInfo],
+    pub events: &'static [EventInfo],
+    /// The largest [`ModeInfo::reaction_columns`] of any mode.
+    pub max_reaction_columns: usize,
 }
 
 impl ModelInfo {
@@ -180,6 +242,39 @@ where
 
     /// The `[outputs]` of the model file; `out.len() == info().outputs.len()`.
     fn outputs(&self, t: f64, q: &OVector<f64, Self::Q>, u: &OVector<f64, Self::U>, out: &mut [f64]);
+
+    /// `H`, whose columns are the generalized forces of the mode's unknown reaction components:
+    /// `(∂v_P/∂u)'` (three columns) for a free reaction, `(∂v_P/∂u)' d` for one along `d`, in the
+    /// order of [`ModeInfo::reactions`]. `H x = A'λ` gives the physical reactions `x`. Writes the
+    /// first `n` rows of the first `reaction_columns` columns of `h` (at least `n × max columns`)
+    /// and returns the number of columns.
+    fn reaction_basis(
+        &self,
+        mode: usize,
+        t: f64,
+        q: &OVector<f64, Self::Q>,
+        u: &OVector<f64, Self::U>,
+        h: &mut nalgebra::DMatrix<f64>,
+    ) -> usize;
+
+    /// The mode's unilateral conditions at reaction components `x` (as solved from `H x = A'λ`),
+    /// written as `g ≥ 0` while the condition holds (`a <= b` becomes `g = b − a`). Returns the
+    /// number written (= `ModeInfo::conditions.len()`).
+    fn conditions(
+        &self,
+        mode: usize,
+        t: f64,
+        q: &OVector<f64, Self::Q>,
+        u: &OVector<f64, Self::U>,
+        x: &[f64],
+        g: &mut [f64],
+    ) -> usize;
+
+    /// Gap function of every contact (`> 0` apart); `NaN` for a contact without one.
+    fn gaps(&self, t: f64, q: &OVector<f64, Self::Q>, g: &mut [f64]);
+
+    /// The user-declared event expressions, one per [`ModelInfo::events`].
+    fn events(&self, t: f64, q: &OVector<f64, Self::Q>, u: &OVector<f64, Self::U>, e: &mut [f64]);
 
     /// Initial coordinates from the model file: values for fixed coordinates, guesses for the rest.
     fn initial_coordinates(&self, q: &mut OVector<f64, Self::Q>);

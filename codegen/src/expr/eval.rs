@@ -11,6 +11,11 @@ pub struct Env<'a> {
     pub p: &'a [f64],
 }
 
+impl Env<'_> {
+    /// No inputs: for constant expressions.
+    pub const EMPTY: Env<'static> = Env { t: 0.0, q: &[], u: &[], p: &[] };
+}
+
 impl Graph {
     /// Evaluates `roots` at `env`; each node is computed once.
     pub fn eval_many(&self, roots: &[NodeId], env: &Env) -> Vec<f64> {
@@ -23,6 +28,7 @@ impl Graph {
                 Node::Var(Var::Q(i)) => env.q[*i],
                 Node::Var(Var::U(i)) => env.u[*i],
                 Node::Var(Var::Param(i)) => env.p[*i],
+                Node::Var(Var::Reaction(_)) => f64::NAN,
                 Node::Add(terms, c0) => {
                     terms.iter().fold(f64::from_bits(*c0), |s, &(c, x)| s + f64::from_bits(c) * val[&x])
                 }

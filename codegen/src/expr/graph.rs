@@ -19,6 +19,9 @@ pub enum Var {
     Q(usize),
     U(usize),
     Param(usize),
+    /// Component `j` of the physical reaction whose condition is being written (the runtime
+    /// solves `H x = A'λ` for these).
+    Reaction(usize),
 }
 
 /// Unary functions of the model language.
@@ -472,6 +475,54 @@ impl Graph {
         self.intern(Node::Call2(f, x, y))
     }
 
+    // ---- substitution ---------------------------------------------------------------------
+
+    /// `e` with variables replaced by `map` (rebuilt through the simplifying constructors).
+    pub fn substitute(&mut self, e: NodeId, map: &HashMap<Var, NodeId>) -> NodeId {
+        let mut memo = HashMap::new();
+        self.substitute_rec(e, map, &mut memo)
+    }
+
+    fn substitute_rec(&mut self, e: NodeId, map: &HashMap<Var, NodeId>, memo: &mut HashMap<NodeId, NodeId>) -> NodeId {
+        if let Some(&r) = memo.get(&e) {
+            return r;
+        }
+        let r = match self.node(e).clone() {
+            Node::Const(_) => e,
+            Node::Var(v) => map.get(&v).copied().unwrap_or(e),
+            Node::Add(terms, c0) => {
+                let mut parts = vec![self.constant(f64::from_bits(c0))];
+                for &(c, x) in terms.iter() {
+                    let x = self.substitute_rec(x, map, memo);
+                    parts.push(self.scale(f64::from_bits(c), x));
+                }
+                self.sum(&parts)
+            }
+            Node::Mul(c, fs) => {
+                let mut parts = vec![self.constant(f64::from_bits(c))];
+                for &x in fs.iter() {
+                    parts.push(self.substitute_rec(x, map, memo));
+                }
+                self.product(&parts)
+            }
+            Node::Pow(x, k) => {
+                let x = self.substitute_rec(x, map, memo);
+                self.powi(x, k)
+            }
+            Node::Call(f, x) => {
+                let x = self.substitute_rec(x, map, memo);
+                self.call(f, x)
+            }
+            Node::Call2(f, x, y) => {
+                let x = self.substitute_rec(x, map, memo);
+                let y = self.substitute_rec(y, map, memo);
+                self.call2(f, x, y)
+            }
+        };
+        memo.insert(e, r);
+        r
+    }
+
     // ---- structure ----------------------------------------------------------------------
 
     /// The operands of a node.
@@ -526,6 +577,8 @@ pub struct Depends {
     pub q: bool,
     pub u: bool,
     pub p: bool,
+    /// Reaction components.
+    pub r: bool,
 }
 
 impl Depends {
@@ -536,17 +589,18 @@ impl Depends {
             Var::Q(_) => d.q = true,
             Var::U(_) => d.u = true,
             Var::Param(_) => d.p = true,
+            Var::Reaction(_) => d.r = true,
         }
         d
     }
 
     fn union(self, o: Depends) -> Depends {
-        Depends { t: self.t || o.t, q: self.q || o.q, u: self.u || o.u, p: self.p || o.p }
+        Depends { t: self.t || o.t, q: self.q || o.q, u: self.u || o.u, p: self.p || o.p, r: self.r || o.r }
     }
 
     /// Depends on parameters (or nothing) only: computable once per parameter set.
     pub fn params_only(self) -> bool {
-        !self.t && !self.q && !self.u
+        !self.t && !self.q && !self.u && !self.r
     }
 }
 

@@ -7,4 +7,4 @@ pub mod parse;
 
 pub use eval::Env;
 pub use graph::{Depends, Func, Func2, Graph, Node, NodeId, Var};
-pub use parse::{parse_expr, ExprError, Scope, TextPos, Value};
+pub use parse::{parse_condition, parse_expr, ExprError, Scope, TextPos, Value};

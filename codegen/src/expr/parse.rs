@@ -88,6 +88,37 @@ pub fn parse_expr(text: &str, graph: &mut Graph, scope: &mut dyn Scope) -> Resul
     }
 }
 
+/// Parses a unilateral condition `a <= b` (or `>=`, `<`, `>`) into `g` with `g ≥ 0` while the
+/// condition holds: `b − a` for `a <= b`, `a − b` for `a >= b`.
+pub fn parse_condition(text: &str, graph: &mut Graph, scope: &mut dyn Scope) -> Result<NodeId, Vec<ExprError>> {
+    let expr: Expr = syn::parse_str(text).map_err(|e| vec![ExprError { message: format!("expression syntax: {e}"), hint: None, pos: pos_of(e.span()) }])?;
+    let Expr::Binary(b) = &expr else {
+        return Err(vec![ExprError {
+            message: "a condition is a comparison".into(),
+            hint: Some("write `a <= b` or `a >= b`, e.g. `dot(rho1, R1) <= 0`".into()),
+            pos: pos_of(expr.span()),
+        }]);
+    };
+    let less = match b.op {
+        BinOp::Le(_) | BinOp::Lt(_) => true,
+        BinOp::Ge(_) | BinOp::Gt(_) => false,
+        _ => {
+            return Err(vec![ExprError {
+                message: "a condition is a comparison".into(),
+                hint: Some("write `a <= b` or `a >= b`, e.g. `dot(rho1, R1) <= 0`".into()),
+                pos: pos_of(b.op.span()),
+            }])
+        }
+    };
+    let mut l = Lowering { graph, scope, errors: Vec::new() };
+    let (lhs, rhs) = (l.scalar(&b.left), l.scalar(&b.right));
+    if !l.errors.is_empty() {
+        return Err(l.errors);
+    }
+    let (lhs, rhs) = (lhs.expect("no errors"), rhs.expect("no errors"));
+    Ok(if less { l.graph.sub(rhs, lhs) } else { l.graph.sub(lhs, rhs) })
+}
+
 struct Lowering<'a> {
     graph: &'a mut Graph,
     scope: &'a mut dyn Scope,

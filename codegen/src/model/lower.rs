@@ -25,6 +25,53 @@ pub struct ModeDef {
     pub name: String,
     /// Indices into [`ModelDef::constraints`].
     pub constraints: Vec<usize>,
+    /// Added by the generator: a release leads here.
+    pub implicit: bool,
+    /// Active reactions (indices into [`ModelDef::reactions`]), in column order.
+    pub reactions: Vec<usize>,
+    /// `(contact, mode)`: releasing `contact` leads to `mode`.
+    pub releases: Vec<(usize, usize)>,
+}
+
+/// Constraints that hold or release together.
+#[derive(Clone, Debug)]
+pub struct ContactDef {
+    pub name: String,
+    pub constraints: Vec<usize>,
+    pub gap: Option<NodeId>,
+}
+
+/// A physical reaction force acting where the velocity is `at` (SPEC §5).
+#[derive(Clone, Debug)]
+pub struct ReactionDef {
+    pub name: String,
+    pub contact: usize,
+    pub constraints: Vec<usize>,
+    /// `v_P(t,q,u)`.
+    pub at: Vec<NodeId>,
+    /// `R = μ d`; `None`: free components.
+    pub direction: Option<Vec<NodeId>>,
+    /// `g ≥ 0` while the unilateral condition holds, over `Var::Reaction(j)` for its components.
+    pub condition: Option<NodeId>,
+}
+
+impl ReactionDef {
+    /// Unknown components.
+    pub fn columns(&self) -> usize {
+        if self.direction.is_some() {
+            1
+        } else {
+            self.at.len()
+        }
+    }
+}
+
+/// A user-declared event: a zero of `expr`.
+#[derive(Clone, Debug)]
+pub struct EventDef {
+    pub name: String,
+    pub expr: NodeId,
+    pub stop: bool,
 }
 
 /// A checked model: everything is a node of `graph`.
@@ -46,6 +93,9 @@ pub struct ModelDef {
     pub constraints: Vec<ConstraintDef>,
     pub modes: Vec<ModeDef>,
     pub default_mode: usize,
+    pub contacts: Vec<ContactDef>,
+    pub reactions: Vec<ReactionDef>,
+    pub events: Vec<EventDef>,
     /// Initial coordinates (over parameters), and which of them are prescribed.
     pub initial_q: Vec<NodeId>,
     pub fixed: Vec<bool>,
@@ -130,6 +180,26 @@ struct ModelScope<'a> {
     names: &'a HashMap<String, (Name, Range<usize>)>,
     defs: &'a HashMap<String, Value>,
     allowed: Allowed,
+    /// A name valid in this expression only (a reaction in its own condition).
+    extra: Option<(&'a str, Value)>,
+}
+
+/// Whether every node of `v` is allowed by `allowed`.
+fn value_allowed(g: &Graph, v: &Value, allowed: Allowed) -> bool {
+    let nodes: Vec<NodeId> = match v {
+        Value::Scalar(s) => vec![*s],
+        Value::Vector(xs) => xs.clone(),
+        Value::Matrix(rows) => rows.iter().flatten().copied().collect(),
+    };
+    nodes.iter().all(|&x| {
+        let d = g.depends(x);
+        match allowed {
+            Allowed::Constant => !d.p && !d.t && !d.q && !d.u,
+            Allowed::Params => d.params_only(),
+            Allowed::NoVelocity => !d.u,
+            Allowed::All => true,
+        }
+    })
 }
 
 impl Scope for ModelScope<'_> {
@@ -140,12 +210,23 @@ impl Scope for ModelScope<'_> {
         if self.allowed == Allowed::Constant {
             return None;
         }
+        if let Some((n, v)) = &self.extra {
+            if *n == name {
+                return Some(v.clone());
+            }
+        }
         let (kind, _) = self.names.get(name)?;
         Some(match *kind {
             Name::Param(i) => Value::Scalar(g.var(Var::Param(i))),
             Name::Coordinate(i) if self.allowed != Allowed::Params => Value::Scalar(g.var(Var::Q(i))),
             Name::Velocity(i) if self.allowed == Allowed::All => Value::Scalar(g.var(Var::U(i))),
-            Name::Definition => self.defs.get(name)?.clone(),
+            Name::Definition => {
+                let v = self.defs.get(name)?;
+                if !value_allowed(g, v, self.allowed) {
+                    return None;
+                }
+                v.clone()
+            }
             _ => return None,
         })
     }
@@ -202,12 +283,26 @@ impl Lowerer<'_> {
     /// Parses one expression, mapping its errors into the file.
     fn expr(&mut self, e: &Spanned<RawExpr>, allowed: Allowed) -> Option<Value> {
         let text = e.get_ref().text();
-        let mut scope = ModelScope { names: &self.names, defs: &self.defs, allowed };
-        match parse_expr(&text, &mut self.graph, &mut scope) {
+        let mut scope = ModelScope { names: &self.names, defs: &self.defs, allowed, extra: None };
+        let result = parse_expr(&text, &mut self.graph, &mut scope);
+        self.report(e, &text, allowed, result)
+    }
+
+    /// A unilateral condition `a <= b` as `g ≥ 0`, with `extra` naming the reaction itself.
+    fn condition(&mut self, e: &Spanned<RawExpr>, extra: (&str, Value)) -> Option<NodeId> {
+        let text = e.get_ref().text();
+        let mut scope = ModelScope { names: &self.names, defs: &self.defs, allowed: Allowed::All, extra: Some(extra) };
+        let result = crate::expr::parse_condition(&text, &mut self.graph, &mut scope);
+        self.report(e, &text, Allowed::All, result)
+    }
+
+    /// Maps the errors of parsing `e` (whose text is `text`) into the file.
+    fn report<T>(&mut self, e: &Spanned<RawExpr>, text: &str, allowed: Allowed, result: Result<T, Vec<crate::expr::ExprError>>) -> Option<T> {
+        match result {
             Ok(v) => Some(v),
             Err(errs) => {
                 for er in errs {
-                    let span = self.inner_span(e.span(), &text, er.pos.line, er.pos.column, er.pos.len);
+                    let span = self.inner_span(e.span(), text, er.pos.line, er.pos.column, er.pos.len);
                     let mut message = er.message;
                     let mut hint = er.hint;
                     if message.starts_with("unknown name") && hint.is_none() {
@@ -408,24 +503,11 @@ impl Lowerer<'_> {
         let mut modes = Vec::new();
         for (k, list) in &raw.modes.0 {
             self.valid_identifier(k.get_ref(), k.span());
-            let mut idx = Vec::new();
-            for c in list.get_ref() {
-                match constraints.iter().position(|d| &d.name == c.get_ref()) {
-                    Some(i) if idx.contains(&i) => self.error(format!("mode `{}` lists `{}` twice", k.get_ref(), c.get_ref()), c.span(), None),
-                    Some(i) => idx.push(i),
-                    None => {
-                        let names: Vec<String> = constraints.iter().map(|d| d.name.clone()).collect();
-                        let hint = crate::expr::parse::did_you_mean(c.get_ref(), &names)
-                            .map(|s| format!("did you mean `{s}`?"))
-                            .unwrap_or_else(|| format!("the constraints are: {}", names.join(", ")));
-                        self.error(format!("mode `{}` names an unknown constraint `{}`", k.get_ref(), c.get_ref()), c.span(), Some(&hint));
-                    }
-                }
-            }
-            modes.push(ModeDef { name: k.get_ref().clone(), constraints: idx });
+            let idx = self.constraint_list(&constraints, list.get_ref(), &format!("mode `{}`", k.get_ref()));
+            modes.push(ModeDef { name: k.get_ref().clone(), constraints: idx, implicit: false, reactions: vec![], releases: vec![] });
         }
         if modes.is_empty() {
-            modes.push(ModeDef { name: "all".into(), constraints: (0..constraints.len()).collect() });
+            modes.push(ModeDef { name: "all".into(), constraints: (0..constraints.len()).collect(), implicit: false, reactions: vec![], releases: vec![] });
         }
         let default_mode = match &model.default_mode {
             None => 0,
@@ -435,6 +517,89 @@ impl Lowerer<'_> {
                 0
             }),
         };
+
+        // Contacts: each constraint in at most one.
+        let mut contacts: Vec<ContactDef> = Vec::new();
+        let mut owner: HashMap<usize, String> = HashMap::new();
+        for c in &raw.contacts {
+            let c = c.get_ref();
+            let cname = c.name.get_ref().clone();
+            self.valid_identifier(&cname, c.name.span());
+            if contacts.iter().any(|d| d.name == cname) {
+                self.error(format!("contact `{cname}` is declared twice"), c.name.span(), None);
+            }
+            let idx = self.constraint_list(&constraints, &c.constraints, &format!("contact `{cname}`"));
+            for (&i, name) in idx.iter().zip(&c.constraints) {
+                if let Some(other) = owner.insert(i, cname.clone()) {
+                    self.error(format!("constraint `{}` belongs to contacts `{other}` and `{cname}`", name.get_ref()), name.span(), Some("each constraint belongs to at most one contact"));
+                }
+            }
+            if idx.is_empty() {
+                self.error(format!("contact `{cname}` has no constraints"), c.name.span(), None);
+            }
+            let gap = c.gap.as_ref().and_then(|g| self.scalar(g, Allowed::NoVelocity, "a gap function"));
+            contacts.push(ContactDef { name: cname, constraints: idx, gap });
+        }
+
+        // Reactions: the force of a contact while a given subset of its constraints is active.
+        let mut reactions: Vec<ReactionDef> = Vec::new();
+        for r in &raw.reactions {
+            let r = r.get_ref();
+            let rname = r.name.get_ref().clone();
+            self.valid_identifier(&rname, r.name.span());
+            if self.names.contains_key(&rname) || reactions.iter().any(|d| d.name == rname) {
+                self.error(format!("`{rname}` is declared twice"), r.name.span(), Some("reaction names share the namespace of parameters, coordinates, velocities and definitions"));
+            }
+            let Some(contact) = contacts.iter().position(|c| &c.name == r.contact.get_ref()) else {
+                let names: Vec<String> = contacts.iter().map(|c| c.name.clone()).collect();
+                self.error(format!("reaction `{rname}` names an unknown contact `{}`", r.contact.get_ref()), r.contact.span(), Some(&format!("the contacts are: {}", names.join(", "))));
+                continue;
+            };
+            let idx = self.constraint_list(&constraints, &r.constraints, &format!("reaction `{rname}`"));
+            for (i, name) in idx.iter().zip(&r.constraints) {
+                if !contacts[contact].constraints.contains(i) {
+                    self.error(format!("constraint `{}` is not one of contact `{}`", name.get_ref(), contacts[contact].name), name.span(), None);
+                }
+            }
+            let at = match self.expr(&r.at, Allowed::All) {
+                Some(Value::Vector(v)) => v,
+                Some(Value::Scalar(s)) => vec![s],
+                Some(other) => {
+                    self.error(format!("`at` must be a velocity (a vector), found {}", other.describe()), r.at.span(), None);
+                    continue;
+                }
+                None => continue,
+            };
+            let direction = match &r.direction {
+                None => None,
+                Some(d) => match self.expr(d, Allowed::All).and_then(|v| v.flatten()) {
+                    Some(d) if d.len() == at.len() => Some(d),
+                    Some(d) => {
+                        self.error(format!("direction has {} components, the velocity `at` has {}", d.len(), at.len()), r.direction.as_ref().expect("some").span(), None);
+                        continue;
+                    }
+                    None => continue,
+                },
+            };
+            let own = if direction.is_some() {
+                Value::Scalar(self.graph.var(Var::Reaction(0)))
+            } else {
+                Value::Vector((0..at.len()).map(|j| self.graph.var(Var::Reaction(j))).collect())
+            };
+            let condition = r.holds.as_ref().and_then(|h| self.condition(h, (&rname, own)));
+            reactions.push(ReactionDef { name: rname, contact, constraints: idx, at, direction, condition });
+        }
+
+        // Events.
+        let mut events = Vec::new();
+        for e in &raw.events {
+            let e = e.get_ref();
+            self.valid_identifier(e.name.get_ref(), e.name.span());
+            if let Some(x) = self.scalar(&e.expr, Allowed::All, "an event expression") {
+                events.push(EventDef { name: e.name.get_ref().clone(), expr: x, stop: e.stop });
+            }
+        }
+        close_under_release(&mut modes, &constraints, &contacts, &reactions);
 
         // Initial values.
         let init = &raw.initial;
@@ -496,11 +661,33 @@ impl Lowerer<'_> {
             constraints,
             modes,
             default_mode,
+            contacts,
+            reactions,
+            events,
             initial_q,
             fixed,
             initial_u,
             outputs,
         })
+    }
+
+    /// Indices of the named constraints; unknown or repeated names are errors.
+    fn constraint_list(&mut self, constraints: &[ConstraintDef], list: &[Spanned<String>], what: &str) -> Vec<usize> {
+        let mut idx = Vec::new();
+        for c in list {
+            match constraints.iter().position(|d| &d.name == c.get_ref()) {
+                Some(i) if idx.contains(&i) => self.error(format!("{what} lists `{}` twice", c.get_ref()), c.span(), None),
+                Some(i) => idx.push(i),
+                None => {
+                    let names: Vec<String> = constraints.iter().map(|d| d.name.clone()).collect();
+                    let hint = crate::expr::parse::did_you_mean(c.get_ref(), &names)
+                        .map(|s| format!("did you mean `{s}`?"))
+                        .unwrap_or_else(|| format!("the constraints are: {}", names.join(", ")));
+                    self.error(format!("{what} names an unknown constraint `{}`", c.get_ref()), c.span(), Some(&hint));
+                }
+            }
+        }
+        idx
     }
 
     fn mass(&mut self, m: &Spanned<RawMatrix>, n: usize) -> Option<Vec<Vec<NodeId>>> {
@@ -543,5 +730,45 @@ impl Lowerer<'_> {
             }
         }
         Some(rows)
+    }
+}
+
+/// Adds the modes that releases lead to (a mode minus all constraints of one of its contacts),
+/// reusing a declared mode with the same set of constraints; then, per mode, its releases and its
+/// active reactions (those whose constraints are exactly the mode's constraints of their contact).
+/// An added mode is named after its constraints, `touch2+roll2`, or `free` when there are none.
+fn close_under_release(modes: &mut Vec<ModeDef>, constraints: &[ConstraintDef], contacts: &[ContactDef], reactions: &[ReactionDef]) {
+    let same_set = |a: &[usize], b: &[usize]| a.len() == b.len() && a.iter().all(|x| b.contains(x));
+    let mut k = 0;
+    while k < modes.len() {
+        let mut releases = Vec::new();
+        for (ci, c) in contacts.iter().enumerate() {
+            if !modes[k].constraints.iter().any(|x| c.constraints.contains(x)) {
+                continue;
+            }
+            let rest: Vec<usize> = modes[k].constraints.iter().copied().filter(|x| !c.constraints.contains(x)).collect();
+            let target = match modes.iter().position(|m| same_set(&m.constraints, &rest)) {
+                Some(t) => t,
+                None => {
+                    let mut name = if rest.is_empty() { "free".to_string() } else { rest.iter().map(|&x| constraints[x].name.as_str()).collect::<Vec<_>>().join("+") };
+                    while modes.iter().any(|m| m.name == name) {
+                        name.push('\'');
+                    }
+                    modes.push(ModeDef { name, constraints: rest, implicit: true, reactions: vec![], releases: vec![] });
+                    modes.len() - 1
+                }
+            };
+            releases.push((ci, target));
+        }
+        modes[k].releases = releases;
+        let active: Vec<usize> = (0..reactions.len())
+            .filter(|&r| {
+                let c = &contacts[reactions[r].contact];
+                let in_mode: Vec<usize> = modes[k].constraints.iter().copied().filter(|x| c.constraints.contains(x)).collect();
+                !in_mode.is_empty() && same_set(&in_mode, &reactions[r].constraints)
+            })
+            .collect();
+        modes[k].reactions = active;
+        k += 1;
     }
 }

@@ -25,9 +25,51 @@ pub struct RawFile {
     #[serde(default)]
     pub modes: Ordered<Spanned<Vec<Spanned<String>>>>,
     #[serde(default)]
+    pub contacts: Vec<Spanned<RawContact>>,
+    #[serde(default)]
+    pub reactions: Vec<Spanned<RawReaction>>,
+    #[serde(default)]
+    pub events: Vec<Spanned<RawEvent>>,
+    #[serde(default)]
     pub initial: RawInitial,
     #[serde(default)]
     pub outputs: Ordered<Spanned<RawExpr>>,
+}
+
+/// Constraints that hold or release together.
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct RawContact {
+    pub name: Spanned<String>,
+    pub constraints: Vec<Spanned<String>>,
+    /// `> 0` when apart.
+    pub gap: Option<Spanned<RawExpr>>,
+}
+
+/// A physical reaction force (SPEC §5).
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct RawReaction {
+    pub name: Spanned<String>,
+    pub contact: Spanned<String>,
+    /// The constraints of the contact whose reaction this is.
+    pub constraints: Vec<Spanned<String>>,
+    /// Velocity of the point of application (angular velocity, for a couple).
+    pub at: Spanned<RawExpr>,
+    /// `R = μ d`; without it the components are free.
+    pub direction: Option<Spanned<RawExpr>>,
+    /// Unilateral condition, `a <= b` or `a >= b`.
+    pub holds: Option<Spanned<RawExpr>>,
+}
+
+/// A user-declared event: a zero of `expr`.
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct RawEvent {
+    pub name: Spanned<String>,
+    pub expr: Spanned<RawExpr>,
+    #[serde(default)]
+    pub stop: bool,
 }
 
 #[derive(Deserialize, Debug)]

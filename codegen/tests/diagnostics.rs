@@ -63,3 +63,19 @@ fn toml_and_structure_errors_are_located() {
     let text = errors(&(GOOD_HEAD.replace("k = 2.0", "k = \"x + 1\"") + "force = [\"0\"]\n"));
     assert!(text.contains("parameter defaults are numbers or constant expressions"), "{text}");
 }
+
+#[test]
+fn contacts_and_reactions_are_checked() {
+    let base = format!(
+        "{GOOD_HEAD}force = [\"0\"]\n\n[[constraints]]\nname = \"c\"\nposition = \"x\"\n\n[[constraints]]\nname = \"d\"\nvelocity = \"v\"\n"
+    );
+    let text = errors(&format!(
+        "{base}\n[[contacts]]\nname = \"one\"\nconstraints = [\"c\", \"cc\"]\n\n[[contacts]]\nname = \"two\"\nconstraints = [\"c\"]\n\n[[reactions]]\nname = \"N\"\ncontact = \"one\"\nconstraints = [\"d\"]\nat = \"[v]\"\nholds = \"N\"\n\n[[reactions]]\nname = \"M\"\ncontact = \"three\"\nconstraints = [\"c\"]\nat = \"[v]\"\n"
+    ));
+    assert!(text.contains("contact `one` names an unknown constraint `cc`"), "{text}");
+    assert!(text.contains("hint: did you mean `c`?"), "{text}");
+    assert!(text.contains("constraint `c` belongs to contacts `one` and `two`"), "{text}");
+    assert!(text.contains("constraint `d` is not one of contact `one`"), "{text}");
+    assert!(text.contains("a condition is a comparison"), "{text}");
+    assert!(text.contains("reaction `M` names an unknown contact `three`"), "{text}");
+}

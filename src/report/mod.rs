@@ -1,0 +1,2 @@
+//! Figures and other report output of `mechgen paper`.
+pub mod plot;

@@ -2,11 +2,16 @@
 //!
 //! - [`model`]: the [`Model`] trait the generated code implements;
 //! - [`reaction`]: the reaction of ideal constraints, formulas (2.5)/(2.6) of the seed paper;
+//! - [`forces`]: physical reactions `H x = A'λ` (minimum norm), their unilateral conditions;
+//! - [`events`]: locating the first zero crossing of event functions on dense output;
 //! - [`integrate`]: Dormand–Prince 5(4) with dense output;
 //! - [`init`]: consistent initial values;
-//! - [`simulate`]: the motion in one mode, with drift and summary figures.
+//! - [`mod@simulate`]: the motion, switching modes when unilateral constraints release, with drift,
+//!   events and summary figures.
 #![forbid(unsafe_code)]
 
+pub mod events;
+pub mod forces;
 pub mod init;
 pub mod integrate;
 pub mod linalg;
@@ -23,7 +28,12 @@ pub use integrate::{Control, Dopri5, Dopri5Options, IntegrateError, IntegrationS
 pub use linalg::{LinalgError, PivotedCholesky};
 pub use reaction::{ReactionError, ReactionMethod, ReactionOptions, ReactionSolver, ReactionStats};
 pub use init::{consistent_initial_values, InitError, InitOptions, InitialValues};
+pub use events::{locate_first, Crossing, Direction, EventLocator, LocateError, LocateOptions};
+pub use forces::{
+    contact_active, evaluate_forces, evaluate_forces_with, ConditionValue, ForceError, ForceOptions, ForceSolver, ForceStats, ForcesReport, GapValue,
+    ReactionValue,
+};
 pub use simulate::{
-    evaluate_reaction, evaluate_reaction_with, join_state, simulate, split_state, ConstraintResidual, ModeRhs, ReactionReport, SimError,
-    SimOptions, StateReport, Summary,
+    evaluate_reaction, evaluate_reaction_with, join_state, simulate, split_state, ConstraintResidual, Event, EventKind, ModeRhs, ReactionReport,
+    SimError, SimOptions, StateReport, Summary,
 };

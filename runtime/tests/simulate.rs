@@ -36,7 +36,7 @@ fn energy_and_constraints_from_horizontal() {
     let e0 = 0.0;
     let mut worst: f64 = 0.0;
     let mut calls = 0;
-    let summary = simulate(&p, &options(CONSTRAINED, 10.0, 1e-11), |_t, q, u| {
+    let summary = simulate(&p, &options(CONSTRAINED, 10.0, 1e-11), |_t, _mode, q, u| {
         worst = worst.max((p.energy(q, u) - e0).abs() / (p.m * p.g * p.l));
         calls += 1;
         Control::Continue
@@ -70,7 +70,7 @@ fn tension_matches_the_closed_form() {
     let mut checked = 0;
     let mut worst: f64 = 0.0;
     let opts = SimOptions { sample: Some(0.37), ..options(CONSTRAINED, 5.0, 1e-11) };
-    simulate(&p, &opts, |t, q, u| {
+    simulate(&p, &opts, |t, _mode, q, u| {
         let rep = evaluate_reaction(&p, CONSTRAINED, t, q, u).unwrap();
         let r = q.norm();
         let cos_theta = -q[1] / r; // θ from the downward vertical
@@ -162,7 +162,7 @@ fn consistent_initial_values_project_position_and_velocity() {
         iv.position_iterations, iv.position_residual, iv.velocity_change, iv.velocity_iterations
     );
     // The same through simulate, and in the redundant mode (rank-deficient J J' and G).
-    let s = simulate(&p, &options(CONSTRAINED, 0.1, 1e-10), |_, _, _| Control::Continue).unwrap();
+    let s = simulate(&p, &options(CONSTRAINED, 0.1, 1e-10), |_, _, _, _| Control::Continue).unwrap();
     assert!((s.init.velocity_change - expected_change).abs() < 1e-12);
     let iv2 = consistent_initial_values(&p, REDUNDANT, 0.0, &InitOptions::default()).unwrap();
     assert!((iv2.q - iv.q).norm() < 1e-10 && (iv2.u - iv.u).norm() < 1e-12);
@@ -179,7 +179,7 @@ fn impossible_fixed_coordinate_is_a_clear_error() {
         }
         other => panic!("expected PositionNotConverged, got {other:?}"),
     }
-    match simulate(&p, &options(CONSTRAINED, 1.0, 1e-8), |_, _, _| Control::Continue) {
+    match simulate(&p, &options(CONSTRAINED, 1.0, 1e-8), |_, _, _, _| Control::Continue) {
         Err(SimError::Init(InitError::PositionNotConverged { .. })) => {}
         other => panic!("{other:?}"),
     }
@@ -188,7 +188,7 @@ fn impossible_fixed_coordinate_is_a_clear_error() {
 #[test]
 fn free_mode_is_a_parabola() {
     let p = Pendulum { m: 1.0, g: G, l: 1.0, x0: 0.2, y0: 0.4, vx0: 1.0, vy0: 2.0 };
-    let s = simulate(&p, &options(FREE, 2.0, 1e-10), |_, _, _| Control::Continue).unwrap();
+    let s = simulate(&p, &options(FREE, 2.0, 1e-10), |_, _, _, _| Control::Continue).unwrap();
     let t = 2.0;
     let q = Vector2::new(0.2 + t, 0.4 + 2.0 * t - 0.5 * G * t * t);
     let u = Vector2::new(1.0, 2.0 - G * t);
@@ -200,8 +200,8 @@ fn free_mode_is_a_parabola() {
 #[test]
 fn redundant_mode_follows_the_same_motion() {
     let p = Pendulum::horizontal(1.0, G, 1.0);
-    let a = simulate(&p, &options(CONSTRAINED, 3.0, 1e-11), |_, _, _| Control::Continue).unwrap();
-    let b = simulate(&p, &options(REDUNDANT, 3.0, 1e-11), |_, _, _| Control::Continue).unwrap();
+    let a = simulate(&p, &options(CONSTRAINED, 3.0, 1e-11), |_, _, _, _| Control::Continue).unwrap();
+    let b = simulate(&p, &options(REDUNDANT, 3.0, 1e-11), |_, _, _, _| Control::Continue).unwrap();
     let d = (a.q - b.q).norm() + (a.u - b.u).norm();
     eprintln!(
         "redundant vs single constraint after 3 s: |Δx| = {d:e}, consistency residual {:e}",
@@ -217,7 +217,7 @@ fn sampling_calls_observer_at_t0_samples_and_t_end() {
     let p = Pendulum::horizontal(1.0, G, 1.0);
     let mut times = Vec::new();
     let opts = SimOptions { sample: Some(0.25), ..options(CONSTRAINED, 1.0, 1e-9) };
-    let s = simulate(&p, &opts, |t, _, _| {
+    let s = simulate(&p, &opts, |t, _, _, _| {
         times.push(t);
         Control::Continue
     })
@@ -226,7 +226,7 @@ fn sampling_calls_observer_at_t0_samples_and_t_end() {
     assert!(s.steps > 4);
     // Stopping from the observer.
     let mut n = 0;
-    let s = simulate(&p, &opts, |_, _, _| {
+    let s = simulate(&p, &opts, |_, _, _, _| {
         n += 1;
         if n == 3 {
             Control::Stop
@@ -245,7 +245,7 @@ fn failures_name_the_time_mode_and_state() {
         reaction: ReactionOptions { method: ReactionMethod::FullRank, ..Default::default() },
         ..options(REDUNDANT, 1.0, 1e-8)
     };
-    let err = simulate(&p, &opts, |_, _, _| Control::Continue).unwrap_err();
+    let err = simulate(&p, &opts, |_, _, _, _| Control::Continue).unwrap_err();
     let msg = err.to_string();
     eprintln!("{msg}");
     assert!(matches!(err, SimError::Reaction { error: ReactionError::RankDeficient { rank: 1, rows: 2 }, .. }));
@@ -253,10 +253,10 @@ fn failures_name_the_time_mode_and_state() {
         assert!(msg.contains(part), "{part:?} missing in {msg:?}");
     }
     let too_few = SimOptions { max_steps: 5, ..options(CONSTRAINED, 10.0, 1e-10) };
-    let err = simulate(&p, &too_few, |_, _, _| Control::Continue).unwrap_err();
+    let err = simulate(&p, &too_few, |_, _, _, _| Control::Continue).unwrap_err();
     assert!(matches!(err, SimError::TooManySteps { steps: 5, .. }), "{err}");
     assert!(err.to_string().contains("mode 'constrained'"));
     let bad_mode = SimOptions { mode: 7, ..options(CONSTRAINED, 1.0, 1e-8) };
-    assert!(matches!(simulate(&p, &bad_mode, |_, _, _| Control::Continue), Err(SimError::InvalidInput(_))));
+    assert!(matches!(simulate(&p, &bad_mode, |_, _, _, _| Control::Continue), Err(SimError::InvalidInput(_))));
     let _ = p.info();
 }

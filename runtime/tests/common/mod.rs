@@ -1,4 +1,5 @@
 #![allow(dead_code)]
+pub mod circle;
 pub mod pendulum;
 
 /// A small deterministic PRNG (SplitMix64), so the tests need no `rand` crate.

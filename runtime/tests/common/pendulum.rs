@@ -27,13 +27,17 @@ static INFO: ModelInfo = ModelInfo {
         ConstraintInfo { name: "rod_again", kind: ConstraintKind::Position, rows: 1 },
     ],
     modes: &[
-        ModeInfo { name: "constrained", constraints: &[0], rows: 1, position_rows: 1 },
-        ModeInfo { name: "free", constraints: &[], rows: 0, position_rows: 0 },
-        ModeInfo { name: "redundant", constraints: &[0, 1], rows: 2, position_rows: 2 },
+        ModeInfo { name: "constrained", constraints: &[0], rows: 1, position_rows: 1, reactions: &[], reaction_columns: 0, conditions: &[], releases: &[], implicit: false },
+        ModeInfo { name: "free", constraints: &[], rows: 0, position_rows: 0, reactions: &[], reaction_columns: 0, conditions: &[], releases: &[], implicit: false },
+        ModeInfo { name: "redundant", constraints: &[0, 1], rows: 2, position_rows: 2, reactions: &[], reaction_columns: 0, conditions: &[], releases: &[], implicit: false },
     ],
     default_mode: 0,
     outputs: &["energy"],
     fixed_coordinates: &[true, false],
+    reactions: &[],
+    contacts: &[],
+    events: &[],
+    max_reaction_columns: 0,
 };
 
 #[derive(Clone, Debug)]
@@ -149,6 +153,21 @@ impl Model for Pendulum {
     fn outputs(&self, _t: f64, q: &OVector<f64, U2>, u: &OVector<f64, U2>, out: &mut [f64]) {
         out[0] = self.energy(q, u);
     }
+    fn reaction_basis(
+        &self,
+        _mode: usize,
+        _t: f64,
+        _q: &OVector<f64, U2>,
+        _u: &OVector<f64, U2>,
+        _h: &mut mechgen_runtime::nalgebra::DMatrix<f64>,
+    ) -> usize {
+        0
+    }
+    fn conditions(&self, _mode: usize, _t: f64, _q: &OVector<f64, U2>, _u: &OVector<f64, U2>, _x: &[f64], _g: &mut [f64]) -> usize {
+        0
+    }
+    fn gaps(&self, _t: f64, _q: &OVector<f64, U2>, _g: &mut [f64]) {}
+    fn events(&self, _t: f64, _q: &OVector<f64, U2>, _u: &OVector<f64, U2>, _e: &mut [f64]) {}
     fn initial_coordinates(&self, q: &mut OVector<f64, U2>) {
         q[0] = self.x0;
         q[1] = self.y0;

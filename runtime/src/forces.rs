@@ -1,0 +1,483 @@
+//! Physical reactions from the generalized reaction (SPEC §5, the paper's (3.3)).
+//!
+//! A mode's declared reactions give `H` (`n × k`, [`Model::reaction_basis`]): column `j` is the
+//! generalized force of unknown component `x_j`. The physical reactions solve `H x = A'λ`, where
+//! `A'λ` is the (unique) generalized reaction of the same state ([`ReactionSolver::reaction`]).
+//!
+//! The minimum-norm solution is `x = H' z` with `(H H') z = A'λ` (the paper's (1.2):
+//! `D⁺ = D'(D D')⁺`): every solution `z` of a consistent `(H H') z = y` gives the same `H' z`
+//! (if `H H' d = 0` then `|H' d|² = 0`), and `x ∈ range(H')` is orthogonal to `null(H)`, hence of
+//! minimum norm. So basic solutions of rank-revealing pivoted Cholesky factorizations (relative
+//! pivot tolerance, as for `G`) are enough; no pseudo-inverse is formed. The right-hand side is
+//! first projected on `range(H)` through the normal equations, so that an `A'λ` the declared forces
+//! cannot produce still gets the least-squares `x = H⁺ A'λ` (see `min_norm_least_squares`).
+//!
+//! - `rank H < k`: the reactions are *indeterminate* (the seed's S1): `x` is one of a family
+//!   `x + N c`, with `N` an orthonormal basis of `null(H)` ([`ForceSolver::null_space`]).
+//! - `|H x − A'λ|` large: the declared forces cannot produce `A'λ` (a reaction missing from the
+//!   model file); always reported.
+//!
+//! [`ReactionSolver::reaction`]: crate::ReactionSolver::reaction
+
+#![allow(clippy::needless_range_loop)] // index loops over several parallel buffers
+
+use crate::linalg::{LinalgError, PivotedCholesky};
+use crate::model::{Model, ModelAllocator};
+use crate::reaction::{ReactionOptions, ReactionSolver};
+use crate::simulate::{SimError, StateReport};
+use nalgebra::{DMatrix, DVector, DefaultAllocator, Dim, Dyn, OMatrix, OVector, U1};
+use std::fmt;
+
+/// Settings of [`ForceSolver`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ForceOptions {
+    /// Pivots of `H H'` below `rank_tol_rel · max_i (H H')_ii` count as zero (rank decision).
+    /// Default `1e-12`, the same reasoning as [`ReactionOptions::rank_tol_rel`]: a column whose
+    /// independent part is below about `1e-6` of the others is treated as dependent.
+    pub rank_tol_rel: f64,
+}
+
+impl Default for ForceOptions {
+    fn default() -> Self {
+        Self { rank_tol_rel: 1e-12 }
+    }
+}
+
+/// Failures of the decomposition.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ForceError {
+    /// NaN/inf in `"H"`, `"A'λ"` or `"conditions"`.
+    NonFinite { quantity: &'static str },
+}
+
+impl fmt::Display for ForceError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            ForceError::NonFinite { quantity } => write!(f, "non-finite value in {quantity}"),
+        }
+    }
+}
+
+impl std::error::Error for ForceError {}
+
+/// Figures of one decomposition `H x = A'λ`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ForceStats {
+    /// Unknown components `k` (columns of `H`).
+    pub columns: usize,
+    /// Numerical rank of `H`.
+    pub rank: usize,
+    /// `rank == columns`: the physical reactions are unique.
+    pub determinate: bool,
+    /// `|H x − A'λ|₂`.
+    pub residual: f64,
+    /// `|H x − A'λ|₂ / |A'λ|₂` (0 when both are 0).
+    pub residual_rel: f64,
+    /// Conditions written by [`Model::conditions`] (0 from [`ForceSolver::decompose`]).
+    pub conditions: usize,
+}
+
+/// Workspace of the decomposition `H x = A'λ` for models with `n` velocities and at most
+/// `max_columns` reaction components. Construct once; [`ForceSolver::solve`] does not allocate.
+#[derive(Clone, Debug)]
+pub struct ForceSolver {
+    pub options: ForceOptions,
+    n: usize,
+    /// `H`, `n × max_columns` (first `columns` meaningful).
+    h: DMatrix<f64>,
+    /// `H H'`, `n × n`.
+    hht: DMatrix<f64>,
+    factor: PivotedCholesky<Dyn>,
+    /// `H'H`, `max_columns × max_columns`, its factorization, `H'y`, `w`.
+    hth: DMatrix<f64>,
+    factor_k: PivotedCholesky<Dyn>,
+    hty: DVector<f64>,
+    w: DVector<f64>,
+    yhat: DVector<f64>,
+    y: DVector<f64>,
+    z: DVector<f64>,
+    x: Vec<f64>,
+    g: Vec<f64>,
+    stats: ForceStats,
+}
+
+fn is_within(x: f64, tol: f64) -> bool {
+    matches!(x.partial_cmp(&tol), Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal))
+}
+
+impl ForceSolver {
+    /// Storage for `n` velocities, `max_columns` components, `max_conditions` conditions.
+    pub fn with_sizes(n: usize, max_columns: usize, max_conditions: usize, options: ForceOptions) -> Self {
+        Self {
+            options,
+            n,
+            h: DMatrix::zeros(n, max_columns),
+            hht: DMatrix::zeros(n, n),
+            factor: PivotedCholesky::new(Dyn(n)),
+            hth: DMatrix::zeros(max_columns, max_columns),
+            factor_k: PivotedCholesky::new(Dyn(max_columns)),
+            hty: DVector::zeros(max_columns),
+            w: DVector::zeros(max_columns),
+            yhat: DVector::zeros(n),
+            y: DVector::zeros(n),
+            z: DVector::zeros(n),
+            x: vec![0.0; max_columns],
+            g: vec![0.0; max_conditions],
+            stats: ForceStats { columns: 0, rank: 0, determinate: true, residual: 0.0, residual_rel: 0.0, conditions: 0 },
+        }
+    }
+
+    /// Storage sized for every mode of `model`.
+    pub fn new<M: Model>(model: &M, options: ForceOptions) -> Self
+    where
+        DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+    {
+        let info = model.info();
+        let max_columns = info.max_reaction_columns.max(info.modes.iter().map(|m| m.reaction_columns).max().unwrap_or(0));
+        let max_conditions = info.modes.iter().map(|m| m.conditions.len()).max().unwrap_or(0);
+        Self::with_sizes(model.dims().u.value(), max_columns, max_conditions, options)
+    }
+
+    /// `H` storage (`n × max_columns`), to fill by hand before [`decompose`](Self::decompose).
+    pub fn basis_mut(&mut self) -> &mut DMatrix<f64> {
+        &mut self.h
+    }
+    /// `H` of the last call (first [`ForceStats::columns`] columns meaningful).
+    pub fn basis(&self) -> &DMatrix<f64> {
+        &self.h
+    }
+
+    /// `H` from `model.reaction_basis`, the minimum-norm `x`, then `model.conditions` at `x`.
+    /// `y` is `A'λ` of the same state.
+    #[allow(clippy::too_many_arguments)]
+    pub fn solve<M: Model>(
+        &mut self,
+        model: &M,
+        mode: usize,
+        t: f64,
+        q: &OVector<f64, M::Q>,
+        u: &OVector<f64, M::U>,
+        y: &OVector<f64, M::U>,
+    ) -> Result<ForceStats, ForceError>
+    where
+        DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+    {
+        let k = model.reaction_basis(mode, t, q, u, &mut self.h);
+        let mut stats = self.decompose(k, y.as_slice())?;
+        let nc = model.info().modes[mode].conditions.len();
+        assert!(nc <= self.g.len(), "ForceSolver: {nc} conditions exceed the storage");
+        let written = model.conditions(mode, t, q, u, &self.x[..k], &mut self.g[..nc]);
+        debug_assert_eq!(written, nc, "Model::conditions wrote {written} of {nc} conditions");
+        let written = written.min(nc);
+        if !self.g[..written].iter().all(|v| v.is_finite()) {
+            return Err(ForceError::NonFinite { quantity: "conditions" });
+        }
+        stats.conditions = written;
+        self.stats = stats;
+        Ok(stats)
+    }
+
+    /// Minimum-norm solution of `H x = y` with the first `columns` columns of
+    /// [`basis_mut`](Self::basis_mut) (`y.len() == n`). Allocation-free.
+    pub fn decompose(&mut self, columns: usize, y: &[f64]) -> Result<ForceStats, ForceError> {
+        let n = self.n;
+        assert!(columns <= self.h.ncols() && self.h.nrows() == n, "ForceSolver: H exceeds the storage");
+        assert_eq!(y.len(), n, "ForceSolver: y has {} entries, n = {n}", y.len());
+        let k = columns;
+        if !(0..k).all(|j| (0..n).all(|i| self.h[(i, j)].is_finite())) {
+            return Err(ForceError::NonFinite { quantity: "H" });
+        }
+        if !y.iter().all(|v| v.is_finite()) {
+            return Err(ForceError::NonFinite { quantity: "A'λ" });
+        }
+        for i in 0..n {
+            self.y[i] = y[i];
+        }
+        let y_norm = self.y.norm();
+        let rank = if k == 0 {
+            for v in self.x.iter_mut() {
+                *v = 0.0;
+            }
+            0
+        } else {
+            self.min_norm_least_squares(k)?
+        };
+        // Residual |H x − y|.
+        let mut r2 = 0.0;
+        for i in 0..n {
+            let mut s = -self.y[i];
+            for c in 0..k {
+                s += self.h[(i, c)] * self.x[c];
+            }
+            r2 += s * s;
+        }
+        let residual = f64::sqrt(r2);
+        let residual_rel = if y_norm > 0.0 {
+            residual / y_norm
+        } else if residual == 0.0 {
+            0.0
+        } else {
+            f64::INFINITY
+        };
+        let stats = ForceStats { columns: k, rank, determinate: rank == k, residual, residual_rel, conditions: 0 };
+        self.stats = stats;
+        Ok(stats)
+    }
+
+    /// `x = H⁺ y` for the first `k` columns (`y` in `self.y`); returns the rank of `H`.
+    ///
+    /// 1. `w`: basic solution of the normal equations `(H'H) w = H'y` (always consistent; a
+    ///    least-squares solution; the rank of `H` is the rank of this factorization);
+    /// 2. full column rank: `x = w`, unique;
+    /// 3. otherwise `x = H' z` with `(H H') z = H w`: consistent (`H w ∈ range H`), so `H' z` is the
+    ///    same for every solution `z`, lies in `range(H') ⊥ null(H)`, and is the minimum-norm
+    ///    solution, the paper's `D⁺ = D'(D D')⁺`. When `y ∈ range(H)` (the normal case) `H w = y`
+    ///    and this is exactly `(H H') z = y`; when it is not, `x` is still `H⁺ y` (least squares,
+    ///    minimum norm), and the residual `|H x − y|` says how far `A'λ` is from what the declared
+    ///    forces can produce.
+    fn min_norm_least_squares(&mut self, k: usize) -> Result<usize, ForceError> {
+        let n = self.n;
+        let tol = self.options.rank_tol_rel;
+        let nonfinite = |_: LinalgError| ForceError::NonFinite { quantity: "H" };
+        for a in 0..k {
+            for b in 0..=a {
+                let mut s = 0.0;
+                for i in 0..n {
+                    s += self.h[(i, a)] * self.h[(i, b)];
+                }
+                self.hth[(a, b)] = s;
+                self.hth[(b, a)] = s;
+            }
+            let mut s = 0.0;
+            for i in 0..n {
+                s += self.h[(i, a)] * self.y[i];
+            }
+            self.hty[a] = s;
+        }
+        let rank = self.factor_k.factor_pivoted(&self.hth, k, tol).map_err(nonfinite)?;
+        self.factor_k.solve_basic(&self.hty, &mut self.w);
+        if rank == k {
+            for c in 0..k {
+                self.x[c] = self.w[c];
+            }
+            return Ok(rank);
+        }
+        // ŷ = H w (in self.z as scratch, then copied), H H', z, x = H' z.
+        for i in 0..n {
+            let mut s = 0.0;
+            for c in 0..k {
+                s += self.h[(i, c)] * self.w[c];
+            }
+            self.yhat[i] = s;
+            for j in 0..=i {
+                let mut s = 0.0;
+                for c in 0..k {
+                    s += self.h[(i, c)] * self.h[(j, c)];
+                }
+                self.hht[(i, j)] = s;
+                self.hht[(j, i)] = s;
+            }
+        }
+        self.factor.factor_pivoted(&self.hht, n, tol).map_err(nonfinite)?;
+        self.factor.solve_basic(&self.yhat, &mut self.z);
+        for c in 0..k {
+            let mut s = 0.0;
+            for i in 0..n {
+                s += self.h[(i, c)] * self.z[i];
+            }
+            self.x[c] = s;
+        }
+        Ok(rank)
+    }
+
+    /// The figures of the last call.
+    pub fn stats(&self) -> ForceStats {
+        self.stats
+    }
+    /// The reaction components `x` of the last call (`columns` entries, in the order of
+    /// [`ModeInfo::reactions`](crate::ModeInfo)).
+    pub fn x(&self) -> &[f64] {
+        &self.x[..self.stats.columns]
+    }
+    /// The conditions `g` (≥ 0 while they hold) of the last [`solve`](Self::solve).
+    pub fn conditions(&self) -> &[f64] {
+        &self.g[..self.stats.conditions]
+    }
+
+    /// An orthonormal basis of `null(H)` of the last call: `columns − rank` vectors of length
+    /// `columns` (empty when determinate). The eigenvectors of `H'H` for its `columns − rank`
+    /// smallest eigenvalues. Allocates (reporting path).
+    pub fn null_space(&self) -> Vec<Vec<f64>> {
+        let (k, r) = (self.stats.columns, self.stats.rank);
+        if r >= k {
+            return Vec::new();
+        }
+        let h = self.h.columns(0, k);
+        let hth = h.transpose() * h;
+        let eig = nalgebra::SymmetricEigen::new(hth);
+        let mut order: Vec<usize> = (0..k).collect();
+        order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
+        order[..k - r].iter().map(|&j| eig.eigenvectors.column(j).iter().copied().collect()).collect()
+    }
+
+    /// Whether the last decomposition reproduced `A'λ` to `tol_rel`.
+    pub fn is_consistent(&self, tol_rel: f64) -> bool {
+        is_within(self.stats.residual_rel, tol_rel)
+    }
+}
+
+/// One declared reaction with its solved components.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReactionValue {
+    pub name: &'static str,
+    /// The contact it belongs to.
+    pub contact: &'static str,
+    /// 3 components for a free reaction, the multiplier `μ` for one along a direction.
+    pub values: Vec<f64>,
+}
+
+/// One unilateral condition at the state.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ConditionValue {
+    /// The reaction whose `holds` it is.
+    pub reaction: &'static str,
+    pub contact: &'static str,
+    /// `≥ 0` while it holds.
+    pub value: f64,
+}
+
+/// The gap of one contact that declares a gap function.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GapValue {
+    pub contact: &'static str,
+    /// `> 0` apart.
+    pub value: f64,
+    /// Whether the contact's constraints are active in the mode.
+    pub active: bool,
+}
+
+/// Physical reactions at one state (allocates; for outputs and reports).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ForcesReport {
+    pub mode: &'static str,
+    /// The mode's active reactions, in [`ModeInfo::reactions`](crate::ModeInfo) order.
+    pub reactions: Vec<ReactionValue>,
+    /// All components `x` in column order (the minimum-norm solution).
+    pub x: Vec<f64>,
+    /// `H` (`n × columns`).
+    pub basis: DMatrix<f64>,
+    /// `A'λ`.
+    pub generalized: DVector<f64>,
+    pub rank: usize,
+    pub columns: usize,
+    pub determinate: bool,
+    /// Orthonormal basis of `null(H)`: `x + Σ c_i n_i` solves `H x = A'λ` too.
+    pub null_space: Vec<Vec<f64>>,
+    /// `|H x − A'λ|` and relative to `|A'λ|`.
+    pub residual: f64,
+    pub residual_rel: f64,
+    pub conditions: Vec<ConditionValue>,
+    pub gaps: Vec<GapValue>,
+}
+
+/// Whether any constraint of `contact` is active in `mode`.
+pub fn contact_active(info: &crate::ModelInfo, mode: usize, contact: usize) -> bool {
+    let m = &info.modes[mode];
+    info.contacts[contact].constraints.iter().any(|c| m.constraints.contains(c))
+}
+
+/// The physical reactions, conditions and gaps at `(t, q, u)` in `mode`, with default options.
+pub fn evaluate_forces<M: Model>(
+    model: &M,
+    mode: usize,
+    t: f64,
+    q: &OVector<f64, M::Q>,
+    u: &OVector<f64, M::U>,
+) -> Result<ForcesReport, SimError>
+where
+    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+{
+    evaluate_forces_with(model, mode, t, q, u, &ReactionOptions::default(), &ForceOptions::default())
+}
+
+/// [`evaluate_forces`] with explicit options.
+pub fn evaluate_forces_with<M: Model>(
+    model: &M,
+    mode: usize,
+    t: f64,
+    q: &OVector<f64, M::Q>,
+    u: &OVector<f64, M::U>,
+    reaction: &ReactionOptions,
+    forces: &ForceOptions,
+) -> Result<ForcesReport, SimError>
+where
+    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+{
+    let info = model.info();
+    let mi = info
+        .modes
+        .get(mode)
+        .ok_or_else(|| SimError::InvalidInput(format!("mode index {mode} out of range ({} modes)", info.modes.len())))?;
+    let d = model.dims();
+    let at = || StateReport::new(model, mode, t, q, u);
+    let mut mass = OMatrix::<f64, M::U, M::U>::zeros_generic(d.u, d.u);
+    let mut force = OVector::<f64, M::U>::zeros_generic(d.u, U1);
+    let mut a = OMatrix::<f64, M::C, M::U>::zeros_generic(d.c, d.u);
+    let mut b = OVector::<f64, M::C>::zeros_generic(d.c, U1);
+    model.mass(t, q, &mut mass);
+    model.force(t, q, u, &mut force);
+    let m = model.constraint_accel(mode, t, q, u, &mut a, &mut b);
+    let mut rs = ReactionSolver::new(d.u, d.c, *reaction);
+    rs.solve(m, &mass, &force, &a, &b).map_err(|error| SimError::Reaction { error, at: at() })?;
+    let mut fs = ForceSolver::new(model, *forces);
+    let st = fs.solve(model, mode, t, q, u, rs.reaction()).map_err(|e| SimError::NonFinite {
+        what: match e {
+            ForceError::NonFinite { quantity: "conditions" } => "reaction conditions",
+            _ => "reaction basis H",
+        },
+        at: at(),
+    })?;
+    let x = fs.x().to_vec();
+    let mut reactions = Vec::new();
+    let mut col = 0;
+    for &r in mi.reactions {
+        let ri = &info.reactions[r];
+        let values = x[col.min(x.len())..(col + ri.columns).min(x.len())].to_vec();
+        col += ri.columns;
+        reactions.push(ReactionValue { name: ri.name, contact: info.contacts.get(ri.contact).map_or("?", |c| c.name), values });
+    }
+    let conditions = mi
+        .conditions
+        .iter()
+        .zip(fs.conditions())
+        .map(|(&r, &value)| {
+            let ri = &info.reactions[r];
+            ConditionValue { reaction: ri.name, contact: info.contacts.get(ri.contact).map_or("?", |c| c.name), value }
+        })
+        .collect();
+    let mut gap_values = vec![f64::NAN; info.contacts.len()];
+    model.gaps(t, q, &mut gap_values);
+    let gaps = info
+        .contacts
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| c.has_gap)
+        .map(|(i, c)| GapValue { contact: c.name, value: gap_values[i], active: contact_active(info, mode, i) })
+        .collect();
+    let n = d.u.value();
+    Ok(ForcesReport {
+        mode: mi.name,
+        reactions,
+        x,
+        basis: fs.basis().columns(0, st.columns).into_owned(),
+        generalized: DVector::from_fn(n, |i, _| rs.reaction()[i]),
+        rank: st.rank,
+        columns: st.columns,
+        determinate: st.determinate,
+        null_space: fs.null_space(),
+        residual: st.residual,
+        residual_rel: st.residual_rel,
+        conditions,
+        gaps,
+    })
+}

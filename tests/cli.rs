@@ -31,15 +31,22 @@ fn entries(dir: &Path) -> Vec<String> {
     v
 }
 
-/// Header and numeric rows of a CSV written by `--csv`.
+/// Header and numeric rows of a CSV written by `--csv` (a final `mode` column, written for
+/// models with contacts, is left out).
 fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
     let text = std::fs::read_to_string(path).unwrap();
     let mut lines = text.lines();
-    let header: Vec<String> = lines.next().unwrap().split(',').map(str::to_string).collect();
+    let mut header: Vec<String> = lines.next().unwrap().split(',').map(str::to_string).collect();
+    let with_mode = header.last().is_some_and(|h| h == "mode");
+    if with_mode {
+        header.pop();
+    }
     let rows: Vec<Vec<f64>> = lines
         .map(|l| {
+            let cells: Vec<&str> = l.split(',').collect();
+            let cells = if with_mode { &cells[..cells.len() - 1] } else { &cells[..] };
             let r: Vec<f64> =
-                l.split(',').map(|c| c.parse::<f64>().unwrap_or_else(|_| panic!("bad cell '{c}'"))).collect();
+                cells.iter().map(|c| c.parse::<f64>().unwrap_or_else(|_| panic!("bad cell '{c}'"))).collect();
             assert_eq!(r.len(), header.len(), "row length: {l}");
             r
         })
@@ -69,12 +76,12 @@ fn list_shows_every_model_and_the_sphere_modes() {
     let o = mechgen(&["list"]);
     assert_eq!(o.status.code(), Some(0));
     let out = stdout(&o);
-    assert_eq!(out.lines().count(), 3, "{out}");
-    for name in ["knife_edge", "pendulum", "sphere_skew_lines"] {
+    assert_eq!(out.lines().count(), 5, "{out}");
+    for name in ["disk_on_circle", "knife_edge", "particle_on_circle", "pendulum", "sphere_skew_lines"] {
         assert!(out.lines().any(|l| l.starts_with(name)), "{name} missing: {out}");
     }
     let sphere = out.lines().find(|l| l.starts_with("sphere_skew_lines")).unwrap();
-    for part in ["nq=3", "n=6", "S1(8)", "S2(5)", "S4(2)", "default S2"] {
+    for part in ["nq=3", "n=6", "S1(8)", "S2(5)", "S4(2)", "default S2", "after releases: touch2+roll2(4)", "free(0)"] {
         assert!(sphere.contains(part), "{part} missing: {sphere}");
     }
 }
@@ -208,9 +215,17 @@ fn sphere_s4_sampled_csv() {
     assert!(stdout(&o).contains("S4"));
     let (header, rows) = read_csv(&csv);
     assert_eq!(
-        header,
+        header[..15],
         ["t", "X", "Y", "Z", "vX", "vY", "vZ", "wx", "wy", "wz", "omega_c1c2", "v_c1", "v_c2x", "energy", "dist_c1c2"]
     );
+    // Then every reaction component, every condition and every gap.
+    assert_eq!(
+        header[15..],
+        ["R1[0]", "R1[1]", "R1[2]", "mu1", "R2[0]", "R2[1]", "R2[2]", "mu2", "holds:R1", "holds:mu1", "holds:R2", "holds:mu2", "gap:line1", "gap:line2"]
+    );
+    // In S4 the sliding reactions are active, the rolling ones are not.
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    assert!(rows[0][col("R1[0]")].is_nan() && rows[0][col("mu1")] < 0.0 && rows[0][col("holds:mu1")] > 0.0);
     assert_eq!(rows.len(), 6);
     for (k, r) in rows.iter().enumerate() {
         assert!((r[0] - 0.1 * k as f64).abs() < 1e-12, "row {k}: t = {}", r[0]);

@@ -27,7 +27,7 @@ fn period(theta0: f64) -> f64 {
     let t_exact = 4.0 * (l / g).sqrt() * ellip_k((theta0 / 2.0).sin());
     let opts = SimOptions { t_end: 2.2 * t_exact, rtol: 1e-12, atol: 1e-12, sample: Some(1e-4), ..Default::default() };
     let mut xs: Vec<(f64, f64)> = Vec::new();
-    simulate(&model, &opts, |t, q, _| {
+    simulate(&model, &opts, |t, _, q, _| {
         xs.push((t, q[0]));
         Control::Continue
     })
@@ -79,7 +79,7 @@ fn rod_tension_matches_analytic_value() {
     model.set_param(param(&pendulum::INFO, "l"), 0.8);
     let opts = SimOptions { t_end: 3.0, rtol: 1e-11, atol: 1e-11, sample: Some(0.05), ..Default::default() };
     let mut states = Vec::new();
-    simulate(&model, &opts, |t, q, u| {
+    simulate(&model, &opts, |t, _, q, u| {
         states.push((t, *q, *u));
         Control::Continue
     })
@@ -111,7 +111,7 @@ fn knife_edge_follows_closed_form() {
     let mut out = vec![0.0; knife_edge::INFO.outputs.len()];
     let mut worst = 0.0f64;
     let mut e0 = None;
-    let s = simulate(&model, &opts, |t, q, u| {
+    let s = simulate(&model, &opts, |t, _, q, u| {
         model.outputs(t, q, u, &mut out);
         worst = worst.max((q[0] - out[out_index("x_exact")]).abs()).max((q[1] - out[out_index("y_exact")]).abs());
         assert!((u[2] - 2.0).abs() < 1e-9, "turning rate constant");

@@ -29,12 +29,13 @@ struct Run {
 
 fn run(mode_name: &str, t_end: f64, tol: f64, sample: f64) -> Run {
     let model = sphere::Model::default();
-    let opts = SimOptions { mode: mode(mode_name), t_end, rtol: tol, atol: tol, sample: Some(sample), ..Default::default() };
+    // In one mode: a release stops the run (tests/variable_structure.rs follows the switches).
+    let opts = SimOptions { mode: mode(mode_name), t_end, rtol: tol, atol: tol, sample: Some(sample), switch: false, ..Default::default() };
     let mut out = vec![0.0; sphere::INFO.outputs.len()];
     let mut states: Vec<State> = Vec::new();
     let mut e0 = None;
     let mut max_err: f64 = 0.0;
-    let s = simulate(&model, &opts, |t, q, u| {
+    let s = simulate(&model, &opts, |t, _, q, u| {
         model.outputs(t, q, u, &mut out);
         let e = out[output("energy")];
         let e0 = *e0.get_or_insert(e);

@@ -14,15 +14,19 @@ pub fn list(models: &[&ModelInfo]) -> String {
     let width = models.iter().map(|m| m.name.len()).max().unwrap_or(0);
     let mut s = String::new();
     for m in models {
-        let modes: Vec<String> = m.modes.iter().map(|md| format!("{}({})", md.name, md.rows)).collect();
+        let modes = |implicit: bool| -> Vec<String> {
+            m.modes.iter().filter(|md| md.implicit == implicit).map(|md| format!("{}({})", md.name, md.rows)).collect()
+        };
         let default = m.modes.get(m.default_mode).map_or("?", |md| md.name);
+        let after = modes(true);
+        let after = if after.is_empty() { String::new() } else { format!("  after releases: {}", after.join(" ")) };
         let _ = writeln!(
             s,
-            "{:<width$}  nq={} n={}  modes: {}  default {}",
+            "{:<width$}  nq={} n={}  modes: {}  default {}{after}",
             m.name,
             m.coordinates.len(),
             m.velocities.len(),
-            modes.join(" "),
+            modes(false).join(" "),
             default
         );
     }
@@ -51,7 +55,7 @@ pub fn json(r: &RunReport) -> String {
     let v = json!({
         "model": r.model,
         "mode": r.mode,
-        "final_mode": r.mode,
+        "final_mode": r.final_mode,
         "method": r.method,
         "backend": r.backend,
         "no_switch": r.no_switch,
@@ -83,7 +87,16 @@ pub fn json(r: &RunReport) -> String {
         "rank": { "min": r.min_rank, "max": r.max_rank, "rows": r.mode_rows },
         "consistency_residual": num(r.consistency_residual),
         "consistency_residual_rel": num(r.consistency_residual_rel),
-        "events": [],
+        "events": r.events.iter().map(|e| json!({
+            "t": num(e.t),
+            "kind": e.kind,
+            "constraint_or_contact": e.name,
+            "reaction": e.reaction,
+            "from_mode": e.from_mode,
+            "to_mode": e.to_mode,
+            "q": object(&e.q),
+        })).collect::<Vec<_>>(),
+        "indeterminate": r.indeterminate,
         "csv": r.csv.as_ref().map_or(Value::Null, |(path, rows)| json!({ "path": path, "rows": rows })),
     });
     serde_json::to_string_pretty(&v).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
@@ -211,6 +224,20 @@ pub fn human(r: &RunReport) -> String {
         "reaction consistency",
         format!("max |G lambda - c| = {} ({} relative)", e3(r.consistency_residual), e3(r.consistency_residual_rel)),
     );
+    if r.final_mode != r.mode {
+        line(&mut s, "final mode", r.final_mode.to_string());
+    }
+    if r.indeterminate {
+        line(&mut s, "reactions", "indeterminate (H rank-deficient): unilateral conditions could not be checked".into());
+    }
+    for (i, e) in r.events.iter().enumerate() {
+        let what = match e.reaction {
+            Some(re) => format!("{} {} ({} fails)", e.kind, e.name, re),
+            None => format!("{} {}", e.kind, e.name),
+        };
+        let q = e.q.iter().map(|(k, v)| format!("{k} = {}", h(*v))).collect::<Vec<_>>().join(", ");
+        line(&mut s, if i == 0 { "events" } else { "" }, format!("t = {}: {what}, {} -> {}; {q}", h(e.t), e.from_mode, e.to_mode));
+    }
     s
 }
 

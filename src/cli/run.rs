@@ -7,7 +7,7 @@ use super::{suggest, CliError};
 use mechgen::models::{visit_model, MODELS};
 use mechgen::runtime::nalgebra::{DefaultAllocator, OVector, U1};
 use mechgen::runtime::{
-    simulate, Control, Model, ModelAllocator, ModelInfo, ModelVisitor, SimError, SimOptions, StateReport,
+    evaluate_forces, simulate, Control, Model, ModelAllocator, ModelInfo, ModelVisitor, ReactionKind, SimError, SimOptions, StateReport,
 };
 use std::io;
 use std::path::Path;
@@ -63,6 +63,62 @@ pub struct RunReport {
     pub consistency_residual_rel: f64,
     /// The CSV written, and its data rows.
     pub csv: Option<(String, usize)>,
+    pub final_mode: &'static str,
+    pub events: Vec<EventReport>,
+    /// Some unilateral condition could not be checked (the reactions were indeterminate).
+    pub indeterminate: bool,
+}
+
+/// One event of the run (SPEC §8 `events`).
+#[derive(Clone, Debug)]
+pub struct EventReport {
+    pub t: f64,
+    pub kind: &'static str,
+    /// The contact (release, re-contact) or the user event.
+    pub name: &'static str,
+    /// For a release: the reaction whose condition failed.
+    pub reaction: Option<&'static str>,
+    pub from_mode: &'static str,
+    pub to_mode: &'static str,
+    pub q: Named,
+}
+
+/// Extra CSV columns of a model with contacts: every reaction component, every condition and
+/// every gap, `NaN` where the mode does not have them; and the mode's name.
+fn force_columns(info: &ModelInfo) -> Vec<String> {
+    let mut cols = Vec::new();
+    for r in info.reactions {
+        match r.kind {
+            ReactionKind::Free => cols.extend((0..r.columns).map(|i| format!("{}[{i}]", r.name))),
+            ReactionKind::Direction => cols.push(r.name.to_string()),
+        }
+    }
+    cols.extend(info.reactions.iter().filter(|r| r.has_condition).map(|r| format!("holds:{}", r.name)));
+    cols.extend(info.contacts.iter().filter(|c| c.has_gap).map(|c| format!("gap:{}", c.name)));
+    cols
+}
+
+/// Values for [`force_columns`] at a state.
+fn force_values<M: Model>(model: &M, mode: usize, t: f64, q: &OVector<f64, M::Q>, u: &OVector<f64, M::U>) -> Vec<f64>
+where
+    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+{
+    let info = model.info();
+    let report = evaluate_forces(model, mode, t, q, u).ok();
+    let mut out = Vec::new();
+    for r in info.reactions {
+        let v = report.as_ref().and_then(|f| f.reactions.iter().find(|x| x.name == r.name));
+        out.extend((0..r.columns).map(|i| v.map_or(f64::NAN, |v| v.values[i])));
+    }
+    for r in info.reactions.iter().filter(|r| r.has_condition) {
+        let c = report.as_ref().and_then(|f| f.conditions.iter().find(|c| c.reaction == r.name));
+        out.push(c.map_or(f64::NAN, |c| c.value));
+    }
+    for c in info.contacts.iter().filter(|c| c.has_gap) {
+        let g = report.as_ref().and_then(|f| f.gaps.iter().find(|g| g.contact == c.name));
+        out.push(g.map_or(f64::NAN, |g| g.value));
+    }
+    out
 }
 
 /// Checks `args` against the compiled models and runs the simulation.
@@ -216,31 +272,45 @@ impl ModelVisitor for Runner<'_> {
             atol: args.atol,
             dt: args.dt,
             sample: args.sample,
+            switch: !args.no_switch,
             ..SimOptions::default()
         };
+        let with_forces = !info.contacts.is_empty();
 
         let mut write_error: Option<io::Error> = None;
         if let Some(f) = csv.as_mut() {
-            let header: Vec<&str> = std::iter::once("t")
+            let mut header: Vec<String> = std::iter::once("t")
                 .chain(info.coordinates.iter().copied())
                 .chain(info.velocities.iter().copied())
                 .chain(info.outputs.iter().copied())
+                .map(str::to_string)
                 .collect();
-            if let Err(e) = f.line(header.iter().copied()) {
+            if with_forces {
+                header.extend(force_columns(info));
+                header.push("mode".into());
+            }
+            if let Err(e) = f.line(header.iter().map(String::as_str)) {
                 write_error = Some(e);
             }
         }
         let mut outputs = vec![0.0; info.outputs.len()];
         let mut rows = 0usize;
-        let result = simulate(&model, &options, |t, q, u| {
+        let result = simulate(&model, &options, |t, mode_now, q, u| {
             if write_error.is_some() {
                 return Control::Stop;
             }
             if let Some(f) = csv.as_mut() {
                 model.outputs(t, q, u, &mut outputs);
-                let cells =
-                    std::iter::once(t).chain(q.iter().copied()).chain(u.iter().copied()).chain(outputs.iter().copied());
-                if let Err(e) = f.line(cells.map(csv_number)) {
+                let forces = if with_forces { force_values(&model, mode_now, t, q, u) } else { Vec::new() };
+                let mode_cell = with_forces.then(|| info.modes[mode_now].name.to_string());
+                let cells = std::iter::once(t)
+                    .chain(q.iter().copied())
+                    .chain(u.iter().copied())
+                    .chain(outputs.iter().copied())
+                    .chain(forces)
+                    .map(csv_number)
+                    .chain(mode_cell);
+                if let Err(e) = f.line(cells) {
                     write_error = Some(e);
                     return Control::Stop;
                 }
@@ -309,6 +379,21 @@ impl ModelVisitor for Runner<'_> {
             consistency_residual: summary.max_consistency_residual,
             consistency_residual_rel: summary.max_consistency_residual_rel,
             csv: csv_report,
+            final_mode: summary.final_mode_name,
+            events: summary
+                .events
+                .iter()
+                .map(|e| EventReport {
+                    t: e.t,
+                    kind: e.kind.as_str(),
+                    name: e.name,
+                    reaction: e.reaction,
+                    from_mode: info.modes[e.from_mode].name,
+                    to_mode: info.modes[e.to_mode].name,
+                    q: named(info.coordinates, &e.q),
+                })
+                .collect(),
+            indeterminate: summary.indeterminate,
         })
     }
 }

@@ -368,3 +368,26 @@ fn simulation_failure_exits_1_and_leaves_no_csv() {
     assert_eq!(entries(&dir), ["k.csv"]);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn paper_writes_the_four_figures_and_the_table() {
+    let dir = tmpdir("paper");
+    let o = mechgen(&["paper", "--out", dir.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let mut expected: Vec<String> = ["fig1_s1_omega", "fig2_s2_velocities", "fig3_s2_reactions", "fig4_s4_multipliers"]
+        .iter()
+        .flat_map(|f| [format!("{f}.png"), format!("{f}.svg")])
+        .collect();
+    expected.push("paper.md".into());
+    expected.sort();
+    assert_eq!(entries(&dir), expected);
+    let table = std::fs::read_to_string(dir.join("paper.md")).unwrap();
+    for part in ["| 3.7337 | 0.1442 |", "release line1 (R1 condition fails) | S2 → touch2", "release line1 (mu1 condition fails) | S4 → touch2", "First stop at X = 1.27"] {
+        assert!(table.contains(part), "{part} missing:\n{table}");
+    }
+    let svg = std::fs::read_to_string(dir.join("fig3_s2_reactions.svg")).unwrap();
+    assert!(svg.contains("ρ₁·R₁") && svg.contains("μ₂"), "labels in the SVG");
+    std::fs::remove_dir_all(&dir).unwrap();
+    // Bad arguments.
+    assert_bad_input(&["paper", "--outt", "x"]);
+}

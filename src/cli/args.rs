@@ -35,6 +35,8 @@ pub enum Command {
     List,
     Run(RunArgs),
     Check(String),
+    /// `mechgen paper [--out DIR]`.
+    Paper(std::path::PathBuf),
 }
 
 /// Which usage text to print.
@@ -125,6 +127,12 @@ pub fn parse(args: &[String]) -> Result<Command, CliError> {
             }
             parse_run(&args[1..]).map(Command::Run)
         }
+        "paper" => match &args[1..] {
+            [] => Ok(Command::Paper("out/paper".into())),
+            [o, dir] if o == "--out" => Ok(Command::Paper(dir.into())),
+            [o] if o.starts_with("--out=") => Ok(Command::Paper(o["--out=".len()..].into())),
+            _ => Err(CliError::usage("usage: mechgen paper [--out DIR]")),
+        },
         "check" => match args.get(1) {
             Some(f) => Ok(Command::Check(f.clone())),
             None => Err(CliError::usage("'mechgen check' needs a model file")),
@@ -133,8 +141,8 @@ pub fn parse(args: &[String]) -> Result<Command, CliError> {
             "unknown option '{other}' before a command; usage: mechgen [list | run MODEL [options] | help]"
         ))),
         other => Err(CliError::usage(format!(
-            "unknown command '{other}'{}; commands: list, run, check, help",
-            suggest(other, ["list", "run", "check", "help"])
+            "unknown command '{other}'{}; commands: list, run, paper, check, help",
+            suggest(other, ["list", "run", "paper", "check", "help"])
         ))),
     }
 }

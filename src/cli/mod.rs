@@ -3,6 +3,7 @@
 pub mod args;
 pub mod output;
 pub mod run;
+pub mod paper;
 
 use args::{Command, HelpTopic};
 use mechgen::models::MODELS;
@@ -41,6 +42,8 @@ Usage:
                                 mode (S2) up to t = 10, and print a summary
   mechgen list                  one line per compiled model: name, nq, n, modes (rows), default
   mechgen run MODEL [options]   simulate a compiled model (options: mechgen run --help)
+  mechgen paper [--out DIR]     the seed paper's example: Figures 1-4 (SVG, PNG) and a table
+                                of its key numbers, into DIR (default out/paper)
   mechgen check FILE            parse and derive a model file (not available yet: needs the
                                 interpreted front end)
   mechgen help [run|list]       this text, or the help of a command
@@ -103,6 +106,10 @@ fn dispatch(args: &[String]) -> Result<(), CliError> {
         Command::Help(HelpTopic::List) => print!("{LIST_USAGE}"),
         Command::Version => println!("mechgen {}", env!("CARGO_PKG_VERSION")),
         Command::List => print!("{}", output::list(MODELS)),
+        Command::Paper(dir) => {
+            print!("{}", paper::paper(&dir)?);
+            println!("\nwritten into {}", dir.display());
+        }
         Command::Check(file) => return Err(CliError::usage(format!(
             "'mechgen check {file}': checking model files needs the interpreted front end, which is not available yet"
         ))),

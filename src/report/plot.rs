@@ -166,7 +166,7 @@ fn ensure_font() -> io::Result<()> {
 
 /// Writes `bytes` to `dir/name` through a temporary file in `dir` that is synced, then renamed.
 /// On any error the temporary file is removed and `dir/name` is left as it was.
-fn write_atomic(dir: &Path, name: &str, bytes: &[u8]) -> io::Result<()> {
+pub fn write_atomic(dir: &Path, name: &str, bytes: &[u8]) -> io::Result<()> {
     static COUNTER: AtomicU64 = AtomicU64::new(0);
     let n = COUNTER.fetch_add(1, Ordering::Relaxed);
     let tmp = dir.join(format!(".{name}.tmp-{}-{n}", std::process::id()));

@@ -33,6 +33,51 @@ pub struct Derived {
     pub mode_conditions: Vec<Vec<(usize, NodeId)>>,
 }
 
+/// The rows of one mode: its constraints' quantities concatenated in mode order, its reactions'
+/// columns of `H`, its conditions.
+pub struct ModeRows {
+    pub a: Vec<Vec<NodeId>>,
+    pub b: Vec<NodeId>,
+    /// Velocity forms `a(t,q,u)`.
+    pub vf: Vec<NodeId>,
+    pub phi: Vec<NodeId>,
+    pub phi_q: Vec<Vec<NodeId>>,
+    /// `H`, `n` rows, one column per unknown reaction component.
+    pub h: Vec<Vec<NodeId>>,
+    pub conditions: Vec<(usize, NodeId)>,
+}
+
+impl Derived {
+    /// Per mode of `model`, its rows.
+    pub fn mode_rows(&self, model: &ModelDef) -> Vec<ModeRows> {
+        let n = model.velocities.len();
+        model
+            .modes
+            .iter()
+            .enumerate()
+            .map(|(k, m)| {
+                let mut r = ModeRows { a: vec![], b: vec![], vf: vec![], phi: vec![], phi_q: vec![], h: vec![vec![]; n], conditions: self.mode_conditions[k].clone() };
+                for &re in &m.reactions {
+                    for col in &self.reaction_columns[re] {
+                        for (j, &x) in col.iter().enumerate() {
+                            r.h[j].push(x);
+                        }
+                    }
+                }
+                for &c in &m.constraints {
+                    let d = &self.constraints[c];
+                    r.a.extend(d.a.iter().cloned());
+                    r.b.extend(d.b.iter().cloned());
+                    r.vf.extend(d.velocity_form.iter().cloned());
+                    r.phi.extend(d.phi.iter().cloned());
+                    r.phi_q.extend(d.phi_q.iter().cloned());
+                }
+                r
+            })
+            .collect()
+    }
+}
+
 /// The total time derivative along the motion with `u` frozen: `(∂e/∂q) q̇ + ∂e/∂t`.
 fn along_motion(g: &mut Graph, e: NodeId, rates: &[NodeId]) -> NodeId {
     let mut terms = Vec::with_capacity(rates.len() + 1);

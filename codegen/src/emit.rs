@@ -13,6 +13,7 @@ use proc_macro2::{Ident, Literal, Span, TokenStream};
 use quote::{format_ident, quote};
 
 use crate::derive::Derived;
+
 use crate::expr::{Graph, Node, NodeId, Var};
 use crate::model::ModelDef;
 
@@ -355,41 +356,7 @@ pub fn emit_model(model: &ModelDef, derived: &Derived) -> Emitted {
     let nq = model.coordinates.len();
     let params: Vec<Ident> = model.params.iter().map(|(p, _)| format_ident!("{}", p)).collect();
 
-    // Per mode: rows of each quantity, concatenated in mode order.
-    struct ModeRows {
-        a: Vec<Vec<NodeId>>,
-        b: Vec<NodeId>,
-        vf: Vec<NodeId>,
-        phi: Vec<NodeId>,
-        phi_q: Vec<Vec<NodeId>>,
-        /// `H`, `n` rows, one column per unknown reaction component.
-        h: Vec<Vec<NodeId>>,
-        conditions: Vec<(usize, NodeId)>,
-    }
-    let modes: Vec<ModeRows> = model
-        .modes
-        .iter()
-        .enumerate()
-        .map(|(k, m)| {
-            let mut r = ModeRows { a: vec![], b: vec![], vf: vec![], phi: vec![], phi_q: vec![], h: vec![vec![]; n], conditions: derived.mode_conditions[k].clone() };
-            for &re in &m.reactions {
-                for col in &derived.reaction_columns[re] {
-                    for (j, &x) in col.iter().enumerate() {
-                        r.h[j].push(x);
-                    }
-                }
-            }
-            for &c in &m.constraints {
-                let d = &derived.constraints[c];
-                r.a.extend(d.a.iter().cloned());
-                r.b.extend(d.b.iter().cloned());
-                r.vf.extend(d.velocity_form.iter().cloned());
-                r.phi.extend(d.phi.iter().cloned());
-                r.phi_q.extend(d.phi_q.iter().cloned());
-            }
-            r
-        })
-        .collect();
+    let modes = derived.mode_rows(model);
     let nc = modes.iter().map(|m| m.b.len()).max().unwrap_or(0).max(1);
 
     // Hoisting: maximal parameter-only subexpressions of every per-call root.

@@ -116,7 +116,7 @@ impl Emitter<'_> {
             if self.is_leaf(id) {
                 continue;
             }
-            ops += self.op_count(id);
+            ops += self.g.op_count(id);
             if uses[&id] > 1 {
                 let name = format_ident!("x{}", names.len());
                 let (e, _) = self.expr(id, &names);
@@ -126,14 +126,6 @@ impl Emitter<'_> {
         }
         let roots = roots.iter().map(|&r| (r, self.expr(r, &names).0)).collect();
         Body { lets, roots, ops }
-    }
-
-    fn op_count(&self, id: NodeId) -> usize {
-        match self.g.node(id) {
-            Node::Add(terms, c0) => terms.len() - 1 + usize::from(*c0 != 0) + terms.iter().filter(|(c, _)| f64::from_bits(*c).abs() != 1.0).count(),
-            Node::Mul(c, fs) => fs.len() - 1 + usize::from(f64::from_bits(*c).abs() != 1.0),
-            _ => 1,
-        }
     }
 
     fn leaf(&self, id: NodeId) -> Option<(TokenStream, Prec)> {

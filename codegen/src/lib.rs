@@ -18,10 +18,12 @@
 //! `MODELS` lists them all and `visit_model` hands one, by name, to generic code.
 #![forbid(unsafe_code)]
 
+pub mod check;
 pub mod derive;
 pub mod diag;
 pub mod emit;
 pub mod expr;
+pub mod interp;
 pub mod model;
 
 use std::fmt;
@@ -50,6 +52,10 @@ pub fn generate(path: &str, source: &str) -> Result<Generated, FileErrors> {
     let start = Instant::now();
     let mut model = model::load_model(path, source)?;
     let derived = derive::derive(&mut model);
+    let (diagnostics, _) = check::initial_state(&model, &derived);
+    if !diagnostics.is_empty() {
+        return Err(FileErrors { path: path.to_string(), source: source.to_string(), diagnostics });
+    }
     let emitted = emit::emit_model(&model, &derived);
     Ok(Generated {
         name: model.name.clone(),
@@ -58,6 +64,87 @@ pub fn generate(path: &str, source: &str) -> Result<Generated, FileErrors> {
         ops: emitted.ops,
         hoisted: emitted.hoisted,
         derive_seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// What `mechgen check` reports about a model file.
+pub struct CheckReport {
+    pub name: String,
+    pub nq: usize,
+    pub n: usize,
+    pub params: usize,
+    pub modes: Vec<check::ModeCheck>,
+    /// Structural non-zeros of `M` (of `n²`).
+    pub m_nonzeros: usize,
+    pub reactions: usize,
+    pub contacts: usize,
+    pub graph_nodes: usize,
+    /// Operations of every emitted quantity evaluated as trees (no sharing at all).
+    pub ops_tree: u128,
+    /// ... with every distinct subexpression once (the graph's sharing).
+    pub ops_shared: usize,
+    /// ... as emitted: per function after CSE, parameter-only parts hoisted.
+    pub ops_emitted: usize,
+    pub hoisted: usize,
+    pub generated_lines: usize,
+    pub parse_seconds: f64,
+    pub derive_seconds: f64,
+    pub check_seconds: f64,
+    pub emit_seconds: f64,
+}
+
+/// Parses, derives, checks at the initial state and emits `source`, and reports on it.
+pub fn check_model(path: &str, source: &str) -> Result<CheckReport, FileErrors> {
+    let t0 = Instant::now();
+    let mut model = model::load_model(path, source)?;
+    let t1 = Instant::now();
+    let derived = derive::derive(&mut model);
+    let t2 = Instant::now();
+    let (diagnostics, ranks) = check::initial_state(&model, &derived);
+    if !diagnostics.is_empty() {
+        return Err(FileErrors { path: path.to_string(), source: source.to_string(), diagnostics });
+    }
+    let t3 = Instant::now();
+    let emitted = emit::emit_model(&model, &derived);
+    let t4 = Instant::now();
+    let g = &model.graph;
+    let rows = derived.mode_rows(&model);
+    let mut roots: Vec<expr::NodeId> = model.rates.iter().chain(model.mass.iter().flatten()).chain(&model.force).copied().collect();
+    for r in &rows {
+        roots.extend(r.a.iter().flatten().chain(&r.b).chain(&r.phi).chain(r.phi_q.iter().flatten()).chain(r.h.iter().flatten()));
+    }
+    let modes = model
+        .modes
+        .iter()
+        .zip(&rows)
+        .zip(&ranks)
+        .map(|((m, r), rank)| check::ModeCheck {
+            name: m.name.clone(),
+            rows: r.b.len(),
+            rank: rank.unwrap_or(0),
+            a_nonzeros: r.a.iter().flatten().filter(|&&x| !g.is_zero(x)).count(),
+            implicit: m.implicit,
+        })
+        .collect();
+    Ok(CheckReport {
+        name: model.name.clone(),
+        nq: model.coordinates.len(),
+        n: model.velocities.len(),
+        params: model.params.len(),
+        modes,
+        m_nonzeros: model.mass.iter().flatten().filter(|&&x| !g.is_zero(x)).count(),
+        reactions: model.reactions.len(),
+        contacts: model.contacts.len(),
+        graph_nodes: g.len(),
+        ops_tree: check::ops_without_sharing(g, &roots),
+        ops_shared: check::ops_with_sharing(g, &roots),
+        ops_emitted: emitted.ops,
+        hoisted: emitted.hoisted,
+        generated_lines: emitted.source.lines().count(),
+        parse_seconds: (t1 - t0).as_secs_f64(),
+        derive_seconds: (t2 - t1).as_secs_f64(),
+        check_seconds: (t3 - t2).as_secs_f64(),
+        emit_seconds: (t4 - t3).as_secs_f64(),
     })
 }
 

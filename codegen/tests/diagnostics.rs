@@ -79,3 +79,30 @@ fn contacts_and_reactions_are_checked() {
     assert!(text.contains("a condition is a comparison"), "{text}");
     assert!(text.contains("reaction `M` names an unknown contact `three`"), "{text}");
 }
+
+/// Found by evaluating the model at its initial state with the runtime's own algorithms.
+#[test]
+fn initial_state_is_checked() {
+    let two = r#"[model]
+name = "m"
+
+[coordinates]
+x = "vx"
+y = "vy"
+
+[velocities]
+u = ["vx", "vy"]
+"#;
+    let text = errors(&format!("{two}[dynamics]\nmass = \"diag(1.0, 0.0)\"\nforce = [\"0\", \"0\"]\n"));
+    assert!(text.contains("the mass matrix M is not positive definite at the initial state\n  --> bad.toml:11:8"), "{text}");
+    let text = errors(&format!(
+        "{two}[dynamics]\nmass = \"diag(1.0, 1.0)\"\nforce = [\"0\", \"0\"]\n\n[[constraints]]\nname = \"circle\"\nposition = \"x.powi(2) + y.powi(2) - 1.0\"\n\n[initial]\nfixed = [\"x\", \"y\"]\nq = {{ x = 3.0, y = 0.0 }}\n"
+    ));
+    assert!(text.contains("the position constraints cannot be satisfied from the initial coordinates"), "{text}");
+    assert!(text.contains("hint: check the guesses in [initial] q"), "{text}");
+    let text = errors(&format!(
+        "{two}[dynamics]\nmass = \"diag(1.0, 1.0)\"\nforce = [\"0\", \"0\"]\n\n[[constraints]]\nname = \"a\"\nvelocity = \"vx\"\n\n[[constraints]]\nname = \"b\"\nvelocity = \"vx - t\"\n\n[modes]\nboth = [\"a\", \"b\"]\n"
+    ));
+    assert!(text.contains("the constraints of mode `both` are inconsistent at the initial state"), "{text}");
+    assert!(text.contains("(1.3) fails"), "{text}");
+}

@@ -9,11 +9,13 @@ pub struct Env<'a> {
     pub q: &'a [f64],
     pub u: &'a [f64],
     pub p: &'a [f64],
+    /// Reaction components `x` (for unilateral conditions).
+    pub r: &'a [f64],
 }
 
 impl Env<'_> {
     /// No inputs: for constant expressions.
-    pub const EMPTY: Env<'static> = Env { t: 0.0, q: &[], u: &[], p: &[] };
+    pub const EMPTY: Env<'static> = Env { t: 0.0, q: &[], u: &[], p: &[], r: &[] };
 }
 
 impl Graph {
@@ -28,7 +30,7 @@ impl Graph {
                 Node::Var(Var::Q(i)) => env.q[*i],
                 Node::Var(Var::U(i)) => env.u[*i],
                 Node::Var(Var::Param(i)) => env.p[*i],
-                Node::Var(Var::Reaction(_)) => f64::NAN,
+                Node::Var(Var::Reaction(i)) => env.r[*i],
                 Node::Add(terms, c0) => {
                     terms.iter().fold(f64::from_bits(*c0), |s, &(c, x)| s + f64::from_bits(c) * val[&x])
                 }
@@ -80,11 +82,11 @@ mod tests {
                     let at = |dx: f64| {
                         let mut q = [x0, y0];
                         q[k] += dx;
-                        g.eval(e, &Env { t: 0.0, q: &q, u: &[], p: &[] })
+                        g.eval(e, &Env { t: 0.0, q: &q, u: &[], p: &[], r: &[] })
                     };
                     let h = 1e-6;
                     let fd = (at(h) - at(-h)) / (2.0 * h);
-                    let exact = g.eval(d, &Env { t: 0.0, q: &[x0, y0], u: &[], p: &[] });
+                    let exact = g.eval(d, &Env { t: 0.0, q: &[x0, y0], u: &[], p: &[], r: &[] });
                     if !fd.is_finite() {
                         continue;
                     }

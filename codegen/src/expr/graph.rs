@@ -540,6 +540,16 @@ impl Graph {
         }
     }
 
+    /// Arithmetic operations (and calls) of the node itself, for reports.
+    pub fn op_count(&self, id: NodeId) -> usize {
+        match self.node(id) {
+            Node::Const(_) | Node::Var(_) => 0,
+            Node::Add(terms, c0) => terms.len() - 1 + usize::from(*c0 != 0) + terms.iter().filter(|(c, _)| f64::from_bits(*c).abs() != 1.0).count(),
+            Node::Mul(c, fs) => fs.len() - 1 + usize::from(f64::from_bits(*c).abs() != 1.0),
+            _ => 1,
+        }
+    }
+
     /// Every node reachable from `roots`, operands before the nodes that use them.
     pub fn topo_order(&self, roots: &[NodeId]) -> Vec<NodeId> {
         let mut seen = vec![false; self.nodes.len()];

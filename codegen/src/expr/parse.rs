@@ -440,7 +440,7 @@ mod tests {
     fn value(text: &str) -> f64 {
         let mut g = Graph::new();
         match parse_expr(text, &mut g, &mut Xy).unwrap() {
-            Value::Scalar(s) => g.eval(s, &Env { t: 0.0, q: &[0.3, -1.2], u: &[], p: &[] }),
+            Value::Scalar(s) => g.eval(s, &Env { t: 0.0, q: &[0.3, -1.2], u: &[], p: &[], r: &[] }),
             other => panic!("{other:?}"),
         }
     }

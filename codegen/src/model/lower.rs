@@ -102,6 +102,19 @@ pub struct ModelDef {
     /// Initial velocities (over `t`, `q`, parameters).
     pub initial_u: Vec<NodeId>,
     pub outputs: Vec<(String, NodeId)>,
+    /// Where things are in the file, for errors found by evaluating the model.
+    pub spans: Spans,
+}
+
+/// Byte spans of the parts of a model file that checks at the initial state point at.
+#[derive(Clone, Debug, Default)]
+pub struct Spans {
+    pub name: Range<usize>,
+    pub mass: Range<usize>,
+    /// `[initial]`, or `[coordinates]` when there is none.
+    pub initial: Range<usize>,
+    /// Per declared mode: its name in `[modes]` (the model's name for the default mode `all`).
+    pub modes: Vec<Range<usize>>,
 }
 
 /// Names of the model language itself; a model may not declare them. (Declared names never
@@ -391,7 +404,7 @@ impl Lowerer<'_> {
         // Parameters: defaults are constant expressions.
         let mut params = Vec::new();
         for (k, v) in &raw.parameters.0 {
-            let value = self.scalar(v, Allowed::Constant, "a parameter").map(|s| self.graph.eval(s, &Env { t: 0.0, q: &[], u: &[], p: &[] }));
+            let value = self.scalar(v, Allowed::Constant, "a parameter").map(|s| self.graph.eval(s, &Env::EMPTY));
             if let Some(x) = value {
                 if !x.is_finite() {
                     self.error(format!("parameter `{}` is not finite ({x})", k.get_ref()), v.span(), None);
@@ -602,7 +615,8 @@ impl Lowerer<'_> {
         close_under_release(&mut modes, &constraints, &contacts, &reactions);
 
         // Initial values.
-        let init = &raw.initial;
+        let default_initial = raw::RawInitial::default();
+        let init = raw.initial.as_ref().map_or(&default_initial, |i| i.get_ref());
         let mut fixed = vec![false; coordinates.len()];
         for f in &init.fixed {
             match coordinates.iter().position(|c| c == f.get_ref()) {
@@ -647,6 +661,12 @@ impl Lowerer<'_> {
         if !self.diags.is_empty() {
             return None;
         }
+        let spans = Spans {
+            name: model.name.span(),
+            mass: dynamics.mass.span(),
+            initial: raw.initial.as_ref().map_or(raw.coordinates.span(), |i| i.span()),
+            modes: if raw.modes.0.is_empty() { vec![model.name.span()] } else { raw.modes.0.iter().map(|(k, _)| k.span()).collect() },
+        };
         Some(ModelDef {
             name,
             doc: model.doc,
@@ -668,6 +688,7 @@ impl Lowerer<'_> {
             fixed,
             initial_u,
             outputs,
+            spans,
         })
     }
 

@@ -30,8 +30,7 @@ pub struct RawFile {
     pub reactions: Vec<Spanned<RawReaction>>,
     #[serde(default)]
     pub events: Vec<Spanned<RawEvent>>,
-    #[serde(default)]
-    pub initial: RawInitial,
+    pub initial: Option<Spanned<RawInitial>>,
     #[serde(default)]
     pub outputs: Ordered<Spanned<RawExpr>>,
 }

@@ -1,0 +1,122 @@
+//! Checks of a model at its initial state, before any code is emitted: the runtime's own
+//! consistent initialization and reaction solver run on the interpreted model ([`GraphModel`]),
+//! so that a model whose `M` is not positive definite, whose position constraints cannot be
+//! satisfied, or whose constraints contradict each other (the paper's (1.3) fails) is rejected
+//! at build time with a located error, not at the first step of a simulation. Also the figures
+//! `mechgen check` prints.
+
+use mechgen_runtime::nalgebra::{Cholesky, DMatrix, DVector, Dyn};
+use mechgen_runtime::{consistent_initial_values, InitError, Model, ReactionError, ReactionOptions, ReactionSolver};
+
+use crate::derive::Derived;
+use crate::diag::Diagnostic;
+use crate::expr::{Graph, NodeId};
+use crate::interp::GraphModel;
+use crate::model::ModelDef;
+
+/// What the checks found about one declared mode at the initial state.
+#[derive(Clone, Debug)]
+pub struct ModeCheck {
+    pub name: String,
+    pub rows: usize,
+    /// Rank of `A` at the consistent initial state.
+    pub rank: usize,
+    /// Structural non-zeros of `A`.
+    pub a_nonzeros: usize,
+    pub implicit: bool,
+}
+
+/// Runs the initial-state checks; returns their diagnostics and, per mode, the rank found.
+pub fn initial_state(def: &ModelDef, derived: &Derived) -> (Vec<Diagnostic>, Vec<Option<usize>>) {
+    let model = GraphModel::new(def, derived);
+    let d = model.dims();
+    let mut diags: Vec<Diagnostic> = Vec::new();
+    let mut ranks = Vec::new();
+    let mut mass_reported = false;
+    for (k, mode) in def.modes.iter().enumerate() {
+        if mode.implicit {
+            ranks.push(None);
+            continue;
+        }
+        let at_mode = def.spans.modes.get(k).cloned().unwrap_or(def.spans.name.clone());
+        let init = match consistent_initial_values(&model, k, 0.0, &Default::default()) {
+            Ok(init) => init,
+            Err(e) => {
+                let (span, message, hint) = match e {
+                    InitError::PositionNotConverged { residual, iterations } => (
+                        def.spans.initial.clone(),
+                        format!("mode `{}`: the position constraints cannot be satisfied from the initial coordinates (|φ| = {residual:.3e} after {iterations} Gauss–Newton iterations)", mode.name),
+                        "check the guesses in [initial] q and which coordinates are `fixed`",
+                    ),
+                    InitError::Projection(ReactionError::MassNotPositiveDefinite) => {
+                        mass_reported = true;
+                        (def.spans.mass.clone(), "the mass matrix M is not positive definite at the initial state".into(), "M is the matrix of the kinetic energy; every quasi-velocity needs inertia")
+                    }
+                    InitError::Projection(ReactionError::Inconsistent { relative, .. }) => (
+                        at_mode,
+                        format!("the velocity constraints of mode `{}` are inconsistent at the initial state (|Gλ − c|/|c| = {relative:.3e})", mode.name),
+                        "two constraints demand different velocities",
+                    ),
+                    other => (def.spans.initial.clone(), format!("mode `{}`: initial values: {other}", mode.name), "check [initial] and the constraints"),
+                };
+                diags.push(Diagnostic::new(message, span).with_hint(hint));
+                ranks.push(None);
+                continue;
+            }
+        };
+        let (t, q, u) = (0.0, &init.q, &init.u);
+        let mut mass = DMatrix::zeros(d.u.0, d.u.0);
+        model.mass(t, q, &mut mass);
+        let mut force = DVector::zeros(d.u.0);
+        model.force(t, q, u, &mut force);
+        let mut a = DMatrix::zeros(d.c.0, d.u.0);
+        let mut b = DVector::zeros(d.c.0);
+        let rows = model.constraint_accel(k, t, q, u, &mut a, &mut b);
+        if !mass.iter().all(|x| x.is_finite()) || Cholesky::new(mass.clone()).is_none() {
+            if !mass_reported {
+                diags.push(
+                    Diagnostic::new("the mass matrix M is not positive definite at the initial state", def.spans.mass.clone())
+                        .with_hint("M is the matrix of the kinetic energy; every quasi-velocity needs inertia"),
+                );
+                mass_reported = true;
+            }
+            ranks.push(None);
+            continue;
+        }
+        let mut solver = ReactionSolver::new(Dyn(d.u.0), Dyn(d.c.0), ReactionOptions::default());
+        match solver.solve(rows, &mass, &force, &a, &b) {
+            Ok(stats) => ranks.push(Some(stats.rank)),
+            Err(ReactionError::Inconsistent { relative, rank, rows, .. }) => {
+                diags.push(
+                    Diagnostic::new(
+                        format!("the constraints of mode `{}` are inconsistent at the initial state: |Gλ − c|/|c| = {relative:.3e} (rank {rank} of {rows} rows; the paper's (1.3) fails)", mode.name),
+                        at_mode,
+                    )
+                    .with_hint("two constraints demand different accelerations; check their expressions"),
+                );
+                ranks.push(None);
+            }
+            Err(e) => {
+                diags.push(Diagnostic::new(format!("mode `{}` at the initial state: {e}", mode.name), at_mode));
+                ranks.push(None);
+            }
+        }
+    }
+    (diags, ranks)
+}
+
+/// Operations to evaluate `roots` as trees, every shared subexpression recomputed where it is
+/// used (what a generator without sharing would emit), saturating.
+pub fn ops_without_sharing(g: &Graph, roots: &[NodeId]) -> u128 {
+    let mut memo: std::collections::HashMap<NodeId, u128> = std::collections::HashMap::new();
+    for id in g.topo_order(roots) {
+        let v = g.children(id).iter().fold(g.op_count(id) as u128, |s, c| s.saturating_add(memo[c]));
+        memo.insert(id, v);
+    }
+    roots.iter().fold(0u128, |s, r| s.saturating_add(memo[r]))
+}
+
+/// Operations to evaluate `roots` with every distinct subexpression computed once.
+pub fn ops_with_sharing(g: &Graph, roots: &[NodeId]) -> usize {
+    g.topo_order(roots).into_iter().map(|id| g.op_count(id)).sum()
+}

@@ -7,9 +7,16 @@
 //! - [`integrate`]: Dormand–Prince 5(4) with dense output;
 //! - [`init`]: consistent initial values;
 //! - [`mod@simulate`]: the motion, switching modes when unilateral constraints release, with drift,
-//!   events and summary figures.
+//!   events and summary figures; its parts, private modules whose public items are re-exported:
+//!   - `state`: the state vector `x = (q, u)` ([`split_state`], [`join_state`]) and the failures
+//!     ([`SimError`], [`StateReport`]);
+//!   - `rhs`: the right-hand side of one mode ([`ModeRhs`]) and the consistency check;
+//!   - `event_functions`: the conditions, gaps and user events monitored along a segment;
+//!   - `reaction_report`: the reaction at one state as plain matrices ([`ReactionReport`],
+//!     [`evaluate_reaction`]).
 #![forbid(unsafe_code)]
 
+mod event_functions;
 pub mod events;
 pub mod forces;
 pub mod init;
@@ -17,7 +24,10 @@ pub mod integrate;
 pub mod linalg;
 pub mod model;
 pub mod reaction;
+mod reaction_report;
+mod rhs;
 pub mod simulate;
+mod state;
 
 pub use model::{
     ConstraintInfo, ConstraintKind, ContactInfo, Dims, EventInfo, Model, ModelAllocator, ModelInfo, ModelVisitor, ModeInfo, ParamInfo, ReactionInfo,

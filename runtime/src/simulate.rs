@@ -2,16 +2,34 @@
 //! integrated by Dormand–Prince 5(4), with constraint drift tracked after every accepted step; the
 //! unilateral conditions, gaps and user events are monitored on the dense output and a failing
 //! condition switches to the mode without its contact (SPEC §5), see [`simulate`].
+//!
+//! A run is a sequence of *segments*, one per mode visited, each with a fresh integrator. This
+//! module holds the settings and results and the loop over segments (`Run`): the start of a
+//! segment (consistency, conditions already failing, arming the gaps) and its end (switch, stop,
+//! `t_end`). What happens at every accepted step of a segment (drift and consistency, event
+//! functions, locating a crossing, the observer) is in `monitor`. The pieces they use: the state
+//! `x = (q, u)` and the errors (`state`), the right-hand side (`rhs`), the event functions
+//! (`event_functions`).
 
-use crate::events::{Direction, EventLocator, LocateError, LocateOptions};
-use crate::forces::{contact_active, ForceError, ForceOptions, ForceSolver};
-use crate::init::{consistent_initial_values, InitError, InitOptions, InitialValues};
-use crate::integrate::{Control, Dopri5, Dopri5Options, IntegrateError};
-use crate::model::{Model, ModelAllocator};
-use crate::reaction::{ReactionError, ReactionOptions, ReactionSolver, ReactionStats};
-use nalgebra::{DMatrix, DVector, DefaultAllocator, Dim, OMatrix, OVector, U1};
+mod monitor;
+
+use crate::events::LocateOptions;
+use crate::forces::ForceOptions;
+use crate::init::{consistent_initial_values, InitOptions, InitialValues};
+use crate::integrate::{Control, Dopri5, Dopri5Options, IntegrateError, IntegrationStats};
+use crate::model::{Model, ModelAllocator, ModelInfo};
+use crate::reaction::{ReactionError, ReactionOptions, ReactionStats};
+use monitor::{Monitor, StepsOutcome};
+use nalgebra::{DefaultAllocator, OVector, U1};
+use std::cell::RefCell;
 use std::fmt;
 use std::time::Instant;
+
+// These lived here before the split into modules; re-exported so that `mechgen_runtime::simulate::…`
+// paths keep working.
+pub use crate::reaction_report::{evaluate_reaction, evaluate_reaction_with, ReactionReport};
+pub use crate::rhs::{ModeRhs, CONSISTENCY_DRIFT_FACTOR};
+pub use crate::state::{join_state, split_state, SimError, StateReport};
 
 /// Settings of [`simulate`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -123,298 +141,6 @@ where
     pub init: InitialValues<M>,
 }
 
-/// The state at a failure, with names, for error messages.
-#[derive(Clone, Debug, PartialEq)]
-pub struct StateReport {
-    pub t: f64,
-    pub mode: &'static str,
-    pub q: Vec<(String, f64)>,
-    pub u: Vec<(String, f64)>,
-}
-
-impl StateReport {
-    pub fn new<M: Model>(model: &M, mode: usize, t: f64, q: &OVector<f64, M::Q>, u: &OVector<f64, M::U>) -> Self
-    where
-        DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-    {
-        let info = model.info();
-        let named = |names: &[&str], prefix: &str, v: &[f64]| {
-            v.iter()
-                .enumerate()
-                .map(|(i, &x)| (names.get(i).map_or_else(|| format!("{prefix}[{i}]"), |s| s.to_string()), x))
-                .collect()
-        };
-        Self {
-            t,
-            mode: info.modes.get(mode).map_or("?", |m| m.name),
-            q: named(info.coordinates, "q", q.as_slice()),
-            u: named(info.velocities, "u", u.as_slice()),
-        }
-    }
-
-    fn from_state<M: Model>(model: &M, mode: usize, t: f64, x: &OVector<f64, M::X>) -> Self
-    where
-        DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-    {
-        let d = model.dims();
-        let mut q = OVector::<f64, M::Q>::zeros_generic(d.q, U1);
-        let mut u = OVector::<f64, M::U>::zeros_generic(d.u, U1);
-        split_state(x, &mut q, &mut u);
-        Self::new(model, mode, t, &q, &u)
-    }
-}
-
-impl fmt::Display for StateReport {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "at t = {} in mode '{}', q = {{", self.t, self.mode)?;
-        for (i, (n, v)) in self.q.iter().enumerate() {
-            write!(f, "{}{n} = {v}", if i > 0 { ", " } else { "" })?;
-        }
-        write!(f, "}}, u = {{")?;
-        for (i, (n, v)) in self.u.iter().enumerate() {
-            write!(f, "{}{n} = {v}", if i > 0 { ", " } else { "" })?;
-        }
-        write!(f, "}}")
-    }
-}
-
-/// Failures of [`simulate`].
-#[derive(Clone, Debug, PartialEq)]
-pub enum SimError {
-    /// NaN/inf in `what` (`"state"`, `"derivative"`).
-    NonFinite {
-        what: &'static str,
-        at: StateReport,
-    },
-    StepSizeUnderflow {
-        h: f64,
-        at: StateReport,
-    },
-    TooManySteps {
-        steps: usize,
-        at: StateReport,
-    },
-    Reaction {
-        error: ReactionError,
-        at: StateReport,
-    },
-    Init(InitError),
-    InvalidInput(String),
-}
-
-impl fmt::Display for SimError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            SimError::NonFinite { what, at } => write!(f, "non-finite {what} {at}"),
-            SimError::StepSizeUnderflow { h, at } => write!(f, "step size underflow (h = {h:e}) {at}"),
-            SimError::TooManySteps { steps, at } => write!(f, "too many steps ({steps}) {at}"),
-            SimError::Reaction { error, at } => write!(f, "{error} {at}"),
-            SimError::Init(e) => write!(f, "{e}"),
-            SimError::InvalidInput(s) => write!(f, "invalid input: {s}"),
-        }
-    }
-}
-
-impl std::error::Error for SimError {}
-
-impl From<InitError> for SimError {
-    fn from(e: InitError) -> Self {
-        SimError::Init(e)
-    }
-}
-
-/// `x = (q, u)` → `q`, `u`.
-pub fn split_state<Q: nalgebra::Dim, U: nalgebra::Dim, X: nalgebra::Dim>(
-    x: &OVector<f64, X>,
-    q: &mut OVector<f64, Q>,
-    u: &mut OVector<f64, U>,
-) where
-    DefaultAllocator:
-        nalgebra::allocator::Allocator<Q> + nalgebra::allocator::Allocator<U> + nalgebra::allocator::Allocator<X>,
-{
-    let nq = q.nrows();
-    for i in 0..nq {
-        q[i] = x[i];
-    }
-    for i in 0..u.nrows() {
-        u[i] = x[nq + i];
-    }
-}
-
-/// `q`, `u` → `x = (q, u)`.
-pub fn join_state<Q: nalgebra::Dim, U: nalgebra::Dim, X: nalgebra::Dim>(
-    q: &OVector<f64, Q>,
-    u: &OVector<f64, U>,
-    x: &mut OVector<f64, X>,
-) where
-    DefaultAllocator:
-        nalgebra::allocator::Allocator<Q> + nalgebra::allocator::Allocator<U> + nalgebra::allocator::Allocator<X>,
-{
-    let nq = q.nrows();
-    for i in 0..nq {
-        x[i] = q[i];
-    }
-    for i in 0..u.nrows() {
-        x[nq + i] = u[i];
-    }
-}
-
-/// The right-hand side `ẋ = (q̇, u̇)` of one mode, with every buffer it needs; usable with
-/// any integrator (and for event location on dense output).
-pub struct ModeRhs<'m, M: Model>
-where
-    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-{
-    model: &'m M,
-    mode: usize,
-    q: OVector<f64, M::Q>,
-    u: OVector<f64, M::U>,
-    qdot: OVector<f64, M::Q>,
-    mass: OMatrix<f64, M::U, M::U>,
-    force: OVector<f64, M::U>,
-    a: OMatrix<f64, M::C, M::U>,
-    b: OVector<f64, M::C>,
-    pub solver: ReactionSolver<M::U, M::C>,
-    pub max_consistency_residual: f64,
-    pub max_consistency_residual_rel: f64,
-    pub min_rank: usize,
-    pub max_rank: usize,
-    pub last: Option<ReactionStats>,
-}
-
-impl<'m, M: Model> ModeRhs<'m, M>
-where
-    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-{
-    /// The consistency of redundant constraints (the paper's (1.3)) holds on the constraint
-    /// manifold only; the trial states of a Runge–Kutta step are off it by the local error, so
-    /// `eval` never rejects them for inconsistency. [`simulate`] checks `last` at the initial
-    /// state and at every accepted state instead, against `options.consistency_tol_rel`.
-    pub fn new(model: &'m M, mode: usize, options: ReactionOptions) -> Self {
-        let d = model.dims();
-        let options = ReactionOptions { consistency_tol_rel: f64::INFINITY, ..options };
-        Self {
-            model,
-            mode,
-            q: OVector::zeros_generic(d.q, U1),
-            u: OVector::zeros_generic(d.u, U1),
-            qdot: OVector::zeros_generic(d.q, U1),
-            mass: OMatrix::zeros_generic(d.u, d.u),
-            force: OVector::zeros_generic(d.u, U1),
-            a: OMatrix::zeros_generic(d.c, d.u),
-            b: OVector::zeros_generic(d.c, U1),
-            solver: ReactionSolver::new(d.u, d.c, options),
-            max_consistency_residual: 0.0,
-            max_consistency_residual_rel: 0.0,
-            min_rank: usize::MAX,
-            max_rank: 0,
-            last: None,
-        }
-    }
-
-    /// `xdot = f(t, x)`. Allocation-free except when reporting an error.
-    pub fn eval(&mut self, t: f64, x: &OVector<f64, M::X>, xdot: &mut OVector<f64, M::X>) -> Result<(), SimError> {
-        let model = self.model;
-        split_state(x, &mut self.q, &mut self.u);
-        if !x.iter().all(|v| v.is_finite()) {
-            return Err(SimError::NonFinite {
-                what: "state",
-                at: StateReport::new(model, self.mode, t, &self.q, &self.u),
-            });
-        }
-        model.rates(t, &self.q, &self.u, &mut self.qdot);
-        model.mass(t, &self.q, &mut self.mass);
-        model.force(t, &self.q, &self.u, &mut self.force);
-        let m = model.constraint_accel(self.mode, t, &self.q, &self.u, &mut self.a, &mut self.b);
-        let stats = self.solver.solve(m, &self.mass, &self.force, &self.a, &self.b).map_err(|error| {
-            SimError::Reaction { error, at: StateReport::new(model, self.mode, t, &self.q, &self.u) }
-        })?;
-        self.max_consistency_residual = self.max_consistency_residual.max(stats.residual);
-        self.max_consistency_residual_rel = self.max_consistency_residual_rel.max(stats.residual_rel);
-        self.min_rank = self.min_rank.min(stats.rank);
-        self.max_rank = self.max_rank.max(stats.rank);
-        self.last = Some(stats);
-        join_state(&self.qdot, self.solver.udot(), xdot);
-        if !xdot.iter().all(|v| v.is_finite()) {
-            return Err(SimError::NonFinite {
-                what: "derivative",
-                at: StateReport::new(model, self.mode, t, &self.q, &self.u),
-            });
-        }
-        Ok(())
-    }
-}
-
-/// Buffers for the drift evaluation and the observer's `(q, u)`.
-struct Monitor<M: Model>
-where
-    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-{
-    q: OVector<f64, M::Q>,
-    u: OVector<f64, M::U>,
-    x: OVector<f64, M::X>,
-    phi: OVector<f64, M::C>,
-    r: OVector<f64, M::C>,
-    max: ConstraintResidual,
-}
-
-impl<M: Model> Monitor<M>
-where
-    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-{
-    fn new(model: &M) -> Self {
-        let d = model.dims();
-        Self {
-            q: OVector::zeros_generic(d.q, U1),
-            u: OVector::zeros_generic(d.u, U1),
-            x: OVector::zeros_generic(d.x, U1),
-            phi: OVector::zeros_generic(d.c, U1),
-            r: OVector::zeros_generic(d.c, U1),
-            max: ConstraintResidual::default(),
-        }
-    }
-
-    /// Updates the maxima with the residuals at `(t, self.q, self.u)`.
-    fn track(&mut self, model: &M, mode: usize, t: f64) {
-        let mp = model.position_residual(mode, t, &self.q, &mut self.phi);
-        let mr = model.velocity_residual(mode, t, &self.q, &self.u, &mut self.r);
-        // NaN-propagating max: a NaN residual must not be hidden by f64::max.
-        for i in 0..mp {
-            let v = self.phi[i].abs();
-            if v > self.max.position || v.is_nan() {
-                self.max.position = v;
-            }
-        }
-        for i in 0..mr {
-            let v = self.r[i].abs();
-            if v > self.max.velocity || v.is_nan() {
-                self.max.velocity = v;
-            }
-        }
-    }
-}
-
-/// Along the motion, `|Gλ − c|/|c|` may reach `CONSISTENCY_DRIFT_FACTOR · rtol` before the run is
-/// stopped as inconsistent (see [`simulate`]).
-pub const CONSISTENCY_DRIFT_FACTOR: f64 = 1e3;
-
-/// The consistency residual `|G λ − c|` at the initial and accepted states.
-struct ConsistencyCheck {
-    tol_rel: f64,
-    max: f64,
-    max_rel: f64,
-    failed: Option<(f64, ReactionStats)>,
-}
-
-impl ConsistencyCheck {
-    /// Records `st`; `true` if it exceeds the tolerance.
-    fn record(&mut self, st: ReactionStats) -> bool {
-        self.max = self.max.max(st.residual);
-        self.max_rel = self.max_rel.max(st.residual_rel);
-        st.residual_rel > self.tol_rel
-    }
-}
-
 /// What happened at an [`Event`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum EventKind {
@@ -462,128 +188,6 @@ pub struct Event {
     pub u: Vec<f64>,
 }
 
-/// The event functions of a mode at one state: `[conditions (max over modes) | gaps (one per
-/// contact) | user events]`, with the buffers they need.
-struct EventFns<M: Model>
-where
-    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-{
-    forces: ForceSolver,
-    q: OVector<f64, M::Q>,
-    u: OVector<f64, M::U>,
-    xdot: OVector<f64, M::X>,
-    gap_off: usize,
-    ev_off: usize,
-    len: usize,
-}
-
-impl<M: Model> EventFns<M>
-where
-    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-{
-    fn new(model: &M, options: ForceOptions) -> Self {
-        let info = model.info();
-        let d = model.dims();
-        let nc = info.modes.iter().map(|m| m.conditions.len()).max().unwrap_or(0);
-        let gap_off = nc;
-        let ev_off = gap_off + info.contacts.len();
-        Self {
-            forces: ForceSolver::new(model, options),
-            q: OVector::zeros_generic(d.q, U1),
-            u: OVector::zeros_generic(d.u, U1),
-            xdot: OVector::zeros_generic(d.x, U1),
-            gap_off,
-            ev_off,
-            len: ev_off + info.events.len(),
-        }
-    }
-
-    /// Fills `out` at `(t, x)` in `mode`; returns whether `H` was of full column rank (always
-    /// `true` for a mode without conditions). `reaction_current`: `rhs` was last evaluated at
-    /// exactly this state (skips the reaction solve).
-    #[allow(clippy::too_many_arguments)]
-    fn eval(
-        &mut self,
-        model: &M,
-        rhs: &mut ModeRhs<'_, M>,
-        mode: usize,
-        t: f64,
-        x: &OVector<f64, M::X>,
-        reaction_current: bool,
-        out: &mut [f64],
-    ) -> Result<bool, SimError> {
-        let info = model.info();
-        split_state(x, &mut self.q, &mut self.u);
-        let nc = info.modes[mode].conditions.len();
-        for v in out[..self.gap_off].iter_mut() {
-            *v = 0.0;
-        }
-        let mut determinate = true;
-        if nc > 0 {
-            if !reaction_current {
-                rhs.eval(t, x, &mut self.xdot)?;
-            }
-            let st = self.forces.solve(model, mode, t, &self.q, &self.u, rhs.solver.reaction()).map_err(|e| {
-                SimError::NonFinite {
-                    what: match e {
-                        ForceError::NonFinite { quantity: "conditions" } => "reaction conditions",
-                        ForceError::NonFinite { .. } => "reaction basis H",
-                    },
-                    at: StateReport::new(model, mode, t, &self.q, &self.u),
-                }
-            })?;
-            determinate = st.determinate;
-            out[..nc].copy_from_slice(self.forces.conditions());
-        }
-        model.gaps(t, &self.q, &mut out[self.gap_off..self.ev_off]);
-        model.events(t, &self.q, &self.u, &mut out[self.ev_off..self.len]);
-        Ok(determinate)
-    }
-}
-
-/// Directions of the event functions for a step in `mode`.
-fn set_directions(
-    info: &crate::ModelInfo,
-    mode: usize,
-    conditions_checked: bool,
-    armed: &[bool],
-    gap_off: usize,
-    ev_off: usize,
-    dirs: &mut [Direction],
-) {
-    for d in dirs.iter_mut() {
-        *d = Direction::Ignore;
-    }
-    if conditions_checked {
-        for d in dirs[..info.modes[mode].conditions.len()].iter_mut() {
-            *d = Direction::Falling;
-        }
-    }
-    for (c, &a) in armed.iter().enumerate() {
-        if a {
-            dirs[gap_off + c] = Direction::Falling;
-        }
-    }
-    for d in dirs[ev_off..ev_off + info.events.len()].iter_mut() {
-        *d = Direction::Either;
-    }
-}
-
-/// The target mode of releasing the contact of condition `cond` of `mode`.
-fn release_of(info: &crate::ModelInfo, mode: usize, cond: usize) -> Result<(usize, usize, usize), SimError> {
-    let mi = &info.modes[mode];
-    let reaction = mi.conditions[cond];
-    let contact = info.reactions[reaction].contact;
-    let target = mi.releases.iter().find(|(c, _)| *c == contact).map(|&(_, m)| m).ok_or_else(|| {
-        SimError::InvalidInput(format!(
-            "mode '{}' has no release for contact '{}'",
-            mi.name,
-            info.contacts.get(contact).map_or("?", |c| c.name)
-        ))
-    })?;
-    Ok((reaction, contact, target))
-}
-
 /// Simulates from consistent initial values in `options.mode` at `t0` to `t_end`, switching modes
 /// when unilateral conditions fail (SPEC §5).
 ///
@@ -598,9 +202,10 @@ fn release_of(info: &crate::ModelInfo, mode: usize, cond: usize) -> Result<(usiz
 /// (from the minimum-norm physical reactions, only where `H` has full column rank; otherwise
 /// [`Summary::indeterminate`] is set and no release is based on them), the gaps of the contacts that
 /// are not active in the mode (once armed, see [`SimOptions::gap_tol`]) and the user events. The
-/// earliest crossing is located on the dense output ([`EventLocator`]); a release continues, with a
-/// fresh integrator, from the interpolated state at the crossing in the target mode of
-/// [`ModeInfo::releases`](crate::ModeInfo) (or stops, with `switch = false`); a re-contact stops.
+/// earliest crossing is located on the dense output ([`EventLocator`](crate::EventLocator)); a
+/// release continues, with a fresh integrator, from the interpolated state at the crossing in the
+/// target mode of [`ModeInfo::releases`](crate::ModeInfo) (or stops, with `switch = false`); a
+/// re-contact stops.
 pub fn simulate<M, O>(model: &M, options: &SimOptions, mut observer: O) -> Result<Summary<M>, SimError>
 where
     M: Model,
@@ -608,8 +213,17 @@ where
     O: FnMut(f64, usize, &OVector<f64, M::Q>, &OVector<f64, M::U>) -> Control,
 {
     let start = Instant::now();
-    let info = model.info();
-    let mut mode = options.mode;
+    let mode_name = check_input(model.info(), options)?;
+    let init = consistent_initial_values(model, options.mode, options.t0, &options.init)?;
+    let mut run = Run::new(model, options, &init);
+    // One segment per mode visited, until one ends the run.
+    while let SegmentEnd::Switch = run.segment(&mut observer)? {}
+    Ok(run.into_summary(mode_name, init, start))
+}
+
+/// The name of the starting mode, after checking the mode index, the sample interval and the span.
+fn check_input(info: &ModelInfo, options: &SimOptions) -> Result<&'static str, SimError> {
+    let mode = options.mode;
     let mode_name = info.modes.get(mode).map(|m| m.name).ok_or_else(|| {
         SimError::InvalidInput(format!("mode index {mode} out of range ({} modes)", info.modes.len()))
     })?;
@@ -622,481 +236,345 @@ where
     if !(t0.is_finite() && t_end.is_finite() && t_end >= t0) {
         return Err(SimError::InvalidInput(format!("need finite t0 <= t_end, got {t0}, {t_end}")));
     }
+    Ok(mode_name)
+}
 
-    let init = consistent_initial_values(model, mode, t0, &options.init)?;
-    let d = model.dims();
-    let mut x_seg = OVector::<f64, M::X>::zeros_generic(d.x, U1);
-    join_state(&init.q, &init.u, &mut x_seg);
-    let mut t_seg = t0;
+/// How a segment ended.
+enum SegmentEnd {
+    /// A release with `switch`: the next segment starts in `Run::mode` at `(Run::t_seg, Run::x_seg)`.
+    Switch,
+    /// The run is over (`t_end`, a stopping event, the observer); `(Run::t_seg, Run::x_seg)` is
+    /// the final state.
+    Done,
+}
 
-    let mut consistency = ConsistencyCheck { tol_rel: options.reaction.consistency_tol_rel, max: 0.0, max_rel: 0.0, failed: None };
-    let mut mon = Monitor::<M>::new(model);
-    let mut fns = EventFns::<M>::new(model, options.forces);
-    let nf = fns.len;
-    let (gap_off, ev_off) = (fns.gap_off, fns.ev_off);
-    let mut locator = EventLocator::new(nf, options.locate);
-    let mut g_old = vec![0.0; nf];
-    let mut g_new = vec![0.0; nf];
-    let mut g_from = vec![0.0; nf];
-    let mut dirs = vec![Direction::Ignore; nf];
-    let mut armed = vec![false; info.contacts.len()];
-    let mut xb = OVector::<f64, M::X>::zeros_generic(d.x, U1);
-    let mut xdot = OVector::<f64, M::X>::zeros_generic(d.x, U1);
+/// The run across its segments.
+struct Run<'a, M: Model>
+where
+    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+{
+    model: &'a M,
+    info: &'static ModelInfo,
+    options: &'a SimOptions,
+    /// The mode of the current segment, and its start (at the end of the run: the final state).
+    mode: usize,
+    t_seg: f64,
+    x_seg: OVector<f64, M::X>,
+    /// Derivative at the segment start (only for the reaction solve there).
+    xdot: OVector<f64, M::X>,
+    /// No segment has got past its start yet (releases at `t0` only): the consistency tolerance is
+    /// relaxed to the drift one after the check at the segment start.
+    first: bool,
+    /// Releases at a segment start in a row: a chain of them longer than the number of modes stops.
+    immediate_switches: usize,
+    segments: usize,
+    stats: IntegrationStats,
+    /// Rank of `A` over the integrated segments; `usize::MAX`, 0 before any.
+    min_rank: usize,
+    max_rank: usize,
+    stopped: bool,
+    monitor: Monitor<'a, M>,
+}
 
-    let mut events: Vec<Event> = Vec::new();
-    let mut stop_event = None;
-    let mut indeterminate = false;
-    let mut segments = 0usize;
-    let mut stats = crate::integrate::IntegrationStats::default();
-    let (mut min_rank, mut max_rank) = (usize::MAX, 0usize);
-    let mut stopped = false;
-    let mut last_reported: Option<f64> = None;
-    let mut k_sample = 1usize;
-    let span = t_end - t0;
-    let mut immediate_switches = 0usize;
-    let mut first = true;
+impl<'a, M: Model> Run<'a, M>
+where
+    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+{
+    fn new(model: &'a M, options: &'a SimOptions, init: &InitialValues<M>) -> Self {
+        let d = model.dims();
+        let mut x_seg = OVector::<f64, M::X>::zeros_generic(d.x, U1);
+        join_state(&init.q, &init.u, &mut x_seg);
+        Self {
+            model,
+            info: model.info(),
+            options,
+            mode: options.mode,
+            t_seg: options.t0,
+            x_seg,
+            xdot: OVector::zeros_generic(d.x, U1),
+            first: true,
+            immediate_switches: 0,
+            segments: 0,
+            stats: IntegrationStats::default(),
+            min_rank: usize::MAX,
+            max_rank: 0,
+            stopped: false,
+            monitor: Monitor::new(model, options),
+        }
+    }
 
-    let mut x_event = OVector::<f64, M::X>::zeros_generic(d.x, U1);
-    let mut t_event: Option<f64> = None;
-    #[allow(clippy::too_many_arguments)]
-    let push_event = |events: &mut Vec<Event>,
-                      kind: EventKind,
-                      name: &'static str,
-                      reaction: Option<&'static str>,
-                      from_mode: usize,
-                      to_mode: usize,
-                      t: f64,
-                      q: &OVector<f64, M::Q>,
-                      u: &OVector<f64, M::U>| {
-        events.push(Event { t, kind, name, reaction, from_mode, to_mode, q: q.as_slice().to_vec(), u: u.as_slice().to_vec() });
-    };
+    /// One segment in `self.mode` from `(self.t_seg, self.x_seg)`.
+    fn segment<O>(&mut self, observer: &mut O) -> Result<SegmentEnd, SimError>
+    where
+        O: FnMut(f64, usize, &OVector<f64, M::Q>, &OVector<f64, M::U>) -> Control,
+    {
+        self.segments += 1;
+        let mut rhs = ModeRhs::new(self.model, self.mode, self.options.reaction);
+        if let Some(end) = self.begin_segment(&mut rhs, observer)? {
+            return Ok(end);
+        }
+        self.integrate_segment(rhs, observer)
+    }
 
-    loop {
-        segments += 1;
-        let mut rhs = ModeRhs::new(model, mode, options.reaction);
-        // Consistency at the segment start. At t0 the state is exactly on the manifold after
-        // initialization, so a failure is a contradiction in the model's constraints, not drift;
-        // after a release it is the drift tolerance (the tolerance is relaxed after this check).
-        rhs.eval(t_seg, &x_seg, &mut xdot)?;
-        if let Some(st) = rhs.last {
-            if consistency.record(st) {
-                return Err(SimError::Reaction {
-                    error: ReactionError::Inconsistent { residual: st.residual, relative: st.residual_rel, rank: st.rank, rows: st.rows },
-                    at: StateReport::from_state(model, mode, t_seg, &x_seg),
-                });
+    /// The checks at the segment start, then the observer there; `Some` if the segment ends before
+    /// any step (a condition already failing, the observer stopping).
+    fn begin_segment<O>(&mut self, rhs: &mut ModeRhs<'a, M>, observer: &mut O) -> Result<Option<SegmentEnd>, SimError>
+    where
+        O: FnMut(f64, usize, &OVector<f64, M::Q>, &OVector<f64, M::U>) -> Control,
+    {
+        let (model, mode, t) = (self.model, self.mode, self.t_seg);
+        self.check_consistency_at_start(rhs)?;
+        let m = &mut self.monitor;
+        m.set_state(&self.x_seg);
+        m.drift.track(model, mode, t, &m.q, &m.u);
+
+        // Event functions at the segment start.
+        let nc = self.info.modes[mode].conditions.len();
+        let det_start = m.fns.eval(model, rhs, mode, t, &self.x_seg, true, &mut m.g_old)?;
+        if nc > 0 && !det_start {
+            m.indeterminate = true;
+        }
+        if nc > 0 && det_start {
+            if let Some(end) = self.release_at_start(nc, observer)? {
+                return Ok(Some(end));
             }
         }
-        if first {
+        self.first = false;
+        self.immediate_switches = 0;
+        let m = &mut self.monitor;
+        m.det_old = det_start;
+        m.arm_gaps(mode);
+
+        if observer(t, mode, &m.q, &m.u) == Control::Stop {
+            self.stopped = true;
+            return Ok(Some(SegmentEnd::Done));
+        }
+        m.last_reported = Some(t);
+        Ok(None)
+    }
+
+    /// Consistency at the segment start. At t0 the state is exactly on the manifold after
+    /// initialization, so a failure is a contradiction in the model's constraints, not drift;
+    /// after a release it is the drift tolerance (the tolerance is relaxed after this check).
+    fn check_consistency_at_start(&mut self, rhs: &mut ModeRhs<'a, M>) -> Result<(), SimError> {
+        rhs.eval(self.t_seg, &self.x_seg, &mut self.xdot)?;
+        let consistency = &mut self.monitor.consistency;
+        if let Some(st) = rhs.last {
+            if consistency.record(st) {
+                return Err(inconsistent(self.model, self.mode, self.t_seg, &self.x_seg, st));
+            }
+        }
+        if self.first {
             // Along the motion, redundant constraints are consistent only up to the drift off the
             // constraint manifold, which the integration tolerance controls: measured on the seed's
             // S1 (8 rows, rank 5) over 30 s, max |Gλ − c|/|c| ≈ 5·rtol … 20·rtol for rtol = 1e-6 …
             // 1e-10. A factor 1e3 leaves room for long runs; a contradiction gives O(1).
-            consistency.tol_rel = consistency.tol_rel.max(CONSISTENCY_DRIFT_FACTOR * options.rtol);
+            consistency.tol_rel = consistency.tol_rel.max(CONSISTENCY_DRIFT_FACTOR * self.options.rtol);
         }
-        split_state(&x_seg, &mut mon.q, &mut mon.u);
-        mon.track(model, mode, t_seg);
+        Ok(())
+    }
 
-        // Event functions at the segment start.
-        let nc = info.modes[mode].conditions.len();
-        let det_start = fns.eval(model, &mut rhs, mode, t_seg, &x_seg, true, &mut g_old)?;
-        if nc > 0 && !det_start {
-            indeterminate = true;
-        }
-        if nc > 0 && det_start {
-            // A condition already failing (beyond round-off) releases at once.
-            let scale = 1.0 + fns.forces.x().iter().fold(0.0f64, |a, v| a.max(v.abs()));
-            let tol = options.condition_tol * scale;
-            let worst = (0..nc).min_by(|&a, &b| g_old[a].total_cmp(&g_old[b])).filter(|&i| g_old[i] < -tol);
-            if let Some(i) = worst {
-                let (reaction, contact, target) = release_of(info, mode, i)?;
-                push_event(
-                    &mut events,
-                    EventKind::Release,
-                    info.contacts[contact].name,
-                    Some(info.reactions[reaction].name),
-                    mode,
-                    target,
-                    t_seg,
-                    &mon.q,
-                    &mon.u,
-                );
-                immediate_switches += 1;
-                if options.switch && immediate_switches <= info.modes.len() {
-                    mode = target;
-                    continue;
-                }
-                stop_event = Some(events.len() - 1);
-                if last_reported != Some(t_seg) {
-                    observer(t_seg, mode, &mon.q, &mon.u);
-                }
-                break;
-            }
+    /// A condition already failing at the segment start (beyond round-off) releases at once: the
+    /// next segment starts here in the target mode (`Switch`), or, with `switch = false` or after
+    /// more releases in a row than there are modes, the run stops (`Done`). Otherwise the
+    /// conditions within round-off of the limit count as holding, at 0, and `None` is returned.
+    fn release_at_start<O>(&mut self, nc: usize, observer: &mut O) -> Result<Option<SegmentEnd>, SimError>
+    where
+        O: FnMut(f64, usize, &OVector<f64, M::Q>, &OVector<f64, M::U>) -> Control,
+    {
+        let (info, mode, t) = (self.info, self.mode, self.t_seg);
+        let m = &mut self.monitor;
+        let scale = 1.0 + m.fns.forces.x().iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let tol = self.options.condition_tol * scale;
+        let g = &mut m.g_old;
+        let worst = (0..nc).min_by(|&a, &b| g[a].total_cmp(&g[b])).filter(|&i| g[i] < -tol);
+        let Some(i) = worst else {
             // Within round-off of the limit: holding, at 0.
-            for v in g_old[..nc].iter_mut() {
+            for v in g[..nc].iter_mut() {
                 if *v < 0.0 {
                     *v = 0.0;
                 }
             }
+            return Ok(None);
+        };
+        let (reaction, contact, target) = release_of(info, mode, i)?;
+        let (q, u) = m.event_state(&self.x_seg);
+        let (name, reaction) = (info.contacts[contact].name, Some(info.reactions[reaction].name));
+        m.events.push(Event { t, kind: EventKind::Release, name, reaction, from_mode: mode, to_mode: target, q, u });
+        self.immediate_switches += 1;
+        if self.options.switch && self.immediate_switches <= info.modes.len() {
+            self.mode = target;
+            return Ok(Some(SegmentEnd::Switch));
         }
-        first = false;
-        immediate_switches = 0;
-        let mut det_old = det_start;
-        for (c, a) in armed.iter_mut().enumerate() {
-            let contact = &info.contacts[c];
-            *a = contact.has_gap && !contact_active(info, mode, c) && g_old[gap_off + c] > options.gap_tol;
+        m.stop_event = Some(m.events.len() - 1);
+        if m.last_reported != Some(t) {
+            observer(t, mode, &m.q, &m.u);
         }
+        Ok(Some(SegmentEnd::Done))
+    }
 
-        if observer(t_seg, mode, &mon.q, &mon.u) == Control::Stop {
-            stopped = true;
-            break;
-        }
-        last_reported = Some(t_seg);
-
+    /// Integrates the segment with a fresh integrator, [`Monitor::accepted_step`] after every
+    /// accepted step, then decides how it ended.
+    fn integrate_segment<O>(&mut self, rhs: ModeRhs<'a, M>, observer: &mut O) -> Result<SegmentEnd, SimError>
+    where
+        O: FnMut(f64, usize, &OVector<f64, M::Q>, &OVector<f64, M::U>) -> Control,
+    {
+        let options = self.options;
+        let mode = self.mode;
         let mut dopri = Dopri5::new(
-            d.x,
+            self.model.dims().x,
             Dopri5Options {
                 rtol: options.rtol,
                 atol: options.atol,
                 h0: options.dt,
-                max_steps: options.max_steps.saturating_sub(stats.accepted + stats.rejected),
+                max_steps: options.max_steps.saturating_sub(self.stats.accepted + self.stats.rejected),
                 ..Dopri5Options::default()
             },
         );
-        let rhs = std::cell::RefCell::new(rhs);
-        let mut failure: Option<SimError> = None;
-        // (t, state, target) of a release to switch at.
-        let mut pending: Option<(f64, usize)> = None;
-        let mut observer_stop = false;
-        let seg_mode = mode;
+        let rhs = RefCell::new(rhs);
+        let mut steps = StepsOutcome::default();
+        let monitor = &mut self.monitor;
         let result = dopri.integrate(
-            t_seg,
-            &x_seg,
-            t_end,
+            self.t_seg,
+            &self.x_seg,
+            options.t_end,
             |t, x, xd| rhs.borrow_mut().eval(t, x, xd),
-            |step| {
-                // The last evaluation of a Dormand–Prince step (FSAL) is at the accepted state.
-                if let Some(st) = rhs.borrow().last {
-                    if consistency.record(st) {
-                        consistency.failed = Some((step.t_new, st));
-                        return Control::Stop;
-                    }
-                }
-                split_state(step.x_new, &mut mon.q, &mut mon.u);
-                mon.track(model, seg_mode, step.t_new);
-
-                // Event functions at the new state.
-                let det_new = match fns.eval(model, &mut rhs.borrow_mut(), seg_mode, step.t_new, step.x_new, true, &mut g_new) {
-                    Ok(det) => det,
-                    Err(e) => {
-                        failure = Some(e);
-                        return Control::Stop;
-                    }
-                };
-                if nc > 0 && !det_new {
-                    indeterminate = true;
-                }
-                set_directions(info, seg_mode, nc > 0 && det_old && det_new, &armed, gap_off, ev_off, &mut dirs);
-                let mut t_from = step.t_old;
-                g_from.copy_from_slice(&g_old);
-                let mut stop_at: Option<f64> = None;
-                loop {
-                    let found = locator.locate(t_from, step.t_new, &g_from, &g_new, &dirs, |tau, g| {
-                        step.interpolate(tau, &mut xb);
-                        fns.eval(model, &mut rhs.borrow_mut(), seg_mode, tau, &xb, false, g).map(|_| ())
-                    });
-                    let crossing = match found {
-                        Ok(Some(c)) => c,
-                        Ok(None) => break,
-                        Err(e) => {
-                            failure = Some(match e {
-                                LocateError::Eval(e) => e,
-                                LocateError::NonFinite { t, .. } => {
-                                    step.interpolate(t, &mut xb);
-                                    SimError::NonFinite { what: "event function", at: StateReport::from_state(model, seg_mode, t, &xb) }
-                                }
-                                LocateError::InvalidInput(s) => SimError::InvalidInput(s.to_string()),
-                            });
-                            return Control::Stop;
-                        }
-                    };
-                    let te = crossing.t;
-                    step.interpolate(te, &mut xb);
-                    let mut qe = mon.q.clone();
-                    let mut ue = mon.u.clone();
-                    split_state(&xb, &mut qe, &mut ue);
-                    let i = crossing.index;
-                    if i < gap_off {
-                        let (reaction, contact, target) = match release_of(info, seg_mode, i) {
-                            Ok(r) => r,
-                            Err(e) => {
-                                failure = Some(e);
-                                return Control::Stop;
-                            }
-                        };
-                        push_event(
-                            &mut events,
-                            EventKind::Release,
-                            info.contacts[contact].name,
-                            Some(info.reactions[reaction].name),
-                            seg_mode,
-                            target,
-                            te,
-                            &qe,
-                            &ue,
-                        );
-                        if options.switch {
-                            pending = Some((te, target));
-                        } else {
-                            stop_event = Some(events.len() - 1);
-                        }
-                        stop_at = Some(te);
-                        break;
-                    } else if i < ev_off {
-                        let c = i - gap_off;
-                        push_event(&mut events, EventKind::Contact, info.contacts[c].name, None, seg_mode, seg_mode, te, &qe, &ue);
-                        stop_event = Some(events.len() - 1);
-                        stop_at = Some(te);
-                        break;
-                    } else {
-                        let e = &info.events[i - ev_off];
-                        push_event(&mut events, EventKind::User, e.name, None, seg_mode, seg_mode, te, &qe, &ue);
-                        if e.stop {
-                            stop_event = Some(events.len() - 1);
-                            stop_at = Some(te);
-                            break;
-                        }
-                        // Go on looking for later crossings in the rest of the step.
-                        t_from = te;
-                        g_from.copy_from_slice(locator.values_after());
-                    }
-                }
-
-                // Observer.
-                let t_report = stop_at.unwrap_or(step.t_new);
-                if let Some(dt) = options.sample {
-                    loop {
-                        let ts = t0 + k_sample as f64 * dt;
-                        // t_end itself is reported after the integration, exactly once; an event
-                        // time that ends the segment is reported below.
-                        let beyond = if stop_at.is_some() { ts >= t_report } else { ts > t_report };
-                        if beyond || ts >= t_end - 1e-12 * span {
-                            break;
-                        }
-                        step.interpolate(ts, &mut mon.x);
-                        split_state(&mon.x, &mut mon.q, &mut mon.u);
-                        k_sample += 1;
-                        if observer(ts, seg_mode, &mon.q, &mon.u) == Control::Stop {
-                            observer_stop = true;
-                            return Control::Stop;
-                        }
-                    }
-                }
-                if let Some(te) = stop_at {
-                    step.interpolate(te, &mut mon.x);
-                    x_event.copy_from(&mon.x);
-                    t_event = Some(te);
-                    split_state(&mon.x, &mut mon.q, &mut mon.u);
-                    mon.track(model, seg_mode, te);
-                    if observer(te, seg_mode, &mon.q, &mon.u) == Control::Stop {
-                        observer_stop = true;
-                    }
-                    last_reported = Some(te);
-                    // Skip the samples at or before the event in the next segment.
-                    if let Some(dt) = options.sample {
-                        while t0 + k_sample as f64 * dt <= te {
-                            k_sample += 1;
-                        }
-                    }
-                    return Control::Stop;
-                }
-                if options.sample.is_none() {
-                    last_reported = Some(step.t_new);
-                    if observer(step.t_new, seg_mode, &mon.q, &mon.u) == Control::Stop {
-                        observer_stop = true;
-                        return Control::Stop;
-                    }
-                }
-                // Arm the gaps that have opened.
-                for (c, a) in armed.iter_mut().enumerate() {
-                    let contact = &info.contacts[c];
-                    if !*a && contact.has_gap && !contact_active(info, seg_mode, c) && g_new[gap_off + c] > options.gap_tol {
-                        *a = true;
-                    }
-                }
-                std::mem::swap(&mut g_old, &mut g_new);
-                det_old = det_new;
-                Control::Continue
-            },
+            |step| monitor.accepted_step(mode, step, &rhs, observer, &mut steps),
         );
         let rhs = rhs.into_inner();
         if rhs.min_rank != usize::MAX {
-            min_rank = min_rank.min(rhs.min_rank);
-            max_rank = max_rank.max(rhs.max_rank);
+            self.min_rank = self.min_rank.min(rhs.min_rank);
+            self.max_rank = self.max_rank.max(rhs.max_rank);
         }
         let outcome = match result {
             Ok(outcome) => outcome,
-            Err(e) => {
-                let (t, x) = (dopri.t(), dopri.state());
-                let used = stats.accepted + stats.rejected;
-                return Err(match e {
-                    IntegrateError::Rhs(e) => e,
-                    IntegrateError::StepSizeUnderflow { h, .. } => {
-                        SimError::StepSizeUnderflow { h, at: StateReport::from_state(model, mode, t, x) }
-                    }
-                    IntegrateError::TooManySteps { steps, .. } => {
-                        SimError::TooManySteps { steps: steps + used, at: StateReport::from_state(model, mode, t, x) }
-                    }
-                    IntegrateError::NonFinite { .. } => {
-                        SimError::NonFinite { what: "state", at: StateReport::from_state(model, mode, t, x) }
-                    }
-                    IntegrateError::InvalidInput(s) => SimError::InvalidInput(s.to_string()),
-                });
-            }
+            Err(e) => return Err(self.integration_failure(e, dopri.t(), dopri.state())),
         };
-        stats.accepted += outcome.stats.accepted;
-        stats.rejected += outcome.stats.rejected;
-        stats.rhs_evals += outcome.stats.rhs_evals;
-        if let Some(e) = failure {
+        self.stats.accepted += outcome.stats.accepted;
+        self.stats.rejected += outcome.stats.rejected;
+        self.stats.rhs_evals += outcome.stats.rhs_evals;
+        if let Some(e) = steps.failure {
             return Err(e);
         }
-        if let Some((t, st)) = consistency.failed {
-            return Err(SimError::Reaction {
-                error: ReactionError::Inconsistent { residual: st.residual, relative: st.residual_rel, rank: st.rank, rows: st.rows },
-                at: StateReport::from_state(model, mode, t, dopri.state()),
-            });
+        if let Some((t, st)) = self.monitor.consistency.failed {
+            return Err(inconsistent(self.model, mode, t, dopri.state(), st));
         }
-        if observer_stop {
-            stopped = true;
+        if steps.observer_stop {
+            self.stopped = true;
         }
+        Ok(self.end_segment(steps.pending, outcome.t, dopri.state(), observer))
+    }
+
+    /// After the integration of a segment that ended at `t_end` (state `x_end`): switch at a
+    /// `pending` release `(t, target)`, stop, or report `t_end`.
+    fn end_segment<O>(&mut self, pending: Option<(f64, usize)>, t_end: f64, x_end: &OVector<f64, M::X>, observer: &mut O) -> SegmentEnd
+    where
+        O: FnMut(f64, usize, &OVector<f64, M::Q>, &OVector<f64, M::U>) -> Control,
+    {
+        let m = &mut self.monitor;
         match pending {
-            Some((te, target)) if !stopped => {
+            Some((te, target)) if !self.stopped => {
                 // The state at the crossing, in the reduced mode.
-                x_seg.copy_from(&x_event);
-                t_event = None;
-                t_seg = te;
-                mode = target;
-                continue;
+                self.x_seg.copy_from(&m.x_event);
+                m.t_event = None;
+                self.t_seg = te;
+                self.mode = target;
+                return SegmentEnd::Switch;
             }
             _ => {}
         }
-        if stop_event.is_some() || stopped {
-            if let Some(te) = t_event {
+        if m.stop_event.is_some() || self.stopped {
+            if let Some(te) = m.t_event {
                 // Ended at an event: the state at the crossing.
-                t_seg = te;
-                x_seg.copy_from(&x_event);
+                self.t_seg = te;
+                self.x_seg.copy_from(&m.x_event);
             } else {
-                t_seg = outcome.t;
-                x_seg.copy_from(dopri.state());
+                self.t_seg = t_end;
+                self.x_seg.copy_from(x_end);
             }
-            break;
+            return SegmentEnd::Done;
         }
         // Reached t_end.
-        t_seg = outcome.t;
-        x_seg.copy_from(dopri.state());
-        if options.sample.is_some() && last_reported != Some(t_seg) {
-            split_state(&x_seg, &mut mon.q, &mut mon.u);
-            observer(t_seg, mode, &mon.q, &mon.u);
+        self.t_seg = t_end;
+        self.x_seg.copy_from(x_end);
+        if self.options.sample.is_some() && m.last_reported != Some(self.t_seg) {
+            m.set_state(&self.x_seg);
+            observer(self.t_seg, self.mode, &m.q, &m.u);
         }
-        break;
+        SegmentEnd::Done
     }
-    let mut q = OVector::<f64, M::Q>::zeros_generic(d.q, U1);
-    let mut u = OVector::<f64, M::U>::zeros_generic(d.u, U1);
-    split_state(&x_seg, &mut q, &mut u);
-    let (min_rank, max_rank) = if min_rank == usize::MAX { (0, 0) } else { (min_rank, max_rank) };
-    Ok(Summary {
-        mode: mode_name,
-        final_mode: mode,
-        final_mode_name: info.modes[mode].name,
-        events,
-        stop_event,
-        indeterminate,
-        segments,
-        steps: stats.accepted,
-        rejected: stats.rejected,
-        rhs_evals: stats.rhs_evals,
-        wall_s: start.elapsed().as_secs_f64(),
-        t: t_seg,
-        q,
-        u,
-        stopped,
-        max_constraint_residual: mon.max,
-        max_consistency_residual: consistency.max,
-        max_consistency_residual_rel: consistency.max_rel,
-        min_rank,
-        max_rank,
-        init,
-    })
+
+    /// The [`SimError`] of a failed integration, stopped at `(t, x)`.
+    fn integration_failure(&self, e: IntegrateError<SimError>, t: f64, x: &OVector<f64, M::X>) -> SimError {
+        let (model, mode) = (self.model, self.mode);
+        let used = self.stats.accepted + self.stats.rejected;
+        match e {
+            IntegrateError::Rhs(e) => e,
+            IntegrateError::StepSizeUnderflow { h, .. } => SimError::StepSizeUnderflow { h, at: StateReport::from_state(model, mode, t, x) },
+            IntegrateError::TooManySteps { steps, .. } => {
+                SimError::TooManySteps { steps: steps + used, at: StateReport::from_state(model, mode, t, x) }
+            }
+            IntegrateError::NonFinite { .. } => SimError::NonFinite { what: "state", at: StateReport::from_state(model, mode, t, x) },
+            IntegrateError::InvalidInput(s) => SimError::InvalidInput(s.to_string()),
+        }
+    }
+
+    fn into_summary(self, mode_name: &'static str, init: InitialValues<M>, start: Instant) -> Summary<M> {
+        let d = self.model.dims();
+        let mut q = OVector::<f64, M::Q>::zeros_generic(d.q, U1);
+        let mut u = OVector::<f64, M::U>::zeros_generic(d.u, U1);
+        split_state(&self.x_seg, &mut q, &mut u);
+        let (min_rank, max_rank) = if self.min_rank == usize::MAX { (0, 0) } else { (self.min_rank, self.max_rank) };
+        let m = self.monitor;
+        Summary {
+            mode: mode_name,
+            final_mode: self.mode,
+            final_mode_name: self.info.modes[self.mode].name,
+            events: m.events,
+            stop_event: m.stop_event,
+            indeterminate: m.indeterminate,
+            segments: self.segments,
+            steps: self.stats.accepted,
+            rejected: self.stats.rejected,
+            rhs_evals: self.stats.rhs_evals,
+            wall_s: start.elapsed().as_secs_f64(),
+            t: self.t_seg,
+            q,
+            u,
+            stopped: self.stopped,
+            max_constraint_residual: m.drift.max,
+            max_consistency_residual: m.consistency.max,
+            max_consistency_residual_rel: m.consistency.max_rel,
+            min_rank,
+            max_rank,
+            init,
+        }
+    }
 }
 
-/// Everything about the reaction at one state, as plain dynamic matrices (allocates; for tests and
-/// reports, not for the hot path).
-#[derive(Clone, Debug, PartialEq)]
-pub struct ReactionReport {
-    /// `A` (`rows × n`).
-    pub a: DMatrix<f64>,
-    pub b: DVector<f64>,
-    pub mass: DMatrix<f64>,
-    pub force: DVector<f64>,
-    /// A basic solution `λ` (not unique when rank-deficient).
-    pub lambda: DVector<f64>,
-    /// The generalized reaction `A'λ` (unique).
-    pub reaction: DVector<f64>,
-    pub udot: DVector<f64>,
-    pub rows: usize,
-    pub rank: usize,
-    /// `|G λ − c|` and relative to `|c|`.
-    pub residual: f64,
-    pub residual_rel: f64,
-}
-
-/// The reaction at `(t, q, u)` in `mode`, with default [`ReactionOptions`].
-pub fn evaluate_reaction<M: Model>(
-    model: &M,
-    mode: usize,
-    t: f64,
-    q: &OVector<f64, M::Q>,
-    u: &OVector<f64, M::U>,
-) -> Result<ReactionReport, ReactionError>
+/// The error of a consistency residual `st` beyond the tolerance at `(t, x)` in `mode`.
+fn inconsistent<M: Model>(model: &M, mode: usize, t: f64, x: &OVector<f64, M::X>, st: ReactionStats) -> SimError
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
-    evaluate_reaction_with(model, mode, t, q, u, &ReactionOptions::default())
+    SimError::Reaction {
+        error: ReactionError::Inconsistent { residual: st.residual, relative: st.residual_rel, rank: st.rank, rows: st.rows },
+        at: StateReport::from_state(model, mode, t, x),
+    }
 }
 
-/// [`evaluate_reaction`] with explicit options.
-pub fn evaluate_reaction_with<M: Model>(
-    model: &M,
-    mode: usize,
-    t: f64,
-    q: &OVector<f64, M::Q>,
-    u: &OVector<f64, M::U>,
-    options: &ReactionOptions,
-) -> Result<ReactionReport, ReactionError>
-where
-    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-{
-    let d = model.dims();
-    let n = d.u.value();
-    let mut mass = OMatrix::<f64, M::U, M::U>::zeros_generic(d.u, d.u);
-    let mut force = OVector::<f64, M::U>::zeros_generic(d.u, U1);
-    let mut a = OMatrix::<f64, M::C, M::U>::zeros_generic(d.c, d.u);
-    let mut b = OVector::<f64, M::C>::zeros_generic(d.c, U1);
-    model.mass(t, q, &mut mass);
-    model.force(t, q, u, &mut force);
-    let m = model.constraint_accel(mode, t, q, u, &mut a, &mut b);
-    let mut solver = ReactionSolver::new(d.u, d.c, *options);
-    let stats = solver.solve(m, &mass, &force, &a, &b)?;
-    Ok(ReactionReport {
-        a: DMatrix::from_fn(m, n, |i, j| a[(i, j)]),
-        b: DVector::from_fn(m, |i, _| b[i]),
-        mass: DMatrix::from_fn(n, n, |i, j| mass[(i, j)]),
-        force: DVector::from_fn(n, |i, _| force[i]),
-        lambda: DVector::from_fn(m, |i, _| solver.lambda()[i]),
-        reaction: DVector::from_fn(n, |i, _| solver.reaction()[i]),
-        udot: DVector::from_fn(n, |i, _| solver.udot()[i]),
-        rows: m,
-        rank: stats.rank,
-        residual: stats.residual,
-        residual_rel: stats.residual_rel,
-    })
+/// The target mode of releasing the contact of condition `cond` of `mode`, as
+/// `(reaction, contact, target)`.
+fn release_of(info: &ModelInfo, mode: usize, cond: usize) -> Result<(usize, usize, usize), SimError> {
+    let mi = &info.modes[mode];
+    let reaction = mi.conditions[cond];
+    let contact = info.reactions[reaction].contact;
+    let target = mi.releases.iter().find(|(c, _)| *c == contact).map(|&(_, m)| m).ok_or_else(|| {
+        SimError::InvalidInput(format!(
+            "mode '{}' has no release for contact '{}'",
+            mi.name,
+            info.contacts.get(contact).map_or("?", |c| c.name)
+        ))
+    })?;
+    Ok((reaction, contact, target))
 }

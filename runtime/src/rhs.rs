@@ -1,0 +1,119 @@
+//! The right-hand side `ẋ = (q̇, u̇)` of one mode ([`ModeRhs`]), `u̇` from the reaction formula, and
+//! the check that redundant constraints stay consistent along the motion ([`ConsistencyCheck`]).
+
+use crate::model::{Model, ModelAllocator};
+use crate::reaction::{ReactionOptions, ReactionSolver, ReactionStats};
+use crate::state::{join_state, split_state, SimError, StateReport};
+use nalgebra::{DefaultAllocator, OMatrix, OVector, U1};
+
+/// The right-hand side `ẋ = (q̇, u̇)` of one mode, with every buffer it needs; usable with
+/// any integrator (and for event location on dense output).
+pub struct ModeRhs<'m, M: Model>
+where
+    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+{
+    model: &'m M,
+    mode: usize,
+    q: OVector<f64, M::Q>,
+    u: OVector<f64, M::U>,
+    qdot: OVector<f64, M::Q>,
+    mass: OMatrix<f64, M::U, M::U>,
+    force: OVector<f64, M::U>,
+    a: OMatrix<f64, M::C, M::U>,
+    b: OVector<f64, M::C>,
+    pub solver: ReactionSolver<M::U, M::C>,
+    pub max_consistency_residual: f64,
+    pub max_consistency_residual_rel: f64,
+    pub min_rank: usize,
+    pub max_rank: usize,
+    pub last: Option<ReactionStats>,
+}
+
+impl<'m, M: Model> ModeRhs<'m, M>
+where
+    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+{
+    /// The consistency of redundant constraints (the paper's (1.3)) holds on the constraint
+    /// manifold only; the trial states of a Runge–Kutta step are off it by the local error, so
+    /// `eval` never rejects them for inconsistency. [`simulate`](crate::simulate()) checks `last`
+    /// at the initial state and at every accepted state instead, against
+    /// `options.consistency_tol_rel`.
+    pub fn new(model: &'m M, mode: usize, options: ReactionOptions) -> Self {
+        let d = model.dims();
+        let options = ReactionOptions { consistency_tol_rel: f64::INFINITY, ..options };
+        Self {
+            model,
+            mode,
+            q: OVector::zeros_generic(d.q, U1),
+            u: OVector::zeros_generic(d.u, U1),
+            qdot: OVector::zeros_generic(d.q, U1),
+            mass: OMatrix::zeros_generic(d.u, d.u),
+            force: OVector::zeros_generic(d.u, U1),
+            a: OMatrix::zeros_generic(d.c, d.u),
+            b: OVector::zeros_generic(d.c, U1),
+            solver: ReactionSolver::new(d.u, d.c, options),
+            max_consistency_residual: 0.0,
+            max_consistency_residual_rel: 0.0,
+            min_rank: usize::MAX,
+            max_rank: 0,
+            last: None,
+        }
+    }
+
+    /// `xdot = f(t, x)`. Allocation-free except when reporting an error.
+    pub fn eval(&mut self, t: f64, x: &OVector<f64, M::X>, xdot: &mut OVector<f64, M::X>) -> Result<(), SimError> {
+        let model = self.model;
+        split_state(x, &mut self.q, &mut self.u);
+        if !x.iter().all(|v| v.is_finite()) {
+            return Err(SimError::NonFinite {
+                what: "state",
+                at: StateReport::new(model, self.mode, t, &self.q, &self.u),
+            });
+        }
+        model.rates(t, &self.q, &self.u, &mut self.qdot);
+        model.mass(t, &self.q, &mut self.mass);
+        model.force(t, &self.q, &self.u, &mut self.force);
+        let m = model.constraint_accel(self.mode, t, &self.q, &self.u, &mut self.a, &mut self.b);
+        let stats = self.solver.solve(m, &self.mass, &self.force, &self.a, &self.b).map_err(|error| {
+            SimError::Reaction { error, at: StateReport::new(model, self.mode, t, &self.q, &self.u) }
+        })?;
+        self.max_consistency_residual = self.max_consistency_residual.max(stats.residual);
+        self.max_consistency_residual_rel = self.max_consistency_residual_rel.max(stats.residual_rel);
+        self.min_rank = self.min_rank.min(stats.rank);
+        self.max_rank = self.max_rank.max(stats.rank);
+        self.last = Some(stats);
+        join_state(&self.qdot, self.solver.udot(), xdot);
+        if !xdot.iter().all(|v| v.is_finite()) {
+            return Err(SimError::NonFinite {
+                what: "derivative",
+                at: StateReport::new(model, self.mode, t, &self.q, &self.u),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Along the motion, `|Gλ − c|/|c|` may reach `CONSISTENCY_DRIFT_FACTOR · rtol` before the run is
+/// stopped as inconsistent (see [`simulate`](crate::simulate())).
+pub const CONSISTENCY_DRIFT_FACTOR: f64 = 1e3;
+
+/// The consistency residual `|G λ − c|` at the initial and accepted states.
+pub(crate) struct ConsistencyCheck {
+    /// Bound on `|G λ − c| / |c|`: the options' at `t0`, relaxed by
+    /// [`CONSISTENCY_DRIFT_FACTOR`]` · rtol` after that.
+    pub(crate) tol_rel: f64,
+    pub(crate) max: f64,
+    pub(crate) max_rel: f64,
+    /// The accepted state `(t, stats)` beyond the bound, seen inside the integrator's step
+    /// callback; the run stops there with an error.
+    pub(crate) failed: Option<(f64, ReactionStats)>,
+}
+
+impl ConsistencyCheck {
+    /// Records `st`; `true` if it exceeds the tolerance.
+    pub(crate) fn record(&mut self, st: ReactionStats) -> bool {
+        self.max = self.max.max(st.residual);
+        self.max_rel = self.max_rel.max(st.residual_rel);
+        st.residual_rel > self.tol_rel
+    }
+}

@@ -1,0 +1,388 @@
+//! What is checked and reported along a segment, at its start and after every accepted step: the
+//! consistency of redundant constraints and the drift off the constraint manifold, the event
+//! functions and their earliest crossing on the dense output (a release, a re-contact, a user
+//! event), and the observer's times (every step, or the samples `t0 + k·sample`).
+
+use super::{release_of, ConstraintResidual, Event, EventKind, SimOptions};
+use crate::event_functions::{set_directions, EventFns};
+use crate::events::{Crossing, Direction, EventLocator, LocateError};
+use crate::forces::contact_active;
+use crate::integrate::{Control, Step};
+use crate::model::{Model, ModelAllocator, ModelInfo};
+use crate::rhs::{ConsistencyCheck, ModeRhs};
+use crate::state::{split_state, SimError, StateReport};
+use nalgebra::{DefaultAllocator, OVector, U1};
+use std::cell::RefCell;
+
+/// The largest constraint violations seen, with the buffers to evaluate them.
+pub(super) struct Drift<M: Model>
+where
+    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+{
+    phi: OVector<f64, M::C>,
+    r: OVector<f64, M::C>,
+    pub(super) max: ConstraintResidual,
+}
+
+impl<M: Model> Drift<M>
+where
+    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+{
+    fn new(model: &M) -> Self {
+        let d = model.dims();
+        Self { phi: OVector::zeros_generic(d.c, U1), r: OVector::zeros_generic(d.c, U1), max: ConstraintResidual::default() }
+    }
+
+    /// Updates the maxima with the residuals at `(t, q, u)`.
+    pub(super) fn track(&mut self, model: &M, mode: usize, t: f64, q: &OVector<f64, M::Q>, u: &OVector<f64, M::U>) {
+        let mp = model.position_residual(mode, t, q, &mut self.phi);
+        let mr = model.velocity_residual(mode, t, q, u, &mut self.r);
+        // NaN-propagating max: a NaN residual must not be hidden by f64::max.
+        for i in 0..mp {
+            let v = self.phi[i].abs();
+            if v > self.max.position || v.is_nan() {
+                self.max.position = v;
+            }
+        }
+        for i in 0..mr {
+            let v = self.r[i].abs();
+            if v > self.max.velocity || v.is_nan() {
+                self.max.velocity = v;
+            }
+        }
+    }
+}
+
+/// What the accepted steps of a segment leave for its end: the integrator's step callback can only
+/// answer continue or stop.
+#[derive(Default)]
+pub(super) struct StepsOutcome {
+    pub(super) failure: Option<SimError>,
+    /// A release `(t, target mode)` to switch at.
+    pub(super) pending: Option<(f64, usize)>,
+    /// The observer asked to stop.
+    pub(super) observer_stop: bool,
+}
+
+/// The buffers and running results of the checks along the motion, kept across segments.
+pub(super) struct Monitor<'a, M: Model>
+where
+    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+{
+    model: &'a M,
+    info: &'static ModelInfo,
+    options: &'a SimOptions,
+    /// `t_end − t0`, scale of the tolerance that keeps the last sample off `t_end`.
+    span: f64,
+    pub(super) consistency: ConsistencyCheck,
+    pub(super) drift: Drift<M>,
+    pub(super) fns: EventFns<M>,
+    locator: EventLocator,
+    /// Event function values at the start of the step, at its end, and at the start of the part
+    /// of the step still to search.
+    pub(super) g_old: Vec<f64>,
+    g_new: Vec<f64>,
+    g_from: Vec<f64>,
+    dirs: Vec<Direction>,
+    /// Per contact: its gap is monitored for re-contact (see [`SimOptions::gap_tol`]).
+    armed: Vec<bool>,
+    /// The conditions were determinate (`H` of full column rank) at the start of the step.
+    pub(super) det_old: bool,
+    /// The state last checked or reported, as the observer gets it.
+    pub(super) q: OVector<f64, M::Q>,
+    pub(super) u: OVector<f64, M::U>,
+    /// Dense output at a sample or event time; at the root finder's trial times.
+    x_out: OVector<f64, M::X>,
+    xb: OVector<f64, M::X>,
+    /// The crossing that ended the segment: time and state.
+    pub(super) t_event: Option<f64>,
+    pub(super) x_event: OVector<f64, M::X>,
+    pub(super) events: Vec<Event>,
+    pub(super) stop_event: Option<usize>,
+    pub(super) indeterminate: bool,
+    pub(super) last_reported: Option<f64>,
+    /// Index `k` of the next sample time `t0 + k·sample`.
+    k_sample: usize,
+}
+
+impl<'a, M: Model> Monitor<'a, M>
+where
+    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+{
+    pub(super) fn new(model: &'a M, options: &'a SimOptions) -> Self {
+        let info = model.info();
+        let d = model.dims();
+        let fns = EventFns::<M>::new(model, options.forces);
+        let nf = fns.len;
+        Self {
+            model,
+            info,
+            options,
+            span: options.t_end - options.t0,
+            consistency: ConsistencyCheck { tol_rel: options.reaction.consistency_tol_rel, max: 0.0, max_rel: 0.0, failed: None },
+            drift: Drift::new(model),
+            fns,
+            locator: EventLocator::new(nf, options.locate),
+            g_old: vec![0.0; nf],
+            g_new: vec![0.0; nf],
+            g_from: vec![0.0; nf],
+            dirs: vec![Direction::Ignore; nf],
+            armed: vec![false; info.contacts.len()],
+            det_old: false,
+            q: OVector::zeros_generic(d.q, U1),
+            u: OVector::zeros_generic(d.u, U1),
+            x_out: OVector::zeros_generic(d.x, U1),
+            xb: OVector::zeros_generic(d.x, U1),
+            t_event: None,
+            x_event: OVector::zeros_generic(d.x, U1),
+            events: Vec::new(),
+            stop_event: None,
+            indeterminate: false,
+            last_reported: None,
+            k_sample: 1,
+        }
+    }
+
+    /// `(self.q, self.u)` from `x`.
+    pub(super) fn set_state(&mut self, x: &OVector<f64, M::X>) {
+        split_state(x, &mut self.q, &mut self.u);
+    }
+
+    /// `(q, u)` of the state `x`, as an [`Event`] stores them (allocates; only at events).
+    pub(super) fn event_state(&self, x: &OVector<f64, M::X>) -> (Vec<f64>, Vec<f64>) {
+        let (nq, nu) = (self.q.nrows(), self.u.nrows());
+        (x.as_slice()[..nq].to_vec(), x.as_slice()[nq..nq + nu].to_vec())
+    }
+
+    /// At the segment start in `mode`: arms exactly the gaps already open (`g_old`).
+    pub(super) fn arm_gaps(&mut self, mode: usize) {
+        let (gap_off, gap_tol) = (self.fns.gap_off, self.options.gap_tol);
+        for (c, a) in self.armed.iter_mut().enumerate() {
+            *a = gap_opened(self.info, mode, c, self.g_old[gap_off + c], gap_tol);
+        }
+    }
+
+    /// After a step in `mode`: arms the gaps that have opened (`g_new`); an armed gap stays armed.
+    fn arm_opened_gaps(&mut self, mode: usize) {
+        let (gap_off, gap_tol) = (self.fns.gap_off, self.options.gap_tol);
+        for (c, a) in self.armed.iter_mut().enumerate() {
+            if !*a && gap_opened(self.info, mode, c, self.g_new[gap_off + c], gap_tol) {
+                *a = true;
+            }
+        }
+    }
+
+    /// The integrator's callback after an accepted `step` of a segment in `mode`; `Stop` ends the
+    /// segment (a failure is left in `out.failure`).
+    pub(super) fn accepted_step<O>(
+        &mut self,
+        mode: usize,
+        step: &Step<'_, M::X>,
+        rhs: &RefCell<ModeRhs<'_, M>>,
+        observer: &mut O,
+        out: &mut StepsOutcome,
+    ) -> Control
+    where
+        O: FnMut(f64, usize, &OVector<f64, M::Q>, &OVector<f64, M::U>) -> Control,
+    {
+        match self.check_step(mode, step, rhs, observer, out) {
+            Ok(control) => control,
+            Err(e) => {
+                out.failure = Some(e);
+                Control::Stop
+            }
+        }
+    }
+
+    /// Consistency and drift at the accepted state, the event functions there, their crossings in
+    /// the step, the observer, and the step's end values as the next step's start.
+    fn check_step<O>(
+        &mut self,
+        mode: usize,
+        step: &Step<'_, M::X>,
+        rhs: &RefCell<ModeRhs<'_, M>>,
+        observer: &mut O,
+        out: &mut StepsOutcome,
+    ) -> Result<Control, SimError>
+    where
+        O: FnMut(f64, usize, &OVector<f64, M::Q>, &OVector<f64, M::U>) -> Control,
+    {
+        // The last evaluation of a Dormand–Prince step (FSAL) is at the accepted state.
+        if let Some(st) = rhs.borrow().last {
+            if self.consistency.record(st) {
+                self.consistency.failed = Some((step.t_new, st));
+                return Ok(Control::Stop);
+            }
+        }
+        self.set_state(step.x_new);
+        self.drift.track(self.model, mode, step.t_new, &self.q, &self.u);
+
+        // Event functions at the new state.
+        let det_new = self.fns.eval(self.model, &mut rhs.borrow_mut(), mode, step.t_new, step.x_new, true, &mut self.g_new)?;
+        let has_conditions = !self.info.modes[mode].conditions.is_empty();
+        if has_conditions && !det_new {
+            self.indeterminate = true;
+        }
+        let conditions_checked = has_conditions && self.det_old && det_new;
+        set_directions(self.info, mode, conditions_checked, &self.armed, self.fns.gap_off, self.fns.ev_off, &mut self.dirs);
+        let stop_at = self.locate_ending_crossing(mode, step, rhs, out)?;
+
+        if self.report(mode, step, stop_at, observer, out) == Control::Stop {
+            return Ok(Control::Stop);
+        }
+        self.arm_opened_gaps(mode);
+        std::mem::swap(&mut self.g_old, &mut self.g_new);
+        self.det_old = det_new;
+        Ok(Control::Continue)
+    }
+
+    /// Locates the crossings of the event functions in the step, earliest first, and records each
+    /// as an [`Event`] until one ends the segment; returns that one's time.
+    fn locate_ending_crossing(
+        &mut self,
+        mode: usize,
+        step: &Step<'_, M::X>,
+        rhs: &RefCell<ModeRhs<'_, M>>,
+        out: &mut StepsOutcome,
+    ) -> Result<Option<f64>, SimError> {
+        let model = self.model;
+        let mut t_from = step.t_old;
+        self.g_from.copy_from_slice(&self.g_old);
+        loop {
+            let (fns, xb) = (&mut self.fns, &mut self.xb);
+            let found = self.locator.locate(t_from, step.t_new, &self.g_from, &self.g_new, &self.dirs, |tau, g| {
+                step.interpolate(tau, xb);
+                fns.eval(model, &mut rhs.borrow_mut(), mode, tau, xb, false, g).map(|_| ())
+            });
+            let crossing = match found {
+                Ok(Some(c)) => c,
+                Ok(None) => return Ok(None),
+                Err(e) => return Err(self.locate_failure(e, mode, step)),
+            };
+            if self.record_crossing(mode, step, crossing, out)? {
+                return Ok(Some(crossing.t));
+            }
+            // Go on looking for later crossings in the rest of the step.
+            t_from = crossing.t;
+            self.g_from.copy_from_slice(self.locator.values_after());
+        }
+    }
+
+    fn locate_failure(&mut self, e: LocateError<SimError>, mode: usize, step: &Step<'_, M::X>) -> SimError {
+        match e {
+            LocateError::Eval(e) => e,
+            LocateError::NonFinite { t, .. } => {
+                step.interpolate(t, &mut self.xb);
+                SimError::NonFinite { what: "event function", at: StateReport::from_state(self.model, mode, t, &self.xb) }
+            }
+            LocateError::InvalidInput(s) => SimError::InvalidInput(s.to_string()),
+        }
+    }
+
+    /// Records the [`Event`] of `crossing`; `true` if it ends the segment: a release (with
+    /// `switch`, `out.pending` says where to continue), a re-contact, a stopping user event.
+    fn record_crossing(&mut self, mode: usize, step: &Step<'_, M::X>, crossing: Crossing, out: &mut StepsOutcome) -> Result<bool, SimError> {
+        let (info, t, i) = (self.info, crossing.t, crossing.index);
+        let (gap_off, ev_off) = (self.fns.gap_off, self.fns.ev_off);
+        step.interpolate(t, &mut self.xb);
+        let (q, u) = self.event_state(&self.xb);
+        // Which event, its target mode, and whether the run stops there.
+        let (kind, name, reaction, to_mode, stops_run) = if i < gap_off {
+            let (reaction, contact, target) = release_of(info, mode, i)?;
+            if self.options.switch {
+                out.pending = Some((t, target));
+            }
+            (EventKind::Release, info.contacts[contact].name, Some(info.reactions[reaction].name), target, !self.options.switch)
+        } else if i < ev_off {
+            (EventKind::Contact, info.contacts[i - gap_off].name, None, mode, true)
+        } else {
+            let e = &info.events[i - ev_off];
+            (EventKind::User, e.name, None, mode, e.stop)
+        };
+        self.events.push(Event { t, kind, name, reaction, from_mode: mode, to_mode, q, u });
+        if stops_run {
+            self.stop_event = Some(self.events.len() - 1);
+        }
+        Ok(stops_run || kind == EventKind::Release)
+    }
+
+    /// The observer for the step: the samples up to its end (or up to the crossing `stop_at`), then
+    /// that crossing, or without samples the accepted state. `Stop` ends the segment.
+    fn report<O>(&mut self, mode: usize, step: &Step<'_, M::X>, stop_at: Option<f64>, observer: &mut O, out: &mut StepsOutcome) -> Control
+    where
+        O: FnMut(f64, usize, &OVector<f64, M::Q>, &OVector<f64, M::U>) -> Control,
+    {
+        if self.report_samples(mode, step, stop_at, observer) == Control::Stop {
+            out.observer_stop = true;
+            return Control::Stop;
+        }
+        if let Some(t) = stop_at {
+            self.report_crossing(mode, step, t, observer, out);
+            return Control::Stop;
+        }
+        if self.options.sample.is_none() {
+            self.last_reported = Some(step.t_new);
+            if observer(step.t_new, mode, &self.q, &self.u) == Control::Stop {
+                out.observer_stop = true;
+                return Control::Stop;
+            }
+        }
+        Control::Continue
+    }
+
+    /// The sample times in the step, up to `stop_at` (excluded) or the step's end (included);
+    /// `Stop` if the observer stopped.
+    fn report_samples<O>(&mut self, mode: usize, step: &Step<'_, M::X>, stop_at: Option<f64>, observer: &mut O) -> Control
+    where
+        O: FnMut(f64, usize, &OVector<f64, M::Q>, &OVector<f64, M::U>) -> Control,
+    {
+        let Some(dt) = self.options.sample else {
+            return Control::Continue;
+        };
+        let (t0, t_end) = (self.options.t0, self.options.t_end);
+        let t_report = stop_at.unwrap_or(step.t_new);
+        loop {
+            let ts = t0 + self.k_sample as f64 * dt;
+            // t_end itself is reported after the integration, exactly once; an event time that
+            // ends the segment is reported by `report_crossing`.
+            let beyond = if stop_at.is_some() { ts >= t_report } else { ts > t_report };
+            if beyond || ts >= t_end - 1e-12 * self.span {
+                return Control::Continue;
+            }
+            step.interpolate(ts, &mut self.x_out);
+            split_state(&self.x_out, &mut self.q, &mut self.u);
+            self.k_sample += 1;
+            if observer(ts, mode, &self.q, &self.u) == Control::Stop {
+                return Control::Stop;
+            }
+        }
+    }
+
+    /// The crossing at `t` ends the segment: its state is kept for what follows (`x_event`),
+    /// tracked and reported, and the samples at or before it are skipped.
+    fn report_crossing<O>(&mut self, mode: usize, step: &Step<'_, M::X>, t: f64, observer: &mut O, out: &mut StepsOutcome)
+    where
+        O: FnMut(f64, usize, &OVector<f64, M::Q>, &OVector<f64, M::U>) -> Control,
+    {
+        step.interpolate(t, &mut self.x_out);
+        self.x_event.copy_from(&self.x_out);
+        self.t_event = Some(t);
+        split_state(&self.x_out, &mut self.q, &mut self.u);
+        self.drift.track(self.model, mode, t, &self.q, &self.u);
+        if observer(t, mode, &self.q, &self.u) == Control::Stop {
+            out.observer_stop = true;
+        }
+        self.last_reported = Some(t);
+        // Skip the samples at or before the event in the next segment.
+        if let Some(dt) = self.options.sample {
+            while self.options.t0 + self.k_sample as f64 * dt <= t {
+                self.k_sample += 1;
+            }
+        }
+    }
+}
+
+/// Whether the gap of contact `c`, a contact not active in `mode`, has opened beyond `gap_tol`.
+fn gap_opened(info: &ModelInfo, mode: usize, c: usize, gap: f64, gap_tol: f64) -> bool {
+    info.contacts[c].has_gap && !contact_active(info, mode, c) && gap > gap_tol
+}

@@ -1,0 +1,144 @@
+//! The state vector `x = (q, u)` of the integrator, and what a failure reports about it: the state
+//! with the model's names ([`StateReport`]) inside a [`SimError`].
+
+use crate::init::InitError;
+use crate::model::{Model, ModelAllocator};
+use crate::reaction::ReactionError;
+use nalgebra::{DefaultAllocator, OVector, U1};
+use std::fmt;
+
+/// `x = (q, u)` → `q`, `u`.
+pub fn split_state<Q: nalgebra::Dim, U: nalgebra::Dim, X: nalgebra::Dim>(
+    x: &OVector<f64, X>,
+    q: &mut OVector<f64, Q>,
+    u: &mut OVector<f64, U>,
+) where
+    DefaultAllocator:
+        nalgebra::allocator::Allocator<Q> + nalgebra::allocator::Allocator<U> + nalgebra::allocator::Allocator<X>,
+{
+    let nq = q.nrows();
+    for i in 0..nq {
+        q[i] = x[i];
+    }
+    for i in 0..u.nrows() {
+        u[i] = x[nq + i];
+    }
+}
+
+/// `q`, `u` → `x = (q, u)`.
+pub fn join_state<Q: nalgebra::Dim, U: nalgebra::Dim, X: nalgebra::Dim>(
+    q: &OVector<f64, Q>,
+    u: &OVector<f64, U>,
+    x: &mut OVector<f64, X>,
+) where
+    DefaultAllocator:
+        nalgebra::allocator::Allocator<Q> + nalgebra::allocator::Allocator<U> + nalgebra::allocator::Allocator<X>,
+{
+    let nq = q.nrows();
+    for i in 0..nq {
+        x[i] = q[i];
+    }
+    for i in 0..u.nrows() {
+        x[nq + i] = u[i];
+    }
+}
+
+/// The state at a failure, with names, for error messages.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StateReport {
+    pub t: f64,
+    pub mode: &'static str,
+    pub q: Vec<(String, f64)>,
+    pub u: Vec<(String, f64)>,
+}
+
+impl StateReport {
+    pub fn new<M: Model>(model: &M, mode: usize, t: f64, q: &OVector<f64, M::Q>, u: &OVector<f64, M::U>) -> Self
+    where
+        DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+    {
+        let info = model.info();
+        let named = |names: &[&str], prefix: &str, v: &[f64]| {
+            v.iter()
+                .enumerate()
+                .map(|(i, &x)| (names.get(i).map_or_else(|| format!("{prefix}[{i}]"), |s| s.to_string()), x))
+                .collect()
+        };
+        Self {
+            t,
+            mode: info.modes.get(mode).map_or("?", |m| m.name),
+            q: named(info.coordinates, "q", q.as_slice()),
+            u: named(info.velocities, "u", u.as_slice()),
+        }
+    }
+
+    pub(crate) fn from_state<M: Model>(model: &M, mode: usize, t: f64, x: &OVector<f64, M::X>) -> Self
+    where
+        DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+    {
+        let d = model.dims();
+        let mut q = OVector::<f64, M::Q>::zeros_generic(d.q, U1);
+        let mut u = OVector::<f64, M::U>::zeros_generic(d.u, U1);
+        split_state(x, &mut q, &mut u);
+        Self::new(model, mode, t, &q, &u)
+    }
+}
+
+impl fmt::Display for StateReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "at t = {} in mode '{}', q = {{", self.t, self.mode)?;
+        for (i, (n, v)) in self.q.iter().enumerate() {
+            write!(f, "{}{n} = {v}", if i > 0 { ", " } else { "" })?;
+        }
+        write!(f, "}}, u = {{")?;
+        for (i, (n, v)) in self.u.iter().enumerate() {
+            write!(f, "{}{n} = {v}", if i > 0 { ", " } else { "" })?;
+        }
+        write!(f, "}}")
+    }
+}
+
+/// Failures of [`simulate`](crate::simulate()).
+#[derive(Clone, Debug, PartialEq)]
+pub enum SimError {
+    /// NaN/inf in `what` (`"state"`, `"derivative"`).
+    NonFinite {
+        what: &'static str,
+        at: StateReport,
+    },
+    StepSizeUnderflow {
+        h: f64,
+        at: StateReport,
+    },
+    TooManySteps {
+        steps: usize,
+        at: StateReport,
+    },
+    Reaction {
+        error: ReactionError,
+        at: StateReport,
+    },
+    Init(InitError),
+    InvalidInput(String),
+}
+
+impl fmt::Display for SimError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SimError::NonFinite { what, at } => write!(f, "non-finite {what} {at}"),
+            SimError::StepSizeUnderflow { h, at } => write!(f, "step size underflow (h = {h:e}) {at}"),
+            SimError::TooManySteps { steps, at } => write!(f, "too many steps ({steps}) {at}"),
+            SimError::Reaction { error, at } => write!(f, "{error} {at}"),
+            SimError::Init(e) => write!(f, "{e}"),
+            SimError::InvalidInput(s) => write!(f, "invalid input: {s}"),
+        }
+    }
+}
+
+impl std::error::Error for SimError {}
+
+impl From<InitError> for SimError {
+    fn from(e: InitError) -> Self {
+        SimError::Init(e)
+    }
+}

@@ -391,3 +391,28 @@ fn paper_writes_the_four_figures_and_the_table() {
     // Bad arguments.
     assert_bad_input(&["paper", "--outt", "x"]);
 }
+
+#[test]
+fn check_reports_sizes_ranks_and_operation_counts() {
+    let o = mechgen(&["check", "models/sphere_skew_lines.toml"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let out = stdout(&o);
+    for part in ["nq = 3, n = 6", "S1", "8 rows, rank 5 at the initial state", "5 rows, rank 4", "2 rows, rank 2", "as trees", "as emitted", "generated", "time"] {
+        assert!(out.contains(part), "{part} missing:\n{out}");
+    }
+}
+
+#[test]
+fn check_of_a_bad_file_gives_located_errors_and_exit_2() {
+    let dir = tmpdir("check");
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, "[model]\nname = \"bad\"\n[coordinates]\nx = \"v\"\n[velocities]\nu = [\"v\"]\n[dynamics]\nmass = \"diag(1)\"\nforce = [\"x ^ 2 + y\"]\n").unwrap();
+    let o = mechgen(&["check", bad.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = stderr(&o);
+    assert!(err.contains(&format!("--> {}:9:13", bad.display())), "{err}");
+    assert!(err.contains("hint: write `x.powi(2)`") && err.contains("unknown name `y`") && !err.contains("panicked"), "{err}");
+    assert!(stdout(&o).is_empty());
+    std::fs::remove_dir_all(&dir).unwrap();
+    assert_bad_input(&["check", "no/such/file.toml"]);
+}

@@ -1,6 +1,7 @@
 //! The `mechgen` command (SPEC §8): `list`, `run MODEL [options]`, help; exit codes 0/1/2.
 
 pub mod args;
+pub mod check;
 pub mod output;
 pub mod run;
 pub mod paper;
@@ -15,16 +16,23 @@ use std::process::ExitCode;
 pub struct CliError {
     pub code: u8,
     pub message: String,
+    /// The message is already a rendered report (model-file diagnostics with their own
+    /// `error:` lines): print it as it is.
+    pub rendered: bool,
 }
 
 impl CliError {
     /// Bad input (exit 2).
     pub fn usage(message: impl Into<String>) -> Self {
-        Self { code: 2, message: message.into() }
+        Self { code: 2, message: message.into(), rendered: false }
     }
     /// The run itself failed (exit 1).
     pub fn failure(message: impl Into<String>) -> Self {
-        Self { code: 1, message: message.into() }
+        Self { code: 1, message: message.into(), rendered: false }
+    }
+    /// Located errors in a model file (exit 2), rendered by the generator.
+    pub fn diagnostics(rendered: impl Into<String>) -> Self {
+        Self { code: 2, message: rendered.into(), rendered: true }
     }
 }
 
@@ -44,8 +52,8 @@ Usage:
   mechgen run MODEL [options]   simulate a compiled model (options: mechgen run --help)
   mechgen paper [--out DIR]     the seed paper's example: Figures 1-4 (SVG, PNG) and a table
                                 of its key numbers, into DIR (default out/paper)
-  mechgen check FILE            parse and derive a model file (not available yet: needs the
-                                interpreted front end)
+  mechgen check FILE            parse, derive and check a model file at its initial state;
+                                print sizes, ranks, sparsity, operation counts, times
   mechgen help [run|list]       this text, or the help of a command
   mechgen --version
 
@@ -92,6 +100,10 @@ number of constraint rows of each, and the default mode.
 pub fn main(args: &[String]) -> ExitCode {
     match dispatch(args) {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e.rendered => {
+            eprintln!("{}", e.message);
+            ExitCode::from(e.code)
+        }
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::from(e.code)
@@ -110,9 +122,7 @@ fn dispatch(args: &[String]) -> Result<(), CliError> {
             print!("{}", paper::paper(&dir)?);
             println!("\nwritten into {}", dir.display());
         }
-        Command::Check(file) => return Err(CliError::usage(format!(
-            "'mechgen check {file}': checking model files needs the interpreted front end, which is not available yet"
-        ))),
+        Command::Check(file) => print!("{}", check::check(&file)?),
         Command::Run(run_args) => {
             let report = run::run(&run_args)?;
             if run_args.json {

@@ -1,0 +1,55 @@
+//! `mechgen check FILE`: parse, derive and check a model file (at its initial state, with the
+//! runtime's algorithms), and report sizes, ranks, sparsity, operation counts and times. Errors
+//! are the generator's located diagnostics, exit code 2.
+
+use std::fmt::Write as _;
+
+use super::CliError;
+
+#[cfg(feature = "check")]
+pub fn check(file: &str) -> Result<String, CliError> {
+    let source = std::fs::read_to_string(file).map_err(|e| CliError::usage(format!("cannot read '{file}': {e}")))?;
+    let r = mechgen_codegen::check_model(file, &source).map_err(|e| CliError::diagnostics(e.to_string()))?;
+    let mut s = String::new();
+    let mut line = |k: &str, v: String| {
+        let _ = writeln!(s, "{k:<16}{v}");
+    };
+    line("model", format!("{} ({file})", r.name));
+    line("sizes", format!("nq = {}, n = {}, {} parameters", r.nq, r.n, r.params));
+    line("M", format!("{} of {} entries structurally non-zero", r.m_nonzeros, r.n * r.n));
+    for (i, m) in r.modes.iter().enumerate() {
+        let rank = if m.implicit { "reached by releases".to_string() } else { format!("rank {} at the initial state", m.rank) };
+        line(
+            if i == 0 { "modes" } else { "" },
+            format!("{:<14} {:>2} row{}, {rank}, A: {} of {} entries non-zero", m.name, m.rows, if m.rows == 1 { "" } else { "s" }, m.a_nonzeros, m.rows * r.n),
+        );
+    }
+    if r.contacts > 0 {
+        line("reactions", format!("{} physical reactions in {} contacts", r.reactions, r.contacts));
+    }
+    line("graph", format!("{} nodes", r.graph_nodes));
+    line(
+        "operations",
+        format!(
+            "{} as trees, {} with each subexpression once, {} as emitted (per function, after CSE); {} parameter-only parts hoisted",
+            r.ops_tree, r.ops_shared, r.ops_emitted, r.hoisted
+        ),
+    );
+    line("generated", format!("{} lines", r.generated_lines));
+    line(
+        "time",
+        format!(
+            "parse {:.2} ms, derive {:.2} ms, initial-state checks {:.2} ms, emit {:.2} ms",
+            r.parse_seconds * 1e3,
+            r.derive_seconds * 1e3,
+            r.check_seconds * 1e3,
+            r.emit_seconds * 1e3
+        ),
+    );
+    Ok(s)
+}
+
+#[cfg(not(feature = "check"))]
+pub fn check(_file: &str) -> Result<String, CliError> {
+    Err(CliError::usage("this mechgen was built without the `check` feature"))
+}

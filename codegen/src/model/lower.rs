@@ -647,9 +647,14 @@ impl Lowerer<'_> {
             }
         }
 
-        // Outputs: scalars, or vectors written as `name[i]`.
-        let mut outputs = Vec::new();
+        // Outputs: scalars, or vectors written as `name[i]`. Their names become CSV and JSON
+        // column names, so they are plain identifiers too (no commas or quotes to escape).
+        let mut outputs: Vec<(String, NodeId)> = Vec::new();
         for (k, v) in &raw.outputs.0 {
+            self.valid_identifier(k.get_ref(), k.span());
+            if outputs.iter().any(|(n, _)| n == k.get_ref() || n.starts_with(&format!("{}[", k.get_ref()))) {
+                self.error(format!("output `{}` is declared twice", k.get_ref()), k.span(), None);
+            }
             match self.expr(v, Allowed::All) {
                 Some(Value::Scalar(s)) => outputs.push((k.get_ref().clone(), s)),
                 Some(Value::Vector(xs)) => outputs.extend(xs.iter().enumerate().map(|(i, &x)| (format!("{}[{i}]", k.get_ref()), x))),

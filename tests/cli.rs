@@ -292,11 +292,10 @@ fn bad_input_exits_2() {
     let err = assert_bad_input(&["run", "pendulum", "--method", "rk4"]);
     assert!(err.contains("dopri5"), "{err}");
     let err = assert_bad_input(&["run", "pendulum", "--backend", "interpreted"]);
-    assert!(err.contains("interpreted backend is not available yet"), "{err}");
+    assert!(err.contains("the interpreted backend evaluates a model file: give its path"), "{err}");
     assert_bad_input(&["run", "pendulum", "--backend", "jit"]);
-    let model_file = concat!(env!("CARGO_MANIFEST_DIR"), "/models/pendulum.toml");
-    let err = assert_bad_input(&["run", model_file]);
-    assert!(err.contains("interpreted backend") && err.contains("pendulum"), "{err}");
+    let err = assert_bad_input(&["run", "no/such/model.toml"]);
+    assert!(err.contains("no such model file") && err.contains("pendulum"), "{err}");
     let dir = tmpdir("badcsv");
     let missing = dir.join("no/such/dir/x.csv");
     assert_bad_input(&["run", "pendulum", "--csv", missing.to_str().unwrap()]);
@@ -411,8 +410,28 @@ fn check_of_a_bad_file_gives_located_errors_and_exit_2() {
     assert_eq!(o.status.code(), Some(2));
     let err = stderr(&o);
     assert!(err.contains(&format!("--> {}:9:13", bad.display())), "{err}");
-    assert!(err.contains("hint: write `x.powi(2)`") && err.contains("unknown name `y`") && !err.contains("panicked"), "{err}");
+    assert!(err.contains("hint: write `base.powi(n)`") && err.contains("unknown name `y`") && !err.contains("panicked"), "{err}");
     assert!(stdout(&o).is_empty());
     std::fs::remove_dir_all(&dir).unwrap();
     assert_bad_input(&["check", "no/such/file.toml"]);
+}
+
+/// A model file runs without a rebuild (its graph evaluated), with the same results as the
+/// compiled model to round-off.
+#[test]
+fn a_model_file_runs_interpreted_like_the_compiled_model() {
+    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/models/sphere_skew_lines.toml");
+    let a = json_of(&mechgen(&["run", "sphere_skew_lines", "--t-end", "5", "--json"]));
+    let b = json_of(&mechgen(&["run", file, "--t-end", "5", "--json"]));
+    assert_eq!(b["backend"], "interpreted");
+    assert_eq!(a["steps"], b["steps"]);
+    assert_eq!(a["events"].as_array().unwrap().len(), 2);
+    for (ea, eb) in a["events"].as_array().unwrap().iter().zip(b["events"].as_array().unwrap()) {
+        assert_eq!(ea["constraint_or_contact"], eb["constraint_or_contact"]);
+        assert!((ea["t"].as_f64().unwrap() - eb["t"].as_f64().unwrap()).abs() < 1e-9);
+    }
+    for k in ["X", "Y", "Z"] {
+        let (x, y) = (a["final"]["q"][k].as_f64().unwrap(), b["final"]["q"][k].as_f64().unwrap());
+        assert!((x - y).abs() < 1e-9 * (1.0 + x.abs()), "{k}: {x} vs {y}");
+    }
 }

@@ -57,7 +57,12 @@ pub fn initial_state(def: &ModelDef, derived: &Derived) -> (Vec<Diagnostic>, Vec
                         format!("the velocity constraints of mode `{}` are inconsistent at the initial state (|Gλ − c|/|c| = {relative:.3e})", mode.name),
                         "two constraints demand different velocities",
                     ),
-                    other => (def.spans.initial.clone(), format!("mode `{}`: initial values: {other}", mode.name), "check [initial] and the constraints"),
+                    InitError::NonFinite { quantity } | InitError::Projection(ReactionError::NonFinite { quantity }) => (
+                        span_of(def, derived, k, quantity, &at_mode),
+                        format!("mode `{}`: {quantity} is not finite at the initial state", mode.name),
+                        "an expression is evaluated outside its domain there (a division by zero, sqrt or ln of a negative number)",
+                    ),
+                    other => (def.spans.initial.clone(), format!("mode `{}`: {other}", mode.name), "check [initial] and the constraints"),
                 };
                 diags.push(Diagnostic::new(message, span).with_hint(hint));
                 ranks.push(None);
@@ -96,6 +101,13 @@ pub fn initial_state(def: &ModelDef, derived: &Derived) -> (Vec<Diagnostic>, Vec
                 );
                 ranks.push(None);
             }
+            Err(ReactionError::NonFinite { quantity }) => {
+                diags.push(
+                    Diagnostic::new(format!("mode `{}`: {quantity} is not finite at the initial state", mode.name), span_of(def, derived, k, quantity, &at_mode))
+                        .with_hint("an expression is evaluated outside its domain there (a division by zero, sqrt or ln of a negative number)"),
+                );
+                ranks.push(None);
+            }
             Err(e) => {
                 diags.push(Diagnostic::new(format!("mode `{}` at the initial state: {e}", mode.name), at_mode));
                 ranks.push(None);
@@ -103,6 +115,29 @@ pub fn initial_state(def: &ModelDef, derived: &Derived) -> (Vec<Diagnostic>, Vec
         }
     }
     (diags, ranks)
+}
+
+/// Where in the file a quantity named by the runtime (`"M"`, `"F"`, `"φ"`, …) that is not
+/// finite at the initial guess is declared: for constraint quantities, the first constraint of
+/// the mode whose expressions are not finite there.
+fn span_of(def: &ModelDef, derived: &Derived, mode: usize, quantity: &str, fallback: &std::ops::Range<usize>) -> std::ops::Range<usize> {
+    match quantity {
+        "M" => return def.spans.mass.clone(),
+        "F" => return def.spans.force.clone(),
+        _ => {}
+    }
+    let p: Vec<f64> = def.params.iter().map(|p| p.1).collect();
+    let q = def.graph.eval_many(&def.initial_q, &crate::expr::Env { t: 0.0, q: &[], u: &[], p: &p, r: &[] });
+    let u = def.graph.eval_many(&def.initial_u, &crate::expr::Env { t: 0.0, q: &q, u: &[], p: &p, r: &[] });
+    let env = crate::expr::Env { t: 0.0, q: &q, u: &u, p: &p, r: &[] };
+    for &c in &def.modes[mode].constraints {
+        let d = &derived.constraints[c];
+        let roots: Vec<NodeId> = d.phi.iter().chain(&d.velocity_form).chain(&d.b).chain(d.a.iter().flatten()).copied().collect();
+        if def.graph.eval_many(&roots, &env).iter().any(|x| !x.is_finite()) {
+            return def.spans.constraints[c].clone();
+        }
+    }
+    fallback.clone()
 }
 
 /// Operations to evaluate `roots` as trees, every shared subexpression recomputed where it is

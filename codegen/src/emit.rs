@@ -51,6 +51,13 @@ struct Body {
 }
 
 fn lit(x: f64) -> TokenStream {
+    // Lowering rejects non-finite constants; should one reach here, it is still valid code.
+    if x.is_nan() {
+        return quote!(f64::NAN);
+    }
+    if x.is_infinite() {
+        return if x > 0.0 { quote!(f64::INFINITY) } else { quote!(f64::NEG_INFINITY) };
+    }
     let l = Literal::f64_unsuffixed(x.abs());
     if x < 0.0 {
         quote!(-#l)

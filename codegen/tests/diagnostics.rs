@@ -32,7 +32,7 @@ fn several_errors_are_reported_together_with_locations_and_hints() {
     assert!(text.contains("error: unknown name `xx`\n  --> bad.toml:15:16"), "{text}");
     assert!(text.contains("hint: did you mean `x`?"), "{text}");
     assert!(text.contains("`^` is not a power"), "{text}");
-    assert!(text.contains("hint: write `x.powi(2)`"), "{text}");
+    assert!(text.contains("hint: write `base.powi(n)`"), "{text}");
     assert!(text.contains("does not depend on any velocity"), "{text}");
     assert!(text.contains("mode `all` names an unknown constraint `d`"), "{text}");
     assert!(text.contains("4 errors in bad.toml"), "{text}");

@@ -84,15 +84,30 @@ impl StateReport {
     }
 }
 
+/// Full precision, with an exponent where plain digits would be long (`2.5e-17`, not
+/// `0.000000000000000025`).
+struct Num(f64);
+
+impl fmt::Display for Num {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let a = self.0.abs();
+        if self.0 != 0.0 && a.is_finite() && !(1e-4..1e9).contains(&a) {
+            write!(f, "{:e}", self.0)
+        } else {
+            write!(f, "{}", self.0)
+        }
+    }
+}
+
 impl fmt::Display for StateReport {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "at t = {} in mode '{}', q = {{", self.t, self.mode)?;
+        write!(f, "at t = {} in mode '{}', q = {{", Num(self.t), self.mode)?;
         for (i, (n, v)) in self.q.iter().enumerate() {
-            write!(f, "{}{n} = {v}", if i > 0 { ", " } else { "" })?;
+            write!(f, "{}{n} = {}", if i > 0 { ", " } else { "" }, Num(*v))?;
         }
         write!(f, "}}, u = {{")?;
         for (i, (n, v)) in self.u.iter().enumerate() {
-            write!(f, "{}{n} = {v}", if i > 0 { ", " } else { "" })?;
+            write!(f, "{}{n} = {}", if i > 0 { ", " } else { "" }, Num(*v))?;
         }
         write!(f, "}}")
     }

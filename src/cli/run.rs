@@ -121,11 +121,15 @@ where
     out
 }
 
-/// Checks `args` against the compiled models and runs the simulation.
+/// Checks `args` against the compiled models (or reads the model file it names) and runs the
+/// simulation.
 pub fn run(args: &RunArgs) -> Result<RunReport, CliError> {
+    if is_model_file(&args.model) {
+        return run_file(args);
+    }
     if args.backend == Backend::Interpreted {
         return Err(CliError::usage(
-            "the interpreted backend is not available yet; use --backend generated with a compiled model (see 'mechgen list')",
+            "the interpreted backend evaluates a model file: give its path (mechgen run path/to/model.toml); compiled models run generated code",
         ));
     }
     let info = resolve_model(&args.model)?;
@@ -135,10 +139,45 @@ pub fn run(args: &RunArgs) -> Result<RunReport, CliError> {
         Some(path) => Some(CsvFile::create(path)?),
         None => None,
     };
-    let runner = Runner { args, mode, params, csv };
+    let runner = Runner { args, mode, params, csv, backend: "generated" };
     visit_model(info.name, runner).unwrap_or_else(|| {
         Err(CliError::failure(format!("internal: model '{}' is listed but cannot be dispatched", info.name)))
     })
+}
+
+/// A path to an existing `.toml` file (rather than a compiled model's name).
+fn is_model_file(name: &str) -> bool {
+    name.ends_with(".toml") && Path::new(name).is_file()
+}
+
+/// `mechgen run path/to/model.toml`: the model file is parsed, derived and checked like at build
+/// time, then simulated by evaluating its expression graph (no rebuild; slower than generated
+/// code).
+#[cfg(feature = "check")]
+fn run_file(args: &RunArgs) -> Result<RunReport, CliError> {
+    let path = args.model.as_str();
+    let source = std::fs::read_to_string(path).map_err(|e| CliError::usage(format!("cannot read '{path}': {e}")))?;
+    let diagnostics = |e: mechgen_codegen::FileErrors| CliError::diagnostics(e.to_string());
+    let mut def = mechgen_codegen::model::load_model(path, &source).map_err(diagnostics)?;
+    let derived = mechgen_codegen::derive::derive(&mut def);
+    let (found, _) = mechgen_codegen::check::initial_state(&def, &derived);
+    if !found.is_empty() {
+        return Err(diagnostics(mechgen_codegen::FileErrors { path: path.to_string(), source, diagnostics: found }));
+    }
+    let model = mechgen_codegen::interp::GraphModel::new(&def, &derived);
+    let info = model.info();
+    let mode = resolve_mode(info, args.mode.as_deref())?;
+    let params = resolve_params(info, &args.sets)?;
+    let csv = match &args.csv {
+        Some(p) => Some(CsvFile::create(p)?),
+        None => None,
+    };
+    Runner { args, mode, params, csv, backend: "interpreted" }.visit(model)
+}
+
+#[cfg(not(feature = "check"))]
+fn run_file(args: &RunArgs) -> Result<RunReport, CliError> {
+    Err(CliError::usage(format!("'{}' is a model file: running model files needs the `check` feature of mechgen", args.model)))
 }
 
 fn model_names() -> String {
@@ -150,19 +189,9 @@ pub fn resolve_model(name: &str) -> Result<&'static ModelInfo, CliError> {
     if let Some(info) = MODELS.iter().find(|m| m.name == name) {
         return Ok(info);
     }
-    let path = Path::new(name);
     let looks_like_path = name.ends_with(".toml") || name.contains('/') || name.contains(std::path::MAIN_SEPARATOR);
     if looks_like_path {
-        if path.is_file() {
-            return Err(CliError::usage(format!(
-                "'{name}' is a model file: running uncompiled model files needs the interpreted backend, which is not available yet; compiled models: {}",
-                model_names()
-            )));
-        }
-        return Err(CliError::usage(format!(
-            "no such model file '{name}' (and running model files needs the interpreted backend, not available yet); compiled models: {}",
-            model_names()
-        )));
+        return Err(CliError::usage(format!("no such model file '{name}'; compiled models: {}", model_names())));
     }
     Err(CliError::usage(format!(
         "unknown model '{name}'{}; compiled models: {}",
@@ -212,6 +241,8 @@ struct Runner<'a> {
     mode: usize,
     params: Vec<(usize, f64)>,
     csv: Option<CsvFile>,
+    /// `generated` (a compiled model) or `interpreted` (a model file's graph, evaluated).
+    backend: &'static str,
 }
 
 fn named(names: &'static [&'static str], values: &[f64]) -> Named {
@@ -259,7 +290,7 @@ impl ModelVisitor for Runner<'_> {
     where
         DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
     {
-        let Runner { args, mode, params, mut csv } = self;
+        let Runner { args, mode, params, mut csv, backend } = self;
         for &(i, v) in &params {
             model.set_param(i, v);
         }
@@ -351,7 +382,7 @@ impl ModelVisitor for Runner<'_> {
             mode_constraints: mode_info.constraints.iter().map(|&c| info.constraints[c].name).collect(),
             mode_rows: mode_info.rows,
             method: args.method,
-            backend: "generated",
+            backend,
             no_switch: args.no_switch,
             rtol: args.rtol,
             atol: args.atol,

@@ -211,8 +211,8 @@ impl Graph {
 
     // ---- leaves -------------------------------------------------------------------------
 
-    /// A constant. NaN and infinities are folded by the caller into errors before they get here;
-    /// if one slips through (e.g. `ln(0)` folded), it is kept as the computation that made it.
+    /// A constant. A NaN or infinite one (`1.0 / 0.0` folded) is kept as it is: lowering
+    /// reports it, located, as an error.
     pub fn constant(&mut self, x: f64) -> NodeId {
         self.intern(Node::Const(bits(x)))
     }
@@ -436,11 +436,9 @@ impl Graph {
     }
 
     pub fn call(&mut self, f: Func, x: NodeId) -> NodeId {
+        // Folded even when not finite, so that lowering can report `ln(0.0)` where it is written.
         if let Some(c) = self.as_const(x) {
-            let v = f.apply(c);
-            if v.is_finite() {
-                return self.constant(v);
-            }
+            return self.constant(f.apply(c));
         }
         match (f, self.node(x).clone()) {
             // sqrt(y²) = |y|
@@ -454,10 +452,7 @@ impl Graph {
 
     pub fn call2(&mut self, f: Func2, x: NodeId, y: NodeId) -> NodeId {
         if let (Some(a), Some(b)) = (self.as_const(x), self.as_const(y)) {
-            let v = f.apply(a, b);
-            if v.is_finite() {
-                return self.constant(v);
-            }
+            return self.constant(f.apply(a, b));
         }
         if f == Func2::Powf {
             if let Some(e) = self.as_const(y) {

@@ -76,7 +76,16 @@ pub fn parse_expr(text: &str, graph: &mut Graph, scope: &mut dyn Scope) -> Resul
             if text.trim().is_empty() {
                 pos = TextPos { line: 1, column: 0, len: 1 };
             }
-            return Err(vec![ExprError { message: format!("expression syntax: {e}"), hint: None, pos }]);
+            let (message, hint) = if e.to_string().contains("cannot parse string into token stream") {
+                // The lexer failed: report what it could not read.
+                lexer_problem(text)
+            } else {
+                (format!("expression syntax: {e}"), None)
+            };
+            if let Some(p) = lexer_position(text) {
+                pos = p;
+            }
+            return Err(vec![ExprError { message, hint, pos }]);
         }
     };
     let mut l = Lowering { graph, scope, errors: Vec::new() };
@@ -119,6 +128,51 @@ pub fn parse_condition(text: &str, graph: &mut Graph, scope: &mut dyn Scope) -> 
     Ok(if less { l.graph.sub(rhs, lhs) } else { l.graph.sub(lhs, rhs) })
 }
 
+/// Why `text` cannot even be split into tokens: unbalanced delimiters or a foreign character.
+fn lexer_problem(text: &str) -> (String, Option<String>) {
+    let mut depth: i64 = 0;
+    for c in text.chars() {
+        match c {
+            '(' | '[' | '{' => depth += 1,
+            ')' | ']' | '}' => depth -= 1,
+            _ => {}
+        }
+    }
+    if let Some(c) = text.chars().find(|c| !c.is_ascii() && !c.is_alphanumeric()) {
+        return (format!("`{c}` is not part of the expression syntax"), Some("the operators are + - * / (powers: `powi`, `powf`)".into()));
+    }
+    if depth != 0 {
+        return ("unbalanced parentheses or brackets".into(), Some("every `(` and `[` needs its `)` and `]`".into()));
+    }
+    ("this text cannot be read as an expression".into(), None)
+}
+
+/// Where the lexer's problem is: the foreign character, or the first unmatched delimiter.
+fn lexer_position(text: &str) -> Option<TextPos> {
+    let at = |byte: usize| {
+        let before = &text[..byte];
+        let line = before.matches('\n').count() + 1;
+        let column = before.rsplit('\n').next().unwrap_or("").chars().count();
+        TextPos { line, column, len: 1 }
+    };
+    if let Some((i, _)) = text.char_indices().find(|(_, c)| !c.is_ascii() && !c.is_alphanumeric()) {
+        return Some(at(i));
+    }
+    let mut stack = Vec::new();
+    for (i, c) in text.char_indices() {
+        match c {
+            '(' | '[' | '{' => stack.push(i),
+            ')' | ']' | '}' => {
+                if stack.pop().is_none() {
+                    return Some(at(i));
+                }
+            }
+            _ => {}
+        }
+    }
+    stack.first().map(|&i| at(i))
+}
+
 struct Lowering<'a> {
     graph: &'a mut Graph,
     scope: &'a mut dyn Scope,
@@ -140,16 +194,26 @@ pub fn did_you_mean(name: &str, candidates: &[String]) -> Option<String> {
 fn edit_distance(a: &str, b: &str) -> usize {
     let a: Vec<char> = a.chars().collect();
     let b: Vec<char> = b.chars().collect();
-    let mut prev: Vec<usize> = (0..=b.len()).collect();
-    for i in 1..=a.len() {
-        let mut cur = vec![i; b.len() + 1];
-        for j in 1..=b.len() {
-            let sub = prev[j - 1] + usize::from(a[i - 1] != b[j - 1]);
-            cur[j] = sub.min(prev[j] + 1).min(cur[j - 1] + 1);
-        }
-        prev = cur;
+    // Optimal string alignment: insertions, deletions, substitutions and transpositions of
+    // adjacent characters (`slto` is one edit from `slot`).
+    let (n, m) = (a.len(), b.len());
+    let mut d = vec![vec![0usize; m + 1]; n + 1];
+    for (i, row) in d.iter_mut().enumerate() {
+        row[0] = i;
     }
-    prev[b.len()]
+    for j in 0..=m {
+        d[0][j] = j;
+    }
+    for i in 1..=n {
+        for j in 1..=m {
+            let cost = usize::from(a[i - 1] != b[j - 1]);
+            d[i][j] = (d[i - 1][j] + 1).min(d[i][j - 1] + 1).min(d[i - 1][j - 1] + cost);
+            if i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1] {
+                d[i][j] = d[i][j].min(d[i - 2][j - 2] + 1);
+            }
+        }
+    }
+    d[n][m]
 }
 
 impl Lowering<'_> {
@@ -289,7 +353,7 @@ impl Lowering<'_> {
                 Value::Vector(v.into_iter().map(|x| g.mul(s, x)).collect())
             }
             (BinOp::Div(_), Value::Vector(v), Value::Scalar(s)) => Value::Vector(v.into_iter().map(|x| g.div(x, s)).collect()),
-            (BinOp::BitXor(_), _, _) => self.error(op_span, "`^` is not a power in Rust syntax (it is bitwise XOR)", Some("write `x.powi(2)` for an integer power or `x.powf(y)` otherwise".into())),
+            (BinOp::BitXor(_), _, _) => self.error(op_span, "`^` is not a power in Rust syntax (it is bitwise XOR)", Some("write `base.powi(n)` for a whole-number power n (e.g. `x.powi(2)`), `base.powf(y)` otherwise".into())),
             (BinOp::Mul(_), Value::Vector(_), Value::Vector(_)) => self.error(op_span, "`*` of two vectors is not defined", Some("use `dot(a, b)` or `cross(a, b)`".into())),
             (BinOp::Add(_) | BinOp::Sub(_) | BinOp::Mul(_) | BinOp::Div(_), l, r) => {
                 self.error(op_span, format!("this operator does not apply to {} and {}", l.describe(), r.describe()), None)

@@ -111,10 +111,13 @@ pub struct ModelDef {
 pub struct Spans {
     pub name: Range<usize>,
     pub mass: Range<usize>,
+    pub force: Range<usize>,
     /// `[initial]`, or `[coordinates]` when there is none.
     pub initial: Range<usize>,
     /// Per declared mode: its name in `[modes]` (the model's name for the default mode `all`).
     pub modes: Vec<Range<usize>>,
+    /// Per constraint: its `position` or `velocity` expression.
+    pub constraints: Vec<Range<usize>>,
 }
 
 /// Names of the model language itself; a model may not declare them. (Declared names never
@@ -150,8 +153,9 @@ pub fn load_model(path: &str, source: &str) -> Result<ModelDef, FileErrors> {
 }
 
 fn toml_hint(message: &str) -> Option<String> {
-    if message.contains("unknown field") {
-        Some("the sections are [model] [parameters] [coordinates] [velocities] [definitions] [dynamics] [[constraints]] [modes] [initial] [outputs]".into())
+    if message.contains("unknown field") && message.contains("`model`") {
+        // An unknown top-level section (the message lists the known ones).
+        Some("the sections are [model] [parameters] [coordinates] [velocities] [definitions] [dynamics] [[constraints]] [modes] [[contacts]] [[reactions]] [[events]] [initial] [outputs]".into())
     } else if message.contains("missing field") {
         Some("see the README's model format for the required keys".into())
     } else {
@@ -259,19 +263,20 @@ impl Lowerer<'_> {
         self.diags.push(d);
     }
 
-    /// Declares `name` (a validated identifier, unique among all declared names).
+    /// Declares `name`, which must be a valid identifier, unique among all declared names.
+    /// Returns `false` for a duplicate only: an invalid name is reported and still declared (and
+    /// kept in its list), so that it causes no further errors where it is used.
     fn declare(&mut self, name: &Spanned<String>, kind: Name) -> bool {
         let span = name.span();
         let n = name.get_ref();
-        let valid = self.valid_identifier(n, span.clone());
+        self.valid_identifier(n, span.clone());
         if let Some((_, first)) = self.names.get(n) {
             let (line, col) = crate::diag::line_col(self.source, first.start);
             self.error(format!("`{n}` is declared twice"), span, Some(&format!("first declared at line {line}, column {col}")));
             return false;
         }
-        // An invalid name is still declared, so that its uses do not add "unknown name" errors.
         self.names.insert(n.clone(), (kind, span));
-        valid
+        true
     }
 
     fn valid_identifier(&mut self, n: &str, span: Range<usize>) -> bool {
@@ -283,7 +288,7 @@ impl Lowerer<'_> {
             return false;
         }
         if syn::parse_str::<syn::Ident>(n).is_err() || n == "_" {
-            self.error(format!("`{n}` is a Rust keyword"), span, Some("choose another name, e.g. with a suffix: `{n}_`"));
+            self.error(format!("`{n}` is a Rust keyword"), span, Some(&format!("choose another name, e.g. with a suffix: `{n}_`")));
             return false;
         }
         if RESERVED.contains(&n) || FUNCTIONS.contains(&n) || n.starts_with("__") {
@@ -298,7 +303,22 @@ impl Lowerer<'_> {
         let text = e.get_ref().text();
         let mut scope = ModelScope { names: &self.names, defs: &self.defs, allowed, extra: None };
         let result = parse_expr(&text, &mut self.graph, &mut scope);
-        self.report(e, &text, allowed, result)
+        let value = self.report(e, &text, allowed, result)?;
+        if self.has_non_finite_constant(&value) {
+            self.error("this expression has a non-finite constant (a division by zero, or a function outside its domain)", e.span(), Some("e.g. `1.0 / 0.0`, `ln(0.0)`, `sqrt(-1.0)` of constants"));
+            return None;
+        }
+        Some(value)
+    }
+
+    /// Whether any constant in `v`'s graph is NaN or infinite.
+    fn has_non_finite_constant(&self, v: &Value) -> bool {
+        let roots: Vec<NodeId> = match v {
+            Value::Scalar(s) => vec![*s],
+            Value::Vector(xs) => xs.clone(),
+            Value::Matrix(rows) => rows.iter().flatten().copied().collect(),
+        };
+        self.graph.topo_order(&roots).into_iter().any(|id| self.graph.as_const(id).is_some_and(|c| !c.is_finite()))
     }
 
     /// A unilateral condition `a <= b` as `g ≥ 0`, with `extra` naming the reaction itself.
@@ -318,18 +338,24 @@ impl Lowerer<'_> {
                     let span = self.inner_span(e.span(), text, er.pos.line, er.pos.column, er.pos.len);
                     let mut message = er.message;
                     let mut hint = er.hint;
-                    if message.starts_with("unknown name") && hint.is_none() {
-                        hint = Some(match allowed {
-                            Allowed::Constant => "parameter defaults are numbers or constant expressions; derived quantities go in [definitions]".into(),
-                            Allowed::Params => "initial coordinates may use parameters only".into(),
-                            Allowed::NoVelocity => "this expression may not use velocities".into(),
-                            Allowed::All => "names must be declared before this point (definitions can use only earlier definitions)".into(),
-                        });
-                        if allowed != Allowed::All {
-                            let word = message.trim_start_matches("unknown name ").to_string();
-                            if self.names.contains_key(word.trim_matches('`')) {
-                                message = format!("{word} cannot be used here");
-                            }
+                    if let Some(name) = message.strip_prefix("unknown name `").and_then(|m| m.strip_suffix('`')).map(str::to_string) {
+                        if self.names.contains_key(&name) || name == "t" {
+                            // Declared, but not allowed in this expression.
+                            message = format!("`{name}` cannot be used here");
+                            hint = Some(
+                                match allowed {
+                                    Allowed::Constant => "parameter defaults are numbers or constant expressions; derived quantities go in [definitions]",
+                                    Allowed::Params => "initial coordinates may use parameters only",
+                                    Allowed::NoVelocity => "this expression may not depend on velocities (M, position constraints, gaps)",
+                                    Allowed::All => "a definition can use only the names declared before it",
+                                }
+                                .into(),
+                            );
+                        } else if hint.is_none() {
+                            hint = Some(match allowed {
+                                Allowed::Constant => "parameter defaults are numbers or constant expressions; derived quantities go in [definitions]".into(),
+                                _ => "declare it in [parameters], [coordinates], [velocities] or [definitions] (a definition can use only earlier ones)".into(),
+                            });
                         }
                     }
                     self.diags.push(Diagnostic { message, span, hint });
@@ -353,16 +379,26 @@ impl Lowerer<'_> {
     /// string has no escapes (the usual case); otherwise the whole string.
     fn inner_span(&self, outer: Range<usize>, text: &str, line: usize, column: usize, len: usize) -> Range<usize> {
         let raw = &self.source[outer.clone()];
-        let quoted = raw.len() >= 2 && (raw.starts_with('"') || raw.starts_with('\'')) && &raw[1..raw.len() - 1] == text;
+        // The text between the delimiters, as written: `"..."`, `'...'`, or a multi-line
+        // `"""..."""` / `'''...'''` (whose newline right after the opening is not part of it).
+        let (open, close) = if raw.starts_with("\"\"\"") || raw.starts_with("'''") { (3, 3) } else { (1, 1) };
+        let mut start = open;
+        if open == 3 && raw[start..].starts_with('\n') {
+            start += 1;
+        } else if open == 3 && raw[start..].starts_with("\r\n") {
+            start += 2;
+        }
+        let quoted = raw.len() >= start + close && raw.is_char_boundary(start) && &raw[start..raw.len() - close] == text;
         if !quoted {
             return outer;
         }
+        let text_start = outer.start + start;
         let mut offset = 0;
         for (i, l) in text.split('\n').enumerate() {
             if i + 1 == line {
                 let start = l.char_indices().nth(column).map_or(l.len(), |(b, _)| b);
                 let end = l.char_indices().nth(column + len).map_or(l.len(), |(b, _)| b);
-                let base = outer.start + 1 + offset;
+                let base = text_start + offset;
                 return base + start..base + end.max(start + 1).min(l.len().max(start + 1));
             }
             offset += l.len() + 1;
@@ -425,7 +461,7 @@ impl Lowerer<'_> {
             }
         }
         if coords.is_empty() {
-            self.error("a model needs at least one coordinate", raw.coordinates.span(), Some("e.g. [coordinates]\nx = \"vx\""));
+            self.error("a model needs at least one coordinate", raw.coordinates.span(), Some("e.g. `x = \"vx\"` under [coordinates]: a coordinate and its rate"));
         }
         let mut velocities = Vec::new();
         for k in &raw.velocities.get_ref().u {
@@ -478,6 +514,7 @@ impl Lowerer<'_> {
         // Constraints.
         let mut constraints = Vec::new();
         let mut constraint_names: HashMap<String, Range<usize>> = HashMap::new();
+        let mut constraint_spans: Vec<Range<usize>> = Vec::new();
         for c in &raw.constraints {
             let c_ref = c.get_ref();
             let cname = c_ref.name.get_ref().clone();
@@ -509,6 +546,10 @@ impl Lowerer<'_> {
                     (None, false)
                 }
             };
+            if rows.as_ref().is_some_and(|r| r.is_empty()) {
+                self.error(format!("constraint `{cname}` has no rows"), c.span(), Some("give one expression, or an array of them"));
+            }
+            constraint_spans.push(c_ref.position.as_ref().or(c_ref.velocity.as_ref()).map_or(c.span(), |v| v.span()));
             constraints.push(ConstraintDef { name: cname, position, rows: rows.unwrap_or_default() });
         }
 
@@ -547,7 +588,7 @@ impl Lowerer<'_> {
                     self.error(format!("constraint `{}` belongs to contacts `{other}` and `{cname}`", name.get_ref()), name.span(), Some("each constraint belongs to at most one contact"));
                 }
             }
-            if idx.is_empty() {
+            if c.constraints.is_empty() {
                 self.error(format!("contact `{cname}` has no constraints"), c.name.span(), None);
             }
             let gap = c.gap.as_ref().and_then(|g| self.scalar(g, Allowed::NoVelocity, "a gap function"));
@@ -594,7 +635,7 @@ impl Lowerer<'_> {
                     None => continue,
                 },
             };
-            let own = if direction.is_some() {
+            let own = if direction.is_some() || at.len() == 1 {
                 Value::Scalar(self.graph.var(Var::Reaction(0)))
             } else {
                 Value::Vector((0..at.len()).map(|j| self.graph.var(Var::Reaction(j))).collect())
@@ -608,6 +649,9 @@ impl Lowerer<'_> {
         for e in &raw.events {
             let e = e.get_ref();
             self.valid_identifier(e.name.get_ref(), e.name.span());
+            if events.iter().any(|d: &EventDef| &d.name == e.name.get_ref()) {
+                self.error(format!("event `{}` is declared twice", e.name.get_ref()), e.name.span(), None);
+            }
             if let Some(x) = self.scalar(&e.expr, Allowed::All, "an event expression") {
                 events.push(EventDef { name: e.name.get_ref().clone(), expr: x, stop: e.stop });
             }
@@ -654,6 +698,12 @@ impl Lowerer<'_> {
             self.valid_identifier(k.get_ref(), k.span());
             if outputs.iter().any(|(n, _)| n == k.get_ref() || n.starts_with(&format!("{}[", k.get_ref()))) {
                 self.error(format!("output `{}` is declared twice", k.get_ref()), k.span(), None);
+            } else if coordinates.contains(k.get_ref()) || velocities.contains(k.get_ref()) || k.get_ref() == "t" {
+                self.error(
+                    format!("output `{}` has the name of a coordinate, a velocity or time", k.get_ref()),
+                    k.span(),
+                    Some("trajectories already have a column of that name; call the output something else"),
+                );
             }
             match self.expr(v, Allowed::All) {
                 Some(Value::Scalar(s)) => outputs.push((k.get_ref().clone(), s)),
@@ -669,8 +719,10 @@ impl Lowerer<'_> {
         let spans = Spans {
             name: model.name.span(),
             mass: dynamics.mass.span(),
+            force: dynamics.force.span(),
             initial: raw.initial.as_ref().map_or(raw.coordinates.span(), |i| i.span()),
             modes: if raw.modes.0.is_empty() { vec![model.name.span()] } else { raw.modes.0.iter().map(|(k, _)| k.span()).collect() },
+            constraints: constraint_spans,
         };
         Some(ModelDef {
             name,

@@ -314,6 +314,10 @@ impl ForceSolver {
         }
         let h = self.h.columns(0, k);
         let hth = h.transpose() * h;
+        // nalgebra's eigensolver may not return on non-finite input (SPEC §4): never call it so.
+        if !hth.iter().all(|x| x.is_finite()) {
+            return Vec::new();
+        }
         let eig = nalgebra::SymmetricEigen::new(hth);
         let mut order: Vec<usize> = (0..k).collect();
         order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));

@@ -89,6 +89,10 @@ fn initial_state_is_the_papers() {
 #[test]
 fn s1_conserves_energy_and_is_periodic() {
     let r = run("S1", 40.0, 1e-13, 1e-3);
+    println!(
+        "S1 over 40 s at rtol = atol = 1e-13: energy error {:.1e} relative, position residual {:.1e}, velocity residual {:.1e}",
+        r.max_energy_error_rel, r.summary_position, r.summary_velocity
+    );
     assert_eq!((r.min_rank, r.max_rank), (5, 5));
     assert!(r.max_energy_error_rel < 1e-9, "energy error {:e}", r.max_energy_error_rel);
     assert!(r.summary_position < 1e-8 && r.summary_velocity < 1e-8, "residuals {:e} {:e}", r.summary_position, r.summary_velocity);

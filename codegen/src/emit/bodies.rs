@@ -1,0 +1,147 @@
+//! The bodies of the generated `mechgen_runtime::Model` methods.
+
+use proc_macro2::TokenStream;
+use quote::quote;
+
+use super::expr::Emitter;
+use super::idx;
+use super::stores::{BodyWriter, Stores};
+use crate::derive::ModeRows;
+use crate::expr::NodeId;
+use crate::model::ModelDef;
+
+/// One body per generated method. The per-mode methods are a `match` over the modes, each arm
+/// computing only that mode's rows and returning their count.
+pub(super) struct MethodBodies {
+    pub(super) rates: TokenStream,
+    pub(super) mass: TokenStream,
+    pub(super) force: TokenStream,
+    pub(super) constraint_accel: TokenStream,
+    pub(super) position_residual: TokenStream,
+    pub(super) position_jacobian: TokenStream,
+    pub(super) velocity_residual: TokenStream,
+    pub(super) outputs: TokenStream,
+    pub(super) reaction_basis: TokenStream,
+    pub(super) conditions: TokenStream,
+    pub(super) gaps: TokenStream,
+    pub(super) events: TokenStream,
+    pub(super) initial_coordinates: TokenStream,
+    pub(super) initial_velocities: TokenStream,
+}
+
+/// The `match` arms of the per-mode methods, one per mode in each.
+#[derive(Default)]
+struct ModeArms {
+    constraint_accel: Vec<TokenStream>,
+    position_residual: Vec<TokenStream>,
+    position_jacobian: Vec<TokenStream>,
+    velocity_residual: Vec<TokenStream>,
+    reaction_basis: Vec<TokenStream>,
+    conditions: Vec<TokenStream>,
+}
+
+/// The method bodies, and the operations per call in them (for reports).
+pub(super) fn method_bodies(model: &ModelDef, modes: &[ModeRows], call: &Emitter) -> (MethodBodies, usize) {
+    let mut w = BodyWriter { call, ops: 0 };
+    let rates = w.vector(quote!(qdot), &model.rates);
+    let force = w.vector(quote!(f), &model.force);
+    let outputs = w.vector(quote!(out), &model.outputs.iter().map(|(_, x)| *x).collect::<Vec<_>>());
+    let initial_velocities = w.vector(quote!(u), &model.initial_u);
+    let mass = w.matrix(quote!(m), &model.mass, true);
+    let arms = mode_arms(&mut w, modes);
+    let gaps = gaps_body(&mut w, model);
+    let events = w.vector(quote!(e), &model.events.iter().map(|e| e.expr).collect::<Vec<_>>());
+    let bodies = MethodBodies {
+        rates,
+        mass,
+        force,
+        constraint_accel: mode_match(&arms.constraint_accel),
+        position_residual: mode_match(&arms.position_residual),
+        position_jacobian: mode_match(&arms.position_jacobian),
+        velocity_residual: mode_match(&arms.velocity_residual),
+        outputs,
+        reaction_basis: mode_match(&arms.reaction_basis),
+        conditions: mode_match(&arms.conditions),
+        gaps,
+        events,
+        initial_coordinates: initial_coordinates_body(call, model),
+        initial_velocities,
+    };
+    (bodies, w.ops)
+}
+
+fn mode_match(arms: &[TokenStream]) -> TokenStream {
+    quote! {
+        match mode {
+            #(#arms)*
+            _ => panic!("mode index out of range"),
+        }
+    }
+}
+
+/// Each arm stores the mode's rows and evaluates to how many it stored.
+fn mode_arms(w: &mut BodyWriter, modes: &[ModeRows]) -> ModeArms {
+    let mut arms = ModeArms::default();
+    for (k, m) in modes.iter().enumerate() {
+        let k = idx(k);
+        let rows = idx(m.b.len());
+        let mut s = Stores::default();
+        s.matrix(w.call.g, quote!(a), &m.a, false);
+        s.vector(w.call.g, quote!(b), &m.b);
+        let body = w.write(s);
+        arms.constraint_accel.push(quote!(#k => { #body #rows }));
+        let prow = idx(m.phi.len());
+        let body = w.vector(quote!(phi), &m.phi);
+        arms.position_residual.push(quote!(#k => { #body #prow }));
+        let body = w.matrix(quote!(jac), &m.phi_q, false);
+        arms.position_jacobian.push(quote!(#k => { #body #prow }));
+        let body = w.vector(quote!(r), &m.vf);
+        arms.velocity_residual.push(quote!(#k => { #body #rows }));
+        let cols = idx(m.h.first().map_or(0, |r| r.len()));
+        // A mode without reactions stores nothing, not even a zero fill.
+        let body = if m.h.first().is_some_and(|r| !r.is_empty()) {
+            w.matrix(quote!(h), &m.h, false)
+        } else {
+            w.write(Stores::default())
+        };
+        arms.reaction_basis.push(quote!(#k => { #body #cols }));
+        let conds: Vec<NodeId> = m.conditions.iter().map(|c| c.1).collect();
+        let ncond = idx(conds.len());
+        let body = w.vector(quote!(g), &conds);
+        arms.conditions.push(quote!(#k => { #body #ncond }));
+    }
+    arms
+}
+
+/// Gaps are stored densely in `gap` first, then scattered to their contacts; a contact without
+/// a gap gets NaN.
+fn gaps_body(w: &mut BodyWriter, model: &ModelDef) -> TokenStream {
+    let mut no_gap = TokenStream::new();
+    for (i, c) in model.contacts.iter().enumerate() {
+        if c.gap.is_none() {
+            let i = idx(i);
+            no_gap.extend(quote!(g[#i] = f64::NAN;));
+        }
+    }
+    let with_gap: Vec<NodeId> = model.contacts.iter().filter_map(|c| c.gap).collect();
+    let dense = w.vector(quote!(gap), &with_gap);
+    let scatter = model.contacts.iter().enumerate().filter(|(_, c)| c.gap.is_some()).enumerate().map(|(k, (i, _))| {
+        let (k, i) = (idx(k), idx(i));
+        quote!(g[#i] = gap[#k];)
+    });
+    let ng = idx(with_gap.len());
+    quote! { let mut gap = [0.0f64; #ng]; #dense #no_gap #(#scatter)* }
+}
+
+/// Initial coordinates: parameter expressions, evaluated once, so not counted in the operations
+/// per call.
+fn initial_coordinates_body(call: &Emitter, model: &ModelDef) -> TokenStream {
+    let body = call.body(&model.initial_q);
+    let lets = &body.lets;
+    // `i` is a `usize`, so it prints suffixed (`q[0usize]`); left so to keep the output stable.
+    let stores = model.initial_q.iter().enumerate().map(|(i, r)| {
+        let e = &body.roots[r];
+        quote!(q[#i] = #e;)
+    });
+    quote! { #(#lets)* #(#stores)* }
+}

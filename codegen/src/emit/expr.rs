@@ -1,0 +1,278 @@
+//! Expressions of one graph as Rust tokens, and function bodies with shared subexpressions bound
+//! once (`Emitter::body`).
+
+use std::collections::HashMap;
+
+use proc_macro2::{Ident, Literal, Span, TokenStream};
+use quote::{format_ident, quote};
+
+use super::{idx, lit};
+use crate::expr::{Graph, Node, NodeId, Var};
+
+/// Operator precedence of an emitted expression, to parenthesize only where needed.
+#[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+enum Prec {
+    Sum,
+    Product,
+    Unary,
+    Atom,
+}
+
+/// Where parameters are read from: `self.p` in per-call functions, `p` in `refresh`.
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub(super) enum ParamAccess {
+    SelfP,
+    LocalP,
+}
+
+/// Emits expressions of one graph.
+pub(super) struct Emitter<'a> {
+    pub(super) g: &'a Graph,
+    pub(super) params: &'a [Ident],
+    /// Hoisted node → index into `self.k`.
+    pub(super) hoisted: &'a HashMap<NodeId, usize>,
+    pub(super) access: ParamAccess,
+}
+
+/// The statements of a function body and the expressions of its roots.
+pub(super) struct Body {
+    pub(super) lets: Vec<TokenStream>,
+    pub(super) roots: HashMap<NodeId, TokenStream>,
+    /// Operations (arithmetic and calls) in the body after sharing, for reports.
+    pub(super) ops: usize,
+}
+
+fn wrap(t: (TokenStream, Prec), min: Prec) -> TokenStream {
+    let (ts, p) = t;
+    if p < min {
+        quote!((#ts))
+    } else {
+        ts
+    }
+}
+
+impl Emitter<'_> {
+    /// Constants, variables and hoisted nodes are emitted as they are, never bound or descended
+    /// into.
+    fn is_leaf(&self, id: NodeId) -> bool {
+        matches!(self.g.node(id), Node::Const(_) | Node::Var(_)) || self.hoisted.contains_key(&id)
+    }
+
+    fn children(&self, id: NodeId) -> Vec<NodeId> {
+        if self.is_leaf(id) {
+            Vec::new()
+        } else {
+            self.g.children(id)
+        }
+    }
+
+    /// CSE over `roots`: bind nodes used twice or more, inline the rest.
+    pub(super) fn body(&self, roots: &[NodeId]) -> Body {
+        let order = self.operands_first(roots);
+        let uses = self.use_counts(&order, roots);
+        let mut names: HashMap<NodeId, Ident> = HashMap::new();
+        let mut lets = Vec::new();
+        let mut ops = 0;
+        // Operands come first in `order`, so a binding only ever refers to earlier bindings.
+        for &id in &order {
+            if self.is_leaf(id) {
+                continue;
+            }
+            ops += self.g.op_count(id);
+            if uses[&id] > 1 {
+                let name = format_ident!("x{}", names.len());
+                let (e, _) = self.expr(id, &names);
+                lets.push(quote!(let #name = #e;));
+                names.insert(id, name);
+            }
+        }
+        let roots = roots.iter().map(|&r| (r, self.expr(r, &names).0)).collect();
+        Body { lets, roots, ops }
+    }
+
+    /// Reachable nodes, operands first, stopping at leaves and hoisted nodes.
+    fn operands_first(&self, roots: &[NodeId]) -> Vec<NodeId> {
+        let mut order = Vec::new();
+        let mut seen = HashMap::new();
+        let mut stack: Vec<(NodeId, bool)> = roots.iter().rev().map(|&r| (r, false)).collect();
+        while let Some((id, done)) = stack.pop() {
+            if done {
+                order.push(id);
+                continue;
+            }
+            if seen.insert(id, ()).is_some() {
+                continue;
+            }
+            stack.push((id, true));
+            for c in self.children(id).into_iter().rev() {
+                stack.push((c, false));
+            }
+        }
+        order
+    }
+
+    /// How often each node is used by the nodes of `order` and by the roots themselves.
+    fn use_counts(&self, order: &[NodeId], roots: &[NodeId]) -> HashMap<NodeId, usize> {
+        let mut uses: HashMap<NodeId, usize> = HashMap::new();
+        for &id in order {
+            for c in self.children(id) {
+                *uses.entry(c).or_default() += 1;
+            }
+        }
+        for r in roots {
+            *uses.entry(*r).or_default() += 1;
+        }
+        uses
+    }
+
+    fn leaf(&self, id: NodeId) -> Option<(TokenStream, Prec)> {
+        if let Some(&k) = self.hoisted.get(&id) {
+            let k = idx(k);
+            return Some((quote!(self.k[#k]), Prec::Atom));
+        }
+        Some(match self.g.node(id) {
+            Node::Const(b) => {
+                let x = f64::from_bits(*b);
+                (lit(x), if x < 0.0 { Prec::Unary } else { Prec::Atom })
+            }
+            Node::Var(Var::Time) => (quote!(t), Prec::Atom),
+            Node::Var(Var::Q(i)) => {
+                let i = idx(*i);
+                (quote!(q[#i]), Prec::Atom)
+            }
+            Node::Var(Var::U(i)) => {
+                let i = idx(*i);
+                (quote!(u[#i]), Prec::Atom)
+            }
+            Node::Var(Var::Reaction(i)) => {
+                let i = idx(*i);
+                (quote!(x[#i]), Prec::Atom)
+            }
+            Node::Var(Var::Param(i)) => {
+                let name = &self.params[*i];
+                match self.access {
+                    ParamAccess::SelfP => (quote!(self.p.#name), Prec::Atom),
+                    ParamAccess::LocalP => (quote!(p.#name), Prec::Atom),
+                }
+            }
+            _ => return None,
+        })
+    }
+
+    /// Node `id` as an expression: its binding's name if it has one, else inlined.
+    fn expr(&self, id: NodeId, names: &HashMap<NodeId, Ident>) -> (TokenStream, Prec) {
+        if let Some(name) = names.get(&id) {
+            return (quote!(#name), Prec::Atom);
+        }
+        if let Some(l) = self.leaf(id) {
+            return l;
+        }
+        let sub = |x: NodeId| self.expr(x, names);
+        match self.g.node(id) {
+            Node::Add(terms, c0) => self.sum(terms, *c0, names),
+            Node::Mul(c, fs) => {
+                let c = f64::from_bits(*c);
+                let (t, p) = self.product(c.abs(), fs, names);
+                if c < 0.0 {
+                    let t = wrap((t, p), Prec::Unary);
+                    (quote!(-#t), Prec::Unary)
+                } else {
+                    (t, p)
+                }
+            }
+            Node::Pow(x, k) => {
+                let base = wrap(sub(*x), Prec::Atom);
+                let m = Literal::i32_unsuffixed(k.abs());
+                let pos = if k.abs() == 1 { base } else { quote!(#base.powi(#m)) };
+                if *k < 0 {
+                    (quote!(1.0 / #pos), Prec::Product)
+                } else {
+                    (pos, Prec::Atom)
+                }
+            }
+            Node::Call(f, x) => {
+                let recv = wrap(sub(*x), Prec::Atom);
+                let m = Ident::new(f.method(), Span::call_site());
+                (quote!(#recv.#m()), Prec::Atom)
+            }
+            Node::Call2(f, x, y) => {
+                let recv = wrap(sub(*x), Prec::Atom);
+                let arg = sub(*y).0;
+                let m = Ident::new(f.method(), Span::call_site());
+                (quote!(#recv.#m(#arg)), Prec::Atom)
+            }
+            Node::Const(_) | Node::Var(_) => unreachable!("leaves are handled above"),
+        }
+    }
+
+    /// `Σ cᵢ·xᵢ + c₀` with signs folded into `+`/`-`, so that `a + -2 * b` reads `a - 2 * b`.
+    fn sum(&self, terms: &[(u64, NodeId)], c0: u64, names: &HashMap<NodeId, Ident>) -> (TokenStream, Prec) {
+        let mut out = TokenStream::new();
+        for (k, &(c, x)) in terms.iter().enumerate() {
+            let c = f64::from_bits(c);
+            // An inlined product term merges its coefficient with the term's.
+            let (factors, coef) = match self.g.node(x) {
+                Node::Mul(c1, fs) if !names.contains_key(&x) && !self.hoisted.contains_key(&x) => (fs.to_vec(), c * f64::from_bits(*c1)),
+                _ => (vec![x], c),
+            };
+            let term = wrap(self.product(coef.abs(), &factors, names), Prec::Product);
+            out = match (k, coef < 0.0) {
+                (0, false) => term,
+                (0, true) => quote!(-#term),
+                (_, false) => quote!(#out + #term),
+                (_, true) => quote!(#out - #term),
+            };
+        }
+        let c0 = f64::from_bits(c0);
+        if c0 > 0.0 {
+            let l = lit(c0);
+            out = quote!(#out + #l);
+        } else if c0 < 0.0 {
+            let l = lit(-c0);
+            out = quote!(#out - #l);
+        }
+        (out, Prec::Sum)
+    }
+
+    /// `coef · Π factors` with negative powers as a denominator; `coef ≥ 0`.
+    fn product(&self, coef: f64, factors: &[NodeId], names: &HashMap<NodeId, Ident>) -> (TokenStream, Prec) {
+        let mut num: Vec<(TokenStream, Prec)> = Vec::new();
+        let mut den: Vec<(TokenStream, Prec)> = Vec::new();
+        if coef != 1.0 {
+            num.push((lit(coef), Prec::Atom));
+        }
+        for &f in factors {
+            match self.g.node(f) {
+                Node::Pow(x, k) if *k < 0 && !names.contains_key(&f) && !self.hoisted.contains_key(&f) => {
+                    let base = wrap(self.expr(*x, names), Prec::Atom);
+                    let m = Literal::i32_unsuffixed(-k);
+                    den.push(if *k == -1 { (base, Prec::Atom) } else { (quote!(#base.powi(#m)), Prec::Atom) });
+                }
+                _ => num.push(self.expr(f, names)),
+            }
+        }
+        let (n, np) = if num.is_empty() { (quote!(1.0), Prec::Atom) } else { join_product(num) };
+        if den.is_empty() {
+            return (n, np);
+        }
+        let n = wrap((n, np), Prec::Product);
+        let d = wrap(join_product(den), Prec::Unary);
+        (quote!(#n / #d), Prec::Product)
+    }
+}
+
+/// `a * b * c` of a non-empty list of factors.
+fn join_product(items: Vec<(TokenStream, Prec)>) -> (TokenStream, Prec) {
+    let n = items.len();
+    let mut it = items.into_iter();
+    let first = it.next().expect("a non-empty product");
+    if n == 1 {
+        return first;
+    }
+    let mut out = wrap(first, Prec::Product);
+    for x in it {
+        let x = wrap(x, Prec::Unary);
+        out = quote!(#out * #x);
+    }
+    (out, Prec::Product)
+}

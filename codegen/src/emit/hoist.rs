@@ -1,0 +1,94 @@
+//! Hoisting: maximal subexpressions that depend on parameters only are computed once per
+//! parameter set by `Model::refresh` into `self.k`, instead of on every call.
+
+use std::collections::{HashMap, HashSet};
+
+use proc_macro2::{Ident, TokenStream};
+use quote::quote;
+
+use super::expr::{Emitter, ParamAccess};
+use super::idx;
+use crate::derive::ModeRows;
+use crate::expr::{Graph, Node, NodeId};
+use crate::model::ModelDef;
+
+/// The hoisted nodes, in the order of `self.k`.
+pub(super) struct Hoisted {
+    /// Hoisted node → index into `self.k`.
+    pub(super) index: HashMap<NodeId, usize>,
+    pub(super) order: Vec<NodeId>,
+}
+
+impl Hoisted {
+    pub(super) fn len(&self) -> usize {
+        self.order.len()
+    }
+}
+
+/// Every root of the per-call functions. Their order fixes the order of `self.k`, so it is part
+/// of the generated source.
+pub(super) fn per_call_roots(model: &ModelDef, modes: &[ModeRows]) -> Vec<NodeId> {
+    let mut roots: Vec<NodeId> = Vec::new();
+    roots.extend(&model.rates);
+    roots.extend(model.mass.iter().flatten());
+    roots.extend(&model.force);
+    for m in modes {
+        roots.extend(m.a.iter().flatten());
+        roots.extend(&m.b);
+        roots.extend(&m.vf);
+        roots.extend(&m.phi);
+        roots.extend(m.phi_q.iter().flatten());
+        roots.extend(m.h.iter().flatten());
+        roots.extend(m.conditions.iter().map(|c| c.1));
+    }
+    roots.extend(model.outputs.iter().map(|(_, x)| *x));
+    roots.extend(&model.initial_u);
+    roots.extend(model.contacts.iter().filter_map(|c| c.gap));
+    roots.extend(model.events.iter().map(|e| e.expr));
+    roots
+}
+
+/// The maximal parameter-only subexpressions of `roots`: the search stops at the first such node
+/// on every path from a root. Bare parameters and constants stay where they are; a `self.k`
+/// slot would not save anything.
+pub(super) fn hoist(g: &Graph, roots: &[NodeId]) -> Hoisted {
+    let mut index: HashMap<NodeId, usize> = HashMap::new();
+    let mut order: Vec<NodeId> = Vec::new();
+    let mut seen = HashSet::new();
+    let mut stack = roots.to_vec();
+    while let Some(id) = stack.pop() {
+        if !seen.insert(id) {
+            continue;
+        }
+        let leaf = matches!(g.node(id), Node::Const(_) | Node::Var(_));
+        if leaf {
+            continue;
+        }
+        if g.depends(id).params_only() {
+            index.insert(id, order.len());
+            order.push(id);
+            continue;
+        }
+        stack.extend(g.children(id));
+    }
+    Hoisted { index, order }
+}
+
+/// `fn refresh(&mut self)`, which computes the hoisted values from `self.p`.
+pub(super) fn refresh_fn(g: &Graph, params: &[Ident], hoisted: &Hoisted) -> TokenStream {
+    // Inside `refresh` nothing is hoisted yet: its expressions are written out in full.
+    let nothing_hoisted = HashMap::new();
+    let emitter = Emitter { g, params, hoisted: &nothing_hoisted, access: ParamAccess::LocalP };
+    let body = emitter.body(&hoisted.order);
+    let lets = &body.lets;
+    let values = hoisted.order.iter().map(|r| &body.roots[r]);
+    let nk = idx(hoisted.len());
+    quote! {
+        fn refresh(&mut self) {
+            let p = &self.p;
+            #(#lets)*
+            let k: [f64; #nk] = [#(#values),*];
+            self.k = k;
+        }
+    }
+}

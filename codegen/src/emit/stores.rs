@@ -1,0 +1,104 @@
+//! Stores into a generated function's output buffers, and the function body that computes them.
+
+use proc_macro2::TokenStream;
+use quote::quote;
+
+use super::expr::Emitter;
+use super::{idx, lit};
+use crate::expr::{Graph, NodeId};
+
+/// The stores of one function body: `(target, value)` pairs, zero fills, symmetric mirrors.
+#[derive(Default)]
+pub(super) struct Stores {
+    entries: Vec<(TokenStream, NodeId)>,
+    fills: Vec<TokenStream>,
+    mirrors: Vec<TokenStream>,
+}
+
+impl Stores {
+    /// Stores `xs` into `target[i]`; constants are filled, never computed.
+    pub(super) fn vector(&mut self, g: &Graph, target: TokenStream, xs: &[NodeId]) {
+        for (i, &x) in xs.iter().enumerate() {
+            let i = idx(i);
+            match g.as_const(x) {
+                Some(c) => {
+                    let c = lit(c);
+                    self.fills.push(quote!(#target[#i] = #c;));
+                }
+                None => self.entries.push((quote!(#target[#i]), x)),
+            }
+        }
+    }
+
+    /// Rows of a matrix; with `symmetric`, only the upper triangle is computed.
+    pub(super) fn matrix(&mut self, g: &Graph, target: TokenStream, rows: &[Vec<NodeId>], symmetric: bool) {
+        let (m, cols) = (rows.len(), rows.first().map_or(0, |r| r.len()));
+        let mut zeros = 0;
+        for (i, r) in rows.iter().enumerate() {
+            for (j, &x) in r.iter().enumerate() {
+                if g.is_zero(x) {
+                    zeros += 1;
+                    continue;
+                }
+                if symmetric && j < i {
+                    continue;
+                }
+                let (ti, tj) = (idx(i), idx(j));
+                match g.as_const(x) {
+                    Some(c) => {
+                        let c = lit(c);
+                        self.mirrors.push(quote!(#target[(#ti, #tj)] = #c;));
+                    }
+                    None => self.entries.push((quote!(#target[(#ti, #tj)]), x)),
+                }
+                if symmetric && j > i {
+                    self.mirrors.push(quote!(#target[(#tj, #ti)] = #target[(#ti, #tj)];));
+                }
+            }
+        }
+        // One fill of the used block rather than a store per structural zero.
+        if zeros > 0 && m > 0 {
+            let (m, cols) = (idx(m), idx(cols));
+            self.fills.push(quote!(#target.view_mut((0, 0), (#m, #cols)).fill(0.0);));
+        }
+    }
+}
+
+/// Turns `Stores` into per-call function bodies, and counts their operations for reports.
+pub(super) struct BodyWriter<'a> {
+    pub(super) call: &'a Emitter<'a>,
+    /// Operations in all bodies written so far.
+    pub(super) ops: usize,
+}
+
+impl BodyWriter<'_> {
+    /// One body shares subexpressions across all its stores (for example `A` and `b` of a mode):
+    /// bindings first, then fills, computed stores and mirrors.
+    pub(super) fn write(&mut self, stores: Stores) -> TokenStream {
+        let roots: Vec<NodeId> = stores.entries.iter().map(|e| e.1).collect();
+        let body = self.call.body(&roots);
+        self.ops += body.ops;
+        let lets = &body.lets;
+        let fills = &stores.fills;
+        let assigns = stores.entries.iter().map(|(target, x)| {
+            let e = &body.roots[x];
+            quote!(#target = #e;)
+        });
+        let mirrors = &stores.mirrors;
+        quote! { #(#lets)* #(#fills)* #(#assigns)* #(#mirrors)* }
+    }
+
+    /// The body of a function that stores `xs` into the vector `target`.
+    pub(super) fn vector(&mut self, target: TokenStream, xs: &[NodeId]) -> TokenStream {
+        let mut s = Stores::default();
+        s.vector(self.call.g, target, xs);
+        self.write(s)
+    }
+
+    /// The body of a function that stores `rows` into the matrix `target`.
+    pub(super) fn matrix(&mut self, target: TokenStream, rows: &[Vec<NodeId>], symmetric: bool) -> TokenStream {
+        let mut s = Stores::default();
+        s.matrix(self.call.g, target, rows, symmetric);
+        self.write(s)
+    }
+}

@@ -1,6 +1,19 @@
 //! Model files: the raw TOML form ([`raw`]) and the checked, symbolic form ([`lower`]).
+//!
+//! [`lower`] drives the checking; the other modules read one part of the file each.
 
 pub mod lower;
 pub mod raw;
+
+mod constraints;
+mod contacts;
+mod declarations;
+mod dynamics;
+mod events;
+mod expressions;
+mod initial;
+mod outputs;
+mod release;
+mod scope;
 
 pub use lower::{load_model, ConstraintDef, ModelDef, ModeDef};

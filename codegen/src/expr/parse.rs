@@ -162,11 +162,8 @@ fn lexer_position(text: &str) -> Option<TextPos> {
     for (i, c) in text.char_indices() {
         match c {
             '(' | '[' | '{' => stack.push(i),
-            ')' | ']' | '}' => {
-                if stack.pop().is_none() {
-                    return Some(at(i));
-                }
-            }
+            // A closing delimiter pops its opener; one without an opener is the problem.
+            ')' | ']' | '}' if stack.pop().is_none() => return Some(at(i)),
             _ => {}
         }
     }
@@ -201,8 +198,8 @@ fn edit_distance(a: &str, b: &str) -> usize {
     for (i, row) in d.iter_mut().enumerate() {
         row[0] = i;
     }
-    for j in 0..=m {
-        d[0][j] = j;
+    for (j, cell) in d[0].iter_mut().enumerate() {
+        *cell = j;
     }
     for i in 1..=n {
         for j in 1..=m {

@@ -138,9 +138,8 @@ fn gaps_body(w: &mut BodyWriter, model: &ModelDef) -> TokenStream {
 fn initial_coordinates_body(call: &Emitter, model: &ModelDef) -> TokenStream {
     let body = call.body(&model.initial_q);
     let lets = &body.lets;
-    // `i` is a `usize`, so it prints suffixed (`q[0usize]`); left so to keep the output stable.
     let stores = model.initial_q.iter().enumerate().map(|(i, r)| {
-        let e = &body.roots[r];
+        let (i, e) = (idx(i), &body.roots[r]);
         quote!(q[#i] = #e;)
     });
     quote! { #(#lets)* #(#stores)* }

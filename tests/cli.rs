@@ -76,8 +76,8 @@ fn list_shows_every_model_and_the_sphere_modes() {
     let o = mechgen(&["list"]);
     assert_eq!(o.status.code(), Some(0));
     let out = stdout(&o);
-    assert_eq!(out.lines().count(), 6, "{out}");
-    for name in ["disk_on_circle", "hostile_text", "knife_edge", "particle_on_circle", "pendulum", "sphere_skew_lines"] {
+    assert_eq!(out.lines().count(), 7, "{out}");
+    for name in ["disk_on_circle", "hostile_text", "knife_edge", "particle_on_circle", "pendulum", "sphere_s2", "sphere_skew_lines"] {
         assert!(out.lines().any(|l| l.starts_with(name)), "{name} missing: {out}");
     }
     let sphere = out.lines().find(|l| l.starts_with("sphere_skew_lines")).unwrap();
@@ -291,8 +291,8 @@ fn bad_input_exits_2() {
     assert_bad_input(&["frobnicate"]);
     let err = assert_bad_input(&["run", "pendulum", "--method", "rk4"]);
     assert!(err.contains("dopri5"), "{err}");
-    let err = assert_bad_input(&["run", "pendulum", "--backend", "interpreted"]);
-    assert!(err.contains("the interpreted backend evaluates a model file: give its path"), "{err}");
+    let err = assert_bad_input(&["run", "no_such_model", "--backend", "interpreted"]);
+    assert!(err.contains("unknown model 'no_such_model'"), "{err}");
     assert_bad_input(&["run", "pendulum", "--backend", "jit"]);
     let err = assert_bad_input(&["run", "no/such/model.toml"]);
     assert!(err.contains("no such model file") && err.contains("pendulum"), "{err}");
@@ -433,5 +433,21 @@ fn a_model_file_runs_interpreted_like_the_compiled_model() {
     for k in ["X", "Y", "Z"] {
         let (x, y) = (a["final"]["q"][k].as_f64().unwrap(), b["final"]["q"][k].as_f64().unwrap());
         assert!((x - y).abs() < 1e-9 * (1.0 + x.abs()), "{k}: {x} vs {y}");
+    }
+}
+
+/// `--backend interpreted` on a compiled model's name runs the file it was built from (recorded
+/// in `MODEL_FILES`, unchanged since the build) on the interpreted backend, with the results of
+/// the generated code to round-off.
+#[test]
+fn backend_interpreted_runs_a_compiled_models_file() {
+    let a = json_of(&mechgen(&["run", "pendulum", "--t-end", "2", "--json"]));
+    let b = json_of(&mechgen(&["run", "pendulum", "--t-end", "2", "--backend", "interpreted", "--json"]));
+    assert_eq!(a["backend"], "generated");
+    assert_eq!(b["backend"], "interpreted");
+    assert_eq!(a["steps"], b["steps"]);
+    for (k, x) in a["final"]["q"].as_object().unwrap() {
+        let (x, y) = (x.as_f64().unwrap(), b["final"]["q"][k].as_f64().unwrap());
+        assert!((x - y).abs() <= 1e-10 * (1.0 + x.abs()), "{k}: {x} vs {y}");
     }
 }

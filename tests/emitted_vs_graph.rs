@@ -6,7 +6,7 @@
 mod common;
 
 use common::Rng;
-use mechgen::models::{visit_model, MODELS};
+use mechgen::models::{visit_model, MODELS, MODEL_FILES};
 use mechgen::runtime::nalgebra::{DMatrix, DVector, DefaultAllocator, Dim, OMatrix, OVector, U1};
 use mechgen::runtime::{Model, ModelAllocator, ModelVisitor};
 use mechgen_codegen::interp::GraphModel;
@@ -121,17 +121,11 @@ impl ModelVisitor for Compare<'_> {
 
 #[test]
 fn emitted_code_evaluates_the_graph() {
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    for info in MODELS {
-        // The model file whose `[model] name` is this model.
-        let (path, source) = std::fs::read_dir(root.join("models"))
-            .unwrap()
-            .map(|e| e.unwrap().path())
-            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-            .map(|p| (p.clone(), std::fs::read_to_string(&p).unwrap()))
-            .find(|(_, s)| s.contains(&format!("name = \"{}\"", info.name)))
-            .expect("the model's file");
-        let mut def = mechgen_codegen::model::load_model(&path.display().to_string(), &source).unwrap();
+    for (info, &(name, path, _)) in MODELS.iter().zip(MODEL_FILES) {
+        // The file the model was built from (a model file or a scene file).
+        assert_eq!(info.name, name);
+        let source = std::fs::read_to_string(path).unwrap();
+        let mut def = mechgen_codegen::load(path, &source).unwrap();
         let derived = mechgen_codegen::derive::derive(&mut def);
         let graph = GraphModel::new(&def, &derived);
         let compared = visit_model(info.name, Compare { graph }).unwrap();

@@ -26,23 +26,39 @@ where
     let mut dopri = Dopri5::new(d.x, Dopri5Options::with_tolerances(1e-10, 1e-10));
     rhs.eval(0.0, &x, &mut xdot).unwrap(); // warm-up outside the counted region
 
-    let region = Region::new(GLOBAL);
-    for k in 0..1000 {
-        x[0] += 1e-9 * k as f64;
-        rhs.eval(0.0, &x, &mut xdot).unwrap();
-    }
-    let per_call = region.change().allocations;
-
-    join_state(&init.q, &init.u, &mut x);
-    let region = Region::new(GLOBAL);
-    let mut steps = 0;
-    let outcome = dopri.integrate(0.0, &x, 2.0, |t, x, xdot| rhs.eval(t, x, xdot), |_| {
-        steps += 1;
-        Control::Continue
+    let per_call = counted(|| {
+        for k in 0..1000 {
+            x[0] += 1e-9 * k as f64;
+            rhs.eval(0.0, &x, &mut xdot).unwrap();
+        }
     });
-    let integration = region.change().allocations;
-    assert!(outcome.is_ok() && steps > 10);
+
+    let integration = counted(|| {
+        join_state(&init.q, &init.u, &mut x);
+        let mut steps = 0;
+        let outcome = dopri.integrate(0.0, &x, 2.0, |t, x, xdot| rhs.eval(t, x, xdot), |_| {
+            steps += 1;
+            Control::Continue
+        });
+        assert!(outcome.is_ok() && steps > 10);
+    });
     (per_call, integration)
+}
+
+/// Heap allocations made while `f` runs, the fewest of up to three runs. The counter is
+/// process-wide and the test harness's main thread sometimes allocates (4 allocations, once)
+/// while the test thread counts; an allocation on the measured path shows in every run.
+fn counted(mut f: impl FnMut()) -> usize {
+    let mut fewest = usize::MAX;
+    for _ in 0..3 {
+        let region = Region::new(GLOBAL);
+        f();
+        fewest = fewest.min(region.change().allocations);
+        if fewest == 0 {
+            break;
+        }
+    }
+    fewest
 }
 
 #[test]

@@ -30,69 +30,76 @@ fn leak_str(s: &str) -> &'static str {
     Box::leak(s.to_string().into_boxed_str())
 }
 
+/// The [`ModelInfo`] of a model and its modes' rows (leaked: see [`leak`]); shared by the
+/// interpreted models ([`GraphModel`], [`crate::tape::TapeModel`]).
+pub fn model_info(def: &ModelDef, modes: &[ModeRows]) -> &'static ModelInfo {
+    let info = ModelInfo {
+        name: leak_str(&def.name),
+        doc: leak_str(&def.doc),
+        coordinates: leak(def.coordinates.iter().map(|s| leak_str(s)).collect()),
+        velocities: leak(def.velocities.iter().map(|s| leak_str(s)).collect()),
+        parameters: leak(def.params.iter().map(|(n, v)| ParamInfo { name: leak_str(n), default: *v }).collect()),
+        constraints: leak(
+            def.constraints
+                .iter()
+                .map(|c| ConstraintInfo {
+                    name: leak_str(&c.name),
+                    kind: if c.position { ConstraintKind::Position } else { ConstraintKind::Velocity },
+                    rows: c.rows.len(),
+                })
+                .collect(),
+        ),
+        modes: leak(
+            def.modes
+                .iter()
+                .zip(modes)
+                .map(|(m, r)| ModeInfo {
+                    name: leak_str(&m.name),
+                    constraints: leak(m.constraints.clone()),
+                    rows: r.b.len(),
+                    position_rows: r.phi.len(),
+                    reactions: leak(m.reactions.clone()),
+                    reaction_columns: r.h.first().map_or(0, |row| row.len()),
+                    conditions: leak(r.conditions.iter().map(|c| c.0).collect()),
+                    releases: leak(m.releases.clone()),
+                    implicit: m.implicit,
+                })
+                .collect(),
+        ),
+        default_mode: def.default_mode,
+        outputs: leak(def.outputs.iter().map(|(n, _)| leak_str(n)).collect()),
+        fixed_coordinates: leak(def.fixed.clone()),
+        reactions: leak(
+            def.reactions
+                .iter()
+                .map(|r| ReactionInfo {
+                    name: leak_str(&r.name),
+                    contact: r.contact,
+                    kind: if r.direction.is_some() { ReactionKind::Direction } else { ReactionKind::Free },
+                    columns: r.columns(),
+                    constraints: leak(r.constraints.clone()),
+                    has_condition: r.condition.is_some(),
+                })
+                .collect(),
+        ),
+        contacts: leak(
+            def.contacts
+                .iter()
+                .map(|c| ContactInfo { name: leak_str(&c.name), constraints: leak(c.constraints.clone()), has_gap: c.gap.is_some() })
+                .collect(),
+        ),
+        events: leak(def.events.iter().map(|e| EventInfo { name: leak_str(&e.name), stop: e.stop }).collect()),
+        max_reaction_columns: modes.iter().map(|m| m.h.first().map_or(0, |r| r.len())).max().unwrap_or(0),
+    };
+    Box::leak(Box::new(info))
+}
+
 impl<'a> GraphModel<'a> {
     pub fn new(def: &'a ModelDef, derived: &Derived) -> GraphModel<'a> {
         let modes = derived.mode_rows(def);
         let nc = modes.iter().map(|m| m.b.len()).max().unwrap_or(0).max(1);
-        let info = ModelInfo {
-            name: leak_str(&def.name),
-            doc: leak_str(&def.doc),
-            coordinates: leak(def.coordinates.iter().map(|s| leak_str(s)).collect()),
-            velocities: leak(def.velocities.iter().map(|s| leak_str(s)).collect()),
-            parameters: leak(def.params.iter().map(|(n, v)| ParamInfo { name: leak_str(n), default: *v }).collect()),
-            constraints: leak(
-                def.constraints
-                    .iter()
-                    .map(|c| ConstraintInfo {
-                        name: leak_str(&c.name),
-                        kind: if c.position { ConstraintKind::Position } else { ConstraintKind::Velocity },
-                        rows: c.rows.len(),
-                    })
-                    .collect(),
-            ),
-            modes: leak(
-                def.modes
-                    .iter()
-                    .zip(&modes)
-                    .map(|(m, r)| ModeInfo {
-                        name: leak_str(&m.name),
-                        constraints: leak(m.constraints.clone()),
-                        rows: r.b.len(),
-                        position_rows: r.phi.len(),
-                        reactions: leak(m.reactions.clone()),
-                        reaction_columns: r.h.first().map_or(0, |row| row.len()),
-                        conditions: leak(r.conditions.iter().map(|c| c.0).collect()),
-                        releases: leak(m.releases.clone()),
-                        implicit: m.implicit,
-                    })
-                    .collect(),
-            ),
-            default_mode: def.default_mode,
-            outputs: leak(def.outputs.iter().map(|(n, _)| leak_str(n)).collect()),
-            fixed_coordinates: leak(def.fixed.clone()),
-            reactions: leak(
-                def.reactions
-                    .iter()
-                    .map(|r| ReactionInfo {
-                        name: leak_str(&r.name),
-                        contact: r.contact,
-                        kind: if r.direction.is_some() { ReactionKind::Direction } else { ReactionKind::Free },
-                        columns: r.columns(),
-                        constraints: leak(r.constraints.clone()),
-                        has_condition: r.condition.is_some(),
-                    })
-                    .collect(),
-            ),
-            contacts: leak(
-                def.contacts
-                    .iter()
-                    .map(|c| ContactInfo { name: leak_str(&c.name), constraints: leak(c.constraints.clone()), has_gap: c.gap.is_some() })
-                    .collect(),
-            ),
-            events: leak(def.events.iter().map(|e| EventInfo { name: leak_str(&e.name), stop: e.stop }).collect()),
-            max_reaction_columns: modes.iter().map(|m| m.h.first().map_or(0, |r| r.len())).max().unwrap_or(0),
-        };
-        GraphModel { def, modes, params: def.params.iter().map(|p| p.1).collect(), info: Box::leak(Box::new(info)), nc }
+        let info = model_info(def, &modes);
+        GraphModel { def, modes, params: def.params.iter().map(|p| p.1).collect(), info, nc }
     }
 
     fn eval(&self, roots: &[NodeId], t: f64, q: &[f64], u: &[f64], r: &[f64]) -> Vec<f64> {

@@ -24,6 +24,7 @@ pub mod diag;
 pub mod emit;
 pub mod expr;
 pub mod interp;
+pub mod tape;
 pub mod model;
 
 use std::fmt;
@@ -50,7 +51,7 @@ pub struct Generated {
 /// Parses, checks, derives and emits one model file's text. `path` is used in messages.
 pub fn generate(path: &str, source: &str) -> Result<Generated, FileErrors> {
     let start = Instant::now();
-    let mut model = model::load_model(path, source)?;
+    let mut model = load(path, source)?;
     let derived = derive::derive(&mut model);
     let (diagnostics, _) = check::initial_state(&model, &derived);
     if !diagnostics.is_empty() {
@@ -65,6 +66,15 @@ pub fn generate(path: &str, source: &str) -> Result<Generated, FileErrors> {
         hoisted: emitted.hoisted,
         derive_seconds: start.elapsed().as_secs_f64(),
     })
+}
+
+/// A model file, or a scene file (a model file it names, with a `[scene]` and a new name).
+pub fn load(path: &str, source: &str) -> Result<model::ModelDef, FileErrors> {
+    if model::raw::is_scene_file(source) {
+        model::load_scene(path, source)
+    } else {
+        model::load_model(path, source)
+    }
 }
 
 /// What `mechgen check` reports about a model file.
@@ -87,6 +97,10 @@ pub struct CheckReport {
     pub ops_emitted: usize,
     pub hoisted: usize,
     pub generated_lines: usize,
+    /// What the model's `[scene]` left out.
+    pub pruned: model::scene::Pruned,
+    /// Structural zeros of `M` and of every mode's `A` and `H`: known at build time, never computed.
+    pub structural_zeros: usize,
     pub parse_seconds: f64,
     pub derive_seconds: f64,
     pub check_seconds: f64,
@@ -96,7 +110,7 @@ pub struct CheckReport {
 /// Parses, derives, checks at the initial state and emits `source`, and reports on it.
 pub fn check_model(path: &str, source: &str) -> Result<CheckReport, FileErrors> {
     let t0 = Instant::now();
-    let mut model = model::load_model(path, source)?;
+    let mut model = load(path, source)?;
     let t1 = Instant::now();
     let derived = derive::derive(&mut model);
     let t2 = Instant::now();
@@ -141,6 +155,8 @@ pub fn check_model(path: &str, source: &str) -> Result<CheckReport, FileErrors> 
         ops_emitted: emitted.ops,
         hoisted: emitted.hoisted,
         generated_lines: emitted.source.lines().count(),
+        pruned: model.pruned.clone(),
+        structural_zeros: model.mass.iter().flatten().chain(rows.iter().flat_map(|r| r.a.iter().flatten().chain(r.h.iter().flatten()))).filter(|&&x| g.is_zero(x)).count(),
         parse_seconds: (t1 - t0).as_secs_f64(),
         derive_seconds: (t2 - t1).as_secs_f64(),
         check_seconds: (t3 - t2).as_secs_f64(),
@@ -220,6 +236,7 @@ impl Config {
             .collect();
         files.sort();
         let mut generated: Vec<(PathBuf, Generated)> = Vec::new();
+        let mut hashes: Vec<u64> = Vec::new();
         let mut errors = Vec::new();
         for path in &files {
             println!("cargo:rerun-if-changed={}", path.display());
@@ -230,6 +247,7 @@ impl Config {
                         return Err(Error::DuplicateName { name: g.name, first: first.clone(), second: path.clone() });
                     }
                     generated.push((path.clone(), g));
+                    hashes.push(fnv1a(source.as_bytes()));
                 }
                 Err(e) => errors.push(e),
             }
@@ -242,7 +260,12 @@ impl Config {
             let path = out.join(format!("{}.rs", g.name));
             write_if_changed(&path, &g.source).map_err(io(&path))?;
         }
-        let registry = registry(generated.iter().map(|(_, g)| g.name.as_str()));
+        let mut entries = Vec::new();
+        for ((path, g), &hash) in generated.iter().zip(&hashes) {
+            let absolute = std::path::absolute(path).map_err(io(path))?;
+            entries.push((g.name.as_str(), absolute.display().to_string(), hash));
+        }
+        let registry = registry(&entries);
         let path = out.join("mechgen_models.rs");
         write_if_changed(&path, &registry).map_err(io(&path))?;
         Ok(generated.into_iter().map(|(_, g)| g).collect())
@@ -266,9 +289,17 @@ pub fn write_if_changed(path: &Path, content: &str) -> std::io::Result<()> {
     std::fs::rename(&tmp, path)
 }
 
-/// `mechgen_models.rs`: includes every model module, `MODELS`, and `visit_model`.
-fn registry<'a>(names: impl Iterator<Item = &'a str>) -> String {
-    let names: Vec<&str> = names.collect();
+/// The 64-bit FNV-1a hash of `bytes`: how `MODEL_FILES` records the text a model was built from.
+pub fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3))
+}
+
+/// `mechgen_models.rs`: includes every model module, `MODELS`, `MODEL_FILES` and `visit_model`.
+/// `entries` are `(model name, absolute path of its file, FNV-1a hash of its text)`.
+fn registry(entries: &[(&str, String, u64)]) -> String {
+    let names: Vec<&str> = entries.iter().map(|e| e.0).collect();
+    let paths = entries.iter().map(|e| e.1.as_str());
+    let hashes = entries.iter().map(|e| e.2);
     let files = names.iter().map(|n| format!("/{n}.rs"));
     let idents: Vec<_> = names.iter().map(|n| format_ident!("{}", n)).collect();
     let tokens = quote! {
@@ -276,6 +307,11 @@ fn registry<'a>(names: impl Iterator<Item = &'a str>) -> String {
 
         /// Every compiled model, in file-name order.
         pub static MODELS: &[&::mechgen_runtime::ModelInfo] = &[#(&#idents::INFO),*];
+
+        /// `(name, absolute path of the model file at build time, FNV-1a hash of its text)` of
+        /// every compiled model, in the order of `MODELS`: lets a program find and re-read the file
+        /// (e.g. to run it interpreted) and tell whether it changed since the build.
+        pub static MODEL_FILES: &[(&str, &str, u64)] = &[#((#names, #paths, #hashes)),*];
 
         /// Hands the compiled model called `name`, with default parameters, to `visitor`.
         pub fn visit_model<V: ::mechgen_runtime::ModelVisitor>(name: &str, visitor: V) -> Option<V::Output> {

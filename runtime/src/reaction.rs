@@ -109,7 +109,8 @@ where
 }
 
 /// Workspace computing the reaction for systems with `U` velocities and up to `C` rows.
-/// Construct once; [`ReactionSolver::solve`] does not allocate for fixed sizes.
+/// Construct once; [`ReactionSolver::solve`] does not allocate (for `Dyn` sizes too: `M` is
+/// factored in recycled storage), except on its error paths.
 #[derive(Clone, Debug)]
 pub struct ReactionSolver<U: Dim, C: Dim>
 where
@@ -117,6 +118,11 @@ where
 {
     pub options: ReactionOptions,
     chol: Option<Cholesky<f64, U>>,
+    /// Storage for the next factorization of `M` (the previous factor's, recycled), so that
+    /// `solve` does not allocate for `Dyn` sizes either.
+    spare: Option<OMatrix<f64, U, U>>,
+    /// A second buffer, used once: by the second call, when the first factor is still kept.
+    reserve: Option<OMatrix<f64, U, U>>,
     /// `B' = L⁻¹ A'` (first `m` columns).
     bt: OMatrix<f64, U, C>,
     g: OMatrix<f64, C, C>,
@@ -140,6 +146,8 @@ where
         Self {
             options,
             chol: None,
+            spare: Some(OMatrix::zeros_generic(u, u)),
+            reserve: Some(OMatrix::zeros_generic(u, u)),
             bt: OMatrix::zeros_generic(u, c),
             g: OMatrix::zeros_generic(c, c),
             factor: PivotedCholesky::new(c),
@@ -180,8 +188,10 @@ where
             return Err(ReactionError::NonFinite { quantity: "b" });
         }
 
-        // M = L L'. (Clone of fixed-size storage is a stack copy.)
-        let chol = Cholesky::new(mass.clone()).ok_or(ReactionError::MassNotPositiveDefinite)?;
+        // M = L L', factored in recycled storage (a clone only if an error path dropped it).
+        let mut work = self.spare.take().or_else(|| self.reserve.take()).unwrap_or_else(|| mass.clone());
+        work.copy_from(mass);
+        let chol = Cholesky::new(work).ok_or(ReactionError::MassNotPositiveDefinite)?;
         // a = M⁻¹ F
         self.a_free.copy_from(force);
         chol.solve_mut(&mut self.a_free);
@@ -190,7 +200,7 @@ where
 
         if m == 0 {
             self.udot.copy_from(&self.a_free);
-            self.chol = Some(chol);
+            self.store_cholesky(chol);
             return Ok(ReactionStats { rows: 0, rank: 0, residual: 0.0, residual_rel: 0.0, pivoted: false });
         }
 
@@ -300,8 +310,15 @@ where
         if !self.udot.iter().all(|v| v.is_finite()) {
             return Err(ReactionError::NonFinite { quantity: "u̇" });
         }
-        self.chol = Some(chol);
+        self.store_cholesky(chol);
         Ok(stats)
+    }
+
+    /// Keeps `chol` as the last successful factor; the previous one's storage becomes the spare.
+    fn store_cholesky(&mut self, chol: Cholesky<f64, U>) {
+        if let Some(old) = self.chol.replace(chol) {
+            self.spare = Some(old.unpack_dirty());
+        }
     }
 
     /// `u̇` of the last successful [`solve`](Self::solve).

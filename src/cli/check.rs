@@ -28,6 +28,24 @@ pub fn check(file: &str) -> Result<String, CliError> {
         line("reactions", format!("{} physical reactions in {} contacts", r.reactions, r.contacts));
     }
     line("graph", format!("{} nodes", r.graph_nodes));
+    let p = &r.pruned;
+    let mut left_out = Vec::new();
+    if !p.modes.is_empty() {
+        left_out.push(format!("modes {}", p.modes.join(", ")));
+    }
+    if !p.outputs.is_empty() {
+        left_out.push(format!("outputs {}", p.outputs.join(", ")));
+    }
+    if p.reactions {
+        left_out.push("physical reactions and releases".to_string());
+    }
+    if !left_out.is_empty() {
+        line("scene", format!("left out: {}", left_out.join("; ")));
+    }
+    line(
+        "pruned",
+        format!("{} structural zeros of M, A, H never computed; each mode computes only its own rows", r.structural_zeros),
+    );
     line(
         "operations",
         format!(

@@ -4,7 +4,7 @@
 use super::args::{Backend, RunArgs};
 use super::output::{csv_number, CsvFile};
 use super::{suggest, CliError};
-use mechgen::models::{visit_model, MODELS};
+use mechgen::models::{visit_model, MODELS, MODEL_FILES};
 use mechgen::runtime::nalgebra::{DefaultAllocator, OVector, U1};
 use mechgen::runtime::{
     evaluate_forces, simulate, Control, Model, ModelAllocator, ModelInfo, ModelVisitor, ReactionKind, SimError, SimOptions, StateReport,
@@ -125,14 +125,12 @@ where
 /// simulation.
 pub fn run(args: &RunArgs) -> Result<RunReport, CliError> {
     if is_model_file(&args.model) {
-        return run_file(args);
-    }
-    if args.backend == Backend::Interpreted {
-        return Err(CliError::usage(
-            "the interpreted backend evaluates a model file: give its path (mechgen run path/to/model.toml); compiled models run generated code",
-        ));
+        return run_file(args, &args.model);
     }
     let info = resolve_model(&args.model)?;
+    if args.backend == Backend::Interpreted {
+        return run_file(args, &compiled_model_file(info.name)?);
+    }
     let mode = resolve_mode(info, args.mode.as_deref())?;
     let params = resolve_params(info, &args.sets)?;
     let csv = match &args.csv {
@@ -150,21 +148,50 @@ fn is_model_file(name: &str) -> bool {
     name.ends_with(".toml") && Path::new(name).is_file()
 }
 
-/// `mechgen run path/to/model.toml`: the model file is parsed, derived and checked like at build
-/// time, then simulated by evaluating its expression graph (no rebuild; slower than generated
-/// code).
+/// The file a compiled model was built from (`--backend interpreted` on a model's name), if it is
+/// still there with the same text.
+fn compiled_model_file(name: &str) -> Result<String, CliError> {
+    let Some(&(_, path, hash)) = MODEL_FILES.iter().find(|f| f.0 == name) else {
+        return Err(CliError::usage(format!("internal: model '{name}' has no recorded model file")));
+    };
+    let text = std::fs::read(path).map_err(|e| {
+        CliError::usage(format!(
+            "the interpreted backend runs model '{name}' from its file '{path}', which cannot be read ({e}); rebuild or run the file path"
+        ))
+    })?;
+    if fnv1a(&text) != hash {
+        return Err(CliError::usage(format!(
+            "model file '{path}' of model '{name}' changed since the build; rebuild or run the file path (mechgen run {path} --backend interpreted)"
+        )));
+    }
+    Ok(path.to_string())
+}
+
+/// FNV-1a, as the generator records it in `MODEL_FILES`.
 #[cfg(feature = "check")]
-fn run_file(args: &RunArgs) -> Result<RunReport, CliError> {
-    let path = args.model.as_str();
+fn fnv1a(bytes: &[u8]) -> u64 {
+    mechgen_codegen::fnv1a(bytes)
+}
+
+#[cfg(not(feature = "check"))]
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3))
+}
+
+/// `mechgen run path/to/model.toml`: the model file is parsed, derived and checked like at build
+/// time, then simulated by the interpreted backend (its graph compiled into tapes at run time:
+/// no rebuild).
+#[cfg(feature = "check")]
+fn run_file(args: &RunArgs, path: &str) -> Result<RunReport, CliError> {
     let source = std::fs::read_to_string(path).map_err(|e| CliError::usage(format!("cannot read '{path}': {e}")))?;
     let diagnostics = |e: mechgen_codegen::FileErrors| CliError::diagnostics(e.to_string());
-    let mut def = mechgen_codegen::model::load_model(path, &source).map_err(diagnostics)?;
+    let mut def = mechgen_codegen::load(path, &source).map_err(diagnostics)?;
     let derived = mechgen_codegen::derive::derive(&mut def);
     let (found, _) = mechgen_codegen::check::initial_state(&def, &derived);
     if !found.is_empty() {
         return Err(diagnostics(mechgen_codegen::FileErrors { path: path.to_string(), source, diagnostics: found }));
     }
-    let model = mechgen_codegen::interp::GraphModel::new(&def, &derived);
+    let model = mechgen_codegen::tape::TapeModel::new(&def, &derived);
     let info = model.info();
     let mode = resolve_mode(info, args.mode.as_deref())?;
     let params = resolve_params(info, &args.sets)?;
@@ -176,8 +203,8 @@ fn run_file(args: &RunArgs) -> Result<RunReport, CliError> {
 }
 
 #[cfg(not(feature = "check"))]
-fn run_file(args: &RunArgs) -> Result<RunReport, CliError> {
-    Err(CliError::usage(format!("'{}' is a model file: running model files needs the `check` feature of mechgen", args.model)))
+fn run_file(_args: &RunArgs, path: &str) -> Result<RunReport, CliError> {
+    Err(CliError::usage(format!("'{path}' is a model file: running model files needs the `check` feature of mechgen")))
 }
 
 fn model_names() -> String {
@@ -241,7 +268,7 @@ struct Runner<'a> {
     mode: usize,
     params: Vec<(usize, f64)>,
     csv: Option<CsvFile>,
-    /// `generated` (a compiled model) or `interpreted` (a model file's graph, evaluated).
+    /// `generated` (a compiled model) or `interpreted` (a model file's graph, compiled into tapes).
     backend: &'static str,
 }
 

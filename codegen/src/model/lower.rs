@@ -15,6 +15,7 @@ use std::ops::Range;
 
 use super::raw;
 use super::release::close_under_release;
+use super::scene::SceneModes;
 use super::scope::Name;
 use crate::diag::{Diagnostic, FileErrors};
 use crate::expr::{Graph, NodeId, Value};
@@ -112,6 +113,8 @@ pub struct ModelDef {
     pub outputs: Vec<(String, NodeId)>,
     /// Where things are in the file, for errors found by evaluating the model.
     pub spans: Spans,
+    /// What the `[scene]` left out.
+    pub pruned: super::scene::Pruned,
 }
 
 /// Byte spans of the parts of a model file that checks at the initial state point at.
@@ -151,10 +154,69 @@ pub fn load_model(path: &str, source: &str) -> Result<ModelDef, FileErrors> {
     }
 }
 
+/// Reads a scene file (`path`, `source`): loads the model file it names, replaces that file's
+/// `[scene]` with the scene file's and its name with the scene's. Errors in the scene file are
+/// reported against it; errors in the model file against the model file.
+pub fn load_scene(path: &str, source: &str) -> Result<ModelDef, FileErrors> {
+    let scene_errors = |diagnostics| FileErrors { path: path.to_string(), source: source.to_string(), diagnostics };
+    let scene: raw::RawSceneFile = toml::from_str(source).map_err(|e| {
+        scene_errors(vec![Diagnostic::new(format!("scene file: {}", e.message()), e.span().unwrap_or(0..0))
+            .with_hint("a scene file has `name`, `model` (the model file) and a [scene] table")])
+    })?;
+    let model_path = std::path::Path::new(path).parent().unwrap_or(std::path::Path::new(".")).join(scene.model.get_ref());
+    let model_source = std::fs::read_to_string(&model_path).map_err(|e| {
+        scene_errors(vec![Diagnostic::new(format!("cannot read the model file `{}`: {e}", model_path.display()), scene.model.span())])
+    })?;
+    let model_path = model_path.display().to_string();
+    let mut raw_model = raw::parse(&model_source).map_err(|(message, span)| FileErrors {
+        path: model_path.clone(),
+        source: model_source.clone(),
+        diagnostics: vec![Diagnostic::new(format!("model file: {message}"), span.unwrap_or(0..0))],
+    })?;
+    // The scene's names are checked here, against the model file's, so that their errors point
+    // into the scene file.
+    let mut diags = Vec::new();
+    let modes: Vec<&str> = raw_model.modes.0.iter().map(|(k, _)| k.get_ref().as_str()).collect();
+    let outputs: Vec<&str> = raw_model.outputs.0.iter().map(|(k, _)| k.get_ref().as_str()).collect();
+    let sc = scene.scene.get_ref();
+    for (wanted, known, what) in [(&sc.modes, &modes, "mode"), (&sc.outputs, &outputs, "output")] {
+        for w in wanted.iter().flatten() {
+            // A model without [modes] has the one mode `all`.
+            let implicit_all = what == "mode" && modes.is_empty() && w.get_ref() == "all";
+            if !known.contains(&w.get_ref().as_str()) && !implicit_all {
+                diags.push(Diagnostic::new(format!("the model has no {what} `{}`", w.get_ref()), w.span()).with_hint(format!("its {what}s are: {}", known.join(", "))));
+            }
+        }
+    }
+    let name = scene.name.get_ref();
+    let name_ok = !name.is_empty() && name.chars().next().is_some_and(|c| c.is_ascii_alphabetic()) && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+    if !name_ok || syn::parse_str::<syn::Ident>(name).is_err() {
+        diags.push(Diagnostic::new(format!("`{name}` is not a valid module name"), scene.name.span()).with_hint("use ASCII letters, digits and `_`, starting with a letter"));
+    }
+    if !diags.is_empty() {
+        return Err(scene_errors(diags));
+    }
+    raw_model.model.get_mut().name = toml::Spanned::new(raw_model.model.get_ref().name.span(), name.clone());
+    if !scene.doc.is_empty() {
+        raw_model.model.get_mut().doc = scene.doc.clone();
+    }
+    raw_model.scene = Some(scene.scene);
+    let mut l = Lowerer { source: &model_source, graph: Graph::new(), names: HashMap::new(), defs: HashMap::new(), diags: Vec::new() };
+    let model = l.lower(raw_model, &model_path);
+    let mut diagnostics = std::mem::take(&mut l.diags);
+    drop(l);
+    if diagnostics.is_empty() {
+        Ok(model.expect("a model without errors"))
+    } else {
+        diagnostics.sort_by_key(|d| d.span.start);
+        Err(FileErrors { path: model_path, source: model_source, diagnostics })
+    }
+}
+
 fn toml_hint(message: &str) -> Option<String> {
     if message.contains("unknown field") && message.contains("`model`") {
         // An unknown top-level section (the message lists the known ones).
-        Some("the sections are [model] [parameters] [coordinates] [velocities] [definitions] [dynamics] [[constraints]] [modes] [[contacts]] [[reactions]] [[events]] [initial] [outputs]".into())
+        Some("the sections are [model] [parameters] [coordinates] [velocities] [definitions] [dynamics] [[constraints]] [modes] [[contacts]] [[reactions]] [[events]] [initial] [outputs] [scene]".into())
     } else if message.contains("missing field") {
         Some("see the README's model format for the required keys".into())
     } else {
@@ -202,14 +264,22 @@ impl Lowerer<'_> {
         let force = self.force(&dynamics.force, n);
 
         let (constraints, constraint_spans) = self.constraints(&raw.constraints);
-        let (mut modes, default_mode) = self.modes(&raw.modes, model.default_mode.as_ref(), &constraints);
-        let contacts = self.contacts(&raw.contacts, &constraints);
-        let reactions = self.reactions(&raw.reactions, &constraints, &contacts);
+        let (mut modes, mut default_mode) = self.modes(&raw.modes, model.default_mode.as_ref(), &constraints);
+        let mut mode_spans = if raw.modes.0.is_empty() { vec![model.name.span()] } else { raw.modes.0.iter().map(|(k, _)| k.span()).collect() };
+        let mut contacts = self.contacts(&raw.contacts, &constraints);
+        let mut reactions = self.reactions(&raw.reactions, &constraints, &contacts);
         let events = self.events(&raw.events);
+        // The scene selects modes before the closure, so that only reachable modes are generated.
+        let scene = raw.scene.as_ref().map(|s| s.get_ref());
+        let mut pruned = self.scene_modes(
+            scene,
+            SceneModes { modes: &mut modes, mode_spans: &mut mode_spans, default_mode: &mut default_mode, contacts: &mut contacts, reactions: &mut reactions },
+        );
         close_under_release(&mut modes, &constraints, &contacts, &reactions);
 
         let initial = self.initial(raw.initial.as_ref(), &coordinates, &velocities);
-        let outputs = self.outputs(&raw.outputs, &coordinates, &velocities);
+        let mut outputs = self.outputs(&raw.outputs, &coordinates, &velocities);
+        pruned.outputs = self.scene_outputs(scene, &mut outputs);
 
         if !self.diags.is_empty() {
             return None;
@@ -219,7 +289,7 @@ impl Lowerer<'_> {
             mass: dynamics.mass.span(),
             force: dynamics.force.span(),
             initial: raw.initial.as_ref().map_or(raw.coordinates.span(), |i| i.span()),
-            modes: if raw.modes.0.is_empty() { vec![model.name.span()] } else { raw.modes.0.iter().map(|(k, _)| k.span()).collect() },
+            modes: mode_spans,
             constraints: constraint_spans,
         };
         Some(ModelDef {
@@ -244,6 +314,7 @@ impl Lowerer<'_> {
             initial_u: initial.u,
             outputs,
             spans,
+            pruned,
         })
     }
 }

@@ -14,6 +14,7 @@ mod expressions;
 mod initial;
 mod outputs;
 mod release;
+pub mod scene;
 mod scope;
 
-pub use lower::{load_model, ConstraintDef, ModelDef, ModeDef};
+pub use lower::{load_model, load_scene, ConstraintDef, ModelDef, ModeDef};

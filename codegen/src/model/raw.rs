@@ -31,6 +31,7 @@ pub struct RawFile {
     #[serde(default)]
     pub events: Vec<Spanned<RawEvent>>,
     pub initial: Option<Spanned<RawInitial>>,
+    pub scene: Option<Spanned<RawScene>>,
     #[serde(default)]
     pub outputs: Ordered<Spanned<RawExpr>>,
 }
@@ -59,6 +60,31 @@ pub struct RawReaction {
     pub direction: Option<Spanned<RawExpr>>,
     /// Unilateral condition, `a <= b` or `a >= b`.
     pub holds: Option<Spanned<RawExpr>>,
+}
+
+/// A scene file: a model file it refers to, under a new name, and what the scene needs.
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct RawSceneFile {
+    /// The name of the generated module.
+    pub name: Spanned<String>,
+    /// The model file, relative to the scene file.
+    pub model: Spanned<String>,
+    #[serde(default)]
+    pub doc: String,
+    pub scene: Spanned<RawScene>,
+}
+
+/// What a scene needs; the generated code contains only that.
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct RawScene {
+    /// The modes to generate (and those their releases lead to); default: all.
+    pub modes: Option<Vec<Spanned<String>>>,
+    /// The outputs to generate; default: all.
+    pub outputs: Option<Vec<Spanned<String>>>,
+    /// Whether physical reactions are decomposed and unilateral conditions checked; default true.
+    pub reactions: Option<bool>,
 }
 
 /// A user-declared event: a zero of `expr`.
@@ -252,6 +278,12 @@ impl<'de, V: Deserialize<'de>> Deserialize<'de> for Ordered<V> {
         }
         d.deserialize_map(Vis(PhantomData))
     }
+}
+
+/// Whether `source` is a scene file (its top-level `model` is a string naming a model file, not
+/// the `[model]` table of a model file).
+pub fn is_scene_file(source: &str) -> bool {
+    source.parse::<toml::Table>().is_ok_and(|t| t.get("model").is_some_and(|m| m.is_str()))
 }
 
 /// Parses the TOML text; the error carries the span TOML reports.

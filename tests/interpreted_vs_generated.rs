@@ -1,0 +1,291 @@
+//! The interpreted backend (`mechgen_codegen::tape::TapeModel`, the model file compiled into tapes
+//! at run time) against the generated code of every compiled model: every function of the `Model`
+//! trait in every mode at random states (with default and with changed parameters), the reaction
+//! (`evaluate_reaction`) and the physical forces (`evaluate_forces`) along a trajectory, and the
+//! trajectory itself (`simulate`: the same steps, events and sampled states).
+//!
+//! Tolerance: `|x − y| ≤ 1e-12 · (1 + max(|x|, |y|))` (relative for values above 1, absolute
+//! near 0 where cancellation leaves only round-off of the larger terms), the convention of
+//! `tests/emitted_vs_graph.rs`. The two backends evaluate the same graph, but the generated code
+//! shares subexpressions and hoists parameter-only parts, so single values agree to round-off,
+//! not bit for bit.
+
+mod common;
+
+use common::Rng;
+use mechgen::models::{visit_model, MODELS, MODEL_FILES};
+use mechgen::runtime::nalgebra::{DMatrix, DVector, DefaultAllocator, Dim, OMatrix, OVector, U1};
+use mechgen::runtime::{evaluate_forces, evaluate_reaction, simulate, Control, Model, ModelAllocator, ModelVisitor, SimOptions};
+use mechgen_codegen::tape::TapeModel;
+
+const TOL: f64 = 1e-12;
+
+/// Largest `|x − y| / (1 + max(|x|, |y|))` seen, over all comparisons.
+struct Worst {
+    value: f64,
+    what: String,
+}
+
+impl Worst {
+    fn check(&mut self, what: &str, a: &[f64], b: &[f64]) {
+        assert_eq!(a.len(), b.len(), "{what}: lengths");
+        for (i, (x, y)) in a.iter().zip(b).enumerate() {
+            if x.is_nan() && y.is_nan() {
+                continue;
+            }
+            let d = (x - y).abs() / (1.0 + x.abs().max(y.abs()));
+            assert!(d <= TOL, "{what}[{i}]: generated {x}, interpreted {y} (difference {d:e})");
+            if d > self.value {
+                self.value = d;
+                self.what = format!("{what}[{i}]");
+            }
+        }
+    }
+}
+
+struct Compare {
+    tape: TapeModel,
+    worst: Worst,
+    /// Successful `evaluate_reaction` / `evaluate_forces` pairs compared.
+    reactions: usize,
+    forces: usize,
+}
+
+type Sample = (f64, usize, Vec<f64>, Vec<f64>);
+
+impl Compare {
+    fn methods<M: Model>(&mut self, m: &M, rng: &mut Rng) -> usize
+    where
+        DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+    {
+        let (g, w) = (&self.tape, &mut self.worst);
+        let info = m.info();
+        let d = m.dims();
+        let (nq, n, nc) = (info.coordinates.len(), info.velocities.len(), d.c.value());
+        assert_eq!((g.dims().q.value(), g.dims().u.value(), g.dims().c.value()), (nq, n, nc), "{}: dims", info.name);
+        for (i, p) in info.parameters.iter().enumerate() {
+            assert_eq!(m.param(i).to_bits(), g.param(i).to_bits(), "parameter {}", p.name);
+        }
+        let mut compared = 0;
+        let mut q0 = OVector::<f64, M::Q>::zeros_generic(d.q, U1);
+        m.initial_coordinates(&mut q0);
+        let mut gq0 = DVector::zeros(nq);
+        g.initial_coordinates(&mut gq0);
+        w.check("initial q", q0.as_slice(), gq0.as_slice());
+        for _ in 0..10 {
+            let t = rng.uniform(0.0, 2.0);
+            let q = OVector::<f64, M::Q>::from_fn_generic(d.q, U1, |i, _| q0[i] + rng.uniform(-0.3, 0.3));
+            let u = OVector::<f64, M::U>::from_fn_generic(d.u, U1, |_, _| rng.uniform(-1.0, 1.0));
+            let (gq, gu) = (DVector::from_column_slice(q.as_slice()), DVector::from_column_slice(u.as_slice()));
+            let mut a = OVector::<f64, M::Q>::zeros_generic(d.q, U1);
+            let mut b = DVector::zeros(nq);
+            m.rates(t, &q, &u, &mut a);
+            g.rates(t, &gq, &gu, &mut b);
+            w.check("rates", a.as_slice(), b.as_slice());
+            let mut mm = OMatrix::<f64, M::U, M::U>::zeros_generic(d.u, d.u);
+            let mut gm = DMatrix::zeros(n, n);
+            m.mass(t, &q, &mut mm);
+            g.mass(t, &gq, &mut gm);
+            w.check("M", mm.as_slice(), gm.as_slice());
+            let mut f = OVector::<f64, M::U>::zeros_generic(d.u, U1);
+            let mut gf = DVector::zeros(n);
+            m.force(t, &q, &u, &mut f);
+            g.force(t, &gq, &gu, &mut gf);
+            w.check("F", f.as_slice(), gf.as_slice());
+            let mut out = vec![0.0; info.outputs.len()];
+            let mut gout = out.clone();
+            m.outputs(t, &q, &u, &mut out);
+            g.outputs(t, &gq, &gu, &mut gout);
+            w.check("outputs", &out, &gout);
+            let mut gaps = vec![0.0; info.contacts.len()];
+            let mut ggaps = gaps.clone();
+            m.gaps(t, &q, &mut gaps);
+            g.gaps(t, &gq, &mut ggaps);
+            for (x, y) in gaps.iter().zip(&ggaps) {
+                assert_eq!(x.is_nan(), y.is_nan(), "gaps: {gaps:?} vs {ggaps:?}");
+            }
+            w.check("gaps", &gaps, &ggaps);
+            let mut ev = vec![0.0; info.events.len()];
+            let mut gev = ev.clone();
+            m.events(t, &q, &u, &mut ev);
+            g.events(t, &gq, &gu, &mut gev);
+            w.check("events", &ev, &gev);
+            for (k, mode) in info.modes.iter().enumerate() {
+                let what = |s: &str| format!("{} mode {}: {s}", info.name, mode.name);
+                let mut am = OMatrix::<f64, M::C, M::U>::zeros_generic(d.c, d.u);
+                let mut bm = OVector::<f64, M::C>::zeros_generic(d.c, U1);
+                let (mut ga, mut gb) = (DMatrix::zeros(nc, n), DVector::zeros(nc));
+                let rows = m.constraint_accel(k, t, &q, &u, &mut am, &mut bm);
+                assert_eq!(rows, g.constraint_accel(k, t, &gq, &gu, &mut ga, &mut gb));
+                w.check(&what("A"), am.rows(0, rows).clone_owned().as_slice(), ga.rows(0, rows).clone_owned().as_slice());
+                w.check(&what("b"), &bm.as_slice()[..rows], &gb.as_slice()[..rows]);
+                let (mut r, mut gr) = (OVector::<f64, M::C>::zeros_generic(d.c, U1), DVector::zeros(nc));
+                let rr = m.velocity_residual(k, t, &q, &u, &mut r);
+                assert_eq!(rr, g.velocity_residual(k, t, &gq, &gu, &mut gr));
+                w.check(&what("velocity form"), &r.as_slice()[..rr], &gr.as_slice()[..rr]);
+                let p = m.position_residual(k, t, &q, &mut r);
+                assert_eq!(p, g.position_residual(k, t, &gq, &mut gr));
+                w.check(&what("φ"), &r.as_slice()[..p], &gr.as_slice()[..p]);
+                let mut jac = OMatrix::<f64, M::C, M::Q>::zeros_generic(d.c, d.q);
+                let mut gjac = DMatrix::zeros(nc, nq);
+                assert_eq!(m.position_jacobian(k, t, &q, &mut jac), g.position_jacobian(k, t, &gq, &mut gjac));
+                w.check(&what("∂φ/∂q"), jac.rows(0, p).clone_owned().as_slice(), gjac.rows(0, p).clone_owned().as_slice());
+                let cols = info.max_reaction_columns;
+                let (mut h, mut gh) = (DMatrix::zeros(n, cols), DMatrix::zeros(n, cols));
+                let c = m.reaction_basis(k, t, &q, &u, &mut h);
+                assert_eq!(c, g.reaction_basis(k, t, &gq, &gu, &mut gh));
+                w.check(&what("H"), h.columns(0, c).clone_owned().as_slice(), gh.columns(0, c).clone_owned().as_slice());
+                let x: Vec<f64> = (0..c).map(|_| rng.uniform(-1.0, 1.0)).collect();
+                let (mut cond, mut gcond) = (vec![0.0; mode.conditions.len()], vec![0.0; mode.conditions.len()]);
+                assert_eq!(m.conditions(k, t, &q, &u, &x, &mut cond), g.conditions(k, t, &gq, &gu, &x, &mut gcond));
+                w.check(&what("conditions"), &cond, &gcond);
+                compared += 1;
+            }
+            let (mut u0, mut gu0) = (OVector::<f64, M::U>::zeros_generic(d.u, U1), DVector::zeros(n));
+            m.initial_velocities(t, &q, &mut u0);
+            g.initial_velocities(t, &gq, &mut gu0);
+            w.check("initial u", u0.as_slice(), gu0.as_slice());
+        }
+        compared
+    }
+
+    /// The reaction and the physical forces at `(t, mode, q, u)`.
+    fn reactions<M: Model>(&mut self, m: &M, (t, mode, q, u): &Sample)
+    where
+        DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+    {
+        let d = m.dims();
+        let mq = OVector::<f64, M::Q>::from_iterator_generic(d.q, U1, q.iter().copied());
+        let mu = OVector::<f64, M::U>::from_iterator_generic(d.u, U1, u.iter().copied());
+        let (gq, gu) = (DVector::from_column_slice(q), DVector::from_column_slice(u));
+        let what = |s: &str| format!("{} mode {} t = {t}: {s}", m.info().name, m.info().modes[*mode].name);
+        let w = &mut self.worst;
+        match (evaluate_reaction(m, *mode, *t, &mq, &mu), tape_reaction(&self.tape, *mode, *t, &gq, &gu)) {
+            (Ok(a), Ok(b)) => {
+                assert_eq!((a.rows, a.rank), (b.rows, b.rank), "{}", what("rows, rank"));
+                w.check(&what("reaction A"), a.a.as_slice(), b.a.as_slice());
+                w.check(&what("reaction b"), a.b.as_slice(), b.b.as_slice());
+                w.check(&what("reaction M"), a.mass.as_slice(), b.mass.as_slice());
+                w.check(&what("reaction F"), a.force.as_slice(), b.force.as_slice());
+                w.check(&what("λ"), a.lambda.as_slice(), b.lambda.as_slice());
+                w.check(&what("A'λ"), a.reaction.as_slice(), b.reaction.as_slice());
+                w.check(&what("u̇"), a.udot.as_slice(), b.udot.as_slice());
+                self.reactions += 1;
+            }
+            (a, b) => assert_eq!(a.is_ok(), b.is_ok(), "{}: {:?} vs {:?}", what("evaluate_reaction"), a.err(), b.err()),
+        }
+        match (evaluate_forces(m, *mode, *t, &mq, &mu), tape_forces(&self.tape, *mode, *t, &gq, &gu)) {
+            (Ok(a), Ok(b)) => {
+                assert_eq!((a.rank, a.columns, a.determinate), (b.rank, b.columns, b.determinate), "{}", what("forces rank"));
+                w.check(&what("forces x"), &a.x, &b.x);
+                w.check(&what("forces H"), a.basis.as_slice(), b.basis.as_slice());
+                w.check(&what("forces A'λ"), a.generalized.as_slice(), b.generalized.as_slice());
+                let cond = |r: &mechgen::runtime::ForcesReport| r.conditions.iter().map(|c| c.value).collect::<Vec<_>>();
+                w.check(&what("forces conditions"), &cond(&a), &cond(&b));
+                let gaps = |r: &mechgen::runtime::ForcesReport| r.gaps.iter().map(|c| c.value).collect::<Vec<_>>();
+                w.check(&what("forces gaps"), &gaps(&a), &gaps(&b));
+                self.forces += 1;
+            }
+            (a, b) => assert_eq!(a.is_ok(), b.is_ok(), "{}: {:?} vs {:?}", what("evaluate_forces"), a.err(), b.err()),
+        }
+    }
+}
+
+/// `simulate` in the default mode, `t = 0..1`, sampled every 0.1.
+fn trajectory<M: Model>(m: &M) -> (Vec<Sample>, usize, usize, Vec<(f64, &'static str)>)
+where
+    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+{
+    let options = SimOptions { mode: m.info().default_mode, t_end: 1.0, rtol: 1e-10, atol: 1e-12, sample: Some(0.1), ..SimOptions::default() };
+    let mut samples = Vec::new();
+    let summary = simulate(m, &options, |t, mode, q, u| {
+        samples.push((t, mode, q.as_slice().to_vec(), u.as_slice().to_vec()));
+        Control::Continue
+    })
+    .unwrap_or_else(|e| panic!("{}: {e}", m.info().name));
+    let events = summary.events.iter().map(|e| (e.t, e.name)).collect();
+    (samples, summary.steps, summary.rejected, events)
+}
+
+// Non-generic wrappers: inside `visit<M>` the `DefaultAllocator` bounds of `M` hide those of
+// `TapeModel` from inference.
+fn tape_trajectory(m: &TapeModel) -> (Vec<Sample>, usize, usize, Vec<(f64, &'static str)>) {
+    trajectory(m)
+}
+
+fn tape_reaction(m: &TapeModel, mode: usize, t: f64, q: &DVector<f64>, u: &DVector<f64>) -> Result<mechgen::runtime::ReactionReport, mechgen::runtime::ReactionError> {
+    evaluate_reaction(m, mode, t, q, u)
+}
+
+fn tape_forces(m: &TapeModel, mode: usize, t: f64, q: &DVector<f64>, u: &DVector<f64>) -> Result<mechgen::runtime::ForcesReport, mechgen::runtime::SimError> {
+    evaluate_forces(m, mode, t, q, u)
+}
+
+impl ModelVisitor for Compare {
+    type Output = (usize, usize, Compare);
+
+    fn visit<M: Model>(mut self, mut m: M) -> Self::Output
+    where
+        DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+    {
+        let name = m.info().name;
+        let mut rng = Rng::new(7);
+        let mut compared = self.methods(&m, &mut rng);
+        // With changed parameters: the generated code recomputes its hoisted parts.
+        for (i, p) in m.info().parameters.iter().enumerate() {
+            let v = p.default * 1.1 + 0.01;
+            m.set_param(i, v);
+            self.tape.set_param(i, v);
+        }
+        compared += self.methods(&m, &mut rng);
+        for (i, p) in m.info().parameters.iter().enumerate() {
+            m.set_param(i, p.default);
+            self.tape.set_param(i, p.default);
+        }
+
+        let (a, steps, rejected, events) = trajectory(&m);
+        let (b, gsteps, grejected, gevents) = tape_trajectory(&self.tape);
+        assert_eq!((steps, rejected), (gsteps, grejected), "{name}: steps, rejected");
+        assert_eq!(a.len(), b.len(), "{name}: samples");
+        assert_eq!(events.len(), gevents.len(), "{name}: events {events:?} vs {gevents:?}");
+        for ((ta, na), (tb, nb)) in events.iter().zip(&gevents) {
+            assert_eq!(na, nb, "{name}: event names");
+            self.worst.check(&format!("{name}: event {na} t"), &[*ta], &[*tb]);
+        }
+        for (sa, sb) in a.iter().zip(&b) {
+            assert_eq!((sa.0.to_bits(), sa.1), (sb.0.to_bits(), sb.1), "{name}: sample time, mode");
+            let what = format!("{name} trajectory t = {}", sa.0);
+            self.worst.check(&format!("{what}: q"), &sa.2, &sb.2);
+            self.worst.check(&format!("{what}: u"), &sa.3, &sb.3);
+        }
+        for s in a.iter().step_by(3) {
+            self.reactions(&m, s);
+        }
+        (compared, a.len(), self)
+    }
+}
+
+#[test]
+fn interpreted_backend_agrees_with_generated_code() {
+    assert_eq!(MODELS.len(), MODEL_FILES.len());
+    let mut overall: f64 = 0.0;
+    for (info, &(name, path, _)) in MODELS.iter().zip(MODEL_FILES) {
+        assert_eq!(info.name, name);
+        let source = std::fs::read_to_string(path).unwrap();
+        let mut def = mechgen_codegen::load(path, &source).unwrap();
+        let derived = mechgen_codegen::derive::derive(&mut def);
+        let tape = TapeModel::new(&def, &derived);
+        let has_contacts = !info.contacts.is_empty();
+        let worst = Worst { value: 0.0, what: String::new() };
+        let (compared, samples, c) = visit_model(name, Compare { tape, worst, reactions: 0, forces: 0 }).unwrap();
+        let worst = c.worst;
+        println!(
+            "{name}: {compared} mode evaluations, {samples} trajectory samples, {} reactions, {} force reports; largest difference {:.2e} ({})",
+            c.reactions, c.forces, worst.value, worst.what
+        );
+        assert!(compared >= 20 && samples == 11 && c.reactions == 4);
+        assert!(!has_contacts || c.forces == 4, "{name}: physical forces compared");
+        overall = overall.max(worst.value);
+    }
+    println!("largest difference over all models: {overall:.2e}");
+}

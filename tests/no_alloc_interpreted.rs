@@ -1,0 +1,82 @@
+//! The interpreted backend's hot path does not allocate either: `ModeRhs::eval` of a
+//! `TapeModel` (its tapes evaluated into slot buffers allocated once; `Dyn` matrices preallocated
+//! by `ModeRhs`; `M` factored by the `ReactionSolver` in recycled storage), and a whole
+//! Dormand–Prince integration with it, make no heap allocation once the buffers exist.
+//! One test only in this binary, so that no other test allocates while it counts.
+
+use mechgen::models::MODEL_FILES;
+use mechgen::runtime::nalgebra::DVector;
+use mechgen::runtime::{consistent_initial_values, join_state, Control, Dopri5, Dopri5Options, Model, ModeRhs};
+use mechgen_codegen::tape::TapeModel;
+use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
+use std::alloc::System;
+
+#[global_allocator]
+static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
+
+fn tape_model(name: &str) -> TapeModel {
+    let &(_, path, _) = MODEL_FILES.iter().find(|f| f.0 == name).expect("compiled model");
+    let source = std::fs::read_to_string(path).unwrap();
+    let mut def = mechgen_codegen::load(path, &source).unwrap();
+    let derived = mechgen_codegen::derive::derive(&mut def);
+    TapeModel::new(&def, &derived)
+}
+
+/// Allocations made by 1000 right-hand-side calls and by a 2-second integration in `mode`.
+fn allocations(model: &TapeModel, mode: usize) -> (usize, usize) {
+    let d = model.dims();
+    let init = consistent_initial_values(model, mode, 0.0, &Default::default()).unwrap();
+    let mut x = DVector::zeros(d.x.0);
+    join_state(&init.q, &init.u, &mut x);
+    let mut xdot = x.clone();
+    let mut rhs = ModeRhs::new(model, mode, Default::default());
+    let mut dopri = Dopri5::new(d.x, Dopri5Options::with_tolerances(1e-10, 1e-10));
+    rhs.eval(0.0, &x, &mut xdot).unwrap(); // warm-up outside the counted region
+
+    let per_call = counted(|| {
+        for k in 0..1000 {
+            x[0] += 1e-9 * k as f64;
+            rhs.eval(0.0, &x, &mut xdot).unwrap();
+        }
+    });
+
+    let integration = counted(|| {
+        join_state(&init.q, &init.u, &mut x);
+        let mut steps = 0;
+        let outcome = dopri.integrate(0.0, &x, 2.0, |t, x, xdot| rhs.eval(t, x, xdot), |_| {
+            steps += 1;
+            Control::Continue
+        });
+        assert!(outcome.is_ok() && steps > 10);
+    });
+    (per_call, integration)
+}
+
+/// Heap allocations made while `f` runs, the fewest of up to three runs. The counter is
+/// process-wide and the test harness's main thread sometimes allocates (4 allocations, once)
+/// while the test thread counts; an allocation on the measured path shows in every run.
+fn counted(mut f: impl FnMut()) -> usize {
+    let mut fewest = usize::MAX;
+    for _ in 0..3 {
+        let region = Region::new(GLOBAL);
+        f();
+        fewest = fewest.min(region.change().allocations);
+        if fewest == 0 {
+            break;
+        }
+    }
+    fewest
+}
+
+#[test]
+fn interpreted_evaluation_and_reaction_do_not_allocate() {
+    let s = tape_model("sphere_skew_lines");
+    for name in ["S1", "S2", "S4"] {
+        let mode = s.info().mode_index(name).unwrap();
+        assert_eq!(allocations(&s, mode), (0, 0), "sphere {name}: heap allocations (per 1000 calls, per integration)");
+    }
+    for name in ["pendulum", "knife_edge", "disk_on_circle", "particle_on_circle"] {
+        let m = tape_model(name);
+        assert_eq!(allocations(&m, m.info().default_mode), (0, 0), "{name}");
+    }
+}

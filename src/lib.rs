@@ -10,3 +10,5 @@ pub use mechgen_runtime as runtime;
 pub mod models {
     include!(concat!(env!("OUT_DIR"), "/mechgen_models.rs"));
 }
+
+pub mod reference;

@@ -37,6 +37,8 @@ pub enum Command {
     Check(String),
     /// `mechgen paper [--out DIR]`.
     Paper(std::path::PathBuf),
+    /// `mechgen bench MODEL [--mode NAME] [--json] [--seconds S]`.
+    Bench(super::bench::BenchArgs),
 }
 
 /// Which usage text to print.
@@ -45,6 +47,7 @@ pub enum HelpTopic {
     General,
     Run,
     List,
+    Bench,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -109,7 +112,8 @@ pub fn parse(args: &[String]) -> Result<Command, CliError> {
             None => Ok(Command::Help(HelpTopic::General)),
             Some("run") => Ok(Command::Help(HelpTopic::Run)),
             Some("list") => Ok(Command::Help(HelpTopic::List)),
-            Some(other) => Err(CliError::usage(format!("no help on '{other}'; topics: run, list"))),
+            Some("bench") => Ok(Command::Help(HelpTopic::Bench)),
+            Some(other) => Err(CliError::usage(format!("no help on '{other}'; topics: run, list, bench"))),
         },
         "-V" | "--version" => Ok(Command::Version),
         "list" => {
@@ -133,6 +137,12 @@ pub fn parse(args: &[String]) -> Result<Command, CliError> {
             [o] if o.starts_with("--out=") => Ok(Command::Paper(o["--out=".len()..].into())),
             _ => Err(CliError::usage("usage: mechgen paper [--out DIR]")),
         },
+        "bench" => {
+            if args[1..].iter().any(|a| a == "-h" || a == "--help") {
+                return Ok(Command::Help(HelpTopic::Bench));
+            }
+            parse_bench(&args[1..]).map(Command::Bench)
+        }
         "check" => match args.get(1) {
             Some(f) => Ok(Command::Check(f.clone())),
             None => Err(CliError::usage("'mechgen check' needs a model file")),
@@ -141,8 +151,8 @@ pub fn parse(args: &[String]) -> Result<Command, CliError> {
             "unknown option '{other}' before a command; usage: mechgen [list | run MODEL [options] | help]"
         ))),
         other => Err(CliError::usage(format!(
-            "unknown command '{other}'{}; commands: list, run, paper, check, help",
-            suggest(other, ["list", "run", "paper", "check", "help"])
+            "unknown command '{other}'{}; commands: list, run, paper, check, bench, help",
+            suggest(other, ["list", "run", "paper", "check", "bench", "help"])
         ))),
     }
 }
@@ -280,6 +290,71 @@ fn parse_run(args: &[String]) -> Result<RunArgs, CliError> {
     Ok(run)
 }
 
+/// Options of `mechgen bench`.
+const BENCH_OPTIONS: &[&str] = &["--mode", "--json", "--seconds", "--help"];
+
+fn parse_bench(args: &[String]) -> Result<super::bench::BenchArgs, CliError> {
+    let mut model: Option<String> = None;
+    let mut bench = super::bench::BenchArgs::new("");
+    let mut i = 0;
+    while i < args.len() {
+        let arg = &args[i];
+        i += 1;
+        if !arg.starts_with("--") {
+            if arg.starts_with('-') && arg.len() > 1 {
+                return Err(unknown_bench_option(arg));
+            }
+            if let Some(m) = &model {
+                return Err(CliError::usage(format!("more than one model given: '{m}' and '{arg}'")));
+            }
+            model = Some(arg.clone());
+            continue;
+        }
+        let (name, inline) = match arg.split_once('=') {
+            Some((n, v)) => (n, Some(v.to_string())),
+            None => (arg.as_str(), None),
+        };
+        let mut value = || -> Result<String, CliError> {
+            if let Some(v) = &inline {
+                return Ok(v.clone());
+            }
+            match args.get(i) {
+                Some(v) if !v.starts_with("--") => {
+                    i += 1;
+                    Ok(v.clone())
+                }
+                _ => Err(CliError::usage(format!("option {name} needs a value"))),
+            }
+        };
+        match name {
+            "--mode" => bench.mode = Some(value()?),
+            "--seconds" => {
+                let v = number(name, &value()?)?;
+                if v <= 0.0 {
+                    return Err(CliError::usage(format!("--seconds must be > 0, got {v}")));
+                }
+                bench.seconds = v;
+            }
+            "--json" => {
+                if inline.is_some() {
+                    return Err(CliError::usage("option --json takes no value"));
+                }
+                bench.json = true;
+            }
+            _ => return Err(unknown_bench_option(name)),
+        }
+    }
+    bench.model = model.ok_or_else(|| CliError::usage("'mechgen bench' needs a MODEL (see 'mechgen list')"))?;
+    Ok(bench)
+}
+
+fn unknown_bench_option(name: &str) -> CliError {
+    CliError::usage(format!(
+        "unknown option '{name}'{} (see 'mechgen bench --help')",
+        suggest(name, BENCH_OPTIONS.iter().copied())
+    ))
+}
+
 fn unknown_option(name: &str) -> CliError {
     CliError::usage(format!(
         "unknown option '{name}'{} (see 'mechgen run --help')",
@@ -335,6 +410,11 @@ mod tests {
             &["run", "pendulum", "pendulum"],
             &["run"],
             &["frob"],
+            &["bench"],
+            &["bench", "pendulum", "--seconds", "0"],
+            &["bench", "pendulum", "--seconds", "x"],
+            &["bench", "pendulum", "--frob"],
+            &["bench", "pendulum", "--json=1"],
         ] {
             let e = p(bad).unwrap_err();
             assert_eq!(e.code, 2, "{bad:?}");

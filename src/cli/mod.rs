@@ -1,6 +1,7 @@
 //! The `mechgen` command (SPEC §8): `list`, `run MODEL [options]`, help; exit codes 0/1/2.
 
 pub mod args;
+pub mod bench;
 pub mod check;
 pub mod output;
 pub mod run;
@@ -54,7 +55,10 @@ Usage:
                                 of its key numbers, into DIR (default out/paper)
   mechgen check FILE            parse, derive and check a model file at its initial state;
                                 print sizes, ranks, sparsity, operation counts, times
-  mechgen help [run|list]       this text, or the help of a command
+  mechgen bench MODEL [options] time the right-hand side, reaction solve, one step and a whole
+                                simulation: generated vs interpreted (vs hand-written for
+                                sphere_skew_lines S2), medians and ratios (mechgen bench --help)
+  mechgen help [run|list|bench] this text, or the help of a command
   mechgen --version
 
 Exit codes: 0 success, 1 simulation failure (reported with time, mode and state), 2 bad input.
@@ -63,8 +67,8 @@ Exit codes: 0 success, 1 simulation failure (reported with time, mode and state)
 pub const RUN_USAGE: &str = "\
 Usage: mechgen run MODEL [options]
 
-MODEL is the name of a compiled model (see 'mechgen list'). Running a .toml model file
-directly needs the interpreted backend, which is not available yet.
+MODEL is the name of a compiled model (see 'mechgen list') or the path of a .toml model file,
+which runs on the interpreted backend (no rebuild).
 
 Options (also accepted as --name=value):
   --mode NAME          set of active constraints (default: the model's default mode)
@@ -74,7 +78,8 @@ Options (also accepted as --name=value):
   --atol A             absolute tolerance, >= 0 (default 1e-10)
   --dt H               initial step, > 0 (default: chosen automatically)
   --set NAME=VALUE     set a parameter of the model by name (repeatable)
-  --backend B          generated (default) | interpreted (not available yet)
+  --backend B          generated (default for compiled models) | interpreted (the model's
+                       file, evaluated at run time; refused if it changed since the build)
   --no-switch          stop at the first unilateral release instead of switching modes.
                        Accepted, but models have no release events yet, so it changes nothing.
   --csv FILE           write the trajectory as CSV: a header row t, every q, every u, every
@@ -116,6 +121,15 @@ fn dispatch(args: &[String]) -> Result<(), CliError> {
         Command::Help(HelpTopic::General) => print!("{USAGE}"),
         Command::Help(HelpTopic::Run) => print!("{RUN_USAGE}"),
         Command::Help(HelpTopic::List) => print!("{LIST_USAGE}"),
+        Command::Help(HelpTopic::Bench) => print!("{}", bench::BENCH_USAGE),
+        Command::Bench(bench_args) => {
+            let report = bench::bench(&bench_args)?;
+            if bench_args.json {
+                println!("{}", bench::json(&report));
+            } else {
+                print!("{}", bench::human(&report));
+            }
+        }
         Command::Version => println!("mechgen {}", env!("CARGO_PKG_VERSION")),
         Command::List => print!("{}", output::list(MODELS)),
         Command::Paper(dir) => {

@@ -1,0 +1,54 @@
+//! The right-hand side `ModeRhs::eval` of the sphere on two skew lines in mode S2 (`q̇`, `M`, `F`,
+//! `A`, `b`, the reaction solve, `u̇`) at its consistent initial state, for the three backends:
+//! generated (`mechgen::models::sphere_skew_lines`), interpreted (`TapeModel` of the model file)
+//! and hand-written (`mechgen::reference::SphereS2`). `cargo bench --bench rhs`; the same
+//! measurement as the `rhs` row of `mechgen bench sphere_skew_lines --mode S2`.
+
+use divan::black_box;
+use mechgen::models::sphere_skew_lines as generated;
+use mechgen::reference::SphereS2;
+use mechgen::runtime::nalgebra::{DefaultAllocator, OVector, U1};
+use mechgen::runtime::{consistent_initial_values, join_state, InitOptions, Model, ModelAllocator, ModeRhs, ReactionOptions};
+use mechgen_codegen::tape::TapeModel;
+
+fn main() {
+    divan::main();
+}
+
+/// Times `ModeRhs::eval` of `model` in the mode called `mode` at its consistent initial state.
+fn bench_rhs<M: Model>(bencher: divan::Bencher, model: &M, mode: &str)
+where
+    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+{
+    let mode = model.info().mode_index(mode).expect("mode");
+    let d = model.dims();
+    let init = consistent_initial_values(model, mode, 0.0, &InitOptions::default()).expect("initial values");
+    let mut x = OVector::<f64, M::X>::zeros_generic(d.x, U1);
+    join_state(&init.q, &init.u, &mut x);
+    let mut xdot = OVector::<f64, M::X>::zeros_generic(d.x, U1);
+    let mut rhs = ModeRhs::new(model, mode, ReactionOptions::default());
+    rhs.eval(0.0, &x, &mut xdot).expect("rhs");
+    bencher.bench_local(|| {
+        let r = rhs.eval(black_box(0.0), black_box(&x), &mut xdot);
+        black_box((&r, &xdot));
+    });
+}
+
+#[divan::bench]
+fn sphere_s2_generated(bencher: divan::Bencher) {
+    bench_rhs(bencher, &generated::Model::default(), "S2");
+}
+
+#[divan::bench]
+fn sphere_s2_interpreted(bencher: divan::Bencher) {
+    let (_, path, _) = mechgen::models::MODEL_FILES.iter().find(|(n, _, _)| *n == "sphere_skew_lines").expect("model file");
+    let source = std::fs::read_to_string(path).expect("read the model file");
+    let mut def = mechgen_codegen::load(path, &source).expect("model file");
+    let derived = mechgen_codegen::derive::derive(&mut def);
+    bench_rhs(bencher, &TapeModel::new(&def, &derived), "S2");
+}
+
+#[divan::bench]
+fn sphere_s2_hand_written(bencher: divan::Bencher) {
+    bench_rhs(bencher, &SphereS2::default(), "S2");
+}

@@ -1,9 +1,12 @@
-//! The hot path does not allocate: evaluating a compiled model and its reaction (`ModeRhs::eval`:
-//! `q̇`, `M`, `F`, `A`, `b`, the pivoted or unpivoted factorization, `u̇`), and whole
-//! Dormand–Prince integrations with it, make no heap allocation once the buffers exist.
+//! The hot path does not allocate: evaluating a model and its reaction (`ModeRhs::eval`: `q̇`,
+//! `M`, `F`, `A`, `b`, the pivoted or unpivoted factorization, `u̇`), and whole Dormand–Prince
+//! integrations with it, make no heap allocation once the buffers exist — for generated models
+//! (fixed sizes) and for the interpreted backend (`TapeModel`: tapes evaluated into slot buffers
+//! allocated once, `Dyn` matrices preallocated by `ModeRhs`, `M` factored in recycled storage).
 //! One test only in this binary, so that no other test allocates while it counts.
 
-use mechgen::models::{pendulum, sphere_skew_lines as sphere};
+use mechgen::models::{pendulum, sphere_skew_lines as sphere, MODEL_FILES};
+use mechgen_codegen::tape::TapeModel;
 use mechgen::runtime::nalgebra::{DefaultAllocator, OVector, U1};
 use mechgen::runtime::{consistent_initial_values, join_state, Control, Dopri5, Dopri5Options, Model, ModelAllocator, ModeRhs};
 use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
@@ -61,12 +64,31 @@ fn counted(mut f: impl FnMut()) -> usize {
     fewest
 }
 
+fn tape_model(name: &str) -> TapeModel {
+    let &(_, path, _) = MODEL_FILES.iter().find(|f| f.0 == name).expect("compiled model");
+    let source = std::fs::read_to_string(path).unwrap();
+    let mut def = mechgen_codegen::load(path, &source).unwrap();
+    let derived = mechgen_codegen::derive::derive(&mut def);
+    TapeModel::new(&def, &derived)
+}
+
 #[test]
-fn generated_evaluation_and_reaction_do_not_allocate() {
+fn evaluation_and_reaction_do_not_allocate() {
     let s = sphere::Model::default();
     for name in ["S1", "S2", "S4"] {
         let mode = sphere::INFO.mode_index(name).unwrap();
         assert_eq!(allocations(&s, mode), (0, 0), "sphere {name}: heap allocations (per 1000 calls, per integration)");
     }
     assert_eq!(allocations(&pendulum::Model::default(), 0), (0, 0), "pendulum");
+
+    // The interpreted backend, same checks.
+    let s = tape_model("sphere_skew_lines");
+    for name in ["S1", "S2", "S4"] {
+        let mode = s.info().mode_index(name).unwrap();
+        assert_eq!(allocations(&s, mode), (0, 0), "interpreted sphere {name}");
+    }
+    for name in ["pendulum", "knife_edge", "disk_on_circle", "particle_on_circle"] {
+        let m = tape_model(name);
+        assert_eq!(allocations(&m, m.info().default_mode), (0, 0), "interpreted {name}");
+    }
 }

@@ -101,6 +101,21 @@ fn is_help(a: &str) -> bool {
     matches!(a, "-h" | "--help" | "help")
 }
 
+/// The value of option `name`: given inline (`--name=value`), or the next argument, which must
+/// not be another option (so `--t-end --json` is a missing value, not `--json` as a number).
+fn option_value(args: &[String], i: &mut usize, name: &str, inline: &Option<String>) -> Result<String, CliError> {
+    if let Some(v) = inline {
+        return Ok(v.clone());
+    }
+    match args.get(*i) {
+        Some(v) if !v.starts_with("--") => {
+            *i += 1;
+            Ok(v.clone())
+        }
+        _ => Err(CliError::usage(format!("option {name} needs a value"))),
+    }
+}
+
 /// Parses the arguments after the program name.
 pub fn parse(args: &[String]) -> Result<Command, CliError> {
     let Some(first) = args.first() else {
@@ -183,18 +198,7 @@ fn parse_run(args: &[String]) -> Result<RunArgs, CliError> {
             Some(_) => Err(CliError::usage(format!("option {name} takes no value"))),
             None => Ok(()),
         };
-        let mut value = || -> Result<String, CliError> {
-            if let Some(v) = &inline {
-                return Ok(v.clone());
-            }
-            match args.get(i) {
-                Some(v) if !v.starts_with("--") => {
-                    i += 1;
-                    Ok(v.clone())
-                }
-                _ => Err(CliError::usage(format!("option {name} needs a value"))),
-            }
-        };
+        let mut value = || option_value(args, &mut i, name, &inline);
         match name {
             "--mode" => run.mode = Some(value()?),
             "--t-end" => {
@@ -314,18 +318,7 @@ fn parse_bench(args: &[String]) -> Result<super::bench::BenchArgs, CliError> {
             Some((n, v)) => (n, Some(v.to_string())),
             None => (arg.as_str(), None),
         };
-        let mut value = || -> Result<String, CliError> {
-            if let Some(v) = &inline {
-                return Ok(v.clone());
-            }
-            match args.get(i) {
-                Some(v) if !v.starts_with("--") => {
-                    i += 1;
-                    Ok(v.clone())
-                }
-                _ => Err(CliError::usage(format!("option {name} needs a value"))),
-            }
-        };
+        let mut value = || option_value(args, &mut i, name, &inline);
         match name {
             "--mode" => bench.mode = Some(value()?),
             "--seconds" => {

@@ -5,7 +5,7 @@
 //! at build time with a located error, not at the first step of a simulation. Also the figures
 //! `mechgen check` prints.
 
-use mechgen_runtime::nalgebra::{Cholesky, DMatrix, DVector, Dyn};
+use mechgen_runtime::nalgebra::{Cholesky, DMatrix, DVector};
 use mechgen_runtime::{consistent_initial_values, InitError, Model, ReactionError, ReactionOptions, ReactionSolver};
 
 use crate::derive::Derived;
@@ -88,7 +88,7 @@ pub fn initial_state(def: &ModelDef, derived: &Derived) -> (Vec<Diagnostic>, Vec
             ranks.push(None);
             continue;
         }
-        let mut solver = ReactionSolver::new(Dyn(d.u.0), Dyn(d.c.0), ReactionOptions::default());
+        let mut solver = ReactionSolver::for_model(&model, ReactionOptions::default());
         match solver.solve(rows, &mass, &force, &a, &b) {
             Ok(stats) => ranks.push(Some(stats.rank)),
             Err(ReactionError::Inconsistent { relative, rank, rows, .. }) => {

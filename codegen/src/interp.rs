@@ -90,6 +90,7 @@ pub fn model_info(def: &ModelDef, modes: &[ModeRows]) -> &'static ModelInfo {
         ),
         events: leak(def.events.iter().map(|e| EventInfo { name: leak_str(&e.name), stop: e.stop }).collect()),
         max_reaction_columns: modes.iter().map(|m| m.h.first().map_or(0, |r| r.len())).max().unwrap_or(0),
+        mass_diagonal: def.mass_is_diagonal(),
     };
     Box::leak(Box::new(info))
 }

@@ -431,7 +431,7 @@ where
     model.mass(t, q, &mut mass);
     model.force(t, q, u, &mut force);
     let m = model.constraint_accel(mode, t, q, u, &mut a, &mut b);
-    let mut rs = ReactionSolver::new(d.u, d.c, *reaction);
+    let mut rs = ReactionSolver::for_model(model, *reaction);
     rs.solve(m, &mass, &force, &a, &b).map_err(|error| SimError::Reaction { error, at: at() })?;
     let mut fs = ForceSolver::new(model, *forces);
     let st = fs.solve(model, mode, t, q, u, rs.reaction()).map_err(|e| SimError::NonFinite {

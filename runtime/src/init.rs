@@ -224,7 +224,7 @@ where
         let mut b = OVector::<f64, M::C>::zeros_generic(dims.c, U1);
         let zero_force = OVector::<f64, M::U>::zeros_generic(dims.u, U1);
         let ropts = ReactionOptions { rank_tol_rel: options.rank_tol_rel, ..ReactionOptions::default() };
-        let mut solver = ReactionSolver::new(dims.u, dims.c, ropts);
+        let mut solver = ReactionSolver::for_model(model, ropts);
         model.mass(t, &q, &mut mass);
         while velocity_residual > options.velocity_tol {
             if velocity_iterations >= options.max_iterations {

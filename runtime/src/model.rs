@@ -168,6 +168,9 @@ pub struct ModelInfo {
     pub events: &'static [EventInfo],
     /// The largest [`ModeInfo::reaction_columns`] of any mode.
     pub max_reaction_columns: usize,
+    /// `M` is diagonal by structure (known at build time): the reaction solver divides by its
+    /// diagonal instead of factorizing it.
+    pub mass_diagonal: bool,
 }
 
 impl ModelInfo {

@@ -135,6 +135,53 @@ where
     tmp_u: OVector<f64, U>,
     rows: usize,
     last_full_rank: bool,
+    /// `M` is diagonal by structure (known at build time): divide instead of factorizing.
+    pub diagonal_mass: bool,
+}
+
+/// `M` as the solve uses it: its Cholesky factor, or (diagonal by structure) itself.
+enum MassFactor<U: Dim>
+where
+    DefaultAllocator: Allocator<U, U>,
+{
+    Dense(Cholesky<f64, U>),
+    Diagonal,
+}
+
+impl<U: Dim> MassFactor<U>
+where
+    DefaultAllocator: Allocator<U, U> + Allocator<U>,
+{
+    /// `v ← M⁻¹ v`.
+    fn solve_m(&self, mass: &OMatrix<f64, U, U>, v: &mut OVector<f64, U>) {
+        match self {
+            MassFactor::Dense(chol) => chol.solve_mut(v),
+            MassFactor::Diagonal => {
+                for i in 0..v.nrows() {
+                    v[i] /= mass[(i, i)];
+                }
+            }
+        }
+    }
+
+    /// `X ← L⁻¹ X` with `M = L L'` (`L = M^{1/2}` for a diagonal `M`); `false` if singular.
+    fn solve_l<C: Dim>(&self, mass: &OMatrix<f64, U, U>, x: &mut OMatrix<f64, U, C>) -> bool
+    where
+        DefaultAllocator: Allocator<U, C>,
+    {
+        match self {
+            MassFactor::Dense(chol) => chol.l_dirty().solve_lower_triangular_mut(x),
+            MassFactor::Diagonal => {
+                for i in 0..x.nrows() {
+                    let s = 1.0 / mass[(i, i)].sqrt();
+                    for j in 0..x.ncols() {
+                        x[(i, j)] *= s;
+                    }
+                }
+                true
+            }
+        }
+    }
 }
 
 impl<U: Dim, C: Dim> ReactionSolver<U, C>
@@ -159,7 +206,20 @@ where
             tmp_u: OVector::zeros_generic(u, U1),
             rows: 0,
             last_full_rank: true,
+            diagonal_mass: false,
         }
+    }
+
+    /// A solver sized for `model`, using its structure (a diagonal `M` is divided, not factored).
+    pub fn for_model<M>(model: &M, options: ReactionOptions) -> Self
+    where
+        M: crate::Model<U = U, C = C>,
+        DefaultAllocator: crate::ModelAllocator<M::Q, U, C, M::X>,
+    {
+        let d = model.dims();
+        let mut solver = Self::new(d.u, d.c, options);
+        solver.diagonal_mass = model.info().mass_diagonal;
+        solver
     }
 
     /// Computes `λ`, `A'λ` and `u̇` for `M u̇ = F + A'λ`, `A u̇ = b`, using the first `m` rows of
@@ -188,13 +248,20 @@ where
             return Err(ReactionError::NonFinite { quantity: "b" });
         }
 
-        // M = L L', factored in recycled storage (a clone only if an error path dropped it).
-        let mut work = self.spare.take().or_else(|| self.reserve.take()).unwrap_or_else(|| mass.clone());
-        work.copy_from(mass);
-        let chol = Cholesky::new(work).ok_or(ReactionError::MassNotPositiveDefinite)?;
+        let chol = if self.diagonal_mass {
+            if !(0..n).all(|i| mass[(i, i)] > 0.0) {
+                return Err(ReactionError::MassNotPositiveDefinite);
+            }
+            MassFactor::Diagonal
+        } else {
+            // M = L L', factored in recycled storage (a clone only if an error path dropped it).
+            let mut work = self.spare.take().or_else(|| self.reserve.take()).unwrap_or_else(|| mass.clone());
+            work.copy_from(mass);
+            MassFactor::Dense(Cholesky::new(work).ok_or(ReactionError::MassNotPositiveDefinite)?)
+        };
         // a = M⁻¹ F
         self.a_free.copy_from(force);
-        chol.solve_mut(&mut self.a_free);
+        chol.solve_m(mass, &mut self.a_free);
         self.lambda.fill(0.0);
         self.reaction.fill(0.0);
 
@@ -219,7 +286,7 @@ where
                 self.bt[(j, i)] = a_mat[(i, j)];
             }
         }
-        if !chol.l_dirty().solve_lower_triangular_mut(&mut self.bt) {
+        if !chol.solve_l(mass, &mut self.bt) {
             return Err(ReactionError::MassNotPositiveDefinite);
         }
         // G = B B' (leading m × m, symmetric).
@@ -304,7 +371,7 @@ where
             self.reaction[j] = s;
         }
         self.tmp_u.copy_from(&self.reaction);
-        chol.solve_mut(&mut self.tmp_u);
+        chol.solve_m(mass, &mut self.tmp_u);
         self.udot.copy_from(&self.a_free);
         self.udot += &self.tmp_u;
         if !self.udot.iter().all(|v| v.is_finite()) {
@@ -315,7 +382,9 @@ where
     }
 
     /// Keeps `chol` as the last successful factor; the previous one's storage becomes the spare.
-    fn store_cholesky(&mut self, chol: Cholesky<f64, U>) {
+    /// (A diagonal `M` has no factor to keep.)
+    fn store_cholesky(&mut self, chol: MassFactor<U>) {
+        let MassFactor::Dense(chol) = chol else { return };
         if let Some(old) = self.chol.replace(chol) {
             self.spare = Some(old.unpack_dirty());
         }
@@ -349,7 +418,8 @@ where
     pub fn rows(&self) -> usize {
         self.rows
     }
-    /// The Cholesky factor of `M` from the last successful call.
+    /// The Cholesky factor of `M` from the last successful call (`None` with `diagonal_mass`,
+    /// which divides instead).
     pub fn mass_cholesky(&self) -> Option<&Cholesky<f64, U>> {
         self.chol.as_ref()
     }

@@ -61,7 +61,7 @@ where
     model.mass(t, q, &mut mass);
     model.force(t, q, u, &mut force);
     let m = model.constraint_accel(mode, t, q, u, &mut a, &mut b);
-    let mut solver = ReactionSolver::new(d.u, d.c, *options);
+    let mut solver = ReactionSolver::for_model(model, *options);
     let stats = solver.solve(m, &mass, &force, &a, &b)?;
     Ok(ReactionReport {
         a: DMatrix::from_fn(m, n, |i, j| a[(i, j)]),

@@ -51,7 +51,7 @@ where
             force: OVector::zeros_generic(d.u, U1),
             a: OMatrix::zeros_generic(d.c, d.u),
             b: OVector::zeros_generic(d.c, U1),
-            solver: ReactionSolver::new(d.u, d.c, options),
+            solver: ReactionSolver::for_model(model, options),
             max_consistency_residual: 0.0,
             max_consistency_residual_rel: 0.0,
             min_rank: usize::MAX,

@@ -206,3 +206,36 @@ fn dynamic_sizes_work_too() {
         assert!((dynamic.udot()[i] - fixed.udot()[i]).abs() < 1e-12);
     }
 }
+
+/// A diagonal `M` divided (`diagonal_mass`) gives the same reaction and `u̇` as the factored
+/// one, for full-rank and redundant constraints; a non-positive diagonal entry is an error.
+#[test]
+fn diagonal_mass_path_matches_the_factored_one() {
+    let mut rng = Rng(41);
+    for _ in 0..50 {
+        let m = Matrix4::from_diagonal(&Vector4::from_fn(|_, _| 2.0 + 1.5 * rng.uniform()));
+        let f = Vector4::from_fn(|_, _| rng.uniform() - 0.5);
+        let mut a = A3::from_fn(|_, _| rng.uniform() - 0.5);
+        // Every other case redundant: the third row a combination of the first two.
+        if rng.uniform() < 0.0 {
+            let r = a.row(0) * 0.3 - a.row(1) * 1.7;
+            a.set_row(2, &r);
+        }
+        let b = a * Vector4::from_fn(|_, _| rng.uniform()); // consistent right-hand side
+        let b = SVector::<f64, 3>::from_fn(|i, _| b[i]);
+        let mut dense = solver(ReactionMethod::Auto);
+        let mut diag = solver(ReactionMethod::Auto);
+        diag.diagonal_mass = true;
+        let s1 = dense.solve(3, &m, &f, &a, &b).unwrap();
+        let s2 = diag.solve(3, &m, &f, &a, &b).unwrap();
+        assert_eq!(s1.rank, s2.rank);
+        assert!(rel(&diag.reaction().clone_owned(), &dense.reaction().clone_owned()) < 1e-12);
+        assert!(rel(&diag.udot().clone_owned(), &dense.udot().clone_owned()) < 1e-12);
+        assert!(diag.mass_cholesky().is_none());
+    }
+    let mut diag = solver(ReactionMethod::Auto);
+    diag.diagonal_mass = true;
+    let m = Matrix4::from_diagonal(&Vector4::new(1.0, 0.0, 1.0, 1.0));
+    let r = diag.solve(0, &m, &Vector4::zeros(), &A3::zeros(), &SVector::<f64, 3>::zeros());
+    assert_eq!(r.unwrap_err(), ReactionError::MassNotPositiveDefinite);
+}

@@ -187,7 +187,7 @@ where
     model.mass(0.0, &init.q, &mut mass);
     model.force(0.0, &init.q, &init.u, &mut force);
     let m = model.constraint_accel(mode, 0.0, &init.q, &init.u, &mut a, &mut b);
-    let mut solver = ReactionSolver::new(d.u, d.c, ReactionOptions::default());
+    let mut solver = ReactionSolver::for_model(model, ReactionOptions::default());
     solver.solve(m, &mass, &force, &a, &b).map_err(|e| e.to_string())?;
     let reaction_ns = median_ns(budget, || {
         let r = solver.solve(black_box(m), black_box(&mass), black_box(&force), black_box(&a), black_box(&b));

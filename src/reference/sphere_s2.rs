@@ -84,6 +84,7 @@ pub static INFO: ModelInfo = ModelInfo {
     ],
     events: &[],
     max_reaction_columns: 4,
+    mass_diagonal: true,
 };
 
 /// Values that depend on the parameters only, computed once by [`SphereS2::new`] and

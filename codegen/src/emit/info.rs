@@ -36,6 +36,7 @@ pub(super) fn model_info(model: &ModelDef, modes: &[ModeRows]) -> TokenStream {
         quote!(EventInfo { name: #ename, stop: #stop })
     });
     let max_columns = idx(modes.iter().map(|m| m.h.first().map_or(0, |r| r.len())).max().unwrap_or(0));
+    let mass_diagonal = model.mass_is_diagonal();
     let default_mode = idx(model.default_mode);
     quote! {
         pub static INFO: ModelInfo = ModelInfo {
@@ -53,6 +54,7 @@ pub(super) fn model_info(model: &ModelDef, modes: &[ModeRows]) -> TokenStream {
             contacts: &[#(#contact_infos),*],
             events: &[#(#event_infos),*],
             max_reaction_columns: #max_columns,
+            mass_diagonal: #mass_diagonal,
         };
     }
 }

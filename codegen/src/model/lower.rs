@@ -117,6 +117,13 @@ pub struct ModelDef {
     pub pruned: super::scene::Pruned,
 }
 
+impl ModelDef {
+    /// Whether `M` is diagonal by structure: every off-diagonal entry is symbolically zero.
+    pub fn mass_is_diagonal(&self) -> bool {
+        self.mass.iter().enumerate().all(|(i, row)| row.iter().enumerate().all(|(j, &x)| i == j || self.graph.is_zero(x)))
+    }
+}
+
 /// Byte spans of the parts of a model file that checks at the initial state point at.
 #[derive(Clone, Debug, Default)]
 pub struct Spans {

@@ -104,6 +104,7 @@ static INFO: ModelInfo = ModelInfo {
     ],
     events: &[EventInfo { name: "half_height", stop: false }],
     max_reaction_columns: 2,
+    mass_diagonal: true,
 };
 
 #[derive(Clone, Debug)]

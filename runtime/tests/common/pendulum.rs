@@ -38,6 +38,7 @@ static INFO: ModelInfo = ModelInfo {
     contacts: &[],
     events: &[],
     max_reaction_columns: 0,
+    mass_diagonal: true,
 };
 
 #[derive(Clone, Debug)]

@@ -48,15 +48,22 @@ pub struct Generated {
     pub derive_seconds: f64,
 }
 
-/// Parses, checks, derives and emits one model file's text. `path` is used in messages.
-pub fn generate(path: &str, source: &str) -> Result<Generated, FileErrors> {
-    let start = Instant::now();
+/// Loads, derives and checks a model (or scene) file at its initial state: everything before
+/// emission, as `build.rs` does it and as running a model file needs it.
+pub fn load_checked(path: &str, source: &str) -> Result<(model::ModelDef, derive::Derived), FileErrors> {
     let mut model = load(path, source)?;
     let derived = derive::derive(&mut model);
     let (diagnostics, _) = check::initial_state(&model, &derived);
     if !diagnostics.is_empty() {
         return Err(FileErrors { path: path.to_string(), source: source.to_string(), diagnostics });
     }
+    Ok((model, derived))
+}
+
+/// Parses, checks, derives and emits one model file's text. `path` is used in messages.
+pub fn generate(path: &str, source: &str) -> Result<Generated, FileErrors> {
+    let start = Instant::now();
+    let (model, derived) = load_checked(path, source)?;
     let emitted = emit::emit_model(&model, &derived);
     Ok(Generated {
         name: model.name.clone(),

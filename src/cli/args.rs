@@ -101,6 +101,14 @@ fn is_help(a: &str) -> bool {
     matches!(a, "-h" | "--help" | "help")
 }
 
+/// `--name=value` as `("--name", Some("value"))`, `--name` as `("--name", None)`.
+fn split_option(arg: &str) -> (&str, Option<String>) {
+    match arg.split_once('=') {
+        Some((n, v)) => (n, Some(v.to_string())),
+        None => (arg, None),
+    }
+}
+
 /// The value of option `name`: given inline (`--name=value`), or the next argument, which must
 /// not be another option (so `--t-end --json` is a missing value, not `--json` as a number).
 fn option_value(args: &[String], i: &mut usize, name: &str, inline: &Option<String>) -> Result<String, CliError> {
@@ -190,10 +198,7 @@ fn parse_run(args: &[String]) -> Result<RunArgs, CliError> {
             continue;
         }
         // `--name=value` or `--name value`.
-        let (name, inline) = match arg.split_once('=') {
-            Some((n, v)) => (n, Some(v.to_string())),
-            None => (arg.as_str(), None),
-        };
+        let (name, inline) = split_option(arg);
         let flag = |inline: &Option<String>| match inline {
             Some(_) => Err(CliError::usage(format!("option {name} takes no value"))),
             None => Ok(()),
@@ -314,10 +319,7 @@ fn parse_bench(args: &[String]) -> Result<super::bench::BenchArgs, CliError> {
             model = Some(arg.clone());
             continue;
         }
-        let (name, inline) = match arg.split_once('=') {
-            Some((n, v)) => (n, Some(v.to_string())),
-            None => (arg.as_str(), None),
-        };
+        let (name, inline) = split_option(arg);
         let mut value = || option_value(args, &mut i, name, &inline);
         match name {
             "--mode" => bench.mode = Some(value()?),

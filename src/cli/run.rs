@@ -184,13 +184,7 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 #[cfg(feature = "check")]
 fn run_file(args: &RunArgs, path: &str) -> Result<RunReport, CliError> {
     let source = std::fs::read_to_string(path).map_err(|e| CliError::usage(format!("cannot read '{path}': {e}")))?;
-    let diagnostics = |e: mechgen_codegen::FileErrors| CliError::diagnostics(e.to_string());
-    let mut def = mechgen_codegen::load(path, &source).map_err(diagnostics)?;
-    let derived = mechgen_codegen::derive::derive(&mut def);
-    let (found, _) = mechgen_codegen::check::initial_state(&def, &derived);
-    if !found.is_empty() {
-        return Err(diagnostics(mechgen_codegen::FileErrors { path: path.to_string(), source, diagnostics: found }));
-    }
+    let (def, derived) = mechgen_codegen::load_checked(path, &source).map_err(|e| CliError::diagnostics(e.to_string()))?;
     let model = mechgen_codegen::tape::TapeModel::new(&def, &derived);
     let info = model.info();
     let mode = resolve_mode(info, args.mode.as_deref())?;

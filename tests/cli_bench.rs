@@ -8,7 +8,7 @@ fn mechgen(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_mechgen")).args(args).output().expect("run mechgen")
 }
 
-const MEASUREMENTS: [&str; 4] = ["rhs", "reaction", "step", "simulation"];
+const MEASUREMENTS: [&str; 5] = ["rhs", "model_functions", "reaction", "step", "simulation"];
 
 fn positive(v: &Value, what: &str) -> f64 {
     let x = v.as_f64().unwrap_or_else(|| panic!("{what}: not a number: {v}"));

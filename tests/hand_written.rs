@@ -90,7 +90,7 @@ fn mode_rhs_equals_the_generated_one() {
         rhs_h.eval(t, &x, &mut xd_h).unwrap();
         rhs_g.eval(t, &x, &mut xd_g).unwrap();
         assert_close("ModeRhs::eval", xd_h.as_slice(), xd_g.as_slice());
-        assert_close("A'λ", rhs_h.solver.reaction().as_slice(), rhs_g.solver.reaction().as_slice());
+        assert_close("A'λ", rhs_h.reaction().as_slice(), rhs_g.reaction().as_slice());
     }
 }
 

@@ -15,8 +15,17 @@ use std::alloc::System;
 #[global_allocator]
 static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
 
-/// Allocations made by 1000 right-hand-side calls and by a 2-second integration in `mode`.
+/// Allocations made by 1000 right-hand-side calls and by a 2-second integration in `mode`, with
+/// the model's build-time reaction kernel (where it has one).
 fn allocations<M: Model>(model: &M, mode: usize) -> (usize, usize)
+where
+    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+{
+    allocations_with(model, mode, true)
+}
+
+/// The same, through the kernel (`reduced`) or always through the generic `ReactionSolver`.
+fn allocations_with<M: Model>(model: &M, mode: usize, reduced: bool) -> (usize, usize)
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
@@ -26,6 +35,7 @@ where
     join_state(&init.q, &init.u, &mut x);
     let mut xdot = x.clone();
     let mut rhs = ModeRhs::new(model, mode, Default::default());
+    rhs.use_reduced = reduced;
     let mut dopri = Dopri5::new(d.x, Dopri5Options::with_tolerances(1e-10, 1e-10));
     rhs.eval(0.0, &x, &mut xdot).unwrap(); // warm-up outside the counted region
 
@@ -45,6 +55,7 @@ where
         });
         assert!(outcome.is_ok() && steps > 10);
     });
+    assert_eq!(rhs.used_reduced(), reduced && model.info().modes[mode].reduced, "which reaction path was measured");
     (per_call, integration)
 }
 
@@ -78,8 +89,10 @@ fn evaluation_and_reaction_do_not_allocate() {
     for name in ["S1", "S2", "S4"] {
         let mode = sphere::INFO.mode_index(name).unwrap();
         assert_eq!(allocations(&s, mode), (0, 0), "sphere {name}: heap allocations (per 1000 calls, per integration)");
+        assert_eq!(allocations_with(&s, mode, false), (0, 0), "sphere {name}, generic reaction solve");
     }
     assert_eq!(allocations(&pendulum::Model::default(), 0), (0, 0), "pendulum");
+    assert_eq!(allocations(&mechgen::models::sliding_pendulum::Model::default(), 0), (0, 0), "sliding pendulum (constant M)");
 
     // The interpreted backend, same checks.
     let s = tape_model("sphere_skew_lines");

@@ -5,6 +5,7 @@
 use crate::expr::{Graph, NodeId, Var};
 
 use crate::model::ModelDef;
+use crate::reduced::{mass_form, reduced_rows, MassForm, ReducedRows};
 
 /// The rows one constraint contributes.
 #[derive(Clone, Debug)]
@@ -31,6 +32,10 @@ pub struct Derived {
     /// Per mode: `(reaction, g)` for each active reaction with a condition, `g` over
     /// `Var::Reaction(i)` with `i` the column of the component in the mode's `H`.
     pub mode_conditions: Vec<Vec<(usize, NodeId)>>,
+    /// How `M⁻¹` is applied symbolically, if it can be (diagonal or constant `M`).
+    pub mass_form: Option<MassForm>,
+    /// Per mode: its reduced reaction system (with `mass_form` only).
+    pub reduced: Vec<Option<ReducedRows>>,
 }
 
 /// The rows of one mode: its constraints' quantities concatenated in mode order, its reactions'
@@ -45,6 +50,8 @@ pub struct ModeRows {
     /// `H`, `n` rows, one column per unknown reaction component.
     pub h: Vec<Vec<NodeId>>,
     pub conditions: Vec<(usize, NodeId)>,
+    /// `G`, `c`, `M⁻¹F`, `M⁻¹A'` built symbolically (diagonal or constant `M`).
+    pub reduced: Option<ReducedRows>,
 }
 
 impl Derived {
@@ -56,7 +63,7 @@ impl Derived {
             .iter()
             .enumerate()
             .map(|(k, m)| {
-                let mut r = ModeRows { a: vec![], b: vec![], vf: vec![], phi: vec![], phi_q: vec![], h: vec![vec![]; n], conditions: self.mode_conditions[k].clone() };
+                let mut r = ModeRows { a: vec![], b: vec![], vf: vec![], phi: vec![], phi_q: vec![], h: vec![vec![]; n], conditions: self.mode_conditions[k].clone(), reduced: self.reduced[k].clone() };
                 for &re in &m.reactions {
                     for col in &self.reaction_columns[re] {
                         for (j, &x) in col.iter().enumerate() {
@@ -94,7 +101,7 @@ pub fn derive(model: &mut ModelDef) -> Derived {
     let nq = model.coordinates.len();
     let rates = model.rates.clone();
     let g = &mut model.graph;
-    let constraints = model
+    let constraints: Vec<ConstraintRows> = model
         .constraints
         .iter()
         .map(|c| {
@@ -153,5 +160,21 @@ pub fn derive(model: &mut ModelDef) -> Derived {
             out
         })
         .collect();
-    Derived { constraints, reaction_columns, mode_conditions }
+    let form = mass_form(&model.graph, &model.mass);
+    let reduced = match form {
+        None => vec![None; model.modes.len()],
+        Some(form) => {
+            let rows: Vec<(Vec<Vec<NodeId>>, Vec<NodeId>)> = model
+                .modes
+                .iter()
+                .map(|m| {
+                    let cs: Vec<&ConstraintRows> = m.constraints.iter().map(|&c| &constraints[c]).collect();
+                    (cs.iter().flat_map(|c| c.a.iter().cloned()).collect(), cs.iter().flat_map(|c| c.b.iter().cloned()).collect())
+                })
+                .collect();
+            let refs: Vec<(&[Vec<NodeId>], &[NodeId])> = rows.iter().map(|(a, b)| (a.as_slice(), b.as_slice())).collect();
+            reduced_rows(&mut model.graph, &model.mass, &model.force, form, &refs).into_iter().map(Some).collect()
+        }
+    };
+    Derived { constraints, reaction_columns, mode_conditions, mass_form: form, reduced }
 }

@@ -24,6 +24,7 @@ pub mod diag;
 pub mod emit;
 pub mod expr;
 pub mod interp;
+pub mod reduced;
 pub mod tape;
 pub mod model;
 

@@ -70,7 +70,7 @@ where
             if !reaction_current {
                 rhs.eval(t, x, &mut self.xdot)?;
             }
-            let st = self.forces.solve(model, mode, t, &self.q, &self.u, rhs.solver.reaction()).map_err(|e| {
+            let st = self.forces.solve(model, mode, t, &self.q, &self.u, rhs.reaction()).map_err(|e| {
                 SimError::NonFinite {
                     what: match e {
                         ForceError::NonFinite { quantity: "conditions" } => "reaction conditions",

@@ -2,6 +2,7 @@
 //!
 //! - [`model`]: the [`Model`] trait the generated code implements;
 //! - [`reaction`]: the reaction of ideal constraints, formulas (2.5)/(2.6) of the seed paper;
+//! - [`reduced`]: the rank decision for a reaction system generated code reduced at build time;
 //! - [`forces`]: physical reactions `H x = A'λ` (minimum norm), their unilateral conditions;
 //! - [`events`]: locating the first zero crossing of event functions on dense output;
 //! - [`integrate`]: Dormand–Prince 5(4) with dense output;
@@ -25,6 +26,7 @@ pub mod linalg;
 pub mod model;
 pub mod reaction;
 mod reaction_report;
+pub mod reduced;
 mod rhs;
 pub mod simulate;
 mod state;

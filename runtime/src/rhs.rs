@@ -3,6 +3,7 @@
 
 use crate::model::{Model, ModelAllocator};
 use crate::reaction::{ReactionOptions, ReactionSolver, ReactionStats};
+use crate::reduced::ReducedContext;
 use crate::state::{join_state, split_state, SimError, StateReport};
 use nalgebra::{DefaultAllocator, OMatrix, OVector, U1};
 
@@ -22,6 +23,14 @@ where
     a: OMatrix<f64, M::C, M::U>,
     b: OVector<f64, M::C>,
     pub solver: ReactionSolver<M::U, M::C>,
+    /// Use the model's build-time reaction kernel ([`Model::reduced_accel`]) where it has one
+    /// (default `true`); `false` always uses `solver`.
+    pub use_reduced: bool,
+    reduced: ReducedContext,
+    reduced_udot: OVector<f64, M::U>,
+    reduced_reaction: OVector<f64, M::U>,
+    /// Whether the last successful `eval` went through the reduced kernel.
+    last_reduced: bool,
     pub max_consistency_residual: f64,
     pub max_consistency_residual_rel: f64,
     pub min_rank: usize,
@@ -52,6 +61,11 @@ where
             a: OMatrix::zeros_generic(d.c, d.u),
             b: OVector::zeros_generic(d.c, U1),
             solver: ReactionSolver::for_model(model, options),
+            use_reduced: true,
+            reduced: ReducedContext::new(options),
+            reduced_udot: OVector::zeros_generic(d.u, U1),
+            reduced_reaction: OVector::zeros_generic(d.u, U1),
+            last_reduced: false,
             max_consistency_residual: 0.0,
             max_consistency_residual_rel: 0.0,
             min_rank: usize::MAX,
@@ -71,18 +85,31 @@ where
             });
         }
         model.rates(t, &self.q, &self.u, &mut self.qdot);
-        model.mass(t, &self.q, &mut self.mass);
-        model.force(t, &self.q, &self.u, &mut self.force);
-        let m = model.constraint_accel(self.mode, t, &self.q, &self.u, &mut self.a, &mut self.b);
-        let stats = self.solver.solve(m, &self.mass, &self.force, &self.a, &self.b).map_err(|error| {
-            SimError::Reaction { error, at: StateReport::new(model, self.mode, t, &self.q, &self.u) }
-        })?;
+        // The build-time kernel where there is one; on any failure the generic solve below runs
+        // too, so that the error names the quantity at fault (`M`, `F`, `A`, `b`) as it would
+        // without the kernel.
+        let reduced = if self.use_reduced && model.info().modes[self.mode].reduced {
+            self.reduced.options = self.solver.options;
+            let q = &self.q;
+            match model.reduced_accel(self.mode, t, q, &self.u, &mut self.reduced, &mut self.reduced_udot, &mut self.reduced_reaction) {
+                Some(Ok(stats)) => Some(stats),
+                _ => None,
+            }
+        } else {
+            None
+        };
+        self.last_reduced = reduced.is_some();
+        let stats = match reduced {
+            Some(stats) => stats,
+            None => self.generic_solve(t)?,
+        };
         self.max_consistency_residual = self.max_consistency_residual.max(stats.residual);
         self.max_consistency_residual_rel = self.max_consistency_residual_rel.max(stats.residual_rel);
         self.min_rank = self.min_rank.min(stats.rank);
         self.max_rank = self.max_rank.max(stats.rank);
         self.last = Some(stats);
-        join_state(&self.qdot, self.solver.udot(), xdot);
+        let udot = if self.last_reduced { &self.reduced_udot } else { self.solver.udot() };
+        join_state(&self.qdot, udot, xdot);
         if !xdot.iter().all(|v| v.is_finite()) {
             return Err(SimError::NonFinite {
                 what: "derivative",
@@ -90,6 +117,40 @@ where
             });
         }
         Ok(())
+    }
+
+    /// `M`, `F`, `A`, `b` evaluated, then [`ReactionSolver::solve`].
+    fn generic_solve(&mut self, t: f64) -> Result<ReactionStats, SimError> {
+        let model = self.model;
+        model.mass(t, &self.q, &mut self.mass);
+        model.force(t, &self.q, &self.u, &mut self.force);
+        let m = model.constraint_accel(self.mode, t, &self.q, &self.u, &mut self.a, &mut self.b);
+        self.solver.solve(m, &self.mass, &self.force, &self.a, &self.b).map_err(|error| {
+            SimError::Reaction { error, at: StateReport::new(model, self.mode, t, &self.q, &self.u) }
+        })
+    }
+
+    /// `u̇` of the last successful [`eval`](Self::eval).
+    pub fn udot(&self) -> &OVector<f64, M::U> {
+        if self.last_reduced {
+            &self.reduced_udot
+        } else {
+            self.solver.udot()
+        }
+    }
+
+    /// The generalized reaction `A'λ` of the last successful [`eval`](Self::eval).
+    pub fn reaction(&self) -> &OVector<f64, M::U> {
+        if self.last_reduced {
+            &self.reduced_reaction
+        } else {
+            self.solver.reaction()
+        }
+    }
+
+    /// Whether the last successful `eval` used the build-time kernel.
+    pub fn used_reduced(&self) -> bool {
+        self.last_reduced
     }
 }
 

@@ -4,7 +4,9 @@
 //!
 //! Measurements, each at the consistent initial state of the mode (as `simulate` finds it):
 //!
-//! - `rhs`: one `ModeRhs::eval` (`q̇`, `M`, `F`, `A`, `b`, the reaction solve, `u̇`);
+//! - `rhs`: one `ModeRhs::eval` (`q̇`, `M`, `F`, `A`, `b`, the reaction solve, `u̇`; through the
+//!   model's build-time reaction kernel `Model::reduced_accel` where it has one);
+//! - `model_functions`: the model functions alone: `rates`, `mass`, `force`, `constraint_accel`;
 //! - `reaction`: one `ReactionSolver::solve` on precomputed `M`, `F`, `A`, `b`;
 //! - `step`: one Dormand–Prince step of fixed size [`STEP_H`] (`Dopri5::integrate` over
 //!   `[0, STEP_H]`: 7 right-hand sides, the first one at the start included);
@@ -40,8 +42,9 @@ pub const SIM_RTOL: f64 = 1e-8;
 pub const SIM_ATOL: f64 = 1e-10;
 
 /// The measurements, in output order: JSON key and table label.
-pub const MEASUREMENTS: [(&str, &str); 4] = [
+pub const MEASUREMENTS: [(&str, &str); 5] = [
     ("rhs", "rhs (ModeRhs::eval)"),
+    ("model_functions", "model_functions (q', M, F, A, b)"),
     ("reaction", "reaction (solve)"),
     ("step", "step (1 dopri5, h=1e-3)"),
     ("simulation", "simulation (t=1, 1e-8)"),
@@ -69,7 +72,9 @@ Usage: mechgen bench MODEL [--mode NAME] [--json] [--seconds S]
 
 Times, for the compiled MODEL (generated code), its model file evaluated by the interpreter
 (TapeModel), and, for the sphere in mode S2, the hand-written reference:
-  rhs          one right-hand side ModeRhs::eval (q', M, F, A, b, reaction solve, u')
+  rhs          one right-hand side ModeRhs::eval (q', M, F, A, b, reaction solve, u'), through
+               the build-time reaction kernel where the backend has one
+  model_functions  the model functions alone: q', M, F, A, b
   reaction     one reaction solve (ReactionSolver::solve) on precomputed M, F, A, b
   step         one Dormand-Prince step of fixed size 1e-3 (7 right-hand sides)
   simulation   a whole simulate to t_end = 1 at rtol 1e-8, atol 1e-10
@@ -81,7 +86,8 @@ Options (also accepted as --name=value):
   --mode NAME     set of active constraints (default: the model's default mode)
   --json          one JSON object: {\"model\", \"mode\", \"rhs\": {\"generated_ns\", \"interpreted_ns\",
                   \"hand_written_ns\", \"interpreted_over_generated\", \"generated_over_hand_written\"},
-                  \"reaction\": {..}, \"step\": {..}, \"simulation\": {..}}; null where a backend is absent
+                  \"model_functions\": {..}, \"reaction\": {..}, \"step\": {..}, \"simulation\": {..}};
+                  null where a backend is absent
   --seconds S     time per measurement and backend, > 0 (default 0.3)
   -h, --help      this text
 
@@ -92,15 +98,19 @@ Exit codes: 0 success, 1 a backend failed (e.g. no consistent initial state), 2 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Medians {
     pub rhs: f64,
+    pub model_functions: f64,
     pub reaction: f64,
     pub step: f64,
     pub simulation: f64,
+    /// Whether `rhs` went through the model's build-time reaction kernel.
+    pub reduced: bool,
 }
 
 impl Medians {
     fn get(&self, key: &str) -> f64 {
         match key {
             "rhs" => self.rhs,
+            "model_functions" => self.model_functions,
             "reaction" => self.reaction,
             "step" => self.step,
             "simulation" => self.simulation,
@@ -179,11 +189,22 @@ where
         black_box((&r, &xdot));
     });
 
-    // reaction, on M, F, A, b at the same state
+    let reduced = rhs.used_reduced();
+
+    // the model functions alone, then the reaction on M, F, A, b at the same state
+    let mut qdot = OVector::<f64, M::Q>::zeros_generic(d.q, U1);
     let mut mass = OMatrix::<f64, M::U, M::U>::zeros_generic(d.u, d.u);
     let mut force = OVector::<f64, M::U>::zeros_generic(d.u, U1);
     let mut a = OMatrix::<f64, M::C, M::U>::zeros_generic(d.c, d.u);
     let mut b = OVector::<f64, M::C>::zeros_generic(d.c, U1);
+    let model_ns = median_ns(budget, || {
+        let (t, q, u) = (black_box(0.0), black_box(&init.q), black_box(&init.u));
+        model.rates(t, q, u, &mut qdot);
+        model.mass(t, q, &mut mass);
+        model.force(t, q, u, &mut force);
+        let m = model.constraint_accel(mode, t, q, u, &mut a, &mut b);
+        black_box((m, &qdot, &mass, &force, &a, &b));
+    });
     model.mass(0.0, &init.q, &mut mass);
     model.force(0.0, &init.q, &init.u, &mut force);
     let m = model.constraint_accel(mode, 0.0, &init.q, &init.u, &mut a, &mut b);
@@ -213,7 +234,7 @@ where
         black_box(&r);
     });
 
-    Ok(Medians { rhs: rhs_ns, reaction: reaction_ns, step: step_ns, simulation: simulation_ns })
+    Ok(Medians { rhs: rhs_ns, model_functions: model_ns, reaction: reaction_ns, step: step_ns, simulation: simulation_ns, reduced })
 }
 
 /// Measures the generated model found by name (through `visit_model`).
@@ -365,7 +386,7 @@ pub fn human(r: &BenchReport) -> String {
     let _ = writeln!(s);
     let _ = writeln!(
         s,
-        "{:<26} {:>14} {:>14} {:>14} {:>12} {:>12}",
+        "{:<34} {:>14} {:>14} {:>14} {:>12} {:>12}",
         "measurement", "generated", "interpreted", "hand-written", "interp/gen", "gen/hand"
     );
     for (key, label) in MEASUREMENTS {
@@ -374,7 +395,7 @@ pub fn human(r: &BenchReport) -> String {
         let h = r.hand_written.map(|m| m.get(key));
         let _ = writeln!(
             s,
-            "{:<26} {:>14} {:>14} {:>14} {:>12} {:>12}",
+            "{:<34} {:>14} {:>14} {:>14} {:>12} {:>12}",
             label,
             ns(Some(g)),
             ns(i),
@@ -384,6 +405,18 @@ pub fn human(r: &BenchReport) -> String {
         );
     }
     let _ = writeln!(s);
+    let kernel = |m: Option<&Medians>| match m {
+        Some(m) if m.reduced => "reaction kernel (Model::reduced_accel)",
+        Some(_) => "generic ReactionSolver",
+        None => "-",
+    };
+    let _ = writeln!(
+        s,
+        "rhs path      generated: {}; interpreted: {}; hand-written: {}",
+        kernel(Some(&r.generated)),
+        kernel(r.interpreted.as_ref().ok().map(|(m, _)| m)),
+        kernel(r.hand_written.as_ref())
+    );
     let _ = writeln!(s, "generated     compiled model mechgen::models::{}", r.model);
     match &r.interpreted {
         Ok((_, note)) => {

@@ -69,7 +69,7 @@ pub static INFO: ModelInfo = ModelInfo {
         reaction_columns: 4,
         conditions: &[0, 1],
         releases: &[],
-        implicit: false,
+        implicit: false, reduced: true,
     }],
     default_mode: 0,
     outputs: &["omega_c1c2", "v_c1", "v_c2x", "energy", "dist_c1c2"],
@@ -99,6 +99,8 @@ struct Hoisted {
     /// `F = (fx, 0, fz, 0, 0, 0) = −m g up`.
     fx: f64,
     fz: f64,
+    /// The diagonal of `M⁻¹`: `(1/m, 1/m, 1/m, 1/I, 1/I, 1/I)`.
+    inv_mass: [f64; 6],
 }
 
 impl Hoisted {
@@ -106,7 +108,9 @@ impl Hoisted {
         let (sb, cb) = p.beta.sin_cos();
         let (sa, ca) = p.alpha.sin_cos();
         let mg = p.m * p.g;
-        Self { cb, sb, inertia: 0.4 * p.m * p.R * p.R, fx: mg * sa, fz: -mg * ca }
+        let inertia = 0.4 * p.m * p.R * p.R;
+        let (im, ii) = (1.0 / p.m, 1.0 / inertia);
+        Self { cb, sb, inertia, fx: mg * sa, fz: -mg * ca, inv_mass: [im, im, im, ii, ii, ii] }
     }
 }
 
@@ -384,5 +388,46 @@ impl Model for SphereS2 {
         u[3] = wx;
         u[4] = wy;
         u[5] = wz;
+    }
+
+    /// The reduced system by hand: `A`, `b` as in `constraint_accel`, `M⁻¹` the hoisted diagonal,
+    /// `G = A M⁻¹ A'` and `c = b − A M⁻¹ F` over fixed-size arrays, then the same run-time rank
+    /// decision as the generated kernel (`solve_reduced::<5>`).
+    fn reduced_accel(
+        &self,
+        mode: usize,
+        t: f64,
+        q: &V3,
+        u: &V6,
+        ctx: &mut mechgen_runtime::reduced::ReducedContext,
+        udot: &mut V6,
+        reaction: &mut V6,
+    ) -> Option<Result<mechgen_runtime::ReactionStats, mechgen_runtime::ReactionError>> {
+        let mut a = OMatrix::<f64, Const<5>, Const<6>>::zeros();
+        let mut b = OVector::<f64, Const<5>>::zeros();
+        self.constraint_accel(mode, t, q, u, &mut a, &mut b);
+        let w = &self.k.inv_mass;
+        // a_free = M⁻¹F: F = (fx, 0, fz, 0, 0, 0).
+        let af = [self.k.fx * w[0], 0.0, self.k.fz * w[2], 0.0, 0.0, 0.0];
+        let mut g = [[0.0; 5]; 5];
+        let mut c = [0.0; 5];
+        for i in 0..5 {
+            for j in 0..=i {
+                let gij = (0..6).map(|k| a[(i, k)] * a[(j, k)] * w[k]).sum::<f64>();
+                g[i][j] = gij;
+                g[j][i] = gij;
+            }
+            c[i] = b[i] - a[(i, 0)] * af[0] - a[(i, 2)] * af[2];
+        }
+        let (lambda, stats) = match mechgen_runtime::reduced::solve_reduced::<5>(&g, &c, ctx) {
+            Ok(solved) => solved,
+            Err(e) => return Some(Err(e)),
+        };
+        for k in 0..6 {
+            let r = (0..5).map(|i| a[(i, k)] * lambda[i]).sum::<f64>();
+            reaction[k] = r;
+            udot[k] = af[k] + w[k] * r;
+        }
+        Some(Ok(stats))
     }
 }

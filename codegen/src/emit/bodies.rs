@@ -27,6 +27,8 @@ pub(super) struct MethodBodies {
     pub(super) events: TokenStream,
     pub(super) initial_coordinates: TokenStream,
     pub(super) initial_velocities: TokenStream,
+    /// `None` when no mode has a reduced system (the trait's default, `None`, then applies).
+    pub(super) reduced_accel: Option<TokenStream>,
 }
 
 /// The `match` arms of the per-mode methods, one per mode in each.
@@ -38,6 +40,7 @@ struct ModeArms {
     velocity_residual: Vec<TokenStream>,
     reaction_basis: Vec<TokenStream>,
     conditions: Vec<TokenStream>,
+    reduced_accel: Vec<TokenStream>,
 }
 
 /// The method bodies, and the operations per call in them (for reports).
@@ -66,6 +69,7 @@ pub(super) fn method_bodies(model: &ModelDef, modes: &[ModeRows], call: &Emitter
         events,
         initial_coordinates: initial_coordinates_body(call, model),
         initial_velocities,
+        reduced_accel: modes.iter().any(|m| m.reduced.is_some()).then(|| mode_match(&arms.reduced_accel)),
     };
     (bodies, w.ops)
 }
@@ -109,8 +113,84 @@ fn mode_arms(w: &mut BodyWriter, modes: &[ModeRows]) -> ModeArms {
         let ncond = idx(conds.len());
         let body = w.vector(quote!(g), &conds);
         arms.conditions.push(quote!(#k => { #body #ncond }));
+        let body = reduced_arm(w, m);
+        arms.reduced_accel.push(quote!(#k => #body,));
     }
     arms
+}
+
+/// `u̇` and `A'λ` of one mode from its reduced system: `G`, `c`, `a = M⁻¹F`, the nonzeros of
+/// `K = M⁻¹A'` and `A` in local arrays (one body, shared subexpressions), the run-time rank
+/// decision in `solve_reduced::<R>`, then `u̇ = a + K λ` and `A'λ` over the nonzeros only.
+fn reduced_arm(w: &mut BodyWriter, m: &ModeRows) -> TokenStream {
+    let Some(r) = &m.reduced else { return quote!(None) };
+    let g = w.call.g;
+    let (rows, n) = (m.b.len(), r.a_free.len());
+    let mut s = Stores::default();
+    s.vector(g, quote!(af), &r.a_free);
+    s.vector(g, quote!(mp), &r.pivots);
+    if rows > 0 {
+        s.array2(g, quote!(gm), &r.g, true);
+        s.vector(g, quote!(c), &r.c);
+        s.array2(g, quote!(km), &r.k, false);
+        s.array2(g, quote!(am), &m.a, false);
+    }
+    let body = w.write(s);
+    let (tr, tn) = (idx(rows), idx(n));
+    let np = idx(r.pivots.len());
+    let mass_check = quote! {
+        if !mp.iter().all(|&x| x > 0.0) {
+            return Some(Err(::mechgen_runtime::ReactionError::MassNotPositiveDefinite));
+        }
+    };
+    let udot = (0..n).map(|j| {
+        let tj = idx(j);
+        let terms = (0..rows).filter(|&i| !g.is_zero(r.k[j][i])).map(|i| {
+            let ti = idx(i);
+            quote!(+ km[#tj][#ti] * lambda[#ti])
+        });
+        quote!(udot[#tj] = af[#tj] #(#terms)*;)
+    });
+    let reaction = (0..n).map(|j| {
+        let tj = idx(j);
+        let nz: Vec<usize> = (0..rows).filter(|&i| !g.is_zero(m.a[i][j])).collect();
+        if nz.is_empty() {
+            return quote!(reaction[#tj] = 0.0;);
+        }
+        let terms = nz.iter().map(|&i| {
+            let ti = idx(i);
+            quote!(am[#ti][#tj] * lambda[#ti])
+        });
+        quote!(reaction[#tj] = #(#terms)+*;)
+    });
+    if rows == 0 {
+        return quote!({
+            let mut af = [0.0f64; #tn];
+            let mut mp = [0.0f64; #np];
+            #body
+            #mass_check
+            #(#udot)*
+            #(#reaction)*
+            Some(Ok(::mechgen_runtime::ReactionStats { rows: 0, rank: 0, residual: 0.0, residual_rel: 0.0, pivoted: false }))
+        });
+    }
+    quote!({
+        let mut af = [0.0f64; #tn];
+        let mut gm = [[0.0f64; #tr]; #tr];
+        let mut c = [0.0f64; #tr];
+        let mut km = [[0.0f64; #tr]; #tn];
+        let mut am = [[0.0f64; #tn]; #tr];
+        let mut mp = [0.0f64; #np];
+        #body
+        #mass_check
+        let (lambda, stats) = match ::mechgen_runtime::reduced::solve_reduced::<#tr>(&gm, &c, ctx) {
+            Ok(solved) => solved,
+            Err(e) => return Some(Err(e)),
+        };
+        #(#udot)*
+        #(#reaction)*
+        Some(Ok(stats))
+    })
 }
 
 /// Gaps are stored densely in `gap` first, then scattered to their contacts; a contact without

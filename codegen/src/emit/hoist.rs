@@ -40,6 +40,13 @@ pub(super) fn per_call_roots(model: &ModelDef, modes: &[ModeRows]) -> Vec<NodeId
         roots.extend(m.phi_q.iter().flatten());
         roots.extend(m.h.iter().flatten());
         roots.extend(m.conditions.iter().map(|c| c.1));
+        if let Some(r) = &m.reduced {
+            roots.extend(r.g.iter().flatten());
+            roots.extend(&r.c);
+            roots.extend(&r.a_free);
+            roots.extend(r.k.iter().flatten());
+            roots.extend(&r.pivots);
+        }
     }
     roots.extend(model.outputs.iter().map(|(_, x)| *x));
     roots.extend(&model.initial_u);

@@ -92,6 +92,7 @@ fn mode_infos(model: &ModelDef, modes: &[ModeRows]) -> Vec<TokenStream> {
                 quote!((#c, #t))
             });
             let implicit = m.implicit;
+            let reduced = r.reduced.is_some();
             quote!(ModeInfo {
                 name: #mname,
                 constraints: &[#(#cs),*],
@@ -102,6 +103,7 @@ fn mode_infos(model: &ModelDef, modes: &[ModeRows]) -> Vec<TokenStream> {
                 conditions: &[#(#conditions),*],
                 releases: &[#(#releases),*],
                 implicit: #implicit,
+                reduced: #reduced,
             })
         })
         .collect()

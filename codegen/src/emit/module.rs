@@ -167,8 +167,25 @@ fn evaluation_methods(n_out: usize, bodies: MethodBodies) -> TokenStream {
         events,
         initial_coordinates,
         initial_velocities,
+        reduced_accel,
     } = bodies;
     let n_out = idx(n_out);
+    let reduced_accel = reduced_accel.map(|body| {
+        quote! {
+            fn reduced_accel(
+                &self,
+                mode: usize,
+                t: f64,
+                q: &OVector<f64, Self::Q>,
+                u: &OVector<f64, Self::U>,
+                ctx: &mut ::mechgen_runtime::reduced::ReducedContext,
+                udot: &mut OVector<f64, Self::U>,
+                reaction: &mut OVector<f64, Self::U>,
+            ) -> Option<Result<::mechgen_runtime::ReactionStats, ::mechgen_runtime::ReactionError>> {
+                #body
+            }
+        }
+    });
     quote! {
         fn rates(&self, t: f64, q: &OVector<f64, Self::Q>, u: &OVector<f64, Self::U>, qdot: &mut OVector<f64, Self::Q>) {
             #rates
@@ -241,5 +258,7 @@ fn evaluation_methods(n_out: usize, bodies: MethodBodies) -> TokenStream {
         fn initial_velocities(&self, t: f64, q: &OVector<f64, Self::Q>, u: &mut OVector<f64, Self::U>) {
             #initial_velocities
         }
+
+        #reduced_accel
     }
 }

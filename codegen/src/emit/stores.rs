@@ -64,6 +64,32 @@ impl Stores {
     }
 }
 
+impl Stores {
+    /// Stores the structurally nonzero entries of `rows` into the local array `target[i][j]`
+    /// (declared zero-filled by the caller); with `symmetric`, only the lower triangle is
+    /// computed and mirrored.
+    pub(super) fn array2(&mut self, g: &Graph, target: TokenStream, rows: &[Vec<NodeId>], symmetric: bool) {
+        for (i, r) in rows.iter().enumerate() {
+            for (j, &x) in r.iter().enumerate() {
+                if g.is_zero(x) || (symmetric && j > i) {
+                    continue;
+                }
+                let (ti, tj) = (idx(i), idx(j));
+                match g.as_const(x) {
+                    Some(c) => {
+                        let c = lit(c);
+                        self.fills.push(quote!(#target[#ti][#tj] = #c;));
+                    }
+                    None => self.entries.push((quote!(#target[#ti][#tj]), x)),
+                }
+                if symmetric && j < i {
+                    self.mirrors.push(quote!(#target[#tj][#ti] = #target[#ti][#tj];));
+                }
+            }
+        }
+    }
+}
+
 /// Turns `Stores` into per-call function bodies, and counts their operations for reports.
 pub(super) struct BodyWriter<'a> {
     pub(super) call: &'a Emitter<'a>,

@@ -114,9 +114,11 @@ where
             perm.swap(k, p);
         }
         let lkk = pivot.sqrt();
+        // One division per pivot; the same arithmetic as `FixedCholesky`, bit for bit.
+        let inv = 1.0 / lkk;
         a[(k, k)] = lkk;
         for i in k + 1..m {
-            a[(i, k)] /= lkk;
+            a[(i, k)] *= inv;
         }
         for j in k + 1..m {
             let ljk = a[(j, k)];
@@ -149,9 +151,11 @@ where
             return Err(LinalgError::SmallPivot { index: k, pivot, max_diag });
         }
         let lkk = pivot.sqrt();
+        // One division per pivot; the same arithmetic as `FixedCholesky`, bit for bit.
+        let inv = 1.0 / lkk;
         a[(k, k)] = lkk;
         for i in k + 1..m {
-            a[(i, k)] /= lkk;
+            a[(i, k)] *= inv;
         }
         for j in k + 1..m {
             let ljk = a[(j, k)];
@@ -248,7 +252,7 @@ where
             for k in 0..i {
                 s -= l[(i, k)] * z[k];
             }
-            z[i] = s / l[(i, i)];
+            z[i] = s * (1.0 / l[(i, i)]);
         }
         // Backward: L11' y = z (y overwrites z).
         for i in (0..r).rev() {
@@ -256,7 +260,7 @@ where
             for k in i + 1..r {
                 s -= l[(k, i)] * z[k];
             }
-            z[i] = s / l[(i, i)];
+            z[i] = s * (1.0 / l[(i, i)]);
         }
         lambda.fill(0.0);
         for i in 0..r {

@@ -54,7 +54,7 @@ static INFO: ModelInfo = ModelInfo {
             reaction_columns: 1,
             conditions: &[0],
             releases: &[(CIRCLE, FREE)],
-            implicit: false,
+            implicit: false, reduced: false,
         },
         ModeInfo {
             name: "free",
@@ -65,7 +65,7 @@ static INFO: ModelInfo = ModelInfo {
             reaction_columns: 0,
             conditions: &[],
             releases: &[],
-            implicit: true,
+            implicit: true, reduced: false,
         },
         ModeInfo {
             name: "doubled",
@@ -76,7 +76,7 @@ static INFO: ModelInfo = ModelInfo {
             reaction_columns: 2,
             conditions: &[0, 1],
             releases: &[(CIRCLE, FREE)],
-            implicit: false,
+            implicit: false, reduced: false,
         },
         ModeInfo {
             name: "tangential",
@@ -87,7 +87,7 @@ static INFO: ModelInfo = ModelInfo {
             reaction_columns: 1,
             conditions: &[],
             releases: &[(CIRCLE, FREE)],
-            implicit: false,
+            implicit: false, reduced: false,
         },
     ],
     default_mode: 0,

@@ -27,9 +27,9 @@ static INFO: ModelInfo = ModelInfo {
         ConstraintInfo { name: "rod_again", kind: ConstraintKind::Position, rows: 1 },
     ],
     modes: &[
-        ModeInfo { name: "constrained", constraints: &[0], rows: 1, position_rows: 1, reactions: &[], reaction_columns: 0, conditions: &[], releases: &[], implicit: false },
-        ModeInfo { name: "free", constraints: &[], rows: 0, position_rows: 0, reactions: &[], reaction_columns: 0, conditions: &[], releases: &[], implicit: false },
-        ModeInfo { name: "redundant", constraints: &[0, 1], rows: 2, position_rows: 2, reactions: &[], reaction_columns: 0, conditions: &[], releases: &[], implicit: false },
+        ModeInfo { name: "constrained", constraints: &[0], rows: 1, position_rows: 1, reactions: &[], reaction_columns: 0, conditions: &[], releases: &[], implicit: false, reduced: false },
+        ModeInfo { name: "free", constraints: &[], rows: 0, position_rows: 0, reactions: &[], reaction_columns: 0, conditions: &[], releases: &[], implicit: false, reduced: false },
+        ModeInfo { name: "redundant", constraints: &[0, 1], rows: 2, position_rows: 2, reactions: &[], reaction_columns: 0, conditions: &[], releases: &[], implicit: false, reduced: false },
     ],
     default_mode: 0,
     outputs: &["energy"],

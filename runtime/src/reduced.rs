@@ -1,0 +1,132 @@
+//! The reaction from a reduced system built at build time: generated code that knows `M` is
+//! diagonal or constant forms `G = A M⁻¹ A'` and `c = b − A M⁻¹ F` symbolically (structural zeros
+//! of `A` never multiplied, `M⁻¹` never factorized per call) and hands them here, with the mode's
+//! row count `R` fixed, for the only step that needs a run-time decision: the rank of `G`.
+//!
+//! The decision and the numbers are those of [`ReactionSolver`](crate::ReactionSolver): the same
+//! [`ReactionOptions`], the same factorization pivot for pivot ([`FixedCholesky`]), the same basic
+//! solution and consistency residual. `λ` comes back to the generated code, which forms
+//! `u̇ = M⁻¹F + M⁻¹A'λ` and `A'λ` from the nonzeros of `M⁻¹A'` and `A` it already has.
+
+use crate::linalg::{FixedCholesky, LinalgError};
+use crate::reaction::{ReactionError, ReactionMethod, ReactionOptions, ReactionStats};
+
+/// What persists between calls of a reduced solve: the options and whether the mode was
+/// full-rank at the previous call ([`ReactionMethod::Auto`] tries the unpivoted path then).
+#[derive(Clone, Copy, Debug)]
+pub struct ReducedContext {
+    pub options: ReactionOptions,
+    pub last_full_rank: bool,
+}
+
+impl ReducedContext {
+    pub fn new(options: ReactionOptions) -> Self {
+        Self { options, last_full_rank: true }
+    }
+}
+
+fn to_reaction_error(e: LinalgError) -> ReactionError {
+    match e {
+        LinalgError::NonFinite { .. } => ReactionError::NonFinite { quantity: "G" },
+        LinalgError::SmallPivot { .. } => unreachable!("the pivoted factorization does not fail on small pivots"),
+    }
+}
+
+/// `λ` (a basic solution) of `G λ = c`, `G` symmetric positive semi-definite `R × R`, with the
+/// rank decision and consistency check of [`ReactionSolver::solve`](crate::ReactionSolver::solve).
+pub fn solve_reduced<const R: usize>(
+    g: &[[f64; R]; R],
+    c: &[f64; R],
+    ctx: &mut ReducedContext,
+) -> Result<([f64; R], ReactionStats), ReactionError> {
+    if !c.iter().all(|x| x.is_finite()) {
+        return Err(ReactionError::NonFinite { quantity: "c" });
+    }
+    let tol = ctx.options.rank_tol_rel;
+    let mut factor = FixedCholesky::<R>::new();
+    match ctx.options.method {
+        ReactionMethod::PseudoInverse => {
+            factor.factor_pivoted(g, tol).map_err(to_reaction_error)?;
+        }
+        ReactionMethod::FullRank => match factor.factor_unpivoted(g, tol) {
+            Ok(()) => {}
+            Err(LinalgError::SmallPivot { .. }) => {
+                let rank = factor.factor_pivoted(g, tol).map_err(to_reaction_error)?;
+                return Err(ReactionError::RankDeficient { rank, rows: R });
+            }
+            Err(e) => return Err(to_reaction_error(e)),
+        },
+        ReactionMethod::Auto => {
+            let fast = ctx.last_full_rank
+                && match factor.factor_unpivoted(g, tol) {
+                    Ok(()) => true,
+                    Err(LinalgError::SmallPivot { .. }) => false,
+                    Err(e) => return Err(to_reaction_error(e)),
+                };
+            if !fast {
+                factor.factor_pivoted(g, tol).map_err(to_reaction_error)?;
+            }
+        }
+    }
+    let rank = factor.rank();
+    ctx.last_full_rank = rank == R;
+    let lambda = factor.solve_basic(c);
+
+    let (mut r2, mut c2) = (0.0, 0.0);
+    for i in 0..R {
+        let mut s = -c[i];
+        for j in 0..R {
+            s += g[i][j] * lambda[j];
+        }
+        r2 += s * s;
+        c2 += c[i] * c[i];
+    }
+    let residual = f64::sqrt(r2);
+    let cn = f64::sqrt(c2);
+    let residual_rel = if cn > 0.0 {
+        residual / cn
+    } else if residual == 0.0 {
+        0.0
+    } else {
+        f64::INFINITY
+    };
+    let within = matches!(
+        residual_rel.partial_cmp(&ctx.options.consistency_tol_rel),
+        Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
+    );
+    if !within {
+        return Err(ReactionError::Inconsistent { residual, relative: residual_rel, rank, rows: R });
+    }
+    Ok((lambda, ReactionStats { rows: R, rank, residual, residual_rel, pivoted: factor.was_pivoted() }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn inconsistent_system_is_an_error() {
+        // Two equal rows, different right-hand sides.
+        let g = [[1.0, 1.0], [1.0, 1.0]];
+        let mut ctx = ReducedContext::new(ReactionOptions::default());
+        let err = solve_reduced(&g, &[1.0, 2.0], &mut ctx).unwrap_err();
+        assert!(matches!(err, ReactionError::Inconsistent { rank: 1, rows: 2, .. }), "{err:?}");
+        let (lambda, st) = solve_reduced(&g, &[1.0, 1.0], &mut ctx).unwrap();
+        assert_eq!((st.rank, st.pivoted), (1, true));
+        assert!((lambda[0] + lambda[1] - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn full_rank_method_rejects_dependent_rows() {
+        let g = [[1.0, 1.0], [1.0, 1.0]];
+        let mut ctx = ReducedContext::new(ReactionOptions { method: ReactionMethod::FullRank, ..Default::default() });
+        assert_eq!(solve_reduced(&g, &[1.0, 1.0], &mut ctx).unwrap_err(), ReactionError::RankDeficient { rank: 1, rows: 2 });
+    }
+
+    #[test]
+    fn non_finite_input_is_named() {
+        let mut ctx = ReducedContext::new(ReactionOptions::default());
+        assert_eq!(solve_reduced(&[[f64::NAN]], &[1.0], &mut ctx).unwrap_err(), ReactionError::NonFinite { quantity: "G" });
+        assert_eq!(solve_reduced(&[[1.0]], &[f64::INFINITY], &mut ctx).unwrap_err(), ReactionError::NonFinite { quantity: "c" });
+    }
+}

@@ -1,0 +1,136 @@
+//! The build-time reaction kernel (`Model::reduced_accel`: `G = A M⁻¹ A'` and `c = b − A M⁻¹F`
+//! formed symbolically from a diagonal or constant `M`) against the generic solve on `M`, `F`,
+//! `A`, `b` (`ReactionSolver`), in every mode of every compiled model that has one, at states
+//! along the motion: the same `u̇`, the same `A'λ`, the same rank.
+//!
+//! States along the motion, not random ones: in a redundant mode (the sphere's S1 and S2) `G λ = c`
+//! is consistent only on the constraint manifold, and off it two correct solvers may return
+//! different basic solutions.
+
+mod common;
+
+use mechgen::models::{visit_model, MODELS};
+use mechgen::runtime::nalgebra::{DefaultAllocator, OVector, U1};
+use mechgen::runtime::{
+    consistent_initial_values, join_state, simulate, Control, InitOptions, Model, ModelAllocator, ModelVisitor, ModeRhs, ReactionOptions,
+    SimOptions,
+};
+
+fn close(what: &str, a: &[f64], b: &[f64], scale: f64) {
+    for (i, (x, y)) in a.iter().zip(b).enumerate() {
+        assert!((x - y).abs() <= 1e-10 * (scale + x.abs().max(y.abs())), "{what}[{i}]: kernel {x}, generic {y}");
+    }
+}
+
+struct Compare;
+
+/// `(modes with a kernel, states compared)`.
+impl ModelVisitor for Compare {
+    type Output = (usize, usize);
+
+    fn visit<M: Model>(self, model: M) -> (usize, usize)
+    where
+        DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+    {
+        let info = model.info();
+        let d = model.dims();
+        let (mut modes, mut states) = (0, 0);
+        for (mode, mi) in info.modes.iter().enumerate() {
+            if !mi.reduced {
+                continue;
+            }
+            modes += 1;
+            // Consistent start, then the states of a short run (skipped if the mode cannot start
+            // from the model's initial values, as some implicit modes cannot).
+            let Ok(init) = consistent_initial_values(&model, mode, 0.0, &InitOptions::default()) else { continue };
+            let mut samples = vec![(0.0, init.q.clone(), init.u.clone())];
+            let opts = SimOptions { mode, t_end: 0.5, sample: Some(0.05), switch: false, ..Default::default() };
+            let _ = simulate(&model, &opts, |t, m, q, u| {
+                if m == mode {
+                    samples.push((t, q.clone(), u.clone()));
+                }
+                Control::Continue
+            });
+            let mut kernel = ModeRhs::new(&model, mode, ReactionOptions::default());
+            let mut generic = ModeRhs::new(&model, mode, ReactionOptions::default());
+            generic.use_reduced = false;
+            let mut x = OVector::<f64, M::X>::zeros_generic(d.x, U1);
+            let (mut xk, mut xg) = (x.clone(), x.clone());
+            for (t, q, u) in &samples {
+                join_state(q, u, &mut x);
+                let (rk, rg) = (kernel.eval(*t, &x, &mut xk), generic.eval(*t, &x, &mut xg));
+                assert_eq!(rk.is_ok(), rg.is_ok(), "{} {}: kernel {rk:?}, generic {rg:?}", info.name, mi.name);
+                if rk.is_err() {
+                    continue;
+                }
+                assert!(kernel.used_reduced(), "{} {}: the kernel was not used", info.name, mi.name);
+                assert!(!generic.used_reduced());
+                let scale = xg.amax();
+                close(&format!("{} {} ẋ at t={t}", info.name, mi.name), xk.as_slice(), xg.as_slice(), scale);
+                let scale = generic.reaction().amax();
+                close(&format!("{} {} A'λ at t={t}", info.name, mi.name), kernel.reaction().as_slice(), generic.reaction().as_slice(), scale);
+                let (sk, sg) = (kernel.last.unwrap(), generic.last.unwrap());
+                assert_eq!((sk.rows, sk.rank), (sg.rows, sg.rank), "{} {}: rows and rank", info.name, mi.name);
+                states += 1;
+            }
+        }
+        (modes, states)
+    }
+}
+
+#[test]
+fn kernel_agrees_with_the_generic_solve_in_every_mode() {
+    let mut total = 0;
+    for info in MODELS {
+        let (modes, states) = visit_model(info.name, Compare).unwrap();
+        eprintln!("{:<24} modes with a kernel: {modes}, states compared: {states}", info.name);
+        total += states;
+    }
+    assert!(total > 100, "too few states compared: {total}");
+}
+
+/// Which models get a kernel: every compiled model here has a diagonal or constant `M`, so every
+/// mode of every model has one; and the sphere's modes do (its `M` is `diag(m, m, m, I, I, I)`).
+#[test]
+fn modes_with_a_kernel() {
+    let sphere = MODELS.iter().find(|m| m.name == "sphere_skew_lines").unwrap();
+    assert!(sphere.modes.iter().all(|m| m.reduced));
+    assert!(sphere.mass_diagonal);
+}
+
+/// A mass matrix that is not positive definite is refused by the kernel itself, even where a
+/// structural zero of `A` and `F` would let `1/J` fold away: the knife edge with `J = 0` (diagonal
+/// `M`) and the sliding pendulum with a negative cart mass (constant `M`, a negative Cholesky pivot).
+#[test]
+fn kernel_refuses_a_mass_matrix_that_is_not_positive_definite() {
+    use mechgen::models::{knife_edge, sliding_pendulum};
+    use mechgen::runtime::reduced::ReducedContext;
+    use mechgen::runtime::ReactionError;
+
+    fn refused<M: Model>(model: &M)
+    where
+        DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+    {
+        let d = model.dims();
+        let mut q = OVector::<f64, M::Q>::zeros_generic(d.q, U1);
+        model.initial_coordinates(&mut q);
+        let u = OVector::<f64, M::U>::zeros_generic(d.u, U1);
+        let (mut udot, mut reaction) = (u.clone(), u.clone());
+        let mut ctx = ReducedContext::new(ReactionOptions::default());
+        let r = model.reduced_accel(0, 0.0, &q, &u, &mut ctx, &mut udot, &mut reaction);
+        assert!(matches!(r, Some(Err(ReactionError::MassNotPositiveDefinite))), "{}: {r:?}", model.info().name);
+        // Through ModeRhs the generic solve then names the same failure.
+        let mut x = OVector::<f64, M::X>::zeros_generic(d.x, U1);
+        join_state(&q, &u, &mut x);
+        let mut xdot = x.clone();
+        let err = ModeRhs::new(model, 0, ReactionOptions::default()).eval(0.0, &x, &mut xdot).unwrap_err();
+        assert!(err.to_string().contains("not positive definite"), "{err}");
+    }
+
+    let mut k = knife_edge::Model::default();
+    k.set_param(knife_edge::INFO.parameters.iter().position(|p| p.name == "J").unwrap(), 0.0);
+    refused(&k);
+    let mut s = sliding_pendulum::Model::default();
+    s.set_param(sliding_pendulum::INFO.parameters.iter().position(|p| p.name == "M0").unwrap(), -1.5);
+    refused(&s);
+}

@@ -76,8 +76,8 @@ fn list_shows_every_model_and_the_sphere_modes() {
     let o = mechgen(&["list"]);
     assert_eq!(o.status.code(), Some(0));
     let out = stdout(&o);
-    assert_eq!(out.lines().count(), 7, "{out}");
-    for name in ["disk_on_circle", "hostile_text", "knife_edge", "particle_on_circle", "pendulum", "sphere_s2", "sphere_skew_lines"] {
+    assert_eq!(out.lines().count(), mechgen::models::MODELS.len(), "{out}");
+    for name in ["disk_on_circle", "hostile_text", "knife_edge", "particle_on_circle", "pendulum", "sliding_pendulum", "sphere_s2", "sphere_skew_lines"] {
         assert!(out.lines().any(|l| l.starts_with(name)), "{name} missing: {out}");
     }
     let sphere = out.lines().find(|l| l.starts_with("sphere_skew_lines")).unwrap();

@@ -13,6 +13,7 @@
 use std::collections::HashMap;
 use std::ops::Range;
 
+use super::prune::prune_coordinates;
 use super::raw;
 use super::release::close_under_release;
 use super::scene::SceneModes;
@@ -299,7 +300,7 @@ impl Lowerer<'_> {
             modes: mode_spans,
             constraints: constraint_spans,
         };
-        Some(ModelDef {
+        let mut def = ModelDef {
             name,
             doc: model.doc,
             path: path.to_string(),
@@ -322,6 +323,11 @@ impl Lowerer<'_> {
             outputs,
             spans,
             pruned,
-        })
+        };
+        // A scene integrates only the coordinates that what it keeps depends on.
+        if scene.is_some() {
+            prune_coordinates(&mut def);
+        }
+        Some(def)
     }
 }

@@ -13,6 +13,7 @@ mod events;
 mod expressions;
 mod initial;
 mod outputs;
+mod prune;
 mod release;
 pub mod scene;
 mod scope;

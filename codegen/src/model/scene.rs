@@ -1,6 +1,7 @@
 //! `[scene]`: what a scene needs — its modes, its outputs, whether reactions are decomposed — so
 //! that the generated code contains only that. Applied before the modes are closed under
-//! releases, so that only the modes a scene can reach are generated.
+//! releases, so that only the modes a scene can reach are generated. The coordinates that nothing
+//! left depends on are then removed too (`prune`).
 
 use std::ops::Range;
 
@@ -17,6 +18,11 @@ pub struct Pruned {
     pub outputs: Vec<String>,
     /// Physical reactions, contacts (and so releases) left out.
     pub reactions: bool,
+    /// Coordinates that nothing kept depends on: not integrated.
+    pub coordinates: Vec<String>,
+    /// Constraints that no kept mode, contact or reaction uses and that read a coordinate left
+    /// out.
+    pub constraints: Vec<String>,
 }
 
 /// The parts of a model whose modes a scene selects.

@@ -109,6 +109,9 @@ pub struct CheckReport {
     pub pruned: model::scene::Pruned,
     /// Structural zeros of `M` and of every mode's `A` and `H`: known at build time, never computed.
     pub structural_zeros: usize,
+    /// How the reaction kernel applies `M⁻¹` (diagonal or constant `M`); `None`: no kernel, `M`
+    /// is factorized at every call by the runtime.
+    pub mass_form: Option<reduced::MassForm>,
     pub parse_seconds: f64,
     pub derive_seconds: f64,
     pub check_seconds: f64,
@@ -164,6 +167,7 @@ pub fn check_model(path: &str, source: &str) -> Result<CheckReport, FileErrors> 
         hoisted: emitted.hoisted,
         generated_lines: emitted.source.lines().count(),
         pruned: model.pruned.clone(),
+        mass_form: derived.mass_form,
         structural_zeros: model.mass.iter().flatten().chain(rows.iter().flat_map(|r| r.a.iter().flatten().chain(r.h.iter().flatten()))).filter(|&&x| g.is_zero(x)).count(),
         parse_seconds: (t1 - t0).as_secs_f64(),
         derive_seconds: (t2 - t1).as_secs_f64(),

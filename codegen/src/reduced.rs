@@ -12,6 +12,9 @@
 //! can be nonzero. What is left for run time is the rank decision on `G`
 //! (`mechgen_runtime::reduced::solve_reduced`).
 
+// Index loops mirror the matrix algorithms (Cholesky, substitution).
+#![allow(clippy::needless_range_loop)]
+
 use crate::expr::{Func, Graph, NodeId};
 
 /// How `M⁻¹` is applied in the reduced system.
@@ -63,7 +66,7 @@ struct Inverse {
 }
 
 impl MassInverse {
-    fn new(g: &mut Graph, mass: &[Vec<NodeId>], form: MassForm) -> Inverse {
+    fn of(g: &mut Graph, mass: &[Vec<NodeId>], form: MassForm) -> Inverse {
         let n = mass.len();
         match form {
             MassForm::Diagonal => {
@@ -145,7 +148,7 @@ pub fn mass_form(g: &Graph, mass: &[Vec<NodeId>]) -> Option<MassForm> {
 /// The reduced systems of the modes given by their rows `(A, b)`, sharing `a` and `M⁻¹` between
 /// modes.
 pub fn reduced_rows(g: &mut Graph, mass: &[Vec<NodeId>], force: &[NodeId], form: MassForm, modes: &[(&[Vec<NodeId>], &[NodeId])]) -> Vec<ReducedRows> {
-    let Inverse { inv, pivots } = MassInverse::new(g, mass, form);
+    let Inverse { inv, pivots } = MassInverse::of(g, mass, form);
     let a_free = inv.apply(g, force);
     modes
         .iter()
@@ -196,7 +199,7 @@ mod tests {
         let mass = vec![vec![m00, m01, zero], vec![m01, p[0], p[2]], vec![zero, p[2], p[1]]];
         assert_eq!(mass_form(&g, &mass), Some(MassForm::Constant));
         let y: Vec<NodeId> = (0..3).map(|i| g.var(Var::Q(i))).collect();
-        let inv = MassInverse::new(&mut g, &mass, MassForm::Constant).inv;
+        let inv = MassInverse::of(&mut g, &mass, MassForm::Constant).inv;
         let x = inv.apply(&mut g, &y);
         let (pv, qv) = ([3.0, 1.5, 0.7], [0.4, -1.0, 2.0]);
         let env = Env { t: 0.0, q: &qv, u: &[], p: &pv, r: &[] };

@@ -27,6 +27,13 @@ pub fn check(file: &str) -> Result<String, CliError> {
     if r.contacts > 0 {
         line("reactions", format!("{} physical reactions in {} contacts", r.reactions, r.contacts));
     }
+    line(
+        "reaction",
+        match r.mass_form {
+            Some(form) => format!("kernel generated for every mode: G = A M⁻¹A', c = b − A M⁻¹F built symbolically, M {}", form.describe()),
+            None => "no kernel: M depends on the state and is factorized (Cholesky) at every call".to_string(),
+        },
+    );
     line("graph", format!("{} nodes", r.graph_nodes));
     let p = &r.pruned;
     let mut left_out = Vec::new();
@@ -35,6 +42,12 @@ pub fn check(file: &str) -> Result<String, CliError> {
     }
     if !p.outputs.is_empty() {
         left_out.push(format!("outputs {}", p.outputs.join(", ")));
+    }
+    if !p.coordinates.is_empty() {
+        left_out.push(format!("coordinates {}", p.coordinates.join(", ")));
+    }
+    if !p.constraints.is_empty() {
+        left_out.push(format!("constraints {}", p.constraints.join(", ")));
     }
     if p.reactions {
         left_out.push("physical reactions and releases".to_string());

@@ -8,6 +8,9 @@
 //! test are the same, pivot for pivot, as in the generic version (a test checks that), so both
 //! backends make the same rank decisions.
 
+// Index loops mirror the matrix algorithm, as in `pivoted_cholesky`.
+#![allow(clippy::needless_range_loop)]
+
 use super::LinalgError;
 
 /// `x > y`, false if either is NaN.

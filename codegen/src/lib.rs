@@ -112,6 +112,8 @@ pub struct CheckReport {
     /// How the reaction kernel applies `M⁻¹` (diagonal or constant `M`); `None`: no kernel, `M`
     /// is factorized at every call by the runtime.
     pub mass_form: Option<reduced::MassForm>,
+    /// Energy form: how `W' y = ∂T*/∂u` was solved; `None`: explicit `mass` and `force`.
+    pub energy: Option<model::energy::WSolve>,
     pub parse_seconds: f64,
     pub derive_seconds: f64,
     pub check_seconds: f64,
@@ -168,6 +170,7 @@ pub fn check_model(path: &str, source: &str) -> Result<CheckReport, FileErrors> 
         generated_lines: emitted.source.lines().count(),
         pruned: model.pruned.clone(),
         mass_form: derived.mass_form,
+        energy: model.energy,
         structural_zeros: model.mass.iter().flatten().chain(rows.iter().flat_map(|r| r.a.iter().flatten().chain(r.h.iter().flatten()))).filter(|&&x| g.is_zero(x)).count(),
         parse_seconds: (t1 - t0).as_secs_f64(),
         derive_seconds: (t2 - t1).as_secs_f64(),

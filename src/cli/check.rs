@@ -16,6 +16,13 @@ pub fn check(file: &str) -> Result<String, CliError> {
     };
     line("model", format!("{} ({file})", r.name));
     line("sizes", format!("nq = {}, n = {}, {} parameters", r.nq, r.n, r.params));
+    line(
+        "dynamics",
+        match r.energy {
+            Some(w) => format!("energy form: M = ∂²T*/∂u², F by Boltzmann–Hamel; W' y = ∂T*/∂u solved symbolically ({})", w.describe()),
+            None => "explicit: mass and force as written".to_string(),
+        },
+    );
     line("M", format!("{} of {} entries structurally non-zero", r.m_nonzeros, r.n * r.n));
     for (i, m) in r.modes.iter().enumerate() {
         let rank = if m.implicit { "reached by releases".to_string() } else { format!("rank {} at the initial state", m.rank) };

@@ -116,6 +116,8 @@ pub struct ModelDef {
     pub spans: Spans,
     /// What the `[scene]` left out.
     pub pruned: super::scene::Pruned,
+    /// Energy form: how `W' y = p` was solved; `None`: explicit `mass` and `force`.
+    pub energy: Option<super::energy::WSolve>,
 }
 
 impl ModelDef {
@@ -267,9 +269,7 @@ impl Lowerer<'_> {
         self.definitions(&raw.definitions);
         let rates = self.rates(raw.coordinates.get_ref(), n);
 
-        let dynamics = raw.dynamics.get_ref();
-        let mass = self.mass(&dynamics.mass, n);
-        let force = self.force(&dynamics.force, n);
+        let (mass, force, (mass_span, force_span), w_solve) = self.dynamics(&raw.dynamics, &rates, n);
 
         let (constraints, constraint_spans) = self.constraints(&raw.constraints);
         let (mut modes, mut default_mode) = self.modes(&raw.modes, model.default_mode.as_ref(), &constraints);
@@ -294,8 +294,8 @@ impl Lowerer<'_> {
         }
         let spans = Spans {
             name: model.name.span(),
-            mass: dynamics.mass.span(),
-            force: dynamics.force.span(),
+            mass: mass_span,
+            force: force_span,
             initial: raw.initial.as_ref().map_or(raw.coordinates.span(), |i| i.span()),
             modes: mode_spans,
             constraints: constraint_spans,
@@ -323,6 +323,7 @@ impl Lowerer<'_> {
             outputs,
             spans,
             pruned,
+            energy: w_solve,
         };
         // A scene integrates only the coordinates that what it keeps depends on.
         if scene.is_some() {

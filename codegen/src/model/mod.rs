@@ -9,6 +9,7 @@ mod constraints;
 mod contacts;
 mod declarations;
 mod dynamics;
+pub mod energy;
 mod events;
 mod expressions;
 mod initial;

@@ -116,8 +116,16 @@ pub struct RawVelocities {
 #[derive(Deserialize, Debug)]
 #[serde(deny_unknown_fields)]
 pub struct RawDynamics {
-    pub mass: Spanned<RawMatrix>,
-    pub force: Spanned<RawVector>,
+    /// Explicit form: `mass` and `force`.
+    pub mass: Option<Spanned<RawMatrix>>,
+    pub force: Option<Spanned<RawVector>>,
+    /// Energy form: `T*(t,q,u)`, optional `V(t,q)` and generalized forces.
+    pub kinetic_energy: Option<Spanned<RawExpr>>,
+    pub potential: Option<Spanned<RawExpr>>,
+    /// Generalized forces per quasi-velocity (`Q*`).
+    pub forces: Option<Spanned<RawVector>>,
+    /// Generalized forces per coordinate (`Q^q`), mapped by `W'`.
+    pub coordinate_forces: Option<Spanned<RawVector>>,
 }
 
 #[derive(Deserialize, Debug)]

@@ -1,0 +1,88 @@
+//! The energy form of `[dynamics]` (`M` and `F` derived from `T*` by Boltzmann–Hamel) against
+//! independent computations: the unicycle in body-frame velocities against the same system with
+//! `M` and `F` derived by hand (`unicycle_explicit`), the double pendulum against its Lagrange
+//! equations written out by hand, and energy conservation.
+
+mod common;
+
+use common::Rng;
+use mechgen::models::{double_pendulum, unicycle_energy, unicycle_explicit};
+use mechgen::runtime::nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
+use mechgen::runtime::{simulate, Control, Model, SimOptions};
+
+fn close(what: &str, a: &[f64], b: &[f64]) {
+    for (i, (x, y)) in a.iter().zip(b).enumerate() {
+        assert!((x - y).abs() <= 1e-12 * (1.0 + x.abs().max(y.abs())), "{what}[{i}]: {x} vs {y}");
+    }
+}
+
+#[test]
+fn unicycle_energy_form_equals_the_hand_derived_explicit_form() {
+    let (e, h) = (unicycle_energy::Model::default(), unicycle_explicit::Model::default());
+    let mut rng = Rng::new(5);
+    for _ in 0..50 {
+        let t = rng.uniform(0.0, 3.0);
+        let q = Vector3::from_fn(|_, _| rng.uniform(-3.0, 3.0));
+        let u = Vector3::from_fn(|_, _| rng.uniform(-2.0, 2.0));
+        let (mut me, mut mh) = (Matrix3::zeros(), Matrix3::zeros());
+        e.mass(t, &q, &mut me);
+        h.mass(t, &q, &mut mh);
+        close("M", me.as_slice(), mh.as_slice());
+        let (mut fe, mut fh) = (Vector3::zeros(), Vector3::zeros());
+        e.force(t, &q, &u, &mut fe);
+        h.force(t, &q, &u, &mut fh);
+        close("F", fe.as_slice(), fh.as_slice());
+    }
+    // And the same motion.
+    let opts = SimOptions { t_end: 5.0, rtol: 1e-11, atol: 1e-11, sample: Some(0.5), ..Default::default() };
+    let mut a = Vec::new();
+    simulate(&e, &opts, |t, _, q, u| {
+        a.push((t, *q, *u));
+        Control::Continue
+    })
+    .unwrap();
+    let mut k = 0;
+    simulate(&h, &opts, |t, _, q, u| {
+        let (ta, qa, ua) = &a[k];
+        assert_eq!(*ta, t);
+        assert!((qa - q).amax() < 1e-9 && (ua - u).amax() < 1e-9, "t = {t}: {qa} {q} {ua} {u}");
+        k += 1;
+        Control::Continue
+    })
+    .unwrap();
+    assert_eq!(k, a.len());
+}
+
+#[test]
+fn double_pendulum_matches_its_lagrange_equations_and_conserves_energy() {
+    let model = double_pendulum::Model::default();
+    let (m1, m2, l1, l2, g) = (1.0, 0.5, 1.0, 0.7, 9.81);
+    let mut rng = Rng::new(8);
+    for _ in 0..50 {
+        let q = Vector2::new(rng.uniform(-3.0, 3.0), rng.uniform(-3.0, 3.0));
+        let u = Vector2::new(rng.uniform(-2.0, 2.0), rng.uniform(-2.0, 2.0));
+        let d = q[0] - q[1];
+        let c12 = m2 * l1 * l2 * d.cos();
+        let mh = Matrix2::new((m1 + m2) * l1 * l1, c12, c12, m2 * l2 * l2);
+        let s12 = m2 * l1 * l2 * d.sin();
+        let fh = Vector2::new(-s12 * u[1] * u[1] - (m1 + m2) * g * l1 * q[0].sin(), s12 * u[0] * u[0] - m2 * g * l2 * q[1].sin());
+        let (mut mm, mut f) = (Matrix2::zeros(), Vector2::zeros());
+        model.mass(0.0, &q, &mut mm);
+        model.force(0.0, &q, &u, &mut f);
+        close("M", mm.as_slice(), mh.as_slice());
+        close("F", f.as_slice(), fh.as_slice());
+    }
+    let energy = double_pendulum::INFO.outputs.iter().position(|o| *o == "energy").unwrap();
+    let opts = SimOptions { t_end: 20.0, rtol: 1e-12, atol: 1e-12, sample: Some(0.01), ..Default::default() };
+    let mut out = vec![0.0; 1];
+    let (mut e0, mut de) = (None, 0.0f64);
+    simulate(&model, &opts, |t, _, q, u| {
+        model.outputs(t, q, u, &mut out);
+        let e = *e0.get_or_insert(out[energy]);
+        de = de.max((out[energy] - e).abs());
+        Control::Continue
+    })
+    .unwrap();
+    println!("double pendulum: max |ΔE| over 20 s = {de:e} (E0 = {:?})", e0);
+    assert!(de < 1e-9, "energy drift {de}");
+}

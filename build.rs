@@ -1,6 +1,18 @@
-//! Compiles every model file in `models/` into Rust in `OUT_DIR` (included by `src/lib.rs`).
+//! Compiles every model file in `models/` into Rust in `OUT_DIR` (included by `src/lib.rs`), and
+//! with them the n-link pendulums on a cart made by `mechgen_codegen::family::n_link_cart`: n = 1,
+//! 2 and 5 always (the tests use them), 10, 20 and 50 with the feature `nlink-large` (for
+//! `mechgen bench nlink_N`). Their model files are written to `OUT_DIR` too, never into the
+//! repository.
 fn main() {
-    if let Err(e) = mechgen_codegen::compile_models("models") {
+    let mut sizes = vec![1, 2, 5];
+    if std::env::var_os("CARGO_FEATURE_NLINK_LARGE").is_some() {
+        sizes.extend([10, 20, 50]);
+    }
+    let mut config = mechgen_codegen::Config::new();
+    for n in sizes {
+        config.model_source(format!("nlink_{n}"), mechgen_codegen::family::n_link_cart(n));
+    }
+    if let Err(e) = config.compile("models") {
         // Cargo shows a failing build script's stderr: every diagnostic, located.
         eprintln!("{e}");
         std::process::exit(1);

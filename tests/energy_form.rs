@@ -1,12 +1,14 @@
 //! The energy form of `[dynamics]` (`M` and `F` derived from `T*` by Boltzmann–Hamel) against
 //! independent computations: the unicycle in body-frame velocities against the same system with
 //! `M` and `F` derived by hand (`unicycle_explicit`), the double pendulum against its Lagrange
-//! equations written out by hand, and energy conservation.
+//! equations written out by hand, and energy conservation; the paper's P-form
+//! (`[quasi_velocities]`, `u = P q̇`) against the same quasi-velocities given by their rates; and
+//! one system in two choices of quasi-velocities (body frame, lab frame), the same motion.
 
 mod common;
 
 use common::Rng;
-use mechgen::models::{double_pendulum, unicycle_energy, unicycle_explicit};
+use mechgen::models::{double_pendulum, unicycle_energy, unicycle_explicit, unicycle_lab, unicycle_p_form};
 use mechgen::runtime::nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
 use mechgen::runtime::{simulate, Control, Model, SimOptions};
 
@@ -85,4 +87,65 @@ fn double_pendulum_matches_its_lagrange_equations_and_conserves_energy() {
     .unwrap();
     println!("double pendulum: max |ΔE| over 20 s = {de:e} (E0 = {:?})", e0);
     assert!(de < 1e-9, "energy drift {de}");
+}
+
+/// `[quasi_velocities]` (`u = P(q) q̇`, `W = P⁻¹` derived) gives the same rates, `M` and `F` as
+/// the rates written out (`unicycle_energy`), also at θ = π/2 where eliminating with the pivot
+/// `cos θ` would divide by zero.
+#[test]
+fn p_form_equals_the_same_velocities_given_by_their_rates() {
+    let (p, e) = (unicycle_p_form::Model::default(), unicycle_energy::Model::default());
+    let mut rng = Rng::new(21);
+    for k in 0..50 {
+        let t = rng.uniform(0.0, 3.0);
+        let mut q = Vector3::from_fn(|_, _| rng.uniform(-3.0, 3.0));
+        if k == 0 {
+            q[2] = std::f64::consts::FRAC_PI_2;
+        }
+        let u = Vector3::from_fn(|_, _| rng.uniform(-2.0, 2.0));
+        let (mut rp, mut re) = (Vector3::zeros(), Vector3::zeros());
+        p.rates(t, &q, &u, &mut rp);
+        e.rates(t, &q, &u, &mut re);
+        close("q̇", rp.as_slice(), re.as_slice());
+        let (mut mp, mut me) = (Matrix3::zeros(), Matrix3::zeros());
+        p.mass(t, &q, &mut mp);
+        e.mass(t, &q, &mut me);
+        close("M", mp.as_slice(), me.as_slice());
+        let (mut fp, mut fe) = (Vector3::zeros(), Vector3::zeros());
+        p.force(t, &q, &u, &mut fp);
+        e.force(t, &q, &u, &mut fe);
+        close("F", fp.as_slice(), fe.as_slice());
+    }
+}
+
+/// One system, two choices of quasi-velocities: body frame (`unicycle_energy`) and lab frame
+/// `u = q̇` (`unicycle_lab`). Same coordinates along the motion, and the lab velocities map onto
+/// the body ones, over a run in which θ turns through several multiples of π/2.
+#[test]
+fn body_and_lab_frame_velocities_give_the_same_motion() {
+    let (body, lab) = (unicycle_energy::Model::default(), unicycle_lab::Model::default());
+    let opts = SimOptions { t_end: 10.0, rtol: 1e-11, atol: 1e-11, sample: Some(0.25), ..Default::default() };
+    let mut a = Vec::new();
+    simulate(&body, &opts, |t, _, q, u| {
+        a.push((t, *q, *u));
+        Control::Continue
+    })
+    .unwrap();
+    let (mut k, mut worst, mut theta_end) = (0, 0.0f64, 0.0);
+    simulate(&lab, &opts, |t, _, q, v| {
+        let (tb, qb, ub) = &a[k];
+        assert_eq!(*tb, t);
+        let (c, s) = (q[2].cos(), q[2].sin());
+        let mapped = Vector3::new(v[0] * c + v[1] * s, -v[0] * s + v[1] * c, v[2]);
+        worst = worst.max((qb - q).amax()).max((ub - mapped).amax());
+        theta_end = q[2];
+        k += 1;
+        Control::Continue
+    })
+    .unwrap();
+    println!("body vs lab frame: max difference {worst:e} over {k} samples; θ(10) = {theta_end:.3}");
+    assert_eq!(k, a.len());
+    assert!(theta_end > 0.3 + 2.0 * std::f64::consts::PI, "θ should turn through several quadrants: {theta_end}");
+    let speed = a.iter().fold(0.0f64, |m, (_, _, u)| m.max(u.amax()));
+    assert!(worst < 1e-8 * (1.0 + speed), "{worst} (largest velocity {speed})");
 }

@@ -28,6 +28,9 @@ pub struct ModeCheck {
 
 /// Runs the initial-state checks; returns their diagnostics and, per mode, the rank found.
 pub fn initial_state(def: &ModelDef, derived: &Derived) -> (Vec<Diagnostic>, Vec<Option<usize>>) {
+    if let Some(d) = singular_p(def) {
+        return (vec![d], vec![None; def.modes.len()]);
+    }
     let model = GraphModel::new(def, derived);
     let d = model.dims();
     let mut diags: Vec<Diagnostic> = Vec::new();
@@ -115,6 +118,22 @@ pub fn initial_state(def: &ModelDef, derived: &Derived) -> (Vec<Diagnostic>, Vec
         }
     }
     (diags, ranks)
+}
+
+/// `[quasi_velocities]`: `P = ∂u/∂q̇` must be invertible at the initial coordinates (as given:
+/// `W = P⁻¹` is needed before consistent initialization can even start). A pivot of the symbolic
+/// elimination that vanishes there, relative to the largest, makes it singular.
+fn singular_p(def: &ModelDef) -> Option<Diagnostic> {
+    let pf = def.p_form.as_ref()?;
+    let p: Vec<f64> = def.params.iter().map(|p| p.1).collect();
+    let q = def.graph.eval_many(&def.initial_q, &crate::expr::Env { t: 0.0, q: &[], u: &[], p: &p, r: &[] });
+    let pivots = def.graph.eval_many(&pf.pivots, &crate::expr::Env { t: 0.0, q: &q, u: &[], p: &p, r: &[] });
+    let scale = pivots.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let (k, bad) = pivots.iter().enumerate().find(|(_, x)| x.abs().partial_cmp(&(1e-12 * scale)) != Some(std::cmp::Ordering::Greater))?;
+    Some(
+        Diagnostic::new(format!("P = ∂u/∂q̇ is singular at the initial state (denominator {k} of W = P⁻¹ is {bad:.3e} there)"), pf.span.clone())
+            .with_hint("the quasi-velocities must determine every coordinate rate there: change the initial coordinates or the definition of u"),
+    )
 }
 
 /// Where in the file a quantity named by the runtime (`"M"`, `"F"`, `"φ"`, …) that is not

@@ -23,6 +23,7 @@ pub mod derive;
 pub mod diag;
 pub mod emit;
 pub mod expr;
+pub mod family;
 pub mod interp;
 pub mod reduced;
 pub mod tape;
@@ -114,6 +115,9 @@ pub struct CheckReport {
     pub mass_form: Option<reduced::MassForm>,
     /// Energy form: how `W' y = ∂T*/∂u` was solved; `None`: explicit `mass` and `force`.
     pub energy: Option<model::energy::WSolve>,
+    /// `[quasi_velocities]`: the structure of `P` (`W = P⁻¹` solved symbolically); `None`:
+    /// rates given in `[coordinates]`.
+    pub p_form: Option<expr::linsolve::Structure>,
     pub parse_seconds: f64,
     pub derive_seconds: f64,
     pub check_seconds: f64,
@@ -171,6 +175,7 @@ pub fn check_model(path: &str, source: &str) -> Result<CheckReport, FileErrors> 
         pruned: model.pruned.clone(),
         mass_form: derived.mass_form,
         energy: model.energy,
+        p_form: model.p_form.as_ref().map(|p| p.structure),
         structural_zeros: model.mass.iter().flatten().chain(rows.iter().flat_map(|r| r.a.iter().flatten().chain(r.h.iter().flatten()))).filter(|&&x| g.is_zero(x)).count(),
         parse_seconds: (t1 - t0).as_secs_f64(),
         derive_seconds: (t2 - t1).as_secs_f64(),
@@ -217,6 +222,8 @@ impl std::error::Error for Error {}
 #[derive(Clone, Debug, Default)]
 pub struct Config {
     out_dir: Option<PathBuf>,
+    /// Model texts made by a program: `(file stem, text)`, compiled after the folder's files.
+    sources: Vec<(String, String)>,
 }
 
 impl Config {
@@ -230,9 +237,22 @@ impl Config {
         self
     }
 
-    /// Compiles every `*.toml` in `dir` (sorted by file name) and writes one `<name>.rs` per
-    /// model plus `mechgen_models.rs`, each only if its content changed. Prints
-    /// `cargo:rerun-if-changed` for the folder and every file.
+    /// Also compiles the model text `source` (one made by a program, such as
+    /// [`family::n_link_cart`]), after the folder's files and in the order given. [`compile`]
+    /// writes it to `<out dir>/<file_stem>.toml` (only if it changed), the file `MODEL_FILES`
+    /// then records; no `cargo:rerun-if-changed` is printed for it (the build script that made
+    /// it decides when to run again).
+    ///
+    /// [`compile`]: Config::compile
+    pub fn model_source(&mut self, file_stem: impl Into<String>, source: impl Into<String>) -> &mut Config {
+        self.sources.push((file_stem.into(), source.into()));
+        self
+    }
+
+    /// Compiles every `*.toml` in `dir` (sorted by file name), then the texts given by
+    /// [`Config::model_source`], and writes one `<name>.rs` per model plus `mechgen_models.rs`,
+    /// each only if its content changed. Prints `cargo:rerun-if-changed` for the folder and every
+    /// file in it.
     pub fn compile(&self, dir: impl AsRef<Path>) -> Result<Vec<Generated>, Error> {
         let dir = dir.as_ref();
         let out = match &self.out_dir {
@@ -250,13 +270,25 @@ impl Config {
             .filter(|p| p.extension().is_some_and(|x| x == "toml"))
             .collect();
         files.sort();
+        let mut inputs: Vec<(PathBuf, String)> = Vec::new();
+        for path in files {
+            println!("cargo:rerun-if-changed={}", path.display());
+            let source = std::fs::read_to_string(&path).map_err(io(&path))?;
+            inputs.push((path, source));
+        }
+        if !self.sources.is_empty() {
+            std::fs::create_dir_all(&out).map_err(io(&out))?;
+        }
+        for (stem, source) in &self.sources {
+            let path = out.join(format!("{stem}.toml"));
+            write_if_changed(&path, source).map_err(io(&path))?;
+            inputs.push((path, source.clone()));
+        }
         let mut generated: Vec<(PathBuf, Generated)> = Vec::new();
         let mut hashes: Vec<u64> = Vec::new();
         let mut errors = Vec::new();
-        for path in &files {
-            println!("cargo:rerun-if-changed={}", path.display());
-            let source = std::fs::read_to_string(path).map_err(io(path))?;
-            match generate(&path.display().to_string(), &source) {
+        for (path, source) in &inputs {
+            match generate(&path.display().to_string(), source) {
                 Ok(g) => {
                     if let Some((first, _)) = generated.iter().find(|(_, o)| o.name == g.name) {
                         return Err(Error::DuplicateName { name: g.name, first: first.clone(), second: path.clone() });

@@ -17,6 +17,18 @@ pub fn check(file: &str) -> Result<String, CliError> {
     line("model", format!("{} ({file})", r.name));
     line("sizes", format!("nq = {}, n = {}, {} parameters", r.nq, r.n, r.params));
     line(
+        "kinematics",
+        match r.p_form {
+            Some(p) => format!("[quasi_velocities] u = P q̇ + h: W = P⁻¹, w = −P⁻¹h solved symbolically (P {})", match p {
+                mechgen_codegen::expr::linsolve::Structure::Identity => "is the identity",
+                mechgen_codegen::expr::linsolve::Structure::Permutation => "is a scaled permutation",
+                mechgen_codegen::expr::linsolve::Structure::Triangular => "is triangular: substitution",
+                mechgen_codegen::expr::linsolve::Structure::General => "general: Cramer's rule, elimination beyond 8",
+            }),
+            None => "rates q̇ = W u + w as written in [coordinates]".to_string(),
+        },
+    );
+    line(
         "dynamics",
         match r.energy {
             Some(w) => format!("energy form: M = ∂²T*/∂u², F by Boltzmann–Hamel; W' y = ∂T*/∂u solved symbolically ({})", w.describe()),

@@ -1,8 +1,10 @@
-//! The symbolic core: expression graph, differentiation, parsing, numeric evaluation.
+//! The symbolic core: expression graph, differentiation, parsing, numeric evaluation, and
+//! square linear systems solved symbolically.
 
 pub mod diff;
 pub mod eval;
 pub mod graph;
+pub mod linsolve;
 pub mod parse;
 
 pub use eval::Env;

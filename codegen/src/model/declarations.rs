@@ -5,6 +5,14 @@ use toml::Spanned;
 
 use super::lower::Lowerer;
 use super::raw::{Ordered, RawExpr, RawVelocities};
+
+/// The sections that declare the quasi-velocities (and, with `[quasi_velocities]`, the rate names
+/// in `[coordinates]`).
+pub(super) struct Velocities<'a> {
+    pub(super) coordinates: &'a Spanned<Ordered<Spanned<RawExpr>>>,
+    pub(super) velocities: &'a Option<Spanned<RawVelocities>>,
+    pub(super) quasi_velocities: &'a Option<Spanned<Ordered<Spanned<RawExpr>>>>,
+}
 use super::scope::{Allowed, Name};
 use crate::expr::{Env, Value};
 
@@ -41,16 +49,59 @@ impl Lowerer<'_> {
         coordinates
     }
 
-    /// Declares the quasi-velocities of `[velocities]`.
-    pub(super) fn velocities(&mut self, raw: &Spanned<RawVelocities>) -> Vec<String> {
+    /// Declares the quasi-velocities: the list of `[velocities]`, or the keys of
+    /// `[quasi_velocities]` (exactly one of the two). In the second form the values of
+    /// `[coordinates]` are the names of the coordinate rates, declared here too; they are visible
+    /// in `[quasi_velocities]` only.
+    pub(super) fn velocities(&mut self, raw: Velocities) -> Vec<String> {
         let mut velocities = Vec::new();
-        for k in &raw.get_ref().u {
-            if self.declare(k, Name::Velocity(velocities.len())) {
-                velocities.push(k.get_ref().clone());
+        match (raw.velocities, raw.quasi_velocities) {
+            (Some(v), None) => {
+                for k in &v.get_ref().u {
+                    if self.declare(k, Name::Velocity(velocities.len())) {
+                        velocities.push(k.get_ref().clone());
+                    }
+                }
+                if velocities.is_empty() {
+                    self.error("a model needs at least one quasi-velocity", v.span(), None);
+                }
             }
-        }
-        if velocities.is_empty() {
-            self.error("a model needs at least one quasi-velocity", raw.span(), None);
+            (None, Some(qv)) => {
+                for (k, _) in &qv.get_ref().0 {
+                    if self.declare(k, Name::Velocity(velocities.len())) {
+                        velocities.push(k.get_ref().clone());
+                    }
+                }
+                if velocities.is_empty() {
+                    self.error("a model needs at least one quasi-velocity", qv.span(), None);
+                }
+                for (i, (c, rate)) in raw.coordinates.get_ref().0.iter().enumerate() {
+                    match rate.get_ref() {
+                        RawExpr::Text(name) => {
+                            self.declare(&Spanned::new(rate.span(), name.clone()), Name::Rate(i));
+                        }
+                        RawExpr::Number(_) => self.error(
+                            format!("with [quasi_velocities], the value of coordinate `{}` is the name of its rate", c.get_ref()),
+                            rate.span(),
+                            Some(&format!("e.g. `{} = \"{}_dot\"`; [quasi_velocities] then defines u = P(t,q) q̇ + h over these names", c.get_ref(), c.get_ref())),
+                        ),
+                    }
+                }
+            }
+            (Some(v), Some(qv)) => {
+                self.error("[velocities] and [quasi_velocities] both declare the quasi-velocities", qv.span(), Some("keep [velocities] (rates in [coordinates]) or [quasi_velocities] (u = P q̇ + h)"));
+                // Read on with [velocities], so that this is the only error.
+                for k in &v.get_ref().u {
+                    if self.declare(k, Name::Velocity(velocities.len())) {
+                        velocities.push(k.get_ref().clone());
+                    }
+                }
+            }
+            (None, None) => self.error(
+                "a model needs [velocities] or [quasi_velocities]",
+                raw.coordinates.span(),
+                Some("[velocities] u = [..] with rates in [coordinates], or [quasi_velocities] u_k = \"P_k q̇ + h_k\""),
+            ),
         }
         velocities
     }

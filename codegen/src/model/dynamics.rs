@@ -101,6 +101,7 @@ impl Lowerer<'_> {
         d: &Spanned<RawDynamics>,
         rates: &[NodeId],
         n: usize,
+        rates_known: bool,
     ) -> Dynamics {
         let raw = d.get_ref();
         let energy_keys = [raw.potential.as_ref().map(|x| x.span()), raw.forces.as_ref().map(|x| x.span()), raw.coordinate_forces.as_ref().map(|x| x.span())];
@@ -113,6 +114,9 @@ impl Lowerer<'_> {
             }
             (None, None, Some(t)) => {
                 let span = t.span();
+                if !rates_known {
+                    return (None, None, (span.clone(), span), None);
+                }
                 match self.energy(raw, t, rates, n) {
                     Some((mass, force, w)) => (Some(mass), Some(force), (span.clone(), span), Some(w)),
                     None => (None, None, (span.clone(), span), None),

@@ -8,13 +8,14 @@
 //! `[X_j, Y] = (∂Y/∂q) X_j − (∂X_j/∂q) Y`, `Q_j = X_j·(Q^q − ∂V/∂q) + Q*_j`.
 //!
 //! It follows from `d/dt p_j = M_j· u̇ + (∂p_j/∂q) q̇ + ∂p_j/∂t`, so `M u̇ = F` holds with the
-//! constraint reactions added as usual. `W' y = p` is solved symbolically by elimination with
-//! structural pivots: exact, and free for the common cases (identity, permutation, triangular),
-//! where the graph's simplification leaves only the substitutions that are needed.
+//! constraint reactions added as usual. `W' y = p` is solved symbolically (`expr::linsolve`):
+//! exact, singular only where `W` is, and free for the common cases (identity, permutation,
+//! triangular), where the graph's simplification leaves only the substitutions that are needed.
 
 // Index loops mirror the formulas (sums over coordinates and quasi-velocities).
 #![allow(clippy::needless_range_loop)]
 
+use crate::expr::linsolve::{self, Structure};
 use crate::expr::{Graph, NodeId, Var};
 
 /// How `W' y = p` was solved, for `mechgen check`.
@@ -26,7 +27,7 @@ pub enum WSolve {
     Permutation,
     /// Triangular: substitution without fill-in.
     Triangular,
-    /// General: symbolic elimination with structural pivots.
+    /// General: Cramer's rule (small `n`) or elimination.
     General,
 }
 
@@ -36,7 +37,7 @@ impl WSolve {
             WSolve::Identity => "W = I: y = p",
             WSolve::Permutation => "W is a (scaled) permutation: y read off p",
             WSolve::Triangular => "W is triangular: y by substitution",
-            WSolve::General => "W general: y by symbolic elimination with structural pivots",
+            WSolve::General => "W general: y by Cramer's rule (elimination beyond 8 unknowns)",
         }
     }
 }
@@ -137,63 +138,17 @@ pub fn boltzmann_hamel(
     Ok(EnergyForm { mass, force, w_solve })
 }
 
-/// `y` with `W' y = p`, where row `j` of `W'` is `X_j`.
+/// `y` with `W' y = p`, where row `j` of `W'` is `X_j` (`expr::linsolve`: singular only where
+/// `W` is).
 fn solve_wt(g: &mut Graph, x: &[Vec<NodeId>], p: &[NodeId]) -> Result<(Vec<NodeId>, WSolve), EnergyError> {
-    let n = p.len();
-    let kind = classify(g, x);
-    // Augmented rows [X_j | p_j], eliminated column by column.
-    let mut rows: Vec<(Vec<NodeId>, NodeId)> = x.iter().cloned().zip(p.iter().copied()).collect();
-    let mut pivot_of_col = vec![0usize; n];
-    let mut used = vec![false; n];
-    for col in 0..n {
-        // A structurally nonzero pivot, a constant one if there is one.
-        let candidates: Vec<usize> = (0..n).filter(|&r| !used[r] && !g.is_zero(rows[r].0[col])).collect();
-        let Some(&r) = candidates.iter().find(|&&r| g.as_const(rows[r].0[col]).is_some()).or(candidates.first()) else {
-            return Err(EnergyError::SingularW { col });
-        };
-        used[r] = true;
-        pivot_of_col[col] = r;
-        let (prow, prhs) = rows[r].clone();
-        for other in 0..n {
-            if other == r || g.is_zero(rows[other].0[col]) {
-                continue;
-            }
-            let f = g.div(rows[other].0[col], prow[col]);
-            for k in 0..n {
-                let t = g.mul(f, prow[k]);
-                rows[other].0[k] = g.sub(rows[other].0[k], t);
-            }
-            let t = g.mul(f, prhs);
-            rows[other].1 = g.sub(rows[other].1, t);
-        }
-    }
-    let y = (0..n)
-        .map(|col| {
-            let (row, rhs) = &rows[pivot_of_col[col]];
-            g.div(*rhs, row[col])
-        })
-        .collect();
+    let kind = match Structure::of(g, x) {
+        Structure::Identity => WSolve::Identity,
+        Structure::Permutation => WSolve::Permutation,
+        Structure::Triangular => WSolve::Triangular,
+        Structure::General => WSolve::General,
+    };
+    let (y, _) = linsolve::solve(g, x, p).map_err(|col| EnergyError::SingularW { col })?;
     Ok((y, kind))
-}
-
-fn classify(g: &Graph, x: &[Vec<NodeId>]) -> WSolve {
-    let n = x.len();
-    let nz = |j: usize, i: usize| !g.is_zero(x[j][i]);
-    if (0..n).all(|j| (0..n).all(|i| g.as_const(x[j][i]) == Some(if i == j { 1.0 } else { 0.0 }))) {
-        return WSolve::Identity;
-    }
-    let one_per_row = (0..n).all(|j| (0..n).filter(|&i| nz(j, i)).count() == 1 && (0..n).all(|i| !nz(j, i) || g.as_const(x[j][i]).is_some()));
-    let one_per_col = (0..n).all(|i| (0..n).filter(|&j| nz(j, i)).count() == 1);
-    if one_per_row && one_per_col {
-        return WSolve::Permutation;
-    }
-    let lower = (0..n).all(|j| (j + 1..n).all(|i| !nz(j, i)));
-    let upper = (0..n).all(|j| (0..j).all(|i| !nz(j, i)));
-    if lower || upper {
-        WSolve::Triangular
-    } else {
-        WSolve::General
-    }
 }
 
 #[cfg(test)]

@@ -145,7 +145,8 @@ fn why_not_here(allowed: Allowed) -> &'static str {
         Allowed::Constant => "parameter defaults are numbers or constant expressions; derived quantities go in [definitions]",
         Allowed::Params => "initial coordinates may use parameters only",
         Allowed::NoVelocity => "this expression may not depend on velocities (M, position constraints, gaps)",
-        Allowed::All => "a definition can use only the names declared before it",
+        Allowed::All => "a definition can use only the names declared before it; coordinate rates are visible in [quasi_velocities] only",
+        Allowed::Rates => "[quasi_velocities] are defined over t, the coordinates, their rates and parameters (definitions without velocities)",
     }
 }
 

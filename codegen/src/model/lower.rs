@@ -13,6 +13,7 @@
 use std::collections::HashMap;
 use std::ops::Range;
 
+use super::declarations::Velocities;
 use super::prune::prune_coordinates;
 use super::raw;
 use super::release::close_under_release;
@@ -118,6 +119,9 @@ pub struct ModelDef {
     pub pruned: super::scene::Pruned,
     /// Energy form: how `W' y = p` was solved; `None`: explicit `mass` and `force`.
     pub energy: Option<super::energy::WSolve>,
+    /// `[quasi_velocities]` (`u = P q̇ + h`): the structure and pivots of `P`; `None`: rates in
+    /// `[coordinates]`.
+    pub p_form: Option<super::quasi_velocities::PForm>,
 }
 
 impl ModelDef {
@@ -226,7 +230,7 @@ pub fn load_scene(path: &str, source: &str) -> Result<ModelDef, FileErrors> {
 fn toml_hint(message: &str) -> Option<String> {
     if message.contains("unknown field") && message.contains("`model`") {
         // An unknown top-level section (the message lists the known ones).
-        Some("the sections are [model] [parameters] [coordinates] [velocities] [definitions] [dynamics] [[constraints]] [modes] [[contacts]] [[reactions]] [[events]] [initial] [outputs] [scene]".into())
+        Some("the sections are [model] [parameters] [coordinates] [velocities] [quasi_velocities] [definitions] [dynamics] [[constraints]] [modes] [[contacts]] [[reactions]] [[events]] [initial] [outputs] [scene]".into())
     } else if message.contains("missing field") {
         Some("see the README's model format for the required keys".into())
     } else {
@@ -264,12 +268,21 @@ impl Lowerer<'_> {
         // Coordinates and velocities are declared before any expression is read, so that rates,
         // definitions and everything after can use all of them.
         let coordinates = self.coordinates(&raw.coordinates);
-        let velocities = self.velocities(&raw.velocities);
+        let velocities = self.velocities(Velocities { coordinates: &raw.coordinates, velocities: &raw.velocities, quasi_velocities: &raw.quasi_velocities });
         let n = velocities.len();
         self.definitions(&raw.definitions);
-        let rates = self.rates(raw.coordinates.get_ref(), n);
+        let (rates, p_form) = match &raw.quasi_velocities {
+            Some(_) if raw.velocities.is_some() => (self.rates(raw.coordinates.get_ref(), n), None),
+            Some(qv) => match self.quasi_velocity_rates(qv, coordinates.len()) {
+                Some((rates, p)) => (rates, Some(p)),
+                None => (Vec::new(), None),
+            },
+            None => (self.rates(raw.coordinates.get_ref(), n), None),
+        };
 
-        let (mass, force, (mass_span, force_span), w_solve) = self.dynamics(&raw.dynamics, &rates, n);
+        // Without rates (an error in [quasi_velocities], reported) the energy form is not derived.
+        let rates_known = rates.len() == coordinates.len();
+        let (mass, force, (mass_span, force_span), w_solve) = self.dynamics(&raw.dynamics, &rates, n, rates_known);
 
         let (constraints, constraint_spans) = self.constraints(&raw.constraints);
         let (mut modes, mut default_mode) = self.modes(&raw.modes, model.default_mode.as_ref(), &constraints);
@@ -324,6 +337,7 @@ impl Lowerer<'_> {
             spans,
             pruned,
             energy: w_solve,
+            p_form,
         };
         // A scene integrates only the coordinates that what it keeps depends on.
         if scene.is_some() {

@@ -15,6 +15,7 @@ mod expressions;
 mod initial;
 mod outputs;
 mod prune;
+pub mod quasi_velocities;
 mod release;
 pub mod scene;
 mod scope;

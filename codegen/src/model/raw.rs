@@ -15,8 +15,13 @@ pub struct RawFile {
     pub model: Spanned<RawModel>,
     #[serde(default)]
     pub parameters: Ordered<Spanned<RawExpr>>,
+    /// Each coordinate with its rate `q̇ = W u + w` — or, with `[quasi_velocities]`, with the
+    /// name of its rate.
     pub coordinates: Spanned<Ordered<Spanned<RawExpr>>>,
-    pub velocities: Spanned<RawVelocities>,
+    /// The quasi-velocities by name (with rates in `[coordinates]`) ...
+    pub velocities: Option<Spanned<RawVelocities>>,
+    /// ... or each defined as `u_k = P_k(t,q) q̇ + h_k(t,q)` (the paper's form).
+    pub quasi_velocities: Option<Spanned<Ordered<Spanned<RawExpr>>>>,
     #[serde(default)]
     pub definitions: Ordered<Spanned<RawExpr>>,
     pub dynamics: Spanned<RawDynamics>,

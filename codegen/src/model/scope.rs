@@ -24,6 +24,9 @@ pub(super) enum Name {
     Param(usize),
     Coordinate(usize),
     Velocity(usize),
+    /// The rate `q̇_i` of coordinate `i`, named in `[coordinates]` when the quasi-velocities are
+    /// given by `[quasi_velocities]`; visible only there ([`Allowed::Rates`]).
+    Rate(usize),
     Definition,
 }
 
@@ -38,6 +41,9 @@ pub(super) enum Allowed {
     NoVelocity,
     /// Anything.
     All,
+    /// `t`, `q`, parameters and the coordinate rates `q̇` (`[quasi_velocities]`). The rates are
+    /// read as `Var::U(i)` placeholders: no quasi-velocity is in scope there.
+    Rates,
 }
 
 /// The declared names as an expression sees them: a name it may not depend on is unknown to it,
@@ -62,7 +68,7 @@ fn value_allowed(g: &Graph, v: &Value, allowed: Allowed) -> bool {
         match allowed {
             Allowed::Constant => !d.p && !d.t && !d.q && !d.u,
             Allowed::Params => d.params_only(),
-            Allowed::NoVelocity => !d.u,
+            Allowed::NoVelocity | Allowed::Rates => !d.u,
             Allowed::All => true,
         }
     })
@@ -86,6 +92,7 @@ impl Scope for ModelScope<'_> {
             Name::Param(i) => Value::Scalar(g.var(Var::Param(i))),
             Name::Coordinate(i) if self.allowed != Allowed::Params => Value::Scalar(g.var(Var::Q(i))),
             Name::Velocity(i) if self.allowed == Allowed::All => Value::Scalar(g.var(Var::U(i))),
+            Name::Rate(i) if self.allowed == Allowed::Rates => Value::Scalar(g.var(Var::U(i))),
             Name::Definition => {
                 let v = self.defs.get(name)?;
                 if !value_allowed(g, v, self.allowed) {

@@ -102,6 +102,7 @@ impl Lowerer<'_> {
         rates: &[NodeId],
         n: usize,
         rates_known: bool,
+        p_matrix: Option<&[Vec<NodeId>]>,
     ) -> Dynamics {
         let raw = d.get_ref();
         let energy_keys = [raw.potential.as_ref().map(|x| x.span()), raw.forces.as_ref().map(|x| x.span()), raw.coordinate_forces.as_ref().map(|x| x.span())];
@@ -117,7 +118,7 @@ impl Lowerer<'_> {
                 if !rates_known {
                     return (None, None, (span.clone(), span), None);
                 }
-                match self.energy(raw, t, rates, n) {
+                match self.energy(raw, t, rates, n, p_matrix) {
                     Some((mass, force, w)) => (Some(mass), Some(force), (span.clone(), span), Some(w)),
                     None => (None, None, (span.clone(), span), None),
                 }
@@ -137,7 +138,7 @@ impl Lowerer<'_> {
     }
 
     /// The energy form: `T*`, `V`, `Q*`, `Q^q` read, then Boltzmann–Hamel.
-    fn energy(&mut self, raw: &RawDynamics, t: &Spanned<RawExpr>, rates: &[NodeId], n: usize) -> Option<(Vec<Vec<NodeId>>, Vec<NodeId>, WSolve)> {
+    fn energy(&mut self, raw: &RawDynamics, t: &Spanned<RawExpr>, rates: &[NodeId], n: usize, p_matrix: Option<&[Vec<NodeId>]>) -> Option<(Vec<Vec<NodeId>>, Vec<NodeId>, WSolve)> {
         let kinetic = self.scalar(t, Allowed::All, "kinetic_energy");
         let potential = match &raw.potential {
             Some(v) => Some(self.scalar(v, Allowed::NoVelocity, "potential")?),
@@ -169,7 +170,7 @@ impl Lowerer<'_> {
             );
             return None;
         }
-        match boltzmann_hamel(&mut self.graph, kinetic, potential, &u_forces, &q_forces, rates) {
+        match boltzmann_hamel(&mut self.graph, kinetic, potential, &u_forces, &q_forces, rates, p_matrix) {
             Ok(e) => Some((e.mass, e.force, e.w_solve)),
             Err(EnergyError::NotQuadratic { row, col }) => {
                 self.error(format!("kinetic_energy is not quadratic in the quasi-velocities: ∂²T*/∂u{row}∂u{col} depends on them"), t.span(), Some("T* = u'M(t,q)u/2 + p0(t,q)'u + T0(t,q)"));

@@ -29,6 +29,8 @@ pub enum WSolve {
     Triangular,
     /// General: Cramer's rule (small `n`) or elimination.
     General,
+    /// `[quasi_velocities]` gave `P = W⁻¹`: `y = P' p`, no solve at all.
+    FromP,
 }
 
 impl WSolve {
@@ -38,6 +40,7 @@ impl WSolve {
             WSolve::Permutation => "W is a (scaled) permutation: y read off p",
             WSolve::Triangular => "W is triangular: y by substitution",
             WSolve::General => "W general: y by Cramer's rule (elimination beyond 8 unknowns)",
+            WSolve::FromP => "u = P q̇ + h given: y = P' p, no solve",
         }
     }
 }
@@ -60,7 +63,8 @@ pub struct EnergyForm {
 
 /// Derives `M` and `F` from `T*`, the potential `V`, generalized forces per quasi-velocity
 /// `u_forces` (`Q*`, length `n` or empty) and per coordinate `q_forces` (`Q^q`, length `nq` or
-/// empty), for rates `Y = W u + w` with `nq = n`.
+/// empty), for rates `Y = W u + w` with `nq = n`; `p_matrix`: `P = W⁻¹` when the model gave it
+/// (`[quasi_velocities]`), so that `y = P' p` needs no solve.
 pub fn boltzmann_hamel(
     g: &mut Graph,
     kinetic: NodeId,
@@ -68,6 +72,7 @@ pub fn boltzmann_hamel(
     u_forces: &[NodeId],
     q_forces: &[NodeId],
     rates: &[NodeId],
+    p_matrix: Option<&[Vec<NodeId>]>,
 ) -> Result<EnergyForm, EnergyError> {
     let (nq, n) = (rates.len(), rates.len());
     let p: Vec<NodeId> = (0..n).map(|j| g.diff(kinetic, Var::U(j))).collect();
@@ -83,7 +88,19 @@ pub fn boltzmann_hamel(
     }
     // X_j = ∂Y/∂u_j (the rates are linear in u, checked when they were read).
     let x: Vec<Vec<NodeId>> = (0..n).map(|j| rates.iter().map(|&y| g.diff(y, Var::U(j))).collect()).collect();
-    let (y, w_solve) = solve_wt(g, &x, &p)?;
+    let (y, w_solve) = match p_matrix {
+        // W' y = p with W = P⁻¹: y = P' p.
+        Some(pm) => {
+            let y = (0..nq)
+                .map(|i| {
+                    let terms: Vec<NodeId> = (0..n).map(|k| g.mul(pm[k][i], p[k])).collect();
+                    g.sum(&terms)
+                })
+                .collect();
+            (y, WSolve::FromP)
+        }
+        None => solve_wt(g, &x, &p)?,
+    };
 
     // Applied forces: Q^q − ∂V/∂q, per coordinate.
     let mut qq: Vec<NodeId> = (0..nq).map(|i| q_forces.get(i).copied().unwrap_or_else(|| g.zero())).collect();
@@ -176,7 +193,7 @@ mod tests {
         let t2 = g.product(&[half, j, cc]);
         let kinetic = g.add(t1, t2);
         let forces: Vec<NodeId> = (0..3).map(|i| g.var(Var::Param(2 + i))).collect();
-        let e = boltzmann_hamel(&mut g, kinetic, None, &forces, &[], &rates).unwrap();
+        let e = boltzmann_hamel(&mut g, kinetic, None, &forces, &[], &rates, None).unwrap();
         assert_eq!(e.w_solve, WSolve::General);
         let (pm, pj, f1, f2, tau) = (1.7, 0.3, 0.4, -1.1, 0.25);
         let env = Env { t: 0.0, q: &[0.3, -0.2, 0.9], u: &[0.5, -0.8, 1.3], p: &[pm, pj, f1, f2, tau], r: &[] };
@@ -200,7 +217,7 @@ mod tests {
         let kinetic = g.product(&[half, ww]);
         let c = g.call(Func::Cos, th);
         let v = g.scale(-9.81, c);
-        let e = boltzmann_hamel(&mut g, kinetic, Some(v), &[], &[], &[w]).unwrap();
+        let e = boltzmann_hamel(&mut g, kinetic, Some(v), &[], &[], &[w], None).unwrap();
         assert_eq!(e.w_solve, WSolve::Identity);
         let env = Env { t: 0.0, q: &[0.7], u: &[2.0], p: &[], r: &[] };
         assert!((g.eval_many(&e.force, &env)[0] + 9.81 * 0.7f64.sin()).abs() < 1e-14);
@@ -211,13 +228,13 @@ mod tests {
         let mut g = Graph::new();
         let (q0, u0) = (g.var(Var::Q(0)), g.var(Var::U(0)));
         let cube = g.powi(u0, 3);
-        assert_eq!(boltzmann_hamel(&mut g, cube, None, &[], &[], &[u0]).err(), Some(EnergyError::NotQuadratic { row: 0, col: 0 }));
+        assert_eq!(boltzmann_hamel(&mut g, cube, None, &[], &[], &[u0], None).err(), Some(EnergyError::NotQuadratic { row: 0, col: 0 }));
         let sq = g.mul(u0, u0);
         // Rates (u0, u0): W has a zero column for u1.
         let u1 = g.var(Var::U(1));
         let sq1 = g.mul(u1, u1);
         let t = g.add(sq, sq1);
         let _ = q0;
-        assert_eq!(boltzmann_hamel(&mut g, t, None, &[], &[], &[u0, u0]).err(), Some(EnergyError::SingularW { col: 1 }));
+        assert_eq!(boltzmann_hamel(&mut g, t, None, &[], &[], &[u0, u0], None).err(), Some(EnergyError::SingularW { col: 1 }));
     }
 }

@@ -282,7 +282,8 @@ impl Lowerer<'_> {
 
         // Without rates (an error in [quasi_velocities], reported) the energy form is not derived.
         let rates_known = rates.len() == coordinates.len();
-        let (mass, force, (mass_span, force_span), w_solve) = self.dynamics(&raw.dynamics, &rates, n, rates_known);
+        let p_matrix = p_form.as_ref().map(|p| p.p.as_slice());
+        let (mass, force, (mass_span, force_span), w_solve) = self.dynamics(&raw.dynamics, &rates, n, rates_known, p_matrix);
 
         let (constraints, constraint_spans) = self.constraints(&raw.constraints);
         let (mut modes, mut default_mode) = self.modes(&raw.modes, model.default_mode.as_ref(), &constraints);

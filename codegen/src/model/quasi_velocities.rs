@@ -27,6 +27,8 @@ pub struct PForm {
     pub pivots: Vec<NodeId>,
     /// `[quasi_velocities]`, for errors at the initial state.
     pub span: Range<usize>,
+    /// `P = ∂u/∂q̇` itself (over `t, q, p`): the energy form's `y = P' ∂T*/∂u`.
+    pub p: Vec<Vec<NodeId>>,
 }
 
 impl Lowerer<'_> {
@@ -78,7 +80,7 @@ impl Lowerer<'_> {
             .collect();
         let structure = Structure::of(&self.graph, &p);
         match linsolve::solve(&mut self.graph, &p, &rhs) {
-            Ok((rates, pivots)) => Some((rates, PForm { structure, pivots, span: qv.span() })),
+            Ok((rates, pivots)) => Some((rates, PForm { structure, pivots, span: qv.span(), p })),
             Err(col) => {
                 let name = self.names.iter().find(|(_, (k, _))| matches!(k, Name::Rate(i) if *i == col)).map(|(n, _)| n.clone()).unwrap_or_default();
                 self.error(

@@ -118,6 +118,9 @@ pub struct CheckReport {
     /// `[quasi_velocities]`: the structure of `P` (`W = P⁻¹` solved symbolically); `None`:
     /// rates given in `[coordinates]`.
     pub p_form: Option<expr::linsolve::Structure>,
+    /// Sizes of the matrices inverted numerically at every call (coupled blocks of `P` or `W'`
+    /// larger than Cramer's rule takes).
+    pub run_time_inverses: Vec<usize>,
     pub parse_seconds: f64,
     pub derive_seconds: f64,
     pub check_seconds: f64,
@@ -176,6 +179,7 @@ pub fn check_model(path: &str, source: &str) -> Result<CheckReport, FileErrors> 
         mass_form: derived.mass_form,
         energy: model.energy,
         p_form: model.p_form.as_ref().map(|p| p.structure),
+        run_time_inverses: g.inverses().iter().map(|b| b.matrix.len()).collect(),
         structural_zeros: model.mass.iter().flatten().chain(rows.iter().flat_map(|r| r.a.iter().flatten().chain(r.h.iter().flatten()))).filter(|&&x| g.is_zero(x)).count(),
         parse_seconds: (t1 - t0).as_secs_f64(),
         derive_seconds: (t2 - t1).as_secs_f64(),

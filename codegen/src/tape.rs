@@ -47,6 +47,41 @@ pub struct Tape {
     roots: Vec<u32>,
     /// The slot buffer, allocated once; a `RefCell` so that `&self` methods can evaluate.
     slots: RefCell<Vec<f64>>,
+    /// The matrices inverted at run time whose entries (`Var::Aux`) this tape reads.
+    inverses: Option<Box<Inverses>>,
+}
+
+/// Every matrix of [`Graph::inverses`], evaluated by a tape of its own and inverted in place
+/// (buffers allocated once) before a tape that reads `Var::Aux` runs.
+#[derive(Debug)]
+struct Inverses {
+    /// The entries of all blocks, row-major, block after block.
+    entries: Tape,
+    sizes: Vec<usize>,
+    values: RefCell<Vec<f64>>,
+    swaps: RefCell<Vec<usize>>,
+}
+
+impl Inverses {
+    fn compile(graph: &Graph) -> Inverses {
+        let entries: Vec<NodeId> = graph.inverses().iter().flat_map(|b| b.matrix.iter().flatten().copied()).collect();
+        let sizes: Vec<usize> = graph.inverses().iter().map(|b| b.matrix.len()).collect();
+        let largest = sizes.iter().copied().max().unwrap_or(0);
+        Inverses { values: RefCell::new(vec![0.0; entries.len()]), swaps: RefCell::new(vec![0; largest]), entries: Tape::compile(graph, &entries), sizes }
+    }
+
+    /// Evaluates and inverts every block at `env`; `f` reads the `Var::Aux` values.
+    fn with_values<R>(&self, env: &Env, f: impl FnOnce(&[f64]) -> R) -> R {
+        let mut values = self.values.borrow_mut();
+        self.entries.eval_into(env, &mut values);
+        let mut swaps = self.swaps.borrow_mut();
+        let mut at = 0;
+        for &n in &self.sizes {
+            mechgen_runtime::linalg::invert_in_place(&mut values[at..at + n * n], n, &mut swaps);
+            at += n * n;
+        }
+        f(&values)
+    }
 }
 
 impl Tape {
@@ -102,7 +137,9 @@ impl Tape {
         }
         init.resize(leaves + instrs.len(), 0.0);
         let roots = roots.iter().map(|r| slot_of[r]).collect();
-        Tape { inputs, leaves, instrs, coefs, args, roots, slots: RefCell::new(init) }
+        let reads_aux = inputs.iter().any(|(_, v)| matches!(v, Var::Aux(_)));
+        let inverses = reads_aux.then(|| Box::new(Inverses::compile(graph)));
+        Tape { inputs, leaves, instrs, coefs, args, roots, slots: RefCell::new(init), inverses }
     }
 
     /// Number of roots.
@@ -121,7 +158,14 @@ impl Tape {
 
     /// Evaluates every root at `env` and hands `(root index, value)` to `sink`, in root order.
     /// Does not allocate. Panics if an input the tape reads is missing from `env`.
-    pub fn eval_with(&self, env: &Env, mut sink: impl FnMut(usize, f64)) {
+    pub fn eval_with(&self, env: &Env, sink: impl FnMut(usize, f64)) {
+        match &self.inverses {
+            Some(inv) => inv.with_values(env, |aux| self.run(env, aux, sink)),
+            None => self.run(env, &[], sink),
+        }
+    }
+
+    fn run(&self, env: &Env, aux: &[f64], mut sink: impl FnMut(usize, f64)) {
         let mut guard = self.slots.borrow_mut();
         let s: &mut [f64] = &mut guard;
         for &(slot, v) in &self.inputs {
@@ -131,6 +175,7 @@ impl Tape {
                 Var::U(i) => env.u[i],
                 Var::Param(i) => env.p[i],
                 Var::Reaction(i) => env.r[i],
+                Var::Aux(k) => aux[k],
             };
         }
         for (k, ins) in self.instrs.iter().enumerate() {

@@ -19,19 +19,26 @@ pub fn check(file: &str) -> Result<String, CliError> {
     line(
         "kinematics",
         match r.p_form {
-            Some(p) => format!("[quasi_velocities] u = P q̇ + h: W = P⁻¹, w = −P⁻¹h solved symbolically (P {})", match p {
+            Some(p) => format!("[quasi_velocities] u = P q̇ + h: W = P⁻¹, w = −P⁻¹h derived (P {})", match p {
                 mechgen_codegen::expr::linsolve::Structure::Identity => "is the identity",
                 mechgen_codegen::expr::linsolve::Structure::Permutation => "is a scaled permutation",
                 mechgen_codegen::expr::linsolve::Structure::Triangular => "is triangular: substitution",
-                mechgen_codegen::expr::linsolve::Structure::General => "general: Cramer's rule, elimination beyond 8",
+                mechgen_codegen::expr::linsolve::Structure::General => "general: Cramer's rule per block of up to 8, larger state-dependent blocks inverted at run time",
             }),
             None => "rates q̇ = W u + w as written in [coordinates]".to_string(),
         },
     );
+    if !r.run_time_inverses.is_empty() {
+        let sizes: Vec<String> = r.run_time_inverses.iter().map(|n| format!("{n} × {n}")).collect();
+        line(
+            "inverse",
+            format!("{} inverted numerically at every call (Gauss–Jordan; derivatives by ∂(P⁻¹) = −P⁻¹(∂P)P⁻¹)", sizes.join(", ")),
+        );
+    }
     line(
         "dynamics",
         match r.energy {
-            Some(w) => format!("energy form: M = ∂²T*/∂u², F by Boltzmann–Hamel; W' y = ∂T*/∂u solved symbolically ({})", w.describe()),
+            Some(w) => format!("energy form: M = ∂²T*/∂u², F by Boltzmann–Hamel; W' y = ∂T*/∂u: {}", w.describe()),
             None => "explicit: mass and force as written".to_string(),
         },
     );

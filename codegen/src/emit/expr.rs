@@ -148,6 +148,12 @@ impl Emitter<'_> {
                 let i = idx(*i);
                 (quote!(x[#i]), Prec::Atom)
             }
+            Node::Var(Var::Aux(k)) => {
+                // Entry (i, j) of the inverse of block b, computed by the body's prelude.
+                let (_, b, i, j) = self.g.inverse_of(*k);
+                let (name, i, j) = (format_ident!("aux{}", b), idx(i), idx(j));
+                (quote!(#name[#i][#j]), Prec::Atom)
+            }
             Node::Var(Var::Param(i)) => {
                 let name = &self.params[*i];
                 match self.access {

@@ -52,6 +52,10 @@ pub(super) fn per_call_roots(model: &ModelDef, modes: &[ModeRows]) -> Vec<NodeId
     roots.extend(&model.initial_u);
     roots.extend(model.contacts.iter().filter_map(|c| c.gap));
     roots.extend(model.events.iter().map(|e| e.expr));
+    // The matrices inverted at run time are evaluated per call too.
+    for block in model.graph.inverses() {
+        roots.extend(block.matrix.iter().flatten());
+    }
     roots
 }
 

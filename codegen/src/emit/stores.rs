@@ -102,6 +102,7 @@ impl BodyWriter<'_> {
     /// bindings first, then fills, computed stores and mirrors.
     pub(super) fn write(&mut self, stores: Stores) -> TokenStream {
         let roots: Vec<NodeId> = stores.entries.iter().map(|e| e.1).collect();
+        let prelude = self.inverses_prelude(&roots);
         let body = self.call.body(&roots);
         self.ops += body.ops;
         let lets = &body.lets;
@@ -111,7 +112,63 @@ impl BodyWriter<'_> {
             quote!(#target = #e;)
         });
         let mirrors = &stores.mirrors;
-        quote! { #(#lets)* #(#fills)* #(#assigns)* #(#mirrors)* }
+        quote! { #prelude #(#lets)* #(#fills)* #(#assigns)* #(#mirrors)* }
+    }
+
+    /// `let auxB = inverse(M_B);` for every matrix inverted at run time that `roots` read
+    /// (directly, or through the entries of another such matrix), in registration order.
+    fn inverses_prelude(&mut self, roots: &[NodeId]) -> TokenStream {
+        let g = self.call.g;
+        let blocks_read = |nodes: &[NodeId]| -> Vec<usize> {
+            let mut bs: Vec<usize> = g
+                .topo_order(nodes)
+                .into_iter()
+                .filter_map(|id| match g.node(id) {
+                    crate::expr::Node::Var(crate::expr::Var::Aux(k)) => Some(g.inverse_of(*k).1),
+                    _ => None,
+                })
+                .collect();
+            bs.sort_unstable();
+            bs.dedup();
+            bs
+        };
+        let mut needed = blocks_read(roots);
+        let mut k = 0;
+        while k < needed.len() {
+            let entries: Vec<NodeId> = g.inverses()[needed[k]].matrix.iter().flatten().copied().collect();
+            for b in blocks_read(&entries) {
+                if !needed.contains(&b) {
+                    needed.push(b);
+                }
+            }
+            k += 1;
+        }
+        needed.sort_unstable();
+        let mut out = TokenStream::new();
+        for b in needed {
+            let block = &g.inverses()[b];
+            let n = idx(block.matrix.len());
+            let mut s = Stores::default();
+            s.array2(g, quote!(m), &block.matrix, false);
+            let entries: Vec<NodeId> = s.entries.iter().map(|e| e.1).collect();
+            let body = self.call.body(&entries);
+            self.ops += body.ops;
+            let lets = &body.lets;
+            let fills = &s.fills;
+            let assigns = s.entries.iter().map(|(target, x)| {
+                let e = &body.roots[x];
+                quote!(#target = #e;)
+            });
+            let name = quote::format_ident!("aux{}", b);
+            out.extend(quote! {
+                let #name = {
+                    let mut m = [[0.0f64; #n]; #n];
+                    #(#lets)* #(#fills)* #(#assigns)*
+                    ::mechgen_runtime::linalg::inverse::<#n>(&m)
+                };
+            });
+        }
+        out
     }
 
     /// The body of a function that stores `xs` into the vector `target`.

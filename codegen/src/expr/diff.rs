@@ -13,9 +13,29 @@ impl Graph {
         d
     }
 
+    #[allow(clippy::needless_range_loop)] // ∂(M⁻¹) = −M⁻¹ (∂M) M⁻¹ reads best with indices
     fn diff_uncached(&mut self, e: NodeId, v: Var) -> NodeId {
         match self.node(e).clone() {
             Node::Const(_) => self.zero(),
+            Node::Var(Var::Aux(k)) if v != Var::Aux(k) => {
+                // ∂(M⁻¹)_ij = −Σ_ab (M⁻¹)_ia ∂M_ab (M⁻¹)_bj
+                let (block, _, i, j) = self.inverse_of(k);
+                let (offset, matrix) = (block.offset, block.matrix.clone());
+                let n = matrix.len();
+                let mut terms = Vec::new();
+                for a in 0..n {
+                    for b in 0..n {
+                        let dm = self.diff(matrix[a][b], v);
+                        if self.is_zero(dm) {
+                            continue;
+                        }
+                        let (wia, wbj) = (self.var(Var::Aux(offset + i * n + a)), self.var(Var::Aux(offset + b * n + j)));
+                        let t = self.product(&[wia, dm, wbj]);
+                        terms.push(self.neg(t));
+                    }
+                }
+                self.sum(&terms)
+            }
             Node::Var(w) => self.constant(if w == v { 1.0 } else { 0.0 }),
             Node::Add(terms, _) => {
                 let mut parts = Vec::with_capacity(terms.len());

@@ -19,9 +19,26 @@ impl Env<'_> {
 }
 
 impl Graph {
+    /// The values of every `Var::Aux` at `env`: each registered matrix evaluated and inverted
+    /// by the runtime's `invert_in_place` (NaN if singular), as generated code does it.
+    pub fn eval_inverses(&self, env: &Env) -> Vec<f64> {
+        let mut out = Vec::with_capacity(self.aux_len());
+        for block in self.inverses() {
+            let n = block.matrix.len();
+            let entries: Vec<NodeId> = block.matrix.iter().flatten().copied().collect();
+            let mut a = self.eval_many(&entries, env);
+            let mut swaps = vec![0; n];
+            mechgen_runtime::linalg::invert_in_place(&mut a, n, &mut swaps);
+            out.extend(a);
+        }
+        out
+    }
+
     /// Evaluates `roots` at `env`; each node is computed once.
     pub fn eval_many(&self, roots: &[NodeId], env: &Env) -> Vec<f64> {
         let order = self.topo_order(roots);
+        // Matrices inverted at run time, if any entry is needed.
+        let aux = if order.iter().any(|&id| matches!(self.node(id), Node::Var(Var::Aux(_)))) { self.eval_inverses(env) } else { Vec::new() };
         let mut val: std::collections::HashMap<NodeId, f64> = std::collections::HashMap::with_capacity(order.len());
         for id in order {
             let v = match self.node(id) {
@@ -31,6 +48,7 @@ impl Graph {
                 Node::Var(Var::U(i)) => env.u[*i],
                 Node::Var(Var::Param(i)) => env.p[*i],
                 Node::Var(Var::Reaction(i)) => env.r[*i],
+                Node::Var(Var::Aux(k)) => aux[*k],
                 Node::Add(terms, c0) => {
                     terms.iter().fold(f64::from_bits(*c0), |s, &(c, x)| s + f64::from_bits(c) * val[&x])
                 }

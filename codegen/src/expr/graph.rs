@@ -22,6 +22,21 @@ pub enum Var {
     /// Component `j` of the physical reaction whose condition is being written (the runtime
     /// solves `H x = A'λ` for these).
     Reaction(usize),
+    /// Entry `k` of the matrices inverted at run time ([`Graph::inverse`]): entry `(i, j)` of
+    /// block `b` is `Aux(offset_b + i·n_b + j)`.
+    Aux(usize),
+}
+
+/// A matrix over `t, q, p` whose inverse is computed numerically at every call, not
+/// symbolically (a coupled block too large for Cramer's rule).
+#[derive(Clone, Debug)]
+pub struct InverseBlock {
+    /// The matrix, `n × n`, rows of nodes.
+    pub matrix: Vec<Vec<NodeId>>,
+    /// Index of its `(0, 0)` entry among the `Var::Aux`.
+    pub offset: usize,
+    /// What the matrix (hence its inverse) depends on.
+    pub deps: Depends,
 }
 
 /// Unary functions of the model language.
@@ -174,6 +189,8 @@ pub struct Graph {
     ids: HashMap<Node, NodeId>,
     /// Memoized derivatives: `(node, variable) -> derivative`.
     pub(crate) diff_cache: HashMap<(NodeId, Var), NodeId>,
+    /// Matrices inverted at run time, whose entries are the `Var::Aux`.
+    inverses: Vec<InverseBlock>,
 }
 
 impl Graph {
@@ -200,6 +217,7 @@ impl Graph {
         let id = NodeId(self.nodes.len() as u32);
         let d = match &node {
             Node::Const(_) => Depends::default(),
+            Node::Var(Var::Aux(k)) => self.inverse_of(*k).0.deps,
             Node::Var(v) => Depends::of(*v),
             _ => self.children_of(&node).iter().fold(Depends::default(), |d, c| d.union(self.deps[c.0 as usize])),
         };
@@ -223,6 +241,34 @@ impl Graph {
 
     pub fn zero(&mut self) -> NodeId {
         self.constant(0.0)
+    }
+
+    /// `M⁻¹` as variables computed at run time (`n × n` nodes `Var::Aux`), for a square `M`
+    /// over `t, q, p`. Their derivatives follow `∂(M⁻¹) = −M⁻¹ (∂M) M⁻¹` ([`Graph::diff`]).
+    pub fn inverse(&mut self, m: &[Vec<NodeId>]) -> Vec<Vec<NodeId>> {
+        let n = m.len();
+        let offset = self.inverses.iter().map(|b| b.matrix.len().pow(2)).sum();
+        let deps = m.iter().flatten().fold(Depends::default(), |d, x| d.union(self.deps[x.0 as usize]));
+        assert!(!deps.u && !deps.r, "a matrix inverted at run time may depend on t, q and parameters only");
+        self.inverses.push(InverseBlock { matrix: m.to_vec(), offset, deps });
+        (0..n).map(|i| (0..n).map(|j| self.var(Var::Aux(offset + i * n + j))).collect()).collect()
+    }
+
+    /// The matrices inverted at run time, in `Var::Aux` order.
+    pub fn inverses(&self) -> &[InverseBlock] {
+        &self.inverses
+    }
+
+    /// Number of `Var::Aux`.
+    pub fn aux_len(&self) -> usize {
+        self.inverses.iter().map(|b| b.matrix.len().pow(2)).sum()
+    }
+
+    /// The block of `Var::Aux(k)`, its index, and the entry `(i, j)`.
+    pub fn inverse_of(&self, k: usize) -> (&InverseBlock, usize, usize, usize) {
+        let (b, block) = self.inverses.iter().enumerate().find(|(_, b)| k >= b.offset && k < b.offset + b.matrix.len().pow(2)).expect("Var::Aux of a registered inverse");
+        let n = block.matrix.len();
+        (block, b, (k - block.offset) / n, (k - block.offset) % n)
     }
 
     pub fn one(&mut self) -> NodeId {
@@ -595,6 +641,8 @@ impl Depends {
             Var::U(_) => d.u = true,
             Var::Param(_) => d.p = true,
             Var::Reaction(_) => d.r = true,
+            // Registered with its matrix's dependencies (see `intern`).
+            Var::Aux(_) => unreachable!("Var::Aux depends on what its matrix depends on"),
         }
         d
     }

@@ -4,8 +4,11 @@
 //!   `x_j = det(P with column j replaced by r) / det P`. The only division is by `det P`, so the
 //!   solution is singular exactly where `P` is. (Elimination would divide by its pivots, and a
 //!   pivot such as `cos θ` of a rotation vanishes where the matrix is perfectly invertible.)
-//! - Beyond that, by elimination with structural pivots (constant ones preferred); its pivots
-//!   may vanish where `P` does not, which callers check at the initial state.
+//! - Beyond that, a general block that depends on the state is inverted numerically at every
+//!   call ([`Graph::inverse`]: its entries become run-time values whose derivatives follow
+//!   `∂(P⁻¹) = −P⁻¹ (∂P) P⁻¹`), so it too is singular only where `P` is. Constant, identity,
+//!   permutation and triangular blocks are eliminated symbolically (structural pivots, constant
+//!   ones preferred; callers check the pivots at the initial state).
 //!
 //! A `P` made of independent blocks (block-diagonal up to a permutation) is solved block by
 //! block, so Cramer's rule applies to each block of up to [`CRAMER_MAX`] unknowns, however large
@@ -125,10 +128,32 @@ fn blocks(g: &Graph, p: &[Vec<NodeId>]) -> Vec<(Vec<usize>, Vec<usize>)> {
     out
 }
 
-/// One block: Cramer's rule when small and general, elimination otherwise.
+/// One block: Cramer's rule when small and general; inverted numerically at run time when larger,
+/// general and state-dependent ([`Graph::inverse`]: `x = P⁻¹ r` with `P⁻¹` as run-time values
+/// whose derivatives the graph knows); elimination otherwise (identity, permutation, triangular,
+/// or constant).
 fn solve_block(g: &mut Graph, p: &[Vec<NodeId>], r: &[NodeId]) -> Result<(Vec<NodeId>, Vec<NodeId>), usize> {
     let n = r.len();
-    if n > CRAMER_MAX || Structure::of(g, p) != Structure::General {
+    let general = Structure::of(g, p) == Structure::General;
+    let varies = p.iter().flatten().any(|&x| {
+        let d = g.depends(x);
+        d.t || d.q
+    });
+    if n > CRAMER_MAX && general && varies {
+        // Structurally singular blocks are still refused at build time.
+        if let Some(col) = unmatched_column(g, p) {
+            return Err(col);
+        }
+        let w = g.inverse(p);
+        let x = (0..n)
+            .map(|i| {
+                let terms: Vec<NodeId> = (0..n).map(|j| g.mul(w[i][j], r[j])).collect();
+                g.sum(&terms)
+            })
+            .collect();
+        return Ok((x, Vec::new()));
+    }
+    if n > CRAMER_MAX || !general {
         // Identity, permutation and triangular: elimination divides only by diagonal entries,
         // which are the determinant's factors.
         return eliminate(g, p, r);
@@ -176,6 +201,39 @@ pub fn det(g: &mut Graph, m: &[Vec<NodeId>]) -> NodeId {
     let n = m.len();
     assert!(n < 32, "det: {n} × {n} is beyond cofactor expansion");
     minor(g, m, 0, ((1u64 << n) - 1) as u32, &mut std::collections::HashMap::new())
+}
+
+/// A column that no perfect matching of rows to columns over the nonzeros of `p` can cover:
+/// `p` is singular by structure (augmenting paths; `None` if a perfect matching exists).
+fn unmatched_column(g: &Graph, p: &[Vec<NodeId>]) -> Option<usize> {
+    let n = p.len();
+    let mut row_of_col: Vec<Option<usize>> = vec![None; n];
+    fn augment(g: &Graph, p: &[Vec<NodeId>], col: usize, seen: &mut [bool], row_of_col: &mut [Option<usize>], col_of_row: &mut [Option<usize>]) -> bool {
+        for i in 0..p.len() {
+            if seen[i] || g.is_zero(p[i][col]) {
+                continue;
+            }
+            seen[i] = true;
+            let free = match col_of_row[i] {
+                None => true,
+                Some(c) => augment(g, p, c, seen, row_of_col, col_of_row),
+            };
+            if free {
+                col_of_row[i] = Some(col);
+                row_of_col[col] = Some(i);
+                return true;
+            }
+        }
+        false
+    }
+    let mut col_of_row: Vec<Option<usize>> = vec![None; n];
+    for col in 0..n {
+        let mut seen = vec![false; n];
+        if !augment(g, p, col, &mut seen, &mut row_of_col, &mut col_of_row) {
+            return Some(col);
+        }
+    }
+    None
 }
 
 /// Elimination with structural pivots.

@@ -39,7 +39,7 @@ impl WSolve {
             WSolve::Identity => "W = I: y = p",
             WSolve::Permutation => "W is a (scaled) permutation: y read off p",
             WSolve::Triangular => "W is triangular: y by substitution",
-            WSolve::General => "W general: y by Cramer's rule (elimination beyond 8 unknowns)",
+            WSolve::General => "W general: y by Cramer's rule per block of up to 8, larger state-dependent blocks inverted at run time",
             WSolve::FromP => "u = P q̇ + h given: y = P' p, no solve",
         }
     }

@@ -4,11 +4,15 @@
 //!   style) and a relative pivot tolerance, plus the unpivoted attempt used on the full-rank fast
 //!   path. It solves `G λ = c` for a basic solution, which is all the reaction formula (2.5) needs.
 
+//! - [`inverse`]: the inverse of a small dense matrix (Gauss–Jordan, partial pivoting), for the
+//!   blocks of `P` the generator leaves to run time;
 //! - [`fixed_cholesky`]: the same two factorizations for a size known at compile time, on arrays,
 //!   for the reaction kernels of generated code.
 
 pub mod fixed_cholesky;
+pub mod inverse;
 pub mod pivoted_cholesky;
 
 pub use fixed_cholesky::FixedCholesky;
+pub use inverse::{inverse, invert_in_place};
 pub use pivoted_cholesky::{LinalgError, PivotedCholesky};

@@ -108,6 +108,71 @@ where
     (0..a.ncols()).all(|j| (0..rows).all(|i| a[(i, j)].is_finite()))
 }
 
+/// The rank decision of `method` on one matrix `G` of `rows` rows, shared by
+/// [`ReactionSolver::solve`] and the fixed-size [`solve_reduced`](crate::reduced::solve_reduced):
+/// `factor(false)` tries the unpivoted factorization (returning `rows`, or
+/// [`LinalgError::SmallPivot`]), `factor(true)` the pivoted one (returning the rank). With
+/// [`ReactionMethod::Auto`] the unpivoted one is tried while the previous call was full-rank;
+/// `last_full_rank` is updated.
+pub(crate) fn decide_rank(
+    method: ReactionMethod,
+    last_full_rank: &mut bool,
+    rows: usize,
+    mut factor: impl FnMut(bool) -> Result<usize, LinalgError>,
+) -> Result<usize, ReactionError> {
+    let to_reaction_err = |e: LinalgError| match e {
+        LinalgError::NonFinite { .. } => ReactionError::NonFinite { quantity: "G" },
+        LinalgError::SmallPivot { .. } => unreachable!("pivoted factorization does not fail on small pivots"),
+    };
+    let rank = match method {
+        ReactionMethod::PseudoInverse => factor(true).map_err(to_reaction_err)?,
+        ReactionMethod::FullRank => match factor(false) {
+            Ok(r) => r,
+            Err(LinalgError::SmallPivot { .. }) => {
+                let rank = factor(true).map_err(to_reaction_err)?;
+                return Err(ReactionError::RankDeficient { rank, rows });
+            }
+            Err(e) => return Err(to_reaction_err(e)),
+        },
+        ReactionMethod::Auto => {
+            let fast = if *last_full_rank {
+                match factor(false) {
+                    Ok(r) => Some(r),
+                    Err(LinalgError::SmallPivot { .. }) => None,
+                    Err(e) => return Err(to_reaction_err(e)),
+                }
+            } else {
+                None
+            };
+            match fast {
+                Some(r) => r,
+                None => factor(true).map_err(to_reaction_err)?,
+            }
+        }
+    };
+    *last_full_rank = rank == rows;
+    Ok(rank)
+}
+
+/// The stats of a solve from `r2 = |G λ − c|²` and `c2 = |c|²`, or
+/// [`ReactionError::Inconsistent`] when `|G λ − c| / |c|` is not at most `tol_rel` (NaN included).
+pub(crate) fn consistency(r2: f64, c2: f64, rank: usize, rows: usize, pivoted: bool, tol_rel: f64) -> Result<ReactionStats, ReactionError> {
+    let residual = r2.sqrt();
+    let cn = c2.sqrt();
+    let residual_rel = if cn > 0.0 {
+        residual / cn
+    } else if residual == 0.0 {
+        0.0
+    } else {
+        f64::INFINITY
+    };
+    let within = matches!(residual_rel.partial_cmp(&tol_rel), Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal));
+    if !within {
+        return Err(ReactionError::Inconsistent { residual, relative: residual_rel, rank, rows });
+    }
+    Ok(ReactionStats { rows, rank, residual, residual_rel, pivoted })
+}
+
 /// Workspace computing the reaction for systems with `U` velocities and up to `C` rows.
 /// Construct once; [`ReactionSolver::solve`] does not allocate (for `Dyn` sizes too: `M` is
 /// factored in recycled storage), except on its error paths.
@@ -299,38 +364,14 @@ where
         }
 
         let tol = self.options.rank_tol_rel;
-        let to_reaction_err = |e: LinalgError| match e {
-            LinalgError::NonFinite { .. } => ReactionError::NonFinite { quantity: "G" },
-            LinalgError::SmallPivot { .. } => unreachable!("pivoted factorization does not fail on small pivots"),
-        };
-        let rank = match self.options.method {
-            ReactionMethod::PseudoInverse => self.factor.factor_pivoted(&self.g, m, tol).map_err(to_reaction_err)?,
-            ReactionMethod::FullRank => match self.factor.factor_unpivoted(&self.g, m, tol) {
-                Ok(()) => m,
-                Err(LinalgError::SmallPivot { .. }) => {
-                    let rank = self.factor.factor_pivoted(&self.g, m, tol).map_err(to_reaction_err)?;
-                    return Err(ReactionError::RankDeficient { rank, rows: m });
-                }
-                Err(e) => return Err(to_reaction_err(e)),
-            },
-            ReactionMethod::Auto => {
-                let fast = if self.last_full_rank {
-                    match self.factor.factor_unpivoted(&self.g, m, tol) {
-                        Ok(()) => true,
-                        Err(LinalgError::SmallPivot { .. }) => false,
-                        Err(e) => return Err(to_reaction_err(e)),
-                    }
-                } else {
-                    false
-                };
-                if fast {
-                    m
-                } else {
-                    self.factor.factor_pivoted(&self.g, m, tol).map_err(to_reaction_err)?
-                }
+        let (factor, g) = (&mut self.factor, &self.g);
+        let rank = decide_rank(self.options.method, &mut self.last_full_rank, m, |pivoted| {
+            if pivoted {
+                factor.factor_pivoted(g, m, tol)
+            } else {
+                factor.factor_unpivoted(g, m, tol).map(|()| m)
             }
-        };
-        self.last_full_rank = rank == m;
+        })?;
         self.factor.solve_basic(&self.c, &mut self.lambda);
 
         // Consistency residual |G λ − c| with the G that was factorized.
@@ -343,24 +384,7 @@ where
             r2 += s * s;
             c2 += self.c[i] * self.c[i];
         }
-        let residual = r2.sqrt();
-        let cn = c2.sqrt();
-        let residual_rel = if cn > 0.0 {
-            residual / cn
-        } else if residual == 0.0 {
-            0.0
-        } else {
-            f64::INFINITY
-        };
-        let stats = ReactionStats { rows: m, rank, residual, residual_rel, pivoted: self.factor.was_pivoted() };
-        // Anything but "at most the tolerance" (NaN included) is inconsistent.
-        let within = matches!(
-            residual_rel.partial_cmp(&self.options.consistency_tol_rel),
-            Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
-        );
-        if !within {
-            return Err(ReactionError::Inconsistent { residual, relative: residual_rel, rank, rows: m });
-        }
+        let stats = consistency(r2, c2, rank, m, self.factor.was_pivoted(), self.options.consistency_tol_rel)?;
 
         // A'λ and u̇ = a + M⁻¹ A'λ.
         for j in 0..n {

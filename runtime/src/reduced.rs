@@ -8,11 +8,11 @@
 //! solution and consistency residual. `λ` comes back to the generated code, which forms
 //! `u̇ = M⁻¹F + M⁻¹A'λ` and `A'λ` from the nonzeros of `M⁻¹A'` and `A` it already has.
 
-use crate::linalg::{FixedCholesky, LinalgError};
-use crate::reaction::{ReactionError, ReactionMethod, ReactionOptions, ReactionStats};
+use crate::linalg::FixedCholesky;
+use crate::reaction::{consistency, decide_rank, ReactionError, ReactionOptions, ReactionStats};
 
 /// What persists between calls of a reduced solve: the options and whether the mode was
-/// full-rank at the previous call ([`ReactionMethod::Auto`] tries the unpivoted path then).
+/// full-rank at the previous call ([`ReactionMethod::Auto`](crate::ReactionMethod::Auto) tries the unpivoted path then).
 #[derive(Clone, Copy, Debug)]
 pub struct ReducedContext {
     pub options: ReactionOptions,
@@ -22,13 +22,6 @@ pub struct ReducedContext {
 impl ReducedContext {
     pub fn new(options: ReactionOptions) -> Self {
         Self { options, last_full_rank: true }
-    }
-}
-
-fn to_reaction_error(e: LinalgError) -> ReactionError {
-    match e {
-        LinalgError::NonFinite { .. } => ReactionError::NonFinite { quantity: "G" },
-        LinalgError::SmallPivot { .. } => unreachable!("the pivoted factorization does not fail on small pivots"),
     }
 }
 
@@ -44,32 +37,13 @@ pub fn solve_reduced<const R: usize>(
     }
     let tol = ctx.options.rank_tol_rel;
     let mut factor = FixedCholesky::<R>::new();
-    match ctx.options.method {
-        ReactionMethod::PseudoInverse => {
-            factor.factor_pivoted(g, tol).map_err(to_reaction_error)?;
+    let rank = decide_rank(ctx.options.method, &mut ctx.last_full_rank, R, |pivoted| {
+        if pivoted {
+            factor.factor_pivoted(g, tol)
+        } else {
+            factor.factor_unpivoted(g, tol).map(|()| R)
         }
-        ReactionMethod::FullRank => match factor.factor_unpivoted(g, tol) {
-            Ok(()) => {}
-            Err(LinalgError::SmallPivot { .. }) => {
-                let rank = factor.factor_pivoted(g, tol).map_err(to_reaction_error)?;
-                return Err(ReactionError::RankDeficient { rank, rows: R });
-            }
-            Err(e) => return Err(to_reaction_error(e)),
-        },
-        ReactionMethod::Auto => {
-            let fast = ctx.last_full_rank
-                && match factor.factor_unpivoted(g, tol) {
-                    Ok(()) => true,
-                    Err(LinalgError::SmallPivot { .. }) => false,
-                    Err(e) => return Err(to_reaction_error(e)),
-                };
-            if !fast {
-                factor.factor_pivoted(g, tol).map_err(to_reaction_error)?;
-            }
-        }
-    }
-    let rank = factor.rank();
-    ctx.last_full_rank = rank == R;
+    })?;
     let lambda = factor.solve_basic(c);
 
     let (mut r2, mut c2) = (0.0, 0.0);
@@ -81,28 +55,13 @@ pub fn solve_reduced<const R: usize>(
         r2 += s * s;
         c2 += c[i] * c[i];
     }
-    let residual = f64::sqrt(r2);
-    let cn = f64::sqrt(c2);
-    let residual_rel = if cn > 0.0 {
-        residual / cn
-    } else if residual == 0.0 {
-        0.0
-    } else {
-        f64::INFINITY
-    };
-    let within = matches!(
-        residual_rel.partial_cmp(&ctx.options.consistency_tol_rel),
-        Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
-    );
-    if !within {
-        return Err(ReactionError::Inconsistent { residual, relative: residual_rel, rank, rows: R });
-    }
-    Ok((lambda, ReactionStats { rows: R, rank, residual, residual_rel, pivoted: factor.was_pivoted() }))
+    Ok((lambda, consistency(r2, c2, rank, R, factor.was_pivoted(), ctx.options.consistency_tol_rel)?))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::reaction::ReactionMethod;
 
     #[test]
     fn inconsistent_system_is_an_error() {

@@ -103,6 +103,14 @@ impl BodyWriter<'_> {
     pub(super) fn write(&mut self, stores: Stores) -> TokenStream {
         let roots: Vec<NodeId> = stores.entries.iter().map(|e| e.1).collect();
         let prelude = self.inverses_prelude(&roots);
+        let body = self.stores_body(&stores);
+        quote! { #prelude #body }
+    }
+
+    /// The statements of `stores` (bindings, fills, computed stores, mirrors), without the
+    /// run-time inverses they read.
+    fn stores_body(&mut self, stores: &Stores) -> TokenStream {
+        let roots: Vec<NodeId> = stores.entries.iter().map(|e| e.1).collect();
         let body = self.call.body(&roots);
         self.ops += body.ops;
         let lets = &body.lets;
@@ -112,7 +120,7 @@ impl BodyWriter<'_> {
             quote!(#target = #e;)
         });
         let mirrors = &stores.mirrors;
-        quote! { #prelude #(#lets)* #(#fills)* #(#assigns)* #(#mirrors)* }
+        quote! { #(#lets)* #(#fills)* #(#assigns)* #(#mirrors)* }
     }
 
     /// `let auxB = inverse(M_B);` for every matrix inverted at run time that `roots` read
@@ -150,20 +158,12 @@ impl BodyWriter<'_> {
             let n = idx(block.matrix.len());
             let mut s = Stores::default();
             s.array2(g, quote!(m), &block.matrix, false);
-            let entries: Vec<NodeId> = s.entries.iter().map(|e| e.1).collect();
-            let body = self.call.body(&entries);
-            self.ops += body.ops;
-            let lets = &body.lets;
-            let fills = &s.fills;
-            let assigns = s.entries.iter().map(|(target, x)| {
-                let e = &body.roots[x];
-                quote!(#target = #e;)
-            });
+            let body = self.stores_body(&s);
             let name = quote::format_ident!("aux{}", b);
             out.extend(quote! {
                 let #name = {
                     let mut m = [[0.0f64; #n]; #n];
-                    #(#lets)* #(#fills)* #(#assigns)*
+                    #body
                     ::mechgen_runtime::linalg::inverse::<#n>(&m)
                 };
             });

@@ -54,56 +54,53 @@ impl Lowerer<'_> {
     /// `[coordinates]` are the names of the coordinate rates, declared here too; they are visible
     /// in `[quasi_velocities]` only.
     pub(super) fn velocities(&mut self, raw: Velocities) -> Vec<String> {
-        let mut velocities = Vec::new();
-        match (raw.velocities, raw.quasi_velocities) {
-            (Some(v), None) => {
-                for k in &v.get_ref().u {
-                    if self.declare(k, Name::Velocity(velocities.len())) {
-                        velocities.push(k.get_ref().clone());
-                    }
-                }
-                if velocities.is_empty() {
-                    self.error("a model needs at least one quasi-velocity", v.span(), None);
-                }
-            }
-            (None, Some(qv)) => {
-                for (k, _) in &qv.get_ref().0 {
-                    if self.declare(k, Name::Velocity(velocities.len())) {
-                        velocities.push(k.get_ref().clone());
-                    }
-                }
-                if velocities.is_empty() {
-                    self.error("a model needs at least one quasi-velocity", qv.span(), None);
-                }
-                for (i, (c, rate)) in raw.coordinates.get_ref().0.iter().enumerate() {
-                    match rate.get_ref() {
-                        RawExpr::Text(name) => {
-                            self.declare(&Spanned::new(rate.span(), name.clone()), Name::Rate(i));
-                        }
-                        RawExpr::Number(_) => self.error(
-                            format!("with [quasi_velocities], the value of coordinate `{}` is the name of its rate", c.get_ref()),
-                            rate.span(),
-                            Some(&format!("e.g. `{} = \"{}_dot\"`; [quasi_velocities] then defines u = P(t,q) q̇ + h over these names", c.get_ref(), c.get_ref())),
-                        ),
-                    }
-                }
-            }
+        // The names to declare, where to report an empty list, and whether to (one error each).
+        let (names, span, check_empty): (Vec<&Spanned<String>>, _, bool) = match (raw.velocities, raw.quasi_velocities) {
+            (Some(v), None) => (v.get_ref().u.iter().collect(), v.span(), true),
+            (None, Some(qv)) => (qv.get_ref().0.iter().map(|(k, _)| k).collect(), qv.span(), true),
             (Some(v), Some(qv)) => {
                 self.error("[velocities] and [quasi_velocities] both declare the quasi-velocities", qv.span(), Some("keep [velocities] (rates in [coordinates]) or [quasi_velocities] (u = P q̇ + h)"));
                 // Read on with [velocities], so that this is the only error.
-                for k in &v.get_ref().u {
-                    if self.declare(k, Name::Velocity(velocities.len())) {
-                        velocities.push(k.get_ref().clone());
-                    }
-                }
+                (v.get_ref().u.iter().collect(), v.span(), false)
             }
-            (None, None) => self.error(
-                "a model needs [velocities] or [quasi_velocities]",
-                raw.coordinates.span(),
-                Some("[velocities] u = [..] with rates in [coordinates], or [quasi_velocities] u_k = \"P_k q̇ + h_k\""),
-            ),
+            (None, None) => {
+                self.error(
+                    "a model needs [velocities] or [quasi_velocities]",
+                    raw.coordinates.span(),
+                    Some("[velocities] u = [..] with rates in [coordinates], or [quasi_velocities] u_k = \"P_k q̇ + h_k\""),
+                );
+                return Vec::new();
+            }
+        };
+        let mut velocities = Vec::new();
+        for k in names {
+            if self.declare(k, Name::Velocity(velocities.len())) {
+                velocities.push(k.get_ref().clone());
+            }
+        }
+        if check_empty && velocities.is_empty() {
+            self.error("a model needs at least one quasi-velocity", span, None);
+        }
+        if raw.velocities.is_none() && raw.quasi_velocities.is_some() {
+            self.rate_names(raw.coordinates);
         }
         velocities
+    }
+
+    /// With `[quasi_velocities]`, the values of `[coordinates]` name the coordinate rates.
+    fn rate_names(&mut self, coordinates: &Spanned<Ordered<Spanned<RawExpr>>>) {
+        for (i, (c, rate)) in coordinates.get_ref().0.iter().enumerate() {
+            match rate.get_ref() {
+                RawExpr::Text(name) => {
+                    self.declare(&Spanned::new(rate.span(), name.clone()), Name::Rate(i));
+                }
+                RawExpr::Number(_) => self.error(
+                    format!("with [quasi_velocities], the value of coordinate `{}` is the name of its rate", c.get_ref()),
+                    rate.span(),
+                    Some(&format!("e.g. `{} = \"{}_dot\"`; [quasi_velocities] then defines u = P(t,q) q̇ + h over these names", c.get_ref(), c.get_ref())),
+                ),
+            }
+        }
     }
 
     /// `[definitions]`, in order: each can use the ones before it. A definition with errors

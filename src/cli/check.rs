@@ -19,12 +19,7 @@ pub fn check(file: &str) -> Result<String, CliError> {
     line(
         "kinematics",
         match r.p_form {
-            Some(p) => format!("[quasi_velocities] u = P q̇ + h: W = P⁻¹, w = −P⁻¹h derived (P {})", match p {
-                mechgen_codegen::expr::linsolve::Structure::Identity => "is the identity",
-                mechgen_codegen::expr::linsolve::Structure::Permutation => "is a scaled permutation",
-                mechgen_codegen::expr::linsolve::Structure::Triangular => "is triangular: substitution",
-                mechgen_codegen::expr::linsolve::Structure::General => "general: Cramer's rule per block of up to 8, larger state-dependent blocks inverted at run time",
-            }),
+            Some(p) => format!("[quasi_velocities] u = P q̇ + h: W = P⁻¹, w = −P⁻¹h derived (P {})", p.describe()),
             None => "rates q̇ = W u + w as written in [coordinates]".to_string(),
         },
     );

@@ -32,6 +32,16 @@ pub enum Structure {
 }
 
 impl Structure {
+    /// As `mechgen check` reports the structure of `P`.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Structure::Identity => "is the identity",
+            Structure::Permutation => "is a scaled permutation",
+            Structure::Triangular => "is triangular: substitution",
+            Structure::General => "general: Cramer's rule per block of up to 8, larger state-dependent blocks inverted at run time",
+        }
+    }
+
     pub fn of(g: &Graph, p: &[Vec<NodeId>]) -> Structure {
         let n = p.len();
         let nz = |i: usize, j: usize| !g.is_zero(p[i][j]);

@@ -21,14 +21,8 @@ use crate::expr::{Graph, NodeId, Var};
 /// How `W' y = p` was solved, for `mechgen check`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum WSolve {
-    /// `W = I` (`u = q̇`): `y = p`.
-    Identity,
-    /// A permutation (possibly with constant nonzero scales).
-    Permutation,
-    /// Triangular: substitution without fill-in.
-    Triangular,
-    /// General: Cramer's rule (small `n`) or elimination.
-    General,
+    /// Solved (`expr::linsolve`) for a `W` of this structure.
+    Solved(Structure),
     /// `[quasi_velocities]` gave `P = W⁻¹`: `y = P' p`, no solve at all.
     FromP,
 }
@@ -36,10 +30,10 @@ pub enum WSolve {
 impl WSolve {
     pub fn describe(self) -> &'static str {
         match self {
-            WSolve::Identity => "W = I: y = p",
-            WSolve::Permutation => "W is a (scaled) permutation: y read off p",
-            WSolve::Triangular => "W is triangular: y by substitution",
-            WSolve::General => "W general: y by Cramer's rule per block of up to 8, larger state-dependent blocks inverted at run time",
+            WSolve::Solved(Structure::Identity) => "W = I: y = p",
+            WSolve::Solved(Structure::Permutation) => "W is a (scaled) permutation: y read off p",
+            WSolve::Solved(Structure::Triangular) => "W is triangular: y by substitution",
+            WSolve::Solved(Structure::General) => "W general: y by Cramer's rule per block of up to 8, larger state-dependent blocks inverted at run time",
             WSolve::FromP => "u = P q̇ + h given: y = P' p, no solve",
         }
     }
@@ -158,12 +152,7 @@ pub fn boltzmann_hamel(
 /// `y` with `W' y = p`, where row `j` of `W'` is `X_j` (`expr::linsolve`: singular only where
 /// `W` is).
 fn solve_wt(g: &mut Graph, x: &[Vec<NodeId>], p: &[NodeId]) -> Result<(Vec<NodeId>, WSolve), EnergyError> {
-    let kind = match Structure::of(g, x) {
-        Structure::Identity => WSolve::Identity,
-        Structure::Permutation => WSolve::Permutation,
-        Structure::Triangular => WSolve::Triangular,
-        Structure::General => WSolve::General,
-    };
+    let kind = WSolve::Solved(Structure::of(g, x));
     let (y, _) = linsolve::solve(g, x, p).map_err(|col| EnergyError::SingularW { col })?;
     Ok((y, kind))
 }
@@ -194,7 +183,7 @@ mod tests {
         let kinetic = g.add(t1, t2);
         let forces: Vec<NodeId> = (0..3).map(|i| g.var(Var::Param(2 + i))).collect();
         let e = boltzmann_hamel(&mut g, kinetic, None, &forces, &[], &rates, None).unwrap();
-        assert_eq!(e.w_solve, WSolve::General);
+        assert_eq!(e.w_solve, WSolve::Solved(Structure::General));
         let (pm, pj, f1, f2, tau) = (1.7, 0.3, 0.4, -1.1, 0.25);
         let env = Env { t: 0.0, q: &[0.3, -0.2, 0.9], u: &[0.5, -0.8, 1.3], p: &[pm, pj, f1, f2, tau], r: &[] };
         let f = g.eval_many(&e.force, &env);
@@ -218,7 +207,7 @@ mod tests {
         let c = g.call(Func::Cos, th);
         let v = g.scale(-9.81, c);
         let e = boltzmann_hamel(&mut g, kinetic, Some(v), &[], &[], &[w], None).unwrap();
-        assert_eq!(e.w_solve, WSolve::Identity);
+        assert_eq!(e.w_solve, WSolve::Solved(Structure::Identity));
         let env = Env { t: 0.0, q: &[0.7], u: &[2.0], p: &[], r: &[] };
         assert!((g.eval_many(&e.force, &env)[0] + 9.81 * 0.7f64.sin()).abs() < 1e-14);
     }

@@ -135,10 +135,14 @@ impl MassInverse {
     }
 }
 
+/// Whether every off-diagonal entry of `m` is symbolically zero.
+pub fn is_diagonal(g: &Graph, m: &[Vec<NodeId>]) -> bool {
+    m.iter().enumerate().all(|(i, row)| row.iter().enumerate().all(|(j, &x)| i == j || g.is_zero(x)))
+}
+
 /// How `M` can be inverted symbolically, if it can.
 pub fn mass_form(g: &Graph, mass: &[Vec<NodeId>]) -> Option<MassForm> {
-    let diagonal = mass.iter().enumerate().all(|(i, row)| row.iter().enumerate().all(|(j, &x)| i == j || g.is_zero(x)));
-    if diagonal {
+    if is_diagonal(g, mass) {
         return Some(MassForm::Diagonal);
     }
     let constant = mass.iter().flatten().all(|&x| g.depends(x).params_only());

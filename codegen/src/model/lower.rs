@@ -127,7 +127,7 @@ pub struct ModelDef {
 impl ModelDef {
     /// Whether `M` is diagonal by structure: every off-diagonal entry is symbolically zero.
     pub fn mass_is_diagonal(&self) -> bool {
-        self.mass.iter().enumerate().all(|(i, row)| row.iter().enumerate().all(|(j, &x)| i == j || self.graph.is_zero(x)))
+        crate::reduced::is_diagonal(&self.graph, &self.mass)
     }
 }
 

@@ -120,13 +120,20 @@ pub fn initial_state(def: &ModelDef, derived: &Derived) -> (Vec<Diagnostic>, Vec
     (diags, ranks)
 }
 
+/// The parameter defaults and the initial coordinates of `[initial]` (guesses, before
+/// consistent initialization), at `t = 0`.
+fn initial_guess(def: &ModelDef) -> (Vec<f64>, Vec<f64>) {
+    let p: Vec<f64> = def.params.iter().map(|p| p.1).collect();
+    let q = def.graph.eval_many(&def.initial_q, &crate::expr::Env { t: 0.0, q: &[], u: &[], p: &p, r: &[] });
+    (p, q)
+}
+
 /// `[quasi_velocities]`: `P = ∂u/∂q̇` must be invertible at the initial coordinates (as given:
 /// `W = P⁻¹` is needed before consistent initialization can even start). A pivot of the symbolic
 /// elimination that vanishes there, relative to the largest, makes it singular.
 fn singular_p(def: &ModelDef) -> Option<Diagnostic> {
     let pf = def.p_form.as_ref()?;
-    let p: Vec<f64> = def.params.iter().map(|p| p.1).collect();
-    let q = def.graph.eval_many(&def.initial_q, &crate::expr::Env { t: 0.0, q: &[], u: &[], p: &p, r: &[] });
+    let (p, q) = initial_guess(def);
     let pivots = def.graph.eval_many(&pf.pivots, &crate::expr::Env { t: 0.0, q: &q, u: &[], p: &p, r: &[] });
     let scale = pivots.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     let (k, bad) = pivots.iter().enumerate().find(|(_, x)| x.abs().partial_cmp(&(1e-12 * scale)) != Some(std::cmp::Ordering::Greater))?;
@@ -145,8 +152,7 @@ fn span_of(def: &ModelDef, derived: &Derived, mode: usize, quantity: &str, fallb
         "F" => return def.spans.force.clone(),
         _ => {}
     }
-    let p: Vec<f64> = def.params.iter().map(|p| p.1).collect();
-    let q = def.graph.eval_many(&def.initial_q, &crate::expr::Env { t: 0.0, q: &[], u: &[], p: &p, r: &[] });
+    let (p, q) = initial_guess(def);
     let u = def.graph.eval_many(&def.initial_u, &crate::expr::Env { t: 0.0, q: &q, u: &[], p: &p, r: &[] });
     let env = crate::expr::Env { t: 0.0, q: &q, u: &u, p: &p, r: &[] };
     for &c in &def.modes[mode].constraints {

@@ -19,6 +19,19 @@ fn is_above(x: f64, y: f64) -> bool {
     matches!(x.partial_cmp(&y), Some(std::cmp::Ordering::Greater))
 }
 
+/// Step `k` of both factorizations: `L_kk = √pivot`, its reciprocal kept, column `k` of `L`
+/// below the diagonal scaled by it (one division per pivot).
+#[inline(always)]
+fn take_pivot<const R: usize>(a: &mut [[f64; R]; R], inv_diag: &mut [f64; R], k: usize, pivot: f64) {
+    let lkk = pivot.sqrt();
+    let inv = 1.0 / lkk;
+    a[k][k] = lkk;
+    inv_diag[k] = inv;
+    for row in a.iter_mut().skip(k + 1) {
+        row[k] *= inv;
+    }
+}
+
 /// A factorization `P' G P = L L'` of a symmetric positive semi-definite `R × R` matrix.
 #[derive(Clone, Copy, Debug)]
 pub struct FixedCholesky<const R: usize> {
@@ -102,13 +115,7 @@ impl<const R: usize> FixedCholesky<R> {
                 }
                 perm.swap(k, p);
             }
-            let lkk = pivot.sqrt();
-            let inv = 1.0 / lkk;
-            a[k][k] = lkk;
-            inv_diag[k] = inv;
-            for i in k + 1..R {
-                a[i][k] *= inv;
-            }
+            take_pivot(a, inv_diag, k, pivot);
             for j in k + 1..R {
                 let ljk = a[j][k];
                 if ljk != 0.0 {
@@ -135,13 +142,7 @@ impl<const R: usize> FixedCholesky<R> {
             if !is_above(pivot, tol) {
                 return Err(LinalgError::SmallPivot { index: k, pivot, max_diag });
             }
-            let lkk = pivot.sqrt();
-            let inv = 1.0 / lkk;
-            a[k][k] = lkk;
-            inv_diag[k] = inv;
-            for i in k + 1..R {
-                a[i][k] *= inv;
-            }
+            take_pivot(a, inv_diag, k, pivot);
             for j in k + 1..R {
                 let ljk = a[j][k];
                 for i in j..R {

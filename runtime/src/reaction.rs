@@ -9,12 +9,18 @@
 //!   `B' = L⁻¹ A'` obtained by a triangular solve, never by inverting `M`.
 //! - `G⁺ c` is never formed. When the system is consistent every solution of `G λ = c` gives the
 //!   same `A'λ` (if `G d = 0` then `|L⁻¹ A' d|² = d'G d = 0`, so `A'd = 0`), so the basic solution of
-//!   a rank-revealing pivoted Cholesky of `G` gives exactly the paper's reaction (2.5).
-//!   With full row rank this *is* (2.6), and an unpivoted Cholesky is tried first.
-//! - The consistency residual `|G λ − c|` is always computed and reported; an inconsistent
-//!   constraint set is an error ([`ReactionError::Inconsistent`]), never hidden.
+//!   a rank-revealing pivoted Cholesky of `G` (root-free, `L D L'`) gives exactly the paper's
+//!   reaction (2.5). With full row rank this *is* (2.6).
+//! - Pivots are measured on the equilibrated `S G S` (`S = diag(G_ii^{-1/2})`) without forming it
+//!   ([`PivotScale::Equilibrated`]), so that the rank decision does not depend on the scale of
+//!   each constraint row.
+//! - The previous call's decision (pivot order and rank) is tried first ([`PivotMemory`]): along a
+//!   motion in one mode it rarely changes, and checking it costs no pivot search.
+//! - The consistency residual `|G λ − c|` (of the rows the basic solution leaves out) is always
+//!   computed and reported; an inconsistent constraint set is an error
+//!   ([`ReactionError::Inconsistent`]), never hidden.
 
-use crate::linalg::{LinalgError, PivotedCholesky};
+use crate::linalg::{LinalgError, PivotScale, PivotedCholesky};
 use nalgebra::allocator::Allocator;
 use nalgebra::{Cholesky, DefaultAllocator, Dim, OMatrix, OVector, U1};
 use std::fmt;
@@ -22,8 +28,8 @@ use std::fmt;
 /// Which formula to use for `λ`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum ReactionMethod {
-    /// Unpivoted Cholesky of `G` (2.6) while the mode was full-rank at the previous call, falling
-    /// back to the pivoted factorization (2.5) on a small pivot; pivoted while it was rank-deficient.
+    /// The previous call's rank decision first ([`PivotMemory`]: the identity order at full rank,
+    /// (2.6), when there is none), the greedy pivoted factorization (2.5) when it no longer holds.
     #[default]
     Auto,
     /// (2.6) only: an error ([`ReactionError::RankDeficient`]) if `G` is (numerically) singular.
@@ -35,7 +41,8 @@ pub enum ReactionMethod {
 /// Tolerances and method of the reaction computation.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ReactionOptions {
-    /// Pivots of `G` below `rank_tol_rel · max_i G_ii` are treated as zero (rank decision).
+    /// Pivots of the equilibrated `G` (unit diagonal, [`PivotScale::Equilibrated`]) at or below
+    /// `rank_tol_rel` are treated as zero (rank decision).
     ///
     /// Default `1e-12`. Why: forming `G = B B'` and eliminating costs a relative round-off of
     /// about `m · ε ≈ 1e-15` of `max G_ii`, which is what a truly dependent row leaves as its Schur
@@ -44,7 +51,8 @@ pub struct ReactionOptions {
     /// to the others is below about `1e-6`: a constraint set that close to redundancy is redundant for
     /// all practical purposes, and treating it as independent would produce a `λ` amplified by 1e12.
     pub rank_tol_rel: f64,
-    /// `|G λ − c| / |c|` above this is reported as [`ReactionError::Inconsistent`]. Default `1e-8`.
+    /// A backward error of the solve ([`ReactionStats::residual_rel`]) above this is reported as
+    /// [`ReactionError::Inconsistent`]. Default `1e-8`.
     pub consistency_tol_rel: f64,
     pub method: ReactionMethod,
 }
@@ -87,19 +95,39 @@ impl fmt::Display for ReactionError {
 impl std::error::Error for ReactionError {}
 
 /// Figures of one reaction computation.
+///
+/// The residuals are kept squared, and their square roots taken only when they are read
+/// ([`residual`](Self::residual), [`residual_rel`](Self::residual_rel)): a square root costs as
+/// much as the rest of a small reaction solve on some machines, and the right-hand side needs
+/// only comparisons.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ReactionStats {
     /// Active rows `m`.
     pub rows: usize,
     /// Numerical rank of `A` (of `G`).
     pub rank: usize,
-    /// `|G λ − c|₂`.
-    pub residual: f64,
-    /// The backward error `|Ĝ μ − ĉ| / (‖Ĝ‖ |μ| + |ĉ|)` of the equilibrated system (0 when
-    /// both are 0): a few ε for a consistent solve, O(1) for contradictory constraints.
-    pub residual_rel: f64,
-    /// Whether the pivoted factorization (2.5) was used.
+    /// `|G λ − c|₂²`.
+    pub residual_sq: f64,
+    /// The backward error of the equilibrated system, squared ([`residual_rel`](Self::residual_rel)).
+    pub residual_rel_sq: f64,
+    /// Whether formula (2.5) was used: a pivot search in this call, or rows left out of the basis.
     pub pivoted: bool,
+}
+
+impl ReactionStats {
+    /// The figures of a mode without constraint rows.
+    pub const UNCONSTRAINED: ReactionStats = ReactionStats { rows: 0, rank: 0, residual_sq: 0.0, residual_rel_sq: 0.0, pivoted: false };
+
+    /// `|G λ − c|₂`.
+    pub fn residual(&self) -> f64 {
+        self.residual_sq.sqrt()
+    }
+
+    /// The backward error `|Ĝ μ − ĉ| / ((tr Ĝ)² |μ|² + |ĉ|²)^{1/2}` of the equilibrated system
+    /// (0 when all are 0): a few ε for a consistent solve, O(1) for contradictory constraints.
+    pub fn residual_rel(&self) -> f64 {
+        self.residual_rel_sq.sqrt()
+    }
 }
 
 fn all_finite<R: Dim, C: Dim>(a: &OMatrix<f64, R, C>, rows: usize) -> bool
@@ -109,49 +137,118 @@ where
     (0..a.ncols()).all(|j| (0..rows).all(|i| a[(i, j)].is_finite()))
 }
 
-/// The rank decision of `method` on one matrix `G` of `rows` rows, shared by
-/// [`ReactionSolver::solve`] and the fixed-size [`solve_reduced`](crate::reduced::solve_reduced):
-/// `factor(false)` tries the unpivoted factorization (returning `rows`, or
-/// [`LinalgError::SmallPivot`]), `factor(true)` the pivoted one (returning the rank). With
-/// [`ReactionMethod::Auto`] the unpivoted one is tried while the previous call was full-rank;
-/// `last_full_rank` is updated.
-pub(crate) fn decide_rank(
-    method: ReactionMethod,
-    last_full_rank: &mut bool,
+/// Modes of up to this many rows remember the pivot order of their last rank decision
+/// ([`PivotMemory`]); larger ones remember only whether it was full-rank.
+pub const REMEMBERED_ROWS: usize = 32;
+
+/// The rank decision of the previous call, which [`ReactionMethod::Auto`] tries first.
+///
+/// Why: along a motion in one mode the rank of `A` and a good set of pivot rows rarely change.
+/// Refactorizing `G` in the remembered order ([`PivotedCholesky::factor_ordered`]) and checking
+/// that the decision still holds costs no pivot search and no swap, and keeps the basic
+/// solution's basis from flipping between rows of nearly equal pivots. A decision that no longer
+/// holds (a pivot fell to the tolerance or below [`KEEP_ORDER_REL`](crate::linalg::pivoted_cholesky::KEEP_ORDER_REL)
+/// of the largest, or a dropped row came back) is made afresh by the greedy pivoted factorization.
+/// With nothing remembered, the order tried is the identity at full rank: formula (2.6).
+#[derive(Clone, Copy, Debug)]
+pub struct PivotMemory {
+    order: [u8; REMEMBERED_ROWS],
+    /// Rows of the remembered decision (0: none).
     rows: usize,
-    mut factor: impl FnMut(bool) -> Result<usize, LinalgError>,
-) -> Result<usize, ReactionError> {
+    rank: usize,
+    /// Modes of more than [`REMEMBERED_ROWS`] rows: whether the last decision dropped rows.
+    last_deficient: bool,
+}
+
+impl Default for PivotMemory {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl PivotMemory {
+    pub const fn new() -> Self {
+        Self { order: [0; REMEMBERED_ROWS], rows: 0, rank: 0, last_deficient: false }
+    }
+
+    /// The order and rank to try for `rows` rows: the remembered ones, or (none remembered for
+    /// this row count) the identity at full rank.
+    fn recall(&mut self, rows: usize) -> (&[u8], usize) {
+        if self.rows != rows {
+            for (k, o) in self.order.iter_mut().enumerate().take(rows) {
+                *o = k as u8;
+            }
+            (self.rows, self.rank) = (rows, rows);
+        }
+        (&self.order[..rows], self.rank)
+    }
+
+    pub(crate) fn remember(&mut self, perm: &[usize], rank: usize) {
+        for (o, &p) in self.order.iter_mut().zip(perm) {
+            *o = p as u8;
+        }
+        (self.rows, self.rank) = (perm.len(), rank);
+    }
+}
+
+/// The factorizations a rank decision chooses from ([`decide_rank`]), on one matrix `G`.
+pub(crate) trait RankRevealing {
+    /// Unpivoted; [`LinalgError::SmallPivot`] on a pivot at the tolerance.
+    fn unpivoted(&mut self) -> Result<(), LinalgError>;
+    /// In `order` (row indices) with rank `rank`; whether the decision holds.
+    fn ordered(&mut self, order: &[u8], rank: usize) -> Result<bool, LinalgError>;
+    /// Greedy pivoted; the rank.
+    fn pivoted(&mut self) -> Result<usize, LinalgError>;
+    /// The permutation of the last factorization.
+    fn perm(&self) -> &[usize];
+}
+
+/// The rank decision of `method` on one matrix `G` of `rows` rows, shared by
+/// [`ReactionSolver::solve`] and the fixed-size [`solve_reduced`](crate::reduced::solve_reduced).
+/// [`ReactionMethod::Auto`] tries the remembered decision first ([`PivotMemory`], updated here).
+pub(crate) fn decide_rank(method: ReactionMethod, memory: &mut PivotMemory, rows: usize, f: &mut impl RankRevealing) -> Result<usize, ReactionError> {
     let to_reaction_err = |e: LinalgError| match e {
         LinalgError::NonFinite { .. } => ReactionError::NonFinite { quantity: "G" },
         LinalgError::SmallPivot { .. } => unreachable!("pivoted factorization does not fail on small pivots"),
     };
     let rank = match method {
-        ReactionMethod::PseudoInverse => factor(true).map_err(to_reaction_err)?,
-        ReactionMethod::FullRank => match factor(false) {
-            Ok(r) => r,
+        ReactionMethod::PseudoInverse => f.pivoted().map_err(to_reaction_err)?,
+        ReactionMethod::FullRank => match f.unpivoted() {
+            Ok(()) => rows,
             Err(LinalgError::SmallPivot { .. }) => {
-                let rank = factor(true).map_err(to_reaction_err)?;
+                let rank = f.pivoted().map_err(to_reaction_err)?;
                 return Err(ReactionError::RankDeficient { rank, rows });
             }
             Err(e) => return Err(to_reaction_err(e)),
         },
+        ReactionMethod::Auto if rows <= REMEMBERED_ROWS => {
+            let (order, rank_try) = memory.recall(rows);
+            if f.ordered(order, rank_try).map_err(to_reaction_err)? {
+                rank_try
+            } else {
+                let rank = f.pivoted().map_err(to_reaction_err)?;
+                memory.remember(f.perm(), rank);
+                rank
+            }
+        }
         ReactionMethod::Auto => {
-            let fast = if *last_full_rank {
-                match factor(false) {
-                    Ok(r) => Some(r),
+            let fast = if memory.last_deficient {
+                None
+            } else {
+                match f.unpivoted() {
+                    Ok(()) => Some(rows),
                     Err(LinalgError::SmallPivot { .. }) => None,
                     Err(e) => return Err(to_reaction_err(e)),
                 }
-            } else {
-                None
             };
-            match fast {
+            let rank = match fast {
                 Some(r) => r,
-                None => factor(true).map_err(to_reaction_err)?,
-            }
+                None => f.pivoted().map_err(to_reaction_err)?,
+            };
+            memory.last_deficient = rank < rows;
+            rank
         }
     };
-    *last_full_rank = rank == rows;
     Ok(rank)
 }
 
@@ -173,56 +270,84 @@ pub(crate) const DROPPED_RESIDUAL_REL: f64 = 1e-12;
 /// seed's S1) have pivots at round-off, below the floor, and keep their rank: `dropped_pivot`
 /// (the largest pivot left out, relative) tells without refactorizing, so that the redundant
 /// modes pay nothing for this.
-pub(crate) fn revisit_rank(method: ReactionMethod, rank: usize, rows: usize, dropped_pivot: f64, residual_rel: f64) -> bool {
-    method != ReactionMethod::FullRank && rank < rows && dropped_pivot > RANK_TOL_FLOOR && residual_rel > DROPPED_RESIDUAL_REL
+/// (`res` is the residual of the decision.)
+pub(crate) fn revisit_rank(method: ReactionMethod, rank: usize, rows: usize, dropped_pivot: f64, res: &Residual2) -> bool {
+    method != ReactionMethod::FullRank
+        && rank < rows
+        && dropped_pivot > RANK_TOL_FLOOR
+        && res.backward_error_sq() > DROPPED_RESIDUAL_REL * DROPPED_RESIDUAL_REL
 }
 
-/// `1/√G_ii`, or 1 for a zero row (of `A`, hence of `G`): the equilibration `Ĝ = S G S`,
-/// `ĉ = S c`, `λ = S μ` that makes the rank decision and the consistency test independent of
-/// the scale of each constraint row (a row of `A` multiplied by 1e-8, or a constraint on a body
-/// 1e8 times heavier than the others, is neither more nor less dependent).
-pub(crate) fn equilibration(g_ii: f64) -> f64 {
-    if g_ii > 0.0 {
-        1.0 / g_ii.sqrt()
-    } else {
-        1.0
-    }
-}
-
-/// The stats of a solve of the equilibrated `Ĝ μ = ĉ` with residual norms `res`; or [`ReactionError::Inconsistent`] when the backward error
-/// `|Ĝ μ − ĉ| / (‖Ĝ‖ |μ| + |ĉ|)` is not at most `tol_rel` (NaN included). A backward-stable
+/// The stats of a solve of the equilibrated `Ĝ μ = ĉ` with residual norms `res`; or
+/// [`ReactionError::Inconsistent`] when the backward error
+/// `|Ĝ μ − ĉ| / ((tr Ĝ)² |μ|² + |ĉ|²)^{1/2}` is not at most `tol_rel` (NaN included). (The
+/// denominator is the Euclidean combination of the usual `‖Ĝ‖ |μ| + |ĉ|`, within a factor √2
+/// of it, so that the test needs no square root.) A backward-stable
 /// solve of a consistent system has a backward error of a few ε whatever the condition number
 /// (a residual relative to `|c|` alone grows with it and flags consistent, ill-conditioned
 /// systems); an inconsistent one leaves the part of `ĉ` outside the range of `Ĝ`, O(1).
 pub(crate) fn consistency(res: &Residual2, rank: usize, rows: usize, pivoted: bool, tol_rel: f64) -> Result<ReactionStats, ReactionError> {
-    let (residual, residual_rel) = (res.unscaled, res.backward_error());
-    let within = matches!(residual_rel.partial_cmp(&tol_rel), Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal));
+    let (residual_sq, residual_rel_sq) = (res.u2, res.backward_error_sq());
+    let within = matches!(residual_rel_sq.partial_cmp(&(tol_rel * tol_rel)), Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal));
     if !within {
-        return Err(ReactionError::Inconsistent { residual, relative: residual_rel, rank, rows });
+        return Err(ReactionError::Inconsistent { residual: residual_sq.sqrt(), relative: residual_rel_sq.sqrt(), rank, rows });
     }
-    Ok(ReactionStats { rows, rank, residual, residual_rel, pivoted })
+    Ok(ReactionStats { rows, rank, residual_sq, residual_rel_sq, pivoted })
 }
 
 /// The squared norms of a solve of `G λ = c` that [`consistency`] needs.
+///
+/// The equilibrated system is `Ĝ μ = ĉ` with `Ĝ = S G S`, `ĉ = S c`, `λ = S μ`,
+/// `S² = diag(w)` ([`PivotScale::Equilibrated`](crate::linalg::PivotScale)); its norms come from
+/// `G`, `λ`, `c` and `w` directly, without forming it. The norm of `Ĝ` is its trace (the number
+/// of nonzero rows, since `Ĝ` has a unit diagonal): for a positive semi-definite matrix it bounds
+/// the 2-norm and the Frobenius norm from above, exceeds the Frobenius norm by at most `√m`, and
+/// costs `m` products instead of `m²`.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Residual2 {
-    /// `|Ĝ μ − ĉ|²`, `|ĉ|²`, `‖Ĝ‖²_F`, `|μ|²` of the equilibrated system.
+    /// `|Ĝ μ − ĉ|²`, `|ĉ|²`, `(tr Ĝ)²`, `|μ|²` of the equilibrated system.
     pub r2: f64,
     pub c2: f64,
     pub g2: f64,
     pub mu2: f64,
-    /// `|G λ − c|` of the unscaled system (`(G λ − c)_i = (Ĝ μ − ĉ)_i / s_i`).
-    pub unscaled: f64,
+    /// `|G λ − c|²` of the unscaled system.
+    pub u2: f64,
+}
+
+/// Sums of [`Residual2`] over the rows (shared by the generic and the fixed-size residuals).
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct ResidualSums {
+    r2: f64,
+    c2: f64,
+    trace: f64,
+    mu2: f64,
+    u2: f64,
+}
+
+impl ResidualSums {
+    /// Row `i`: `s = (G λ − c)_i`, `c_i`, `λ_i`, `G_ii` and `w_i`.
+    #[inline(always)]
+    pub fn add_row(&mut self, s: f64, c_i: f64, lambda_i: f64, g_ii: f64, w_i: f64) {
+        self.r2 += s * s * w_i;
+        self.u2 += s * s;
+        self.c2 += c_i * c_i * w_i;
+        self.trace += g_ii * w_i;
+        // μ_i = λ_i / s_i, s_i² = w_i = 1/G_ii (1 for a zero row).
+        self.mu2 += lambda_i * lambda_i * if g_ii > 0.0 { g_ii } else { 1.0 };
+    }
+
+    pub fn finish(self) -> Residual2 {
+        Residual2 { r2: self.r2, c2: self.c2, g2: self.trace * self.trace, mu2: self.mu2, u2: self.u2 }
+    }
 }
 
 impl Residual2 {
-    /// `|G λ − c| / (‖G‖ |λ| + |c|)` (see [`consistency`]).
-    pub fn backward_error(&self) -> f64 {
-        let scale = (self.g2 * self.mu2).sqrt() + self.c2.sqrt();
-        let r = self.r2.sqrt();
+    /// The square of the backward error of [`consistency`].
+    pub fn backward_error_sq(&self) -> f64 {
+        let scale = self.g2 * self.mu2 + self.c2;
         if scale > 0.0 {
-            r / scale
-        } else if r == 0.0 {
+            self.r2 / scale
+        } else if self.r2 == 0.0 {
             0.0
         } else {
             f64::INFINITY
@@ -230,24 +355,64 @@ impl Residual2 {
     }
 }
 
-/// [`Residual2`] of `Ĝ μ = ĉ` over the first `m` rows, `scale` the equilibration.
-fn residual2<C: Dim>(g: &OMatrix<f64, C, C>, mu: &OVector<f64, C>, c: &OVector<f64, C>, scale: &OVector<f64, C>, m: usize) -> Residual2
+/// [`Residual2`] of the basic solution `λ` of `G λ = c` (first `m` rows) from `factor`.
+///
+/// Only the rows the basic solution leaves out contribute to the residual: on the pivot rows it
+/// is the round-off of a backward-stable solve by construction, while a left-out row carries the
+/// whole consistency condition (1.3), `(G λ − c)_i = 0` for a row that depends on the pivot rows.
+/// A full-rank solve is consistent by definition and has residual 0.
+fn residual2<C: Dim>(g: &OMatrix<f64, C, C>, lambda: &OVector<f64, C>, c: &OVector<f64, C>, factor: &PivotedCholesky<C>, m: usize) -> Residual2
 where
     DefaultAllocator: Allocator<C, C> + Allocator<C>,
 {
-    let (mut r2, mut c2, mut g2, mut mu2, mut u2) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    let w = factor.weights();
+    let pivot_rows = &factor.perm()[..factor.rank()];
+    let mut sums = ResidualSums::default();
     for i in 0..m {
-        let mut s = -c[i];
-        for j in 0..m {
-            s += g[(i, j)] * mu[j];
-            g2 += g[(i, j)] * g[(i, j)];
+        let mut s = 0.0;
+        if !pivot_rows.contains(&i) {
+            s = -c[i];
+            for j in 0..m {
+                s += g[(i, j)] * lambda[j];
+            }
         }
-        r2 += s * s;
-        u2 += (s / scale[i]) * (s / scale[i]);
-        c2 += c[i] * c[i];
-        mu2 += mu[i] * mu[i];
+        sums.add_row(s, c[i], lambda[i], g[(i, i)], w[i]);
     }
-    Residual2 { r2, c2, g2, mu2, unscaled: u2.sqrt() }
+    sums.finish()
+}
+
+/// [`RankRevealing`] on the generic factorization of the leading `m × m` block of `g`.
+struct GenericRank<'a, C: Dim>
+where
+    DefaultAllocator: Allocator<C, C> + Allocator<C>,
+{
+    factor: &'a mut PivotedCholesky<C>,
+    g: &'a OMatrix<f64, C, C>,
+    /// Storage for an order as `factor_ordered` takes it (`C` entries).
+    order: &'a mut [usize],
+    m: usize,
+    tol: f64,
+}
+
+impl<C: Dim> RankRevealing for GenericRank<'_, C>
+where
+    DefaultAllocator: Allocator<C, C> + Allocator<C>,
+{
+    fn unpivoted(&mut self) -> Result<(), LinalgError> {
+        self.factor.factor_unpivoted(self.g, self.m, self.tol)
+    }
+    fn ordered(&mut self, order: &[u8], rank: usize) -> Result<bool, LinalgError> {
+        for (o, &r) in self.order.iter_mut().zip(order) {
+            *o = r as usize;
+        }
+        self.factor.factor_ordered(self.g, self.m, &self.order[..self.m], rank, self.tol)
+    }
+    fn pivoted(&mut self) -> Result<usize, LinalgError> {
+        self.factor.factor_pivoted(self.g, self.m, self.tol)
+    }
+    fn perm(&self) -> &[usize] {
+        self.factor.perm()
+    }
 }
 
 /// Workspace computing the reaction for systems with `U` velocities and up to `C` rows.
@@ -268,11 +433,10 @@ where
     /// `B' = L⁻¹ A'` (first `m` columns).
     bt: OMatrix<f64, U, C>,
     g: OMatrix<f64, C, C>,
-    /// The equilibrated `Ĝ = S G S`, `ĉ = S c` and `S` ([`equilibration`]).
-    g_hat: OMatrix<f64, C, C>,
-    c_hat: OVector<f64, C>,
-    scale: OVector<f64, C>,
+    /// The factorization of `G`, pivots measured on the equilibrated system, and one for a
+    /// revisited rank decision ([`revisit_rank`]).
     factor: PivotedCholesky<C>,
+    factor_retry: PivotedCholesky<C>,
     a_free: OVector<f64, U>,
     c: OVector<f64, C>,
     lambda: OVector<f64, C>,
@@ -284,7 +448,9 @@ where
     udot: OVector<f64, U>,
     tmp_u: OVector<f64, U>,
     rows: usize,
-    last_full_rank: bool,
+    memory: PivotMemory,
+    /// Work storage of [`GenericRank`] (`C` entries, allocated once).
+    order: Vec<usize>,
     /// `M` is diagonal by structure (known at build time): divide instead of factorizing.
     pub diagonal_mass: bool,
 }
@@ -347,10 +513,8 @@ where
             reserve: Some(OMatrix::zeros_generic(u, u)),
             bt: OMatrix::zeros_generic(u, c),
             g: OMatrix::zeros_generic(c, c),
-            g_hat: OMatrix::zeros_generic(c, c),
-            c_hat: OVector::zeros_generic(c, U1),
-            scale: OVector::zeros_generic(c, U1),
-            factor: PivotedCholesky::new(c),
+            factor: PivotedCholesky::with_scale(c, PivotScale::Equilibrated),
+            factor_retry: PivotedCholesky::with_scale(c, PivotScale::Equilibrated),
             a_free: OVector::zeros_generic(u, U1),
             c: OVector::zeros_generic(c, U1),
             lambda: OVector::zeros_generic(c, U1),
@@ -360,7 +524,8 @@ where
             udot: OVector::zeros_generic(u, U1),
             tmp_u: OVector::zeros_generic(u, U1),
             rows: 0,
-            last_full_rank: true,
+            memory: PivotMemory::new(),
+            order: vec![0; c.value()],
             diagonal_mass: false,
         }
     }
@@ -423,7 +588,7 @@ where
         if m == 0 {
             self.udot.copy_from(&self.a_free);
             self.store_cholesky(chol);
-            return Ok(ReactionStats { rows: 0, rank: 0, residual: 0.0, residual_rel: 0.0, pivoted: false });
+            return Ok(ReactionStats::UNCONSTRAINED);
         }
 
         // c = b − A a
@@ -453,45 +618,24 @@ where
             }
         }
 
-        for i in 0..m {
-            self.scale[i] = equilibration(self.g[(i, i)]);
-        }
-        for j in 0..m {
-            for i in 0..m {
-                self.g_hat[(i, j)] = self.scale[i] * self.g[(i, j)] * self.scale[j];
-            }
-            self.c_hat[j] = self.scale[j] * self.c[j];
-        }
-
         let tol = self.options.rank_tol_rel;
-        let (factor, g_hat) = (&mut self.factor, &self.g_hat);
-        let mut rank = decide_rank(self.options.method, &mut self.last_full_rank, m, |pivoted| {
-            if pivoted {
-                factor.factor_pivoted(g_hat, m, tol)
-            } else {
-                factor.factor_unpivoted(g_hat, m, tol).map(|()| m)
-            }
-        })?;
-        // μ (in `lambda` until it is scaled back below).
-        self.factor.solve_basic(&self.c_hat, &mut self.lambda);
-        let mut res = residual2(&self.g_hat, &self.lambda, &self.c_hat, &self.scale, m);
-        if revisit_rank(self.options.method, rank, m, self.factor.dropped_pivot(), res.backward_error()) {
+        let mut rr = GenericRank { factor: &mut self.factor, g: &self.g, order: &mut self.order, m, tol };
+        let mut rank = decide_rank(self.options.method, &mut self.memory, m, &mut rr)?;
+        self.factor.solve_basic(&self.c, &mut self.lambda);
+        let mut res = residual2(&self.g, &self.lambda, &self.c, &self.factor, m);
+        if revisit_rank(self.options.method, rank, m, self.factor.dropped_pivot(), &res) {
             let to_err = |_| ReactionError::NonFinite { quantity: "G" };
-            let rank_kept = self.factor.factor_pivoted(&self.g_hat, m, RANK_TOL_FLOOR).map_err(to_err)?;
-            self.factor.solve_basic(&self.c_hat, &mut self.lambda_retry);
-            let kept = residual2(&self.g_hat, &self.lambda_retry, &self.c_hat, &self.scale, m);
-            if rank_kept > rank && kept.backward_error() < res.backward_error() {
+            let rank_kept = self.factor_retry.factor_pivoted(&self.g, m, RANK_TOL_FLOOR).map_err(to_err)?;
+            self.factor_retry.solve_basic(&self.c, &mut self.lambda_retry);
+            let kept = residual2(&self.g, &self.lambda_retry, &self.c, &self.factor_retry, m);
+            // Otherwise (not better) the first decision stands, with its factor.
+            if rank_kept > rank && kept.backward_error_sq() < res.backward_error_sq() {
                 std::mem::swap(&mut self.lambda, &mut self.lambda_retry);
+                std::mem::swap(&mut self.factor, &mut self.factor_retry);
                 (rank, res) = (rank_kept, kept);
+                self.memory.remember(self.factor.perm(), rank);
                 self.near_singular += 1;
-            } else {
-                // Not better: the first decision stands (the factor is restored with it).
-                self.factor.factor_pivoted(&self.g_hat, m, tol).map_err(to_err)?;
             }
-        }
-        // λ = S μ.
-        for i in 0..m {
-            self.lambda[i] *= self.scale[i];
         }
         let stats = consistency(&res, rank, m, self.factor.was_pivoted(), self.options.consistency_tol_rel)?;
 

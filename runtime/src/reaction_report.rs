@@ -73,7 +73,7 @@ where
         udot: DVector::from_fn(n, |i, _| solver.udot()[i]),
         rows: m,
         rank: stats.rank,
-        residual: stats.residual,
-        residual_rel: stats.residual_rel,
+        residual: stats.residual(),
+        residual_rel: stats.residual_rel(),
     })
 }

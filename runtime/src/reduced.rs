@@ -8,22 +8,25 @@
 //! solution and consistency residual. `λ` comes back to the generated code, which forms
 //! `u̇ = M⁻¹F + M⁻¹A'λ` and `A'λ` from the nonzeros of `M⁻¹A'` and `A` it already has.
 
-use crate::linalg::FixedCholesky;
-use crate::reaction::{consistency, decide_rank, equilibration, revisit_rank, ReactionError, ReactionOptions, ReactionStats, Residual2, RANK_TOL_FLOOR};
+use crate::linalg::{FixedCholesky, LinalgError, PivotScale};
+use crate::reaction::{
+    consistency, decide_rank, revisit_rank, PivotMemory, RankRevealing, ReactionError, ReactionOptions, ReactionStats, Residual2, ResidualSums,
+    RANK_TOL_FLOOR,
+};
 
-/// What persists between calls of a reduced solve: the options and whether the mode was
-/// full-rank at the previous call ([`ReactionMethod::Auto`](crate::ReactionMethod::Auto) tries the unpivoted path then).
+/// What persists between calls of a reduced solve: the options and the previous rank decision
+/// ([`PivotMemory`], which [`ReactionMethod::Auto`](crate::ReactionMethod::Auto) tries first).
 #[derive(Clone, Copy, Debug)]
 pub struct ReducedContext {
     pub options: ReactionOptions,
-    pub last_full_rank: bool,
+    pub memory: PivotMemory,
     /// Solves in which a pivot below `rank_tol_rel` was kept (see `ReactionSolver::near_singular`).
     pub near_singular: usize,
 }
 
 impl ReducedContext {
     pub fn new(options: ReactionOptions) -> Self {
-        Self { options, last_full_rank: true, near_singular: 0 }
+        Self { options, memory: PivotMemory::new(), near_singular: 0 }
     }
 }
 
@@ -37,52 +40,72 @@ pub fn solve_reduced<const R: usize>(
     if !c.iter().all(|x| x.is_finite()) {
         return Err(ReactionError::NonFinite { quantity: "c" });
     }
-    // The equilibrated system, as in `ReactionSolver::solve`.
-    let scale: [f64; R] = std::array::from_fn(|i| equilibration(g[i][i]));
-    let g_hat: [[f64; R]; R] = std::array::from_fn(|i| std::array::from_fn(|j| scale[i] * g[i][j] * scale[j]));
-    let c_hat: [f64; R] = std::array::from_fn(|i| scale[i] * c[i]);
+    // Pivots measured on the equilibrated system, as in `ReactionSolver::solve`.
     let tol = ctx.options.rank_tol_rel;
-    let mut factor = FixedCholesky::<R>::new();
-    let mut rank = decide_rank(ctx.options.method, &mut ctx.last_full_rank, R, |pivoted| {
-        if pivoted {
-            factor.factor_pivoted(&g_hat, tol)
-        } else {
-            factor.factor_unpivoted(&g_hat, tol).map(|()| R)
-        }
-    })?;
-    let mut mu = factor.solve_basic(&c_hat);
-    let mut res = residual2(&g_hat, &mu, &c_hat, &scale);
-    if revisit_rank(ctx.options.method, rank, R, factor.dropped_pivot(), res.backward_error()) {
+    let mut factor = FixedCholesky::<R>::with_scale(PivotScale::Equilibrated);
+    let mut rank = decide_rank(ctx.options.method, &mut ctx.memory, R, &mut FixedRank { factor: &mut factor, g, tol })?;
+    let mut lambda = factor.solve_basic(c);
+    let mut res = residual2(g, &lambda, c, &factor);
+    if revisit_rank(ctx.options.method, rank, R, factor.dropped_pivot(), &res) {
         // As in `ReactionSolver::solve`: keep a pivot between the floor and the tolerance when
         // dropping it leaves the system inconsistent.
-        let mut kept = FixedCholesky::<R>::new();
-        let rank_kept = kept.factor_pivoted(&g_hat, RANK_TOL_FLOOR).map_err(|_| ReactionError::NonFinite { quantity: "G" })?;
-        let mu_kept = kept.solve_basic(&c_hat);
-        let res_kept = residual2(&g_hat, &mu_kept, &c_hat, &scale);
-        if rank_kept > rank && res_kept.backward_error() < res.backward_error() {
-            (mu, rank, res, factor) = (mu_kept, rank_kept, res_kept, kept);
+        let mut kept = FixedCholesky::<R>::with_scale(PivotScale::Equilibrated);
+        let rank_kept = kept.factor_pivoted(g, RANK_TOL_FLOOR).map_err(|_| ReactionError::NonFinite { quantity: "G" })?;
+        let lambda_kept = kept.solve_basic(c);
+        let res_kept = residual2(g, &lambda_kept, c, &kept);
+        if rank_kept > rank && res_kept.backward_error_sq() < res.backward_error_sq() {
+            (lambda, rank, res, factor) = (lambda_kept, rank_kept, res_kept, kept);
+            ctx.memory.remember(factor.perm(), rank);
             ctx.near_singular += 1;
         }
     }
-    let lambda: [f64; R] = std::array::from_fn(|i| scale[i] * mu[i]);
     Ok((lambda, consistency(&res, rank, R, factor.was_pivoted(), ctx.options.consistency_tol_rel)?))
 }
 
-/// [`Residual2`] of `Ĝ μ = ĉ`, `scale` the equilibration (as `reaction::residual2`).
-fn residual2<const R: usize>(g: &[[f64; R]; R], mu: &[f64; R], c: &[f64; R], scale: &[f64; R]) -> Residual2 {
-    let (mut r2, mut c2, mut g2, mut mu2, mut u2) = (0.0, 0.0, 0.0, 0.0, 0.0);
-    for i in 0..R {
-        let mut s = -c[i];
-        for j in 0..R {
-            s += g[i][j] * mu[j];
-            g2 += g[i][j] * g[i][j];
-        }
-        r2 += s * s;
-        u2 += (s / scale[i]) * (s / scale[i]);
-        c2 += c[i] * c[i];
-        mu2 += mu[i] * mu[i];
+/// [`RankRevealing`] on a fixed-size factorization of `g`.
+struct FixedRank<'a, const R: usize> {
+    factor: &'a mut FixedCholesky<R>,
+    g: &'a [[f64; R]; R],
+    tol: f64,
+}
+
+impl<const R: usize> RankRevealing for FixedRank<'_, R> {
+    fn unpivoted(&mut self) -> Result<(), LinalgError> {
+        self.factor.factor_unpivoted(self.g, self.tol)
     }
-    Residual2 { r2, c2, g2, mu2, unscaled: u2.sqrt() }
+    fn ordered(&mut self, order: &[u8], rank: usize) -> Result<bool, LinalgError> {
+        let order: [usize; R] = std::array::from_fn(|k| order[k] as usize);
+        self.factor.factor_ordered(self.g, &order, rank, self.tol)
+    }
+    fn pivoted(&mut self) -> Result<usize, LinalgError> {
+        self.factor.factor_pivoted(self.g, self.tol)
+    }
+    fn perm(&self) -> &[usize] {
+        self.factor.perm()
+    }
+}
+
+/// [`Residual2`] of the basic solution `λ` of `G λ = c` from `factor` (as `reaction::residual2`).
+fn residual2<const R: usize>(g: &[[f64; R]; R], lambda: &[f64; R], c: &[f64; R], factor: &FixedCholesky<R>) -> Residual2 {
+    let (w, rank) = (factor.weights(), factor.rank());
+    let mut left_out = [true; R];
+    for k in 0..R {
+        if k < rank {
+            left_out[factor.perm()[k]] = false;
+        }
+    }
+    let mut sums = ResidualSums::default();
+    for i in 0..R {
+        let mut s = 0.0;
+        if left_out[i] {
+            s = -c[i];
+            for j in 0..R {
+                s += g[i][j] * lambda[j];
+            }
+        }
+        sums.add_row(s, c[i], lambda[i], g[i][i], w[i]);
+    }
+    sums.finish()
 }
 
 #[cfg(test)]

@@ -37,8 +37,10 @@ where
     position_row: Vec<Option<usize>>,
     phi: OVector<f64, M::C>,
     r: OVector<f64, M::C>,
-    pub max_consistency_residual: f64,
-    pub max_consistency_residual_rel: f64,
+    /// The largest `|G λ − c|²` and squared backward error over all evaluations (trial states
+    /// included), squared as [`ReactionStats`] keeps them.
+    pub max_consistency_residual_sq: f64,
+    pub max_consistency_residual_rel_sq: f64,
     pub min_rank: usize,
     pub max_rank: usize,
     pub last: Option<ReactionStats>,
@@ -76,8 +78,8 @@ where
             position_row: crate::projection::position_rows(model.info(), mode),
             phi: OVector::zeros_generic(d.c, U1),
             r: OVector::zeros_generic(d.c, U1),
-            max_consistency_residual: 0.0,
-            max_consistency_residual_rel: 0.0,
+            max_consistency_residual_sq: 0.0,
+            max_consistency_residual_rel_sq: 0.0,
             min_rank: usize::MAX,
             max_rank: 0,
             last: None,
@@ -120,8 +122,8 @@ where
             Some(stats) => stats,
             None => self.generic_solve(t)?,
         };
-        self.max_consistency_residual = self.max_consistency_residual.max(stats.residual);
-        self.max_consistency_residual_rel = self.max_consistency_residual_rel.max(stats.residual_rel);
+        self.max_consistency_residual_sq = self.max_consistency_residual_sq.max(stats.residual_sq);
+        self.max_consistency_residual_rel_sq = self.max_consistency_residual_rel_sq.max(stats.residual_rel_sq);
         self.min_rank = self.min_rank.min(stats.rank);
         self.max_rank = self.max_rank.max(stats.rank);
         self.last = Some(stats);
@@ -201,8 +203,8 @@ pub(crate) struct ConsistencyCheck {
 impl ConsistencyCheck {
     /// Records `st`; `true` if it exceeds the tolerance.
     pub(crate) fn record(&mut self, st: ReactionStats) -> bool {
-        self.max = self.max.max(st.residual);
-        self.max_rel = self.max_rel.max(st.residual_rel);
-        st.residual_rel > self.tol_rel
+        self.max = self.max.max(st.residual());
+        self.max_rel = self.max_rel.max(st.residual_rel());
+        st.residual_rel() > self.tol_rel
     }
 }

@@ -691,7 +691,7 @@ where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
     SimError::Reaction {
-        error: ReactionError::Inconsistent { residual: st.residual, relative: st.residual_rel, rank: st.rank, rows: st.rows },
+        error: ReactionError::Inconsistent { residual: st.residual(), relative: st.residual_rel(), rank: st.rank, rows: st.rows },
         at: StateReport::from_state(model, mode, t, x),
     }
 }

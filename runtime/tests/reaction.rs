@@ -48,7 +48,7 @@ fn formulas_25_and_26_agree_on_full_rank() {
             let st = s.solve(2, &m, &f, &a, &b).unwrap();
             assert_eq!((st.rank, st.rows), (2, 2));
             assert_eq!(st.pivoted, method == ReactionMethod::PseudoInverse);
-            assert!(st.residual_rel < 1e-12);
+            assert!(st.residual_rel() < 1e-12);
             worst = worst.max(rel(s.reaction(), &expected));
             // The constraints hold: A u̇ = b, and M u̇ = F + A'λ.
             let udot = *s.udot();
@@ -86,7 +86,7 @@ fn redundant_rows_give_the_same_reaction() {
             let st = s.solve(3, &m, &f, &a, &b).unwrap();
             assert_eq!((st.rank, st.rows), (2, 3));
             assert!(st.pivoted);
-            assert!(st.residual_rel < 1e-10, "{:e}", st.residual_rel);
+            assert!(st.residual_rel() < 1e-10, "{:e}", st.residual_rel());
             worst = worst.max(rel(s.reaction(), plain.reaction()));
             assert!(rel(s.udot(), plain.udot()) < 1e-10);
         }
@@ -111,12 +111,51 @@ fn auto_switches_between_fast_and_pivoted_paths() {
     let b_red = SVector::<f64, 3>::new(b[0], b[1], b[0]);
     let st = s.solve(3, &m, &f, &a, &b_red).unwrap();
     assert!(st.pivoted && st.rank == 2);
-    // Still rank-deficient: goes straight to the pivoted factorization.
+    // Still rank-deficient: the remembered decision (order, rank 2) holds.
     assert!(s.solve(3, &m, &f, &a, &b_red).unwrap().pivoted);
     let a_full = A3::from_fn(|_, _| rng.uniform());
     let st = s.solve(3, &m, &f, &a_full, &b).unwrap();
     assert!(st.pivoted && st.rank == 3); // detected full rank again …
     assert!(!s.solve(3, &m, &f, &a_full, &b).unwrap().pivoted); // … so the fast path is back
+}
+
+/// Along a slowly changing redundant system, the remembered decision gives the reaction of a
+/// fresh greedy decision at every call, also where it keeps a basis the greedy choice has left,
+/// and it is re-made when a left-out row becomes independent.
+#[test]
+fn remembered_decisions_give_the_greedy_reaction() {
+    let mut rng = Rng(17);
+    let m = random_spd(&mut rng);
+    let f = Vector4::from_fn(|_, _| rng.uniform());
+    let (u, w) = (Vector4::from_fn(|_, _| rng.uniform()), Vector4::from_fn(|_, _| rng.uniform()));
+    let mut remembering = solver(ReactionMethod::Auto);
+    let (mut worst, mut other_basis): (f64, usize) = (0.0, 0);
+    for step in 0..200 {
+        // Rows u, u + 0.3 w and α u + (u + 0.3 w): rank 2 of 3, consistent b. As α goes from
+        // 0.5 to −0.5 the greedy choice of the second pivot moves from row 1 to row 2.
+        let alpha = 0.5 - step as f64 / 199.0;
+        let (r0, r1) = (u, u + w * 0.3);
+        let r2 = r0 * alpha + r1;
+        let a = A3::from_rows(&[r0.transpose(), r1.transpose(), r2.transpose()]);
+        let b2 = SVector::<f64, 2>::new((0.1 * step as f64).sin(), 1.0);
+        let b = SVector::<f64, 3>::new(b2[0], b2[1], alpha * b2[0] + b2[1]);
+        let st = remembering.solve(3, &m, &f, &a, &b).unwrap();
+        let mut fresh = solver(ReactionMethod::PseudoInverse);
+        let st_fresh = fresh.solve(3, &m, &f, &a, &b).unwrap();
+        assert_eq!((st.rank, st_fresh.rank), (2, 2), "step {step}");
+        assert!(st.residual_rel() < 1e-13, "step {step}: {:e}", st.residual_rel());
+        worst = worst.max(rel(remembering.reaction(), fresh.reaction()));
+        let (l, lf) = (remembering.lambda(), fresh.lambda());
+        other_basis += usize::from((0..3).any(|i| (l[i] == 0.0) != (lf[i] == 0.0)));
+    }
+    eprintln!("remembered vs fresh greedy decisions: worst relative A'λ difference {worst:e}, other basis at {other_basis} of 200 calls");
+    assert!(worst < 1e-12);
+    assert!(other_basis > 0, "the path keeps a basis the greedy choice has left");
+    // The left-out row becomes independent: the decision is re-made, at full rank.
+    let a_full = A3::from_fn(|_, _| rng.uniform());
+    let b = SVector::<f64, 3>::from_fn(|_, _| rng.uniform());
+    let st = remembering.solve(3, &m, &f, &a_full, &b).unwrap();
+    assert_eq!((st.rank, st.residual_sq), (3, 0.0));
 }
 
 #[test]

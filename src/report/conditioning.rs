@@ -685,7 +685,7 @@ fn run_runtime(p: &Problem, method: ReactionMethod, reference: &[f64]) -> Runtim
     match solver.solve(m, &p.mass, &p.force, &p.a, &p.b) {
         Ok(stats) => RuntimeOutcome {
             rank: Some(stats.rank),
-            residual_rel: Some(stats.residual_rel),
+            residual_rel: Some(stats.residual_rel()),
             error: None,
             rel_error: Some(relative_error(solver.reaction().as_slice(), reference)),
         },

@@ -171,7 +171,7 @@ fn reduced_arm(w: &mut BodyWriter, m: &ModeRows) -> TokenStream {
             #mass_check
             #(#udot)*
             #(#reaction)*
-            Some(Ok(::mechgen_runtime::ReactionStats { rows: 0, rank: 0, residual: 0.0, residual_rel: 0.0, pivoted: false }))
+            Some(Ok(::mechgen_runtime::ReactionStats::UNCONSTRAINED))
         });
     }
     quote!({

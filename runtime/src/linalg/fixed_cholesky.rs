@@ -1,47 +1,36 @@
-//! The pivoted and unpivoted Cholesky factorizations of [`pivoted_cholesky`](super::pivoted_cholesky),
-//! for a matrix whose size `R` is a compile-time constant, on plain arrays.
+//! The pivoted and unpivoted root-free Cholesky factorizations of
+//! [`pivoted_cholesky`](super::pivoted_cholesky), for a matrix whose size `R` is a compile-time
+//! constant, on plain arrays.
 //!
 //! Why a second copy of the same algorithm: generated code knows the number of rows of each mode
-//! at build time, so it calls these with `R` fixed; every loop then has constant bounds, the
-//! compiler unrolls them and drops the bounds checks, and a 5 × 5 factorization costs a fraction
-//! of the generic one over `C × C` storage. The arithmetic, the pivot choice and the tolerance
-//! test are the same, pivot for pivot, as in the generic version (a test checks that), so both
-//! backends make the same rank decisions.
+//! at build time, so it calls these with `R` fixed. The first eight elimination steps are
+//! written out (a macro calls the step with a literal index), so that inside each the loops
+//! have constant bounds: the compiler unrolls them and drops the bounds checks, and a 5 × 5
+//! factorization costs a fraction of the generic one over `C × C` storage. The arithmetic, the
+//! pivot choice and the tolerance test are the same, element for element, as in the generic
+//! version (a test checks the results bit for bit), so both backends make the same rank decisions.
 
 // Index loops mirror the matrix algorithm, as in `pivoted_cholesky`.
 #![allow(clippy::needless_range_loop)]
 
-use super::pivoted_cholesky::prefer_pivot;
+use super::pivoted_cholesky::{is_above, keeps_order, pivot_weight, prefer_pivot, PivotScale};
 use super::LinalgError;
 
-/// `x > y`, false if either is NaN.
-#[inline(always)]
-fn is_above(x: f64, y: f64) -> bool {
-    matches!(x.partial_cmp(&y), Some(std::cmp::Ordering::Greater))
-}
-
-/// Step `k` of both factorizations: `L_kk = √pivot`, its reciprocal kept, column `k` of `L`
-/// below the diagonal scaled by it (one division per pivot).
-#[inline(always)]
-fn take_pivot<const R: usize>(a: &mut [[f64; R]; R], inv_diag: &mut [f64; R], k: usize, pivot: f64) {
-    let lkk = pivot.sqrt();
-    let inv = 1.0 / lkk;
-    a[k][k] = lkk;
-    inv_diag[k] = inv;
-    for row in a.iter_mut().skip(k + 1) {
-        row[k] *= inv;
-    }
-}
-
-/// A factorization `P' G P = L L'` of a symmetric positive semi-definite `R × R` matrix.
+/// A factorization `P' G P = L D L'` of a symmetric positive semi-definite `R × R` matrix.
 #[derive(Clone, Copy, Debug)]
 pub struct FixedCholesky<const R: usize> {
-    /// Lower trapezoid of the first `rank` columns: `L` (row-major: `l[i][j]`, `j ≤ i`).
-    l: [[f64; R]; R],
-    /// `1 / L_kk` for the first `rank` columns (one division per pivot, not per use).
-    inv_diag: [f64; R],
+    /// As in `PivotedCholesky`: `L` strictly below the diagonal of the first `rank` columns,
+    /// `D` (then the trailing Schur complement) on the diagonal, the upper trailing block mirrored
+    /// (row-major: `a[i][j]`).
+    a: [[f64; R]; R],
+    /// `1 / D_kk` for the first `rank` pivots.
+    inv_d: [f64; R],
+    /// The weights of the rows in pivot order, and of `G` in its own order ([`PivotScale`]).
+    weight_perm: [f64; R],
+    weight: [f64; R],
     /// Row `k` of the permuted matrix is row `perm[k]` of `G`.
     perm: [usize; R],
+    scale: PivotScale,
     rank: usize,
     max_diag: f64,
     pivoted: bool,
@@ -54,131 +43,263 @@ impl<const R: usize> Default for FixedCholesky<R> {
 }
 
 impl<const R: usize> FixedCholesky<R> {
-    /// Checks `g` for NaN and infinities; the error names the first bad entry.
-    fn check_finite(g: &[[f64; R]; R]) -> Result<f64, LinalgError> {
-        let mut max_diag = 0.0f64;
-        for (i, row) in g.iter().enumerate() {
-            for (j, x) in row.iter().enumerate() {
-                if !x.is_finite() {
-                    return Err(LinalgError::NonFinite { row: i, col: j });
-                }
-            }
-            max_diag = max_diag.max(row[i]);
-        }
-        Ok(max_diag)
-    }
-
-    /// Storage for one factorization (all zero, rank 0).
+    /// Storage for one factorization (all zero, rank 0), pivots measured by [`PivotScale::Largest`].
     pub fn new() -> Self {
-        Self { l: [[0.0; R]; R], inv_diag: [0.0; R], perm: std::array::from_fn(|k| k), rank: 0, max_diag: 0.0, pivoted: false }
+        Self::with_scale(PivotScale::Largest)
     }
 
-    /// Rank-revealing factorization; elimination stops at the first pivot `≤ tol_rel · max_i G_ii`.
+    /// Storage for one factorization, pivots measured by `scale`.
+    pub fn with_scale(scale: PivotScale) -> Self {
+        Self {
+            a: [[0.0; R]; R],
+            inv_d: [0.0; R],
+            weight_perm: [0.0; R],
+            weight: [0.0; R],
+            perm: std::array::from_fn(|k| k),
+            scale,
+            rank: 0,
+            max_diag: 0.0,
+            pivoted: false,
+        }
+    }
+
+    /// Rank-revealing factorization; elimination stops at the first relative pivot `≤ tol_rel`.
     pub fn pivoted(g: &[[f64; R]; R], tol_rel: f64) -> Result<Self, LinalgError> {
         let mut f = Self::new();
         f.factor_pivoted(g, tol_rel)?;
         Ok(f)
     }
 
-    /// Unpivoted factorization (formula (2.6)); [`LinalgError::SmallPivot`] at the first pivot
-    /// `≤ tol_rel · max_i G_ii`.
+    /// Unpivoted factorization (formula (2.6)); [`LinalgError::SmallPivot`] at the first relative
+    /// pivot `≤ tol_rel`.
     pub fn unpivoted(g: &[[f64; R]; R], tol_rel: f64) -> Result<Self, LinalgError> {
         let mut f = Self::new();
         f.factor_unpivoted(g, tol_rel)?;
         Ok(f)
     }
 
-    /// [`pivoted`](Self::pivoted) in this storage (no copies of the factor); returns the rank.
-    pub fn factor_pivoted(&mut self, g: &[[f64; R]; R], tol_rel: f64) -> Result<usize, LinalgError> {
-        let max_diag = Self::check_finite(g)?;
-        let tol = tol_rel * max_diag;
-        self.l = *g;
-        let Self { l: a, inv_diag, perm, .. } = self;
-        for (k, p) in perm.iter_mut().enumerate() {
-            *p = k;
+    /// Copies `g`, checks it for NaN and infinities (the error names the first bad entry in
+    /// column order, as the generic version does), sets the weights and the identity permutation.
+    fn start(&mut self, g: &[[f64; R]; R]) -> Result<(), LinalgError> {
+        self.check(g)?;
+        self.a = *g;
+        for i in 0..R {
+            self.weight_perm[i] = self.weight[i];
+            self.perm[i] = i;
         }
-        let mut rank = 0;
-        for k in 0..R {
-            let mut p = k;
-            for j in k + 1..R {
-                if prefer_pivot(a[j][j], a[p][p]) {
-                    p = j;
-                }
+        Ok(())
+    }
+
+    /// The checks and weights of [`start`](Self::start), without the copy.
+    fn check(&mut self, g: &[[f64; R]; R]) -> Result<(), LinalgError> {
+        self.rank = 0;
+        let mut finite = true;
+        for row in g {
+            for x in row {
+                finite &= x.is_finite();
             }
-            let pivot = a[p][p];
-            if !is_above(pivot, tol) {
-                break;
-            }
-            if p != k {
-                a.swap(k, p);
-                for row in a.iter_mut() {
-                    row.swap(k, p);
-                }
-                perm.swap(k, p);
-            }
-            take_pivot(a, inv_diag, k, pivot);
-            for j in k + 1..R {
-                let ljk = a[j][k];
-                if ljk != 0.0 {
-                    for i in k + 1..R {
-                        a[i][j] -= a[i][k] * ljk;
+        }
+        if !finite {
+            for j in 0..R {
+                for i in 0..R {
+                    if !g[i][j].is_finite() {
+                        return Err(LinalgError::NonFinite { row: i, col: j });
                     }
                 }
             }
-            rank = k + 1;
         }
-        (self.rank, self.max_diag, self.pivoted) = (rank, max_diag, true);
-        Ok(rank)
+        let max_diag = (0..R).map(|i| g[i][i]).fold(0.0, f64::max);
+        for i in 0..R {
+            self.weight[i] = pivot_weight(self.scale, g[i][i], max_diag);
+        }
+        self.max_diag = max_diag;
+        Ok(())
+    }
+
+    /// Elimination step `k` (pivot in place), as `PivotedCholesky::eliminate`.
+    #[inline(always)]
+    fn eliminate(&mut self, k: usize, mirror: bool) {
+        let a = &mut self.a;
+        let inv = 1.0 / a[k][k];
+        self.inv_d[k] = inv;
+        for i in k + 1..R {
+            let l = a[i][k] * inv;
+            if l != 0.0 {
+                for j in k + 1..=i {
+                    a[i][j] -= l * a[j][k];
+                }
+            }
+        }
+        for i in k + 1..R {
+            a[i][k] *= inv;
+            if mirror {
+                for j in k + 1..i {
+                    a[j][i] = a[i][j];
+                }
+            }
+        }
+    }
+
+    /// Pivoted step `k`: the pivot search, the test, the swap and the elimination; `false` when
+    /// the largest remaining relative pivot is not above `tol_rel` (the rank is then `k`).
+    #[inline(always)]
+    fn pivoted_step(&mut self, k: usize, tol_rel: f64) -> bool {
+        let mut p = k;
+        let mut best = self.a[k][k] * self.weight_perm[k];
+        for j in k + 1..R {
+            let rho = self.a[j][j] * self.weight_perm[j];
+            if prefer_pivot(rho, best) {
+                (p, best) = (j, rho);
+            }
+        }
+        if !is_above(best, tol_rel) {
+            return false;
+        }
+        if p != k {
+            self.a.swap(k, p);
+            for row in self.a.iter_mut() {
+                row.swap(k, p);
+            }
+            self.weight_perm.swap(k, p);
+            self.perm.swap(k, p);
+        }
+        self.eliminate(k, true);
+        true
+    }
+
+    /// Unpivoted step `k`; the relative pivot if it is not above `tol_rel`.
+    #[inline(always)]
+    fn unpivoted_step(&mut self, k: usize, tol_rel: f64) -> Result<(), f64> {
+        let rho = self.a[k][k] * self.weight_perm[k];
+        if !is_above(rho, tol_rel) {
+            return Err(rho);
+        }
+        self.eliminate(k, false);
+        Ok(())
+    }
+
+    /// [`pivoted`](Self::pivoted) in this storage (no copies of the factor); returns the rank.
+    pub fn factor_pivoted(&mut self, g: &[[f64; R]; R], tol_rel: f64) -> Result<usize, LinalgError> {
+        self.start(g)?;
+        self.pivoted = true;
+        // Steps 0..8 with a literal index (see the module documentation), then a loop.
+        macro_rules! written_out {
+            ($($k:literal)*) => {
+                'steps: {
+                    $(
+                        if $k >= R || !self.pivoted_step($k, tol_rel) {
+                            break 'steps;
+                        }
+                        self.rank = $k + 1;
+                    )*
+                    for k in 8..R {
+                        if !self.pivoted_step(k, tol_rel) {
+                            break 'steps;
+                        }
+                        self.rank = k + 1;
+                    }
+                }
+            };
+        }
+        written_out!(0 1 2 3 4 5 6 7);
+        Ok(self.rank)
     }
 
     /// [`unpivoted`](Self::unpivoted) in this storage.
     pub fn factor_unpivoted(&mut self, g: &[[f64; R]; R], tol_rel: f64) -> Result<(), LinalgError> {
-        let max_diag = Self::check_finite(g)?;
-        let tol = tol_rel * max_diag;
-        self.rank = 0;
-        self.l = *g;
-        let Self { l: a, inv_diag, perm, .. } = self;
-        for k in 0..R {
-            let pivot = a[k][k];
-            if !is_above(pivot, tol) {
-                return Err(LinalgError::SmallPivot { index: k, pivot, max_diag });
-            }
-            take_pivot(a, inv_diag, k, pivot);
-            for j in k + 1..R {
-                let ljk = a[j][k];
-                for i in j..R {
-                    a[i][j] -= a[i][k] * ljk;
+        self.start(g)?;
+        self.pivoted = false;
+        let small = |index: usize, pivot: f64, max_diag: f64| LinalgError::SmallPivot { index, pivot, max_diag };
+        macro_rules! written_out {
+            ($($k:literal)*) => {
+                $(
+                    if $k < R {
+                        self.unpivoted_step($k, tol_rel).map_err(|rho| small($k, rho, self.max_diag))?;
+                    }
+                )*
+                for k in 8..R {
+                    self.unpivoted_step(k, tol_rel).map_err(|rho| small(k, rho, self.max_diag))?;
                 }
-            }
+            };
         }
-        for (k, p) in perm.iter_mut().enumerate() {
-            *p = k;
-        }
-        (self.rank, self.max_diag, self.pivoted) = (R, max_diag, false);
+        written_out!(0 1 2 3 4 5 6 7);
+        self.rank = R;
         Ok(())
     }
 
-    /// The basic solution of `G λ = c`: zero outside the pivot rows.
-    pub fn solve_basic(&self, c: &[f64; R]) -> [f64; R] {
-        let (l, r) = (&self.l, self.rank);
-        let mut z = [0.0; R];
-        for i in 0..r {
-            let mut s = c[self.perm[i]];
-            for k in 0..i {
-                s -= l[i][k] * z[k];
+    /// As [`PivotedCholesky::factor_ordered`](crate::PivotedCholesky::factor_ordered): the
+    /// factorization in the order `order` with the rank `rank` of an earlier decision, accepted
+    /// (`true`) or not. This is the path of a mode whose rank and pivot rows persist along the
+    /// motion: no pivot search, no swap, every index a constant.
+    pub fn factor_ordered(&mut self, g: &[[f64; R]; R], order: &[usize; R], rank: usize, tol_rel: f64) -> Result<bool, LinalgError> {
+        assert!(rank <= R, "factor_ordered: rank {rank} of {R} rows");
+        self.check(g)?;
+        // (2.6) when full-rank, whatever the order; (2.5) with rows left out.
+        self.pivoted = rank < R;
+        // On locals, so that the steps below, whose indices are all constants, keep them in
+        // registers; stored at the end.
+        let mut a = [[0.0; R]; R];
+        for i in 0..R {
+            for j in 0..=i {
+                a[i][j] = g[order[i]][order[j]];
             }
-            z[i] = s * self.inv_diag[i];
         }
-        for i in (0..r).rev() {
-            let mut s = z[i];
-            for k in i + 1..r {
-                s -= l[k][i] * z[k];
+        let w: [f64; R] = std::array::from_fn(|i| self.weight[order[i]]);
+        let mut inv_d = [0.0; R];
+        let deficient = rank < R;
+        let mut kept = true;
+        macro_rules! written_out {
+            ($($k:literal)*) => {
+                $(
+                    if $k < R && $k < rank {
+                        kept &= ordered_step(&mut a, &w, &mut inv_d, $k, tol_rel, deficient);
+                    }
+                )*
+                for k in 8..rank {
+                    kept &= ordered_step(&mut a, &w, &mut inv_d, k, tol_rel, deficient);
+                }
+            };
+        }
+        written_out!(0 1 2 3 4 5 6 7);
+        (self.a, self.weight_perm, self.inv_d, self.perm, self.rank) = (a, w, inv_d, *order, rank);
+        Ok(kept && self.dropped_pivot() <= tol_rel)
+    }
+
+    /// The basic solution of `G λ = c`: zero outside the pivot rows. (The loops run over all
+    /// `R` rows with the rank as a mask, so that their bounds are constants.)
+    pub fn solve_basic(&self, c: &[f64; R]) -> [f64; R] {
+        let (l, r) = (&self.a, self.rank);
+        let mut z = [0.0; R];
+        for i in 0..R {
+            if i < r {
+                let mut s = c[self.perm[i]];
+                for k in 0..i {
+                    s -= l[i][k] * z[k];
+                }
+                z[i] = s;
             }
-            z[i] = s * self.inv_diag[i];
+        }
+        for i in 0..R {
+            if i < r {
+                z[i] *= self.inv_d[i];
+            }
+        }
+        for i in (0..R).rev() {
+            if i < r {
+                let mut s = z[i];
+                for k in i + 1..R {
+                    if k < r {
+                        s -= l[k][i] * z[k];
+                    }
+                }
+                z[i] = s;
+            }
         }
         let mut lambda = [0.0; R];
-        for i in 0..r {
-            lambda[self.perm[i]] = z[i];
+        for i in 0..R {
+            if i < r {
+                lambda[self.perm[i]] = z[i];
+            }
         }
         lambda
     }
@@ -192,25 +313,50 @@ impl<const R: usize> FixedCholesky<R> {
     pub fn max_diag(&self) -> f64 {
         self.max_diag
     }
+    /// The weights `w_i` of the rows of `G` ([`PivotScale`]).
+    pub fn weights(&self) -> &[f64; R] {
+        &self.weight
+    }
     pub fn was_pivoted(&self) -> bool {
         self.pivoted
     }
-    /// The largest pivot the last pivoted factorization left out, relative to the largest
-    /// diagonal entry of `G` (0 if none was left out); as [`PivotedCholesky::dropped_pivot`](crate::PivotedCholesky::dropped_pivot).
+    /// The largest relative pivot the last pivoted factorization left out (0 if none was left
+    /// out); as [`PivotedCholesky::dropped_pivot`](crate::PivotedCholesky::dropped_pivot).
     pub fn dropped_pivot(&self) -> f64 {
-        let largest = (self.rank..R).map(|j| self.l[j][j]).fold(0.0, f64::max);
-        if self.max_diag > 0.0 {
-            largest / self.max_diag
-        } else {
-            0.0
+        (self.rank..R).map(|j| self.a[j][j] * self.weight_perm[j]).fold(0.0, f64::max)
+    }
+}
+
+/// Step `k` of [`FixedCholesky::factor_ordered`] on its locals (the lower triangle only: no
+/// swap follows); whether the pivot keeps the order. The elimination is done either way (a
+/// rejected order is refactorized), so that no branch stands in the chain of steps. The
+/// per-element arithmetic is `eliminate`'s.
+#[inline(always)]
+fn ordered_step<const R: usize>(a: &mut [[f64; R]; R], w: &[f64; R], inv_d: &mut [f64; R], k: usize, tol_rel: f64, deficient: bool) -> bool {
+    let rho = a[k][k] * w[k];
+    let mut largest_rest = 0.0f64;
+    for j in k + 1..R {
+        largest_rest = largest_rest.max(a[j][j] * w[j]);
+    }
+    let keep = keeps_order(rho, largest_rest, tol_rel, deficient);
+    let inv = 1.0 / a[k][k];
+    inv_d[k] = inv;
+    for i in k + 1..R {
+        let l = a[i][k] * inv;
+        for j in k + 1..=i {
+            a[i][j] -= l * a[j][k];
         }
     }
+    for i in k + 1..R {
+        a[i][k] *= inv;
+    }
+    keep
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::linalg::PivotedCholesky;
+    use crate::linalg::{PivotScale, PivotedCholesky};
     use nalgebra::{Matrix5, Vector5, U5};
 
     /// `G = B B'` with `B` 5 × 6 of rank `r` (rows beyond `r` are combinations of the first).
@@ -266,6 +412,85 @@ mod tests {
                     assert!(matches!(FixedCholesky::unpivoted(&g, 1e-12), Err(LinalgError::SmallPivot { .. })));
                 }
             }
+        }
+    }
+
+    /// The factorizations with equilibrated pivots, and in a remembered order, agree with the
+    /// generic ones bit for bit, accept or reject alike.
+    #[test]
+    fn equilibrated_and_ordered_agree_with_the_generic_factorization() {
+        let c = [0.3, -1.0, 2.0, 0.5, -0.25];
+        for r in 1..=5 {
+            for seed in 0..20 {
+                let mut g = gram(r, seed);
+                // Rows of very different scales, as constraints on bodies of different masses.
+                let s = [1e-6, 1.0, 1e4, 3.0, 1e-3];
+                for i in 0..5 {
+                    for j in 0..5 {
+                        g[i][j] *= s[i] * s[j];
+                    }
+                }
+                let gm = Matrix5::from_fn(|i, j| g[i][j]);
+                let cv = Vector5::from_column_slice(&c);
+                let mut generic = PivotedCholesky::with_scale(U5, PivotScale::Equilibrated);
+                let rank = generic.factor_pivoted(&gm, 5, 1e-12).unwrap();
+                let mut fixed = FixedCholesky::<5>::with_scale(PivotScale::Equilibrated);
+                assert_eq!(fixed.factor_pivoted(&g, 1e-12).unwrap(), rank, "rank {r}, seed {seed}");
+                assert_eq!(rank, r, "equilibrated pivots are blind to the row scales");
+                assert_eq!(&fixed.perm()[..], generic.perm());
+                let mut lambda = Vector5::zeros();
+                generic.solve_basic(&cv, &mut lambda);
+                assert_eq!(fixed.solve_basic(&c), [lambda[0], lambda[1], lambda[2], lambda[3], lambda[4]]);
+
+                // The greedy decision, remembered, holds; so it does in a rotated order when full-rank.
+                let greedy: [usize; 5] = *fixed.perm();
+                let orders = [greedy, [greedy[1], greedy[2], greedy[3], greedy[4], greedy[0]]];
+                for order in orders {
+                    let ok_generic = generic.factor_ordered(&gm, 5, &order, rank, 1e-12).unwrap();
+                    let ok_fixed = fixed.factor_ordered(&g, &order, rank, 1e-12).unwrap();
+                    assert_eq!(ok_fixed, ok_generic, "rank {r}, seed {seed}, order {order:?}");
+                    if order == greedy {
+                        assert!(ok_fixed, "the greedy decision holds in its own order (rank {r}, seed {seed})");
+                    }
+                    if ok_fixed {
+                        generic.solve_basic(&cv, &mut lambda);
+                        assert_eq!(fixed.solve_basic(&c), [lambda[0], lambda[1], lambda[2], lambda[3], lambda[4]]);
+                    }
+                }
+            }
+        }
+    }
+
+    /// What makes a remembered decision fail: a pivot at the tolerance, a pivot far below the
+    /// largest remaining one, a left-out row that is independent again.
+    #[test]
+    fn remembered_decisions_that_no_longer_hold_are_rejected() {
+        // Row 2 = row 0 + row 1 (B rows b0, b1, b0 + b1): rank 2.
+        let b = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 1.0, 0.0]];
+        let g: [[f64; 3]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|k| b[i][k] * b[j][k]).sum()));
+        let mut f = FixedCholesky::<3>::with_scale(PivotScale::Equilibrated);
+        assert!(f.factor_ordered(&g, &[0, 1, 2], 2, 1e-12).unwrap());
+        assert!(f.factor_ordered(&g, &[2, 0, 1], 2, 1e-12).unwrap());
+        // The dependent row as a pivot: its Schur pivot is zero.
+        assert!(!f.factor_ordered(&g, &[0, 2, 1], 3, 1e-12).unwrap());
+        // Rank 1 remembered: the left-out rows are independent (relative pivots 1/2, 1).
+        assert!(!f.factor_ordered(&g, &[0, 1, 2], 1, 1e-12).unwrap());
+        // A pivot below half of the largest remaining one, with rows left out: rows b0 and
+        // b0 + 1e-3 b1 first leave a tiny second pivot while b2 = (0, 0, 1) waits.
+        let b = [[1.0, 0.0, 0.0], [1.0, 1e-3, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 1.0]];
+        let g: [[f64; 4]; 4] = std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|k| b[i][k] * b[j][k]).sum()));
+        let mut f = FixedCholesky::<4>::with_scale(PivotScale::Equilibrated);
+        assert!(!f.factor_ordered(&g, &[0, 1, 2, 3], 3, 1e-12).unwrap());
+        let rank = f.factor_pivoted(&g, 1e-12).unwrap();
+        assert_eq!((rank, &f.perm()[..2]), (3, &[0, 2][..]));
+        let greedy = *f.perm();
+        assert!(f.factor_ordered(&g, &greedy, 3, 1e-12).unwrap());
+        // At full rank no margin applies: any order with pivots above the tolerance is (2.6).
+        let b = [[1.0, 0.0], [1.0, 1e-3]];
+        let g: [[f64; 2]; 2] = std::array::from_fn(|i| std::array::from_fn(|j| (0..2).map(|k| b[i][k] * b[j][k]).sum()));
+        assert!(f_ok(&g));
+        fn f_ok(g: &[[f64; 2]; 2]) -> bool {
+            FixedCholesky::<2>::with_scale(PivotScale::Equilibrated).factor_ordered(g, &[0, 1], 2, 1e-12).unwrap()
         }
     }
 

@@ -15,4 +15,4 @@ pub mod pivoted_cholesky;
 
 pub use fixed_cholesky::FixedCholesky;
 pub use inverse::{inverse, invert_in_place};
-pub use pivoted_cholesky::{LinalgError, PivotedCholesky};
+pub use pivoted_cholesky::{LinalgError, PivotScale, PivotedCholesky};

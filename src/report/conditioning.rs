@@ -505,7 +505,7 @@ fn min_norm_solution<T: Real>(qr: &PivotedQr<T>, c: &DMatrix<T>) -> DMatrix<T> {
 
 /// The smallest pivot of a Cholesky factorization of `G`, relative to `max G_ii` (0 when a pivot
 /// is not positive), with diagonal pivoting (largest remaining diagonal first, as the runtime's
-/// pivoted factorization) or in the natural order (as the runtime's unpivoted attempt).
+/// pivoted factorization) or in the natural order (as the runtime's first attempt with no decision remembered).
 /// These are the numbers the runtime compares with `rank_tol_rel`.
 fn smallest_pivot_ratio<T: Real>(g: &DMatrix<T>, pivoting: bool) -> f64 {
     let m = g.nrows();
@@ -734,8 +734,8 @@ pub struct ConditioningRow {
     /// Exact smallest pivot of the pivoted Cholesky of `G` over `max G_ii` (0 when exactly
     /// redundant): what the runtime's pivoted factorization compares with `rank_tol_rel`.
     pub pivot_ratio: f64,
-    /// The same for the pivots in the natural row order: what the runtime's unpivoted attempt
-    /// ([`ReactionMethod::Auto`] after a full-rank call) compares with `rank_tol_rel`.
+    /// The same for the pivots in the natural row order: what the runtime's first attempt
+    /// ([`ReactionMethod::Auto`] with no decision remembered) compares with `rank_tol_rel`.
     pub pivot_ratio_natural: f64,
     /// Error of (2.6); `None` when the Cholesky of `G` broke down.
     pub err_26: Option<f64>,
@@ -1138,7 +1138,7 @@ pub fn findings(rows: &[ConditioningRow]) -> String {
                 text,
                 "{}",
                 if crosses(hi.pivot_ratio_natural) {
-                    " — where the natural-order pivots cross rank_tol_rel: Auto's unpivoted attempt decides"
+                    " — where the natural-order pivots cross rank_tol_rel: Auto's first attempt (the natural order at full rank) decides"
                 } else if crosses(hi.pivot_ratio) {
                     " — where the pivoted factorization's pivot crosses rank_tol_rel"
                 } else {
@@ -1158,7 +1158,7 @@ pub fn findings(rows: &[ConditioningRow]) -> String {
                 let (_, at_piv) = predict(|r| r.pivot_ratio);
                 let _ = write!(
                     text,
-                    "; the ratios scale like {}^{k_nat:.2} and reach {tol:.0e} at {at_nat:.3e} in the natural order (Auto's unpivoted attempt after a full-rank call) and at {at_piv:.3e} pivoted (PseudoInverse, and Auto after a rank-deficient call)",
+                    "; the ratios scale like {}^{k_nat:.2} and reach {tol:.0e} at {at_nat:.3e} in the natural order (Auto's first attempt with no decision remembered) and at {at_piv:.3e} pivoted (PseudoInverse, and Auto when the remembered decision fails)",
                     hi.parameter_name
                 );
             }

@@ -1,10 +1,11 @@
 //! Small dense linear algebra the runtime needs and nalgebra does not provide in the form needed.
 //!
 //! - [`pivoted_cholesky`]: a rank-revealing Cholesky with symmetric pivoting (LAPACK `dpstrf`
-//!   style) and a relative pivot tolerance, plus the unpivoted attempt used on the full-rank fast
-//!   path. It solves `G λ = c` for a basic solution, which is all the reaction formula (2.5) needs.
+//!   style) in root-free form `L D L'`, with relative pivots (to the largest diagonal entry, or
+//!   equilibrated), plus the unpivoted factorization and the one in a remembered order and rank.
+//!   It solves `G λ = c` for a basic solution, which is all the reaction formula (2.5) needs.
 
-//! - [`inverse`]: the inverse of a small dense matrix (Gauss–Jordan, partial pivoting), for the
+//! - [`inverse`](mod@inverse): the inverse of a small dense matrix (Gauss–Jordan, partial pivoting), for the
 //!   blocks of `P` the generator leaves to run time;
 //! - [`fixed_cholesky`]: the same two factorizations for a size known at compile time, on arrays,
 //!   for the reaction kernels of generated code.

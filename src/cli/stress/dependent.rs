@@ -66,7 +66,7 @@ fn redundant_sphere(quick: bool) -> Result<String, CliError> {
         "\nThe rank is decided at every evaluation by the pivoted Cholesky factorization of G with the \
          relative pivot tolerance 1e-12 (`ReactionOptions::rank_tol_rel`); it is 5 throughout. The redundant \
          rows are consistent only on the constraint manifold: off it, by the drift, the consistency residual \
-         (the backward error |Ĝμ − ĉ| / (‖Ĝ‖ |μ| + |ĉ|) of the equilibrated system) grows in proportion to the \
+         (the backward error |Ĝμ − ĉ| / ((tr Ĝ)² |μ|² + |ĉ|²)^{1/2} of the equilibrated system, over the rows the basic solution leaves out) grows in proportion to the \
          tolerance (the ratio column), and the runtime stops with an error beyond 1e3·rtol \
          (`CONSISTENCY_DRIFT_FACTOR`); a contradiction gives O(1). With projection the state is on the manifold after every step \
          and the residual is at round-off. The physical reactions of S1 are indeterminate (H is rank-deficient), \

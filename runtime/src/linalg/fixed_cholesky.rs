@@ -119,22 +119,11 @@ impl<const R: usize> FixedCholesky<R> {
     /// Elimination step `k` (pivot in place), as `PivotedCholesky::eliminate`.
     #[inline(always)]
     fn eliminate(&mut self, k: usize, mirror: bool) {
-        let a = &mut self.a;
-        let inv = 1.0 / a[k][k];
-        self.inv_d[k] = inv;
-        for i in k + 1..R {
-            let l = a[i][k] * inv;
-            if l != 0.0 {
-                for j in k + 1..=i {
-                    a[i][j] -= l * a[j][k];
-                }
-            }
-        }
-        for i in k + 1..R {
-            a[i][k] *= inv;
-            if mirror {
+        eliminate(&mut self.a, &mut self.inv_d, k);
+        if mirror {
+            for i in k + 1..R {
                 for j in k + 1..i {
-                    a[j][i] = a[i][j];
+                    self.a[j][i] = self.a[i][j];
                 }
             }
         }
@@ -327,29 +316,36 @@ impl<const R: usize> FixedCholesky<R> {
     }
 }
 
-/// Step `k` of [`FixedCholesky::factor_ordered`] on its locals (the lower triangle only: no
-/// swap follows); whether the pivot keeps the order. The elimination is done either way (a
-/// rejected order is refactorized), so that no branch stands in the chain of steps. The
-/// per-element arithmetic is `eliminate`'s.
+/// Elimination step `k` on the lower triangle of `a` (pivot in place): `L` below it, the
+/// trailing block updated; the per-element arithmetic is `PivotedCholesky::eliminate`'s.
 #[inline(always)]
-fn ordered_step<const R: usize>(a: &mut [[f64; R]; R], w: &[f64; R], inv_d: &mut [f64; R], k: usize, tol_rel: f64, deficient: bool) -> bool {
-    let rho = a[k][k] * w[k];
-    let mut largest_rest = 0.0f64;
-    for j in k + 1..R {
-        largest_rest = largest_rest.max(a[j][j] * w[j]);
-    }
-    let keep = keeps_order(rho, largest_rest, tol_rel, deficient);
+fn eliminate<const R: usize>(a: &mut [[f64; R]; R], inv_d: &mut [f64; R], k: usize) {
     let inv = 1.0 / a[k][k];
     inv_d[k] = inv;
     for i in k + 1..R {
         let l = a[i][k] * inv;
-        for j in k + 1..=i {
-            a[i][j] -= l * a[j][k];
+        if l != 0.0 {
+            for j in k + 1..=i {
+                a[i][j] -= l * a[j][k];
+            }
         }
     }
     for i in k + 1..R {
         a[i][k] *= inv;
     }
+}
+
+/// Step `k` of [`FixedCholesky::factor_ordered`] on its locals (the lower triangle only: no
+/// swap follows); whether the pivot keeps the order. The elimination is done either way (a
+/// rejected order is refactorized), so that no branch stands in the chain of steps.
+#[inline(always)]
+fn ordered_step<const R: usize>(a: &mut [[f64; R]; R], w: &[f64; R], inv_d: &mut [f64; R], k: usize, tol_rel: f64, deficient: bool) -> bool {
+    let mut largest_rest = 0.0f64;
+    for j in k + 1..R {
+        largest_rest = largest_rest.max(a[j][j] * w[j]);
+    }
+    let keep = keeps_order(a[k][k] * w[k], largest_rest, tol_rel, deficient);
+    eliminate(a, inv_d, k);
     keep
 }
 

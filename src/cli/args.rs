@@ -340,13 +340,7 @@ fn parse_run(args: &[String]) -> Result<RunArgs, CliError> {
         let arg = &args[i];
         i += 1;
         if !arg.starts_with("--") || arg == "--" {
-            if arg.starts_with('-') && arg.len() > 1 {
-                return Err(unknown_option(arg));
-            }
-            if let Some(m) = &model {
-                return Err(CliError::usage(format!("more than one model given: '{m}' and '{arg}'")));
-            }
-            model = Some(arg.clone());
+            positional_model(arg, &mut model, unknown_option)?;
             continue;
         }
         // `--name=value` or `--name value`.
@@ -451,13 +445,7 @@ fn parse_work_precision(args: &[String]) -> Result<WorkPrecisionArgs, CliError> 
         let arg = &args[i];
         i += 1;
         if !arg.starts_with("--") {
-            if arg.starts_with('-') && arg.len() > 1 {
-                return Err(unknown(arg));
-            }
-            if let Some(m) = &model {
-                return Err(CliError::usage(format!("more than one model given: '{m}' and '{arg}'")));
-            }
-            model = Some(arg.clone());
+            positional_model(arg, &mut model, unknown)?;
             continue;
         }
         let (name, inline) = split_option(arg);
@@ -547,6 +535,18 @@ fn parse_stress(args: &[String]) -> Result<StressArgs, CliError> {
     Ok(stress)
 }
 
+/// A positional argument of a subcommand: its model, at most one; `-x` is an unknown option.
+fn positional_model(arg: &str, model: &mut Option<String>, unknown: impl FnOnce(&str) -> CliError) -> Result<(), CliError> {
+    if arg.starts_with('-') && arg.len() > 1 {
+        return Err(unknown(arg));
+    }
+    if let Some(m) = model {
+        return Err(CliError::usage(format!("more than one model given: '{m}' and '{arg}'")));
+    }
+    *model = Some(arg.to_string());
+    Ok(())
+}
+
 /// Options of `mechgen bench`.
 const BENCH_OPTIONS: &[&str] = &["--mode", "--json", "--seconds", "--help"];
 
@@ -558,13 +558,7 @@ fn parse_bench(args: &[String]) -> Result<super::bench::BenchArgs, CliError> {
         let arg = &args[i];
         i += 1;
         if !arg.starts_with("--") {
-            if arg.starts_with('-') && arg.len() > 1 {
-                return Err(unknown_bench_option(arg));
-            }
-            if let Some(m) = &model {
-                return Err(CliError::usage(format!("more than one model given: '{m}' and '{arg}'")));
-            }
-            model = Some(arg.clone());
+            positional_model(arg, &mut model, unknown_bench_option)?;
             continue;
         }
         let (name, inline) = split_option(arg);

@@ -1,35 +1,11 @@
 //! The `mechgen` command line (SPEC §8): output formats, exit codes, no half-written files.
 
+mod common;
+
+use common::cli::{mechgen, stderr, stdout, tmpdir, entries};
 use serde_json::Value;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn mechgen(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_mechgen")).args(args).output().expect("run mechgen")
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-/// A fresh directory per test (tests run in parallel).
-fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("mechgen-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn entries(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> =
-        std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
-    v.sort();
-    v
-}
+use std::path::Path;
+use std::process::Output;
 
 /// Header and numeric rows of a CSV written by `--csv` (a final `mode` column, written for
 /// models with contacts, is left out).

@@ -1,12 +1,10 @@
 //! `mechgen bench`: the shape of its JSON and its exit codes on bad input. Never its timings
 //! (machines are shared and noisy; the numbers are quoted from one run in BENCHMARKS.md).
 
-use serde_json::Value;
-use std::process::{Command, Output};
+mod common;
 
-fn mechgen(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_mechgen")).args(args).output().expect("run mechgen")
-}
+use common::cli::mechgen;
+use serde_json::Value;
 
 const MEASUREMENTS: [&str; 5] = ["rhs", "model_functions", "reaction", "step", "simulation"];
 

@@ -2,35 +2,10 @@
 //! rows, `--long`, and exit code 2 on bad input. Never its timings (machines are shared and
 //! noisy): only that errors fall with the tolerance.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn mechgen(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_mechgen")).args(args).output().expect("run mechgen")
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-/// A fresh directory per test (tests run in parallel).
-fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("mechgen-wp-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn entries(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> =
-        std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
-    v.sort();
-    v
-}
+use common::cli::{entries, mechgen, stderr, stdout, tmpdir};
+use std::path::Path;
 
 const HEADER: &str =
     "method,tol,h,error,max_position_residual,max_velocity_residual,rhs_evals,steps,rejected,wall_median_s,status,message";

@@ -1,6 +1,8 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
+pub mod cli;
+
 /// A small deterministic PRNG (xorshift64*), so that tests need no `rand` and never flake.
 pub struct Rng(u64);
 

@@ -150,7 +150,7 @@ pub const REMEMBERED_ROWS: usize = 32;
 /// holds (a pivot fell to the tolerance or below [`KEEP_ORDER_REL`](crate::linalg::pivoted_cholesky::KEEP_ORDER_REL)
 /// of the largest, or a dropped row came back) is made afresh by the greedy pivoted factorization.
 /// With nothing remembered, the order tried is the identity at full rank: formula (2.6).
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct PivotMemory {
     order: [u8; REMEMBERED_ROWS],
     /// Rows of the remembered decision (0: none).
@@ -173,7 +173,8 @@ impl PivotMemory {
 
     /// The order and rank to try for `rows` rows: the remembered ones, or (none remembered for
     /// this row count) the identity at full rank.
-    fn recall(&mut self, rows: usize) -> (&[u8], usize) {
+    #[inline(always)]
+    pub(crate) fn recall(&mut self, rows: usize) -> (&[u8], usize) {
         if self.rows != rows {
             for (k, o) in self.order.iter_mut().enumerate().take(rows) {
                 *o = k as u8;
@@ -271,6 +272,7 @@ pub(crate) const DROPPED_RESIDUAL_REL: f64 = 1e-12;
 /// (the largest pivot left out, relative) tells without refactorizing, so that the redundant
 /// modes pay nothing for this.
 /// (`res` is the residual of the decision.)
+#[inline(always)]
 pub(crate) fn revisit_rank(method: ReactionMethod, rank: usize, rows: usize, dropped_pivot: f64, res: &Residual2) -> bool {
     method != ReactionMethod::FullRank
         && rank < rows
@@ -286,6 +288,7 @@ pub(crate) fn revisit_rank(method: ReactionMethod, rank: usize, rows: usize, dro
 /// solve of a consistent system has a backward error of a few ε whatever the condition number
 /// (a residual relative to `|c|` alone grows with it and flags consistent, ill-conditioned
 /// systems); an inconsistent one leaves the part of `ĉ` outside the range of `Ĝ`, O(1).
+#[inline(always)]
 pub(crate) fn consistency(res: &Residual2, rank: usize, rows: usize, pivoted: bool, tol_rel: f64) -> Result<ReactionStats, ReactionError> {
     let (residual_sq, residual_rel_sq) = (res.u2, res.backward_error_sq());
     let within = matches!(residual_rel_sq.partial_cmp(&(tol_rel * tol_rel)), Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal));

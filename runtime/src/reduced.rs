@@ -8,14 +8,15 @@
 //! solution and consistency residual. `λ` comes back to the generated code, which forms
 //! `u̇ = M⁻¹F + M⁻¹A'λ` and `A'λ` from the nonzeros of `M⁻¹A'` and `A` it already has.
 
+use crate::linalg::fixed_cholesky::solve_ordered;
 use crate::linalg::{FixedCholesky, LinalgError, PivotScale};
 use crate::reaction::{
-    consistency, decide_rank, revisit_rank, PivotMemory, RankRevealing, ReactionError, ReactionOptions, ReactionStats, Residual2, ResidualSums,
-    RANK_TOL_FLOOR,
+    consistency, decide_rank, revisit_rank, PivotMemory, RankRevealing, ReactionError, ReactionMethod, ReactionOptions, ReactionStats, Residual2,
+    ResidualSums, RANK_TOL_FLOOR, REMEMBERED_ROWS,
 };
 
 /// What persists between calls of a reduced solve: the options and the previous rank decision
-/// ([`PivotMemory`], which [`ReactionMethod::Auto`](crate::ReactionMethod::Auto) tries first).
+/// ([`PivotMemory`], which [`ReactionMethod::Auto`] tries first).
 #[derive(Clone, Copy, Debug)]
 pub struct ReducedContext {
     pub options: ReactionOptions,
@@ -40,19 +41,52 @@ pub fn solve_reduced<const R: usize>(
     if !c.iter().all(|x| x.is_finite()) {
         return Err(ReactionError::NonFinite { quantity: "c" });
     }
+    if ctx.options.method == ReactionMethod::Auto && R <= REMEMBERED_ROWS {
+        if let Some(solved) = solve_remembered(g, c, ctx) {
+            return Ok(solved);
+        }
+    }
+    solve_deciding(g, c, ctx)
+}
+
+/// The common case of [`ReactionMethod::Auto`], apart so that it runs on locals only: the
+/// remembered decision ([`PivotMemory`]) holds, needs no revisit and passes the consistency test.
+/// `None` in every other case, for [`solve_deciding`], which repeats the same steps (bit for bit:
+/// the same functions on the same numbers) and takes the decision afresh, revisits it, or names
+/// the error. Why apart: the factor of a greedy pivoted factorization is indexed by run-time
+/// pivots and has to live in memory; this one is indexed by constants only (every loop of the
+/// factorization, the solve and the residual has constant bounds), so that the compiler keeps it
+/// in registers. On the seed's S2 the solve takes half the time it takes through the factor struct.
+#[inline(always)]
+fn solve_remembered<const R: usize>(g: &[[f64; R]; R], c: &[f64; R], ctx: &mut ReducedContext) -> Option<([f64; R], ReactionStats)> {
+    let (order, rank) = ctx.memory.recall(R);
+    let order: [usize; R] = std::array::from_fn(|k| order[k] as usize);
+    let tol = ctx.options.rank_tol_rel;
+    let solved = solve_ordered(g, c, &order, rank, tol, PivotScale::Equilibrated).ok()??;
+    let res = residual2(g, &solved.lambda, c, &solved.weights, &order, rank);
+    if revisit_rank(ReactionMethod::Auto, rank, R, solved.dropped_pivot, &res) {
+        return None;
+    }
+    let stats = consistency(&res, rank, R, rank < R, ctx.options.consistency_tol_rel).ok()?;
+    Some((solved.lambda, stats))
+}
+
+/// [`solve_reduced`] with the rank decision of [`decide_rank`].
+#[inline(never)]
+fn solve_deciding<const R: usize>(g: &[[f64; R]; R], c: &[f64; R], ctx: &mut ReducedContext) -> Result<([f64; R], ReactionStats), ReactionError> {
     // Pivots measured on the equilibrated system, as in `ReactionSolver::solve`.
     let tol = ctx.options.rank_tol_rel;
     let mut factor = FixedCholesky::<R>::with_scale(PivotScale::Equilibrated);
     let mut rank = decide_rank(ctx.options.method, &mut ctx.memory, R, &mut FixedRank { factor: &mut factor, g, tol })?;
     let mut lambda = factor.solve_basic(c);
-    let mut res = residual2(g, &lambda, c, &factor);
+    let mut res = residual2(g, &lambda, c, factor.weights(), factor.perm(), factor.rank());
     if revisit_rank(ctx.options.method, rank, R, factor.dropped_pivot(), &res) {
         // As in `ReactionSolver::solve`: keep a pivot between the floor and the tolerance when
         // dropping it leaves the system inconsistent.
         let mut kept = FixedCholesky::<R>::with_scale(PivotScale::Equilibrated);
         let rank_kept = kept.factor_pivoted(g, RANK_TOL_FLOOR).map_err(|_| ReactionError::NonFinite { quantity: "G" })?;
         let lambda_kept = kept.solve_basic(c);
-        let res_kept = residual2(g, &lambda_kept, c, &kept);
+        let res_kept = residual2(g, &lambda_kept, c, kept.weights(), kept.perm(), kept.rank());
         if rank_kept > rank && res_kept.backward_error_sq() < res.backward_error_sq() {
             (lambda, rank, res, factor) = (lambda_kept, rank_kept, res_kept, kept);
             ctx.memory.remember(factor.perm(), rank);
@@ -85,13 +119,14 @@ impl<const R: usize> RankRevealing for FixedRank<'_, R> {
     }
 }
 
-/// [`Residual2`] of the basic solution `λ` of `G λ = c` from `factor` (as `reaction::residual2`).
-fn residual2<const R: usize>(g: &[[f64; R]; R], lambda: &[f64; R], c: &[f64; R], factor: &FixedCholesky<R>) -> Residual2 {
-    let (w, rank) = (factor.weights(), factor.rank());
+/// [`Residual2`] of the basic solution `λ` of `G λ = c` with the row weights `w`, whose pivot
+/// rows are the first `rank` of `perm` (as `reaction::residual2`).
+#[inline(always)]
+fn residual2<const R: usize>(g: &[[f64; R]; R], lambda: &[f64; R], c: &[f64; R], w: &[f64; R], perm: &[usize; R], rank: usize) -> Residual2 {
     let mut left_out = [true; R];
     for k in 0..R {
         if k < rank {
-            left_out[factor.perm()[k]] = false;
+            left_out[perm[k]] = false;
         }
     }
     let mut sums = ResidualSums::default();
@@ -111,7 +146,6 @@ fn residual2<const R: usize>(g: &[[f64; R]; R], lambda: &[f64; R], c: &[f64; R],
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::reaction::ReactionMethod;
 
     #[test]
     fn inconsistent_system_is_an_error() {
@@ -145,6 +179,61 @@ mod tests {
         let g = [[1.0, 1.0], [1.0, 1.0]];
         let mut ctx = ReducedContext::new(ReactionOptions { method: ReactionMethod::FullRank, ..Default::default() });
         assert_eq!(solve_reduced(&g, &[1.0, 1.0], &mut ctx).unwrap_err(), ReactionError::RankDeficient { rank: 1, rows: 2 });
+    }
+
+    /// The fast path (`solve_remembered`) and the full decision (`solve_deciding`) give the same
+    /// `λ`, stats and memory, bit for bit, on every call along a path where the rank decision
+    /// persists, changes (a dependent row becomes independent and dependent again), is revisited
+    /// (a nearly dependent row, whose pivot lies between the floor and the tolerance) and fails
+    /// (an inconsistent `c`).
+    #[test]
+    fn remembered_decisions_take_the_same_steps_as_a_full_decision() {
+        // G = B B' with B 4 × 5; row 3 of B is 0.7 row 0 − 0.4 row 2 + d e₅.
+        let system = |s: f64, d: f64, offset: f64| -> ([[f64; 4]; 4], [f64; 4]) {
+            let b0 = [1.0, 0.2 * s, -0.5, 0.1, 0.0];
+            let b1 = [0.3, 1.0, 0.4 * s.cos(), 0.0, -0.2];
+            let b2 = [0.0, -0.3, 1.0, 0.5 * s.sin(), 0.1];
+            let b3: [f64; 5] = std::array::from_fn(|j| 0.7 * b0[j] - 0.4 * b2[j] + if j == 4 { d } else { 0.0 });
+            let b = [b0, b1, b2, b3];
+            let g: [[f64; 4]; 4] = std::array::from_fn(|i| std::array::from_fn(|j| (0..5).map(|k| b[i][k] * b[j][k]).sum()));
+            // Consistent, c = G y, but for `offset` on the last row.
+            let y = [0.5, -1.0, 0.25, 2.0];
+            let mut c: [f64; 4] = std::array::from_fn(|i| (0..4).map(|j| g[i][j] * y[j]).sum());
+            c[3] += offset;
+            (g, c)
+        };
+        let mut fast = ReducedContext::new(ReactionOptions::default());
+        let mut full = fast;
+        let (mut full_rank, mut deficient, mut errors) = (0, 0, 0);
+        for k in 0..=300 {
+            let s = k as f64 * 0.01;
+            // Independent for s < 1, nearly dependent at 1 ≤ s < 1.1 (a relative pivot of about
+            // 2.5e-13, and a part of c along it: revisited), dependent for 1.1 ≤ s < 2 and
+            // inconsistent at a few points there, independent again after.
+            let d = match s {
+                s if s < 1.0 => 0.3 * (1.0 - s) + 0.01,
+                s if s < 1.1 => 5e-7,
+                s if s < 2.0 => 0.0,
+                s => 0.1 * (s - 2.0) + 0.01,
+            };
+            let offset = match s {
+                s if (1.0..1.1).contains(&s) => 1e-6,
+                s if (1.5..1.55).contains(&s) => 1e-3,
+                _ => 0.0,
+            };
+            let (g, c) = system(s, d, offset);
+            let a = solve_reduced(&g, &c, &mut fast);
+            let b = solve_deciding(&g, &c, &mut full);
+            assert_eq!(format!("{a:?}"), format!("{b:?}"), "s = {s}");
+            assert_eq!((fast.memory, fast.near_singular), (full.memory, full.near_singular), "s = {s}");
+            match a {
+                Ok((_, st)) if st.rank == 4 => full_rank += 1,
+                Ok(_) => deficient += 1,
+                Err(_) => errors += 1,
+            }
+        }
+        assert!(full_rank > 0 && deficient > 0 && errors > 0, "{full_rank} {deficient} {errors}");
+        assert!(fast.near_singular > 0, "no revisited decision");
     }
 
     #[test]

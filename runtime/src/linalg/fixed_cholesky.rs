@@ -9,12 +9,16 @@
 //! factorization costs a fraction of the generic one over `C × C` storage. The arithmetic, the
 //! pivot choice and the tolerance test are the same, element for element, as in the generic
 //! version (a test checks the results bit for bit), so both backends make the same rank decisions.
+//!
+//! The steps are free functions on arrays (`ordered_factor`, `basic_solution`, ...), shared by
+//! the methods of [`FixedCholesky`] and by [`solve_ordered`], the hot path of a remembered rank
+//! decision, which keeps every array a local so that the compiler can hold it in registers.
 
 // Index loops mirror the matrix algorithm, as in `pivoted_cholesky`.
 #![allow(clippy::needless_range_loop)]
 
 use super::pivoted_cholesky::{is_above, keeps_order, pivot_weight, prefer_pivot, PivotScale};
-use super::LinalgError;
+use super::{all_finite, LinalgError};
 
 /// A factorization `P' G P = L D L'` of a symmetric positive semi-definite `R × R` matrix.
 #[derive(Clone, Copy, Debug)]
@@ -91,28 +95,10 @@ impl<const R: usize> FixedCholesky<R> {
     }
 
     /// The checks and weights of [`start`](Self::start), without the copy.
+    #[inline(always)]
     fn check(&mut self, g: &[[f64; R]; R]) -> Result<(), LinalgError> {
         self.rank = 0;
-        let mut finite = true;
-        for row in g {
-            for x in row {
-                finite &= x.is_finite();
-            }
-        }
-        if !finite {
-            for j in 0..R {
-                for i in 0..R {
-                    if !g[i][j].is_finite() {
-                        return Err(LinalgError::NonFinite { row: i, col: j });
-                    }
-                }
-            }
-        }
-        let max_diag = (0..R).map(|i| g[i][i]).fold(0.0, f64::max);
-        for i in 0..R {
-            self.weight[i] = pivot_weight(self.scale, g[i][i], max_diag);
-        }
-        self.max_diag = max_diag;
+        (self.weight, self.max_diag) = checked_weights(g, self.scale)?;
         Ok(())
     }
 
@@ -220,77 +206,20 @@ impl<const R: usize> FixedCholesky<R> {
     /// factorization in the order `order` with the rank `rank` of an earlier decision, accepted
     /// (`true`) or not. This is the path of a mode whose rank and pivot rows persist along the
     /// motion: no pivot search, no swap, every index a constant.
+    #[inline(always)]
     pub fn factor_ordered(&mut self, g: &[[f64; R]; R], order: &[usize; R], rank: usize, tol_rel: f64) -> Result<bool, LinalgError> {
-        assert!(rank <= R, "factor_ordered: rank {rank} of {R} rows");
         self.check(g)?;
         // (2.6) when full-rank, whatever the order; (2.5) with rows left out.
         self.pivoted = rank < R;
-        // On locals, so that the steps below, whose indices are all constants, keep them in
-        // registers; stored at the end.
-        let mut a = [[0.0; R]; R];
-        for i in 0..R {
-            for j in 0..=i {
-                a[i][j] = g[order[i]][order[j]];
-            }
-        }
-        let w: [f64; R] = std::array::from_fn(|i| self.weight[order[i]]);
-        let mut inv_d = [0.0; R];
-        let deficient = rank < R;
-        let mut kept = true;
-        macro_rules! written_out {
-            ($($k:literal)*) => {
-                $(
-                    if $k < R && $k < rank {
-                        kept &= ordered_step(&mut a, &w, &mut inv_d, $k, tol_rel, deficient);
-                    }
-                )*
-                for k in 8..rank {
-                    kept &= ordered_step(&mut a, &w, &mut inv_d, k, tol_rel, deficient);
-                }
-            };
-        }
-        written_out!(0 1 2 3 4 5 6 7);
+        let (a, w, inv_d, kept) = ordered_factor(g, &self.weight, order, rank, tol_rel);
         (self.a, self.weight_perm, self.inv_d, self.perm, self.rank) = (a, w, inv_d, *order, rank);
         Ok(kept && self.dropped_pivot() <= tol_rel)
     }
 
-    /// The basic solution of `G λ = c`: zero outside the pivot rows. (The loops run over all
-    /// `R` rows with the rank as a mask, so that their bounds are constants.)
+    /// The basic solution of `G λ = c`: zero outside the pivot rows.
+    #[inline(always)]
     pub fn solve_basic(&self, c: &[f64; R]) -> [f64; R] {
-        let (l, r) = (&self.a, self.rank);
-        let mut z = [0.0; R];
-        for i in 0..R {
-            if i < r {
-                let mut s = c[self.perm[i]];
-                for k in 0..i {
-                    s -= l[i][k] * z[k];
-                }
-                z[i] = s;
-            }
-        }
-        for i in 0..R {
-            if i < r {
-                z[i] *= self.inv_d[i];
-            }
-        }
-        for i in (0..R).rev() {
-            if i < r {
-                let mut s = z[i];
-                for k in i + 1..R {
-                    if k < r {
-                        s -= l[k][i] * z[k];
-                    }
-                }
-                z[i] = s;
-            }
-        }
-        let mut lambda = [0.0; R];
-        for i in 0..R {
-            if i < r {
-                lambda[self.perm[i]] = z[i];
-            }
-        }
-        lambda
+        basic_solution(&self.a, &self.inv_d, &self.perm, self.rank, c)
     }
 
     pub fn rank(&self) -> usize {
@@ -311,9 +240,156 @@ impl<const R: usize> FixedCholesky<R> {
     }
     /// The largest relative pivot the last pivoted factorization left out (0 if none was left
     /// out); as [`PivotedCholesky::dropped_pivot`](crate::PivotedCholesky::dropped_pivot).
+    #[inline(always)]
     pub fn dropped_pivot(&self) -> f64 {
-        (self.rank..R).map(|j| self.a[j][j] * self.weight_perm[j]).fold(0.0, f64::max)
+        dropped_pivot(&self.a, &self.weight_perm, self.rank)
     }
+}
+
+/// The weights of the rows of `g` under `scale`, and its largest diagonal entry; or the first
+/// entry (in column order, as the generic version reports it) that is NaN or infinite.
+#[inline(always)]
+fn checked_weights<const R: usize>(g: &[[f64; R]; R], scale: PivotScale) -> Result<([f64; R], f64), LinalgError> {
+    if !all_finite(g.as_flattened()) {
+        for j in 0..R {
+            for i in 0..R {
+                if !g[i][j].is_finite() {
+                    return Err(LinalgError::NonFinite { row: i, col: j });
+                }
+            }
+        }
+    }
+    let max_diag = (0..R).map(|i| g[i][i]).fold(0.0, f64::max);
+    Ok((std::array::from_fn(|i| pivot_weight(scale, g[i][i], max_diag)), max_diag))
+}
+
+/// The factorization of `g` in `order` (row `k` of the permuted matrix is row `order[k]`) with
+/// `rank` pivots, on locals: `L` below the diagonal and `D` on it (the trailing Schur complement
+/// after the pivots), the weights `w` in pivot order, `1 / D_kk`, and whether every pivot kept
+/// the order ([`keeps_order`]). The caller tests the left-out pivots ([`dropped_pivot`]).
+#[inline(always)]
+fn ordered_factor<const R: usize>(
+    g: &[[f64; R]; R],
+    weight: &[f64; R],
+    order: &[usize; R],
+    rank: usize,
+    tol_rel: f64,
+) -> ([[f64; R]; R], [f64; R], [f64; R], bool) {
+    assert!(rank <= R, "factor_ordered: rank {rank} of {R} rows");
+    // On locals, so that the steps below, whose indices are all constants, keep them in
+    // registers.
+    let mut a = [[0.0; R]; R];
+    for i in 0..R {
+        for j in 0..=i {
+            a[i][j] = g[order[i]][order[j]];
+        }
+    }
+    let w: [f64; R] = std::array::from_fn(|i| weight[order[i]]);
+    let mut inv_d = [0.0; R];
+    let deficient = rank < R;
+    let mut kept = true;
+    macro_rules! written_out {
+        ($($k:literal)*) => {
+            $(
+                if $k < R && $k < rank {
+                    kept &= ordered_step(&mut a, &w, &mut inv_d, $k, tol_rel, deficient);
+                }
+            )*
+            for k in 8..rank {
+                kept &= ordered_step(&mut a, &w, &mut inv_d, k, tol_rel, deficient);
+            }
+        };
+    }
+    written_out!(0 1 2 3 4 5 6 7);
+    (a, w, inv_d, kept)
+}
+
+/// The largest relative pivot `a_jj w_j` left out after `rank` pivots (0 if none). (A masked loop
+/// over all rows rather than `rank..R`, so that every index is a constant.)
+#[inline(always)]
+fn dropped_pivot<const R: usize>(a: &[[f64; R]; R], w: &[f64; R], rank: usize) -> f64 {
+    let mut largest = 0.0f64;
+    for j in 0..R {
+        if j >= rank {
+            largest = largest.max(a[j][j] * w[j]);
+        }
+    }
+    largest
+}
+
+/// The basic solution of `G λ = c` from the factor `l` (`L` below the diagonal), `1 / D_kk`,
+/// the permutation and the rank: zero outside the pivot rows. (The loops run over all `R` rows
+/// with the rank as a mask, so that their bounds are constants.)
+#[inline(always)]
+fn basic_solution<const R: usize>(l: &[[f64; R]; R], inv_d: &[f64; R], perm: &[usize; R], r: usize, c: &[f64; R]) -> [f64; R] {
+    let mut z = [0.0; R];
+    for i in 0..R {
+        if i < r {
+            let mut s = c[perm[i]];
+            for k in 0..i {
+                s -= l[i][k] * z[k];
+            }
+            z[i] = s;
+        }
+    }
+    for i in 0..R {
+        if i < r {
+            z[i] *= inv_d[i];
+        }
+    }
+    for i in (0..R).rev() {
+        if i < r {
+            let mut s = z[i];
+            for k in i + 1..R {
+                if k < r {
+                    s -= l[k][i] * z[k];
+                }
+            }
+            z[i] = s;
+        }
+    }
+    let mut lambda = [0.0; R];
+    for i in 0..R {
+        if i < r {
+            lambda[perm[i]] = z[i];
+        }
+    }
+    lambda
+}
+
+/// What [`solve_ordered`] returns when the order holds.
+#[derive(Clone, Copy, Debug)]
+pub struct OrderedSolution<const R: usize> {
+    /// The basic solution of `G λ = c`: zero outside the pivot rows.
+    pub lambda: [f64; R],
+    /// The weights of the rows of `G` ([`FixedCholesky::weights`]).
+    pub weights: [f64; R],
+    /// The largest relative pivot left out ([`FixedCholesky::dropped_pivot`]).
+    pub dropped_pivot: f64,
+}
+
+/// The basic solution of `G λ = c` in the remembered `order` with `rank` pivots, as
+/// [`FixedCholesky::factor_ordered`] then [`FixedCholesky::solve_basic`] compute it (the same
+/// functions on the same numbers); `Ok(None)` when the order does not hold. Nothing is stored
+/// in a factor: every array is a local indexed by constants, which the compiler keeps in
+/// registers, whereas a [`FixedCholesky`], which the pivoted factorization indexes by run-time
+/// pivots, lives in memory. This is the hot path of a mode whose rank decision persists.
+#[inline(always)]
+pub fn solve_ordered<const R: usize>(
+    g: &[[f64; R]; R],
+    c: &[f64; R],
+    order: &[usize; R],
+    rank: usize,
+    tol_rel: f64,
+    scale: PivotScale,
+) -> Result<Option<OrderedSolution<R>>, LinalgError> {
+    let (weights, _) = checked_weights(g, scale)?;
+    let (l, w, inv_d, kept) = ordered_factor(g, &weights, order, rank, tol_rel);
+    let dropped_pivot = dropped_pivot(&l, &w, rank);
+    if !(kept && dropped_pivot <= tol_rel) {
+        return Ok(None);
+    }
+    Ok(Some(OrderedSolution { lambda: basic_solution(&l, &inv_d, order, rank, c), weights, dropped_pivot }))
 }
 
 /// Elimination step `k` on the lower triangle of `a` (pivot in place): `L` below it, the
@@ -323,11 +399,12 @@ fn eliminate<const R: usize>(a: &mut [[f64; R]; R], inv_d: &mut [f64; R], k: usi
     let inv = 1.0 / a[k][k];
     inv_d[k] = inv;
     for i in k + 1..R {
+        // No test for `l == 0` (the generic version skips such rows): with every index a
+        // constant the branch costs more than the products it saves, and subtracting an exact
+        // zero from a finite entry leaves it as it was.
         let l = a[i][k] * inv;
-        if l != 0.0 {
-            for j in k + 1..=i {
-                a[i][j] -= l * a[j][k];
-            }
+        for j in k + 1..=i {
+            a[i][j] -= l * a[j][k];
         }
     }
     for i in k + 1..R {

@@ -7,13 +7,16 @@
 
 //! - [`inverse`](mod@inverse): the inverse of a small dense matrix (Gauss–Jordan, partial pivoting), for the
 //!   blocks of `P` the generator leaves to run time;
+//! - [`finite`](mod@finite): the vectorizable finiteness test of the hot path;
 //! - [`fixed_cholesky`]: the same two factorizations for a size known at compile time, on arrays,
 //!   for the reaction kernels of generated code.
 
+pub mod finite;
 pub mod fixed_cholesky;
 pub mod inverse;
 pub mod pivoted_cholesky;
 
+pub use finite::all_finite;
 pub use fixed_cholesky::FixedCholesky;
 pub use inverse::{inverse, invert_in_place};
 pub use pivoted_cholesky::{LinalgError, PivotScale, PivotedCholesky};

@@ -9,7 +9,7 @@
 //! `u̇ = M⁻¹F + M⁻¹A'λ` and `A'λ` from the nonzeros of `M⁻¹A'` and `A` it already has.
 
 use crate::linalg::fixed_cholesky::solve_ordered;
-use crate::linalg::{FixedCholesky, LinalgError, PivotScale};
+use crate::linalg::{all_finite, FixedCholesky, LinalgError, PivotScale};
 use crate::reaction::{
     consistency, decide_rank, revisit_rank, PivotMemory, RankRevealing, ReactionError, ReactionMethod, ReactionOptions, ReactionStats, Residual2,
     ResidualSums, RANK_TOL_FLOOR, REMEMBERED_ROWS,
@@ -38,7 +38,7 @@ pub fn solve_reduced<const R: usize>(
     c: &[f64; R],
     ctx: &mut ReducedContext,
 ) -> Result<([f64; R], ReactionStats), ReactionError> {
-    if !c.iter().all(|x| x.is_finite()) {
+    if !all_finite(c) {
         return Err(ReactionError::NonFinite { quantity: "c" });
     }
     if ctx.options.method == ReactionMethod::Auto && R <= REMEMBERED_ROWS {

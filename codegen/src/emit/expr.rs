@@ -1,6 +1,7 @@
 //! Expressions of one graph as Rust tokens, and function bodies with shared subexpressions bound
 //! once (`Emitter::body`).
 
+use std::cell::RefCell;
 use std::collections::HashMap;
 
 use proc_macro2::{Ident, Literal, Span, TokenStream};
@@ -32,6 +33,42 @@ pub(super) struct Emitter<'a> {
     /// Hoisted node → index into `self.k`.
     pub(super) hoisted: &'a HashMap<NodeId, usize>,
     pub(super) access: ParamAccess,
+    /// Where the parameter-only parts of products go (per-call functions); `None` in `refresh`.
+    pub(super) products: Option<&'a RefCell<ParamProducts>>,
+}
+
+/// The parameter-only parts of per-call products, each computed once by `refresh` into a slot of
+/// `self.k` after the hoisted values: `2.5 · (1/m) · (1/R²) · x` is emitted `self.k[j] * x`.
+///
+/// Why here and not in the hoister: the graph's products are flat and canonical (`Mul(c, fs)`
+/// absorbs nested products), so such a part is never a node of its own that `hoist` could find;
+/// it exists only while a product is written out. Slots are created as the bodies are emitted,
+/// and `refresh` is emitted after them.
+pub(super) struct ParamProducts {
+    /// Number of hoisted values: the first slot.
+    first: usize,
+    /// `(coefficient bits, parameter-only factors)` → slot.
+    index: HashMap<(u64, Vec<NodeId>), usize>,
+    /// The parts in slot order.
+    pub(super) order: Vec<(f64, Vec<NodeId>)>,
+    /// Multiplications saved in the bodies emitted so far (for the reports' operation counts).
+    saved: usize,
+}
+
+impl ParamProducts {
+    pub(super) fn new(first: usize) -> Self {
+        Self { first, index: HashMap::new(), order: Vec::new(), saved: 0 }
+    }
+
+    /// The slot of `coef · Π factors`, which replaces `multiplications` per call.
+    fn slot(&mut self, coef: f64, factors: Vec<NodeId>, multiplications: usize) -> usize {
+        self.saved += multiplications;
+        let next = self.first + self.order.len();
+        *self.index.entry((coef.to_bits(), factors.clone())).or_insert_with(|| {
+            self.order.push((coef, factors));
+            next
+        })
+    }
 }
 
 /// The statements of a function body and the expressions of its roots.
@@ -68,6 +105,7 @@ impl Emitter<'_> {
 
     /// CSE over `roots`: bind nodes used twice or more, inline the rest.
     pub(super) fn body(&self, roots: &[NodeId]) -> Body {
+        let saved_before = self.products.map_or(0, |p| p.borrow().saved);
         let order = self.operands_first(roots);
         let uses = self.use_counts(&order, roots);
         let mut names: HashMap<NodeId, Ident> = HashMap::new();
@@ -87,7 +125,8 @@ impl Emitter<'_> {
             }
         }
         let roots = roots.iter().map(|&r| (r, self.expr(r, &names).0)).collect();
-        Body { lets, roots, ops }
+        let saved = self.products.map_or(0, |p| p.borrow().saved) - saved_before;
+        Body { lets, roots, ops: ops - saved }
     }
 
     /// Reachable nodes, operands first, stopping at leaves and hoisted nodes.
@@ -240,14 +279,33 @@ impl Emitter<'_> {
         (out, Prec::Sum)
     }
 
-    /// `coef · Π factors` with negative powers as a denominator; `coef ≥ 0`.
+    /// `coef · Π factors` (`coef ≥ 0`) as an expression of its own, outside any body.
+    pub(super) fn product_expr(&self, coef: f64, factors: &[NodeId]) -> TokenStream {
+        self.product(coef, factors, &HashMap::new()).0
+    }
+
+    /// `coef · Π factors` with negative powers as a denominator; `coef ≥ 0`. In a per-call
+    /// function, two or more parameter-only multiplicands (the coefficient counts as one) become
+    /// one slot of `self.k` ([`ParamProducts`]).
     fn product(&self, coef: f64, factors: &[NodeId], names: &HashMap<NodeId, Ident>) -> (TokenStream, Prec) {
         let mut num: Vec<(TokenStream, Prec)> = Vec::new();
         let mut den: Vec<(TokenStream, Prec)> = Vec::new();
-        if coef != 1.0 {
-            num.push((lit(coef), Prec::Atom));
-        }
-        for &f in factors {
+        let (params, rest): (Vec<NodeId>, Vec<NodeId>) = factors.iter().partition(|&&f| self.g.depends(f).params_only());
+        let multiplicands = params.len() + usize::from(coef != 1.0);
+        let factors = match self.products {
+            Some(products) if multiplicands >= 2 && !rest.is_empty() => {
+                let k = idx(products.borrow_mut().slot(coef, params, multiplicands - 1));
+                num.push((quote!(self.k[#k]), Prec::Atom));
+                rest
+            }
+            _ => {
+                if coef != 1.0 {
+                    num.push((lit(coef), Prec::Atom));
+                }
+                factors.to_vec()
+            }
+        };
+        for &f in &factors {
             match self.g.node(f) {
                 Node::Pow(x, k) if *k < 0 && !names.contains_key(&f) && !self.hoisted.contains_key(&f) => {
                     let base = wrap(self.expr(*x, names), Prec::Atom);

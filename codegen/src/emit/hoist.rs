@@ -1,12 +1,13 @@
 //! Hoisting: maximal subexpressions that depend on parameters only are computed once per
-//! parameter set by `Model::refresh` into `self.k`, instead of on every call.
+//! parameter set by `Model::refresh` into `self.k`, instead of on every call; so are the
+//! parameter-only parts of per-call products ([`ParamProducts`], found during emission).
 
 use std::collections::{HashMap, HashSet};
 
 use proc_macro2::{Ident, TokenStream};
 use quote::quote;
 
-use super::expr::{Emitter, ParamAccess};
+use super::expr::{Emitter, ParamAccess, ParamProducts};
 use super::idx;
 use crate::derive::ModeRows;
 use crate::expr::{Graph, Node, NodeId};
@@ -85,21 +86,40 @@ pub(super) fn hoist(g: &Graph, roots: &[NodeId]) -> Hoisted {
     Hoisted { index, order }
 }
 
-/// `fn refresh(&mut self)`, which computes the hoisted values from `self.p`.
-pub(super) fn refresh_fn(g: &Graph, params: &[Ident], hoisted: &Hoisted) -> TokenStream {
+/// `fn refresh(&mut self)`, which computes the hoisted values from `self.p`, then the
+/// parameter-only parts of per-call products from them.
+pub(super) fn refresh_fn(g: &Graph, params: &[Ident], hoisted: &Hoisted, products: &ParamProducts) -> TokenStream {
     // Inside `refresh` nothing is hoisted yet: its expressions are written out in full.
     let nothing_hoisted = HashMap::new();
-    let emitter = Emitter { g, params, hoisted: &nothing_hoisted, access: ParamAccess::LocalP };
+    let emitter = Emitter { g, params, hoisted: &nothing_hoisted, access: ParamAccess::LocalP, products: None };
     let body = emitter.body(&hoisted.order);
     let lets = &body.lets;
     let values = hoisted.order.iter().map(|r| &body.roots[r]);
     let nk = idx(hoisted.len());
+    if products.order.is_empty() {
+        return quote! {
+            fn refresh(&mut self) {
+                let p = &self.p;
+                #(#lets)*
+                let k: [f64; #nk] = [#(#values),*];
+                self.k = k;
+            }
+        };
+    }
+    // The parts are products of hoisted values (`self.k[i]`) and parameters.
+    let from_hoisted = Emitter { g, params, hoisted: &hoisted.index, access: ParamAccess::LocalP, products: None };
+    let parts = products.order.iter().enumerate().map(|(j, (coef, factors))| {
+        let slot = idx(hoisted.len() + j);
+        let value = from_hoisted.product_expr(*coef, factors);
+        quote!(self.k[#slot] = #value;)
+    });
     quote! {
         fn refresh(&mut self) {
             let p = &self.p;
             #(#lets)*
             let k: [f64; #nk] = [#(#values),*];
-            self.k = k;
+            self.k[..#nk].copy_from_slice(&k);
+            #(#parts)*
         }
     }
 }

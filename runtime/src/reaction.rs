@@ -328,15 +328,22 @@ pub(crate) struct ResidualSums {
 }
 
 impl ResidualSums {
-    /// Row `i`: `s = (G λ − c)_i`, `c_i`, `λ_i`, `G_ii` and `w_i`.
+    /// Row `i` of the system: `c_i`, `λ_i`, `G_ii` and `w_i`.
     #[inline(always)]
-    pub fn add_row(&mut self, s: f64, c_i: f64, lambda_i: f64, g_ii: f64, w_i: f64) {
-        self.r2 += s * s * w_i;
-        self.u2 += s * s;
+    pub fn add_row(&mut self, c_i: f64, lambda_i: f64, g_ii: f64, w_i: f64) {
         self.c2 += c_i * c_i * w_i;
         self.trace += g_ii * w_i;
         // μ_i = λ_i / s_i, s_i² = w_i = 1/G_ii (1 for a zero row).
         self.mu2 += lambda_i * lambda_i * if g_ii > 0.0 { g_ii } else { 1.0 };
+    }
+
+    /// The residual `s = (G λ − c)_i` of a row `i` left out of the basis, with weight `w_i` (on
+    /// the pivot rows the residual counts as 0: see `residual2`). Both backends add these in
+    /// pivot order.
+    #[inline(always)]
+    pub fn add_left_out(&mut self, s: f64, w_i: f64) {
+        self.r2 += s * s * w_i;
+        self.u2 += s * s;
     }
 
     pub fn finish(self) -> Residual2 {
@@ -369,17 +376,16 @@ where
     DefaultAllocator: Allocator<C, C> + Allocator<C>,
 {
     let w = factor.weights();
-    let pivot_rows = &factor.perm()[..factor.rank()];
     let mut sums = ResidualSums::default();
     for i in 0..m {
-        let mut s = 0.0;
-        if !pivot_rows.contains(&i) {
-            s = -c[i];
-            for j in 0..m {
-                s += g[(i, j)] * lambda[j];
-            }
+        sums.add_row(c[i], lambda[i], g[(i, i)], w[i]);
+    }
+    for &i in &factor.perm()[factor.rank()..m] {
+        let mut s = -c[i];
+        for j in 0..m {
+            s += g[(i, j)] * lambda[j];
         }
-        sums.add_row(s, c[i], lambda[i], g[(i, i)], w[i]);
+        sums.add_left_out(s, w[i]);
     }
     sums.finish()
 }

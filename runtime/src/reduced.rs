@@ -123,22 +123,20 @@ impl<const R: usize> RankRevealing for FixedRank<'_, R> {
 /// rows are the first `rank` of `perm` (as `reaction::residual2`).
 #[inline(always)]
 fn residual2<const R: usize>(g: &[[f64; R]; R], lambda: &[f64; R], c: &[f64; R], w: &[f64; R], perm: &[usize; R], rank: usize) -> Residual2 {
-    let mut left_out = [true; R];
-    for k in 0..R {
-        if k < rank {
-            left_out[perm[k]] = false;
-        }
-    }
     let mut sums = ResidualSums::default();
     for i in 0..R {
-        let mut s = 0.0;
-        if left_out[i] {
-            s = -c[i];
+        sums.add_row(c[i], lambda[i], g[i][i], w[i]);
+    }
+    // The rows left out, in pivot order (a masked loop, so that its bounds are constants).
+    for t in 0..R {
+        if t >= rank {
+            let i = perm[t];
+            let mut s = -c[i];
             for j in 0..R {
                 s += g[i][j] * lambda[j];
             }
+            sums.add_left_out(s, w[i]);
         }
-        sums.add_row(s, c[i], lambda[i], g[i][i], w[i]);
     }
     sums.finish()
 }

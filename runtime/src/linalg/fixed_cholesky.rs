@@ -17,7 +17,7 @@
 // Index loops mirror the matrix algorithm, as in `pivoted_cholesky`.
 #![allow(clippy::needless_range_loop)]
 
-use super::pivoted_cholesky::{is_above, keeps_order, pivot_weight, prefer_pivot, PivotScale};
+use super::pivoted_cholesky::{is_above, keeps_order, pivot_weight, prefer_pivot, PivotScale, KEEP_ORDER_REL};
 use super::{all_finite, LinalgError};
 
 /// A factorization `P' G P = L D L'` of a symmetric positive semi-definite `R × R` matrix.
@@ -259,7 +259,7 @@ fn checked_weights<const R: usize>(g: &[[f64; R]; R], scale: PivotScale) -> Resu
             }
         }
     }
-    let max_diag = (0..R).map(|i| g[i][i]).fold(0.0, f64::max);
+    let max_diag = (0..R).map(|i| g[i][i]).fold(0.0, larger);
     Ok((std::array::from_fn(|i| pivot_weight(scale, g[i][i], max_diag)), max_diag))
 }
 
@@ -311,7 +311,7 @@ fn dropped_pivot<const R: usize>(a: &[[f64; R]; R], w: &[f64; R], rank: usize) -
     let mut largest = 0.0f64;
     for j in 0..R {
         if j >= rank {
-            largest = largest.max(a[j][j] * w[j]);
+            largest = larger(largest, a[j][j] * w[j]);
         }
     }
     largest
@@ -392,6 +392,18 @@ pub fn solve_ordered<const R: usize>(
     Ok(Some(OrderedSolution { lambda: basic_solution(&l, &inv_d, order, rank, c), weights, dropped_pivot }))
 }
 
+/// `max(largest, x)` as `f64::max` computes it for a `largest` that is not NaN (a NaN `x` is
+/// passed over), in one comparison: `f64::max` also handles a NaN `largest`, which costs several
+/// instructions per call in the unrolled steps, and none of the maxima here starts from NaN.
+#[inline(always)]
+fn larger(largest: f64, x: f64) -> f64 {
+    if x > largest {
+        x
+    } else {
+        largest
+    }
+}
+
 /// Elimination step `k` on the lower triangle of `a` (pivot in place): `L` below it, the
 /// trailing block updated; the per-element arithmetic is `PivotedCholesky::eliminate`'s.
 #[inline(always)]
@@ -417,14 +429,30 @@ fn eliminate<const R: usize>(a: &mut [[f64; R]; R], inv_d: &mut [f64; R], k: usi
 /// rejected order is refactorized), so that no branch stands in the chain of steps.
 #[inline(always)]
 fn ordered_step<const R: usize>(a: &mut [[f64; R]; R], w: &[f64; R], inv_d: &mut [f64; R], k: usize, tol_rel: f64, deficient: bool) -> bool {
-    let mut largest_rest = 0.0f64;
-    for j in k + 1..R {
-        largest_rest = largest_rest.max(a[j][j] * w[j]);
-    }
-    let keep = keeps_order(a[k][k] * w[k], largest_rest, tol_rel, deficient);
+    let rho = a[k][k] * w[k];
+    // Every relative pivot is at most `RELATIVE_PIVOT_BOUND` (the remaining diagonal only
+    // decreases, from `G_jj w_j ≤ 1`), so a pivot of at least `KEEP_ORDER_REL` times the bound
+    // keeps the order whatever the others are: the search for the largest, which the common case
+    // does not need, is skipped. The decision is the same either way.
+    let keep = if !deficient || rho >= KEEP_ORDER_REL * RELATIVE_PIVOT_BOUND {
+        keeps_order(rho, 0.0, tol_rel, deficient)
+    } else {
+        let mut largest_rest = 0.0f64;
+        for j in k + 1..R {
+            largest_rest = larger(largest_rest, a[j][j] * w[j]);
+        }
+        keeps_order(rho, largest_rest, tol_rel, deficient)
+    };
     eliminate(a, inv_d, k);
     keep
 }
+
+/// A bound on every relative pivot `a_jj w_j` of an elimination: `a_jj ≤ G_jj` (each step
+/// subtracts `l_jk a_jk = a_jk² / d_k ≥ 0`, and rounding keeps `x − y ≤ x` for `y ≥ 0`), and
+/// `G_jj w_j ≤ 1` up to the rounding of `w_j` and of the product, `(1 + u)² ≤ 1 + 4u` with
+/// `u = ε/2`, for both [`PivotScale`]s (`w_j = 1/G_jj`, or `1/max G_ii`); a zero row has
+/// `G_jj = 0`.
+const RELATIVE_PIVOT_BOUND: f64 = 1.0 + 2.0 * f64::EPSILON;
 
 #[cfg(test)]
 mod tests {

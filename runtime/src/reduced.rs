@@ -128,9 +128,8 @@ fn residual2<const R: usize>(g: &[[f64; R]; R], lambda: &[f64; R], c: &[f64; R],
         sums.add_row(c[i], lambda[i], g[i][i], w[i]);
     }
     // The rows left out, in pivot order (a masked loop, so that its bounds are constants).
-    for t in 0..R {
+    for (t, &i) in perm.iter().enumerate() {
         if t >= rank {
-            let i = perm[t];
             let mut s = -c[i];
             for j in 0..R {
                 s += g[i][j] * lambda[j];

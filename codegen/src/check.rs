@@ -26,8 +26,17 @@ pub struct ModeCheck {
     pub implicit: bool,
 }
 
-/// Runs the initial-state checks; returns their diagnostics and, per mode, the rank found.
-pub fn initial_state(def: &ModelDef, derived: &Derived) -> (Vec<Diagnostic>, Vec<Option<usize>>) {
+/// The reaction solver's rank decision for one mode at the consistent initial state.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RankDecision {
+    pub rank: usize,
+    /// The pivot order the solver remembers (row indices), if it remembers one.
+    pub order: Option<Vec<usize>>,
+}
+
+/// Runs the initial-state checks; returns their diagnostics and, per mode, the rank decision
+/// found.
+pub fn initial_state(def: &ModelDef, derived: &Derived) -> (Vec<Diagnostic>, Vec<Option<RankDecision>>) {
     if let Some(d) = singular_p(def) {
         return (vec![d], vec![None; def.modes.len()]);
     }
@@ -93,7 +102,10 @@ pub fn initial_state(def: &ModelDef, derived: &Derived) -> (Vec<Diagnostic>, Vec
         }
         let mut solver = ReactionSolver::for_model(&model, ReactionOptions::default());
         match solver.solve(rows, &mass, &force, &a, &b) {
-            Ok(stats) => ranks.push(Some(stats.rank)),
+            Ok(stats) => {
+                let order = solver.pivot_memory().decision().filter(|(_, rank)| *rank == stats.rank).map(|(order, _)| order);
+                ranks.push(Some(RankDecision { rank: stats.rank, order }));
+            }
             Err(ReactionError::Inconsistent { relative, rank, rows, .. }) => {
                 diags.push(
                     Diagnostic::new(

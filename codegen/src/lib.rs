@@ -53,20 +53,25 @@ pub struct Generated {
 /// Loads, derives and checks a model (or scene) file at its initial state: everything before
 /// emission, as `build.rs` does it and as running a model file needs it.
 pub fn load_checked(path: &str, source: &str) -> Result<(model::ModelDef, derive::Derived), FileErrors> {
+    load_and_decide(path, source).map(|(model, derived, _)| (model, derived))
+}
+
+/// [`load_checked`], with the rank decision of each mode at the initial state.
+fn load_and_decide(path: &str, source: &str) -> Result<(model::ModelDef, derive::Derived, Vec<Option<check::RankDecision>>), FileErrors> {
     let mut model = load(path, source)?;
     let derived = derive::derive(&mut model);
-    let (diagnostics, _) = check::initial_state(&model, &derived);
+    let (diagnostics, decisions) = check::initial_state(&model, &derived);
     if !diagnostics.is_empty() {
         return Err(FileErrors { path: path.to_string(), source: source.to_string(), diagnostics });
     }
-    Ok((model, derived))
+    Ok((model, derived, decisions))
 }
 
 /// Parses, checks, derives and emits one model file's text. `path` is used in messages.
 pub fn generate(path: &str, source: &str) -> Result<Generated, FileErrors> {
     let start = Instant::now();
-    let (model, derived) = load_checked(path, source)?;
-    let emitted = emit::emit_model(&model, &derived);
+    let (model, derived, decisions) = load_and_decide(path, source)?;
+    let emitted = emit::emit_model(&model, &derived, &decisions);
     Ok(Generated {
         name: model.name.clone(),
         source: emitted.source,
@@ -134,12 +139,12 @@ pub fn check_model(path: &str, source: &str) -> Result<CheckReport, FileErrors> 
     let t1 = Instant::now();
     let derived = derive::derive(&mut model);
     let t2 = Instant::now();
-    let (diagnostics, ranks) = check::initial_state(&model, &derived);
+    let (diagnostics, decisions) = check::initial_state(&model, &derived);
     if !diagnostics.is_empty() {
         return Err(FileErrors { path: path.to_string(), source: source.to_string(), diagnostics });
     }
     let t3 = Instant::now();
-    let emitted = emit::emit_model(&model, &derived);
+    let emitted = emit::emit_model(&model, &derived, &decisions);
     let t4 = Instant::now();
     let g = &model.graph;
     let rows = derived.mode_rows(&model);
@@ -151,11 +156,11 @@ pub fn check_model(path: &str, source: &str) -> Result<CheckReport, FileErrors> 
         .modes
         .iter()
         .zip(&rows)
-        .zip(&ranks)
-        .map(|((m, r), rank)| check::ModeCheck {
+        .zip(&decisions)
+        .map(|((m, r), decision)| check::ModeCheck {
             name: m.name.clone(),
             rows: r.b.len(),
-            rank: rank.unwrap_or(0),
+            rank: decision.as_ref().map_or(0, |d| d.rank),
             a_nonzeros: r.a.iter().flatten().filter(|&&x| !g.is_zero(x)).count(),
             implicit: m.implicit,
         })

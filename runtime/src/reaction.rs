@@ -184,6 +184,18 @@ impl PivotMemory {
         (&self.order[..rows], self.rank)
     }
 
+    /// The remembered decision: the pivot order (row indices) and the rank; `None` when none
+    /// is remembered (or the mode has more than [`REMEMBERED_ROWS`] rows).
+    pub fn decision(&self) -> Option<(Vec<usize>, usize)> {
+        (self.rows > 0).then(|| (self.order[..self.rows].iter().map(|&o| usize::from(o)).collect(), self.rank))
+    }
+
+    /// Whether the remembered decision is `order` with rank `rank`.
+    #[inline(always)]
+    pub fn holds<const R: usize>(&self, order: &[usize; R], rank: usize) -> bool {
+        R <= REMEMBERED_ROWS && self.rows == R && self.rank == rank && (0..R).all(|k| usize::from(self.order[k]) == order[k])
+    }
+
     pub(crate) fn remember(&mut self, perm: &[usize], rank: usize) {
         for (o, &p) in self.order.iter_mut().zip(perm) {
             *o = p as u8;
@@ -699,6 +711,10 @@ where
     /// `G = A M⁻¹ A'` (leading `rows() × rows()` block).
     pub fn g(&self) -> &OMatrix<f64, C, C> {
         &self.g
+    }
+    /// The rank decision [`ReactionMethod::Auto`] remembers from the last call.
+    pub fn pivot_memory(&self) -> &PivotMemory {
+        &self.memory
     }
     /// Rows of the last call.
     pub fn rows(&self) -> usize {

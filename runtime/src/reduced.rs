@@ -49,6 +49,28 @@ pub fn solve_reduced<const R: usize>(
     solve_deciding(g, c, ctx)
 }
 
+/// [`solve_reduced`] for a mode whose rank decision is expected to be `order` with rank `rank`:
+/// generated code passes the decision its mode had at the model's initial state, found at build
+/// time. While the remembered decision ([`PivotMemory`]) is that one, the solve below runs with
+/// the order as constants, inlined into the kernel: `G` need not go through memory, and no
+/// index is looked up at run time. The numbers are those of [`solve_reduced`] bit for bit (the
+/// same functions on the same order); any other decision, or a failure, goes to it.
+#[inline(always)]
+pub fn solve_reduced_expecting<const R: usize>(
+    g: &[[f64; R]; R],
+    c: &[f64; R],
+    ctx: &mut ReducedContext,
+    order: &[usize; R],
+    rank: usize,
+) -> Result<([f64; R], ReactionStats), ReactionError> {
+    if ctx.options.method == ReactionMethod::Auto && ctx.memory.holds(order, rank) && all_finite(c) {
+        if let Some(solved) = solve_in_order(g, c, ctx, order, rank) {
+            return Ok(solved);
+        }
+    }
+    solve_reduced(g, c, ctx)
+}
+
 /// The common case of [`ReactionMethod::Auto`], apart so that it runs on locals only: the
 /// remembered decision ([`PivotMemory`]) holds, needs no revisit and passes the consistency test.
 /// `None` in every other case, for [`solve_deciding`], which repeats the same steps (bit for bit:
@@ -61,9 +83,21 @@ pub fn solve_reduced<const R: usize>(
 fn solve_remembered<const R: usize>(g: &[[f64; R]; R], c: &[f64; R], ctx: &mut ReducedContext) -> Option<([f64; R], ReactionStats)> {
     let (order, rank) = ctx.memory.recall(R);
     let order: [usize; R] = std::array::from_fn(|k| order[k] as usize);
+    solve_in_order(g, c, ctx, &order, rank)
+}
+
+/// The solve of [`solve_remembered`] in the decision `order`, `rank` (the remembered one).
+#[inline(always)]
+fn solve_in_order<const R: usize>(
+    g: &[[f64; R]; R],
+    c: &[f64; R],
+    ctx: &ReducedContext,
+    order: &[usize; R],
+    rank: usize,
+) -> Option<([f64; R], ReactionStats)> {
     let tol = ctx.options.rank_tol_rel;
-    let solved = solve_ordered(g, c, &order, rank, tol, PivotScale::Equilibrated).ok()??;
-    let res = residual2(g, &solved.lambda, c, &solved.weights, &order, rank);
+    let solved = solve_ordered(g, c, order, rank, tol, PivotScale::Equilibrated).ok()??;
+    let res = residual2(g, &solved.lambda, c, &solved.weights, order, rank);
     if revisit_rank(ReactionMethod::Auto, rank, R, solved.dropped_pivot, &res) {
         return None;
     }
@@ -178,8 +212,9 @@ mod tests {
         assert_eq!(solve_reduced(&g, &[1.0, 1.0], &mut ctx).unwrap_err(), ReactionError::RankDeficient { rank: 1, rows: 2 });
     }
 
-    /// The fast path (`solve_remembered`) and the full decision (`solve_deciding`) give the same
-    /// `λ`, stats and memory, bit for bit, on every call along a path where the rank decision
+    /// The fast paths (`solve_remembered`, and `solve_reduced_expecting` whatever decision it
+    /// expects) and the full decision (`solve_deciding`) give the same `λ`, stats and memory, bit
+    /// for bit, on every call along a path where the rank decision
     /// persists, changes (a dependent row becomes independent and dependent again), is revisited
     /// (a nearly dependent row, whose pivot lies between the floor and the tolerance) and fails
     /// (an inconsistent `c`).
@@ -199,10 +234,7 @@ mod tests {
             c[3] += offset;
             (g, c)
         };
-        let mut fast = ReducedContext::new(ReactionOptions::default());
-        let mut full = fast;
-        let (mut full_rank, mut deficient, mut errors) = (0, 0, 0);
-        for k in 0..=300 {
+        let at = |k: usize| -> (f64, f64) {
             let s = k as f64 * 0.01;
             // Independent for s < 1, nearly dependent at 1 ≤ s < 1.1 (a relative pivot of about
             // 2.5e-13, and a part of c along it: revisited), dependent for 1.1 ≤ s < 2 and
@@ -218,11 +250,42 @@ mod tests {
                 s if (1.5..1.55).contains(&s) => 1e-3,
                 _ => 0.0,
             };
+            (d, offset)
+        };
+        let mut fast = ReducedContext::new(ReactionOptions::default());
+        let mut full = fast;
+        // With an expected decision: the identity at full rank, the decision of the dependent
+        // stretch, and one that never holds.
+        let mut expecting = [fast; 3];
+        // The decision remembered along the path in the middle of the dependent stretch.
+        let dependent = {
+            let mut ctx = fast;
+            for k in 0..=145 {
+                let (d, offset) = at(k);
+                let (g, c) = system(k as f64 * 0.01, d, offset);
+                let _ = solve_reduced(&g, &c, &mut ctx);
+            }
+            let (order, rank) = ctx.memory.decision().unwrap();
+            (std::array::from_fn(|k| order[k]), rank)
+        };
+        assert_eq!(dependent.1, 3);
+        let expected: [([usize; 4], usize); 3] = [([0, 1, 2, 3], 4), dependent, ([3, 2, 1, 0], 2)];
+        let mut held = [0; 3];
+        let (mut full_rank, mut deficient, mut errors) = (0, 0, 0);
+        for k in 0..=300 {
+            let s = k as f64 * 0.01;
+            let (d, offset) = at(k);
             let (g, c) = system(s, d, offset);
             let a = solve_reduced(&g, &c, &mut fast);
             let b = solve_deciding(&g, &c, &mut full);
             assert_eq!(format!("{a:?}"), format!("{b:?}"), "s = {s}");
             assert_eq!((fast.memory, fast.near_singular), (full.memory, full.near_singular), "s = {s}");
+            for ((ctx, (order, rank)), held) in expecting.iter_mut().zip(&expected).zip(&mut held) {
+                *held += usize::from(ctx.memory.holds(order, *rank));
+                let e = solve_reduced_expecting(&g, &c, ctx, order, *rank);
+                assert_eq!(format!("{e:?}"), format!("{b:?}"), "s = {s}, expecting {order:?} at rank {rank}");
+                assert_eq!((ctx.memory, ctx.near_singular), (full.memory, full.near_singular), "s = {s}");
+            }
             match a {
                 Ok((_, st)) if st.rank == 4 => full_rank += 1,
                 Ok(_) => deficient += 1,
@@ -231,6 +294,8 @@ mod tests {
         }
         assert!(full_rank > 0 && deficient > 0 && errors > 0, "{full_rank} {deficient} {errors}");
         assert!(fast.near_singular > 0, "no revisited decision");
+        // The expected decisions held along stretches of the path (the last one never).
+        assert!(held[0] > 50 && held[1] > 50 && held[2] == 0, "{held:?}");
     }
 
     #[test]

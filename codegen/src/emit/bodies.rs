@@ -6,6 +6,7 @@ use quote::quote;
 use super::expr::Emitter;
 use super::idx;
 use super::stores::{BodyWriter, Stores};
+use crate::check::RankDecision;
 use crate::derive::ModeRows;
 use crate::expr::NodeId;
 use crate::model::ModelDef;
@@ -44,14 +45,14 @@ struct ModeArms {
 }
 
 /// The method bodies, and the operations per call in them (for reports).
-pub(super) fn method_bodies(model: &ModelDef, modes: &[ModeRows], call: &Emitter) -> (MethodBodies, usize) {
+pub(super) fn method_bodies(model: &ModelDef, modes: &[ModeRows], decisions: &[Option<RankDecision>], call: &Emitter) -> (MethodBodies, usize) {
     let mut w = BodyWriter { call, ops: 0 };
     let rates = w.vector(quote!(qdot), &model.rates);
     let force = w.vector(quote!(f), &model.force);
     let outputs = w.vector(quote!(out), &model.outputs.iter().map(|(_, x)| *x).collect::<Vec<_>>());
     let initial_velocities = w.vector(quote!(u), &model.initial_u);
     let mass = w.matrix(quote!(m), &model.mass, true);
-    let arms = mode_arms(&mut w, modes);
+    let arms = mode_arms(&mut w, modes, decisions);
     let gaps = gaps_body(&mut w, model);
     let events = w.vector(quote!(e), &model.events.iter().map(|e| e.expr).collect::<Vec<_>>());
     let bodies = MethodBodies {
@@ -84,10 +85,10 @@ fn mode_match(arms: &[TokenStream]) -> TokenStream {
 }
 
 /// Each arm stores the mode's rows and evaluates to how many it stored.
-fn mode_arms(w: &mut BodyWriter, modes: &[ModeRows]) -> ModeArms {
+fn mode_arms(w: &mut BodyWriter, modes: &[ModeRows], decisions: &[Option<RankDecision>]) -> ModeArms {
     let mut arms = ModeArms::default();
-    for (k, m) in modes.iter().enumerate() {
-        let k = idx(k);
+    for (k_usize, m) in modes.iter().enumerate() {
+        let k = idx(k_usize);
         let rows = idx(m.b.len());
         let mut s = Stores::default();
         s.matrix(w.call.g, quote!(a), &m.a, false);
@@ -113,7 +114,7 @@ fn mode_arms(w: &mut BodyWriter, modes: &[ModeRows]) -> ModeArms {
         let ncond = idx(conds.len());
         let body = w.vector(quote!(g), &conds);
         arms.conditions.push(quote!(#k => { #body #ncond }));
-        let body = reduced_arm(w, m);
+        let body = reduced_arm(w, m, decisions.get(k_usize).and_then(|d| d.as_ref()));
         arms.reduced_accel.push(quote!(#k => #body,));
     }
     arms
@@ -121,8 +122,9 @@ fn mode_arms(w: &mut BodyWriter, modes: &[ModeRows]) -> ModeArms {
 
 /// `u̇` and `A'λ` of one mode from its reduced system: `G`, `c`, `a = M⁻¹F`, the nonzeros of
 /// `K = M⁻¹A'` and `A` in local arrays (one body, shared subexpressions), the run-time rank
-/// decision in `solve_reduced::<R>`, then `u̇ = a + K λ` and `A'λ` over the nonzeros only.
-fn reduced_arm(w: &mut BodyWriter, m: &ModeRows) -> TokenStream {
+/// decision in `solve_reduced::<R>` (`solve_reduced_expecting` with the mode's `decision` at the
+/// initial state, when there is one), then `u̇ = a + K λ` and `A'λ` over the nonzeros only.
+fn reduced_arm(w: &mut BodyWriter, m: &ModeRows, decision: Option<&RankDecision>) -> TokenStream {
     let Some(r) = &m.reduced else { return quote!(None) };
     let g = w.call.g;
     let (rows, n) = (m.b.len(), r.a_free.len());
@@ -163,6 +165,14 @@ fn reduced_arm(w: &mut BodyWriter, m: &ModeRows) -> TokenStream {
         });
         quote!(reaction[#tj] = #(#terms)+*;)
     });
+    // The decision at the initial state, expected along the motion (`solve_reduced_expecting`).
+    let solve = match decision {
+        Some(RankDecision { rank, order: Some(order) }) if order.len() == rows => {
+            let (order, rank) = (order.iter().map(|&o| idx(o)), idx(*rank));
+            quote!(::mechgen_runtime::reduced::solve_reduced_expecting::<#tr>(&gm, &c, ctx, &[#(#order),*], #rank))
+        }
+        _ => quote!(::mechgen_runtime::reduced::solve_reduced::<#tr>(&gm, &c, ctx)),
+    };
     if rows == 0 {
         return quote!({
             let mut af = [0.0f64; #tn];
@@ -183,7 +193,7 @@ fn reduced_arm(w: &mut BodyWriter, m: &ModeRows) -> TokenStream {
         let mut mp = [0.0f64; #np];
         #body
         #mass_check
-        let (lambda, stats) = match ::mechgen_runtime::reduced::solve_reduced::<#tr>(&gm, &c, ctx) {
+        let (lambda, stats) = match #solve {
             Ok(solved) => solved,
             Err(e) => return Some(Err(e)),
         };

@@ -21,6 +21,7 @@ mod stores;
 use proc_macro2::{Ident, Literal, TokenStream};
 use quote::{format_ident, quote};
 
+use crate::check::RankDecision;
 use crate::derive::Derived;
 use crate::model::ModelDef;
 
@@ -40,7 +41,9 @@ pub struct Emitted {
 }
 
 /// The source of `pub mod <name> { ... }` for one model.
-pub fn emit_model(model: &ModelDef, derived: &Derived) -> Emitted {
+/// `decisions` are the rank decisions of the modes at the initial state ([`crate::check`]): the
+/// reaction kernels expect them (`solve_reduced_expecting`).
+pub fn emit_model(model: &ModelDef, derived: &Derived, decisions: &[Option<RankDecision>]) -> Emitted {
     let g = &model.graph;
     let params: Vec<Ident> = model.params.iter().map(|(p, _)| format_ident!("{}", p)).collect();
     let modes = derived.mode_rows(model);
@@ -50,7 +53,7 @@ pub fn emit_model(model: &ModelDef, derived: &Derived) -> Emitted {
     // The bodies first: they find the parameter-only parts of products that `refresh` computes.
     let products = RefCell::new(ParamProducts::new(hoisted.len()));
     let call = Emitter { g, params: &params, hoisted: &hoisted.index, access: ParamAccess::SelfP, products: Some(&products) };
-    let (bodies, ops) = bodies::method_bodies(model, &modes, &call);
+    let (bodies, ops) = bodies::method_bodies(model, &modes, decisions, &call);
     let products = products.into_inner();
     let refresh = hoist::refresh_fn(g, &params, &hoisted, &products);
     let info = info::model_info(model, &modes);

@@ -6,4 +6,4 @@
 
 pub mod sphere_s2;
 
-pub use sphere_s2::SphereS2;
+pub use sphere_s2::{SphereS2, S2_DECISION};

@@ -151,6 +151,11 @@ impl Default for SphereS2 {
 type V3 = OVector<f64, Const<3>>;
 type V6 = OVector<f64, Const<6>>;
 
+/// The rank decision of S2 at the initial state, in the pivot order of the reaction solve: rows
+/// 0, 2, 4 and 1 are the basis, row 3 depends on them (S2's 5 rows have rank 4). The generated
+/// kernel expects the decision the build found; `tests/hand_written.rs` checks that both are it.
+pub const S2_DECISION: ([usize; 5], usize) = ([0, 2, 4, 1, 3], 4);
+
 impl Model for SphereS2 {
     type Q = Const<3>;
     type U = Const<6>;
@@ -392,7 +397,8 @@ impl Model for SphereS2 {
 
     /// The reduced system by hand: `A`, `b` as in `constraint_accel`, `M⁻¹` the hoisted diagonal,
     /// `G = A M⁻¹ A'` and `c = b − A M⁻¹ F` over fixed-size arrays, then the same run-time rank
-    /// decision as the generated kernel (`solve_reduced::<5>`).
+    /// decision as the generated kernel (`solve_reduced_expecting::<5>`, expecting the decision
+    /// at the initial state, [`S2_DECISION`]).
     fn reduced_accel(
         &self,
         mode: usize,
@@ -419,7 +425,8 @@ impl Model for SphereS2 {
             }
             c[i] = b[i] - a[(i, 0)] * af[0] - a[(i, 2)] * af[2];
         }
-        let (lambda, stats) = match mechgen_runtime::reduced::solve_reduced::<5>(&g, &c, ctx) {
+        let (order, rank) = S2_DECISION;
+        let (lambda, stats) = match mechgen_runtime::reduced::solve_reduced_expecting::<5>(&g, &c, ctx, &order, rank) {
             Ok(solved) => solved,
             Err(e) => return Some(Err(e)),
         };

@@ -10,7 +10,7 @@
 mod common;
 
 use mechgen::models::{visit_model, MODELS};
-use mechgen::runtime::nalgebra::{DefaultAllocator, OVector, U1};
+use mechgen::runtime::nalgebra::{DefaultAllocator, OMatrix, OVector, U1};
 use mechgen::runtime::{
     consistent_initial_values, join_state, simulate, Control, InitOptions, Model, ModelAllocator, ModelVisitor, ModeRhs, ReactionOptions,
     SimOptions,
@@ -67,7 +67,13 @@ impl ModelVisitor for Compare {
                 assert!(!generic.used_reduced());
                 let scale = xg.amax();
                 close(&format!("{} {} ẋ at t={t}", info.name, mi.name), xk.as_slice(), xg.as_slice(), scale);
-                let scale = generic.reaction().amax();
+                // `A'λ = M u̇ − F` carries the round-off of the forces it balances: where the
+                // reaction is (nearly) zero, its size is not the scale.
+                let mut mass = OMatrix::<f64, M::U, M::U>::zeros_generic(d.u, d.u);
+                let mut force = OVector::<f64, M::U>::zeros_generic(d.u, U1);
+                model.mass(*t, q, &mut mass);
+                model.force(*t, q, u, &mut force);
+                let scale = generic.reaction().amax().max(force.amax()).max((&mass * generic.udot()).amax());
                 close(&format!("{} {} A'λ at t={t}", info.name, mi.name), kernel.reaction().as_slice(), generic.reaction().as_slice(), scale);
                 let (sk, sg) = (kernel.last.unwrap(), generic.last.unwrap());
                 assert_eq!((sk.rows, sk.rank), (sg.rows, sg.rank), "{} {}: rows and rank", info.name, mi.name);

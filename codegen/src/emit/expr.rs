@@ -252,16 +252,53 @@ impl Emitter<'_> {
 
     /// `Σ cᵢ·xᵢ + c₀` with signs folded into `+`/`-`, so that `a + -2 * b` reads `a - 2 * b`.
     fn sum(&self, terms: &[(u64, NodeId)], c0: u64, names: &HashMap<NodeId, Ident>) -> (TokenStream, Prec) {
+        // An inlined product term merges its coefficient with the term's.
+        let mut products: Vec<(f64, Vec<NodeId>)> = terms
+            .iter()
+            .map(|&(c, x)| {
+                let c = f64::from_bits(c);
+                match self.g.node(x) {
+                    Node::Mul(c1, fs) if !names.contains_key(&x) && !self.hoisted.contains_key(&x) => (c * f64::from_bits(*c1), fs.to_vec()),
+                    _ => (c, vec![x]),
+                }
+            })
+            .collect();
+        let common = self.common_factors(&products, c0, names);
+        if common.is_empty() {
+            return self.sum_of_products(&products, c0, names);
+        }
+        // `f · (Σ cᵢ rᵢ)` for the factors `f` all terms share: fewer products, and a factor
+        // that is ready late (a square root, a reciprocal) enters only once, at the end.
+        for (_, fs) in &mut products {
+            fs.retain(|f| !common.contains(f));
+        }
+        if let Some(p) = self.products {
+            p.borrow_mut().saved += (products.len() - 1) * common.len();
+        }
+        let (f, _) = self.product(1.0, &common, names);
+        let inner = wrap(self.sum_of_products(&products, c0, names), Prec::Atom);
+        (quote!(#f * #inner), Prec::Product)
+    }
+
+    /// The factors every product of a sum without a constant term shares, in the order of the
+    /// first; none that is parameter-only (they go to `self.k`, [`ParamProducts`]) or that
+    /// [`product`](Self::product) writes as a denominator.
+    fn common_factors(&self, products: &[(f64, Vec<NodeId>)], c0: u64, names: &HashMap<NodeId, Ident>) -> Vec<NodeId> {
+        if f64::from_bits(c0) != 0.0 || products.len() < 2 {
+            return Vec::new();
+        }
+        let denominator = |f: NodeId| matches!(self.g.node(f), Node::Pow(_, k) if *k < 0) && !names.contains_key(&f) && !self.hoisted.contains_key(&f);
+        let eligible = |f: NodeId| !self.g.depends(f).params_only() && !denominator(f);
+        products[0].1.iter().copied().filter(|&f| eligible(f) && products[1..].iter().all(|(_, fs)| fs.contains(&f))).collect()
+    }
+
+    /// `Σ cᵢ · Π factorsᵢ + c₀` with signs folded into `+`/`-`, so that `a + -2 * b` reads
+    /// `a - 2 * b`.
+    fn sum_of_products(&self, products: &[(f64, Vec<NodeId>)], c0: u64, names: &HashMap<NodeId, Ident>) -> (TokenStream, Prec) {
         let mut out = TokenStream::new();
-        for (k, &(c, x)) in terms.iter().enumerate() {
-            let c = f64::from_bits(c);
-            // An inlined product term merges its coefficient with the term's.
-            let (factors, coef) = match self.g.node(x) {
-                Node::Mul(c1, fs) if !names.contains_key(&x) && !self.hoisted.contains_key(&x) => (fs.to_vec(), c * f64::from_bits(*c1)),
-                _ => (vec![x], c),
-            };
-            let term = wrap(self.product(coef.abs(), &factors, names), Prec::Product);
-            out = match (k, coef < 0.0) {
+        for (k, (coef, factors)) in products.iter().enumerate() {
+            let term = wrap(self.product(coef.abs(), factors, names), Prec::Product);
+            out = match (k, *coef < 0.0) {
                 (0, false) => term,
                 (0, true) => quote!(-#term),
                 (_, false) => quote!(#out + #term),

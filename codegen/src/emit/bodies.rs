@@ -87,8 +87,8 @@ fn mode_match(arms: &[TokenStream]) -> TokenStream {
 /// Each arm stores the mode's rows and evaluates to how many it stored.
 fn mode_arms(w: &mut BodyWriter, modes: &[ModeRows], decisions: &[Option<RankDecision>]) -> ModeArms {
     let mut arms = ModeArms::default();
-    for (k_usize, m) in modes.iter().enumerate() {
-        let k = idx(k_usize);
+    for (mode, m) in modes.iter().enumerate() {
+        let k = idx(mode);
         let rows = idx(m.b.len());
         let mut s = Stores::default();
         s.matrix(w.call.g, quote!(a), &m.a, false);
@@ -114,7 +114,7 @@ fn mode_arms(w: &mut BodyWriter, modes: &[ModeRows], decisions: &[Option<RankDec
         let ncond = idx(conds.len());
         let body = w.vector(quote!(g), &conds);
         arms.conditions.push(quote!(#k => { #body #ncond }));
-        let body = reduced_arm(w, m, decisions.get(k_usize).and_then(|d| d.as_ref()));
+        let body = reduced_arm(w, m, decisions.get(mode).and_then(|d| d.as_ref()));
         arms.reduced_accel.push(quote!(#k => #body,));
     }
     arms

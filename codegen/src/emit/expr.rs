@@ -50,7 +50,7 @@ pub(super) struct ParamProducts {
     /// `(coefficient bits, parameter-only factors)` → slot.
     index: HashMap<(u64, Vec<NodeId>), usize>,
     /// The parts in slot order.
-    pub(super) order: Vec<(f64, Vec<NodeId>)>,
+    order: Vec<(f64, Vec<NodeId>)>,
     /// Multiplications saved in the bodies emitted so far (for the reports' operation counts).
     saved: usize,
 }
@@ -58,6 +58,16 @@ pub(super) struct ParamProducts {
 impl ParamProducts {
     pub(super) fn new(first: usize) -> Self {
         Self { first, index: HashMap::new(), order: Vec::new(), saved: 0 }
+    }
+
+    /// Number of parts (slots after the hoisted values).
+    pub(super) fn len(&self) -> usize {
+        self.order.len()
+    }
+
+    /// `(slot, coef, factors)` of every part, in slot order.
+    pub(super) fn slots(&self) -> impl Iterator<Item = (usize, f64, &[NodeId])> {
+        self.order.iter().enumerate().map(|(j, (coef, factors))| (self.first + j, *coef, factors.as_slice()))
     }
 
     /// The slot of `coef · Π factors`, which replaces `multiplications` per call.

@@ -96,7 +96,7 @@ pub(super) fn refresh_fn(g: &Graph, params: &[Ident], hoisted: &Hoisted, product
     let lets = &body.lets;
     let values = hoisted.order.iter().map(|r| &body.roots[r]);
     let nk = idx(hoisted.len());
-    if products.order.is_empty() {
+    if products.len() == 0 {
         return quote! {
             fn refresh(&mut self) {
                 let p = &self.p;
@@ -108,9 +108,8 @@ pub(super) fn refresh_fn(g: &Graph, params: &[Ident], hoisted: &Hoisted, product
     }
     // The parts are products of hoisted values (`self.k[i]`) and parameters.
     let from_hoisted = Emitter { g, params, hoisted: &hoisted.index, access: ParamAccess::LocalP, products: None };
-    let parts = products.order.iter().enumerate().map(|(j, (coef, factors))| {
-        let slot = idx(hoisted.len() + j);
-        let value = from_hoisted.product_expr(*coef, factors);
+    let parts = products.slots().map(|(slot, coef, factors)| {
+        let (slot, value) = (idx(slot), from_hoisted.product_expr(coef, factors));
         quote!(self.k[#slot] = #value;)
     });
     quote! {

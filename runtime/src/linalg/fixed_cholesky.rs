@@ -337,10 +337,11 @@ fn basic_solution<const R: usize>(l: &[[f64; R]; R], inv_d: &[f64; R], perm: &[u
             z[i] *= inv_d[i];
         }
     }
+    // Backward, the newest `x_k` subtracted last (as `PivotedCholesky::solve_basic`).
     for i in (0..R).rev() {
         if i < r {
             let mut s = z[i];
-            for k in i + 1..R {
+            for k in (i + 1..R).rev() {
                 if k < r {
                     s -= l[k][i] * z[k];
                 }
@@ -405,18 +406,18 @@ fn larger(largest: f64, x: f64) -> f64 {
 }
 
 /// Elimination step `k` on the lower triangle of `a` (pivot in place): `L` below it, the
-/// trailing block updated; the per-element arithmetic is `PivotedCholesky::eliminate`'s.
+/// trailing block updated; the per-element arithmetic is `PivotedCholesky::eliminate`'s
+/// (`a_ij −= (a_ik a_jk) / D_kk`, whose products wait for no division).
 #[inline(always)]
 fn eliminate<const R: usize>(a: &mut [[f64; R]; R], inv_d: &mut [f64; R], k: usize) {
     let inv = 1.0 / a[k][k];
     inv_d[k] = inv;
     for i in k + 1..R {
-        // No test for `l == 0` (the generic version skips such rows): with every index a
+        // No test for `a_ik == 0` (the generic version skips such rows): with every index a
         // constant the branch costs more than the products it saves, and subtracting an exact
         // zero from a finite entry leaves it as it was.
-        let l = a[i][k] * inv;
         for j in k + 1..=i {
-            a[i][j] -= l * a[j][k];
+            a[i][j] -= (a[i][k] * a[j][k]) * inv;
         }
     }
     for i in k + 1..R {

@@ -197,16 +197,18 @@ where
 
     /// Elimination step `k` with pivot `D_kk = a_kk` (already in place): `L` below it, the
     /// trailing block updated (lower triangle, then mirrored). The per-element arithmetic is
-    /// `FixedCholesky`'s.
+    /// `FixedCholesky`'s: `a_ij −= (a_ik a_jk) / D_kk`, the product formed before the reciprocal
+    /// of the pivot is needed, so that the chain from one pivot to the next is a division, a
+    /// product and a difference (rather than two products: `l_ik = a_ik / D_kk`, then `l_ik a_jk`).
     fn eliminate(&mut self, k: usize, mirror: bool) {
         let (a, m) = (&mut self.factor, self.m);
         let inv = 1.0 / a[(k, k)];
         self.inv_d[k] = inv;
         for i in k + 1..m {
-            let l = a[(i, k)] * inv;
-            if l != 0.0 {
+            // A zero `a_ik` changes nothing (`(0 · a_jk) / D_kk` is 0 for a finite pivot and row).
+            if a[(i, k)] != 0.0 {
                 for j in k + 1..=i {
-                    a[(i, j)] -= l * a[(j, k)];
+                    a[(i, j)] -= (a[(i, k)] * a[(j, k)]) * inv;
                 }
             }
         }
@@ -322,10 +324,12 @@ where
         for i in 0..r {
             z[i] *= self.inv_d[i];
         }
-        // Backward: L11' x = z (x overwrites z).
+        // Backward: L11' x = z (x overwrites z). Each row subtracts the newest `x_k` (the row
+        // just below) last, so that the chain from one row to the next is one product and one
+        // difference; the older terms are summed while it is computed.
         for i in (0..r).rev() {
             let mut s = z[i];
-            for k in i + 1..r {
+            for k in (i + 1..r).rev() {
                 s -= l[(k, i)] * z[k];
             }
             z[i] = s;

@@ -45,7 +45,7 @@ pub use integrate::{
     Control, DenseOutput, Dop853, Dopri5, IntegrateError, IntegrationStats, Integrator, IntegratorOptions, Method, OnStep, Outcome, Radau5, Rk4, Step, StepObserver, on_step,
 };
 pub use linalg::{LinalgError, PivotedCholesky};
-pub use reaction::{ReactionError, ReactionMethod, ReactionOptions, ReactionSolver, ReactionStats};
+pub use reaction::{BackwardError, ReactionError, ReactionMethod, ReactionOptions, ReactionSolver, ReactionStats};
 pub use init::{consistent_initial_values, InitError, InitOptions, InitialValues};
 pub use events::{locate_first, Crossing, Direction, EventLocator, LocateError, LocateOptions};
 pub use forces::{

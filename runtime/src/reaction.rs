@@ -96,10 +96,11 @@ impl std::error::Error for ReactionError {}
 
 /// Figures of one reaction computation.
 ///
-/// The residuals are kept squared, and their square roots taken only when they are read
-/// ([`residual`](Self::residual), [`residual_rel`](Self::residual_rel)): a square root costs as
-/// much as the rest of a small reaction solve on some machines, and the right-hand side needs
-/// only comparisons.
+/// The residuals are kept squared, and the backward error as its numerator and denominator:
+/// their square roots and the quotient are taken only when they are read
+/// ([`residual`](Self::residual), [`residual_rel`](Self::residual_rel)). A square root or a
+/// division at the end of the solve costs a noticeable part of a small right-hand side, which
+/// needs neither: the figures are read at accepted states only.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ReactionStats {
     /// Active rows `m`.
@@ -108,15 +109,16 @@ pub struct ReactionStats {
     pub rank: usize,
     /// `|G λ − c|₂²`.
     pub residual_sq: f64,
-    /// The backward error of the equilibrated system, squared ([`residual_rel`](Self::residual_rel)).
-    pub residual_rel_sq: f64,
+    /// The backward error of the equilibrated system ([`residual_rel`](Self::residual_rel)).
+    pub backward: BackwardError,
     /// Whether formula (2.5) was used: a pivot search in this call, or rows left out of the basis.
     pub pivoted: bool,
 }
 
 impl ReactionStats {
     /// The figures of a mode without constraint rows.
-    pub const UNCONSTRAINED: ReactionStats = ReactionStats { rows: 0, rank: 0, residual_sq: 0.0, residual_rel_sq: 0.0, pivoted: false };
+    pub const UNCONSTRAINED: ReactionStats =
+        ReactionStats { rows: 0, rank: 0, residual_sq: 0.0, backward: BackwardError { residual_sq: 0.0, scale_sq: 0.0 }, pivoted: false };
 
     /// `|G λ − c|₂`.
     pub fn residual(&self) -> f64 {
@@ -126,7 +128,41 @@ impl ReactionStats {
     /// The backward error `|Ĝ μ − ĉ| / ((tr Ĝ)² |μ|² + |ĉ|²)^{1/2}` of the equilibrated system
     /// (0 when all are 0): a few ε for a consistent solve, O(1) for contradictory constraints.
     pub fn residual_rel(&self) -> f64 {
-        self.residual_rel_sq.sqrt()
+        self.residual_rel_sq().sqrt()
+    }
+
+    /// The square of [`residual_rel`](Self::residual_rel).
+    pub fn residual_rel_sq(&self) -> f64 {
+        self.backward.squared()
+    }
+}
+
+/// The backward error of [`consistency`] as the squares of its numerator, `|Ĝ μ − ĉ|²`, and
+/// denominator, `(tr Ĝ)² |μ|² + |ĉ|²`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BackwardError {
+    pub residual_sq: f64,
+    pub scale_sq: f64,
+}
+
+impl BackwardError {
+    /// The squared backward error: the quotient, 0 for a zero residual over a zero (or NaN)
+    /// scale, infinite for a nonzero one.
+    pub fn squared(&self) -> f64 {
+        if self.scale_sq > 0.0 {
+            self.residual_sq / self.scale_sq
+        } else if self.residual_sq == 0.0 {
+            0.0
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// Whether [`squared`](Self::squared) is NaN, told without the division: only a quotient
+    /// can be (the other branches are constants), and `x / y` with `y > 0` is NaN exactly when
+    /// `x` is NaN or both are infinite.
+    pub fn is_nan(&self) -> bool {
+        self.scale_sq > 0.0 && (self.residual_sq.is_nan() || (self.residual_sq.is_infinite() && self.scale_sq.is_infinite()))
     }
 }
 
@@ -300,14 +336,22 @@ pub(crate) fn revisit_rank(method: ReactionMethod, rank: usize, rows: usize, dro
 /// solve of a consistent system has a backward error of a few ε whatever the condition number
 /// (a residual relative to `|c|` alone grows with it and flags consistent, ill-conditioned
 /// systems); an inconsistent one leaves the part of `ĉ` outside the range of `Ĝ`, O(1).
+///
+/// With `tol_rel = ∞` (a [`ModeRhs`](crate::ModeRhs), which never rejects a trial state) only
+/// a NaN fails the test, and that is told without the division
+/// ([`BackwardError::is_nan`]), so that the right-hand side does not wait for it.
 #[inline(always)]
 pub(crate) fn consistency(res: &Residual2, rank: usize, rows: usize, pivoted: bool, tol_rel: f64) -> Result<ReactionStats, ReactionError> {
-    let (residual_sq, residual_rel_sq) = (res.u2, res.backward_error_sq());
-    let within = matches!(residual_rel_sq.partial_cmp(&(tol_rel * tol_rel)), Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal));
+    let (residual_sq, backward) = (res.u2, res.backward());
+    let within = if tol_rel == f64::INFINITY {
+        !backward.is_nan()
+    } else {
+        matches!(backward.squared().partial_cmp(&(tol_rel * tol_rel)), Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal))
+    };
     if !within {
-        return Err(ReactionError::Inconsistent { residual: residual_sq.sqrt(), relative: residual_rel_sq.sqrt(), rank, rows });
+        return Err(ReactionError::Inconsistent { residual: residual_sq.sqrt(), relative: backward.squared().sqrt(), rank, rows });
     }
-    Ok(ReactionStats { rows, rank, residual_sq, residual_rel_sq, pivoted })
+    Ok(ReactionStats { rows, rank, residual_sq, backward, pivoted })
 }
 
 /// The squared norms of a solve of `G λ = c` that [`consistency`] needs.
@@ -339,19 +383,29 @@ pub(crate) struct ResidualSums {
     u2: f64,
 }
 
+/// Both backends sum in the same order (so that their figures agree bit for bit):
+/// - `add_row` for every row, in row order;
+/// - `add_pivot` for the pivot rows in reverse pivot order, the order in which the back
+///   substitution produces `λ`, so that the sum waits for the last `λ_i` only;
+/// - `add_left_out` for the rows left out, in pivot order, each `(G λ − c)_i` summed over the
+///   pivot columns in reverse pivot order too (the other `λ_j` are 0).
 impl ResidualSums {
-    /// Row `i` of the system: `c_i`, `λ_i`, `G_ii` and `w_i`.
+    /// Row `i` of the system: `c_i`, `G_ii` and `w_i`.
     #[inline(always)]
-    pub fn add_row(&mut self, c_i: f64, lambda_i: f64, g_ii: f64, w_i: f64) {
+    pub fn add_row(&mut self, c_i: f64, g_ii: f64, w_i: f64) {
         self.c2 += c_i * c_i * w_i;
         self.trace += g_ii * w_i;
+    }
+
+    /// A pivot row `i` of the basic solution: `λ_i` and `G_ii` (the other rows have `λ_i = 0`).
+    #[inline(always)]
+    pub fn add_pivot(&mut self, lambda_i: f64, g_ii: f64) {
         // μ_i = λ_i / s_i, s_i² = w_i = 1/G_ii (1 for a zero row).
         self.mu2 += lambda_i * lambda_i * if g_ii > 0.0 { g_ii } else { 1.0 };
     }
 
     /// The residual `s = (G λ − c)_i` of a row `i` left out of the basis, with weight `w_i` (on
-    /// the pivot rows the residual counts as 0: see `residual2`). Both backends add these in
-    /// pivot order.
+    /// the pivot rows the residual counts as 0: see `residual2`).
     #[inline(always)]
     pub fn add_left_out(&mut self, s: f64, w_i: f64) {
         self.r2 += s * s * w_i;
@@ -364,16 +418,14 @@ impl ResidualSums {
 }
 
 impl Residual2 {
+    /// The backward error of [`consistency`].
+    pub fn backward(&self) -> BackwardError {
+        BackwardError { residual_sq: self.r2, scale_sq: self.g2 * self.mu2 + self.c2 }
+    }
+
     /// The square of the backward error of [`consistency`].
     pub fn backward_error_sq(&self) -> f64 {
-        let scale = self.g2 * self.mu2 + self.c2;
-        if scale > 0.0 {
-            self.r2 / scale
-        } else if self.r2 == 0.0 {
-            0.0
-        } else {
-            f64::INFINITY
-        }
+        self.backward().squared()
     }
 }
 
@@ -388,13 +440,17 @@ where
     DefaultAllocator: Allocator<C, C> + Allocator<C>,
 {
     let w = factor.weights();
+    let (pivots, left_out) = factor.perm().split_at(factor.rank());
     let mut sums = ResidualSums::default();
     for i in 0..m {
-        sums.add_row(c[i], lambda[i], g[(i, i)], w[i]);
+        sums.add_row(c[i], g[(i, i)], w[i]);
     }
-    for &i in &factor.perm()[factor.rank()..m] {
+    for &i in pivots.iter().rev() {
+        sums.add_pivot(lambda[i], g[(i, i)]);
+    }
+    for &i in left_out {
         let mut s = -c[i];
-        for j in 0..m {
+        for &j in pivots.iter().rev() {
             s += g[(i, j)] * lambda[j];
         }
         sums.add_left_out(s, w[i]);
@@ -724,5 +780,21 @@ where
     /// which divides instead).
     pub fn mass_cholesky(&self) -> Option<&Cholesky<f64, U>> {
         self.chol.as_ref()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::BackwardError;
+
+    #[test]
+    fn backward_error_is_nan_exactly_when_its_quotient_is() {
+        let values = [0.0, -0.0, f64::MIN_POSITIVE, 1e-300, 0.5, 1.0, 3.0, 1e300, f64::MAX, f64::INFINITY, -1.0, f64::NEG_INFINITY, f64::NAN];
+        for &residual_sq in &values {
+            for &scale_sq in &values {
+                let b = BackwardError { residual_sq, scale_sq };
+                assert_eq!(b.is_nan(), b.squared().is_nan(), "{b:?}");
+            }
+        }
     }
 }

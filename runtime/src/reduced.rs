@@ -159,14 +159,21 @@ impl<const R: usize> RankRevealing for FixedRank<'_, R> {
 fn residual2<const R: usize>(g: &[[f64; R]; R], lambda: &[f64; R], c: &[f64; R], w: &[f64; R], perm: &[usize; R], rank: usize) -> Residual2 {
     let mut sums = ResidualSums::default();
     for i in 0..R {
-        sums.add_row(c[i], lambda[i], g[i][i], w[i]);
+        sums.add_row(c[i], g[i][i], w[i]);
     }
-    // The rows left out, in pivot order (a masked loop, so that its bounds are constants).
+    // In the order of `ResidualSums` (masked loops, so that their bounds are constants).
+    for t in (0..R).rev() {
+        if t < rank {
+            sums.add_pivot(lambda[perm[t]], g[perm[t]][perm[t]]);
+        }
+    }
     for (t, &i) in perm.iter().enumerate() {
         if t >= rank {
             let mut s = -c[i];
-            for j in 0..R {
-                s += g[i][j] * lambda[j];
+            for u in (0..R).rev() {
+                if u < rank {
+                    s += g[i][perm[u]] * lambda[perm[u]];
+                }
             }
             sums.add_left_out(s, w[i]);
         }

@@ -37,10 +37,6 @@ where
     position_row: Vec<Option<usize>>,
     phi: OVector<f64, M::C>,
     r: OVector<f64, M::C>,
-    /// The largest `|G λ − c|²` and squared backward error over all evaluations (trial states
-    /// included), squared as [`ReactionStats`] keeps them.
-    pub max_consistency_residual_sq: f64,
-    pub max_consistency_residual_rel_sq: f64,
     pub min_rank: usize,
     pub max_rank: usize,
     pub last: Option<ReactionStats>,
@@ -78,8 +74,6 @@ where
             position_row: crate::projection::position_rows(model.info(), mode),
             phi: OVector::zeros_generic(d.c, U1),
             r: OVector::zeros_generic(d.c, U1),
-            max_consistency_residual_sq: 0.0,
-            max_consistency_residual_rel_sq: 0.0,
             min_rank: usize::MAX,
             max_rank: 0,
             last: None,
@@ -122,8 +116,6 @@ where
             Some(stats) => stats,
             None => self.generic_solve(t)?,
         };
-        self.max_consistency_residual_sq = self.max_consistency_residual_sq.max(stats.residual_sq);
-        self.max_consistency_residual_rel_sq = self.max_consistency_residual_rel_sq.max(stats.residual_rel_sq);
         self.min_rank = self.min_rank.min(stats.rank);
         self.max_rank = self.max_rank.max(stats.rank);
         self.last = Some(stats);

@@ -155,6 +155,8 @@ type V6 = OVector<f64, Const<6>>;
 /// 0, 2, 4 and 1 are the basis, row 3 depends on them (S2's 5 rows have rank 4). The generated
 /// kernel expects the decision the build found; `tests/hand_written.rs` checks that both are it.
 pub const S2_DECISION: ([usize; 5], usize) = ([0, 2, 4, 1, 3], 4);
+// `reduced_accel` sums `λ` in the order a rank-4 decision produces it.
+const _: () = assert!(S2_DECISION.1 == 4);
 
 impl Model for SphereS2 {
     type Q = Const<3>;
@@ -430,8 +432,12 @@ impl Model for SphereS2 {
             Ok(solved) => solved,
             Err(e) => return Some(Err(e)),
         };
+        // λ in the order the solve produces it: the row left out (λ = 0) first, then the pivot
+        // rows in reverse pivot order (the back substitution's), so that each sum waits for the
+        // last λ_i only. With rank 4 of 5 that is the decision's order reversed.
+        let arrival: [usize; 5] = std::array::from_fn(|k| order[4 - k]);
         for k in 0..6 {
-            let r = (0..5).map(|i| a[(i, k)] * lambda[i]).sum::<f64>();
+            let r = arrival.iter().map(|&i| a[(i, k)] * lambda[i]).sum::<f64>();
             reaction[k] = r;
             udot[k] = af[k] + w[k] * r;
         }

@@ -145,9 +145,10 @@ fn reduced_arm(w: &mut BodyWriter, m: &ModeRows, decision: Option<&RankDecision>
             return Some(Err(::mechgen_runtime::ReactionError::MassNotPositiveDefinite));
         }
     };
+    let order = arrival_order(rows, decision);
     let udot = (0..n).map(|j| {
         let tj = idx(j);
-        let terms = (0..rows).filter(|&i| !g.is_zero(r.k[j][i])).map(|i| {
+        let terms = order.iter().copied().filter(|&i| !g.is_zero(r.k[j][i])).map(|i| {
             let ti = idx(i);
             quote!(+ km[#tj][#ti] * lambda[#ti])
         });
@@ -155,7 +156,7 @@ fn reduced_arm(w: &mut BodyWriter, m: &ModeRows, decision: Option<&RankDecision>
     });
     let reaction = (0..n).map(|j| {
         let tj = idx(j);
-        let nz: Vec<usize> = (0..rows).filter(|&i| !g.is_zero(m.a[i][j])).collect();
+        let nz: Vec<usize> = order.iter().copied().filter(|&i| !g.is_zero(m.a[i][j])).collect();
         if nz.is_empty() {
             return quote!(reaction[#tj] = 0.0;);
         }
@@ -201,6 +202,22 @@ fn reduced_arm(w: &mut BodyWriter, m: &ModeRows, decision: Option<&RankDecision>
         #(#reaction)*
         Some(Ok(stats))
     })
+}
+
+/// The rows of `λ` in the order the sums `a + K λ` and `A'λ` take them: under the expected
+/// decision, the rows it leaves out (whose `λ_i` is 0) first, then the pivot rows in reverse
+/// pivot order, the order in which the back substitution produces them, so that each sum waits
+/// for the last `λ_i` only (one product and one addition after it); row order without one.
+fn arrival_order(rows: usize, decision: Option<&RankDecision>) -> Vec<usize> {
+    match decision {
+        Some(RankDecision { rank, order: Some(order) }) if order.len() == rows && *rank <= rows => {
+            let (pivots, left_out) = order.split_at(*rank);
+            let mut left_out = left_out.to_vec();
+            left_out.sort_unstable();
+            left_out.into_iter().chain(pivots.iter().rev().copied()).collect()
+        }
+        _ => (0..rows).collect(),
+    }
 }
 
 /// Gaps are stored densely in `gap` first, then scattered to their contacts; a contact without

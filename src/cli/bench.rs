@@ -17,7 +17,8 @@
 //! `std::hint::black_box`): the batch size is calibrated so that [`REPS`] batches take about
 //! `--seconds` (default [`DEFAULT_SECONDS`]) per measurement and backend; the median over the
 //! batches of the time per call is reported. A call slower than a batch gets fewer repetitions
-//! (at least 3).
+//! (at least 3). Before its first measurement each backend runs its right-hand side untimed
+//! ([`warm_up`], [`WARM_UP_FACTOR`] times `--seconds`, at most 1 s).
 
 use super::{suggest, CliError};
 use mechgen::models::{visit_model, MODELS};
@@ -34,6 +35,9 @@ use std::time::{Duration, Instant};
 pub const REPS: usize = 15;
 /// Default time per measurement and backend: 15 batches of about 20 ms.
 pub const DEFAULT_SECONDS: f64 = 0.3;
+/// The untimed warm-up before a backend's first measurement: this many times `--seconds`, at
+/// most 1 s ([`warm_up`]).
+pub const WARM_UP_FACTOR: f64 = 3.0;
 /// The fixed step of the `step` measurement.
 pub const STEP_H: f64 = 1e-3;
 /// End time of the `simulation` measurement.
@@ -132,6 +136,21 @@ pub struct BenchReport {
     pub seconds: f64,
 }
 
+/// Calls `f` for `budget`, untimed. Without it the first measurement of a process (the generated
+/// backend's `rhs`) came out 30 … 70 % slow in some runs on the machine of BENCHMARKS.md,
+/// apparently while the core was still warming up: in 2 of 14 runs of a test driver the first
+/// of two consecutive medians was 128 and 138 ns where the later ones were about 98, and
+/// `mechgen bench` printed 130 … 146 ns in about half its runs. With 0.3 s of warm-up some runs
+/// were still 5 … 10 % slow (2 of 8); with 0.9 … 1 s, none of 16.
+pub fn warm_up(budget: Duration, mut f: impl FnMut()) {
+    let t0 = Instant::now();
+    while t0.elapsed() < budget {
+        for _ in 0..64 {
+            f();
+        }
+    }
+}
+
 /// The median over batches of the time per call of `f`, in ns.
 pub fn median_ns(budget: Duration, mut f: impl FnMut()) -> f64 {
     // Warm-up and calibration: double the batch until it takes ≥ 1 ms (or one call is slower).
@@ -184,6 +203,10 @@ where
     // rhs
     let mut rhs = ModeRhs::new(model, mode, ReactionOptions::default());
     rhs.eval(0.0, &x, &mut xdot).map_err(|e| e.to_string())?;
+    warm_up(Duration::from_secs_f64((WARM_UP_FACTOR * seconds).min(1.0)), || {
+        let r = rhs.eval(black_box(0.0), black_box(&x), &mut xdot);
+        black_box((&r, &xdot));
+    });
     let rhs_ns = median_ns(budget, || {
         let r = rhs.eval(black_box(0.0), black_box(&x), &mut xdot);
         black_box((&r, &xdot));

@@ -15,6 +15,12 @@ fn main() {
     divan::main();
 }
 
+/// The same sampling for the three backends: divan's automatic choice gave the generated
+/// backend 100 calls per sample and the hand-written one 3200 (about 120 against 100 ns on the
+/// same kernel), which measures the sampling more than the code.
+const SAMPLES: u32 = 100;
+const ITERS: u32 = 2000;
+
 /// Times `ModeRhs::eval` of `model` in the mode called `mode` at its consistent initial state.
 fn bench_rhs<M: Model>(bencher: divan::Bencher, model: &M, mode: &str)
 where
@@ -34,12 +40,12 @@ where
     });
 }
 
-#[divan::bench]
+#[divan::bench(sample_count = SAMPLES, sample_size = ITERS)]
 fn sphere_s2_generated(bencher: divan::Bencher) {
     bench_rhs(bencher, &generated::Model::default(), "S2");
 }
 
-#[divan::bench]
+#[divan::bench(sample_count = SAMPLES, sample_size = ITERS)]
 fn sphere_s2_interpreted(bencher: divan::Bencher) {
     let (_, path, _) = mechgen::models::MODEL_FILES.iter().find(|(n, _, _)| *n == "sphere_skew_lines").expect("model file");
     let source = std::fs::read_to_string(path).expect("read the model file");
@@ -48,7 +54,7 @@ fn sphere_s2_interpreted(bencher: divan::Bencher) {
     bench_rhs(bencher, &TapeModel::new(&def, &derived), "S2");
 }
 
-#[divan::bench]
+#[divan::bench(sample_count = SAMPLES, sample_size = ITERS)]
 fn sphere_s2_hand_written(bencher: divan::Bencher) {
     bench_rhs(bencher, &SphereS2::default(), "S2");
 }

@@ -362,7 +362,7 @@ pub(crate) fn consistency(res: &Residual2, rank: usize, rows: usize, pivoted: bo
 /// of nonzero rows, since `Ĝ` has a unit diagonal): for a positive semi-definite matrix it bounds
 /// the 2-norm and the Frobenius norm from above, exceeds the Frobenius norm by at most `√m`, and
 /// costs `m` products instead of `m²`.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct Residual2 {
     /// `|Ĝ μ − ĉ|²`, `|ĉ|²`, `(tr Ĝ)²`, `|μ|²` of the equilibrated system.
     pub r2: f64,
@@ -435,7 +435,7 @@ impl Residual2 {
 /// is the round-off of a backward-stable solve by construction, while a left-out row carries the
 /// whole consistency condition (1.3), `(G λ − c)_i = 0` for a row that depends on the pivot rows.
 /// A full-rank solve is consistent by definition and has residual 0.
-fn residual2<C: Dim>(g: &OMatrix<f64, C, C>, lambda: &OVector<f64, C>, c: &OVector<f64, C>, factor: &PivotedCholesky<C>, m: usize) -> Residual2
+pub(crate) fn residual2<C: Dim>(g: &OMatrix<f64, C, C>, lambda: &OVector<f64, C>, c: &OVector<f64, C>, factor: &PivotedCholesky<C>, m: usize) -> Residual2
 where
     DefaultAllocator: Allocator<C, C> + Allocator<C>,
 {

@@ -212,6 +212,54 @@ mod tests {
         assert!(matches!(solve_reduced(&g, &[1.0, 2.0], &mut ctx), Err(ReactionError::Inconsistent { rank: 1, .. })));
     }
 
+    /// The fixed-size residual and the generic one (`reaction::residual2`) sum in the same
+    /// order: the same figures, bit for bit, for every rank of `G` and for consistent and
+    /// inconsistent `c`, from the same factorization.
+    #[test]
+    fn fixed_and_generic_residuals_agree_bit_for_bit() {
+        use crate::linalg::PivotedCholesky;
+        use nalgebra::{Matrix5, Vector5};
+        let mut s = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        let mut checked = [0usize; 6];
+        for trial in 0..200 {
+            // G = B B' with rows r.. of B combinations of the first r: rank r (r = 0 … 5).
+            let r = trial % 6;
+            let mut b = [[0.0; 6]; 5];
+            for i in 0..5 {
+                let w: [f64; 5] = std::array::from_fn(|_| next());
+                for j in 0..6 {
+                    b[i][j] = if i < r { next() } else { (0..r).map(|k| w[k] * b[k][j]).sum() };
+                }
+            }
+            let g: [[f64; 5]; 5] = std::array::from_fn(|i| std::array::from_fn(|j| (0..6).map(|k| b[i][k] * b[j][k]).sum()));
+            let y: [f64; 5] = std::array::from_fn(|_| next());
+            let mut c: [f64; 5] = std::array::from_fn(|i| (0..5).map(|j| g[i][j] * y[j]).sum());
+            if trial % 2 == 1 {
+                c[4] += 0.5;
+            }
+            let mut fixed = FixedCholesky::<5>::with_scale(PivotScale::Equilibrated);
+            let rank = fixed.factor_pivoted(&g, 1e-12).unwrap();
+            let lambda = fixed.solve_basic(&c);
+            let ours = residual2(&g, &lambda, &c, fixed.weights(), fixed.perm(), rank);
+
+            let gm = Matrix5::from_fn(|i, j| g[i][j]);
+            let cv = Vector5::from_column_slice(&c);
+            let mut generic = PivotedCholesky::with_scale(nalgebra::Const::<5>, PivotScale::Equilibrated);
+            assert_eq!(generic.factor_pivoted(&gm, 5, 1e-12).unwrap(), rank);
+            let mut lv = Vector5::zeros();
+            generic.solve_basic(&cv, &mut lv);
+            assert_eq!(lv.as_slice(), &lambda[..], "trial {trial}");
+            let theirs = crate::reaction::residual2(&gm, &lv, &cv, &generic, 5);
+            assert_eq!(ours, theirs, "trial {trial}, rank {rank}");
+            checked[rank] += 1;
+        }
+        assert!(checked.iter().all(|&n| n > 0), "every rank reached: {checked:?}");
+    }
+
     #[test]
     fn full_rank_method_rejects_dependent_rows() {
         let g = [[1.0, 1.0], [1.0, 1.0]];

@@ -190,3 +190,26 @@ fn too_many_steps_and_rhs_errors_propagate() {
     );
     assert_eq!(r, Err(IntegrateError::Rhs("boom")));
 }
+
+#[test]
+fn invalid_input() {
+    let x0 = Vector1::new(1.0);
+    let run = |opts: IntegratorOptions, t0: f64, x0: &Vector1<f64>, t_end: f64| {
+        Dopri5::new(U1, opts).integrate(t0, x0, t_end, decay, |_: &Step<'_, U1>| Control::Continue)
+    };
+    let invalid = |r: Result<_, IntegrateError<Infallible>>| matches!(r, Err(IntegrateError::InvalidInput(_)));
+    let ok = IntegratorOptions::default();
+    assert!(invalid(run(ok, 1.0, &x0, 0.0)), "backward interval");
+    assert!(invalid(run(ok, 0.0, &x0, f64::INFINITY)), "infinite t_end");
+    assert!(invalid(run(ok, 0.0, &Vector1::new(f64::NAN), 1.0)), "NaN x0");
+    assert!(invalid(run(IntegratorOptions::with_tolerances(0.0, 0.0), 0.0, &x0, 1.0)), "zero tolerances");
+    assert!(invalid(run(IntegratorOptions { h0: Some(0.0), ..ok }, 0.0, &x0, 1.0)), "zero h0");
+    // Step size control settings that would make `f64::clamp` panic, or make no sense.
+    assert!(invalid(run(IntegratorOptions { fac_min: 0.5, fac_max: 0.4, ..ok }, 0.0, &x0, 1.0)), "inverted bounds");
+    assert!(invalid(run(IntegratorOptions { fac_max: f64::NAN, ..ok }, 0.0, &x0, 1.0)), "NaN fac_max");
+    assert!(invalid(run(IntegratorOptions { safety: 0.0, ..ok }, 0.0, &x0, 1.0)), "zero safety");
+    // Fixed steps without h0 take HINIT's first step, which the tolerances scale.
+    assert!(invalid(run(IntegratorOptions { rtol: 0.0, atol: 0.0, h0: None, adaptive: false, ..ok }, 0.0, &x0, 1.0)), "HINIT without tolerances");
+    // Fixed steps of a given size ignore the tolerances.
+    assert!(run(IntegratorOptions { rtol: 0.0, atol: 0.0, ..IntegratorOptions::fixed_step(0.1) }, 0.0, &x0, 1.0).is_ok());
+}

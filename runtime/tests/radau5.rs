@@ -510,6 +510,10 @@ fn invalid_input() {
     assert!(invalid(run(IntegratorOptions { h0: Some(-0.1), ..d }, 0.0, 1.0, 1.0)), "negative h0");
     assert!(invalid(run(IntegratorOptions { h0: None, adaptive: false, ..d }, 0.0, 1.0, 1.0)), "fixed steps without h0");
     assert!(invalid(run(IntegratorOptions { h_max: 0.0, ..d }, 0.0, 1.0, 1.0)), "h_max = 0");
+    // Step size control settings that would make `f64::clamp` panic, or make no sense.
+    assert!(invalid(run(IntegratorOptions { fac_min: 0.5, fac_max: 0.4, ..d }, 0.0, 1.0, 1.0)), "inverted bounds");
+    assert!(invalid(run(IntegratorOptions { fac_min: f64::NAN, ..d }, 0.0, 1.0, 1.0)), "NaN fac_min");
+    assert!(invalid(run(IntegratorOptions { safety: -1.0, ..d }, 0.0, 1.0, 1.0)), "negative safety");
 }
 
 #[test]

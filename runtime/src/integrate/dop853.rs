@@ -26,7 +26,7 @@
 // with the source digit by digit; f64 rounds them.
 #![allow(clippy::excessive_precision)]
 
-use super::{hinit, Control, DenseOutput, IntegrateError, IntegrationStats, Integrator, IntegratorOptions, Outcome, Step, StepObserver};
+use super::{check_explicit_tolerances, check_input, hinit, Control, DenseOutput, IntegrateError, IntegrationStats, Integrator, IntegratorOptions, Outcome, Step, StepObserver};
 use nalgebra::allocator::Allocator;
 use nalgebra::{DefaultAllocator, Dim, OVector, U1};
 
@@ -412,20 +412,8 @@ where
         O: StepObserver<X, E>,
     {
         let opt = self.options;
-        if !(t0.is_finite() && t_end.is_finite() && t_end >= t0) {
-            return Err(IntegrateError::InvalidInput("need finite t0 <= t_end"));
-        }
-        // The tolerances scale the error norm and HINIT (also used with fixed steps without h0).
-        if (opt.adaptive || opt.h0.is_none()) && !(opt.rtol >= 0.0 && opt.atol >= 0.0 && opt.rtol + opt.atol > 0.0) {
-            return Err(IntegrateError::InvalidInput("tolerances must be non-negative, not both zero"));
-        }
-        // `f64::clamp` below panics on inverted bounds; refuse such settings instead.
-        if opt.adaptive && !(opt.safety > 0.0 && opt.fac_min > 0.0 && opt.fac_min <= 1.0 && opt.fac_max >= 1.0 && opt.beta >= 0.0) {
-            return Err(IntegrateError::InvalidInput("step size control: need safety > 0, 0 < fac_min <= 1 <= fac_max, beta >= 0"));
-        }
-        if !x0.iter().all(|v| v.is_finite()) {
-            return Err(IntegrateError::InvalidInput("non-finite initial state"));
-        }
+        check_input(&opt, opt.adaptive, t0, t_end, x0).map_err(IntegrateError::InvalidInput)?;
+        check_explicit_tolerances(&opt).map_err(IntegrateError::InvalidInput)?;
         self.stats = IntegrationStats::default();
         self.t = t0;
         self.x.copy_from(x0);

@@ -4,7 +4,7 @@
 //! Generic over the state dimension `X`; all stage vectors live in the [`Dopri5`] workspace, so
 //! [`Integrator::integrate`] does not allocate for fixed sizes. Integration is forward in time only.
 
-use super::{hinit, Control, DenseOutput, IntegrateError, IntegrationStats, Integrator, IntegratorOptions, Outcome, Step, StepObserver};
+use super::{check_explicit_tolerances, check_input, hinit, Control, DenseOutput, IntegrateError, IntegrationStats, Integrator, IntegratorOptions, Outcome, Step, StepObserver};
 use nalgebra::allocator::Allocator;
 use nalgebra::{DefaultAllocator, Dim, OVector, U1};
 
@@ -158,15 +158,8 @@ where
         O: StepObserver<X, E>,
     {
         let opt = self.options;
-        if !(t0.is_finite() && t_end.is_finite() && t_end >= t0) {
-            return Err(IntegrateError::InvalidInput("need finite t0 <= t_end"));
-        }
-        if opt.adaptive && !(opt.rtol >= 0.0 && opt.atol >= 0.0 && opt.rtol + opt.atol > 0.0) {
-            return Err(IntegrateError::InvalidInput("tolerances must be non-negative, not both zero"));
-        }
-        if !x0.iter().all(|v| v.is_finite()) {
-            return Err(IntegrateError::InvalidInput("non-finite initial state"));
-        }
+        check_input(&opt, opt.adaptive, t0, t_end, x0).map_err(IntegrateError::InvalidInput)?;
+        check_explicit_tolerances(&opt).map_err(IntegrateError::InvalidInput)?;
         self.stats = IntegrationStats::default();
         self.t = t0;
         self.x.copy_from(x0);

@@ -94,7 +94,8 @@ pub enum IntegrateError<E> {
     TooManySteps { t: f64, steps: usize },
     /// The state became NaN/inf with a fixed step (adaptive mode rejects such steps instead).
     NonFinite { t: f64 },
-    /// Bad arguments (non-finite or backward interval, non-positive tolerances).
+    /// Bad arguments (non-finite or backward interval or initial state, non-positive tolerances,
+    /// step size control settings out of range).
     InvalidInput(&'static str),
 }
 
@@ -141,6 +142,35 @@ pub struct Outcome {
     /// Whether the observer asked to stop.
     pub stopped: bool,
     pub stats: IntegrationStats,
+}
+
+/// The checks every integrator makes before its first step: a finite interval forward in time,
+/// a finite initial state and, with step size control (`controlled`), settings under which it
+/// makes sense (the controllers' `f64::clamp` between `1/fac_max` and `1/fac_min` panics on
+/// inverted or NaN bounds). Each method then checks what is its own: tolerances, initial step.
+pub(crate) fn check_input<X: Dim>(opt: &IntegratorOptions, controlled: bool, t0: f64, t_end: f64, x0: &OVector<f64, X>) -> Result<(), &'static str>
+where
+    DefaultAllocator: Allocator<X>,
+{
+    if !(t0.is_finite() && t_end.is_finite() && t_end >= t0) {
+        return Err("need finite t0 <= t_end");
+    }
+    if controlled && !(opt.safety > 0.0 && opt.fac_min > 0.0 && opt.fac_min <= 1.0 && opt.fac_max >= 1.0 && opt.beta >= 0.0) {
+        return Err("step size control: need safety > 0, 0 < fac_min <= 1 <= fac_max, beta >= 0");
+    }
+    if !x0.iter().all(|v| v.is_finite()) {
+        return Err("non-finite initial state");
+    }
+    Ok(())
+}
+
+/// The tolerances of an explicit method: they scale its error norm, and [`hinit`]'s, which also
+/// chooses the first of fixed steps when no `h0` is given.
+pub(crate) fn check_explicit_tolerances(opt: &IntegratorOptions) -> Result<(), &'static str> {
+    if (opt.adaptive || opt.h0.is_none()) && !(opt.rtol >= 0.0 && opt.atol >= 0.0 && opt.rtol + opt.atol > 0.0) {
+        return Err("tolerances must be non-negative, not both zero");
+    }
+    Ok(())
 }
 
 /// Hairer's `HINIT` for an explicit method of order `order`: an initial step from the sizes of

@@ -50,7 +50,7 @@
 //! and the integration ends with [`IntegrateError::NonFinite`] (the fixed-step failure the error
 //! type has; adaptive mode would reject the step).
 
-use super::{Control, DenseOutput, IntegrateError, IntegrationStats, Integrator, IntegratorOptions, Outcome, Step, StepObserver};
+use super::{check_input, Control, DenseOutput, IntegrateError, IntegrationStats, Integrator, IntegratorOptions, Outcome, Step, StepObserver};
 use nalgebra::allocator::Allocator;
 use nalgebra::{Complex, DMatrix, DefaultAllocator, Dim, OVector, U1};
 
@@ -581,9 +581,7 @@ where
         O: StepObserver<X, E>,
     {
         let opt = self.options;
-        if !(t0.is_finite() && t_end.is_finite() && t_end >= t0) {
-            return Err(IntegrateError::InvalidInput("need finite t0 <= t_end"));
-        }
+        check_input(&opt, opt.adaptive, t0, t_end, x0).map_err(IntegrateError::InvalidInput)?;
         if opt.adaptive && !(opt.atol > 0.0 && opt.rtol > 10.0 * f64::EPSILON && opt.atol.is_finite() && opt.rtol.is_finite()) {
             return Err(IntegrateError::InvalidInput("radau5 needs atol > 0 and rtol > 10·eps"));
         }
@@ -596,9 +594,6 @@ where
             None if opt.adaptive => 1e-6,
             None => return Err(IntegrateError::InvalidInput("fixed steps need a step size h0")),
         };
-        if !x0.iter().all(|v| v.is_finite()) {
-            return Err(IntegrateError::InvalidInput("non-finite initial state"));
-        }
         self.stats = IntegrationStats::default();
         self.t = t0;
         self.x.copy_from(x0);

@@ -4,7 +4,7 @@
 //!
 //! No error control: the step size is the user's choice, as in a work-precision sweep over `h`.
 
-use super::{Control, DenseOutput, IntegrateError, IntegrationStats, Integrator, IntegratorOptions, Outcome, Step, StepObserver};
+use super::{check_input, Control, DenseOutput, IntegrateError, IntegrationStats, Integrator, IntegratorOptions, Outcome, Step, StepObserver};
 use nalgebra::allocator::Allocator;
 use nalgebra::{DefaultAllocator, Dim, OVector, U1};
 
@@ -93,16 +93,12 @@ where
         F: FnMut(f64, &OVector<f64, X>, &mut OVector<f64, X>) -> Result<(), E>,
         O: StepObserver<X, E>,
     {
-        if !(t0.is_finite() && t_end.is_finite() && t_end >= t0) {
-            return Err(IntegrateError::InvalidInput("need finite t0 <= t_end"));
-        }
+        // Fixed steps: no step size control to check.
+        check_input(&self.options, false, t0, t_end, x0).map_err(IntegrateError::InvalidInput)?;
         let h_step = match self.options.h0 {
             Some(h) if h > 0.0 && h.is_finite() => h,
             _ => return Err(IntegrateError::InvalidInput("rk4 takes fixed steps: give a positive step size h0 (--dt)")),
         };
-        if !x0.iter().all(|v| v.is_finite()) {
-            return Err(IntegrateError::InvalidInput("non-finite initial state"));
-        }
         self.stats = IntegrationStats::default();
         self.t = t0;
         self.x.copy_from(x0);

@@ -231,9 +231,7 @@ mod tests {
             let mut b = [[0.0; 6]; 5];
             for i in 0..5 {
                 let w: [f64; 5] = std::array::from_fn(|_| next());
-                for j in 0..6 {
-                    b[i][j] = if i < r { next() } else { (0..r).map(|k| w[k] * b[k][j]).sum() };
-                }
+                b[i] = if i < r { std::array::from_fn(|_| next()) } else { std::array::from_fn(|j| (0..r).map(|k| w[k] * b[k][j]).sum()) };
             }
             let g: [[f64; 5]; 5] = std::array::from_fn(|i| std::array::from_fn(|j| (0..6).map(|k| b[i][k] * b[j][k]).sum()));
             let y: [f64; 5] = std::array::from_fn(|_| next());

@@ -145,7 +145,8 @@ fn reduced_arm(w: &mut BodyWriter, m: &ModeRows, decision: Option<&RankDecision>
             return Some(Err(::mechgen_runtime::ReactionError::MassNotPositiveDefinite));
         }
     };
-    let order = arrival_order(rows, decision);
+    let expected = expected_decision(rows, decision);
+    let order = arrival_order(rows, expected);
     let udot = (0..n).map(|j| {
         let tj = idx(j);
         let terms = order.iter().copied().filter(|&i| !g.is_zero(r.k[j][i])).map(|i| {
@@ -167,9 +168,9 @@ fn reduced_arm(w: &mut BodyWriter, m: &ModeRows, decision: Option<&RankDecision>
         quote!(reaction[#tj] = #(#terms)+*;)
     });
     // The decision at the initial state, expected along the motion (`solve_reduced_expecting`).
-    let solve = match decision {
-        Some(RankDecision { rank, order: Some(order) }) if order.len() == rows => {
-            let (order, rank) = (order.iter().map(|&o| idx(o)), idx(*rank));
+    let solve = match expected {
+        Some((order, rank)) => {
+            let (order, rank) = (order.iter().map(|&o| idx(o)), idx(rank));
             quote!(::mechgen_runtime::reduced::solve_reduced_expecting::<#tr>(&gm, &c, ctx, &[#(#order),*], #rank))
         }
         _ => quote!(::mechgen_runtime::reduced::solve_reduced::<#tr>(&gm, &c, ctx)),
@@ -204,14 +205,23 @@ fn reduced_arm(w: &mut BodyWriter, m: &ModeRows, decision: Option<&RankDecision>
     })
 }
 
+/// The decision a mode's kernel expects (`order`, `rank`): the one at the initial state, when it
+/// orders all `rows`.
+fn expected_decision(rows: usize, decision: Option<&RankDecision>) -> Option<(&[usize], usize)> {
+    match decision {
+        Some(RankDecision { rank, order: Some(order) }) if order.len() == rows && *rank <= rows => Some((order, *rank)),
+        _ => None,
+    }
+}
+
 /// The rows of `λ` in the order the sums `a + K λ` and `A'λ` take them: under the expected
 /// decision, the rows it leaves out (whose `λ_i` is 0) first, then the pivot rows in reverse
 /// pivot order, the order in which the back substitution produces them, so that each sum waits
 /// for the last `λ_i` only (one product and one addition after it); row order without one.
-fn arrival_order(rows: usize, decision: Option<&RankDecision>) -> Vec<usize> {
-    match decision {
-        Some(RankDecision { rank, order: Some(order) }) if order.len() == rows && *rank <= rows => {
-            let (pivots, left_out) = order.split_at(*rank);
+fn arrival_order(rows: usize, expected: Option<(&[usize], usize)>) -> Vec<usize> {
+    match expected {
+        Some((order, rank)) => {
+            let (pivots, left_out) = order.split_at(rank);
             let mut left_out = left_out.to_vec();
             left_out.sort_unstable();
             left_out.into_iter().chain(pivots.iter().rev().copied()).collect()

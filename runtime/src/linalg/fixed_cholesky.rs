@@ -449,7 +449,8 @@ fn ordered_step<const R: usize>(a: &mut [[f64; R]; R], w: &[f64; R], inv_d: &mut
 }
 
 /// A bound on every relative pivot `a_jj w_j` of an elimination: `a_jj ≤ G_jj` (each step
-/// subtracts `l_jk a_jk = a_jk² / d_k ≥ 0`, and rounding keeps `x − y ≤ x` for `y ≥ 0`), and
+/// subtracts `(a_jk a_jk) · (1/d_k) ≥ 0`, a product of non-negative rounded factors, and
+/// rounding keeps `x − y ≤ x` for `y ≥ 0`), and
 /// `G_jj w_j ≤ 1` up to the rounding of `w_j` and of the product, `(1 + u)² ≤ 1 + 4u` with
 /// `u = ε/2`, for both [`PivotScale`]s (`w_j = 1/G_jj`, or `1/max G_ii`); a zero row has
 /// `G_jj = 0`.

@@ -428,7 +428,7 @@ fn paper_writes_the_four_figures_and_the_table() {
     expected.sort();
     assert_eq!(entries(&dir), expected);
     let table = std::fs::read_to_string(dir.join("paper.md")).unwrap();
-    for part in ["| 3.7337 | 0.1442 |", "release line1 (R1 condition fails) | S2 → touch2", "release line1 (mu1 condition fails) | S4 → touch2", "First stop at X = 1.27"] {
+    for part in ["| 3.7337 | 0.1442 |", "release line1 (R1 condition fails) | S2 → S4", "release line1 (mu1 condition fails) | S4 → touch2", "First stop at X = 1.27"] {
         assert!(table.contains(part), "{part} missing:\n{table}");
     }
     let svg = std::fs::read_to_string(dir.join("fig3_s2_reactions.svg")).unwrap();
@@ -472,7 +472,8 @@ fn a_model_file_runs_interpreted_like_the_compiled_model() {
     let b = json_of(&mechgen(&["run", file, "--t-end", "5", "--json"]));
     assert_eq!(b["backend"], "interpreted");
     assert_eq!(a["steps"], b["steps"]);
-    assert_eq!(a["events"].as_array().unwrap().len(), 2);
+    // S2 → S4 (line 1 slides once its normal force vanishes) → touch2 (line 1 released) → free.
+    assert_eq!(a["events"].as_array().unwrap().len(), 3);
     for (ea, eb) in a["events"].as_array().unwrap().iter().zip(b["events"].as_array().unwrap()) {
         assert_eq!(ea["constraint_or_contact"], eb["constraint_or_contact"]);
         assert!((ea["t"].as_f64().unwrap() - eb["t"].as_f64().unwrap()).abs() < 1e-9);

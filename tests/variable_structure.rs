@@ -49,29 +49,71 @@ fn s1_reactions_are_indeterminate_along_c1c2() {
     }
 }
 
-/// S2: ρ1·R1 and μ2 along the motion; the contact with line 1 is lost first, and the run goes
-/// on with line 2 only.
+/// The gap of line 1 along `mode` from `(t, q, u)` for `span` seconds, by a plain RK4 loop in the
+/// test (independent of the runtime's integrators): its smallest value.
+fn min_gap_line1(model: &sphere::Model, mode: &str, t: f64, q: &[f64], u: &[f64], span: f64) -> f64 {
+    use mechgen::runtime::nalgebra::SVector;
+    use mechgen::runtime::{ModeRhs, ReactionOptions};
+    let mut rhs = ModeRhs::new(model, sphere::INFO.mode_index(mode).unwrap(), ReactionOptions::default());
+    let mut x = SVector::<f64, 9>::from_iterator(q.iter().chain(u).copied());
+    let f = |rhs: &mut ModeRhs<'_, sphere::Model>, t: f64, x: &SVector<f64, 9>| {
+        let mut d = SVector::<f64, 9>::zeros();
+        rhs.eval(t, x, &mut d).unwrap();
+        d
+    };
+    let (n, mut t, mut min) = (4000, t, f64::INFINITY);
+    let h = span / n as f64;
+    let mut gaps = [0.0; 2];
+    for _ in 0..n {
+        let k1 = f(&mut rhs, t, &x);
+        let k2 = f(&mut rhs, t + h / 2.0, &(x + k1 * (h / 2.0)));
+        let k3 = f(&mut rhs, t + h / 2.0, &(x + k2 * (h / 2.0)));
+        let k4 = f(&mut rhs, t + h, &(x + k3 * h));
+        x += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+        t += h;
+        model.gaps(t, &SVector::<f64, 3>::from_column_slice(&x.as_slice()[..3]), &mut gaps);
+        min = min.min(gaps[0]);
+    }
+    min
+}
+
+/// S2: the contact with line 1 is lost first, when ρ1·R1 reaches 0 (the paper, Fig. 3). Its
+/// friction force is not 0 there, and releasing the whole contact would move the sphere *into*
+/// line 1 (in `touch2` the gap's acceleration is −0.66 m/s²: 0.56 mm through the line before it
+/// leaves it, the test's own RK4 loop shows). So the rolling contact starts to slide instead
+/// (`S2 → S4`, line 1 kept with `touch1` only), and line 1 is released from S4 when μ1 reaches 0,
+/// where the gap then opens; the sphere slides on line 2 alone until it leaves it and falls freely.
 #[test]
 fn s2_loses_line_one_first_and_continues_on_line_two() {
     let model = sphere::Model::default();
     let s = run(&model, "S2", 6.0, 1e-10);
-    let first = &s.events[0];
+    let mode = |name: &str| sphere::INFO.mode_index(name).unwrap();
     println!("S2 events: {:?}", s.events.iter().map(|e| (e.t, e.kind, e.name, sphere::INFO.modes[e.to_mode].name, e.q[0])).collect::<Vec<_>>());
+    assert_eq!(s.events.len(), 3, "{:?}", s.events);
+    assert!(s.stopped_early.is_none(), "reaches t_end: {:?}", s.stopped_early);
+    let (first, second, third) = (&s.events[0], &s.events[1], &s.events[2]);
     assert_eq!((first.kind, first.name, first.reaction), (EventKind::Release, "line1", Some("R1")));
-    let touch2 = sphere::INFO.mode_index("touch2").unwrap();
-    assert_eq!(first.to_mode, touch2, "released from line 1: sliding on line 2 only");
+    assert_eq!((first.from_mode, first.to_mode), (mode("S2"), mode("S4")), "rolling on line 1 turns into sliding");
     // At the release ρ1·R1 = 0 while μ2 < 0 (line 2 still pushes).
     let q = mechgen::runtime::nalgebra::SVector::<f64, 3>::from_column_slice(&first.q);
     let u = mechgen::runtime::nalgebra::SVector::<f64, 6>::from_column_slice(&first.u);
-    let f = evaluate_forces(&model, sphere::INFO.mode_index("S2").unwrap(), first.t, &q, &u).unwrap();
+    let f = evaluate_forces(&model, mode("S2"), first.t, &q, &u).unwrap();
     let rho1_r1 = f.conditions.iter().find(|c| c.reaction == "R1").unwrap().value;
     let mu2 = f.reactions.iter().find(|r| r.name == "mu2").unwrap().values[0];
     assert!(rho1_r1.abs() < 1e-7, "ρ1·R1 at the release: {rho1_r1}");
     assert!(mu2 < 0.0, "μ2 = {mu2}");
-    // Then line 2 releases as well (or the run reaches t_end in `touch2`).
-    if let Some(second) = s.events.get(1) {
-        assert_eq!((second.kind, second.name, second.from_mode), (EventKind::Release, "line2", touch2));
-    }
+    // Why not `touch2`: without line 1 the sphere passes through it.
+    let through = min_gap_line1(&model, "touch2", first.t, &first.q, &first.u, 0.1);
+    assert!(through < -5e-4, "the gap of line 1 without the contact: min {through}");
+    // In S4 both lines push.
+    let f4 = evaluate_forces(&model, mode("S4"), first.t, &q, &u).unwrap();
+    assert!(f4.determinate && f4.conditions.iter().all(|c| c.value > 0.0), "S4 admissible: {:?}", f4.conditions);
+    // Line 1 released from S4 (μ1 = 0, no friction to lose): its gap opens.
+    assert_eq!((second.kind, second.name, second.reaction), (EventKind::Release, "line1", Some("mu1")));
+    assert_eq!((second.from_mode, second.to_mode), (mode("S4"), mode("touch2")));
+    let opens = min_gap_line1(&model, "touch2", second.t, &second.q, &second.u, 0.1);
+    assert!(opens > -1e-9, "after the release from S4 the gap of line 1 opens: min {opens}");
+    assert_eq!((third.kind, third.name, third.from_mode, third.to_mode), (EventKind::Release, "line2", mode("touch2"), mode("free")));
 }
 
 /// S4: the contact with line 1 is lost at a larger X than in S2.

@@ -93,7 +93,7 @@ pub(crate) fn set_directions(
     info: &ModelInfo,
     mode: usize,
     conditions_checked: bool,
-    armed: &[bool],
+    watched_gaps: &[bool],
     gap_off: usize,
     ev_off: usize,
     dirs: &mut [Direction],
@@ -106,7 +106,7 @@ pub(crate) fn set_directions(
             *d = Direction::Falling;
         }
     }
-    for (c, &a) in armed.iter().enumerate() {
+    for (c, &a) in watched_gaps.iter().enumerate() {
         if a {
             dirs[gap_off + c] = Direction::Falling;
         }

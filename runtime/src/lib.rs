@@ -53,7 +53,7 @@ pub use forces::{
     ReactionValue,
 };
 pub use simulate::{
-    evaluate_reaction, evaluate_reaction_with, join_state, simulate, split_state, ConstraintResidual, Event, EventKind, ModeRhs, ReactionReport,
+    evaluate_reaction, evaluate_reaction_with, join_state, simulate, split_state, ConstraintResidual, Event, EventKind, EarlyStop, StopReason, ModeRhs, ReactionReport,
     SimError, SimOptions, StateReport, Summary,
 };
 pub use projection::{ManifoldProjection, ProjectionError, ProjectionOptions, ProjectionStats};

@@ -12,6 +12,9 @@
 //! (`event_functions`).
 
 mod monitor;
+mod release;
+
+pub use release::GAP_ACCEL_TOL;
 
 use crate::events::LocateOptions;
 use crate::forces::ForceOptions;
@@ -149,6 +152,12 @@ where
     pub u: OVector<f64, M::U>,
     /// Whether the observer stopped the run before `t_end`.
     pub stopped: bool,
+    /// Where and why the run ended before `t_end`; `None` when it reached `t_end`. A stop that
+    /// was not asked for ([`StopReason::requested`]) means the answer is incomplete.
+    pub stopped_early: Option<EarlyStop>,
+    /// Times an armed gap touched 0 without approaching beyond the run's noise (not closures;
+    /// see `GapWatch` in `simulate/monitor.rs`).
+    pub gap_grazes: usize,
     /// Maxima over the initial state and every accepted step (of all segments, each in its mode):
     /// the drift off the constraint manifold.
     pub max_constraint_residual: ConstraintResidual,
@@ -194,6 +203,50 @@ impl fmt::Display for EventKind {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.as_str())
     }
+}
+
+/// Why a run ended before `t_end`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StopReason {
+    /// A released contact closed again: there is no impact law yet.
+    Contact { contact: &'static str },
+    /// A user event declared with `stop = true`.
+    UserEvent { name: &'static str },
+    /// A release with `switch = false` (`--no-switch`).
+    Release { contact: &'static str },
+    /// More releases at one instant, in a row, than the model has modes.
+    ReleaseChain { contact: &'static str },
+    /// The observer asked to stop.
+    Observer,
+}
+
+impl StopReason {
+    /// Whether the caller asked for this stop (a stopping user event, `switch = false`, the
+    /// observer). Any other stop before `t_end` leaves the run unfinished.
+    pub fn requested(&self) -> bool {
+        matches!(self, StopReason::UserEvent { .. } | StopReason::Release { .. } | StopReason::Observer)
+    }
+}
+
+impl fmt::Display for StopReason {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            StopReason::Contact { contact } => write!(f, "contact {contact} closed again, and there is no impact law yet"),
+            StopReason::UserEvent { name } => write!(f, "event {name} (declared with stop = true)"),
+            StopReason::Release { contact } => write!(f, "release of {contact} (no switching asked for)"),
+            StopReason::ReleaseChain { contact } => {
+                write!(f, "releases in a row at one instant, more than the model has modes (last: {contact})")
+            }
+            StopReason::Observer => write!(f, "the observer asked to stop"),
+        }
+    }
+}
+
+/// The end of a run before `t_end`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EarlyStop {
+    pub t: f64,
+    pub reason: StopReason,
 }
 
 /// A located event.
@@ -306,6 +359,8 @@ where
     min_rank: usize,
     max_rank: usize,
     stopped: bool,
+    /// The run stopped after a chain of releases at one instant ([`StopReason::ReleaseChain`]).
+    release_chain: bool,
     monitor: Monitor<'a, M>,
 }
 
@@ -334,6 +389,7 @@ where
             min_rank: usize::MAX,
             max_rank: 0,
             stopped: false,
+            release_chain: false,
             monitor: Monitor::new(model, options),
         }
     }
@@ -442,10 +498,15 @@ where
         m.events.push(Event { t, kind: EventKind::Release, name, reaction, from_mode: mode, to_mode: target, q, u });
         self.immediate_switches += 1;
         if self.options.switch && self.immediate_switches <= info.modes.len() {
-            self.mode = target;
+            let choice = release::choose(self.model, self.options, mode, contact, target, t, &self.x_seg)?;
+            if let Some(e) = self.monitor.events.last_mut() {
+                e.to_mode = choice.mode;
+            }
+            self.mode = choice.mode;
             return Ok(Some(SegmentEnd::Switch));
         }
         m.stop_event = Some(m.events.len() - 1);
+        self.release_chain = self.options.switch;
         if m.last_reported != Some(t) {
             observer(t, mode, &m.q, &m.u);
         }
@@ -522,7 +583,7 @@ where
         if steps.observer_stop {
             self.stopped = true;
         }
-        Ok(self.end_segment(steps.pending, outcome.t, integrator.state(), observer))
+        self.end_segment(steps.pending, outcome.t, integrator.state(), observer)
     }
 
     fn add_stats(&mut self, s: IntegrationStats) {
@@ -535,19 +596,29 @@ where
 
     /// After the integration of a segment that ended at `t_end` (state `x_end`): switch at a
     /// `pending` release `(t, target)`, stop, or report `t_end`.
-    fn end_segment<O>(&mut self, pending: Option<(f64, usize)>, t_end: f64, x_end: &OVector<f64, M::X>, observer: &mut O) -> SegmentEnd
+    fn end_segment<O>(
+        &mut self,
+        pending: Option<(f64, usize, usize)>,
+        t_end: f64,
+        x_end: &OVector<f64, M::X>,
+        observer: &mut O,
+    ) -> Result<SegmentEnd, SimError>
     where
         O: FnMut(f64, usize, &OVector<f64, M::Q>, &OVector<f64, M::U>) -> Control,
     {
         let m = &mut self.monitor;
         match pending {
-            Some((te, target)) if !self.stopped => {
-                // The state at the crossing, in the reduced mode.
+            Some((te, contact, target)) if !self.stopped => {
+                // The state at the crossing, in the mode the release leads to.
                 self.x_seg.copy_from(&m.x_event);
                 m.t_event = None;
                 self.t_seg = te;
-                self.mode = target;
-                return SegmentEnd::Switch;
+                let choice = release::choose(self.model, self.options, self.mode, contact, target, te, &self.x_seg)?;
+                if let Some(e) = self.monitor.events.last_mut() {
+                    e.to_mode = choice.mode;
+                }
+                self.mode = choice.mode;
+                return Ok(SegmentEnd::Switch);
             }
             _ => {}
         }
@@ -560,7 +631,7 @@ where
                 self.t_seg = t_end;
                 self.x_seg.copy_from(x_end);
             }
-            return SegmentEnd::Done;
+            return Ok(SegmentEnd::Done);
         }
         // Reached t_end.
         self.t_seg = t_end;
@@ -569,7 +640,7 @@ where
             m.set_state(&self.x_seg);
             observer(self.t_seg, self.mode, &m.q, &m.u);
         }
-        SegmentEnd::Done
+        Ok(SegmentEnd::Done)
     }
 
     /// The [`SimError`] of a failed integration, stopped at `(t, x)`.
@@ -595,6 +666,21 @@ where
         let (min_rank, max_rank) = if self.min_rank == usize::MAX { (0, 0) } else { (self.min_rank, self.max_rank) };
         let mut m = self.monitor;
         let final_constraint_residual = m.drift.at(self.model, self.mode, self.t_seg, &q, &u);
+        let reason = if self.stopped {
+            Some(StopReason::Observer)
+        } else {
+            m.stop_event.map(|i| {
+                let e = &m.events[i];
+                match e.kind {
+                    EventKind::Contact => StopReason::Contact { contact: e.name },
+                    EventKind::User => StopReason::UserEvent { name: e.name },
+                    EventKind::Release if self.release_chain => StopReason::ReleaseChain { contact: e.name },
+                    EventKind::Release => StopReason::Release { contact: e.name },
+                }
+            })
+        };
+        // The observer may stop at t_end itself: that is no early stop.
+        let stopped_early = reason.filter(|_| self.t_seg < self.options.t_end).map(|reason| EarlyStop { t: self.t_seg, reason });
         Summary {
             mode: mode_name,
             final_mode: self.mode,
@@ -618,6 +704,8 @@ where
             q,
             u,
             stopped: self.stopped,
+            stopped_early,
+            gap_grazes: m.gaps.grazes,
             max_constraint_residual: m.drift.max,
             final_constraint_residual,
             max_consistency_residual: m.consistency.max,

@@ -139,6 +139,15 @@ pub enum SimError {
         error: ProjectionError,
         at: StateReport,
     },
+    /// A release after which no mode is consistent: without the contact its gap closes at once
+    /// (`gap_accel < 0`), and no mode keeping part of it has its conditions hold
+    /// (`simulate/release.rs`).
+    InadmissibleRelease {
+        contact: &'static str,
+        target: &'static str,
+        gap_accel: f64,
+        at: StateReport,
+    },
     Init(InitError),
     InvalidInput(String),
 }
@@ -151,6 +160,11 @@ impl fmt::Display for SimError {
             SimError::TooManySteps { steps, at } => write!(f, "too many steps ({steps}) {at}"),
             SimError::Reaction { error, at } => write!(f, "{error} {at}"),
             SimError::Projection { error, at } => write!(f, "{error} {at}"),
+            SimError::InadmissibleRelease { contact, target, gap_accel, at } => write!(
+                f,
+                "the release of contact {contact} is not admissible: in mode '{target}' its gap would close at once \
+                 (gap acceleration {gap_accel:e}), and no mode keeping part of the contact has its unilateral conditions hold {at}"
+            ),
             SimError::Init(e) => write!(f, "{e}"),
             SimError::InvalidInput(s) => write!(f, "invalid input: {s}"),
         }

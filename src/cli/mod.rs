@@ -184,6 +184,10 @@ fn dispatch(args: &[String]) -> Result<(), CliError> {
             } else {
                 print!("{}", output::human(&report));
             }
+            // A run whose answer cannot be trusted as complete exits 1, after its report.
+            if let Some(why) = report.failure() {
+                return Err(CliError::failure(why));
+            }
         }
     }
     Ok(())

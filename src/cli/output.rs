@@ -132,13 +132,19 @@ pub fn json(r: &RunReport) -> String {
             "q": object(&e.q),
         })).collect::<Vec<_>>(),
         "indeterminate": r.indeterminate,
+        "stopped_early": r.stopped_early.as_ref().map_or(Value::Null, |s| json!({
+            "t": num(s.t),
+            "reason": s.reason,
+            "requested": s.requested,
+        })),
+        "gap_grazes": r.gap_grazes,
         "csv": r.csv.as_ref().map_or(Value::Null, |(path, rows)| json!({ "path": path, "rows": rows })),
     });
     serde_json::to_string_pretty(&v).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
 }
 
 /// About 10 significant digits, for people.
-fn h(x: f64) -> String {
+pub fn h(x: f64) -> String {
     if !x.is_finite() {
         return format!("{x}");
     }
@@ -285,6 +291,9 @@ pub fn human(r: &RunReport) -> String {
     if r.indeterminate {
         line(&mut s, "reactions", "indeterminate (H rank-deficient): unilateral conditions could not be checked".into());
     }
+    if r.gap_grazes > 0 {
+        line(&mut s, "gap grazes", format!("{} (a gap touched 0 without approaching beyond the run's noise; not closures)", r.gap_grazes));
+    }
     for (i, e) in r.events.iter().enumerate() {
         let what = match e.reaction {
             Some(re) => format!("{} {} ({} fails)", e.kind, e.name, re),
@@ -292,6 +301,10 @@ pub fn human(r: &RunReport) -> String {
         };
         let q = e.q.iter().map(|(k, v)| format!("{k} = {}", h(*v))).collect::<Vec<_>>().join(", ");
         line(&mut s, if i == 0 { "events" } else { "" }, format!("t = {}: {what}, {} -> {}; {q}", h(e.t), e.from_mode, e.to_mode));
+    }
+    if let Some(stop) = &r.stopped_early {
+        let asked = if stop.requested { " (as asked)" } else { " -- NOT at t_end: the run is incomplete" };
+        line(&mut s, "stopped", format!("at t = {}: {}{asked}", h(stop.t), stop.reason));
     }
     s
 }

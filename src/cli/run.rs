@@ -81,6 +81,33 @@ pub struct RunReport {
     pub events: Vec<EventReport>,
     /// Some unilateral condition could not be checked (the reactions were indeterminate).
     pub indeterminate: bool,
+    /// Where and why the run ended before `t_end` (`None`: it reached `t_end`).
+    pub stopped_early: Option<StopReport>,
+    /// Armed gaps that touched 0 without approaching (not closures).
+    pub gap_grazes: usize,
+}
+
+/// The end of a run before `t_end`.
+#[derive(Clone, Debug)]
+pub struct StopReport {
+    pub t: f64,
+    pub reason: String,
+    /// Asked for (`--no-switch`, a user event with `stop = true`): not a failure.
+    pub requested: bool,
+}
+
+impl RunReport {
+    /// Why the run's answer is not complete, if it is not: a stop before `t_end` that was not
+    /// asked for. The command prints the report, then exits 1 with this message.
+    pub fn failure(&self) -> Option<String> {
+        let stop = self.stopped_early.as_ref().filter(|s| !s.requested)?;
+        Some(format!(
+            "the run stopped at t = {} before t_end = {}: {}",
+            super::output::h(stop.t),
+            super::output::h(self.t_end),
+            stop.reason
+        ))
+    }
 }
 
 /// One event of the run (SPEC §8 `events`).
@@ -487,6 +514,8 @@ impl ModelVisitor for Runner<'_> {
                 })
                 .collect(),
             indeterminate: summary.indeterminate,
+            stopped_early: summary.stopped_early.map(|s| StopReport { t: s.t, reason: s.reason.to_string(), requested: s.reason.requested() }),
+            gap_grazes: summary.gap_grazes,
         })
     }
 }

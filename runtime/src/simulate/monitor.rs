@@ -66,8 +66,8 @@ where
 #[derive(Default)]
 pub(super) struct StepsOutcome {
     pub(super) failure: Option<SimError>,
-    /// A release `(t, target mode)` to switch at.
-    pub(super) pending: Option<(f64, usize)>,
+    /// A release `(t, contact, target mode)` to switch at.
+    pub(super) pending: Option<(f64, usize, usize)>,
     /// The observer asked to stop.
     pub(super) observer_stop: bool,
 }
@@ -92,8 +92,8 @@ where
     g_new: Vec<f64>,
     g_from: Vec<f64>,
     dirs: Vec<Direction>,
-    /// Per contact: its gap is monitored for re-contact (see [`SimOptions::gap_tol`]).
-    armed: Vec<bool>,
+    /// The gaps of the contacts that are not active in the mode, watched for closure.
+    pub(super) gaps: GapWatch,
     /// The conditions were determinate (`H` of full column rank) at the start of the step.
     pub(super) det_old: bool,
     /// The state last checked or reported, as the observer gets it.
@@ -102,6 +102,9 @@ where
     /// Dense output at a sample or event time; at the root finder's trial times.
     x_out: OVector<f64, M::X>,
     xb: OVector<f64, M::X>,
+    /// The state where a gap's rate is evaluated.
+    q_gap: OVector<f64, M::Q>,
+    u_gap: OVector<f64, M::U>,
     /// The crossing that ended the segment: time and state.
     pub(super) t_event: Option<f64>,
     pub(super) x_event: OVector<f64, M::X>,
@@ -135,7 +138,9 @@ where
             g_new: vec![0.0; nf],
             g_from: vec![0.0; nf],
             dirs: vec![Direction::Ignore; nf],
-            armed: vec![false; info.contacts.len()],
+            gaps: GapWatch::new(info.contacts.len()),
+            q_gap: OVector::zeros_generic(d.q, U1),
+            u_gap: OVector::zeros_generic(d.u, U1),
             det_old: false,
             q: OVector::zeros_generic(d.q, U1),
             u: OVector::zeros_generic(d.u, U1),
@@ -162,22 +167,14 @@ where
         (x.as_slice()[..nq].to_vec(), x.as_slice()[nq..nq + nu].to_vec())
     }
 
-    /// At the segment start in `mode`: arms exactly the gaps already open (`g_old`).
+    /// At the segment start in `mode`: which gaps are watched, their margin against the run's
+    /// noise, and which are already open beyond it (armed); `g_old` gets the margins added.
     pub(super) fn arm_gaps(&mut self, mode: usize) {
-        let (gap_off, gap_tol) = (self.fns.gap_off, self.options.gap_tol);
-        for (c, a) in self.armed.iter_mut().enumerate() {
-            *a = gap_opened(self.info, mode, c, self.g_old[gap_off + c], gap_tol);
-        }
-    }
-
-    /// After a step in `mode`: arms the gaps that have opened (`g_new`); an armed gap stays armed.
-    fn arm_opened_gaps(&mut self, mode: usize) {
-        let (gap_off, gap_tol) = (self.fns.gap_off, self.options.gap_tol);
-        for (c, a) in self.armed.iter_mut().enumerate() {
-            if !*a && gap_opened(self.info, mode, c, self.g_new[gap_off + c], gap_tol) {
-                *a = true;
-            }
-        }
+        let o = self.options;
+        let margin = o.gap_tol.max(GAP_NOISE_FACTOR * self.drift.max.position.max(o.atol));
+        let rate_tol = GAP_NOISE_FACTOR * self.drift.max.velocity.max(o.atol);
+        let g = &mut self.g_old[self.fns.gap_off..self.fns.ev_off];
+        self.gaps.start(self.info, mode, margin, rate_tol, g);
     }
 
     /// The integrator's callback after an accepted `step` of a segment in `mode`; `Stop` ends the
@@ -227,18 +224,19 @@ where
 
         // Event functions at the new state.
         let det_new = self.fns.eval(self.model, &mut rhs.borrow_mut(), mode, step.t_new, step.x_new, true, &mut self.g_new)?;
+        self.gaps.shift(&mut self.g_new[self.fns.gap_off..self.fns.ev_off]);
         let has_conditions = !self.info.modes[mode].conditions.is_empty();
         if has_conditions && !det_new {
             self.indeterminate = true;
         }
         let conditions_checked = has_conditions && self.det_old && det_new;
-        set_directions(self.info, mode, conditions_checked, &self.armed, self.fns.gap_off, self.fns.ev_off, &mut self.dirs);
+        set_directions(self.info, mode, conditions_checked, &self.gaps.watched, self.fns.gap_off, self.fns.ev_off, &mut self.dirs);
         let stop_at = self.locate_ending_crossing(mode, step, rhs, out)?;
 
         if self.report(mode, step, stop_at, observer, out) == Control::Stop {
             return Ok(Control::Stop);
         }
-        self.arm_opened_gaps(mode);
+        self.gaps.arm_opened(&mut self.g_new[self.fns.gap_off..self.fns.ev_off]);
         std::mem::swap(&mut self.g_old, &mut self.g_new);
         self.det_old = det_new;
         Ok(Control::Continue)
@@ -257,10 +255,12 @@ where
         let mut t_from = step.t_old;
         self.g_from.copy_from_slice(&self.g_old);
         loop {
-            let (fns, xb) = (&mut self.fns, &mut self.xb);
+            let (fns, xb, gaps) = (&mut self.fns, &mut self.xb, &self.gaps);
             let found = self.locator.locate(t_from, step.t_new, &self.g_from, &self.g_new, &self.dirs, |tau, g| {
                 step.interpolate(tau, xb);
-                fns.eval(model, &mut rhs.borrow_mut(), mode, tau, xb, false, g).map(|_| ())
+                fns.eval(model, &mut rhs.borrow_mut(), mode, tau, xb, false, g)?;
+                gaps.shift(&mut g[fns.gap_off..fns.ev_off]);
+                Ok(())
             });
             let crossing = match found {
                 Ok(Some(c)) => c,
@@ -273,6 +273,13 @@ where
             // Go on looking for later crossings in the rest of the step.
             t_from = crossing.t;
             self.g_from.copy_from_slice(self.locator.values_after());
+            let (off, end) = (self.fns.gap_off, self.fns.ev_off);
+            if (off..end).contains(&crossing.index) && self.gaps.take_graze() {
+                // A graze: the gap is watched with its margin again, from the crossing on.
+                let c = crossing.index - off;
+                self.g_from[crossing.index] += self.gaps.margin[c];
+                self.g_new[crossing.index] += self.gaps.margin[c];
+            }
         }
     }
 
@@ -298,11 +305,20 @@ where
         let (kind, name, reaction, to_mode, stops_run) = if i < gap_off {
             let (reaction, contact, target) = release_of(info, mode, i)?;
             if self.options.switch {
-                out.pending = Some((t, target));
+                out.pending = Some((t, contact, target));
             }
             (EventKind::Release, info.contacts[contact].name, Some(info.reactions[reaction].name), target, !self.options.switch)
         } else if i < ev_off {
-            (EventKind::Contact, info.contacts[i - gap_off].name, None, mode, true)
+            let c = i - gap_off;
+            if self.gaps.armed[c] {
+                let rate = self.gap_rate(step, c, t);
+                if !(rate < -self.gaps.rate_tol) {
+                    // No approach beyond the run's noise: a graze, not a closure.
+                    self.gaps.graze(c);
+                    return Ok(false);
+                }
+            }
+            (EventKind::Contact, info.contacts[c].name, None, mode, true)
         } else {
             let e = &info.events[i - ev_off];
             (EventKind::User, e.name, None, mode, e.stop)
@@ -312,6 +328,24 @@ where
             self.stop_event = Some(self.events.len() - 1);
         }
         Ok(stops_run || kind == EventKind::Release)
+    }
+
+    /// `dg/dt` of the gap of contact `c` at `t` in the step, by a central difference on the dense
+    /// output over a thousandth of the step (within it).
+    fn gap_rate(&mut self, step: &Step<'_, M::X>, c: usize, t: f64) -> f64 {
+        let delta = 1e-3 * (step.t_new - step.t_old);
+        let (ta, tb) = ((t - delta).max(step.t_old), (t + delta).min(step.t_new));
+        if !(tb > ta) {
+            return f64::NAN;
+        }
+        let mut g = [0.0; 2];
+        for (k, tau) in [ta, tb].into_iter().enumerate() {
+            step.interpolate(tau, &mut self.xb);
+            split_state(&self.xb, &mut self.q_gap, &mut self.u_gap);
+            self.model.gaps(tau, &self.q_gap, &mut self.gaps.values);
+            g[k] = self.gaps.values[c];
+        }
+        (g[1] - g[0]) / (tb - ta)
     }
 
     /// The observer for the step: the samples up to its end (or up to the crossing `stop_at`), then
@@ -390,7 +424,95 @@ where
     }
 }
 
-/// Whether the gap of contact `c`, a contact not active in `mode`, has opened beyond `gap_tol`.
-fn gap_opened(info: &ModelInfo, mode: usize, c: usize, gap: f64, gap_tol: f64) -> bool {
-    info.contacts[c].has_gap && !contact_active(info, mode, c) && gap > gap_tol
+/// The noise of a run that a gap must rise above before its return to 0 counts as a closure:
+/// a multiple of the largest constraint drift seen (and of `atol`), see [`GapWatch`].
+pub(super) const GAP_NOISE_FACTOR: f64 = 100.0;
+
+/// The gaps of contacts not active in a mode, watched for closure.
+///
+/// Why not simply a sign change of the gap: at a release where the normal reaction passes through
+/// zero, the gap opens only like `(t − t_r)³`, and for a while it is smaller than the run's own
+/// constraint drift (its value and rate at the release are the drift of the released constraint,
+/// of either sign). A sign change there is noise, not a closure (the seed's S2 at `g = 9.87` had a
+/// "re-contact" 9e-5 s after the release). So:
+///
+/// - **Margin.** At the segment start each watched gap gets a margin `ε = max(gap_tol,
+///   100 · max(drift, atol))`, `drift` the largest position residual of the run so far.
+/// - **Armed.** A gap is *armed* once it exceeds `ε`; an armed gap's fall through 0 is a closure
+///   only if it really approaches, `dg/dt < −100 · max(velocity drift, atol)` at the crossing;
+///   otherwise it is a *graze* (it touched 0 within round-off of the noise): counted, and the gap
+///   is watched as below again until it opens beyond `ε` once more.
+/// - **Not yet armed.** The gap is watched as `g + ε`: a fall below `−ε` (a penetration beyond the
+///   noise) is a closure too, so a contact that closes before it ever opened is never missed.
+pub(super) struct GapWatch {
+    /// Per contact: the gap is watched in this mode (declared, contact not active).
+    pub(super) watched: Vec<bool>,
+    /// Per contact: opened beyond its margin since the segment start (or the last graze).
+    pub(super) armed: Vec<bool>,
+    /// Per contact: `ε`.
+    pub(super) margin: Vec<f64>,
+    /// Approach rate a closure must exceed.
+    pub(super) rate_tol: f64,
+    /// Grazes counted over the run.
+    pub(super) grazes: usize,
+    /// A graze was just recorded (read by `take_graze`).
+    grazed: bool,
+    /// Raw gap values at a trial state.
+    values: Vec<f64>,
+}
+
+impl GapWatch {
+    fn new(contacts: usize) -> Self {
+        Self {
+            watched: vec![false; contacts],
+            armed: vec![false; contacts],
+            margin: vec![0.0; contacts],
+            rate_tol: 0.0,
+            grazes: 0,
+            grazed: false,
+            values: vec![0.0; contacts],
+        }
+    }
+
+    /// Segment start in `mode` with raw gaps `g` (shifted in place by the margins of the gaps
+    /// not yet open beyond them).
+    fn start(&mut self, info: &ModelInfo, mode: usize, margin: f64, rate_tol: f64, g: &mut [f64]) {
+        self.rate_tol = rate_tol;
+        for c in 0..self.watched.len() {
+            self.watched[c] = info.contacts[c].has_gap && !contact_active(info, mode, c);
+            self.margin[c] = margin;
+            self.armed[c] = self.watched[c] && g[c] > margin;
+        }
+        self.shift(g);
+    }
+
+    /// Adds the margins of the watched gaps that are not armed to the raw gaps `g`.
+    fn shift(&self, g: &mut [f64]) {
+        for c in 0..g.len() {
+            if self.watched[c] && !self.armed[c] {
+                g[c] += self.margin[c];
+            }
+        }
+    }
+
+    /// After a step: arms the gaps that opened beyond their margin (`g` shifted: its value loses
+    /// the margin as the gap is armed).
+    fn arm_opened(&mut self, g: &mut [f64]) {
+        for c in 0..g.len() {
+            if self.watched[c] && !self.armed[c] && g[c] - self.margin[c] > self.margin[c] {
+                self.armed[c] = true;
+                g[c] -= self.margin[c];
+            }
+        }
+    }
+
+    fn graze(&mut self, c: usize) {
+        self.armed[c] = false;
+        self.grazes += 1;
+        self.grazed = true;
+    }
+
+    fn take_graze(&mut self) -> bool {
+        std::mem::take(&mut self.grazed)
+    }
 }

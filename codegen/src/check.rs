@@ -6,7 +6,7 @@
 //! `mechgen check` prints.
 
 use mechgen_runtime::nalgebra::{Cholesky, DMatrix, DVector};
-use mechgen_runtime::{consistent_initial_values, InitError, Model, ReactionError, ReactionOptions, ReactionSolver};
+use mechgen_runtime::{consistent_initial_values, ForceOptions, ForceSolver, InitError, Model, ReactionError, ReactionOptions, ReactionSolver};
 
 use crate::derive::Derived;
 use crate::diag::Diagnostic;
@@ -34,17 +34,28 @@ pub struct RankDecision {
     pub order: Option<Vec<usize>>,
 }
 
-/// Runs the initial-state checks; returns their diagnostics and, per mode, the rank decision
-/// found.
-pub fn initial_state(def: &ModelDef, derived: &Derived) -> (Vec<Diagnostic>, Vec<Option<RankDecision>>) {
+/// What the initial-state checks found: their diagnostics (empty: the model passes), per mode
+/// the rank decision, and per mode with declared reactions how well they produce the
+/// constraint force ([`reaction_fits`]).
+#[derive(Clone, Debug, Default)]
+pub struct InitialChecks {
+    pub diagnostics: Vec<Diagnostic>,
+    pub decisions: Vec<Option<RankDecision>>,
+    pub reactions: Vec<ReactionFit>,
+}
+
+/// Runs the initial-state checks.
+pub fn initial_state(def: &ModelDef, derived: &Derived) -> InitialChecks {
     if let Some(d) = singular_p(def) {
-        return (vec![d], vec![None; def.modes.len()]);
+        return InitialChecks { diagnostics: vec![d], decisions: vec![None; def.modes.len()], reactions: Vec::new() };
     }
     let model = GraphModel::new(def, derived);
     let d = model.dims();
     let mut diags: Vec<Diagnostic> = Vec::new();
     let mut ranks = Vec::new();
     let mut mass_reported = false;
+    // The consistent initial state of each declared mode that passed its checks.
+    let mut states: Vec<Option<(DVector<f64>, DVector<f64>)>> = vec![None; def.modes.len()];
     for (k, mode) in def.modes.iter().enumerate() {
         if mode.implicit {
             ranks.push(None);
@@ -105,6 +116,7 @@ pub fn initial_state(def: &ModelDef, derived: &Derived) -> (Vec<Diagnostic>, Vec
             Ok(stats) => {
                 let order = solver.pivot_memory().decision().filter(|(_, rank)| *rank == stats.rank).map(|(order, _)| order);
                 ranks.push(Some(RankDecision { rank: stats.rank, order }));
+                states[k] = Some((q.clone(), u.clone()));
             }
             Err(ReactionError::Inconsistent { relative, rank, rows, .. }) => {
                 diags.push(
@@ -129,7 +141,243 @@ pub fn initial_state(def: &ModelDef, derived: &Derived) -> (Vec<Diagnostic>, Vec
             }
         }
     }
-    (diags, ranks)
+    let (reaction_diags, fits) = reaction_fits(def, &model, &states);
+    diags.extend(reaction_diags);
+    InitialChecks { diagnostics: diags, decisions: ranks, reactions: fits }
+}
+
+/// Declared reactions whose least-squares fit of the constraint force leaves more than this,
+/// relative, cannot produce it ([`reaction_fits`]).
+pub const REACTION_FIT_TOL: f64 = 1e-8;
+
+/// The λ-based test is made only where the constraint force is at least this fraction of
+/// `|F| + |M u̇|` (`A'λ = M u̇ − F`, so the fraction is at most 1): below it `A'λ` is zero
+/// physically, or so small that its rounding error (`ε (|F| + |M u̇|)`) would dominate its
+/// relative residual. The structural test does not need it.
+pub const FORCE_NEGLIGIBLE_REL: f64 = 1e-6;
+
+/// How well the declared reactions of one mode produce its constraint force, at a consistent
+/// state ([`reaction_fits`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReactionFit {
+    pub mode: String,
+    /// The declared mode whose consistent initial state was used: the mode itself, or, for a mode
+    /// added by releases, the first declared mode whose constraints contain its own.
+    pub state_of: String,
+    /// Whether every constraint of the mode belongs to a contact with a reaction active in it.
+    pub covered: bool,
+    /// The λ-based test: `|H x − y| / |y|`, `x` the least-squares solution, `y = A'λ` of the
+    /// covered rows (all of `A'λ` when the mode is covered); `None` where `y` is negligible
+    /// ([`FORCE_NEGLIGIBLE_REL`]).
+    pub force: Option<f64>,
+    /// The structural test, per contact with reactions active in the mode: the largest relative
+    /// residual of the least-squares fit of a column of `A'` (a row of its constraints) by the
+    /// columns of `H` of its reactions.
+    pub contacts: Vec<(String, f64)>,
+}
+
+impl ReactionFit {
+    /// The largest residual of both tests.
+    pub fn largest(&self) -> f64 {
+        self.contacts.iter().map(|c| c.1).chain(self.force).fold(0.0, f64::max)
+    }
+}
+
+/// Whether the declared reactions can produce the constraint force, in every mode that has
+/// reactions. A mode declared in the file is checked at its own consistent initial state; a mode
+/// added for releases at the consistent initial state of the first declared mode whose
+/// constraints contain its own, which satisfies its constraints too. In each mode, at that
+/// state:
+///
+/// 1. **λ-based**: `y = A'λ` from the reaction solver (`M`, `F`, `A`, `b` of the mode), and the
+///    least-squares `x` of `H x = y` ([`ForceSolver::decompose`]), as the runtime solves it after
+///    every step: `|H x − y| / |y|`, when `y` is not negligible ([`FORCE_NEGLIGIBLE_REL`]).
+/// 2. **Structural**, independent of the current λ (which is zero at a state of rest, and may be
+///    zero in a friction direction at the initial state only): for each contact with reactions
+///    active in the mode, every column of `A'` for the rows of that contact's active constraints
+///    must lie in the range of that contact's columns of `H`, to a relative residual of its
+///    least-squares fit of [`REACTION_FIT_TOL`]. This is what the declaration promises: whatever
+///    `λ` the motion brings, the contact's reactions can produce its constraint force
+///    `A_c'λ_c`. (Test 2 implies test 1; test 1 is the runtime's own figure.)
+///
+/// **Modes not covered by reactions.** A constraint is covered in a mode when it belongs to a
+/// contact that has a reaction active in the mode (such a reaction's constraints are exactly the
+/// contact's constraints in the mode). A mode may also have uncovered constraints: bilateral
+/// ones in no contact, or those of a contact with no reaction declared for that set. Their part
+/// of `A'λ` is no business of the declared reactions, so `H x = A'λ` cannot be expected for the
+/// total; both tests compare only what the reactions are declared for: test 2 takes the columns
+/// of `A'` of the covered rows only (it is per contact anyway), and test 1 takes
+/// `y = Σ A_i'λ_i` over the covered rows `i`. Where covered and uncovered rows are redundant
+/// together, the split of `λ` between them is not unique, but every split gives a `y` in the
+/// range of the covered rows' `A'`, which test 2 has shown to be in `range(H)`; so neither test
+/// rejects a correct declaration for it.
+///
+/// A residual above [`REACTION_FIT_TOL`] in either test is an error at the contact's first
+/// active reaction (its `direction`, else its `at`), once per set of reactions. Not detectable,
+/// and not an error: an `at` that names the wrong point but gives the same `H` — a point whose
+/// velocity has the same partial derivatives `∂v_P/∂u` (a point of the same body on the line of
+/// action of a force along `direction`, or any velocity that differs from the right one by
+/// terms free of `u`); the forces it reports are then the same.
+pub fn reaction_fits(def: &ModelDef, model: &GraphModel, states: &[Option<(DVector<f64>, DVector<f64>)>]) -> (Vec<Diagnostic>, Vec<ReactionFit>) {
+    let mut diags = Vec::new();
+    let mut fits = Vec::new();
+    let max_columns = model.info().max_reaction_columns;
+    if max_columns == 0 {
+        return (diags, fits);
+    }
+    let dims = model.dims();
+    let n = dims.u.0;
+    let mut fs = ForceSolver::with_sizes(n, max_columns, 0, ForceOptions::default());
+    let mut h = DMatrix::zeros(n, max_columns);
+    // Sets of reactions already reported, so that one mistake is reported once.
+    let mut reported: Vec<Vec<usize>> = Vec::new();
+    let t = 0.0;
+    for (k, mode) in def.modes.iter().enumerate() {
+        if mode.reactions.is_empty() {
+            continue;
+        }
+        let source = if mode.implicit {
+            (0..def.modes.len()).find(|&j| !def.modes[j].implicit && states[j].is_some() && mode.constraints.iter().all(|c| def.modes[j].constraints.contains(c)))
+        } else {
+            states[k].as_ref().map(|_| k)
+        };
+        let Some(j) = source else { continue };
+        let Some((q, u)) = states[j].as_ref() else { continue };
+        let mut mass = DMatrix::zeros(n, n);
+        model.mass(t, q, &mut mass);
+        let mut force = DVector::zeros(n);
+        model.force(t, q, u, &mut force);
+        let mut a = DMatrix::zeros(dims.c.0, n);
+        let mut b = DVector::zeros(dims.c.0);
+        let rows = model.constraint_accel(k, t, q, u, &mut a, &mut b);
+        let mut solver = ReactionSolver::for_model(model, ReactionOptions::default());
+        if solver.solve(rows, &mass, &force, &a, &b).is_err() {
+            continue; // the mode's own checks (or the run) report it
+        }
+        let cols = model.reaction_basis(k, t, q, u, &mut h);
+        // The columns of each active reaction, the rows of each constraint.
+        let mut col_of = Vec::new();
+        let mut c0 = 0;
+        for &r in &mode.reactions {
+            let w = def.reactions[r].columns();
+            col_of.push((r, c0..c0 + w));
+            c0 += w;
+        }
+        let mut row_of = Vec::new();
+        let mut r0 = 0;
+        for &c in &mode.constraints {
+            let w = def.constraints[c].rows.len();
+            row_of.push((c, r0..r0 + w));
+            r0 += w;
+        }
+        debug_assert_eq!((c0, r0), (cols, rows), "columns of H and rows of A per mode");
+        let mut contacts: Vec<usize> = Vec::new();
+        for &r in &mode.reactions {
+            if !contacts.contains(&def.reactions[r].contact) {
+                contacts.push(def.reactions[r].contact);
+            }
+        }
+        let covered = |c: usize| contacts.iter().any(|&ct| def.contacts[ct].constraints.contains(&c));
+        let all_covered = mode.constraints.iter().all(|&c| covered(c));
+
+        // 1. λ-based: y = A'λ of the covered rows.
+        let lambda = solver.lambda();
+        let y: DVector<f64> = if all_covered {
+            solver.reaction().clone()
+        } else {
+            let mut y = DVector::zeros(n);
+            for (c, range) in &row_of {
+                if covered(*c) {
+                    for i in range.clone() {
+                        for jj in 0..n {
+                            y[jj] += a[(i, jj)] * lambda[i];
+                        }
+                    }
+                }
+            }
+            y
+        };
+        let scale = force.norm() + (&mass * solver.udot()).norm();
+        let y_norm = y.norm();
+        let force_fit = if y_norm > 0.0 && y_norm > FORCE_NEGLIGIBLE_REL * scale {
+            fs.basis_mut().columns_mut(0, cols).copy_from(&h.columns(0, cols));
+            fs.decompose(cols, y.as_slice()).ok().map(|st| st.residual_rel)
+        } else {
+            None
+        };
+
+        // 2. Structural, per contact.
+        let mut per_contact = Vec::new();
+        for &ct in &contacts {
+            let mine: Vec<usize> = mode.reactions.iter().copied().filter(|&r| def.reactions[r].contact == ct).collect();
+            let mut kc = 0;
+            for (r, range) in &col_of {
+                if mine.contains(r) {
+                    for c in range.clone() {
+                        fs.basis_mut().set_column(kc, &h.column(c));
+                        kc += 1;
+                    }
+                }
+            }
+            let mut worst = 0.0f64;
+            for (c, range) in &row_of {
+                if !def.contacts[ct].constraints.contains(c) {
+                    continue;
+                }
+                for i in range.clone() {
+                    let column: Vec<f64> = (0..n).map(|jj| a[(i, jj)]).collect();
+                    if column.iter().all(|&x| x == 0.0) {
+                        continue;
+                    }
+                    match fs.decompose(kc, &column) {
+                        Ok(st) => worst = worst.max(st.residual_rel),
+                        Err(_) => worst = f64::NAN,
+                    }
+                }
+            }
+            per_contact.push((ct, mine, worst));
+        }
+
+        let in_mode = if mode.implicit { format!("mode `{}` (reached by releases; at the initial state of `{}`)", mode.name, def.modes[j].name) } else { format!("mode `{}`", mode.name) };
+        let hint = "`at` is the velocity of the point the force acts at (a contact point, `v + cross(w, rho)`, not the centre's `v`), and a contact's reactions must be able to produce every force its constraints exert";
+        let mut any = false;
+        for (ct, mine, worst) in &per_contact {
+            // NaN (a non-finite H or A at the state) is left to the other checks and the run.
+            if !(*worst > REACTION_FIT_TOL) || reported.contains(mine) {
+                continue;
+            }
+            any = true;
+            reported.push(mine.clone());
+            diags.push(
+                Diagnostic::new(
+                    format!("the declared reactions of contact `{}` cannot produce the constraint force in {in_mode}: residual {worst:.1e} (relative); check `at` and `direction`", def.contacts[*ct].name),
+                    def.spans.reactions.get(mine[0]).cloned().unwrap_or(def.spans.name.clone()),
+                )
+                .with_hint(hint),
+            );
+        }
+        if let Some(r) = force_fit.filter(|&r| r > REACTION_FIT_TOL) {
+            if !any && !reported.contains(&mode.reactions) {
+                reported.push(mode.reactions.clone());
+                let names: Vec<String> = contacts.iter().map(|&c| format!("`{}`", def.contacts[c].name)).collect();
+                diags.push(
+                    Diagnostic::new(
+                        format!("the declared reactions of contact{} {} cannot produce the constraint force in {in_mode}: residual {r:.1e} (relative); check `at` and `direction`", if names.len() == 1 { "" } else { "s" }, names.join(", ")),
+                        def.spans.reactions.get(mode.reactions[0]).cloned().unwrap_or(def.spans.name.clone()),
+                    )
+                    .with_hint(hint),
+                );
+            }
+        }
+        fits.push(ReactionFit {
+            mode: mode.name.clone(),
+            state_of: def.modes[j].name.clone(),
+            covered: all_covered,
+            force: force_fit,
+            contacts: per_contact.into_iter().map(|(ct, _, w)| (def.contacts[ct].name.clone(), w)).collect(),
+        });
+    }
+    (diags, fits)
 }
 
 /// The parameter defaults and the initial coordinates of `[initial]` (guesses, before

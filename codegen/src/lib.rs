@@ -60,11 +60,11 @@ pub fn load_checked(path: &str, source: &str) -> Result<(model::ModelDef, derive
 fn load_and_decide(path: &str, source: &str) -> Result<(model::ModelDef, derive::Derived, Vec<Option<check::RankDecision>>), FileErrors> {
     let mut model = load(path, source)?;
     let derived = derive::derive(&mut model);
-    let (diagnostics, decisions) = check::initial_state(&model, &derived);
-    if !diagnostics.is_empty() {
-        return Err(FileErrors { path: path.to_string(), source: source.to_string(), diagnostics });
+    let checks = check::initial_state(&model, &derived);
+    if !checks.diagnostics.is_empty() {
+        return Err(FileErrors { path: path.to_string(), source: source.to_string(), diagnostics: checks.diagnostics });
     }
-    Ok((model, derived, decisions))
+    Ok((model, derived, checks.decisions))
 }
 
 /// Parses, checks, derives and emits one model file's text. `path` is used in messages.
@@ -102,6 +102,9 @@ pub struct CheckReport {
     pub m_nonzeros: usize,
     pub reactions: usize,
     pub contacts: usize,
+    /// Per mode with declared reactions: how well they produce the constraint force at the
+    /// initial state ([`check::reaction_fits`]).
+    pub reaction_fits: Vec<check::ReactionFit>,
     pub graph_nodes: usize,
     /// Operations of every emitted quantity evaluated as trees (no sharing at all).
     pub ops_tree: u128,
@@ -139,7 +142,7 @@ pub fn check_model(path: &str, source: &str) -> Result<CheckReport, FileErrors> 
     let t1 = Instant::now();
     let derived = derive::derive(&mut model);
     let t2 = Instant::now();
-    let (diagnostics, decisions) = check::initial_state(&model, &derived);
+    let check::InitialChecks { diagnostics, decisions, reactions: reaction_fits } = check::initial_state(&model, &derived);
     if !diagnostics.is_empty() {
         return Err(FileErrors { path: path.to_string(), source: source.to_string(), diagnostics });
     }
@@ -174,6 +177,7 @@ pub fn check_model(path: &str, source: &str) -> Result<CheckReport, FileErrors> 
         m_nonzeros: model.mass.iter().flatten().filter(|&&x| !g.is_zero(x)).count(),
         reactions: model.reactions.len(),
         contacts: model.contacts.len(),
+        reaction_fits,
         graph_nodes: g.len(),
         ops_tree: check::ops_without_sharing(g, &roots),
         ops_shared: check::ops_with_sharing(g, &roots),

@@ -47,6 +47,19 @@ pub fn check(file: &str) -> Result<String, CliError> {
     }
     if r.contacts > 0 {
         line("reactions", format!("{} physical reactions in {} contacts", r.reactions, r.contacts));
+        // The largest residual of the reaction checks (both tests, every mode with reactions).
+        if let Some(worst) = r.reaction_fits.iter().max_by(|a, b| a.largest().total_cmp(&b.largest())) {
+            line(
+                "",
+                format!(
+                    "they produce the constraint force in {} modes to {:.1e} relative at most (mode {}; limit {:.0e})",
+                    r.reaction_fits.len(),
+                    worst.largest(),
+                    worst.mode,
+                    mechgen_codegen::check::REACTION_FIT_TOL
+                ),
+            );
+        }
     }
     line(
         "reaction",

@@ -143,6 +143,9 @@ pub struct Spans {
     pub modes: Vec<Range<usize>>,
     /// Per constraint: its `position` or `velocity` expression.
     pub constraints: Vec<Range<usize>>,
+    /// Per reaction (in [`ModelDef::reactions`] order): its `direction` if it has one, else its
+    /// `at`, what a reaction that cannot produce the constraint force points at.
+    pub reactions: Vec<Range<usize>>,
 }
 
 /// Reads, parses and checks the model file at `path`.
@@ -313,6 +316,13 @@ impl Lowerer<'_> {
             initial: raw.initial.as_ref().map_or(raw.coordinates.span(), |i| i.span()),
             modes: mode_spans,
             constraints: constraint_spans,
+            // Every reaction was read (an error in one stops the model above), so these are in
+            // `reactions` order; a scene without reactions has none of either.
+            reactions: if reactions.is_empty() {
+                Vec::new()
+            } else {
+                raw.reactions.iter().map(|r| r.get_ref().direction.as_ref().map_or(r.get_ref().at.span(), |d| d.span())).collect()
+            },
         };
         let mut def = ModelDef {
             name,

@@ -46,6 +46,10 @@ pub struct InitialChecks {
 
 /// Runs the initial-state checks.
 pub fn initial_state(def: &ModelDef, derived: &Derived) -> InitialChecks {
+    let guesses = non_finite_guesses(def);
+    if !guesses.is_empty() {
+        return InitialChecks { diagnostics: guesses, decisions: vec![None; def.modes.len()], reactions: Vec::new() };
+    }
     if let Some(d) = singular_p(def) {
         return InitialChecks { diagnostics: vec![d], decisions: vec![None; def.modes.len()], reactions: Vec::new() };
     }
@@ -386,6 +390,22 @@ fn initial_guess(def: &ModelDef) -> (Vec<f64>, Vec<f64>) {
     let p: Vec<f64> = def.params.iter().map(|p| p.1).collect();
     let q = def.graph.eval_many(&def.initial_q, &crate::expr::Env { t: 0.0, q: &[], u: &[], p: &p, r: &[] });
     (p, q)
+}
+
+/// The initial coordinates of `[initial] q` that are not finite with the parameters' defaults
+/// (`"0.0 / 0.0"` of parameters, `sqrt(-a)`), each at its entry: nothing else can start from them,
+/// and every later check would fail on them far from the cause.
+fn non_finite_guesses(def: &ModelDef) -> Vec<Diagnostic> {
+    let (_, q) = initial_guess(def);
+    q.iter()
+        .enumerate()
+        .filter(|(_, x)| !x.is_finite())
+        .map(|(i, x)| {
+            let span = def.spans.initial_q.get(i).cloned().flatten().unwrap_or(def.spans.initial.clone());
+            Diagnostic::new(format!("the initial value of coordinate `{}` is not finite ({x}) with the parameters' defaults", def.coordinates[i]), span)
+                .with_hint("an initial coordinate is evaluated from the parameter defaults: a division by zero, or sqrt or ln of a negative number, gives NaN")
+        })
+        .collect()
 }
 
 /// `[quasi_velocities]`: `P = ∂u/∂q̇` must be invertible at the initial coordinates (as given:

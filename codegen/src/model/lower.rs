@@ -139,6 +139,8 @@ pub struct Spans {
     pub force: Range<usize>,
     /// `[initial]`, or `[coordinates]` when there is none.
     pub initial: Range<usize>,
+    /// Per coordinate: its expression in `[initial] q`, if it has one.
+    pub initial_q: Vec<Option<Range<usize>>>,
     /// Per declared mode: its name in `[modes]` (the model's name for the default mode `all`).
     pub modes: Vec<Range<usize>>,
     /// Per constraint: its `position` or `velocity` expression.
@@ -314,6 +316,10 @@ impl Lowerer<'_> {
             mass: mass_span,
             force: force_span,
             initial: raw.initial.as_ref().map_or(raw.coordinates.span(), |i| i.span()),
+            initial_q: coordinates
+                .iter()
+                .map(|c| raw.initial.as_ref().and_then(|i| i.get_ref().q.0.iter().find(|(k, _)| k.get_ref() == c)).map(|(_, v)| v.span()))
+                .collect(),
             modes: mode_spans,
             constraints: constraint_spans,
             // Every reaction was read (an error in one stops the model above), so these are in

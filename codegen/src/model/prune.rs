@@ -69,6 +69,7 @@ pub(super) fn prune_coordinates(model: &mut ModelDef) {
     retain_indexed(&mut model.coordinates, keep);
     retain_indexed(&mut model.rates, keep);
     retain_indexed(&mut model.initial_q, keep);
+    retain_indexed(&mut model.spans.initial_q, keep);
     retain_indexed(&mut model.fixed, keep);
     if !renumber.is_empty() {
         renumber_nodes(model, &renumber);

@@ -59,6 +59,11 @@ pub trait Scope {
     fn lookup(&mut self, name: &str, graph: &mut Graph) -> Option<Value>;
     /// All names in scope, for "did you mean".
     fn names(&self) -> Vec<String>;
+    /// Whether `name` is declared but has no value because its declaration has errors (already
+    /// reported there): a use of it is an error value, with no message of its own.
+    fn failed(&self, _name: &str) -> bool {
+        false
+    }
 }
 
 fn pos_of(span: Span) -> TextPos {
@@ -88,9 +93,9 @@ pub fn parse_expr(text: &str, graph: &mut Graph, scope: &mut dyn Scope) -> Resul
             return Err(vec![ExprError { message, hint, pos }]);
         }
     };
-    let mut l = Lowering { graph, scope, errors: Vec::new() };
+    let mut l = Lowering { graph, scope, errors: Vec::new(), silent: 0 };
     let v = l.lower(&expr);
-    if l.errors.is_empty() {
+    if l.faults() == 0 {
         Ok(v)
     } else {
         Err(l.errors)
@@ -119,9 +124,9 @@ pub fn parse_condition(text: &str, graph: &mut Graph, scope: &mut dyn Scope) -> 
             }])
         }
     };
-    let mut l = Lowering { graph, scope, errors: Vec::new() };
+    let mut l = Lowering { graph, scope, errors: Vec::new(), silent: 0 };
     let (lhs, rhs) = (l.scalar(&b.left), l.scalar(&b.right));
-    if !l.errors.is_empty() {
+    if l.faults() > 0 {
         return Err(l.errors);
     }
     let (lhs, rhs) = (lhs.expect("no errors"), rhs.expect("no errors"));
@@ -170,10 +175,18 @@ fn lexer_position(text: &str) -> Option<TextPos> {
     stack.first().map(|&i| at(i))
 }
 
+/// Lowering one expression. A part with an error lowers to an *error value* (a placeholder
+/// scalar): the operations that take it report nothing more, since whatever they would say
+/// (`this operator does not apply to a 3-vector and a scalar`) is about the placeholder, not the
+/// text. [`Lowering::faults`] counts the errors and the silent error values, so that an
+/// operation can tell whether one of its operands is one.
 struct Lowering<'a> {
     graph: &'a mut Graph,
     scope: &'a mut dyn Scope,
     errors: Vec<ExprError>,
+    /// Uses of names whose declaration failed ([`Scope::failed`]): error values without a
+    /// message here.
+    silent: usize,
 }
 
 /// The closest of `candidates` to `name`, if it is close enough to be a likely typo.
@@ -214,16 +227,34 @@ fn edit_distance(a: &str, b: &str) -> usize {
 }
 
 impl Lowering<'_> {
+    /// Reports an error; returns the error value.
     fn error(&mut self, span: Span, message: impl Into<String>, hint: Option<String>) -> Value {
         self.errors.push(ExprError { message: message.into(), hint, pos: pos_of(span) });
         Value::Scalar(self.graph.zero())
     }
 
+    /// Errors and error values so far.
+    fn faults(&self) -> usize {
+        self.errors.len() + self.silent
+    }
+
+    /// An operation does not apply to the types of its operands: an error, unless an operand
+    /// is an error value (a fault since `before`, when the operands were not yet lowered), whose
+    /// type says nothing about the text.
+    fn type_error(&mut self, before: usize, span: Span, message: impl Into<String>, hint: Option<String>) -> Value {
+        if self.faults() > before {
+            Value::Scalar(self.graph.zero())
+        } else {
+            self.error(span, message, hint)
+        }
+    }
+
     fn scalar(&mut self, e: &Expr) -> Option<NodeId> {
+        let before = self.faults();
         match self.lower(e) {
             Value::Scalar(s) => Some(s),
             other => {
-                self.error(e.span(), format!("expected a scalar, found {}", other.describe()), None);
+                self.type_error(before, e.span(), format!("expected a scalar, found {}", other.describe()), None);
                 None
             }
         }
@@ -256,6 +287,10 @@ impl Lowering<'_> {
                 }
                 match self.scope.lookup(&name, self.graph) {
                     Some(v) => v,
+                    None if self.scope.failed(&name) => {
+                        self.silent += 1;
+                        Value::Scalar(self.graph.zero())
+                    }
                     None => {
                         let hint = did_you_mean(&name, &self.scope.names()).map(|c| format!("did you mean `{c}`?"));
                         self.error(ident.span(), format!("unknown name `{name}`"), hint)
@@ -271,6 +306,7 @@ impl Lowering<'_> {
             },
             Expr::Binary(b) => self.binary(b),
             Expr::Array(a) => {
+                let before = self.faults();
                 let items: Vec<Value> = a.elems.iter().map(|x| self.lower(x)).collect();
                 if items.iter().all(|v| matches!(v, Value::Scalar(_))) {
                     Value::Vector(items.iter().map(|v| if let Value::Scalar(s) = v { *s } else { unreachable!() }).collect())
@@ -281,10 +317,11 @@ impl Lowering<'_> {
                     }
                     Value::Matrix(rows)
                 } else {
-                    self.error(a.span(), "an array holds either scalars (a vector) or vectors of one length (a matrix)", None)
+                    self.type_error(before, a.span(), "an array holds either scalars (a vector) or vectors of one length (a matrix)", None)
                 }
             }
             Expr::Index(ix) => {
+                let before = self.faults();
                 let v = self.lower(&ix.expr);
                 let idx = match &*ix.index {
                     Expr::Lit(syn::ExprLit { lit: Lit::Int(i), .. }) => i.base10_parse::<usize>().ok(),
@@ -296,7 +333,7 @@ impl Lowering<'_> {
                 match v {
                     Value::Vector(items) if idx < items.len() => Value::Scalar(items[idx]),
                     Value::Vector(items) => self.error(ix.index.span(), format!("index {idx} out of range for a {}-vector", items.len()), None),
-                    other => self.error(ix.expr.span(), format!("only vectors can be indexed, this is {}", other.describe()), None),
+                    other => self.type_error(before, ix.expr.span(), format!("only vectors can be indexed, this is {}", other.describe()), None),
                 }
             }
             Expr::Call(c) => {
@@ -332,6 +369,7 @@ impl Lowering<'_> {
 
     fn binary(&mut self, b: &syn::ExprBinary) -> Value {
         let op_span = b.op.span();
+        let before = self.faults();
         let (l, r) = (self.lower(&b.left), self.lower(&b.right));
         let g = &mut *self.graph;
         match (&b.op, l, r) {
@@ -353,7 +391,7 @@ impl Lowering<'_> {
             (BinOp::BitXor(_), _, _) => self.error(op_span, "`^` is not a power in Rust syntax (it is bitwise XOR)", Some("write `base.powi(n)` for a whole-number power n (e.g. `x.powi(2)`), `base.powf(y)` otherwise".into())),
             (BinOp::Mul(_), Value::Vector(_), Value::Vector(_)) => self.error(op_span, "`*` of two vectors is not defined", Some("use `dot(a, b)` or `cross(a, b)`".into())),
             (BinOp::Add(_) | BinOp::Sub(_) | BinOp::Mul(_) | BinOp::Div(_), l, r) => {
-                self.error(op_span, format!("this operator does not apply to {} and {}", l.describe(), r.describe()), None)
+                self.type_error(before, op_span, format!("this operator does not apply to {} and {}", l.describe(), r.describe()), None)
             }
             _ => self.error(op_span, "unsupported operator", Some("the operators are + - * / (powers: `powi`, `powf`)".into())),
         }
@@ -404,9 +442,10 @@ impl Lowering<'_> {
                 if !arity(2, self) {
                     return Value::Scalar(self.graph.zero());
                 }
+                let before = self.faults();
                 let (a, b) = (self.lower(args[0]), self.lower(args[1]));
                 let (Value::Vector(a), Value::Vector(b)) = (a, b) else {
-                    return self.error(span, format!("`{name}` takes two vectors"), None);
+                    return self.type_error(before, span, format!("`{name}` takes two vectors"), None);
                 };
                 if name == "dot" {
                     if a.len() != b.len() {
@@ -431,13 +470,14 @@ impl Lowering<'_> {
                 if !arity(1, self) {
                     return Value::Scalar(self.graph.zero());
                 }
+                let before = self.faults();
                 match self.lower(args[0]) {
                     Value::Vector(v) => {
                         let sq: Vec<NodeId> = v.iter().map(|&x| self.graph.powi(x, 2)).collect();
                         let s = self.graph.sum(&sq);
                         Value::Scalar(self.graph.call(Func::Sqrt, s))
                     }
-                    other => self.error(args[0].span(), format!("`norm` takes a vector, found {}", other.describe()), None),
+                    other => self.type_error(before, args[0].span(), format!("`norm` takes a vector, found {}", other.describe()), None),
                 }
             }
             "diag" => {
@@ -529,5 +569,21 @@ mod tests {
         assert_eq!(e[0].hint.as_deref(), Some("did you mean `x`?"));
         assert_eq!(e[1].hint.as_deref(), Some("did you mean `sin`?"));
         assert_eq!(e[1].pos.column, 5);
+    }
+
+    /// An unknown name is an error value: what takes it reports nothing more about its type.
+    #[test]
+    fn an_unknown_name_does_not_cascade_into_type_errors() {
+        for text in ["dot(vv, v)", "v - vx", "norm(vv)", "vv[0] + x", "[vv, v]", "sin(vv) * v", "cross(v, vv)[2] - x"] {
+            let mut g = Graph::new();
+            let e = parse_expr(text, &mut g, &mut Xy).unwrap_err();
+            assert_eq!(e.len(), 1, "{text}: {e:?}");
+            assert!(e[0].message.starts_with("unknown name"), "{text}: {e:?}");
+        }
+        // A type error beside an unknown name is still reported.
+        let mut g = Graph::new();
+        let e = parse_expr("v + x + zz", &mut g, &mut Xy).unwrap_err();
+        assert_eq!(e.len(), 2, "{e:?}");
+        assert!(e[0].message.starts_with("this operator does not apply"), "{e:?}");
     }
 }

@@ -14,7 +14,7 @@ pub(super) struct Velocities<'a> {
     pub(super) quasi_velocities: &'a Option<Spanned<Ordered<Spanned<RawExpr>>>>,
 }
 use super::scope::{Allowed, Name};
-use crate::expr::{Env, Value};
+use crate::expr::Env;
 
 impl Lowerer<'_> {
     /// `[parameters]`: names with defaults, which are constant expressions (evaluated here).
@@ -108,9 +108,13 @@ impl Lowerer<'_> {
     pub(super) fn definitions(&mut self, raw: &Ordered<Spanned<RawExpr>>) {
         for (k, v) in &raw.0 {
             let value = self.expr(v, Allowed::All);
+            // A definition with errors is declared without a value: its uses are error values
+            // that report nothing more (`Scope::failed`), not a placeholder scalar whose type
+            // would make a vector expression fail again.
             if self.declare(k, Name::Definition) {
-                let zero = self.graph.zero();
-                self.defs.insert(k.get_ref().clone(), value.unwrap_or(Value::Scalar(zero)));
+                if let Some(value) = value {
+                    self.defs.insert(k.get_ref().clone(), value);
+                }
             }
         }
     }

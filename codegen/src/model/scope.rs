@@ -110,6 +110,11 @@ impl Scope for ModelScope<'_> {
         v.sort();
         v
     }
+
+    /// A definition whose expression has errors has no value (`defs` leaves it out).
+    fn failed(&self, name: &str) -> bool {
+        matches!(self.names.get(name), Some((Name::Definition, _))) && !self.defs.contains_key(name)
+    }
 }
 
 impl Lowerer<'_> {

@@ -52,8 +52,9 @@ pub fn check(file: &str) -> Result<String, CliError> {
             line(
                 "",
                 format!(
-                    "they produce the constraint force in {} modes to {:.1e} relative at most (mode {}; limit {:.0e})",
+                    "they produce the constraint force in {} mode{} to {:.1e} relative at most (mode {}; limit {:.0e})",
                     r.reaction_fits.len(),
+                    if r.reaction_fits.len() == 1 { "" } else { "s" },
                     worst.largest(),
                     worst.mode,
                     mechgen_codegen::check::REACTION_FIT_TOL

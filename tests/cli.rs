@@ -99,6 +99,57 @@ fn help_texts() {
     }
 }
 
+/// `mechgen help run` says what `--no-switch` does: it stops at the first release, which is
+/// still recorded (it used to say that the option changes nothing).
+#[test]
+fn run_help_says_what_no_switch_does() {
+    let out = stdout(&mechgen(&["help", "run"]));
+    let at = out.find("--no-switch").expect("--no-switch in run help");
+    let entry: String = out[at..].lines().take_while(|l| !l.trim_start().starts_with("--csv")).flat_map(str::split_whitespace).collect::<Vec<_>>().join(" ");
+    assert!(!entry.contains("changes nothing"), "{entry}");
+    assert!(entry.contains("stop the run at the first unilateral release") && entry.contains("still located and recorded"), "{entry}");
+    // And it does: the particle leaves the circle at t ≈ 0.9 s and the run ends there, with
+    // the release as its one event, in the mode it was released from.
+    let v = json_of(&mechgen(&["run", "particle_on_circle", "--t-end", "3", "--json", "--no-switch"]));
+    let events = v["events"].as_array().unwrap();
+    assert_eq!(events.len(), 1, "{v}");
+    assert_eq!(events[0]["kind"], "release", "{v}");
+    assert_eq!(v["final_mode"], "sliding", "{v}");
+    assert!(v["final"]["t"].as_f64().unwrap() < 3.0, "{v}");
+}
+
+/// The help topics are the README's ("The command line": `mechgen help [TOPIC]`), each prints a
+/// page of its command (`mechgen help T` and `mechgen T --help`), and the general help names
+/// them all.
+#[test]
+fn every_help_topic_of_the_readme_has_a_page() {
+    let readme = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
+    let line = readme.lines().find(|l| l.starts_with("mechgen help [TOPIC]")).expect("the help line in the README");
+    let topics: Vec<&str> = line.split_once("TOPIC:").expect("TOPIC: list").1.split(',').map(str::trim).collect();
+    assert!(topics.contains(&"check") && topics.len() >= 7, "{topics:?}");
+    let general = stdout(&mechgen(&["help"]));
+    let general_topics: String = general.lines().skip_while(|l| !l.contains("mechgen help [TOPIC]")).take(2).collect::<Vec<_>>().join(" ");
+    for t in &topics {
+        assert!(general_topics.contains(t), "{t} missing from the general help: {general_topics}");
+        for args in [&["help", t][..], &[t, "--help"]] {
+            let o = mechgen(args);
+            assert_eq!(o.status.code(), Some(0), "{args:?}: {}", stderr(&o));
+            assert!(stdout(&o).starts_with(&format!("Usage: mechgen {t}")), "{args:?}: {}", stdout(&o));
+        }
+    }
+    // Every command of the README's list has a topic.
+    let block = readme.split("## The command line").nth(1).unwrap().split("```").nth(1).unwrap();
+    // (`mechgen` alone, the embedded default, is followed by its description, not a command.)
+    for l in block.lines().filter(|l| l.starts_with("mechgen ") && !l.starts_with("mechgen  ")) {
+        let cmd = l.split_whitespace().nth(1).unwrap();
+        if cmd != "help" {
+            assert!(topics.contains(&cmd), "`{cmd}` has no help topic in the README");
+        }
+    }
+    let check = stdout(&mechgen(&["help", "check"]));
+    assert!(check.contains("Usage: mechgen check FILE") && check.contains("Exit codes"), "{check}");
+}
+
 #[test]
 fn json_summary_has_the_spec_keys() {
     let v = json_of(&mechgen(&["run", "pendulum", "--t-end", "1", "--json"]));
@@ -443,7 +494,7 @@ fn check_reports_sizes_ranks_and_operation_counts() {
     let o = mechgen(&["check", "models/sphere_skew_lines.toml"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let out = stdout(&o);
-    for part in ["nq = 3, n = 6", "S1", "8 rows, rank 5 at the initial state", "5 rows, rank 4", "2 rows, rank 2", "as trees", "as emitted", "generated", "time"] {
+    for part in ["nq = 3, n = 6", "S1", "8 rows, rank 5 at the initial state", "5 rows, rank 4", "2 rows, rank 2", "as trees", "as emitted", "generated", "time", "they produce the constraint force in 7 modes"] {
         assert!(out.contains(part), "{part} missing:\n{out}");
     }
 }

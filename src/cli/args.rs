@@ -65,6 +65,8 @@ pub enum HelpTopic {
     Bench,
     WorkPrecision,
     Stress,
+    Check,
+    Paper,
 }
 
 /// The topics of `mechgen help TOPIC`, with the command names they document.
@@ -74,6 +76,8 @@ const HELP_TOPICS: &[(&str, HelpTopic)] = &[
     ("bench", HelpTopic::Bench),
     ("work-precision", HelpTopic::WorkPrecision),
     ("stress", HelpTopic::Stress),
+    ("check", HelpTopic::Check),
+    ("paper", HelpTopic::Paper),
 ];
 
 /// The commands, for did-you-mean.
@@ -197,6 +201,7 @@ pub fn parse(args: &[String]) -> Result<Command, CliError> {
             }
             parse_work_precision(&args[1..]).map(Command::WorkPrecision)
         }
+        "paper" if asks_help() => Ok(Command::Help(HelpTopic::Paper)),
         "paper" => match &args[1..] {
             [] => Ok(Command::Paper("out/paper".into())),
             [o, dir] if o == "--out" => Ok(Command::Paper(dir.into())),
@@ -215,6 +220,7 @@ pub fn parse(args: &[String]) -> Result<Command, CliError> {
             }
             parse_bench(&args[1..]).map(Command::Bench)
         }
+        "check" if asks_help() => Ok(Command::Help(HelpTopic::Check)),
         "check" => match args.get(1) {
             Some(f) => Ok(Command::Check(f.clone())),
             None => Err(CliError::usage("'mechgen check' needs a model file")),
@@ -741,5 +747,10 @@ mod tests {
         assert_eq!(p(&["stress"]).unwrap(), Command::Stress(StressArgs { out: "docs/stress".into(), quick: false }));
         assert_eq!(p(&["stress", "--quick", "--out=x"]).unwrap(), Command::Stress(StressArgs { out: "x".into(), quick: true }));
         assert_eq!(p(&["help", "stress"]).unwrap(), Command::Help(HelpTopic::Stress));
+        assert_eq!(p(&["help", "check"]).unwrap(), Command::Help(HelpTopic::Check));
+        assert_eq!(p(&["check", "--help"]).unwrap(), Command::Help(HelpTopic::Check));
+        assert_eq!(p(&["check", "models/pendulum.toml", "-h"]).unwrap(), Command::Help(HelpTopic::Check));
+        assert_eq!(p(&["help", "paper"]).unwrap(), Command::Help(HelpTopic::Paper));
+        assert_eq!(p(&["paper", "--help"]).unwrap(), Command::Help(HelpTopic::Paper));
     }
 }

@@ -72,7 +72,7 @@ Usage:
                                 the stiff and extreme cases suite: a report with figures in DIR
                                 (default docs/stress); --quick: fewer, shorter cases
   mechgen help [TOPIC]          this text, or the help of a command: run, list, bench,
-                                work-precision, stress
+                                work-precision, stress, check, paper
   mechgen --version
 
 Exit codes: 0 success, 1 simulation failure (reported with time, mode and state), 2 bad input.
@@ -102,8 +102,9 @@ Options (also accepted as --name=value):
   --set NAME=VALUE     set a parameter of the model by name (repeatable)
   --backend B          generated (default for compiled models) | interpreted (the model's
                        file, evaluated at run time; refused if it changed since the build)
-  --no-switch          stop at the first unilateral release instead of switching modes.
-                       Accepted, but models have no release events yet, so it changes nothing.
+  --no-switch          stop the run at the first unilateral release instead of switching to
+                       the mode without that contact; the release is still located and
+                       recorded (events, final state at the release)
   --csv FILE           write the trajectory as CSV: a header row t, every q, every u, every
                        output by name; a row at t = 0 and at every accepted step, or with
                        --sample at t0 + k*DT and at t_end. The file is written under a temporary
@@ -126,6 +127,31 @@ Usage: mechgen stress [--out DIR] [--quick]
 
 Runs the suite of stiff and extreme cases and writes its report and figures into DIR (default
 docs/stress). --quick runs fewer and shorter cases, with the same report layout.
+
+Exit codes: 0 success, 1 a failure, 2 bad input.
+";
+
+pub const CHECK_USAGE: &str = "\
+Usage: mechgen check FILE
+
+Parses, derives and checks a model file (or a scene file) as the build does, without compiling
+anything: names, sizes and dependencies, then every declared mode at its consistent initial state
+with the runtime's own algorithms (M positive definite, the position constraints solvable from
+the guesses, the constraints consistent, nothing non-finite, the declared reactions able to
+produce the constraint force). Prints the sizes, each mode's rows and rank at the initial state,
+the sparsity of M and A, the reaction kernel, operation counts, generated lines and times.
+
+Errors are reported as file:line:col with the line, a caret under the offending text and a hint,
+all errors of the file together.
+
+Exit codes: 0 the model passes, 2 bad input (errors in the file, or it cannot be read).
+";
+
+pub const PAPER_USAGE: &str = "\
+Usage: mechgen paper [--out DIR]
+
+Reproduces the seed paper's example, the sphere on two skew lines: Figures 1-4 (SVG and PNG) and
+a table of its key numbers (paper.md), written into DIR (default out/paper).
 
 Exit codes: 0 success, 1 a failure, 2 bad input.
 ";
@@ -160,6 +186,8 @@ fn dispatch(args: &[String]) -> Result<(), CliError> {
         Command::Help(HelpTopic::Bench) => print!("{}", bench::BENCH_USAGE),
         Command::Help(HelpTopic::WorkPrecision) => print!("{}", work_precision::WORK_PRECISION_USAGE),
         Command::Help(HelpTopic::Stress) => print!("{STRESS_USAGE}"),
+        Command::Help(HelpTopic::Check) => print!("{CHECK_USAGE}"),
+        Command::Help(HelpTopic::Paper) => print!("{PAPER_USAGE}"),
         Command::WorkPrecision(wp_args) => print!("{}", work_precision::work_precision(&wp_args)?),
         Command::Stress(stress_args) => stress::run(&stress_args)?,
         Command::Bench(bench_args) => {

@@ -139,10 +139,15 @@ pub struct Spans {
     pub force: Range<usize>,
     /// `[initial]`, or `[coordinates]` when there is none.
     pub initial: Range<usize>,
+    /// Per coordinate: its expression in `[initial] q`, if it has one.
+    pub initial_q: Vec<Option<Range<usize>>>,
     /// Per declared mode: its name in `[modes]` (the model's name for the default mode `all`).
     pub modes: Vec<Range<usize>>,
     /// Per constraint: its `position` or `velocity` expression.
     pub constraints: Vec<Range<usize>>,
+    /// Per reaction (in [`ModelDef::reactions`] order): its `direction` if it has one, else its
+    /// `at`, what a reaction that cannot produce the constraint force points at.
+    pub reactions: Vec<Range<usize>>,
 }
 
 /// Reads, parses and checks the model file at `path`.
@@ -311,8 +316,19 @@ impl Lowerer<'_> {
             mass: mass_span,
             force: force_span,
             initial: raw.initial.as_ref().map_or(raw.coordinates.span(), |i| i.span()),
+            initial_q: coordinates
+                .iter()
+                .map(|c| raw.initial.as_ref().and_then(|i| i.get_ref().q.0.iter().find(|(k, _)| k.get_ref() == c)).map(|(_, v)| v.span()))
+                .collect(),
             modes: mode_spans,
             constraints: constraint_spans,
+            // Every reaction was read (an error in one stops the model above), so these are in
+            // `reactions` order; a scene without reactions has none of either.
+            reactions: if reactions.is_empty() {
+                Vec::new()
+            } else {
+                raw.reactions.iter().map(|r| r.get_ref().direction.as_ref().map_or(r.get_ref().at.span(), |d| d.span())).collect()
+            },
         };
         let mut def = ModelDef {
             name,

@@ -122,6 +122,11 @@ where
 }
 
 /// The ball written with the free 3-vector reaction should leave the sphere at the closed form.
+///
+/// Today no release is decided for any v0: `H` has rank 2 of 3, the condition is never checked
+/// (`indeterminate = true`, no event), and the bilateral constraint holds the ball on the sphere
+/// to t = 4 (final cos θ = 0.7504, 0.8881 and −0.9989 for
+/// v0 = 0.01, 0.5, 1; |C| − (Rs + r) ≤ 1.8e-12).
 #[test]
 #[ignore = "issue 15 part 4: conditions checkable on the determined part of H"]
 fn ball_leaves_the_sphere_at_the_closed_form() {

@@ -181,6 +181,15 @@ fn crank_forces_sum_to_the_pendulum_tension() {
 /// Released from θ0 = 2.5 the linkage should swing through the horizontal (where the three
 /// constraint gradients coincide: rank 1 of 3) and reach θ ≈ −2.5 on the other side, with the
 /// energy conserved, with dopri5 and radau5 at the default tolerances.
+///
+/// Today (generated backend) it does not: both pass the bottom (t = 0.82398306) and, reaching
+/// the horizontal on the other side at t ≈ 1.128 with speed ≈ 3.96, stop dead there within one
+/// step: φ̇ leaves 0, the rank of `A` goes from 2 to 3 (min 2, max 3; never 1), the linkage is
+/// locked (crank forces of ~5e4 of alternating sign), the energy falls from 7.859 to ~0.02
+/// (|ΔE| / E0 = 0.99995 with both), and the coupler creeps at θ ≈ −1.5735 with φ up to 5e-3 until
+/// t = 10. dopri5: 3665 steps, max |Gλ − c| 40.1 (backward error 1.0e-12), max |φ_k| 1.4e-5,
+/// 11130 near-singular solves; radau5: 1383 steps, 5.58 (1.5e-11), 1.1e-5, 7177. No error is
+/// reported, and `indeterminate` stays false (no crank force has a condition).
 #[test]
 #[ignore = "issue 15 part 2: a rank drop inside a mode"]
 fn swings_through_the_horizontal() {

@@ -10,6 +10,7 @@
 //! - [`stabilization`], [`projection`]: constraint drift control (Baumgarte, projection onto the
 //!   constraint manifold in the `M` metric);
 //! - [`init`]: consistent initial values;
+//! - [`invariants`]: tracking the declared invariants (`[[invariants]]`) along a motion;
 //! - [`mod@simulate`]: the motion, switching modes when unilateral constraints release, with drift,
 //!   events and summary figures; its parts, private modules whose public items are re-exported:
 //!   - `state`: the state vector `x = (q, u)` ([`split_state`], [`join_state`]) and the failures
@@ -24,6 +25,7 @@ mod event_functions;
 pub mod events;
 pub mod forces;
 pub mod init;
+pub mod invariants;
 pub mod integrate;
 pub mod linalg;
 pub mod model;
@@ -37,7 +39,7 @@ pub mod stabilization;
 mod state;
 
 pub use model::{
-    ConstraintInfo, ConstraintKind, ContactInfo, Dims, EventInfo, Model, ModelAllocator, ModelInfo, ModelVisitor, ModeInfo, ParamInfo, ReactionInfo,
+    ConstraintInfo, ConstraintKind, ContactInfo, Dims, EventInfo, InvariantInfo, Model, ModelAllocator, ModelInfo, ModelVisitor, ModeInfo, ParamInfo, ReactionInfo,
     ReactionKind,
 };
 pub use nalgebra;
@@ -47,6 +49,7 @@ pub use integrate::{
 pub use linalg::{LinalgError, PivotedCholesky};
 pub use reaction::{BackwardError, ReactionError, ReactionMethod, ReactionOptions, ReactionSolver, ReactionStats};
 pub use init::{consistent_initial_values, InitError, InitOptions, InitialValues};
+pub use invariants::{InvariantCheck, InvariantProblem, InvariantReport};
 pub use events::{locate_first, Crossing, Direction, EventLocator, LocateError, LocateOptions};
 pub use forces::{
     contact_active, evaluate_forces, evaluate_forces_with, ConditionValue, ForceError, ForceOptions, ForceSolver, ForceStats, ForcesReport, GapValue,

@@ -144,6 +144,19 @@ pub struct EventInfo {
     pub stop: bool,
 }
 
+/// A quantity the model file declares must hold along the motion (`[[invariants]]`): its value
+/// may deviate from its initial value by at most `tolerance`, relative to the initial value's
+/// magnitude or, with `absolute`, in the quantity's own units. [`crate::InvariantCheck`] tracks it.
+#[derive(Clone, Copy, Debug)]
+pub struct InvariantInfo {
+    pub name: &'static str,
+    /// Finite and `> 0` (checked at build time).
+    pub tolerance: f64,
+    /// `true`: `|value − initial| <= tolerance`; `false`: `|value − initial| <= tolerance ·
+    /// |initial|`, which needs an initial value other than 0.
+    pub absolute: bool,
+}
+
 /// A run-time parameter with its default from the model file.
 #[derive(Clone, Copy, Debug)]
 pub struct ParamInfo {
@@ -169,6 +182,8 @@ pub struct ModelInfo {
     pub reactions: &'static [ReactionInfo],
     pub contacts: &'static [ContactInfo],
     pub events: &'static [EventInfo],
+    /// The declared invariants, in the order of [`Model::invariants`].
+    pub invariants: &'static [InvariantInfo],
     /// The largest [`ModeInfo::reaction_columns`] of any mode.
     pub max_reaction_columns: usize,
     /// `M` is diagonal by structure (known at build time): the reaction solver divides by its
@@ -281,6 +296,12 @@ where
 
     /// The user-declared event expressions, one per [`ModelInfo::events`].
     fn events(&self, t: f64, q: &OVector<f64, Self::Q>, u: &OVector<f64, Self::U>, e: &mut [f64]);
+
+    /// The declared invariants, one per [`ModelInfo::invariants`]. The default, for models that
+    /// declare none (hand-written ones), writes nothing.
+    fn invariants(&self, t: f64, q: &OVector<f64, Self::Q>, u: &OVector<f64, Self::U>, out: &mut [f64]) {
+        let _ = (t, q, u, out);
+    }
 
     /// Initial coordinates from the model file: values for fixed coordinates, guesses for the rest.
     fn initial_coordinates(&self, q: &mut OVector<f64, Self::Q>);

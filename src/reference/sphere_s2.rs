@@ -83,6 +83,7 @@ pub static INFO: ModelInfo = ModelInfo {
         ContactInfo { name: "line2", constraints: &[1], has_gap: true },
     ],
     events: &[],
+    invariants: &[],
     max_reaction_columns: 4,
     mass_diagonal: true,
 };

@@ -103,6 +103,7 @@ static INFO: ModelInfo = ModelInfo {
         ContactInfo { name: "floor", constraints: &[1], has_gap: true },
     ],
     events: &[EventInfo { name: "half_height", stop: false }],
+    invariants: &[],
     max_reaction_columns: 2,
     mass_diagonal: true,
 };

@@ -37,6 +37,7 @@ static INFO: ModelInfo = ModelInfo {
     reactions: &[],
     contacts: &[],
     events: &[],
+    invariants: &[],
     max_reaction_columns: 0,
     mass_diagonal: true,
 };

@@ -2,7 +2,8 @@
 //! consistent initialization and reaction solver run on the interpreted model ([`GraphModel`]),
 //! so that a model whose `M` is not positive definite, whose position constraints cannot be
 //! satisfied, or whose constraints contradict each other (the paper's (1.3) fails) is rejected
-//! at build time with a located error, not at the first step of a simulation. Also the figures
+//! at build time with a located error, not at the first step of a simulation; so is a declared
+//! invariant that is not finite there, or 0 with a relative tolerance. Also the figures
 //! `mechgen check` prints.
 
 use mechgen_runtime::nalgebra::{Cholesky, DMatrix, DVector};
@@ -82,6 +83,9 @@ pub fn initial_state(def: &ModelDef, derived: &Derived) -> (Vec<Diagnostic>, Vec
             }
         };
         let (t, q, u) = (0.0, &init.q, &init.u);
+        if k == def.default_mode {
+            diags.extend(invariants_at_start(def, &model, q, u));
+        }
         let mut mass = DMatrix::zeros(d.u.0, d.u.0);
         model.mass(t, q, &mut mass);
         let mut force = DVector::zeros(d.u.0);
@@ -130,6 +134,30 @@ pub fn initial_state(def: &ModelDef, derived: &Derived) -> (Vec<Diagnostic>, Vec
         }
     }
     (diags, ranks)
+}
+
+/// The declared invariants at the consistent initial state of the default mode (default
+/// parameters): each must be finite there, and a relative one must not be 0 there (its tolerance
+/// would be relative to 0). Other parameters or initial states are only known at run time, where
+/// `InvariantCheck` reports the same.
+fn invariants_at_start(def: &ModelDef, model: &GraphModel, q: &DVector<f64>, u: &DVector<f64>) -> Vec<Diagnostic> {
+    let mut values = vec![0.0; def.invariants.len()];
+    model.invariants(0.0, q, u, &mut values);
+    let mut diags = Vec::new();
+    for (inv, v) in def.invariants.iter().zip(values) {
+        if !v.is_finite() {
+            diags.push(
+                Diagnostic::new(format!("invariant `{}` is not finite at the initial state ({v})", inv.name), inv.span.clone())
+                    .with_hint("an expression is evaluated outside its domain there (a division by zero, sqrt or ln of a negative number)"),
+            );
+        } else if !inv.absolute && v.abs() < f64::MIN_POSITIVE {
+            diags.push(
+                Diagnostic::new(format!("invariant `{}` is 0 at the initial state, so a relative tolerance means nothing", inv.name), inv.span.clone())
+                    .with_hint("declare `absolute = true` (the tolerance is then in the invariant's own units)"),
+            );
+        }
+    }
+    diags
 }
 
 /// The parameter defaults and the initial coordinates of `[initial]` (guesses, before

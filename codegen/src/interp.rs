@@ -5,7 +5,9 @@
 //! per call) and meant for checks, not for simulation.
 
 use mechgen_runtime::nalgebra::{DMatrix, Dyn, OMatrix, OVector};
-use mechgen_runtime::{ConstraintInfo, ConstraintKind, ContactInfo, Dims, EventInfo, ModeInfo, Model, ModelInfo, ParamInfo, ReactionInfo, ReactionKind};
+use mechgen_runtime::{
+    ConstraintInfo, ConstraintKind, ContactInfo, Dims, EventInfo, InvariantInfo, ModeInfo, Model, ModelInfo, ParamInfo, ReactionInfo, ReactionKind,
+};
 
 use crate::derive::{Derived, ModeRows};
 use crate::expr::{Env, NodeId};
@@ -90,6 +92,7 @@ pub fn model_info(def: &ModelDef, modes: &[ModeRows]) -> &'static ModelInfo {
                 .collect(),
         ),
         events: leak(def.events.iter().map(|e| EventInfo { name: leak_str(&e.name), stop: e.stop }).collect()),
+        invariants: leak(def.invariants.iter().map(|i| InvariantInfo { name: leak_str(&i.name), tolerance: i.tolerance, absolute: i.absolute }).collect()),
         max_reaction_columns: modes.iter().map(|m| m.h.first().map_or(0, |r| r.len())).max().unwrap_or(0),
         mass_diagonal: def.mass_is_diagonal(),
     };
@@ -232,6 +235,11 @@ impl Model for GraphModel<'_> {
     fn events(&self, t: f64, q: &V, u: &V, e: &mut [f64]) {
         let roots: Vec<NodeId> = self.def.events.iter().map(|e| e.expr).collect();
         e.copy_from_slice(&self.eval(&roots, t, q.as_slice(), u.as_slice(), &[]));
+    }
+
+    fn invariants(&self, t: f64, q: &V, u: &V, out: &mut [f64]) {
+        let roots: Vec<NodeId> = self.def.invariants.iter().map(|i| i.expr).collect();
+        out.copy_from_slice(&self.eval(&roots, t, q.as_slice(), u.as_slice(), &[]));
     }
 
     fn initial_coordinates(&self, q: &mut V) {

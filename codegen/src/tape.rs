@@ -239,6 +239,7 @@ pub struct TapeModel {
     /// Per contact: its root in `gaps`, if it has a gap.
     gap_index: Vec<Option<usize>>,
     events: Tape,
+    invariants: Tape,
     initial_q: Tape,
     initial_u: Tape,
     modes: Vec<ModeTapes>,
@@ -285,6 +286,7 @@ impl TapeModel {
             })
             .collect();
         let events: Vec<NodeId> = def.events.iter().map(|e| e.expr).collect();
+        let invariants: Vec<NodeId> = def.invariants.iter().map(|i| i.expr).collect();
         TapeModel {
             info,
             nq: def.coordinates.len(),
@@ -298,6 +300,7 @@ impl TapeModel {
             gaps: Tape::compile(g, &gap_roots),
             gap_index,
             events: Tape::compile(g, &events),
+            invariants: Tape::compile(g, &invariants),
             initial_q: Tape::compile(g, &def.initial_q),
             initial_u: Tape::compile(g, &def.initial_u),
             modes,
@@ -306,7 +309,7 @@ impl TapeModel {
 
     /// Instructions over all tapes (a size figure for reports).
     pub fn instructions(&self) -> usize {
-        let common = [&self.rates, &self.mass, &self.force, &self.outputs, &self.gaps, &self.events, &self.initial_q, &self.initial_u];
+        let common = [&self.rates, &self.mass, &self.force, &self.outputs, &self.gaps, &self.events, &self.invariants, &self.initial_q, &self.initial_u];
         common.iter().map(|t| t.instructions()).sum::<usize>()
             + self
                 .modes
@@ -428,6 +431,10 @@ impl Model for TapeModel {
 
     fn events(&self, t: f64, q: &V, u: &V, e: &mut [f64]) {
         self.events.eval_into(&self.env(t, q.as_slice(), u.as_slice(), &[]), e);
+    }
+
+    fn invariants(&self, t: f64, q: &V, u: &V, out: &mut [f64]) {
+        self.invariants.eval_into(&self.env(t, q.as_slice(), u.as_slice(), &[]), out);
     }
 
     fn initial_coordinates(&self, q: &mut V) {

@@ -26,6 +26,7 @@ pub(super) struct MethodBodies {
     pub(super) conditions: TokenStream,
     pub(super) gaps: TokenStream,
     pub(super) events: TokenStream,
+    pub(super) invariants: TokenStream,
     pub(super) initial_coordinates: TokenStream,
     pub(super) initial_velocities: TokenStream,
     /// `None` when no mode has a reduced system (the trait's default, `None`, then applies).
@@ -55,6 +56,7 @@ pub(super) fn method_bodies(model: &ModelDef, modes: &[ModeRows], decisions: &[O
     let arms = mode_arms(&mut w, modes, decisions);
     let gaps = gaps_body(&mut w, model);
     let events = w.vector(quote!(e), &model.events.iter().map(|e| e.expr).collect::<Vec<_>>());
+    let invariants = w.vector(quote!(out), &model.invariants.iter().map(|i| i.expr).collect::<Vec<_>>());
     let bodies = MethodBodies {
         rates,
         mass,
@@ -68,6 +70,7 @@ pub(super) fn method_bodies(model: &ModelDef, modes: &[ModeRows], decisions: &[O
         conditions: mode_match(&arms.conditions),
         gaps,
         events,
+        invariants,
         initial_coordinates: initial_coordinates_body(call, model),
         initial_velocities,
         reduced_accel: modes.iter().any(|m| m.reduced.is_some()).then(|| mode_match(&arms.reduced_accel)),

@@ -29,7 +29,10 @@ impl Hoisted {
 /// Every root of the per-call functions. Their order fixes the order of `self.k`, so it is part
 /// of the generated source.
 pub(super) fn per_call_roots(model: &ModelDef, modes: &[ModeRows]) -> Vec<NodeId> {
-    let mut roots: Vec<NodeId> = Vec::new();
+    // The invariants first: the search pops roots from the end, so their parameter-only parts
+    // that nothing else has (usually none: an invariant such as the energy is mostly an output
+    // too) come last in `self.k`, and declaring one leaves the other slots where they were.
+    let mut roots: Vec<NodeId> = model.invariants.iter().map(|i| i.expr).collect();
     roots.extend(&model.rates);
     roots.extend(model.mass.iter().flatten());
     roots.extend(&model.force);

@@ -1,5 +1,6 @@
 //! The static description `INFO: ModelInfo` of a generated model: names, dimensions and the
-//! structure of its modes, reactions, contacts and events, for the runtime and for tools.
+//! structure of its modes, reactions, contacts, events and invariants, for the runtime and for
+//! tools.
 
 use proc_macro2::TokenStream;
 use quote::quote;
@@ -35,6 +36,12 @@ pub(super) fn model_info(model: &ModelDef, modes: &[ModeRows]) -> TokenStream {
         let stop = e.stop;
         quote!(EventInfo { name: #ename, stop: #stop })
     });
+    let invariant_infos = model.invariants.iter().map(|i| {
+        let iname = &i.name;
+        let tolerance = lit(i.tolerance);
+        let absolute = i.absolute;
+        quote!(InvariantInfo { name: #iname, tolerance: #tolerance, absolute: #absolute })
+    });
     let max_columns = idx(modes.iter().map(|m| m.h.first().map_or(0, |r| r.len())).max().unwrap_or(0));
     let mass_diagonal = model.mass_is_diagonal();
     let default_mode = idx(model.default_mode);
@@ -53,6 +60,7 @@ pub(super) fn model_info(model: &ModelDef, modes: &[ModeRows]) -> TokenStream {
             reactions: &[#(#reaction_infos),*],
             contacts: &[#(#contact_infos),*],
             events: &[#(#event_infos),*],
+            invariants: &[#(#invariant_infos),*],
             max_reaction_columns: #max_columns,
             mass_diagonal: #mass_diagonal,
         };

@@ -47,7 +47,7 @@ pub(super) fn module_tokens(parts: ModuleParts) -> TokenStream {
         pub mod #name_ident {
             use ::mechgen_runtime::nalgebra::{Const, OMatrix, OVector};
             use ::mechgen_runtime::nalgebra::DMatrix;
-            use ::mechgen_runtime::{ConstraintInfo, ConstraintKind, ContactInfo, Dims, EventInfo, ModeInfo, ModelInfo, ParamInfo, ReactionInfo, ReactionKind};
+            use ::mechgen_runtime::{ConstraintInfo, ConstraintKind, ContactInfo, Dims, EventInfo, InvariantInfo, ModeInfo, ModelInfo, ParamInfo, ReactionInfo, ReactionKind};
 
             pub const NQ: usize = #nq;
             pub const N: usize = #n;
@@ -112,7 +112,7 @@ fn trait_impl(model: &ModelDef, params: &[Ident], (nq, n, nc): (usize, usize, us
         let i = idx(i);
         quote!(#i => self.p.#id = value,)
     });
-    let evaluations = evaluation_methods(model.outputs.len(), bodies);
+    let evaluations = evaluation_methods(model.outputs.len(), model.invariants.len(), bodies);
     let (nq, n, nc, nx) = (idx(nq), idx(n), idx(nc), idx(nq + n));
     quote! {
         impl ::mechgen_runtime::Model for Model {
@@ -151,7 +151,7 @@ fn trait_impl(model: &ModelDef, params: &[Ident], (nq, n, nc): (usize, usize, us
 
 /// The trait's evaluation methods, in the trait's order; the per-mode ones return the number of
 /// rows (or columns) the mode filled.
-fn evaluation_methods(n_out: usize, bodies: MethodBodies) -> TokenStream {
+fn evaluation_methods(n_out: usize, n_invariants: usize, bodies: MethodBodies) -> TokenStream {
     let MethodBodies {
         rates,
         mass,
@@ -165,11 +165,22 @@ fn evaluation_methods(n_out: usize, bodies: MethodBodies) -> TokenStream {
         conditions,
         gaps,
         events,
+        invariants,
         initial_coordinates,
         initial_velocities,
         reduced_accel,
     } = bodies;
     let n_out = idx(n_out);
+    // Models without invariants keep the trait's default (which writes nothing).
+    let invariants = (n_invariants > 0).then(|| {
+        let n = idx(n_invariants);
+        quote! {
+            fn invariants(&self, t: f64, q: &OVector<f64, Self::Q>, u: &OVector<f64, Self::U>, out: &mut [f64]) {
+                debug_assert_eq!(out.len(), #n);
+                #invariants
+            }
+        }
+    });
     let reduced_accel = reduced_accel.map(|body| {
         quote! {
             fn reduced_accel(
@@ -250,6 +261,8 @@ fn evaluation_methods(n_out: usize, bodies: MethodBodies) -> TokenStream {
         fn events(&self, t: f64, q: &OVector<f64, Self::Q>, u: &OVector<f64, Self::U>, e: &mut [f64]) {
             #events
         }
+
+        #invariants
 
         fn initial_coordinates(&self, q: &mut OVector<f64, Self::Q>) {
             #initial_coordinates

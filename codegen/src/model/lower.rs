@@ -6,9 +6,9 @@
 //! reads the sections in a fixed order. The sections themselves are read by the sibling modules:
 //! `declarations` (parameters, coordinates, velocities, definitions), `dynamics` (rates, mass,
 //! force), `constraints` (constraints, modes), `contacts` (contacts, reactions), `events`,
-//! `initial` and `outputs`; `release` adds the modes reached by releasing contacts. What names
-//! stand for and what an expression may use is in `scope`; reading one expression, in
-//! `expressions`.
+//! `invariants`, `initial` and `outputs`; `release` adds the modes reached by releasing
+//! contacts. What names stand for and what an expression may use is in `scope`; reading one
+//! expression, in `expressions`.
 
 use std::collections::HashMap;
 use std::ops::Range;
@@ -85,6 +85,19 @@ pub struct EventDef {
     pub stop: bool,
 }
 
+/// A declared invariant: `expr` stays within `tolerance` of its initial value (relative to the
+/// initial magnitude unless `absolute`).
+#[derive(Clone, Debug)]
+pub struct InvariantDef {
+    pub name: String,
+    pub expr: NodeId,
+    /// Finite and `> 0`.
+    pub tolerance: f64,
+    pub absolute: bool,
+    /// The expression in the file (for errors found at the initial state).
+    pub span: Range<usize>,
+}
+
 /// A checked model: everything is a node of `graph`.
 pub struct ModelDef {
     pub name: String,
@@ -107,6 +120,7 @@ pub struct ModelDef {
     pub contacts: Vec<ContactDef>,
     pub reactions: Vec<ReactionDef>,
     pub events: Vec<EventDef>,
+    pub invariants: Vec<InvariantDef>,
     /// Initial coordinates (over parameters), and which of them are prescribed.
     pub initial_q: Vec<NodeId>,
     pub fixed: Vec<bool>,
@@ -192,8 +206,9 @@ pub fn load_scene(path: &str, source: &str) -> Result<ModelDef, FileErrors> {
     let mut diags = Vec::new();
     let modes: Vec<&str> = raw_model.modes.0.iter().map(|(k, _)| k.get_ref().as_str()).collect();
     let outputs: Vec<&str> = raw_model.outputs.0.iter().map(|(k, _)| k.get_ref().as_str()).collect();
+    let invariants: Vec<&str> = raw_model.invariants.iter().map(|i| i.get_ref().name.get_ref().as_str()).collect();
     let sc = scene.scene.get_ref();
-    for (wanted, known, what) in [(&sc.modes, &modes, "mode"), (&sc.outputs, &outputs, "output")] {
+    for (wanted, known, what) in [(&sc.modes, &modes, "mode"), (&sc.outputs, &outputs, "output"), (&sc.invariants, &invariants, "invariant")] {
         for w in wanted.iter().flatten() {
             // A model without [modes] has the one mode `all`.
             let implicit_all = what == "mode" && modes.is_empty() && w.get_ref() == "all";
@@ -230,7 +245,7 @@ pub fn load_scene(path: &str, source: &str) -> Result<ModelDef, FileErrors> {
 fn toml_hint(message: &str) -> Option<String> {
     if message.contains("unknown field") && message.contains("`model`") {
         // An unknown top-level section (the message lists the known ones).
-        Some("the sections are [model] [parameters] [coordinates] [velocities] [quasi_velocities] [definitions] [dynamics] [[constraints]] [modes] [[contacts]] [[reactions]] [[events]] [initial] [outputs] [scene]".into())
+        Some("the sections are [model] [parameters] [coordinates] [velocities] [quasi_velocities] [definitions] [dynamics] [[constraints]] [modes] [[contacts]] [[reactions]] [[events]] [[invariants]] [initial] [outputs] [scene]".into())
     } else if message.contains("missing field") {
         Some("see the README's model format for the required keys".into())
     } else {
@@ -291,6 +306,7 @@ impl Lowerer<'_> {
         let mut contacts = self.contacts(&raw.contacts, &constraints);
         let mut reactions = self.reactions(&raw.reactions, &constraints, &contacts);
         let events = self.events(&raw.events);
+        let mut invariants = self.invariants(&raw.invariants);
         // The scene selects modes before the closure, so that only reachable modes are generated.
         let scene = raw.scene.as_ref().map(|s| s.get_ref());
         let mut pruned = self.scene_modes(
@@ -302,6 +318,7 @@ impl Lowerer<'_> {
         let initial = self.initial(raw.initial.as_ref(), &coordinates, &velocities);
         let mut outputs = self.outputs(&raw.outputs, &coordinates, &velocities);
         pruned.outputs = self.scene_outputs(scene, &mut outputs);
+        pruned.invariants = self.scene_invariants(scene, &mut invariants);
 
         if !self.diags.is_empty() {
             return None;
@@ -331,6 +348,7 @@ impl Lowerer<'_> {
             contacts,
             reactions,
             events,
+            invariants,
             initial_q: initial.q,
             fixed: initial.fixed,
             initial_u: initial.u,

@@ -13,6 +13,7 @@ pub mod energy;
 mod events;
 mod expressions;
 mod initial;
+mod invariants;
 mod outputs;
 mod prune;
 pub mod quasi_velocities;
@@ -20,4 +21,4 @@ mod release;
 pub mod scene;
 mod scope;
 
-pub use lower::{load_model, load_scene, ConstraintDef, ModelDef, ModeDef};
+pub use lower::{load_model, load_scene, ConstraintDef, InvariantDef, ModelDef, ModeDef};

@@ -16,7 +16,7 @@ use crate::expr::{Graph, Node, NodeId, Var};
 ///
 /// A coordinate is needed when the mass matrix, the force, a constraint used by a mode, a contact
 /// or a reaction, a contact's gap, a reaction (`at`, `direction`, `condition`), an event, an
-/// output or an initial velocity depends on it, or the rate of a needed coordinate does (a fixed
+/// invariant, an output or an initial velocity depends on it, or the rate of a needed coordinate does (a fixed
 /// point). A model has at least one coordinate: when none is needed, the first is kept.
 pub(super) fn prune_coordinates(model: &mut ModelDef) {
     let nq = model.coordinates.len();
@@ -34,6 +34,7 @@ pub(super) fn prune_coordinates(model: &mut ModelDef) {
         roots.extend(r.condition);
     }
     roots.extend(model.events.iter().map(|e| e.expr));
+    roots.extend(model.invariants.iter().map(|i| i.expr));
     roots.extend(model.outputs.iter().map(|(_, e)| *e));
     roots.extend(&model.initial_u);
 
@@ -139,6 +140,7 @@ fn renumber_nodes(model: &mut ModelDef, map: &HashMap<Var, NodeId>) {
         r.condition.iter_mut().for_each(&mut sub);
     }
     model.events.iter_mut().map(|e| &mut e.expr).for_each(&mut sub);
+    model.invariants.iter_mut().map(|i| &mut i.expr).for_each(&mut sub);
     model.initial_q.iter_mut().for_each(&mut sub);
     model.initial_u.iter_mut().for_each(&mut sub);
     model.outputs.iter_mut().map(|(_, e)| e).for_each(&mut sub);
@@ -155,6 +157,7 @@ fn all_nodes(model: &ModelDef) -> Vec<NodeId> {
         v.extend(r.condition);
     }
     v.extend(model.events.iter().map(|e| e.expr));
+    v.extend(model.invariants.iter().map(|i| i.expr));
     v.extend(model.initial_q.iter().chain(&model.initial_u));
     v.extend(model.outputs.iter().map(|(_, e)| *e));
     v

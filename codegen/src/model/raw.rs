@@ -35,6 +35,8 @@ pub struct RawFile {
     pub reactions: Vec<Spanned<RawReaction>>,
     #[serde(default)]
     pub events: Vec<Spanned<RawEvent>>,
+    #[serde(default)]
+    pub invariants: Vec<Spanned<RawInvariant>>,
     pub initial: Option<Spanned<RawInitial>>,
     pub scene: Option<Spanned<RawScene>>,
     #[serde(default)]
@@ -88,6 +90,8 @@ pub struct RawScene {
     pub modes: Option<Vec<Spanned<String>>>,
     /// The outputs to generate; default: all.
     pub outputs: Option<Vec<Spanned<String>>>,
+    /// The invariants to generate; default: all.
+    pub invariants: Option<Vec<Spanned<String>>>,
     /// Whether physical reactions are decomposed and unilateral conditions checked; default true.
     pub reactions: Option<bool>,
 }
@@ -100,6 +104,18 @@ pub struct RawEvent {
     pub expr: Spanned<RawExpr>,
     #[serde(default)]
     pub stop: bool,
+}
+
+/// A quantity that must hold along the motion: `expr` may deviate from its initial value by at
+/// most `tolerance` (relative to its initial magnitude, or absolute).
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct RawInvariant {
+    pub name: Spanned<String>,
+    pub expr: Spanned<RawExpr>,
+    pub tolerance: Spanned<f64>,
+    #[serde(default)]
+    pub absolute: Option<Spanned<bool>>,
 }
 
 #[derive(Deserialize, Debug)]

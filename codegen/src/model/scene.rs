@@ -1,5 +1,5 @@
-//! `[scene]`: what a scene needs — its modes, its outputs, whether reactions are decomposed — so
-//! that the generated code contains only that. Applied before the modes are closed under
+//! `[scene]`: what a scene needs — its modes, its outputs, its invariants, whether reactions are
+//! decomposed — so that the generated code contains only that. Applied before the modes are closed under
 //! releases, so that only the modes a scene can reach are generated. The coordinates that nothing
 //! left depends on are then removed too (`prune`).
 
@@ -7,7 +7,7 @@ use std::ops::Range;
 
 use toml::Spanned;
 
-use super::lower::{ContactDef, Lowerer, ModeDef, ReactionDef};
+use super::lower::{ContactDef, InvariantDef, Lowerer, ModeDef, ReactionDef};
 use super::raw::RawScene;
 use crate::expr::NodeId;
 
@@ -16,6 +16,8 @@ use crate::expr::NodeId;
 pub struct Pruned {
     pub modes: Vec<String>,
     pub outputs: Vec<String>,
+    /// Invariants left out (`[scene] invariants`).
+    pub invariants: Vec<String>,
     /// Physical reactions, contacts (and so releases) left out.
     pub reactions: bool,
     /// Coordinates that nothing kept depends on: not integrated.
@@ -81,6 +83,25 @@ impl Lowerer<'_> {
         let wanted_here = |n: &str| wanted.iter().any(|w| *w.get_ref() == base(n));
         let left_out = outputs.iter().filter(|(n, _)| !wanted_here(n)).map(|(n, _)| n.clone()).collect();
         outputs.retain(|(n, _)| wanted_here(n));
+        left_out
+    }
+}
+
+impl Lowerer<'_> {
+    /// Keeps the scene's invariants (default: all, like outputs); returns the names of those left
+    /// out. An invariant is a root of coordinate pruning like an output, so a scene that wants
+    /// fewer coordinates leaves out the invariants that read the others (`invariants = []`).
+    pub(super) fn scene_invariants(&mut self, scene: Option<&RawScene>, invariants: &mut Vec<InvariantDef>) -> Vec<String> {
+        let Some(wanted) = scene.and_then(|s| s.invariants.as_ref()) else { return Vec::new() };
+        for w in wanted {
+            if !invariants.iter().any(|i| i.name == *w.get_ref()) {
+                let names: Vec<&str> = invariants.iter().map(|i| i.name.as_str()).collect();
+                self.error(format!("the scene names an unknown invariant `{}`", w.get_ref()), w.span(), Some(&format!("the invariants are: {}", names.join(", "))));
+            }
+        }
+        let wanted_here = |i: &InvariantDef| wanted.iter().any(|w| *w.get_ref() == i.name);
+        let left_out = invariants.iter().filter(|i| !wanted_here(i)).map(|i| i.name.clone()).collect();
+        invariants.retain(wanted_here);
         left_out
     }
 }

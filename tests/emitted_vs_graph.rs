@@ -1,7 +1,8 @@
 //! The emitted code of every compiled model against a direct evaluation of its expression graph
 //! (`mechgen_codegen::interp::GraphModel`): sharing, hoisting of parameter-only parts, structural
 //! zeros and operator precedence in the emitted source must not change a single value beyond
-//! round-off. Every function of the `Model` trait, every mode, at random states.
+//! round-off. Every function of the `Model` trait (the invariants too), every mode, at random
+//! states.
 
 mod common;
 
@@ -77,6 +78,11 @@ impl ModelVisitor for Compare<'_> {
             m.events(t, &q, &u, &mut ev);
             g.events(t, &gq, &gu, &mut gev);
             assert_close("events", &ev, &gev);
+            let mut inv = vec![0.0; info.invariants.len()];
+            let mut ginv = inv.clone();
+            m.invariants(t, &q, &u, &mut inv);
+            g.invariants(t, &gq, &gu, &mut ginv);
+            assert_close("invariants", &inv, &ginv);
             for (k, mode) in info.modes.iter().enumerate() {
                 let what = |s: &str| format!("{} mode {}: {s}", info.name, mode.name);
                 let mut am = OMatrix::<f64, M::C, M::U>::zeros_generic(d.c, d.u);

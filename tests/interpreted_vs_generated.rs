@@ -110,6 +110,11 @@ impl Compare {
             m.events(t, &q, &u, &mut ev);
             g.events(t, &gq, &gu, &mut gev);
             w.check("events", &ev, &gev);
+            let mut inv = vec![0.0; info.invariants.len()];
+            let mut ginv = inv.clone();
+            m.invariants(t, &q, &u, &mut inv);
+            g.invariants(t, &gq, &gu, &mut ginv);
+            w.check("invariants", &inv, &ginv);
             for (k, mode) in info.modes.iter().enumerate() {
                 let what = |s: &str| format!("{} mode {}: {s}", info.name, mode.name);
                 let mut am = OMatrix::<f64, M::C, M::U>::zeros_generic(d.c, d.u);

@@ -106,3 +106,23 @@ u = ["vx", "vy"]
     assert!(text.contains("the constraints of mode `both` are inconsistent at the initial state"), "{text}");
     assert!(text.contains("(1.3) fails"), "{text}");
 }
+
+#[test]
+fn a_scene_names_only_declared_invariants() {
+    let src = format!(
+        "{GOOD_HEAD}force = [\"-k * x\"]\n\n[initial]\nq = {{ x = 1.0 }}\n\n[[invariants]]\nname = \"energy\"\nexpr = \"v.powi(2) / 2.0 + k * x.powi(2) / 2.0\"\ntolerance = 1e-6\n\n[scene]\ninvariants = [\"energy\", \"momentum\"]\n"
+    );
+    let e = errors(&src);
+    assert!(e.contains("the scene names an unknown invariant `momentum`"), "{e}");
+    assert!(e.contains("the invariants are: energy"), "{e}");
+    assert!(e.contains("bad.toml:26:25"), "{e}");
+    assert_eq!(e.matches("error:").count(), 1, "{e}");
+    // Without the unknown name the file is fine, and keeps the invariant.
+    let good = src.replace(", \"momentum\"", "");
+    let def = mechgen_codegen::load("good.toml", &good).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(def.invariants.iter().map(|i| (i.name.as_str(), i.tolerance, i.absolute)).collect::<Vec<_>>(), [("energy", 1e-6, false)]);
+    let none = src.replace("\"energy\", \"momentum\"", "");
+    let def = mechgen_codegen::load("none.toml", &none).unwrap_or_else(|e| panic!("{e}"));
+    assert!(def.invariants.is_empty());
+    assert_eq!(def.pruned.invariants, ["energy"]);
+}

@@ -61,6 +61,23 @@ fn check_reports_the_coordinates_left_out() {
     assert!(pruned_coordinates(&file("models/knife_edge.toml")).is_empty());
 }
 
+/// A scene keeps the invariants it names (default: all). The knife edge's heading scene names
+/// none, since the energy reads `x`; the sphere's S2 scene keeps the model's energy invariant.
+#[test]
+fn scenes_keep_the_invariants_they_name() {
+    let check = |rel: &str| {
+        let path = file(rel);
+        let source = std::fs::read_to_string(&path).unwrap();
+        mechgen_codegen::check_model(&path, &source).unwrap_or_else(|e| panic!("{e}"))
+    };
+    assert_eq!(check("models/knife_edge_heading_scene.toml").pruned.invariants, ["energy"]);
+    assert!(knife_edge_heading::INFO.invariants.is_empty());
+    assert_eq!(knife_edge::INFO.invariants.iter().map(|i| i.name).collect::<Vec<_>>(), ["energy"]);
+    assert!(check("models/sphere_s2_scene.toml").pruned.invariants.is_empty());
+    let (scene, model) = (mechgen::models::sphere_s2::INFO.invariants, mechgen::models::sphere_skew_lines::INFO.invariants);
+    assert_eq!((scene.len(), scene[0].name, scene[0].tolerance, scene[0].absolute), (1, model[0].name, model[0].tolerance, model[0].absolute));
+}
+
 /// `c` is read only by the constraint of the mode the scene leaves out; `a` only by the rate of
 /// `b`, which the force and the output read. The scene keeps `a` and `b` (renumbered 0 and 1)
 /// and drops `c` and, with it, the constraint `pin`.

@@ -3,13 +3,14 @@
 //! integrations with it, make no heap allocation once the buffers exist — for generated models
 //! (fixed sizes) and for the interpreted backend (`TapeModel`: tapes evaluated into slot buffers
 //! allocated once, `Dyn` matrices preallocated by `ModeRhs`, `M` factored in recycled storage).
-//! One test only in this binary, so that no other test allocates while it counts.
+//! Neither does tracking the declared invariants (`InvariantCheck::track`). The tests of this binary
+//! take turns, so that no other test allocates while one counts.
 
 use mechgen::models::{pendulum, sphere_skew_lines as sphere, MODEL_FILES};
 use mechgen_codegen::tape::TapeModel;
 use mechgen::runtime::nalgebra::{DefaultAllocator, OVector, U1};
 use mechgen::runtime::{
-    consistent_initial_values, join_state, on_step, Control, Dop853, Dopri5, Integrator, IntegratorOptions, ManifoldProjection, Model, ModelAllocator,
+    consistent_initial_values, join_state, on_step, Control, Dop853, Dopri5, Integrator, IntegratorOptions, InvariantCheck, ManifoldProjection, Model, ModelAllocator,
     ModeRhs, ProjectionOptions, Radau5, Rk4, StepObserver,
 };
 use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
@@ -112,6 +113,37 @@ fn evaluation_and_reaction_do_not_allocate() {
         let m = tape_model(name);
         assert_eq!(allocations(&m, m.info().default_mode), (0, 0), "interpreted {name}");
     }
+}
+
+/// Allocations made by 1000 `InvariantCheck::track` calls (after `new` and `start`, which may
+/// allocate), at states moving away from the initial one.
+fn tracker_allocations<M: Model>(model: &M) -> usize
+where
+    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+{
+    let mode = model.info().default_mode;
+    let init = consistent_initial_values(model, mode, 0.0, &Default::default()).unwrap();
+    let mut check = InvariantCheck::new(model);
+    assert!(!check.is_empty(), "{} declares invariants", model.info().name);
+    check.start(model, 0.0, &init.q, &init.u);
+    let mut u = init.u.clone();
+    let count = counted(|| {
+        for k in 0..1000 {
+            u[0] += 1e-9 * k as f64;
+            let _ = check.track(model, 1e-3 * k as f64, &init.q, &u);
+        }
+    });
+    assert!(check.report(model.info()).iter().all(|r| r.max_deviation > 0.0), "the states moved");
+    count
+}
+
+#[test]
+fn tracking_invariants_does_not_allocate() {
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    assert_eq!(tracker_allocations(&pendulum::Model::default()), 0, "pendulum");
+    assert_eq!(tracker_allocations(&sphere::Model::default()), 0, "sphere");
+    assert_eq!(tracker_allocations(&tape_model("pendulum")), 0, "interpreted pendulum");
+    assert_eq!(tracker_allocations(&tape_model("sphere_skew_lines")), 0, "interpreted sphere");
 }
 
 /// An observer that projects every accepted state onto the constraint manifold.

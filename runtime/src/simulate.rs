@@ -19,6 +19,7 @@ pub use release::GAP_ACCEL_TOL;
 use crate::events::LocateOptions;
 use crate::forces::ForceOptions;
 use crate::init::{consistent_initial_values, InitOptions, InitialValues};
+use crate::invariants::InvariantReport;
 use crate::integrate::{
     Control, Dop853, Dopri5, IntegrateError, IntegrationStats, Integrator, IntegratorOptions, Method, Radau5, Rk4, Step, StepObserver,
 };
@@ -155,6 +156,9 @@ where
     /// Where and why the run ended before `t_end`; `None` when it reached `t_end`. A stop that
     /// was not asked for ([`StopReason::requested`]) means the answer is incomplete.
     pub stopped_early: Option<EarlyStop>,
+    /// The declared invariants: initial value, largest deviation, whether it held
+    /// ([`ModelInfo::invariants`](crate::ModelInfo)).
+    pub invariants: Vec<InvariantReport>,
     /// Times an armed gap touched 0 without approaching beyond the run's noise (not closures;
     /// see `GapWatch` in `simulate/monitor.rs`).
     pub gap_grazes: usize,
@@ -421,6 +425,9 @@ where
         let m = &mut self.monitor;
         m.set_state(&self.x_seg);
         m.drift.track(model, mode, t, &m.q, &m.u);
+        if self.segments == 1 {
+            m.invariants.start(model, t, &m.q, &m.u);
+        }
 
         // Event functions at the segment start.
         let nc = self.info.modes[mode].conditions.len();
@@ -706,6 +713,7 @@ where
             stopped: self.stopped,
             stopped_early,
             gap_grazes: m.gaps.grazes,
+            invariants: m.invariants.report(self.info),
             max_constraint_residual: m.drift.max,
             final_constraint_residual,
             max_consistency_residual: m.consistency.max,

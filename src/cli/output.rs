@@ -2,7 +2,7 @@
 
 use super::run::{Named, RunReport, StateValues};
 use super::CliError;
-use mechgen::runtime::{ModelInfo, Stabilization};
+use mechgen::runtime::{InvariantProblem, InvariantReport, ModelInfo, Stabilization};
 use serde_json::{json, Map, Value};
 use std::fmt::Write as _;
 use std::fs::{self, File, OpenOptions};
@@ -138,9 +138,28 @@ pub fn json(r: &RunReport) -> String {
             "requested": s.requested,
         })),
         "gap_grazes": r.gap_grazes,
+        "invariants": r.invariants.iter().map(invariant_json).collect::<Vec<_>>(),
         "csv": r.csv.as_ref().map_or(Value::Null, |(path, rows)| json!({ "path": path, "rows": rows })),
     });
     serde_json::to_string_pretty(&v).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+}
+
+fn invariant_json(i: &InvariantReport) -> Value {
+    json!({
+        "name": i.name,
+        "initial": num(i.initial),
+        "max_deviation": num(i.max_deviation),
+        "max_relative_deviation": opt(i.max_relative_deviation),
+        "t_max_deviation": num(i.t_max_deviation),
+        "tolerance": num(i.tolerance),
+        "absolute": i.absolute,
+        "ok": i.ok,
+        "problem": i.problem.map(|p| match p {
+            InvariantProblem::Exceeded { t } => json!({ "kind": "exceeded", "t": num(t) }),
+            InvariantProblem::NotFinite { t } => json!({ "kind": "not_finite", "t": num(t) }),
+            InvariantProblem::ZeroInitial => json!({ "kind": "zero_initial" }),
+        }),
+    })
 }
 
 /// About 10 significant digits, for people.
@@ -290,6 +309,9 @@ pub fn human(r: &RunReport) -> String {
     }
     if r.indeterminate {
         line(&mut s, "reactions", "indeterminate (H rank-deficient): unilateral conditions could not be checked".into());
+    }
+    for (k, i) in r.invariants.iter().enumerate() {
+        line(&mut s, if k == 0 { "invariants" } else { "" }, i.to_string());
     }
     if r.gap_grazes > 0 {
         line(&mut s, "gap grazes", format!("{} (a gap touched 0 without approaching beyond the run's noise; not closures)", r.gap_grazes));

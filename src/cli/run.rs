@@ -9,7 +9,7 @@ use super::{suggest, CliError};
 use mechgen::models::{visit_model, MODELS, MODEL_FILES};
 use mechgen::runtime::nalgebra::{DefaultAllocator, OVector, U1};
 use mechgen::runtime::{
-    evaluate_forces, simulate, Control, Model, ModelAllocator, ModelInfo, ModelVisitor, ReactionKind, SimError, SimOptions, Stabilization,
+    evaluate_forces, InvariantReport, simulate, Control, Model, ModelAllocator, ModelInfo, ModelVisitor, ReactionKind, SimError, SimOptions, Stabilization,
     StateReport,
 };
 use std::io;
@@ -85,6 +85,8 @@ pub struct RunReport {
     pub stopped_early: Option<StopReport>,
     /// Armed gaps that touched 0 without approaching (not closures).
     pub gap_grazes: usize,
+    /// The model's declared invariants over the run.
+    pub invariants: Vec<InvariantReport>,
 }
 
 /// The end of a run before `t_end`.
@@ -100,13 +102,12 @@ impl RunReport {
     /// Why the run's answer is not complete, if it is not: a stop before `t_end` that was not
     /// asked for. The command prints the report, then exits 1 with this message.
     pub fn failure(&self) -> Option<String> {
-        let stop = self.stopped_early.as_ref().filter(|s| !s.requested)?;
-        Some(format!(
-            "the run stopped at t = {} before t_end = {}: {}",
-            super::output::h(stop.t),
-            super::output::h(self.t_end),
-            stop.reason
-        ))
+        let mut why = Vec::new();
+        if let Some(stop) = self.stopped_early.as_ref().filter(|s| !s.requested) {
+            why.push(format!("the run stopped at t = {} before t_end = {}: {}", super::output::h(stop.t), super::output::h(self.t_end), stop.reason));
+        }
+        why.extend(self.invariants.iter().filter(|i| !i.ok).map(|i| format!("invariant {i}")));
+        (!why.is_empty()).then(|| why.join("; "))
     }
 }
 
@@ -516,6 +517,7 @@ impl ModelVisitor for Runner<'_> {
             indeterminate: summary.indeterminate,
             stopped_early: summary.stopped_early.map(|s| StopReport { t: s.t, reason: s.reason.to_string(), requested: s.reason.requested() }),
             gap_grazes: summary.gap_grazes,
+            invariants: summary.invariants.clone(),
         })
     }
 }

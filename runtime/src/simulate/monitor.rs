@@ -8,6 +8,7 @@ use crate::event_functions::{set_directions, EventFns};
 use crate::events::{Crossing, Direction, EventLocator, LocateError};
 use crate::forces::contact_active;
 use crate::integrate::{Control, Step};
+use crate::invariants::InvariantCheck;
 use crate::model::{Model, ModelAllocator, ModelInfo};
 use crate::rhs::{ConsistencyCheck, ModeRhs};
 use crate::state::{split_state, SimError, StateReport};
@@ -84,6 +85,8 @@ where
     span: f64,
     pub(super) consistency: ConsistencyCheck,
     pub(super) drift: Drift<M>,
+    /// The model's declared invariants, at the initial and every accepted state.
+    pub(super) invariants: InvariantCheck,
     pub(super) fns: EventFns<M>,
     locator: EventLocator,
     /// Event function values at the start of the step, at its end, and at the start of the part
@@ -132,6 +135,7 @@ where
             span: options.t_end - options.t0,
             consistency: ConsistencyCheck { tol_rel: options.reaction.consistency_tol_rel, max: 0.0, max_rel: 0.0, failed: None },
             drift: Drift::new(model),
+            invariants: InvariantCheck::new(model),
             fns,
             locator: EventLocator::new(nf, options.locate),
             g_old: vec![0.0; nf],
@@ -221,6 +225,7 @@ where
         }
         self.set_state(step.x_new);
         self.drift.track(self.model, mode, step.t_new, &self.q, &self.u);
+        self.invariants.track(self.model, step.t_new, &self.q, &self.u);
 
         // Event functions at the new state.
         let det_new = self.fns.eval(self.model, &mut rhs.borrow_mut(), mode, step.t_new, step.x_new, true, &mut self.g_new)?;
@@ -411,6 +416,7 @@ where
         self.t_event = Some(t);
         split_state(&self.x_out, &mut self.q, &mut self.u);
         self.drift.track(self.model, mode, t, &self.q, &self.u);
+        self.invariants.track(self.model, t, &self.q, &self.u);
         if observer(t, mode, &self.q, &self.u) == Control::Stop {
             out.observer_stop = true;
         }

@@ -251,14 +251,15 @@ fn sphere_s4_sampled_csv() {
         header[..15],
         ["t", "X", "Y", "Z", "vX", "vY", "vZ", "wx", "wy", "wz", "omega_c1c2", "v_c1", "v_c2x", "energy", "dist_c1c2"]
     );
-    // Then every reaction component, every condition and every gap.
+    // Then every reaction component, every condition and every gap, and the rank of A.
     assert_eq!(
         header[15..],
-        ["R1[0]", "R1[1]", "R1[2]", "mu1", "R2[0]", "R2[1]", "R2[2]", "mu2", "holds:R1", "holds:mu1", "holds:R2", "holds:mu2", "gap:line1", "gap:line2"]
+        ["R1[0]", "R1[1]", "R1[2]", "mu1", "R2[0]", "R2[1]", "R2[2]", "mu2", "holds:R1", "holds:mu1", "holds:R2", "holds:mu2", "gap:line1", "gap:line2", "rank"]
     );
     // In S4 the sliding reactions are active, the rolling ones are not.
     let col = |name: &str| header.iter().position(|h| h == name).unwrap();
     assert!(rows[0][col("R1[0]")].is_nan() && rows[0][col("mu1")] < 0.0 && rows[0][col("holds:mu1")] > 0.0);
+    assert!(rows.iter().all(|r| r[col("rank")] == 2.0), "S4: rank 2 of 2");
     assert_eq!(rows.len(), 6);
     for (k, r) in rows.iter().enumerate() {
         assert!((r[0] - 0.1 * k as f64).abs() < 1e-12, "row {k}: t = {}", r[0]);
@@ -374,7 +375,7 @@ fn methods_and_their_counters() {
     let a = json_of(&mechgen(&["run", "pendulum", "--t-end", "2", "--json"]));
     let b = json_of(&mechgen(&["run", "pendulum", "--t-end", "2", "--json", "--method", "dop853"]));
     assert_eq!(b["method"], "dop853");
-    assert_eq!(b["stabilization"]["name"], "none");
+    assert_eq!(b["stabilization"]["name"], "auto");
     // Both solve the same problem to about the tolerance.
     for (k, x) in a["final"]["q"].as_object().unwrap() {
         let (x, y) = (x.as_f64().unwrap(), b["final"]["q"][k].as_f64().unwrap());
@@ -396,7 +397,7 @@ fn methods_and_their_counters() {
 
 #[test]
 fn stabilization_and_drift() {
-    let none = json_of(&mechgen(&["run", "pendulum", "--t-end", "10", "--json"]));
+    let none = json_of(&mechgen(&["run", "pendulum", "--t-end", "10", "--json", "--stabilization", "none"]));
     let proj = json_of(&mechgen(&["run", "pendulum", "--t-end", "10", "--json", "--stabilization", "projection"]));
     assert_eq!(none["stabilization"]["name"], "none");
     assert_eq!(proj["stabilization"]["name"], "projection");
@@ -549,4 +550,41 @@ fn backend_interpreted_runs_a_compiled_models_file() {
         let (x, y) = (x.as_f64().unwrap(), b["final"]["q"][k].as_f64().unwrap());
         assert!((x - y).abs() <= 1e-10 * (1.0 + x.abs()), "{k}: {x} vs {y}");
     }
+}
+
+/// A run that stops before `t_end` without being asked to says so (summary, JSON) and exits 1;
+/// a stop that was asked for (`--no-switch`) is reported too, and exits 0.
+#[test]
+fn a_stop_before_t_end_is_reported_and_fails_unless_asked_for() {
+    // A particle dropped from h = 1 onto a floor: the gap closes at t = sqrt(2 h / g), where the
+    // run must stop (no impact law yet).
+    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/drop_onto_floor.toml");
+    let o = mechgen(&["run", file, "--t-end", "2"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stdout(&o).contains("stopped               at t = 0.451523641: contact ground closed"), "{}", stdout(&o));
+    assert!(stderr(&o).contains("error: the run stopped at t = 0.451523641 before t_end = 2"), "{}", stderr(&o));
+    let o = mechgen(&["run", file, "--t-end", "2", "--json"]);
+    assert_eq!(o.status.code(), Some(1));
+    let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let stop = &v["stopped_early"];
+    assert!((stop["t"].as_f64().unwrap() - (2.0f64 / 9.81).sqrt()).abs() < 1e-9, "{stop}");
+    assert_eq!(stop["requested"], false);
+    // Reaching t_end: null.
+    let v = json_of(&mechgen(&["run", file, "--t-end", "0.4", "--json"]));
+    assert!(v["stopped_early"].is_null());
+    // Asked for: the particle on the circle with --no-switch stops at its release, exit 0.
+    let v = json_of(&mechgen(&["run", "particle_on_circle", "--t-end", "3", "--no-switch", "--json"]));
+    assert_eq!(v["stopped_early"]["requested"], true, "{}", v["stopped_early"]);
+    assert!(v["stopped_early"]["reason"].as_str().unwrap().contains("release of circle"));
+}
+
+/// The JSON summary carries the invariants and the consistency figure relative to `c`.
+#[test]
+fn the_summary_reports_invariants_and_the_consistency_relative_to_c() {
+    let v = json_of(&mechgen(&["run", "pendulum", "--t-end", "2", "--json"]));
+    let inv = v["invariants"].as_array().unwrap();
+    assert_eq!(inv.len(), 1);
+    assert_eq!((inv[0]["name"].as_str(), inv[0]["ok"].as_bool()), (Some("energy"), Some(true)));
+    assert!(v["consistency_residual_rhs_rel"].as_f64().unwrap() < 1e-9);
+    assert_eq!(v["stabilization"]["name"], "auto");
 }

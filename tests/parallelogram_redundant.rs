@@ -6,7 +6,7 @@
 
 use mechgen::models::parallelogram_redundant as linkage;
 use mechgen::runtime::nalgebra::Vector3;
-use mechgen::runtime::{evaluate_forces, simulate, Control, EventKind, Method, Model, SimOptions};
+use mechgen::runtime::{evaluate_forces, simulate, Control, EventKind, Method, Model, SimError, SimOptions};
 
 type Summary = mechgen::runtime::Summary<linkage::Model>;
 
@@ -51,7 +51,7 @@ struct Watch {
     e_last: f64,
 }
 
-fn run(model: &linkage::Model, opts: &SimOptions) -> (Watch, Result<Summary, mechgen::runtime::SimError>) {
+fn run(model: &linkage::Model, opts: &SimOptions) -> (Watch, Result<Summary, SimError>) {
     let mut out = vec![0.0; linkage::INFO.outputs.len()];
     let (ie, it, ip) = (output("energy"), output("theta"), output("phi_dev"));
     let mut wt = Watch { theta_min: f64::MAX, theta_max: f64::MIN, ..Default::default() };
@@ -178,29 +178,30 @@ fn crank_forces_sum_to_the_pendulum_tension() {
     assert!(worst_res < 1e-9, "the declared forces do not produce A'λ: {worst_res:e}");
 }
 
-/// Released from θ0 = 2.5 the linkage should swing through the horizontal (where the three
-/// constraint gradients coincide: rank 1 of 3) and reach θ ≈ −2.5 on the other side, with the
-/// energy conserved, with dopri5 and radau5 at the default tolerances.
-///
-/// Today (generated backend) it does not: both pass the bottom (t = 0.82398306) and, reaching
-/// the horizontal on the other side at t ≈ 1.128 with speed ≈ 3.96, stop dead there within one
-/// step: φ̇ leaves 0, the rank of `A` goes from 2 to 3 (min 2, max 3; never 1), the linkage is
-/// locked (crank forces of ~5e4 of alternating sign), the energy falls from 7.859 to ~0.02
-/// (|ΔE| / E0 = 0.99995 with both), and the coupler creeps at θ ≈ −1.5735 with φ up to 5e-3 until
-/// t = 10. dopri5: 3665 steps, max |Gλ − c| 40.1 (backward error 1.0e-12), max |φ_k| 1.4e-5,
-/// 11130 near-singular solves; radau5: 1383 steps, 5.58 (1.5e-11), 1.1e-5, 7177. No error is
-/// reported, and `indeterminate` stays false (no crank force has a condition).
+/// Released from θ0 = 2.5 the linkage must pass the horizontal, where A drops to rank 1 (the
+/// motion is well defined there: the coupler keeps translating). At the command line's default
+/// settings the stabilization is `auto`, which projects the accepted states of a redundant mode onto the
+/// constraint manifold: the explicit methods swing through for 10 s with the energy conserved to
+/// 1e-6 and the coupler not turning. Radau IIA's Newton iteration at the singular configuration
+/// turns the coupler (w ≈ 0.1, a direction the constraints hold only to second order there), and
+/// the run must then fail with [`SimError::SingularConfiguration`], never go on with the energy
+/// gone (before issue 15 both methods returned Ok with the energy at 0.3 % of its value).
 #[test]
-#[ignore = "issue 15 part 2: a rank drop inside a mode"]
 fn swings_through_the_horizontal() {
     let model = model_with(&[("theta0", 2.5)]);
-    // Both methods first, then the verdict, so that a failing run still reports both.
+    // Every method first, then the verdict, so that a failing run still reports all.
     let mut failures = Vec::new();
-    for method in [Method::Dopri5, Method::Radau5] {
-        let opts = SimOptions { method, t_end: 10.0, ..Default::default() };
+    for method in [Method::Dopri5, Method::Dop853, Method::Radau5] {
+        // The command line's default; the library's is `none` (the test below).
+        let opts = SimOptions { method, t_end: 10.0, stabilization: mechgen::runtime::Stabilization::Auto, ..Default::default() };
         let (wt, s) = run(&model, &opts);
         let e0 = wt.e0.unwrap();
         let s = match s {
+            Err(e @ SimError::SingularConfiguration { .. }) if method == Method::Radau5 => {
+                println!("{method:?}: fails as it must: {e}");
+                continue;
+            }
+            // Radau IIA too, if it succeeds, must really swing through (checked below).
             Ok(s) => s,
             Err(e) => {
                 let msg = format!("{method:?}: {e}; up to there |ΔE| = {:e} (E0 = {e0}), θ in [{}, {}], max |φ| = {:e}", wt.de, wt.theta_min, wt.theta_max, wt.phi);
@@ -211,13 +212,14 @@ fn swings_through_the_horizontal() {
         };
         let bottoms: Vec<f64> = s.events.iter().filter(|e| e.name == "bottom").map(|e| e.t).collect();
         println!(
-            "{method:?}: t = {}, {} steps, |ΔE| / E0 = {:e} (E0 = {e0}), θ in [{}, {}], max |φ| = {:e}, rank {}..{}, \
-             max |Gλ − c| = {:e} ({:e} relative), max |φ_k| = {:e}, near-singular solves {}, indeterminate = {}, \
-             final θ = {}, E = {}, crossings of the bottom at {bottoms:?}",
-            s.t, s.steps, wt.de / e0, wt.theta_min, wt.theta_max, wt.phi, s.min_rank, s.max_rank,
-            s.max_consistency_residual, s.max_consistency_residual_rel, s.max_constraint_residual.position, s.near_singular_solves,
-            s.indeterminate, wt.theta_last, wt.e_last
+            "{method:?}: t = {}, {} steps, {} projections, |ΔE| / E0 = {:e} (E0 = {e0}), θ in [{}, {}], max |φ| = {:e}, rank {}..{}, \
+             max |Gλ − c| = {:e} ({:e} backward, {:e} of c), final θ = {}, E = {}, crossings of the bottom at {bottoms:?}",
+            s.t, s.steps, s.projections, wt.de / e0, wt.theta_min, wt.theta_max, wt.phi, s.min_rank, s.max_rank,
+            s.max_consistency_residual, s.max_consistency_residual_rel, s.max_consistency_residual_rhs_rel, wt.theta_last, wt.e_last
         );
+        if s.stopped_early.is_some() || s.t < 10.0 {
+            failures.push(format!("{method:?}: stopped at {}", s.t));
+        }
         if !(wt.de < 1e-6 * e0) {
             failures.push(format!("{method:?}: energy drift {:e} relative", wt.de / e0));
         }
@@ -227,6 +229,27 @@ fn swings_through_the_horizontal() {
         if !(wt.phi < 1e-6) {
             failures.push(format!("{method:?}: |φ| = {}", wt.phi));
         }
+        if !s.invariants.iter().all(|i| i.ok) {
+            failures.push(format!("{method:?}: invariants {:?}", s.invariants));
+        }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// With no stabilization asked for (`none`), the drift near the horizontal is amplified by the
+/// nearly dependent rows: the run must fail at the singular configuration (exit 1 in the CLI),
+/// not return with the energy gone.
+#[test]
+fn without_stabilization_the_singular_configuration_is_a_failure_not_a_wrong_answer() {
+    use mechgen::runtime::Stabilization;
+    let model = model_with(&[("theta0", 2.5)]);
+    for method in [Method::Dopri5, Method::Radau5] {
+        let opts = SimOptions { method, t_end: 10.0, stabilization: Stabilization::None, ..Default::default() };
+        let (wt, s) = run(&model, &opts);
+        match s {
+            Err(e @ SimError::SingularConfiguration { .. }) => println!("{method:?}: {e}"),
+            Err(e) => panic!("{method:?}: a failure that does not name the singular configuration: {e}"),
+            Ok(s) => assert!(wt.de < 1e-6 * wt.e0.unwrap(), "{method:?}: Ok with |ΔE| = {} at t = {}", wt.de, s.t),
+        }
+    }
 }

@@ -180,3 +180,40 @@ fn disk_leaves_the_circle_at_cos_four_sevenths() {
         assert!((cos - exact).abs() < 1e-8, "v0 = {v0}: cos θ = {cos}, exact {exact}");
     }
 }
+
+/// The seed's sphere over a sweep of `g` in S2 and S4, at the default tolerances and at tight
+/// ones: no contact event (before issue 15 about a third of the S2 runs at default tolerances
+/// "re-contacted" line 1 within 1e-4 s of its release, drift taken for a closure, and ended there
+/// with success), every run reaches `t_end`, the same sequence of events as at tight tolerances,
+/// and the event times within the integration error of them.
+#[test]
+fn releases_over_a_sweep_of_g_reach_t_end_with_the_tight_tolerance_events() {
+    let g_index = param(&sphere::INFO, "g");
+    let mut worst: f64 = 0.0;
+    for mode in ["S2", "S4"] {
+        for k in 0..=200 {
+            let g = 5.0 + 0.05 * k as f64;
+            let mut model = sphere::Model::default();
+            model.set_param(g_index, g);
+            let mode_index = sphere::INFO.mode_index(mode).unwrap();
+            let runs = [(1e-8, 1e-10), (1e-11, 1e-13)].map(|(rtol, atol)| {
+                let opts = SimOptions { mode: mode_index, t_end: 10.0, rtol, atol, ..Default::default() };
+                simulate(&model, &opts, |_, _, _, _| Control::Continue).unwrap_or_else(|e| panic!("{mode}, g = {g}, rtol {rtol:e}: {e}"))
+            });
+            for (s, what) in runs.iter().zip(["default", "tight"]) {
+                assert!(s.stopped_early.is_none() && s.t == 10.0, "{mode}, g = {g}, {what}: stopped {:?}", s.stopped_early);
+                assert!(s.events.iter().all(|e| e.kind != EventKind::Contact), "{mode}, g = {g}, {what}: {:?}", s.events);
+                assert!(s.invariants.iter().all(|i| i.ok), "{mode}, g = {g}, {what}: {:?}", s.invariants);
+            }
+            let (a, b) = (&runs[0].events, &runs[1].events);
+            let seq = |e: &[mechgen::runtime::Event]| e.iter().map(|e| (e.kind, e.name, e.from_mode, e.to_mode)).collect::<Vec<_>>();
+            assert_eq!(seq(a), seq(b), "{mode}, g = {g}: the events at default and at tight tolerances");
+            for (ea, eb) in a.iter().zip(b) {
+                worst = worst.max((ea.t - eb.t).abs());
+            }
+        }
+    }
+    println!("largest difference of an event time, default against tight tolerances: {worst:e}");
+    // rtol = 1e-8: the release times move with the global error (release_times_converge).
+    assert!(worst < 1e-6, "{worst:e}");
+}

@@ -372,6 +372,8 @@ pub struct ForcesReport {
     pub basis: DMatrix<f64>,
     /// `A'λ`.
     pub generalized: DVector<f64>,
+    /// The rank of `A` (of `G`) in the reaction solve.
+    pub constraint_rank: usize,
     pub rank: usize,
     pub columns: usize,
     pub determinate: bool,
@@ -432,7 +434,7 @@ where
     model.force(t, q, u, &mut force);
     let m = model.constraint_accel(mode, t, q, u, &mut a, &mut b);
     let mut rs = ReactionSolver::for_model(model, *reaction);
-    rs.solve(m, &mass, &force, &a, &b).map_err(|error| SimError::Reaction { error, at: at() })?;
+    let constraint_rank = rs.solve(m, &mass, &force, &a, &b).map_err(|error| SimError::Reaction { error, at: at() })?.rank;
     let mut fs = ForceSolver::new(model, *forces);
     let st = fs.solve(model, mode, t, q, u, rs.reaction()).map_err(|e| SimError::NonFinite {
         what: match e {
@@ -475,6 +477,7 @@ where
         x,
         basis: fs.basis().columns(0, st.columns).into_owned(),
         generalized: DVector::from_fn(n, |i, _| rs.reaction()[i]),
+        constraint_rank,
         rank: st.rank,
         columns: st.columns,
         determinate: st.determinate,

@@ -60,4 +60,4 @@ pub use simulate::{
     SimError, SimOptions, StateReport, Summary,
 };
 pub use projection::{ManifoldProjection, ProjectionError, ProjectionOptions, ProjectionStats};
-pub use stabilization::Stabilization;
+pub use stabilization::{Stabilization, AUTO_PROJECTION_TOL};

@@ -118,7 +118,7 @@ pub struct ReactionStats {
 impl ReactionStats {
     /// The figures of a mode without constraint rows.
     pub const UNCONSTRAINED: ReactionStats =
-        ReactionStats { rows: 0, rank: 0, residual_sq: 0.0, backward: BackwardError { residual_sq: 0.0, scale_sq: 0.0 }, pivoted: false };
+        ReactionStats { rows: 0, rank: 0, residual_sq: 0.0, backward: BackwardError { residual_sq: 0.0, scale_sq: 0.0, rhs_sq: 0.0 }, pivoted: false };
 
     /// `|G λ − c|₂`.
     pub fn residual(&self) -> f64 {
@@ -135,6 +135,22 @@ impl ReactionStats {
     pub fn residual_rel_sq(&self) -> f64 {
         self.backward.squared()
     }
+
+    /// The residual against the right-hand side alone, `|Ĝ μ − ĉ| / |ĉ|` (equilibrated; 0 when
+    /// both are 0, infinite for a residual with `ĉ = 0`): the error of the constraint
+    /// accelerations `A u̇ − b` relative to what they should be. Unlike the backward error it is
+    /// not made small by a huge `λ`: near a singular configuration a solve can be backward stable
+    /// and still leave the constraint accelerations wrong by O(1).
+    pub fn residual_rhs_rel(&self) -> f64 {
+        let b = &self.backward;
+        if b.rhs_sq > 0.0 {
+            (b.residual_sq / b.rhs_sq).sqrt()
+        } else if b.residual_sq == 0.0 {
+            0.0
+        } else {
+            f64::INFINITY
+        }
+    }
 }
 
 /// The backward error of [`consistency`] as the squares of its numerator, `|Ĝ μ − ĉ|²`, and
@@ -143,6 +159,8 @@ impl ReactionStats {
 pub struct BackwardError {
     pub residual_sq: f64,
     pub scale_sq: f64,
+    /// `|ĉ|²`, the right-hand side's part of `scale_sq`.
+    pub rhs_sq: f64,
 }
 
 impl BackwardError {
@@ -420,7 +438,7 @@ impl ResidualSums {
 impl Residual2 {
     /// The backward error of [`consistency`].
     pub fn backward(&self) -> BackwardError {
-        BackwardError { residual_sq: self.r2, scale_sq: self.g2 * self.mu2 + self.c2 }
+        BackwardError { residual_sq: self.r2, scale_sq: self.g2 * self.mu2 + self.c2, rhs_sq: self.c2 }
     }
 
     /// The square of the backward error of [`consistency`].
@@ -792,7 +810,7 @@ mod tests {
         let values = [0.0, -0.0, f64::MIN_POSITIVE, 1e-300, 0.5, 1.0, 3.0, 1e300, f64::MAX, f64::INFINITY, -1.0, f64::NEG_INFINITY, f64::NAN];
         for &residual_sq in &values {
             for &scale_sq in &values {
-                let b = BackwardError { residual_sq, scale_sq };
+                let b = BackwardError { residual_sq, scale_sq, rhs_sq: scale_sq };
                 assert_eq!(b.is_nan(), b.squared().is_nan(), "{b:?}");
             }
         }

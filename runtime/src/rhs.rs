@@ -180,13 +180,22 @@ where
 /// stopped as inconsistent (see [`simulate`](crate::simulate())).
 pub const CONSISTENCY_DRIFT_FACTOR: f64 = 1e3;
 
+/// Along the motion, the constraint accelerations may be wrong by at most this much relative to
+/// the right-hand side `|ĉ|` (see [`ReactionStats::residual_rhs_rel`]) before the run fails.
+/// Consistent solves stay far below it (the measured maxima, drift included, are in the README);
+/// a solve near a singular configuration that keeps a nearly dependent row with a drifted `c` gives
+/// O(1) (the redundant parallelogram through its horizontal: 18.2 against |c| ≈ 10).
+pub const CONSISTENCY_RHS_TOL: f64 = 1e-3;
+
 /// The consistency residual `|G λ − c|` at the initial and accepted states.
 pub(crate) struct ConsistencyCheck {
-    /// Bound on `|G λ − c| / |c|`: the options' at `t0`, relaxed by
+    /// Bound on the backward error: the options' at `t0`, relaxed by
     /// [`CONSISTENCY_DRIFT_FACTOR`]` · rtol` after that.
     pub(crate) tol_rel: f64,
     pub(crate) max: f64,
     pub(crate) max_rel: f64,
+    /// Largest [`ReactionStats::residual_rhs_rel`], bounded by [`CONSISTENCY_RHS_TOL`].
+    pub(crate) max_rhs_rel: f64,
     /// The accepted state `(t, stats)` beyond the bound, seen inside the integrator's step
     /// callback; the run stops there with an error.
     pub(crate) failed: Option<(f64, ReactionStats)>,
@@ -197,6 +206,8 @@ impl ConsistencyCheck {
     pub(crate) fn record(&mut self, st: ReactionStats) -> bool {
         self.max = self.max.max(st.residual());
         self.max_rel = self.max_rel.max(st.residual_rel());
-        st.residual_rel() > self.tol_rel
+        let rhs_rel = st.residual_rhs_rel();
+        self.max_rhs_rel = self.max_rhs_rel.max(rhs_rel);
+        !(st.residual_rel() <= self.tol_rel && rhs_rel <= CONSISTENCY_RHS_TOL)
     }
 }

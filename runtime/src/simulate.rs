@@ -23,8 +23,8 @@ use crate::invariants::InvariantReport;
 use crate::integrate::{
     Control, Dop853, Dopri5, IntegrateError, IntegrationStats, Integrator, IntegratorOptions, Method, Radau5, Rk4, Step, StepObserver,
 };
-use crate::projection::{ManifoldProjection, ProjectionStats};
-use crate::stabilization::Stabilization;
+use crate::projection::{ManifoldProjection, ProjectionOptions, ProjectionStats};
+use crate::stabilization::{Stabilization, AUTO_PROJECTION_TOL};
 use crate::model::{Model, ModelAllocator, ModelInfo};
 use crate::reaction::{ReactionError, ReactionOptions, ReactionStats};
 use monitor::{Monitor, StepsOutcome};
@@ -46,7 +46,8 @@ pub struct SimOptions {
     pub mode: usize,
     /// The integrator. [`Method::Rk4`] takes fixed steps of `dt`, which it then requires.
     pub method: Method,
-    /// How drift off the constraint manifold is controlled (it is reported in every case).
+    /// How drift off the constraint manifold is controlled (it is reported in every case). The
+    /// library default is [`Stabilization::None`]; the command line's is [`Stabilization::Auto`].
     pub stabilization: Stabilization,
     pub t0: f64,
     pub t_end: f64,
@@ -169,8 +170,11 @@ where
     pub final_constraint_residual: ConstraintResidual,
     /// Largest `|G λ − c|` at the initial and the accepted states.
     pub max_consistency_residual: f64,
-    /// Largest `|G λ − c| / |c|` at the initial and the accepted states.
+    /// Largest backward error of the reaction solve at the initial and the accepted states.
     pub max_consistency_residual_rel: f64,
+    /// Largest `|Ĝ μ − ĉ| / |ĉ|` there: the constraint accelerations' error relative to
+    /// themselves ([`ReactionStats::residual_rhs_rel`]).
+    pub max_consistency_residual_rhs_rel: f64,
     /// Right-hand-side evaluations whose reaction solve kept a pivot of `G` below
     /// `ReactionOptions::rank_tol_rel` (nearly dependent, not redundant, constraints: dropping the
     /// pivot would have left `G λ = c` inconsistent). Nonzero means the motion came close to a
@@ -191,6 +195,8 @@ pub enum EventKind {
     Contact,
     /// A zero of a user-declared event expression.
     User,
+    /// The rank of `A` changed inside the mode (seen at an accepted state; [`Event::ranks`]).
+    RankChange,
 }
 
 impl EventKind {
@@ -199,6 +205,7 @@ impl EventKind {
             EventKind::Release => "release",
             EventKind::Contact => "contact",
             EventKind::User => "user",
+            EventKind::RankChange => "rank_change",
         }
     }
 }
@@ -235,7 +242,7 @@ impl StopReason {
 impl fmt::Display for StopReason {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            StopReason::Contact { contact } => write!(f, "contact {contact} closed again, and there is no impact law yet"),
+            StopReason::Contact { contact } => write!(f, "contact {contact} closed (there is no impact law yet)"),
             StopReason::UserEvent { name } => write!(f, "event {name} (declared with stop = true)"),
             StopReason::Release { contact } => write!(f, "release of {contact} (no switching asked for)"),
             StopReason::ReleaseChain { contact } => {
@@ -271,6 +278,8 @@ pub struct Event {
     /// The state at the crossing.
     pub q: Vec<f64>,
     pub u: Vec<f64>,
+    /// For a rank change: the rank of `A` before and after.
+    pub ranks: Option<(usize, usize)>,
 }
 
 /// Simulates from consistent initial values in `options.mode` at `t0` to `t_end`, switching modes
@@ -365,6 +374,8 @@ where
     stopped: bool,
     /// The run stopped after a chain of releases at one instant ([`StopReason::ReleaseChain`]).
     release_chain: bool,
+    /// The rank of `A` at the segment start.
+    segment_rank: usize,
     monitor: Monitor<'a, M>,
 }
 
@@ -394,6 +405,7 @@ where
             max_rank: 0,
             stopped: false,
             release_chain: false,
+            segment_rank: 0,
             monitor: Monitor::new(model, options),
         }
     }
@@ -464,6 +476,8 @@ where
             if consistency.record(st) {
                 return Err(inconsistent(self.model, self.mode, self.t_seg, &self.x_seg, st));
             }
+            self.monitor.rank = Some(st.rank);
+            self.segment_rank = st.rank;
         }
         if self.first {
             // Along the motion, redundant constraints are consistent only up to the drift off the
@@ -502,7 +516,7 @@ where
         let (reaction, contact, target) = release_of(info, mode, i)?;
         let (q, u) = m.event_state(&self.x_seg);
         let (name, reaction) = (info.contacts[contact].name, Some(info.reactions[reaction].name));
-        m.events.push(Event { t, kind: EventKind::Release, name, reaction, from_mode: mode, to_mode: target, q, u });
+        m.events.push(Event { t, kind: EventKind::Release, name, reaction, from_mode: mode, to_mode: target, q, u, ranks: None });
         self.immediate_switches += 1;
         if self.options.switch && self.immediate_switches <= info.modes.len() {
             let choice = release::choose(self.model, self.options, mode, contact, target, t, &self.x_seg)?;
@@ -557,11 +571,22 @@ where
         let mut steps = StepsOutcome::default();
         let projection = match options.stabilization {
             Stabilization::Projection(p) => Some(ManifoldProjection::new(model, mode, p, options.reaction)),
+            Stabilization::Auto if self.info.modes[mode].rows > 0 => {
+                Some(ManifoldProjection::new(model, mode, ProjectionOptions::default(), options.reaction))
+            }
             _ => None,
         };
+        // Auto: redundant constraints (rank below the rows at the segment start) are consistent
+        // only on the constraint manifold, so their accepted states are always projected there;
+        // other modes only where the reaction solve shows the drift amplified.
+        let redundant = self.segment_rank < self.info.modes[mode].rows;
         let segment_observer = SegmentObserver {
             model,
             mode,
+            t: options.t0,
+            only_where_amplified: options.stabilization == Stabilization::Auto && !redundant,
+            rhs_at_accepted_state: I::RHS_AT_ACCEPTED_STATE,
+            evaluated_here: false,
             projection,
             projections: &mut self.projections,
             monitor: &mut self.monitor,
@@ -585,12 +610,31 @@ where
             return Err(e);
         }
         if let Some((t, st)) = self.monitor.consistency.failed {
-            return Err(inconsistent(self.model, mode, t, integrator.state(), st));
+            return Err(self.inconsistent_along(t, integrator.state(), st));
         }
         if steps.observer_stop {
             self.stopped = true;
         }
         self.end_segment(steps.pending, outcome.t, integrator.state(), observer)
+    }
+
+    /// The error of a consistency check that failed at an accepted state `(t, x)`: a singular
+    /// configuration when the rank of `A` there differs from the segment start's, or when the
+    /// backward error passed and only the constraint accelerations came out wrong (a solve
+    /// amplified by a nearly dependent row); otherwise plain inconsistency.
+    fn inconsistent_along(&self, t: f64, x: &OVector<f64, M::X>, st: ReactionStats) -> SimError {
+        let backward_ok = st.residual_rel() <= self.monitor.consistency.tol_rel;
+        if st.rank != self.segment_rank || backward_ok {
+            return SimError::SingularConfiguration {
+                residual_rhs_rel: st.residual_rhs_rel(),
+                backward: st.residual_rel(),
+                rank: st.rank,
+                rank_at_start: self.segment_rank,
+                rows: st.rows,
+                at: StateReport::from_state(self.model, self.mode, t, x),
+            };
+        }
+        inconsistent(self.model, self.mode, t, x, st)
     }
 
     fn add_stats(&mut self, s: IntegrationStats) {
@@ -682,7 +726,7 @@ where
                     EventKind::Contact => StopReason::Contact { contact: e.name },
                     EventKind::User => StopReason::UserEvent { name: e.name },
                     EventKind::Release if self.release_chain => StopReason::ReleaseChain { contact: e.name },
-                    EventKind::Release => StopReason::Release { contact: e.name },
+                    EventKind::Release | EventKind::RankChange => StopReason::Release { contact: e.name },
                 }
             })
         };
@@ -700,7 +744,7 @@ where
             stabilization: self.options.stabilization,
             steps: self.stats.accepted,
             rejected: self.stats.rejected,
-            rhs_evals: self.stats.rhs_evals,
+            rhs_evals: self.stats.rhs_evals + m.extra_evals,
             jacobians: self.stats.jacobians,
             decompositions: self.stats.decompositions,
             projections: self.projections.count,
@@ -718,6 +762,7 @@ where
             final_constraint_residual,
             max_consistency_residual: m.consistency.max,
             max_consistency_residual_rel: m.consistency.max_rel,
+            max_consistency_residual_rhs_rel: m.consistency.max_rhs_rel,
             min_rank,
             max_rank,
             init,
@@ -748,6 +793,14 @@ where
 {
     model: &'a M,
     mode: usize,
+    /// The time of the state `evaluated_here` refers to.
+    t: f64,
+    /// [`Stabilization::Auto`]: project only where the reaction shows the drift amplified.
+    only_where_amplified: bool,
+    /// [`Integrator::RHS_AT_ACCEPTED_STATE`] of the segment's integrator.
+    rhs_at_accepted_state: bool,
+    /// `rhs` was evaluated here at the accepted state (and the state was not moved since).
+    evaluated_here: bool,
     projection: Option<ManifoldProjection<M>>,
     projections: &'r mut Projections,
     monitor: &'r mut Monitor<'a, M>,
@@ -762,9 +815,23 @@ where
     O: FnMut(f64, usize, &OVector<f64, M::Q>, &OVector<f64, M::U>) -> Control,
 {
     fn project(&mut self, t: f64, x: &mut OVector<f64, M::X>) -> Result<bool, SimError> {
+        self.evaluated_here = false;
         let Some(p) = self.projection.as_mut() else {
             return Ok(false);
         };
+        if self.only_where_amplified {
+            let m = &mut *self.monitor;
+            if !self.rhs_at_accepted_state {
+                self.rhs.borrow_mut().eval(t, x, &mut m.xdot)?;
+                m.extra_evals += 1;
+                (self.evaluated_here, self.t) = (true, t);
+            }
+            let amplified = self.rhs.borrow().last.is_some_and(|st| !(st.residual_rhs_rel() <= AUTO_PROJECTION_TOL));
+            if !amplified {
+                return Ok(false);
+            }
+            self.evaluated_here = false;
+        }
         let m = &mut *self.monitor;
         m.set_state(x);
         let st = p.project(self.model, t, &mut m.q, &mut m.u).map_err(|error| SimError::Projection {
@@ -777,6 +844,17 @@ where
     }
 
     fn accepted(&mut self, step: &Step<'_, M::X>) -> Control {
+        // The checks need the reaction at the accepted state.
+        let current = self.rhs_at_accepted_state || (self.evaluated_here && self.t == step.t_new);
+        if !current {
+            let m = &mut *self.monitor;
+            if let Err(e) = self.rhs.borrow_mut().eval(step.t_new, step.x_new, &mut m.xdot) {
+                self.steps.failure = Some(e);
+                return Control::Stop;
+            }
+            m.extra_evals += 1;
+        }
+        self.evaluated_here = false;
         self.monitor.accepted_step(self.mode, step, self.rhs, self.observer, self.steps)
     }
 }

@@ -2,6 +2,13 @@
 //! the reaction formula alone only enforces at acceleration level (`A u̇ = b`), so that position
 //! and velocity residuals drift with the integration error.
 //!
+//! - [`Stabilization::Auto`] (the default): as `None`, except that an accepted state is projected
+//!   (as with `Projection`) where the reaction solve shows the drift amplified: where the
+//!   constraint accelerations come out wrong by more than [`AUTO_PROJECTION_TOL`] of themselves
+//!   (`ReactionStats::residual_rhs_rel`). That happens near a singular configuration of redundant
+//!   constraints, where `λ` along a nearly dependent row is the drift divided by a vanishing
+//!   pivot; on the manifold the same solve is exact, so projecting there carries the motion
+//!   through the rank drop (the redundant parallelogram through its horizontal).
 //! - [`Stabilization::None`]: the drift is only tracked (every run summary reports it).
 //! - [`Stabilization::Baumgarte`]: the acceleration-level constraints are replaced by stable
 //!   linear differential equations of the residuals, `φ̈ + 2α φ̇ + β² φ = 0` for position
@@ -17,10 +24,17 @@ use nalgebra::allocator::Allocator;
 use nalgebra::{DefaultAllocator, Dim, OVector};
 use std::fmt;
 
+/// `Stabilization::Auto` projects an accepted state whose constraint accelerations are wrong by
+/// more than this, relative to themselves. A well-posed motion stays far below it (measured in the
+/// README, "What a run certifies"); a drift amplified near a singular configuration reaches O(1).
+pub const AUTO_PROJECTION_TOL: f64 = 1e-6;
+
 /// How the drift off the constraint manifold is controlled.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub enum Stabilization {
+    /// Projection only where the drift is amplified (see the module documentation).
     #[default]
+    Auto,
     None,
     Baumgarte {
         /// Damping gain (1/time): `2α` on `φ̇` of position rows, `α` on `r` of velocity rows.
@@ -33,10 +47,11 @@ pub enum Stabilization {
 
 impl Stabilization {
     /// Names on the command line and in reports.
-    pub const NAMES: [&'static str; 3] = ["none", "baumgarte", "projection"];
+    pub const NAMES: [&'static str; 4] = ["auto", "none", "baumgarte", "projection"];
 
     pub fn name(&self) -> &'static str {
         match self {
+            Stabilization::Auto => "auto",
             Stabilization::None => "none",
             Stabilization::Baumgarte { .. } => "baumgarte",
             Stabilization::Projection(_) => "projection",

@@ -148,6 +148,17 @@ pub enum SimError {
         gap_accel: f64,
         at: StateReport,
     },
+    /// The constraints became (nearly) dependent along the motion, and the reaction solve at an
+    /// accepted state left the constraint accelerations wrong by `residual_rhs_rel` of themselves
+    /// although its backward error is `backward`: `λ` amplified by the near-dependence.
+    SingularConfiguration {
+        residual_rhs_rel: f64,
+        backward: f64,
+        rank: usize,
+        rank_at_start: usize,
+        rows: usize,
+        at: StateReport,
+    },
     Init(InitError),
     InvalidInput(String),
 }
@@ -164,6 +175,13 @@ impl fmt::Display for SimError {
                 f,
                 "the release of contact {contact} is not admissible: in mode '{target}' its gap would close at once \
                  (gap acceleration {gap_accel:e}), and no mode keeping part of the contact has its unilateral conditions hold {at}"
+            ),
+            SimError::SingularConfiguration { residual_rhs_rel, backward, rank, rank_at_start, rows, at } => write!(
+                f,
+                "the motion reached a singular configuration of the constraints: the constraint accelerations are wrong by \
+                 {residual_rhs_rel:.3e} of themselves (backward error {backward:.1e}: the reaction is amplified by nearly dependent rows), \
+                 rank of A {rank} of {rows} rows, {rank_at_start} at the start of the mode; the method cannot carry the motion through \
+                 this configuration (try --method dop853 or dopri5 with --stabilization projection, or a smaller --rtol) {at}"
             ),
             SimError::Init(e) => write!(f, "{e}"),
             SimError::InvalidInput(s) => write!(f, "invalid input: {s}"),

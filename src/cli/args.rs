@@ -122,7 +122,7 @@ impl RunArgs {
             rtol: 1e-8,
             atol: 1e-10,
             dt: None,
-            stabilization: Stabilization::None,
+            stabilization: Stabilization::Auto,
             sets: Vec::new(),
             backend: Backend::Generated,
             no_switch: false,
@@ -260,6 +260,7 @@ struct StabilizationChoice {
 impl StabilizationChoice {
     fn set_name(&mut self, v: &str) -> Result<(), CliError> {
         self.named = Some(match v {
+            "auto" => Stabilization::Auto,
             "none" => Stabilization::None,
             "baumgarte" => Stabilization::baumgarte(DEFAULT_BAUMGARTE_GAIN),
             "projection" => Stabilization::Projection(ProjectionOptions::default()),
@@ -695,7 +696,7 @@ mod tests {
             Command::Run(r) => r,
             other => panic!("{other:?}"),
         };
-        assert_eq!(run(&["run", "x"]).stabilization, Stabilization::None);
+        assert_eq!(run(&["run", "x"]).stabilization, Stabilization::Auto);
         assert_eq!(run(&["run", "x", "--stabilization", "none"]).stabilization, Stabilization::None);
         assert!(matches!(run(&["run", "x", "--stabilization=projection"]).stabilization, Stabilization::Projection(_)));
         assert_eq!(

@@ -94,9 +94,12 @@ Options (also accepted as --name=value):
   --atol A             absolute tolerance, >= 0 (default 1e-10; not used by rk4)
   --dt H               initial step, > 0 (default: chosen automatically); the fixed step of rk4
   --stabilization S    how drift off the constraint manifold is controlled (it is reported in
-                       every case): none (default); baumgarte (A u' = b - 2 alpha r - beta^2 phi,
-                       gains from --baumgarte, default 10); projection (the state projected onto
-                       phi = 0 and r = 0 after every accepted step, least change in the M metric)
+                       every case): auto (default: none, except that an accepted state is
+                       projected where the reaction solve shows the drift amplified, near a
+                       singular configuration); none; baumgarte (A u' = b - 2 alpha r - beta^2
+                       phi, gains from --baumgarte, default 10); projection (the state projected
+                       onto phi = 0 and r = 0 after every accepted step, least change in the M
+                       metric)
   --baumgarte A[,B]    Baumgarte gains alpha = A and beta = B, > 0 (B = A if left out); implies
                        --stabilization baumgarte
   --set NAME=VALUE     set a parameter of the model by name (repeatable)
@@ -118,6 +121,17 @@ The summary reports, besides the final state: steps, rejected steps, right-hand 
 Jacobians and LU decompositions (radau5), projections, and the drift: the largest position and
 velocity residuals over the run (JSON: drift.max, also max_constraint_residual) and at its end
 (drift.final).
+
+What a run certifies (exit 1, after the summary or with the time, mode and state, when one fails):
+  - it reached t_end, unless a stop was asked for (--no-switch, an event with stop = true);
+    otherwise 'stopped at t = ...: reason' (JSON: stopped_early);
+  - at every accepted state the reaction solve is consistent: a small backward error AND
+    constraint accelerations right to 1e-3 of themselves (a huge lambda cannot hide a residual);
+  - every declared invariant ([[invariants]]) stays within its tolerance (JSON: invariants);
+  - a release continues only in a mode where the released contact really opens, or keeps part of
+    the contact (rolling turns into sliding) where it would otherwise close at once;
+  - a released contact closes only after its gap opened beyond the run's noise and then
+    approaches for real; a rank change of A inside a mode is recorded as an event (rank_change).
 
 Exit codes: 0 success, 1 simulation failure, 2 bad input.
 ";

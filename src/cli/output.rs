@@ -53,7 +53,7 @@ fn state_json(s: &StateValues) -> Value {
 /// `{"name": ..}`, with the gains of Baumgarte and the tolerances of the projection.
 pub fn stabilization_json(s: &Stabilization) -> Value {
     match *s {
-        Stabilization::None => json!({ "name": s.name() }),
+        Stabilization::None | Stabilization::Auto => json!({ "name": s.name() }),
         Stabilization::Baumgarte { alpha, beta } => json!({ "name": s.name(), "alpha": num(alpha), "beta": num(beta) }),
         Stabilization::Projection(p) => json!({
             "name": s.name(),
@@ -122,6 +122,7 @@ pub fn json(r: &RunReport) -> String {
         "rank": { "min": r.min_rank, "max": r.max_rank, "rows": r.mode_rows },
         "consistency_residual": num(r.consistency_residual),
         "consistency_residual_rel": num(r.consistency_residual_rel),
+        "consistency_residual_rhs_rel": num(r.consistency_residual_rhs_rel),
         "events": r.events.iter().map(|e| json!({
             "t": num(e.t),
             "kind": e.kind,
@@ -129,6 +130,8 @@ pub fn json(r: &RunReport) -> String {
             "reaction": e.reaction,
             "from_mode": e.from_mode,
             "to_mode": e.to_mode,
+            "rank_before": e.ranks.map(|r| r.0),
+            "rank_after": e.ranks.map(|r| r.1),
             "q": object(&e.q),
         })).collect::<Vec<_>>(),
         "indeterminate": r.indeterminate,
@@ -302,7 +305,12 @@ pub fn human(r: &RunReport) -> String {
     line(
         &mut s,
         "reaction consistency",
-        format!("max |G lambda - c| = {} (backward error {})", e3(r.consistency_residual), e3(r.consistency_residual_rel)),
+        format!(
+            "max |G lambda - c| = {} (backward error {}, relative to c {})",
+            e3(r.consistency_residual),
+            e3(r.consistency_residual_rel),
+            e3(r.consistency_residual_rhs_rel)
+        ),
     );
     if r.final_mode != r.mode {
         line(&mut s, "final mode", r.final_mode.to_string());
@@ -317,9 +325,10 @@ pub fn human(r: &RunReport) -> String {
         line(&mut s, "gap grazes", format!("{} (a gap touched 0 without approaching beyond the run's noise; not closures)", r.gap_grazes));
     }
     for (i, e) in r.events.iter().enumerate() {
-        let what = match e.reaction {
-            Some(re) => format!("{} {} ({} fails)", e.kind, e.name, re),
-            None => format!("{} {}", e.kind, e.name),
+        let what = match (e.reaction, e.ranks) {
+            (Some(re), _) => format!("{} {} ({} fails)", e.kind, e.name, re),
+            (None, Some((before, after))) => format!("rank of A {before} -> {after} in"),
+            (None, None) => format!("{} {}", e.kind, e.name),
         };
         let q = e.q.iter().map(|(k, v)| format!("{k} = {}", h(*v))).collect::<Vec<_>>().join(", ");
         line(&mut s, if i == 0 { "events" } else { "" }, format!("t = {}: {what}, {} -> {}; {q}", h(e.t), e.from_mode, e.to_mode));

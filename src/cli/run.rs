@@ -75,6 +75,7 @@ pub struct RunReport {
     pub max_rank: usize,
     pub consistency_residual: f64,
     pub consistency_residual_rel: f64,
+    pub consistency_residual_rhs_rel: f64,
     /// The CSV written, and its data rows.
     pub csv: Option<(String, usize)>,
     pub final_mode: &'static str,
@@ -123,6 +124,8 @@ pub struct EventReport {
     pub from_mode: &'static str,
     pub to_mode: &'static str,
     pub q: Named,
+    /// For a rank change: the rank of `A` before and after.
+    pub ranks: Option<(usize, usize)>,
 }
 
 /// Extra CSV columns of a model with contacts: every reaction component, every condition and
@@ -140,8 +143,8 @@ fn force_columns(info: &ModelInfo) -> Vec<String> {
     cols
 }
 
-/// Values for [`force_columns`] at a state.
-fn force_values<M: Model>(model: &M, mode: usize, t: f64, q: &OVector<f64, M::Q>, u: &OVector<f64, M::U>) -> Vec<f64>
+/// Values for [`force_columns`] at a state, and the rank of `A` there.
+fn force_values<M: Model>(model: &M, mode: usize, t: f64, q: &OVector<f64, M::Q>, u: &OVector<f64, M::U>) -> (Vec<f64>, Option<usize>)
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
@@ -160,7 +163,7 @@ where
         let g = report.as_ref().and_then(|f| f.gaps.iter().find(|g| g.contact == c.name));
         out.push(g.map_or(f64::NAN, |g| g.value));
     }
-    out
+    (out, report.map(|r| r.constraint_rank))
 }
 
 /// Checks `args` against the compiled models (or reads the model file it names) and runs the
@@ -401,6 +404,7 @@ impl ModelVisitor for Runner<'_> {
                 .collect();
             if with_forces {
                 header.extend(force_columns(info));
+                header.push("rank".into());
                 header.push("mode".into());
             }
             if let Err(e) = f.line(header.iter().map(String::as_str)) {
@@ -415,15 +419,18 @@ impl ModelVisitor for Runner<'_> {
             }
             if let Some(f) = csv.as_mut() {
                 model.outputs(t, q, u, &mut outputs);
-                let forces = if with_forces { force_values(&model, mode_now, t, q, u) } else { Vec::new() };
-                let mode_cell = with_forces.then(|| info.modes[mode_now].name.to_string());
+                let (forces, rank) = if with_forces { force_values(&model, mode_now, t, q, u) } else { (Vec::new(), None) };
+                let mode_cells = with_forces
+                    .then(|| [rank.map_or_else(|| "NaN".to_string(), |r| r.to_string()), info.modes[mode_now].name.to_string()])
+                    .into_iter()
+                    .flatten();
                 let cells = std::iter::once(t)
                     .chain(q.iter().copied())
                     .chain(u.iter().copied())
                     .chain(outputs.iter().copied())
                     .chain(forces)
                     .map(csv_number)
-                    .chain(mode_cell);
+                    .chain(mode_cells);
                 if let Err(e) = f.line(cells) {
                     write_error = Some(e);
                     return Control::Stop;
@@ -499,6 +506,7 @@ impl ModelVisitor for Runner<'_> {
             max_rank: summary.max_rank,
             consistency_residual: summary.max_consistency_residual,
             consistency_residual_rel: summary.max_consistency_residual_rel,
+            consistency_residual_rhs_rel: summary.max_consistency_residual_rhs_rel,
             csv: csv_report,
             final_mode: summary.final_mode_name,
             events: summary
@@ -512,6 +520,7 @@ impl ModelVisitor for Runner<'_> {
                     from_mode: info.modes[e.from_mode].name,
                     to_mode: info.modes[e.to_mode].name,
                     q: named(info.coordinates, &e.q),
+                    ranks: e.ranks,
                 })
                 .collect(),
             indeterminate: summary.indeterminate,

@@ -339,6 +339,9 @@ impl<X: Dim> Integrator<X> for Dop853<X>
 where
     DefaultAllocator: Allocator<X>,
 {
+    // stages 14–16 of the dense output come after f(t_new, x_new).
+    const RHS_AT_ACCEPTED_STATE: bool = false;
+
     fn new(dim: X, options: IntegratorOptions) -> Self {
         let z = || OVector::<f64, X>::zeros_generic(dim, U1);
         Self {

@@ -92,6 +92,9 @@ impl<X: Dim> Integrator<X> for Dopri5<X>
 where
     DefaultAllocator: Allocator<X>,
 {
+    // FSAL: stage 7 is f(t_new, x_new).
+    const RHS_AT_ACCEPTED_STATE: bool = true;
+
     fn new(dim: X, options: IntegratorOptions) -> Self {
         let z = || OVector::<f64, X>::zeros_generic(dim, U1);
         Self {

@@ -287,6 +287,9 @@ impl<X: Dim> Integrator<X> for Radau5<X>
 where
     DefaultAllocator: Allocator<X>,
 {
+    // f at the new state is evaluated after the observer.
+    const RHS_AT_ACCEPTED_STATE: bool = false;
+
     fn new(dim: X, options: IntegratorOptions) -> Self {
         let z = || OVector::<f64, X>::zeros_generic(dim, U1);
         let n = dim.value();

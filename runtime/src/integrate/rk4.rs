@@ -62,6 +62,9 @@ impl<X: Dim> Integrator<X> for Rk4<X>
 where
     DefaultAllocator: Allocator<X>,
 {
+    // f(t_new, x_new) is evaluated for the dense output.
+    const RHS_AT_ACCEPTED_STATE: bool = true;
+
     fn new(dim: X, options: IntegratorOptions) -> Self {
         let z = || OVector::<f64, X>::zeros_generic(dim, U1);
         Self {

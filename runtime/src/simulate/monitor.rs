@@ -113,6 +113,12 @@ where
     pub(super) x_event: OVector<f64, M::X>,
     pub(super) events: Vec<Event>,
     pub(super) stop_event: Option<usize>,
+    /// The rank of `A` at the last accepted state of the segment (a change is an event).
+    pub(super) rank: Option<usize>,
+    /// Right-hand sides evaluated at accepted states for the checks (integrators whose last
+    /// evaluation is elsewhere), and the derivative they give.
+    pub(super) extra_evals: usize,
+    pub(super) xdot: OVector<f64, M::X>,
     pub(super) indeterminate: bool,
     pub(super) last_reported: Option<f64>,
     /// Index `k` of the next sample time `t0 + k·sample`.
@@ -133,7 +139,13 @@ where
             info,
             options,
             span: options.t_end - options.t0,
-            consistency: ConsistencyCheck { tol_rel: options.reaction.consistency_tol_rel, max: 0.0, max_rel: 0.0, failed: None },
+            consistency: ConsistencyCheck {
+                tol_rel: options.reaction.consistency_tol_rel,
+                max: 0.0,
+                max_rel: 0.0,
+                max_rhs_rel: 0.0,
+                failed: None,
+            },
             drift: Drift::new(model),
             invariants: InvariantCheck::new(model),
             fns,
@@ -154,6 +166,9 @@ where
             x_event: OVector::zeros_generic(d.x, U1),
             events: Vec::new(),
             stop_event: None,
+            rank: None,
+            extra_evals: 0,
+            xdot: OVector::zeros_generic(d.x, U1),
             indeterminate: false,
             last_reported: None,
             k_sample: 1,
@@ -216,12 +231,14 @@ where
     where
         O: FnMut(f64, usize, &OVector<f64, M::Q>, &OVector<f64, M::U>) -> Control,
     {
-        // The last evaluation of a Dormand–Prince step (FSAL) is at the accepted state.
+        // The reaction at the accepted state (the segment observer made sure `rhs` was last
+        // evaluated there).
         if let Some(st) = rhs.borrow().last {
             if self.consistency.record(st) {
                 self.consistency.failed = Some((step.t_new, st));
                 return Ok(Control::Stop);
             }
+            self.record_rank(mode, step.t_new, step.x_new, st.rank);
         }
         self.set_state(step.x_new);
         self.drift.track(self.model, mode, step.t_new, &self.q, &self.u);
@@ -245,6 +262,17 @@ where
         std::mem::swap(&mut self.g_old, &mut self.g_new);
         self.det_old = det_new;
         Ok(Control::Continue)
+    }
+
+    /// A change of the rank of `A` inside the mode (a singular configuration, or leaving one) is an
+    /// event: [`EventKind::RankChange`] at the accepted state where it is first seen.
+    pub(super) fn record_rank(&mut self, mode: usize, t: f64, x: &OVector<f64, M::X>, rank: usize) {
+        if let Some(before) = self.rank.filter(|&r| r != rank) {
+            let (q, u) = self.event_state(x);
+            let name = self.info.modes[mode].name;
+            self.events.push(Event { t, kind: EventKind::RankChange, name, reaction: None, from_mode: mode, to_mode: mode, q, u, ranks: Some((before, rank)) });
+        }
+        self.rank = Some(rank);
     }
 
     /// Locates the crossings of the event functions in the step, earliest first, and records each
@@ -328,7 +356,7 @@ where
             let e = &info.events[i - ev_off];
             (EventKind::User, e.name, None, mode, e.stop)
         };
-        self.events.push(Event { t, kind, name, reaction, from_mode: mode, to_mode, q, u });
+        self.events.push(Event { t, kind, name, reaction, from_mode: mode, to_mode, q, u, ranks: None });
         if stops_run {
             self.stop_event = Some(self.events.len() - 1);
         }

@@ -249,3 +249,46 @@ fn dop853() {
 fn radau5() {
     check::<Radau5<U2>>(Method::Radau5);
 }
+
+/// `Integrator::RHS_AT_ACCEPTED_STATE`: whether the last right-hand side evaluated before the
+/// observer sees an accepted state is `f(t_new, x_new)` (the runtime's checks at accepted states
+/// rely on it, or evaluate again). Every step of a pendulum run, for every method.
+fn last_rhs_is_at_the_accepted_state<I: Integrator<U2>>(method: Method) -> bool {
+    use std::cell::Cell;
+    let last = Cell::new((f64::NAN, Vector2::new(f64::NAN, f64::NAN)));
+    struct Watch<'c> {
+        last: &'c Cell<(f64, Vector2<f64>)>,
+        at_project: bool,
+        at_accepted: bool,
+    }
+    impl StepObserver<U2, Infallible> for &mut Watch<'_> {
+        fn project(&mut self, t: f64, x: &mut Vector2<f64>) -> Result<bool, Infallible> {
+            let (tl, xl) = self.last.get();
+            self.at_project &= tl == t && xl == *x;
+            Ok(false)
+        }
+        fn accepted(&mut self, step: &Step<'_, U2>) -> Control {
+            let (tl, xl) = self.last.get();
+            self.at_accepted &= tl == step.t_new && xl == *step.x_new;
+            Control::Continue
+        }
+    }
+    let mut watch = Watch { last: &last, at_project: true, at_accepted: true };
+    let mut integrator = I::new(U2, options(method));
+    integrator
+        .integrate(0.0, &Vector2::new(1.0, 0.0), 2.0, |t, y: &Vector2<f64>, dy: &mut Vector2<f64>| {
+            last.set((t, *y));
+            pendulum(t, y, dy)
+        }, &mut watch)
+        .unwrap();
+    assert_eq!(watch.at_project, watch.at_accepted, "{method:?}: without a projection both see the same evaluation");
+    watch.at_accepted
+}
+
+#[test]
+fn rhs_at_accepted_state_is_what_each_method_declares() {
+    assert_eq!(last_rhs_is_at_the_accepted_state::<Rk4<U2>>(Method::Rk4), Rk4::<U2>::RHS_AT_ACCEPTED_STATE);
+    assert_eq!(last_rhs_is_at_the_accepted_state::<Dopri5<U2>>(Method::Dopri5), Dopri5::<U2>::RHS_AT_ACCEPTED_STATE);
+    assert_eq!(last_rhs_is_at_the_accepted_state::<Dop853<U2>>(Method::Dop853), Dop853::<U2>::RHS_AT_ACCEPTED_STATE);
+    assert_eq!(last_rhs_is_at_the_accepted_state::<Radau5<U2>>(Method::Radau5), Radau5::<U2>::RHS_AT_ACCEPTED_STATE);
+}

@@ -182,7 +182,9 @@ pub const CONSISTENCY_DRIFT_FACTOR: f64 = 1e3;
 
 /// Along the motion, the constraint accelerations may be wrong by at most this much relative to
 /// the right-hand side `|ĉ|` (see [`ReactionStats::residual_rhs_rel`]) before the run fails.
-/// Consistent solves stay far below it (the measured maxima, drift included, are in the README);
+/// Consistent solves stay far below it: at default tolerances without projection, the seed's S1
+/// reaches 2.0e-10 and S2 2.8e-10 over t = 0..10, drift included (`mechgen run sphere_skew_lines
+/// --mode S1 --stabilization none`, 2026-12-16);
 /// a solve near a singular configuration that keeps a nearly dependent row with a drifted `c` gives
 /// O(1) (the redundant parallelogram through its horizontal: 18.2 against |c| ≈ 10).
 pub const CONSISTENCY_RHS_TOL: f64 = 1e-3;

@@ -519,11 +519,7 @@ where
         m.events.push(Event { t, kind: EventKind::Release, name, reaction, from_mode: mode, to_mode: target, q, u, ranks: None });
         self.immediate_switches += 1;
         if self.options.switch && self.immediate_switches <= info.modes.len() {
-            let choice = release::choose(self.model, self.options, mode, contact, target, t, &self.x_seg)?;
-            if let Some(e) = self.monitor.events.last_mut() {
-                e.to_mode = choice.mode;
-            }
-            self.mode = choice.mode;
+            self.switch_after_release(contact, target)?;
             return Ok(Some(SegmentEnd::Switch));
         }
         m.stop_event = Some(m.events.len() - 1);
@@ -532,6 +528,18 @@ where
             observer(t, mode, &m.q, &m.u);
         }
         Ok(Some(SegmentEnd::Done))
+    }
+
+    /// The release of `contact` (its event the last recorded) at `(t_seg, x_seg)`: the next
+    /// segment's mode is `target`, or the mode [`release::choose`] finds instead, which the event
+    /// then names as its `to_mode`.
+    fn switch_after_release(&mut self, contact: usize, target: usize) -> Result<(), SimError> {
+        let choice = release::choose(self.model, self.options, self.mode, contact, target, self.t_seg, &self.x_seg)?;
+        if let Some(e) = self.monitor.events.last_mut() {
+            e.to_mode = choice.mode;
+        }
+        self.mode = choice.mode;
+        Ok(())
     }
 
     /// Integrates the segment with a fresh integrator of `options.method`, then decides how it
@@ -664,11 +672,7 @@ where
                 self.x_seg.copy_from(&m.x_event);
                 m.t_event = None;
                 self.t_seg = te;
-                let choice = release::choose(self.model, self.options, self.mode, contact, target, te, &self.x_seg)?;
-                if let Some(e) = self.monitor.events.last_mut() {
-                    e.to_mode = choice.mode;
-                }
-                self.mode = choice.mode;
+                self.switch_after_release(contact, target)?;
                 return Ok(SegmentEnd::Switch);
             }
             _ => {}
@@ -726,6 +730,7 @@ where
                     EventKind::Contact => StopReason::Contact { contact: e.name },
                     EventKind::User => StopReason::UserEvent { name: e.name },
                     EventKind::Release if self.release_chain => StopReason::ReleaseChain { contact: e.name },
+                    // A rank change never ends a run; it shares the arm only to keep the match total.
                     EventKind::Release | EventKind::RankChange => StopReason::Release { contact: e.name },
                 }
             })

@@ -25,8 +25,9 @@ use nalgebra::{DefaultAllocator, Dim, OVector};
 use std::fmt;
 
 /// `Stabilization::Auto` projects an accepted state whose constraint accelerations are wrong by
-/// more than this, relative to themselves. A well-posed motion stays far below it (measured in the
-/// README, "What a run certifies"); a drift amplified near a singular configuration reaches O(1).
+/// more than this, relative to themselves. A well-posed motion stays far below it (the seed's S1
+/// and S2 at default tolerances: 2e-10 and 3e-10, see `CONSISTENCY_RHS_TOL`); a drift amplified
+/// near a singular configuration reaches O(1).
 pub const AUTO_PROJECTION_TOL: f64 = 1e-6;
 
 /// How the drift off the constraint manifold is controlled.

@@ -100,8 +100,9 @@ pub struct StopReport {
 }
 
 impl RunReport {
-    /// Why the run's answer is not complete, if it is not: a stop before `t_end` that was not
-    /// asked for. The command prints the report, then exits 1 with this message.
+    /// Why the run's answer cannot be trusted, if it cannot: a stop before `t_end` that was not
+    /// asked for, a declared invariant that failed. The command prints the report, then exits 1
+    /// with this message.
     pub fn failure(&self) -> Option<String> {
         let mut why = Vec::new();
         if let Some(stop) = self.stopped_early.as_ref().filter(|s| !s.requested) {

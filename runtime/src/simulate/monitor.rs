@@ -300,18 +300,17 @@ where
                 Ok(None) => return Ok(None),
                 Err(e) => return Err(self.locate_failure(e, mode, step)),
             };
-            if self.record_crossing(mode, step, crossing, out)? {
+            let outcome = self.record_crossing(mode, step, crossing, out)?;
+            if outcome == CrossingOutcome::EndsSegment {
                 return Ok(Some(crossing.t));
             }
             // Go on looking for later crossings in the rest of the step.
             t_from = crossing.t;
             self.g_from.copy_from_slice(self.locator.values_after());
-            let (off, end) = (self.fns.gap_off, self.fns.ev_off);
-            if (off..end).contains(&crossing.index) && self.gaps.take_graze() {
-                // A graze: the gap is watched with its margin again, from the crossing on.
-                let c = crossing.index - off;
-                self.g_from[crossing.index] += self.gaps.margin[c];
-                self.g_new[crossing.index] += self.gaps.margin[c];
+            if let CrossingOutcome::Graze { contact } = outcome {
+                // The gap is watched with its margin again, from the crossing on.
+                self.g_from[crossing.index] += self.gaps.margin[contact];
+                self.g_new[crossing.index] += self.gaps.margin[contact];
             }
         }
     }
@@ -327,9 +326,16 @@ where
         }
     }
 
-    /// Records the [`Event`] of `crossing`; `true` if it ends the segment: a release (with
-    /// `switch`, `out.pending` says where to continue), a re-contact, a stopping user event.
-    fn record_crossing(&mut self, mode: usize, step: &Step<'_, M::X>, crossing: Crossing, out: &mut StepsOutcome) -> Result<bool, SimError> {
+    /// Records the [`Event`] of `crossing`, and whether it ends the segment: a release (with
+    /// `switch`, `out.pending` says where to continue), a closure, a stopping user event. An armed
+    /// gap that touches 0 without approaching is a graze: no event.
+    fn record_crossing(
+        &mut self,
+        mode: usize,
+        step: &Step<'_, M::X>,
+        crossing: Crossing,
+        out: &mut StepsOutcome,
+    ) -> Result<CrossingOutcome, SimError> {
         let (info, t, i) = (self.info, crossing.t, crossing.index);
         let (gap_off, ev_off) = (self.fns.gap_off, self.fns.ev_off);
         step.interpolate(t, &mut self.xb);
@@ -348,7 +354,7 @@ where
                 if !(rate < -self.gaps.rate_tol) {
                     // No approach beyond the run's noise: a graze, not a closure.
                     self.gaps.graze(c);
-                    return Ok(false);
+                    return Ok(CrossingOutcome::Graze { contact: c });
                 }
             }
             (EventKind::Contact, info.contacts[c].name, None, mode, true)
@@ -360,7 +366,7 @@ where
         if stops_run {
             self.stop_event = Some(self.events.len() - 1);
         }
-        Ok(stops_run || kind == EventKind::Release)
+        Ok(if stops_run || kind == EventKind::Release { CrossingOutcome::EndsSegment } else { CrossingOutcome::Recorded })
     }
 
     /// `dg/dt` of the gap of contact `c` at `t` in the step, by a central difference on the dense
@@ -458,6 +464,17 @@ where
     }
 }
 
+/// What a located crossing did to the segment.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum CrossingOutcome {
+    /// A release, a closure or a stopping user event: the segment ends at the crossing.
+    EndsSegment,
+    /// An event that the segment goes on after (a user event without `stop`).
+    Recorded,
+    /// An armed gap of `contact` touched 0 without approaching: not a closure.
+    Graze { contact: usize },
+}
+
 /// The noise of a run that a gap must rise above before its return to 0 counts as a closure:
 /// a multiple of the largest constraint drift seen (and of `atol`), see [`GapWatch`].
 pub(super) const GAP_NOISE_FACTOR: f64 = 100.0;
@@ -489,8 +506,6 @@ pub(super) struct GapWatch {
     pub(super) rate_tol: f64,
     /// Grazes counted over the run.
     pub(super) grazes: usize,
-    /// A graze was just recorded (read by `take_graze`).
-    grazed: bool,
     /// Raw gap values at a trial state.
     values: Vec<f64>,
 }
@@ -503,7 +518,6 @@ impl GapWatch {
             margin: vec![0.0; contacts],
             rate_tol: 0.0,
             grazes: 0,
-            grazed: false,
             values: vec![0.0; contacts],
         }
     }
@@ -543,10 +557,5 @@ impl GapWatch {
     fn graze(&mut self, c: usize) {
         self.armed[c] = false;
         self.grazes += 1;
-        self.grazed = true;
-    }
-
-    fn take_graze(&mut self) -> bool {
-        std::mem::take(&mut self.grazed)
     }
 }

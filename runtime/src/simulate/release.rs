@@ -119,9 +119,7 @@ where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
     let d = model.dims();
-    let mut rhs = ModeRhs::new(model, mode, options.reaction);
-    let mut xdot = OVector::<f64, M::X>::zeros_generic(d.x, U1);
-    rhs.eval(t, x, &mut xdot)?;
+    let (mut rhs, xdot) = rhs_at(model, options, mode, t, x)?;
     let nq = d.q.value();
     let scale = 1.0 + xdot.iter().skip(nq).fold(0.0f64, |a, v| a.max(v.abs()));
     // A step short against the motion's own time scale (the run's span), so that the O(h²) error
@@ -141,6 +139,24 @@ where
     let g_plus = gap_at(&forward, t + h);
     let g_minus = gap_at(&backward, t - h);
     Ok(((g_plus - 2.0 * g0 + g_minus) / (h * h), scale))
+}
+
+/// The right-hand side of `mode`, evaluated at `(t, x)` (its reaction is then that state's), and
+/// `ẋ` there.
+fn rhs_at<'m, M: Model>(
+    model: &'m M,
+    options: &SimOptions,
+    mode: usize,
+    t: f64,
+    x: &OVector<f64, M::X>,
+) -> Result<(ModeRhs<'m, M>, OVector<f64, M::X>), SimError>
+where
+    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+{
+    let mut rhs = ModeRhs::new(model, mode, options.reaction);
+    let mut xdot = OVector::<f64, M::X>::zeros_generic(model.dims().x, U1);
+    rhs.eval(t, x, &mut xdot)?;
+    Ok((rhs, xdot))
 }
 
 /// One classical RK4 step of `rhs` from `(t, x)` by `h` (either sign).
@@ -166,9 +182,7 @@ where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
     let d = model.dims();
-    let mut rhs = ModeRhs::new(model, mode, options.reaction);
-    let mut xdot = OVector::<f64, M::X>::zeros_generic(d.x, U1);
-    rhs.eval(t, x, &mut xdot)?;
+    let (rhs, _) = rhs_at(model, options, mode, t, x)?;
     if model.info().modes[mode].conditions.is_empty() {
         return Ok(true);
     }

@@ -68,9 +68,12 @@ where
     worst
 }
 
+/// A model's name and a check of it returning the largest difference found.
+type NamedCheck = (&'static str, fn() -> f64);
+
 #[test]
 fn the_energy_invariant_is_the_energy_output() {
-    let checks: &[(&str, fn() -> f64)] = &[
+    let checks: &[NamedCheck] = &[
         ("pendulum", same_as_output::<pendulum::Model>),
         ("double_pendulum", same_as_output::<double_pendulum::Model>),
         ("double_pendulum_cartesian", same_as_output::<double_pendulum_cartesian::Model>),

@@ -220,13 +220,13 @@ fn swings_through_the_horizontal() {
         if s.stopped_early.is_some() || s.t < 10.0 {
             failures.push(format!("{method:?}: stopped at {}", s.t));
         }
-        if !(wt.de < 1e-6 * e0) {
+        if wt.de.is_nan() || wt.de >= 1e-6 * e0 {
             failures.push(format!("{method:?}: energy drift {:e} relative", wt.de / e0));
         }
         if !(wt.theta_min >= -2.5 - 1e-6 && wt.theta_min < -2.5 + 2e-2) {
             failures.push(format!("{method:?}: min θ = {}", wt.theta_min));
         }
-        if !(wt.phi < 1e-6) {
+        if wt.phi.is_nan() || wt.phi >= 1e-6 {
             failures.push(format!("{method:?}: |φ| = {}", wt.phi));
         }
         if !s.invariants.iter().all(|i| i.ok) {

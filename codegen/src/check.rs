@@ -351,7 +351,7 @@ pub fn reaction_fits(def: &ModelDef, model: &GraphModel, states: &[Option<(DVect
         let mut any = false;
         for (ct, mine, worst) in &per_contact {
             // NaN (a non-finite H or A at the state) is left to the other checks and the run.
-            if !(*worst > REACTION_FIT_TOL) || reported.contains(mine) {
+            if worst.partial_cmp(&REACTION_FIT_TOL) != Some(std::cmp::Ordering::Greater) || reported.contains(mine) {
                 continue;
             }
             any = true;

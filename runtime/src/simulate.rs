@@ -30,6 +30,7 @@ use crate::reaction::{ReactionError, ReactionOptions, ReactionStats};
 use monitor::{Monitor, StepsOutcome};
 use nalgebra::{DefaultAllocator, OVector, U1};
 use std::cell::RefCell;
+use std::cmp::Ordering;
 use std::fmt;
 use std::time::Instant;
 
@@ -831,7 +832,8 @@ where
                 m.extra_evals += 1;
                 (self.evaluated_here, self.t) = (true, t);
             }
-            let amplified = self.rhs.borrow().last.is_some_and(|st| !(st.residual_rhs_rel() <= AUTO_PROJECTION_TOL));
+            let within = |st: ReactionStats| matches!(st.residual_rhs_rel().partial_cmp(&AUTO_PROJECTION_TOL), Some(Ordering::Less | Ordering::Equal));
+            let amplified = self.rhs.borrow().last.is_some_and(|st| !within(st));
             if !amplified {
                 return Ok(false);
             }

@@ -14,6 +14,7 @@ use crate::rhs::{ConsistencyCheck, ModeRhs};
 use crate::state::{split_state, SimError, StateReport};
 use nalgebra::{DefaultAllocator, OVector, U1};
 use std::cell::RefCell;
+use std::cmp::Ordering;
 
 /// The largest constraint violations seen, with the buffers to evaluate them.
 pub(super) struct Drift<M: Model>
@@ -351,7 +352,7 @@ where
             let c = i - gap_off;
             if self.gaps.armed[c] {
                 let rate = self.gap_rate(step, c, t);
-                if !(rate < -self.gaps.rate_tol) {
+                if rate.partial_cmp(&-self.gaps.rate_tol) != Some(Ordering::Less) {
                     // No approach beyond the run's noise: a graze, not a closure.
                     self.gaps.graze(c);
                     return Ok(CrossingOutcome::Graze { contact: c });
@@ -374,7 +375,7 @@ where
     fn gap_rate(&mut self, step: &Step<'_, M::X>, c: usize, t: f64) -> f64 {
         let delta = 1e-3 * (step.t_new - step.t_old);
         let (ta, tb) = ((t - delta).max(step.t_old), (t + delta).min(step.t_new));
-        if !(tb > ta) {
+        if tb.partial_cmp(&ta) != Some(Ordering::Greater) {
             return f64::NAN;
         }
         let mut g = [0.0; 2];
@@ -510,6 +511,7 @@ pub(super) struct GapWatch {
     values: Vec<f64>,
 }
 
+#[allow(clippy::needless_range_loop)] // index loops over the per-contact buffers and `g` together
 impl GapWatch {
     fn new(contacts: usize) -> Self {
         Self {

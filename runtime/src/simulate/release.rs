@@ -27,7 +27,8 @@ use crate::model::{Model, ModelAllocator, ModelInfo};
 use crate::rhs::ModeRhs;
 use crate::simulate::SimOptions;
 use crate::state::{split_state, SimError, StateReport};
-use nalgebra::{DefaultAllocator, Dim, OVector, U1};
+use nalgebra::{DefaultAllocator, OVector, U1};
+use std::cmp::Ordering;
 
 /// A gap acceleration below `−GAP_ACCEL_TOL · (1 + |u̇|∞)` closes the gap (the central
 /// difference's error is about 1e-9 of that scale; a real closing acceleration is O(1)).
@@ -62,7 +63,7 @@ where
         return Ok(ReleaseChoice { mode: target, gap_accel: f64::NAN });
     }
     let (gap_accel, scale) = gap_acceleration(model, options, target, contact, t, x)?;
-    if !(gap_accel < -GAP_ACCEL_TOL * scale) {
+    if gap_accel.partial_cmp(&(-GAP_ACCEL_TOL * scale)) != Some(Ordering::Less) {
         return Ok(ReleaseChoice { mode: target, gap_accel });
     }
     for mode in partial_releases(info, from, contact) {
@@ -119,9 +120,8 @@ where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
     let d = model.dims();
-    let (mut rhs, xdot) = rhs_at(model, options, mode, t, x)?;
-    let nq = d.q.value();
-    let scale = 1.0 + xdot.iter().skip(nq).fold(0.0f64, |a, v| a.max(v.abs()));
+    let mut rhs = rhs_at(model, options, mode, t, x)?;
+    let scale = 1.0 + rhs.udot().iter().fold(0.0f64, |a, v| a.max(v.abs()));
     // A step short against the motion's own time scale (the run's span), so that the O(h²) error
     // of the difference is far below the tolerance.
     let h = (1e-4 * (options.t_end - options.t0)).clamp(1e-7, 1e-3);
@@ -141,22 +141,21 @@ where
     Ok(((g_plus - 2.0 * g0 + g_minus) / (h * h), scale))
 }
 
-/// The right-hand side of `mode`, evaluated at `(t, x)` (its reaction is then that state's), and
-/// `ẋ` there.
+/// The right-hand side of `mode`, evaluated at `(t, x)` (its `u̇` and reaction are that state's).
 fn rhs_at<'m, M: Model>(
     model: &'m M,
     options: &SimOptions,
     mode: usize,
     t: f64,
     x: &OVector<f64, M::X>,
-) -> Result<(ModeRhs<'m, M>, OVector<f64, M::X>), SimError>
+) -> Result<ModeRhs<'m, M>, SimError>
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
     let mut rhs = ModeRhs::new(model, mode, options.reaction);
     let mut xdot = OVector::<f64, M::X>::zeros_generic(model.dims().x, U1);
     rhs.eval(t, x, &mut xdot)?;
-    Ok((rhs, xdot))
+    Ok(rhs)
 }
 
 /// One classical RK4 step of `rhs` from `(t, x)` by `h` (either sign).
@@ -182,7 +181,7 @@ where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
     let d = model.dims();
-    let (rhs, _) = rhs_at(model, options, mode, t, x)?;
+    let rhs = rhs_at(model, options, mode, t, x)?;
     if model.info().modes[mode].conditions.is_empty() {
         return Ok(true);
     }

@@ -73,6 +73,7 @@ fn normal_force_rolling_and_energy_before_the_release() {
         worst_roll = worst_roll.max((u[0] + R * u[2] * ny).abs()).max((u[1] - R * u[2] * nx).abs());
         // The condition −ρ·R = r N, evaluated on the minimum-norm R.
         assert!((f.conditions[0].value - R * normal).abs() < 1e-12, "condition {} vs r N = {}", f.conditions[0].value, R * normal);
+        assert!(f.conditions[0].checkable, "t = {t}: the condition does not depend on R_z");
     }
     let last = states.last().unwrap();
     println!(
@@ -89,8 +90,14 @@ fn normal_force_rolling_and_energy_before_the_release() {
     assert!(worst_roll < 1e-9, "rolling residual {worst_roll:e}");
     assert!(worst_rz < 1e-12, "R_z = {worst_rz:e} (the minimum-norm solution has none)");
     assert!(de < 1e-10 * e0.abs(), "energy drift {de:e}");
-    // Today: H rank-deficient, so the condition is never checked and the summary says so.
-    assert!(s.indeterminate && s.events.is_empty(), "{:?}", s.events);
+    // H is rank-deficient (the summary says so), but the condition does not depend on R_z: it is
+    // checked, and the only event the run can have seen before the observer stopped it is the
+    // release itself, at the closed form.
+    assert!(s.indeterminate && s.unchecked_conditions.is_empty(), "unchecked: {:?}", s.unchecked_conditions);
+    for e in &s.events {
+        let cos = e.q[1] / e.q[0].hypot(e.q[1]);
+        assert!(e.kind == EventKind::Release && (cos - c_rel).abs() < 1e-9, "{e:?}");
+    }
 }
 
 /// Runs `model` (a ball with parameter `v0`) from the top with tight tolerances and returns the
@@ -121,14 +128,12 @@ where
     (cos, what)
 }
 
-/// The ball written with the free 3-vector reaction should leave the sphere at the closed form.
-///
-/// Today no release is decided for any v0: `H` has rank 2 of 3, the condition is never checked
-/// (`indeterminate = true`, no event), and the bilateral constraint holds the ball on the sphere
-/// to t = 4 (final cos θ = 0.7504, 0.8881 and −0.9989 for
-/// v0 = 0.01, 0.5, 1; |C| − (Rs + r) ≤ 1.8e-12).
+/// The ball written with the free 3-vector reaction leaves the sphere at the closed form: `H` has
+/// rank 2 of 3 (the `z` column is zero), but the condition `dot(rho, R) <= 0` does not depend on
+/// `R_z`, so it is checked. (Before conditions were checked on the determined part of `H`, no
+/// release was decided for any v0, and the bilateral constraint held the ball on the sphere to
+/// t = 4.)
 #[test]
-#[ignore = "issue 15 part 4: conditions checkable on the determined part of H"]
 fn ball_leaves_the_sphere_at_the_closed_form() {
     // Every v0 first, then the verdict, so that a failing run still reports all three.
     let mut failures = Vec::new();

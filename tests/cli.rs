@@ -251,15 +251,20 @@ fn sphere_s4_sampled_csv() {
         header[..15],
         ["t", "X", "Y", "Z", "vX", "vY", "vZ", "wx", "wy", "wz", "omega_c1c2", "v_c1", "v_c2x", "energy", "dist_c1c2"]
     );
-    // Then every reaction component, every condition and every gap, and the rank of A.
+    // Then every reaction component, every condition, every gap, the fit of each contact's
+    // reactions, and the rank of A.
     assert_eq!(
         header[15..],
-        ["R1[0]", "R1[1]", "R1[2]", "mu1", "R2[0]", "R2[1]", "R2[2]", "mu2", "holds:R1", "holds:mu1", "holds:R2", "holds:mu2", "gap:line1", "gap:line2", "rank"]
+        [
+            "R1[0]", "R1[1]", "R1[2]", "mu1", "R2[0]", "R2[1]", "R2[2]", "mu2", "holds:R1", "holds:mu1", "holds:R2", "holds:mu2", "gap:line1", "gap:line2",
+            "residual:line1", "residual:line2", "rank"
+        ]
     );
     // In S4 the sliding reactions are active, the rolling ones are not.
     let col = |name: &str| header.iter().position(|h| h == name).unwrap();
     assert!(rows[0][col("R1[0]")].is_nan() && rows[0][col("mu1")] < 0.0 && rows[0][col("holds:mu1")] > 0.0);
     assert!(rows.iter().all(|r| r[col("rank")] == 2.0), "S4: rank 2 of 2");
+    assert!(rows.iter().all(|r| r[col("residual:line1")] < 1e-12 && r[col("residual:line2")] < 1e-12), "S4: both contacts fit");
     assert_eq!(rows.len(), 6);
     for (k, r) in rows.iter().enumerate() {
         assert!((r[0] - 0.1 * k as f64).abs() < 1e-12, "row {k}: t = {}", r[0]);
@@ -587,4 +592,39 @@ fn the_summary_reports_invariants_and_the_consistency_relative_to_c() {
     assert_eq!((inv[0]["name"].as_str(), inv[0]["ok"].as_bool()), (Some("energy"), Some(true)));
     assert!(v["consistency_residual_rhs_rel"].as_f64().unwrap() < 1e-9);
     assert_eq!(v["stabilization"]["name"], "auto");
+}
+
+/// The declared reactions are checked at every accepted state (issue 15, part 3). A particle off a
+/// sphere whose normal force is declared along a direction tilted by the parameter `tilt`: at the
+/// default (0) the build accepts it, the run reports the fit (summary, JSON, CSV) and releases at
+/// the closed form; the plane's force (a constraint of no contact) is not the sphere's to produce
+/// and does not spoil the fit. With `--set tilt=0.1`, which the build never saw, the run fails.
+#[test]
+fn a_declared_reaction_that_cannot_produce_the_constraint_force_fails_the_run() {
+    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/particle_off_sphere.toml");
+    let v = json_of(&mechgen(&["run", file, "--t-end", "3", "--rtol", "1e-11", "--atol", "1e-12", "--json"]));
+    let fit = &v["reaction_residual"];
+    assert!(fit["max"].as_f64().unwrap() < 1e-12 && fit["contacts"]["sphere"].as_f64().unwrap() < 1e-12, "{fit}");
+    assert_eq!(fit["tolerance"].as_f64(), Some(1e-6));
+    let e = &v["events"][0];
+    let (x, y) = (e["q"]["x"].as_f64().unwrap(), e["q"]["y"].as_f64().unwrap());
+    let exact = (2.0 + 0.1f64 * 0.1 / 9.81) / 3.0;
+    assert!((e["kind"] == "release") && (y / x.hypot(y) - exact).abs() < 1e-9, "{e}: cos θ {} vs {exact}", y / x.hypot(y));
+    assert!(stdout(&mechgen(&["run", file, "--t-end", "0.1"])).contains("reaction fit          max |H x - A'lambda| / |A'lambda| = "));
+
+    let csv = std::env::temp_dir().join(format!("mechgen-fit-{}.csv", std::process::id()));
+    let o = mechgen(&["run", file, "--t-end", "0.5", "--csv", csv.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let _ = std::fs::remove_file(&csv);
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let col = header.iter().position(|&c| c == "residual:sphere").expect("a residual:sphere column");
+    let worst = text.lines().skip(1).map(|l| l.split(',').nth(col).unwrap().parse::<f64>().unwrap()).fold(0.0, f64::max);
+    assert!(worst < 1e-12, "residual:sphere up to {worst:e}");
+
+    let o = mechgen(&["run", file, "--t-end", "3", "--set", "tilt=0.1"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stdout(&o));
+    let err = stderr(&o);
+    assert!(err.contains("the declared reactions of contact sphere cannot produce the constraint force: residual 1.0e-1"), "{err}");
+    assert!(err.contains("check `at`") && err.contains("at t = 0 in mode 'sliding'"), "{err}");
 }

@@ -3,14 +3,16 @@
 //! integrations with it, make no heap allocation once the buffers exist — for generated models
 //! (fixed sizes) and for the interpreted backend (`TapeModel`: tapes evaluated into slot buffers
 //! allocated once, `Dyn` matrices preallocated by `ModeRhs`, `M` factored in recycled storage).
-//! Neither does tracking the declared invariants (`InvariantCheck::track`). The tests of this binary
+//! Neither does tracking the declared invariants (`InvariantCheck::track`), nor the checks of the
+//! declared reactions at an accepted state (`ContactForces::solve`: the covered part of `A'λ`,
+//! the fit per contact, the checkability of the conditions on `null(H)`). The tests of this binary
 //! take turns, so that no other test allocates while one counts.
 
 use mechgen::models::{pendulum, sphere_skew_lines as sphere, MODEL_FILES};
 use mechgen_codegen::tape::TapeModel;
 use mechgen::runtime::nalgebra::{DefaultAllocator, OVector, U1};
 use mechgen::runtime::{
-    consistent_initial_values, join_state, on_step, Control, Dop853, Dopri5, Integrator, IntegratorOptions, InvariantCheck, ManifoldProjection, Model, ModelAllocator,
+    consistent_initial_values, join_state, on_step, ContactForces, Control, Dop853, Dopri5, Integrator, IntegratorOptions, InvariantCheck, ManifoldProjection, Model, ModelAllocator,
     ModeRhs, ProjectionOptions, Radau5, Rk4, StepObserver,
 };
 use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
@@ -144,6 +146,45 @@ fn tracking_invariants_does_not_allocate() {
     assert_eq!(tracker_allocations(&sphere::Model::default()), 0, "sphere");
     assert_eq!(tracker_allocations(&tape_model("pendulum")), 0, "interpreted pendulum");
     assert_eq!(tracker_allocations(&tape_model("sphere_skew_lines")), 0, "interpreted sphere");
+}
+
+/// Allocations made by 1000 `ContactForces::solve` calls with the fit per contact (after `new`),
+/// at states moving away from the initial one of `mode`.
+fn contact_force_allocations<M: Model>(model: &M, mode: usize) -> usize
+where
+    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+{
+    let init = consistent_initial_values(model, mode, 0.0, &Default::default()).unwrap();
+    let d = model.dims();
+    let mut x = OVector::<f64, M::X>::zeros_generic(d.x, U1);
+    join_state(&init.q, &init.u, &mut x);
+    let mut xdot = x.clone();
+    let mut rhs = ModeRhs::new(model, mode, Default::default());
+    rhs.eval(0.0, &x, &mut xdot).unwrap();
+    let reaction = rhs.reaction().clone();
+    let mut forces = ContactForces::new(model, Default::default(), Default::default());
+    let mut u = init.u.clone();
+    let count = counted(|| {
+        for k in 0..1000 {
+            u[0] += 1e-9 * k as f64;
+            forces.solve(model, mode, 0.0, &init.q, &u, &reaction, true).unwrap();
+        }
+    });
+    assert!(forces.worst_residual().is_some(), "{}: the contacts were fitted", model.info().name);
+    count
+}
+
+#[test]
+fn checking_the_declared_reactions_does_not_allocate() {
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let s = sphere::Model::default();
+    // S1: indeterminate (the null space, the conditions moved along it); S2: two contacts (λ, a
+    // fit per contact).
+    for name in ["S1", "S2", "S4"] {
+        let mode = sphere::INFO.mode_index(name).unwrap();
+        assert_eq!(contact_force_allocations(&s, mode), 0, "sphere {name}");
+        assert_eq!(contact_force_allocations(&tape_model("sphere_skew_lines"), mode), 0, "interpreted sphere {name}");
+    }
 }
 
 /// An observer that projects every accepted state onto the constraint manifold.

@@ -125,9 +125,9 @@ fn period_is_the_pendulums() {
         assert!(wt.theta_min < -theta0 + 1e-2, "θ in [{}, {}]", wt.theta_min, wt.theta_max);
         assert_eq!((s.min_rank, s.max_rank), (2, 2), "three rows of rank 2 throughout");
         assert!(s.events.iter().all(|e| e.kind == EventKind::User), "no release: {:?}", s.events);
-        // No crank force has a condition, so nothing is "indeterminate" in the summary's sense
-        // (today it is only about conditions), although H has rank 2 of 3 (next test).
-        assert!(!s.indeterminate);
+        // H has rank 2 of 3 (next test): the crank forces are indeterminate, and the summary says
+        // so although none of them has a condition.
+        assert!(s.indeterminate && s.unchecked_conditions.is_empty());
     }
 }
 

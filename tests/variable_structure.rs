@@ -31,6 +31,8 @@ fn s1_reactions_are_indeterminate_along_c1c2() {
     .unwrap();
     assert!(summary.events.is_empty(), "no release can be decided in S1: {:?}", summary.events);
     assert!(summary.indeterminate);
+    // Both conditions, dot(rho_i, R_i) <= 0, change along k·C1C2: neither can be checked.
+    assert_eq!(summary.unchecked_conditions, ["R1", "R2"]);
     let beta = std::f64::consts::PI / 6.0;
     let d1 = Vector3::new(beta.cos(), 0.0, beta.sin());
     for (t, q, u) in &states {

@@ -2,11 +2,13 @@
 //! `[conditions (max over modes) | gaps (one per contact) | user events]`, and the direction of
 //! crossing each one is watched for in a step.
 
+use crate::contact_forces::ContactForces;
 use crate::events::Direction;
-use crate::forces::{ForceError, ForceOptions, ForceSolver};
+use crate::forces::ForceOptions;
 use crate::model::{Model, ModelAllocator, ModelInfo};
+use crate::reaction::ReactionOptions;
 use crate::rhs::ModeRhs;
-use crate::state::{split_state, SimError, StateReport};
+use crate::state::{split_state, SimError};
 use nalgebra::{DefaultAllocator, OVector, U1};
 
 /// The event functions of a mode at one state: `[conditions (max over modes) | gaps (one per
@@ -15,7 +17,7 @@ pub(crate) struct EventFns<M: Model>
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
-    pub(crate) forces: ForceSolver,
+    pub(crate) contact: ContactForces<M>,
     q: OVector<f64, M::Q>,
     u: OVector<f64, M::U>,
     xdot: OVector<f64, M::X>,
@@ -28,14 +30,14 @@ impl<M: Model> EventFns<M>
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
-    pub(crate) fn new(model: &M, options: ForceOptions) -> Self {
+    pub(crate) fn new(model: &M, reaction: ReactionOptions, forces: ForceOptions) -> Self {
         let info = model.info();
         let d = model.dims();
         let nc = info.modes.iter().map(|m| m.conditions.len()).max().unwrap_or(0);
         let gap_off = nc;
         let ev_off = gap_off + info.contacts.len();
         Self {
-            forces: ForceSolver::new(model, options),
+            contact: ContactForces::new(model, reaction, forces),
             q: OVector::zeros_generic(d.q, U1),
             u: OVector::zeros_generic(d.u, U1),
             xdot: OVector::zeros_generic(d.x, U1),
@@ -45,9 +47,11 @@ where
         }
     }
 
-    /// Fills `out` at `(t, x)` in `mode`; returns whether `H` was of full column rank (always
-    /// `true` for a mode without conditions). `reaction_current`: `rhs` was last evaluated at
-    /// exactly this state (skips the reaction solve).
+    /// Fills `out` at `(t, x)` in `mode`. `accepted`: an accepted state (or a segment start),
+    /// where `rhs` was last evaluated at exactly this state (no new reaction solve) and the
+    /// physical reactions are solved and fitted per contact whenever the mode declares any (the
+    /// run checks them, [`ContactForces`]); at the root finder's trial states they are solved
+    /// only for the conditions.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn eval(
         &mut self,
@@ -56,35 +60,26 @@ where
         mode: usize,
         t: f64,
         x: &OVector<f64, M::X>,
-        reaction_current: bool,
+        accepted: bool,
         out: &mut [f64],
-    ) -> Result<bool, SimError> {
+    ) -> Result<(), SimError> {
         let info = model.info();
         split_state(x, &mut self.q, &mut self.u);
-        let nc = info.modes[mode].conditions.len();
+        let mi = &info.modes[mode];
+        let nc = mi.conditions.len();
         for v in out[..self.gap_off].iter_mut() {
             *v = 0.0;
         }
-        let mut determinate = true;
-        if nc > 0 {
-            if !reaction_current {
+        if nc > 0 || (accepted && mi.reaction_columns > 0) {
+            if !accepted {
                 rhs.eval(t, x, &mut self.xdot)?;
             }
-            let st = self.forces.solve(model, mode, t, &self.q, &self.u, rhs.reaction()).map_err(|e| {
-                SimError::NonFinite {
-                    what: match e {
-                        ForceError::NonFinite { quantity: "conditions" } => "reaction conditions",
-                        ForceError::NonFinite { .. } => "reaction basis H",
-                    },
-                    at: StateReport::new(model, mode, t, &self.q, &self.u),
-                }
-            })?;
-            determinate = st.determinate;
-            out[..nc].copy_from_slice(self.forces.conditions());
+            self.contact.solve(model, mode, t, &self.q, &self.u, rhs.reaction(), accepted)?;
+            out[..nc].copy_from_slice(self.contact.forces.conditions());
         }
         model.gaps(t, &self.q, &mut out[self.gap_off..self.ev_off]);
         model.events(t, &self.q, &self.u, &mut out[self.ev_off..self.len]);
-        Ok(determinate)
+        Ok(())
     }
 }
 
@@ -92,7 +87,7 @@ where
 pub(crate) fn set_directions(
     info: &ModelInfo,
     mode: usize,
-    conditions_checked: bool,
+    checked: &[bool],
     watched_gaps: &[bool],
     gap_off: usize,
     ev_off: usize,
@@ -101,8 +96,8 @@ pub(crate) fn set_directions(
     for d in dirs.iter_mut() {
         *d = Direction::Ignore;
     }
-    if conditions_checked {
-        for d in dirs[..info.modes[mode].conditions.len()].iter_mut() {
+    for (d, &c) in dirs[..info.modes[mode].conditions.len()].iter_mut().zip(checked) {
+        if c {
             *d = Direction::Falling;
         }
     }

@@ -15,13 +15,17 @@
 //! - `rank H < k`: the reactions are *indeterminate* (the seed's S1): `x` is one of a family
 //!   `x + N c`, with `N` an orthonormal basis of `null(H)` ([`ForceSolver::null_space`]).
 //! - `|H x − A'λ|` large: the declared forces cannot produce `A'λ` (a reaction missing from the
-//!   model file); always reported.
+//!   model file, a wrong `at` or `direction`); always reported, and a run fails on it
+//!   ([`ContactForces`](crate::ContactForces), per contact).
+//! - Which conditions can be checked when `rank H < k`: those that do not change along
+//!   `null(H)` ([`ForceSolver::checkable`]).
 //!
 //! [`ReactionSolver::reaction`]: crate::ReactionSolver::reaction
 
 #![allow(clippy::needless_range_loop)] // index loops over several parallel buffers
 
 use crate::linalg::{LinalgError, PivotedCholesky};
+use crate::contact_forces::ContactForces;
 use crate::model::{Model, ModelAllocator};
 use crate::reaction::{ReactionOptions, ReactionSolver};
 use crate::state::{SimError, StateReport};
@@ -35,11 +39,17 @@ pub struct ForceOptions {
     /// Default `1e-12`, the same reasoning as [`ReactionOptions::rank_tol_rel`]: a column whose
     /// independent part is below about `1e-6` of the others is treated as dependent.
     pub rank_tol_rel: f64,
+    /// A run fails when the declared reactions of a contact reproduce the constraint force that
+    /// contact exerts worse than this, relative to it, at a checked state
+    /// ([`ContactForces`](crate::contact_forces)). Default `1e-6`: a right declaration fits to
+    /// round-off (measured below 1e-12 on every model in `models/`), a wrong `at` or `direction`
+    /// to about 1e-2 … 1; the build rejects a declaration above 1e-8 at the initial states.
+    pub fit_tol_rel: f64,
 }
 
 impl Default for ForceOptions {
     fn default() -> Self {
-        Self { rank_tol_rel: 1e-12 }
+        Self { rank_tol_rel: 1e-12, fit_tol_rel: 1e-6 }
     }
 }
 
@@ -75,6 +85,9 @@ pub struct ForceStats {
     pub residual_rel: f64,
     /// Conditions written by [`Model::conditions`] (0 from [`ForceSolver::decompose`]).
     pub conditions: usize,
+    /// Conditions that depend on what `H x = A'λ` leaves undetermined, so that their value at the
+    /// minimum-norm `x` says nothing ([`ForceSolver::checkable`]); 0 when determinate.
+    pub unchecked: usize,
 }
 
 /// Workspace of the decomposition `H x = A'λ` for models with `n` velocities and at most
@@ -98,8 +111,22 @@ pub struct ForceSolver {
     z: DVector<f64>,
     x: Vec<f64>,
     g: Vec<f64>,
+    /// A basis of `null(H)` (first `columns − rank` columns), from the factorization of `H'H`.
+    null: DMatrix<f64>,
+    /// Reaction components and conditions at a displaced `x` (the checkability test).
+    x_moved: Vec<f64>,
+    g_moved: Vec<f64>,
+    /// Per condition: whether it depends only on what `H x = A'λ` determines.
+    checkable: Vec<bool>,
     stats: ForceStats,
 }
+
+/// A condition that moves by more than this fraction of `|g| + |x|` when `x` moves by `|x|`
+/// along `null(H)` depends on the undetermined part of the reactions
+/// ([`ForceSolver::checkable`]). A condition that does not depend on it moves by round-off only
+/// (about `1e-16` of the same), one that does by the order of `|x|` itself: `1e-9` is far from
+/// both.
+pub const CHECKABLE_TOL_REL: f64 = 1e-9;
 
 fn is_within(x: f64, tol: f64) -> bool {
     matches!(x.partial_cmp(&tol), Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal))
@@ -123,7 +150,11 @@ impl ForceSolver {
             z: DVector::zeros(n),
             x: vec![0.0; max_columns],
             g: vec![0.0; max_conditions],
-            stats: ForceStats { columns: 0, rank: 0, determinate: true, residual: 0.0, residual_rel: 0.0, conditions: 0 },
+            null: DMatrix::zeros(max_columns, max_columns),
+            x_moved: vec![0.0; max_columns],
+            g_moved: vec![0.0; max_conditions],
+            checkable: vec![true; max_conditions],
+            stats: ForceStats { columns: 0, rank: 0, determinate: true, residual: 0.0, residual_rel: 0.0, conditions: 0, unchecked: 0 },
         }
     }
 
@@ -147,8 +178,10 @@ impl ForceSolver {
         &self.h
     }
 
-    /// `H` from `model.reaction_basis`, the minimum-norm `x`, then `model.conditions` at `x`.
-    /// `y` is `A'λ` of the same state.
+    /// `H` from `model.reaction_basis`, the minimum-norm `x`, then `model.conditions` at `x` and
+    /// which of them can be checked ([`checkable`](Self::checkable)). `y` is the force of the same
+    /// state the declared reactions stand for: `A'λ`, or its covered part
+    /// ([`ContactForces`](crate::ContactForces) gives it).
     #[allow(clippy::too_many_arguments)]
     pub fn solve<M: Model>(
         &mut self,
@@ -173,8 +206,93 @@ impl ForceSolver {
             return Err(ForceError::NonFinite { quantity: "conditions" });
         }
         stats.conditions = written;
+        for c in self.checkable.iter_mut() {
+            *c = true;
+        }
+        if !stats.determinate && written > 0 {
+            stats.unchecked = self.find_unchecked(model, mode, t, q, u, k, written);
+        }
         self.stats = stats;
         Ok(stats)
+    }
+
+    /// Marks in `checkable` the conditions whose value changes along `null(H)`, and returns
+    /// their number.
+    ///
+    /// Every `x + N c` solves `H x = A'λ` as well as the minimum-norm `x` does, so a condition
+    /// can be checked exactly when it takes the same value on that whole family: when it depends
+    /// only on the combinations of `x` that `H` determines. For a condition linear in `x` (a
+    /// normal component, `μ`) that is "its gradient is orthogonal to `null(H)`". The test moves
+    /// `x` along each basis vector of `null(H)` by `±|x|` and `±10⁻³|x|` (`|x|` of 0 taken as 1)
+    /// and compares the values, which also covers conditions that are not differentiable at `x`
+    /// (a friction cone at zero tangential force). A condition is unchecked when a move changes
+    /// it by more than [`CHECKABLE_TOL_REL`] of `|g| + |x|`.
+    ///
+    /// The seed's S1: `R1, R2` are known up to `k·C1C2`, and `dot(ρ1, R1)` changes along it, so
+    /// both conditions are unchecked; a planar model written with 3-vectors has a zero column
+    /// for each `z` component, along which its conditions do not change: they are checked.
+    #[allow(clippy::too_many_arguments)]
+    fn find_unchecked<M: Model>(
+        &mut self,
+        model: &M,
+        mode: usize,
+        t: f64,
+        q: &OVector<f64, M::Q>,
+        u: &OVector<f64, M::U>,
+        k: usize,
+        nc: usize,
+    ) -> usize
+    where
+        DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+    {
+        let dim = self.null_basis(k);
+        let x_norm = self.x[..k].iter().map(|v| v * v).sum::<f64>().sqrt();
+        let size = if x_norm > 0.0 { x_norm } else { 1.0 };
+        for j in 0..dim {
+            let n_norm = (0..k).map(|i| self.null[(i, j)] * self.null[(i, j)]).sum::<f64>().sqrt();
+            for s in [1.0, -1.0, 1e-3, -1e-3] {
+                let step = s * size / n_norm;
+                for i in 0..k {
+                    self.x_moved[i] = self.x[i] + step * self.null[(i, j)];
+                }
+                model.conditions(mode, t, q, u, &self.x_moved[..k], &mut self.g_moved[..nc]);
+                for c in 0..nc {
+                    let (g0, g1) = (self.g[c], self.g_moved[c]);
+                    let bound = CHECKABLE_TOL_REL * (g0.abs() + size * s.abs());
+                    if !is_within((g1 - g0).abs(), bound) {
+                        self.checkable[c] = false;
+                    }
+                }
+            }
+        }
+        self.checkable[..nc].iter().filter(|&&c| !c).count()
+    }
+
+    /// A basis of `null(H)` for the first `k` columns, from the factorization of `H'H` of the last
+    /// decomposition, in the first `k − rank` columns of `self.null`; returns that dimension.
+    /// Allocation-free. For each column `j` left out of the pivot set, `H w = h_j` with `w` the
+    /// basic solution of `(H'H) w = H'h_j` (zero off the pivot set; consistent, `h_j` lies in the
+    /// span of the pivot columns), so `e_j − w` is in `null(H)`; the `k − rank` vectors are
+    /// independent (each has its own unit entry), hence a basis.
+    fn null_basis(&mut self, k: usize) -> usize {
+        let rank = self.factor_k.rank();
+        for (col, idx) in (rank..k).enumerate() {
+            let j = self.factor_k.perm()[idx];
+            for i in 0..k {
+                self.hty[i] = self.hth[(i, j)];
+            }
+            self.factor_k.solve_basic(&self.hty, &mut self.w);
+            for i in 0..k {
+                self.null[(i, col)] = if i == j { 1.0 } else { 0.0 } - self.w[i];
+            }
+        }
+        k - rank
+    }
+
+    /// Per condition of the last [`solve`](Self::solve): whether it can be checked (it does not
+    /// change along `null(H)`; all `true` when the reactions are determinate).
+    pub fn checkable(&self) -> &[bool] {
+        &self.checkable[..self.stats.conditions]
     }
 
     /// Minimum-norm solution of `H x = y` with the first `columns` columns of
@@ -219,7 +337,7 @@ impl ForceSolver {
         } else {
             f64::INFINITY
         };
-        let stats = ForceStats { columns: k, rank, determinate: rank == k, residual, residual_rel, conditions: 0 };
+        let stats = ForceStats { columns: k, rank, determinate: rank == k, residual, residual_rel, conditions: 0, unchecked: 0 };
         self.stats = stats;
         Ok(stats)
     }
@@ -348,6 +466,8 @@ pub struct ConditionValue {
     pub contact: &'static str,
     /// `≥ 0` while it holds.
     pub value: f64,
+    /// Whether it can be checked: it does not change along `null(H)` ([`ForceSolver::checkable`]).
+    pub checkable: bool,
 }
 
 /// The gap of one contact that declares a gap function.
@@ -379,9 +499,14 @@ pub struct ForcesReport {
     pub determinate: bool,
     /// Orthonormal basis of `null(H)`: `x + Σ c_i n_i` solves `H x = A'λ` too.
     pub null_space: Vec<Vec<f64>>,
-    /// `|H x − A'λ|` and relative to `|A'λ|`.
+    /// `|H x − y|` and relative to `|y|`, `y` the part of `A'λ` the declared reactions stand for
+    /// (all of it when every constraint of the mode belongs to a contact with a declared reaction;
+    /// see [`contact_forces`](crate::contact_forces)).
     pub residual: f64,
     pub residual_rel: f64,
+    /// Per contact with a reaction active: the fit of its reactions to its own constraint force
+    /// ([`ContactForces::residual`](crate::ContactForces::residual)).
+    pub contact_residuals: Vec<(&'static str, f64)>,
     pub conditions: Vec<ConditionValue>,
     pub gaps: Vec<GapValue>,
 }
@@ -435,14 +560,9 @@ where
     let m = model.constraint_accel(mode, t, q, u, &mut a, &mut b);
     let mut rs = ReactionSolver::for_model(model, *reaction);
     let constraint_rank = rs.solve(m, &mass, &force, &a, &b).map_err(|error| SimError::Reaction { error, at: at() })?.rank;
-    let mut fs = ForceSolver::new(model, *forces);
-    let st = fs.solve(model, mode, t, q, u, rs.reaction()).map_err(|e| SimError::NonFinite {
-        what: match e {
-            ForceError::NonFinite { quantity: "conditions" } => "reaction conditions",
-            _ => "reaction basis H",
-        },
-        at: at(),
-    })?;
+    let mut contact = ContactForces::new(model, *reaction, *forces);
+    let st = contact.solve(model, mode, t, q, u, rs.reaction(), true)?;
+    let fs = &contact.forces;
     let x = fs.x().to_vec();
     let mut reactions = Vec::new();
     let mut col = 0;
@@ -455,10 +575,10 @@ where
     let conditions = mi
         .conditions
         .iter()
-        .zip(fs.conditions())
-        .map(|(&r, &value)| {
+        .zip(fs.conditions().iter().zip(fs.checkable()))
+        .map(|(&r, (&value, &checkable))| {
             let ri = &info.reactions[r];
-            ConditionValue { reaction: ri.name, contact: info.contacts.get(ri.contact).map_or("?", |c| c.name), value }
+            ConditionValue { reaction: ri.name, contact: info.contacts.get(ri.contact).map_or("?", |c| c.name), value, checkable }
         })
         .collect();
     let mut gap_values = vec![f64::NAN; info.contacts.len()];
@@ -484,6 +604,7 @@ where
         null_space: fs.null_space(),
         residual: st.residual,
         residual_rel: st.residual_rel,
+        contact_residuals: (0..info.contacts.len()).filter(|&c| !contact.residual(c).is_nan()).map(|c| (info.contacts[c].name, contact.residual(c))).collect(),
         conditions,
         gaps,
     })

@@ -4,6 +4,8 @@
 //! - [`reaction`]: the reaction of ideal constraints, formulas (2.5)/(2.6) of the seed paper;
 //! - [`reduced`]: the rank decision for a reaction system generated code reduced at build time;
 //! - [`forces`]: physical reactions `H x = A'λ` (minimum norm), their unilateral conditions;
+//! - [`contact_forces`]: the same as a run uses and checks them: the covered part of `A'λ`, the
+//!   fit of each contact's declared reactions, the conditions that can be checked;
 //! - [`events`]: locating the first zero crossing of event functions on dense output;
 //! - [`integrate`]: RK4, Dormand–Prince 5(4) and 8(5,3), Radau IIA (stiff), behind one
 //!   [`Integrator`] interface, with dense output;
@@ -21,6 +23,7 @@
 //!     [`evaluate_reaction`]).
 #![forbid(unsafe_code)]
 
+pub mod contact_forces;
 mod event_functions;
 pub mod events;
 pub mod forces;
@@ -51,6 +54,7 @@ pub use reaction::{BackwardError, ReactionError, ReactionMethod, ReactionOptions
 pub use init::{consistent_initial_values, InitError, InitOptions, InitialValues};
 pub use invariants::{InvariantCheck, InvariantProblem, InvariantReport};
 pub use events::{locate_first, Crossing, Direction, EventLocator, LocateError, LocateOptions};
+pub use contact_forces::ContactForces;
 pub use forces::{
     contact_active, evaluate_forces, evaluate_forces_with, ConditionValue, ForceError, ForceOptions, ForceSolver, ForceStats, ForcesReport, GapValue,
     ReactionValue,

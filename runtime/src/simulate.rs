@@ -47,8 +47,8 @@ pub struct SimOptions {
     pub mode: usize,
     /// The integrator. [`Method::Rk4`] takes fixed steps of `dt`, which it then requires.
     pub method: Method,
-    /// How drift off the constraint manifold is controlled (it is reported in every case). The
-    /// library default is [`Stabilization::None`]; the command line's is [`Stabilization::Auto`].
+    /// How drift off the constraint manifold is controlled (it is reported in every case).
+    /// Default [`Stabilization::Auto`], as on the command line.
     pub stabilization: Stabilization,
     pub t0: f64,
     pub t_end: f64,
@@ -85,7 +85,7 @@ impl Default for SimOptions {
         Self {
             mode: 0,
             method: Method::Dopri5,
-            stabilization: Stabilization::None,
+            stabilization: Stabilization::Auto,
             t0: 0.0,
             t_end: 1.0,
             rtol: 1e-8,
@@ -129,9 +129,27 @@ where
     /// Index into `events` of the event that ended the run (re-contact, a stopping user event, a
     /// release with `switch = false`).
     pub stop_event: Option<usize>,
-    /// Some unilateral condition could not be checked because `H` was rank-deficient there (the
-    /// reactions are indeterminate, e.g. the seed's S1); no release was ever based on it.
+    /// The declared reactions were indeterminate (`rank H` below the number of unknown
+    /// components) at some checked state: the reported `x` is the minimum-norm one of a family
+    /// (the seed's S1, the redundant parallelogram's cranks, a zero `z` column of a planar model).
     pub indeterminate: bool,
+    /// The reactions whose unilateral condition could not be checked at some checked state: it
+    /// changes along the undetermined part of the reactions ([`ForceSolver::checkable`]), so no
+    /// release was ever based on it there. Model order.
+    ///
+    /// [`ForceSolver::checkable`]: crate::ForceSolver::checkable
+    pub unchecked_conditions: Vec<&'static str>,
+    /// Largest `|H x − y| / |y|` at the checked states: how well the declared reactions together
+    /// produce the constraint force `y` they stand for (the covered part of `A'λ`; 0 without
+    /// declared reactions).
+    pub max_reaction_residual: f64,
+    /// Per contact that had a reaction active: the largest fit of its own reactions to its own
+    /// constraint force ([`ContactForces::residual`]); a run fails above
+    /// [`ForceOptions::fit_tol_rel`]. Model order.
+    ///
+    /// [`ContactForces::residual`]: crate::ContactForces::residual
+    /// [`ForceOptions::fit_tol_rel`]: crate::ForceOptions
+    pub reaction_residuals: Vec<(&'static str, f64)>,
     /// Integration segments (one per mode visited).
     pub segments: usize,
     pub method: Method,
@@ -294,8 +312,9 @@ pub struct Event {
 /// The observer may stop the run.
 ///
 /// After every accepted step the event functions are evaluated: the mode's unilateral conditions
-/// (from the minimum-norm physical reactions, only where `H` has full column rank; otherwise
-/// [`Summary::indeterminate`] is set and no release is based on them), the gaps of the contacts that
+/// (from the minimum-norm physical reactions; where `H` is rank-deficient only those that do not
+/// change along `null(H)` are watched, the others are listed in
+/// [`Summary::unchecked_conditions`] and no release is based on them), the gaps of the contacts that
 /// are not active in the mode (once armed, see [`SimOptions::gap_tol`]) and the user events. The
 /// earliest crossing is located on the dense output ([`EventLocator`](crate::EventLocator)); a
 /// release continues, with a fresh integrator, from the interpolated state at the crossing in the
@@ -444,11 +463,10 @@ where
 
         // Event functions at the segment start.
         let nc = self.info.modes[mode].conditions.len();
-        let det_start = m.fns.eval(model, rhs, mode, t, &self.x_seg, true, &mut m.g_old)?;
-        if nc > 0 && !det_start {
-            m.indeterminate = true;
-        }
-        if nc > 0 && det_start {
+        m.fns.eval(model, rhs, mode, t, &self.x_seg, true, &mut m.g_old)?;
+        m.check_reactions(mode, t)?;
+        m.start_checked();
+        if nc > 0 {
             if let Some(end) = self.release_at_start(nc, observer)? {
                 return Ok(Some(end));
             }
@@ -456,7 +474,6 @@ where
         self.first = false;
         self.immediate_switches = 0;
         let m = &mut self.monitor;
-        m.det_old = det_start;
         m.arm_gaps(mode);
 
         if observer(t, mode, &m.q, &m.u) == Control::Stop {
@@ -501,10 +518,11 @@ where
     {
         let (info, mode, t) = (self.info, self.mode, self.t_seg);
         let m = &mut self.monitor;
-        let scale = 1.0 + m.fns.forces.x().iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let scale = 1.0 + m.fns.contact.forces.x().iter().fold(0.0f64, |a, v| a.max(v.abs()));
         let tol = self.options.condition_tol * scale;
-        let g = &mut m.g_old;
-        let worst = (0..nc).min_by(|&a, &b| g[a].total_cmp(&g[b])).filter(|&i| g[i] < -tol);
+        let (g, checked) = (&mut m.g_old, &m.checked_old);
+        // Only the conditions that can be checked decide; the others are not looked at.
+        let worst = (0..nc).filter(|&i| checked[i]).min_by(|&a, &b| g[a].total_cmp(&g[b])).filter(|&i| g[i] < -tol);
         let Some(i) = worst else {
             // Within round-off of the limit: holding, at 0.
             for v in g[..nc].iter_mut() {
@@ -744,7 +762,10 @@ where
             final_mode_name: self.info.modes[self.mode].name,
             events: m.events,
             stop_event: m.stop_event,
-            indeterminate: m.indeterminate,
+            indeterminate: m.reactions.indeterminate,
+            unchecked_conditions: self.info.reactions.iter().zip(&m.reactions.unchecked).filter(|(_, &u)| u).map(|(r, _)| r.name).collect(),
+            max_reaction_residual: m.reactions.max_residual,
+            reaction_residuals: self.info.contacts.iter().zip(&m.reactions.contacts).filter(|(_, r)| !r.is_nan()).map(|(c, &r)| (c.name, r)).collect(),
             segments: self.segments,
             method: self.options.method,
             stabilization: self.options.stabilization,

@@ -159,6 +159,15 @@ pub enum SimError {
         rows: usize,
         at: StateReport,
     },
+    /// The declared reactions of `contact` cannot produce the constraint force it exerts: their
+    /// best fit leaves `residual` of it (relative) at a checked state, above `tol`
+    /// ([`ForceOptions::fit_tol_rel`](crate::ForceOptions)); `at` or `direction` is wrong there.
+    ReactionFit {
+        contact: &'static str,
+        residual: f64,
+        tol: f64,
+        at: StateReport,
+    },
     Init(InitError),
     InvalidInput(String),
 }
@@ -171,6 +180,11 @@ impl fmt::Display for SimError {
             SimError::TooManySteps { steps, at } => write!(f, "too many steps ({steps}) {at}"),
             SimError::Reaction { error, at } => write!(f, "{error} {at}"),
             SimError::Projection { error, at } => write!(f, "{error} {at}"),
+            SimError::ReactionFit { contact, residual, tol, at } => write!(
+                f,
+                "the declared reactions of contact {contact} cannot produce the constraint force: residual {residual:.1e} \
+                 (relative, tolerance {tol:e}); check `at` (the velocity of the point the force acts at) and `direction` {at}"
+            ),
             SimError::InadmissibleRelease { contact, target, gap_accel, at } => write!(
                 f,
                 "the release of contact {contact} is not admissible: in mode '{target}' its gap would close at once \

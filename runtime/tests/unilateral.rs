@@ -5,7 +5,7 @@ mod common;
 
 use common::circle::{Circle, DOUBLED, FREE, ON_CIRCLE, TANGENTIAL};
 use mechgen_runtime::nalgebra::Vector2;
-use mechgen_runtime::{evaluate_forces, simulate, Control, EventKind, SimOptions, Summary};
+use mechgen_runtime::{evaluate_forces, simulate, Control, EventKind, ForceOptions, SimError, SimOptions, Summary};
 
 const G: f64 = 9.81;
 
@@ -226,6 +226,9 @@ fn indeterminate_reactions_never_release() {
     })
     .unwrap();
     assert!(s.indeterminate && s.stopped);
+    // Both halves of the doubled normal force change along null(H) = (1, −1): neither condition
+    // can be checked.
+    assert_eq!(s.unchecked_conditions, ["N", "N_twin"]);
     assert!(s.events.iter().all(|e| e.kind != EventKind::Release), "{:?}", s.events);
     assert_eq!((s.final_mode, s.segments), (DOUBLED, 1));
     assert!(angle(s.q.as_slice()) > theta_release + 0.3);
@@ -259,6 +262,23 @@ fn declared_force_that_cannot_produce_the_reaction_has_a_large_residual() {
     let f = evaluate_forces(&p, FREE, 0.0, &q, &u).unwrap();
     assert_eq!((f.columns, f.rank, f.determinate, f.x.len(), f.residual), (0, 0, true, 0, 0.0));
     assert!(f.gaps.iter().all(|g| !g.active) && f.gaps.len() == 2);
+}
+
+/// The same declaration in a run: the tangential force cannot produce the circle's (radial)
+/// constraint force, and the run fails at its start with the contact named, instead of going on
+/// with a reaction that is 0.
+#[test]
+fn declared_force_that_cannot_produce_the_reaction_fails_the_run() {
+    let p = Circle::from_top(1.0, G, 1.0, 0.3);
+    let e = simulate(&p, &options(TANGENTIAL, 1.0, 1e-10), |_, _, _, _| Control::Continue).map(|_| ()).unwrap_err();
+    let SimError::ReactionFit { contact, residual, tol, ref at } = e else { panic!("{e}") };
+    assert_eq!((contact, at.t), ("circle", 0.0), "{e}");
+    assert!((residual - 1.0).abs() < 1e-12 && tol == ForceOptions::default().fit_tol_rel, "{e}");
+    assert!(e.to_string().contains("check `at`"), "{e}");
+    // The right declaration on the same state fits to round-off.
+    let s = run(&p, &options(ON_CIRCLE, 0.3, 1e-10));
+    let &[(name, fit)] = s.reaction_residuals.as_slice() else { panic!("{:?}", s.reaction_residuals) };
+    assert!(name == "circle" && fit < 1e-14 && s.max_reaction_residual < 1e-14, "{:?}", s.reaction_residuals);
 }
 
 #[test]

@@ -128,6 +128,12 @@ What a run certifies (exit 1, after the summary or with the time, mode and state
   - at every accepted state the reaction solve is consistent: a small backward error AND
     constraint accelerations right to 1e-3 of themselves (a huge lambda cannot hide a residual);
   - every declared invariant ([[invariants]]) stays within its tolerance (JSON: invariants);
+  - at every accepted state each contact's declared reactions produce the force of its
+    constraints to 1e-6 ('reaction fit'; JSON: reaction_residual; CSV: residual:CONTACT);
+    otherwise 'at' or 'direction' is wrong there, and the run fails naming the contact;
+  - indeterminate reactions (rank H below the unknowns) are reported, and a unilateral condition
+    that changes along null(H) is named and never decides a release (JSON: indeterminate,
+    unchecked_conditions);
   - a release continues only in a mode where the released contact really opens, or keeps part of
     the contact (rolling turns into sliding) where it would otherwise close at once;
   - a released contact closes only after its gap opened beyond the run's noise and then

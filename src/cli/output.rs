@@ -135,6 +135,16 @@ pub fn json(r: &RunReport) -> String {
             "q": object(&e.q),
         })).collect::<Vec<_>>(),
         "indeterminate": r.indeterminate,
+        "unchecked_conditions": r.unchecked_conditions,
+        "reaction_residual": if r.has_reactions {
+            json!({
+                "max": num(r.reaction_residual),
+                "contacts": r.reaction_residuals.iter().map(|(c, v)| (c.to_string(), num(*v))).collect::<serde_json::Map<String, Value>>(),
+                "tolerance": num(r.reaction_fit_tol),
+            })
+        } else {
+            Value::Null
+        },
         "stopped_early": r.stopped_early.as_ref().map_or(Value::Null, |s| json!({
             "t": num(s.t),
             "reason": s.reason,
@@ -315,8 +325,19 @@ pub fn human(r: &RunReport) -> String {
     if r.final_mode != r.mode {
         line(&mut s, "final mode", r.final_mode.to_string());
     }
+    if r.has_reactions {
+        let contacts = r.reaction_residuals.iter().map(|(c, v)| format!("{c} {}", e3(*v))).collect::<Vec<_>>().join(", ");
+        line(&mut s, "reaction fit", format!("max |H x - A'lambda| / |A'lambda| = {}; per contact {contacts} (a contact above {} fails the run)", e3(r.reaction_residual), e3(r.reaction_fit_tol)));
+    }
     if r.indeterminate {
-        line(&mut s, "reactions", "indeterminate (H rank-deficient): unilateral conditions could not be checked".into());
+        let conditions = if !r.has_conditions {
+            "no unilateral conditions declared".to_string()
+        } else if r.unchecked_conditions.is_empty() {
+            "every unilateral condition checked (none depends on the undetermined part)".to_string()
+        } else {
+            format!("conditions of {} not checkable (they depend on the undetermined part; no release based on them)", r.unchecked_conditions.join(", "))
+        };
+        line(&mut s, "reactions", format!("indeterminate (rank H below the unknowns): the minimum-norm ones reported; {conditions}"));
     }
     for (k, i) in r.invariants.iter().enumerate() {
         line(&mut s, if k == 0 { "invariants" } else { "" }, i.to_string());

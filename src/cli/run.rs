@@ -80,8 +80,19 @@ pub struct RunReport {
     pub csv: Option<(String, usize)>,
     pub final_mode: &'static str,
     pub events: Vec<EventReport>,
-    /// Some unilateral condition could not be checked (the reactions were indeterminate).
+    /// The declared reactions were indeterminate (`rank H` below the unknowns) somewhere.
     pub indeterminate: bool,
+    /// Reactions whose unilateral condition could not be checked somewhere (it depends on the
+    /// undetermined part of the reactions).
+    pub unchecked_conditions: Vec<&'static str>,
+    /// The model declares reactions (the lines below mean something), and conditions.
+    pub has_reactions: bool,
+    pub has_conditions: bool,
+    /// Largest `|H x − y| / |y|` over the checked states, and per contact the largest fit of its
+    /// own reactions, with the tolerance a contact's fit fails the run above.
+    pub reaction_residual: f64,
+    pub reaction_residuals: Vec<(&'static str, f64)>,
+    pub reaction_fit_tol: f64,
     /// Where and why the run ended before `t_end` (`None`: it reached `t_end`).
     pub stopped_early: Option<StopReport>,
     /// Armed gaps that touched 0 without approaching (not closures).
@@ -129,8 +140,9 @@ pub struct EventReport {
     pub ranks: Option<(usize, usize)>,
 }
 
-/// Extra CSV columns of a model with contacts: every reaction component, every condition and
-/// every gap, `NaN` where the mode does not have them; and the mode's name.
+/// Extra CSV columns of a model with contacts: every reaction component, every condition, every
+/// gap, and the fit of each contact's declared reactions (`residual:CONTACT`), `NaN` where the
+/// mode does not have them; and the mode's name.
 fn force_columns(info: &ModelInfo) -> Vec<String> {
     let mut cols = Vec::new();
     for r in info.reactions {
@@ -141,7 +153,13 @@ fn force_columns(info: &ModelInfo) -> Vec<String> {
     }
     cols.extend(info.reactions.iter().filter(|r| r.has_condition).map(|r| format!("holds:{}", r.name)));
     cols.extend(info.contacts.iter().filter(|c| c.has_gap).map(|c| format!("gap:{}", c.name)));
+    cols.extend(contacts_with_reactions(info).map(|c| format!("residual:{}", info.contacts[c].name)));
     cols
+}
+
+/// The contacts that declare a reaction.
+fn contacts_with_reactions(info: &ModelInfo) -> impl Iterator<Item = usize> + '_ {
+    (0..info.contacts.len()).filter(|&c| info.reactions.iter().any(|r| r.contact == c))
 }
 
 /// Values for [`force_columns`] at a state, and the rank of `A` there.
@@ -163,6 +181,10 @@ where
     for c in info.contacts.iter().filter(|c| c.has_gap) {
         let g = report.as_ref().and_then(|f| f.gaps.iter().find(|g| g.contact == c.name));
         out.push(g.map_or(f64::NAN, |g| g.value));
+    }
+    for c in contacts_with_reactions(info) {
+        let r = report.as_ref().and_then(|f| f.contact_residuals.iter().find(|r| r.0 == info.contacts[c].name));
+        out.push(r.map_or(f64::NAN, |r| r.1));
     }
     (out, report.map(|r| r.constraint_rank))
 }
@@ -525,6 +547,12 @@ impl ModelVisitor for Runner<'_> {
                 })
                 .collect(),
             indeterminate: summary.indeterminate,
+            unchecked_conditions: summary.unchecked_conditions.clone(),
+            has_reactions: !info.reactions.is_empty(),
+            has_conditions: info.reactions.iter().any(|r| r.has_condition),
+            reaction_residual: summary.max_reaction_residual,
+            reaction_residuals: summary.reaction_residuals.clone(),
+            reaction_fit_tol: options.forces.fit_tol_rel,
             stopped_early: summary.stopped_early.map(|s| StopReport { t: s.t, reason: s.reason.to_string(), requested: s.reason.requested() }),
             gap_grazes: summary.gap_grazes,
             invariants: summary.invariants.clone(),

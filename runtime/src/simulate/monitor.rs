@@ -4,6 +4,7 @@
 //! event), and the observer's times (every step, or the samples `t0 + k·sample`).
 
 use super::{release_of, ConstraintResidual, Event, EventKind, SimOptions};
+use crate::contact_forces::ReactionRecord;
 use crate::event_functions::{set_directions, EventFns};
 use crate::events::{Crossing, Direction, EventLocator, LocateError};
 use crate::forces::contact_active;
@@ -98,8 +99,14 @@ where
     dirs: Vec<Direction>,
     /// The gaps of the contacts that are not active in the mode, watched for closure.
     pub(super) gaps: GapWatch,
-    /// The conditions were determinate (`H` of full column rank) at the start of the step.
-    pub(super) det_old: bool,
+    /// Per condition of the mode: it could be checked ([`ForceSolver::checkable`]) at the start
+    /// of the step, and at its end.
+    ///
+    /// [`ForceSolver::checkable`]: crate::ForceSolver::checkable
+    pub(super) checked_old: Vec<bool>,
+    checked_new: Vec<bool>,
+    /// The declared reactions at the checked states.
+    pub(super) reactions: ReactionRecord,
     /// The state last checked or reported, as the observer gets it.
     pub(super) q: OVector<f64, M::Q>,
     pub(super) u: OVector<f64, M::U>,
@@ -120,7 +127,6 @@ where
     /// evaluation is elsewhere), and the derivative they give.
     pub(super) extra_evals: usize,
     pub(super) xdot: OVector<f64, M::X>,
-    pub(super) indeterminate: bool,
     pub(super) last_reported: Option<f64>,
     /// Index `k` of the next sample time `t0 + k·sample`.
     k_sample: usize,
@@ -133,7 +139,8 @@ where
     pub(super) fn new(model: &'a M, options: &'a SimOptions) -> Self {
         let info = model.info();
         let d = model.dims();
-        let fns = EventFns::<M>::new(model, options.forces);
+        let fns = EventFns::<M>::new(model, options.reaction, options.forces);
+        let nc = info.modes.iter().map(|m| m.conditions.len()).max().unwrap_or(0);
         let nf = fns.len;
         Self {
             model,
@@ -158,7 +165,9 @@ where
             gaps: GapWatch::new(info.contacts.len()),
             q_gap: OVector::zeros_generic(d.q, U1),
             u_gap: OVector::zeros_generic(d.u, U1),
-            det_old: false,
+            checked_old: vec![false; nc],
+            checked_new: vec![false; nc],
+            reactions: ReactionRecord::new(info, options.forces.fit_tol_rel),
             q: OVector::zeros_generic(d.q, U1),
             u: OVector::zeros_generic(d.u, U1),
             x_out: OVector::zeros_generic(d.x, U1),
@@ -170,7 +179,6 @@ where
             rank: None,
             extra_evals: 0,
             xdot: OVector::zeros_generic(d.x, U1),
-            indeterminate: false,
             last_reported: None,
             k_sample: 1,
         }
@@ -246,14 +254,13 @@ where
         self.invariants.track(self.model, step.t_new, &self.q, &self.u);
 
         // Event functions at the new state.
-        let det_new = self.fns.eval(self.model, &mut rhs.borrow_mut(), mode, step.t_new, step.x_new, true, &mut self.g_new)?;
+        self.fns.eval(self.model, &mut rhs.borrow_mut(), mode, step.t_new, step.x_new, true, &mut self.g_new)?;
+        self.check_reactions(mode, step.t_new)?;
         self.gaps.shift(&mut self.g_new[self.fns.gap_off..self.fns.ev_off]);
-        let has_conditions = !self.info.modes[mode].conditions.is_empty();
-        if has_conditions && !det_new {
-            self.indeterminate = true;
+        for (n, o) in self.checked_new.iter_mut().zip(self.checked_old.iter_mut()) {
+            *o = *o && *n;
         }
-        let conditions_checked = has_conditions && self.det_old && det_new;
-        set_directions(self.info, mode, conditions_checked, &self.gaps.watched, self.fns.gap_off, self.fns.ev_off, &mut self.dirs);
+        set_directions(self.info, mode, &self.checked_old, &self.gaps.watched, self.fns.gap_off, self.fns.ev_off, &mut self.dirs);
         let stop_at = self.locate_ending_crossing(mode, step, rhs, out)?;
 
         if self.report(mode, step, stop_at, observer, out) == Control::Stop {
@@ -261,8 +268,35 @@ where
         }
         self.gaps.arm_opened(&mut self.g_new[self.fns.gap_off..self.fns.ev_off]);
         std::mem::swap(&mut self.g_old, &mut self.g_new);
-        self.det_old = det_new;
+        std::mem::swap(&mut self.checked_old, &mut self.checked_new);
         Ok(Control::Continue)
+    }
+
+    /// At a segment start, after [`check_reactions`](Self::check_reactions) there: its flags are
+    /// the first step's `checked_old`.
+    pub(super) fn start_checked(&mut self) {
+        std::mem::swap(&mut self.checked_old, &mut self.checked_new);
+    }
+
+    /// The declared reactions at the state `fns` was last evaluated at (a segment start, an
+    /// accepted state): recorded, which conditions could be checked there (`checked_new`), and
+    /// a contact whose reactions cannot produce its constraint force fails the run.
+    pub(super) fn check_reactions(&mut self, mode: usize, t: f64) -> Result<(), SimError> {
+        let forces = &self.fns.contact.forces;
+        let nc = self.info.modes[mode].conditions.len();
+        for v in self.checked_new.iter_mut() {
+            *v = false;
+        }
+        self.checked_new[..nc].copy_from_slice(&forces.checkable()[..nc]);
+        let Some((contact, residual)) = self.reactions.record(self.info, mode, &self.fns.contact) else {
+            return Ok(());
+        };
+        Err(SimError::ReactionFit {
+            contact: self.info.contacts[contact].name,
+            residual,
+            tol: self.reactions.tol_rel,
+            at: StateReport::new(self.model, mode, t, &self.q, &self.u),
+        })
     }
 
     /// A change of the rank of `A` inside the mode (a singular configuration, or leaving one) is an

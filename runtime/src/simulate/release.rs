@@ -22,7 +22,7 @@
 //! first). If no mode qualifies the release is not admissible and the run fails with
 //! [`SimError::InadmissibleRelease`]: no continuation is consistent, and none is guessed.
 
-use crate::forces::ForceSolver;
+use crate::contact_forces::ContactForces;
 use crate::model::{Model, ModelAllocator, ModelInfo};
 use crate::rhs::ModeRhs;
 use crate::simulate::SimOptions;
@@ -175,7 +175,10 @@ where
 }
 
 /// Whether `mode`'s unilateral conditions hold at `(t, x)` (beyond round-off, as at a segment
-/// start) with determinate reactions; a mode without conditions qualifies.
+/// start), each of them checkable ([`ForceSolver::checkable`]); a mode without conditions
+/// qualifies.
+///
+/// [`ForceSolver::checkable`]: crate::ForceSolver::checkable
 fn conditions_hold<M: Model>(model: &M, options: &SimOptions, mode: usize, t: f64, x: &OVector<f64, M::X>) -> Result<bool, SimError>
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
@@ -188,10 +191,11 @@ where
     let mut q = OVector::<f64, M::Q>::zeros_generic(d.q, U1);
     let mut u = OVector::<f64, M::U>::zeros_generic(d.u, U1);
     split_state(x, &mut q, &mut u);
-    let mut forces = ForceSolver::new(model, options.forces);
-    let Ok(st) = forces.solve(model, mode, t, &q, &u, rhs.reaction()) else {
+    let mut contact = ContactForces::new(model, options.reaction, options.forces);
+    let Ok(st) = contact.solve(model, mode, t, &q, &u, rhs.reaction(), false) else {
         return Ok(false);
     };
+    let forces = &contact.forces;
     let scale = 1.0 + forces.x().iter().fold(0.0f64, |a, v| a.max(v.abs()));
-    Ok(st.determinate && forces.conditions().iter().all(|&g| g >= -options.condition_tol * scale))
+    Ok(st.unchecked == 0 && forces.conditions().iter().all(|&g| g >= -options.condition_tol * scale))
 }

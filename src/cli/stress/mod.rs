@@ -10,7 +10,9 @@
 //! - [`scales`]: mass ratios and length scales 1e-6 … 1e6 (dimensionless results must not change);
 //! - [`dependent`]: constraint gradients that become dependent: the seed's S1 (redundant by
 //!   design), a parallelogram four-bar driven through its collinear configuration, and the accuracy
-//!   of the reaction formulas (2.4), (2.5), (2.6) against the condition number.
+//!   of the reaction formulas (2.4), (2.5), (2.6) against the condition number;
+//! - [`singular`]: a redundant parallelogram linkage released through its singular configuration
+//!   (rank 2 → 1 inside the mode) with dopri5, dop853 and radau5.
 //!
 //! `--quick` runs fewer and shorter cases with the same layout (for the test suite); its numbers
 //! are not the report's.
@@ -18,6 +20,7 @@
 mod dependent;
 mod drift;
 mod scales;
+mod singular;
 mod stiff;
 
 use super::CliError;
@@ -50,8 +53,13 @@ pub fn run(args: &StressArgs) -> Result<(), CliError> {
     let progress = std::io::stderr().is_terminal();
     let mut sections = Vec::new();
     type Case = fn(bool) -> Result<Section, CliError>;
-    let cases: [(&str, Case); 4] =
-        [("stiff spring", stiff::section), ("drift", drift::section), ("scales", scales::section), ("dependent gradients", dependent::section)];
+    let cases: [(&str, Case); 5] = [
+        ("stiff spring", stiff::section),
+        ("drift", drift::section),
+        ("scales", scales::section),
+        ("dependent gradients", dependent::section),
+        ("singular configuration", singular::section),
+    ];
     for (k, (name, case)) in cases.iter().enumerate() {
         if progress {
             eprint!("\r[{}/{}] {name} …{:20}", k + 1, cases.len(), "");

@@ -628,3 +628,77 @@ fn a_declared_reaction_that_cannot_produce_the_constraint_force_fails_the_run() 
     assert!(err.contains("the declared reactions of contact sphere cannot produce the constraint force: residual 1.0e-1"), "{err}");
     assert!(err.contains("check `at`") && err.contains("at t = 0 in mode 'sliding'"), "{err}");
 }
+
+/// Options whose values cannot work are refused before anything runs (issue 16): exit 2, one
+/// line, no panic, nothing written.
+#[test]
+fn option_values_that_cannot_work_are_refused_up_front() {
+    let dir = std::env::temp_dir().join(format!("mechgen-ranges-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("a-file");
+    std::fs::write(&file, "not a directory").unwrap();
+    let (csv, file) = (dir.join("x.csv"), file.to_str().unwrap().to_string());
+    let model_file = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/drop_onto_floor.toml");
+    let cases: &[(&[&str], &str)] = &[
+        // Was a panic: 'cannot convert float seconds to Duration'.
+        (&["bench", "pendulum", "--seconds", "1e20"], "--seconds must be > 0 and at most 3600"),
+        // Was 4 GB of CSV in a minute, and 52 s of rk4 steps to the step cap.
+        (&["run", "pendulum", "--sample", "1e-300", "--csv", csv.to_str().unwrap()], "means 1.0e301 CSV rows; at most 1e7"),
+        (&["run", "pendulum", "--method", "rk4", "--dt", "1e-300"], "means 1.0e301 fixed steps; at most 1e7"),
+        (&["work-precision", "pendulum", "--steps", "1e-300"], "means 1.0e301 fixed steps"),
+        // Was silently ignored.
+        (&["run", "pendulum", "--sample", "0.1"], "--sample sets the rows of the CSV and needs --csv"),
+        // Was exit 1 at t = 0.
+        (&["run", "pendulum", "--rtol", "1e-300"], "below what f64 arithmetic can reach"),
+        (&["work-precision", "pendulum", "--tols", "1e-8,1e-300"], "below what f64 arithmetic can reach"),
+        // Was the interpreter, silently.
+        (&["run", model_file, "--backend", "generated"], "is a model file, which runs on the interpreted backend"),
+        // Was exit 1 after the work.
+        (&["stress", "--out", &file], "exists and is not a directory"),
+        (&["paper", "--out", &file], "exists and is not a directory"),
+        (&["work-precision", "pendulum", "--out", &file], "exists and is not a directory"),
+    ];
+    for (args, says) in cases {
+        let err = assert_bad_input(args);
+        assert!(err.contains(says), "{args:?}: {err}");
+    }
+    assert!(!csv.exists(), "no CSV written");
+    // At the limits: accepted.
+    let o = mechgen(&["run", "pendulum", "--t-end", "0.01", "--rtol", "3e-15", "--atol", "1e-15"]);
+    assert_ne!(o.status.code(), Some(2), "{}", stderr(&o));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A reader that goes away does not make the tool panic (issue 16): `mechgen run … | head -1`.
+/// The summary of a model with a long doc string is longer than a pipe's buffer, so the write
+/// meets the closed pipe for certain.
+#[test]
+fn a_closed_pipe_ends_the_output_quietly() {
+    use std::io::Read;
+    let dir = std::env::temp_dir().join(format!("mechgen-pipe-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let source = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/drop_onto_floor.toml")).unwrap();
+    let long_doc = format!("doc = \"{}\"", "a falling particle, ".repeat(20_000));
+    let file = dir.join("long_doc.toml");
+    std::fs::write(&file, source.replacen(&source.lines().find(|l| l.starts_with("doc = ")).unwrap().to_string(), &long_doc, 1)).unwrap();
+    for json in [false, true] {
+        let mut args = vec!["run", file.to_str().unwrap(), "--t-end", "0.4"];
+        if json {
+            args.push("--json");
+        }
+        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_mechgen"))
+            .args(&args)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut first = [0u8; 1];
+        child.stdout.as_mut().unwrap().read_exact(&mut first).unwrap();
+        drop(child.stdout.take()); // `head -c 1` exits
+        let o = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!err.contains("panicked") && err.is_empty(), "json = {json}: {err}");
+        assert_eq!(o.status.code(), Some(0), "json = {json}: the run itself succeeded");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

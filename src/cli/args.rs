@@ -202,12 +202,16 @@ pub fn parse(args: &[String]) -> Result<Command, CliError> {
             parse_work_precision(&args[1..]).map(Command::WorkPrecision)
         }
         "paper" if asks_help() => Ok(Command::Help(HelpTopic::Paper)),
-        "paper" => match &args[1..] {
-            [] => Ok(Command::Paper("out/paper".into())),
-            [o, dir] if o == "--out" => Ok(Command::Paper(dir.into())),
-            [o] if o.starts_with("--out=") => Ok(Command::Paper(o["--out=".len()..].into())),
-            _ => Err(CliError::usage("usage: mechgen paper [--out DIR]")),
-        },
+        "paper" => {
+            let dir: PathBuf = match &args[1..] {
+                [] => "out/paper".into(),
+                [o, dir] if o == "--out" => dir.into(),
+                [o] if o.starts_with("--out=") => o["--out=".len()..].into(),
+                _ => return Err(CliError::usage("usage: mechgen paper [--out DIR]")),
+            };
+            not_a_file("--out", &dir)?;
+            Ok(Command::Paper(dir))
+        }
         "stress" => {
             if asks_help() {
                 return Ok(Command::Help(HelpTopic::Stress));
@@ -329,6 +333,39 @@ fn positive(name: &str, v: &str) -> Result<f64, CliError> {
     Ok(x)
 }
 
+/// The smallest `--rtol` (`--tols`) accepted: ten machine epsilons. Below it no integrator can
+/// meet the tolerance in `f64` arithmetic, and a run would only fail at its first step.
+pub const MIN_RTOL: f64 = 10.0 * f64::EPSILON;
+
+/// The most CSV rows (`--sample`) and fixed steps (rk4's `--dt`, work-precision's `--steps`) a
+/// command takes, refused up front rather than run into: 10 million (a CSV of about 2 GB for the
+/// sphere; the runtime's own step cap, `SimOptions::max_steps`, is the same).
+pub const MAX_COUNT: f64 = 1e7;
+
+/// The longest `bench --seconds`: an hour per measurement.
+pub const MAX_BENCH_SECONDS: f64 = 3600.0;
+
+/// `span / step` within [`MAX_COUNT`], or a usage error naming `what` (`"--sample"`, `"--dt"`).
+fn count_within(what: &str, step: f64, span: f64, unit: &str) -> Result<(), CliError> {
+    let count = span / step;
+    if count > MAX_COUNT {
+        return Err(CliError::usage(format!(
+            "{what} {step:e} over t = 0 .. {span} means {count:.1e} {unit}; at most {MAX_COUNT:.0e} (raise {what} or shorten the run)"
+        )));
+    }
+    Ok(())
+}
+
+/// `rtol` at least [`MIN_RTOL`].
+fn reachable_rtol(what: &str, rtol: f64) -> Result<(), CliError> {
+    if rtol < MIN_RTOL {
+        return Err(CliError::usage(format!(
+            "{what} {rtol:e} is below what f64 arithmetic can reach; use at least {MIN_RTOL:.1e} (ten machine epsilons)"
+        )));
+    }
+    Ok(())
+}
+
 /// A comma-separated list `a,b,c` of option `name`, each item parsed by `item`; not empty.
 fn list<T>(name: &str, v: &str, item: impl Fn(&str) -> Result<T, CliError>) -> Result<Vec<T>, CliError> {
     let items: Vec<&str> = v.split(',').map(str::trim).collect();
@@ -342,6 +379,7 @@ fn parse_run(args: &[String]) -> Result<RunArgs, CliError> {
     let mut model: Option<String> = None;
     let mut run = RunArgs::new("");
     let mut stabilization = StabilizationChoice::default();
+    let mut backend_given = false;
     let mut i = 0;
     while i < args.len() {
         let arg = &args[i];
@@ -382,6 +420,7 @@ fn parse_run(args: &[String]) -> Result<RunArgs, CliError> {
             "--set" => run.sets.push(parse_set(&value()?)?),
             "--backend" => {
                 let v = value()?;
+                backend_given = true;
                 run.backend = match v.as_str() {
                     "generated" => Backend::Generated,
                     "interpreted" => Backend::Interpreted,
@@ -417,7 +456,30 @@ fn parse_run(args: &[String]) -> Result<RunArgs, CliError> {
     if run.method == Method::Rk4 && run.dt.is_none() {
         return Err(CliError::usage(RK4_NEEDS_DT));
     }
+    check_run_ranges(&run, backend_given)?;
     Ok(run)
+}
+
+/// What the options of `run` mean together, checked before anything runs.
+fn check_run_ranges(run: &RunArgs, backend_given: bool) -> Result<(), CliError> {
+    reachable_rtol("--rtol", run.rtol)?;
+    if let Some(dt) = run.dt.filter(|_| run.method == Method::Rk4) {
+        count_within("--dt", dt, run.t_end, "fixed steps")?;
+    }
+    if let Some(sample) = run.sample {
+        if run.csv.is_none() {
+            return Err(CliError::usage("--sample sets the rows of the CSV and needs --csv FILE"));
+        }
+        count_within("--sample", sample, run.t_end, "CSV rows")?;
+    }
+    if backend_given && run.backend == Backend::Generated && run.model.ends_with(".toml") {
+        return Err(CliError::usage(format!(
+            "--backend generated runs a compiled model by its name; '{}' is a model file, which runs on the interpreted backend \
+             (leave out --backend, or give --backend interpreted)",
+            run.model
+        )));
+    }
+    Ok(())
 }
 
 /// Options of `mechgen work-precision`.
@@ -508,6 +570,15 @@ fn parse_work_precision(args: &[String]) -> Result<WorkPrecisionArgs, CliError> 
     }
     wp.model = model.ok_or_else(|| CliError::usage("'mechgen work-precision' needs a MODEL (see 'mechgen list')"))?;
     wp.stabilization = stabilization.resolve()?;
+    for &tol in wp.tols.iter().flatten() {
+        reachable_rtol("--tols", tol)?;
+    }
+    for &h in wp.steps.iter().flatten() {
+        count_within("--steps", h, wp.t_end.max(wp.long.unwrap_or(0.0)), "fixed steps")?;
+    }
+    if let Some(out) = &wp.out {
+        not_a_file("--out", out)?;
+    }
     Ok(wp)
 }
 
@@ -528,6 +599,7 @@ fn parse_stress(args: &[String]) -> Result<StressArgs, CliError> {
                     return Err(CliError::usage("--out needs a directory"));
                 }
                 stress.out = PathBuf::from(v);
+                not_a_file("--out", &stress.out)?;
             }
             "--quick" if inline.is_none() => stress.quick = true,
             "--quick" => return Err(CliError::usage("option --quick takes no value")),
@@ -540,6 +612,15 @@ fn parse_stress(args: &[String]) -> Result<StressArgs, CliError> {
         }
     }
     Ok(stress)
+}
+
+/// An output directory that is not something else already (a file, a FIFO): the command would
+/// fail after its work, when it writes.
+fn not_a_file(what: &str, dir: &std::path::Path) -> Result<(), CliError> {
+    match std::fs::metadata(dir) {
+        Ok(m) if !m.is_dir() => Err(CliError::usage(format!("{what} '{}' exists and is not a directory", dir.display()))),
+        _ => Ok(()),
+    }
 }
 
 /// A positional argument of a subcommand: its model, at most one; `-x` is an unknown option.
@@ -574,8 +655,8 @@ fn parse_bench(args: &[String]) -> Result<super::bench::BenchArgs, CliError> {
             "--mode" => bench.mode = Some(value()?),
             "--seconds" => {
                 let v = number(name, &value()?)?;
-                if v <= 0.0 {
-                    return Err(CliError::usage(format!("--seconds must be > 0, got {v}")));
+                if !(v > 0.0 && v <= MAX_BENCH_SECONDS) {
+                    return Err(CliError::usage(format!("--seconds must be > 0 and at most {MAX_BENCH_SECONDS} (an hour), got {v:e}")));
                 }
                 bench.seconds = v;
             }

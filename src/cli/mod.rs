@@ -90,9 +90,10 @@ Options (also accepted as --name=value):
   --method NAME        integrator: dopri5 (default; Dormand-Prince 5(4)), dop853 (Dormand-
                        Prince 8(5,3)), radau5 (Radau IIA order 5, implicit, for stiff models),
                        rk4 (classical Runge-Kutta, fixed step: needs --dt)
-  --rtol R             relative tolerance, > 0 (default 1e-8; not used by rk4)
+  --rtol R             relative tolerance, >= 2.2e-15 (default 1e-8; not used by rk4)
   --atol A             absolute tolerance, >= 0 (default 1e-10; not used by rk4)
   --dt H               initial step, > 0 (default: chosen automatically); the fixed step of rk4
+                       (at most 1e7 steps)
   --stabilization S    how drift off the constraint manifold is controlled (it is reported in
                        every case): auto (default: none, except that an accepted state is
                        projected where the reaction solve shows the drift amplified, near a
@@ -113,7 +114,7 @@ Options (also accepted as --name=value):
                        --sample at t0 + k*DT and at t_end. The file is written under a temporary
                        name in the same directory and renamed when the run succeeds: a failed
                        run leaves no CSV (and an existing FILE untouched).
-  --sample DT          sampling interval for --csv, > 0 (dense output of the integrator)
+  --sample DT          sampling interval for --csv (needed), > 0, at most 1e7 rows (dense output)
   --json               print the summary as one JSON object on stdout
   -h, --help           this text
 
@@ -200,37 +201,37 @@ pub fn main(args: &[String]) -> ExitCode {
 
 fn dispatch(args: &[String]) -> Result<(), CliError> {
     match args::parse(args)? {
-        Command::Help(HelpTopic::General) => print!("{USAGE}"),
-        Command::Help(HelpTopic::Run) => print!("{RUN_USAGE}"),
-        Command::Help(HelpTopic::List) => print!("{LIST_USAGE}"),
-        Command::Help(HelpTopic::Bench) => print!("{}", bench::BENCH_USAGE),
-        Command::Help(HelpTopic::WorkPrecision) => print!("{}", work_precision::WORK_PRECISION_USAGE),
-        Command::Help(HelpTopic::Stress) => print!("{STRESS_USAGE}"),
-        Command::Help(HelpTopic::Check) => print!("{CHECK_USAGE}"),
-        Command::Help(HelpTopic::Paper) => print!("{PAPER_USAGE}"),
-        Command::WorkPrecision(wp_args) => print!("{}", work_precision::work_precision(&wp_args)?),
+        Command::Help(HelpTopic::General) => emit(USAGE)?,
+        Command::Help(HelpTopic::Run) => emit(RUN_USAGE)?,
+        Command::Help(HelpTopic::List) => emit(LIST_USAGE)?,
+        Command::Help(HelpTopic::Bench) => emit(bench::BENCH_USAGE)?,
+        Command::Help(HelpTopic::WorkPrecision) => emit(work_precision::WORK_PRECISION_USAGE)?,
+        Command::Help(HelpTopic::Stress) => emit(STRESS_USAGE)?,
+        Command::Help(HelpTopic::Check) => emit(CHECK_USAGE)?,
+        Command::Help(HelpTopic::Paper) => emit(PAPER_USAGE)?,
+        Command::WorkPrecision(wp_args) => emit(&work_precision::work_precision(&wp_args)?)?,
         Command::Stress(stress_args) => stress::run(&stress_args)?,
         Command::Bench(bench_args) => {
             let report = bench::bench(&bench_args)?;
             if bench_args.json {
-                println!("{}", bench::json(&report));
+                emit(&format!("{}\n", bench::json(&report)))?;
             } else {
-                print!("{}", bench::human(&report));
+                emit(&bench::human(&report))?;
             }
         }
-        Command::Version => println!("mechgen {}", env!("CARGO_PKG_VERSION")),
-        Command::List => print!("{}", output::list(MODELS)),
+        Command::Version => emit(&format!("mechgen {}\n", env!("CARGO_PKG_VERSION")))?,
+        Command::List => emit(&output::list(MODELS))?,
         Command::Paper(dir) => {
-            print!("{}", paper::paper(&dir)?);
-            println!("\nwritten into {}", dir.display());
+            emit(&paper::paper(&dir)?)?;
+            emit(&format!("\nwritten into {}\n", dir.display()))?;
         }
-        Command::Check(file) => print!("{}", check::check(&file)?),
+        Command::Check(file) => emit(&check::check(&file)?)?,
         Command::Run(run_args) => {
             let report = run::run(&run_args)?;
             if run_args.json {
-                println!("{}", output::json(&report));
+                emit(&format!("{}\n", output::json(&report)))?;
             } else {
-                print!("{}", output::human(&report));
+                emit(&output::human(&report))?;
             }
             // A run whose answer cannot be trusted as complete exits 1, after its report.
             if let Some(why) = report.failure() {
@@ -239,6 +240,19 @@ fn dispatch(args: &[String]) -> Result<(), CliError> {
         }
     }
     Ok(())
+}
+
+/// Writes `text` to standard output. A reader that went away (`mechgen run … | head -1`) ends the
+/// output quietly, as for any Unix tool, and the command goes on to its exit code; any other
+/// failure to write (a full disk behind `> file`) is a failure of the command.
+pub fn emit(text: &str) -> Result<(), CliError> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        Err(e) => Err(CliError::failure(format!("cannot write to standard output: {e}"))),
+    }
 }
 
 /// `" (did you mean 'x'?)"` for the candidate closest to `word`, if it is close; else `""`.

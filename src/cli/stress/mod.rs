@@ -79,8 +79,7 @@ pub fn run(args: &StressArgs) -> Result<(), CliError> {
         report.push('\n');
     }
     write_atomic(&args.out, "REPORT.md", report.as_bytes()).map_err(|e| CliError::failure(format!("cannot write REPORT.md: {e}")))?;
-    println!("wrote {}", args.out.join("REPORT.md").display());
-    Ok(())
+    super::emit(&format!("wrote {}\n", args.out.join("REPORT.md").display()))
 }
 
 fn header(quick: bool, wall: f64) -> String {

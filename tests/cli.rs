@@ -702,3 +702,43 @@ fn a_closed_pipe_ends_the_output_quietly() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// What a model path is, decided once for `run` and `check` (issue 16): a path that is not a
+/// regular file is refused with what it is, before a byte is read (a FIFO without a writer would
+/// block; a device like `/dev/zero` never ends, and is refused the same way, untested here so as
+/// not to touch `/dev`); a file beyond 16 MiB is refused by its size; a file that is
+/// not UTF-8 gets the line and column of its first bad byte.
+#[cfg(unix)]
+#[test]
+fn model_paths_that_are_not_model_files_are_refused_with_what_they_are() {
+    let dir = tmpdir("paths");
+    let fifo = dir.join("model.toml");
+    assert!(std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    let subdir = dir.join("dir.toml");
+    std::fs::create_dir(&subdir).unwrap();
+    let (l1, l2) = (dir.join("loop1.toml"), dir.join("loop2.toml"));
+    std::os::unix::fs::symlink(&l2, &l1).unwrap();
+    std::os::unix::fs::symlink(&l1, &l2).unwrap();
+    let dangling = dir.join("dangling.toml");
+    std::os::unix::fs::symlink(dir.join("nothing"), &dangling).unwrap();
+    let big = dir.join("big.toml");
+    std::fs::File::create(&big).unwrap().set_len(17 * 1024 * 1024).unwrap(); // sparse
+    let latin1 = dir.join("latin1.toml");
+    std::fs::write(&latin1, b"[model]\nname = \"caf\xe9\"\n").unwrap();
+    let path = |p: &std::path::Path| p.to_str().unwrap().to_string();
+    let cases = [
+        (path(&fifo), "is a FIFO (named pipe), not a regular file".to_string()),
+        (path(&subdir), "is a directory, not a regular file".to_string()),
+        (path(&l1), "Too many levels of symbolic links".to_string()),
+        (path(&dangling), "is a symbolic link to nothing".to_string()),
+        (path(&big), "has 17825792 bytes; model files are limited to 16777216 bytes (16 MiB)".to_string()),
+        (path(&latin1), format!("{}:2:12: the model file is not valid UTF-8 there (byte 0xe9)", path(&latin1))),
+    ];
+    for (p, says) in &cases {
+        for command in ["run", "check"] {
+            let err = assert_bad_input(&[command, p]);
+            assert!(err.contains(says.as_str()), "{command} {p}: {err}");
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

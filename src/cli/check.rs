@@ -8,7 +8,7 @@ use super::CliError;
 
 #[cfg(feature = "check")]
 pub fn check(file: &str) -> Result<String, CliError> {
-    let source = std::fs::read_to_string(file).map_err(|e| CliError::usage(format!("cannot read '{file}': {e}")))?;
+    let source = super::model_file::read(file)?;
     let r = mechgen_codegen::check_model(file, &source).map_err(|e| CliError::diagnostics(e.to_string()))?;
     let mut s = String::new();
     let mut line = |k: &str, v: String| {

@@ -4,6 +4,7 @@
 pub mod args;
 pub mod bench;
 pub mod check;
+pub mod model_file;
 pub mod output;
 pub mod run;
 pub mod paper;

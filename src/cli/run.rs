@@ -13,7 +13,6 @@ use mechgen::runtime::{
     StateReport,
 };
 use std::io;
-use std::path::Path;
 
 /// A named value (coordinate, velocity, parameter or output).
 pub type Named = Vec<(&'static str, f64)>;
@@ -217,6 +216,9 @@ where
     F: FnOnce(&'static ModelInfo, &'static str) -> Result<V, CliError>,
 {
     if is_model_file(model) {
+        if std::path::Path::new(model).symlink_metadata().is_err() {
+            return Err(CliError::usage(format!("no such model file '{model}'; compiled models: {}", model_names())));
+        }
         return visit_file(model, make);
     }
     let info = resolve_model(model)?;
@@ -228,9 +230,13 @@ where
         .ok_or_else(|| CliError::failure(format!("internal: model '{}' is listed but cannot be dispatched", info.name)))
 }
 
-/// A path to an existing `.toml` file (rather than a compiled model's name).
+/// A path (rather than a compiled model's name; [`model_file::is_path`]). A bare compiled
+/// model's name stays the model even when a file of that name is in the working directory.
+///
+/// [`model_file::is_path`]: super::model_file::is_path
 fn is_model_file(name: &str) -> bool {
-    name.ends_with(".toml") && Path::new(name).is_file()
+    let bare_name = !name.ends_with(".toml") && !name.contains('/') && !name.contains(std::path::MAIN_SEPARATOR);
+    super::model_file::is_path(name) && !(bare_name && MODELS.iter().any(|m| m.name == name))
 }
 
 /// The file a compiled model was built from (`--backend interpreted` on a model's name), if it is
@@ -271,7 +277,7 @@ where
     V: ModelVisitor,
     F: FnOnce(&'static ModelInfo, &'static str) -> Result<V, CliError>,
 {
-    let source = std::fs::read_to_string(path).map_err(|e| CliError::usage(format!("cannot read '{path}': {e}")))?;
+    let source = super::model_file::read(path)?;
     let (def, derived) = mechgen_codegen::load_checked(path, &source).map_err(|e| CliError::diagnostics(e.to_string()))?;
     let model = mechgen_codegen::tape::TapeModel::new(&def, &derived);
     let visitor = make(model.info(), "interpreted")?;

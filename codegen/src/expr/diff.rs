@@ -67,7 +67,14 @@ impl Graph {
                     return self.zero();
                 }
                 let kc = self.constant(k as f64);
-                let xk1 = self.powi(x, k - 1);
+                // k − 1 may be one beyond the exponent bound (k = −MAX): then x^k · x^−1, which
+                // `mul` keeps as two factors.
+                let xk1 = if (k - 1).abs() <= super::graph::MAX_POWI_EXPONENT {
+                    self.powi(x, k - 1)
+                } else {
+                    let (xk, inv) = (self.powi(x, k), self.powi(x, -1));
+                    self.mul(xk, inv)
+                };
                 self.product(&[kc, xk1, dx])
             }
             Node::Call(f, x) => {

@@ -8,6 +8,11 @@
 
 use std::collections::HashMap;
 
+/// The largest `|k|` of a power `x^k` in the graph: 2^20. Larger powers over- or underflow `f64`
+/// for every base but ±1 and 0, and the bound keeps `k − 1` (a derivative) and sums of exponents
+/// (merged products) in range of `i32`.
+pub const MAX_POWI_EXPONENT: i32 = 1 << 20;
+
 /// Index of a node in its [`Graph`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct NodeId(pub u32);
@@ -402,11 +407,20 @@ impl Graph {
         let mut i = 0;
         while i < acc.len() {
             let x = acc[i].0;
-            let mut k = 0;
+            let (start, mut k) = (i, 0i64);
             while i < acc.len() && acc[i].0 == x {
-                k += acc[i].1;
+                k += i64::from(acc[i].1);
                 i += 1;
             }
+            if k.abs() > i64::from(MAX_POWI_EXPONENT) {
+                // Merged, the exponent would leave the range every power keeps: the factors stay.
+                for &(_, e) in &acc[start..i] {
+                    let p = self.powi(x, e);
+                    merged.push(p);
+                }
+                continue;
+            }
+            let k = k as i32;
             if k != 0 {
                 let p = self.powi(x, k);
                 match self.node(p) {
@@ -453,8 +467,10 @@ impl Graph {
 
     // ---- powers and functions -------------------------------------------------------------
 
-    /// `x^k` for an integer `k`.
+    /// `x^k` for an integer `k`, `|k| ≤` [`MAX_POWI_EXPONENT`] (the parser refuses larger
+    /// literals; a power of a power whose exponents would multiply beyond it stays nested).
     pub fn powi(&mut self, x: NodeId, k: i32) -> NodeId {
+        debug_assert!(k.abs() <= MAX_POWI_EXPONENT, "powi exponent {k} out of range");
         if k == 0 {
             return self.one();
         }
@@ -463,7 +479,7 @@ impl Graph {
         }
         match self.node(x).clone() {
             Node::Const(b) => self.constant(f64::from_bits(b).powi(k)),
-            Node::Pow(y, j) => match j.checked_mul(k) {
+            Node::Pow(y, j) => match j.checked_mul(k).filter(|jk| jk.abs() <= MAX_POWI_EXPONENT) {
                 Some(jk) => self.powi(y, jk),
                 None => self.intern(Node::Pow(x, k)),
             },
@@ -660,6 +676,27 @@ impl Depends {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Exponents never leave ±MAX_POWI_EXPONENT, so `k − 1` and sums of exponents stay in `i32`:
+    /// a product whose merged exponent would exceed it keeps its factors, a power of a power that
+    /// would stays nested, and both can be differentiated.
+    #[test]
+    fn powers_stay_within_the_exponent_bound() {
+        let mut g = Graph::new();
+        let x = g.var(Var::Q(0));
+        let big = g.powi(x, MAX_POWI_EXPONENT);
+        let p = g.mul(big, big);
+        assert!(matches!(g.node(p), Node::Mul(_, fs) if fs.len() == 2), "{:?}", g.node(p));
+        let nested = g.powi(big, 3);
+        assert!(matches!(g.node(nested), Node::Pow(b, 3) if *b == big), "{:?}", g.node(nested));
+        let small = g.powi(x, -MAX_POWI_EXPONENT);
+        let one = g.mul(big, small);
+        assert_eq!(one, g.one());
+        for e in [p, nested, small] {
+            let d = g.diff(e, Var::Q(0));
+            assert!(!g.is_zero(d));
+        }
+    }
 
     #[test]
     fn like_terms_and_powers_combine() {

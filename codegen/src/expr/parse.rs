@@ -8,7 +8,7 @@ use proc_macro2::Span;
 use syn::spanned::Spanned;
 use syn::{BinOp, Expr, Lit, UnOp};
 
-use super::graph::{Func, Func2, Graph, NodeId};
+use super::graph::{Func, Func2, Graph, NodeId, MAX_POWI_EXPONENT};
 
 /// The value of an expression.
 #[derive(Clone, Debug, PartialEq)]
@@ -434,7 +434,12 @@ impl Lowering<'_> {
                 }
                 let Some(x) = self.scalar(args[0]) else { return Value::Scalar(self.graph.zero()) };
                 match integer_literal(args[1]) {
-                    Some(k) => Value::Scalar(self.graph.powi(x, k)),
+                    Some(k) if k.abs() <= i64::from(MAX_POWI_EXPONENT) => Value::Scalar(self.graph.powi(x, k as i32)),
+                    Some(k) => self.error(
+                        args[1].span(),
+                        format!("the exponent of `powi` is {k}, beyond ±{MAX_POWI_EXPONENT}"),
+                        Some("a power that large over- or underflows f64 for every base but 0 and ±1".into()),
+                    ),
                     None => self.error(args[1].span(), "the exponent of `powi` must be a whole number literal", Some("use `powf` for other exponents".into())),
                 }
             }
@@ -508,10 +513,13 @@ impl Lowering<'_> {
     }
 }
 
-fn integer_literal(e: &Expr) -> Option<i32> {
+/// A whole number literal, possibly negated and parenthesized; `i64` so that `-2147483648` and
+/// larger magnitudes are read as what they are (and refused by their size, not their form). A
+/// literal beyond `i64` is `i64::MAX` (refused the same way).
+fn integer_literal(e: &Expr) -> Option<i64> {
     match e {
-        Expr::Lit(syn::ExprLit { lit: Lit::Int(i), .. }) => i.base10_parse::<i32>().ok(),
-        Expr::Unary(syn::ExprUnary { op: UnOp::Neg(_), expr, .. }) => integer_literal(expr).map(|k| -k),
+        Expr::Lit(syn::ExprLit { lit: Lit::Int(i), .. }) => Some(i.base10_parse::<i64>().unwrap_or(i64::MAX)),
+        Expr::Unary(syn::ExprUnary { op: UnOp::Neg(_), expr, .. }) => integer_literal(expr).map(|k| k.saturating_neg()),
         Expr::Paren(p) => integer_literal(&p.expr),
         _ => None,
     }

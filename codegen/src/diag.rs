@@ -47,6 +47,33 @@ fn floor_char_boundary(s: &str, mut i: usize) -> usize {
     i
 }
 
+/// The longest source line quoted whole; a longer one (a generated model file's 60 KB sum) is
+/// quoted as this many characters around the caret, with `…` where it is cut.
+pub const MAX_QUOTED_CHARS: usize = 120;
+
+/// The part of `text` to quote for a caret at character `at` underlining `width` characters:
+/// the text shown, the caret's column in it, and the underline's width within it.
+fn window(text: &str, at: usize, width: usize) -> (String, usize, usize) {
+    let n = text.chars().count();
+    if n <= MAX_QUOTED_CHARS {
+        return (text.to_string(), at, width);
+    }
+    // A third of the window before the caret, the rest after it.
+    let start = at.saturating_sub(MAX_QUOTED_CHARS / 3).min(n.saturating_sub(MAX_QUOTED_CHARS));
+    let stop = (start + MAX_QUOTED_CHARS).min(n);
+    let mut shown: String = text.chars().skip(start).take(stop - start).collect();
+    let lead = usize::from(start > 0);
+    if start > 0 {
+        shown.insert(0, '…');
+    }
+    if stop < n {
+        shown.push('…');
+    }
+    let caret_at = at - start + lead;
+    let width = width.min(stop.saturating_sub(at)).max(1);
+    (shown, caret_at, width)
+}
+
 impl fmt::Display for FileErrors {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         for (k, d) in self.diagnostics.iter().enumerate() {
@@ -59,13 +86,14 @@ impl fmt::Display for FileErrors {
             writeln!(f, "{:gutter$}--> {}:{}:{}", "", self.path, line, col)?;
             let text = self.source.lines().nth(line - 1).unwrap_or("");
             writeln!(f, "{:gutter$} |", "")?;
-            writeln!(f, "{line} | {text}")?;
             // Underline to the end of the span or of the line, whichever comes first.
             let line_chars = text.chars().count();
             let end = floor_char_boundary(&self.source, d.span.end.min(self.source.len()));
             let (end_line, end_col) = line_col(&self.source, end);
             let width = if end_line == line && end_col > col { end_col - col } else { line_chars.saturating_sub(col - 1).max(1) };
-            writeln!(f, "{:gutter$} | {}{}", "", " ".repeat(col - 1), "^".repeat(width.max(1)))?;
+            let (shown, caret_at, width) = window(text, col - 1, width.max(1));
+            writeln!(f, "{line} | {shown}")?;
+            writeln!(f, "{:gutter$} | {}{}", "", " ".repeat(caret_at), "^".repeat(width))?;
             if let Some(h) = &d.hint {
                 writeln!(f, "{:gutter$} = hint: {h}", "")?;
             }
@@ -80,6 +108,24 @@ impl std::error::Error for FileErrors {}
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_long_line_is_quoted_around_the_caret() {
+        let long = format!("force = [\"{} + bad\"]", vec!["x"; 5000].join(" + "));
+        let at = long.find("bad").unwrap();
+        let e = FileErrors { path: "m.toml".into(), source: long.clone(), diagnostics: vec![Diagnostic::new("unknown name `bad`", at..at + 3)] };
+        let text = e.to_string();
+        let quoted = text.lines().find(|l| l.starts_with("1 | ")).unwrap();
+        let caret = text.lines().find(|l| l.contains('^')).unwrap();
+        assert!(quoted.chars().count() <= MAX_QUOTED_CHARS + 6 && quoted.starts_with("1 | …"), "{quoted}");
+        // The caret is under `bad`, three characters wide.
+        let col = caret.find('^').unwrap();
+        assert_eq!(caret.matches('^').count(), 3);
+        assert_eq!(quoted.chars().skip(col).take(3).collect::<String>(), "bad", "{quoted}\n{caret}");
+        assert!(text.contains(&format!("--> m.toml:1:{}", at + 1)), "the column is the real one");
+        // A short line is quoted whole.
+        assert_eq!(window("abc", 1, 1), ("abc".to_string(), 1, 1));
+    }
 
     #[test]
     fn renders_location_caret_and_hint() {

@@ -742,3 +742,52 @@ fn model_paths_that_are_not_model_files_are_refused_with_what_they_are() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Where `--csv` writes (issue 16): a symbolic link is followed and stays a link, a FIFO is
+/// written as it is (not replaced by a regular file), the model file being run is refused, a
+/// name near the 255-byte limit still gets its temporary file, and no temporary file is left.
+#[cfg(unix)]
+#[test]
+fn csv_destinations_are_never_clobbered() {
+    let dir = tmpdir("csvdest");
+    let target = dir.join("target.csv");
+    std::fs::write(&target, "old\n").unwrap();
+    let link = dir.join("link.csv");
+    std::os::unix::fs::symlink(&target, &link).unwrap();
+    let o = mechgen(&["run", "pendulum", "--t-end", "0.1", "--csv", link.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink(), "the link is kept");
+    assert!(std::fs::read_to_string(&target).unwrap().starts_with("t,"), "its target holds the CSV");
+
+    let fifo = dir.join("fifo.csv");
+    assert!(std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    let reader = {
+        let fifo = fifo.clone();
+        std::thread::spawn(move || std::fs::read_to_string(fifo).unwrap())
+    };
+    let o = mechgen(&["run", "pendulum", "--t-end", "0.1", "--csv", fifo.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let text = reader.join().unwrap();
+    assert!(text.starts_with("t,") && text.lines().count() > 2, "{text}");
+    use std::os::unix::fs::FileTypeExt;
+    assert!(std::fs::symlink_metadata(&fifo).unwrap().file_type().is_fifo(), "still a FIFO");
+
+    let model = dir.join("model.toml");
+    std::fs::copy(concat!(env!("CARGO_MANIFEST_DIR"), "/models/pendulum.toml"), &model).unwrap();
+    let before = std::fs::read(&model).unwrap();
+    let err = assert_bad_input(&["run", model.to_str().unwrap(), "--t-end", "0.1", "--csv", model.to_str().unwrap()]);
+    assert!(err.contains("is the model file being run"), "{err}");
+    assert_eq!(std::fs::read(&model).unwrap(), before, "the model file is untouched");
+    let err = assert_bad_input(&["run", "pendulum", "--csv", concat!(env!("CARGO_MANIFEST_DIR"), "/models/pendulum.toml")]);
+    assert!(err.contains("is the model file being run"), "{err}");
+
+    let long = dir.join(format!("{}.csv", "a".repeat(250)));
+    let o = mechgen(&["run", "pendulum", "--t-end", "0.1", "--csv", long.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(long.is_file());
+
+    let mut names: Vec<String> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    names.sort();
+    assert_eq!(names, [format!("{}.csv", "a".repeat(250)), "fifo.csv".into(), "link.csv".into(), "model.toml".into(), "target.csv".into()], "no temporary file left");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -114,7 +114,9 @@ Options (also accepted as --name=value):
                        output by name; a row at t = 0 and at every accepted step, or with
                        --sample at t0 + k*DT and at t_end. The file is written under a temporary
                        name in the same directory and renamed when the run succeeds: a failed
-                       run leaves no CSV (and an existing FILE untouched).
+                       run leaves no CSV (and an existing FILE untouched). A symbolic link is
+                       followed; a FIFO or device is written directly; the model file being run
+                       is refused.
   --sample DT          sampling interval for --csv (needed), > 0, at most 1e7 rows (dense output)
   --json               print the summary as one JSON object on stdout
   -h, --help           this text

@@ -196,7 +196,7 @@ pub fn run(args: &RunArgs) -> Result<RunReport, CliError> {
         let params = resolve_params(info, &args.sets)?;
         // Created last: an error above leaves no temporary file.
         let csv = match &args.csv {
-            Some(path) => Some(CsvFile::create(path)?),
+            Some(path) => Some(CsvFile::create(path, model_source(&args.model).as_deref())?),
             None => None,
         };
         Ok(Runner { args, mode, params, csv, backend })
@@ -237,6 +237,14 @@ where
 fn is_model_file(name: &str) -> bool {
     let bare_name = !name.ends_with(".toml") && !name.contains('/') && !name.contains(std::path::MAIN_SEPARATOR);
     super::model_file::is_path(name) && !(bare_name && MODELS.iter().any(|m| m.name == name))
+}
+
+/// The model file behind `model`: the path itself, or the file a compiled model was built from.
+fn model_source(model: &str) -> Option<std::path::PathBuf> {
+    if is_model_file(model) {
+        return Some(model.into());
+    }
+    MODEL_FILES.iter().find(|f| f.0 == model).map(|f| std::path::PathBuf::from(f.1))
 }
 
 /// The file a compiled model was built from (`--backend interpreted` on a model's name), if it is

@@ -55,6 +55,25 @@ pub struct ModeRows {
 }
 
 impl Derived {
+    /// How many matrix entries the generated code computes: every mode's rows of `A`, `b`,
+    /// `φ`, `∂φ/∂q`, its columns of `H`, and its reduced system. Counted without building
+    /// [`ModeRows`], so that a model too large to emit is refused cheaply.
+    pub fn emitted_entries(&self, model: &ModelDef) -> usize {
+        let n = model.velocities.len();
+        let mut total = 0usize;
+        for (k, m) in model.modes.iter().enumerate() {
+            for &c in &m.constraints {
+                let d = &self.constraints[c];
+                total = total.saturating_add(d.a.len() * n + d.b.len() + d.velocity_form.len() + d.phi.len() + d.phi_q.iter().map(Vec::len).sum::<usize>());
+            }
+            total = total.saturating_add(m.reactions.iter().map(|&r| self.reaction_columns[r].len() * n).sum());
+            if let Some(r) = &self.reduced[k] {
+                total = total.saturating_add(r.g.len() * r.g.len() + r.c.len() + r.a_free.len() + r.k.iter().map(Vec::len).sum::<usize>());
+            }
+        }
+        total
+    }
+
     /// Per mode of `model`, its rows.
     pub fn mode_rows(&self, model: &ModelDef) -> Vec<ModeRows> {
         let n = model.velocities.len();

@@ -37,6 +37,54 @@ use quote::{format_ident, quote};
 
 pub use diag::{Diagnostic, FileErrors};
 
+/// Stack of the thread the generator runs on ([`on_generator_stack`]): differentiation,
+/// substitution and emission recurse along chains of operations, up to
+/// [`expr::graph::MAX_DEPTH`] deep, with frames of a few hundred bytes.
+pub const GENERATOR_STACK_BYTES: usize = 256 << 20;
+
+/// The most matrix entries (of `A`, `b`, `φ`, `∂φ/∂q`, `H`, and of each mode's reduced system
+/// `G`, `c`, `M⁻¹F`, `M⁻¹A'`) the generated code of one model may compute. A mode of `m` rows
+/// has an `m × m` `G`: 2,000 redundant constraints are 4 million entries, and emitting them
+/// would take minutes and gigabytes.
+pub const MAX_EMITTED_ENTRIES: usize = 250_000;
+
+const BUDGET_HINT: &str = "the generator's budget keeps it within a few GB and seconds (README, \"Bad input\"); simplify the model or split it";
+
+/// The error of a graph that went beyond its budget while `doing`.
+fn budget_diagnostic(over: expr::OverBudget, doing: &str) -> Diagnostic {
+    Diagnostic::new(format!("the model is too large for the generator: {doing} takes its expression graph to {}", over.describe()), 0..0).with_hint(BUDGET_HINT)
+}
+
+/// Runs `f` on a thread of its own with [`GENERATOR_STACK_BYTES`] of stack (a panic in `f`
+/// is resumed here, so callers see it as their own).
+fn on_generator_stack<T: Send>(f: impl FnOnce() -> T + Send) -> T {
+    std::thread::scope(|s| {
+        let thread = std::thread::Builder::new().name("mechgen-generator".into()).stack_size(GENERATOR_STACK_BYTES);
+        match thread.spawn_scoped(s, f).expect("a thread for the generator").join() {
+            Ok(v) => v,
+            Err(panic) => std::panic::resume_unwind(panic),
+        }
+    })
+}
+
+/// After deriving: the graph within its budget, and the generated code within
+/// [`MAX_EMITTED_ENTRIES`].
+fn check_budget(model: &model::ModelDef, derived: &derive::Derived, path: &str, source: &str) -> Result<(), FileErrors> {
+    let errors = |d: Diagnostic| FileErrors { path: path.to_string(), source: source.to_string(), diagnostics: vec![d] };
+    if let Some(over) = model.graph.over_budget() {
+        return Err(errors(budget_diagnostic(over, "differentiating it")));
+    }
+    let entries = derived.emitted_entries(model);
+    if entries > MAX_EMITTED_ENTRIES {
+        let largest = model.modes.iter().map(|m| m.constraints.iter().map(|&c| derived.constraints[c].b.len()).sum::<usize>()).max().unwrap_or(0);
+        return Err(errors(
+            Diagnostic::new(format!("the model is too large for the generator: its generated code would compute {entries} matrix entries, beyond the budget of {MAX_EMITTED_ENTRIES}"), 0..0)
+                .with_hint(format!("the largest mode has {largest} constraint rows and so a {largest}×{largest} G = A M⁻¹A'; leave out redundant constraints")),
+        ));
+    }
+    Ok(())
+}
+
 /// The generated source of one model, with figures about it.
 pub struct Generated {
     pub name: String,
@@ -53,13 +101,14 @@ pub struct Generated {
 /// Loads, derives and checks a model (or scene) file at its initial state: everything before
 /// emission, as `build.rs` does it and as running a model file needs it.
 pub fn load_checked(path: &str, source: &str) -> Result<(model::ModelDef, derive::Derived), FileErrors> {
-    load_and_decide(path, source).map(|(model, derived, _)| (model, derived))
+    on_generator_stack(|| load_and_decide(path, source).map(|(model, derived, _)| (model, derived)))
 }
 
 /// [`load_checked`], with the rank decision of each mode at the initial state.
 fn load_and_decide(path: &str, source: &str) -> Result<(model::ModelDef, derive::Derived, Vec<Option<check::RankDecision>>), FileErrors> {
-    let mut model = load(path, source)?;
+    let mut model = load_here(path, source)?;
     let derived = derive::derive(&mut model);
+    check_budget(&model, &derived, path, source)?;
     let checks = check::initial_state(&model, &derived);
     if !checks.diagnostics.is_empty() {
         return Err(FileErrors { path: path.to_string(), source: source.to_string(), diagnostics: checks.diagnostics });
@@ -69,9 +118,16 @@ fn load_and_decide(path: &str, source: &str) -> Result<(model::ModelDef, derive:
 
 /// Parses, checks, derives and emits one model file's text. `path` is used in messages.
 pub fn generate(path: &str, source: &str) -> Result<Generated, FileErrors> {
+    on_generator_stack(|| generate_here(path, source))
+}
+
+fn generate_here(path: &str, source: &str) -> Result<Generated, FileErrors> {
     let start = Instant::now();
     let (model, derived, decisions) = load_and_decide(path, source)?;
     let emitted = emit::emit_model(&model, &derived, &decisions);
+    if let Some(over) = model.graph.over_budget() {
+        return Err(FileErrors { path: path.to_string(), source: source.to_string(), diagnostics: vec![budget_diagnostic(over, "emitting it")] });
+    }
     Ok(Generated {
         name: model.name.clone(),
         source: emitted.source,
@@ -84,6 +140,10 @@ pub fn generate(path: &str, source: &str) -> Result<Generated, FileErrors> {
 
 /// A model file, or a scene file (a model file it names, with a `[scene]` and a new name).
 pub fn load(path: &str, source: &str) -> Result<model::ModelDef, FileErrors> {
+    on_generator_stack(|| load_here(path, source))
+}
+
+fn load_here(path: &str, source: &str) -> Result<model::ModelDef, FileErrors> {
     if model::raw::is_scene_file(source) {
         model::load_scene(path, source)
     } else {
@@ -106,6 +166,8 @@ pub struct CheckReport {
     /// initial state ([`check::reaction_fits`]).
     pub reaction_fits: Vec<check::ReactionFit>,
     pub graph_nodes: usize,
+    /// The longest chain of operations in the graph.
+    pub graph_depth: u32,
     /// Operations of every emitted quantity evaluated as trees (no sharing at all).
     pub ops_tree: u128,
     /// ... with every distinct subexpression once (the graph's sharing).
@@ -137,10 +199,15 @@ pub struct CheckReport {
 
 /// Parses, derives, checks at the initial state and emits `source`, and reports on it.
 pub fn check_model(path: &str, source: &str) -> Result<CheckReport, FileErrors> {
+    on_generator_stack(|| check_model_here(path, source))
+}
+
+fn check_model_here(path: &str, source: &str) -> Result<CheckReport, FileErrors> {
     let t0 = Instant::now();
-    let mut model = load(path, source)?;
+    let mut model = load_here(path, source)?;
     let t1 = Instant::now();
     let derived = derive::derive(&mut model);
+    check_budget(&model, &derived, path, source)?;
     let t2 = Instant::now();
     let check::InitialChecks { diagnostics, decisions, reactions: reaction_fits } = check::initial_state(&model, &derived);
     if !diagnostics.is_empty() {
@@ -148,6 +215,9 @@ pub fn check_model(path: &str, source: &str) -> Result<CheckReport, FileErrors> 
     }
     let t3 = Instant::now();
     let emitted = emit::emit_model(&model, &derived, &decisions);
+    if let Some(over) = model.graph.over_budget() {
+        return Err(FileErrors { path: path.to_string(), source: source.to_string(), diagnostics: vec![budget_diagnostic(over, "emitting it")] });
+    }
     let t4 = Instant::now();
     let g = &model.graph;
     let rows = derived.mode_rows(&model);
@@ -179,6 +249,7 @@ pub fn check_model(path: &str, source: &str) -> Result<CheckReport, FileErrors> 
         contacts: model.contacts.len(),
         reaction_fits,
         graph_nodes: g.len(),
+        graph_depth: g.max_depth(),
         ops_tree: check::ops_without_sharing(g, &roots),
         ops_shared: check::ops_with_sharing(g, &roots),
         ops_emitted: emitted.ops,

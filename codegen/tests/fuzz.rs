@@ -1,7 +1,9 @@
 //! Property tests: whatever a user writes, the generator returns generated code or located
-//! errors — it never panics. Three generators of input: arbitrary text as the whole file;
+//! errors — it never panics. Five generators of input: arbitrary text as the whole file;
 //! expressions from the model language's tokens (valid and invalid mixed) in every place an
-//! expression goes; and well-formed expression trees, which must also generate code.
+//! expression goes; well-formed expression trees, which must also generate code; long flat
+//! sums and products of such trees (thousands of terms), which must generate code too; and
+//! nesting around the limit (`MAX_NESTING`), generated at or below it, a located error above.
 //!
 //! The suite runs a small number of cases; a longer run: `PROPTEST_CASES=20000 cargo test
 //! --release -p mechgen-codegen --test fuzz` (see the README for the last such run).
@@ -18,7 +20,14 @@ fn generate_no_panic(source: &str) -> Result<bool, String> {
 
 /// A small model with `expr` in its force, a constraint, a definition and an output.
 fn model_with(expr: &str) -> String {
+    model_with_nesting(expr, 1)
+}
+
+/// [`model_with`], with `expr` in the constraint nested `levels` deep (0: `expr` is an operand
+/// of a product there, so that it has the same depth of nesting in every place).
+fn model_with_nesting(expr: &str, levels: usize) -> String {
     let e = expr.replace('\\', "\\\\").replace('"', "\\\"");
+    let in_constraint = if levels == 0 { e.clone() } else { format!("({e})") };
     format!(
         r#"[model]
 name = "f"
@@ -36,7 +45,7 @@ mass = "diag(1.0, 1.0 + k)"
 force = ["{e}", "0.0"]
 [[constraints]]
 name = "c"
-velocity = "vx + 0.0 * ({e})"
+velocity = "vx + 0.0 * {in_constraint}"
 [outputs]
 o = "{e}"
 [initial]
@@ -68,8 +77,76 @@ fn expr_tree() -> impl Strategy<Value = String> {
     })
 }
 
+/// Wrappers that each add one level of nesting around an expression `e`: `(prefix, suffix)`.
+fn wrapper() -> impl Strategy<Value = (&'static str, &'static str)> {
+    prop::sample::select(vec![("(", ")"), ("sin(", ")"), ("-", ""), ("", ".cos()"), ("atan2(y, ", ")"), ("abs(", ")"), ("[", ", 1.0][0]"), ("(x * ", " + 1.0)")])
+}
+
+/// `e` inside `wrappers`, innermost first, with its depth of nesting as the parser counts it.
+fn nest(e: &str, wrappers: &[(&str, &str)]) -> (String, usize) {
+    let mut text = e.to_string();
+    let mut depth = 0;
+    for (prefix, suffix) in wrappers {
+        text = format!("{prefix}{text}{suffix}");
+        // `[e, 1.0][0]`: the brackets and the index are one level each.
+        depth += if prefix.starts_with('[') { 2 } else { 1 };
+    }
+    (text, depth)
+}
+
+/// Whether `generate` of `source` gave code, or errors that are only about values outside
+/// the domain of `f64` (random trees can overflow), not about the length of the text.
+fn generates_or_is_out_of_range(source: &str) -> Result<(), String> {
+    match std::panic::catch_unwind(|| mechgen_codegen::generate("fuzz.toml", source).map(|_| ()).map_err(|e| e.to_string())) {
+        Ok(Ok(())) => Ok(()),
+        Ok(Err(e)) if e.lines().filter(|l| l.starts_with("error:")).all(|l| l.contains("finite")) => Ok(()),
+        Ok(Err(e)) => Err(e),
+        Err(_) => Err("panicked".into()),
+    }
+}
+
+proptest! {
+    // A few cases: each is thousands of terms, generated in a debug build.
+    #![proptest_config(ProptestConfig { cases: 6, ..ProptestConfig::default() })]
+
+    /// Sums and products far longer than any nesting limit: one level each, generated.
+    #[test]
+    fn long_flat_sums_and_products_generate_code(
+        terms in prop::collection::vec((expr_tree(), prop::sample::select(vec![" + ", " - "])), 1000..3000),
+        factors in prop::collection::vec(expr_tree(), 1000..3000),
+    ) {
+        let mut sum = String::from("x");
+        for (t, op) in &terms {
+            sum.push_str(op);
+            sum.push_str(&format!("tanh({t})"));
+        }
+        let product: Vec<String> = factors.iter().map(|f| format!("cos({f})")).collect();
+        for expr in [sum, product.join(" * "), format!("{} / ({})", product.join(" / "), terms.len())] {
+            let r = generates_or_is_out_of_range(&model_with(&expr));
+            prop_assert!(r.is_ok(), "{} bytes: {:?}", expr.len(), r);
+        }
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+    /// Nesting up to the limit generates code; one level more is a located error naming it.
+    #[test]
+    fn nesting_beyond_the_limit_is_a_located_error(wrappers in prop::collection::vec(wrapper(), 80..120)) {
+        let (expr, depth) = nest("x", &wrappers);
+        let source = model_with_nesting(&expr, 0);
+        let result = std::panic::catch_unwind(|| mechgen_codegen::generate("fuzz.toml", &source).map(|_| ()).map_err(|e| e.to_string()));
+        let Ok(result) = result else { return Err(TestCaseError::fail(format!("panicked at depth {depth}"))) };
+        let max = mechgen_codegen::expr::syntax::MAX_NESTING;
+        if depth <= max {
+            prop_assert!(generates_or_is_out_of_range(&source).is_ok(), "depth {depth} refused: {result:?}");
+        } else {
+            let e = result.expect_err("beyond the limit");
+            prop_assert!(e.contains(&format!("expression nested deeper than {max} levels")), "{e}");
+            prop_assert!(e.contains("fuzz.toml:"), "located: {e}");
+        }
+    }
 
     #[test]
     fn arbitrary_text_never_panics(text in "\\PC{0,300}") {

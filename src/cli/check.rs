@@ -69,7 +69,7 @@ pub fn check(file: &str) -> Result<String, CliError> {
             None => "no kernel: M depends on the state and is factorized (Cholesky) at every call".to_string(),
         },
     );
-    line("graph", format!("{} nodes", r.graph_nodes));
+    line("graph", format!("{} nodes, {} deep (budget: {} nodes, {} deep)", r.graph_nodes, r.graph_depth, mechgen_codegen::expr::graph::MAX_NODES, mechgen_codegen::expr::graph::MAX_DEPTH));
     let p = &r.pruned;
     let mut left_out = Vec::new();
     if !p.modes.is_empty() {

@@ -305,25 +305,12 @@ impl Emitter<'_> {
     /// `Σ cᵢ · Π factorsᵢ + c₀` with signs folded into `+`/`-`, so that `a + -2 * b` reads
     /// `a - 2 * b`.
     fn sum_of_products(&self, products: &[(f64, Vec<NodeId>)], c0: u64, names: &HashMap<NodeId, Ident>) -> (TokenStream, Prec) {
-        let mut out = TokenStream::new();
-        for (k, (coef, factors)) in products.iter().enumerate() {
-            let term = wrap(self.product(coef.abs(), factors, names), Prec::Product);
-            out = match (k, *coef < 0.0) {
-                (0, false) => term,
-                (0, true) => quote!(-#term),
-                (_, false) => quote!(#out + #term),
-                (_, true) => quote!(#out - #term),
-            };
-        }
+        let mut terms: Vec<(bool, TokenStream)> = products.iter().map(|(coef, factors)| (*coef < 0.0, wrap(self.product(coef.abs(), factors, names), Prec::Product))).collect();
         let c0 = f64::from_bits(c0);
-        if c0 > 0.0 {
-            let l = lit(c0);
-            out = quote!(#out + #l);
-        } else if c0 < 0.0 {
-            let l = lit(-c0);
-            out = quote!(#out - #l);
+        if c0 != 0.0 {
+            terms.push((c0 < 0.0, lit(c0.abs())));
         }
-        (out, Prec::Sum)
+        (join_terms(terms), Prec::Sum)
     }
 
     /// `coef · Π factors` (`coef ≥ 0`) as an expression of its own, outside any body.
@@ -372,8 +359,39 @@ impl Emitter<'_> {
     }
 }
 
-/// `a * b * c` of a non-empty list of factors.
+/// Operands an emitted sum or product chains before they are grouped: `a + b + …` nests one
+/// level per operator in the syntax tree that `syn`, `prettyplease` and `rustc` build (and
+/// recurse into), so a long one is written as groups of groups, `(a + … ) + (… ) + …`, whose
+/// depth grows as the logarithm of its length. Sums this long are rare, so grouping (which
+/// changes the order of rounding) touches no model of the repository.
+const MAX_CHAIN: usize = 64;
+
+/// `a ± b ± …` of a non-empty list of `(negative, term)`, each term at product precedence; the
+/// first, when negative, is written `-a`. Linear in the number of tokens.
+fn join_terms(items: Vec<(bool, TokenStream)>) -> TokenStream {
+    if items.len() > MAX_CHAIN {
+        let groups: Vec<(bool, TokenStream)> = chunks(items).into_iter().map(|g| (false, group(join_terms(g)))).collect();
+        return join_terms(groups);
+    }
+    let mut out = TokenStream::new();
+    for (k, (negative, term)) in items.into_iter().enumerate() {
+        match (k, negative) {
+            (0, false) => {}
+            (0, true) => out.extend(quote!(-)),
+            (_, false) => out.extend(quote!(+)),
+            (_, true) => out.extend(quote!(-)),
+        }
+        out.extend(term);
+    }
+    out
+}
+
+/// `a * b * c` of a non-empty list of factors (grouped beyond [`MAX_CHAIN`], as sums are).
 fn join_product(items: Vec<(TokenStream, Prec)>) -> (TokenStream, Prec) {
+    if items.len() > MAX_CHAIN {
+        let groups = chunks(items).into_iter().map(|g| (group(join_product(g).0), Prec::Atom)).collect();
+        return join_product(groups);
+    }
     let n = items.len();
     let mut it = items.into_iter();
     let first = it.next().expect("a non-empty product");
@@ -382,8 +400,23 @@ fn join_product(items: Vec<(TokenStream, Prec)>) -> (TokenStream, Prec) {
     }
     let mut out = wrap(first, Prec::Product);
     for x in it {
-        let x = wrap(x, Prec::Unary);
-        out = quote!(#out * #x);
+        out.extend(quote!(*));
+        out.extend(wrap(x, Prec::Unary));
     }
     (out, Prec::Product)
+}
+
+/// `items` in consecutive groups of at most [`MAX_CHAIN`].
+fn chunks<T>(items: Vec<T>) -> Vec<Vec<T>> {
+    let mut groups = Vec::with_capacity(items.len().div_ceil(MAX_CHAIN));
+    let mut it = items.into_iter().peekable();
+    while it.peek().is_some() {
+        groups.push(it.by_ref().take(MAX_CHAIN).collect());
+    }
+    groups
+}
+
+/// `(tokens)`.
+fn group(tokens: TokenStream) -> TokenStream {
+    quote!((#tokens))
 }

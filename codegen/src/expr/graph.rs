@@ -13,6 +13,29 @@ use std::collections::HashMap;
 /// (merged products) in range of `i32`.
 pub const MAX_POWI_EXPONENT: i32 = 1 << 20;
 
+/// The generator's budget for one model's graph: at most this many nodes (about 0.3 GB) ...
+pub const MAX_NODES: usize = 1_000_000;
+/// ... and no chain of operands longer than this. Differentiation, substitution and emission
+/// recurse along such chains; the generator runs them on a thread with a stack sized for it
+/// ([`crate::GENERATOR_STACK_BYTES`]).
+pub const MAX_DEPTH: u32 = 2_000;
+
+/// Which budget a graph went beyond ([`Graph::over_budget`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OverBudget {
+    Nodes,
+    Depth,
+}
+
+impl OverBudget {
+    pub fn describe(self) -> String {
+        match self {
+            OverBudget::Nodes => format!("more than {MAX_NODES} distinct subexpressions"),
+            OverBudget::Depth => format!("a chain of operations more than {MAX_DEPTH} deep"),
+        }
+    }
+}
+
 /// Index of a node in its [`Graph`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct NodeId(pub u32);
@@ -196,6 +219,12 @@ pub struct Graph {
     pub(crate) diff_cache: HashMap<(NodeId, Var), NodeId>,
     /// Matrices inverted at run time, whose entries are the `Var::Aux`.
     inverses: Vec<InverseBlock>,
+    /// Per node: the longest chain of operands below it (leaves 0).
+    depth: Vec<u32>,
+    /// Set when a node would have gone beyond [`MAX_NODES`] or [`MAX_DEPTH`]. From then on
+    /// every new operation node is the constant 0, so that the work collapses instead of
+    /// exhausting the machine; whoever built the graph reports the error.
+    over_budget: Option<OverBudget>,
 }
 
 impl Graph {
@@ -215,17 +244,50 @@ impl Graph {
         self.nodes.is_empty()
     }
 
+    /// Whether building this graph went beyond the generator's budget (and which): then some
+    /// of its nodes are wrongly 0 and nothing derived from it may be used.
+    pub fn over_budget(&self) -> Option<OverBudget> {
+        self.over_budget
+    }
+
+    /// The longest chain of operations in the graph ([`MAX_DEPTH`]).
+    pub fn max_depth(&self) -> u32 {
+        self.depth.iter().copied().max().unwrap_or(0)
+    }
+
     fn intern(&mut self, node: Node) -> NodeId {
         if let Some(&id) = self.ids.get(&node) {
             return id;
         }
+        let leaf = matches!(node, Node::Const(_) | Node::Var(_));
+        if !leaf && self.over_budget.is_some() {
+            return self.constant(0.0);
+        }
         let id = NodeId(self.nodes.len() as u32);
-        let d = match &node {
-            Node::Const(_) => Depends::default(),
-            Node::Var(Var::Aux(k)) => self.inverse_of(*k).0.deps,
-            Node::Var(v) => Depends::of(*v),
-            _ => self.children_of(&node).iter().fold(Depends::default(), |d, c| d.union(self.deps[c.0 as usize])),
+        let (d, depth) = match &node {
+            Node::Const(_) => (Depends::default(), 0),
+            Node::Var(Var::Aux(k)) => (self.inverse_of(*k).0.deps, 0),
+            Node::Var(v) => (Depends::of(*v), 0),
+            _ => {
+                let children = self.children_of(&node);
+                let d = children.iter().fold(Depends::default(), |d, c| d.union(self.deps[c.0 as usize]));
+                (d, 1 + children.iter().map(|c| self.depth[c.0 as usize]).max().unwrap_or(0))
+            }
         };
+        if !leaf {
+            let over = if depth > MAX_DEPTH {
+                Some(OverBudget::Depth)
+            } else if self.nodes.len() >= MAX_NODES {
+                Some(OverBudget::Nodes)
+            } else {
+                None
+            };
+            if over.is_some() {
+                self.over_budget = over;
+                return self.constant(0.0);
+            }
+        }
+        self.depth.push(depth);
         self.deps.push(d);
         self.nodes.push(node.clone());
         self.ids.insert(node, id);

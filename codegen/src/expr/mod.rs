@@ -6,7 +6,8 @@ pub mod eval;
 pub mod graph;
 pub mod linsolve;
 pub mod parse;
+pub mod syntax;
 
 pub use eval::Env;
-pub use graph::{Depends, Func, Func2, Graph, Node, NodeId, Var};
+pub use graph::{Depends, Func, Func2, Graph, Node, NodeId, OverBudget, Var};
 pub use parse::{parse_condition, parse_expr, ExprError, Scope, TextPos, Value};

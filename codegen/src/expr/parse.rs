@@ -1,14 +1,17 @@
-//! Model expressions (Rust expression syntax, parsed by `syn`) into graph nodes.
+//! Model expressions (read by [`super::syntax`]) lowered into graph nodes.
 //!
 //! The language: numbers, `+ - * /`, unary `-`, parentheses, the functions of [`Func`] and
 //! [`Func2`] in both call and method form, `powi`, `PI`, `E`, vector literals `[x, y, z]`,
 //! `dot`, `cross`, `norm`, indexing `v[0]`, `diag(...)`, and the names of a [`Scope`].
+//!
+//! Lowering recurses only where the text nests (bounded by [`super::syntax::MAX_NESTING`]): a
+//! sum's terms and a product's factors are lowered in a loop and combined by one call of
+//! [`Graph::sum`] or [`Graph::product`], so a 100,000-term sum costs what its terms cost.
 
-use proc_macro2::Span;
-use syn::spanned::Spanned;
-use syn::{BinOp, Expr, Lit, UnOp};
+use std::ops::Range;
 
 use super::graph::{Func, Func2, Graph, NodeId, MAX_POWI_EXPONENT};
+use super::syntax::{self, Ast, Kind};
 
 /// The value of an expression.
 #[derive(Clone, Debug, PartialEq)]
@@ -66,35 +69,28 @@ pub trait Scope {
     }
 }
 
-fn pos_of(span: Span) -> TextPos {
-    let (s, e) = (span.start(), span.end());
-    let len = if e.line == s.line { e.column.saturating_sub(s.column).max(1) } else { 1 };
-    TextPos { line: s.line, column: s.column, len }
+/// The position of the bytes `span` of `text`.
+fn pos_of(text: &str, span: &Range<usize>) -> TextPos {
+    let start = span.start.min(text.len());
+    let before = &text[..start];
+    let line_start = before.rfind('\n').map_or(0, |k| k + 1);
+    let line = before.matches('\n').count() + 1;
+    let column = before[line_start..].chars().count();
+    let end = span.end.clamp(start, text.len());
+    let covered = &text[start..end];
+    let len = if covered.contains('\n') { 1 } else { covered.chars().count().max(1) };
+    TextPos { line, column, len }
 }
+
+/// Errors reported per expression; the rest are counted (as faults) but not listed, so that a
+/// 100,000-term sum of unknown names says so in a bounded number of lines.
+const MAX_ERRORS: usize = 50;
 
 /// Parses and lowers `text`. All errors found are returned together.
 pub fn parse_expr(text: &str, graph: &mut Graph, scope: &mut dyn Scope) -> Result<Value, Vec<ExprError>> {
-    let expr: Expr = match syn::parse_str(text) {
-        Ok(e) => e,
-        Err(e) => {
-            let mut pos = pos_of(e.span());
-            if text.trim().is_empty() {
-                pos = TextPos { line: 1, column: 0, len: 1 };
-            }
-            let (message, hint) = if e.to_string().contains("cannot parse string into token stream") {
-                // The lexer failed: report what it could not read.
-                lexer_problem(text)
-            } else {
-                (format!("expression syntax: {e}"), None)
-            };
-            if let Some(p) = lexer_position(text) {
-                pos = p;
-            }
-            return Err(vec![ExprError { message, hint, pos }]);
-        }
-    };
-    let mut l = Lowering { graph, scope, errors: Vec::new(), silent: 0 };
-    let v = l.lower(&expr);
+    let ast = syntax::parse(text).map_err(|e| syntax_error(text, e))?;
+    let mut l = Lowering { text, graph, scope, errors: Vec::new(), silent: 0, unlisted: 0 };
+    let v = l.lower(&ast);
     if l.faults() == 0 {
         Ok(v)
     } else {
@@ -102,77 +98,32 @@ pub fn parse_expr(text: &str, graph: &mut Graph, scope: &mut dyn Scope) -> Resul
     }
 }
 
+fn syntax_error(text: &str, e: syntax::SyntaxError) -> Vec<ExprError> {
+    let pos = if text.trim().is_empty() { TextPos { line: 1, column: 0, len: 1 } } else { pos_of(text, &e.span) };
+    vec![ExprError { message: e.message, hint: e.hint, pos }]
+}
+
+const COMPARISON_HINT: &str = "write `a <= b` or `a >= b`, e.g. `dot(rho1, R1) <= 0`";
+
 /// Parses a unilateral condition `a <= b` (or `>=`, `<`, `>`) into `g` with `g ≥ 0` while the
 /// condition holds: `b − a` for `a <= b`, `a − b` for `a >= b`.
 pub fn parse_condition(text: &str, graph: &mut Graph, scope: &mut dyn Scope) -> Result<NodeId, Vec<ExprError>> {
-    let expr: Expr = syn::parse_str(text).map_err(|e| vec![ExprError { message: format!("expression syntax: {e}"), hint: None, pos: pos_of(e.span()) }])?;
-    let Expr::Binary(b) = &expr else {
-        return Err(vec![ExprError {
-            message: "a condition is a comparison".into(),
-            hint: Some("write `a <= b` or `a >= b`, e.g. `dot(rho1, R1) <= 0`".into()),
-            pos: pos_of(expr.span()),
-        }]);
+    let ast = syntax::parse(text).map_err(|e| syntax_error(text, e))?;
+    let Kind::Binary { op, op_span, lhs, rhs } = &ast.kind else {
+        return Err(vec![ExprError { message: "a condition is a comparison".into(), hint: Some(COMPARISON_HINT.into()), pos: pos_of(text, &ast.span) }]);
     };
-    let less = match b.op {
-        BinOp::Le(_) | BinOp::Lt(_) => true,
-        BinOp::Ge(_) | BinOp::Gt(_) => false,
-        _ => {
-            return Err(vec![ExprError {
-                message: "a condition is a comparison".into(),
-                hint: Some("write `a <= b` or `a >= b`, e.g. `dot(rho1, R1) <= 0`".into()),
-                pos: pos_of(b.op.span()),
-            }])
-        }
+    let less = match *op {
+        "<=" | "<" => true,
+        ">=" | ">" => false,
+        _ => return Err(vec![ExprError { message: "a condition is a comparison".into(), hint: Some(COMPARISON_HINT.into()), pos: pos_of(text, op_span) }]),
     };
-    let mut l = Lowering { graph, scope, errors: Vec::new(), silent: 0 };
-    let (lhs, rhs) = (l.scalar(&b.left), l.scalar(&b.right));
+    let mut l = Lowering { text, graph, scope, errors: Vec::new(), silent: 0, unlisted: 0 };
+    let (lhs, rhs) = (l.scalar(lhs), l.scalar(rhs));
     if l.faults() > 0 {
         return Err(l.errors);
     }
     let (lhs, rhs) = (lhs.expect("no errors"), rhs.expect("no errors"));
     Ok(if less { l.graph.sub(rhs, lhs) } else { l.graph.sub(lhs, rhs) })
-}
-
-/// Why `text` cannot even be split into tokens: unbalanced delimiters or a foreign character.
-fn lexer_problem(text: &str) -> (String, Option<String>) {
-    let mut depth: i64 = 0;
-    for c in text.chars() {
-        match c {
-            '(' | '[' | '{' => depth += 1,
-            ')' | ']' | '}' => depth -= 1,
-            _ => {}
-        }
-    }
-    if let Some(c) = text.chars().find(|c| !c.is_ascii() && !c.is_alphanumeric()) {
-        return (format!("`{c}` is not part of the expression syntax"), Some("the operators are + - * / (powers: `powi`, `powf`)".into()));
-    }
-    if depth != 0 {
-        return ("unbalanced parentheses or brackets".into(), Some("every `(` and `[` needs its `)` and `]`".into()));
-    }
-    ("this text cannot be read as an expression".into(), None)
-}
-
-/// Where the lexer's problem is: the foreign character, or the first unmatched delimiter.
-fn lexer_position(text: &str) -> Option<TextPos> {
-    let at = |byte: usize| {
-        let before = &text[..byte];
-        let line = before.matches('\n').count() + 1;
-        let column = before.rsplit('\n').next().unwrap_or("").chars().count();
-        TextPos { line, column, len: 1 }
-    };
-    if let Some((i, _)) = text.char_indices().find(|(_, c)| !c.is_ascii() && !c.is_alphanumeric()) {
-        return Some(at(i));
-    }
-    let mut stack = Vec::new();
-    for (i, c) in text.char_indices() {
-        match c {
-            '(' | '[' | '{' => stack.push(i),
-            // A closing delimiter pops its opener; one without an opener is the problem.
-            ')' | ']' | '}' if stack.pop().is_none() => return Some(at(i)),
-            _ => {}
-        }
-    }
-    stack.first().map(|&i| at(i))
 }
 
 /// Lowering one expression. A part with an error lowers to an *error value* (a placeholder
@@ -181,12 +132,15 @@ fn lexer_position(text: &str) -> Option<TextPos> {
 /// text. [`Lowering::faults`] counts the errors and the silent error values, so that an
 /// operation can tell whether one of its operands is one.
 struct Lowering<'a> {
+    text: &'a str,
     graph: &'a mut Graph,
     scope: &'a mut dyn Scope,
     errors: Vec<ExprError>,
     /// Uses of names whose declaration failed ([`Scope::failed`]): error values without a
     /// message here.
     silent: usize,
+    /// Errors beyond [`MAX_ERRORS`], counted but not listed.
+    unlisted: usize,
 }
 
 /// The closest of `candidates` to `name`, if it is close enough to be a likely typo.
@@ -227,21 +181,26 @@ fn edit_distance(a: &str, b: &str) -> usize {
 }
 
 impl Lowering<'_> {
-    /// Reports an error; returns the error value.
-    fn error(&mut self, span: Span, message: impl Into<String>, hint: Option<String>) -> Value {
-        self.errors.push(ExprError { message: message.into(), hint, pos: pos_of(span) });
+    /// Reports an error at the bytes `span`; returns the error value.
+    fn error(&mut self, span: &Range<usize>, message: impl Into<String>, hint: Option<String>) -> Value {
+        if self.errors.len() < MAX_ERRORS {
+            let pos = pos_of(self.text, span);
+            self.errors.push(ExprError { message: message.into(), hint, pos });
+        } else {
+            self.unlisted += 1;
+        }
         Value::Scalar(self.graph.zero())
     }
 
     /// Errors and error values so far.
     fn faults(&self) -> usize {
-        self.errors.len() + self.silent
+        self.errors.len() + self.unlisted + self.silent
     }
 
     /// An operation does not apply to the types of its operands: an error, unless an operand
     /// is an error value (a fault since `before`, when the operands were not yet lowered), whose
     /// type says nothing about the text.
-    fn type_error(&mut self, before: usize, span: Span, message: impl Into<String>, hint: Option<String>) -> Value {
+    fn type_error(&mut self, before: usize, span: &Range<usize>, message: impl Into<String>, hint: Option<String>) -> Value {
         if self.faults() > before {
             Value::Scalar(self.graph.zero())
         } else {
@@ -249,113 +208,104 @@ impl Lowering<'_> {
         }
     }
 
-    fn scalar(&mut self, e: &Expr) -> Option<NodeId> {
+    fn scalar(&mut self, e: &Ast) -> Option<NodeId> {
         let before = self.faults();
         match self.lower(e) {
             Value::Scalar(s) => Some(s),
             other => {
-                self.type_error(before, e.span(), format!("expected a scalar, found {}", other.describe()), None);
+                self.type_error(before, &e.span, format!("expected a scalar, found {}", other.describe()), None);
                 None
             }
         }
     }
 
-    fn lower(&mut self, e: &Expr) -> Value {
-        match e {
-            Expr::Paren(p) => self.lower(&p.expr),
-            Expr::Group(g) => self.lower(&g.expr),
-            Expr::Lit(l) => match &l.lit {
-                Lit::Int(i) => match i.base10_parse::<f64>() {
-                    Ok(v) if i.suffix().is_empty() || i.suffix() == "f64" => Value::Scalar(self.graph.constant(v)),
-                    _ => self.error(l.span(), "number out of range or with an unsupported suffix", None),
-                },
-                Lit::Float(f) => match f.base10_parse::<f64>() {
-                    Ok(v) if v.is_finite() => Value::Scalar(self.graph.constant(v)),
-                    _ => self.error(l.span(), "number out of range", None),
-                },
-                _ => self.error(l.span(), "only numbers are allowed here", None),
-            },
-            Expr::Path(p) => {
-                let Some(ident) = p.path.get_ident() else {
-                    return self.error(p.span(), "expected a plain name", Some("paths like `a::b` are not part of the model language".into()));
-                };
-                let name = ident.to_string();
+    fn lower(&mut self, e: &Ast) -> Value {
+        match &e.kind {
+            Kind::Paren(x) => self.lower(x),
+            Kind::Number { digits, int, suffix } => {
+                let value = digits.parse::<f64>().ok().filter(|v| v.is_finite());
+                match value {
+                    Some(v) if suffix.is_empty() || suffix == "f64" => Value::Scalar(self.graph.constant(v)),
+                    _ if *int => self.error(&e.span, "number out of range or with an unsupported suffix", None),
+                    Some(_) => self.error(&e.span, "number with an unsupported suffix", Some("numbers are f64; write `1.5` or `1.5f64`".into())),
+                    None => self.error(&e.span, "number out of range", None),
+                }
+            }
+            Kind::Name(name) => {
                 match name.as_str() {
                     "PI" => return Value::Scalar(self.graph.constant(std::f64::consts::PI)),
                     "E" => return Value::Scalar(self.graph.constant(std::f64::consts::E)),
                     _ => {}
                 }
-                match self.scope.lookup(&name, self.graph) {
+                match self.scope.lookup(name, self.graph) {
                     Some(v) => v,
-                    None if self.scope.failed(&name) => {
+                    None if self.scope.failed(name) => {
                         self.silent += 1;
                         Value::Scalar(self.graph.zero())
                     }
                     None => {
-                        let hint = did_you_mean(&name, &self.scope.names()).map(|c| format!("did you mean `{c}`?"));
-                        self.error(ident.span(), format!("unknown name `{name}`"), hint)
+                        let hint = did_you_mean(name, &self.scope.names()).map(|c| format!("did you mean `{c}`?"));
+                        self.error(&e.span, format!("unknown name `{name}`"), hint)
                     }
                 }
             }
-            Expr::Unary(u) => match u.op {
-                UnOp::Neg(_) => {
-                    let v = self.lower(&u.expr);
-                    self.map(v, |g, x| g.neg(x))
+            Kind::Neg(x) => {
+                let v = self.lower(x);
+                self.map(v, |g, x| g.neg(x))
+            }
+            Kind::OtherUnary(_) => self.error(&e.span, "unsupported unary operator", Some("only `-x` is allowed".into())),
+            Kind::Sum(terms) => self.sum(terms),
+            Kind::Product(factors) => self.product(factors),
+            Kind::Binary { op, op_span, lhs, rhs } => {
+                // Lowered for their own errors; the operator is refused whatever they are.
+                self.lower(lhs);
+                self.lower(rhs);
+                if *op == "^" {
+                    self.error(op_span, "`^` is not a power in Rust syntax (it is bitwise XOR)", Some("write `base.powi(n)` for a whole-number power n (e.g. `x.powi(2)`), `base.powf(y)` otherwise".into()))
+                } else {
+                    self.error(op_span, "unsupported operator", Some("the operators are + - * / (powers: `powi`, `powf`)".into()))
                 }
-                _ => self.error(u.span(), "unsupported unary operator", Some("only `-x` is allowed".into())),
-            },
-            Expr::Binary(b) => self.binary(b),
-            Expr::Array(a) => {
+            }
+            Kind::Array(elems) => {
                 let before = self.faults();
-                let items: Vec<Value> = a.elems.iter().map(|x| self.lower(x)).collect();
+                let items: Vec<Value> = elems.iter().map(|x| self.lower(x)).collect();
                 if items.iter().all(|v| matches!(v, Value::Scalar(_))) {
                     Value::Vector(items.iter().map(|v| if let Value::Scalar(s) = v { *s } else { unreachable!() }).collect())
                 } else if items.iter().all(|v| matches!(v, Value::Vector(_))) {
                     let rows: Vec<Vec<NodeId>> = items.into_iter().map(|v| if let Value::Vector(r) = v { r } else { unreachable!() }).collect();
                     if rows.iter().any(|r| r.len() != rows[0].len()) {
-                        return self.error(a.span(), "matrix rows have different lengths", None);
+                        return self.error(&e.span, "matrix rows have different lengths", None);
                     }
                     Value::Matrix(rows)
                 } else {
-                    self.type_error(before, a.span(), "an array holds either scalars (a vector) or vectors of one length (a matrix)", None)
+                    self.type_error(before, &e.span, "an array holds either scalars (a vector) or vectors of one length (a matrix)", None)
                 }
             }
-            Expr::Index(ix) => {
+            Kind::Index { base, index } => {
                 let before = self.faults();
-                let v = self.lower(&ix.expr);
-                let idx = match &*ix.index {
-                    Expr::Lit(syn::ExprLit { lit: Lit::Int(i), .. }) => i.base10_parse::<usize>().ok(),
+                let v = self.lower(base);
+                let idx = match &index.kind {
+                    Kind::Number { digits, int: true, suffix } if suffix.is_empty() || suffix == "usize" => digits.parse::<usize>().ok(),
                     _ => None,
                 };
                 let Some(idx) = idx else {
-                    return self.error(ix.index.span(), "an index must be a non-negative whole number", None);
+                    return self.error(&index.span, "an index must be a non-negative whole number", None);
                 };
                 match v {
                     Value::Vector(items) if idx < items.len() => Value::Scalar(items[idx]),
-                    Value::Vector(items) => self.error(ix.index.span(), format!("index {idx} out of range for a {}-vector", items.len()), None),
-                    other => self.type_error(before, ix.expr.span(), format!("only vectors can be indexed, this is {}", other.describe()), None),
+                    Value::Vector(items) => self.error(&index.span, format!("index {idx} out of range for a {}-vector", items.len()), None),
+                    other => self.type_error(before, &base.span, format!("only vectors can be indexed, this is {}", other.describe()), None),
                 }
             }
-            Expr::Call(c) => {
-                let name = match &*c.func {
-                    Expr::Path(p) => p.path.get_ident().map(|i| (i.to_string(), i.span())),
-                    _ => None,
-                };
-                let Some((name, span)) = name else {
-                    return self.error(c.func.span(), "expected a function name", None);
-                };
-                let args: Vec<&Expr> = c.args.iter().collect();
-                self.call(&name, span, &args, c.span())
+            Kind::Call { name, name_span, args } => {
+                let args: Vec<&Ast> = args.iter().collect();
+                self.call(name, name_span, &args, &e.span)
             }
-            Expr::MethodCall(m) => {
-                if m.turbofish.is_some() {
-                    return self.error(m.span(), "type arguments are not part of the model language", None);
-                }
-                let mut args: Vec<&Expr> = vec![&m.receiver];
-                args.extend(m.args.iter());
-                self.call(&m.method.to_string(), m.method.span(), &args, m.span())
+            Kind::Method { receiver, name, name_span, args } => {
+                let mut all: Vec<&Ast> = vec![receiver];
+                all.extend(args.iter());
+                self.call(name, name_span, &all, &e.span)
             }
-            other => self.error(other.span(), "this is not part of the model language", Some("use numbers, names, + - * /, function calls, [vectors] and v[i]".into())),
         }
     }
 
@@ -367,37 +317,113 @@ impl Lowering<'_> {
         }
     }
 
-    fn binary(&mut self, b: &syn::ExprBinary) -> Value {
-        let op_span = b.op.span();
+    /// `a ± b ± …`: scalars, or vectors of one length, summed by one [`Graph::sum`] (per
+    /// component), so that the cost is linear in the number of terms.
+    fn sum(&mut self, terms: &[(bool, Range<usize>, Ast)]) -> Value {
         let before = self.faults();
-        let (l, r) = (self.lower(&b.left), self.lower(&b.right));
-        let g = &mut *self.graph;
-        match (&b.op, l, r) {
-            (BinOp::Add(_), Value::Scalar(x), Value::Scalar(y)) => Value::Scalar(g.add(x, y)),
-            (BinOp::Sub(_), Value::Scalar(x), Value::Scalar(y)) => Value::Scalar(g.sub(x, y)),
-            (BinOp::Mul(_), Value::Scalar(x), Value::Scalar(y)) => Value::Scalar(g.mul(x, y)),
-            (BinOp::Div(_), Value::Scalar(x), Value::Scalar(y)) => Value::Scalar(g.div(x, y)),
-            (BinOp::Add(_) | BinOp::Sub(_), Value::Vector(x), Value::Vector(y)) => {
-                if x.len() != y.len() {
-                    return self.error(op_span, format!("cannot add a {}-vector and a {}-vector", x.len(), y.len()), None);
+        let mut first = true;
+        // The terms so far: of a scalar, or per component of a vector.
+        let mut acc: Option<Vec<Vec<NodeId>>> = None;
+        let mut vector = false;
+        let mut failed = false;
+        for (minus, op_span, t) in terms {
+            let v = self.lower(t);
+            if failed {
+                continue;
+            }
+            let parts = match v {
+                Value::Scalar(s) if first || !vector => {
+                    vector = false;
+                    vec![s]
                 }
-                let add = matches!(b.op, BinOp::Add(_));
-                Value::Vector(x.iter().zip(&y).map(|(&a, &c)| if add { g.add(a, c) } else { g.sub(a, c) }).collect())
+                Value::Vector(xs) if first || vector => {
+                    vector = true;
+                    xs
+                }
+                other if first => {
+                    self.type_error(before, &terms[1].1, format!("this operator does not apply to {}", other.describe()), None);
+                    failed = true;
+                    continue;
+                }
+                other => {
+                    let so_far = if vector { format!("a {}-vector", acc.as_ref().map_or(0, Vec::len)) } else { "a scalar".into() };
+                    self.type_error(before, op_span, format!("this operator does not apply to {so_far} and {}", other.describe()), None);
+                    failed = true;
+                    continue;
+                }
+            };
+            let parts: Vec<NodeId> = if *minus { parts.into_iter().map(|x| self.graph.neg(x)).collect() } else { parts };
+            match &mut acc {
+                None => acc = Some(parts.into_iter().map(|x| vec![x]).collect()),
+                Some(cols) if cols.len() == parts.len() => cols.iter_mut().zip(parts).for_each(|(c, x)| c.push(x)),
+                Some(cols) => {
+                    let n = cols.len();
+                    self.error(op_span, format!("cannot add a {n}-vector and a {}-vector", parts.len()), None);
+                    failed = true;
+                }
             }
-            (BinOp::Mul(_), Value::Scalar(s), Value::Vector(v)) | (BinOp::Mul(_), Value::Vector(v), Value::Scalar(s)) => {
-                Value::Vector(v.into_iter().map(|x| g.mul(s, x)).collect())
-            }
-            (BinOp::Div(_), Value::Vector(v), Value::Scalar(s)) => Value::Vector(v.into_iter().map(|x| g.div(x, s)).collect()),
-            (BinOp::BitXor(_), _, _) => self.error(op_span, "`^` is not a power in Rust syntax (it is bitwise XOR)", Some("write `base.powi(n)` for a whole-number power n (e.g. `x.powi(2)`), `base.powf(y)` otherwise".into())),
-            (BinOp::Mul(_), Value::Vector(_), Value::Vector(_)) => self.error(op_span, "`*` of two vectors is not defined", Some("use `dot(a, b)` or `cross(a, b)`".into())),
-            (BinOp::Add(_) | BinOp::Sub(_) | BinOp::Mul(_) | BinOp::Div(_), l, r) => {
-                self.type_error(before, op_span, format!("this operator does not apply to {} and {}", l.describe(), r.describe()), None)
-            }
-            _ => self.error(op_span, "unsupported operator", Some("the operators are + - * / (powers: `powi`, `powf`)".into())),
+            first = false;
+        }
+        if failed {
+            return Value::Scalar(self.graph.zero());
+        }
+        let sums: Vec<NodeId> = acc.expect("two or more terms").iter().map(|c| self.graph.sum(c)).collect();
+        if vector {
+            Value::Vector(sums)
+        } else {
+            Value::Scalar(sums[0])
         }
     }
 
-    fn call(&mut self, name: &str, name_span: Span, args: &[&Expr], span: Span) -> Value {
+    /// `a * / b * / …`: a scalar product (one [`Graph::product`] call), or a vector scaled by
+    /// it (the vector's components times the product of the scalars).
+    fn product(&mut self, factors: &[(bool, Range<usize>, Ast)]) -> Value {
+        let before = self.faults();
+        let mut scalars: Vec<NodeId> = Vec::new();
+        let mut vector: Option<Vec<NodeId>> = None;
+        let mut failed = false;
+        for (k, (divide, op_span, f)) in factors.iter().enumerate() {
+            let v = self.lower(f);
+            if failed {
+                continue;
+            }
+            match (v, *divide) {
+                (Value::Matrix(m), _) if k == 0 => {
+                    let m = Value::Matrix(m).describe();
+                    self.type_error(before, &factors[1].1, format!("this operator does not apply to {m}"), None);
+                    failed = true;
+                }
+                (Value::Scalar(s), false) => scalars.push(s),
+                (Value::Scalar(s), true) => {
+                    let inv = self.graph.powi(s, -1);
+                    scalars.push(inv);
+                }
+                (Value::Vector(xs), false) if vector.is_none() => vector = Some(xs),
+                (Value::Vector(_), false) => {
+                    self.type_error(before, op_span, "`*` of two vectors is not defined", Some("use `dot(a, b)` or `cross(a, b)`".into()));
+                    failed = true;
+                }
+                (other, _) => {
+                    let so_far = match &vector {
+                        Some(xs) => format!("a {}-vector", xs.len()),
+                        None => "a scalar".into(),
+                    };
+                    self.type_error(before, op_span, format!("this operator does not apply to {so_far} and {}", other.describe()), None);
+                    failed = true;
+                }
+            }
+        }
+        if failed {
+            return Value::Scalar(self.graph.zero());
+        }
+        let s = self.graph.product(&scalars);
+        match vector {
+            None => Value::Scalar(s),
+            Some(xs) => Value::Vector(xs.into_iter().map(|x| self.graph.mul(s, x)).collect()),
+        }
+    }
+
+    fn call(&mut self, name: &str, name_span: &Range<usize>, args: &[&Ast], span: &Range<usize>) -> Value {
         let arity = |n: usize, this: &mut Self| -> bool {
             if args.len() != n {
                 this.error(span, format!("`{name}` takes {n} argument{}, found {}", if n == 1 { "" } else { "s" }, args.len()), None);
@@ -436,11 +462,11 @@ impl Lowering<'_> {
                 match integer_literal(args[1]) {
                     Some(k) if k.abs() <= i64::from(MAX_POWI_EXPONENT) => Value::Scalar(self.graph.powi(x, k as i32)),
                     Some(k) => self.error(
-                        args[1].span(),
+                        &args[1].span,
                         format!("the exponent of `powi` is {k}, beyond ±{MAX_POWI_EXPONENT}"),
                         Some("a power that large over- or underflows f64 for every base but 0 and ±1".into()),
                     ),
-                    None => self.error(args[1].span(), "the exponent of `powi` must be a whole number literal", Some("use `powf` for other exponents".into())),
+                    None => self.error(&args[1].span, "the exponent of `powi` must be a whole number literal", Some("use `powf` for other exponents".into())),
                 }
             }
             "dot" | "cross" => {
@@ -482,7 +508,7 @@ impl Lowering<'_> {
                         let s = self.graph.sum(&sq);
                         Value::Scalar(self.graph.call(Func::Sqrt, s))
                     }
-                    other => self.type_error(before, args[0].span(), format!("`norm` takes a vector, found {}", other.describe()), None),
+                    other => self.type_error(before, &args[0].span, format!("`norm` takes a vector, found {}", other.describe()), None),
                 }
             }
             "diag" => {
@@ -492,7 +518,7 @@ impl Lowering<'_> {
                         Value::Scalar(s) => d.push(s),
                         Value::Vector(v) => d.extend(v),
                         other => {
-                            return self.error(a.span(), format!("`diag` takes scalars, found {}", other.describe()), None);
+                            return self.error(&a.span, format!("`diag` takes scalars, found {}", other.describe()), None);
                         }
                     }
                 }
@@ -516,11 +542,11 @@ impl Lowering<'_> {
 /// A whole number literal, possibly negated and parenthesized; `i64` so that `-2147483648` and
 /// larger magnitudes are read as what they are (and refused by their size, not their form). A
 /// literal beyond `i64` is `i64::MAX` (refused the same way).
-fn integer_literal(e: &Expr) -> Option<i64> {
-    match e {
-        Expr::Lit(syn::ExprLit { lit: Lit::Int(i), .. }) => Some(i.base10_parse::<i64>().unwrap_or(i64::MAX)),
-        Expr::Unary(syn::ExprUnary { op: UnOp::Neg(_), expr, .. }) => integer_literal(expr).map(|k| k.saturating_neg()),
-        Expr::Paren(p) => integer_literal(&p.expr),
+fn integer_literal(e: &Ast) -> Option<i64> {
+    match &e.kind {
+        Kind::Number { digits, int: true, suffix } if suffix.is_empty() || suffix == "i32" => Some(digits.parse::<i64>().unwrap_or(i64::MAX)),
+        Kind::Neg(x) => integer_literal(x).map(|k| k.saturating_neg()),
+        Kind::Paren(x) => integer_literal(x),
         _ => None,
     }
 }

@@ -16,7 +16,12 @@ impl Lowerer<'_> {
     pub(super) fn expr(&mut self, e: &Spanned<RawExpr>, allowed: Allowed) -> Option<Value> {
         let text = e.get_ref().text();
         let mut scope = ModelScope { names: &self.names, defs: &self.defs, allowed, extra: None };
+        let within_budget = self.graph.over_budget().is_none();
         let result = parse_expr(&text, &mut self.graph, &mut scope);
+        if let (true, Some(over)) = (within_budget, self.graph.over_budget()) {
+            self.error(format!("this expression is too large for the generator: it takes the model's expression graph to {}", over.describe()), e.span(), Some(crate::BUDGET_HINT));
+            return None;
+        }
         let value = self.report(e, &text, allowed, result)?;
         if self.has_non_finite_constant(&value) {
             self.error("this expression has a non-finite constant (a division by zero, or a function outside its domain)", e.span(), Some("e.g. `1.0 / 0.0`, `ln(0.0)`, `sqrt(-1.0)` of constants"));

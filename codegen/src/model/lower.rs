@@ -179,6 +179,13 @@ pub fn load_model(path: &str, source: &str) -> Result<ModelDef, FileErrors> {
     };
     let mut l = Lowerer { source, graph: Graph::new(), names: HashMap::new(), defs: HashMap::new(), diags: Vec::new() };
     let model = l.lower(raw, path);
+    if let Some(over) = l.graph.over_budget() {
+        // Past the budget, nodes are wrongly 0: errors but the budget's own are artefacts.
+        l.diags.retain(|d| d.message.contains("too large for the generator"));
+        if l.diags.is_empty() {
+            l.diags.push(crate::budget_diagnostic(over, "lowering it"));
+        }
+    }
     if l.diags.is_empty() {
         Ok(model.expect("a model without errors"))
     } else {

@@ -1,0 +1,117 @@
+//! Long and deep model text, as generated model files have it: a flat sum or product of any
+//! length is read, lowered, differentiated and emitted without recursion proportional to its
+//! length; nesting beyond `MAX_NESTING` and graphs beyond the generator's budget are located
+//! errors, in `generate` (the build) and `check_model` (`mechgen check`) alike.
+
+use mechgen_codegen::expr::graph::MAX_DEPTH;
+use mechgen_codegen::expr::syntax::MAX_NESTING;
+use mechgen_codegen::{check_model, generate, MAX_EMITTED_ENTRIES};
+
+/// One coordinate, `expr` in the force, in a velocity constraint (differentiated for `b`), in
+/// a definition and in an output.
+fn model_with(expr: &str) -> String {
+    format!(
+        r#"[model]
+name = "long"
+[parameters]
+k = 2.0
+[coordinates]
+x = "vx"
+y = "vy"
+[velocities]
+u = ["vx", "vy"]
+[definitions]
+d = "{expr}"
+[dynamics]
+mass = "diag(1.0, 1.0)"
+force = ["{expr}", "0.0"]
+[[constraints]]
+name = "c"
+velocity = "vx + 1e-9 * y * {expr}"
+[outputs]
+o = "{expr}"
+[initial]
+q = {{ x = 0.3, y = 0.4 }}
+"#
+    )
+}
+
+/// Both entry points agree: the text generates, or fails with the same first error.
+fn both(source: &str) -> Result<String, String> {
+    let generated = generate("long.toml", source).map(|g| g.source).map_err(|e| e.to_string());
+    let checked = check_model("long.toml", source).map(|_| ()).map_err(|e| e.to_string());
+    match (&generated, &checked) {
+        (Ok(_), Ok(())) => {}
+        (Err(a), Err(b)) => assert_eq!(a.lines().next(), b.lines().next()),
+        _ => panic!("generate and check disagree: {generated:?} / {checked:?}"),
+    }
+    generated
+}
+
+#[test]
+fn a_100000_term_sum_generates_code() {
+    let sum = vec!["x"; 100_000].join(" + ");
+    let code = both(&model_with(&sum)).expect("generates");
+    // Like terms combine: the sum is 100000·x.
+    assert!(code.contains("100000.0"), "x + x + … is 100000 x");
+    let product = vec!["(1.0 + 1e-6 * x)"; 100_000].join(" * ");
+    both(&model_with(&product)).expect("generates");
+}
+
+#[test]
+fn distinct_terms_are_emitted_in_linear_time_and_bounded_depth() {
+    // 10,000 distinct terms: the emitted sum is grouped, so that `syn` (which the generator
+    // runs on its own output) and rustc see a tree of logarithmic depth.
+    let sum: Vec<String> = (1..=10_000).map(|i| format!("{i}.5 * (x + {i}.25).sin()")).collect();
+    let code = both(&model_with(&sum.join(" + "))).expect("generates");
+    assert!(code.contains("10000.25") && code.contains("10000.5"), "every term is emitted");
+    let syntax: syn::File = syn::parse_str(&code).expect("the generated code parses");
+    drop(syntax);
+}
+
+#[test]
+fn nesting_up_to_the_limit_generates_and_beyond_is_a_located_error() {
+    let nested = |k: usize| format!("{}x{}", "sin(".repeat(k), ")".repeat(k));
+    both(&model_with(&nested(MAX_NESTING))).expect("at the limit");
+    let e = both(&model_with(&nested(MAX_NESTING + 1))).unwrap_err();
+    assert!(e.starts_with(&format!("error: expression nested deeper than {MAX_NESTING} levels")), "{e}");
+    // Located in the definition, the first place the expression is read, at the `sin` that
+    // opens level 101.
+    assert!(e.contains(&format!("long.toml:11:{}", 6 + 4 * MAX_NESTING)), "{e}");
+    for deep in ["(".repeat(3000) + "x" + &")".repeat(3000), "-".repeat(3000) + "x", "x".to_string() + &".sin()".repeat(3000)] {
+        let e = both(&model_with(&deep)).unwrap_err();
+        assert!(e.contains("nested deeper than"), "{e}");
+    }
+}
+
+#[test]
+fn a_chain_of_definitions_deeper_than_the_budget_is_refused_where_it_passes_it() {
+    let chain = |n: usize| {
+        let mut defs = String::from("d0 = \"sin(x)\"\n");
+        for k in 1..n {
+            defs.push_str(&format!("d{k} = \"sin(d{})\"\n", k - 1));
+        }
+        model_with("x").replace("[definitions]\nd = \"x\"\n", &format!("[definitions]\nd = \"x\"\n{defs}")).replace("force = [\"x\"", &format!("force = [\"d{}\"", n - 1))
+    };
+    both(&chain(MAX_DEPTH as usize / 2)).expect("within the budget");
+    let e = both(&chain(MAX_DEPTH as usize + 10)).unwrap_err();
+    assert!(e.contains(&format!("a chain of operations more than {MAX_DEPTH} deep")), "{e}");
+    // The definition whose sin() is operation 2,001: d2000, on the line after d0 … d1999.
+    assert!(e.contains(&format!("long.toml:{}:", 12 + MAX_DEPTH as usize)), "{e}");
+}
+
+#[test]
+fn thousands_of_redundant_constraints_are_refused_before_emission() {
+    let rows = 2_000;
+    let mut source = String::from(
+        "[model]\nname = \"many\"\n[parameters]\nl = 1.0\n[coordinates]\nx = \"vx\"\ny = \"vy\"\n[velocities]\nu = [\"vx\", \"vy\"]\n[dynamics]\nmass = \"diag(1.0, 1.0)\"\nforce = [\"0\", \"-9.81\"]\n",
+    );
+    for i in 0..rows {
+        source.push_str(&format!("[[constraints]]\nname = \"rod{i}\"\nposition = \"(x.powi(2) + y.powi(2)).sqrt() - l\"\n"));
+    }
+    source.push_str(&format!("[modes]\nall = [{}]\n", (0..rows).map(|i| format!("\"rod{i}\"")).collect::<Vec<_>>().join(", ")));
+    source.push_str("[initial]\nfixed = [\"x\", \"y\"]\nq = { x = 1.0, y = 0.0 }\n");
+    let e = both(&source).unwrap_err();
+    assert!(e.contains(&format!("beyond the budget of {MAX_EMITTED_ENTRIES}")), "{e}");
+    assert!(e.contains("2000×2000 G"), "{e}");
+}

@@ -168,6 +168,8 @@ pub struct CheckReport {
     pub graph_nodes: usize,
     /// The longest chain of operations in the graph.
     pub graph_depth: u32,
+    /// Operands of all nodes of the graph.
+    pub graph_operands: usize,
     /// Operations of every emitted quantity evaluated as trees (no sharing at all).
     pub ops_tree: u128,
     /// ... with every distinct subexpression once (the graph's sharing).
@@ -250,6 +252,7 @@ fn check_model_here(path: &str, source: &str) -> Result<CheckReport, FileErrors>
         reaction_fits,
         graph_nodes: g.len(),
         graph_depth: g.max_depth(),
+        graph_operands: g.operands(),
         ops_tree: check::ops_without_sharing(g, &roots),
         ops_shared: check::ops_with_sharing(g, &roots),
         ops_emitted: emitted.ops,

@@ -115,3 +115,21 @@ fn thousands_of_redundant_constraints_are_refused_before_emission() {
     assert!(e.contains(&format!("beyond the budget of {MAX_EMITTED_ENTRIES}")), "{e}");
     assert!(e.contains("2000×2000 G"), "{e}");
 }
+
+#[test]
+fn derivatives_that_outgrow_the_operand_budget_are_refused_after_deriving() {
+    // A position constraint through a chain of 1,500 sines: the second derivative (for `b`) is
+    // 1,500 products of up to 1,500 cosines each, beyond MAX_OPERANDS, though the graph has
+    // only some 10,000 nodes. Emitting it took 7 GB with a chain of 2,000.
+    let n = 1_500;
+    let mut defs = String::from("d0 = \"sin(x)\"\n");
+    for k in 1..n {
+        defs.push_str(&format!("d{k} = \"sin(d{})\"\n", k - 1));
+    }
+    let source = format!(
+        "[model]\nname = \"chain\"\n[parameters]\nl = 1.0\n[coordinates]\nx = \"vx\"\ny = \"vy\"\n[velocities]\nu = [\"vx\", \"vy\"]\n[definitions]\n{defs}[dynamics]\nmass = \"diag(1.0, 1.0)\"\nforce = [\"0\", \"-9.81\"]\n[[constraints]]\nname = \"rod\"\nposition = \"(x.powi(2) + y.powi(2)).sqrt() - l + 1e-9 * d{}\"\n[initial]\nfixed = [\"x\", \"y\"]\nq = {{ x = 1.0, y = 0.0 }}\n",
+        n - 1
+    );
+    let e = both(&source).unwrap_err();
+    assert!(e.contains(&format!("differentiating it takes its expression graph to more than {} operands", mechgen_codegen::expr::graph::MAX_OPERANDS)), "{e}");
+}

@@ -69,7 +69,10 @@ pub fn check(file: &str) -> Result<String, CliError> {
             None => "no kernel: M depends on the state and is factorized (Cholesky) at every call".to_string(),
         },
     );
-    line("graph", format!("{} nodes, {} deep (budget: {} nodes, {} deep)", r.graph_nodes, r.graph_depth, mechgen_codegen::expr::graph::MAX_NODES, mechgen_codegen::expr::graph::MAX_DEPTH));
+    {
+        use mechgen_codegen::expr::graph::{MAX_DEPTH, MAX_NODES, MAX_OPERANDS};
+        line("graph", format!("{} nodes, {} operands, {} deep (budget: {MAX_NODES}, {MAX_OPERANDS}, {MAX_DEPTH})", r.graph_nodes, r.graph_operands, r.graph_depth));
+    }
     let p = &r.pruned;
     let mut left_out = Vec::new();
     if !p.modes.is_empty() {

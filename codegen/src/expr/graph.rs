@@ -13,8 +13,11 @@ use std::collections::HashMap;
 /// (merged products) in range of `i32`.
 pub const MAX_POWI_EXPONENT: i32 = 1 << 20;
 
-/// The generator's budget for one model's graph: at most this many nodes (about 0.3 GB) ...
+/// The generator's budget for one model's graph: at most this many nodes ...
 pub const MAX_NODES: usize = 1_000_000;
+/// ... with at most this many operands in all (the terms of sums, the factors of products,
+/// the arguments of calls): emission costs about 1 KB per operand, so this is about 2 GB ...
+pub const MAX_OPERANDS: usize = 2_000_000;
 /// ... and no chain of operands longer than this. Differentiation, substitution and emission
 /// recurse along such chains; the generator runs them on a thread with a stack sized for it
 /// ([`crate::GENERATOR_STACK_BYTES`]).
@@ -24,6 +27,7 @@ pub const MAX_DEPTH: u32 = 2_000;
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum OverBudget {
     Nodes,
+    Operands,
     Depth,
 }
 
@@ -31,6 +35,7 @@ impl OverBudget {
     pub fn describe(self) -> String {
         match self {
             OverBudget::Nodes => format!("more than {MAX_NODES} distinct subexpressions"),
+            OverBudget::Operands => format!("more than {MAX_OPERANDS} operands in all (terms, factors and arguments)"),
             OverBudget::Depth => format!("a chain of operations more than {MAX_DEPTH} deep"),
         }
     }
@@ -221,6 +226,8 @@ pub struct Graph {
     inverses: Vec<InverseBlock>,
     /// Per node: the longest chain of operands below it (leaves 0).
     depth: Vec<u32>,
+    /// Operands of all nodes ([`MAX_OPERANDS`]).
+    operands: usize,
     /// Set when a node would have gone beyond [`MAX_NODES`] or [`MAX_DEPTH`]. From then on
     /// every new operation node is the constant 0, so that the work collapses instead of
     /// exhausting the machine; whoever built the graph reports the error.
@@ -250,6 +257,11 @@ impl Graph {
         self.over_budget
     }
 
+    /// Operands of all nodes, the size of the code emitted for all of them ([`MAX_OPERANDS`]).
+    pub fn operands(&self) -> usize {
+        self.operands
+    }
+
     /// The longest chain of operations in the graph ([`MAX_DEPTH`]).
     pub fn max_depth(&self) -> u32 {
         self.depth.iter().copied().max().unwrap_or(0)
@@ -264,14 +276,14 @@ impl Graph {
             return self.constant(0.0);
         }
         let id = NodeId(self.nodes.len() as u32);
-        let (d, depth) = match &node {
-            Node::Const(_) => (Depends::default(), 0),
-            Node::Var(Var::Aux(k)) => (self.inverse_of(*k).0.deps, 0),
-            Node::Var(v) => (Depends::of(*v), 0),
+        let (d, depth, operands) = match &node {
+            Node::Const(_) => (Depends::default(), 0, 0),
+            Node::Var(Var::Aux(k)) => (self.inverse_of(*k).0.deps, 0, 0),
+            Node::Var(v) => (Depends::of(*v), 0, 0),
             _ => {
                 let children = self.children_of(&node);
                 let d = children.iter().fold(Depends::default(), |d, c| d.union(self.deps[c.0 as usize]));
-                (d, 1 + children.iter().map(|c| self.depth[c.0 as usize]).max().unwrap_or(0))
+                (d, 1 + children.iter().map(|c| self.depth[c.0 as usize]).max().unwrap_or(0), children.len())
             }
         };
         if !leaf {
@@ -279,6 +291,8 @@ impl Graph {
                 Some(OverBudget::Depth)
             } else if self.nodes.len() >= MAX_NODES {
                 Some(OverBudget::Nodes)
+            } else if self.operands + operands > MAX_OPERANDS {
+                Some(OverBudget::Operands)
             } else {
                 None
             };
@@ -288,6 +302,7 @@ impl Graph {
             }
         }
         self.depth.push(depth);
+        self.operands += operands;
         self.deps.push(d);
         self.nodes.push(node.clone());
         self.ids.insert(node, id);

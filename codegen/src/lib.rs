@@ -48,6 +48,11 @@ pub const GENERATOR_STACK_BYTES: usize = 256 << 20;
 /// would take minutes and gigabytes.
 pub const MAX_EMITTED_ENTRIES: usize = 250_000;
 
+/// The most coordinates, and the most quasi-velocities, of one model: `M` and the checks at
+/// the initial state are dense `n × n` (3,000 coordinates took 9.6 s and 0.8 GB in
+/// `mechgen check`, growing as `n³` and `n²`).
+pub const MAX_DIMENSION: usize = 1_000;
+
 const BUDGET_HINT: &str = "the generator's budget keeps it within a few GB and seconds (README, \"Bad input\"); simplify the model or split it";
 
 /// The error of a graph that went beyond its budget while `doing`.

@@ -133,3 +133,16 @@ fn derivatives_that_outgrow_the_operand_budget_are_refused_after_deriving() {
     let e = both(&source).unwrap_err();
     assert!(e.contains(&format!("differentiating it takes its expression graph to more than {} operands", mechgen_codegen::expr::graph::MAX_OPERANDS)), "{e}");
 }
+
+#[test]
+fn more_coordinates_than_the_budget_are_refused_before_anything_is_built() {
+    let n = mechgen_codegen::MAX_DIMENSION + 1;
+    let coords: String = (0..n).map(|i| format!("q{i} = \"v{i}\"\n")).collect();
+    let vel: Vec<String> = (0..n).map(|i| format!("\"v{i}\"")).collect();
+    let ones = vec!["1.0"; n].join(", ");
+    let source = format!("[model]\nname = \"wide\"\n[coordinates]\n{coords}[velocities]\nu = [{}]\n[dynamics]\nmass = \"diag({ones})\"\nforce = [{}]\n", vel.join(", "), vec!["\"0\""; n].join(", "));
+    let e = both(&source).unwrap_err();
+    assert!(e.starts_with(&format!("error: the model is too large for the generator: {n} coordinates, beyond the budget of {}", n - 1)), "{e}");
+    assert!(e.contains("long.toml:3:1"), "at [coordinates]: {e}");
+    assert_eq!(e.matches("error:").count(), 1, "{e}");
+}

@@ -296,6 +296,12 @@ impl Lowerer<'_> {
         // definitions and everything after can use all of them.
         let coordinates = self.coordinates(&raw.coordinates);
         let velocities = self.velocities(Velocities { coordinates: &raw.coordinates, velocities: &raw.velocities, quasi_velocities: &raw.quasi_velocities });
+        if coordinates.len().max(velocities.len()) > crate::MAX_DIMENSION {
+            // Dense n × n matrices (M, its checks) would take minutes and gigabytes: stop here.
+            let what = if coordinates.len() > crate::MAX_DIMENSION { format!("{} coordinates", coordinates.len()) } else { format!("{} quasi-velocities", velocities.len()) };
+            self.error(format!("the model is too large for the generator: {what}, beyond the budget of {}", crate::MAX_DIMENSION), raw.coordinates.span(), Some(crate::BUDGET_HINT));
+            return None;
+        }
         let n = velocities.len();
         self.definitions(&raw.definitions);
         let (rates, p_form) = match &raw.quasi_velocities {

@@ -495,6 +495,32 @@ fn paper_writes_the_four_figures_and_the_table() {
     assert_bad_input(&["paper", "--outt", "x"]);
 }
 
+/// The files of `mechgen paper` are written like the CSV (issue 16): a symbolic link at a file's
+/// name is followed (its target written, the link kept; it was replaced by a regular file), a
+/// directory there is bad input (exit 2; it was exit 1 after a failed rename), and no temporary
+/// file is left.
+#[cfg(unix)]
+#[test]
+fn paper_files_follow_links_and_refuse_directories() {
+    let dir = tmpdir("paper-links");
+    let out = dir.join("out");
+    std::fs::create_dir(&out).unwrap();
+    let elsewhere = dir.join("elsewhere.md");
+    std::os::unix::fs::symlink("../elsewhere.md", out.join("paper.md")).unwrap();
+    let o = mechgen(&["paper", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(std::fs::symlink_metadata(out.join("paper.md")).unwrap().file_type().is_symlink(), "the link is kept");
+    assert!(std::fs::read_to_string(&elsewhere).unwrap().contains("| 3.7337 | 0.1442 |"), "its target holds the table");
+    assert_eq!(entries(&out).len(), 9, "no temporary file: {:?}", entries(&out));
+
+    std::fs::remove_file(out.join("paper.md")).unwrap();
+    std::fs::create_dir(out.join("paper.md")).unwrap();
+    let err = assert_bad_input(&["paper", "--out", out.to_str().unwrap()]);
+    assert!(err.contains(&format!("'{}' is a directory", out.join("paper.md").display())), "{err}");
+    assert_eq!(entries(&out).len(), 9, "no temporary file: {:?}", entries(&out));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn check_reports_sizes_ranks_and_operation_counts() {
     let o = mechgen(&["check", "models/sphere_skew_lines.toml"]);

@@ -4,6 +4,8 @@
 pub mod args;
 pub mod bench;
 pub mod check;
+pub mod cleanup;
+pub mod files;
 pub mod model_file;
 pub mod output;
 pub mod run;

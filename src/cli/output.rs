@@ -5,9 +5,9 @@ use super::CliError;
 use mechgen::runtime::{InvariantProblem, InvariantReport, ModelInfo, Stabilization};
 use serde_json::{json, Map, Value};
 use std::fmt::Write as _;
-use std::fs::{self, File, OpenOptions};
-use std::io::{self, BufWriter, Write};
-use std::path::{Path, PathBuf};
+use super::files::{CreateError, OutFile};
+use std::io::{self, Write};
+use std::path::Path;
 
 /// `mechgen list`: `name  nq=.. n=..  modes: A(rows) B(rows)  default A`, names aligned.
 pub fn list(models: &[&ModelInfo]) -> String {
@@ -371,21 +371,12 @@ pub fn csv_number(x: f64) -> String {
     }
 }
 
-/// The CSV of a run (`--csv PATH`), written so that nothing is clobbered:
-///
-/// - a symbolic link is followed, and its target is written;
-/// - a regular file, or nothing yet, is written atomically: a temporary file beside it, created
-///   new (`O_EXCL`) under a name no one can plant in advance (a random part), renamed onto it
-///   when the run succeeds, removed otherwise — an existing file stays untouched on failure;
-/// - a FIFO or a character device (a terminal, a pipe given as a path) is written directly;
-/// - a directory, or the model file being run, is refused (bad input, exit 2).
+/// The CSV of a run (`--csv PATH`), written by the rule of every file `mechgen` writes
+/// ([`super::files`]): a symbolic link is followed, a FIFO or device written directly, a regular
+/// file replaced atomically when the run succeeds (an existing file stays untouched on failure);
+/// a directory, or the model file being run, is refused (bad input, exit 2).
 pub struct CsvFile {
-    /// The destination (symbolic links resolved).
-    path: PathBuf,
-    /// The temporary file, `None` when the destination is written directly.
-    tmp: Option<PathBuf>,
-    writer: Option<BufWriter<File>>,
-    renamed: bool,
+    out: OutFile,
 }
 
 impl CsvFile {
@@ -393,46 +384,20 @@ impl CsvFile {
     /// (exit 2). `model_file`: the model file being run, which the CSV must not replace.
     pub fn create(path: &Path, model_file: Option<&Path>) -> Result<Self, CliError> {
         let shown = path.display();
-        let target = resolve_links(path).map_err(|e| CliError::usage(format!("--csv '{shown}': {e}")))?;
-        let meta = fs::metadata(&target).ok();
-        if meta.as_ref().is_some_and(|m| m.is_dir()) {
-            return Err(CliError::usage(format!("--csv '{shown}' is a directory")));
+        match OutFile::create(path, model_file) {
+            Ok(out) => Ok(Self { out }),
+            Err(CreateError::Refused(why)) => Err(CliError::usage(format!("--csv '{shown}' {why}"))),
+            Err(CreateError::Open(e)) => Err(CliError::usage(format!("cannot create the CSV '{shown}': {e}"))),
         }
-        if let (Some(m), Some(model)) = (meta.as_ref(), model_file.and_then(|f| fs::metadata(f).ok())) {
-            if same_file(m, &model) {
-                return Err(CliError::usage(format!("--csv '{shown}' is the model file being run; give another file")));
-            }
-        }
-        if meta.as_ref().is_some_and(|m| !m.is_file()) {
-            // A FIFO, a device: written as it is, never replaced.
-            let file = OpenOptions::new().write(true).open(&target).map_err(|e| CliError::usage(format!("cannot open the CSV '{shown}': {e}")))?;
-            return Ok(Self { path: target, tmp: None, writer: Some(BufWriter::new(file)), renamed: false });
-        }
-        let file_name = target
-            .file_name()
-            .ok_or_else(|| CliError::usage(format!("--csv '{shown}' has no file name")))?
-            .to_string_lossy()
-            .into_owned();
-        let dir = target.parent().unwrap_or(Path::new(""));
-        let mut last_error = None;
-        for _ in 0..16 {
-            let tmp = dir.join(temp_name(&file_name));
-            match OpenOptions::new().write(true).create_new(true).open(&tmp) {
-                Ok(file) => return Ok(Self { path: target, tmp: Some(tmp), writer: Some(BufWriter::new(file)), renamed: false }),
-                Err(e) if e.kind() == io::ErrorKind::AlreadyExists => last_error = Some(e),
-                Err(e) => return Err(CliError::usage(format!("cannot create the CSV '{shown}': {e}"))),
-            }
-        }
-        Err(CliError::usage(format!("cannot create a temporary file for the CSV '{shown}': {}", last_error.map_or_else(String::new, |e| e.to_string()))))
     }
 
     pub fn path(&self) -> &Path {
-        &self.path
+        self.out.target()
     }
 
     /// Writes one comma-separated line.
     pub fn line<S: AsRef<str>>(&mut self, cells: impl IntoIterator<Item = S>) -> io::Result<()> {
-        let w = self.writer.as_mut().ok_or_else(|| io::Error::other("CSV already closed"))?;
+        let w = self.out.writer()?;
         for (i, c) in cells.into_iter().enumerate() {
             if i > 0 {
                 w.write_all(b",")?;
@@ -442,74 +407,11 @@ impl CsvFile {
         w.write_all(b"\n")
     }
 
-    /// Flushes; a regular file is synced and renamed onto the destination.
-    pub fn finish(mut self) -> io::Result<()> {
-        let w = self.writer.take().ok_or_else(|| io::Error::other("CSV already closed"))?;
-        let file = w.into_inner().map_err(|e| e.into_error())?;
-        if let Some(tmp) = &self.tmp {
-            file.sync_all()?;
-            drop(file);
-            fs::rename(tmp, &self.path)?;
-        }
-        self.renamed = true;
-        Ok(())
+    /// Flushes; a regular file is synced and renamed onto the destination. Dropped without it,
+    /// the temporary file is removed.
+    pub fn finish(self) -> io::Result<()> {
+        self.out.finish()
     }
-}
-
-impl Drop for CsvFile {
-    fn drop(&mut self) {
-        // After a successful rename there is no temporary file; otherwise remove it.
-        if !self.renamed {
-            drop(self.writer.take());
-            if let Some(tmp) = &self.tmp {
-                let _ = fs::remove_file(tmp);
-            }
-        }
-    }
-}
-
-/// `path` with its symbolic links followed (also to a target that does not exist yet); at most
-/// 40 links, as the kernel allows.
-fn resolve_links(path: &Path) -> io::Result<PathBuf> {
-    let mut p = path.to_path_buf();
-    for _ in 0..40 {
-        match fs::symlink_metadata(&p) {
-            Ok(m) if m.file_type().is_symlink() => {
-                let link = fs::read_link(&p)?;
-                p = if link.is_absolute() { link } else { p.parent().unwrap_or(Path::new("")).join(link) };
-            }
-            _ => return Ok(p),
-        }
-    }
-    Err(io::Error::other("too many levels of symbolic links"))
-}
-
-/// Whether two metadata describe the same file (device and inode; on other systems, never).
-fn same_file(a: &fs::Metadata, b: &fs::Metadata) -> bool {
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::MetadataExt;
-        a.dev() == b.dev() && a.ino() == b.ino()
-    }
-    #[cfg(not(unix))]
-    {
-        let _ = (a, b);
-        false
-    }
-}
-
-/// `.NAME.RANDOM.tmp`, with `NAME` cut so that the whole stays within 255 bytes, and 64 random
-/// bits (std's randomly seeded hasher) so that the name cannot be guessed and planted.
-fn temp_name(file_name: &str) -> String {
-    use std::hash::{BuildHasher, Hasher};
-    let mut h = std::collections::hash_map::RandomState::new().build_hasher();
-    h.write_u32(std::process::id());
-    let random = h.finish();
-    let mut keep = file_name.len().min(200);
-    while !file_name.is_char_boundary(keep) {
-        keep -= 1;
-    }
-    format!(".{}.{random:016x}.tmp", &file_name[..keep])
 }
 
 #[cfg(test)]

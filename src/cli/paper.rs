@@ -95,7 +95,7 @@ fn events_table(s: &mut String, summary: &Summary<sphere::Model>) {
 pub fn paper(out: &Path) -> Result<String, CliError> {
     std::fs::create_dir_all(out).map_err(|e| CliError::usage(format!("cannot create '{}': {e}", out.display())))?;
     let model = sphere::Model::default();
-    let io = |e: std::io::Error| CliError::failure(format!("writing into '{}': {e}", out.display()));
+    let io = |e: std::io::Error| super::files::cli_error(&format!("writing into '{}'", out.display()), &e);
 
     // S1: one period (≈ 27 s, first stop at ≈ 3.7 s) and a bit, so that the curve of Fig. 1 closes.
     let (s1, sum1) = run(&model, "S1", 31.0)?;

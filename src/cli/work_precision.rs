@@ -789,7 +789,7 @@ fn write_outputs(m: &Measurements) -> Result<Vec<PathBuf>, CliError> {
     let mut written = Vec::with_capacity(files.len());
     for (name, bytes) in files {
         let path = m.dir.join(&name);
-        write_atomic(&m.dir, &name, &bytes).map_err(|e| CliError::failure(format!("writing '{}': {e}", path.display())))?;
+        write_atomic(&m.dir, &name, &bytes).map_err(|e| super::files::cli_error(&format!("writing '{}'", path.display()), &e))?;
         written.push(path);
     }
     Ok(written)

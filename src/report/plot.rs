@@ -15,10 +15,8 @@
 //! (the `dejavu` crate embeds the DejaVu 2.37 TTFs), so no system font, fontconfig or font
 //! directory is needed at run time. The SVG names the font as `DejaVu Sans, sans-serif`.
 
-use std::fs;
-use std::io::{self, Write};
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::io;
+use std::path::Path;
 use std::sync::OnceLock;
 
 use plotters::coord::ranged1d::ValueFormatter;
@@ -244,34 +242,13 @@ fn ensure_font() -> io::Result<()> {
         .map_err(io::Error::other)
 }
 
-/// Writes `bytes` to `dir/name` through a temporary file in `dir` that is synced, then renamed.
-/// On any error the temporary file is removed and `dir/name` is left as it was.
+/// Writes `bytes` to `dir/name` by the rule of every file `mechgen` writes
+/// ([`crate::cli::files`]): a symbolic link is followed, a FIFO or device written directly,
+/// anything else through an unguessable temporary file in the same directory that is synced,
+/// then renamed (removed on any error, or on SIGINT, SIGTERM, SIGHUP: `dir/name` is left as it
+/// was). A directory at `dir/name` is refused ([`crate::cli::files::cli_error`]: exit 2).
 pub fn write_atomic(dir: &Path, name: &str, bytes: &[u8]) -> io::Result<()> {
-    static COUNTER: AtomicU64 = AtomicU64::new(0);
-    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    let tmp = dir.join(format!(".{name}.tmp-{}-{n}", std::process::id()));
-    let target = dir.join(name);
-
-    struct Cleanup(Option<PathBuf>);
-    impl Drop for Cleanup {
-        fn drop(&mut self) {
-            if let Some(p) = self.0.take() {
-                let _ = fs::remove_file(p);
-            }
-        }
-    }
-
-    let mut file = fs::OpenOptions::new()
-        .write(true)
-        .create_new(true)
-        .open(&tmp)?;
-    let mut guard = Cleanup(Some(tmp.clone()));
-    file.write_all(bytes)?;
-    file.sync_all()?;
-    drop(file);
-    fs::rename(&tmp, &target)?;
-    guard.0 = None;
-    Ok(())
+    crate::cli::files::write_atomic(&dir.join(name), bytes)
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -691,6 +668,9 @@ fn nice_step(raw: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::fs;
+    use std::path::PathBuf;
+    use std::sync::atomic::{AtomicU64, Ordering};
 
     /// A fresh, empty directory under the system temp dir, removed on drop.
     struct TempDir(PathBuf);
@@ -960,13 +940,35 @@ mod tests {
     #[test]
     fn failed_write_leaves_no_temporary_file() {
         let dir = TempDir::new("fail");
-        // A directory where the picture should go makes the rename fail.
+        // A directory where the picture should go is refused.
         fs::create_dir(dir.0.join("f.svg")).unwrap();
         assert!(write_figure(&sample(), &dir.0, "f").is_err());
         assert_eq!(names(&dir.0), ["f.svg"]);
         assert!(write_figure(&sample(), &dir.0.join("missing"), "f").is_err());
         assert!(write_figure(&sample(), &dir.0, "a/b").is_err());
         assert_eq!(names(&dir.0), ["f.svg"]);
+    }
+
+    /// Reports and figures are written like the CSV (issue 16): the old predictable temporary
+    /// name `.NAME.tmp-PID-N` let anyone plant a link there, on which `create_new` failed (the
+    /// report could not be written); a link at the report's own name was replaced by a file.
+    #[cfg(unix)]
+    #[test]
+    fn reports_follow_links_and_ignore_planted_temporary_names() {
+        let dir = TempDir::new("links");
+        let elsewhere = dir.0.join("elsewhere.md");
+        fs::write(&elsewhere, "old\n").unwrap();
+        std::os::unix::fs::symlink(&elsewhere, dir.0.join("REPORT.md")).unwrap();
+        let victim = dir.0.join("victim");
+        fs::write(&victim, "keep\n").unwrap();
+        for n in 0..64 {
+            std::os::unix::fs::symlink(&victim, dir.0.join(format!(".REPORT.md.tmp-{}-{n}", std::process::id()))).unwrap();
+        }
+        write_atomic(&dir.0, "REPORT.md", b"new\n").unwrap();
+        assert!(fs::symlink_metadata(dir.0.join("REPORT.md")).unwrap().file_type().is_symlink(), "the link stays");
+        assert_eq!(fs::read_to_string(&elsewhere).unwrap(), "new\n", "its target is written");
+        assert_eq!(fs::read_to_string(&victim).unwrap(), "keep\n", "nothing written through a planted link");
+        assert_eq!(names(&dir.0).len(), 67, "no temporary file left");
     }
 
     /// Writes the sample figure for a person to look at when `MECHGEN_PLOT_SAMPLE_DIR` is set.

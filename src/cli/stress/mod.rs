@@ -24,6 +24,7 @@ mod singular;
 mod stiff;
 
 use super::CliError;
+use super::files::cli_error;
 use crate::report::plot::{write_atomic, write_figure, Figure};
 use mechgen::runtime::nalgebra::DefaultAllocator;
 use mechgen::runtime::{Model, ModelAllocator, SimError};
@@ -73,12 +74,12 @@ pub fn run(args: &StressArgs) -> Result<(), CliError> {
     let mut report = header(quick, start.elapsed().as_secs_f64());
     for s in &sections {
         for (fig, stem) in &s.figures {
-            write_figure(fig, &args.out, stem).map_err(|e| CliError::failure(format!("cannot write {stem}: {e}")))?;
+            write_figure(fig, &args.out, stem).map_err(|e| cli_error(&format!("cannot write {stem}"), &e))?;
         }
         report.push_str(&s.markdown);
         report.push('\n');
     }
-    write_atomic(&args.out, "REPORT.md", report.as_bytes()).map_err(|e| CliError::failure(format!("cannot write REPORT.md: {e}")))?;
+    write_atomic(&args.out, "REPORT.md", report.as_bytes()).map_err(|e| cli_error("cannot write REPORT.md", &e))?;
     super::emit(&format!("wrote {}\n", args.out.join("REPORT.md").display()))
 }
 

@@ -817,3 +817,53 @@ fn csv_destinations_are_never_clobbered() {
     assert_eq!(names, [format!("{}.csv", "a".repeat(250)), "fifo.csv".into(), "link.csv".into(), "model.toml".into(), "target.csv".into()], "no temporary file left");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The signals of `mechgen` (issue 16): SIGTERM, SIGINT and SIGHUP during a long `--csv` run
+/// remove the temporary file (which was left behind, 25-62 MB) and end the process by the
+/// signal (status 128 + N in a shell); the destination is not created. A signal this test
+/// process ignores (it would be inherited, and `mechgen` keeps it ignored) is skipped.
+#[cfg(unix)]
+#[test]
+fn signals_remove_the_temporary_files() {
+    use std::os::unix::process::ExitStatusExt;
+    let ignored = std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| s.lines().find_map(|l| l.strip_prefix("SigIgn:")).and_then(|m| u64::from_str_radix(m.trim(), 16).ok()))
+        .unwrap_or(0);
+    for (name, number) in [("TERM", 15), ("INT", 2), ("HUP", 1)] {
+        if ignored & (1 << (number - 1)) != 0 {
+            eprintln!("SIG{name} is ignored by this test process: not tested");
+            continue;
+        }
+        let dir = tmpdir(&format!("signal-{name}"));
+        let csv = dir.join("out.csv");
+        // 1e6 rows over a long run: far longer than the test waits.
+        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_mechgen"))
+            .args(["run", "pendulum", "--t-end", "1e6", "--sample", "1", "--rtol", "1e-12", "--csv", csv.to_str().unwrap()])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let started = std::time::Instant::now();
+        while entries(&dir).is_empty() {
+            assert!(child.try_wait().unwrap().is_none(), "SIG{name}: the run ended before its temporary file was seen");
+            assert!(started.elapsed().as_secs() < 60, "SIG{name}: no temporary file");
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        let temp = entries(&dir);
+        assert!(temp.len() == 1 && temp[0].starts_with(".out.csv.") && temp[0].ends_with(".tmp"), "{temp:?}");
+        std::thread::sleep(std::time::Duration::from_millis(300)); // into the simulation
+        assert!(child.try_wait().unwrap().is_none(), "SIG{name}: the run is still going");
+        let pid = child.id().to_string();
+        assert!(std::process::Command::new("kill").args([&format!("-{name}"), &pid]).status().unwrap().success());
+        let o = child.wait_with_output().unwrap();
+        assert!(
+            o.status.signal() == Some(number) || o.status.code() == Some(128 + number),
+            "SIG{name}: {:?}, {}",
+            o.status,
+            stderr(&o)
+        );
+        assert_eq!(entries(&dir), Vec::<String>::new(), "SIG{name}: temporary file removed, no CSV");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

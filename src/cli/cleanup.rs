@@ -83,6 +83,51 @@ pub fn registered() -> Vec<PathBuf> {
     live().clone()
 }
 
+/// Installs the handler of SIGINT, SIGTERM and SIGHUP (once, at the start of `main`). Without
+/// it a signal would end the process at once and leave the temporary files behind.
+pub fn install() {
+    #[cfg(unix)]
+    {
+        use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
+        let ignored = ignored_signals();
+        let wanted: Vec<i32> = [SIGINT, SIGTERM, SIGHUP].into_iter().filter(|&s| !ignored.contains(&s)).collect();
+        if wanted.is_empty() {
+            return;
+        }
+        let Ok(mut signals) = signal_hook::iterator::Signals::new(&wanted) else {
+            return;
+        };
+        // Should the thread not start, its closure drops `signals`, which unregisters them: the
+        // signals keep their default action rather than being caught and never acted on.
+        let _ = std::thread::Builder::new().name("mechgen-signals".into()).spawn(move || {
+            if let Some(signal) = signals.forever().next() {
+                // Held until the process ends: no temporary file is created or renamed meanwhile.
+                let list = live();
+                for path in list.iter() {
+                    let _ = fs::remove_file(path);
+                }
+                let _ = signal_hook::low_level::emulate_default_handler(signal);
+                std::process::exit(128 + signal);
+            }
+        });
+    }
+}
+
+/// The signals ignored by this process (inherited from its parent), read from
+/// `/proc/self/status` (`SigIgn`, a hexadecimal mask of bit N - 1 for signal N); none where that
+/// cannot be read (other systems than Linux).
+#[cfg(unix)]
+fn ignored_signals() -> Vec<i32> {
+    let Ok(status) = fs::read_to_string("/proc/self/status") else {
+        return Vec::new();
+    };
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("SigIgn:"))
+        .and_then(|mask| u64::from_str_radix(mask.trim(), 16).ok())
+        .map_or_else(Vec::new, |mask| (1..=64).filter(|&s| mask & (1u64 << (s - 1)) != 0).collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -79,6 +79,8 @@ Usage:
   mechgen --version
 
 Exit codes: 0 success, 1 simulation failure (reported with time, mode and state), 2 bad input.
+Interrupted by SIGINT, SIGTERM or SIGHUP, mechgen removes the temporary files it was writing and
+ends by the signal (status 130, 143, 129 in a shell).
 ";
 
 pub const RUN_USAGE: &str = "\
@@ -116,7 +118,8 @@ Options (also accepted as --name=value):
                        output by name; a row at t = 0 and at every accepted step, or with
                        --sample at t0 + k*DT and at t_end. The file is written under a temporary
                        name in the same directory and renamed when the run succeeds: a failed
-                       run leaves no CSV (and an existing FILE untouched). A symbolic link is
+                       or interrupted run (SIGINT, SIGTERM, SIGHUP) leaves no CSV and no
+                       temporary file (and an existing FILE untouched). A symbolic link is
                        followed; a FIFO or device is written directly; the model file being run
                        is refused.
   --sample DT          sampling interval for --csv (needed), > 0, at most 1e7 rows (dense output)

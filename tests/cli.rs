@@ -867,3 +867,49 @@ fn signals_remove_the_temporary_files() {
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
+
+/// `--csv -` (issue 16): the CSV on standard output, header first and nothing else; the summary
+/// (or `--json`) on standard error. A reader that goes away stops the run quietly, exit 0.
+#[test]
+fn csv_to_stdout_and_the_summary_to_stderr() {
+    for json in [false, true] {
+        let mut args = vec!["run", "pendulum", "--t-end", "0.5", "--csv", "-"];
+        if json {
+            args.push("--json");
+        }
+        let o = mechgen(&args);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        let out = stdout(&o);
+        let mut lines = out.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        assert_eq!(header[0], "t", "{out}");
+        let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|c| c.parse::<f64>().unwrap_or_else(|_| panic!("bad cell '{c}' in {l}"))).collect()).collect();
+        assert!(rows.len() > 10 && rows.iter().all(|r| r.len() == header.len()), "{out}");
+        assert_eq!(rows.last().unwrap()[0], 0.5);
+        let err = stderr(&o);
+        if json {
+            let v: Value = serde_json::from_str(&err).unwrap_or_else(|e| panic!("not JSON ({e}): {err}"));
+            assert_eq!(v["csv"]["rows"], rows.len());
+        } else {
+            assert!(err.starts_with("model ") && err.contains("pendulum") && err.contains(&format!("({} rows)", rows.len())), "{err}");
+        }
+    }
+
+    use std::io::BufRead;
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_mechgen"))
+        .args(["run", "pendulum", "--t-end", "1e5", "--sample", "0.01", "--csv", "-"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = String::new();
+    std::io::BufReader::new(child.stdout.take().unwrap()).read_line(&mut first).unwrap(); // `head -1`
+    assert!(first.starts_with("t,"), "{first}");
+    let started = std::time::Instant::now();
+    let o = child.wait_with_output().unwrap();
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(!err.contains("panicked") && !err.contains("error:"), "{err}");
+    assert!(err.contains("stopped") && err.contains("the reader of the CSV on standard output went away"), "{err}");
+    assert!(started.elapsed().as_secs() < 20, "the run stopped when its reader went away");
+}

@@ -116,14 +116,16 @@ Options (also accepted as --name=value):
                        recorded (events, final state at the release)
   --csv FILE           write the trajectory as CSV: a header row t, every q, every u, every
                        output by name; a row at t = 0 and at every accepted step, or with
-                       --sample at t0 + k*DT and at t_end. The file is written under a temporary
+                       --sample at t0 + k*DT and at t_end. --csv - writes it to standard output,
+                       and the summary (or --json) to standard error; a reader that goes away
+                       (| head) stops the run, with exit code 0. The file is written under a temporary
                        name in the same directory and renamed when the run succeeds: a failed
                        or interrupted run (SIGINT, SIGTERM, SIGHUP) leaves no CSV and no
                        temporary file (and an existing FILE untouched). A symbolic link is
                        followed; a FIFO or device is written directly; the model file being run
                        is refused.
   --sample DT          sampling interval for --csv (needed), > 0, at most 1e7 rows (dense output)
-  --json               print the summary as one JSON object on stdout
+  --json               print the summary as one JSON object on stdout (stderr with --csv -)
   -h, --help           this text
 
 The summary reports, besides the final state: steps, rejected steps, right-hand side evaluations,
@@ -236,10 +238,12 @@ fn dispatch(args: &[String]) -> Result<(), CliError> {
         Command::Check(file) => emit(&check::check(&file)?)?,
         Command::Run(run_args) => {
             let report = run::run(&run_args)?;
-            if run_args.json {
-                emit(&format!("{}\n", output::json(&report)))?;
+            let summary = if run_args.json { format!("{}\n", output::json(&report)) } else { output::human(&report) };
+            // With the CSV on standard output, the summary goes to standard error: never mixed.
+            if run_args.csv.as_deref().is_some_and(output::is_stdout) {
+                emit_stderr(&summary);
             } else {
-                emit(&output::human(&report))?;
+                emit(&summary)?;
             }
             // A run whose answer cannot be trusted as complete exits 1, after its report.
             if let Some(why) = report.failure() {
@@ -261,6 +265,13 @@ pub fn emit(text: &str) -> Result<(), CliError> {
         Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
         Err(e) => Err(CliError::failure(format!("cannot write to standard output: {e}"))),
     }
+}
+
+/// Writes `text` to standard error; a failure there (a closed pipe) has nowhere to be reported.
+pub fn emit_stderr(text: &str) {
+    use std::io::Write;
+    let mut err = std::io::stderr().lock();
+    let _ = err.write_all(text.as_bytes()).and_then(|()| err.flush());
 }
 
 /// `" (did you mean 'x'?)"` for the candidate closest to `word`, if it is close; else `""`.

@@ -6,7 +6,7 @@ use mechgen::runtime::{InvariantProblem, InvariantReport, ModelInfo, Stabilizati
 use serde_json::{json, Map, Value};
 use std::fmt::Write as _;
 use super::files::{CreateError, OutFile};
-use std::io::{self, Write};
+use std::io::{self, BufWriter, Write};
 use std::path::Path;
 
 /// `mechgen list`: `name  nq=.. n=..  modes: A(rows) B(rows)  default A`, names aligned.
@@ -374,30 +374,54 @@ pub fn csv_number(x: f64) -> String {
 /// The CSV of a run (`--csv PATH`), written by the rule of every file `mechgen` writes
 /// ([`super::files`]): a symbolic link is followed, a FIFO or device written directly, a regular
 /// file replaced atomically when the run succeeds (an existing file stays untouched on failure);
-/// a directory, or the model file being run, is refused (bad input, exit 2).
+/// a directory, or the model file being run, is refused (bad input, exit 2). `--csv -` writes to
+/// standard output.
 pub struct CsvFile {
-    out: OutFile,
+    out: CsvOut,
 }
+
+enum CsvOut {
+    File(OutFile),
+    Stdout(BufWriter<io::StdoutLock<'static>>),
+}
+
+/// The name of standard output in the summary and in messages.
+pub const STDOUT_NAME: &str = "<stdout>";
 
 impl CsvFile {
     /// Opens the destination (or creates the temporary file); a bad destination is bad input
     /// (exit 2). `model_file`: the model file being run, which the CSV must not replace.
     pub fn create(path: &Path, model_file: Option<&Path>) -> Result<Self, CliError> {
+        if is_stdout(path) {
+            return Ok(Self { out: CsvOut::Stdout(BufWriter::new(io::stdout().lock())) });
+        }
         let shown = path.display();
         match OutFile::create(path, model_file) {
-            Ok(out) => Ok(Self { out }),
+            Ok(out) => Ok(Self { out: CsvOut::File(out) }),
             Err(CreateError::Refused(why)) => Err(CliError::usage(format!("--csv '{shown}' {why}"))),
             Err(CreateError::Open(e)) => Err(CliError::usage(format!("cannot create the CSV '{shown}': {e}"))),
         }
     }
 
-    pub fn path(&self) -> &Path {
-        self.out.target()
+    /// The destination as shown: its path (symbolic links resolved), or `<stdout>`.
+    pub fn shown(&self) -> String {
+        match &self.out {
+            CsvOut::File(f) => f.target().display().to_string(),
+            CsvOut::Stdout(_) => STDOUT_NAME.to_string(),
+        }
+    }
+
+    /// Whether `e`, from [`CsvFile::line`], says that the reader of standard output went away.
+    pub fn reader_gone(&self, e: &io::Error) -> bool {
+        matches!(self.out, CsvOut::Stdout(_)) && e.kind() == io::ErrorKind::BrokenPipe
     }
 
     /// Writes one comma-separated line.
     pub fn line<S: AsRef<str>>(&mut self, cells: impl IntoIterator<Item = S>) -> io::Result<()> {
-        let w = self.out.writer()?;
+        let w: &mut dyn Write = match &mut self.out {
+            CsvOut::File(f) => f.writer()?,
+            CsvOut::Stdout(w) => w,
+        };
         for (i, c) in cells.into_iter().enumerate() {
             if i > 0 {
                 w.write_all(b",")?;
@@ -410,8 +434,16 @@ impl CsvFile {
     /// Flushes; a regular file is synced and renamed onto the destination. Dropped without it,
     /// the temporary file is removed.
     pub fn finish(self) -> io::Result<()> {
-        self.out.finish()
+        match self.out {
+            CsvOut::File(f) => f.finish(),
+            CsvOut::Stdout(mut w) => w.flush(),
+        }
     }
+}
+
+/// Whether `--csv PATH` means standard output (`-`).
+pub fn is_stdout(path: &Path) -> bool {
+    path.as_os_str() == "-"
 }
 
 #[cfg(test)]

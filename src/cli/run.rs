@@ -4,7 +4,7 @@
 //! (`mechgen work-precision` too).
 
 use super::args::{Backend, RunArgs};
-use super::output::{csv_number, CsvFile};
+use super::output::{csv_number, CsvFile, STDOUT_NAME};
 use super::{suggest, CliError};
 use mechgen::models::{visit_model, MODELS, MODEL_FILES};
 use mechgen::runtime::nalgebra::{DefaultAllocator, OVector, U1};
@@ -432,6 +432,8 @@ impl ModelVisitor for Runner<'_> {
         let with_forces = !info.contacts.is_empty();
 
         let mut write_error: Option<io::Error> = None;
+        // `--csv -` read by a reader that went away (`| head`): the run stops, quietly.
+        let mut reader_gone = false;
         if let Some(f) = csv.as_mut() {
             let mut header: Vec<String> = std::iter::once("t")
                 .chain(info.coordinates.iter().copied())
@@ -445,13 +447,14 @@ impl ModelVisitor for Runner<'_> {
                 header.push("mode".into());
             }
             if let Err(e) = f.line(header.iter().map(String::as_str)) {
-                write_error = Some(e);
+                reader_gone = f.reader_gone(&e);
+                write_error = Some(e).filter(|_| !reader_gone);
             }
         }
         let mut outputs = vec![0.0; info.outputs.len()];
         let mut rows = 0usize;
         let result = simulate(&model, &options, |t, mode_now, q, u| {
-            if write_error.is_some() {
+            if write_error.is_some() || reader_gone {
                 return Control::Stop;
             }
             if let Some(f) = csv.as_mut() {
@@ -469,7 +472,11 @@ impl ModelVisitor for Runner<'_> {
                     .map(csv_number)
                     .chain(mode_cells);
                 if let Err(e) = f.line(cells) {
-                    write_error = Some(e);
+                    if f.reader_gone(&e) {
+                        reader_gone = true;
+                    } else {
+                        write_error = Some(e);
+                    }
                     return Control::Stop;
                 }
                 rows += 1;
@@ -489,14 +496,17 @@ impl ModelVisitor for Runner<'_> {
             }
         };
         if let Some(e) = write_error {
-            let path = csv.as_ref().map_or_else(String::new, |f| f.path().display().to_string());
+            let path = csv.as_ref().map_or_else(String::new, CsvFile::shown);
             return Err(CliError::failure(format!("writing '{path}': {e}")));
         }
         let csv_report = match csv {
             Some(f) => {
-                let path = f.path().display().to_string();
-                f.finish().map_err(|e| CliError::failure(format!("writing '{path}': {e}")))?;
-                Some((path, rows))
+                let path = f.shown();
+                let gone = |e: &io::Error| reader_gone || (e.kind() == io::ErrorKind::BrokenPipe && path == STDOUT_NAME);
+                match f.finish() {
+                    Err(e) if !gone(&e) => return Err(CliError::failure(format!("writing '{path}': {e}"))),
+                    _ => Some((path, rows)),
+                }
             }
             None => None,
         };
@@ -567,7 +577,11 @@ impl ModelVisitor for Runner<'_> {
             reaction_residual: summary.max_reaction_residual,
             reaction_residuals: summary.reaction_residuals.clone(),
             reaction_fit_tol: options.forces.fit_tol_rel,
-            stopped_early: summary.stopped_early.map(|s| StopReport { t: s.t, reason: s.reason.to_string(), requested: s.reason.requested() }),
+            stopped_early: summary.stopped_early.map(|s| StopReport {
+                t: s.t,
+                reason: if reader_gone { "the reader of the CSV on standard output went away".into() } else { s.reason.to_string() },
+                requested: s.reason.requested(),
+            }),
             gap_grazes: summary.gap_grazes,
             invariants: summary.invariants.clone(),
         })

@@ -913,3 +913,62 @@ fn csv_to_stdout_and_the_summary_to_stderr() {
     assert!(err.contains("stopped") && err.contains("the reader of the CSV on standard output went away"), "{err}");
     assert!(started.elapsed().as_secs() < 20, "the run stopped when its reader went away");
 }
+
+/// `mechgen CMD ARGS` with `input` on its standard input.
+fn mechgen_with_stdin(args: &[&str], input: Vec<u8>) -> Output {
+    use std::io::Write;
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_mechgen"))
+        .args(args)
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    // The command may stop reading early (a model beyond the limit): a closed pipe is fine.
+    let writer = std::thread::spawn(move || {
+        let _ = stdin.write_all(&input);
+    });
+    let o = child.wait_with_output().unwrap();
+    writer.join().unwrap();
+    o
+}
+
+/// A model read from standard input, `-` (issue 16): `check -` and `run -` read the text with
+/// the bounds of a model file (16 MiB, UTF-8) and name it `<stdin>` in their diagnostics.
+#[test]
+fn models_read_from_stdin() {
+    let good = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/models/pendulum.toml")).unwrap();
+    let o = mechgen_with_stdin(&["check", "-"], good.clone());
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(stdout(&o).starts_with("model           pendulum (<stdin>)"), "{}", stdout(&o));
+
+    let dir = tmpdir("stdin");
+    let csv = dir.join("p.csv");
+    let o = mechgen_with_stdin(&["run", "-", "--t-end", "0.5", "--csv", csv.to_str().unwrap()], good);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(stdout(&o).contains("interpreted backend"), "{}", stdout(&o));
+    let (header, rows) = read_csv(&csv);
+    assert_eq!((header[0].as_str(), rows.last().unwrap()[0]), ("t", 0.5));
+    std::fs::remove_dir_all(&dir).unwrap();
+
+    let err = assert_bad_input(&["run", "-", "--backend", "generated"]);
+    assert!(err.contains("'-' is a model file"), "{err}");
+
+    let bad = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/codegen/tests/bad_models/01_unclosed_table_header.toml")).unwrap();
+    for command in ["check", "run"] {
+        let o = mechgen_with_stdin(&[command, "-"], bad.clone());
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{command}: {err}");
+        assert!(err.contains("--> <stdin>:5:13") && err.contains("invalid table header"), "{command}: {err}");
+        assert!(stdout(&o).is_empty());
+
+        let o = mechgen_with_stdin(&[command, "-"], b"[model]\nname = \"caf\xe9\"\n".to_vec());
+        assert_eq!(o.status.code(), Some(2));
+        assert!(stderr(&o).starts_with("error: <stdin>:2:12: the model file is not valid UTF-8 there (byte 0xe9)"), "{command}: {}", stderr(&o));
+
+        let o = mechgen_with_stdin(&[command, "-"], vec![b' '; 16 * 1024 * 1024 + 1]);
+        assert_eq!(o.status.code(), Some(2));
+        assert!(stderr(&o).contains("more than 16777216 bytes (16 MiB)"), "{command}: {}", stderr(&o));
+    }
+}

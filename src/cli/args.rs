@@ -472,7 +472,7 @@ fn check_run_ranges(run: &RunArgs, backend_given: bool) -> Result<(), CliError> 
         }
         count_within("--sample", sample, run.t_end, "CSV rows")?;
     }
-    if backend_given && run.backend == Backend::Generated && run.model.ends_with(".toml") {
+    if backend_given && run.backend == Backend::Generated && (run.model.ends_with(".toml") || run.model == super::model_file::STDIN) {
         return Err(CliError::usage(format!(
             "--backend generated runs a compiled model by its name; '{}' is a model file, which runs on the interpreted backend \
              (leave out --backend, or give --backend interpreted)",

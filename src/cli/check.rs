@@ -9,6 +9,7 @@ use super::CliError;
 #[cfg(feature = "check")]
 pub fn check(file: &str) -> Result<String, CliError> {
     let source = super::model_file::read(file)?;
+    let file = super::model_file::display_name(file);
     let r = mechgen_codegen::check_model(file, &source).map_err(|e| CliError::diagnostics(e.to_string()))?;
     let mut s = String::new();
     let mut line = |k: &str, v: String| {

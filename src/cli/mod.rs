@@ -87,7 +87,8 @@ pub const RUN_USAGE: &str = "\
 Usage: mechgen run MODEL [options]
 
 MODEL is the name of a compiled model (see 'mechgen list') or the path of a .toml model file,
-which runs on the interpreted backend (no rebuild).
+which runs on the interpreted backend (no rebuild); - reads the model file from standard input
+(named <stdin> in its diagnostics).
 
 Options (also accepted as --name=value):
   --mode NAME          set of active constraints (default: the model's default mode)
@@ -173,7 +174,7 @@ produce the constraint force). Prints the sizes, each mode's rows and rank at th
 the sparsity of M and A, the reaction kernel, operation counts, generated lines and times.
 
 Errors are reported as file:line:col with the line, a caret under the offending text and a hint,
-all errors of the file together.
+all errors of the file together. FILE - reads the model from standard input (named <stdin>).
 
 Exit codes: 0 the model passes, 2 bad input (errors in the file, or it cannot be read).
 ";

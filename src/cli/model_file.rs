@@ -2,7 +2,8 @@
 //! subcommand (`run`, `check`, `bench`, `work-precision`).
 //!
 //! A model file must be a regular file (a symlink is followed) of at most [`MAX_MODEL_BYTES`],
-//! in UTF-8. Anything else is refused with a message that says what the path is, before a byte
+//! in UTF-8; `-` is standard input, read within the same bounds and named `<stdin>` in
+//! diagnostics. Anything else is refused with a message that says what the path is, before a byte
 //! is read: a directory, a FIFO (whose reader would block until a writer comes), a device
 //! (`/dev/zero` never ends), a symlink loop. The size is checked on the metadata and again while
 //! reading, so a file that grows meanwhile cannot exhaust memory.
@@ -15,14 +16,30 @@ use std::path::Path;
 /// generated model file of a large system (thousands of bodies) fits many times over.
 pub const MAX_MODEL_BYTES: u64 = 16 * 1024 * 1024;
 
+/// The model path that means standard input.
+pub const STDIN: &str = "-";
+
+/// `path` as diagnostics name it: itself, or `<stdin>` for [`STDIN`].
+pub fn display_name(path: &str) -> &str {
+    if path == STDIN {
+        "<stdin>"
+    } else {
+        path
+    }
+}
+
 /// Whether `name` is meant as a path rather than a compiled model's name: it names a file
-/// (`.toml`), has a directory part, or exists.
+/// (`.toml`), has a directory part, exists, or is `-` (standard input).
 pub fn is_path(name: &str) -> bool {
-    name.ends_with(".toml") || name.contains('/') || name.contains(std::path::MAIN_SEPARATOR) || Path::new(name).symlink_metadata().is_ok()
+    name == STDIN
+        || name.ends_with(".toml") || name.contains('/') || name.contains(std::path::MAIN_SEPARATOR) || Path::new(name).symlink_metadata().is_ok()
 }
 
 /// The text of model file `path`, or a usage error (exit 2) saying why it cannot be one.
 pub fn read(path: &str) -> Result<String, CliError> {
+    if path == STDIN {
+        return read_stdin();
+    }
     let bad = |why: String| CliError::usage(format!("model file '{path}' {why}"));
     let meta = std::fs::metadata(path).map_err(|e| match e.kind() {
         std::io::ErrorKind::NotFound => match Path::new(path).symlink_metadata() {
@@ -43,11 +60,33 @@ pub fn read(path: &str) -> Result<String, CliError> {
     if bytes.len() as u64 > MAX_MODEL_BYTES {
         return Err(bad(format!("grew beyond {MAX_MODEL_BYTES} bytes (16 MiB) while it was read")));
     }
+    utf8(bytes, path)
+}
+
+/// The model text on standard input: at most [`MAX_MODEL_BYTES`] are taken (one more is read to
+/// tell that there are more), in UTF-8.
+fn read_stdin() -> Result<String, CliError> {
+    let mut bytes = Vec::new();
+    std::io::stdin()
+        .lock()
+        .take(MAX_MODEL_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| CliError::usage(format!("the model on standard input cannot be read: {e}")))?;
+    if bytes.len() as u64 > MAX_MODEL_BYTES {
+        return Err(CliError::usage(format!(
+            "the model on standard input has more than {MAX_MODEL_BYTES} bytes (16 MiB), the limit of model files"
+        )));
+    }
+    utf8(bytes, display_name(STDIN))
+}
+
+/// `bytes` as text, or an error at `name:line:col` of the first byte that is not UTF-8.
+fn utf8(bytes: Vec<u8>, name: &str) -> Result<String, CliError> {
     String::from_utf8(bytes).map_err(|e| {
         let at = e.utf8_error().valid_up_to();
         let bytes = e.as_bytes();
         let (line, col) = line_col(&bytes[..at]);
-        CliError::usage(format!("{path}:{line}:{col}: the model file is not valid UTF-8 there (byte 0x{:02x}); save it as UTF-8", bytes[at]))
+        CliError::usage(format!("{name}:{line}:{col}: the model file is not valid UTF-8 there (byte 0x{:02x}); save it as UTF-8", bytes[at]))
     })
 }
 

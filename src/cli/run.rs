@@ -5,7 +5,7 @@
 
 use super::args::{Backend, RunArgs};
 use super::output::{csv_number, CsvFile, STDOUT_NAME};
-use super::{suggest, CliError};
+use super::{model_file, suggest, CliError};
 use mechgen::models::{visit_model, MODELS, MODEL_FILES};
 use mechgen::runtime::nalgebra::{DefaultAllocator, OVector, U1};
 use mechgen::runtime::{
@@ -216,7 +216,7 @@ where
     F: FnOnce(&'static ModelInfo, &'static str) -> Result<V, CliError>,
 {
     if is_model_file(model) {
-        if std::path::Path::new(model).symlink_metadata().is_err() {
+        if model != model_file::STDIN && std::path::Path::new(model).symlink_metadata().is_err() {
             return Err(CliError::usage(format!("no such model file '{model}'; compiled models: {}", model_names())));
         }
         return visit_file(model, make);
@@ -236,11 +236,14 @@ where
 /// [`model_file::is_path`]: super::model_file::is_path
 fn is_model_file(name: &str) -> bool {
     let bare_name = !name.ends_with(".toml") && !name.contains('/') && !name.contains(std::path::MAIN_SEPARATOR);
-    super::model_file::is_path(name) && !(bare_name && MODELS.iter().any(|m| m.name == name))
+    model_file::is_path(name) && !(bare_name && MODELS.iter().any(|m| m.name == name))
 }
 
 /// The model file behind `model`: the path itself, or the file a compiled model was built from.
 fn model_source(model: &str) -> Option<std::path::PathBuf> {
+    if model == model_file::STDIN {
+        return None; // no file to protect
+    }
     if is_model_file(model) {
         return Some(model.into());
     }
@@ -285,8 +288,8 @@ where
     V: ModelVisitor,
     F: FnOnce(&'static ModelInfo, &'static str) -> Result<V, CliError>,
 {
-    let source = super::model_file::read(path)?;
-    let (def, derived) = mechgen_codegen::load_checked(path, &source).map_err(|e| CliError::diagnostics(e.to_string()))?;
+    let source = model_file::read(path)?;
+    let (def, derived) = mechgen_codegen::load_checked(model_file::display_name(path), &source).map_err(|e| CliError::diagnostics(e.to_string()))?;
     let model = mechgen_codegen::tape::TapeModel::new(&def, &derived);
     let visitor = make(model.info(), "interpreted")?;
     Ok(visitor.visit(model))

@@ -495,6 +495,32 @@ fn paper_writes_the_four_figures_and_the_table() {
     assert_bad_input(&["paper", "--outt", "x"]);
 }
 
+/// The files of `mechgen paper` are written like the CSV (issue 16): a symbolic link at a file's
+/// name is followed (its target written, the link kept; it was replaced by a regular file), a
+/// directory there is bad input (exit 2; it was exit 1 after a failed rename), and no temporary
+/// file is left.
+#[cfg(unix)]
+#[test]
+fn paper_files_follow_links_and_refuse_directories() {
+    let dir = tmpdir("paper-links");
+    let out = dir.join("out");
+    std::fs::create_dir(&out).unwrap();
+    let elsewhere = dir.join("elsewhere.md");
+    std::os::unix::fs::symlink("../elsewhere.md", out.join("paper.md")).unwrap();
+    let o = mechgen(&["paper", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(std::fs::symlink_metadata(out.join("paper.md")).unwrap().file_type().is_symlink(), "the link is kept");
+    assert!(std::fs::read_to_string(&elsewhere).unwrap().contains("| 3.7337 | 0.1442 |"), "its target holds the table");
+    assert_eq!(entries(&out).len(), 9, "no temporary file: {:?}", entries(&out));
+
+    std::fs::remove_file(out.join("paper.md")).unwrap();
+    std::fs::create_dir(out.join("paper.md")).unwrap();
+    let err = assert_bad_input(&["paper", "--out", out.to_str().unwrap()]);
+    assert!(err.contains(&format!("'{}' is a directory", out.join("paper.md").display())), "{err}");
+    assert_eq!(entries(&out).len(), 9, "no temporary file: {:?}", entries(&out));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn check_reports_sizes_ranks_and_operation_counts() {
     let o = mechgen(&["check", "models/sphere_skew_lines.toml"]);
@@ -790,4 +816,159 @@ fn csv_destinations_are_never_clobbered() {
     names.sort();
     assert_eq!(names, [format!("{}.csv", "a".repeat(250)), "fifo.csv".into(), "link.csv".into(), "model.toml".into(), "target.csv".into()], "no temporary file left");
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The signals of `mechgen` (issue 16): SIGTERM, SIGINT and SIGHUP during a long `--csv` run
+/// remove the temporary file (which was left behind, 25-62 MB) and end the process by the
+/// signal (status 128 + N in a shell); the destination is not created. A signal this test
+/// process ignores (it would be inherited, and `mechgen` keeps it ignored) is skipped.
+#[cfg(unix)]
+#[test]
+fn signals_remove_the_temporary_files() {
+    use std::os::unix::process::ExitStatusExt;
+    let ignored = std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| s.lines().find_map(|l| l.strip_prefix("SigIgn:")).and_then(|m| u64::from_str_radix(m.trim(), 16).ok()))
+        .unwrap_or(0);
+    for (name, number) in [("TERM", 15), ("INT", 2), ("HUP", 1)] {
+        if ignored & (1 << (number - 1)) != 0 {
+            eprintln!("SIG{name} is ignored by this test process: not tested");
+            continue;
+        }
+        let dir = tmpdir(&format!("signal-{name}"));
+        let csv = dir.join("out.csv");
+        // 1e6 rows over a long run: far longer than the test waits.
+        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_mechgen"))
+            .args(["run", "pendulum", "--t-end", "1e6", "--sample", "1", "--rtol", "1e-12", "--csv", csv.to_str().unwrap()])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let started = std::time::Instant::now();
+        while entries(&dir).is_empty() {
+            assert!(child.try_wait().unwrap().is_none(), "SIG{name}: the run ended before its temporary file was seen");
+            assert!(started.elapsed().as_secs() < 60, "SIG{name}: no temporary file");
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        let temp = entries(&dir);
+        assert!(temp.len() == 1 && temp[0].starts_with(".out.csv.") && temp[0].ends_with(".tmp"), "{temp:?}");
+        std::thread::sleep(std::time::Duration::from_millis(300)); // into the simulation
+        assert!(child.try_wait().unwrap().is_none(), "SIG{name}: the run is still going");
+        let pid = child.id().to_string();
+        assert!(std::process::Command::new("kill").args([&format!("-{name}"), &pid]).status().unwrap().success());
+        let o = child.wait_with_output().unwrap();
+        assert!(
+            o.status.signal() == Some(number) || o.status.code() == Some(128 + number),
+            "SIG{name}: {:?}, {}",
+            o.status,
+            stderr(&o)
+        );
+        assert_eq!(entries(&dir), Vec::<String>::new(), "SIG{name}: temporary file removed, no CSV");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
+
+/// `--csv -` (issue 16): the CSV on standard output, header first and nothing else; the summary
+/// (or `--json`) on standard error. A reader that goes away stops the run quietly, exit 0.
+#[test]
+fn csv_to_stdout_and_the_summary_to_stderr() {
+    for json in [false, true] {
+        let mut args = vec!["run", "pendulum", "--t-end", "0.5", "--csv", "-"];
+        if json {
+            args.push("--json");
+        }
+        let o = mechgen(&args);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        let out = stdout(&o);
+        let mut lines = out.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        assert_eq!(header[0], "t", "{out}");
+        let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|c| c.parse::<f64>().unwrap_or_else(|_| panic!("bad cell '{c}' in {l}"))).collect()).collect();
+        assert!(rows.len() > 10 && rows.iter().all(|r| r.len() == header.len()), "{out}");
+        assert_eq!(rows.last().unwrap()[0], 0.5);
+        let err = stderr(&o);
+        if json {
+            let v: Value = serde_json::from_str(&err).unwrap_or_else(|e| panic!("not JSON ({e}): {err}"));
+            assert_eq!(v["csv"]["rows"], rows.len());
+        } else {
+            assert!(err.starts_with("model ") && err.contains("pendulum") && err.contains(&format!("({} rows)", rows.len())), "{err}");
+        }
+    }
+
+    use std::io::BufRead;
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_mechgen"))
+        .args(["run", "pendulum", "--t-end", "1e5", "--sample", "0.01", "--csv", "-"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = String::new();
+    std::io::BufReader::new(child.stdout.take().unwrap()).read_line(&mut first).unwrap(); // `head -1`
+    assert!(first.starts_with("t,"), "{first}");
+    let started = std::time::Instant::now();
+    let o = child.wait_with_output().unwrap();
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(!err.contains("panicked") && !err.contains("error:"), "{err}");
+    assert!(err.contains("stopped") && err.contains("the reader of the CSV on standard output went away"), "{err}");
+    assert!(started.elapsed().as_secs() < 20, "the run stopped when its reader went away");
+}
+
+/// `mechgen CMD ARGS` with `input` on its standard input.
+fn mechgen_with_stdin(args: &[&str], input: Vec<u8>) -> Output {
+    use std::io::Write;
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_mechgen"))
+        .args(args)
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    // The command may stop reading early (a model beyond the limit): a closed pipe is fine.
+    let writer = std::thread::spawn(move || {
+        let _ = stdin.write_all(&input);
+    });
+    let o = child.wait_with_output().unwrap();
+    writer.join().unwrap();
+    o
+}
+
+/// A model read from standard input, `-` (issue 16): `check -` and `run -` read the text with
+/// the bounds of a model file (16 MiB, UTF-8) and name it `<stdin>` in their diagnostics.
+#[test]
+fn models_read_from_stdin() {
+    let good = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/models/pendulum.toml")).unwrap();
+    let o = mechgen_with_stdin(&["check", "-"], good.clone());
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(stdout(&o).starts_with("model           pendulum (<stdin>)"), "{}", stdout(&o));
+
+    let dir = tmpdir("stdin");
+    let csv = dir.join("p.csv");
+    let o = mechgen_with_stdin(&["run", "-", "--t-end", "0.5", "--csv", csv.to_str().unwrap()], good);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(stdout(&o).contains("interpreted backend"), "{}", stdout(&o));
+    let (header, rows) = read_csv(&csv);
+    assert_eq!((header[0].as_str(), rows.last().unwrap()[0]), ("t", 0.5));
+    std::fs::remove_dir_all(&dir).unwrap();
+
+    let err = assert_bad_input(&["run", "-", "--backend", "generated"]);
+    assert!(err.contains("'-' is a model file"), "{err}");
+
+    let bad = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/codegen/tests/bad_models/01_unclosed_table_header.toml")).unwrap();
+    for command in ["check", "run"] {
+        let o = mechgen_with_stdin(&[command, "-"], bad.clone());
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{command}: {err}");
+        assert!(err.contains("--> <stdin>:5:13") && err.contains("invalid table header"), "{command}: {err}");
+        assert!(stdout(&o).is_empty());
+
+        let o = mechgen_with_stdin(&[command, "-"], b"[model]\nname = \"caf\xe9\"\n".to_vec());
+        assert_eq!(o.status.code(), Some(2));
+        assert!(stderr(&o).starts_with("error: <stdin>:2:12: the model file is not valid UTF-8 there (byte 0xe9)"), "{command}: {}", stderr(&o));
+
+        let o = mechgen_with_stdin(&[command, "-"], vec![b' '; 16 * 1024 * 1024 + 1]);
+        assert_eq!(o.status.code(), Some(2));
+        assert!(stderr(&o).contains("more than 16777216 bytes (16 MiB)"), "{command}: {}", stderr(&o));
+    }
 }

@@ -4,6 +4,8 @@
 pub mod args;
 pub mod bench;
 pub mod check;
+pub mod cleanup;
+pub mod files;
 pub mod model_file;
 pub mod output;
 pub mod run;
@@ -77,13 +79,16 @@ Usage:
   mechgen --version
 
 Exit codes: 0 success, 1 simulation failure (reported with time, mode and state), 2 bad input.
+Interrupted by SIGINT, SIGTERM or SIGHUP, mechgen removes the temporary files it was writing and
+ends by the signal (status 130, 143, 129 in a shell).
 ";
 
 pub const RUN_USAGE: &str = "\
 Usage: mechgen run MODEL [options]
 
 MODEL is the name of a compiled model (see 'mechgen list') or the path of a .toml model file,
-which runs on the interpreted backend (no rebuild).
+which runs on the interpreted backend (no rebuild); - reads the model file from standard input
+(named <stdin> in its diagnostics).
 
 Options (also accepted as --name=value):
   --mode NAME          set of active constraints (default: the model's default mode)
@@ -112,13 +117,16 @@ Options (also accepted as --name=value):
                        recorded (events, final state at the release)
   --csv FILE           write the trajectory as CSV: a header row t, every q, every u, every
                        output by name; a row at t = 0 and at every accepted step, or with
-                       --sample at t0 + k*DT and at t_end. The file is written under a temporary
+                       --sample at t0 + k*DT and at t_end. --csv - writes it to standard output,
+                       and the summary (or --json) to standard error; a reader that goes away
+                       (| head) stops the run, with exit code 0. The file is written under a temporary
                        name in the same directory and renamed when the run succeeds: a failed
-                       run leaves no CSV (and an existing FILE untouched). A symbolic link is
+                       or interrupted run (SIGINT, SIGTERM, SIGHUP) leaves no CSV and no
+                       temporary file (and an existing FILE untouched). A symbolic link is
                        followed; a FIFO or device is written directly; the model file being run
                        is refused.
   --sample DT          sampling interval for --csv (needed), > 0, at most 1e7 rows (dense output)
-  --json               print the summary as one JSON object on stdout
+  --json               print the summary as one JSON object on stdout (stderr with --csv -)
   -h, --help           this text
 
 The summary reports, besides the final state: steps, rejected steps, right-hand side evaluations,
@@ -166,7 +174,7 @@ produce the constraint force). Prints the sizes, each mode's rows and rank at th
 the sparsity of M and A, the reaction kernel, operation counts, generated lines and times.
 
 Errors are reported as file:line:col with the line, a caret under the offending text and a hint,
-all errors of the file together.
+all errors of the file together. FILE - reads the model from standard input (named <stdin>).
 
 Exit codes: 0 the model passes, 2 bad input (errors in the file, or it cannot be read).
 ";
@@ -231,10 +239,12 @@ fn dispatch(args: &[String]) -> Result<(), CliError> {
         Command::Check(file) => emit(&check::check(&file)?)?,
         Command::Run(run_args) => {
             let report = run::run(&run_args)?;
-            if run_args.json {
-                emit(&format!("{}\n", output::json(&report)))?;
+            let summary = if run_args.json { format!("{}\n", output::json(&report)) } else { output::human(&report) };
+            // With the CSV on standard output, the summary goes to standard error: never mixed.
+            if run_args.csv.as_deref().is_some_and(output::is_stdout) {
+                emit_stderr(&summary);
             } else {
-                emit(&output::human(&report))?;
+                emit(&summary)?;
             }
             // A run whose answer cannot be trusted as complete exits 1, after its report.
             if let Some(why) = report.failure() {
@@ -256,6 +266,13 @@ pub fn emit(text: &str) -> Result<(), CliError> {
         Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
         Err(e) => Err(CliError::failure(format!("cannot write to standard output: {e}"))),
     }
+}
+
+/// Writes `text` to standard error; a failure there (a closed pipe) has nowhere to be reported.
+pub fn emit_stderr(text: &str) {
+    use std::io::Write;
+    let mut err = std::io::stderr().lock();
+    let _ = err.write_all(text.as_bytes()).and_then(|()| err.flush());
 }
 
 /// `" (did you mean 'x'?)"` for the candidate closest to `word`, if it is close; else `""`.

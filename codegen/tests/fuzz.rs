@@ -109,11 +109,13 @@ proptest! {
     // A few cases: each is thousands of terms, generated in a debug build.
     #![proptest_config(ProptestConfig { cases: 6, ..ProptestConfig::default() })]
 
-    /// Sums and products far longer than any nesting limit: one level each, generated.
+    /// Sums and products far longer than any nesting limit: one level each, generated. (The
+    /// derivative of a product of `k` distinct factors has `k²` operands, so products are kept
+    /// to a length whose derivative fits the generator's budget.)
     #[test]
     fn long_flat_sums_and_products_generate_code(
         terms in prop::collection::vec((expr_tree(), prop::sample::select(vec![" + ", " - "])), 1000..3000),
-        factors in prop::collection::vec(expr_tree(), 1000..3000),
+        factors in prop::collection::vec(expr_tree(), 300..600),
     ) {
         let mut sum = String::from("x");
         for (t, op) in &terms {

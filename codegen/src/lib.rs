@@ -26,6 +26,7 @@ pub mod expr;
 pub mod family;
 pub mod interp;
 pub mod reduced;
+pub mod source_file;
 pub mod tape;
 pub mod model;
 
@@ -365,7 +366,10 @@ impl Config {
         let mut inputs: Vec<(PathBuf, String)> = Vec::new();
         for path in files {
             println!("cargo:rerun-if-changed={}", path.display());
-            let source = std::fs::read_to_string(&path).map_err(io(&path))?;
+            // Bounded like every model file: a FIFO or a device among the models would hang
+            // the build or exhaust its memory.
+            let name = path.display().to_string();
+            let source = source_file::read(&path, &name).map_err(|e| Error::Io { path: path.clone(), error: std::io::Error::new(std::io::ErrorKind::InvalidData, e.message(&name)) })?;
             inputs.push((path, source));
         }
         if !self.sources.is_empty() {

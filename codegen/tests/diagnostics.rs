@@ -126,3 +126,30 @@ fn a_scene_names_only_declared_invariants() {
     assert!(def.invariants.is_empty());
     assert_eq!(def.pruned.invariants, ["energy"]);
 }
+
+/// A scene's model file and the build's model folder are read within the bounds of every model
+/// file: a FIFO (which would block the reader forever), a directory or a dangling link is
+/// refused with what it is.
+#[cfg(unix)]
+#[test]
+fn model_files_that_are_not_regular_files_are_refused_not_read() {
+    let dir = std::env::temp_dir().join(format!("mechgen-scene-fifo-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(dir.join("folder.toml")).unwrap();
+    let fifo = dir.join("fifo.toml");
+    assert!(std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    std::os::unix::fs::symlink(dir.join("nothing.toml"), dir.join("dangling.toml")).unwrap();
+    for (model, what) in [("fifo.toml", "is a FIFO (named pipe), not a regular file"), ("folder.toml", "is a directory, not a regular file"), ("dangling.toml", "is a symbolic link to nothing")] {
+        let scene = format!("name = \"s\"\nmodel = \"{model}\"\n[scene]\n");
+        let path = dir.join("scene.toml").display().to_string();
+        let e = mechgen_codegen::check_model(&path, &scene).err().expect("refused").to_string();
+        assert!(e.contains(&format!("cannot read the model file `{}`: it {what}", dir.join(model).display())), "{e}");
+        assert!(e.contains("scene.toml:2:9"), "at `model`: {e}");
+    }
+    // The build reads its folder's `*.toml` by the same rule.
+    std::fs::remove_dir_all(dir.join("folder.toml")).unwrap();
+    std::fs::remove_file(dir.join("dangling.toml")).unwrap();
+    let e = mechgen_codegen::Config::new().out_dir(dir.join("out")).compile(&dir).err().expect("refused").to_string();
+    assert!(e.contains("is a FIFO (named pipe), not a regular file"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

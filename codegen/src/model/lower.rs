@@ -204,8 +204,12 @@ pub fn load_scene(path: &str, source: &str) -> Result<ModelDef, FileErrors> {
             .with_hint("a scene file has `name`, `model` (the model file) and a [scene] table")])
     })?;
     let model_path = std::path::Path::new(path).parent().unwrap_or(std::path::Path::new(".")).join(scene.model.get_ref());
-    let model_source = std::fs::read_to_string(&model_path).map_err(|e| {
-        scene_errors(vec![Diagnostic::new(format!("cannot read the model file `{}`: {e}", model_path.display()), scene.model.span())])
+    let model_source = crate::source_file::read(&model_path, &model_path.display().to_string()).map_err(|e| {
+        let message = match e {
+            crate::source_file::SourceError::Unreadable(why) => format!("cannot read the model file `{}`: it {why}", model_path.display()),
+            not_utf8 => not_utf8.message(""),
+        };
+        scene_errors(vec![Diagnostic::new(message, scene.model.span())])
     })?;
     let model_path = model_path.display().to_string();
     let mut raw_model = raw::parse(&model_source).map_err(|(message, span)| FileErrors {

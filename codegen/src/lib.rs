@@ -131,9 +131,6 @@ fn generate_here(path: &str, source: &str) -> Result<Generated, FileErrors> {
     let start = Instant::now();
     let (model, derived, decisions) = load_and_decide(path, source)?;
     let emitted = emit::emit_model(&model, &derived, &decisions);
-    if let Some(over) = model.graph.over_budget() {
-        return Err(FileErrors { path: path.to_string(), source: source.to_string(), diagnostics: vec![budget_diagnostic(over, "emitting it")] });
-    }
     Ok(Generated {
         name: model.name.clone(),
         source: emitted.source,
@@ -223,9 +220,6 @@ fn check_model_here(path: &str, source: &str) -> Result<CheckReport, FileErrors>
     }
     let t3 = Instant::now();
     let emitted = emit::emit_model(&model, &derived, &decisions);
-    if let Some(over) = model.graph.over_budget() {
-        return Err(FileErrors { path: path.to_string(), source: source.to_string(), diagnostics: vec![budget_diagnostic(over, "emitting it")] });
-    }
     let t4 = Instant::now();
     let g = &model.graph;
     let rows = derived.mode_rows(&model);

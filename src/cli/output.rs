@@ -386,7 +386,7 @@ enum CsvOut {
 }
 
 /// The name of standard output in the summary and in messages.
-pub const STDOUT_NAME: &str = "<stdout>";
+const STDOUT_NAME: &str = "<stdout>";
 
 impl CsvFile {
     /// Opens the destination (or creates the temporary file); a bad destination is bad input
@@ -432,11 +432,15 @@ impl CsvFile {
     }
 
     /// Flushes; a regular file is synced and renamed onto the destination. Dropped without it,
-    /// the temporary file is removed.
+    /// the temporary file is removed. A reader of standard output that went away by now has had
+    /// all it wanted: not an error.
     pub fn finish(self) -> io::Result<()> {
         match self.out {
             CsvOut::File(f) => f.finish(),
-            CsvOut::Stdout(mut w) => w.flush(),
+            CsvOut::Stdout(mut w) => match w.flush() {
+                Err(e) if e.kind() == io::ErrorKind::BrokenPipe => Ok(()),
+                other => other,
+            },
         }
     }
 }

@@ -4,7 +4,7 @@
 //! (`mechgen work-precision` too).
 
 use super::args::{Backend, RunArgs};
-use super::output::{csv_number, CsvFile, STDOUT_NAME};
+use super::output::{csv_number, CsvFile};
 use super::{model_file, suggest, CliError};
 use mechgen::models::{visit_model, MODELS, MODEL_FILES};
 use mechgen::runtime::nalgebra::{DefaultAllocator, OVector, U1};
@@ -434,9 +434,8 @@ impl ModelVisitor for Runner<'_> {
         };
         let with_forces = !info.contacts.is_empty();
 
+        // The first failed write of the CSV: it stops the run.
         let mut write_error: Option<io::Error> = None;
-        // `--csv -` read by a reader that went away (`| head`): the run stops, quietly.
-        let mut reader_gone = false;
         if let Some(f) = csv.as_mut() {
             let mut header: Vec<String> = std::iter::once("t")
                 .chain(info.coordinates.iter().copied())
@@ -450,14 +449,13 @@ impl ModelVisitor for Runner<'_> {
                 header.push("mode".into());
             }
             if let Err(e) = f.line(header.iter().map(String::as_str)) {
-                reader_gone = f.reader_gone(&e);
-                write_error = Some(e).filter(|_| !reader_gone);
+                write_error = Some(e);
             }
         }
         let mut outputs = vec![0.0; info.outputs.len()];
         let mut rows = 0usize;
         let result = simulate(&model, &options, |t, mode_now, q, u| {
-            if write_error.is_some() || reader_gone {
+            if write_error.is_some() {
                 return Control::Stop;
             }
             if let Some(f) = csv.as_mut() {
@@ -475,11 +473,7 @@ impl ModelVisitor for Runner<'_> {
                     .map(csv_number)
                     .chain(mode_cells);
                 if let Err(e) = f.line(cells) {
-                    if f.reader_gone(&e) {
-                        reader_gone = true;
-                    } else {
-                        write_error = Some(e);
-                    }
+                    write_error = Some(e);
                     return Control::Stop;
                 }
                 rows += 1;
@@ -498,16 +492,17 @@ impl ModelVisitor for Runner<'_> {
                 });
             }
         };
-        if let Some(e) = write_error {
+        // `--csv -` read by a reader that went away (`| head`): the run stopped, quietly.
+        let reader_gone = matches!((&write_error, &csv), (Some(e), Some(f)) if f.reader_gone(e));
+        if let Some(e) = write_error.filter(|_| !reader_gone) {
             let path = csv.as_ref().map_or_else(String::new, CsvFile::shown);
             return Err(CliError::failure(format!("writing '{path}': {e}")));
         }
         let csv_report = match csv {
             Some(f) => {
                 let path = f.shown();
-                let gone = |e: &io::Error| reader_gone || (e.kind() == io::ErrorKind::BrokenPipe && path == STDOUT_NAME);
                 match f.finish() {
-                    Err(e) if !gone(&e) => return Err(CliError::failure(format!("writing '{path}': {e}"))),
+                    Err(e) if !reader_gone => return Err(CliError::failure(format!("writing '{path}': {e}"))),
                     _ => Some((path, rows)),
                 }
             }

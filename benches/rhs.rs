@@ -8,7 +8,10 @@ use divan::black_box;
 use mechgen::models::sphere_skew_lines as generated;
 use mechgen::reference::SphereS2;
 use mechgen::runtime::nalgebra::{DefaultAllocator, OVector, U1};
-use mechgen::runtime::{consistent_initial_values, join_state, InitOptions, Model, ModelAllocator, ModeRhs, ReactionOptions};
+use mechgen::runtime::{
+    consistent_initial_values, join_state, InitOptions, ModeRhs, Model, ModelAllocator,
+    ReactionOptions,
+};
 use mechgen_codegen::tape::TapeModel;
 
 fn main() {
@@ -28,7 +31,8 @@ where
 {
     let mode = model.info().mode_index(mode).expect("mode");
     let d = model.dims();
-    let init = consistent_initial_values(model, mode, 0.0, &InitOptions::default()).expect("initial values");
+    let init = consistent_initial_values(model, mode, 0.0, &InitOptions::default())
+        .expect("initial values");
     let mut x = OVector::<f64, M::X>::zeros_generic(d.x, U1);
     join_state(&init.q, &init.u, &mut x);
     let mut xdot = OVector::<f64, M::X>::zeros_generic(d.x, U1);
@@ -47,7 +51,10 @@ fn sphere_s2_generated(bencher: divan::Bencher) {
 
 #[divan::bench(sample_count = SAMPLES, sample_size = ITERS)]
 fn sphere_s2_interpreted(bencher: divan::Bencher) {
-    let (_, path, _) = mechgen::models::MODEL_FILES.iter().find(|(n, _, _)| *n == "sphere_skew_lines").expect("model file");
+    let (_, path, _) = mechgen::models::MODEL_FILES
+        .iter()
+        .find(|(n, _, _)| *n == "sphere_skew_lines")
+        .expect("model file");
     let source = std::fs::read_to_string(path).expect("read the model file");
     let mut def = mechgen_codegen::load(path, &source).expect("model file");
     let derived = mechgen_codegen::derive::derive(&mut def);

@@ -6,6 +6,7 @@ mod report;
 
 fn main() -> std::process::ExitCode {
     cli::cleanup::install();
-    let args: Vec<String> = std::env::args_os().skip(1).map(|a| a.to_string_lossy().into_owned()).collect();
+    let args: Vec<String> =
+        std::env::args_os().skip(1).map(|a| a.to_string_lossy().into_owned()).collect();
     cli::main(&args)
 }

@@ -8,18 +8,26 @@
 //! as a normal and a tangential reaction (full rank), and releases.
 
 use mechgen::models::{ball_on_sphere as ball, ball_on_sphere_split as split};
-use mechgen::runtime::{evaluate_forces, simulate, Control, EventKind, Model, ModelInfo, SimOptions};
+use mechgen::runtime::{
+    evaluate_forces, simulate, Control, EventKind, Model, ModelInfo, SimOptions,
+};
 
 const G: f64 = 9.81;
 const RS: f64 = 1.0;
 const R: f64 = 0.25;
 
 fn param(info: &ModelInfo, name: &str) -> usize {
-    info.parameters.iter().position(|p| p.name == name).unwrap_or_else(|| panic!("{}: no parameter {name}", info.name))
+    info.parameters
+        .iter()
+        .position(|p| p.name == name)
+        .unwrap_or_else(|| panic!("{}: no parameter {name}", info.name))
 }
 
 fn output(info: &ModelInfo, name: &str) -> usize {
-    info.outputs.iter().position(|o| *o == name).unwrap_or_else(|| panic!("{}: no output {name}", info.name))
+    info.outputs
+        .iter()
+        .position(|o| *o == name)
+        .unwrap_or_else(|| panic!("{}: no output {name}", info.name))
 }
 
 fn cos_release(v0: f64) -> f64 {
@@ -40,7 +48,13 @@ fn normal_force_rolling_and_energy_before_the_release() {
     let mut out = vec![0.0; info.outputs.len()];
     let mut states = Vec::new();
     let (mut e0, mut de) = (None, 0.0f64);
-    let opts = SimOptions { t_end: 3.0, rtol: 1e-11, atol: 1e-12, sample: Some(0.002), ..Default::default() };
+    let opts = SimOptions {
+        t_end: 3.0,
+        rtol: 1e-11,
+        atol: 1e-12,
+        sample: Some(0.002),
+        ..Default::default()
+    };
     let s = simulate(&model, &opts, |t, _, q, u| {
         model.outputs(t, q, u, &mut out);
         if out[ic] < c_rel + 2e-3 {
@@ -59,7 +73,10 @@ fn normal_force_rolling_and_energy_before_the_release() {
         assert_eq!((f.columns, f.rank, f.determinate), (3, 2, false), "t = {t}");
         assert_eq!(f.null_space.len(), 1);
         let nz = &f.null_space[0];
-        assert!(nz[0].abs() < 1e-12 && nz[1].abs() < 1e-12 && (nz[2].abs() - 1.0).abs() < 1e-12, "null direction {nz:?}");
+        assert!(
+            nz[0].abs() < 1e-12 && nz[1].abs() < 1e-12 && (nz[2].abs() - 1.0).abs() < 1e-12,
+            "null direction {nz:?}"
+        );
         let rv = &f.reactions[0].values;
         assert_eq!((f.reactions[0].name, rv.len()), ("R", 3));
         worst_rz = worst_rz.max(rv[2].abs());
@@ -72,7 +89,12 @@ fn normal_force_rolling_and_energy_before_the_release() {
         // Rolling: v + ω × ρ = 0 with ω × ρ = wz e_z × (−r n) = (r wz ny, −r wz nx).
         worst_roll = worst_roll.max((u[0] + R * u[2] * ny).abs()).max((u[1] - R * u[2] * nx).abs());
         // The condition −ρ·R = r N, evaluated on the minimum-norm R.
-        assert!((f.conditions[0].value - R * normal).abs() < 1e-12, "condition {} vs r N = {}", f.conditions[0].value, R * normal);
+        assert!(
+            (f.conditions[0].value - R * normal).abs() < 1e-12,
+            "condition {} vs r N = {}",
+            f.conditions[0].value,
+            R * normal
+        );
         assert!(f.conditions[0].checkable, "t = {t}: the condition does not depend on R_z");
     }
     let last = states.last().unwrap();
@@ -85,7 +107,10 @@ fn normal_force_rolling_and_energy_before_the_release() {
         s.indeterminate,
         s.events.len()
     );
-    assert!(states.len() > 200 && last.1[1] / last.1[0].hypot(last.1[1]) < c_rel + 4e-3, "the run did not get near the release");
+    assert!(
+        states.len() > 200 && last.1[1] / last.1[0].hypot(last.1[1]) < c_rel + 4e-3,
+        "the run did not get near the release"
+    );
     assert!(worst_n < 1e-9, "normal force off by {worst_n:e} m g");
     assert!(worst_roll < 1e-9, "rolling residual {worst_roll:e}");
     assert!(worst_rz < 1e-12, "R_z = {worst_rz:e} (the minimum-norm solution has none)");
@@ -93,7 +118,11 @@ fn normal_force_rolling_and_energy_before_the_release() {
     // H is rank-deficient (the summary says so), but the condition does not depend on R_z: it is
     // checked, and the only event the run can have seen before the observer stopped it is the
     // release itself, at the closed form.
-    assert!(s.indeterminate && s.unchecked_conditions.is_empty(), "unchecked: {:?}", s.unchecked_conditions);
+    assert!(
+        s.indeterminate && s.unchecked_conditions.is_empty(),
+        "unchecked: {:?}",
+        s.unchecked_conditions
+    );
     for e in &s.events {
         let cos = e.q[1] / e.q[0].hypot(e.q[1]);
         assert!(e.kind == EventKind::Release && (cos - c_rel).abs() < 1e-9, "{e:?}");
@@ -104,12 +133,14 @@ fn normal_force_rolling_and_energy_before_the_release() {
 /// cos θ of its first release, or `None` with what the run gave.
 fn release_cos<M: Model>(mut model: M, v0: f64) -> (Option<f64>, String)
 where
-    mechgen::runtime::nalgebra::DefaultAllocator: mechgen::runtime::ModelAllocator<M::Q, M::U, M::C, M::X>,
+    mechgen::runtime::nalgebra::DefaultAllocator:
+        mechgen::runtime::ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
     let info = model.info();
     model.set_param(param(info, "v0"), v0);
     let opts = SimOptions { t_end: 4.0, rtol: 1e-12, atol: 1e-12, ..Default::default() };
-    let s = simulate(&model, &opts, |_, _, _, _| Control::Continue).unwrap_or_else(|e| panic!("{}: {e}", info.name));
+    let s = simulate(&model, &opts, |_, _, _, _| Control::Continue)
+        .unwrap_or_else(|e| panic!("{}: {e}", info.name));
     let q = s.q.as_slice();
     let what = format!(
         "{}, v0 = {v0}: {} events, indeterminate = {}, final mode {}, final t = {}, final cos θ = {:.6}, |C| − (Rs + r) = {:.1e}",
@@ -143,7 +174,9 @@ fn ball_leaves_the_sphere_at_the_closed_form() {
         println!("{what}; release at cos θ = {cos:?}, exact {exact:.12}");
         match cos {
             None => failures.push(format!("v0 = {v0}: no release decided ({what})")),
-            Some(c) if (c - exact).abs() >= 1e-9 => failures.push(format!("v0 = {v0}: cos θ = {c}, exact {exact}")),
+            Some(c) if (c - exact).abs() >= 1e-9 => {
+                failures.push(format!("v0 = {v0}: cos θ = {c}, exact {exact}"))
+            }
             Some(_) => {}
         }
     }
@@ -170,7 +203,14 @@ fn split_ball_normal_force() {
     model.set_param(param(&split::INFO, "v0"), 0.5);
     let c_rel = cos_release(0.5);
     let mut states = Vec::new();
-    let opts = SimOptions { t_end: 3.0, rtol: 1e-11, atol: 1e-12, sample: Some(0.02), switch: false, ..Default::default() };
+    let opts = SimOptions {
+        t_end: 3.0,
+        rtol: 1e-11,
+        atol: 1e-12,
+        sample: Some(0.02),
+        switch: false,
+        ..Default::default()
+    };
     simulate(&model, &opts, |t, mode, q, u| {
         if mode == 0 && q[1] / q[0].hypot(q[1]) > c_rel {
             states.push((t, *q, *u));

@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::cli::{mechgen, stderr, stdout, tmpdir, entries};
+use common::cli::{entries, mechgen, stderr, stdout, tmpdir};
 use serde_json::Value;
 use std::path::Path;
 use std::process::Output;
@@ -21,8 +21,10 @@ fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
         .map(|l| {
             let cells: Vec<&str> = l.split(',').collect();
             let cells = if with_mode { &cells[..cells.len() - 1] } else { &cells[..] };
-            let r: Vec<f64> =
-                cells.iter().map(|c| c.parse::<f64>().unwrap_or_else(|_| panic!("bad cell '{c}'"))).collect();
+            let r: Vec<f64> = cells
+                .iter()
+                .map(|c| c.parse::<f64>().unwrap_or_else(|_| panic!("bad cell '{c}'")))
+                .collect();
             assert_eq!(r.len(), header.len(), "row length: {l}");
             r
         })
@@ -53,11 +55,29 @@ fn list_shows_every_model_and_the_sphere_modes() {
     assert_eq!(o.status.code(), Some(0));
     let out = stdout(&o);
     assert_eq!(out.lines().count(), mechgen::models::MODELS.len(), "{out}");
-    for name in ["disk_on_circle", "hostile_text", "knife_edge", "particle_on_circle", "pendulum", "sliding_pendulum", "sphere_s2", "sphere_skew_lines"] {
+    for name in [
+        "disk_on_circle",
+        "hostile_text",
+        "knife_edge",
+        "particle_on_circle",
+        "pendulum",
+        "sliding_pendulum",
+        "sphere_s2",
+        "sphere_skew_lines",
+    ] {
         assert!(out.lines().any(|l| l.starts_with(name)), "{name} missing: {out}");
     }
     let sphere = out.lines().find(|l| l.starts_with("sphere_skew_lines")).unwrap();
-    for part in ["nq=3", "n=6", "S1(8)", "S2(5)", "S4(2)", "default S2", "after releases: touch2+roll2(4)", "free(0)"] {
+    for part in [
+        "nq=3",
+        "n=6",
+        "S1(8)",
+        "S2(5)",
+        "S4(2)",
+        "default S2",
+        "after releases: touch2+roll2(4)",
+        "free(0)",
+    ] {
         assert!(sphere.contains(part), "{part} missing: {sphere}");
     }
 }
@@ -69,7 +89,10 @@ fn help_texts() {
         assert_eq!(o.status.code(), Some(0));
         let out = stdout(&o);
         assert!(out.contains("mechgen run MODEL") && out.contains("mechgen list"), "{out}");
-        assert!(out.contains("mechgen work-precision MODEL") && out.contains("mechgen stress"), "{out}");
+        assert!(
+            out.contains("mechgen work-precision MODEL") && out.contains("mechgen stress"),
+            "{out}"
+        );
     }
     for args in [&["run", "--help"][..], &["help", "run"], &["run", "pendulum", "-h"]] {
         let o = mechgen(args);
@@ -105,12 +128,22 @@ fn help_texts() {
 fn run_help_says_what_no_switch_does() {
     let out = stdout(&mechgen(&["help", "run"]));
     let at = out.find("--no-switch").expect("--no-switch in run help");
-    let entry: String = out[at..].lines().take_while(|l| !l.trim_start().starts_with("--csv")).flat_map(str::split_whitespace).collect::<Vec<_>>().join(" ");
+    let entry: String = out[at..]
+        .lines()
+        .take_while(|l| !l.trim_start().starts_with("--csv"))
+        .flat_map(str::split_whitespace)
+        .collect::<Vec<_>>()
+        .join(" ");
     assert!(!entry.contains("changes nothing"), "{entry}");
-    assert!(entry.contains("stop the run at the first unilateral release") && entry.contains("still located and recorded"), "{entry}");
+    assert!(
+        entry.contains("stop the run at the first unilateral release")
+            && entry.contains("still located and recorded"),
+        "{entry}"
+    );
     // And it does: the particle leaves the circle at t ≈ 0.9 s and the run ends there, with
     // the release as its one event, in the mode it was released from.
-    let v = json_of(&mechgen(&["run", "particle_on_circle", "--t-end", "3", "--json", "--no-switch"]));
+    let v =
+        json_of(&mechgen(&["run", "particle_on_circle", "--t-end", "3", "--json", "--no-switch"]));
     let events = v["events"].as_array().unwrap();
     assert_eq!(events.len(), 1, "{v}");
     assert_eq!(events[0]["kind"], "release", "{v}");
@@ -123,18 +156,32 @@ fn run_help_says_what_no_switch_does() {
 /// them all.
 #[test]
 fn every_help_topic_of_the_readme_has_a_page() {
-    let readme = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
-    let line = readme.lines().find(|l| l.starts_with("mechgen help [TOPIC]")).expect("the help line in the README");
-    let topics: Vec<&str> = line.split_once("TOPIC:").expect("TOPIC: list").1.split(',').map(str::trim).collect();
+    let readme =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
+    let line = readme
+        .lines()
+        .find(|l| l.starts_with("mechgen help [TOPIC]"))
+        .expect("the help line in the README");
+    let topics: Vec<&str> =
+        line.split_once("TOPIC:").expect("TOPIC: list").1.split(',').map(str::trim).collect();
     assert!(topics.contains(&"check") && topics.len() >= 7, "{topics:?}");
     let general = stdout(&mechgen(&["help"]));
-    let general_topics: String = general.lines().skip_while(|l| !l.contains("mechgen help [TOPIC]")).take(2).collect::<Vec<_>>().join(" ");
+    let general_topics: String = general
+        .lines()
+        .skip_while(|l| !l.contains("mechgen help [TOPIC]"))
+        .take(2)
+        .collect::<Vec<_>>()
+        .join(" ");
     for t in &topics {
         assert!(general_topics.contains(t), "{t} missing from the general help: {general_topics}");
         for args in [&["help", t][..], &[t, "--help"]] {
             let o = mechgen(args);
             assert_eq!(o.status.code(), Some(0), "{args:?}: {}", stderr(&o));
-            assert!(stdout(&o).starts_with(&format!("Usage: mechgen {t}")), "{args:?}: {}", stdout(&o));
+            assert!(
+                stdout(&o).starts_with(&format!("Usage: mechgen {t}")),
+                "{args:?}: {}",
+                stdout(&o)
+            );
         }
     }
     // Every command of the README's list has a topic.
@@ -188,7 +235,9 @@ fn json_summary_has_the_spec_keys() {
     assert_eq!(v["events"], Value::Array(vec![]));
     let fin = &v["final"];
     assert_eq!(fin["t"].as_f64(), Some(1.0));
-    for (group, names) in [("q", &["x", "y"][..]), ("u", &["vx", "vy"]), ("outputs", &["energy", "theta"])] {
+    for (group, names) in
+        [("q", &["x", "y"][..]), ("u", &["vx", "vy"]), ("outputs", &["energy", "theta"])]
+    {
         for n in names {
             assert!(fin[group][n].as_f64().is_some(), "final.{group}.{n}: {fin}");
         }
@@ -249,22 +298,60 @@ fn sphere_s4_sampled_csv() {
     let (header, rows) = read_csv(&csv);
     assert_eq!(
         header[..15],
-        ["t", "X", "Y", "Z", "vX", "vY", "vZ", "wx", "wy", "wz", "omega_c1c2", "v_c1", "v_c2x", "energy", "dist_c1c2"]
+        [
+            "t",
+            "X",
+            "Y",
+            "Z",
+            "vX",
+            "vY",
+            "vZ",
+            "wx",
+            "wy",
+            "wz",
+            "omega_c1c2",
+            "v_c1",
+            "v_c2x",
+            "energy",
+            "dist_c1c2"
+        ]
     );
     // Then every reaction component, every condition, every gap, the fit of each contact's
     // reactions, and the rank of A.
     assert_eq!(
         header[15..],
         [
-            "R1[0]", "R1[1]", "R1[2]", "mu1", "R2[0]", "R2[1]", "R2[2]", "mu2", "holds:R1", "holds:mu1", "holds:R2", "holds:mu2", "gap:line1", "gap:line2",
-            "residual:line1", "residual:line2", "rank"
+            "R1[0]",
+            "R1[1]",
+            "R1[2]",
+            "mu1",
+            "R2[0]",
+            "R2[1]",
+            "R2[2]",
+            "mu2",
+            "holds:R1",
+            "holds:mu1",
+            "holds:R2",
+            "holds:mu2",
+            "gap:line1",
+            "gap:line2",
+            "residual:line1",
+            "residual:line2",
+            "rank"
         ]
     );
     // In S4 the sliding reactions are active, the rolling ones are not.
     let col = |name: &str| header.iter().position(|h| h == name).unwrap();
-    assert!(rows[0][col("R1[0]")].is_nan() && rows[0][col("mu1")] < 0.0 && rows[0][col("holds:mu1")] > 0.0);
+    assert!(
+        rows[0][col("R1[0]")].is_nan()
+            && rows[0][col("mu1")] < 0.0
+            && rows[0][col("holds:mu1")] > 0.0
+    );
     assert!(rows.iter().all(|r| r[col("rank")] == 2.0), "S4: rank 2 of 2");
-    assert!(rows.iter().all(|r| r[col("residual:line1")] < 1e-12 && r[col("residual:line2")] < 1e-12), "S4: both contacts fit");
+    assert!(
+        rows.iter().all(|r| r[col("residual:line1")] < 1e-12 && r[col("residual:line2")] < 1e-12),
+        "S4: both contacts fit"
+    );
     assert_eq!(rows.len(), 6);
     for (k, r) in rows.iter().enumerate() {
         assert!((r[0] - 0.1 * k as f64).abs() < 1e-12, "row {k}: t = {}", r[0]);
@@ -287,7 +374,16 @@ fn set_parameters() {
     let yb = base["final"]["q"]["y"].as_f64().unwrap();
     assert!((yb - y0).abs() > 0.1, "with gravity the pendulum swings: {yb}");
     // Longer rod, several settings.
-    let v = json_of(&mechgen(&["run", "pendulum", "--t-end", "0.5", "--json", "--set", "l=2", "--set=m=3"]));
+    let v = json_of(&mechgen(&[
+        "run",
+        "pendulum",
+        "--t-end",
+        "0.5",
+        "--json",
+        "--set",
+        "l=2",
+        "--set=m=3",
+    ]));
     assert_eq!(v["params"]["l"].as_f64(), Some(2.0));
     assert_eq!(v["params"]["m"].as_f64(), Some(3.0));
     let (x, y) = (v["final"]["q"]["x"].as_f64().unwrap(), v["final"]["q"]["y"].as_f64().unwrap());
@@ -369,7 +465,8 @@ fn options_that_change_nothing_yet_are_accepted() {
     ]));
     assert_eq!(a["final"], b["final"]);
     let c = json_of(&mechgen(&[
-        "run", "pendulum", "--t-end", "0.5", "--json", "--rtol", "1e-10", "--atol", "1e-12", "--dt", "1e-4",
+        "run", "pendulum", "--t-end", "0.5", "--json", "--rtol", "1e-10", "--atol", "1e-12",
+        "--dt", "1e-4",
     ]));
     assert!(c["steps"].as_u64() > a["steps"].as_u64());
     assert_eq!(c["rtol"].as_f64(), Some(1e-10));
@@ -391,8 +488,13 @@ fn methods_and_their_counters() {
     }
     let r = json_of(&mechgen(&["run", "pendulum", "--t-end", "2", "--json", "--method", "radau5"]));
     assert_eq!(r["method"], "radau5");
-    assert!(r["jacobians"].as_u64().unwrap() > 0 && r["decompositions"].as_u64().unwrap() > 0, "{r}");
-    let k = json_of(&mechgen(&["run", "pendulum", "--t-end", "2", "--json", "--method", "rk4", "--dt", "1e-3"]));
+    assert!(
+        r["jacobians"].as_u64().unwrap() > 0 && r["decompositions"].as_u64().unwrap() > 0,
+        "{r}"
+    );
+    let k = json_of(&mechgen(&[
+        "run", "pendulum", "--t-end", "2", "--json", "--method", "rk4", "--dt", "1e-3",
+    ]));
     assert_eq!(k["method"], "rk4");
     assert_eq!(k["steps"].as_u64(), Some(2000));
     assert_eq!(k["rejected"].as_u64(), Some(0));
@@ -402,11 +504,29 @@ fn methods_and_their_counters() {
 
 #[test]
 fn stabilization_and_drift() {
-    let none = json_of(&mechgen(&["run", "pendulum", "--t-end", "10", "--json", "--stabilization", "none"]));
-    let proj = json_of(&mechgen(&["run", "pendulum", "--t-end", "10", "--json", "--stabilization", "projection"]));
+    let none = json_of(&mechgen(&[
+        "run",
+        "pendulum",
+        "--t-end",
+        "10",
+        "--json",
+        "--stabilization",
+        "none",
+    ]));
+    let proj = json_of(&mechgen(&[
+        "run",
+        "pendulum",
+        "--t-end",
+        "10",
+        "--json",
+        "--stabilization",
+        "projection",
+    ]));
     assert_eq!(none["stabilization"]["name"], "none");
     assert_eq!(proj["stabilization"]["name"], "projection");
-    let drift = |v: &Value, when: &str, what: &str| v["drift"][when][what].as_f64().unwrap_or_else(|| panic!("drift.{when}.{what}: {v}"));
+    let drift = |v: &Value, when: &str, what: &str| {
+        v["drift"][when][what].as_f64().unwrap_or_else(|| panic!("drift.{when}.{what}: {v}"))
+    };
     // The old key stays, with the same numbers as drift.max.
     for what in ["position", "velocity"] {
         assert_eq!(none["max_constraint_residual"][what], none["drift"]["max"][what]);
@@ -422,12 +542,31 @@ fn stabilization_and_drift() {
     // Baumgarte: gains in the summary, BETA defaulting to ALPHA.
     let b = json_of(&mechgen(&["run", "pendulum", "--t-end", "2", "--json", "--baumgarte", "5"]));
     assert_eq!(b["stabilization"]["name"], "baumgarte");
-    assert_eq!((b["stabilization"]["alpha"].as_f64(), b["stabilization"]["beta"].as_f64()), (Some(5.0), Some(5.0)));
-    let b = json_of(&mechgen(&["run", "pendulum", "--t-end", "2", "--json", "--stabilization=baumgarte", "--baumgarte=4,2"]));
-    assert_eq!((b["stabilization"]["alpha"].as_f64(), b["stabilization"]["beta"].as_f64()), (Some(4.0), Some(2.0)));
+    assert_eq!(
+        (b["stabilization"]["alpha"].as_f64(), b["stabilization"]["beta"].as_f64()),
+        (Some(5.0), Some(5.0))
+    );
+    let b = json_of(&mechgen(&[
+        "run",
+        "pendulum",
+        "--t-end",
+        "2",
+        "--json",
+        "--stabilization=baumgarte",
+        "--baumgarte=4,2",
+    ]));
+    assert_eq!(
+        (b["stabilization"]["alpha"].as_f64(), b["stabilization"]["beta"].as_f64()),
+        (Some(4.0), Some(2.0))
+    );
     let o = mechgen(&["run", "pendulum", "--t-end", "2", "--baumgarte", "4,2"]);
     let out = stdout(&o);
-    assert!(out.lines().any(|l| l.starts_with("stabilization") && l.contains("baumgarte (alpha = 4, beta = 2)")), "{out}");
+    assert!(
+        out.lines().any(
+            |l| l.starts_with("stabilization") && l.contains("baumgarte (alpha = 4, beta = 2)")
+        ),
+        "{out}"
+    );
     assert!(out.contains("at the end"), "{out}");
 }
 
@@ -438,9 +577,16 @@ fn no_arguments_runs_the_sphere_in_s2() {
     let out = stdout(&o);
     assert!(out.contains("sphere_skew_lines"), "{out}");
     assert!(out.lines().any(|l| l.starts_with("mode") && l.contains("S2")), "{out}");
-    for part in
-        ["dopri5", "steps", "Newton", "energy", "constraint residual", "rank of A", "consistency", "final (t = 10)"]
-    {
+    for part in [
+        "dopri5",
+        "steps",
+        "Newton",
+        "energy",
+        "constraint residual",
+        "rank of A",
+        "consistency",
+        "final (t = 10)",
+    ] {
         assert!(out.contains(part), "{part} missing: {out}");
     }
 }
@@ -477,15 +623,21 @@ fn paper_writes_the_four_figures_and_the_table() {
     let dir = tmpdir("paper");
     let o = mechgen(&["paper", "--out", dir.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let mut expected: Vec<String> = ["fig1_s1_omega", "fig2_s2_velocities", "fig3_s2_reactions", "fig4_s4_multipliers"]
-        .iter()
-        .flat_map(|f| [format!("{f}.png"), format!("{f}.svg")])
-        .collect();
+    let mut expected: Vec<String> =
+        ["fig1_s1_omega", "fig2_s2_velocities", "fig3_s2_reactions", "fig4_s4_multipliers"]
+            .iter()
+            .flat_map(|f| [format!("{f}.png"), format!("{f}.svg")])
+            .collect();
     expected.push("paper.md".into());
     expected.sort();
     assert_eq!(entries(&dir), expected);
     let table = std::fs::read_to_string(dir.join("paper.md")).unwrap();
-    for part in ["| 3.7337 | 0.1442 |", "release line1 (R1 condition fails) | S2 → S4", "release line1 (mu1 condition fails) | S4 → touch2", "First stop at X = 1.27"] {
+    for part in [
+        "| 3.7337 | 0.1442 |",
+        "release line1 (R1 condition fails) | S2 → S4",
+        "release line1 (mu1 condition fails) | S4 → touch2",
+        "First stop at X = 1.27",
+    ] {
         assert!(table.contains(part), "{part} missing:\n{table}");
     }
     let svg = std::fs::read_to_string(dir.join("fig3_s2_reactions.svg")).unwrap();
@@ -509,8 +661,14 @@ fn paper_files_follow_links_and_refuse_directories() {
     std::os::unix::fs::symlink("../elsewhere.md", out.join("paper.md")).unwrap();
     let o = mechgen(&["paper", "--out", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    assert!(std::fs::symlink_metadata(out.join("paper.md")).unwrap().file_type().is_symlink(), "the link is kept");
-    assert!(std::fs::read_to_string(&elsewhere).unwrap().contains("| 3.7337 | 0.1442 |"), "its target holds the table");
+    assert!(
+        std::fs::symlink_metadata(out.join("paper.md")).unwrap().file_type().is_symlink(),
+        "the link is kept"
+    );
+    assert!(
+        std::fs::read_to_string(&elsewhere).unwrap().contains("| 3.7337 | 0.1442 |"),
+        "its target holds the table"
+    );
     assert_eq!(entries(&out).len(), 9, "no temporary file: {:?}", entries(&out));
 
     std::fs::remove_file(out.join("paper.md")).unwrap();
@@ -526,7 +684,18 @@ fn check_reports_sizes_ranks_and_operation_counts() {
     let o = mechgen(&["check", "models/sphere_skew_lines.toml"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let out = stdout(&o);
-    for part in ["nq = 3, n = 6", "S1", "8 rows, rank 5 at the initial state", "5 rows, rank 4", "2 rows, rank 2", "as trees", "as emitted", "generated", "time", "they produce the constraint force in 7 modes"] {
+    for part in [
+        "nq = 3, n = 6",
+        "S1",
+        "8 rows, rank 5 at the initial state",
+        "5 rows, rank 4",
+        "2 rows, rank 2",
+        "as trees",
+        "as emitted",
+        "generated",
+        "time",
+        "they produce the constraint force in 7 modes",
+    ] {
         assert!(out.contains(part), "{part} missing:\n{out}");
     }
 }
@@ -540,7 +709,12 @@ fn check_of_a_bad_file_gives_located_errors_and_exit_2() {
     assert_eq!(o.status.code(), Some(2));
     let err = stderr(&o);
     assert!(err.contains(&format!("--> {}:9:13", bad.display())), "{err}");
-    assert!(err.contains("hint: write `base.powi(n)`") && err.contains("unknown name `y`") && !err.contains("panicked"), "{err}");
+    assert!(
+        err.contains("hint: write `base.powi(n)`")
+            && err.contains("unknown name `y`")
+            && !err.contains("panicked"),
+        "{err}"
+    );
     assert!(stdout(&o).is_empty());
     std::fs::remove_dir_all(&dir).unwrap();
     assert_bad_input(&["check", "no/such/file.toml"]);
@@ -573,7 +747,15 @@ fn a_model_file_runs_interpreted_like_the_compiled_model() {
 #[test]
 fn backend_interpreted_runs_a_compiled_models_file() {
     let a = json_of(&mechgen(&["run", "pendulum", "--t-end", "2", "--json"]));
-    let b = json_of(&mechgen(&["run", "pendulum", "--t-end", "2", "--backend", "interpreted", "--json"]));
+    let b = json_of(&mechgen(&[
+        "run",
+        "pendulum",
+        "--t-end",
+        "2",
+        "--backend",
+        "interpreted",
+        "--json",
+    ]));
     assert_eq!(a["backend"], "generated");
     assert_eq!(b["backend"], "interpreted");
     assert_eq!(a["steps"], b["steps"]);
@@ -592,8 +774,16 @@ fn a_stop_before_t_end_is_reported_and_fails_unless_asked_for() {
     let file = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/drop_onto_floor.toml");
     let o = mechgen(&["run", file, "--t-end", "2"]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    assert!(stdout(&o).contains("stopped               at t = 0.451523641: contact ground closed"), "{}", stdout(&o));
-    assert!(stderr(&o).contains("error: the run stopped at t = 0.451523641 before t_end = 2"), "{}", stderr(&o));
+    assert!(
+        stdout(&o).contains("stopped               at t = 0.451523641: contact ground closed"),
+        "{}",
+        stdout(&o)
+    );
+    assert!(
+        stderr(&o).contains("error: the run stopped at t = 0.451523641 before t_end = 2"),
+        "{}",
+        stderr(&o)
+    );
     let o = mechgen(&["run", file, "--t-end", "2", "--json"]);
     assert_eq!(o.status.code(), Some(1));
     let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
@@ -604,7 +794,8 @@ fn a_stop_before_t_end_is_reported_and_fails_unless_asked_for() {
     let v = json_of(&mechgen(&["run", file, "--t-end", "0.4", "--json"]));
     assert!(v["stopped_early"].is_null());
     // Asked for: the particle on the circle with --no-switch stops at its release, exit 0.
-    let v = json_of(&mechgen(&["run", "particle_on_circle", "--t-end", "3", "--no-switch", "--json"]));
+    let v =
+        json_of(&mechgen(&["run", "particle_on_circle", "--t-end", "3", "--no-switch", "--json"]));
     assert_eq!(v["stopped_early"]["requested"], true, "{}", v["stopped_early"]);
     assert!(v["stopped_early"]["reason"].as_str().unwrap().contains("release of circle"));
 }
@@ -628,15 +819,25 @@ fn the_summary_reports_invariants_and_the_consistency_relative_to_c() {
 #[test]
 fn a_declared_reaction_that_cannot_produce_the_constraint_force_fails_the_run() {
     let file = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/particle_off_sphere.toml");
-    let v = json_of(&mechgen(&["run", file, "--t-end", "3", "--rtol", "1e-11", "--atol", "1e-12", "--json"]));
+    let v = json_of(&mechgen(&[
+        "run", file, "--t-end", "3", "--rtol", "1e-11", "--atol", "1e-12", "--json",
+    ]));
     let fit = &v["reaction_residual"];
-    assert!(fit["max"].as_f64().unwrap() < 1e-12 && fit["contacts"]["sphere"].as_f64().unwrap() < 1e-12, "{fit}");
+    assert!(
+        fit["max"].as_f64().unwrap() < 1e-12 && fit["contacts"]["sphere"].as_f64().unwrap() < 1e-12,
+        "{fit}"
+    );
     assert_eq!(fit["tolerance"].as_f64(), Some(1e-6));
     let e = &v["events"][0];
     let (x, y) = (e["q"]["x"].as_f64().unwrap(), e["q"]["y"].as_f64().unwrap());
     let exact = (2.0 + 0.1f64 * 0.1 / 9.81) / 3.0;
-    assert!((e["kind"] == "release") && (y / x.hypot(y) - exact).abs() < 1e-9, "{e}: cos θ {} vs {exact}", y / x.hypot(y));
-    assert!(stdout(&mechgen(&["run", file, "--t-end", "0.1"])).contains("reaction fit          max |H x - A'lambda| / |A'lambda| = "));
+    assert!(
+        (e["kind"] == "release") && (y / x.hypot(y) - exact).abs() < 1e-9,
+        "{e}: cos θ {} vs {exact}",
+        y / x.hypot(y)
+    );
+    assert!(stdout(&mechgen(&["run", file, "--t-end", "0.1"]))
+        .contains("reaction fit          max |H x - A'lambda| / |A'lambda| = "));
 
     let csv = std::env::temp_dir().join(format!("mechgen-fit-{}.csv", std::process::id()));
     let o = mechgen(&["run", file, "--t-end", "0.5", "--csv", csv.to_str().unwrap()]);
@@ -644,8 +845,13 @@ fn a_declared_reaction_that_cannot_produce_the_constraint_force_fails_the_run() 
     let text = std::fs::read_to_string(&csv).unwrap();
     let _ = std::fs::remove_file(&csv);
     let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
-    let col = header.iter().position(|&c| c == "residual:sphere").expect("a residual:sphere column");
-    let worst = text.lines().skip(1).map(|l| l.split(',').nth(col).unwrap().parse::<f64>().unwrap()).fold(0.0, f64::max);
+    let col =
+        header.iter().position(|&c| c == "residual:sphere").expect("a residual:sphere column");
+    let worst = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(col).unwrap().parse::<f64>().unwrap())
+        .fold(0.0, f64::max);
     assert!(worst < 1e-12, "residual:sphere up to {worst:e}");
 
     let o = mechgen(&["run", file, "--t-end", "3", "--set", "tilt=0.1"]);
@@ -669,16 +875,31 @@ fn option_values_that_cannot_work_are_refused_up_front() {
         // Was a panic: 'cannot convert float seconds to Duration'.
         (&["bench", "pendulum", "--seconds", "1e20"], "--seconds must be > 0 and at most 3600"),
         // Was 4 GB of CSV in a minute, and 52 s of rk4 steps to the step cap.
-        (&["run", "pendulum", "--sample", "1e-300", "--csv", csv.to_str().unwrap()], "means 1.0e301 CSV rows; at most 1e7"),
-        (&["run", "pendulum", "--method", "rk4", "--dt", "1e-300"], "means 1.0e301 fixed steps; at most 1e7"),
+        (
+            &["run", "pendulum", "--sample", "1e-300", "--csv", csv.to_str().unwrap()],
+            "means 1.0e301 CSV rows; at most 1e7",
+        ),
+        (
+            &["run", "pendulum", "--method", "rk4", "--dt", "1e-300"],
+            "means 1.0e301 fixed steps; at most 1e7",
+        ),
         (&["work-precision", "pendulum", "--steps", "1e-300"], "means 1.0e301 fixed steps"),
         // Was silently ignored.
-        (&["run", "pendulum", "--sample", "0.1"], "--sample sets the rows of the CSV and needs --csv"),
+        (
+            &["run", "pendulum", "--sample", "0.1"],
+            "--sample sets the rows of the CSV and needs --csv",
+        ),
         // Was exit 1 at t = 0.
         (&["run", "pendulum", "--rtol", "1e-300"], "below what f64 arithmetic can reach"),
-        (&["work-precision", "pendulum", "--tols", "1e-8,1e-300"], "below what f64 arithmetic can reach"),
+        (
+            &["work-precision", "pendulum", "--tols", "1e-8,1e-300"],
+            "below what f64 arithmetic can reach",
+        ),
         // Was the interpreter, silently.
-        (&["run", model_file, "--backend", "generated"], "is a model file, which runs on the interpreted backend"),
+        (
+            &["run", model_file, "--backend", "generated"],
+            "is a model file, which runs on the interpreted backend",
+        ),
         // Was exit 1 after the work.
         (&["stress", "--out", &file], "exists and is not a directory"),
         (&["paper", "--out", &file], "exists and is not a directory"),
@@ -703,10 +924,22 @@ fn a_closed_pipe_ends_the_output_quietly() {
     use std::io::Read;
     let dir = std::env::temp_dir().join(format!("mechgen-pipe-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let source = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/drop_onto_floor.toml")).unwrap();
+    let source = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/fixtures/drop_onto_floor.toml"
+    ))
+    .unwrap();
     let long_doc = format!("doc = \"{}\"", "a falling particle, ".repeat(20_000));
     let file = dir.join("long_doc.toml");
-    std::fs::write(&file, source.replacen(&source.lines().find(|l| l.starts_with("doc = ")).unwrap().to_string(), &long_doc, 1)).unwrap();
+    std::fs::write(
+        &file,
+        source.replacen(
+            &source.lines().find(|l| l.starts_with("doc = ")).unwrap().to_string(),
+            &long_doc,
+            1,
+        ),
+    )
+    .unwrap();
     for json in [false, true] {
         let mut args = vec!["run", file.to_str().unwrap(), "--t-end", "0.4"];
         if json {
@@ -757,8 +990,14 @@ fn model_paths_that_are_not_model_files_are_refused_with_what_they_are() {
         (path(&subdir), "is a directory, not a regular file".to_string()),
         (path(&l1), "Too many levels of symbolic links".to_string()),
         (path(&dangling), "is a symbolic link to nothing".to_string()),
-        (path(&big), "has 17825792 bytes; model files are limited to 16777216 bytes (16 MiB)".to_string()),
-        (path(&latin1), format!("{}:2:12: the model file is not valid UTF-8 there (byte 0xe9)", path(&latin1))),
+        (
+            path(&big),
+            "has 17825792 bytes; model files are limited to 16777216 bytes (16 MiB)".to_string(),
+        ),
+        (
+            path(&latin1),
+            format!("{}:2:12: the model file is not valid UTF-8 there (byte 0xe9)", path(&latin1)),
+        ),
     ];
     for (p, says) in &cases {
         for command in ["run", "check"] {
@@ -783,7 +1022,10 @@ fn csv_destinations_are_never_clobbered() {
     let o = mechgen(&["run", "pendulum", "--t-end", "0.1", "--csv", link.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink(), "the link is kept");
-    assert!(std::fs::read_to_string(&target).unwrap().starts_with("t,"), "its target holds the CSV");
+    assert!(
+        std::fs::read_to_string(&target).unwrap().starts_with("t,"),
+        "its target holds the CSV"
+    );
 
     let fifo = dir.join("fifo.csv");
     assert!(std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success());
@@ -801,10 +1043,22 @@ fn csv_destinations_are_never_clobbered() {
     let model = dir.join("model.toml");
     std::fs::copy(concat!(env!("CARGO_MANIFEST_DIR"), "/models/pendulum.toml"), &model).unwrap();
     let before = std::fs::read(&model).unwrap();
-    let err = assert_bad_input(&["run", model.to_str().unwrap(), "--t-end", "0.1", "--csv", model.to_str().unwrap()]);
+    let err = assert_bad_input(&[
+        "run",
+        model.to_str().unwrap(),
+        "--t-end",
+        "0.1",
+        "--csv",
+        model.to_str().unwrap(),
+    ]);
     assert!(err.contains("is the model file being run"), "{err}");
     assert_eq!(std::fs::read(&model).unwrap(), before, "the model file is untouched");
-    let err = assert_bad_input(&["run", "pendulum", "--csv", concat!(env!("CARGO_MANIFEST_DIR"), "/models/pendulum.toml")]);
+    let err = assert_bad_input(&[
+        "run",
+        "pendulum",
+        "--csv",
+        concat!(env!("CARGO_MANIFEST_DIR"), "/models/pendulum.toml"),
+    ]);
     assert!(err.contains("is the model file being run"), "{err}");
 
     let long = dir.join(format!("{}.csv", "a".repeat(250)));
@@ -812,9 +1066,22 @@ fn csv_destinations_are_never_clobbered() {
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert!(long.is_file());
 
-    let mut names: Vec<String> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
     names.sort();
-    assert_eq!(names, [format!("{}.csv", "a".repeat(250)), "fifo.csv".into(), "link.csv".into(), "model.toml".into(), "target.csv".into()], "no temporary file left");
+    assert_eq!(
+        names,
+        [
+            format!("{}.csv", "a".repeat(250)),
+            "fifo.csv".into(),
+            "link.csv".into(),
+            "model.toml".into(),
+            "target.csv".into()
+        ],
+        "no temporary file left"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -828,7 +1095,11 @@ fn signals_remove_the_temporary_files() {
     use std::os::unix::process::ExitStatusExt;
     let ignored = std::fs::read_to_string("/proc/self/status")
         .ok()
-        .and_then(|s| s.lines().find_map(|l| l.strip_prefix("SigIgn:")).and_then(|m| u64::from_str_radix(m.trim(), 16).ok()))
+        .and_then(|s| {
+            s.lines()
+                .find_map(|l| l.strip_prefix("SigIgn:"))
+                .and_then(|m| u64::from_str_radix(m.trim(), 16).ok())
+        })
         .unwrap_or(0);
     for (name, number) in [("TERM", 15), ("INT", 2), ("HUP", 1)] {
         if ignored & (1 << (number - 1)) != 0 {
@@ -839,23 +1110,44 @@ fn signals_remove_the_temporary_files() {
         let csv = dir.join("out.csv");
         // 1e6 rows over a long run: far longer than the test waits.
         let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_mechgen"))
-            .args(["run", "pendulum", "--t-end", "1e6", "--sample", "1", "--rtol", "1e-12", "--csv", csv.to_str().unwrap()])
+            .args([
+                "run",
+                "pendulum",
+                "--t-end",
+                "1e6",
+                "--sample",
+                "1",
+                "--rtol",
+                "1e-12",
+                "--csv",
+                csv.to_str().unwrap(),
+            ])
             .stdout(std::process::Stdio::null())
             .stderr(std::process::Stdio::piped())
             .spawn()
             .unwrap();
         let started = std::time::Instant::now();
         while entries(&dir).is_empty() {
-            assert!(child.try_wait().unwrap().is_none(), "SIG{name}: the run ended before its temporary file was seen");
+            assert!(
+                child.try_wait().unwrap().is_none(),
+                "SIG{name}: the run ended before its temporary file was seen"
+            );
             assert!(started.elapsed().as_secs() < 60, "SIG{name}: no temporary file");
             std::thread::sleep(std::time::Duration::from_millis(20));
         }
         let temp = entries(&dir);
-        assert!(temp.len() == 1 && temp[0].starts_with(".out.csv.") && temp[0].ends_with(".tmp"), "{temp:?}");
+        assert!(
+            temp.len() == 1 && temp[0].starts_with(".out.csv.") && temp[0].ends_with(".tmp"),
+            "{temp:?}"
+        );
         std::thread::sleep(std::time::Duration::from_millis(300)); // into the simulation
         assert!(child.try_wait().unwrap().is_none(), "SIG{name}: the run is still going");
         let pid = child.id().to_string();
-        assert!(std::process::Command::new("kill").args([&format!("-{name}"), &pid]).status().unwrap().success());
+        assert!(std::process::Command::new("kill")
+            .args([&format!("-{name}"), &pid])
+            .status()
+            .unwrap()
+            .success());
         let o = child.wait_with_output().unwrap();
         assert!(
             o.status.signal() == Some(number) || o.status.code() == Some(128 + number),
@@ -863,7 +1155,11 @@ fn signals_remove_the_temporary_files() {
             o.status,
             stderr(&o)
         );
-        assert_eq!(entries(&dir), Vec::<String>::new(), "SIG{name}: temporary file removed, no CSV");
+        assert_eq!(
+            entries(&dir),
+            Vec::<String>::new(),
+            "SIG{name}: temporary file removed, no CSV"
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
@@ -883,15 +1179,27 @@ fn csv_to_stdout_and_the_summary_to_stderr() {
         let mut lines = out.lines();
         let header: Vec<&str> = lines.next().unwrap().split(',').collect();
         assert_eq!(header[0], "t", "{out}");
-        let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|c| c.parse::<f64>().unwrap_or_else(|_| panic!("bad cell '{c}' in {l}"))).collect()).collect();
+        let rows: Vec<Vec<f64>> = lines
+            .map(|l| {
+                l.split(',')
+                    .map(|c| c.parse::<f64>().unwrap_or_else(|_| panic!("bad cell '{c}' in {l}")))
+                    .collect()
+            })
+            .collect();
         assert!(rows.len() > 10 && rows.iter().all(|r| r.len() == header.len()), "{out}");
         assert_eq!(rows.last().unwrap()[0], 0.5);
         let err = stderr(&o);
         if json {
-            let v: Value = serde_json::from_str(&err).unwrap_or_else(|e| panic!("not JSON ({e}): {err}"));
+            let v: Value =
+                serde_json::from_str(&err).unwrap_or_else(|e| panic!("not JSON ({e}): {err}"));
             assert_eq!(v["csv"]["rows"], rows.len());
         } else {
-            assert!(err.starts_with("model ") && err.contains("pendulum") && err.contains(&format!("({} rows)", rows.len())), "{err}");
+            assert!(
+                err.starts_with("model ")
+                    && err.contains("pendulum")
+                    && err.contains(&format!("({} rows)", rows.len())),
+                "{err}"
+            );
         }
     }
 
@@ -910,7 +1218,11 @@ fn csv_to_stdout_and_the_summary_to_stderr() {
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(0), "{err}");
     assert!(!err.contains("panicked") && !err.contains("error:"), "{err}");
-    assert!(err.contains("stopped") && err.contains("the reader of the CSV on standard output went away"), "{err}");
+    assert!(
+        err.contains("stopped")
+            && err.contains("the reader of the CSV on standard output went away"),
+        "{err}"
+    );
     assert!(started.elapsed().as_secs() < 20, "the run stopped when its reader went away");
 }
 
@@ -945,7 +1257,8 @@ fn models_read_from_stdin() {
 
     let dir = tmpdir("stdin");
     let csv = dir.join("p.csv");
-    let o = mechgen_with_stdin(&["run", "-", "--t-end", "0.5", "--csv", csv.to_str().unwrap()], good);
+    let o =
+        mechgen_with_stdin(&["run", "-", "--t-end", "0.5", "--csv", csv.to_str().unwrap()], good);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert!(stdout(&o).contains("interpreted backend"), "{}", stdout(&o));
     let (header, rows) = read_csv(&csv);
@@ -955,20 +1268,37 @@ fn models_read_from_stdin() {
     let err = assert_bad_input(&["run", "-", "--backend", "generated"]);
     assert!(err.contains("'-' is a model file"), "{err}");
 
-    let bad = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/codegen/tests/bad_models/01_unclosed_table_header.toml")).unwrap();
+    let bad = std::fs::read(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/codegen/tests/bad_models/01_unclosed_table_header.toml"
+    ))
+    .unwrap();
     for command in ["check", "run"] {
         let o = mechgen_with_stdin(&[command, "-"], bad.clone());
         let err = stderr(&o);
         assert_eq!(o.status.code(), Some(2), "{command}: {err}");
-        assert!(err.contains("--> <stdin>:5:13") && err.contains("invalid table header"), "{command}: {err}");
+        assert!(
+            err.contains("--> <stdin>:5:13") && err.contains("invalid table header"),
+            "{command}: {err}"
+        );
         assert!(stdout(&o).is_empty());
 
         let o = mechgen_with_stdin(&[command, "-"], b"[model]\nname = \"caf\xe9\"\n".to_vec());
         assert_eq!(o.status.code(), Some(2));
-        assert!(stderr(&o).starts_with("error: <stdin>:2:12: the model file is not valid UTF-8 there (byte 0xe9)"), "{command}: {}", stderr(&o));
+        assert!(
+            stderr(&o).starts_with(
+                "error: <stdin>:2:12: the model file is not valid UTF-8 there (byte 0xe9)"
+            ),
+            "{command}: {}",
+            stderr(&o)
+        );
 
         let o = mechgen_with_stdin(&[command, "-"], vec![b' '; 16 * 1024 * 1024 + 1]);
         assert_eq!(o.status.code(), Some(2));
-        assert!(stderr(&o).contains("more than 16777216 bytes (16 MiB)"), "{command}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains("more than 16777216 bytes (16 MiB)"),
+            "{command}: {}",
+            stderr(&o)
+        );
     }
 }

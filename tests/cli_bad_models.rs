@@ -44,8 +44,17 @@ fn check_rejects_every_bad_model_file_with_located_errors() {
             problems.push("stdout is not empty".to_string());
         }
         if !problems.is_empty() {
-            failures.push(format!("{rel}: {}\n--- stdout ---\n{stdout}\n--- stderr ---\n{stderr}", problems.join("; ")));
+            failures.push(format!(
+                "{rel}: {}\n--- stdout ---\n{stdout}\n--- stderr ---\n{stderr}",
+                problems.join("; ")
+            ));
         }
     }
-    assert!(failures.is_empty(), "{} of {} files:\n\n{}", failures.len(), names.len(), failures.join("\n\n"));
+    assert!(
+        failures.is_empty(),
+        "{} of {} files:\n\n{}",
+        failures.len(),
+        names.len(),
+        failures.join("\n\n")
+    );
 }

@@ -19,7 +19,8 @@ fn json_has_one_object_per_measurement() {
     let o = mechgen(&["bench", "pendulum", "--seconds", "0.2", "--json"]);
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "stderr: {}", String::from_utf8_lossy(&o.stderr));
-    let v: Value = serde_json::from_str(out.trim()).unwrap_or_else(|e| panic!("not JSON ({e}): {out}"));
+    let v: Value =
+        serde_json::from_str(out.trim()).unwrap_or_else(|e| panic!("not JSON ({e}): {out}"));
     assert_eq!(v["model"], "pendulum");
     assert_eq!(v["mode"], "swinging");
     for key in MEASUREMENTS {

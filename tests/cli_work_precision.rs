@@ -97,10 +97,12 @@ fn quick_sweep_on_the_pendulum() {
         assert!(r[9].parse::<f64>().unwrap() > 0.0, "{r:?}");
     }
     // Tighter tolerance, smaller error (dopri5 is in its asymptotic range here).
-    let dopri5: Vec<f64> = rows.iter().filter(|r| r[0] == "dopri5").map(|r| r[3].parse().unwrap()).collect();
+    let dopri5: Vec<f64> =
+        rows.iter().filter(|r| r[0] == "dopri5").map(|r| r[3].parse().unwrap()).collect();
     assert!(dopri5.windows(2).all(|w| w[1] < w[0]), "dopri5 errors {dopri5:?}");
     // RK4 is of order 4: halving h divides the error by about 16.
-    let rk4: Vec<f64> = rows.iter().filter(|r| r[0] == "rk4").map(|r| r[3].parse().unwrap()).collect();
+    let rk4: Vec<f64> =
+        rows.iter().filter(|r| r[0] == "rk4").map(|r| r[3].parse().unwrap()).collect();
     let ratio = rk4[0] / rk4[1];
     assert!((8.0..32.0).contains(&ratio), "rk4 errors {rk4:?}");
 
@@ -112,10 +114,27 @@ fn quick_sweep_on_the_pendulum() {
         assert!(svg.contains(text), "{text} missing from the SVG");
     }
     // Nothing else, no temporary file.
-    assert_eq!(entries(&dir), ["pendulum-evals.png", "pendulum-evals.svg", "pendulum.csv", "pendulum.png", "pendulum.svg"]);
+    assert_eq!(
+        entries(&dir),
+        [
+            "pendulum-evals.png",
+            "pendulum-evals.svg",
+            "pendulum.csv",
+            "pendulum.png",
+            "pendulum.svg"
+        ]
+    );
 
     let out = stdout(&o);
-    for part in ["pendulum", "dop853 at rtol = atol = 1e-13", "reference check", "max(1, |x_ref|)", "tol 1e-6", "h 0.005", "written:"] {
+    for part in [
+        "pendulum",
+        "dop853 at rtol = atol = 1e-13",
+        "reference check",
+        "max(1, |x_ref|)",
+        "tol 1e-6",
+        "h 0.005",
+        "written:",
+    ] {
         assert!(out.contains(part), "{part} missing:\n{out}");
     }
     assert!(out.contains(dir.join("pendulum.csv").to_str().unwrap()), "{out}");
@@ -219,7 +238,13 @@ fn model_file_and_mode_in_the_stem() {
     assert!(stdout(&o).contains("interpreted backend"), "{}", stdout(&o));
     assert_eq!(
         entries(&dir),
-        ["pendulum-swinging-evals.png", "pendulum-swinging-evals.svg", "pendulum-swinging.csv", "pendulum-swinging.png", "pendulum-swinging.svg"]
+        [
+            "pendulum-swinging-evals.png",
+            "pendulum-swinging-evals.svg",
+            "pendulum-swinging.csv",
+            "pendulum-swinging.png",
+            "pendulum-swinging.svg"
+        ]
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -237,7 +262,10 @@ fn bad_input_exits_2() {
         (&["work-precision", "pendulum", "--steps", "0.01", "--methods", "dopri5"], "rk4"),
         (&["work-precision", "pendulum", "--repeats", "0"], "--repeats"),
         (&["work-precision", "pendulum", "--reference", "analytic"], "closed-form"),
-        (&["work-precision", "pendulum", "--stabilization", "projektion"], "did you mean 'projection'"),
+        (
+            &["work-precision", "pendulum", "--stabilization", "projektion"],
+            "did you mean 'projection'",
+        ),
         (&["work-precision", "pendulum", "--set", "gg=1"], "did you mean 'g'"),
         (&["work-precision", "pendulum", "--tol", "1e-3"], "did you mean '--tols'"),
         (&["work-precision"], "needs a MODEL"),
@@ -246,7 +274,10 @@ fn bad_input_exits_2() {
         let o = mechgen(&args);
         let err = stderr(&o);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-        assert!(err.starts_with("error: ") && err.contains(expect), "{args:?}: expected '{expect}' in: {err}");
+        assert!(
+            err.starts_with("error: ") && err.contains(expect),
+            "{args:?}: expected '{expect}' in: {err}"
+        );
         assert!(!err.contains("panicked"), "{args:?}: {err}");
         assert!(o.stdout.is_empty(), "{args:?}: printed on stdout");
     }
@@ -261,7 +292,19 @@ fn help() {
         let o = mechgen(args);
         assert_eq!(o.status.code(), Some(0));
         let out = stdout(&o);
-        for opt in ["--methods", "--tols", "--steps", "--t-end", "--repeats", "--reference", "--stabilization", "--baumgarte", "--set", "--out", "--long"] {
+        for opt in [
+            "--methods",
+            "--tols",
+            "--steps",
+            "--t-end",
+            "--repeats",
+            "--reference",
+            "--stabilization",
+            "--baumgarte",
+            "--set",
+            "--out",
+            "--long",
+        ] {
             assert!(out.contains(opt), "{opt} missing from the help");
         }
     }

@@ -38,9 +38,15 @@ impl ModelVisitor for CheckDerivatives {
         for trial in 0..20 {
             let t = rng.uniform(-1.0, 1.0);
             // Near the model's initial coordinates, where its expressions are defined.
-            let q = OVector::<f64, M::Q>::from_fn_generic(d.q, nalgebra_u1(), |i, _| q0[i] + rng.uniform(-0.3, 0.3));
-            let u = OVector::<f64, M::U>::from_fn_generic(d.u, nalgebra_u1(), |_, _| rng.uniform(-1.0, 1.0));
-            let udot = OVector::<f64, M::U>::from_fn_generic(d.u, nalgebra_u1(), |_, _| rng.uniform(-1.0, 1.0));
+            let q = OVector::<f64, M::Q>::from_fn_generic(d.q, nalgebra_u1(), |i, _| {
+                q0[i] + rng.uniform(-0.3, 0.3)
+            });
+            let u = OVector::<f64, M::U>::from_fn_generic(d.u, nalgebra_u1(), |_, _| {
+                rng.uniform(-1.0, 1.0)
+            });
+            let udot = OVector::<f64, M::U>::from_fn_generic(d.u, nalgebra_u1(), |_, _| {
+                rng.uniform(-1.0, 1.0)
+            });
             let mut qdot = OVector::<f64, M::Q>::zeros_generic(d.q, nalgebra_u1());
             model.rates(t, &q, &u, &mut qdot);
 
@@ -69,7 +75,12 @@ impl ModelVisitor for CheckDerivatives {
                 for i in 0..rows {
                     let fd = (rp[i] - rm[i]) / (2.0 * H);
                     let exact = audot[i] - b[i];
-                    assert!(close(fd, exact, 1.0), "{} mode {} row {i} trial {trial}: d/dt r = {fd}, A u̇ − b = {exact}", info.name, mode.name);
+                    assert!(
+                        close(fd, exact, 1.0),
+                        "{} mode {} row {i} trial {trial}: d/dt r = {fd}, A u̇ − b = {exact}",
+                        info.name,
+                        mode.name
+                    );
                     checked += 1;
                 }
                 // A = ∂r/∂u
@@ -77,7 +88,13 @@ impl ModelVisitor for CheckDerivatives {
                     let (rp, rm) = (r_at(0.0, Some((j, H))), r_at(0.0, Some((j, -H))));
                     for i in 0..rows {
                         let fd = (rp[i] - rm[i]) / (2.0 * H);
-                        assert!(close(fd, a[(i, j)], 1.0), "{} mode {}: A[{i},{j}] = {}, fd {fd}", info.name, mode.name, a[(i, j)]);
+                        assert!(
+                            close(fd, a[(i, j)], 1.0),
+                            "{} mode {}: A[{i},{j}] = {}, fd {fd}",
+                            info.name,
+                            mode.name,
+                            a[(i, j)]
+                        );
                         checked += 1;
                     }
                 }
@@ -98,7 +115,13 @@ impl ModelVisitor for CheckDerivatives {
                     let (pp, pm) = (phi_at(t, &qp), phi_at(t, &qm));
                     for i in 0..prow {
                         let fd = (pp[i] - pm[i]) / (2.0 * H);
-                        assert!(close(fd, jac[(i, j)], 1.0), "{} mode {}: ∂φ{i}/∂q{j} = {}, fd {fd}", info.name, mode.name, jac[(i, j)]);
+                        assert!(
+                            close(fd, jac[(i, j)], 1.0),
+                            "{} mode {}: ∂φ{i}/∂q{j} = {}, fd {fd}",
+                            info.name,
+                            mode.name,
+                            jac[(i, j)]
+                        );
                         checked += 1;
                     }
                 }
@@ -109,10 +132,25 @@ impl ModelVisitor for CheckDerivatives {
                     let ci = &info.constraints[c];
                     if ci.kind == mechgen::runtime::ConstraintKind::Position {
                         // Position rows come first in φ in mode order; in r they sit at `row`.
-                        let pi = mode.constraints.iter().take_while(|&&x| x != c).filter(|&&x| info.constraints[x].kind == mechgen::runtime::ConstraintKind::Position).map(|&x| info.constraints[x].rows).sum::<usize>();
+                        let pi = mode
+                            .constraints
+                            .iter()
+                            .take_while(|&&x| x != c)
+                            .filter(|&&x| {
+                                info.constraints[x].kind
+                                    == mechgen::runtime::ConstraintKind::Position
+                            })
+                            .map(|&x| info.constraints[x].rows)
+                            .sum::<usize>();
                         for i in 0..ci.rows {
                             let fd = (pp[pi + i] - pm[pi + i]) / (2.0 * H);
-                            assert!(close(fd, r[row + i], 1.0), "{} mode {}: dφ/dt = {fd}, velocity form {}", info.name, mode.name, r[row + i]);
+                            assert!(
+                                close(fd, r[row + i], 1.0),
+                                "{} mode {}: dφ/dt = {fd}, velocity form {}",
+                                info.name,
+                                mode.name,
+                                r[row + i]
+                            );
                             checked += 1;
                         }
                     }
@@ -133,7 +171,11 @@ fn generated_derivatives_match_finite_differences() {
     assert!(MODELS.len() >= 3);
     for info in MODELS {
         let checked = visit_model(info.name, CheckDerivatives).expect("a compiled model");
-        assert!(checked > 0 || info.modes.iter().all(|m| m.rows == 0), "{}: nothing checked", info.name);
+        assert!(
+            checked > 0 || info.modes.iter().all(|m| m.rows == 0),
+            "{}: nothing checked",
+            info.name
+        );
         println!("{}: {checked} derivative entries checked", info.name);
     }
 }
@@ -146,8 +188,14 @@ fn pendulum_matches_hand_derivation() {
     let model = pendulum::Model::default();
     let mut rng = Rng::new(3);
     for _ in 0..50 {
-        let q = mechgen::runtime::nalgebra::SVector::<f64, 2>::from([rng.uniform(-2.0, 2.0), rng.uniform(-2.0, 2.0)]);
-        let u = mechgen::runtime::nalgebra::SVector::<f64, 2>::from([rng.uniform(-2.0, 2.0), rng.uniform(-2.0, 2.0)]);
+        let q = mechgen::runtime::nalgebra::SVector::<f64, 2>::from([
+            rng.uniform(-2.0, 2.0),
+            rng.uniform(-2.0, 2.0),
+        ]);
+        let u = mechgen::runtime::nalgebra::SVector::<f64, 2>::from([
+            rng.uniform(-2.0, 2.0),
+            rng.uniform(-2.0, 2.0),
+        ]);
         let mut a = mechgen::runtime::nalgebra::SMatrix::<f64, 1, 2>::zeros();
         let mut b = mechgen::runtime::nalgebra::SVector::<f64, 1>::zeros();
         assert_eq!(model.constraint_accel(0, 0.0, &q, &u, &mut a, &mut b), 1);

@@ -15,7 +15,8 @@ use mechgen_codegen::interp::GraphModel;
 fn assert_close(what: &str, a: &[f64], b: &[f64]) {
     assert_eq!(a.len(), b.len(), "{what}: lengths");
     for (i, (x, y)) in a.iter().zip(b).enumerate() {
-        let ok = (x - y).abs() <= 1e-12 * (1.0 + x.abs().max(y.abs())) || (x.is_nan() && y.is_nan());
+        let ok =
+            (x - y).abs() <= 1e-12 * (1.0 + x.abs().max(y.abs())) || (x.is_nan() && y.is_nan());
         assert!(ok, "{what}[{i}]: emitted {x}, graph {y}");
     }
 }
@@ -45,7 +46,9 @@ impl ModelVisitor for Compare<'_> {
         assert_close("initial q", q0.as_slice(), gq0.as_slice());
         for _ in 0..10 {
             let t = rng.uniform(0.0, 2.0);
-            let q = OVector::<f64, M::Q>::from_fn_generic(d.q, U1, |i, _| q0[i] + rng.uniform(-0.3, 0.3));
+            let q = OVector::<f64, M::Q>::from_fn_generic(d.q, U1, |i, _| {
+                q0[i] + rng.uniform(-0.3, 0.3)
+            });
             let u = OVector::<f64, M::U>::from_fn_generic(d.u, U1, |_, _| rng.uniform(-1.0, 1.0));
             let (gq, gu) = (dq(&q), DVector::from_column_slice(u.as_slice()));
             let mut a = OVector::<f64, M::Q>::zeros_generic(d.q, U1);
@@ -90,9 +93,14 @@ impl ModelVisitor for Compare<'_> {
                 let (mut ga, mut gb) = (DMatrix::zeros(nc, n), DVector::zeros(nc));
                 let rows = m.constraint_accel(k, t, &q, &u, &mut am, &mut bm);
                 assert_eq!(rows, g.constraint_accel(k, t, &gq, &gu, &mut ga, &mut gb));
-                assert_close(&what("A"), am.rows(0, rows).clone_owned().as_slice(), ga.rows(0, rows).clone_owned().as_slice());
+                assert_close(
+                    &what("A"),
+                    am.rows(0, rows).clone_owned().as_slice(),
+                    ga.rows(0, rows).clone_owned().as_slice(),
+                );
                 assert_close(&what("b"), &bm.as_slice()[..rows], &gb.as_slice()[..rows]);
-                let (mut r, mut gr) = (OVector::<f64, M::C>::zeros_generic(d.c, U1), DVector::zeros(nc));
+                let (mut r, mut gr) =
+                    (OVector::<f64, M::C>::zeros_generic(d.c, U1), DVector::zeros(nc));
                 let rr = m.velocity_residual(k, t, &q, &u, &mut r);
                 assert_eq!(rr, g.velocity_residual(k, t, &gq, &gu, &mut gr));
                 assert_close(&what("velocity form"), &r.as_slice()[..rr], &gr.as_slice()[..rr]);
@@ -103,20 +111,30 @@ impl ModelVisitor for Compare<'_> {
                 let mut gjac = DMatrix::zeros(nc, nq);
                 m.position_jacobian(k, t, &q, &mut jac);
                 g.position_jacobian(k, t, &gq, &mut gjac);
-                assert_close(&what("∂φ/∂q"), jac.rows(0, p).clone_owned().as_slice(), gjac.rows(0, p).clone_owned().as_slice());
+                assert_close(
+                    &what("∂φ/∂q"),
+                    jac.rows(0, p).clone_owned().as_slice(),
+                    gjac.rows(0, p).clone_owned().as_slice(),
+                );
                 let cols = info.max_reaction_columns;
                 let (mut h, mut gh) = (DMatrix::zeros(n, cols), DMatrix::zeros(n, cols));
                 let c = m.reaction_basis(k, t, &q, &u, &mut h);
                 assert_eq!(c, g.reaction_basis(k, t, &gq, &gu, &mut gh));
-                assert_close(&what("H"), h.columns(0, c).clone_owned().as_slice(), gh.columns(0, c).clone_owned().as_slice());
+                assert_close(
+                    &what("H"),
+                    h.columns(0, c).clone_owned().as_slice(),
+                    gh.columns(0, c).clone_owned().as_slice(),
+                );
                 let x: Vec<f64> = (0..c).map(|_| rng.uniform(-1.0, 1.0)).collect();
-                let (mut cond, mut gcond) = (vec![0.0; mode.conditions.len()], vec![0.0; mode.conditions.len()]);
+                let (mut cond, mut gcond) =
+                    (vec![0.0; mode.conditions.len()], vec![0.0; mode.conditions.len()]);
                 m.conditions(k, t, &q, &u, &x, &mut cond);
                 g.conditions(k, t, &gq, &gu, &x, &mut gcond);
                 assert_close(&what("conditions"), &cond, &gcond);
                 compared += 1;
             }
-            let (mut u0, mut gu0) = (OVector::<f64, M::U>::zeros_generic(d.u, U1), DVector::zeros(n));
+            let (mut u0, mut gu0) =
+                (OVector::<f64, M::U>::zeros_generic(d.u, U1), DVector::zeros(n));
             m.initial_velocities(t, &q, &mut u0);
             g.initial_velocities(t, &gq, &mut gu0);
             assert_close("initial u", u0.as_slice(), gu0.as_slice());

@@ -8,7 +8,9 @@
 mod common;
 
 use common::Rng;
-use mechgen::models::{double_pendulum, unicycle_energy, unicycle_explicit, unicycle_lab, unicycle_p_form};
+use mechgen::models::{
+    double_pendulum, unicycle_energy, unicycle_explicit, unicycle_lab, unicycle_p_form,
+};
 use mechgen::runtime::nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
 use mechgen::runtime::{simulate, Control, Model, SimOptions};
 
@@ -36,7 +38,13 @@ fn unicycle_energy_form_equals_the_hand_derived_explicit_form() {
         close("F", fe.as_slice(), fh.as_slice());
     }
     // And the same motion.
-    let opts = SimOptions { t_end: 5.0, rtol: 1e-11, atol: 1e-11, sample: Some(0.5), ..Default::default() };
+    let opts = SimOptions {
+        t_end: 5.0,
+        rtol: 1e-11,
+        atol: 1e-11,
+        sample: Some(0.5),
+        ..Default::default()
+    };
     let mut a = Vec::new();
     simulate(&e, &opts, |t, _, q, u| {
         a.push((t, *q, *u));
@@ -67,7 +75,10 @@ fn double_pendulum_matches_its_lagrange_equations_and_conserves_energy() {
         let c12 = m2 * l1 * l2 * d.cos();
         let mh = Matrix2::new((m1 + m2) * l1 * l1, c12, c12, m2 * l2 * l2);
         let s12 = m2 * l1 * l2 * d.sin();
-        let fh = Vector2::new(-s12 * u[1] * u[1] - (m1 + m2) * g * l1 * q[0].sin(), s12 * u[0] * u[0] - m2 * g * l2 * q[1].sin());
+        let fh = Vector2::new(
+            -s12 * u[1] * u[1] - (m1 + m2) * g * l1 * q[0].sin(),
+            s12 * u[0] * u[0] - m2 * g * l2 * q[1].sin(),
+        );
         let (mut mm, mut f) = (Matrix2::zeros(), Vector2::zeros());
         model.mass(0.0, &q, &mut mm);
         model.force(0.0, &q, &u, &mut f);
@@ -75,7 +86,13 @@ fn double_pendulum_matches_its_lagrange_equations_and_conserves_energy() {
         close("F", f.as_slice(), fh.as_slice());
     }
     let energy = double_pendulum::INFO.outputs.iter().position(|o| *o == "energy").unwrap();
-    let opts = SimOptions { t_end: 20.0, rtol: 1e-12, atol: 1e-12, sample: Some(0.01), ..Default::default() };
+    let opts = SimOptions {
+        t_end: 20.0,
+        rtol: 1e-12,
+        atol: 1e-12,
+        sample: Some(0.01),
+        ..Default::default()
+    };
     let mut out = vec![0.0; 1];
     let (mut e0, mut de) = (None, 0.0f64);
     simulate(&model, &opts, |t, _, q, u| {
@@ -124,7 +141,13 @@ fn p_form_equals_the_same_velocities_given_by_their_rates() {
 #[test]
 fn body_and_lab_frame_velocities_give_the_same_motion() {
     let (body, lab) = (unicycle_energy::Model::default(), unicycle_lab::Model::default());
-    let opts = SimOptions { t_end: 10.0, rtol: 1e-11, atol: 1e-11, sample: Some(0.25), ..Default::default() };
+    let opts = SimOptions {
+        t_end: 10.0,
+        rtol: 1e-11,
+        atol: 1e-11,
+        sample: Some(0.25),
+        ..Default::default()
+    };
     let mut a = Vec::new();
     simulate(&body, &opts, |t, _, q, u| {
         a.push((t, *q, *u));
@@ -143,9 +166,14 @@ fn body_and_lab_frame_velocities_give_the_same_motion() {
         Control::Continue
     })
     .unwrap();
-    println!("body vs lab frame: max difference {worst:e} over {k} samples; θ(10) = {theta_end:.3}");
+    println!(
+        "body vs lab frame: max difference {worst:e} over {k} samples; θ(10) = {theta_end:.3}"
+    );
     assert_eq!(k, a.len());
-    assert!(theta_end > 0.3 + 2.0 * std::f64::consts::PI, "θ should turn through several quadrants: {theta_end}");
+    assert!(
+        theta_end > 0.3 + 2.0 * std::f64::consts::PI,
+        "θ should turn through several quadrants: {theta_end}"
+    );
     let speed = a.iter().fold(0.0f64, |m, (_, _, u)| m.max(u.amax()));
     assert!(worst < 1e-8 * (1.0 + speed), "{worst} (largest velocity {speed})");
 }

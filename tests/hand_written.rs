@@ -11,14 +11,19 @@ use common::Rng;
 use mechgen::models::sphere_skew_lines as gen;
 use mechgen::reference::SphereS2;
 use mechgen::runtime::nalgebra::{DMatrix, OMatrix, OVector};
-use mechgen::runtime::{join_state, simulate, Control, Model, ModeRhs, ReactionOptions, SimOptions};
+use mechgen::runtime::{
+    join_state, simulate, Control, ModeRhs, Model, ReactionOptions, SimOptions,
+};
 
 const TOL: f64 = 1e-12;
 
 fn assert_close(what: &str, hand: &[f64], generated: &[f64]) {
     assert_eq!(hand.len(), generated.len(), "{what}: lengths");
     for (i, (x, y)) in hand.iter().zip(generated).enumerate() {
-        assert!((x - y).abs() <= TOL * (1.0 + x.abs().max(y.abs())), "{what}[{i}]: hand-written {x}, generated {y}");
+        assert!(
+            (x - y).abs() <= TOL * (1.0 + x.abs().max(y.abs())),
+            "{what}[{i}]: hand-written {x}, generated {y}"
+        );
     }
 }
 
@@ -29,7 +34,8 @@ fn s2_generated() -> usize {
 /// Random `(t, q, u)` near the initial position of the model file (both contacts well defined).
 fn random_state(rng: &mut Rng) -> (f64, OVector<f64, nalgebra_c<3>>, OVector<f64, nalgebra_c<6>>) {
     let t = rng.uniform(0.0, 2.0);
-    let q = OVector::<f64, nalgebra_c<3>>::from_fn(|i, _| [2.5, 2.0, 1.7][i] + rng.uniform(-0.5, 0.5));
+    let q =
+        OVector::<f64, nalgebra_c<3>>::from_fn(|i, _| [2.5, 2.0, 1.7][i] + rng.uniform(-0.5, 0.5));
     let u = OVector::<f64, nalgebra_c<6>>::from_fn(|_, _| rng.uniform(-2.0, 2.0));
     (t, q, u)
 }
@@ -47,17 +53,24 @@ fn right_hand_side_functions_equal_the_generated_ones() {
     for _ in 0..200 {
         let (t, q, u) = random_state(&mut rng);
 
-        let (mut qd_h, mut qd_g) = (OVector::<f64, nalgebra_c<3>>::zeros(), OVector::<f64, nalgebra_c<3>>::zeros());
+        let (mut qd_h, mut qd_g) =
+            (OVector::<f64, nalgebra_c<3>>::zeros(), OVector::<f64, nalgebra_c<3>>::zeros());
         h.rates(t, &q, &u, &mut qd_h);
         g.rates(t, &q, &u, &mut qd_g);
         assert_close("rates", qd_h.as_slice(), qd_g.as_slice());
 
-        let (mut m_h, mut m_g) = (OMatrix::<f64, nalgebra_c<6>, nalgebra_c<6>>::from_element(7.0), OMatrix::<f64, nalgebra_c<6>, nalgebra_c<6>>::from_element(7.0));
+        let (mut m_h, mut m_g) = (
+            OMatrix::<f64, nalgebra_c<6>, nalgebra_c<6>>::from_element(7.0),
+            OMatrix::<f64, nalgebra_c<6>, nalgebra_c<6>>::from_element(7.0),
+        );
         h.mass(t, &q, &mut m_h);
         g.mass(t, &q, &mut m_g);
         assert_close("mass", m_h.as_slice(), m_g.as_slice());
 
-        let (mut f_h, mut f_g) = (OVector::<f64, nalgebra_c<6>>::from_element(7.0), OVector::<f64, nalgebra_c<6>>::from_element(7.0));
+        let (mut f_h, mut f_g) = (
+            OVector::<f64, nalgebra_c<6>>::from_element(7.0),
+            OVector::<f64, nalgebra_c<6>>::from_element(7.0),
+        );
         h.force(t, &q, &u, &mut f_h);
         g.force(t, &q, &u, &mut f_g);
         assert_close("force", f_h.as_slice(), f_g.as_slice());
@@ -88,7 +101,9 @@ fn both_kernels_take_the_expected_decision_at_the_initial_state() {
     let (order, rank) = S2_DECISION;
     let (mut udot, mut reaction) = (init.u, init.u);
     let mut ctx = ReducedContext::new(ReactionOptions::default());
-    g.reduced_accel(s2_generated(), 0.0, &init.q, &init.u, &mut ctx, &mut udot, &mut reaction).unwrap().unwrap();
+    g.reduced_accel(s2_generated(), 0.0, &init.q, &init.u, &mut ctx, &mut udot, &mut reaction)
+        .unwrap()
+        .unwrap();
     assert!(ctx.memory.holds(&order, rank), "generated: {:?}", ctx.memory.decision());
     let mut ctx = ReducedContext::new(ReactionOptions::default());
     h.reduced_accel(0, 0.0, &init.q, &init.u, &mut ctx, &mut udot, &mut reaction).unwrap().unwrap();
@@ -105,7 +120,8 @@ fn mode_rhs_equals_the_generated_one() {
         let (t, q, u) = random_state(&mut rng);
         let mut x = OVector::<f64, nalgebra_c<9>>::zeros();
         join_state(&q, &u, &mut x);
-        let (mut xd_h, mut xd_g) = (OVector::<f64, nalgebra_c<9>>::zeros(), OVector::<f64, nalgebra_c<9>>::zeros());
+        let (mut xd_h, mut xd_g) =
+            (OVector::<f64, nalgebra_c<9>>::zeros(), OVector::<f64, nalgebra_c<9>>::zeros());
         rhs_h.eval(t, &x, &mut xd_h).unwrap();
         rhs_g.eval(t, &x, &mut xd_g).unwrap();
         assert_close("ModeRhs::eval", xd_h.as_slice(), xd_g.as_slice());
@@ -122,27 +138,46 @@ fn simulation_functions_equal_the_generated_ones() {
         let (t, q, u) = random_state(&mut rng);
         let mut p_h = OVector::<f64, nalgebra_c<5>>::zeros();
         let mut p_g = OVector::<f64, nalgebra_c<8>>::zeros();
-        assert_eq!(h.position_residual(0, t, &q, &mut p_h), g.position_residual(mode_g, t, &q, &mut p_g));
+        assert_eq!(
+            h.position_residual(0, t, &q, &mut p_h),
+            g.position_residual(mode_g, t, &q, &mut p_g)
+        );
         assert_close("phi", &p_h.as_slice()[..2], &p_g.as_slice()[..2]);
 
         let mut j_h = OMatrix::<f64, nalgebra_c<5>, nalgebra_c<3>>::zeros();
         let mut j_g = OMatrix::<f64, nalgebra_c<8>, nalgebra_c<3>>::zeros();
-        assert_eq!(h.position_jacobian(0, t, &q, &mut j_h), g.position_jacobian(mode_g, t, &q, &mut j_g));
+        assert_eq!(
+            h.position_jacobian(0, t, &q, &mut j_h),
+            g.position_jacobian(mode_g, t, &q, &mut j_g)
+        );
         for i in 0..2 {
             let (rh, rg): (Vec<f64>, Vec<f64>) = (0..3).map(|j| (j_h[(i, j)], j_g[(i, j)])).unzip();
             assert_close(&format!("dphi/dq row {i}"), &rh, &rg);
         }
 
-        assert_eq!(h.velocity_residual(0, t, &q, &u, &mut p_h), g.velocity_residual(mode_g, t, &q, &u, &mut p_g));
+        assert_eq!(
+            h.velocity_residual(0, t, &q, &u, &mut p_h),
+            g.velocity_residual(mode_g, t, &q, &u, &mut p_g)
+        );
         assert_close("velocity residual", p_h.as_slice(), &p_g.as_slice()[..5]);
 
         let (mut h_h, mut h_g) = (DMatrix::<f64>::zeros(6, 6), DMatrix::<f64>::zeros(6, 6));
-        assert_eq!(h.reaction_basis(0, t, &q, &u, &mut h_h), g.reaction_basis(mode_g, t, &q, &u, &mut h_g));
-        assert_close("H", h_h.view((0, 0), (6, 4)).clone_owned().as_slice(), h_g.view((0, 0), (6, 4)).clone_owned().as_slice());
+        assert_eq!(
+            h.reaction_basis(0, t, &q, &u, &mut h_h),
+            g.reaction_basis(mode_g, t, &q, &u, &mut h_g)
+        );
+        assert_close(
+            "H",
+            h_h.view((0, 0), (6, 4)).clone_owned().as_slice(),
+            h_g.view((0, 0), (6, 4)).clone_owned().as_slice(),
+        );
 
         let x: Vec<f64> = (0..4).map(|_| rng.uniform(-5.0, 5.0)).collect();
         let (mut c_h, mut c_g) = ([0.0; 2], [0.0; 2]);
-        assert_eq!(h.conditions(0, t, &q, &u, &x, &mut c_h), g.conditions(mode_g, t, &q, &u, &x, &mut c_g));
+        assert_eq!(
+            h.conditions(0, t, &q, &u, &x, &mut c_h),
+            g.conditions(mode_g, t, &q, &u, &x, &mut c_g)
+        );
         assert_close("conditions", &c_h, &c_g);
 
         let (mut gap_h, mut gap_g) = ([0.0; 2], [0.0; 2]);
@@ -155,12 +190,14 @@ fn simulation_functions_equal_the_generated_ones() {
         g.outputs(t, &q, &u, &mut o_g);
         assert_close("outputs", &o_h, &o_g);
 
-        let (mut u_h, mut u_g) = (OVector::<f64, nalgebra_c<6>>::zeros(), OVector::<f64, nalgebra_c<6>>::zeros());
+        let (mut u_h, mut u_g) =
+            (OVector::<f64, nalgebra_c<6>>::zeros(), OVector::<f64, nalgebra_c<6>>::zeros());
         h.initial_velocities(t, &q, &mut u_h);
         g.initial_velocities(t, &q, &mut u_g);
         assert_close("initial u", u_h.as_slice(), u_g.as_slice());
     }
-    let (mut q_h, mut q_g) = (OVector::<f64, nalgebra_c<3>>::zeros(), OVector::<f64, nalgebra_c<3>>::zeros());
+    let (mut q_h, mut q_g) =
+        (OVector::<f64, nalgebra_c<3>>::zeros(), OVector::<f64, nalgebra_c<3>>::zeros());
     h.initial_coordinates(&mut q_h);
     g.initial_coordinates(&mut q_g);
     assert_close("initial q", q_h.as_slice(), q_g.as_slice());
@@ -175,7 +212,9 @@ fn a_short_simulation_follows_the_generated_one() {
     let (h, g) = (SphereS2::default(), gen::Model::default());
     let opts = SimOptions { t_end: 1.0, ..Default::default() };
     let sh = simulate(&h, &SimOptions { mode: 0, ..opts }, |_, _, _, _| Control::Continue).unwrap();
-    let sg = simulate(&g, &SimOptions { mode: s2_generated(), ..opts }, |_, _, _, _| Control::Continue).unwrap();
+    let sg =
+        simulate(&g, &SimOptions { mode: s2_generated(), ..opts }, |_, _, _, _| Control::Continue)
+            .unwrap();
     // Same math, round-off differences only: the trajectories agree far below the tolerances.
     assert_eq!((sh.t, sh.steps, sh.rejected), (sg.t, sg.steps, sg.rejected));
     let xh = sh.q.iter().chain(sh.u.iter());

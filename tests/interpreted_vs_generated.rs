@@ -15,7 +15,10 @@ mod common;
 use common::Rng;
 use mechgen::models::{visit_model, MODELS, MODEL_FILES};
 use mechgen::runtime::nalgebra::{DMatrix, DVector, DefaultAllocator, Dim, OMatrix, OVector, U1};
-use mechgen::runtime::{evaluate_forces, evaluate_reaction, simulate, Control, Model, ModelAllocator, ModelVisitor, SimOptions};
+use mechgen::runtime::{
+    evaluate_forces, evaluate_reaction, simulate, Control, Model, ModelAllocator, ModelVisitor,
+    SimOptions,
+};
 use mechgen_codegen::tape::TapeModel;
 
 const TOL: f64 = 1e-12;
@@ -62,7 +65,12 @@ impl Compare {
         let info = m.info();
         let d = m.dims();
         let (nq, n, nc) = (info.coordinates.len(), info.velocities.len(), d.c.value());
-        assert_eq!((g.dims().q.value(), g.dims().u.value(), g.dims().c.value()), (nq, n, nc), "{}: dims", info.name);
+        assert_eq!(
+            (g.dims().q.value(), g.dims().u.value(), g.dims().c.value()),
+            (nq, n, nc),
+            "{}: dims",
+            info.name
+        );
         for (i, p) in info.parameters.iter().enumerate() {
             assert_eq!(m.param(i).to_bits(), g.param(i).to_bits(), "parameter {}", p.name);
         }
@@ -74,9 +82,14 @@ impl Compare {
         w.check("initial q", q0.as_slice(), gq0.as_slice());
         for _ in 0..10 {
             let t = rng.uniform(0.0, 2.0);
-            let q = OVector::<f64, M::Q>::from_fn_generic(d.q, U1, |i, _| q0[i] + rng.uniform(-0.3, 0.3));
+            let q = OVector::<f64, M::Q>::from_fn_generic(d.q, U1, |i, _| {
+                q0[i] + rng.uniform(-0.3, 0.3)
+            });
             let u = OVector::<f64, M::U>::from_fn_generic(d.u, U1, |_, _| rng.uniform(-1.0, 1.0));
-            let (gq, gu) = (DVector::from_column_slice(q.as_slice()), DVector::from_column_slice(u.as_slice()));
+            let (gq, gu) = (
+                DVector::from_column_slice(q.as_slice()),
+                DVector::from_column_slice(u.as_slice()),
+            );
             let mut a = OVector::<f64, M::Q>::zeros_generic(d.q, U1);
             let mut b = DVector::zeros(nq);
             m.rates(t, &q, &u, &mut a);
@@ -122,9 +135,14 @@ impl Compare {
                 let (mut ga, mut gb) = (DMatrix::zeros(nc, n), DVector::zeros(nc));
                 let rows = m.constraint_accel(k, t, &q, &u, &mut am, &mut bm);
                 assert_eq!(rows, g.constraint_accel(k, t, &gq, &gu, &mut ga, &mut gb));
-                w.check(&what("A"), am.rows(0, rows).clone_owned().as_slice(), ga.rows(0, rows).clone_owned().as_slice());
+                w.check(
+                    &what("A"),
+                    am.rows(0, rows).clone_owned().as_slice(),
+                    ga.rows(0, rows).clone_owned().as_slice(),
+                );
                 w.check(&what("b"), &bm.as_slice()[..rows], &gb.as_slice()[..rows]);
-                let (mut r, mut gr) = (OVector::<f64, M::C>::zeros_generic(d.c, U1), DVector::zeros(nc));
+                let (mut r, mut gr) =
+                    (OVector::<f64, M::C>::zeros_generic(d.c, U1), DVector::zeros(nc));
                 let rr = m.velocity_residual(k, t, &q, &u, &mut r);
                 assert_eq!(rr, g.velocity_residual(k, t, &gq, &gu, &mut gr));
                 w.check(&what("velocity form"), &r.as_slice()[..rr], &gr.as_slice()[..rr]);
@@ -133,20 +151,36 @@ impl Compare {
                 w.check(&what("φ"), &r.as_slice()[..p], &gr.as_slice()[..p]);
                 let mut jac = OMatrix::<f64, M::C, M::Q>::zeros_generic(d.c, d.q);
                 let mut gjac = DMatrix::zeros(nc, nq);
-                assert_eq!(m.position_jacobian(k, t, &q, &mut jac), g.position_jacobian(k, t, &gq, &mut gjac));
-                w.check(&what("∂φ/∂q"), jac.rows(0, p).clone_owned().as_slice(), gjac.rows(0, p).clone_owned().as_slice());
+                assert_eq!(
+                    m.position_jacobian(k, t, &q, &mut jac),
+                    g.position_jacobian(k, t, &gq, &mut gjac)
+                );
+                w.check(
+                    &what("∂φ/∂q"),
+                    jac.rows(0, p).clone_owned().as_slice(),
+                    gjac.rows(0, p).clone_owned().as_slice(),
+                );
                 let cols = info.max_reaction_columns;
                 let (mut h, mut gh) = (DMatrix::zeros(n, cols), DMatrix::zeros(n, cols));
                 let c = m.reaction_basis(k, t, &q, &u, &mut h);
                 assert_eq!(c, g.reaction_basis(k, t, &gq, &gu, &mut gh));
-                w.check(&what("H"), h.columns(0, c).clone_owned().as_slice(), gh.columns(0, c).clone_owned().as_slice());
+                w.check(
+                    &what("H"),
+                    h.columns(0, c).clone_owned().as_slice(),
+                    gh.columns(0, c).clone_owned().as_slice(),
+                );
                 let x: Vec<f64> = (0..c).map(|_| rng.uniform(-1.0, 1.0)).collect();
-                let (mut cond, mut gcond) = (vec![0.0; mode.conditions.len()], vec![0.0; mode.conditions.len()]);
-                assert_eq!(m.conditions(k, t, &q, &u, &x, &mut cond), g.conditions(k, t, &gq, &gu, &x, &mut gcond));
+                let (mut cond, mut gcond) =
+                    (vec![0.0; mode.conditions.len()], vec![0.0; mode.conditions.len()]);
+                assert_eq!(
+                    m.conditions(k, t, &q, &u, &x, &mut cond),
+                    g.conditions(k, t, &gq, &gu, &x, &mut gcond)
+                );
                 w.check(&what("conditions"), &cond, &gcond);
                 compared += 1;
             }
-            let (mut u0, mut gu0) = (OVector::<f64, M::U>::zeros_generic(d.u, U1), DVector::zeros(n));
+            let (mut u0, mut gu0) =
+                (OVector::<f64, M::U>::zeros_generic(d.u, U1), DVector::zeros(n));
             m.initial_velocities(t, &q, &mut u0);
             g.initial_velocities(t, &gq, &mut gu0);
             w.check("initial u", u0.as_slice(), gu0.as_slice());
@@ -163,9 +197,13 @@ impl Compare {
         let mq = OVector::<f64, M::Q>::from_iterator_generic(d.q, U1, q.iter().copied());
         let mu = OVector::<f64, M::U>::from_iterator_generic(d.u, U1, u.iter().copied());
         let (gq, gu) = (DVector::from_column_slice(q), DVector::from_column_slice(u));
-        let what = |s: &str| format!("{} mode {} t = {t}: {s}", m.info().name, m.info().modes[*mode].name);
+        let what =
+            |s: &str| format!("{} mode {} t = {t}: {s}", m.info().name, m.info().modes[*mode].name);
         let w = &mut self.worst;
-        match (evaluate_reaction(m, *mode, *t, &mq, &mu), tape_reaction(&self.tape, *mode, *t, &gq, &gu)) {
+        match (
+            evaluate_reaction(m, *mode, *t, &mq, &mu),
+            tape_reaction(&self.tape, *mode, *t, &gq, &gu),
+        ) {
             (Ok(a), Ok(b)) => {
                 assert_eq!((a.rows, a.rank), (b.rows, b.rank), "{}", what("rows, rank"));
                 w.check(&what("reaction A"), a.a.as_slice(), b.a.as_slice());
@@ -177,21 +215,47 @@ impl Compare {
                 w.check(&what("u̇"), a.udot.as_slice(), b.udot.as_slice());
                 self.reactions += 1;
             }
-            (a, b) => assert_eq!(a.is_ok(), b.is_ok(), "{}: {:?} vs {:?}", what("evaluate_reaction"), a.err(), b.err()),
+            (a, b) => assert_eq!(
+                a.is_ok(),
+                b.is_ok(),
+                "{}: {:?} vs {:?}",
+                what("evaluate_reaction"),
+                a.err(),
+                b.err()
+            ),
         }
-        match (evaluate_forces(m, *mode, *t, &mq, &mu), tape_forces(&self.tape, *mode, *t, &gq, &gu)) {
+        match (
+            evaluate_forces(m, *mode, *t, &mq, &mu),
+            tape_forces(&self.tape, *mode, *t, &gq, &gu),
+        ) {
             (Ok(a), Ok(b)) => {
-                assert_eq!((a.rank, a.columns, a.determinate), (b.rank, b.columns, b.determinate), "{}", what("forces rank"));
+                assert_eq!(
+                    (a.rank, a.columns, a.determinate),
+                    (b.rank, b.columns, b.determinate),
+                    "{}",
+                    what("forces rank")
+                );
                 w.check(&what("forces x"), &a.x, &b.x);
                 w.check(&what("forces H"), a.basis.as_slice(), b.basis.as_slice());
                 w.check(&what("forces A'λ"), a.generalized.as_slice(), b.generalized.as_slice());
-                let cond = |r: &mechgen::runtime::ForcesReport| r.conditions.iter().map(|c| c.value).collect::<Vec<_>>();
+                let cond = |r: &mechgen::runtime::ForcesReport| {
+                    r.conditions.iter().map(|c| c.value).collect::<Vec<_>>()
+                };
                 w.check(&what("forces conditions"), &cond(&a), &cond(&b));
-                let gaps = |r: &mechgen::runtime::ForcesReport| r.gaps.iter().map(|c| c.value).collect::<Vec<_>>();
+                let gaps = |r: &mechgen::runtime::ForcesReport| {
+                    r.gaps.iter().map(|c| c.value).collect::<Vec<_>>()
+                };
                 w.check(&what("forces gaps"), &gaps(&a), &gaps(&b));
                 self.forces += 1;
             }
-            (a, b) => assert_eq!(a.is_ok(), b.is_ok(), "{}: {:?} vs {:?}", what("evaluate_forces"), a.err(), b.err()),
+            (a, b) => assert_eq!(
+                a.is_ok(),
+                b.is_ok(),
+                "{}: {:?} vs {:?}",
+                what("evaluate_forces"),
+                a.err(),
+                b.err()
+            ),
         }
     }
 }
@@ -201,7 +265,14 @@ fn trajectory<M: Model>(m: &M) -> (Vec<Sample>, usize, usize, Vec<(f64, &'static
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
-    let options = SimOptions { mode: m.info().default_mode, t_end: 1.0, rtol: 1e-10, atol: 1e-12, sample: Some(0.1), ..SimOptions::default() };
+    let options = SimOptions {
+        mode: m.info().default_mode,
+        t_end: 1.0,
+        rtol: 1e-10,
+        atol: 1e-12,
+        sample: Some(0.1),
+        ..SimOptions::default()
+    };
     let mut samples = Vec::new();
     let summary = simulate(m, &options, |t, mode, q, u| {
         samples.push((t, mode, q.as_slice().to_vec(), u.as_slice().to_vec()));
@@ -218,11 +289,23 @@ fn tape_trajectory(m: &TapeModel) -> (Vec<Sample>, usize, usize, Vec<(f64, &'sta
     trajectory(m)
 }
 
-fn tape_reaction(m: &TapeModel, mode: usize, t: f64, q: &DVector<f64>, u: &DVector<f64>) -> Result<mechgen::runtime::ReactionReport, mechgen::runtime::ReactionError> {
+fn tape_reaction(
+    m: &TapeModel,
+    mode: usize,
+    t: f64,
+    q: &DVector<f64>,
+    u: &DVector<f64>,
+) -> Result<mechgen::runtime::ReactionReport, mechgen::runtime::ReactionError> {
     evaluate_reaction(m, mode, t, q, u)
 }
 
-fn tape_forces(m: &TapeModel, mode: usize, t: f64, q: &DVector<f64>, u: &DVector<f64>) -> Result<mechgen::runtime::ForcesReport, mechgen::runtime::SimError> {
+fn tape_forces(
+    m: &TapeModel,
+    mode: usize,
+    t: f64,
+    q: &DVector<f64>,
+    u: &DVector<f64>,
+) -> Result<mechgen::runtime::ForcesReport, mechgen::runtime::SimError> {
     evaluate_forces(m, mode, t, q, u)
 }
 
@@ -282,7 +365,8 @@ fn interpreted_backend_agrees_with_generated_code() {
         let tape = TapeModel::new(&def, &derived);
         let has_contacts = !info.contacts.is_empty();
         let worst = Worst { value: 0.0, what: String::new() };
-        let (compared, samples, c) = visit_model(name, Compare { tape, worst, reactions: 0, forces: 0 }).unwrap();
+        let (compared, samples, c) =
+            visit_model(name, Compare { tape, worst, reactions: 0, forces: 0 }).unwrap();
         let worst = c.worst;
         println!(
             "{name}: {compared} mode evaluations, {samples} trajectory samples, {} reactions, {} force reports; largest difference {:.2e} ({})",

@@ -7,11 +7,14 @@ mod common;
 
 use common::Rng;
 use mechgen::models::{
-    coupled_p_form, coupled_rates, disk_on_circle, double_pendulum, double_pendulum_cartesian, four_bar, knife_edge, knife_edge_heading,
-    particle_on_circle, pendulum, rolling_disk, sliding_pendulum, sphere_s2, sphere_skew_lines, MODELS,
+    coupled_p_form, coupled_rates, disk_on_circle, double_pendulum, double_pendulum_cartesian,
+    four_bar, knife_edge, knife_edge_heading, particle_on_circle, pendulum, rolling_disk,
+    sliding_pendulum, sphere_s2, sphere_skew_lines, MODELS,
 };
 use mechgen::runtime::nalgebra::{DefaultAllocator, OVector, U1};
-use mechgen::runtime::{simulate, Control, InvariantCheck, InvariantReport, Model, ModelAllocator, SimOptions};
+use mechgen::runtime::{
+    simulate, Control, InvariantCheck, InvariantReport, Model, ModelAllocator, SimOptions,
+};
 
 /// The models that declare the energy invariant. Not declared: `moving_support_pendulum`
 /// (rheonomic: the support's work changes the energy), `spring_mounted_pendulum` and
@@ -36,7 +39,10 @@ const CONSERVATIVE: &[&str] = &[
 ];
 
 fn index(names: &[&str], name: &str, model: &str) -> usize {
-    names.iter().position(|&n| n == name).unwrap_or_else(|| panic!("{model} has no `{name}` among {names:?}"))
+    names
+        .iter()
+        .position(|&n| n == name)
+        .unwrap_or_else(|| panic!("{model} has no `{name}` among {names:?}"))
 }
 
 /// `invariants()[energy]` against `outputs()[energy]` at random states near the initial one.
@@ -47,14 +53,18 @@ where
     let m = M::default();
     let info = m.info();
     let d = m.dims();
-    let (io, ii) = (index(info.outputs, "energy", info.name), index(&info.invariants.iter().map(|i| i.name).collect::<Vec<_>>(), "energy", info.name));
+    let (io, ii) = (
+        index(info.outputs, "energy", info.name),
+        index(&info.invariants.iter().map(|i| i.name).collect::<Vec<_>>(), "energy", info.name),
+    );
     let mut q0 = OVector::<f64, M::Q>::zeros_generic(d.q, U1);
     m.initial_coordinates(&mut q0);
     let mut rng = Rng::new(7);
     let mut worst: f64 = 0.0;
     for _ in 0..20 {
         let t = rng.uniform(0.0, 2.0);
-        let q = OVector::<f64, M::Q>::from_fn_generic(d.q, U1, |i, _| q0[i] + rng.uniform(-0.5, 0.5));
+        let q =
+            OVector::<f64, M::Q>::from_fn_generic(d.q, U1, |i, _| q0[i] + rng.uniform(-0.5, 0.5));
         let u = OVector::<f64, M::U>::from_fn_generic(d.u, U1, |_, _| rng.uniform(-2.0, 2.0));
         let mut out = vec![0.0; info.outputs.len()];
         let mut inv = vec![f64::NAN; info.invariants.len()];
@@ -94,7 +104,13 @@ fn the_energy_invariant_is_the_energy_output() {
     }
     // Every other compiled model declares no invariant.
     for info in MODELS {
-        assert_eq!(!info.invariants.is_empty(), CONSERVATIVE.contains(&info.name), "{}: {:?}", info.name, info.invariants);
+        assert_eq!(
+            !info.invariants.is_empty(),
+            CONSERVATIVE.contains(&info.name),
+            "{}: {:?}",
+            info.name,
+            info.invariants
+        );
     }
     assert!(knife_edge_heading::INFO.invariants.is_empty());
 }
@@ -108,7 +124,11 @@ where
     let m = M::default();
     let info = m.info();
     let mode = mode.unwrap_or(info.modes[info.default_mode].name);
-    let options = SimOptions { mode: info.mode_index(mode).unwrap_or_else(|| panic!("{}: no mode {mode}", info.name)), t_end, ..SimOptions::default() };
+    let options = SimOptions {
+        mode: info.mode_index(mode).unwrap_or_else(|| panic!("{}: no mode {mode}", info.name)),
+        t_end,
+        ..SimOptions::default()
+    };
     let mut check = InvariantCheck::new(&m);
     let mut failed = None;
     // The observer's first call, at the consistent initial state, starts the tracker.
@@ -119,15 +139,23 @@ where
         Control::Continue
     })
     .unwrap_or_else(|e| panic!("{} {mode}: {e}", info.name));
-    let report = check.report(info).into_iter().find(|r| r.name == "energy").expect("an energy invariant");
-    let modes: Vec<&str> = std::iter::once(mode).chain(summary.events.iter().map(|e| info.modes[e.to_mode].name)).collect();
+    let report =
+        check.report(info).into_iter().find(|r| r.name == "energy").expect("an energy invariant");
+    let modes: Vec<&str> = std::iter::once(mode)
+        .chain(summary.events.iter().map(|e| info.modes[e.to_mode].name))
+        .collect();
     println!(
         "{:26} {mode:3} t = 0..{:<5} {:5} steps, modes {}: {report}; {:.1}x below the tolerance",
         info.name,
         summary.t,
         summary.steps,
         modes.join(" -> "),
-        report.tolerance / if report.absolute { report.max_deviation } else { report.max_relative_deviation.unwrap_or(f64::INFINITY) }
+        report.tolerance
+            / if report.absolute {
+                report.max_deviation
+            } else {
+                report.max_relative_deviation.unwrap_or(f64::INFINITY)
+            }
     );
     assert_eq!(summary.t, t_end, "{} {mode}: the run ended early", info.name);
     assert_eq!(failed, None, "{} {mode}: {report}", info.name);

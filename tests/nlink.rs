@@ -12,7 +12,10 @@ use mechgen::runtime::nalgebra::{DefaultAllocator, Matrix3, Vector3};
 use mechgen::runtime::{simulate, Control, Model, ModelAllocator, ModelInfo, SimOptions};
 
 fn param(info: &ModelInfo, name: &str) -> usize {
-    info.parameters.iter().position(|p| p.name == name).unwrap_or_else(|| panic!("{}: no parameter {name}", info.name))
+    info.parameters
+        .iter()
+        .position(|p| p.name == name)
+        .unwrap_or_else(|| panic!("{}: no parameter {name}", info.name))
 }
 
 fn set_params<M: Model>(model: &mut M, values: &[(&str, f64)])
@@ -67,7 +70,10 @@ fn one_link_is_the_sliding_pendulum() {
             worst[k] = worst[k].max((x[k] - y[k]).abs());
         }
     }
-    println!("max |Δ| over t in [0, 5]: x {:e}, th1 {:e}, vx {:e}, w1 {:e}", worst[1], worst[2], worst[3], worst[4]);
+    println!(
+        "max |Δ| over t in [0, 5]: x {:e}, th1 {:e}, vx {:e}, w1 {:e}",
+        worst[1], worst[2], worst[3], worst[4]
+    );
     for (k, what) in [(1, "x"), (2, "th1"), (3, "vx"), (4, "w1")] {
         assert!(worst[k] < 1e-8, "{what} differs by {}", worst[k]);
     }
@@ -81,7 +87,14 @@ where
 {
     let info = model.info();
     let energy = info.outputs.iter().position(|o| *o == "energy").unwrap();
-    let opts = SimOptions { mode: info.default_mode, t_end: 10.0, rtol: 1e-12, atol: 1e-12, sample: Some(0.01), ..Default::default() };
+    let opts = SimOptions {
+        mode: info.default_mode,
+        t_end: 10.0,
+        rtol: 1e-12,
+        atol: 1e-12,
+        sample: Some(0.01),
+        ..Default::default()
+    };
     let mut out = vec![0.0; info.outputs.len()];
     let (mut e0, mut de) = (None, 0.0f64);
     simulate(model, &opts, |t, _, q, u| {
@@ -98,7 +111,11 @@ where
 fn two_and_five_links_conserve_energy() {
     let (e2, d2) = energy_drift(&nlink_2::Model::default());
     let (e5, d5) = energy_drift(&nlink_5::Model::default());
-    println!("nlink_2: E0 = {e2}, max |ΔE| / |E0| = {:e}; nlink_5: E0 = {e5}, max |ΔE| / |E0| = {:e}", d2 / e2.abs(), d5 / e5.abs());
+    println!(
+        "nlink_2: E0 = {e2}, max |ΔE| / |E0| = {:e}; nlink_5: E0 = {e5}, max |ΔE| / |E0| = {:e}",
+        d2 / e2.abs(),
+        d5 / e5.abs()
+    );
     // E0 = −m g l cos θ0 · n(n+1)/2 (at rest).
     let e0 = |n: f64| -9.81 * 0.5f64.cos() * n * (n + 1.0) / 2.0;
     assert!((e2 - e0(2.0)).abs() < 1e-12 && (e5 - e0(5.0)).abs() < 1e-12, "{e2} {e5}");
@@ -120,7 +137,11 @@ fn two_link_mass_matrix_is_the_hand_derived_one() {
     let mut rng = Rng::new(42);
     let mut model = nlink_2::Model::default();
     for set in 0..5 {
-        let (m0, m, l) = if set == 0 { (2.0, 1.0, 1.0) } else { (rng.uniform(0.5, 5.0), rng.uniform(0.1, 3.0), rng.uniform(0.2, 2.0)) };
+        let (m0, m, l) = if set == 0 {
+            (2.0, 1.0, 1.0)
+        } else {
+            (rng.uniform(0.5, 5.0), rng.uniform(0.1, 3.0), rng.uniform(0.2, 2.0))
+        };
         set_params(&mut model, &[("M0", m0), ("m", m), ("l", l)]);
         for _ in 0..20 {
             let t = rng.uniform(0.0, 3.0);
@@ -129,7 +150,10 @@ fn two_link_mass_matrix_is_the_hand_derived_one() {
             model.mass(t, &q, &mut mm);
             let expected = hand_mass(m0, m, l, &q);
             for (i, (x, y)) in mm.iter().zip(expected.iter()).enumerate() {
-                assert!((x - y).abs() <= 1e-12 * (1.0 + y.abs()), "M[{i}] = {x}, expected {y} (q = {q:?}, M0 {m0}, m {m}, l {l})");
+                assert!(
+                    (x - y).abs() <= 1e-12 * (1.0 + y.abs()),
+                    "M[{i}] = {x}, expected {y} (q = {q:?}, M0 {m0}, m {m}, l {l})"
+                );
             }
         }
     }

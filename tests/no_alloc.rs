@@ -9,12 +9,13 @@
 //! take turns, so that no other test allocates while one counts.
 
 use mechgen::models::{pendulum, sphere_skew_lines as sphere, MODEL_FILES};
-use mechgen_codegen::tape::TapeModel;
 use mechgen::runtime::nalgebra::{DefaultAllocator, OVector, U1};
 use mechgen::runtime::{
-    consistent_initial_values, join_state, on_step, ContactForces, Control, Dop853, Dopri5, Integrator, IntegratorOptions, InvariantCheck, ManifoldProjection, Model, ModelAllocator,
-    ModeRhs, ProjectionOptions, Radau5, Rk4, StepObserver,
+    consistent_initial_values, join_state, on_step, ContactForces, Control, Dop853, Dopri5,
+    Integrator, IntegratorOptions, InvariantCheck, ManifoldProjection, ModeRhs, Model,
+    ModelAllocator, ProjectionOptions, Radau5, Rk4, StepObserver,
 };
+use mechgen_codegen::tape::TapeModel;
 use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
 use std::alloc::System;
 
@@ -59,13 +60,23 @@ where
     let integration = counted(|| {
         join_state(&init.q, &init.u, &mut x);
         let mut steps = 0;
-        let outcome = dopri.integrate(0.0, &x, 2.0, |t, x, xdot| rhs.eval(t, x, xdot), on_step(|_| {
-            steps += 1;
-            Control::Continue
-        }));
+        let outcome = dopri.integrate(
+            0.0,
+            &x,
+            2.0,
+            |t, x, xdot| rhs.eval(t, x, xdot),
+            on_step(|_| {
+                steps += 1;
+                Control::Continue
+            }),
+        );
         assert!(outcome.is_ok() && steps > 10);
     });
-    assert_eq!(rhs.used_reduced(), reduced && model.info().modes[mode].reduced, "which reaction path was measured");
+    assert_eq!(
+        rhs.used_reduced(),
+        reduced && model.info().modes[mode].reduced,
+        "which reaction path was measured"
+    );
     (per_call, integration)
 }
 
@@ -99,11 +110,23 @@ fn evaluation_and_reaction_do_not_allocate() {
     let s = sphere::Model::default();
     for name in ["S1", "S2", "S4"] {
         let mode = sphere::INFO.mode_index(name).unwrap();
-        assert_eq!(allocations(&s, mode), (0, 0), "sphere {name}: heap allocations (per 1000 calls, per integration)");
-        assert_eq!(allocations_with(&s, mode, false), (0, 0), "sphere {name}, generic reaction solve");
+        assert_eq!(
+            allocations(&s, mode),
+            (0, 0),
+            "sphere {name}: heap allocations (per 1000 calls, per integration)"
+        );
+        assert_eq!(
+            allocations_with(&s, mode, false),
+            (0, 0),
+            "sphere {name}, generic reaction solve"
+        );
     }
     assert_eq!(allocations(&pendulum::Model::default(), 0), (0, 0), "pendulum");
-    assert_eq!(allocations(&mechgen::models::sliding_pendulum::Model::default(), 0), (0, 0), "sliding pendulum (constant M)");
+    assert_eq!(
+        allocations(&mechgen::models::sliding_pendulum::Model::default(), 0),
+        (0, 0),
+        "sliding pendulum (constant M)"
+    );
 
     // The interpreted backend, same checks.
     let s = tape_model("sphere_skew_lines");
@@ -183,7 +206,11 @@ fn checking_the_declared_reactions_does_not_allocate() {
     for name in ["S1", "S2", "S4"] {
         let mode = sphere::INFO.mode_index(name).unwrap();
         assert_eq!(contact_force_allocations(&s, mode), 0, "sphere {name}");
-        assert_eq!(contact_force_allocations(&tape_model("sphere_skew_lines"), mode), 0, "interpreted sphere {name}");
+        assert_eq!(
+            contact_force_allocations(&tape_model("sphere_skew_lines"), mode),
+            0,
+            "interpreted sphere {name}"
+        );
     }
 }
 
@@ -204,7 +231,11 @@ impl<M: Model> StepObserver<M::X, mechgen::runtime::SimError> for Projecting<'_,
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
-    fn project(&mut self, t: f64, x: &mut OVector<f64, M::X>) -> Result<bool, mechgen::runtime::SimError> {
+    fn project(
+        &mut self,
+        t: f64,
+        x: &mut OVector<f64, M::X>,
+    ) -> Result<bool, mechgen::runtime::SimError> {
         mechgen::runtime::split_state(x, self.q, self.u);
         self.projection.project(self.model, t, self.q, self.u).unwrap();
         join_state(self.q, self.u, x);
@@ -218,7 +249,11 @@ where
 
 /// Allocations of a 1-second integration of `mode` with integrator `I` (built outside the counted
 /// region), with Baumgarte's terms in the right-hand side and a projection after every step.
-fn integrator_allocations<I: Integrator<M::X>, M: Model>(model: &M, mode: usize, options: IntegratorOptions) -> usize
+fn integrator_allocations<I: Integrator<M::X>, M: Model>(
+    model: &M,
+    mode: usize,
+    options: IntegratorOptions,
+) -> usize
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
@@ -228,7 +263,8 @@ where
     join_state(&init.q, &init.u, &mut x);
     let mut rhs = ModeRhs::new(model, mode, Default::default()).with_baumgarte(5.0, 5.0);
     let mut integrator = I::new(d.x, options);
-    let mut projection = ManifoldProjection::new(model, mode, ProjectionOptions::default(), Default::default());
+    let mut projection =
+        ManifoldProjection::new(model, mode, ProjectionOptions::default(), Default::default());
     let (mut q, mut u) = (init.q.clone(), init.u.clone());
     let mut xdot = x.clone();
     rhs.eval(0.0, &x, &mut xdot).unwrap(); // warm-up outside the counted region
@@ -246,9 +282,25 @@ fn every_integrator_with_stabilization_does_not_allocate() {
     let tol = IntegratorOptions::with_tolerances(1e-8, 1e-8);
     for name in ["S2", "S1"] {
         let mode = sphere::INFO.mode_index(name).unwrap();
-        assert_eq!(integrator_allocations::<Rk4<_>, _>(&s, mode, IntegratorOptions::fixed_step(1e-2)), 0, "rk4, sphere {name}");
-        assert_eq!(integrator_allocations::<Dopri5<_>, _>(&s, mode, tol), 0, "dopri5, sphere {name}");
-        assert_eq!(integrator_allocations::<Dop853<_>, _>(&s, mode, tol), 0, "dop853, sphere {name}");
-        assert_eq!(integrator_allocations::<Radau5<_>, _>(&s, mode, tol), 0, "radau5, sphere {name}");
+        assert_eq!(
+            integrator_allocations::<Rk4<_>, _>(&s, mode, IntegratorOptions::fixed_step(1e-2)),
+            0,
+            "rk4, sphere {name}"
+        );
+        assert_eq!(
+            integrator_allocations::<Dopri5<_>, _>(&s, mode, tol),
+            0,
+            "dopri5, sphere {name}"
+        );
+        assert_eq!(
+            integrator_allocations::<Dop853<_>, _>(&s, mode, tol),
+            0,
+            "dop853, sphere {name}"
+        );
+        assert_eq!(
+            integrator_allocations::<Radau5<_>, _>(&s, mode, tol),
+            0,
+            "radau5, sphere {name}"
+        );
     }
 }

@@ -6,7 +6,9 @@
 
 use mechgen::models::parallelogram_redundant as linkage;
 use mechgen::runtime::nalgebra::Vector3;
-use mechgen::runtime::{evaluate_forces, simulate, Control, EventKind, Method, Model, SimError, SimOptions};
+use mechgen::runtime::{
+    evaluate_forces, simulate, Control, EventKind, Method, Model, SimError, SimOptions,
+};
 
 type Summary = mechgen::runtime::Summary<linkage::Model>;
 
@@ -20,11 +22,19 @@ fn ellip_k(k: f64) -> f64 {
 }
 
 fn param(name: &str) -> usize {
-    linkage::INFO.parameters.iter().position(|p| p.name == name).unwrap_or_else(|| panic!("no parameter {name}"))
+    linkage::INFO
+        .parameters
+        .iter()
+        .position(|p| p.name == name)
+        .unwrap_or_else(|| panic!("no parameter {name}"))
 }
 
 fn output(name: &str) -> usize {
-    linkage::INFO.outputs.iter().position(|o| *o == name).unwrap_or_else(|| panic!("no output {name}"))
+    linkage::INFO
+        .outputs
+        .iter()
+        .position(|o| *o == name)
+        .unwrap_or_else(|| panic!("no output {name}"))
 }
 
 fn model_with(values: &[(&str, f64)]) -> linkage::Model {
@@ -75,18 +85,28 @@ fn run(model: &linkage::Model, opts: &SimOptions) -> (Watch, Result<Summary, Sim
 fn starts_on_the_linkage_with_the_pendulum_energy() {
     for theta0 in [1.0f64, 2.5] {
         let model = model_with(&[("theta0", theta0)]);
-        let init = mechgen::runtime::consistent_initial_values(&model, 0, 0.0, &Default::default()).unwrap();
+        let init = mechgen::runtime::consistent_initial_values(&model, 0, 0.0, &Default::default())
+            .unwrap();
         assert_eq!(init.u, Vector3::zeros());
         assert_eq!(init.q[2], 0.0);
         assert_eq!((init.position_iterations, init.velocity_iterations), (0, 0));
         let mut out = vec![0.0; linkage::INFO.outputs.len()];
         model.outputs(0.0, &init.q, &init.u, &mut out);
         let e = -9.81 * theta0.cos();
-        assert!((out[output("energy")] - e).abs() < 1e-12, "θ0 = {theta0}: energy {} vs {e}", out[output("energy")]);
+        assert!(
+            (out[output("energy")] - e).abs() < 1e-12,
+            "θ0 = {theta0}: energy {} vs {e}",
+            out[output("energy")]
+        );
         assert!((out[output("theta")] - theta0).abs() < 1e-14, "θ = {}", out[output("theta")]);
     }
     let mut out = vec![0.0; linkage::INFO.outputs.len()];
-    model_with(&[]).outputs(0.0, &Vector3::new(1.0 + 2.5f64.sin(), -2.5f64.cos(), 0.0), &Vector3::zeros(), &mut out);
+    model_with(&[]).outputs(
+        0.0,
+        &Vector3::new(1.0 + 2.5f64.sin(), -2.5f64.cos(), 0.0),
+        &Vector3::zeros(),
+        &mut out,
+    );
     assert!((out[output("energy")] - 7.859).abs() < 5e-4, "{}", out[output("energy")]);
 }
 
@@ -99,10 +119,16 @@ fn period_is_the_pendulums() {
     for theta0 in [0.3, 1.0, 1.5] {
         let model = model_with(&[("theta0", theta0)]);
         let t_exact = 4.0 * (l / g).sqrt() * ellip_k((theta0 / 2.0).sin());
-        let opts = SimOptions { t_end: 2.3 * t_exact, rtol: 1e-12, atol: 1e-12, ..Default::default() };
+        let opts =
+            SimOptions { t_end: 2.3 * t_exact, rtol: 1e-12, atol: 1e-12, ..Default::default() };
         let (wt, s) = run(&model, &opts);
         let s = s.unwrap_or_else(|e| panic!("θ0 = {theta0}: {e}"));
-        let crossings: Vec<f64> = s.events.iter().filter(|e| e.kind == EventKind::User && e.name == "bottom").map(|e| e.t).collect();
+        let crossings: Vec<f64> = s
+            .events
+            .iter()
+            .filter(|e| e.kind == EventKind::User && e.name == "bottom")
+            .map(|e| e.t)
+            .collect();
         assert!(crossings.len() >= 4, "θ0 = {theta0}: crossings {crossings:?}");
         // Crossings at T/4, 3T/4, 5T/4, …: two periods from the first and the second half swing.
         let p1 = crossings[2] - crossings[0];
@@ -119,9 +145,19 @@ fn period_is_the_pendulums() {
         assert!(err < 1e-9, "θ0 = {theta0}: period {p1}, {p2} vs exact {t_exact}");
         // Relative to m g l (E0 = −m g l cos θ0 goes to 0 at θ0 = π/2).
         assert!(wt.de < 1e-10 * g * l, "θ0 = {theta0}: energy drift {:e}", wt.de);
-        assert!(wt.phi < 1e-12 && wt.w < 1e-12, "θ0 = {theta0}: the coupler turned: |φ| {:e}, |φ̇| {:e}", wt.phi, wt.w);
+        assert!(
+            wt.phi < 1e-12 && wt.w < 1e-12,
+            "θ0 = {theta0}: the coupler turned: |φ| {:e}, |φ̇| {:e}",
+            wt.phi,
+            wt.w
+        );
         // θ at the accepted steps: within ±θ0, and close to −θ0 at the far turning point.
-        assert!(wt.theta_max <= theta0 + 1e-9 && wt.theta_min >= -theta0 - 1e-9, "θ in [{}, {}]", wt.theta_min, wt.theta_max);
+        assert!(
+            wt.theta_max <= theta0 + 1e-9 && wt.theta_min >= -theta0 - 1e-9,
+            "θ in [{}, {}]",
+            wt.theta_min,
+            wt.theta_max
+        );
         assert!(wt.theta_min < -theta0 + 1e-2, "θ in [{}, {}]", wt.theta_min, wt.theta_max);
         assert_eq!((s.min_rank, s.max_rank), (2, 2), "three rows of rank 2 throughout");
         assert!(s.events.iter().all(|e| e.kind == EventKind::User), "no release: {:?}", s.events);
@@ -138,7 +174,13 @@ fn period_is_the_pendulums() {
 fn crank_forces_sum_to_the_pendulum_tension() {
     let (m, l, d, j, g, theta0) = (1.7f64, 0.8f64, 0.6f64, 0.05f64, 9.81f64, 1.3f64);
     let model = model_with(&[("m", m), ("l", l), ("d", d), ("J", j), ("theta0", theta0)]);
-    let opts = SimOptions { t_end: 3.0, rtol: 1e-11, atol: 1e-11, sample: Some(0.05), ..Default::default() };
+    let opts = SimOptions {
+        t_end: 3.0,
+        rtol: 1e-11,
+        atol: 1e-11,
+        sample: Some(0.05),
+        ..Default::default()
+    };
     let mut states = Vec::new();
     simulate(&model, &opts, |t, _, q, u| {
         states.push((t, *q, *u));
@@ -146,7 +188,8 @@ fn crank_forces_sum_to_the_pendulum_tension() {
     })
     .unwrap();
     let expected_null = [1.0 / 6f64.sqrt(), -2.0 / 6f64.sqrt(), 1.0 / 6f64.sqrt()];
-    let (mut worst_sum, mut worst_f02, mut worst_null, mut worst_res) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    let (mut worst_sum, mut worst_f02, mut worst_null, mut worst_res) =
+        (0.0f64, 0.0f64, 0.0f64, 0.0f64);
     for (t, q, u) in &states {
         let f = evaluate_forces(&model, 0, *t, q, u).unwrap();
         assert_eq!((f.columns, f.rank, f.determinate), (3, 2, false), "t = {t}");
@@ -165,7 +208,11 @@ fn crank_forces_sum_to_the_pendulum_tension() {
         worst_res = worst_res.max(f.residual_rel);
         // The minimum-norm member of the family (a, T − 2a, a) + c (1, −2, 1): a third each.
         for &fi in &fk {
-            assert!((fi - tension / 3.0).abs() < 1e-8 * m * g, "t = {t}: {fk:?} vs T/3 = {}", tension / 3.0);
+            assert!(
+                (fi - tension / 3.0).abs() < 1e-8 * m * g,
+                "t = {t}: {fk:?} vs T/3 = {}",
+                tension / 3.0
+            );
         }
     }
     println!(
@@ -193,7 +240,12 @@ fn swings_through_the_horizontal() {
     let mut failures = Vec::new();
     for method in [Method::Dopri5, Method::Dop853, Method::Radau5] {
         // The command line's default; the library's is `none` (the test below).
-        let opts = SimOptions { method, t_end: 10.0, stabilization: mechgen::runtime::Stabilization::Auto, ..Default::default() };
+        let opts = SimOptions {
+            method,
+            t_end: 10.0,
+            stabilization: mechgen::runtime::Stabilization::Auto,
+            ..Default::default()
+        };
         let (wt, s) = run(&model, &opts);
         let e0 = wt.e0.unwrap();
         let s = match s {
@@ -210,7 +262,8 @@ fn swings_through_the_horizontal() {
                 continue;
             }
         };
-        let bottoms: Vec<f64> = s.events.iter().filter(|e| e.name == "bottom").map(|e| e.t).collect();
+        let bottoms: Vec<f64> =
+            s.events.iter().filter(|e| e.name == "bottom").map(|e| e.t).collect();
         println!(
             "{method:?}: t = {}, {} steps, {} projections, |ΔE| / E0 = {:e} (E0 = {e0}), θ in [{}, {}], max |φ| = {:e}, rank {}..{}, \
              max |Gλ − c| = {:e} ({:e} backward, {:e} of c), final θ = {}, E = {}, crossings of the bottom at {bottoms:?}",
@@ -244,12 +297,24 @@ fn without_stabilization_the_singular_configuration_is_a_failure_not_a_wrong_ans
     use mechgen::runtime::Stabilization;
     let model = model_with(&[("theta0", 2.5)]);
     for method in [Method::Dopri5, Method::Radau5] {
-        let opts = SimOptions { method, t_end: 10.0, stabilization: Stabilization::None, ..Default::default() };
+        let opts = SimOptions {
+            method,
+            t_end: 10.0,
+            stabilization: Stabilization::None,
+            ..Default::default()
+        };
         let (wt, s) = run(&model, &opts);
         match s {
             Err(e @ SimError::SingularConfiguration { .. }) => println!("{method:?}: {e}"),
-            Err(e) => panic!("{method:?}: a failure that does not name the singular configuration: {e}"),
-            Ok(s) => assert!(wt.de < 1e-6 * wt.e0.unwrap(), "{method:?}: Ok with |ΔE| = {} at t = {}", wt.de, s.t),
+            Err(e) => {
+                panic!("{method:?}: a failure that does not name the singular configuration: {e}")
+            }
+            Ok(s) => assert!(
+                wt.de < 1e-6 * wt.e0.unwrap(),
+                "{method:?}: Ok with |ΔE| = {} at t = {}",
+                wt.de,
+                s.t
+            ),
         }
     }
 }

@@ -25,7 +25,13 @@ fn period(theta0: f64) -> f64 {
     model.set_param(param(&pendulum::INFO, "theta0"), theta0);
     let (l, g) = (1.0f64, 9.81f64);
     let t_exact = 4.0 * (l / g).sqrt() * ellip_k((theta0 / 2.0).sin());
-    let opts = SimOptions { t_end: 2.2 * t_exact, rtol: 1e-12, atol: 1e-12, sample: Some(1e-4), ..Default::default() };
+    let opts = SimOptions {
+        t_end: 2.2 * t_exact,
+        rtol: 1e-12,
+        atol: 1e-12,
+        sample: Some(1e-4),
+        ..Default::default()
+    };
     let mut xs: Vec<(f64, f64)> = Vec::new();
     simulate(&model, &opts, |t, _, q, _| {
         xs.push((t, q[0]));
@@ -40,9 +46,17 @@ fn period(theta0: f64) -> f64 {
             // Cubic Lagrange interpolation through four samples, root by Newton from the secant.
             let pts = [p0, p1, p2, p3];
             let f = |t: f64| {
-                pts.iter().enumerate().map(|(i, &(ti, xi))| {
-                    xi * pts.iter().enumerate().filter(|&(j, _)| j != i).map(|(_, &(tj, _))| (t - tj) / (ti - tj)).product::<f64>()
-                }).sum::<f64>()
+                pts.iter()
+                    .enumerate()
+                    .map(|(i, &(ti, xi))| {
+                        xi * pts
+                            .iter()
+                            .enumerate()
+                            .filter(|&(j, _)| j != i)
+                            .map(|(_, &(tj, _))| (t - tj) / (ti - tj))
+                            .product::<f64>()
+                    })
+                    .sum::<f64>()
             };
             let mut t = p1.0 + p1.1 / (p1.1 - p2.1) * (p2.0 - p1.0);
             for _ in 0..20 {
@@ -55,7 +69,9 @@ fn period(theta0: f64) -> f64 {
     assert!(crossings.len() >= 2, "{crossings:?}");
     let measured = crossings[1] - crossings[0];
     let err = (measured - t_exact).abs() / t_exact;
-    println!("θ0 = {theta0}: period {measured:.12} s, exact {t_exact:.12} s, relative error {err:e}");
+    println!(
+        "θ0 = {theta0}: period {measured:.12} s, exact {t_exact:.12} s, relative error {err:e}"
+    );
     assert!(err < 1e-8, "θ0 = {theta0}: period {measured} vs exact {t_exact}");
     measured
 }
@@ -77,7 +93,13 @@ fn rod_tension_matches_analytic_value() {
     let mut model = pendulum::Model::default();
     model.set_param(param(&pendulum::INFO, "m"), 1.7);
     model.set_param(param(&pendulum::INFO, "l"), 0.8);
-    let opts = SimOptions { t_end: 3.0, rtol: 1e-11, atol: 1e-11, sample: Some(0.05), ..Default::default() };
+    let opts = SimOptions {
+        t_end: 3.0,
+        rtol: 1e-11,
+        atol: 1e-11,
+        sample: Some(0.05),
+        ..Default::default()
+    };
     let mut states = Vec::new();
     simulate(&model, &opts, |t, _, q, u| {
         states.push((t, *q, *u));
@@ -92,13 +114,21 @@ fn rod_tension_matches_analytic_value() {
         let tension = m * u.norm_squared() / l + m * g * cos_theta;
         for i in 0..2 {
             let expected = -tension * q[i] / r;
-            assert!((rep.reaction[i] - expected).abs() < 1e-9 * m * g, "t = {t}: A'λ[{i}] = {} vs {expected}", rep.reaction[i]);
+            assert!(
+                (rep.reaction[i] - expected).abs() < 1e-9 * m * g,
+                "t = {t}: A'λ[{i}] = {} vs {expected}",
+                rep.reaction[i]
+            );
         }
     }
     // Released from the horizontal at rest: tension 3 m g at the bottom.
     let bottom = states.iter().min_by(|a, b| a.1[1].partial_cmp(&b.1[1]).unwrap()).unwrap();
     let rep = evaluate_reaction(&model, 0, bottom.0, &bottom.1, &bottom.2).unwrap();
-    assert!((rep.reaction.norm() / (3.0 * m * g) - 1.0).abs() < 1e-3, "{}", rep.reaction.norm() / (m * g));
+    assert!(
+        (rep.reaction.norm() / (3.0 * m * g) - 1.0).abs() < 1e-3,
+        "{}",
+        rep.reaction.norm() / (m * g)
+    );
 }
 
 /// Knife edge on an inclined plane (nonholonomic): x, y follow the closed form, the turning rate
@@ -107,13 +137,21 @@ fn rod_tension_matches_analytic_value() {
 fn knife_edge_follows_closed_form() {
     let model = knife_edge::Model::default();
     let out_index = |n: &str| knife_edge::INFO.outputs.iter().position(|&o| o == n).unwrap();
-    let opts = SimOptions { t_end: 20.0, rtol: 1e-11, atol: 1e-11, sample: Some(0.1), ..Default::default() };
+    let opts = SimOptions {
+        t_end: 20.0,
+        rtol: 1e-11,
+        atol: 1e-11,
+        sample: Some(0.1),
+        ..Default::default()
+    };
     let mut out = vec![0.0; knife_edge::INFO.outputs.len()];
     let mut worst = 0.0f64;
     let mut e0 = None;
     let s = simulate(&model, &opts, |t, _, q, u| {
         model.outputs(t, q, u, &mut out);
-        worst = worst.max((q[0] - out[out_index("x_exact")]).abs()).max((q[1] - out[out_index("y_exact")]).abs());
+        worst = worst
+            .max((q[0] - out[out_index("x_exact")]).abs())
+            .max((q[1] - out[out_index("y_exact")]).abs());
         assert!((u[2] - 2.0).abs() < 1e-9, "turning rate constant");
         assert!((q[2] - 2.0 * t).abs() < 1e-8, "θ = ωt");
         let e = out[out_index("energy")];
@@ -122,7 +160,10 @@ fn knife_edge_follows_closed_form() {
         Control::Continue
     })
     .unwrap();
-    println!("knife edge: worst |q − closed form| = {worst:e}, max |sideways velocity| = {:e}", s.max_constraint_residual.velocity);
+    println!(
+        "knife edge: worst |q − closed form| = {worst:e}, max |sideways velocity| = {:e}",
+        s.max_constraint_residual.velocity
+    );
     assert!(worst < 1e-8);
     assert!(s.max_constraint_residual.velocity < 1e-9);
 }

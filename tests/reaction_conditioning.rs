@@ -61,7 +61,11 @@ fn reference_matches_the_closed_form_of_one_row() {
         assert!(dd_diff(*r, exact) < 1e-31, "component {j}: {r} vs {exact}");
     }
     // The runtime agrees to f64 precision.
-    let mut solver = ReactionSolver::new(mechgen::runtime::nalgebra::Dyn(3), mechgen::runtime::nalgebra::Dyn(1), ReactionOptions::default());
+    let mut solver = ReactionSolver::new(
+        mechgen::runtime::nalgebra::Dyn(3),
+        mechgen::runtime::nalgebra::Dyn(1),
+        ReactionOptions::default(),
+    );
     let stats = solver.solve(1, &p.mass, &p.force, &p.a, &p.b).expect("a consistent single row");
     assert_eq!(stats.rank, 1);
     for (j, r) in reference.iter().enumerate() {
@@ -84,21 +88,41 @@ fn the_study_runs_and_the_formulas_behave_as_expected() {
         // The reference is trustworthy where the errors below are judged (its own error is
         // about cond(G)·1e-32).
         if r.cond_g <= 1e16 {
-            assert!(r.reference_check <= 1e-14, "{}: reference check {:e}", label(r), r.reference_check);
+            assert!(
+                r.reference_check <= 1e-14,
+                "{}: reference check {:e}",
+                label(r),
+                r.reference_check
+            );
         }
         // Up to cond(G) = 1e6 every formula agrees with the reference to 1e-8.
         if r.cond_g <= 1e6 {
             let errors = [r.err_26, Some(r.err_24), r.auto.rel_error, r.pinv.rel_error];
-            assert!(errors.iter().all(|e| e.is_some_and(|e| e <= 1e-8)), "{}: {errors:?}", label(r));
+            assert!(
+                errors.iter().all(|e| e.is_some_and(|e| e <= 1e-8)),
+                "{}: {errors:?}",
+                label(r)
+            );
         }
         if r.cond_g.is_finite() {
             // (2.6) loses at most about cond(G)·ε.
             if let Some(e) = r.err_26 {
-                assert!(e <= 1e3 * r.cond_g * EPS + 1e-14, "{}: (2.6) error {e:e}, cond {:e}", label(r), r.cond_g);
+                assert!(
+                    e <= 1e3 * r.cond_g * EPS + 1e-14,
+                    "{}: (2.6) error {e:e}, cond {:e}",
+                    label(r),
+                    r.cond_g
+                );
             }
             // (2.4) at most about sqrt(cond(G))·ε = cond(B)·ε, while it keeps full rank.
             if r.rank_24 == r.rows {
-                assert!(r.err_24 <= 1e3 * r.cond_g.sqrt() * EPS, "{}: (2.4) error {:e}, cond {:e}", label(r), r.err_24, r.cond_g);
+                assert!(
+                    r.err_24 <= 1e3 * r.cond_g.sqrt() * EPS,
+                    "{}: (2.4) error {:e}, cond {:e}",
+                    label(r),
+                    r.err_24,
+                    r.cond_g
+                );
             }
             // The runtime, where it decides full rank and returns a reaction, does as well as (2.6).
             if let (Some(e), Some(k)) = (r.auto.rel_error, r.auto.rank) {
@@ -109,7 +133,12 @@ fn the_study_runs_and_the_formulas_behave_as_expected() {
         }
         // The runtime never fails other than by its rank and consistency checks.
         for o in [&r.auto, &r.pinv] {
-            assert!(o.rank.is_some(), "{}: the runtime failed before deciding a rank: {:?}", label(r), o.error);
+            assert!(
+                o.rank.is_some(),
+                "{}: the runtime failed before deciding a rank: {:?}",
+                label(r),
+                o.error
+            );
         }
     }
 
@@ -127,23 +156,39 @@ fn the_study_runs_and_the_formulas_behave_as_expected() {
     // by orders of magnitude at the largest cond(G) where both still have digits.
     let levers = rows
         .iter()
-        .filter(|r| r.family == "redundant levers" && r.rank_24 == r.rows && r.err_26.is_some_and(|e| e < 0.1))
+        .filter(|r| {
+            r.family == "redundant levers"
+                && r.rank_24 == r.rows
+                && r.err_26.is_some_and(|e| e < 0.1)
+        })
         .max_by(|a, b| a.cond_g.total_cmp(&b.cond_g))
         .expect("a near-redundant row with digits left");
-    assert!(levers.err_26.unwrap() >= 100.0 * levers.err_24, "{}: {:?} vs {:e}", label(levers), levers.err_26, levers.err_24);
+    assert!(
+        levers.err_26.unwrap() >= 100.0 * levers.err_24,
+        "{}: {:?} vs {:e}",
+        label(levers),
+        levers.err_26,
+        levers.err_24
+    );
 
     // Where the runtime's rank decision changes inside a grid, the bisection adds a bracket: a
     // full-rank row followed by a rank-deficient one, 0.1 % apart.
     let mut families: Vec<&str> = rows.iter().map(|r| r.family).collect();
     families.dedup();
     for family in families {
-        let switch: Vec<&ConditioningRow> = rows.iter().filter(|r| r.family == family && r.at_switch).collect();
+        let switch: Vec<&ConditioningRow> =
+            rows.iter().filter(|r| r.family == family && r.at_switch).collect();
         match switch[..] {
             [] => {}
             [hi, lo] => {
                 assert_eq!(hi.auto.rank, Some(hi.rows), "{}", label(hi));
                 assert!(lo.auto.rank.is_some_and(|k| k < lo.rows), "{}", label(lo));
-                assert!((hi.parameter / lo.parameter).ln().abs() < 2e-3, "{} / {}", label(hi), label(lo));
+                assert!(
+                    (hi.parameter / lo.parameter).ln().abs() < 2e-3,
+                    "{} / {}",
+                    label(hi),
+                    label(lo)
+                );
             }
             _ => panic!("{family}: {} switch rows", switch.len()),
         }

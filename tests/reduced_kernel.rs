@@ -12,13 +12,16 @@ mod common;
 use mechgen::models::{visit_model, MODELS};
 use mechgen::runtime::nalgebra::{DefaultAllocator, OMatrix, OVector, U1};
 use mechgen::runtime::{
-    consistent_initial_values, join_state, simulate, Control, InitOptions, Model, ModelAllocator, ModelVisitor, ModeRhs, ReactionOptions,
-    SimOptions,
+    consistent_initial_values, join_state, simulate, Control, InitOptions, ModeRhs, Model,
+    ModelAllocator, ModelVisitor, ReactionOptions, SimOptions,
 };
 
 fn close(what: &str, a: &[f64], b: &[f64], scale: f64) {
     for (i, (x, y)) in a.iter().zip(b).enumerate() {
-        assert!((x - y).abs() <= 1e-10 * (scale + x.abs().max(y.abs())), "{what}[{i}]: kernel {x}, generic {y}");
+        assert!(
+            (x - y).abs() <= 1e-10 * (scale + x.abs().max(y.abs())),
+            "{what}[{i}]: kernel {x}, generic {y}"
+        );
     }
 }
 
@@ -42,9 +45,18 @@ impl ModelVisitor for Compare {
             modes += 1;
             // Consistent start, then the states of a short run (skipped if the mode cannot start
             // from the model's initial values, as some implicit modes cannot).
-            let Ok(init) = consistent_initial_values(&model, mode, 0.0, &InitOptions::default()) else { continue };
+            let Ok(init) = consistent_initial_values(&model, mode, 0.0, &InitOptions::default())
+            else {
+                continue;
+            };
             let mut samples = vec![(0.0, init.q.clone(), init.u.clone())];
-            let opts = SimOptions { mode, t_end: 0.5, sample: Some(0.05), switch: false, ..Default::default() };
+            let opts = SimOptions {
+                mode,
+                t_end: 0.5,
+                sample: Some(0.05),
+                switch: false,
+                ..Default::default()
+            };
             let _ = simulate(&model, &opts, |t, m, q, u| {
                 if m == mode {
                     samples.push((t, q.clone(), u.clone()));
@@ -59,24 +71,55 @@ impl ModelVisitor for Compare {
             for (t, q, u) in &samples {
                 join_state(q, u, &mut x);
                 let (rk, rg) = (kernel.eval(*t, &x, &mut xk), generic.eval(*t, &x, &mut xg));
-                assert_eq!(rk.is_ok(), rg.is_ok(), "{} {}: kernel {rk:?}, generic {rg:?}", info.name, mi.name);
+                assert_eq!(
+                    rk.is_ok(),
+                    rg.is_ok(),
+                    "{} {}: kernel {rk:?}, generic {rg:?}",
+                    info.name,
+                    mi.name
+                );
                 if rk.is_err() {
                     continue;
                 }
-                assert!(kernel.used_reduced(), "{} {}: the kernel was not used", info.name, mi.name);
+                assert!(
+                    kernel.used_reduced(),
+                    "{} {}: the kernel was not used",
+                    info.name,
+                    mi.name
+                );
                 assert!(!generic.used_reduced());
                 let scale = xg.amax();
-                close(&format!("{} {} ẋ at t={t}", info.name, mi.name), xk.as_slice(), xg.as_slice(), scale);
+                close(
+                    &format!("{} {} ẋ at t={t}", info.name, mi.name),
+                    xk.as_slice(),
+                    xg.as_slice(),
+                    scale,
+                );
                 // `A'λ = M u̇ − F` carries the round-off of the forces it balances: where the
                 // reaction is (nearly) zero, its size is not the scale.
                 let mut mass = OMatrix::<f64, M::U, M::U>::zeros_generic(d.u, d.u);
                 let mut force = OVector::<f64, M::U>::zeros_generic(d.u, U1);
                 model.mass(*t, q, &mut mass);
                 model.force(*t, q, u, &mut force);
-                let scale = generic.reaction().amax().max(force.amax()).max((&mass * generic.udot()).amax());
-                close(&format!("{} {} A'λ at t={t}", info.name, mi.name), kernel.reaction().as_slice(), generic.reaction().as_slice(), scale);
+                let scale = generic
+                    .reaction()
+                    .amax()
+                    .max(force.amax())
+                    .max((&mass * generic.udot()).amax());
+                close(
+                    &format!("{} {} A'λ at t={t}", info.name, mi.name),
+                    kernel.reaction().as_slice(),
+                    generic.reaction().as_slice(),
+                    scale,
+                );
                 let (sk, sg) = (kernel.last.unwrap(), generic.last.unwrap());
-                assert_eq!((sk.rows, sk.rank), (sg.rows, sg.rank), "{} {}: rows and rank", info.name, mi.name);
+                assert_eq!(
+                    (sk.rows, sk.rank),
+                    (sg.rows, sg.rank),
+                    "{} {}: rows and rank",
+                    info.name,
+                    mi.name
+                );
                 states += 1;
             }
         }
@@ -124,12 +167,18 @@ fn kernel_refuses_a_mass_matrix_that_is_not_positive_definite() {
         let (mut udot, mut reaction) = (u.clone(), u.clone());
         let mut ctx = ReducedContext::new(ReactionOptions::default());
         let r = model.reduced_accel(0, 0.0, &q, &u, &mut ctx, &mut udot, &mut reaction);
-        assert!(matches!(r, Some(Err(ReactionError::MassNotPositiveDefinite))), "{}: {r:?}", model.info().name);
+        assert!(
+            matches!(r, Some(Err(ReactionError::MassNotPositiveDefinite))),
+            "{}: {r:?}",
+            model.info().name
+        );
         // Through ModeRhs the generic solve then names the same failure.
         let mut x = OVector::<f64, M::X>::zeros_generic(d.x, U1);
         join_state(&q, &u, &mut x);
         let mut xdot = x.clone();
-        let err = ModeRhs::new(model, 0, ReactionOptions::default()).eval(0.0, &x, &mut xdot).unwrap_err();
+        let err = ModeRhs::new(model, 0, ReactionOptions::default())
+            .eval(0.0, &x, &mut xdot)
+            .unwrap_err();
         assert!(err.to_string().contains("not positive definite"), "{err}");
     }
 
@@ -137,6 +186,9 @@ fn kernel_refuses_a_mass_matrix_that_is_not_positive_definite() {
     k.set_param(knife_edge::INFO.parameters.iter().position(|p| p.name == "J").unwrap(), 0.0);
     refused(&k);
     let mut s = sliding_pendulum::Model::default();
-    s.set_param(sliding_pendulum::INFO.parameters.iter().position(|p| p.name == "M0").unwrap(), -1.5);
+    s.set_param(
+        sliding_pendulum::INFO.parameters.iter().position(|p| p.name == "M0").unwrap(),
+        -1.5,
+    );
     refused(&s);
 }

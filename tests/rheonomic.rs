@@ -56,7 +56,8 @@ fn energy(p: &Params, t: f64, th: f64, w: f64) -> f64 {
 /// `(t, θ, w, E from the model's output)` at `t = k·dt` over `[0, t_end]`, rtol = atol = 1e-12.
 fn samples(model: &msp::Model, t_end: f64, dt: f64) -> Vec<(f64, f64, f64, f64)> {
     let ie = msp::INFO.outputs.iter().position(|o| *o == "energy").unwrap();
-    let opts = SimOptions { t_end, rtol: 1e-12, atol: 1e-12, sample: Some(dt), ..Default::default() };
+    let opts =
+        SimOptions { t_end, rtol: 1e-12, atol: 1e-12, sample: Some(dt), ..Default::default() };
     let mut out = vec![0.0; msp::INFO.outputs.len()];
     let mut s = Vec::new();
     simulate(model, &opts, |t, _, q, u| {
@@ -105,7 +106,10 @@ fn the_hand_rod_force_is_along_the_rod() {
         let f = rod_force(&p, t, th, w);
         let tangent = [th.cos(), th.sin()];
         let ft = f[0] * tangent[0] + f[1] * tangent[1];
-        assert!(ft.abs() <= 1e-13 * p.m * (p.g + p.a * p.Omega * p.Omega + p.l * w * w), "t = {t}: tangential {ft}");
+        assert!(
+            ft.abs() <= 1e-13 * p.m * (p.g + p.a * p.Omega * p.Omega + p.l * w * w),
+            "t = {t}: tangential {ft}"
+        );
     }
 }
 
@@ -122,7 +126,10 @@ fn energy_is_not_conserved_but_is_with_the_support_at_rest() {
     }
     let de = s.last().unwrap().3 - e0;
     println!("moving support: E0 = {e0:.12}, E(10) − E0 = {de:.12}, max |E − E0| = {max_dev:.6}, output vs hand E {out_vs_hand:e}");
-    assert!(out_vs_hand <= 1e-12 * p.m * p.g * p.l, "the energy output differs from m/2|v|² + m g y by {out_vs_hand}");
+    assert!(
+        out_vs_hand <= 1e-12 * p.m * p.g * p.l,
+        "the energy output differs from m/2|v|² + m g y by {out_vs_hand}"
+    );
     // Measured (defaults a = 0.2 l, Ω = 2.8, sqrt(g/l) = 3.13, θ0 = 0.3): E0 = −9.2151,
     // E(10) − E0 = 14.1745 (1.4 m g l; the drive near resonance pumps the swing up), against
     // 1.4e-11 with the support at rest.

@@ -36,7 +36,8 @@ fn output(name: &str) -> usize {
 fn steady(theta0: f64, rc: f64) -> (f64, f64) {
     let (a, c) = (M * R * R / 4.0, M * R * R / 2.0);
     let k = c + M * R * R;
-    let omega = (M * G * R * theta0.sin() / (theta0.cos() * (k * rc / R - (k - a) * theta0.sin()))).sqrt();
+    let omega =
+        (M * G * R * theta0.sin() / (theta0.cos() * (k * rc / R - (k - a) * theta0.sin()))).sqrt();
     (omega, rc * omega / R)
 }
 
@@ -65,12 +66,20 @@ struct Drift {
 /// Integrates for `revs` revolutions of the heading (at the steady Ω), returning the largest
 /// deviations from the steady values, the final heading, the run's largest velocity residual and
 /// the tilt at every accepted step.
-fn run(model: &rolling_disk::Model, omega: f64, s: f64, revs: f64, tol: f64) -> (Drift, f64, f64, Vec<f64>) {
+fn run(
+    model: &rolling_disk::Model,
+    omega: f64,
+    s: f64,
+    revs: f64,
+    tol: f64,
+) -> (Drift, f64, f64, Vec<f64>) {
     let t_end = revs * 2.0 * PI / omega;
-    let opts = SimOptions { t_end, rtol: tol, atol: tol, max_steps: 10_000_000, ..Default::default() };
+    let opts =
+        SimOptions { t_end, rtol: tol, atol: tol, max_steps: 10_000_000, ..Default::default() };
     let mut out = vec![0.0; rolling_disk::INFO.outputs.len()];
     let (mut d, mut e0, mut tilts) = (Drift::default(), None, Vec::new());
-    let (ie, it, ih, ic) = (output("energy"), output("tilt"), output("heading_rate"), output("curvature"));
+    let (ie, it, ih, ic) =
+        (output("energy"), output("tilt"), output("heading_rate"), output("curvature"));
     let summary = simulate(model, &opts, |t, _, q, u| {
         model.outputs(t, q, u, &mut out);
         let e = *e0.get_or_insert(out[ie]);
@@ -106,9 +115,15 @@ fn steady_circular_rolling_holds_for_100_revolutions() {
     let (mut q, mut u) = (Default::default(), Default::default());
     model.initial_coordinates(&mut q);
     model.initial_velocities(0.0, &q, &mut u);
-    println!("θ0 = {THETA0}, Rc = {RC}: Ω = {omega:.15}, s = {s:.15}; model's Ω = {:.15}, u(0) = {:?}", u[2], u.as_slice());
+    println!(
+        "θ0 = {THETA0}, Rc = {RC}: Ω = {omega:.15}, s = {s:.15}; model's Ω = {:.15}, u(0) = {:?}",
+        u[2],
+        u.as_slice()
+    );
     assert!((u[2] - omega).abs() < 1e-12 * omega, "model's Ω {} vs {omega}", u[2]);
-    assert!((u[4] - s).abs() < 1e-12 * s && (u[0] - R * s).abs() < 1e-12 && u[1] == 0.0 && u[3] == 0.0);
+    assert!(
+        (u[4] - s).abs() < 1e-12 * s && (u[0] - R * s).abs() < 1e-12 && u[1] == 0.0 && u[3] == 0.0
+    );
     // The classical form of the relation, in the centre's speed and radius.
     let (v, rg) = (R * (s - omega * THETA0.sin()), RC - R * THETA0.sin());
     assert!((v / rg - omega).abs() < 1e-12 * omega);
@@ -155,7 +170,10 @@ fn wrong_spin_makes_the_tilt_oscillate() {
     model.initial_velocities(0.0, &q, &mut u);
     model.outputs(0.0, &q, &u, &mut out);
     assert!((u[4] - 1.1 * s).abs() < 1e-12 * s && (u[2] - omega).abs() < 1e-12 * omega);
-    println!("spin 10% high: steady-relation residual at t = 0: {:e}", out[output("steady_residual")]);
+    println!(
+        "spin 10% high: steady-relation residual at t = 0: {:e}",
+        out[output("steady_residual")]
+    );
     let (d, _, _, tilts) = run(&model, omega, 1.1 * s, 5.0, 1e-10);
     // Oscillation, not drift: the tilt returns to θ0 (within 1e-3 of the swing) after each dip.
     let (lo, hi) = (THETA0 - d.tilt, THETA0 - 1e-3 * d.tilt);

@@ -13,7 +13,14 @@ fn run_failing(fixture: &str, expect: &str) {
     let csv = dir.join("out.csv");
     let o = Command::new(env!("CARGO_BIN_EXE_mechgen"))
         .current_dir(root)
-        .args(["run", &format!("tests/fixtures/{fixture}.toml"), "--t-end", "3", "--csv", csv.to_str().unwrap()])
+        .args([
+            "run",
+            &format!("tests/fixtures/{fixture}.toml"),
+            "--t-end",
+            "3",
+            "--csv",
+            csv.to_str().unwrap(),
+        ])
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);

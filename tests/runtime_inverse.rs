@@ -50,7 +50,13 @@ fn run_time_inverse_equals_the_closed_form_and_a_numeric_inverse() {
 #[test]
 fn both_formulations_give_the_same_motion_and_conserve_energy() {
     let (p, r) = (coupled_p_form::Model::default(), coupled_rates::Model::default());
-    let opts = SimOptions { t_end: 3.0, rtol: 1e-11, atol: 1e-11, sample: Some(0.25), ..Default::default() };
+    let opts = SimOptions {
+        t_end: 3.0,
+        rtol: 1e-11,
+        atol: 1e-11,
+        sample: Some(0.25),
+        ..Default::default()
+    };
     let energy = coupled_p_form::INFO.outputs.iter().position(|o| *o == "energy").unwrap();
     let mut out = vec![0.0; coupled_p_form::INFO.outputs.len()];
     let mut a = Vec::new();
@@ -73,7 +79,9 @@ fn both_formulations_give_the_same_motion_and_conserve_energy() {
         Control::Continue
     })
     .unwrap();
-    println!("coupled 9 × 9: P-form vs rates written out, max difference {worst:e}; energy drift {de:e}");
+    println!(
+        "coupled 9 × 9: P-form vs rates written out, max difference {worst:e}; energy drift {de:e}"
+    );
     assert_eq!(k, a.len());
     assert!(worst < 1e-8, "{worst}");
     assert!(de < 1e-8, "{de}");

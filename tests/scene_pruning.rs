@@ -15,7 +15,13 @@ where
 {
     // Tight tolerances: the two models' error norms differ (the scene has fewer components), so
     // their step sequences do too; both must then be far more accurate than the comparison.
-    let opts = SimOptions { mode: model.info().mode_index(mode).unwrap(), t_end, rtol: 1e-12, atol: 1e-12, ..Default::default() };
+    let opts = SimOptions {
+        mode: model.info().mode_index(mode).unwrap(),
+        t_end,
+        rtol: 1e-12,
+        atol: 1e-12,
+        ..Default::default()
+    };
     simulate(model, &opts, |_, _, _, _| Control::Continue).unwrap_or_else(|e| panic!("{e}"))
 }
 
@@ -43,10 +49,17 @@ fn knife_edge_heading_moves_like_the_knife_edge() {
     let heading = run(&knife_edge_heading::Model::default(), "all", 2.0);
     assert_eq!((full.t, heading.t), (2.0, 2.0));
     let theta = full.q[knife_edge::INFO.coordinates.iter().position(|&c| c == "theta").unwrap()];
-    println!("theta: full {theta:.15}, scene {:.15}; u: full {:?}, scene {:?}", heading.q[0], full.u.as_slice(), heading.u.as_slice());
+    println!(
+        "theta: full {theta:.15}, scene {:.15}; u: full {:?}, scene {:?}",
+        heading.q[0],
+        full.u.as_slice(),
+        heading.u.as_slice()
+    );
     assert!((heading.q[0] - theta).abs() < 1e-10, "theta {} vs {theta}", heading.q[0]);
     assert!((theta - 4.0).abs() < 1e-10, "theta = omega t = {theta}");
-    for (name, (a, b)) in knife_edge::INFO.velocities.iter().zip(full.u.iter().zip(heading.u.iter())) {
+    for (name, (a, b)) in
+        knife_edge::INFO.velocities.iter().zip(full.u.iter().zip(heading.u.iter()))
+    {
         assert!((a - b).abs() < 1e-10, "{name}: full {a}, scene {b}");
     }
     assert!(heading.max_constraint_residual.velocity < 1e-9);
@@ -74,8 +87,14 @@ fn scenes_keep_the_invariants_they_name() {
     assert!(knife_edge_heading::INFO.invariants.is_empty());
     assert_eq!(knife_edge::INFO.invariants.iter().map(|i| i.name).collect::<Vec<_>>(), ["energy"]);
     assert!(check("models/sphere_s2_scene.toml").pruned.invariants.is_empty());
-    let (scene, model) = (mechgen::models::sphere_s2::INFO.invariants, mechgen::models::sphere_skew_lines::INFO.invariants);
-    assert_eq!((scene.len(), scene[0].name, scene[0].tolerance, scene[0].absolute), (1, model[0].name, model[0].tolerance, model[0].absolute));
+    let (scene, model) = (
+        mechgen::models::sphere_s2::INFO.invariants,
+        mechgen::models::sphere_skew_lines::INFO.invariants,
+    );
+    assert_eq!(
+        (scene.len(), scene[0].name, scene[0].tolerance, scene[0].absolute),
+        (1, model[0].name, model[0].tolerance, model[0].absolute)
+    );
 }
 
 /// `c` is read only by the constraint of the mode the scene leaves out; `a` only by the rate of
@@ -133,11 +152,14 @@ fn coordinates_needed_through_rates_are_kept_and_renumbered() {
     let (model_path, scene_path) = (dir.join("chain.toml"), dir.join("chain_scene.toml"));
     std::fs::write(&model_path, CHAIN).unwrap();
     std::fs::write(&scene_path, CHAIN_SCENE).unwrap();
-    let (model_path, scene_path) = (model_path.display().to_string(), scene_path.display().to_string());
+    let (model_path, scene_path) =
+        (model_path.display().to_string(), scene_path.display().to_string());
 
     let mut full = mechgen_codegen::load(&model_path, CHAIN).unwrap_or_else(|e| panic!("{e}"));
-    let mut scene = mechgen_codegen::load(&scene_path, CHAIN_SCENE).unwrap_or_else(|e| panic!("{e}"));
-    let report = mechgen_codegen::check_model(&scene_path, CHAIN_SCENE).unwrap_or_else(|e| panic!("{e}"));
+    let mut scene =
+        mechgen_codegen::load(&scene_path, CHAIN_SCENE).unwrap_or_else(|e| panic!("{e}"));
+    let report =
+        mechgen_codegen::check_model(&scene_path, CHAIN_SCENE).unwrap_or_else(|e| panic!("{e}"));
     std::fs::remove_dir_all(&dir).unwrap();
     assert_eq!(full.coordinates, ["c", "a", "b"]);
     assert_eq!(scene.coordinates, ["a", "b"]);
@@ -148,9 +170,16 @@ fn coordinates_needed_through_rates_are_kept_and_renumbered() {
 
     let full_derived = mechgen_codegen::derive::derive(&mut full);
     let scene_derived = mechgen_codegen::derive::derive(&mut scene);
-    let (full_model, scene_model) = (GraphModel::new(&full, &full_derived), GraphModel::new(&scene, &scene_derived));
+    let (full_model, scene_model) =
+        (GraphModel::new(&full, &full_derived), GraphModel::new(&scene, &scene_derived));
     let (f, s) = (run(&full_model, "moving", 2.0), run(&scene_model, "moving", 2.0));
-    println!("full q {:?} u {:?}; scene q {:?} u {:?}", f.q.as_slice(), f.u.as_slice(), s.q.as_slice(), s.u.as_slice());
+    println!(
+        "full q {:?} u {:?}; scene q {:?} u {:?}",
+        f.q.as_slice(),
+        f.u.as_slice(),
+        s.q.as_slice(),
+        s.u.as_slice()
+    );
     for (x, y) in f.q.as_slice()[1..].iter().zip(s.q.as_slice()) {
         assert!((x - y).abs() < 1e-10, "q: full {x}, scene {y}");
     }

@@ -21,7 +21,13 @@ fn constant_mass_uses_the_build_time_factor() {
 #[test]
 fn momentum_and_energy_are_conserved() {
     let model = sliding_pendulum::Model::default();
-    let opts = SimOptions { t_end: 20.0, rtol: 1e-12, atol: 1e-12, sample: Some(0.01), ..Default::default() };
+    let opts = SimOptions {
+        t_end: 20.0,
+        rtol: 1e-12,
+        atol: 1e-12,
+        sample: Some(0.01),
+        ..Default::default()
+    };
     let (e, p) = (output("energy"), output("momentum_x"));
     let mut out = vec![0.0; sliding_pendulum::INFO.outputs.len()];
     let (mut e0, mut de, mut dp, mut x_range) = (None, 0.0f64, 0.0f64, (0.0f64, 0.0f64));
@@ -35,7 +41,10 @@ fn momentum_and_energy_are_conserved() {
     })
     .unwrap();
     let scale = 1.0 * 9.81 * 1.0; // m g l
-    println!("max |ΔE| = {de:e} (m g l = {scale}), max |p_x| = {dp:e}, cart X in [{:.4}, {:.4}]", x_range.0, x_range.1);
+    println!(
+        "max |ΔE| = {de:e} (m g l = {scale}), max |p_x| = {dp:e}, cart X in [{:.4}, {:.4}]",
+        x_range.0, x_range.1
+    );
     assert!(de < 1e-9 * scale, "energy drift {de}");
     assert!(dp < 1e-9, "momentum {dp}");
     // The cart really moves (the coupling through the off-diagonal M is exercised).
@@ -49,7 +58,13 @@ fn small_oscillation_period() {
     model.set_param(theta0, 1e-3);
     let (m0, m, l, g) = (2.0f64, 1.0f64, 1.0f64, 9.81f64);
     let expected = 2.0 * std::f64::consts::PI * (m0 * l / (g * (m0 + m))).sqrt();
-    let opts = SimOptions { t_end: 2.5 * expected, rtol: 1e-12, atol: 1e-14, sample: Some(1e-4), ..Default::default() };
+    let opts = SimOptions {
+        t_end: 2.5 * expected,
+        rtol: 1e-12,
+        atol: 1e-14,
+        sample: Some(1e-4),
+        ..Default::default()
+    };
     let mut samples: Vec<(f64, f64)> = Vec::new();
     simulate(&model, &opts, |t, _, q, _| {
         samples.push((t, q[2]));

@@ -2,7 +2,10 @@
 
 use mechgen::models::sphere_skew_lines as sphere;
 use mechgen::runtime::nalgebra::{DMatrix, DVector, SVector, SymmetricEigen};
-use mechgen::runtime::{evaluate_reaction, evaluate_reaction_with, simulate, Control, Model, ReactionMethod, ReactionOptions, SimOptions};
+use mechgen::runtime::{
+    evaluate_reaction, evaluate_reaction_with, simulate, Control, Model, ReactionMethod,
+    ReactionOptions, SimOptions,
+};
 
 /// Indices of the model's outputs.
 fn output(name: &str) -> usize {
@@ -30,7 +33,15 @@ struct Run {
 fn run(mode_name: &str, t_end: f64, tol: f64, sample: f64) -> Run {
     let model = sphere::Model::default();
     // In one mode: a release stops the run (tests/variable_structure.rs follows the switches).
-    let opts = SimOptions { mode: mode(mode_name), t_end, rtol: tol, atol: tol, sample: Some(sample), switch: false, ..Default::default() };
+    let opts = SimOptions {
+        mode: mode(mode_name),
+        t_end,
+        rtol: tol,
+        atol: tol,
+        sample: Some(sample),
+        switch: false,
+        ..Default::default()
+    };
     let mut out = vec![0.0; sphere::INFO.outputs.len()];
     let mut states: Vec<State> = Vec::new();
     let mut e0 = None;
@@ -51,7 +62,12 @@ fn run(mode_name: &str, t_end: f64, tol: f64, sample: f64) -> Run {
             // Linear interpolation of the crossing of vX = 0 between two fine samples.
             let f = a.2[0] / (a.2[0] - b.2[0]);
             let x = a.1[0] + f * (b.1[0] - a.1[0]);
-            let full: Vec<f64> = a.1.iter().chain(&a.2).zip(b.1.iter().chain(&b.2)).map(|(p, q)| p + f * (q - p)).collect();
+            let full: Vec<f64> =
+                a.1.iter()
+                    .chain(&a.2)
+                    .zip(b.1.iter().chain(&b.2))
+                    .map(|(p, q)| p + f * (q - p))
+                    .collect();
             turns.push((a.0 + f * (b.0 - a.0), x, full));
         }
     }
@@ -69,7 +85,9 @@ fn run(mode_name: &str, t_end: f64, tol: f64, sample: f64) -> Run {
 #[test]
 fn initial_state_is_the_papers() {
     let model = sphere::Model::default();
-    let init = mechgen::runtime::consistent_initial_values(&model, mode("S1"), 0.0, &Default::default()).unwrap();
+    let init =
+        mechgen::runtime::consistent_initial_values(&model, mode("S1"), 0.0, &Default::default())
+            .unwrap();
     let (q, u) = (init.q, init.u);
     assert_eq!(q[0], 2.5);
     // On top of both lines: the solution with the larger Z.
@@ -81,7 +99,11 @@ fn initial_state_is_the_papers() {
     // ω0 lies along e12, which points (mostly) along +y, "in the direction OO'".
     let w = [u[3], u[4], u[5]];
     assert!(w[1] < 0.0 && w[1].abs() > w[0].abs() && w[1].abs() > w[2].abs());
-    assert!(init.velocity_change < 1e-12, "the paper's velocities already satisfy S1: {}", init.velocity_change);
+    assert!(
+        init.velocity_change < 1e-12,
+        "the paper's velocities already satisfy S1: {}",
+        init.velocity_change
+    );
 }
 
 /// S1 (8 equations, rank 5) at tight tolerance: energy, constraint residuals, periodicity and
@@ -95,16 +117,29 @@ fn s1_conserves_energy_and_is_periodic() {
     );
     assert_eq!((r.min_rank, r.max_rank), (5, 5));
     assert!(r.max_energy_error_rel < 1e-9, "energy error {:e}", r.max_energy_error_rel);
-    assert!(r.summary_position < 1e-8 && r.summary_velocity < 1e-8, "residuals {:e} {:e}", r.summary_position, r.summary_velocity);
+    assert!(
+        r.summary_position < 1e-8 && r.summary_velocity < 1e-8,
+        "residuals {:e} {:e}",
+        r.summary_position,
+        r.summary_velocity
+    );
     let xs: Vec<f64> = r.turns.iter().map(|t| t.1).collect();
-    println!("S1 turning points (t, X): {:?}", r.turns.iter().map(|t| (t.0, t.1)).collect::<Vec<_>>());
+    println!(
+        "S1 turning points (t, X): {:?}",
+        r.turns.iter().map(|t| (t.0, t.1)).collect::<Vec<_>>()
+    );
     // First stop: just short of X = 0 (on the positive side).
     assert!(xs[0] > 0.0 && xs[0] < 0.3, "{xs:?}");
     // Then the extreme positions (passing below the lines), then the second stop near −0.89.
     let second = xs.iter().copied().filter(|x| x.abs() < 2.0).nth(1).expect("a second stop");
     assert!((second + 0.89).abs() < 0.05 * 0.89, "second stop at {second}, paper −0.89");
     // Periodic: the next stop just short of 0 repeats the first one's state.
-    let again = r.turns.iter().skip(1).find(|t| (t.1 - xs[0]).abs() < 1e-3).expect("the first stop again within 40 s");
+    let again = r
+        .turns
+        .iter()
+        .skip(1)
+        .find(|t| (t.1 - xs[0]).abs() < 1e-3)
+        .expect("the first stop again within 40 s");
     let first = &r.turns[0].2;
     let diff = first.iter().zip(&again.2).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
     assert!(diff < 1e-4, "state at the repeated stop differs by {diff}");
@@ -115,7 +150,12 @@ fn s1_conserves_energy_and_is_periodic() {
 /// `G = A M⁻¹ A'` (relative cutoff); and formula (2.4), `L B⁺ c` with `B = A L^{-T}`, from
 /// nalgebra's SVD — `None` when that SVD does not reconstruct `B`, which happens on this model
 /// (SPEC §4 warns of it: nalgebra issue #1172).
-fn independent_reactions(a: &DMatrix<f64>, b: &DVector<f64>, m: &DMatrix<f64>, f: &DVector<f64>) -> (DVector<f64>, Option<DVector<f64>>) {
+fn independent_reactions(
+    a: &DMatrix<f64>,
+    b: &DVector<f64>,
+    m: &DMatrix<f64>,
+    f: &DVector<f64>,
+) -> (DVector<f64>, Option<DVector<f64>>) {
     let chol = m.clone().cholesky().unwrap();
     let minv = chol.inverse();
     let free = &minv * f;
@@ -135,7 +175,9 @@ fn independent_reactions(a: &DMatrix<f64>, b: &DVector<f64>, m: &DMatrix<f64>, f
     let l = chol.l();
     let bm = a * l.clone().try_inverse().unwrap().transpose();
     let svd = bm.clone().svd(true, true);
-    let recon = svd.u.as_ref().unwrap() * DMatrix::from_diagonal(&svd.singular_values) * svd.v_t.as_ref().unwrap();
+    let recon = svd.u.as_ref().unwrap()
+        * DMatrix::from_diagonal(&svd.singular_values)
+        * svd.v_t.as_ref().unwrap();
     if (&recon - &bm).amax() > 1e-12 * bm.amax() {
         return (from_eigen, None);
     }
@@ -168,7 +210,10 @@ fn s1_reaction_equals_minimum_norm_computation() {
         // And the motion satisfies both (2.1) and (2.2).
         let udot = &rep.udot;
         assert!((&rep.a * udot - &rep.b).amax() < 1e-9 * (1.0 + rep.b.amax()));
-        assert!((&rep.mass * udot - &rep.force - &rep.reaction).amax() < 1e-12 * (1.0 + rep.force.amax()));
+        assert!(
+            (&rep.mass * udot - &rep.force - &rep.reaction).amax()
+                < 1e-12 * (1.0 + rep.force.amax())
+        );
     }
     println!("S1: worst relative difference of A'λ from the minimum-norm computations: {worst:e}; nalgebra SVD failed to reconstruct B at {svd_failures} of {} states", r.states.len());
     assert!(svd_failures < r.states.len() / 2, "(2.4) was checked at most states");
@@ -179,8 +224,24 @@ fn s4_formulas_2_5_and_2_6_agree() {
     let model = sphere::Model::default();
     let r = run("S4", 8.0, 1e-10, 0.25);
     for (t, q, u) in &r.states {
-                let pinv = evaluate_reaction_with(&model, mode("S4"), *t, q, u, &ReactionOptions { method: ReactionMethod::PseudoInverse, ..Default::default() }).unwrap();
-        let full = evaluate_reaction_with(&model, mode("S4"), *t, q, u, &ReactionOptions { method: ReactionMethod::FullRank, ..Default::default() }).unwrap();
+        let pinv = evaluate_reaction_with(
+            &model,
+            mode("S4"),
+            *t,
+            q,
+            u,
+            &ReactionOptions { method: ReactionMethod::PseudoInverse, ..Default::default() },
+        )
+        .unwrap();
+        let full = evaluate_reaction_with(
+            &model,
+            mode("S4"),
+            *t,
+            q,
+            u,
+            &ReactionOptions { method: ReactionMethod::FullRank, ..Default::default() },
+        )
+        .unwrap();
         assert_eq!((full.rows, full.rank), (2, 2));
         let d = (&pinv.reaction - &full.reaction).norm() / full.reaction.norm().max(1.0);
         assert!(d < 1e-12, "t = {t}: (2.5) and (2.6) differ by {d:e}");
@@ -223,18 +284,26 @@ fn reaction_basis_is_the_papers_3_3() {
         let d1 = Vector3::new(beta.cos(), 0.0, beta.sin());
         let rho1 = d1 * d1.dot(&c) - c;
         let rho2 = Vector3::new(q[0], a, 0.0) - c;
-        for (name, free1, free2) in [("S1", true, true), ("S2", true, false), ("S4", false, false)] {
+        for (name, free1, free2) in [("S1", true, true), ("S2", true, false), ("S4", false, false)]
+        {
             let k = mode(name);
             let cols = model.reaction_basis(k, 0.0, &q, &u, &mut h);
             assert_eq!(cols, sphere::INFO.modes[k].reaction_columns);
             let x: Vec<f64> = (0..cols).map(|_| rnd()).collect();
             let hx = h.columns(0, cols) * DVector::from_column_slice(&x);
-            let (r1, rest) = if free1 { (Vector3::new(x[0], x[1], x[2]), &x[3..]) } else { (rho1 * x[0], &x[1..]) };
+            let (r1, rest) = if free1 {
+                (Vector3::new(x[0], x[1], x[2]), &x[3..])
+            } else {
+                (rho1 * x[0], &x[1..])
+            };
             let r2 = if free2 { Vector3::new(rest[0], rest[1], rest[2]) } else { rho2 * rest[0] };
             let force = r1 + r2;
             let torque = rho1.cross(&r1) + rho2.cross(&r2);
             for i in 0..3 {
-                assert!((hx[i] - force[i]).abs() < 1e-12 && (hx[3 + i] - torque[i]).abs() < 1e-12, "{name}: H x = {hx:?}, (3.3) gives {force:?} {torque:?}");
+                assert!(
+                    (hx[i] - force[i]).abs() < 1e-12 && (hx[3 + i] - torque[i]).abs() < 1e-12,
+                    "{name}: H x = {hx:?}, (3.3) gives {force:?} {torque:?}"
+                );
             }
         }
     }

@@ -6,15 +6,20 @@ mod common;
 
 use common::Rng;
 use mechgen::models::{pendulum, sliding_pendulum, sphere_skew_lines};
+use mechgen::runtime::nalgebra::DefaultAllocator;
 use mechgen::runtime::nalgebra::{DMatrix, DVector, Dim, OMatrix, OVector, U1};
 use mechgen::runtime::{
-    consistent_initial_values, simulate, Control, InitOptions, ManifoldProjection, Method, Model, ModelAllocator, ProjectionOptions,
-    ReactionOptions, SimError, SimOptions, Stabilization,
+    consistent_initial_values, simulate, Control, InitOptions, ManifoldProjection, Method, Model,
+    ModelAllocator, ProjectionOptions, ReactionOptions, SimError, SimOptions, Stabilization,
 };
-use mechgen::runtime::nalgebra::DefaultAllocator;
 
 /// Residuals `max |φ|`, `max |r|` of `mode` at `(q, u)`.
-fn residuals<M: Model>(model: &M, mode: usize, q: &OVector<f64, M::Q>, u: &OVector<f64, M::U>) -> (f64, f64)
+fn residuals<M: Model>(
+    model: &M,
+    mode: usize,
+    q: &OVector<f64, M::Q>,
+    u: &OVector<f64, M::U>,
+) -> (f64, f64)
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
@@ -36,8 +41,10 @@ fn null_space(a: DMatrix<f64>) -> DMatrix<f64> {
     let svd = sq.svd(false, true);
     let v_t = svd.v_t.unwrap();
     let smax = svd.singular_values.max();
-    let cols: Vec<DVector<f64>> =
-        (0..n).filter(|&i| svd.singular_values[i] <= 1e-10 * smax).map(|i| v_t.row(i).transpose()).collect();
+    let cols: Vec<DVector<f64>> = (0..n)
+        .filter(|&i| svd.singular_values[i] <= 1e-10 * smax)
+        .map(|i| v_t.row(i).transpose())
+        .collect();
     DMatrix::from_columns(&cols)
 }
 
@@ -50,7 +57,12 @@ where
 {
     let d = model.dims();
     let init = consistent_initial_values(model, mode, 0.0, &InitOptions::default()).unwrap();
-    let mut p = ManifoldProjection::new(model, mode, ProjectionOptions::default(), ReactionOptions::default());
+    let mut p = ManifoldProjection::new(
+        model,
+        mode,
+        ProjectionOptions::default(),
+        ReactionOptions::default(),
+    );
     let mut rng = Rng::new(seed);
     for _ in 0..20 {
         let mut q = init.q.clone();
@@ -115,7 +127,14 @@ fn pendulum_drift(stabilization: Stabilization, periods: f64, rtol: f64) -> (f64
     let model = pendulum::Model::default();
     // θ0 = π/2 and l = 1, g = 9.81: period 2.3678 s.
     let t_end = periods * 2.3678;
-    let opts = SimOptions { t_end, rtol, atol: rtol, stabilization, sample: Some(t_end), ..Default::default() };
+    let opts = SimOptions {
+        t_end,
+        rtol,
+        atol: rtol,
+        stabilization,
+        sample: Some(t_end),
+        ..Default::default()
+    };
     let mut energy = Vec::new();
     let s = simulate(&model, &opts, |t, _, q, u| {
         let mut out = [0.0; 2];
@@ -132,7 +151,8 @@ fn pendulum_drift(stabilization: Stabilization, periods: f64, rtol: f64) -> (f64
 #[test]
 fn projection_holds_the_manifold_where_no_stabilization_drifts() {
     let none = pendulum_drift(Stabilization::None, 100.0, 1e-6);
-    let projection = pendulum_drift(Stabilization::Projection(ProjectionOptions::default()), 100.0, 1e-6);
+    let projection =
+        pendulum_drift(Stabilization::Projection(ProjectionOptions::default()), 100.0, 1e-6);
     let baumgarte = pendulum_drift(Stabilization::baumgarte(10.0), 100.0, 1e-6);
     eprintln!("100 periods, rtol 1e-6: max |φ|, max |r|, |ΔE|/(m g l)");
     eprintln!("  none       {:.2e} {:.2e} {:.2e}", none.0, none.1, none.2);
@@ -146,14 +166,37 @@ fn projection_holds_the_manifold_where_no_stabilization_drifts() {
 #[test]
 fn every_method_and_stabilization_reaches_the_same_state() {
     let model = pendulum::Model::default();
-    let reference = simulate(&model, &SimOptions { t_end: 2.0, rtol: 1e-12, atol: 1e-12, ..Default::default() }, |_, _, _, _| Control::Continue).unwrap();
+    let reference = simulate(
+        &model,
+        &SimOptions { t_end: 2.0, rtol: 1e-12, atol: 1e-12, ..Default::default() },
+        |_, _, _, _| Control::Continue,
+    )
+    .unwrap();
     for method in Method::ALL {
-        for stabilization in [Stabilization::None, Stabilization::baumgarte(5.0), Stabilization::Projection(ProjectionOptions::default())] {
+        for stabilization in [
+            Stabilization::None,
+            Stabilization::baumgarte(5.0),
+            Stabilization::Projection(ProjectionOptions::default()),
+        ] {
             let dt = (method == Method::Rk4).then_some(1e-3);
-            let opts = SimOptions { t_end: 2.0, rtol: 1e-9, atol: 1e-9, dt, method, stabilization, ..Default::default() };
-            let s = simulate(&model, &opts, |_, _, _, _| Control::Continue).unwrap_or_else(|e| panic!("{method} {stabilization}: {e}"));
+            let opts = SimOptions {
+                t_end: 2.0,
+                rtol: 1e-9,
+                atol: 1e-9,
+                dt,
+                method,
+                stabilization,
+                ..Default::default()
+            };
+            let s = simulate(&model, &opts, |_, _, _, _| Control::Continue)
+                .unwrap_or_else(|e| panic!("{method} {stabilization}: {e}"));
             let err = (s.q - reference.q).amax().max((s.u - reference.u).amax());
-            eprintln!("{method:7} {:11} error {err:.1e}, rhs {}, projections {}", stabilization.name(), s.rhs_evals, s.projections);
+            eprintln!(
+                "{method:7} {:11} error {err:.1e}, rhs {}, projections {}",
+                stabilization.name(),
+                s.rhs_evals,
+                s.projections
+            );
             assert!(err < 1e-6, "{method} {stabilization}: error {err:e}");
             assert_eq!(s.method, method);
             assert_eq!(s.projections > 0, matches!(stabilization, Stabilization::Projection(_)));

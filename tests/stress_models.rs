@@ -17,17 +17,28 @@
 mod common;
 
 use common::Rng;
-use mechgen::models::{double_pendulum, double_pendulum_cartesian, four_bar, stiff_spring_pendulum};
+use mechgen::models::{
+    double_pendulum, double_pendulum_cartesian, four_bar, stiff_spring_pendulum,
+};
 use mechgen::runtime::nalgebra::{Matrix4, Vector3, Vector4};
-use mechgen::runtime::{simulate, Control, InitOptions, Model, ModelInfo, ReactionError, ReactionOptions, SimError, SimOptions};
+use mechgen::runtime::{
+    simulate, Control, InitOptions, Model, ModelInfo, ReactionError, ReactionOptions, SimError,
+    SimOptions,
+};
 use std::f64::consts::PI;
 
 fn param(info: &ModelInfo, name: &str) -> usize {
-    info.parameters.iter().position(|p| p.name == name).unwrap_or_else(|| panic!("{}: no parameter {name}", info.name))
+    info.parameters
+        .iter()
+        .position(|p| p.name == name)
+        .unwrap_or_else(|| panic!("{}: no parameter {name}", info.name))
 }
 
 fn output(info: &ModelInfo, name: &str) -> usize {
-    info.outputs.iter().position(|o| *o == name).unwrap_or_else(|| panic!("{}: no output {name}", info.name))
+    info.outputs
+        .iter()
+        .position(|o| *o == name)
+        .unwrap_or_else(|| panic!("{}: no output {name}", info.name))
 }
 
 /// `a − b` wrapped into `(−π, π]`.
@@ -45,7 +56,8 @@ fn angle_diff(a: f64, b: f64) -> f64 {
 
 fn param_set<M: Model>(model: &mut M, values: &[(&str, f64)])
 where
-    mechgen::runtime::nalgebra::DefaultAllocator: mechgen::runtime::ModelAllocator<M::Q, M::U, M::C, M::X>,
+    mechgen::runtime::nalgebra::DefaultAllocator:
+        mechgen::runtime::ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
     for &(name, v) in values {
         model.set_param(param(model.info(), name), v);
@@ -60,7 +72,11 @@ fn stiff_spring_pendulum_mass_and_force_by_hand() {
     let mut model = stiff_spring_pendulum::Model::default();
     let mut rng = Rng::new(31);
     let mut worst = 0.0f64;
-    for &(m1, m2, l2, k, c, g) in &[(1.0, 1.0, 0.5, 1e4, 0.0, 9.81), (0.3, 2.5, 0.8, 1e6, 30.0, 3.0), (1.7, 0.01, 0.2, 1e8, 1e3, 9.81)] {
+    for &(m1, m2, l2, k, c, g) in &[
+        (1.0, 1.0, 0.5, 1e4, 0.0, 9.81),
+        (0.3, 2.5, 0.8, 1e6, 30.0, 3.0),
+        (1.7, 0.01, 0.2, 1e8, 1e3, 9.81),
+    ] {
         for (name, v) in [("m1", m1), ("m2", m2), ("l2", l2), ("k", k), ("c", c), ("g", g)] {
             model.set_param(param(info, name), v);
         }
@@ -87,9 +103,20 @@ fn stiff_spring_pendulum_mass_and_force_by_hand() {
             // The outputs: energy and stretch.
             let mut out = [0.0f64; 2];
             model.outputs(0.0, &q, &u, &mut out);
-            let e = 0.5 * m1 * (u[0] * u[0] + u[1] * u[1]) + 0.5 * m2 * (u[2] * u[2] + u[3] * u[3]) + m1 * g * q[1] + m2 * g * q[3] + 0.5 * k * (len - l2).powi(2);
-            assert!((out[output(info, "energy")] - e).abs() <= 1e-14 * e.abs().max(1.0), "energy {} vs {e}", out[output(info, "energy")]);
-            assert!((out[output(info, "stretch")] - (len - l2)).abs() <= 1e-15 * len.max(1.0), "stretch");
+            let e = 0.5 * m1 * (u[0] * u[0] + u[1] * u[1])
+                + 0.5 * m2 * (u[2] * u[2] + u[3] * u[3])
+                + m1 * g * q[1]
+                + m2 * g * q[3]
+                + 0.5 * k * (len - l2).powi(2);
+            assert!(
+                (out[output(info, "energy")] - e).abs() <= 1e-14 * e.abs().max(1.0),
+                "energy {} vs {e}",
+                out[output(info, "energy")]
+            );
+            assert!(
+                (out[output(info, "stretch")] - (len - l2)).abs() <= 1e-15 * len.max(1.0),
+                "stretch"
+            );
         }
     }
     eprintln!("stiff_spring_pendulum: largest |F − F_hand| / max|F_hand| = {worst:e}");
@@ -109,13 +136,19 @@ fn stiff_spring_pendulum_conserves_energy_and_keeps_the_rod() {
     let (ie, is) = (output(info, "energy"), output(info, "stretch"));
     let opts = SimOptions { t_end: 3.0, rtol: 1e-12, atol: 1e-12, ..Default::default() };
     let mut out = [0.0f64; 2];
-    let (mut e0, mut de, mut max_stretch, mut min_stretch, mut rod) = (None, 0.0f64, f64::MIN, f64::MAX, 0.0f64);
+    let (mut e0, mut de, mut max_stretch, mut min_stretch, mut rod) =
+        (None, 0.0f64, f64::MIN, f64::MAX, 0.0f64);
     let s = simulate(&model, &opts, |t, _, q, u| {
         model.outputs(t, q, u, &mut out);
         let e = *e0.get_or_insert(out[ie]);
         de = de.max((out[ie] - e).abs());
         if t == 0.0 {
-            assert!((out[is] - t0 / k).abs() < 1e-12, "initial stretch {} vs T0 / k = {}", out[is], t0 / k);
+            assert!(
+                (out[is] - t0 / k).abs() < 1e-12,
+                "initial stretch {} vs T0 / k = {}",
+                out[is],
+                t0 / k
+            );
         }
         max_stretch = max_stretch.max(out[is]);
         min_stretch = min_stretch.min(out[is]);
@@ -143,7 +176,10 @@ fn stiff_spring_pendulum_conserves_energy_and_keeps_the_rod() {
     // Stiff: the spring stretches by a few m2 g / k (tension up to a few m2 g), never by l2; and
     // started on the slow motion it never goes slack (the fast mode's amplitude stays well below
     // the smallest quasi-static stretch, ≈ 1e-4).
-    assert!(max_stretch < 10.0 * m2 * g / k && min_stretch > 0.0, "stretch [{min_stretch}, {max_stretch}]");
+    assert!(
+        max_stretch < 10.0 * m2 * g / k && min_stretch > 0.0,
+        "stretch [{min_stretch}, {max_stretch}]"
+    );
 }
 
 /// As `k` grows the spring becomes a rigid rod: the motion tends to that of the rigid double
@@ -152,9 +188,18 @@ fn stiff_spring_pendulum_conserves_energy_and_keeps_the_rod() {
 /// ~ m2 g / k instead, which shrinks like 1/k too, so this checks the limit, not the start.
 #[test]
 fn stiff_spring_pendulum_tends_to_the_rigid_double_pendulum() {
-    let opts = SimOptions { t_end: 2.0, rtol: 1e-11, atol: 1e-12, sample: Some(0.01), ..Default::default() };
+    let opts = SimOptions {
+        t_end: 2.0,
+        rtol: 1e-11,
+        atol: 1e-12,
+        sample: Some(0.01),
+        ..Default::default()
+    };
     let mut rigid = double_pendulum_cartesian::Model::default();
-    param_set(&mut rigid, &[("m1", 1.0), ("m2", 1.0), ("l1", 1.0), ("l2", 0.5), ("th1_0", 1.0), ("th2_0", 0.0)]);
+    param_set(
+        &mut rigid,
+        &[("m1", 1.0), ("m2", 1.0), ("l1", 1.0), ("l2", 0.5), ("th1_0", 1.0), ("th2_0", 0.0)],
+    );
     let (reference, _) = cartesian_states(&rigid, &opts);
     let mut diffs = Vec::new();
     for k in [1e4, 1e6] {
@@ -172,7 +217,10 @@ fn stiff_spring_pendulum_tends_to_the_rigid_double_pendulum() {
             (qa - qb).amax()
         });
         let d = d.fold(0.0f64, f64::max);
-        eprintln!("stiff_spring_pendulum k = {k:e}, 2 s: {} steps; max |q − q_rigid| = {d:e}", s.steps);
+        eprintln!(
+            "stiff_spring_pendulum k = {k:e}, 2 s: {} steps; max |q − q_rigid| = {d:e}",
+            s.steps
+        );
         diffs.push(d);
     }
     // Measured: 2.09e-2 (k = 1e4), 2.07e-4 (k = 1e6): a factor 101 for 100 in k.
@@ -184,7 +232,10 @@ fn stiff_spring_pendulum_tends_to_the_rigid_double_pendulum() {
 // double_pendulum_cartesian
 
 /// Samples `(t, th1, th2)` of the Cartesian model (outputs) under `opts`.
-fn cartesian_angles(model: &double_pendulum_cartesian::Model, opts: &SimOptions) -> (Vec<(f64, f64, f64)>, usize) {
+fn cartesian_angles(
+    model: &double_pendulum_cartesian::Model,
+    opts: &SimOptions,
+) -> (Vec<(f64, f64, f64)>, usize) {
     let info = &double_pendulum_cartesian::INFO;
     let (i1, i2) = (output(info, "th1"), output(info, "th2"));
     let mut out = vec![0.0f64; info.outputs.len()];
@@ -202,7 +253,13 @@ fn cartesian_angles(model: &double_pendulum_cartesian::Model, opts: &SimOptions)
 /// same system, so they agree to the integration error.
 #[test]
 fn double_pendulum_cartesian_moves_like_the_angle_form() {
-    let opts = SimOptions { t_end: 5.0, rtol: 1e-11, atol: 1e-11, sample: Some(0.01), ..Default::default() };
+    let opts = SimOptions {
+        t_end: 5.0,
+        rtol: 1e-11,
+        atol: 1e-11,
+        sample: Some(0.01),
+        ..Default::default()
+    };
     let angles = double_pendulum::Model::default();
     let mut a = Vec::new();
     simulate(&angles, &opts, |t, _, q, _| {
@@ -231,7 +288,13 @@ fn double_pendulum_cartesian_conserves_energy() {
     let info = &double_pendulum_cartesian::INFO;
     let model = double_pendulum_cartesian::Model::default();
     let ie = output(info, "energy");
-    let opts = SimOptions { t_end: 20.0, rtol: 1e-12, atol: 1e-12, sample: Some(0.01), ..Default::default() };
+    let opts = SimOptions {
+        t_end: 20.0,
+        rtol: 1e-12,
+        atol: 1e-12,
+        sample: Some(0.01),
+        ..Default::default()
+    };
     let mut out = vec![0.0f64; info.outputs.len()];
     let (mut e0, mut de) = (None, 0.0f64);
     let s = simulate(&model, &opts, |t, _, q, u| {
@@ -251,14 +314,21 @@ fn double_pendulum_cartesian_conserves_energy() {
     assert!((e0 - e_angles).abs() < 1e-13, "E0 = {e0} vs {e_angles}");
     // Measured: |ΔE| 7.4e-10, |φ| 5.0e-11, |φ̇| 5.8e-12.
     assert!(de < 5e-9, "energy drift {de:e}");
-    assert!(s.max_constraint_residual.position < 1e-9 && s.max_constraint_residual.velocity < 1e-9, "{:?}", s.max_constraint_residual);
+    assert!(
+        s.max_constraint_residual.position < 1e-9 && s.max_constraint_residual.velocity < 1e-9,
+        "{:?}",
+        s.max_constraint_residual
+    );
 }
 
 /// A sampled state `(t, q, u)` of a model with four coordinates and velocities.
 type State4 = (f64, Vector4<f64>, Vector4<f64>);
 
 /// Sampled `(t, q, u)` of the Cartesian model, and its step count.
-fn cartesian_states(model: &double_pendulum_cartesian::Model, opts: &SimOptions) -> (Vec<State4>, usize) {
+fn cartesian_states(
+    model: &double_pendulum_cartesian::Model,
+    opts: &SimOptions,
+) -> (Vec<State4>, usize) {
     let mut v = Vec::new();
     let s = simulate(model, opts, |t, _, q, u| {
         v.push((t, *q, *u));
@@ -272,7 +342,13 @@ fn cartesian_states(model: &double_pendulum_cartesian::Model, opts: &SimOptions)
 #[test]
 fn double_pendulum_cartesian_mass_scaling_leaves_the_motion_unchanged() {
     let info = &double_pendulum_cartesian::INFO;
-    let opts = SimOptions { t_end: 5.0, rtol: 1e-11, atol: 1e-11, sample: Some(0.01), ..Default::default() };
+    let opts = SimOptions {
+        t_end: 5.0,
+        rtol: 1e-11,
+        atol: 1e-11,
+        sample: Some(0.01),
+        ..Default::default()
+    };
     let (base, base_steps) = cartesian_states(&double_pendulum_cartesian::Model::default(), &opts);
     let vmax = base.iter().fold(0.0f64, |m, (_, _, u)| m.max(u.amax()));
     for s in [1e-6, 1e6] {
@@ -316,7 +392,11 @@ fn double_pendulum_cartesian_length_scaling_leaves_the_angles_unchanged() {
             atol: 0.0,
             dt: Some(1e-3 * ts),
             sample: Some(0.01 * ts),
-            init: InitOptions { position_tol: 1e-10 * s, velocity_tol: 1e-10 * ts, ..Default::default() },
+            init: InitOptions {
+                position_tol: 1e-10 * s,
+                velocity_tol: 1e-10 * ts,
+                ..Default::default()
+            },
             ..Default::default()
         };
         cartesian_angles(&model, &opts)
@@ -398,7 +478,8 @@ fn run_four_bar(
             r.min_gram = out[ig];
             r.th1_at_min_gram = q[0];
         }
-        r.off_branch = r.off_branch.max(angle_diff(q[1], 0.0).abs()).max(angle_diff(q[2], q[0]).abs());
+        r.off_branch =
+            r.off_branch.max(angle_diff(q[1], 0.0).abs()).max(angle_diff(q[2], q[0]).abs());
         r.off_branch_velocity = r.off_branch_velocity.max(u[1].abs()).max((u[2] - u[0]).abs());
         if r.departure.is_none() && r.off_branch_velocity > 1e-2 {
             r.departure = Some((t, q[0], out[ig]));
@@ -418,7 +499,8 @@ fn four_bar_starts_on_the_parallelogram_branch() {
     let mut model = four_bar::Model::default();
     let (th, w0) = (1.0f64, 6.0);
     model.set_param(param(info, "w0"), w0);
-    let init = mechgen::runtime::consistent_initial_values(&model, 0, 0.0, &InitOptions::default()).unwrap();
+    let init = mechgen::runtime::consistent_initial_values(&model, 0, 0.0, &InitOptions::default())
+        .unwrap();
     assert_eq!(init.q, Vector3::new(th, 0.0, th));
     assert_eq!(init.u, Vector3::new(w0, 0.0, w0));
     assert_eq!((init.position_iterations, init.velocity_iterations), (0, 0));
@@ -426,7 +508,11 @@ fn four_bar_starts_on_the_parallelogram_branch() {
     model.outputs(0.0, &init.q, &init.u, &mut out);
     let (inertia, k) = (1.0 / 3.0 + 1.0 / 3.0 + 1.0, 0.5 + 1.0 + 0.5);
     let e = inertia * w0 * w0 / 2.0 + 9.81 * k * th.sin();
-    assert!((out[output(info, "energy")] - e).abs() < 1e-12, "energy {} vs {e}", out[output(info, "energy")]);
+    assert!(
+        (out[output(info, "energy")] - e).abs() < 1e-12,
+        "energy {} vs {e}",
+        out[output(info, "energy")]
+    );
     // Full turns: the kinetic energy left at the top (th1 = π/2) is positive, for w0 = 6 and
     // for the default w0 = 2.1.
     for w in [w0, 2.1] {
@@ -445,10 +531,16 @@ fn four_bar_starts_on_the_parallelogram_branch() {
         let g12: f64 = j[0].iter().zip(&j[1]).map(|(x, y)| x * y).sum();
         let det = g11 * g22 - g12 * g12;
         let got = out[output(info, "gram_det")];
-        assert!((got - det).abs() < 1e-12 && (got - 8.0 * s * s).abs() < 1e-12, "gram_det at θ = {theta}: {got} vs {det}, 8 sin²θ");
+        assert!(
+            (got - det).abs() < 1e-12 && (got - 8.0 * s * s).abs() < 1e-12,
+            "gram_det at θ = {theta}: {got} vs {det}, 8 sin²θ"
+        );
     }
     model.outputs(0.0, &Vector3::new(PI, 0.0, PI), &init.u, &mut out);
-    assert!(out[output(info, "gram_det")].abs() < 1e-28, "rank 1 at the folded collinear configuration");
+    assert!(
+        out[output(info, "gram_det")].abs() < 1e-28,
+        "rank 1 at the folded collinear configuration"
+    );
 }
 
 /// The checks the four-bar linkage should pass: through at least four collinear passages the
@@ -523,28 +615,48 @@ fn four_bar_leaves_the_parallelogram_branch_or_stops_at_the_first_collinear_pass
          off branch {:e} (position) {:e} (velocity), velocity left the branch at {:?} (t, th1, gram_det)",
         r.passages, r.min_gram, r.th1_at_min_gram, r.de, r.e0, r.off_branch, r.off_branch_velocity, r.departure
     );
-    assert!(r.min_gram < 1e-10, "min gram_det {:e}: the run did not get near the collinear configuration", r.min_gram);
+    assert!(
+        r.min_gram < 1e-10,
+        "min gram_det {:e}: the run did not get near the collinear configuration",
+        r.min_gram
+    );
     match &result {
         Err(err) => {
             // (a): stops at the first passage, rank 1.
             eprintln!("  (a) stopped: {err}");
-            let SimError::Reaction { error: ReactionError::Inconsistent { relative, rank, rows, .. }, at } = err else {
+            let SimError::Reaction {
+                error: ReactionError::Inconsistent { relative, rank, rows, .. },
+                at,
+            } = err
+            else {
                 panic!("expected an inconsistent reaction, got: {err}");
             };
             assert_eq!((*rank, *rows), (1, 2), "{err}");
             assert!(*relative > 1e3 * 1e-10, "{err}");
             let th1 = at.q.iter().find(|(n, _)| n == "th1").unwrap().1;
-            assert!(r.passages == 0 && at.t < 0.5 && (th1 - PI).abs() < 1e-5, "stopped at t = {}, th1 = {th1}", at.t);
+            assert!(
+                r.passages == 0 && at.t < 0.5 && (th1 - PI).abs() < 1e-5,
+                "stopped at t = {}, th1 = {th1}",
+                at.t
+            );
             // Energy and position fine up to there; the velocity off the branch by far more than rtol.
             assert!(r.de < 1e-8 * r.e0, "energy drift {:e}", r.de);
             assert!(r.off_branch < 1e-9, "position off the branch {:e}", r.off_branch);
-            assert!(r.off_branch_velocity > 1e-6, "velocity off the branch only {:e}", r.off_branch_velocity);
+            assert!(
+                r.off_branch_velocity > 1e-6,
+                "velocity off the branch only {:e}",
+                r.off_branch_velocity
+            );
         }
         Ok(s) => {
             // (b): runs through, on another branch after the first passage.
             eprintln!(
                 "  (b) completed: rank {}..{}, max |Gλ − c| = {:e} ({:e} relative), max |φ| = {:e}",
-                s.min_rank, s.max_rank, s.max_consistency_residual, s.max_consistency_residual_rel, s.max_constraint_residual.position
+                s.min_rank,
+                s.max_rank,
+                s.max_consistency_residual,
+                s.max_consistency_residual_rel,
+                s.max_constraint_residual.position
             );
             assert!(r.passages >= 4, "{} passages", r.passages);
             let Some((t, th1, _)) = r.departure else {
@@ -577,7 +689,9 @@ fn four_bar_leaves_the_parallelogram_branch_or_stops_at_the_first_collinear_pass
 fn four_bar_without_a_rank_threshold_leaves_the_parallelogram_branch() {
     let reaction = ReactionOptions { rank_tol_rel: 0.0, ..Default::default() };
     let (r, result) = run_four_bar(6.0, 4.0, 1e-10, reaction);
-    let s = result.unwrap_or_else(|e| panic!("four_bar with rank_tol_rel = 0 failed after {} passages: {e}", r.passages));
+    let s = result.unwrap_or_else(|e| {
+        panic!("four_bar with rank_tol_rel = 0 failed after {} passages: {e}", r.passages)
+    });
     eprintln!(
         "four_bar, rank_tol_rel = 0, rtol 1e-10: {} passages, {} steps, rank {}..{}, max |Gλ − c| = {:e} ({:e} relative), \
          max |φ| = {:e}, max |ΔE| = {:e} (E0 = {}), min gram_det {:e} (th1 = {}), left the branch at {:?} (t, th1, gram_det), \
@@ -603,7 +717,8 @@ fn four_bar_without_a_rank_threshold_leaves_the_parallelogram_branch() {
     assert!(s.max_constraint_residual.position < 1e-8, "{:?}", s.max_constraint_residual);
     assert!(r.de < 1e-3 * r.e0, "energy drift {:e}", r.de);
     // It leaves the branch, and it does so at the first collinear passage.
-    let (t, th1, _) = r.departure.expect("the motion stays on the parallelogram branch: update this test");
+    let (t, th1, _) =
+        r.departure.expect("the motion stays on the parallelogram branch: update this test");
     assert!(t < 0.5 && (th1 - PI).abs() < 1e-2, "left the branch at t = {t}, th1 = {th1}");
     assert!(r.off_branch > 0.1, "off branch {:e}", r.off_branch);
 }

@@ -3,13 +3,22 @@
 
 use mechgen::models::{disk_on_circle, particle_on_circle, sphere_skew_lines as sphere};
 use mechgen::runtime::nalgebra::Vector3;
-use mechgen::runtime::{evaluate_forces, simulate, Control, EventKind, Model, ModelInfo, SimOptions, Summary};
+use mechgen::runtime::{
+    evaluate_forces, simulate, Control, EventKind, Model, ModelInfo, SimOptions, Summary,
+};
 
 fn run<M: Model>(model: &M, mode: &str, t_end: f64, tol: f64) -> Summary<M>
 where
-    mechgen::runtime::nalgebra::DefaultAllocator: mechgen::runtime::ModelAllocator<M::Q, M::U, M::C, M::X>,
+    mechgen::runtime::nalgebra::DefaultAllocator:
+        mechgen::runtime::ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
-    let opts = SimOptions { mode: model.info().mode_index(mode).unwrap(), t_end, rtol: tol, atol: tol, ..Default::default() };
+    let opts = SimOptions {
+        mode: model.info().mode_index(mode).unwrap(),
+        t_end,
+        rtol: tol,
+        atol: tol,
+        ..Default::default()
+    };
     simulate(model, &opts, |_, _, _, _| Control::Continue).unwrap_or_else(|e| panic!("{e}"))
 }
 
@@ -23,7 +32,14 @@ fn s1_reactions_are_indeterminate_along_c1c2() {
     let model = sphere::Model::default();
     let s1 = sphere::INFO.mode_index("S1").unwrap();
     let mut states = Vec::new();
-    let opts = SimOptions { mode: s1, t_end: 10.0, rtol: 1e-11, atol: 1e-11, sample: Some(0.5), ..Default::default() };
+    let opts = SimOptions {
+        mode: s1,
+        t_end: 10.0,
+        rtol: 1e-11,
+        atol: 1e-11,
+        sample: Some(0.5),
+        ..Default::default()
+    };
     let summary = simulate(&model, &opts, |t, _, q, u| {
         states.push((t, *q, *u));
         Control::Continue
@@ -53,10 +69,18 @@ fn s1_reactions_are_indeterminate_along_c1c2() {
 
 /// The gap of line 1 along `mode` from `(t, q, u)` for `span` seconds, by a plain RK4 loop in the
 /// test (independent of the runtime's integrators): its smallest value.
-fn min_gap_line1(model: &sphere::Model, mode: &str, t: f64, q: &[f64], u: &[f64], span: f64) -> f64 {
+fn min_gap_line1(
+    model: &sphere::Model,
+    mode: &str,
+    t: f64,
+    q: &[f64],
+    u: &[f64],
+    span: f64,
+) -> f64 {
     use mechgen::runtime::nalgebra::SVector;
     use mechgen::runtime::{ModeRhs, ReactionOptions};
-    let mut rhs = ModeRhs::new(model, sphere::INFO.mode_index(mode).unwrap(), ReactionOptions::default());
+    let mut rhs =
+        ModeRhs::new(model, sphere::INFO.mode_index(mode).unwrap(), ReactionOptions::default());
     let mut x = SVector::<f64, 9>::from_iterator(q.iter().chain(u).copied());
     let f = |rhs: &mut ModeRhs<'_, sphere::Model>, t: f64, x: &SVector<f64, 9>| {
         let mut d = SVector::<f64, 9>::zeros();
@@ -90,12 +114,22 @@ fn s2_loses_line_one_first_and_continues_on_line_two() {
     let model = sphere::Model::default();
     let s = run(&model, "S2", 6.0, 1e-10);
     let mode = |name: &str| sphere::INFO.mode_index(name).unwrap();
-    println!("S2 events: {:?}", s.events.iter().map(|e| (e.t, e.kind, e.name, sphere::INFO.modes[e.to_mode].name, e.q[0])).collect::<Vec<_>>());
+    println!(
+        "S2 events: {:?}",
+        s.events
+            .iter()
+            .map(|e| (e.t, e.kind, e.name, sphere::INFO.modes[e.to_mode].name, e.q[0]))
+            .collect::<Vec<_>>()
+    );
     assert_eq!(s.events.len(), 3, "{:?}", s.events);
     assert!(s.stopped_early.is_none(), "reaches t_end: {:?}", s.stopped_early);
     let (first, second, third) = (&s.events[0], &s.events[1], &s.events[2]);
     assert_eq!((first.kind, first.name, first.reaction), (EventKind::Release, "line1", Some("R1")));
-    assert_eq!((first.from_mode, first.to_mode), (mode("S2"), mode("S4")), "rolling on line 1 turns into sliding");
+    assert_eq!(
+        (first.from_mode, first.to_mode),
+        (mode("S2"), mode("S4")),
+        "rolling on line 1 turns into sliding"
+    );
     // At the release ρ1·R1 = 0 while μ2 < 0 (line 2 still pushes).
     let q = mechgen::runtime::nalgebra::SVector::<f64, 3>::from_column_slice(&first.q);
     let u = mechgen::runtime::nalgebra::SVector::<f64, 6>::from_column_slice(&first.u);
@@ -109,13 +143,23 @@ fn s2_loses_line_one_first_and_continues_on_line_two() {
     assert!(through < -5e-4, "the gap of line 1 without the contact: min {through}");
     // In S4 both lines push.
     let f4 = evaluate_forces(&model, mode("S4"), first.t, &q, &u).unwrap();
-    assert!(f4.determinate && f4.conditions.iter().all(|c| c.value > 0.0), "S4 admissible: {:?}", f4.conditions);
+    assert!(
+        f4.determinate && f4.conditions.iter().all(|c| c.value > 0.0),
+        "S4 admissible: {:?}",
+        f4.conditions
+    );
     // Line 1 released from S4 (μ1 = 0, no friction to lose): its gap opens.
-    assert_eq!((second.kind, second.name, second.reaction), (EventKind::Release, "line1", Some("mu1")));
+    assert_eq!(
+        (second.kind, second.name, second.reaction),
+        (EventKind::Release, "line1", Some("mu1"))
+    );
     assert_eq!((second.from_mode, second.to_mode), (mode("S4"), mode("touch2")));
     let opens = min_gap_line1(&model, "touch2", second.t, &second.q, &second.u, 0.1);
     assert!(opens > -1e-9, "after the release from S4 the gap of line 1 opens: min {opens}");
-    assert_eq!((third.kind, third.name, third.from_mode, third.to_mode), (EventKind::Release, "line2", mode("touch2"), mode("free")));
+    assert_eq!(
+        (third.kind, third.name, third.from_mode, third.to_mode),
+        (EventKind::Release, "line2", mode("touch2"), mode("free"))
+    );
 }
 
 /// S4: the contact with line 1 is lost at a larger X than in S2.
@@ -125,7 +169,10 @@ fn s4_loses_line_one_at_a_larger_x_than_s2() {
     let s2 = run(&model, "S2", 6.0, 1e-10);
     let s4 = run(&model, "S4", 6.0, 1e-10);
     let (x2, x4) = (s2.events[0].q[0], s4.events[0].q[0]);
-    println!("line 1 lost at X = {x2} (S2, t = {}), X = {x4} (S4, t = {})", s2.events[0].t, s4.events[0].t);
+    println!(
+        "line 1 lost at X = {x2} (S2, t = {}), X = {x4} (S4, t = {})",
+        s2.events[0].t, s4.events[0].t
+    );
     assert_eq!((s4.events[0].name, s4.events[0].reaction), ("line1", Some("mu1")));
     assert!(x4 > x2, "S4 {x4} vs S2 {x2}");
 }
@@ -160,7 +207,10 @@ fn particle_leaves_the_circle_at_cos_two_thirds() {
         assert_eq!((e.kind, e.name), (EventKind::Release, "circle"));
         let cos = e.q[1] / e.q[0].hypot(e.q[1]);
         let exact = (2.0 + v0 * v0 / 9.81) / 3.0;
-        println!("particle, v0 = {v0}: leaves at cos θ = {cos:.12} (exact {exact:.12}), t = {}", e.t);
+        println!(
+            "particle, v0 = {v0}: leaves at cos θ = {cos:.12} (exact {exact:.12}), t = {}",
+            e.t
+        );
         assert!((cos - exact).abs() < 1e-8, "v0 = {v0}: cos θ = {cos}, exact {exact}");
         assert_eq!(model.info().modes[s.final_mode].name, "free");
     }
@@ -199,17 +249,37 @@ fn releases_over_a_sweep_of_g_reach_t_end_with_the_tight_tolerance_events() {
             model.set_param(g_index, g);
             let mode_index = sphere::INFO.mode_index(mode).unwrap();
             let runs = [(1e-8, 1e-10), (1e-11, 1e-13)].map(|(rtol, atol)| {
-                let opts = SimOptions { mode: mode_index, t_end: 10.0, rtol, atol, ..Default::default() };
-                simulate(&model, &opts, |_, _, _, _| Control::Continue).unwrap_or_else(|e| panic!("{mode}, g = {g}, rtol {rtol:e}: {e}"))
+                let opts =
+                    SimOptions { mode: mode_index, t_end: 10.0, rtol, atol, ..Default::default() };
+                simulate(&model, &opts, |_, _, _, _| Control::Continue)
+                    .unwrap_or_else(|e| panic!("{mode}, g = {g}, rtol {rtol:e}: {e}"))
             });
             for (s, what) in runs.iter().zip(["default", "tight"]) {
-                assert!(s.stopped_early.is_none() && s.t == 10.0, "{mode}, g = {g}, {what}: stopped {:?}", s.stopped_early);
-                assert!(s.events.iter().all(|e| e.kind != EventKind::Contact), "{mode}, g = {g}, {what}: {:?}", s.events);
-                assert!(s.invariants.iter().all(|i| i.ok), "{mode}, g = {g}, {what}: {:?}", s.invariants);
+                assert!(
+                    s.stopped_early.is_none() && s.t == 10.0,
+                    "{mode}, g = {g}, {what}: stopped {:?}",
+                    s.stopped_early
+                );
+                assert!(
+                    s.events.iter().all(|e| e.kind != EventKind::Contact),
+                    "{mode}, g = {g}, {what}: {:?}",
+                    s.events
+                );
+                assert!(
+                    s.invariants.iter().all(|i| i.ok),
+                    "{mode}, g = {g}, {what}: {:?}",
+                    s.invariants
+                );
             }
             let (a, b) = (&runs[0].events, &runs[1].events);
-            let seq = |e: &[mechgen::runtime::Event]| e.iter().map(|e| (e.kind, e.name, e.from_mode, e.to_mode)).collect::<Vec<_>>();
-            assert_eq!(seq(a), seq(b), "{mode}, g = {g}: the events at default and at tight tolerances");
+            let seq = |e: &[mechgen::runtime::Event]| {
+                e.iter().map(|e| (e.kind, e.name, e.from_mode, e.to_mode)).collect::<Vec<_>>()
+            };
+            assert_eq!(
+                seq(a),
+                seq(b),
+                "{mode}, g = {g}: the events at default and at tight tolerances"
+            );
             for (ea, eb) in a.iter().zip(b) {
                 worst = worst.max((ea.t - eb.t).abs());
             }

@@ -60,11 +60,16 @@ fn main() {
 
     let scratch = target_dir().join("nlink_scaling");
     let runtime = Path::new(env!("CARGO_MANIFEST_DIR")).join("../runtime");
-    let runtime = runtime.canonicalize().unwrap_or_else(|e| fail(&format!("{}: {e}", runtime.display())));
+    let runtime =
+        runtime.canonicalize().unwrap_or_else(|e| fail(&format!("{}: {e}", runtime.display())));
     let lock = Path::new(env!("CARGO_MANIFEST_DIR")).join("../Cargo.lock");
     let shared_target = scratch.join("target");
     if rustc {
-        println!("scratch crates in {}, shared target dir {}", scratch.display(), shared_target.display());
+        println!(
+            "scratch crates in {}, shared target dir {}",
+            scratch.display(),
+            shared_target.display()
+        );
         // nalgebra and the runtime, once, through an empty crate with the same dependency.
         let deps = scratch_crate(&scratch, "deps", "", &runtime, &lock);
         let (cmd, shown) = build_command(&deps, &shared_target);
@@ -80,20 +85,31 @@ fn main() {
         let (mut derive_s, mut emit_s) = (f64::INFINITY, f64::INFINITY);
         let mut report = None;
         for _ in 0..REPEATS {
-            let r = mechgen_codegen::check_model(&path, &text).unwrap_or_else(|e| fail(&e.to_string()));
+            let r =
+                mechgen_codegen::check_model(&path, &text).unwrap_or_else(|e| fail(&e.to_string()));
             derive_s = derive_s.min(r.parse_seconds + r.derive_seconds);
             emit_s = emit_s.min(r.emit_seconds);
             report = Some(r);
         }
         let report = report.expect("at least one run");
-        let mut row = Row { n, derive_s, emit_s, lines: report.generated_lines, ops: report.ops_emitted, graph_nodes: report.graph_nodes, rustc_s: None };
+        let mut row = Row {
+            n,
+            derive_s,
+            emit_s,
+            lines: report.generated_lines,
+            ops: report.ops_emitted,
+            graph_nodes: report.graph_nodes,
+            rustc_s: None,
+        };
         println!(
             "nlink_{n}: derive {:.4} s, emit {:.4} s, {} lines, {} ops, {} graph nodes",
             row.derive_s, row.emit_s, row.lines, row.ops, row.graph_nodes
         );
         if rustc {
-            let generated = mechgen_codegen::generate(&path, &text).unwrap_or_else(|e| fail(&e.to_string()));
-            let dir = scratch_crate(&scratch, &format!("nlink_{n}"), &generated.source, &runtime, &lock);
+            let generated =
+                mechgen_codegen::generate(&path, &text).unwrap_or_else(|e| fail(&e.to_string()));
+            let dir =
+                scratch_crate(&scratch, &format!("nlink_{n}"), &generated.source, &runtime, &lock);
             // A fresh mtime: cargo rebuilds this crate (and only this one) even if it is unchanged.
             let lib = dir.join("src/lib.rs");
             std::fs::File::options()
@@ -142,7 +158,11 @@ fn seconds(s: f64) -> String {
 /// else `$CARGO_TARGET_DIR`, else `target/` beside the workspace manifest.
 fn target_dir() -> PathBuf {
     if let Ok(exe) = std::env::current_exe() {
-        if let Some(t) = exe.ancestors().nth(3).filter(|t| exe.parent().is_some_and(|p| p.ends_with("examples")) && t.is_dir()) {
+        if let Some(t) = exe
+            .ancestors()
+            .nth(3)
+            .filter(|t| exe.parent().is_some_and(|p| p.ends_with("examples")) && t.is_dir())
+        {
             return t.to_path_buf();
         }
     }
@@ -174,7 +194,10 @@ fn scratch_crate(scratch: &Path, name: &str, source: &str, runtime: &Path, lock:
     let dest = dir.join("Cargo.lock");
     if !dest.exists() {
         if let Err(e) = std::fs::copy(lock, &dest) {
-            eprintln!("note: {} not copied ({e}); cargo resolves the dependencies afresh", lock.display());
+            eprintln!(
+                "note: {} not copied ({e}); cargo resolves the dependencies afresh",
+                lock.display()
+            );
         }
     }
     dir
@@ -184,12 +207,20 @@ fn scratch_crate(scratch: &Path, name: &str, source: &str, runtime: &Path, lock:
 fn build_command(dir: &Path, target: &Path) -> (Command, String) {
     let manifest = dir.join("Cargo.toml");
     let mut cmd = Command::new(std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into()));
-    cmd.args(["build", "--release", "--quiet", "--manifest-path"]).arg(&manifest).arg("--target-dir").arg(target);
+    cmd.args(["build", "--release", "--quiet", "--manifest-path"])
+        .arg(&manifest)
+        .arg("--target-dir")
+        .arg(target);
     // Not inherited from `cargo run`: the scratch crates use their own release profile.
-    for var in ["CARGO_TARGET_DIR", "RUSTFLAGS", "CARGO_ENCODED_RUSTFLAGS", "CARGO_BUILD_RUSTFLAGS"] {
+    for var in ["CARGO_TARGET_DIR", "RUSTFLAGS", "CARGO_ENCODED_RUSTFLAGS", "CARGO_BUILD_RUSTFLAGS"]
+    {
         cmd.env_remove(var);
     }
-    let shown = format!("cargo build --release --manifest-path {} --target-dir {}", manifest.display(), target.display());
+    let shown = format!(
+        "cargo build --release --manifest-path {} --target-dir {}",
+        manifest.display(),
+        target.display()
+    );
     (cmd, shown)
 }
 

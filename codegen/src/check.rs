@@ -7,7 +7,10 @@
 //! `mechgen check` prints.
 
 use mechgen_runtime::nalgebra::{Cholesky, DMatrix, DVector};
-use mechgen_runtime::{consistent_initial_values, ForceOptions, ForceSolver, InitError, Model, ReactionError, ReactionOptions, ReactionSolver};
+use mechgen_runtime::{
+    consistent_initial_values, ForceOptions, ForceSolver, InitError, Model, ReactionError,
+    ReactionOptions, ReactionSolver,
+};
 
 use crate::derive::Derived;
 use crate::diag::Diagnostic;
@@ -49,10 +52,18 @@ pub struct InitialChecks {
 pub fn initial_state(def: &ModelDef, derived: &Derived) -> InitialChecks {
     let guesses = non_finite_guesses(def);
     if !guesses.is_empty() {
-        return InitialChecks { diagnostics: guesses, decisions: vec![None; def.modes.len()], reactions: Vec::new() };
+        return InitialChecks {
+            diagnostics: guesses,
+            decisions: vec![None; def.modes.len()],
+            reactions: Vec::new(),
+        };
     }
     if let Some(d) = singular_p(def) {
-        return InitialChecks { diagnostics: vec![d], decisions: vec![None; def.modes.len()], reactions: Vec::new() };
+        return InitialChecks {
+            diagnostics: vec![d],
+            decisions: vec![None; def.modes.len()],
+            reactions: Vec::new(),
+        };
     }
     let model = GraphModel::new(def, derived);
     let d = model.dims();
@@ -111,8 +122,13 @@ pub fn initial_state(def: &ModelDef, derived: &Derived) -> InitialChecks {
         if !mass.iter().all(|x| x.is_finite()) || Cholesky::new(mass.clone()).is_none() {
             if !mass_reported {
                 diags.push(
-                    Diagnostic::new("the mass matrix M is not positive definite at the initial state", def.spans.mass.clone())
-                        .with_hint("M is the matrix of the kinetic energy; every quasi-velocity needs inertia"),
+                    Diagnostic::new(
+                        "the mass matrix M is not positive definite at the initial state",
+                        def.spans.mass.clone(),
+                    )
+                    .with_hint(
+                        "M is the matrix of the kinetic energy; every quasi-velocity needs inertia",
+                    ),
                 );
                 mass_reported = true;
             }
@@ -122,7 +138,11 @@ pub fn initial_state(def: &ModelDef, derived: &Derived) -> InitialChecks {
         let mut solver = ReactionSolver::for_model(&model, ReactionOptions::default());
         match solver.solve(rows, &mass, &force, &a, &b) {
             Ok(stats) => {
-                let order = solver.pivot_memory().decision().filter(|(_, rank)| *rank == stats.rank).map(|(order, _)| order);
+                let order = solver
+                    .pivot_memory()
+                    .decision()
+                    .filter(|(_, rank)| *rank == stats.rank)
+                    .map(|(order, _)| order);
                 ranks.push(Some(RankDecision { rank: stats.rank, order }));
                 states[k] = Some((q.clone(), u.clone()));
             }
@@ -144,7 +164,10 @@ pub fn initial_state(def: &ModelDef, derived: &Derived) -> InitialChecks {
                 ranks.push(None);
             }
             Err(e) => {
-                diags.push(Diagnostic::new(format!("mode `{}` at the initial state: {e}", mode.name), at_mode));
+                diags.push(Diagnostic::new(
+                    format!("mode `{}` at the initial state: {e}", mode.name),
+                    at_mode,
+                ));
                 ranks.push(None);
             }
         }
@@ -226,7 +249,11 @@ impl ReactionFit {
 /// velocity has the same partial derivatives `∂v_P/∂u` (a point of the same body on the line of
 /// action of a force along `direction`, or any velocity that differs from the right one by
 /// terms free of `u`); the forces it reports are then the same.
-pub fn reaction_fits(def: &ModelDef, model: &GraphModel, states: &[Option<(DVector<f64>, DVector<f64>)>]) -> (Vec<Diagnostic>, Vec<ReactionFit>) {
+pub fn reaction_fits(
+    def: &ModelDef,
+    model: &GraphModel,
+    states: &[Option<(DVector<f64>, DVector<f64>)>],
+) -> (Vec<Diagnostic>, Vec<ReactionFit>) {
     let mut diags = Vec::new();
     let mut fits = Vec::new();
     let max_columns = model.info().max_reaction_columns;
@@ -245,7 +272,11 @@ pub fn reaction_fits(def: &ModelDef, model: &GraphModel, states: &[Option<(DVect
             continue;
         }
         let source = if mode.implicit {
-            (0..def.modes.len()).find(|&j| !def.modes[j].implicit && states[j].is_some() && mode.constraints.iter().all(|c| def.modes[j].constraints.contains(c)))
+            (0..def.modes.len()).find(|&j| {
+                !def.modes[j].implicit
+                    && states[j].is_some()
+                    && mode.constraints.iter().all(|c| def.modes[j].constraints.contains(c))
+            })
         } else {
             states[k].as_ref().map(|_| k)
         };
@@ -285,7 +316,8 @@ pub fn reaction_fits(def: &ModelDef, model: &GraphModel, states: &[Option<(DVect
                 contacts.push(def.reactions[r].contact);
             }
         }
-        let covered = |c: usize| contacts.iter().any(|&ct| def.contacts[ct].constraints.contains(&c));
+        let covered =
+            |c: usize| contacts.iter().any(|&ct| def.contacts[ct].constraints.contains(&c));
         let all_covered = mode.constraints.iter().all(|&c| covered(c));
 
         // 1. λ-based: y = A'λ of the covered rows.
@@ -317,7 +349,12 @@ pub fn reaction_fits(def: &ModelDef, model: &GraphModel, states: &[Option<(DVect
         // 2. Structural, per contact.
         let mut per_contact = Vec::new();
         for &ct in &contacts {
-            let mine: Vec<usize> = mode.reactions.iter().copied().filter(|&r| def.reactions[r].contact == ct).collect();
+            let mine: Vec<usize> = mode
+                .reactions
+                .iter()
+                .copied()
+                .filter(|&r| def.reactions[r].contact == ct)
+                .collect();
             let mut kc = 0;
             for (r, range) in &col_of {
                 if mine.contains(r) {
@@ -346,12 +383,21 @@ pub fn reaction_fits(def: &ModelDef, model: &GraphModel, states: &[Option<(DVect
             per_contact.push((ct, mine, worst));
         }
 
-        let in_mode = if mode.implicit { format!("mode `{}` (reached by releases; at the initial state of `{}`)", mode.name, def.modes[j].name) } else { format!("mode `{}`", mode.name) };
+        let in_mode = if mode.implicit {
+            format!(
+                "mode `{}` (reached by releases; at the initial state of `{}`)",
+                mode.name, def.modes[j].name
+            )
+        } else {
+            format!("mode `{}`", mode.name)
+        };
         let hint = "`at` is the velocity of the point the force acts at (a contact point, `v + cross(w, rho)`, not the centre's `v`), and a contact's reactions must be able to produce every force its constraints exert";
         let mut any = false;
         for (ct, mine, worst) in &per_contact {
             // NaN (a non-finite H or A at the state) is left to the other checks and the run.
-            if worst.partial_cmp(&REACTION_FIT_TOL) != Some(std::cmp::Ordering::Greater) || reported.contains(mine) {
+            if worst.partial_cmp(&REACTION_FIT_TOL) != Some(std::cmp::Ordering::Greater)
+                || reported.contains(mine)
+            {
                 continue;
             }
             any = true;
@@ -367,7 +413,8 @@ pub fn reaction_fits(def: &ModelDef, model: &GraphModel, states: &[Option<(DVect
         if let Some(r) = force_fit.filter(|&r| r > REACTION_FIT_TOL) {
             if !any && !reported.contains(&mode.reactions) {
                 reported.push(mode.reactions.clone());
-                let names: Vec<String> = contacts.iter().map(|&c| format!("`{}`", def.contacts[c].name)).collect();
+                let names: Vec<String> =
+                    contacts.iter().map(|&c| format!("`{}`", def.contacts[c].name)).collect();
                 diags.push(
                     Diagnostic::new(
                         format!("the declared reactions of contact{} {} cannot produce the constraint force in {in_mode}: residual {r:.1e} (relative); check `at` and `direction`", if names.len() == 1 { "" } else { "s" }, names.join(", ")),
@@ -382,7 +429,10 @@ pub fn reaction_fits(def: &ModelDef, model: &GraphModel, states: &[Option<(DVect
             state_of: def.modes[j].name.clone(),
             covered: all_covered,
             force: force_fit,
-            contacts: per_contact.into_iter().map(|(ct, _, w)| (def.contacts[ct].name.clone(), w)).collect(),
+            contacts: per_contact
+                .into_iter()
+                .map(|(ct, _, w)| (def.contacts[ct].name.clone(), w))
+                .collect(),
         });
     }
     (diags, fits)
@@ -392,7 +442,12 @@ pub fn reaction_fits(def: &ModelDef, model: &GraphModel, states: &[Option<(DVect
 /// parameters): each must be finite there, and a relative one must not be 0 there (its tolerance
 /// would be relative to 0). Other parameters or initial states are only known at run time, where
 /// `InvariantCheck` reports the same.
-fn invariants_at_start(def: &ModelDef, model: &GraphModel, q: &DVector<f64>, u: &DVector<f64>) -> Vec<Diagnostic> {
+fn invariants_at_start(
+    def: &ModelDef,
+    model: &GraphModel,
+    q: &DVector<f64>,
+    u: &DVector<f64>,
+) -> Vec<Diagnostic> {
     let mut values = vec![0.0; def.invariants.len()];
     model.invariants(0.0, q, u, &mut values);
     let mut diags = Vec::new();
@@ -416,7 +471,9 @@ fn invariants_at_start(def: &ModelDef, model: &GraphModel, q: &DVector<f64>, u: 
 /// consistent initialization), at `t = 0`.
 fn initial_guess(def: &ModelDef) -> (Vec<f64>, Vec<f64>) {
     let p: Vec<f64> = def.params.iter().map(|p| p.1).collect();
-    let q = def.graph.eval_many(&def.initial_q, &crate::expr::Env { t: 0.0, q: &[], u: &[], p: &p, r: &[] });
+    let q = def
+        .graph
+        .eval_many(&def.initial_q, &crate::expr::Env { t: 0.0, q: &[], u: &[], p: &p, r: &[] });
     (p, q)
 }
 
@@ -442,9 +499,12 @@ fn non_finite_guesses(def: &ModelDef) -> Vec<Diagnostic> {
 fn singular_p(def: &ModelDef) -> Option<Diagnostic> {
     let pf = def.p_form.as_ref()?;
     let (p, q) = initial_guess(def);
-    let pivots = def.graph.eval_many(&pf.pivots, &crate::expr::Env { t: 0.0, q: &q, u: &[], p: &p, r: &[] });
+    let pivots =
+        def.graph.eval_many(&pf.pivots, &crate::expr::Env { t: 0.0, q: &q, u: &[], p: &p, r: &[] });
     let scale = pivots.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-    let (k, bad) = pivots.iter().enumerate().find(|(_, x)| x.abs().partial_cmp(&(1e-12 * scale)) != Some(std::cmp::Ordering::Greater))?;
+    let (k, bad) = pivots.iter().enumerate().find(|(_, x)| {
+        x.abs().partial_cmp(&(1e-12 * scale)) != Some(std::cmp::Ordering::Greater)
+    })?;
     Some(
         Diagnostic::new(format!("P = ∂u/∂q̇ is singular at the initial state (denominator {k} of W = P⁻¹ is {bad:.3e} there)"), pf.span.clone())
             .with_hint("the quasi-velocities must determine every coordinate rate there: change the initial coordinates or the definition of u"),
@@ -454,18 +514,33 @@ fn singular_p(def: &ModelDef) -> Option<Diagnostic> {
 /// Where in the file a quantity named by the runtime (`"M"`, `"F"`, `"φ"`, …) that is not
 /// finite at the initial guess is declared: for constraint quantities, the first constraint of
 /// the mode whose expressions are not finite there.
-fn span_of(def: &ModelDef, derived: &Derived, mode: usize, quantity: &str, fallback: &std::ops::Range<usize>) -> std::ops::Range<usize> {
+fn span_of(
+    def: &ModelDef,
+    derived: &Derived,
+    mode: usize,
+    quantity: &str,
+    fallback: &std::ops::Range<usize>,
+) -> std::ops::Range<usize> {
     match quantity {
         "M" => return def.spans.mass.clone(),
         "F" => return def.spans.force.clone(),
         _ => {}
     }
     let (p, q) = initial_guess(def);
-    let u = def.graph.eval_many(&def.initial_u, &crate::expr::Env { t: 0.0, q: &q, u: &[], p: &p, r: &[] });
+    let u = def
+        .graph
+        .eval_many(&def.initial_u, &crate::expr::Env { t: 0.0, q: &q, u: &[], p: &p, r: &[] });
     let env = crate::expr::Env { t: 0.0, q: &q, u: &u, p: &p, r: &[] };
     for &c in &def.modes[mode].constraints {
         let d = &derived.constraints[c];
-        let roots: Vec<NodeId> = d.phi.iter().chain(&d.velocity_form).chain(&d.b).chain(d.a.iter().flatten()).copied().collect();
+        let roots: Vec<NodeId> = d
+            .phi
+            .iter()
+            .chain(&d.velocity_form)
+            .chain(&d.b)
+            .chain(d.a.iter().flatten())
+            .copied()
+            .collect();
         if def.graph.eval_many(&roots, &env).iter().any(|x| !x.is_finite()) {
             return def.spans.constraints[c].clone();
         }
@@ -478,7 +553,8 @@ fn span_of(def: &ModelDef, derived: &Derived, mode: usize, quantity: &str, fallb
 pub fn ops_without_sharing(g: &Graph, roots: &[NodeId]) -> u128 {
     let mut memo: std::collections::HashMap<NodeId, u128> = std::collections::HashMap::new();
     for id in g.topo_order(roots) {
-        let v = g.children(id).iter().fold(g.op_count(id) as u128, |s, c| s.saturating_add(memo[c]));
+        let v =
+            g.children(id).iter().fold(g.op_count(id) as u128, |s, c| s.saturating_add(memo[c]));
         memo.insert(id, v);
     }
     roots.iter().fold(0u128, |s, r| s.saturating_add(memo[r]))

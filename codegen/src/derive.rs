@@ -64,11 +64,24 @@ impl Derived {
         for (k, m) in model.modes.iter().enumerate() {
             for &c in &m.constraints {
                 let d = &self.constraints[c];
-                total = total.saturating_add(d.a.len() * n + d.b.len() + d.velocity_form.len() + d.phi.len() + d.phi_q.iter().map(Vec::len).sum::<usize>());
+                total = total.saturating_add(
+                    d.a.len() * n
+                        + d.b.len()
+                        + d.velocity_form.len()
+                        + d.phi.len()
+                        + d.phi_q.iter().map(Vec::len).sum::<usize>(),
+                );
             }
-            total = total.saturating_add(m.reactions.iter().map(|&r| self.reaction_columns[r].len() * n).sum());
+            total = total.saturating_add(
+                m.reactions.iter().map(|&r| self.reaction_columns[r].len() * n).sum(),
+            );
             if let Some(r) = &self.reduced[k] {
-                total = total.saturating_add(r.g.len() * r.g.len() + r.c.len() + r.a_free.len() + r.k.iter().map(Vec::len).sum::<usize>());
+                total = total.saturating_add(
+                    r.g.len() * r.g.len()
+                        + r.c.len()
+                        + r.a_free.len()
+                        + r.k.iter().map(Vec::len).sum::<usize>(),
+                );
             }
         }
         total
@@ -82,7 +95,16 @@ impl Derived {
             .iter()
             .enumerate()
             .map(|(k, m)| {
-                let mut r = ModeRows { a: vec![], b: vec![], vf: vec![], phi: vec![], phi_q: vec![], h: vec![vec![]; n], conditions: self.mode_conditions[k].clone(), reduced: self.reduced[k].clone() };
+                let mut r = ModeRows {
+                    a: vec![],
+                    b: vec![],
+                    vf: vec![],
+                    phi: vec![],
+                    phi_q: vec![],
+                    h: vec![vec![]; n],
+                    conditions: self.mode_conditions[k].clone(),
+                    reduced: self.reduced[k].clone(),
+                };
                 for &re in &m.reactions {
                     for col in &self.reaction_columns[re] {
                         for (j, &x) in col.iter().enumerate() {
@@ -125,13 +147,20 @@ pub fn derive(model: &mut ModelDef) -> Derived {
         .iter()
         .map(|c| {
             let (phi, phi_q, velocity_form) = if c.position {
-                let phi_q: Vec<Vec<NodeId>> = c.rows.iter().map(|&p| (0..nq).map(|i| g.diff(p, Var::Q(i))).collect()).collect();
+                let phi_q: Vec<Vec<NodeId>> = c
+                    .rows
+                    .iter()
+                    .map(|&p| (0..nq).map(|i| g.diff(p, Var::Q(i))).collect())
+                    .collect();
                 let vf = c.rows.iter().map(|&p| along_motion(g, p, &rates)).collect();
                 (c.rows.clone(), phi_q, vf)
             } else {
                 (Vec::new(), Vec::new(), c.rows.clone())
             };
-            let a: Vec<Vec<NodeId>> = velocity_form.iter().map(|&r| (0..n).map(|j| g.diff(r, Var::U(j))).collect()).collect();
+            let a: Vec<Vec<NodeId>> = velocity_form
+                .iter()
+                .map(|&r| (0..n).map(|j| g.diff(r, Var::U(j))).collect())
+                .collect();
             let b = velocity_form
                 .iter()
                 .map(|&r| {
@@ -147,13 +176,15 @@ pub fn derive(model: &mut ModelDef) -> Derived {
         .iter()
         .map(|r| {
             // Partial velocities ∂v_P[k]/∂u_j.
-            let partial: Vec<Vec<NodeId>> = r.at.iter().map(|&v| (0..n).map(|j| g.diff(v, Var::U(j))).collect()).collect();
+            let partial: Vec<Vec<NodeId>> =
+                r.at.iter().map(|&v| (0..n).map(|j| g.diff(v, Var::U(j))).collect()).collect();
             match &r.direction {
                 None => partial,
                 Some(d) => {
                     let col = (0..n)
                         .map(|j| {
-                            let terms: Vec<NodeId> = partial.iter().zip(d).map(|(p, &dk)| g.mul(p[j], dk)).collect();
+                            let terms: Vec<NodeId> =
+                                partial.iter().zip(d).map(|(p, &dk)| g.mul(p[j], dk)).collect();
                             g.sum(&terms)
                         })
                         .collect();
@@ -171,7 +202,9 @@ pub fn derive(model: &mut ModelDef) -> Derived {
             for &r in &m.reactions {
                 let def = &model.reactions[r];
                 if let Some(c) = def.condition {
-                    let map = (0..def.columns()).map(|j| (Var::Reaction(j), g.var(Var::Reaction(offset + j)))).collect();
+                    let map = (0..def.columns())
+                        .map(|j| (Var::Reaction(j), g.var(Var::Reaction(offset + j))))
+                        .collect();
                     out.push((r, g.substitute(c, &map)));
                 }
                 offset += def.columns();
@@ -187,12 +220,20 @@ pub fn derive(model: &mut ModelDef) -> Derived {
                 .modes
                 .iter()
                 .map(|m| {
-                    let cs: Vec<&ConstraintRows> = m.constraints.iter().map(|&c| &constraints[c]).collect();
-                    (cs.iter().flat_map(|c| c.a.iter().cloned()).collect(), cs.iter().flat_map(|c| c.b.iter().cloned()).collect())
+                    let cs: Vec<&ConstraintRows> =
+                        m.constraints.iter().map(|&c| &constraints[c]).collect();
+                    (
+                        cs.iter().flat_map(|c| c.a.iter().cloned()).collect(),
+                        cs.iter().flat_map(|c| c.b.iter().cloned()).collect(),
+                    )
                 })
                 .collect();
-            let refs: Vec<(&[Vec<NodeId>], &[NodeId])> = rows.iter().map(|(a, b)| (a.as_slice(), b.as_slice())).collect();
-            reduced_rows(&mut model.graph, &model.mass, &model.force, form, &refs).into_iter().map(Some).collect()
+            let refs: Vec<(&[Vec<NodeId>], &[NodeId])> =
+                rows.iter().map(|(a, b)| (a.as_slice(), b.as_slice())).collect();
+            reduced_rows(&mut model.graph, &model.mass, &model.force, form, &refs)
+                .into_iter()
+                .map(Some)
+                .collect()
         }
     };
     Derived { constraints, reaction_columns, mode_conditions, mass_form: form, reduced }

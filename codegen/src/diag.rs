@@ -90,7 +90,11 @@ impl fmt::Display for FileErrors {
             let line_chars = text.chars().count();
             let end = floor_char_boundary(&self.source, d.span.end.min(self.source.len()));
             let (end_line, end_col) = line_col(&self.source, end);
-            let width = if end_line == line && end_col > col { end_col - col } else { line_chars.saturating_sub(col - 1).max(1) };
+            let width = if end_line == line && end_col > col {
+                end_col - col
+            } else {
+                line_chars.saturating_sub(col - 1).max(1)
+            };
             let (shown, caret_at, width) = window(text, col - 1, width.max(1));
             writeln!(f, "{line} | {shown}")?;
             writeln!(f, "{:gutter$} | {}{}", "", " ".repeat(caret_at), "^".repeat(width))?;
@@ -113,15 +117,26 @@ mod tests {
     fn a_long_line_is_quoted_around_the_caret() {
         let long = format!("force = [\"{} + bad\"]", vec!["x"; 5000].join(" + "));
         let at = long.find("bad").unwrap();
-        let e = FileErrors { path: "m.toml".into(), source: long.clone(), diagnostics: vec![Diagnostic::new("unknown name `bad`", at..at + 3)] };
+        let e = FileErrors {
+            path: "m.toml".into(),
+            source: long.clone(),
+            diagnostics: vec![Diagnostic::new("unknown name `bad`", at..at + 3)],
+        };
         let text = e.to_string();
         let quoted = text.lines().find(|l| l.starts_with("1 | ")).unwrap();
         let caret = text.lines().find(|l| l.contains('^')).unwrap();
-        assert!(quoted.chars().count() <= MAX_QUOTED_CHARS + 6 && quoted.starts_with("1 | …"), "{quoted}");
+        assert!(
+            quoted.chars().count() <= MAX_QUOTED_CHARS + 6 && quoted.starts_with("1 | …"),
+            "{quoted}"
+        );
         // The caret is under `bad`, three characters wide.
         let col = caret.find('^').unwrap();
         assert_eq!(caret.matches('^').count(), 3);
-        assert_eq!(quoted.chars().skip(col).take(3).collect::<String>(), "bad", "{quoted}\n{caret}");
+        assert_eq!(
+            quoted.chars().skip(col).take(3).collect::<String>(),
+            "bad",
+            "{quoted}\n{caret}"
+        );
         assert!(text.contains(&format!("--> m.toml:1:{}", at + 1)), "the column is the real one");
         // A short line is quoted whole.
         assert_eq!(window("abc", 1, 1), ("abc".to_string(), 1, 1));

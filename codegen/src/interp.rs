@@ -6,7 +6,8 @@
 
 use mechgen_runtime::nalgebra::{DMatrix, Dyn, OMatrix, OVector};
 use mechgen_runtime::{
-    ConstraintInfo, ConstraintKind, ContactInfo, Dims, EventInfo, InvariantInfo, ModeInfo, Model, ModelInfo, ParamInfo, ReactionInfo, ReactionKind,
+    ConstraintInfo, ConstraintKind, ContactInfo, Dims, EventInfo, InvariantInfo, ModeInfo, Model,
+    ModelInfo, ParamInfo, ReactionInfo, ReactionKind,
 };
 
 use crate::derive::{Derived, ModeRows};
@@ -40,13 +41,19 @@ pub fn model_info(def: &ModelDef, modes: &[ModeRows]) -> &'static ModelInfo {
         doc: leak_str(&def.doc),
         coordinates: leak(def.coordinates.iter().map(|s| leak_str(s)).collect()),
         velocities: leak(def.velocities.iter().map(|s| leak_str(s)).collect()),
-        parameters: leak(def.params.iter().map(|(n, v)| ParamInfo { name: leak_str(n), default: *v }).collect()),
+        parameters: leak(
+            def.params.iter().map(|(n, v)| ParamInfo { name: leak_str(n), default: *v }).collect(),
+        ),
         constraints: leak(
             def.constraints
                 .iter()
                 .map(|c| ConstraintInfo {
                     name: leak_str(&c.name),
-                    kind: if c.position { ConstraintKind::Position } else { ConstraintKind::Velocity },
+                    kind: if c.position {
+                        ConstraintKind::Position
+                    } else {
+                        ConstraintKind::Velocity
+                    },
                     rows: c.rows.len(),
                 })
                 .collect(),
@@ -78,7 +85,11 @@ pub fn model_info(def: &ModelDef, modes: &[ModeRows]) -> &'static ModelInfo {
                 .map(|r| ReactionInfo {
                     name: leak_str(&r.name),
                     contact: r.contact,
-                    kind: if r.direction.is_some() { ReactionKind::Direction } else { ReactionKind::Free },
+                    kind: if r.direction.is_some() {
+                        ReactionKind::Direction
+                    } else {
+                        ReactionKind::Free
+                    },
                     columns: r.columns(),
                     constraints: leak(r.constraints.clone()),
                     has_condition: r.condition.is_some(),
@@ -88,12 +99,34 @@ pub fn model_info(def: &ModelDef, modes: &[ModeRows]) -> &'static ModelInfo {
         contacts: leak(
             def.contacts
                 .iter()
-                .map(|c| ContactInfo { name: leak_str(&c.name), constraints: leak(c.constraints.clone()), has_gap: c.gap.is_some() })
+                .map(|c| ContactInfo {
+                    name: leak_str(&c.name),
+                    constraints: leak(c.constraints.clone()),
+                    has_gap: c.gap.is_some(),
+                })
                 .collect(),
         ),
-        events: leak(def.events.iter().map(|e| EventInfo { name: leak_str(&e.name), stop: e.stop }).collect()),
-        invariants: leak(def.invariants.iter().map(|i| InvariantInfo { name: leak_str(&i.name), tolerance: i.tolerance, absolute: i.absolute }).collect()),
-        max_reaction_columns: modes.iter().map(|m| m.h.first().map_or(0, |r| r.len())).max().unwrap_or(0),
+        events: leak(
+            def.events
+                .iter()
+                .map(|e| EventInfo { name: leak_str(&e.name), stop: e.stop })
+                .collect(),
+        ),
+        invariants: leak(
+            def.invariants
+                .iter()
+                .map(|i| InvariantInfo {
+                    name: leak_str(&i.name),
+                    tolerance: i.tolerance,
+                    absolute: i.absolute,
+                })
+                .collect(),
+        ),
+        max_reaction_columns: modes
+            .iter()
+            .map(|m| m.h.first().map_or(0, |r| r.len()))
+            .max()
+            .unwrap_or(0),
         mass_diagonal: def.mass_is_diagonal(),
     };
     Box::leak(Box::new(info))
@@ -156,7 +189,15 @@ impl Model for GraphModel<'_> {
         f.copy_from_slice(&self.eval(&self.def.force, t, q.as_slice(), u.as_slice(), &[]));
     }
 
-    fn constraint_accel(&self, mode: usize, t: f64, q: &V, u: &V, a: &mut OMatrix<f64, Dyn, Dyn>, b: &mut V) -> usize {
+    fn constraint_accel(
+        &self,
+        mode: usize,
+        t: f64,
+        q: &V,
+        u: &V,
+        a: &mut OMatrix<f64, Dyn, Dyn>,
+        b: &mut V,
+    ) -> usize {
         let rows = &self.modes[mode];
         let n = self.def.velocities.len();
         let mut roots: Vec<NodeId> = rows.a.iter().flatten().copied().collect();
@@ -180,7 +221,13 @@ impl Model for GraphModel<'_> {
         rows.len()
     }
 
-    fn position_jacobian(&self, mode: usize, t: f64, q: &V, jac: &mut OMatrix<f64, Dyn, Dyn>) -> usize {
+    fn position_jacobian(
+        &self,
+        mode: usize,
+        t: f64,
+        q: &V,
+        jac: &mut OMatrix<f64, Dyn, Dyn>,
+    ) -> usize {
         let rows = &self.modes[mode].phi_q;
         let nq = self.def.coordinates.len();
         let roots: Vec<NodeId> = rows.iter().flatten().copied().collect();

@@ -25,10 +25,10 @@ pub mod emit;
 pub mod expr;
 pub mod family;
 pub mod interp;
+pub mod model;
 pub mod reduced;
 pub mod source_file;
 pub mod tape;
-pub mod model;
 
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -58,14 +58,23 @@ const BUDGET_HINT: &str = "the generator's budget keeps it within a few GB and s
 
 /// The error of a graph that went beyond its budget while `doing`.
 fn budget_diagnostic(over: expr::OverBudget, doing: &str) -> Diagnostic {
-    Diagnostic::new(format!("the model is too large for the generator: {doing} takes its expression graph to {}", over.describe()), 0..0).with_hint(BUDGET_HINT)
+    Diagnostic::new(
+        format!(
+            "the model is too large for the generator: {doing} takes its expression graph to {}",
+            over.describe()
+        ),
+        0..0,
+    )
+    .with_hint(BUDGET_HINT)
 }
 
 /// Runs `f` on a thread of its own with [`GENERATOR_STACK_BYTES`] of stack (a panic in `f`
 /// is resumed here, so callers see it as their own).
 fn on_generator_stack<T: Send>(f: impl FnOnce() -> T + Send) -> T {
     std::thread::scope(|s| {
-        let thread = std::thread::Builder::new().name("mechgen-generator".into()).stack_size(GENERATOR_STACK_BYTES);
+        let thread = std::thread::Builder::new()
+            .name("mechgen-generator".into())
+            .stack_size(GENERATOR_STACK_BYTES);
         match thread.spawn_scoped(s, f).expect("a thread for the generator").join() {
             Ok(v) => v,
             Err(panic) => std::panic::resume_unwind(panic),
@@ -75,14 +84,28 @@ fn on_generator_stack<T: Send>(f: impl FnOnce() -> T + Send) -> T {
 
 /// After deriving: the graph within its budget, and the generated code within
 /// [`MAX_EMITTED_ENTRIES`].
-fn check_budget(model: &model::ModelDef, derived: &derive::Derived, path: &str, source: &str) -> Result<(), FileErrors> {
-    let errors = |d: Diagnostic| FileErrors { path: path.to_string(), source: source.to_string(), diagnostics: vec![d] };
+fn check_budget(
+    model: &model::ModelDef,
+    derived: &derive::Derived,
+    path: &str,
+    source: &str,
+) -> Result<(), FileErrors> {
+    let errors = |d: Diagnostic| FileErrors {
+        path: path.to_string(),
+        source: source.to_string(),
+        diagnostics: vec![d],
+    };
     if let Some(over) = model.graph.over_budget() {
         return Err(errors(budget_diagnostic(over, "differentiating it")));
     }
     let entries = derived.emitted_entries(model);
     if entries > MAX_EMITTED_ENTRIES {
-        let largest = model.modes.iter().map(|m| m.constraints.iter().map(|&c| derived.constraints[c].b.len()).sum::<usize>()).max().unwrap_or(0);
+        let largest = model
+            .modes
+            .iter()
+            .map(|m| m.constraints.iter().map(|&c| derived.constraints[c].b.len()).sum::<usize>())
+            .max()
+            .unwrap_or(0);
         return Err(errors(
             Diagnostic::new(format!("the model is too large for the generator: its generated code would compute {entries} matrix entries, beyond the budget of {MAX_EMITTED_ENTRIES}"), 0..0)
                 .with_hint(format!("the largest mode has {largest} constraint rows and so a {largest}×{largest} G = A M⁻¹A'; leave out redundant constraints")),
@@ -106,18 +129,28 @@ pub struct Generated {
 
 /// Loads, derives and checks a model (or scene) file at its initial state: everything before
 /// emission, as `build.rs` does it and as running a model file needs it.
-pub fn load_checked(path: &str, source: &str) -> Result<(model::ModelDef, derive::Derived), FileErrors> {
+pub fn load_checked(
+    path: &str,
+    source: &str,
+) -> Result<(model::ModelDef, derive::Derived), FileErrors> {
     on_generator_stack(|| load_and_decide(path, source).map(|(model, derived, _)| (model, derived)))
 }
 
 /// [`load_checked`], with the rank decision of each mode at the initial state.
-fn load_and_decide(path: &str, source: &str) -> Result<(model::ModelDef, derive::Derived, Vec<Option<check::RankDecision>>), FileErrors> {
+fn load_and_decide(
+    path: &str,
+    source: &str,
+) -> Result<(model::ModelDef, derive::Derived, Vec<Option<check::RankDecision>>), FileErrors> {
     let mut model = load_here(path, source)?;
     let derived = derive::derive(&mut model);
     check_budget(&model, &derived, path, source)?;
     let checks = check::initial_state(&model, &derived);
     if !checks.diagnostics.is_empty() {
-        return Err(FileErrors { path: path.to_string(), source: source.to_string(), diagnostics: checks.diagnostics });
+        return Err(FileErrors {
+            path: path.to_string(),
+            source: source.to_string(),
+            diagnostics: checks.diagnostics,
+        });
     }
     Ok((model, derived, checks.decisions))
 }
@@ -214,7 +247,8 @@ fn check_model_here(path: &str, source: &str) -> Result<CheckReport, FileErrors>
     let derived = derive::derive(&mut model);
     check_budget(&model, &derived, path, source)?;
     let t2 = Instant::now();
-    let check::InitialChecks { diagnostics, decisions, reactions: reaction_fits } = check::initial_state(&model, &derived);
+    let check::InitialChecks { diagnostics, decisions, reactions: reaction_fits } =
+        check::initial_state(&model, &derived);
     if !diagnostics.is_empty() {
         return Err(FileErrors { path: path.to_string(), source: source.to_string(), diagnostics });
     }
@@ -223,9 +257,22 @@ fn check_model_here(path: &str, source: &str) -> Result<CheckReport, FileErrors>
     let t4 = Instant::now();
     let g = &model.graph;
     let rows = derived.mode_rows(&model);
-    let mut roots: Vec<expr::NodeId> = model.rates.iter().chain(model.mass.iter().flatten()).chain(&model.force).copied().collect();
+    let mut roots: Vec<expr::NodeId> = model
+        .rates
+        .iter()
+        .chain(model.mass.iter().flatten())
+        .chain(&model.force)
+        .copied()
+        .collect();
     for r in &rows {
-        roots.extend(r.a.iter().flatten().chain(&r.b).chain(&r.phi).chain(r.phi_q.iter().flatten()).chain(r.h.iter().flatten()));
+        roots.extend(
+            r.a.iter()
+                .flatten()
+                .chain(&r.b)
+                .chain(&r.phi)
+                .chain(r.phi_q.iter().flatten())
+                .chain(r.h.iter().flatten()),
+        );
     }
     let modes = model
         .modes
@@ -263,7 +310,13 @@ fn check_model_here(path: &str, source: &str) -> Result<CheckReport, FileErrors>
         energy: model.energy,
         p_form: model.p_form.as_ref().map(|p| p.structure),
         run_time_inverses: g.inverses().iter().map(|b| b.matrix.len()).collect(),
-        structural_zeros: model.mass.iter().flatten().chain(rows.iter().flat_map(|r| r.a.iter().flatten().chain(r.h.iter().flatten()))).filter(|&&x| g.is_zero(x)).count(),
+        structural_zeros: model
+            .mass
+            .iter()
+            .flatten()
+            .chain(rows.iter().flat_map(|r| r.a.iter().flatten().chain(r.h.iter().flatten())))
+            .filter(|&&x| g.is_zero(x))
+            .count(),
         parse_seconds: (t1 - t0).as_secs_f64(),
         derive_seconds: (t2 - t1).as_secs_f64(),
         check_seconds: (t3 - t2).as_secs_f64(),
@@ -274,11 +327,18 @@ fn check_model_here(path: &str, source: &str) -> Result<CheckReport, FileErrors>
 /// Why a build failed.
 #[derive(Debug)]
 pub enum Error {
-    Io { path: PathBuf, error: std::io::Error },
+    Io {
+        path: PathBuf,
+        error: std::io::Error,
+    },
     /// Errors in one or more model files, all of them.
     Models(Vec<FileErrors>),
     /// Two files declare the same model name.
-    DuplicateName { name: String, first: PathBuf, second: PathBuf },
+    DuplicateName {
+        name: String,
+        first: PathBuf,
+        second: PathBuf,
+    },
     NoOutDir,
 }
 
@@ -331,7 +391,11 @@ impl Config {
     /// it decides when to run again).
     ///
     /// [`compile`]: Config::compile
-    pub fn model_source(&mut self, file_stem: impl Into<String>, source: impl Into<String>) -> &mut Config {
+    pub fn model_source(
+        &mut self,
+        file_stem: impl Into<String>,
+        source: impl Into<String>,
+    ) -> &mut Config {
         self.sources.push((file_stem.into(), source.into()));
         self
     }
@@ -363,7 +427,10 @@ impl Config {
             // Bounded like every model file: a FIFO or a device among the models would hang
             // the build or exhaust its memory.
             let name = path.display().to_string();
-            let source = source_file::read(&path, &name).map_err(|e| Error::Io { path: path.clone(), error: std::io::Error::new(std::io::ErrorKind::InvalidData, e.message(&name)) })?;
+            let source = source_file::read(&path, &name).map_err(|e| Error::Io {
+                path: path.clone(),
+                error: std::io::Error::new(std::io::ErrorKind::InvalidData, e.message(&name)),
+            })?;
             inputs.push((path, source));
         }
         if !self.sources.is_empty() {
@@ -381,7 +448,11 @@ impl Config {
             match generate(&path.display().to_string(), source) {
                 Ok(g) => {
                     if let Some((first, _)) = generated.iter().find(|(_, o)| o.name == g.name) {
-                        return Err(Error::DuplicateName { name: g.name, first: first.clone(), second: path.clone() });
+                        return Err(Error::DuplicateName {
+                            name: g.name,
+                            first: first.clone(),
+                            second: path.clone(),
+                        });
                     }
                     generated.push((path.clone(), g));
                     hashes.push(fnv1a(source.as_bytes()));
@@ -428,7 +499,9 @@ pub fn write_if_changed(path: &Path, content: &str) -> std::io::Result<()> {
 
 /// The 64-bit FNV-1a hash of `bytes`: how `MODEL_FILES` records the text a model was built from.
 pub fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3))
+    bytes
+        .iter()
+        .fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3))
 }
 
 /// `mechgen_models.rs`: includes every model module, `MODELS`, `MODEL_FILES` and `visit_model`.

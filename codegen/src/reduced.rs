@@ -105,7 +105,9 @@ impl MassInverse {
     /// `M⁻¹ y`.
     fn apply(&self, g: &mut Graph, y: &[NodeId]) -> Vec<NodeId> {
         match self {
-            MassInverse::Diagonal(inv) => y.iter().zip(inv).map(|(&yi, &di)| g.mul(yi, di)).collect(),
+            MassInverse::Diagonal(inv) => {
+                y.iter().zip(inv).map(|(&yi, &di)| g.mul(yi, di)).collect()
+            }
             MassInverse::Cholesky(l) => {
                 let n = y.len();
                 // L z = y, then L' x = z.
@@ -137,7 +139,9 @@ impl MassInverse {
 
 /// Whether every off-diagonal entry of `m` is symbolically zero.
 pub fn is_diagonal(g: &Graph, m: &[Vec<NodeId>]) -> bool {
-    m.iter().enumerate().all(|(i, row)| row.iter().enumerate().all(|(j, &x)| i == j || g.is_zero(x)))
+    m.iter()
+        .enumerate()
+        .all(|(i, row)| row.iter().enumerate().all(|(j, &x)| i == j || g.is_zero(x)))
 }
 
 /// How `M` can be inverted symbolically, if it can.
@@ -151,7 +155,13 @@ pub fn mass_form(g: &Graph, mass: &[Vec<NodeId>]) -> Option<MassForm> {
 
 /// The reduced systems of the modes given by their rows `(A, b)`, sharing `a` and `M⁻¹` between
 /// modes.
-pub fn reduced_rows(g: &mut Graph, mass: &[Vec<NodeId>], force: &[NodeId], form: MassForm, modes: &[(&[Vec<NodeId>], &[NodeId])]) -> Vec<ReducedRows> {
+pub fn reduced_rows(
+    g: &mut Graph,
+    mass: &[Vec<NodeId>],
+    force: &[NodeId],
+    form: MassForm,
+    modes: &[(&[Vec<NodeId>], &[NodeId])],
+) -> Vec<ReducedRows> {
     let Inverse { inv, pivots } = MassInverse::of(g, mass, form);
     let a_free = inv.apply(g, force);
     modes
@@ -161,7 +171,8 @@ pub fn reduced_rows(g: &mut Graph, mass: &[Vec<NodeId>], force: &[NodeId], form:
             // Column i of K is M⁻¹ (row i of A)'.
             let cols: Vec<Vec<NodeId>> = a.iter().map(|row| inv.apply(g, row)).collect();
             let n = a_free.len();
-            let k: Vec<Vec<NodeId>> = (0..n).map(|j| (0..m).map(|i| cols[i][j]).collect()).collect();
+            let k: Vec<Vec<NodeId>> =
+                (0..n).map(|j| (0..m).map(|i| cols[i][j]).collect()).collect();
             let dot = |g: &mut Graph, x: &[NodeId], y: &[NodeId]| {
                 let terms: Vec<NodeId> = x.iter().zip(y).map(|(&p, &q)| g.mul(p, q)).collect();
                 g.sum(&terms)
@@ -207,8 +218,12 @@ mod tests {
         let x = inv.apply(&mut g, &y);
         let (pv, qv) = ([3.0, 1.5, 0.7], [0.4, -1.0, 2.0]);
         let env = Env { t: 0.0, q: &qv, u: &[], p: &pv, r: &[] };
-        let mn = mechgen_runtime::nalgebra::Matrix3::from_fn(|i, j| g.eval_many(&[mass[i][j]], &env)[0]);
-        let xn = mn.cholesky().unwrap().solve(&mechgen_runtime::nalgebra::Vector3::from_column_slice(&qv));
+        let mn =
+            mechgen_runtime::nalgebra::Matrix3::from_fn(|i, j| g.eval_many(&[mass[i][j]], &env)[0]);
+        let xn = mn
+            .cholesky()
+            .unwrap()
+            .solve(&mechgen_runtime::nalgebra::Vector3::from_column_slice(&qv));
         for i in 0..3 {
             let xi = g.eval_many(&[x[i]], &env)[0];
             assert!((xi - xn[i]).abs() < 1e-14 * xn.norm(), "{i}: {xi} vs {}", xn[i]);

@@ -49,12 +49,17 @@ pub fn read(path: &Path, name: &str) -> Result<String, SourceError> {
         return Err(bad(format!("is {}, not a regular file", kind_of(&meta))));
     }
     if meta.len() > MAX_SOURCE_BYTES {
-        return Err(bad(format!("has {} bytes; model files are limited to {MAX_SOURCE_BYTES} bytes (16 MiB)", meta.len())));
+        return Err(bad(format!(
+            "has {} bytes; model files are limited to {MAX_SOURCE_BYTES} bytes (16 MiB)",
+            meta.len()
+        )));
     }
     let file = std::fs::File::open(path).map_err(|e| bad(format!("cannot be read: {e}")))?;
     let bytes = read_bounded(file).map_err(|e| bad(format!("cannot be read: {e}")))?;
     if bytes.len() as u64 > MAX_SOURCE_BYTES {
-        return Err(bad(format!("grew beyond {MAX_SOURCE_BYTES} bytes (16 MiB) while it was read")));
+        return Err(bad(format!(
+            "grew beyond {MAX_SOURCE_BYTES} bytes (16 MiB) while it was read"
+        )));
     }
     utf8(bytes, name)
 }

@@ -23,12 +23,30 @@ use crate::model::ModelDef;
 #[derive(Clone, Copy, Debug)]
 enum Instr {
     /// `c0 + Σ coefs[k]·slot[args[k]]`, `k` in `start..start + len`.
-    Add { start: u32, len: u32, c0: f64 },
+    Add {
+        start: u32,
+        len: u32,
+        c0: f64,
+    },
     /// `c · Π slot[args[k]]`, `k` in `start..start + len`.
-    Mul { start: u32, len: u32, c: f64 },
-    Pow { x: u32, k: i32 },
-    Call { f: Func, x: u32 },
-    Call2 { f: Func2, x: u32, y: u32 },
+    Mul {
+        start: u32,
+        len: u32,
+        c: f64,
+    },
+    Pow {
+        x: u32,
+        k: i32,
+    },
+    Call {
+        f: Func,
+        x: u32,
+    },
+    Call2 {
+        f: Func2,
+        x: u32,
+        y: u32,
+    },
 }
 
 /// A compiled set of root expressions.
@@ -64,10 +82,16 @@ struct Inverses {
 
 impl Inverses {
     fn compile(graph: &Graph) -> Inverses {
-        let entries: Vec<NodeId> = graph.inverses().iter().flat_map(|b| b.matrix.iter().flatten().copied()).collect();
+        let entries: Vec<NodeId> =
+            graph.inverses().iter().flat_map(|b| b.matrix.iter().flatten().copied()).collect();
         let sizes: Vec<usize> = graph.inverses().iter().map(|b| b.matrix.len()).collect();
         let largest = sizes.iter().copied().max().unwrap_or(0);
-        Inverses { values: RefCell::new(vec![0.0; entries.len()]), swaps: RefCell::new(vec![0; largest]), entries: Tape::compile(graph, &entries), sizes }
+        Inverses {
+            values: RefCell::new(vec![0.0; entries.len()]),
+            swaps: RefCell::new(vec![0; largest]),
+            entries: Tape::compile(graph, &entries),
+            sizes,
+        }
     }
 
     /// Evaluates and inverts every block at `env`; `f` reads the `Var::Aux` values.
@@ -182,11 +206,14 @@ impl Tape {
             let v = match *ins {
                 Instr::Add { start, len, c0 } => {
                     let r = start as usize..(start + len) as usize;
-                    self.coefs[r.clone()].iter().zip(&self.args[r]).fold(c0, |acc, (&c, &x)| acc + c * s[x as usize])
+                    self.coefs[r.clone()]
+                        .iter()
+                        .zip(&self.args[r])
+                        .fold(c0, |acc, (&c, &x)| acc + c * s[x as usize])
                 }
-                Instr::Mul { start, len, c } => {
-                    self.args[start as usize..(start + len) as usize].iter().fold(c, |acc, &x| acc * s[x as usize])
-                }
+                Instr::Mul { start, len, c } => self.args[start as usize..(start + len) as usize]
+                    .iter()
+                    .fold(c, |acc, &x| acc * s[x as usize]),
                 Instr::Pow { x, k } => s[x as usize].powi(k),
                 Instr::Call { f, x } => f.apply(s[x as usize]),
                 Instr::Call2 { f, x, y } => f.apply(s[x as usize], s[y as usize]),
@@ -309,12 +336,27 @@ impl TapeModel {
 
     /// Instructions over all tapes (a size figure for reports).
     pub fn instructions(&self) -> usize {
-        let common = [&self.rates, &self.mass, &self.force, &self.outputs, &self.gaps, &self.events, &self.invariants, &self.initial_q, &self.initial_u];
+        let common = [
+            &self.rates,
+            &self.mass,
+            &self.force,
+            &self.outputs,
+            &self.gaps,
+            &self.events,
+            &self.invariants,
+            &self.initial_q,
+            &self.initial_u,
+        ];
         common.iter().map(|t| t.instructions()).sum::<usize>()
             + self
                 .modes
                 .iter()
-                .map(|m| [&m.accel, &m.phi, &m.phi_q, &m.vf, &m.h, &m.conditions].iter().map(|t| t.instructions()).sum::<usize>())
+                .map(|m| {
+                    [&m.accel, &m.phi, &m.phi_q, &m.vf, &m.h, &m.conditions]
+                        .iter()
+                        .map(|t| t.instructions())
+                        .sum::<usize>()
+                })
                 .sum::<usize>()
     }
 
@@ -360,7 +402,15 @@ impl Model for TapeModel {
         self.force.eval_into(&self.env(t, q.as_slice(), u.as_slice(), &[]), f.as_mut_slice());
     }
 
-    fn constraint_accel(&self, mode: usize, t: f64, q: &V, u: &V, a: &mut OMatrix<f64, Dyn, Dyn>, b: &mut V) -> usize {
+    fn constraint_accel(
+        &self,
+        mode: usize,
+        t: f64,
+        q: &V,
+        u: &V,
+        a: &mut OMatrix<f64, Dyn, Dyn>,
+        b: &mut V,
+    ) -> usize {
         let tapes = &self.modes[mode];
         let (n, an) = (self.n, tapes.rows * self.n);
         tapes.accel.eval_with(&self.env(t, q.as_slice(), u.as_slice(), &[]), |k, v| {
@@ -379,10 +429,18 @@ impl Model for TapeModel {
         tape.len()
     }
 
-    fn position_jacobian(&self, mode: usize, t: f64, q: &V, jac: &mut OMatrix<f64, Dyn, Dyn>) -> usize {
+    fn position_jacobian(
+        &self,
+        mode: usize,
+        t: f64,
+        q: &V,
+        jac: &mut OMatrix<f64, Dyn, Dyn>,
+    ) -> usize {
         let tapes = &self.modes[mode];
         let nq = self.nq;
-        tapes.phi_q.eval_with(&self.env(t, q.as_slice(), &[], &[]), |k, v| jac[(k / nq, k % nq)] = v);
+        tapes
+            .phi_q
+            .eval_with(&self.env(t, q.as_slice(), &[], &[]), |k, v| jac[(k / nq, k % nq)] = v);
         tapes.phi.len()
     }
 
@@ -400,7 +458,9 @@ impl Model for TapeModel {
         let tapes = &self.modes[mode];
         let cols = tapes.h_cols;
         if cols > 0 {
-            tapes.h.eval_with(&self.env(t, q.as_slice(), u.as_slice(), &[]), |k, v| h[(k / cols, k % cols)] = v);
+            tapes.h.eval_with(&self.env(t, q.as_slice(), u.as_slice(), &[]), |k, v| {
+                h[(k / cols, k % cols)] = v
+            });
         }
         cols
     }
@@ -475,7 +535,10 @@ mod tests {
             let want = g.eval_many(&roots, &env);
             let mut got = vec![0.0; roots.len()];
             tape.eval_into(&env, &mut got);
-            assert_eq!(want.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), got.iter().map(|v| v.to_bits()).collect::<Vec<_>>());
+            assert_eq!(
+                want.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                got.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+            );
         }
     }
 }

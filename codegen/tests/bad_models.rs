@@ -46,7 +46,10 @@ fn check_shape(name: &str, text: &str) -> Vec<String> {
             let mut parts = rest.splitn(2, ':');
             let line = parts.next().unwrap_or("");
             let col = parts.next().unwrap_or("");
-            !line.is_empty() && line.bytes().all(|b| b.is_ascii_digit()) && !col.is_empty() && col.bytes().all(|b| b.is_ascii_digit())
+            !line.is_empty()
+                && line.bytes().all(|b| b.is_ascii_digit())
+                && !col.is_empty()
+                && col.bytes().all(|b| b.is_ascii_digit())
         })
     });
     if !located {
@@ -83,7 +86,8 @@ fn bad_model_files_get_the_expected_located_errors() {
         failures.extend(check_shape(&name, &text));
         let snap = file.with_extension("stderr");
         if bless {
-            std::fs::write(&snap, &text).unwrap_or_else(|e| panic!("write {}: {e}", snap.display()));
+            std::fs::write(&snap, &text)
+                .unwrap_or_else(|e| panic!("write {}: {e}", snap.display()));
             continue;
         }
         match std::fs::read_to_string(&snap) {
@@ -108,7 +112,9 @@ fn every_snapshot_has_its_model_file() {
     let orphans: Vec<String> = std::fs::read_dir(&dir)
         .unwrap()
         .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "stderr") && !p.with_extension("toml").exists())
+        .filter(|p| {
+            p.extension().is_some_and(|x| x == "stderr") && !p.with_extension("toml").exists()
+        })
         .map(|p| p.display().to_string())
         .collect();
     assert!(orphans.is_empty(), "snapshots without a model file: {orphans:?}");
@@ -119,6 +125,10 @@ fn every_snapshot_has_its_model_file() {
 fn every_bad_model_file_starts_with_a_comment() {
     for file in corpus() {
         let text = std::fs::read_to_string(&file).unwrap();
-        assert!(text.starts_with("# "), "{}: the first line should be a comment saying what is wrong", file.display());
+        assert!(
+            text.starts_with("# "),
+            "{}: the first line should be a comment saying what is wrong",
+            file.display()
+        );
     }
 }

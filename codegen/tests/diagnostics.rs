@@ -42,7 +42,8 @@ fn several_errors_are_reported_together_with_locations_and_hints() {
 
 #[test]
 fn names_are_validated() {
-    let src = GOOD_HEAD.replace("k = 2.0", "k = 2.0\nx = 1.0\nfn = 3.0\nt = 1.0") + "force = [\"0\"]\n";
+    let src =
+        GOOD_HEAD.replace("k = 2.0", "k = 2.0\nx = 1.0\nfn = 3.0\nt = 1.0") + "force = [\"0\"]\n";
     let text = errors(&src);
     assert!(text.contains("`x` is declared twice"), "{text}");
     assert!(text.contains("`fn` is a Rust keyword"), "{text}");
@@ -55,7 +56,9 @@ fn toml_and_structure_errors_are_located() {
     assert!(text.contains("--> bad.toml:3:"), "{text}");
     let text = errors(&format!("{GOOD_HEAD}force = [\"0\"]\ncolour = 1\n"));
     assert!(text.contains("unknown field `colour`"), "{text}");
-    let two = GOOD_HEAD.replace("diag(1.0)", "[[1.0, 2.0], [3.0, 4.0]]").replace("u = [\"v\"]", "u = [\"v\", \"w\"]");
+    let two = GOOD_HEAD
+        .replace("diag(1.0)", "[[1.0, 2.0], [3.0, 4.0]]")
+        .replace("u = [\"v\"]", "u = [\"v\", \"w\"]");
     let text = errors(&(two + "force = [\"0\", \"0\"]\n"));
     assert!(text.contains("mass is not symmetric"), "{text}");
     let text = errors(&format!("{GOOD_HEAD}force = [\"0\", \"1\"]\n"));
@@ -93,17 +96,29 @@ y = "vy"
 [velocities]
 u = ["vx", "vy"]
 "#;
-    let text = errors(&format!("{two}[dynamics]\nmass = \"diag(1.0, 0.0)\"\nforce = [\"0\", \"0\"]\n"));
-    assert!(text.contains("the mass matrix M is not positive definite at the initial state\n  --> bad.toml:11:8"), "{text}");
+    let text =
+        errors(&format!("{two}[dynamics]\nmass = \"diag(1.0, 0.0)\"\nforce = [\"0\", \"0\"]\n"));
+    assert!(
+        text.contains(
+            "the mass matrix M is not positive definite at the initial state\n  --> bad.toml:11:8"
+        ),
+        "{text}"
+    );
     let text = errors(&format!(
         "{two}[dynamics]\nmass = \"diag(1.0, 1.0)\"\nforce = [\"0\", \"0\"]\n\n[[constraints]]\nname = \"circle\"\nposition = \"x.powi(2) + y.powi(2) - 1.0\"\n\n[initial]\nfixed = [\"x\", \"y\"]\nq = {{ x = 3.0, y = 0.0 }}\n"
     ));
-    assert!(text.contains("the position constraints cannot be satisfied from the initial coordinates"), "{text}");
+    assert!(
+        text.contains("the position constraints cannot be satisfied from the initial coordinates"),
+        "{text}"
+    );
     assert!(text.contains("hint: check the guesses in [initial] q"), "{text}");
     let text = errors(&format!(
         "{two}[dynamics]\nmass = \"diag(1.0, 1.0)\"\nforce = [\"0\", \"0\"]\n\n[[constraints]]\nname = \"a\"\nvelocity = \"vx\"\n\n[[constraints]]\nname = \"b\"\nvelocity = \"vx - t\"\n\n[modes]\nboth = [\"a\", \"b\"]\n"
     ));
-    assert!(text.contains("the constraints of mode `both` are inconsistent at the initial state"), "{text}");
+    assert!(
+        text.contains("the constraints of mode `both` are inconsistent at the initial state"),
+        "{text}"
+    );
     assert!(text.contains("(1.3) fails"), "{text}");
 }
 
@@ -120,7 +135,13 @@ fn a_scene_names_only_declared_invariants() {
     // Without the unknown name the file is fine, and keeps the invariant.
     let good = src.replace(", \"momentum\"", "");
     let def = mechgen_codegen::load("good.toml", &good).unwrap_or_else(|e| panic!("{e}"));
-    assert_eq!(def.invariants.iter().map(|i| (i.name.as_str(), i.tolerance, i.absolute)).collect::<Vec<_>>(), [("energy", 1e-6, false)]);
+    assert_eq!(
+        def.invariants
+            .iter()
+            .map(|i| (i.name.as_str(), i.tolerance, i.absolute))
+            .collect::<Vec<_>>(),
+        [("energy", 1e-6, false)]
+    );
     let none = src.replace("\"energy\", \"momentum\"", "");
     let def = mechgen_codegen::load("none.toml", &none).unwrap_or_else(|e| panic!("{e}"));
     assert!(def.invariants.is_empty());
@@ -139,17 +160,32 @@ fn model_files_that_are_not_regular_files_are_refused_not_read() {
     let fifo = dir.join("fifo.toml");
     assert!(std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success());
     std::os::unix::fs::symlink(dir.join("nothing.toml"), dir.join("dangling.toml")).unwrap();
-    for (model, what) in [("fifo.toml", "is a FIFO (named pipe), not a regular file"), ("folder.toml", "is a directory, not a regular file"), ("dangling.toml", "is a symbolic link to nothing")] {
+    for (model, what) in [
+        ("fifo.toml", "is a FIFO (named pipe), not a regular file"),
+        ("folder.toml", "is a directory, not a regular file"),
+        ("dangling.toml", "is a symbolic link to nothing"),
+    ] {
         let scene = format!("name = \"s\"\nmodel = \"{model}\"\n[scene]\n");
         let path = dir.join("scene.toml").display().to_string();
         let e = mechgen_codegen::check_model(&path, &scene).err().expect("refused").to_string();
-        assert!(e.contains(&format!("cannot read the model file `{}`: it {what}", dir.join(model).display())), "{e}");
+        assert!(
+            e.contains(&format!(
+                "cannot read the model file `{}`: it {what}",
+                dir.join(model).display()
+            )),
+            "{e}"
+        );
         assert!(e.contains("scene.toml:2:9"), "at `model`: {e}");
     }
     // The build reads its folder's `*.toml` by the same rule.
     std::fs::remove_dir_all(dir.join("folder.toml")).unwrap();
     std::fs::remove_file(dir.join("dangling.toml")).unwrap();
-    let e = mechgen_codegen::Config::new().out_dir(dir.join("out")).compile(&dir).err().expect("refused").to_string();
+    let e = mechgen_codegen::Config::new()
+        .out_dir(dir.join("out"))
+        .compile(&dir)
+        .err()
+        .expect("refused")
+        .to_string();
     assert!(e.contains("is a FIFO (named pipe), not a regular file"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }

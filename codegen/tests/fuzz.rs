@@ -56,30 +56,91 @@ q = {{ x = 0.3, y = 0.4 }}
 
 fn token() -> impl Strategy<Value = &'static str> {
     prop::sample::select(vec![
-        "x", "y", "vx", "vy", "k", "t", "d", "PI", "E", "zz", "1", "2.5", "0", "1e300", "-", "+", "*", "/", "^", "(", ")", "[", "]", ",",
-        ".", "sin", "cos", "sqrt", "ln", "exp", "atan2", "powi", "powf", "min", "max", "abs", "dot", "cross", "norm", "diag", ".sin()",
-        ".powi(2)", "[x, y, 1.0]", "[1, 2]", " ", "<=", "\u{3b8}", "fn", "\"", "}",
+        "x",
+        "y",
+        "vx",
+        "vy",
+        "k",
+        "t",
+        "d",
+        "PI",
+        "E",
+        "zz",
+        "1",
+        "2.5",
+        "0",
+        "1e300",
+        "-",
+        "+",
+        "*",
+        "/",
+        "^",
+        "(",
+        ")",
+        "[",
+        "]",
+        ",",
+        ".",
+        "sin",
+        "cos",
+        "sqrt",
+        "ln",
+        "exp",
+        "atan2",
+        "powi",
+        "powf",
+        "min",
+        "max",
+        "abs",
+        "dot",
+        "cross",
+        "norm",
+        "diag",
+        ".sin()",
+        ".powi(2)",
+        "[x, y, 1.0]",
+        "[1, 2]",
+        " ",
+        "<=",
+        "\u{3b8}",
+        "fn",
+        "\"",
+        "}",
     ])
 }
 
 /// Well-formed scalar expressions over the model's names.
 fn expr_tree() -> impl Strategy<Value = String> {
-    let leaf = prop::sample::select(vec!["x", "y", "vx", "vy", "k", "t", "1.5", "0.25", "PI"]).prop_map(str::to_string);
+    let leaf = prop::sample::select(vec!["x", "y", "vx", "vy", "k", "t", "1.5", "0.25", "PI"])
+        .prop_map(str::to_string);
     leaf.prop_recursive(4, 32, 3, |inner| {
         prop_oneof![
-            (inner.clone(), inner.clone(), prop::sample::select(vec!["+", "-", "*", "/"])).prop_map(|(a, b, op)| format!("({a} {op} {b})")),
-            (inner.clone(), prop::sample::select(vec!["sin", "cos", "atan", "exp", "tanh", "abs"])).prop_map(|(a, f)| format!("{f}({a})")),
+            (inner.clone(), inner.clone(), prop::sample::select(vec!["+", "-", "*", "/"]))
+                .prop_map(|(a, b, op)| format!("({a} {op} {b})")),
+            (inner.clone(), prop::sample::select(vec!["sin", "cos", "atan", "exp", "tanh", "abs"]))
+                .prop_map(|(a, f)| format!("{f}({a})")),
             (inner.clone(), 1i32..4).prop_map(|(a, k)| format!("({a}).powi({k})")),
             (inner.clone(), inner.clone()).prop_map(|(a, b)| format!("atan2({a}, {b})")),
             inner.clone().prop_map(|a| format!("norm([{a}, 1.0, x])")),
-            (inner.clone(), inner).prop_map(|(a, b)| format!("dot([{a}, y, 1.0], cross([x, {b}, 0.5], [1.0, 0.0, vx]))")),
+            (inner.clone(), inner).prop_map(|(a, b)| format!(
+                "dot([{a}, y, 1.0], cross([x, {b}, 0.5], [1.0, 0.0, vx]))"
+            )),
         ]
     })
 }
 
 /// Wrappers that each add one level of nesting around an expression `e`: `(prefix, suffix)`.
 fn wrapper() -> impl Strategy<Value = (&'static str, &'static str)> {
-    prop::sample::select(vec![("(", ")"), ("sin(", ")"), ("-", ""), ("", ".cos()"), ("atan2(y, ", ")"), ("abs(", ")"), ("[", ", 1.0][0]"), ("(x * ", " + 1.0)")])
+    prop::sample::select(vec![
+        ("(", ")"),
+        ("sin(", ")"),
+        ("-", ""),
+        ("", ".cos()"),
+        ("atan2(y, ", ")"),
+        ("abs(", ")"),
+        ("[", ", 1.0][0]"),
+        ("(x * ", " + 1.0)"),
+    ])
 }
 
 /// `e` inside `wrappers`, innermost first, with its depth of nesting as the parser counts it.
@@ -97,9 +158,15 @@ fn nest(e: &str, wrappers: &[(&str, &str)]) -> (String, usize) {
 /// Whether `generate` of `source` gave code, or errors that are only about values outside
 /// the domain of `f64` (random trees can overflow), not about the length of the text.
 fn generates_or_is_out_of_range(source: &str) -> Result<(), String> {
-    match std::panic::catch_unwind(|| mechgen_codegen::generate("fuzz.toml", source).map(|_| ()).map_err(|e| e.to_string())) {
+    match std::panic::catch_unwind(|| {
+        mechgen_codegen::generate("fuzz.toml", source).map(|_| ()).map_err(|e| e.to_string())
+    }) {
         Ok(Ok(())) => Ok(()),
-        Ok(Err(e)) if e.lines().filter(|l| l.starts_with("error:")).all(|l| l.contains("finite")) => Ok(()),
+        Ok(Err(e))
+            if e.lines().filter(|l| l.starts_with("error:")).all(|l| l.contains("finite")) =>
+        {
+            Ok(())
+        }
         Ok(Err(e)) => Err(e),
         Err(_) => Err("panicked".into()),
     }

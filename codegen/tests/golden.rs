@@ -8,7 +8,8 @@ fn check(model: &str) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let rel = format!("models/{model}.toml");
     let source = std::fs::read_to_string(root.join("..").join(&rel)).expect("model file");
-    let generated = mechgen_codegen::generate(&rel, &source).unwrap_or_else(|e| panic!("{e}")).source;
+    let generated =
+        mechgen_codegen::generate(&rel, &source).unwrap_or_else(|e| panic!("{e}")).source;
     let snap = root.join("tests/golden").join(format!("{model}.rs.snap"));
     if std::env::var_os("MECHGEN_BLESS").is_some() {
         std::fs::write(&snap, &generated).expect("write snapshot");
@@ -16,7 +17,11 @@ fn check(model: &str) {
     }
     let expected = std::fs::read_to_string(&snap).unwrap_or_default();
     if generated != expected {
-        let first = generated.lines().zip(expected.lines()).position(|(a, b)| a != b).unwrap_or(generated.lines().count().min(expected.lines().count()));
+        let first = generated
+            .lines()
+            .zip(expected.lines())
+            .position(|(a, b)| a != b)
+            .unwrap_or(generated.lines().count().min(expected.lines().count()));
         panic!(
             "generated source of {model} differs from {} from line {}:\n  generated: {:?}\n  expected:  {:?}\n(review, then accept with MECHGEN_BLESS=1)",
             snap.display(),

@@ -74,11 +74,18 @@ fn nesting_up_to_the_limit_generates_and_beyond_is_a_located_error() {
     let nested = |k: usize| format!("{}x{}", "sin(".repeat(k), ")".repeat(k));
     both(&model_with(&nested(MAX_NESTING))).expect("at the limit");
     let e = both(&model_with(&nested(MAX_NESTING + 1))).unwrap_err();
-    assert!(e.starts_with(&format!("error: expression nested deeper than {MAX_NESTING} levels")), "{e}");
+    assert!(
+        e.starts_with(&format!("error: expression nested deeper than {MAX_NESTING} levels")),
+        "{e}"
+    );
     // Located in the definition, the first place the expression is read, at the `sin` that
     // opens level 101.
     assert!(e.contains(&format!("long.toml:11:{}", 6 + 4 * MAX_NESTING)), "{e}");
-    for deep in ["(".repeat(3000) + "x" + &")".repeat(3000), "-".repeat(3000) + "x", "x".to_string() + &".sin()".repeat(3000)] {
+    for deep in [
+        "(".repeat(3000) + "x" + &")".repeat(3000),
+        "-".repeat(3000) + "x",
+        "x".to_string() + &".sin()".repeat(3000),
+    ] {
         let e = both(&model_with(&deep)).unwrap_err();
         assert!(e.contains("nested deeper than"), "{e}");
     }
@@ -91,7 +98,9 @@ fn a_chain_of_definitions_deeper_than_the_budget_is_refused_where_it_passes_it()
         for k in 1..n {
             defs.push_str(&format!("d{k} = \"sin(d{})\"\n", k - 1));
         }
-        model_with("x").replace("[definitions]\nd = \"x\"\n", &format!("[definitions]\nd = \"x\"\n{defs}")).replace("force = [\"x\"", &format!("force = [\"d{}\"", n - 1))
+        model_with("x")
+            .replace("[definitions]\nd = \"x\"\n", &format!("[definitions]\nd = \"x\"\n{defs}"))
+            .replace("force = [\"x\"", &format!("force = [\"d{}\"", n - 1))
     };
     both(&chain(MAX_DEPTH as usize / 2)).expect("within the budget");
     let e = both(&chain(MAX_DEPTH as usize + 10)).unwrap_err();
@@ -109,7 +118,10 @@ fn thousands_of_redundant_constraints_are_refused_before_emission() {
     for i in 0..rows {
         source.push_str(&format!("[[constraints]]\nname = \"rod{i}\"\nposition = \"(x.powi(2) + y.powi(2)).sqrt() - l\"\n"));
     }
-    source.push_str(&format!("[modes]\nall = [{}]\n", (0..rows).map(|i| format!("\"rod{i}\"")).collect::<Vec<_>>().join(", ")));
+    source.push_str(&format!(
+        "[modes]\nall = [{}]\n",
+        (0..rows).map(|i| format!("\"rod{i}\"")).collect::<Vec<_>>().join(", ")
+    ));
     source.push_str("[initial]\nfixed = [\"x\", \"y\"]\nq = { x = 1.0, y = 0.0 }\n");
     let e = both(&source).unwrap_err();
     assert!(e.contains(&format!("beyond the budget of {MAX_EMITTED_ENTRIES}")), "{e}");
@@ -131,7 +143,13 @@ fn derivatives_that_outgrow_the_operand_budget_are_refused_after_deriving() {
         n - 1
     );
     let e = both(&source).unwrap_err();
-    assert!(e.contains(&format!("differentiating it takes its expression graph to more than {} operands", mechgen_codegen::expr::graph::MAX_OPERANDS)), "{e}");
+    assert!(
+        e.contains(&format!(
+            "differentiating it takes its expression graph to more than {} operands",
+            mechgen_codegen::expr::graph::MAX_OPERANDS
+        )),
+        "{e}"
+    );
 }
 
 #[test]

@@ -78,7 +78,10 @@ q = { X = "(Rs + r) * theta0.sin()", Y = 0.0, Z = "Rs + r" }
 
 /// `text` with the `nth` (0-based) occurrence of `from` replaced by `to`; panics if there is none.
 fn replace_nth(text: &str, from: &str, to: &str, nth: usize) -> String {
-    let (at, _) = text.match_indices(from).nth(nth).unwrap_or_else(|| panic!("`{from}` occurs fewer than {} times", nth + 1));
+    let (at, _) = text
+        .match_indices(from)
+        .nth(nth)
+        .unwrap_or_else(|| panic!("`{from}` occurs fewer than {} times", nth + 1));
     format!("{}{to}{}", &text[..at], &text[at + from.len()..])
 }
 
@@ -89,7 +92,8 @@ fn particle_on_circle() -> String {
 
 /// The largest residual of the reaction checks of a model that passes them.
 fn largest_residual(path: &str, source: &str) -> f64 {
-    let report = mechgen_codegen::check_model(path, source).unwrap_or_else(|e| panic!("{path} should pass:\n{e}"));
+    let report = mechgen_codegen::check_model(path, source)
+        .unwrap_or_else(|e| panic!("{path} should pass:\n{e}"));
     assert!(!report.reaction_fits.is_empty(), "{path}: no mode was checked");
     report.reaction_fits.iter().map(|f| f.largest()).fold(0.0, f64::max)
 }
@@ -119,7 +123,11 @@ fn correct_declarations_pass() {
 #[test]
 fn every_mode_of_the_ball_is_checked() {
     let report = mechgen_codegen::check_model("ball.toml", BALL).unwrap();
-    let modes: Vec<(&str, &str, bool)> = report.reaction_fits.iter().map(|f| (f.mode.as_str(), f.state_of.as_str(), f.covered)).collect();
+    let modes: Vec<(&str, &str, bool)> = report
+        .reaction_fits
+        .iter()
+        .map(|f| (f.mode.as_str(), f.state_of.as_str(), f.covered))
+        .collect();
     assert_eq!(modes, [("rolling", "rolling", true), ("sliding", "sliding", true)]);
     // The ball starts at rest off the top: the constraint force is not zero, so the λ-based test
     // is made too.
@@ -168,9 +176,12 @@ fn a_tangential_direction_on_a_circle_is_rejected() {
 #[test]
 fn a_partly_covered_mode_is_checked_on_its_covered_rows() {
     let partly = BALL
-        .replace(r#"constraints = ["touch", "roll"]
-gap"#, r#"constraints = ["touch"]
-gap"#)
+        .replace(
+            r#"constraints = ["touch", "roll"]
+gap"#,
+            r#"constraints = ["touch"]
+gap"#,
+        )
         .replace(
             r#"[[reactions]]
 name = "Fc"
@@ -182,8 +193,10 @@ holds = "dot(Fc, n) >= 0"
             "",
         );
     assert!(!partly.contains("Fc"));
-    let report = mechgen_codegen::check_model("ball_partly.toml", &partly).unwrap_or_else(|e| panic!("{e}"));
-    let rolling = report.reaction_fits.iter().find(|f| f.mode == "rolling").expect("rolling is checked");
+    let report =
+        mechgen_codegen::check_model("ball_partly.toml", &partly).unwrap_or_else(|e| panic!("{e}"));
+    let rolling =
+        report.reaction_fits.iter().find(|f| f.mode == "rolling").expect("rolling is checked");
     assert!(!rolling.covered);
     assert!(rolling.largest() <= 1e-12, "{rolling:?}");
     let wrong = partly.replace(r#"direction = "n""#, r#"direction = "[n[0], n[1], 0.0]""#);
@@ -197,7 +210,11 @@ holds = "dot(Fc, n) >= 0"
 fn the_models_pass_with_a_margin() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models");
     let mut checked = 0;
-    let mut files: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|x| x == "toml")).collect();
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
     files.sort();
     for file in files {
         let source = std::fs::read_to_string(&file).unwrap();
@@ -214,9 +231,19 @@ fn the_models_pass_with_a_margin() {
                 f.state_of,
                 f.covered,
                 f.force.map_or("-".to_string(), |r| format!("{r:.1e}")),
-                f.contacts.iter().map(|(c, r)| format!("{c} {r:.1e}")).collect::<Vec<_>>().join(", ")
+                f.contacts
+                    .iter()
+                    .map(|(c, r)| format!("{c} {r:.1e}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
             );
-            assert!(f.largest() <= 1e-10, "{}: mode {} residual {:e}", report.name, f.mode, f.largest());
+            assert!(
+                f.largest() <= 1e-10,
+                "{}: mode {} residual {:e}",
+                report.name,
+                f.mode,
+                f.largest()
+            );
         }
         checked += report.reaction_fits.len();
     }

@@ -64,7 +64,9 @@ impl ModeLayout {
         for &c in mi.constraints {
             let rows = row..row + info.constraints[c].rows;
             row += info.constraints[c].rows;
-            let owner = contacts.iter_mut().find(|ct| info.contacts.get(ct.0).is_some_and(|ci| ci.constraints.contains(&c)));
+            let owner = contacts
+                .iter_mut()
+                .find(|ct| info.contacts.get(ct.0).is_some_and(|ci| ci.constraints.contains(&c)));
             match owner {
                 Some(ct) => {
                     ct.2.extend(rows.clone());
@@ -152,7 +154,9 @@ where
             model.mass(t, q, &mut self.mass);
             model.force(t, q, u, &mut self.force);
             let m = model.constraint_accel(mode, t, q, u, &mut self.a, &mut self.b);
-            self.solver.solve(m, &self.mass, &self.force, &self.a, &self.b).map_err(|error| SimError::Reaction { error, at: at() })?;
+            self.solver
+                .solve(m, &self.mass, &self.force, &self.a, &self.b)
+                .map_err(|error| SimError::Reaction { error, at: at() })?;
         }
         if layout.all_covered {
             self.y.copy_from(reaction);
@@ -166,7 +170,8 @@ where
                 }
             }
         }
-        let stats = self.forces.solve(model, mode, t, q, u, &self.y).map_err(|e| non_finite(e, at()))?;
+        let stats =
+            self.forces.solve(model, mode, t, q, u, &self.y).map_err(|e| non_finite(e, at()))?;
         if fit {
             self.fit_contacts(mode, stats).map_err(|e| non_finite(e, at()))?;
         }
@@ -196,7 +201,8 @@ where
                     self.fit.basis_mut()[(i, k)] = h[(i, c)];
                 }
             }
-            self.residuals[*contact] = self.fit.decompose(cols.len(), &self.y_contact)?.residual_rel;
+            self.residuals[*contact] =
+                self.fit.decompose(cols.len(), &self.y_contact)?.residual_rel;
         }
         Ok(())
     }
@@ -255,7 +261,12 @@ impl ReactionRecord {
 
     /// Records the state `forces` was last solved at (with `fit`) in `mode`; returns the contact
     /// whose fit exceeds the tolerance, with the fit, if one does.
-    pub(crate) fn record<M: Model>(&mut self, info: &ModelInfo, mode: usize, forces: &ContactForces<M>) -> Option<(usize, f64)>
+    pub(crate) fn record<M: Model>(
+        &mut self,
+        info: &ModelInfo,
+        mode: usize,
+        forces: &ContactForces<M>,
+    ) -> Option<(usize, f64)>
     where
         DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
     {

@@ -82,7 +82,9 @@ pub enum LocateError<E> {
 impl<E: fmt::Display> fmt::Display for LocateError<E> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            LocateError::NonFinite { t, index } => write!(f, "event function {index} is not finite at t = {t}"),
+            LocateError::NonFinite { t, index } => {
+                write!(f, "event function {index} is not finite at t = {t}")
+            }
             LocateError::Eval(e) => write!(f, "{e}"),
             LocateError::InvalidInput(s) => write!(f, "invalid input: {s}"),
         }
@@ -102,7 +104,12 @@ pub struct EventLocator {
 
 impl EventLocator {
     pub fn new(functions: usize, options: LocateOptions) -> Self {
-        Self { options, ga: vec![0.0; functions], gb: vec![0.0; functions], gm: vec![0.0; functions] }
+        Self {
+            options,
+            ga: vec![0.0; functions],
+            gb: vec![0.0; functions],
+            gm: vec![0.0; functions],
+        }
     }
 
     /// The values at [`Crossing::t`] of the last successful [`locate`](Self::locate).
@@ -236,5 +243,6 @@ pub fn locate_first<E, F>(
 where
     F: FnMut(f64, &mut [f64]) -> Result<(), E>,
 {
-    EventLocator::new(directions.len(), LocateOptions::default()).locate(t_old, t_new, g_old, g_new, directions, eval)
+    EventLocator::new(directions.len(), LocateOptions::default())
+        .locate(t_old, t_new, g_old, g_new, directions, eval)
 }

@@ -24,8 +24,8 @@
 
 #![allow(clippy::needless_range_loop)] // index loops over several parallel buffers
 
-use crate::linalg::{LinalgError, PivotedCholesky};
 use crate::contact_forces::ContactForces;
+use crate::linalg::{LinalgError, PivotedCholesky};
 use crate::model::{Model, ModelAllocator};
 use crate::reaction::{ReactionOptions, ReactionSolver};
 use crate::state::{SimError, StateReport};
@@ -134,7 +134,12 @@ fn is_within(x: f64, tol: f64) -> bool {
 
 impl ForceSolver {
     /// Storage for `n` velocities, `max_columns` components, `max_conditions` conditions.
-    pub fn with_sizes(n: usize, max_columns: usize, max_conditions: usize, options: ForceOptions) -> Self {
+    pub fn with_sizes(
+        n: usize,
+        max_columns: usize,
+        max_conditions: usize,
+        options: ForceOptions,
+    ) -> Self {
         Self {
             options,
             n,
@@ -154,7 +159,15 @@ impl ForceSolver {
             x_moved: vec![0.0; max_columns],
             g_moved: vec![0.0; max_conditions],
             checkable: vec![true; max_conditions],
-            stats: ForceStats { columns: 0, rank: 0, determinate: true, residual: 0.0, residual_rel: 0.0, conditions: 0, unchecked: 0 },
+            stats: ForceStats {
+                columns: 0,
+                rank: 0,
+                determinate: true,
+                residual: 0.0,
+                residual_rel: 0.0,
+                conditions: 0,
+                unchecked: 0,
+            },
         }
     }
 
@@ -164,7 +177,9 @@ impl ForceSolver {
         DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
     {
         let info = model.info();
-        let max_columns = info.max_reaction_columns.max(info.modes.iter().map(|m| m.reaction_columns).max().unwrap_or(0));
+        let max_columns = info
+            .max_reaction_columns
+            .max(info.modes.iter().map(|m| m.reaction_columns).max().unwrap_or(0));
         let max_conditions = info.modes.iter().map(|m| m.conditions.len()).max().unwrap_or(0);
         Self::with_sizes(model.dims().u.value(), max_columns, max_conditions, options)
     }
@@ -299,7 +314,10 @@ impl ForceSolver {
     /// [`basis_mut`](Self::basis_mut) (`y.len() == n`). Allocation-free.
     pub fn decompose(&mut self, columns: usize, y: &[f64]) -> Result<ForceStats, ForceError> {
         let n = self.n;
-        assert!(columns <= self.h.ncols() && self.h.nrows() == n, "ForceSolver: H exceeds the storage");
+        assert!(
+            columns <= self.h.ncols() && self.h.nrows() == n,
+            "ForceSolver: H exceeds the storage"
+        );
         assert_eq!(y.len(), n, "ForceSolver: y has {} entries, n = {n}", y.len());
         let k = columns;
         if !(0..k).all(|j| (0..n).all(|i| self.h[(i, j)].is_finite())) {
@@ -337,7 +355,15 @@ impl ForceSolver {
         } else {
             f64::INFINITY
         };
-        let stats = ForceStats { columns: k, rank, determinate: rank == k, residual, residual_rel, conditions: 0, unchecked: 0 };
+        let stats = ForceStats {
+            columns: k,
+            rank,
+            determinate: rank == k,
+            residual,
+            residual_rel,
+            conditions: 0,
+            unchecked: 0,
+        };
         self.stats = stats;
         Ok(stats)
     }
@@ -439,7 +465,10 @@ impl ForceSolver {
         let eig = nalgebra::SymmetricEigen::new(hth);
         let mut order: Vec<usize> = (0..k).collect();
         order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
-        order[..k - r].iter().map(|&j| eig.eigenvectors.column(j).iter().copied().collect()).collect()
+        order[..k - r]
+            .iter()
+            .map(|&j| eig.eigenvectors.column(j).iter().copied().collect())
+            .collect()
     }
 
     /// Whether the last decomposition reproduced `A'λ` to `tol_rel`.
@@ -528,7 +557,15 @@ pub fn evaluate_forces<M: Model>(
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
-    evaluate_forces_with(model, mode, t, q, u, &ReactionOptions::default(), &ForceOptions::default())
+    evaluate_forces_with(
+        model,
+        mode,
+        t,
+        q,
+        u,
+        &ReactionOptions::default(),
+        &ForceOptions::default(),
+    )
 }
 
 /// [`evaluate_forces`] with explicit options.
@@ -545,10 +582,12 @@ where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
     let info = model.info();
-    let mi = info
-        .modes
-        .get(mode)
-        .ok_or_else(|| SimError::InvalidInput(format!("mode index {mode} out of range ({} modes)", info.modes.len())))?;
+    let mi = info.modes.get(mode).ok_or_else(|| {
+        SimError::InvalidInput(format!(
+            "mode index {mode} out of range ({} modes)",
+            info.modes.len()
+        ))
+    })?;
     let d = model.dims();
     let at = || StateReport::new(model, mode, t, q, u);
     let mut mass = OMatrix::<f64, M::U, M::U>::zeros_generic(d.u, d.u);
@@ -559,7 +598,10 @@ where
     model.force(t, q, u, &mut force);
     let m = model.constraint_accel(mode, t, q, u, &mut a, &mut b);
     let mut rs = ReactionSolver::for_model(model, *reaction);
-    let constraint_rank = rs.solve(m, &mass, &force, &a, &b).map_err(|error| SimError::Reaction { error, at: at() })?.rank;
+    let constraint_rank = rs
+        .solve(m, &mass, &force, &a, &b)
+        .map_err(|error| SimError::Reaction { error, at: at() })?
+        .rank;
     let mut contact = ContactForces::new(model, *reaction, *forces);
     let st = contact.solve(model, mode, t, q, u, rs.reaction(), true)?;
     let fs = &contact.forces;
@@ -570,7 +612,11 @@ where
         let ri = &info.reactions[r];
         let values = x[col.min(x.len())..(col + ri.columns).min(x.len())].to_vec();
         col += ri.columns;
-        reactions.push(ReactionValue { name: ri.name, contact: info.contacts.get(ri.contact).map_or("?", |c| c.name), values });
+        reactions.push(ReactionValue {
+            name: ri.name,
+            contact: info.contacts.get(ri.contact).map_or("?", |c| c.name),
+            values,
+        });
     }
     let conditions = mi
         .conditions
@@ -578,7 +624,12 @@ where
         .zip(fs.conditions().iter().zip(fs.checkable()))
         .map(|(&r, (&value, &checkable))| {
             let ri = &info.reactions[r];
-            ConditionValue { reaction: ri.name, contact: info.contacts.get(ri.contact).map_or("?", |c| c.name), value, checkable }
+            ConditionValue {
+                reaction: ri.name,
+                contact: info.contacts.get(ri.contact).map_or("?", |c| c.name),
+                value,
+                checkable,
+            }
         })
         .collect();
     let mut gap_values = vec![f64::NAN; info.contacts.len()];
@@ -588,7 +639,11 @@ where
         .iter()
         .enumerate()
         .filter(|(_, c)| c.has_gap)
-        .map(|(i, c)| GapValue { contact: c.name, value: gap_values[i], active: contact_active(info, mode, i) })
+        .map(|(i, c)| GapValue {
+            contact: c.name,
+            value: gap_values[i],
+            active: contact_active(info, mode, i),
+        })
         .collect();
     let n = d.u.value();
     Ok(ForcesReport {
@@ -604,7 +659,10 @@ where
         null_space: fs.null_space(),
         residual: st.residual,
         residual_rel: st.residual_rel,
-        contact_residuals: (0..info.contacts.len()).filter(|&c| !contact.residual(c).is_nan()).map(|c| (info.contacts[c].name, contact.residual(c))).collect(),
+        contact_residuals: (0..info.contacts.len())
+            .filter(|&c| !contact.residual(c).is_nan())
+            .map(|c| (info.contacts[c].name, contact.residual(c)))
+            .collect(),
         conditions,
         gaps,
     })

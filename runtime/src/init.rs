@@ -150,7 +150,10 @@ where
         }
         iterations += 1;
         let mj = model.position_jacobian(mode, t, &q, &mut jac);
-        debug_assert_eq!(mj, mp, "position_jacobian and position_residual disagree on the row count");
+        debug_assert_eq!(
+            mj, mp,
+            "position_jacobian and position_residual disagree on the row count"
+        );
         for j in 0..nq {
             if !is_free(j) {
                 for i in 0..mp {
@@ -169,10 +172,11 @@ where
                 g[(k, i)] = s;
             }
         }
-        position_rank = factor.factor_pivoted(&g, mp, options.rank_tol_rel).map_err(|e| match e {
-            LinalgError::NonFinite { .. } => InitError::NonFinite { quantity: "∂φ/∂q" },
-            LinalgError::SmallPivot { .. } => unreachable!(),
-        })?;
+        position_rank =
+            factor.factor_pivoted(&g, mp, options.rank_tol_rel).map_err(|e| match e {
+                LinalgError::NonFinite { .. } => InitError::NonFinite { quantity: "∂φ/∂q" },
+                LinalgError::SmallPivot { .. } => unreachable!(),
+            })?;
         factor.solve_basic(&phi, &mut y);
         for j in 0..nq {
             dq[j] = (0..mp).map(|i| jac[(i, j)] * y[i]).sum();
@@ -223,7 +227,8 @@ where
         let mut a = OMatrix::<f64, M::C, M::U>::zeros_generic(dims.c, dims.u);
         let mut b = OVector::<f64, M::C>::zeros_generic(dims.c, U1);
         let zero_force = OVector::<f64, M::U>::zeros_generic(dims.u, U1);
-        let ropts = ReactionOptions { rank_tol_rel: options.rank_tol_rel, ..ReactionOptions::default() };
+        let ropts =
+            ReactionOptions { rank_tol_rel: options.rank_tol_rel, ..ReactionOptions::default() };
         let mut solver = ReactionSolver::for_model(model, ropts);
         model.mass(t, &q, &mut mass);
         while velocity_residual > options.velocity_tol {
@@ -235,7 +240,10 @@ where
             }
             velocity_iterations += 1;
             let ma = model.constraint_accel(mode, t, &q, &u, &mut a, &mut b);
-            debug_assert_eq!(ma, mr, "constraint_accel and velocity_residual disagree on the row count");
+            debug_assert_eq!(
+                ma, mr,
+                "constraint_accel and velocity_residual disagree on the row count"
+            );
             // F = 0, b = −r: then u̇ = −M⁻¹A'(A M⁻¹A')⁺ r is the M-orthogonal correction.
             for i in 0..mr {
                 b[i] = -r[i];

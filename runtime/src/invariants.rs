@@ -63,7 +63,11 @@ pub struct InvariantReport {
 impl fmt::Display for InvariantReport {
     fn fmt(&self, f: &mut fmt::Formatter) -> fmt::Result {
         let kind = if self.absolute { "absolute" } else { "relative" };
-        write!(f, "{}: initial {:.6e}, max deviation {:.3e}", self.name, self.initial, self.max_deviation)?;
+        write!(
+            f,
+            "{}: initial {:.6e}, max deviation {:.3e}",
+            self.name, self.initial, self.max_deviation
+        )?;
         if let Some(r) = self.max_relative_deviation {
             write!(f, " ({r:.3e} relative)")?;
         }
@@ -136,8 +140,13 @@ impl InvariantCheck {
     /// Records the initial values at `(t, q, u)` and forgets everything tracked before. A
     /// non-finite initial value, or a relative invariant whose initial value is 0, is a problem
     /// from here on; the next [`InvariantCheck::track`] returns it.
-    pub fn start<M: Model>(&mut self, model: &M, t: f64, q: &OVector<f64, M::Q>, u: &OVector<f64, M::U>)
-    where
+    pub fn start<M: Model>(
+        &mut self,
+        model: &M,
+        t: f64,
+        q: &OVector<f64, M::Q>,
+        u: &OVector<f64, M::U>,
+    ) where
         DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
     {
         model.invariants(t, q, u, &mut self.initial);
@@ -165,7 +174,13 @@ impl InvariantCheck {
     /// several fail at the same state (the others at the following calls, or in the report).
     /// Before any `start`, the first call starts instead (and returns what `start` found only
     /// from the next call on).
-    pub fn track<M: Model>(&mut self, model: &M, t: f64, q: &OVector<f64, M::Q>, u: &OVector<f64, M::U>) -> Option<usize>
+    pub fn track<M: Model>(
+        &mut self,
+        model: &M,
+        t: f64,
+        q: &OVector<f64, M::Q>,
+        u: &OVector<f64, M::U>,
+    ) -> Option<usize>
     where
         DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
     {
@@ -190,7 +205,8 @@ impl InvariantCheck {
             if self.problem[i].is_some() {
                 continue;
             }
-            let allowed = if self.absolute[i] { self.tolerance[i] } else { self.tolerance[i] * v0.abs() };
+            let allowed =
+                if self.absolute[i] { self.tolerance[i] } else { self.tolerance[i] * v0.abs() };
             if !v.is_finite() {
                 self.problem[i] = Some(InvariantProblem::NotFinite { t });
             } else if dev > allowed {
@@ -218,7 +234,8 @@ impl InvariantCheck {
             .map(|(i, inv)| {
                 let initial = self.initial[i];
                 let scale = initial.abs();
-                let relative = (scale.is_finite() && scale >= f64::MIN_POSITIVE).then(|| self.max_dev[i] / scale);
+                let relative = (scale.is_finite() && scale >= f64::MIN_POSITIVE)
+                    .then(|| self.max_dev[i] / scale);
                 InvariantReport {
                     name: inv.name,
                     initial,

@@ -28,8 +28,8 @@ mod event_functions;
 pub mod events;
 pub mod forces;
 pub mod init;
-pub mod invariants;
 pub mod integrate;
+pub mod invariants;
 pub mod linalg;
 pub mod model;
 pub mod projection;
@@ -41,27 +41,31 @@ pub mod simulate;
 pub mod stabilization;
 mod state;
 
+pub use contact_forces::ContactForces;
+pub use events::{locate_first, Crossing, Direction, EventLocator, LocateError, LocateOptions};
+pub use forces::{
+    contact_active, evaluate_forces, evaluate_forces_with, ConditionValue, ForceError,
+    ForceOptions, ForceSolver, ForceStats, ForcesReport, GapValue, ReactionValue,
+};
+pub use init::{consistent_initial_values, InitError, InitOptions, InitialValues};
+pub use integrate::{
+    on_step, Control, DenseOutput, Dop853, Dopri5, IntegrateError, IntegrationStats, Integrator,
+    IntegratorOptions, Method, OnStep, Outcome, Radau5, Rk4, Step, StepObserver,
+};
+pub use invariants::{InvariantCheck, InvariantProblem, InvariantReport};
+pub use linalg::{LinalgError, PivotedCholesky};
 pub use model::{
-    ConstraintInfo, ConstraintKind, ContactInfo, Dims, EventInfo, InvariantInfo, Model, ModelAllocator, ModelInfo, ModelVisitor, ModeInfo, ParamInfo, ReactionInfo,
-    ReactionKind,
+    ConstraintInfo, ConstraintKind, ContactInfo, Dims, EventInfo, InvariantInfo, ModeInfo, Model,
+    ModelAllocator, ModelInfo, ModelVisitor, ParamInfo, ReactionInfo, ReactionKind,
 };
 pub use nalgebra;
-pub use integrate::{
-    Control, DenseOutput, Dop853, Dopri5, IntegrateError, IntegrationStats, Integrator, IntegratorOptions, Method, OnStep, Outcome, Radau5, Rk4, Step, StepObserver, on_step,
-};
-pub use linalg::{LinalgError, PivotedCholesky};
-pub use reaction::{BackwardError, ReactionError, ReactionMethod, ReactionOptions, ReactionSolver, ReactionStats};
-pub use init::{consistent_initial_values, InitError, InitOptions, InitialValues};
-pub use invariants::{InvariantCheck, InvariantProblem, InvariantReport};
-pub use events::{locate_first, Crossing, Direction, EventLocator, LocateError, LocateOptions};
-pub use contact_forces::ContactForces;
-pub use forces::{
-    contact_active, evaluate_forces, evaluate_forces_with, ConditionValue, ForceError, ForceOptions, ForceSolver, ForceStats, ForcesReport, GapValue,
-    ReactionValue,
+pub use projection::{ManifoldProjection, ProjectionError, ProjectionOptions, ProjectionStats};
+pub use reaction::{
+    BackwardError, ReactionError, ReactionMethod, ReactionOptions, ReactionSolver, ReactionStats,
 };
 pub use simulate::{
-    evaluate_reaction, evaluate_reaction_with, join_state, simulate, split_state, ConstraintResidual, Event, EventKind, EarlyStop, StopReason, ModeRhs, ReactionReport,
-    SimError, SimOptions, StateReport, Summary,
+    evaluate_reaction, evaluate_reaction_with, join_state, simulate, split_state,
+    ConstraintResidual, EarlyStop, Event, EventKind, ModeRhs, ReactionReport, SimError, SimOptions,
+    StateReport, StopReason, Summary,
 };
-pub use projection::{ManifoldProjection, ProjectionError, ProjectionOptions, ProjectionStats};
 pub use stabilization::{Stabilization, AUTO_PROJECTION_TOL};

@@ -221,11 +221,23 @@ where
     fn set_param(&mut self, index: usize, value: f64);
 
     /// `q̇ = W(t,q) u + w(t,q)`.
-    fn rates(&self, t: f64, q: &OVector<f64, Self::Q>, u: &OVector<f64, Self::U>, qdot: &mut OVector<f64, Self::Q>);
+    fn rates(
+        &self,
+        t: f64,
+        q: &OVector<f64, Self::Q>,
+        u: &OVector<f64, Self::U>,
+        qdot: &mut OVector<f64, Self::Q>,
+    );
     /// The mass matrix `M(t,q)` (symmetric positive definite).
     fn mass(&self, t: f64, q: &OVector<f64, Self::Q>, m: &mut OMatrix<f64, Self::U, Self::U>);
     /// The applied and inertial forces `F(t,q,u)`.
-    fn force(&self, t: f64, q: &OVector<f64, Self::Q>, u: &OVector<f64, Self::U>, f: &mut OVector<f64, Self::U>);
+    fn force(
+        &self,
+        t: f64,
+        q: &OVector<f64, Self::Q>,
+        u: &OVector<f64, Self::U>,
+        f: &mut OVector<f64, Self::U>,
+    );
 
     /// `A(t,q,u)` and `b(t,q,u)` of `A u̇ = b` for `mode`.
     fn constraint_accel(
@@ -239,7 +251,13 @@ where
     ) -> usize;
 
     /// `φ(t,q)` of the mode's position constraints.
-    fn position_residual(&self, mode: usize, t: f64, q: &OVector<f64, Self::Q>, phi: &mut OVector<f64, Self::C>) -> usize;
+    fn position_residual(
+        &self,
+        mode: usize,
+        t: f64,
+        q: &OVector<f64, Self::Q>,
+        phi: &mut OVector<f64, Self::C>,
+    ) -> usize;
 
     /// `∂φ/∂q` of the mode's position constraints.
     fn position_jacobian(
@@ -262,7 +280,13 @@ where
     ) -> usize;
 
     /// The `[outputs]` of the model file; `out.len() == info().outputs.len()`.
-    fn outputs(&self, t: f64, q: &OVector<f64, Self::Q>, u: &OVector<f64, Self::U>, out: &mut [f64]);
+    fn outputs(
+        &self,
+        t: f64,
+        q: &OVector<f64, Self::Q>,
+        u: &OVector<f64, Self::U>,
+        out: &mut [f64],
+    );
 
     /// `H`, whose columns are the generalized forces of the mode's unknown reaction components:
     /// `(∂v_P/∂u)'` (three columns) for a free reaction, `(∂v_P/∂u)' d` for one along `d`, in the
@@ -299,7 +323,13 @@ where
 
     /// The declared invariants, one per [`ModelInfo::invariants`]. The default, for models that
     /// declare none (hand-written ones), writes nothing.
-    fn invariants(&self, t: f64, q: &OVector<f64, Self::Q>, u: &OVector<f64, Self::U>, out: &mut [f64]) {
+    fn invariants(
+        &self,
+        t: f64,
+        q: &OVector<f64, Self::Q>,
+        u: &OVector<f64, Self::U>,
+        out: &mut [f64],
+    ) {
         let _ = (t, q, u, out);
     }
 

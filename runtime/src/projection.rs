@@ -57,7 +57,9 @@ impl fmt::Display for ProjectionError {
             ProjectionError::NotConverged { stage, residual, iterations } => {
                 write!(f, "{stage} projection did not converge in {iterations} iterations (max residual {residual:e})")
             }
-            ProjectionError::NonFinite { quantity } => write!(f, "projection: non-finite {quantity}"),
+            ProjectionError::NonFinite { quantity } => {
+                write!(f, "projection: non-finite {quantity}")
+            }
             ProjectionError::Solve(e) => write!(f, "projection: {e}"),
         }
     }
@@ -102,7 +104,12 @@ impl<M: Model> ManifoldProjection<M>
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
-    pub fn new(model: &M, mode: usize, options: ProjectionOptions, reaction: ReactionOptions) -> Self {
+    pub fn new(
+        model: &M,
+        mode: usize,
+        options: ProjectionOptions,
+        reaction: ReactionOptions,
+    ) -> Self {
         let d = model.dims();
         let info = model.info();
         Self {
@@ -121,12 +128,21 @@ where
             zero_u: OVector::zeros_generic(d.u, U1),
             // A projection of a state that drifted is consistent only up to the drift; the
             // converged residual is checked instead.
-            solver: ReactionSolver::for_model(model, ReactionOptions { consistency_tol_rel: f64::INFINITY, ..reaction }),
+            solver: ReactionSolver::for_model(
+                model,
+                ReactionOptions { consistency_tol_rel: f64::INFINITY, ..reaction },
+            ),
         }
     }
 
     /// Projects `(q, u)` at `t` onto `φ = 0`, then onto `r = 0` (both of `self.mode`).
-    pub fn project(&mut self, model: &M, t: f64, q: &mut OVector<f64, M::Q>, u: &mut OVector<f64, M::U>) -> Result<ProjectionStats, ProjectionError> {
+    pub fn project(
+        &mut self,
+        model: &M,
+        t: f64,
+        q: &mut OVector<f64, M::Q>,
+        u: &mut OVector<f64, M::U>,
+    ) -> Result<ProjectionStats, ProjectionError> {
         let mut stats = ProjectionStats::default();
         self.project_positions(model, t, q, &mut stats)?;
         self.project_velocities(model, t, q, u, &mut stats)?;
@@ -134,7 +150,13 @@ where
     }
 
     /// The position stage (see the module documentation).
-    fn project_positions(&mut self, model: &M, t: f64, q: &mut OVector<f64, M::Q>, stats: &mut ProjectionStats) -> Result<(), ProjectionError> {
+    fn project_positions(
+        &mut self,
+        model: &M,
+        t: f64,
+        q: &mut OVector<f64, M::Q>,
+        stats: &mut ProjectionStats,
+    ) -> Result<(), ProjectionError> {
         let mode = self.mode;
         let mut mp = model.position_residual(mode, t, q, &mut self.phi);
         let mut residual = max_abs(&self.phi, mp, "φ")?;
@@ -148,7 +170,11 @@ where
         while residual > self.options.position_tol && residual < 0.5 * previous {
             previous = residual;
             if stats.position_iterations >= self.options.max_iterations {
-                return Err(ProjectionError::NotConverged { stage: "position", residual, iterations: stats.position_iterations });
+                return Err(ProjectionError::NotConverged {
+                    stage: "position",
+                    residual,
+                    iterations: stats.position_iterations,
+                });
             }
             stats.position_iterations += 1;
             model.mass(t, q, &mut self.mass);
@@ -163,7 +189,9 @@ where
                     self.b[p] = -self.phi[p];
                 }
             }
-            self.solver.solve(mp, &self.mass, &self.zero_force, &self.a_phi, &self.b).map_err(ProjectionError::Solve)?;
+            self.solver
+                .solve(mp, &self.mass, &self.zero_force, &self.a_phi, &self.b)
+                .map_err(ProjectionError::Solve)?;
             // Δq = W δ = rates(δ) − rates(0), since q̇ is affine in u.
             model.rates(t, q, self.solver.udot(), &mut self.q_rates);
             model.rates(t, q, &self.zero_u, &mut self.q_rates0);
@@ -196,16 +224,25 @@ where
         while residual > self.options.velocity_tol && residual < 0.5 * previous {
             previous = residual;
             if stats.velocity_iterations >= self.options.max_iterations {
-                return Err(ProjectionError::NotConverged { stage: "velocity", residual, iterations: stats.velocity_iterations });
+                return Err(ProjectionError::NotConverged {
+                    stage: "velocity",
+                    residual,
+                    iterations: stats.velocity_iterations,
+                });
             }
             stats.velocity_iterations += 1;
             let ma = model.constraint_accel(mode, t, q, u, &mut self.a, &mut self.b);
-            debug_assert_eq!(ma, mr, "constraint_accel and velocity_residual disagree on the row count");
+            debug_assert_eq!(
+                ma, mr,
+                "constraint_accel and velocity_residual disagree on the row count"
+            );
             // F = 0, b = −r: then u̇ = −M⁻¹A'(A M⁻¹A')⁺ r is the M-orthogonal correction.
             for i in 0..mr {
                 self.b[i] = -self.r[i];
             }
-            self.solver.solve(mr, &self.mass, &self.zero_force, &self.a, &self.b).map_err(ProjectionError::Solve)?;
+            self.solver
+                .solve(mr, &self.mass, &self.zero_force, &self.a, &self.b)
+                .map_err(ProjectionError::Solve)?;
             *u += self.solver.udot();
             mr = model.velocity_residual(mode, t, q, u, &mut self.r);
             residual = max_abs(&self.r, mr, "r")?;
@@ -234,7 +271,11 @@ pub(crate) fn position_rows(info: &crate::ModelInfo, mode: usize) -> Vec<Option<
 }
 
 /// `max |v_i|` over the first `m` entries; an error if one is not finite.
-fn max_abs<C: nalgebra::Dim>(v: &OVector<f64, C>, m: usize, quantity: &'static str) -> Result<f64, ProjectionError>
+fn max_abs<C: nalgebra::Dim>(
+    v: &OVector<f64, C>,
+    m: usize,
+    quantity: &'static str,
+) -> Result<f64, ProjectionError>
 where
     DefaultAllocator: nalgebra::allocator::Allocator<C>,
 {

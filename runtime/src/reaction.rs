@@ -117,8 +117,13 @@ pub struct ReactionStats {
 
 impl ReactionStats {
     /// The figures of a mode without constraint rows.
-    pub const UNCONSTRAINED: ReactionStats =
-        ReactionStats { rows: 0, rank: 0, residual_sq: 0.0, backward: BackwardError { residual_sq: 0.0, scale_sq: 0.0, rhs_sq: 0.0 }, pivoted: false };
+    pub const UNCONSTRAINED: ReactionStats = ReactionStats {
+        rows: 0,
+        rank: 0,
+        residual_sq: 0.0,
+        backward: BackwardError { residual_sq: 0.0, scale_sq: 0.0, rhs_sq: 0.0 },
+        pivoted: false,
+    };
 
     /// `|G λ − c|₂`.
     pub fn residual(&self) -> f64 {
@@ -180,7 +185,9 @@ impl BackwardError {
     /// can be (the other branches are constants), and `x / y` with `y > 0` is NaN exactly when
     /// `x` is NaN or both are infinite.
     pub fn is_nan(&self) -> bool {
-        self.scale_sq > 0.0 && (self.residual_sq.is_nan() || (self.residual_sq.is_infinite() && self.scale_sq.is_infinite()))
+        self.scale_sq > 0.0
+            && (self.residual_sq.is_nan()
+                || (self.residual_sq.is_infinite() && self.scale_sq.is_infinite()))
     }
 }
 
@@ -241,13 +248,17 @@ impl PivotMemory {
     /// The remembered decision: the pivot order (row indices) and the rank; `None` when none
     /// is remembered (or the mode has more than [`REMEMBERED_ROWS`] rows).
     pub fn decision(&self) -> Option<(Vec<usize>, usize)> {
-        (self.rows > 0).then(|| (self.order[..self.rows].iter().map(|&o| usize::from(o)).collect(), self.rank))
+        (self.rows > 0)
+            .then(|| (self.order[..self.rows].iter().map(|&o| usize::from(o)).collect(), self.rank))
     }
 
     /// Whether the remembered decision is `order` with rank `rank`.
     #[inline(always)]
     pub fn holds<const R: usize>(&self, order: &[usize; R], rank: usize) -> bool {
-        R <= REMEMBERED_ROWS && self.rows == R && self.rank == rank && (0..R).all(|k| usize::from(self.order[k]) == order[k])
+        R <= REMEMBERED_ROWS
+            && self.rows == R
+            && self.rank == rank
+            && (0..R).all(|k| usize::from(self.order[k]) == order[k])
     }
 
     pub(crate) fn remember(&mut self, perm: &[usize], rank: usize) {
@@ -273,10 +284,17 @@ pub(crate) trait RankRevealing {
 /// The rank decision of `method` on one matrix `G` of `rows` rows, shared by
 /// [`ReactionSolver::solve`] and the fixed-size [`solve_reduced`](crate::reduced::solve_reduced).
 /// [`ReactionMethod::Auto`] tries the remembered decision first ([`PivotMemory`], updated here).
-pub(crate) fn decide_rank(method: ReactionMethod, memory: &mut PivotMemory, rows: usize, f: &mut impl RankRevealing) -> Result<usize, ReactionError> {
+pub(crate) fn decide_rank(
+    method: ReactionMethod,
+    memory: &mut PivotMemory,
+    rows: usize,
+    f: &mut impl RankRevealing,
+) -> Result<usize, ReactionError> {
     let to_reaction_err = |e: LinalgError| match e {
         LinalgError::NonFinite { .. } => ReactionError::NonFinite { quantity: "G" },
-        LinalgError::SmallPivot { .. } => unreachable!("pivoted factorization does not fail on small pivots"),
+        LinalgError::SmallPivot { .. } => {
+            unreachable!("pivoted factorization does not fail on small pivots")
+        }
     };
     let rank = match method {
         ReactionMethod::PseudoInverse => f.pivoted().map_err(to_reaction_err)?,
@@ -339,7 +357,13 @@ pub(crate) const DROPPED_RESIDUAL_REL: f64 = 1e-12;
 /// modes pay nothing for this.
 /// (`res` is the residual of the decision.)
 #[inline(always)]
-pub(crate) fn revisit_rank(method: ReactionMethod, rank: usize, rows: usize, dropped_pivot: f64, res: &Residual2) -> bool {
+pub(crate) fn revisit_rank(
+    method: ReactionMethod,
+    rank: usize,
+    rows: usize,
+    dropped_pivot: f64,
+    res: &Residual2,
+) -> bool {
     method != ReactionMethod::FullRank
         && rank < rows
         && dropped_pivot > RANK_TOL_FLOOR
@@ -359,15 +383,29 @@ pub(crate) fn revisit_rank(method: ReactionMethod, rank: usize, rows: usize, dro
 /// a NaN fails the test, and that is told without the division
 /// ([`BackwardError::is_nan`]), so that the right-hand side does not wait for it.
 #[inline(always)]
-pub(crate) fn consistency(res: &Residual2, rank: usize, rows: usize, pivoted: bool, tol_rel: f64) -> Result<ReactionStats, ReactionError> {
+pub(crate) fn consistency(
+    res: &Residual2,
+    rank: usize,
+    rows: usize,
+    pivoted: bool,
+    tol_rel: f64,
+) -> Result<ReactionStats, ReactionError> {
     let (residual_sq, backward) = (res.u2, res.backward());
     let within = if tol_rel == f64::INFINITY {
         !backward.is_nan()
     } else {
-        matches!(backward.squared().partial_cmp(&(tol_rel * tol_rel)), Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal))
+        matches!(
+            backward.squared().partial_cmp(&(tol_rel * tol_rel)),
+            Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
+        )
     };
     if !within {
-        return Err(ReactionError::Inconsistent { residual: residual_sq.sqrt(), relative: backward.squared().sqrt(), rank, rows });
+        return Err(ReactionError::Inconsistent {
+            residual: residual_sq.sqrt(),
+            relative: backward.squared().sqrt(),
+            rank,
+            rows,
+        });
     }
     Ok(ReactionStats { rows, rank, residual_sq, backward, pivoted })
 }
@@ -431,14 +469,24 @@ impl ResidualSums {
     }
 
     pub fn finish(self) -> Residual2 {
-        Residual2 { r2: self.r2, c2: self.c2, g2: self.trace * self.trace, mu2: self.mu2, u2: self.u2 }
+        Residual2 {
+            r2: self.r2,
+            c2: self.c2,
+            g2: self.trace * self.trace,
+            mu2: self.mu2,
+            u2: self.u2,
+        }
     }
 }
 
 impl Residual2 {
     /// The backward error of [`consistency`].
     pub fn backward(&self) -> BackwardError {
-        BackwardError { residual_sq: self.r2, scale_sq: self.g2 * self.mu2 + self.c2, rhs_sq: self.c2 }
+        BackwardError {
+            residual_sq: self.r2,
+            scale_sq: self.g2 * self.mu2 + self.c2,
+            rhs_sq: self.c2,
+        }
     }
 
     /// The square of the backward error of [`consistency`].
@@ -453,7 +501,13 @@ impl Residual2 {
 /// is the round-off of a backward-stable solve by construction, while a left-out row carries the
 /// whole consistency condition (1.3), `(G λ − c)_i = 0` for a row that depends on the pivot rows.
 /// A full-rank solve is consistent by definition and has residual 0.
-pub(crate) fn residual2<C: Dim>(g: &OMatrix<f64, C, C>, lambda: &OVector<f64, C>, c: &OVector<f64, C>, factor: &PivotedCholesky<C>, m: usize) -> Residual2
+pub(crate) fn residual2<C: Dim>(
+    g: &OMatrix<f64, C, C>,
+    lambda: &OVector<f64, C>,
+    c: &OVector<f64, C>,
+    factor: &PivotedCholesky<C>,
+    m: usize,
+) -> Residual2
 where
     DefaultAllocator: Allocator<C, C> + Allocator<C>,
 {
@@ -516,7 +570,8 @@ where
 #[derive(Clone, Debug)]
 pub struct ReactionSolver<U: Dim, C: Dim>
 where
-    DefaultAllocator: Allocator<U, U> + Allocator<U> + Allocator<C> + Allocator<C, C> + Allocator<U, C>,
+    DefaultAllocator:
+        Allocator<U, U> + Allocator<U> + Allocator<C> + Allocator<C, C> + Allocator<U, C>,
 {
     pub options: ReactionOptions,
     chol: Option<Cholesky<f64, U>>,
@@ -597,8 +652,12 @@ where
 
 impl<U: Dim, C: Dim> ReactionSolver<U, C>
 where
-    DefaultAllocator:
-        Allocator<U, U> + Allocator<U> + Allocator<C> + Allocator<C, C> + Allocator<U, C> + Allocator<C, U>,
+    DefaultAllocator: Allocator<U, U>
+        + Allocator<U>
+        + Allocator<C>
+        + Allocator<C, C>
+        + Allocator<U, C>
+        + Allocator<C, U>,
 {
     pub fn new(u: U, c: C, options: ReactionOptions) -> Self {
         Self {
@@ -670,7 +729,8 @@ where
             MassFactor::Diagonal
         } else {
             // M = L L', factored in recycled storage (a clone only if an error path dropped it).
-            let mut work = self.spare.take().or_else(|| self.reserve.take()).unwrap_or_else(|| mass.clone());
+            let mut work =
+                self.spare.take().or_else(|| self.reserve.take()).unwrap_or_else(|| mass.clone());
             work.copy_from(mass);
             MassFactor::Dense(Cholesky::new(work).ok_or(ReactionError::MassNotPositiveDefinite)?)
         };
@@ -714,13 +774,15 @@ where
         }
 
         let tol = self.options.rank_tol_rel;
-        let mut rr = GenericRank { factor: &mut self.factor, g: &self.g, order: &mut self.order, m, tol };
+        let mut rr =
+            GenericRank { factor: &mut self.factor, g: &self.g, order: &mut self.order, m, tol };
         let mut rank = decide_rank(self.options.method, &mut self.memory, m, &mut rr)?;
         self.factor.solve_basic(&self.c, &mut self.lambda);
         let mut res = residual2(&self.g, &self.lambda, &self.c, &self.factor, m);
         if revisit_rank(self.options.method, rank, m, self.factor.dropped_pivot(), &res) {
             let to_err = |_| ReactionError::NonFinite { quantity: "G" };
-            let rank_kept = self.factor_retry.factor_pivoted(&self.g, m, RANK_TOL_FLOOR).map_err(to_err)?;
+            let rank_kept =
+                self.factor_retry.factor_pivoted(&self.g, m, RANK_TOL_FLOOR).map_err(to_err)?;
             self.factor_retry.solve_basic(&self.c, &mut self.lambda_retry);
             let kept = residual2(&self.g, &self.lambda_retry, &self.c, &self.factor_retry, m);
             // Otherwise (not better) the first decision stands, with its factor.
@@ -732,7 +794,13 @@ where
                 self.near_singular += 1;
             }
         }
-        let stats = consistency(&res, rank, m, self.factor.was_pivoted(), self.options.consistency_tol_rel)?;
+        let stats = consistency(
+            &res,
+            rank,
+            m,
+            self.factor.was_pivoted(),
+            self.options.consistency_tol_rel,
+        )?;
 
         // A'λ and u̇ = a + M⁻¹ A'λ.
         for j in 0..n {
@@ -807,7 +875,21 @@ mod tests {
 
     #[test]
     fn backward_error_is_nan_exactly_when_its_quotient_is() {
-        let values = [0.0, -0.0, f64::MIN_POSITIVE, 1e-300, 0.5, 1.0, 3.0, 1e300, f64::MAX, f64::INFINITY, -1.0, f64::NEG_INFINITY, f64::NAN];
+        let values = [
+            0.0,
+            -0.0,
+            f64::MIN_POSITIVE,
+            1e-300,
+            0.5,
+            1.0,
+            3.0,
+            1e300,
+            f64::MAX,
+            f64::INFINITY,
+            -1.0,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
         for &residual_sq in &values {
             for &scale_sq in &values {
                 let b = BackwardError { residual_sq, scale_sq, rhs_sq: scale_sq };

@@ -11,8 +11,9 @@
 use crate::linalg::fixed_cholesky::solve_ordered;
 use crate::linalg::{all_finite, FixedCholesky, LinalgError, PivotScale};
 use crate::reaction::{
-    consistency, decide_rank, revisit_rank, PivotMemory, RankRevealing, ReactionError, ReactionMethod, ReactionOptions, ReactionStats, Residual2,
-    ResidualSums, RANK_TOL_FLOOR, REMEMBERED_ROWS,
+    consistency, decide_rank, revisit_rank, PivotMemory, RankRevealing, ReactionError,
+    ReactionMethod, ReactionOptions, ReactionStats, Residual2, ResidualSums, RANK_TOL_FLOOR,
+    REMEMBERED_ROWS,
 };
 
 /// What persists between calls of a reduced solve: the options and the previous rank decision
@@ -63,7 +64,8 @@ pub fn solve_reduced_expecting<const R: usize>(
     order: &[usize; R],
     rank: usize,
 ) -> Result<([f64; R], ReactionStats), ReactionError> {
-    if ctx.options.method == ReactionMethod::Auto && ctx.memory.holds(order, rank) && all_finite(c) {
+    if ctx.options.method == ReactionMethod::Auto && ctx.memory.holds(order, rank) && all_finite(c)
+    {
         if let Some(solved) = solve_in_order(g, c, ctx, order, rank) {
             return Ok(solved);
         }
@@ -80,7 +82,11 @@ pub fn solve_reduced_expecting<const R: usize>(
 /// factorization, the solve and the residual has constant bounds), so that the compiler keeps it
 /// in registers. On the seed's S2 the solve takes half the time it takes through the factor struct.
 #[inline(always)]
-fn solve_remembered<const R: usize>(g: &[[f64; R]; R], c: &[f64; R], ctx: &mut ReducedContext) -> Option<([f64; R], ReactionStats)> {
+fn solve_remembered<const R: usize>(
+    g: &[[f64; R]; R],
+    c: &[f64; R],
+    ctx: &mut ReducedContext,
+) -> Option<([f64; R], ReactionStats)> {
     let (order, rank) = ctx.memory.recall(R);
     let order: [usize; R] = std::array::from_fn(|k| order[k] as usize);
     solve_in_order(g, c, ctx, &order, rank)
@@ -107,18 +113,29 @@ fn solve_in_order<const R: usize>(
 
 /// [`solve_reduced`] with the rank decision of [`decide_rank`].
 #[inline(never)]
-fn solve_deciding<const R: usize>(g: &[[f64; R]; R], c: &[f64; R], ctx: &mut ReducedContext) -> Result<([f64; R], ReactionStats), ReactionError> {
+fn solve_deciding<const R: usize>(
+    g: &[[f64; R]; R],
+    c: &[f64; R],
+    ctx: &mut ReducedContext,
+) -> Result<([f64; R], ReactionStats), ReactionError> {
     // Pivots measured on the equilibrated system, as in `ReactionSolver::solve`.
     let tol = ctx.options.rank_tol_rel;
     let mut factor = FixedCholesky::<R>::with_scale(PivotScale::Equilibrated);
-    let mut rank = decide_rank(ctx.options.method, &mut ctx.memory, R, &mut FixedRank { factor: &mut factor, g, tol })?;
+    let mut rank = decide_rank(
+        ctx.options.method,
+        &mut ctx.memory,
+        R,
+        &mut FixedRank { factor: &mut factor, g, tol },
+    )?;
     let mut lambda = factor.solve_basic(c);
     let mut res = residual2(g, &lambda, c, factor.weights(), factor.perm(), factor.rank());
     if revisit_rank(ctx.options.method, rank, R, factor.dropped_pivot(), &res) {
         // As in `ReactionSolver::solve`: keep a pivot between the floor and the tolerance when
         // dropping it leaves the system inconsistent.
         let mut kept = FixedCholesky::<R>::with_scale(PivotScale::Equilibrated);
-        let rank_kept = kept.factor_pivoted(g, RANK_TOL_FLOOR).map_err(|_| ReactionError::NonFinite { quantity: "G" })?;
+        let rank_kept = kept
+            .factor_pivoted(g, RANK_TOL_FLOOR)
+            .map_err(|_| ReactionError::NonFinite { quantity: "G" })?;
         let lambda_kept = kept.solve_basic(c);
         let res_kept = residual2(g, &lambda_kept, c, kept.weights(), kept.perm(), kept.rank());
         if rank_kept > rank && res_kept.backward_error_sq() < res.backward_error_sq() {
@@ -156,7 +173,14 @@ impl<const R: usize> RankRevealing for FixedRank<'_, R> {
 /// [`Residual2`] of the basic solution `λ` of `G λ = c` with the row weights `w`, whose pivot
 /// rows are the first `rank` of `perm` (as `reaction::residual2`).
 #[inline(always)]
-fn residual2<const R: usize>(g: &[[f64; R]; R], lambda: &[f64; R], c: &[f64; R], w: &[f64; R], perm: &[usize; R], rank: usize) -> Residual2 {
+fn residual2<const R: usize>(
+    g: &[[f64; R]; R],
+    lambda: &[f64; R],
+    c: &[f64; R],
+    w: &[f64; R],
+    perm: &[usize; R],
+    rank: usize,
+) -> Residual2 {
     let mut sums = ResidualSums::default();
     for i in 0..R {
         sums.add_row(c[i], g[i][i], w[i]);
@@ -209,7 +233,10 @@ mod tests {
         assert!((lambda[1] - 1.0 / e).abs() < 1e-3 / e, "{lambda:?}");
         // At round-off (below the floor) the rows count as dependent: inconsistent.
         let g = [[1.0, 1.0], [1.0, 1.0 + 1e-15]];
-        assert!(matches!(solve_reduced(&g, &[1.0, 2.0], &mut ctx), Err(ReactionError::Inconsistent { rank: 1, .. })));
+        assert!(matches!(
+            solve_reduced(&g, &[1.0, 2.0], &mut ctx),
+            Err(ReactionError::Inconsistent { rank: 1, .. })
+        ));
     }
 
     /// The fixed-size residual and the generic one (`reaction::residual2`) sum in the same
@@ -231,9 +258,15 @@ mod tests {
             let mut b = [[0.0; 6]; 5];
             for i in 0..5 {
                 let w: [f64; 5] = std::array::from_fn(|_| next());
-                b[i] = if i < r { std::array::from_fn(|_| next()) } else { std::array::from_fn(|j| (0..r).map(|k| w[k] * b[k][j]).sum()) };
+                b[i] = if i < r {
+                    std::array::from_fn(|_| next())
+                } else {
+                    std::array::from_fn(|j| (0..r).map(|k| w[k] * b[k][j]).sum())
+                };
             }
-            let g: [[f64; 5]; 5] = std::array::from_fn(|i| std::array::from_fn(|j| (0..6).map(|k| b[i][k] * b[j][k]).sum()));
+            let g: [[f64; 5]; 5] = std::array::from_fn(|i| {
+                std::array::from_fn(|j| (0..6).map(|k| b[i][k] * b[j][k]).sum())
+            });
             let y: [f64; 5] = std::array::from_fn(|_| next());
             let mut c: [f64; 5] = std::array::from_fn(|i| (0..5).map(|j| g[i][j] * y[j]).sum());
             if trial % 2 == 1 {
@@ -246,7 +279,8 @@ mod tests {
 
             let gm = Matrix5::from_fn(|i, j| g[i][j]);
             let cv = Vector5::from_column_slice(&c);
-            let mut generic = PivotedCholesky::with_scale(nalgebra::Const::<5>, PivotScale::Equilibrated);
+            let mut generic =
+                PivotedCholesky::with_scale(nalgebra::Const::<5>, PivotScale::Equilibrated);
             assert_eq!(generic.factor_pivoted(&gm, 5, 1e-12).unwrap(), rank);
             let mut lv = Vector5::zeros();
             generic.solve_basic(&cv, &mut lv);
@@ -261,8 +295,14 @@ mod tests {
     #[test]
     fn full_rank_method_rejects_dependent_rows() {
         let g = [[1.0, 1.0], [1.0, 1.0]];
-        let mut ctx = ReducedContext::new(ReactionOptions { method: ReactionMethod::FullRank, ..Default::default() });
-        assert_eq!(solve_reduced(&g, &[1.0, 1.0], &mut ctx).unwrap_err(), ReactionError::RankDeficient { rank: 1, rows: 2 });
+        let mut ctx = ReducedContext::new(ReactionOptions {
+            method: ReactionMethod::FullRank,
+            ..Default::default()
+        });
+        assert_eq!(
+            solve_reduced(&g, &[1.0, 1.0], &mut ctx).unwrap_err(),
+            ReactionError::RankDeficient { rank: 1, rows: 2 }
+        );
     }
 
     /// The fast paths (`solve_remembered`, and `solve_reduced_expecting` whatever decision it
@@ -278,9 +318,12 @@ mod tests {
             let b0 = [1.0, 0.2 * s, -0.5, 0.1, 0.0];
             let b1 = [0.3, 1.0, 0.4 * s.cos(), 0.0, -0.2];
             let b2 = [0.0, -0.3, 1.0, 0.5 * s.sin(), 0.1];
-            let b3: [f64; 5] = std::array::from_fn(|j| 0.7 * b0[j] - 0.4 * b2[j] + if j == 4 { d } else { 0.0 });
+            let b3: [f64; 5] =
+                std::array::from_fn(|j| 0.7 * b0[j] - 0.4 * b2[j] + if j == 4 { d } else { 0.0 });
             let b = [b0, b1, b2, b3];
-            let g: [[f64; 4]; 4] = std::array::from_fn(|i| std::array::from_fn(|j| (0..5).map(|k| b[i][k] * b[j][k]).sum()));
+            let g: [[f64; 4]; 4] = std::array::from_fn(|i| {
+                std::array::from_fn(|j| (0..5).map(|k| b[i][k] * b[j][k]).sum())
+            });
             // Consistent, c = G y, but for `offset` on the last row.
             let y = [0.5, -1.0, 0.25, 2.0];
             let mut c: [f64; 4] = std::array::from_fn(|i| (0..4).map(|j| g[i][j] * y[j]).sum());
@@ -332,12 +375,24 @@ mod tests {
             let a = solve_reduced(&g, &c, &mut fast);
             let b = solve_deciding(&g, &c, &mut full);
             assert_eq!(format!("{a:?}"), format!("{b:?}"), "s = {s}");
-            assert_eq!((fast.memory, fast.near_singular), (full.memory, full.near_singular), "s = {s}");
+            assert_eq!(
+                (fast.memory, fast.near_singular),
+                (full.memory, full.near_singular),
+                "s = {s}"
+            );
             for ((ctx, (order, rank)), held) in expecting.iter_mut().zip(&expected).zip(&mut held) {
                 *held += usize::from(ctx.memory.holds(order, *rank));
                 let e = solve_reduced_expecting(&g, &c, ctx, order, *rank);
-                assert_eq!(format!("{e:?}"), format!("{b:?}"), "s = {s}, expecting {order:?} at rank {rank}");
-                assert_eq!((ctx.memory, ctx.near_singular), (full.memory, full.near_singular), "s = {s}");
+                assert_eq!(
+                    format!("{e:?}"),
+                    format!("{b:?}"),
+                    "s = {s}, expecting {order:?} at rank {rank}"
+                );
+                assert_eq!(
+                    (ctx.memory, ctx.near_singular),
+                    (full.memory, full.near_singular),
+                    "s = {s}"
+                );
             }
             match a {
                 Ok((_, st)) if st.rank == 4 => full_rank += 1,
@@ -354,7 +409,13 @@ mod tests {
     #[test]
     fn non_finite_input_is_named() {
         let mut ctx = ReducedContext::new(ReactionOptions::default());
-        assert_eq!(solve_reduced(&[[f64::NAN]], &[1.0], &mut ctx).unwrap_err(), ReactionError::NonFinite { quantity: "G" });
-        assert_eq!(solve_reduced(&[[1.0]], &[f64::INFINITY], &mut ctx).unwrap_err(), ReactionError::NonFinite { quantity: "c" });
+        assert_eq!(
+            solve_reduced(&[[f64::NAN]], &[1.0], &mut ctx).unwrap_err(),
+            ReactionError::NonFinite { quantity: "G" }
+        );
+        assert_eq!(
+            solve_reduced(&[[1.0]], &[f64::INFINITY], &mut ctx).unwrap_err(),
+            ReactionError::NonFinite { quantity: "c" }
+        );
     }
 }

@@ -88,7 +88,12 @@ where
     }
 
     /// `xdot = f(t, x)`. Allocation-free except when reporting an error.
-    pub fn eval(&mut self, t: f64, x: &OVector<f64, M::X>, xdot: &mut OVector<f64, M::X>) -> Result<(), SimError> {
+    pub fn eval(
+        &mut self,
+        t: f64,
+        x: &OVector<f64, M::X>,
+        xdot: &mut OVector<f64, M::X>,
+    ) -> Result<(), SimError> {
         let model = self.model;
         split_state(x, &mut self.q, &mut self.u);
         if !x.iter().all(|v| v.is_finite()) {
@@ -101,10 +106,21 @@ where
         // The build-time kernel where there is one; on any failure the generic solve below runs
         // too, so that the error names the quantity at fault (`M`, `F`, `A`, `b`) as it would
         // without the kernel.
-        let reduced = if self.use_reduced && self.baumgarte.is_none() && model.info().modes[self.mode].reduced {
+        let reduced = if self.use_reduced
+            && self.baumgarte.is_none()
+            && model.info().modes[self.mode].reduced
+        {
             self.reduced.options = self.solver.options;
             let q = &self.q;
-            match model.reduced_accel(self.mode, t, q, &self.u, &mut self.reduced, &mut self.reduced_udot, &mut self.reduced_reaction) {
+            match model.reduced_accel(
+                self.mode,
+                t,
+                q,
+                &self.u,
+                &mut self.reduced,
+                &mut self.reduced_udot,
+                &mut self.reduced_reaction,
+            ) {
                 Some(Ok(stats)) => Some(stats),
                 _ => None,
             }
@@ -139,10 +155,21 @@ where
         if let Some((alpha, beta)) = self.baumgarte {
             model.position_residual(self.mode, t, &self.q, &mut self.phi);
             model.velocity_residual(self.mode, t, &self.q, &self.u, &mut self.r);
-            crate::stabilization::baumgarte_correct(alpha, beta, &self.position_row, &self.phi, &self.r, m, &mut self.b);
+            crate::stabilization::baumgarte_correct(
+                alpha,
+                beta,
+                &self.position_row,
+                &self.phi,
+                &self.r,
+                m,
+                &mut self.b,
+            );
         }
         self.solver.solve(m, &self.mass, &self.force, &self.a, &self.b).map_err(|error| {
-            SimError::Reaction { error, at: StateReport::new(model, self.mode, t, &self.q, &self.u) }
+            SimError::Reaction {
+                error,
+                at: StateReport::new(model, self.mode, t, &self.q, &self.u),
+            }
         })
     }
 

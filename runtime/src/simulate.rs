@@ -19,14 +19,15 @@ pub use release::GAP_ACCEL_TOL;
 use crate::events::LocateOptions;
 use crate::forces::ForceOptions;
 use crate::init::{consistent_initial_values, InitOptions, InitialValues};
-use crate::invariants::InvariantReport;
 use crate::integrate::{
-    Control, Dop853, Dopri5, IntegrateError, IntegrationStats, Integrator, IntegratorOptions, Method, Radau5, Rk4, Step, StepObserver,
+    Control, Dop853, Dopri5, IntegrateError, IntegrationStats, Integrator, IntegratorOptions,
+    Method, Radau5, Rk4, Step, StepObserver,
 };
-use crate::projection::{ManifoldProjection, ProjectionOptions, ProjectionStats};
-use crate::stabilization::{Stabilization, AUTO_PROJECTION_TOL};
+use crate::invariants::InvariantReport;
 use crate::model::{Model, ModelAllocator, ModelInfo};
+use crate::projection::{ManifoldProjection, ProjectionOptions, ProjectionStats};
 use crate::reaction::{ReactionError, ReactionOptions, ReactionStats};
+use crate::stabilization::{Stabilization, AUTO_PROJECTION_TOL};
 use monitor::{Monitor, StepsOutcome};
 use nalgebra::{DefaultAllocator, OVector, U1};
 use std::cell::RefCell;
@@ -254,16 +255,23 @@ impl StopReason {
     /// Whether the caller asked for this stop (a stopping user event, `switch = false`, the
     /// observer). Any other stop before `t_end` leaves the run unfinished.
     pub fn requested(&self) -> bool {
-        matches!(self, StopReason::UserEvent { .. } | StopReason::Release { .. } | StopReason::Observer)
+        matches!(
+            self,
+            StopReason::UserEvent { .. } | StopReason::Release { .. } | StopReason::Observer
+        )
     }
 }
 
 impl fmt::Display for StopReason {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            StopReason::Contact { contact } => write!(f, "contact {contact} closed (there is no impact law yet)"),
+            StopReason::Contact { contact } => {
+                write!(f, "contact {contact} closed (there is no impact law yet)")
+            }
             StopReason::UserEvent { name } => write!(f, "event {name} (declared with stop = true)"),
-            StopReason::Release { contact } => write!(f, "release of {contact} (no switching asked for)"),
+            StopReason::Release { contact } => {
+                write!(f, "release of {contact} (no switching asked for)")
+            }
             StopReason::ReleaseChain { contact } => {
                 write!(f, "releases in a row at one instant, more than the model has modes (last: {contact})")
             }
@@ -320,7 +328,11 @@ pub struct Event {
 /// release continues, with a fresh integrator, from the interpolated state at the crossing in the
 /// target mode of [`ModeInfo::releases`](crate::ModeInfo) (or stops, with `switch = false`); a
 /// re-contact stops.
-pub fn simulate<M, O>(model: &M, options: &SimOptions, mut observer: O) -> Result<Summary<M>, SimError>
+pub fn simulate<M, O>(
+    model: &M,
+    options: &SimOptions,
+    mut observer: O,
+) -> Result<Summary<M>, SimError>
 where
     M: Model,
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
@@ -339,15 +351,22 @@ where
 fn check_input(info: &ModelInfo, options: &SimOptions) -> Result<&'static str, SimError> {
     let mode = options.mode;
     let mode_name = info.modes.get(mode).map(|m| m.name).ok_or_else(|| {
-        SimError::InvalidInput(format!("mode index {mode} out of range ({} modes)", info.modes.len()))
+        SimError::InvalidInput(format!(
+            "mode index {mode} out of range ({} modes)",
+            info.modes.len()
+        ))
     })?;
     if let Some(s) = options.sample {
         if !(s > 0.0 && s.is_finite()) {
-            return Err(SimError::InvalidInput(format!("sample interval must be positive, got {s}")));
+            return Err(SimError::InvalidInput(format!(
+                "sample interval must be positive, got {s}"
+            )));
         }
     }
     if options.method == Method::Rk4 && !options.dt.is_some_and(|h| h > 0.0 && h.is_finite()) {
-        return Err(SimError::InvalidInput("rk4 takes fixed steps: give a positive step size dt (--dt)".into()));
+        return Err(SimError::InvalidInput(
+            "rk4 takes fixed steps: give a positive step size dt (--dt)".into(),
+        ));
     }
     let (t0, t_end) = (options.t0, options.t_end);
     if !(t0.is_finite() && t_end.is_finite() && t_end >= t0) {
@@ -448,7 +467,11 @@ where
 
     /// The checks at the segment start, then the observer there; `Some` if the segment ends before
     /// any step (a condition already failing, the observer stopping).
-    fn begin_segment<O>(&mut self, rhs: &mut ModeRhs<'a, M>, observer: &mut O) -> Result<Option<SegmentEnd>, SimError>
+    fn begin_segment<O>(
+        &mut self,
+        rhs: &mut ModeRhs<'a, M>,
+        observer: &mut O,
+    ) -> Result<Option<SegmentEnd>, SimError>
     where
         O: FnMut(f64, usize, &OVector<f64, M::Q>, &OVector<f64, M::U>) -> Control,
     {
@@ -503,7 +526,8 @@ where
             // S1 (8 rows, rank 5), the backward error of the reaction solve (see
             // `reaction::consistency`) reaches about 1e-3·rtol (`mechgen stress`, section 4). A
             // factor 1e3 leaves room for long runs and other models; a contradiction gives O(1).
-            consistency.tol_rel = consistency.tol_rel.max(CONSISTENCY_DRIFT_FACTOR * self.options.rtol);
+            consistency.tol_rel =
+                consistency.tol_rel.max(CONSISTENCY_DRIFT_FACTOR * self.options.rtol);
         }
         Ok(())
     }
@@ -512,7 +536,11 @@ where
     /// next segment starts here in the target mode (`Switch`), or, with `switch = false` or after
     /// more releases in a row than there are modes, the run stops (`Done`). Otherwise the
     /// conditions within round-off of the limit count as holding, at 0, and `None` is returned.
-    fn release_at_start<O>(&mut self, nc: usize, observer: &mut O) -> Result<Option<SegmentEnd>, SimError>
+    fn release_at_start<O>(
+        &mut self,
+        nc: usize,
+        observer: &mut O,
+    ) -> Result<Option<SegmentEnd>, SimError>
     where
         O: FnMut(f64, usize, &OVector<f64, M::Q>, &OVector<f64, M::U>) -> Control,
     {
@@ -522,7 +550,10 @@ where
         let tol = self.options.condition_tol * scale;
         let (g, checked) = (&mut m.g_old, &m.checked_old);
         // Only the conditions that can be checked decide; the others are not looked at.
-        let worst = (0..nc).filter(|&i| checked[i]).min_by(|&a, &b| g[a].total_cmp(&g[b])).filter(|&i| g[i] < -tol);
+        let worst = (0..nc)
+            .filter(|&i| checked[i])
+            .min_by(|&a, &b| g[a].total_cmp(&g[b]))
+            .filter(|&i| g[i] < -tol);
         let Some(i) = worst else {
             // Within round-off of the limit: holding, at 0.
             for v in g[..nc].iter_mut() {
@@ -535,7 +566,17 @@ where
         let (reaction, contact, target) = release_of(info, mode, i)?;
         let (q, u) = m.event_state(&self.x_seg);
         let (name, reaction) = (info.contacts[contact].name, Some(info.reactions[reaction].name));
-        m.events.push(Event { t, kind: EventKind::Release, name, reaction, from_mode: mode, to_mode: target, q, u, ranks: None });
+        m.events.push(Event {
+            t,
+            kind: EventKind::Release,
+            name,
+            reaction,
+            from_mode: mode,
+            to_mode: target,
+            q,
+            u,
+            ranks: None,
+        });
         self.immediate_switches += 1;
         if self.options.switch && self.immediate_switches <= info.modes.len() {
             self.switch_after_release(contact, target)?;
@@ -553,7 +594,15 @@ where
     /// segment's mode is `target`, or the mode [`release::choose`] finds instead, which the event
     /// then names as its `to_mode`.
     fn switch_after_release(&mut self, contact: usize, target: usize) -> Result<(), SimError> {
-        let choice = release::choose(self.model, self.options, self.mode, contact, target, self.t_seg, &self.x_seg)?;
+        let choice = release::choose(
+            self.model,
+            self.options,
+            self.mode,
+            contact,
+            target,
+            self.t_seg,
+            &self.x_seg,
+        )?;
         if let Some(e) = self.monitor.events.last_mut() {
             e.to_mode = choice.mode;
         }
@@ -563,7 +612,11 @@ where
 
     /// Integrates the segment with a fresh integrator of `options.method`, then decides how it
     /// ended.
-    fn integrate_segment<O>(&mut self, rhs: ModeRhs<'a, M>, observer: &mut O) -> Result<SegmentEnd, SimError>
+    fn integrate_segment<O>(
+        &mut self,
+        rhs: ModeRhs<'a, M>,
+        observer: &mut O,
+    ) -> Result<SegmentEnd, SimError>
     where
         O: FnMut(f64, usize, &OVector<f64, M::Q>, &OVector<f64, M::U>) -> Control,
     {
@@ -577,7 +630,11 @@ where
 
     /// The segment with integrator `I`: after every accepted step the projection (with
     /// [`Stabilization::Projection`]), then [`Monitor::accepted_step`].
-    fn integrate_with<I, O>(&mut self, rhs: ModeRhs<'a, M>, observer: &mut O) -> Result<SegmentEnd, SimError>
+    fn integrate_with<I, O>(
+        &mut self,
+        rhs: ModeRhs<'a, M>,
+        observer: &mut O,
+    ) -> Result<SegmentEnd, SimError>
     where
         I: Integrator<M::X>,
         O: FnMut(f64, usize, &OVector<f64, M::Q>, &OVector<f64, M::U>) -> Control,
@@ -590,17 +647,24 @@ where
                 rtol: options.rtol,
                 atol: options.atol,
                 h0: options.dt,
-                max_steps: options.max_steps.saturating_sub(self.stats.accepted + self.stats.rejected),
+                max_steps: options
+                    .max_steps
+                    .saturating_sub(self.stats.accepted + self.stats.rejected),
                 ..IntegratorOptions::default()
             },
         );
         let rhs = RefCell::new(rhs);
         let mut steps = StepsOutcome::default();
         let projection = match options.stabilization {
-            Stabilization::Projection(p) => Some(ManifoldProjection::new(model, mode, p, options.reaction)),
-            Stabilization::Auto if self.info.modes[mode].rows > 0 => {
-                Some(ManifoldProjection::new(model, mode, ProjectionOptions::default(), options.reaction))
+            Stabilization::Projection(p) => {
+                Some(ManifoldProjection::new(model, mode, p, options.reaction))
             }
+            Stabilization::Auto if self.info.modes[mode].rows > 0 => Some(ManifoldProjection::new(
+                model,
+                mode,
+                ProjectionOptions::default(),
+                options.reaction,
+            )),
             _ => None,
         };
         // Auto: redundant constraints (rank below the rows at the segment start) are consistent
@@ -621,7 +685,13 @@ where
             observer,
             steps: &mut steps,
         };
-        let result = integrator.integrate(self.t_seg, &self.x_seg, options.t_end, |t, x, xd| rhs.borrow_mut().eval(t, x, xd), segment_observer);
+        let result = integrator.integrate(
+            self.t_seg,
+            &self.x_seg,
+            options.t_end,
+            |t, x, xd| rhs.borrow_mut().eval(t, x, xd),
+            segment_observer,
+        );
         let rhs = rhs.into_inner();
         self.near_singular += rhs.near_singular_solves();
         if rhs.min_rank != usize::MAX {
@@ -718,26 +788,43 @@ where
     }
 
     /// The [`SimError`] of a failed integration, stopped at `(t, x)`.
-    fn integration_failure(&self, e: IntegrateError<SimError>, t: f64, x: &OVector<f64, M::X>) -> SimError {
+    fn integration_failure(
+        &self,
+        e: IntegrateError<SimError>,
+        t: f64,
+        x: &OVector<f64, M::X>,
+    ) -> SimError {
         let (model, mode) = (self.model, self.mode);
         let used = self.stats.accepted + self.stats.rejected;
         match e {
             IntegrateError::Rhs(e) => e,
-            IntegrateError::StepSizeUnderflow { h, .. } => SimError::StepSizeUnderflow { h, at: StateReport::from_state(model, mode, t, x) },
-            IntegrateError::TooManySteps { steps, .. } => {
-                SimError::TooManySteps { steps: steps + used, at: StateReport::from_state(model, mode, t, x) }
+            IntegrateError::StepSizeUnderflow { h, .. } => {
+                SimError::StepSizeUnderflow { h, at: StateReport::from_state(model, mode, t, x) }
             }
-            IntegrateError::NonFinite { .. } => SimError::NonFinite { what: "state", at: StateReport::from_state(model, mode, t, x) },
+            IntegrateError::TooManySteps { steps, .. } => SimError::TooManySteps {
+                steps: steps + used,
+                at: StateReport::from_state(model, mode, t, x),
+            },
+            IntegrateError::NonFinite { .. } => SimError::NonFinite {
+                what: "state",
+                at: StateReport::from_state(model, mode, t, x),
+            },
             IntegrateError::InvalidInput(s) => SimError::InvalidInput(s.to_string()),
         }
     }
 
-    fn into_summary(self, mode_name: &'static str, init: InitialValues<M>, start: Instant) -> Summary<M> {
+    fn into_summary(
+        self,
+        mode_name: &'static str,
+        init: InitialValues<M>,
+        start: Instant,
+    ) -> Summary<M> {
         let d = self.model.dims();
         let mut q = OVector::<f64, M::Q>::zeros_generic(d.q, U1);
         let mut u = OVector::<f64, M::U>::zeros_generic(d.u, U1);
         split_state(&self.x_seg, &mut q, &mut u);
-        let (min_rank, max_rank) = if self.min_rank == usize::MAX { (0, 0) } else { (self.min_rank, self.max_rank) };
+        let (min_rank, max_rank) =
+            if self.min_rank == usize::MAX { (0, 0) } else { (self.min_rank, self.max_rank) };
         let mut m = self.monitor;
         let final_constraint_residual = m.drift.at(self.model, self.mode, self.t_seg, &q, &u);
         let reason = if self.stopped {
@@ -748,14 +835,20 @@ where
                 match e.kind {
                     EventKind::Contact => StopReason::Contact { contact: e.name },
                     EventKind::User => StopReason::UserEvent { name: e.name },
-                    EventKind::Release if self.release_chain => StopReason::ReleaseChain { contact: e.name },
+                    EventKind::Release if self.release_chain => {
+                        StopReason::ReleaseChain { contact: e.name }
+                    }
                     // A rank change never ends a run; it shares the arm only to keep the match total.
-                    EventKind::Release | EventKind::RankChange => StopReason::Release { contact: e.name },
+                    EventKind::Release | EventKind::RankChange => {
+                        StopReason::Release { contact: e.name }
+                    }
                 }
             })
         };
         // The observer may stop at t_end itself: that is no early stop.
-        let stopped_early = reason.filter(|_| self.t_seg < self.options.t_end).map(|reason| EarlyStop { t: self.t_seg, reason });
+        let stopped_early = reason
+            .filter(|_| self.t_seg < self.options.t_end)
+            .map(|reason| EarlyStop { t: self.t_seg, reason });
         Summary {
             mode: mode_name,
             final_mode: self.mode,
@@ -763,9 +856,23 @@ where
             events: m.events,
             stop_event: m.stop_event,
             indeterminate: m.reactions.indeterminate,
-            unchecked_conditions: self.info.reactions.iter().zip(&m.reactions.unchecked).filter(|(_, &u)| u).map(|(r, _)| r.name).collect(),
+            unchecked_conditions: self
+                .info
+                .reactions
+                .iter()
+                .zip(&m.reactions.unchecked)
+                .filter(|(_, &u)| u)
+                .map(|(r, _)| r.name)
+                .collect(),
             max_reaction_residual: m.reactions.max_residual,
-            reaction_residuals: self.info.contacts.iter().zip(&m.reactions.contacts).filter(|(_, r)| !r.is_nan()).map(|(c, &r)| (c.name, r)).collect(),
+            reaction_residuals: self
+                .info
+                .contacts
+                .iter()
+                .zip(&m.reactions.contacts)
+                .filter(|(_, r)| !r.is_nan())
+                .map(|(c, &r)| (c.name, r))
+                .collect(),
             segments: self.segments,
             method: self.options.method,
             stabilization: self.options.stabilization,
@@ -853,7 +960,12 @@ where
                 m.extra_evals += 1;
                 (self.evaluated_here, self.t) = (true, t);
             }
-            let within = |st: ReactionStats| matches!(st.residual_rhs_rel().partial_cmp(&AUTO_PROJECTION_TOL), Some(Ordering::Less | Ordering::Equal));
+            let within = |st: ReactionStats| {
+                matches!(
+                    st.residual_rhs_rel().partial_cmp(&AUTO_PROJECTION_TOL),
+                    Some(Ordering::Less | Ordering::Equal)
+                )
+            };
             let amplified = self.rhs.borrow().last.is_some_and(|st| !within(st));
             if !amplified {
                 return Ok(false);
@@ -862,9 +974,8 @@ where
         }
         let m = &mut *self.monitor;
         m.set_state(x);
-        let st = p.project(self.model, t, &mut m.q, &mut m.u).map_err(|error| SimError::Projection {
-            error,
-            at: StateReport::from_state(self.model, self.mode, t, x),
+        let st = p.project(self.model, t, &mut m.q, &mut m.u).map_err(|error| {
+            SimError::Projection { error, at: StateReport::from_state(self.model, self.mode, t, x) }
         })?;
         self.projections.record(st);
         join_state(&m.q, &m.u, x);
@@ -888,28 +999,44 @@ where
 }
 
 /// The error of a consistency residual `st` beyond the tolerance at `(t, x)` in `mode`.
-fn inconsistent<M: Model>(model: &M, mode: usize, t: f64, x: &OVector<f64, M::X>, st: ReactionStats) -> SimError
+fn inconsistent<M: Model>(
+    model: &M,
+    mode: usize,
+    t: f64,
+    x: &OVector<f64, M::X>,
+    st: ReactionStats,
+) -> SimError
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
     SimError::Reaction {
-        error: ReactionError::Inconsistent { residual: st.residual(), relative: st.residual_rel(), rank: st.rank, rows: st.rows },
+        error: ReactionError::Inconsistent {
+            residual: st.residual(),
+            relative: st.residual_rel(),
+            rank: st.rank,
+            rows: st.rows,
+        },
         at: StateReport::from_state(model, mode, t, x),
     }
 }
 
 /// The target mode of releasing the contact of condition `cond` of `mode`, as
 /// `(reaction, contact, target)`.
-fn release_of(info: &ModelInfo, mode: usize, cond: usize) -> Result<(usize, usize, usize), SimError> {
+fn release_of(
+    info: &ModelInfo,
+    mode: usize,
+    cond: usize,
+) -> Result<(usize, usize, usize), SimError> {
     let mi = &info.modes[mode];
     let reaction = mi.conditions[cond];
     let contact = info.reactions[reaction].contact;
-    let target = mi.releases.iter().find(|(c, _)| *c == contact).map(|&(_, m)| m).ok_or_else(|| {
-        SimError::InvalidInput(format!(
-            "mode '{}' has no release for contact '{}'",
-            mi.name,
-            info.contacts.get(contact).map_or("?", |c| c.name)
-        ))
-    })?;
+    let target =
+        mi.releases.iter().find(|(c, _)| *c == contact).map(|&(_, m)| m).ok_or_else(|| {
+            SimError::InvalidInput(format!(
+                "mode '{}' has no release for contact '{}'",
+                mi.name,
+                info.contacts.get(contact).map_or("?", |c| c.name)
+            ))
+        })?;
     Ok((reaction, contact, target))
 }

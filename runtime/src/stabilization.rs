@@ -68,7 +68,9 @@ impl Stabilization {
 impl fmt::Display for Stabilization {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Stabilization::Baumgarte { alpha, beta } => write!(f, "baumgarte(alpha = {alpha}, beta = {beta})"),
+            Stabilization::Baumgarte { alpha, beta } => {
+                write!(f, "baumgarte(alpha = {alpha}, beta = {beta})")
+            }
             other => f.write_str(other.name()),
         }
     }

@@ -2,8 +2,8 @@
 //! with the model's names ([`StateReport`]) inside a [`SimError`].
 
 use crate::init::InitError;
-use crate::projection::ProjectionError;
 use crate::model::{Model, ModelAllocator};
+use crate::projection::ProjectionError;
 use crate::reaction::ReactionError;
 use nalgebra::{DefaultAllocator, OVector, U1};
 use std::fmt;
@@ -14,8 +14,9 @@ pub fn split_state<Q: nalgebra::Dim, U: nalgebra::Dim, X: nalgebra::Dim>(
     q: &mut OVector<f64, Q>,
     u: &mut OVector<f64, U>,
 ) where
-    DefaultAllocator:
-        nalgebra::allocator::Allocator<Q> + nalgebra::allocator::Allocator<U> + nalgebra::allocator::Allocator<X>,
+    DefaultAllocator: nalgebra::allocator::Allocator<Q>
+        + nalgebra::allocator::Allocator<U>
+        + nalgebra::allocator::Allocator<X>,
 {
     let nq = q.nrows();
     for i in 0..nq {
@@ -32,8 +33,9 @@ pub fn join_state<Q: nalgebra::Dim, U: nalgebra::Dim, X: nalgebra::Dim>(
     u: &OVector<f64, U>,
     x: &mut OVector<f64, X>,
 ) where
-    DefaultAllocator:
-        nalgebra::allocator::Allocator<Q> + nalgebra::allocator::Allocator<U> + nalgebra::allocator::Allocator<X>,
+    DefaultAllocator: nalgebra::allocator::Allocator<Q>
+        + nalgebra::allocator::Allocator<U>
+        + nalgebra::allocator::Allocator<X>,
 {
     let nq = q.nrows();
     for i in 0..nq {
@@ -54,7 +56,13 @@ pub struct StateReport {
 }
 
 impl StateReport {
-    pub fn new<M: Model>(model: &M, mode: usize, t: f64, q: &OVector<f64, M::Q>, u: &OVector<f64, M::U>) -> Self
+    pub fn new<M: Model>(
+        model: &M,
+        mode: usize,
+        t: f64,
+        q: &OVector<f64, M::Q>,
+        u: &OVector<f64, M::U>,
+    ) -> Self
     where
         DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
     {
@@ -62,7 +70,9 @@ impl StateReport {
         let named = |names: &[&str], prefix: &str, v: &[f64]| {
             v.iter()
                 .enumerate()
-                .map(|(i, &x)| (names.get(i).map_or_else(|| format!("{prefix}[{i}]"), |s| s.to_string()), x))
+                .map(|(i, &x)| {
+                    (names.get(i).map_or_else(|| format!("{prefix}[{i}]"), |s| s.to_string()), x)
+                })
                 .collect()
         };
         Self {
@@ -73,7 +83,12 @@ impl StateReport {
         }
     }
 
-    pub(crate) fn from_state<M: Model>(model: &M, mode: usize, t: f64, x: &OVector<f64, M::X>) -> Self
+    pub(crate) fn from_state<M: Model>(
+        model: &M,
+        mode: usize,
+        t: f64,
+        x: &OVector<f64, M::X>,
+    ) -> Self
     where
         DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
     {

@@ -5,7 +5,10 @@
 use mechgen_runtime::integrate::dop853::hairer_step_control;
 use mechgen_runtime::nalgebra::allocator::Allocator;
 use mechgen_runtime::nalgebra::{DefaultAllocator, Dim, Vector1, Vector2, U1, U2};
-use mechgen_runtime::{Control, Dop853, IntegrateError, IntegrationStats, Integrator, IntegratorOptions, Step, StepObserver};
+use mechgen_runtime::{
+    Control, Dop853, IntegrateError, IntegrationStats, Integrator, IntegratorOptions, Step,
+    StepObserver,
+};
 use std::convert::Infallible;
 
 type R = Result<(), Infallible>;
@@ -60,7 +63,10 @@ fn sci(v: &[f64]) -> String {
 }
 
 fn observed_orders(errs: &[f64], hs: &[f64]) -> Vec<f64> {
-    errs.windows(2).zip(hs.windows(2)).map(|(e, h)| (e[0] / e[1]).log2() / (h[0] / h[1]).log2()).collect()
+    errs.windows(2)
+        .zip(hs.windows(2))
+        .map(|(e, h)| (e[0] / e[1]).log2() / (h[0] / h[1]).log2())
+        .collect()
 }
 
 #[test]
@@ -109,13 +115,21 @@ fn adaptive_error_follows_tolerance() {
 #[test]
 fn hairer_defaults_for_dop853_work_too() {
     // dop853.f's own step size control (0.9, [0.333, 6], β = 0) instead of the shared defaults.
-    for opts in [IntegratorOptions::with_tolerances(1e-9, 1e-9), hairer_step_control(IntegratorOptions::with_tolerances(1e-9, 1e-9))] {
+    for opts in [
+        IntegratorOptions::with_tolerances(1e-9, 1e-9),
+        hairer_step_control(IntegratorOptions::with_tolerances(1e-9, 1e-9)),
+    ] {
         let mut d = Dop853::new(U2, opts);
         let out = d.integrate(0.0, &Vector2::new(1.0, 0.0), 10.0, oscillator, keep_going).unwrap();
         let err = (d.state() - exact(10.0)).norm();
         eprintln!(
             "safety {}, fac [{}, {}], beta {}: error {err:.3e}, steps {}, rejected {}",
-            opts.safety, opts.fac_min, opts.fac_max, opts.beta, out.stats.accepted, out.stats.rejected
+            opts.safety,
+            opts.fac_min,
+            opts.fac_max,
+            opts.beta,
+            out.stats.accepted,
+            out.stats.rejected
         );
         assert!(err < 1e-8);
         assert_eq!(out.stats.rhs_evals, expected_rhs(&out.stats, true));
@@ -132,7 +146,10 @@ fn decay_along_an_adaptive_run() {
             Control::Continue
         })
         .unwrap();
-    eprintln!("y' = -y, rtol 1e-12: worst relative error along the path {worst:.3e} in {} steps", out.stats.accepted);
+    eprintln!(
+        "y' = -y, rtol 1e-12: worst relative error along the path {worst:.3e} in {} steps",
+        out.stats.accepted
+    );
     assert!(worst < 1e-11);
     assert_eq!(d.t(), 5.0);
 }
@@ -167,7 +184,10 @@ fn dense_output_is_of_order_seven() {
     let end: Vec<f64> = errs.iter().map(|e| e.1).collect();
     let p_inside = observed_orders(&inside, &hs);
     let p_end = observed_orders(&end, &hs);
-    eprintln!("dense output, one step of h = {hs:?}: local errors inside {}, log2 ratios {p_inside:.3?}", sci(&inside));
+    eprintln!(
+        "dense output, one step of h = {hs:?}: local errors inside {}, log2 ratios {p_inside:.3?}",
+        sci(&inside)
+    );
     eprintln!("  at the step's end: {}, log2 ratios {p_end:.3?}", sci(&end));
     for p in &p_inside {
         assert!((7.5..8.6).contains(p), "local order of the dense output {p} (expected 8 = 7 + 1)");
@@ -199,7 +219,10 @@ fn dense_output_at_midpoints_of_a_fixed_step_run() {
     let hs = [1.0, 0.5, 0.25, 0.125];
     let errs: Vec<f64> = hs.iter().map(|&h| dense_global_midpoint_error(h)).collect();
     let p = observed_orders(&errs, &hs);
-    eprintln!("dense output at midpoints, fixed steps h = {hs:?}: errors {}, observed orders {p:.3?}", sci(&errs));
+    eprintln!(
+        "dense output at midpoints, fixed steps h = {hs:?}: errors {}, observed orders {p:.3?}",
+        sci(&errs)
+    );
     for p in p {
         assert!((7.4..8.6).contains(&p), "observed order at midpoints {p}");
     }
@@ -291,7 +314,9 @@ fn blow_up_is_a_step_size_underflow() {
         keep_going,
     );
     match r {
-        Err(IntegrateError::StepSizeUnderflow { t, .. }) => assert!((t - 1.0).abs() < 1e-6, "t = {t}"),
+        Err(IntegrateError::StepSizeUnderflow { t, .. }) => {
+            assert!((t - 1.0).abs() < 1e-6, "t = {t}")
+        }
         other => panic!("expected StepSizeUnderflow, got {other:?}"),
     }
 }
@@ -315,7 +340,10 @@ fn fixed_step_blow_up_is_non_finite() {
 
 #[test]
 fn too_many_steps() {
-    let mut d = Dop853::new(U1, IntegratorOptions { max_steps: 10, ..IntegratorOptions::with_tolerances(1e-12, 1e-12) });
+    let mut d = Dop853::new(
+        U1,
+        IntegratorOptions { max_steps: 10, ..IntegratorOptions::with_tolerances(1e-12, 1e-12) },
+    );
     let r = d.integrate(0.0, &Vector1::new(1.0), 1000.0, decay, keep_going);
     assert!(matches!(r, Err(IntegrateError::TooManySteps { steps: 10, .. })), "{r:?}");
     // The state is that of the last accepted step.
@@ -330,21 +358,35 @@ fn invalid_input() {
         let mut d = Dop853::new(U1, opts);
         d.integrate(t0, x0, t_end, decay, keep_going)
     };
-    let invalid = |r: Result<_, IntegrateError<Infallible>>| matches!(r, Err(IntegrateError::InvalidInput(_)));
+    let invalid = |r: Result<_, IntegrateError<Infallible>>| {
+        matches!(r, Err(IntegrateError::InvalidInput(_)))
+    };
     let ok = IntegratorOptions::default();
     assert!(invalid(run(ok, 1.0, &x0, 0.0)), "backward interval");
     assert!(invalid(run(ok, 0.0, &x0, f64::INFINITY)), "infinite t_end");
     assert!(invalid(run(ok, f64::NAN, &x0, 1.0)), "NaN t0");
     assert!(invalid(run(ok, 0.0, &Vector1::new(f64::NAN), 1.0)), "NaN x0");
-    assert!(invalid(run(IntegratorOptions::with_tolerances(0.0, 0.0), 0.0, &x0, 1.0)), "zero tolerances");
-    assert!(invalid(run(IntegratorOptions::with_tolerances(-1e-6, 1e-6), 0.0, &x0, 1.0)), "negative rtol");
+    assert!(
+        invalid(run(IntegratorOptions::with_tolerances(0.0, 0.0), 0.0, &x0, 1.0)),
+        "zero tolerances"
+    );
+    assert!(
+        invalid(run(IntegratorOptions::with_tolerances(-1e-6, 1e-6), 0.0, &x0, 1.0)),
+        "negative rtol"
+    );
     assert!(invalid(run(IntegratorOptions { h0: Some(-0.1), ..ok }, 0.0, &x0, 1.0)), "negative h0");
     assert!(invalid(run(IntegratorOptions { h0: Some(0.0), ..ok }, 0.0, &x0, 1.0)), "zero h0");
     assert!(invalid(run(IntegratorOptions { fac_min: 2.0, ..ok }, 0.0, &x0, 1.0)), "fac_min > 1");
     assert!(invalid(run(IntegratorOptions { fac_max: 0.5, ..ok }, 0.0, &x0, 1.0)), "fac_max < 1");
     assert!(invalid(run(IntegratorOptions { safety: 0.0, ..ok }, 0.0, &x0, 1.0)), "zero safety");
     // Fixed steps ignore the tolerances.
-    assert!(run(IntegratorOptions { rtol: 0.0, atol: 0.0, ..IntegratorOptions::fixed_step(0.1) }, 0.0, &x0, 1.0).is_ok());
+    assert!(run(
+        IntegratorOptions { rtol: 0.0, atol: 0.0, ..IntegratorOptions::fixed_step(0.1) },
+        0.0,
+        &x0,
+        1.0
+    )
+    .is_ok());
 }
 
 #[test]
@@ -360,8 +402,14 @@ fn rhs_errors_propagate() {
         }
     };
     let mut d = Dop853::new(U1, IntegratorOptions::default());
-    assert_eq!(d.integrate(0.0, &Vector1::new(1.0), 1.0, fail_after(0.5), keep_going), Err(IntegrateError::Rhs("boom")));
-    assert_eq!(d.integrate(0.0, &Vector1::new(1.0), 1.0, fail_after(-1.0), keep_going), Err(IntegrateError::Rhs("boom")));
+    assert_eq!(
+        d.integrate(0.0, &Vector1::new(1.0), 1.0, fail_after(0.5), keep_going),
+        Err(IntegrateError::Rhs("boom"))
+    );
+    assert_eq!(
+        d.integrate(0.0, &Vector1::new(1.0), 1.0, fail_after(-1.0), keep_going),
+        Err(IntegrateError::Rhs("boom"))
+    );
     // Only the dense-output stage 14 fails: with one step of h = 1 from 0 it is the only
     // evaluation at t = c14·h = 0.1 exactly.
     let mut d = Dop853::new(U1, IntegratorOptions::fixed_step(1.0));
@@ -468,7 +516,15 @@ fn next_step_starts_from_the_projected_state() {
             Control::Continue
         }
     }
-    let out = d.integrate(0.0, &Vector2::new(1.1, 0.0), 5.0, oscillator, Check { before: &mut before, last_err: &mut last_err }).unwrap();
+    let out = d
+        .integrate(
+            0.0,
+            &Vector2::new(1.1, 0.0),
+            5.0,
+            oscillator,
+            Check { before: &mut before, last_err: &mut last_err },
+        )
+        .unwrap();
     eprintln!("projection onto the exact solution, h = 0.25: largest one-step error after the first step {last_err:.3e}");
     assert!(last_err < 1e-10, "{last_err:e}: the step after a projection did not start from it");
     assert_eq!(out.stats.rhs_evals, expected_rhs(&out.stats, false) + out.stats.accepted);

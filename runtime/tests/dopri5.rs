@@ -25,7 +25,10 @@ fn decay_error_fixed(h: f64) -> f64 {
 
 fn oscillator_error_fixed(h: f64) -> f64 {
     let mut d = Dopri5::new(U2, IntegratorOptions::fixed_step(h));
-    d.integrate(0.0, &Vector2::new(1.0, 0.0), 5.0, oscillator, |_: &Step<'_, U2>| Control::Continue).unwrap();
+    d.integrate(0.0, &Vector2::new(1.0, 0.0), 5.0, oscillator, |_: &Step<'_, U2>| {
+        Control::Continue
+    })
+    .unwrap();
     (d.state() - Vector2::new(5.0f64.cos(), -5.0f64.sin())).norm()
 }
 
@@ -50,7 +53,11 @@ fn adaptive_error_follows_tolerance() {
     let mut errs = Vec::new();
     for &tol in &[1e-6, 1e-8, 1e-10, 1e-12] {
         let mut d = Dopri5::new(U2, IntegratorOptions::with_tolerances(tol, tol));
-        let out = d.integrate(0.0, &Vector2::new(1.0, 0.0), 10.0, oscillator, |_: &Step<'_, U2>| Control::Continue).unwrap();
+        let out = d
+            .integrate(0.0, &Vector2::new(1.0, 0.0), 10.0, oscillator, |_: &Step<'_, U2>| {
+                Control::Continue
+            })
+            .unwrap();
         let err = (d.state() - Vector2::new(10.0f64.cos(), -10.0f64.sin())).norm();
         eprintln!(
             "tol {tol:e}: error {err:e}, steps {}, rejected {}, rhs {}",
@@ -86,14 +93,20 @@ fn dense_local_error(h: f64) -> f64 {
     let mut d = Dopri5::new(U2, IntegratorOptions::fixed_step(h));
     let mut worst: f64 = 0.0;
     let mut y = Vector2::zeros();
-    d.integrate(0.3, &Vector2::new(0.3f64.cos(), -0.3f64.sin()), 0.3 + h, oscillator, |s: &Step<'_, U2>| {
-        for k in 0..=20 {
-            let t = s.t_old + s.h() * k as f64 / 20.0;
-            s.interpolate(t, &mut y);
-            worst = worst.max((y - Vector2::new(t.cos(), -t.sin())).norm());
-        }
-        Control::Continue
-    })
+    d.integrate(
+        0.3,
+        &Vector2::new(0.3f64.cos(), -0.3f64.sin()),
+        0.3 + h,
+        oscillator,
+        |s: &Step<'_, U2>| {
+            for k in 0..=20 {
+                let t = s.t_old + s.h() * k as f64 / 20.0;
+                s.interpolate(t, &mut y);
+                worst = worst.max((y - Vector2::new(t.cos(), -t.sin())).norm());
+            }
+            Control::Continue
+        },
+    )
     .unwrap();
     worst
 }
@@ -162,14 +175,19 @@ fn blow_up_is_a_step_size_underflow() {
         |_: &Step<'_, U1>| Control::Continue,
     );
     match r {
-        Err(IntegrateError::StepSizeUnderflow { t, .. }) => assert!((t - 1.0).abs() < 1e-6, "t = {t}"),
+        Err(IntegrateError::StepSizeUnderflow { t, .. }) => {
+            assert!((t - 1.0).abs() < 1e-6, "t = {t}")
+        }
         other => panic!("expected StepSizeUnderflow, got {other:?}"),
     }
 }
 
 #[test]
 fn too_many_steps_and_rhs_errors_propagate() {
-    let mut d = Dopri5::new(U1, IntegratorOptions { max_steps: 10, ..IntegratorOptions::with_tolerances(1e-12, 1e-12) });
+    let mut d = Dopri5::new(
+        U1,
+        IntegratorOptions { max_steps: 10, ..IntegratorOptions::with_tolerances(1e-12, 1e-12) },
+    );
     assert!(matches!(
         d.integrate(0.0, &Vector1::new(1.0), 100.0, decay, |_: &Step<'_, U1>| Control::Continue),
         Err(IntegrateError::TooManySteps { steps: 10, .. })
@@ -197,19 +215,44 @@ fn invalid_input() {
     let run = |opts: IntegratorOptions, t0: f64, x0: &Vector1<f64>, t_end: f64| {
         Dopri5::new(U1, opts).integrate(t0, x0, t_end, decay, |_: &Step<'_, U1>| Control::Continue)
     };
-    let invalid = |r: Result<_, IntegrateError<Infallible>>| matches!(r, Err(IntegrateError::InvalidInput(_)));
+    let invalid = |r: Result<_, IntegrateError<Infallible>>| {
+        matches!(r, Err(IntegrateError::InvalidInput(_)))
+    };
     let ok = IntegratorOptions::default();
     assert!(invalid(run(ok, 1.0, &x0, 0.0)), "backward interval");
     assert!(invalid(run(ok, 0.0, &x0, f64::INFINITY)), "infinite t_end");
     assert!(invalid(run(ok, 0.0, &Vector1::new(f64::NAN), 1.0)), "NaN x0");
-    assert!(invalid(run(IntegratorOptions::with_tolerances(0.0, 0.0), 0.0, &x0, 1.0)), "zero tolerances");
+    assert!(
+        invalid(run(IntegratorOptions::with_tolerances(0.0, 0.0), 0.0, &x0, 1.0)),
+        "zero tolerances"
+    );
     assert!(invalid(run(IntegratorOptions { h0: Some(0.0), ..ok }, 0.0, &x0, 1.0)), "zero h0");
     // Step size control settings that would make `f64::clamp` panic, or make no sense.
-    assert!(invalid(run(IntegratorOptions { fac_min: 0.5, fac_max: 0.4, ..ok }, 0.0, &x0, 1.0)), "inverted bounds");
-    assert!(invalid(run(IntegratorOptions { fac_max: f64::NAN, ..ok }, 0.0, &x0, 1.0)), "NaN fac_max");
+    assert!(
+        invalid(run(IntegratorOptions { fac_min: 0.5, fac_max: 0.4, ..ok }, 0.0, &x0, 1.0)),
+        "inverted bounds"
+    );
+    assert!(
+        invalid(run(IntegratorOptions { fac_max: f64::NAN, ..ok }, 0.0, &x0, 1.0)),
+        "NaN fac_max"
+    );
     assert!(invalid(run(IntegratorOptions { safety: 0.0, ..ok }, 0.0, &x0, 1.0)), "zero safety");
     // Fixed steps without h0 take HINIT's first step, which the tolerances scale.
-    assert!(invalid(run(IntegratorOptions { rtol: 0.0, atol: 0.0, h0: None, adaptive: false, ..ok }, 0.0, &x0, 1.0)), "HINIT without tolerances");
+    assert!(
+        invalid(run(
+            IntegratorOptions { rtol: 0.0, atol: 0.0, h0: None, adaptive: false, ..ok },
+            0.0,
+            &x0,
+            1.0
+        )),
+        "HINIT without tolerances"
+    );
     // Fixed steps of a given size ignore the tolerances.
-    assert!(run(IntegratorOptions { rtol: 0.0, atol: 0.0, ..IntegratorOptions::fixed_step(0.1) }, 0.0, &x0, 1.0).is_ok());
+    assert!(run(
+        IntegratorOptions { rtol: 0.0, atol: 0.0, ..IntegratorOptions::fixed_step(0.1) },
+        0.0,
+        &x0,
+        1.0
+    )
+    .is_ok());
 }

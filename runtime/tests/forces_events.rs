@@ -5,7 +5,9 @@ mod common;
 
 use common::Rng;
 use mechgen_runtime::nalgebra::{DMatrix, DVector, SymmetricEigen};
-use mechgen_runtime::{locate_first, Direction, EventLocator, ForceOptions, ForceSolver, LocateError, LocateOptions};
+use mechgen_runtime::{
+    locate_first, Direction, EventLocator, ForceOptions, ForceSolver, LocateError, LocateOptions,
+};
 
 /// `H = B C` with `B` (n × r) and `C` (r × k) random: rank r (almost surely).
 fn structured(rng: &mut Rng, n: usize, k: usize, r: usize) -> DMatrix<f64> {
@@ -53,7 +55,11 @@ fn minimum_norm_against_the_reference() {
             let st = fs.decompose(k, y.as_slice()).unwrap();
             let (x_ref, rank_ref, null_ref) = reference(&h, &y);
             let x = DVector::from_column_slice(fs.x());
-            assert_eq!((st.rank, rank_ref, st.columns), (r, r, k), "case {n}×{k} rank {r}, trial {trial}");
+            assert_eq!(
+                (st.rank, rank_ref, st.columns),
+                (r, r, k),
+                "case {n}×{k} rank {r}, trial {trial}"
+            );
             assert_eq!(st.determinate, r == k);
             let err = (&x - &x_ref).norm() / x_ref.norm();
             worst = worst.max(err);
@@ -100,7 +106,10 @@ fn y_outside_the_range_gets_the_least_squares_solution_and_a_residual() {
 fn zero_columns_and_bad_input() {
     let mut fs = ForceSolver::with_sizes(3, 0, 0, ForceOptions::default());
     let st = fs.decompose(0, &[3.0, 0.0, 4.0]).unwrap();
-    assert_eq!((st.columns, st.rank, st.determinate, st.residual, st.residual_rel), (0, 0, true, 5.0, 1.0));
+    assert_eq!(
+        (st.columns, st.rank, st.determinate, st.residual, st.residual_rel),
+        (0, 0, true, 5.0, 1.0)
+    );
     assert!(fs.x().is_empty() && fs.null_space().is_empty());
     let st = fs.decompose(0, &[0.0; 3]).unwrap();
     assert_eq!((st.residual, st.residual_rel), (0.0, 0.0));
@@ -137,9 +146,17 @@ fn locates_the_earliest_root() {
     let dirs = [Direction::Falling, Direction::Falling, Direction::Either];
     let c = locate_first(t0, t1, &g0, &g1, &dirs, eval_all(&fs)).unwrap().unwrap();
     let exact = 0.9f64.sqrt();
-    eprintln!("earliest root {:.16} (exact {exact:.16}), {} iterations, converged {}", c.t, c.iterations, c.converged);
+    eprintln!(
+        "earliest root {:.16} (exact {exact:.16}), {} iterations, converged {}",
+        c.t, c.iterations, c.converged
+    );
     assert_eq!(c.index, 1);
-    assert!(c.converged && (c.t - exact).abs() <= 1e-12 * 2.5 && c.t >= exact - 1e-15 && c.t_before <= exact + 1e-15);
+    assert!(
+        c.converged
+            && (c.t - exact).abs() <= 1e-12 * 2.5
+            && c.t >= exact - 1e-15
+            && c.t_before <= exact + 1e-15
+    );
     assert!(fs[1](c.t) < 0.0);
     assert!(c.iterations < 30, "{} iterations", c.iterations);
 
@@ -154,12 +171,21 @@ fn locates_the_earliest_root() {
     let dirs = [Direction::Falling, Direction::Ignore, Direction::Either];
     let c = locate_first(t0, t1, &g0, &g1, &dirs, eval_all(&fs)).unwrap().unwrap();
     let pi3 = std::f64::consts::FRAC_PI_3;
-    assert!((c.index == 2 && (c.t - pi3).abs() < 1e-11) || (c.index == 0 && (c.t - (0.7 + 0.2f64.acos())).abs() < 1e-11), "{c:?}");
+    assert!(
+        (c.index == 2 && (c.t - pi3).abs() < 1e-11)
+            || (c.index == 0 && (c.t - (0.7 + 0.2f64.acos())).abs() < 1e-11),
+        "{c:?}"
+    );
 
     // No crossing: None, and a rising Falling function is not an event.
     let g: [fn(f64) -> f64; 1] = [|t: f64| t - 1.0];
-    assert_eq!(locate_first(0.0, 2.0, &[-1.0], &[1.0], &[Direction::Falling], eval_all(&g)).unwrap(), None);
-    let c = locate_first(0.0, 2.0, &[-1.0], &[1.0], &[Direction::Either], eval_all(&g)).unwrap().unwrap();
+    assert_eq!(
+        locate_first(0.0, 2.0, &[-1.0], &[1.0], &[Direction::Falling], eval_all(&g)).unwrap(),
+        None
+    );
+    let c = locate_first(0.0, 2.0, &[-1.0], &[1.0], &[Direction::Either], eval_all(&g))
+        .unwrap()
+        .unwrap();
     assert!((c.t - 1.0).abs() < 2e-12);
 }
 
@@ -170,40 +196,67 @@ fn difficult_shapes_converge_within_the_cap() {
     let mut loc = EventLocator::new(1, opts);
     let flat: [fn(f64) -> f64; 1] = [|t: f64| 1e-3 - t.powi(9)];
     let root = 1e-3f64.powf(1.0 / 9.0);
-    let c = loc.locate(0.0, 1.0, &[flat[0](0.0)], &[flat[0](1.0)], &[Direction::Falling], eval_all(&flat)).unwrap().unwrap();
+    let c = loc
+        .locate(0.0, 1.0, &[flat[0](0.0)], &[flat[0](1.0)], &[Direction::Falling], eval_all(&flat))
+        .unwrap()
+        .unwrap();
     eprintln!("t^9: root {:.15} vs {root:.15}, {} iterations", c.t, c.iterations);
     assert!(c.converged && (c.t - root).abs() < 1e-12);
     let step: [fn(f64) -> f64; 1] = [|t: f64| if t < 0.3 { 1.0 } else { -1.0 }];
-    let c = loc.locate(0.0, 1.0, &[1.0], &[-1.0], &[Direction::Falling], eval_all(&step)).unwrap().unwrap();
+    let c = loc
+        .locate(0.0, 1.0, &[1.0], &[-1.0], &[Direction::Falling], eval_all(&step))
+        .unwrap()
+        .unwrap();
     assert!(c.converged && (c.t - 0.3).abs() < 1e-12 && c.iterations <= 60, "{c:?}");
     // Root exactly at t_new (value 0 counts as crossed for Either, not for Falling).
     let lin: [fn(f64) -> f64; 1] = [|t: f64| 1.0 - t];
-    let c = loc.locate(0.0, 1.0, &[1.0], &[0.0], &[Direction::Either], eval_all(&lin)).unwrap().unwrap();
+    let c = loc
+        .locate(0.0, 1.0, &[1.0], &[0.0], &[Direction::Either], eval_all(&lin))
+        .unwrap()
+        .unwrap();
     assert!((c.t - 1.0).abs() < 1e-12);
-    assert_eq!(loc.locate(0.0, 1.0, &[1.0], &[0.0], &[Direction::Falling], eval_all(&lin)).unwrap(), None);
+    assert_eq!(
+        loc.locate(0.0, 1.0, &[1.0], &[0.0], &[Direction::Falling], eval_all(&lin)).unwrap(),
+        None
+    );
     // Large t: the tolerance is relative.
     let far: [fn(f64) -> f64; 1] = [|t: f64| 1e6 + 0.25 - t];
-    let c = loc.locate(1e6, 1e6 + 1.0, &[0.25], &[-0.75], &[Direction::Falling], eval_all(&far)).unwrap().unwrap();
+    let c = loc
+        .locate(1e6, 1e6 + 1.0, &[0.25], &[-0.75], &[Direction::Falling], eval_all(&far))
+        .unwrap()
+        .unwrap();
     assert!((c.t - (1e6 + 0.25)).abs() <= 1e-12 * 1e6 * 1.01);
     // The cap: never more evaluations than allowed.
     let mut loc2 = EventLocator::new(1, LocateOptions { max_iterations: 5, ..opts });
-    let c = loc2.locate(0.0, 1.0, &[flat[0](0.0)], &[flat[0](1.0)], &[Direction::Falling], eval_all(&flat)).unwrap().unwrap();
+    let c = loc2
+        .locate(0.0, 1.0, &[flat[0](0.0)], &[flat[0](1.0)], &[Direction::Falling], eval_all(&flat))
+        .unwrap()
+        .unwrap();
     assert!(!c.converged && c.iterations == 5 && c.t_before <= root && c.t >= root);
 }
 
 #[test]
 fn nan_is_an_error_not_a_hang() {
-    let nan_inside: [fn(f64) -> f64; 1] = [|t: f64| if t > 0.4 && t < 0.6 { f64::NAN } else { 0.5 - t }];
+    let nan_inside: [fn(f64) -> f64; 1] =
+        [|t: f64| if t > 0.4 && t < 0.6 { f64::NAN } else { 0.5 - t }];
     let r = locate_first(0.0, 1.0, &[0.5], &[-0.5], &[Direction::Falling], eval_all(&nan_inside));
     assert!(matches!(r, Err(LocateError::NonFinite { index: 0, .. })), "{r:?}");
-    let r = locate_first(0.0, 1.0, &[f64::NAN], &[-0.5], &[Direction::Falling], eval_all(&nan_inside));
+    let r =
+        locate_first(0.0, 1.0, &[f64::NAN], &[-0.5], &[Direction::Falling], eval_all(&nan_inside));
     assert!(matches!(r, Err(LocateError::NonFinite { t, index: 0 }) if t == 0.0), "{r:?}");
     // An ignored function may be NaN.
-    let r = locate_first(0.0, 1.0, &[f64::NAN, 0.5], &[f64::NAN, -0.5], &[Direction::Ignore, Direction::Falling], |t, g: &mut [f64]| {
-        g[0] = f64::NAN;
-        g[1] = 0.5 - t;
-        Ok::<(), NoErr>(())
-    });
+    let r = locate_first(
+        0.0,
+        1.0,
+        &[f64::NAN, 0.5],
+        &[f64::NAN, -0.5],
+        &[Direction::Ignore, Direction::Falling],
+        |t, g: &mut [f64]| {
+            g[0] = f64::NAN;
+            g[1] = 0.5 - t;
+            Ok::<(), NoErr>(())
+        },
+    );
     assert!((r.unwrap().unwrap().t - 0.5).abs() < 1e-12);
     // Errors of the closure pass through.
     let r = locate_first(0.0, 1.0, &[0.5], &[-0.5], &[Direction::Falling], |_, _| Err("boom"));

@@ -3,7 +3,8 @@
 
 use mechgen_runtime::nalgebra::{Vector2, U2};
 use mechgen_runtime::{
-    Control, Dop853, Dopri5, Integrator, IntegratorOptions, Method, Outcome, Radau5, Rk4, Step, StepObserver,
+    Control, Dop853, Dopri5, Integrator, IntegratorOptions, Method, Outcome, Radau5, Rk4, Step,
+    StepObserver,
 };
 use std::convert::Infallible;
 
@@ -101,7 +102,9 @@ impl StepObserver<U2, Infallible> for &mut ToExact {
         if step.t_old > 0.0 {
             let mut end = Vector2::zeros();
             step.interpolate(step.t_new, &mut end);
-            self.worst_after_first = self.worst_after_first.max((end - Vector2::new(step.t_new.cos(), -step.t_new.sin())).norm());
+            self.worst_after_first = self
+                .worst_after_first
+                .max((end - Vector2::new(step.t_new.cos(), -step.t_new.sin())).norm());
         }
         Control::Continue
     }
@@ -123,7 +126,11 @@ fn check_outcome<I: Integrator<U2>>(method: Method, integrator: &I, out: &Outcom
     assert_eq!(integrator.t(), t_end, "{method}: t()");
     assert!(!out.stopped, "{method}");
     assert_eq!(out.stats, integrator.stats(), "{method}: stats");
-    assert!(out.stats.accepted > 0 && out.stats.rhs_evals > out.stats.accepted, "{method}: {:?}", out.stats);
+    assert!(
+        out.stats.accepted > 0 && out.stats.rhs_evals > out.stats.accepted,
+        "{method}: {:?}",
+        out.stats
+    );
 }
 
 /// All checks for one method.
@@ -150,10 +157,14 @@ fn check<I: Integrator<U2>>(method: Method) {
             Control::Continue
         })
         .unwrap();
-    assert!(worst_ends <= 16.0 * f64::EPSILON, "{method}: dense output off the states at the ends by {worst_ends:e}");
+    assert!(
+        worst_ends <= 16.0 * f64::EPSILON,
+        "{method}: dense output off the states at the ends by {worst_ends:e}"
+    );
     check_outcome(method, &integ, &out, t_end);
     let mut integ = I::new(U2, opts);
-    let out_osc = integ.integrate(0.0, &x0, t_end, oscillator, |_: &Step<'_, U2>| Control::Continue).unwrap();
+    let out_osc =
+        integ.integrate(0.0, &x0, t_end, oscillator, |_: &Step<'_, U2>| Control::Continue).unwrap();
     check_outcome(method, &integ, &out_osc, t_end);
     let osc_err = (integ.state() - Vector2::new(t_end.cos(), -t_end.sin())).norm();
     eprintln!(
@@ -167,7 +178,8 @@ fn check<I: Integrator<U2>>(method: Method) {
     // Landing on t_end exactly also from an awkward start and length.
     let (t0, t1) = (0.1, 0.1 + 7.0 / 3.0);
     let mut integ = I::new(U2, opts);
-    let out = integ.integrate(t0, &x0, t1, oscillator, |_: &Step<'_, U2>| Control::Continue).unwrap();
+    let out =
+        integ.integrate(t0, &x0, t1, oscillator, |_: &Step<'_, U2>| Control::Continue).unwrap();
     check_outcome(method, &integ, &out, t1);
 
     // The observer stops: at the end of the first step reaching t = 2.
@@ -194,7 +206,8 @@ fn check<I: Integrator<U2>>(method: Method) {
     // The project hook: once per accepted step, right before `accepted`.
     let reference = {
         let mut integ = I::new(U2, opts);
-        let out = integ.integrate(0.0, &x0, 5.0, pendulum, |_: &Step<'_, U2>| Control::Continue).unwrap();
+        let out =
+            integ.integrate(0.0, &x0, 5.0, pendulum, |_: &Step<'_, U2>| Control::Continue).unwrap();
         (out.stats, *integ.state())
     };
     for claim_moved in [false, true] {
@@ -209,7 +222,10 @@ fn check<I: Integrator<U2>>(method: Method) {
         assert_eq!(*integ.state(), reference.1, "{method}: an unmoved state changed the result");
         let extra = out.stats.rhs_evals - reference.0.rhs_evals;
         let expected = if claim_moved { projection_cost(method) * out.stats.accepted } else { 0 };
-        assert_eq!(extra, expected, "{method}: extra evaluations after projections (moved: {claim_moved})");
+        assert_eq!(
+            extra, expected,
+            "{method}: extra evaluations after projections (moved: {claim_moved})"
+        );
     }
     // After a real move the next step starts from the moved state: start 10% off the
     // oscillator's solution through (1, 0) and put every accepted state onto it; then each later
@@ -218,7 +234,11 @@ fn check<I: Integrator<U2>>(method: Method) {
     let mut obs = ToExact { worst_after_first: 0.0 };
     integ.integrate(0.0, &Vector2::new(1.1, 0.0), 5.0, oscillator, &mut obs).unwrap();
     eprintln!("{method:>7}: projected onto the exact solution: largest one-step error after the first step {:.2e}", obs.worst_after_first);
-    assert!(obs.worst_after_first < 1e-8, "{method}: a step after a projection is off by {:e}", obs.worst_after_first);
+    assert!(
+        obs.worst_after_first < 1e-8,
+        "{method}: a step after a projection is off by {:e}",
+        obs.worst_after_first
+    );
     // A real move onto the oscillator's invariant circle.
     let mut integ = I::new(U2, opts);
     let mut obs = ToCircle { projections: 0, worst_seen: 0.0 };
@@ -276,19 +296,40 @@ fn last_rhs_is_at_the_accepted_state<I: Integrator<U2>>(method: Method) -> bool 
     let mut watch = Watch { last: &last, at_project: true, at_accepted: true };
     let mut integrator = I::new(U2, options(method));
     integrator
-        .integrate(0.0, &Vector2::new(1.0, 0.0), 2.0, |t, y: &Vector2<f64>, dy: &mut Vector2<f64>| {
-            last.set((t, *y));
-            pendulum(t, y, dy)
-        }, &mut watch)
+        .integrate(
+            0.0,
+            &Vector2::new(1.0, 0.0),
+            2.0,
+            |t, y: &Vector2<f64>, dy: &mut Vector2<f64>| {
+                last.set((t, *y));
+                pendulum(t, y, dy)
+            },
+            &mut watch,
+        )
         .unwrap();
-    assert_eq!(watch.at_project, watch.at_accepted, "{method:?}: without a projection both see the same evaluation");
+    assert_eq!(
+        watch.at_project, watch.at_accepted,
+        "{method:?}: without a projection both see the same evaluation"
+    );
     watch.at_accepted
 }
 
 #[test]
 fn rhs_at_accepted_state_is_what_each_method_declares() {
-    assert_eq!(last_rhs_is_at_the_accepted_state::<Rk4<U2>>(Method::Rk4), Rk4::<U2>::RHS_AT_ACCEPTED_STATE);
-    assert_eq!(last_rhs_is_at_the_accepted_state::<Dopri5<U2>>(Method::Dopri5), Dopri5::<U2>::RHS_AT_ACCEPTED_STATE);
-    assert_eq!(last_rhs_is_at_the_accepted_state::<Dop853<U2>>(Method::Dop853), Dop853::<U2>::RHS_AT_ACCEPTED_STATE);
-    assert_eq!(last_rhs_is_at_the_accepted_state::<Radau5<U2>>(Method::Radau5), Radau5::<U2>::RHS_AT_ACCEPTED_STATE);
+    assert_eq!(
+        last_rhs_is_at_the_accepted_state::<Rk4<U2>>(Method::Rk4),
+        Rk4::<U2>::RHS_AT_ACCEPTED_STATE
+    );
+    assert_eq!(
+        last_rhs_is_at_the_accepted_state::<Dopri5<U2>>(Method::Dopri5),
+        Dopri5::<U2>::RHS_AT_ACCEPTED_STATE
+    );
+    assert_eq!(
+        last_rhs_is_at_the_accepted_state::<Dop853<U2>>(Method::Dop853),
+        Dop853::<U2>::RHS_AT_ACCEPTED_STATE
+    );
+    assert_eq!(
+        last_rhs_is_at_the_accepted_state::<Radau5<U2>>(Method::Radau5),
+        Radau5::<U2>::RHS_AT_ACCEPTED_STATE
+    );
 }

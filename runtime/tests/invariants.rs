@@ -6,7 +6,8 @@ mod common;
 
 use mechgen_runtime::nalgebra::{DMatrix, OMatrix, OVector, Vector1, U1, U2};
 use mechgen_runtime::{
-    simulate, Control, Dims, InvariantCheck, InvariantInfo, InvariantProblem, ModeInfo, Model, ModelInfo, ParamInfo, SimOptions,
+    simulate, Control, Dims, InvariantCheck, InvariantInfo, InvariantProblem, ModeInfo, Model,
+    ModelInfo, ParamInfo, SimOptions,
 };
 
 const ENERGY: usize = 0;
@@ -20,7 +21,18 @@ static INFO: ModelInfo = ModelInfo {
     velocities: &["v"],
     parameters: &[ParamInfo { name: "m", default: 2.0 }, ParamInfo { name: "k", default: 8.0 }],
     constraints: &[],
-    modes: &[ModeInfo { name: "free", constraints: &[], rows: 0, position_rows: 0, reactions: &[], reaction_columns: 0, conditions: &[], releases: &[], implicit: false, reduced: false }],
+    modes: &[ModeInfo {
+        name: "free",
+        constraints: &[],
+        rows: 0,
+        position_rows: 0,
+        reactions: &[],
+        reaction_columns: 0,
+        conditions: &[],
+        releases: &[],
+        implicit: false,
+        reduced: false,
+    }],
     default_mode: 0,
     outputs: &["energy"],
     fixed_coordinates: &[true],
@@ -82,34 +94,88 @@ impl Model for Oscillator {
             self.k = value;
         }
     }
-    fn rates(&self, _t: f64, _q: &OVector<f64, U1>, u: &OVector<f64, U1>, qdot: &mut OVector<f64, U1>) {
+    fn rates(
+        &self,
+        _t: f64,
+        _q: &OVector<f64, U1>,
+        u: &OVector<f64, U1>,
+        qdot: &mut OVector<f64, U1>,
+    ) {
         qdot.copy_from(u);
     }
     fn mass(&self, _t: f64, _q: &OVector<f64, U1>, m: &mut OMatrix<f64, U1, U1>) {
         m[(0, 0)] = self.m;
     }
-    fn force(&self, _t: f64, q: &OVector<f64, U1>, _u: &OVector<f64, U1>, f: &mut OVector<f64, U1>) {
+    fn force(
+        &self,
+        _t: f64,
+        q: &OVector<f64, U1>,
+        _u: &OVector<f64, U1>,
+        f: &mut OVector<f64, U1>,
+    ) {
         f[0] = -self.k * q[0];
     }
-    fn constraint_accel(&self, _: usize, _: f64, _: &OVector<f64, U1>, _: &OVector<f64, U1>, _: &mut OMatrix<f64, U1, U1>, _: &mut OVector<f64, U1>) -> usize {
+    fn constraint_accel(
+        &self,
+        _: usize,
+        _: f64,
+        _: &OVector<f64, U1>,
+        _: &OVector<f64, U1>,
+        _: &mut OMatrix<f64, U1, U1>,
+        _: &mut OVector<f64, U1>,
+    ) -> usize {
         0
     }
-    fn position_residual(&self, _: usize, _: f64, _: &OVector<f64, U1>, _: &mut OVector<f64, U1>) -> usize {
+    fn position_residual(
+        &self,
+        _: usize,
+        _: f64,
+        _: &OVector<f64, U1>,
+        _: &mut OVector<f64, U1>,
+    ) -> usize {
         0
     }
-    fn position_jacobian(&self, _: usize, _: f64, _: &OVector<f64, U1>, _: &mut OMatrix<f64, U1, U1>) -> usize {
+    fn position_jacobian(
+        &self,
+        _: usize,
+        _: f64,
+        _: &OVector<f64, U1>,
+        _: &mut OMatrix<f64, U1, U1>,
+    ) -> usize {
         0
     }
-    fn velocity_residual(&self, _: usize, _: f64, _: &OVector<f64, U1>, _: &OVector<f64, U1>, _: &mut OVector<f64, U1>) -> usize {
+    fn velocity_residual(
+        &self,
+        _: usize,
+        _: f64,
+        _: &OVector<f64, U1>,
+        _: &OVector<f64, U1>,
+        _: &mut OVector<f64, U1>,
+    ) -> usize {
         0
     }
     fn outputs(&self, _t: f64, q: &OVector<f64, U1>, u: &OVector<f64, U1>, out: &mut [f64]) {
         out[0] = self.energy(q[0], u[0]);
     }
-    fn reaction_basis(&self, _: usize, _: f64, _: &OVector<f64, U1>, _: &OVector<f64, U1>, _: &mut DMatrix<f64>) -> usize {
+    fn reaction_basis(
+        &self,
+        _: usize,
+        _: f64,
+        _: &OVector<f64, U1>,
+        _: &OVector<f64, U1>,
+        _: &mut DMatrix<f64>,
+    ) -> usize {
         0
     }
-    fn conditions(&self, _: usize, _: f64, _: &OVector<f64, U1>, _: &OVector<f64, U1>, _: &[f64], _: &mut [f64]) -> usize {
+    fn conditions(
+        &self,
+        _: usize,
+        _: f64,
+        _: &OVector<f64, U1>,
+        _: &OVector<f64, U1>,
+        _: &[f64],
+        _: &mut [f64],
+    ) -> usize {
         0
     }
     fn gaps(&self, _t: f64, _q: &OVector<f64, U1>, _g: &mut [f64]) {}
@@ -165,7 +231,11 @@ fn exact_motion_keeps_the_energy_and_a_zero_initial_momentum_is_reported() {
     assert_eq!(p.problem, Some(InvariantProblem::ZeroInitial));
     // Nothing is divided by the initial 0.
     assert_eq!(p.max_relative_deviation, None);
-    assert!((p.max_deviation - 2.0 * 0.5 * 2.0).abs() < 1e-3, "max |m v| = m x0 ω: {}", p.max_deviation);
+    assert!(
+        (p.max_deviation - 2.0 * 0.5 * 2.0).abs() < 1e-3,
+        "max |m v| = m x0 ω: {}",
+        p.max_deviation
+    );
     assert!(p.to_string().contains("declare `absolute = true`"));
     assert!(!check.ok());
 }
@@ -203,7 +273,10 @@ fn each_failure_is_returned_once_lowest_index_first() {
     check.start(&osc, 1.0, &q, &u);
     assert!(check.ok());
     assert_eq!(check.states(), 1);
-    assert!(check.report(osc.info()).iter().all(|r| r.ok && r.max_deviation == 0.0 && r.t_max_deviation == 1.0));
+    assert!(check
+        .report(osc.info())
+        .iter()
+        .all(|r| r.ok && r.max_deviation == 0.0 && r.t_max_deviation == 1.0));
 }
 
 #[test]
@@ -269,7 +342,10 @@ fn a_model_without_invariants_has_an_empty_tracker() {
     let p = common::pendulum::Pendulum::horizontal(1.0, 9.81, 1.0);
     let mut check = InvariantCheck::new(&p);
     assert!(check.is_empty());
-    let (q, u) = (mechgen_runtime::nalgebra::Vector2::new(1.0, 0.0), mechgen_runtime::nalgebra::Vector2::new(0.0, 0.0));
+    let (q, u) = (
+        mechgen_runtime::nalgebra::Vector2::new(1.0, 0.0),
+        mechgen_runtime::nalgebra::Vector2::new(0.0, 0.0),
+    );
     check.start(&p, 0.0, &q, &u);
     assert_eq!(check.track(&p, 0.1, &q, &u), None);
     assert!(check.ok() && check.report(p.info()).is_empty());

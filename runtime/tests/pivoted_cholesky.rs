@@ -13,7 +13,12 @@ use mechgen_runtime::nalgebra::{DMatrix, DVector, Dyn, SymmetricEigen};
 /// `SymmetricEigen` deflates 2×2 blocks with a rotation computed from `λ₁ − d₂`, which can lose
 /// about half the digits of some eigenvectors (seen: 5e-10 relative error in `B'G⁺c` on a
 /// well-conditioned `B`); refinement restores full accuracy without changing the method.
-fn reference_reaction(b: &DMatrix<f64>, g: &DMatrix<f64>, c: &DVector<f64>, cutoff: f64) -> (DVector<f64>, usize) {
+fn reference_reaction(
+    b: &DMatrix<f64>,
+    g: &DMatrix<f64>,
+    c: &DVector<f64>,
+    cutoff: f64,
+) -> (DVector<f64>, usize) {
     let eig = SymmetricEigen::new(g.clone());
     let lmax = eig.eigenvalues.iter().cloned().fold(0.0, f64::max);
     let rank = eig.eigenvalues.iter().filter(|&&ev| ev > cutoff * lmax).count();
@@ -77,7 +82,9 @@ fn build(rng: &mut Rng, m: usize, n: usize, independent: usize, kind: &Kind) -> 
                 }
                 r
             }
-            Kind::Duplicate => b.row(rng.below(independent)) * (if rng.uniform() > 0.0 { 1.0 } else { -2.5 }),
+            Kind::Duplicate => {
+                b.row(rng.below(independent)) * (if rng.uniform() > 0.0 { 1.0 } else { -2.5 })
+            }
             Kind::Zero => b.row(0) * 0.0,
         };
         b.set_row(i, &row);
@@ -92,7 +99,14 @@ fn build(rng: &mut Rng, m: usize, n: usize, independent: usize, kind: &Kind) -> 
 
 /// Factorizes `G = B B'` in storage larger than `m` (leading block only), checks rank, `Gλ = c`
 /// and `B'λ` against the eigen reference.
-fn check(rng: &mut Rng, m: usize, n: usize, independent: usize, kind: Kind, expected_rank: usize) -> f64 {
+fn check(
+    rng: &mut Rng,
+    m: usize,
+    n: usize,
+    independent: usize,
+    kind: Kind,
+    expected_rank: usize,
+) -> f64 {
     let b = build(rng, m, n, independent, &kind);
     let g = &b * b.transpose();
     let y = DVector::from_fn(m, |_, _| rng.uniform());

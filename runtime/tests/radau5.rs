@@ -2,7 +2,10 @@
 //! Robertson, a heat equation of dimension 20), dense output, the projection hook, counters, errors.
 
 use mechgen_runtime::nalgebra::{DVector, Dyn, Vector1, Vector2, Vector3, U1, U2, U3};
-use mechgen_runtime::{Control, Dopri5, IntegrateError, IntegrationStats, Integrator, IntegratorOptions, Radau5, Step, StepObserver};
+use mechgen_runtime::{
+    Control, Dopri5, IntegrateError, IntegrationStats, Integrator, IntegratorOptions, Radau5, Step,
+    StepObserver,
+};
 use std::convert::Infallible;
 
 type R = Result<(), Infallible>;
@@ -24,7 +27,10 @@ fn sci(v: &[f64]) -> String {
 }
 
 fn observed_orders(errs: &[f64], hs: &[f64]) -> Vec<f64> {
-    errs.windows(2).zip(hs.windows(2)).map(|(e, h)| (e[0] / e[1]).ln() / (h[0] / h[1]).ln()).collect()
+    errs.windows(2)
+        .zip(hs.windows(2))
+        .map(|(e, h)| (e[0] / e[1]).ln() / (h[0] / h[1]).ln())
+        .collect()
 }
 
 #[test]
@@ -34,7 +40,8 @@ fn order_five_with_fixed_steps() {
         .iter()
         .map(|&h| {
             let mut r = Radau5::new(U1, IntegratorOptions::fixed_step(h));
-            r.integrate(0.0, &Vector1::new(1.0), 2.0, decay, |_: &Step<'_, U1>| Control::Continue).unwrap();
+            r.integrate(0.0, &Vector1::new(1.0), 2.0, decay, |_: &Step<'_, U1>| Control::Continue)
+                .unwrap();
             assert_eq!(r.t(), 2.0);
             (r.state()[0] - (-2.0f64).exp()).abs()
         })
@@ -43,7 +50,10 @@ fn order_five_with_fixed_steps() {
         .iter()
         .map(|&h| {
             let mut r = Radau5::new(U2, IntegratorOptions::fixed_step(h));
-            r.integrate(0.0, &Vector2::new(1.0, 0.0), 4.0, oscillator, |_: &Step<'_, U2>| Control::Continue).unwrap();
+            r.integrate(0.0, &Vector2::new(1.0, 0.0), 4.0, oscillator, |_: &Step<'_, U2>| {
+                Control::Continue
+            })
+            .unwrap();
             (r.state() - Vector2::new(4.0f64.cos(), -4.0f64.sin())).norm()
         })
         .collect();
@@ -121,7 +131,11 @@ fn adaptive_error_follows_tolerance() {
     let mut errs = Vec::new();
     for &tol in &[1e-4, 1e-6, 1e-8, 1e-10] {
         let mut r = Radau5::new(U2, IntegratorOptions::with_tolerances(tol, tol));
-        let out = r.integrate(0.0, &Vector2::new(1.0, 0.0), 10.0, oscillator, |_: &Step<'_, U2>| Control::Continue).unwrap();
+        let out = r
+            .integrate(0.0, &Vector2::new(1.0, 0.0), 10.0, oscillator, |_: &Step<'_, U2>| {
+                Control::Continue
+            })
+            .unwrap();
         let err = (r.state() - Vector2::new(10.0f64.cos(), -10.0f64.sin())).norm();
         eprintln!("oscillator, tol {tol:e}: error {err:.3e}, {}", fmt_stats(&out.stats));
         assert!(err < 100.0 * tol, "error {err:e} at tol {tol:e}");
@@ -154,11 +168,17 @@ fn prothero_robinson_takes_large_steps() {
         let mut worst: f64 = 0.0;
         let mut h_max: f64 = 0.0;
         let out = r
-            .integrate(0.0, &Vector1::new(0.0), 10.0, prothero_robinson(lambda), |s: &Step<'_, U1>| {
-                worst = worst.max((s.x_new[0] - s.t_new.sin()).abs());
-                h_max = h_max.max(s.h());
-                Control::Continue
-            })
+            .integrate(
+                0.0,
+                &Vector1::new(0.0),
+                10.0,
+                prothero_robinson(lambda),
+                |s: &Step<'_, U1>| {
+                    worst = worst.max((s.x_new[0] - s.t_new.sin()).abs());
+                    h_max = h_max.max(s.h());
+                    Control::Continue
+                },
+            )
             .unwrap();
         eprintln!(
             "Prothero–Robinson λ = {lambda:e}, tol 1e-6: max error {worst:.3e}, largest step {h_max:.3} (= {:.1e}/|λ|), {}",
@@ -174,12 +194,21 @@ fn prothero_robinson_takes_large_steps() {
 #[test]
 fn prothero_robinson_costs_far_less_than_dopri5() {
     let (lambda, t_end, tol) = (-1e6, 1.0, 1e-6);
-    let opts = IntegratorOptions { max_steps: 10_000_000, ..IntegratorOptions::with_tolerances(tol, tol) };
+    let opts =
+        IntegratorOptions { max_steps: 10_000_000, ..IntegratorOptions::with_tolerances(tol, tol) };
     let mut r = Radau5::new(U1, opts);
-    let radau = r.integrate(0.0, &Vector1::new(0.0), t_end, prothero_robinson(lambda), |_: &Step<'_, U1>| Control::Continue).unwrap();
+    let radau = r
+        .integrate(0.0, &Vector1::new(0.0), t_end, prothero_robinson(lambda), |_: &Step<'_, U1>| {
+            Control::Continue
+        })
+        .unwrap();
     let err_radau = (r.state()[0] - t_end.sin()).abs();
     let mut d = Dopri5::new(U1, opts);
-    let dopri = d.integrate(0.0, &Vector1::new(0.0), t_end, prothero_robinson(lambda), |_: &Step<'_, U1>| Control::Continue).unwrap();
+    let dopri = d
+        .integrate(0.0, &Vector1::new(0.0), t_end, prothero_robinson(lambda), |_: &Step<'_, U1>| {
+            Control::Continue
+        })
+        .unwrap();
     let err_dopri = (d.state()[0] - t_end.sin()).abs();
     let ratio = dopri.stats.rhs_evals as f64 / radau.stats.rhs_evals as f64;
     eprintln!("Prothero–Robinson λ = {lambda:e} on [0, {t_end}], tol {tol:e}:");
@@ -201,7 +230,8 @@ fn van_der_pol(t: f64, y: &Vector2<f64>, dy: &mut Vector2<f64>) -> R {
 
 fn van_der_pol_run(y0: Vector2<f64>, rtol: f64, atol: f64) -> (Vector2<f64>, IntegrationStats) {
     let mut r = Radau5::new(U2, IntegratorOptions::with_tolerances(rtol, atol));
-    let out = r.integrate(0.0, &y0, 2.0, van_der_pol, |_: &Step<'_, U2>| Control::Continue).unwrap();
+    let out =
+        r.integrate(0.0, &y0, 2.0, van_der_pol, |_: &Step<'_, U2>| Control::Continue).unwrap();
     (*r.state(), out.stats)
 }
 
@@ -253,9 +283,16 @@ fn robertson_conserves_mass_and_agrees_with_a_tight_run() {
     let y0 = Vector3::new(1.0, 0.0, 0.0);
     let t_end = 40.0;
     let mut tight = Radau5::new(U3, IntegratorOptions::with_tolerances(1e-12, 1e-18));
-    let tight_out = tight.integrate(0.0, &y0, t_end, robertson, |_: &Step<'_, U3>| Control::Continue).unwrap();
+    let tight_out =
+        tight.integrate(0.0, &y0, t_end, robertson, |_: &Step<'_, U3>| Control::Continue).unwrap();
     let reference = *tight.state();
-    eprintln!("Robertson y({t_end}) at rtol 1e-12: {:.12e} {:.12e} {:.12e} ({})", reference[0], reference[1], reference[2], fmt_stats(&tight_out.stats));
+    eprintln!(
+        "Robertson y({t_end}) at rtol 1e-12: {:.12e} {:.12e} {:.12e} ({})",
+        reference[0],
+        reference[1],
+        reference[2],
+        fmt_stats(&tight_out.stats)
+    );
     for &(rtol, atol) in &[(1e-4, 1e-10), (1e-7, 1e-13)] {
         let mut r = Radau5::new(U3, IntegratorOptions::with_tolerances(rtol, atol));
         let mut drift: f64 = 0.0;
@@ -278,8 +315,11 @@ fn heat_equation_of_dimension_20_with_dyn() {
     // λ_k = −4/Δx²·sin²(kπΔx/2) from −9.9 to −1.76e3, eigenvectors sin(kπ j Δx): stiff, linear.
     let n = 20;
     let dx = 1.0 / (n + 1) as f64;
-    let mode = |k: usize| DVector::from_fn(n, |j, _| (std::f64::consts::PI * k as f64 * (j + 1) as f64 * dx).sin());
-    let lam = |k: usize| -4.0 / (dx * dx) * (std::f64::consts::PI * k as f64 * dx / 2.0).sin().powi(2);
+    let mode = |k: usize| {
+        DVector::from_fn(n, |j, _| (std::f64::consts::PI * k as f64 * (j + 1) as f64 * dx).sin())
+    };
+    let lam =
+        |k: usize| -4.0 / (dx * dx) * (std::f64::consts::PI * k as f64 * dx / 2.0).sin().powi(2);
     let y0 = mode(1) + mode(n);
     let t_end = 0.5;
     let exact = mode(1) * (lam(1) * t_end).exp() + mode(n) * (lam(n) * t_end).exp();
@@ -301,12 +341,19 @@ fn heat_equation_of_dimension_20_with_dyn() {
         )
         .unwrap();
     let err = (r.state() - &exact).amax();
-    eprintln!("heat equation n = {n}, tol 1e-8: max error {err:.3e} (solution ≈ {:.3e}), {}", exact.amax(), fmt_stats(&out.stats));
+    eprintln!(
+        "heat equation n = {n}, tol 1e-8: max error {err:.3e} (solution ≈ {:.3e}), {}",
+        exact.amax(),
+        fmt_stats(&out.stats)
+    );
     assert!(err < 1e-8);
     // Linear problem: Newton converges at once, so the Jacobian is kept for most steps.
     assert!(out.stats.jacobians < out.stats.accepted / 2, "{}", fmt_stats(&out.stats));
     // Each Jacobian costs n evaluations.
-    assert!(out.stats.rhs_evals >= 1 + n * out.stats.jacobians + 3 * (out.stats.accepted + out.stats.rejected));
+    assert!(
+        out.stats.rhs_evals
+            >= 1 + n * out.stats.jacobians + 3 * (out.stats.accepted + out.stats.rejected)
+    );
 }
 
 /// Moves the oscillator's state onto the unit circle after every step.
@@ -397,8 +444,12 @@ fn projected_state_is_where_f_is_evaluated_next() {
     // f(0.25, ·) is evaluated at the moved state (the step's end plus 0.125): the next step's
     // error estimate and Jacobian are taken there, and the next step starts from it.
     let x1 = (-0.25f64).exp() + 0.125;
-    assert!(seen.iter().any(|&(t, y)| t == 0.25 && (y - x1).abs() < 1e-7), "no evaluation at the moved state {x1}");
-    let expected = (-1.0f64).exp() + 0.125 * ((-0.75f64).exp() + (-0.5f64).exp() + (-0.25f64).exp() + 1.0);
+    assert!(
+        seen.iter().any(|&(t, y)| t == 0.25 && (y - x1).abs() < 1e-7),
+        "no evaluation at the moved state {x1}"
+    );
+    let expected =
+        (-1.0f64).exp() + 0.125 * ((-0.75f64).exp() + (-0.5f64).exp() + (-0.25f64).exp() + 1.0);
     assert!((r.state()[0] - expected).abs() < 1e-6, "{} vs {expected}", r.state()[0]);
 }
 
@@ -418,7 +469,10 @@ fn projection_errors_propagate() {
         dy[0] = -y[0];
         Ok(())
     };
-    assert_eq!(r.integrate(0.0, &Vector1::new(1.0), 1.0, rhs, Fails), Err(IntegrateError::Rhs("no projection")));
+    assert_eq!(
+        r.integrate(0.0, &Vector1::new(1.0), 1.0, rhs, Fails),
+        Err(IntegrateError::Rhs("no projection"))
+    );
 }
 
 #[test]
@@ -450,10 +504,18 @@ fn counters_count_every_evaluation() {
     assert!(s.rejected > 0, "the relaxation oscillation needs some rejections");
 
     // Nothing to do: no evaluation.
-    let out = r.integrate(1.0, &Vector2::new(2.0, 0.0), 1.0, van_der_pol, |_: &Step<'_, U2>| Control::Continue).unwrap();
+    let out = r
+        .integrate(1.0, &Vector2::new(2.0, 0.0), 1.0, van_der_pol, |_: &Step<'_, U2>| {
+            Control::Continue
+        })
+        .unwrap();
     assert_eq!(out.stats, IntegrationStats::default());
     // A fresh run resets the counters.
-    let out = r.integrate(0.0, &Vector2::new(1.0, 0.0), 0.5, oscillator, |_: &Step<'_, U2>| Control::Continue).unwrap();
+    let out = r
+        .integrate(0.0, &Vector2::new(1.0, 0.0), 0.5, oscillator, |_: &Step<'_, U2>| {
+            Control::Continue
+        })
+        .unwrap();
     assert!(out.stats.accepted < s.accepted && out.stats.rhs_evals < s.rhs_evals);
 }
 
@@ -497,28 +559,49 @@ fn observer_can_stop() {
 #[test]
 fn invalid_input() {
     let run = |opts: IntegratorOptions, t0: f64, y0: f64, t_end: f64| {
-        Radau5::new(U1, opts).integrate(t0, &Vector1::new(y0), t_end, decay, |_: &Step<'_, U1>| Control::Continue)
+        Radau5::new(U1, opts)
+            .integrate(t0, &Vector1::new(y0), t_end, decay, |_: &Step<'_, U1>| Control::Continue)
     };
     let d = IntegratorOptions::default();
-    let invalid = |r: Result<_, IntegrateError<Infallible>>| matches!(r, Err(IntegrateError::InvalidInput(_)));
+    let invalid = |r: Result<_, IntegrateError<Infallible>>| {
+        matches!(r, Err(IntegrateError::InvalidInput(_)))
+    };
     assert!(invalid(run(d, 1.0, 1.0, 0.0)), "backward");
     assert!(invalid(run(d, 0.0, 1.0, f64::INFINITY)), "infinite end");
     assert!(invalid(run(d, 0.0, f64::NAN, 1.0)), "NaN state");
     assert!(invalid(run(IntegratorOptions::with_tolerances(0.0, 1e-6), 0.0, 1.0, 1.0)), "rtol = 0");
-    assert!(invalid(run(IntegratorOptions::with_tolerances(1e-16, 1e-6), 0.0, 1.0, 1.0)), "rtol below 10 eps");
+    assert!(
+        invalid(run(IntegratorOptions::with_tolerances(1e-16, 1e-6), 0.0, 1.0, 1.0)),
+        "rtol below 10 eps"
+    );
     assert!(invalid(run(IntegratorOptions::with_tolerances(1e-6, 0.0), 0.0, 1.0, 1.0)), "atol = 0");
     assert!(invalid(run(IntegratorOptions { h0: Some(-0.1), ..d }, 0.0, 1.0, 1.0)), "negative h0");
-    assert!(invalid(run(IntegratorOptions { h0: None, adaptive: false, ..d }, 0.0, 1.0, 1.0)), "fixed steps without h0");
+    assert!(
+        invalid(run(IntegratorOptions { h0: None, adaptive: false, ..d }, 0.0, 1.0, 1.0)),
+        "fixed steps without h0"
+    );
     assert!(invalid(run(IntegratorOptions { h_max: 0.0, ..d }, 0.0, 1.0, 1.0)), "h_max = 0");
     // Step size control settings that would make `f64::clamp` panic, or make no sense.
-    assert!(invalid(run(IntegratorOptions { fac_min: 0.5, fac_max: 0.4, ..d }, 0.0, 1.0, 1.0)), "inverted bounds");
-    assert!(invalid(run(IntegratorOptions { fac_min: f64::NAN, ..d }, 0.0, 1.0, 1.0)), "NaN fac_min");
-    assert!(invalid(run(IntegratorOptions { safety: -1.0, ..d }, 0.0, 1.0, 1.0)), "negative safety");
+    assert!(
+        invalid(run(IntegratorOptions { fac_min: 0.5, fac_max: 0.4, ..d }, 0.0, 1.0, 1.0)),
+        "inverted bounds"
+    );
+    assert!(
+        invalid(run(IntegratorOptions { fac_min: f64::NAN, ..d }, 0.0, 1.0, 1.0)),
+        "NaN fac_min"
+    );
+    assert!(
+        invalid(run(IntegratorOptions { safety: -1.0, ..d }, 0.0, 1.0, 1.0)),
+        "negative safety"
+    );
 }
 
 #[test]
 fn too_many_steps_and_rhs_errors_propagate() {
-    let mut r = Radau5::new(U1, IntegratorOptions { max_steps: 10, ..IntegratorOptions::with_tolerances(1e-10, 1e-10) });
+    let mut r = Radau5::new(
+        U1,
+        IntegratorOptions { max_steps: 10, ..IntegratorOptions::with_tolerances(1e-10, 1e-10) },
+    );
     assert!(matches!(
         r.integrate(0.0, &Vector1::new(1.0), 100.0, decay, |_: &Step<'_, U1>| Control::Continue),
         Err(IntegrateError::TooManySteps { steps: 10, .. })
@@ -552,10 +635,18 @@ fn square(_t: f64, y: &Vector1<f64>, dy: &mut Vector1<f64>) -> R {
 fn blow_up_is_a_step_size_underflow() {
     // y' = y², y(0) = 1: y = 1/(1 − t) has a pole at t = 1.
     let mut r = Radau5::new(U1, IntegratorOptions::with_tolerances(1e-8, 1e-8));
-    let res = r.integrate(0.0, &Vector1::new(1.0), 2.0, square, |_: &Step<'_, U1>| Control::Continue);
-    eprintln!("y' = y²: {res:?}, stopped at t = {}, y = {:e}, {}", r.t(), r.state()[0], fmt_stats(&r.stats()));
+    let res =
+        r.integrate(0.0, &Vector1::new(1.0), 2.0, square, |_: &Step<'_, U1>| Control::Continue);
+    eprintln!(
+        "y' = y²: {res:?}, stopped at t = {}, y = {:e}, {}",
+        r.t(),
+        r.state()[0],
+        fmt_stats(&r.stats())
+    );
     match res {
-        Err(IntegrateError::StepSizeUnderflow { t, .. }) => assert!((t - 1.0).abs() < 1e-3, "t = {t}"),
+        Err(IntegrateError::StepSizeUnderflow { t, .. }) => {
+            assert!((t - 1.0).abs() < 1e-3, "t = {t}")
+        }
         other => panic!("expected StepSizeUnderflow, got {other:?}"),
     }
 }
@@ -564,7 +655,8 @@ fn blow_up_is_a_step_size_underflow() {
 fn fixed_step_newton_failure_is_reported() {
     // y' = y² with y(0) = 1 and h = 0.5: the stage equations have no real solution near y.
     let mut r = Radau5::new(U1, IntegratorOptions::fixed_step(0.5));
-    let res = r.integrate(0.0, &Vector1::new(1.0), 2.0, square, |_: &Step<'_, U1>| Control::Continue);
+    let res =
+        r.integrate(0.0, &Vector1::new(1.0), 2.0, square, |_: &Step<'_, U1>| Control::Continue);
     eprintln!("y' = y², fixed h = 0.5: {res:?}");
     assert!(matches!(res, Err(IntegrateError::NonFinite { .. })), "{res:?}");
 }

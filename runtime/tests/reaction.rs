@@ -18,7 +18,12 @@ fn solver(method: ReactionMethod) -> ReactionSolver<U4, U3> {
 }
 
 /// (2.6) written out with dense inverses, as an independent check.
-fn direct_26(m: &Matrix4<f64>, f: &Vector4<f64>, a: &SMatrix<f64, 2, 4>, b: &SVector<f64, 2>) -> Vector4<f64> {
+fn direct_26(
+    m: &Matrix4<f64>,
+    f: &Vector4<f64>,
+    a: &SMatrix<f64, 2, 4>,
+    b: &SVector<f64, 2>,
+) -> Vector4<f64> {
     let minv = m.try_inverse().unwrap();
     let g = a * minv * a.transpose();
     a.transpose() * g.try_inverse().unwrap() * (b - a * minv * f)
@@ -43,7 +48,9 @@ fn formulas_25_and_26_agree_on_full_rank() {
         b.fixed_rows_mut::<2>(0).copy_from(&b2);
         let expected = direct_26(&m, &f, &a2, &b2);
         let mut results = Vec::new();
-        for method in [ReactionMethod::Auto, ReactionMethod::FullRank, ReactionMethod::PseudoInverse] {
+        for method in
+            [ReactionMethod::Auto, ReactionMethod::FullRank, ReactionMethod::PseudoInverse]
+        {
             let mut s = solver(method);
             let st = s.solve(2, &m, &f, &a, &b).unwrap();
             assert_eq!((st.rank, st.rows), (2, 2));
@@ -52,7 +59,10 @@ fn formulas_25_and_26_agree_on_full_rank() {
             worst = worst.max(rel(s.reaction(), &expected));
             // The constraints hold: A u̇ = b, and M u̇ = F + A'λ.
             let udot = *s.udot();
-            assert!((a2 * udot - b2).norm() < 1e-10 * (1.0 + b2.norm() + (a2 * m.try_inverse().unwrap() * f).norm()));
+            assert!(
+                (a2 * udot - b2).norm()
+                    < 1e-10 * (1.0 + b2.norm() + (a2 * m.try_inverse().unwrap() * f).norm())
+            );
             assert!((m * udot - f - s.reaction()).norm() < 1e-10 * (1.0 + f.norm()));
             results.push(*s.reaction());
         }
@@ -91,7 +101,10 @@ fn redundant_rows_give_the_same_reaction() {
             assert!(rel(s.udot(), plain.udot()) < 1e-10);
         }
         let mut full = solver(ReactionMethod::FullRank);
-        assert_eq!(full.solve(3, &m, &f, &a, &b), Err(ReactionError::RankDeficient { rank: 2, rows: 3 }));
+        assert_eq!(
+            full.solve(3, &m, &f, &a, &b),
+            Err(ReactionError::RankDeficient { rank: 2, rows: 3 })
+        );
     }
     eprintln!("redundant vs non-redundant: worst relative A'λ difference {worst:e}");
     assert!(worst < 1e-10);
@@ -306,7 +319,10 @@ fn nearly_dependent_independent_rows_keep_their_pivot() {
         // is the price of forming G (cond G = cond B²). Dropping the pivot instead would have
         // given u̇1 = −1 (free), an O(1) error, and an inconsistent system.
         let row1 = udot[0] + eps * udot[1] - b[1];
-        assert!((udot[0] - 0.2).abs() < 1e-9 && row1.abs() < 1e-9, "{method:?}: {udot}, row 1 residual {row1:e}");
+        assert!(
+            (udot[0] - 0.2).abs() < 1e-9 && row1.abs() < 1e-9,
+            "{method:?}: {udot}, row 1 residual {row1:e}"
+        );
         assert!((udot[1] - 0.3).abs() < 1e-3, "{method:?}: {udot}");
         let exact = direct_26(&m, &f, &a2, &b2);
         eprintln!("near-singular rows: A'λ error vs (2.6) {:e}", rel(s.reaction(), &exact));
@@ -315,6 +331,9 @@ fn nearly_dependent_independent_rows_keep_their_pivot() {
     // the floor): an error, not an amplified λ.
     a.set_row(1, &SMatrix::<f64, 1, 4>::new(1.0, 0.0, 0.0, 0.0));
     let mut s = solver(ReactionMethod::Auto);
-    assert!(matches!(s.solve(2, &m, &f, &a, &b), Err(ReactionError::Inconsistent { rank: 1, rows: 2, .. })));
+    assert!(matches!(
+        s.solve(2, &m, &f, &a, &b),
+        Err(ReactionError::Inconsistent { rank: 1, rows: 2, .. })
+    ));
     assert_eq!(s.near_singular, 0);
 }

@@ -3,7 +3,10 @@
 
 use mechgen_runtime::nalgebra::allocator::Allocator;
 use mechgen_runtime::nalgebra::{DefaultAllocator, Dim, Vector1, Vector2, U1, U2};
-use mechgen_runtime::{Control, IntegrateError, IntegrationStats, Integrator, IntegratorOptions, Rk4, Step, StepObserver};
+use mechgen_runtime::{
+    Control, IntegrateError, IntegrationStats, Integrator, IntegratorOptions, Rk4, Step,
+    StepObserver,
+};
 use std::convert::Infallible;
 
 type R = Result<(), Infallible>;
@@ -40,7 +43,10 @@ fn sci(v: &[f64]) -> String {
 }
 
 fn observed_orders(errs: &[f64], hs: &[f64]) -> Vec<f64> {
-    errs.windows(2).zip(hs.windows(2)).map(|(e, h)| (e[0] / e[1]).log2() / (h[0] / h[1]).log2()).collect()
+    errs.windows(2)
+        .zip(hs.windows(2))
+        .map(|(e, h)| (e[0] / e[1]).log2() / (h[0] / h[1]).log2())
+        .collect()
 }
 
 /// 1 evaluation at the start, 4 per step (stages 2–4 and f at the new state, which is the next
@@ -69,7 +75,10 @@ fn order_four() {
     let p1 = observed_orders(&e1, &hs);
     let p2 = observed_orders(&e2, &hs);
     eprintln!("rk4 y' = -y on [0, 2], h = {hs:?}: errors {}, observed orders {p1:.3?}", sci(&e1));
-    eprintln!("rk4 oscillator on [0, 5], h = {hs:?}: errors {}, observed orders {p2:.3?}", sci(&e2));
+    eprintln!(
+        "rk4 oscillator on [0, 5], h = {hs:?}: errors {}, observed orders {p2:.3?}",
+        sci(&e2)
+    );
     for p in p1.iter().chain(&p2) {
         assert!((3.8..4.3).contains(p), "observed order {p}");
     }
@@ -101,9 +110,15 @@ fn hermite_dense_output_is_of_order_three() {
     let hs = [0.2, 0.1, 0.05, 0.025];
     let errs: Vec<f64> = hs.iter().map(|&h| dense_local_error(h)).collect();
     let p = observed_orders(&errs, &hs);
-    eprintln!("rk4 Hermite dense output, one step of h = {hs:?}: local errors {}, log2 ratios {p:.3?}", sci(&errs));
+    eprintln!(
+        "rk4 Hermite dense output, one step of h = {hs:?}: local errors {}, log2 ratios {p:.3?}",
+        sci(&errs)
+    );
     for p in p {
-        assert!((3.8..4.3).contains(&p), "local order of the dense output {p} (expected 4 = 3 + 1)");
+        assert!(
+            (3.8..4.3).contains(&p),
+            "local order of the dense output {p} (expected 4 = 3 + 1)"
+        );
     }
 }
 
@@ -203,8 +218,14 @@ fn missing_or_bad_step_size_is_invalid_input() {
         assert!(matches!(r, Err(IntegrateError::InvalidInput(_))), "h0 = {h0:?}: {r:?}");
     }
     let mut d = Rk4::new(U1, IntegratorOptions::fixed_step(0.1));
-    assert!(matches!(d.integrate(1.0, &x0, 0.0, decay, keep_going), Err(IntegrateError::InvalidInput(_))));
-    assert!(matches!(d.integrate(0.0, &Vector1::new(f64::NAN), 1.0, decay, keep_going), Err(IntegrateError::InvalidInput(_))));
+    assert!(matches!(
+        d.integrate(1.0, &x0, 0.0, decay, keep_going),
+        Err(IntegrateError::InvalidInput(_))
+    ));
+    assert!(matches!(
+        d.integrate(0.0, &Vector1::new(f64::NAN), 1.0, decay, keep_going),
+        Err(IntegrateError::InvalidInput(_))
+    ));
 }
 
 #[test]
@@ -223,11 +244,13 @@ fn observer_stop_too_many_steps_and_errors() {
     assert_eq!(out.stats.accepted, 5);
     assert!((out.t - 0.5).abs() < 1e-15 && d.t() == out.t);
 
-    let mut d = Rk4::new(U1, IntegratorOptions { max_steps: 5, ..IntegratorOptions::fixed_step(0.1) });
+    let mut d =
+        Rk4::new(U1, IntegratorOptions { max_steps: 5, ..IntegratorOptions::fixed_step(0.1) });
     let r = d.integrate(0.0, &Vector1::new(1.0), 1.0, decay, keep_going);
     assert!(matches!(r, Err(IntegrateError::TooManySteps { steps: 5, .. })), "{r:?}");
     // Exactly max_steps steps are enough.
-    let mut d = Rk4::new(U1, IntegratorOptions { max_steps: 10, ..IntegratorOptions::fixed_step(0.1) });
+    let mut d =
+        Rk4::new(U1, IntegratorOptions { max_steps: 10, ..IntegratorOptions::fixed_step(0.1) });
     assert!(d.integrate(0.0, &Vector1::new(1.0), 1.0, decay, keep_going).is_ok());
 
     let mut d = Rk4::new(U1, IntegratorOptions::fixed_step(0.1));

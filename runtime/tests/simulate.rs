@@ -6,8 +6,9 @@ mod common;
 use common::pendulum::{Pendulum, CONSTRAINED, FREE, REDUNDANT};
 use mechgen_runtime::nalgebra::{Vector2, Vector4, U4};
 use mechgen_runtime::{
-    consistent_initial_values, evaluate_reaction, on_step, simulate, Control, Dopri5, Integrator, IntegratorOptions, InitError, InitOptions,
-    ModeRhs, Model, ReactionError, ReactionMethod, ReactionOptions, SimError, SimOptions,
+    consistent_initial_values, evaluate_reaction, on_step, simulate, Control, Dopri5, InitError,
+    InitOptions, Integrator, IntegratorOptions, ModeRhs, Model, ReactionError, ReactionMethod,
+    ReactionOptions, SimError, SimOptions,
 };
 
 const G: f64 = 9.81;
@@ -155,14 +156,19 @@ fn consistent_initial_values_project_position_and_velocity() {
     let tangential = u0 - radial * u0.dot(&radial);
     assert!((iv.u - tangential).norm() < 1e-12);
     let expected_change = p.m.sqrt() * u0.dot(&radial).abs();
-    assert!((iv.velocity_change - expected_change).abs() < 1e-12, "{} vs {expected_change}", iv.velocity_change);
+    assert!(
+        (iv.velocity_change - expected_change).abs() < 1e-12,
+        "{} vs {expected_change}",
+        iv.velocity_change
+    );
     assert!(iv.velocity_residual_before > 0.1 && iv.velocity_residual < 1e-10);
     eprintln!(
         "init: {} Newton iterations, |φ| = {:e}, velocity change (M-norm) {:.6} in {} projection(s)",
         iv.position_iterations, iv.position_residual, iv.velocity_change, iv.velocity_iterations
     );
     // The same through simulate, and in the redundant mode (rank-deficient J J' and G).
-    let s = simulate(&p, &options(CONSTRAINED, 0.1, 1e-10), |_, _, _, _| Control::Continue).unwrap();
+    let s =
+        simulate(&p, &options(CONSTRAINED, 0.1, 1e-10), |_, _, _, _| Control::Continue).unwrap();
     assert!((s.init.velocity_change - expected_change).abs() < 1e-12);
     let iv2 = consistent_initial_values(&p, REDUNDANT, 0.0, &InitOptions::default()).unwrap();
     assert!((iv2.q - iv.q).norm() < 1e-10 && (iv2.u - iv.u).norm() < 1e-12);
@@ -200,7 +206,8 @@ fn free_mode_is_a_parabola() {
 #[test]
 fn redundant_mode_follows_the_same_motion() {
     let p = Pendulum::horizontal(1.0, G, 1.0);
-    let a = simulate(&p, &options(CONSTRAINED, 3.0, 1e-11), |_, _, _, _| Control::Continue).unwrap();
+    let a =
+        simulate(&p, &options(CONSTRAINED, 3.0, 1e-11), |_, _, _, _| Control::Continue).unwrap();
     let b = simulate(&p, &options(REDUNDANT, 3.0, 1e-11), |_, _, _, _| Control::Continue).unwrap();
     let d = (a.q - b.q).norm() + (a.u - b.u).norm();
     eprintln!(
@@ -248,7 +255,10 @@ fn failures_name_the_time_mode_and_state() {
     let err = simulate(&p, &opts, |_, _, _, _| Control::Continue).unwrap_err();
     let msg = err.to_string();
     eprintln!("{msg}");
-    assert!(matches!(err, SimError::Reaction { error: ReactionError::RankDeficient { rank: 1, rows: 2 }, .. }));
+    assert!(matches!(
+        err,
+        SimError::Reaction { error: ReactionError::RankDeficient { rank: 1, rows: 2 }, .. }
+    ));
     for part in ["t = 0", "mode 'redundant'", "x = 1", "y = 0", "vx = 0", "vy = 0", "rank 1 of 2"] {
         assert!(msg.contains(part), "{part:?} missing in {msg:?}");
     }
@@ -257,6 +267,9 @@ fn failures_name_the_time_mode_and_state() {
     assert!(matches!(err, SimError::TooManySteps { steps: 5, .. }), "{err}");
     assert!(err.to_string().contains("mode 'constrained'"));
     let bad_mode = SimOptions { mode: 7, ..options(CONSTRAINED, 1.0, 1e-8) };
-    assert!(matches!(simulate(&p, &bad_mode, |_, _, _, _| Control::Continue), Err(SimError::InvalidInput(_))));
+    assert!(matches!(
+        simulate(&p, &bad_mode, |_, _, _, _| Control::Continue),
+        Err(SimError::InvalidInput(_))
+    ));
     let _ = p.info();
 }

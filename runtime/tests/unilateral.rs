@@ -5,7 +5,9 @@ mod common;
 
 use common::circle::{Circle, DOUBLED, FREE, ON_CIRCLE, TANGENTIAL};
 use mechgen_runtime::nalgebra::Vector2;
-use mechgen_runtime::{evaluate_forces, simulate, Control, EventKind, ForceOptions, SimError, SimOptions, Summary};
+use mechgen_runtime::{
+    evaluate_forces, simulate, Control, EventKind, ForceOptions, SimError, SimOptions, Summary,
+};
 
 const G: f64 = 9.81;
 
@@ -44,7 +46,11 @@ fn release_from_the_top_then_parabola_to_the_floor() {
     let kinds: Vec<_> = s.events.iter().map(|e| (e.kind, e.name)).collect();
     assert_eq!(
         kinds,
-        vec![(EventKind::Release, "circle"), (EventKind::User, "half_height"), (EventKind::Contact, "floor")],
+        vec![
+            (EventKind::Release, "circle"),
+            (EventKind::User, "half_height"),
+            (EventKind::Contact, "floor")
+        ],
         "{:?}",
         s.events
     );
@@ -70,7 +76,11 @@ fn release_from_the_top_then_parabola_to_the_floor() {
     let f = evaluate_forces(&p, ON_CIRCLE, rel.t, &qr, &ur).unwrap();
     assert!(f.determinate && f.rank == 1 && f.columns == 1 && f.null_space.is_empty());
     assert_eq!(f.reactions[0].name, "N");
-    assert!(f.reactions[0].values[0].abs() < 1e-8 * m * G, "N at release {}", f.reactions[0].values[0]);
+    assert!(
+        f.reactions[0].values[0].abs() < 1e-8 * m * G,
+        "N at release {}",
+        f.reactions[0].values[0]
+    );
     assert!(f.residual_rel < 1e-12);
 
     // Free flight: the parabola from the release state.
@@ -96,7 +106,10 @@ fn release_from_the_top_then_parabola_to_the_floor() {
     assert!((land.t - t_land).abs() < 1e-10);
     assert!((Vector2::new(land.q[0], land.q[1]) - q_land).norm() < 1e-10);
     assert!((s.q - q_land).norm() < 1e-10 && s.t == land.t);
-    assert_eq!((s.final_mode, s.final_mode_name, s.stop_event, s.segments), (FREE, "free", Some(2), 2));
+    assert_eq!(
+        (s.final_mode, s.final_mode_name, s.stop_event, s.segments),
+        (FREE, "free", Some(2), 2)
+    );
     assert!(!s.stopped && !s.indeterminate);
     // Drift while on the circle.
     assert!(s.max_constraint_residual.position < 1e-10, "{:?}", s.max_constraint_residual);
@@ -129,7 +142,11 @@ fn release_time_converges_with_the_tolerance() {
         if let Some(t0) = prev {
             // Halving the tolerance moves the release by less than the (previous) tolerance.
             if [5e-9, 5e-11, 5e-13].contains(&tol) {
-                assert!((rel.t - t0).abs() < 2.0 * tol, "tol {tol:e}: Δt = {:e}", (rel.t - t0).abs());
+                assert!(
+                    (rel.t - t0).abs() < 2.0 * tol,
+                    "tol {tol:e}: Δt = {:e}",
+                    (rel.t - t0).abs()
+                );
             }
         }
         assert!(err < 100.0 * tol.max(1e-12), "tol {tol:e}: angle error {err:e}");
@@ -149,8 +166,14 @@ fn no_switch_stops_at_the_release() {
     .unwrap();
     assert_eq!(s.events.len(), 1, "{:?}", s.events);
     let e = &s.events[0];
-    assert_eq!((e.kind, e.name, e.from_mode, e.to_mode), (EventKind::Release, "circle", ON_CIRCLE, FREE));
-    assert_eq!((s.final_mode, s.stop_event, s.segments, last_mode), (ON_CIRCLE, Some(0), 1, ON_CIRCLE));
+    assert_eq!(
+        (e.kind, e.name, e.from_mode, e.to_mode),
+        (EventKind::Release, "circle", ON_CIRCLE, FREE)
+    );
+    assert_eq!(
+        (s.final_mode, s.stop_event, s.segments, last_mode),
+        (ON_CIRCLE, Some(0), 1, ON_CIRCLE)
+    );
     assert_eq!(s.t, e.t);
     assert!((angle(&e.q) - ((2.0 + 0.09 / G) / 3.0f64).acos()).abs() < 1e-8);
 }
@@ -168,7 +191,12 @@ fn spring_brings_the_particle_back_to_the_circle() {
     assert_eq!(kinds.last(), Some(&(EventKind::Contact, "circle")), "{kinds:?}");
     let rel = s.events.iter().find(|e| e.kind == EventKind::Release).unwrap();
     let cos_expected = (2.0 + v0 * v0 / (g * r) - k * r / (m * g)) / 3.0;
-    assert!((angle(&rel.q) - cos_expected.acos()).abs() < 1e-8, "{} vs {}", angle(&rel.q), cos_expected.acos());
+    assert!(
+        (angle(&rel.q) - cos_expected.acos()).abs() < 1e-8,
+        "{} vs {}",
+        angle(&rel.q),
+        cos_expected.acos()
+    );
     // Closed-form flight from the release state, and its first return to |q| = R by bisection.
     let w = (k / m).sqrt();
     let yc = -m * g / k;
@@ -255,7 +283,10 @@ fn declared_force_that_cannot_produce_the_reaction_has_a_large_residual() {
     let q = Vector2::new(th.sin(), th.cos());
     let u = Vector2::new(th.cos(), -th.sin()) * 1.5;
     let f = evaluate_forces(&p, TANGENTIAL, 0.0, &q, &u).unwrap();
-    eprintln!("tangential reaction for a radial A'λ: residual {:e} (relative {:e}), T = {:?}", f.residual, f.residual_rel, f.x);
+    eprintln!(
+        "tangential reaction for a radial A'λ: residual {:e} (relative {:e}), T = {:?}",
+        f.residual, f.residual_rel, f.x
+    );
     assert!(f.determinate && f.x[0].abs() < 1e-12);
     assert!((f.residual_rel - 1.0).abs() < 1e-12);
     // The free mode: no reactions, zero columns.
@@ -270,15 +301,23 @@ fn declared_force_that_cannot_produce_the_reaction_has_a_large_residual() {
 #[test]
 fn declared_force_that_cannot_produce_the_reaction_fails_the_run() {
     let p = Circle::from_top(1.0, G, 1.0, 0.3);
-    let e = simulate(&p, &options(TANGENTIAL, 1.0, 1e-10), |_, _, _, _| Control::Continue).map(|_| ()).unwrap_err();
+    let e = simulate(&p, &options(TANGENTIAL, 1.0, 1e-10), |_, _, _, _| Control::Continue)
+        .map(|_| ())
+        .unwrap_err();
     let SimError::ReactionFit { contact, residual, tol, ref at } = e else { panic!("{e}") };
     assert_eq!((contact, at.t), ("circle", 0.0), "{e}");
     assert!((residual - 1.0).abs() < 1e-12 && tol == ForceOptions::default().fit_tol_rel, "{e}");
     assert!(e.to_string().contains("check `at`"), "{e}");
     // The right declaration on the same state fits to round-off.
     let s = run(&p, &options(ON_CIRCLE, 0.3, 1e-10));
-    let &[(name, fit)] = s.reaction_residuals.as_slice() else { panic!("{:?}", s.reaction_residuals) };
-    assert!(name == "circle" && fit < 1e-14 && s.max_reaction_residual < 1e-14, "{:?}", s.reaction_residuals);
+    let &[(name, fit)] = s.reaction_residuals.as_slice() else {
+        panic!("{:?}", s.reaction_residuals)
+    };
+    assert!(
+        name == "circle" && fit < 1e-14 && s.max_reaction_residual < 1e-14,
+        "{:?}",
+        s.reaction_residuals
+    );
 }
 
 #[test]
@@ -287,7 +326,14 @@ fn a_condition_failing_at_the_start_releases_at_once() {
     // top: N = m g cos θ − m v²/R < 0 at t0.
     let (r, th) = (1.0, 1.2f64);
     let v = (2.0 * G * r * (1.0 - th.cos())).sqrt();
-    let p = Circle { x0: r * th.sin(), y0: r * th.cos(), vx0: v * th.cos(), vy0: -v * th.sin(), floor: -5.0, ..Circle::from_top(1.0, G, r, 0.0) };
+    let p = Circle {
+        x0: r * th.sin(),
+        y0: r * th.cos(),
+        vx0: v * th.cos(),
+        vy0: -v * th.sin(),
+        floor: -5.0,
+        ..Circle::from_top(1.0, G, r, 0.0)
+    };
     let mut reports: Vec<(f64, usize)> = Vec::new();
     let s = simulate(&p, &options(ON_CIRCLE, 0.2, 1e-10), |t, mode, _, _| {
         reports.push((t, mode));

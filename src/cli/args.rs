@@ -81,7 +81,8 @@ const HELP_TOPICS: &[(&str, HelpTopic)] = &[
 ];
 
 /// The commands, for did-you-mean.
-const COMMANDS: &[&str] = &["list", "run", "work-precision", "paper", "check", "bench", "stress", "help"];
+const COMMANDS: &[&str] =
+    &["list", "run", "work-precision", "paper", "check", "bench", "stress", "help"];
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Backend {
@@ -147,7 +148,12 @@ fn split_option(arg: &str) -> (&str, Option<String>) {
 
 /// The value of option `name`: given inline (`--name=value`), or the next argument, which must
 /// not be another option (so `--t-end --json` is a missing value, not `--json` as a number).
-fn option_value(args: &[String], i: &mut usize, name: &str, inline: &Option<String>) -> Result<String, CliError> {
+fn option_value(
+    args: &[String],
+    i: &mut usize,
+    name: &str,
+    inline: &Option<String>,
+) -> Result<String, CliError> {
     if let Some(v) = inline {
         return Ok(v.clone());
     }
@@ -243,12 +249,17 @@ pub fn parse(args: &[String]) -> Result<Command, CliError> {
 /// `--method NAME`.
 fn parse_method(name: &str) -> Result<Method, CliError> {
     Method::from_name(name).ok_or_else(|| {
-        CliError::usage(format!("unknown method '{name}'{}; available: {}", suggest(name, METHODS.iter().copied()), METHODS.join(", ")))
+        CliError::usage(format!(
+            "unknown method '{name}'{}; available: {}",
+            suggest(name, METHODS.iter().copied()),
+            METHODS.join(", ")
+        ))
     })
 }
 
 /// The hint for a fixed-step method without a step size.
-const RK4_NEEDS_DT: &str = "--method rk4 takes fixed steps and needs the step size: add --dt H (e.g. --dt 1e-3), \
+const RK4_NEEDS_DT: &str =
+    "--method rk4 takes fixed steps and needs the step size: add --dt H (e.g. --dt 1e-3), \
                             or use an adaptive method (dopri5, dop853, radau5)";
 
 /// `--stabilization NAME` and `--baumgarte ALPHA[,BETA]` as given (in any order); resolved into
@@ -367,10 +378,16 @@ fn reachable_rtol(what: &str, rtol: f64) -> Result<(), CliError> {
 }
 
 /// A comma-separated list `a,b,c` of option `name`, each item parsed by `item`; not empty.
-fn list<T>(name: &str, v: &str, item: impl Fn(&str) -> Result<T, CliError>) -> Result<Vec<T>, CliError> {
+fn list<T>(
+    name: &str,
+    v: &str,
+    item: impl Fn(&str) -> Result<T, CliError>,
+) -> Result<Vec<T>, CliError> {
     let items: Vec<&str> = v.split(',').map(str::trim).collect();
     if items.iter().any(|s| s.is_empty()) {
-        return Err(CliError::usage(format!("{name} needs a comma-separated list without empty items, got '{v}'")));
+        return Err(CliError::usage(format!(
+            "{name} needs a comma-separated list without empty items, got '{v}'"
+        )));
     }
     items.into_iter().map(item).collect()
 }
@@ -400,7 +417,9 @@ fn parse_run(args: &[String]) -> Result<RunArgs, CliError> {
             "--t-end" => {
                 let v = number(name, &value()?)?;
                 if v <= 0.0 {
-                    return Err(CliError::usage(format!("--t-end must be > 0 (the run starts at t = 0), got {v}")));
+                    return Err(CliError::usage(format!(
+                        "--t-end must be > 0 (the run starts at t = 0), got {v}"
+                    )));
                 }
                 run.t_end = v;
             }
@@ -451,7 +470,8 @@ fn parse_run(args: &[String]) -> Result<RunArgs, CliError> {
             _ => return Err(unknown_option(name)),
         }
     }
-    run.model = model.ok_or_else(|| CliError::usage("'mechgen run' needs a MODEL (see 'mechgen list')"))?;
+    run.model =
+        model.ok_or_else(|| CliError::usage("'mechgen run' needs a MODEL (see 'mechgen list')"))?;
     run.stabilization = stabilization.resolve()?;
     if run.method == Method::Rk4 && run.dt.is_none() {
         return Err(CliError::usage(RK4_NEEDS_DT));
@@ -472,7 +492,10 @@ fn check_run_ranges(run: &RunArgs, backend_given: bool) -> Result<(), CliError> 
         }
         count_within("--sample", sample, run.t_end, "CSV rows")?;
     }
-    if backend_given && run.backend == Backend::Generated && (run.model.ends_with(".toml") || run.model == super::model_file::STDIN) {
+    if backend_given
+        && run.backend == Backend::Generated
+        && (run.model.ends_with(".toml") || run.model == super::model_file::STDIN)
+    {
         return Err(CliError::usage(format!(
             "--backend generated runs a compiled model by its name; '{}' is a model file, which runs on the interpreted backend \
              (leave out --backend, or give --backend interpreted)",
@@ -539,7 +562,11 @@ fn parse_work_precision(args: &[String]) -> Result<WorkPrecisionArgs, CliError> 
                 let v = value()?;
                 wp.repeats = match v.parse::<usize>() {
                     Ok(n) if n >= 1 => n,
-                    _ => return Err(CliError::usage(format!("--repeats needs a whole number >= 1, got '{v}'"))),
+                    _ => {
+                        return Err(CliError::usage(format!(
+                            "--repeats needs a whole number >= 1, got '{v}'"
+                        )))
+                    }
                 };
             }
             "--reference" => {
@@ -568,7 +595,9 @@ fn parse_work_precision(args: &[String]) -> Result<WorkPrecisionArgs, CliError> 
             _ => return Err(unknown(name)),
         }
     }
-    wp.model = model.ok_or_else(|| CliError::usage("'mechgen work-precision' needs a MODEL (see 'mechgen list')"))?;
+    wp.model = model.ok_or_else(|| {
+        CliError::usage("'mechgen work-precision' needs a MODEL (see 'mechgen list')")
+    })?;
     wp.stabilization = stabilization.resolve()?;
     for &tol in wp.tols.iter().flatten() {
         reachable_rtol("--tols", tol)?;
@@ -618,13 +647,20 @@ fn parse_stress(args: &[String]) -> Result<StressArgs, CliError> {
 /// fail after its work, when it writes.
 fn not_a_file(what: &str, dir: &std::path::Path) -> Result<(), CliError> {
     match std::fs::metadata(dir) {
-        Ok(m) if !m.is_dir() => Err(CliError::usage(format!("{what} '{}' exists and is not a directory", dir.display()))),
+        Ok(m) if !m.is_dir() => Err(CliError::usage(format!(
+            "{what} '{}' exists and is not a directory",
+            dir.display()
+        ))),
         _ => Ok(()),
     }
 }
 
 /// A positional argument of a subcommand: its model, at most one; `-x` is an unknown option.
-fn positional_model(arg: &str, model: &mut Option<String>, unknown: impl FnOnce(&str) -> CliError) -> Result<(), CliError> {
+fn positional_model(
+    arg: &str,
+    model: &mut Option<String>,
+    unknown: impl FnOnce(&str) -> CliError,
+) -> Result<(), CliError> {
     if arg.starts_with('-') && arg.len() > 1 {
         return Err(unknown(arg));
     }
@@ -669,7 +705,8 @@ fn parse_bench(args: &[String]) -> Result<super::bench::BenchArgs, CliError> {
             _ => return Err(unknown_bench_option(name)),
         }
     }
-    bench.model = model.ok_or_else(|| CliError::usage("'mechgen bench' needs a MODEL (see 'mechgen list')"))?;
+    bench.model = model
+        .ok_or_else(|| CliError::usage("'mechgen bench' needs a MODEL (see 'mechgen list')"))?;
     Ok(bench)
 }
 
@@ -707,9 +744,19 @@ mod tests {
     #[test]
     fn defaults_and_options() {
         assert_eq!(p(&[]).unwrap(), Command::Run(RunArgs::new(DEFAULT_MODEL)));
-        let Command::Run(r) =
-            p(&["run", "--t-end=2", "pendulum", "--set", "g=0", "--set", "l=2", "--json", "--dt", "1e-3"]).unwrap()
-        else {
+        let Command::Run(r) = p(&[
+            "run",
+            "--t-end=2",
+            "pendulum",
+            "--set",
+            "g=0",
+            "--set",
+            "l=2",
+            "--json",
+            "--dt",
+            "1e-3",
+        ])
+        .unwrap() else {
             panic!()
         };
         assert_eq!(r.model, "pendulum");
@@ -761,9 +808,18 @@ mod tests {
         }
         assert!(p(&["run", "x", "--t_end", "1"]).unwrap_err().message.contains("--t-end"));
         assert!(p(&["run", "x", "--method", "rk4"]).unwrap_err().message.contains("--dt"));
-        assert!(p(&["run", "x", "--method", "dopri"]).unwrap_err().message.contains("did you mean 'dopri5'"));
-        assert!(p(&["run", "x", "--stabilization", "baumgart"]).unwrap_err().message.contains("did you mean 'baumgarte'"));
-        assert!(p(&["work-precision", "x", "--tol", "1"]).unwrap_err().message.contains("did you mean '--tols'"));
+        assert!(p(&["run", "x", "--method", "dopri"])
+            .unwrap_err()
+            .message
+            .contains("did you mean 'dopri5'"));
+        assert!(p(&["run", "x", "--stabilization", "baumgart"])
+            .unwrap_err()
+            .message
+            .contains("did you mean 'baumgarte'"));
+        assert!(p(&["work-precision", "x", "--tol", "1"])
+            .unwrap_err()
+            .message
+            .contains("did you mean '--tols'"));
     }
 
     #[test]
@@ -778,14 +834,23 @@ mod tests {
             other => panic!("{other:?}"),
         };
         assert_eq!(run(&["run", "x"]).stabilization, Stabilization::Auto);
-        assert_eq!(run(&["run", "x", "--stabilization", "none"]).stabilization, Stabilization::None);
-        assert!(matches!(run(&["run", "x", "--stabilization=projection"]).stabilization, Stabilization::Projection(_)));
+        assert_eq!(
+            run(&["run", "x", "--stabilization", "none"]).stabilization,
+            Stabilization::None
+        );
+        assert!(matches!(
+            run(&["run", "x", "--stabilization=projection"]).stabilization,
+            Stabilization::Projection(_)
+        ));
         assert_eq!(
             run(&["run", "x", "--stabilization", "baumgarte"]).stabilization,
             Stabilization::baumgarte(DEFAULT_BAUMGARTE_GAIN)
         );
         // --baumgarte implies the method; BETA defaults to ALPHA; the order does not matter.
-        assert_eq!(run(&["run", "x", "--baumgarte", "5"]).stabilization, Stabilization::Baumgarte { alpha: 5.0, beta: 5.0 });
+        assert_eq!(
+            run(&["run", "x", "--baumgarte", "5"]).stabilization,
+            Stabilization::Baumgarte { alpha: 5.0, beta: 5.0 }
+        );
         assert_eq!(
             run(&["run", "x", "--baumgarte", "2,3", "--stabilization", "baumgarte"]).stabilization,
             Stabilization::Baumgarte { alpha: 2.0, beta: 3.0 }
@@ -824,14 +889,29 @@ mod tests {
         assert_eq!((w.repeats, w.long), (2, Some(100.0)));
         assert_eq!(w.stabilization, Stabilization::baumgarte(3.0));
         assert_eq!(w.sets, vec![("g".into(), 1.0)]);
-        assert_eq!(p(&["work-precision", "--help"]).unwrap(), Command::Help(HelpTopic::WorkPrecision));
-        assert_eq!(p(&["help", "work-precision"]).unwrap(), Command::Help(HelpTopic::WorkPrecision));
-        assert_eq!(p(&["stress"]).unwrap(), Command::Stress(StressArgs { out: "docs/stress".into(), quick: false }));
-        assert_eq!(p(&["stress", "--quick", "--out=x"]).unwrap(), Command::Stress(StressArgs { out: "x".into(), quick: true }));
+        assert_eq!(
+            p(&["work-precision", "--help"]).unwrap(),
+            Command::Help(HelpTopic::WorkPrecision)
+        );
+        assert_eq!(
+            p(&["help", "work-precision"]).unwrap(),
+            Command::Help(HelpTopic::WorkPrecision)
+        );
+        assert_eq!(
+            p(&["stress"]).unwrap(),
+            Command::Stress(StressArgs { out: "docs/stress".into(), quick: false })
+        );
+        assert_eq!(
+            p(&["stress", "--quick", "--out=x"]).unwrap(),
+            Command::Stress(StressArgs { out: "x".into(), quick: true })
+        );
         assert_eq!(p(&["help", "stress"]).unwrap(), Command::Help(HelpTopic::Stress));
         assert_eq!(p(&["help", "check"]).unwrap(), Command::Help(HelpTopic::Check));
         assert_eq!(p(&["check", "--help"]).unwrap(), Command::Help(HelpTopic::Check));
-        assert_eq!(p(&["check", "models/pendulum.toml", "-h"]).unwrap(), Command::Help(HelpTopic::Check));
+        assert_eq!(
+            p(&["check", "models/pendulum.toml", "-h"]).unwrap(),
+            Command::Help(HelpTopic::Check)
+        );
         assert_eq!(p(&["help", "paper"]).unwrap(), Command::Help(HelpTopic::Paper));
         assert_eq!(p(&["paper", "--help"]).unwrap(), Command::Help(HelpTopic::Paper));
     }

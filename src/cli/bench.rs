@@ -24,8 +24,9 @@ use super::{suggest, CliError};
 use mechgen::models::{visit_model, MODELS};
 use mechgen::runtime::nalgebra::{DefaultAllocator, OMatrix, OVector, U1};
 use mechgen::runtime::{
-    consistent_initial_values, join_state, on_step, simulate, Control, Dopri5, Integrator, IntegratorOptions, InitOptions, Model, ModelAllocator, ModelInfo,
-    ModelVisitor, ModeRhs, ReactionOptions, ReactionSolver, SimOptions,
+    consistent_initial_values, join_state, on_step, simulate, Control, Dopri5, InitOptions,
+    Integrator, IntegratorOptions, ModeRhs, Model, ModelAllocator, ModelInfo, ModelVisitor,
+    ReactionOptions, ReactionSolver, SimOptions,
 };
 use std::fmt::Write as _;
 use std::hint::black_box;
@@ -195,7 +196,8 @@ where
 {
     let budget = Duration::from_secs_f64(seconds);
     let d = model.dims();
-    let init = consistent_initial_values(model, mode, 0.0, &InitOptions::default()).map_err(|e| e.to_string())?;
+    let init = consistent_initial_values(model, mode, 0.0, &InitOptions::default())
+        .map_err(|e| e.to_string())?;
     let mut x = OVector::<f64, M::X>::zeros_generic(d.x, U1);
     join_state(&init.q, &init.u, &mut x);
     let mut xdot = OVector::<f64, M::X>::zeros_generic(d.x, U1);
@@ -234,14 +236,26 @@ where
     let mut solver = ReactionSolver::for_model(model, ReactionOptions::default());
     solver.solve(m, &mass, &force, &a, &b).map_err(|e| e.to_string())?;
     let reaction_ns = median_ns(budget, || {
-        let r = solver.solve(black_box(m), black_box(&mass), black_box(&force), black_box(&a), black_box(&b));
+        let r = solver.solve(
+            black_box(m),
+            black_box(&mass),
+            black_box(&force),
+            black_box(&a),
+            black_box(&b),
+        );
         black_box((&r, solver.udot()));
     });
 
     // step
     let mut dp = Dopri5::new(d.x, IntegratorOptions::fixed_step(STEP_H));
     let one_step = |dp: &mut Dopri5<M::X>, rhs: &mut ModeRhs<'_, M>| {
-        dp.integrate(0.0, black_box(&x), STEP_H, |t, x, xd| rhs.eval(t, x, xd), on_step(|_| Control::Continue))
+        dp.integrate(
+            0.0,
+            black_box(&x),
+            STEP_H,
+            |t, x, xd| rhs.eval(t, x, xd),
+            on_step(|_| Control::Continue),
+        )
     };
     one_step(&mut dp, &mut rhs).map_err(|e| e.to_string())?;
     let step_ns = median_ns(budget, || {
@@ -250,14 +264,22 @@ where
     });
 
     // simulation
-    let opts = SimOptions { mode, t_end: SIM_T_END, rtol: SIM_RTOL, atol: SIM_ATOL, ..Default::default() };
+    let opts =
+        SimOptions { mode, t_end: SIM_T_END, rtol: SIM_RTOL, atol: SIM_ATOL, ..Default::default() };
     simulate(model, &opts, |_, _, _, _| Control::Continue).map_err(|e| e.to_string())?;
     let simulation_ns = median_ns(budget, || {
         let r = simulate(model, black_box(&opts), |_, _, _, _| Control::Continue);
         black_box(&r);
     });
 
-    Ok(Medians { rhs: rhs_ns, model_functions: model_ns, reaction: reaction_ns, step: step_ns, simulation: simulation_ns, reduced })
+    Ok(Medians {
+        rhs: rhs_ns,
+        model_functions: model_ns,
+        reaction: reaction_ns,
+        step: step_ns,
+        simulation: simulation_ns,
+        reduced,
+    })
 }
 
 /// Measures the generated model found by name (through `visit_model`).
@@ -281,14 +303,18 @@ impl ModelVisitor for Generated<'_> {
 /// time and the hash of its text then).
 #[cfg_attr(not(feature = "check"), allow(dead_code))]
 pub fn model_file(name: &str) -> Option<(&'static str, u64)> {
-    mechgen::models::MODEL_FILES.iter().find(|(n, _, _)| *n == name).map(|&(_, path, hash)| (path, hash))
+    mechgen::models::MODEL_FILES
+        .iter()
+        .find(|(n, _, _)| *n == name)
+        .map(|&(_, path, hash)| (path, hash))
 }
 
 /// Parses and derives the model file of `name` (a model or a scene file) and measures its
 /// interpreted model; the note says whether the file changed since the build.
 #[cfg(feature = "check")]
 fn interpreted(name: &str, mode: &str, seconds: f64) -> Result<(Medians, String), String> {
-    let (path, hash) = model_file(name).ok_or_else(|| format!("no model file recorded for '{name}'"))?;
+    let (path, hash) =
+        model_file(name).ok_or_else(|| format!("no model file recorded for '{name}'"))?;
     let source = std::fs::read_to_string(path).map_err(|e| format!("cannot read {path}: {e}"))?;
     let mut note = format!("{INTERPRETER} of {path}");
     if mechgen_codegen::fnv1a(source.as_bytes()) != hash {
@@ -326,14 +352,16 @@ fn resolve(args: &BenchArgs) -> Result<(&'static ModelInfo, &'static str), CliEr
     })?;
     let mode = match &args.mode {
         None => info.modes[info.default_mode].name,
-        Some(name) => info.modes.iter().find(|m| m.name == name).map(|m| m.name).ok_or_else(|| {
-            CliError::usage(format!(
-                "model '{}' has no mode '{name}'{}; modes: {}",
-                info.name,
-                suggest(name, info.modes.iter().map(|m| m.name)),
-                info.modes.iter().map(|m| m.name).collect::<Vec<_>>().join(", ")
-            ))
-        })?,
+        Some(name) => {
+            info.modes.iter().find(|m| m.name == name).map(|m| m.name).ok_or_else(|| {
+                CliError::usage(format!(
+                    "model '{}' has no mode '{name}'{}; modes: {}",
+                    info.name,
+                    suggest(name, info.modes.iter().map(|m| m.name)),
+                    info.modes.iter().map(|m| m.name).collect::<Vec<_>>().join(", ")
+                ))
+            })?
+        }
     };
     Ok((info, mode))
 }
@@ -342,16 +370,31 @@ fn resolve(args: &BenchArgs) -> Result<(&'static ModelInfo, &'static str), CliEr
 pub fn bench(args: &BenchArgs) -> Result<BenchReport, CliError> {
     let (info, mode) = resolve(args)?;
     let generated = visit_model(info.name, Generated { mode, seconds: args.seconds })
-        .ok_or_else(|| CliError::failure(format!("internal: model '{}' is listed but cannot be dispatched", info.name)))?
+        .ok_or_else(|| {
+            CliError::failure(format!(
+                "internal: model '{}' is listed but cannot be dispatched",
+                info.name
+            ))
+        })?
         .map_err(|e| CliError::failure(format!("generated {}: {e}", info.name)))?;
     let interpreted = interpreted(info.name, mode, args.seconds);
     let hand_written = if has_hand_written(info.name, mode) {
         let model = mechgen::reference::SphereS2::default();
-        Some(measure(&model, 0, args.seconds).map_err(|e| CliError::failure(format!("hand-written sphere S2: {e}")))?)
+        Some(
+            measure(&model, 0, args.seconds)
+                .map_err(|e| CliError::failure(format!("hand-written sphere S2: {e}")))?,
+        )
     } else {
         None
     };
-    Ok(BenchReport { model: info.name, mode, generated, interpreted, hand_written, seconds: args.seconds })
+    Ok(BenchReport {
+        model: info.name,
+        mode,
+        generated,
+        interpreted,
+        hand_written,
+        seconds: args.seconds,
+    })
 }
 
 fn ratio(num: Option<f64>, den: Option<f64>) -> Option<f64> {
@@ -450,7 +493,8 @@ pub fn human(r: &BenchReport) -> String {
         }
     }
     if r.hand_written.is_some() {
-        let _ = writeln!(s, "hand-written  mechgen::reference::SphereS2 (src/reference/sphere_s2.rs)");
+        let _ =
+            writeln!(s, "hand-written  mechgen::reference::SphereS2 (src/reference/sphere_s2.rs)");
     } else {
         let _ = writeln!(s, "hand-written  none (only the sphere in mode S2 has one)");
     }

@@ -10,7 +10,8 @@ use super::CliError;
 pub fn check(file: &str) -> Result<String, CliError> {
     let source = super::model_file::read(file)?;
     let file = super::model_file::display_name(file);
-    let r = mechgen_codegen::check_model(file, &source).map_err(|e| CliError::diagnostics(e.to_string()))?;
+    let r = mechgen_codegen::check_model(file, &source)
+        .map_err(|e| CliError::diagnostics(e.to_string()))?;
     let mut s = String::new();
     let mut line = |k: &str, v: String| {
         let _ = writeln!(s, "{k:<16}{v}");
@@ -20,7 +21,10 @@ pub fn check(file: &str) -> Result<String, CliError> {
     line(
         "kinematics",
         match r.p_form {
-            Some(p) => format!("[quasi_velocities] u = P q̇ + h: W = P⁻¹, w = −P⁻¹h derived (P {})", p.describe()),
+            Some(p) => format!(
+                "[quasi_velocities] u = P q̇ + h: W = P⁻¹, w = −P⁻¹h derived (P {})",
+                p.describe()
+            ),
             None => "rates q̇ = W u + w as written in [coordinates]".to_string(),
         },
     );
@@ -34,22 +38,38 @@ pub fn check(file: &str) -> Result<String, CliError> {
     line(
         "dynamics",
         match r.energy {
-            Some(w) => format!("energy form: M = ∂²T*/∂u², F by Boltzmann–Hamel; W' y = ∂T*/∂u: {}", w.describe()),
+            Some(w) => format!(
+                "energy form: M = ∂²T*/∂u², F by Boltzmann–Hamel; W' y = ∂T*/∂u: {}",
+                w.describe()
+            ),
             None => "explicit: mass and force as written".to_string(),
         },
     );
     line("M", format!("{} of {} entries structurally non-zero", r.m_nonzeros, r.n * r.n));
     for (i, m) in r.modes.iter().enumerate() {
-        let rank = if m.implicit { "reached by releases".to_string() } else { format!("rank {} at the initial state", m.rank) };
+        let rank = if m.implicit {
+            "reached by releases".to_string()
+        } else {
+            format!("rank {} at the initial state", m.rank)
+        };
         line(
             if i == 0 { "modes" } else { "" },
-            format!("{:<14} {:>2} row{}, {rank}, A: {} of {} entries non-zero", m.name, m.rows, if m.rows == 1 { "" } else { "s" }, m.a_nonzeros, m.rows * r.n),
+            format!(
+                "{:<14} {:>2} row{}, {rank}, A: {} of {} entries non-zero",
+                m.name,
+                m.rows,
+                if m.rows == 1 { "" } else { "s" },
+                m.a_nonzeros,
+                m.rows * r.n
+            ),
         );
     }
     if r.contacts > 0 {
         line("reactions", format!("{} physical reactions in {} contacts", r.reactions, r.contacts));
         // The largest residual of the reaction checks (both tests, every mode with reactions).
-        if let Some(worst) = r.reaction_fits.iter().max_by(|a, b| a.largest().total_cmp(&b.largest())) {
+        if let Some(worst) =
+            r.reaction_fits.iter().max_by(|a, b| a.largest().total_cmp(&b.largest()))
+        {
             line(
                 "",
                 format!(
@@ -72,7 +92,13 @@ pub fn check(file: &str) -> Result<String, CliError> {
     );
     {
         use mechgen_codegen::expr::graph::{MAX_DEPTH, MAX_NODES, MAX_OPERANDS};
-        line("graph", format!("{} nodes, {} operands, {} deep (budget: {MAX_NODES}, {MAX_OPERANDS}, {MAX_DEPTH})", r.graph_nodes, r.graph_operands, r.graph_depth));
+        line(
+            "graph",
+            format!(
+                "{} nodes, {} operands, {} deep (budget: {MAX_NODES}, {MAX_OPERANDS}, {MAX_DEPTH})",
+                r.graph_nodes, r.graph_operands, r.graph_depth
+            ),
+        );
     }
     let p = &r.pruned;
     let mut left_out = Vec::new();
@@ -96,7 +122,10 @@ pub fn check(file: &str) -> Result<String, CliError> {
     }
     line(
         "pruned",
-        format!("{} structural zeros of M, A, H never computed; each mode computes only its own rows", r.structural_zeros),
+        format!(
+            "{} structural zeros of M, A, H never computed; each mode computes only its own rows",
+            r.structural_zeros
+        ),
     );
     line(
         "operations",

@@ -90,7 +90,8 @@ pub fn install() {
     {
         use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
         let ignored = ignored_signals();
-        let wanted: Vec<i32> = [SIGINT, SIGTERM, SIGHUP].into_iter().filter(|&s| !ignored.contains(&s)).collect();
+        let wanted: Vec<i32> =
+            [SIGINT, SIGTERM, SIGHUP].into_iter().filter(|&s| !ignored.contains(&s)).collect();
         if wanted.is_empty() {
             return;
         }

@@ -76,7 +76,9 @@ impl OutFile {
         if meta.as_ref().is_some_and(fs::Metadata::is_dir) {
             return Err(refused("is a directory"));
         }
-        if let (Some(m), Some(protected)) = (meta.as_ref(), protect.and_then(|f| fs::metadata(f).ok())) {
+        if let (Some(m), Some(protected)) =
+            (meta.as_ref(), protect.and_then(|f| fs::metadata(f).ok()))
+        {
             if same_file(m, &protected) {
                 return Err(refused("is the model file being run; give another file"));
             }
@@ -86,17 +88,29 @@ impl OutFile {
             let file = OpenOptions::new().write(true).open(&target).map_err(CreateError::Open)?;
             return Ok(Self { target, temp: None, writer: Some(BufWriter::new(file)) });
         }
-        let file_name = target.file_name().ok_or_else(|| refused("has no file name"))?.to_string_lossy().into_owned();
+        let file_name = target
+            .file_name()
+            .ok_or_else(|| refused("has no file name"))?
+            .to_string_lossy()
+            .into_owned();
         let dir = target.parent().unwrap_or(Path::new(""));
         let mut last_error = None;
         for _ in 0..16 {
             match TempFile::create_new(dir.join(temp_name(&file_name))) {
-                Ok((file, temp)) => return Ok(Self { target, temp: Some(temp), writer: Some(BufWriter::new(file)) }),
+                Ok((file, temp)) => {
+                    return Ok(Self {
+                        target,
+                        temp: Some(temp),
+                        writer: Some(BufWriter::new(file)),
+                    })
+                }
                 Err(e) if e.kind() == io::ErrorKind::AlreadyExists => last_error = Some(e),
                 Err(e) => return Err(CreateError::Open(e)),
             }
         }
-        Err(CreateError::Open(last_error.unwrap_or_else(|| io::Error::other("no temporary file could be created"))))
+        Err(CreateError::Open(
+            last_error.unwrap_or_else(|| io::Error::other("no temporary file could be created")),
+        ))
     }
 
     /// The destination (symbolic links resolved).
@@ -139,7 +153,9 @@ impl Drop for OutFile {
 /// [`cli_error`]).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
     let mut out = OutFile::create(path, None).map_err(|e| match e {
-        CreateError::Refused(why) => CreateError::Refused(Refused(format!("'{}' {why}", path.display()))),
+        CreateError::Refused(why) => {
+            CreateError::Refused(Refused(format!("'{}' {why}", path.display())))
+        }
         open => open,
     })?;
     out.writer()?.write_all(bytes)?;
@@ -153,8 +169,13 @@ fn resolve_links(path: &Path) -> Result<PathBuf, Refused> {
     for _ in 0..40 {
         match fs::symlink_metadata(&p) {
             Ok(m) if m.file_type().is_symlink() => {
-                let link = fs::read_link(&p).map_err(|e| Refused(format!("is a symbolic link that cannot be read: {e}")))?;
-                p = if link.is_absolute() { link } else { p.parent().unwrap_or(Path::new("")).join(link) };
+                let link = fs::read_link(&p)
+                    .map_err(|e| Refused(format!("is a symbolic link that cannot be read: {e}")))?;
+                p = if link.is_absolute() {
+                    link
+                } else {
+                    p.parent().unwrap_or(Path::new("")).join(link)
+                };
             }
             _ => return Ok(p),
         }
@@ -202,7 +223,10 @@ mod tests {
     }
 
     fn names(d: &Path) -> Vec<String> {
-        let mut v: Vec<String> = fs::read_dir(d).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+        let mut v: Vec<String> = fs::read_dir(d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
         v.sort();
         v
     }
@@ -214,7 +238,10 @@ mod tests {
         fs::create_dir(&report).unwrap();
         let e = write_atomic(&report, b"x").unwrap_err();
         let c = cli_error("cannot write REPORT.md", &e);
-        assert_eq!((c.code, c.message), (2, format!("cannot write REPORT.md: '{}' is a directory", report.display())));
+        assert_eq!(
+            (c.code, c.message),
+            (2, format!("cannot write REPORT.md: '{}' is a directory", report.display()))
+        );
         let e = write_atomic(&d.join("missing/REPORT.md"), b"x").unwrap_err();
         assert_eq!(cli_error("x", &e).code, 1, "{e}");
         assert_eq!(names(&d), ["REPORT.md"]);

@@ -8,8 +8,8 @@ pub mod cleanup;
 pub mod files;
 pub mod model_file;
 pub mod output;
-pub mod run;
 pub mod paper;
+pub mod run;
 pub mod stress;
 pub mod work_precision;
 
@@ -239,7 +239,11 @@ fn dispatch(args: &[String]) -> Result<(), CliError> {
         Command::Check(file) => emit(&check::check(&file)?)?,
         Command::Run(run_args) => {
             let report = run::run(&run_args)?;
-            let summary = if run_args.json { format!("{}\n", output::json(&report)) } else { output::human(&report) };
+            let summary = if run_args.json {
+                format!("{}\n", output::json(&report))
+            } else {
+                output::human(&report)
+            };
             // With the CSV on standard output, the summary goes to standard error: never mixed.
             if run_args.csv.as_deref().is_some_and(output::is_stdout) {
                 emit_stderr(&summary);
@@ -278,9 +282,14 @@ pub fn emit_stderr(text: &str) {
 /// `" (did you mean 'x'?)"` for the candidate closest to `word`, if it is close; else `""`.
 pub fn suggest<'a>(word: &str, candidates: impl IntoIterator<Item = &'a str>) -> String {
     let w = word.to_lowercase();
-    let best = candidates.into_iter().map(|c| (levenshtein(&w, &c.to_lowercase()), c)).min_by_key(|&(d, _)| d);
+    let best = candidates
+        .into_iter()
+        .map(|c| (levenshtein(&w, &c.to_lowercase()), c))
+        .min_by_key(|&(d, _)| d);
     match best {
-        Some((d, c)) if d > 0 && d <= (word.chars().count() / 3).max(2) => format!(" (did you mean '{c}'?)"),
+        Some((d, c)) if d > 0 && d <= (word.chars().count() / 3).max(2) => {
+            format!(" (did you mean '{c}'?)")
+        }
         Some((0, c)) if c != word => format!(" (did you mean '{c}'?)"),
         _ => String::new(),
     }
@@ -325,6 +334,9 @@ mod tests {
         assert_eq!(levenshtein("dop835", "dop853"), 1);
         assert_eq!(levenshtein("", "abc"), 3);
         assert_eq!(levenshtein("kitten", "sitting"), 3);
-        assert_eq!(suggest("dop835", ["rk4", "dopri5", "dop853", "radau5"]), " (did you mean 'dop853'?)");
+        assert_eq!(
+            suggest("dop835", ["rk4", "dopri5", "dop853", "radau5"]),
+            " (did you mean 'dop853'?)"
+        );
     }
 }

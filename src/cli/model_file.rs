@@ -31,7 +31,10 @@ pub fn display_name(path: &str) -> &str {
 /// (`.toml`), has a directory part, exists, or is `-` (standard input).
 pub fn is_path(name: &str) -> bool {
     name == STDIN
-        || name.ends_with(".toml") || name.contains('/') || name.contains(std::path::MAIN_SEPARATOR) || Path::new(name).symlink_metadata().is_ok()
+        || name.ends_with(".toml")
+        || name.contains('/')
+        || name.contains(std::path::MAIN_SEPARATOR)
+        || Path::new(name).symlink_metadata().is_ok()
 }
 
 /// The text of model file `path` (or standard input), or a usage error (exit 2) saying why it
@@ -45,11 +48,13 @@ pub fn read(path: &str) -> Result<String, CliError> {
 
 /// The model text on standard input: at most [`MAX_MODEL_BYTES`] are taken, in UTF-8.
 fn read_stdin() -> Result<String, CliError> {
-    let bytes = source_file::read_bounded(std::io::stdin().lock()).map_err(|e| CliError::usage(format!("the model on standard input cannot be read: {e}")))?;
+    let bytes = source_file::read_bounded(std::io::stdin().lock())
+        .map_err(|e| CliError::usage(format!("the model on standard input cannot be read: {e}")))?;
     if bytes.len() as u64 > MAX_MODEL_BYTES {
         return Err(CliError::usage(format!(
             "the model on standard input has more than {MAX_MODEL_BYTES} bytes (16 MiB), the limit of model files"
         )));
     }
-    source_file::utf8(bytes, display_name(STDIN)).map_err(|e| CliError::usage(e.message(display_name(STDIN))))
+    source_file::utf8(bytes, display_name(STDIN))
+        .map_err(|e| CliError::usage(e.message(display_name(STDIN))))
 }

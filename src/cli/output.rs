@@ -1,11 +1,11 @@
 //! What `mechgen` prints and writes: the model list, the human and JSON summaries, the CSV file.
 
+use super::files::{CreateError, OutFile};
 use super::run::{Named, RunReport, StateValues};
 use super::CliError;
 use mechgen::runtime::{InvariantProblem, InvariantReport, ModelInfo, Stabilization};
 use serde_json::{json, Map, Value};
 use std::fmt::Write as _;
-use super::files::{CreateError, OutFile};
 use std::io::{self, BufWriter, Write};
 use std::path::Path;
 
@@ -15,11 +15,19 @@ pub fn list(models: &[&ModelInfo]) -> String {
     let mut s = String::new();
     for m in models {
         let modes = |implicit: bool| -> Vec<String> {
-            m.modes.iter().filter(|md| md.implicit == implicit).map(|md| format!("{}({})", md.name, md.rows)).collect()
+            m.modes
+                .iter()
+                .filter(|md| md.implicit == implicit)
+                .map(|md| format!("{}({})", md.name, md.rows))
+                .collect()
         };
         let default = m.modes.get(m.default_mode).map_or("?", |md| md.name);
         let after = modes(true);
-        let after = if after.is_empty() { String::new() } else { format!("  after releases: {}", after.join(" ")) };
+        let after = if after.is_empty() {
+            String::new()
+        } else {
+            format!("  after releases: {}", after.join(" "))
+        };
         let _ = writeln!(
             s,
             "{:<width$}  nq={} n={}  modes: {}  default {}{after}",
@@ -54,7 +62,9 @@ fn state_json(s: &StateValues) -> Value {
 pub fn stabilization_json(s: &Stabilization) -> Value {
     match *s {
         Stabilization::None | Stabilization::Auto => json!({ "name": s.name() }),
-        Stabilization::Baumgarte { alpha, beta } => json!({ "name": s.name(), "alpha": num(alpha), "beta": num(beta) }),
+        Stabilization::Baumgarte { alpha, beta } => {
+            json!({ "name": s.name(), "alpha": num(alpha), "beta": num(beta) })
+        }
         Stabilization::Projection(p) => json!({
             "name": s.name(),
             "position_tol": num(p.position_tol),
@@ -67,7 +77,9 @@ pub fn stabilization_json(s: &Stabilization) -> Value {
 /// The stabilization for people: `none`, `baumgarte (alpha = 10, beta = 10)`, `projection`.
 pub fn stabilization_text(s: &Stabilization) -> String {
     match *s {
-        Stabilization::Baumgarte { alpha, beta } => format!("baumgarte (alpha = {}, beta = {})", h(alpha), h(beta)),
+        Stabilization::Baumgarte { alpha, beta } => {
+            format!("baumgarte (alpha = {}, beta = {})", h(alpha), h(beta))
+        }
         _ => s.name().to_string(),
     }
 }
@@ -187,7 +199,11 @@ pub fn h(x: f64) -> String {
     if (1e-4..1e7).contains(&a) {
         let digits = (9 - a.log10().floor() as i32).clamp(0, 15) as usize;
         let s = format!("{x:.digits$}");
-        let s = if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s };
+        let s = if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        };
         if s == "-0" {
             "0".into()
         } else {
@@ -232,39 +248,73 @@ pub fn human(r: &RunReport) -> String {
             "{} ({} of A u' = b: {})",
             r.mode,
             rows(r.mode_rows),
-            if r.mode_constraints.is_empty() { "none".into() } else { r.mode_constraints.join(", ") }
+            if r.mode_constraints.is_empty() {
+                "none".into()
+            } else {
+                r.mode_constraints.join(", ")
+            }
         ),
     );
     match (r.method, r.dt) {
         // RK4 has no error control: its step is the setting that matters, the tolerances none.
-        ("rk4", Some(dt)) => line(&mut s, "method", format!("{} ({} backend), fixed step {}", r.method, r.backend, h(dt))),
+        ("rk4", Some(dt)) => line(
+            &mut s,
+            "method",
+            format!("{} ({} backend), fixed step {}", r.method, r.backend, h(dt)),
+        ),
         (_, dt) => {
-            line(&mut s, "method", format!("{} ({} backend), rtol {:e}, atol {:e}", r.method, r.backend, r.rtol, r.atol));
+            line(
+                &mut s,
+                "method",
+                format!(
+                    "{} ({} backend), rtol {:e}, atol {:e}",
+                    r.method, r.backend, r.rtol, r.atol
+                ),
+            );
             if let Some(dt) = dt {
                 line(&mut s, "initial step", h(dt));
             }
         }
     }
     line(&mut s, "stabilization", stabilization_text(&r.stabilization));
-    line(&mut s, "parameters", r.params.iter().map(|(k, v)| format!("{k} = {}", h(*v))).collect::<Vec<_>>().join(", "));
+    line(
+        &mut s,
+        "parameters",
+        r.params.iter().map(|(k, v)| format!("{k} = {}", h(*v))).collect::<Vec<_>>().join(", "),
+    );
     line(&mut s, "interval", format!("t = {} .. {}", h(r.t0), h(r.t_end)));
-    line(&mut s, "steps", format!("{} accepted, {} rejected, {} rhs evaluations", r.steps, r.rejected, r.rhs_evals));
+    line(
+        &mut s,
+        "steps",
+        format!("{} accepted, {} rejected, {} rhs evaluations", r.steps, r.rejected, r.rhs_evals),
+    );
     if r.jacobians > 0 || r.decompositions > 0 {
-        line(&mut s, "implicit solves", format!("{} Jacobians, {} LU decompositions", r.jacobians, r.decompositions));
+        line(
+            &mut s,
+            "implicit solves",
+            format!("{} Jacobians, {} LU decompositions", r.jacobians, r.decompositions),
+        );
     }
     if matches!(r.stabilization, Stabilization::Projection(_)) {
         let (ip, iv) = r.max_projection_iterations;
         line(
             &mut s,
             "projections",
-            format!("{} (at most {ip} position and {iv} velocity Gauss-Newton iterations)", r.projections),
+            format!(
+                "{} (at most {ip} position and {iv} velocity Gauss-Newton iterations)",
+                r.projections
+            ),
         );
     }
     line(&mut s, "wall time", format!("{:.3} ms", r.wall_s * 1e3));
     line(
         &mut s,
         "initial position",
-        format!("{} Newton iterations, max |phi| = {}", r.init_position_iterations, e3(r.init_position_residual)),
+        format!(
+            "{} Newton iterations, max |phi| = {}",
+            r.init_position_iterations,
+            e3(r.init_position_residual)
+        ),
     );
     line(
         &mut s,
@@ -283,7 +333,8 @@ pub fn human(r: &RunReport) -> String {
     s.push('\n');
 
     // State table: initial (consistent) and final values side by side.
-    let names = r.initial.q.iter().chain(&r.initial.u).chain(&r.initial.outputs).map(|(k, _)| k.len());
+    let names =
+        r.initial.q.iter().chain(&r.initial.u).chain(&r.initial.outputs).map(|(k, _)| k.len());
     let nw = names.max().unwrap_or(1).max(6);
     let cw = 22;
     let init_head = format!("initial (t = {})", h(r.initial.t));
@@ -311,7 +362,11 @@ pub fn human(r: &RunReport) -> String {
             e3(r.final_velocity_residual)
         ),
     );
-    line(&mut s, "rank of A", format!("min {}, max {} ({})", r.min_rank, r.max_rank, rows(r.mode_rows)));
+    line(
+        &mut s,
+        "rank of A",
+        format!("min {}, max {} ({})", r.min_rank, r.max_rank, rows(r.mode_rows)),
+    );
     line(
         &mut s,
         "reaction consistency",
@@ -326,7 +381,12 @@ pub fn human(r: &RunReport) -> String {
         line(&mut s, "final mode", r.final_mode.to_string());
     }
     if r.has_reactions {
-        let contacts = r.reaction_residuals.iter().map(|(c, v)| format!("{c} {}", e3(*v))).collect::<Vec<_>>().join(", ");
+        let contacts = r
+            .reaction_residuals
+            .iter()
+            .map(|(c, v)| format!("{c} {}", e3(*v)))
+            .collect::<Vec<_>>()
+            .join(", ");
         line(&mut s, "reaction fit", format!("max |H x - A'lambda| / |A'lambda| = {}; per contact {contacts} (a contact above {} fails the run)", e3(r.reaction_residual), e3(r.reaction_fit_tol)));
     }
     if r.indeterminate {
@@ -343,7 +403,14 @@ pub fn human(r: &RunReport) -> String {
         line(&mut s, if k == 0 { "invariants" } else { "" }, i.to_string());
     }
     if r.gap_grazes > 0 {
-        line(&mut s, "gap grazes", format!("{} (a gap touched 0 without approaching beyond the run's noise; not closures)", r.gap_grazes));
+        line(
+            &mut s,
+            "gap grazes",
+            format!(
+                "{} (a gap touched 0 without approaching beyond the run's noise; not closures)",
+                r.gap_grazes
+            ),
+        );
     }
     for (i, e) in r.events.iter().enumerate() {
         let what = match (e.reaction, e.ranks) {
@@ -352,10 +419,15 @@ pub fn human(r: &RunReport) -> String {
             (None, None) => format!("{} {}", e.kind, e.name),
         };
         let q = e.q.iter().map(|(k, v)| format!("{k} = {}", h(*v))).collect::<Vec<_>>().join(", ");
-        line(&mut s, if i == 0 { "events" } else { "" }, format!("t = {}: {what}, {} -> {}; {q}", h(e.t), e.from_mode, e.to_mode));
+        line(
+            &mut s,
+            if i == 0 { "events" } else { "" },
+            format!("t = {}: {what}, {} -> {}; {q}", h(e.t), e.from_mode, e.to_mode),
+        );
     }
     if let Some(stop) = &r.stopped_early {
-        let asked = if stop.requested { " (as asked)" } else { " -- NOT at t_end: the run is incomplete" };
+        let asked =
+            if stop.requested { " (as asked)" } else { " -- NOT at t_end: the run is incomplete" };
         line(&mut s, "stopped", format!("at t = {}: {}{asked}", h(stop.t), stop.reason));
     }
     s
@@ -398,8 +470,12 @@ impl CsvFile {
         let shown = path.display();
         match OutFile::create(path, model_file) {
             Ok(out) => Ok(Self { out: CsvOut::File(out) }),
-            Err(CreateError::Refused(why)) => Err(CliError::usage(format!("--csv '{shown}' {why}"))),
-            Err(CreateError::Open(e)) => Err(CliError::usage(format!("cannot create the CSV '{shown}': {e}"))),
+            Err(CreateError::Refused(why)) => {
+                Err(CliError::usage(format!("--csv '{shown}' {why}")))
+            }
+            Err(CreateError::Open(e)) => {
+                Err(CliError::usage(format!("cannot create the CSV '{shown}': {e}")))
+            }
         }
     }
 

@@ -9,8 +9,8 @@ use super::{model_file, suggest, CliError};
 use mechgen::models::{visit_model, MODELS, MODEL_FILES};
 use mechgen::runtime::nalgebra::{DefaultAllocator, OVector, U1};
 use mechgen::runtime::{
-    evaluate_forces, InvariantReport, simulate, Control, Model, ModelAllocator, ModelInfo, ModelVisitor, ReactionKind, SimError, SimOptions, Stabilization,
-    StateReport,
+    evaluate_forces, simulate, Control, InvariantReport, Model, ModelAllocator, ModelInfo,
+    ModelVisitor, ReactionKind, SimError, SimOptions, Stabilization, StateReport,
 };
 use std::io;
 
@@ -116,7 +116,12 @@ impl RunReport {
     pub fn failure(&self) -> Option<String> {
         let mut why = Vec::new();
         if let Some(stop) = self.stopped_early.as_ref().filter(|s| !s.requested) {
-            why.push(format!("the run stopped at t = {} before t_end = {}: {}", super::output::h(stop.t), super::output::h(self.t_end), stop.reason));
+            why.push(format!(
+                "the run stopped at t = {} before t_end = {}: {}",
+                super::output::h(stop.t),
+                super::output::h(self.t_end),
+                stop.reason
+            ));
         }
         why.extend(self.invariants.iter().filter(|i| !i.ok).map(|i| format!("invariant {i}")));
         (!why.is_empty()).then(|| why.join("; "))
@@ -150,9 +155,13 @@ fn force_columns(info: &ModelInfo) -> Vec<String> {
             ReactionKind::Direction => cols.push(r.name.to_string()),
         }
     }
-    cols.extend(info.reactions.iter().filter(|r| r.has_condition).map(|r| format!("holds:{}", r.name)));
+    cols.extend(
+        info.reactions.iter().filter(|r| r.has_condition).map(|r| format!("holds:{}", r.name)),
+    );
     cols.extend(info.contacts.iter().filter(|c| c.has_gap).map(|c| format!("gap:{}", c.name)));
-    cols.extend(contacts_with_reactions(info).map(|c| format!("residual:{}", info.contacts[c].name)));
+    cols.extend(
+        contacts_with_reactions(info).map(|c| format!("residual:{}", info.contacts[c].name)),
+    );
     cols
 }
 
@@ -162,7 +171,13 @@ fn contacts_with_reactions(info: &ModelInfo) -> impl Iterator<Item = usize> + '_
 }
 
 /// Values for [`force_columns`] at a state, and the rank of `A` there.
-fn force_values<M: Model>(model: &M, mode: usize, t: f64, q: &OVector<f64, M::Q>, u: &OVector<f64, M::U>) -> (Vec<f64>, Option<usize>)
+fn force_values<M: Model>(
+    model: &M,
+    mode: usize,
+    t: f64,
+    q: &OVector<f64, M::Q>,
+    u: &OVector<f64, M::U>,
+) -> (Vec<f64>, Option<usize>)
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
@@ -182,7 +197,9 @@ where
         out.push(g.map_or(f64::NAN, |g| g.value));
     }
     for c in contacts_with_reactions(info) {
-        let r = report.as_ref().and_then(|f| f.contact_residuals.iter().find(|r| r.0 == info.contacts[c].name));
+        let r = report
+            .as_ref()
+            .and_then(|f| f.contact_residuals.iter().find(|r| r.0 == info.contacts[c].name));
         out.push(r.map_or(f64::NAN, |r| r.1));
     }
     (out, report.map(|r| r.constraint_rank))
@@ -217,7 +234,10 @@ where
 {
     if is_model_file(model) {
         if model != model_file::STDIN && std::path::Path::new(model).symlink_metadata().is_err() {
-            return Err(CliError::usage(format!("no such model file '{model}'; compiled models: {}", model_names())));
+            return Err(CliError::usage(format!(
+                "no such model file '{model}'; compiled models: {}",
+                model_names()
+            )));
         }
         return visit_file(model, make);
     }
@@ -226,8 +246,12 @@ where
         return visit_file(&compiled_model_file(info.name)?, make);
     }
     let visitor = make(info, "generated")?;
-    visit_model(info.name, visitor)
-        .ok_or_else(|| CliError::failure(format!("internal: model '{}' is listed but cannot be dispatched", info.name)))
+    visit_model(info.name, visitor).ok_or_else(|| {
+        CliError::failure(format!(
+            "internal: model '{}' is listed but cannot be dispatched",
+            info.name
+        ))
+    })
 }
 
 /// A path (rather than a compiled model's name; [`model_file::is_path`]). A bare compiled
@@ -235,7 +259,9 @@ where
 ///
 /// [`model_file::is_path`]: super::model_file::is_path
 fn is_model_file(name: &str) -> bool {
-    let bare_name = !name.ends_with(".toml") && !name.contains('/') && !name.contains(std::path::MAIN_SEPARATOR);
+    let bare_name = !name.ends_with(".toml")
+        && !name.contains('/')
+        && !name.contains(std::path::MAIN_SEPARATOR);
     model_file::is_path(name) && !(bare_name && MODELS.iter().any(|m| m.name == name))
 }
 
@@ -254,7 +280,9 @@ fn model_source(model: &str) -> Option<std::path::PathBuf> {
 /// still there with the same text.
 fn compiled_model_file(name: &str) -> Result<String, CliError> {
     let Some(&(_, path, hash)) = MODEL_FILES.iter().find(|f| f.0 == name) else {
-        return Err(CliError::usage(format!("internal: model '{name}' has no recorded model file")));
+        return Err(CliError::usage(format!(
+            "internal: model '{name}' has no recorded model file"
+        )));
     };
     let text = std::fs::read(path).map_err(|e| {
         CliError::usage(format!(
@@ -277,7 +305,9 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 
 #[cfg(not(feature = "check"))]
 fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3))
+    bytes
+        .iter()
+        .fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3))
 }
 
 /// A model file, parsed, derived and checked like at build time, then handed to the visitor as
@@ -289,7 +319,8 @@ where
     F: FnOnce(&'static ModelInfo, &'static str) -> Result<V, CliError>,
 {
     let source = model_file::read(path)?;
-    let (def, derived) = mechgen_codegen::load_checked(model_file::display_name(path), &source).map_err(|e| CliError::diagnostics(e.to_string()))?;
+    let (def, derived) = mechgen_codegen::load_checked(model_file::display_name(path), &source)
+        .map_err(|e| CliError::diagnostics(e.to_string()))?;
     let model = mechgen_codegen::tape::TapeModel::new(&def, &derived);
     let visitor = make(model.info(), "interpreted")?;
     Ok(visitor.visit(model))
@@ -301,7 +332,9 @@ where
     V: ModelVisitor,
     F: FnOnce(&'static ModelInfo, &'static str) -> Result<V, CliError>,
 {
-    Err(CliError::usage(format!("'{path}' is a model file: running model files needs the `check` feature of mechgen")))
+    Err(CliError::usage(format!(
+        "'{path}' is a model file: running model files needs the `check` feature of mechgen"
+    )))
 }
 
 fn model_names() -> String {
@@ -313,9 +346,13 @@ pub fn resolve_model(name: &str) -> Result<&'static ModelInfo, CliError> {
     if let Some(info) = MODELS.iter().find(|m| m.name == name) {
         return Ok(info);
     }
-    let looks_like_path = name.ends_with(".toml") || name.contains('/') || name.contains(std::path::MAIN_SEPARATOR);
+    let looks_like_path =
+        name.ends_with(".toml") || name.contains('/') || name.contains(std::path::MAIN_SEPARATOR);
     if looks_like_path {
-        return Err(CliError::usage(format!("no such model file '{name}'; compiled models: {}", model_names())));
+        return Err(CliError::usage(format!(
+            "no such model file '{name}'; compiled models: {}",
+            model_names()
+        )));
     }
     Err(CliError::usage(format!(
         "unknown model '{name}'{}; compiled models: {}",
@@ -340,21 +377,26 @@ pub fn resolve_mode(info: &ModelInfo, name: Option<&str>) -> Result<usize, CliEr
 }
 
 /// `--set` values as (parameter index, value).
-pub fn resolve_params(info: &ModelInfo, sets: &[(String, f64)]) -> Result<Vec<(usize, f64)>, CliError> {
+pub fn resolve_params(
+    info: &ModelInfo,
+    sets: &[(String, f64)],
+) -> Result<Vec<(usize, f64)>, CliError> {
     sets.iter()
         .map(|(name, value)| {
-            info.parameters.iter().position(|p| p.name == name).map(|i| (i, *value)).ok_or_else(|| {
-                CliError::usage(format!(
-                    "model '{}' has no parameter '{name}'{}; parameters: {}",
-                    info.name,
-                    suggest(name, info.parameters.iter().map(|p| p.name)),
-                    info.parameters
-                        .iter()
-                        .map(|p| format!("{} = {}", p.name, p.default))
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ))
-            })
+            info.parameters.iter().position(|p| p.name == name).map(|i| (i, *value)).ok_or_else(
+                || {
+                    CliError::usage(format!(
+                        "model '{}' has no parameter '{name}'{}; parameters: {}",
+                        info.name,
+                        suggest(name, info.parameters.iter().map(|p| p.name)),
+                        info.parameters
+                            .iter()
+                            .map(|p| format!("{} = {}", p.name, p.default))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ))
+                },
+            )
         })
         .collect()
 }
@@ -373,7 +415,12 @@ fn named(names: &'static [&'static str], values: &[f64]) -> Named {
     names.iter().copied().zip(values.iter().copied()).collect()
 }
 
-fn state_values<M: Model>(model: &M, t: f64, q: &OVector<f64, M::Q>, u: &OVector<f64, M::U>) -> StateValues
+fn state_values<M: Model>(
+    model: &M,
+    t: f64,
+    q: &OVector<f64, M::Q>,
+    u: &OVector<f64, M::U>,
+) -> StateValues
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
@@ -401,7 +448,10 @@ where
             let mut u = OVector::<f64, M::U>::zeros_generic(d.u, U1);
             model.initial_coordinates(&mut q);
             model.initial_velocities(t0, &q, &mut u);
-            format!("{e}, starting {} (the model file's initial guess)", StateReport::new(model, mode, t0, &q, &u))
+            format!(
+                "{e}, starting {} (the model file's initial guess)",
+                StateReport::new(model, mode, t0, &q, &u)
+            )
         }
         _ => e.to_string(),
     }
@@ -460,9 +510,18 @@ impl ModelVisitor for Runner<'_> {
             }
             if let Some(f) = csv.as_mut() {
                 model.outputs(t, q, u, &mut outputs);
-                let (forces, rank) = if with_forces { force_values(&model, mode_now, t, q, u) } else { (Vec::new(), None) };
+                let (forces, rank) = if with_forces {
+                    force_values(&model, mode_now, t, q, u)
+                } else {
+                    (Vec::new(), None)
+                };
                 let mode_cells = with_forces
-                    .then(|| [rank.map_or_else(|| "NaN".to_string(), |r| r.to_string()), info.modes[mode_now].name.to_string()])
+                    .then(|| {
+                        [
+                            rank.map_or_else(|| "NaN".to_string(), |r| r.to_string()),
+                            info.modes[mode_now].name.to_string(),
+                        ]
+                    })
                     .into_iter()
                     .flatten();
                 let cells = std::iter::once(t)
@@ -502,7 +561,9 @@ impl ModelVisitor for Runner<'_> {
             Some(f) => {
                 let path = f.shown();
                 match f.finish() {
-                    Err(e) if !reader_gone => return Err(CliError::failure(format!("writing '{path}': {e}"))),
+                    Err(e) if !reader_gone => {
+                        return Err(CliError::failure(format!("writing '{path}': {e}")))
+                    }
                     _ => Some((path, rows)),
                 }
             }
@@ -514,7 +575,11 @@ impl ModelVisitor for Runner<'_> {
             model: info.name,
             doc: info.doc,
             mode: summary.mode,
-            mode_constraints: mode_info.constraints.iter().map(|&c| info.constraints[c].name).collect(),
+            mode_constraints: mode_info
+                .constraints
+                .iter()
+                .map(|&c| info.constraints[c].name)
+                .collect(),
             mode_rows: mode_info.rows,
             method: summary.method.name(),
             stabilization: summary.stabilization,
@@ -526,7 +591,12 @@ impl ModelVisitor for Runner<'_> {
             sample: args.sample,
             t0: options.t0,
             t_end: args.t_end,
-            params: info.parameters.iter().enumerate().map(|(i, p)| (p.name, model.param(i))).collect(),
+            params: info
+                .parameters
+                .iter()
+                .enumerate()
+                .map(|(i, p)| (p.name, model.param(i)))
+                .collect(),
             steps: summary.steps,
             rejected: summary.rejected,
             rhs_evals: summary.rhs_evals,
@@ -577,7 +647,11 @@ impl ModelVisitor for Runner<'_> {
             reaction_fit_tol: options.forces.fit_tol_rel,
             stopped_early: summary.stopped_early.map(|s| StopReport {
                 t: s.t,
-                reason: if reader_gone { "the reader of the CSV on standard output went away".into() } else { s.reason.to_string() },
+                reason: if reader_gone {
+                    "the reader of the CSV on standard output went away".into()
+                } else {
+                    s.reason.to_string()
+                },
                 requested: s.reason.requested(),
             }),
             gap_grazes: summary.gap_grazes,

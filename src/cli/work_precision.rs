@@ -29,9 +29,14 @@ use super::args::Backend;
 use super::output::csv_number;
 use super::run::{failure_message, resolve_mode, resolve_params, visit_resolved};
 use super::CliError;
-use crate::report::plot::{render_panels_png, render_panels_svg, render_png, render_svg, write_atomic, Figure, Series};
+use crate::report::plot::{
+    render_panels_png, render_panels_svg, render_png, render_svg, write_atomic, Figure, Series,
+};
 use mechgen::runtime::nalgebra::{DefaultAllocator, OVector, U1};
-use mechgen::runtime::{simulate, Control, Method, Model, ModelAllocator, ModelVisitor, SimError, SimOptions, Stabilization, Summary};
+use mechgen::runtime::{
+    simulate, Control, Method, Model, ModelAllocator, ModelVisitor, SimError, SimOptions,
+    Stabilization, Summary,
+};
 use std::fmt::Write as _;
 use std::io::{IsTerminal, Write as _};
 use std::path::{Path, PathBuf};
@@ -180,7 +185,9 @@ impl Setting {
     /// `base` with this method and accuracy.
     fn options(&self, base: &SimOptions) -> SimOptions {
         match self.accuracy {
-            Accuracy::Tol(tol) => SimOptions { method: self.method, rtol: tol, atol: tol, dt: None, ..*base },
+            Accuracy::Tol(tol) => {
+                SimOptions { method: self.method, rtol: tol, atol: tol, dt: None, ..*base }
+            }
             Accuracy::Step(h) => SimOptions { method: self.method, dt: Some(h), ..*base },
         }
     }
@@ -238,7 +245,10 @@ fn plan(args: &WorkPrecisionArgs) -> Result<Plan, CliError> {
         ));
     }
     let tols = args.tols.clone().unwrap_or_else(|| DEFAULT_TOLS.to_vec());
-    let steps = args.steps.clone().unwrap_or_else(|| DEFAULT_STEP_FRACTIONS.iter().map(|f| f * args.t_end).collect());
+    let steps = args
+        .steps
+        .clone()
+        .unwrap_or_else(|| DEFAULT_STEP_FRACTIONS.iter().map(|f| f * args.t_end).collect());
     let settings = |m: Method| -> Vec<Setting> {
         if m.adaptive() {
             tols.iter().map(|&t| Setting { method: m, accuracy: Accuracy::Tol(t) }).collect()
@@ -402,7 +412,8 @@ pub fn work_precision(args: &WorkPrecisionArgs) -> Result<String, CliError> {
         };
         let dir = args.out.clone().unwrap_or_else(|| Path::new("out/work-precision").join(&stem));
         // Before the runs, so that an unusable directory does not cost a sweep.
-        std::fs::create_dir_all(&dir).map_err(|e| CliError::usage(format!("cannot create '{}': {e}", dir.display())))?;
+        std::fs::create_dir_all(&dir)
+            .map_err(|e| CliError::usage(format!("cannot create '{}': {e}", dir.display())))?;
         Ok(Sweep { args, plan: &plan, mode, params, backend, stem, dir })
     })??;
     let written = write_outputs(&m)?;
@@ -464,7 +475,13 @@ where
 
 /// `max_i |x_i − r_i| / max(1, |r_i|)`, NaN if any difference is NaN.
 fn relative_error(x: &[f64], reference: &[f64]) -> f64 {
-    x.iter().zip(reference).map(|(a, r)| (a - r).abs() / r.abs().max(1.0)).fold(0.0, |m, v| if v > m || v.is_nan() { v } else { m })
+    x.iter().zip(reference).map(|(a, r)| (a - r).abs() / r.abs().max(1.0)).fold(0.0, |m, v| {
+        if v > m || v.is_nan() {
+            v
+        } else {
+            m
+        }
+    })
 }
 
 /// The median of `v` (not empty).
@@ -489,7 +506,12 @@ where
 }
 
 /// The sweep run of `options`, `repeats` times, against the reference.
-fn measure<M: Model>(model: &M, options: &SimOptions, reference: &ReferenceRun, repeats: usize) -> Result<Measured, String>
+fn measure<M: Model>(
+    model: &M,
+    options: &SimOptions,
+    reference: &ReferenceRun,
+    repeats: usize,
+) -> Result<Measured, String>
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
@@ -506,8 +528,14 @@ where
     // A run that stopped at an event the reference did not see (or saw elsewhere) is not
     // comparable at t_end.
     if (summary.t - reference.t).abs() > 1e-9 * reference.t.abs().max(1.0) {
-        let why = summary.stop_event.and_then(|i| summary.events.get(i)).map_or(String::new(), |e| format!(" at a {} of {}", e.kind, e.name));
-        return Err(format!("ended at t = {}{why}, the reference at t = {}", summary.t, reference.t));
+        let why = summary
+            .stop_event
+            .and_then(|i| summary.events.get(i))
+            .map_or(String::new(), |e| format!(" at a {} of {}", e.kind, e.name));
+        return Err(format!(
+            "ended at t = {}{why}, the reference at t = {}",
+            summary.t, reference.t
+        ));
     }
     Ok(Measured {
         error: relative_error(&final_state(&summary), &reference.x),
@@ -531,7 +559,12 @@ where
 /// The `--long` run of `options` (to its `t_end`), sampled about every `t_end / LONG_SAMPLES`
 /// among the accepted steps (the states the method really produced, projected ones included,
 /// rather than dense output between them), and at the end.
-fn long_run<M: Model>(model: &M, setting: Setting, options: &SimOptions, energy: Option<usize>) -> LongTrace
+fn long_run<M: Model>(
+    model: &M,
+    setting: Setting,
+    options: &SimOptions,
+    energy: Option<usize>,
+) -> LongTrace
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
@@ -551,7 +584,12 @@ where
         };
         let np = model.position_residual(mode, t, q, &mut phi);
         let nr = model.velocity_residual(mode, t, q, u, &mut r);
-        LongSample { t, energy_error, position_residual: max_abs(&phi, np), velocity_residual: max_abs(&r, nr) }
+        LongSample {
+            t,
+            energy_error,
+            position_residual: max_abs(&phi, np),
+            velocity_residual: max_abs(&r, nr),
+        }
     };
     let spacing = (options.t_end - options.t0) / LONG_SAMPLES as f64;
     let mut next = f64::NEG_INFINITY;
@@ -596,7 +634,8 @@ impl ModelVisitor for Sweep<'_> {
             }
             Reference::Analytic => {
                 progress.next("reference: the closed-form solution");
-                let solution = analytic_solution(info.name).ok_or_else(|| no_closed_form(info.name))?;
+                let solution =
+                    analytic_solution(info.name).ok_or_else(|| no_closed_form(info.name))?;
                 let params: Vec<f64> = (0..info.parameters.len()).map(|i| model.param(i)).collect();
                 ReferenceRun {
                     what: "the closed-form solution".into(),
@@ -621,16 +660,24 @@ impl ModelVisitor for Sweep<'_> {
         let mut rows = Vec::with_capacity(plan.sweep.len());
         for s in &plan.sweep {
             progress.next(&format!("{} {}", s.method, s.accuracy_text()));
-            rows.push(Row { setting: *s, result: measure(&model, &s.options(&base), &reference, args.repeats) });
+            rows.push(Row {
+                setting: *s,
+                result: measure(&model, &s.options(&base), &reference, args.repeats),
+            });
         }
 
         let energy = info.outputs.iter().position(|&o| o == "energy");
         let mut long = Vec::with_capacity(plan.long.len());
         if let Some(t_long) = args.long {
             // The default step budget: a long run is expected to take many steps.
-            let long_base = SimOptions { t_end: t_long, max_steps: SimOptions::default().max_steps, ..base };
+            let long_base =
+                SimOptions { t_end: t_long, max_steps: SimOptions::default().max_steps, ..base };
             for s in &plan.long {
-                progress.next(&format!("long run to t = {t_long}: {} {}", s.method, s.accuracy_text()));
+                progress.next(&format!(
+                    "long run to t = {t_long}: {} {}",
+                    s.method,
+                    s.accuracy_text()
+                ));
                 long.push(long_run(&model, *s, &s.options(&long_base), energy));
             }
         }
@@ -704,11 +751,17 @@ fn long_csv(m: &Measurements) -> String {
     for trace in &m.long {
         let st = &trace.setting;
         for p in &trace.samples {
-            let _ = write!(s, "{},{},{},{},", st.method, cell(st.tol()), cell(st.h()), csv_number(p.t));
+            let _ =
+                write!(s, "{},{},{},{},", st.method, cell(st.tol()), cell(st.h()), csv_number(p.t));
             if m.has_energy {
                 let _ = write!(s, "{},", csv_number(p.energy_error));
             }
-            let _ = writeln!(s, "{},{}", csv_number(p.position_residual), csv_number(p.velocity_residual));
+            let _ = writeln!(
+                s,
+                "{},{}",
+                csv_number(p.position_residual),
+                csv_number(p.velocity_residual)
+            );
         }
     }
     s
@@ -727,14 +780,28 @@ fn methods_of<'a>(settings: impl Iterator<Item = &'a Setting>) -> Vec<Method> {
 
 /// The two work-precision diagrams: error against median wall time, and against evaluations.
 fn sweep_figures(m: &Measurements, t_end: f64) -> (Figure, Figure) {
-    let title = |what: &str| format!("{}, mode {}, t_end = {t_end}: error against {what}", m.model, m.mode);
+    let title =
+        |what: &str| format!("{}, mode {}, t_end = {t_end}: error against {what}", m.model, m.mode);
     let y_label = "error at t_end (relative-or-absolute, max over q, u)";
-    let mut wall = Figure::new(title("run time"), "median wall time of simulate, s", y_label).log_log();
-    let mut evals = Figure::new(title("evaluations"), "right-hand side evaluations", y_label).log_log();
+    let mut wall =
+        Figure::new(title("run time"), "median wall time of simulate, s", y_label).log_log();
+    let mut evals =
+        Figure::new(title("evaluations"), "right-hand side evaluations", y_label).log_log();
     for method in methods_of(m.rows.iter().map(|r| &r.setting)) {
-        let ok: Vec<&Measured> = m.rows.iter().filter(|r| r.setting.method == method).filter_map(|r| r.result.as_ref().ok()).collect();
-        wall.series.push(Series::line_points(method.name(), ok.iter().map(|r| (r.wall_median_s, r.error)).collect()));
-        evals.series.push(Series::line_points(method.name(), ok.iter().map(|r| (r.rhs_evals as f64, r.error)).collect()));
+        let ok: Vec<&Measured> = m
+            .rows
+            .iter()
+            .filter(|r| r.setting.method == method)
+            .filter_map(|r| r.result.as_ref().ok())
+            .collect();
+        wall.series.push(Series::line_points(
+            method.name(),
+            ok.iter().map(|r| (r.wall_median_s, r.error)).collect(),
+        ));
+        evals.series.push(Series::line_points(
+            method.name(),
+            ok.iter().map(|r| (r.rhs_evals as f64, r.error)).collect(),
+        ));
     }
     (wall, evals)
 }
@@ -746,7 +813,12 @@ fn long_panels(m: &Measurements, t_long: f64) -> Vec<Figure> {
     let trace = |f: &dyn Fn(&LongSample) -> f64| -> Vec<Series> {
         m.long
             .iter()
-            .map(|tr| Series::line(format!("{} {}", tr.setting.method, tr.setting.accuracy_text()), tr.samples.iter().map(|p| (p.t, f(p))).collect()))
+            .map(|tr| {
+                Series::line(
+                    format!("{} {}", tr.setting.method, tr.setting.accuracy_text()),
+                    tr.samples.iter().map(|p| (p.t, f(p))).collect(),
+                )
+            })
             .collect()
     };
     if m.has_energy {
@@ -772,24 +844,35 @@ fn long_panels(m: &Measurements, t_long: f64) -> Vec<Figure> {
 /// Renders every file in memory, then writes each atomically; returns the paths written.
 fn write_outputs(m: &Measurements) -> Result<Vec<PathBuf>, CliError> {
     let render = |e: std::io::Error| CliError::failure(format!("drawing the figures: {e}"));
-    let mut files: Vec<(String, Vec<u8>)> = vec![(format!("{}.csv", m.stem), sweep_csv(m).into_bytes())];
+    let mut files: Vec<(String, Vec<u8>)> =
+        vec![(format!("{}.csv", m.stem), sweep_csv(m).into_bytes())];
     let (wall, evals) = sweep_figures(m, m.t_end);
     for (suffix, fig) in [("", wall), ("-evals", evals)] {
-        files.push((format!("{}{suffix}.svg", m.stem), render_svg(&fig).map_err(render)?.into_bytes()));
+        files.push((
+            format!("{}{suffix}.svg", m.stem),
+            render_svg(&fig).map_err(render)?.into_bytes(),
+        ));
         files.push((format!("{}{suffix}.png", m.stem), render_png(&fig).map_err(render)?));
     }
     if let Some(t_long) = m.t_long {
         files.push((format!("{}-long.csv", m.stem), long_csv(m).into_bytes()));
         let panels = long_panels(m, t_long);
         if !panels.is_empty() {
-            files.push((format!("{}-long.svg", m.stem), render_panels_svg(&panels).map_err(render)?.into_bytes()));
-            files.push((format!("{}-long.png", m.stem), render_panels_png(&panels).map_err(render)?));
+            files.push((
+                format!("{}-long.svg", m.stem),
+                render_panels_svg(&panels).map_err(render)?.into_bytes(),
+            ));
+            files.push((
+                format!("{}-long.png", m.stem),
+                render_panels_png(&panels).map_err(render)?,
+            ));
         }
     }
     let mut written = Vec::with_capacity(files.len());
     for (name, bytes) in files {
         let path = m.dir.join(&name);
-        write_atomic(&m.dir, &name, &bytes).map_err(|e| super::files::cli_error(&format!("writing '{}'", path.display()), &e))?;
+        write_atomic(&m.dir, &name, &bytes)
+            .map_err(|e| super::files::cli_error(&format!("writing '{}'", path.display()), &e))?;
         written.push(path);
     }
     Ok(written)
@@ -817,7 +900,11 @@ fn abridged(e: &str) -> String {
 fn table(args: &WorkPrecisionArgs, m: &Measurements, written: &[PathBuf]) -> String {
     let mut s = String::new();
     let stab = super::output::stabilization_text(&args.stabilization);
-    let repeats = if args.repeats == 1 { "1 timed run".to_string() } else { format!("median of {} timed runs", args.repeats) };
+    let repeats = if args.repeats == 1 {
+        "1 timed run".to_string()
+    } else {
+        format!("median of {} timed runs", args.repeats)
+    };
     let _ = writeln!(
         s,
         "work-precision: {}, mode {} ({} backend), t = 0 .. {}, stabilization {stab}, {repeats}",
@@ -825,7 +912,11 @@ fn table(args: &WorkPrecisionArgs, m: &Measurements, written: &[PathBuf]) -> Str
     );
     let r = &m.reference;
     if r.steps > 0 {
-        let _ = writeln!(s, "reference: {} ({} steps, {} rhs evaluations, {:.3} s)", r.what, r.steps, r.rhs_evals, r.wall_s);
+        let _ = writeln!(
+            s,
+            "reference: {} ({} steps, {} rhs evaluations, {:.3} s)",
+            r.what, r.steps, r.rhs_evals, r.wall_s
+        );
     } else {
         let _ = writeln!(s, "reference: {}", r.what);
     }
@@ -839,7 +930,11 @@ fn table(args: &WorkPrecisionArgs, m: &Measurements, written: &[PathBuf]) -> Str
         Some(Err(e)) => writeln!(s, "reference check: dop853 at {REFERENCE_CHECK_TOL:e} failed: {}", abridged(e)),
     };
     let _ = writeln!(s, "error: max over (q, u) at t_end of |x - x_ref| / max(1, |x_ref|)\n");
-    let _ = writeln!(s, "{:<8}{:<13}{:>10}  {:>10}  {:>10}  {:>10}  {:>10}", "method", "tol / h", "error", "wall (s)", "rhs evals", "max |phi|", "max |r|");
+    let _ = writeln!(
+        s,
+        "{:<8}{:<13}{:>10}  {:>10}  {:>10}  {:>10}  {:>10}",
+        "method", "tol / h", "error", "wall (s)", "rhs evals", "max |phi|", "max |r|"
+    );
     for row in &m.rows {
         let st = &row.setting;
         let _ = match &row.result {
@@ -854,11 +949,20 @@ fn table(args: &WorkPrecisionArgs, m: &Measurements, written: &[PathBuf]) -> Str
                 sci(x.max_position_residual),
                 sci(x.max_velocity_residual)
             ),
-            Err(e) => writeln!(s, "{:<8}{:<13}failed: {}", st.method.name(), st.accuracy_text(), abridged(e)),
+            Err(e) => writeln!(
+                s,
+                "{:<8}{:<13}failed: {}",
+                st.method.name(),
+                st.accuracy_text(),
+                abridged(e)
+            ),
         };
     }
     if let Some(t_long) = args.long {
-        let _ = writeln!(s, "\nlong runs to t = {t_long} (every method at its middle tolerance or step size):");
+        let _ = writeln!(
+            s,
+            "\nlong runs to t = {t_long} (every method at its middle tolerance or step size):"
+        );
         if !m.has_energy {
             let _ = writeln!(s, "  (the model has no output 'energy': no energy error)");
         }
@@ -872,13 +976,23 @@ fn table(args: &WorkPrecisionArgs, m: &Measurements, written: &[PathBuf]) -> Str
                 parts.push(format!("max |E - E0| {}", sci(max(|p| p.energy_error))));
             }
             if m.mode_rows > 0 {
-                parts.push(format!("max |phi| {}, max |r| {}", sci(max(|p| p.position_residual)), sci(max(|p| p.velocity_residual))));
+                parts.push(format!(
+                    "max |phi| {}, max |r| {}",
+                    sci(max(|p| p.position_residual)),
+                    sci(max(|p| p.velocity_residual))
+                ));
             }
             if let Some(e) = &tr.failure {
                 let t = tr.samples.last().map_or(0.0, |p| p.t);
                 parts.push(format!("failed after t = {t}: {}", abridged(e)));
             }
-            let _ = writeln!(s, "  {:<8}{:<13}{}", tr.setting.method.name(), tr.setting.accuracy_text(), parts.join(", "));
+            let _ = writeln!(
+                s,
+                "  {:<8}{:<13}{}",
+                tr.setting.method.name(),
+                tr.setting.accuracy_text(),
+                parts.join(", ")
+            );
         }
     }
     let _ = writeln!(s, "\nwritten:");

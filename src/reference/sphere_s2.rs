@@ -33,7 +33,8 @@
 use crate::models::sphere_skew_lines::Params;
 use mechgen_runtime::nalgebra::{Const, DMatrix, OMatrix, OVector};
 use mechgen_runtime::{
-    ConstraintInfo, ConstraintKind, ContactInfo, Dims, ModeInfo, Model, ModelInfo, ParamInfo, ReactionInfo, ReactionKind,
+    ConstraintInfo, ConstraintKind, ContactInfo, Dims, ModeInfo, Model, ModelInfo, ParamInfo,
+    ReactionInfo, ReactionKind,
 };
 
 /// Parameter names in the order of the model file (and of the generated `INFO`).
@@ -139,7 +140,10 @@ impl SphereS2 {
     }
 
     fn check_mode(mode: usize) {
-        assert!(mode == 0, "mode index out of range (the hand-written sphere has mode S2 = 0 only)");
+        assert!(
+            mode == 0,
+            "mode index out of range (the hand-written sphere has mode S2 = 0 only)"
+        );
     }
 }
 
@@ -284,7 +288,13 @@ impl Model for SphereS2 {
         5
     }
 
-    fn position_residual(&self, mode: usize, _t: f64, q: &V3, phi: &mut OVector<f64, Const<5>>) -> usize {
+    fn position_residual(
+        &self,
+        mode: usize,
+        _t: f64,
+        q: &V3,
+        phi: &mut OVector<f64, Const<5>>,
+    ) -> usize {
         Self::check_mode(mode);
         let [px, py, pz] = self.rho1(q);
         phi[0] = (px * px + py * py + pz * pz).sqrt() - self.p.R;
@@ -293,7 +303,13 @@ impl Model for SphereS2 {
         2
     }
 
-    fn position_jacobian(&self, mode: usize, _t: f64, q: &V3, jac: &mut OMatrix<f64, Const<5>, Const<3>>) -> usize {
+    fn position_jacobian(
+        &self,
+        mode: usize,
+        _t: f64,
+        q: &V3,
+        jac: &mut OMatrix<f64, Const<5>, Const<3>>,
+    ) -> usize {
         Self::check_mode(mode);
         let [px, py, pz] = self.rho1(q);
         let inv1 = 1.0 / (px * px + py * py + pz * pz).sqrt();
@@ -308,7 +324,14 @@ impl Model for SphereS2 {
         2
     }
 
-    fn velocity_residual(&self, mode: usize, _t: f64, q: &V3, u: &V6, r: &mut OVector<f64, Const<5>>) -> usize {
+    fn velocity_residual(
+        &self,
+        mode: usize,
+        _t: f64,
+        q: &V3,
+        u: &V6,
+        r: &mut OVector<f64, Const<5>>,
+    ) -> usize {
         Self::check_mode(mode);
         let [px, py, pz] = self.rho1(q);
         let inv1 = 1.0 / (px * px + py * py + pz * pz).sqrt();
@@ -330,7 +353,8 @@ impl Model for SphereS2 {
         let (ex, ey, ez) = (-px, self.p.a - q[1] - py, -q[2] - pz);
         let d = (ex * ex + ey * ey + ez * ez).sqrt();
         out[0] = (wx * ex + wy * ey + wz * ez) / d;
-        let (c1x, c1y, c1z) = (vx + wy * pz - wz * py, vy + wz * px - wx * pz, vz + wx * py - wy * px);
+        let (c1x, c1y, c1z) =
+            (vx + wy * pz - wz * py, vy + wz * px - wx * pz, vz + wx * py - wy * px);
         out[1] = (c1x * c1x + c1y * c1y + c1z * c1z).sqrt();
         // (v + ω × ρ₂)_x with ρ₂ = (0, a − Y, −Z).
         out[2] = vx + wy * (-q[2]) - wz * (self.p.a - q[1]);
@@ -429,10 +453,12 @@ impl Model for SphereS2 {
             c[i] = b[i] - a[(i, 0)] * af[0] - a[(i, 2)] * af[2];
         }
         let (order, rank) = S2_DECISION;
-        let (lambda, stats) = match mechgen_runtime::reduced::solve_reduced_expecting::<5>(&g, &c, ctx, &order, rank) {
-            Ok(solved) => solved,
-            Err(e) => return Some(Err(e)),
-        };
+        let (lambda, stats) =
+            match mechgen_runtime::reduced::solve_reduced_expecting::<5>(&g, &c, ctx, &order, rank)
+            {
+                Ok(solved) => solved,
+                Err(e) => return Some(Err(e)),
+            };
         // λ in the order the solve produces it: the row left out (λ = 0) first, then the pivot
         // rows in reverse pivot order (the back substitution's), so that each sum waits for the
         // last λ_i only. With rank 4 of 5 that is the decision's order reversed.

@@ -122,13 +122,22 @@ pub struct FourBar {
 impl FourBar {
     /// Crank 1, coupler 2, rocker 1, ground 2, rods of unit mass per length: a parallelogram,
     /// whose change point (all links on the ground line) is at `θ = 0`.
-    pub const PARALLELOGRAM: FourBar =
-        FourBar { crank: 1.0, coupler: 2.0, rocker: 1.0, ground: 2.0, masses: [1.0, 2.0, 1.0], gravity: GRAVITY };
+    pub const PARALLELOGRAM: FourBar = FourBar {
+        crank: 1.0,
+        coupler: 2.0,
+        rocker: 1.0,
+        ground: 2.0,
+        masses: [1.0, 2.0, 1.0],
+        gravity: GRAVITY,
+    };
 
     /// The loop-closure residual `φ(θ)`.
     pub fn closure(&self, th: [f64; 3]) -> [f64; 2] {
         let (a, b, c, d) = (self.crank, self.coupler, self.rocker, self.ground);
-        [a * th[0].cos() + b * th[1].cos() - c * th[2].cos() - d, a * th[0].sin() + b * th[1].sin() - c * th[2].sin()]
+        [
+            a * th[0].cos() + b * th[1].cos() - c * th[2].cos() - d,
+            a * th[0].sin() + b * th[1].sin() - c * th[2].sin(),
+        ]
     }
 
     /// `A = ∂φ/∂θ` (2 × 3).
@@ -147,7 +156,10 @@ impl FourBar {
         let (s2, c2) = th[1].sin_cos();
         let (s3, c3) = th[2].sin_cos();
         let (w1, w2, w3) = (w[0] * w[0], w[1] * w[1], w[2] * w[2]);
-        DVector::from_column_slice(&[a * c1 * w1 + b * c2 * w2 - c * c3 * w3, a * s1 * w1 + b * s2 * w2 - c * s3 * w3])
+        DVector::from_column_slice(&[
+            a * c1 * w1 + b * c2 * w2 - c * c3 * w3,
+            a * s1 * w1 + b * s2 * w2 - c * s3 * w3,
+        ])
     }
 
     /// `k = m2 a b / 2`, the amplitude of the crank–coupler coupling `M12 = k cos(θ1 − θ2)`.
@@ -163,7 +175,17 @@ impl FourBar {
         DMatrix::from_row_slice(
             3,
             3,
-            &[m1 * a * a / 3.0 + m2 * a * a, m12, 0.0, m12, m2 * b * b / 3.0, 0.0, 0.0, 0.0, m3 * c * c / 3.0],
+            &[
+                m1 * a * a / 3.0 + m2 * a * a,
+                m12,
+                0.0,
+                m12,
+                m2 * b * b / 3.0,
+                0.0,
+                0.0,
+                0.0,
+                m3 * c * c / 3.0,
+            ],
         )
     }
 
@@ -186,7 +208,9 @@ impl FourBar {
     pub fn potential(&self, th: [f64; 3]) -> f64 {
         let [m1, m2, m3] = self.masses;
         let (a, b, c, g) = (self.crank, self.coupler, self.rocker, self.gravity);
-        g * (m1 * 0.5 * a * th[0].sin() + m2 * (a * th[0].sin() + 0.5 * b * th[1].sin()) + m3 * 0.5 * c * th[2].sin())
+        g * (m1 * 0.5 * a * th[0].sin()
+            + m2 * (a * th[0].sin() + 0.5 * b * th[1].sin())
+            + m3 * 0.5 * c * th[2].sin())
     }
 
     /// `F = −∂V/∂θ + ∂T/∂θ − Ṁ θ̇`: gravity torques and the velocity terms of the open chain.
@@ -257,11 +281,19 @@ pub fn four_bar_rotated(delta: f64) -> Problem {
 /// `ε ≈ sqrt(rank_tol_rel · max G_ii) / |e₂' L^{-T}|_⊥`; the study locates it by bisection.
 pub fn redundant_levers(eps: f64) -> Problem {
     let masses = [1.3, 0.7, 2.1, 1.7];
-    let force: Vec<f64> = masses.iter().enumerate().map(|(i, m)| -m * GRAVITY + if i == 1 { 15.0 } else { 0.0 }).collect();
+    let force: Vec<f64> = masses
+        .iter()
+        .enumerate()
+        .map(|(i, m)| -m * GRAVITY + if i == 1 { 15.0 } else { 0.0 })
+        .collect();
     Problem {
         mass: DMatrix::from_diagonal(&DVector::from_column_slice(&masses)),
         force: DVector::from_vec(force),
-        a: DMatrix::from_row_slice(3, 4, &[1.0, -2.0, 1.0, 0.0, 0.0, 1.0, 0.0, -1.0, 1.0, eps, 1.0, -2.0]),
+        a: DMatrix::from_row_slice(
+            3,
+            4,
+            &[1.0, -2.0, 1.0, 0.0, 0.0, 1.0, 0.0, -1.0, 1.0, eps, 1.0, -2.0],
+        ),
         b: DVector::from_column_slice(&[0.0, 0.5, 1.0]),
         independent_rows: (eps == 0.0).then(|| vec![0, 1]),
         diagonal_mass: true,
@@ -313,7 +345,15 @@ pub fn light_differential(mu: f64) -> Problem {
 /// The arithmetic the formulas need, in `f64` or in double-double, so that the reference runs
 /// exactly the same algorithm as the `f64` computation it checks and differs only in precision.
 trait Real:
-    Copy + PartialOrd + fmt::Debug + 'static + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self> + Neg<Output = Self>
+    Copy
+    + PartialOrd
+    + fmt::Debug
+    + 'static
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
 {
     /// Unit of the rounding error of one operation.
     const EPSILON: f64;
@@ -366,12 +406,16 @@ fn is_above<T: PartialOrd>(x: T, y: T) -> bool {
 
 fn matmul<T: Real>(x: &DMatrix<T>, y: &DMatrix<T>) -> DMatrix<T> {
     assert_eq!(x.ncols(), y.nrows());
-    DMatrix::from_fn(x.nrows(), y.ncols(), |i, j| (0..x.ncols()).fold(T::zero(), |s, k| s + x[(i, k)] * y[(k, j)]))
+    DMatrix::from_fn(x.nrows(), y.ncols(), |i, j| {
+        (0..x.ncols()).fold(T::zero(), |s, k| s + x[(i, k)] * y[(k, j)])
+    })
 }
 
 /// `X' X`.
 fn gram<T: Real>(x: &DMatrix<T>) -> DMatrix<T> {
-    DMatrix::from_fn(x.ncols(), x.ncols(), |i, j| (0..x.nrows()).fold(T::zero(), |s, k| s + x[(k, i)] * x[(k, j)]))
+    DMatrix::from_fn(x.ncols(), x.ncols(), |i, j| {
+        (0..x.nrows()).fold(T::zero(), |s, k| s + x[(k, i)] * x[(k, j)])
+    })
 }
 
 /// The lower Cholesky factor of a symmetric matrix, `None` at the first pivot that is not
@@ -439,7 +483,8 @@ fn pivoted_qr<T: Real>(mut x: DMatrix<T>, tol_rel: f64) -> PivotedQr<T> {
     for k in 0..m.min(n) {
         // Column norms of the trailing block, recomputed at each step rather than downdated:
         // the matrices are tiny, and downdating loses exactly the small norms this study is about.
-        let tail_norm2 = |x: &DMatrix<T>, j: usize| (k..n).fold(T::zero(), |s, i| s + x[(i, j)] * x[(i, j)]);
+        let tail_norm2 =
+            |x: &DMatrix<T>, j: usize| (k..n).fold(T::zero(), |s, i| s + x[(i, j)] * x[(i, j)]);
         let (mut p, mut best) = (k, tail_norm2(&x, k));
         for j in k + 1..m {
             let s = tail_norm2(&x, j);
@@ -623,7 +668,9 @@ fn prepare<T: Real>(p: &Problem, rows: &[usize]) -> Option<Prepared<T>> {
     let bt = forward_substitution(&l, &at);
     let force = DMatrix::from_fn(n, 1, |j, _| T::of(p.force[j]));
     let a_free = backward_substitution_transposed(&l, &forward_substitution(&l, &force));
-    let c = DMatrix::from_fn(rows.len(), 1, |k, _| (0..n).fold(T::of(p.b[rows[k]]), |s, j| s - at[(j, k)] * a_free[(j, 0)]));
+    let c = DMatrix::from_fn(rows.len(), 1, |k, _| {
+        (0..n).fold(T::of(p.b[rows[k]]), |s, j| s - at[(j, k)] * a_free[(j, 0)])
+    });
     Some(Prepared { l, at, bt, c })
 }
 
@@ -689,10 +736,18 @@ fn run_runtime(p: &Problem, method: ReactionMethod, reference: &[f64]) -> Runtim
             error: None,
             rel_error: Some(relative_error(solver.reaction().as_slice(), reference)),
         },
-        Err(e @ ReactionError::Inconsistent { relative, rank, .. }) => {
-            RuntimeOutcome { rank: Some(rank), residual_rel: Some(relative), error: Some(e.to_string()), rel_error: None }
-        }
-        Err(e) => RuntimeOutcome { rank: None, residual_rel: None, error: Some(e.to_string()), rel_error: None },
+        Err(e @ ReactionError::Inconsistent { relative, rank, .. }) => RuntimeOutcome {
+            rank: Some(rank),
+            residual_rel: Some(relative),
+            error: Some(e.to_string()),
+            rel_error: None,
+        },
+        Err(e) => RuntimeOutcome {
+            rank: None,
+            residual_rel: None,
+            error: Some(e.to_string()),
+            rel_error: None,
+        },
     }
 }
 
@@ -770,11 +825,26 @@ fn families() -> Vec<Family> {
     eps.push(0.0);
     vec![
         Family { name: "four-bar", parameter: "δ", grid: decades(-1, -8, 1), build: four_bar },
-        Family { name: "four-bar, rotated closure", parameter: "δ", grid: decades(-1, -8, 1), build: four_bar_rotated },
+        Family {
+            name: "four-bar, rotated closure",
+            parameter: "δ",
+            grid: decades(-1, -8, 1),
+            build: four_bar_rotated,
+        },
         Family { name: "redundant levers", parameter: "ε", grid: eps, build: redundant_levers },
         // 1 … 1e-12 as asked, and on to 1e-16 to see the runtime's rank decision change.
-        Family { name: "light coupler", parameter: "μ", grid: decades(0, -16, 2), build: light_coupler },
-        Family { name: "light differential", parameter: "μ", grid: decades(0, -16, 2), build: light_differential },
+        Family {
+            name: "light coupler",
+            parameter: "μ",
+            grid: decades(0, -16, 2),
+            build: light_coupler,
+        },
+        Family {
+            name: "light differential",
+            parameter: "μ",
+            grid: decades(0, -16, 2),
+            build: light_differential,
+        },
     ]
 }
 
@@ -795,7 +865,12 @@ fn evaluate(family: &Family, parameter: f64, at_switch: bool) -> ConditioningRow
         (f64::INFINITY, f64::INFINITY, 0.0, 0.0)
     } else {
         let g = gram(&dd.bt);
-        (squared_condition(&dd.bt), squared_condition(&unit_columns(&dd.bt)), smallest_pivot_ratio(&g, true), smallest_pivot_ratio(&g, false))
+        (
+            squared_condition(&dd.bt),
+            squared_condition(&unit_columns(&dd.bt)),
+            smallest_pivot_ratio(&g, true),
+            smallest_pivot_ratio(&g, false),
+        )
     };
 
     let single = prepare::<f64>(&problem, &all).expect("M is positive definite");
@@ -845,9 +920,11 @@ fn bisect_switch(build: fn(f64) -> Problem, mut full: f64, mut deficient: f64) -
 pub fn study() -> Vec<ConditioningRow> {
     let mut rows = Vec::new();
     for family in families() {
-        let grid: Vec<ConditioningRow> = family.grid.iter().map(|&p| evaluate(&family, p, false)).collect();
+        let grid: Vec<ConditioningRow> =
+            family.grid.iter().map(|&p| evaluate(&family, p, false)).collect();
         let full = |r: &ConditioningRow| r.auto.rank == Some(r.rows);
-        let switch = grid.windows(2).position(|w| full(&w[0]) && !full(&w[1]) && w[1].parameter > 0.0);
+        let switch =
+            grid.windows(2).position(|w| full(&w[0]) && !full(&w[1]) && w[1].parameter > 0.0);
         for (i, row) in grid.iter().enumerate() {
             rows.push(row.clone());
             if Some(i) == switch {
@@ -937,11 +1014,17 @@ pub fn markdown_table(rows: &[ConditioningRow]) -> String {
 }
 
 /// Largest `err / scale` over the rows where `f` gives `(err, scale)`.
-fn max_ratio<'a>(rows: impl Iterator<Item = &'a ConditioningRow>, f: impl Fn(&ConditioningRow) -> Option<(f64, f64)>) -> Option<(f64, &'a ConditioningRow)> {
-    rows.filter_map(|r| f(r).map(|(e, s)| (e / s, r))).filter(|(k, _)| k.is_finite()).fold(None, |best, (k, r)| match best {
-        Some((b, _)) if b >= k => best,
-        _ => Some((k, r)),
-    })
+fn max_ratio<'a>(
+    rows: impl Iterator<Item = &'a ConditioningRow>,
+    f: impl Fn(&ConditioningRow) -> Option<(f64, f64)>,
+) -> Option<(f64, &'a ConditioningRow)> {
+    rows.filter_map(|r| f(r).map(|(e, s)| (e / s, r))).filter(|(k, _)| k.is_finite()).fold(
+        None,
+        |best, (k, r)| match best {
+            Some((b, _)) if b >= k => best,
+            _ => Some((k, r)),
+        },
+    )
 }
 
 fn at(r: &ConditioningRow) -> String {
@@ -949,7 +1032,10 @@ fn at(r: &ConditioningRow) -> String {
 }
 
 /// `(lo, hi)` of `f` over `rows` (`None` if `f` gives nothing).
-fn range<'a>(rows: impl Iterator<Item = &'a ConditioningRow>, f: impl Fn(&ConditioningRow) -> Option<f64>) -> Option<(f64, f64)> {
+fn range<'a>(
+    rows: impl Iterator<Item = &'a ConditioningRow>,
+    f: impl Fn(&ConditioningRow) -> Option<f64>,
+) -> Option<(f64, f64)> {
     rows.filter_map(f).fold(None, |acc, x| match acc {
         None => Some((x, x)),
         Some((lo, hi)) => Some((lo.min(x), hi.max(x))),
@@ -959,27 +1045,38 @@ fn range<'a>(rows: impl Iterator<Item = &'a ConditioningRow>, f: impl Fn(&Condit
 /// Least-squares slope of `log error` against `log cond(Ĝ)` over the rows whose error is above
 /// round-off (`> 10 ε`) and not saturated (`< 0.1`): the `p` in "error ∝ cond(Ĝ)^p". `None`
 /// with fewer than three such rows or no spread in `cond(Ĝ)`.
-fn growth_exponent<'a>(rows: impl Iterator<Item = &'a ConditioningRow>, err: impl Fn(&ConditioningRow) -> Option<f64>) -> Option<f64> {
+fn growth_exponent<'a>(
+    rows: impl Iterator<Item = &'a ConditioningRow>,
+    err: impl Fn(&ConditioningRow) -> Option<f64>,
+) -> Option<f64> {
     let points: Vec<(f64, f64)> = rows
         .filter(|r| r.cond_g_scaled.is_finite() && !r.at_switch)
-        .filter_map(|r| err(r).filter(|&e| e > 10.0 * EPS && e < 0.1).map(|e| (r.cond_g_scaled.ln(), e.ln())))
+        .filter_map(|r| {
+            err(r).filter(|&e| e > 10.0 * EPS && e < 0.1).map(|e| (r.cond_g_scaled.ln(), e.ln()))
+        })
         .collect();
     if points.len() < 3 {
         return None;
     }
     let n = points.len() as f64;
-    let (mx, my) = (points.iter().map(|p| p.0).sum::<f64>() / n, points.iter().map(|p| p.1).sum::<f64>() / n);
+    let (mx, my) =
+        (points.iter().map(|p| p.0).sum::<f64>() / n, points.iter().map(|p| p.1).sum::<f64>() / n);
     let sxx: f64 = points.iter().map(|p| (p.0 - mx) * (p.0 - mx)).sum();
     let sxy: f64 = points.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
     (sxx > 1.0).then(|| sxy / sxx)
 }
 
 /// "(2.6) error ∝ cond(Ĝ)^0.98" or, when it stays at round-off, its largest value.
-fn growth_text(label: &str, rows: &[&ConditioningRow], err: impl Fn(&ConditioningRow) -> Option<f64> + Copy) -> String {
+fn growth_text(
+    label: &str,
+    rows: &[&ConditioningRow],
+    err: impl Fn(&ConditioningRow) -> Option<f64> + Copy,
+) -> String {
     match growth_exponent(rows.iter().copied(), err) {
         Some(p) => format!("{label} error ∝ cond(Ĝ)^{p:.2}"),
         None => {
-            let worst = range(rows.iter().copied().filter(|r| r.cond_g_scaled.is_finite()), err).map_or(f64::NAN, |(_, hi)| hi);
+            let worst = range(rows.iter().copied().filter(|r| r.cond_g_scaled.is_finite()), err)
+                .map_or(f64::NAN, |(_, hi)| hi);
             format!("{label} error stays at round-off (≤ {})", sci(worst))
         }
     }
@@ -988,8 +1085,12 @@ fn growth_text(label: &str, rows: &[&ConditioningRow], err: impl Fn(&Conditionin
 /// "δ from 1e-6 to 1e-8" for rows in grid order.
 fn span(rows: &[&ConditioningRow]) -> String {
     match (rows.first(), rows.last()) {
-        (Some(a), Some(b)) if a.parameter == b.parameter => format!("{} = {}", a.parameter_name, parameter_text(a)),
-        (Some(a), Some(b)) => format!("{} from {} to {}", a.parameter_name, parameter_text(a), parameter_text(b)),
+        (Some(a), Some(b)) if a.parameter == b.parameter => {
+            format!("{} = {}", a.parameter_name, parameter_text(a))
+        }
+        (Some(a), Some(b)) => {
+            format!("{} from {} to {}", a.parameter_name, parameter_text(a), parameter_text(b))
+        }
         _ => String::new(),
     }
 }
@@ -1015,7 +1116,10 @@ pub fn findings(rows: &[ConditioningRow]) -> String {
         );
     }
     // The input where a row scaling makes cond(G) most misleading while (2.6) stays accurate.
-    if let Some(r) = finite().filter(|r| r.err_26.is_some_and(|e| e < 1e3 * EPS)).max_by(|a, b| (a.cond_g / a.cond_g_scaled).total_cmp(&(b.cond_g / b.cond_g_scaled))) {
+    if let Some(r) = finite()
+        .filter(|r| r.err_26.is_some_and(|e| e < 1e3 * EPS))
+        .max_by(|a, b| (a.cond_g / a.cond_g_scaled).total_cmp(&(b.cond_g / b.cond_g_scaled)))
+    {
         let _ = write!(
             s,
             " — a scaling of rows costs it nothing: at {} cond(G) = {} but cond(Ĝ) = {}, error {}",
@@ -1025,7 +1129,8 @@ pub fn findings(rows: &[ConditioningRow]) -> String {
             r.err_26.map_or("—".into(), sci)
         );
     }
-    let lost: Vec<&ConditioningRow> = finite().filter(|r| !r.err_26.is_some_and(|e| e < 0.5)).collect();
+    let lost: Vec<&ConditioningRow> =
+        finite().filter(|r| !r.err_26.is_some_and(|e| e < 0.5)).collect();
     if let Some(r) = lost.iter().min_by(|a, b| a.cond_g_scaled.total_cmp(&b.cond_g_scaled)) {
         let _ = write!(
             s,
@@ -1050,7 +1155,8 @@ pub fn findings(rows: &[ConditioningRow]) -> String {
     let _ = writeln!(s, ".");
 
     // (2.4)
-    let _ = write!(s, "- (2.4), L B⁺c from a column-pivoted QR of B' (cutoff {B_RANK_TOL:.0e} on B): ");
+    let _ =
+        write!(s, "- (2.4), L B⁺c from a column-pivoted QR of B' (cutoff {B_RANK_TOL:.0e} on B): ");
     let full_24 = |r: &ConditioningRow| r.rank_24 == r.rows;
     if let (Some((k, _)), Some((k_hat, r_hat))) = (
         max_ratio(finite(), |r| full_24(r).then_some((r.err_24, r.cond_g.sqrt() * EPS))),
@@ -1063,7 +1169,13 @@ pub fn findings(rows: &[ConditioningRow]) -> String {
         );
     }
     if let Some(r) = finite().filter(|r| full_24(r)).max_by(|a, b| a.cond_g.total_cmp(&b.cond_g)) {
-        let _ = write!(s, "; it keeps full rank up to cond(G) = {} ({}, error {})", sci(r.cond_g), at(r), sci(r.err_24));
+        let _ = write!(
+            s,
+            "; it keeps full rank up to cond(G) = {} ({}, error {})",
+            sci(r.cond_g),
+            at(r),
+            sci(r.err_24)
+        );
     }
     if let Some(r) = finite().filter(|r| !full_24(r)).min_by(|a, b| a.cond_g.total_cmp(&b.cond_g)) {
         let _ = write!(
@@ -1090,7 +1202,8 @@ pub fn findings(rows: &[ConditioningRow]) -> String {
     for name in names {
         let fam: Vec<&ConditioningRow> = rows.iter().filter(|r| r.family == name).collect();
         let mut parts: Vec<String> = Vec::new();
-        let max_cond = fam.iter().map(|r| r.cond_g_scaled).filter(|c| c.is_finite()).fold(0.0, f64::max);
+        let max_cond =
+            fam.iter().map(|r| r.cond_g_scaled).filter(|c| c.is_finite()).fold(0.0, f64::max);
         parts.push(format!(
             "cond(Ĝ) up to {}: {}, {} (fits over the rows above round-off, (2.4) while it keeps full rank)",
             sci(max_cond),
@@ -1098,20 +1211,27 @@ pub fn findings(rows: &[ConditioningRow]) -> String {
             growth_text("(2.4)", &fam, |r| (r.rank_24 == r.rows).then_some(r.err_24))
         ));
         let is_full = |r: &ConditioningRow| r.auto.rank == Some(r.rows);
-        let full_ok: Vec<&ConditioningRow> = fam.iter().copied().filter(|r| is_full(r) && r.auto.error.is_none()).collect();
-        if let Some((k, r)) = max_ratio(full_ok.iter().copied(), |r| r.auto.rel_error.map(|e| (e, r.cond_g_scaled * EPS))) {
-            let worst = range(full_ok.iter().copied(), |r| r.auto.rel_error).map_or(0.0, |(_, hi)| hi);
+        let full_ok: Vec<&ConditioningRow> =
+            fam.iter().copied().filter(|r| is_full(r) && r.auto.error.is_none()).collect();
+        if let Some((k, r)) = max_ratio(full_ok.iter().copied(), |r| {
+            r.auto.rel_error.map(|e| (e, r.cond_g_scaled * EPS))
+        }) {
+            let worst =
+                range(full_ok.iter().copied(), |r| r.auto.rel_error).map_or(0.0, |(_, hi)| hi);
             parts.push(format!(
                 "the runtime, where it keeps full rank and returns, has error ≤ {k:.2}·cond(Ĝ)·ε (largest at {}), at most {}",
                 at(r),
                 sci(worst)
             ));
         }
-        let alarm: Vec<&ConditioningRow> = fam.iter().copied().filter(|r| is_full(r) && r.auto.error.is_some()).collect();
+        let alarm: Vec<&ConditioningRow> =
+            fam.iter().copied().filter(|r| is_full(r) && r.auto.error.is_some()).collect();
         if !alarm.is_empty() {
-            let residual = range(alarm.iter().copied(), |r| r.auto.residual_rel).map_or(f64::NAN, |(_, hi)| hi);
+            let residual = range(alarm.iter().copied(), |r| r.auto.residual_rel)
+                .map_or(f64::NAN, |(_, hi)| hi);
             let e26 = range(alarm.iter().copied(), |r| r.err_26).map_or(f64::NAN, |(_, hi)| hi);
-            let e24 = range(alarm.iter().copied(), |r| Some(r.err_24)).map_or(f64::NAN, |(_, hi)| hi);
+            let e24 =
+                range(alarm.iter().copied(), |r| Some(r.err_24)).map_or(f64::NAN, |(_, hi)| hi);
             parts.push(format!(
                 "with full rank decided it still reports the constraints inconsistent for {} (consistency residual (backward error) up to {}), though they are consistent and (2.6) on the same G is accurate to {}, (2.4) to {}: the residual of a backward-stable solve is about ε·|G||λ|, which can exceed ε·|c| by up to cond(G)",
                 span(&alarm),
@@ -1147,8 +1267,11 @@ pub fn findings(rows: &[ConditioningRow]) -> String {
             );
             // Pivot ratios ∝ parameter^k: k from the last two grid rows above the switch, to
             // predict where each reaches the tolerance.
-            let above: Vec<&ConditioningRow> =
-                fam.iter().copied().filter(|r| !r.at_switch && r.parameter > hi.parameter && r.pivot_ratio > 0.0).collect();
+            let above: Vec<&ConditioningRow> = fam
+                .iter()
+                .copied()
+                .filter(|r| !r.at_switch && r.parameter > hi.parameter && r.pivot_ratio > 0.0)
+                .collect();
             if let [.., p, q] = above[..] {
                 let predict = |ratio: fn(&ConditioningRow) -> f64| {
                     let k = (ratio(q) / ratio(p)).ln() / (q.parameter / p.parameter).ln();
@@ -1166,14 +1289,21 @@ pub fn findings(rows: &[ConditioningRow]) -> String {
         } else if fam.iter().all(|r| is_full(r) || r.exactly_redundant) {
             parts.push("it keeps full rank on the whole grid".into());
         }
-        let below: Vec<&ConditioningRow> = fam.iter().copied().filter(|r| r.auto.rank.is_some_and(|k| k < r.rows) && !r.exactly_redundant).collect();
-        let inconsistent: Vec<&ConditioningRow> = below.iter().copied().filter(|r| r.auto.error.is_some()).collect();
+        let below: Vec<&ConditioningRow> = fam
+            .iter()
+            .copied()
+            .filter(|r| r.auto.rank.is_some_and(|k| k < r.rows) && !r.exactly_redundant)
+            .collect();
+        let inconsistent: Vec<&ConditioningRow> =
+            below.iter().copied().filter(|r| r.auto.error.is_some()).collect();
         if let Some((_, worst)) = range(inconsistent.iter().copied(), |r| r.auto.residual_rel) {
             parts.push(format!("below the switch it reports the constraints inconsistent (consistency residual (backward error) up to {}) for {}", sci(worst), span(&inconsistent)));
         }
-        let silent: Vec<&ConditioningRow> = below.iter().copied().filter(|r| r.auto.error.is_none()).collect();
+        let silent: Vec<&ConditioningRow> =
+            below.iter().copied().filter(|r| r.auto.error.is_none()).collect();
         if let Some((lo, hi)) = range(silent.iter().copied(), |r| r.auto.rel_error) {
-            let residual = range(silent.iter().copied(), |r| r.auto.residual_rel).map_or(f64::NAN, |(_, hi)| hi);
+            let residual = range(silent.iter().copied(), |r| r.auto.residual_rel)
+                .map_or(f64::NAN, |(_, hi)| hi);
             parts.push(format!(
                 "it returns the rank-deficient reaction without an error for {} (consistency residual (backward error) ≤ {}), with error {} … {} against the exact reaction",
                 span(&silent),
@@ -1191,7 +1321,11 @@ pub fn findings(rows: &[ConditioningRow]) -> String {
                 red.auto.residual_rel.map_or("—".into(), sci)
             );
             // How far the exact reaction at the smallest ε > 0 is from the redundant one.
-            if let Some(small) = fam.iter().filter(|r| r.parameter > 0.0).min_by(|a, b| a.parameter.total_cmp(&b.parameter)) {
+            if let Some(small) = fam
+                .iter()
+                .filter(|r| r.parameter > 0.0)
+                .min_by(|a, b| a.parameter.total_cmp(&b.parameter))
+            {
                 let _ = write!(
                     text,
                     "; the exact reaction at {} = {} differs from it by {} (relative): the perturbed row is a constraint of its own however small {} is",
@@ -1207,7 +1341,8 @@ pub fn findings(rows: &[ConditioningRow]) -> String {
     }
 
     // The reference.
-    if let Some(worst) = rows.iter().max_by(|a, b| a.reference_check.total_cmp(&b.reference_check)) {
+    if let Some(worst) = rows.iter().max_by(|a, b| a.reference_check.total_cmp(&b.reference_check))
+    {
         let _ = writeln!(
             s,
             "- Reference: (2.6) and (2.4) in double-double agree to {} or better (worst at {}, cond(G) = {}, i.e. about cond(G)·{:.0e}); smaller differences of the f64 formulas from it are not resolved there.",
@@ -1245,7 +1380,8 @@ mod tests {
         let fb = FourBar::PARALLELOGRAM;
         let a = fb.jacobian(TH);
         for j in 0..3 {
-            let (p, m) = (fb.closure(shifted(TH, unit(j), H)), fb.closure(shifted(TH, unit(j), -H)));
+            let (p, m) =
+                (fb.closure(shifted(TH, unit(j), H)), fb.closure(shifted(TH, unit(j), -H)));
             for i in 0..2 {
                 assert!((a[(i, j)] - (p[i] - m[i]) / (2.0 * H)).abs() < 1e-8, "A[{i},{j}]");
             }
@@ -1267,12 +1403,16 @@ mod tests {
         let m = fb.mass_matrix(TH);
         assert!((0.5 * w.dot(&(&m * &w)) - fb.kinetic_energy(TH, W)).abs() < 1e-13);
         // F = −∂V/∂θ + ∂T/∂θ − Ṁ θ̇, by central differences.
-        let m_dot = (fb.mass_matrix(shifted(TH, W, H)) - fb.mass_matrix(shifted(TH, W, -H))) / (2.0 * H);
+        let m_dot =
+            (fb.mass_matrix(shifted(TH, W, H)) - fb.mass_matrix(shifted(TH, W, -H))) / (2.0 * H);
         let m_dot_w = m_dot * &w;
         let f = fb.force(TH, W);
         for i in 0..3 {
-            let d = |g: &dyn Fn([f64; 3]) -> f64| (g(shifted(TH, unit(i), H)) - g(shifted(TH, unit(i), -H))) / (2.0 * H);
-            let expected = -d(&|th| fb.potential(th)) + d(&|th| fb.kinetic_energy(th, W)) - m_dot_w[i];
+            let d = |g: &dyn Fn([f64; 3]) -> f64| {
+                (g(shifted(TH, unit(i), H)) - g(shifted(TH, unit(i), -H))) / (2.0 * H)
+            };
+            let expected =
+                -d(&|th| fb.potential(th)) + d(&|th| fb.kinetic_energy(th, W)) - m_dot_w[i];
             assert!((f[i] - expected).abs() < 1e-6, "F[{i}] = {} vs {expected}", f[i]);
         }
     }
@@ -1302,7 +1442,11 @@ mod tests {
         // A rotated diag(2, 1e-20) in double-double: the small one to high relative accuracy.
         // (3/5, 4/5) formed in double-double, so that c² + s² = 1 to about 1e-32.
         let (c, s) = (Dd::from(3.0) / 5.0, Dd::from(4.0) / 5.0);
-        let x = DMatrix::from_row_slice(2, 2, &[Dd::from(2.0) * c, Dd::from(-2.0) * s, Dd::from(1e-20) * s, Dd::from(1e-20) * c]);
+        let x = DMatrix::from_row_slice(
+            2,
+            2,
+            &[Dd::from(2.0) * c, Dd::from(-2.0) * s, Dd::from(1e-20) * s, Dd::from(1e-20) * c],
+        );
         let sv = singular_values(x);
         let (big, small) = if sv[0] > sv[1] { (sv[0], sv[1]) } else { (sv[1], sv[0]) };
         assert!(((big - 2.0).to_f64()).abs() < 1e-30);

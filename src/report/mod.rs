@@ -1,4 +1,4 @@
 //! Figures and other report output of `mechgen paper`.
-pub mod plot;
-pub mod double_double;
 pub mod conditioning;
+pub mod double_double;
+pub mod plot;

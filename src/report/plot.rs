@@ -66,29 +66,17 @@ pub struct Series {
 impl Series {
     /// A series drawn as a line.
     pub fn line(name: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
-        Series {
-            name: name.into(),
-            points,
-            style: SeriesStyle::Line,
-        }
+        Series { name: name.into(), points, style: SeriesStyle::Line }
     }
 
     /// A series drawn as dots.
     pub fn points(name: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
-        Series {
-            name: name.into(),
-            points,
-            style: SeriesStyle::Points,
-        }
+        Series { name: name.into(), points, style: SeriesStyle::Points }
     }
 
     /// A series drawn as a line with a dot at every point.
     pub fn line_points(name: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
-        Series {
-            name: name.into(),
-            points,
-            style: SeriesStyle::LinePoints,
-        }
+        Series { name: name.into(), points, style: SeriesStyle::LinePoints }
     }
 }
 
@@ -404,11 +392,8 @@ fn tick_label(v: f64, step: f64) -> String {
         // 1.50e3 -> 1.5e3, 2.00e-4 -> 2e-4
         return match s.split_once('e') {
             Some((m, e)) => {
-                let m = if m.contains('.') {
-                    m.trim_end_matches('0').trim_end_matches('.')
-                } else {
-                    m
-                };
+                let m =
+                    if m.contains('.') { m.trim_end_matches('0').trim_end_matches('.') } else { m };
                 let m = match m.strip_prefix('-') {
                     Some(rest) => format!("\u{2212}{rest}"),
                     None => m.to_string(),
@@ -425,11 +410,8 @@ fn tick_label(v: f64, step: f64) -> String {
         3
     };
     let s = format!("{v:.decimals$}");
-    let s = if s.contains('.') {
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
-    } else {
-        s
-    };
+    let s =
+        if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s };
     match s.strip_prefix('-') {
         Some("0") => "0".to_string(),
         // A typographic minus sign (U+2212), as in printed figures.
@@ -455,7 +437,11 @@ fn draw_panels<DB: DrawingBackend>(
 
 /// Tick labels of an axis: decimals enough to tell the ticks of a linear axis apart; on a
 /// logarithmic axis the ticks are powers of ten, each labelled on its own.
-fn tick_formatter(scale: Scale, (lo, hi): (f64, f64), n_ticks: usize) -> Box<dyn Fn(&f64) -> String> {
+fn tick_formatter(
+    scale: Scale,
+    (lo, hi): (f64, f64),
+    n_ticks: usize,
+) -> Box<dyn Fn(&f64) -> String> {
     match scale {
         Scale::Linear => {
             let step = nice_step((hi - lo) / n_ticks as f64);
@@ -492,11 +478,7 @@ fn draw<DB: DrawingBackend>(
     let ((x0, x1), (y0, y1)) = (xr, yr);
 
     let mut builder = ChartBuilder::on(root);
-    builder
-        .margin_top(12)
-        .margin_right(30)
-        .margin_left(12)
-        .margin_bottom(8);
+    builder.margin_top(12).margin_right(30).margin_left(12).margin_bottom(8);
     if !fig.title.is_empty() {
         builder.caption(&fig.title, title_font);
     }
@@ -507,10 +489,18 @@ fn draw<DB: DrawingBackend>(
     let log = |(lo, hi): (f64, f64)| (lo * (1.0 - 1e-9)..hi * (1.0 + 1e-9)).log_scale();
     // One coordinate type per combination of scales; the drawing is the same for all.
     match (fig.x_scale, fig.y_scale) {
-        (Scale::Linear, Scale::Linear) => draw_chart(fig, builder.build_cartesian_2d(x0..x1, y0..y1)?, xr, yr),
-        (Scale::Log, Scale::Linear) => draw_chart(fig, builder.build_cartesian_2d(log(xr), y0..y1)?, xr, yr),
-        (Scale::Linear, Scale::Log) => draw_chart(fig, builder.build_cartesian_2d(x0..x1, log(yr))?, xr, yr),
-        (Scale::Log, Scale::Log) => draw_chart(fig, builder.build_cartesian_2d(log(xr), log(yr))?, xr, yr),
+        (Scale::Linear, Scale::Linear) => {
+            draw_chart(fig, builder.build_cartesian_2d(x0..x1, y0..y1)?, xr, yr)
+        }
+        (Scale::Log, Scale::Linear) => {
+            draw_chart(fig, builder.build_cartesian_2d(log(xr), y0..y1)?, xr, yr)
+        }
+        (Scale::Linear, Scale::Log) => {
+            draw_chart(fig, builder.build_cartesian_2d(x0..x1, log(yr))?, xr, yr)
+        }
+        (Scale::Log, Scale::Log) => {
+            draw_chart(fig, builder.build_cartesian_2d(log(xr), log(yr))?, xr, yr)
+        }
     }
 }
 
@@ -589,9 +579,7 @@ where
                 let (singles, runs): (Vec<_>, Vec<_>) =
                     runs.into_iter().partition(|r| r.len() == 1);
                 chart.draw_series(
-                    singles
-                        .into_iter()
-                        .map(move |r| Circle::new(r[0], 2, color.filled())),
+                    singles.into_iter().map(move |r| Circle::new(r[0], 2, color.filled())),
                 )?;
                 let style = color.stroke_width(2);
                 chart
@@ -710,16 +698,11 @@ mod tests {
             series: vec![
                 Series::line(
                     "ω₁",
-                    (0..=n)
-                        .map(|i| (t(i), (t(i) * 1.3).sin() * (-0.1 * t(i)).exp()))
-                        .collect(),
+                    (0..=n).map(|i| (t(i), (t(i) * 1.3).sin() * (-0.1 * t(i)).exp())).collect(),
                 ),
                 Series::points(
                     "ρ₁·R₁",
-                    (0..=n)
-                        .step_by(20)
-                        .map(|i| (t(i), 0.5 * (t(i) * 0.7).cos()))
-                        .collect(),
+                    (0..=n).step_by(20).map(|i| (t(i), 0.5 * (t(i) * 0.7).cos())).collect(),
                 ),
             ],
             hlines: vec![0.0],
@@ -734,9 +717,7 @@ mod tests {
         assert_eq!(&bytes[12..16], b"IHDR");
         let w = u32::from_be_bytes(bytes[16..20].try_into().unwrap());
         let h = u32::from_be_bytes(bytes[20..24].try_into().unwrap());
-        let mut reader = png::Decoder::new(io::Cursor::new(bytes))
-            .read_info()
-            .unwrap();
+        let mut reader = png::Decoder::new(io::Cursor::new(bytes)).read_info().unwrap();
         let mut buf = vec![0; reader.output_buffer_size().unwrap()];
         let info = reader.next_frame(&mut buf).unwrap();
         assert_eq!((info.width, info.height), (w, h));
@@ -750,28 +731,13 @@ mod tests {
         let dir = TempDir::new("full");
         let fig = sample();
         write_figure(&fig, &dir.0, "fig1").unwrap();
-        assert_eq!(
-            names(&dir.0),
-            ["fig1.png", "fig1.svg"],
-            "no temporary files left"
-        );
+        assert_eq!(names(&dir.0), ["fig1.png", "fig1.svg"], "no temporary files left");
 
         let svg = fs::read_to_string(dir.0.join("fig1.svg")).unwrap();
         assert!(svg.starts_with("<svg"));
         assert!(svg.trim_end().ends_with("</svg>"));
-        for text in [
-            &fig.title,
-            &fig.x_label,
-            &fig.y_label,
-            "ω₁",
-            "ρ₁·R₁",
-            "A",
-            "B",
-        ] {
-            assert!(
-                svg.contains(&format!(">\n{text}\n</text>")),
-                "SVG lacks text {text:?}"
-            );
+        for text in [&fig.title, &fig.x_label, &fig.y_label, "ω₁", "ρ₁·R₁", "A", "B"] {
+            assert!(svg.contains(&format!(">\n{text}\n</text>")), "SVG lacks text {text:?}");
         }
         assert!(svg.contains("font-family=\"DejaVu Sans, sans-serif\""));
 
@@ -782,11 +748,7 @@ mod tests {
         let non_white = px.iter().filter(|p| **p != [255, 255, 255]).count();
         assert!(non_white > 5_000, "only {non_white} non-background pixels");
         let distinct: std::collections::HashSet<_> = px.iter().collect();
-        assert!(
-            distinct.len() > 50,
-            "only {} distinct colours",
-            distinct.len()
-        );
+        assert!(distinct.len() > 50, "only {} distinct colours", distinct.len());
         // Both series colours are present.
         for c in [series_color(0), series_color(1)] {
             assert!(px.contains(&[c.0, c.1, c.2]), "series colour {c:?} missing");
@@ -799,10 +761,7 @@ mod tests {
                 p[0] < 100 && p[1] < 100 && p[2] < 100
             })
             .count();
-        assert!(
-            title_band > 300,
-            "title not rendered ({title_band} dark pixels)"
-        );
+        assert!(title_band > 300, "title not rendered ({title_band} dark pixels)");
     }
 
     #[test]
@@ -816,13 +775,7 @@ mod tests {
                 Series::line("empty", vec![]),
                 Series::line(
                     "gaps",
-                    vec![
-                        (0.0, 1.0),
-                        (f64::NAN, 2.0),
-                        (1.0, f64::INFINITY),
-                        (2.0, 1.0),
-                        (3.0, 1.0),
-                    ],
+                    vec![(0.0, 1.0), (f64::NAN, 2.0), (1.0, f64::INFINITY), (2.0, 1.0), (3.0, 1.0)],
                 ),
                 Series::points("nan only", vec![(f64::NAN, f64::NAN)]),
             ],
@@ -840,10 +793,8 @@ mod tests {
         one.series.push(Series::points("p", vec![(2.0, -3.0)]));
         write_figure(&one, &dir.0, "one").unwrap();
         let mut flat = Figure::new("constant", "x", "y");
-        flat.series
-            .push(Series::line("c", vec![(0.0, 0.0), (1.0, 0.0)]));
-        flat.series
-            .push(Series::line("d", vec![(5.0, 1e300), (5.0, 1e300)]));
+        flat.series.push(Series::line("c", vec![(0.0, 0.0), (1.0, 0.0)]));
+        flat.series.push(Series::line("d", vec![(5.0, 1e300), (5.0, 1e300)]));
         write_figure(&flat, &dir.0, "flat").unwrap();
         assert_eq!(
             names(&dir.0),
@@ -863,10 +814,7 @@ mod tests {
     #[test]
     fn ranges_have_margins_and_skip_non_finite() {
         let mut fig = Figure::new("", "", "");
-        fig.series.push(Series::line(
-            "a",
-            vec![(0.0, 10.0), (f64::NAN, 1e9), (10.0, 20.0)],
-        ));
+        fig.series.push(Series::line("a", vec![(0.0, 10.0), (f64::NAN, 1e9), (10.0, 20.0)]));
         let ((x0, x1), (y0, y1)) = ranges(&fig);
         assert!((x0 + 0.5).abs() < 1e-12 && (x1 - 10.5).abs() < 1e-12);
         assert!((y0 - 9.5).abs() < 1e-12 && (y1 - 20.5).abs() < 1e-12);
@@ -900,7 +848,10 @@ mod tests {
         assert!(a < 1e-3 && b > 1e-3);
         assert_eq!(log_range(None), (1.0, 10.0));
         let mut fig = Figure::new("", "", "").log_log();
-        fig.series.push(Series::line_points("a", vec![(0.0, 1.0), (1e-3, 5e-9), (2e-2, -1.0), (0.5, 2e-4)]));
+        fig.series.push(Series::line_points(
+            "a",
+            vec![(0.0, 1.0), (1e-3, 5e-9), (2e-2, -1.0), (0.5, 2e-4)],
+        ));
         let ((x0, x1), (y0, y1)) = ranges(&fig);
         assert_eq!((x0, x1), (1e-4, 1.0));
         assert_eq!((y0, y1), (1e-9, 1e-3));
@@ -922,13 +873,17 @@ mod tests {
         let dir = TempDir::new("log");
         let mut wp = Figure::new("work-precision", "wall time, s", "error").log_log();
         for (k, name) in ["dopri5", "dop853"].iter().enumerate() {
-            let pts = (0..6).map(|i| (1e-4 * 2f64.powi(i + k as i32), 10f64.powi(-2 - 2 * i))).collect();
+            let pts =
+                (0..6).map(|i| (1e-4 * 2f64.powi(i + k as i32), 10f64.powi(-2 - 2 * i))).collect();
             wp.series.push(Series::line_points(*name, pts));
         }
         write_figure(&wp, &dir.0, "wp").unwrap();
         let svg = fs::read_to_string(dir.0.join("wp.svg")).unwrap();
         // The legend, and decade ticks such as 1e-11 (every other decade over 12 of them).
-        assert!(svg.contains("dopri5") && svg.contains(">\n1e-11\n</text>"), "legend and decade ticks");
+        assert!(
+            svg.contains("dopri5") && svg.contains(">\n1e-11\n</text>"),
+            "legend and decade ticks"
+        );
         let mut drift = Figure::new("drift", "t", "residual").log_y();
         drift.series.push(Series::line("position", vec![(0.0, 0.0), (1.0, 1e-12), (2.0, 1e-10)]));
         write_panels(&[wp.clone(), drift], &dir.0, "two").unwrap();
@@ -962,12 +917,23 @@ mod tests {
         let victim = dir.0.join("victim");
         fs::write(&victim, "keep\n").unwrap();
         for n in 0..64 {
-            std::os::unix::fs::symlink(&victim, dir.0.join(format!(".REPORT.md.tmp-{}-{n}", std::process::id()))).unwrap();
+            std::os::unix::fs::symlink(
+                &victim,
+                dir.0.join(format!(".REPORT.md.tmp-{}-{n}", std::process::id())),
+            )
+            .unwrap();
         }
         write_atomic(&dir.0, "REPORT.md", b"new\n").unwrap();
-        assert!(fs::symlink_metadata(dir.0.join("REPORT.md")).unwrap().file_type().is_symlink(), "the link stays");
+        assert!(
+            fs::symlink_metadata(dir.0.join("REPORT.md")).unwrap().file_type().is_symlink(),
+            "the link stays"
+        );
         assert_eq!(fs::read_to_string(&elsewhere).unwrap(), "new\n", "its target is written");
-        assert_eq!(fs::read_to_string(&victim).unwrap(), "keep\n", "nothing written through a planted link");
+        assert_eq!(
+            fs::read_to_string(&victim).unwrap(),
+            "keep\n",
+            "nothing written through a planted link"
+        );
         assert_eq!(names(&dir.0).len(), 67, "no temporary file left");
     }
 

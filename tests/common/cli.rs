@@ -17,7 +17,11 @@ pub fn stderr(o: &Output) -> String {
 
 /// A fresh directory per test (tests run in parallel), named after the test binary.
 pub fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("mechgen-{}-{}-{name}", env!("CARGO_CRATE_NAME"), std::process::id()));
+    let d = std::env::temp_dir().join(format!(
+        "mechgen-{}-{}-{name}",
+        env!("CARGO_CRATE_NAME"),
+        std::process::id()
+    ));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
@@ -25,8 +29,10 @@ pub fn tmpdir(name: &str) -> PathBuf {
 
 /// The file names in `dir`, sorted.
 pub fn entries(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> =
-        std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
     v.sort();
     v
 }

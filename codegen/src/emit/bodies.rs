@@ -46,7 +46,12 @@ struct ModeArms {
 }
 
 /// The method bodies, and the operations per call in them (for reports).
-pub(super) fn method_bodies(model: &ModelDef, modes: &[ModeRows], decisions: &[Option<RankDecision>], call: &Emitter) -> (MethodBodies, usize) {
+pub(super) fn method_bodies(
+    model: &ModelDef,
+    modes: &[ModeRows],
+    decisions: &[Option<RankDecision>],
+    call: &Emitter,
+) -> (MethodBodies, usize) {
     let mut w = BodyWriter { call, ops: 0 };
     let rates = w.vector(quote!(qdot), &model.rates);
     let force = w.vector(quote!(f), &model.force);
@@ -56,7 +61,8 @@ pub(super) fn method_bodies(model: &ModelDef, modes: &[ModeRows], decisions: &[O
     let arms = mode_arms(&mut w, modes, decisions);
     let gaps = gaps_body(&mut w, model);
     let events = w.vector(quote!(e), &model.events.iter().map(|e| e.expr).collect::<Vec<_>>());
-    let invariants = w.vector(quote!(out), &model.invariants.iter().map(|i| i.expr).collect::<Vec<_>>());
+    let invariants =
+        w.vector(quote!(out), &model.invariants.iter().map(|i| i.expr).collect::<Vec<_>>());
     let bodies = MethodBodies {
         rates,
         mass,
@@ -73,7 +79,10 @@ pub(super) fn method_bodies(model: &ModelDef, modes: &[ModeRows], decisions: &[O
         invariants,
         initial_coordinates: initial_coordinates_body(call, model),
         initial_velocities,
-        reduced_accel: modes.iter().any(|m| m.reduced.is_some()).then(|| mode_match(&arms.reduced_accel)),
+        reduced_accel: modes
+            .iter()
+            .any(|m| m.reduced.is_some())
+            .then(|| mode_match(&arms.reduced_accel)),
     };
     (bodies, w.ops)
 }
@@ -88,7 +97,11 @@ fn mode_match(arms: &[TokenStream]) -> TokenStream {
 }
 
 /// Each arm stores the mode's rows and evaluates to how many it stored.
-fn mode_arms(w: &mut BodyWriter, modes: &[ModeRows], decisions: &[Option<RankDecision>]) -> ModeArms {
+fn mode_arms(
+    w: &mut BodyWriter,
+    modes: &[ModeRows],
+    decisions: &[Option<RankDecision>],
+) -> ModeArms {
     let mut arms = ModeArms::default();
     for (mode, m) in modes.iter().enumerate() {
         let k = idx(mode);
@@ -212,7 +225,9 @@ fn reduced_arm(w: &mut BodyWriter, m: &ModeRows, decision: Option<&RankDecision>
 /// orders all `rows`.
 fn expected_decision(rows: usize, decision: Option<&RankDecision>) -> Option<(&[usize], usize)> {
     match decision {
-        Some(RankDecision { rank, order: Some(order) }) if order.len() == rows && *rank <= rows => Some((order, *rank)),
+        Some(RankDecision { rank, order: Some(order) }) if order.len() == rows && *rank <= rows => {
+            Some((order, *rank))
+        }
         _ => None,
     }
 }
@@ -245,10 +260,13 @@ fn gaps_body(w: &mut BodyWriter, model: &ModelDef) -> TokenStream {
     }
     let with_gap: Vec<NodeId> = model.contacts.iter().filter_map(|c| c.gap).collect();
     let dense = w.vector(quote!(gap), &with_gap);
-    let scatter = model.contacts.iter().enumerate().filter(|(_, c)| c.gap.is_some()).enumerate().map(|(k, (i, _))| {
-        let (k, i) = (idx(k), idx(i));
-        quote!(g[#i] = gap[#k];)
-    });
+    let scatter =
+        model.contacts.iter().enumerate().filter(|(_, c)| c.gap.is_some()).enumerate().map(
+            |(k, (i, _))| {
+                let (k, i) = (idx(k), idx(i));
+                quote!(g[#i] = gap[#k];)
+            },
+        );
     let ng = idx(with_gap.len());
     quote! { let mut gap = [0.0f64; #ng]; #dense #no_gap #(#scatter)* }
 }

@@ -67,7 +67,10 @@ impl ParamProducts {
 
     /// `(slot, coef, factors)` of every part, in slot order.
     pub(super) fn slots(&self) -> impl Iterator<Item = (usize, f64, &[NodeId])> {
-        self.order.iter().enumerate().map(|(j, (coef, factors))| (self.first + j, *coef, factors.as_slice()))
+        self.order
+            .iter()
+            .enumerate()
+            .map(|(j, (coef, factors))| (self.first + j, *coef, factors.as_slice()))
     }
 
     /// The slot of `coef · Π factors`, which replaces `multiplications` per call.
@@ -261,14 +264,23 @@ impl Emitter<'_> {
     }
 
     /// `Σ cᵢ·xᵢ + c₀` with signs folded into `+`/`-`, so that `a + -2 * b` reads `a - 2 * b`.
-    fn sum(&self, terms: &[(u64, NodeId)], c0: u64, names: &HashMap<NodeId, Ident>) -> (TokenStream, Prec) {
+    fn sum(
+        &self,
+        terms: &[(u64, NodeId)],
+        c0: u64,
+        names: &HashMap<NodeId, Ident>,
+    ) -> (TokenStream, Prec) {
         // An inlined product term merges its coefficient with the term's.
         let mut products: Vec<(f64, Vec<NodeId>)> = terms
             .iter()
             .map(|&(c, x)| {
                 let c = f64::from_bits(c);
                 match self.g.node(x) {
-                    Node::Mul(c1, fs) if !names.contains_key(&x) && !self.hoisted.contains_key(&x) => (c * f64::from_bits(*c1), fs.to_vec()),
+                    Node::Mul(c1, fs)
+                        if !names.contains_key(&x) && !self.hoisted.contains_key(&x) =>
+                    {
+                        (c * f64::from_bits(*c1), fs.to_vec())
+                    }
                     _ => (c, vec![x]),
                 }
             })
@@ -293,19 +305,43 @@ impl Emitter<'_> {
     /// The factors every product of a sum without a constant term shares, in the order of the
     /// first; none that is parameter-only (they go to `self.k`, [`ParamProducts`]) or that
     /// [`product`](Self::product) writes as a denominator.
-    fn common_factors(&self, products: &[(f64, Vec<NodeId>)], c0: u64, names: &HashMap<NodeId, Ident>) -> Vec<NodeId> {
+    fn common_factors(
+        &self,
+        products: &[(f64, Vec<NodeId>)],
+        c0: u64,
+        names: &HashMap<NodeId, Ident>,
+    ) -> Vec<NodeId> {
         if f64::from_bits(c0) != 0.0 || products.len() < 2 {
             return Vec::new();
         }
-        let denominator = |f: NodeId| matches!(self.g.node(f), Node::Pow(_, k) if *k < 0) && !names.contains_key(&f) && !self.hoisted.contains_key(&f);
+        let denominator = |f: NodeId| {
+            matches!(self.g.node(f), Node::Pow(_, k) if *k < 0)
+                && !names.contains_key(&f)
+                && !self.hoisted.contains_key(&f)
+        };
         let eligible = |f: NodeId| !self.g.depends(f).params_only() && !denominator(f);
-        products[0].1.iter().copied().filter(|&f| eligible(f) && products[1..].iter().all(|(_, fs)| fs.contains(&f))).collect()
+        products[0]
+            .1
+            .iter()
+            .copied()
+            .filter(|&f| eligible(f) && products[1..].iter().all(|(_, fs)| fs.contains(&f)))
+            .collect()
     }
 
     /// `Σ cᵢ · Π factorsᵢ + c₀` with signs folded into `+`/`-`, so that `a + -2 * b` reads
     /// `a - 2 * b`.
-    fn sum_of_products(&self, products: &[(f64, Vec<NodeId>)], c0: u64, names: &HashMap<NodeId, Ident>) -> (TokenStream, Prec) {
-        let mut terms: Vec<(bool, TokenStream)> = products.iter().map(|(coef, factors)| (*coef < 0.0, wrap(self.product(coef.abs(), factors, names), Prec::Product))).collect();
+    fn sum_of_products(
+        &self,
+        products: &[(f64, Vec<NodeId>)],
+        c0: u64,
+        names: &HashMap<NodeId, Ident>,
+    ) -> (TokenStream, Prec) {
+        let mut terms: Vec<(bool, TokenStream)> = products
+            .iter()
+            .map(|(coef, factors)| {
+                (*coef < 0.0, wrap(self.product(coef.abs(), factors, names), Prec::Product))
+            })
+            .collect();
         let c0 = f64::from_bits(c0);
         if c0 != 0.0 {
             terms.push((c0 < 0.0, lit(c0.abs())));
@@ -321,10 +357,16 @@ impl Emitter<'_> {
     /// `coef · Π factors` with negative powers as a denominator; `coef ≥ 0`. In a per-call
     /// function, two or more parameter-only multiplicands (the coefficient counts as one) become
     /// one slot of `self.k` ([`ParamProducts`]).
-    fn product(&self, coef: f64, factors: &[NodeId], names: &HashMap<NodeId, Ident>) -> (TokenStream, Prec) {
+    fn product(
+        &self,
+        coef: f64,
+        factors: &[NodeId],
+        names: &HashMap<NodeId, Ident>,
+    ) -> (TokenStream, Prec) {
         let mut num: Vec<(TokenStream, Prec)> = Vec::new();
         let mut den: Vec<(TokenStream, Prec)> = Vec::new();
-        let (params, rest): (Vec<NodeId>, Vec<NodeId>) = factors.iter().partition(|&&f| self.g.depends(f).params_only());
+        let (params, rest): (Vec<NodeId>, Vec<NodeId>) =
+            factors.iter().partition(|&&f| self.g.depends(f).params_only());
         let multiplicands = params.len() + usize::from(coef != 1.0);
         let factors = match self.products {
             Some(products) if multiplicands >= 2 && !rest.is_empty() => {
@@ -341,10 +383,16 @@ impl Emitter<'_> {
         };
         for &f in &factors {
             match self.g.node(f) {
-                Node::Pow(x, k) if *k < 0 && !names.contains_key(&f) && !self.hoisted.contains_key(&f) => {
+                Node::Pow(x, k)
+                    if *k < 0 && !names.contains_key(&f) && !self.hoisted.contains_key(&f) =>
+                {
                     let base = wrap(self.expr(*x, names), Prec::Atom);
                     let m = Literal::i32_unsuffixed(-k);
-                    den.push(if *k == -1 { (base, Prec::Atom) } else { (quote!(#base.powi(#m)), Prec::Atom) });
+                    den.push(if *k == -1 {
+                        (base, Prec::Atom)
+                    } else {
+                        (quote!(#base.powi(#m)), Prec::Atom)
+                    });
                 }
                 _ => num.push(self.expr(f, names)),
             }
@@ -370,7 +418,8 @@ const MAX_CHAIN: usize = 64;
 /// first, when negative, is written `-a`. Linear in the number of tokens.
 fn join_terms(items: Vec<(bool, TokenStream)>) -> TokenStream {
     if items.len() > MAX_CHAIN {
-        let groups: Vec<(bool, TokenStream)> = chunks(items).into_iter().map(|g| (false, group(join_terms(g)))).collect();
+        let groups: Vec<(bool, TokenStream)> =
+            chunks(items).into_iter().map(|g| (false, group(join_terms(g)))).collect();
         return join_terms(groups);
     }
     let mut out = TokenStream::new();
@@ -389,7 +438,8 @@ fn join_terms(items: Vec<(bool, TokenStream)>) -> TokenStream {
 /// `a * b * c` of a non-empty list of factors (grouped beyond [`MAX_CHAIN`], as sums are).
 fn join_product(items: Vec<(TokenStream, Prec)>) -> (TokenStream, Prec) {
     if items.len() > MAX_CHAIN {
-        let groups = chunks(items).into_iter().map(|g| (group(join_product(g).0), Prec::Atom)).collect();
+        let groups =
+            chunks(items).into_iter().map(|g| (group(join_product(g).0), Prec::Atom)).collect();
         return join_product(groups);
     }
     let n = items.len();

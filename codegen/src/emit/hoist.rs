@@ -91,10 +91,21 @@ pub(super) fn hoist(g: &Graph, roots: &[NodeId]) -> Hoisted {
 
 /// `fn refresh(&mut self)`, which computes the hoisted values from `self.p`, then the
 /// parameter-only parts of per-call products from them.
-pub(super) fn refresh_fn(g: &Graph, params: &[Ident], hoisted: &Hoisted, products: &ParamProducts) -> TokenStream {
+pub(super) fn refresh_fn(
+    g: &Graph,
+    params: &[Ident],
+    hoisted: &Hoisted,
+    products: &ParamProducts,
+) -> TokenStream {
     // Inside `refresh` nothing is hoisted yet: its expressions are written out in full.
     let nothing_hoisted = HashMap::new();
-    let emitter = Emitter { g, params, hoisted: &nothing_hoisted, access: ParamAccess::LocalP, products: None };
+    let emitter = Emitter {
+        g,
+        params,
+        hoisted: &nothing_hoisted,
+        access: ParamAccess::LocalP,
+        products: None,
+    };
     let body = emitter.body(&hoisted.order);
     let lets = &body.lets;
     let values = hoisted.order.iter().map(|r| &body.roots[r]);
@@ -110,7 +121,8 @@ pub(super) fn refresh_fn(g: &Graph, params: &[Ident], hoisted: &Hoisted, product
         };
     }
     // The parts are products of hoisted values (`self.k[i]`) and parameters.
-    let from_hoisted = Emitter { g, params, hoisted: &hoisted.index, access: ParamAccess::LocalP, products: None };
+    let from_hoisted =
+        Emitter { g, params, hoisted: &hoisted.index, access: ParamAccess::LocalP, products: None };
     let parts = products.slots().map(|(slot, coef, factors)| {
         let (slot, value) = (idx(slot), from_hoisted.product_expr(coef, factors));
         quote!(self.k[#slot] = #value;)

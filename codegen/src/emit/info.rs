@@ -42,7 +42,8 @@ pub(super) fn model_info(model: &ModelDef, modes: &[ModeRows]) -> TokenStream {
         let absolute = i.absolute;
         quote!(InvariantInfo { name: #iname, tolerance: #tolerance, absolute: #absolute })
     });
-    let max_columns = idx(modes.iter().map(|m| m.h.first().map_or(0, |r| r.len())).max().unwrap_or(0));
+    let max_columns =
+        idx(modes.iter().map(|m| m.h.first().map_or(0, |r| r.len())).max().unwrap_or(0));
     let mass_diagonal = model.mass_is_diagonal();
     let default_mode = idx(model.default_mode);
     quote! {
@@ -73,7 +74,11 @@ fn constraint_infos(model: &ModelDef) -> Vec<TokenStream> {
         .iter()
         .map(|c| {
             let cname = &c.name;
-            let kind = if c.position { quote!(ConstraintKind::Position) } else { quote!(ConstraintKind::Velocity) };
+            let kind = if c.position {
+                quote!(ConstraintKind::Position)
+            } else {
+                quote!(ConstraintKind::Velocity)
+            };
             let rows = idx(c.rows.len());
             quote!(ConstraintInfo { name: #cname, kind: #kind, rows: #rows })
         })

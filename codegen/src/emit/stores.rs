@@ -31,7 +31,13 @@ impl Stores {
     }
 
     /// Rows of a matrix; with `symmetric`, only the upper triangle is computed.
-    pub(super) fn matrix(&mut self, g: &Graph, target: TokenStream, rows: &[Vec<NodeId>], symmetric: bool) {
+    pub(super) fn matrix(
+        &mut self,
+        g: &Graph,
+        target: TokenStream,
+        rows: &[Vec<NodeId>],
+        symmetric: bool,
+    ) {
         let (m, cols) = (rows.len(), rows.first().map_or(0, |r| r.len()));
         let mut zeros = 0;
         for (i, r) in rows.iter().enumerate() {
@@ -68,7 +74,13 @@ impl Stores {
     /// Stores the structurally nonzero entries of `rows` into the local array `target[i][j]`
     /// (declared zero-filled by the caller); with `symmetric`, only the lower triangle is
     /// computed and mirrored.
-    pub(super) fn array2(&mut self, g: &Graph, target: TokenStream, rows: &[Vec<NodeId>], symmetric: bool) {
+    pub(super) fn array2(
+        &mut self,
+        g: &Graph,
+        target: TokenStream,
+        rows: &[Vec<NodeId>],
+        symmetric: bool,
+    ) {
         for (i, r) in rows.iter().enumerate() {
             for (j, &x) in r.iter().enumerate() {
                 if g.is_zero(x) || (symmetric && j > i) {
@@ -143,7 +155,8 @@ impl BodyWriter<'_> {
         let mut needed = blocks_read(roots);
         let mut k = 0;
         while k < needed.len() {
-            let entries: Vec<NodeId> = g.inverses()[needed[k]].matrix.iter().flatten().copied().collect();
+            let entries: Vec<NodeId> =
+                g.inverses()[needed[k]].matrix.iter().flatten().copied().collect();
             for b in blocks_read(&entries) {
                 if !needed.contains(&b) {
                     needed.push(b);
@@ -179,7 +192,12 @@ impl BodyWriter<'_> {
     }
 
     /// The body of a function that stores `rows` into the matrix `target`.
-    pub(super) fn matrix(&mut self, target: TokenStream, rows: &[Vec<NodeId>], symmetric: bool) -> TokenStream {
+    pub(super) fn matrix(
+        &mut self,
+        target: TokenStream,
+        rows: &[Vec<NodeId>],
+        symmetric: bool,
+    ) -> TokenStream {
         let mut s = Stores::default();
         s.matrix(self.call.g, target, rows, symmetric);
         self.write(s)

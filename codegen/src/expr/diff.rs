@@ -29,7 +29,10 @@ impl Graph {
                         if self.is_zero(dm) {
                             continue;
                         }
-                        let (wia, wbj) = (self.var(Var::Aux(offset + i * n + a)), self.var(Var::Aux(offset + b * n + j)));
+                        let (wia, wbj) = (
+                            self.var(Var::Aux(offset + i * n + a)),
+                            self.var(Var::Aux(offset + b * n + j)),
+                        );
                         let t = self.product(&[wia, dm, wbj]);
                         terms.push(self.neg(t));
                     }

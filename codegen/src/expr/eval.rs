@@ -38,8 +38,13 @@ impl Graph {
     pub fn eval_many(&self, roots: &[NodeId], env: &Env) -> Vec<f64> {
         let order = self.topo_order(roots);
         // Matrices inverted at run time, if any entry is needed.
-        let aux = if order.iter().any(|&id| matches!(self.node(id), Node::Var(Var::Aux(_)))) { self.eval_inverses(env) } else { Vec::new() };
-        let mut val: std::collections::HashMap<NodeId, f64> = std::collections::HashMap::with_capacity(order.len());
+        let aux = if order.iter().any(|&id| matches!(self.node(id), Node::Var(Var::Aux(_)))) {
+            self.eval_inverses(env)
+        } else {
+            Vec::new()
+        };
+        let mut val: std::collections::HashMap<NodeId, f64> =
+            std::collections::HashMap::with_capacity(order.len());
         for id in order {
             let v = match self.node(id) {
                 Node::Const(b) => f64::from_bits(*b),
@@ -49,9 +54,9 @@ impl Graph {
                 Node::Var(Var::Param(i)) => env.p[*i],
                 Node::Var(Var::Reaction(i)) => env.r[*i],
                 Node::Var(Var::Aux(k)) => aux[*k],
-                Node::Add(terms, c0) => {
-                    terms.iter().fold(f64::from_bits(*c0), |s, &(c, x)| s + f64::from_bits(c) * val[&x])
-                }
+                Node::Add(terms, c0) => terms
+                    .iter()
+                    .fold(f64::from_bits(*c0), |s, &(c, x)| s + f64::from_bits(c) * val[&x]),
                 Node::Mul(c, fs) => fs.iter().fold(f64::from_bits(*c), |p, x| p * val[x]),
                 Node::Pow(x, k) => val[x].powi(*k),
                 Node::Call(f, x) => f.apply(val[x]),
@@ -79,7 +84,21 @@ mod tests {
         let x = g.var(Var::Q(0));
         let y = g.var(Var::Q(1));
         let mut exprs = Vec::new();
-        for f in [Func::Sin, Func::Cos, Func::Tan, Func::Asin, Func::Acos, Func::Atan, Func::Sinh, Func::Cosh, Func::Tanh, Func::Exp, Func::Ln, Func::Sqrt, Func::Abs] {
+        for f in [
+            Func::Sin,
+            Func::Cos,
+            Func::Tan,
+            Func::Asin,
+            Func::Acos,
+            Func::Atan,
+            Func::Sinh,
+            Func::Cosh,
+            Func::Tanh,
+            Func::Exp,
+            Func::Ln,
+            Func::Sqrt,
+            Func::Abs,
+        ] {
             // f(x·y + 0.1·x) exercises the chain and product rules.
             let xy = g.mul(x, y);
             let tx = g.scale(0.1, x);
@@ -109,7 +128,11 @@ mod tests {
                         continue;
                     }
                     let err = (fd - exact).abs() / (1.0 + exact.abs());
-                    assert!(err < 1e-6, "{:?} d/d{v:?} at ({x0},{y0}): fd {fd} exact {exact}", g.node(e));
+                    assert!(
+                        err < 1e-6,
+                        "{:?} d/d{v:?} at ({x0},{y0}): fd {fd} exact {exact}",
+                        g.node(e)
+                    );
                 }
             }
         }

@@ -36,7 +36,9 @@ impl OverBudget {
     pub fn describe(self) -> String {
         match self {
             OverBudget::Nodes => format!("more than {MAX_NODES} distinct subexpressions"),
-            OverBudget::Operands => format!("more than {MAX_OPERANDS} operands in all (terms, factors and arguments)"),
+            OverBudget::Operands => {
+                format!("more than {MAX_OPERANDS} operands in all (terms, factors and arguments)")
+            }
             OverBudget::Depth => format!("a chain of operations more than {MAX_DEPTH} deep"),
         }
     }
@@ -283,8 +285,14 @@ impl Graph {
             Node::Var(v) => (Depends::of(*v), 0, 0),
             _ => {
                 let children = self.children_of(&node);
-                let d = children.iter().fold(Depends::default(), |d, c| d.union(self.deps[c.0 as usize]));
-                (d, 1 + children.iter().map(|c| self.depth[c.0 as usize]).max().unwrap_or(0), children.len())
+                let d = children
+                    .iter()
+                    .fold(Depends::default(), |d, c| d.union(self.deps[c.0 as usize]));
+                (
+                    d,
+                    1 + children.iter().map(|c| self.depth[c.0 as usize]).max().unwrap_or(0),
+                    children.len(),
+                )
             }
         };
         if !leaf {
@@ -331,8 +339,12 @@ impl Graph {
     pub fn inverse(&mut self, m: &[Vec<NodeId>]) -> Vec<Vec<NodeId>> {
         let n = m.len();
         let offset = self.inverses.iter().map(|b| b.matrix.len().pow(2)).sum();
-        let deps = m.iter().flatten().fold(Depends::default(), |d, x| d.union(self.deps[x.0 as usize]));
-        assert!(!deps.u && !deps.r, "a matrix inverted at run time may depend on t, q and parameters only");
+        let deps =
+            m.iter().flatten().fold(Depends::default(), |d, x| d.union(self.deps[x.0 as usize]));
+        assert!(
+            !deps.u && !deps.r,
+            "a matrix inverted at run time may depend on t, q and parameters only"
+        );
         self.inverses.push(InverseBlock { matrix: m.to_vec(), offset, deps });
         (0..n).map(|i| (0..n).map(|j| self.var(Var::Aux(offset + i * n + j))).collect()).collect()
     }
@@ -349,7 +361,12 @@ impl Graph {
 
     /// The block of `Var::Aux(k)`, its index, and the entry `(i, j)`.
     pub fn inverse_of(&self, k: usize) -> (&InverseBlock, usize, usize, usize) {
-        let (b, block) = self.inverses.iter().enumerate().find(|(_, b)| k >= b.offset && k < b.offset + b.matrix.len().pow(2)).expect("Var::Aux of a registered inverse");
+        let (b, block) = self
+            .inverses
+            .iter()
+            .enumerate()
+            .find(|(_, b)| k >= b.offset && k < b.offset + b.matrix.len().pow(2))
+            .expect("Var::Aux of a registered inverse");
         let n = block.matrix.len();
         (block, b, (k - block.offset) / n, (k - block.offset) % n)
     }
@@ -618,7 +635,12 @@ impl Graph {
         self.substitute_rec(e, map, &mut memo)
     }
 
-    fn substitute_rec(&mut self, e: NodeId, map: &HashMap<Var, NodeId>, memo: &mut HashMap<NodeId, NodeId>) -> NodeId {
+    fn substitute_rec(
+        &mut self,
+        e: NodeId,
+        map: &HashMap<Var, NodeId>,
+        memo: &mut HashMap<NodeId, NodeId>,
+    ) -> NodeId {
         if let Some(&r) = memo.get(&e) {
             return r;
         }
@@ -679,7 +701,11 @@ impl Graph {
     pub fn op_count(&self, id: NodeId) -> usize {
         match self.node(id) {
             Node::Const(_) | Node::Var(_) => 0,
-            Node::Add(terms, c0) => terms.len() - 1 + usize::from(*c0 != 0) + terms.iter().filter(|(c, _)| f64::from_bits(*c).abs() != 1.0).count(),
+            Node::Add(terms, c0) => {
+                terms.len() - 1
+                    + usize::from(*c0 != 0)
+                    + terms.iter().filter(|(c, _)| f64::from_bits(*c).abs() != 1.0).count()
+            }
             Node::Mul(c, fs) => fs.len() - 1 + usize::from(f64::from_bits(*c).abs() != 1.0),
             _ => 1,
         }
@@ -742,7 +768,13 @@ impl Depends {
     }
 
     fn union(self, o: Depends) -> Depends {
-        Depends { t: self.t || o.t, q: self.q || o.q, u: self.u || o.u, p: self.p || o.p, r: self.r || o.r }
+        Depends {
+            t: self.t || o.t,
+            q: self.q || o.q,
+            u: self.u || o.u,
+            p: self.p || o.p,
+            r: self.r || o.r,
+        }
     }
 
     /// Depends on parameters (or nothing) only: computable once per parameter set.

@@ -45,10 +45,15 @@ impl Structure {
     pub fn of(g: &Graph, p: &[Vec<NodeId>]) -> Structure {
         let n = p.len();
         let nz = |i: usize, j: usize| !g.is_zero(p[i][j]);
-        if (0..n).all(|i| (0..n).all(|j| g.as_const(p[i][j]) == Some(if i == j { 1.0 } else { 0.0 }))) {
+        if (0..n)
+            .all(|i| (0..n).all(|j| g.as_const(p[i][j]) == Some(if i == j { 1.0 } else { 0.0 })))
+        {
             return Structure::Identity;
         }
-        let one_per_row = (0..n).all(|i| (0..n).filter(|&j| nz(i, j)).count() == 1 && (0..n).all(|j| !nz(i, j) || g.as_const(p[i][j]).is_some()));
+        let one_per_row = (0..n).all(|i| {
+            (0..n).filter(|&j| nz(i, j)).count() == 1
+                && (0..n).all(|j| !nz(i, j) || g.as_const(p[i][j]).is_some())
+        });
         let one_per_col = (0..n).all(|j| (0..n).filter(|&i| nz(i, j)).count() == 1);
         if one_per_row && one_per_col {
             return Structure::Permutation;
@@ -72,7 +77,11 @@ pub const CRAMER_MAX: usize = 8;
 ///
 /// `P` is first split into its independent blocks (the connected components of its nonzero
 /// pattern), so a block-diagonal `P` — after any permutation — is solved block by block.
-pub fn solve(g: &mut Graph, p: &[Vec<NodeId>], r: &[NodeId]) -> Result<(Vec<NodeId>, Vec<NodeId>), usize> {
+pub fn solve(
+    g: &mut Graph,
+    p: &[Vec<NodeId>],
+    r: &[NodeId],
+) -> Result<(Vec<NodeId>, Vec<NodeId>), usize> {
     let n = r.len();
     let blocks = blocks(g, p);
     if blocks.len() == 1 {
@@ -84,7 +93,8 @@ pub fn solve(g: &mut Graph, p: &[Vec<NodeId>], r: &[NodeId]) -> Result<(Vec<Node
         if rows.len() != cols.len() {
             return Err(eliminate(g, p, r).err().unwrap_or(cols.first().copied().unwrap_or(0)));
         }
-        let sub: Vec<Vec<NodeId>> = rows.iter().map(|&i| cols.iter().map(|&j| p[i][j]).collect()).collect();
+        let sub: Vec<Vec<NodeId>> =
+            rows.iter().map(|&i| cols.iter().map(|&j| p[i][j]).collect()).collect();
         let rhs: Vec<NodeId> = rows.iter().map(|&i| r[i]).collect();
         let (xs, d) = solve_block(g, &sub, &rhs).map_err(|c| cols[c])?;
         for (&j, xj) in cols.iter().zip(xs) {
@@ -142,7 +152,11 @@ fn blocks(g: &Graph, p: &[Vec<NodeId>]) -> Vec<(Vec<usize>, Vec<usize>)> {
 /// general and state-dependent ([`Graph::inverse`]: `x = P⁻¹ r` with `P⁻¹` as run-time values
 /// whose derivatives the graph knows); elimination otherwise (identity, permutation, triangular,
 /// or constant).
-fn solve_block(g: &mut Graph, p: &[Vec<NodeId>], r: &[NodeId]) -> Result<(Vec<NodeId>, Vec<NodeId>), usize> {
+fn solve_block(
+    g: &mut Graph,
+    p: &[Vec<NodeId>],
+    r: &[NodeId],
+) -> Result<(Vec<NodeId>, Vec<NodeId>), usize> {
     let n = r.len();
     let general = Structure::of(g, p) == Structure::General;
     let varies = p.iter().flatten().any(|&x| {
@@ -174,7 +188,13 @@ fn solve_block(g: &mut Graph, p: &[Vec<NodeId>], r: &[NodeId]) -> Result<(Vec<No
     }
     let x = (0..n)
         .map(|j| {
-            let pj: Vec<Vec<NodeId>> = p.iter().zip(r).map(|(row, &ri)| row.iter().enumerate().map(|(k, &x)| if k == j { ri } else { x }).collect()).collect();
+            let pj: Vec<Vec<NodeId>> = p
+                .iter()
+                .zip(r)
+                .map(|(row, &ri)| {
+                    row.iter().enumerate().map(|(k, &x)| if k == j { ri } else { x }).collect()
+                })
+                .collect();
             let dj = det(g, &pj);
             g.div(dj, det_p)
         })
@@ -184,7 +204,13 @@ fn solve_block(g: &mut Graph, p: &[Vec<NodeId>], r: &[NodeId]) -> Result<(Vec<No
 
 /// `det m` by cofactor expansion along the rows in order, memoized over the set of columns left.
 pub fn det(g: &mut Graph, m: &[Vec<NodeId>]) -> NodeId {
-    fn minor(g: &mut Graph, m: &[Vec<NodeId>], row: usize, cols: u32, memo: &mut std::collections::HashMap<u32, NodeId>) -> NodeId {
+    fn minor(
+        g: &mut Graph,
+        m: &[Vec<NodeId>],
+        row: usize,
+        cols: u32,
+        memo: &mut std::collections::HashMap<u32, NodeId>,
+    ) -> NodeId {
         if row == m.len() {
             return g.one();
         }
@@ -218,7 +244,14 @@ pub fn det(g: &mut Graph, m: &[Vec<NodeId>]) -> NodeId {
 fn unmatched_column(g: &Graph, p: &[Vec<NodeId>]) -> Option<usize> {
     let n = p.len();
     let mut row_of_col: Vec<Option<usize>> = vec![None; n];
-    fn augment(g: &Graph, p: &[Vec<NodeId>], col: usize, seen: &mut [bool], row_of_col: &mut [Option<usize>], col_of_row: &mut [Option<usize>]) -> bool {
+    fn augment(
+        g: &Graph,
+        p: &[Vec<NodeId>],
+        col: usize,
+        seen: &mut [bool],
+        row_of_col: &mut [Option<usize>],
+        col_of_row: &mut [Option<usize>],
+    ) -> bool {
         for i in 0..p.len() {
             if seen[i] || g.is_zero(p[i][col]) {
                 continue;
@@ -247,7 +280,11 @@ fn unmatched_column(g: &Graph, p: &[Vec<NodeId>]) -> Option<usize> {
 }
 
 /// Elimination with structural pivots.
-fn eliminate(g: &mut Graph, p: &[Vec<NodeId>], r: &[NodeId]) -> Result<(Vec<NodeId>, Vec<NodeId>), usize> {
+fn eliminate(
+    g: &mut Graph,
+    p: &[Vec<NodeId>],
+    r: &[NodeId],
+) -> Result<(Vec<NodeId>, Vec<NodeId>), usize> {
     let n = r.len();
     let mut rows: Vec<(Vec<NodeId>, NodeId)> = p.iter().cloned().zip(r.iter().copied()).collect();
     let mut pivot_row = vec![0usize; n];
@@ -255,8 +292,13 @@ fn eliminate(g: &mut Graph, p: &[Vec<NodeId>], r: &[NodeId]) -> Result<(Vec<Node
     for col in 0..n {
         // A structurally nonzero pivot; a constant one if there is one (no division by an
         // expression that might vanish).
-        let candidates: Vec<usize> = (0..n).filter(|&i| !used[i] && !g.is_zero(rows[i].0[col])).collect();
-        let Some(&i) = candidates.iter().find(|&&i| g.as_const(rows[i].0[col]).is_some()).or(candidates.first()) else {
+        let candidates: Vec<usize> =
+            (0..n).filter(|&i| !used[i] && !g.is_zero(rows[i].0[col])).collect();
+        let Some(&i) = candidates
+            .iter()
+            .find(|&&i| g.as_const(rows[i].0[col]).is_some())
+            .or(candidates.first())
+        else {
             return Err(col);
         };
         used[i] = true;
@@ -300,7 +342,11 @@ mod tests {
         let v = g.eval_many(&x, &env);
         let (c, s) = (0.7f64.cos(), 0.7f64.sin());
         // P⁻¹ = P' for a rotation.
-        assert!((v[0] - (c * 1.0 + s * 2.0)).abs() < 1e-15 && (v[1] - (-s * 1.0 + c * 2.0)).abs() < 1e-15, "{v:?}");
+        assert!(
+            (v[0] - (c * 1.0 + s * 2.0)).abs() < 1e-15
+                && (v[1] - (-s * 1.0 + c * 2.0)).abs() < 1e-15,
+            "{v:?}"
+        );
         // At θ = π/2, where elimination would divide by cos θ = 0, the solution is still exact.
         let env = Env { t: 0.0, q: &[std::f64::consts::FRAC_PI_2], u: &[1.0, 2.0], p: &[], r: &[] };
         let v = g.eval_many(&x, &env);
@@ -311,18 +357,26 @@ mod tests {
     #[test]
     fn cramer_matches_a_numeric_solve() {
         let mut g = Graph::new();
-        let p: Vec<Vec<NodeId>> = (0..4).map(|i| (0..4).map(|j| g.var(Var::Param(4 * i + j))).collect()).collect();
+        let p: Vec<Vec<NodeId>> =
+            (0..4).map(|i| (0..4).map(|j| g.var(Var::Param(4 * i + j))).collect()).collect();
         let r: Vec<NodeId> = (0..4).map(|i| g.var(Var::U(i))).collect();
         let (x, dens) = solve(&mut g, &p, &r).unwrap();
         assert_eq!(dens.len(), 1);
-        let pv: Vec<f64> = (0..16).map(|k| ((k * 7 + 3) % 11) as f64 - 5.0 + if k % 5 == 0 { 9.0 } else { 0.0 }).collect();
+        let pv: Vec<f64> = (0..16)
+            .map(|k| ((k * 7 + 3) % 11) as f64 - 5.0 + if k % 5 == 0 { 9.0 } else { 0.0 })
+            .collect();
         let uv = [1.0, -2.0, 0.5, 3.0];
         let env = Env { t: 0.0, q: &[], u: &uv, p: &pv, r: &[] };
         let xs = g.eval_many(&x, &env);
         let m = mechgen_runtime::nalgebra::Matrix4::from_fn(|i, j| pv[4 * i + j]);
         let xn = m.lu().solve(&mechgen_runtime::nalgebra::Vector4::from_column_slice(&uv)).unwrap();
         for i in 0..4 {
-            assert!((xs[i] - xn[i]).abs() < 1e-12 * (1.0 + xn.amax()), "{i}: {} vs {}", xs[i], xn[i]);
+            assert!(
+                (xs[i] - xn[i]).abs() < 1e-12 * (1.0 + xn.amax()),
+                "{i}: {} vs {}",
+                xs[i],
+                xn[i]
+            );
         }
     }
 
@@ -346,14 +400,22 @@ mod tests {
         }
         let r: Vec<NodeId> = (0..n).map(|i| g.var(Var::U(i))).collect();
         let (x, dens) = solve(&mut g, &p, &r).unwrap();
-        assert_eq!(dens.len(), 2 + 8, "two 2 × 2 determinants and eight 1 × 1 pivots: {}", dens.len());
+        assert_eq!(
+            dens.len(),
+            2 + 8,
+            "two 2 × 2 determinants and eight 1 × 1 pivots: {}",
+            dens.len()
+        );
         let u: Vec<f64> = (0..n).map(|i| i as f64 + 1.0).collect();
         let env = Env { t: 0.0, q: &[std::f64::consts::FRAC_PI_2, 0.3], u: &u, p: &[], r: &[] };
         let v = g.eval_many(&x, &env);
         // θ0 = π/2: x0 = u7, x7 = −u0.
         assert!((v[0] - u[7]).abs() < 1e-14 && (v[7] + u[0]).abs() < 1e-14, "{v:?}");
         let (c, s) = (0.3f64.cos(), 0.3f64.sin());
-        assert!((v[3] - (c * u[3] + s * u[10])).abs() < 1e-14 && (v[10] - (-s * u[3] + c * u[10])).abs() < 1e-14);
+        assert!(
+            (v[3] - (c * u[3] + s * u[10])).abs() < 1e-14
+                && (v[10] - (-s * u[3] + c * u[10])).abs() < 1e-14
+        );
         assert_eq!(v[5], u[5]);
     }
 

@@ -27,7 +27,9 @@ impl Value {
         match self {
             Value::Scalar(_) => "a scalar".into(),
             Value::Vector(v) => format!("a {}-vector", v.len()),
-            Value::Matrix(r) => format!("a {}×{} matrix", r.len(), r.first().map_or(0, |c| c.len())),
+            Value::Matrix(r) => {
+                format!("a {}×{} matrix", r.len(), r.first().map_or(0, |c| c.len()))
+            }
         }
     }
 
@@ -87,7 +89,11 @@ fn pos_of(text: &str, span: &Range<usize>) -> TextPos {
 const MAX_ERRORS: usize = 50;
 
 /// Parses and lowers `text`. All errors found are returned together.
-pub fn parse_expr(text: &str, graph: &mut Graph, scope: &mut dyn Scope) -> Result<Value, Vec<ExprError>> {
+pub fn parse_expr(
+    text: &str,
+    graph: &mut Graph,
+    scope: &mut dyn Scope,
+) -> Result<Value, Vec<ExprError>> {
     let ast = syntax::parse(text).map_err(|e| syntax_error(text, e))?;
     let mut l = Lowering { text, graph, scope, errors: Vec::new(), silent: 0, unlisted: 0 };
     let v = l.lower(&ast);
@@ -99,7 +105,11 @@ pub fn parse_expr(text: &str, graph: &mut Graph, scope: &mut dyn Scope) -> Resul
 }
 
 fn syntax_error(text: &str, e: syntax::SyntaxError) -> Vec<ExprError> {
-    let pos = if text.trim().is_empty() { TextPos { line: 1, column: 0, len: 1 } } else { pos_of(text, &e.span) };
+    let pos = if text.trim().is_empty() {
+        TextPos { line: 1, column: 0, len: 1 }
+    } else {
+        pos_of(text, &e.span)
+    };
     vec![ExprError { message: e.message, hint: e.hint, pos }]
 }
 
@@ -107,15 +117,29 @@ const COMPARISON_HINT: &str = "write `a <= b` or `a >= b`, e.g. `dot(rho1, R1) <
 
 /// Parses a unilateral condition `a <= b` (or `>=`, `<`, `>`) into `g` with `g ≥ 0` while the
 /// condition holds: `b − a` for `a <= b`, `a − b` for `a >= b`.
-pub fn parse_condition(text: &str, graph: &mut Graph, scope: &mut dyn Scope) -> Result<NodeId, Vec<ExprError>> {
+pub fn parse_condition(
+    text: &str,
+    graph: &mut Graph,
+    scope: &mut dyn Scope,
+) -> Result<NodeId, Vec<ExprError>> {
     let ast = syntax::parse(text).map_err(|e| syntax_error(text, e))?;
     let Kind::Binary { op, op_span, lhs, rhs } = &ast.kind else {
-        return Err(vec![ExprError { message: "a condition is a comparison".into(), hint: Some(COMPARISON_HINT.into()), pos: pos_of(text, &ast.span) }]);
+        return Err(vec![ExprError {
+            message: "a condition is a comparison".into(),
+            hint: Some(COMPARISON_HINT.into()),
+            pos: pos_of(text, &ast.span),
+        }]);
     };
     let less = match *op {
         "<=" | "<" => true,
         ">=" | ">" => false,
-        _ => return Err(vec![ExprError { message: "a condition is a comparison".into(), hint: Some(COMPARISON_HINT.into()), pos: pos_of(text, op_span) }]),
+        _ => {
+            return Err(vec![ExprError {
+                message: "a condition is a comparison".into(),
+                hint: Some(COMPARISON_HINT.into()),
+                pos: pos_of(text, op_span),
+            }])
+        }
     };
     let mut l = Lowering { text, graph, scope, errors: Vec::new(), silent: 0, unlisted: 0 };
     let (lhs, rhs) = (l.scalar(lhs), l.scalar(rhs));
@@ -148,7 +172,10 @@ pub fn did_you_mean(name: &str, candidates: &[String]) -> Option<String> {
     let mut best: Option<(usize, &String)> = None;
     for c in candidates {
         let d = edit_distance(name, c);
-        if d <= (name.len().max(2) / 3).max(1) && d < name.chars().count() && best.is_none_or(|(bd, _)| d < bd) {
+        if d <= (name.len().max(2) / 3).max(1)
+            && d < name.chars().count()
+            && best.is_none_or(|(bd, _)| d < bd)
+        {
             best = Some((d, c));
         }
     }
@@ -182,7 +209,12 @@ fn edit_distance(a: &str, b: &str) -> usize {
 
 impl Lowering<'_> {
     /// Reports an error at the bytes `span`; returns the error value.
-    fn error(&mut self, span: &Range<usize>, message: impl Into<String>, hint: Option<String>) -> Value {
+    fn error(
+        &mut self,
+        span: &Range<usize>,
+        message: impl Into<String>,
+        hint: Option<String>,
+    ) -> Value {
         if self.errors.len() < MAX_ERRORS {
             let pos = pos_of(self.text, span);
             self.errors.push(ExprError { message: message.into(), hint, pos });
@@ -200,7 +232,13 @@ impl Lowering<'_> {
     /// An operation does not apply to the types of its operands: an error, unless an operand
     /// is an error value (a fault since `before`, when the operands were not yet lowered), whose
     /// type says nothing about the text.
-    fn type_error(&mut self, before: usize, span: &Range<usize>, message: impl Into<String>, hint: Option<String>) -> Value {
+    fn type_error(
+        &mut self,
+        before: usize,
+        span: &Range<usize>,
+        message: impl Into<String>,
+        hint: Option<String>,
+    ) -> Value {
         if self.faults() > before {
             Value::Scalar(self.graph.zero())
         } else {
@@ -213,7 +251,12 @@ impl Lowering<'_> {
         match self.lower(e) {
             Value::Scalar(s) => Some(s),
             other => {
-                self.type_error(before, &e.span, format!("expected a scalar, found {}", other.describe()), None);
+                self.type_error(
+                    before,
+                    &e.span,
+                    format!("expected a scalar, found {}", other.describe()),
+                    None,
+                );
                 None
             }
         }
@@ -225,9 +268,19 @@ impl Lowering<'_> {
             Kind::Number { digits, int, suffix } => {
                 let value = digits.parse::<f64>().ok().filter(|v| v.is_finite());
                 match value {
-                    Some(v) if suffix.is_empty() || suffix == "f64" => Value::Scalar(self.graph.constant(v)),
-                    _ if *int => self.error(&e.span, "number out of range or with an unsupported suffix", None),
-                    Some(_) => self.error(&e.span, "number with an unsupported suffix", Some("numbers are f64; write `1.5` or `1.5f64`".into())),
+                    Some(v) if suffix.is_empty() || suffix == "f64" => {
+                        Value::Scalar(self.graph.constant(v))
+                    }
+                    _ if *int => self.error(
+                        &e.span,
+                        "number out of range or with an unsupported suffix",
+                        None,
+                    ),
+                    Some(_) => self.error(
+                        &e.span,
+                        "number with an unsupported suffix",
+                        Some("numbers are f64; write `1.5` or `1.5f64`".into()),
+                    ),
                     None => self.error(&e.span, "number out of range", None),
                 }
             }
@@ -244,7 +297,8 @@ impl Lowering<'_> {
                         Value::Scalar(self.graph.zero())
                     }
                     None => {
-                        let hint = did_you_mean(name, &self.scope.names()).map(|c| format!("did you mean `{c}`?"));
+                        let hint = did_you_mean(name, &self.scope.names())
+                            .map(|c| format!("did you mean `{c}`?"));
                         self.error(&e.span, format!("unknown name `{name}`"), hint)
                     }
                 }
@@ -253,7 +307,11 @@ impl Lowering<'_> {
                 let v = self.lower(x);
                 self.map(v, |g, x| g.neg(x))
             }
-            Kind::OtherUnary(_) => self.error(&e.span, "unsupported unary operator", Some("only `-x` is allowed".into())),
+            Kind::OtherUnary(_) => self.error(
+                &e.span,
+                "unsupported unary operator",
+                Some("only `-x` is allowed".into()),
+            ),
             Kind::Sum(terms) => self.sum(terms),
             Kind::Product(factors) => self.product(factors),
             Kind::Binary { op, op_span, lhs, rhs } => {
@@ -263,16 +321,28 @@ impl Lowering<'_> {
                 if *op == "^" {
                     self.error(op_span, "`^` is not a power in Rust syntax (it is bitwise XOR)", Some("write `base.powi(n)` for a whole-number power n (e.g. `x.powi(2)`), `base.powf(y)` otherwise".into()))
                 } else {
-                    self.error(op_span, "unsupported operator", Some("the operators are + - * / (powers: `powi`, `powf`)".into()))
+                    self.error(
+                        op_span,
+                        "unsupported operator",
+                        Some("the operators are + - * / (powers: `powi`, `powf`)".into()),
+                    )
                 }
             }
             Kind::Array(elems) => {
                 let before = self.faults();
                 let items: Vec<Value> = elems.iter().map(|x| self.lower(x)).collect();
                 if items.iter().all(|v| matches!(v, Value::Scalar(_))) {
-                    Value::Vector(items.iter().map(|v| if let Value::Scalar(s) = v { *s } else { unreachable!() }).collect())
+                    Value::Vector(
+                        items
+                            .iter()
+                            .map(|v| if let Value::Scalar(s) = v { *s } else { unreachable!() })
+                            .collect(),
+                    )
                 } else if items.iter().all(|v| matches!(v, Value::Vector(_))) {
-                    let rows: Vec<Vec<NodeId>> = items.into_iter().map(|v| if let Value::Vector(r) = v { r } else { unreachable!() }).collect();
+                    let rows: Vec<Vec<NodeId>> = items
+                        .into_iter()
+                        .map(|v| if let Value::Vector(r) = v { r } else { unreachable!() })
+                        .collect();
                     if rows.iter().any(|r| r.len() != rows[0].len()) {
                         return self.error(&e.span, "matrix rows have different lengths", None);
                     }
@@ -285,16 +355,33 @@ impl Lowering<'_> {
                 let before = self.faults();
                 let v = self.lower(base);
                 let idx = match &index.kind {
-                    Kind::Number { digits, int: true, suffix } if suffix.is_empty() || suffix == "usize" => digits.parse::<usize>().ok(),
+                    Kind::Number { digits, int: true, suffix }
+                        if suffix.is_empty() || suffix == "usize" =>
+                    {
+                        digits.parse::<usize>().ok()
+                    }
                     _ => None,
                 };
                 let Some(idx) = idx else {
-                    return self.error(&index.span, "an index must be a non-negative whole number", None);
+                    return self.error(
+                        &index.span,
+                        "an index must be a non-negative whole number",
+                        None,
+                    );
                 };
                 match v {
                     Value::Vector(items) if idx < items.len() => Value::Scalar(items[idx]),
-                    Value::Vector(items) => self.error(&index.span, format!("index {idx} out of range for a {}-vector", items.len()), None),
-                    other => self.type_error(before, &base.span, format!("only vectors can be indexed, this is {}", other.describe()), None),
+                    Value::Vector(items) => self.error(
+                        &index.span,
+                        format!("index {idx} out of range for a {}-vector", items.len()),
+                        None,
+                    ),
+                    other => self.type_error(
+                        before,
+                        &base.span,
+                        format!("only vectors can be indexed, this is {}", other.describe()),
+                        None,
+                    ),
                 }
             }
             Kind::Call { name, name_span, args } => {
@@ -312,8 +399,14 @@ impl Lowering<'_> {
     fn map(&mut self, v: Value, f: impl Fn(&mut Graph, NodeId) -> NodeId) -> Value {
         match v {
             Value::Scalar(s) => Value::Scalar(f(self.graph, s)),
-            Value::Vector(items) => Value::Vector(items.into_iter().map(|x| f(self.graph, x)).collect()),
-            Value::Matrix(rows) => Value::Matrix(rows.into_iter().map(|r| r.into_iter().map(|x| f(self.graph, x)).collect()).collect()),
+            Value::Vector(items) => {
+                Value::Vector(items.into_iter().map(|x| f(self.graph, x)).collect())
+            }
+            Value::Matrix(rows) => Value::Matrix(
+                rows.into_iter()
+                    .map(|r| r.into_iter().map(|x| f(self.graph, x)).collect())
+                    .collect(),
+            ),
         }
     }
 
@@ -341,24 +434,48 @@ impl Lowering<'_> {
                     xs
                 }
                 other if first => {
-                    self.type_error(before, &terms[1].1, format!("this operator does not apply to {}", other.describe()), None);
+                    self.type_error(
+                        before,
+                        &terms[1].1,
+                        format!("this operator does not apply to {}", other.describe()),
+                        None,
+                    );
                     failed = true;
                     continue;
                 }
                 other => {
-                    let so_far = if vector { format!("a {}-vector", acc.as_ref().map_or(0, Vec::len)) } else { "a scalar".into() };
-                    self.type_error(before, op_span, format!("this operator does not apply to {so_far} and {}", other.describe()), None);
+                    let so_far = if vector {
+                        format!("a {}-vector", acc.as_ref().map_or(0, Vec::len))
+                    } else {
+                        "a scalar".into()
+                    };
+                    self.type_error(
+                        before,
+                        op_span,
+                        format!(
+                            "this operator does not apply to {so_far} and {}",
+                            other.describe()
+                        ),
+                        None,
+                    );
                     failed = true;
                     continue;
                 }
             };
-            let parts: Vec<NodeId> = if *minus { parts.into_iter().map(|x| self.graph.neg(x)).collect() } else { parts };
+            let parts: Vec<NodeId> =
+                if *minus { parts.into_iter().map(|x| self.graph.neg(x)).collect() } else { parts };
             match &mut acc {
                 None => acc = Some(parts.into_iter().map(|x| vec![x]).collect()),
-                Some(cols) if cols.len() == parts.len() => cols.iter_mut().zip(parts).for_each(|(c, x)| c.push(x)),
+                Some(cols) if cols.len() == parts.len() => {
+                    cols.iter_mut().zip(parts).for_each(|(c, x)| c.push(x))
+                }
                 Some(cols) => {
                     let n = cols.len();
-                    self.error(op_span, format!("cannot add a {n}-vector and a {}-vector", parts.len()), None);
+                    self.error(
+                        op_span,
+                        format!("cannot add a {n}-vector and a {}-vector", parts.len()),
+                        None,
+                    );
                     failed = true;
                 }
             }
@@ -367,7 +484,8 @@ impl Lowering<'_> {
         if failed {
             return Value::Scalar(self.graph.zero());
         }
-        let sums: Vec<NodeId> = acc.expect("two or more terms").iter().map(|c| self.graph.sum(c)).collect();
+        let sums: Vec<NodeId> =
+            acc.expect("two or more terms").iter().map(|c| self.graph.sum(c)).collect();
         if vector {
             Value::Vector(sums)
         } else {
@@ -390,7 +508,12 @@ impl Lowering<'_> {
             match (v, *divide) {
                 (Value::Matrix(m), _) if k == 0 => {
                     let m = Value::Matrix(m).describe();
-                    self.type_error(before, &factors[1].1, format!("this operator does not apply to {m}"), None);
+                    self.type_error(
+                        before,
+                        &factors[1].1,
+                        format!("this operator does not apply to {m}"),
+                        None,
+                    );
                     failed = true;
                 }
                 (Value::Scalar(s), false) => scalars.push(s),
@@ -400,7 +523,12 @@ impl Lowering<'_> {
                 }
                 (Value::Vector(xs), false) if vector.is_none() => vector = Some(xs),
                 (Value::Vector(_), false) => {
-                    self.type_error(before, op_span, "`*` of two vectors is not defined", Some("use `dot(a, b)` or `cross(a, b)`".into()));
+                    self.type_error(
+                        before,
+                        op_span,
+                        "`*` of two vectors is not defined",
+                        Some("use `dot(a, b)` or `cross(a, b)`".into()),
+                    );
                     failed = true;
                 }
                 (other, _) => {
@@ -408,7 +536,15 @@ impl Lowering<'_> {
                         Some(xs) => format!("a {}-vector", xs.len()),
                         None => "a scalar".into(),
                     };
-                    self.type_error(before, op_span, format!("this operator does not apply to {so_far} and {}", other.describe()), None);
+                    self.type_error(
+                        before,
+                        op_span,
+                        format!(
+                            "this operator does not apply to {so_far} and {}",
+                            other.describe()
+                        ),
+                        None,
+                    );
                     failed = true;
                 }
             }
@@ -423,10 +559,24 @@ impl Lowering<'_> {
         }
     }
 
-    fn call(&mut self, name: &str, name_span: &Range<usize>, args: &[&Ast], span: &Range<usize>) -> Value {
+    fn call(
+        &mut self,
+        name: &str,
+        name_span: &Range<usize>,
+        args: &[&Ast],
+        span: &Range<usize>,
+    ) -> Value {
         let arity = |n: usize, this: &mut Self| -> bool {
             if args.len() != n {
-                this.error(span, format!("`{name}` takes {n} argument{}, found {}", if n == 1 { "" } else { "s" }, args.len()), None);
+                this.error(
+                    span,
+                    format!(
+                        "`{name}` takes {n} argument{}, found {}",
+                        if n == 1 { "" } else { "s" },
+                        args.len()
+                    ),
+                    None,
+                );
                 false
             } else {
                 true
@@ -450,7 +600,9 @@ impl Lowering<'_> {
             if !arity(2, self) {
                 return Value::Scalar(self.graph.zero());
             }
-            let (Some(x), Some(y)) = (self.scalar(args[0]), self.scalar(args[1])) else { return Value::Scalar(self.graph.zero()) };
+            let (Some(x), Some(y)) = (self.scalar(args[0]), self.scalar(args[1])) else {
+                return Value::Scalar(self.graph.zero());
+            };
             return Value::Scalar(self.graph.call2(f2, x, y));
         }
         match name {
@@ -476,13 +628,23 @@ impl Lowering<'_> {
                 let before = self.faults();
                 let (a, b) = (self.lower(args[0]), self.lower(args[1]));
                 let (Value::Vector(a), Value::Vector(b)) = (a, b) else {
-                    return self.type_error(before, span, format!("`{name}` takes two vectors"), None);
+                    return self.type_error(
+                        before,
+                        span,
+                        format!("`{name}` takes two vectors"),
+                        None,
+                    );
                 };
                 if name == "dot" {
                     if a.len() != b.len() {
-                        return self.error(span, format!("`dot` of a {}-vector and a {}-vector", a.len(), b.len()), None);
+                        return self.error(
+                            span,
+                            format!("`dot` of a {}-vector and a {}-vector", a.len(), b.len()),
+                            None,
+                        );
                     }
-                    let terms: Vec<NodeId> = a.iter().zip(&b).map(|(&x, &y)| self.graph.mul(x, y)).collect();
+                    let terms: Vec<NodeId> =
+                        a.iter().zip(&b).map(|(&x, &y)| self.graph.mul(x, y)).collect();
                     Value::Scalar(self.graph.sum(&terms))
                 } else {
                     if a.len() != 3 || b.len() != 3 {
@@ -508,7 +670,12 @@ impl Lowering<'_> {
                         let s = self.graph.sum(&sq);
                         Value::Scalar(self.graph.call(Func::Sqrt, s))
                     }
-                    other => self.type_error(before, &args[0].span, format!("`norm` takes a vector, found {}", other.describe()), None),
+                    other => self.type_error(
+                        before,
+                        &args[0].span,
+                        format!("`norm` takes a vector, found {}", other.describe()),
+                        None,
+                    ),
                 }
             }
             "diag" => {
@@ -518,20 +685,36 @@ impl Lowering<'_> {
                         Value::Scalar(s) => d.push(s),
                         Value::Vector(v) => d.extend(v),
                         other => {
-                            return self.error(&a.span, format!("`diag` takes scalars, found {}", other.describe()), None);
+                            return self.error(
+                                &a.span,
+                                format!("`diag` takes scalars, found {}", other.describe()),
+                                None,
+                            );
                         }
                     }
                 }
                 let zero = self.graph.zero();
                 let n = d.len();
-                Value::Matrix((0..n).map(|i| (0..n).map(|j| if i == j { d[i] } else { zero }).collect()).collect())
+                Value::Matrix(
+                    (0..n)
+                        .map(|i| (0..n).map(|j| if i == j { d[i] } else { zero }).collect())
+                        .collect(),
+                )
             }
-            "pow" => self.error(name_span, "unknown function `pow`", Some("write `x.powi(2)` for an integer power or `x.powf(y)` otherwise".into())),
+            "pow" => self.error(
+                name_span,
+                "unknown function `pow`",
+                Some("write `x.powi(2)` for an integer power or `x.powf(y)` otherwise".into()),
+            ),
             _ => {
-                let known: Vec<String> = ["sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh", "exp", "ln", "sqrt", "abs", "powi", "powf", "min", "max", "dot", "cross", "norm", "diag"]
-                    .iter()
-                    .map(|s| s.to_string())
-                    .collect();
+                let known: Vec<String> = [
+                    "sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh",
+                    "exp", "ln", "sqrt", "abs", "powi", "powf", "min", "max", "dot", "cross",
+                    "norm", "diag",
+                ]
+                .iter()
+                .map(|s| s.to_string())
+                .collect();
                 let hint = did_you_mean(name, &known).map(|c| format!("did you mean `{c}`?"));
                 self.error(name_span, format!("unknown function `{name}`"), hint)
             }
@@ -544,7 +727,9 @@ impl Lowering<'_> {
 /// literal beyond `i64` is `i64::MAX` (refused the same way).
 fn integer_literal(e: &Ast) -> Option<i64> {
     match &e.kind {
-        Kind::Number { digits, int: true, suffix } if suffix.is_empty() || suffix == "i32" => Some(digits.parse::<i64>().unwrap_or(i64::MAX)),
+        Kind::Number { digits, int: true, suffix } if suffix.is_empty() || suffix == "i32" => {
+            Some(digits.parse::<i64>().unwrap_or(i64::MAX))
+        }
         Kind::Neg(x) => integer_literal(x).map(|k| k.saturating_neg()),
         Kind::Paren(x) => integer_literal(x),
         _ => None,
@@ -563,7 +748,9 @@ mod tests {
             match name {
                 "x" => Some(Value::Scalar(g.var(Var::Q(0)))),
                 "y" => Some(Value::Scalar(g.var(Var::Q(1)))),
-                "v" => Some(Value::Vector(vec![g.var(Var::Q(0)), g.var(Var::Q(1)), g.constant(2.0)])),
+                "v" => {
+                    Some(Value::Vector(vec![g.var(Var::Q(0)), g.var(Var::Q(1)), g.constant(2.0)]))
+                }
                 _ => None,
             }
         }
@@ -589,7 +776,11 @@ mod tests {
         assert!((value("norm(v) - (x*x + y*y + 4.0).sqrt()")).abs() < 1e-15);
         assert!((value("cross(v, [1, 0, 0])[1] - 2.0")).abs() < 1e-15);
         assert!((value("dot(v, v) - norm(v).powi(2)")).abs() < 1e-14);
-        assert!((value("-PI / 2 + 2.0*E") - (-std::f64::consts::FRAC_PI_2 + 2.0 * std::f64::consts::E)).abs() < 1e-15);
+        assert!(
+            (value("-PI / 2 + 2.0*E") - (-std::f64::consts::FRAC_PI_2 + 2.0 * std::f64::consts::E))
+                .abs()
+                < 1e-15
+        );
     }
 
     #[test]
@@ -608,7 +799,15 @@ mod tests {
     /// An unknown name is an error value: what takes it reports nothing more about its type.
     #[test]
     fn an_unknown_name_does_not_cascade_into_type_errors() {
-        for text in ["dot(vv, v)", "v - vx", "norm(vv)", "vv[0] + x", "[vv, v]", "sin(vv) * v", "cross(v, vv)[2] - x"] {
+        for text in [
+            "dot(vv, v)",
+            "v - vx",
+            "norm(vv)",
+            "vv[0] + x",
+            "[vv, v]",
+            "sin(vv) * v",
+            "cross(v, vv)[2] - x",
+        ] {
             let mut g = Graph::new();
             let e = parse_expr(text, &mut g, &mut Xy).unwrap_err();
             assert_eq!(e.len(), 1, "{text}: {e:?}");

@@ -33,7 +33,11 @@ pub struct Ast {
 pub enum Kind {
     /// A number literal; `int` when it has neither a fraction nor an exponent. `digits` has
     /// no `_` separators; `suffix` is what follows the number (`f64` in `1.0f64`).
-    Number { digits: String, int: bool, suffix: String },
+    Number {
+        digits: String,
+        int: bool,
+        suffix: String,
+    },
     Name(String),
     Neg(Box<Ast>),
     /// A unary operator other than `-` (`!x`): read to be refused by name.
@@ -43,14 +47,31 @@ pub enum Kind {
     /// `a * / b * / …`: `(divide, span of the operator, factor)`; the first has no operator.
     Product(Vec<(bool, Range<usize>, Ast)>),
     /// A binary operator other than `+ - * /` (comparisons, `^`, `%`, `&&`, …).
-    Binary { op: &'static str, op_span: Range<usize>, lhs: Box<Ast>, rhs: Box<Ast> },
+    Binary {
+        op: &'static str,
+        op_span: Range<usize>,
+        lhs: Box<Ast>,
+        rhs: Box<Ast>,
+    },
     Paren(Box<Ast>),
     Array(Vec<Ast>),
-    Index { base: Box<Ast>, index: Box<Ast> },
+    Index {
+        base: Box<Ast>,
+        index: Box<Ast>,
+    },
     /// `name(args)`.
-    Call { name: String, name_span: Range<usize>, args: Vec<Ast> },
+    Call {
+        name: String,
+        name_span: Range<usize>,
+        args: Vec<Ast>,
+    },
     /// `receiver.name(args)`.
-    Method { receiver: Box<Ast>, name: String, name_span: Range<usize>, args: Vec<Ast> },
+    Method {
+        receiver: Box<Ast>,
+        name: String,
+        name_span: Range<usize>,
+        args: Vec<Ast>,
+    },
 }
 
 /// A syntax error: what, where (bytes of the text), and a hint.
@@ -86,7 +107,11 @@ fn too_deep() -> String {
 
 const TOO_DEEP_HINT: &str = "name an inner part in [definitions] and use its name here";
 
-fn error<T>(span: Range<usize>, message: impl Into<String>, hint: Option<&str>) -> Result<T, SyntaxError> {
+fn error<T>(
+    span: Range<usize>,
+    message: impl Into<String>,
+    hint: Option<&str>,
+) -> Result<T, SyntaxError> {
     Err(SyntaxError { message: message.into(), hint: hint.map(str::to_string), span })
 }
 
@@ -98,12 +123,20 @@ pub fn parse(text: &str) -> Result<Ast, SyntaxError> {
     check_balance(&tokens)?;
     let mut p = Parser { tokens: &tokens, at: 0, depth: 0, end: text.len() };
     if tokens.is_empty() {
-        return error(0..0, "expression syntax: unexpected end of input, expected an expression", None);
+        return error(
+            0..0,
+            "expression syntax: unexpected end of input, expected an expression",
+            None,
+        );
     }
     let e = p.expr()?;
     match p.peek() {
         None => Ok(e),
-        Some(t) => error(t.span.clone(), format!("expression syntax: unexpected `{}` after a complete expression", t.text(text)), None),
+        Some(t) => error(
+            t.span.clone(),
+            format!("expression syntax: unexpected `{}` after a complete expression", t.text(text)),
+            None,
+        ),
     }
 }
 
@@ -133,8 +166,8 @@ impl Token {
 
 /// Punctuation, longest first so that `<=` is not read as `<` then `=`.
 const PUNCT: [&str; 33] = [
-    "::", "<=", ">=", "==", "!=", "&&", "||", "<<", ">>", "..", "+", "-", "*", "/", "%", "^", "&", "|", "!", "<", ">", "=", "(", ")", "[", "]", "{",
-    "}", ",", ".", ";", ":", "?",
+    "::", "<=", ">=", "==", "!=", "&&", "||", "<<", ">>", "..", "+", "-", "*", "/", "%", "^", "&",
+    "|", "!", "<", ">", "=", "(", ")", "[", "]", "{", "}", ",", ".", ";", ":", "?",
 ];
 
 fn lex(text: &str) -> Result<Vec<Token>, SyntaxError> {
@@ -162,7 +195,11 @@ fn lex(text: &str) -> Result<Vec<Token>, SyntaxError> {
                         break;
                     }
                 } else if i >= text.len() {
-                    return error(start..start + 2, "this comment is not closed", Some("a `/*` needs its `*/`"));
+                    return error(
+                        start..start + 2,
+                        "this comment is not closed",
+                        Some("a `/*` needs its `*/`"),
+                    );
                 } else {
                     i += text[i..].chars().next().map_or(1, char::len_utf8);
                 }
@@ -172,14 +209,21 @@ fn lex(text: &str) -> Result<Vec<Token>, SyntaxError> {
             tokens.push(Token { tok, span: start..end });
             i = end;
         } else if c == '_' || unicode_ident::is_xid_start(c) {
-            let end = text[i..].char_indices().find(|&(_, d)| !unicode_ident::is_xid_continue(d)).map_or(text.len(), |(k, _)| i + k);
+            let end = text[i..]
+                .char_indices()
+                .find(|&(_, d)| !unicode_ident::is_xid_continue(d))
+                .map_or(text.len(), |(k, _)| i + k);
             tokens.push(Token { tok: Tok::Ident(text[i..end].to_string()), span: start..end });
             i = end;
         } else if let Some(p) = PUNCT.iter().find(|p| bytes[i..].starts_with(p.as_bytes())) {
             tokens.push(Token { tok: Tok::Punct(p), span: start..start + p.len() });
             i += p.len();
         } else {
-            return error(start..start + c.len_utf8(), format!("`{c}` is not part of the expression syntax"), Some("the operators are + - * / (powers: `powi`, `powf`)"));
+            return error(
+                start..start + c.len_utf8(),
+                format!("`{c}` is not part of the expression syntax"),
+                Some("the operators are + - * / (powers: `powi`, `powf`)"),
+            );
         }
     }
     Ok(tokens)
@@ -219,7 +263,10 @@ fn number(text: &str, i: usize) -> (Tok, usize) {
         }
     }
     let digits: String = text[i..k].chars().filter(|&c| c != '_').collect();
-    let end = text[k..].char_indices().find(|&(_, d)| !unicode_ident::is_xid_continue(d)).map_or(text.len(), |(j, _)| k + j);
+    let end = text[k..]
+        .char_indices()
+        .find(|&(_, d)| !unicode_ident::is_xid_continue(d))
+        .map_or(text.len(), |(j, _)| k + j);
     (Tok::Number { digits, int, suffix: text[k..end].to_string() }, end)
 }
 
@@ -239,11 +286,21 @@ fn check_balance(tokens: &[Token]) -> Result<(), SyntaxError> {
         };
         match open.pop() {
             Some(o) if o.is(closes) => {}
-            _ => return error(t.span.clone(), "unbalanced parentheses or brackets", Some("every `(` and `[` needs its `)` and `]`")),
+            _ => {
+                return error(
+                    t.span.clone(),
+                    "unbalanced parentheses or brackets",
+                    Some("every `(` and `[` needs its `)` and `]`"),
+                )
+            }
         }
     }
     match open.first() {
-        Some(o) => error(o.span.clone(), "unbalanced parentheses or brackets", Some("every `(` and `[` needs its `)` and `]`")),
+        Some(o) => error(
+            o.span.clone(),
+            "unbalanced parentheses or brackets",
+            Some("every `(` and `[` needs its `)` and `]`"),
+        ),
         None => Ok(()),
     }
 }
@@ -261,7 +318,8 @@ struct Parser<'t> {
 
 /// Binary operators other than `+ - * /`, read (as Rust would) to be refused or, for the
 /// comparisons, taken by a condition.
-const OTHER_BINARY: [&str; 14] = ["<=", ">=", "<", ">", "==", "!=", "&&", "||", "^", "&", "|", "<<", ">>", "%"];
+const OTHER_BINARY: [&str; 14] =
+    ["<=", ">=", "<", ">", "==", "!=", "&&", "||", "^", "&", "|", "<<", ">>", "%"];
 
 impl Parser<'_> {
     fn peek(&self) -> Option<&Token> {
@@ -282,7 +340,11 @@ impl Parser<'_> {
         match self.peek() {
             Some(t) if t.is(p) => Ok(self.next().expect("peeked").span),
             Some(t) => error(t.span.clone(), format!("expression syntax: expected {what}"), None),
-            None => error(self.end..self.end, format!("expression syntax: unexpected end of input, expected {what}"), None),
+            None => error(
+                self.end..self.end,
+                format!("expression syntax: unexpected end of input, expected {what}"),
+                None,
+            ),
         }
     }
 
@@ -298,11 +360,17 @@ impl Parser<'_> {
     /// `sum (op sum)*` for the operators of [`OTHER_BINARY`] but `%`.
     fn expr(&mut self) -> Result<Ast, SyntaxError> {
         let mut lhs = self.sum()?;
-        while let Some(op) = self.peek().and_then(|t| OTHER_BINARY.iter().copied().find(|&o| o != "%" && t.is(o))) {
+        while let Some(op) =
+            self.peek().and_then(|t| OTHER_BINARY.iter().copied().find(|&o| o != "%" && t.is(o)))
+        {
             let op_span = self.next().expect("peeked").span;
             let rhs = self.sum()?;
             let span = lhs.span.start..rhs.span.end;
-            lhs = node(Kind::Binary { op, op_span, lhs: Box::new(lhs), rhs: Box::new(rhs) }, span, None)?;
+            lhs = node(
+                Kind::Binary { op, op_span, lhs: Box::new(lhs), rhs: Box::new(rhs) },
+                span,
+                None,
+            )?;
         }
         Ok(lhs)
     }
@@ -339,7 +407,16 @@ impl Parser<'_> {
             if op.is("%") {
                 let (divide, op_span, lhs) = factors.pop().expect("one or more factors");
                 let span = lhs.span.start..factor.span.end;
-                let rem = node(Kind::Binary { op: "%", op_span: op.span, lhs: Box::new(lhs), rhs: Box::new(factor) }, span, None)?;
+                let rem = node(
+                    Kind::Binary {
+                        op: "%",
+                        op_span: op.span,
+                        lhs: Box::new(lhs),
+                        rhs: Box::new(factor),
+                    },
+                    span,
+                    None,
+                )?;
                 factors.push((divide, op_span, rem));
             } else {
                 factors.push((op.is("/"), op.span, factor));
@@ -359,7 +436,8 @@ impl Parser<'_> {
             let x = self.unary()?;
             self.depth -= 1;
             let span = op.span.start..x.span.end;
-            let kind = if op.is("-") { Kind::Neg(Box::new(x)) } else { Kind::OtherUnary(Box::new(x)) };
+            let kind =
+                if op.is("-") { Kind::Neg(Box::new(x)) } else { Kind::OtherUnary(Box::new(x)) };
             return node(kind, span, Some(op.span));
         }
         self.postfix()
@@ -373,29 +451,56 @@ impl Parser<'_> {
             if self.peek_is(".") {
                 let dot = self.next().expect("peeked").span;
                 self.enter(&dot)?;
-                let (name, name_span) = match self.next() {
-                    Some(Token { tok: Tok::Ident(n), span }) => (n, span),
-                    Some(t) => return error(t.span, "expression syntax: expected a method name after `.`", None),
-                    None => return error(self.end..self.end, "expression syntax: unexpected end of input, expected a method name", None),
-                };
+                let (name, name_span) =
+                    match self.next() {
+                        Some(Token { tok: Tok::Ident(n), span }) => (n, span),
+                        Some(t) => {
+                            return error(
+                                t.span,
+                                "expression syntax: expected a method name after `.`",
+                                None,
+                            )
+                        }
+                        None => return error(
+                            self.end..self.end,
+                            "expression syntax: unexpected end of input, expected a method name",
+                            None,
+                        ),
+                    };
                 if self.peek_is("::") {
-                    return error(self.peek().expect("peeked").span.clone(), "type arguments are not part of the model language", None);
+                    return error(
+                        self.peek().expect("peeked").span.clone(),
+                        "type arguments are not part of the model language",
+                        None,
+                    );
                 }
                 if !self.peek_is("(") {
-                    return error(dot.start..name_span.end, "this is not part of the model language", Some(NOT_IN_LANGUAGE));
+                    return error(
+                        dot.start..name_span.end,
+                        "this is not part of the model language",
+                        Some(NOT_IN_LANGUAGE),
+                    );
                 }
                 // The `.` entered the level the arguments are read at.
                 self.expect("(", "`(`")?;
                 let (args, close) = self.list(")")?;
                 let span = e.span.start..close;
-                e = node(Kind::Method { receiver: Box::new(e), name, name_span, args }, span, Some(dot))?;
+                e = node(
+                    Kind::Method { receiver: Box::new(e), name, name_span, args },
+                    span,
+                    Some(dot),
+                )?;
             } else if self.peek_is("[") {
                 let open = self.next().expect("peeked").span;
                 self.enter(&open)?;
                 let index = self.expr()?;
                 let close = self.expect("]", "`]`")?;
                 let span = e.span.start..close.end;
-                e = node(Kind::Index { base: Box::new(e), index: Box::new(index) }, span, Some(open))?;
+                e = node(
+                    Kind::Index { base: Box::new(e), index: Box::new(index) },
+                    span,
+                    Some(open),
+                )?;
             } else if self.peek_is("(") {
                 let t = self.peek().expect("peeked").span.clone();
                 return error(e.span.start..t.end, "expected a function name", None);
@@ -435,10 +540,16 @@ impl Parser<'_> {
 
     fn primary(&mut self) -> Result<Ast, SyntaxError> {
         let Some(t) = self.next() else {
-            return error(self.end..self.end, "expression syntax: unexpected end of input, expected an expression", None);
+            return error(
+                self.end..self.end,
+                "expression syntax: unexpected end of input, expected an expression",
+                None,
+            );
         };
         match t.tok {
-            Tok::Number { digits, int, suffix } => node(Kind::Number { digits, int, suffix }, t.span, None),
+            Tok::Number { digits, int, suffix } => {
+                node(Kind::Number { digits, int, suffix }, t.span, None)
+            }
             Tok::Ident(name) => {
                 if self.peek_is("::") {
                     let mut end = t.span.end;
@@ -446,11 +557,19 @@ impl Parser<'_> {
                         self.next();
                         end = self.next().map_or(end, |n| n.span.end);
                     }
-                    return error(t.span.start..end, "expected a plain name", Some("paths like `a::b` are not part of the model language"));
+                    return error(
+                        t.span.start..end,
+                        "expected a plain name",
+                        Some("paths like `a::b` are not part of the model language"),
+                    );
                 }
                 if self.peek_is("(") {
                     let (args, close) = self.arguments(&t.span)?;
-                    return node(Kind::Call { name, name_span: t.span.clone(), args }, t.span.start..close, Some(t.span));
+                    return node(
+                        Kind::Call { name, name_span: t.span.clone(), args },
+                        t.span.start..close,
+                        Some(t.span),
+                    );
                 }
                 node(Kind::Name(name), t.span, None)
             }
@@ -458,11 +577,19 @@ impl Parser<'_> {
                 self.enter(&t.span)?;
                 if self.peek_is(")") {
                     let close = self.next().expect("peeked").span;
-                    return error(t.span.start..close.end, "this is not part of the model language", Some(NOT_IN_LANGUAGE));
+                    return error(
+                        t.span.start..close.end,
+                        "this is not part of the model language",
+                        Some(NOT_IN_LANGUAGE),
+                    );
                 }
                 let inner = self.expr()?;
                 if self.peek_is(",") {
-                    return error(t.span.start..inner.span.end, "this is not part of the model language", Some("tuples are not; a vector is written `[a, b]`"));
+                    return error(
+                        t.span.start..inner.span.end,
+                        "this is not part of the model language",
+                        Some("tuples are not; a vector is written `[a, b]`"),
+                    );
                 }
                 let close = self.expect(")", "`)`")?;
                 self.depth -= 1;
@@ -474,8 +601,14 @@ impl Parser<'_> {
                 self.depth -= 1;
                 node(Kind::Array(items), t.span.start..end, Some(t.span))
             }
-            Tok::Punct("{") => error(t.span, "this is not part of the model language", Some(NOT_IN_LANGUAGE)),
-            Tok::Punct(p) => error(t.span, format!("expression syntax: expected an expression, found `{p}`"), None),
+            Tok::Punct("{") => {
+                error(t.span, "this is not part of the model language", Some(NOT_IN_LANGUAGE))
+            }
+            Tok::Punct(p) => error(
+                t.span,
+                format!("expression syntax: expected an expression, found `{p}`"),
+                None,
+            ),
         }
     }
 }
@@ -514,7 +647,14 @@ mod tests {
         let e = parse(&chain(MAX_NESTING + 1)).unwrap_err();
         assert_eq!(e.span.start, 1 + 6 * MAX_NESTING, "at the `.` that goes beyond: {e:?}");
         // A method call on a call's result is a level of its own.
-        let on_call = |k: usize| format!("{}x{}{}", "sin(".repeat(MAX_NESTING - 1), ")".repeat(MAX_NESTING - 1), ".cos()".repeat(k));
+        let on_call = |k: usize| {
+            format!(
+                "{}x{}{}",
+                "sin(".repeat(MAX_NESTING - 1),
+                ")".repeat(MAX_NESTING - 1),
+                ".cos()".repeat(k)
+            )
+        };
         assert_eq!(depth(&parse(&on_call(1)).unwrap()), MAX_NESTING);
         assert!(parse(&on_call(2)).unwrap_err().message.contains("nested deeper than"));
         // Far beyond the limit: refused at the limit, not by the stack.

@@ -13,7 +13,10 @@ use crate::expr::NodeId;
 impl Lowerer<'_> {
     /// The constraints, and per constraint the span of its expression (for errors found later by
     /// evaluating it).
-    pub(super) fn constraints(&mut self, raw: &[Spanned<RawConstraint>]) -> (Vec<ConstraintDef>, Vec<Range<usize>>) {
+    pub(super) fn constraints(
+        &mut self,
+        raw: &[Spanned<RawConstraint>],
+    ) -> (Vec<ConstraintDef>, Vec<Range<usize>>) {
         let mut constraints = Vec::new();
         // Constraint names have a namespace of their own: they never appear in expressions.
         let mut constraint_names: HashMap<String, Range<usize>> = HashMap::new();
@@ -24,21 +27,39 @@ impl Lowerer<'_> {
             self.valid_identifier(&cname, c_ref.name.span());
             if let Some(first) = constraint_names.get(&cname) {
                 let (line, col) = crate::diag::line_col(self.source, first.start);
-                self.error(format!("constraint `{cname}` is declared twice"), c_ref.name.span(), Some(&format!("first declared at line {line}, column {col}")));
+                self.error(
+                    format!("constraint `{cname}` is declared twice"),
+                    c_ref.name.span(),
+                    Some(&format!("first declared at line {line}, column {col}")),
+                );
             }
             constraint_names.insert(cname.clone(), c_ref.name.span());
             let (rows, position) = self.constraint_rows(c, &cname);
             if rows.as_ref().is_some_and(|r| r.is_empty()) {
-                self.error(format!("constraint `{cname}` has no rows"), c.span(), Some("give one expression, or an array of them"));
+                self.error(
+                    format!("constraint `{cname}` has no rows"),
+                    c.span(),
+                    Some("give one expression, or an array of them"),
+                );
             }
-            constraint_spans.push(c_ref.position.as_ref().or(c_ref.velocity.as_ref()).map_or(c.span(), |v| v.span()));
-            constraints.push(ConstraintDef { name: cname, position, rows: rows.unwrap_or_default() });
+            constraint_spans.push(
+                c_ref.position.as_ref().or(c_ref.velocity.as_ref()).map_or(c.span(), |v| v.span()),
+            );
+            constraints.push(ConstraintDef {
+                name: cname,
+                position,
+                rows: rows.unwrap_or_default(),
+            });
         }
         (constraints, constraint_spans)
     }
 
     /// The rows of constraint `c` (named `cname`), and whether it is a position constraint.
-    fn constraint_rows(&mut self, c: &Spanned<RawConstraint>, cname: &str) -> (Option<Vec<NodeId>>, bool) {
+    fn constraint_rows(
+        &mut self,
+        c: &Spanned<RawConstraint>,
+        cname: &str,
+    ) -> (Option<Vec<NodeId>>, bool) {
         let c_ref = c.get_ref();
         match (&c_ref.position, &c_ref.velocity) {
             (Some(p), None) => (self.vector(p, Allowed::NoVelocity, "a position constraint"), true),
@@ -60,7 +81,11 @@ impl Lowerer<'_> {
                 (rows, false)
             }
             _ => {
-                self.error(format!("constraint `{cname}` needs exactly one of `position` and `velocity`"), c.span(), None);
+                self.error(
+                    format!("constraint `{cname}` needs exactly one of `position` and `velocity`"),
+                    c.span(),
+                    None,
+                );
                 (None, false)
             }
         }
@@ -77,17 +102,37 @@ impl Lowerer<'_> {
         let mut modes = Vec::new();
         for (k, list) in &raw.0 {
             self.valid_identifier(k.get_ref(), k.span());
-            let idx = self.constraint_list(constraints, list.get_ref(), &format!("mode `{}`", k.get_ref()));
-            modes.push(ModeDef { name: k.get_ref().clone(), constraints: idx, implicit: false, reactions: vec![], releases: vec![] });
+            let idx = self.constraint_list(
+                constraints,
+                list.get_ref(),
+                &format!("mode `{}`", k.get_ref()),
+            );
+            modes.push(ModeDef {
+                name: k.get_ref().clone(),
+                constraints: idx,
+                implicit: false,
+                reactions: vec![],
+                releases: vec![],
+            });
         }
         if modes.is_empty() {
-            modes.push(ModeDef { name: "all".into(), constraints: (0..constraints.len()).collect(), implicit: false, reactions: vec![], releases: vec![] });
+            modes.push(ModeDef {
+                name: "all".into(),
+                constraints: (0..constraints.len()).collect(),
+                implicit: false,
+                reactions: vec![],
+                releases: vec![],
+            });
         }
         let default_mode = match default_mode {
             None => 0,
             Some(d) => modes.iter().position(|m| &m.name == d.get_ref()).unwrap_or_else(|| {
                 let names: Vec<String> = modes.iter().map(|m| m.name.clone()).collect();
-                self.error(format!("default mode `{}` is not a mode", d.get_ref()), d.span(), Some(&format!("the modes are: {}", names.join(", "))));
+                self.error(
+                    format!("default mode `{}` is not a mode", d.get_ref()),
+                    d.span(),
+                    Some(&format!("the modes are: {}", names.join(", "))),
+                );
                 0
             }),
         };
@@ -95,18 +140,29 @@ impl Lowerer<'_> {
     }
 
     /// Indices of the named constraints; unknown or repeated names are errors.
-    pub(super) fn constraint_list(&mut self, constraints: &[ConstraintDef], list: &[Spanned<String>], what: &str) -> Vec<usize> {
+    pub(super) fn constraint_list(
+        &mut self,
+        constraints: &[ConstraintDef],
+        list: &[Spanned<String>],
+        what: &str,
+    ) -> Vec<usize> {
         let mut idx = Vec::new();
         for c in list {
             match constraints.iter().position(|d| &d.name == c.get_ref()) {
-                Some(i) if idx.contains(&i) => self.error(format!("{what} lists `{}` twice", c.get_ref()), c.span(), None),
+                Some(i) if idx.contains(&i) => {
+                    self.error(format!("{what} lists `{}` twice", c.get_ref()), c.span(), None)
+                }
                 Some(i) => idx.push(i),
                 None => {
                     let names: Vec<String> = constraints.iter().map(|d| d.name.clone()).collect();
                     let hint = crate::expr::parse::did_you_mean(c.get_ref(), &names)
                         .map(|s| format!("did you mean `{s}`?"))
                         .unwrap_or_else(|| format!("the constraints are: {}", names.join(", ")));
-                    self.error(format!("{what} names an unknown constraint `{}`", c.get_ref()), c.span(), Some(&hint));
+                    self.error(
+                        format!("{what} names an unknown constraint `{}`", c.get_ref()),
+                        c.span(),
+                        Some(&hint),
+                    );
                 }
             }
         }

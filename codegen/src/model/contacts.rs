@@ -13,7 +13,11 @@ use crate::expr::{Value, Var};
 impl Lowerer<'_> {
     /// The contacts; each constraint belongs to at most one, so that releasing a contact is
     /// well defined.
-    pub(super) fn contacts(&mut self, raw: &[Spanned<RawContact>], constraints: &[ConstraintDef]) -> Vec<ContactDef> {
+    pub(super) fn contacts(
+        &mut self,
+        raw: &[Spanned<RawContact>],
+        constraints: &[ConstraintDef],
+    ) -> Vec<ContactDef> {
         let mut contacts: Vec<ContactDef> = Vec::new();
         let mut owner: HashMap<usize, String> = HashMap::new();
         for c in raw {
@@ -23,16 +27,25 @@ impl Lowerer<'_> {
             if contacts.iter().any(|d| d.name == cname) {
                 self.error(format!("contact `{cname}` is declared twice"), c.name.span(), None);
             }
-            let idx = self.constraint_list(constraints, &c.constraints, &format!("contact `{cname}`"));
+            let idx =
+                self.constraint_list(constraints, &c.constraints, &format!("contact `{cname}`"));
             for (&i, name) in idx.iter().zip(&c.constraints) {
                 if let Some(other) = owner.insert(i, cname.clone()) {
-                    self.error(format!("constraint `{}` belongs to contacts `{other}` and `{cname}`", name.get_ref()), name.span(), Some("each constraint belongs to at most one contact"));
+                    self.error(
+                        format!(
+                            "constraint `{}` belongs to contacts `{other}` and `{cname}`",
+                            name.get_ref()
+                        ),
+                        name.span(),
+                        Some("each constraint belongs to at most one contact"),
+                    );
                 }
             }
             if c.constraints.is_empty() {
                 self.error(format!("contact `{cname}` has no constraints"), c.name.span(), None);
             }
-            let gap = c.gap.as_ref().and_then(|g| self.scalar(g, Allowed::NoVelocity, "a gap function"));
+            let gap =
+                c.gap.as_ref().and_then(|g| self.scalar(g, Allowed::NoVelocity, "a gap function"));
             contacts.push(ContactDef { name: cname, constraints: idx, gap });
         }
         contacts
@@ -41,7 +54,12 @@ impl Lowerer<'_> {
     /// The reactions: the force of a contact while a given subset of its constraints is active.
     /// A reaction whose contact, `at` or `direction` has errors is left out: it cannot be built,
     /// and its errors already stop the model.
-    pub(super) fn reactions(&mut self, raw: &[Spanned<RawReaction>], constraints: &[ConstraintDef], contacts: &[ContactDef]) -> Vec<ReactionDef> {
+    pub(super) fn reactions(
+        &mut self,
+        raw: &[Spanned<RawReaction>],
+        constraints: &[ConstraintDef],
+        contacts: &[ContactDef],
+    ) -> Vec<ReactionDef> {
         let mut reactions: Vec<ReactionDef> = Vec::new();
         for r in raw {
             if let Some(reaction) = self.reaction(r.get_ref(), constraints, contacts, &reactions) {
@@ -52,7 +70,13 @@ impl Lowerer<'_> {
     }
 
     /// One reaction, after the `earlier` ones.
-    fn reaction(&mut self, r: &RawReaction, constraints: &[ConstraintDef], contacts: &[ContactDef], earlier: &[ReactionDef]) -> Option<ReactionDef> {
+    fn reaction(
+        &mut self,
+        r: &RawReaction,
+        constraints: &[ConstraintDef],
+        contacts: &[ContactDef],
+        earlier: &[ReactionDef],
+    ) -> Option<ReactionDef> {
         let rname = r.name.get_ref().clone();
         self.valid_identifier(&rname, r.name.span());
         // A reaction is a name in its own `holds` condition, so it must not shadow another name.
@@ -61,20 +85,36 @@ impl Lowerer<'_> {
         }
         let Some(contact) = contacts.iter().position(|c| &c.name == r.contact.get_ref()) else {
             let names: Vec<String> = contacts.iter().map(|c| c.name.clone()).collect();
-            self.error(format!("reaction `{rname}` names an unknown contact `{}`", r.contact.get_ref()), r.contact.span(), Some(&format!("the contacts are: {}", names.join(", "))));
+            self.error(
+                format!("reaction `{rname}` names an unknown contact `{}`", r.contact.get_ref()),
+                r.contact.span(),
+                Some(&format!("the contacts are: {}", names.join(", "))),
+            );
             return None;
         };
         let idx = self.constraint_list(constraints, &r.constraints, &format!("reaction `{rname}`"));
         for (i, name) in idx.iter().zip(&r.constraints) {
             if !contacts[contact].constraints.contains(i) {
-                self.error(format!("constraint `{}` is not one of contact `{}`", name.get_ref(), contacts[contact].name), name.span(), None);
+                self.error(
+                    format!(
+                        "constraint `{}` is not one of contact `{}`",
+                        name.get_ref(),
+                        contacts[contact].name
+                    ),
+                    name.span(),
+                    None,
+                );
             }
         }
         let at = match self.expr(&r.at, Allowed::All)? {
             Value::Vector(v) => v,
             Value::Scalar(s) => vec![s],
             other => {
-                self.error(format!("`at` must be a velocity (a vector), found {}", other.describe()), r.at.span(), None);
+                self.error(
+                    format!("`at` must be a velocity (a vector), found {}", other.describe()),
+                    r.at.span(),
+                    None,
+                );
                 return None;
             }
         };
@@ -83,7 +123,15 @@ impl Lowerer<'_> {
             Some(d) => match self.expr(d, Allowed::All).and_then(|v| v.flatten())? {
                 d if d.len() == at.len() => Some(d),
                 d => {
-                    self.error(format!("direction has {} components, the velocity `at` has {}", d.len(), at.len()), r.direction.as_ref().expect("some").span(), None);
+                    self.error(
+                        format!(
+                            "direction has {} components, the velocity `at` has {}",
+                            d.len(),
+                            at.len()
+                        ),
+                        r.direction.as_ref().expect("some").span(),
+                        None,
+                    );
                     return None;
                 }
             },

@@ -21,10 +21,16 @@ impl Lowerer<'_> {
     pub(super) fn parameters(&mut self, raw: &Ordered<Spanned<RawExpr>>) -> Vec<(String, f64)> {
         let mut params = Vec::new();
         for (k, v) in &raw.0 {
-            let value = self.scalar(v, Allowed::Constant, "a parameter").map(|s| self.graph.eval(s, &Env::EMPTY));
+            let value = self
+                .scalar(v, Allowed::Constant, "a parameter")
+                .map(|s| self.graph.eval(s, &Env::EMPTY));
             if let Some(x) = value {
                 if !x.is_finite() {
-                    self.error(format!("parameter `{}` is not finite ({x})", k.get_ref()), v.span(), None);
+                    self.error(
+                        format!("parameter `{}` is not finite ({x})", k.get_ref()),
+                        v.span(),
+                        None,
+                    );
                 }
             }
             if self.declare(k, Name::Param(params.len())) {
@@ -44,7 +50,11 @@ impl Lowerer<'_> {
             }
         }
         if coords.is_empty() {
-            self.error("a model needs at least one coordinate", raw.span(), Some("e.g. `x = \"vx\"` under [coordinates]: a coordinate and its rate"));
+            self.error(
+                "a model needs at least one coordinate",
+                raw.span(),
+                Some("e.g. `x = \"vx\"` under [coordinates]: a coordinate and its rate"),
+            );
         }
         coordinates
     }
@@ -55,7 +65,10 @@ impl Lowerer<'_> {
     /// in `[quasi_velocities]` only.
     pub(super) fn velocities(&mut self, raw: Velocities) -> Vec<String> {
         // The names to declare, where to report an empty list, and whether to (one error each).
-        let (names, span, check_empty): (Vec<&Spanned<String>>, _, bool) = match (raw.velocities, raw.quasi_velocities) {
+        let (names, span, check_empty): (Vec<&Spanned<String>>, _, bool) = match (
+            raw.velocities,
+            raw.quasi_velocities,
+        ) {
             (Some(v), None) => (v.get_ref().u.iter().collect(), v.span(), true),
             (None, Some(qv)) => (qv.get_ref().0.iter().map(|(k, _)| k).collect(), qv.span(), true),
             (Some(v), Some(qv)) => {

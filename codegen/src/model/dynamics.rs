@@ -13,7 +13,8 @@ use crate::expr::{NodeId, Value, Var};
 
 /// What `[dynamics]` gives: `M`, `F`, the spans checks point at for them, and (energy form) how
 /// `W' y = p` was solved.
-pub(super) type Dynamics = (Option<Vec<Vec<NodeId>>>, Option<Vec<NodeId>>, (Range<usize>, Range<usize>), Option<WSolve>);
+pub(super) type Dynamics =
+    (Option<Vec<Vec<NodeId>>>, Option<Vec<NodeId>>, (Range<usize>, Range<usize>), Option<WSolve>);
 
 impl Lowerer<'_> {
     /// The rate of each coordinate of `[coordinates]`, which must be linear in the `n`
@@ -26,7 +27,10 @@ impl Lowerer<'_> {
                 let d = self.graph.diff(r, Var::U(j));
                 if self.depends_on_u(d) {
                     self.error(
-                        format!("the rate of `{}` is not linear in the quasi-velocities", k.get_ref()),
+                        format!(
+                            "the rate of `{}` is not linear in the quasi-velocities",
+                            k.get_ref()
+                        ),
                         v.span(),
                         Some("rates have the form q̇ = W(t,q) u + w(t,q)"),
                     );
@@ -41,13 +45,19 @@ impl Lowerer<'_> {
     /// The mass matrix: `n × n`, symmetric, over `t` and `q` only.
     pub(super) fn mass(&mut self, m: &Spanned<RawMatrix>, n: usize) -> Option<Vec<Vec<NodeId>>> {
         let rows: Vec<Vec<NodeId>> = match m.get_ref() {
-            RawMatrix::One(e) => match self.expr(&Spanned::new(m.span(), e.clone()), Allowed::NoVelocity)? {
-                Value::Matrix(rows) => rows,
-                other => {
-                    self.error(format!("mass must be a matrix, found {}", other.describe()), m.span(), Some("write `diag(m, m, J)` or an array of rows"));
-                    return None;
+            RawMatrix::One(e) => {
+                match self.expr(&Spanned::new(m.span(), e.clone()), Allowed::NoVelocity)? {
+                    Value::Matrix(rows) => rows,
+                    other => {
+                        self.error(
+                            format!("mass must be a matrix, found {}", other.describe()),
+                            m.span(),
+                            Some("write `diag(m, m, J)` or an array of rows"),
+                        );
+                        return None;
+                    }
                 }
-            },
+            }
             RawMatrix::Rows(rows) => {
                 let mut out = Vec::new();
                 for r in rows {
@@ -58,7 +68,11 @@ impl Lowerer<'_> {
         };
         if rows.len() != n || rows.iter().any(|r| r.len() != n) {
             let shape = format!("{}×{}", rows.len(), rows.first().map_or(0, |r| r.len()));
-            self.error(format!("mass is {shape}, the model has {n} quasi-velocities (needs {n}×{n})"), m.span(), None);
+            self.error(
+                format!("mass is {shape}, the model has {n} quasi-velocities (needs {n}×{n})"),
+                m.span(),
+                None,
+            );
             return None;
         }
         for (i, row) in rows.iter().enumerate() {
@@ -74,7 +88,11 @@ impl Lowerer<'_> {
         for r in &rows {
             for &x in r {
                 if self.depends_on_u(x) {
-                    self.error("mass depends on the quasi-velocities", m.span(), Some("M = M(t, q)"));
+                    self.error(
+                        "mass depends on the quasi-velocities",
+                        m.span(),
+                        Some("M = M(t, q)"),
+                    );
                     return None;
                 }
             }
@@ -88,7 +106,14 @@ impl Lowerer<'_> {
         let force = self.vector(f, Allowed::All, "force");
         if let Some(entries) = &force {
             if entries.len() != n {
-                self.error(format!("force has {} entries, the model has {n} quasi-velocities", entries.len()), f.span(), None);
+                self.error(
+                    format!(
+                        "force has {} entries, the model has {n} quasi-velocities",
+                        entries.len()
+                    ),
+                    f.span(),
+                    None,
+                );
             }
         }
         force
@@ -105,7 +130,11 @@ impl Lowerer<'_> {
         p_matrix: Option<&[Vec<NodeId>]>,
     ) -> Dynamics {
         let raw = d.get_ref();
-        let energy_keys = [raw.potential.as_ref().map(|x| x.span()), raw.forces.as_ref().map(|x| x.span()), raw.coordinate_forces.as_ref().map(|x| x.span())];
+        let energy_keys = [
+            raw.potential.as_ref().map(|x| x.span()),
+            raw.forces.as_ref().map(|x| x.span()),
+            raw.coordinate_forces.as_ref().map(|x| x.span()),
+        ];
         match (&raw.mass, &raw.force, &raw.kinetic_energy) {
             (Some(m), Some(f), None) => {
                 if let Some(span) = energy_keys.iter().flatten().next() {
@@ -119,7 +148,9 @@ impl Lowerer<'_> {
                     return (None, None, (span.clone(), span), None);
                 }
                 match self.energy(raw, t, rates, n, p_matrix) {
-                    Some((mass, force, w)) => (Some(mass), Some(force), (span.clone(), span), Some(w)),
+                    Some((mass, force, w)) => {
+                        (Some(mass), Some(force), (span.clone(), span), Some(w))
+                    }
                     None => (None, None, (span.clone(), span), None),
                 }
             }
@@ -129,7 +160,11 @@ impl Lowerer<'_> {
             }
             (m, f, None) => {
                 let missing = if m.is_none() { "mass" } else { "force" };
-                let span = m.as_ref().map(|x| x.span()).or(f.as_ref().map(|x| x.span())).unwrap_or(d.span());
+                let span = m
+                    .as_ref()
+                    .map(|x| x.span())
+                    .or(f.as_ref().map(|x| x.span()))
+                    .unwrap_or(d.span());
                 let _ = f;
                 self.error(format!("[dynamics] has no `{missing}`"), span, Some("write `mass` and `force` (explicit form), or `kinetic_energy` (energy form: M and F are derived)"));
                 (None, None, (d.span(), d.span()), None)
@@ -138,7 +173,14 @@ impl Lowerer<'_> {
     }
 
     /// The energy form: `T*`, `V`, `Q*`, `Q^q` read, then Boltzmann–Hamel.
-    fn energy(&mut self, raw: &RawDynamics, t: &Spanned<RawExpr>, rates: &[NodeId], n: usize, p_matrix: Option<&[Vec<NodeId>]>) -> Option<(Vec<Vec<NodeId>>, Vec<NodeId>, WSolve)> {
+    fn energy(
+        &mut self,
+        raw: &RawDynamics,
+        t: &Spanned<RawExpr>,
+        rates: &[NodeId],
+        n: usize,
+        p_matrix: Option<&[Vec<NodeId>]>,
+    ) -> Option<(Vec<Vec<NodeId>>, Vec<NodeId>, WSolve)> {
         let kinetic = self.scalar(t, Allowed::All, "kinetic_energy");
         let potential = match &raw.potential {
             Some(v) => Some(self.scalar(v, Allowed::NoVelocity, "potential")?),
@@ -157,7 +199,14 @@ impl Lowerer<'_> {
         if let Some(f) = &raw.coordinate_forces {
             q_forces = self.vector(f, Allowed::All, "coordinate_forces")?;
             if q_forces.len() != nq {
-                self.error(format!("coordinate_forces has {} entries, the model has {nq} coordinates", q_forces.len()), f.span(), None);
+                self.error(
+                    format!(
+                        "coordinate_forces has {} entries, the model has {nq} coordinates",
+                        q_forces.len()
+                    ),
+                    f.span(),
+                    None,
+                );
                 return None;
             }
         }
@@ -170,7 +219,15 @@ impl Lowerer<'_> {
             );
             return None;
         }
-        match boltzmann_hamel(&mut self.graph, kinetic, potential, &u_forces, &q_forces, rates, p_matrix) {
+        match boltzmann_hamel(
+            &mut self.graph,
+            kinetic,
+            potential,
+            &u_forces,
+            &q_forces,
+            rates,
+            p_matrix,
+        ) {
             Ok(e) => Some((e.mass, e.force, e.w_solve)),
             Err(EnergyError::NotQuadratic { row, col }) => {
                 self.error(format!("kinetic_energy is not quadratic in the quasi-velocities: ∂²T*/∂u{row}∂u{col} depends on them"), t.span(), Some("T* = u'M(t,q)u/2 + p0(t,q)'u + T0(t,q)"));

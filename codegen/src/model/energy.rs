@@ -81,7 +81,8 @@ pub fn boltzmann_hamel(
         }
     }
     // X_j = ∂Y/∂u_j (the rates are linear in u, checked when they were read).
-    let x: Vec<Vec<NodeId>> = (0..n).map(|j| rates.iter().map(|&y| g.diff(y, Var::U(j))).collect()).collect();
+    let x: Vec<Vec<NodeId>> =
+        (0..n).map(|j| rates.iter().map(|&y| g.diff(y, Var::U(j))).collect()).collect();
     let (y, w_solve) = match p_matrix {
         // W' y = p with W = P⁻¹: y = P' p.
         Some(pm) => {
@@ -97,7 +98,8 @@ pub fn boltzmann_hamel(
     };
 
     // Applied forces: Q^q − ∂V/∂q, per coordinate.
-    let mut qq: Vec<NodeId> = (0..nq).map(|i| q_forces.get(i).copied().unwrap_or_else(|| g.zero())).collect();
+    let mut qq: Vec<NodeId> =
+        (0..nq).map(|i| q_forces.get(i).copied().unwrap_or_else(|| g.zero())).collect();
     if let Some(v) = potential {
         for (i, qi) in qq.iter_mut().enumerate() {
             let dv = g.diff(v, Var::Q(i));
@@ -106,7 +108,8 @@ pub fn boltzmann_hamel(
     }
     let dt_dq: Vec<NodeId> = (0..nq).map(|i| g.diff(kinetic, Var::Q(i))).collect();
     // ∂Y_i/∂q_k, shared by every bracket.
-    let dy_dq: Vec<Vec<NodeId>> = rates.iter().map(|&yi| (0..nq).map(|k| g.diff(yi, Var::Q(k))).collect()).collect();
+    let dy_dq: Vec<Vec<NodeId>> =
+        rates.iter().map(|&yi| (0..nq).map(|k| g.diff(yi, Var::Q(k))).collect()).collect();
     let mut force = Vec::with_capacity(n);
     for j in 0..n {
         let mut terms = Vec::new();
@@ -151,7 +154,11 @@ pub fn boltzmann_hamel(
 
 /// `y` with `W' y = p`, where row `j` of `W'` is `X_j` (`expr::linsolve`: singular only where
 /// `W` is).
-fn solve_wt(g: &mut Graph, x: &[Vec<NodeId>], p: &[NodeId]) -> Result<(Vec<NodeId>, WSolve), EnergyError> {
+fn solve_wt(
+    g: &mut Graph,
+    x: &[Vec<NodeId>],
+    p: &[NodeId],
+) -> Result<(Vec<NodeId>, WSolve), EnergyError> {
     let kind = WSolve::Solved(Structure::of(g, x));
     let (y, _) = linsolve::solve(g, x, p).map_err(|col| EnergyError::SingularW { col })?;
     Ok((y, kind))
@@ -185,11 +192,22 @@ mod tests {
         let e = boltzmann_hamel(&mut g, kinetic, None, &forces, &[], &rates, None).unwrap();
         assert_eq!(e.w_solve, WSolve::Solved(Structure::General));
         let (pm, pj, f1, f2, tau) = (1.7, 0.3, 0.4, -1.1, 0.25);
-        let env = Env { t: 0.0, q: &[0.3, -0.2, 0.9], u: &[0.5, -0.8, 1.3], p: &[pm, pj, f1, f2, tau], r: &[] };
+        let env = Env {
+            t: 0.0,
+            q: &[0.3, -0.2, 0.9],
+            u: &[0.5, -0.8, 1.3],
+            p: &[pm, pj, f1, f2, tau],
+            r: &[],
+        };
         let f = g.eval_many(&e.force, &env);
         let expected = [f1 + pm * -0.8 * 1.3, f2 - pm * 0.5 * 1.3, tau];
         for i in 0..3 {
-            assert!((f[i] - expected[i]).abs() < 1e-14, "F[{i}] = {}, expected {}", f[i], expected[i]);
+            assert!(
+                (f[i] - expected[i]).abs() < 1e-14,
+                "F[{i}] = {}, expected {}",
+                f[i],
+                expected[i]
+            );
         }
         let mm: Vec<f64> = g.eval_many(&e.mass.concat(), &env);
         assert_eq!(mm, vec![pm, 0.0, 0.0, 0.0, pm, 0.0, 0.0, 0.0, pj]);
@@ -217,13 +235,19 @@ mod tests {
         let mut g = Graph::new();
         let (q0, u0) = (g.var(Var::Q(0)), g.var(Var::U(0)));
         let cube = g.powi(u0, 3);
-        assert_eq!(boltzmann_hamel(&mut g, cube, None, &[], &[], &[u0], None).err(), Some(EnergyError::NotQuadratic { row: 0, col: 0 }));
+        assert_eq!(
+            boltzmann_hamel(&mut g, cube, None, &[], &[], &[u0], None).err(),
+            Some(EnergyError::NotQuadratic { row: 0, col: 0 })
+        );
         let sq = g.mul(u0, u0);
         // Rates (u0, u0): W has a zero column for u1.
         let u1 = g.var(Var::U(1));
         let sq1 = g.mul(u1, u1);
         let t = g.add(sq, sq1);
         let _ = q0;
-        assert_eq!(boltzmann_hamel(&mut g, t, None, &[], &[], &[u0, u0], None).err(), Some(EnergyError::SingularW { col: 1 }));
+        assert_eq!(
+            boltzmann_hamel(&mut g, t, None, &[], &[], &[u0, u0], None).err(),
+            Some(EnergyError::SingularW { col: 1 })
+        );
     }
 }

@@ -14,7 +14,11 @@ impl Lowerer<'_> {
             let e = e.get_ref();
             self.valid_identifier(e.name.get_ref(), e.name.span());
             if events.iter().any(|d: &EventDef| &d.name == e.name.get_ref()) {
-                self.error(format!("event `{}` is declared twice", e.name.get_ref()), e.name.span(), None);
+                self.error(
+                    format!("event `{}` is declared twice", e.name.get_ref()),
+                    e.name.span(),
+                    None,
+                );
             }
             if let Some(x) = self.scalar(&e.expr, Allowed::All, "an event expression") {
                 events.push(EventDef { name: e.name.get_ref().clone(), expr: x, stop: e.stop });

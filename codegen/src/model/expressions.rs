@@ -37,19 +37,37 @@ impl Lowerer<'_> {
             Value::Vector(xs) => xs.clone(),
             Value::Matrix(rows) => rows.iter().flatten().copied().collect(),
         };
-        self.graph.topo_order(&roots).into_iter().any(|id| self.graph.as_const(id).is_some_and(|c| !c.is_finite()))
+        self.graph
+            .topo_order(&roots)
+            .into_iter()
+            .any(|id| self.graph.as_const(id).is_some_and(|c| !c.is_finite()))
     }
 
     /// A unilateral condition `a <= b` as `g ≥ 0`, with `extra` naming the reaction itself.
-    pub(super) fn condition(&mut self, e: &Spanned<RawExpr>, extra: (&str, Value)) -> Option<NodeId> {
+    pub(super) fn condition(
+        &mut self,
+        e: &Spanned<RawExpr>,
+        extra: (&str, Value),
+    ) -> Option<NodeId> {
         let text = e.get_ref().text();
-        let mut scope = ModelScope { names: &self.names, defs: &self.defs, allowed: Allowed::All, extra: Some(extra) };
+        let mut scope = ModelScope {
+            names: &self.names,
+            defs: &self.defs,
+            allowed: Allowed::All,
+            extra: Some(extra),
+        };
         let result = crate::expr::parse_condition(&text, &mut self.graph, &mut scope);
         self.report(e, &text, Allowed::All, result)
     }
 
     /// Maps the errors of parsing `e` (whose text is `text`) into the file.
-    fn report<T>(&mut self, e: &Spanned<RawExpr>, text: &str, allowed: Allowed, result: Result<T, Vec<ExprError>>) -> Option<T> {
+    fn report<T>(
+        &mut self,
+        e: &Spanned<RawExpr>,
+        text: &str,
+        allowed: Allowed,
+        result: Result<T, Vec<ExprError>>,
+    ) -> Option<T> {
         let errs = match result {
             Ok(v) => return Some(v),
             Err(errs) => errs,
@@ -58,7 +76,11 @@ impl Lowerer<'_> {
             let span = self.inner_span(e.span(), text, er.pos.line, er.pos.column, er.pos.len);
             let mut message = er.message;
             let mut hint = er.hint;
-            if let Some(name) = message.strip_prefix("unknown name `").and_then(|m| m.strip_suffix('`')).map(str::to_string) {
+            if let Some(name) = message
+                .strip_prefix("unknown name `")
+                .and_then(|m| m.strip_suffix('`'))
+                .map(str::to_string)
+            {
                 if self.names.contains_key(&name) || name == "t" {
                     // Declared, but not allowed in this expression (the scope hides it).
                     message = format!("`{name}` cannot be used here");
@@ -73,11 +95,20 @@ impl Lowerer<'_> {
     }
 
     /// An expression that must be a scalar; `what` names it in the error.
-    pub(super) fn scalar(&mut self, e: &Spanned<RawExpr>, allowed: Allowed, what: &str) -> Option<NodeId> {
+    pub(super) fn scalar(
+        &mut self,
+        e: &Spanned<RawExpr>,
+        allowed: Allowed,
+        what: &str,
+    ) -> Option<NodeId> {
         match self.expr(e, allowed)? {
             Value::Scalar(s) => Some(s),
             other => {
-                self.error(format!("{what} must be a scalar, found {}", other.describe()), e.span(), None);
+                self.error(
+                    format!("{what} must be a scalar, found {}", other.describe()),
+                    e.span(),
+                    None,
+                );
                 None
             }
         }
@@ -85,18 +116,28 @@ impl Lowerer<'_> {
 
     /// The byte span in the file of a position inside an expression string. Exact when the TOML
     /// string has no escapes (the usual case); otherwise the whole string.
-    fn inner_span(&self, outer: Range<usize>, text: &str, line: usize, column: usize, len: usize) -> Range<usize> {
+    fn inner_span(
+        &self,
+        outer: Range<usize>,
+        text: &str,
+        line: usize,
+        column: usize,
+        len: usize,
+    ) -> Range<usize> {
         let raw = &self.source[outer.clone()];
         // The text between the delimiters, as written: `"..."`, `'...'`, or a multi-line
         // `"""..."""` / `'''...'''` (whose newline right after the opening is not part of it).
-        let (open, close) = if raw.starts_with("\"\"\"") || raw.starts_with("'''") { (3, 3) } else { (1, 1) };
+        let (open, close) =
+            if raw.starts_with("\"\"\"") || raw.starts_with("'''") { (3, 3) } else { (1, 1) };
         let mut start = open;
         if open == 3 && raw[start..].starts_with('\n') {
             start += 1;
         } else if open == 3 && raw[start..].starts_with("\r\n") {
             start += 2;
         }
-        let quoted = raw.len() >= start + close && raw.is_char_boundary(start) && &raw[start..raw.len() - close] == text;
+        let quoted = raw.len() >= start + close
+            && raw.is_char_boundary(start)
+            && &raw[start..raw.len() - close] == text;
         if !quoted {
             return outer;
         }
@@ -116,7 +157,12 @@ impl Lowerer<'_> {
 
     /// A vector given as one expression or an array of them; vector items are spliced in, so
     /// `[x, v]` with `v` a 2-vector has three entries. `what` names it in errors.
-    pub(super) fn vector(&mut self, v: &Spanned<RawVector>, allowed: Allowed, what: &str) -> Option<Vec<NodeId>> {
+    pub(super) fn vector(
+        &mut self,
+        v: &Spanned<RawVector>,
+        allowed: Allowed,
+        what: &str,
+    ) -> Option<Vec<NodeId>> {
         let items: Vec<Spanned<RawExpr>> = match v.get_ref() {
             RawVector::One(e) => vec![Spanned::new(v.span(), e.clone())],
             RawVector::Many(items) => items.clone(),
@@ -129,7 +175,14 @@ impl Lowerer<'_> {
                 Some(val) => match val.flatten() {
                     Some(xs) => out.extend(xs),
                     None => {
-                        self.error(format!("{what}: expected scalars or vectors, found {}", val.describe()), e.span(), None);
+                        self.error(
+                            format!(
+                                "{what}: expected scalars or vectors, found {}",
+                                val.describe()
+                            ),
+                            e.span(),
+                            None,
+                        );
                         ok = false;
                     }
                 },

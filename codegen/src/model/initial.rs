@@ -18,14 +18,23 @@ pub(super) struct InitialValues {
 }
 
 impl Lowerer<'_> {
-    pub(super) fn initial(&mut self, raw: Option<&Spanned<RawInitial>>, coordinates: &[String], velocities: &[String]) -> InitialValues {
+    pub(super) fn initial(
+        &mut self,
+        raw: Option<&Spanned<RawInitial>>,
+        coordinates: &[String],
+        velocities: &[String],
+    ) -> InitialValues {
         let default_initial = raw::RawInitial::default();
         let init = raw.map_or(&default_initial, |i| i.get_ref());
         let mut fixed = vec![false; coordinates.len()];
         for f in &init.fixed {
             match coordinates.iter().position(|c| c == f.get_ref()) {
                 Some(i) => fixed[i] = true,
-                None => self.error(format!("`{}` in `fixed` is not a coordinate", f.get_ref()), f.span(), None),
+                None => self.error(
+                    format!("`{}` in `fixed` is not a coordinate", f.get_ref()),
+                    f.span(),
+                    None,
+                ),
             }
         }
         let zero = self.graph.zero();
@@ -34,7 +43,11 @@ impl Lowerer<'_> {
             let value = self.scalar(v, Allowed::Params, "an initial coordinate");
             match coordinates.iter().position(|c| c == k.get_ref()) {
                 Some(i) => initial_q[i] = value.unwrap_or(zero),
-                None => self.error(format!("`{}` in [initial.q] is not a coordinate", k.get_ref()), k.span(), None),
+                None => self.error(
+                    format!("`{}` in [initial.q] is not a coordinate", k.get_ref()),
+                    k.span(),
+                    None,
+                ),
             }
         }
         let mut initial_u = vec![zero; velocities.len()];
@@ -44,12 +57,20 @@ impl Lowerer<'_> {
             // what an initial velocity may use, rather than a bare `cannot be used here`.
             if let Some(x) = value {
                 if self.depends_on_u(x) {
-                    self.error("an initial velocity cannot depend on velocities", v.span(), Some("use coordinates, parameters and definitions of them"));
+                    self.error(
+                        "an initial velocity cannot depend on velocities",
+                        v.span(),
+                        Some("use coordinates, parameters and definitions of them"),
+                    );
                 }
             }
             match velocities.iter().position(|c| c == k.get_ref()) {
                 Some(i) => initial_u[i] = value.unwrap_or(zero),
-                None => self.error(format!("`{}` in [initial.u] is not a quasi-velocity", k.get_ref()), k.span(), None),
+                None => self.error(
+                    format!("`{}` in [initial.u] is not a quasi-velocity", k.get_ref()),
+                    k.span(),
+                    None,
+                ),
             }
         }
         InitialValues { q: initial_q, fixed, u: initial_u }

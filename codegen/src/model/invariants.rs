@@ -18,7 +18,11 @@ impl Lowerer<'_> {
             let name = inv.name.get_ref();
             self.valid_identifier(name, inv.name.span());
             if names.contains(&name.as_str()) {
-                self.error(format!("invariant `{name}` is declared twice"), inv.name.span(), Some("invariant names must be unique"));
+                self.error(
+                    format!("invariant `{name}` is declared twice"),
+                    inv.name.span(),
+                    Some("invariant names must be unique"),
+                );
             }
             names.push(name);
             let tolerance = *inv.tolerance.get_ref();
@@ -33,7 +37,13 @@ impl Lowerer<'_> {
             let absolute = inv.absolute.as_ref().is_some_and(|a| *a.get_ref());
             if let Some(x) = self.scalar(&inv.expr, Allowed::All, "an invariant expression") {
                 if tolerance_ok {
-                    invariants.push(InvariantDef { name: name.clone(), expr: x, tolerance, absolute, span: inv.expr.span() });
+                    invariants.push(InvariantDef {
+                        name: name.clone(),
+                        expr: x,
+                        tolerance,
+                        absolute,
+                        span: inv.expr.span(),
+                    });
                 }
             }
         }

@@ -166,7 +166,11 @@ pub struct Spans {
 
 /// Reads, parses and checks the model file at `path`.
 pub fn load_model(path: &str, source: &str) -> Result<ModelDef, FileErrors> {
-    let errors = |diagnostics| FileErrors { path: path.to_string(), source: source.to_string(), diagnostics };
+    let errors = |diagnostics| FileErrors {
+        path: path.to_string(),
+        source: source.to_string(),
+        diagnostics,
+    };
     let raw = match raw::parse(source) {
         Ok(r) => r,
         Err((message, span)) => {
@@ -177,7 +181,13 @@ pub fn load_model(path: &str, source: &str) -> Result<ModelDef, FileErrors> {
             return Err(errors(vec![d]));
         }
     };
-    let mut l = Lowerer { source, graph: Graph::new(), names: HashMap::new(), defs: HashMap::new(), diags: Vec::new() };
+    let mut l = Lowerer {
+        source,
+        graph: Graph::new(),
+        names: HashMap::new(),
+        defs: HashMap::new(),
+        diags: Vec::new(),
+    };
     let model = l.lower(raw, path);
     if let Some(over) = l.graph.over_budget() {
         // Past the budget, nodes are wrongly 0: errors but the budget's own are artefacts.
@@ -198,19 +208,32 @@ pub fn load_model(path: &str, source: &str) -> Result<ModelDef, FileErrors> {
 /// `[scene]` with the scene file's and its name with the scene's. Errors in the scene file are
 /// reported against it; errors in the model file against the model file.
 pub fn load_scene(path: &str, source: &str) -> Result<ModelDef, FileErrors> {
-    let scene_errors = |diagnostics| FileErrors { path: path.to_string(), source: source.to_string(), diagnostics };
+    let scene_errors = |diagnostics| FileErrors {
+        path: path.to_string(),
+        source: source.to_string(),
+        diagnostics,
+    };
     let scene: raw::RawSceneFile = toml::from_str(source).map_err(|e| {
-        scene_errors(vec![Diagnostic::new(format!("scene file: {}", e.message()), e.span().unwrap_or(0..0))
-            .with_hint("a scene file has `name`, `model` (the model file) and a [scene] table")])
+        scene_errors(vec![Diagnostic::new(
+            format!("scene file: {}", e.message()),
+            e.span().unwrap_or(0..0),
+        )
+        .with_hint("a scene file has `name`, `model` (the model file) and a [scene] table")])
     })?;
-    let model_path = std::path::Path::new(path).parent().unwrap_or(std::path::Path::new(".")).join(scene.model.get_ref());
-    let model_source = crate::source_file::read(&model_path, &model_path.display().to_string()).map_err(|e| {
-        let message = match e {
-            crate::source_file::SourceError::Unreadable(why) => format!("cannot read the model file `{}`: it {why}", model_path.display()),
-            not_utf8 => not_utf8.message(""),
-        };
-        scene_errors(vec![Diagnostic::new(message, scene.model.span())])
-    })?;
+    let model_path = std::path::Path::new(path)
+        .parent()
+        .unwrap_or(std::path::Path::new("."))
+        .join(scene.model.get_ref());
+    let model_source = crate::source_file::read(&model_path, &model_path.display().to_string())
+        .map_err(|e| {
+            let message = match e {
+                crate::source_file::SourceError::Unreadable(why) => {
+                    format!("cannot read the model file `{}`: it {why}", model_path.display())
+                }
+                not_utf8 => not_utf8.message(""),
+            };
+            scene_errors(vec![Diagnostic::new(message, scene.model.span())])
+        })?;
     let model_path = model_path.display().to_string();
     let mut raw_model = raw::parse(&model_source).map_err(|(message, span)| FileErrors {
         path: model_path.clone(),
@@ -221,32 +244,53 @@ pub fn load_scene(path: &str, source: &str) -> Result<ModelDef, FileErrors> {
     // into the scene file.
     let mut diags = Vec::new();
     let modes: Vec<&str> = raw_model.modes.0.iter().map(|(k, _)| k.get_ref().as_str()).collect();
-    let outputs: Vec<&str> = raw_model.outputs.0.iter().map(|(k, _)| k.get_ref().as_str()).collect();
-    let invariants: Vec<&str> = raw_model.invariants.iter().map(|i| i.get_ref().name.get_ref().as_str()).collect();
+    let outputs: Vec<&str> =
+        raw_model.outputs.0.iter().map(|(k, _)| k.get_ref().as_str()).collect();
+    let invariants: Vec<&str> =
+        raw_model.invariants.iter().map(|i| i.get_ref().name.get_ref().as_str()).collect();
     let sc = scene.scene.get_ref();
-    for (wanted, known, what) in [(&sc.modes, &modes, "mode"), (&sc.outputs, &outputs, "output"), (&sc.invariants, &invariants, "invariant")] {
+    for (wanted, known, what) in [
+        (&sc.modes, &modes, "mode"),
+        (&sc.outputs, &outputs, "output"),
+        (&sc.invariants, &invariants, "invariant"),
+    ] {
         for w in wanted.iter().flatten() {
             // A model without [modes] has the one mode `all`.
             let implicit_all = what == "mode" && modes.is_empty() && w.get_ref() == "all";
             if !known.contains(&w.get_ref().as_str()) && !implicit_all {
-                diags.push(Diagnostic::new(format!("the model has no {what} `{}`", w.get_ref()), w.span()).with_hint(format!("its {what}s are: {}", known.join(", "))));
+                diags.push(
+                    Diagnostic::new(format!("the model has no {what} `{}`", w.get_ref()), w.span())
+                        .with_hint(format!("its {what}s are: {}", known.join(", "))),
+                );
             }
         }
     }
     let name = scene.name.get_ref();
-    let name_ok = !name.is_empty() && name.chars().next().is_some_and(|c| c.is_ascii_alphabetic()) && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+    let name_ok = !name.is_empty()
+        && name.chars().next().is_some_and(|c| c.is_ascii_alphabetic())
+        && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
     if !name_ok || syn::parse_str::<syn::Ident>(name).is_err() {
-        diags.push(Diagnostic::new(format!("`{name}` is not a valid module name"), scene.name.span()).with_hint("use ASCII letters, digits and `_`, starting with a letter"));
+        diags.push(
+            Diagnostic::new(format!("`{name}` is not a valid module name"), scene.name.span())
+                .with_hint("use ASCII letters, digits and `_`, starting with a letter"),
+        );
     }
     if !diags.is_empty() {
         return Err(scene_errors(diags));
     }
-    raw_model.model.get_mut().name = toml::Spanned::new(raw_model.model.get_ref().name.span(), name.clone());
+    raw_model.model.get_mut().name =
+        toml::Spanned::new(raw_model.model.get_ref().name.span(), name.clone());
     if !scene.doc.is_empty() {
         raw_model.model.get_mut().doc = scene.doc.clone();
     }
     raw_model.scene = Some(scene.scene);
-    let mut l = Lowerer { source: &model_source, graph: Graph::new(), names: HashMap::new(), defs: HashMap::new(), diags: Vec::new() };
+    let mut l = Lowerer {
+        source: &model_source,
+        graph: Graph::new(),
+        names: HashMap::new(),
+        defs: HashMap::new(),
+        diags: Vec::new(),
+    };
     let model = l.lower(raw_model, &model_path);
     let mut diagnostics = std::mem::take(&mut l.diags);
     drop(l);
@@ -282,7 +326,12 @@ pub(super) struct Lowerer<'s> {
 }
 
 impl Lowerer<'_> {
-    pub(super) fn error(&mut self, message: impl Into<String>, span: Range<usize>, hint: Option<&str>) {
+    pub(super) fn error(
+        &mut self,
+        message: impl Into<String>,
+        span: Range<usize>,
+        hint: Option<&str>,
+    ) {
         let mut d = Diagnostic::new(message, span);
         d.hint = hint.map(str::to_string);
         self.diags.push(d);
@@ -299,11 +348,26 @@ impl Lowerer<'_> {
         // Coordinates and velocities are declared before any expression is read, so that rates,
         // definitions and everything after can use all of them.
         let coordinates = self.coordinates(&raw.coordinates);
-        let velocities = self.velocities(Velocities { coordinates: &raw.coordinates, velocities: &raw.velocities, quasi_velocities: &raw.quasi_velocities });
+        let velocities = self.velocities(Velocities {
+            coordinates: &raw.coordinates,
+            velocities: &raw.velocities,
+            quasi_velocities: &raw.quasi_velocities,
+        });
         if coordinates.len().max(velocities.len()) > crate::MAX_DIMENSION {
             // Dense n × n matrices (M, its checks) would take minutes and gigabytes: stop here.
-            let what = if coordinates.len() > crate::MAX_DIMENSION { format!("{} coordinates", coordinates.len()) } else { format!("{} quasi-velocities", velocities.len()) };
-            self.error(format!("the model is too large for the generator: {what}, beyond the budget of {}", crate::MAX_DIMENSION), raw.coordinates.span(), Some(crate::BUDGET_HINT));
+            let what = if coordinates.len() > crate::MAX_DIMENSION {
+                format!("{} coordinates", coordinates.len())
+            } else {
+                format!("{} quasi-velocities", velocities.len())
+            };
+            self.error(
+                format!(
+                    "the model is too large for the generator: {what}, beyond the budget of {}",
+                    crate::MAX_DIMENSION
+                ),
+                raw.coordinates.span(),
+                Some(crate::BUDGET_HINT),
+            );
             return None;
         }
         let n = velocities.len();
@@ -320,11 +384,17 @@ impl Lowerer<'_> {
         // Without rates (an error in [quasi_velocities], reported) the energy form is not derived.
         let rates_known = rates.len() == coordinates.len();
         let p_matrix = p_form.as_ref().map(|p| p.p.as_slice());
-        let (mass, force, (mass_span, force_span), w_solve) = self.dynamics(&raw.dynamics, &rates, n, rates_known, p_matrix);
+        let (mass, force, (mass_span, force_span), w_solve) =
+            self.dynamics(&raw.dynamics, &rates, n, rates_known, p_matrix);
 
         let (constraints, constraint_spans) = self.constraints(&raw.constraints);
-        let (mut modes, mut default_mode) = self.modes(&raw.modes, model.default_mode.as_ref(), &constraints);
-        let mut mode_spans = if raw.modes.0.is_empty() { vec![model.name.span()] } else { raw.modes.0.iter().map(|(k, _)| k.span()).collect() };
+        let (mut modes, mut default_mode) =
+            self.modes(&raw.modes, model.default_mode.as_ref(), &constraints);
+        let mut mode_spans = if raw.modes.0.is_empty() {
+            vec![model.name.span()]
+        } else {
+            raw.modes.0.iter().map(|(k, _)| k.span()).collect()
+        };
         let mut contacts = self.contacts(&raw.contacts, &constraints);
         let mut reactions = self.reactions(&raw.reactions, &constraints, &contacts);
         let events = self.events(&raw.events);
@@ -333,7 +403,13 @@ impl Lowerer<'_> {
         let scene = raw.scene.as_ref().map(|s| s.get_ref());
         let mut pruned = self.scene_modes(
             scene,
-            SceneModes { modes: &mut modes, mode_spans: &mut mode_spans, default_mode: &mut default_mode, contacts: &mut contacts, reactions: &mut reactions },
+            SceneModes {
+                modes: &mut modes,
+                mode_spans: &mut mode_spans,
+                default_mode: &mut default_mode,
+                contacts: &mut contacts,
+                reactions: &mut reactions,
+            },
         );
         close_under_release(&mut modes, &constraints, &contacts, &reactions);
 
@@ -352,7 +428,12 @@ impl Lowerer<'_> {
             initial: raw.initial.as_ref().map_or(raw.coordinates.span(), |i| i.span()),
             initial_q: coordinates
                 .iter()
-                .map(|c| raw.initial.as_ref().and_then(|i| i.get_ref().q.0.iter().find(|(k, _)| k.get_ref() == c)).map(|(_, v)| v.span()))
+                .map(|c| {
+                    raw.initial
+                        .as_ref()
+                        .and_then(|i| i.get_ref().q.0.iter().find(|(k, _)| k.get_ref() == c))
+                        .map(|(_, v)| v.span())
+                })
                 .collect(),
             modes: mode_spans,
             constraints: constraint_spans,
@@ -361,7 +442,12 @@ impl Lowerer<'_> {
             reactions: if reactions.is_empty() {
                 Vec::new()
             } else {
-                raw.reactions.iter().map(|r| r.get_ref().direction.as_ref().map_or(r.get_ref().at.span(), |d| d.span())).collect()
+                raw.reactions
+                    .iter()
+                    .map(|r| {
+                        r.get_ref().direction.as_ref().map_or(r.get_ref().at.span(), |d| d.span())
+                    })
+                    .collect()
             },
         };
         let mut def = ModelDef {

@@ -56,17 +56,27 @@ pub(super) fn prune_coordinates(model: &mut ModelDef) {
     }
 
     // Constraints that nothing uses stay (renumbered) unless they read a dropped coordinate.
-    let keep_constraint: Vec<bool> =
-        model.constraints.iter().enumerate().map(|(k, c)| used[k] || coordinates_of(&model.graph, &c.rows).is_subset(&needed)).collect();
+    let keep_constraint: Vec<bool> = model
+        .constraints
+        .iter()
+        .enumerate()
+        .map(|(k, c)| used[k] || coordinates_of(&model.graph, &c.rows).is_subset(&needed))
+        .collect();
     drop_constraints(model, &keep_constraint);
 
     // Old index -> new index, for the coordinates kept.
     let renumber: HashMap<Var, NodeId> = {
         let g = &mut model.graph;
-        needed.iter().enumerate().filter(|&(new, &old)| new != old).map(|(new, &old)| (Var::Q(old), g.var(Var::Q(new)))).collect()
+        needed
+            .iter()
+            .enumerate()
+            .filter(|&(new, &old)| new != old)
+            .map(|(new, &old)| (Var::Q(old), g.var(Var::Q(new))))
+            .collect()
     };
     let keep = |i: usize| needed.contains(&i);
-    model.pruned.coordinates = (0..nq).filter(|&i| !keep(i)).map(|i| model.coordinates[i].clone()).collect();
+    model.pruned.coordinates =
+        (0..nq).filter(|&i| !keep(i)).map(|i| model.coordinates[i].clone()).collect();
     retain_indexed(&mut model.coordinates, keep);
     retain_indexed(&mut model.rates, keep);
     retain_indexed(&mut model.initial_q, keep);
@@ -75,7 +85,12 @@ pub(super) fn prune_coordinates(model: &mut ModelDef) {
     if !renumber.is_empty() {
         renumber_nodes(model, &renumber);
     }
-    debug_assert!(coordinates_of(&model.graph, &all_nodes(model)).iter().all(|&i| i < model.coordinates.len()), "a kept node reads a dropped coordinate");
+    debug_assert!(
+        coordinates_of(&model.graph, &all_nodes(model))
+            .iter()
+            .all(|&i| i < model.coordinates.len()),
+        "a kept node reads a dropped coordinate"
+    );
 }
 
 /// The indices `i` of the `Var::Q(i)` that the expressions `roots` read.
@@ -92,7 +107,12 @@ fn coordinates_of(g: &Graph, roots: &[NodeId]) -> BTreeSet<usize> {
 /// Per constraint: whether a mode, a contact or a reaction uses it.
 fn used_constraints(model: &ModelDef) -> Vec<bool> {
     let mut used = vec![false; model.constraints.len()];
-    let uses = model.modes.iter().flat_map(|m| &m.constraints).chain(model.contacts.iter().flat_map(|c| &c.constraints)).chain(model.reactions.iter().flat_map(|r| &r.constraints));
+    let uses = model
+        .modes
+        .iter()
+        .flat_map(|m| &m.constraints)
+        .chain(model.contacts.iter().flat_map(|c| &c.constraints))
+        .chain(model.reactions.iter().flat_map(|r| &r.constraints));
     for &c in uses {
         used[c] = true;
     }
@@ -149,7 +169,13 @@ fn renumber_nodes(model: &mut ModelDef, map: &HashMap<Var, NodeId>) {
 
 /// Every node the model keeps (for the check that none reads a dropped coordinate).
 fn all_nodes(model: &ModelDef) -> Vec<NodeId> {
-    let mut v: Vec<NodeId> = model.rates.iter().chain(model.mass.iter().flatten()).chain(&model.force).copied().collect();
+    let mut v: Vec<NodeId> = model
+        .rates
+        .iter()
+        .chain(model.mass.iter().flatten())
+        .chain(&model.force)
+        .copied()
+        .collect();
     v.extend(model.constraints.iter().flat_map(|c| c.rows.iter().copied()));
     v.extend(model.contacts.iter().filter_map(|c| c.gap));
     for r in &model.reactions {

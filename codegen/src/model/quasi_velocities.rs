@@ -33,7 +33,11 @@ pub struct PForm {
 
 impl Lowerer<'_> {
     /// The rates `q̇ = P⁻¹ (u − h)` from `[quasi_velocities]` (over `nq` coordinates).
-    pub(super) fn quasi_velocity_rates(&mut self, qv: &Spanned<Ordered<Spanned<RawExpr>>>, nq: usize) -> Option<(Vec<NodeId>, PForm)> {
+    pub(super) fn quasi_velocity_rates(
+        &mut self,
+        qv: &Spanned<Ordered<Spanned<RawExpr>>>,
+        nq: usize,
+    ) -> Option<(Vec<NodeId>, PForm)> {
         let entries = &qv.get_ref().0;
         let n = entries.len();
         // u_k over the rates, which are the placeholders Var::U(i).
@@ -49,7 +53,10 @@ impl Lowerer<'_> {
             }
             if !linear {
                 self.error(
-                    format!("quasi-velocity `{}` is not linear in the coordinate rates", k.get_ref()),
+                    format!(
+                        "quasi-velocity `{}` is not linear in the coordinate rates",
+                        k.get_ref()
+                    ),
                     e.span(),
                     Some("the paper's form is u = P(t,q) q̇ + h(t,q)"),
                 );
@@ -65,7 +72,10 @@ impl Lowerer<'_> {
             );
             return None;
         }
-        let p: Vec<Vec<NodeId>> = exprs.iter().map(|&(x, _)| (0..nq).map(|i| self.graph.diff(x, Var::U(i))).collect()).collect();
+        let p: Vec<Vec<NodeId>> = exprs
+            .iter()
+            .map(|&(x, _)| (0..nq).map(|i| self.graph.diff(x, Var::U(i))).collect())
+            .collect();
         let zero = self.graph.zero();
         let to_zero: HashMap<Var, NodeId> = (0..nq).map(|i| (Var::U(i), zero)).collect();
         // u − h, with the real quasi-velocities now.
@@ -82,7 +92,12 @@ impl Lowerer<'_> {
         match linsolve::solve(&mut self.graph, &p, &rhs) {
             Ok((rates, pivots)) => Some((rates, PForm { structure, pivots, span: qv.span(), p })),
             Err(col) => {
-                let name = self.names.iter().find(|(_, (k, _))| matches!(k, Name::Rate(i) if *i == col)).map(|(n, _)| n.clone()).unwrap_or_default();
+                let name = self
+                    .names
+                    .iter()
+                    .find(|(_, (k, _))| matches!(k, Name::Rate(i) if *i == col))
+                    .map(|(n, _)| n.clone())
+                    .unwrap_or_default();
                 self.error(
                     format!("P = ∂u/∂q̇ is singular by structure: no quasi-velocity determines the rate `{name}`"),
                     qv.span(),

@@ -328,7 +328,8 @@ mod tests {
     fn tables_keep_document_order_and_spans() {
         let src = "[model]\nname = \"m\"\n[coordinates]\nz = \"u1\"\na = 2\n[velocities]\nu = [\"u1\"]\n[dynamics]\nmass = \"diag(1)\"\nforce = [\"0\"]\n";
         let f = parse(src).unwrap();
-        let names: Vec<&str> = f.coordinates.get_ref().0.iter().map(|(k, _)| k.get_ref().as_str()).collect();
+        let names: Vec<&str> =
+            f.coordinates.get_ref().0.iter().map(|(k, _)| k.get_ref().as_str()).collect();
         assert_eq!(names, ["z", "a"]);
         let (k, v) = &f.coordinates.get_ref().0[0];
         assert_eq!(&src[k.span()], "z");

@@ -50,38 +50,63 @@ impl Lowerer<'_> {
             for w in wanted {
                 if !s.modes.iter().any(|m| &m.name == w.get_ref()) {
                     let names: Vec<String> = s.modes.iter().map(|m| m.name.clone()).collect();
-                    self.error(format!("the scene names an unknown mode `{}`", w.get_ref()), w.span(), Some(&format!("the modes are: {}", names.join(", "))));
+                    self.error(
+                        format!("the scene names an unknown mode `{}`", w.get_ref()),
+                        w.span(),
+                        Some(&format!("the modes are: {}", names.join(", "))),
+                    );
                 }
             }
             let default_name = s.modes.get(*s.default_mode).map(|m| m.name.clone());
-            let keep: Vec<bool> = s.modes.iter().map(|m| wanted.iter().any(|w| w.get_ref() == &m.name)).collect();
-            pruned.modes = s.modes.iter().zip(&keep).filter(|(_, k)| !**k).map(|(m, _)| m.name.clone()).collect();
+            let keep: Vec<bool> =
+                s.modes.iter().map(|m| wanted.iter().any(|w| w.get_ref() == &m.name)).collect();
+            pruned.modes = s
+                .modes
+                .iter()
+                .zip(&keep)
+                .filter(|(_, k)| !**k)
+                .map(|(m, _)| m.name.clone())
+                .collect();
             let mut k = keep.iter();
             s.modes.retain(|_| *k.next().expect("one flag per mode"));
             let mut k = keep.iter();
             s.mode_spans.retain(|_| *k.next().expect("one flag per mode"));
             // The model's default mode if the scene has it, else the scene's first.
-            *s.default_mode = default_name.and_then(|d| s.modes.iter().position(|m| m.name == d)).unwrap_or(0);
+            *s.default_mode =
+                default_name.and_then(|d| s.modes.iter().position(|m| m.name == d)).unwrap_or(0);
             if s.modes.is_empty() {
-                self.error("the scene keeps no mode", scene_span(wanted), Some("list at least one mode of [modes]"));
+                self.error(
+                    "the scene keeps no mode",
+                    scene_span(wanted),
+                    Some("list at least one mode of [modes]"),
+                );
             }
         }
         pruned
     }
 
     /// Keeps the scene's outputs; returns the names of those left out.
-    pub(super) fn scene_outputs(&mut self, scene: Option<&RawScene>, outputs: &mut Vec<(String, NodeId)>) -> Vec<String> {
+    pub(super) fn scene_outputs(
+        &mut self,
+        scene: Option<&RawScene>,
+        outputs: &mut Vec<(String, NodeId)>,
+    ) -> Vec<String> {
         let Some(wanted) = scene.and_then(|s| s.outputs.as_ref()) else { return Vec::new() };
         // A vector output `v` is written as `v[0]`, `v[1]`, …: the scene names `v`.
         let base = |n: &str| n.split('[').next().unwrap_or(n).to_string();
         for w in wanted {
             if !outputs.iter().any(|(n, _)| base(n) == *w.get_ref()) {
                 let names: Vec<String> = outputs.iter().map(|(n, _)| base(n)).collect();
-                self.error(format!("the scene names an unknown output `{}`", w.get_ref()), w.span(), Some(&format!("the outputs are: {}", names.join(", "))));
+                self.error(
+                    format!("the scene names an unknown output `{}`", w.get_ref()),
+                    w.span(),
+                    Some(&format!("the outputs are: {}", names.join(", "))),
+                );
             }
         }
         let wanted_here = |n: &str| wanted.iter().any(|w| *w.get_ref() == base(n));
-        let left_out = outputs.iter().filter(|(n, _)| !wanted_here(n)).map(|(n, _)| n.clone()).collect();
+        let left_out =
+            outputs.iter().filter(|(n, _)| !wanted_here(n)).map(|(n, _)| n.clone()).collect();
         outputs.retain(|(n, _)| wanted_here(n));
         left_out
     }
@@ -91,16 +116,25 @@ impl Lowerer<'_> {
     /// Keeps the scene's invariants (default: all, like outputs); returns the names of those left
     /// out. An invariant is a root of coordinate pruning like an output, so a scene that wants
     /// fewer coordinates leaves out the invariants that read the others (`invariants = []`).
-    pub(super) fn scene_invariants(&mut self, scene: Option<&RawScene>, invariants: &mut Vec<InvariantDef>) -> Vec<String> {
+    pub(super) fn scene_invariants(
+        &mut self,
+        scene: Option<&RawScene>,
+        invariants: &mut Vec<InvariantDef>,
+    ) -> Vec<String> {
         let Some(wanted) = scene.and_then(|s| s.invariants.as_ref()) else { return Vec::new() };
         for w in wanted {
             if !invariants.iter().any(|i| i.name == *w.get_ref()) {
                 let names: Vec<&str> = invariants.iter().map(|i| i.name.as_str()).collect();
-                self.error(format!("the scene names an unknown invariant `{}`", w.get_ref()), w.span(), Some(&format!("the invariants are: {}", names.join(", "))));
+                self.error(
+                    format!("the scene names an unknown invariant `{}`", w.get_ref()),
+                    w.span(),
+                    Some(&format!("the invariants are: {}", names.join(", "))),
+                );
             }
         }
         let wanted_here = |i: &InvariantDef| wanted.iter().any(|w| *w.get_ref() == i.name);
-        let left_out = invariants.iter().filter(|i| !wanted_here(i)).map(|i| i.name.clone()).collect();
+        let left_out =
+            invariants.iter().filter(|i| !wanted_here(i)).map(|i| i.name.clone()).collect();
         invariants.retain(wanted_here);
         left_out
     }

@@ -14,8 +14,8 @@ use crate::expr::{Graph, NodeId, Scope, Value, Var};
 /// nothing else can clash.)
 const RESERVED: &[&str] = &["t", "PI", "E", "MODELS", "visit_model"];
 const FUNCTIONS: &[&str] = &[
-    "sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh", "exp", "ln", "sqrt", "abs", "powi", "powf", "min",
-    "max", "dot", "cross", "norm", "diag",
+    "sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh", "exp", "ln",
+    "sqrt", "abs", "powi", "powf", "min", "max", "dot", "cross", "norm", "diag",
 ];
 
 /// What a declared name stands for.
@@ -90,7 +90,9 @@ impl Scope for ModelScope<'_> {
         let (kind, _) = self.names.get(name)?;
         Some(match *kind {
             Name::Param(i) => Value::Scalar(g.var(Var::Param(i))),
-            Name::Coordinate(i) if self.allowed != Allowed::Params => Value::Scalar(g.var(Var::Q(i))),
+            Name::Coordinate(i) if self.allowed != Allowed::Params => {
+                Value::Scalar(g.var(Var::Q(i)))
+            }
             Name::Velocity(i) if self.allowed == Allowed::All => Value::Scalar(g.var(Var::U(i))),
             Name::Rate(i) if self.allowed == Allowed::Rates => Value::Scalar(g.var(Var::U(i))),
             Name::Definition => {
@@ -127,7 +129,11 @@ impl Lowerer<'_> {
         self.valid_identifier(n, span.clone());
         if let Some((_, first)) = self.names.get(n) {
             let (line, col) = crate::diag::line_col(self.source, first.start);
-            self.error(format!("`{n}` is declared twice"), span, Some(&format!("first declared at line {line}, column {col}")));
+            self.error(
+                format!("`{n}` is declared twice"),
+                span,
+                Some(&format!("first declared at line {line}, column {col}")),
+            );
             return false;
         }
         self.names.insert(n.clone(), (kind, span));
@@ -141,11 +147,19 @@ impl Lowerer<'_> {
             && n.chars().next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
             && n.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
         if !plain {
-            self.error(format!("`{n}` is not a plain identifier"), span, Some("use ASCII letters, digits and `_`, starting with a letter"));
+            self.error(
+                format!("`{n}` is not a plain identifier"),
+                span,
+                Some("use ASCII letters, digits and `_`, starting with a letter"),
+            );
             return false;
         }
         if syn::parse_str::<syn::Ident>(n).is_err() || n == "_" {
-            self.error(format!("`{n}` is a Rust keyword"), span, Some(&format!("choose another name, e.g. with a suffix: `{n}_`")));
+            self.error(
+                format!("`{n}` is a Rust keyword"),
+                span,
+                Some(&format!("choose another name, e.g. with a suffix: `{n}_`")),
+            );
             return false;
         }
         if RESERVED.contains(&n) || FUNCTIONS.contains(&n) || n.starts_with("__") {

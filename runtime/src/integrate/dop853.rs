@@ -26,7 +26,10 @@
 // with the source digit by digit; f64 rounds them.
 #![allow(clippy::excessive_precision)]
 
-use super::{check_explicit_tolerances, check_input, hinit, Control, DenseOutput, IntegrateError, IntegrationStats, Integrator, IntegratorOptions, Outcome, Step, StepObserver};
+use super::{
+    check_explicit_tolerances, check_input, hinit, Control, DenseOutput, IntegrateError,
+    IntegrationStats, Integrator, IntegratorOptions, Outcome, Step, StepObserver,
+};
 use nalgebra::allocator::Allocator;
 use nalgebra::{DefaultAllocator, Dim, OVector, U1};
 
@@ -64,11 +67,19 @@ const STAGES: [(f64, &[(usize, f64)]); 11] = [
     (C4, &[(0, 2.95875854768068491816892993775e-2), (2, 8.87627564304205475450678981324e-2)]),
     (
         C5,
-        &[(0, 2.41365134159266685502369798665e-1), (2, -8.84549479328286085344864962717e-1), (3, 9.24834003261792003115737966543e-1)],
+        &[
+            (0, 2.41365134159266685502369798665e-1),
+            (2, -8.84549479328286085344864962717e-1),
+            (3, 9.24834003261792003115737966543e-1),
+        ],
     ),
     (
         C6,
-        &[(0, 3.7037037037037037037037037037e-2), (3, 1.70828608729473871279604482173e-1), (4, 1.25467687566822425016691814123e-1)],
+        &[
+            (0, 3.7037037037037037037037037037e-2),
+            (3, 1.70828608729473871279604482173e-1),
+            (4, 1.25467687566822425016691814123e-1),
+        ],
     ),
     (
         C7,
@@ -366,7 +377,14 @@ where
         self.stats
     }
 
-    fn integrate<E, F, O>(&mut self, t0: f64, x0: &OVector<f64, X>, t_end: f64, rhs: F, observer: O) -> Result<Outcome, IntegrateError<E>>
+    fn integrate<E, F, O>(
+        &mut self,
+        t0: f64,
+        x0: &OVector<f64, X>,
+        t_end: f64,
+        rhs: F,
+        observer: O,
+    ) -> Result<Outcome, IntegrateError<E>>
     where
         F: FnMut(f64, &OVector<f64, X>, &mut OVector<f64, X>) -> Result<(), E>,
         O: StepObserver<X, E>,
@@ -382,7 +400,14 @@ where
     /// Evaluates stage `s` (0-based, `s ≥ 1`) of the step of size `h` from `x`:
     /// `k[s] = f(t_s, x + h Σ_j a_sj k[j])`.
     #[inline(always)]
-    fn eval_stage<E, F>(&mut self, rhs: &mut F, t_s: f64, h: f64, row: &[(usize, f64)], s: usize) -> Result<(), E>
+    fn eval_stage<E, F>(
+        &mut self,
+        rhs: &mut F,
+        t_s: f64,
+        h: f64,
+        row: &[(usize, f64)],
+        s: usize,
+    ) -> Result<(), E>
     where
         F: FnMut(f64, &OVector<f64, X>, &mut OVector<f64, X>) -> Result<(), E>,
     {
@@ -401,7 +426,8 @@ where
         F: FnMut(f64, &OVector<f64, X>, &mut OVector<f64, X>) -> Result<(), E>,
     {
         let (f0, rest) = self.k.split_at_mut(1);
-        let h = hinit(8, &self.options, t, &self.x, &f0[0], &mut self.stage, &mut rest[0], h_max, rhs)?;
+        let h =
+            hinit(8, &self.options, t, &self.x, &f0[0], &mut self.stage, &mut rest[0], h_max, rhs)?;
         self.stats.rhs_evals += 1;
         Ok(h)
     }
@@ -409,7 +435,14 @@ where
     // Index loops run over several stage vectors at once; iterators would obscure the formulas.
     #[allow(clippy::needless_range_loop)]
     /// [`Integrator::integrate`].
-    fn run<E, F, O>(&mut self, t0: f64, x0: &OVector<f64, X>, t_end: f64, mut rhs: F, mut observer: O) -> Result<Outcome, IntegrateError<E>>
+    fn run<E, F, O>(
+        &mut self,
+        t0: f64,
+        x0: &OVector<f64, X>,
+        t_end: f64,
+        mut rhs: F,
+        mut observer: O,
+    ) -> Result<Outcome, IntegrateError<E>>
     where
         F: FnMut(f64, &OVector<f64, X>, &mut OVector<f64, X>) -> Result<(), E>,
         O: StepObserver<X, E>,
@@ -495,7 +528,8 @@ where
                 rhs(t_new, &self.x_new, &mut self.k[12]).map_err(IntegrateError::Rhs)?;
                 // Stages 14..=16, for the dense output only.
                 for (s, &(c, row)) in DENSE_STAGES.iter().enumerate() {
-                    self.eval_stage(&mut rhs, t + c * h, h, row, 13 + s).map_err(IntegrateError::Rhs)?;
+                    self.eval_stage(&mut rhs, t + c * h, h, row, 13 + s)
+                        .map_err(IntegrateError::Rhs)?;
                 }
                 self.stats.rhs_evals += 1 + DENSE_STAGES.len();
 
@@ -526,7 +560,8 @@ where
                     self.stats.rhs_evals += 1;
                 }
                 let dense = Dense { t_old, t_new, rcont: &self.rcont };
-                let control = observer.accepted(&Step { t_old, t_new, x_new: &self.x, dense: &dense });
+                let control =
+                    observer.accepted(&Step { t_old, t_new, x_new: &self.x, dense: &dense });
                 if control == Control::Stop {
                     return Ok(Outcome { t, stopped: true, stats: self.stats });
                 }
@@ -536,7 +571,8 @@ where
                 if opt.adaptive {
                     // fac = err^expo1 / facold^β / safety, limited to h_new/h ∈ [fac_min, fac_max].
                     let fac11 = err.powf(expo1);
-                    let fac = (fac11 / facold.powf(opt.beta) / opt.safety).clamp(1.0 / opt.fac_max, 1.0 / opt.fac_min);
+                    let fac = (fac11 / facold.powf(opt.beta) / opt.safety)
+                        .clamp(1.0 / opt.fac_max, 1.0 / opt.fac_min);
                     let mut h_new = (h / fac).min(h_max);
                     // No growth right after a rejection.
                     if reject {
@@ -548,7 +584,11 @@ where
                 reject = false;
             } else {
                 // Rejected: shrink, no more than by fac_min (a NaN error counts as the largest shrink).
-                let fac = if err.is_finite() { (err.powf(expo1) / opt.safety).min(1.0 / opt.fac_min) } else { 1.0 / opt.fac_min };
+                let fac = if err.is_finite() {
+                    (err.powf(expo1) / opt.safety).min(1.0 / opt.fac_min)
+                } else {
+                    1.0 / opt.fac_min
+                };
                 h /= fac;
                 reject = true;
                 last = false;
@@ -609,13 +649,20 @@ mod tests {
         for s in 0..16 {
             let sum = exact_sum(&a[s]);
             let rounding = a[s].iter().map(|v| v.abs()).sum::<f64>() * f64::EPSILON / 2.0;
-            assert!((sum - c[s]).abs() <= 1e-15 + rounding, "stage {}: Σ a = {sum}, c = {}", s + 1, c[s]);
+            assert!(
+                (sum - c[s]).abs() <= 1e-15 + rounding,
+                "stage {}: Σ a = {sum}, c = {}",
+                s + 1,
+                c[s]
+            );
             worst = worst.max((sum - c[s]).abs());
             worst_plain = worst_plain.max((a[s].iter().sum::<f64>() - c[s]).abs());
             // Explicit: only earlier stages.
             assert!(a[s][s..].iter().all(|&v| v == 0.0), "stage {} is not explicit", s + 1);
         }
-        eprintln!("row sums: largest |Σ_j a_ij − c_i| = {worst:e} (plain f64 sum: {worst_plain:e})");
+        eprintln!(
+            "row sums: largest |Σ_j a_ij − c_i| = {worst:e} (plain f64 sum: {worst_plain:e})"
+        );
     }
 
     /// Rooted trees as lists of subtrees, all of them up to `max_order` (each once).
@@ -629,7 +676,13 @@ mod tests {
     fn trees(max_order: usize) -> Vec<Tree> {
         // A tree is a root with a multiset of subtrees; multisets as non-decreasing index lists
         // into the trees built so far (of smaller order), with orders summing to order − 1.
-        fn extend(all: &[Tree], need: usize, min_idx: usize, cur: &mut Vec<usize>, out: &mut Vec<Vec<usize>>) {
+        fn extend(
+            all: &[Tree],
+            need: usize,
+            min_idx: usize,
+            cur: &mut Vec<usize>,
+            out: &mut Vec<Vec<usize>>,
+        ) {
             if need == 0 {
                 out.push(cur.clone());
                 return;
@@ -678,10 +731,17 @@ mod tests {
         for (t, p) in all.iter().zip(&phi) {
             let value: f64 = (0..s).map(|i| weights[i] * p[i]).sum();
             let off = value - 1.0 / t.gamma;
-            assert!(off.abs() < tol, "{what}: order condition of a tree of order {} off by {off:e}", t.order);
+            assert!(
+                off.abs() < tol,
+                "{what}: order condition of a tree of order {} off by {off:e}",
+                t.order
+            );
             worst = worst.max(off.abs());
         }
-        eprintln!("{what}: {} order conditions up to order {order}, worst residual {worst:e}", all.len());
+        eprintln!(
+            "{what}: {} order conditions up to order {order}, worst residual {worst:e}",
+            all.len()
+        );
         all.len()
     }
 
@@ -697,7 +757,8 @@ mod tests {
     fn trees_are_counted_right() {
         // Number of rooted trees of orders 1..=8: 1, 1, 2, 4, 9, 20, 48, 115.
         let all = trees(8);
-        let counts: Vec<usize> = (1..=8).map(|q| all.iter().filter(|t| t.order == q).count()).collect();
+        let counts: Vec<usize> =
+            (1..=8).map(|q| all.iter().filter(|t| t.order == q).count()).collect();
         assert_eq!(counts, [1, 1, 2, 4, 9, 20, 48, 115]);
     }
 
@@ -767,7 +828,11 @@ mod tests {
                 let value: f64 = (0..16).map(|i| w[i] * p[i]).sum();
                 let off = value - theta.powi(t.order as i32) / t.gamma;
                 if t.order <= 7 {
-                    assert!(off.abs() < 1e-12, "θ = {theta}: tree of order {} off by {off:e}", t.order);
+                    assert!(
+                        off.abs() < 1e-12,
+                        "θ = {theta}: tree of order {} off by {off:e}",
+                        t.order
+                    );
                     worst7 = worst7.max(off.abs());
                 } else {
                     worst8 = worst8.max(off.abs());

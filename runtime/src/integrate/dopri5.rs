@@ -4,7 +4,10 @@
 //! Generic over the state dimension `X`; all stage vectors live in the [`Dopri5`] workspace, so
 //! [`Integrator::integrate`] does not allocate for fixed sizes. Integration is forward in time only.
 
-use super::{check_explicit_tolerances, check_input, hinit, Control, DenseOutput, IntegrateError, IntegrationStats, Integrator, IntegratorOptions, Outcome, Step, StepObserver};
+use super::{
+    check_explicit_tolerances, check_input, hinit, Control, DenseOutput, IntegrateError,
+    IntegrationStats, Integrator, IntegratorOptions, Outcome, Step, StepObserver,
+};
 use nalgebra::allocator::Allocator;
 use nalgebra::{DefaultAllocator, Dim, OVector, U1};
 
@@ -119,7 +122,14 @@ where
         self.stats
     }
 
-    fn integrate<E, F, O>(&mut self, t0: f64, x0: &OVector<f64, X>, t_end: f64, rhs: F, observer: O) -> Result<Outcome, IntegrateError<E>>
+    fn integrate<E, F, O>(
+        &mut self,
+        t0: f64,
+        x0: &OVector<f64, X>,
+        t_end: f64,
+        rhs: F,
+        observer: O,
+    ) -> Result<Outcome, IntegrateError<E>>
     where
         F: FnMut(f64, &OVector<f64, X>, &mut OVector<f64, X>) -> Result<(), E>,
         O: StepObserver<X, E>,
@@ -132,7 +142,6 @@ impl<X: Dim> Dopri5<X>
 where
     DefaultAllocator: Allocator<X>,
 {
-
     /// [`hinit`] with order 5, `f(t, x)` in `k[0]`, the extra evaluation into `k[1]`
     /// (overwritten by the first step).
     fn initial_step<E, F>(&mut self, t: f64, h_max: f64, rhs: &mut F) -> Result<f64, E>
@@ -140,7 +149,8 @@ where
         F: FnMut(f64, &OVector<f64, X>, &mut OVector<f64, X>) -> Result<(), E>,
     {
         let (f0, rest) = self.k.split_at_mut(1);
-        let h = hinit(5, &self.options, t, &self.x, &f0[0], &mut self.stage, &mut rest[0], h_max, rhs)?;
+        let h =
+            hinit(5, &self.options, t, &self.x, &f0[0], &mut self.stage, &mut rest[0], h_max, rhs)?;
         self.stats.rhs_evals += 1;
         Ok(h)
     }
@@ -217,13 +227,22 @@ where
             }
             rhs(t + C5 * h, st, &mut k[4]).map_err(IntegrateError::Rhs)?;
             for i in 0..n {
-                st[i] = x[i] + h * (A61 * k[0][i] + A62 * k[1][i] + A63 * k[2][i] + A64 * k[3][i] + A65 * k[4][i]);
+                st[i] = x[i]
+                    + h * (A61 * k[0][i]
+                        + A62 * k[1][i]
+                        + A63 * k[2][i]
+                        + A64 * k[3][i]
+                        + A65 * k[4][i]);
             }
             let t_new = if last { t_end } else { t + h };
             rhs(t_new, st, &mut k[5]).map_err(IntegrateError::Rhs)?;
             for i in 0..n {
-                self.x_new[i] =
-                    x[i] + h * (A71 * k[0][i] + A73 * k[2][i] + A74 * k[3][i] + A75 * k[4][i] + A76 * k[5][i]);
+                self.x_new[i] = x[i]
+                    + h * (A71 * k[0][i]
+                        + A73 * k[2][i]
+                        + A74 * k[3][i]
+                        + A75 * k[4][i]
+                        + A76 * k[5][i]);
             }
             rhs(t_new, &self.x_new, &mut k[6]).map_err(IntegrateError::Rhs)?;
             self.stats.rhs_evals += 6;
@@ -231,7 +250,13 @@ where
             // Error norm: RMS of err_i / (atol + rtol·max(|x_i|, |x_new_i|)).
             let mut err = 0.0;
             for i in 0..n {
-                let e = h * (E1 * k[0][i] + E3 * k[2][i] + E4 * k[3][i] + E5 * k[4][i] + E6 * k[5][i] + E7 * k[6][i]);
+                let e = h
+                    * (E1 * k[0][i]
+                        + E3 * k[2][i]
+                        + E4 * k[3][i]
+                        + E5 * k[4][i]
+                        + E6 * k[5][i]
+                        + E7 * k[6][i]);
                 let sk = opt.atol + opt.rtol * self.x[i].abs().max(self.x_new[i].abs());
                 err += (e / sk).powi(2);
             }
@@ -256,8 +281,13 @@ where
                     self.rcont[1][i] = ydiff;
                     self.rcont[2][i] = bspl;
                     self.rcont[3][i] = ydiff - h * k[6][i] - bspl;
-                    self.rcont[4][i] =
-                        h * (D1 * k[0][i] + D3 * k[2][i] + D4 * k[3][i] + D5 * k[4][i] + D6 * k[5][i] + D7 * k[6][i]);
+                    self.rcont[4][i] = h
+                        * (D1 * k[0][i]
+                            + D3 * k[2][i]
+                            + D4 * k[3][i]
+                            + D5 * k[4][i]
+                            + D6 * k[5][i]
+                            + D7 * k[6][i]);
                 }
                 let t_old = t;
                 t = t_new;
@@ -272,7 +302,8 @@ where
                 }
                 // θ from t_new − t_old (not h): the last step's t_new is t_end exactly.
                 let dense = Dense { t_old, h: t_new - t_old, rcont: &self.rcont };
-                let control = observer.accepted(&Step { t_old, t_new, x_new: &self.x, dense: &dense });
+                let control =
+                    observer.accepted(&Step { t_old, t_new, x_new: &self.x, dense: &dense });
                 if control == Control::Stop {
                     return Ok(Outcome { t, stopped: true, stats: self.stats });
                 }
@@ -282,7 +313,8 @@ where
                 if opt.adaptive {
                     // PI controller (Hairer): fac = err^expo1 / facold^beta, limited, with safety.
                     let fac11 = err.powf(expo1);
-                    let fac = (fac11 / facold.powf(opt.beta) / opt.safety).clamp(1.0 / opt.fac_max, 1.0 / opt.fac_min);
+                    let fac = (fac11 / facold.powf(opt.beta) / opt.safety)
+                        .clamp(1.0 / opt.fac_max, 1.0 / opt.fac_min);
                     let mut h_new = (h / fac).min(h_max);
                     if reject {
                         h_new = h_new.min(h);

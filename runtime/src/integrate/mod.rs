@@ -103,8 +103,12 @@ impl<E: fmt::Display> fmt::Display for IntegrateError<E> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             IntegrateError::Rhs(e) => write!(f, "{e}"),
-            IntegrateError::StepSizeUnderflow { t, h } => write!(f, "step size underflow at t = {t} (h = {h:e})"),
-            IntegrateError::TooManySteps { t, steps } => write!(f, "too many steps ({steps}) at t = {t}"),
+            IntegrateError::StepSizeUnderflow { t, h } => {
+                write!(f, "step size underflow at t = {t} (h = {h:e})")
+            }
+            IntegrateError::TooManySteps { t, steps } => {
+                write!(f, "too many steps ({steps}) at t = {t}")
+            }
             IntegrateError::NonFinite { t } => write!(f, "non-finite state at t = {t}"),
             IntegrateError::InvalidInput(s) => write!(f, "invalid input: {s}"),
         }
@@ -148,14 +152,26 @@ pub struct Outcome {
 /// a finite initial state and, with step size control (`controlled`), settings under which it
 /// makes sense (the controllers' `f64::clamp` between `1/fac_max` and `1/fac_min` panics on
 /// inverted or NaN bounds). Each method then checks what is its own: tolerances, initial step.
-pub(crate) fn check_input<X: Dim>(opt: &IntegratorOptions, controlled: bool, t0: f64, t_end: f64, x0: &OVector<f64, X>) -> Result<(), &'static str>
+pub(crate) fn check_input<X: Dim>(
+    opt: &IntegratorOptions,
+    controlled: bool,
+    t0: f64,
+    t_end: f64,
+    x0: &OVector<f64, X>,
+) -> Result<(), &'static str>
 where
     DefaultAllocator: Allocator<X>,
 {
     if !(t0.is_finite() && t_end.is_finite() && t_end >= t0) {
         return Err("need finite t0 <= t_end");
     }
-    if controlled && !(opt.safety > 0.0 && opt.fac_min > 0.0 && opt.fac_min <= 1.0 && opt.fac_max >= 1.0 && opt.beta >= 0.0) {
+    if controlled
+        && !(opt.safety > 0.0
+            && opt.fac_min > 0.0
+            && opt.fac_min <= 1.0
+            && opt.fac_max >= 1.0
+            && opt.beta >= 0.0)
+    {
         return Err("step size control: need safety > 0, 0 < fac_min <= 1 <= fac_max, beta >= 0");
     }
     if !x0.iter().all(|v| v.is_finite()) {
@@ -167,7 +183,9 @@ where
 /// The tolerances of an explicit method: they scale its error norm, and [`hinit`]'s, which also
 /// chooses the first of fixed steps when no `h0` is given.
 pub(crate) fn check_explicit_tolerances(opt: &IntegratorOptions) -> Result<(), &'static str> {
-    if (opt.adaptive || opt.h0.is_none()) && !(opt.rtol >= 0.0 && opt.atol >= 0.0 && opt.rtol + opt.atol > 0.0) {
+    if (opt.adaptive || opt.h0.is_none())
+        && !(opt.rtol >= 0.0 && opt.atol >= 0.0 && opt.rtol + opt.atol > 0.0)
+    {
         return Err("tolerances must be non-negative, not both zero");
     }
     Ok(())
@@ -215,7 +233,8 @@ where
     }
     der2 = der2.sqrt() / h;
     let der12 = der2.abs().max(dnf.sqrt());
-    let h1 = if der12 <= 1e-15 { (h * 1e-3).max(1e-6) } else { (0.01 / der12).powf(1.0 / order as f64) };
+    let h1 =
+        if der12 <= 1e-15 { (h * 1e-3).max(1e-6) } else { (0.01 / der12).powf(1.0 / order as f64) };
     Ok((100.0 * h).min(h1).min(h_max))
 }
 
@@ -325,7 +344,14 @@ where
 
     /// Integrates from `(t0, x0)` to `t_end`, calling `observer` after every accepted step.
     /// Counters are reset at the start.
-    fn integrate<E, F, O>(&mut self, t0: f64, x0: &OVector<f64, X>, t_end: f64, rhs: F, observer: O) -> Result<Outcome, IntegrateError<E>>
+    fn integrate<E, F, O>(
+        &mut self,
+        t0: f64,
+        x0: &OVector<f64, X>,
+        t_end: f64,
+        rhs: F,
+        observer: O,
+    ) -> Result<Outcome, IntegrateError<E>>
     where
         F: FnMut(f64, &OVector<f64, X>, &mut OVector<f64, X>) -> Result<(), E>,
         O: StepObserver<X, E>;

@@ -50,7 +50,10 @@
 //! and the integration ends with [`IntegrateError::NonFinite`] (the fixed-step failure the error
 //! type has; adaptive mode would reject the step).
 
-use super::{check_input, Control, DenseOutput, IntegrateError, IntegrationStats, Integrator, IntegratorOptions, Outcome, Step, StepObserver};
+use super::{
+    check_input, Control, DenseOutput, IntegrateError, IntegrationStats, Integrator,
+    IntegratorOptions, Outcome, Step, StepObserver,
+};
 use nalgebra::allocator::Allocator;
 use nalgebra::{Complex, DMatrix, DefaultAllocator, Dim, OVector, U1};
 
@@ -117,7 +120,9 @@ mod lu {
     use std::ops::{Div, Mul, Sub};
 
     /// Matrix entries: `f64` and `Complex<f64>`.
-    pub(super) trait Entry: nalgebra::Scalar + Copy + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self> {
+    pub(super) trait Entry:
+        nalgebra::Scalar + Copy + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self>
+    {
         /// Size for choosing pivots; `|re| + |im|` for complex numbers (no square root needed).
         fn size(self) -> f64;
     }
@@ -326,7 +331,14 @@ where
         self.stats
     }
 
-    fn integrate<E, F, O>(&mut self, t0: f64, x0: &OVector<f64, X>, t_end: f64, rhs: F, observer: O) -> Result<Outcome, IntegrateError<E>>
+    fn integrate<E, F, O>(
+        &mut self,
+        t0: f64,
+        x0: &OVector<f64, X>,
+        t_end: f64,
+        rhs: F,
+        observer: O,
+    ) -> Result<Outcome, IntegrateError<E>>
     where
         F: FnMut(f64, &OVector<f64, X>, &mut OVector<f64, X>) -> Result<(), E>,
         O: StepObserver<X, E>,
@@ -467,7 +479,8 @@ where
                 let g3 = TI31 * a1 + TI32 * a2 + TI33 * a3;
                 let (w1, w2, w3) = (self.w[0][i], self.w[1][i], self.w[2][i]);
                 self.fz[0][i] = g1 - fac1 * w1;
-                self.cw[i] = Complex::new(g2 - alphn * w2 + betan * w3, g3 - alphn * w3 - betan * w2);
+                self.cw[i] =
+                    Complex::new(g2 - alphn * w2 + betan * w3, g3 - alphn * w3 - betan * w2);
             }
             lu::solve(&self.e1, &self.piv1, self.fz[0].as_mut_slice());
             lu::solve(&self.e2, &self.piv2, &mut self.cw);
@@ -476,7 +489,9 @@ where
                 self.fz[1][i] = self.cw[i].re;
                 self.fz[2][i] = self.cw[i].im;
                 let sc = self.scal[i];
-                sum += (self.fz[0][i] / sc).powi(2) + (self.fz[1][i] / sc).powi(2) + (self.fz[2][i] / sc).powi(2);
+                sum += (self.fz[0][i] / sc).powi(2)
+                    + (self.fz[1][i] / sc).powi(2)
+                    + (self.fz[2][i] / sc).powi(2);
             }
             newt += 1;
             let dyno = (sum / (3 * n).max(1) as f64).sqrt();
@@ -494,10 +509,13 @@ where
                     if settings.adaptive {
                         // Predicted error after the remaining iterations; too large: a smaller step
                         // (with a guess of how much smaller from the rate) beats iterating on.
-                        let dyth = *faccon * dyno * theta.powi((nit - 1 - newt) as i32) / settings.fnewt;
+                        let dyth =
+                            *faccon * dyno * theta.powi((nit - 1 - newt) as i32) / settings.fnewt;
                         if dyth >= 1.0 {
                             let qnewt = dyth.clamp(1e-4, 20.0);
-                            return Ok(Newton::TooSlow(0.8 * qnewt.powf(-1.0 / (4.0 + (nit - 1 - newt) as f64))));
+                            return Ok(Newton::TooSlow(
+                                0.8 * qnewt.powf(-1.0 / (4.0 + (nit - 1 - newt) as f64)),
+                            ));
                         }
                     }
                 } else if !settings.adaptive && dyno <= 1.0 {
@@ -578,14 +596,26 @@ where
     }
 
     /// [`Integrator::integrate`].
-    fn run<E, F, O>(&mut self, t0: f64, x0: &OVector<f64, X>, t_end: f64, mut rhs: F, mut observer: O) -> Result<Outcome, IntegrateError<E>>
+    fn run<E, F, O>(
+        &mut self,
+        t0: f64,
+        x0: &OVector<f64, X>,
+        t_end: f64,
+        mut rhs: F,
+        mut observer: O,
+    ) -> Result<Outcome, IntegrateError<E>>
     where
         F: FnMut(f64, &OVector<f64, X>, &mut OVector<f64, X>) -> Result<(), E>,
         O: StepObserver<X, E>,
     {
         let opt = self.options;
         check_input(&opt, opt.adaptive, t0, t_end, x0).map_err(IntegrateError::InvalidInput)?;
-        if opt.adaptive && !(opt.atol > 0.0 && opt.rtol > 10.0 * f64::EPSILON && opt.atol.is_finite() && opt.rtol.is_finite()) {
+        if opt.adaptive
+            && !(opt.atol > 0.0
+                && opt.rtol > 10.0 * f64::EPSILON
+                && opt.atol.is_finite()
+                && opt.rtol.is_finite())
+        {
             return Err(IntegrateError::InvalidInput("radau5 needs atol > 0 and rtol > 10·eps"));
         }
         if opt.h_max.is_nan() || opt.h_max <= 0.0 {
@@ -696,7 +726,8 @@ where
                 Newton::Failed
             } else {
                 self.start_values(first, h_step / h_old);
-                self.newton(t, h_step, t_new, &settings, &mut faccon, &mut theta, &mut rhs).map_err(IntegrateError::Rhs)?
+                self.newton(t, h_step, t_new, &settings, &mut faccon, &mut theta, &mut rhs)
+                    .map_err(IntegrateError::Rhs)?
             };
 
             // Newton failed: halve the step (radau5.f's "unexpected step rejection") or shrink it
@@ -726,7 +757,9 @@ where
 
             let mut h_new = h_step;
             if opt.adaptive {
-                let err = self.error_estimate(t, h_step, first || reject, &mut rhs).map_err(IntegrateError::Rhs)?;
+                let err = self
+                    .error_estimate(t, h_step, first || reject, &mut rhs)
+                    .map_err(IntegrateError::Rhs)?;
                 let fac = opt.safety.min(cfac / (newt + 2 * NIT) as f64);
                 let mut quot = (err.powf(0.25) / fac).clamp(1.0 / fac_max, 1.0 / opt.fac_min);
                 h_new = h_step / quot;
@@ -741,7 +774,8 @@ where
                 }
                 // Gustafsson's predictive controller: also use the trend from the last accepted step.
                 if self.stats.accepted > 0 {
-                    let facgus = ((h_acc / h_step) * (err * err / err_acc).powf(0.25) / opt.safety).clamp(1.0 / fac_max, 1.0 / opt.fac_min);
+                    let facgus = ((h_acc / h_step) * (err * err / err_acc).powf(0.25) / opt.safety)
+                        .clamp(1.0 / fac_max, 1.0 / opt.fac_min);
                     quot = quot.max(facgus);
                     h_new = h_step / quot;
                 }
@@ -764,8 +798,15 @@ where
             // f at the new state is evaluated below, after the observer: at the moved state if the
             // observer moves it, so a projection costs no extra evaluation.
             observer.project(t, &mut self.x).map_err(IntegrateError::Rhs)?;
-            let dense = Collocation { t_old, h: h_step, x_old: &self.x_old, delta: &self.delta, q: &self.q };
-            let control = observer.accepted(&Step { t_old, t_new: t, x_new: &self.x, dense: &dense });
+            let dense = Collocation {
+                t_old,
+                h: h_step,
+                x_old: &self.x_old,
+                delta: &self.delta,
+                q: &self.q,
+            };
+            let control =
+                observer.accepted(&Step { t_old, t_new: t, x_new: &self.x, dense: &dense });
             if control == Control::Stop {
                 return Ok(Outcome { t, stopped: true, stats: self.stats });
             }
@@ -867,7 +908,13 @@ mod tests {
     #[test]
     fn lu_solves_real_and_complex_systems() {
         let n = 4;
-        let a = DMatrix::from_fn(n, n, |i, j| if i == j { 0.0 } else { 1.0 / (1.0 + i as f64 + 2.0 * j as f64) });
+        let a = DMatrix::from_fn(n, n, |i, j| {
+            if i == j {
+                0.0
+            } else {
+                1.0 / (1.0 + i as f64 + 2.0 * j as f64)
+            }
+        });
         let x: Vec<f64> = (0..n).map(|i| i as f64 - 1.5).collect();
         let mut b: Vec<f64> = (0..n).map(|i| (0..n).map(|j| a[(i, j)] * x[j]).sum()).collect();
         let mut lu_a = a.clone();
@@ -878,9 +925,12 @@ mod tests {
             assert!((b[i] - x[i]).abs() < 1e-13);
         }
 
-        let ac = a.map(|v| Complex::new(v, 0.0)) + DMatrix::from_diagonal_element(n, n, Complex::new(0.5, -2.0));
-        let xc: Vec<Complex<f64>> = (0..n).map(|i| Complex::new(i as f64, 1.0 - i as f64)).collect();
-        let mut bc: Vec<Complex<f64>> = (0..n).map(|i| (0..n).map(|j| ac[(i, j)] * xc[j]).sum()).collect();
+        let ac = a.map(|v| Complex::new(v, 0.0))
+            + DMatrix::from_diagonal_element(n, n, Complex::new(0.5, -2.0));
+        let xc: Vec<Complex<f64>> =
+            (0..n).map(|i| Complex::new(i as f64, 1.0 - i as f64)).collect();
+        let mut bc: Vec<Complex<f64>> =
+            (0..n).map(|i| (0..n).map(|j| ac[(i, j)] * xc[j]).sum()).collect();
         let mut lu_c = ac.clone();
         assert!(lu::factor(&mut lu_c, &mut piv));
         lu::solve(&lu_c, &piv, &mut bc);

@@ -4,7 +4,10 @@
 //!
 //! No error control: the step size is the user's choice, as in a work-precision sweep over `h`.
 
-use super::{check_input, Control, DenseOutput, IntegrateError, IntegrationStats, Integrator, IntegratorOptions, Outcome, Step, StepObserver};
+use super::{
+    check_input, Control, DenseOutput, IntegrateError, IntegrationStats, Integrator,
+    IntegratorOptions, Outcome, Step, StepObserver,
+};
 use nalgebra::allocator::Allocator;
 use nalgebra::{DefaultAllocator, Dim, OVector, U1};
 
@@ -33,7 +36,10 @@ where
         let h01 = s * s * (3.0 - 2.0 * s);
         let h11 = s * s * (s - 1.0);
         for i in 0..out.nrows() {
-            out[i] = h00 * self.x0[i] + self.h * h10 * self.f0[i] + h01 * self.x1[i] + self.h * h11 * self.f1[i];
+            out[i] = h00 * self.x0[i]
+                + self.h * h10 * self.f0[i]
+                + h01 * self.x1[i]
+                + self.h * h11 * self.f1[i];
         }
     }
 }
@@ -91,7 +97,14 @@ where
         self.stats
     }
 
-    fn integrate<E, F, O>(&mut self, t0: f64, x0: &OVector<f64, X>, t_end: f64, mut rhs: F, mut observer: O) -> Result<Outcome, IntegrateError<E>>
+    fn integrate<E, F, O>(
+        &mut self,
+        t0: f64,
+        x0: &OVector<f64, X>,
+        t_end: f64,
+        mut rhs: F,
+        mut observer: O,
+    ) -> Result<Outcome, IntegrateError<E>>
     where
         F: FnMut(f64, &OVector<f64, X>, &mut OVector<f64, X>) -> Result<(), E>,
         O: StepObserver<X, E>,
@@ -100,7 +113,11 @@ where
         check_input(&self.options, false, t0, t_end, x0).map_err(IntegrateError::InvalidInput)?;
         let h_step = match self.options.h0 {
             Some(h) if h > 0.0 && h.is_finite() => h,
-            _ => return Err(IntegrateError::InvalidInput("rk4 takes fixed steps: give a positive step size h0 (--dt)")),
+            _ => {
+                return Err(IntegrateError::InvalidInput(
+                    "rk4 takes fixed steps: give a positive step size h0 (--dt)",
+                ))
+            }
         };
         self.stats = IntegrationStats::default();
         self.t = t0;
@@ -159,8 +176,16 @@ where
                 rhs(t_new, &self.x, &mut self.k[0]).map_err(IntegrateError::Rhs)?;
                 self.stats.rhs_evals += 1;
             }
-            let dense = Hermite { t_old: t, h, x0: &self.x_old, f0: &self.f_old, x1: &self.x_end, f1: &self.f_new };
-            let control = observer.accepted(&Step { t_old: t, t_new, x_new: &self.x, dense: &dense });
+            let dense = Hermite {
+                t_old: t,
+                h,
+                x0: &self.x_old,
+                f0: &self.f_old,
+                x1: &self.x_end,
+                f1: &self.f_new,
+            };
+            let control =
+                observer.accepted(&Step { t_old: t, t_new, x_new: &self.x, dense: &dense });
             if projected {
                 std::mem::swap(&mut self.f_new, &mut self.k[0]);
             }

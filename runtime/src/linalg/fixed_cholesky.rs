@@ -17,7 +17,9 @@
 // Index loops mirror the matrix algorithm, as in `pivoted_cholesky`.
 #![allow(clippy::needless_range_loop)]
 
-use super::pivoted_cholesky::{is_above, keeps_order, pivot_weight, prefer_pivot, PivotScale, KEEP_ORDER_REL};
+use super::pivoted_cholesky::{
+    is_above, keeps_order, pivot_weight, prefer_pivot, PivotScale, KEEP_ORDER_REL,
+};
 use super::{all_finite, LinalgError};
 
 /// A factorization `P' G P = L D L'` of a symmetric positive semi-definite `R × R` matrix.
@@ -154,7 +156,11 @@ impl<const R: usize> FixedCholesky<R> {
     }
 
     /// [`pivoted`](Self::pivoted) in this storage (no copies of the factor); returns the rank.
-    pub fn factor_pivoted(&mut self, g: &[[f64; R]; R], tol_rel: f64) -> Result<usize, LinalgError> {
+    pub fn factor_pivoted(
+        &mut self,
+        g: &[[f64; R]; R],
+        tol_rel: f64,
+    ) -> Result<usize, LinalgError> {
         self.start(g)?;
         self.pivoted = true;
         // Steps 0..8 with a literal index (see the module documentation), then a loop.
@@ -184,7 +190,11 @@ impl<const R: usize> FixedCholesky<R> {
     pub fn factor_unpivoted(&mut self, g: &[[f64; R]; R], tol_rel: f64) -> Result<(), LinalgError> {
         self.start(g)?;
         self.pivoted = false;
-        let small = |index: usize, pivot: f64, max_diag: f64| LinalgError::SmallPivot { index, pivot, max_diag };
+        let small = |index: usize, pivot: f64, max_diag: f64| LinalgError::SmallPivot {
+            index,
+            pivot,
+            max_diag,
+        };
         macro_rules! written_out {
             ($($k:literal)*) => {
                 $(
@@ -207,7 +217,13 @@ impl<const R: usize> FixedCholesky<R> {
     /// (`true`) or not. This is the path of a mode whose rank and pivot rows persist along the
     /// motion: no pivot search, no swap, every index a constant.
     #[inline(always)]
-    pub fn factor_ordered(&mut self, g: &[[f64; R]; R], order: &[usize; R], rank: usize, tol_rel: f64) -> Result<bool, LinalgError> {
+    pub fn factor_ordered(
+        &mut self,
+        g: &[[f64; R]; R],
+        order: &[usize; R],
+        rank: usize,
+        tol_rel: f64,
+    ) -> Result<bool, LinalgError> {
         self.check(g)?;
         // (2.6) when full-rank, whatever the order; (2.5) with rows left out.
         self.pivoted = rank < R;
@@ -249,7 +265,10 @@ impl<const R: usize> FixedCholesky<R> {
 /// The weights of the rows of `g` under `scale`, and its largest diagonal entry; or the first
 /// entry (in column order, as the generic version reports it) that is NaN or infinite.
 #[inline(always)]
-fn checked_weights<const R: usize>(g: &[[f64; R]; R], scale: PivotScale) -> Result<([f64; R], f64), LinalgError> {
+fn checked_weights<const R: usize>(
+    g: &[[f64; R]; R],
+    scale: PivotScale,
+) -> Result<([f64; R], f64), LinalgError> {
     if !all_finite(g.as_flattened()) {
         for j in 0..R {
             for i in 0..R {
@@ -321,7 +340,13 @@ fn dropped_pivot<const R: usize>(a: &[[f64; R]; R], w: &[f64; R], rank: usize) -
 /// the permutation and the rank: zero outside the pivot rows. (The loops run over all `R` rows
 /// with the rank as a mask, so that their bounds are constants.)
 #[inline(always)]
-fn basic_solution<const R: usize>(l: &[[f64; R]; R], inv_d: &[f64; R], perm: &[usize; R], r: usize, c: &[f64; R]) -> [f64; R] {
+fn basic_solution<const R: usize>(
+    l: &[[f64; R]; R],
+    inv_d: &[f64; R],
+    perm: &[usize; R],
+    r: usize,
+    c: &[f64; R],
+) -> [f64; R] {
     let mut z = [0.0; R];
     for i in 0..R {
         if i < r {
@@ -390,7 +415,11 @@ pub fn solve_ordered<const R: usize>(
     if !(kept && dropped_pivot <= tol_rel) {
         return Ok(None);
     }
-    Ok(Some(OrderedSolution { lambda: basic_solution(&l, &inv_d, order, rank, c), weights, dropped_pivot }))
+    Ok(Some(OrderedSolution {
+        lambda: basic_solution(&l, &inv_d, order, rank, c),
+        weights,
+        dropped_pivot,
+    }))
 }
 
 /// `max(largest, x)` as `f64::max` computes it for a `largest` that is not NaN (a NaN `x` is
@@ -429,7 +458,14 @@ fn eliminate<const R: usize>(a: &mut [[f64; R]; R], inv_d: &mut [f64; R], k: usi
 /// swap follows); whether the pivot keeps the order. The elimination is done either way (a
 /// rejected order is refactorized), so that no branch stands in the chain of steps.
 #[inline(always)]
-fn ordered_step<const R: usize>(a: &mut [[f64; R]; R], w: &[f64; R], inv_d: &mut [f64; R], k: usize, tol_rel: f64, deficient: bool) -> bool {
+fn ordered_step<const R: usize>(
+    a: &mut [[f64; R]; R],
+    w: &[f64; R],
+    inv_d: &mut [f64; R],
+    k: usize,
+    tol_rel: f64,
+    deficient: bool,
+) -> bool {
     let rho = a[k][k] * w[k];
     // Every relative pivot is at most `RELATIVE_PIVOT_BOUND` (the remaining diagonal only
     // decreases, from `G_jj w_j ≤ 1`), so a pivot of at least `KEEP_ORDER_REL` times the bound
@@ -505,14 +541,23 @@ mod tests {
                 assert_eq!(&fixed.perm()[..], generic.perm());
                 let mut lambda = Vector5::zeros();
                 generic.solve_basic(&Vector5::from_column_slice(&c), &mut lambda);
-                assert_eq!(fixed.solve_basic(&c), [lambda[0], lambda[1], lambda[2], lambda[3], lambda[4]]);
+                assert_eq!(
+                    fixed.solve_basic(&c),
+                    [lambda[0], lambda[1], lambda[2], lambda[3], lambda[4]]
+                );
                 if r == 5 {
                     generic.factor_unpivoted(&gm, 5, 1e-12).unwrap();
                     generic.solve_basic(&Vector5::from_column_slice(&c), &mut lambda);
                     let fixed = FixedCholesky::unpivoted(&g, 1e-12).unwrap();
-                    assert_eq!(fixed.solve_basic(&c), [lambda[0], lambda[1], lambda[2], lambda[3], lambda[4]]);
+                    assert_eq!(
+                        fixed.solve_basic(&c),
+                        [lambda[0], lambda[1], lambda[2], lambda[3], lambda[4]]
+                    );
                 } else {
-                    assert!(matches!(FixedCholesky::unpivoted(&g, 1e-12), Err(LinalgError::SmallPivot { .. })));
+                    assert!(matches!(
+                        FixedCholesky::unpivoted(&g, 1e-12),
+                        Err(LinalgError::SmallPivot { .. })
+                    ));
                 }
             }
         }
@@ -543,7 +588,10 @@ mod tests {
                 assert_eq!(&fixed.perm()[..], generic.perm());
                 let mut lambda = Vector5::zeros();
                 generic.solve_basic(&cv, &mut lambda);
-                assert_eq!(fixed.solve_basic(&c), [lambda[0], lambda[1], lambda[2], lambda[3], lambda[4]]);
+                assert_eq!(
+                    fixed.solve_basic(&c),
+                    [lambda[0], lambda[1], lambda[2], lambda[3], lambda[4]]
+                );
 
                 // The greedy decision, remembered, holds; so it does in a rotated order when full-rank.
                 let greedy: [usize; 5] = *fixed.perm();
@@ -553,11 +601,17 @@ mod tests {
                     let ok_fixed = fixed.factor_ordered(&g, &order, rank, 1e-12).unwrap();
                     assert_eq!(ok_fixed, ok_generic, "rank {r}, seed {seed}, order {order:?}");
                     if order == greedy {
-                        assert!(ok_fixed, "the greedy decision holds in its own order (rank {r}, seed {seed})");
+                        assert!(
+                            ok_fixed,
+                            "the greedy decision holds in its own order (rank {r}, seed {seed})"
+                        );
                     }
                     if ok_fixed {
                         generic.solve_basic(&cv, &mut lambda);
-                        assert_eq!(fixed.solve_basic(&c), [lambda[0], lambda[1], lambda[2], lambda[3], lambda[4]]);
+                        assert_eq!(
+                            fixed.solve_basic(&c),
+                            [lambda[0], lambda[1], lambda[2], lambda[3], lambda[4]]
+                        );
                     }
                 }
             }
@@ -570,7 +624,9 @@ mod tests {
     fn remembered_decisions_that_no_longer_hold_are_rejected() {
         // Row 2 = row 0 + row 1 (B rows b0, b1, b0 + b1): rank 2.
         let b = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 1.0, 0.0]];
-        let g: [[f64; 3]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|k| b[i][k] * b[j][k]).sum()));
+        let g: [[f64; 3]; 3] = std::array::from_fn(|i| {
+            std::array::from_fn(|j| (0..3).map(|k| b[i][k] * b[j][k]).sum())
+        });
         let mut f = FixedCholesky::<3>::with_scale(PivotScale::Equilibrated);
         assert!(f.factor_ordered(&g, &[0, 1, 2], 2, 1e-12).unwrap());
         assert!(f.factor_ordered(&g, &[2, 0, 1], 2, 1e-12).unwrap());
@@ -581,7 +637,9 @@ mod tests {
         // A pivot below half of the largest remaining one, with rows left out: rows b0 and
         // b0 + 1e-3 b1 first leave a tiny second pivot while b2 = (0, 0, 1) waits.
         let b = [[1.0, 0.0, 0.0], [1.0, 1e-3, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 1.0]];
-        let g: [[f64; 4]; 4] = std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|k| b[i][k] * b[j][k]).sum()));
+        let g: [[f64; 4]; 4] = std::array::from_fn(|i| {
+            std::array::from_fn(|j| (0..3).map(|k| b[i][k] * b[j][k]).sum())
+        });
         let mut f = FixedCholesky::<4>::with_scale(PivotScale::Equilibrated);
         assert!(!f.factor_ordered(&g, &[0, 1, 2, 3], 3, 1e-12).unwrap());
         let rank = f.factor_pivoted(&g, 1e-12).unwrap();
@@ -590,10 +648,14 @@ mod tests {
         assert!(f.factor_ordered(&g, &greedy, 3, 1e-12).unwrap());
         // At full rank no margin applies: any order with pivots above the tolerance is (2.6).
         let b = [[1.0, 0.0], [1.0, 1e-3]];
-        let g: [[f64; 2]; 2] = std::array::from_fn(|i| std::array::from_fn(|j| (0..2).map(|k| b[i][k] * b[j][k]).sum()));
+        let g: [[f64; 2]; 2] = std::array::from_fn(|i| {
+            std::array::from_fn(|j| (0..2).map(|k| b[i][k] * b[j][k]).sum())
+        });
         assert!(f_ok(&g));
         fn f_ok(g: &[[f64; 2]; 2]) -> bool {
-            FixedCholesky::<2>::with_scale(PivotScale::Equilibrated).factor_ordered(g, &[0, 1], 2, 1e-12).unwrap()
+            FixedCholesky::<2>::with_scale(PivotScale::Equilibrated)
+                .factor_ordered(g, &[0, 1], 2, 1e-12)
+                .unwrap()
         }
     }
 
@@ -618,6 +680,9 @@ mod tests {
         let mut g = [[0.0; 3]; 3];
         assert_eq!(FixedCholesky::pivoted(&g, 1e-12).unwrap().rank(), 0);
         g[1][2] = f64::NAN;
-        assert!(matches!(FixedCholesky::pivoted(&g, 1e-12), Err(LinalgError::NonFinite { row: 1, col: 2 })));
+        assert!(matches!(
+            FixedCholesky::pivoted(&g, 1e-12),
+            Err(LinalgError::NonFinite { row: 1, col: 2 })
+        ));
     }
 }

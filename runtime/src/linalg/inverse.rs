@@ -74,7 +74,12 @@ mod tests {
     #[test]
     fn inverse_times_matrix_is_the_identity() {
         // Needs pivoting (zero leading entry).
-        let m = [[0.0, 2.0, 1.0, 0.5], [1.0, 0.0, 3.0, -1.0], [4.0, 1.0, 0.0, 2.0], [0.5, -2.0, 1.0, 1.0]];
+        let m = [
+            [0.0, 2.0, 1.0, 0.5],
+            [1.0, 0.0, 3.0, -1.0],
+            [4.0, 1.0, 0.0, 2.0],
+            [0.5, -2.0, 1.0, 1.0],
+        ];
         let w = inverse(&m);
         for i in 0..4 {
             for j in 0..4 {

@@ -225,7 +225,12 @@ where
     /// Rank-revealing factorization of the leading `m × m` block of `g` (copied; `g` is kept):
     /// elimination stops when the largest remaining relative pivot is `≤ tol_rel`; the count
     /// of accepted pivots is the rank, which is returned.
-    pub fn factor_pivoted(&mut self, g: &OMatrix<f64, C, C>, m: usize, tol_rel: f64) -> Result<usize, LinalgError> {
+    pub fn factor_pivoted(
+        &mut self,
+        g: &OMatrix<f64, C, C>,
+        m: usize,
+        tol_rel: f64,
+    ) -> Result<usize, LinalgError> {
         self.start(g, m)?;
         self.pivoted = true;
         for k in 0..m {
@@ -260,14 +265,23 @@ where
     /// [`LinalgError::SmallPivot`] as soon as a relative pivot is `≤ tol_rel`, so that the caller
     /// can fall back to [`factor_pivoted`](Self::factor_pivoted) on a (nearly) rank-deficient
     /// matrix instead of producing a huge, meaningless `λ`. On success the rank is `m`.
-    pub fn factor_unpivoted(&mut self, g: &OMatrix<f64, C, C>, m: usize, tol_rel: f64) -> Result<(), LinalgError> {
+    pub fn factor_unpivoted(
+        &mut self,
+        g: &OMatrix<f64, C, C>,
+        m: usize,
+        tol_rel: f64,
+    ) -> Result<(), LinalgError> {
         self.start(g, m)?;
         self.pivoted = false;
         for k in 0..m {
             let rho = self.factor[(k, k)] * self.weight_perm[k];
             if !is_above(rho, tol_rel) {
                 self.rank = 0;
-                return Err(LinalgError::SmallPivot { index: k, pivot: rho, max_diag: self.max_diag });
+                return Err(LinalgError::SmallPivot {
+                    index: k,
+                    pivot: rho,
+                    max_diag: self.max_diag,
+                });
             }
             self.eliminate(k, false);
         }
@@ -281,8 +295,19 @@ where
     /// remaining one, and the pivots left out are all `≤ tol_rel`; that is a rank decision as
     /// valid as [`factor_pivoted`](Self::factor_pivoted)'s. `false` leaves the storage to be
     /// overwritten by another factorization.
-    pub fn factor_ordered(&mut self, g: &OMatrix<f64, C, C>, m: usize, order: &[usize], rank: usize, tol_rel: f64) -> Result<bool, LinalgError> {
-        assert!(order.len() == m && rank <= m, "factor_ordered: order of {} rows, rank {rank}, for {m} rows", order.len());
+    pub fn factor_ordered(
+        &mut self,
+        g: &OMatrix<f64, C, C>,
+        m: usize,
+        order: &[usize],
+        rank: usize,
+        tol_rel: f64,
+    ) -> Result<bool, LinalgError> {
+        assert!(
+            order.len() == m && rank <= m,
+            "factor_ordered: order of {} rows, rank {rank}, for {m} rows",
+            order.len()
+        );
         self.start(g, m)?;
         // (2.6) when full-rank, whatever the order; (2.5) with rows left out.
         self.pivoted = rank < m;
@@ -411,7 +436,10 @@ mod tests {
         let mut lambda = Vector3::repeat(7.0);
         pc.solve_basic(&Vector3::zeros(), &mut lambda);
         assert_eq!(lambda, Vector3::zeros());
-        assert!(matches!(pc.factor_unpivoted(&g, 3, 1e-12), Err(LinalgError::SmallPivot { index: 0, .. })));
+        assert!(matches!(
+            pc.factor_unpivoted(&g, 3, 1e-12),
+            Err(LinalgError::SmallPivot { index: 0, .. })
+        ));
     }
 
     #[test]

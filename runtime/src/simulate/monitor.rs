@@ -33,11 +33,22 @@ where
 {
     fn new(model: &M) -> Self {
         let d = model.dims();
-        Self { phi: OVector::zeros_generic(d.c, U1), r: OVector::zeros_generic(d.c, U1), max: ConstraintResidual::default() }
+        Self {
+            phi: OVector::zeros_generic(d.c, U1),
+            r: OVector::zeros_generic(d.c, U1),
+            max: ConstraintResidual::default(),
+        }
     }
 
     /// The residuals at `(t, q, u)` (the maxima unchanged).
-    pub(super) fn at(&mut self, model: &M, mode: usize, t: f64, q: &OVector<f64, M::Q>, u: &OVector<f64, M::U>) -> ConstraintResidual {
+    pub(super) fn at(
+        &mut self,
+        model: &M,
+        mode: usize,
+        t: f64,
+        q: &OVector<f64, M::Q>,
+        u: &OVector<f64, M::U>,
+    ) -> ConstraintResidual {
         let saved = self.max;
         self.max = ConstraintResidual::default();
         self.track(model, mode, t, q, u);
@@ -45,7 +56,14 @@ where
     }
 
     /// Updates the maxima with the residuals at `(t, q, u)`.
-    pub(super) fn track(&mut self, model: &M, mode: usize, t: f64, q: &OVector<f64, M::Q>, u: &OVector<f64, M::U>) {
+    pub(super) fn track(
+        &mut self,
+        model: &M,
+        mode: usize,
+        t: f64,
+        q: &OVector<f64, M::Q>,
+        u: &OVector<f64, M::U>,
+    ) {
         let mp = model.position_residual(mode, t, q, &mut self.phi);
         let mr = model.velocity_residual(mode, t, q, u, &mut self.r);
         // NaN-propagating max: a NaN residual must not be hidden by f64::max.
@@ -254,13 +272,29 @@ where
         self.invariants.track(self.model, step.t_new, &self.q, &self.u);
 
         // Event functions at the new state.
-        self.fns.eval(self.model, &mut rhs.borrow_mut(), mode, step.t_new, step.x_new, true, &mut self.g_new)?;
+        self.fns.eval(
+            self.model,
+            &mut rhs.borrow_mut(),
+            mode,
+            step.t_new,
+            step.x_new,
+            true,
+            &mut self.g_new,
+        )?;
         self.check_reactions(mode, step.t_new)?;
         self.gaps.shift(&mut self.g_new[self.fns.gap_off..self.fns.ev_off]);
         for (n, o) in self.checked_new.iter_mut().zip(self.checked_old.iter_mut()) {
             *o = *o && *n;
         }
-        set_directions(self.info, mode, &self.checked_old, &self.gaps.watched, self.fns.gap_off, self.fns.ev_off, &mut self.dirs);
+        set_directions(
+            self.info,
+            mode,
+            &self.checked_old,
+            &self.gaps.watched,
+            self.fns.gap_off,
+            self.fns.ev_off,
+            &mut self.dirs,
+        );
         let stop_at = self.locate_ending_crossing(mode, step, rhs, out)?;
 
         if self.report(mode, step, stop_at, observer, out) == Control::Stop {
@@ -288,7 +322,8 @@ where
             *v = false;
         }
         self.checked_new[..nc].copy_from_slice(&forces.checkable()[..nc]);
-        let Some((contact, residual)) = self.reactions.record(self.info, mode, &self.fns.contact) else {
+        let Some((contact, residual)) = self.reactions.record(self.info, mode, &self.fns.contact)
+        else {
             return Ok(());
         };
         Err(SimError::ReactionFit {
@@ -305,7 +340,17 @@ where
         if let Some(before) = self.rank.filter(|&r| r != rank) {
             let (q, u) = self.event_state(x);
             let name = self.info.modes[mode].name;
-            self.events.push(Event { t, kind: EventKind::RankChange, name, reaction: None, from_mode: mode, to_mode: mode, q, u, ranks: Some((before, rank)) });
+            self.events.push(Event {
+                t,
+                kind: EventKind::RankChange,
+                name,
+                reaction: None,
+                from_mode: mode,
+                to_mode: mode,
+                q,
+                u,
+                ranks: Some((before, rank)),
+            });
         }
         self.rank = Some(rank);
     }
@@ -324,12 +369,19 @@ where
         self.g_from.copy_from_slice(&self.g_old);
         loop {
             let (fns, xb, gaps) = (&mut self.fns, &mut self.xb, &self.gaps);
-            let found = self.locator.locate(t_from, step.t_new, &self.g_from, &self.g_new, &self.dirs, |tau, g| {
-                step.interpolate(tau, xb);
-                fns.eval(model, &mut rhs.borrow_mut(), mode, tau, xb, false, g)?;
-                gaps.shift(&mut g[fns.gap_off..fns.ev_off]);
-                Ok(())
-            });
+            let found = self.locator.locate(
+                t_from,
+                step.t_new,
+                &self.g_from,
+                &self.g_new,
+                &self.dirs,
+                |tau, g| {
+                    step.interpolate(tau, xb);
+                    fns.eval(model, &mut rhs.borrow_mut(), mode, tau, xb, false, g)?;
+                    gaps.shift(&mut g[fns.gap_off..fns.ev_off]);
+                    Ok(())
+                },
+            );
             let crossing = match found {
                 Ok(Some(c)) => c,
                 Ok(None) => return Ok(None),
@@ -350,12 +402,20 @@ where
         }
     }
 
-    fn locate_failure(&mut self, e: LocateError<SimError>, mode: usize, step: &Step<'_, M::X>) -> SimError {
+    fn locate_failure(
+        &mut self,
+        e: LocateError<SimError>,
+        mode: usize,
+        step: &Step<'_, M::X>,
+    ) -> SimError {
         match e {
             LocateError::Eval(e) => e,
             LocateError::NonFinite { t, .. } => {
                 step.interpolate(t, &mut self.xb);
-                SimError::NonFinite { what: "event function", at: StateReport::from_state(self.model, mode, t, &self.xb) }
+                SimError::NonFinite {
+                    what: "event function",
+                    at: StateReport::from_state(self.model, mode, t, &self.xb),
+                }
             }
             LocateError::InvalidInput(s) => SimError::InvalidInput(s.to_string()),
         }
@@ -381,7 +441,13 @@ where
             if self.options.switch {
                 out.pending = Some((t, contact, target));
             }
-            (EventKind::Release, info.contacts[contact].name, Some(info.reactions[reaction].name), target, !self.options.switch)
+            (
+                EventKind::Release,
+                info.contacts[contact].name,
+                Some(info.reactions[reaction].name),
+                target,
+                !self.options.switch,
+            )
         } else if i < ev_off {
             let c = i - gap_off;
             if self.gaps.armed[c] {
@@ -397,11 +463,25 @@ where
             let e = &info.events[i - ev_off];
             (EventKind::User, e.name, None, mode, e.stop)
         };
-        self.events.push(Event { t, kind, name, reaction, from_mode: mode, to_mode, q, u, ranks: None });
+        self.events.push(Event {
+            t,
+            kind,
+            name,
+            reaction,
+            from_mode: mode,
+            to_mode,
+            q,
+            u,
+            ranks: None,
+        });
         if stops_run {
             self.stop_event = Some(self.events.len() - 1);
         }
-        Ok(if stops_run || kind == EventKind::Release { CrossingOutcome::EndsSegment } else { CrossingOutcome::Recorded })
+        Ok(if stops_run || kind == EventKind::Release {
+            CrossingOutcome::EndsSegment
+        } else {
+            CrossingOutcome::Recorded
+        })
     }
 
     /// `dg/dt` of the gap of contact `c` at `t` in the step, by a central difference on the dense
@@ -424,7 +504,14 @@ where
 
     /// The observer for the step: the samples up to its end (or up to the crossing `stop_at`), then
     /// that crossing, or without samples the accepted state. `Stop` ends the segment.
-    fn report<O>(&mut self, mode: usize, step: &Step<'_, M::X>, stop_at: Option<f64>, observer: &mut O, out: &mut StepsOutcome) -> Control
+    fn report<O>(
+        &mut self,
+        mode: usize,
+        step: &Step<'_, M::X>,
+        stop_at: Option<f64>,
+        observer: &mut O,
+        out: &mut StepsOutcome,
+    ) -> Control
     where
         O: FnMut(f64, usize, &OVector<f64, M::Q>, &OVector<f64, M::U>) -> Control,
     {
@@ -448,7 +535,13 @@ where
 
     /// The sample times in the step, up to `stop_at` (excluded) or the step's end (included);
     /// `Stop` if the observer stopped.
-    fn report_samples<O>(&mut self, mode: usize, step: &Step<'_, M::X>, stop_at: Option<f64>, observer: &mut O) -> Control
+    fn report_samples<O>(
+        &mut self,
+        mode: usize,
+        step: &Step<'_, M::X>,
+        stop_at: Option<f64>,
+        observer: &mut O,
+    ) -> Control
     where
         O: FnMut(f64, usize, &OVector<f64, M::Q>, &OVector<f64, M::U>) -> Control,
     {
@@ -476,8 +569,14 @@ where
 
     /// The crossing at `t` ends the segment: its state is kept for what follows (`x_event`),
     /// tracked and reported, and the samples at or before it are skipped.
-    fn report_crossing<O>(&mut self, mode: usize, step: &Step<'_, M::X>, t: f64, observer: &mut O, out: &mut StepsOutcome)
-    where
+    fn report_crossing<O>(
+        &mut self,
+        mode: usize,
+        step: &Step<'_, M::X>,
+        t: f64,
+        observer: &mut O,
+        out: &mut StepsOutcome,
+    ) where
         O: FnMut(f64, usize, &OVector<f64, M::Q>, &OVector<f64, M::U>) -> Control,
     {
         step.interpolate(t, &mut self.x_out);

@@ -86,7 +86,9 @@ fn partial_releases(info: &ModelInfo, from: usize, contact: usize) -> Vec<usize>
     let mut subsets: Vec<&[usize]> = info
         .reactions
         .iter()
-        .filter(|r| r.contact == contact && !r.constraints.is_empty() && r.constraints.len() < all.len())
+        .filter(|r| {
+            r.contact == contact && !r.constraints.is_empty() && r.constraints.len() < all.len()
+        })
         .map(|r| r.constraints)
         .collect();
     subsets.sort_by_key(|s| std::cmp::Reverse(s.len()));
@@ -95,7 +97,8 @@ fn partial_releases(info: &ModelInfo, from: usize, contact: usize) -> Vec<usize>
     subsets
         .into_iter()
         .filter_map(|keep| {
-            let wanted: Vec<usize> = from_set.iter().copied().filter(|c| !all.contains(c) || keep.contains(c)).collect();
+            let wanted: Vec<usize> =
+                from_set.iter().copied().filter(|c| !all.contains(c) || keep.contains(c)).collect();
             info.modes.iter().position(|m| same_set(m.constraints, &wanted))
         })
         .filter(|&m| m != from)
@@ -159,7 +162,12 @@ where
 }
 
 /// One classical RK4 step of `rhs` from `(t, x)` by `h` (either sign).
-fn rk4_step<M: Model>(rhs: &mut ModeRhs<'_, M>, t: f64, x: &OVector<f64, M::X>, h: f64) -> Result<OVector<f64, M::X>, SimError>
+fn rk4_step<M: Model>(
+    rhs: &mut ModeRhs<'_, M>,
+    t: f64,
+    x: &OVector<f64, M::X>,
+    h: f64,
+) -> Result<OVector<f64, M::X>, SimError>
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
@@ -179,7 +187,13 @@ where
 /// qualifies.
 ///
 /// [`ForceSolver::checkable`]: crate::ForceSolver::checkable
-fn conditions_hold<M: Model>(model: &M, options: &SimOptions, mode: usize, t: f64, x: &OVector<f64, M::X>) -> Result<bool, SimError>
+fn conditions_hold<M: Model>(
+    model: &M,
+    options: &SimOptions,
+    mode: usize,
+    t: f64,
+    x: &OVector<f64, M::X>,
+) -> Result<bool, SimError>
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
@@ -197,5 +211,6 @@ where
     };
     let forces = &contact.forces;
     let scale = 1.0 + forces.x().iter().fold(0.0f64, |a, v| a.max(v.abs()));
-    Ok(st.unchecked == 0 && forces.conditions().iter().all(|&g| g >= -options.condition_tol * scale))
+    Ok(st.unchecked == 0
+        && forces.conditions().iter().all(|&g| g >= -options.condition_tol * scale))
 }

@@ -16,8 +16,8 @@
 
 use mechgen_runtime::nalgebra::{DMatrix, OMatrix, OVector, U2, U4};
 use mechgen_runtime::{
-    ConstraintInfo, ConstraintKind, ContactInfo, Dims, EventInfo, ModeInfo, Model, ModelInfo, ParamInfo, ReactionInfo,
-    ReactionKind,
+    ConstraintInfo, ConstraintKind, ContactInfo, Dims, EventInfo, ModeInfo, Model, ModelInfo,
+    ParamInfo, ReactionInfo, ReactionKind,
 };
 
 pub const ON_CIRCLE: usize = 0;
@@ -54,7 +54,8 @@ static INFO: ModelInfo = ModelInfo {
             reaction_columns: 1,
             conditions: &[0],
             releases: &[(CIRCLE, FREE)],
-            implicit: false, reduced: false,
+            implicit: false,
+            reduced: false,
         },
         ModeInfo {
             name: "free",
@@ -65,7 +66,8 @@ static INFO: ModelInfo = ModelInfo {
             reaction_columns: 0,
             conditions: &[],
             releases: &[],
-            implicit: true, reduced: false,
+            implicit: true,
+            reduced: false,
         },
         ModeInfo {
             name: "doubled",
@@ -76,7 +78,8 @@ static INFO: ModelInfo = ModelInfo {
             reaction_columns: 2,
             conditions: &[0, 1],
             releases: &[(CIRCLE, FREE)],
-            implicit: false, reduced: false,
+            implicit: false,
+            reduced: false,
         },
         ModeInfo {
             name: "tangential",
@@ -87,16 +90,38 @@ static INFO: ModelInfo = ModelInfo {
             reaction_columns: 1,
             conditions: &[],
             releases: &[(CIRCLE, FREE)],
-            implicit: false, reduced: false,
+            implicit: false,
+            reduced: false,
         },
     ],
     default_mode: 0,
     outputs: &["energy"],
     fixed_coordinates: &[true, false],
     reactions: &[
-        ReactionInfo { name: "N", contact: CIRCLE, kind: ReactionKind::Direction, columns: 1, constraints: &[0], has_condition: true },
-        ReactionInfo { name: "N_twin", contact: CIRCLE, kind: ReactionKind::Direction, columns: 1, constraints: &[0], has_condition: true },
-        ReactionInfo { name: "T", contact: CIRCLE, kind: ReactionKind::Direction, columns: 1, constraints: &[0], has_condition: false },
+        ReactionInfo {
+            name: "N",
+            contact: CIRCLE,
+            kind: ReactionKind::Direction,
+            columns: 1,
+            constraints: &[0],
+            has_condition: true,
+        },
+        ReactionInfo {
+            name: "N_twin",
+            contact: CIRCLE,
+            kind: ReactionKind::Direction,
+            columns: 1,
+            constraints: &[0],
+            has_condition: true,
+        },
+        ReactionInfo {
+            name: "T",
+            contact: CIRCLE,
+            kind: ReactionKind::Direction,
+            columns: 1,
+            constraints: &[0],
+            has_condition: false,
+        },
     ],
     contacts: &[
         ContactInfo { name: "circle", constraints: &[0], has_gap: true },
@@ -162,7 +187,13 @@ impl Model for Circle {
             _ => panic!("no parameter {index}"),
         }
     }
-    fn rates(&self, _t: f64, _q: &OVector<f64, U2>, u: &OVector<f64, U2>, qdot: &mut OVector<f64, U2>) {
+    fn rates(
+        &self,
+        _t: f64,
+        _q: &OVector<f64, U2>,
+        u: &OVector<f64, U2>,
+        qdot: &mut OVector<f64, U2>,
+    ) {
         qdot.copy_from(u);
     }
     fn mass(&self, _t: f64, _q: &OVector<f64, U2>, m: &mut OMatrix<f64, U2, U2>) {
@@ -170,7 +201,13 @@ impl Model for Circle {
         m[(0, 0)] = self.m;
         m[(1, 1)] = self.m;
     }
-    fn force(&self, _t: f64, q: &OVector<f64, U2>, _u: &OVector<f64, U2>, f: &mut OVector<f64, U2>) {
+    fn force(
+        &self,
+        _t: f64,
+        q: &OVector<f64, U2>,
+        _u: &OVector<f64, U2>,
+        f: &mut OVector<f64, U2>,
+    ) {
         f[0] = -self.k * q[0];
         f[1] = -self.m * self.g - self.k * q[1];
     }
@@ -191,14 +228,26 @@ impl Model for Circle {
         }
         rows
     }
-    fn position_residual(&self, mode: usize, _t: f64, q: &OVector<f64, U2>, phi: &mut OVector<f64, U2>) -> usize {
+    fn position_residual(
+        &self,
+        mode: usize,
+        _t: f64,
+        q: &OVector<f64, U2>,
+        phi: &mut OVector<f64, U2>,
+    ) -> usize {
         let rows = Self::circle_rows(mode);
         if rows == 1 {
             phi[0] = q.norm_squared() - self.r * self.r;
         }
         rows
     }
-    fn position_jacobian(&self, mode: usize, _t: f64, q: &OVector<f64, U2>, jac: &mut OMatrix<f64, U2, U2>) -> usize {
+    fn position_jacobian(
+        &self,
+        mode: usize,
+        _t: f64,
+        q: &OVector<f64, U2>,
+        jac: &mut OMatrix<f64, U2, U2>,
+    ) -> usize {
         let rows = Self::circle_rows(mode);
         if rows == 1 {
             jac[(0, 0)] = 2.0 * q[0];
@@ -206,7 +255,14 @@ impl Model for Circle {
         }
         rows
     }
-    fn velocity_residual(&self, mode: usize, _t: f64, q: &OVector<f64, U2>, u: &OVector<f64, U2>, r: &mut OVector<f64, U2>) -> usize {
+    fn velocity_residual(
+        &self,
+        mode: usize,
+        _t: f64,
+        q: &OVector<f64, U2>,
+        u: &OVector<f64, U2>,
+        r: &mut OVector<f64, U2>,
+    ) -> usize {
         let rows = Self::circle_rows(mode);
         if rows == 1 {
             r[0] = 2.0 * q.dot(u);
@@ -216,7 +272,14 @@ impl Model for Circle {
     fn outputs(&self, _t: f64, q: &OVector<f64, U2>, u: &OVector<f64, U2>, out: &mut [f64]) {
         out[0] = self.energy(q, u);
     }
-    fn reaction_basis(&self, mode: usize, _t: f64, q: &OVector<f64, U2>, _u: &OVector<f64, U2>, h: &mut DMatrix<f64>) -> usize {
+    fn reaction_basis(
+        &self,
+        mode: usize,
+        _t: f64,
+        q: &OVector<f64, U2>,
+        _u: &OVector<f64, U2>,
+        h: &mut DMatrix<f64>,
+    ) -> usize {
         // v_P = u, so ∂v_P/∂u = I and the column of R = μ d is d.
         let r = q.norm();
         let (dx, dy) = (q[0] / r, q[1] / r);
@@ -241,7 +304,15 @@ impl Model for Circle {
             _ => 0,
         }
     }
-    fn conditions(&self, mode: usize, _t: f64, _q: &OVector<f64, U2>, _u: &OVector<f64, U2>, x: &[f64], g: &mut [f64]) -> usize {
+    fn conditions(
+        &self,
+        mode: usize,
+        _t: f64,
+        _q: &OVector<f64, U2>,
+        _u: &OVector<f64, U2>,
+        x: &[f64],
+        g: &mut [f64],
+    ) -> usize {
         // `N >= 0` holds while g = N >= 0.
         match mode {
             ON_CIRCLE => {

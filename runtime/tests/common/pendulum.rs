@@ -6,7 +6,9 @@
 #![allow(dead_code)]
 
 use mechgen_runtime::nalgebra::{OMatrix, OVector, U2, U4};
-use mechgen_runtime::{ConstraintInfo, ConstraintKind, Dims, ModeInfo, Model, ModelInfo, ParamInfo};
+use mechgen_runtime::{
+    ConstraintInfo, ConstraintKind, Dims, ModeInfo, Model, ModelInfo, ParamInfo,
+};
 
 pub const CONSTRAINED: usize = 0;
 pub const FREE: usize = 1;
@@ -27,9 +29,42 @@ static INFO: ModelInfo = ModelInfo {
         ConstraintInfo { name: "rod_again", kind: ConstraintKind::Position, rows: 1 },
     ],
     modes: &[
-        ModeInfo { name: "constrained", constraints: &[0], rows: 1, position_rows: 1, reactions: &[], reaction_columns: 0, conditions: &[], releases: &[], implicit: false, reduced: false },
-        ModeInfo { name: "free", constraints: &[], rows: 0, position_rows: 0, reactions: &[], reaction_columns: 0, conditions: &[], releases: &[], implicit: false, reduced: false },
-        ModeInfo { name: "redundant", constraints: &[0, 1], rows: 2, position_rows: 2, reactions: &[], reaction_columns: 0, conditions: &[], releases: &[], implicit: false, reduced: false },
+        ModeInfo {
+            name: "constrained",
+            constraints: &[0],
+            rows: 1,
+            position_rows: 1,
+            reactions: &[],
+            reaction_columns: 0,
+            conditions: &[],
+            releases: &[],
+            implicit: false,
+            reduced: false,
+        },
+        ModeInfo {
+            name: "free",
+            constraints: &[],
+            rows: 0,
+            position_rows: 0,
+            reactions: &[],
+            reaction_columns: 0,
+            conditions: &[],
+            releases: &[],
+            implicit: false,
+            reduced: false,
+        },
+        ModeInfo {
+            name: "redundant",
+            constraints: &[0, 1],
+            rows: 2,
+            position_rows: 2,
+            reactions: &[],
+            reaction_columns: 0,
+            conditions: &[],
+            releases: &[],
+            implicit: false,
+            reduced: false,
+        },
     ],
     default_mode: 0,
     outputs: &["energy"],
@@ -92,7 +127,13 @@ impl Model for Pendulum {
             _ => panic!("no parameter {index}"),
         }
     }
-    fn rates(&self, _t: f64, _q: &OVector<f64, U2>, u: &OVector<f64, U2>, qdot: &mut OVector<f64, U2>) {
+    fn rates(
+        &self,
+        _t: f64,
+        _q: &OVector<f64, U2>,
+        u: &OVector<f64, U2>,
+        qdot: &mut OVector<f64, U2>,
+    ) {
         qdot.copy_from(u);
     }
     fn mass(&self, _t: f64, _q: &OVector<f64, U2>, m: &mut OMatrix<f64, U2, U2>) {
@@ -100,7 +141,13 @@ impl Model for Pendulum {
         m[(0, 0)] = self.m;
         m[(1, 1)] = self.m;
     }
-    fn force(&self, _t: f64, _q: &OVector<f64, U2>, _u: &OVector<f64, U2>, f: &mut OVector<f64, U2>) {
+    fn force(
+        &self,
+        _t: f64,
+        _q: &OVector<f64, U2>,
+        _u: &OVector<f64, U2>,
+        f: &mut OVector<f64, U2>,
+    ) {
         f[0] = 0.0;
         f[1] = -self.m * self.g;
     }
@@ -122,14 +169,26 @@ impl Model for Pendulum {
         }
         rows
     }
-    fn position_residual(&self, mode: usize, _t: f64, q: &OVector<f64, U2>, phi: &mut OVector<f64, U2>) -> usize {
+    fn position_residual(
+        &self,
+        mode: usize,
+        _t: f64,
+        q: &OVector<f64, U2>,
+        phi: &mut OVector<f64, U2>,
+    ) -> usize {
         let rows = Self::rows(mode);
         for i in 0..rows {
             phi[i] = (i + 1) as f64 * (q.norm_squared() - self.l * self.l);
         }
         rows
     }
-    fn position_jacobian(&self, mode: usize, _t: f64, q: &OVector<f64, U2>, jac: &mut OMatrix<f64, U2, U2>) -> usize {
+    fn position_jacobian(
+        &self,
+        mode: usize,
+        _t: f64,
+        q: &OVector<f64, U2>,
+        jac: &mut OMatrix<f64, U2, U2>,
+    ) -> usize {
         let rows = Self::rows(mode);
         for i in 0..rows {
             let s = (i + 1) as f64;
@@ -165,7 +224,15 @@ impl Model for Pendulum {
     ) -> usize {
         0
     }
-    fn conditions(&self, _mode: usize, _t: f64, _q: &OVector<f64, U2>, _u: &OVector<f64, U2>, _x: &[f64], _g: &mut [f64]) -> usize {
+    fn conditions(
+        &self,
+        _mode: usize,
+        _t: f64,
+        _q: &OVector<f64, U2>,
+        _u: &OVector<f64, U2>,
+        _x: &[f64],
+        _g: &mut [f64],
+    ) -> usize {
         0
     }
     fn gaps(&self, _t: f64, _q: &OVector<f64, U2>, _g: &mut [f64]) {}

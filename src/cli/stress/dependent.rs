@@ -11,7 +11,9 @@ use crate::cli::CliError;
 use crate::report::conditioning;
 use crate::report::plot::{Figure, Series};
 use mechgen::models::{four_bar, sphere_skew_lines};
-use mechgen::runtime::{simulate, Control, Method, Model, ProjectionOptions, SimOptions, Stabilization};
+use mechgen::runtime::{
+    simulate, Control, Method, Model, ProjectionOptions, SimOptions, Stabilization,
+};
 
 pub(super) fn section(quick: bool) -> Result<Section, CliError> {
     let mut md = String::from("## 4. Dependent constraint gradients\n\n");
@@ -36,7 +38,8 @@ fn redundant_sphere(quick: bool) -> Result<String, CliError> {
         (1e-8, Stabilization::Projection(ProjectionOptions::default())),
     ];
     for &(rtol, stabilization) in cases {
-        let opts = SimOptions { mode, t_end, rtol, atol: rtol, stabilization, ..Default::default() };
+        let opts =
+            SimOptions { mode, t_end, rtol, atol: rtol, stabilization, ..Default::default() };
         let mut out = vec![0.0; model.info().outputs.len()];
         let (mut e0, mut e1) = (None, 0.0);
         let s = simulate(&model, &opts, |t, _, q, u| {
@@ -61,7 +64,19 @@ fn redundant_sphere(quick: bool) -> Result<String, CliError> {
         "### The seed's S1: redundant by design\n\n`sphere_skew_lines` in mode S1 (8 constraint rows, rank 5), \
          dopri5, t_end = {t_end} s.\n\n"
     );
-    md.push_str(&table(&["rtol", "stabilization", "rank of A", "max consistency residual", "… / rtol", "max φ", "|ΔE|", "reactions indeterminate"], &rows));
+    md.push_str(&table(
+        &[
+            "rtol",
+            "stabilization",
+            "rank of A",
+            "max consistency residual",
+            "… / rtol",
+            "max φ",
+            "|ΔE|",
+            "reactions indeterminate",
+        ],
+        &rows,
+    ));
     md.push_str(
         "\nThe rank is decided at every evaluation by the pivoted Cholesky factorization of G with the \
          relative pivot tolerance 1e-12 (`ReactionOptions::rank_tol_rel`); it is 5 throughout. The redundant \
@@ -81,14 +96,34 @@ fn four_bar_passages(quick: bool) -> Result<(String, Figure), CliError> {
     let t_end = if quick { 2.0 } else { 10.0 };
     let (ig, ie) = (output_index(&model, "gram_det"), output_index(&model, "energy"));
     let mut rows = Vec::new();
-    let mut fig = Figure::new(format!("four-bar: det(J J') along the motion, t_end = {t_end} s"), "t (s)", "det(J J')").log_y();
+    let mut fig = Figure::new(
+        format!("four-bar: det(J J') along the motion, t_end = {t_end} s"),
+        "t (s)",
+        "det(J J')",
+    )
+    .log_y();
     let cases = [
         ("dopri5, none", Method::Dopri5, Stabilization::None),
-        ("dopri5, projection", Method::Dopri5, Stabilization::Projection(ProjectionOptions::default())),
-        ("radau5, projection", Method::Radau5, Stabilization::Projection(ProjectionOptions::default())),
+        (
+            "dopri5, projection",
+            Method::Dopri5,
+            Stabilization::Projection(ProjectionOptions::default()),
+        ),
+        (
+            "radau5, projection",
+            Method::Radau5,
+            Stabilization::Projection(ProjectionOptions::default()),
+        ),
     ];
     for (name, method, stabilization) in cases {
-        let opts = SimOptions { t_end, rtol: 1e-8, atol: 1e-8, method, stabilization, ..Default::default() };
+        let opts = SimOptions {
+            t_end,
+            rtol: 1e-8,
+            atol: 1e-8,
+            method,
+            stabilization,
+            ..Default::default()
+        };
         let mut out = vec![0.0; model.info().outputs.len()];
         let mut gram = Vec::new();
         let (mut e0, mut e1) = (None, 0.0);
@@ -100,7 +135,10 @@ fn four_bar_passages(quick: bool) -> Result<(String, Figure), CliError> {
             Control::Continue
         });
         let min_gram = gram.iter().map(|g| g.1).fold(f64::INFINITY, f64::min);
-        let passages = gram.windows(3).filter(|w| w[1].1 < w[0].1 && w[1].1 <= w[2].1 && w[1].1 < 1e-2).count();
+        let passages = gram
+            .windows(3)
+            .filter(|w| w[1].1 < w[0].1 && w[1].1 <= w[2].1 && w[1].1 < 1e-2)
+            .count();
         fig.series.push(Series::line(name, gram.iter().map(|&(t, g)| (t, g.max(1e-30))).collect()));
         rows.push(match result {
             Ok(s) => vec![
@@ -132,7 +170,19 @@ fn four_bar_passages(quick: bool) -> Result<(String, Figure), CliError> {
          become dependent (det J J' → 0). rtol = atol = 1e-8, t_end = {t_end} s. A passage is a local minimum of \
          det J J' below 1e-2 at the accepted steps.\n\n"
     );
-    md.push_str(&table(&["run", "outcome", "passages", "min det J J'", "rank of A", "|ΔE|", "max φ", "max consistency residual"], &rows));
+    md.push_str(&table(
+        &[
+            "run",
+            "outcome",
+            "passages",
+            "min det J J'",
+            "rank of A",
+            "|ΔE|",
+            "max φ",
+            "max consistency residual",
+        ],
+        &rows,
+    ));
     md.push_str(&format!("\n{}\n\n", super::png("four-bar-gram")));
     Ok((md, fig))
 }

@@ -7,7 +7,9 @@ use crate::cli::CliError;
 use crate::report::plot::{Figure, Series};
 use mechgen::models::pendulum;
 use mechgen::runtime::nalgebra::Vector1;
-use mechgen::runtime::{simulate, Control, Method, Model, ProjectionOptions, SimOptions, Stabilization};
+use mechgen::runtime::{
+    simulate, Control, Method, Model, ProjectionOptions, SimOptions, Stabilization,
+};
 use std::time::Instant;
 
 /// The period of the pendulum released from the horizontal with l = 1 m, g = 9.81 m/s²:
@@ -27,11 +29,26 @@ struct Drift {
     wall_s: f64,
 }
 
-fn run(model: &pendulum::Model, method: Method, stabilization: Stabilization, rtol: f64, periods: f64, samples: usize) -> Result<Drift, String> {
+fn run(
+    model: &pendulum::Model,
+    method: Method,
+    stabilization: Stabilization,
+    rtol: f64,
+    periods: f64,
+    samples: usize,
+) -> Result<Drift, String> {
     let t_end = periods * PERIOD;
     // Observed at the accepted steps (no `sample`): the dense output between steps interpolates the
     // step before its projection, so it is off the manifold by the local error.
-    let opts = SimOptions { t_end, rtol, atol: rtol, method, stabilization, max_steps: 50_000_000, ..Default::default() };
+    let opts = SimOptions {
+        t_end,
+        rtol,
+        atol: rtol,
+        method,
+        stabilization,
+        max_steps: 50_000_000,
+        ..Default::default()
+    };
     let mut out = [0.0; 2];
     let mut e0 = None;
     let mut rec = Vec::new();
@@ -71,7 +88,8 @@ pub(super) fn section(quick: bool) -> Result<Section, CliError> {
 
     // (a) Baumgarte's gains from low to high.
     let gain_periods = if quick { 5.0 } else { 100.0 };
-    let gains: &[f64] = if quick { &[0.0, 10.0, 1e3] } else { &[0.0, 1.0, 10.0, 100.0, 1e3, 1e4, 1e5] };
+    let gains: &[f64] =
+        if quick { &[0.0, 10.0, 1e3] } else { &[0.0, 1.0, 10.0, 100.0, 1e3, 1e4, 1e5] };
     let rtol = 1e-6;
     let mut rows = Vec::new();
     for &gain in gains {
@@ -80,8 +98,15 @@ pub(super) fn section(quick: bool) -> Result<Section, CliError> {
         let implicit = run(&model, Method::Radau5, stab, rtol, gain_periods, 10);
         let mut row = vec![if gain == 0.0 { "none".to_string() } else { format!("{gain:.0e}") }];
         match &explicit {
-            Ok(d) => row.extend([e2(d.max_position), e2(d.max_velocity), e2(d.energy), d.rhs_evals.to_string()]),
-            Err(e) => row.extend([format!("failed: {e}"), String::new(), String::new(), String::new()]),
+            Ok(d) => row.extend([
+                e2(d.max_position),
+                e2(d.max_velocity),
+                e2(d.energy),
+                d.rhs_evals.to_string(),
+            ]),
+            Err(e) => {
+                row.extend([format!("failed: {e}"), String::new(), String::new(), String::new()])
+            }
         }
         row.push(match &implicit {
             Ok(d) => format!("{} (max φ {})", d.rhs_evals, e2(d.max_position)),
@@ -94,7 +119,17 @@ pub(super) fn section(quick: bool) -> Result<Section, CliError> {
          (residual dynamics (d/dt + α)² φ = 0). Residuals are maxima over the accepted steps; the energy \
          error is |E − E₀|/(m g l) at t_end.\n\n"
     ));
-    md.push_str(&table(&["gain α = β (1/s)", "max φ (m)", "max φ̇ (m/s)", "energy error", "dopri5 rhs evals", "radau5 rhs evals"], &rows));
+    md.push_str(&table(
+        &[
+            "gain α = β (1/s)",
+            "max φ (m)",
+            "max φ̇ (m/s)",
+            "energy error",
+            "dopri5 rhs evals",
+            "radau5 rhs evals",
+        ],
+        &rows,
+    ));
     md.push_str(
         "\nLarger gains pull the residuals down until the residual dynamics (rate α) become the stiffest part \
          of the system: from there on the explicit method's steps are bounded by stability (h ≲ 3/α) and its \
@@ -112,10 +147,16 @@ pub(super) fn section(quick: bool) -> Result<Section, CliError> {
         ("projection", Stabilization::Projection(ProjectionOptions::default())),
     ];
     let mut rows = Vec::new();
-    let mut fig_phi = Figure::new(format!("pendulum, {periods} periods, dopri5 rtol {rtol:e}: drift"), "t (s)", "|φ| (m)").log_y();
+    let mut fig_phi = Figure::new(
+        format!("pendulum, {periods} periods, dopri5 rtol {rtol:e}: drift"),
+        "t (s)",
+        "|φ| (m)",
+    )
+    .log_y();
     let mut fig_e = Figure::new("energy error", "t (s)", "|E - E0| / (m g l)").log_y();
     for (name, stab) in cases {
-        let d = run(&model, Method::Dopri5, stab, rtol, periods, samples).map_err(|e| CliError::failure(format!("drift, {name}: {e}")))?;
+        let d = run(&model, Method::Dopri5, stab, rtol, periods, samples)
+            .map_err(|e| CliError::failure(format!("drift, {name}: {e}")))?;
         rows.push(vec![
             name.to_string(),
             e2(d.max_position),
@@ -126,15 +167,31 @@ pub(super) fn section(quick: bool) -> Result<Section, CliError> {
             d.steps.to_string(),
             format!("{:.2}", d.wall_s),
         ]);
-        fig_phi.series.push(Series::line(name, d.samples.iter().map(|s| (s.0, s.1.max(1e-17))).collect()));
-        fig_e.series.push(Series::line(name, d.samples.iter().map(|s| (s.0, s.3.max(1e-17))).collect()));
+        fig_phi
+            .series
+            .push(Series::line(name, d.samples.iter().map(|s| (s.0, s.1.max(1e-17))).collect()));
+        fig_e
+            .series
+            .push(Series::line(name, d.samples.iter().map(|s| (s.0, s.3.max(1e-17))).collect()));
     }
     md.push_str(&format!(
         "### Over {periods} periods\n\n`pendulum`, dopri5 at rtol = atol = {rtol:e}, t_end = {:.0} s; the residuals \
          taken at about {samples} accepted steps (values of 0 are drawn at 1e-17).\n\n",
         periods * PERIOD
     ));
-    md.push_str(&table(&["stabilization", "max φ (m)", "final φ (m)", "max φ̇ (m/s)", "energy error at t_end", "rhs evals", "steps", "wall (s)"], &rows));
+    md.push_str(&table(
+        &[
+            "stabilization",
+            "max φ (m)",
+            "final φ (m)",
+            "max φ̇ (m/s)",
+            "energy error at t_end",
+            "rhs evals",
+            "steps",
+            "wall (s)",
+        ],
+        &rows,
+    ));
     md.push_str(&format!(
         "\n{}\n\n{}\n\nWithout stabilization the position residual grows with the integration error, \
          step after step; Baumgarte's terms hold it at a level set by the gains and the local error; the \
@@ -143,5 +200,8 @@ pub(super) fn section(quick: bool) -> Result<Section, CliError> {
         png("drift-long"),
         png("drift-long-energy")
     ));
-    Ok(Section { markdown: md, figures: vec![(fig_phi, "drift-long".into()), (fig_e, "drift-long-energy".into())] })
+    Ok(Section {
+        markdown: md,
+        figures: vec![(fig_phi, "drift-long".into()), (fig_e, "drift-long-energy".into())],
+    })
 }

@@ -23,8 +23,8 @@ mod scales;
 mod singular;
 mod stiff;
 
-use super::CliError;
 use super::files::cli_error;
+use super::CliError;
 use crate::report::plot::{write_atomic, write_figure, Figure};
 use mechgen::runtime::nalgebra::DefaultAllocator;
 use mechgen::runtime::{Model, ModelAllocator, SimError};
@@ -70,21 +70,25 @@ pub fn run(args: &StressArgs) -> Result<(), CliError> {
     if progress {
         eprintln!();
     }
-    std::fs::create_dir_all(&args.out).map_err(|e| CliError::failure(format!("cannot create {}: {e}", args.out.display())))?;
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| CliError::failure(format!("cannot create {}: {e}", args.out.display())))?;
     let mut report = header(quick, start.elapsed().as_secs_f64());
     for s in &sections {
         for (fig, stem) in &s.figures {
-            write_figure(fig, &args.out, stem).map_err(|e| cli_error(&format!("cannot write {stem}"), &e))?;
+            write_figure(fig, &args.out, stem)
+                .map_err(|e| cli_error(&format!("cannot write {stem}"), &e))?;
         }
         report.push_str(&s.markdown);
         report.push('\n');
     }
-    write_atomic(&args.out, "REPORT.md", report.as_bytes()).map_err(|e| cli_error("cannot write REPORT.md", &e))?;
+    write_atomic(&args.out, "REPORT.md", report.as_bytes())
+        .map_err(|e| cli_error("cannot write REPORT.md", &e))?;
     super::emit(&format!("wrote {}\n", args.out.join("REPORT.md").display()))
 }
 
 fn header(quick: bool, wall: f64) -> String {
-    let mode = if quick { " (quick run: fewer and shorter cases; not the committed figures)" } else { "" };
+    let mode =
+        if quick { " (quick run: fewer and shorter cases; not the committed figures)" } else { "" };
     format!(
         "# Stiff and extreme cases{mode}\n\n\
          Written by `mechgen stress{}` (the whole suite took {wall:.0} s on this machine). Every number below \
@@ -99,7 +103,12 @@ pub(crate) fn set_param<M: Model>(model: &mut M, name: &str, value: f64)
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
-    let i = model.info().parameters.iter().position(|p| p.name == name).unwrap_or_else(|| panic!("model {} has no parameter {name}", model.info().name));
+    let i = model
+        .info()
+        .parameters
+        .iter()
+        .position(|p| p.name == name)
+        .unwrap_or_else(|| panic!("model {} has no parameter {name}", model.info().name));
     model.set_param(i, value);
 }
 
@@ -108,7 +117,12 @@ pub(crate) fn param<M: Model>(model: &M, name: &str) -> f64
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
-    let i = model.info().parameters.iter().position(|p| p.name == name).unwrap_or_else(|| panic!("model {} has no parameter {name}", model.info().name));
+    let i = model
+        .info()
+        .parameters
+        .iter()
+        .position(|p| p.name == name)
+        .unwrap_or_else(|| panic!("model {} has no parameter {name}", model.info().name));
     model.param(i)
 }
 
@@ -117,12 +131,21 @@ pub(crate) fn output_index<M: Model>(model: &M, name: &str) -> usize
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
-    model.info().outputs.iter().position(|o| *o == name).unwrap_or_else(|| panic!("model {} has no output {name}", model.info().name))
+    model
+        .info()
+        .outputs
+        .iter()
+        .position(|o| *o == name)
+        .unwrap_or_else(|| panic!("model {} has no output {name}", model.info().name))
 }
 
 /// A markdown table.
 pub(crate) fn table(headers: &[&str], rows: &[Vec<String>]) -> String {
-    let mut s = format!("| {} |\n|{}\n", headers.join(" | "), headers.iter().map(|_| " ---: |").collect::<String>());
+    let mut s = format!(
+        "| {} |\n|{}\n",
+        headers.join(" | "),
+        headers.iter().map(|_| " ---: |").collect::<String>()
+    );
     for r in rows {
         s.push_str(&format!("| {} |\n", r.join(" | ")));
     }
@@ -150,4 +173,3 @@ pub(crate) fn failure_text(e: &SimError) -> String {
     let s = e.to_string();
     s.lines().next().unwrap_or("").chars().take(160).collect()
 }
-

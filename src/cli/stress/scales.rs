@@ -24,11 +24,23 @@ struct Outcome {
 
 /// `length` scales the absolute tolerances of the consistent initialization (positions in units of
 /// `length`, velocities of `√length`; its defaults are absolute, for unit-sized systems).
-fn run_cartesian(model: &Cart, t_end: f64, rtol: f64, atol: f64, energy_scale: f64, length: f64) -> Result<Outcome, String> {
+fn run_cartesian(
+    model: &Cart,
+    t_end: f64,
+    rtol: f64,
+    atol: f64,
+    energy_scale: f64,
+    length: f64,
+) -> Result<Outcome, String> {
     let d = InitOptions::default();
-    let init = InitOptions { position_tol: d.position_tol * length, velocity_tol: d.velocity_tol * length.sqrt(), ..d };
+    let init = InitOptions {
+        position_tol: d.position_tol * length,
+        velocity_tol: d.velocity_tol * length.sqrt(),
+        ..d
+    };
     let opts = SimOptions { t_end, rtol, atol, init, ..Default::default() };
-    let (ie, i1, i2) = (output_index(model, "energy"), output_index(model, "th1"), output_index(model, "th2"));
+    let (ie, i1, i2) =
+        (output_index(model, "energy"), output_index(model, "th1"), output_index(model, "th2"));
     let mut out = vec![0.0; model.info().outputs.len()];
     let mut first = None;
     let mut last = (0.0, 0.0, 0.0);
@@ -54,7 +66,8 @@ fn run_angles(m1: f64, m2: f64, t_end: f64, rtol: f64) -> Result<(f64, f64), Str
     set_param(&mut model, "m1", m1);
     set_param(&mut model, "m2", m2);
     let opts = SimOptions { t_end, rtol, atol: rtol, ..Default::default() };
-    let s = simulate(&model, &opts, |_, _, _, _| Control::Continue).map_err(|e| super::failure_text(&e))?;
+    let s = simulate(&model, &opts, |_, _, _, _| Control::Continue)
+        .map_err(|e| super::failure_text(&e))?;
     Ok((s.q[0], s.q[1]))
 }
 
@@ -64,7 +77,8 @@ fn dth(a: (f64, f64), b: (f64, f64)) -> f64 {
 }
 
 pub(super) fn section(quick: bool) -> Result<Section, CliError> {
-    let scales: &[f64] = if quick { &[1e-6, 1.0, 1e6] } else { &[1e-6, 1e-4, 1e-2, 1.0, 1e2, 1e4, 1e6] };
+    let scales: &[f64] =
+        if quick { &[1e-6, 1.0, 1e6] } else { &[1e-6, 1e-4, 1e-2, 1.0, 1e2, 1e4, 1e6] };
     let t_end = if quick { 1.0 } else { 5.0 };
     let rtol = 1e-10;
     let fail = |what: &str, e: String| CliError::failure(format!("scales, {what}: {e}"));
@@ -72,7 +86,8 @@ pub(super) fn section(quick: bool) -> Result<Section, CliError> {
     let p = |name| param(&base_model, name);
     let (m1, m2, l1, l2, g) = (p("m1"), p("m2"), p("l1"), p("l2"), p("g"));
     let energy_scale = |m: f64, l: f64| (m1 + m2) * m * g * (l1 + l2) * l;
-    let base = run_cartesian(&base_model, t_end, rtol, rtol, energy_scale(1.0, 1.0), 1.0).map_err(|e| fail("reference", e))?;
+    let base = run_cartesian(&base_model, t_end, rtol, rtol, energy_scale(1.0, 1.0), 1.0)
+        .map_err(|e| fail("reference", e))?;
 
     let mut md = String::from("## 3. Mass ratios and length scales\n\n");
     md.push_str(&format!(
@@ -88,16 +103,42 @@ pub(super) fn section(quick: bool) -> Result<Section, CliError> {
         let mut mm = Cart::default();
         set_param(&mut mm, "m1", m1 * s);
         set_param(&mut mm, "m2", m2 * s);
-        let a = run_cartesian(&mm, t_end, rtol, rtol, energy_scale(s, 1.0), 1.0).map_err(|e| fail("masses", e))?;
+        let a = run_cartesian(&mm, t_end, rtol, rtol, energy_scale(s, 1.0), 1.0)
+            .map_err(|e| fail("masses", e))?;
         let mut ml = Cart::default();
         set_param(&mut ml, "l1", l1 * s);
         set_param(&mut ml, "l2", l2 * s);
         // Positions scale with s, velocities with √s: an absolute tolerance of the smaller scale.
-        let b = run_cartesian(&ml, t_end * s.sqrt(), rtol, rtol * s.min(s.sqrt()), energy_scale(1.0, s), s).map_err(|e| fail("lengths", e))?;
-        rows.push(vec![format!("{s:.0e}"), e2(dth(a.th, base.th)), e2(a.energy), e2(dth(b.th, base.th)), e2(b.energy), e2(b.max_position / s)]);
+        let b = run_cartesian(
+            &ml,
+            t_end * s.sqrt(),
+            rtol,
+            rtol * s.min(s.sqrt()),
+            energy_scale(1.0, s),
+            s,
+        )
+        .map_err(|e| fail("lengths", e))?;
+        rows.push(vec![
+            format!("{s:.0e}"),
+            e2(dth(a.th, base.th)),
+            e2(a.energy),
+            e2(dth(b.th, base.th)),
+            e2(b.energy),
+            e2(b.max_position / s),
+        ]);
     }
     md.push_str("### All masses, or all lengths, scaled by s\n\n");
-    md.push_str(&table(&["s", "masses × s: |Δθ|", "energy error", "lengths × s: |Δθ|", "energy error", "max φ / s"], &rows));
+    md.push_str(&table(
+        &[
+            "s",
+            "masses × s: |Δθ|",
+            "energy error",
+            "lengths × s: |Δθ|",
+            "energy error",
+            "max φ / s",
+        ],
+        &rows,
+    ));
     let worst_m = rows.iter().map(|r| r[1].parse::<f64>().unwrap_or(0.0)).fold(0.0, f64::max);
     let worst_l = rows.iter().map(|r| r[3].parse::<f64>().unwrap_or(0.0)).fold(0.0, f64::max);
     md.push_str(&format!(
@@ -110,7 +151,8 @@ pub(super) fn section(quick: bool) -> Result<Section, CliError> {
     ));
 
     // (c) the mass ratio.
-    let ratios: &[f64] = if quick { &[1e-6, 1.0, 1e6] } else { &[1e-6, 1e-4, 1e-2, 1.0, 1e2, 1e4, 1e6] };
+    let ratios: &[f64] =
+        if quick { &[1e-6, 1.0, 1e6] } else { &[1e-6, 1e-4, 1e-2, 1.0, 1e2, 1e4, 1e6] };
     let mut rows = Vec::new();
     for &r in ratios {
         let mut mm = Cart::default();
@@ -120,15 +162,39 @@ pub(super) fn section(quick: bool) -> Result<Section, CliError> {
         let a = run_cartesian(&mm, t_end, rtol, rtol, escale, 1.0);
         let angles = run_angles(1.0, r, t_end, rtol);
         rows.push(match (a, angles) {
-            (Ok(a), Ok(th)) => vec![format!("{r:.0e}"), e2(dth(a.th, th)), e2(a.energy), e2(a.max_position), e2(a.consistency), a.rhs_evals.to_string()],
-            (Err(e), _) | (_, Err(e)) => vec![format!("{r:.0e}"), format!("failed: {e}"), String::new(), String::new(), String::new(), String::new()],
+            (Ok(a), Ok(th)) => vec![
+                format!("{r:.0e}"),
+                e2(dth(a.th, th)),
+                e2(a.energy),
+                e2(a.max_position),
+                e2(a.consistency),
+                a.rhs_evals.to_string(),
+            ],
+            (Err(e), _) | (_, Err(e)) => vec![
+                format!("{r:.0e}"),
+                format!("failed: {e}"),
+                String::new(),
+                String::new(),
+                String::new(),
+                String::new(),
+            ],
         });
     }
     md.push_str(&format!(
         "### Mass ratio m2/m1 (m1 = 1)\n\nAgainst the same system in angles (`double_pendulum`, no constraints): \
          |Δθ| at t_end = {t_end} s, both at rtol = {rtol:e}. cond(M) = max(r, 1/r).\n\n"
     ));
-    md.push_str(&table(&["m2/m1", "|Δθ| vs angles", "energy error", "max φ (m)", "max consistency residual", "rhs evals"], &rows));
+    md.push_str(&table(
+        &[
+            "m2/m1",
+            "|Δθ| vs angles",
+            "energy error",
+            "max φ (m)",
+            "max consistency residual",
+            "rhs evals",
+        ],
+        &rows,
+    ));
     md.push_str(
         "\nThe double pendulum is chaotic over long times, so agreement at t_end is a sharp test at this \
          short horizon: the differences come from the two formulations' different round-off and step \

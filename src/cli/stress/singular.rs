@@ -12,7 +12,9 @@
 use super::{e2, failure_text, output_index, param, set_param, table, Section};
 use crate::cli::CliError;
 use mechgen::models::parallelogram_redundant as linkage;
-use mechgen::runtime::{simulate, Control, EventKind, Method, Model, SimError, SimOptions, Stabilization};
+use mechgen::runtime::{
+    simulate, Control, EventKind, Method, Model, SimError, SimOptions, Stabilization,
+};
 use std::f64::consts::FRAC_PI_2;
 use std::time::Instant;
 
@@ -80,9 +82,16 @@ impl Run {
     /// form.
     fn period(&self) -> Option<f64> {
         let s = self.result.as_ref().ok()?;
-        let c: Vec<f64> = s.events.iter().filter(|e| e.kind == EventKind::User && e.name == "bottom").map(|e| e.t).collect();
+        let c: Vec<f64> = s
+            .events
+            .iter()
+            .filter(|e| e.kind == EventKind::User && e.name == "bottom")
+            .map(|e| e.t)
+            .collect();
         let periods: Vec<f64> = c.windows(3).take(2).map(|w| w[2] - w[0]).collect();
-        periods.into_iter().max_by(|a, b| (a - self.period_exact).abs().total_cmp(&(b - self.period_exact).abs()))
+        periods
+            .into_iter()
+            .max_by(|a, b| (a - self.period_exact).abs().total_cmp(&(b - self.period_exact).abs()))
     }
 
     fn period_error(&self) -> Option<f64> {
@@ -103,7 +112,10 @@ impl Run {
     }
 
     fn rank_changes(&self) -> Option<usize> {
-        self.result.as_ref().ok().map(|s| s.events.iter().filter(|e| e.kind == EventKind::RankChange).count())
+        self.result
+            .as_ref()
+            .ok()
+            .map(|s| s.events.iter().filter(|e| e.kind == EventKind::RankChange).count())
     }
 }
 
@@ -114,8 +126,18 @@ fn release(theta0: f64, method: Method) -> Run {
     let mgl = param(&model, "m") * g * l;
     let period_exact = 4.0 * (l / g).sqrt() * ellip_k((theta0 / 2.0).sin());
     let (ie, ip) = (output_index(&model, "energy"), output_index(&model, "phi_dev"));
-    let iw = model.info().velocities.iter().position(|v| *v == "w").expect("parallelogram_redundant has the velocity w");
-    let opts = SimOptions { method, t_end: T_END, stabilization: Stabilization::Auto, ..Default::default() };
+    let iw = model
+        .info()
+        .velocities
+        .iter()
+        .position(|v| *v == "w")
+        .expect("parallelogram_redundant has the velocity w");
+    let opts = SimOptions {
+        method,
+        t_end: T_END,
+        stabilization: Stabilization::Auto,
+        ..Default::default()
+    };
     let mut out = vec![0.0; model.info().outputs.len()];
     let (mut e0, mut de, mut phi, mut w) = (None, 0.0, 0.0, 0.0);
     let (mut t_prev, mut steps_seen, mut h_min) = (None::<f64>, 0usize, f64::INFINITY);
@@ -236,7 +258,8 @@ fn grid_point(k: usize) -> f64 {
 
 /// The runs of one method above π/2, main table and sweep, in increasing θ0.
 fn above<'a>(runs: &'a [Run], sweep: &'a [Run], method: Method) -> Vec<&'a Run> {
-    let mut v: Vec<&Run> = runs.iter().chain(sweep).filter(|r| r.method == method && r.theta0 > FRAC_PI_2).collect();
+    let mut v: Vec<&Run> =
+        runs.iter().chain(sweep).filter(|r| r.method == method && r.theta0 > FRAC_PI_2).collect();
     v.sort_by(|a, b| a.theta0.total_cmp(&b.theta0));
     v
 }
@@ -267,9 +290,11 @@ fn sweep_row(method: Method, above: &[&Run]) -> Vec<String> {
 
 pub(super) fn section(quick: bool) -> Result<Section, CliError> {
     let amplitudes: &[f64] = if quick { &QUICK_AMPLITUDES } else { &AMPLITUDES };
-    let runs: Vec<Run> = METHODS.iter().flat_map(|&m| amplitudes.iter().map(move |&a| release(a, m))).collect();
+    let runs: Vec<Run> =
+        METHODS.iter().flat_map(|&m| amplitudes.iter().map(move |&a| release(a, m))).collect();
     let sweep_at = sweep_amplitudes(quick, amplitudes);
-    let sweep: Vec<Run> = METHODS.iter().flat_map(|&m| sweep_at.iter().map(move |&a| release(a, m))).collect();
+    let sweep: Vec<Run> =
+        METHODS.iter().flat_map(|&m| sweep_at.iter().map(move |&a| release(a, m))).collect();
     let defaults = SimOptions::default();
     let mut md = format!(
         "## 5. A singular configuration inside a redundant mode\n\n\
@@ -367,18 +392,38 @@ fn findings(runs: &[Run], sweep: &[Run]) -> String {
         let wrong: Vec<String> = above
             .iter()
             .filter(|r| r.reached_t_end() && !r.right())
-            .map(|r| format!("θ0 = {} (|ΔE| / (m g l) = {}, |φ| = {}, |φ̇| = {})", r.theta0, e2(r.de), e2(r.phi), e2(r.w)))
+            .map(|r| {
+                format!(
+                    "θ0 = {} (|ΔE| / (m g l) = {}, |φ| = {}, |φ̇| = {})",
+                    r.theta0,
+                    e2(r.de),
+                    e2(r.phi),
+                    e2(r.w)
+                )
+            })
             .collect();
         let projected = {
-            let fractions: Vec<f64> = right.iter().filter_map(ok).map(|s| s.projections as f64 / s.steps.max(1) as f64).collect();
+            let fractions: Vec<f64> = right
+                .iter()
+                .filter_map(ok)
+                .map(|s| s.projections as f64 / s.steps.max(1) as f64)
+                .collect();
             let percent = |x: Option<f64>| x.map(|x| format!("{:.0} %", 100.0 * x));
-            match (percent(fractions.iter().copied().reduce(f64::min)), percent(fractions.iter().copied().reduce(f64::max))) {
+            match (
+                percent(fractions.iter().copied().reduce(f64::min)),
+                percent(fractions.iter().copied().reduce(f64::max)),
+            ) {
                 (Some(a), Some(b)) if a == b => a,
                 (Some(a), Some(b)) => format!("{a} … {b}"),
                 _ => "—".to_string(),
             }
         };
-        s.push_str(&format!("- {} above π/2: {} of {} runs right", method.name(), right.len(), above.len()));
+        s.push_str(&format!(
+            "- {} above π/2: {} of {} runs right",
+            method.name(),
+            right.len(),
+            above.len()
+        ));
         if !right.is_empty() {
             s.push_str(&format!(
                 " (largest |ΔE| / (m g l) {}, largest period error {}, projections after {projected} of the accepted steps)",
@@ -451,7 +496,15 @@ mod tests {
     fn below_the_horizontal_every_method_swings_like_the_pendulum() {
         for method in METHODS {
             let r = release(1.0, method);
-            assert!(r.right(), "{}: {:?}, |ΔE| {}, |φ| {}, |φ̇| {}", method.name(), r.result.as_ref().err().map(|e| e.to_string()), r.de, r.phi, r.w);
+            assert!(
+                r.right(),
+                "{}: {:?}, |ΔE| {}, |φ| {}, |φ̇| {}",
+                method.name(),
+                r.result.as_ref().err().map(|e| e.to_string()),
+                r.de,
+                r.phi,
+                r.w
+            );
             let err = r.period_error().expect("two crossings");
             assert!(err < 1e-5, "{}: period error {err:e}", method.name());
             assert_eq!(row(&r).len(), 16);

@@ -12,8 +12,8 @@ use crate::cli::CliError;
 use crate::report::plot::{Figure, Series};
 use mechgen::models::{spring_mounted_pendulum, stiff_spring_pendulum};
 use mechgen::runtime::nalgebra::DefaultAllocator;
-use mechgen::runtime::{Model, ModelAllocator};
 use mechgen::runtime::{Method, SimOptions, Summary};
+use mechgen::runtime::{Model, ModelAllocator};
 use std::time::Instant;
 
 /// One stiff model of the sweep.
@@ -44,13 +44,27 @@ struct Run {
     wall_s: f64,
 }
 
-fn simulate<M: Model>(model: &M, method: Method, tol: f64, t_end: f64) -> Result<(Summary<M>, f64), String>
+fn simulate<M: Model>(
+    model: &M,
+    method: Method,
+    tol: f64,
+    t_end: f64,
+) -> Result<(Summary<M>, f64), String>
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
-    let opts = SimOptions { t_end, rtol: tol, atol: tol, method, max_steps: 20_000_000, ..Default::default() };
+    let opts = SimOptions {
+        t_end,
+        rtol: tol,
+        atol: tol,
+        method,
+        max_steps: 20_000_000,
+        ..Default::default()
+    };
     let start = Instant::now();
-    let s = mechgen::runtime::simulate(model, &opts, |_, _, _, _| mechgen::runtime::Control::Continue).map_err(|e| super::failure_text(&e))?;
+    let s =
+        mechgen::runtime::simulate(model, &opts, |_, _, _, _| mechgen::runtime::Control::Continue)
+            .map_err(|e| super::failure_text(&e))?;
     Ok((s, start.elapsed().as_secs_f64()))
 }
 
@@ -58,7 +72,8 @@ where
 const ZETA: f64 = 0.05;
 
 pub(super) fn section(quick: bool) -> Result<Section, CliError> {
-    let mut md = String::from("## 1. A pendulum with a stiff spring: explicit against implicit\n\n");
+    let mut md =
+        String::from("## 1. A pendulum with a stiff spring: explicit against implicit\n\n");
     let mut figures = Vec::new();
     md.push_str(&format!(
         "Two models, each from rest at θ₀ = 1 rad, t_end = {} s: `stiff_spring_pendulum` (a bob on a 1 m rod, a \
@@ -74,12 +89,18 @@ pub(super) fn section(quick: bool) -> Result<Section, CliError> {
     ));
     for damped in [false, true] {
         let (text, fig) = sweep::<stiff_spring_pendulum::Model>(&ROTATING, quick, damped)?;
-        md.push_str(&format!("### Spring turning with the swing (`stiff_spring_pendulum`){}\n\n{text}", if damped { ", damped" } else { "" }));
+        md.push_str(&format!(
+            "### Spring turning with the swing (`stiff_spring_pendulum`){}\n\n{text}",
+            if damped { ", damped" } else { "" }
+        ));
         figures.extend(fig);
     }
     for damped in [false, true] {
         let (text, fig) = sweep::<spring_mounted_pendulum::Model>(&FIXED, quick, damped)?;
-        md.push_str(&format!("### Spring along a fixed direction (`spring_mounted_pendulum`){}\n\n{text}", if damped { ", damped" } else { "" }));
+        md.push_str(&format!(
+            "### Spring along a fixed direction (`spring_mounted_pendulum`){}\n\n{text}",
+            if damped { ", damped" } else { "" }
+        ));
         figures.extend(fig);
     }
     md.push_str(
@@ -109,7 +130,11 @@ fn tols(quick: bool) -> &'static [f64] {
 }
 
 /// One sweep over the stiffness of `case`, undamped or with damping ratio [`ZETA`].
-fn sweep<M: Model + Default>(case: &Case, quick: bool, damped: bool) -> Result<(String, Option<(Figure, String)>), CliError>
+fn sweep<M: Model + Default>(
+    case: &Case,
+    quick: bool,
+    damped: bool,
+) -> Result<(String, Option<(Figure, String)>), CliError>
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
@@ -127,7 +152,9 @@ where
         set_param(&mut model, "k", k);
         let c = if damped { 2.0 * ZETA * (k * case.mass).sqrt() } else { 0.0 };
         set_param(&mut model, "c", c);
-        let (reference, _) = simulate(&model, Method::Dop853, ref_tol, t_end).map_err(|e| CliError::failure(format!("stiff spring k = {k:e}: reference failed: {e}")))?;
+        let (reference, _) = simulate(&model, Method::Dop853, ref_tol, t_end).map_err(|e| {
+            CliError::failure(format!("stiff spring k = {k:e}: reference failed: {e}"))
+        })?;
         let mut runs = Vec::new();
         for method in methods {
             for &tol in tols {
@@ -141,29 +168,60 @@ where
                         steps: s.steps,
                         wall_s,
                     },
-                    Err(_) => Run { method, tol, error: None, rhs_evals: 0, jacobians: 0, steps: 0, wall_s: f64::NAN },
+                    Err(_) => Run {
+                        method,
+                        tol,
+                        error: None,
+                        rhs_evals: 0,
+                        jacobians: 0,
+                        steps: 0,
+                        wall_s: f64::NAN,
+                    },
                 });
             }
         }
         // The cheapest run of each method that reaches the target.
-        let cheapest = |m: Method| runs.iter().filter(|r| r.method == m && r.error.is_some_and(|e| e <= TARGET)).map(|r| r.rhs_evals).min();
-        let (explicit, implicit, dp5) = (cheapest(Method::Dop853), cheapest(Method::Radau5), cheapest(Method::Dopri5));
+        let cheapest = |m: Method| {
+            runs.iter()
+                .filter(|r| r.method == m && r.error.is_some_and(|e| e <= TARGET))
+                .map(|r| r.rhs_evals)
+                .min()
+        };
+        let (explicit, implicit, dp5) =
+            (cheapest(Method::Dop853), cheapest(Method::Radau5), cheapest(Method::Dopri5));
         let ratio = match (explicit, implicit) {
             (Some(e), Some(i)) => format!("{:.1}", e as f64 / i as f64),
             _ => "—".into(),
         };
         let count = |c: Option<usize>| c.map_or("not reached".to_string(), |c| c.to_string());
-        summary_rows.push(vec![format!("{k:.0e}"), format!("{:.0}", (k / case.mass).sqrt()), count(dp5), count(explicit), count(implicit), ratio]);
+        summary_rows.push(vec![
+            format!("{k:.0e}"),
+            format!("{:.0}", (k / case.mass).sqrt()),
+            count(dp5),
+            count(explicit),
+            count(implicit),
+            ratio,
+        ]);
 
         let stiffest = k == *ks.last().unwrap();
         if stiffest {
             detail = detail_table(k, &runs);
-            let stem = format!("{}{}-work-precision", case.stem, if damped { "-damped" } else { "" });
+            let stem =
+                format!("{}{}-work-precision", case.stem, if damped { "-damped" } else { "" });
             let what = if damped { format!(", ζ = {ZETA}") } else { String::new() };
             let name = M::default().info().name;
-            let mut fig = Figure::new(format!("{name}, k = {k:.0e}{what}: error vs cost"), "right-hand-side evaluations", "max position error at t_end (m)").log_log();
+            let mut fig = Figure::new(
+                format!("{name}, k = {k:.0e}{what}: error vs cost"),
+                "right-hand-side evaluations",
+                "max position error at t_end (m)",
+            )
+            .log_log();
             for method in methods {
-                let pts = runs.iter().filter(|r| r.method == method).filter_map(|r| r.error.map(|e| (r.rhs_evals as f64, e.max(1e-16)))).collect();
+                let pts = runs
+                    .iter()
+                    .filter(|r| r.method == method)
+                    .filter_map(|r| r.error.map(|e| (r.rhs_evals as f64, e.max(1e-16))))
+                    .collect();
                 fig.series.push(Series::line_points(method.name(), pts));
             }
             fig.hlines.push(TARGET);
@@ -172,7 +230,10 @@ where
     }
 
     let mut md = String::new();
-    md.push_str(&table(&["k (N/m)", "ω = √(k/m) (rad/s)", "dopri5", "dop853", "radau5", "dop853 / radau5"], &summary_rows));
+    md.push_str(&table(
+        &["k (N/m)", "ω = √(k/m) (rad/s)", "dopri5", "dop853", "radau5", "dop853 / radau5"],
+        &summary_rows,
+    ));
     let stem = figure.as_ref().map_or(String::new(), |f| f.1.clone());
     md.push_str(&format!("\nEvery run of the stiffest case:\n\n{detail}\n{}\n\n", png(&stem)));
     Ok((md, figure))
@@ -193,5 +254,11 @@ fn detail_table(k: f64, runs: &[Run]) -> String {
             ]
         })
         .collect();
-    format!("k = {k:.0e}:\n\n{}", table(&["method", "tol", "position error", "rhs evals", "jacobians", "steps", "wall (s)"], &rows))
+    format!(
+        "k = {k:.0e}:\n\n{}",
+        table(
+            &["method", "tol", "position error", "rhs evals", "jacobians", "steps", "wall (s)"],
+            &rows
+        )
+    )
 }

@@ -12,7 +12,6 @@ use mechgen::runtime::{
     consistent_initial_values, join_state, InitOptions, ModeRhs, Model, ModelAllocator,
     ReactionOptions,
 };
-use mechgen_codegen::tape::TapeModel;
 
 fn main() {
     divan::main();
@@ -56,9 +55,8 @@ fn sphere_s2_interpreted(bencher: divan::Bencher) {
         .find(|(n, _, _)| *n == "sphere_skew_lines")
         .expect("model file");
     let source = std::fs::read_to_string(path).expect("read the model file");
-    let mut def = mechgen_codegen::load(path, &source).expect("model file");
-    let derived = mechgen_codegen::derive::derive(&mut def);
-    bench_rhs(bencher, &TapeModel::new(&def, &derived), "S2");
+    let verified = mechgen_codegen::load_verified(path, &source).expect("model file");
+    bench_rhs(bencher, &verified.interpret(), "S2");
 }
 
 #[divan::bench(sample_count = SAMPLES, sample_size = ITERS)]

@@ -1,5 +1,5 @@
 //! The emitted code of every compiled model against a direct evaluation of its expression graph
-//! (`mechgen_codegen::interp::GraphModel`): sharing, hoisting of parameter-only parts, structural
+//! (`mechgen_codegen::GraphModel`): sharing, hoisting of parameter-only parts, structural
 //! zeros and operator precedence in the emitted source must not change a single value beyond
 //! round-off. Every function of the `Model` trait (the invariants too), every mode, at random
 //! states.
@@ -10,7 +10,7 @@ use common::Rng;
 use mechgen::models::{visit_model, MODELS, MODEL_FILES};
 use mechgen::runtime::nalgebra::{DMatrix, DVector, DefaultAllocator, Dim, OMatrix, OVector, U1};
 use mechgen::runtime::{Model, ModelAllocator, ModelVisitor};
-use mechgen_codegen::interp::GraphModel;
+use mechgen_codegen::GraphModel;
 
 fn assert_close(what: &str, a: &[f64], b: &[f64]) {
     assert_eq!(a.len(), b.len(), "{what}: lengths");
@@ -149,9 +149,8 @@ fn emitted_code_evaluates_the_graph() {
         // The file the model was built from (a model file or a scene file).
         assert_eq!(info.name, name);
         let source = std::fs::read_to_string(path).unwrap();
-        let mut def = mechgen_codegen::load(path, &source).unwrap();
-        let derived = mechgen_codegen::derive::derive(&mut def);
-        let graph = GraphModel::new(&def, &derived);
+        let derived = mechgen_codegen::load(path, &source).unwrap().derive().unwrap();
+        let graph = derived.graph_model();
         let compared = visit_model(info.name, Compare { graph }).unwrap();
         println!("{}: {compared} mode evaluations compared", info.name);
         assert!(compared >= 10);

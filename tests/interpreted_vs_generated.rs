@@ -1,4 +1,4 @@
-//! The interpreted backend (`mechgen_codegen::tape::TapeModel`, the model file compiled into tapes
+//! The interpreted backend (`mechgen_codegen::TapeModel`, the model file compiled into tapes
 //! at run time) against the generated code of every compiled model: every function of the `Model`
 //! trait in every mode at random states (with default and with changed parameters), the reaction
 //! (`evaluate_reaction`) and the physical forces (`evaluate_forces`) along a trajectory, and the
@@ -19,7 +19,7 @@ use mechgen::runtime::{
     evaluate_forces, evaluate_reaction, simulate, Control, Model, ModelAllocator, ModelVisitor,
     SimOptions,
 };
-use mechgen_codegen::tape::TapeModel;
+use mechgen_codegen::{TapeModel, Verified};
 
 const TOL: f64 = 1e-12;
 
@@ -360,9 +360,7 @@ fn interpreted_backend_agrees_with_generated_code() {
     for (info, &(name, path, _)) in MODELS.iter().zip(MODEL_FILES) {
         assert_eq!(info.name, name);
         let source = std::fs::read_to_string(path).unwrap();
-        let mut def = mechgen_codegen::load(path, &source).unwrap();
-        let derived = mechgen_codegen::derive::derive(&mut def);
-        let tape = TapeModel::new(&def, &derived);
+        let tape = verified(path, &source).interpret();
         let has_contacts = !info.contacts.is_empty();
         let worst = Worst { value: 0.0, what: String::new() };
         let (compared, samples, c) =
@@ -377,4 +375,9 @@ fn interpreted_backend_agrees_with_generated_code() {
         overall = overall.max(worst.value);
     }
     println!("largest difference over all models: {overall:.2e}");
+}
+
+/// A model file through every stage of the generator up to its checks at the initial state.
+fn verified(path: &str, source: &str) -> Verified {
+    mechgen_codegen::load_verified(path, source).unwrap_or_else(|e| panic!("{e}"))
 }

@@ -15,7 +15,7 @@ use mechgen::runtime::{
     Integrator, IntegratorOptions, InvariantCheck, ManifoldProjection, ModeRhs, Model,
     ModelAllocator, ProjectionOptions, Radau5, Rk4, StepObserver,
 };
-use mechgen_codegen::tape::TapeModel;
+use mechgen_codegen::TapeModel;
 use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
 use std::alloc::System;
 
@@ -99,9 +99,8 @@ fn counted(mut f: impl FnMut()) -> usize {
 fn tape_model(name: &str) -> TapeModel {
     let &(_, path, _) = MODEL_FILES.iter().find(|f| f.0 == name).expect("compiled model");
     let source = std::fs::read_to_string(path).unwrap();
-    let mut def = mechgen_codegen::load(path, &source).unwrap();
-    let derived = mechgen_codegen::derive::derive(&mut def);
-    TapeModel::new(&def, &derived)
+    let verified = mechgen_codegen::load_verified(path, &source).unwrap_or_else(|e| panic!("{e}"));
+    verified.interpret()
 }
 
 #[test]

@@ -7,7 +7,6 @@
 use mechgen::models::{knife_edge, knife_edge_heading};
 use mechgen::runtime::nalgebra::DefaultAllocator;
 use mechgen::runtime::{simulate, Control, Model, ModelAllocator, SimOptions, Summary};
-use mechgen_codegen::interp::GraphModel;
 
 fn run<M: Model>(model: &M, mode: &str, t_end: f64) -> Summary<M>
 where
@@ -155,23 +154,20 @@ fn coordinates_needed_through_rates_are_kept_and_renumbered() {
     let (model_path, scene_path) =
         (model_path.display().to_string(), scene_path.display().to_string());
 
-    let mut full = mechgen_codegen::load(&model_path, CHAIN).unwrap_or_else(|e| panic!("{e}"));
-    let mut scene =
-        mechgen_codegen::load(&scene_path, CHAIN_SCENE).unwrap_or_else(|e| panic!("{e}"));
+    let full = mechgen_codegen::load(&model_path, CHAIN).unwrap_or_else(|e| panic!("{e}"));
+    let scene = mechgen_codegen::load(&scene_path, CHAIN_SCENE).unwrap_or_else(|e| panic!("{e}"));
     let report =
         mechgen_codegen::check_model(&scene_path, CHAIN_SCENE).unwrap_or_else(|e| panic!("{e}"));
     std::fs::remove_dir_all(&dir).unwrap();
-    assert_eq!(full.coordinates, ["c", "a", "b"]);
-    assert_eq!(scene.coordinates, ["a", "b"]);
-    assert_eq!(scene.pruned.coordinates, ["c"]);
-    assert_eq!(scene.pruned.constraints, ["pin"]);
-    assert!(scene.constraints.is_empty());
+    assert_eq!(full.model().coordinates, ["c", "a", "b"]);
+    assert_eq!(scene.model().coordinates, ["a", "b"]);
+    assert_eq!(scene.model().pruned.coordinates, ["c"]);
+    assert_eq!(scene.model().pruned.constraints, ["pin"]);
+    assert!(scene.model().constraints.is_empty());
     assert_eq!((report.nq, report.pruned.coordinates.clone()), (2, vec!["c".to_string()]));
 
-    let full_derived = mechgen_codegen::derive::derive(&mut full);
-    let scene_derived = mechgen_codegen::derive::derive(&mut scene);
-    let (full_model, scene_model) =
-        (GraphModel::new(&full, &full_derived), GraphModel::new(&scene, &scene_derived));
+    let (full_derived, scene_derived) = (full.derive().unwrap(), scene.derive().unwrap());
+    let (full_model, scene_model) = (full_derived.graph_model(), scene_derived.graph_model());
     let (f, s) = (run(&full_model, "moving", 2.0), run(&scene_model, "moving", 2.0));
     println!(
         "full q {:?} u {:?}; scene q {:?} u {:?}",

@@ -87,8 +87,8 @@ fn main() {
         for _ in 0..REPEATS {
             let r =
                 mechgen_codegen::check_model(&path, &text).unwrap_or_else(|e| fail(&e.to_string()));
-            derive_s = derive_s.min(r.parse_seconds + r.derive_seconds);
-            emit_s = emit_s.min(r.emit_seconds);
+            derive_s = derive_s.min(r.timings.parse + r.timings.derive);
+            emit_s = emit_s.min(r.timings.emit);
             report = Some(r);
         }
         let report = report.expect("at least one run");

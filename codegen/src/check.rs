@@ -12,7 +12,7 @@ use mechgen_runtime::{
     ReactionOptions, ReactionSolver,
 };
 
-use crate::derive::Derived;
+use crate::derive::{Derivatives, ModeRows};
 use crate::diag::Diagnostic;
 use crate::expr::{Graph, NodeId};
 use crate::interp::GraphModel;
@@ -49,7 +49,7 @@ pub struct InitialChecks {
 }
 
 /// Runs the initial-state checks.
-pub fn initial_state(def: &ModelDef, derived: &Derived) -> InitialChecks {
+pub fn initial_state(def: &ModelDef, derived: &Derivatives, rows: &[ModeRows]) -> InitialChecks {
     let guesses = non_finite_guesses(def);
     if !guesses.is_empty() {
         return InitialChecks {
@@ -65,7 +65,7 @@ pub fn initial_state(def: &ModelDef, derived: &Derived) -> InitialChecks {
             reactions: Vec::new(),
         };
     }
-    let model = GraphModel::new(def, derived);
+    let model = GraphModel::new(def, rows);
     let d = model.dims();
     let mut diags: Vec<Diagnostic> = Vec::new();
     let mut ranks = Vec::new();
@@ -516,7 +516,7 @@ fn singular_p(def: &ModelDef) -> Option<Diagnostic> {
 /// the mode whose expressions are not finite there.
 fn span_of(
     def: &ModelDef,
-    derived: &Derived,
+    derived: &Derivatives,
     mode: usize,
     quantity: &str,
     fallback: &std::ops::Range<usize>,

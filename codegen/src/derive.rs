@@ -24,7 +24,7 @@ pub struct ConstraintRows {
 
 /// Everything derived from a model, per constraint and per reaction (modes select and
 /// concatenate them).
-pub struct Derived {
+pub struct Derivatives {
     pub constraints: Vec<ConstraintRows>,
     /// Per reaction: its columns of `H`, each of length `n`: `(∂v_P/∂u)'` (one column per
     /// component) for free components, `(∂v_P/∂u)' d` along a direction.
@@ -54,7 +54,7 @@ pub struct ModeRows {
     pub reduced: Option<ReducedRows>,
 }
 
-impl Derived {
+impl Derivatives {
     /// How many matrix entries the generated code computes: every mode's rows of `A`, `b`,
     /// `φ`, `∂φ/∂q`, its columns of `H`, and its reduced system. Counted without building
     /// [`ModeRows`], so that a model too large to emit is refused cheaply.
@@ -137,7 +137,7 @@ fn along_motion(g: &mut Graph, e: NodeId, rates: &[NodeId]) -> NodeId {
     g.sum(&terms)
 }
 
-pub fn derive(model: &mut ModelDef) -> Derived {
+pub fn derive(model: &mut ModelDef) -> Derivatives {
     let n = model.velocities.len();
     let nq = model.coordinates.len();
     let rates = model.rates.clone();
@@ -236,5 +236,5 @@ pub fn derive(model: &mut ModelDef) -> Derived {
                 .collect()
         }
     };
-    Derived { constraints, reaction_columns, mode_conditions, mass_form: form, reduced }
+    Derivatives { constraints, reaction_columns, mode_conditions, mass_form: form, reduced }
 }

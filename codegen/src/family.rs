@@ -91,7 +91,8 @@ mod tests {
         for n in [1, 2, 3, 7] {
             let text = n_link_cart(n);
             let path = format!("nlink_{n}.toml");
-            let (model, _) = crate::load_checked(&path, &text).unwrap_or_else(|e| panic!("{e}"));
+            let verified = crate::load_verified(&path, &text).unwrap_or_else(|e| panic!("{e}"));
+            let model = verified.model();
             assert_eq!(model.name, format!("nlink_{n}"));
             assert_eq!(model.coordinates.len(), n + 1);
             assert_eq!(model.velocities.len(), n + 1);

@@ -10,14 +10,14 @@ use mechgen_runtime::{
     ModelInfo, ParamInfo, ReactionInfo, ReactionKind,
 };
 
-use crate::derive::{Derived, ModeRows};
+use crate::derive::ModeRows;
 use crate::expr::{Env, NodeId};
 use crate::model::ModelDef;
 
 /// A model evaluated by walking its graph.
 pub struct GraphModel<'a> {
     def: &'a ModelDef,
-    modes: Vec<ModeRows>,
+    modes: &'a [ModeRows],
     params: Vec<f64>,
     info: &'static ModelInfo,
     nc: usize,
@@ -133,10 +133,9 @@ pub fn model_info(def: &ModelDef, modes: &[ModeRows]) -> &'static ModelInfo {
 }
 
 impl<'a> GraphModel<'a> {
-    pub fn new(def: &'a ModelDef, derived: &Derived) -> GraphModel<'a> {
-        let modes = derived.mode_rows(def);
+    pub(crate) fn new(def: &'a ModelDef, modes: &'a [ModeRows]) -> GraphModel<'a> {
         let nc = modes.iter().map(|m| m.b.len()).max().unwrap_or(0).max(1);
-        let info = model_info(def, &modes);
+        let info = model_info(def, modes);
         GraphModel { def, modes, params: def.params.iter().map(|p| p.1).collect(), info, nc }
     }
 

@@ -14,7 +14,7 @@ use std::cell::RefCell;
 use mechgen_runtime::nalgebra::{DMatrix, Dyn, OMatrix, OVector};
 use mechgen_runtime::{Dims, Model, ModelInfo};
 
-use crate::derive::Derived;
+use crate::derive::ModeRows;
 use crate::expr::{Env, Func, Func2, Graph, Node, NodeId, Var};
 use crate::interp::model_info;
 use crate::model::ModelDef;
@@ -171,10 +171,6 @@ impl Tape {
         self.roots.len()
     }
 
-    pub fn is_empty(&self) -> bool {
-        self.roots.is_empty()
-    }
-
     /// Number of instructions (distinct non-leaf nodes).
     pub fn instructions(&self) -> usize {
         self.instrs.len()
@@ -274,10 +270,9 @@ pub struct TapeModel {
 
 impl TapeModel {
     /// Compiles every quantity of `def` (and of `derived`, its derivation) into tapes.
-    pub fn new(def: &ModelDef, derived: &Derived) -> TapeModel {
+    pub(crate) fn new(def: &ModelDef, rows: &[ModeRows]) -> TapeModel {
         let g = &def.graph;
-        let rows = derived.mode_rows(def);
-        let info = model_info(def, &rows);
+        let info = model_info(def, rows);
         let nc = rows.iter().map(|m| m.b.len()).max().unwrap_or(0).max(1);
         let modes = rows
             .iter()

@@ -134,7 +134,8 @@ fn a_scene_names_only_declared_invariants() {
     assert_eq!(e.matches("error:").count(), 1, "{e}");
     // Without the unknown name the file is fine, and keeps the invariant.
     let good = src.replace(", \"momentum\"", "");
-    let def = mechgen_codegen::load("good.toml", &good).unwrap_or_else(|e| panic!("{e}"));
+    let checked = mechgen_codegen::load("good.toml", &good).unwrap_or_else(|e| panic!("{e}"));
+    let def = checked.model();
     assert_eq!(
         def.invariants
             .iter()
@@ -143,7 +144,8 @@ fn a_scene_names_only_declared_invariants() {
         [("energy", 1e-6, false)]
     );
     let none = src.replace("\"energy\", \"momentum\"", "");
-    let def = mechgen_codegen::load("none.toml", &none).unwrap_or_else(|e| panic!("{e}"));
+    let checked = mechgen_codegen::load("none.toml", &none).unwrap_or_else(|e| panic!("{e}"));
+    let def = checked.model();
     assert!(def.invariants.is_empty());
     assert_eq!(def.pruned.invariants, ["energy"]);
 }

@@ -207,7 +207,7 @@ proptest! {
         let source = model_with_nesting(&expr, 0);
         let result = std::panic::catch_unwind(|| mechgen_codegen::generate("fuzz.toml", &source).map(|_| ()).map_err(|e| e.to_string()));
         let Ok(result) = result else { return Err(TestCaseError::fail(format!("panicked at depth {depth}"))) };
-        let max = mechgen_codegen::expr::syntax::MAX_NESTING;
+        let max = mechgen_codegen::limits::MAX_NESTING;
         if depth <= max {
             prop_assert!(generates_or_is_out_of_range(&source).is_ok(), "depth {depth} refused: {result:?}");
         } else {

@@ -3,9 +3,8 @@
 //! length; nesting beyond `MAX_NESTING` and graphs beyond the generator's budget are located
 //! errors, in `generate` (the build) and `check_model` (`mechgen check`) alike.
 
-use mechgen_codegen::expr::graph::MAX_DEPTH;
-use mechgen_codegen::expr::syntax::MAX_NESTING;
-use mechgen_codegen::{check_model, generate, MAX_EMITTED_ENTRIES};
+use mechgen_codegen::limits::{MAX_DEPTH, MAX_EMITTED_ENTRIES, MAX_NESTING};
+use mechgen_codegen::{check_model, generate};
 
 /// One coordinate, `expr` in the force, in a velocity constraint (differentiated for `b`), in
 /// a definition and in an output.
@@ -146,7 +145,7 @@ fn derivatives_that_outgrow_the_operand_budget_are_refused_after_deriving() {
     assert!(
         e.contains(&format!(
             "differentiating it takes its expression graph to more than {} operands",
-            mechgen_codegen::expr::graph::MAX_OPERANDS
+            mechgen_codegen::limits::MAX_OPERANDS
         )),
         "{e}"
     );
@@ -154,7 +153,7 @@ fn derivatives_that_outgrow_the_operand_budget_are_refused_after_deriving() {
 
 #[test]
 fn more_coordinates_than_the_budget_are_refused_before_anything_is_built() {
-    let n = mechgen_codegen::MAX_DIMENSION + 1;
+    let n = mechgen_codegen::limits::MAX_DIMENSION + 1;
     let coords: String = (0..n).map(|i| format!("q{i} = \"v{i}\"\n")).collect();
     let vel: Vec<String> = (0..n).map(|i| format!("\"v{i}\"")).collect();
     let ones = vec!["1.0"; n].join(", ");

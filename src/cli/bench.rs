@@ -320,9 +320,8 @@ fn interpreted(name: &str, mode: &str, seconds: f64) -> Result<(Medians, String)
     if mechgen_codegen::fnv1a(source.as_bytes()) != hash {
         note.push_str(" (CHANGED since the build: the backends do not compute the same model)");
     }
-    let mut def = mechgen_codegen::load(path, &source).map_err(|e| e.to_string())?;
-    let derived = mechgen_codegen::derive::derive(&mut def);
-    let model = mechgen_codegen::tape::TapeModel::new(&def, &derived);
+    let verified = mechgen_codegen::load_verified(path, &source).map_err(|e| e.to_string())?;
+    let model = verified.interpret();
     let mode = model.info().mode_index(mode).ok_or("mode not found in the model file")?;
     Ok((measure(&model, mode, seconds)?, note))
 }

@@ -78,7 +78,7 @@ pub fn check(file: &str) -> Result<String, CliError> {
                     if r.reaction_fits.len() == 1 { "" } else { "s" },
                     worst.largest(),
                     worst.mode,
-                    mechgen_codegen::check::REACTION_FIT_TOL
+                    mechgen_codegen::report::REACTION_FIT_TOL
                 ),
             );
         }
@@ -91,7 +91,7 @@ pub fn check(file: &str) -> Result<String, CliError> {
         },
     );
     {
-        use mechgen_codegen::expr::graph::{MAX_DEPTH, MAX_NODES, MAX_OPERANDS};
+        use mechgen_codegen::limits::{MAX_DEPTH, MAX_NODES, MAX_OPERANDS};
         line(
             "graph",
             format!(
@@ -139,10 +139,10 @@ pub fn check(file: &str) -> Result<String, CliError> {
         "time",
         format!(
             "parse {:.2} ms, derive {:.2} ms, initial-state checks {:.2} ms, emit {:.2} ms",
-            r.parse_seconds * 1e3,
-            r.derive_seconds * 1e3,
-            r.check_seconds * 1e3,
-            r.emit_seconds * 1e3
+            r.timings.parse * 1e3,
+            r.timings.derive * 1e3,
+            r.timings.check * 1e3,
+            r.timings.emit * 1e3
         ),
     );
     Ok(s)

@@ -319,9 +319,9 @@ where
     F: FnOnce(&'static ModelInfo, &'static str) -> Result<V, CliError>,
 {
     let source = model_file::read(path)?;
-    let (def, derived) = mechgen_codegen::load_checked(model_file::display_name(path), &source)
-        .map_err(|e| CliError::diagnostics(e.to_string()))?;
-    let model = mechgen_codegen::tape::TapeModel::new(&def, &derived);
+    let model = mechgen_codegen::load_verified(model_file::display_name(path), &source)
+        .map_err(|e| CliError::diagnostics(e.to_string()))?
+        .interpret();
     let visitor = make(model.info(), "interpreted")?;
     Ok(visitor.visit(model))
 }

@@ -22,7 +22,7 @@ use proc_macro2::{Ident, Literal, TokenStream};
 use quote::{format_ident, quote};
 
 use crate::check::RankDecision;
-use crate::derive::Derived;
+use crate::derive::ModeRows;
 use crate::model::ModelDef;
 
 use std::cell::RefCell;
@@ -45,15 +45,14 @@ pub struct Emitted {
 /// reaction kernels expect them (`solve_reduced_expecting`).
 pub fn emit_model(
     model: &ModelDef,
-    derived: &Derived,
+    modes: &[ModeRows],
     decisions: &[Option<RankDecision>],
 ) -> Emitted {
     let g = &model.graph;
     let params: Vec<Ident> = model.params.iter().map(|(p, _)| format_ident!("{}", p)).collect();
-    let modes = derived.mode_rows(model);
     let nc = modes.iter().map(|m| m.b.len()).max().unwrap_or(0).max(1);
 
-    let hoisted = hoist::hoist(g, &hoist::per_call_roots(model, &modes));
+    let hoisted = hoist::hoist(g, &hoist::per_call_roots(model, modes));
     // The bodies first: they find the parameter-only parts of products that `refresh` computes.
     let products = RefCell::new(ParamProducts::new(hoisted.len()));
     let call = Emitter {
@@ -63,10 +62,10 @@ pub fn emit_model(
         access: ParamAccess::SelfP,
         products: Some(&products),
     };
-    let (bodies, ops) = bodies::method_bodies(model, &modes, decisions, &call);
+    let (bodies, ops) = bodies::method_bodies(model, modes, decisions, &call);
     let products = products.into_inner();
     let refresh = hoist::refresh_fn(g, &params, &hoisted, &products);
-    let info = info::model_info(model, &modes);
+    let info = info::model_info(model, modes);
 
     let nk = hoisted.len() + products.len();
     let parts = ModuleParts { model, params: &params, nc, nk, refresh, info, bodies };

@@ -13,16 +13,7 @@ use std::collections::HashMap;
 /// (merged products) in range of `i32`.
 pub const MAX_POWI_EXPONENT: i32 = 1 << 20;
 
-/// The generator's budget for one model's graph: at most this many nodes ...
-pub const MAX_NODES: usize = 1_000_000;
-/// ... with at most this many operands in all (the terms of sums, the factors of products,
-/// the arguments of calls), the size of the emitted code: emitting it took 0.5 to 2.5 KB per
-/// operand in the README's measurements ...
-pub const MAX_OPERANDS: usize = 2_000_000;
-/// ... and no chain of operands longer than this. Differentiation, substitution and emission
-/// recurse along such chains; the generator runs them on a thread with a stack sized for it
-/// ([`crate::GENERATOR_STACK_BYTES`]).
-pub const MAX_DEPTH: u32 = 2_000;
+pub use crate::limits::{MAX_DEPTH, MAX_NODES, MAX_OPERANDS};
 
 /// Which budget a graph went beyond ([`Graph::over_budget`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -9,5 +9,5 @@ pub mod parse;
 pub mod syntax;
 
 pub use eval::Env;
-pub use graph::{Depends, Func, Func2, Graph, Node, NodeId, OverBudget, Var};
-pub use parse::{parse_condition, parse_expr, ExprError, Scope, TextPos, Value};
+pub use graph::{Func, Func2, Graph, Node, NodeId, OverBudget, Var};
+pub use parse::{parse_condition, parse_expr, ExprError, Scope, Value};

@@ -15,10 +15,7 @@
 
 use std::ops::Range;
 
-/// How deeply operations may nest in one expression: parentheses, brackets, the arguments of
-/// a call or a method call, a method call on the result of another, indexing and the operand
-/// of a unary minus each add a level. `sin(sin(x))` is 2 levels; a flat sum of any length is 1.
-pub const MAX_NESTING: usize = 100;
+pub use crate::limits::MAX_NESTING;
 
 /// An expression and the bytes of the text it was read from.
 #[derive(Clone, Debug)]

@@ -353,9 +353,9 @@ impl Lowerer<'_> {
             velocities: &raw.velocities,
             quasi_velocities: &raw.quasi_velocities,
         });
-        if coordinates.len().max(velocities.len()) > crate::MAX_DIMENSION {
+        if coordinates.len().max(velocities.len()) > crate::limits::MAX_DIMENSION {
             // Dense n × n matrices (M, its checks) would take minutes and gigabytes: stop here.
-            let what = if coordinates.len() > crate::MAX_DIMENSION {
+            let what = if coordinates.len() > crate::limits::MAX_DIMENSION {
                 format!("{} coordinates", coordinates.len())
             } else {
                 format!("{} quasi-velocities", velocities.len())
@@ -363,7 +363,7 @@ impl Lowerer<'_> {
             self.error(
                 format!(
                     "the model is too large for the generator: {what}, beyond the budget of {}",
-                    crate::MAX_DIMENSION
+                    crate::limits::MAX_DIMENSION
                 ),
                 raw.coordinates.span(),
                 Some(crate::BUDGET_HINT),

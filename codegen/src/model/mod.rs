@@ -21,4 +21,4 @@ mod release;
 pub mod scene;
 mod scope;
 
-pub use lower::{load_model, load_scene, ConstraintDef, InvariantDef, ModeDef, ModelDef};
+pub use lower::{load_model, load_scene, ModelDef};

@@ -1,0 +1,35 @@
+//! The generator's budget: how large a model it takes, so that a hostile or mistaken model file
+//! gets a located error in seconds instead of exhausting the machine. The same limits hold in
+//! a build script and in `mechgen check` / `mechgen run FILE`.
+
+/// How deeply operations may nest in one expression: parentheses, brackets, the arguments of
+/// a call or a method call, a method call on the result of another, indexing and the operand
+/// of a unary minus each add a level. `sin(sin(x))` is 2 levels; a flat sum of any length is 1.
+pub const MAX_NESTING: usize = 100;
+
+/// The generator's budget for one model's graph: at most this many nodes ...
+pub const MAX_NODES: usize = 1_000_000;
+/// ... with at most this many operands in all (the terms of sums, the factors of products,
+/// the arguments of calls), the size of the emitted code: emitting it took 0.5 to 2.5 KB per
+/// operand in the README's measurements ...
+pub const MAX_OPERANDS: usize = 2_000_000;
+/// ... and no chain of operands longer than this. Differentiation, substitution and emission
+/// recurse along such chains; the generator runs them on a thread with a stack sized for it
+/// ([`GENERATOR_STACK_BYTES`]).
+pub const MAX_DEPTH: u32 = 2_000;
+
+/// Stack of the thread the generator runs on: differentiation,
+/// substitution and emission recurse along chains of operations, up to
+/// [`MAX_DEPTH`] deep, with frames of a few hundred bytes.
+pub const GENERATOR_STACK_BYTES: usize = 256 << 20;
+
+/// The most matrix entries (of `A`, `b`, `φ`, `∂φ/∂q`, `H`, and of each mode's reduced system
+/// `G`, `c`, `M⁻¹F`, `M⁻¹A'`) the generated code of one model may compute. A mode of `m` rows
+/// has an `m × m` `G`: 2,000 redundant constraints are 4 million entries, and emitting them
+/// would take minutes and gigabytes.
+pub const MAX_EMITTED_ENTRIES: usize = 250_000;
+
+/// The most coordinates, and the most quasi-velocities, of one model: `M` and the checks at
+/// the initial state are dense `n × n` (3,000 coordinates took 9.6 s and 0.8 GB in
+/// `mechgen check`, growing as `n³` and `n²`).
+pub const MAX_DIMENSION: usize = 1_000;

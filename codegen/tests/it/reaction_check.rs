@@ -205,7 +205,7 @@ holds = "dot(Fc, n) >= 0"
 }
 
 /// Every model file of `models/` with reactions passes, with its largest residual printed
-/// (`cargo test -p mechgen-codegen --test reaction_check -- --nocapture`).
+/// (`cargo test -p mechgen-codegen --test it reaction_check -- --nocapture`).
 #[test]
 fn the_models_pass_with_a_margin() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models");

@@ -1,7 +1,7 @@
 //! A corpus of bad model files (`tests/bad_models/*.toml`), each with one (or two) mistakes
 //! described in its first line. For each, `generate` must fail, without panicking, and its
 //! rendered errors must equal the snapshot `X.stderr` next to it. Review a change in the messages,
-//! then accept it with `MECHGEN_BLESS=1 cargo test -p mechgen-codegen --test bad_models`.
+//! then accept it with `MECHGEN_BLESS=1 cargo test -p mechgen-codegen --test it bad_models`.
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};

@@ -1,6 +1,6 @@
 //! Golden (snapshot) test of the generated source of a small model. A change to the generator
 //! that changes its output shows up here as a diff to review; accept it with
-//! `MECHGEN_BLESS=1 cargo test -p mechgen-codegen --test golden`.
+//! `MECHGEN_BLESS=1 cargo test -p mechgen-codegen --test it golden`.
 
 use std::path::Path;
 

@@ -1,4 +1,4 @@
-//! The quantities of the paper derived from a checked model (SPEC §4):
+//! The quantities of the paper derived from a checked model (docs/design/derivation.md#constraints-to-a-b):
 //! constraints at velocity level `a(t,q,u)`, `A = ∂a/∂u`, `b = −(∂a/∂q) q̇ − ∂a/∂t`, and for
 //! position constraints also `φ` and `∂φ/∂q`.
 

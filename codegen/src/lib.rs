@@ -45,7 +45,7 @@ pub use report::CheckReport;
 pub use stages::{load, Checked, Derived, Generated, Timings, Verified};
 pub use tape::TapeModel;
 
-const BUDGET_HINT: &str = "the generator's budget keeps it within a few GB and seconds (README, \"Bad input\"); simplify the model or split it";
+const BUDGET_HINT: &str = "the generator's budget keeps it within a few GB and seconds (docs/model-format.md#limits); simplify the model or split it";
 
 /// The error of a graph that went beyond its budget while `doing`.
 pub(crate) fn budget_diagnostic(over: expr::OverBudget, doing: &str) -> Diagnostic {

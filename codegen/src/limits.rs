@@ -11,7 +11,7 @@ pub const MAX_NESTING: usize = 100;
 pub const MAX_NODES: usize = 1_000_000;
 /// ... with at most this many operands in all (the terms of sums, the factors of products,
 /// the arguments of calls), the size of the emitted code: emitting it took 0.5 to 2.5 KB per
-/// operand in the README's measurements ...
+/// operand (docs/validation.md#hostile-input) ...
 pub const MAX_OPERANDS: usize = 2_000_000;
 /// ... and no chain of operands longer than this. Differentiation, substitution and emission
 /// recurse along such chains; the generator runs them on a thread with a stack sized for it

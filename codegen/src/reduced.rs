@@ -1,5 +1,5 @@
 //! The reduced reaction system of a mode, built symbolically where `M` allows it cheaply and
-//! exactly: `a = M⁻¹F`, `K = M⁻¹A'`, `G = A K`, `c = b − A a` (SPEC §4, formula (2.5)).
+//! exactly: `a = M⁻¹F`, `K = M⁻¹A'`, `G = A K`, `c = b − A a` (formula (2.5); docs/design/reactions.md#reaction-kernel).
 //!
 //! - `M` diagonal by structure: `M⁻¹` is element-wise division. `1/M_jj` depends on parameters
 //!   only in most models and is then hoisted into `refresh`.

@@ -1,5 +1,5 @@
 //! The energy form of `[dynamics]`: `M` and `F` derived from the kinetic energy `T*(t,q,u)` in
-//! arbitrary linear quasi-velocities (Boltzmann–Hamel, SPEC §4).
+//! arbitrary linear quasi-velocities (Boltzmann–Hamel, docs/design/derivation.md#energy-form).
 //!
 //! With `p = ∂T*/∂u`, `M = ∂p/∂u`, the coordinate rates `Y = W u + w`, the columns `X_j = W[:, j]`
 //! and `y` the solution of `W' y = p`:
@@ -170,7 +170,7 @@ mod tests {
     use crate::expr::eval::Env;
     use crate::expr::Func;
 
-    /// SPEC §4's hand check: a planar body, `q = (x, y, θ)`, body-frame `u = (u1, u2, ω)`,
+    /// The hand check of docs/design/derivation.md#energy-form: a planar body, `q = (x, y, θ)`, body-frame `u = (u1, u2, ω)`,
     /// `T* = m(u1² + u2²)/2 + Jω²/2`, forces `(F1, F2, τ)` per quasi-velocity:
     /// `m u̇1 = F1 + m u2 ω`, `m u̇2 = F2 − m u1 ω`, `J ω̇ = τ`.
     #[test]

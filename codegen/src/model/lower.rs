@@ -52,7 +52,7 @@ pub struct ContactDef {
     pub gap: Option<NodeId>,
 }
 
-/// A physical reaction force acting where the velocity is `at` (SPEC §5).
+/// A physical reaction force acting where the velocity is `at` (docs/design/reactions.md#physical-reactions).
 #[derive(Clone, Debug)]
 pub struct ReactionDef {
     pub name: String,
@@ -307,7 +307,7 @@ fn toml_hint(message: &str) -> Option<String> {
         // An unknown top-level section (the message lists the known ones).
         Some("the sections are [model] [parameters] [coordinates] [velocities] [quasi_velocities] [definitions] [dynamics] [[constraints]] [modes] [[contacts]] [[reactions]] [[events]] [[invariants]] [initial] [outputs] [scene]".into())
     } else if message.contains("missing field") {
-        Some("see the README's model format for the required keys".into())
+        Some("docs/model-format.md lists the required keys".into())
     } else {
         None
     }

@@ -53,7 +53,7 @@ pub struct RawContact {
     pub gap: Option<Spanned<RawExpr>>,
 }
 
-/// A physical reaction force (SPEC §5).
+/// A physical reaction force (docs/model-format.md#reactions).
 #[derive(Deserialize, Debug)]
 #[serde(deny_unknown_fields)]
 pub struct RawReaction {

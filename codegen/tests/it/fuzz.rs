@@ -6,7 +6,7 @@
 //! nesting around the limit (`MAX_NESTING`), generated at or below it, a located error above.
 //!
 //! The suite runs a small number of cases; a longer run: `PROPTEST_CASES=20000 cargo test
-//! --release -p mechgen-codegen --test it fuzz` (see the README for the last such run).
+//! --release -p mechgen-codegen --test it fuzz` (docs/validation.md#hostile-input has the last such run).
 
 use proptest::prelude::*;
 

@@ -19,19 +19,20 @@
 //! given. Its defaults are `dopri5.f`'s (0.9, 0.2, 10, 0.04), which work well here too;
 //! `dop853.f`'s own defaults (0.9, 0.333, 6, 0) are [`hairer_step_control`].
 //!
-//! Generic over the state dimension `X`; all stage vectors live in the [`Dop853`] workspace, so
-//! [`Integrator::integrate`] does not allocate for fixed sizes. Forward in time only.
+//! The method is data ([`TABLEAU`]) of the driver in [`super::runge_kutta`]: the error estimate is
+//! its [`ErrorEstimate::Combined`], the continuous extension its [`DenseForm::Contd8`] with the
+//! stages 14–16 as dense-output stages. Generic over the state dimension `X`; all stage vectors
+//! live in the [`Dop853`] workspace, so
+//! [`Integrator::integrate`](super::Integrator::integrate) does not allocate for fixed sizes.
+//! Forward in time only.
 
 // The coefficients are kept with all the digits `dop853.f` publishes, so that they can be compared
 // with the source digit by digit; f64 rounds them.
 #![allow(clippy::excessive_precision)]
 
-use super::{
-    check_explicit_tolerances, check_input, hinit, Control, DenseOutput, IntegrateError,
-    IntegrationStats, Integrator, IntegratorOptions, Outcome, Step, StepObserver,
-};
-use nalgebra::allocator::Allocator;
-use nalgebra::{DefaultAllocator, Dim, OVector, U1};
+use super::runge_kutta::{ExplicitMethod, RungeKutta};
+use super::tableau::{DenseForm, DenseTableau, ErrorEstimate, Tableau};
+use super::IntegratorOptions;
 
 /// `options` with `dop853.f`'s default step size control: safety 0.9, `h_new/h ∈ [0.333, 6]`,
 /// no PI term (β = 0).
@@ -289,314 +290,47 @@ const D: [[f64; 12]; 4] = [
     ],
 ];
 
-/// Component `i` of `Σ_j a_j k_j` over a sparse row.
-#[inline(always)]
-fn dot<X: Dim>(row: &[(usize, f64)], k: &[OVector<f64, X>], i: usize) -> f64
-where
-    DefaultAllocator: Allocator<X>,
-{
-    row.iter().map(|&(j, a)| a * k[j][i]).sum()
-}
-
-/// The 7th-order continuous extension of a step (Hairer's `CONTD8`).
-struct Dense<'a, X: Dim>
-where
-    DefaultAllocator: Allocator<X>,
-{
-    t_old: f64,
-    t_new: f64,
-    rcont: &'a [OVector<f64, X>; 8],
-}
-
-impl<X: Dim> DenseOutput<X> for Dense<'_, X>
-where
-    DefaultAllocator: Allocator<X>,
-{
-    fn interpolate(&self, t: f64, out: &mut OVector<f64, X>) {
-        // θ relative to [t_old, t_new] as rounded (not to the h the stages used, which may differ
-        // from t_new − t_old by an ulp), so that θ is exactly 0 and 1 at the ends.
-        let h = self.t_new - self.t_old;
-        let s = if h != 0.0 { (t - self.t_old) / h } else { 1.0 };
-        let s1 = 1.0 - s;
-        let [x_old, x_new, r2, r3, r4, r5, r6, r7] = self.rcont;
-        for i in 0..out.nrows() {
-            let conpar = r4[i] + s * (r5[i] + s1 * (r6[i] + s * r7[i]));
-            // `CONTD8` starts with x_old + s·(x_new − x_old); written as s1·x_old + s·x_new it gives
-            // both ends exactly (the remaining terms carry a factor s·s1, exactly 0 there).
-            out[i] = s1 * x_old[i] + s * x_new[i] + s * s1 * (r2[i] + s * (r3[i] + s1 * conpar));
-        }
+/// [`D`] as sparse rows over [`D_STAGES`].
+const fn d_row(m: usize) -> [(usize, f64); 12] {
+    let mut row = [(0, 0.0); 12];
+    let mut j = 0;
+    while j < 12 {
+        row[j] = (D_STAGES[j], D[m][j]);
+        j += 1;
     }
+    row
+}
+const D4: [(usize, f64); 12] = d_row(0);
+const D5: [(usize, f64); 12] = d_row(1);
+const D6: [(usize, f64); 12] = d_row(2);
+const D7: [(usize, f64); 12] = d_row(3);
+
+/// Dormand–Prince 8(5,3) (`dop853.f`).
+pub const TABLEAU: Tableau = Tableau {
+    order: 8,
+    stages: &STAGES,
+    prescale_single_terms: false,
+    b: &B,
+    error: ErrorEstimate::Combined { er: &ER, bhh: &BHH },
+    // dop853.f: EXPO1 = 1/8 − 0.2·β.
+    expo: (1.0 / 8.0, 0.2),
+    dense: DenseTableau {
+        form: DenseForm::Contd8,
+        stages: &DENSE_STAGES,
+        rows: &[&D4, &D5, &D6, &D7],
+    },
+};
+
+/// The method of [`Dop853`].
+#[derive(Clone, Copy, Debug)]
+pub struct Dop853Method;
+
+impl ExplicitMethod for Dop853Method {
+    const TABLEAU: &'static Tableau = &TABLEAU;
 }
 
 /// Workspace of the Dormand–Prince 8(5,3) integrator.
-#[derive(Clone, Debug)]
-pub struct Dop853<X: Dim>
-where
-    DefaultAllocator: Allocator<X>,
-{
-    pub options: IntegratorOptions,
-    x: OVector<f64, X>,
-    x_new: OVector<f64, X>,
-    stage: OVector<f64, X>,
-    /// Stages 1..=16 (stage s in k[s − 1]); k[12] is `f(t_new, x_new)`, the next step's k[0].
-    k: [OVector<f64, X>; 16],
-    /// Dense output: x_old, x_new, then `CONT(3..8)` of `dop853.f`.
-    rcont: [OVector<f64, X>; 8],
-    t: f64,
-    stats: IntegrationStats,
-}
-
-impl<X: Dim> Integrator<X> for Dop853<X>
-where
-    DefaultAllocator: Allocator<X>,
-{
-    // stages 14–16 of the dense output come after f(t_new, x_new).
-    const RHS_AT_ACCEPTED_STATE: bool = false;
-
-    fn new(dim: X, options: IntegratorOptions) -> Self {
-        let z = || OVector::<f64, X>::zeros_generic(dim, U1);
-        Self {
-            options,
-            x: z(),
-            x_new: z(),
-            stage: z(),
-            k: std::array::from_fn(|_| z()),
-            rcont: std::array::from_fn(|_| z()),
-            t: 0.0,
-            stats: IntegrationStats::default(),
-        }
-    }
-
-    fn t(&self) -> f64 {
-        self.t
-    }
-    fn state(&self) -> &OVector<f64, X> {
-        &self.x
-    }
-    fn stats(&self) -> IntegrationStats {
-        self.stats
-    }
-
-    fn integrate<E, F, O>(
-        &mut self,
-        t0: f64,
-        x0: &OVector<f64, X>,
-        t_end: f64,
-        rhs: F,
-        observer: O,
-    ) -> Result<Outcome, IntegrateError<E>>
-    where
-        F: FnMut(f64, &OVector<f64, X>, &mut OVector<f64, X>) -> Result<(), E>,
-        O: StepObserver<X, E>,
-    {
-        self.run(t0, x0, t_end, rhs, observer)
-    }
-}
-
-impl<X: Dim> Dop853<X>
-where
-    DefaultAllocator: Allocator<X>,
-{
-    /// Evaluates stage `s` (0-based, `s ≥ 1`) of the step of size `h` from `x`:
-    /// `k[s] = f(t_s, x + h Σ_j a_sj k[j])`.
-    #[inline(always)]
-    fn eval_stage<E, F>(
-        &mut self,
-        rhs: &mut F,
-        t_s: f64,
-        h: f64,
-        row: &[(usize, f64)],
-        s: usize,
-    ) -> Result<(), E>
-    where
-        F: FnMut(f64, &OVector<f64, X>, &mut OVector<f64, X>) -> Result<(), E>,
-    {
-        // Rows only refer to earlier stages, so those are read while k[s] is written.
-        let (done, rest) = self.k.split_at_mut(s);
-        for i in 0..self.x.nrows() {
-            self.stage[i] = self.x[i] + h * dot(row, done, i);
-        }
-        rhs(t_s, &self.stage, &mut rest[0])
-    }
-
-    /// [`hinit`] with order 8, `f(t, x)` in `k[0]`, the extra evaluation into `k[1]`
-    /// (overwritten by the first step).
-    fn initial_step<E, F>(&mut self, t: f64, h_max: f64, rhs: &mut F) -> Result<f64, E>
-    where
-        F: FnMut(f64, &OVector<f64, X>, &mut OVector<f64, X>) -> Result<(), E>,
-    {
-        let (f0, rest) = self.k.split_at_mut(1);
-        let h =
-            hinit(8, &self.options, t, &self.x, &f0[0], &mut self.stage, &mut rest[0], h_max, rhs)?;
-        self.stats.rhs_evals += 1;
-        Ok(h)
-    }
-
-    // Index loops run over several stage vectors at once; iterators would obscure the formulas.
-    #[allow(clippy::needless_range_loop)]
-    /// [`Integrator::integrate`].
-    fn run<E, F, O>(
-        &mut self,
-        t0: f64,
-        x0: &OVector<f64, X>,
-        t_end: f64,
-        mut rhs: F,
-        mut observer: O,
-    ) -> Result<Outcome, IntegrateError<E>>
-    where
-        F: FnMut(f64, &OVector<f64, X>, &mut OVector<f64, X>) -> Result<(), E>,
-        O: StepObserver<X, E>,
-    {
-        let opt = self.options;
-        check_input(&opt, opt.adaptive, t0, t_end, x0).map_err(IntegrateError::InvalidInput)?;
-        check_explicit_tolerances(&opt).map_err(IntegrateError::InvalidInput)?;
-        self.stats = IntegrationStats::default();
-        self.t = t0;
-        self.x.copy_from(x0);
-        if t_end == t0 {
-            return Ok(Outcome { t: t0, stopped: false, stats: self.stats });
-        }
-        let n = self.x.nrows();
-        let h_max = opt.h_max.min(t_end - t0);
-        rhs(t0, &self.x, &mut self.k[0]).map_err(IntegrateError::Rhs)?;
-        self.stats.rhs_evals += 1;
-        let mut h = match opt.h0 {
-            Some(h) if h > 0.0 => h.min(h_max),
-            Some(_) => return Err(IntegrateError::InvalidInput("initial step must be positive")),
-            None => self.initial_step(t0, h_max, &mut rhs).map_err(IntegrateError::Rhs)?,
-        };
-        // dop853.f: EXPO1 = 1/8 − 0.2·β.
-        let expo1 = 1.0 / 8.0 - opt.beta * 0.2;
-        let mut facold: f64 = 1e-4;
-        let mut reject = false;
-        let mut last = false;
-        let mut attempts = 0usize;
-        let mut t = t0;
-
-        loop {
-            if attempts >= opt.max_steps {
-                return Err(IntegrateError::TooManySteps { t, steps: attempts });
-            }
-            if opt.adaptive && (0.1 * h.abs() <= t.abs() * f64::EPSILON || h < opt.h_min) {
-                return Err(IntegrateError::StepSizeUnderflow { t, h });
-            }
-            if t + 1.01 * h >= t_end {
-                h = t_end - t;
-                last = true;
-            }
-            attempts += 1;
-            let t_new = if last { t_end } else { t + h };
-
-            // Stages 2..=12 (k[0] holds f(t, x) by FSAL). Stage 12 has c = 1: evaluated at t_new,
-            // which is t_end exactly on the last step.
-            for (s, &(c, row)) in STAGES.iter().enumerate() {
-                let t_s = if s + 1 == STAGES.len() { t_new } else { t + c * h };
-                self.eval_stage(&mut rhs, t_s, h, row, s + 1).map_err(IntegrateError::Rhs)?;
-            }
-            self.stats.rhs_evals += STAGES.len();
-
-            // The 8th-order solution and the two embedded error estimates, scaled by
-            // atol + rtol·max(|x_i|, |x_new_i|).
-            let (mut err5, mut err3) = (0.0, 0.0);
-            for i in 0..n {
-                let bk = dot(&B, &self.k, i);
-                self.x_new[i] = self.x[i] + h * bk;
-                let sk = opt.atol + opt.rtol * self.x[i].abs().max(self.x_new[i].abs());
-                err3 += ((bk - dot(&BHH, &self.k, i)) / sk).powi(2);
-                err5 += (dot(&ER, &self.k, i) / sk).powi(2);
-            }
-            // dop853.f: err = |h|·err5 / sqrt(n·(err5 + 0.01·err3)) (err5, err3 squared sums).
-            let mut deno = err5 + 0.01 * err3;
-            if deno <= 0.0 {
-                deno = 1.0;
-            }
-            let err = h.abs() * err5 * (1.0 / (n.max(1) as f64 * deno)).sqrt();
-
-            let accept = if opt.adaptive {
-                // A NaN error (non-finite stages) compares false: rejected.
-                err <= 1.0
-            } else {
-                if !self.x_new.iter().all(|v| v.is_finite()) {
-                    return Err(IntegrateError::NonFinite { t: t_new });
-                }
-                true
-            };
-
-            if accept {
-                // Stage 13: f(t_new, x_new), the dense output's end slope and the next step's
-                // first stage (FSAL).
-                rhs(t_new, &self.x_new, &mut self.k[12]).map_err(IntegrateError::Rhs)?;
-                // Stages 14..=16, for the dense output only.
-                for (s, &(c, row)) in DENSE_STAGES.iter().enumerate() {
-                    self.eval_stage(&mut rhs, t + c * h, h, row, 13 + s)
-                        .map_err(IntegrateError::Rhs)?;
-                }
-                self.stats.rhs_evals += 1 + DENSE_STAGES.len();
-
-                // Dense output coefficients (dop853.f, CONT), from the unprojected step.
-                let k = &self.k;
-                for i in 0..n {
-                    let ydiff = self.x_new[i] - self.x[i];
-                    let bspl = h * k[0][i] - ydiff;
-                    self.rcont[0][i] = self.x[i];
-                    self.rcont[1][i] = self.x_new[i];
-                    self.rcont[2][i] = bspl;
-                    self.rcont[3][i] = ydiff - h * k[12][i] - bspl;
-                    for (m, d) in D.iter().enumerate() {
-                        let sum: f64 = D_STAGES.iter().zip(d).map(|(&j, &dj)| dj * k[j][i]).sum();
-                        self.rcont[4 + m][i] = h * sum;
-                    }
-                }
-
-                let t_old = t;
-                t = t_new;
-                self.t = t;
-                self.k.swap(0, 12);
-                std::mem::swap(&mut self.x, &mut self.x_new);
-                self.stats.accepted += 1;
-                if observer.project(t, &mut self.x).map_err(IntegrateError::Rhs)? {
-                    // The state moved: the FSAL stage no longer matches it.
-                    rhs(t, &self.x, &mut self.k[0]).map_err(IntegrateError::Rhs)?;
-                    self.stats.rhs_evals += 1;
-                }
-                let dense = Dense { t_old, t_new, rcont: &self.rcont };
-                let control =
-                    observer.accepted(&Step { t_old, t_new, x_new: &self.x, dense: &dense });
-                if control == Control::Stop {
-                    return Ok(Outcome { t, stopped: true, stats: self.stats });
-                }
-                if last {
-                    return Ok(Outcome { t, stopped: false, stats: self.stats });
-                }
-                if opt.adaptive {
-                    // fac = err^expo1 / facold^β / safety, limited to h_new/h ∈ [fac_min, fac_max].
-                    let fac11 = err.powf(expo1);
-                    let fac = (fac11 / facold.powf(opt.beta) / opt.safety)
-                        .clamp(1.0 / opt.fac_max, 1.0 / opt.fac_min);
-                    let mut h_new = (h / fac).min(h_max);
-                    // No growth right after a rejection.
-                    if reject {
-                        h_new = h_new.min(h);
-                    }
-                    facold = err.max(1e-4);
-                    h = h_new;
-                }
-                reject = false;
-            } else {
-                // Rejected: shrink, no more than by fac_min (a NaN error counts as the largest shrink).
-                let fac = if err.is_finite() {
-                    (err.powf(expo1) / opt.safety).min(1.0 / opt.fac_min)
-                } else {
-                    1.0 / opt.fac_min
-                };
-                h /= fac;
-                reject = true;
-                last = false;
-                self.stats.rejected += 1;
-            }
-        }
-    }
-}
+pub type Dop853<X> = RungeKutta<X, Dop853Method>;
 
 #[cfg(test)]
 mod tests {

@@ -1,21 +1,23 @@
 //! Dormand–Prince 5(4), following Hairer's `dopri5.f`: the same coefficients, error norm, PI step
-//! size control, initial step heuristic (`HINIT`) and dense output (`CONTD5`).
+//! size control (`EXPO1 = 0.2 − 0.75·β`), initial step heuristic (`HINIT` with order 5) and dense
+//! output (`CONTD5`), as data ([`TABLEAU`]) of the driver in [`super::runge_kutta`].
+//!
+//! FSAL, and the error estimate uses stage 7 = `f(t_new, x_new)`: 1 evaluation of `f` at the
+//! start, 1 in `HINIT` (without `h0`), 6 per attempted step, 1 after each projection.
 //!
 //! Generic over the state dimension `X`; all stage vectors live in the [`Dopri5`] workspace, so
-//! [`Integrator::integrate`] does not allocate for fixed sizes. Integration is forward in time only.
+//! [`Integrator::integrate`](super::Integrator::integrate) does not allocate for fixed sizes.
+//! Integration is forward in time only.
 
-use super::{
-    check_explicit_tolerances, check_input, hinit, Control, DenseOutput, IntegrateError,
-    IntegrationStats, Integrator, IntegratorOptions, Outcome, Step, StepObserver,
-};
-use nalgebra::allocator::Allocator;
-use nalgebra::{DefaultAllocator, Dim, OVector, U1};
+use super::runge_kutta::{ExplicitMethod, RungeKutta};
+use super::tableau::{DenseForm, DenseTableau, ErrorEstimate, Tableau};
 
 // Butcher tableau (Dormand & Prince 1980; as in dopri5.f).
 const C2: f64 = 0.2;
 const C3: f64 = 0.3;
 const C4: f64 = 0.8;
 const C5: f64 = 8.0 / 9.0;
+// C6 = C7 = 1.
 const A21: f64 = 0.2;
 const A31: f64 = 3.0 / 40.0;
 const A32: f64 = 9.0 / 40.0;
@@ -51,290 +53,36 @@ const D5: f64 = 701980252875.0 / 199316789632.0;
 const D6: f64 = -1453857185.0 / 822651844.0;
 const D7: f64 = 69997945.0 / 29380423.0;
 
-/// The 4th-order continuous extension of a step (Hairer's `CONTD5`); exact at both ends.
-struct Dense<'a, X: Dim>
-where
-    DefaultAllocator: Allocator<X>,
-{
-    t_old: f64,
-    h: f64,
-    rcont: &'a [OVector<f64, X>; 5],
+/// Dormand–Prince 5(4) (`dopri5.f`).
+pub const TABLEAU: Tableau = Tableau {
+    order: 5,
+    stages: &[
+        (C2, &[(0, A21)]),
+        (C3, &[(0, A31), (1, A32)]),
+        (C4, &[(0, A41), (1, A42), (2, A43)]),
+        (C5, &[(0, A51), (1, A52), (2, A53), (3, A54)]),
+        (1.0, &[(0, A61), (1, A62), (2, A63), (3, A64), (4, A65)]),
+    ],
+    // dopri5.f: Y1(I)=Y(I)+H*A21*K1(I).
+    prescale_single_terms: true,
+    b: &[(0, A71), (2, A73), (3, A74), (4, A75), (5, A76)],
+    // Stage 7 (index 6) is the FSAL stage f(t_new, x_new).
+    error: ErrorEstimate::Embedded(&[(0, E1), (2, E3), (3, E4), (4, E5), (5, E6), (6, E7)]),
+    expo: (0.2, 0.75),
+    dense: DenseTableau {
+        form: DenseForm::Contd5,
+        stages: &[],
+        rows: &[&[(0, D1), (2, D3), (3, D4), (4, D5), (5, D6), (6, D7)]],
+    },
+};
+
+/// The method of [`Dopri5`].
+#[derive(Clone, Copy, Debug)]
+pub struct Dopri5Method;
+
+impl ExplicitMethod for Dopri5Method {
+    const TABLEAU: &'static Tableau = &TABLEAU;
 }
 
-impl<X: Dim> DenseOutput<X> for Dense<'_, X>
-where
-    DefaultAllocator: Allocator<X>,
-{
-    fn interpolate(&self, t: f64, out: &mut OVector<f64, X>) {
-        let theta = if self.h != 0.0 { (t - self.t_old) / self.h } else { 1.0 };
-        let theta1 = 1.0 - theta;
-        let [r1, r2, r3, r4, r5] = self.rcont;
-        for i in 0..out.nrows() {
-            out[i] = r1[i] + theta * (r2[i] + theta1 * (r3[i] + theta * (r4[i] + theta1 * r5[i])));
-        }
-    }
-}
-
-/// Workspace of the Dormand–Prince integrator.
-#[derive(Clone, Debug)]
-pub struct Dopri5<X: Dim>
-where
-    DefaultAllocator: Allocator<X>,
-{
-    pub options: IntegratorOptions,
-    x: OVector<f64, X>,
-    x_new: OVector<f64, X>,
-    stage: OVector<f64, X>,
-    k: [OVector<f64, X>; 7],
-    rcont: [OVector<f64, X>; 5],
-    t: f64,
-    stats: IntegrationStats,
-}
-
-impl<X: Dim> Integrator<X> for Dopri5<X>
-where
-    DefaultAllocator: Allocator<X>,
-{
-    // FSAL: stage 7 is f(t_new, x_new).
-    const RHS_AT_ACCEPTED_STATE: bool = true;
-
-    fn new(dim: X, options: IntegratorOptions) -> Self {
-        let z = || OVector::<f64, X>::zeros_generic(dim, U1);
-        Self {
-            options,
-            x: z(),
-            x_new: z(),
-            stage: z(),
-            k: [z(), z(), z(), z(), z(), z(), z()],
-            rcont: [z(), z(), z(), z(), z()],
-            t: 0.0,
-            stats: IntegrationStats::default(),
-        }
-    }
-
-    fn state(&self) -> &OVector<f64, X> {
-        &self.x
-    }
-    fn t(&self) -> f64 {
-        self.t
-    }
-    fn stats(&self) -> IntegrationStats {
-        self.stats
-    }
-
-    fn integrate<E, F, O>(
-        &mut self,
-        t0: f64,
-        x0: &OVector<f64, X>,
-        t_end: f64,
-        rhs: F,
-        observer: O,
-    ) -> Result<Outcome, IntegrateError<E>>
-    where
-        F: FnMut(f64, &OVector<f64, X>, &mut OVector<f64, X>) -> Result<(), E>,
-        O: StepObserver<X, E>,
-    {
-        self.run(t0, x0, t_end, rhs, observer)
-    }
-}
-
-impl<X: Dim> Dopri5<X>
-where
-    DefaultAllocator: Allocator<X>,
-{
-    /// [`hinit`] with order 5, `f(t, x)` in `k[0]`, the extra evaluation into `k[1]`
-    /// (overwritten by the first step).
-    fn initial_step<E, F>(&mut self, t: f64, h_max: f64, rhs: &mut F) -> Result<f64, E>
-    where
-        F: FnMut(f64, &OVector<f64, X>, &mut OVector<f64, X>) -> Result<(), E>,
-    {
-        let (f0, rest) = self.k.split_at_mut(1);
-        let h =
-            hinit(5, &self.options, t, &self.x, &f0[0], &mut self.stage, &mut rest[0], h_max, rhs)?;
-        self.stats.rhs_evals += 1;
-        Ok(h)
-    }
-
-    // Index loops run over several stage vectors at once; iterators would obscure the formulas.
-    #[allow(clippy::needless_range_loop)]
-    /// [`Integrator::integrate`].
-    fn run<E, F, O>(
-        &mut self,
-        t0: f64,
-        x0: &OVector<f64, X>,
-        t_end: f64,
-        mut rhs: F,
-        mut observer: O,
-    ) -> Result<Outcome, IntegrateError<E>>
-    where
-        F: FnMut(f64, &OVector<f64, X>, &mut OVector<f64, X>) -> Result<(), E>,
-        O: StepObserver<X, E>,
-    {
-        let opt = self.options;
-        check_input(&opt, opt.adaptive, t0, t_end, x0).map_err(IntegrateError::InvalidInput)?;
-        check_explicit_tolerances(&opt).map_err(IntegrateError::InvalidInput)?;
-        self.stats = IntegrationStats::default();
-        self.t = t0;
-        self.x.copy_from(x0);
-        if t_end == t0 {
-            return Ok(Outcome { t: t0, stopped: false, stats: self.stats });
-        }
-        let n = self.x.nrows();
-        let h_max = opt.h_max.min(t_end - t0);
-        rhs(t0, &self.x, &mut self.k[0]).map_err(IntegrateError::Rhs)?;
-        self.stats.rhs_evals += 1;
-        let mut h = match opt.h0 {
-            Some(h) if h > 0.0 => h.min(h_max),
-            Some(_) => return Err(IntegrateError::InvalidInput("initial step must be positive")),
-            None => self.initial_step(t0, h_max, &mut rhs).map_err(IntegrateError::Rhs)?,
-        };
-        let expo1 = 0.2 - opt.beta * 0.75;
-        let mut facold: f64 = 1e-4;
-        let mut reject = false;
-        let mut last = false;
-        let mut attempts = 0usize;
-        let mut t = t0;
-
-        loop {
-            if attempts >= opt.max_steps {
-                return Err(IntegrateError::TooManySteps { t, steps: attempts });
-            }
-            if opt.adaptive && (0.1 * h.abs() <= t.abs() * f64::EPSILON || h < opt.h_min) {
-                return Err(IntegrateError::StepSizeUnderflow { t, h });
-            }
-            if t + 1.01 * h >= t_end {
-                h = t_end - t;
-                last = true;
-            }
-            attempts += 1;
-
-            // Stages 2..7 (k[0] holds f(t, x) by FSAL).
-            let (x, st, k) = (&self.x, &mut self.stage, &mut self.k);
-            for i in 0..n {
-                st[i] = x[i] + h * A21 * k[0][i];
-            }
-            rhs(t + C2 * h, st, &mut k[1]).map_err(IntegrateError::Rhs)?;
-            for i in 0..n {
-                st[i] = x[i] + h * (A31 * k[0][i] + A32 * k[1][i]);
-            }
-            rhs(t + C3 * h, st, &mut k[2]).map_err(IntegrateError::Rhs)?;
-            for i in 0..n {
-                st[i] = x[i] + h * (A41 * k[0][i] + A42 * k[1][i] + A43 * k[2][i]);
-            }
-            rhs(t + C4 * h, st, &mut k[3]).map_err(IntegrateError::Rhs)?;
-            for i in 0..n {
-                st[i] = x[i] + h * (A51 * k[0][i] + A52 * k[1][i] + A53 * k[2][i] + A54 * k[3][i]);
-            }
-            rhs(t + C5 * h, st, &mut k[4]).map_err(IntegrateError::Rhs)?;
-            for i in 0..n {
-                st[i] = x[i]
-                    + h * (A61 * k[0][i]
-                        + A62 * k[1][i]
-                        + A63 * k[2][i]
-                        + A64 * k[3][i]
-                        + A65 * k[4][i]);
-            }
-            let t_new = if last { t_end } else { t + h };
-            rhs(t_new, st, &mut k[5]).map_err(IntegrateError::Rhs)?;
-            for i in 0..n {
-                self.x_new[i] = x[i]
-                    + h * (A71 * k[0][i]
-                        + A73 * k[2][i]
-                        + A74 * k[3][i]
-                        + A75 * k[4][i]
-                        + A76 * k[5][i]);
-            }
-            rhs(t_new, &self.x_new, &mut k[6]).map_err(IntegrateError::Rhs)?;
-            self.stats.rhs_evals += 6;
-
-            // Error norm: RMS of err_i / (atol + rtol·max(|x_i|, |x_new_i|)).
-            let mut err = 0.0;
-            for i in 0..n {
-                let e = h
-                    * (E1 * k[0][i]
-                        + E3 * k[2][i]
-                        + E4 * k[3][i]
-                        + E5 * k[4][i]
-                        + E6 * k[5][i]
-                        + E7 * k[6][i]);
-                let sk = opt.atol + opt.rtol * self.x[i].abs().max(self.x_new[i].abs());
-                err += (e / sk).powi(2);
-            }
-            let err = (err / n.max(1) as f64).sqrt();
-
-            let accept = if opt.adaptive {
-                err <= 1.0
-            } else {
-                if !self.x_new.iter().all(|v| v.is_finite()) {
-                    return Err(IntegrateError::NonFinite { t: t_new });
-                }
-                true
-            };
-
-            if accept {
-                // Dense output coefficients (CONTD5), before k[0] is overwritten.
-                let k = &self.k;
-                for i in 0..n {
-                    let ydiff = self.x_new[i] - self.x[i];
-                    let bspl = h * k[0][i] - ydiff;
-                    self.rcont[0][i] = self.x[i];
-                    self.rcont[1][i] = ydiff;
-                    self.rcont[2][i] = bspl;
-                    self.rcont[3][i] = ydiff - h * k[6][i] - bspl;
-                    self.rcont[4][i] = h
-                        * (D1 * k[0][i]
-                            + D3 * k[2][i]
-                            + D4 * k[3][i]
-                            + D5 * k[4][i]
-                            + D6 * k[5][i]
-                            + D7 * k[6][i]);
-                }
-                let t_old = t;
-                t = t_new;
-                self.t = t;
-                // FSAL: f(t_new, x_new) is the first stage of the next step.
-                self.k.swap(0, 6);
-                std::mem::swap(&mut self.x, &mut self.x_new);
-                self.stats.accepted += 1;
-                if observer.project(t, &mut self.x).map_err(IntegrateError::Rhs)? {
-                    rhs(t, &self.x, &mut self.k[0]).map_err(IntegrateError::Rhs)?;
-                    self.stats.rhs_evals += 1;
-                }
-                // θ from t_new − t_old (not h): the last step's t_new is t_end exactly.
-                let dense = Dense { t_old, h: t_new - t_old, rcont: &self.rcont };
-                let control =
-                    observer.accepted(&Step { t_old, t_new, x_new: &self.x, dense: &dense });
-                if control == Control::Stop {
-                    return Ok(Outcome { t, stopped: true, stats: self.stats });
-                }
-                if last {
-                    return Ok(Outcome { t, stopped: false, stats: self.stats });
-                }
-                if opt.adaptive {
-                    // PI controller (Hairer): fac = err^expo1 / facold^beta, limited, with safety.
-                    let fac11 = err.powf(expo1);
-                    let fac = (fac11 / facold.powf(opt.beta) / opt.safety)
-                        .clamp(1.0 / opt.fac_max, 1.0 / opt.fac_min);
-                    let mut h_new = (h / fac).min(h_max);
-                    if reject {
-                        h_new = h_new.min(h);
-                    }
-                    facold = err.max(1e-4);
-                    h = h_new;
-                }
-                reject = false;
-            } else {
-                // Rejected: shrink (a NaN error counts as the largest shrink).
-                let fac = if err.is_finite() {
-                    (err.powf(expo1) / opt.safety).min(1.0 / opt.fac_min)
-                } else {
-                    1.0 / opt.fac_min
-                };
-                h /= fac;
-                reject = true;
-                last = false;
-                self.stats.rejected += 1;
-            }
-        }
-    }
-}
+/// Workspace of the Dormand–Prince 5(4) integrator.
+pub type Dopri5<X> = RungeKutta<X, Dopri5Method>;

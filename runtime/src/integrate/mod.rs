@@ -1,9 +1,11 @@
 //! Time integration: the methods, and what they share.
 //!
 //! - [`rk4`]: the classical Runge–Kutta method of order 4, fixed step, cubic Hermite dense output;
-//! - [`dopri5`]: Dormand–Prince 5(4), adaptive, FSAL, 4th-order dense output (Hairer, Nørsett &
-//!   Wanner, *Solving ODEs I*, code `dopri5.f`);
-//! - [`dop853`]: Dormand–Prince 8(5,3), adaptive, 7th-order dense output (`dop853.f`);
+//! - [`runge_kutta`]: the driver of the explicit adaptive methods, one step loop (FSAL, error
+//!   control, dense output, the observer) for every [`tableau::Tableau`]; the methods are data:
+//!   - [`dopri5`]: Dormand–Prince 5(4), adaptive, FSAL, 4th-order dense output (Hairer, Nørsett &
+//!     Wanner, *Solving ODEs I*, code `dopri5.f`);
+//!   - [`dop853`]: Dormand–Prince 8(5,3), adaptive, 7th-order dense output (`dop853.f`);
 //! - [`radau5`]: Radau IIA of order 5, implicit and L-stable, for stiff systems, with a Jacobian
 //!   by finite differences and the collocation polynomial as dense output (*Solving ODEs II*,
 //!   `radau5.f`).
@@ -12,17 +14,25 @@
 //! [`StepObserver`] after every accepted step with a [`Step`] (the new state and the step's dense
 //! output). The observer may first move the accepted state ([`StepObserver::project`], e.g. onto
 //! the constraint manifold); the method then evaluates `f` there again before going on.
+//!
+//! The adaptive methods share Hairer's step size controller, the count of attempted steps and the
+//! step size underflow check (private module `step_control`), and the calls of the observer
+//! (`project_state`, `report`).
 
 pub mod dop853;
 pub mod dopri5;
 pub mod radau5;
 pub mod rk4;
+pub mod runge_kutta;
+mod step_control;
+pub mod tableau;
 
 pub use dop853::Dop853;
 pub use dopri5::Dopri5;
 pub use radau5::Radau5;
-
 pub use rk4::Rk4;
+pub use runge_kutta::{ExplicitMethod, RungeKutta};
+pub use tableau::Tableau;
 
 use nalgebra::allocator::Allocator;
 use nalgebra::{DefaultAllocator, Dim, OVector};
@@ -180,64 +190,6 @@ where
     Ok(())
 }
 
-/// The tolerances of an explicit method: they scale its error norm, and [`hinit`]'s, which also
-/// chooses the first of fixed steps when no `h0` is given.
-pub(crate) fn check_explicit_tolerances(opt: &IntegratorOptions) -> Result<(), &'static str> {
-    if (opt.adaptive || opt.h0.is_none())
-        && !(opt.rtol >= 0.0 && opt.atol >= 0.0 && opt.rtol + opt.atol > 0.0)
-    {
-        return Err("tolerances must be non-negative, not both zero");
-    }
-    Ok(())
-}
-
-/// Hairer's `HINIT` for an explicit method of order `order`: an initial step from the sizes of
-/// `x` and `f0 = f(t, x)` and a finite-difference estimate of the second derivative, such that
-/// `h^order · max(‖f‖, ‖f'‖) = 0.01` in the tolerances' norm, at most `100·h` of the first guess and
-/// `h_max`. Evaluates `f` once (an explicit Euler step into `stage`, its derivative into `f1`).
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn hinit<X: Dim, E, F>(
-    order: u32,
-    options: &IntegratorOptions,
-    t: f64,
-    x: &OVector<f64, X>,
-    f0: &OVector<f64, X>,
-    stage: &mut OVector<f64, X>,
-    f1: &mut OVector<f64, X>,
-    h_max: f64,
-    rhs: &mut F,
-) -> Result<f64, E>
-where
-    DefaultAllocator: Allocator<X>,
-    F: FnMut(f64, &OVector<f64, X>, &mut OVector<f64, X>) -> Result<(), E>,
-{
-    let n = x.nrows();
-    let (atol, rtol) = (options.atol, options.rtol);
-    let (mut dnf, mut dny) = (0.0, 0.0);
-    for i in 0..n {
-        let sk = atol + rtol * x[i].abs();
-        dnf += (f0[i] / sk).powi(2);
-        dny += (x[i] / sk).powi(2);
-    }
-    let mut h = if dnf <= 1e-10 || dny <= 1e-10 { 1e-6 } else { (dny / dnf).sqrt() * 0.01 };
-    h = h.min(h_max);
-    // An explicit Euler step, for the second derivative.
-    for i in 0..n {
-        stage[i] = x[i] + h * f0[i];
-    }
-    rhs(t + h, stage, f1)?;
-    let mut der2: f64 = 0.0;
-    for i in 0..n {
-        let sk = atol + rtol * x[i].abs();
-        der2 += ((f1[i] - f0[i]) / sk).powi(2);
-    }
-    der2 = der2.sqrt() / h;
-    let der12 = der2.abs().max(dnf.sqrt());
-    let h1 =
-        if der12 <= 1e-15 { (h * 1e-3).max(1e-6) } else { (0.01 / der12).powf(1.0 / order as f64) };
-    Ok((100.0 * h).min(h1).min(h_max))
-}
-
 /// Dense output of one accepted step on `[t_old, t_new]`.
 pub trait DenseOutput<X: Dim>
 where
@@ -323,6 +275,45 @@ where
     fn accepted(&mut self, step: &Step<'_, X>) -> Control {
         (self.0)(step)
     }
+}
+
+/// The observer's first call after an accepted step at `t`: [`StepObserver::project`]; if it moved
+/// `x`, `f(t, x)` is evaluated there again into `f` (counted). Returns whether it moved.
+pub(crate) fn project_state<X: Dim, E, F, O>(
+    observer: &mut O,
+    rhs: &mut F,
+    t: f64,
+    x: &mut OVector<f64, X>,
+    f: &mut OVector<f64, X>,
+    stats: &mut IntegrationStats,
+) -> Result<bool, IntegrateError<E>>
+where
+    DefaultAllocator: Allocator<X>,
+    F: FnMut(f64, &OVector<f64, X>, &mut OVector<f64, X>) -> Result<(), E>,
+    O: StepObserver<X, E>,
+{
+    let moved = observer.project(t, x).map_err(IntegrateError::Rhs)?;
+    if moved {
+        rhs(t, x, f).map_err(IntegrateError::Rhs)?;
+        stats.rhs_evals += 1;
+    }
+    Ok(moved)
+}
+
+/// The observer's second call after an accepted step: [`StepObserver::accepted`]. The outcome if
+/// the integration ends with this step (the observer stopped, or it was the `last`).
+pub(crate) fn report<X: Dim, E, O>(
+    observer: &mut O,
+    step: &Step<'_, X>,
+    last: bool,
+    stats: IntegrationStats,
+) -> Option<Outcome>
+where
+    DefaultAllocator: Allocator<X>,
+    O: StepObserver<X, E>,
+{
+    let stopped = observer.accepted(step) == Control::Stop;
+    (stopped || last).then_some(Outcome { t: step.t_new, stopped, stats })
 }
 
 /// A time integrator of `x' = f(t, x)`, forward in time.

@@ -50,8 +50,9 @@
 //! and the integration ends with [`IntegrateError::NonFinite`] (the fixed-step failure the error
 //! type has; adaptive mode would reject the step).
 
+use super::step_control::{check_step_size, Attempts, StepControl};
 use super::{
-    check_input, Control, DenseOutput, IntegrateError, IntegrationStats, Integrator,
+    check_input, report, DenseOutput, IntegrateError, IntegrationStats, Integrator,
     IntegratorOptions, Outcome, Step, StepObserver,
 };
 use nalgebra::allocator::Allocator;
@@ -648,7 +649,8 @@ where
             adaptive: opt.adaptive,
         };
         let h_max = opt.h_max.min(t_end - t0);
-        let fac_max = opt.fac_max.min(FAC_MAX);
+        // I control with err^(1/4) (the estimate is O(h⁴)); `beta` does not apply.
+        let control = StepControl::new(&opt, 0.25, 0.0, opt.fac_max.min(FAC_MAX), h_max);
         // radau5.f's safety factor lowered with the number of Newton iterations: fac = min(safety,
         // cfac/(newt + 2·NIT)), equal to `safety` after one iteration.
         let cfac = opt.safety * (1 + 2 * NIT) as f64;
@@ -674,16 +676,12 @@ where
         let mut theta = THET;
         // Gustafsson's controller: step and error of the last accepted step.
         let (mut h_acc, mut err_acc) = (h, 1e-2);
-        let mut attempts = 0usize;
+        let mut attempts = Attempts::new(&opt);
 
         loop {
-            if attempts >= opt.max_steps {
-                return Err(IntegrateError::TooManySteps { t, steps: attempts });
-            }
+            attempts.next(t)?;
             let t_new = if opt.adaptive {
-                if !(0.1 * h.abs() > t.abs() * f64::EPSILON && h >= opt.h_min) {
-                    return Err(IntegrateError::StepSizeUnderflow { t, h });
-                }
+                check_step_size(t, h, opt.h_min)?;
                 if t + 1.0001 * h >= t_end {
                     h = t_end - t;
                     last = true;
@@ -702,7 +700,6 @@ where
                 t_new
             };
             let h_step = t_new - t;
-            attempts += 1;
 
             if need_jac {
                 // (`need_jac` is set again on every path out of this attempt.)
@@ -761,7 +758,7 @@ where
                     .error_estimate(t, h_step, first || reject, &mut rhs)
                     .map_err(IntegrateError::Rhs)?;
                 let fac = opt.safety.min(cfac / (newt + 2 * NIT) as f64);
-                let mut quot = (err.powf(0.25) / fac).clamp(1.0 / fac_max, 1.0 / opt.fac_min);
+                let mut quot = control.i_quotient(err, fac);
                 h_new = h_step / quot;
                 if err.is_nan() || err >= 1.0 {
                     // Rejected (a NaN error as well): shrink, by 10 on the first step as radau5.f.
@@ -774,8 +771,8 @@ where
                 }
                 // Gustafsson's predictive controller: also use the trend from the last accepted step.
                 if self.stats.accepted > 0 {
-                    let facgus = ((h_acc / h_step) * (err * err / err_acc).powf(0.25) / opt.safety)
-                        .clamp(1.0 / fac_max, 1.0 / opt.fac_min);
+                    let facgus = control
+                        .limit((h_acc / h_step) * (err * err / err_acc).powf(0.25) / opt.safety);
                     quot = quot.max(facgus);
                     h_new = h_step / quot;
                 }
@@ -805,13 +802,9 @@ where
                 delta: &self.delta,
                 q: &self.q,
             };
-            let control =
-                observer.accepted(&Step { t_old, t_new: t, x_new: &self.x, dense: &dense });
-            if control == Control::Stop {
-                return Ok(Outcome { t, stopped: true, stats: self.stats });
-            }
-            if last {
-                return Ok(Outcome { t, stopped: false, stats: self.stats });
+            let step = Step { t_old, t_new: t, x_new: &self.x, dense: &dense };
+            if let Some(outcome) = report(&mut observer, &step, last, self.stats) {
+                return Ok(outcome);
             }
             let result = rhs(t, &self.x, &mut self.f0);
             self.stats.rhs_evals += 1;
@@ -821,10 +814,7 @@ where
             need_jac = theta > THET;
 
             if opt.adaptive {
-                h_new = h_new.min(h_max);
-                if reject {
-                    h_new = h_new.min(h_step);
-                }
+                h_new = control.bound(h_new, h_step, reject);
                 reject = false;
                 if t + h_new / QUOT1 >= t_end {
                     h = t_end - t;

@@ -5,7 +5,7 @@
 //! No error control: the step size is the user's choice, as in a work-precision sweep over `h`.
 
 use super::{
-    check_input, Control, DenseOutput, IntegrateError, IntegrationStats, Integrator,
+    check_input, project_state, report, DenseOutput, IntegrateError, IntegrationStats, Integrator,
     IntegratorOptions, Outcome, Step, StepObserver,
 };
 use nalgebra::allocator::Allocator;
@@ -171,11 +171,14 @@ where
             // A projected state gets its own f (into k[0], free now) before the observer sees it,
             // so that the last evaluation is at the accepted state as for the other methods; the
             // dense output keeps the step's own end values.
-            let projected = observer.project(t_new, &mut self.x).map_err(IntegrateError::Rhs)?;
-            if projected {
-                rhs(t_new, &self.x, &mut self.k[0]).map_err(IntegrateError::Rhs)?;
-                self.stats.rhs_evals += 1;
-            }
+            let projected = project_state(
+                &mut observer,
+                &mut rhs,
+                t_new,
+                &mut self.x,
+                &mut self.k[0],
+                &mut self.stats,
+            )?;
             let dense = Hermite {
                 t_old: t,
                 h,
@@ -184,17 +187,14 @@ where
                 x1: &self.x_end,
                 f1: &self.f_new,
             };
-            let control =
-                observer.accepted(&Step { t_old: t, t_new, x_new: &self.x, dense: &dense });
+            let step = Step { t_old: t, t_new, x_new: &self.x, dense: &dense };
+            let end = report(&mut observer, &step, last, self.stats);
             if projected {
                 std::mem::swap(&mut self.f_new, &mut self.k[0]);
             }
             std::mem::swap(&mut self.f_old, &mut self.f_new);
-            if control == Control::Stop {
-                return Ok(Outcome { t: t_new, stopped: true, stats: self.stats });
-            }
-            if last {
-                return Ok(Outcome { t: t_new, stopped: false, stats: self.stats });
+            if let Some(outcome) = end {
+                return Ok(outcome);
             }
         }
     }

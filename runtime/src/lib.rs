@@ -1,6 +1,7 @@
 //! Runtime of mechgen: what generated (or interpreted) models plug into.
 //!
 //! - [`model`]: the [`Model`] trait the generated code implements;
+//! - [`defaults`]: every default setting of a run (tolerances, step limits, step size control);
 //! - [`reaction`]: the reaction of ideal constraints, formulas (2.5)/(2.6) of the seed paper;
 //! - [`reduced`]: the rank decision for a reaction system generated code reduced at build time;
 //! - [`forces`]: physical reactions `H x = A'λ` (minimum norm), their unilateral conditions;
@@ -24,6 +25,7 @@
 #![forbid(unsafe_code)]
 
 pub mod contact_forces;
+pub mod defaults;
 mod event_functions;
 pub mod events;
 pub mod forces;

@@ -16,6 +16,7 @@ mod release;
 
 pub use release::GAP_ACCEL_TOL;
 
+use crate::defaults;
 use crate::events::LocateOptions;
 use crate::forces::ForceOptions;
 use crate::init::{consistent_initial_values, InitOptions, InitialValues};
@@ -41,7 +42,9 @@ pub use crate::reaction_report::{evaluate_reaction, evaluate_reaction_with, Reac
 pub use crate::rhs::{ModeRhs, CONSISTENCY_DRIFT_FACTOR};
 pub use crate::state::{join_state, split_state, SimError, StateReport};
 
-/// Settings of [`simulate`].
+/// Settings of [`simulate`]. The defaults are those of [`crate::defaults`] (the integrator's step
+/// size control too: a segment's [`IntegratorOptions`] are the defaults with `rtol`, `atol`, `dt`
+/// and the steps left).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SimOptions {
     /// Index into [`ModelInfo::modes`](crate::ModelInfo).
@@ -53,11 +56,13 @@ pub struct SimOptions {
     pub stabilization: Stabilization,
     pub t0: f64,
     pub t_end: f64,
+    /// Default [`defaults::RTOL`].
     pub rtol: f64,
+    /// Default [`defaults::ATOL`].
     pub atol: f64,
     /// Initial step (the fixed step of RK4); `None`: the method's heuristic.
     pub dt: Option<f64>,
-    /// Attempted steps allowed.
+    /// Attempted steps allowed. Default [`defaults::MAX_STEPS`].
     pub max_steps: usize,
     /// Observer at `t0`, `t0 + k·sample` (dense output) and `t_end`; `None`: at `t0` and every
     /// accepted step.
@@ -73,11 +78,11 @@ pub struct SimOptions {
     pub locate: LocateOptions,
     /// At the start of a segment a condition `g < −condition_tol · (1 + max_j |x_j|)` (beyond
     /// round-off) releases at once; values between that and 0 count as 0 (holding, at the limit).
-    /// Default `1e-9`.
+    /// Default [`defaults::CONDITION_TOL`].
     pub condition_tol: f64,
     /// A gap of a contact that is not active in the mode is monitored for re-contact only after it
     /// has exceeded `gap_tol` since the mode began (so a contact just released does not trigger at
-    /// gap = 0). Default `1e-9` (units of the gap function).
+    /// gap = 0). Default [`defaults::GAP_TOL`] (units of the gap function).
     pub gap_tol: f64,
 }
 
@@ -87,20 +92,20 @@ impl Default for SimOptions {
             mode: 0,
             method: Method::Dopri5,
             stabilization: Stabilization::Auto,
-            t0: 0.0,
-            t_end: 1.0,
-            rtol: 1e-8,
-            atol: 1e-10,
+            t0: defaults::T0,
+            t_end: defaults::T_END,
+            rtol: defaults::RTOL,
+            atol: defaults::ATOL,
             dt: None,
-            max_steps: 10_000_000,
+            max_steps: defaults::MAX_STEPS,
             sample: None,
             reaction: ReactionOptions::default(),
             init: InitOptions::default(),
             switch: true,
             forces: ForceOptions::default(),
             locate: LocateOptions::default(),
-            condition_tol: 1e-9,
-            gap_tol: 1e-9,
+            condition_tol: defaults::CONDITION_TOL,
+            gap_tol: defaults::GAP_TOL,
         }
     }
 }

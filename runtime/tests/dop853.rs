@@ -293,7 +293,15 @@ fn observer_can_stop() {
 
 #[test]
 fn zero_length_interval() {
-    let mut d = Dop853::new(U1, IntegratorOptions::default());
+    let mut d = Dop853::new(
+        U1,
+        IntegratorOptions {
+            rtol: 1e-6,
+            atol: 1e-9,
+            max_steps: 1_000_000,
+            ..IntegratorOptions::default()
+        },
+    );
     let out = d.integrate(2.0, &Vector1::new(3.0), 2.0, decay, keep_going).unwrap();
     assert_eq!((out.t, out.stopped, out.stats), (2.0, false, IntegrationStats::default()));
     assert_eq!(d.state()[0], 3.0);
@@ -361,7 +369,12 @@ fn invalid_input() {
     let invalid = |r: Result<_, IntegrateError<Infallible>>| {
         matches!(r, Err(IntegrateError::InvalidInput(_)))
     };
-    let ok = IntegratorOptions::default();
+    let ok = IntegratorOptions {
+        rtol: 1e-6,
+        atol: 1e-9,
+        max_steps: 1_000_000,
+        ..IntegratorOptions::default()
+    };
     assert!(invalid(run(ok, 1.0, &x0, 0.0)), "backward interval");
     assert!(invalid(run(ok, 0.0, &x0, f64::INFINITY)), "infinite t_end");
     assert!(invalid(run(ok, f64::NAN, &x0, 1.0)), "NaN t0");
@@ -401,7 +414,15 @@ fn rhs_errors_propagate() {
             Ok(())
         }
     };
-    let mut d = Dop853::new(U1, IntegratorOptions::default());
+    let mut d = Dop853::new(
+        U1,
+        IntegratorOptions {
+            rtol: 1e-6,
+            atol: 1e-9,
+            max_steps: 1_000_000,
+            ..IntegratorOptions::default()
+        },
+    );
     assert_eq!(
         d.integrate(0.0, &Vector1::new(1.0), 1.0, fail_after(0.5), keep_going),
         Err(IntegrateError::Rhs("boom"))

@@ -192,7 +192,15 @@ fn too_many_steps_and_rhs_errors_propagate() {
         d.integrate(0.0, &Vector1::new(1.0), 100.0, decay, |_: &Step<'_, U1>| Control::Continue),
         Err(IntegrateError::TooManySteps { steps: 10, .. })
     ));
-    let mut d = Dopri5::new(U1, IntegratorOptions::default());
+    let mut d = Dopri5::new(
+        U1,
+        IntegratorOptions {
+            rtol: 1e-6,
+            atol: 1e-9,
+            max_steps: 1_000_000,
+            ..IntegratorOptions::default()
+        },
+    );
     let r = d.integrate(
         0.0,
         &Vector1::new(1.0),
@@ -218,7 +226,12 @@ fn invalid_input() {
     let invalid = |r: Result<_, IntegrateError<Infallible>>| {
         matches!(r, Err(IntegrateError::InvalidInput(_)))
     };
-    let ok = IntegratorOptions::default();
+    let ok = IntegratorOptions {
+        rtol: 1e-6,
+        atol: 1e-9,
+        max_steps: 1_000_000,
+        ..IntegratorOptions::default()
+    };
     assert!(invalid(run(ok, 1.0, &x0, 0.0)), "backward interval");
     assert!(invalid(run(ok, 0.0, &x0, f64::INFINITY)), "infinite t_end");
     assert!(invalid(run(ok, 0.0, &Vector1::new(f64::NAN), 1.0)), "NaN x0");

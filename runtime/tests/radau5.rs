@@ -464,7 +464,15 @@ fn projection_errors_propagate() {
             Control::Continue
         }
     }
-    let mut r = Radau5::new(U1, IntegratorOptions::default());
+    let mut r = Radau5::new(
+        U1,
+        IntegratorOptions {
+            rtol: 1e-6,
+            atol: 1e-9,
+            max_steps: 1_000_000,
+            ..IntegratorOptions::default()
+        },
+    );
     let rhs = |_t: f64, y: &Vector1<f64>, dy: &mut Vector1<f64>| -> Result<(), &'static str> {
         dy[0] = -y[0];
         Ok(())
@@ -562,7 +570,12 @@ fn invalid_input() {
         Radau5::new(U1, opts)
             .integrate(t0, &Vector1::new(y0), t_end, decay, |_: &Step<'_, U1>| Control::Continue)
     };
-    let d = IntegratorOptions::default();
+    let d = IntegratorOptions {
+        rtol: 1e-6,
+        atol: 1e-9,
+        max_steps: 1_000_000,
+        ..IntegratorOptions::default()
+    };
     let invalid = |r: Result<_, IntegrateError<Infallible>>| {
         matches!(r, Err(IntegrateError::InvalidInput(_)))
     };
@@ -608,7 +621,15 @@ fn too_many_steps_and_rhs_errors_propagate() {
     ));
     assert!(r.t() > 0.0 && r.t() < 100.0);
 
-    let mut r = Radau5::new(U1, IntegratorOptions::default());
+    let mut r = Radau5::new(
+        U1,
+        IntegratorOptions {
+            rtol: 1e-6,
+            atol: 1e-9,
+            max_steps: 1_000_000,
+            ..IntegratorOptions::default()
+        },
+    );
     let res = r.integrate(
         0.0,
         &Vector1::new(1.0),

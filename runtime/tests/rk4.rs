@@ -213,7 +213,18 @@ fn rhs_count_is_four_per_step_plus_one() {
 fn missing_or_bad_step_size_is_invalid_input() {
     let x0 = Vector1::new(1.0);
     for h0 in [None, Some(0.0), Some(-0.1), Some(f64::INFINITY), Some(f64::NAN)] {
-        let mut d = Rk4::new(U1, IntegratorOptions { h0, ..IntegratorOptions::default() });
+        let mut d = Rk4::new(
+            U1,
+            IntegratorOptions {
+                h0,
+                ..IntegratorOptions {
+                    rtol: 1e-6,
+                    atol: 1e-9,
+                    max_steps: 1_000_000,
+                    ..IntegratorOptions::default()
+                }
+            },
+        );
         let r = d.integrate(0.0, &x0, 1.0, decay, keep_going);
         assert!(matches!(r, Err(IntegrateError::InvalidInput(_))), "h0 = {h0:?}: {r:?}");
     }

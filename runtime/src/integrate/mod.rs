@@ -34,49 +34,57 @@ pub use rk4::Rk4;
 pub use runge_kutta::{ExplicitMethod, RungeKutta};
 pub use tableau::Tableau;
 
+use crate::defaults;
 use nalgebra::allocator::Allocator;
 use nalgebra::{DefaultAllocator, Dim, OVector};
 use std::fmt;
 
-/// Settings shared by the integrators. Defaults are Hairer's (`dopri5.f`); a method reads the ones
-/// that apply to it (RK4 only `h0`, `max_steps`).
+/// Settings shared by the integrators; a method reads the ones that apply to it (RK4 only `h0`,
+/// `max_steps`). The defaults are those of [`crate::defaults`], the same as a run's
+/// ([`SimOptions`](crate::SimOptions)); the step size control settings are Hairer's (`dopri5.f`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct IntegratorOptions {
+    /// Default [`defaults::RTOL`].
     pub rtol: f64,
+    /// Default [`defaults::ATOL`].
     pub atol: f64,
-    /// Initial step; `None`: Hairer's heuristic (`HINIT`).
+    /// Initial step; `None` (default): Hairer's heuristic (`HINIT`).
     pub h0: Option<f64>,
-    /// Largest step (default: the whole interval).
+    /// Largest step (default [`defaults::H_MAX`]: the whole interval).
     pub h_max: f64,
     /// Smallest allowed step; below it (or below round-off of `t`) [`IntegrateError::StepSizeUnderflow`].
+    /// Default [`defaults::H_MIN`].
     pub h_min: f64,
-    /// Attempted steps (accepted + rejected) before [`IntegrateError::TooManySteps`].
+    /// Attempted steps (accepted + rejected) before [`IntegrateError::TooManySteps`]. Default
+    /// [`defaults::MAX_STEPS`].
     pub max_steps: usize,
-    /// Safety factor on the step size prediction.
+    /// Safety factor on the step size prediction. Default [`defaults::SAFETY`].
     pub safety: f64,
-    /// Step size ratio limits `h_new / h ∈ [fac_min, fac_max]`.
+    /// Step size ratio limits `h_new / h ∈ [fac_min, fac_max]`. Defaults [`defaults::FAC_MIN`],
+    /// [`defaults::FAC_MAX`].
     pub fac_min: f64,
     pub fac_max: f64,
-    /// PI control exponent (Hairer's `BETA`, 0.04); 0 gives the classical I controller.
+    /// PI control exponent (Hairer's `BETA`, default [`defaults::BETA`]); 0 gives the classical I
+    /// controller.
     pub beta: f64,
     /// `false`: take steps of exactly `h0` (the last one shortened) without error control; for
-    /// order tests and reference runs. RK4 is always fixed-step.
+    /// order tests and reference runs. RK4 is always fixed-step. Default `true`.
     pub adaptive: bool,
 }
 
 impl Default for IntegratorOptions {
     fn default() -> Self {
         Self {
-            rtol: 1e-6,
-            atol: 1e-9,
+            rtol: defaults::RTOL,
+            atol: defaults::ATOL,
             h0: None,
-            h_max: f64::INFINITY,
-            h_min: 0.0,
-            max_steps: 1_000_000,
-            safety: 0.9,
-            fac_min: 0.2,
-            fac_max: 10.0,
-            beta: 0.04,
+            h_max: defaults::H_MAX,
+            h_min: defaults::H_MIN,
+            max_steps: defaults::MAX_STEPS,
+            safety: defaults::SAFETY,
+            fac_min: defaults::FAC_MIN,
+            fac_max: defaults::FAC_MAX,
+            beta: defaults::BETA,
             adaptive: true,
         }
     }

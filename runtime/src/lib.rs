@@ -26,7 +26,6 @@
 
 pub mod contact_forces;
 pub mod defaults;
-mod event_functions;
 pub mod events;
 pub mod forces;
 pub mod init;
@@ -36,12 +35,9 @@ pub mod linalg;
 pub mod model;
 pub mod projection;
 pub mod reaction;
-mod reaction_report;
 pub mod reduced;
-mod rhs;
 pub mod simulate;
 pub mod stabilization;
-mod state;
 
 pub use contact_forces::ContactForces;
 pub use events::{locate_first, Crossing, Direction, EventLocator, LocateError, LocateOptions};

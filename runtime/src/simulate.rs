@@ -11,8 +11,12 @@
 //! `x = (q, u)` and the errors (`state`), the right-hand side (`rhs`), the event functions
 //! (`event_functions`).
 
+mod event_functions;
 mod monitor;
+mod reaction_report;
 mod release;
+mod rhs;
+mod state;
 
 pub use release::GAP_ACCEL_TOL;
 
@@ -38,9 +42,9 @@ use std::time::Instant;
 
 // These lived here before the split into modules; re-exported so that `mechgen_runtime::simulate::…`
 // paths keep working.
-pub use crate::reaction_report::{evaluate_reaction, evaluate_reaction_with, ReactionReport};
-pub use crate::rhs::{ModeRhs, CONSISTENCY_DRIFT_FACTOR};
-pub use crate::state::{join_state, split_state, SimError, StateReport};
+pub use reaction_report::{evaluate_reaction, evaluate_reaction_with, ReactionReport};
+pub use rhs::{ModeRhs, CONSISTENCY_DRIFT_FACTOR};
+pub use state::{join_state, split_state, SimError, StateReport};
 
 /// Settings of [`simulate`]. The defaults are those of [`crate::defaults`] (the integrator's step
 /// size control too: a segment's [`IntegratorOptions`] are the defaults with `rtol`, `atol`, `dt`

@@ -3,16 +3,16 @@
 //! functions and their earliest crossing on the dense output (a release, a re-contact, a user
 //! event), and the observer's times (every step, or the samples `t0 + k·sample`).
 
+use super::event_functions::{set_directions, EventFns};
+use super::rhs::{ConsistencyCheck, ModeRhs};
+use super::state::{split_state, SimError, StateReport};
 use super::{release_of, ConstraintResidual, Event, EventKind, SimOptions};
 use crate::contact_forces::ReactionRecord;
-use crate::event_functions::{set_directions, EventFns};
 use crate::events::{Crossing, Direction, EventLocator, LocateError};
 use crate::forces::contact_active;
 use crate::integrate::{Control, Step};
 use crate::invariants::InvariantCheck;
 use crate::model::{Model, ModelAllocator, ModelInfo};
-use crate::rhs::{ConsistencyCheck, ModeRhs};
-use crate::state::{split_state, SimError, StateReport};
 use nalgebra::{DefaultAllocator, OVector, U1};
 use std::cell::RefCell;
 use std::cmp::Ordering;

@@ -2,13 +2,13 @@
 //! `[conditions (max over modes) | gaps (one per contact) | user events]`, and the direction of
 //! crossing each one is watched for in a step.
 
+use super::rhs::ModeRhs;
+use super::state::{split_state, SimError};
 use crate::contact_forces::ContactForces;
 use crate::events::Direction;
 use crate::forces::ForceOptions;
 use crate::model::{Model, ModelAllocator, ModelInfo};
 use crate::reaction::ReactionOptions;
-use crate::rhs::ModeRhs;
-use crate::state::{split_state, SimError};
 use nalgebra::{DefaultAllocator, OVector, U1};
 
 /// The event functions of a mode at one state: `[conditions (max over modes) | gaps (one per

@@ -1,10 +1,10 @@
 //! The right-hand side `ẋ = (q̇, u̇)` of one mode ([`ModeRhs`]), `u̇` from the reaction formula, and
 //! the check that redundant constraints stay consistent along the motion ([`ConsistencyCheck`]).
 
+use super::state::{join_state, split_state, SimError, StateReport};
 use crate::model::{Model, ModelAllocator};
 use crate::reaction::{ReactionOptions, ReactionSolver, ReactionStats};
 use crate::reduced::ReducedContext;
-use crate::state::{join_state, split_state, SimError, StateReport};
 use nalgebra::{DefaultAllocator, OMatrix, OVector, U1};
 
 /// The right-hand side `ẋ = (q̇, u̇)` of one mode, with every buffer it needs; usable with

@@ -332,7 +332,7 @@ where
     /// Whether the last call of `rhs` before [`StepObserver::project`] and, without a
     /// projection, before [`StepObserver::accepted`] is `f(t_new, x_new)` (FSAL methods): an
     /// observer that needs the right-hand side at the accepted state (the reaction there) need
-    /// not evaluate it again. Checked by `runtime/tests/integrators.rs`.
+    /// not evaluate it again. Checked by `runtime/tests/it/integrators.rs`.
     const RHS_AT_ACCEPTED_STATE: bool;
 
     /// A workspace for states of dimension `dim`; [`integrate`](Self::integrate) does not

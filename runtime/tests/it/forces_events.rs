@@ -1,7 +1,7 @@
 //! `ForceSolver` (minimum-norm `H x = y`) against an independent reference, and the event
 //! locator on functions with known roots.
 
-mod common;
+use crate::common;
 
 use common::Rng;
 use mechgen_runtime::nalgebra::{DMatrix, DVector, SymmetricEigen};

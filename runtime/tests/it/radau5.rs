@@ -1,5 +1,8 @@
-//! Radau IIA (order 5): order with fixed steps, stiff problems (Prothero–Robinson, Van der Pol,
-//! Robertson, a heat equation of dimension 20), dense output, the projection hook, counters, errors.
+//! Radau IIA (order 5), what is its own: stiff problems (Prothero–Robinson, Van der Pol,
+//! Robertson, a heat equation of dimension 20), the projection hook (f evaluated at the moved
+//! state, no extra cost), counters, the fixed-step grid, its tolerance requirements, Newton
+//! failing with fixed steps. Order, dense output, adaptivity, stopping and the shared failures are
+//! checked for every method in `methods`.
 
 use mechgen_runtime::nalgebra::{DVector, Dyn, Vector1, Vector2, Vector3, U1, U2, U3};
 use mechgen_runtime::{
@@ -19,131 +22,6 @@ fn oscillator(_t: f64, y: &Vector2<f64>, dy: &mut Vector2<f64>) -> R {
     dy[0] = y[1];
     dy[1] = -y[0];
     Ok(())
-}
-
-fn sci(v: &[f64]) -> String {
-    let parts: Vec<String> = v.iter().map(|x| format!("{x:.3e}")).collect();
-    format!("[{}]", parts.join(", "))
-}
-
-fn observed_orders(errs: &[f64], hs: &[f64]) -> Vec<f64> {
-    errs.windows(2)
-        .zip(hs.windows(2))
-        .map(|(e, h)| (e[0] / e[1]).ln() / (h[0] / h[1]).ln())
-        .collect()
-}
-
-#[test]
-fn order_five_with_fixed_steps() {
-    let hs = [0.4, 0.2, 0.1, 0.05];
-    let decay_errs: Vec<f64> = hs
-        .iter()
-        .map(|&h| {
-            let mut r = Radau5::new(U1, IntegratorOptions::fixed_step(h));
-            r.integrate(0.0, &Vector1::new(1.0), 2.0, decay, |_: &Step<'_, U1>| Control::Continue)
-                .unwrap();
-            assert_eq!(r.t(), 2.0);
-            (r.state()[0] - (-2.0f64).exp()).abs()
-        })
-        .collect();
-    let osc_errs: Vec<f64> = hs
-        .iter()
-        .map(|&h| {
-            let mut r = Radau5::new(U2, IntegratorOptions::fixed_step(h));
-            r.integrate(0.0, &Vector2::new(1.0, 0.0), 4.0, oscillator, |_: &Step<'_, U2>| {
-                Control::Continue
-            })
-            .unwrap();
-            (r.state() - Vector2::new(4.0f64.cos(), -4.0f64.sin())).norm()
-        })
-        .collect();
-    let p1 = observed_orders(&decay_errs, &hs);
-    let p2 = observed_orders(&osc_errs, &hs);
-    eprintln!("fixed steps h = {hs:?}");
-    eprintln!("  y' = -y to t = 2: errors {}, observed orders {p1:.3?}", sci(&decay_errs));
-    eprintln!("  oscillator to t = 4: errors {}, observed orders {p2:.3?}", sci(&osc_errs));
-    for p in p1.iter().chain(&p2) {
-        assert!((4.6..5.5).contains(p), "observed order {p}");
-    }
-}
-
-/// One fixed step of size h from the exact state of the oscillator; the largest interpolation
-/// error inside the step.
-fn dense_local_error(h: f64) -> f64 {
-    let mut r = Radau5::new(U2, IntegratorOptions::fixed_step(h));
-    let mut worst: f64 = 0.0;
-    let mut y = Vector2::zeros();
-    let t0 = 0.3;
-    r.integrate(t0, &Vector2::new(t0.cos(), -t0.sin()), t0 + h, oscillator, |s: &Step<'_, U2>| {
-        for k in 0..=20 {
-            let t = s.t_old + s.h() * k as f64 / 20.0;
-            s.interpolate(t, &mut y);
-            worst = worst.max((y - Vector2::new(t.cos(), -t.sin())).norm());
-        }
-        Control::Continue
-    })
-    .unwrap();
-    worst
-}
-
-#[test]
-fn dense_output_is_the_collocation_polynomial() {
-    // The cubic collocation polynomial: local error O(h⁴) inside the step (stage order 3).
-    let hs = [0.4, 0.2, 0.1, 0.05];
-    let errs: Vec<f64> = hs.iter().map(|&h| dense_local_error(h)).collect();
-    let orders = observed_orders(&errs, &hs);
-    eprintln!("dense output, one step: local errors {}, orders {orders:.3?}", sci(&errs));
-    for p in orders {
-        assert!((3.6..4.6).contains(&p), "local order of the dense output {p}");
-    }
-}
-
-#[test]
-fn dense_output_is_exact_at_both_ends_along_an_adaptive_run() {
-    let mut r = Radau5::new(U2, IntegratorOptions::with_tolerances(1e-8, 1e-8));
-    let mut worst: f64 = 0.0;
-    let mut y = Vector2::zeros();
-    let mut prev = Vector2::new(1.0, 0.0);
-    let mut steps = 0;
-    let out = r
-        .integrate(0.0, &Vector2::new(1.0, 0.0), 10.0, oscillator, |s: &Step<'_, U2>| {
-            s.interpolate(s.t_old, &mut y);
-            assert_eq!(y, prev, "start of the step at t = {}", s.t_old);
-            s.interpolate(s.t_new, &mut y);
-            assert_eq!(y, *s.x_new, "end of the step at t = {}", s.t_new);
-            for k in 1..10 {
-                let t = s.t_old + s.h() * k as f64 / 10.0;
-                s.interpolate(t, &mut y);
-                worst = worst.max((y - Vector2::new(t.cos(), -t.sin())).norm());
-            }
-            prev = *s.x_new;
-            steps += 1;
-            Control::Continue
-        })
-        .unwrap();
-    eprintln!("dense output along an adaptive run at tol 1e-8: worst error {worst:.3e} over {steps} steps");
-    assert_eq!(steps, out.stats.accepted);
-    assert!(worst < 1e-6);
-}
-
-#[test]
-fn adaptive_error_follows_tolerance() {
-    let mut errs = Vec::new();
-    for &tol in &[1e-4, 1e-6, 1e-8, 1e-10] {
-        let mut r = Radau5::new(U2, IntegratorOptions::with_tolerances(tol, tol));
-        let out = r
-            .integrate(0.0, &Vector2::new(1.0, 0.0), 10.0, oscillator, |_: &Step<'_, U2>| {
-                Control::Continue
-            })
-            .unwrap();
-        let err = (r.state() - Vector2::new(10.0f64.cos(), -10.0f64.sin())).norm();
-        eprintln!("oscillator, tol {tol:e}: error {err:.3e}, {}", fmt_stats(&out.stats));
-        assert!(err < 100.0 * tol, "error {err:e} at tol {tol:e}");
-        errs.push(err);
-    }
-    for w in errs.windows(2) {
-        assert!(w[0] / w[1] > 10.0, "error ratio per 100× tolerance: {}", w[0] / w[1]);
-    }
 }
 
 fn fmt_stats(s: &IntegrationStats) -> String {
@@ -547,24 +425,6 @@ fn fixed_steps_land_on_the_grid() {
 }
 
 #[test]
-fn observer_can_stop() {
-    let mut r = Radau5::new(U1, IntegratorOptions::fixed_step(0.1));
-    let out = r
-        .integrate(0.0, &Vector1::new(1.0), 10.0, decay, |s: &Step<'_, U1>| {
-            if s.t_new >= 0.5 - 1e-12 {
-                Control::Stop
-            } else {
-                Control::Continue
-            }
-        })
-        .unwrap();
-    assert!(out.stopped);
-    assert!((out.t - 0.5).abs() < 1e-12);
-    assert_eq!(r.t(), out.t);
-    assert_eq!(out.stats.accepted, 5);
-}
-
-#[test]
 fn invalid_input() {
     let run = |opts: IntegratorOptions, t0: f64, y0: f64, t_end: f64| {
         Radau5::new(U1, opts)
@@ -609,67 +469,9 @@ fn invalid_input() {
     );
 }
 
-#[test]
-fn too_many_steps_and_rhs_errors_propagate() {
-    let mut r = Radau5::new(
-        U1,
-        IntegratorOptions { max_steps: 10, ..IntegratorOptions::with_tolerances(1e-10, 1e-10) },
-    );
-    assert!(matches!(
-        r.integrate(0.0, &Vector1::new(1.0), 100.0, decay, |_: &Step<'_, U1>| Control::Continue),
-        Err(IntegrateError::TooManySteps { steps: 10, .. })
-    ));
-    assert!(r.t() > 0.0 && r.t() < 100.0);
-
-    let mut r = Radau5::new(
-        U1,
-        IntegratorOptions {
-            rtol: 1e-6,
-            atol: 1e-9,
-            max_steps: 1_000_000,
-            ..IntegratorOptions::default()
-        },
-    );
-    let res = r.integrate(
-        0.0,
-        &Vector1::new(1.0),
-        1.0,
-        |t, _y: &Vector1<f64>, dy: &mut Vector1<f64>| {
-            if t > 0.5 {
-                return Err("boom");
-            }
-            dy[0] = 1.0;
-            Ok(())
-        },
-        |_: &Step<'_, U1>| Control::Continue,
-    );
-    assert_eq!(res, Err(IntegrateError::Rhs("boom")));
-    assert!(r.t() <= 0.5);
-}
-
 fn square(_t: f64, y: &Vector1<f64>, dy: &mut Vector1<f64>) -> R {
     dy[0] = y[0] * y[0];
     Ok(())
-}
-
-#[test]
-fn blow_up_is_a_step_size_underflow() {
-    // y' = y², y(0) = 1: y = 1/(1 − t) has a pole at t = 1.
-    let mut r = Radau5::new(U1, IntegratorOptions::with_tolerances(1e-8, 1e-8));
-    let res =
-        r.integrate(0.0, &Vector1::new(1.0), 2.0, square, |_: &Step<'_, U1>| Control::Continue);
-    eprintln!(
-        "y' = y²: {res:?}, stopped at t = {}, y = {:e}, {}",
-        r.t(),
-        r.state()[0],
-        fmt_stats(&r.stats())
-    );
-    match res {
-        Err(IntegrateError::StepSizeUnderflow { t, .. }) => {
-            assert!((t - 1.0).abs() < 1e-3, "t = {t}")
-        }
-        other => panic!("expected StepSizeUnderflow, got {other:?}"),
-    }
 }
 
 #[test]

@@ -1,7 +1,7 @@
 //! Property tests of the pivoted Cholesky on structured inputs `G = B B'`, against an independent
 //! minimum-norm computation from `SymmetricEigen` (pseudo-inverse from eigenpairs, relative cutoff).
 
-mod common;
+use crate::common;
 
 use common::Rng;
 use mechgen_runtime::linalg::PivotedCholesky;

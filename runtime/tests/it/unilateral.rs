@@ -1,7 +1,7 @@
 //! Unilateral constraints, releases and events, on a particle sliding on the outside of a circle
-//! (tests/common/circle.rs), with closed-form answers.
+//! (`common/circle.rs`), with closed-form answers.
 
-mod common;
+use crate::common;
 
 use common::circle::{Circle, DOUBLED, FREE, ON_CIRCLE, TANGENTIAL};
 use mechgen_runtime::nalgebra::Vector2;

@@ -1,7 +1,7 @@
 //! The pendulum in Cartesian coordinates through the whole runtime: consistent initial values,
 //! reaction formula, Dormand–Prince, drift tracking, sampling, errors.
 
-mod common;
+use crate::common;
 
 use common::pendulum::{Pendulum, CONSTRAINED, FREE, REDUNDANT};
 use mechgen_runtime::nalgebra::{Vector2, Vector4, U4};

@@ -2,7 +2,7 @@
 //! invariants: its energy (relative tolerance), the same energy (absolute tolerance) and its
 //! momentum `m v` (relative; not an invariant at all, and 0 when released at rest).
 
-mod common;
+use crate::common;
 
 use mechgen_runtime::nalgebra::{DMatrix, OMatrix, OVector, Vector1, U1, U2};
 use mechgen_runtime::{

@@ -1,6 +1,6 @@
 //! The reaction solver: (2.5) vs (2.6), redundancy, inconsistency, m = 0, bad input.
 
-mod common;
+use crate::common;
 
 use common::Rng;
 use mechgen_runtime::nalgebra::{Matrix4, OMatrix, SMatrix, SVector, Vector4, U3, U4};

@@ -10,7 +10,8 @@
 //! becomes `x_new`, the FSAL stage the next step's stage 0, and the observer is called:
 //! [`StepObserver::project`] first (if it moves the state, `f` is evaluated there again, into
 //! stage 0), then [`StepObserver::accepted`] with the step's dense output. The step size follows
-//! Hairer's PI controller ([`StepControl`]); a rejected step shrinks `h` and is tried again.
+//! Hairer's PI controller (`step_control::StepControl`); a rejected step shrinks `h` and is
+//! tried again.
 //!
 //! Fixed steps (`adaptive = false`): steps of `h0` (or `HINIT`'s first step), the last one
 //! shortened, without error control; a non-finite state is [`IntegrateError::NonFinite`].

@@ -38,15 +38,25 @@ pub trait ExplicitMethod {
     const TABLEAU: &'static Tableau;
 }
 
-/// Component `i` of `Σ_j a_j k_j` over a sparse row, summed from the first entry on (the order of
-/// the unrolled formulas of `dopri5.f`).
+/// `out = Σ_j a_j k_j` over a sparse row, summed from the first entry on: every component gets
+/// `((a₀k₀ + a₁k₁) + a₂k₂) + …`, the order of the unrolled formulas of `dopri5.f`; computed a row
+/// entry at a time over all components (a loop the compiler unrolls for fixed sizes).
 #[inline(always)]
-fn dot<X: Dim>(row: Row, k: &[OVector<f64, X>], i: usize) -> f64
+fn combine<X: Dim>(out: &mut OVector<f64, X>, row: Row, k: &[OVector<f64, X>])
 where
     DefaultAllocator: Allocator<X>,
 {
     let ((j0, a0), rest) = row.split_first().expect("a row has a non-zero entry");
-    rest.iter().fold(a0 * k[*j0][i], |sum, &(j, a)| sum + a * k[j][i])
+    let (a0, k0) = (*a0, &k[*j0]);
+    for i in 0..out.nrows() {
+        out[i] = a0 * k0[i];
+    }
+    for &(j, a) in rest {
+        let kj = &k[j];
+        for i in 0..out.nrows() {
+            out[i] += a * kj[i];
+        }
+    }
 }
 
 /// The continuous extension of a step; exact at both ends.
@@ -106,6 +116,8 @@ where
     x_new: OVector<f64, X>,
     /// A stage's argument; after the solution, `Σ b_j k_j`.
     stage: OVector<f64, X>,
+    /// The sums `Σ e_j k_j` of the error estimate.
+    work: OVector<f64, X>,
     /// The stages ([`Tableau::stage_count`]); `k[fsal]` is `f(t_new, x_new)`, the next step's k[0].
     k: Vec<OVector<f64, X>>,
     /// The dense output's coefficients ([`Tableau::dense_count`]).
@@ -128,6 +140,7 @@ where
             x: z(),
             x_new: z(),
             stage: z(),
+            work: z(),
             k: (0..M::TABLEAU.stage_count()).map(|_| z()).collect(),
             rcont: (0..M::TABLEAU.dense_count()).map(|_| z()).collect(),
             t: 0.0,
@@ -272,8 +285,9 @@ where
                 }
             }
             _ => {
+                combine(&mut self.stage, row, done);
                 for i in 0..self.x.nrows() {
-                    self.stage[i] = self.x[i] + h * dot(row, done, i);
+                    self.stage[i] = self.x[i] + h * self.stage[i];
                 }
             }
         }
@@ -282,25 +296,31 @@ where
 
     /// The tableau's error estimate of the step of size `h` from `x` to `x_new`, with `Σ b_j k_j`
     /// in `stage`.
-    fn error(&self, h: f64) -> f64 {
+    fn error(&mut self, h: f64) -> f64 {
         let opt = &self.options;
         let n = self.x.nrows();
-        let sk = |i: usize| opt.atol + opt.rtol * self.x[i].abs().max(self.x_new[i].abs());
+        let (x, x_new, work) = (&self.x, &self.x_new, &mut self.work);
+        let sk = |i: usize| opt.atol + opt.rtol * x[i].abs().max(x_new[i].abs());
         match M::TABLEAU.error {
             ErrorEstimate::Embedded(e) => {
                 // RMS of err_i / (atol + rtol·max(|x_i|, |x_new_i|)).
+                combine(work, e, &self.k);
                 let mut err = 0.0;
                 for i in 0..n {
-                    err += (h * dot(e, &self.k, i) / sk(i)).powi(2);
+                    err += (h * work[i] / sk(i)).powi(2);
                 }
                 (err / n.max(1) as f64).sqrt()
             }
             ErrorEstimate::Combined { er, bhh } => {
+                // Two sums of squares, each over the components in order.
                 let (mut err5, mut err3) = (0.0, 0.0);
+                combine(work, bhh, &self.k);
                 for i in 0..n {
-                    let sk = sk(i);
-                    err3 += ((self.stage[i] - dot(bhh, &self.k, i)) / sk).powi(2);
-                    err5 += (dot(er, &self.k, i) / sk).powi(2);
+                    err3 += ((self.stage[i] - work[i]) / sk(i)).powi(2);
+                }
+                combine(work, er, &self.k);
+                for i in 0..n {
+                    err5 += (work[i] / sk(i)).powi(2);
                 }
                 // dop853.f: err = |h|·err5 / sqrt(n·(err5 + 0.01·err3)) (err5, err3 squared sums).
                 let mut deno = err5 + 0.01 * err3;
@@ -328,8 +348,12 @@ where
             };
             self.rcont[2][i] = bspl;
             self.rcont[3][i] = ydiff - h * k[fsal][i] - bspl;
-            for (m, &row) in tab.dense.rows.iter().enumerate() {
-                self.rcont[4 + m][i] = h * dot(row, k, i);
+        }
+        for (m, &row) in tab.dense.rows.iter().enumerate() {
+            let r = &mut self.rcont[4 + m];
+            combine(r, row, k);
+            for i in 0..r.nrows() {
+                r[i] *= h;
             }
         }
     }
@@ -399,10 +423,9 @@ where
                 self.eval_stage(&mut rhs, t_s, h, row, s + 1).map_err(IntegrateError::Rhs)?;
             }
             // The solution; Σ b_j k_j kept in `stage` for the error estimate.
+            combine(&mut self.stage, tab.b, &self.k);
             for i in 0..n {
-                let bk = dot(tab.b, &self.k, i);
-                self.stage[i] = bk;
-                self.x_new[i] = self.x[i] + h * bk;
+                self.x_new[i] = self.x[i] + h * self.stage[i];
             }
             if error_needs_fsal {
                 rhs(t_new, &self.x_new, &mut self.k[fsal]).map_err(IntegrateError::Rhs)?;

@@ -1,6 +1,7 @@
 //! Runtime of mechgen: what generated (or interpreted) models plug into.
 //!
 //! - [`model`]: the [`Model`] trait the generated code implements;
+//! - [`defaults`]: every default setting of a run (tolerances, step limits, step size control);
 //! - [`reaction`]: the reaction of ideal constraints, formulas (2.5)/(2.6) of the seed paper;
 //! - [`reduced`]: the rank decision for a reaction system generated code reduced at build time;
 //! - [`forces`]: physical reactions `H x = A'λ` (minimum norm), their unilateral conditions;
@@ -24,7 +25,7 @@
 #![forbid(unsafe_code)]
 
 pub mod contact_forces;
-mod event_functions;
+pub mod defaults;
 pub mod events;
 pub mod forces;
 pub mod init;
@@ -34,12 +35,9 @@ pub mod linalg;
 pub mod model;
 pub mod projection;
 pub mod reaction;
-mod reaction_report;
 pub mod reduced;
-mod rhs;
 pub mod simulate;
 pub mod stabilization;
-mod state;
 
 pub use contact_forces::ContactForces;
 pub use events::{locate_first, Crossing, Direction, EventLocator, LocateError, LocateOptions};

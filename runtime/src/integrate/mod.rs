@@ -1,9 +1,11 @@
 //! Time integration: the methods, and what they share.
 //!
 //! - [`rk4`]: the classical Runge–Kutta method of order 4, fixed step, cubic Hermite dense output;
-//! - [`dopri5`]: Dormand–Prince 5(4), adaptive, FSAL, 4th-order dense output (Hairer, Nørsett &
-//!   Wanner, *Solving ODEs I*, code `dopri5.f`);
-//! - [`dop853`]: Dormand–Prince 8(5,3), adaptive, 7th-order dense output (`dop853.f`);
+//! - [`runge_kutta`]: the driver of the explicit adaptive methods, one step loop (FSAL, error
+//!   control, dense output, the observer) for every [`tableau::Tableau`]; the methods are data:
+//!   - [`dopri5`]: Dormand–Prince 5(4), adaptive, FSAL, 4th-order dense output (Hairer, Nørsett &
+//!     Wanner, *Solving ODEs I*, code `dopri5.f`);
+//!   - [`dop853`]: Dormand–Prince 8(5,3), adaptive, 7th-order dense output (`dop853.f`);
 //! - [`radau5`]: Radau IIA of order 5, implicit and L-stable, for stiff systems, with a Jacobian
 //!   by finite differences and the collocation polynomial as dense output (*Solving ODEs II*,
 //!   `radau5.f`).
@@ -12,61 +14,77 @@
 //! [`StepObserver`] after every accepted step with a [`Step`] (the new state and the step's dense
 //! output). The observer may first move the accepted state ([`StepObserver::project`], e.g. onto
 //! the constraint manifold); the method then evaluates `f` there again before going on.
+//!
+//! The adaptive methods share Hairer's step size controller, the count of attempted steps and the
+//! step size underflow check (private module `step_control`), and the calls of the observer
+//! (`project_state`, `report`).
 
 pub mod dop853;
 pub mod dopri5;
 pub mod radau5;
 pub mod rk4;
+pub mod runge_kutta;
+mod step_control;
+pub mod tableau;
 
 pub use dop853::Dop853;
 pub use dopri5::Dopri5;
 pub use radau5::Radau5;
-
 pub use rk4::Rk4;
+pub use runge_kutta::{ExplicitMethod, RungeKutta};
+pub use tableau::Tableau;
 
+use crate::defaults;
 use nalgebra::allocator::Allocator;
 use nalgebra::{DefaultAllocator, Dim, OVector};
 use std::fmt;
 
-/// Settings shared by the integrators. Defaults are Hairer's (`dopri5.f`); a method reads the ones
-/// that apply to it (RK4 only `h0`, `max_steps`).
+/// Settings shared by the integrators; a method reads the ones that apply to it (RK4 only `h0`,
+/// `max_steps`). The defaults are those of [`crate::defaults`], the same as a run's
+/// ([`SimOptions`](crate::SimOptions)); the step size control settings are Hairer's (`dopri5.f`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct IntegratorOptions {
+    /// Default [`defaults::RTOL`].
     pub rtol: f64,
+    /// Default [`defaults::ATOL`].
     pub atol: f64,
-    /// Initial step; `None`: Hairer's heuristic (`HINIT`).
+    /// Initial step; `None` (default): Hairer's heuristic (`HINIT`).
     pub h0: Option<f64>,
-    /// Largest step (default: the whole interval).
+    /// Largest step (default [`defaults::H_MAX`]: the whole interval).
     pub h_max: f64,
     /// Smallest allowed step; below it (or below round-off of `t`) [`IntegrateError::StepSizeUnderflow`].
+    /// Default [`defaults::H_MIN`].
     pub h_min: f64,
-    /// Attempted steps (accepted + rejected) before [`IntegrateError::TooManySteps`].
+    /// Attempted steps (accepted + rejected) before [`IntegrateError::TooManySteps`]. Default
+    /// [`defaults::MAX_STEPS`].
     pub max_steps: usize,
-    /// Safety factor on the step size prediction.
+    /// Safety factor on the step size prediction. Default [`defaults::SAFETY`].
     pub safety: f64,
-    /// Step size ratio limits `h_new / h ∈ [fac_min, fac_max]`.
+    /// Step size ratio limits `h_new / h ∈ [fac_min, fac_max]`. Defaults [`defaults::FAC_MIN`],
+    /// [`defaults::FAC_MAX`].
     pub fac_min: f64,
     pub fac_max: f64,
-    /// PI control exponent (Hairer's `BETA`, 0.04); 0 gives the classical I controller.
+    /// PI control exponent (Hairer's `BETA`, default [`defaults::BETA`]); 0 gives the classical I
+    /// controller.
     pub beta: f64,
     /// `false`: take steps of exactly `h0` (the last one shortened) without error control; for
-    /// order tests and reference runs. RK4 is always fixed-step.
+    /// order tests and reference runs. RK4 is always fixed-step. Default `true`.
     pub adaptive: bool,
 }
 
 impl Default for IntegratorOptions {
     fn default() -> Self {
         Self {
-            rtol: 1e-6,
-            atol: 1e-9,
+            rtol: defaults::RTOL,
+            atol: defaults::ATOL,
             h0: None,
-            h_max: f64::INFINITY,
-            h_min: 0.0,
-            max_steps: 1_000_000,
-            safety: 0.9,
-            fac_min: 0.2,
-            fac_max: 10.0,
-            beta: 0.04,
+            h_max: defaults::H_MAX,
+            h_min: defaults::H_MIN,
+            max_steps: defaults::MAX_STEPS,
+            safety: defaults::SAFETY,
+            fac_min: defaults::FAC_MIN,
+            fac_max: defaults::FAC_MAX,
+            beta: defaults::BETA,
             adaptive: true,
         }
     }
@@ -180,64 +198,6 @@ where
     Ok(())
 }
 
-/// The tolerances of an explicit method: they scale its error norm, and [`hinit`]'s, which also
-/// chooses the first of fixed steps when no `h0` is given.
-pub(crate) fn check_explicit_tolerances(opt: &IntegratorOptions) -> Result<(), &'static str> {
-    if (opt.adaptive || opt.h0.is_none())
-        && !(opt.rtol >= 0.0 && opt.atol >= 0.0 && opt.rtol + opt.atol > 0.0)
-    {
-        return Err("tolerances must be non-negative, not both zero");
-    }
-    Ok(())
-}
-
-/// Hairer's `HINIT` for an explicit method of order `order`: an initial step from the sizes of
-/// `x` and `f0 = f(t, x)` and a finite-difference estimate of the second derivative, such that
-/// `h^order · max(‖f‖, ‖f'‖) = 0.01` in the tolerances' norm, at most `100·h` of the first guess and
-/// `h_max`. Evaluates `f` once (an explicit Euler step into `stage`, its derivative into `f1`).
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn hinit<X: Dim, E, F>(
-    order: u32,
-    options: &IntegratorOptions,
-    t: f64,
-    x: &OVector<f64, X>,
-    f0: &OVector<f64, X>,
-    stage: &mut OVector<f64, X>,
-    f1: &mut OVector<f64, X>,
-    h_max: f64,
-    rhs: &mut F,
-) -> Result<f64, E>
-where
-    DefaultAllocator: Allocator<X>,
-    F: FnMut(f64, &OVector<f64, X>, &mut OVector<f64, X>) -> Result<(), E>,
-{
-    let n = x.nrows();
-    let (atol, rtol) = (options.atol, options.rtol);
-    let (mut dnf, mut dny) = (0.0, 0.0);
-    for i in 0..n {
-        let sk = atol + rtol * x[i].abs();
-        dnf += (f0[i] / sk).powi(2);
-        dny += (x[i] / sk).powi(2);
-    }
-    let mut h = if dnf <= 1e-10 || dny <= 1e-10 { 1e-6 } else { (dny / dnf).sqrt() * 0.01 };
-    h = h.min(h_max);
-    // An explicit Euler step, for the second derivative.
-    for i in 0..n {
-        stage[i] = x[i] + h * f0[i];
-    }
-    rhs(t + h, stage, f1)?;
-    let mut der2: f64 = 0.0;
-    for i in 0..n {
-        let sk = atol + rtol * x[i].abs();
-        der2 += ((f1[i] - f0[i]) / sk).powi(2);
-    }
-    der2 = der2.sqrt() / h;
-    let der12 = der2.abs().max(dnf.sqrt());
-    let h1 =
-        if der12 <= 1e-15 { (h * 1e-3).max(1e-6) } else { (0.01 / der12).powf(1.0 / order as f64) };
-    Ok((100.0 * h).min(h1).min(h_max))
-}
-
 /// Dense output of one accepted step on `[t_old, t_new]`.
 pub trait DenseOutput<X: Dim>
 where
@@ -325,6 +285,45 @@ where
     }
 }
 
+/// The observer's first call after an accepted step at `t`: [`StepObserver::project`]; if it moved
+/// `x`, `f(t, x)` is evaluated there again into `f` (counted). Returns whether it moved.
+pub(crate) fn project_state<X: Dim, E, F, O>(
+    observer: &mut O,
+    rhs: &mut F,
+    t: f64,
+    x: &mut OVector<f64, X>,
+    f: &mut OVector<f64, X>,
+    stats: &mut IntegrationStats,
+) -> Result<bool, IntegrateError<E>>
+where
+    DefaultAllocator: Allocator<X>,
+    F: FnMut(f64, &OVector<f64, X>, &mut OVector<f64, X>) -> Result<(), E>,
+    O: StepObserver<X, E>,
+{
+    let moved = observer.project(t, x).map_err(IntegrateError::Rhs)?;
+    if moved {
+        rhs(t, x, f).map_err(IntegrateError::Rhs)?;
+        stats.rhs_evals += 1;
+    }
+    Ok(moved)
+}
+
+/// The observer's second call after an accepted step: [`StepObserver::accepted`]. The outcome if
+/// the integration ends with this step (the observer stopped, or it was the `last`).
+pub(crate) fn report<X: Dim, E, O>(
+    observer: &mut O,
+    step: &Step<'_, X>,
+    last: bool,
+    stats: IntegrationStats,
+) -> Option<Outcome>
+where
+    DefaultAllocator: Allocator<X>,
+    O: StepObserver<X, E>,
+{
+    let stopped = observer.accepted(step) == Control::Stop;
+    (stopped || last).then_some(Outcome { t: step.t_new, stopped, stats })
+}
+
 /// A time integrator of `x' = f(t, x)`, forward in time.
 pub trait Integrator<X: Dim>
 where
@@ -333,7 +332,7 @@ where
     /// Whether the last call of `rhs` before [`StepObserver::project`] and, without a
     /// projection, before [`StepObserver::accepted`] is `f(t_new, x_new)` (FSAL methods): an
     /// observer that needs the right-hand side at the accepted state (the reaction there) need
-    /// not evaluate it again. Checked by `runtime/tests/integrators.rs`.
+    /// not evaluate it again. Checked by `runtime/tests/it/integrators.rs`.
     const RHS_AT_ACCEPTED_STATE: bool;
 
     /// A workspace for states of dimension `dim`; [`integrate`](Self::integrate) does not

@@ -1,4 +1,4 @@
-//! Physical reactions from the generalized reaction (SPEC §5, the paper's (3.3)).
+//! Physical reactions from the generalized reaction (the paper's (3.3); docs/design/reactions.md#physical-reactions).
 //!
 //! A mode's declared reactions give `H` (`n × k`, [`Model::reaction_basis`]): column `j` is the
 //! generalized force of unknown component `x_j`. The physical reactions solve `H x = A'λ`, where
@@ -458,7 +458,7 @@ impl ForceSolver {
         }
         let h = self.h.columns(0, k);
         let hth = h.transpose() * h;
-        // nalgebra's eigensolver may not return on non-finite input (SPEC §4): never call it so.
+        // nalgebra's eigensolver may not return on non-finite input (docs/design/reactions.md#why-not-a-pseudo-inverse): never call it so.
         if !hth.iter().all(|x| x.is_finite()) {
             return Vec::new();
         }

@@ -1,4 +1,4 @@
-//! Consistent initial values (SPEC §6).
+//! Consistent initial values (docs/design/integrators.md#initial-values).
 //!
 //! 1. Position: from [`Model::initial_coordinates`], Gauss–Newton on the mode's position
 //!    constraints `φ(t,q) = 0`, moving only the coordinates that are not fixed

@@ -110,7 +110,7 @@ pub enum ReactionKind {
 }
 
 /// A physical reaction force (or couple) acting where the velocity `v_P(t,q,u)` is declared; its
-/// generalized force is `(∂v_P/∂u)' R` (SPEC §5).
+/// generalized force is `(∂v_P/∂u)' R` (docs/design/reactions.md#physical-reactions).
 #[derive(Clone, Copy, Debug)]
 pub struct ReactionInfo {
     pub name: &'static str,

@@ -1,4 +1,4 @@
-//! The reaction of ideal constraints (seed paper §2, SPEC §4).
+//! The reaction of ideal constraints (seed paper §2; docs/design/reactions.md).
 //!
 //! Given `M u̇ = F + A'λ` and `A u̇ = b` (the first `m` rows of `C`-sized storage):
 //! free accelerations `a = M⁻¹F`, residual `c = b − A a`, `G = A M⁻¹ A'`, then

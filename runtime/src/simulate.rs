@@ -1,7 +1,7 @@
 //! The motion: consistent initial values, then `ẋ = (q̇, u̇)` with `u̇` from the reaction formula,
 //! integrated by Dormand–Prince 5(4), with constraint drift tracked after every accepted step; the
 //! unilateral conditions, gaps and user events are monitored on the dense output and a failing
-//! condition switches to the mode without its contact (SPEC §5), see [`simulate`].
+//! condition switches to the mode without its contact (docs/design/variable-structure.md#releases), see [`simulate`].
 //!
 //! A run is a sequence of *segments*, one per mode visited, each with a fresh integrator. This
 //! module holds the settings and results and the loop over segments (`Run`): the start of a
@@ -319,7 +319,7 @@ pub struct Event {
 }
 
 /// Simulates from consistent initial values in `options.mode` at `t0` to `t_end`, switching modes
-/// when unilateral conditions fail (SPEC §5).
+/// when unilateral conditions fail (docs/design/variable-structure.md).
 ///
 /// `observer(t, mode, q, u)` is called at the start of every segment (at `t0`, and at every
 /// switch, in the new mode), then after every accepted step, or with [`SimOptions::sample`] at

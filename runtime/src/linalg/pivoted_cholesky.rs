@@ -3,7 +3,7 @@
 //! the basic solution of `G λ = c`.
 //!
 //! Why not a pseudo-inverse: for the reaction of ideal constraints only `A'λ` matters, and when
-//! `G λ = c` is consistent every solution `λ` gives the same `A'λ` (seed paper, (2.5); SPEC §4).
+//! `G λ = c` is consistent every solution `λ` gives the same `A'λ` (seed paper, (2.5); docs/design/reactions.md#formula).
 //! A pivoted Cholesky reveals the rank `r` (the leading `r` pivots are the "independent" rows)
 //! and gives the basic solution `λ = P [L11^{-T} D11^{-1} L11^{-1} (P'c)_{1..r}; 0]` in `O(m² r)`
 //! operations, with no SVD and no iteration that could fail to terminate.

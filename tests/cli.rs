@@ -82,15 +82,30 @@ fn list_shows_every_model_and_the_sphere_modes() {
     }
 }
 
+/// The commands listed by the general help (the first word of each line of its `Commands:`).
+fn commands_of(help: &str) -> Vec<String> {
+    help.lines()
+        .skip_while(|l| *l != "Commands:")
+        .skip(1)
+        .take_while(|l| !l.is_empty())
+        .filter_map(|l| l.split_whitespace().next().map(str::to_string))
+        .collect()
+}
+
+/// Every command, in the order of the general help.
+const COMMANDS: [&str; 9] =
+    ["list", "run", "work-precision", "paper", "check", "bench", "stress", "completions", "help"];
+
 #[test]
 fn help_texts() {
     for args in [&["--help"][..], &["help"], &["-h"]] {
         let o = mechgen(args);
         assert_eq!(o.status.code(), Some(0));
         let out = stdout(&o);
-        assert!(out.contains("mechgen run MODEL") && out.contains("mechgen list"), "{out}");
+        assert!(out.contains("Usage: mechgen [COMMAND]"), "{out}");
+        assert_eq!(commands_of(&out), COMMANDS, "{out}");
         assert!(
-            out.contains("mechgen work-precision MODEL") && out.contains("mechgen stress"),
+            out.contains("Exit codes: 0 success") && out.contains("sphere_skew_lines"),
             "{out}"
         );
     }
@@ -134,6 +149,7 @@ fn run_help_says_what_no_switch_does() {
         .flat_map(str::split_whitespace)
         .collect::<Vec<_>>()
         .join(" ");
+    let entry = entry.to_lowercase();
     assert!(!entry.contains("changes nothing"), "{entry}");
     assert!(
         entry.contains("stop the run at the first unilateral release")
@@ -165,20 +181,14 @@ fn every_help_topic_of_the_readme_has_a_page() {
     let topics: Vec<&str> =
         line.split_once("TOPIC:").expect("TOPIC: list").1.split(',').map(str::trim).collect();
     assert!(topics.contains(&"check") && topics.len() >= 7, "{topics:?}");
-    let general = stdout(&mechgen(&["help"]));
-    let general_topics: String = general
-        .lines()
-        .skip_while(|l| !l.contains("mechgen help [TOPIC]"))
-        .take(2)
-        .collect::<Vec<_>>()
-        .join(" ");
+    let general = commands_of(&stdout(&mechgen(&["help"])));
     for t in &topics {
-        assert!(general_topics.contains(t), "{t} missing from the general help: {general_topics}");
+        assert!(general.iter().any(|c| c == t), "{t} missing from the general help: {general:?}");
         for args in [&["help", t][..], &[t, "--help"]] {
             let o = mechgen(args);
             assert_eq!(o.status.code(), Some(0), "{args:?}: {}", stderr(&o));
             assert!(
-                stdout(&o).starts_with(&format!("Usage: mechgen {t}")),
+                stdout(&o).contains(&format!("\nUsage: mechgen {t}")),
                 "{args:?}: {}",
                 stdout(&o)
             );
@@ -194,7 +204,10 @@ fn every_help_topic_of_the_readme_has_a_page() {
         }
     }
     let check = stdout(&mechgen(&["help", "check"]));
-    assert!(check.contains("Usage: mechgen check FILE") && check.contains("Exit codes"), "{check}");
+    assert!(
+        check.contains("Usage: mechgen check <FILE>") && check.contains("Exit codes"),
+        "{check}"
+    );
 }
 
 #[test]
@@ -410,7 +423,7 @@ fn bad_input_exits_2() {
     let err = assert_bad_input(&["run", "pendulum", "--frobnicate"]);
     assert!(err.contains("--frobnicate"), "{err}");
     let err = assert_bad_input(&["run", "pendulum", "--t_end", "1"]);
-    assert!(err.contains("did you mean '--t-end'"), "{err}");
+    assert!(err.contains("a similar argument exists: '--t-end'"), "{err}");
     assert_bad_input(&["run", "pendulum", "--rtol", "abc"]);
     assert_bad_input(&["run", "pendulum", "--rtol", "-1e-6"]);
     assert_bad_input(&["run", "pendulum", "--atol", "-1"]);
@@ -428,9 +441,12 @@ fn bad_input_exits_2() {
     let err = assert_bad_input(&["run", "pendulum", "--method", "rk4"]);
     assert!(err.contains("--dt") && err.contains("dopri5"), "{err}");
     let err = assert_bad_input(&["run", "pendulum", "--method", "dop835"]);
-    assert!(err.contains("did you mean 'dop853'") && err.contains("radau5"), "{err}");
+    assert!(err.contains("a similar value exists: 'dop853'") && err.contains("radau5"), "{err}");
     let err = assert_bad_input(&["run", "pendulum", "--stabilization", "baumgart"]);
-    assert!(err.contains("did you mean 'baumgarte'") && err.contains("projection"), "{err}");
+    assert!(
+        err.contains("a similar value exists: 'baumgarte'") && err.contains("projection"),
+        "{err}"
+    );
     assert_bad_input(&["run", "pendulum", "--baumgarte", "0"]);
     assert_bad_input(&["run", "pendulum", "--baumgarte", "1,x"]);
     assert_bad_input(&["run", "pendulum", "--baumgarte", "inf"]);
@@ -873,7 +889,10 @@ fn option_values_that_cannot_work_are_refused_up_front() {
     let model_file = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/drop_onto_floor.toml");
     let cases: &[(&[&str], &str)] = &[
         // Was a panic: 'cannot convert float seconds to Duration'.
-        (&["bench", "pendulum", "--seconds", "1e20"], "--seconds must be > 0 and at most 3600"),
+        (
+            &["bench", "pendulum", "--seconds", "1e20"],
+            "'--seconds <S>': must be > 0 and at most 3600",
+        ),
         // Was 4 GB of CSV in a minute, and 52 s of rk4 steps to the step cap.
         (
             &["run", "pendulum", "--sample", "1e-300", "--csv", csv.to_str().unwrap()],

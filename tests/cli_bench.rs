@@ -55,8 +55,8 @@ fn bad_input_exits_2() {
         (&["bench", "pendulm"][..], "unknown model 'pendulm'"),
         (&["bench", "pendulum", "--mode", "S9"], "no mode 'S9'"),
         (&["bench", "pendulum", "--seconds", "-1"], "--seconds"),
-        (&["bench", "pendulum", "--frobnicate"], "unknown option"),
-        (&["bench"], "needs a MODEL"),
+        (&["bench", "pendulum", "--frobnicate"], "unexpected argument '--frobnicate'"),
+        (&["bench"], "required arguments were not provided: <MODEL>"),
     ] {
         let o = mechgen(args);
         let err = String::from_utf8_lossy(&o.stderr);
@@ -72,5 +72,5 @@ fn bad_input_exits_2() {
 fn help() {
     let o = mechgen(&["bench", "--help"]);
     assert!(o.status.success());
-    assert!(String::from_utf8_lossy(&o.stdout).contains("Usage: mechgen bench MODEL"));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("Usage: mechgen bench [OPTIONS] <MODEL>"));
 }

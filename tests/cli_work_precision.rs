@@ -254,21 +254,24 @@ fn bad_input_exits_2() {
     let dir = tmpdir("bad");
     let out = dir.to_str().unwrap();
     for (args, expect) in [
-        (&["work-precision", "pendulum", "--methods", "dopri5,rk5"][..], "did you mean 'rk4'"),
+        (
+            &["work-precision", "pendulum", "--methods", "dopri5,rk5"][..],
+            "a similar value exists: 'rk4'",
+        ),
         (&["work-precision", "pendulm"], "did you mean 'pendulum'"),
         (&["work-precision", "pendulum", "--mode", "swingin"], "did you mean 'swinging'"),
-        (&["work-precision", "pendulum", "--tols", "1e-4,0"], "--tols must be > 0"),
-        (&["work-precision", "pendulum", "--tols", "1e-4,-1e-6"], "--tols must be > 0"),
+        (&["work-precision", "pendulum", "--tols", "1e-4,0"], "'--tols <T1,T2,..>': must be > 0"),
+        (&["work-precision", "pendulum", "--tols", "1e-4,-1e-6"], "'-1e-6' for '--tols"),
         (&["work-precision", "pendulum", "--steps", "0.01", "--methods", "dopri5"], "rk4"),
         (&["work-precision", "pendulum", "--repeats", "0"], "--repeats"),
         (&["work-precision", "pendulum", "--reference", "analytic"], "closed-form"),
         (
             &["work-precision", "pendulum", "--stabilization", "projektion"],
-            "did you mean 'projection'",
+            "a similar value exists: 'projection'",
         ),
         (&["work-precision", "pendulum", "--set", "gg=1"], "did you mean 'g'"),
-        (&["work-precision", "pendulum", "--tol", "1e-3"], "did you mean '--tols'"),
-        (&["work-precision"], "needs a MODEL"),
+        (&["work-precision", "pendulum", "--tol", "1e-3"], "a similar argument exists: '--tols'"),
+        (&["work-precision"], "required arguments were not provided: <MODEL>"),
     ] {
         let args: Vec<&str> = args.iter().copied().chain(["--out", out]).collect();
         let o = mechgen(&args);

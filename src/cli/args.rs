@@ -1,92 +1,83 @@
-//! Hand-written argument parsing (no dependencies): `mechgen [list | run MODEL [options] |
-//! work-precision MODEL [options] | bench | paper | stress | check | help]`.
+//! The command line, parsed with clap (derive): `mechgen [list | run MODEL [options] |
+//! work-precision MODEL [options] | bench MODEL [options] | paper | stress | check FILE |
+//! completions SHELL | help [COMMAND]]`.
+//!
+//! What one value must be (a positive number, a tolerance `f64` can reach, an output directory
+//! that is not a file) is checked by its value parser; what options mean together (rk4 needs
+//! `--dt`, `--sample` needs `--csv`, the number of steps or rows) is checked after parsing. Both
+//! happen before anything runs, and every refusal is one `error:` line with exit code 2. As
+//! before clap, an option's value may begin with `-` but not with `--` (`allow_hyphen_values` and
+//! [`value`]): `--atol -1e-9` meets the range check (clap's own negative numbers leave out
+//! `-1e-9`), `--csv -x.csv` is a file, `--csv --json` a missing value.
 
+use super::bench::{BenchArgs, DEFAULT_SECONDS};
 use super::stress::StressArgs;
-use super::work_precision::{Reference, WorkPrecisionArgs};
-use super::{suggest, CliError};
+use super::work_precision::{self, Reference, WorkPrecisionArgs, DEFAULT_REPEATS};
+use super::CliError;
+use clap::builder::{EnumValueParser, PossibleValue, TypedValueParser};
+use clap::{ArgAction, Args, CommandFactory, Parser, Subcommand, ValueEnum};
+use clap_complete::Shell;
 use mechgen::runtime::{Method, ProjectionOptions, Stabilization};
-use std::path::PathBuf;
+use std::ffi::OsStr;
+use std::path::{Path, PathBuf};
 
 /// The model run by `mechgen` without arguments.
 pub const DEFAULT_MODEL: &str = "sphere_skew_lines";
-/// Integrators the `--method` option accepts (the names of `Method::ALL`).
-pub const METHODS: &[&str] = &["rk4", "dopri5", "dop853", "radau5"];
-/// Backends the `--backend` option accepts.
-pub const BACKENDS: &[&str] = &["generated", "interpreted"];
+/// `run --t-end` without the option.
+pub const DEFAULT_T_END: f64 = 10.0;
+// TODO(defaults): DEFAULT_RTOL and DEFAULT_ATOL are to come from the runtime once it exports its
+// defaults; until then they are written here, once, for `run` (its help text included).
+/// `run --rtol` without the option.
+pub const DEFAULT_RTOL: f64 = 1e-8;
+/// `run --atol` without the option.
+pub const DEFAULT_ATOL: f64 = 1e-10;
 /// Gain `α = β` of `--stabilization baumgarte` without `--baumgarte`, 1/time: the residuals then
 /// decay like `e^(−10 t)`, faster than the motion of the unit-sized models (pendulum period ≈ 2)
 /// while the eigenvalue −10 stays far inside the stability region of the explicit methods at
 /// their usual step sizes.
 pub const DEFAULT_BAUMGARTE_GAIN: f64 = 10.0;
 
-/// Every option of `mechgen run`, for error messages and did-you-mean.
-const RUN_OPTIONS: &[&str] = &[
-    "--mode",
-    "--t-end",
-    "--method",
-    "--rtol",
-    "--atol",
-    "--dt",
-    "--stabilization",
-    "--baumgarte",
-    "--set",
-    "--backend",
-    "--no-switch",
-    "--csv",
-    "--sample",
-    "--json",
-    "--help",
-];
+/// The smallest `--rtol` (`--tols`) accepted: ten machine epsilons. Below it no integrator can
+/// meet the tolerance in `f64` arithmetic, and a run would only fail at its first step.
+pub const MIN_RTOL: f64 = 10.0 * f64::EPSILON;
+
+/// The most CSV rows (`--sample`) and fixed steps (rk4's `--dt`, work-precision's `--steps`) a
+/// command takes, refused up front rather than run into: 10 million (a CSV of about 2 GB for the
+/// sphere; the runtime's own step cap, `SimOptions::max_steps`, is the same).
+pub const MAX_COUNT: f64 = 1e7;
+
+/// The longest `bench --seconds`: an hour per measurement.
+pub const MAX_BENCH_SECONDS: f64 = 3600.0;
 
 /// What to do.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Command {
-    Help(HelpTopic),
-    Version,
+    /// Text to print on standard output with exit code 0: a help page (`--help`, `-h`,
+    /// `help [COMMAND]`) or the version (`--version`, `-V`).
+    Print(String),
     List,
     Run(RunArgs),
+    /// `mechgen check FILE` (`-`: standard input).
     Check(String),
     /// `mechgen paper [--out DIR]`.
-    Paper(std::path::PathBuf),
+    Paper(PathBuf),
     /// `mechgen bench MODEL [--mode NAME] [--json] [--seconds S]`.
-    Bench(super::bench::BenchArgs),
+    Bench(BenchArgs),
     /// `mechgen work-precision MODEL [options]`.
     WorkPrecision(WorkPrecisionArgs),
     /// `mechgen stress [--out DIR] [--quick]`.
     Stress(StressArgs),
+    /// `mechgen completions SHELL`.
+    Completions(Shell),
 }
 
-/// Which usage text to print.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum HelpTopic {
-    General,
-    Run,
-    List,
-    Bench,
-    WorkPrecision,
-    Stress,
-    Check,
-    Paper,
-}
-
-/// The topics of `mechgen help TOPIC`, with the command names they document.
-const HELP_TOPICS: &[(&str, HelpTopic)] = &[
-    ("run", HelpTopic::Run),
-    ("list", HelpTopic::List),
-    ("bench", HelpTopic::Bench),
-    ("work-precision", HelpTopic::WorkPrecision),
-    ("stress", HelpTopic::Stress),
-    ("check", HelpTopic::Check),
-    ("paper", HelpTopic::Paper),
-];
-
-/// The commands, for did-you-mean.
-const COMMANDS: &[&str] =
-    &["list", "run", "work-precision", "paper", "check", "bench", "stress", "help"];
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// Where `mechgen run` evaluates the model.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum Backend {
+    /// The compiled model (the default for a compiled model's name)
     Generated,
+    /// The model's file, evaluated at run time (refused if it changed since the build); the
+    /// only backend of a model file
     Interpreted,
 }
 
@@ -118,10 +109,10 @@ impl RunArgs {
         Self {
             model: model.to_string(),
             mode: None,
-            t_end: 10.0,
+            t_end: DEFAULT_T_END,
             method: Method::Dopri5,
-            rtol: 1e-8,
-            atol: 1e-10,
+            rtol: DEFAULT_RTOL,
+            atol: DEFAULT_ATOL,
             dt: None,
             stabilization: Stabilization::Auto,
             sets: Vec::new(),
@@ -134,603 +125,779 @@ impl RunArgs {
     }
 }
 
-fn is_help(a: &str) -> bool {
-    matches!(a, "-h" | "--help" | "help")
-}
-
-/// `--name=value` as `("--name", Some("value"))`, `--name` as `("--name", None)`.
-fn split_option(arg: &str) -> (&str, Option<String>) {
-    match arg.split_once('=') {
-        Some((n, v)) => (n, Some(v.to_string())),
-        None => (arg, None),
-    }
-}
-
-/// The value of option `name`: given inline (`--name=value`), or the next argument, which must
-/// not be another option (so `--t-end --json` is a missing value, not `--json` as a number).
-fn option_value(
-    args: &[String],
-    i: &mut usize,
-    name: &str,
-    inline: &Option<String>,
-) -> Result<String, CliError> {
-    if let Some(v) = inline {
-        return Ok(v.clone());
-    }
-    match args.get(*i) {
-        Some(v) if !v.starts_with("--") => {
-            *i += 1;
-            Ok(v.clone())
-        }
-        _ => Err(CliError::usage(format!("option {name} needs a value"))),
-    }
-}
-
 /// Parses the arguments after the program name.
 pub fn parse(args: &[String]) -> Result<Command, CliError> {
-    let Some(first) = args.first() else {
-        return Ok(Command::Run(RunArgs::new(DEFAULT_MODEL)));
+    let argv = std::iter::once("mechgen").chain(args.iter().map(String::as_str));
+    let cli = match Cli::try_parse_from(argv) {
+        Ok(cli) => cli,
+        // Help and version: clap's text, on standard output, exit 0.
+        Err(e) if e.exit_code() == 0 => return Ok(Command::Print(e.render().to_string())),
+        Err(e) => return Err(CliError::usage(one_line(&e))),
     };
-    // `mechgen CMD --help` (or `-h` anywhere after CMD) prints the command's help.
-    let asks_help = || args[1..].iter().any(|a| a == "-h" || a == "--help");
-    match first.as_str() {
-        "-h" | "--help" => Ok(Command::Help(HelpTopic::General)),
-        "help" => match args.get(1).map(String::as_str) {
-            None => Ok(Command::Help(HelpTopic::General)),
-            Some(topic) => HELP_TOPICS.iter().find(|(name, _)| *name == topic).map(|&(_, t)| Command::Help(t)).ok_or_else(|| {
-                CliError::usage(format!(
-                    "no help on '{topic}'{}; topics: {}",
-                    suggest(topic, HELP_TOPICS.iter().map(|(name, _)| *name)),
-                    HELP_TOPICS.iter().map(|(name, _)| *name).collect::<Vec<_>>().join(", ")
-                ))
-            }),
-        },
-        "-V" | "--version" => Ok(Command::Version),
-        "list" => {
-            if args[1..].iter().any(|a| is_help(a)) {
-                return Ok(Command::Help(HelpTopic::List));
-            }
-            match args.get(1) {
-                None => Ok(Command::List),
-                Some(a) => Err(CliError::usage(format!("'mechgen list' takes no arguments, got '{a}'"))),
-            }
-        }
-        "run" => {
-            if asks_help() {
-                return Ok(Command::Help(HelpTopic::Run));
-            }
-            parse_run(&args[1..]).map(Command::Run)
-        }
-        "work-precision" => {
-            if asks_help() {
-                return Ok(Command::Help(HelpTopic::WorkPrecision));
-            }
-            parse_work_precision(&args[1..]).map(Command::WorkPrecision)
-        }
-        "paper" if asks_help() => Ok(Command::Help(HelpTopic::Paper)),
-        "paper" => {
-            let dir: PathBuf = match &args[1..] {
-                [] => "out/paper".into(),
-                [o, dir] if o == "--out" => dir.into(),
-                [o] if o.starts_with("--out=") => o["--out=".len()..].into(),
-                _ => return Err(CliError::usage("usage: mechgen paper [--out DIR]")),
-            };
-            not_a_file("--out", &dir)?;
-            Ok(Command::Paper(dir))
-        }
-        "stress" => {
-            if asks_help() {
-                return Ok(Command::Help(HelpTopic::Stress));
-            }
-            parse_stress(&args[1..]).map(Command::Stress)
-        }
-        "bench" => {
-            if asks_help() {
-                return Ok(Command::Help(HelpTopic::Bench));
-            }
-            parse_bench(&args[1..]).map(Command::Bench)
-        }
-        "check" if asks_help() => Ok(Command::Help(HelpTopic::Check)),
-        "check" => match args.get(1) {
-            Some(f) => Ok(Command::Check(f.clone())),
-            None => Err(CliError::usage("'mechgen check' needs a model file")),
-        },
-        other if other.starts_with('-') => Err(CliError::usage(format!(
-            "unknown option '{other}' before a command; usage: mechgen [list | run MODEL [options] | help]"
-        ))),
-        other => Err(CliError::usage(format!(
-            "unknown command '{other}'{}; commands: {}",
-            suggest(other, COMMANDS.iter().copied()),
-            COMMANDS.join(", ")
-        ))),
-    }
-}
-
-/// `--method NAME`.
-fn parse_method(name: &str) -> Result<Method, CliError> {
-    Method::from_name(name).ok_or_else(|| {
-        CliError::usage(format!(
-            "unknown method '{name}'{}; available: {}",
-            suggest(name, METHODS.iter().copied()),
-            METHODS.join(", ")
-        ))
+    Ok(match cli.command {
+        None => Command::Run(RunArgs::new(DEFAULT_MODEL)),
+        Some(Cmd::List) => Command::List,
+        Some(Cmd::Run(r)) => Command::Run(r.resolve()?),
+        Some(Cmd::WorkPrecision(w)) => Command::WorkPrecision(w.resolve()?),
+        Some(Cmd::Paper(p)) => Command::Paper(p.out),
+        Some(Cmd::Check(c)) => Command::Check(c.file),
+        Some(Cmd::Bench(b)) => Command::Bench(BenchArgs {
+            mode: b.mode,
+            json: b.json,
+            seconds: b.seconds,
+            ..BenchArgs::new(&b.model)
+        }),
+        Some(Cmd::Stress(s)) => Command::Stress(StressArgs { out: s.out, quick: s.quick }),
+        Some(Cmd::Completions(c)) => Command::Completions(c.shell),
     })
 }
 
-/// The hint for a fixed-step method without a step size.
-const RK4_NEEDS_DT: &str =
-    "--method rk4 takes fixed steps and needs the step size: add --dt H (e.g. --dt 1e-3), \
-                            or use an adaptive method (dopri5, dop853, radau5)";
-
-/// `--stabilization NAME` and `--baumgarte ALPHA[,BETA]` as given (in any order); resolved into
-/// one [`Stabilization`] once all options are read.
-#[derive(Default)]
-struct StabilizationChoice {
-    /// `--stabilization`, with the default settings of the named method.
-    named: Option<Stabilization>,
-    /// `--baumgarte`: `(α, β)`.
-    gains: Option<(f64, f64)>,
+/// The completion script of `shell` for `mechgen`.
+pub fn completions(shell: Shell) -> String {
+    let mut script = Vec::new();
+    clap_complete::generate(shell, &mut Cli::command(), "mechgen", &mut script);
+    String::from_utf8_lossy(&script).into_owned()
 }
 
-impl StabilizationChoice {
-    fn set_name(&mut self, v: &str) -> Result<(), CliError> {
-        self.named = Some(match v {
-            "auto" => Stabilization::Auto,
-            "none" => Stabilization::None,
-            "baumgarte" => Stabilization::baumgarte(DEFAULT_BAUMGARTE_GAIN),
-            "projection" => Stabilization::Projection(ProjectionOptions::default()),
-            _ => {
-                return Err(CliError::usage(format!(
-                    "unknown stabilization '{v}'{}; available: {}",
-                    suggest(v, Stabilization::NAMES.iter().copied()),
-                    Stabilization::NAMES.join(", ")
-                )))
+/// A clap error as one line, without the `error: ` that [`super::main`] puts in front: its
+/// message, the list of accepted values and the tip (`a similar argument exists: '--t-end'`);
+/// not the usage and the pointer to `--help` that follow them.
+fn one_line(e: &clap::Error) -> String {
+    let text = e.render().to_string();
+    let text = text.strip_prefix("error: ").unwrap_or(&text);
+    let mut line = String::new();
+    for part in text.lines().map(str::trim).filter(|l| !l.is_empty()) {
+        if part.starts_with("Usage:") || part.starts_with("For more information") {
+            break;
+        }
+        if part.starts_with("tip:") {
+            line.push_str(&format!(" ({part})"));
+        } else {
+            if !line.is_empty() {
+                line.push(' ');
             }
-        });
-        Ok(())
+            line.push_str(part);
+        }
     }
+    line
+}
 
-    /// `ALPHA` or `ALPHA,BETA`: positive finite gains, `BETA = ALPHA` if left out.
-    fn set_gains(&mut self, v: &str) -> Result<(), CliError> {
-        let gain = |s: &str| -> Result<f64, CliError> {
-            let g = number("--baumgarte", s.trim())?;
-            if g <= 0.0 {
-                return Err(CliError::usage(format!("--baumgarte: gains must be > 0, got {g}")));
-            }
-            Ok(g)
-        };
-        self.gains = Some(match v.split_once(',') {
-            Some((a, b)) => (gain(a)?, gain(b)?),
-            None => {
-                let a = gain(v)?;
-                (a, a)
-            }
-        });
-        Ok(())
-    }
+const MAIN_AFTER_HELP: &str = "\
+Without a command, mechgen runs the embedded example: sphere_skew_lines in its default mode (S2)
+up to t = 10, and prints a summary. Options take their value as --name VALUE or --name=VALUE.
+'mechgen help COMMAND' or 'mechgen COMMAND --help' prints the help of a command.
 
-    fn resolve(&self) -> Result<Stabilization, CliError> {
-        match (self.named, self.gains) {
-            (named, None) => Ok(named.unwrap_or_default()),
-            // `--baumgarte` alone implies the method.
-            (None | Some(Stabilization::Baumgarte { .. }), Some((alpha, beta))) => Ok(Stabilization::Baumgarte { alpha, beta }),
-            (Some(other), Some(_)) => Err(CliError::usage(format!(
-                "--baumgarte gives the gains of --stabilization baumgarte, not of '{}'; drop one of the two",
-                other.name()
-            ))),
+Exit codes: 0 success, 1 simulation failure (reported with time, mode and state), 2 bad input.
+Interrupted by SIGINT, SIGTERM or SIGHUP, mechgen removes the temporary files it was writing and
+ends by the signal (status 130, 143, 129 in a shell).";
+
+/// `mechgen`: the commands.
+#[derive(Parser, Debug)]
+#[command(
+    name = "mechgen",
+    version,
+    about = "mechgen: mechanical models compiled into Rust, integrated with the constraint-reaction \
+             formula",
+    after_help = MAIN_AFTER_HELP,
+    // `--t-end 1 --t-end 2`: the later one wins, as for `--set`.
+    args_override_self = true
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Cmd>,
+}
+
+#[derive(Subcommand, Debug)]
+enum Cmd {
+    /// One line per compiled model: name, nq, n, modes (rows), default mode
+    #[command(
+        long_about = "One line per compiled model: name, nq (coordinates), n (velocities), its \
+                      modes with the number of constraint rows of each, and the default mode."
+    )]
+    List,
+    /// Simulate a compiled model or a model file
+    #[command(long_about = RUN_LONG_ABOUT)]
+    Run(RunCli),
+    /// Error at t_end against run time and rhs evaluations, per method and tolerance
+    #[command(long_about = WORK_PRECISION_LONG_ABOUT)]
+    WorkPrecision(WorkPrecisionCli),
+    /// The seed paper's example: Figures 1-4 (SVG, PNG) and a table of its key numbers
+    #[command(
+        long_about = "Reproduces the seed paper's example, the sphere on two skew lines: Figures \
+                      1-4 (SVG and PNG) and a table of its key numbers (paper.md), written into \
+                      DIR."
+    )]
+    Paper(PaperCli),
+    /// Parse, derive and check a model file: sizes, ranks, sparsity, operation counts
+    #[command(long_about = CHECK_LONG_ABOUT)]
+    Check(CheckCli),
+    /// Time generated against interpreted (and hand-written) code: medians and ratios
+    #[command(long_about = BENCH_LONG_ABOUT)]
+    Bench(BenchCli),
+    /// The stiff and extreme cases suite: a report with figures
+    #[command(
+        long_about = "Runs the suite of stiff and extreme cases and writes its report (REPORT.md) \
+                      and figures into DIR."
+    )]
+    Stress(StressCli),
+    /// Print the shell completion script of mechgen (bash, zsh, fish, elvish, powershell)
+    #[command(long_about = COMPLETIONS_LONG_ABOUT)]
+    Completions(CompletionsCli),
+}
+
+const RUN_LONG_ABOUT: &str = "\
+Simulates a compiled model or a model file from its consistent initial state, with a choice of
+integrator (rk4, dopri5, dop853, radau5) and of constraint stabilization (auto, none, baumgarte,
+projection); prints a summary of the run (or --json) and can write its trajectory as CSV.";
+
+const COMPLETIONS_LONG_ABOUT: &str = "\
+Prints the completion script of mechgen for SHELL on standard output, e.g.
+  mechgen completions bash > ~/.local/share/bash-completion/completions/mechgen
+  mechgen completions zsh > ~/.zfunc/_mechgen     (a directory in $fpath)
+  mechgen completions fish > ~/.config/fish/completions/mechgen.fish";
+
+/// Integrators of `--method` and `--methods`: [`Method::ALL`] by their names.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum MethodName {
+    /// Classical Runge-Kutta of order 4, fixed step
+    #[value(name = "rk4")]
+    Rk4,
+    /// Dormand-Prince 5(4), adaptive
+    #[value(name = "dopri5")]
+    Dopri5,
+    /// Dormand-Prince 8(5,3), adaptive
+    #[value(name = "dop853")]
+    Dop853,
+    /// Radau IIA of order 5, implicit, adaptive: for stiff models
+    #[value(name = "radau5")]
+    Radau5,
+}
+
+impl From<MethodName> for Method {
+    fn from(m: MethodName) -> Self {
+        match m {
+            MethodName::Rk4 => Method::Rk4,
+            MethodName::Dopri5 => Method::Dopri5,
+            MethodName::Dop853 => Method::Dop853,
+            MethodName::Radau5 => Method::Radau5,
         }
     }
 }
 
-/// `--set NAME=VALUE`.
-fn parse_set(v: &str) -> Result<(String, f64), CliError> {
-    let Some((pname, pvalue)) = v.split_once('=') else {
-        return Err(CliError::usage(format!("--set needs NAME=VALUE, got '{v}'")));
-    };
-    let pname = pname.trim();
-    if pname.is_empty() {
-        return Err(CliError::usage(format!("--set needs NAME=VALUE, got '{v}'")));
-    }
-    let x = number(&format!("--set {pname}"), pvalue.trim())?;
-    Ok((pname.to_string(), x))
+/// `--stabilization`: [`Stabilization::NAMES`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum StabilizationName {
+    /// As none, except that an accepted state is projected (as with projection) where the reaction
+    /// solve shows the drift amplified, near a singular configuration
+    Auto,
+    /// The drift is only tracked (and reported)
+    None,
+    /// A u' = b - 2 alpha r - beta^2 phi, gains from --baumgarte (default 10)
+    Baumgarte,
+    /// The state projected onto phi = 0 and r = 0 after every accepted step, least change in the
+    /// M metric
+    Projection,
 }
 
-/// A number `> 0` for option `name`.
-fn positive(name: &str, v: &str) -> Result<f64, CliError> {
-    let x = number(name, v)?;
+/// `--reference`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum ReferenceName {
+    /// DOP853 at rtol = atol = 1e-13 without stabilization, checked against DOP853 at 1e-12
+    /// (their difference is printed: errors near it are not resolved)
+    Dop853,
+    /// A closed-form solution (no model has one yet)
+    Analytic,
+}
+
+/// `--baumgarte ALPHA[,BETA]`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Gains {
+    alpha: f64,
+    beta: f64,
+}
+
+/// `--stabilization NAME` and `--baumgarte ALPHA[,BETA]` as one [`Stabilization`]: the named
+/// method with its default settings, `--baumgarte` alone implying baumgarte; `default` without
+/// either.
+fn stabilization(
+    named: Option<StabilizationName>,
+    gains: Option<Gains>,
+    default: Stabilization,
+) -> Result<Stabilization, CliError> {
+    match (named, gains) {
+        (None, None) => Ok(default),
+        (Some(StabilizationName::Auto), None) => Ok(Stabilization::Auto),
+        (Some(StabilizationName::None), None) => Ok(Stabilization::None),
+        (Some(StabilizationName::Baumgarte), None) => {
+            Ok(Stabilization::baumgarte(DEFAULT_BAUMGARTE_GAIN))
+        }
+        (Some(StabilizationName::Projection), None) => {
+            Ok(Stabilization::Projection(ProjectionOptions::default()))
+        }
+        (None | Some(StabilizationName::Baumgarte), Some(Gains { alpha, beta })) => {
+            Ok(Stabilization::Baumgarte { alpha, beta })
+        }
+        (Some(other), Some(_)) => Err(CliError::usage(format!(
+            "--baumgarte gives the gains of --stabilization baumgarte, not of '{}'; drop one of \
+             the two",
+            other.to_possible_value().map_or_else(String::new, |v| v.get_name().to_string())
+        ))),
+    }
+}
+
+macro_rules! exit_codes_run {
+    () => {
+        "Exit codes: 0 success, 1 simulation failure, 2 bad input."
+    };
+}
+
+const RUN_AFTER_LONG_HELP: &str = concat!(
+    "\
+The summary reports, besides the final state: steps, rejected steps, right-hand side evaluations,
+Jacobians and LU decompositions (radau5), projections, and the drift: the largest position and
+velocity residuals over the run (JSON: drift.max, also max_constraint_residual) and at its end
+(drift.final).
+
+What a run certifies (exit 1, after the summary or with the time, mode and state, when one fails):
+  - it reached t_end, unless a stop was asked for (--no-switch, an event with stop = true);
+    otherwise 'stopped at t = ...: reason' (JSON: stopped_early);
+  - at every accepted state the reaction solve is consistent: a small backward error AND
+    constraint accelerations right to 1e-3 of themselves (a huge lambda cannot hide a residual);
+  - every declared invariant ([[invariants]]) stays within its tolerance (JSON: invariants);
+  - at every accepted state each contact's declared reactions produce the force of its
+    constraints to 1e-6 ('reaction fit'; JSON: reaction_residual; CSV: residual:CONTACT);
+    otherwise 'at' or 'direction' is wrong there, and the run fails naming the contact;
+  - indeterminate reactions (rank H below the unknowns) are reported, and a unilateral condition
+    that changes along null(H) is named and never decides a release (JSON: indeterminate,
+    unchecked_conditions);
+  - a release continues only in a mode where the released contact really opens, or keeps part of
+    the contact (rolling turns into sliding) where it would otherwise close at once;
+  - a released contact closes only after its gap opened beyond the run's noise and then
+    approaches for real; a rank change of A inside a mode is recorded as an event (rank_change).
+
+",
+    exit_codes_run!()
+);
+
+/// `mechgen run`, as clap parses it; [`RunCli::resolve`] makes it a [`RunArgs`].
+#[derive(Args, Debug)]
+#[command(after_help = exit_codes_run!(), after_long_help = RUN_AFTER_LONG_HELP)]
+struct RunCli {
+    /// A compiled model's name (see 'mechgen list'), or the path of a .toml model file, which
+    /// runs on the interpreted backend (no rebuild); - reads the model file from standard input
+    /// (named <stdin> in its diagnostics)
+    model: String,
+    /// Set of active constraints [default: the model's default mode]
+    #[arg(long, value_name = "NAME", value_parser = value, allow_hyphen_values = true)]
+    mode: Option<String>,
+    /// End time, > 0; the run starts at t = 0
+    #[arg(long, value_name = "T", default_value_t = DEFAULT_T_END, value_parser = t_end,
+          allow_hyphen_values = true)]
+    t_end: f64,
+    /// Integrator; rk4 takes fixed steps and needs --dt
+    #[arg(long, value_name = "NAME", value_enum, default_value_t = MethodName::Dopri5)]
+    method: MethodName,
+    #[arg(long, value_name = "R", value_parser = rtol, allow_hyphen_values = true,
+          help = format!("Relative tolerance, at least ten machine epsilons (about {MIN_RTOL:.1e}); \
+                          not used by rk4 [default: {DEFAULT_RTOL:e}]"))]
+    rtol: Option<f64>,
+    #[arg(long, value_name = "A", value_parser = non_negative, allow_hyphen_values = true,
+          help = format!("Absolute tolerance, >= 0; not used by rk4 [default: {DEFAULT_ATOL:e}]"))]
+    atol: Option<f64>,
+    /// Initial step of the adaptive methods, > 0 [default: chosen automatically]; the fixed step
+    /// of rk4, which needs it (at most 1e7 steps)
+    #[arg(long, value_name = "H", value_parser = positive, allow_hyphen_values = true)]
+    dt: Option<f64>,
+    /// How drift off the constraint manifold is controlled (it is reported in every case)
+    /// [default: auto]
+    #[arg(long, value_name = "S", value_enum)]
+    stabilization: Option<StabilizationName>,
+    /// Baumgarte gains alpha = A and beta = B, > 0 (B = A if left out); implies --stabilization
+    /// baumgarte
+    #[arg(long, value_name = "A[,B]", value_parser = gains, allow_hyphen_values = true)]
+    baumgarte: Option<Gains>,
+    /// Set a parameter of the model by name (repeatable; a later one wins)
+    #[arg(long = "set", value_name = "NAME=VALUE", value_parser = set, allow_hyphen_values = true)]
+    sets: Vec<(String, f64)>,
+    /// Where the model is evaluated [default: generated for a compiled model's name, interpreted
+    /// for a model file]
+    #[arg(long, value_name = "B", value_enum)]
+    backend: Option<Backend>,
+    /// Stop the run at the first unilateral release instead of continuing in the mode without
+    /// that contact; the release is still located and recorded (an event, the final state at the
+    /// release), and the stop, asked for, exits 0
+    #[arg(long)]
+    no_switch: bool,
+    /// Write the trajectory as CSV (- : standard output)
+    ///
+    /// A header row t, every q, every u, every output by name (for a
+    /// model with contacts also its reactions, conditions, gaps, reaction fits, the rank of A and
+    /// the mode); a row at t = 0 and at every accepted step, or with --sample at t0 + k*DT and at
+    /// t_end. --csv - writes it to standard output, and the summary (or --json) to standard error;
+    /// a reader that goes away (| head) stops the run, with exit code 0. The file is written under
+    /// a temporary name in the same directory and renamed when the run succeeds: a failed or
+    /// interrupted run (SIGINT, SIGTERM, SIGHUP) leaves no CSV and no temporary file (and an
+    /// existing FILE untouched). A symbolic link is followed; a FIFO or device is written
+    /// directly; the model file being run is refused.
+    #[arg(long, value_name = "FILE", value_parser = csv_path, allow_hyphen_values = true)]
+    csv: Option<PathBuf>,
+    /// Sampling interval of the CSV (needs --csv), > 0, at most 1e7 rows (dense output)
+    #[arg(long, value_name = "DT", value_parser = positive, allow_hyphen_values = true)]
+    sample: Option<f64>,
+    /// Print the summary as one JSON object on standard output (standard error with --csv -)
+    #[arg(long)]
+    json: bool,
+}
+
+impl RunCli {
+    /// The options with their defaults, and what they mean together checked.
+    fn resolve(self) -> Result<RunArgs, CliError> {
+        let run = RunArgs {
+            mode: self.mode,
+            t_end: self.t_end,
+            method: self.method.into(),
+            rtol: self.rtol.unwrap_or(DEFAULT_RTOL),
+            atol: self.atol.unwrap_or(DEFAULT_ATOL),
+            dt: self.dt,
+            stabilization: stabilization(self.stabilization, self.baumgarte, Stabilization::Auto)?,
+            sets: self.sets,
+            backend: self.backend.unwrap_or(Backend::Generated),
+            no_switch: self.no_switch,
+            csv: self.csv,
+            sample: self.sample,
+            json: self.json,
+            ..RunArgs::new(&self.model)
+        };
+        if run.method == Method::Rk4 && run.dt.is_none() {
+            return Err(CliError::usage(
+                "--method rk4 takes fixed steps and needs the step size: add --dt H (e.g. --dt \
+                 1e-3), or use an adaptive method (dopri5, dop853, radau5)",
+            ));
+        }
+        if let Some(dt) = run.dt.filter(|_| run.method == Method::Rk4) {
+            count_within("--dt", dt, run.t_end, "fixed steps")?;
+        }
+        if let Some(sample) = run.sample {
+            if run.csv.is_none() {
+                return Err(CliError::usage(
+                    "--sample sets the rows of the CSV and needs --csv FILE",
+                ));
+            }
+            count_within("--sample", sample, run.t_end, "CSV rows")?;
+        }
+        if self.backend == Some(Backend::Generated)
+            && (run.model.ends_with(".toml") || run.model == super::model_file::STDIN)
+        {
+            return Err(CliError::usage(format!(
+                "--backend generated runs a compiled model by its name; '{}' is a model file, \
+                 which runs on the interpreted backend (leave out --backend, or give --backend \
+                 interpreted)",
+                run.model
+            )));
+        }
+        Ok(run)
+    }
+}
+
+const WORK_PRECISION_LONG_ABOUT: &str = "\
+Error against cost of the integrators on one model (SPEC 9): every method at every tolerance (or
+step size, for rk4) runs from the consistent initial state to --t-end; its final state is
+compared with a reference solution's and its simulate call is timed.";
+
+const WORK_PRECISION_AFTER_HELP: &str = "\
+The error is the max-norm over the components of (q, u) at t_end of |x - x_ref| / max(1, |x_ref|)
+(relative for components larger than 1, absolute for the others). Residuals: the largest |phi|
+(position) and |r| (velocity) over the accepted steps. A run that fails (too many steps, at most
+1e6 per run; step-size underflow; ...) is a row with status 'failed' and its message.
+
+Files in DIR, with STEM = MODEL or MODEL-MODE (with --mode), each written under a temporary name
+and renamed:
+  STEM.csv             method, tol, h, error, max_position_residual, max_velocity_residual,
+                       rhs_evals, steps, rejected, wall_median_s, status, message
+  STEM.svg, STEM.png   error against median wall time, log-log, one line per method
+  STEM-evals.svg/.png  error against right-hand side evaluations
+  STEM-long.csv        with --long: method, tol, h, t, energy_error (if the model has an
+                       energy), position_residual, velocity_residual
+  STEM-long.svg/.png   with --long: energy error and residuals against t, log y
+
+Progress goes to stderr when it is a terminal; the table of results and the files written to
+stdout. Exit codes: 0 success (also with failed rows), 1 the reference run failed or a file
+could not be written, 2 bad input.";
+
+/// `mechgen work-precision`, as clap parses it.
+#[derive(Args, Debug)]
+#[command(after_help = WORK_PRECISION_AFTER_HELP)]
+struct WorkPrecisionCli {
+    /// A compiled model's name (see 'mechgen list') or the path of a .toml model file, which runs
+    /// on the interpreted backend
+    model: String,
+    /// Set of active constraints [default: the model's default mode]
+    #[arg(long, value_name = "NAME", value_parser = value, allow_hyphen_values = true)]
+    mode: Option<String>,
+    /// Integrators, comma-separated, each run once [default: dopri5,dop853,radau5, and rk4 when
+    /// --steps is given]
+    #[arg(long, value_name = "M1,M2,..", value_delimiter = ',', action = ArgAction::Set,
+          value_parser = Trimmed(EnumValueParser::<MethodName>::new()))]
+    methods: Option<Vec<MethodName>>,
+    /// Tolerances of the adaptive methods, rtol = atol = T, each at least ten machine epsilons
+    /// (about 2.2e-15) [default: 1e-3,1e-4,..,1e-10]
+    #[arg(long, value_name = "T1,T2,..", value_delimiter = ',', action = ArgAction::Set,
+          value_parser = tol_item, allow_hyphen_values = true)]
+    tols: Option<Vec<f64>>,
+    /// Step sizes of rk4, each > 0, at most 1e7 steps [default: T/1e2,T/1e3,T/1e4,T/1e5 for
+    /// --t-end T, when rk4 is among --methods]
+    #[arg(long, value_name = "H1,H2,..", value_delimiter = ',', action = ArgAction::Set,
+          value_parser = positive_item, allow_hyphen_values = true)]
+    steps: Option<Vec<f64>>,
+    /// End time, > 0
+    #[arg(long, value_name = "T", default_value_t = work_precision::DEFAULT_T_END,
+          value_parser = positive, allow_hyphen_values = true)]
+    t_end: f64,
+    /// Timed runs per point, >= 1; the median wall time is reported
+    #[arg(long, value_name = "N", default_value_t = DEFAULT_REPEATS, value_parser = repeats,
+          allow_hyphen_values = true)]
+    repeats: usize,
+    /// Where the reference solution comes from
+    #[arg(long, value_name = "R", value_enum, default_value_t = ReferenceName::Dop853)]
+    reference: ReferenceName,
+    /// How drift off the constraint manifold is controlled, in every run but the reference
+    /// [default: auto]
+    #[arg(long, value_name = "S", value_enum)]
+    stabilization: Option<StabilizationName>,
+    /// Baumgarte gains alpha = A and beta = B, > 0 (B = A if left out); implies --stabilization
+    /// baumgarte
+    #[arg(long, value_name = "A[,B]", value_parser = gains, allow_hyphen_values = true)]
+    baumgarte: Option<Gains>,
+    /// Set a parameter of the model by name (repeatable; a later one wins)
+    #[arg(long = "set", value_name = "NAME=VALUE", value_parser = set, allow_hyphen_values = true)]
+    sets: Vec<(String, f64)>,
+    /// Where the files go [default: out/work-precision/STEM]
+    #[arg(long, value_name = "DIR", value_parser = out_dir,
+          allow_hyphen_values = true)]
+    out: Option<PathBuf>,
+    /// Also one run per method to T_LONG at its middle tolerance (step size), sampling the energy
+    /// error |E(t) - E(0)| (if the model has an output 'energy') and the constraint residuals
+    /// against time
+    #[arg(long, value_name = "T_LONG", value_parser = positive, allow_hyphen_values = true)]
+    long: Option<f64>,
+}
+
+impl WorkPrecisionCli {
+    fn resolve(self) -> Result<WorkPrecisionArgs, CliError> {
+        let methods = self.methods.map(|names| {
+            let mut methods: Vec<Method> = Vec::new();
+            for m in names.into_iter().map(Method::from) {
+                // A method named twice is run once.
+                if !methods.contains(&m) {
+                    methods.push(m);
+                }
+            }
+            methods
+        });
+        let wp = WorkPrecisionArgs {
+            mode: self.mode,
+            methods,
+            tols: self.tols,
+            steps: self.steps,
+            t_end: self.t_end,
+            repeats: self.repeats,
+            reference: match self.reference {
+                ReferenceName::Dop853 => Reference::Dop853,
+                ReferenceName::Analytic => Reference::Analytic,
+            },
+            // Without --stabilization the sweep has always run with the runtime's default, auto.
+            stabilization: stabilization(
+                self.stabilization,
+                self.baumgarte,
+                Stabilization::default(),
+            )?,
+            sets: self.sets,
+            out: self.out,
+            long: self.long,
+            ..WorkPrecisionArgs::new(&self.model)
+        };
+        for &h in wp.steps.iter().flatten() {
+            count_within("--steps", h, wp.t_end.max(wp.long.unwrap_or(0.0)), "fixed steps")?;
+        }
+        Ok(wp)
+    }
+}
+
+/// `mechgen paper`.
+#[derive(Args, Debug)]
+#[command(after_help = "Exit codes: 0 success, 1 a failure, 2 bad input.")]
+struct PaperCli {
+    /// Where the figures and the table go
+    #[arg(long, value_name = "DIR", default_value = "out/paper", value_parser = out_dir,
+          allow_hyphen_values = true)]
+    out: PathBuf,
+}
+
+const CHECK_LONG_ABOUT: &str = "\
+Parses, derives and checks a model file (or a scene file) as the build does, without compiling
+anything: names, sizes and dependencies, then every declared mode at its consistent initial state
+with the runtime's own algorithms (M positive definite, the position constraints solvable from
+the guesses, the constraints consistent, nothing non-finite, the declared reactions able to
+produce the constraint force). Prints the sizes, each mode's rows and rank at the initial state,
+the sparsity of M and A, the reaction kernel, operation counts, generated lines and times.
+
+Errors are reported as file:line:col with the line, a caret under the offending text and a hint,
+all errors of the file together.";
+
+/// `mechgen check`.
+#[derive(Args, Debug)]
+#[command(
+    after_help = "Exit codes: 0 the model passes, 2 bad input (errors in the file, or it cannot \
+                  be read)."
+)]
+struct CheckCli {
+    /// The model file; - reads the model from standard input (named <stdin>)
+    #[arg(value_name = "FILE")]
+    file: String,
+}
+
+const BENCH_LONG_ABOUT: &str = "\
+Times, for the compiled MODEL (generated code), its model file evaluated by the interpreter
+(TapeModel), and, for the sphere in mode S2, the hand-written reference:
+  rhs              one right-hand side ModeRhs::eval (q', M, F, A, b, reaction solve, u'),
+                   through the build-time reaction kernel where the backend has one
+  model_functions  the model functions alone: q', M, F, A, b
+  reaction         one reaction solve (ReactionSolver::solve) on precomputed M, F, A, b
+  step             one Dormand-Prince step of fixed size 1e-3 (7 right-hand sides)
+  simulation       a whole simulate to t_end = 1 at rtol 1e-8, atol 1e-10
+at the mode's consistent initial state; prints the median ns per call over 15 batches and the
+ratios interpreted/generated and generated/hand-written. Numbers are from one run: they vary
+with the machine and its load; nothing is asserted about them.";
+
+/// `mechgen bench`.
+#[derive(Args, Debug)]
+#[command(
+    after_help = "Exit codes: 0 success, 1 a backend failed (e.g. no consistent initial state), 2 \
+                  bad input."
+)]
+struct BenchCli {
+    /// A compiled model's name (see 'mechgen list')
+    model: String,
+    /// Set of active constraints [default: the model's default mode]
+    #[arg(long, value_name = "NAME", value_parser = value, allow_hyphen_values = true)]
+    mode: Option<String>,
+    /// One JSON object instead of the table
+    ///
+    /// One JSON object: {"model", "mode", "rhs": {"generated_ns", "interpreted_ns",
+    /// "hand_written_ns", "interpreted_over_generated", "generated_over_hand_written"},
+    /// "model_functions": {..}, "reaction": {..}, "step": {..}, "simulation": {..}}; null where a
+    /// backend is absent
+    #[arg(long)]
+    json: bool,
+    /// Time per measurement and backend, > 0 and at most 3600 (an hour)
+    #[arg(long, value_name = "S", default_value_t = DEFAULT_SECONDS, value_parser = seconds,
+          allow_hyphen_values = true)]
+    seconds: f64,
+}
+
+/// `mechgen stress`.
+#[derive(Args, Debug)]
+#[command(after_help = "Exit codes: 0 success, 1 a failure, 2 bad input.")]
+struct StressCli {
+    /// Where the report and its figures go
+    #[arg(long, value_name = "DIR", default_value = "docs/stress", value_parser = out_dir,
+          allow_hyphen_values = true)]
+    out: PathBuf,
+    /// Fewer and shorter cases, with the same report layout
+    #[arg(long)]
+    quick: bool,
+}
+
+/// `mechgen completions`.
+#[derive(Args, Debug)]
+struct CompletionsCli {
+    /// The shell
+    #[arg(value_enum)]
+    shell: Shell,
+}
+
+/// A value parser that trims the value before `P` reads it (`--methods 'dopri5, rk4'`), with
+/// `P`'s possible values for the help and the completions.
+#[derive(Clone)]
+struct Trimmed<P>(P);
+
+impl<P: TypedValueParser> TypedValueParser for Trimmed<P> {
+    type Value = P::Value;
+
+    fn parse_ref(
+        &self,
+        cmd: &clap::Command,
+        arg: Option<&clap::Arg>,
+        value: &OsStr,
+    ) -> Result<Self::Value, clap::Error> {
+        match value.to_str() {
+            Some(s) => self.0.parse_ref(cmd, arg, OsStr::new(s.trim())),
+            None => self.0.parse_ref(cmd, arg, value),
+        }
+    }
+
+    fn possible_values(&self) -> Option<Box<dyn Iterator<Item = PossibleValue> + '_>> {
+        self.0.possible_values()
+    }
+}
+
+/// The value of an option: anything but another option. A value may begin with one `-` (`-1e-9`,
+/// `-` for standard input, a file `-x.csv`), not with `--`: `--csv --json` is `--csv` without its
+/// value.
+fn value(s: &str) -> Result<String, String> {
+    if s.starts_with("--") {
+        return Err("expected a value, not an option".into());
+    }
+    Ok(s.to_string())
+}
+
+/// A finite number.
+fn number(s: &str) -> Result<f64, String> {
+    value(s)?;
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        Ok(_) => Err("expected a finite number".into()),
+        Err(_) => Err("expected a number".into()),
+    }
+}
+
+/// A number `> 0`.
+fn positive(s: &str) -> Result<f64, String> {
+    let x = number(s)?;
     if x <= 0.0 {
-        return Err(CliError::usage(format!("{name} must be > 0, got {x}")));
+        return Err("must be > 0".into());
     }
     Ok(x)
 }
 
-/// The smallest `--rtol` (`--tols`) accepted: ten machine epsilons. Below it no integrator can
-/// meet the tolerance in `f64` arithmetic, and a run would only fail at its first step.
-pub const MIN_RTOL: f64 = 10.0 * f64::EPSILON;
+/// A number `>= 0`.
+fn non_negative(s: &str) -> Result<f64, String> {
+    let x = number(s)?;
+    if x < 0.0 {
+        return Err("must be >= 0".into());
+    }
+    Ok(x)
+}
 
-/// The most CSV rows (`--sample`) and fixed steps (rk4's `--dt`, work-precision's `--steps`) a
-/// command takes, refused up front rather than run into: 10 million (a CSV of about 2 GB for the
-/// sphere; the runtime's own step cap, `SimOptions::max_steps`, is the same).
-pub const MAX_COUNT: f64 = 1e7;
+/// `run --t-end`: `> 0`.
+fn t_end(s: &str) -> Result<f64, String> {
+    let t = number(s)?;
+    if t <= 0.0 {
+        return Err("must be > 0 (the run starts at t = 0)".into());
+    }
+    Ok(t)
+}
 
-/// The longest `bench --seconds`: an hour per measurement.
-pub const MAX_BENCH_SECONDS: f64 = 3600.0;
+/// A relative tolerance: `> 0` and at least [`MIN_RTOL`].
+fn rtol(s: &str) -> Result<f64, String> {
+    let rtol = positive(s)?;
+    if rtol < MIN_RTOL {
+        return Err(format!(
+            "below what f64 arithmetic can reach; use at least {MIN_RTOL:e} (ten machine \
+             epsilons)"
+        ));
+    }
+    Ok(rtol)
+}
+
+/// One item of a comma-separated list, trimmed; not empty.
+fn item(s: &str) -> Result<&str, String> {
+    match s.trim() {
+        "" => Err("the list is comma-separated, without empty items".into()),
+        s => Ok(s),
+    }
+}
+
+/// An item of `--tols`.
+fn tol_item(s: &str) -> Result<f64, String> {
+    rtol(item(s)?)
+}
+
+/// An item of `--steps`.
+fn positive_item(s: &str) -> Result<f64, String> {
+    positive(item(s)?)
+}
+
+/// `--repeats`: a whole number `>= 1`.
+fn repeats(s: &str) -> Result<usize, String> {
+    value(s)?;
+    match s.parse::<usize>() {
+        Ok(n) if n >= 1 => Ok(n),
+        _ => Err("needs a whole number >= 1".into()),
+    }
+}
+
+/// `bench --seconds`: `> 0` and at most [`MAX_BENCH_SECONDS`].
+fn seconds(s: &str) -> Result<f64, String> {
+    let v = number(s)?;
+    if !(v > 0.0 && v <= MAX_BENCH_SECONDS) {
+        return Err(format!("must be > 0 and at most {MAX_BENCH_SECONDS} (an hour)"));
+    }
+    Ok(v)
+}
+
+/// `ALPHA` or `ALPHA,BETA`: positive finite gains, `BETA = ALPHA` if left out.
+fn gains(v: &str) -> Result<Gains, String> {
+    let gain = |s: &str| -> Result<f64, String> {
+        let g = number(s.trim())?;
+        if g <= 0.0 {
+            return Err(format!("gains must be > 0, got {g}"));
+        }
+        Ok(g)
+    };
+    Ok(match v.split_once(',') {
+        Some((a, b)) => Gains { alpha: gain(a)?, beta: gain(b)? },
+        None => {
+            let a = gain(v)?;
+            Gains { alpha: a, beta: a }
+        }
+    })
+}
+
+/// `--set NAME=VALUE`.
+fn set(v: &str) -> Result<(String, f64), String> {
+    value(v)?;
+    let Some((name, value)) = v.split_once('=').filter(|(n, _)| !n.trim().is_empty()) else {
+        return Err("needs NAME=VALUE".into());
+    };
+    let name = name.trim();
+    let x = number(value.trim()).map_err(|e| format!("{name}: {e}"))?;
+    Ok((name.to_string(), x))
+}
+
+/// `--csv FILE`: not empty.
+fn csv_path(v: &str) -> Result<PathBuf, String> {
+    value(v)?;
+    if v.is_empty() {
+        return Err("needs a file name".into());
+    }
+    Ok(PathBuf::from(v))
+}
+
+/// An output directory that is not something else already (a file, a FIFO): the command would
+/// fail after its work, when it writes.
+fn out_dir(v: &str) -> Result<PathBuf, String> {
+    value(v)?;
+    if v.is_empty() {
+        return Err("needs a directory".into());
+    }
+    let dir = Path::new(v);
+    match std::fs::metadata(dir) {
+        Ok(m) if !m.is_dir() => Err(format!("'{}' exists and is not a directory", dir.display())),
+        _ => Ok(dir.to_path_buf()),
+    }
+}
 
 /// `span / step` within [`MAX_COUNT`], or a usage error naming `what` (`"--sample"`, `"--dt"`).
 fn count_within(what: &str, step: f64, span: f64, unit: &str) -> Result<(), CliError> {
     let count = span / step;
     if count > MAX_COUNT {
         return Err(CliError::usage(format!(
-            "{what} {step:e} over t = 0 .. {span} means {count:.1e} {unit}; at most {MAX_COUNT:.0e} (raise {what} or shorten the run)"
+            "{what} {step:e} over t = 0 .. {span} means {count:.1e} {unit}; at most \
+             {MAX_COUNT:.0e} (raise {what} or shorten the run)"
         )));
     }
     Ok(())
-}
-
-/// `rtol` at least [`MIN_RTOL`].
-fn reachable_rtol(what: &str, rtol: f64) -> Result<(), CliError> {
-    if rtol < MIN_RTOL {
-        return Err(CliError::usage(format!(
-            "{what} {rtol:e} is below what f64 arithmetic can reach; use at least {MIN_RTOL:.1e} (ten machine epsilons)"
-        )));
-    }
-    Ok(())
-}
-
-/// A comma-separated list `a,b,c` of option `name`, each item parsed by `item`; not empty.
-fn list<T>(
-    name: &str,
-    v: &str,
-    item: impl Fn(&str) -> Result<T, CliError>,
-) -> Result<Vec<T>, CliError> {
-    let items: Vec<&str> = v.split(',').map(str::trim).collect();
-    if items.iter().any(|s| s.is_empty()) {
-        return Err(CliError::usage(format!(
-            "{name} needs a comma-separated list without empty items, got '{v}'"
-        )));
-    }
-    items.into_iter().map(item).collect()
-}
-
-fn parse_run(args: &[String]) -> Result<RunArgs, CliError> {
-    let mut model: Option<String> = None;
-    let mut run = RunArgs::new("");
-    let mut stabilization = StabilizationChoice::default();
-    let mut backend_given = false;
-    let mut i = 0;
-    while i < args.len() {
-        let arg = &args[i];
-        i += 1;
-        if !arg.starts_with("--") || arg == "--" {
-            positional_model(arg, &mut model, unknown_option)?;
-            continue;
-        }
-        // `--name=value` or `--name value`.
-        let (name, inline) = split_option(arg);
-        let flag = |inline: &Option<String>| match inline {
-            Some(_) => Err(CliError::usage(format!("option {name} takes no value"))),
-            None => Ok(()),
-        };
-        let mut value = || option_value(args, &mut i, name, &inline);
-        match name {
-            "--mode" => run.mode = Some(value()?),
-            "--t-end" => {
-                let v = number(name, &value()?)?;
-                if v <= 0.0 {
-                    return Err(CliError::usage(format!(
-                        "--t-end must be > 0 (the run starts at t = 0), got {v}"
-                    )));
-                }
-                run.t_end = v;
-            }
-            "--method" => run.method = parse_method(&value()?)?,
-            "--rtol" => run.rtol = positive(name, &value()?)?,
-            "--atol" => {
-                let v = number(name, &value()?)?;
-                if v < 0.0 {
-                    return Err(CliError::usage(format!("--atol must be >= 0, got {v}")));
-                }
-                run.atol = v;
-            }
-            "--dt" => run.dt = Some(positive(name, &value()?)?),
-            "--sample" => run.sample = Some(positive(name, &value()?)?),
-            "--stabilization" => stabilization.set_name(&value()?)?,
-            "--baumgarte" => stabilization.set_gains(&value()?)?,
-            "--set" => run.sets.push(parse_set(&value()?)?),
-            "--backend" => {
-                let v = value()?;
-                backend_given = true;
-                run.backend = match v.as_str() {
-                    "generated" => Backend::Generated,
-                    "interpreted" => Backend::Interpreted,
-                    _ => {
-                        return Err(CliError::usage(format!(
-                            "unknown backend '{v}'{}; available: {}",
-                            suggest(&v, BACKENDS.iter().copied()),
-                            BACKENDS.join(", ")
-                        )))
-                    }
-                };
-            }
-            "--csv" => {
-                let v = value()?;
-                if v.is_empty() {
-                    return Err(CliError::usage("--csv needs a file name"));
-                }
-                run.csv = Some(PathBuf::from(v));
-            }
-            "--no-switch" => {
-                flag(&inline)?;
-                run.no_switch = true;
-            }
-            "--json" => {
-                flag(&inline)?;
-                run.json = true;
-            }
-            _ => return Err(unknown_option(name)),
-        }
-    }
-    run.model =
-        model.ok_or_else(|| CliError::usage("'mechgen run' needs a MODEL (see 'mechgen list')"))?;
-    run.stabilization = stabilization.resolve()?;
-    if run.method == Method::Rk4 && run.dt.is_none() {
-        return Err(CliError::usage(RK4_NEEDS_DT));
-    }
-    check_run_ranges(&run, backend_given)?;
-    Ok(run)
-}
-
-/// What the options of `run` mean together, checked before anything runs.
-fn check_run_ranges(run: &RunArgs, backend_given: bool) -> Result<(), CliError> {
-    reachable_rtol("--rtol", run.rtol)?;
-    if let Some(dt) = run.dt.filter(|_| run.method == Method::Rk4) {
-        count_within("--dt", dt, run.t_end, "fixed steps")?;
-    }
-    if let Some(sample) = run.sample {
-        if run.csv.is_none() {
-            return Err(CliError::usage("--sample sets the rows of the CSV and needs --csv FILE"));
-        }
-        count_within("--sample", sample, run.t_end, "CSV rows")?;
-    }
-    if backend_given
-        && run.backend == Backend::Generated
-        && (run.model.ends_with(".toml") || run.model == super::model_file::STDIN)
-    {
-        return Err(CliError::usage(format!(
-            "--backend generated runs a compiled model by its name; '{}' is a model file, which runs on the interpreted backend \
-             (leave out --backend, or give --backend interpreted)",
-            run.model
-        )));
-    }
-    Ok(())
-}
-
-/// Options of `mechgen work-precision`.
-const WORK_PRECISION_OPTIONS: &[&str] = &[
-    "--mode",
-    "--methods",
-    "--tols",
-    "--steps",
-    "--t-end",
-    "--repeats",
-    "--reference",
-    "--stabilization",
-    "--baumgarte",
-    "--set",
-    "--out",
-    "--long",
-    "--help",
-];
-
-fn parse_work_precision(args: &[String]) -> Result<WorkPrecisionArgs, CliError> {
-    let mut model: Option<String> = None;
-    let mut wp = WorkPrecisionArgs::new("");
-    let mut stabilization = StabilizationChoice::default();
-    let unknown = |name: &str| {
-        CliError::usage(format!(
-            "unknown option '{name}'{} (see 'mechgen work-precision --help')",
-            suggest(name, WORK_PRECISION_OPTIONS.iter().copied())
-        ))
-    };
-    let mut i = 0;
-    while i < args.len() {
-        let arg = &args[i];
-        i += 1;
-        if !arg.starts_with("--") {
-            positional_model(arg, &mut model, unknown)?;
-            continue;
-        }
-        let (name, inline) = split_option(arg);
-        let mut value = || option_value(args, &mut i, name, &inline);
-        match name {
-            "--mode" => wp.mode = Some(value()?),
-            "--methods" => {
-                let mut methods: Vec<Method> = Vec::new();
-                for m in list(name, &value()?, parse_method)? {
-                    // A method named twice is run once.
-                    if !methods.contains(&m) {
-                        methods.push(m);
-                    }
-                }
-                wp.methods = Some(methods);
-            }
-            "--tols" => wp.tols = Some(list(name, &value()?, |s| positive("--tols", s))?),
-            "--steps" => wp.steps = Some(list(name, &value()?, |s| positive("--steps", s))?),
-            "--t-end" => wp.t_end = positive(name, &value()?)?,
-            "--long" => wp.long = Some(positive(name, &value()?)?),
-            "--repeats" => {
-                let v = value()?;
-                wp.repeats = match v.parse::<usize>() {
-                    Ok(n) if n >= 1 => n,
-                    _ => {
-                        return Err(CliError::usage(format!(
-                            "--repeats needs a whole number >= 1, got '{v}'"
-                        )))
-                    }
-                };
-            }
-            "--reference" => {
-                let v = value()?;
-                wp.reference = match v.as_str() {
-                    "dop853" => Reference::Dop853,
-                    "analytic" => Reference::Analytic,
-                    _ => {
-                        return Err(CliError::usage(format!(
-                            "unknown reference '{v}'{}; available: dop853, analytic",
-                            suggest(&v, ["dop853", "analytic"])
-                        )))
-                    }
-                };
-            }
-            "--stabilization" => stabilization.set_name(&value()?)?,
-            "--baumgarte" => stabilization.set_gains(&value()?)?,
-            "--set" => wp.sets.push(parse_set(&value()?)?),
-            "--out" => {
-                let v = value()?;
-                if v.is_empty() {
-                    return Err(CliError::usage("--out needs a directory"));
-                }
-                wp.out = Some(PathBuf::from(v));
-            }
-            _ => return Err(unknown(name)),
-        }
-    }
-    wp.model = model.ok_or_else(|| {
-        CliError::usage("'mechgen work-precision' needs a MODEL (see 'mechgen list')")
-    })?;
-    wp.stabilization = stabilization.resolve()?;
-    for &tol in wp.tols.iter().flatten() {
-        reachable_rtol("--tols", tol)?;
-    }
-    for &h in wp.steps.iter().flatten() {
-        count_within("--steps", h, wp.t_end.max(wp.long.unwrap_or(0.0)), "fixed steps")?;
-    }
-    if let Some(out) = &wp.out {
-        not_a_file("--out", out)?;
-    }
-    Ok(wp)
-}
-
-/// Options of `mechgen stress`.
-const STRESS_OPTIONS: &[&str] = &["--out", "--quick", "--help"];
-
-fn parse_stress(args: &[String]) -> Result<StressArgs, CliError> {
-    let mut stress = StressArgs { out: PathBuf::from("docs/stress"), quick: false };
-    let mut i = 0;
-    while i < args.len() {
-        let arg = &args[i];
-        i += 1;
-        let (name, inline) = split_option(arg);
-        match name {
-            "--out" => {
-                let v = option_value(args, &mut i, name, &inline)?;
-                if v.is_empty() {
-                    return Err(CliError::usage("--out needs a directory"));
-                }
-                stress.out = PathBuf::from(v);
-                not_a_file("--out", &stress.out)?;
-            }
-            "--quick" if inline.is_none() => stress.quick = true,
-            "--quick" => return Err(CliError::usage("option --quick takes no value")),
-            _ => {
-                return Err(CliError::usage(format!(
-                    "unexpected argument '{name}'{} (usage: mechgen stress [--out DIR] [--quick])",
-                    suggest(name, STRESS_OPTIONS.iter().copied())
-                )))
-            }
-        }
-    }
-    Ok(stress)
-}
-
-/// An output directory that is not something else already (a file, a FIFO): the command would
-/// fail after its work, when it writes.
-fn not_a_file(what: &str, dir: &std::path::Path) -> Result<(), CliError> {
-    match std::fs::metadata(dir) {
-        Ok(m) if !m.is_dir() => Err(CliError::usage(format!(
-            "{what} '{}' exists and is not a directory",
-            dir.display()
-        ))),
-        _ => Ok(()),
-    }
-}
-
-/// A positional argument of a subcommand: its model, at most one; `-x` is an unknown option.
-fn positional_model(
-    arg: &str,
-    model: &mut Option<String>,
-    unknown: impl FnOnce(&str) -> CliError,
-) -> Result<(), CliError> {
-    if arg.starts_with('-') && arg.len() > 1 {
-        return Err(unknown(arg));
-    }
-    if let Some(m) = model {
-        return Err(CliError::usage(format!("more than one model given: '{m}' and '{arg}'")));
-    }
-    *model = Some(arg.to_string());
-    Ok(())
-}
-
-/// Options of `mechgen bench`.
-const BENCH_OPTIONS: &[&str] = &["--mode", "--json", "--seconds", "--help"];
-
-fn parse_bench(args: &[String]) -> Result<super::bench::BenchArgs, CliError> {
-    let mut model: Option<String> = None;
-    let mut bench = super::bench::BenchArgs::new("");
-    let mut i = 0;
-    while i < args.len() {
-        let arg = &args[i];
-        i += 1;
-        if !arg.starts_with("--") {
-            positional_model(arg, &mut model, unknown_bench_option)?;
-            continue;
-        }
-        let (name, inline) = split_option(arg);
-        let mut value = || option_value(args, &mut i, name, &inline);
-        match name {
-            "--mode" => bench.mode = Some(value()?),
-            "--seconds" => {
-                let v = number(name, &value()?)?;
-                if !(v > 0.0 && v <= MAX_BENCH_SECONDS) {
-                    return Err(CliError::usage(format!("--seconds must be > 0 and at most {MAX_BENCH_SECONDS} (an hour), got {v:e}")));
-                }
-                bench.seconds = v;
-            }
-            "--json" => {
-                if inline.is_some() {
-                    return Err(CliError::usage("option --json takes no value"));
-                }
-                bench.json = true;
-            }
-            _ => return Err(unknown_bench_option(name)),
-        }
-    }
-    bench.model = model
-        .ok_or_else(|| CliError::usage("'mechgen bench' needs a MODEL (see 'mechgen list')"))?;
-    Ok(bench)
-}
-
-fn unknown_bench_option(name: &str) -> CliError {
-    CliError::usage(format!(
-        "unknown option '{name}'{} (see 'mechgen bench --help')",
-        suggest(name, BENCH_OPTIONS.iter().copied())
-    ))
-}
-
-fn unknown_option(name: &str) -> CliError {
-    CliError::usage(format!(
-        "unknown option '{name}'{} (see 'mechgen run --help')",
-        suggest(name, RUN_OPTIONS.iter().copied())
-    ))
-}
-
-/// A finite number, or a usage error naming `what`.
-fn number(what: &str, s: &str) -> Result<f64, CliError> {
-    match s.parse::<f64>() {
-        Ok(v) if v.is_finite() => Ok(v),
-        Ok(_) => Err(CliError::usage(format!("{what}: expected a finite number, got '{s}'"))),
-        Err(_) => Err(CliError::usage(format!("{what}: expected a number, got '{s}'"))),
-    }
 }
 
 #[cfg(test)]
@@ -741,10 +908,23 @@ mod tests {
         parse(&args.iter().map(|s| s.to_string()).collect::<Vec<_>>())
     }
 
+    fn run(args: &[&str]) -> RunArgs {
+        match p(args).unwrap() {
+            Command::Run(r) => r,
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn the_command_line_is_well_formed() {
+        Cli::command().debug_assert();
+    }
+
     #[test]
     fn defaults_and_options() {
         assert_eq!(p(&[]).unwrap(), Command::Run(RunArgs::new(DEFAULT_MODEL)));
-        let Command::Run(r) = p(&[
+        assert_eq!(run(&["run", "pendulum"]), RunArgs::new("pendulum"));
+        let r = run(&[
             "run",
             "--t-end=2",
             "pendulum",
@@ -755,15 +935,25 @@ mod tests {
             "--json",
             "--dt",
             "1e-3",
-        ])
-        .unwrap() else {
-            panic!()
-        };
+        ]);
         assert_eq!(r.model, "pendulum");
         assert_eq!(r.t_end, 2.0);
         assert_eq!(r.sets, vec![("g".into(), 0.0), ("l".into(), 2.0)]);
         assert!(r.json);
         assert_eq!(r.dt, Some(1e-3));
+        // A later occurrence wins, as before.
+        assert_eq!(run(&["run", "x", "--t-end", "1", "--t-end", "3"]).t_end, 3.0);
+        assert!(run(&["run", "x", "--json", "--json"]).json);
+        let r = run(&["run", "-", "--csv", "-", "--sample", "0.5", "--rtol", "1e-6"]);
+        assert_eq!((r.model.as_str(), r.csv.as_deref()), ("-", Some(Path::new("-"))));
+        assert_eq!((r.sample, r.rtol, r.atol), (Some(0.5), 1e-6, DEFAULT_ATOL));
+        assert_eq!(p(&["check", "-"]).unwrap(), Command::Check("-".into()));
+        // A value may begin with one '-'.
+        let r = run(&["run", "x", "--csv", "-x.csv", "--mode", "-m", "--set=g=-1"]);
+        assert_eq!(r.csv.as_deref(), Some(Path::new("-x.csv")));
+        assert_eq!((r.mode.as_deref(), r.sets), (Some("-m"), vec![("g".into(), -1.0)]));
+        assert_eq!(p(&["paper"]).unwrap(), Command::Paper("out/paper".into()));
+        assert_eq!(p(&["completions", "zsh"]).unwrap(), Command::Completions(Shell::Zsh));
     }
 
     #[test]
@@ -771,68 +961,118 @@ mod tests {
         for bad in [
             &["run", "pendulum", "--rtol", "abc"][..],
             &["run", "pendulum", "--rtol", "-1"],
+            &["run", "pendulum", "--rtol", "1e-16"],
             &["run", "pendulum", "--atol", "-1e-3"],
             &["run", "pendulum", "--t-end", "0"],
+            &["run", "pendulum", "--t-end", "nan"],
             &["run", "pendulum", "--t-end"],
             &["run", "pendulum", "--csv", "--json"],
+            &["run", "pendulum", "--csv", ""],
             &["run", "pendulum", "--frobnicate"],
             &["run", "pendulum", "--json=1"],
             &["run", "pendulum", "--set", "g"],
+            &["run", "pendulum", "--set", "=1"],
             &["run", "pendulum", "--method", "rk4"],
+            &["run", "pendulum", "--method", "rk4", "--dt", "1e-9"],
             &["run", "pendulum", "--method", "rk5", "--dt", "1e-3"],
             &["run", "pendulum", "--stabilization", "projektion"],
             &["run", "pendulum", "--baumgarte", "0"],
             &["run", "pendulum", "--baumgarte", "1,-2"],
             &["run", "pendulum", "--baumgarte", "1,"],
             &["run", "pendulum", "--baumgarte", "5", "--stabilization", "projection"],
+            &["run", "pendulum", "--sample", "0.1"],
+            &["run", "pendulum", "--sample", "1e-9", "--csv", "x.csv"],
+            &["run", "models/pendulum.toml", "--backend", "generated"],
+            &["run", "pendulum", "--backend", "jit"],
             &["work-precision"],
             &["work-precision", "pendulum", "--methods", "dopri5,rk5"],
             &["work-precision", "pendulum", "--tols", "1e-3,0"],
             &["work-precision", "pendulum", "--tols", "1e-3,,1e-4"],
+            &["work-precision", "pendulum", "--tols", "1e-300"],
+            &["work-precision", "pendulum", "--steps", "1e-9"],
             &["work-precision", "pendulum", "--repeats", "0"],
             &["work-precision", "pendulum", "--reference", "exact"],
+            &["work-precision", "pendulum", "--out", ""],
             &["work-precision", "pendulum", "--frob"],
             &["stress", "--quik"],
             &["stress", "--quick=1"],
+            &["stress", "--out", "Cargo.toml"],
+            &["paper", "--out", "Cargo.toml"],
+            &["paper", "x"],
             &["run", "pendulum", "pendulum"],
             &["run"],
             &["frob"],
+            &["--json"],
+            &["list", "x"],
+            &["check"],
+            &["help", "frob"],
+            &["completions"],
+            &["completions", "tcsh"],
             &["bench"],
             &["bench", "pendulum", "--seconds", "0"],
+            &["bench", "pendulum", "--seconds", "3601"],
             &["bench", "pendulum", "--seconds", "x"],
             &["bench", "pendulum", "--frob"],
             &["bench", "pendulum", "--json=1"],
         ] {
             let e = p(bad).unwrap_err();
             assert_eq!(e.code, 2, "{bad:?}");
+            assert!(!e.message.is_empty() && !e.message.contains('\n'), "{bad:?}: {e}");
+            assert!(!e.message.starts_with("error:"), "{bad:?}: {e}");
         }
-        assert!(p(&["run", "x", "--t_end", "1"]).unwrap_err().message.contains("--t-end"));
-        assert!(p(&["run", "x", "--method", "rk4"]).unwrap_err().message.contains("--dt"));
-        assert!(p(&["run", "x", "--method", "dopri"])
-            .unwrap_err()
-            .message
-            .contains("did you mean 'dopri5'"));
-        assert!(p(&["run", "x", "--stabilization", "baumgart"])
-            .unwrap_err()
-            .message
-            .contains("did you mean 'baumgarte'"));
-        assert!(p(&["work-precision", "x", "--tol", "1"])
-            .unwrap_err()
-            .message
-            .contains("did you mean '--tols'"));
+        let says = |args: &[&str], what: &str| {
+            let e = p(args).unwrap_err();
+            assert!(e.message.contains(what), "{args:?}: {e}");
+        };
+        says(&["run", "x", "--t_end", "1"], "(tip: a similar argument exists: '--t-end')");
+        says(&["run", "x", "--method", "rk4"], "--dt");
+        says(&["run", "x", "--method", "dopri"], "a similar value exists: 'dopri5'");
+        says(&["run", "x", "--method", "dopri"], "[possible values: rk4, dopri5, dop853, radau5]");
+        says(&["run", "x", "--stabilization", "baumgart"], "a similar value exists: 'baumgarte'");
+        says(&["run", "x", "--rtol", "-1"], "invalid value '-1' for '--rtol <R>': must be > 0");
+        says(
+            &["run", "x", "--atol", "-1e-9"],
+            "invalid value '-1e-9' for '--atol <A>': must be >= 0",
+        );
+        says(&["work-precision", "x", "--tol", "1"], "a similar argument exists: '--tols'");
+        says(&["run"], "the following required arguments were not provided: <MODEL>");
+        for option in ["--t-end", "--mode", "--csv", "--set", "--baumgarte", "--rtol"] {
+            says(
+                &["run", "x", option, "--json"],
+                &format!("invalid value '--json' for '{option} <"),
+            );
+            says(&["run", "x", option, "--json"], "expected a value, not an option");
+        }
+        says(&["run", "x", "--method", "--json"], "a value is required for '--method <NAME>'");
     }
 
     #[test]
-    fn methods_are_the_runtime_methods() {
-        assert_eq!(METHODS, Method::ALL.map(Method::name));
+    fn names_are_the_runtimes() {
+        let names = |values: &[_]| -> Vec<String> {
+            values
+                .iter()
+                .filter_map(|v: &MethodName| v.to_possible_value())
+                .map(|v| v.get_name().to_string())
+                .collect()
+        };
+        assert_eq!(names(MethodName::value_variants()), Method::ALL.map(Method::name));
+        for m in MethodName::value_variants() {
+            let name = m.to_possible_value().unwrap().get_name().to_string();
+            assert_eq!(Method::from(*m).name(), name);
+        }
+        let stabilizations: Vec<String> = StabilizationName::value_variants()
+            .iter()
+            .map(|v| v.to_possible_value().unwrap().get_name().to_string())
+            .collect();
+        assert_eq!(stabilizations, Stabilization::NAMES);
+        for s in StabilizationName::value_variants() {
+            let name = s.to_possible_value().unwrap().get_name().to_string();
+            assert_eq!(stabilization(Some(*s), None, Stabilization::None).unwrap().name(), name);
+        }
     }
 
     #[test]
     fn stabilization_options() {
-        let run = |args: &[&str]| match p(args).unwrap() {
-            Command::Run(r) => r,
-            other => panic!("{other:?}"),
-        };
         assert_eq!(run(&["run", "x"]).stabilization, Stabilization::Auto);
         assert_eq!(
             run(&["run", "x", "--stabilization", "none"]).stabilization,
@@ -858,15 +1098,16 @@ mod tests {
         let r = run(&["run", "x", "--method", "rk4", "--dt", "0.01"]);
         assert_eq!((r.method, r.dt), (Method::Rk4, Some(0.01)));
         assert_eq!(run(&["run", "x", "--method=radau5"]).method, Method::Radau5);
+        assert_eq!(run(&["run", "x", "--backend", "interpreted"]).backend, Backend::Interpreted);
     }
 
     #[test]
-    fn work_precision_and_stress() {
+    fn work_precision_bench_and_stress() {
         let Command::WorkPrecision(w) = p(&[
             "work-precision",
             "pendulum",
             "--methods",
-            "dopri5,rk4,dopri5",
+            "dopri5, rk4,dopri5",
             "--tols=1e-4,1e-6",
             "--steps",
             "0.01",
@@ -889,13 +1130,23 @@ mod tests {
         assert_eq!((w.repeats, w.long), (2, Some(100.0)));
         assert_eq!(w.stabilization, Stabilization::baumgarte(3.0));
         assert_eq!(w.sets, vec![("g".into(), 1.0)]);
+        // The defaults; a later list replaces an earlier one.
         assert_eq!(
-            p(&["work-precision", "--help"]).unwrap(),
-            Command::Help(HelpTopic::WorkPrecision)
+            p(&["work-precision", "x"]).unwrap(),
+            Command::WorkPrecision(WorkPrecisionArgs {
+                stabilization: Stabilization::Auto,
+                ..WorkPrecisionArgs::new("x")
+            })
         );
+        let Command::WorkPrecision(w) =
+            p(&["work-precision", "x", "--tols", "1e-3,1e-4", "--tols", "1e-5"]).unwrap()
+        else {
+            panic!()
+        };
+        assert_eq!(w.tols, Some(vec![1e-5]));
         assert_eq!(
-            p(&["help", "work-precision"]).unwrap(),
-            Command::Help(HelpTopic::WorkPrecision)
+            p(&["bench", "pendulum", "--seconds=0.5", "--json"]).unwrap(),
+            Command::Bench(BenchArgs { seconds: 0.5, json: true, ..BenchArgs::new("pendulum") })
         );
         assert_eq!(
             p(&["stress"]).unwrap(),
@@ -905,14 +1156,26 @@ mod tests {
             p(&["stress", "--quick", "--out=x"]).unwrap(),
             Command::Stress(StressArgs { out: "x".into(), quick: true })
         );
-        assert_eq!(p(&["help", "stress"]).unwrap(), Command::Help(HelpTopic::Stress));
-        assert_eq!(p(&["help", "check"]).unwrap(), Command::Help(HelpTopic::Check));
-        assert_eq!(p(&["check", "--help"]).unwrap(), Command::Help(HelpTopic::Check));
-        assert_eq!(
-            p(&["check", "models/pendulum.toml", "-h"]).unwrap(),
-            Command::Help(HelpTopic::Check)
-        );
-        assert_eq!(p(&["help", "paper"]).unwrap(), Command::Help(HelpTopic::Paper));
-        assert_eq!(p(&["paper", "--help"]).unwrap(), Command::Help(HelpTopic::Paper));
+    }
+
+    #[test]
+    fn help_and_version_are_printed() {
+        let printed = |args: &[&str]| match p(args).unwrap() {
+            Command::Print(text) => text,
+            other => panic!("{args:?}: {other:?}"),
+        };
+        for command in ["run", "list", "bench", "work-precision", "stress", "check", "paper"] {
+            for args in [&["help", command][..], &[command, "--help"], &[command, "-h"]] {
+                assert!(
+                    printed(args).contains(&format!("Usage: mechgen {command}")),
+                    "{args:?}: {}",
+                    printed(args)
+                );
+            }
+        }
+        assert!(printed(&["check", "models/pendulum.toml", "-h"]).contains("Usage: mechgen check"));
+        assert_eq!(printed(&["--version"]), format!("mechgen {}\n", env!("CARGO_PKG_VERSION")));
+        assert_eq!(printed(&["-V"]), printed(&["--version"]));
+        assert_eq!(printed(&["help"]), printed(&["--help"]));
     }
 }

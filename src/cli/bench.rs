@@ -72,33 +72,6 @@ impl BenchArgs {
     }
 }
 
-pub const BENCH_USAGE: &str = "\
-Usage: mechgen bench MODEL [--mode NAME] [--json] [--seconds S]
-
-Times, for the compiled MODEL (generated code), its model file evaluated by the interpreter
-(TapeModel), and, for the sphere in mode S2, the hand-written reference:
-  rhs          one right-hand side ModeRhs::eval (q', M, F, A, b, reaction solve, u'), through
-               the build-time reaction kernel where the backend has one
-  model_functions  the model functions alone: q', M, F, A, b
-  reaction     one reaction solve (ReactionSolver::solve) on precomputed M, F, A, b
-  step         one Dormand-Prince step of fixed size 1e-3 (7 right-hand sides)
-  simulation   a whole simulate to t_end = 1 at rtol 1e-8, atol 1e-10
-at the mode's consistent initial state; prints the median ns per call over 15 batches and the
-ratios interpreted/generated and generated/hand-written. Numbers are from one run: they vary
-with the machine and its load; nothing is asserted about them.
-
-Options (also accepted as --name=value):
-  --mode NAME     set of active constraints (default: the model's default mode)
-  --json          one JSON object: {\"model\", \"mode\", \"rhs\": {\"generated_ns\", \"interpreted_ns\",
-                  \"hand_written_ns\", \"interpreted_over_generated\", \"generated_over_hand_written\"},
-                  \"model_functions\": {..}, \"reaction\": {..}, \"step\": {..}, \"simulation\": {..}};
-                  null where a backend is absent
-  --seconds S     time per measurement and backend, > 0 (default 0.3)
-  -h, --help      this text
-
-Exit codes: 0 success, 1 a backend failed (e.g. no consistent initial state), 2 bad input.
-";
-
 /// Median ns per call of each measurement, for one backend.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Medians {

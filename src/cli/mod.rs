@@ -1,5 +1,6 @@
 //! The `mechgen` command (SPEC §8): `list`, `run MODEL [options]`, `work-precision`, `bench`,
-//! `paper`, `stress`, `check`, help; exit codes 0/1/2.
+//! `paper`, `stress`, `check`, `completions`, help; exit codes 0/1/2. The command line and its
+//! help pages are in [`args`].
 
 pub mod args;
 pub mod bench;
@@ -13,7 +14,7 @@ pub mod run;
 pub mod stress;
 pub mod work_precision;
 
-use args::{Command, HelpTopic};
+use args::Command;
 use mechgen::models::MODELS;
 use std::fmt;
 use std::process::ExitCode;
@@ -49,152 +50,6 @@ impl fmt::Display for CliError {
     }
 }
 
-pub const USAGE: &str = "\
-mechgen: mechanical models compiled into Rust, integrated with the constraint-reaction formula
-
-Usage:
-  mechgen                       run the embedded example: sphere_skew_lines in its default
-                                mode (S2) up to t = 10, and print a summary
-  mechgen list                  one line per compiled model: name, nq, n, modes (rows), default
-  mechgen run MODEL [options]   simulate a compiled model or a model file, with a choice of
-                                integrator (rk4, dopri5, dop853, radau5) and of constraint
-                                stabilization (options: mechgen run --help)
-  mechgen work-precision MODEL [options]
-                                error at t_end against run time and right-hand side
-                                evaluations, for every method and tolerance, against a
-                                reference solution: CSV and log-log diagrams
-                                (mechgen work-precision --help)
-  mechgen paper [--out DIR]     the seed paper's example: Figures 1-4 (SVG, PNG) and a table
-                                of its key numbers, into DIR (default out/paper)
-  mechgen check FILE            parse, derive and check a model file at its initial state;
-                                print sizes, ranks, sparsity, operation counts, times
-  mechgen bench MODEL [options] time the right-hand side, reaction solve, one step and a whole
-                                simulation: generated vs interpreted (vs hand-written for
-                                sphere_skew_lines S2), medians and ratios (mechgen bench --help)
-  mechgen stress [--out DIR] [--quick]
-                                the stiff and extreme cases suite: a report with figures in DIR
-                                (default docs/stress); --quick: fewer, shorter cases
-  mechgen help [TOPIC]          this text, or the help of a command: run, list, bench,
-                                work-precision, stress, check, paper
-  mechgen --version
-
-Exit codes: 0 success, 1 simulation failure (reported with time, mode and state), 2 bad input.
-Interrupted by SIGINT, SIGTERM or SIGHUP, mechgen removes the temporary files it was writing and
-ends by the signal (status 130, 143, 129 in a shell).
-";
-
-pub const RUN_USAGE: &str = "\
-Usage: mechgen run MODEL [options]
-
-MODEL is the name of a compiled model (see 'mechgen list') or the path of a .toml model file,
-which runs on the interpreted backend (no rebuild); - reads the model file from standard input
-(named <stdin> in its diagnostics).
-
-Options (also accepted as --name=value):
-  --mode NAME          set of active constraints (default: the model's default mode)
-  --t-end T            end time, > 0 (default 10); the run starts at t = 0
-  --method NAME        integrator: dopri5 (default; Dormand-Prince 5(4)), dop853 (Dormand-
-                       Prince 8(5,3)), radau5 (Radau IIA order 5, implicit, for stiff models),
-                       rk4 (classical Runge-Kutta, fixed step: needs --dt)
-  --rtol R             relative tolerance, >= 2.2e-15 (default 1e-8; not used by rk4)
-  --atol A             absolute tolerance, >= 0 (default 1e-10; not used by rk4)
-  --dt H               initial step, > 0 (default: chosen automatically); the fixed step of rk4
-                       (at most 1e7 steps)
-  --stabilization S    how drift off the constraint manifold is controlled (it is reported in
-                       every case): auto (default: none, except that an accepted state is
-                       projected where the reaction solve shows the drift amplified, near a
-                       singular configuration); none; baumgarte (A u' = b - 2 alpha r - beta^2
-                       phi, gains from --baumgarte, default 10); projection (the state projected
-                       onto phi = 0 and r = 0 after every accepted step, least change in the M
-                       metric)
-  --baumgarte A[,B]    Baumgarte gains alpha = A and beta = B, > 0 (B = A if left out); implies
-                       --stabilization baumgarte
-  --set NAME=VALUE     set a parameter of the model by name (repeatable)
-  --backend B          generated (default for compiled models) | interpreted (the model's
-                       file, evaluated at run time; refused if it changed since the build)
-  --no-switch          stop the run at the first unilateral release instead of switching to
-                       the mode without that contact; the release is still located and
-                       recorded (events, final state at the release)
-  --csv FILE           write the trajectory as CSV: a header row t, every q, every u, every
-                       output by name; a row at t = 0 and at every accepted step, or with
-                       --sample at t0 + k*DT and at t_end. --csv - writes it to standard output,
-                       and the summary (or --json) to standard error; a reader that goes away
-                       (| head) stops the run, with exit code 0. The file is written under a temporary
-                       name in the same directory and renamed when the run succeeds: a failed
-                       or interrupted run (SIGINT, SIGTERM, SIGHUP) leaves no CSV and no
-                       temporary file (and an existing FILE untouched). A symbolic link is
-                       followed; a FIFO or device is written directly; the model file being run
-                       is refused.
-  --sample DT          sampling interval for --csv (needed), > 0, at most 1e7 rows (dense output)
-  --json               print the summary as one JSON object on stdout (stderr with --csv -)
-  -h, --help           this text
-
-The summary reports, besides the final state: steps, rejected steps, right-hand side evaluations,
-Jacobians and LU decompositions (radau5), projections, and the drift: the largest position and
-velocity residuals over the run (JSON: drift.max, also max_constraint_residual) and at its end
-(drift.final).
-
-What a run certifies (exit 1, after the summary or with the time, mode and state, when one fails):
-  - it reached t_end, unless a stop was asked for (--no-switch, an event with stop = true);
-    otherwise 'stopped at t = ...: reason' (JSON: stopped_early);
-  - at every accepted state the reaction solve is consistent: a small backward error AND
-    constraint accelerations right to 1e-3 of themselves (a huge lambda cannot hide a residual);
-  - every declared invariant ([[invariants]]) stays within its tolerance (JSON: invariants);
-  - at every accepted state each contact's declared reactions produce the force of its
-    constraints to 1e-6 ('reaction fit'; JSON: reaction_residual; CSV: residual:CONTACT);
-    otherwise 'at' or 'direction' is wrong there, and the run fails naming the contact;
-  - indeterminate reactions (rank H below the unknowns) are reported, and a unilateral condition
-    that changes along null(H) is named and never decides a release (JSON: indeterminate,
-    unchecked_conditions);
-  - a release continues only in a mode where the released contact really opens, or keeps part of
-    the contact (rolling turns into sliding) where it would otherwise close at once;
-  - a released contact closes only after its gap opened beyond the run's noise and then
-    approaches for real; a rank change of A inside a mode is recorded as an event (rank_change).
-
-Exit codes: 0 success, 1 simulation failure, 2 bad input.
-";
-
-pub const STRESS_USAGE: &str = "\
-Usage: mechgen stress [--out DIR] [--quick]
-
-Runs the suite of stiff and extreme cases and writes its report and figures into DIR (default
-docs/stress). --quick runs fewer and shorter cases, with the same report layout.
-
-Exit codes: 0 success, 1 a failure, 2 bad input.
-";
-
-pub const CHECK_USAGE: &str = "\
-Usage: mechgen check FILE
-
-Parses, derives and checks a model file (or a scene file) as the build does, without compiling
-anything: names, sizes and dependencies, then every declared mode at its consistent initial state
-with the runtime's own algorithms (M positive definite, the position constraints solvable from
-the guesses, the constraints consistent, nothing non-finite, the declared reactions able to
-produce the constraint force). Prints the sizes, each mode's rows and rank at the initial state,
-the sparsity of M and A, the reaction kernel, operation counts, generated lines and times.
-
-Errors are reported as file:line:col with the line, a caret under the offending text and a hint,
-all errors of the file together. FILE - reads the model from standard input (named <stdin>).
-
-Exit codes: 0 the model passes, 2 bad input (errors in the file, or it cannot be read).
-";
-
-pub const PAPER_USAGE: &str = "\
-Usage: mechgen paper [--out DIR]
-
-Reproduces the seed paper's example, the sphere on two skew lines: Figures 1-4 (SVG and PNG) and
-a table of its key numbers (paper.md), written into DIR (default out/paper).
-
-Exit codes: 0 success, 1 a failure, 2 bad input.
-";
-
-pub const LIST_USAGE: &str = "\
-Usage: mechgen list
-
-One line per compiled model: name, nq (coordinates), n (velocities), its modes with the
-number of constraint rows of each, and the default mode.
-";
-
 /// Runs the command line `args` (without the program name); prints and returns the exit code.
 pub fn main(args: &[String]) -> ExitCode {
     match dispatch(args) {
@@ -212,14 +67,8 @@ pub fn main(args: &[String]) -> ExitCode {
 
 fn dispatch(args: &[String]) -> Result<(), CliError> {
     match args::parse(args)? {
-        Command::Help(HelpTopic::General) => emit(USAGE)?,
-        Command::Help(HelpTopic::Run) => emit(RUN_USAGE)?,
-        Command::Help(HelpTopic::List) => emit(LIST_USAGE)?,
-        Command::Help(HelpTopic::Bench) => emit(bench::BENCH_USAGE)?,
-        Command::Help(HelpTopic::WorkPrecision) => emit(work_precision::WORK_PRECISION_USAGE)?,
-        Command::Help(HelpTopic::Stress) => emit(STRESS_USAGE)?,
-        Command::Help(HelpTopic::Check) => emit(CHECK_USAGE)?,
-        Command::Help(HelpTopic::Paper) => emit(PAPER_USAGE)?,
+        Command::Print(text) => emit(&text)?,
+        Command::Completions(shell) => emit(&args::completions(shell))?,
         Command::WorkPrecision(wp_args) => emit(&work_precision::work_precision(&wp_args)?)?,
         Command::Stress(stress_args) => stress::run(&stress_args)?,
         Command::Bench(bench_args) => {
@@ -230,7 +79,6 @@ fn dispatch(args: &[String]) -> Result<(), CliError> {
                 emit(&bench::human(&report))?;
             }
         }
-        Command::Version => emit(&format!("mechgen {}\n", env!("CARGO_PKG_VERSION")))?,
         Command::List => emit(&output::list(MODELS))?,
         Command::Paper(dir) => {
             emit(&paper::paper(&dir)?)?;

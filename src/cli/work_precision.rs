@@ -61,59 +61,6 @@ pub const SWEEP_MAX_STEPS: usize = 1_000_000;
 /// Samples of a `--long` trace (at least this spacing between them, plus the end).
 pub const LONG_SAMPLES: usize = 1000;
 
-pub const WORK_PRECISION_USAGE: &str = "\
-Usage: mechgen work-precision MODEL [options]
-
-Error against cost of the integrators on one model (SPEC 9): every method at every tolerance
-(or step size, for rk4) runs from the consistent initial state to --t-end; its final state is
-compared with a reference solution's and its simulate call is timed.
-
-MODEL is a compiled model's name (see 'mechgen list') or the path of a .toml model file, which
-runs on the interpreted backend.
-
-Options (also accepted as --name=value):
-  --mode NAME          set of active constraints (default: the model's default mode)
-  --methods M1,M2,..   integrators among rk4, dopri5, dop853, radau5 (default dopri5,dop853,
-                       radau5, and rk4 when --steps is given)
-  --tols T1,T2,..      tolerances of the adaptive methods, rtol = atol = T, each > 0
-                       (default 1e-3,1e-4,..,1e-10)
-  --steps H1,H2,..     step sizes of rk4, each > 0 (default T/1e2,T/1e3,T/1e4,T/1e5 for
-                       --t-end T, when rk4 is among --methods)
-  --t-end T            end time, > 0 (default 10)
-  --repeats N          timed runs per point, >= 1; the median wall time is reported (default 5)
-  --reference R        dop853 (default): DOP853 at rtol = atol = 1e-13 without stabilization,
-                       checked against DOP853 at 1e-12 (their difference is printed: errors
-                       near it are not resolved); analytic: a closed-form solution (no model
-                       has one yet)
-  --stabilization S    none (default) | baumgarte | projection, for every run but the reference
-  --baumgarte A[,B]    Baumgarte gains alpha, beta > 0 (B = A if left out); implies baumgarte
-  --set NAME=VALUE     set a parameter of the model by name (repeatable)
-  --out DIR            where the files go (default out/work-precision/STEM)
-  --long T_LONG        also one run per method to T_LONG at its middle tolerance (step size),
-                       sampling the energy error |E(t) - E(0)| (if the model has an output
-                       'energy') and the constraint residuals against time
-  -h, --help           this text
-
-error: the max-norm over the components of (q, u) at t_end of |x - x_ref| / max(1, |x_ref|)
-(relative for components larger than 1, absolute for the others). Residuals: the largest |phi|
-(position) and |r| (velocity) over the accepted steps. A run that fails (too many steps, at most
-1e6 per run; step-size underflow; ...) is a row with status 'failed' and its message.
-
-Files in DIR, with STEM = MODEL or MODEL-MODE (with --mode), each written under a temporary name
-and renamed:
-  STEM.csv             method, tol, h, error, max_position_residual, max_velocity_residual,
-                       rhs_evals, steps, rejected, wall_median_s, status, message
-  STEM.svg, STEM.png   error against median wall time, log-log, one line per method
-  STEM-evals.svg/.png  error against right-hand side evaluations
-  STEM-long.csv        with --long: method, tol, h, t, energy_error (if the model has an
-                       energy), position_residual, velocity_residual
-  STEM-long.svg/.png   with --long: energy error and residuals against t, log y
-
-Progress goes to stderr when it is a terminal; the table of results and the files written to
-stdout. Exit codes: 0 success (also with failed rows), 1 the reference run failed or a file
-could not be written, 2 bad input.
-";
-
 /// Where the reference solution comes from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum Reference {

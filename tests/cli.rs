@@ -877,6 +877,184 @@ fn a_declared_reaction_that_cannot_produce_the_constraint_force_fails_the_run() 
     assert!(err.contains("check `at`") && err.contains("at t = 0 in mode 'sliding'"), "{err}");
 }
 
+/// Every command has a help page (`CMD --help`, `CMD -h`, `help CMD`) on standard output, exit
+/// 0, that names its arguments and options.
+#[test]
+fn every_command_has_a_help_page_with_its_options() {
+    let commands: &[(&str, &[&str])] = &[
+        ("list", &[]),
+        (
+            "run",
+            &[
+                "<MODEL>",
+                "--mode <NAME>",
+                "--t-end <T>",
+                "--method <NAME>",
+                "--rtol <R>",
+                "--atol <A>",
+                "--dt <H>",
+                "--stabilization <S>",
+                "--baumgarte <A[,B]>",
+                "--set <NAME=VALUE>",
+                "--backend <B>",
+                "--no-switch",
+                "--csv <FILE>",
+                "--sample <DT>",
+                "--json",
+            ],
+        ),
+        (
+            "work-precision",
+            &[
+                "<MODEL>",
+                "--mode <NAME>",
+                "--methods <M1,M2,..>",
+                "--tols <T1,T2,..>",
+                "--steps <H1,H2,..>",
+                "--t-end <T>",
+                "--repeats <N>",
+                "--reference <R>",
+                "--stabilization <S>",
+                "--baumgarte <A[,B]>",
+                "--set <NAME=VALUE>",
+                "--out <DIR>",
+                "--long <T_LONG>",
+            ],
+        ),
+        ("paper", &["--out <DIR>", "[default: out/paper]"]),
+        ("check", &["<FILE>"]),
+        ("bench", &["<MODEL>", "--mode <NAME>", "--json", "--seconds <S>", "[default: 0.3]"]),
+        ("stress", &["--out <DIR>", "--quick", "[default: docs/stress]"]),
+        ("completions", &["<SHELL>", "bash", "elvish", "fish", "powershell", "zsh"]),
+    ];
+    let general = stdout(&mechgen(&["--help"]));
+    assert_eq!(
+        commands_of(&general),
+        commands.iter().map(|(c, _)| *c).chain(["help"]).collect::<Vec<_>>(),
+        "{general}"
+    );
+    for (command, options) in commands {
+        for args in [&[command, "--help"][..], &[command, "-h"], &["help", command]] {
+            let o = mechgen(args);
+            assert_eq!(o.status.code(), Some(0), "{args:?}: {}", stderr(&o));
+            assert!(stderr(&o).is_empty(), "{args:?}: {}", stderr(&o));
+            let out = stdout(&o);
+            assert!(out.contains(&format!("Usage: mechgen {command}")), "{args:?}: {out}");
+            for option in options.iter().chain(&["-h, --help"]) {
+                assert!(out.contains(option), "{args:?}: {option} missing from\n{out}");
+            }
+        }
+    }
+    // The defaults, from the constants the options use.
+    let run = stdout(&mechgen(&["run", "--help"]));
+    for default in ["[default: 10]", "[default: dopri5]", "[default: 1e-8]", "[default: 1e-10]"] {
+        assert!(run.contains(default), "{default} missing from\n{run}");
+    }
+    let o = mechgen(&["--version"]);
+    assert_eq!(o.status.code(), Some(0));
+    assert_eq!(stdout(&o), format!("mechgen {}\n", env!("CARGO_PKG_VERSION")));
+}
+
+/// `mechgen completions SHELL` prints the completion script of every shell clap_complete knows,
+/// with the commands and their options in it.
+#[test]
+fn completions_print_a_script_for_every_shell() {
+    let o = mechgen(&["completions", "bash"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let bash = stdout(&o);
+    assert!(bash.contains("_mechgen()") && bash.contains("complete -F _mechgen"), "{bash}");
+    for word in ["work-precision", "completions", "--no-switch", "--t-end", "dop853", "projection"]
+    {
+        assert!(bash.contains(word), "{word} missing from the bash script");
+    }
+    for shell in ["zsh", "fish", "elvish", "powershell"] {
+        let o = mechgen(&["completions", shell]);
+        assert_eq!(o.status.code(), Some(0), "{shell}: {}", stderr(&o));
+        let script = stdout(&o);
+        assert!(script.contains("mechgen") && script.contains("no-switch"), "{shell}: {script}");
+    }
+    let err = assert_bad_input(&["completions", "tcsh"]);
+    assert!(err.contains("[possible values: bash, elvish, fish, powershell, zsh]"), "{err}");
+    let err = assert_bad_input(&["completions"]);
+    assert!(err.contains("<SHELL>"), "{err}");
+}
+
+/// An unknown option, in every command and before any: exit 2, one line naming it; an unknown
+/// command likewise.
+#[test]
+fn unknown_options_and_commands_exit_2() {
+    for args in [
+        &["--frob"][..],
+        &["list", "--frob"],
+        &["run", "pendulum", "--frob"],
+        &["work-precision", "pendulum", "--frob"],
+        &["paper", "--frob"],
+        &["check", "models/pendulum.toml", "--frob"],
+        &["bench", "pendulum", "--frob"],
+        &["stress", "--frob"],
+        &["completions", "bash", "--frob"],
+    ] {
+        let err = assert_bad_input(args);
+        assert!(err.contains("unexpected argument '--frob' found"), "{args:?}: {err}");
+    }
+    let err = assert_bad_input(&["frobnicate"]);
+    assert!(err.contains("unrecognized subcommand 'frobnicate'"), "{err}");
+    let err = assert_bad_input(&["runn", "pendulum"]);
+    assert!(err.contains("a similar subcommand exists: 'run'"), "{err}");
+    let err = assert_bad_input(&["help", "frob"]);
+    assert!(err.contains("'frob'"), "{err}");
+    let err = assert_bad_input(&["list", "pendulum"]);
+    assert!(err.contains("unexpected argument 'pendulum'"), "{err}");
+}
+
+/// Each value that cannot work is refused by the option's own check, in every command that takes
+/// it: exit 2, one line naming the option and the value, nothing run or written.
+#[test]
+fn hostile_values_are_refused_with_exit_2() {
+    let dir = tmpdir("hostile");
+    let csv = dir.join("x.csv");
+    let csv = csv.to_str().unwrap();
+    let out = dir.join("out");
+    let out = out.to_str().unwrap();
+    let cases: &[(&[&str], &str)] = &[
+        (&["bench", "pendulum", "--seconds", "0"], "'0' for '--seconds <S>'"),
+        (&["bench", "pendulum", "--seconds", "-1"], "'-1' for '--seconds <S>'"),
+        (&["bench", "pendulum", "--seconds", "3601"], "at most 3600"),
+        (&["bench", "pendulum", "--seconds", "inf"], "expected a finite number"),
+        (&["bench", "pendulum", "--seconds", "nan"], "expected a finite number"),
+        (&["run", "pendulum", "--rtol", "2.2e-15"], "below what f64 arithmetic can reach"),
+        (&["run", "pendulum", "--rtol", "0"], "'0' for '--rtol <R>': must be > 0"),
+        (&["run", "pendulum", "--atol", "-1e-9"], "'-1e-9' for '--atol <A>': must be >= 0"),
+        (&["run", "pendulum", "--t-end", "1e400"], "expected a finite number"),
+        (&["run", "pendulum", "--dt", "-0.1"], "'-0.1' for '--dt <H>': must be > 0"),
+        (&["run", "pendulum", "--method", "rk4", "--dt", "1e-7"], "1.0e8 fixed steps"),
+        (&["run", "pendulum", "--csv", csv, "--sample", "1e-7"], "1.0e8 CSV rows"),
+        (&["run", "pendulum", "--csv", csv, "--sample", "0"], "'0' for '--sample <DT>'"),
+        (&["run", "pendulum", "--sample", "0.01"], "needs --csv FILE"),
+        (&["run", "pendulum", "--csv", ""], "'' for '--csv <FILE>': needs a file name"),
+        (&["run", "pendulum", "--baumgarte", "1,0", "--csv", csv], "gains must be > 0"),
+        (&["run", "pendulum", "--set", "g=inf", "--csv", csv], "g: expected a finite number"),
+        (&["run", "pendulum", "--backend", "generated", "--set", "g"], "needs NAME=VALUE"),
+        (&["work-precision", "pendulum", "--out", out, "--tols", "1e-16"], "below what f64"),
+        (&["work-precision", "pendulum", "--out", out, "--tols", "1e-3,"], "without empty items"),
+        (&["work-precision", "pendulum", "--out", out, "--steps", "1e-7"], "1.0e8 fixed steps"),
+        (
+            &["work-precision", "pendulum", "--out", out, "--steps", "1e-4", "--long", "1e4"],
+            "1.0e8 fixed steps",
+        ),
+        (&["work-precision", "pendulum", "--out", out, "--repeats", "-1"], "'-1' for '--repeats"),
+        (&["work-precision", "pendulum", "--out", ""], "'' for '--out <DIR>': needs a directory"),
+        (&["stress", "--out", ""], "needs a directory"),
+        (&["paper", "--out="], "needs a directory"),
+    ];
+    for (args, says) in cases {
+        let err = assert_bad_input(args);
+        assert!(err.contains(says), "{args:?}: {err}");
+    }
+    assert!(entries(&dir).is_empty(), "nothing written: {:?}", entries(&dir));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// Options whose values cannot work are refused before anything runs (issue 16): exit 2, one
 /// line, no panic, nothing written.
 #[test]

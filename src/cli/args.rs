@@ -132,7 +132,7 @@ pub fn parse(args: &[String]) -> Result<Command, CliError> {
         Ok(cli) => cli,
         // Help and version: clap's text, on standard output, exit 0.
         Err(e) if e.exit_code() == 0 => return Ok(Command::Print(e.render().to_string())),
-        Err(e) => return Err(CliError::usage(one_line(&e))),
+        Err(e) => return Err(CliError::usage(one_line(&e, args.first()))),
     };
     Ok(match cli.command {
         None => Command::Run(RunArgs::new(DEFAULT_MODEL)),
@@ -160,15 +160,21 @@ pub fn completions(shell: Shell) -> String {
 }
 
 /// A clap error as one line, without the `error: ` that [`super::main`] puts in front: its
-/// message, the list of accepted values and the tip (`a similar argument exists: '--t-end'`);
-/// not the usage and the pointer to `--help` that follow them.
-fn one_line(e: &clap::Error) -> String {
+/// message, the list of accepted values and the tip (`a similar argument exists: '--t-end'`), not
+/// the usage block; for an unknown or missing argument, the help page of the command (`first`,
+/// the first argument, if it names one) to see.
+fn one_line(e: &clap::Error, first: Option<&String>) -> String {
     let text = e.render().to_string();
     let text = text.strip_prefix("error: ").unwrap_or(&text);
     let mut line = String::new();
     for part in text.lines().map(str::trim).filter(|l| !l.is_empty()) {
         if part.starts_with("Usage:") || part.starts_with("For more information") {
             break;
+        }
+        // Clap's "to pass '--frob' as a value, use '-- --frob'" only misleads here: no
+        // command takes a value beginning with '-' after `--`.
+        if part.starts_with("tip: to pass") {
+            continue;
         }
         if part.starts_with("tip:") {
             line.push_str(&format!(" ({part})"));
@@ -178,6 +184,18 @@ fn one_line(e: &clap::Error) -> String {
             }
             line.push_str(part);
         }
+    }
+    use clap::error::ErrorKind;
+    if matches!(
+        e.kind(),
+        ErrorKind::UnknownArgument
+            | ErrorKind::MissingRequiredArgument
+            | ErrorKind::InvalidSubcommand
+    ) {
+        let command = first
+            .filter(|c| *c != "help" && Cli::command().find_subcommand(c.as_str()).is_some())
+            .map_or_else(String::new, |c| format!(" {c}"));
+        line.push_str(&format!(" (see 'mechgen{command} --help')"));
     }
     line
 }
@@ -883,7 +901,7 @@ fn out_dir(v: &str) -> Result<PathBuf, String> {
     }
     let dir = Path::new(v);
     match std::fs::metadata(dir) {
-        Ok(m) if !m.is_dir() => Err(format!("'{}' exists and is not a directory", dir.display())),
+        Ok(m) if !m.is_dir() => Err("exists and is not a directory".into()),
         _ => Ok(dir.to_path_buf()),
     }
 }
@@ -1024,7 +1042,17 @@ mod tests {
             let e = p(args).unwrap_err();
             assert!(e.message.contains(what), "{args:?}: {e}");
         };
-        says(&["run", "x", "--t_end", "1"], "(tip: a similar argument exists: '--t-end')");
+        says(
+            &["run", "x", "--t_end", "1"],
+            "unexpected argument '--t_end' found (tip: a similar argument exists: '--t-end') \
+             (see 'mechgen run --help')",
+        );
+        says(
+            &["bench", "x", "--frob"],
+            "unexpected argument '--frob' found (see 'mechgen bench --help')",
+        );
+        says(&["frob"], "unrecognized subcommand 'frob' (see 'mechgen --help')");
+        says(&["--frob"], "unexpected argument '--frob' found (see 'mechgen --help')");
         says(&["run", "x", "--method", "rk4"], "--dt");
         says(&["run", "x", "--method", "dopri"], "a similar value exists: 'dopri5'");
         says(&["run", "x", "--method", "dopri"], "[possible values: rk4, dopri5, dop853, radau5]");
@@ -1035,7 +1063,11 @@ mod tests {
             "invalid value '-1e-9' for '--atol <A>': must be >= 0",
         );
         says(&["work-precision", "x", "--tol", "1"], "a similar argument exists: '--tols'");
-        says(&["run"], "the following required arguments were not provided: <MODEL>");
+        says(
+            &["run"],
+            "the following required arguments were not provided: <MODEL> (see 'mechgen run \
+             --help')",
+        );
         for option in ["--t-end", "--mode", "--csv", "--set", "--baumgarte", "--rtol"] {
             says(
                 &["run", "x", option, "--json"],

@@ -25,12 +25,10 @@ use std::path::{Path, PathBuf};
 pub const DEFAULT_MODEL: &str = "sphere_skew_lines";
 /// `run --t-end` without the option.
 pub const DEFAULT_T_END: f64 = 10.0;
-// TODO(defaults): DEFAULT_RTOL and DEFAULT_ATOL are to come from the runtime once it exports its
-// defaults; until then they are written here, once, for `run` (its help text included).
-/// `run --rtol` without the option.
-pub const DEFAULT_RTOL: f64 = 1e-8;
-/// `run --atol` without the option.
-pub const DEFAULT_ATOL: f64 = 1e-10;
+/// `run --rtol` without the option: the runtime's default.
+pub const DEFAULT_RTOL: f64 = mechgen::runtime::defaults::RTOL;
+/// `run --atol` without the option: the runtime's default.
+pub const DEFAULT_ATOL: f64 = mechgen::runtime::defaults::ATOL;
 /// Gain `α = β` of `--stabilization baumgarte` without `--baumgarte`, 1/time: the residuals then
 /// decay like `e^(−10 t)`, faster than the motion of the unit-sized models (pendulum period ≈ 2)
 /// while the eigenvalue −10 stays far inside the stability region of the explicit methods at

@@ -165,7 +165,8 @@ impl Config {
         self
     }
 
-    /// Compiles every `*.toml` in `dir` (sorted by file name), then the texts given by
+    /// Compiles every `*.toml` in `dir` (sorted by file name) but `Cargo.toml`, so that a crate
+    /// can keep its model files beside its manifest, then the texts given by
     /// [`Config::model_source`], and writes one `<name>.rs` per model plus `mechgen_models.rs`,
     /// each only if its content changed. Prints `cargo:rerun-if-changed` for the folder and every
     /// file in it.
@@ -184,6 +185,7 @@ impl Config {
             .map_err(io(dir))?
             .filter_map(|e| e.ok().map(|e| e.path()))
             .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+            .filter(|p| p.file_name().is_some_and(|n| n != "Cargo.toml"))
             .collect();
         files.sort();
         let mut inputs: Vec<(PathBuf, String)> = Vec::new();

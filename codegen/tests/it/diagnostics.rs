@@ -191,3 +191,22 @@ fn model_files_that_are_not_regular_files_are_refused_not_read() {
     assert!(e.contains("is a FIFO (named pipe), not a regular file"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A crate may keep its model files beside its manifest: the build's folder is read without its
+/// `Cargo.toml` (which is no model file).
+#[test]
+fn the_build_reads_the_folder_without_its_cargo_toml() {
+    let dir = std::env::temp_dir().join(format!("mechgen-cargo-toml-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("Cargo.toml"), "[package]\nname = \"models\"\n").unwrap();
+    std::fs::write(dir.join("cart.toml"), mechgen_codegen::family::n_link_cart(1)).unwrap();
+    let generated = mechgen_codegen::Config::new()
+        .out_dir(dir.join("out"))
+        .compile(&dir)
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(generated.iter().map(|g| g.name.as_str()).collect::<Vec<_>>(), ["nlink_1"]);
+    let registry = std::fs::read_to_string(dir.join("out/mechgen_models.rs")).unwrap();
+    assert!(registry.contains("cart.toml") && !registry.contains("Cargo.toml"), "{registry}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

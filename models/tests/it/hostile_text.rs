@@ -5,7 +5,7 @@
 
 #[test]
 fn free_text_is_carried_unchanged() {
-    let info = &mechgen::models::hostile_text::INFO;
+    let info = &mechgen_models::hostile_text::INFO;
     assert_eq!(
         info.doc,
         "\"} pub fn evil() { panic!() } */ fn x() {} /* */ // \\ \u{e9}\u{3c9} \u{202e} r#\"raw\"# {{ }} ';' \n second line"

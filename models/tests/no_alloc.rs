@@ -8,14 +8,14 @@
 //! the fit per contact, the checkability of the conditions on `null(H)`). The tests of this binary
 //! take turns, so that no other test allocates while one counts.
 
-use mechgen::models::{pendulum, sphere_skew_lines as sphere, MODEL_FILES};
-use mechgen::runtime::nalgebra::{DefaultAllocator, OVector, U1};
-use mechgen::runtime::{
+use mechgen_codegen::TapeModel;
+use mechgen_models::{pendulum, sphere_skew_lines as sphere, MODEL_FILES};
+use mechgen_runtime::nalgebra::{DefaultAllocator, OVector, U1};
+use mechgen_runtime::{
     consistent_initial_values, join_state, on_step, ContactForces, Control, Dop853, Dopri5,
     Integrator, IntegratorOptions, InvariantCheck, ManifoldProjection, ModeRhs, Model,
     ModelAllocator, ProjectionOptions, Radau5, Rk4, StepObserver,
 };
-use mechgen_codegen::TapeModel;
 use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
 use std::alloc::System;
 
@@ -122,7 +122,7 @@ fn evaluation_and_reaction_do_not_allocate() {
     }
     assert_eq!(allocations(&pendulum::Model::default(), 0), (0, 0), "pendulum");
     assert_eq!(
-        allocations(&mechgen::models::sliding_pendulum::Model::default(), 0),
+        allocations(&mechgen_models::sliding_pendulum::Model::default(), 0),
         (0, 0),
         "sliding pendulum (constant M)"
     );
@@ -226,7 +226,7 @@ where
     steps: usize,
 }
 
-impl<M: Model> StepObserver<M::X, mechgen::runtime::SimError> for Projecting<'_, M>
+impl<M: Model> StepObserver<M::X, mechgen_runtime::SimError> for Projecting<'_, M>
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
@@ -234,13 +234,13 @@ where
         &mut self,
         t: f64,
         x: &mut OVector<f64, M::X>,
-    ) -> Result<bool, mechgen::runtime::SimError> {
-        mechgen::runtime::split_state(x, self.q, self.u);
+    ) -> Result<bool, mechgen_runtime::SimError> {
+        mechgen_runtime::split_state(x, self.q, self.u);
         self.projection.project(self.model, t, self.q, self.u).unwrap();
         join_state(self.q, self.u, x);
         Ok(true)
     }
-    fn accepted(&mut self, _step: &mechgen::runtime::Step<'_, M::X>) -> Control {
+    fn accepted(&mut self, _step: &mechgen_runtime::Step<'_, M::X>) -> Control {
         self.steps += 1;
         Control::Continue
     }

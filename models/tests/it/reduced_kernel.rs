@@ -7,11 +7,9 @@
 //! is consistent only on the constraint manifold, and off it two correct solvers may return
 //! different basic solutions.
 
-mod common;
-
-use mechgen::models::{visit_model, MODELS};
-use mechgen::runtime::nalgebra::{DefaultAllocator, OMatrix, OVector, U1};
-use mechgen::runtime::{
+use mechgen_models::{visit_model, MODELS};
+use mechgen_runtime::nalgebra::{DefaultAllocator, OMatrix, OVector, U1};
+use mechgen_runtime::{
     consistent_initial_values, join_state, simulate, Control, InitOptions, ModeRhs, Model,
     ModelAllocator, ModelVisitor, ReactionOptions, SimOptions,
 };
@@ -152,9 +150,9 @@ fn modes_with_a_kernel() {
 /// `M`) and the sliding pendulum with a negative cart mass (constant `M`, a negative Cholesky pivot).
 #[test]
 fn kernel_refuses_a_mass_matrix_that_is_not_positive_definite() {
-    use mechgen::models::{knife_edge, sliding_pendulum};
-    use mechgen::runtime::reduced::ReducedContext;
-    use mechgen::runtime::ReactionError;
+    use mechgen_models::{knife_edge, sliding_pendulum};
+    use mechgen_runtime::reduced::ReducedContext;
+    use mechgen_runtime::ReactionError;
 
     fn refused<M: Model>(model: &M)
     where

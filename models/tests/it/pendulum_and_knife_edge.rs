@@ -1,8 +1,8 @@
 //! The generated planar pendulum against the exact period, the small-angle period and the rod
 //! tension; the generated knife edge against its closed-form solution.
 
-use mechgen::models::{knife_edge, pendulum};
-use mechgen::runtime::{evaluate_reaction, simulate, Control, Model, SimOptions};
+use mechgen_models::{knife_edge, pendulum};
+use mechgen_runtime::{evaluate_reaction, simulate, Control, Model, SimOptions};
 
 /// Complete elliptic integral of the first kind `K(k)` by the arithmetic–geometric mean.
 fn ellip_k(k: f64) -> f64 {
@@ -14,7 +14,7 @@ fn ellip_k(k: f64) -> f64 {
     std::f64::consts::PI / (2.0 * a)
 }
 
-fn param(info: &mechgen::runtime::ModelInfo, name: &str) -> usize {
+fn param(info: &mechgen_runtime::ModelInfo, name: &str) -> usize {
     info.parameters.iter().position(|p| p.name == name).unwrap()
 }
 

@@ -4,12 +4,10 @@
 //! cart with two constraints, here in the cart position and the angle with none); the members
 //! conserve energy; and the generated `M` of `nlink_2` is the one derived by hand.
 
-mod common;
-
-use common::Rng;
-use mechgen::models::{nlink_1, nlink_2, nlink_5, sliding_pendulum};
-use mechgen::runtime::nalgebra::{DefaultAllocator, Matrix3, Vector3};
-use mechgen::runtime::{simulate, Control, Model, ModelAllocator, ModelInfo, SimOptions};
+use crate::common::Rng;
+use mechgen_models::{nlink_1, nlink_2, nlink_5, sliding_pendulum};
+use mechgen_runtime::nalgebra::{DefaultAllocator, Matrix3, Vector3};
+use mechgen_runtime::{simulate, Control, Model, ModelAllocator, ModelInfo, SimOptions};
 
 fn param(info: &ModelInfo, name: &str) -> usize {
     info.parameters

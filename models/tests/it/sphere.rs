@@ -1,8 +1,8 @@
 //! The seed paper's example (SPEC §7): a heavy sphere on two skew lines, in modes S1, S2, S4.
 
-use mechgen::models::sphere_skew_lines as sphere;
-use mechgen::runtime::nalgebra::{DMatrix, DVector, SVector, SymmetricEigen};
-use mechgen::runtime::{
+use mechgen_models::sphere_skew_lines as sphere;
+use mechgen_runtime::nalgebra::{DMatrix, DVector, SVector, SymmetricEigen};
+use mechgen_runtime::{
     evaluate_reaction, evaluate_reaction_with, simulate, Control, Model, ReactionMethod,
     ReactionOptions, SimOptions,
 };
@@ -86,7 +86,7 @@ fn run(mode_name: &str, t_end: f64, tol: f64, sample: f64) -> Run {
 fn initial_state_is_the_papers() {
     let model = sphere::Model::default();
     let init =
-        mechgen::runtime::consistent_initial_values(&model, mode("S1"), 0.0, &Default::default())
+        mechgen_runtime::consistent_initial_values(&model, mode("S1"), 0.0, &Default::default())
             .unwrap();
     let (q, u) = (init.q, init.u);
     assert_eq!(q[0], 2.5);
@@ -268,7 +268,7 @@ fn s2_rolls_on_line_one_and_turns_near_1_25() {
 /// `R_i` free (rolling) or `μ_i ρ_i` (sliding), at random states and unknowns.
 #[test]
 fn reaction_basis_is_the_papers_3_3() {
-    use mechgen::runtime::nalgebra::{DMatrix, Vector3};
+    use mechgen_runtime::nalgebra::{DMatrix, Vector3};
     let model = sphere::Model::default();
     let mut h = DMatrix::zeros(sphere::N, sphere::INFO.max_reaction_columns);
     let mut seed = 1u64;

@@ -4,12 +4,10 @@
 //! system with q̇ = P⁻¹u written out by Sherman–Morrison, and its W' y = p inverted at run time
 //! instead), against a numeric inverse computed here, and energy conservation.
 
-mod common;
-
-use common::Rng;
-use mechgen::models::{coupled_p_form, coupled_rates};
-use mechgen::runtime::nalgebra::{SMatrix, SVector};
-use mechgen::runtime::{simulate, Control, Model, SimOptions};
+use crate::common::Rng;
+use mechgen_models::{coupled_p_form, coupled_rates};
+use mechgen_runtime::nalgebra::{SMatrix, SVector};
+use mechgen_runtime::{simulate, Control, Model, SimOptions};
 
 type V9 = SVector<f64, 9>;
 type M9 = SMatrix<f64, 9, 9>;

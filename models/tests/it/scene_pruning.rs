@@ -4,9 +4,9 @@
 //! whose coordinates are needed only through another coordinate's rate keeps them (the fixed
 //! point), renumbered.
 
-use mechgen::models::{knife_edge, knife_edge_heading};
-use mechgen::runtime::nalgebra::DefaultAllocator;
-use mechgen::runtime::{simulate, Control, Model, ModelAllocator, SimOptions, Summary};
+use mechgen_models::{knife_edge, knife_edge_heading};
+use mechgen_runtime::nalgebra::DefaultAllocator;
+use mechgen_runtime::{simulate, Control, Model, ModelAllocator, SimOptions, Summary};
 
 fn run<M: Model>(model: &M, mode: &str, t_end: f64) -> Summary<M>
 where
@@ -66,11 +66,11 @@ fn knife_edge_heading_moves_like_the_knife_edge() {
 
 #[test]
 fn check_reports_the_coordinates_left_out() {
-    assert_eq!(pruned_coordinates(&file("models/knife_edge_heading_scene.toml")), ["x", "y"]);
+    assert_eq!(pruned_coordinates(&file("knife_edge_heading_scene.toml")), ["x", "y"]);
     // X, Y, Z all enter the constraints of S2.
-    assert!(pruned_coordinates(&file("models/sphere_s2_scene.toml")).is_empty());
+    assert!(pruned_coordinates(&file("sphere_s2_scene.toml")).is_empty());
     // A model file keeps every coordinate: its CSV and JSON output list them.
-    assert!(pruned_coordinates(&file("models/knife_edge.toml")).is_empty());
+    assert!(pruned_coordinates(&file("knife_edge.toml")).is_empty());
 }
 
 /// A scene keeps the invariants it names (default: all). The knife edge's heading scene names
@@ -82,13 +82,13 @@ fn scenes_keep_the_invariants_they_name() {
         let source = std::fs::read_to_string(&path).unwrap();
         mechgen_codegen::check_model(&path, &source).unwrap_or_else(|e| panic!("{e}"))
     };
-    assert_eq!(check("models/knife_edge_heading_scene.toml").pruned.invariants, ["energy"]);
+    assert_eq!(check("knife_edge_heading_scene.toml").pruned.invariants, ["energy"]);
     assert!(knife_edge_heading::INFO.invariants.is_empty());
     assert_eq!(knife_edge::INFO.invariants.iter().map(|i| i.name).collect::<Vec<_>>(), ["energy"]);
-    assert!(check("models/sphere_s2_scene.toml").pruned.invariants.is_empty());
+    assert!(check("sphere_s2_scene.toml").pruned.invariants.is_empty());
     let (scene, model) = (
-        mechgen::models::sphere_s2::INFO.invariants,
-        mechgen::models::sphere_skew_lines::INFO.invariants,
+        mechgen_models::sphere_s2::INFO.invariants,
+        mechgen_models::sphere_skew_lines::INFO.invariants,
     );
     assert_eq!(
         (scene.len(), scene[0].name, scene[0].tolerance, scene[0].absolute),

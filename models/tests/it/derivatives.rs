@@ -6,12 +6,10 @@
 //! (every term of it) independently of how it was derived. `A = ∂r/∂u` and `∂φ/∂q` are checked
 //! column by column, and for position constraints `r = (∂φ/∂q) q̇ + ∂φ/∂t`.
 
-mod common;
-
-use common::Rng;
-use mechgen::models::{visit_model, MODELS};
-use mechgen::runtime::nalgebra::{DefaultAllocator, OMatrix, OVector};
-use mechgen::runtime::{Model, ModelAllocator, ModelVisitor};
+use crate::common::Rng;
+use mechgen_models::{visit_model, MODELS};
+use mechgen_runtime::nalgebra::{DefaultAllocator, OMatrix, OVector};
+use mechgen_runtime::{Model, ModelAllocator, ModelVisitor};
 
 const H: f64 = 1e-5;
 
@@ -130,7 +128,7 @@ impl ModelVisitor for CheckDerivatives {
                 let mut row = 0;
                 for &c in mode.constraints {
                     let ci = &info.constraints[c];
-                    if ci.kind == mechgen::runtime::ConstraintKind::Position {
+                    if ci.kind == mechgen_runtime::ConstraintKind::Position {
                         // Position rows come first in φ in mode order; in r they sit at `row`.
                         let pi = mode
                             .constraints
@@ -138,7 +136,7 @@ impl ModelVisitor for CheckDerivatives {
                             .take_while(|&&x| x != c)
                             .filter(|&&x| {
                                 info.constraints[x].kind
-                                    == mechgen::runtime::ConstraintKind::Position
+                                    == mechgen_runtime::ConstraintKind::Position
                             })
                             .map(|&x| info.constraints[x].rows)
                             .sum::<usize>();
@@ -162,8 +160,8 @@ impl ModelVisitor for CheckDerivatives {
     }
 }
 
-fn nalgebra_u1() -> mechgen::runtime::nalgebra::U1 {
-    mechgen::runtime::nalgebra::U1
+fn nalgebra_u1() -> mechgen_runtime::nalgebra::U1 {
+    mechgen_runtime::nalgebra::U1
 }
 
 #[test]
@@ -184,20 +182,20 @@ fn generated_derivatives_match_finite_differences() {
 /// `A = q'/r`, `b = −|v|²/r + (q·v)²/r³`.
 #[test]
 fn pendulum_matches_hand_derivation() {
-    use mechgen::models::pendulum;
+    use mechgen_models::pendulum;
     let model = pendulum::Model::default();
     let mut rng = Rng::new(3);
     for _ in 0..50 {
-        let q = mechgen::runtime::nalgebra::SVector::<f64, 2>::from([
+        let q = mechgen_runtime::nalgebra::SVector::<f64, 2>::from([
             rng.uniform(-2.0, 2.0),
             rng.uniform(-2.0, 2.0),
         ]);
-        let u = mechgen::runtime::nalgebra::SVector::<f64, 2>::from([
+        let u = mechgen_runtime::nalgebra::SVector::<f64, 2>::from([
             rng.uniform(-2.0, 2.0),
             rng.uniform(-2.0, 2.0),
         ]);
-        let mut a = mechgen::runtime::nalgebra::SMatrix::<f64, 1, 2>::zeros();
-        let mut b = mechgen::runtime::nalgebra::SVector::<f64, 1>::zeros();
+        let mut a = mechgen_runtime::nalgebra::SMatrix::<f64, 1, 2>::zeros();
+        let mut b = mechgen_runtime::nalgebra::SVector::<f64, 1>::zeros();
         assert_eq!(model.constraint_accel(0, 0.0, &q, &u, &mut a, &mut b), 1);
         let r = q.norm();
         let qv = q.dot(&u);

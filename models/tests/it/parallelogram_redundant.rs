@@ -4,13 +4,13 @@
 //! three crank forces only their sum (the pendulum's tension `m v²/l + m g cos θ`) and `f0 = f2`
 //! are determined: `H` has rank 2 of 3 columns, null direction `(1, −2, 1)/√6`.
 
-use mechgen::models::parallelogram_redundant as linkage;
-use mechgen::runtime::nalgebra::Vector3;
-use mechgen::runtime::{
+use mechgen_models::parallelogram_redundant as linkage;
+use mechgen_runtime::nalgebra::Vector3;
+use mechgen_runtime::{
     evaluate_forces, simulate, Control, EventKind, Method, Model, SimError, SimOptions,
 };
 
-type Summary = mechgen::runtime::Summary<linkage::Model>;
+type Summary = mechgen_runtime::Summary<linkage::Model>;
 
 /// Complete elliptic integral of the first kind `K(k)` by the arithmetic–geometric mean.
 fn ellip_k(k: f64) -> f64 {
@@ -85,7 +85,7 @@ fn run(model: &linkage::Model, opts: &SimOptions) -> (Watch, Result<Summary, Sim
 fn starts_on_the_linkage_with_the_pendulum_energy() {
     for theta0 in [1.0f64, 2.5] {
         let model = model_with(&[("theta0", theta0)]);
-        let init = mechgen::runtime::consistent_initial_values(&model, 0, 0.0, &Default::default())
+        let init = mechgen_runtime::consistent_initial_values(&model, 0, 0.0, &Default::default())
             .unwrap();
         assert_eq!(init.u, Vector3::zeros());
         assert_eq!(init.q[2], 0.0);
@@ -243,7 +243,7 @@ fn swings_through_the_horizontal() {
         let opts = SimOptions {
             method,
             t_end: 10.0,
-            stabilization: mechgen::runtime::Stabilization::Auto,
+            stabilization: mechgen_runtime::Stabilization::Auto,
             ..Default::default()
         };
         let (wt, s) = run(&model, &opts);
@@ -294,7 +294,7 @@ fn swings_through_the_horizontal() {
 /// not return with the energy gone.
 #[test]
 fn without_stabilization_the_singular_configuration_is_a_failure_not_a_wrong_answer() {
-    use mechgen::runtime::Stabilization;
+    use mechgen_runtime::Stabilization;
     let model = model_with(&[("theta0", 2.5)]);
     for method in [Method::Dopri5, Method::Radau5] {
         let opts = SimOptions {

@@ -4,8 +4,8 @@
 //! against what such a system must do: conserve horizontal momentum and energy, and oscillate
 //! with the small-amplitude period `2π √(M0 l / (g (M0 + m)))`.
 
-use mechgen::models::sliding_pendulum;
-use mechgen::runtime::{simulate, Control, Model, SimOptions};
+use mechgen_models::sliding_pendulum;
+use mechgen_runtime::{simulate, Control, Model, SimOptions};
 
 fn output(name: &str) -> usize {
     sliding_pendulum::INFO.outputs.iter().position(|o| *o == name).unwrap()

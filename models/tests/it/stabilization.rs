@@ -2,13 +2,11 @@
 //! metric, mixed position and velocity rows), and the drift of a long run without stabilization,
 //! with Baumgarte's and with projection after every step.
 
-mod common;
-
-use common::Rng;
-use mechgen::models::{pendulum, sliding_pendulum, sphere_skew_lines};
-use mechgen::runtime::nalgebra::DefaultAllocator;
-use mechgen::runtime::nalgebra::{DMatrix, DVector, Dim, OMatrix, OVector, U1};
-use mechgen::runtime::{
+use crate::common::Rng;
+use mechgen_models::{pendulum, sliding_pendulum, sphere_skew_lines};
+use mechgen_runtime::nalgebra::DefaultAllocator;
+use mechgen_runtime::nalgebra::{DMatrix, DVector, Dim, OMatrix, OVector, U1};
+use mechgen_runtime::{
     consistent_initial_values, simulate, Control, InitOptions, ManifoldProjection, Method, Model,
     ModelAllocator, ProjectionOptions, ReactionOptions, SimError, SimOptions, Stabilization,
 };

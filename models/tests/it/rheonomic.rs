@@ -9,12 +9,10 @@
 //!   `F_rod = m a_bob − m g⃗` (Newton for the bob), `a_bob` from the state and the hand-derived
 //!   `l ẇ = −g sin θ − ẍ_s cos θ`, integrated by composite Simpson on dense-output samples.
 
-mod common;
-
-use common::Rng;
-use mechgen::models::moving_support_pendulum::{self as msp, Params};
-use mechgen::runtime::nalgebra::{Matrix1, Vector1};
-use mechgen::runtime::{simulate, Control, Model, SimOptions};
+use crate::common::Rng;
+use mechgen_models::moving_support_pendulum::{self as msp, Params};
+use mechgen_runtime::nalgebra::{Matrix1, Vector1};
+use mechgen_runtime::{simulate, Control, Model, SimOptions};
 
 /// The parameters the tests use: the model file's defaults.
 fn params() -> Params {

@@ -7,8 +7,8 @@
 //! (0, 0, 1), and today the release is never decided. `ball_on_sphere_split` writes the same force
 //! as a normal and a tangential reaction (full rank), and releases.
 
-use mechgen::models::{ball_on_sphere as ball, ball_on_sphere_split as split};
-use mechgen::runtime::{
+use mechgen_models::{ball_on_sphere as ball, ball_on_sphere_split as split};
+use mechgen_runtime::{
     evaluate_forces, simulate, Control, EventKind, Model, ModelInfo, SimOptions,
 };
 
@@ -133,8 +133,8 @@ fn normal_force_rolling_and_energy_before_the_release() {
 /// cos θ of its first release, or `None` with what the run gave.
 fn release_cos<M: Model>(mut model: M, v0: f64) -> (Option<f64>, String)
 where
-    mechgen::runtime::nalgebra::DefaultAllocator:
-        mechgen::runtime::ModelAllocator<M::Q, M::U, M::C, M::X>,
+    mechgen_runtime::nalgebra::DefaultAllocator:
+        mechgen_runtime::ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
     let info = model.info();
     model.set_param(param(info, "v0"), v0);

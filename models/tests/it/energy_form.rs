@@ -5,14 +5,12 @@
 //! (`[quasi_velocities]`, `u = P q̇`) against the same quasi-velocities given by their rates; and
 //! one system in two choices of quasi-velocities (body frame, lab frame), the same motion.
 
-mod common;
-
-use common::Rng;
-use mechgen::models::{
+use crate::common::Rng;
+use mechgen_models::{
     double_pendulum, unicycle_energy, unicycle_explicit, unicycle_lab, unicycle_p_form,
 };
-use mechgen::runtime::nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
-use mechgen::runtime::{simulate, Control, Model, SimOptions};
+use mechgen_runtime::nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
+use mechgen_runtime::{simulate, Control, Model, SimOptions};
 
 fn close(what: &str, a: &[f64], b: &[f64]) {
     for (i, (x, y)) in a.iter().zip(b).enumerate() {

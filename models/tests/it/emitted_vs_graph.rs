@@ -4,13 +4,11 @@
 //! round-off. Every function of the `Model` trait (the invariants too), every mode, at random
 //! states.
 
-mod common;
-
-use common::Rng;
-use mechgen::models::{visit_model, MODELS, MODEL_FILES};
-use mechgen::runtime::nalgebra::{DMatrix, DVector, DefaultAllocator, Dim, OMatrix, OVector, U1};
-use mechgen::runtime::{Model, ModelAllocator, ModelVisitor};
+use crate::common::Rng;
 use mechgen_codegen::GraphModel;
+use mechgen_models::{visit_model, MODELS, MODEL_FILES};
+use mechgen_runtime::nalgebra::{DMatrix, DVector, DefaultAllocator, Dim, OMatrix, OVector, U1};
+use mechgen_runtime::{Model, ModelAllocator, ModelVisitor};
 
 fn assert_close(what: &str, a: &[f64], b: &[f64]) {
     assert_eq!(a.len(), b.len(), "{what}: lengths");

@@ -14,14 +14,10 @@
 //!   ("inconsistent constraints", rank 1 of 2); without the rank threshold it switches branch too. Recorded by tests below; the checks it
 //!   should pass are in an ignored test.
 
-mod common;
-
-use common::Rng;
-use mechgen::models::{
-    double_pendulum, double_pendulum_cartesian, four_bar, stiff_spring_pendulum,
-};
-use mechgen::runtime::nalgebra::{Matrix4, Vector3, Vector4};
-use mechgen::runtime::{
+use crate::common::Rng;
+use mechgen_models::{double_pendulum, double_pendulum_cartesian, four_bar, stiff_spring_pendulum};
+use mechgen_runtime::nalgebra::{Matrix4, Vector3, Vector4};
+use mechgen_runtime::{
     simulate, Control, InitOptions, Model, ModelInfo, ReactionError, ReactionOptions, SimError,
     SimOptions,
 };
@@ -56,8 +52,8 @@ fn angle_diff(a: f64, b: f64) -> f64 {
 
 fn param_set<M: Model>(model: &mut M, values: &[(&str, f64)])
 where
-    mechgen::runtime::nalgebra::DefaultAllocator:
-        mechgen::runtime::ModelAllocator<M::Q, M::U, M::C, M::X>,
+    mechgen_runtime::nalgebra::DefaultAllocator:
+        mechgen_runtime::ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
     for &(name, v) in values {
         model.set_param(param(model.info(), name), v);
@@ -446,7 +442,7 @@ fn run_four_bar(
     t_end: f64,
     rtol: f64,
     reaction: ReactionOptions,
-) -> (FourBarRun, Result<mechgen::runtime::Summary<four_bar::Model>, SimError>) {
+) -> (FourBarRun, Result<mechgen_runtime::Summary<four_bar::Model>, SimError>) {
     let info = &four_bar::INFO;
     let mut model = four_bar::Model::default();
     model.set_param(param(info, "w0"), w0);
@@ -499,7 +495,7 @@ fn four_bar_starts_on_the_parallelogram_branch() {
     let mut model = four_bar::Model::default();
     let (th, w0) = (1.0f64, 6.0);
     model.set_param(param(info, "w0"), w0);
-    let init = mechgen::runtime::consistent_initial_values(&model, 0, 0.0, &InitOptions::default())
+    let init = mechgen_runtime::consistent_initial_values(&model, 0, 0.0, &InitOptions::default())
         .unwrap();
     assert_eq!(init.q, Vector3::new(th, 0.0, th));
     assert_eq!(init.u, Vector3::new(w0, 0.0, w0));

@@ -1,16 +1,16 @@
 //! Systems of variable structure (issue 4): physical reactions, unilateral conditions, release
 //! events and mode switching, on the seed's sphere and on two problems with known answers.
 
-use mechgen::models::{disk_on_circle, particle_on_circle, sphere_skew_lines as sphere};
-use mechgen::runtime::nalgebra::Vector3;
-use mechgen::runtime::{
+use mechgen_models::{disk_on_circle, particle_on_circle, sphere_skew_lines as sphere};
+use mechgen_runtime::nalgebra::Vector3;
+use mechgen_runtime::{
     evaluate_forces, simulate, Control, EventKind, Model, ModelInfo, SimOptions, Summary,
 };
 
 fn run<M: Model>(model: &M, mode: &str, t_end: f64, tol: f64) -> Summary<M>
 where
-    mechgen::runtime::nalgebra::DefaultAllocator:
-        mechgen::runtime::ModelAllocator<M::Q, M::U, M::C, M::X>,
+    mechgen_runtime::nalgebra::DefaultAllocator:
+        mechgen_runtime::ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
     let opts = SimOptions {
         mode: model.info().mode_index(mode).unwrap(),
@@ -77,8 +77,8 @@ fn min_gap_line1(
     u: &[f64],
     span: f64,
 ) -> f64 {
-    use mechgen::runtime::nalgebra::SVector;
-    use mechgen::runtime::{ModeRhs, ReactionOptions};
+    use mechgen_runtime::nalgebra::SVector;
+    use mechgen_runtime::{ModeRhs, ReactionOptions};
     let mut rhs =
         ModeRhs::new(model, sphere::INFO.mode_index(mode).unwrap(), ReactionOptions::default());
     let mut x = SVector::<f64, 9>::from_iterator(q.iter().chain(u).copied());
@@ -131,8 +131,8 @@ fn s2_loses_line_one_first_and_continues_on_line_two() {
         "rolling on line 1 turns into sliding"
     );
     // At the release ρ1·R1 = 0 while μ2 < 0 (line 2 still pushes).
-    let q = mechgen::runtime::nalgebra::SVector::<f64, 3>::from_column_slice(&first.q);
-    let u = mechgen::runtime::nalgebra::SVector::<f64, 6>::from_column_slice(&first.u);
+    let q = mechgen_runtime::nalgebra::SVector::<f64, 3>::from_column_slice(&first.q);
+    let u = mechgen_runtime::nalgebra::SVector::<f64, 6>::from_column_slice(&first.u);
     let f = evaluate_forces(&model, mode("S2"), first.t, &q, &u).unwrap();
     let rho1_r1 = f.conditions.iter().find(|c| c.reaction == "R1").unwrap().value;
     let mu2 = f.reactions.iter().find(|r| r.name == "mu2").unwrap().values[0];
@@ -272,7 +272,7 @@ fn releases_over_a_sweep_of_g_reach_t_end_with_the_tight_tolerance_events() {
                 );
             }
             let (a, b) = (&runs[0].events, &runs[1].events);
-            let seq = |e: &[mechgen::runtime::Event]| {
+            let seq = |e: &[mechgen_runtime::Event]| {
                 e.iter().map(|e| (e.kind, e.name, e.from_mode, e.to_mode)).collect::<Vec<_>>()
             };
             assert_eq!(

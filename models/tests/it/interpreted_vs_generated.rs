@@ -10,16 +10,14 @@
 //! shares subexpressions and hoists parameter-only parts, so single values agree to round-off,
 //! not bit for bit.
 
-mod common;
-
-use common::Rng;
-use mechgen::models::{visit_model, MODELS, MODEL_FILES};
-use mechgen::runtime::nalgebra::{DMatrix, DVector, DefaultAllocator, Dim, OMatrix, OVector, U1};
-use mechgen::runtime::{
+use crate::common::Rng;
+use mechgen_codegen::{TapeModel, Verified};
+use mechgen_models::{visit_model, MODELS, MODEL_FILES};
+use mechgen_runtime::nalgebra::{DMatrix, DVector, DefaultAllocator, Dim, OMatrix, OVector, U1};
+use mechgen_runtime::{
     evaluate_forces, evaluate_reaction, simulate, Control, Model, ModelAllocator, ModelVisitor,
     SimOptions,
 };
-use mechgen_codegen::{TapeModel, Verified};
 
 const TOL: f64 = 1e-12;
 
@@ -238,11 +236,11 @@ impl Compare {
                 w.check(&what("forces x"), &a.x, &b.x);
                 w.check(&what("forces H"), a.basis.as_slice(), b.basis.as_slice());
                 w.check(&what("forces A'λ"), a.generalized.as_slice(), b.generalized.as_slice());
-                let cond = |r: &mechgen::runtime::ForcesReport| {
+                let cond = |r: &mechgen_runtime::ForcesReport| {
                     r.conditions.iter().map(|c| c.value).collect::<Vec<_>>()
                 };
                 w.check(&what("forces conditions"), &cond(&a), &cond(&b));
-                let gaps = |r: &mechgen::runtime::ForcesReport| {
+                let gaps = |r: &mechgen_runtime::ForcesReport| {
                     r.gaps.iter().map(|c| c.value).collect::<Vec<_>>()
                 };
                 w.check(&what("forces gaps"), &gaps(&a), &gaps(&b));
@@ -295,7 +293,7 @@ fn tape_reaction(
     t: f64,
     q: &DVector<f64>,
     u: &DVector<f64>,
-) -> Result<mechgen::runtime::ReactionReport, mechgen::runtime::ReactionError> {
+) -> Result<mechgen_runtime::ReactionReport, mechgen_runtime::ReactionError> {
     evaluate_reaction(m, mode, t, q, u)
 }
 
@@ -305,7 +303,7 @@ fn tape_forces(
     t: f64,
     q: &DVector<f64>,
     u: &DVector<f64>,
-) -> Result<mechgen::runtime::ForcesReport, mechgen::runtime::SimError> {
+) -> Result<mechgen_runtime::ForcesReport, mechgen_runtime::SimError> {
     evaluate_forces(m, mode, t, q, u)
 }
 

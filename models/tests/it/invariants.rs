@@ -3,16 +3,14 @@
 //! settings (dopri5, rtol 1e-8, atol 1e-10) the tracker's largest deviation stays below the
 //! declared tolerance. `-- --nocapture` prints the measured deviations.
 
-mod common;
-
-use common::Rng;
-use mechgen::models::{
+use crate::common::Rng;
+use mechgen_models::{
     coupled_p_form, coupled_rates, disk_on_circle, double_pendulum, double_pendulum_cartesian,
     four_bar, knife_edge, knife_edge_heading, particle_on_circle, pendulum, rolling_disk,
     sliding_pendulum, sphere_s2, sphere_skew_lines, MODELS,
 };
-use mechgen::runtime::nalgebra::{DefaultAllocator, OVector, U1};
-use mechgen::runtime::{
+use mechgen_runtime::nalgebra::{DefaultAllocator, OVector, U1};
+use mechgen_runtime::{
     simulate, Control, InvariantCheck, InvariantReport, Model, ModelAllocator, SimOptions,
 };
 

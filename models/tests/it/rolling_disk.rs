@@ -13,8 +13,8 @@
 //! spin (a quadratic in Ω, the root of smaller |Ω|), from Lagrange's equations of its `T` and `V`;
 //! the tests check that the two agree and that the motion stays steady for 100 revolutions.
 
-use mechgen::models::rolling_disk;
-use mechgen::runtime::{simulate, Control, Model, SimOptions};
+use mechgen_models::rolling_disk;
+use mechgen_runtime::{simulate, Control, Model, SimOptions};
 use std::f64::consts::PI;
 
 const M: f64 = 1.0;

@@ -1,12 +1,48 @@
-//! The `mechgen` command; see [`cli`] and SPEC §8.
+//! The `mechgen` command: the CLI proper (`mechgen-cli`: `list`, `run`, `check`, help; SPEC §8)
+//! and, with the default feature `studies`, the study commands (`mechgen-studies`:
+//! `work-precision`, `paper`, `bench`, `stress`). Built without that feature, the study commands
+//! are absent: they exit 2 naming the feature, and `mechgen help` says so.
 #![forbid(unsafe_code)]
 
-mod cli;
-mod report;
+use mechgen_cli::CliError;
+use std::process::ExitCode;
 
-fn main() -> std::process::ExitCode {
-    cli::cleanup::install();
+fn main() -> ExitCode {
+    mechgen_cli::cleanup::install();
     let args: Vec<String> =
         std::env::args_os().skip(1).map(|a| a.to_string_lossy().into_owned()).collect();
-    cli::main(&args)
+    mechgen_cli::exit_code(dispatch(&args))
 }
+
+/// Parses the command line and runs its command: a study command in mechgen-studies, which hands
+/// every other to the CLI proper.
+#[cfg(feature = "studies")]
+fn dispatch(args: &[String]) -> Result<(), CliError> {
+    mechgen_studies::dispatch(mechgen_cli::args::parse(args)?)
+}
+
+/// Without the studies: a study command (or its help) is refused before its arguments are read.
+#[cfg(not(feature = "studies"))]
+fn dispatch(args: &[String]) -> Result<(), CliError> {
+    use mechgen_cli::args::{Command, HelpTopic};
+    if let Some(name) = mechgen_cli::study_command(args) {
+        return Err(CliError::usage(format!(
+            "'mechgen {name}' is absent: this mechgen was built without the studies feature \
+             (a default feature; build with --features studies)"
+        )));
+    }
+    match mechgen_cli::args::parse(args)? {
+        Command::Help(HelpTopic::General) => {
+            mechgen_cli::emit(mechgen_cli::USAGE)?;
+            mechgen_cli::emit(WITHOUT_STUDIES)
+        }
+        command => mechgen_cli::execute(command),
+    }
+}
+
+/// The end of `mechgen help` in a build without the studies.
+#[cfg(not(feature = "studies"))]
+const WITHOUT_STUDIES: &str = "
+This mechgen was built without the studies feature: work-precision, paper, bench and stress
+are absent (build with --features studies).
+";

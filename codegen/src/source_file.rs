@@ -1,6 +1,6 @@
 //! Reading a model file within bounds, for every reader of model files: the build
 //! ([`crate::Config::compile`]), a scene's model file ([`crate::model::load_scene`]) and the
-//! command line (`mechgen run` and `check`, whose `src/cli/model_file.rs` adds standard input).
+//! command line (`mechgen run` and `check`, whose `cli/src/model_file.rs` adds standard input).
 //!
 //! A model file must be a regular file (a symlink is followed) of at most [`MAX_SOURCE_BYTES`],
 //! in UTF-8. Anything else is refused with what it is, before a byte is read: a directory, a FIFO

@@ -1,0 +1,484 @@
+//! `mechgen bench MODEL [--mode NAME] [--json] [--seconds S]`: how fast the generated code is,
+//! against the interpreted model file and (for the sphere in S2) the hand-written reference
+//! [`crate::reference::SphereS2`]. One run; medians and ratios, never asserted anywhere.
+//!
+//! Measurements, each at the consistent initial state of the mode (as `simulate` finds it):
+//!
+//! - `rhs`: one `ModeRhs::eval` (`q̇`, `M`, `F`, `A`, `b`, the reaction solve, `u̇`; through the
+//!   model's build-time reaction kernel `Model::reduced_accel` where it has one);
+//! - `model_functions`: the model functions alone: `rates`, `mass`, `force`, `constraint_accel`;
+//! - `reaction`: one `ReactionSolver::solve` on precomputed `M`, `F`, `A`, `b`;
+//! - `step`: one Dormand–Prince step of fixed size [`STEP_H`] (`Dopri5::integrate` over
+//!   `[0, STEP_H]`: 7 right-hand sides, the first one at the start included);
+//! - `simulation`: a whole `simulate` to `t_end = 1` at `rtol = 1e-8`, `atol = 1e-10`
+//!   (consistent initialization included).
+//!
+//! Each is timed with `std::time::Instant` around batches of calls (inputs through
+//! `std::hint::black_box`): the batch size is calibrated so that [`REPS`] batches take about
+//! `--seconds` (default [`DEFAULT_SECONDS`]) per measurement and backend; the median over the
+//! batches of the time per call is reported. A call slower than a batch gets fewer repetitions
+//! (at least 3). Before its first measurement each backend runs its right-hand side untimed
+//! ([`warm_up`], [`WARM_UP_FACTOR`] times `--seconds`, at most 1 s).
+
+use mechgen_cli::{suggest, CliError};
+use mechgen_models::{visit_model, MODELS};
+use mechgen_runtime::nalgebra::{DefaultAllocator, OMatrix, OVector, U1};
+use mechgen_runtime::{
+    consistent_initial_values, join_state, on_step, simulate, Control, Dopri5, InitOptions,
+    Integrator, IntegratorOptions, ModeRhs, Model, ModelAllocator, ModelInfo, ModelVisitor,
+    ReactionOptions, ReactionSolver, SimOptions,
+};
+use std::fmt::Write as _;
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+pub use mechgen_cli::study_args::{BenchArgs, DEFAULT_SECONDS};
+
+/// Batches per measurement (the median is taken over them).
+pub const REPS: usize = 15;
+/// The untimed warm-up before a backend's first measurement: this many times `--seconds`, at
+/// most 1 s ([`warm_up`]).
+pub const WARM_UP_FACTOR: f64 = 3.0;
+/// The fixed step of the `step` measurement.
+pub const STEP_H: f64 = 1e-3;
+/// End time of the `simulation` measurement.
+pub const SIM_T_END: f64 = 1.0;
+pub const SIM_RTOL: f64 = 1e-8;
+pub const SIM_ATOL: f64 = 1e-10;
+
+/// The measurements, in output order: JSON key and table label.
+pub const MEASUREMENTS: [(&str, &str); 5] = [
+    ("rhs", "rhs (ModeRhs::eval)"),
+    ("model_functions", "model_functions (q', M, F, A, b)"),
+    ("reaction", "reaction (solve)"),
+    ("step", "step (1 dopri5, h=1e-3)"),
+    ("simulation", "simulation (t=1, 1e-8)"),
+];
+
+pub const BENCH_USAGE: &str = "\
+Usage: mechgen bench MODEL [--mode NAME] [--json] [--seconds S]
+
+Times, for the compiled MODEL (generated code), its model file evaluated by the interpreter
+(TapeModel), and, for the sphere in mode S2, the hand-written reference:
+  rhs          one right-hand side ModeRhs::eval (q', M, F, A, b, reaction solve, u'), through
+               the build-time reaction kernel where the backend has one
+  model_functions  the model functions alone: q', M, F, A, b
+  reaction     one reaction solve (ReactionSolver::solve) on precomputed M, F, A, b
+  step         one Dormand-Prince step of fixed size 1e-3 (7 right-hand sides)
+  simulation   a whole simulate to t_end = 1 at rtol 1e-8, atol 1e-10
+at the mode's consistent initial state; prints the median ns per call over 15 batches and the
+ratios interpreted/generated and generated/hand-written. Numbers are from one run: they vary
+with the machine and its load; nothing is asserted about them.
+
+Options (also accepted as --name=value):
+  --mode NAME     set of active constraints (default: the model's default mode)
+  --json          one JSON object: {\"model\", \"mode\", \"rhs\": {\"generated_ns\", \"interpreted_ns\",
+                  \"hand_written_ns\", \"interpreted_over_generated\", \"generated_over_hand_written\"},
+                  \"model_functions\": {..}, \"reaction\": {..}, \"step\": {..}, \"simulation\": {..}};
+                  null where a backend is absent
+  --seconds S     time per measurement and backend, > 0 (default 0.3)
+  -h, --help      this text
+
+Exit codes: 0 success, 1 a backend failed (e.g. no consistent initial state), 2 bad input.
+";
+
+/// Median ns per call of each measurement, for one backend.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Medians {
+    pub rhs: f64,
+    pub model_functions: f64,
+    pub reaction: f64,
+    pub step: f64,
+    pub simulation: f64,
+    /// Whether `rhs` went through the model's build-time reaction kernel.
+    pub reduced: bool,
+}
+
+impl Medians {
+    fn get(&self, key: &str) -> f64 {
+        match key {
+            "rhs" => self.rhs,
+            "model_functions" => self.model_functions,
+            "reaction" => self.reaction,
+            "step" => self.step,
+            "simulation" => self.simulation,
+            _ => unreachable!("unknown measurement {key}"),
+        }
+    }
+}
+
+/// The result of `mechgen bench`.
+#[derive(Clone, Debug)]
+pub struct BenchReport {
+    pub model: &'static str,
+    pub mode: &'static str,
+    pub generated: Medians,
+    /// The interpreted model's medians and what was interpreted, or why it could not be.
+    pub interpreted: Result<(Medians, String), String>,
+    /// Only for sphere_skew_lines in S2.
+    pub hand_written: Option<Medians>,
+    pub seconds: f64,
+}
+
+/// Calls `f` for `budget`, untimed. Without it the first measurement of a process (the generated
+/// backend's `rhs`) came out 30 … 70 % slow in some runs on the machine of BENCHMARKS.md,
+/// apparently while the core was still warming up: in 2 of 14 runs of a test driver the first
+/// of two consecutive medians was 128 and 138 ns where the later ones were about 98, and
+/// `mechgen bench` printed 130 … 146 ns in about half its runs. With 0.3 s of warm-up some runs
+/// were still 5 … 10 % slow (2 of 8); with 0.9 … 1 s, none of 16.
+pub fn warm_up(budget: Duration, mut f: impl FnMut()) {
+    let t0 = Instant::now();
+    while t0.elapsed() < budget {
+        for _ in 0..64 {
+            f();
+        }
+    }
+}
+
+/// The median over batches of the time per call of `f`, in ns.
+pub fn median_ns(budget: Duration, mut f: impl FnMut()) -> f64 {
+    // Warm-up and calibration: double the batch until it takes ≥ 1 ms (or one call is slower).
+    let mut n: u64 = 1;
+    let per_call = loop {
+        let t0 = Instant::now();
+        for _ in 0..n {
+            f();
+        }
+        let e = t0.elapsed().as_secs_f64();
+        if e >= 1e-3 || n >= 1 << 30 {
+            break e / n as f64;
+        }
+        n *= 2;
+    };
+    let budget = budget.as_secs_f64();
+    let per_batch = budget / REPS as f64;
+    let batch = ((per_batch / per_call).round() as u64).max(1);
+    let reps = if batch == 1 { ((budget / per_call) as usize).clamp(3, REPS) } else { REPS };
+    let mut times: Vec<f64> = (0..reps)
+        .map(|_| {
+            let t0 = Instant::now();
+            for _ in 0..batch {
+                f();
+            }
+            t0.elapsed().as_secs_f64() * 1e9 / batch as f64
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    let k = times.len();
+    if k % 2 == 1 {
+        times[k / 2]
+    } else {
+        0.5 * (times[k / 2 - 1] + times[k / 2])
+    }
+}
+
+/// The four measurements on `model` in `mode` (an index of its own `info()`).
+pub fn measure<M: Model>(model: &M, mode: usize, seconds: f64) -> Result<Medians, String>
+where
+    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+{
+    let budget = Duration::from_secs_f64(seconds);
+    let d = model.dims();
+    let init = consistent_initial_values(model, mode, 0.0, &InitOptions::default())
+        .map_err(|e| e.to_string())?;
+    let mut x = OVector::<f64, M::X>::zeros_generic(d.x, U1);
+    join_state(&init.q, &init.u, &mut x);
+    let mut xdot = OVector::<f64, M::X>::zeros_generic(d.x, U1);
+
+    // rhs
+    let mut rhs = ModeRhs::new(model, mode, ReactionOptions::default());
+    rhs.eval(0.0, &x, &mut xdot).map_err(|e| e.to_string())?;
+    warm_up(Duration::from_secs_f64((WARM_UP_FACTOR * seconds).min(1.0)), || {
+        let r = rhs.eval(black_box(0.0), black_box(&x), &mut xdot);
+        black_box((&r, &xdot));
+    });
+    let rhs_ns = median_ns(budget, || {
+        let r = rhs.eval(black_box(0.0), black_box(&x), &mut xdot);
+        black_box((&r, &xdot));
+    });
+
+    let reduced = rhs.used_reduced();
+
+    // the model functions alone, then the reaction on M, F, A, b at the same state
+    let mut qdot = OVector::<f64, M::Q>::zeros_generic(d.q, U1);
+    let mut mass = OMatrix::<f64, M::U, M::U>::zeros_generic(d.u, d.u);
+    let mut force = OVector::<f64, M::U>::zeros_generic(d.u, U1);
+    let mut a = OMatrix::<f64, M::C, M::U>::zeros_generic(d.c, d.u);
+    let mut b = OVector::<f64, M::C>::zeros_generic(d.c, U1);
+    let model_ns = median_ns(budget, || {
+        let (t, q, u) = (black_box(0.0), black_box(&init.q), black_box(&init.u));
+        model.rates(t, q, u, &mut qdot);
+        model.mass(t, q, &mut mass);
+        model.force(t, q, u, &mut force);
+        let m = model.constraint_accel(mode, t, q, u, &mut a, &mut b);
+        black_box((m, &qdot, &mass, &force, &a, &b));
+    });
+    model.mass(0.0, &init.q, &mut mass);
+    model.force(0.0, &init.q, &init.u, &mut force);
+    let m = model.constraint_accel(mode, 0.0, &init.q, &init.u, &mut a, &mut b);
+    let mut solver = ReactionSolver::for_model(model, ReactionOptions::default());
+    solver.solve(m, &mass, &force, &a, &b).map_err(|e| e.to_string())?;
+    let reaction_ns = median_ns(budget, || {
+        let r = solver.solve(
+            black_box(m),
+            black_box(&mass),
+            black_box(&force),
+            black_box(&a),
+            black_box(&b),
+        );
+        black_box((&r, solver.udot()));
+    });
+
+    // step
+    let mut dp = Dopri5::new(d.x, IntegratorOptions::fixed_step(STEP_H));
+    let one_step = |dp: &mut Dopri5<M::X>, rhs: &mut ModeRhs<'_, M>| {
+        dp.integrate(
+            0.0,
+            black_box(&x),
+            STEP_H,
+            |t, x, xd| rhs.eval(t, x, xd),
+            on_step(|_| Control::Continue),
+        )
+    };
+    one_step(&mut dp, &mut rhs).map_err(|e| e.to_string())?;
+    let step_ns = median_ns(budget, || {
+        let r = one_step(&mut dp, &mut rhs);
+        black_box((&r, dp.state()));
+    });
+
+    // simulation
+    let opts =
+        SimOptions { mode, t_end: SIM_T_END, rtol: SIM_RTOL, atol: SIM_ATOL, ..Default::default() };
+    simulate(model, &opts, |_, _, _, _| Control::Continue).map_err(|e| e.to_string())?;
+    let simulation_ns = median_ns(budget, || {
+        let r = simulate(model, black_box(&opts), |_, _, _, _| Control::Continue);
+        black_box(&r);
+    });
+
+    Ok(Medians {
+        rhs: rhs_ns,
+        model_functions: model_ns,
+        reaction: reaction_ns,
+        step: step_ns,
+        simulation: simulation_ns,
+        reduced,
+    })
+}
+
+/// Measures the generated model found by name (through `visit_model`).
+struct Generated<'a> {
+    mode: &'a str,
+    seconds: f64,
+}
+
+impl ModelVisitor for Generated<'_> {
+    type Output = Result<Medians, String>;
+    fn visit<M: Model>(self, model: M) -> Self::Output
+    where
+        DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+    {
+        let mode = model.info().mode_index(self.mode).ok_or("mode not found")?;
+        measure(&model, mode, self.seconds)
+    }
+}
+
+/// The model file of the compiled model `name` (`mechgen_models::MODEL_FILES`: its path at build
+/// time and the hash of its text then).
+#[cfg_attr(not(feature = "check"), allow(dead_code))]
+pub fn model_file(name: &str) -> Option<(&'static str, u64)> {
+    mechgen_models::MODEL_FILES
+        .iter()
+        .find(|(n, _, _)| *n == name)
+        .map(|&(_, path, hash)| (path, hash))
+}
+
+/// Parses and derives the model file of `name` (a model or a scene file) and measures its
+/// interpreted model; the note says whether the file changed since the build.
+#[cfg(feature = "check")]
+fn interpreted(name: &str, mode: &str, seconds: f64) -> Result<(Medians, String), String> {
+    let (path, hash) =
+        model_file(name).ok_or_else(|| format!("no model file recorded for '{name}'"))?;
+    let source = std::fs::read_to_string(path).map_err(|e| format!("cannot read {path}: {e}"))?;
+    let mut note = format!("{INTERPRETER} of {path}");
+    if mechgen_codegen::fnv1a(source.as_bytes()) != hash {
+        note.push_str(" (CHANGED since the build: the backends do not compute the same model)");
+    }
+    let verified = mechgen_codegen::load_verified(path, &source).map_err(|e| e.to_string())?;
+    let model = verified.interpret();
+    let mode = model.info().mode_index(mode).ok_or("mode not found in the model file")?;
+    Ok((measure(&model, mode, seconds)?, note))
+}
+
+#[cfg(not(feature = "check"))]
+fn interpreted(_name: &str, _mode: &str, _seconds: f64) -> Result<(Medians, String), String> {
+    Err("this mechgen was built without the `check` feature (no interpreter)".to_string())
+}
+
+/// Which interpreter is measured (for the report).
+pub const INTERPRETER: &str = "TapeModel (mechgen_codegen::tape)";
+
+/// Whether the hand-written reference computes `model` in `mode`: the sphere in S2 (the full
+/// model, or its scene `sphere_s2`, which is S2 only).
+pub fn has_hand_written(model: &str, mode: &str) -> bool {
+    mode == "S2" && (model == "sphere_skew_lines" || model == "sphere_s2")
+}
+
+fn resolve(args: &BenchArgs) -> Result<(&'static ModelInfo, &'static str), CliError> {
+    let info = MODELS.iter().copied().find(|m| m.name == args.model).ok_or_else(|| {
+        CliError::usage(format!(
+            "unknown model '{}'{}; compiled models: {}",
+            args.model,
+            suggest(&args.model, MODELS.iter().map(|m| m.name)),
+            MODELS.iter().map(|m| m.name).collect::<Vec<_>>().join(", ")
+        ))
+    })?;
+    let mode = match &args.mode {
+        None => info.modes[info.default_mode].name,
+        Some(name) => {
+            info.modes.iter().find(|m| m.name == name).map(|m| m.name).ok_or_else(|| {
+                CliError::usage(format!(
+                    "model '{}' has no mode '{name}'{}; modes: {}",
+                    info.name,
+                    suggest(name, info.modes.iter().map(|m| m.name)),
+                    info.modes.iter().map(|m| m.name).collect::<Vec<_>>().join(", ")
+                ))
+            })?
+        }
+    };
+    Ok((info, mode))
+}
+
+/// Runs the benchmark.
+pub fn bench(args: &BenchArgs) -> Result<BenchReport, CliError> {
+    let (info, mode) = resolve(args)?;
+    let generated = visit_model(info.name, Generated { mode, seconds: args.seconds })
+        .ok_or_else(|| {
+            CliError::failure(format!(
+                "internal: model '{}' is listed but cannot be dispatched",
+                info.name
+            ))
+        })?
+        .map_err(|e| CliError::failure(format!("generated {}: {e}", info.name)))?;
+    let interpreted = interpreted(info.name, mode, args.seconds);
+    let hand_written = if has_hand_written(info.name, mode) {
+        let model = crate::reference::SphereS2::default();
+        Some(
+            measure(&model, 0, args.seconds)
+                .map_err(|e| CliError::failure(format!("hand-written sphere S2: {e}")))?,
+        )
+    } else {
+        None
+    };
+    Ok(BenchReport {
+        model: info.name,
+        mode,
+        generated,
+        interpreted,
+        hand_written,
+        seconds: args.seconds,
+    })
+}
+
+fn ratio(num: Option<f64>, den: Option<f64>) -> Option<f64> {
+    match (num, den) {
+        (Some(n), Some(d)) if d > 0.0 => Some(n / d),
+        _ => None,
+    }
+}
+
+/// The report as one JSON object: `model`, `mode`, then one object per measurement.
+pub fn json(r: &BenchReport) -> String {
+    let mut obj = serde_json::Map::new();
+    obj.insert("model".into(), r.model.into());
+    obj.insert("mode".into(), r.mode.into());
+    for (key, _) in MEASUREMENTS {
+        let g = r.generated.get(key);
+        let i = r.interpreted.as_ref().ok().map(|(m, _)| m.get(key));
+        let h = r.hand_written.map(|m| m.get(key));
+        obj.insert(
+            key.into(),
+            serde_json::json!({
+                "generated_ns": g,
+                "interpreted_ns": i,
+                "hand_written_ns": h,
+                "interpreted_over_generated": ratio(i, Some(g)),
+                "generated_over_hand_written": ratio(Some(g), h),
+            }),
+        );
+    }
+    serde_json::Value::Object(obj).to_string()
+}
+
+fn ns(v: Option<f64>) -> String {
+    match v {
+        Some(v) if v >= 1e5 => format!("{v:.0}"),
+        Some(v) => format!("{v:.1}"),
+        None => "-".to_string(),
+    }
+}
+
+fn times(v: Option<f64>) -> String {
+    v.map_or("-".to_string(), |v| format!("{v:.2}x"))
+}
+
+/// The report as a table.
+pub fn human(r: &BenchReport) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "mechgen bench {} --mode {}: median ns per call over {REPS} batches (~{:.0} ms each), one run",
+        r.model,
+        r.mode,
+        r.seconds / REPS as f64 * 1e3
+    );
+    let _ = writeln!(s);
+    let _ = writeln!(
+        s,
+        "{:<34} {:>14} {:>14} {:>14} {:>12} {:>12}",
+        "measurement", "generated", "interpreted", "hand-written", "interp/gen", "gen/hand"
+    );
+    for (key, label) in MEASUREMENTS {
+        let g = r.generated.get(key);
+        let i = r.interpreted.as_ref().ok().map(|(m, _)| m.get(key));
+        let h = r.hand_written.map(|m| m.get(key));
+        let _ = writeln!(
+            s,
+            "{:<34} {:>14} {:>14} {:>14} {:>12} {:>12}",
+            label,
+            ns(Some(g)),
+            ns(i),
+            ns(h),
+            times(ratio(i, Some(g))),
+            times(ratio(Some(g), h))
+        );
+    }
+    let _ = writeln!(s);
+    let kernel = |m: Option<&Medians>| match m {
+        Some(m) if m.reduced => "reaction kernel (Model::reduced_accel)",
+        Some(_) => "generic ReactionSolver",
+        None => "-",
+    };
+    let _ = writeln!(
+        s,
+        "rhs path      generated: {}; interpreted: {}; hand-written: {}",
+        kernel(Some(&r.generated)),
+        kernel(r.interpreted.as_ref().ok().map(|(m, _)| m)),
+        kernel(r.hand_written.as_ref())
+    );
+    let _ = writeln!(s, "generated     compiled model mechgen_models::{}", r.model);
+    match &r.interpreted {
+        Ok((_, note)) => {
+            let _ = writeln!(s, "interpreted   {note}");
+        }
+        Err(e) => {
+            let _ = writeln!(s, "interpreted   not measured: {e}");
+        }
+    }
+    if r.hand_written.is_some() {
+        let _ =
+            writeln!(s, "hand-written  mechgen_studies::reference::SphereS2 (studies/src/reference/sphere_s2.rs)");
+    } else {
+        let _ = writeln!(s, "hand-written  none (only the sphere in mode S2 has one)");
+    }
+    s
+}

@@ -1,0 +1,4 @@
+//! Helpers shared by the tests of the `mechgen` binary.
+#![allow(dead_code)]
+
+pub mod cli;

@@ -1,0 +1,155 @@
+//! `mechgen check FILE`: parse, derive and check a model file (at its initial state, with the
+//! runtime's algorithms), and report sizes, ranks, sparsity, operation counts and times. Errors
+//! are the generator's located diagnostics, exit code 2.
+
+#[cfg(feature = "check")]
+use std::fmt::Write as _;
+
+use super::CliError;
+
+#[cfg(feature = "check")]
+pub fn check(file: &str) -> Result<String, CliError> {
+    let source = super::model_file::read(file)?;
+    let file = super::model_file::display_name(file);
+    let r = mechgen_codegen::check_model(file, &source)
+        .map_err(|e| CliError::diagnostics(e.to_string()))?;
+    let mut s = String::new();
+    let mut line = |k: &str, v: String| {
+        let _ = writeln!(s, "{k:<16}{v}");
+    };
+    line("model", format!("{} ({file})", r.name));
+    line("sizes", format!("nq = {}, n = {}, {} parameters", r.nq, r.n, r.params));
+    line(
+        "kinematics",
+        match r.p_form {
+            Some(p) => format!(
+                "[quasi_velocities] u = P q̇ + h: W = P⁻¹, w = −P⁻¹h derived (P {})",
+                p.describe()
+            ),
+            None => "rates q̇ = W u + w as written in [coordinates]".to_string(),
+        },
+    );
+    if !r.run_time_inverses.is_empty() {
+        let sizes: Vec<String> = r.run_time_inverses.iter().map(|n| format!("{n} × {n}")).collect();
+        line(
+            "inverse",
+            format!("{} inverted numerically at every call (Gauss–Jordan; derivatives by ∂(P⁻¹) = −P⁻¹(∂P)P⁻¹)", sizes.join(", ")),
+        );
+    }
+    line(
+        "dynamics",
+        match r.energy {
+            Some(w) => format!(
+                "energy form: M = ∂²T*/∂u², F by Boltzmann–Hamel; W' y = ∂T*/∂u: {}",
+                w.describe()
+            ),
+            None => "explicit: mass and force as written".to_string(),
+        },
+    );
+    line("M", format!("{} of {} entries structurally non-zero", r.m_nonzeros, r.n * r.n));
+    for (i, m) in r.modes.iter().enumerate() {
+        let rank = if m.implicit {
+            "reached by releases".to_string()
+        } else {
+            format!("rank {} at the initial state", m.rank)
+        };
+        line(
+            if i == 0 { "modes" } else { "" },
+            format!(
+                "{:<14} {:>2} row{}, {rank}, A: {} of {} entries non-zero",
+                m.name,
+                m.rows,
+                if m.rows == 1 { "" } else { "s" },
+                m.a_nonzeros,
+                m.rows * r.n
+            ),
+        );
+    }
+    if r.contacts > 0 {
+        line("reactions", format!("{} physical reactions in {} contacts", r.reactions, r.contacts));
+        // The largest residual of the reaction checks (both tests, every mode with reactions).
+        if let Some(worst) =
+            r.reaction_fits.iter().max_by(|a, b| a.largest().total_cmp(&b.largest()))
+        {
+            line(
+                "",
+                format!(
+                    "they produce the constraint force in {} mode{} to {:.1e} relative at most (mode {}; limit {:.0e})",
+                    r.reaction_fits.len(),
+                    if r.reaction_fits.len() == 1 { "" } else { "s" },
+                    worst.largest(),
+                    worst.mode,
+                    mechgen_codegen::report::REACTION_FIT_TOL
+                ),
+            );
+        }
+    }
+    line(
+        "reaction",
+        match r.mass_form {
+            Some(form) => format!("kernel generated for every mode: G = A M⁻¹A', c = b − A M⁻¹F built symbolically, M {}", form.describe()),
+            None => "no kernel: M depends on the state and is factorized (Cholesky) at every call".to_string(),
+        },
+    );
+    {
+        use mechgen_codegen::limits::{MAX_DEPTH, MAX_NODES, MAX_OPERANDS};
+        line(
+            "graph",
+            format!(
+                "{} nodes, {} operands, {} deep (budget: {MAX_NODES}, {MAX_OPERANDS}, {MAX_DEPTH})",
+                r.graph_nodes, r.graph_operands, r.graph_depth
+            ),
+        );
+    }
+    let p = &r.pruned;
+    let mut left_out = Vec::new();
+    if !p.modes.is_empty() {
+        left_out.push(format!("modes {}", p.modes.join(", ")));
+    }
+    if !p.outputs.is_empty() {
+        left_out.push(format!("outputs {}", p.outputs.join(", ")));
+    }
+    if !p.coordinates.is_empty() {
+        left_out.push(format!("coordinates {}", p.coordinates.join(", ")));
+    }
+    if !p.constraints.is_empty() {
+        left_out.push(format!("constraints {}", p.constraints.join(", ")));
+    }
+    if p.reactions {
+        left_out.push("physical reactions and releases".to_string());
+    }
+    if !left_out.is_empty() {
+        line("scene", format!("left out: {}", left_out.join("; ")));
+    }
+    line(
+        "pruned",
+        format!(
+            "{} structural zeros of M, A, H never computed; each mode computes only its own rows",
+            r.structural_zeros
+        ),
+    );
+    line(
+        "operations",
+        format!(
+            "{} as trees, {} with each subexpression once, {} as emitted (per function, after CSE); {} parameter-only parts hoisted",
+            r.ops_tree, r.ops_shared, r.ops_emitted, r.hoisted
+        ),
+    );
+    line("generated", format!("{} lines", r.generated_lines));
+    line(
+        "time",
+        format!(
+            "parse {:.2} ms, derive {:.2} ms, initial-state checks {:.2} ms, emit {:.2} ms",
+            r.timings.parse * 1e3,
+            r.timings.derive * 1e3,
+            r.timings.check * 1e3,
+            r.timings.emit * 1e3
+        ),
+    );
+    Ok(s)
+}
+
+#[cfg(not(feature = "check"))]
+pub fn check(_file: &str) -> Result<String, CliError> {
+    Err(CliError::usage("this mechgen was built without the `check` feature"))
+}

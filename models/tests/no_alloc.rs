@@ -1,0 +1,305 @@
+//! The hot path does not allocate: evaluating a model and its reaction (`ModeRhs::eval`: `q̇`,
+//! `M`, `F`, `A`, `b`, the pivoted or unpivoted factorization, `u̇`), and whole Dormand–Prince
+//! integrations with it, make no heap allocation once the buffers exist — for generated models
+//! (fixed sizes) and for the interpreted backend (`TapeModel`: tapes evaluated into slot buffers
+//! allocated once, `Dyn` matrices preallocated by `ModeRhs`, `M` factored in recycled storage).
+//! Neither does tracking the declared invariants (`InvariantCheck::track`), nor the checks of the
+//! declared reactions at an accepted state (`ContactForces::solve`: the covered part of `A'λ`,
+//! the fit per contact, the checkability of the conditions on `null(H)`). The tests of this binary
+//! take turns, so that no other test allocates while one counts.
+
+use mechgen_codegen::TapeModel;
+use mechgen_models::{pendulum, sphere_skew_lines as sphere, MODEL_FILES};
+use mechgen_runtime::nalgebra::{DefaultAllocator, OVector, U1};
+use mechgen_runtime::{
+    consistent_initial_values, join_state, on_step, ContactForces, Control, Dop853, Dopri5,
+    Integrator, IntegratorOptions, InvariantCheck, ManifoldProjection, ModeRhs, Model,
+    ModelAllocator, ProjectionOptions, Radau5, Rk4, StepObserver,
+};
+use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
+use std::alloc::System;
+
+#[global_allocator]
+static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
+
+/// The allocation counter is process-wide: the tests of this file take turns, so that one's set-up
+/// does not count in the other's measured region.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// Allocations made by 1000 right-hand-side calls and by a 2-second integration in `mode`, with
+/// the model's build-time reaction kernel (where it has one).
+fn allocations<M: Model>(model: &M, mode: usize) -> (usize, usize)
+where
+    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+{
+    allocations_with(model, mode, true)
+}
+
+/// The same, through the kernel (`reduced`) or always through the generic `ReactionSolver`.
+fn allocations_with<M: Model>(model: &M, mode: usize, reduced: bool) -> (usize, usize)
+where
+    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+{
+    let d = model.dims();
+    let init = consistent_initial_values(model, mode, 0.0, &Default::default()).unwrap();
+    let mut x = OVector::<f64, M::X>::zeros_generic(d.x, U1);
+    join_state(&init.q, &init.u, &mut x);
+    let mut xdot = x.clone();
+    let mut rhs = ModeRhs::new(model, mode, Default::default());
+    rhs.use_reduced = reduced;
+    let mut dopri = Dopri5::new(d.x, IntegratorOptions::with_tolerances(1e-10, 1e-10));
+    rhs.eval(0.0, &x, &mut xdot).unwrap(); // warm-up outside the counted region
+
+    let per_call = counted(|| {
+        for k in 0..1000 {
+            x[0] += 1e-9 * k as f64;
+            rhs.eval(0.0, &x, &mut xdot).unwrap();
+        }
+    });
+
+    let integration = counted(|| {
+        join_state(&init.q, &init.u, &mut x);
+        let mut steps = 0;
+        let outcome = dopri.integrate(
+            0.0,
+            &x,
+            2.0,
+            |t, x, xdot| rhs.eval(t, x, xdot),
+            on_step(|_| {
+                steps += 1;
+                Control::Continue
+            }),
+        );
+        assert!(outcome.is_ok() && steps > 10);
+    });
+    assert_eq!(
+        rhs.used_reduced(),
+        reduced && model.info().modes[mode].reduced,
+        "which reaction path was measured"
+    );
+    (per_call, integration)
+}
+
+/// Heap allocations made while `f` runs, the fewest of up to three runs. The counter is
+/// process-wide and the test harness's main thread sometimes allocates (4 allocations, once)
+/// while the test thread counts; an allocation on the measured path shows in every run.
+fn counted(mut f: impl FnMut()) -> usize {
+    let mut fewest = usize::MAX;
+    for _ in 0..3 {
+        let region = Region::new(GLOBAL);
+        f();
+        fewest = fewest.min(region.change().allocations);
+        if fewest == 0 {
+            break;
+        }
+    }
+    fewest
+}
+
+fn tape_model(name: &str) -> TapeModel {
+    let &(_, path, _) = MODEL_FILES.iter().find(|f| f.0 == name).expect("compiled model");
+    let source = std::fs::read_to_string(path).unwrap();
+    let verified = mechgen_codegen::load_verified(path, &source).unwrap_or_else(|e| panic!("{e}"));
+    verified.interpret()
+}
+
+#[test]
+fn evaluation_and_reaction_do_not_allocate() {
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let s = sphere::Model::default();
+    for name in ["S1", "S2", "S4"] {
+        let mode = sphere::INFO.mode_index(name).unwrap();
+        assert_eq!(
+            allocations(&s, mode),
+            (0, 0),
+            "sphere {name}: heap allocations (per 1000 calls, per integration)"
+        );
+        assert_eq!(
+            allocations_with(&s, mode, false),
+            (0, 0),
+            "sphere {name}, generic reaction solve"
+        );
+    }
+    assert_eq!(allocations(&pendulum::Model::default(), 0), (0, 0), "pendulum");
+    assert_eq!(
+        allocations(&mechgen_models::sliding_pendulum::Model::default(), 0),
+        (0, 0),
+        "sliding pendulum (constant M)"
+    );
+
+    // The interpreted backend, same checks.
+    let s = tape_model("sphere_skew_lines");
+    for name in ["S1", "S2", "S4"] {
+        let mode = s.info().mode_index(name).unwrap();
+        assert_eq!(allocations(&s, mode), (0, 0), "interpreted sphere {name}");
+    }
+    for name in ["pendulum", "knife_edge", "disk_on_circle", "particle_on_circle"] {
+        let m = tape_model(name);
+        assert_eq!(allocations(&m, m.info().default_mode), (0, 0), "interpreted {name}");
+    }
+}
+
+/// Allocations made by 1000 `InvariantCheck::track` calls (after `new` and `start`, which may
+/// allocate), at states moving away from the initial one.
+fn tracker_allocations<M: Model>(model: &M) -> usize
+where
+    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+{
+    let mode = model.info().default_mode;
+    let init = consistent_initial_values(model, mode, 0.0, &Default::default()).unwrap();
+    let mut check = InvariantCheck::new(model);
+    assert!(!check.is_empty(), "{} declares invariants", model.info().name);
+    check.start(model, 0.0, &init.q, &init.u);
+    let mut u = init.u.clone();
+    let count = counted(|| {
+        for k in 0..1000 {
+            u[0] += 1e-9 * k as f64;
+            let _ = check.track(model, 1e-3 * k as f64, &init.q, &u);
+        }
+    });
+    assert!(check.report(model.info()).iter().all(|r| r.max_deviation > 0.0), "the states moved");
+    count
+}
+
+#[test]
+fn tracking_invariants_does_not_allocate() {
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    assert_eq!(tracker_allocations(&pendulum::Model::default()), 0, "pendulum");
+    assert_eq!(tracker_allocations(&sphere::Model::default()), 0, "sphere");
+    assert_eq!(tracker_allocations(&tape_model("pendulum")), 0, "interpreted pendulum");
+    assert_eq!(tracker_allocations(&tape_model("sphere_skew_lines")), 0, "interpreted sphere");
+}
+
+/// Allocations made by 1000 `ContactForces::solve` calls with the fit per contact (after `new`),
+/// at states moving away from the initial one of `mode`.
+fn contact_force_allocations<M: Model>(model: &M, mode: usize) -> usize
+where
+    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+{
+    let init = consistent_initial_values(model, mode, 0.0, &Default::default()).unwrap();
+    let d = model.dims();
+    let mut x = OVector::<f64, M::X>::zeros_generic(d.x, U1);
+    join_state(&init.q, &init.u, &mut x);
+    let mut xdot = x.clone();
+    let mut rhs = ModeRhs::new(model, mode, Default::default());
+    rhs.eval(0.0, &x, &mut xdot).unwrap();
+    let reaction = rhs.reaction().clone();
+    let mut forces = ContactForces::new(model, Default::default(), Default::default());
+    let mut u = init.u.clone();
+    let count = counted(|| {
+        for k in 0..1000 {
+            u[0] += 1e-9 * k as f64;
+            forces.solve(model, mode, 0.0, &init.q, &u, &reaction, true).unwrap();
+        }
+    });
+    assert!(forces.worst_residual().is_some(), "{}: the contacts were fitted", model.info().name);
+    count
+}
+
+#[test]
+fn checking_the_declared_reactions_does_not_allocate() {
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let s = sphere::Model::default();
+    // S1: indeterminate (the null space, the conditions moved along it); S2: two contacts (λ, a
+    // fit per contact).
+    for name in ["S1", "S2", "S4"] {
+        let mode = sphere::INFO.mode_index(name).unwrap();
+        assert_eq!(contact_force_allocations(&s, mode), 0, "sphere {name}");
+        assert_eq!(
+            contact_force_allocations(&tape_model("sphere_skew_lines"), mode),
+            0,
+            "interpreted sphere {name}"
+        );
+    }
+}
+
+/// An observer that projects every accepted state onto the constraint manifold.
+/// (Borrows its buffers, so that making one allocates nothing.)
+struct Projecting<'m, M: Model>
+where
+    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+{
+    model: &'m M,
+    projection: &'m mut ManifoldProjection<M>,
+    q: &'m mut OVector<f64, M::Q>,
+    u: &'m mut OVector<f64, M::U>,
+    steps: usize,
+}
+
+impl<M: Model> StepObserver<M::X, mechgen_runtime::SimError> for Projecting<'_, M>
+where
+    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+{
+    fn project(
+        &mut self,
+        t: f64,
+        x: &mut OVector<f64, M::X>,
+    ) -> Result<bool, mechgen_runtime::SimError> {
+        mechgen_runtime::split_state(x, self.q, self.u);
+        self.projection.project(self.model, t, self.q, self.u).unwrap();
+        join_state(self.q, self.u, x);
+        Ok(true)
+    }
+    fn accepted(&mut self, _step: &mechgen_runtime::Step<'_, M::X>) -> Control {
+        self.steps += 1;
+        Control::Continue
+    }
+}
+
+/// Allocations of a 1-second integration of `mode` with integrator `I` (built outside the counted
+/// region), with Baumgarte's terms in the right-hand side and a projection after every step.
+fn integrator_allocations<I: Integrator<M::X>, M: Model>(
+    model: &M,
+    mode: usize,
+    options: IntegratorOptions,
+) -> usize
+where
+    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+{
+    let d = model.dims();
+    let init = consistent_initial_values(model, mode, 0.0, &Default::default()).unwrap();
+    let mut x = OVector::<f64, M::X>::zeros_generic(d.x, U1);
+    join_state(&init.q, &init.u, &mut x);
+    let mut rhs = ModeRhs::new(model, mode, Default::default()).with_baumgarte(5.0, 5.0);
+    let mut integrator = I::new(d.x, options);
+    let mut projection =
+        ManifoldProjection::new(model, mode, ProjectionOptions::default(), Default::default());
+    let (mut q, mut u) = (init.q.clone(), init.u.clone());
+    let mut xdot = x.clone();
+    rhs.eval(0.0, &x, &mut xdot).unwrap(); // warm-up outside the counted region
+    counted(|| {
+        let obs = Projecting { model, projection: &mut projection, q: &mut q, u: &mut u, steps: 0 };
+        let outcome = integrator.integrate(0.0, &x, 1.0, |t, x, xdot| rhs.eval(t, x, xdot), obs);
+        assert!(outcome.is_ok_and(|o| o.stats.accepted > 5), "integration failed or too short");
+    })
+}
+
+#[test]
+fn every_integrator_with_stabilization_does_not_allocate() {
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let s = sphere::Model::default();
+    let tol = IntegratorOptions::with_tolerances(1e-8, 1e-8);
+    for name in ["S2", "S1"] {
+        let mode = sphere::INFO.mode_index(name).unwrap();
+        assert_eq!(
+            integrator_allocations::<Rk4<_>, _>(&s, mode, IntegratorOptions::fixed_step(1e-2)),
+            0,
+            "rk4, sphere {name}"
+        );
+        assert_eq!(
+            integrator_allocations::<Dopri5<_>, _>(&s, mode, tol),
+            0,
+            "dopri5, sphere {name}"
+        );
+        assert_eq!(
+            integrator_allocations::<Dop853<_>, _>(&s, mode, tol),
+            0,
+            "dop853, sphere {name}"
+        );
+        assert_eq!(
+            integrator_allocations::<Radau5<_>, _>(&s, mode, tol),
+            0,
+            "radau5, sphere {name}"
+        );
+    }
+}

@@ -100,7 +100,7 @@ pub struct RunArgs {
 }
 
 impl RunArgs {
-    /// The defaults of SPEC §8 for `model`.
+    /// The defaults of docs/cli.md ("Run defaults") for `model`.
     pub fn new(model: &str) -> Self {
         Self {
             model: model.to_string(),
@@ -543,7 +543,7 @@ impl RunCli {
 }
 
 const WORK_PRECISION_LONG_ABOUT: &str = "\
-Error against cost of the integrators on one model (SPEC 9): every method at every tolerance (or
+Error against cost of the integrators on one model: every method at every tolerance (or
 step size, for rk4) runs from the consistent initial state to --t-end; its final state is
 compared with a reference solution's and its simulate call is timed.";
 

@@ -84,7 +84,7 @@ pub fn stabilization_text(s: &Stabilization) -> String {
     }
 }
 
-/// The `--json` summary (SPEC §8 keys, and more).
+/// The `--json` summary (its keys: docs/cli.md, "--json").
 pub fn json(r: &RunReport) -> String {
     let v = json!({
         "model": r.model,

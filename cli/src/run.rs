@@ -128,7 +128,7 @@ impl RunReport {
     }
 }
 
-/// One event of the run (SPEC §8 `events`).
+/// One event of the run (`events` of docs/cli.md).
 #[derive(Clone, Debug)]
 pub struct EventReport {
     pub t: f64,

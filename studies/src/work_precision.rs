@@ -1,4 +1,4 @@
-//! `mechgen work-precision MODEL [options]`: error against cost (SPEC §9) for several integrators
+//! `mechgen work-precision MODEL [options]`: error against cost (docs/design/integrators.md, "Work-precision") for several integrators
 //! on one model.
 //!
 //! Every method runs at every tolerance (the adaptive ones, `rtol = atol = tol`) or step size

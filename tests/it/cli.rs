@@ -1,4 +1,4 @@
-//! The `mechgen` command line (SPEC §8): output formats, exit codes, no half-written files.
+//! The `mechgen` command line (docs/cli.md): output formats, exit codes, no half-written files.
 
 use crate::common::cli::{entries, mechgen, stderr, stdout, tmpdir};
 use serde_json::Value;
@@ -165,41 +165,36 @@ fn run_help_says_what_no_switch_does() {
     assert!(v["final"]["t"].as_f64().unwrap() < 3.0, "{v}");
 }
 
-/// The help topics are the README's ("The command line": `mechgen help [TOPIC]`), each prints a
-/// page of its command (`mechgen help T` and `mechgen T --help`), and the general help names
-/// them all.
+/// The commands of the README's list ("The command line") are those of the general help, and
+/// each prints a page of its own (`mechgen help C` and `mechgen C --help`).
 #[cfg(feature = "studies")]
 #[test]
-fn every_help_topic_of_the_readme_has_a_page() {
+fn every_command_of_the_readme_has_a_help_page() {
     let readme =
         std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
-    let line = readme
+    let block = readme.split("## The command line").nth(1).unwrap().split("```").nth(1).unwrap();
+    // (`mechgen` alone, the embedded default, is followed by its description, not a command.)
+    let mut listed: Vec<&str> = block
         .lines()
-        .find(|l| l.starts_with("mechgen help [TOPIC]"))
-        .expect("the help line in the README");
-    let topics: Vec<&str> =
-        line.split_once("TOPIC:").expect("TOPIC: list").1.split(',').map(str::trim).collect();
-    assert!(topics.contains(&"check") && topics.len() >= 7, "{topics:?}");
-    let general = commands_of(&stdout(&mechgen(&["help"])));
-    for t in &topics {
-        assert!(general.iter().any(|c| c == t), "{t} missing from the general help: {general:?}");
-        for args in [&["help", t][..], &[t, "--help"]] {
+        .filter(|l| l.starts_with("mechgen ") && !l.starts_with("mechgen  "))
+        .map(|l| l.split_whitespace().nth(1).unwrap())
+        .filter(|c| *c != "help")
+        .collect();
+    let mut general = commands_of(&stdout(&mechgen(&["help"])));
+    general.retain(|c| c != "help");
+    listed.sort_unstable();
+    general.sort_unstable();
+    assert_eq!(listed, general, "the README's commands against `mechgen help`'s");
+    assert!(listed.contains(&"check") && listed.contains(&"completions"), "{listed:?}");
+    for c in &listed {
+        for args in [&["help", c][..], &[c, "--help"]] {
             let o = mechgen(args);
             assert_eq!(o.status.code(), Some(0), "{args:?}: {}", stderr(&o));
             assert!(
-                stdout(&o).contains(&format!("\nUsage: mechgen {t}")),
+                stdout(&o).contains(&format!("\nUsage: mechgen {c}")),
                 "{args:?}: {}",
                 stdout(&o)
             );
-        }
-    }
-    // Every command of the README's list has a topic.
-    let block = readme.split("## The command line").nth(1).unwrap().split("```").nth(1).unwrap();
-    // (`mechgen` alone, the embedded default, is followed by its description, not a command.)
-    for l in block.lines().filter(|l| l.starts_with("mechgen ") && !l.starts_with("mechgen  ")) {
-        let cmd = l.split_whitespace().nth(1).unwrap();
-        if cmd != "help" {
-            assert!(topics.contains(&cmd), "`{cmd}` has no help topic in the README");
         }
     }
     let check = stdout(&mechgen(&["help", "check"]));

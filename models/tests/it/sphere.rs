@@ -1,4 +1,4 @@
-//! The seed paper's example (SPEC §7): a heavy sphere on two skew lines, in modes S1, S2, S4.
+//! The seed paper's example (docs/validation.md, "The seed's sphere"): a heavy sphere on two skew lines, in modes S1, S2, S4.
 
 use mechgen_models::sphere_skew_lines as sphere;
 use mechgen_runtime::nalgebra::{DMatrix, DVector, SVector, SymmetricEigen};
@@ -149,7 +149,7 @@ fn s1_conserves_energy_and_is_periodic() {
 /// An independent minimum-norm reaction: `A' G⁺ c` with `G⁺` from the eigendecomposition of
 /// `G = A M⁻¹ A'` (relative cutoff); and formula (2.4), `L B⁺ c` with `B = A L^{-T}`, from
 /// nalgebra's SVD — `None` when that SVD does not reconstruct `B`, which happens on this model
-/// (SPEC §4 warns of it: nalgebra issue #1172).
+/// (docs/design/reactions.md warns of it: nalgebra issue #1172).
 fn independent_reactions(
     a: &DMatrix<f64>,
     b: &DVector<f64>,

@@ -582,7 +582,7 @@ fn smallest_pivot_ratio<T: Real>(g: &DMatrix<T>, pivoting: bool) -> f64 {
 ///
 /// Why not nalgebra's SVD: it works in `f64` only, gets small singular values only to about
 /// `ε σ_max` (it returned exactly 0 for `σ_min/σ_max ≈ 1e-15`), and has an open failure on some
-/// rank-deficient inputs (SPEC §4). One-sided Jacobi is short, runs unchanged in double-double,
+/// rank-deficient inputs (docs/design/reactions.md, "Why not a pseudo-inverse"). One-sided Jacobi is short, runs unchanged in double-double,
 /// and determines small singular values to high relative accuracy.
 fn singular_values<T: Real>(mut x: DMatrix<T>) -> Vec<T> {
     let (n, m) = x.shape();

@@ -4,8 +4,8 @@
 
 use crate::expr::{Graph, NodeId, Var};
 
+use crate::kernel::{kernel_rows, mass_form, KernelRows, MassForm};
 use crate::model::ModelDef;
-use crate::reduced::{mass_form, reduced_rows, MassForm, ReducedRows};
 
 /// The rows one constraint contributes.
 #[derive(Clone, Debug)]
@@ -34,8 +34,8 @@ pub struct Derivatives {
     pub mode_conditions: Vec<Vec<(usize, NodeId)>>,
     /// How `M⁻¹` is applied symbolically, if it can be (diagonal or constant `M`).
     pub mass_form: Option<MassForm>,
-    /// Per mode: its reduced reaction system (with `mass_form` only).
-    pub reduced: Vec<Option<ReducedRows>>,
+    /// Per mode: its reaction kernel (with `mass_form` only).
+    pub kernel: Vec<Option<KernelRows>>,
 }
 
 /// The rows of one mode: its constraints' quantities concatenated in mode order, its reactions'
@@ -51,12 +51,12 @@ pub struct ModeRows {
     pub h: Vec<Vec<NodeId>>,
     pub conditions: Vec<(usize, NodeId)>,
     /// `G`, `c`, `M⁻¹F`, `M⁻¹A'` built symbolically (diagonal or constant `M`).
-    pub reduced: Option<ReducedRows>,
+    pub kernel: Option<KernelRows>,
 }
 
 impl Derivatives {
     /// How many matrix entries the generated code computes: every mode's rows of `A`, `b`,
-    /// `φ`, `∂φ/∂q`, its columns of `H`, and its reduced system. Counted without building
+    /// `φ`, `∂φ/∂q`, its columns of `H`, and its reaction kernel. Counted without building
     /// [`ModeRows`], so that a model too large to emit is refused cheaply.
     pub fn emitted_entries(&self, model: &ModelDef) -> usize {
         let n = model.velocities.len();
@@ -75,7 +75,7 @@ impl Derivatives {
             total = total.saturating_add(
                 m.reactions.iter().map(|&r| self.reaction_columns[r].len() * n).sum(),
             );
-            if let Some(r) = &self.reduced[k] {
+            if let Some(r) = &self.kernel[k] {
                 total = total.saturating_add(
                     r.g.len() * r.g.len()
                         + r.c.len()
@@ -103,7 +103,7 @@ impl Derivatives {
                     phi_q: vec![],
                     h: vec![vec![]; n],
                     conditions: self.mode_conditions[k].clone(),
-                    reduced: self.reduced[k].clone(),
+                    kernel: self.kernel[k].clone(),
                 };
                 for &re in &m.reactions {
                     for col in &self.reaction_columns[re] {
@@ -213,7 +213,7 @@ pub fn derive(model: &mut ModelDef) -> Derivatives {
         })
         .collect();
     let form = mass_form(&model.graph, &model.mass);
-    let reduced = match form {
+    let kernel = match form {
         None => vec![None; model.modes.len()],
         Some(form) => {
             let rows: Vec<(Vec<Vec<NodeId>>, Vec<NodeId>)> = model
@@ -230,11 +230,11 @@ pub fn derive(model: &mut ModelDef) -> Derivatives {
                 .collect();
             let refs: Vec<(&[Vec<NodeId>], &[NodeId])> =
                 rows.iter().map(|(a, b)| (a.as_slice(), b.as_slice())).collect();
-            reduced_rows(&mut model.graph, &model.mass, &model.force, form, &refs)
+            kernel_rows(&mut model.graph, &model.mass, &model.force, form, &refs)
                 .into_iter()
                 .map(Some)
                 .collect()
         }
     };
-    Derivatives { constraints, reaction_columns, mode_conditions, mass_form: form, reduced }
+    Derivatives { constraints, reaction_columns, mode_conditions, mass_form: form, kernel }
 }

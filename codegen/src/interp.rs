@@ -72,7 +72,7 @@ pub fn model_info(def: &ModelDef, modes: &[ModeRows]) -> &'static ModelInfo {
                     conditions: leak(r.conditions.iter().map(|c| c.0).collect()),
                     releases: leak(m.releases.clone()),
                     implicit: m.implicit,
-                    reduced: false,
+                    kernel: false,
                 })
                 .collect(),
         ),

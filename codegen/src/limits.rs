@@ -23,7 +23,7 @@ pub const MAX_DEPTH: u32 = 2_000;
 /// [`MAX_DEPTH`] deep, with frames of a few hundred bytes.
 pub const GENERATOR_STACK_BYTES: usize = 256 << 20;
 
-/// The most matrix entries (of `A`, `b`, `φ`, `∂φ/∂q`, `H`, and of each mode's reduced system
+/// The most matrix entries (of `A`, `b`, `φ`, `∂φ/∂q`, `H`, and of each mode's reaction kernel
 /// `G`, `c`, `M⁻¹F`, `M⁻¹A'`) the generated code of one model may compute. A mode of `m` rows
 /// has an `m × m` `G`: 2,000 redundant constraints are 4 million entries, and emitting them
 /// would take minutes and gigabytes.

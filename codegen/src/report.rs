@@ -7,9 +7,9 @@ use crate::stages::{Generated, Timings};
 
 pub use crate::check::{ModeCheck, RankDecision, ReactionFit, REACTION_FIT_TOL};
 pub use crate::expr::linsolve::Structure as PStructure;
+pub use crate::kernel::MassForm;
 pub use crate::model::energy::WSolve;
 pub use crate::model::scene::Pruned;
-pub use crate::reduced::MassForm;
 
 /// What `mechgen check` reports about a model file.
 pub struct CheckReport {

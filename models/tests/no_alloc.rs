@@ -35,8 +35,8 @@ where
     allocations_with(model, mode, true)
 }
 
-/// The same, through the kernel (`reduced`) or always through the generic `ReactionSolver`.
-fn allocations_with<M: Model>(model: &M, mode: usize, reduced: bool) -> (usize, usize)
+/// The same, through the kernel or always through the generic `ReactionSolver`.
+fn allocations_with<M: Model>(model: &M, mode: usize, kernel: bool) -> (usize, usize)
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
@@ -46,7 +46,7 @@ where
     join_state(&init.q, &init.u, &mut x);
     let mut xdot = x.clone();
     let mut rhs = ModeRhs::new(model, mode, Default::default());
-    rhs.use_reduced = reduced;
+    rhs.use_kernel = kernel;
     let mut dopri = Dopri5::new(d.x, IntegratorOptions::with_tolerances(1e-10, 1e-10));
     rhs.eval(0.0, &x, &mut xdot).unwrap(); // warm-up outside the counted region
 
@@ -73,8 +73,8 @@ where
         assert!(outcome.is_ok() && steps > 10);
     });
     assert_eq!(
-        rhs.used_reduced(),
-        reduced && model.info().modes[mode].reduced,
+        rhs.used_kernel(),
+        kernel && model.info().modes[mode].kernel,
         "which reaction path was measured"
     );
     (per_call, integration)

@@ -3,7 +3,7 @@
 //! - [`model`]: the [`Model`] trait the generated code implements;
 //! - [`defaults`]: every default setting of a run (tolerances, step limits, step size control);
 //! - [`reaction`]: the reaction of ideal constraints, formulas (2.5)/(2.6) of the seed paper;
-//! - [`reduced`]: the rank decision for a reaction system generated code reduced at build time;
+//! - [`kernel`]: the run-time step of the reaction kernel (`G`, `c` formed at build time): the rank decision;
 //! - [`forces`]: physical reactions `H x = A'λ` (minimum norm), their unilateral conditions;
 //! - [`contact_forces`]: the same as a run uses and checks them: the covered part of `A'λ`, the
 //!   fit of each contact's declared reactions, the conditions that can be checked;
@@ -31,11 +31,11 @@ pub mod forces;
 pub mod init;
 pub mod integrate;
 pub mod invariants;
+pub mod kernel;
 pub mod linalg;
 pub mod model;
 pub mod projection;
 pub mod reaction;
-pub mod reduced;
 pub mod simulate;
 pub mod stabilization;
 

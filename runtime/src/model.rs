@@ -95,9 +95,9 @@ pub struct ModeInfo {
     pub releases: &'static [(usize, usize)],
     /// `true` for a mode the generator added because a release leads to it.
     pub implicit: bool,
-    /// `true` if [`Model::reduced_accel`] has a kernel for this mode (generated code, `M`
+    /// `true` if [`Model::kernel_accel`] has a kernel for this mode (generated code, `M`
     /// diagonal or constant).
-    pub reduced: bool,
+    pub kernel: bool,
 }
 
 /// How the unknown components of a physical reaction force are described.
@@ -339,19 +339,19 @@ where
     fn initial_velocities(&self, t: f64, q: &OVector<f64, Self::Q>, u: &mut OVector<f64, Self::U>);
 
     /// `u̇` and `A'λ` of `mode` through a reaction kernel specialized at build time, where the
-    /// model has one ([`ModeInfo::reduced`]): `G = A M⁻¹ A'` and `c = b − A M⁻¹ F` formed from
+    /// model has one ([`ModeInfo::kernel`]): `G = A M⁻¹ A'` and `c = b − A M⁻¹ F` formed from
     /// the structure of `A` and a diagonal or constant `M`, then
-    /// [`solve_reduced`](crate::reduced::solve_reduced). Same formula, options and rank decision
+    /// [`solve_kernel`](crate::kernel::solve_kernel). Same formula, options and rank decision
     /// as [`ReactionSolver::solve`](crate::ReactionSolver::solve) on `mass`, `force` and
     /// `constraint_accel`. `None`: no kernel for this mode (the default), use the generic solver.
     #[allow(clippy::too_many_arguments)]
-    fn reduced_accel(
+    fn kernel_accel(
         &self,
         mode: usize,
         t: f64,
         q: &OVector<f64, Self::Q>,
         u: &OVector<f64, Self::U>,
-        ctx: &mut crate::reduced::ReducedContext,
+        ctx: &mut crate::kernel::KernelContext,
         udot: &mut OVector<f64, Self::U>,
         reaction: &mut OVector<f64, Self::U>,
     ) -> Option<Result<crate::ReactionStats, crate::ReactionError>> {

@@ -5,7 +5,7 @@
 //! Measurements, each at the consistent initial state of the mode (as `simulate` finds it):
 //!
 //! - `rhs`: one `ModeRhs::eval` (`q̇`, `M`, `F`, `A`, `b`, the reaction solve, `u̇`; through the
-//!   model's build-time reaction kernel `Model::reduced_accel` where it has one);
+//!   model's build-time reaction kernel `Model::kernel_accel` where it has one);
 //! - `model_functions`: the model functions alone: `rates`, `mass`, `force`, `constraint_accel`;
 //! - `reaction`: one `ReactionSolver::solve` on precomputed `M`, `F`, `A`, `b`;
 //! - `step`: one Dormand–Prince step of fixed size [`STEP_H`] (`Dopri5::integrate` over
@@ -64,7 +64,7 @@ pub struct Medians {
     pub step: f64,
     pub simulation: f64,
     /// Whether `rhs` went through the model's build-time reaction kernel.
-    pub reduced: bool,
+    pub kernel: bool,
 }
 
 impl Medians {
@@ -170,7 +170,7 @@ where
         black_box((&r, &xdot));
     });
 
-    let reduced = rhs.used_reduced();
+    let kernel = rhs.used_kernel();
 
     // the model functions alone, then the reaction on M, F, A, b at the same state
     let mut qdot = OVector::<f64, M::Q>::zeros_generic(d.q, U1);
@@ -234,7 +234,7 @@ where
         reaction: reaction_ns,
         step: step_ns,
         simulation: simulation_ns,
-        reduced,
+        kernel,
     })
 }
 
@@ -427,7 +427,7 @@ pub fn human(r: &BenchReport) -> String {
     }
     let _ = writeln!(s);
     let kernel = |m: Option<&Medians>| match m {
-        Some(m) if m.reduced => "reaction kernel (Model::reduced_accel)",
+        Some(m) if m.kernel => "reaction kernel (Model::kernel_accel)",
         Some(_) => "generic ReactionSolver",
         None => "-",
     };

@@ -29,8 +29,8 @@ pub(super) struct MethodBodies {
     pub(super) invariants: TokenStream,
     pub(super) initial_coordinates: TokenStream,
     pub(super) initial_velocities: TokenStream,
-    /// `None` when no mode has a reduced system (the trait's default, `None`, then applies).
-    pub(super) reduced_accel: Option<TokenStream>,
+    /// `None` when no mode has a reaction kernel (the trait's default, `None`, then applies).
+    pub(super) kernel_accel: Option<TokenStream>,
 }
 
 /// The `match` arms of the per-mode methods, one per mode in each.
@@ -42,7 +42,7 @@ struct ModeArms {
     velocity_residual: Vec<TokenStream>,
     reaction_basis: Vec<TokenStream>,
     conditions: Vec<TokenStream>,
-    reduced_accel: Vec<TokenStream>,
+    kernel_accel: Vec<TokenStream>,
 }
 
 /// The method bodies, and the operations per call in them (for reports).
@@ -79,10 +79,10 @@ pub(super) fn method_bodies(
         invariants,
         initial_coordinates: initial_coordinates_body(call, model),
         initial_velocities,
-        reduced_accel: modes
+        kernel_accel: modes
             .iter()
-            .any(|m| m.reduced.is_some())
-            .then(|| mode_match(&arms.reduced_accel)),
+            .any(|m| m.kernel.is_some())
+            .then(|| mode_match(&arms.kernel_accel)),
     };
     (bodies, w.ops)
 }
@@ -130,18 +130,18 @@ fn mode_arms(
         let ncond = idx(conds.len());
         let body = w.vector(quote!(g), &conds);
         arms.conditions.push(quote!(#k => { #body #ncond }));
-        let body = reduced_arm(w, m, decisions.get(mode).and_then(|d| d.as_ref()));
-        arms.reduced_accel.push(quote!(#k => #body,));
+        let body = kernel_arm(w, m, decisions.get(mode).and_then(|d| d.as_ref()));
+        arms.kernel_accel.push(quote!(#k => #body,));
     }
     arms
 }
 
-/// `u̇` and `A'λ` of one mode from its reduced system: `G`, `c`, `a = M⁻¹F`, the nonzeros of
+/// `u̇` and `A'λ` of one mode from its reaction kernel: `G`, `c`, `a = M⁻¹F`, the nonzeros of
 /// `K = M⁻¹A'` and `A` in local arrays (one body, shared subexpressions), the run-time rank
-/// decision in `solve_reduced::<R>` (`solve_reduced_expecting` with the mode's `decision` at the
+/// decision in `solve_kernel::<R>` (`solve_kernel_expecting` with the mode's `decision` at the
 /// initial state, when there is one), then `u̇ = a + K λ` and `A'λ` over the nonzeros only.
-fn reduced_arm(w: &mut BodyWriter, m: &ModeRows, decision: Option<&RankDecision>) -> TokenStream {
-    let Some(r) = &m.reduced else { return quote!(None) };
+fn kernel_arm(w: &mut BodyWriter, m: &ModeRows, decision: Option<&RankDecision>) -> TokenStream {
+    let Some(r) = &m.kernel else { return quote!(None) };
     let g = w.call.g;
     let (rows, n) = (m.b.len(), r.a_free.len());
     let mut s = Stores::default();
@@ -183,13 +183,13 @@ fn reduced_arm(w: &mut BodyWriter, m: &ModeRows, decision: Option<&RankDecision>
         });
         quote!(reaction[#tj] = #(#terms)+*;)
     });
-    // The decision at the initial state, expected along the motion (`solve_reduced_expecting`).
+    // The decision at the initial state, expected along the motion (`solve_kernel_expecting`).
     let solve = match expected {
         Some((order, rank)) => {
             let (order, rank) = (order.iter().map(|&o| idx(o)), idx(rank));
-            quote!(::mechgen_runtime::reduced::solve_reduced_expecting::<#tr>(&gm, &c, ctx, &[#(#order),*], #rank))
+            quote!(::mechgen_runtime::kernel::solve_kernel_expecting::<#tr>(&gm, &c, ctx, &[#(#order),*], #rank))
         }
-        _ => quote!(::mechgen_runtime::reduced::solve_reduced::<#tr>(&gm, &c, ctx)),
+        _ => quote!(::mechgen_runtime::kernel::solve_kernel::<#tr>(&gm, &c, ctx)),
     };
     if rows == 0 {
         return quote!({

@@ -44,7 +44,7 @@ pub(super) fn per_call_roots(model: &ModelDef, modes: &[ModeRows]) -> Vec<NodeId
         roots.extend(m.phi_q.iter().flatten());
         roots.extend(m.h.iter().flatten());
         roots.extend(m.conditions.iter().map(|c| c.1));
-        if let Some(r) = &m.reduced {
+        if let Some(r) = &m.kernel {
             roots.extend(r.g.iter().flatten());
             roots.extend(&r.c);
             roots.extend(&r.a_free);

@@ -105,7 +105,7 @@ fn mode_infos(model: &ModelDef, modes: &[ModeRows]) -> Vec<TokenStream> {
                 quote!((#c, #t))
             });
             let implicit = m.implicit;
-            let reduced = r.reduced.is_some();
+            let kernel = r.kernel.is_some();
             quote!(ModeInfo {
                 name: #mname,
                 constraints: &[#(#cs),*],
@@ -116,7 +116,7 @@ fn mode_infos(model: &ModelDef, modes: &[ModeRows]) -> Vec<TokenStream> {
                 conditions: &[#(#conditions),*],
                 releases: &[#(#releases),*],
                 implicit: #implicit,
-                reduced: #reduced,
+                kernel: #kernel,
             })
         })
         .collect()

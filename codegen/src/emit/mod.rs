@@ -42,7 +42,7 @@ pub struct Emitted {
 
 /// The source of `pub mod <name> { ... }` for one model.
 /// `decisions` are the rank decisions of the modes at the initial state ([`crate::check`]): the
-/// reaction kernels expect them (`solve_reduced_expecting`).
+/// reaction kernels expect them (`solve_kernel_expecting`).
 pub fn emit_model(
     model: &ModelDef,
     modes: &[ModeRows],

@@ -178,7 +178,7 @@ fn evaluation_methods(n_out: usize, n_invariants: usize, bodies: MethodBodies) -
         invariants,
         initial_coordinates,
         initial_velocities,
-        reduced_accel,
+        kernel_accel,
     } = bodies;
     let n_out = idx(n_out);
     // Models without invariants keep the trait's default (which writes nothing).
@@ -191,15 +191,15 @@ fn evaluation_methods(n_out: usize, n_invariants: usize, bodies: MethodBodies) -
             }
         }
     });
-    let reduced_accel = reduced_accel.map(|body| {
+    let kernel_accel = kernel_accel.map(|body| {
         quote! {
-            fn reduced_accel(
+            fn kernel_accel(
                 &self,
                 mode: usize,
                 t: f64,
                 q: &OVector<f64, Self::Q>,
                 u: &OVector<f64, Self::U>,
-                ctx: &mut ::mechgen_runtime::reduced::ReducedContext,
+                ctx: &mut ::mechgen_runtime::kernel::KernelContext,
                 udot: &mut OVector<f64, Self::U>,
                 reaction: &mut OVector<f64, Self::U>,
             ) -> Option<Result<::mechgen_runtime::ReactionStats, ::mechgen_runtime::ReactionError>> {
@@ -282,6 +282,6 @@ fn evaluation_methods(n_out: usize, n_invariants: usize, bodies: MethodBodies) -
             #initial_velocities
         }
 
-        #reduced_accel
+        #kernel_accel
     }
 }

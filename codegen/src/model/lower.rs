@@ -141,7 +141,7 @@ pub struct ModelDef {
 impl ModelDef {
     /// Whether `M` is diagonal by structure: every off-diagonal entry is symbolically zero.
     pub fn mass_is_diagonal(&self) -> bool {
-        crate::reduced::is_diagonal(&self.graph, &self.mass)
+        crate::kernel::is_diagonal(&self.graph, &self.mass)
     }
 }
 

@@ -16,7 +16,7 @@ mod invariants;
 mod nlink;
 mod parallelogram_redundant;
 mod pendulum_and_knife_edge;
-mod reduced_kernel;
+mod reaction_kernel;
 mod rheonomic;
 mod rolling_disk;
 mod runtime_inverse;

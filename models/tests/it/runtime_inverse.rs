@@ -22,7 +22,7 @@ fn close(what: &str, a: &[f64], b: &[f64]) {
 #[test]
 fn run_time_inverse_equals_the_closed_form_and_a_numeric_inverse() {
     let (p, r) = (coupled_p_form::Model::default(), coupled_rates::Model::default());
-    assert!(!coupled_p_form::INFO.mass_diagonal || coupled_p_form::INFO.modes[0].reduced);
+    assert!(!coupled_p_form::INFO.mass_diagonal || coupled_p_form::INFO.modes[0].kernel);
     let eps = 0.3;
     let mut rng = Rng::new(3);
     for _ in 0..30 {

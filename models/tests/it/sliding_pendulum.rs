@@ -1,6 +1,6 @@
 //! The pendulum on a sliding cart (`models/sliding_pendulum.toml`): its mass matrix is constant
 //! and not diagonal, so the generated right-hand side applies `M⁻¹` through a Cholesky factor
-//! computed once per parameter set (`mechgen_codegen::reduced`, `MassForm::Constant`). Checked
+//! computed once per parameter set (the generator's kernel module, `MassForm::Constant`). Checked
 //! against what such a system must do: conserve horizontal momentum and energy, and oscillate
 //! with the small-amplitude period `2π √(M0 l / (g (M0 + m)))`.
 
@@ -15,7 +15,7 @@ fn output(name: &str) -> usize {
 fn constant_mass_uses_the_build_time_factor() {
     let info = &sliding_pendulum::INFO;
     assert!(!info.mass_diagonal);
-    assert!(info.modes.iter().all(|m| m.reduced), "every mode has the reduced kernel");
+    assert!(info.modes.iter().all(|m| m.kernel), "every mode has the reaction kernel");
 }
 
 #[test]

@@ -2,9 +2,9 @@
 //! the check that redundant constraints stay consistent along the motion ([`ConsistencyCheck`]).
 
 use super::state::{join_state, split_state, SimError, StateReport};
+use crate::kernel::KernelContext;
 use crate::model::{Model, ModelAllocator};
 use crate::reaction::{ReactionOptions, ReactionSolver, ReactionStats};
-use crate::reduced::ReducedContext;
 use nalgebra::{DefaultAllocator, OMatrix, OVector, U1};
 
 /// The right-hand side `ẋ = (q̇, u̇)` of one mode, with every buffer it needs; usable with
@@ -23,14 +23,14 @@ where
     a: OMatrix<f64, M::C, M::U>,
     b: OVector<f64, M::C>,
     pub solver: ReactionSolver<M::U, M::C>,
-    /// Use the model's build-time reaction kernel ([`Model::reduced_accel`]) where it has one
+    /// Use the model's build-time reaction kernel ([`Model::kernel_accel`]) where it has one
     /// (default `true`); `false` always uses `solver`.
-    pub use_reduced: bool,
-    reduced: ReducedContext,
-    reduced_udot: OVector<f64, M::U>,
-    reduced_reaction: OVector<f64, M::U>,
-    /// Whether the last successful `eval` went through the reduced kernel.
-    last_reduced: bool,
+    pub use_kernel: bool,
+    kernel: KernelContext,
+    kernel_udot: OVector<f64, M::U>,
+    kernel_reaction: OVector<f64, M::U>,
+    /// Whether the last successful `eval` went through the reaction kernel.
+    last_kernel: bool,
     /// Baumgarte gains `(α, β)` ([`crate::stabilization`]); the build-time kernel is not used then,
     /// since it forms `b` itself.
     baumgarte: Option<(f64, f64)>,
@@ -65,11 +65,11 @@ where
             a: OMatrix::zeros_generic(d.c, d.u),
             b: OVector::zeros_generic(d.c, U1),
             solver: ReactionSolver::for_model(model, options),
-            use_reduced: true,
-            reduced: ReducedContext::new(options),
-            reduced_udot: OVector::zeros_generic(d.u, U1),
-            reduced_reaction: OVector::zeros_generic(d.u, U1),
-            last_reduced: false,
+            use_kernel: true,
+            kernel: KernelContext::new(options),
+            kernel_udot: OVector::zeros_generic(d.u, U1),
+            kernel_reaction: OVector::zeros_generic(d.u, U1),
+            last_kernel: false,
             baumgarte: None,
             position_row: crate::projection::position_rows(model.info(), mode),
             phi: OVector::zeros_generic(d.c, U1),
@@ -106,20 +106,20 @@ where
         // The build-time kernel where there is one; on any failure the generic solve below runs
         // too, so that the error names the quantity at fault (`M`, `F`, `A`, `b`) as it would
         // without the kernel.
-        let reduced = if self.use_reduced
+        let kernel = if self.use_kernel
             && self.baumgarte.is_none()
-            && model.info().modes[self.mode].reduced
+            && model.info().modes[self.mode].kernel
         {
-            self.reduced.options = self.solver.options;
+            self.kernel.options = self.solver.options;
             let q = &self.q;
-            match model.reduced_accel(
+            match model.kernel_accel(
                 self.mode,
                 t,
                 q,
                 &self.u,
-                &mut self.reduced,
-                &mut self.reduced_udot,
-                &mut self.reduced_reaction,
+                &mut self.kernel,
+                &mut self.kernel_udot,
+                &mut self.kernel_reaction,
             ) {
                 Some(Ok(stats)) => Some(stats),
                 _ => None,
@@ -127,15 +127,15 @@ where
         } else {
             None
         };
-        self.last_reduced = reduced.is_some();
-        let stats = match reduced {
+        self.last_kernel = kernel.is_some();
+        let stats = match kernel {
             Some(stats) => stats,
             None => self.generic_solve(t)?,
         };
         self.min_rank = self.min_rank.min(stats.rank);
         self.max_rank = self.max_rank.max(stats.rank);
         self.last = Some(stats);
-        let udot = if self.last_reduced { &self.reduced_udot } else { self.solver.udot() };
+        let udot = if self.last_kernel { &self.kernel_udot } else { self.solver.udot() };
         join_state(&self.qdot, udot, xdot);
         if !xdot.iter().all(|v| v.is_finite()) {
             return Err(SimError::NonFinite {
@@ -175,8 +175,8 @@ where
 
     /// `u̇` of the last successful [`eval`](Self::eval).
     pub fn udot(&self) -> &OVector<f64, M::U> {
-        if self.last_reduced {
-            &self.reduced_udot
+        if self.last_kernel {
+            &self.kernel_udot
         } else {
             self.solver.udot()
         }
@@ -184,8 +184,8 @@ where
 
     /// The generalized reaction `A'λ` of the last successful [`eval`](Self::eval).
     pub fn reaction(&self) -> &OVector<f64, M::U> {
-        if self.last_reduced {
-            &self.reduced_reaction
+        if self.last_kernel {
+            &self.kernel_reaction
         } else {
             self.solver.reaction()
         }
@@ -194,12 +194,12 @@ where
     /// Evaluations whose reaction solve kept a pivot below the rank tolerance because dropping it
     /// would have left the constraints inconsistent (nearly dependent constraint gradients).
     pub fn near_singular_solves(&self) -> usize {
-        self.solver.near_singular + self.reduced.near_singular
+        self.solver.near_singular + self.kernel.near_singular
     }
 
     /// Whether the last successful `eval` used the build-time kernel.
-    pub fn used_reduced(&self) -> bool {
-        self.last_reduced
+    pub fn used_kernel(&self) -> bool {
+        self.last_kernel
     }
 }
 

@@ -31,7 +31,7 @@ static INFO: ModelInfo = ModelInfo {
         conditions: &[],
         releases: &[],
         implicit: false,
-        reduced: false,
+        kernel: false,
     }],
     default_mode: 0,
     outputs: &["energy"],

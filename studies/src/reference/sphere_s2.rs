@@ -70,7 +70,7 @@ pub static INFO: ModelInfo = ModelInfo {
         reaction_columns: 4,
         conditions: &[0, 1],
         releases: &[],
-        implicit: false, reduced: true,
+        implicit: false, kernel: true,
     }],
     default_mode: 0,
     outputs: &["omega_c1c2", "v_c1", "v_c2x", "energy", "dist_c1c2"],
@@ -160,7 +160,7 @@ type V6 = OVector<f64, Const<6>>;
 /// 0, 2, 4 and 1 are the basis, row 3 depends on them (S2's 5 rows have rank 4). The generated
 /// kernel expects the decision the build found; `studies/tests/it/hand_written.rs` checks that both are it.
 pub const S2_DECISION: ([usize; 5], usize) = ([0, 2, 4, 1, 3], 4);
-// `reduced_accel` sums `λ` in the order a rank-4 decision produces it.
+// `kernel_accel` sums `λ` in the order a rank-4 decision produces it.
 const _: () = assert!(S2_DECISION.1 == 4);
 
 impl Model for SphereS2 {
@@ -422,17 +422,17 @@ impl Model for SphereS2 {
         u[5] = wz;
     }
 
-    /// The reduced system by hand: `A`, `b` as in `constraint_accel`, `M⁻¹` the hoisted diagonal,
+    /// The reaction kernel by hand: `A`, `b` as in `constraint_accel`, `M⁻¹` the hoisted diagonal,
     /// `G = A M⁻¹ A'` and `c = b − A M⁻¹ F` over fixed-size arrays, then the same run-time rank
-    /// decision as the generated kernel (`solve_reduced_expecting::<5>`, expecting the decision
+    /// decision as the generated kernel (`solve_kernel_expecting::<5>`, expecting the decision
     /// at the initial state, [`S2_DECISION`]).
-    fn reduced_accel(
+    fn kernel_accel(
         &self,
         mode: usize,
         t: f64,
         q: &V3,
         u: &V6,
-        ctx: &mut mechgen_runtime::reduced::ReducedContext,
+        ctx: &mut mechgen_runtime::kernel::KernelContext,
         udot: &mut V6,
         reaction: &mut V6,
     ) -> Option<Result<mechgen_runtime::ReactionStats, mechgen_runtime::ReactionError>> {
@@ -454,8 +454,7 @@ impl Model for SphereS2 {
         }
         let (order, rank) = S2_DECISION;
         let (lambda, stats) =
-            match mechgen_runtime::reduced::solve_reduced_expecting::<5>(&g, &c, ctx, &order, rank)
-            {
+            match mechgen_runtime::kernel::solve_kernel_expecting::<5>(&g, &c, ctx, &order, rank) {
                 Ok(solved) => solved,
                 Err(e) => return Some(Err(e)),
             };

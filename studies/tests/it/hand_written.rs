@@ -89,20 +89,20 @@ fn right_hand_side_functions_equal_the_generated_ones() {
 /// both run the solve in the order they expect (and the benchmark compares like with like).
 #[test]
 fn both_kernels_take_the_expected_decision_at_the_initial_state() {
-    use mechgen_runtime::reduced::ReducedContext;
+    use mechgen_runtime::kernel::KernelContext;
     use mechgen_runtime::{consistent_initial_values, InitOptions};
     use mechgen_studies::reference::S2_DECISION;
     let (h, g) = (SphereS2::default(), gen::Model::default());
     let init = consistent_initial_values(&g, s2_generated(), 0.0, &InitOptions::default()).unwrap();
     let (order, rank) = S2_DECISION;
     let (mut udot, mut reaction) = (init.u, init.u);
-    let mut ctx = ReducedContext::new(ReactionOptions::default());
-    g.reduced_accel(s2_generated(), 0.0, &init.q, &init.u, &mut ctx, &mut udot, &mut reaction)
+    let mut ctx = KernelContext::new(ReactionOptions::default());
+    g.kernel_accel(s2_generated(), 0.0, &init.q, &init.u, &mut ctx, &mut udot, &mut reaction)
         .unwrap()
         .unwrap();
     assert!(ctx.memory.holds(&order, rank), "generated: {:?}", ctx.memory.decision());
-    let mut ctx = ReducedContext::new(ReactionOptions::default());
-    h.reduced_accel(0, 0.0, &init.q, &init.u, &mut ctx, &mut udot, &mut reaction).unwrap().unwrap();
+    let mut ctx = KernelContext::new(ReactionOptions::default());
+    h.kernel_accel(0, 0.0, &init.q, &init.u, &mut ctx, &mut udot, &mut reaction).unwrap().unwrap();
     assert!(ctx.memory.holds(&order, rank), "hand-written: {:?}", ctx.memory.decision());
 }
 

@@ -55,7 +55,7 @@ static INFO: ModelInfo = ModelInfo {
             conditions: &[0],
             releases: &[(CIRCLE, FREE)],
             implicit: false,
-            reduced: false,
+            kernel: false,
         },
         ModeInfo {
             name: "free",
@@ -67,7 +67,7 @@ static INFO: ModelInfo = ModelInfo {
             conditions: &[],
             releases: &[],
             implicit: true,
-            reduced: false,
+            kernel: false,
         },
         ModeInfo {
             name: "doubled",
@@ -79,7 +79,7 @@ static INFO: ModelInfo = ModelInfo {
             conditions: &[0, 1],
             releases: &[(CIRCLE, FREE)],
             implicit: false,
-            reduced: false,
+            kernel: false,
         },
         ModeInfo {
             name: "tangential",
@@ -91,7 +91,7 @@ static INFO: ModelInfo = ModelInfo {
             conditions: &[],
             releases: &[(CIRCLE, FREE)],
             implicit: false,
-            reduced: false,
+            kernel: false,
         },
     ],
     default_mode: 0,

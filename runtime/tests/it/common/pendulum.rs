@@ -39,7 +39,7 @@ static INFO: ModelInfo = ModelInfo {
             conditions: &[],
             releases: &[],
             implicit: false,
-            reduced: false,
+            kernel: false,
         },
         ModeInfo {
             name: "free",
@@ -51,7 +51,7 @@ static INFO: ModelInfo = ModelInfo {
             conditions: &[],
             releases: &[],
             implicit: false,
-            reduced: false,
+            kernel: false,
         },
         ModeInfo {
             name: "redundant",
@@ -63,7 +63,7 @@ static INFO: ModelInfo = ModelInfo {
             conditions: &[],
             releases: &[],
             implicit: false,
-            reduced: false,
+            kernel: false,
         },
     ],
     default_mode: 0,

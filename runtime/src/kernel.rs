@@ -1,4 +1,4 @@
-//! The reaction from a reduced system built at build time: generated code that knows `M` is
+//! The run-time step of the reaction kernel: generated code that knows `M` is
 //! diagonal or constant forms `G = A M⁻¹ A'` and `c = b − A M⁻¹ F` symbolically (structural zeros
 //! of `A` never multiplied, `M⁻¹` never factorized per call) and hands them here, with the mode's
 //! row count `R` fixed, for the only step that needs a run-time decision: the rank of `G`.
@@ -16,17 +16,17 @@ use crate::reaction::{
     REMEMBERED_ROWS,
 };
 
-/// What persists between calls of a reduced solve: the options and the previous rank decision
+/// What persists between calls of a kernel solve: the options and the previous rank decision
 /// ([`PivotMemory`], which [`ReactionMethod::Auto`] tries first).
 #[derive(Clone, Copy, Debug)]
-pub struct ReducedContext {
+pub struct KernelContext {
     pub options: ReactionOptions,
     pub memory: PivotMemory,
     /// Solves in which a pivot below `rank_tol_rel` was kept (see `ReactionSolver::near_singular`).
     pub near_singular: usize,
 }
 
-impl ReducedContext {
+impl KernelContext {
     pub fn new(options: ReactionOptions) -> Self {
         Self { options, memory: PivotMemory::new(), near_singular: 0 }
     }
@@ -34,10 +34,10 @@ impl ReducedContext {
 
 /// `λ` (a basic solution) of `G λ = c`, `G` symmetric positive semi-definite `R × R`, with the
 /// rank decision and consistency check of [`ReactionSolver::solve`](crate::ReactionSolver::solve).
-pub fn solve_reduced<const R: usize>(
+pub fn solve_kernel<const R: usize>(
     g: &[[f64; R]; R],
     c: &[f64; R],
-    ctx: &mut ReducedContext,
+    ctx: &mut KernelContext,
 ) -> Result<([f64; R], ReactionStats), ReactionError> {
     if !all_finite(c) {
         return Err(ReactionError::NonFinite { quantity: "c" });
@@ -50,17 +50,17 @@ pub fn solve_reduced<const R: usize>(
     solve_deciding(g, c, ctx)
 }
 
-/// [`solve_reduced`] for a mode whose rank decision is expected to be `order` with rank `rank`:
+/// [`solve_kernel`] for a mode whose rank decision is expected to be `order` with rank `rank`:
 /// generated code passes the decision its mode had at the model's initial state, found at build
 /// time. While the remembered decision ([`PivotMemory`]) is that one, the solve below runs with
 /// the order as constants, inlined into the kernel: `G` need not go through memory, and no
-/// index is looked up at run time. The numbers are those of [`solve_reduced`] bit for bit (the
+/// index is looked up at run time. The numbers are those of [`solve_kernel`] bit for bit (the
 /// same functions on the same order); any other decision, or a failure, goes to it.
 #[inline(always)]
-pub fn solve_reduced_expecting<const R: usize>(
+pub fn solve_kernel_expecting<const R: usize>(
     g: &[[f64; R]; R],
     c: &[f64; R],
-    ctx: &mut ReducedContext,
+    ctx: &mut KernelContext,
     order: &[usize; R],
     rank: usize,
 ) -> Result<([f64; R], ReactionStats), ReactionError> {
@@ -70,7 +70,7 @@ pub fn solve_reduced_expecting<const R: usize>(
             return Ok(solved);
         }
     }
-    solve_reduced(g, c, ctx)
+    solve_kernel(g, c, ctx)
 }
 
 /// The common case of [`ReactionMethod::Auto`], apart so that it runs on locals only: the
@@ -85,7 +85,7 @@ pub fn solve_reduced_expecting<const R: usize>(
 fn solve_remembered<const R: usize>(
     g: &[[f64; R]; R],
     c: &[f64; R],
-    ctx: &mut ReducedContext,
+    ctx: &mut KernelContext,
 ) -> Option<([f64; R], ReactionStats)> {
     let (order, rank) = ctx.memory.recall(R);
     let order: [usize; R] = std::array::from_fn(|k| order[k] as usize);
@@ -97,7 +97,7 @@ fn solve_remembered<const R: usize>(
 fn solve_in_order<const R: usize>(
     g: &[[f64; R]; R],
     c: &[f64; R],
-    ctx: &ReducedContext,
+    ctx: &KernelContext,
     order: &[usize; R],
     rank: usize,
 ) -> Option<([f64; R], ReactionStats)> {
@@ -111,12 +111,12 @@ fn solve_in_order<const R: usize>(
     Some((solved.lambda, stats))
 }
 
-/// [`solve_reduced`] with the rank decision of [`decide_rank`].
+/// [`solve_kernel`] with the rank decision of [`decide_rank`].
 #[inline(never)]
 fn solve_deciding<const R: usize>(
     g: &[[f64; R]; R],
     c: &[f64; R],
-    ctx: &mut ReducedContext,
+    ctx: &mut KernelContext,
 ) -> Result<([f64; R], ReactionStats), ReactionError> {
     // Pivots measured on the equilibrated system, as in `ReactionSolver::solve`.
     let tol = ctx.options.rank_tol_rel;
@@ -213,10 +213,10 @@ mod tests {
     fn inconsistent_system_is_an_error() {
         // Two equal rows, different right-hand sides.
         let g = [[1.0, 1.0], [1.0, 1.0]];
-        let mut ctx = ReducedContext::new(ReactionOptions::default());
-        let err = solve_reduced(&g, &[1.0, 2.0], &mut ctx).unwrap_err();
+        let mut ctx = KernelContext::new(ReactionOptions::default());
+        let err = solve_kernel(&g, &[1.0, 2.0], &mut ctx).unwrap_err();
         assert!(matches!(err, ReactionError::Inconsistent { rank: 1, rows: 2, .. }), "{err:?}");
-        let (lambda, st) = solve_reduced(&g, &[1.0, 1.0], &mut ctx).unwrap();
+        let (lambda, st) = solve_kernel(&g, &[1.0, 1.0], &mut ctx).unwrap();
         assert_eq!((st.rank, st.pivoted), (1, true));
         assert!((lambda[0] + lambda[1] - 1.0).abs() < 1e-15);
     }
@@ -227,14 +227,14 @@ mod tests {
         // would leave the system inconsistent.
         let e = 2.5e-13;
         let g = [[1.0, 1.0], [1.0, 1.0 + e]];
-        let mut ctx = ReducedContext::new(ReactionOptions::default());
-        let (lambda, st) = solve_reduced(&g, &[1.0, 2.0], &mut ctx).unwrap();
+        let mut ctx = KernelContext::new(ReactionOptions::default());
+        let (lambda, st) = solve_kernel(&g, &[1.0, 2.0], &mut ctx).unwrap();
         assert_eq!((st.rank, ctx.near_singular), (2, 1));
         assert!((lambda[1] - 1.0 / e).abs() < 1e-3 / e, "{lambda:?}");
         // At round-off (below the floor) the rows count as dependent: inconsistent.
         let g = [[1.0, 1.0], [1.0, 1.0 + 1e-15]];
         assert!(matches!(
-            solve_reduced(&g, &[1.0, 2.0], &mut ctx),
+            solve_kernel(&g, &[1.0, 2.0], &mut ctx),
             Err(ReactionError::Inconsistent { rank: 1, .. })
         ));
     }
@@ -295,17 +295,17 @@ mod tests {
     #[test]
     fn full_rank_method_rejects_dependent_rows() {
         let g = [[1.0, 1.0], [1.0, 1.0]];
-        let mut ctx = ReducedContext::new(ReactionOptions {
+        let mut ctx = KernelContext::new(ReactionOptions {
             method: ReactionMethod::FullRank,
             ..Default::default()
         });
         assert_eq!(
-            solve_reduced(&g, &[1.0, 1.0], &mut ctx).unwrap_err(),
+            solve_kernel(&g, &[1.0, 1.0], &mut ctx).unwrap_err(),
             ReactionError::RankDeficient { rank: 1, rows: 2 }
         );
     }
 
-    /// The fast paths (`solve_remembered`, and `solve_reduced_expecting` whatever decision it
+    /// The fast paths (`solve_remembered`, and `solve_kernel_expecting` whatever decision it
     /// expects) and the full decision (`solve_deciding`) give the same `λ`, stats and memory, bit
     /// for bit, on every call along a path where the rank decision
     /// persists, changes (a dependent row becomes independent and dependent again), is revisited
@@ -348,7 +348,7 @@ mod tests {
             };
             (d, offset)
         };
-        let mut fast = ReducedContext::new(ReactionOptions::default());
+        let mut fast = KernelContext::new(ReactionOptions::default());
         let mut full = fast;
         // With an expected decision: the identity at full rank, the decision of the dependent
         // stretch, and one that never holds.
@@ -359,7 +359,7 @@ mod tests {
             for k in 0..=145 {
                 let (d, offset) = at(k);
                 let (g, c) = system(k as f64 * 0.01, d, offset);
-                let _ = solve_reduced(&g, &c, &mut ctx);
+                let _ = solve_kernel(&g, &c, &mut ctx);
             }
             let (order, rank) = ctx.memory.decision().unwrap();
             (std::array::from_fn(|k| order[k]), rank)
@@ -372,7 +372,7 @@ mod tests {
             let s = k as f64 * 0.01;
             let (d, offset) = at(k);
             let (g, c) = system(s, d, offset);
-            let a = solve_reduced(&g, &c, &mut fast);
+            let a = solve_kernel(&g, &c, &mut fast);
             let b = solve_deciding(&g, &c, &mut full);
             assert_eq!(format!("{a:?}"), format!("{b:?}"), "s = {s}");
             assert_eq!(
@@ -382,7 +382,7 @@ mod tests {
             );
             for ((ctx, (order, rank)), held) in expecting.iter_mut().zip(&expected).zip(&mut held) {
                 *held += usize::from(ctx.memory.holds(order, *rank));
-                let e = solve_reduced_expecting(&g, &c, ctx, order, *rank);
+                let e = solve_kernel_expecting(&g, &c, ctx, order, *rank);
                 assert_eq!(
                     format!("{e:?}"),
                     format!("{b:?}"),
@@ -408,13 +408,13 @@ mod tests {
 
     #[test]
     fn non_finite_input_is_named() {
-        let mut ctx = ReducedContext::new(ReactionOptions::default());
+        let mut ctx = KernelContext::new(ReactionOptions::default());
         assert_eq!(
-            solve_reduced(&[[f64::NAN]], &[1.0], &mut ctx).unwrap_err(),
+            solve_kernel(&[[f64::NAN]], &[1.0], &mut ctx).unwrap_err(),
             ReactionError::NonFinite { quantity: "G" }
         );
         assert_eq!(
-            solve_reduced(&[[1.0]], &[f64::INFINITY], &mut ctx).unwrap_err(),
+            solve_kernel(&[[1.0]], &[f64::INFINITY], &mut ctx).unwrap_err(),
             ReactionError::NonFinite { quantity: "c" }
         );
     }

@@ -1,4 +1,4 @@
-//! The build-time reaction kernel (`Model::reduced_accel`: `G = A M⁻¹ A'` and `c = b − A M⁻¹F`
+//! The build-time reaction kernel (`Model::kernel_accel`: `G = A M⁻¹ A'` and `c = b − A M⁻¹F`
 //! formed symbolically from a diagonal or constant `M`) against the generic solve on `M`, `F`,
 //! `A`, `b` (`ReactionSolver`), in every mode of every compiled model that has one, at states
 //! along the motion: the same `u̇`, the same `A'λ`, the same rank.
@@ -37,7 +37,7 @@ impl ModelVisitor for Compare {
         let d = model.dims();
         let (mut modes, mut states) = (0, 0);
         for (mode, mi) in info.modes.iter().enumerate() {
-            if !mi.reduced {
+            if !mi.kernel {
                 continue;
             }
             modes += 1;
@@ -63,7 +63,7 @@ impl ModelVisitor for Compare {
             });
             let mut kernel = ModeRhs::new(&model, mode, ReactionOptions::default());
             let mut generic = ModeRhs::new(&model, mode, ReactionOptions::default());
-            generic.use_reduced = false;
+            generic.use_kernel = false;
             let mut x = OVector::<f64, M::X>::zeros_generic(d.x, U1);
             let (mut xk, mut xg) = (x.clone(), x.clone());
             for (t, q, u) in &samples {
@@ -79,13 +79,8 @@ impl ModelVisitor for Compare {
                 if rk.is_err() {
                     continue;
                 }
-                assert!(
-                    kernel.used_reduced(),
-                    "{} {}: the kernel was not used",
-                    info.name,
-                    mi.name
-                );
-                assert!(!generic.used_reduced());
+                assert!(kernel.used_kernel(), "{} {}: the kernel was not used", info.name, mi.name);
+                assert!(!generic.used_kernel());
                 let scale = xg.amax();
                 close(
                     &format!("{} {} ẋ at t={t}", info.name, mi.name),
@@ -141,7 +136,7 @@ fn kernel_agrees_with_the_generic_solve_in_every_mode() {
 #[test]
 fn modes_with_a_kernel() {
     let sphere = MODELS.iter().find(|m| m.name == "sphere_skew_lines").unwrap();
-    assert!(sphere.modes.iter().all(|m| m.reduced));
+    assert!(sphere.modes.iter().all(|m| m.kernel));
     assert!(sphere.mass_diagonal);
 }
 
@@ -151,7 +146,7 @@ fn modes_with_a_kernel() {
 #[test]
 fn kernel_refuses_a_mass_matrix_that_is_not_positive_definite() {
     use mechgen_models::{knife_edge, sliding_pendulum};
-    use mechgen_runtime::reduced::ReducedContext;
+    use mechgen_runtime::kernel::KernelContext;
     use mechgen_runtime::ReactionError;
 
     fn refused<M: Model>(model: &M)
@@ -163,8 +158,8 @@ fn kernel_refuses_a_mass_matrix_that_is_not_positive_definite() {
         model.initial_coordinates(&mut q);
         let u = OVector::<f64, M::U>::zeros_generic(d.u, U1);
         let (mut udot, mut reaction) = (u.clone(), u.clone());
-        let mut ctx = ReducedContext::new(ReactionOptions::default());
-        let r = model.reduced_accel(0, 0.0, &q, &u, &mut ctx, &mut udot, &mut reaction);
+        let mut ctx = KernelContext::new(ReactionOptions::default());
+        let r = model.kernel_accel(0, 0.0, &q, &u, &mut ctx, &mut udot, &mut reaction);
         assert!(
             matches!(r, Some(Err(ReactionError::MassNotPositiveDefinite))),
             "{}: {r:?}",

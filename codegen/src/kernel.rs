@@ -1,4 +1,4 @@
-//! The reduced reaction system of a mode, built symbolically where `M` allows it cheaply and
+//! The reaction kernel of a mode, built symbolically where `M` allows it cheaply and
 //! exactly: `a = M⁻¹F`, `K = M⁻¹A'`, `G = A K`, `c = b − A a` (formula (2.5); docs/design/reactions.md#reaction-kernel).
 //!
 //! - `M` diagonal by structure: `M⁻¹` is element-wise division. `1/M_jj` depends on parameters
@@ -6,18 +6,18 @@
 //! - `M` constant (parameters only, not diagonal): `M = L L'` is factorized symbolically; every
 //!   entry of `L` is a parameter-only expression, so the factorization is computed once per
 //!   parameter set by `refresh`, never per call, and `M⁻¹` is applied by substitution.
-//! - Otherwise there is no reduced system: the runtime factorizes `M` at each call.
+//! - Otherwise there is no reaction kernel: the runtime factorizes `M` at each call.
 //!
 //! Structural zeros of `A` fold away as the nodes are built, so `G` costs only the products that
 //! can be nonzero. What is left for run time is the rank decision on `G`
-//! (`mechgen_runtime::reduced::solve_reduced`).
+//! (`mechgen_runtime::kernel::solve_kernel`).
 
 // Index loops mirror the matrix algorithms (Cholesky, substitution).
 #![allow(clippy::needless_range_loop)]
 
 use crate::expr::{Func, Graph, NodeId};
 
-/// How `M⁻¹` is applied in the reduced system.
+/// How `M⁻¹` is applied in the reaction kernel.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum MassForm {
     Diagonal,
@@ -34,9 +34,9 @@ impl MassForm {
     }
 }
 
-/// The reduced system of one mode (`m` rows, `n` velocities).
+/// The reaction kernel of one mode (`m` rows, `n` velocities).
 #[derive(Clone, Debug)]
-pub struct ReducedRows {
+pub struct KernelRows {
     /// `G = A M⁻¹ A'`, `m × m`, symmetric (both triangles hold the same nodes).
     pub g: Vec<Vec<NodeId>>,
     /// `c = b − A M⁻¹ F`, `m`.
@@ -59,7 +59,7 @@ enum MassInverse {
     Cholesky(Vec<Vec<NodeId>>),
 }
 
-/// `M⁻¹` and the quantities that must be positive for it to exist (see [`ReducedRows::pivots`]).
+/// `M⁻¹` and the quantities that must be positive for it to exist (see [`KernelRows::pivots`]).
 struct Inverse {
     inv: MassInverse,
     pivots: Vec<NodeId>,
@@ -153,15 +153,15 @@ pub fn mass_form(g: &Graph, mass: &[Vec<NodeId>]) -> Option<MassForm> {
     constant.then_some(MassForm::Constant)
 }
 
-/// The reduced systems of the modes given by their rows `(A, b)`, sharing `a` and `M⁻¹` between
+/// The reaction kernels of the modes given by their rows `(A, b)`, sharing `a` and `M⁻¹` between
 /// modes.
-pub fn reduced_rows(
+pub fn kernel_rows(
     g: &mut Graph,
     mass: &[Vec<NodeId>],
     force: &[NodeId],
     form: MassForm,
     modes: &[(&[Vec<NodeId>], &[NodeId])],
-) -> Vec<ReducedRows> {
+) -> Vec<KernelRows> {
     let Inverse { inv, pivots } = MassInverse::of(g, mass, form);
     let a_free = inv.apply(g, force);
     modes
@@ -191,7 +191,7 @@ pub fn reduced_rows(
                     g.sub(b[i], aa)
                 })
                 .collect();
-            ReducedRows { g: gm, c, a_free: a_free.clone(), k, pivots: pivots.clone() }
+            KernelRows { g: gm, c, a_free: a_free.clone(), k, pivots: pivots.clone() }
         })
         .collect()
 }
@@ -230,9 +230,9 @@ mod tests {
         }
     }
 
-    /// A mass matrix that depends on `q` has no reduced form.
+    /// A mass matrix that depends on `q` has no reaction kernel.
     #[test]
-    fn configuration_dependent_mass_is_not_reduced() {
+    fn configuration_dependent_mass_has_no_kernel() {
         let mut g = Graph::new();
         let q = g.var(Var::Q(0));
         let one = g.one();

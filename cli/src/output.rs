@@ -88,10 +88,10 @@ pub fn stabilization_text(s: &Stabilization) -> String {
 pub fn json(r: &RunReport) -> String {
     let v = json!({
         "model": r.model,
-        "mode": r.mode,
-        "final_mode": r.final_mode,
-        "method": r.method,
-        "stabilization": stabilization_json(&r.stabilization),
+        "mode": r.run.mode,
+        "final_mode": r.run.final_mode_name,
+        "method": r.run.method.name(),
+        "stabilization": stabilization_json(&r.run.stabilization),
         "backend": r.backend,
         "no_switch": r.no_switch,
         "rtol": num(r.rtol),
@@ -101,40 +101,40 @@ pub fn json(r: &RunReport) -> String {
         "t0": num(r.t0),
         "t_end": num(r.t_end),
         "params": object(&r.params),
-        "steps": r.steps,
-        "rejected": r.rejected,
-        "rhs_evals": r.rhs_evals,
-        "jacobians": r.jacobians,
-        "decompositions": r.decompositions,
-        "projections": r.projections,
+        "steps": r.run.steps,
+        "rejected": r.run.rejected,
+        "rhs_evals": r.run.rhs_evals,
+        "jacobians": r.run.jacobians,
+        "decompositions": r.run.decompositions,
+        "projections": r.run.projections,
         "max_projection_iterations": {
-            "position": r.max_projection_iterations.0,
-            "velocity": r.max_projection_iterations.1,
+            "position": r.run.max_projection_iterations.0,
+            "velocity": r.run.max_projection_iterations.1,
         },
-        "wall_s": num(r.wall_s),
+        "wall_s": num(r.run.wall_s),
         "init": {
             "t": num(r.initial.t),
             "q": object(&r.initial.q),
             "u": object(&r.initial.u),
             "outputs": object(&r.initial.outputs),
-            "position_iterations": r.init_position_iterations,
-            "position_residual": num(r.init_position_residual),
-            "velocity_residual_before": num(r.init_velocity_residual_before),
-            "velocity_residual": num(r.init_velocity_residual),
-            "velocity_iterations": r.init_velocity_iterations,
-            "velocity_change": num(r.init_velocity_change),
+            "position_iterations": r.run.init.position_iterations,
+            "position_residual": num(r.run.init.position_residual),
+            "velocity_residual_before": num(r.run.init.velocity_residual_before),
+            "velocity_residual": num(r.run.init.velocity_residual),
+            "velocity_iterations": r.run.init.velocity_iterations,
+            "velocity_change": num(r.run.init.velocity_change),
         },
         "final": state_json(&r.final_state),
         // Kept as it was before `drift` (scripts read it): the same numbers as `drift.max`.
-        "max_constraint_residual": { "position": num(r.max_position_residual), "velocity": num(r.max_velocity_residual) },
+        "max_constraint_residual": { "position": num(r.run.max_constraint_residual.position), "velocity": num(r.run.max_constraint_residual.velocity) },
         "drift": {
-            "max": { "position": num(r.max_position_residual), "velocity": num(r.max_velocity_residual) },
-            "final": { "position": num(r.final_position_residual), "velocity": num(r.final_velocity_residual) },
+            "max": { "position": num(r.run.max_constraint_residual.position), "velocity": num(r.run.max_constraint_residual.velocity) },
+            "final": { "position": num(r.run.final_constraint_residual.position), "velocity": num(r.run.final_constraint_residual.velocity) },
         },
-        "rank": { "min": r.min_rank, "max": r.max_rank, "rows": r.mode_rows },
-        "consistency_residual": num(r.consistency_residual),
-        "consistency_residual_rel": num(r.consistency_residual_rel),
-        "consistency_residual_rhs_rel": num(r.consistency_residual_rhs_rel),
+        "rank": { "min": r.run.min_rank, "max": r.run.max_rank, "rows": r.mode_rows },
+        "consistency_residual": num(r.run.max_consistency_residual),
+        "consistency_residual_rel": num(r.run.max_consistency_residual_rel),
+        "consistency_residual_rhs_rel": num(r.run.max_consistency_residual_rhs_rel),
         "events": r.events.iter().map(|e| json!({
             "t": num(e.t),
             "kind": e.kind,
@@ -146,12 +146,12 @@ pub fn json(r: &RunReport) -> String {
             "rank_after": e.ranks.map(|r| r.1),
             "q": object(&e.q),
         })).collect::<Vec<_>>(),
-        "indeterminate": r.indeterminate,
-        "unchecked_conditions": r.unchecked_conditions,
+        "indeterminate": r.run.indeterminate,
+        "unchecked_conditions": r.run.unchecked_conditions,
         "reaction_residual": if r.has_reactions {
             json!({
-                "max": num(r.reaction_residual),
-                "contacts": r.reaction_residuals.iter().map(|(c, v)| (c.to_string(), num(*v))).collect::<serde_json::Map<String, Value>>(),
+                "max": num(r.run.max_reaction_residual),
+                "contacts": r.run.reaction_residuals.iter().map(|(c, v)| (c.to_string(), num(*v))).collect::<serde_json::Map<String, Value>>(),
                 "tolerance": num(r.reaction_fit_tol),
             })
         } else {
@@ -162,8 +162,8 @@ pub fn json(r: &RunReport) -> String {
             "reason": s.reason,
             "requested": s.requested,
         })),
-        "gap_grazes": r.gap_grazes,
-        "invariants": r.invariants.iter().map(invariant_json).collect::<Vec<_>>(),
+        "gap_grazes": r.run.gap_grazes,
+        "invariants": r.run.invariants.iter().map(invariant_json).collect::<Vec<_>>(),
         "csv": r.csv.as_ref().map_or(Value::Null, |(path, rows)| json!({ "path": path, "rows": rows })),
     });
     serde_json::to_string_pretty(&v).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
@@ -246,7 +246,7 @@ pub fn human(r: &RunReport) -> String {
         "mode",
         format!(
             "{} ({} of A u' = b: {})",
-            r.mode,
+            r.run.mode,
             rows(r.mode_rows),
             if r.mode_constraints.is_empty() {
                 "none".into()
@@ -255,12 +255,12 @@ pub fn human(r: &RunReport) -> String {
             }
         ),
     );
-    match (r.method, r.dt) {
+    match (r.run.method.name(), r.dt) {
         // RK4 has no error control: its step is the setting that matters, the tolerances none.
         ("rk4", Some(dt)) => line(
             &mut s,
             "method",
-            format!("{} ({} backend), fixed step {}", r.method, r.backend, h(dt)),
+            format!("{} ({} backend), fixed step {}", r.run.method.name(), r.backend, h(dt)),
         ),
         (_, dt) => {
             line(
@@ -268,7 +268,10 @@ pub fn human(r: &RunReport) -> String {
                 "method",
                 format!(
                     "{} ({} backend), rtol {:e}, atol {:e}",
-                    r.method, r.backend, r.rtol, r.atol
+                    r.run.method.name(),
+                    r.backend,
+                    r.rtol,
+                    r.atol
                 ),
             );
             if let Some(dt) = dt {
@@ -276,7 +279,7 @@ pub fn human(r: &RunReport) -> String {
             }
         }
     }
-    line(&mut s, "stabilization", stabilization_text(&r.stabilization));
+    line(&mut s, "stabilization", stabilization_text(&r.run.stabilization));
     line(
         &mut s,
         "parameters",
@@ -286,34 +289,37 @@ pub fn human(r: &RunReport) -> String {
     line(
         &mut s,
         "steps",
-        format!("{} accepted, {} rejected, {} rhs evaluations", r.steps, r.rejected, r.rhs_evals),
+        format!(
+            "{} accepted, {} rejected, {} rhs evaluations",
+            r.run.steps, r.run.rejected, r.run.rhs_evals
+        ),
     );
-    if r.jacobians > 0 || r.decompositions > 0 {
+    if r.run.jacobians > 0 || r.run.decompositions > 0 {
         line(
             &mut s,
             "implicit solves",
-            format!("{} Jacobians, {} LU decompositions", r.jacobians, r.decompositions),
+            format!("{} Jacobians, {} LU decompositions", r.run.jacobians, r.run.decompositions),
         );
     }
-    if matches!(r.stabilization, Stabilization::Projection(_)) {
-        let (ip, iv) = r.max_projection_iterations;
+    if matches!(r.run.stabilization, Stabilization::Projection(_)) {
+        let (ip, iv) = r.run.max_projection_iterations;
         line(
             &mut s,
             "projections",
             format!(
                 "{} (at most {ip} position and {iv} velocity Gauss-Newton iterations)",
-                r.projections
+                r.run.projections
             ),
         );
     }
-    line(&mut s, "wall time", format!("{:.3} ms", r.wall_s * 1e3));
+    line(&mut s, "wall time", format!("{:.3} ms", r.run.wall_s * 1e3));
     line(
         &mut s,
         "initial position",
         format!(
             "{} Newton iterations, max |phi| = {}",
-            r.init_position_iterations,
-            e3(r.init_position_residual)
+            r.run.init.position_iterations,
+            e3(r.run.init.position_residual)
         ),
     );
     line(
@@ -321,10 +327,10 @@ pub fn human(r: &RunReport) -> String {
         "initial velocity",
         format!(
             "projection |du|_M = {} ({} iterations), max |r| {} -> {}",
-            e3(r.init_velocity_change),
-            r.init_velocity_iterations,
-            e3(r.init_velocity_residual_before),
-            e3(r.init_velocity_residual)
+            e3(r.run.init.velocity_change),
+            r.run.init.velocity_iterations,
+            e3(r.run.init.velocity_residual_before),
+            e3(r.run.init.velocity_residual)
         ),
     );
     if let Some((path, rows)) = &r.csv {
@@ -356,59 +362,60 @@ pub fn human(r: &RunReport) -> String {
         "constraint residual",
         format!(
             "position {}, velocity {} (max over the run); position {}, velocity {} at the end",
-            e3(r.max_position_residual),
-            e3(r.max_velocity_residual),
-            e3(r.final_position_residual),
-            e3(r.final_velocity_residual)
+            e3(r.run.max_constraint_residual.position),
+            e3(r.run.max_constraint_residual.velocity),
+            e3(r.run.final_constraint_residual.position),
+            e3(r.run.final_constraint_residual.velocity)
         ),
     );
     line(
         &mut s,
         "rank of A",
-        format!("min {}, max {} ({})", r.min_rank, r.max_rank, rows(r.mode_rows)),
+        format!("min {}, max {} ({})", r.run.min_rank, r.run.max_rank, rows(r.mode_rows)),
     );
     line(
         &mut s,
         "reaction consistency",
         format!(
             "max |G lambda - c| = {} (backward error {}, relative to c {})",
-            e3(r.consistency_residual),
-            e3(r.consistency_residual_rel),
-            e3(r.consistency_residual_rhs_rel)
+            e3(r.run.max_consistency_residual),
+            e3(r.run.max_consistency_residual_rel),
+            e3(r.run.max_consistency_residual_rhs_rel)
         ),
     );
-    if r.final_mode != r.mode {
-        line(&mut s, "final mode", r.final_mode.to_string());
+    if r.run.final_mode_name != r.run.mode {
+        line(&mut s, "final mode", r.run.final_mode_name.to_string());
     }
     if r.has_reactions {
         let contacts = r
+            .run
             .reaction_residuals
             .iter()
             .map(|(c, v)| format!("{c} {}", e3(*v)))
             .collect::<Vec<_>>()
             .join(", ");
-        line(&mut s, "reaction fit", format!("max |H x - A'lambda| / |A'lambda| = {}; per contact {contacts} (a contact above {} fails the run)", e3(r.reaction_residual), e3(r.reaction_fit_tol)));
+        line(&mut s, "reaction fit", format!("max |H x - A'lambda| / |A'lambda| = {}; per contact {contacts} (a contact above {} fails the run)", e3(r.run.max_reaction_residual), e3(r.reaction_fit_tol)));
     }
-    if r.indeterminate {
+    if r.run.indeterminate {
         let conditions = if !r.has_conditions {
             "no unilateral conditions declared".to_string()
-        } else if r.unchecked_conditions.is_empty() {
+        } else if r.run.unchecked_conditions.is_empty() {
             "every unilateral condition checked (none depends on the undetermined part)".to_string()
         } else {
-            format!("conditions of {} not checkable (they depend on the undetermined part; no release based on them)", r.unchecked_conditions.join(", "))
+            format!("conditions of {} not checkable (they depend on the undetermined part; no release based on them)", r.run.unchecked_conditions.join(", "))
         };
         line(&mut s, "reactions", format!("indeterminate (rank H below the unknowns): the minimum-norm ones reported; {conditions}"));
     }
-    for (k, i) in r.invariants.iter().enumerate() {
+    for (k, i) in r.run.invariants.iter().enumerate() {
         line(&mut s, if k == 0 { "invariants" } else { "" }, i.to_string());
     }
-    if r.gap_grazes > 0 {
+    if r.run.gap_grazes > 0 {
         line(
             &mut s,
             "gap grazes",
             format!(
                 "{} (a gap touched 0 without approaching beyond the run's noise; not closures)",
-                r.gap_grazes
+                r.run.gap_grazes
             ),
         );
     }

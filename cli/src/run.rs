@@ -9,8 +9,8 @@ use super::{model_file, suggest, CliError};
 use mechgen_models::{visit_model, MODELS, MODEL_FILES};
 use mechgen_runtime::nalgebra::{DefaultAllocator, OVector, U1};
 use mechgen_runtime::{
-    evaluate_forces, simulate, Control, InvariantReport, Model, ModelAllocator, ModelInfo,
-    ModelVisitor, ReactionKind, SimError, SimOptions, Stabilization, StateReport,
+    evaluate_forces, simulate, Control, Model, ModelAllocator, ModelInfo, ModelVisitor,
+    ReactionKind, RunFigures, SimError, SimOptions, StateReport,
 };
 use std::io;
 
@@ -26,17 +26,16 @@ pub struct StateValues {
     pub outputs: Named,
 }
 
-/// Everything a run reports, independent of the model type.
+/// Everything a run reports, independent of the model type: the runtime's figures of the run
+/// ([`RunFigures`]), and what the command adds to them: the model's names, the settings asked for,
+/// the states with their names and outputs, the CSV written.
 #[derive(Clone, Debug)]
 pub struct RunReport {
     pub model: &'static str,
     pub doc: &'static str,
-    pub mode: &'static str,
     /// Constraints of the mode, and its rows of `A u̇ = b`.
     pub mode_constraints: Vec<&'static str>,
     pub mode_rows: usize,
-    pub method: &'static str,
-    pub stabilization: Stabilization,
     pub backend: &'static str,
     pub no_switch: bool,
     pub rtol: f64,
@@ -46,58 +45,23 @@ pub struct RunReport {
     pub t0: f64,
     pub t_end: f64,
     pub params: Named,
-    pub steps: usize,
-    pub rejected: usize,
-    pub rhs_evals: usize,
-    /// Jacobians and LU decompositions (implicit methods; 0 for the explicit ones).
-    pub jacobians: usize,
-    pub decompositions: usize,
-    /// Accepted steps after which the state was projected onto the constraint manifold, and the
-    /// most Gauss–Newton iterations one projection took (position, velocity).
-    pub projections: usize,
-    pub max_projection_iterations: (usize, usize),
-    pub wall_s: f64,
     pub initial: StateValues,
-    pub init_position_iterations: usize,
-    pub init_position_residual: f64,
-    pub init_velocity_residual_before: f64,
-    pub init_velocity_residual: f64,
-    pub init_velocity_iterations: usize,
-    pub init_velocity_change: f64,
     pub final_state: StateValues,
-    /// Drift off the constraint manifold: the largest residuals over the run, and at its end.
-    pub max_position_residual: f64,
-    pub max_velocity_residual: f64,
-    pub final_position_residual: f64,
-    pub final_velocity_residual: f64,
-    pub min_rank: usize,
-    pub max_rank: usize,
-    pub consistency_residual: f64,
-    pub consistency_residual_rel: f64,
-    pub consistency_residual_rhs_rel: f64,
     /// The CSV written, and its data rows.
     pub csv: Option<(String, usize)>,
-    pub final_mode: &'static str,
+    /// The run's events, with the names of their modes and coordinates.
     pub events: Vec<EventReport>,
-    /// The declared reactions were indeterminate (`rank H` below the unknowns) somewhere.
-    pub indeterminate: bool,
-    /// Reactions whose unilateral condition could not be checked somewhere (it depends on the
-    /// undetermined part of the reactions).
-    pub unchecked_conditions: Vec<&'static str>,
-    /// The model declares reactions (the lines below mean something), and conditions.
+    /// The model declares reactions (the reaction fit means something), and conditions.
     pub has_reactions: bool,
     pub has_conditions: bool,
-    /// Largest `|H x − y| / |y|` over the checked states, and per contact the largest fit of its
-    /// own reactions, with the tolerance a contact's fit fails the run above.
-    pub reaction_residual: f64,
-    pub reaction_residuals: Vec<(&'static str, f64)>,
+    /// The fit above which a contact's declared reactions fail the run.
     pub reaction_fit_tol: f64,
-    /// Where and why the run ended before `t_end` (`None`: it reached `t_end`).
+    /// Where and why the run ended before `t_end` (`None`: it reached `t_end`), as said to the
+    /// user.
     pub stopped_early: Option<StopReport>,
-    /// Armed gaps that touched 0 without approaching (not closures).
-    pub gap_grazes: usize,
-    /// The model's declared invariants over the run.
-    pub invariants: Vec<InvariantReport>,
+    /// The runtime's figures of the run: steps, evaluations, drift, ranks, consistency,
+    /// reactions, invariants, initial values.
+    pub run: RunFigures,
 }
 
 /// The end of a run before `t_end`.
@@ -123,7 +87,7 @@ impl RunReport {
                 stop.reason
             ));
         }
-        why.extend(self.invariants.iter().filter(|i| !i.ok).map(|i| format!("invariant {i}")));
+        why.extend(self.run.invariants.iter().filter(|i| !i.ok).map(|i| format!("invariant {i}")));
         (!why.is_empty()).then(|| why.join("; "))
     }
 }
@@ -574,15 +538,12 @@ impl ModelVisitor for Runner<'_> {
         Ok(RunReport {
             model: info.name,
             doc: info.doc,
-            mode: summary.mode,
             mode_constraints: mode_info
                 .constraints
                 .iter()
                 .map(|&c| info.constraints[c].name)
                 .collect(),
             mode_rows: mode_info.rows,
-            method: summary.method.name(),
-            stabilization: summary.stabilization,
             backend,
             no_switch: args.no_switch,
             rtol: args.rtol,
@@ -597,33 +558,9 @@ impl ModelVisitor for Runner<'_> {
                 .enumerate()
                 .map(|(i, p)| (p.name, model.param(i)))
                 .collect(),
-            steps: summary.steps,
-            rejected: summary.rejected,
-            rhs_evals: summary.rhs_evals,
-            jacobians: summary.jacobians,
-            decompositions: summary.decompositions,
-            projections: summary.projections,
-            max_projection_iterations: summary.max_projection_iterations,
-            wall_s: summary.wall_s,
             initial: state_values(&model, options.t0, &summary.init.q, &summary.init.u),
-            init_position_iterations: summary.init.position_iterations,
-            init_position_residual: summary.init.position_residual,
-            init_velocity_residual_before: summary.init.velocity_residual_before,
-            init_velocity_residual: summary.init.velocity_residual,
-            init_velocity_iterations: summary.init.velocity_iterations,
-            init_velocity_change: summary.init.velocity_change,
             final_state: state_values(&model, summary.t, &summary.q, &summary.u),
-            max_position_residual: summary.max_constraint_residual.position,
-            max_velocity_residual: summary.max_constraint_residual.velocity,
-            final_position_residual: summary.final_constraint_residual.position,
-            final_velocity_residual: summary.final_constraint_residual.velocity,
-            min_rank: summary.min_rank,
-            max_rank: summary.max_rank,
-            consistency_residual: summary.max_consistency_residual,
-            consistency_residual_rel: summary.max_consistency_residual_rel,
-            consistency_residual_rhs_rel: summary.max_consistency_residual_rhs_rel,
             csv: csv_report,
-            final_mode: summary.final_mode_name,
             events: summary
                 .events
                 .iter()
@@ -638,12 +575,8 @@ impl ModelVisitor for Runner<'_> {
                     ranks: e.ranks,
                 })
                 .collect(),
-            indeterminate: summary.indeterminate,
-            unchecked_conditions: summary.unchecked_conditions.clone(),
             has_reactions: !info.reactions.is_empty(),
             has_conditions: info.reactions.iter().any(|r| r.has_condition),
-            reaction_residual: summary.max_reaction_residual,
-            reaction_residuals: summary.reaction_residuals.clone(),
             reaction_fit_tol: options.forces.fit_tol_rel,
             stopped_early: summary.stopped_early.map(|s| StopReport {
                 t: s.t,
@@ -654,8 +587,7 @@ impl ModelVisitor for Runner<'_> {
                 },
                 requested: s.reason.requested(),
             }),
-            gap_grazes: summary.gap_grazes,
-            invariants: summary.invariants.clone(),
+            run: summary.figures,
         })
     }
 }

@@ -77,6 +77,13 @@ where
 {
     pub q: OVector<f64, M::Q>,
     pub u: OVector<f64, M::U>,
+    pub report: InitReport,
+}
+
+/// How consistent initial values were obtained: iterations and residuals, figures that do not
+/// depend on the model's sizes ([`RunFigures::init`](crate::RunFigures::init)).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct InitReport {
     /// Gauss–Newton iterations on `φ = 0` (0 if the guess was consistent).
     pub position_iterations: usize,
     /// `max |φ_i|` at the returned `q`.
@@ -263,12 +270,14 @@ where
     Ok(InitialValues {
         q,
         u,
-        position_iterations: iterations,
-        position_residual: residual,
-        position_rank,
-        velocity_residual_before,
-        velocity_residual,
-        velocity_iterations,
-        velocity_change,
+        report: InitReport {
+            position_iterations: iterations,
+            position_residual: residual,
+            position_rank,
+            velocity_residual_before,
+            velocity_residual,
+            velocity_iterations,
+            velocity_change,
+        },
     })
 }

@@ -45,7 +45,7 @@ pub use forces::{
     contact_active, evaluate_forces, evaluate_forces_with, ConditionValue, ForceError,
     ForceOptions, ForceSolver, ForceStats, ForcesReport, GapValue, ReactionValue,
 };
-pub use init::{consistent_initial_values, InitError, InitOptions, InitialValues};
+pub use init::{consistent_initial_values, InitError, InitOptions, InitReport, InitialValues};
 pub use integrate::{
     on_step, Control, DenseOutput, Dop853, Dopri5, IntegrateError, IntegrationStats, Integrator,
     IntegratorOptions, Method, OnStep, Outcome, Radau5, Rk4, Step, StepObserver,
@@ -63,7 +63,7 @@ pub use reaction::{
 };
 pub use simulate::{
     evaluate_reaction, evaluate_reaction_with, join_state, simulate, split_state,
-    ConstraintResidual, EarlyStop, Event, EventKind, ModeRhs, ReactionReport, SimError, SimOptions,
-    StateReport, StopReason, Summary,
+    ConstraintResidual, EarlyStop, Event, EventKind, ModeRhs, ReactionReport, RunFigures, SimError,
+    SimOptions, StateReport, StopReason, Summary,
 };
 pub use stabilization::{Stabilization, AUTO_PROJECTION_TOL};

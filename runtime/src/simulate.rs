@@ -23,7 +23,7 @@ pub use release::GAP_ACCEL_TOL;
 use crate::defaults;
 use crate::events::LocateOptions;
 use crate::forces::ForceOptions;
-use crate::init::{consistent_initial_values, InitOptions, InitialValues};
+use crate::init::{consistent_initial_values, InitOptions, InitReport, InitialValues};
 use crate::integrate::{
     Control, Dop853, Dopri5, IntegrateError, IntegrationStats, Integrator, IntegratorOptions,
     Method, Radau5, Rk4, Step, StepObserver,
@@ -123,12 +123,35 @@ pub struct ConstraintResidual {
     pub velocity: f64,
 }
 
-/// Figures of a run.
+/// The end of a run: its figures ([`RunFigures`], which a `Summary` dereferences to:
+/// `summary.steps`) and its initial and final states.
 #[derive(Clone, Debug)]
 pub struct Summary<M: Model>
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
+    pub figures: RunFigures,
+    /// The final state, at `figures.t`.
+    pub q: OVector<f64, M::Q>,
+    pub u: OVector<f64, M::U>,
+    /// The consistent initial state, at `t0`, and how it was obtained (also in `figures.init`).
+    pub init: InitialValues<M>,
+}
+
+impl<M: Model> std::ops::Deref for Summary<M>
+where
+    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+{
+    type Target = RunFigures;
+    fn deref(&self) -> &RunFigures {
+        &self.figures
+    }
+}
+
+/// Figures of a run that do not depend on the model's sizes: what a front end reports (the
+/// command line's run report embeds them).
+#[derive(Clone, Debug)]
+pub struct RunFigures {
     /// The mode the run started in.
     pub mode: &'static str,
     /// The mode at the end of the run (after the releases), index and name.
@@ -178,9 +201,8 @@ where
     pub max_projection_iterations: (usize, usize),
     /// Wall time of the whole call (initialization included), seconds.
     pub wall_s: f64,
+    /// Where the run ended: `t_end`, or the time of an early stop.
     pub t: f64,
-    pub q: OVector<f64, M::Q>,
-    pub u: OVector<f64, M::U>,
     /// Whether the observer stopped the run before `t_end`.
     pub stopped: bool,
     /// Where and why the run ended before `t_end`; `None` when it reached `t_end`. A stop that
@@ -212,7 +234,8 @@ where
     /// Smallest and largest rank of `A` seen (equal to the row count for a full-rank mode).
     pub min_rank: usize,
     pub max_rank: usize,
-    pub init: InitialValues<M>,
+    /// How the initial values were made consistent.
+    pub init: InitReport,
 }
 
 /// What happened at an [`Event`].
@@ -859,55 +882,58 @@ where
             .filter(|_| self.t_seg < self.options.t_end)
             .map(|reason| EarlyStop { t: self.t_seg, reason });
         Summary {
-            mode: mode_name,
-            final_mode: self.mode,
-            final_mode_name: self.info.modes[self.mode].name,
-            events: m.events,
-            stop_event: m.stop_event,
-            indeterminate: m.reactions.indeterminate,
-            unchecked_conditions: self
-                .info
-                .reactions
-                .iter()
-                .zip(&m.reactions.unchecked)
-                .filter(|(_, &u)| u)
-                .map(|(r, _)| r.name)
-                .collect(),
-            max_reaction_residual: m.reactions.max_residual,
-            reaction_residuals: self
-                .info
-                .contacts
-                .iter()
-                .zip(&m.reactions.contacts)
-                .filter(|(_, r)| !r.is_nan())
-                .map(|(c, &r)| (c.name, r))
-                .collect(),
-            segments: self.segments,
-            method: self.options.method,
-            stabilization: self.options.stabilization,
-            steps: self.stats.accepted,
-            rejected: self.stats.rejected,
-            rhs_evals: self.stats.rhs_evals + m.extra_evals,
-            jacobians: self.stats.jacobians,
-            decompositions: self.stats.decompositions,
-            projections: self.projections.count,
-            max_projection_iterations: self.projections.max_iterations,
-            near_singular_solves: self.near_singular,
-            wall_s: start.elapsed().as_secs_f64(),
-            t: self.t_seg,
+            figures: RunFigures {
+                mode: mode_name,
+                final_mode: self.mode,
+                final_mode_name: self.info.modes[self.mode].name,
+                events: m.events,
+                stop_event: m.stop_event,
+                indeterminate: m.reactions.indeterminate,
+                unchecked_conditions: self
+                    .info
+                    .reactions
+                    .iter()
+                    .zip(&m.reactions.unchecked)
+                    .filter(|(_, &u)| u)
+                    .map(|(r, _)| r.name)
+                    .collect(),
+                max_reaction_residual: m.reactions.max_residual,
+                reaction_residuals: self
+                    .info
+                    .contacts
+                    .iter()
+                    .zip(&m.reactions.contacts)
+                    .filter(|(_, r)| !r.is_nan())
+                    .map(|(c, &r)| (c.name, r))
+                    .collect(),
+                segments: self.segments,
+                method: self.options.method,
+                stabilization: self.options.stabilization,
+                steps: self.stats.accepted,
+                rejected: self.stats.rejected,
+                rhs_evals: self.stats.rhs_evals + m.extra_evals,
+                jacobians: self.stats.jacobians,
+                decompositions: self.stats.decompositions,
+                projections: self.projections.count,
+                max_projection_iterations: self.projections.max_iterations,
+                near_singular_solves: self.near_singular,
+                wall_s: start.elapsed().as_secs_f64(),
+                t: self.t_seg,
+                stopped: self.stopped,
+                stopped_early,
+                gap_grazes: m.gaps.grazes,
+                invariants: m.invariants.report(self.info),
+                max_constraint_residual: m.drift.max,
+                final_constraint_residual,
+                max_consistency_residual: m.consistency.max,
+                max_consistency_residual_rel: m.consistency.max_rel,
+                max_consistency_residual_rhs_rel: m.consistency.max_rhs_rel,
+                min_rank,
+                max_rank,
+                init: init.report,
+            },
             q,
             u,
-            stopped: self.stopped,
-            stopped_early,
-            gap_grazes: m.gaps.grazes,
-            invariants: m.invariants.report(self.info),
-            max_constraint_residual: m.drift.max,
-            final_constraint_residual,
-            max_consistency_residual: m.consistency.max,
-            max_consistency_residual_rel: m.consistency.max_rel,
-            max_consistency_residual_rhs_rel: m.consistency.max_rhs_rel,
-            min_rank,
-            max_rank,
             init,
         }
     }

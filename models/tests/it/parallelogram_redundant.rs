@@ -89,7 +89,7 @@ fn starts_on_the_linkage_with_the_pendulum_energy() {
             .unwrap();
         assert_eq!(init.u, Vector3::zeros());
         assert_eq!(init.q[2], 0.0);
-        assert_eq!((init.position_iterations, init.velocity_iterations), (0, 0));
+        assert_eq!((init.report.position_iterations, init.report.velocity_iterations), (0, 0));
         let mut out = vec![0.0; linkage::INFO.outputs.len()];
         model.outputs(0.0, &init.q, &init.u, &mut out);
         let e = -9.81 * theta0.cos();

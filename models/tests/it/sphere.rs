@@ -100,9 +100,9 @@ fn initial_state_is_the_papers() {
     let w = [u[3], u[4], u[5]];
     assert!(w[1] < 0.0 && w[1].abs() > w[0].abs() && w[1].abs() > w[2].abs());
     assert!(
-        init.velocity_change < 1e-12,
+        init.report.velocity_change < 1e-12,
         "the paper's velocities already satisfy S1: {}",
-        init.velocity_change
+        init.report.velocity_change
     );
 }
 

@@ -499,7 +499,7 @@ fn four_bar_starts_on_the_parallelogram_branch() {
         .unwrap();
     assert_eq!(init.q, Vector3::new(th, 0.0, th));
     assert_eq!(init.u, Vector3::new(w0, 0.0, w0));
-    assert_eq!((init.position_iterations, init.velocity_iterations), (0, 0));
+    assert_eq!((init.report.position_iterations, init.report.velocity_iterations), (0, 0));
     let mut out = vec![0.0f64; info.outputs.len()];
     model.outputs(0.0, &init.q, &init.u, &mut out);
     let (inertia, k) = (1.0 / 3.0 + 1.0 / 3.0 + 1.0, 0.5 + 1.0 + 0.5);

@@ -61,8 +61,8 @@ fn energy_and_constraints_from_horizontal() {
     assert_eq!(summary.t, 10.0);
     assert_eq!((summary.min_rank, summary.max_rank), (1, 1));
     assert_eq!(summary.mode, "constrained");
-    assert_eq!(summary.init.position_iterations, 0);
-    assert_eq!(summary.init.velocity_change, 0.0);
+    assert_eq!(summary.init.report.position_iterations, 0);
+    assert_eq!(summary.init.report.velocity_change, 0.0);
 }
 
 #[test]
@@ -148,7 +148,7 @@ fn consistent_initial_values_project_position_and_velocity() {
     let q_exact = Vector2::new(l * th.sin(), -l * th.cos());
     assert_eq!(iv.q[0], p.x0, "a fixed coordinate must not move");
     assert!((iv.q - q_exact).norm() < 1e-10, "q = {}", iv.q);
-    assert!(iv.position_iterations > 0 && iv.position_residual <= 1e-10);
+    assert!(iv.report.position_iterations > 0 && iv.report.position_residual <= 1e-10);
     let radial = q_exact / l;
     let u0 = Vector2::new(p.vx0, p.vy0);
     assert!(iv.u.dot(&radial).abs() < 1e-12, "radial velocity {}", iv.u.dot(&radial));
@@ -157,22 +157,22 @@ fn consistent_initial_values_project_position_and_velocity() {
     assert!((iv.u - tangential).norm() < 1e-12);
     let expected_change = p.m.sqrt() * u0.dot(&radial).abs();
     assert!(
-        (iv.velocity_change - expected_change).abs() < 1e-12,
+        (iv.report.velocity_change - expected_change).abs() < 1e-12,
         "{} vs {expected_change}",
-        iv.velocity_change
+        iv.report.velocity_change
     );
-    assert!(iv.velocity_residual_before > 0.1 && iv.velocity_residual < 1e-10);
+    assert!(iv.report.velocity_residual_before > 0.1 && iv.report.velocity_residual < 1e-10);
     eprintln!(
         "init: {} Newton iterations, |φ| = {:e}, velocity change (M-norm) {:.6} in {} projection(s)",
-        iv.position_iterations, iv.position_residual, iv.velocity_change, iv.velocity_iterations
+        iv.report.position_iterations, iv.report.position_residual, iv.report.velocity_change, iv.report.velocity_iterations
     );
     // The same through simulate, and in the redundant mode (rank-deficient J J' and G).
     let s =
         simulate(&p, &options(CONSTRAINED, 0.1, 1e-10), |_, _, _, _| Control::Continue).unwrap();
-    assert!((s.init.velocity_change - expected_change).abs() < 1e-12);
+    assert!((s.init.report.velocity_change - expected_change).abs() < 1e-12);
     let iv2 = consistent_initial_values(&p, REDUNDANT, 0.0, &InitOptions::default()).unwrap();
     assert!((iv2.q - iv.q).norm() < 1e-10 && (iv2.u - iv.u).norm() < 1e-12);
-    assert_eq!(iv2.position_rank, 1);
+    assert_eq!(iv2.report.position_rank, 1);
 }
 
 #[test]

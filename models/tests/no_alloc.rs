@@ -5,8 +5,13 @@
 //! allocated once, `Dyn` matrices preallocated by `ModeRhs`, `M` factored in recycled storage).
 //! Neither does tracking the declared invariants (`InvariantCheck::track`), nor the checks of the
 //! declared reactions at an accepted state (`ContactForces::solve`: the covered part of `A'λ`,
-//! the fit per contact, the checkability of the conditions on `null(H)`). The tests of this binary
-//! take turns, so that no other test allocates while one counts.
+//! the fit per contact, the checkability of the conditions on `null(H)`).
+//!
+//! The allocation counter is process-wide, so this binary has no test harness (`harness = false`
+//! in Cargo.toml): libtest's main thread allocates when a test ends (its result, its line of
+//! output), and under load that landed in another test's counted region (one allocation in all
+//! three counted runs of the sphere in S4, once, in a CI run on a loaded machine). Here `main`
+//! runs the checks one after the other on its one thread, and nothing else runs while one counts.
 
 use mechgen_codegen::TapeModel;
 use mechgen_models::{pendulum, sphere_skew_lines as sphere, MODEL_FILES};
@@ -22,10 +27,34 @@ use std::alloc::System;
 #[global_allocator]
 static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
 
-/// The allocation counter is process-wide: the tests of this file take turns, so that one's set-up
-/// does not count in the other's measured region.
-static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+/// The checks, run in this order on the main thread; a failure panics (exit code 101).
+const CHECKS: [(&str, fn()); 4] = [
+    ("evaluation_and_reaction_do_not_allocate", evaluation_and_reaction_do_not_allocate),
+    ("tracking_invariants_does_not_allocate", tracking_invariants_does_not_allocate),
+    (
+        "checking_the_declared_reactions_does_not_allocate",
+        checking_the_declared_reactions_does_not_allocate,
+    ),
+    (
+        "every_integrator_with_stabilization_does_not_allocate",
+        every_integrator_with_stabilization_does_not_allocate,
+    ),
+];
 
+fn main() {
+    // `cargo test -- FILTER` passes its arguments on: run the checks whose name contains one.
+    let filters: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with('-')).collect();
+    let selected = CHECKS.iter().filter(|(name, _)| {
+        filters.is_empty() || filters.iter().any(|f| name.contains(f.as_str()))
+    });
+    let mut ran = 0;
+    for (name, check) in selected {
+        check();
+        println!("no_alloc: {name} ... ok");
+        ran += 1;
+    }
+    println!("no_alloc: {ran} checks passed");
+}
 /// Allocations made by 1000 right-hand-side calls and by a 2-second integration in `mode`, with
 /// the model's build-time reaction kernel (where it has one).
 fn allocations<M: Model>(model: &M, mode: usize) -> (usize, usize)
@@ -80,9 +109,8 @@ where
     (per_call, integration)
 }
 
-/// Heap allocations made while `f` runs, the fewest of up to three runs. The counter is
-/// process-wide and the test harness's main thread sometimes allocates (4 allocations, once)
-/// while the test thread counts; an allocation on the measured path shows in every run.
+/// Heap allocations made while `f` runs, the fewest of up to three runs: a first run may still
+/// grow a buffer that is then kept; an allocation on the measured path shows in every run.
 fn counted(mut f: impl FnMut()) -> usize {
     let mut fewest = usize::MAX;
     for _ in 0..3 {
@@ -103,9 +131,7 @@ fn tape_model(name: &str) -> TapeModel {
     verified.interpret()
 }
 
-#[test]
 fn evaluation_and_reaction_do_not_allocate() {
-    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let s = sphere::Model::default();
     for name in ["S1", "S2", "S4"] {
         let mode = sphere::INFO.mode_index(name).unwrap();
@@ -161,9 +187,7 @@ where
     count
 }
 
-#[test]
 fn tracking_invariants_does_not_allocate() {
-    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     assert_eq!(tracker_allocations(&pendulum::Model::default()), 0, "pendulum");
     assert_eq!(tracker_allocations(&sphere::Model::default()), 0, "sphere");
     assert_eq!(tracker_allocations(&tape_model("pendulum")), 0, "interpreted pendulum");
@@ -196,9 +220,7 @@ where
     count
 }
 
-#[test]
 fn checking_the_declared_reactions_does_not_allocate() {
-    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let s = sphere::Model::default();
     // S1: indeterminate (the null space, the conditions moved along it); S2: two contacts (λ, a
     // fit per contact).
@@ -274,9 +296,7 @@ where
     })
 }
 
-#[test]
 fn every_integrator_with_stabilization_does_not_allocate() {
-    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let s = sphere::Model::default();
     let tol = IntegratorOptions::with_tolerances(1e-8, 1e-8);
     for name in ["S2", "S1"] {

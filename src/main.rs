@@ -1,10 +1,11 @@
 //! The `mechgen` command: the CLI proper (`mechgen-cli`: `list`, `run`, `check`, `completions`,
 //! help; docs/cli.md) and, with the default feature `studies`, the study commands
 //! (`mechgen-studies`: `work-precision`, `paper`, `bench`, `stress`). Built without that feature,
-//! the study commands are absent: they exit 2 naming the feature, and `mechgen --help` says so.
+//! the study commands are absent from the parser, its help and its completions: they exit 2
+//! naming the feature, and `mechgen --help` says so.
 #![forbid(unsafe_code)]
 
-use mechgen_cli::args::{self, Commands};
+use mechgen_cli::args;
 use mechgen_cli::CliError;
 use std::process::ExitCode;
 
@@ -19,7 +20,7 @@ fn main() -> ExitCode {
 /// every other to the CLI proper.
 #[cfg(feature = "studies")]
 fn dispatch(args: &[String]) -> Result<(), CliError> {
-    mechgen_studies::dispatch(args::parse(args, Commands::All)?)
+    mechgen_studies::dispatch(args::parse(args)?)
 }
 
 /// Without the studies: a study command (or its help) is refused before its arguments are read.
@@ -31,5 +32,5 @@ fn dispatch(args: &[String]) -> Result<(), CliError> {
              (a default feature; build with --features studies)"
         )));
     }
-    mechgen_cli::execute(args::parse(args, Commands::WithoutStudies)?)
+    mechgen_cli::execute(args::parse(args)?)
 }

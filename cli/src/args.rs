@@ -10,11 +10,14 @@
 //! [`value`]): `--atol -1e-9` meets the range check (clap's own negative numbers leave out
 //! `-1e-9`), `--csv -x.csv` is a file, `--csv --json` a missing value.
 
+// Without the feature `studies` the options of the study commands are parsed by nobody.
+#![cfg_attr(not(feature = "studies"), allow(dead_code, unused_imports))]
+
 use crate::study_args::{self, BenchArgs, Reference, StressArgs, WorkPrecisionArgs};
 use crate::study_args::{DEFAULT_REPEATS, DEFAULT_SECONDS};
 use crate::CliError;
 use clap::builder::{EnumValueParser, PossibleValue, TypedValueParser};
-use clap::{ArgAction, Args, CommandFactory, FromArgMatches, Parser, Subcommand, ValueEnum};
+use clap::{ArgAction, Args, CommandFactory, Parser, Subcommand, ValueEnum};
 use clap_complete::Shell;
 use mechgen_runtime::{Method, ProjectionOptions, Stabilization};
 use std::ffi::OsStr;
@@ -121,39 +124,11 @@ impl RunArgs {
     }
 }
 
-/// Which commands this `mechgen` has: a build without the feature `studies` hides the study
-/// commands from its help and its completions (and the binary refuses them, naming the feature).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Commands {
-    All,
-    WithoutStudies,
-}
-
-/// The end of `mechgen --help` in a build without the studies.
-const WITHOUT_STUDIES: &str = "\
-This mechgen was built without the studies feature: work-precision, paper, bench and stress
-are absent (build with --features studies).";
-
-/// The clap command of `mechgen` with `commands`.
-fn clap_command(commands: Commands) -> clap::Command {
-    let mut command = Cli::command();
-    if commands == Commands::WithoutStudies {
-        for name in crate::STUDY_COMMANDS {
-            command = command.mut_subcommand(name, |s| s.hide(true));
-        }
-        command = command.after_help(format!("{MAIN_AFTER_HELP}\n\n{WITHOUT_STUDIES}"));
-    }
-    command
-}
-
 /// Parses the arguments after the program name. `completions SHELL` is answered here, as a
 /// text to print: its script is made from the same parser.
-pub fn parse(args: &[String], commands: Commands) -> Result<Command, CliError> {
+pub fn parse(args: &[String]) -> Result<Command, CliError> {
     let argv = std::iter::once("mechgen").chain(args.iter().map(String::as_str));
-    let parsed = clap_command(commands)
-        .try_get_matches_from(argv)
-        .and_then(|matches| Cli::from_arg_matches(&matches));
-    let cli = match parsed {
+    let cli = match Cli::try_parse_from(argv) {
         Ok(cli) => cli,
         // Help and version: clap's text, on standard output, exit 0.
         Err(e) if e.exit_code() == 0 => return Ok(Command::Print(e.render().to_string())),
@@ -163,24 +138,28 @@ pub fn parse(args: &[String], commands: Commands) -> Result<Command, CliError> {
         None => Command::Run(RunArgs::new(DEFAULT_MODEL)),
         Some(Cmd::List) => Command::List,
         Some(Cmd::Run(r)) => Command::Run(r.resolve()?),
+        #[cfg(feature = "studies")]
         Some(Cmd::WorkPrecision(w)) => Command::WorkPrecision(w.resolve()?),
+        #[cfg(feature = "studies")]
         Some(Cmd::Paper(p)) => Command::Paper(p.out),
         Some(Cmd::Check(c)) => Command::Check(c.file),
+        #[cfg(feature = "studies")]
         Some(Cmd::Bench(b)) => Command::Bench(BenchArgs {
             mode: b.mode,
             json: b.json,
             seconds: b.seconds,
             ..BenchArgs::new(&b.model)
         }),
+        #[cfg(feature = "studies")]
         Some(Cmd::Stress(s)) => Command::Stress(StressArgs { out: s.out, quick: s.quick }),
-        Some(Cmd::Completions(c)) => Command::Print(completions(c.shell, commands)),
+        Some(Cmd::Completions(c)) => Command::Print(completions(c.shell)),
     })
 }
 
-/// The completion script of `shell` for `mechgen` with `commands`.
-pub fn completions(shell: Shell, commands: Commands) -> String {
+/// The completion script of `shell` for `mechgen`.
+pub fn completions(shell: Shell) -> String {
     let mut script = Vec::new();
-    clap_complete::generate(shell, &mut clap_command(commands), "mechgen", &mut script);
+    clap_complete::generate(shell, &mut Cli::command(), "mechgen", &mut script);
     String::from_utf8_lossy(&script).into_owned()
 }
 
@@ -225,14 +204,30 @@ fn one_line(e: &clap::Error, first: Option<&String>) -> String {
     line
 }
 
-const MAIN_AFTER_HELP: &str = "\
+/// The end of `mechgen --help`; a build without the studies adds a paragraph.
+macro_rules! main_after_help {
+    () => {
+        "\
 Without a command, mechgen runs the embedded example: sphere_skew_lines in its default mode (S2)
 up to t = 10, and prints a summary. Options take their value as --name VALUE or --name=VALUE.
 'mechgen help COMMAND' or 'mechgen COMMAND --help' prints the help of a command.
 
 Exit codes: 0 success, 1 simulation failure (reported with time, mode and state), 2 bad input.
 Interrupted by SIGINT, SIGTERM or SIGHUP, mechgen removes the temporary files it was writing and
-ends by the signal (status 130, 143, 129 in a shell).";
+ends by the signal (status 130, 143, 129 in a shell)."
+    };
+}
+
+#[cfg(feature = "studies")]
+const MAIN_AFTER_HELP: &str = main_after_help!();
+#[cfg(not(feature = "studies"))]
+const MAIN_AFTER_HELP: &str = concat!(
+    main_after_help!(),
+    "
+
+This mechgen was built without the studies feature: work-precision, paper, bench and stress
+are absent (build with --features studies)."
+);
 
 /// `mechgen`: the commands.
 #[derive(Parser, Debug)]
@@ -261,9 +256,11 @@ enum Cmd {
     /// Simulate a compiled model or a model file
     #[command(long_about = RUN_LONG_ABOUT)]
     Run(RunCli),
+    #[cfg(feature = "studies")]
     /// Error at t_end against run time and rhs evaluations, per method and tolerance
     #[command(long_about = WORK_PRECISION_LONG_ABOUT)]
     WorkPrecision(WorkPrecisionCli),
+    #[cfg(feature = "studies")]
     /// The seed paper's example: Figures 1-4 (SVG, PNG) and a table of its key numbers
     #[command(
         long_about = "Reproduces the seed paper's example, the sphere on two skew lines: Figures \
@@ -274,9 +271,11 @@ enum Cmd {
     /// Parse, derive and check a model file: sizes, ranks, sparsity, operation counts
     #[command(long_about = CHECK_LONG_ABOUT)]
     Check(CheckCli),
+    #[cfg(feature = "studies")]
     /// Time generated against interpreted (and hand-written) code: medians and ratios
     #[command(long_about = BENCH_LONG_ABOUT)]
     Bench(BenchCli),
+    #[cfg(feature = "studies")]
     /// The stiff and extreme cases suite: a report with figures
     #[command(
         long_about = "Runs the suite of stiff and extreme cases and writes its report (REPORT.md) \
@@ -943,12 +942,13 @@ fn count_within(what: &str, step: f64, span: f64, unit: &str) -> Result<(), CliE
     Ok(())
 }
 
-#[cfg(test)]
+// The tests parse the study commands too.
+#[cfg(all(test, feature = "studies"))]
 mod tests {
     use super::*;
 
     fn p(args: &[&str]) -> Result<Command, CliError> {
-        parse(&args.iter().map(|s| s.to_string()).collect::<Vec<_>>(), Commands::All)
+        parse(&args.iter().map(|s| s.to_string()).collect::<Vec<_>>())
     }
 
     fn run(args: &[&str]) -> RunArgs {

@@ -4,6 +4,7 @@
 //! 2 and 5 always (the tests use them), 10, 20 and 50 with the feature `nlink-large` (for
 //! `mechgen bench nlink_N`). Their model files are written to `OUT_DIR` too, never into the
 //! repository.
+#![forbid(unsafe_code)]
 fn main() {
     let mut sizes = vec![1, 2, 5];
     if std::env::var_os("CARGO_FEATURE_NLINK_LARGE").is_some() {

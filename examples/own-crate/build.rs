@@ -1,4 +1,5 @@
 //! Compiles every model file in `models/` into Rust in `OUT_DIR`; `src/main.rs` includes it.
+#![forbid(unsafe_code)]
 fn main() {
     // `Config` also takes model texts made by a program (`model_source`) and another output
     // directory (`out_dir`); `mechgen_codegen::compile_models("models")` is the same as this.

@@ -2,6 +2,7 @@
 //! of a circle, which it leaves where its normal force vanishes. Prints the run's figures, the
 //! model's outputs at the end and the release against its closed form, and exits with 1 when the
 //! run does not certify its answer (as `mechgen run` does).
+#![forbid(unsafe_code)]
 use std::process::ExitCode;
 
 use mechgen_runtime::{evaluate_forces, simulate, Control, EventKind, Model, SimOptions};

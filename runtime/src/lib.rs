@@ -4,6 +4,7 @@
 //! - [`defaults`]: every default setting of a run (tolerances, step limits, step size control);
 //! - [`reaction`]: the reaction of ideal constraints, formulas (2.5)/(2.6) of the seed paper;
 //! - [`kernel`]: the run-time step of the reaction kernel (`G`, `c` formed at build time): the rank decision;
+//! - [`impact`]: the velocity jump of an ideal impact, formula (2.5) at impulse level;
 //! - [`forces`]: physical reactions `H x = A'λ` (minimum norm), their unilateral conditions;
 //! - [`contact_forces`]: the same as a run uses and checks them: the covered part of `A'λ`, the
 //!   fit of each contact's declared reactions, the conditions that can be checked;
@@ -28,6 +29,7 @@ pub mod contact_forces;
 pub mod defaults;
 pub mod events;
 pub mod forces;
+pub mod impact;
 pub mod init;
 pub mod integrate;
 pub mod invariants;
@@ -45,6 +47,7 @@ pub use forces::{
     contact_active, evaluate_forces, evaluate_forces_with, ConditionValue, ForceError,
     ForceOptions, ForceSolver, ForceStats, ForcesReport, GapValue, ReactionValue,
 };
+pub use impact::ImpactSolver;
 pub use init::{consistent_initial_values, InitError, InitOptions, InitReport, InitialValues};
 pub use integrate::{
     on_step, Control, DenseOutput, Dop853, Dopri5, IntegrateError, IntegrationStats, Integrator,

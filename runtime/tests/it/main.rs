@@ -6,6 +6,7 @@ mod common;
 mod dop853;
 mod dopri5;
 mod forces_events;
+mod impact;
 mod integrators;
 mod invariants;
 mod methods;

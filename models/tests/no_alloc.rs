@@ -5,7 +5,8 @@
 //! allocated once, `Dyn` matrices preallocated by `ModeRhs`, `M` factored in recycled storage).
 //! Neither does tracking the declared invariants (`InvariantCheck::track`), nor the checks of the
 //! declared reactions at an accepted state (`ContactForces::solve`: the covered part of `A'λ`,
-//! the fit per contact, the checkability of the conditions on `null(H)`).
+//! the fit per contact, the checkability of the conditions on `null(H)`), nor an impact jump
+//! (`ImpactSolver::jump`).
 //!
 //! The allocation counter is process-wide, so this binary has no test harness (`harness = false`
 //! in Cargo.toml): libtest's main thread allocates when a test ends (its result, its line of
@@ -18,8 +19,8 @@ use mechgen_models::{pendulum, sphere_skew_lines as sphere, MODEL_FILES};
 use mechgen_runtime::nalgebra::{DefaultAllocator, OVector, U1};
 use mechgen_runtime::{
     consistent_initial_values, join_state, on_step, ContactForces, Control, Dop853, Dopri5,
-    Integrator, IntegratorOptions, InvariantCheck, ManifoldProjection, ModeRhs, Model,
-    ModelAllocator, ProjectionOptions, Radau5, Rk4, StepObserver,
+    ImpactSolver, Integrator, IntegratorOptions, InvariantCheck, ManifoldProjection, ModeRhs,
+    Model, ModelAllocator, ProjectionOptions, Radau5, Rk4, StepObserver,
 };
 use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
 use std::alloc::System;
@@ -28,7 +29,7 @@ use std::alloc::System;
 static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
 
 /// The checks, run in this order on the main thread; a failure panics (exit code 101).
-const CHECKS: [(&str, fn()); 4] = [
+const CHECKS: [(&str, fn()); 5] = [
     ("evaluation_and_reaction_do_not_allocate", evaluation_and_reaction_do_not_allocate),
     ("tracking_invariants_does_not_allocate", tracking_invariants_does_not_allocate),
     (
@@ -39,6 +40,7 @@ const CHECKS: [(&str, fn()); 4] = [
         "every_integrator_with_stabilization_does_not_allocate",
         every_integrator_with_stabilization_does_not_allocate,
     ),
+    ("impact_jumps_do_not_allocate", impact_jumps_do_not_allocate),
 ];
 
 fn main() {
@@ -322,4 +324,30 @@ fn every_integrator_with_stabilization_does_not_allocate() {
             "radau5, sphere {name}"
         );
     }
+}
+
+/// 1000 impact jumps (`ImpactSolver::jump`) of the seed's sphere at its
+/// initial state in S1 (8 rows of rank 5): the rows of `A` as impact rows, plastic.
+fn impact_jumps_do_not_allocate() {
+    let s = sphere::Model::default();
+    let mode = s.info().mode_index("S1").unwrap();
+    let init = consistent_initial_values(&s, mode, 0.0, &Default::default()).unwrap();
+    let d = s.dims();
+    let mut mass = mechgen_runtime::nalgebra::OMatrix::<f64, _, _>::zeros_generic(d.u, d.u);
+    let mut a = mechgen_runtime::nalgebra::OMatrix::<f64, _, _>::zeros_generic(d.c, d.u);
+    let mut b = OVector::<f64, _>::zeros_generic(d.c, U1);
+    s.mass(0.0, &init.q, &mut mass);
+    let rows = s.constraint_accel(mode, 0.0, &init.q, &init.u, &mut a, &mut b);
+    let v_plus = OVector::<f64, _>::zeros_generic(d.c, U1);
+    let mut impact = ImpactSolver::new(d.u, d.c, Default::default());
+    let mut u = init.u.clone();
+    u[0] -= 0.5;
+    impact.jump(rows, &mass, &a, &u, &v_plus).unwrap();
+    let count = counted(|| {
+        for k in 0..1000 {
+            u[1] += 1e-9 * k as f64;
+            impact.jump(rows, &mass, &a, &u, &v_plus).unwrap();
+        }
+    });
+    assert_eq!(count, 0, "impact jumps (sphere S1, 8 rows) allocated");
 }

@@ -340,7 +340,7 @@ fn impact_jumps_do_not_allocate() {
     let rows = s.constraint_accel(mode, 0.0, &init.q, &init.u, &mut a, &mut b);
     let v_plus = OVector::<f64, _>::zeros_generic(d.c, U1);
     let mut impact = ImpactSolver::new(d.u, d.c, Default::default());
-    let mut u = init.u.clone();
+    let mut u = init.u;
     u[0] -= 0.5;
     impact.jump(rows, &mass, &a, &u, &v_plus).unwrap();
     let count = counted(|| {

@@ -97,6 +97,8 @@ pub struct RunArgs {
     pub sets: Vec<(String, f64)>,
     pub backend: Backend,
     pub no_switch: bool,
+    /// `--capture-velocity V`: closures approaching slower than this are captured.
+    pub capture_velocity: Option<f64>,
     pub csv: Option<PathBuf>,
     pub sample: Option<f64>,
     pub json: bool,
@@ -117,6 +119,7 @@ impl RunArgs {
             sets: Vec::new(),
             backend: Backend::Generated,
             no_switch: false,
+            capture_velocity: None,
             csv: None,
             sample: None,
             json: false,
@@ -415,7 +418,11 @@ What a run certifies (exit 1, after the summary or with the time, mode and state
   - a release continues only in a mode where the released contact really opens, or keeps part of
     the contact (rolling turns into sliding) where it would otherwise close at once;
   - a released contact closes only after its gap opened beyond the run's noise and then
-    approaches for real; a rank change of A inside a mode is recorded as an event (rank_change).
+    approaches for real; a rank change of A inside a mode is recorded as an event (rank_change);
+  - a closure is an impact (the seed's formula at impulse level, Newton's restitution of the
+    contact): the contacts that take part are chosen so that every normal impulse pushes and no
+    contact left out approaches after it, or the run fails; a bounce too small to resolve, or
+    slower than the capture velocity, is captured (kind capture), which ends a Zeno sequence.
 
 ",
     exit_codes_run!()
@@ -429,7 +436,8 @@ struct RunCli {
     /// runs on the interpreted backend (no rebuild); - reads the model file from standard input
     /// (named <stdin> in its diagnostics)
     model: String,
-    /// Set of active constraints [default: the model's default mode]
+    /// Set of active constraints, or auto: the most constrained declared mode the initial state
+    /// satisfies, with its unilateral conditions holding [default: the model's default mode]
     #[arg(long, value_name = "NAME", value_parser = value, allow_hyphen_values = true)]
     mode: Option<String>,
     /// End time, > 0; the run starts at t = 0
@@ -465,11 +473,16 @@ struct RunCli {
     /// for a model file]
     #[arg(long, value_name = "B", value_enum)]
     backend: Option<Backend>,
-    /// Stop the run at the first unilateral release instead of continuing in the mode without
-    /// that contact; the release is still located and recorded (an event, the final state at the
-    /// release), and the stop, asked for, exits 0
+    /// Stop the run at the first unilateral release or closure instead of continuing in the mode
+    /// without (or with) that contact; it is still located and recorded (an event, the final
+    /// state there), and the stop, asked for, exits 0
     #[arg(long)]
     no_switch: bool,
+    /// Capture a closing contact (plastic impact, every contact at zero gap held) when it
+    /// approaches slower than V, >= 0, in the gap's units per time; a contact's own
+    /// capture_velocity wins [default: 0: only a rebound too small to resolve is captured]
+    #[arg(long, value_name = "V", value_parser = non_negative, allow_hyphen_values = true)]
+    capture_velocity: Option<f64>,
     /// Write the trajectory as CSV (- : standard output)
     ///
     /// A header row t, every q, every u, every output by name (for a
@@ -505,6 +518,7 @@ impl RunCli {
             sets: self.sets,
             backend: self.backend.unwrap_or(Backend::Generated),
             no_switch: self.no_switch,
+            capture_velocity: self.capture_velocity,
             csv: self.csv,
             sample: self.sample,
             json: self.json,

@@ -48,10 +48,10 @@ pub fn check(file: &str) -> Result<String, CliError> {
     );
     line("M", format!("{} of {} entries structurally non-zero", r.m_nonzeros, r.n * r.n));
     for (i, m) in r.modes.iter().enumerate() {
-        let rank = if m.implicit {
-            "reached by releases".to_string()
-        } else {
-            format!("rank {} at the initial state", m.rank)
+        let rank = match (m.implicit, m.rank) {
+            (true, _) => "reached by releases or closures".to_string(),
+            (false, Some(rank)) => format!("rank {rank} at the initial state"),
+            (false, None) => "not satisfied by the initial state".to_string(),
         };
         line(
             if i == 0 { "modes" } else { "" },

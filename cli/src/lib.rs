@@ -7,6 +7,7 @@
 //!
 //! The study commands (`work-precision`, `paper`, `bench`, `stress`) are not run here: the
 //! `mechgen` binary hands them to the crate that has them; [`execute`] refuses them.
+#![recursion_limit = "256"] // the run summary is one `json!` object (cli/src/output.rs)
 #![forbid(unsafe_code)]
 
 pub mod args;

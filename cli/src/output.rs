@@ -1,9 +1,9 @@
 //! What `mechgen` prints and writes: the model list, the human and JSON summaries, the CSV file.
 
 use super::files::{CreateError, OutFile};
-use super::run::{Named, RunReport, StateValues};
+use super::run::{EventReport, Named, RunReport, StateValues};
 use super::CliError;
-use mechgen_runtime::{InvariantProblem, InvariantReport, ModelInfo, Stabilization};
+use mechgen_runtime::{Impact, InvariantProblem, InvariantReport, ModelInfo, Stabilization};
 use serde_json::{json, Map, Value};
 use std::fmt::Write as _;
 use std::io::{self, BufWriter, Write};
@@ -26,7 +26,7 @@ pub fn list(models: &[&ModelInfo]) -> String {
         let after = if after.is_empty() {
             String::new()
         } else {
-            format!("  after releases: {}", after.join(" "))
+            format!("  after releases and closures: {}", after.join(" "))
         };
         let _ = writeln!(
             s,
@@ -89,6 +89,7 @@ pub fn json(r: &RunReport) -> String {
     let v = json!({
         "model": r.model,
         "mode": r.run.mode,
+        "mode_auto": r.mode_auto,
         "final_mode": r.run.final_mode_name,
         "method": r.run.method.name(),
         "stabilization": stabilization_json(&r.run.stabilization),
@@ -135,17 +136,7 @@ pub fn json(r: &RunReport) -> String {
         "consistency_residual": num(r.run.max_consistency_residual),
         "consistency_residual_rel": num(r.run.max_consistency_residual_rel),
         "consistency_residual_rhs_rel": num(r.run.max_consistency_residual_rhs_rel),
-        "events": r.events.iter().map(|e| json!({
-            "t": num(e.t),
-            "kind": e.kind,
-            "constraint_or_contact": e.name,
-            "reaction": e.reaction,
-            "from_mode": e.from_mode,
-            "to_mode": e.to_mode,
-            "rank_before": e.ranks.map(|r| r.0),
-            "rank_after": e.ranks.map(|r| r.1),
-            "q": object(&e.q),
-        })).collect::<Vec<_>>(),
+        "events": r.events.iter().map(|e| event_json(e, r.velocities)).collect::<Vec<_>>(),
         "indeterminate": r.run.indeterminate,
         "unchecked_conditions": r.run.unchecked_conditions,
         "reaction_residual": if r.has_reactions {
@@ -167,6 +158,54 @@ pub fn json(r: &RunReport) -> String {
         "csv": r.csv.as_ref().map_or(Value::Null, |(path, rows)| json!({ "path": path, "rows": rows })),
     });
     serde_json::to_string_pretty(&v).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+}
+
+/// One event of the run.
+fn event_json(e: &EventReport, velocities: &[&str]) -> Value {
+    json!({
+        "t": num(e.t),
+        "kind": e.kind,
+        "constraint_or_contact": e.name,
+        "reaction": e.reaction,
+        "from_mode": e.from_mode,
+        "to_mode": e.to_mode,
+        "rank_before": e.ranks.map(|r| r.0),
+        "rank_after": e.ranks.map(|r| r.1),
+        "q": object(&e.q),
+        "impact": e.impact.as_ref().map_or(Value::Null, |i| impact_json(i, velocities, e.impact_mode)),
+    })
+}
+
+/// The impact of an event: who took part, `u` before and after, the impulses, what changed.
+fn impact_json(i: &Impact, velocities: &[&str], impact_mode: Option<&str>) -> Value {
+    let by_velocity = |v: &[f64]| -> Value {
+        velocities
+            .iter()
+            .zip(v)
+            .map(|(n, x)| (n.to_string(), num(*x)))
+            .collect::<serde_json::Map<_, _>>()
+            .into()
+    };
+    let pairs = |v: &[(&str, f64)]| -> Value {
+        v.iter().map(|(n, x)| (n.to_string(), num(*x))).collect::<serde_json::Map<_, _>>().into()
+    };
+    json!({
+        "contacts": i.contacts,
+        "bounced": i.bounced,
+        "captured": i.captured.iter().map(|(c, n)| json!({ "contact": c, "bounces": n })).collect::<Vec<_>>(),
+        "lifted": i.lifted,
+        "impact_mode": impact_mode,
+        "u_before": by_velocity(&i.u_before),
+        "u_after": by_velocity(&i.u_after),
+        "impulse": by_velocity(&i.impulse),
+        "normal_impulses": pairs(&i.normal_impulses),
+        "gap_rates": i.gap_rates.iter().map(|(c, b, a)| (c.to_string(), json!({ "before": num(*b), "after": num(*a) }))).collect::<serde_json::Map<_, _>>(),
+        "reactions": i.reactions.iter().map(|(n, x)| (n.to_string(), x.iter().map(|v| num(*v)).collect::<Value>())).collect::<serde_json::Map<_, _>>(),
+        "indeterminate": i.indeterminate,
+        "rank": i.rank,
+        "rows": i.rows,
+        "changes": i.changes.iter().map(|(n, b, a)| (n.to_string(), json!({ "before": num(*b), "after": num(*a) }))).collect::<serde_json::Map<_, _>>(),
+    })
 }
 
 fn invariant_json(i: &InvariantReport) -> Value {
@@ -245,8 +284,9 @@ pub fn human(r: &RunReport) -> String {
         &mut s,
         "mode",
         format!(
-            "{} ({} of A u' = b: {})",
+            "{}{} ({} of A u' = b: {})",
             r.run.mode,
+            if r.mode_auto { ", selected by auto" } else { "" },
             rows(r.mode_rows),
             if r.mode_constraints.is_empty() {
                 "none".into()
@@ -419,6 +459,11 @@ pub fn human(r: &RunReport) -> String {
             ),
         );
     }
+    let impacts = r.events.iter().filter(|e| e.impact.is_some()).count();
+    if impacts > 0 {
+        let captures = r.events.iter().filter(|e| e.kind == "capture").count();
+        line(&mut s, "impacts", format!("{impacts} ({captures} of them captures)"));
+    }
     for (i, e) in r.events.iter().enumerate() {
         let what = match (e.reaction, e.ranks) {
             (Some(re), _) => format!("{} {} ({} fails)", e.kind, e.name, re),
@@ -431,6 +476,9 @@ pub fn human(r: &RunReport) -> String {
             if i == 0 { "events" } else { "" },
             format!("t = {}: {what}, {} -> {}; {q}", h(e.t), e.from_mode, e.to_mode),
         );
+        if let Some(imp) = &e.impact {
+            line(&mut s, "", format!("  {}", impact_line(imp, r.velocities)));
+        }
     }
     if let Some(stop) = &r.stopped_early {
         let asked =
@@ -438,6 +486,40 @@ pub fn human(r: &RunReport) -> String {
         line(&mut s, "stopped", format!("at t = {}: {}{asked}", h(stop.t), stop.reason));
     }
     s
+}
+
+/// What an impact did, in one line: the contacts, the velocities that jumped, the normal
+/// impulses and the changes of the invariants.
+fn impact_line(i: &Impact, velocities: &[&str]) -> String {
+    let mut parts = vec![format!(
+        "{}{}",
+        if i.contacts.is_empty() { "no contact".to_string() } else { i.contacts.join(", ") },
+        if i.indeterminate { " (impulses indeterminate)" } else { "" }
+    )];
+    for (c, n) in &i.captured {
+        parts.push(format!("captured {c} after {n} bounce{}", if *n == 1 { "" } else { "s" }));
+    }
+    if !i.lifted.is_empty() {
+        parts.push(format!("lifted {}", i.lifted.join(", ")));
+    }
+    let jumps: Vec<String> = velocities
+        .iter()
+        .zip(i.u_before.iter().zip(&i.u_after))
+        .filter(|(_, (b, a))| b != a)
+        .map(|(n, (b, a))| format!("{n} {} -> {}", h(*b), h(*a)))
+        .collect();
+    if !jumps.is_empty() {
+        parts.push(jumps.join(", "));
+    }
+    let impulses: Vec<String> =
+        i.normal_impulses.iter().map(|(c, p)| format!("{c} {}", h(*p))).collect();
+    if !impulses.is_empty() {
+        parts.push(format!("normal impulse {}", impulses.join(", ")));
+    }
+    for (n, b, a) in &i.changes {
+        parts.push(format!("{n} {} -> {}", h(*b), h(*a)));
+    }
+    parts.join("; ")
 }
 
 /// A CSV cell with full precision (shortest round-trip digits).

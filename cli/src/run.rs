@@ -9,8 +9,8 @@ use super::{model_file, suggest, CliError};
 use mechgen_models::{visit_model, MODELS, MODEL_FILES};
 use mechgen_runtime::nalgebra::{DefaultAllocator, OVector, U1};
 use mechgen_runtime::{
-    evaluate_forces, simulate, Control, Model, ModelAllocator, ModelInfo, ModelVisitor,
-    ReactionKind, RunFigures, SimError, SimOptions, StateReport,
+    defaults, evaluate_forces, select_mode, simulate, Control, InitOptions, Model, ModelAllocator,
+    ModelInfo, ModelVisitor, ReactionKind, RunFigures, SimError, SimOptions, StateReport,
 };
 use std::io;
 
@@ -33,6 +33,10 @@ pub struct StateValues {
 pub struct RunReport {
     pub model: &'static str,
     pub doc: &'static str,
+    /// The starting mode was selected by `auto`.
+    pub mode_auto: bool,
+    /// The names of the quasi-velocities (of an impact's `u` before and after).
+    pub velocities: &'static [&'static str],
     /// Constraints of the mode, and its rows of `A u̇ = b`.
     pub mode_constraints: Vec<&'static str>,
     pub mode_rows: usize,
@@ -106,6 +110,11 @@ pub struct EventReport {
     pub q: Named,
     /// For a rank change: the rank of `A` before and after.
     pub ranks: Option<(usize, usize)>,
+    /// For an impact or a capture: what it did (velocities in the order of
+    /// `ModelInfo::velocities`).
+    pub impact: Option<Box<mechgen_runtime::Impact>>,
+    /// The impact mode's name (the constraints the impulse imposed).
+    pub impact_mode: Option<&'static str>,
 }
 
 /// Extra CSV columns of a model with contacts: every reaction component, every condition, every
@@ -325,14 +334,18 @@ pub fn resolve_model(name: &str) -> Result<&'static ModelInfo, CliError> {
     )))
 }
 
-/// The index of mode `name`, or the model's default mode.
-pub fn resolve_mode(info: &ModelInfo, name: Option<&str>) -> Result<usize, CliError> {
+/// The index of mode `name`, or the model's default mode; `None` for `auto` (`--mode auto`, or
+/// `default_mode = "auto"` without `--mode`), which the run selects from the initial state.
+pub fn resolve_mode(info: &ModelInfo, name: Option<&str>) -> Result<Option<usize>, CliError> {
     let Some(name) = name else {
-        return Ok(info.default_mode);
+        return Ok((!info.default_mode_auto).then_some(info.default_mode));
     };
-    info.mode_index(name).ok_or_else(|| {
+    if name == "auto" && info.mode_index(name).is_none() {
+        return Ok(None);
+    }
+    info.mode_index(name).map(Some).ok_or_else(|| {
         CliError::usage(format!(
-            "model '{}' has no mode '{name}'{}; modes: {}",
+            "model '{}' has no mode '{name}'{}; modes: {}, or auto",
             info.name,
             suggest(name, info.modes.iter().map(|m| m.name)),
             info.modes.iter().map(|m| m.name).collect::<Vec<_>>().join(", ")
@@ -368,7 +381,8 @@ pub fn resolve_params(
 /// The parsed and resolved options; visits the concrete model type.
 struct Runner<'a> {
     args: &'a RunArgs,
-    mode: usize,
+    /// `None`: `auto`, selected from the initial state.
+    mode: Option<usize>,
     params: Vec<(usize, f64)>,
     csv: Option<CsvFile>,
     /// `generated` (a compiled model) or `interpreted` (a model file's graph, compiled into tapes).
@@ -433,6 +447,16 @@ impl ModelVisitor for Runner<'_> {
             model.set_param(i, v);
         }
         let info = model.info();
+        let mode_auto = mode.is_none();
+        let mode = match mode {
+            Some(k) => k,
+            None => {
+                let init = InitOptions::default();
+                select_mode(&model, 0.0, &init, defaults::CONDITION_TOL, defaults::GAP_TOL)
+                    .map_err(|e| CliError::usage(format!("--mode auto: {e}")))?
+                    .mode
+            }
+        };
         let options = SimOptions {
             mode,
             t0: 0.0,
@@ -444,6 +468,7 @@ impl ModelVisitor for Runner<'_> {
             stabilization: args.stabilization,
             sample: args.sample,
             switch: !args.no_switch,
+            capture_velocity: args.capture_velocity,
             ..SimOptions::default()
         };
         let with_forces = !info.contacts.is_empty();
@@ -536,6 +561,8 @@ impl ModelVisitor for Runner<'_> {
 
         let mode_info = &info.modes[mode];
         Ok(RunReport {
+            mode_auto,
+            velocities: info.velocities,
             model: info.name,
             doc: info.doc,
             mode_constraints: mode_info
@@ -573,6 +600,8 @@ impl ModelVisitor for Runner<'_> {
                     to_mode: info.modes[e.to_mode].name,
                     q: named(info.coordinates, &e.q),
                     ranks: e.ranks,
+                    impact_mode: e.impact.as_ref().map(|i| info.modes[i.impact_mode].name),
+                    impact: e.impact.clone(),
                 })
                 .collect(),
             has_reactions: !info.reactions.is_empty(),

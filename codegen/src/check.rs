@@ -23,8 +23,9 @@ use crate::model::ModelDef;
 pub struct ModeCheck {
     pub name: String,
     pub rows: usize,
-    /// Rank of `A` at the consistent initial state.
-    pub rank: usize,
+    /// Rank of `A` at the consistent initial state; `None` for a mode the initial state does
+    /// not satisfy (one the run can enter later) or one the generator added.
+    pub rank: Option<usize>,
     /// Structural non-zeros of `A`.
     pub a_nonzeros: usize,
     pub implicit: bool,
@@ -80,6 +81,15 @@ pub fn initial_state(def: &ModelDef, derived: &Derivatives, rows: &[ModeRows]) -
         let at_mode = def.spans.modes.get(k).cloned().unwrap_or(def.spans.name.clone());
         let init = match consistent_initial_values(&model, k, 0.0, &Default::default()) {
             Ok(init) => init,
+            // A mode the run may enter later (the rocking block's other pivot) need not hold at
+            // the initial state: only the starting mode must (with `default_mode = "auto"`, some
+            // declared mode, checked below).
+            Err(InitError::PositionNotConverged { .. })
+                if def.default_auto || k != def.default_mode =>
+            {
+                ranks.push(None);
+                continue;
+            }
             Err(e) => {
                 let (span, message, hint) = match e {
                     InitError::PositionNotConverged { residual, iterations } => (
@@ -171,6 +181,15 @@ pub fn initial_state(def: &ModelDef, derived: &Derivatives, rows: &[ModeRows]) -
                 ranks.push(None);
             }
         }
+    }
+    if def.default_auto && diags.is_empty() && states.iter().all(Option::is_none) {
+        diags.push(
+            Diagnostic::new(
+                "default_mode = \"auto\", but the initial state satisfies no declared mode",
+                def.spans.initial.clone(),
+            )
+            .with_hint("check the guesses in [initial] q and which coordinates are `fixed`"),
+        );
     }
     let (reaction_diags, fits) = reaction_fits(def, &model, &states);
     diags.extend(reaction_diags);
@@ -385,7 +404,7 @@ pub fn reaction_fits(
 
         let in_mode = if mode.implicit {
             format!(
-                "mode `{}` (reached by releases; at the initial state of `{}`)",
+                "mode `{}` (reached by releases or closures; at the initial state of `{}`)",
                 mode.name, def.modes[j].name
             )
         } else {

@@ -171,6 +171,10 @@ pub fn derive(model: &mut ModelDef) -> Derivatives {
             ConstraintRows { velocity_form, a, b, phi, phi_q }
         })
         .collect();
+    // The normal velocity of a contact, which an impact reverses (docs/design/variable-structure.md#impacts).
+    for c in &mut model.contacts {
+        c.gap_rate = c.gap.map(|gap| along_motion(g, gap, &rates));
+    }
     let reaction_columns = model
         .reactions
         .iter()

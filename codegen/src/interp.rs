@@ -71,12 +71,14 @@ pub fn model_info(def: &ModelDef, modes: &[ModeRows]) -> &'static ModelInfo {
                     reaction_columns: r.h.first().map_or(0, |row| row.len()),
                     conditions: leak(r.conditions.iter().map(|c| c.0).collect()),
                     releases: leak(m.releases.clone()),
+                    closures: leak(m.closures.clone()),
                     implicit: m.implicit,
                     kernel: false,
                 })
                 .collect(),
         ),
         default_mode: def.default_mode,
+        default_mode_auto: def.default_auto,
         outputs: leak(def.outputs.iter().map(|(n, _)| leak_str(n)).collect()),
         fixed_coordinates: leak(def.fixed.clone()),
         reactions: leak(
@@ -103,6 +105,9 @@ pub fn model_info(def: &ModelDef, modes: &[ModeRows]) -> &'static ModelInfo {
                     name: leak_str(&c.name),
                     constraints: leak(c.constraints.clone()),
                     has_gap: c.gap.is_some(),
+                    restitution: c.restitution,
+                    closes: leak(c.closes.clone()),
+                    capture_velocity: c.capture_velocity,
                 })
                 .collect(),
         ),
@@ -275,6 +280,14 @@ impl Model for GraphModel<'_> {
     fn gaps(&self, t: f64, q: &V, g: &mut [f64]) {
         for (i, c) in self.def.contacts.iter().enumerate() {
             g[i] = c.gap.map_or(f64::NAN, |x| self.eval(&[x], t, q.as_slice(), &[], &[])[0]);
+        }
+    }
+
+    fn gap_rates(&self, t: f64, q: &V, u: &V, out: &mut [f64]) {
+        for (i, c) in self.def.contacts.iter().enumerate() {
+            out[i] = c
+                .gap_rate
+                .map_or(f64::NAN, |x| self.eval(&[x], t, q.as_slice(), u.as_slice(), &[])[0]);
         }
     }
 

@@ -33,3 +33,8 @@ pub const MAX_EMITTED_ENTRIES: usize = 250_000;
 /// the initial state are dense `n × n` (3,000 coordinates took 9.6 s and 0.8 GB in
 /// `mechgen check`, growing as `n³` and `n²`).
 pub const MAX_DIMENSION: usize = 1_000;
+
+/// The most modes a model may reach by releases and closures from its declared modes: each is
+/// generated code (its rows of `A`, `b`, `φ`, `H` and its kernel). `k` contacts that open and
+/// close independently reach `2^k` modes; 256 is eight of them.
+pub const MAX_MODES: usize = 256;

@@ -91,7 +91,7 @@ pub(crate) fn report(
         .map(|((m, r), decision)| ModeCheck {
             name: m.name.clone(),
             rows: r.b.len(),
-            rank: decision.as_ref().map_or(0, |d| d.rank),
+            rank: decision.as_ref().map(|d| d.rank),
             a_nonzeros: r.a.iter().flatten().filter(|&&x| !g.is_zero(x)).count(),
             implicit: m.implicit,
         })

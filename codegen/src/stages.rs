@@ -162,7 +162,7 @@ impl Derived {
 /// be emitted or interpreted.
 pub struct Verified {
     derived: Derived,
-    /// Per mode, its rank decision at the initial state (`None`: a mode reached by releases).
+    /// Per mode, its rank decision at the initial state (`None`: a mode reached by releases or closures, or one the initial state does not satisfy).
     decisions: Vec<Option<RankDecision>>,
     /// Per mode with declared reactions: how well they produce the constraint force there.
     reaction_fits: Vec<ReactionFit>,

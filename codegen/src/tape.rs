@@ -259,8 +259,10 @@ pub struct TapeModel {
     outputs: Tape,
     /// The gap functions of the contacts that have one.
     gaps: Tape,
-    /// Per contact: its root in `gaps`, if it has a gap.
+    /// Per contact: its root in `gaps` (and in `gap_rates`), if it has a gap.
     gap_index: Vec<Option<usize>>,
+    /// The rates of the gaps, roots in the order of `gaps`.
+    gap_rates: Tape,
     events: Tape,
     invariants: Tape,
     initial_q: Tape,
@@ -296,6 +298,8 @@ impl TapeModel {
         let mass: Vec<NodeId> = def.mass.iter().flatten().copied().collect();
         let outputs: Vec<NodeId> = def.outputs.iter().map(|o| o.1).collect();
         let gap_roots: Vec<NodeId> = def.contacts.iter().filter_map(|c| c.gap).collect();
+        let rate_roots: Vec<NodeId> = def.contacts.iter().filter_map(|c| c.gap_rate).collect();
+        debug_assert_eq!(gap_roots.len(), rate_roots.len(), "derive gives every gap its rate");
         let mut k = 0;
         let gap_index = def
             .contacts
@@ -321,11 +325,31 @@ impl TapeModel {
             outputs: Tape::compile(g, &outputs),
             gaps: Tape::compile(g, &gap_roots),
             gap_index,
+            gap_rates: Tape::compile(g, &rate_roots),
             events: Tape::compile(g, &events),
             invariants: Tape::compile(g, &invariants),
             initial_q: Tape::compile(g, &def.initial_q),
             initial_u: Tape::compile(g, &def.initial_u),
             modes,
+        }
+    }
+
+    /// Evaluates `tape`, one root per contact with a gap, into `g` by contact (NaN without one).
+    fn scatter_gaps(&self, tape: &Tape, env: &Env<'_>, g: &mut [f64]) {
+        let index = &self.gap_index;
+        let mut k = 0;
+        // Roots come in contact order, so the i-th root is the i-th contact with a gap.
+        tape.eval_with(env, |_, v| {
+            while index[k].is_none() {
+                g[k] = f64::NAN;
+                k += 1;
+            }
+            g[k] = v;
+            k += 1;
+        });
+        for (slot, gi) in g.iter_mut().zip(index).skip(k) {
+            debug_assert!(gi.is_none());
+            *slot = f64::NAN;
         }
     }
 
@@ -337,6 +361,7 @@ impl TapeModel {
             &self.force,
             &self.outputs,
             &self.gaps,
+            &self.gap_rates,
             &self.events,
             &self.invariants,
             &self.initial_q,
@@ -467,21 +492,11 @@ impl Model for TapeModel {
     }
 
     fn gaps(&self, t: f64, q: &V, g: &mut [f64]) {
-        let index = &self.gap_index;
-        let mut k = 0;
-        // Roots come in contact order, so the i-th root is the i-th contact with a gap.
-        self.gaps.eval_with(&self.env(t, q.as_slice(), &[], &[]), |_, v| {
-            while index[k].is_none() {
-                g[k] = f64::NAN;
-                k += 1;
-            }
-            g[k] = v;
-            k += 1;
-        });
-        for (slot, gi) in g.iter_mut().zip(index).skip(k) {
-            debug_assert!(gi.is_none());
-            *slot = f64::NAN;
-        }
+        self.scatter_gaps(&self.gaps, &self.env(t, q.as_slice(), &[], &[]), g);
+    }
+
+    fn gap_rates(&self, t: f64, q: &V, u: &V, out: &mut [f64]) {
+        self.scatter_gaps(&self.gap_rates, &self.env(t, q.as_slice(), u.as_slice(), &[]), out);
     }
 
     fn events(&self, t: f64, q: &V, u: &V, e: &mut [f64]) {

@@ -77,12 +77,26 @@ where
         self.solver.solve(m, mass, &self.zero_force, a_mat, &self.c)
     }
 
-    /// `Δu` of the last [`Self::jump`].
+    /// The jump `Δu` that changes the constraint velocities of the first `m` rows of `a_mat` by
+    /// `dv` (`A Δu = dv`), through the least kinetic energy change: [`Self::jump`] with
+    /// `dv = v⁺ − A u⁻` given directly, for rows whose velocity form has a part that does not
+    /// depend on `u` (a moving support, a nonholonomic row) or is not held at zero.
+    pub fn jump_by(
+        &mut self,
+        m: usize,
+        mass: &OMatrix<f64, U, U>,
+        a_mat: &OMatrix<f64, C, U>,
+        dv: &OVector<f64, C>,
+    ) -> Result<ReactionStats, ReactionError> {
+        self.solver.solve(m, mass, &self.zero_force, a_mat, dv)
+    }
+
+    /// `Δu` of the last jump.
     pub fn du(&self) -> &OVector<f64, U> {
         self.solver.udot()
     }
 
-    /// The impulse `A'Λ = M Δu` of the last [`Self::jump`].
+    /// The impulse `A'Λ = M Δu` of the last jump.
     pub fn impulse(&self) -> &OVector<f64, U> {
         self.solver.reaction()
     }

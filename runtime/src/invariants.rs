@@ -45,10 +45,11 @@ pub struct InvariantReport {
     pub name: &'static str,
     /// The value at [`InvariantCheck::start`].
     pub initial: f64,
-    /// The largest `|value − initial|` seen (NaN once a value was NaN).
+    /// The largest `|value − reference|` seen (NaN once a value was NaN); the reference is
+    /// `initial`, or after an impact the value just after it ([`InvariantCheck::rebase`]).
     pub max_deviation: f64,
-    /// `max_deviation / |initial|`; `None` when `|initial|` is 0 (below [`f64::MIN_POSITIVE`])
-    /// or not finite.
+    /// The largest `|value − reference| / |reference|` (`max_deviation / |initial|` in a run
+    /// without impacts); `None` when `|initial|` is 0 (below [`f64::MIN_POSITIVE`]) or not finite.
     pub max_relative_deviation: Option<f64>,
     /// The time of the state with the largest deviation (the start time if it never moved).
     pub t_max_deviation: f64,
@@ -89,10 +90,15 @@ pub struct InvariantCheck {
     tolerance: Vec<f64>,
     absolute: Vec<bool>,
     initial: Vec<f64>,
+    /// The value deviations are measured from: the initial one, or the value just after the
+    /// last impact ([`InvariantCheck::rebase`]).
+    reference: Vec<f64>,
     /// Scratch for one evaluation.
     values: Vec<f64>,
-    /// The largest `|value − initial|` (NaN is kept once seen).
+    /// The largest `|value − reference|` (NaN is kept once seen).
     max_dev: Vec<f64>,
+    /// The largest `|value − reference| / |reference|` (where the reference is not 0).
+    max_rel: Vec<f64>,
     t_max: Vec<f64>,
     problem: Vec<Option<InvariantProblem>>,
     /// Whether `problem` was already returned by `track` (each failure is returned once).
@@ -113,8 +119,10 @@ impl InvariantCheck {
             tolerance: info.iter().map(|i| i.tolerance).collect(),
             absolute: info.iter().map(|i| i.absolute).collect(),
             initial: vec![0.0; n],
+            reference: vec![0.0; n],
             values: vec![0.0; n],
             max_dev: vec![0.0; n],
+            max_rel: vec![0.0; n],
             t_max: vec![0.0; n],
             problem: vec![None; n],
             reported: vec![false; n],
@@ -150,19 +158,17 @@ impl InvariantCheck {
         DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
     {
         model.invariants(t, q, u, &mut self.initial);
+        self.reference.copy_from_slice(&self.initial);
         for i in 0..self.initial.len() {
             let v = self.initial[i];
             self.max_dev[i] = 0.0;
+            self.max_rel[i] = 0.0;
             self.t_max[i] = t;
             self.reported[i] = false;
-            self.problem[i] = if !v.is_finite() {
+            if !v.is_finite() {
                 self.max_dev[i] = f64::NAN;
-                Some(InvariantProblem::NotFinite { t })
-            } else if !self.absolute[i] && v.abs() < f64::MIN_POSITIVE {
-                Some(InvariantProblem::ZeroInitial)
-            } else {
-                None
-            };
+            }
+            self.problem[i] = self.unusable_reference(i, v, t);
         }
         self.started = true;
         self.states = 1;
@@ -191,7 +197,7 @@ impl InvariantCheck {
         model.invariants(t, q, u, &mut self.values);
         self.states += 1;
         for i in 0..self.values.len() {
-            let (v, v0) = (self.values[i], self.initial[i]);
+            let (v, v0) = (self.values[i], self.reference[i]);
             let dev = (v - v0).abs();
             if dev.is_nan() {
                 if !self.max_dev[i].is_nan() {
@@ -201,6 +207,11 @@ impl InvariantCheck {
             } else if dev > self.max_dev[i] {
                 self.max_dev[i] = dev;
                 self.t_max[i] = t;
+            }
+            let rel = dev / v0.abs();
+            let worse = rel.is_nan() || rel > self.max_rel[i];
+            if v0.abs() >= f64::MIN_POSITIVE && !self.max_rel[i].is_nan() && worse {
+                self.max_rel[i] = rel;
             }
             if self.problem[i].is_some() {
                 continue;
@@ -220,6 +231,42 @@ impl InvariantCheck {
         first
     }
 
+    /// After an impact at `(t, q, u⁺)`: deviations are measured from the values there on. An
+    /// invariant of the smooth motion (the energy) may jump at an impact, by what the impact law
+    /// says (the run reports the jump with the impact); it must hold again from there. A relative
+    /// invariant that is 0 after the impact cannot be checked any more, and is a problem then.
+    pub fn rebase<M: Model>(
+        &mut self,
+        model: &M,
+        t: f64,
+        q: &OVector<f64, M::Q>,
+        u: &OVector<f64, M::U>,
+    ) where
+        DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+    {
+        if !self.started {
+            return;
+        }
+        model.invariants(t, q, u, &mut self.reference);
+        for i in 0..self.reference.len() {
+            if self.problem[i].is_none() {
+                self.problem[i] = self.unusable_reference(i, self.reference[i], t);
+            }
+        }
+    }
+
+    /// Why invariant `i` cannot be checked against the value `v` it had at `t`, if it cannot:
+    /// `v` is not finite, or 0 for a relative tolerance.
+    fn unusable_reference(&self, i: usize, v: f64, t: f64) -> Option<InvariantProblem> {
+        if !v.is_finite() {
+            Some(InvariantProblem::NotFinite { t })
+        } else if !self.absolute[i] && v.abs() < f64::MIN_POSITIVE {
+            Some(InvariantProblem::ZeroInitial)
+        } else {
+            None
+        }
+    }
+
     /// Whether every invariant holds so far.
     pub fn ok(&self) -> bool {
         self.problem.iter().all(Option::is_none)
@@ -234,8 +281,8 @@ impl InvariantCheck {
             .map(|(i, inv)| {
                 let initial = self.initial[i];
                 let scale = initial.abs();
-                let relative = (scale.is_finite() && scale >= f64::MIN_POSITIVE)
-                    .then(|| self.max_dev[i] / scale);
+                let relative =
+                    (scale.is_finite() && scale >= f64::MIN_POSITIVE).then_some(self.max_rel[i]);
                 InvariantReport {
                     name: inv.name,
                     initial,

@@ -35,6 +35,7 @@ pub mod integrate;
 pub mod invariants;
 pub mod kernel;
 pub mod linalg;
+pub mod mode_selection;
 pub mod model;
 pub mod projection;
 pub mod reaction;
@@ -55,6 +56,7 @@ pub use integrate::{
 };
 pub use invariants::{InvariantCheck, InvariantProblem, InvariantReport};
 pub use linalg::{LinalgError, PivotedCholesky};
+pub use mode_selection::{select_mode, ModeRejection, ModeSelection, AUTO_POSITION_TOL};
 pub use model::{
     ConstraintInfo, ConstraintKind, ContactInfo, Dims, EventInfo, InvariantInfo, ModeInfo, Model,
     ModelAllocator, ModelInfo, ModelVisitor, ParamInfo, ReactionInfo, ReactionKind,
@@ -66,7 +68,7 @@ pub use reaction::{
 };
 pub use simulate::{
     evaluate_reaction, evaluate_reaction_with, join_state, simulate, split_state,
-    ConstraintResidual, EarlyStop, Event, EventKind, ModeRhs, ReactionReport, RunFigures, SimError,
-    SimOptions, StateReport, StopReason, Summary,
+    ConstraintResidual, EarlyStop, Event, EventKind, Impact, ModeRhs, ReactionReport, RunFigures,
+    SimError, SimOptions, StateReport, StopReason, Summary,
 };
 pub use stabilization::{Stabilization, AUTO_PROJECTION_TOL};

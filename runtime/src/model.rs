@@ -93,7 +93,10 @@ pub struct ModeInfo {
     /// `(contact, mode)`: releasing `contact` (removing all its constraints) leads to `mode`.
     /// One entry per contact that has constraints active in this mode.
     pub releases: &'static [(usize, usize)],
-    /// `true` for a mode the generator added because a release leads to it.
+    /// `(contact, mode)`: closing `contact` (it has a gap and no constraint active here) with
+    /// its [`ContactInfo::closes`] constraints leads to `mode`. One entry per such contact.
+    pub closures: &'static [(usize, usize)],
+    /// `true` for a mode the generator added because a release or a closure leads to it.
     pub implicit: bool,
     /// `true` if [`Model::kernel_accel`] has a kernel for this mode (generated code, `M`
     /// diagonal or constant).
@@ -132,8 +135,17 @@ pub struct ContactInfo {
     pub name: &'static str,
     /// Indices into [`ModelInfo::constraints`].
     pub constraints: &'static [usize],
-    /// Whether a gap function is declared (`> 0` when apart; its return to 0 is re-contact).
+    /// Whether a gap function is declared (`> 0` when apart; its return to 0 is a closure, an
+    /// impact).
     pub has_gap: bool,
+    /// Newton's coefficient of restitution `e` of its impacts, `0 ≤ e ≤ 1` (0: plastic).
+    pub restitution: f64,
+    /// The constraints imposed when it closes (indices into [`ModelInfo::constraints`]; all of
+    /// [`Self::constraints`] unless the model file says `closes = [...]`).
+    pub closes: &'static [usize],
+    /// A closure approaching slower than this is captured (treated as plastic); `None`: the
+    /// run's [`SimOptions::capture_velocity`](crate::SimOptions).
+    pub capture_velocity: Option<f64>,
 }
 
 /// A user-declared event: a zero of an expression over `t, q, u`.
@@ -175,6 +187,10 @@ pub struct ModelInfo {
     pub constraints: &'static [ConstraintInfo],
     pub modes: &'static [ModeInfo],
     pub default_mode: usize,
+    /// The model file says `default_mode = "auto"`: a run that names no mode starts in the one
+    /// [`select_mode`](crate::select_mode) picks from the initial state (`default_mode` is the
+    /// first mode then).
+    pub default_mode_auto: bool,
     pub outputs: &'static [&'static str],
     /// Per coordinate: `true` if its initial value is prescribed, `false` if it is only a guess
     /// to be corrected by consistent initialization.
@@ -317,6 +333,34 @@ where
 
     /// Gap function of every contact (`> 0` apart); `NaN` for a contact without one.
     fn gaps(&self, t: f64, q: &OVector<f64, Self::Q>, g: &mut [f64]);
+
+    /// The rate of every contact's gap, `dg/dt = (∂g/∂q) q̇ + ∂g/∂t` (negative while the contact
+    /// approaches; affine in `u`); `NaN` for a contact without a gap. Generated models derive it
+    /// symbolically; this default, for hand-written models, takes a central difference of
+    /// [`Self::gaps`] along `q̇` (accurate to about `1e-8` relative; it allocates, and is only
+    /// called at impacts).
+    fn gap_rates(
+        &self,
+        t: f64,
+        q: &OVector<f64, Self::Q>,
+        u: &OVector<f64, Self::U>,
+        out: &mut [f64],
+    ) {
+        let mut qdot = q.clone_owned();
+        self.rates(t, q, u, &mut qdot);
+        let scale = q.iter().chain(qdot.iter()).fold(1.0f64, |a, v| a.max(v.abs()));
+        let h = 1e-6 / scale;
+        let mut qa = q.clone_owned();
+        let mut qb = q.clone_owned();
+        qa.axpy(-h, &qdot, 1.0);
+        qb.axpy(h, &qdot, 1.0);
+        let mut ga = vec![0.0; out.len()];
+        self.gaps(t - h, &qa, &mut ga);
+        self.gaps(t + h, &qb, out);
+        for (o, a) in out.iter_mut().zip(&ga) {
+            *o = (*o - a) / (2.0 * h);
+        }
+    }
 
     /// The user-declared event expressions, one per [`ModelInfo::events`].
     fn events(&self, t: f64, q: &OVector<f64, Self::Q>, u: &OVector<f64, Self::U>, e: &mut [f64]);

@@ -11,6 +11,7 @@
 //! `x = (q, u)` and the errors (`state`), the right-hand side (`rhs`), the event functions
 //! (`event_functions`).
 
+mod closure;
 mod event_functions;
 mod monitor;
 mod reaction_report;
@@ -18,6 +19,7 @@ mod release;
 mod rhs;
 mod state;
 
+pub use closure::{Impact, IMPULSE_TOL_REL, MAX_IMPACT_CONTACTS};
 pub use release::GAP_ACCEL_TOL;
 
 use crate::defaults;
@@ -33,7 +35,8 @@ use crate::model::{Model, ModelAllocator, ModelInfo};
 use crate::projection::{ManifoldProjection, ProjectionOptions, ProjectionStats};
 use crate::reaction::{ReactionError, ReactionOptions, ReactionStats};
 use crate::stabilization::{Stabilization, AUTO_PROJECTION_TOL};
-use monitor::{Monitor, StepsOutcome};
+use closure::{Closure, GapState};
+use monitor::{Monitor, Pending, StepsOutcome};
 use nalgebra::{DefaultAllocator, OVector, U1};
 use std::cell::RefCell;
 use std::cmp::Ordering;
@@ -88,6 +91,11 @@ pub struct SimOptions {
     /// has exceeded `gap_tol` since the mode began (so a contact just released does not trigger at
     /// gap = 0). Default [`defaults::GAP_TOL`] (units of the gap function).
     pub gap_tol: f64,
+    /// A closure approaching slower than this (units of the gap per time) is captured: treated
+    /// as plastic, with every contact at zero gap held (docs/design/variable-structure.md#zeno).
+    /// A contact's own `capture_velocity` takes precedence. `None`: 0, so that only a rebound too
+    /// small to resolve is captured.
+    pub capture_velocity: Option<f64>,
 }
 
 impl Default for SimOptions {
@@ -110,6 +118,7 @@ impl Default for SimOptions {
             locate: LocateOptions::default(),
             condition_tol: defaults::CONDITION_TOL,
             gap_tol: defaults::GAP_TOL,
+            capture_velocity: None,
         }
     }
 }
@@ -243,8 +252,15 @@ pub struct RunFigures {
 pub enum EventKind {
     /// A unilateral condition stopped holding: the contact's constraints were removed.
     Release,
-    /// The gap of a released contact returned to 0 (re-contact; the run stops, no impact law).
+    /// The gap of a contact that is open returned to 0, and the run stopped there (without
+    /// switching, `switch = false`); with switching a closure is an [`EventKind::Impact`].
     Contact,
+    /// A closure, resolved by the impact law: [`Event::impact`] says which contacts took part,
+    /// the jump of `u` and the impulses.
+    Impact,
+    /// An impact that captured a contact (a Zeno sequence of bounces cut, or an approach slower
+    /// than the capture velocity): plastic, every contact at zero gap held.
+    Capture,
     /// A zero of a user-declared event expression.
     User,
     /// The rank of `A` changed inside the mode (seen at an accepted state; [`Event::ranks`]).
@@ -256,6 +272,8 @@ impl EventKind {
         match self {
             EventKind::Release => "release",
             EventKind::Contact => "contact",
+            EventKind::Impact => "impact",
+            EventKind::Capture => "capture",
             EventKind::User => "user",
             EventKind::RankChange => "rank_change",
         }
@@ -271,8 +289,11 @@ impl fmt::Display for EventKind {
 /// Why a run ended before `t_end`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum StopReason {
-    /// A released contact closed again: there is no impact law yet.
+    /// A contact closed with `switch = false` (`--no-switch`).
     Contact { contact: &'static str },
+    /// A contact closed, and the model has no mode with the constraints the impact would impose
+    /// (a hand-written [`ModelInfo`] not closed under closures).
+    Unclosed { contact: &'static str },
     /// A user event declared with `stop = true`.
     UserEvent { name: &'static str },
     /// A release with `switch = false` (`--no-switch`).
@@ -289,7 +310,10 @@ impl StopReason {
     pub fn requested(&self) -> bool {
         matches!(
             self,
-            StopReason::UserEvent { .. } | StopReason::Release { .. } | StopReason::Observer
+            StopReason::UserEvent { .. }
+                | StopReason::Release { .. }
+                | StopReason::Contact { .. }
+                | StopReason::Observer
         )
     }
 }
@@ -298,8 +322,12 @@ impl fmt::Display for StopReason {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             StopReason::Contact { contact } => {
-                write!(f, "contact {contact} closed (there is no impact law yet)")
+                write!(f, "contact {contact} closed (no switching asked for)")
             }
+            StopReason::Unclosed { contact } => write!(
+                f,
+                "contact {contact} closed, and the model has no mode with the constraints of the impact"
+            ),
             StopReason::UserEvent { name } => write!(f, "event {name} (declared with stop = true)"),
             StopReason::Release { contact } => {
                 write!(f, "release of {contact} (no switching asked for)")
@@ -339,6 +367,8 @@ pub struct Event {
     pub u: Vec<f64>,
     /// For a rank change: the rank of `A` before and after.
     pub ranks: Option<(usize, usize)>,
+    /// For an impact or a capture: what the impact did (`u` above is `u⁻`).
+    pub impact: Option<Box<Impact>>,
 }
 
 /// Simulates from consistent initial values in `options.mode` at `t0` to `t_end`, switching modes
@@ -447,6 +477,12 @@ where
     release_chain: bool,
     /// The rank of `A` at the segment start.
     segment_rank: usize,
+    /// The run ended at a closure the model has no mode for ([`StopReason::Unclosed`]).
+    unclosed: bool,
+    /// Per contact: the bounces since it was last held (a capture reports them).
+    bounces: Vec<usize>,
+    /// The time of the last impact and the impacts in a row at it.
+    impacts_here: (f64, usize),
     monitor: Monitor<'a, M>,
 }
 
@@ -477,6 +513,9 @@ where
             stopped: false,
             release_chain: false,
             segment_rank: 0,
+            unclosed: false,
+            bounces: vec![0; model.info().contacts.len()],
+            impacts_here: (f64::NAN, 0),
             monitor: Monitor::new(model, options),
         }
     }
@@ -608,6 +647,7 @@ where
             q,
             u,
             ranks: None,
+            impact: None,
         });
         self.immediate_switches += 1;
         if self.options.switch && self.immediate_switches <= info.modes.len() {
@@ -778,7 +818,7 @@ where
     /// `pending` release `(t, target)`, stop, or report `t_end`.
     fn end_segment<O>(
         &mut self,
-        pending: Option<(f64, usize, usize)>,
+        pending: Option<Pending>,
         t_end: f64,
         x_end: &OVector<f64, M::X>,
         observer: &mut O,
@@ -788,13 +828,22 @@ where
     {
         let m = &mut self.monitor;
         match pending {
-            Some((te, contact, target)) if !self.stopped => {
+            Some(Pending::Release { t, contact, target }) if !self.stopped => {
                 // The state at the crossing, in the mode the release leads to.
                 self.x_seg.copy_from(&m.x_event);
                 m.t_event = None;
-                self.t_seg = te;
+                self.t_seg = t;
                 self.switch_after_release(contact, target)?;
                 return Ok(SegmentEnd::Switch);
+            }
+            Some(Pending::Closure(closure)) if !self.stopped => {
+                self.x_seg.copy_from(&m.x_event);
+                m.t_event = None;
+                self.t_seg = closure.t;
+                if self.impact(closure)? {
+                    return Ok(SegmentEnd::Switch);
+                }
+                return Ok(SegmentEnd::Done);
             }
             _ => {}
         }
@@ -817,6 +866,78 @@ where
             observer(self.t_seg, self.mode, &m.q, &m.u);
         }
         Ok(SegmentEnd::Done)
+    }
+
+    /// The impact at `closure` (the state `x_seg` at its time `t_seg`): the jump of `u`, the
+    /// event, and the mode the next segment starts in (docs/design/variable-structure.md#impacts).
+    /// `false`: the model has no mode for the impact, and the run ends here.
+    fn impact(&mut self, closure: Closure) -> Result<bool, SimError> {
+        let (model, info, t) = (self.model, self.info, self.t_seg);
+        if self.impacts_here.0 == t {
+            self.impacts_here.1 += 1;
+        } else {
+            self.impacts_here = (t, 1);
+        }
+        let m = &mut self.monitor;
+        m.set_state(&self.x_seg);
+        if self.impacts_here.1 > 2 * info.contacts.len() + info.modes.len() {
+            return Err(SimError::Impact {
+                contact: info.contacts[closure.contact].name,
+                reason: format!("{} impacts in a row at one instant", self.impacts_here.1),
+                at: StateReport::new(model, self.mode, t, &m.q, &m.u),
+            });
+        }
+        let state = GapState {
+            watched: &m.gaps.watched,
+            margin: &m.gaps.margin,
+            rate_tol: m.gaps.rate_tol,
+            bounces: &self.bounces,
+        };
+        let resolved =
+            closure::resolve(model, self.options, self.mode, &m.q, &m.u, closure, &state)?;
+        let Some(r) = resolved else {
+            // No mode to go on in: the run ends at the closure, unfinished.
+            m.events.push(Event {
+                t,
+                kind: EventKind::Contact,
+                name: info.contacts[closure.contact].name,
+                reaction: None,
+                from_mode: self.mode,
+                to_mode: self.mode,
+                q: m.q.iter().copied().collect(),
+                u: m.u.iter().copied().collect(),
+                ranks: None,
+                impact: None,
+            });
+            m.stop_event = Some(m.events.len() - 1);
+            self.unclosed = true;
+            return Ok(false);
+        };
+        for (k, c) in info.contacts.iter().enumerate() {
+            if r.impact.bounced.contains(&c.name) {
+                self.bounces[k] += 1;
+            } else if r.impact.contacts.contains(&c.name) {
+                self.bounces[k] = 0;
+            }
+        }
+        let kind =
+            if r.impact.captured.is_empty() { EventKind::Impact } else { EventKind::Capture };
+        m.events.push(Event {
+            t,
+            kind,
+            name: info.contacts[closure.contact].name,
+            reaction: None,
+            from_mode: self.mode,
+            to_mode: r.mode_after,
+            q: m.q.iter().copied().collect(),
+            u: m.u.iter().copied().collect(),
+            ranks: None,
+            impact: Some(Box::new(r.impact)),
+        });
+        join_state(&m.q, &r.u_after, &mut self.x_seg);
+        m.invariants.rebase(model, t, &m.q, &r.u_after);
+        self.mode = r.mode_after;
+        Ok(true)
     }
 
     /// The [`SimError`] of a failed integration, stopped at `(t, x)`.
@@ -865,15 +986,18 @@ where
             m.stop_event.map(|i| {
                 let e = &m.events[i];
                 match e.kind {
+                    EventKind::Contact if self.unclosed => StopReason::Unclosed { contact: e.name },
                     EventKind::Contact => StopReason::Contact { contact: e.name },
                     EventKind::User => StopReason::UserEvent { name: e.name },
                     EventKind::Release if self.release_chain => {
                         StopReason::ReleaseChain { contact: e.name }
                     }
-                    // A rank change never ends a run; it shares the arm only to keep the match total.
-                    EventKind::Release | EventKind::RankChange => {
-                        StopReason::Release { contact: e.name }
-                    }
+                    // A rank change or an impact never ends a run; they share the arm only to keep
+                    // the match total.
+                    EventKind::Release
+                    | EventKind::RankChange
+                    | EventKind::Impact
+                    | EventKind::Capture => StopReason::Release { contact: e.name },
                 }
             })
         };

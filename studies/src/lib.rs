@@ -18,6 +18,7 @@ pub mod bench;
 pub mod paper;
 pub mod reference;
 pub mod report;
+pub mod rocking;
 pub mod stress;
 pub mod work_precision;
 

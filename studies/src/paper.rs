@@ -1,6 +1,7 @@
 //! `mechgen paper [--out DIR]`: the seed paper's example (§3) reproduced — Figures 1–4 as SVG
 //! and PNG, and a table of the key numbers (turning points, extreme positions, where and when
-//! each contact is lost) in S1, S2 and S4.
+//! each contact is lost) in S1, S2 and S4; and beyond the paper, Housner's rocking block through
+//! its impacts (Figure 5, [`crate::rocking`]).
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -228,6 +229,7 @@ pub fn paper(out: &Path) -> Result<String, CliError> {
         "\nFigures: `fig1_s1_omega`, `fig2_s2_velocities`, `fig3_s2_reactions`, `fig4_s4_multipliers` (.svg, .png). \
          Fig. 3 plots ρ₁·R₁ (≤ 0 while line 1 holds) and μ₂ (≤ 0 while line 2 holds) up to the first release."
     );
+    s.push_str(&crate::rocking::rocking_block(out)?);
     crate::report::plot::write_atomic(out, "paper.md", s.as_bytes()).map_err(io)?;
     Ok(s)
 }

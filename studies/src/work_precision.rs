@@ -297,7 +297,11 @@ struct Measurements {
 pub fn work_precision(args: &WorkPrecisionArgs) -> Result<String, CliError> {
     let plan = plan(args)?;
     let m = visit_resolved(&args.model, Backend::Generated, |info, backend| {
-        let mode = resolve_mode(info, args.mode.as_deref())?;
+        let mode = resolve_mode(info, args.mode.as_deref())?.ok_or_else(|| {
+            CliError::usage(
+                "work-precision compares runs in one mode: name it with --mode (auto is for run)",
+            )
+        })?;
         let params = resolve_params(info, &args.sets)?;
         if args.reference == Reference::Analytic && analytic_solution(info.name).is_none() {
             return Err(no_closed_form(info.name));

@@ -73,7 +73,7 @@ fn list_shows_every_model_and_the_sphere_modes() {
         "S2(5)",
         "S4(2)",
         "default S2",
-        "after releases: touch2+roll2(4)",
+        "after releases and closures: touch2+roll2(4)",
         "free(0)",
     ] {
         assert!(sphere.contains(part), "{part} missing: {sphere}");
@@ -630,15 +630,20 @@ fn simulation_failure_exits_1_and_leaves_no_csv() {
 
 #[cfg(feature = "studies")]
 #[test]
-fn paper_writes_the_four_figures_and_the_table() {
+fn paper_writes_the_five_figures_and_the_table() {
     let dir = tmpdir("paper");
     let o = mechgen(&["paper", "--out", dir.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let mut expected: Vec<String> =
-        ["fig1_s1_omega", "fig2_s2_velocities", "fig3_s2_reactions", "fig4_s4_multipliers"]
-            .iter()
-            .flat_map(|f| [format!("{f}.png"), format!("{f}.svg")])
-            .collect();
+    let mut expected: Vec<String> = [
+        "fig1_s1_omega",
+        "fig2_s2_velocities",
+        "fig3_s2_reactions",
+        "fig4_s4_multipliers",
+        "fig5_rocking_block",
+    ]
+    .iter()
+    .flat_map(|f| [format!("{f}.png"), format!("{f}.svg")])
+    .collect();
     expected.push("paper.md".into());
     expected.sort();
     assert_eq!(entries(&dir), expected);
@@ -648,6 +653,8 @@ fn paper_writes_the_four_figures_and_the_table() {
         "release line1 (R1 condition fails) | S2 → S4",
         "release line1 (mu1 condition fails) | S4 → touch2",
         "First stop at X = 1.27",
+        "## Beyond the paper: Housner's rocking block",
+        "1 − (3/2) sin²α = 0.850000",
     ] {
         assert!(table.contains(part), "{part} missing:\n{table}");
     }
@@ -681,13 +688,13 @@ fn paper_files_follow_links_and_refuse_directories() {
         std::fs::read_to_string(&elsewhere).unwrap().contains("| 3.7337 | 0.1442 |"),
         "its target holds the table"
     );
-    assert_eq!(entries(&out).len(), 9, "no temporary file: {:?}", entries(&out));
+    assert_eq!(entries(&out).len(), 11, "no temporary file: {:?}", entries(&out));
 
     std::fs::remove_file(out.join("paper.md")).unwrap();
     std::fs::create_dir(out.join("paper.md")).unwrap();
     let err = assert_bad_input(&["paper", "--out", out.to_str().unwrap()]);
     assert!(err.contains(&format!("'{}' is a directory", out.join("paper.md").display())), "{err}");
-    assert_eq!(entries(&out).len(), 9, "no temporary file: {:?}", entries(&out));
+    assert_eq!(entries(&out).len(), 11, "no temporary file: {:?}", entries(&out));
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -706,7 +713,7 @@ fn check_reports_sizes_ranks_and_operation_counts() {
         "as emitted",
         "generated",
         "time",
-        "they produce the constraint force in 7 modes",
+        "they produce the constraint force in 8 modes",
     ] {
         assert!(out.contains(part), "{part} missing:\n{out}");
     }
@@ -777,39 +784,70 @@ fn backend_interpreted_runs_a_compiled_models_file() {
     }
 }
 
-/// A run that stops before `t_end` without being asked to says so (summary, JSON) and exits 1;
-/// a stop that was asked for (`--no-switch`) is reported too, and exits 0.
+/// A closure is an impact and the run goes on; a stop that was asked for (`--no-switch`) is
+/// reported, and exits 0.
 #[test]
-fn a_stop_before_t_end_is_reported_and_fails_unless_asked_for() {
-    // A particle dropped from h = 1 onto a floor: the gap closes at t = sqrt(2 h / g), where the
-    // run must stop (no impact law yet).
+fn a_closure_is_an_impact_and_a_stop_asked_for_is_reported() {
+    // A particle dropped from h = 1 onto a floor: the gap closes at t = sqrt(2 h / g), a plastic
+    // impact stops its fall, and it slides on at vx = 1.
     let file = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/drop_onto_floor.toml");
+    let t1 = (2.0f64 / 9.81).sqrt();
     let o = mechgen(&["run", file, "--t-end", "2"]);
-    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    assert!(
-        stdout(&o).contains("stopped               at t = 0.451523641: contact ground closed"),
-        "{}",
-        stdout(&o)
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(out.contains("t = 0.451523641: impact ground, flying -> resting"), "{out}");
+    assert!(out.contains("impacts               1 (0 of them captures)"), "{out}");
+    let v = json_of(&mechgen(&["run", file, "--t-end", "2", "--json"]));
+    assert!(v["stopped_early"].is_null());
+    let e = &v["events"][0];
+    assert_eq!((e["kind"].as_str(), e["to_mode"].as_str()), (Some("impact"), Some("resting")));
+    assert!((e["t"].as_f64().unwrap() - t1).abs() < 1e-9, "{e}");
+    let imp = &e["impact"];
+    assert!((imp["u_before"]["vy"].as_f64().unwrap() + 9.81 * t1).abs() < 1e-8, "{imp}");
+    assert_eq!(
+        (imp["u_after"]["vx"].as_f64(), imp["u_after"]["vy"].as_f64()),
+        (Some(1.0), Some(0.0))
     );
-    assert!(
-        stderr(&o).contains("error: the run stopped at t = 0.451523641 before t_end = 2"),
-        "{}",
-        stderr(&o)
-    );
-    let o = mechgen(&["run", file, "--t-end", "2", "--json"]);
-    assert_eq!(o.status.code(), Some(1));
+    assert!((imp["normal_impulses"]["ground"].as_f64().unwrap() - 9.81 * t1).abs() < 1e-8);
+    assert_eq!(imp["reactions"]["N"].as_array().unwrap().len(), 1);
+    assert_eq!(v["final"]["q"]["x"].as_f64(), Some(2.0));
+    // --no-switch: the run stops at the closure, as asked, exit 0.
+    let o = mechgen(&["run", file, "--t-end", "2", "--no-switch", "--json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
     let stop = &v["stopped_early"];
-    assert!((stop["t"].as_f64().unwrap() - (2.0f64 / 9.81).sqrt()).abs() < 1e-9, "{stop}");
-    assert_eq!(stop["requested"], false);
-    // Reaching t_end: null.
-    let v = json_of(&mechgen(&["run", file, "--t-end", "0.4", "--json"]));
-    assert!(v["stopped_early"].is_null());
+    assert!((stop["t"].as_f64().unwrap() - t1).abs() < 1e-9, "{stop}");
+    assert_eq!(stop["requested"], true);
+    assert!(stop["reason"].as_str().unwrap().contains("contact ground closed"), "{stop}");
     // Asked for: the particle on the circle with --no-switch stops at its release, exit 0.
     let v =
         json_of(&mechgen(&["run", "particle_on_circle", "--t-end", "3", "--no-switch", "--json"]));
     assert_eq!(v["stopped_early"]["requested"], true, "{}", v["stopped_early"]);
     assert!(v["stopped_early"]["reason"].as_str().unwrap().contains("release of circle"));
+}
+
+/// `--mode auto` picks the starting mode from the initial state; `mechgen check` accepts a
+/// declared mode that the initial state does not satisfy.
+#[test]
+fn mode_auto_selects_from_the_initial_state() {
+    let v =
+        json_of(&mechgen(&["run", "rocking_block", "--mode", "auto", "--t-end", "0.1", "--json"]));
+    assert_eq!((v["mode"].as_str(), v["mode_auto"].as_bool()), (Some("on_A"), Some(true)));
+    let v = json_of(&mechgen(&[
+        "run",
+        "rocking_block",
+        "--mode",
+        "auto",
+        "--set",
+        "theta0=0",
+        "--t-end",
+        "0.1",
+        "--json",
+    ]));
+    assert_eq!(v["mode"].as_str(), Some("resting"), "{v}");
+    let o = mechgen(&["check", "models/rocking_block.toml"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(stdout(&o).contains("not satisfied by the initial state"), "{}", stdout(&o));
 }
 
 /// The JSON summary carries the invariants and the consistency figure relative to `c`.

@@ -9,6 +9,7 @@ use super::stores::{BodyWriter, Stores};
 use crate::check::RankDecision;
 use crate::derive::ModeRows;
 use crate::expr::NodeId;
+use crate::model::lower::ContactDef;
 use crate::model::ModelDef;
 
 /// One body per generated method. The per-mode methods are a `match` over the modes, each arm
@@ -25,6 +26,7 @@ pub(super) struct MethodBodies {
     pub(super) reaction_basis: TokenStream,
     pub(super) conditions: TokenStream,
     pub(super) gaps: TokenStream,
+    pub(super) gap_rates: TokenStream,
     pub(super) events: TokenStream,
     pub(super) invariants: TokenStream,
     pub(super) initial_coordinates: TokenStream,
@@ -59,7 +61,8 @@ pub(super) fn method_bodies(
     let initial_velocities = w.vector(quote!(u), &model.initial_u);
     let mass = w.matrix(quote!(m), &model.mass, true);
     let arms = mode_arms(&mut w, modes, decisions);
-    let gaps = gaps_body(&mut w, model);
+    let gaps = gaps_body(&mut w, model, quote!(gap), quote!(g), |c| c.gap);
+    let gap_rates = gaps_body(&mut w, model, quote!(rate), quote!(out), |c| c.gap_rate);
     let events = w.vector(quote!(e), &model.events.iter().map(|e| e.expr).collect::<Vec<_>>());
     let invariants =
         w.vector(quote!(out), &model.invariants.iter().map(|i| i.expr).collect::<Vec<_>>());
@@ -75,6 +78,7 @@ pub(super) fn method_bodies(
         reaction_basis: mode_match(&arms.reaction_basis),
         conditions: mode_match(&arms.conditions),
         gaps,
+        gap_rates,
         events,
         invariants,
         initial_coordinates: initial_coordinates_body(call, model),
@@ -248,27 +252,33 @@ fn arrival_order(rows: usize, expected: Option<(&[usize], usize)>) -> Vec<usize>
     }
 }
 
-/// Gaps are stored densely in `gap` first, then scattered to their contacts; a contact without
-/// a gap gets NaN.
-fn gaps_body(w: &mut BodyWriter, model: &ModelDef) -> TokenStream {
+/// Gaps (or their rates, `of` picks which) are stored densely in `dense` first, then scattered
+/// to their contacts in `out`; a contact without a gap gets NaN.
+fn gaps_body(
+    w: &mut BodyWriter,
+    model: &ModelDef,
+    dense: TokenStream,
+    out: TokenStream,
+    of: impl Fn(&ContactDef) -> Option<NodeId>,
+) -> TokenStream {
     let mut no_gap = TokenStream::new();
     for (i, c) in model.contacts.iter().enumerate() {
-        if c.gap.is_none() {
+        if of(c).is_none() {
             let i = idx(i);
-            no_gap.extend(quote!(g[#i] = f64::NAN;));
+            no_gap.extend(quote!(#out[#i] = f64::NAN;));
         }
     }
-    let with_gap: Vec<NodeId> = model.contacts.iter().filter_map(|c| c.gap).collect();
-    let dense = w.vector(quote!(gap), &with_gap);
+    let with_gap: Vec<NodeId> = model.contacts.iter().filter_map(&of).collect();
+    let stores = w.vector(dense.clone(), &with_gap);
     let scatter =
-        model.contacts.iter().enumerate().filter(|(_, c)| c.gap.is_some()).enumerate().map(
+        model.contacts.iter().enumerate().filter(|(_, c)| of(c).is_some()).enumerate().map(
             |(k, (i, _))| {
                 let (k, i) = (idx(k), idx(i));
-                quote!(g[#i] = gap[#k];)
+                quote!(#out[#i] = #dense[#k];)
             },
         );
     let ng = idx(with_gap.len());
-    quote! { let mut gap = [0.0f64; #ng]; #dense #no_gap #(#scatter)* }
+    quote! { let mut #dense = [0.0f64; #ng]; #stores #no_gap #(#scatter)* }
 }
 
 /// Initial coordinates: parameter expressions, evaluated once, so not counted in the operations

@@ -55,6 +55,7 @@ pub(super) fn per_call_roots(model: &ModelDef, modes: &[ModeRows]) -> Vec<NodeId
     roots.extend(model.outputs.iter().map(|(_, x)| *x));
     roots.extend(&model.initial_u);
     roots.extend(model.contacts.iter().filter_map(|c| c.gap));
+    roots.extend(model.contacts.iter().filter_map(|c| c.gap_rate));
     roots.extend(model.events.iter().map(|e| e.expr));
     // The matrices inverted at run time are evaluated per call too.
     for block in model.graph.inverses() {

@@ -29,7 +29,23 @@ pub(super) fn model_info(model: &ModelDef, modes: &[ModeRows]) -> TokenStream {
         let cname = &c.name;
         let cs = c.constraints.iter().map(|&x| idx(x));
         let has = c.gap.is_some();
-        quote!(ContactInfo { name: #cname, constraints: &[#(#cs),*], has_gap: #has })
+        let e = lit(c.restitution);
+        let closes = c.closes.iter().map(|&x| idx(x));
+        let capture = match c.capture_velocity {
+            Some(v) => {
+                let v = lit(v);
+                quote!(Some(#v))
+            }
+            None => quote!(None),
+        };
+        quote!(ContactInfo {
+            name: #cname,
+            constraints: &[#(#cs),*],
+            has_gap: #has,
+            restitution: #e,
+            closes: &[#(#closes),*],
+            capture_velocity: #capture,
+        })
     });
     let event_infos = model.events.iter().map(|e| {
         let ename = &e.name;
@@ -46,6 +62,7 @@ pub(super) fn model_info(model: &ModelDef, modes: &[ModeRows]) -> TokenStream {
         idx(modes.iter().map(|m| m.h.first().map_or(0, |r| r.len())).max().unwrap_or(0));
     let mass_diagonal = model.mass_is_diagonal();
     let default_mode = idx(model.default_mode);
+    let default_auto = model.default_auto;
     quote! {
         pub static INFO: ModelInfo = ModelInfo {
             name: #name,
@@ -56,6 +73,7 @@ pub(super) fn model_info(model: &ModelDef, modes: &[ModeRows]) -> TokenStream {
             constraints: &[#(#constraint_infos),*],
             modes: &[#(#mode_infos),*],
             default_mode: #default_mode,
+            default_mode_auto: #default_auto,
             outputs: &[#(#outputs),*],
             fixed_coordinates: &[#(#fixed),*],
             reactions: &[#(#reaction_infos),*],
@@ -104,6 +122,10 @@ fn mode_infos(model: &ModelDef, modes: &[ModeRows]) -> Vec<TokenStream> {
                 let (c, t) = (idx(c), idx(t));
                 quote!((#c, #t))
             });
+            let closures = m.closures.iter().map(|&(c, t)| {
+                let (c, t) = (idx(c), idx(t));
+                quote!((#c, #t))
+            });
             let implicit = m.implicit;
             let kernel = r.kernel.is_some();
             quote!(ModeInfo {
@@ -115,6 +137,7 @@ fn mode_infos(model: &ModelDef, modes: &[ModeRows]) -> Vec<TokenStream> {
                 reaction_columns: #columns,
                 conditions: &[#(#conditions),*],
                 releases: &[#(#releases),*],
+                closures: &[#(#closures),*],
                 implicit: #implicit,
                 kernel: #kernel,
             })

@@ -174,6 +174,7 @@ fn evaluation_methods(n_out: usize, n_invariants: usize, bodies: MethodBodies) -
         reaction_basis,
         conditions,
         gaps,
+        gap_rates,
         events,
         invariants,
         initial_coordinates,
@@ -266,6 +267,10 @@ fn evaluation_methods(n_out: usize, n_invariants: usize, bodies: MethodBodies) -
 
         fn gaps(&self, t: f64, q: &OVector<f64, Self::Q>, g: &mut [f64]) {
             #gaps
+        }
+
+        fn gap_rates(&self, t: f64, q: &OVector<f64, Self::Q>, u: &OVector<f64, Self::U>, out: &mut [f64]) {
+            #gap_rates
         }
 
         fn events(&self, t: f64, q: &OVector<f64, Self::Q>, u: &OVector<f64, Self::U>, e: &mut [f64]) {

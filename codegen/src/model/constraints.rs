@@ -113,6 +113,7 @@ impl Lowerer<'_> {
                 implicit: false,
                 reactions: vec![],
                 releases: vec![],
+                closures: vec![],
             });
         }
         if modes.is_empty() {
@@ -122,16 +123,19 @@ impl Lowerer<'_> {
                 implicit: false,
                 reactions: vec![],
                 releases: vec![],
+                closures: vec![],
             });
         }
         let default_mode = match default_mode {
             None => 0,
+            // `auto`: the run picks the starting mode from the initial state; index 0 stands in.
+            Some(d) if d.get_ref() == "auto" && !modes.iter().any(|m| m.name == "auto") => 0,
             Some(d) => modes.iter().position(|m| &m.name == d.get_ref()).unwrap_or_else(|| {
                 let names: Vec<String> = modes.iter().map(|m| m.name.clone()).collect();
                 self.error(
                     format!("default mode `{}` is not a mode", d.get_ref()),
                     d.span(),
-                    Some(&format!("the modes are: {}", names.join(", "))),
+                    Some(&format!("the modes are: {}, or `auto`", names.join(", "))),
                 );
                 0
             }),

@@ -10,6 +10,13 @@ use super::raw::{RawContact, RawReaction};
 use super::scope::Allowed;
 use crate::expr::{Value, Var};
 
+/// What a contact does when its gap closes.
+struct ImpactLaw {
+    restitution: f64,
+    closes: Vec<usize>,
+    capture_velocity: Option<f64>,
+}
+
 impl Lowerer<'_> {
     /// The contacts; each constraint belongs to at most one, so that releasing a contact is
     /// well defined.
@@ -46,9 +53,99 @@ impl Lowerer<'_> {
             }
             let gap =
                 c.gap.as_ref().and_then(|g| self.scalar(g, Allowed::NoVelocity, "a gap function"));
-            contacts.push(ContactDef { name: cname, constraints: idx, gap });
+            let impact = self.impact_law(c, &cname, &idx, constraints);
+            contacts.push(ContactDef {
+                name: cname,
+                constraints: idx,
+                gap,
+                gap_rate: None,
+                restitution: impact.restitution,
+                closes: impact.closes,
+                capture_velocity: impact.capture_velocity,
+            });
         }
         contacts
+    }
+
+    /// The impact law of contact `cname` (constraints `idx`): `restitution`, `closes` and
+    /// `capture_velocity`, which only a contact with a gap can use (only a gap closes).
+    fn impact_law(
+        &mut self,
+        c: &RawContact,
+        cname: &str,
+        idx: &[usize],
+        constraints: &[ConstraintDef],
+    ) -> ImpactLaw {
+        let mut law = ImpactLaw { restitution: 0.0, closes: idx.to_vec(), capture_velocity: None };
+        if c.gap.is_none() {
+            let keys = [
+                ("restitution", c.restitution.as_ref().map(|v| v.span())),
+                ("closes", c.closes.as_ref().map(|v| v.span())),
+                ("capture_velocity", c.capture_velocity.as_ref().map(|v| v.span())),
+            ];
+            for (key, span) in keys {
+                if let Some(span) = span {
+                    self.error(
+                        format!("contact `{cname}` has `{key}` but no `gap`"),
+                        span,
+                        Some("an impact happens where a gap closes: declare the contact's `gap`"),
+                    );
+                }
+            }
+            return law;
+        }
+        if let Some(e) = &c.restitution {
+            let v = *e.get_ref();
+            if (0.0..=1.0).contains(&v) {
+                law.restitution = v;
+            } else {
+                self.error(
+                    format!("restitution of contact `{cname}` is {v}, outside [0, 1]"),
+                    e.span(),
+                    Some("Newton's coefficient: 0 is plastic (the contact is captured), 1 elastic"),
+                );
+            }
+        }
+        if let Some(v) = &c.capture_velocity {
+            let x = *v.get_ref();
+            if x.is_finite() && x >= 0.0 {
+                law.capture_velocity = Some(x);
+            } else {
+                self.error(
+                    format!("capture_velocity of contact `{cname}` is {x}"),
+                    v.span(),
+                    Some("a speed: finite and at least 0"),
+                );
+            }
+        }
+        if let Some(list) = &c.closes {
+            let closes = self.constraint_list(
+                constraints,
+                list.get_ref(),
+                &format!("`closes` of contact `{cname}`"),
+            );
+            let mut own = true;
+            for (i, name) in closes.iter().zip(list.get_ref()) {
+                if !idx.contains(i) {
+                    own = false;
+                    self.error(
+                        format!("constraint `{}` is not one of contact `{cname}`", name.get_ref()),
+                        name.span(),
+                        Some("a contact closes with some or all of its own constraints"),
+                    );
+                }
+            }
+            if list.get_ref().is_empty() {
+                self.error(
+                    format!("`closes` of contact `{cname}` is empty"),
+                    list.span(),
+                    Some("leave `closes` out to impose all of the contact's constraints"),
+                );
+            } else if own && closes.len() == list.get_ref().len() {
+                law.closes = closes;
+            }
+        }
+        law
     }
 
     /// The reactions: the force of a contact while a given subset of its constraints is active.

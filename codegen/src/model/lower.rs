@@ -16,7 +16,7 @@ use std::ops::Range;
 use super::declarations::Velocities;
 use super::prune::prune_coordinates;
 use super::raw;
-use super::release::close_under_release;
+use super::release::close_modes;
 use super::scene::SceneModes;
 use super::scope::Name;
 use crate::diag::{Diagnostic, FileErrors};
@@ -42,6 +42,8 @@ pub struct ModeDef {
     pub reactions: Vec<usize>,
     /// `(contact, mode)`: releasing `contact` leads to `mode`.
     pub releases: Vec<(usize, usize)>,
+    /// `(contact, mode)`: closing `contact` (open in this mode, with a gap) leads to `mode`.
+    pub closures: Vec<(usize, usize)>,
 }
 
 /// Constraints that hold or release together.
@@ -50,6 +52,14 @@ pub struct ContactDef {
     pub name: String,
     pub constraints: Vec<usize>,
     pub gap: Option<NodeId>,
+    /// `dg/dt = (∂g/∂q) q̇ + ∂g/∂t`, set by `derive` (the normal velocity of an impact).
+    pub gap_rate: Option<NodeId>,
+    /// Newton's `e`, in `[0, 1]`.
+    pub restitution: f64,
+    /// The constraints imposed at a closure (a non-empty subset of `constraints`).
+    pub closes: Vec<usize>,
+    /// Closures slower than this are captured (plastic); `None`: the run's setting.
+    pub capture_velocity: Option<f64>,
 }
 
 /// A physical reaction force acting where the velocity is `at` (docs/design/reactions.md#physical-reactions).
@@ -117,6 +127,9 @@ pub struct ModelDef {
     pub constraints: Vec<ConstraintDef>,
     pub modes: Vec<ModeDef>,
     pub default_mode: usize,
+    /// `default_mode = "auto"`: the run selects the starting mode from the initial state
+    /// (`default_mode` is then only the first mode).
+    pub default_auto: bool,
     pub contacts: Vec<ContactDef>,
     pub reactions: Vec<ReactionDef>,
     pub events: Vec<EventDef>,
@@ -390,6 +403,8 @@ impl Lowerer<'_> {
         let (constraints, constraint_spans) = self.constraints(&raw.constraints);
         let (mut modes, mut default_mode) =
             self.modes(&raw.modes, model.default_mode.as_ref(), &constraints);
+        let default_auto = model.default_mode.as_ref().is_some_and(|d| d.get_ref() == "auto")
+            && !modes.iter().any(|m| m.name == "auto");
         let mut mode_spans = if raw.modes.0.is_empty() {
             vec![model.name.span()]
         } else {
@@ -411,7 +426,17 @@ impl Lowerer<'_> {
                 reactions: &mut reactions,
             },
         );
-        close_under_release(&mut modes, &constraints, &contacts, &reactions);
+        if let Err(count) = close_modes(&mut modes, &constraints, &contacts, &reactions) {
+            let span = raw.contacts.first().map_or(model.name.span(), |c| c.span());
+            self.error(
+                format!(
+                    "the releases and closures of the declared modes reach more than {} modes ({count} so far)",
+                    crate::limits::MAX_MODES
+                ),
+                span,
+                Some("each mode is generated code: split the model, or group contacts that open and close together"),
+            );
+        }
 
         let initial = self.initial(raw.initial.as_ref(), &coordinates, &velocities);
         let mut outputs = self.outputs(&raw.outputs, &coordinates, &velocities);
@@ -464,6 +489,7 @@ impl Lowerer<'_> {
             constraints,
             modes,
             default_mode,
+            default_auto,
             contacts,
             reactions,
             events,

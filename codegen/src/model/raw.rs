@@ -51,6 +51,12 @@ pub struct RawContact {
     pub constraints: Vec<Spanned<String>>,
     /// `> 0` when apart.
     pub gap: Option<Spanned<RawExpr>>,
+    /// Newton's coefficient of restitution at a closure, `0 ≤ e ≤ 1` (default 0, plastic).
+    pub restitution: Option<Spanned<f64>>,
+    /// The constraints imposed when the contact closes (default: all of its constraints).
+    pub closes: Option<Spanned<Vec<Spanned<String>>>>,
+    /// A closure slower than this is captured: plastic, whatever `restitution` says.
+    pub capture_velocity: Option<Spanned<f64>>,
 }
 
 /// A physical reaction force (docs/model-format.md#reactions).

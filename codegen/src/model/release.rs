@@ -1,38 +1,56 @@
-//! The modes a model can reach by releasing contacts, added to the declared ones.
+//! The modes a model can reach by releasing and closing contacts, added to the declared ones.
 
 use super::lower::{ConstraintDef, ContactDef, ModeDef, ReactionDef};
+use crate::limits::MAX_MODES;
 
-/// Adds the modes that releases lead to (a mode minus all constraints of one of its contacts),
-/// reusing a declared mode with the same set of constraints; then, per mode, its releases and its
-/// active reactions (those whose constraints are exactly the mode's constraints of their contact).
-/// An added mode is named after its constraints, `touch2+roll2`, or `free` when there are none.
-pub(super) fn close_under_release(
+/// Adds the modes that releases and closures lead to, reusing a declared mode with the same set
+/// of constraints: a release removes all constraints of one of the mode's contacts, a closure adds
+/// the `closes` constraints of a contact with a gap that has none active in the mode. Then, per
+/// mode, its releases, its closures and its active reactions (those whose constraints are exactly
+/// the mode's constraints of their contact). An added mode is named after its constraints,
+/// `touch2+roll2`, or `free` when there are none.
+///
+/// Every combination of releases and closures at one instant (an impact that closes one contact
+/// and lifts another) is reachable one at a time, so the modes an impact leads to are among them.
+///
+/// `Err(count)` when they would be more than [`MAX_MODES`] (the closure stops there).
+pub(super) fn close_modes(
     modes: &mut Vec<ModeDef>,
     constraints: &[ConstraintDef],
     contacts: &[ContactDef],
     reactions: &[ReactionDef],
-) {
-    // `modes` grows while it is walked, so that the modes added by releases get their own
-    // releases too. It ends: a mode is added only for a set of constraints no mode has yet.
+) -> Result<(), usize> {
+    // `modes` grows while it is walked, so that the modes added get their own releases and
+    // closures too. It ends: a mode is added only for a set of constraints no mode has yet.
     let mut k = 0;
     while k < modes.len() {
+        if modes.len() > MAX_MODES {
+            return Err(modes.len());
+        }
         let mut releases = Vec::new();
+        let mut closures = Vec::new();
         for (ci, c) in contacts.iter().enumerate() {
-            if !modes[k].constraints.iter().any(|x| c.constraints.contains(x)) {
-                continue;
+            let active = modes[k].constraints.iter().any(|x| c.constraints.contains(x));
+            if active {
+                let rest: Vec<usize> = modes[k]
+                    .constraints
+                    .iter()
+                    .copied()
+                    .filter(|x| !c.constraints.contains(x))
+                    .collect();
+                releases.push((ci, mode_with(modes, rest, constraints)));
+            } else if c.gap.is_some() {
+                let mut more = modes[k].constraints.clone();
+                more.extend(c.closes.iter().filter(|x| !modes[k].constraints.contains(x)));
+                closures.push((ci, mode_with(modes, more, constraints)));
             }
-            let rest: Vec<usize> = modes[k]
-                .constraints
-                .iter()
-                .copied()
-                .filter(|x| !c.constraints.contains(x))
-                .collect();
-            releases.push((ci, mode_with(modes, rest, constraints)));
         }
         modes[k].releases = releases;
+        modes[k].closures = closures;
         modes[k].reactions = active_reactions(&modes[k], contacts, reactions);
         k += 1;
     }
+    Ok(())
 }
 
 fn same_set(a: &[usize], b: &[usize]) -> bool {
@@ -59,6 +77,7 @@ fn mode_with(modes: &mut Vec<ModeDef>, set: Vec<usize>, constraints: &[Constrain
         implicit: true,
         reactions: vec![],
         releases: vec![],
+        closures: vec![],
     });
     modes.len() - 1
 }

@@ -54,6 +54,9 @@ struct Compare {
 
 type Sample = (f64, usize, Vec<f64>, Vec<f64>);
 
+/// An event's time, contact or name, kind, mode after, and for an impact `u⁺`.
+type EventSummary = (f64, &'static str, &'static str, usize, Vec<f64>);
+
 impl Compare {
     fn methods<M: Model>(&mut self, m: &M, rng: &mut Rng) -> usize
     where
@@ -116,6 +119,10 @@ impl Compare {
                 assert_eq!(x.is_nan(), y.is_nan(), "gaps: {gaps:?} vs {ggaps:?}");
             }
             w.check("gaps", &gaps, &ggaps);
+            let (mut rates, mut grates) = (gaps.clone(), gaps.clone());
+            m.gap_rates(t, &q, &u, &mut rates);
+            g.gap_rates(t, &gq, &gu, &mut grates);
+            w.check("gap rates", &rates, &grates);
             let mut ev = vec![0.0; info.events.len()];
             let mut gev = ev.clone();
             m.events(t, &q, &u, &mut ev);
@@ -259,7 +266,7 @@ impl Compare {
 }
 
 /// `simulate` in the default mode, `t = 0..1`, sampled every 0.1.
-fn trajectory<M: Model>(m: &M) -> (Vec<Sample>, usize, usize, Vec<(f64, &'static str)>)
+fn trajectory<M: Model>(m: &M) -> (Vec<Sample>, usize, usize, Vec<EventSummary>)
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
@@ -277,13 +284,20 @@ where
         Control::Continue
     })
     .unwrap_or_else(|e| panic!("{}: {e}", m.info().name));
-    let events = summary.events.iter().map(|e| (e.t, e.name)).collect();
+    let events = summary
+        .events
+        .iter()
+        .map(|e| {
+            let u_after = e.impact.as_ref().map_or(Vec::new(), |i| i.u_after.clone());
+            (e.t, e.name, e.kind.as_str(), e.to_mode, u_after)
+        })
+        .collect();
     (samples, summary.steps, summary.rejected, events)
 }
 
 // Non-generic wrappers: inside `visit<M>` the `DefaultAllocator` bounds of `M` hide those of
 // `TapeModel` from inference.
-fn tape_trajectory(m: &TapeModel) -> (Vec<Sample>, usize, usize, Vec<(f64, &'static str)>) {
+fn tape_trajectory(m: &TapeModel) -> (Vec<Sample>, usize, usize, Vec<EventSummary>) {
     trajectory(m)
 }
 
@@ -334,12 +348,16 @@ impl ModelVisitor for Compare {
         assert_eq!((steps, rejected), (gsteps, grejected), "{name}: steps, rejected");
         assert_eq!(a.len(), b.len(), "{name}: samples");
         assert_eq!(events.len(), gevents.len(), "{name}: events {events:?} vs {gevents:?}");
-        for ((ta, na), (tb, nb)) in events.iter().zip(&gevents) {
-            assert_eq!(na, nb, "{name}: event names");
+        for ((ta, na, ka, ma, ua), (tb, nb, kb, mb, ub)) in events.iter().zip(&gevents) {
+            assert_eq!((na, ka, ma), (nb, kb, mb), "{name}: event name, kind, mode after");
             self.worst.check(&format!("{name}: event {na} t"), &[*ta], &[*tb]);
+            self.worst.check(&format!("{name}: {ka} {na} u after"), ua, ub);
         }
         for (sa, sb) in a.iter().zip(&b) {
-            assert_eq!((sa.0.to_bits(), sa.1), (sb.0.to_bits(), sb.1), "{name}: sample time, mode");
+            // Grid samples at the same times; event times (a switch is reported there) to
+            // round-off.
+            assert_eq!(sa.1, sb.1, "{name}: sample mode at t = {}", sa.0);
+            self.worst.check(&format!("{name}: sample time"), &[sa.0], &[sb.0]);
             let what = format!("{name} trajectory t = {}", sa.0);
             self.worst.check(&format!("{what}: q"), &sa.2, &sb.2);
             self.worst.check(&format!("{what}: u"), &sa.3, &sb.3);
@@ -368,8 +386,9 @@ fn interpreted_backend_agrees_with_generated_code() {
             "{name}: {compared} mode evaluations, {samples} trajectory samples, {} reactions, {} force reports; largest difference {:.2e} ({})",
             c.reactions, c.forces, worst.value, worst.what
         );
-        assert!(compared >= 20 && samples == 11 && c.reactions == 4);
-        assert!(!has_contacts || c.forces == 4, "{name}: physical forces compared");
+        // 11 samples on the grid, and two more (before and after) at each mode switch.
+        assert!(compared >= 20 && samples >= 11 && c.reactions >= 4);
+        assert!(!has_contacts || c.forces >= 4, "{name}: physical forces compared");
         overall = overall.max(worst.value);
     }
     println!("largest difference over all models: {overall:.2e}");

@@ -5,9 +5,9 @@
 
 use crate::common::Rng;
 use mechgen_models::{
-    coupled_p_form, coupled_rates, disk_on_circle, double_pendulum, double_pendulum_cartesian,
-    four_bar, knife_edge, knife_edge_heading, particle_on_circle, pendulum, rolling_disk,
-    sliding_pendulum, sphere_s2, sphere_skew_lines, MODELS,
+    bouncing_ball, coupled_p_form, coupled_rates, disk_on_circle, double_pendulum,
+    double_pendulum_cartesian, four_bar, knife_edge, knife_edge_heading, particle_on_circle,
+    pendulum, rolling_disk, sliding_pendulum, sphere_s2, sphere_skew_lines, MODELS,
 };
 use mechgen_runtime::nalgebra::{DefaultAllocator, OVector, U1};
 use mechgen_runtime::{
@@ -34,6 +34,8 @@ const CONSERVATIVE: &[&str] = &[
     "knife_edge",
     "coupled_p_form",
     "coupled_rates",
+    // Conservative between its impacts, each of which changes the energy by what e says.
+    "bouncing_ball",
 ];
 
 fn index(names: &[&str], name: &str, model: &str) -> usize {
@@ -95,6 +97,7 @@ fn the_energy_invariant_is_the_energy_output() {
         ("knife_edge", same_as_output::<knife_edge::Model>),
         ("coupled_p_form", same_as_output::<coupled_p_form::Model>),
         ("coupled_rates", same_as_output::<coupled_rates::Model>),
+        ("bouncing_ball", same_as_output::<bouncing_ball::Model>),
     ];
     assert_eq!(checks.iter().map(|c| c.0).collect::<Vec<_>>(), CONSERVATIVE);
     for (name, check) in checks {

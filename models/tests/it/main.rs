@@ -11,6 +11,7 @@ mod derivatives;
 mod emitted_vs_graph;
 mod energy_form;
 mod hostile_text;
+mod impacts;
 mod interpreted_vs_generated;
 mod invariants;
 mod nlink;

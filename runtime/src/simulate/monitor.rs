@@ -3,6 +3,7 @@
 //! functions and their earliest crossing on the dense output (a release, a re-contact, a user
 //! event), and the observer's times (every step, or the samples `t0 + k·sample`).
 
+use super::closure::Closure;
 use super::event_functions::{set_directions, EventFns};
 use super::rhs::{ConsistencyCheck, ModeRhs};
 use super::state::{split_state, SimError, StateReport};
@@ -87,10 +88,19 @@ where
 #[derive(Default)]
 pub(super) struct StepsOutcome {
     pub(super) failure: Option<SimError>,
-    /// A release `(t, contact, target mode)` to switch at.
-    pub(super) pending: Option<(f64, usize, usize)>,
+    /// A release or a closure to switch at.
+    pub(super) pending: Option<Pending>,
     /// The observer asked to stop.
     pub(super) observer_stop: bool,
+}
+
+/// Where the segment ends to go on in another mode.
+#[derive(Clone, Copy, Debug)]
+pub(super) enum Pending {
+    /// A release of `contact` at `t` towards `target`.
+    Release { t: f64, contact: usize, target: usize },
+    /// A closure, to resolve by the impact law.
+    Closure(Closure),
 }
 
 /// The buffers and running results of the checks along the motion, kept across segments.
@@ -350,6 +360,7 @@ where
                 q,
                 u,
                 ranks: Some((before, rank)),
+                impact: None,
             });
         }
         self.rank = Some(rank);
@@ -388,8 +399,8 @@ where
                 Err(e) => return Err(self.locate_failure(e, mode, step)),
             };
             let outcome = self.record_crossing(mode, step, crossing, out)?;
-            if outcome == CrossingOutcome::EndsSegment {
-                return Ok(Some(crossing.t));
+            if let CrossingOutcome::EndsSegment { t } = outcome {
+                return Ok(Some(t));
             }
             // Go on looking for later crossings in the rest of the step.
             t_from = crossing.t;
@@ -439,7 +450,7 @@ where
         let (kind, name, reaction, to_mode, stops_run) = if i < gap_off {
             let (reaction, contact, target) = release_of(info, mode, i)?;
             if self.options.switch {
-                out.pending = Some((t, contact, target));
+                out.pending = Some(Pending::Release { t, contact, target });
             }
             (
                 EventKind::Release,
@@ -449,16 +460,7 @@ where
                 !self.options.switch,
             )
         } else if i < ev_off {
-            let c = i - gap_off;
-            if self.gaps.armed[c] {
-                let rate = self.gap_rate(step, c, t);
-                if rate.partial_cmp(&-self.gaps.rate_tol) != Some(Ordering::Less) {
-                    // No approach beyond the run's noise: a graze, not a closure.
-                    self.gaps.graze(c);
-                    return Ok(CrossingOutcome::Graze { contact: c });
-                }
-            }
-            (EventKind::Contact, info.contacts[c].name, None, mode, true)
+            return self.record_closure(mode, step, t, i - gap_off, out);
         } else {
             let e = &info.events[i - ev_off];
             (EventKind::User, e.name, None, mode, e.stop)
@@ -473,15 +475,112 @@ where
             q,
             u,
             ranks: None,
+            impact: None,
         });
         if stops_run {
             self.stop_event = Some(self.events.len() - 1);
         }
         Ok(if stops_run || kind == EventKind::Release {
-            CrossingOutcome::EndsSegment
+            CrossingOutcome::EndsSegment { t }
         } else {
             CrossingOutcome::Recorded
         })
+    }
+
+    /// The crossing at `t` of the watched gap of contact `c`: a closure (an impact at the
+    /// segment's end, or with `switch = false` a stop), or a graze.
+    ///
+    /// A gap not yet armed may have opened beyond `2ε` and closed again within the step (a short
+    /// flight that the integrator crossed in one step: the free parabola of a small bounce costs
+    /// it no error): then it was armed after all, and the closure is where it returned to 0, not
+    /// where it fell below `−ε`.
+    fn record_closure(
+        &mut self,
+        mode: usize,
+        step: &Step<'_, M::X>,
+        crossing_t: f64,
+        c: usize,
+        out: &mut StepsOutcome,
+    ) -> Result<CrossingOutcome, SimError> {
+        let mut t = crossing_t;
+        if !self.gaps.armed[c] {
+            if let Some(t_zero) = self.reopened_within(step, c, t) {
+                self.gaps.armed[c] = true;
+                t = t_zero;
+            }
+        }
+        if self.gaps.armed[c] {
+            let rate = self.gap_rate(step, c, t);
+            if rate.partial_cmp(&-self.gaps.rate_tol) != Some(Ordering::Less) {
+                // No approach beyond the run's noise: a graze, not a closure.
+                self.gaps.graze(c);
+                return Ok(CrossingOutcome::Graze { contact: c });
+            }
+        }
+        if self.options.switch {
+            // The impact is resolved, and recorded, at the segment's end.
+            let unresolved = !self.gaps.armed[c];
+            out.pending = Some(Pending::Closure(Closure { t, contact: c, unresolved }));
+            return Ok(CrossingOutcome::EndsSegment { t });
+        }
+        step.interpolate(t, &mut self.xb);
+        let (q, u) = self.event_state(&self.xb);
+        self.events.push(Event {
+            t,
+            kind: EventKind::Contact,
+            name: self.info.contacts[c].name,
+            reaction: None,
+            from_mode: mode,
+            to_mode: mode,
+            q,
+            u,
+            ranks: None,
+            impact: None,
+        });
+        self.stop_event = Some(self.events.len() - 1);
+        Ok(CrossingOutcome::EndsSegment { t })
+    }
+
+    /// Where the gap of contact `c`, not armed at the start of the step, returned to 0 before `t`
+    /// after opening beyond twice its margin within the step, if it did: the largest of the gap
+    /// at 32 points of the dense output up to `t`, then bisection between it and `t` (to the event
+    /// tolerance).
+    fn reopened_within(&mut self, step: &Step<'_, M::X>, c: usize, t: f64) -> Option<f64> {
+        const SAMPLES: usize = 32;
+        let t0 = step.t_old;
+        let mut top = (f64::NEG_INFINITY, t0);
+        for k in 1..SAMPLES {
+            let tau = t0 + (t - t0) * k as f64 / SAMPLES as f64;
+            let g = self.gap_at(step, c, tau);
+            if g > top.0 {
+                top = (g, tau);
+            }
+        }
+        if top.0.partial_cmp(&(2.0 * self.gaps.margin[c])) != Some(Ordering::Greater) {
+            return None;
+        }
+        let tol = self.options.locate.tol_rel * t.abs().max(1.0);
+        let (mut lo, mut hi) = (top.1, t);
+        while hi - lo > tol {
+            let mid = 0.5 * (lo + hi);
+            if mid <= lo || mid >= hi {
+                break;
+            }
+            if self.gap_at(step, c, mid) > 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        Some(hi)
+    }
+
+    /// The raw gap of contact `c` at `tau` in the step.
+    fn gap_at(&mut self, step: &Step<'_, M::X>, c: usize, tau: f64) -> f64 {
+        step.interpolate(tau, &mut self.xb);
+        split_state(&self.xb, &mut self.q_gap, &mut self.u_gap);
+        self.model.gaps(tau, &self.q_gap, &mut self.gaps.values);
+        self.gaps.values[c]
     }
 
     /// `dg/dt` of the gap of contact `c` at `t` in the step, by a central difference on the dense
@@ -599,10 +698,11 @@ where
 }
 
 /// What a located crossing did to the segment.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 enum CrossingOutcome {
-    /// A release, a closure or a stopping user event: the segment ends at the crossing.
-    EndsSegment,
+    /// A release, a closure or a stopping user event: the segment ends at `t`, the crossing (for
+    /// a gap that opened and closed within the step, where it returned to 0).
+    EndsSegment { t: f64 },
     /// An event that the segment goes on after (a user event without `stop`).
     Recorded,
     /// An armed gap of `contact` touched 0 without approaching: not a closure.

@@ -183,6 +183,14 @@ pub enum SimError {
         tol: f64,
         at: StateReport,
     },
+    /// No set of the contacts at zero gap gives an admissible impact at the closure of
+    /// `contact` (`reason` says why the last candidate failed), or the mode it leads to was not
+    /// generated.
+    Impact {
+        contact: &'static str,
+        reason: String,
+        at: StateReport,
+    },
     Init(InitError),
     InvalidInput(String),
 }
@@ -212,6 +220,9 @@ impl fmt::Display for SimError {
                  rank of A {rank} of {rows} rows, {rank_at_start} at the start of the mode; the method cannot carry the motion through \
                  this configuration (try --method dop853 or dopri5 with --stabilization projection, or a smaller --rtol) {at}"
             ),
+            SimError::Impact { contact, reason, at } => {
+                write!(f, "no admissible impact at the closure of contact {contact}: {reason} {at}")
+            }
             SimError::Init(e) => write!(f, "{e}"),
             SimError::InvalidInput(s) => write!(f, "invalid input: {s}"),
         }

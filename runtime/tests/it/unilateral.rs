@@ -187,8 +187,12 @@ fn spring_brings_the_particle_back_to_the_circle() {
     let s = run(&p, &options(ON_CIRCLE, 20.0, 1e-12));
     let kinds: Vec<_> = s.events.iter().map(|e| (e.kind, e.name)).collect();
     eprintln!("spring: events {kinds:?}");
-    assert_eq!(kinds.iter().filter(|k| k.0 == EventKind::Release).count(), 1);
-    assert_eq!(kinds.last(), Some(&(EventKind::Contact, "circle")), "{kinds:?}");
+    assert_eq!(
+        kinds.iter().find(|k| k.0 == EventKind::Release),
+        Some(&(EventKind::Release, "circle")),
+        "{kinds:?}"
+    );
+    assert!(kinds.contains(&(EventKind::Impact, "circle")), "{kinds:?}");
     let rel = s.events.iter().find(|e| e.kind == EventKind::Release).unwrap();
     let cos_expected = (2.0 + v0 * v0 / (g * r) - k * r / (m * g)) / 3.0;
     assert!(
@@ -223,7 +227,7 @@ fn spring_brings_the_particle_back_to_the_circle() {
         }
     }
     let t_back = rel.t + 0.5 * (lo + hi);
-    let back = s.events.last().unwrap();
+    let back = s.events.iter().find(|e| e.kind == EventKind::Impact).unwrap();
     let q_back = pos(t_back - rel.t);
     eprintln!(
         "spring: release θ = {:.10}, back on the circle at t = {:.12} (closed form {t_back:.12}, Δ {:e}), at ({:.6}, {:.6})",
@@ -235,8 +239,17 @@ fn spring_brings_the_particle_back_to_the_circle() {
     );
     assert!((back.t - t_back).abs() < 1e-9);
     assert!((Vector2::new(back.q[0], back.q[1]) - q_back).norm() < 1e-9);
-    assert_eq!((back.from_mode, back.to_mode, s.final_mode), (FREE, FREE, FREE));
-    assert_eq!(s.stop_event, Some(s.events.len() - 1));
+    assert_eq!((back.name, back.from_mode, back.to_mode), ("circle", FREE, ON_CIRCLE));
+    // A plastic impact on a frictionless circle: the radial velocity vanishes, the tangential one
+    // is kept, and the impulse is radial.
+    let imp = back.impact.as_ref().unwrap();
+    let n = Vector2::new(back.q[0], back.q[1]).normalize();
+    let (before, after) =
+        (Vector2::from_column_slice(&imp.u_before), Vector2::from_column_slice(&imp.u_after));
+    assert!(n.dot(&before) < -0.1 && n.dot(&after).abs() < 1e-12, "{before} {after}");
+    assert!((n.perp(&after) - n.perp(&before)).abs() < 1e-12);
+    assert!(n.perp(&Vector2::from_column_slice(&imp.impulse)).abs() < 1e-12);
+    assert!(s.stopped_early.is_none() && s.t == 20.0, "{:?}", s.stopped_early);
 }
 
 #[test]

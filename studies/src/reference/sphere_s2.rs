@@ -70,9 +70,11 @@ pub static INFO: ModelInfo = ModelInfo {
         reaction_columns: 4,
         conditions: &[0, 1],
         releases: &[],
+        closures: &[],
         implicit: false, kernel: true,
     }],
     default_mode: 0,
+    default_mode_auto: false,
     outputs: &["omega_c1c2", "v_c1", "v_c2x", "energy", "dist_c1c2"],
     fixed_coordinates: &[true, false, false],
     reactions: &[
@@ -80,8 +82,8 @@ pub static INFO: ModelInfo = ModelInfo {
         ReactionInfo { name: "mu2", contact: 1, kind: ReactionKind::Direction, columns: 1, constraints: &[1], has_condition: true },
     ],
     contacts: &[
-        ContactInfo { name: "line1", constraints: &[0, 2], has_gap: true },
-        ContactInfo { name: "line2", constraints: &[1], has_gap: true },
+        ContactInfo { name: "line1", constraints: &[0, 2], has_gap: true, restitution: 0.0, closes: &[0, 2], capture_velocity: None },
+        ContactInfo { name: "line2", constraints: &[1], has_gap: true, restitution: 0.0, closes: &[1], capture_velocity: None },
     ],
     events: &[],
     invariants: &[],

@@ -132,6 +132,11 @@ fn is_within(x: f64, tol: f64) -> bool {
     matches!(x.partial_cmp(&tol), Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal))
 }
 
+/// `x ≥ lo`, false for NaN (a NaN never passes a check).
+pub(crate) fn at_least(x: f64, lo: f64) -> bool {
+    matches!(x.partial_cmp(&lo), Some(std::cmp::Ordering::Greater | std::cmp::Ordering::Equal))
+}
+
 impl ForceSolver {
     /// Storage for `n` velocities, `max_columns` components, `max_conditions` conditions.
     pub fn with_sizes(

@@ -16,7 +16,7 @@
 //! The first that qualifies is the starting mode: where several would do (a block at rest on two
 //! corners qualifies for each corner alone too), the most constrained one is preferred.
 
-use crate::forces::{contact_active, evaluate_forces};
+use crate::forces::{at_least, contact_active, evaluate_forces};
 use crate::init::{consistent_initial_values, InitOptions};
 use crate::model::{Model, ModelAllocator};
 use crate::simulate::SimError;
@@ -121,9 +121,4 @@ where
         "no declared mode fits the initial state ({})",
         reasons.join("; ")
     )))
-}
-
-/// `x ≥ lo`, false for NaN.
-fn at_least(x: f64, lo: f64) -> bool {
-    matches!(x.partial_cmp(&lo), Some(std::cmp::Ordering::Greater | std::cmp::Ordering::Equal))
 }

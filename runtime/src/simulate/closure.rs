@@ -29,7 +29,7 @@
 
 use super::state::{SimError, StateReport};
 use super::SimOptions;
-use crate::forces::{contact_active, ForceSolver};
+use crate::forces::{at_least, contact_active, ForceSolver};
 use crate::impact::ImpactSolver;
 use crate::model::{Model, ModelAllocator, ModelInfo};
 use crate::reaction::{ReactionError, ReactionOptions};
@@ -505,11 +505,6 @@ fn inadmissible(
             rate_after[k]
         )
     })
-}
-
-/// `x ≥ lo`, false for NaN.
-fn at_least(x: f64, lo: f64) -> bool {
-    matches!(x.partial_cmp(&lo), Some(std::cmp::Ordering::Greater | std::cmp::Ordering::Equal))
 }
 
 fn names(info: &ModelInfo, set: &[usize]) -> String {

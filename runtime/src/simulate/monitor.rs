@@ -591,14 +591,7 @@ where
         if tb.partial_cmp(&ta) != Some(Ordering::Greater) {
             return f64::NAN;
         }
-        let mut g = [0.0; 2];
-        for (k, tau) in [ta, tb].into_iter().enumerate() {
-            step.interpolate(tau, &mut self.xb);
-            split_state(&self.xb, &mut self.q_gap, &mut self.u_gap);
-            self.model.gaps(tau, &self.q_gap, &mut self.gaps.values);
-            g[k] = self.gaps.values[c];
-        }
-        (g[1] - g[0]) / (tb - ta)
+        (self.gap_at(step, c, tb) - self.gap_at(step, c, ta)) / (tb - ta)
     }
 
     /// The observer for the step: the samples up to its end (or up to the crossing `stop_at`), then

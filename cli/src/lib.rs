@@ -1,5 +1,6 @@
 //! mechgen-cli: the command line of mechgen proper (docs/cli.md) — `list`, `run MODEL [options]`,
-//! `check FILE`, `completions SHELL`, help, `--version`; exit codes 0/1/2 — as a library, with the
+//! `check FILE`, `sweep MODEL [options]`, `sweep merge`, `completions SHELL`, help, `--version`;
+//! exit codes 0/1/2 — as a library, with the
 //! pieces every command shares: [`CliError`], the argument parser on clap ([`args`], which also
 //! reads the options of the study commands, [`study_args`]), model resolution ([`run`]), output
 //! formats ([`output`]), the one rule for every file written ([`files`], with the temporary-file
@@ -18,6 +19,7 @@ pub mod model_file;
 pub mod output;
 pub mod run;
 pub mod study_args;
+pub mod sweep;
 
 use args::Command;
 use mechgen_models::MODELS;
@@ -97,6 +99,9 @@ pub fn execute(command: Command) -> Result<(), CliError> {
         )),
         Command::List => emit(&output::list(MODELS))?,
         Command::Check(file) => emit(&check::check(&file)?)?,
+        // Without the studies' figures: `--plot` is refused.
+        Command::Sweep(args) => sweep::execute(&args, None)?,
+        Command::SweepMerge(args) => sweep::merge::execute(&args)?,
         Command::Run(run_args) => {
             let report = run::run(&run_args)?;
             let summary = if run_args.json {

@@ -239,7 +239,7 @@ fn is_model_file(name: &str) -> bool {
 }
 
 /// The model file behind `model`: the path itself, or the file a compiled model was built from.
-fn model_source(model: &str) -> Option<std::path::PathBuf> {
+pub(crate) fn model_source(model: &str) -> Option<std::path::PathBuf> {
     if model == model_file::STDIN {
         return None; // no file to protect
     }
@@ -272,12 +272,12 @@ fn compiled_model_file(name: &str) -> Result<String, CliError> {
 
 /// FNV-1a, as the generator records it in `MODEL_FILES`.
 #[cfg(feature = "check")]
-fn fnv1a(bytes: &[u8]) -> u64 {
+pub(crate) fn fnv1a(bytes: &[u8]) -> u64 {
     mechgen_codegen::fnv1a(bytes)
 }
 
 #[cfg(not(feature = "check"))]
-fn fnv1a(bytes: &[u8]) -> u64 {
+pub(crate) fn fnv1a(bytes: &[u8]) -> u64 {
     bytes
         .iter()
         .fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3))
@@ -378,6 +378,24 @@ pub fn resolve_params(
         .collect()
 }
 
+/// The runtime's settings of a run as `args` asks for them, starting in `mode`.
+pub fn sim_options(args: &RunArgs, mode: usize) -> SimOptions {
+    SimOptions {
+        mode,
+        t0: 0.0,
+        t_end: args.t_end,
+        rtol: args.rtol,
+        atol: args.atol,
+        dt: args.dt,
+        method: args.method,
+        stabilization: args.stabilization,
+        sample: args.sample,
+        switch: !args.no_switch,
+        capture_velocity: args.capture_velocity,
+        ..SimOptions::default()
+    }
+}
+
 /// The parsed and resolved options; visits the concrete model type.
 struct Runner<'a> {
     args: &'a RunArgs,
@@ -457,20 +475,7 @@ impl ModelVisitor for Runner<'_> {
                     .mode
             }
         };
-        let options = SimOptions {
-            mode,
-            t0: 0.0,
-            t_end: args.t_end,
-            rtol: args.rtol,
-            atol: args.atol,
-            dt: args.dt,
-            method: args.method,
-            stabilization: args.stabilization,
-            sample: args.sample,
-            switch: !args.no_switch,
-            capture_velocity: args.capture_velocity,
-            ..SimOptions::default()
-        };
+        let options = sim_options(args, mode);
         let with_forces = !info.contacts.is_empty();
 
         // The first failed write of the CSV: it stops the run.

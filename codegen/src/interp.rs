@@ -15,6 +15,7 @@ use crate::expr::{Env, NodeId};
 use crate::model::ModelDef;
 
 /// A model evaluated by walking its graph.
+#[derive(Clone)]
 pub struct GraphModel<'a> {
     def: &'a ModelDef,
     modes: &'a [ModeRows],

@@ -50,7 +50,7 @@ enum Instr {
 }
 
 /// A compiled set of root expressions.
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 pub struct Tape {
     /// Variable leaves, loaded at every evaluation: `(slot, variable)`.
     inputs: Vec<(u32, Var)>,
@@ -71,7 +71,7 @@ pub struct Tape {
 
 /// Every matrix of [`Graph::inverses`], evaluated by a tape of its own and inverted in place
 /// (buffers allocated once) before a tape that reads `Var::Aux` runs.
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 struct Inverses {
     /// The entries of all blocks, row-major, block after block.
     entries: Tape,
@@ -228,7 +228,7 @@ impl Tape {
 }
 
 /// The tapes of one mode.
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 struct ModeTapes {
     /// `A` row-major (`rows × n`), then `b`.
     accel: Tape,
@@ -245,7 +245,7 @@ struct ModeTapes {
 
 /// A model evaluated through compiled tapes: the interpreted backend. Sizes are `Dyn`; no method
 /// allocates.
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 pub struct TapeModel {
     info: &'static ModelInfo,
     nq: usize,

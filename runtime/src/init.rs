@@ -48,6 +48,9 @@ pub enum InitError {
     VelocityNotConverged { residual: f64, iterations: usize },
     /// The velocity projection failed (e.g. inconsistent velocity constraints, `M` not SPD).
     Projection(ReactionError),
+    /// A velocity prescribed by [`InitialOverrides::u`] is not consistent with the mode's
+    /// constraints: the projection moved it (index into the quasi-velocities).
+    VelocityNotKept { index: usize, asked: f64, got: f64 },
 }
 
 impl fmt::Display for InitError {
@@ -63,6 +66,10 @@ impl fmt::Display for InitError {
                 "initial values: velocity constraints not satisfied after {iterations} projections (max |r| = {residual:e})"
             ),
             InitError::Projection(e) => write!(f, "initial values: velocity projection failed: {e}"),
+            InitError::VelocityNotKept { index, asked, got } => write!(
+                f,
+                "initial values: the prescribed velocity u[{index}] = {asked:e} is not consistent with the mode's constraints (the projection moved it to {got:e})"
+            ),
         }
     }
 }
@@ -114,6 +121,21 @@ where
     (0..m).all(|i| v[i].is_finite())
 }
 
+/// Initial values that replace the model file's for one run (a case of a sweep,
+/// [`crate::batch`]), as `(index, value)` pairs: a coordinate given here is prescribed, held
+/// fixed by the position stage like one in `[initial] fixed`; a velocity given here replaces the
+/// model's before the projection, which must then leave it in place
+/// ([`InitError::VelocityNotKept`] otherwise): a prescribed value is the value, or an error.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct InitialOverrides<'a> {
+    pub q: &'a [(usize, f64)],
+    pub u: &'a [(usize, f64)],
+}
+
+/// How far a prescribed velocity may move in the projection: round-off of the projection's
+/// solve, relative to `1 + |value|`.
+const KEPT_TOL_REL: f64 = 1e-9;
+
 /// Consistent `(q, u)` for `mode` at time `t`.
 pub fn consistent_initial_values<M: Model>(
     model: &M,
@@ -124,13 +146,33 @@ pub fn consistent_initial_values<M: Model>(
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
+    consistent_initial_values_with(model, mode, t, options, InitialOverrides::default())
+}
+
+/// Consistent `(q, u)` for `mode` at time `t` from the model's initial values with `overrides`
+/// in place of some of them.
+pub fn consistent_initial_values_with<M: Model>(
+    model: &M,
+    mode: usize,
+    t: f64,
+    options: &InitOptions,
+    overrides: InitialOverrides<'_>,
+) -> Result<InitialValues<M>, InitError>
+where
+    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+{
     let dims = model.dims();
     let nq = dims.q.value();
     let fixed = model.info().fixed_coordinates;
-    let is_free = |j: usize| !fixed.get(j).copied().unwrap_or(false);
+    let is_free = |j: usize| {
+        !fixed.get(j).copied().unwrap_or(false) && !overrides.q.iter().any(|&(k, _)| k == j)
+    };
 
     let mut q = OVector::<f64, M::Q>::zeros_generic(dims.q, U1);
     model.initial_coordinates(&mut q);
+    for &(j, v) in overrides.q {
+        q[j] = v;
+    }
     if !q.iter().all(|v| v.is_finite()) {
         return Err(InitError::NonFinite { quantity: "q" });
     }
@@ -216,6 +258,9 @@ where
     // --- Velocity stage.
     let mut u = OVector::<f64, M::U>::zeros_generic(dims.u, U1);
     model.initial_velocities(t, &q, &mut u);
+    for &(j, v) in overrides.u {
+        u[j] = v;
+    }
     if !u.iter().all(|v| v.is_finite()) {
         return Err(InitError::NonFinite { quantity: "u" });
     }
@@ -265,6 +310,11 @@ where
         }
         let du = &u - &u0;
         velocity_change = du.dot(&(&mass * &du)).max(0.0).sqrt();
+        for &(index, asked) in overrides.u {
+            if (u[index] - asked).abs() > KEPT_TOL_REL * (1.0 + asked.abs()) {
+                return Err(InitError::VelocityNotKept { index, asked, got: u[index] });
+            }
+        }
     }
 
     Ok(InitialValues {

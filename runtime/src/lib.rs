@@ -14,6 +14,7 @@
 //! - [`stabilization`], [`projection`]: constraint drift control (Baumgarte, projection onto the
 //!   constraint manifold in the `M` metric);
 //! - [`init`]: consistent initial values;
+//! - [`batch`]: many runs of one model over cases (parameters, initial values), in parallel;
 //! - [`invariants`]: tracking the declared invariants (`[[invariants]]`) along a motion;
 //! - [`mod@simulate`]: the motion, switching modes when unilateral constraints release, with drift,
 //!   events and summary figures; its parts, private modules whose public items are re-exported:
@@ -25,6 +26,7 @@
 //!     [`evaluate_reaction`]).
 #![forbid(unsafe_code)]
 
+pub mod batch;
 pub mod contact_forces;
 pub mod defaults;
 pub mod events;
@@ -49,14 +51,19 @@ pub use forces::{
     ForceOptions, ForceSolver, ForceStats, ForcesReport, GapValue, ReactionValue,
 };
 pub use impact::ImpactSolver;
-pub use init::{consistent_initial_values, InitError, InitOptions, InitReport, InitialValues};
+pub use init::{
+    consistent_initial_values, consistent_initial_values_with, InitError, InitOptions, InitReport,
+    InitialOverrides, InitialValues,
+};
 pub use integrate::{
     on_step, Control, DenseOutput, Dop853, Dopri5, IntegrateError, IntegrationStats, Integrator,
     IntegratorOptions, Method, OnStep, Outcome, Radau5, Rk4, Step, StepObserver,
 };
 pub use invariants::{InvariantCheck, InvariantProblem, InvariantReport};
 pub use linalg::{LinalgError, PivotedCholesky};
-pub use mode_selection::{select_mode, ModeRejection, ModeSelection, AUTO_POSITION_TOL};
+pub use mode_selection::{
+    select_mode, select_mode_with, ModeRejection, ModeSelection, AUTO_POSITION_TOL,
+};
 pub use model::{
     ConstraintInfo, ConstraintKind, ContactInfo, Dims, EventInfo, InvariantInfo, ModeInfo, Model,
     ModelAllocator, ModelInfo, ModelVisitor, ParamInfo, ReactionInfo, ReactionKind,
@@ -67,7 +74,7 @@ pub use reaction::{
     BackwardError, ReactionError, ReactionMethod, ReactionOptions, ReactionSolver, ReactionStats,
 };
 pub use simulate::{
-    evaluate_reaction, evaluate_reaction_with, join_state, simulate, split_state,
+    evaluate_reaction, evaluate_reaction_with, join_state, simulate, simulate_with, split_state,
     ConstraintResidual, EarlyStop, Event, EventKind, Impact, ModeRhs, ReactionReport, RunFigures,
     SimError, SimOptions, StateReport, StopReason, Summary,
 };

@@ -17,7 +17,7 @@
 //! corners qualifies for each corner alone too), the most constrained one is preferred.
 
 use crate::forces::{at_least, contact_active, evaluate_forces};
-use crate::init::{consistent_initial_values, InitOptions};
+use crate::init::{consistent_initial_values_with, InitOptions, InitialOverrides};
 use crate::model::{Model, ModelAllocator};
 use crate::simulate::SimError;
 use nalgebra::{DefaultAllocator, OVector, U1};
@@ -52,6 +52,22 @@ pub fn select_mode<M: Model>(
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
+    select_mode_with(model, t0, init, InitialOverrides::default(), condition_tol, gap_tol)
+}
+
+/// [`select_mode`] from the model's initial values with `overrides` in place of some of them
+/// (a case of a sweep).
+pub fn select_mode_with<M: Model>(
+    model: &M,
+    t0: f64,
+    init: &InitOptions,
+    overrides: InitialOverrides<'_>,
+    condition_tol: f64,
+    gap_tol: f64,
+) -> Result<ModeSelection, SimError>
+where
+    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+{
     let info = model.info();
     let d = model.dims();
     let mut order: Vec<usize> =
@@ -59,12 +75,15 @@ where
     order.sort_by_key(|&k| std::cmp::Reverse(info.modes[k].rows));
     let mut q_file = OVector::<f64, M::Q>::zeros_generic(d.q, U1);
     model.initial_coordinates(&mut q_file);
+    for &(j, v) in overrides.q {
+        q_file[j] = v;
+    }
     let scale = 1.0 + q_file.amax();
     let nk = info.contacts.len();
     let mut rejected = Vec::new();
     for k in order {
         let reject = |reason: String| ModeRejection { mode: info.modes[k].name, reason };
-        let iv = match consistent_initial_values(model, k, t0, init) {
+        let iv = match consistent_initial_values_with(model, k, t0, init, overrides) {
             Ok(iv) => iv,
             Err(e) => {
                 rejected.push(reject(format!("no consistent initial state ({e})")));

@@ -219,7 +219,10 @@ impl ModelInfo {
 /// Functions that fill constraint rows write the rows of the mode's constraints at the top of the
 /// output, in mode order, and return how many rows they wrote; rows below are left untouched.
 /// No function allocates.
-pub trait Model
+///
+/// `Clone + Send`: a batch of runs ([`crate::batch`]) gives each worker thread its own copy of
+/// the model, whose parameters it sets case by case.
+pub trait Model: Clone + Send
 where
     DefaultAllocator: ModelAllocator<Self::Q, Self::U, Self::C, Self::X>,
 {

@@ -25,7 +25,9 @@ pub use release::GAP_ACCEL_TOL;
 use crate::defaults;
 use crate::events::LocateOptions;
 use crate::forces::ForceOptions;
-use crate::init::{consistent_initial_values, InitOptions, InitReport, InitialValues};
+use crate::init::{
+    consistent_initial_values_with, InitOptions, InitReport, InitialOverrides, InitialValues,
+};
 use crate::integrate::{
     Control, Dop853, Dopri5, IntegrateError, IntegrationStats, Integrator, IntegratorOptions,
     Method, Radau5, Rk4, Step, StepObserver,
@@ -390,9 +392,21 @@ pub struct Event {
 /// release continues, with a fresh integrator, from the interpolated state at the crossing in the
 /// target mode of [`ModeInfo::releases`](crate::ModeInfo) (or stops, with `switch = false`); a
 /// re-contact stops.
-pub fn simulate<M, O>(
+pub fn simulate<M, O>(model: &M, options: &SimOptions, observer: O) -> Result<Summary<M>, SimError>
+where
+    M: Model,
+    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+    O: FnMut(f64, usize, &OVector<f64, M::Q>, &OVector<f64, M::U>) -> Control,
+{
+    simulate_with(model, options, InitialOverrides::default(), observer)
+}
+
+/// [`simulate`] from the model's initial values with `overrides` in place of some of them (a
+/// case of a sweep, [`crate::batch`]).
+pub fn simulate_with<M, O>(
     model: &M,
     options: &SimOptions,
+    overrides: InitialOverrides<'_>,
     mut observer: O,
 ) -> Result<Summary<M>, SimError>
 where
@@ -402,7 +416,8 @@ where
 {
     let start = Instant::now();
     let mode_name = check_input(model.info(), options)?;
-    let init = consistent_initial_values(model, options.mode, options.t0, &options.init)?;
+    let init =
+        consistent_initial_values_with(model, options.mode, options.t0, &options.init, overrides)?;
     let mut run = Run::new(model, options, &init);
     // One segment per mode visited, until one ends the run.
     while let SegmentEnd::Switch = run.segment(&mut observer)? {}

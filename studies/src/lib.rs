@@ -43,6 +43,9 @@ pub fn dispatch(command: Command) -> Result<(), CliError> {
             emit(&paper::paper(&dir)?)?;
             emit(&format!("\nwritten into {}\n", dir.display()))
         }
+        Command::Sweep(sweep_args) => {
+            mechgen_cli::sweep::execute(&sweep_args, Some(&report::heat_map::write_heat_map))
+        }
         command => mechgen_cli::execute(command),
     }
 }

@@ -11,6 +11,7 @@ mod cli_bad_models;
 mod cli_bench;
 #[cfg(feature = "studies")]
 mod cli_stress;
+mod cli_sweep;
 #[cfg(feature = "studies")]
 mod cli_work_precision;
 mod runtime_failures;

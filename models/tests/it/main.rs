@@ -7,6 +7,7 @@
 mod common;
 
 mod ball_on_sphere;
+mod batch;
 mod derivatives;
 mod emitted_vs_graph;
 mod energy_form;

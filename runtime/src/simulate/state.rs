@@ -195,6 +195,25 @@ pub enum SimError {
     InvalidInput(String),
 }
 
+impl SimError {
+    /// A short name of the kind of failure (`too_many_steps`, `init`, …): a sweep's `status`.
+    pub fn class(&self) -> &'static str {
+        match self {
+            SimError::NonFinite { .. } => "non_finite",
+            SimError::StepSizeUnderflow { .. } => "step_size_underflow",
+            SimError::TooManySteps { .. } => "too_many_steps",
+            SimError::Reaction { .. } => "reaction",
+            SimError::Projection { .. } => "projection",
+            SimError::InadmissibleRelease { .. } => "inadmissible_release",
+            SimError::SingularConfiguration { .. } => "singular_configuration",
+            SimError::ReactionFit { .. } => "reaction_fit",
+            SimError::Impact { .. } => "impact",
+            SimError::Init(_) => "init",
+            SimError::InvalidInput(_) => "invalid_input",
+        }
+    }
+}
+
 impl fmt::Display for SimError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {

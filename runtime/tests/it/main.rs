@@ -2,6 +2,7 @@
 //! binary each), `common` the hand-written models and helpers they share, `methods` the checks
 //! every integration method gets, as tables over the methods.
 
+mod batch;
 mod common;
 mod dop853;
 mod dopri5;

@@ -31,7 +31,7 @@ pub const PANEL_HEIGHT: u32 = 480;
 
 /// Font family under which the embedded DejaVu Sans is registered with plotters. Written as-is
 /// into the SVG's `font-family`, hence the CSS fallback.
-const FONT_FAMILY: &str = "DejaVu Sans, sans-serif";
+pub(crate) const FONT_FAMILY: &str = "DejaVu Sans, sans-serif";
 
 /// How a series is drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -199,24 +199,29 @@ pub fn render_panels_png(figs: &[Figure]) -> io::Result<Vec<u8>> {
         draw_panels(figs, &root).map_err(to_io)?;
         root.present().map_err(to_io)?;
     }
+    encode_png(&rgb, w, h)
+}
+
+/// An 8-bit RGB buffer of `w × h` pixels as PNG file bytes.
+pub(crate) fn encode_png(rgb: &[u8], w: u32, h: u32) -> io::Result<Vec<u8>> {
     let mut out = Vec::new();
     {
         let mut enc = png::Encoder::new(&mut out, w, h);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
         let mut writer = enc.write_header().map_err(to_io)?;
-        writer.write_image_data(&rgb).map_err(to_io)?;
+        writer.write_image_data(rgb).map_err(to_io)?;
         writer.finish().map_err(to_io)?;
     }
     Ok(out)
 }
 
-fn to_io<E: std::fmt::Display>(e: E) -> io::Error {
+pub(crate) fn to_io<E: std::fmt::Display>(e: E) -> io::Error {
     io::Error::other(format!("plot: {e}"))
 }
 
 /// Registers the embedded DejaVu Sans (regular and bold) with plotters, once per process.
-fn ensure_font() -> io::Result<()> {
+pub(crate) fn ensure_font() -> io::Result<()> {
     static REGISTERED: OnceLock<Result<(), String>> = OnceLock::new();
     REGISTERED
         .get_or_init(|| {

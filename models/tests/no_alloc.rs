@@ -215,7 +215,7 @@ where
     let count = counted(|| {
         for k in 0..1000 {
             u[0] += 1e-9 * k as f64;
-            forces.solve(model, mode, 0.0, &init.q, &u, &reaction, true).unwrap();
+            forces.solve(model, mode, 0.0, &init.q, &u, &reaction, None, true).unwrap();
         }
     });
     assert!(forces.worst_residual().is_some(), "{}: the contacts were fitted", model.info().name);

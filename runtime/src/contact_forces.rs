@@ -100,6 +100,8 @@ where
     force: OVector<f64, M::U>,
     a: OMatrix<f64, M::C, M::U>,
     b: OVector<f64, M::C>,
+    /// `λ` of the state: given, or solved for.
+    lambda: OVector<f64, M::C>,
     /// The covered part of `A'λ`, and one contact's part.
     y: OVector<f64, M::U>,
     y_contact: Vec<f64>,
@@ -128,6 +130,7 @@ where
             force: OVector::zeros_generic(d.u, U1),
             a: OMatrix::zeros_generic(d.c, d.u),
             b: OVector::zeros_generic(d.c, U1),
+            lambda: OVector::zeros_generic(d.c, U1),
             y: OVector::zeros_generic(d.u, U1),
             y_contact: vec![0.0; nalgebra::Dim::value(&d.u)],
             residuals: vec![f64::NAN; info.contacts.len()],
@@ -137,6 +140,9 @@ where
     /// The reactions `x` of `mode` at `(t, q, u)` from `H x = y` (`y` the covered part of
     /// `reaction`, the `A'λ` of the same state), then its conditions and which can be checked;
     /// with `fit`, also the fit of each contact's reactions ([`residual`](Self::residual)).
+    /// `lambda`: the `λ` of the solve that gave `reaction`, where the caller has it (the run's
+    /// right-hand side at an accepted state), so that it is not solved for again; `None`: solved
+    /// here when the split between the contacts needs it.
     #[allow(clippy::too_many_arguments)]
     pub fn solve(
         &mut self,
@@ -146,24 +152,32 @@ where
         q: &OVector<f64, M::Q>,
         u: &OVector<f64, M::U>,
         reaction: &OVector<f64, M::U>,
+        lambda: Option<&[f64]>,
         fit: bool,
     ) -> Result<ForceStats, SimError> {
         let at = || StateReport::new(model, mode, t, q, u);
         let layout = &self.layouts[mode];
         if layout.needs_lambda(fit) {
-            model.mass(t, q, &mut self.mass);
-            model.force(t, q, u, &mut self.force);
             let m = model.constraint_accel(mode, t, q, u, &mut self.a, &mut self.b);
-            self.solver
-                .solve(m, &self.mass, &self.force, &self.a, &self.b)
-                .map_err(|error| SimError::Reaction { error, at: at() })?;
+            match lambda.filter(|l| l.len() == m) {
+                // The right-hand side's own solve at this state: `A` is needed, not `λ` again.
+                Some(l) => self.lambda.as_mut_slice()[..m].copy_from_slice(l),
+                None => {
+                    model.mass(t, q, &mut self.mass);
+                    model.force(t, q, u, &mut self.force);
+                    self.solver
+                        .solve(m, &self.mass, &self.force, &self.a, &self.b)
+                        .map_err(|error| SimError::Reaction { error, at: at() })?;
+                    self.lambda.copy_from(self.solver.lambda());
+                }
+            }
         }
         if layout.all_covered {
             self.y.copy_from(reaction);
         } else {
             let n = self.y.nrows();
             self.y.fill(0.0);
-            let lambda = self.solver.lambda();
+            let lambda = &self.lambda;
             for &i in &layout.covered_rows {
                 for j in 0..n {
                     self.y[j] += self.a[(i, j)] * lambda[i];
@@ -190,7 +204,7 @@ where
             return Ok(());
         }
         let n = self.y.nrows();
-        let lambda = self.solver.lambda();
+        let lambda = &self.lambda;
         for (contact, cols, rows) in &layout.contacts {
             for j in 0..n {
                 self.y_contact[j] = rows.iter().map(|&i| self.a[(i, j)] * lambda[i]).sum();

@@ -608,7 +608,16 @@ where
         .map_err(|error| SimError::Reaction { error, at: at() })?
         .rank;
     let mut contact = ContactForces::new(model, *reaction, *forces);
-    let st = contact.solve(model, mode, t, q, u, rs.reaction(), true)?;
+    let st = contact.solve(
+        model,
+        mode,
+        t,
+        q,
+        u,
+        rs.reaction(),
+        Some(&rs.lambda().as_slice()[..m]),
+        true,
+    )?;
     let fs = &contact.forces;
     let x = fs.x().to_vec();
     let mut reactions = Vec::new();

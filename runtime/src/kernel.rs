@@ -24,11 +24,42 @@ pub struct KernelContext {
     pub memory: PivotMemory,
     /// Solves in which a pivot below `rank_tol_rel` was kept (see `ReactionSolver::near_singular`).
     pub near_singular: usize,
+    /// `λ` of the last successful solve, its first `lambda_rows` entries (`None`: no solve yet,
+    /// the last one failed, or it had more than [`REMEMBERED_ROWS`] rows). The run reads it at an
+    /// accepted state to split `A'λ` between the contacts without solving again.
+    lambda: [f64; REMEMBERED_ROWS],
+    lambda_rows: Option<usize>,
 }
 
 impl KernelContext {
     pub fn new(options: ReactionOptions) -> Self {
-        Self { options, memory: PivotMemory::new(), near_singular: 0 }
+        Self {
+            options,
+            memory: PivotMemory::new(),
+            near_singular: 0,
+            lambda: [0.0; REMEMBERED_ROWS],
+            lambda_rows: None,
+        }
+    }
+
+    /// `λ` of the last successful solve (see the field).
+    pub fn lambda(&self) -> Option<&[f64]> {
+        self.lambda_rows.map(|r| &self.lambda[..r])
+    }
+
+    /// Records the outcome of a solve as the last one.
+    fn remember<const R: usize>(
+        &mut self,
+        out: Result<([f64; R], ReactionStats), ReactionError>,
+    ) -> Result<([f64; R], ReactionStats), ReactionError> {
+        self.lambda_rows = None;
+        if let Ok((lambda, _)) = &out {
+            if R <= REMEMBERED_ROWS {
+                self.lambda[..R].copy_from_slice(lambda);
+                self.lambda_rows = Some(R);
+            }
+        }
+        out
     }
 }
 
@@ -39,15 +70,18 @@ pub fn solve_kernel<const R: usize>(
     c: &[f64; R],
     ctx: &mut KernelContext,
 ) -> Result<([f64; R], ReactionStats), ReactionError> {
-    if !all_finite(c) {
-        return Err(ReactionError::NonFinite { quantity: "c" });
-    }
-    if ctx.options.method == ReactionMethod::Auto && R <= REMEMBERED_ROWS {
-        if let Some(solved) = solve_remembered(g, c, ctx) {
-            return Ok(solved);
-        }
-    }
-    solve_deciding(g, c, ctx)
+    let out = if !all_finite(c) {
+        Err(ReactionError::NonFinite { quantity: "c" })
+    } else if let Some(solved) = (ctx.options.method == ReactionMethod::Auto
+        && R <= REMEMBERED_ROWS)
+        .then(|| solve_remembered(g, c, ctx))
+        .flatten()
+    {
+        Ok(solved)
+    } else {
+        solve_deciding(g, c, ctx)
+    };
+    ctx.remember(out)
 }
 
 /// [`solve_kernel`] for a mode whose rank decision is expected to be `order` with rank `rank`:
@@ -67,7 +101,7 @@ pub fn solve_kernel_expecting<const R: usize>(
     if ctx.options.method == ReactionMethod::Auto && ctx.memory.holds(order, rank) && all_finite(c)
     {
         if let Some(solved) = solve_in_order(g, c, ctx, order, rank) {
-            return Ok(solved);
+            return ctx.remember(Ok(solved));
         }
     }
     solve_kernel(g, c, ctx)

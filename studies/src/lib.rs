@@ -17,6 +17,7 @@
 pub mod bench;
 pub mod paper;
 pub mod reference;
+pub mod release_map;
 pub mod report;
 pub mod rocking;
 pub mod stress;

@@ -1,7 +1,8 @@
 //! `mechgen paper [--out DIR]`: the seed paper's example (§3) reproduced — Figures 1–4 as SVG
 //! and PNG, and a table of the key numbers (turning points, extreme positions, where and when
 //! each contact is lost) in S1, S2 and S4; and beyond the paper, Housner's rocking block through
-//! its impacts (Figure 5, [`crate::rocking`]).
+//! its impacts (Figure 5, [`crate::rocking`]) and the sphere's first release over its initial
+//! spin and position (Figure 6, [`crate::release_map`]).
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -230,6 +231,7 @@ pub fn paper(out: &Path) -> Result<String, CliError> {
          Fig. 3 plots ρ₁·R₁ (≤ 0 while line 1 holds) and μ₂ (≤ 0 while line 2 holds) up to the first release."
     );
     s.push_str(&crate::rocking::rocking_block(out)?);
+    s.push_str(&crate::release_map::release_map(out)?);
     crate::report::plot::write_atomic(out, "paper.md", s.as_bytes()).map_err(io)?;
     Ok(s)
 }

@@ -91,8 +91,18 @@ fn commands_of(help: &str) -> Vec<String> {
 }
 
 /// Every command, in the order of the general help.
-const COMMANDS: [&str; 9] =
-    ["list", "run", "work-precision", "paper", "check", "bench", "stress", "completions", "help"];
+const COMMANDS: [&str; 10] = [
+    "list",
+    "run",
+    "work-precision",
+    "paper",
+    "check",
+    "bench",
+    "stress",
+    "sweep",
+    "completions",
+    "help",
+];
 
 #[test]
 fn help_texts() {
@@ -183,6 +193,7 @@ fn every_command_of_the_readme_has_a_help_page() {
     let mut general = commands_of(&stdout(&mechgen(&["help"])));
     general.retain(|c| c != "help");
     listed.sort_unstable();
+    listed.dedup(); // `sweep` and `sweep merge`
     general.sort_unstable();
     assert_eq!(listed, general, "the README's commands against `mechgen help`'s");
     assert!(listed.contains(&"check") && listed.contains(&"completions"), "{listed:?}");
@@ -630,7 +641,7 @@ fn simulation_failure_exits_1_and_leaves_no_csv() {
 
 #[cfg(feature = "studies")]
 #[test]
-fn paper_writes_the_five_figures_and_the_table() {
+fn paper_writes_the_six_figures_and_the_table() {
     let dir = tmpdir("paper");
     let o = mechgen(&["paper", "--out", dir.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
@@ -640,6 +651,7 @@ fn paper_writes_the_five_figures_and_the_table() {
         "fig3_s2_reactions",
         "fig4_s4_multipliers",
         "fig5_rocking_block",
+        "fig6_release_time",
     ]
     .iter()
     .flat_map(|f| [format!("{f}.png"), format!("{f}.svg")])
@@ -655,6 +667,7 @@ fn paper_writes_the_five_figures_and_the_table() {
         "First stop at X = 1.27",
         "## Beyond the paper: Housner's rocking block",
         "1 − (3/2) sin²α = 0.850000",
+        "## Figure 6: where the sphere first leaves a line",
     ] {
         assert!(table.contains(part), "{part} missing:\n{table}");
     }
@@ -688,13 +701,13 @@ fn paper_files_follow_links_and_refuse_directories() {
         std::fs::read_to_string(&elsewhere).unwrap().contains("| 3.7337 | 0.1442 |"),
         "its target holds the table"
     );
-    assert_eq!(entries(&out).len(), 11, "no temporary file: {:?}", entries(&out));
+    assert_eq!(entries(&out).len(), 13, "no temporary file: {:?}", entries(&out));
 
     std::fs::remove_file(out.join("paper.md")).unwrap();
     std::fs::create_dir(out.join("paper.md")).unwrap();
     let err = assert_bad_input(&["paper", "--out", out.to_str().unwrap()]);
     assert!(err.contains(&format!("'{}' is a directory", out.join("paper.md").display())), "{err}");
-    assert_eq!(entries(&out).len(), 11, "no temporary file: {:?}", entries(&out));
+    assert_eq!(entries(&out).len(), 13, "no temporary file: {:?}", entries(&out));
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -959,6 +972,26 @@ fn every_command_has_a_help_page_with_its_options() {
         ("check", &["<FILE>"]),
         ("bench", &["<MODEL>", "--mode <NAME>", "--json", "--seconds <S>", "[default: 0.3]"]),
         ("stress", &["--out <DIR>", "--quick", "[default: docs/stress]"]),
+        (
+            "sweep",
+            &[
+                "<MODEL>",
+                "merge",
+                "--grid <NAME=START:STOP:COUNT|NAME=V1,V2,..>",
+                "--random <N>",
+                "--seed <S>",
+                "--dist <NAME=uniform(A,B)|NAME=normal(MU,SIGMA)>",
+                "--cases <FILE.csv>",
+                "--jobs <N>",
+                "--shard <K/N>",
+                "--out <FILE.csv>",
+                "--events <K>",
+                "--plot <COLUMN>",
+                "--json",
+                "--t-end <T>",
+                "--set <NAME=VALUE>",
+            ],
+        ),
         ("completions", &["<SHELL>", "bash", "elvish", "fish", "powershell", "zsh"]),
     ];
     let general = stdout(&mechgen(&["--help"]));

@@ -16,12 +16,11 @@ fn first_release_times_over_the_spin() -> Result<(), Box<dyn std::error::Error>>
     let sim = SimOptions { mode: INFO.default_mode, t_end: 10.0, ..SimOptions::default() };
     let options = BatchOptions { sim, start: StartMode::Given, jobs: 0 };
     // The first release time of each case, in case order (None: a failed run or no release).
-    let first_release: Vec<Option<f64>> = run_batch(&model, &cases, &options, |_model, run| {
-        match run.outcome {
+    let first_release: Vec<Option<f64>> =
+        run_batch(&model, &cases, &options, |_model, run| match run.outcome {
             CaseOutcome::Ran { summary, .. } => summary.events.first().map(|e| e.t),
             _ => None,
-        }
-    })?;
+        })?;
 
     // Every tenth case alone, with its spin set by `--set`'s path (Params).
     for i in (0..100).step_by(10) {

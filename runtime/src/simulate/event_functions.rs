@@ -74,7 +74,16 @@ where
             if !accepted {
                 rhs.eval(t, x, &mut self.xdot)?;
             }
-            self.contact.solve(model, mode, t, &self.q, &self.u, rhs.reaction(), accepted)?;
+            self.contact.solve(
+                model,
+                mode,
+                t,
+                &self.q,
+                &self.u,
+                rhs.reaction(),
+                rhs.lambda(),
+                accepted,
+            )?;
             out[..nc].copy_from_slice(self.contact.forces.conditions());
         }
         model.gaps(t, &self.q, &mut out[self.gap_off..self.ev_off]);

@@ -206,7 +206,7 @@ where
     let mut u = OVector::<f64, M::U>::zeros_generic(d.u, U1);
     split_state(x, &mut q, &mut u);
     let mut contact = ContactForces::new(model, options.reaction, options.forces);
-    let Ok(st) = contact.solve(model, mode, t, &q, &u, rhs.reaction(), false) else {
+    let Ok(st) = contact.solve(model, mode, t, &q, &u, rhs.reaction(), rhs.lambda(), false) else {
         return Ok(false);
     };
     let forces = &contact.forces;

@@ -191,6 +191,17 @@ where
         }
     }
 
+    /// `λ` of the last successful [`eval`](Self::eval), its rows of the mode (`None` where the
+    /// kernel does not keep it: more than `REMEMBERED_ROWS` rows).
+    pub fn lambda(&self) -> Option<&[f64]> {
+        if self.last_kernel {
+            self.kernel.lambda()
+        } else {
+            let rows = self.last.map_or(0, |st| st.rows);
+            Some(&self.solver.lambda().as_slice()[..rows])
+        }
+    }
+
     /// Evaluations whose reaction solve kept a pivot below the rank tolerance because dropping it
     /// would have left the constraints inconsistent (nearly dependent constraint gradients).
     pub fn near_singular_solves(&self) -> usize {

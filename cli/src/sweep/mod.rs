@@ -435,7 +435,8 @@ fn progress_bar(len: u64) -> ProgressBar {
     }
     let bar = ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::stderr());
     if let Ok(style) = ProgressStyle::with_template(
-        "{bar:40} {human_pos}/{human_len} runs, {per_sec}, {elapsed} elapsed, ETA {eta}",
+        // One line of at most 80 columns: a wrapped bar is redrawn as two.
+        "{bar:30} {human_pos}/{human_len} runs  {per_sec}  ETA {eta}",
     ) {
         bar.set_style(style);
     }

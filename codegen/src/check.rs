@@ -7,6 +7,7 @@
 //! `mechgen check` prints.
 
 use mechgen_runtime::nalgebra::{Cholesky, DMatrix, DVector};
+use mechgen_runtime::reaction::REMEMBERED_ROWS;
 use mechgen_runtime::{
     consistent_initial_values, ForceOptions, ForceSolver, InitError, Model, ReactionError,
     ReactionOptions, ReactionSolver,
@@ -129,7 +130,13 @@ pub fn initial_state(def: &ModelDef, derived: &Derivatives, rows: &[ModeRows]) -
         let mut a = DMatrix::zeros(d.c.0, d.u.0);
         let mut b = DVector::zeros(d.c.0);
         let rows = model.constraint_accel(k, t, q, u, &mut a, &mut b);
-        if !mass.iter().all(|x| x.is_finite()) || Cholesky::new(mass.clone()).is_none() {
+        // A diagonal M by structure is positive definite when its diagonal is (no n³ Cholesky).
+        let positive = if model.info().mass_diagonal {
+            (0..d.u.0).all(|i| mass[(i, i)] > 0.0)
+        } else {
+            Cholesky::new(mass.clone()).is_some()
+        };
+        if !mass.iter().all(|x| x.is_finite()) || !positive {
             if !mass_reported {
                 diags.push(
                     Diagnostic::new(
@@ -146,7 +153,10 @@ pub fn initial_state(def: &ModelDef, derived: &Derivatives, rows: &[ModeRows]) -
             continue;
         }
         let mut solver = ReactionSolver::for_model(&model, ReactionOptions::default());
-        match solver.solve(rows, &mass, &force, &a, &b) {
+        // Block by block where the mode has blocks and too many rows for a remembered decision
+        // (a reaction kernel's expected one comes from the dense solve).
+        let blocks = if rows > REMEMBERED_ROWS { model.info().modes[k].blocks } else { &[] };
+        match solver.solve_in_blocks(blocks, rows, &mass, &force, &a, &b) {
             Ok(stats) => {
                 let order = solver
                     .pivot_memory()
@@ -309,7 +319,8 @@ pub fn reaction_fits(
         let mut b = DVector::zeros(dims.c.0);
         let rows = model.constraint_accel(k, t, q, u, &mut a, &mut b);
         let mut solver = ReactionSolver::for_model(model, ReactionOptions::default());
-        if solver.solve(rows, &mass, &force, &a, &b).is_err() {
+        let blocks = model.info().modes[k].blocks;
+        if solver.solve_in_blocks(blocks, rows, &mass, &force, &a, &b).is_err() {
             continue; // the mode's own checks (or the run) report it
         }
         let cols = model.reaction_basis(k, t, q, u, &mut h);

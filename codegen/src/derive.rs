@@ -4,7 +4,8 @@
 
 use crate::expr::{Graph, NodeId, Var};
 
-use crate::kernel::{kernel_rows, mass_form, KernelRows, MassForm};
+use crate::blocks::{row_blocks, RowBlock};
+use crate::kernel::{kernel_rows, mass_form, KernelRows, MassForm, ModeSystem};
 use crate::model::ModelDef;
 
 /// The rows one constraint contributes.
@@ -36,6 +37,8 @@ pub struct Derivatives {
     pub mass_form: Option<MassForm>,
     /// Per mode: its reaction kernel (with `mass_form` only).
     pub kernel: Vec<Option<KernelRows>>,
+    /// Per mode: the blocks of its rows that `G` does not couple ([`crate::blocks`]).
+    pub blocks: Vec<Vec<RowBlock>>,
 }
 
 /// The rows of one mode: its constraints' quantities concatenated in mode order, its reactions'
@@ -52,36 +55,32 @@ pub struct ModeRows {
     pub conditions: Vec<(usize, NodeId)>,
     /// `G`, `c`, `M⁻¹F`, `M⁻¹A'` built symbolically (diagonal or constant `M`).
     pub kernel: Option<KernelRows>,
+    /// The blocks of the rows that `G` does not couple.
+    pub blocks: Vec<RowBlock>,
 }
 
 impl Derivatives {
-    /// How many matrix entries the generated code computes: every mode's rows of `A`, `b`,
+    /// How many matrix entries the generated code computes (structural zeros not counted):
+    /// every mode's rows of `A`, `b`,
     /// `φ`, `∂φ/∂q`, its columns of `H`, and its reaction kernel. Counted without building
     /// [`ModeRows`], so that a model too large to emit is refused cheaply.
     pub fn emitted_entries(&self, model: &ModelDef) -> usize {
-        let n = model.velocities.len();
+        // Structural zeros are not computed: only the entries that are not the node 0 count.
+        let g = &model.graph;
+        let nonzero = |row: &[NodeId]| row.iter().filter(|&&x| !g.is_zero(x)).count();
+        let rows = |m: &[Vec<NodeId>]| m.iter().map(|r| nonzero(r)).sum::<usize>();
         let mut total = 0usize;
         for (k, m) in model.modes.iter().enumerate() {
             for &c in &m.constraints {
                 let d = &self.constraints[c];
                 total = total.saturating_add(
-                    d.a.len() * n
-                        + d.b.len()
-                        + d.velocity_form.len()
-                        + d.phi.len()
-                        + d.phi_q.iter().map(Vec::len).sum::<usize>(),
+                    rows(&d.a) + d.b.len() + d.velocity_form.len() + d.phi.len() + rows(&d.phi_q),
                 );
             }
-            total = total.saturating_add(
-                m.reactions.iter().map(|&r| self.reaction_columns[r].len() * n).sum(),
-            );
+            total = total
+                .saturating_add(m.reactions.iter().map(|&r| rows(&self.reaction_columns[r])).sum());
             if let Some(r) = &self.kernel[k] {
-                total = total.saturating_add(
-                    r.g.len() * r.g.len()
-                        + r.c.len()
-                        + r.a_free.len()
-                        + r.k.iter().map(Vec::len).sum::<usize>(),
-                );
+                total = total.saturating_add(rows(&r.g) + r.c.len() + r.a_free.len() + rows(&r.k));
             }
         }
         total
@@ -104,6 +103,7 @@ impl Derivatives {
                     h: vec![vec![]; n],
                     conditions: self.mode_conditions[k].clone(),
                     kernel: self.kernel[k].clone(),
+                    blocks: self.blocks[k].clone(),
                 };
                 for &re in &m.reactions {
                     for col in &self.reaction_columns[re] {
@@ -128,10 +128,13 @@ impl Derivatives {
 
 /// The total time derivative along the motion with `u` frozen: `(∂e/∂q) q̇ + ∂e/∂t`.
 fn along_motion(g: &mut Graph, e: NodeId, rates: &[NodeId]) -> NodeId {
-    let mut terms = Vec::with_capacity(rates.len() + 1);
+    let mut terms = Vec::new();
     for (i, &r) in rates.iter().enumerate() {
+        // Most coordinates are not in `e` (a constraint of one body of many): skip their zeros.
         let d = g.diff(e, Var::Q(i));
-        terms.push(g.mul(d, r));
+        if !g.is_zero(d) {
+            terms.push(g.mul(d, r));
+        }
     }
     terms.push(g.diff(e, Var::Time));
     g.sum(&terms)
@@ -216,29 +219,32 @@ pub fn derive(model: &mut ModelDef) -> Derivatives {
             out
         })
         .collect();
+    let mode_a: Vec<Vec<Vec<NodeId>>> = model
+        .modes
+        .iter()
+        .map(|m| m.constraints.iter().flat_map(|&c| constraints[c].a.iter().cloned()).collect())
+        .collect();
+    let blocks: Vec<Vec<RowBlock>> =
+        mode_a.iter().map(|a| row_blocks(&model.graph, &model.mass, a)).collect();
     let form = mass_form(&model.graph, &model.mass);
     let kernel = match form {
         None => vec![None; model.modes.len()],
         Some(form) => {
-            let rows: Vec<(Vec<Vec<NodeId>>, Vec<NodeId>)> = model
+            let b: Vec<Vec<NodeId>> = model
                 .modes
                 .iter()
                 .map(|m| {
-                    let cs: Vec<&ConstraintRows> =
-                        m.constraints.iter().map(|&c| &constraints[c]).collect();
-                    (
-                        cs.iter().flat_map(|c| c.a.iter().cloned()).collect(),
-                        cs.iter().flat_map(|c| c.b.iter().cloned()).collect(),
-                    )
+                    m.constraints.iter().flat_map(|&c| constraints[c].b.iter().cloned()).collect()
                 })
                 .collect();
-            let refs: Vec<(&[Vec<NodeId>], &[NodeId])> =
-                rows.iter().map(|(a, b)| (a.as_slice(), b.as_slice())).collect();
+            let refs: Vec<ModeSystem<'_>> = mode_a
+                .iter()
+                .zip(&b)
+                .zip(&blocks)
+                .map(|((a, b), blocks)| (a.as_slice(), b.as_slice(), blocks.as_slice()))
+                .collect();
             kernel_rows(&mut model.graph, &model.mass, &model.force, form, &refs)
-                .into_iter()
-                .map(Some)
-                .collect()
         }
     };
-    Derivatives { constraints, reaction_columns, mode_conditions, mass_form: form, kernel }
+    Derivatives { constraints, reaction_columns, mode_conditions, mass_form: form, kernel, blocks }
 }

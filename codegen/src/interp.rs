@@ -7,7 +7,7 @@
 use mechgen_runtime::nalgebra::{DMatrix, Dyn, OMatrix, OVector};
 use mechgen_runtime::{
     ConstraintInfo, ConstraintKind, ContactInfo, Dims, EventInfo, InvariantInfo, ModeInfo, Model,
-    ModelInfo, ParamInfo, ReactionInfo, ReactionKind,
+    ModelInfo, ParamInfo, ReactionInfo, ReactionKind, RowBlock,
 };
 
 use crate::derive::ModeRows;
@@ -75,6 +75,19 @@ pub fn model_info(def: &ModelDef, modes: &[ModeRows]) -> &'static ModelInfo {
                     closures: leak(m.closures.clone()),
                     implicit: m.implicit,
                     kernel: false,
+                    blocks: if r.blocks.len() >= 2 {
+                        leak(
+                            r.blocks
+                                .iter()
+                                .map(|b| RowBlock {
+                                    rows: leak(b.rows.clone()),
+                                    columns: leak(b.columns.clone()),
+                                })
+                                .collect(),
+                        )
+                    } else {
+                        &[]
+                    },
                 })
                 .collect(),
         ),

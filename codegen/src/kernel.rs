@@ -15,6 +15,7 @@
 // Index loops mirror the matrix algorithms (Cholesky, substitution).
 #![allow(clippy::needless_range_loop)]
 
+use crate::blocks::RowBlock;
 use crate::expr::{Func, Graph, NodeId};
 
 /// How `M⁻¹` is applied in the reaction kernel.
@@ -153,36 +154,57 @@ pub fn mass_form(g: &Graph, mass: &[Vec<NodeId>]) -> Option<MassForm> {
     constant.then_some(MassForm::Constant)
 }
 
-/// The reaction kernels of the modes given by their rows `(A, b)`, sharing `a` and `M⁻¹` between
-/// modes.
+/// The most rows of a mode with a reaction kernel, and the most rows of one of its blocks: the
+/// kernel keeps `G`, `M⁻¹A'` and `A` in local arrays (`8 (R² + 2 n R)` bytes of stack) and
+/// builds `G` entry by entry, so that beyond these a mode is solved by the generic solve
+/// (block by block, from the numeric `A`), which grows with the nonzeros. A larger block would
+/// be a dense symbolic `G` of `R²` entries: 2,000 redundant rods are 4 million of them.
+pub const KERNEL_MAX_ROWS: usize = 32;
+
+/// One mode's rows as the kernel takes them: `A`, `b` and the blocks of the rows.
+pub type ModeSystem<'a> = (&'a [Vec<NodeId>], &'a [NodeId], &'a [RowBlock]);
+
+/// The reaction kernels of the modes given by their rows `(A, b)` and their blocks, sharing
+/// `a` and `M⁻¹` between modes; `None` for a mode beyond [`KERNEL_MAX_ROWS`].
 pub fn kernel_rows(
     g: &mut Graph,
     mass: &[Vec<NodeId>],
     force: &[NodeId],
     form: MassForm,
-    modes: &[(&[Vec<NodeId>], &[NodeId])],
-) -> Vec<KernelRows> {
+    modes: &[ModeSystem<'_>],
+) -> Vec<Option<KernelRows>> {
     let Inverse { inv, pivots } = MassInverse::of(g, mass, form);
     let a_free = inv.apply(g, force);
+    let dot = |g: &mut Graph, x: &[NodeId], y: &[NodeId]| {
+        let mut terms = Vec::new();
+        for (&p, &q) in x.iter().zip(y) {
+            if !g.is_zero(p) && !g.is_zero(q) {
+                terms.push(g.mul(p, q));
+            }
+        }
+        g.sum(&terms)
+    };
     modes
         .iter()
-        .map(|&(a, b)| {
+        .map(|&(a, b, blocks)| {
             let m = a.len();
+            if m > KERNEL_MAX_ROWS {
+                return None;
+            }
             // Column i of K is M⁻¹ (row i of A)'.
             let cols: Vec<Vec<NodeId>> = a.iter().map(|row| inv.apply(g, row)).collect();
             let n = a_free.len();
             let k: Vec<Vec<NodeId>> =
                 (0..n).map(|j| (0..m).map(|i| cols[i][j]).collect()).collect();
-            let dot = |g: &mut Graph, x: &[NodeId], y: &[NodeId]| {
-                let terms: Vec<NodeId> = x.iter().zip(y).map(|(&p, &q)| g.mul(p, q)).collect();
-                g.sum(&terms)
-            };
+            // G is zero between blocks by structure: only the entries within one are built.
             let mut gm = vec![vec![g.zero(); m]; m];
-            for i in 0..m {
-                for j in 0..=i {
-                    let x = dot(g, &a[i], &cols[j]);
-                    gm[i][j] = x;
-                    gm[j][i] = x;
+            for block in blocks {
+                for (bi, &i) in block.rows.iter().enumerate() {
+                    for &j in &block.rows[..=bi] {
+                        let x = dot(g, &a[i], &cols[j]);
+                        gm[i][j] = x;
+                        gm[j][i] = x;
+                    }
                 }
             }
             let c = (0..m)
@@ -191,7 +213,7 @@ pub fn kernel_rows(
                     g.sub(b[i], aa)
                 })
                 .collect();
-            KernelRows { g: gm, c, a_free: a_free.clone(), k, pivots: pivots.clone() }
+            Some(KernelRows { g: gm, c, a_free: a_free.clone(), k, pivots: pivots.clone() })
         })
         .collect()
 }

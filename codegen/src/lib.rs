@@ -18,6 +18,7 @@
 //! `MODELS` lists them all and `visit_model` hands one, by name, to generic code.
 #![forbid(unsafe_code)]
 
+mod blocks;
 mod check;
 mod derive;
 mod diag;

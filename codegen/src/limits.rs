@@ -24,15 +24,17 @@ pub const MAX_DEPTH: u32 = 2_000;
 pub const GENERATOR_STACK_BYTES: usize = 256 << 20;
 
 /// The most matrix entries (of `A`, `b`, `φ`, `∂φ/∂q`, `H`, and of each mode's reaction kernel
-/// `G`, `c`, `M⁻¹F`, `M⁻¹A'`) the generated code of one model may compute. A mode of `m` rows
-/// has an `m × m` `G`: 2,000 redundant constraints are 4 million entries, and emitting them
-/// would take minutes and gigabytes.
+/// `G`, `c`, `M⁻¹F`, `M⁻¹A'`) the generated code of one model may compute; structural zeros,
+/// which it does not compute, are not counted. (A mode of more than 32 rows has no kernel, so
+/// that 2,000 redundant constraints are not a symbolic `G` of 4 million entries.)
 pub const MAX_EMITTED_ENTRIES: usize = 250_000;
 
-/// The most coordinates, and the most quasi-velocities, of one model: `M` and the checks at
-/// the initial state are dense `n × n` (3,000 coordinates took 9.6 s and 0.8 GB in
-/// `mechgen check`, growing as `n³` and `n²`).
-pub const MAX_DIMENSION: usize = 1_000;
+/// The most coordinates, and the most quasi-velocities, of one model: `M` and `A` are stored
+/// dense, `n × n` and `m × n`, in the checks at the initial state and in a run (4,000
+/// velocities: 128 MB for `M` alone). With the derivation's dependency ranges and the block
+/// solve, 1,000 independent pendulums (2,000 coordinates) are checked and emitted in 1.5 s and
+/// 275 MB (BENCHMARKS.md#scaling-with-the-constraints).
+pub const MAX_DIMENSION: usize = 4_000;
 
 /// The most modes a model may reach by releases and closures from its declared modes: each is
 /// generated code (its rows of `A`, `b`, `φ`, `H` and its kernel). `k` contacts that open and

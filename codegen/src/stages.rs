@@ -257,7 +257,7 @@ fn check_budget(model: &ModelDef, derivatives: &Derivatives) -> Result<(), Diagn
             .max()
             .unwrap_or(0);
         return Err(Diagnostic::new(format!("the model is too large for the generator: its generated code would compute {entries} matrix entries, beyond the budget of {MAX_EMITTED_ENTRIES}"), 0..0)
-            .with_hint(format!("the largest mode has {largest} constraint rows and so a {largest}×{largest} G = A M⁻¹A'; leave out redundant constraints")));
+            .with_hint(format!("the largest mode has {largest} constraint rows; every row of A, b and ∂φ/∂q is computed over the coordinates and velocities it depends on: leave out redundant constraints, or write rows that involve fewer of them")));
     }
     Ok(())
 }

@@ -165,8 +165,9 @@ where
                 None => {
                     model.mass(t, q, &mut self.mass);
                     model.force(t, q, u, &mut self.force);
+                    let blocks = model.info().modes[mode].blocks;
                     self.solver
-                        .solve(m, &self.mass, &self.force, &self.a, &self.b)
+                        .solve_in_blocks(blocks, m, &self.mass, &self.force, &self.a, &self.b)
                         .map_err(|error| SimError::Reaction { error, at: at() })?;
                     self.lambda.copy_from(self.solver.lambda());
                 }

@@ -300,7 +300,10 @@ where
             for i in 0..mr {
                 b[i] = -r[i];
             }
-            solver.solve(mr, &mass, &zero_force, &a, &b).map_err(InitError::Projection)?;
+            let blocks = model.info().modes[mode].blocks;
+            solver
+                .solve_in_blocks(blocks, mr, &mass, &zero_force, &a, &b)
+                .map_err(InitError::Projection)?;
             u += solver.udot();
             mr = model.velocity_residual(mode, t, &q, &u, &mut r);
             if !finite(&r, mr) {

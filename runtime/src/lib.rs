@@ -66,7 +66,7 @@ pub use mode_selection::{
 };
 pub use model::{
     ConstraintInfo, ConstraintKind, ContactInfo, Dims, EventInfo, InvariantInfo, ModeInfo, Model,
-    ModelAllocator, ModelInfo, ModelVisitor, ParamInfo, ReactionInfo, ReactionKind,
+    ModelAllocator, ModelInfo, ModelVisitor, ParamInfo, ReactionInfo, ReactionKind, RowBlock,
 };
 pub use nalgebra;
 pub use projection::{ManifoldProjection, ProjectionError, ProjectionOptions, ProjectionStats};

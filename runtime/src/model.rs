@@ -72,6 +72,20 @@ pub struct ConstraintInfo {
     pub rows: usize,
 }
 
+/// Rows of a mode that `G = A M⁻¹A'` couples only among themselves: `G_ik = 0` for a row `i`
+/// of the block and a row `k` outside it, by the structure of `A` and `M` (for every state).
+/// Found at build time (docs/design/reactions.md#blocks);
+/// [`ReactionSolver::solve_in_blocks`](crate::ReactionSolver::solve_in_blocks) solves each by
+/// itself.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RowBlock {
+    /// Indices into the mode's rows, ascending.
+    pub rows: &'static [usize],
+    /// The velocities (columns of `A`) of the component of `M` these rows use, ascending; every
+    /// other entry of the rows is a structural zero.
+    pub columns: &'static [usize],
+}
+
 /// A named set of active constraints.
 #[derive(Clone, Copy, Debug)]
 pub struct ModeInfo {
@@ -101,6 +115,9 @@ pub struct ModeInfo {
     /// `true` if [`Model::kernel_accel`] has a kernel for this mode (generated code, `M`
     /// diagonal or constant).
     pub kernel: bool,
+    /// The blocks of the rows that `G` does not couple, ordered by their first row; empty
+    /// when not known (a hand-written model): then all rows are solved together.
+    pub blocks: &'static [RowBlock],
 }
 
 /// How the unknown components of a physical reaction force are described.

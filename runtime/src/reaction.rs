@@ -21,6 +21,7 @@
 //!   ([`ReactionError::Inconsistent`]), never hidden.
 
 use crate::linalg::{LinalgError, PivotScale, PivotedCholesky};
+use crate::model::RowBlock;
 use nalgebra::allocator::Allocator;
 use nalgebra::{Cholesky, DefaultAllocator, Dim, OMatrix, OVector, U1};
 use std::fmt;
@@ -511,6 +512,21 @@ pub(crate) fn residual2<C: Dim>(
 where
     DefaultAllocator: Allocator<C, C> + Allocator<C>,
 {
+    residual_sums(g, lambda, c, factor, m).finish()
+}
+
+/// The sums behind [`residual2`], unfinished, so that the blocks of a block solve add theirs
+/// ([`ResidualSums::merge`]).
+fn residual_sums<C: Dim>(
+    g: &OMatrix<f64, C, C>,
+    lambda: &OVector<f64, C>,
+    c: &OVector<f64, C>,
+    factor: &PivotedCholesky<C>,
+    m: usize,
+) -> ResidualSums
+where
+    DefaultAllocator: Allocator<C, C> + Allocator<C>,
+{
     let w = factor.weights();
     let (pivots, left_out) = factor.perm().split_at(factor.rank());
     let mut sums = ResidualSums::default();
@@ -527,7 +543,19 @@ where
         }
         sums.add_left_out(s, w[i]);
     }
-    sums.finish()
+    sums
+}
+
+impl ResidualSums {
+    /// The sums of two disjoint sets of rows together (the trace too: `tr Ĝ` of a block
+    /// diagonal `Ĝ` is the sum of the blocks').
+    fn merge(&mut self, o: &ResidualSums) {
+        self.r2 += o.r2;
+        self.c2 += o.c2;
+        self.trace += o.trace;
+        self.mu2 += o.mu2;
+        self.u2 += o.u2;
+    }
 }
 
 /// [`RankRevealing`] on the generic factorization of the leading `m × m` block of `g`.
@@ -603,6 +631,12 @@ where
     order: Vec<usize>,
     /// `M` is diagonal by structure (known at build time): divide instead of factorizing.
     pub diagonal_mass: bool,
+    /// Per block of [`solve_in_blocks`](Self::solve_in_blocks), its last rank decision
+    /// (sized once for the model's mode with the most blocks).
+    block_memory: Vec<PivotMemory>,
+    /// A block's `c` and `λ` (leading entries), and `λ` of a revisited block decision.
+    c_block: OVector<f64, C>,
+    lambda_block: OVector<f64, C>,
 }
 
 /// `M` as the solve uses it: its Cholesky factor, or (diagonal by structure) itself.
@@ -681,6 +715,9 @@ where
             memory: PivotMemory::new(),
             order: vec![0; c.value()],
             diagonal_mass: false,
+            block_memory: Vec::new(),
+            c_block: OVector::zeros_generic(c, U1),
+            lambda_block: OVector::zeros_generic(c, U1),
         }
     }
 
@@ -693,6 +730,8 @@ where
         let d = model.dims();
         let mut solver = Self::new(d.u, d.c, options);
         solver.diagonal_mass = model.info().mass_diagonal;
+        let blocks = model.info().modes.iter().map(|m| m.blocks.len()).max().unwrap_or(0);
+        solver.block_memory = vec![PivotMemory::new(); blocks];
         solver
     }
 
@@ -706,7 +745,30 @@ where
         a_mat: &OMatrix<f64, C, U>,
         b: &OVector<f64, C>,
     ) -> Result<ReactionStats, ReactionError> {
+        self.solve_in_blocks(&[], m, mass, force, a_mat, b)
+    }
+
+    /// [`solve`](Self::solve) for a mode whose rows fall into `blocks` that `G = A M⁻¹A'` does
+    /// not couple ([`ModeInfo::blocks`](crate::ModeInfo::blocks), found at build time from the
+    /// structure of `A` and `M`; docs/design/reactions.md#blocks). With two blocks or more, `G`
+    /// is formed and factorized block by block over each block's columns only, with the same
+    /// rank rule, memory and revisit per block, and one consistency test over all rows: the
+    /// result is formula (2.5) of the whole system, in time that grows with the blocks' sizes,
+    /// not with the mode's. With fewer (or `blocks` empty: not known), the dense solve.
+    pub fn solve_in_blocks(
+        &mut self,
+        blocks: &[RowBlock],
+        m: usize,
+        mass: &OMatrix<f64, U, U>,
+        force: &OVector<f64, U>,
+        a_mat: &OMatrix<f64, C, U>,
+        b: &OVector<f64, C>,
+    ) -> Result<ReactionStats, ReactionError> {
         assert!(m <= b.nrows(), "ReactionSolver: {m} rows exceed the storage");
+        let blocked = blocks.len() >= 2;
+        if blocked {
+            debug_assert_eq!(blocks.iter().map(|b| b.rows.len()).sum::<usize>(), m);
+        }
         let n = mass.nrows();
         self.rows = m;
         if !all_finite(mass, n) {
@@ -715,7 +777,14 @@ where
         if !force.iter().all(|v| v.is_finite()) {
             return Err(ReactionError::NonFinite { quantity: "F" });
         }
-        if !all_finite(a_mat, m) {
+        let a_finite = if blocked {
+            blocks.iter().all(|bl| {
+                bl.rows.iter().all(|&i| bl.columns.iter().all(|&j| a_mat[(i, j)].is_finite()))
+            })
+        } else {
+            all_finite(a_mat, m)
+        };
+        if !a_finite {
             return Err(ReactionError::NonFinite { quantity: "A" });
         }
         if !(0..m).all(|i| b[i].is_finite()) {
@@ -745,6 +814,32 @@ where
             self.store_cholesky(chol);
             return Ok(ReactionStats::UNCONSTRAINED);
         }
+        let stats = if blocked {
+            self.solve_blocks(blocks, m, mass, &chol, a_mat, b)?
+        } else {
+            self.solve_dense(m, mass, &chol, a_mat, b)?
+        };
+        self.tmp_u.copy_from(&self.reaction);
+        chol.solve_m(mass, &mut self.tmp_u);
+        self.udot.copy_from(&self.a_free);
+        self.udot += &self.tmp_u;
+        if !self.udot.iter().all(|v| v.is_finite()) {
+            return Err(ReactionError::NonFinite { quantity: "u̇" });
+        }
+        self.store_cholesky(chol);
+        Ok(stats)
+    }
+
+    /// `λ` and `A'λ` (in `self.reaction`) of all `m` rows solved together.
+    fn solve_dense(
+        &mut self,
+        m: usize,
+        mass: &OMatrix<f64, U, U>,
+        chol: &MassFactor<U>,
+        a_mat: &OMatrix<f64, C, U>,
+        b: &OVector<f64, C>,
+    ) -> Result<ReactionStats, ReactionError> {
+        let n = mass.nrows();
 
         // c = b − A a
         for i in 0..m {
@@ -802,7 +897,7 @@ where
             self.options.consistency_tol_rel,
         )?;
 
-        // A'λ and u̇ = a + M⁻¹ A'λ.
+        // A'λ.
         for j in 0..n {
             let mut s = 0.0;
             for i in 0..m {
@@ -810,15 +905,123 @@ where
             }
             self.reaction[j] = s;
         }
-        self.tmp_u.copy_from(&self.reaction);
-        chol.solve_m(mass, &mut self.tmp_u);
-        self.udot.copy_from(&self.a_free);
-        self.udot += &self.tmp_u;
-        if !self.udot.iter().all(|v| v.is_finite()) {
-            return Err(ReactionError::NonFinite { quantity: "u̇" });
-        }
-        self.store_cholesky(chol);
         Ok(stats)
+    }
+
+    /// `λ` and `A'λ` (in `self.reaction`, zero on entry) block by block. Each block's `G` is
+    /// formed in the leading entries of `self.g` over the block's columns only, as the dense
+    /// solve forms it (`B' = L⁻¹A'` restricted to the block: `L` has no entry between
+    /// components of `M`, so the forward substitution over the block's columns in their order
+    /// is the dense one's, less its zero terms).
+    fn solve_blocks(
+        &mut self,
+        blocks: &[RowBlock],
+        m: usize,
+        mass: &OMatrix<f64, U, U>,
+        chol: &MassFactor<U>,
+        a_mat: &OMatrix<f64, C, U>,
+        b: &OVector<f64, C>,
+    ) -> Result<ReactionStats, ReactionError> {
+        if self.block_memory.len() < blocks.len() {
+            // Only for a model whose `ModelInfo` was not the one the solver was sized for.
+            self.block_memory.resize(blocks.len(), PivotMemory::new());
+        }
+        let tol = self.options.rank_tol_rel;
+        let method = self.options.method;
+        let (mut rank, mut pivoted) = (0, false);
+        let mut sums = ResidualSums::default();
+        for (k, block) in blocks.iter().enumerate() {
+            let (rows, cols) = (block.rows, block.columns);
+            if rows.is_empty() {
+                continue;
+            }
+            let mb = rows.len();
+            // c = b − A a, and B' = L⁻¹A' in the first `cols.len()` rows of `bt`.
+            for (bi, &i) in rows.iter().enumerate() {
+                let mut s = b[i];
+                for &j in cols {
+                    s -= a_mat[(i, j)] * self.a_free[j];
+                }
+                self.c[i] = s;
+                self.c_block[bi] = s;
+                for (bj, &j) in cols.iter().enumerate() {
+                    let mut x = a_mat[(i, j)];
+                    if let MassFactor::Dense(ch) = chol {
+                        let l = ch.l_dirty();
+                        for (bl, &jl) in cols.iter().enumerate().take(bj) {
+                            x -= l[(j, jl)] * self.bt[(bl, bi)];
+                        }
+                        x /= l[(j, j)];
+                    } else {
+                        x *= 1.0 / mass[(j, j)].sqrt();
+                    }
+                    self.bt[(bj, bi)] = x;
+                }
+            }
+            let nb = cols.len();
+            for bi in 0..mb {
+                for bj in 0..=bi {
+                    let mut gij = 0.0;
+                    for r in 0..nb {
+                        gij += self.bt[(r, bi)] * self.bt[(r, bj)];
+                    }
+                    self.g[(bi, bj)] = gij;
+                    self.g[(bj, bi)] = gij;
+                }
+            }
+            let memory = &mut self.block_memory[k];
+            let mut rr = GenericRank {
+                factor: &mut self.factor,
+                g: &self.g,
+                order: &mut self.order,
+                m: mb,
+                tol,
+            };
+            let mut rank_b = decide_rank(method, memory, mb, &mut rr)?;
+            self.factor.solve_basic_leading(&self.c_block, &mut self.lambda_block);
+            // The block's own revisit: its rows, its backward error.
+            let mut block_sums =
+                residual_sums(&self.g, &self.lambda_block, &self.c_block, &self.factor, mb);
+            let res = block_sums.finish();
+            if revisit_rank(method, rank_b, mb, self.factor.dropped_pivot(), &res) {
+                let to_err = |_| ReactionError::NonFinite { quantity: "G" };
+                let rank_kept = self
+                    .factor_retry
+                    .factor_pivoted(&self.g, mb, RANK_TOL_FLOOR)
+                    .map_err(to_err)?;
+                self.factor_retry.solve_basic_leading(&self.c_block, &mut self.lambda_retry);
+                let kept_sums = residual_sums(
+                    &self.g,
+                    &self.lambda_retry,
+                    &self.c_block,
+                    &self.factor_retry,
+                    mb,
+                );
+                if rank_kept > rank_b
+                    && kept_sums.finish().backward_error_sq() < res.backward_error_sq()
+                {
+                    std::mem::swap(&mut self.lambda_block, &mut self.lambda_retry);
+                    std::mem::swap(&mut self.factor, &mut self.factor_retry);
+                    (rank_b, block_sums) = (rank_kept, kept_sums);
+                    self.block_memory[k].remember(self.factor.perm(), rank_b);
+                    self.near_singular += 1;
+                }
+            }
+            sums.merge(&block_sums);
+            rank += rank_b;
+            pivoted |= self.factor.was_pivoted();
+            // λ of the block's rows, and their part of A'λ (the block's columns only: every
+            // other entry of these rows is a structural zero). Rows in ascending order, as the
+            // dense sum takes them.
+            for (bi, &i) in rows.iter().enumerate() {
+                let l = self.lambda_block[bi];
+                self.lambda[i] = l;
+                for &j in cols {
+                    self.reaction[j] += a_mat[(i, j)] * l;
+                }
+            }
+        }
+        consistency(&sums.finish(), rank, m, pivoted, self.options.consistency_tol_rel)
     }
 
     /// Keeps `chol` as the last successful factor; the previous one's storage becomes the spare.

@@ -105,6 +105,13 @@ pub(super) fn module_tokens(parts: ModuleParts) -> TokenStream {
     }
 }
 
+/// The largest coordinate, velocity or row count of a model whose generated code uses
+/// fixed-size (`Const`) dimensions. Beyond it the dimensions are `Dyn`: the runtime's buffers
+/// (`M` alone is `n²` numbers) are then allocated once, on the heap, when a run starts, and not
+/// built on a thread's stack (`n = 1000` would need 8 MB for `M` alone, a stack overflow), and
+/// the runtime is not monomorphized for each size. The hot path allocates in neither case.
+pub const MAX_FIXED_SIZE: usize = 64;
+
 /// `impl mechgen_runtime::Model for Model`: dimensions and parameter access here, the
 /// evaluations in `evaluation_methods`.
 fn trait_impl(
@@ -123,20 +130,46 @@ fn trait_impl(
         quote!(#i => self.p.#id = value,)
     });
     let evaluations = evaluation_methods(model.outputs.len(), model.invariants.len(), bodies);
+    let fixed = nq.max(n).max(nc) <= MAX_FIXED_SIZE;
     let (nq, n, nc, nx) = (idx(nq), idx(n), idx(nc), idx(nq + n));
+    let (types, dims) = if fixed {
+        (
+            quote! {
+                type Q = Const<#nq>;
+                type U = Const<#n>;
+                type C = Const<#nc>;
+                type X = Const<#nx>;
+            },
+            quote!(Dims { q: Const, u: Const, c: Const, x: Const }),
+        )
+    } else {
+        (
+            quote! {
+                type Q = ::mechgen_runtime::nalgebra::Dyn;
+                type U = ::mechgen_runtime::nalgebra::Dyn;
+                type C = ::mechgen_runtime::nalgebra::Dyn;
+                type X = ::mechgen_runtime::nalgebra::Dyn;
+            },
+            quote! {
+                Dims {
+                    q: ::mechgen_runtime::nalgebra::Dyn(#nq),
+                    u: ::mechgen_runtime::nalgebra::Dyn(#n),
+                    c: ::mechgen_runtime::nalgebra::Dyn(#nc),
+                    x: ::mechgen_runtime::nalgebra::Dyn(#nx),
+                }
+            },
+        )
+    };
     quote! {
         impl ::mechgen_runtime::Model for Model {
-            type Q = Const<#nq>;
-            type U = Const<#n>;
-            type C = Const<#nc>;
-            type X = Const<#nx>;
+            #types
 
             fn info(&self) -> &'static ModelInfo {
                 &INFO
             }
 
             fn dims(&self) -> Dims<Self::Q, Self::U, Self::C, Self::X> {
-                Dims { q: Const, u: Const, c: Const, x: Const }
+                #dims
             }
 
             fn param(&self, index: usize) -> f64 {

@@ -3,8 +3,13 @@
 use super::graph::{Func, Func2, Graph, Node, NodeId, Var};
 
 impl Graph {
-    /// `∂e/∂v`, simplified as it is built.
+    /// `∂e/∂v`, simplified as it is built. An `e` that cannot depend on `v` (by its
+    /// dependencies: the kind of `v`, and for coordinates and velocities their index range)
+    /// is not visited: its derivative is 0.
     pub fn diff(&mut self, e: NodeId, v: Var) -> NodeId {
+        if !self.depends(e).may_depend_on(v) {
+            return self.zero();
+        }
         if let Some(&d) = self.diff_cache.get(&(e, v)) {
             return d;
         }

@@ -108,8 +108,10 @@ fn a_chain_of_definitions_deeper_than_the_budget_is_refused_where_it_passes_it()
     assert!(e.contains(&format!("long.toml:{}:", 12 + MAX_DEPTH as usize)), "{e}");
 }
 
+/// 2,000 copies of one rod: no reaction kernel (beyond 32 rows, whose `G` would be 4 million
+/// symbolic entries); the generic solve takes the mode, and the code is generated.
 #[test]
-fn thousands_of_redundant_constraints_are_refused_before_emission() {
+fn thousands_of_redundant_constraints_are_generated_without_a_kernel() {
     let rows = 2_000;
     let mut source = String::from(
         "[model]\nname = \"many\"\n[parameters]\nl = 1.0\n[coordinates]\nx = \"vx\"\ny = \"vy\"\n[velocities]\nu = [\"vx\", \"vy\"]\n[dynamics]\nmass = \"diag(1.0, 1.0)\"\nforce = [\"0\", \"-9.81\"]\n",
@@ -122,9 +124,31 @@ fn thousands_of_redundant_constraints_are_refused_before_emission() {
         (0..rows).map(|i| format!("\"rod{i}\"")).collect::<Vec<_>>().join(", ")
     ));
     source.push_str("[initial]\nfixed = [\"x\", \"y\"]\nq = { x = 1.0, y = 0.0 }\n");
+    let code = both(&source).expect("generated");
+    assert!(!code.contains("solve_kernel"), "no reaction kernel");
+    assert!(code.contains("kernel: false"), "the mode says so");
+}
+
+/// Rows whose entries are all nonzero count in full: 130 rows over 1,000 coordinates are
+/// 130,000 entries of `A` and as many of `∂φ/∂q`, beyond the budget, refused before emission.
+#[test]
+fn dense_rows_beyond_the_entry_budget_are_refused_before_emission() {
+    let (rows, n) = (130, 1_000);
+    let coords: String = (0..n).map(|i| format!("q{i} = \"v{i}\"\n")).collect();
+    let vel: Vec<String> = (0..n).map(|i| format!("\"v{i}\"")).collect();
+    let squares: Vec<String> = (0..n).map(|i| format!("q{i}.powi(2)")).collect();
+    let mut source = format!(
+        "[model]\nname = \"wide\"\n[coordinates]\n{coords}[velocities]\nu = [{}]\n[definitions]\ns = \"{}\"\n[dynamics]\nmass = \"diag({})\"\nforce = [{}]\n",
+        vel.join(", "),
+        squares.join(" + "),
+        vec!["1.0"; n].join(", "),
+        vec!["\"0\""; n].join(", ")
+    );
+    for k in 0..rows {
+        source.push_str(&format!("[[constraints]]\nname = \"c{k}\"\nposition = \"s - {k}.0\"\n"));
+    }
     let e = both(&source).unwrap_err();
     assert!(e.contains(&format!("beyond the budget of {MAX_EMITTED_ENTRIES}")), "{e}");
-    assert!(e.contains("2000×2000 G"), "{e}");
 }
 
 #[test]

@@ -36,6 +36,11 @@ const CONSERVATIVE: &[&str] = &[
     "coupled_rates",
     // Conservative between its impacts, each of which changes the energy by what e says.
     "bouncing_ball",
+    // The constraint families (mechgen_codegen::family).
+    "pendulums_3",
+    "pendulums_40",
+    "loop_chain_3",
+    "redundant_pendulum_40",
 ];
 
 fn index(names: &[&str], name: &str, model: &str) -> usize {
@@ -98,6 +103,10 @@ fn the_energy_invariant_is_the_energy_output() {
         ("coupled_p_form", same_as_output::<coupled_p_form::Model>),
         ("coupled_rates", same_as_output::<coupled_rates::Model>),
         ("bouncing_ball", same_as_output::<bouncing_ball::Model>),
+        ("pendulums_3", same_as_output::<mechgen_models::pendulums_3::Model>),
+        ("pendulums_40", same_as_output::<mechgen_models::pendulums_40::Model>),
+        ("loop_chain_3", same_as_output::<mechgen_models::loop_chain_3::Model>),
+        ("redundant_pendulum_40", same_as_output::<mechgen_models::redundant_pendulum_40::Model>),
     ];
     assert_eq!(checks.iter().map(|c| c.0).collect::<Vec<_>>(), CONSERVATIVE);
     for (name, check) in checks {

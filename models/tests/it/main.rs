@@ -15,6 +15,7 @@ mod hostile_text;
 mod impacts;
 mod interpreted_vs_generated;
 mod invariants;
+mod large_models;
 mod nlink;
 mod parallelogram_redundant;
 mod pendulum_and_knife_edge;

@@ -335,6 +335,14 @@ where
     /// The basic solution of `G λ = c` from the last factorization: `λ` is zero outside the pivot
     /// set. Writes `lambda[0..m]`; rows below are set to zero.
     pub fn solve_basic(&mut self, c: &OVector<f64, C>, lambda: &mut OVector<f64, C>) {
+        lambda.fill(0.0);
+        self.solve_basic_leading(c, lambda);
+    }
+
+    /// [`solve_basic`](Self::solve_basic) writing only the first `rows()` entries of `lambda`
+    /// (the others are left as they are), so that a block of a few rows of a large system costs
+    /// its own rows only.
+    pub fn solve_basic_leading(&mut self, c: &OVector<f64, C>, lambda: &mut OVector<f64, C>) {
         let (m, r) = (self.m, self.rank);
         let l = &self.factor;
         let z = &mut self.work;
@@ -359,7 +367,9 @@ where
             }
             z[i] = s;
         }
-        lambda.fill(0.0);
+        for i in r..m {
+            lambda[self.perm[i]] = 0.0;
+        }
         for i in 0..r {
             lambda[self.perm[i]] = z[i];
         }

@@ -165,12 +165,13 @@ where
                 &mut self.b,
             );
         }
-        self.solver.solve(m, &self.mass, &self.force, &self.a, &self.b).map_err(|error| {
-            SimError::Reaction {
+        let blocks = model.info().modes[self.mode].blocks;
+        self.solver.solve_in_blocks(blocks, m, &self.mass, &self.force, &self.a, &self.b).map_err(
+            |error| SimError::Reaction {
                 error,
                 at: StateReport::new(model, self.mode, t, &self.q, &self.u),
-            }
-        })
+            },
+        )
     }
 
     /// `u̇` of the last successful [`eval`](Self::eval).

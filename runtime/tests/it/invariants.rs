@@ -33,6 +33,7 @@ static INFO: ModelInfo = ModelInfo {
         closures: &[],
         implicit: false,
         kernel: false,
+        blocks: &[],
     }],
     default_mode: 0,
     default_mode_auto: false,

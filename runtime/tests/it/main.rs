@@ -3,6 +3,7 @@
 //! every integration method gets, as tables over the methods.
 
 mod batch;
+mod block_solve;
 mod common;
 mod dop853;
 mod dopri5;

@@ -71,7 +71,7 @@ pub static INFO: ModelInfo = ModelInfo {
         conditions: &[0, 1],
         releases: &[],
         closures: &[],
-        implicit: false, kernel: true,
+        implicit: false, kernel: true, blocks: &[],
     }],
     default_mode: 0,
     default_mode_auto: false,

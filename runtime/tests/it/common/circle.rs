@@ -57,6 +57,7 @@ static INFO: ModelInfo = ModelInfo {
             closures: &[],
             implicit: false,
             kernel: false,
+            blocks: &[],
         },
         ModeInfo {
             name: "free",
@@ -70,6 +71,7 @@ static INFO: ModelInfo = ModelInfo {
             closures: &[],
             implicit: true,
             kernel: false,
+            blocks: &[],
         },
         ModeInfo {
             name: "doubled",
@@ -83,6 +85,7 @@ static INFO: ModelInfo = ModelInfo {
             closures: &[],
             implicit: false,
             kernel: false,
+            blocks: &[],
         },
         ModeInfo {
             name: "tangential",
@@ -96,6 +99,7 @@ static INFO: ModelInfo = ModelInfo {
             closures: &[],
             implicit: false,
             kernel: false,
+            blocks: &[],
         },
     ],
     default_mode: 0,

@@ -41,6 +41,7 @@ static INFO: ModelInfo = ModelInfo {
             closures: &[],
             implicit: false,
             kernel: false,
+            blocks: &[],
         },
         ModeInfo {
             name: "free",
@@ -54,6 +55,7 @@ static INFO: ModelInfo = ModelInfo {
             closures: &[],
             implicit: false,
             kernel: false,
+            blocks: &[],
         },
         ModeInfo {
             name: "redundant",
@@ -67,6 +69,7 @@ static INFO: ModelInfo = ModelInfo {
             closures: &[],
             implicit: false,
             kernel: false,
+            blocks: &[],
         },
     ],
     default_mode: 0,

@@ -1,0 +1,174 @@
+//! The constraint families of `mechgen_codegen::family`, compiled by `build.rs`, against their
+//! known answers: each of `n` independent pendulums keeps its own exact period (`pendulums_40`
+//! is beyond the fixed-size limit: `Dyn` dimensions, 40 blocks of one row, no reaction
+//! kernel), one pendulum held by 40 copies of its rod moves as the pendulum with one, and the
+//! ladder of closed loops keeps its energy and its rods.
+
+use std::f64::consts::PI;
+
+use mechgen_models::{loop_chain_3, pendulums_3, pendulums_40, redundant_pendulum_40};
+use mechgen_runtime::nalgebra::DefaultAllocator;
+use mechgen_runtime::{simulate, Control, Model, ModelAllocator, SimOptions};
+
+/// The complete elliptic integral of the first kind `K(k)`, by the arithmetic-geometric mean:
+/// `K = π / (2 AGM(1, √(1 − k²)))`.
+fn elliptic_k(k: f64) -> f64 {
+    let (mut a, mut b) = (1.0f64, (1.0 - k * k).sqrt());
+    // Quadratic convergence: a few steps reach round-off, where a and b may keep swapping
+    // their last bits, so the loop is bounded.
+    for _ in 0..64 {
+        if (a - b).abs() <= 4.0 * f64::EPSILON * a {
+            break;
+        }
+        (a, b) = ((a + b) / 2.0, (a * b).sqrt());
+    }
+    PI / (2.0 * a)
+}
+
+/// The exact period of a plane pendulum of length `l` released at rest at the angle `theta`.
+fn period(l: f64, g: f64, theta: f64) -> f64 {
+    4.0 * (l / g).sqrt() * elliptic_k((theta / 2.0).sin())
+}
+
+fn options<M: Model>(model: &M, t_end: f64) -> SimOptions
+where
+    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+{
+    SimOptions {
+        mode: model.info().default_mode,
+        t_end,
+        rtol: 1e-11,
+        atol: 1e-12,
+        sample: Some(1e-3),
+        ..Default::default()
+    }
+}
+
+/// The times at which the sampled `x(t)` changes sign, each from the cubic Hermite interpolant
+/// of the samples on both sides (values `x`, slopes `v`), refined by bisection.
+fn crossings(samples: &[(f64, f64, f64)]) -> Vec<f64> {
+    let mut out = Vec::new();
+    for w in samples.windows(2) {
+        let ((t0, x0, v0), (t1, x1, v1)) = (w[0], w[1]);
+        if x0.signum() == x1.signum() || x0 == 0.0 {
+            continue;
+        }
+        let h = t1 - t0;
+        let at = |s: f64| {
+            let (s2, s3) = (s * s, s * s * s);
+            (2.0 * s3 - 3.0 * s2 + 1.0) * x0
+                + (s3 - 2.0 * s2 + s) * h * v0
+                + (-2.0 * s3 + 3.0 * s2) * x1
+                + (s3 - s2) * h * v1
+        };
+        let (mut lo, mut hi) = (0.0, 1.0);
+        for _ in 0..60 {
+            let mid = (lo + hi) / 2.0;
+            if at(mid).signum() == x0.signum() {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        out.push(t0 + h * (lo + hi) / 2.0);
+    }
+    out
+}
+
+/// Runs `model` (every bob `k` of `n` at `(q[2k], q[2k+1])`) and returns each bob's period
+/// measured from the crossings of `x = 0` (two crossings half a period apart).
+fn measured_periods<M: Model>(model: &M, n: usize, t_end: f64) -> Vec<f64>
+where
+    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+{
+    let mut samples: Vec<Vec<(f64, f64, f64)>> = vec![Vec::new(); n];
+    let summary = simulate(model, &options(model, t_end), |t, _, q, u| {
+        for (k, s) in samples.iter_mut().enumerate() {
+            s.push((t, q[2 * k], u[2 * k]));
+        }
+        Control::Continue
+    })
+    .unwrap_or_else(|e| panic!("{}: {e}", model.info().name));
+    assert!(!summary.stopped && (summary.t - t_end).abs() < 1e-12, "the run reached t_end");
+    assert!(
+        summary.max_constraint_residual.position < 1e-8,
+        "{:?}",
+        summary.max_constraint_residual
+    );
+    samples
+        .iter()
+        .map(|s| {
+            let c = crossings(s);
+            assert!(c.len() >= 2, "two crossings of x = 0: {c:?}");
+            2.0 * (c[1] - c[0])
+        })
+        .collect()
+}
+
+fn assert_periods(name: &str, n: usize, measured: &[f64]) {
+    let (l, g, theta0) = (1.0, 9.81, 1.0); // the family's defaults
+    for (k, &t) in measured.iter().enumerate() {
+        let exact = period(l, g, theta0 * (k + 1) as f64 / n as f64);
+        let rel = (t - exact).abs() / exact;
+        assert!(rel < 1e-8, "{name}: bob {}: period {t} against {exact} (relative {rel:e})", k + 1);
+    }
+    println!(
+        "{name}: {n} periods from {:.9} to {:.9}, each within 1e-8 of K",
+        measured[0],
+        measured[n - 1]
+    );
+}
+
+#[test]
+fn every_pendulum_keeps_its_own_period() {
+    assert!(pendulums_40::INFO.modes[0].blocks.len() == 40, "40 blocks of one row");
+    assert!(!pendulums_40::INFO.modes[0].kernel, "beyond the kernel's rows");
+    assert!(pendulums_3::INFO.modes[0].kernel, "3 rows: a reaction kernel");
+    // The largest amplitude (1 rad) has the longest period, 2.1 s; two crossings by 1.7 s.
+    let p3 = measured_periods(&pendulums_3::Model::default(), 3, 1.8);
+    assert_periods("pendulums_3", 3, &p3);
+    let p40 = measured_periods(&pendulums_40::Model::default(), 40, 1.8);
+    assert_periods("pendulums_40", 40, &p40);
+}
+
+#[test]
+fn forty_copies_of_a_rod_move_the_bob_as_one() {
+    let info = &redundant_pendulum_40::INFO;
+    assert_eq!(info.modes[0].rows, 40);
+    let model = redundant_pendulum_40::Model::default();
+    let mut samples = Vec::new();
+    let summary = simulate(&model, &options(&model, 1.8), |t, _, q, u| {
+        samples.push((t, q[0], u[0]));
+        Control::Continue
+    })
+    .unwrap();
+    assert_eq!((summary.min_rank, summary.max_rank), (1, 1), "40 rows of rank 1");
+    let c = crossings(&samples);
+    let (t, exact) = (2.0 * (c[1] - c[0]), period(1.0, 9.81, 1.0));
+    assert!((t - exact).abs() < 1e-8 * exact, "period {t} against {exact}");
+}
+
+#[test]
+fn the_ladder_of_loops_keeps_its_energy_and_its_rods() {
+    let model = loop_chain_3::Model::default();
+    let opts = SimOptions { sample: Some(0.05), ..options(&model, 5.0) };
+    let mut lowest_x = f64::INFINITY;
+    let summary = simulate(&model, &opts, |_, _, q, _| {
+        lowest_x = lowest_x.min(q[0]);
+        Control::Continue
+    })
+    .unwrap();
+    let energy = summary.invariants.iter().find(|i| i.name == "energy").unwrap();
+    println!(
+        "loop_chain_3 over t = 0..5: energy {} ± {:e}, max |φ| {:e}, max |Ȧ| {:e}",
+        energy.initial,
+        energy.max_deviation,
+        summary.max_constraint_residual.position,
+        summary.max_constraint_residual.velocity
+    );
+    assert!(energy.max_deviation < 1e-8 * energy.initial.abs(), "energy drifts");
+    assert!(summary.max_constraint_residual.position < 1e-8);
+    assert!(summary.max_constraint_residual.velocity < 1e-8);
+    assert_eq!((summary.min_rank, summary.max_rank), (9, 9), "9 independent rods");
+    assert!(lowest_x < -0.1, "the ladder swings through the vertical (from x = 0.56): {lowest_x}");
+}

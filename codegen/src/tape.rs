@@ -227,11 +227,23 @@ impl Tape {
     }
 }
 
+/// The entries of `rows` that are not structural zeros: their `(row, column)` and their nodes.
+/// The tapes compute these only, so that a model of many bodies costs its nonzeros.
+fn nonzeros(g: &Graph, rows: &[Vec<NodeId>]) -> (Vec<(usize, usize)>, Vec<NodeId>) {
+    rows.iter()
+        .enumerate()
+        .flat_map(|(i, r)| r.iter().enumerate().map(move |(j, &x)| ((i, j), x)))
+        .filter(|&(_, x)| !g.is_zero(x))
+        .unzip()
+}
+
 /// The tapes of one mode.
 #[derive(Clone, Debug)]
 struct ModeTapes {
-    /// `A` row-major (`rows × n`), then `b`.
+    /// The entries of `A` that are not structural zeros (at `accel_at`), then `b`.
     accel: Tape,
+    /// `(row, column)` of each of those entries of `A`.
+    accel_at: Vec<(usize, usize)>,
     rows: usize,
     phi: Tape,
     /// `∂φ/∂q` row-major (`phi.len() × nq`).
@@ -253,8 +265,9 @@ pub struct TapeModel {
     nc: usize,
     params: Vec<f64>,
     rates: Tape,
-    /// `M` row-major.
+    /// The entries of `M` that are not structural zeros, at `mass_at`.
     mass: Tape,
+    mass_at: Vec<(usize, usize)>,
     force: Tape,
     outputs: Tape,
     /// The gap functions of the contacts that have one.
@@ -279,12 +292,14 @@ impl TapeModel {
         let modes = rows
             .iter()
             .map(|r| {
-                let accel: Vec<NodeId> = r.a.iter().flatten().chain(&r.b).copied().collect();
+                let (accel_at, mut accel) = nonzeros(g, &r.a);
+                accel.extend(&r.b);
                 let phi_q: Vec<NodeId> = r.phi_q.iter().flatten().copied().collect();
                 let h: Vec<NodeId> = r.h.iter().flatten().copied().collect();
                 let conditions: Vec<NodeId> = r.conditions.iter().map(|c| c.1).collect();
                 ModeTapes {
                     accel: Tape::compile(g, &accel),
+                    accel_at,
                     rows: r.b.len(),
                     phi: Tape::compile(g, &r.phi),
                     phi_q: Tape::compile(g, &phi_q),
@@ -295,7 +310,7 @@ impl TapeModel {
                 }
             })
             .collect();
-        let mass: Vec<NodeId> = def.mass.iter().flatten().copied().collect();
+        let (mass_at, mass) = nonzeros(g, &def.mass);
         let outputs: Vec<NodeId> = def.outputs.iter().map(|o| o.1).collect();
         let gap_roots: Vec<NodeId> = def.contacts.iter().filter_map(|c| c.gap).collect();
         let rate_roots: Vec<NodeId> = def.contacts.iter().filter_map(|c| c.gap_rate).collect();
@@ -321,6 +336,7 @@ impl TapeModel {
             params: def.params.iter().map(|p| p.1).collect(),
             rates: Tape::compile(g, &def.rates),
             mass: Tape::compile(g, &mass),
+            mass_at,
             force: Tape::compile(g, &def.force),
             outputs: Tape::compile(g, &outputs),
             gaps: Tape::compile(g, &gap_roots),
@@ -414,8 +430,13 @@ impl Model for TapeModel {
     }
 
     fn mass(&self, t: f64, q: &V, m: &mut OMatrix<f64, Dyn, Dyn>) {
-        let n = self.n;
-        self.mass.eval_with(&self.env(t, q.as_slice(), &[], &[]), |k, v| m[(k / n, k % n)] = v);
+        m.fill(0.0);
+        self.mass_nonzeros(t, q, m);
+    }
+
+    fn mass_nonzeros(&self, t: f64, q: &V, m: &mut OMatrix<f64, Dyn, Dyn>) {
+        let at = &self.mass_at;
+        self.mass.eval_with(&self.env(t, q.as_slice(), &[], &[]), |k, v| m[at[k]] = v);
     }
 
     fn force(&self, t: f64, q: &V, u: &V, f: &mut V) {
@@ -431,11 +452,25 @@ impl Model for TapeModel {
         a: &mut OMatrix<f64, Dyn, Dyn>,
         b: &mut V,
     ) -> usize {
+        let rows = self.modes[mode].rows;
+        a.view_mut((0, 0), (rows, self.n)).fill(0.0);
+        self.constraint_accel_nonzeros(mode, t, q, u, a, b)
+    }
+
+    fn constraint_accel_nonzeros(
+        &self,
+        mode: usize,
+        t: f64,
+        q: &V,
+        u: &V,
+        a: &mut OMatrix<f64, Dyn, Dyn>,
+        b: &mut V,
+    ) -> usize {
         let tapes = &self.modes[mode];
-        let (n, an) = (self.n, tapes.rows * self.n);
+        let (at, an) = (&tapes.accel_at, tapes.accel_at.len());
         tapes.accel.eval_with(&self.env(t, q.as_slice(), u.as_slice(), &[]), |k, v| {
             if k < an {
-                a[(k / n, k % n)] = v;
+                a[at[k]] = v;
             } else {
                 b[k - an] = v;
             }

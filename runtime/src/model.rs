@@ -266,6 +266,35 @@ where
     );
     /// The mass matrix `M(t,q)` (symmetric positive definite).
     fn mass(&self, t: f64, q: &OVector<f64, Self::Q>, m: &mut OMatrix<f64, Self::U, Self::U>);
+
+    /// [`mass`](Self::mass) into a buffer that holds zeros at every structural zero of `M`
+    /// (a buffer made zero and written by this method only): generated code then skips
+    /// zeroing them, which for a model of many bodies is most of the work (`n²` entries for
+    /// `n` nonzeros). The default writes all of `M`.
+    fn mass_nonzeros(
+        &self,
+        t: f64,
+        q: &OVector<f64, Self::Q>,
+        m: &mut OMatrix<f64, Self::U, Self::U>,
+    ) {
+        self.mass(t, q, m);
+    }
+
+    /// [`constraint_accel`](Self::constraint_accel) of `mode` into buffers that hold zeros at
+    /// every structural zero of the mode's rows of `A` (made zero and written by this method
+    /// for this mode only), as [`mass_nonzeros`](Self::mass_nonzeros). The default writes all
+    /// of the rows.
+    fn constraint_accel_nonzeros(
+        &self,
+        mode: usize,
+        t: f64,
+        q: &OVector<f64, Self::Q>,
+        u: &OVector<f64, Self::U>,
+        a: &mut OMatrix<f64, Self::C, Self::U>,
+        b: &mut OVector<f64, Self::C>,
+    ) -> usize {
+        self.constraint_accel(mode, t, q, u, a, b)
+    }
     /// The applied and inertial forces `F(t,q,u)`.
     fn force(
         &self,

@@ -771,7 +771,13 @@ where
         }
         let n = mass.nrows();
         self.rows = m;
-        if !all_finite(mass, n) {
+        // A diagonal `M` by structure has zeros off the diagonal: its diagonal is what to check.
+        let mass_finite = if self.diagonal_mass {
+            (0..n).all(|i| mass[(i, i)].is_finite())
+        } else {
+            all_finite(mass, n)
+        };
+        if !mass_finite {
             return Err(ReactionError::NonFinite { quantity: "M" });
         }
         if !force.iter().all(|v| v.is_finite()) {

@@ -59,7 +59,11 @@ pub(super) fn method_bodies(
     let force = w.vector(quote!(f), &model.force);
     let outputs = w.vector(quote!(out), &model.outputs.iter().map(|(_, x)| *x).collect::<Vec<_>>());
     let initial_velocities = w.vector(quote!(u), &model.initial_u);
-    let mass = w.matrix(quote!(m), &model.mass, true);
+    // `mass` and `constraint_accel` zero their structural zeros only when `zero_fill` (the
+    // trait's `mass`, `constraint_accel`), not for the `*_nonzeros` variants.
+    let mut s = Stores::guarded(quote!(zero_fill));
+    s.matrix(w.call.g, quote!(m), &model.mass, true);
+    let mass = w.write(s);
     let arms = mode_arms(&mut w, modes, decisions);
     let gaps = gaps_body(&mut w, model, quote!(gap), quote!(g), |c| c.gap);
     let gap_rates = gaps_body(&mut w, model, quote!(rate), quote!(out), |c| c.gap_rate);
@@ -110,7 +114,7 @@ fn mode_arms(
     for (mode, m) in modes.iter().enumerate() {
         let k = idx(mode);
         let rows = idx(m.b.len());
-        let mut s = Stores::default();
+        let mut s = Stores::guarded(quote!(zero_fill));
         s.matrix(w.call.g, quote!(a), &m.a, false);
         s.vector(w.call.g, quote!(b), &m.b);
         let body = w.write(s);

@@ -129,7 +129,8 @@ fn trait_impl(
         let i = idx(i);
         quote!(#i => self.p.#id = value,)
     });
-    let evaluations = evaluation_methods(model.outputs.len(), model.invariants.len(), bodies);
+    let (evaluations, filling) =
+        evaluation_methods(model.outputs.len(), model.invariants.len(), bodies);
     let fixed = nq.max(n).max(nc) <= MAX_FIXED_SIZE;
     let (nq, n, nc, nx) = (idx(nq), idx(n), idx(nc), idx(nq + n));
     let (types, dims) = if fixed {
@@ -189,12 +190,19 @@ fn trait_impl(
 
             #evaluations
         }
+
+        #filling
     }
 }
 
-/// The trait's evaluation methods, in the trait's order; the per-mode ones return the number of
-/// rows (or columns) the mode filled.
-fn evaluation_methods(n_out: usize, n_invariants: usize, bodies: MethodBodies) -> TokenStream {
+/// The trait's evaluation methods, in the trait's order (the per-mode ones return the number of
+/// rows, or columns, the mode filled), and the inherent methods behind `mass` and
+/// `constraint_accel`.
+fn evaluation_methods(
+    n_out: usize,
+    n_invariants: usize,
+    bodies: MethodBodies,
+) -> (TokenStream, TokenStream) {
     let MethodBodies {
         rates,
         mass,
@@ -241,13 +249,17 @@ fn evaluation_methods(n_out: usize, n_invariants: usize, bodies: MethodBodies) -
             }
         }
     });
-    quote! {
+    let methods = quote! {
         fn rates(&self, t: f64, q: &OVector<f64, Self::Q>, u: &OVector<f64, Self::U>, qdot: &mut OVector<f64, Self::Q>) {
             #rates
         }
 
         fn mass(&self, t: f64, q: &OVector<f64, Self::Q>, m: &mut OMatrix<f64, Self::U, Self::U>) {
-            #mass
+            self.mass_filling(t, q, m, true)
+        }
+
+        fn mass_nonzeros(&self, t: f64, q: &OVector<f64, Self::Q>, m: &mut OMatrix<f64, Self::U, Self::U>) {
+            self.mass_filling(t, q, m, false)
         }
 
         fn force(&self, t: f64, q: &OVector<f64, Self::Q>, u: &OVector<f64, Self::U>, f: &mut OVector<f64, Self::U>) {
@@ -263,7 +275,19 @@ fn evaluation_methods(n_out: usize, n_invariants: usize, bodies: MethodBodies) -
             a: &mut OMatrix<f64, Self::C, Self::U>,
             b: &mut OVector<f64, Self::C>,
         ) -> usize {
-            #constraint_accel
+            self.constraint_accel_filling(mode, t, q, u, a, b, true)
+        }
+
+        fn constraint_accel_nonzeros(
+            &self,
+            mode: usize,
+            t: f64,
+            q: &OVector<f64, Self::Q>,
+            u: &OVector<f64, Self::U>,
+            a: &mut OMatrix<f64, Self::C, Self::U>,
+            b: &mut OVector<f64, Self::C>,
+        ) -> usize {
+            self.constraint_accel_filling(mode, t, q, u, a, b, false)
         }
 
         fn position_residual(&self, mode: usize, t: f64, q: &OVector<f64, Self::Q>, phi: &mut OVector<f64, Self::C>) -> usize {
@@ -321,5 +345,30 @@ fn evaluation_methods(n_out: usize, n_invariants: usize, bodies: MethodBodies) -
         }
 
         #kernel_accel
-    }
+    };
+    // `mass` and `constraint_accel` with and without zeroing the structural zeros: one body each.
+    let filling = quote! {
+        impl Model {
+            #[inline]
+            fn mass_filling(&self, t: f64, q: &OVector<f64, <Self as ::mechgen_runtime::Model>::Q>, m: &mut OMatrix<f64, <Self as ::mechgen_runtime::Model>::U, <Self as ::mechgen_runtime::Model>::U>, zero_fill: bool) {
+                #mass
+            }
+
+            #[inline]
+            #[allow(clippy::too_many_arguments)]
+            fn constraint_accel_filling(
+                &self,
+                mode: usize,
+                t: f64,
+                q: &OVector<f64, <Self as ::mechgen_runtime::Model>::Q>,
+                u: &OVector<f64, <Self as ::mechgen_runtime::Model>::U>,
+                a: &mut OMatrix<f64, <Self as ::mechgen_runtime::Model>::C, <Self as ::mechgen_runtime::Model>::U>,
+                b: &mut OVector<f64, <Self as ::mechgen_runtime::Model>::C>,
+                zero_fill: bool,
+            ) -> usize {
+                #constraint_accel
+            }
+        }
+    };
+    (methods, filling)
 }

@@ -13,9 +13,18 @@ pub(super) struct Stores {
     entries: Vec<(TokenStream, NodeId)>,
     fills: Vec<TokenStream>,
     mirrors: Vec<TokenStream>,
+    /// A boolean of the generated function under which [`Stores::matrix`] zeroes the
+    /// structural zeros (`zero_fill` of `mass_filling`, `constraint_accel_filling`); `None`:
+    /// always.
+    fill_guard: Option<TokenStream>,
 }
 
 impl Stores {
+    /// Stores whose matrix fills run only when the generated boolean `guard` is true.
+    pub(super) fn guarded(guard: TokenStream) -> Stores {
+        Stores { fill_guard: Some(guard), ..Stores::default() }
+    }
+
     /// Stores `xs` into `target[i]`; constants are filled, never computed.
     pub(super) fn vector(&mut self, g: &Graph, target: TokenStream, xs: &[NodeId]) {
         for (i, &x) in xs.iter().enumerate() {
@@ -65,7 +74,11 @@ impl Stores {
         // One fill of the used block rather than a store per structural zero.
         if zeros > 0 && m > 0 {
             let (m, cols) = (idx(m), idx(cols));
-            self.fills.push(quote!(#target.view_mut((0, 0), (#m, #cols)).fill(0.0);));
+            let fill = quote!(#target.view_mut((0, 0), (#m, #cols)).fill(0.0););
+            self.fills.push(match &self.fill_guard {
+                Some(guard) => quote!(if #guard { #fill }),
+                None => fill,
+            });
         }
     }
 }

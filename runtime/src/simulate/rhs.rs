@@ -149,9 +149,18 @@ where
     /// `M`, `F`, `A`, `b` evaluated, then [`ReactionSolver::solve`].
     fn generic_solve(&mut self, t: f64) -> Result<ReactionStats, SimError> {
         let model = self.model;
-        model.mass(t, &self.q, &mut self.mass);
+        // `mass` and `a` are this mode's own buffers, zero at construction and written by these
+        // calls only: their structural zeros need no rewriting.
+        model.mass_nonzeros(t, &self.q, &mut self.mass);
         model.force(t, &self.q, &self.u, &mut self.force);
-        let m = model.constraint_accel(self.mode, t, &self.q, &self.u, &mut self.a, &mut self.b);
+        let m = model.constraint_accel_nonzeros(
+            self.mode,
+            t,
+            &self.q,
+            &self.u,
+            &mut self.a,
+            &mut self.b,
+        );
         if let Some((alpha, beta)) = self.baumgarte {
             model.position_residual(self.mode, t, &self.q, &mut self.phi);
             model.velocity_residual(self.mode, t, &self.q, &self.u, &mut self.r);

@@ -75,13 +75,7 @@ pub fn n_link_cart(n: usize) -> String {
         .collect();
     let u: Vec<String> =
         std::iter::once("vx = 0".to_string()).chain((1..=n).map(|k| format!("w{k} = 0"))).collect();
-    let _ = writeln!(
-        s,
-        "\n[initial]\nfixed = [{}]\nq = {{ {} }}\nu = {{ {} }}",
-        coordinates.join(", "),
-        q.join(", "),
-        u.join(", ")
-    );
+    initial_section(&mut s, &coordinates, &q, &u);
 
     s.push_str("\n[outputs]\nenergy = \"T + V\"\n");
     s
@@ -141,13 +135,7 @@ pub fn pendulums(n: usize) -> String {
         })
         .collect();
     let u: Vec<String> = (1..=n).map(|k| format!("vx{k} = 0, vy{k} = 0")).collect();
-    let _ = writeln!(
-        s,
-        "\n[initial]\nfixed = [{}]\nq = {{ {} }}\nu = {{ {} }}",
-        fixed.join(", "),
-        q.join(", "),
-        u.join(", ")
-    );
+    initial_section(&mut s, &fixed, &q, &u);
     let energy: Vec<String> = (1..=n)
         .map(|k| format!("m * (vx{k}.powi(2) + vy{k}.powi(2)) / 2.0 + m * g * y{k}"))
         .collect();
@@ -302,13 +290,7 @@ pub fn loop_chain(n: usize) -> String {
         .collect();
     let u: Vec<String> =
         (1..=n).map(|k| format!("vpx{k} = 0, vpy{k} = 0, vqx{k} = 0, vqy{k} = 0")).collect();
-    let _ = writeln!(
-        s,
-        "\n[initial]\nfixed = [{}]\nq = {{ {} }}\nu = {{ {} }}",
-        fixed.join(", "),
-        q.join(", "),
-        u.join(", ")
-    );
+    initial_section(&mut s, &fixed, &q, &u);
     let energy: Vec<String> = (1..=n)
         .map(|k| {
             format!("m * (vpx{k}.powi(2) + vpy{k}.powi(2) + vqx{k}.powi(2) + vqy{k}.powi(2)) / 2.0 + m * g * (py{k} + qy{k})")
@@ -319,6 +301,18 @@ pub fn loop_chain(n: usize) -> String {
     let _ =
         writeln!(s, "\n[[invariants]]\nname = \"energy\"\nexpr = \"{energy}\"\ntolerance = 1e-6");
     s
+}
+
+/// The `[initial]` table: the `fixed` coordinates (quoted names) and the `q` and `u` entries
+/// (`name = value` each).
+fn initial_section(s: &mut String, fixed: &[String], q: &[String], u: &[String]) {
+    let _ = writeln!(
+        s,
+        "\n[initial]\nfixed = [{}]\nq = {{ {} }}\nu = {{ {} }}",
+        fixed.join(", "),
+        q.join(", "),
+        u.join(", ")
+    );
 }
 
 #[cfg(test)]

@@ -180,19 +180,23 @@ where
     let mut b = OVector::<f64, M::C>::zeros_generic(d.c, U1);
     let model_ns = median_ns(budget, || {
         let (t, q, u) = (black_box(0.0), black_box(&init.q), black_box(&init.u));
+        // As the right-hand side evaluates them: into buffers whose structural zeros stay zero.
         model.rates(t, q, u, &mut qdot);
-        model.mass(t, q, &mut mass);
+        model.mass_nonzeros(t, q, &mut mass);
         model.force(t, q, u, &mut force);
-        let m = model.constraint_accel(mode, t, q, u, &mut a, &mut b);
+        let m = model.constraint_accel_nonzeros(mode, t, q, u, &mut a, &mut b);
         black_box((m, &qdot, &mass, &force, &a, &b));
     });
     model.mass(0.0, &init.q, &mut mass);
     model.force(0.0, &init.q, &init.u, &mut force);
     let m = model.constraint_accel(mode, 0.0, &init.q, &init.u, &mut a, &mut b);
     let mut solver = ReactionSolver::for_model(model, ReactionOptions::default());
-    solver.solve(m, &mass, &force, &a, &b).map_err(|e| e.to_string())?;
+    // Block by block where the mode has blocks, as the right-hand side solves it.
+    let blocks = model.info().modes[mode].blocks;
+    solver.solve_in_blocks(blocks, m, &mass, &force, &a, &b).map_err(|e| e.to_string())?;
     let reaction_ns = median_ns(budget, || {
-        let r = solver.solve(
+        let r = solver.solve_in_blocks(
+            blocks,
             black_box(m),
             black_box(&mass),
             black_box(&force),

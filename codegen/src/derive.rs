@@ -59,6 +59,18 @@ pub struct ModeRows {
     pub blocks: Vec<RowBlock>,
 }
 
+impl ModeRows {
+    /// The blocks the runtime solves one by one (`ModeInfo::blocks`): all of them when there
+    /// are two or more; none for a single block, which is the dense solve.
+    pub fn solved_blocks(&self) -> &[RowBlock] {
+        if self.blocks.len() >= 2 {
+            &self.blocks
+        } else {
+            &[]
+        }
+    }
+}
+
 impl Derivatives {
     /// How many matrix entries the generated code computes (structural zeros not counted):
     /// every mode's rows of `A`, `b`,

@@ -75,19 +75,15 @@ pub fn model_info(def: &ModelDef, modes: &[ModeRows]) -> &'static ModelInfo {
                     closures: leak(m.closures.clone()),
                     implicit: m.implicit,
                     kernel: false,
-                    blocks: if r.blocks.len() >= 2 {
-                        leak(
-                            r.blocks
-                                .iter()
-                                .map(|b| RowBlock {
-                                    rows: leak(b.rows.clone()),
-                                    columns: leak(b.columns.clone()),
-                                })
-                                .collect(),
-                        )
-                    } else {
-                        &[]
-                    },
+                    blocks: leak(
+                        r.solved_blocks()
+                            .iter()
+                            .map(|b| RowBlock {
+                                rows: leak(b.rows.clone()),
+                                columns: leak(b.columns.clone()),
+                            })
+                            .collect(),
+                    ),
                 })
                 .collect(),
         ),

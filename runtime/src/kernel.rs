@@ -205,7 +205,7 @@ impl<const R: usize> RankRevealing for FixedRank<'_, R> {
 }
 
 /// [`Residual2`] of the basic solution `λ` of `G λ = c` with the row weights `w`, whose pivot
-/// rows are the first `rank` of `perm` (as `reaction::residual2`).
+/// rows are the first `rank` of `perm` (as `reaction::residual_sums`).
 #[inline(always)]
 fn residual2<const R: usize>(
     g: &[[f64; R]; R],
@@ -273,7 +273,7 @@ mod tests {
         ));
     }
 
-    /// The fixed-size residual and the generic one (`reaction::residual2`) sum in the same
+    /// The fixed-size residual and the generic one (`reaction::residual_sums`) sum in the same
     /// order: the same figures, bit for bit, for every rank of `G` and for consistent and
     /// inconsistent `c`, from the same factorization.
     #[test]
@@ -319,7 +319,7 @@ mod tests {
             let mut lv = Vector5::zeros();
             generic.solve_basic(&cv, &mut lv);
             assert_eq!(lv.as_slice(), &lambda[..], "trial {trial}");
-            let theirs = crate::reaction::residual2(&gm, &lv, &cv, &generic, 5);
+            let theirs = crate::reaction::residual_sums(&gm, &lv, &cv, &generic, 5).finish();
             assert_eq!(ours, theirs, "trial {trial}, rank {rank}");
             checked[rank] += 1;
         }

@@ -462,7 +462,7 @@ impl ResidualSums {
     }
 
     /// The residual `s = (G λ − c)_i` of a row `i` left out of the basis, with weight `w_i` (on
-    /// the pivot rows the residual counts as 0: see `residual2`).
+    /// the pivot rows the residual counts as 0: see `residual_sums`).
     #[inline(always)]
     pub fn add_left_out(&mut self, s: f64, w_i: f64) {
         self.r2 += s * s * w_i;
@@ -496,28 +496,15 @@ impl Residual2 {
     }
 }
 
-/// [`Residual2`] of the basic solution `λ` of `G λ = c` (first `m` rows) from `factor`.
+/// The sums of [`Residual2`] of the basic solution `λ` of `G λ = c` (first `m` rows) from
+/// `factor`, unfinished, so that the blocks of a block solve add theirs
+/// ([`ResidualSums::merge`]).
 ///
 /// Only the rows the basic solution leaves out contribute to the residual: on the pivot rows it
 /// is the round-off of a backward-stable solve by construction, while a left-out row carries the
 /// whole consistency condition (1.3), `(G λ − c)_i = 0` for a row that depends on the pivot rows.
 /// A full-rank solve is consistent by definition and has residual 0.
-pub(crate) fn residual2<C: Dim>(
-    g: &OMatrix<f64, C, C>,
-    lambda: &OVector<f64, C>,
-    c: &OVector<f64, C>,
-    factor: &PivotedCholesky<C>,
-    m: usize,
-) -> Residual2
-where
-    DefaultAllocator: Allocator<C, C> + Allocator<C>,
-{
-    residual_sums(g, lambda, c, factor, m).finish()
-}
-
-/// The sums behind [`residual2`], unfinished, so that the blocks of a block solve add theirs
-/// ([`ResidualSums::merge`]).
-fn residual_sums<C: Dim>(
+pub(crate) fn residual_sums<C: Dim>(
     g: &OMatrix<f64, C, C>,
     lambda: &OVector<f64, C>,
     c: &OVector<f64, C>,
@@ -555,6 +542,56 @@ impl ResidualSums {
         self.trace += o.trace;
         self.mu2 += o.mu2;
         self.u2 += o.u2;
+    }
+}
+
+/// What [`revisit_rank`] may change in a generic solve of one system (all rows, or a block):
+/// its factor and `λ`, their spares, the rank memory and the count of kept pivots.
+struct Retry<'a, C: Dim>
+where
+    DefaultAllocator: Allocator<C, C> + Allocator<C>,
+{
+    factor: &'a mut PivotedCholesky<C>,
+    factor_retry: &'a mut PivotedCholesky<C>,
+    lambda: &'a mut OVector<f64, C>,
+    lambda_retry: &'a mut OVector<f64, C>,
+    memory: &'a mut PivotMemory,
+    near_singular: &'a mut usize,
+}
+
+impl<C: Dim> Retry<'_, C>
+where
+    DefaultAllocator: Allocator<C, C> + Allocator<C>,
+{
+    /// The decision `rank` on the leading `m × m` of `g` (with residual `sums`), or, when a
+    /// dropped pivot carried part of `c` ([`revisit_rank`]), the one at [`RANK_TOL_FLOOR`] if it
+    /// keeps more rows and leaves a smaller backward error; then the factor and `λ` are swapped
+    /// in, remembered and counted. Otherwise the first decision stands, with its factor.
+    fn revisit(
+        self,
+        method: ReactionMethod,
+        g: &OMatrix<f64, C, C>,
+        c: &OVector<f64, C>,
+        m: usize,
+        rank: usize,
+        sums: ResidualSums,
+    ) -> Result<(usize, ResidualSums), ReactionError> {
+        let res = sums.finish();
+        if !revisit_rank(method, rank, m, self.factor.dropped_pivot(), &res) {
+            return Ok((rank, sums));
+        }
+        let to_err = |_| ReactionError::NonFinite { quantity: "G" };
+        let rank_kept = self.factor_retry.factor_pivoted(g, m, RANK_TOL_FLOOR).map_err(to_err)?;
+        self.factor_retry.solve_basic(c, self.lambda_retry);
+        let kept = residual_sums(g, self.lambda_retry, c, self.factor_retry, m);
+        if rank_kept > rank && kept.finish().backward_error_sq() < res.backward_error_sq() {
+            std::mem::swap(self.lambda, self.lambda_retry);
+            std::mem::swap(self.factor, self.factor_retry);
+            self.memory.remember(self.factor.perm(), rank_kept);
+            *self.near_singular += 1;
+            return Ok((rank_kept, kept));
+        }
+        Ok((rank, sums))
     }
 }
 
@@ -877,24 +914,19 @@ where
         let tol = self.options.rank_tol_rel;
         let mut rr =
             GenericRank { factor: &mut self.factor, g: &self.g, order: &mut self.order, m, tol };
-        let mut rank = decide_rank(self.options.method, &mut self.memory, m, &mut rr)?;
+        let rank = decide_rank(self.options.method, &mut self.memory, m, &mut rr)?;
         self.factor.solve_basic(&self.c, &mut self.lambda);
-        let mut res = residual2(&self.g, &self.lambda, &self.c, &self.factor, m);
-        if revisit_rank(self.options.method, rank, m, self.factor.dropped_pivot(), &res) {
-            let to_err = |_| ReactionError::NonFinite { quantity: "G" };
-            let rank_kept =
-                self.factor_retry.factor_pivoted(&self.g, m, RANK_TOL_FLOOR).map_err(to_err)?;
-            self.factor_retry.solve_basic(&self.c, &mut self.lambda_retry);
-            let kept = residual2(&self.g, &self.lambda_retry, &self.c, &self.factor_retry, m);
-            // Otherwise (not better) the first decision stands, with its factor.
-            if rank_kept > rank && kept.backward_error_sq() < res.backward_error_sq() {
-                std::mem::swap(&mut self.lambda, &mut self.lambda_retry);
-                std::mem::swap(&mut self.factor, &mut self.factor_retry);
-                (rank, res) = (rank_kept, kept);
-                self.memory.remember(self.factor.perm(), rank);
-                self.near_singular += 1;
-            }
+        let sums = residual_sums(&self.g, &self.lambda, &self.c, &self.factor, m);
+        let (rank, sums) = Retry {
+            factor: &mut self.factor,
+            factor_retry: &mut self.factor_retry,
+            lambda: &mut self.lambda,
+            lambda_retry: &mut self.lambda_retry,
+            memory: &mut self.memory,
+            near_singular: &mut self.near_singular,
         }
+        .revisit(self.options.method, &self.g, &self.c, m, rank, sums)?;
+        let res = sums.finish();
         let stats = consistency(
             &res,
             rank,
@@ -936,6 +968,11 @@ where
         let method = self.options.method;
         let (mut rank, mut pivoted) = (0, false);
         let mut sums = ResidualSums::default();
+        // `L` of a factored `M` (`None`: diagonal, divided).
+        let l = match chol {
+            MassFactor::Dense(ch) => Some(ch.l_dirty()),
+            MassFactor::Diagonal => None,
+        };
         for (k, block) in blocks.iter().enumerate() {
             let (rows, cols) = (block.rows, block.columns);
             if rows.is_empty() {
@@ -952,8 +989,7 @@ where
                 self.c_block[bi] = s;
                 for (bj, &j) in cols.iter().enumerate() {
                     let mut x = a_mat[(i, j)];
-                    if let MassFactor::Dense(ch) = chol {
-                        let l = ch.l_dirty();
+                    if let Some(l) = l {
                         for (bl, &jl) in cols.iter().enumerate().take(bj) {
                             x -= l[(j, jl)] * self.bt[(bl, bi)];
                         }
@@ -983,36 +1019,20 @@ where
                 m: mb,
                 tol,
             };
-            let mut rank_b = decide_rank(method, memory, mb, &mut rr)?;
+            let rank_b = decide_rank(method, memory, mb, &mut rr)?;
             self.factor.solve_basic_leading(&self.c_block, &mut self.lambda_block);
             // The block's own revisit: its rows, its backward error.
-            let mut block_sums =
+            let block_sums =
                 residual_sums(&self.g, &self.lambda_block, &self.c_block, &self.factor, mb);
-            let res = block_sums.finish();
-            if revisit_rank(method, rank_b, mb, self.factor.dropped_pivot(), &res) {
-                let to_err = |_| ReactionError::NonFinite { quantity: "G" };
-                let rank_kept = self
-                    .factor_retry
-                    .factor_pivoted(&self.g, mb, RANK_TOL_FLOOR)
-                    .map_err(to_err)?;
-                self.factor_retry.solve_basic_leading(&self.c_block, &mut self.lambda_retry);
-                let kept_sums = residual_sums(
-                    &self.g,
-                    &self.lambda_retry,
-                    &self.c_block,
-                    &self.factor_retry,
-                    mb,
-                );
-                if rank_kept > rank_b
-                    && kept_sums.finish().backward_error_sq() < res.backward_error_sq()
-                {
-                    std::mem::swap(&mut self.lambda_block, &mut self.lambda_retry);
-                    std::mem::swap(&mut self.factor, &mut self.factor_retry);
-                    (rank_b, block_sums) = (rank_kept, kept_sums);
-                    self.block_memory[k].remember(self.factor.perm(), rank_b);
-                    self.near_singular += 1;
-                }
+            let (rank_b, block_sums) = Retry {
+                factor: &mut self.factor,
+                factor_retry: &mut self.factor_retry,
+                lambda: &mut self.lambda_block,
+                lambda_retry: &mut self.lambda_retry,
+                memory: &mut self.block_memory[k],
+                near_singular: &mut self.near_singular,
             }
+            .revisit(method, &self.g, &self.c_block, mb, rank_b, block_sums)?;
             sums.merge(&block_sums);
             rank += rank_b;
             pivoted |= self.factor.was_pivoted();

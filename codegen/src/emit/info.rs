@@ -128,10 +128,7 @@ fn mode_infos(model: &ModelDef, modes: &[ModeRows]) -> Vec<TokenStream> {
             });
             let implicit = m.implicit;
             let kernel = r.kernel.is_some();
-            // Only a mode of two blocks or more is solved block by block (one block is the
-            // dense solve): the others say nothing.
-            let blocks = if r.blocks.len() >= 2 { &r.blocks[..] } else { &[] };
-            let blocks = blocks.iter().map(|b| {
+            let blocks = r.solved_blocks().iter().map(|b| {
                 let (rows, cols) =
                     (b.rows.iter().map(|&i| idx(i)), b.columns.iter().map(|&j| idx(j)));
                 quote!(::mechgen_runtime::RowBlock { rows: &[#(#rows),*], columns: &[#(#cols),*] })

@@ -19,10 +19,38 @@ use crate::expr::{Graph, NodeId};
 /// One block: its rows (ascending, indices into the mode's rows) and the columns (velocities,
 /// ascending) of the component of `M` they use. A row with no structurally nonzero entry is a
 /// block of its own with no columns.
+///
+/// Each row's own pattern is kept too: the columns of the components of `M` its nonzeros lie
+/// in (`row_columns[row_starts[k]..row_starts[k + 1]]` for the block's `k`-th row, ascending).
+/// It is the pattern of that row of `B' = L⁻¹A'` (`L` fills within a component of `M`, never
+/// across), so that `G_ik` is a sum over the columns rows `i` and `k` share, and zero when they
+/// share none. `bandwidth` is the largest distance, in the block's row order, between two rows
+/// that share a column: `G` of the block is banded with it.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct RowBlock {
     pub rows: Vec<usize>,
     pub columns: Vec<usize>,
+    pub row_starts: Vec<usize>,
+    pub row_columns: Vec<usize>,
+    pub bandwidth: usize,
+}
+
+impl RowBlock {
+    fn new(first_row: usize) -> RowBlock {
+        RowBlock {
+            rows: vec![first_row],
+            columns: Vec::new(),
+            row_starts: Vec::new(),
+            row_columns: Vec::new(),
+            bandwidth: 0,
+        }
+    }
+
+    /// The pattern of the block's `k`-th row.
+    #[cfg(test)]
+    pub fn row_pattern(&self, k: usize) -> &[usize] {
+        &self.row_columns[self.row_starts[k]..self.row_starts[k + 1]]
+    }
 }
 
 /// A union-find over `n` items with path halving and union by size.
@@ -68,6 +96,12 @@ pub fn row_blocks(g: &Graph, mass: &[Vec<NodeId>], a: &[Vec<NodeId>]) -> Vec<Row
             }
         }
     }
+    // The components of `M` alone, each as its ascending columns.
+    let mut mass_members: Vec<Vec<usize>> = vec![Vec::new(); n];
+    let mass_root: Vec<usize> = (0..n).map(|j| comps.find(j)).collect();
+    for (j, &r) in mass_root.iter().enumerate() {
+        mass_members[r].push(j);
+    }
     let nonzero: Vec<Vec<usize>> =
         a.iter().map(|row| (0..n).filter(|&j| !g.is_zero(row[j])).collect()).collect();
     for cols in &nonzero {
@@ -80,7 +114,7 @@ pub fn row_blocks(g: &Graph, mass: &[Vec<NodeId>], a: &[Vec<NodeId>]) -> Vec<Row
     let mut blocks: Vec<RowBlock> = Vec::new();
     for (i, cols) in nonzero.iter().enumerate() {
         let Some(&first) = cols.first() else {
-            blocks.push(RowBlock { rows: vec![i], columns: Vec::new() });
+            blocks.push(RowBlock::new(i));
             continue;
         };
         let root = comps.find(first);
@@ -88,13 +122,38 @@ pub fn row_blocks(g: &Graph, mass: &[Vec<NodeId>], a: &[Vec<NodeId>]) -> Vec<Row
             Some(b) => blocks[b].rows.push(i),
             None => {
                 block_of_root[root] = Some(blocks.len());
-                blocks.push(RowBlock { rows: vec![i], columns: Vec::new() });
+                blocks.push(RowBlock::new(i));
             }
         }
     }
     for j in 0..n {
         if let Some(b) = block_of_root[comps.find(j)] {
             blocks[b].columns.push(j);
+        }
+    }
+    // Row patterns (the union of the components of `M` a row touches) and bandwidths: linear
+    // in the nonzeros, with a mark per component root and the first and last row per column.
+    let mut seen: Vec<usize> = vec![usize::MAX; n];
+    let mut first_row: Vec<usize> = vec![usize::MAX; n];
+    for block in &mut blocks {
+        block.row_starts.push(0);
+        for (k, &i) in block.rows.iter().enumerate() {
+            let start = block.row_columns.len();
+            for &j in &nonzero[i] {
+                let r = mass_root[j];
+                if seen[r] != i {
+                    seen[r] = i;
+                    block.row_columns.extend_from_slice(&mass_members[r]);
+                }
+            }
+            block.row_columns[start..].sort_unstable();
+            block.row_starts.push(block.row_columns.len());
+            for &j in &block.row_columns[start..] {
+                if first_row[j] == usize::MAX {
+                    first_row[j] = k;
+                }
+                block.bandwidth = block.bandwidth.max(k - first_row[j]);
+            }
         }
     }
     blocks
@@ -121,13 +180,16 @@ mod tests {
         let a = vec![vec![x0, z, z, z], vec![z, z, x2, x3], vec![z, z, z, z], vec![one, x1, z, z]];
         let blocks = row_blocks(&g, &mass, &a);
         assert_eq!(
-            blocks,
-            vec![
-                RowBlock { rows: vec![0, 3], columns: vec![0, 1] },
-                RowBlock { rows: vec![1], columns: vec![2, 3] },
-                RowBlock { rows: vec![2], columns: vec![] },
-            ]
+            rows_and_columns(&blocks),
+            vec![(vec![0, 3], vec![0, 1]), (vec![1], vec![2, 3]), (vec![2], vec![])]
         );
+        // Row 0 uses column 0 only, row 3 both: a diagonal `M` adds nothing to a pattern.
+        assert_eq!(blocks[0].row_pattern(0), &[0]);
+        assert_eq!(blocks[0].row_pattern(1), &[0, 1]);
+        assert_eq!(blocks[0].bandwidth, 1);
+        assert_eq!(blocks[1].row_pattern(0), &[2, 3]);
+        assert_eq!(blocks[1].bandwidth, 0);
+        assert_eq!(blocks[2].row_pattern(0), &[] as &[usize]);
     }
 
     /// An off-diagonal entry of `M` couples the rows that use its two columns.
@@ -139,12 +201,36 @@ mod tests {
         let mass = vec![vec![one, z, z], vec![z, one, p], vec![z, p, one]];
         let a = vec![vec![one, z, z], vec![z, one, z], vec![z, z, one]];
         let blocks = row_blocks(&g, &mass, &a);
-        assert_eq!(
-            blocks,
-            vec![
-                RowBlock { rows: vec![0], columns: vec![0] },
-                RowBlock { rows: vec![1, 2], columns: vec![1, 2] },
-            ]
-        );
+        assert_eq!(rows_and_columns(&blocks), vec![(vec![0], vec![0]), (vec![1, 2], vec![1, 2])]);
+        // Each row of the coupled pair has the whole component of `M` in its pattern.
+        assert_eq!(blocks[1].row_pattern(0), &[1, 2]);
+        assert_eq!(blocks[1].row_pattern(1), &[1, 2]);
+        assert_eq!(blocks[1].bandwidth, 1);
+    }
+
+    /// A chain of rows, each sharing a column with the next: one block, bandwidth 1, whatever
+    /// its length; with every third row skipping ahead to share with the row three on, 3.
+    #[test]
+    fn chain_bandwidth() {
+        let mut g = Graph::new();
+        let (z, one) = (g.zero(), g.one());
+        let n = 10;
+        let mass: Vec<Vec<NodeId>> =
+            (0..n).map(|i| (0..n).map(|j| if i == j { one } else { z }).collect()).collect();
+        let chain: Vec<Vec<NodeId>> = (0..n - 1)
+            .map(|i| (0..n).map(|j| if j == i || j == i + 1 { one } else { z }).collect())
+            .collect();
+        let blocks = row_blocks(&g, &mass, &chain);
+        assert_eq!(blocks.len(), 1);
+        assert_eq!(blocks[0].bandwidth, 1);
+        assert_eq!(blocks[0].row_pattern(4), &[4, 5]);
+        // Rows 0 and 3 both use column 0.
+        let mut skip = chain.clone();
+        skip[3][0] = one;
+        assert_eq!(row_blocks(&g, &mass, &skip)[0].bandwidth, 3);
+    }
+
+    fn rows_and_columns(blocks: &[RowBlock]) -> Vec<(Vec<usize>, Vec<usize>)> {
+        blocks.iter().map(|b| (b.rows.clone(), b.columns.clone())).collect()
     }
 }

@@ -61,9 +61,15 @@ pub struct ModeRows {
 
 impl ModeRows {
     /// The blocks the runtime solves one by one (`ModeInfo::blocks`): all of them when there
-    /// are two or more; none for a single block, which is the dense solve.
+    /// are two or more, or one the runtime factors in band storage (large, of small bandwidth:
+    /// `mechgen_runtime::takes_band`); none for another single block, which is the dense solve.
     pub fn solved_blocks(&self) -> &[RowBlock] {
-        if self.blocks.len() >= 2 {
+        if self.blocks.len() >= 2
+            || self
+                .blocks
+                .first()
+                .is_some_and(|b| mechgen_runtime::takes_band_shape(b.rows.len(), b.bandwidth))
+        {
             &self.blocks
         } else {
             &[]

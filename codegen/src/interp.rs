@@ -81,6 +81,9 @@ pub fn model_info(def: &ModelDef, modes: &[ModeRows]) -> &'static ModelInfo {
                             .map(|b| RowBlock {
                                 rows: leak(b.rows.clone()),
                                 columns: leak(b.columns.clone()),
+                                row_starts: leak(b.row_starts.clone()),
+                                row_columns: leak(b.row_columns.clone()),
+                                bandwidth: b.bandwidth,
                             })
                             .collect(),
                     ),

@@ -71,7 +71,8 @@ pub use model::{
 pub use nalgebra;
 pub use projection::{ManifoldProjection, ProjectionError, ProjectionOptions, ProjectionStats};
 pub use reaction::{
-    BackwardError, ReactionError, ReactionMethod, ReactionOptions, ReactionSolver, ReactionStats,
+    takes_band, takes_band_shape, BackwardError, ReactionError, ReactionMethod, ReactionOptions,
+    ReactionSolver, ReactionStats, BAND_MIN_ROWS,
 };
 pub use simulate::{
     evaluate_reaction, evaluate_reaction_with, join_state, simulate, simulate_with, split_state,

@@ -84,6 +84,54 @@ pub struct RowBlock {
     /// The velocities (columns of `A`) of the component of `M` these rows use, ascending; every
     /// other entry of the rows is a structural zero.
     pub columns: &'static [usize],
+    /// Each row's own columns, as offsets (one per row, and the end) into `row_columns`: the
+    /// columns of the components of `M` its nonzeros lie in, ascending, which are the columns
+    /// where its row of `B' = L⁻¹A'` may be nonzero. Empty when not known: then every row has
+    /// all of `columns`.
+    pub row_starts: &'static [usize],
+    pub row_columns: &'static [usize],
+    /// The largest distance, in the order of `rows`, between two rows that share a column:
+    /// `G` of the block is zero beyond it, by structure (`rows.len() − 1` when not known).
+    pub bandwidth: usize,
+}
+
+impl RowBlock {
+    /// A block whose rows each may use all of `columns` (no row patterns, full bandwidth).
+    pub const fn dense(rows: &'static [usize], columns: &'static [usize]) -> RowBlock {
+        RowBlock {
+            rows,
+            columns,
+            row_starts: &[],
+            row_columns: &[],
+            bandwidth: rows.len().saturating_sub(1),
+        }
+    }
+
+    /// The columns of the block's `k`-th row, ascending.
+    #[inline(always)]
+    pub fn row_pattern(&self, k: usize) -> &'static [usize] {
+        if self.row_starts.is_empty() {
+            self.columns
+        } else {
+            &self.row_columns[self.row_starts[k]..self.row_starts[k + 1]]
+        }
+    }
+
+    /// Where the `k`-th row's entries start when all rows' patterns are stored one after the
+    /// other ([`pattern_len`](Self::pattern_len) entries in all).
+    #[inline(always)]
+    pub fn pattern_start(&self, k: usize) -> usize {
+        if self.row_starts.is_empty() {
+            k * self.columns.len()
+        } else {
+            self.row_starts[k]
+        }
+    }
+
+    /// The entries of all rows' patterns together.
+    pub fn pattern_len(&self) -> usize {
+        self.pattern_start(self.rows.len())
+    }
 }
 
 /// A named set of active constraints.

@@ -20,7 +20,8 @@
 //!   computed and reported; an inconsistent constraint set is an error
 //!   ([`ReactionError::Inconsistent`]), never hidden.
 
-use crate::linalg::{LinalgError, PivotScale, PivotedCholesky};
+use crate::linalg::pivoted_cholesky::{is_above, pivot_weight};
+use crate::linalg::{BandCholesky, LinalgError, PivotScale, PivotedCholesky};
 use crate::model::RowBlock;
 use nalgebra::allocator::Allocator;
 use nalgebra::{Cholesky, DefaultAllocator, Dim, OMatrix, OVector, U1};
@@ -629,6 +630,50 @@ where
     }
 }
 
+/// Blocks of more rows than this take the band path when their bandwidth is small enough
+/// ([`takes_band`]). Smaller blocks keep the dense factorization with its remembered pivot
+/// order ([`PivotMemory`]), which the band path, unpivoted, does not have.
+pub const BAND_MIN_ROWS: usize = REMEMBERED_ROWS;
+
+/// Whether `block` is factored in band storage: more than [`BAND_MIN_ROWS`] rows and a
+/// bandwidth `w` with `4 (w + 1) ≤ rows`, where `m w²` is at most a sixteenth of the dense
+/// `m³`.
+pub fn takes_band(block: &RowBlock) -> bool {
+    takes_band_shape(block.rows.len(), block.bandwidth)
+}
+
+/// [`takes_band`] of a block of `rows` rows and bandwidth `bandwidth` (for the generator,
+/// which decides whether to emit a single block).
+pub const fn takes_band_shape(rows: usize, bandwidth: usize) -> bool {
+    rows > BAND_MIN_ROWS && 4 * (bandwidth + 1) <= rows
+}
+
+/// `Σ x_p y_q` over the columns the ascending patterns `pa` (values `x`) and `pb` (values `y`)
+/// share, in ascending order: the dense product over all columns less its zero terms.
+#[inline(always)]
+fn pattern_dot(pa: &[usize], x: &[f64], pb: &[usize], y: &[f64]) -> f64 {
+    if std::ptr::eq(pa, pb) {
+        let mut s = 0.0;
+        for p in 0..pa.len() {
+            s += x[p] * y[p];
+        }
+        return s;
+    }
+    let (mut p, mut q, mut s) = (0, 0, 0.0);
+    while p < pa.len() && q < pb.len() {
+        match pa[p].cmp(&pb[q]) {
+            std::cmp::Ordering::Less => p += 1,
+            std::cmp::Ordering::Greater => q += 1,
+            std::cmp::Ordering::Equal => {
+                s += x[p] * y[q];
+                p += 1;
+                q += 1;
+            }
+        }
+    }
+    s
+}
+
 /// Workspace computing the reaction for systems with `U` velocities and up to `C` rows.
 /// Construct once; [`ReactionSolver::solve`] does not allocate (for `Dyn` sizes too: `M` is
 /// factored in recycled storage), except on its error paths.
@@ -659,6 +704,11 @@ where
     lambda_retry: OVector<f64, C>,
     /// Solves in which a pivot below `rank_tol_rel` was kept (nearly dependent constraints).
     pub near_singular: usize,
+    /// Blocks solved in band storage ([`takes_band`]), for reports and tests.
+    pub banded: usize,
+    /// The diagonal of a diagonal `M` (`diagonal_mass`), and `1/√M_jj` (block solve).
+    mass_diag: OVector<f64, U>,
+    mass_inv_sqrt: OVector<f64, U>,
     reaction: OVector<f64, U>,
     udot: OVector<f64, U>,
     tmp_u: OVector<f64, U>,
@@ -674,6 +724,18 @@ where
     /// A block's `c` and `λ` (leading entries), and `λ` of a revisited block decision.
     c_block: OVector<f64, C>,
     lambda_block: OVector<f64, C>,
+    /// A block's rows of `B' = L⁻¹A'`, each over its pattern, one after the other
+    /// ([`RowBlock::pattern_start`]; sized once for the model's largest block).
+    bt_packed: Vec<f64>,
+    /// All blocks' rows of `A` over their patterns, block after block (sized once for the
+    /// model's mode with the most).
+    a_packed: Vec<f64>,
+    /// `G` of a large banded block, and its factorization.
+    band: BandCholesky,
+    /// The band path met a small pivot: the block's `G` is in `band` (for `form_block_g`).
+    block_g_in_band: bool,
+    /// The rank of the block just solved.
+    block_rank: usize,
 }
 
 /// `M` as the solve uses it: its Cholesky factor, or (diagonal by structure) itself.
@@ -689,20 +751,20 @@ impl<U: Dim> MassFactor<U>
 where
     DefaultAllocator: Allocator<U, U> + Allocator<U>,
 {
-    /// `v ← M⁻¹ v`.
-    fn solve_m(&self, mass: &OMatrix<f64, U, U>, v: &mut OVector<f64, U>) {
+    /// `v ← M⁻¹ v` (`diag`: the diagonal of a diagonal `M`).
+    fn solve_m(&self, diag: &OVector<f64, U>, v: &mut OVector<f64, U>) {
         match self {
             MassFactor::Dense(chol) => chol.solve_mut(v),
             MassFactor::Diagonal => {
                 for i in 0..v.nrows() {
-                    v[i] /= mass[(i, i)];
+                    v[i] /= diag[i];
                 }
             }
         }
     }
 
     /// `X ← L⁻¹ X` with `M = L L'` (`L = M^{1/2}` for a diagonal `M`); `false` if singular.
-    fn solve_l<C: Dim>(&self, mass: &OMatrix<f64, U, U>, x: &mut OMatrix<f64, U, C>) -> bool
+    fn solve_l<C: Dim>(&self, diag: &OVector<f64, U>, x: &mut OMatrix<f64, U, C>) -> bool
     where
         DefaultAllocator: Allocator<U, C>,
     {
@@ -710,7 +772,7 @@ where
             MassFactor::Dense(chol) => chol.l_dirty().solve_lower_triangular_mut(x),
             MassFactor::Diagonal => {
                 for i in 0..x.nrows() {
-                    let s = 1.0 / mass[(i, i)].sqrt();
+                    let s = 1.0 / diag[i].sqrt();
                     for j in 0..x.ncols() {
                         x[(i, j)] *= s;
                     }
@@ -745,6 +807,9 @@ where
             lambda: OVector::zeros_generic(c, U1),
             lambda_retry: OVector::zeros_generic(c, U1),
             near_singular: 0,
+            banded: 0,
+            mass_diag: OVector::zeros_generic(u, U1),
+            mass_inv_sqrt: OVector::zeros_generic(u, U1),
             reaction: OVector::zeros_generic(u, U1),
             udot: OVector::zeros_generic(u, U1),
             tmp_u: OVector::zeros_generic(u, U1),
@@ -755,6 +820,11 @@ where
             block_memory: Vec::new(),
             c_block: OVector::zeros_generic(c, U1),
             lambda_block: OVector::zeros_generic(c, U1),
+            bt_packed: Vec::new(),
+            a_packed: Vec::new(),
+            band: BandCholesky::new(PivotScale::Equilibrated),
+            block_g_in_band: false,
+            block_rank: 0,
         }
     }
 
@@ -767,9 +837,27 @@ where
         let d = model.dims();
         let mut solver = Self::new(d.u, d.c, options);
         solver.diagonal_mass = model.info().mass_diagonal;
-        let blocks = model.info().modes.iter().map(|m| m.blocks.len()).max().unwrap_or(0);
+        let modes = model.info().modes;
+        let blocks = modes.iter().map(|m| m.blocks.len()).max().unwrap_or(0);
         solver.block_memory = vec![PivotMemory::new(); blocks];
+        for block in modes.iter().flat_map(|m| m.blocks) {
+            solver.reserve_block(block);
+        }
+        let packed = modes.iter().map(|m| m.blocks.iter().map(|b| b.pattern_len()).sum());
+        solver.a_packed = vec![0.0; packed.max().unwrap_or(0)];
         solver
+    }
+
+    /// Storage for `block` (its packed `B'`, and its band if it takes the band path): the
+    /// allocation `solve_in_blocks` would otherwise make at its first call with it.
+    fn reserve_block(&mut self, block: &RowBlock) {
+        let len = block.pattern_len();
+        if self.bt_packed.len() < len {
+            self.bt_packed.resize(len, 0.0);
+        }
+        if takes_band(block) {
+            self.band.reserve(block.rows.len(), block.bandwidth);
+        }
     }
 
     /// Computes `λ`, `A'λ` and `u̇` for `M u̇ = F + A'λ`, `A u̇ = b`, using the first `m` rows of
@@ -787,11 +875,13 @@ where
 
     /// [`solve`](Self::solve) for a mode whose rows fall into `blocks` that `G = A M⁻¹A'` does
     /// not couple ([`ModeInfo::blocks`](crate::ModeInfo::blocks), found at build time from the
-    /// structure of `A` and `M`; docs/design/reactions.md#blocks). With two blocks or more, `G`
-    /// is formed and factorized block by block over each block's columns only, with the same
-    /// rank rule, memory and revisit per block, and one consistency test over all rows: the
-    /// result is formula (2.5) of the whole system, in time that grows with the blocks' sizes,
-    /// not with the mode's. With fewer (or `blocks` empty: not known), the dense solve.
+    /// structure of `A` and `M`; docs/design/reactions.md#blocks). `G` is formed and factorized
+    /// block by block, each row over its own pattern, with the same rank rule, memory and
+    /// revisit per block, and one consistency test over all rows: the result is formula (2.5)
+    /// of the whole system, in time that grows with the blocks' sizes and bandwidths, not with
+    /// the mode's. A block of one row is a division; a large block of small bandwidth is
+    /// factored in band storage ([`BandCholesky`]) while its pivots stay above the tolerance.
+    /// With `blocks` empty (not known), the dense solve.
     pub fn solve_in_blocks(
         &mut self,
         blocks: &[RowBlock],
@@ -802,15 +892,20 @@ where
         b: &OVector<f64, C>,
     ) -> Result<ReactionStats, ReactionError> {
         assert!(m <= b.nrows(), "ReactionSolver: {m} rows exceed the storage");
-        let blocked = blocks.len() >= 2;
+        let blocked = !blocks.is_empty();
         if blocked {
             debug_assert_eq!(blocks.iter().map(|b| b.rows.len()).sum::<usize>(), m);
         }
         let n = mass.nrows();
         self.rows = m;
         // A diagonal `M` by structure has zeros off the diagonal: its diagonal is what to check.
+        // Its diagonal is read once, into a vector: a large `Dyn` `M` has its diagonal entries
+        // a page apart.
         let mass_finite = if self.diagonal_mass {
-            (0..n).all(|i| mass[(i, i)].is_finite())
+            for i in 0..n {
+                self.mass_diag[i] = mass[(i, i)];
+            }
+            self.mass_diag.iter().all(|m| m.is_finite())
         } else {
             all_finite(mass, n)
         };
@@ -821,9 +916,9 @@ where
             return Err(ReactionError::NonFinite { quantity: "F" });
         }
         let a_finite = if blocked {
-            blocks.iter().all(|bl| {
-                bl.rows.iter().all(|&i| bl.columns.iter().all(|&j| a_mat[(i, j)].is_finite()))
-            })
+            // Each row's pattern of `A`, read once into packed storage, where the blocks' loop
+            // reads it: the entries of a row of a large `Dyn` `A` lie a page apart.
+            self.gather_a(blocks, a_mat)
         } else {
             all_finite(a_mat, m)
         };
@@ -835,8 +930,14 @@ where
         }
 
         let chol = if self.diagonal_mass {
-            if !(0..n).all(|i| mass[(i, i)] > 0.0) {
+            if !self.mass_diag.iter().all(|&m| m > 0.0) {
                 return Err(ReactionError::MassNotPositiveDefinite);
+            }
+            if blocked {
+                // `L⁻¹ = M^{-1/2}` for the blocks' `B'`, in one pass over a contiguous vector.
+                for (s, &m) in self.mass_inv_sqrt.iter_mut().zip(self.mass_diag.iter()) {
+                    *s = 1.0 / m.sqrt();
+                }
             }
             MassFactor::Diagonal
         } else {
@@ -848,7 +949,7 @@ where
         };
         // a = M⁻¹ F
         self.a_free.copy_from(force);
-        chol.solve_m(mass, &mut self.a_free);
+        chol.solve_m(&self.mass_diag, &mut self.a_free);
         self.lambda.fill(0.0);
         self.reaction.fill(0.0);
 
@@ -858,12 +959,12 @@ where
             return Ok(ReactionStats::UNCONSTRAINED);
         }
         let stats = if blocked {
-            self.solve_blocks(blocks, m, mass, &chol, a_mat, b)?
+            self.solve_blocks(blocks, m, &chol, b)?
         } else {
             self.solve_dense(m, mass, &chol, a_mat, b)?
         };
         self.tmp_u.copy_from(&self.reaction);
-        chol.solve_m(mass, &mut self.tmp_u);
+        chol.solve_m(&self.mass_diag, &mut self.tmp_u);
         self.udot.copy_from(&self.a_free);
         self.udot += &self.tmp_u;
         if !self.udot.iter().all(|v| v.is_finite()) {
@@ -899,7 +1000,7 @@ where
                 self.bt[(j, i)] = a_mat[(i, j)];
             }
         }
-        if !chol.solve_l(mass, &mut self.bt) {
+        if !chol.solve_l(&self.mass_diag, &mut self.bt) {
             return Err(ReactionError::MassNotPositiveDefinite);
         }
         // G = B B' (leading m × m, symmetric).
@@ -955,9 +1056,7 @@ where
         &mut self,
         blocks: &[RowBlock],
         m: usize,
-        mass: &OMatrix<f64, U, U>,
         chol: &MassFactor<U>,
-        a_mat: &OMatrix<f64, C, U>,
         b: &OVector<f64, C>,
     ) -> Result<ReactionStats, ReactionError> {
         if self.block_memory.len() < blocks.len() {
@@ -973,81 +1072,219 @@ where
             MassFactor::Dense(ch) => Some(ch.l_dirty()),
             MassFactor::Diagonal => None,
         };
+        // Where each block's rows start in `a_packed` (as `gather_a` stored them).
+        let mut base = 0;
         for (k, block) in blocks.iter().enumerate() {
-            let (rows, cols) = (block.rows, block.columns);
+            let rows = block.rows;
+            let a_base = base;
+            base += block.pattern_len();
             if rows.is_empty() {
                 continue;
             }
             let mb = rows.len();
-            // c = b − A a, and B' = L⁻¹A' in the first `cols.len()` rows of `bt`.
+            // c = b − A a, and B' = L⁻¹A', each row over its pattern (`L` has no entry between
+            // components of `M`, so the forward substitution over the pattern in its order is
+            // the dense one's, less its zero terms).
             for (bi, &i) in rows.iter().enumerate() {
+                let (pat, off) = (block.row_pattern(bi), block.pattern_start(bi));
+                let a_row = &self.a_packed[a_base + off..a_base + off + pat.len()];
                 let mut s = b[i];
-                for &j in cols {
-                    s -= a_mat[(i, j)] * self.a_free[j];
+                for (&j, &a_ij) in pat.iter().zip(a_row) {
+                    s -= a_ij * self.a_free[j];
                 }
                 self.c[i] = s;
                 self.c_block[bi] = s;
-                for (bj, &j) in cols.iter().enumerate() {
-                    let mut x = a_mat[(i, j)];
+                for (p, &j) in pat.iter().enumerate() {
+                    let mut x = a_row[p];
                     if let Some(l) = l {
-                        for (bl, &jl) in cols.iter().enumerate().take(bj) {
-                            x -= l[(j, jl)] * self.bt[(bl, bi)];
+                        for (pl, &jl) in pat[..p].iter().enumerate() {
+                            x -= l[(j, jl)] * self.bt_packed[off + pl];
                         }
                         x /= l[(j, j)];
                     } else {
-                        x *= 1.0 / mass[(j, j)].sqrt();
+                        x *= self.mass_inv_sqrt[j];
                     }
-                    self.bt[(bj, bi)] = x;
+                    self.bt_packed[off + p] = x;
                 }
             }
-            let nb = cols.len();
-            for bi in 0..mb {
-                for bj in 0..=bi {
-                    let mut gij = 0.0;
-                    for r in 0..nb {
-                        gij += self.bt[(r, bi)] * self.bt[(r, bj)];
-                    }
-                    self.g[(bi, bj)] = gij;
-                    self.g[(bj, bi)] = gij;
+            let block_sums = if let Some(single) = self.solve_single_row(block, tol) {
+                pivoted |= method == ReactionMethod::PseudoInverse;
+                single
+            } else if let Some(banded) = self.solve_banded(block, k, method, tol)? {
+                banded
+            } else {
+                // Dense within the block: `G` in the leading entries of `self.g` (from the
+                // band if the band path formed it and met a small pivot).
+                self.form_block_g(block);
+                let mut rr = GenericRank {
+                    factor: &mut self.factor,
+                    g: &self.g,
+                    order: &mut self.order,
+                    m: mb,
+                    tol,
+                };
+                let rank_b = decide_rank(method, &mut self.block_memory[k], mb, &mut rr)?;
+                self.factor.solve_basic_leading(&self.c_block, &mut self.lambda_block);
+                // The block's own revisit: its rows, its backward error.
+                let block_sums =
+                    residual_sums(&self.g, &self.lambda_block, &self.c_block, &self.factor, mb);
+                let (rank_b, block_sums) = Retry {
+                    factor: &mut self.factor,
+                    factor_retry: &mut self.factor_retry,
+                    lambda: &mut self.lambda_block,
+                    lambda_retry: &mut self.lambda_retry,
+                    memory: &mut self.block_memory[k],
+                    near_singular: &mut self.near_singular,
                 }
-            }
-            let memory = &mut self.block_memory[k];
-            let mut rr = GenericRank {
-                factor: &mut self.factor,
-                g: &self.g,
-                order: &mut self.order,
-                m: mb,
-                tol,
+                .revisit(method, &self.g, &self.c_block, mb, rank_b, block_sums)?;
+                pivoted |= self.factor.was_pivoted();
+                self.block_rank = rank_b;
+                block_sums
             };
-            let rank_b = decide_rank(method, memory, mb, &mut rr)?;
-            self.factor.solve_basic_leading(&self.c_block, &mut self.lambda_block);
-            // The block's own revisit: its rows, its backward error.
-            let block_sums =
-                residual_sums(&self.g, &self.lambda_block, &self.c_block, &self.factor, mb);
-            let (rank_b, block_sums) = Retry {
-                factor: &mut self.factor,
-                factor_retry: &mut self.factor_retry,
-                lambda: &mut self.lambda_block,
-                lambda_retry: &mut self.lambda_retry,
-                memory: &mut self.block_memory[k],
-                near_singular: &mut self.near_singular,
-            }
-            .revisit(method, &self.g, &self.c_block, mb, rank_b, block_sums)?;
             sums.merge(&block_sums);
-            rank += rank_b;
-            pivoted |= self.factor.was_pivoted();
-            // λ of the block's rows, and their part of A'λ (the block's columns only: every
-            // other entry of these rows is a structural zero). Rows in ascending order, as the
+            rank += self.block_rank;
+            // λ of the block's rows, and their part of A'λ (each row's pattern only: every
+            // other entry of the row is a structural zero). Rows in ascending order, as the
             // dense sum takes them.
             for (bi, &i) in rows.iter().enumerate() {
                 let l = self.lambda_block[bi];
                 self.lambda[i] = l;
-                for &j in cols {
-                    self.reaction[j] += a_mat[(i, j)] * l;
+                let (pat, off) = (block.row_pattern(bi), a_base + block.pattern_start(bi));
+                for (&j, &a_ij) in pat.iter().zip(&self.a_packed[off..]) {
+                    self.reaction[j] += a_ij * l;
                 }
             }
         }
         consistency(&sums.finish(), rank, m, pivoted, self.options.consistency_tol_rel)
+    }
+
+    /// Copies each block's rows of `A` over their patterns into `a_packed` (block after block),
+    /// sizing the storage for blocks the solver was not sized for; whether all are finite.
+    fn gather_a(&mut self, blocks: &[RowBlock], a_mat: &OMatrix<f64, C, U>) -> bool {
+        let total: usize = blocks.iter().map(|bl| bl.pattern_len()).sum();
+        if self.a_packed.len() < total {
+            // Only for a model whose `ModelInfo` was not the one the solver was sized for.
+            self.a_packed.resize(total, 0.0);
+        }
+        let mut finite = true;
+        let mut k = 0;
+        for block in blocks {
+            if self.bt_packed.len() < block.pattern_len() {
+                self.reserve_block(block);
+            }
+            for (bi, &i) in block.rows.iter().enumerate() {
+                for &j in block.row_pattern(bi) {
+                    let x = a_mat[(i, j)];
+                    finite &= x.is_finite();
+                    self.a_packed[k] = x;
+                    k += 1;
+                }
+            }
+        }
+        finite
+    }
+
+    /// A block of one row with a pivot above the tolerance: `G` is the scalar `|B'|²` and
+    /// `λ = c / G`, as the factorization would give it (the same weight, pivot test, reciprocal
+    /// and sums). `None` for a longer block, or a row whose pivot is not above `tol` (zero:
+    /// the general path decides it).
+    #[inline(always)]
+    fn solve_single_row(&mut self, block: &RowBlock, tol: f64) -> Option<ResidualSums> {
+        if block.rows.len() != 1 {
+            return None;
+        }
+        let x = &self.bt_packed[..block.pattern_len()];
+        let mut g = 0.0;
+        for &v in x {
+            g += v * v;
+        }
+        let w = pivot_weight(PivotScale::Equilibrated, g, g);
+        if !is_above(g * w, tol) || !g.is_finite() {
+            return None;
+        }
+        let c = self.c_block[0];
+        let lambda = c * (1.0 / g);
+        self.lambda_block[0] = lambda;
+        self.block_rank = 1;
+        let mut sums = ResidualSums::default();
+        sums.add_row(c, g, w);
+        sums.add_pivot(lambda, g);
+        Some(sums)
+    }
+
+    /// A large block of small bandwidth ([`takes_band`]) factored in band storage without
+    /// pivoting, as the dense solve of a large block tries first (`Auto` when the block's last
+    /// decision kept all rows, and `FullRank`). `Ok(None)`: not this path, or a pivot at or
+    /// below the tolerance, after which the block's `G` is in the band for the dense path and
+    /// its memory says deficient, so that `Auto` goes straight to the pivoted factorization.
+    fn solve_banded(
+        &mut self,
+        block: &RowBlock,
+        k: usize,
+        method: ReactionMethod,
+        tol: f64,
+    ) -> Result<Option<ResidualSums>, ReactionError> {
+        if !takes_band(block)
+            || method == ReactionMethod::PseudoInverse
+            || (method == ReactionMethod::Auto && self.block_memory[k].last_deficient)
+        {
+            return Ok(None);
+        }
+        let (mb, w) = (block.rows.len(), block.bandwidth);
+        self.band.start(mb, w);
+        for bi in 0..mb {
+            let (pi, oi) = (block.row_pattern(bi), block.pattern_start(bi));
+            for bj in bi.saturating_sub(w)..=bi {
+                let (pj, oj) = (block.row_pattern(bj), block.pattern_start(bj));
+                let g = pattern_dot(pi, &self.bt_packed[oi..], pj, &self.bt_packed[oj..]);
+                self.band.set(bi, bj, g);
+            }
+        }
+        match self.band.factor(tol) {
+            Ok(()) => {}
+            Err(LinalgError::NonFinite { .. }) => {
+                return Err(ReactionError::NonFinite { quantity: "G" });
+            }
+            Err(LinalgError::SmallPivot { .. }) => {
+                self.block_memory[k].last_deficient = true;
+                self.block_g_in_band = true;
+                return Ok(None);
+            }
+        }
+        self.band
+            .solve(&self.c_block.as_slice()[..mb], &mut self.lambda_block.as_mut_slice()[..mb]);
+        self.block_memory[k].last_deficient = false;
+        self.block_rank = mb;
+        self.banded += 1;
+        // `residual_sums` of a full-rank factorization in the identity order.
+        let mut sums = ResidualSums::default();
+        for bi in 0..mb {
+            sums.add_row(self.c_block[bi], self.band.g(bi, bi), self.band.weight(bi));
+        }
+        for bi in (0..mb).rev() {
+            sums.add_pivot(self.lambda_block[bi], self.band.g(bi, bi));
+        }
+        Ok(Some(sums))
+    }
+
+    /// `G` of `block` in the leading `rows × rows` of `self.g`: from the band when the band
+    /// path formed it, else by products over the rows' patterns.
+    fn form_block_g(&mut self, block: &RowBlock) {
+        let mb = block.rows.len();
+        let from_band = std::mem::take(&mut self.block_g_in_band);
+        for bi in 0..mb {
+            let (pi, oi) = (block.row_pattern(bi), block.pattern_start(bi));
+            for bj in 0..=bi {
+                let gij = if from_band {
+                    self.band.g(bi, bj)
+                } else {
+                    let (pj, oj) = (block.row_pattern(bj), block.pattern_start(bj));
+                    pattern_dot(pi, &self.bt_packed[oi..], pj, &self.bt_packed[oj..])
+                };
+                self.g[(bi, bj)] = gij;
+                self.g[(bj, bi)] = gij;
+            }
+        }
     }
 
     /// Keeps `chol` as the last successful factor; the previous one's storage becomes the spare.

@@ -131,7 +131,16 @@ fn mode_infos(model: &ModelDef, modes: &[ModeRows]) -> Vec<TokenStream> {
             let blocks = r.solved_blocks().iter().map(|b| {
                 let (rows, cols) =
                     (b.rows.iter().map(|&i| idx(i)), b.columns.iter().map(|&j| idx(j)));
-                quote!(::mechgen_runtime::RowBlock { rows: &[#(#rows),*], columns: &[#(#cols),*] })
+                let starts = b.row_starts.iter().map(|&s| idx(s));
+                let row_cols = b.row_columns.iter().map(|&j| idx(j));
+                let bandwidth = idx(b.bandwidth);
+                quote!(::mechgen_runtime::RowBlock {
+                    rows: &[#(#rows),*],
+                    columns: &[#(#cols),*],
+                    row_starts: &[#(#starts),*],
+                    row_columns: &[#(#row_cols),*],
+                    bandwidth: #bandwidth,
+                })
             });
             quote!(ModeInfo {
                 name: #mname,

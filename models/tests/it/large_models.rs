@@ -2,13 +2,14 @@
 //! known answers: each of `n` independent pendulums keeps its own exact period (`pendulums_40`
 //! is beyond the fixed-size limit: `Dyn` dimensions, 40 blocks of one row, no reaction
 //! kernel), one pendulum held by 40 copies of its rod moves as the pendulum with one, and the
-//! ladder of closed loops keeps its energy and its rods.
+//! ladder of closed loops keeps its energy and its rods (with 12 loops, interpreted: its 36
+//! rows are one block in band storage).
 
 use std::f64::consts::PI;
 
 use mechgen_models::{loop_chain_3, pendulums_3, pendulums_40, redundant_pendulum_40};
 use mechgen_runtime::nalgebra::DefaultAllocator;
-use mechgen_runtime::{simulate, Control, Model, ModelAllocator, SimOptions};
+use mechgen_runtime::{simulate, takes_band, Control, Model, ModelAllocator, SimOptions, Summary};
 
 /// The complete elliptic integral of the first kind `K(k)`, by the arithmetic-geometric mean:
 /// `K = π / (2 AGM(1, √(1 − k²)))`.
@@ -148,6 +149,24 @@ fn forty_copies_of_a_rod_move_the_bob_as_one() {
     assert!((t - exact).abs() < 1e-8 * exact, "period {t} against {exact}");
 }
 
+/// A ladder's run kept its energy to 1e-8 (relative), its rods (`|φ|`, `|Ȧ|` below 1e-8) and
+/// the rank of its `rods` independent rows.
+fn assert_ladder_holds<M: Model>(what: &str, summary: &Summary<M>, rods: usize)
+where
+    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+{
+    let energy = summary.invariants.iter().find(|i| i.name == "energy").unwrap();
+    let residual = &summary.max_constraint_residual;
+    println!(
+        "{what}: energy {} ± {:e}, max |φ| {:e}, max |Ȧ| {:e}",
+        energy.initial, energy.max_deviation, residual.position, residual.velocity
+    );
+    assert!(energy.max_deviation < 1e-8 * energy.initial.abs(), "{what}: energy drifts");
+    assert!(residual.position < 1e-8, "{what}: |φ|");
+    assert!(residual.velocity < 1e-8, "{what}: |Ȧ|");
+    assert_eq!((summary.min_rank, summary.max_rank), (rods, rods), "{what}: independent rods");
+}
+
 #[test]
 fn the_ladder_of_loops_keeps_its_energy_and_its_rods() {
     let model = loop_chain_3::Model::default();
@@ -158,17 +177,22 @@ fn the_ladder_of_loops_keeps_its_energy_and_its_rods() {
         Control::Continue
     })
     .unwrap();
-    let energy = summary.invariants.iter().find(|i| i.name == "energy").unwrap();
-    println!(
-        "loop_chain_3 over t = 0..5: energy {} ± {:e}, max |φ| {:e}, max |Ȧ| {:e}",
-        energy.initial,
-        energy.max_deviation,
-        summary.max_constraint_residual.position,
-        summary.max_constraint_residual.velocity
-    );
-    assert!(energy.max_deviation < 1e-8 * energy.initial.abs(), "energy drifts");
-    assert!(summary.max_constraint_residual.position < 1e-8);
-    assert!(summary.max_constraint_residual.velocity < 1e-8);
-    assert_eq!((summary.min_rank, summary.max_rank), (9, 9), "9 independent rods");
+    assert_ladder_holds("loop_chain_3 over t = 0..5", &summary, 9);
     assert!(lowest_x < -0.1, "the ladder swings through the vertical (from x = 0.56): {lowest_x}");
+}
+
+/// Twelve loops: 36 rods in one block of bandwidth 3, which the reaction solve factors in band
+/// storage at every right-hand side; the run keeps the energy and the rods as the short
+/// ladder does.
+#[test]
+fn a_long_ladder_is_solved_in_band_storage() {
+    let source = mechgen_codegen::family::loop_chain(12);
+    let model = mechgen_codegen::load_verified("loop_chain_12.toml", &source).unwrap().interpret();
+    let mode = &model.info().modes[model.info().default_mode];
+    assert_eq!((mode.rows, mode.blocks.len()), (36, 1));
+    assert_eq!(mode.blocks[0].bandwidth, 3);
+    assert!(takes_band(&mode.blocks[0]), "36 rows of bandwidth 3 take the band path");
+    let opts = SimOptions { sample: Some(0.05), ..options(&model, 2.0) };
+    let summary = simulate(&model, &opts, |_, _, _, _| Control::Continue).unwrap();
+    assert_ladder_holds("loop_chain_12 (interpreted) over t = 0..2", &summary, 36);
 }

@@ -4,6 +4,8 @@
 //!   style) in root-free form `L D L'`, with relative pivots (to the largest diagonal entry, or
 //!   equilibrated), plus the unpivoted factorization and the one in a remembered order and rank.
 //!   It solves `G λ = c` for a basic solution, which is all the reaction formula (2.5) needs.
+//! - [`band_cholesky`]: the unpivoted factorization of a banded `G` in band storage, for the
+//!   large blocks of chains (its failure on a small pivot sends the caller to the pivoted one).
 
 //! - [`inverse`](mod@inverse): the inverse of a small dense matrix (Gauss–Jordan, partial pivoting), for the
 //!   blocks of `P` the generator leaves to run time;
@@ -11,11 +13,13 @@
 //! - [`fixed_cholesky`]: the same two factorizations for a size known at compile time, on arrays,
 //!   for the reaction kernels of generated code.
 
+pub mod band_cholesky;
 pub mod finite;
 pub mod fixed_cholesky;
 pub mod inverse;
 pub mod pivoted_cholesky;
 
+pub use band_cholesky::BandCholesky;
 pub use finite::all_finite;
 pub use fixed_cholesky::FixedCholesky;
 pub use inverse::{inverse, invert_in_place};

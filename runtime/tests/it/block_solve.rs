@@ -5,8 +5,8 @@
 //! nearly dependent pair, and a contradictory one. Repeated calls exercise each block's
 //! remembered decision.
 
-use crate::common::Rng;
-use mechgen_runtime::nalgebra::{DMatrix, DVector, Dyn, SymmetricEigen};
+use crate::common::{pseudo_inverse_reaction, Rng};
+use mechgen_runtime::nalgebra::{DMatrix, DVector, Dyn};
 use mechgen_runtime::{ReactionError, ReactionOptions, ReactionSolver, RowBlock};
 
 const N: usize = 9;
@@ -36,7 +36,7 @@ fn blocks() -> &'static [RowBlock] {
         }
     }
     let leaked: Vec<RowBlock> =
-        out.into_iter().map(|(r, c)| RowBlock { rows: r.leak(), columns: c.leak() }).collect();
+        out.into_iter().map(|(r, c)| RowBlock::dense(r.leak(), c.leak())).collect();
     leaked.leak()
 }
 
@@ -70,23 +70,9 @@ fn problem(rng: &mut Rng, diagonal: bool) -> Problem {
     Problem { mass, force, a, b }
 }
 
-/// `A'G⁺c` with `G⁺` from the eigen-decomposition (eigenvalues below 1e-10 of the largest
-/// dropped), and `G λ = c` checked consistent.
+/// `A'G⁺c`, the shared reference.
 fn reference(p: &Problem) -> DVector<f64> {
-    let minv = p.mass.clone().try_inverse().unwrap();
-    let g = &p.a * &minv * p.a.transpose();
-    let c = &p.b - &p.a * (&minv * &p.force);
-    let eig = SymmetricEigen::new(g.clone());
-    let top = eig.eigenvalues.amax();
-    let mut pinv = DMatrix::zeros(g.nrows(), g.nrows());
-    for k in 0..g.nrows() {
-        let e = eig.eigenvalues[k];
-        if e > 1e-10 * top {
-            let v = eig.eigenvectors.column(k);
-            pinv += (v * v.transpose()) / e;
-        }
-    }
-    p.a.transpose() * (pinv * c)
+    pseudo_inverse_reaction(&p.mass, &p.force, &p.a, &p.b)
 }
 
 fn solvers(diagonal: bool) -> (ReactionSolver<Dyn, Dyn>, ReactionSolver<Dyn, Dyn>) {

@@ -2,6 +2,7 @@
 //! binary each), `common` the hand-written models and helpers they share, `methods` the checks
 //! every integration method gets, as tables over the methods.
 
+mod band_solve;
 mod batch;
 mod block_solve;
 mod common;

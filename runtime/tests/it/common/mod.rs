@@ -21,3 +21,28 @@ impl Rng {
         (self.next_u64() % n as u64) as usize
     }
 }
+
+/// `A'G⁺c` of `M u̇ = F + A'λ`, `A u̇ = b` (`G = A M⁻¹A'`, `c = b − A M⁻¹F`), with `G⁺` from
+/// the eigen-decomposition (eigenvalues below 1e-10 of the largest dropped): an independent
+/// reference for the reaction solve.
+pub fn pseudo_inverse_reaction(
+    mass: &mechgen_runtime::nalgebra::DMatrix<f64>,
+    force: &mechgen_runtime::nalgebra::DVector<f64>,
+    a: &mechgen_runtime::nalgebra::DMatrix<f64>,
+    b: &mechgen_runtime::nalgebra::DVector<f64>,
+) -> mechgen_runtime::nalgebra::DVector<f64> {
+    let minv = mass.clone().try_inverse().unwrap();
+    let g = a * &minv * a.transpose();
+    let c = b - a * (&minv * force);
+    let eig = mechgen_runtime::nalgebra::SymmetricEigen::new(g.clone());
+    let top = eig.eigenvalues.amax();
+    let mut pinv = mechgen_runtime::nalgebra::DMatrix::zeros(g.nrows(), g.nrows());
+    for k in 0..g.nrows() {
+        let e = eig.eigenvalues[k];
+        if e > 1e-10 * top {
+            let v = eig.eigenvectors.column(k);
+            pinv += (v * v.transpose()) / e;
+        }
+    }
+    a.transpose() * (pinv * c)
+}

@@ -56,12 +56,13 @@ pub fn check(file: &str) -> Result<String, CliError> {
         line(
             if i == 0 { "modes" } else { "" },
             format!(
-                "{:<14} {:>2} row{}, {rank}, A: {} of {} entries non-zero",
+                "{:<14} {:>2} row{}, {rank}, A: {} of {} entries non-zero{}",
                 m.name,
                 m.rows,
                 if m.rows == 1 { "" } else { "s" },
                 m.a_nonzeros,
-                m.rows * r.n
+                m.rows * r.n,
+                mode_solve(m)
             ),
         );
     }
@@ -84,10 +85,22 @@ pub fn check(file: &str) -> Result<String, CliError> {
             );
         }
     }
+    let kernels = r.modes.iter().filter(|m| m.kernel).count();
     line(
         "reaction",
         match r.mass_form {
-            Some(form) => format!("kernel generated for every mode: G = A M⁻¹A', c = b − A M⁻¹F built symbolically, M {}", form.describe()),
+            Some(form) if kernels == r.modes.len() => format!("kernel generated for every mode: G = A M⁻¹A', c = b − A M⁻¹F built symbolically, M {}", form.describe()),
+            Some(form) if kernels == 0 => format!(
+                "no kernel: M {}, but every mode has more than {} rows; the generic solve takes each mode's blocks",
+                form.describe(),
+                mechgen_codegen::report::KERNEL_MAX_ROWS
+            ),
+            Some(form) => format!(
+                "kernel generated for {kernels} of {} modes (M {}); the other modes have more than {} rows and take the generic solve",
+                r.modes.len(),
+                form.describe(),
+                mechgen_codegen::report::KERNEL_MAX_ROWS
+            ),
             None => "no kernel: M depends on the state and is factorized (Cholesky) at every call".to_string(),
         },
     );
@@ -152,4 +165,21 @@ pub fn check(file: &str) -> Result<String, CliError> {
 #[cfg(not(feature = "check"))]
 pub fn check(_file: &str) -> Result<String, CliError> {
     Err(CliError::usage("this mechgen was built without the `check` feature"))
+}
+
+/// How the generic solve takes a mode's rows, for a mode without a kernel and with blocks
+/// (`"; 40 blocks, the largest of 1 row"`, `"; one block of bandwidth 3: band storage"`).
+fn mode_solve(m: &mechgen_codegen::report::ModeCheck) -> String {
+    if m.kernel || m.rows == 0 {
+        return String::new();
+    }
+    let band = m.band.map(|w| format!(", bandwidth {w}: band storage")).unwrap_or_default();
+    match m.blocks {
+        0 | 1 => format!("; one block{band}"),
+        k => format!(
+            "; {k} blocks, the largest of {} row{}{band}",
+            m.largest_block,
+            if m.largest_block == 1 { "" } else { "s" }
+        ),
+    }
 }

@@ -30,6 +30,15 @@ pub struct ModeCheck {
     /// Structural non-zeros of `A`.
     pub a_nonzeros: usize,
     pub implicit: bool,
+    /// Whether the mode has a reaction kernel (`M` diagonal or constant, at most
+    /// `KERNEL_MAX_ROWS` rows).
+    pub kernel: bool,
+    /// The blocks of its rows that `G` does not couple ([`crate::blocks`]): how many, the rows
+    /// of the largest, and the bandwidth of the largest that the runtime factors in band
+    /// storage (`None`: none does).
+    pub blocks: usize,
+    pub largest_block: usize,
+    pub band: Option<usize>,
 }
 
 /// The reaction solver's rank decision for one mode at the consistent initial state.

@@ -8,6 +8,7 @@ use crate::stages::{Generated, Timings};
 pub use crate::check::{ModeCheck, RankDecision, ReactionFit, REACTION_FIT_TOL};
 pub use crate::expr::linsolve::Structure as PStructure;
 pub use crate::kernel::MassForm;
+pub use crate::kernel::KERNEL_MAX_ROWS;
 pub use crate::model::energy::WSolve;
 pub use crate::model::scene::Pruned;
 
@@ -94,6 +95,15 @@ pub(crate) fn report(
             rank: decision.as_ref().map(|d| d.rank),
             a_nonzeros: r.a.iter().flatten().filter(|&&x| !g.is_zero(x)).count(),
             implicit: m.implicit,
+            kernel: r.kernel.is_some(),
+            blocks: r.blocks.len(),
+            largest_block: r.blocks.iter().map(|b| b.rows.len()).max().unwrap_or(0),
+            band: r
+                .solved_blocks()
+                .iter()
+                .filter(|b| mechgen_runtime::takes_band_shape(b.rows.len(), b.bandwidth))
+                .max_by_key(|b| b.rows.len())
+                .map(|b| b.bandwidth),
         })
         .collect();
     CheckReport {

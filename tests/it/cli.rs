@@ -732,6 +732,35 @@ fn check_reports_sizes_ranks_and_operation_counts() {
     }
 }
 
+/// How each mode's reaction is solved: a kernel where it has one, else the blocks the
+/// generic solve takes (one-row blocks of independent pendulums, the band of a long ladder).
+#[test]
+fn check_tells_how_each_mode_is_solved() {
+    use mechgen_codegen::family::{loop_chain, pendulums};
+    for (source, parts) in [
+        (
+            pendulums(40),
+            &[
+                "40 rows, rank 40 at the initial state, A: 80 of 3200 entries non-zero; 40 blocks, the largest of 1 row",
+                "no kernel: M diagonal",
+                "every mode has more than 32 rows",
+            ][..],
+        ),
+        (
+            loop_chain(12),
+            &["36 rows, rank 36 at the initial state, A: 140 of 1728 entries non-zero; one block, bandwidth 3: band storage"],
+        ),
+        (loop_chain(3), &["kernel generated for every mode"]),
+    ] {
+        let o = mechgen_with_stdin(&["check", "-"], source.into_bytes());
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        let out = stdout(&o);
+        for part in parts {
+            assert!(out.contains(part), "{part} missing:\n{out}");
+        }
+    }
+}
+
 #[test]
 fn check_of_a_bad_file_gives_located_errors_and_exit_2() {
     let dir = tmpdir("check");

@@ -630,6 +630,17 @@ where
     }
 }
 
+/// What a block's own path (one row, band storage) did with it.
+enum BlockPath {
+    /// Solved: its rank and residual sums, `λ` in `lambda_block`.
+    Solved((usize, ResidualSums)),
+    /// Not a block for the path: the dense factorization takes it.
+    Dense,
+    /// The band factorization met a pivot at or below the tolerance: the block's `G` is in the
+    /// band, for the dense pivoted factorization.
+    DenseFromBand,
+}
+
 /// Blocks of more rows than this take the band path when their bandwidth is small enough
 /// ([`takes_band`]). Smaller blocks keep the dense factorization with its remembered pivot
 /// order ([`PivotMemory`]), which the band path, unpivoted, does not have.
@@ -732,10 +743,6 @@ where
     a_packed: Vec<f64>,
     /// `G` of a large banded block, and its factorization.
     band: BandCholesky,
-    /// The band path met a small pivot: the block's `G` is in `band` (for `form_block_g`).
-    block_g_in_band: bool,
-    /// The rank of the block just solved.
-    block_rank: usize,
 }
 
 /// `M` as the solve uses it: its Cholesky factor, or (diagonal by structure) itself.
@@ -823,8 +830,6 @@ where
             bt_packed: Vec::new(),
             a_packed: Vec::new(),
             band: BandCholesky::new(PivotScale::Equilibrated),
-            block_g_in_band: false,
-            block_rank: 0,
         }
     }
 
@@ -1107,15 +1112,19 @@ where
                     self.bt_packed[off + p] = x;
                 }
             }
-            let block_sums = if let Some(single) = self.solve_single_row(block, tol) {
-                pivoted |= method == ReactionMethod::PseudoInverse;
-                single
-            } else if let Some(banded) = self.solve_banded(block, k, method, tol)? {
-                banded
+            let path = match self.solve_single_row(block, tol) {
+                Some(single) => {
+                    pivoted |= method == ReactionMethod::PseudoInverse;
+                    BlockPath::Solved(single)
+                }
+                None => self.solve_banded(block, k, method, tol)?,
+            };
+            let (rank_b, block_sums) = if let BlockPath::Solved(solved) = path {
+                solved
             } else {
                 // Dense within the block: `G` in the leading entries of `self.g` (from the
                 // band if the band path formed it and met a small pivot).
-                self.form_block_g(block);
+                self.form_block_g(block, matches!(path, BlockPath::DenseFromBand));
                 let mut rr = GenericRank {
                     factor: &mut self.factor,
                     g: &self.g,
@@ -1138,11 +1147,10 @@ where
                 }
                 .revisit(method, &self.g, &self.c_block, mb, rank_b, block_sums)?;
                 pivoted |= self.factor.was_pivoted();
-                self.block_rank = rank_b;
-                block_sums
+                (rank_b, block_sums)
             };
             sums.merge(&block_sums);
-            rank += self.block_rank;
+            rank += rank_b;
             // λ of the block's rows, and their part of A'λ (each row's pattern only: every
             // other entry of the row is a structural zero). Rows in ascending order, as the
             // dense sum takes them.
@@ -1189,7 +1197,7 @@ where
     /// and sums). `None` for a longer block, or a row whose pivot is not above `tol` (zero:
     /// the general path decides it).
     #[inline(always)]
-    fn solve_single_row(&mut self, block: &RowBlock, tol: f64) -> Option<ResidualSums> {
+    fn solve_single_row(&mut self, block: &RowBlock, tol: f64) -> Option<(usize, ResidualSums)> {
         if block.rows.len() != 1 {
             return None;
         }
@@ -1205,30 +1213,29 @@ where
         let c = self.c_block[0];
         let lambda = c * (1.0 / g);
         self.lambda_block[0] = lambda;
-        self.block_rank = 1;
         let mut sums = ResidualSums::default();
         sums.add_row(c, g, w);
         sums.add_pivot(lambda, g);
-        Some(sums)
+        Some((1, sums))
     }
 
     /// A large block of small bandwidth ([`takes_band`]) factored in band storage without
     /// pivoting, as the dense solve of a large block tries first (`Auto` when the block's last
-    /// decision kept all rows, and `FullRank`). `Ok(None)`: not this path, or a pivot at or
-    /// below the tolerance, after which the block's `G` is in the band for the dense path and
-    /// its memory says deficient, so that `Auto` goes straight to the pivoted factorization.
+    /// decision kept all rows, and `FullRank`). After a pivot at or below the tolerance
+    /// ([`BlockPath::DenseFromBand`]) the block's memory says deficient, so that `Auto` goes straight
+    /// to the pivoted factorization.
     fn solve_banded(
         &mut self,
         block: &RowBlock,
         k: usize,
         method: ReactionMethod,
         tol: f64,
-    ) -> Result<Option<ResidualSums>, ReactionError> {
+    ) -> Result<BlockPath, ReactionError> {
         if !takes_band(block)
             || method == ReactionMethod::PseudoInverse
             || (method == ReactionMethod::Auto && self.block_memory[k].last_deficient)
         {
-            return Ok(None);
+            return Ok(BlockPath::Dense);
         }
         let (mb, w) = (block.rows.len(), block.bandwidth);
         self.band.start(mb, w);
@@ -1247,14 +1254,12 @@ where
             }
             Err(LinalgError::SmallPivot { .. }) => {
                 self.block_memory[k].last_deficient = true;
-                self.block_g_in_band = true;
-                return Ok(None);
+                return Ok(BlockPath::DenseFromBand);
             }
         }
         self.band
             .solve(&self.c_block.as_slice()[..mb], &mut self.lambda_block.as_mut_slice()[..mb]);
         self.block_memory[k].last_deficient = false;
-        self.block_rank = mb;
         self.banded += 1;
         // `residual_sums` of a full-rank factorization in the identity order.
         let mut sums = ResidualSums::default();
@@ -1264,14 +1269,13 @@ where
         for bi in (0..mb).rev() {
             sums.add_pivot(self.lambda_block[bi], self.band.g(bi, bi));
         }
-        Ok(Some(sums))
+        Ok(BlockPath::Solved((mb, sums)))
     }
 
     /// `G` of `block` in the leading `rows × rows` of `self.g`: from the band when the band
-    /// path formed it, else by products over the rows' patterns.
-    fn form_block_g(&mut self, block: &RowBlock) {
+    /// path formed it (`from_band`), else by products over the rows' patterns.
+    fn form_block_g(&mut self, block: &RowBlock, from_band: bool) {
         let mb = block.rows.len();
-        let from_band = std::mem::take(&mut self.block_g_in_band);
         for bi in 0..mb {
             let (pi, oi) = (block.row_pattern(bi), block.pattern_start(bi));
             for bj in 0..=bi {

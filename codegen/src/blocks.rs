@@ -47,7 +47,6 @@ impl RowBlock {
     }
 
     /// The pattern of the block's `k`-th row.
-    #[cfg(test)]
     pub fn row_pattern(&self, k: usize) -> &[usize] {
         &self.row_columns[self.row_starts[k]..self.row_starts[k + 1]]
     }

@@ -12,7 +12,7 @@
 use std::cell::RefCell;
 
 use mechgen_runtime::nalgebra::{DMatrix, Dyn, OMatrix, OVector};
-use mechgen_runtime::{Dims, Model, ModelInfo};
+use mechgen_runtime::{Dims, ModeInfo, Model, ModelInfo};
 
 use crate::derive::ModeRows;
 use crate::expr::{Env, Func, Func2, Graph, Node, NodeId, Var};
@@ -237,6 +237,31 @@ fn nonzeros(g: &Graph, rows: &[Vec<NodeId>]) -> (Vec<(usize, usize)>, Vec<NodeId
         .unzip()
 }
 
+/// The slot of each entry `at` of `A` in the storage of `A` over the row patterns of `mode`'s
+/// blocks (block after block, row after row: [`Model::constraint_accel_packed`]); empty for a
+/// mode without blocks. A row's pattern holds every nonzero of the row.
+fn packed_slots(mode: &ModeInfo, at: &[(usize, usize)]) -> Vec<usize> {
+    if mode.blocks.is_empty() {
+        return Vec::new();
+    }
+    // Per row of the mode: its pattern and where it starts in the packed storage.
+    let mut row_of: Vec<(&[usize], usize)> = vec![(&[], 0); mode.rows];
+    let mut base = 0;
+    for block in mode.blocks {
+        for (bi, &i) in block.rows.iter().enumerate() {
+            row_of[i] = (block.row_pattern(bi), base + block.pattern_start(bi));
+        }
+        base += block.pattern_len();
+    }
+    at.iter()
+        .map(|&(i, j)| {
+            let (pattern, start) = row_of[i];
+            let p = pattern.binary_search(&j).expect("a row's pattern holds its nonzeros");
+            start + p
+        })
+        .collect()
+}
+
 /// The tapes of one mode.
 #[derive(Clone, Debug)]
 struct ModeTapes {
@@ -244,6 +269,10 @@ struct ModeTapes {
     accel: Tape,
     /// `(row, column)` of each of those entries of `A`.
     accel_at: Vec<(usize, usize)>,
+    /// Each one's slot in the storage of `A` over the blocks' row patterns
+    /// ([`packed_slots`]; empty for a mode without blocks), and the length of that storage.
+    accel_slot: Vec<usize>,
+    packed_len: usize,
     rows: usize,
     phi: Tape,
     /// `∂φ/∂q` row-major (`phi.len() × nq`).
@@ -291,15 +320,19 @@ impl TapeModel {
         let nc = rows.iter().map(|m| m.b.len()).max().unwrap_or(0).max(1);
         let modes = rows
             .iter()
-            .map(|r| {
+            .zip(info.modes)
+            .map(|(r, mode)| {
                 let (accel_at, mut accel) = nonzeros(g, &r.a);
                 accel.extend(&r.b);
+                let accel_slot = packed_slots(mode, &accel_at);
                 let phi_q: Vec<NodeId> = r.phi_q.iter().flatten().copied().collect();
                 let h: Vec<NodeId> = r.h.iter().flatten().copied().collect();
                 let conditions: Vec<NodeId> = r.conditions.iter().map(|c| c.1).collect();
                 ModeTapes {
                     accel: Tape::compile(g, &accel),
                     accel_at,
+                    accel_slot,
+                    packed_len: mode.packed_len(),
                     rows: r.b.len(),
                     phi: Tape::compile(g, &r.phi),
                     phi_q: Tape::compile(g, &phi_q),
@@ -439,6 +472,17 @@ impl Model for TapeModel {
         self.mass.eval_with(&self.env(t, q.as_slice(), &[], &[]), |k, v| m[at[k]] = v);
     }
 
+    fn diagonal_mass(&self, t: f64, q: &V, d: &mut V) -> bool {
+        if !self.info.mass_diagonal {
+            return false;
+        }
+        // Every nonzero of a diagonal `M` is on the diagonal; a zero there stays zero.
+        d.fill(0.0);
+        let at = &self.mass_at;
+        self.mass.eval_with(&self.env(t, q.as_slice(), &[], &[]), |k, v| d[at[k].0] = v);
+        true
+    }
+
     fn force(&self, t: f64, q: &V, u: &V, f: &mut V) {
         self.force.eval_into(&self.env(t, q.as_slice(), u.as_slice(), &[]), f.as_mut_slice());
     }
@@ -476,6 +520,32 @@ impl Model for TapeModel {
             }
         });
         tapes.rows
+    }
+
+    fn constraint_accel_packed(
+        &self,
+        mode: usize,
+        t: f64,
+        q: &V,
+        u: &V,
+        a: &mut [f64],
+        b: &mut V,
+    ) -> Option<usize> {
+        let tapes = &self.modes[mode];
+        if self.info.modes[mode].blocks.is_empty() {
+            return None;
+        }
+        let (slot, an) = (&tapes.accel_slot, tapes.accel_slot.len());
+        // The tape computes the nonzeros; the pattern's other entries are zeros.
+        a[..tapes.packed_len].fill(0.0);
+        tapes.accel.eval_with(&self.env(t, q.as_slice(), u.as_slice(), &[]), |k, v| {
+            if k < an {
+                a[slot[k]] = v;
+            } else {
+                b[k - an] = v;
+            }
+        });
+        Some(tapes.rows)
     }
 
     fn position_residual(&self, mode: usize, t: f64, q: &V, phi: &mut V) -> usize {

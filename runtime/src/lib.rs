@@ -41,6 +41,7 @@ pub mod mode_selection;
 pub mod model;
 pub mod projection;
 pub mod reaction;
+pub mod reaction_inputs;
 pub mod simulate;
 pub mod stabilization;
 
@@ -71,9 +72,10 @@ pub use model::{
 pub use nalgebra;
 pub use projection::{ManifoldProjection, ProjectionError, ProjectionOptions, ProjectionStats};
 pub use reaction::{
-    takes_band, takes_band_shape, BackwardError, ReactionError, ReactionMethod, ReactionOptions,
-    ReactionSolver, ReactionStats, BAND_MIN_ROWS,
+    takes_band, takes_band_shape, BackwardError, MassInput, ReactionError, ReactionMethod,
+    ReactionOptions, ReactionSolver, ReactionStats, RowsInput, BAND_MIN_ROWS,
 };
+pub use reaction_inputs::ReactionInputs;
 pub use simulate::{
     evaluate_reaction, evaluate_reaction_with, join_state, simulate, simulate_with, split_state,
     ConstraintResidual, EarlyStop, Event, EventKind, Impact, ModeRhs, ReactionReport, RunFigures,

@@ -168,6 +168,28 @@ pub struct ModeInfo {
     pub blocks: &'static [RowBlock],
 }
 
+impl ModeInfo {
+    /// The entries of the mode's rows of `A` over its blocks' row patterns, all blocks together
+    /// ([`Model::constraint_accel_packed`]).
+    pub fn packed_len(&self) -> usize {
+        self.blocks.iter().map(|b| b.pattern_len()).sum()
+    }
+}
+
+/// `[0, 1, …, N − 1]`: the slots of `A` over the row patterns in their own order (generated
+/// code writes one body of `A` and `b` through a table of slots, into the packed storage of
+/// [`Model::constraint_accel_packed`] with this one and into the matrix of
+/// [`Model::constraint_accel`] with the entries' offsets).
+pub const fn identity_slots<const N: usize>() -> [usize; N] {
+    let mut slots = [0; N];
+    let mut k = 0;
+    while k < N {
+        slots[k] = k;
+        k += 1;
+    }
+    slots
+}
+
 /// How the unknown components of a physical reaction force are described.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ReactionKind {
@@ -343,6 +365,40 @@ where
     ) -> usize {
         self.constraint_accel(mode, t, q, u, a, b)
     }
+    /// The diagonal of `M` into `d`, for a model whose `M` is diagonal by structure
+    /// ([`ModelInfo::mass_diagonal`]): all that the reaction solve reads of it, without the `n²`
+    /// entries of a matrix. `false` when the model does not provide it (the default; generated
+    /// and interpreted models do for a diagonal `M`): then callers use [`mass`](Self::mass).
+    fn diagonal_mass(
+        &self,
+        t: f64,
+        q: &OVector<f64, Self::Q>,
+        d: &mut OVector<f64, Self::U>,
+    ) -> bool {
+        let _ = (t, q, d);
+        false
+    }
+
+    /// `A` and `b` of `mode` as the block solve reads them
+    /// ([`ReactionSolver::solve_from`](crate::ReactionSolver::solve_from)): each block's rows
+    /// over their patterns, block after block ([`ModeInfo::blocks`], [`RowBlock::pattern_start`]),
+    /// every one of the [`ModeInfo::packed_len`] entries written (structural zeros included), and
+    /// `b` as [`constraint_accel`](Self::constraint_accel) writes it; returns the rows. `None`
+    /// when the model does not provide it (the default, and a mode without blocks): then callers
+    /// use `constraint_accel`.
+    fn constraint_accel_packed(
+        &self,
+        mode: usize,
+        t: f64,
+        q: &OVector<f64, Self::Q>,
+        u: &OVector<f64, Self::U>,
+        a: &mut [f64],
+        b: &mut OVector<f64, Self::C>,
+    ) -> Option<usize> {
+        let _ = (mode, t, q, u, a, b);
+        None
+    }
+
     /// The applied and inertial forces `F(t,q,u)`.
     fn force(
         &self,

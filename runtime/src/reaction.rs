@@ -685,6 +685,29 @@ fn pattern_dot(pa: &[usize], x: &[f64], pb: &[usize], y: &[f64]) -> f64 {
     s
 }
 
+/// `M` as the caller has it: the matrix, or the diagonal of an `M` diagonal by structure
+/// ([`Model::diagonal_mass`](crate::Model::diagonal_mass)).
+#[derive(Clone, Copy, Debug)]
+pub enum MassInput<'a, U: Dim>
+where
+    DefaultAllocator: Allocator<U, U> + Allocator<U>,
+{
+    Matrix(&'a OMatrix<f64, U, U>),
+    Diagonal(&'a OVector<f64, U>),
+}
+
+/// The mode's rows of `A` as the caller has them: the first `m` rows of the matrix, or each
+/// block's rows over their patterns, block after block
+/// ([`Model::constraint_accel_packed`](crate::Model::constraint_accel_packed)).
+#[derive(Clone, Copy, Debug)]
+pub enum RowsInput<'a, C: Dim, U: Dim>
+where
+    DefaultAllocator: Allocator<C, U>,
+{
+    Matrix(&'a OMatrix<f64, C, U>),
+    Packed(&'a [f64]),
+}
+
 /// Workspace computing the reaction for systems with `U` velocities and up to `C` rows.
 /// Construct once; [`ReactionSolver::solve`] does not allocate (for `Dyn` sizes too: `M` is
 /// factored in recycled storage), except on its error paths.
@@ -842,14 +865,20 @@ where
         let d = model.dims();
         let mut solver = Self::new(d.u, d.c, options);
         solver.diagonal_mass = model.info().mass_diagonal;
+        if solver.diagonal_mass {
+            // A diagonal `M` is divided, never factored: no storage for its factor (`n²`
+            // entries each).
+            solver.spare = None;
+            solver.reserve = None;
+        }
         let modes = model.info().modes;
         let blocks = modes.iter().map(|m| m.blocks.len()).max().unwrap_or(0);
         solver.block_memory = vec![PivotMemory::new(); blocks];
         for block in modes.iter().flat_map(|m| m.blocks) {
             solver.reserve_block(block);
         }
-        let packed = modes.iter().map(|m| m.blocks.iter().map(|b| b.pattern_len()).sum());
-        solver.a_packed = vec![0.0; packed.max().unwrap_or(0)];
+        let packed = modes.iter().map(|m| m.packed_len()).max().unwrap_or(0);
+        solver.a_packed = vec![0.0; packed];
         solver
     }
 
@@ -896,23 +925,50 @@ where
         a_mat: &OMatrix<f64, C, U>,
         b: &OVector<f64, C>,
     ) -> Result<ReactionStats, ReactionError> {
+        self.solve_from(blocks, m, MassInput::Matrix(mass), force, RowsInput::Matrix(a_mat), b)
+    }
+
+    /// [`solve_in_blocks`](Self::solve_in_blocks) from `M` and `A` in the form the caller has
+    /// them: a diagonal `M` as its diagonal, and `A` over the blocks' row patterns
+    /// ([`RowsInput::Packed`], which needs `blocks`). The same operations on the same numbers
+    /// as from the matrices, so the same result bit for bit; a large model then never touches
+    /// its `n²` entries of `M` nor its `m n` of `A`.
+    pub fn solve_from(
+        &mut self,
+        blocks: &[RowBlock],
+        m: usize,
+        mass: MassInput<'_, U>,
+        force: &OVector<f64, U>,
+        a: RowsInput<'_, C, U>,
+        b: &OVector<f64, C>,
+    ) -> Result<ReactionStats, ReactionError> {
         assert!(m <= b.nrows(), "ReactionSolver: {m} rows exceed the storage");
         let blocked = !blocks.is_empty();
         if blocked {
             debug_assert_eq!(blocks.iter().map(|b| b.rows.len()).sum::<usize>(), m);
         }
-        let n = mass.nrows();
+        assert!(
+            blocked || matches!(a, RowsInput::Matrix(_)),
+            "ReactionSolver: rows of A over row patterns need the mode's blocks"
+        );
+        let n = force.nrows();
         self.rows = m;
+        let diagonal = self.diagonal_mass || matches!(mass, MassInput::Diagonal(_));
         // A diagonal `M` by structure has zeros off the diagonal: its diagonal is what to check.
         // Its diagonal is read once, into a vector: a large `Dyn` `M` has its diagonal entries
         // a page apart.
-        let mass_finite = if self.diagonal_mass {
-            for i in 0..n {
-                self.mass_diag[i] = mass[(i, i)];
+        let mass_finite = match mass {
+            MassInput::Diagonal(d) => {
+                self.mass_diag.copy_from(d);
+                self.mass_diag.iter().all(|m| m.is_finite())
             }
-            self.mass_diag.iter().all(|m| m.is_finite())
-        } else {
-            all_finite(mass, n)
+            MassInput::Matrix(mass) if diagonal => {
+                for i in 0..n {
+                    self.mass_diag[i] = mass[(i, i)];
+                }
+                self.mass_diag.iter().all(|m| m.is_finite())
+            }
+            MassInput::Matrix(mass) => all_finite(mass, n),
         };
         if !mass_finite {
             return Err(ReactionError::NonFinite { quantity: "M" });
@@ -920,12 +976,12 @@ where
         if !force.iter().all(|v| v.is_finite()) {
             return Err(ReactionError::NonFinite { quantity: "F" });
         }
-        let a_finite = if blocked {
+        let a_finite = match a {
+            RowsInput::Packed(packed) => self.load_packed_a(blocks, packed),
             // Each row's pattern of `A`, read once into packed storage, where the blocks' loop
             // reads it: the entries of a row of a large `Dyn` `A` lie a page apart.
-            self.gather_a(blocks, a_mat)
-        } else {
-            all_finite(a_mat, m)
+            RowsInput::Matrix(a_mat) if blocked => self.gather_a(blocks, a_mat),
+            RowsInput::Matrix(a_mat) => all_finite(a_mat, m),
         };
         if !a_finite {
             return Err(ReactionError::NonFinite { quantity: "A" });
@@ -934,23 +990,33 @@ where
             return Err(ReactionError::NonFinite { quantity: "b" });
         }
 
-        let chol = if self.diagonal_mass {
-            if !self.mass_diag.iter().all(|&m| m > 0.0) {
-                return Err(ReactionError::MassNotPositiveDefinite);
+        let chol = match mass {
+            MassInput::Matrix(mass) if !diagonal => {
+                // M = L L', factored in recycled storage (a clone only if an error path, or a
+                // solver made for a diagonal `M`, left none).
+                let mut work = self
+                    .spare
+                    .take()
+                    .or_else(|| self.reserve.take())
+                    .unwrap_or_else(|| mass.clone());
+                work.copy_from(mass);
+                MassFactor::Dense(
+                    Cholesky::new(work).ok_or(ReactionError::MassNotPositiveDefinite)?,
+                )
             }
-            if blocked {
-                // `L⁻¹ = M^{-1/2}` for the blocks' `B'`, in one pass over a contiguous vector.
-                for (s, &m) in self.mass_inv_sqrt.iter_mut().zip(self.mass_diag.iter()) {
-                    *s = 1.0 / m.sqrt();
+            _ => {
+                if !self.mass_diag.iter().all(|&m| m > 0.0) {
+                    return Err(ReactionError::MassNotPositiveDefinite);
                 }
+                if blocked {
+                    // `L⁻¹ = M^{-1/2}` for the blocks' `B'`, in one pass over a contiguous
+                    // vector.
+                    for (s, &m) in self.mass_inv_sqrt.iter_mut().zip(self.mass_diag.iter()) {
+                        *s = 1.0 / m.sqrt();
+                    }
+                }
+                MassFactor::Diagonal
             }
-            MassFactor::Diagonal
-        } else {
-            // M = L L', factored in recycled storage (a clone only if an error path dropped it).
-            let mut work =
-                self.spare.take().or_else(|| self.reserve.take()).unwrap_or_else(|| mass.clone());
-            work.copy_from(mass);
-            MassFactor::Dense(Cholesky::new(work).ok_or(ReactionError::MassNotPositiveDefinite)?)
         };
         // a = M⁻¹ F
         self.a_free.copy_from(force);
@@ -963,10 +1029,9 @@ where
             self.store_cholesky(chol);
             return Ok(ReactionStats::UNCONSTRAINED);
         }
-        let stats = if blocked {
-            self.solve_blocks(blocks, m, &chol, b)?
-        } else {
-            self.solve_dense(m, mass, &chol, a_mat, b)?
+        let stats = match a {
+            RowsInput::Matrix(a_mat) if !blocked => self.solve_dense(m, &chol, a_mat, b)?,
+            _ => self.solve_blocks(blocks, m, &chol, b)?,
         };
         self.tmp_u.copy_from(&self.reaction);
         chol.solve_m(&self.mass_diag, &mut self.tmp_u);
@@ -983,12 +1048,11 @@ where
     fn solve_dense(
         &mut self,
         m: usize,
-        mass: &OMatrix<f64, U, U>,
         chol: &MassFactor<U>,
         a_mat: &OMatrix<f64, C, U>,
         b: &OVector<f64, C>,
     ) -> Result<ReactionStats, ReactionError> {
-        let n = mass.nrows();
+        let n = self.udot.nrows();
 
         // c = b − A a
         for i in 0..m {
@@ -1190,6 +1254,28 @@ where
             }
         }
         finite
+    }
+
+    /// `A` over the blocks' row patterns as the caller packed it, into `a_packed`; whether all
+    /// its entries are finite.
+    fn load_packed_a(&mut self, blocks: &[RowBlock], packed: &[f64]) -> bool {
+        let total: usize = blocks.iter().map(|bl| bl.pattern_len()).sum();
+        assert!(
+            packed.len() >= total,
+            "ReactionSolver: {} entries of A over row patterns, the blocks have {total}",
+            packed.len()
+        );
+        if self.a_packed.len() < total {
+            // Only for a model whose `ModelInfo` was not the one the solver was sized for.
+            self.a_packed.resize(total, 0.0);
+        }
+        for block in blocks {
+            if self.bt_packed.len() < block.pattern_len() {
+                self.reserve_block(block);
+            }
+        }
+        self.a_packed[..total].copy_from_slice(&packed[..total]);
+        self.a_packed[..total].iter().all(|x| x.is_finite())
     }
 
     /// A block of one row with a pivot above the tolerance: `G` is the scalar `|B'|²` and

@@ -22,11 +22,11 @@
 
 use mechgen_cli::{suggest, CliError};
 use mechgen_models::{visit_model, MODELS};
-use mechgen_runtime::nalgebra::{DefaultAllocator, OMatrix, OVector, U1};
+use mechgen_runtime::nalgebra::{DefaultAllocator, OVector, U1};
 use mechgen_runtime::{
     consistent_initial_values, join_state, on_step, simulate, Control, Dopri5, InitOptions,
     Integrator, IntegratorOptions, ModeRhs, Model, ModelAllocator, ModelInfo, ModelVisitor,
-    ReactionOptions, ReactionSolver, SimOptions,
+    ReactionInputs, ReactionOptions, ReactionSolver, SimOptions,
 };
 use std::fmt::Write as _;
 use std::hint::black_box;
@@ -172,37 +172,22 @@ where
 
     let kernel = rhs.used_kernel();
 
-    // the model functions alone, then the reaction on M, F, A, b at the same state
+    // the model functions alone, then the reaction on M, F, A, b at the same state, both as
+    // the right-hand side evaluates and solves them (`ReactionInputs`: a diagonal `M` as its
+    // diagonal and `A` over row patterns where the model has them)
     let mut qdot = OVector::<f64, M::Q>::zeros_generic(d.q, U1);
-    let mut mass = OMatrix::<f64, M::U, M::U>::zeros_generic(d.u, d.u);
-    let mut force = OVector::<f64, M::U>::zeros_generic(d.u, U1);
-    let mut a = OMatrix::<f64, M::C, M::U>::zeros_generic(d.c, d.u);
-    let mut b = OVector::<f64, M::C>::zeros_generic(d.c, U1);
+    let mut inputs = ReactionInputs::new(model, mode);
     let model_ns = median_ns(budget, || {
         let (t, q, u) = (black_box(0.0), black_box(&init.q), black_box(&init.u));
-        // As the right-hand side evaluates them: into buffers whose structural zeros stay zero.
         model.rates(t, q, u, &mut qdot);
-        model.mass_nonzeros(t, q, &mut mass);
-        model.force(t, q, u, &mut force);
-        let m = model.constraint_accel_nonzeros(mode, t, q, u, &mut a, &mut b);
-        black_box((m, &qdot, &mass, &force, &a, &b));
+        let m = inputs.evaluate(model, t, q, u);
+        black_box((m, &qdot, &inputs));
     });
-    model.mass(0.0, &init.q, &mut mass);
-    model.force(0.0, &init.q, &init.u, &mut force);
-    let m = model.constraint_accel(mode, 0.0, &init.q, &init.u, &mut a, &mut b);
+    inputs.evaluate(model, 0.0, &init.q, &init.u);
     let mut solver = ReactionSolver::for_model(model, ReactionOptions::default());
-    // Block by block where the mode has blocks, as the right-hand side solves it.
-    let blocks = model.info().modes[mode].blocks;
-    solver.solve_in_blocks(blocks, m, &mass, &force, &a, &b).map_err(|e| e.to_string())?;
+    inputs.solve(model, &mut solver).map_err(|e| e.to_string())?;
     let reaction_ns = median_ns(budget, || {
-        let r = solver.solve_in_blocks(
-            blocks,
-            black_box(m),
-            black_box(&mass),
-            black_box(&force),
-            black_box(&a),
-            black_box(&b),
-        );
+        let r = black_box(&inputs).solve(model, &mut solver);
         black_box((&r, solver.udot()));
     });
 

@@ -1,7 +1,7 @@
 //! The bodies of the generated `mechgen_runtime::Model` methods.
 
 use proc_macro2::TokenStream;
-use quote::quote;
+use quote::{format_ident, quote};
 
 use super::expr::Emitter;
 use super::idx;
@@ -17,8 +17,16 @@ use crate::model::ModelDef;
 pub(super) struct MethodBodies {
     pub(super) rates: TokenStream,
     pub(super) mass: TokenStream,
+    /// The diagonal of a diagonal `M` (`None` otherwise: the trait's default applies).
+    pub(super) diagonal_mass: Option<TokenStream>,
     pub(super) force: TokenStream,
     pub(super) constraint_accel: TokenStream,
+    /// `None` when no mode has blocks (the trait's default, `None`, then applies).
+    pub(super) constraint_accel_packed: Option<TokenStream>,
+    /// The inherent functions behind the arms of both, one per mode with blocks
+    /// ([`accel_rows`]), and their tables of slots (module items).
+    pub(super) accel_rows: TokenStream,
+    pub(super) slot_tables: TokenStream,
     pub(super) position_residual: TokenStream,
     pub(super) position_jacobian: TokenStream,
     pub(super) velocity_residual: TokenStream,
@@ -39,6 +47,9 @@ pub(super) struct MethodBodies {
 #[derive(Default)]
 struct ModeArms {
     constraint_accel: Vec<TokenStream>,
+    constraint_accel_packed: Vec<TokenStream>,
+    accel_rows: Vec<TokenStream>,
+    slot_tables: Vec<TokenStream>,
     position_residual: Vec<TokenStream>,
     position_jacobian: Vec<TokenStream>,
     velocity_residual: Vec<TokenStream>,
@@ -64,7 +75,11 @@ pub(super) fn method_bodies(
     let mut s = Stores::guarded(quote!(zero_fill));
     s.matrix(w.call.g, quote!(m), &model.mass, true);
     let mass = w.write(s);
-    let arms = mode_arms(&mut w, modes, decisions);
+    let diagonal_mass = model.mass_is_diagonal().then(|| {
+        let diag: Vec<NodeId> = model.mass.iter().enumerate().map(|(i, row)| row[i]).collect();
+        w.vector(quote!(d), &diag)
+    });
+    let arms = mode_arms(&mut w, model, modes, decisions);
     let gaps = gaps_body(&mut w, model, quote!(gap), quote!(g), |c| c.gap);
     let gap_rates = gaps_body(&mut w, model, quote!(rate), quote!(out), |c| c.gap_rate);
     let events = w.vector(quote!(e), &model.events.iter().map(|e| e.expr).collect::<Vec<_>>());
@@ -73,8 +88,15 @@ pub(super) fn method_bodies(
     let bodies = MethodBodies {
         rates,
         mass,
+        diagonal_mass,
         force,
         constraint_accel: mode_match(&arms.constraint_accel),
+        constraint_accel_packed: modes
+            .iter()
+            .any(|m| !m.solved_blocks().is_empty())
+            .then(|| mode_match(&arms.constraint_accel_packed)),
+        accel_rows: arms.accel_rows.into_iter().collect(),
+        slot_tables: arms.slot_tables.into_iter().collect(),
         position_residual: mode_match(&arms.position_residual),
         position_jacobian: mode_match(&arms.position_jacobian),
         velocity_residual: mode_match(&arms.velocity_residual),
@@ -107,18 +129,25 @@ fn mode_match(arms: &[TokenStream]) -> TokenStream {
 /// Each arm stores the mode's rows and evaluates to how many it stored.
 fn mode_arms(
     w: &mut BodyWriter,
+    model: &ModelDef,
     modes: &[ModeRows],
     decisions: &[Option<RankDecision>],
 ) -> ModeArms {
     let mut arms = ModeArms::default();
+    let nc = modes.iter().map(|m| m.b.len()).max().unwrap_or(0).max(1);
     for (mode, m) in modes.iter().enumerate() {
         let k = idx(mode);
         let rows = idx(m.b.len());
-        let mut s = Stores::guarded(quote!(zero_fill));
-        s.matrix(w.call.g, quote!(a), &m.a, false);
-        s.vector(w.call.g, quote!(b), &m.b);
-        let body = w.write(s);
-        arms.constraint_accel.push(quote!(#k => { #body #rows }));
+        if m.solved_blocks().is_empty() {
+            let mut s = Stores::guarded(quote!(zero_fill));
+            s.matrix(w.call.g, quote!(a), &m.a, false);
+            s.vector(w.call.g, quote!(b), &m.b);
+            let body = w.write(s);
+            arms.constraint_accel.push(quote!(#k => { #body #rows }));
+            arms.constraint_accel_packed.push(quote!(#k => None,));
+        } else {
+            accel_rows(w, &mut arms, mode, m, (nc, model.velocities.len()));
+        }
         let prow = idx(m.phi.len());
         let body = w.vector(quote!(phi), &m.phi);
         arms.position_residual.push(quote!(#k => { #body #prow }));
@@ -142,6 +171,86 @@ fn mode_arms(
         arms.kernel_accel.push(quote!(#k => #body,));
     }
     arms
+}
+
+/// `A` and `b` of a mode with blocks: one body, `accel_rows_<mode>`, that stores the entries
+/// of `A` over the blocks' row patterns (`packed_slots`) through a table of slots, and `b`.
+/// `constraint_accel_packed` calls it with the identity table, into the packed storage the
+/// block solve reads; `constraint_accel` with the entries' offsets in the column-major matrix
+/// (`nc` rows, after zeroing the rows when asked to). One body for both layouts keeps the
+/// generated code, and `rustc`'s time, at one copy of the rows; not inlined into either caller,
+/// for the same reason.
+fn accel_rows(
+    w: &mut BodyWriter,
+    arms: &mut ModeArms,
+    mode: usize,
+    m: &ModeRows,
+    (nc, n): (usize, usize),
+) {
+    let g = w.call.g;
+    let (k, rows) = (idx(mode), idx(m.b.len()));
+    let (slots, offsets) = packed_slots(m, nc);
+    let len = idx(slots.len());
+    let mut s = Stores::default();
+    s.slots(g, quote!(a), quote!(at), &slots);
+    s.vector(g, quote!(b), &m.b);
+    let body = w.write(s);
+    let f = format_ident!("accel_rows_{}", mode);
+    let (dense, packed) = (format_ident!("ACCEL_AT_{}", mode), format_ident!("PACKED_AT_{}", mode));
+    let offsets = offsets.into_iter().map(idx);
+    arms.accel_rows.push(quote! {
+        #[inline(never)]
+        #[allow(clippy::too_many_arguments)]
+        fn #f(
+            &self,
+            t: f64,
+            q: &OVector<f64, <Self as ::mechgen_runtime::Model>::Q>,
+            u: &OVector<f64, <Self as ::mechgen_runtime::Model>::U>,
+            a: &mut [f64],
+            at: &[usize; #len],
+            b: &mut OVector<f64, <Self as ::mechgen_runtime::Model>::C>,
+        ) {
+            #body
+        }
+    });
+    arms.slot_tables.push(quote! {
+        static #dense: [usize; #len] = [#(#offsets),*];
+        static #packed: [usize; #len] = ::mechgen_runtime::model::identity_slots::<#len>();
+    });
+    let fill = m.a.iter().flatten().any(|&x| g.is_zero(x)).then(|| {
+        let n = idx(n);
+        quote!(if zero_fill { a.view_mut((0, 0), (#rows, #n)).fill(0.0); })
+    });
+    arms.constraint_accel.push(quote! {
+        #k => {
+            #fill
+            self.#f(t, q, u, a.as_mut_slice(), &#dense, b);
+            #rows
+        }
+    });
+    arms.constraint_accel_packed.push(quote! {
+        #k => {
+            self.#f(t, q, u, a, &#packed, b);
+            Some(#rows)
+        }
+    });
+}
+
+/// The entries of `A` of a mode over its blocks' row patterns, block after block and row after
+/// row (the layout of `Model::constraint_accel_packed`), and each one's offset in the
+/// column-major matrix of `nc` rows.
+fn packed_slots(m: &ModeRows, nc: usize) -> (Vec<NodeId>, Vec<usize>) {
+    let mut slots = Vec::new();
+    let mut offsets = Vec::new();
+    for block in m.solved_blocks() {
+        for (bi, &i) in block.rows.iter().enumerate() {
+            for &j in block.row_pattern(bi) {
+                slots.push(m.a[i][j]);
+                offsets.push(i + j * nc);
+            }
+        }
+    }
+    (slots, offsets)
 }
 
 /// `u̇` and `A'λ` of one mode from its reaction kernel: `G`, `c`, `a = M⁻¹F`, the nonzeros of

@@ -206,8 +206,12 @@ fn evaluation_methods(
     let MethodBodies {
         rates,
         mass,
+        diagonal_mass,
         force,
         constraint_accel,
+        constraint_accel_packed,
+        accel_rows,
+        slot_tables,
         position_residual,
         position_jacobian,
         velocity_residual,
@@ -249,6 +253,30 @@ fn evaluation_methods(
             }
         }
     });
+    // Models without a diagonal `M`, or without a mode with blocks, keep the trait's defaults.
+    let diagonal_mass = diagonal_mass.map(|body| {
+        quote! {
+            fn diagonal_mass(&self, t: f64, q: &OVector<f64, Self::Q>, d: &mut OVector<f64, Self::U>) -> bool {
+                #body
+                true
+            }
+        }
+    });
+    let constraint_accel_packed = constraint_accel_packed.map(|body| {
+        quote! {
+            fn constraint_accel_packed(
+                &self,
+                mode: usize,
+                t: f64,
+                q: &OVector<f64, Self::Q>,
+                u: &OVector<f64, Self::U>,
+                a: &mut [f64],
+                b: &mut OVector<f64, Self::C>,
+            ) -> Option<usize> {
+                #body
+            }
+        }
+    });
     let methods = quote! {
         fn rates(&self, t: f64, q: &OVector<f64, Self::Q>, u: &OVector<f64, Self::U>, qdot: &mut OVector<f64, Self::Q>) {
             #rates
@@ -261,6 +289,8 @@ fn evaluation_methods(
         fn mass_nonzeros(&self, t: f64, q: &OVector<f64, Self::Q>, m: &mut OMatrix<f64, Self::U, Self::U>) {
             self.mass_filling(t, q, m, false)
         }
+
+        #diagonal_mass
 
         fn force(&self, t: f64, q: &OVector<f64, Self::Q>, u: &OVector<f64, Self::U>, f: &mut OVector<f64, Self::U>) {
             #force
@@ -289,6 +319,8 @@ fn evaluation_methods(
         ) -> usize {
             self.constraint_accel_filling(mode, t, q, u, a, b, false)
         }
+
+        #constraint_accel_packed
 
         fn position_residual(&self, mode: usize, t: f64, q: &OVector<f64, Self::Q>, phi: &mut OVector<f64, Self::C>) -> usize {
             #position_residual
@@ -368,7 +400,11 @@ fn evaluation_methods(
             ) -> usize {
                 #constraint_accel
             }
+
+            #accel_rows
         }
+
+        #slot_tables
     };
     (methods, filling)
 }

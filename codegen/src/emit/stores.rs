@@ -39,6 +39,27 @@ impl Stores {
         }
     }
 
+    /// Stores `xs` into `target[slots[k]]` (`slots` a table of the generated code, so that one
+    /// body serves two layouts); every entry is written, structural zeros as `0.0`.
+    pub(super) fn slots(
+        &mut self,
+        g: &Graph,
+        target: TokenStream,
+        slots: TokenStream,
+        xs: &[NodeId],
+    ) {
+        for (k, &x) in xs.iter().enumerate() {
+            let k = idx(k);
+            match g.as_const(x) {
+                Some(c) => {
+                    let c = lit(c);
+                    self.fills.push(quote!(#target[#slots[#k]] = #c;));
+                }
+                None => self.entries.push((quote!(#target[#slots[#k]]), x)),
+            }
+        }
+    }
+
     /// Rows of a matrix; with `symmetric`, only the upper triangle is computed.
     pub(super) fn matrix(
         &mut self,

@@ -44,6 +44,64 @@ impl Worst {
     }
 }
 
+/// The packed forms of one backend against its own matrices, exactly: the diagonal of a
+/// diagonal `M` ([`Model::diagonal_mass`]), and for a mode with blocks `A` over the row patterns
+/// ([`Model::constraint_accel_packed`]) and `b`. Every entry is written (the buffers start as
+/// NaN), and `A` has no nonzero outside the patterns.
+fn assert_packed_forms<M: Model>(
+    m: &M,
+    k: usize,
+    t: f64,
+    q: &OVector<f64, M::Q>,
+    u: &OVector<f64, M::U>,
+) where
+    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+{
+    let (info, d) = (m.info(), m.dims());
+    let mode = &info.modes[k];
+    let what = format!("{} mode {}", info.name, mode.name);
+    let mut mass = OMatrix::<f64, M::U, M::U>::zeros_generic(d.u, d.u);
+    m.mass(t, q, &mut mass);
+    let mut diag = OVector::<f64, M::U>::from_element_generic(d.u, U1, f64::NAN);
+    assert_eq!(m.diagonal_mass(t, q, &mut diag), info.mass_diagonal, "{what}: diagonal M");
+    if info.mass_diagonal {
+        for i in 0..diag.nrows() {
+            assert_eq!(diag[i].to_bits(), mass[(i, i)].to_bits(), "{what}: M[{i},{i}]");
+        }
+    }
+    let mut a = OMatrix::<f64, M::C, M::U>::zeros_generic(d.c, d.u);
+    let mut b = OVector::<f64, M::C>::zeros_generic(d.c, U1);
+    let rows = m.constraint_accel(k, t, q, u, &mut a, &mut b);
+    let mut packed = vec![f64::NAN; mode.packed_len()];
+    let mut pb = OVector::<f64, M::C>::from_element_generic(d.c, U1, f64::NAN);
+    let got = m.constraint_accel_packed(k, t, q, u, &mut packed, &mut pb);
+    assert_eq!(got, (!mode.blocks.is_empty()).then_some(rows), "{what}: packed rows");
+    if got.is_none() {
+        return;
+    }
+    for i in 0..rows {
+        assert_eq!(pb[i].to_bits(), b[i].to_bits(), "{what}: packed b[{i}]");
+    }
+    let mut inside = vec![vec![false; d.u.value()]; rows];
+    let mut base = 0;
+    for block in mode.blocks {
+        for (bi, &i) in block.rows.iter().enumerate() {
+            let start = base + block.pattern_start(bi);
+            for (p, &j) in block.row_pattern(bi).iter().enumerate() {
+                inside[i][j] = true;
+                let x = packed[start + p];
+                assert_eq!(x.to_bits(), a[(i, j)].to_bits(), "{what}: packed A[{i},{j}] = {x}");
+            }
+        }
+        base += block.pattern_len();
+    }
+    for (i, row) in inside.iter().enumerate() {
+        for (j, &inside) in row.iter().enumerate() {
+            assert!(inside || a[(i, j)] == 0.0, "{what}: A[{i},{j}] outside the row patterns");
+        }
+    }
+}
+
 struct Compare {
     tape: TapeModel,
     worst: Worst,
@@ -146,6 +204,8 @@ impl Compare {
                     ga.rows(0, rows).clone_owned().as_slice(),
                 );
                 w.check(&what("b"), &bm.as_slice()[..rows], &gb.as_slice()[..rows]);
+                assert_packed_forms(m, k, t, &q, &u);
+                assert_packed_forms::<TapeModel>(g, k, t, &gq, &gu);
                 let (mut r, mut gr) =
                     (OVector::<f64, M::C>::zeros_generic(d.c, U1), DVector::zeros(nc));
                 let rr = m.velocity_residual(k, t, &q, &u, &mut r);

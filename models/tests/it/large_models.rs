@@ -8,8 +8,11 @@
 use std::f64::consts::PI;
 
 use mechgen_models::{loop_chain_3, pendulums_3, pendulums_40, redundant_pendulum_40};
-use mechgen_runtime::nalgebra::DefaultAllocator;
-use mechgen_runtime::{simulate, takes_band, Control, Model, ModelAllocator, SimOptions, Summary};
+use mechgen_runtime::nalgebra::{DefaultAllocator, OVector, U1};
+use mechgen_runtime::{
+    join_state, simulate, takes_band, Control, ModeRhs, Model, ModelAllocator, ReactionOptions,
+    SimOptions, Summary,
+};
 
 /// The complete elliptic integral of the first kind `K(k)`, by the arithmetic-geometric mean:
 /// `K = π / (2 AGM(1, √(1 − k²)))`.
@@ -195,4 +198,46 @@ fn a_long_ladder_is_solved_in_band_storage() {
     let opts = SimOptions { sample: Some(0.05), ..options(&model, 2.0) };
     let summary = simulate(&model, &opts, |_, _, _, _| Control::Continue).unwrap();
     assert_ladder_holds("loop_chain_12 (interpreted) over t = 0..2", &summary, 36);
+}
+
+/// The right-hand side from the packed forms (the diagonal of `M`, `A` over the row patterns)
+/// against the same right-hand side from the matrices (`ReactionInputs::use_packed = false`):
+/// the same operations on the same numbers, so `ẋ` and the stats are equal bit for bit. On
+/// the forty pendulums (generated: one-row blocks) and the ladder of twelve loops
+/// (interpreted: one block in band storage), at the initial state and after half a second.
+#[test]
+fn packed_inputs_give_the_matrices_right_hand_side_bit_for_bit() {
+    fn compare<M: Model>(what: &str, model: &M)
+    where
+        DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+    {
+        let mode = model.info().default_mode;
+        let summary =
+            simulate(model, &options(model, 0.5), |_, _, _, _| Control::Continue).unwrap();
+        let options = ReactionOptions::default();
+        let (mut packed, mut dense) =
+            (ModeRhs::new(model, mode, options), ModeRhs::new(model, mode, options));
+        dense.inputs.use_packed = false;
+        let d = model.dims();
+        let states = [(0.0, &summary.init.q, &summary.init.u), (summary.t, &summary.q, &summary.u)];
+        for (t, q, u) in states {
+            let mut x = OVector::<f64, M::X>::zeros_generic(d.x, U1);
+            join_state(q, u, &mut x);
+            let (mut xp, mut xd) = (x.clone(), x.clone());
+            packed.eval(t, &x, &mut xp).unwrap();
+            dense.eval(t, &x, &mut xd).unwrap();
+            assert_eq!(packed.inputs.forms(), (true, true), "{what}: packed forms used");
+            assert_eq!(dense.inputs.forms(), (false, false), "{what}: matrices used");
+            assert!(!packed.used_kernel(), "{what}: the block solve, not a kernel");
+            for i in 0..x.nrows() {
+                assert_eq!(xp[i].to_bits(), xd[i].to_bits(), "{what} at t = {t}: ẋ[{i}]");
+            }
+            assert_eq!(packed.last, dense.last, "{what} at t = {t}: stats");
+        }
+        assert_eq!(packed.solver.banded, dense.solver.banded, "{what}: band solves");
+    }
+    compare("pendulums_40", &pendulums_40::Model::default());
+    let source = mechgen_codegen::family::loop_chain(12);
+    let ladder = mechgen_codegen::load_verified("loop_chain_12.toml", &source).unwrap().interpret();
+    compare("loop_chain_12 (interpreted)", &ladder);
 }

@@ -5,7 +5,8 @@ use super::state::{join_state, split_state, SimError, StateReport};
 use crate::kernel::KernelContext;
 use crate::model::{Model, ModelAllocator};
 use crate::reaction::{ReactionOptions, ReactionSolver, ReactionStats};
-use nalgebra::{DefaultAllocator, OMatrix, OVector, U1};
+use crate::reaction_inputs::ReactionInputs;
+use nalgebra::{DefaultAllocator, OVector, U1};
 
 /// The right-hand side `ẋ = (q̇, u̇)` of one mode, with every buffer it needs; usable with
 /// any integrator (and for event location on dense output).
@@ -18,10 +19,8 @@ where
     q: OVector<f64, M::Q>,
     u: OVector<f64, M::U>,
     qdot: OVector<f64, M::Q>,
-    mass: OMatrix<f64, M::U, M::U>,
-    force: OVector<f64, M::U>,
-    a: OMatrix<f64, M::C, M::U>,
-    b: OVector<f64, M::C>,
+    /// `M`, `F`, `A`, `b` for `solver`, in the packed forms where the model has them.
+    pub inputs: ReactionInputs<M>,
     pub solver: ReactionSolver<M::U, M::C>,
     /// Use the model's build-time reaction kernel ([`Model::kernel_accel`]) where it has one
     /// (default `true`); `false` always uses `solver`.
@@ -60,10 +59,7 @@ where
             q: OVector::zeros_generic(d.q, U1),
             u: OVector::zeros_generic(d.u, U1),
             qdot: OVector::zeros_generic(d.q, U1),
-            mass: OMatrix::zeros_generic(d.u, d.u),
-            force: OVector::zeros_generic(d.u, U1),
-            a: OMatrix::zeros_generic(d.c, d.u),
-            b: OVector::zeros_generic(d.c, U1),
+            inputs: ReactionInputs::new(model, mode),
             solver: ReactionSolver::for_model(model, options),
             use_kernel: true,
             kernel: KernelContext::new(options),
@@ -146,21 +142,10 @@ where
         Ok(())
     }
 
-    /// `M`, `F`, `A`, `b` evaluated, then [`ReactionSolver::solve`].
+    /// `M`, `F`, `A`, `b` evaluated, then [`ReactionSolver::solve_from`].
     fn generic_solve(&mut self, t: f64) -> Result<ReactionStats, SimError> {
         let model = self.model;
-        // `mass` and `a` are this mode's own buffers, zero at construction and written by these
-        // calls only: their structural zeros need no rewriting.
-        model.mass_nonzeros(t, &self.q, &mut self.mass);
-        model.force(t, &self.q, &self.u, &mut self.force);
-        let m = model.constraint_accel_nonzeros(
-            self.mode,
-            t,
-            &self.q,
-            &self.u,
-            &mut self.a,
-            &mut self.b,
-        );
+        let m = self.inputs.evaluate(model, t, &self.q, &self.u);
         if let Some((alpha, beta)) = self.baumgarte {
             model.position_residual(self.mode, t, &self.q, &mut self.phi);
             model.velocity_residual(self.mode, t, &self.q, &self.u, &mut self.r);
@@ -171,16 +156,13 @@ where
                 &self.phi,
                 &self.r,
                 m,
-                &mut self.b,
+                self.inputs.b_mut(),
             );
         }
-        let blocks = model.info().modes[self.mode].blocks;
-        self.solver.solve_in_blocks(blocks, m, &self.mass, &self.force, &self.a, &self.b).map_err(
-            |error| SimError::Reaction {
-                error,
-                at: StateReport::new(model, self.mode, t, &self.q, &self.u),
-            },
-        )
+        self.inputs.solve(model, &mut self.solver).map_err(|error| SimError::Reaction {
+            error,
+            at: StateReport::new(model, self.mode, t, &self.q, &self.u),
+        })
     }
 
     /// `u̇` of the last successful [`eval`](Self::eval).

@@ -6,7 +6,9 @@
 
 use crate::common::{pseudo_inverse_reaction, Rng};
 use mechgen_runtime::nalgebra::{DMatrix, DVector, Dyn};
-use mechgen_runtime::{takes_band, ReactionError, ReactionOptions, ReactionSolver, RowBlock};
+use mechgen_runtime::{
+    takes_band, MassInput, ReactionError, ReactionOptions, ReactionSolver, RowBlock, RowsInput,
+};
 
 /// Rows of the chain: row `i` uses the columns of bodies `i / 2` and `i / 2 + 1` (two rows per
 /// link, as the two rods of a ladder's bay), so that rows up to three apart share one.
@@ -270,4 +272,86 @@ fn blocks_of_one_row() {
         assert!(rel(&rb, &dense.reaction().clone_owned()) < 1e-13);
         assert!(rel(&rb, &p.reference()) < 1e-12);
     }
+}
+
+/// `A` over the row patterns of `blocks`, block after block: what
+/// `Model::constraint_accel_packed` writes.
+fn pack(blocks: &[RowBlock], a: &DMatrix<f64>) -> Vec<f64> {
+    let mut packed = Vec::new();
+    for block in blocks {
+        for (bi, &i) in block.rows.iter().enumerate() {
+            packed.extend(block.row_pattern(bi).iter().map(|&j| a[(i, j)]));
+        }
+    }
+    assert_eq!(packed.len(), blocks.iter().map(|b| b.pattern_len()).sum::<usize>());
+    packed
+}
+
+/// `solve_from` on the packed forms (`A` over the row patterns, a diagonal `M` as its
+/// diagonal) gives what `solve_in_blocks` gives on the matrices, bit for bit: on the band path,
+/// on a redundant row (pivoted from the band), and a non-finite or non-positive input is the
+/// same error.
+#[test]
+fn packed_inputs_give_the_matrices_result_bit_for_bit() {
+    let mut rng = Rng(15);
+    for coupled in [false, true] {
+        let chain = Chain::new(coupled);
+        let blocks = [chain.block];
+        let (mut packed, mut matrices) = (chain.solver(), chain.solver());
+        for call in 0..4 {
+            let mut p = chain.problem(&mut rng);
+            if call == 2 {
+                p.copy_row(21, 20, -2.0, 0.0);
+            }
+            let a = pack(&blocks, &p.a);
+            let diag = p.mass.diagonal();
+            let mass =
+                if coupled { MassInput::Matrix(&p.mass) } else { MassInput::Diagonal(&diag) };
+            let sp = packed
+                .solve_from(&blocks, ROWS, mass, &p.force, RowsInput::Packed(&a), &p.b)
+                .unwrap();
+            let sm =
+                matrices.solve_in_blocks(&blocks, ROWS, &p.mass, &p.force, &p.a, &p.b).unwrap();
+            assert_eq!(sp, sm, "call {call}: stats");
+            assert_eq!(sp.rank, if call == 2 { ROWS - 1 } else { ROWS });
+            assert_eq!(packed.lambda(), matrices.lambda(), "call {call}: λ");
+            assert_eq!(packed.reaction(), matrices.reaction(), "call {call}: A'λ");
+            assert_eq!(packed.udot(), matrices.udot(), "call {call}: u̇");
+        }
+        assert_eq!(packed.banded, matrices.banded);
+        assert!(packed.banded >= 2, "the full-rank calls took the band");
+
+        let p = chain.problem(&mut rng);
+        let mut a = pack(&blocks, &p.a);
+        a[7] = f64::NAN;
+        let err = chain
+            .solver()
+            .solve_from(
+                &blocks,
+                ROWS,
+                MassInput::Matrix(&p.mass),
+                &p.force,
+                RowsInput::Packed(&a),
+                &p.b,
+            )
+            .unwrap_err();
+        assert!(matches!(err, ReactionError::NonFinite { quantity: "A" }), "{err:?}");
+    }
+    let chain = Chain::new(false);
+    let p = chain.problem(&mut rng);
+    let a = pack(&[chain.block], &p.a);
+    let mut diag = p.mass.diagonal();
+    diag[4] = 0.0;
+    let err = chain
+        .solver()
+        .solve_from(
+            &[chain.block],
+            ROWS,
+            MassInput::Diagonal(&diag),
+            &p.force,
+            RowsInput::Packed(&a),
+            &p.b,
+        )
+        .unwrap_err();
+    assert!(matches!(err, ReactionError::MassNotPositiveDefinite), "{err:?}");
 }

@@ -40,6 +40,7 @@ use std::path::{Path, PathBuf};
 use quote::{format_ident, quote};
 
 pub use diag::{Diagnostic, FileErrors};
+pub use emit::PIECE_OPS;
 pub use interp::GraphModel;
 pub use model::ModelDef;
 pub use report::CheckReport;
@@ -135,6 +136,8 @@ impl std::error::Error for Error {}
 #[derive(Clone, Debug, Default)]
 pub struct Config {
     out_dir: Option<PathBuf>,
+    /// Operations per piece of a large body (`None`: [`PIECE_OPS`]).
+    piece_ops: Option<usize>,
     /// Model texts made by a program: `(file stem, text)`, compiled after the folder's files.
     sources: Vec<(String, String)>,
 }
@@ -147,6 +150,15 @@ impl Config {
     /// Where to write (default: `$OUT_DIR`).
     pub fn out_dir(&mut self, dir: impl Into<PathBuf>) -> &mut Config {
         self.out_dir = Some(dir.into());
+        self
+    }
+
+    /// Emits function bodies of more than `2 · ops` operations in pieces of about `ops`, each a
+    /// method of its own (default [`PIECE_OPS`]): `rustc`'s time grows faster than a
+    /// function's size. The pieces compute the same values in the same order; a small `ops`
+    /// is for tests of the pieces themselves.
+    pub fn piece_ops(&mut self, ops: usize) -> &mut Config {
+        self.piece_ops = Some(ops);
         self
     }
 
@@ -213,7 +225,10 @@ impl Config {
         let mut hashes: Vec<u64> = Vec::new();
         let mut errors = Vec::new();
         for (path, source) in &inputs {
-            match generate(&path.display().to_string(), source) {
+            let piece_ops = self.piece_ops.unwrap_or(PIECE_OPS);
+            match load_verified(&path.display().to_string(), source)
+                .map(|v| v.emit_with_pieces(piece_ops))
+            {
                 Ok(g) => {
                     if let Some((first, _)) = generated.iter().find(|(_, o)| o.name == g.name) {
                         return Err(Error::DuplicateName {

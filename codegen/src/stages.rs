@@ -197,10 +197,16 @@ impl Verified {
 
     /// Emits the Rust module of the model (`pub mod <name> { ... }`).
     pub fn emit(&self) -> Generated {
+        self.emit_with_pieces(emit::PIECE_OPS)
+    }
+
+    /// [`emit`](Self::emit), with bodies of more than `2 · piece_ops` operations emitted in
+    /// pieces of about `piece_ops` ([`Config::piece_ops`](crate::Config::piece_ops)).
+    pub fn emit_with_pieces(&self, piece_ops: usize) -> Generated {
         on_generator_stack(|| {
             let start = Instant::now();
             let d = &self.derived;
-            let emitted = emit::emit_model(&d.model, &d.rows, &self.decisions);
+            let emitted = emit::emit_model(&d.model, &d.rows, &self.decisions, piece_ops.max(1));
             let mut timings = d.timings;
             timings.emit = start.elapsed().as_secs_f64();
             Generated {

@@ -11,3 +11,14 @@
 pub use mechgen_runtime as runtime;
 
 include!(concat!(env!("OUT_DIR"), "/mechgen_models.rs"));
+
+/// Some of the models again, emitted with every body of more than 16 operations in pieces of
+/// about 8 (`mechgen_codegen::Config::piece_ops`): for the test that the pieces compute what
+/// the whole bodies do (tests/it/pieces.rs). Not for use.
+#[doc(hidden)]
+pub mod in_pieces {
+    include!(concat!(env!("OUT_DIR"), "/in_pieces/nlink_5.rs"));
+    include!(concat!(env!("OUT_DIR"), "/in_pieces/pendulums_3.rs"));
+    include!(concat!(env!("OUT_DIR"), "/in_pieces/loop_chain_3.rs"));
+    include!(concat!(env!("OUT_DIR"), "/in_pieces/sphere_skew_lines.rs"));
+}

@@ -31,6 +31,7 @@ pub mod contact_forces;
 pub mod defaults;
 pub mod events;
 pub mod forces;
+pub mod generated;
 pub mod impact;
 pub mod init;
 pub mod integrate;

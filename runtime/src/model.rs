@@ -176,20 +176,6 @@ impl ModeInfo {
     }
 }
 
-/// `[0, 1, …, N − 1]`: the slots of `A` over the row patterns in their own order (generated
-/// code writes one body of `A` and `b` through a table of slots, into the packed storage of
-/// [`Model::constraint_accel_packed`] with this one and into the matrix of
-/// [`Model::constraint_accel`] with the entries' offsets).
-pub const fn identity_slots<const N: usize>() -> [usize; N] {
-    let mut slots = [0; N];
-    let mut k = 0;
-    while k < N {
-        slots[k] = k;
-        k += 1;
-    }
-    slots
-}
-
 /// How the unknown components of a physical reaction force are described.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ReactionKind {

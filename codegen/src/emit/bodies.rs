@@ -24,7 +24,8 @@ pub(super) struct MethodBodies {
     /// `None` when no mode has blocks (the trait's default, `None`, then applies).
     pub(super) constraint_accel_packed: Option<TokenStream>,
     /// The inherent functions behind the arms of both, one per mode with blocks
-    /// ([`accel_rows`]), and their tables of slots (module items).
+    /// ([`accel_rows`]), and the pieces of the large bodies (`Emitter::pieces`); the tables of
+    /// slots of the former (module items).
     pub(super) accel_rows: TokenStream,
     pub(super) slot_tables: TokenStream,
     pub(super) position_residual: TokenStream,
@@ -64,8 +65,10 @@ pub(super) fn method_bodies(
     modes: &[ModeRows],
     decisions: &[Option<RankDecision>],
     call: &Emitter,
+    piece_ops: usize,
 ) -> (MethodBodies, usize) {
-    let mut w = BodyWriter { call, ops: 0 };
+    let dims = (model.coordinates.len(), model.velocities.len());
+    let mut w = BodyWriter { call, dims, piece_ops, pieces: Vec::new(), ops: 0 };
     let rates = w.vector(quote!(qdot), &model.rates);
     let force = w.vector(quote!(f), &model.force);
     let outputs = w.vector(quote!(out), &model.outputs.iter().map(|(_, x)| *x).collect::<Vec<_>>());
@@ -73,7 +76,7 @@ pub(super) fn method_bodies(
     // `mass` and `constraint_accel` zero their structural zeros only when `zero_fill` (the
     // trait's `mass`, `constraint_accel`), not for the `*_nonzeros` variants.
     let mut s = Stores::guarded(quote!(zero_fill));
-    s.matrix(w.call.g, quote!(m), &model.mass, true);
+    s.matrix(w.call.g, quote!(m), &model.mass, true, Some(model.velocities.len()));
     let mass = w.write(s);
     let diagonal_mass = model.mass_is_diagonal().then(|| {
         let diag: Vec<NodeId> = model.mass.iter().enumerate().map(|(i, row)| row[i]).collect();
@@ -95,7 +98,7 @@ pub(super) fn method_bodies(
             .iter()
             .any(|m| !m.solved_blocks().is_empty())
             .then(|| mode_match(&arms.constraint_accel_packed)),
-        accel_rows: arms.accel_rows.into_iter().collect(),
+        accel_rows: arms.accel_rows.into_iter().chain(w.pieces.drain(..)).collect(),
         slot_tables: arms.slot_tables.into_iter().collect(),
         position_residual: mode_match(&arms.position_residual),
         position_jacobian: mode_match(&arms.position_jacobian),
@@ -140,8 +143,8 @@ fn mode_arms(
         let rows = idx(m.b.len());
         if m.solved_blocks().is_empty() {
             let mut s = Stores::guarded(quote!(zero_fill));
-            s.matrix(w.call.g, quote!(a), &m.a, false);
-            s.vector(w.call.g, quote!(b), &m.b);
+            s.matrix(w.call.g, quote!(a), &m.a, false, Some(nc));
+            s.output(w.call.g, quote!(b), &m.b);
             let body = w.write(s);
             arms.constraint_accel.push(quote!(#k => { #body #rows }));
             arms.constraint_accel_packed.push(quote!(#k => None,));
@@ -151,14 +154,15 @@ fn mode_arms(
         let prow = idx(m.phi.len());
         let body = w.vector(quote!(phi), &m.phi);
         arms.position_residual.push(quote!(#k => { #body #prow }));
-        let body = w.matrix(quote!(jac), &m.phi_q, false);
+        let body = w.matrix(quote!(jac), &m.phi_q, false, Some(nc));
         arms.position_jacobian.push(quote!(#k => { #body #prow }));
         let body = w.vector(quote!(r), &m.vf);
         arms.velocity_residual.push(quote!(#k => { #body #rows }));
         let cols = idx(m.h.first().map_or(0, |r| r.len()));
         // A mode without reactions stores nothing, not even a zero fill.
         let body = if m.h.first().is_some_and(|r| !r.is_empty()) {
-            w.matrix(quote!(h), &m.h, false)
+            // `h` may have more rows than `n` (the caller's buffer): stored by `(i, j)`.
+            w.matrix(quote!(h), &m.h, false, None)
         } else {
             w.write(Stores::default())
         };
@@ -193,7 +197,7 @@ fn accel_rows(
     let len = idx(slots.len());
     let mut s = Stores::default();
     s.slots(g, quote!(a), quote!(at), &slots);
-    s.vector(g, quote!(b), &m.b);
+    s.output(g, quote!(b), &m.b);
     let body = w.write(s);
     let f = format_ident!("accel_rows_{}", mode);
     let (dense, packed) = (format_ident!("ACCEL_AT_{}", mode), format_ident!("PACKED_AT_{}", mode));
@@ -215,7 +219,7 @@ fn accel_rows(
     });
     arms.slot_tables.push(quote! {
         static #dense: [usize; #len] = [#(#offsets),*];
-        static #packed: [usize; #len] = ::mechgen_runtime::model::identity_slots::<#len>();
+        static #packed: [usize; #len] = ::mechgen_runtime::generated::identity_slots::<#len>();
     });
     let fill = m.a.iter().flatten().any(|&x| g.is_zero(x)).then(|| {
         let n = idx(n);
@@ -308,12 +312,17 @@ fn kernel_arm(w: &mut BodyWriter, m: &ModeRows, decision: Option<&RankDecision>)
         }
         _ => quote!(::mechgen_runtime::kernel::solve_kernel::<#tr>(&gm, &c, ctx)),
     };
+    let outs = quote! {
+        let udot = ::mechgen_runtime::generated::entries_mut(udot, #tn);
+        let reaction = ::mechgen_runtime::generated::entries_mut(reaction, #tn);
+    };
     if rows == 0 {
         return quote!({
             let mut af = [0.0f64; #tn];
             let mut mp = [0.0f64; #np];
             #body
             #mass_check
+            #outs
             #(#udot)*
             #(#reaction)*
             Some(Ok(::mechgen_runtime::ReactionStats::UNCONSTRAINED))
@@ -332,6 +341,7 @@ fn kernel_arm(w: &mut BodyWriter, m: &ModeRows, decision: Option<&RankDecision>)
             Ok(solved) => solved,
             Err(e) => return Some(Err(e)),
         };
+        #outs
         #(#udot)*
         #(#reaction)*
         Some(Ok(stats))
@@ -382,7 +392,9 @@ fn gaps_body(
         }
     }
     let with_gap: Vec<NodeId> = model.contacts.iter().filter_map(&of).collect();
-    let stores = w.vector(dense.clone(), &with_gap);
+    let mut s = Stores::default();
+    s.vector(w.call.g, dense.clone(), &with_gap);
+    let stores = w.write(s);
     let scatter =
         model.contacts.iter().enumerate().filter(|(_, c)| of(c).is_some()).enumerate().map(
             |(k, (i, _))| {
@@ -390,8 +402,16 @@ fn gaps_body(
                 quote!(#out[#i] = #dense[#k];)
             },
         );
-    let ng = idx(with_gap.len());
-    quote! { let mut #dense = [0.0f64; #ng]; #stores #no_gap #(#scatter)* }
+    let (ng, nc) = (idx(with_gap.len()), idx(model.contacts.len()));
+    let bind = (!model.contacts.is_empty())
+        .then(|| quote!(let #out = ::mechgen_runtime::generated::entries_mut(#out, #nc);));
+    quote! {
+        let mut #dense = [0.0f64; #ng];
+        #stores
+        #bind
+        #no_gap
+        #(#scatter)*
+    }
 }
 
 /// Initial coordinates: parameter expressions, evaluated once, so not counted in the operations
@@ -403,5 +423,10 @@ fn initial_coordinates_body(call: &Emitter, model: &ModelDef) -> TokenStream {
         let (i, e) = (idx(i), &body.roots[r]);
         quote!(q[#i] = #e;)
     });
-    quote! { #(#lets)* #(#stores)* }
+    let nq = idx(model.initial_q.len());
+    quote! {
+        #(#lets)*
+        let q = ::mechgen_runtime::generated::entries_mut(q, #nq);
+        #(#stores)*
+    }
 }

@@ -104,11 +104,11 @@ fn wrap(t: (TokenStream, Prec), min: Prec) -> TokenStream {
 impl Emitter<'_> {
     /// Constants, variables and hoisted nodes are emitted as they are, never bound or descended
     /// into.
-    fn is_leaf(&self, id: NodeId) -> bool {
+    pub(super) fn is_leaf(&self, id: NodeId) -> bool {
         matches!(self.g.node(id), Node::Const(_) | Node::Var(_)) || self.hoisted.contains_key(&id)
     }
 
-    fn children(&self, id: NodeId) -> Vec<NodeId> {
+    pub(super) fn children(&self, id: NodeId) -> Vec<NodeId> {
         if self.is_leaf(id) {
             Vec::new()
         } else {
@@ -143,7 +143,7 @@ impl Emitter<'_> {
     }
 
     /// Reachable nodes, operands first, stopping at leaves and hoisted nodes.
-    fn operands_first(&self, roots: &[NodeId]) -> Vec<NodeId> {
+    pub(super) fn operands_first(&self, roots: &[NodeId]) -> Vec<NodeId> {
         let mut order = Vec::new();
         let mut seen = HashMap::new();
         let mut stack: Vec<(NodeId, bool)> = roots.iter().rev().map(|&r| (r, false)).collect();
@@ -164,7 +164,7 @@ impl Emitter<'_> {
     }
 
     /// How often each node is used by the nodes of `order` and by the roots themselves.
-    fn use_counts(&self, order: &[NodeId], roots: &[NodeId]) -> HashMap<NodeId, usize> {
+    pub(super) fn use_counts(&self, order: &[NodeId], roots: &[NodeId]) -> HashMap<NodeId, usize> {
         let mut uses: HashMap<NodeId, usize> = HashMap::new();
         for &id in order {
             for c in self.children(id) {
@@ -218,6 +218,16 @@ impl Emitter<'_> {
     }
 
     /// Node `id` as an expression: its binding's name if it has one, else inlined.
+    /// Multiplications saved so far by the parameter-only parts of products.
+    pub(super) fn saved(&self) -> usize {
+        self.products.map_or(0, |p| p.borrow().saved)
+    }
+
+    /// [`Emitter::expr`]'s tokens.
+    pub(super) fn expr_tokens(&self, id: NodeId, names: &HashMap<NodeId, Ident>) -> TokenStream {
+        self.expr(id, names).0
+    }
+
     fn expr(&self, id: NodeId, names: &HashMap<NodeId, Ident>) -> (TokenStream, Prec) {
         if let Some(name) = names.get(&id) {
             return (quote!(#name), Prec::Atom);

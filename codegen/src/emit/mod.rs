@@ -8,15 +8,19 @@
 //! reach the output only as validated identifiers or as string literals, built with `quote`.
 //!
 //! Read in this order: `expr` (expressions and bodies with shared subexpressions), `stores`
-//! (what a body stores where), `hoist` (`refresh`), `bodies` (the trait methods' bodies), `info`
-//! (the static `INFO`), `module` (the generated module around them all).
+//! (what a body stores where, its inputs and outputs bound to slices), `pieces` (a large body
+//! cut into methods of bounded size), `hoist` (`refresh`), `bodies` (the trait methods'
+//! bodies), `info` (the static `INFO`), `module` (the generated module around them all).
 
 mod bodies;
 mod expr;
 mod hoist;
 mod info;
 mod module;
+mod pieces;
 mod stores;
+
+pub use pieces::PIECE_OPS;
 
 use proc_macro2::{Ident, Literal, TokenStream};
 use quote::{format_ident, quote};
@@ -43,10 +47,13 @@ pub struct Emitted {
 /// The source of `pub mod <name> { ... }` for one model.
 /// `decisions` are the rank decisions of the modes at the initial state ([`crate::check`]): the
 /// reaction kernels expect them (`solve_kernel_expecting`).
+/// Bodies of more than `2 · piece_ops` operations are emitted in pieces of about `piece_ops`
+/// (`pieces`).
 pub fn emit_model(
     model: &ModelDef,
     modes: &[ModeRows],
     decisions: &[Option<RankDecision>],
+    piece_ops: usize,
 ) -> Emitted {
     let g = &model.graph;
     let params: Vec<Ident> = model.params.iter().map(|(p, _)| format_ident!("{}", p)).collect();
@@ -62,7 +69,7 @@ pub fn emit_model(
         access: ParamAccess::SelfP,
         products: Some(&products),
     };
-    let (bodies, ops) = bodies::method_bodies(model, modes, decisions, &call);
+    let (bodies, ops) = bodies::method_bodies(model, modes, decisions, &call, piece_ops);
     let products = products.into_inner();
     let refresh = hoist::refresh_fn(g, &params, &hoisted, &products);
     let info = info::model_info(model, modes);

@@ -7,16 +7,24 @@ use super::expr::Emitter;
 use super::{idx, lit};
 use crate::expr::{Graph, NodeId};
 
-/// The stores of one function body: `(target, value)` pairs, zero fills, symmetric mirrors.
+/// The stores of one function body: `(target, value)` pairs, zero fills, constants, symmetric
+/// mirrors, and the bindings of the function's output buffers.
 #[derive(Default)]
 pub(super) struct Stores {
     entries: Vec<(TokenStream, NodeId)>,
+    /// Zero fills of a matrix, through its own methods (before the bindings).
     fills: Vec<TokenStream>,
+    /// Constant entries and mirrors of computed ones (after the computed stores).
     mirrors: Vec<TokenStream>,
     /// A boolean of the generated function under which [`Stores::matrix`] zeroes the
     /// structural zeros (`zero_fill` of `mass_filling`, `constraint_accel_filling`); `None`:
     /// always.
     fill_guard: Option<TokenStream>,
+    /// `let out = entries_mut(out, len);` for each output buffer of the function
+    /// (`mechgen_runtime::generated`: one bounds check for the body, not one per store), and
+    /// the names so bound.
+    bindings: Vec<TokenStream>,
+    outputs: Vec<String>,
 }
 
 impl Stores {
@@ -25,18 +33,43 @@ impl Stores {
         Stores { fill_guard: Some(guard), ..Stores::default() }
     }
 
-    /// Stores `xs` into `target[i]`; constants are filled, never computed.
+    /// Names of the output buffers bound by [`Stores::bind`] (not bound again as inputs).
+    pub(super) fn outputs(&self) -> &[String] {
+        &self.outputs
+    }
+
+    /// Binds the output buffer `target` (a parameter of the generated function: a slice, or a
+    /// matrix or vector of contiguous storage) to its first `len` entries.
+    fn bind(&mut self, target: &TokenStream, len: usize) {
+        let name = target.to_string();
+        if len == 0 || self.outputs.contains(&name) {
+            return;
+        }
+        let len = idx(len);
+        self.bindings
+            .push(quote!(let #target = ::mechgen_runtime::generated::entries_mut(#target, #len);));
+        self.outputs.push(name);
+    }
+
+    /// Stores `xs` into `target[i]`; constants are filled, never computed. For a local array
+    /// of the body; [`Stores::output`] for a buffer the function was given.
     pub(super) fn vector(&mut self, g: &Graph, target: TokenStream, xs: &[NodeId]) {
         for (i, &x) in xs.iter().enumerate() {
             let i = idx(i);
             match g.as_const(x) {
                 Some(c) => {
                     let c = lit(c);
-                    self.fills.push(quote!(#target[#i] = #c;));
+                    self.mirrors.push(quote!(#target[#i] = #c;));
                 }
                 None => self.entries.push((quote!(#target[#i]), x)),
             }
         }
+    }
+
+    /// [`Stores::vector`] into the output buffer `target`, bound to its first `xs.len()` entries.
+    pub(super) fn output(&mut self, g: &Graph, target: TokenStream, xs: &[NodeId]) {
+        self.bind(&target, xs.len());
+        self.vector(g, target, xs);
     }
 
     /// Stores `xs` into `target[slots[k]]` (`slots` a table of the generated code, so that one
@@ -53,23 +86,37 @@ impl Stores {
             match g.as_const(x) {
                 Some(c) => {
                     let c = lit(c);
-                    self.fills.push(quote!(#target[#slots[#k]] = #c;));
+                    self.mirrors.push(quote!(#target[#slots[#k]] = #c;));
                 }
                 None => self.entries.push((quote!(#target[#slots[#k]]), x)),
             }
         }
     }
 
-    /// Rows of a matrix; with `symmetric`, only the upper triangle is computed.
+    /// Rows of the output matrix `target`; with `symmetric`, only the upper triangle is
+    /// computed. With `stride` (the rows of its storage, known at build time) the entries are
+    /// stored at their column-major offsets into its bound storage; without, by `(i, j)`.
     pub(super) fn matrix(
         &mut self,
         g: &Graph,
         target: TokenStream,
         rows: &[Vec<NodeId>],
         symmetric: bool,
+        stride: Option<usize>,
     ) {
         let (m, cols) = (rows.len(), rows.first().map_or(0, |r| r.len()));
+        let at = |i: usize, j: usize| match stride {
+            Some(s) => {
+                let k = idx(i + j * s);
+                quote!(#target[#k])
+            }
+            None => {
+                let (ti, tj) = (idx(i), idx(j));
+                quote!(#target[(#ti, #tj)])
+            }
+        };
         let mut zeros = 0;
+        let mut len = 0;
         for (i, r) in rows.iter().enumerate() {
             for (j, &x) in r.iter().enumerate() {
                 if g.is_zero(x) {
@@ -79,16 +126,18 @@ impl Stores {
                 if symmetric && j < i {
                     continue;
                 }
-                let (ti, tj) = (idx(i), idx(j));
+                let (here, there) = (at(i, j), at(j, i));
+                len = len.max(i + j * stride.unwrap_or(0) + 1);
                 match g.as_const(x) {
                     Some(c) => {
                         let c = lit(c);
-                        self.mirrors.push(quote!(#target[(#ti, #tj)] = #c;));
+                        self.mirrors.push(quote!(#here = #c;));
                     }
-                    None => self.entries.push((quote!(#target[(#ti, #tj)]), x)),
+                    None => self.entries.push((here.clone(), x)),
                 }
                 if symmetric && j > i {
-                    self.mirrors.push(quote!(#target[(#tj, #ti)] = #target[(#ti, #tj)];));
+                    len = len.max(j + i * stride.unwrap_or(0) + 1);
+                    self.mirrors.push(quote!(#there = #here;));
                 }
             }
         }
@@ -100,6 +149,9 @@ impl Stores {
                 Some(guard) => quote!(if #guard { #fill }),
                 None => fill,
             });
+        }
+        if stride.is_some() {
+            self.bind(&target, len);
         }
     }
 }
@@ -136,21 +188,91 @@ impl Stores {
     }
 }
 
+/// The statements of `stores`: `lets`, fills, bindings, computed stores (each root's expression
+/// in `roots`), mirrors.
+fn stores_statements(
+    stores: &Stores,
+    lets: &[TokenStream],
+    roots: &std::collections::HashMap<NodeId, TokenStream>,
+) -> TokenStream {
+    let fills = &stores.fills;
+    let bindings = &stores.bindings;
+    let assigns = stores.entries.iter().map(|(target, x)| {
+        let e = &roots[x];
+        quote!(#target = #e;)
+    });
+    let mirrors = &stores.mirrors;
+    quote! { #(#lets)* #(#fills)* #(#bindings)* #(#assigns)* #(#mirrors)* }
+}
+
 /// Turns `Stores` into per-call function bodies, and counts their operations for reports.
 pub(super) struct BodyWriter<'a> {
     pub(super) call: &'a Emitter<'a>,
+    /// Coordinates and velocities of the model: the lengths of `q` and `u`.
+    pub(super) dims: (usize, usize),
+    /// Operations per piece of a large body, and the methods of the bodies written in pieces
+    /// so far ([`Emitter::pieces`]).
+    pub(super) piece_ops: usize,
+    pub(super) pieces: Vec<TokenStream>,
     /// Operations in all bodies written so far.
     pub(super) ops: usize,
 }
 
 impl BodyWriter<'_> {
     /// One body shares subexpressions across all its stores (for example `A` and `b` of a mode):
-    /// bindings first, then fills, computed stores and mirrors.
+    /// the inputs it reads bound to slices, the run-time inverses it reads, its `let` bindings,
+    /// then fills, computed stores and mirrors.
+    ///
+    /// A large body without run-time inverses is computed in pieces ([`Emitter::pieces`]), whose
+    /// methods go to [`BodyWriter::pieces`].
     pub(super) fn write(&mut self, stores: Stores) -> TokenStream {
         let roots: Vec<NodeId> = stores.entries.iter().map(|e| e.1).collect();
-        let prelude = self.inverses_prelude(&roots);
+        let (prelude, inverse_entries) = self.inverses_prelude(&roots);
+        let (inputs, reads) = self.input_bindings(&[&roots, &inverse_entries], stores.outputs());
+        if prelude.is_empty() {
+            if let Some(p) = self.call.pieces(&roots, self.piece_ops, self.pieces.len(), reads) {
+                self.ops += p.ops;
+                self.pieces.extend(p.methods);
+                let calls = p.calls;
+                let body = stores_statements(&stores, &[], &p.roots);
+                return quote! { #inputs #calls #body };
+            }
+        }
         let body = self.stores_body(&stores);
-        quote! { #prelude #body }
+        quote! { #inputs #prelude #body }
+    }
+
+    /// `let q = entries(q, nq);` and `let u = entries(u, n);` for the coordinates and velocities
+    /// that `roots` read (not for a name the body writes): one bounds check for the body, not
+    /// one per read.
+    fn input_bindings(
+        &self,
+        roots: &[&[NodeId]],
+        outputs: &[String],
+    ) -> (TokenStream, (bool, bool)) {
+        let g = self.call.g;
+        let all: Vec<NodeId> = roots.iter().flat_map(|r| r.iter().copied()).collect();
+        let (mut reads_q, mut reads_u) = (false, false);
+        for id in g.topo_order(&all) {
+            match g.node(id) {
+                crate::expr::Node::Var(crate::expr::Var::Q(_)) => reads_q = true,
+                crate::expr::Node::Var(crate::expr::Var::U(_)) => reads_u = true,
+                _ => {}
+            }
+        }
+        let (nq, n) = self.dims;
+        let mut out = TokenStream::new();
+        let mut bound = [false; 2];
+        for (k, (reads, name, len)) in
+            [(reads_q, "q", nq), (reads_u, "u", n)].into_iter().enumerate()
+        {
+            if reads && len > 0 && !outputs.iter().any(|o| o == name) {
+                let (name, len) = (quote::format_ident!("{}", name), idx(len));
+                out.extend(quote!(let #name = ::mechgen_runtime::generated::entries(#name, #len);));
+                bound[k] = true;
+            }
+        }
+        (out, (bound[0], bound[1]))
     }
 
     /// The statements of `stores` (bindings, fills, computed stores, mirrors), without the
@@ -159,19 +281,13 @@ impl BodyWriter<'_> {
         let roots: Vec<NodeId> = stores.entries.iter().map(|e| e.1).collect();
         let body = self.call.body(&roots);
         self.ops += body.ops;
-        let lets = &body.lets;
-        let fills = &stores.fills;
-        let assigns = stores.entries.iter().map(|(target, x)| {
-            let e = &body.roots[x];
-            quote!(#target = #e;)
-        });
-        let mirrors = &stores.mirrors;
-        quote! { #(#lets)* #(#fills)* #(#assigns)* #(#mirrors)* }
+        stores_statements(stores, &body.lets, &body.roots)
     }
 
     /// `let auxB = inverse(M_B);` for every matrix inverted at run time that `roots` read
-    /// (directly, or through the entries of another such matrix), in registration order.
-    fn inverses_prelude(&mut self, roots: &[NodeId]) -> TokenStream {
+    /// (directly, or through the entries of another such matrix), in registration order; and
+    /// the entries of those matrices.
+    fn inverses_prelude(&mut self, roots: &[NodeId]) -> (TokenStream, Vec<NodeId>) {
         let g = self.call.g;
         let blocks_read = |nodes: &[NodeId]| -> Vec<usize> {
             let mut bs: Vec<usize> = g
@@ -200,8 +316,10 @@ impl BodyWriter<'_> {
         }
         needed.sort_unstable();
         let mut out = TokenStream::new();
+        let mut entries = Vec::new();
         for b in needed {
             let block = &g.inverses()[b];
+            entries.extend(block.matrix.iter().flatten().copied());
             let n = idx(block.matrix.len());
             let mut s = Stores::default();
             s.array2(g, quote!(m), &block.matrix, false);
@@ -215,25 +333,27 @@ impl BodyWriter<'_> {
                 };
             });
         }
-        out
+        (out, entries)
     }
 
-    /// The body of a function that stores `xs` into the vector `target`.
+    /// The body of a function that stores `xs` into its output vector `target`.
     pub(super) fn vector(&mut self, target: TokenStream, xs: &[NodeId]) -> TokenStream {
         let mut s = Stores::default();
-        s.vector(self.call.g, target, xs);
+        s.output(self.call.g, target, xs);
         self.write(s)
     }
 
-    /// The body of a function that stores `rows` into the matrix `target`.
+    /// The body of a function that stores `rows` into its output matrix `target`
+    /// ([`Stores::matrix`]).
     pub(super) fn matrix(
         &mut self,
         target: TokenStream,
         rows: &[Vec<NodeId>],
         symmetric: bool,
+        stride: Option<usize>,
     ) -> TokenStream {
         let mut s = Stores::default();
-        s.matrix(self.call.g, target, rows, symmetric);
+        s.matrix(self.call.g, target, rows, symmetric, stride);
         self.write(s)
     }
 }

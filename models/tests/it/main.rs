@@ -19,6 +19,7 @@ mod large_models;
 mod nlink;
 mod parallelogram_redundant;
 mod pendulum_and_knife_edge;
+mod pieces;
 mod reaction_kernel;
 mod rheonomic;
 mod rolling_disk;

@@ -1,8 +1,10 @@
 //! The hot path does not allocate: evaluating a model and its reaction (`ModeRhs::eval`: `q̇`,
 //! `M`, `F`, `A`, `b`, the pivoted or unpivoted factorization, `u̇`), and whole Dormand–Prince
-//! integrations with it, make no heap allocation once the buffers exist — for generated models
-//! (fixed sizes) and for the interpreted backend (`TapeModel`: tapes evaluated into slot buffers
-//! allocated once, `Dyn` matrices preallocated by `ModeRhs`, `M` factored in recycled storage).
+//! integrations with it, make no heap allocation once the buffers exist (the first evaluation,
+//! uncounted, makes the dense `M` and `A` of a model without packed forms) — for generated models
+//! (fixed sizes, and `Dyn` ones solved block by block from the packed inputs) and for the
+//! interpreted backend (`TapeModel`: tapes evaluated into slot buffers allocated once, `M`
+//! factored in recycled storage, a ladder of loops in band storage).
 //! Neither does tracking the declared invariants (`InvariantCheck::track`), nor the checks of the
 //! declared reactions at an accepted state (`ContactForces::solve`: the covered part of `A'λ`,
 //! the fit per contact, the checkability of the conditions on `null(H)`), nor an impact jump
@@ -165,6 +167,19 @@ fn evaluation_and_reaction_do_not_allocate() {
         let m = tape_model(name);
         assert_eq!(allocations(&m, m.info().default_mode), (0, 0), "interpreted {name}");
     }
+
+    // The block solve from the packed inputs (a diagonal `M` as its diagonal, `A` over the row
+    // patterns): forty one-row blocks (generated, `Dyn`), and a ladder of twelve loops in band
+    // storage (interpreted).
+    let p = mechgen_models::pendulums_40::Model::default();
+    assert_eq!(allocations(&p, p.info().default_mode), (0, 0), "pendulums_40 (blocks)");
+    let source = mechgen_codegen::family::loop_chain(12);
+    let ladder = mechgen_codegen::load_verified("loop_chain_12.toml", &source).unwrap().interpret();
+    assert_eq!(
+        allocations(&ladder, ladder.info().default_mode),
+        (0, 0),
+        "interpreted loop_chain_12 (band storage)"
+    );
 }
 
 /// Allocations made by 1000 `InvariantCheck::track` calls (after `new` and `start`, which may

@@ -1230,20 +1230,28 @@ where
         consistency(&sums.finish(), rank, m, pivoted, self.options.consistency_tol_rel)
     }
 
-    /// Copies each block's rows of `A` over their patterns into `a_packed` (block after block),
-    /// sizing the storage for blocks the solver was not sized for; whether all are finite.
-    fn gather_a(&mut self, blocks: &[RowBlock], a_mat: &OMatrix<f64, C, U>) -> bool {
+    /// Sizes `a_packed` and each block's storage for `blocks` (only for a model whose
+    /// `ModelInfo` was not the one the solver was sized for); the entries of all their patterns.
+    fn size_for_blocks(&mut self, blocks: &[RowBlock]) -> usize {
         let total: usize = blocks.iter().map(|bl| bl.pattern_len()).sum();
         if self.a_packed.len() < total {
-            // Only for a model whose `ModelInfo` was not the one the solver was sized for.
             self.a_packed.resize(total, 0.0);
         }
-        let mut finite = true;
-        let mut k = 0;
         for block in blocks {
             if self.bt_packed.len() < block.pattern_len() {
                 self.reserve_block(block);
             }
+        }
+        total
+    }
+
+    /// Copies each block's rows of `A` over their patterns into `a_packed` (block after block);
+    /// whether all are finite.
+    fn gather_a(&mut self, blocks: &[RowBlock], a_mat: &OMatrix<f64, C, U>) -> bool {
+        self.size_for_blocks(blocks);
+        let mut finite = true;
+        let mut k = 0;
+        for block in blocks {
             for (bi, &i) in block.rows.iter().enumerate() {
                 for &j in block.row_pattern(bi) {
                     let x = a_mat[(i, j)];
@@ -1259,21 +1267,12 @@ where
     /// `A` over the blocks' row patterns as the caller packed it, into `a_packed`; whether all
     /// its entries are finite.
     fn load_packed_a(&mut self, blocks: &[RowBlock], packed: &[f64]) -> bool {
-        let total: usize = blocks.iter().map(|bl| bl.pattern_len()).sum();
+        let total = self.size_for_blocks(blocks);
         assert!(
             packed.len() >= total,
             "ReactionSolver: {} entries of A over row patterns, the blocks have {total}",
             packed.len()
         );
-        if self.a_packed.len() < total {
-            // Only for a model whose `ModelInfo` was not the one the solver was sized for.
-            self.a_packed.resize(total, 0.0);
-        }
-        for block in blocks {
-            if self.bt_packed.len() < block.pattern_len() {
-                self.reserve_block(block);
-            }
-        }
         self.a_packed[..total].copy_from_slice(&packed[..total]);
         self.a_packed[..total].iter().all(|x| x.is_finite())
     }

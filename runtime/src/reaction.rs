@@ -537,7 +537,7 @@ where
 impl ResidualSums {
     /// The sums of two disjoint sets of rows together (the trace too: `tr Ĝ` of a block
     /// diagonal `Ĝ` is the sum of the blocks').
-    fn merge(&mut self, o: &ResidualSums) {
+    pub(crate) fn merge(&mut self, o: &ResidualSums) {
         self.r2 += o.r2;
         self.c2 += o.c2;
         self.trace += o.trace;
@@ -1412,6 +1412,13 @@ where
     /// The rank decision [`ReactionMethod::Auto`] remembers from the last call.
     pub fn pivot_memory(&self) -> &PivotMemory {
         &self.memory
+    }
+    /// The rank decision block `k` of the last [`solve_in_blocks`](Self::solve_in_blocks)
+    /// remembers: its pivot order (indices into the block's rows) and rank; `None` when it
+    /// remembers none (a block of one row solved by division, or of more than
+    /// [`REMEMBERED_ROWS`] rows).
+    pub fn block_decision(&self, k: usize) -> Option<(Vec<usize>, usize)> {
+        self.block_memory.get(k).and_then(PivotMemory::decision)
     }
     /// Rows of the last call.
     pub fn rows(&self) -> usize {

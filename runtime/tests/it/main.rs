@@ -12,6 +12,7 @@ mod forces_events;
 mod impact;
 mod integrators;
 mod invariants;
+mod kernel_blocks;
 mod methods;
 mod pivoted_cholesky;
 mod radau5;

@@ -12,8 +12,12 @@ use crate::linalg::fixed_cholesky::solve_ordered;
 use crate::linalg::{all_finite, FixedCholesky, LinalgError, PivotScale};
 use crate::reaction::{
     consistency, decide_rank, revisit_rank, PivotMemory, RankRevealing, ReactionError,
-    ReactionMethod, ReactionOptions, ReactionStats, Residual2, ResidualSums, RANK_TOL_FLOOR,
-    REMEMBERED_ROWS,
+    ReactionMethod, ReactionOptions, ReactionStats, ResidualSums, RANK_TOL_FLOOR, REMEMBERED_ROWS,
+};
+
+mod blocks;
+pub use blocks::{
+    finish_kernel_blocks, solve_kernel_block, solve_kernel_block_expecting, KernelBlocks,
 };
 
 /// What persists between calls of a kernel solve: the options and the previous rank decision
@@ -22,6 +26,9 @@ use crate::reaction::{
 pub struct KernelContext {
     pub options: ReactionOptions,
     pub memory: PivotMemory,
+    /// Per block of a mode solved block by block ([`solve_kernel_block`]), its last rank
+    /// decision. A mode with a kernel has at most [`REMEMBERED_ROWS`] rows, so as many blocks.
+    pub block_memory: [PivotMemory; REMEMBERED_ROWS],
     /// Solves in which a pivot below `rank_tol_rel` was kept (see `ReactionSolver::near_singular`).
     pub near_singular: usize,
     /// `λ` of the last successful solve, its first `lambda_rows` entries (`None`: no solve yet,
@@ -36,6 +43,7 @@ impl KernelContext {
         Self {
             options,
             memory: PivotMemory::new(),
+            block_memory: [PivotMemory::new(); REMEMBERED_ROWS],
             near_singular: 0,
             lambda: [0.0; REMEMBERED_ROWS],
             lambda_rows: None,
@@ -47,18 +55,21 @@ impl KernelContext {
         self.lambda_rows.map(|r| &self.lambda[..r])
     }
 
+    /// Records `λ` of all `R` rows of a solve, or (`None`) a failed one, as the last one.
+    fn remember_lambda(&mut self, lambda: Option<&[f64]>) {
+        self.lambda_rows = None;
+        if let Some(lambda) = lambda.filter(|l| l.len() <= REMEMBERED_ROWS) {
+            self.lambda[..lambda.len()].copy_from_slice(lambda);
+            self.lambda_rows = Some(lambda.len());
+        }
+    }
+
     /// Records the outcome of a solve as the last one.
     fn remember<const R: usize>(
         &mut self,
         out: Result<([f64; R], ReactionStats), ReactionError>,
     ) -> Result<([f64; R], ReactionStats), ReactionError> {
-        self.lambda_rows = None;
-        if let Ok((lambda, _)) = &out {
-            if R <= REMEMBERED_ROWS {
-                self.lambda[..R].copy_from_slice(lambda);
-                self.lambda_rows = Some(R);
-            }
-        }
+        self.remember_lambda(out.as_ref().ok().map(|(lambda, _)| &lambda[..]));
         out
     }
 }
@@ -135,13 +146,8 @@ fn solve_in_order<const R: usize>(
     order: &[usize; R],
     rank: usize,
 ) -> Option<([f64; R], ReactionStats)> {
-    let tol = ctx.options.rank_tol_rel;
-    let solved = solve_ordered(g, c, order, rank, tol, PivotScale::Equilibrated).ok()??;
-    let res = residual2(g, &solved.lambda, c, &solved.weights, order, rank);
-    if revisit_rank(ReactionMethod::Auto, rank, R, solved.dropped_pivot, &res) {
-        return None;
-    }
-    let stats = consistency(&res, rank, R, rank < R, ctx.options.consistency_tol_rel).ok()?;
+    let solved = in_order(g, c, ctx.options.rank_tol_rel, order, rank)?;
+    let stats = solved.stats(ctx.options.consistency_tol_rel).ok()?;
     Some((solved.lambda, stats))
 }
 
@@ -152,18 +158,67 @@ fn solve_deciding<const R: usize>(
     c: &[f64; R],
     ctx: &mut KernelContext,
 ) -> Result<([f64; R], ReactionStats), ReactionError> {
+    let solved = deciding(g, c, ctx.options, &mut ctx.memory, &mut ctx.near_singular)?;
+    Ok((solved.lambda, solved.stats(ctx.options.consistency_tol_rel)?))
+}
+
+/// A basic solution of one system `G λ = c` (a mode's rows, or one block of them) before the
+/// consistency test, which a block solve makes once over all blocks: `λ`, the rank, whether
+/// formula (2.5) was used, and the unfinished residual sums.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Solved<const R: usize> {
+    pub lambda: [f64; R],
+    pub rank: usize,
+    pub pivoted: bool,
+    pub sums: ResidualSums,
+}
+
+impl<const R: usize> Solved<R> {
+    /// The consistency test of the system by itself ([`consistency`]).
+    #[inline(always)]
+    fn stats(&self, tol_rel: f64) -> Result<ReactionStats, ReactionError> {
+        consistency(&self.sums.finish(), self.rank, R, self.pivoted, tol_rel)
+    }
+}
+
+/// The basic solution in the decision `order`, `rank`, when it holds and needs no revisit
+/// ([`revisit_rank`]); `None` otherwise, for [`deciding`], which repeats the same steps.
+#[inline(always)]
+pub(crate) fn in_order<const R: usize>(
+    g: &[[f64; R]; R],
+    c: &[f64; R],
+    tol: f64,
+    order: &[usize; R],
+    rank: usize,
+) -> Option<Solved<R>> {
+    let solved = solve_ordered(g, c, order, rank, tol, PivotScale::Equilibrated).ok()??;
+    let sums = residual_sums(g, &solved.lambda, c, &solved.weights, order, rank);
+    if revisit_rank(ReactionMethod::Auto, rank, R, solved.dropped_pivot, &sums.finish()) {
+        return None;
+    }
+    // `factor_ordered` counts a decision as pivoted when it leaves rows out.
+    Some(Solved { lambda: solved.lambda, rank, pivoted: rank < R, sums })
+}
+
+/// The basic solution with the rank decision of [`decide_rank`] (`memory` tried first and
+/// updated), revisited as `ReactionSolver::solve` revisits it (`near_singular` counts a kept
+/// pivot).
+#[inline(never)]
+pub(crate) fn deciding<const R: usize>(
+    g: &[[f64; R]; R],
+    c: &[f64; R],
+    options: ReactionOptions,
+    memory: &mut PivotMemory,
+    near_singular: &mut usize,
+) -> Result<Solved<R>, ReactionError> {
     // Pivots measured on the equilibrated system, as in `ReactionSolver::solve`.
-    let tol = ctx.options.rank_tol_rel;
+    let tol = options.rank_tol_rel;
     let mut factor = FixedCholesky::<R>::with_scale(PivotScale::Equilibrated);
-    let mut rank = decide_rank(
-        ctx.options.method,
-        &mut ctx.memory,
-        R,
-        &mut FixedRank { factor: &mut factor, g, tol },
-    )?;
+    let mut rank =
+        decide_rank(options.method, memory, R, &mut FixedRank { factor: &mut factor, g, tol })?;
     let mut lambda = factor.solve_basic(c);
-    let mut res = residual2(g, &lambda, c, factor.weights(), factor.perm(), factor.rank());
-    if revisit_rank(ctx.options.method, rank, R, factor.dropped_pivot(), &res) {
+    let mut sums = residual_sums(g, &lambda, c, factor.weights(), factor.perm(), factor.rank());
+    if revisit_rank(options.method, rank, R, factor.dropped_pivot(), &sums.finish()) {
         // As in `ReactionSolver::solve`: keep a pivot between the floor and the tolerance when
         // dropping it leaves the system inconsistent.
         let mut kept = FixedCholesky::<R>::with_scale(PivotScale::Equilibrated);
@@ -171,14 +226,16 @@ fn solve_deciding<const R: usize>(
             .factor_pivoted(g, RANK_TOL_FLOOR)
             .map_err(|_| ReactionError::NonFinite { quantity: "G" })?;
         let lambda_kept = kept.solve_basic(c);
-        let res_kept = residual2(g, &lambda_kept, c, kept.weights(), kept.perm(), kept.rank());
-        if rank_kept > rank && res_kept.backward_error_sq() < res.backward_error_sq() {
-            (lambda, rank, res, factor) = (lambda_kept, rank_kept, res_kept, kept);
-            ctx.memory.remember(factor.perm(), rank);
-            ctx.near_singular += 1;
+        let sums_kept = residual_sums(g, &lambda_kept, c, kept.weights(), kept.perm(), kept.rank());
+        if rank_kept > rank
+            && sums_kept.finish().backward_error_sq() < sums.finish().backward_error_sq()
+        {
+            (lambda, rank, sums, factor) = (lambda_kept, rank_kept, sums_kept, kept);
+            memory.remember(factor.perm(), rank);
+            *near_singular += 1;
         }
     }
-    Ok((lambda, consistency(&res, rank, R, factor.was_pivoted(), ctx.options.consistency_tol_rel)?))
+    Ok(Solved { lambda, rank, pivoted: factor.was_pivoted(), sums })
 }
 
 /// [`RankRevealing`] on a fixed-size factorization of `g`.
@@ -204,17 +261,17 @@ impl<const R: usize> RankRevealing for FixedRank<'_, R> {
     }
 }
 
-/// [`Residual2`] of the basic solution `λ` of `G λ = c` with the row weights `w`, whose pivot
-/// rows are the first `rank` of `perm` (as `reaction::residual_sums`).
+/// The sums of `Residual2` of the basic solution `λ` of `G λ = c` with the row weights `w`,
+/// whose pivot rows are the first `rank` of `perm` (as `reaction::residual_sums`), unfinished.
 #[inline(always)]
-fn residual2<const R: usize>(
+pub(crate) fn residual_sums<const R: usize>(
     g: &[[f64; R]; R],
     lambda: &[f64; R],
     c: &[f64; R],
     w: &[f64; R],
     perm: &[usize; R],
     rank: usize,
-) -> Residual2 {
+) -> ResidualSums {
     let mut sums = ResidualSums::default();
     for i in 0..R {
         sums.add_row(c[i], g[i][i], w[i]);
@@ -236,7 +293,7 @@ fn residual2<const R: usize>(
             sums.add_left_out(s, w[i]);
         }
     }
-    sums.finish()
+    sums
 }
 
 #[cfg(test)]
@@ -309,7 +366,7 @@ mod tests {
             let mut fixed = FixedCholesky::<5>::with_scale(PivotScale::Equilibrated);
             let rank = fixed.factor_pivoted(&g, 1e-12).unwrap();
             let lambda = fixed.solve_basic(&c);
-            let ours = residual2(&g, &lambda, &c, fixed.weights(), fixed.perm(), rank);
+            let ours = residual_sums(&g, &lambda, &c, fixed.weights(), fixed.perm(), rank).finish();
 
             let gm = Matrix5::from_fn(|i, j| g[i][j]);
             let cv = Vector5::from_column_slice(&c);

@@ -167,19 +167,25 @@ pub fn check(_file: &str) -> Result<String, CliError> {
     Err(CliError::usage("this mechgen was built without the `check` feature"))
 }
 
-/// How the generic solve takes a mode's rows, for a mode without a kernel and with blocks
-/// (`"; 40 blocks, the largest of 1 row"`, `"; one block of bandwidth 3: band storage"`).
+/// How a mode's rows are solved: for a mode with a kernel and blocks, that the kernel takes
+/// them one by one (`"; kernel by blocks: 3, the largest of 2 rows"`); for a mode without a
+/// kernel, the blocks the generic solve takes (`"; 40 blocks, the largest of 1 row"`,
+/// `"; one block, bandwidth 3: band storage"`).
 fn mode_solve(m: &mechgen_codegen::report::ModeCheck) -> String {
-    if m.kernel || m.rows == 0 {
+    if m.rows == 0 || (m.kernel && m.blocks < 2) {
         return String::new();
+    }
+    let largest = format!(
+        "the largest of {} row{}",
+        m.largest_block,
+        if m.largest_block == 1 { "" } else { "s" }
+    );
+    if m.kernel {
+        return format!("; kernel by blocks: {}, {largest}", m.blocks);
     }
     let band = m.band.map(|w| format!(", bandwidth {w}: band storage")).unwrap_or_default();
     match m.blocks {
         0 | 1 => format!("; one block{band}"),
-        k => format!(
-            "; {k} blocks, the largest of {} row{}{band}",
-            m.largest_block,
-            if m.largest_block == 1 { "" } else { "s" }
-        ),
+        k => format!("; {k} blocks, {largest}{band}"),
     }
 }

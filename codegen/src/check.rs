@@ -7,7 +7,6 @@
 //! `mechgen check` prints.
 
 use mechgen_runtime::nalgebra::{Cholesky, DMatrix, DVector};
-use mechgen_runtime::reaction::REMEMBERED_ROWS;
 use mechgen_runtime::{
     consistent_initial_values, ForceOptions, ForceSolver, InitError, Model, ReactionError,
     ReactionOptions, ReactionSolver,
@@ -47,6 +46,9 @@ pub struct RankDecision {
     pub rank: usize,
     /// The pivot order the solver remembers (row indices), if it remembers one.
     pub order: Option<Vec<usize>>,
+    /// A mode solved block by block: per block, the pivot order (indices into the block's
+    /// rows) and rank it remembers, if it remembers one.
+    pub blocks: Vec<Option<(Vec<usize>, usize)>>,
 }
 
 /// What the initial-state checks found: their diagnostics (empty: the model passes), per mode
@@ -162,17 +164,18 @@ pub fn initial_state(def: &ModelDef, derived: &Derivatives, rows: &[ModeRows]) -
             continue;
         }
         let mut solver = ReactionSolver::for_model(&model, ReactionOptions::default());
-        // Block by block where the mode has blocks and too many rows for a remembered decision
-        // (a reaction kernel's expected one comes from the dense solve).
-        let blocks = if rows > REMEMBERED_ROWS { model.info().modes[k].blocks } else { &[] };
+        // Block by block where the mode has blocks, as the run solves it (the generic solve and
+        // the reaction kernel alike): a kernel expects each block's decision.
+        let blocks = model.info().modes[k].blocks;
         match solver.solve_in_blocks(blocks, rows, &mass, &force, &a, &b) {
             Ok(stats) => {
                 let order = solver
                     .pivot_memory()
                     .decision()
-                    .filter(|(_, rank)| *rank == stats.rank)
+                    .filter(|(_, rank)| *rank == stats.rank && blocks.is_empty())
                     .map(|(order, _)| order);
-                ranks.push(Some(RankDecision { rank: stats.rank, order }));
+                let blocks = (0..blocks.len()).map(|b| solver.block_decision(b)).collect();
+                ranks.push(Some(RankDecision { rank: stats.rank, order, blocks }));
                 states[k] = Some((q.clone(), u.clone()));
             }
             Err(ReactionError::Inconsistent { relative, rank, rows, .. }) => {

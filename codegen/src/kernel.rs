@@ -161,6 +161,10 @@ pub fn mass_form(g: &Graph, mass: &[Vec<NodeId>]) -> Option<MassForm> {
 /// be a dense symbolic `G` of `R²` entries: 2,000 redundant rods are 4 million of them.
 pub const KERNEL_MAX_ROWS: usize = 32;
 
+// A kernel mode's blocks each have a memory of their decision in the kernel's context, one per
+// block: at most one per row (`mechgen_runtime::kernel::KernelContext::block_memory`).
+const _: () = assert!(KERNEL_MAX_ROWS <= mechgen_runtime::reaction::REMEMBERED_ROWS);
+
 /// One mode's rows as the kernel takes them: `A`, `b` and the blocks of the rows.
 pub type ModeSystem<'a> = (&'a [Vec<NodeId>], &'a [NodeId], &'a [RowBlock]);
 

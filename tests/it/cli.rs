@@ -751,6 +751,10 @@ fn check_tells_how_each_mode_is_solved() {
             &["36 rows, rank 36 at the initial state, A: 140 of 1728 entries non-zero; one block, bandwidth 3: band storage"],
         ),
         (loop_chain(3), &["kernel generated for every mode"]),
+        (
+            pendulums(3),
+            &["3 rows, rank 3 at the initial state, A: 6 of 18 entries non-zero; kernel by blocks: 3, the largest of 1 row"],
+        ),
     ] {
         let o = mechgen_with_stdin(&["check", "-"], source.into_bytes());
         assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));

@@ -261,16 +261,37 @@ fn packed_slots(m: &ModeRows, nc: usize) -> (Vec<NodeId>, Vec<usize>) {
 /// `K = M⁻¹A'` and `A` in local arrays (one body, shared subexpressions), the run-time rank
 /// decision in `solve_kernel::<R>` (`solve_kernel_expecting` with the mode's `decision` at the
 /// initial state, when there is one), then `u̇ = a + K λ` and `A'λ` over the nonzeros only.
+/// A mode with blocks ([`ModeRows::solved_blocks`]) has each block's `G` and `c` in arrays of
+/// the block's size, solved one after the other ([`kernel_solve_in_blocks`]).
 fn kernel_arm(w: &mut BodyWriter, m: &ModeRows, decision: Option<&RankDecision>) -> TokenStream {
     let Some(r) = &m.kernel else { return quote!(None) };
     let g = w.call.g;
     let (rows, n) = (m.b.len(), r.a_free.len());
+    let blocks = m.solved_blocks();
     let mut s = Stores::default();
     s.vector(g, quote!(af), &r.a_free);
     s.vector(g, quote!(mp), &r.pivots);
+    let mut arrays = Vec::new();
     if rows > 0 {
-        s.array2(g, quote!(gm), &r.g, true);
-        s.vector(g, quote!(c), &r.c);
+        if blocks.is_empty() {
+            s.array2(g, quote!(gm), &r.g, true);
+            s.vector(g, quote!(c), &r.c);
+            let tr = idx(rows);
+            arrays.push(quote!(let mut gm = [[0.0f64; #tr]; #tr]; let mut c = [0.0f64; #tr];));
+        }
+        for (k, block) in blocks.iter().enumerate() {
+            let (gk, ck, tb) =
+                (format_ident!("g{}", k), format_ident!("c{}", k), idx(block.rows.len()));
+            let sub: Vec<Vec<NodeId>> = block
+                .rows
+                .iter()
+                .map(|&i| block.rows.iter().map(|&j| r.g[i][j]).collect())
+                .collect();
+            let c: Vec<NodeId> = block.rows.iter().map(|&i| r.c[i]).collect();
+            s.array2(g, quote!(#gk), &sub, true);
+            s.vector(g, quote!(#ck), &c);
+            arrays.push(quote!(let mut #gk = [[0.0f64; #tb]; #tb]; let mut #ck = [0.0f64; #tb];));
+        }
         s.array2(g, quote!(km), &r.k, false);
         s.array2(g, quote!(am), &m.a, false);
     }
@@ -282,8 +303,26 @@ fn kernel_arm(w: &mut BodyWriter, m: &ModeRows, decision: Option<&RankDecision>)
             return Some(Err(::mechgen_runtime::ReactionError::MassNotPositiveDefinite));
         }
     };
-    let expected = expected_decision(rows, decision);
-    let order = arrival_order(rows, expected);
+    let (solve, order) = if blocks.is_empty() {
+        let expected = expected_decision(rows, decision.map(|d| (d.rank, d.order.as_deref())));
+        // The decision at the initial state, expected along the motion (`solve_kernel_expecting`).
+        let solve = match expected {
+            Some((order, rank)) => {
+                let (order, rank) = (order.iter().map(|&o| idx(o)), idx(rank));
+                quote!(match ::mechgen_runtime::kernel::solve_kernel_expecting::<#tr>(&gm, &c, ctx, &[#(#order),*], #rank) {
+                    Ok(solved) => solved,
+                    Err(e) => return Some(Err(e)),
+                })
+            }
+            _ => quote!(match ::mechgen_runtime::kernel::solve_kernel::<#tr>(&gm, &c, ctx) {
+                Ok(solved) => solved,
+                Err(e) => return Some(Err(e)),
+            }),
+        };
+        (solve, arrival_order(rows, expected))
+    } else {
+        kernel_solve_in_blocks(m, decision)
+    };
     let udot = (0..n).map(|j| {
         let tj = idx(j);
         let terms = order.iter().copied().filter(|&i| !g.is_zero(r.k[j][i])).map(|i| {
@@ -304,14 +343,6 @@ fn kernel_arm(w: &mut BodyWriter, m: &ModeRows, decision: Option<&RankDecision>)
         });
         quote!(reaction[#tj] = #(#terms)+*;)
     });
-    // The decision at the initial state, expected along the motion (`solve_kernel_expecting`).
-    let solve = match expected {
-        Some((order, rank)) => {
-            let (order, rank) = (order.iter().map(|&o| idx(o)), idx(rank));
-            quote!(::mechgen_runtime::kernel::solve_kernel_expecting::<#tr>(&gm, &c, ctx, &[#(#order),*], #rank))
-        }
-        _ => quote!(::mechgen_runtime::kernel::solve_kernel::<#tr>(&gm, &c, ctx)),
-    };
     let outs = quote! {
         let udot = ::mechgen_runtime::generated::entries_mut(udot, #tn);
         let reaction = ::mechgen_runtime::generated::entries_mut(reaction, #tn);
@@ -330,17 +361,13 @@ fn kernel_arm(w: &mut BodyWriter, m: &ModeRows, decision: Option<&RankDecision>)
     }
     quote!({
         let mut af = [0.0f64; #tn];
-        let mut gm = [[0.0f64; #tr]; #tr];
-        let mut c = [0.0f64; #tr];
+        #(#arrays)*
         let mut km = [[0.0f64; #tr]; #tn];
         let mut am = [[0.0f64; #tn]; #tr];
         let mut mp = [0.0f64; #np];
         #body
         #mass_check
-        let (lambda, stats) = match #solve {
-            Ok(solved) => solved,
-            Err(e) => return Some(Err(e)),
-        };
+        let (lambda, stats) = #solve;
         #outs
         #(#udot)*
         #(#reaction)*
@@ -348,13 +375,63 @@ fn kernel_arm(w: &mut BodyWriter, m: &ModeRows, decision: Option<&RankDecision>)
     })
 }
 
-/// The decision a mode's kernel expects (`order`, `rank`): the one at the initial state, when it
-/// orders all `rows`.
-fn expected_decision(rows: usize, decision: Option<&RankDecision>) -> Option<(&[usize], usize)> {
-    match decision {
-        Some(RankDecision { rank, order: Some(order) }) if order.len() == rows && *rank <= rows => {
-            Some((order, *rank))
+/// The solve of a kernel mode with blocks: block `k`'s `G` and `c` (the arrays `g<k>`, `c<k>`)
+/// go to `solve_kernel_block::<B>` (`_expecting` its decision at the initial state, when there
+/// is one), its `λ` into the mode's, and `finish_kernel_blocks` makes the one consistency test
+/// over all rows (`mechgen_runtime::kernel::blocks`). An expression for `(lambda, stats)`, and
+/// the order in which `λ`'s rows arrive (block after block, each as [`arrival_order`]).
+fn kernel_solve_in_blocks(
+    m: &ModeRows,
+    decision: Option<&RankDecision>,
+) -> (TokenStream, Vec<usize>) {
+    let tr = idx(m.b.len());
+    let mut order = Vec::new();
+    let solves = m.solved_blocks().iter().enumerate().map(|(k, block)| {
+        let (gk, ck, tk, tb) =
+            (format_ident!("g{}", k), format_ident!("c{}", k), idx(k), idx(block.rows.len()));
+        let bd = decision.and_then(|d| d.blocks.get(k)).and_then(|d| d.as_ref());
+        let expected = expected_decision(block.rows.len(), bd.map(|(o, r)| (*r, Some(&o[..]))));
+        order.extend(arrival_order(block.rows.len(), expected).into_iter().map(|p| block.rows[p]));
+        let call = match expected {
+            Some((o, rank)) => {
+                let (o, rank) = (o.iter().map(|&x| idx(x)), idx(rank));
+                quote!(::mechgen_runtime::kernel::solve_kernel_block_expecting::<#tb>(&#gk, &#ck, ctx, #tk, &mut blocks, &[#(#o),*], #rank))
+            }
+            None => quote!(::mechgen_runtime::kernel::solve_kernel_block::<#tb>(&#gk, &#ck, ctx, #tk, &mut blocks)),
+        };
+        let scatter = block.rows.iter().enumerate().map(|(p, &i)| {
+            let (tp, ti) = (idx(p), idx(i));
+            quote!(lambda[#ti] = lb[#tp];)
+        });
+        quote! {
+            let lb = match #call {
+                Ok(lb) => lb,
+                Err(e) => return Some(Err(e)),
+            };
+            #(#scatter)*
         }
+    });
+    let solves: Vec<TokenStream> = solves.collect();
+    let solve = quote!({
+        let mut blocks = ::mechgen_runtime::kernel::KernelBlocks::new();
+        let mut lambda = [0.0f64; #tr];
+        #(#solves)*
+        match ::mechgen_runtime::kernel::finish_kernel_blocks(&blocks, &lambda, ctx) {
+            Ok(stats) => (lambda, stats),
+            Err(e) => return Some(Err(e)),
+        }
+    });
+    (solve, order)
+}
+
+/// The decision a kernel expects for `rows` rows (`order`, `rank`): the one at the initial
+/// state (`decision`: its rank and order), when it orders all `rows`.
+fn expected_decision(
+    rows: usize,
+    decision: Option<(usize, Option<&[usize]>)>,
+) -> Option<(&[usize], usize)> {
+    match decision {
+        Some((rank, Some(order))) if order.len() == rows && rank <= rows => Some((order, rank)),
         _ => None,
     }
 }

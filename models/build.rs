@@ -24,7 +24,8 @@ fn main() {
     config.model_source("loop_chain_3", loop_chain(3));
     config.model_source("redundant_pendulum_40", redundant_pendulum(40));
     if std::env::var_os("CARGO_FEATURE_LARGE_MODELS").is_some() {
-        for n in [100, 1000] {
+        // 30: a reaction kernel of 30 one-row blocks (`mechgen bench pendulums_30`).
+        for n in [30, 100, 1000] {
             config.model_source(format!("pendulums_{n}"), pendulums(n));
         }
         for n in [10, 100] {

@@ -156,6 +156,12 @@ fn evaluation_and_reaction_do_not_allocate() {
         (0, 0),
         "sliding pendulum (constant M)"
     );
+    // A reaction kernel solved block by block (three blocks, one of rank 1).
+    assert_eq!(
+        allocations(&mechgen_models::side_by_side_pendulums::Model::default(), 0),
+        (0, 0),
+        "side_by_side_pendulums (kernel by blocks)"
+    );
 
     // The interpreted backend, same checks.
     let s = tape_model("sphere_skew_lines");

@@ -41,6 +41,7 @@ const CONSERVATIVE: &[&str] = &[
     "pendulums_40",
     "loop_chain_3",
     "redundant_pendulum_40",
+    "side_by_side_pendulums",
 ];
 
 fn index(names: &[&str], name: &str, model: &str) -> usize {
@@ -107,6 +108,7 @@ fn the_energy_invariant_is_the_energy_output() {
         ("pendulums_40", same_as_output::<mechgen_models::pendulums_40::Model>),
         ("loop_chain_3", same_as_output::<mechgen_models::loop_chain_3::Model>),
         ("redundant_pendulum_40", same_as_output::<mechgen_models::redundant_pendulum_40::Model>),
+        ("side_by_side_pendulums", same_as_output::<mechgen_models::side_by_side_pendulums::Model>),
     ];
     assert_eq!(checks.iter().map(|c| c.0).collect::<Vec<_>>(), CONSERVATIVE);
     for (name, check) in checks {

@@ -16,7 +16,7 @@ use mechgen_runtime::{
 
 /// The complete elliptic integral of the first kind `K(k)`, by the arithmetic-geometric mean:
 /// `K = π / (2 AGM(1, √(1 − k²)))`.
-fn elliptic_k(k: f64) -> f64 {
+pub(crate) fn elliptic_k(k: f64) -> f64 {
     let (mut a, mut b) = (1.0f64, (1.0 - k * k).sqrt());
     // Quadratic convergence: a few steps reach round-off, where a and b may keep swapping
     // their last bits, so the loop is bounded.
@@ -30,7 +30,7 @@ fn elliptic_k(k: f64) -> f64 {
 }
 
 /// The exact period of a plane pendulum of length `l` released at rest at the angle `theta`.
-fn period(l: f64, g: f64, theta: f64) -> f64 {
+pub(crate) fn period(l: f64, g: f64, theta: f64) -> f64 {
     4.0 * (l / g).sqrt() * elliptic_k((theta / 2.0).sin())
 }
 
@@ -50,7 +50,7 @@ where
 
 /// The times at which the sampled `x(t)` changes sign, each from the cubic Hermite interpolant
 /// of the samples on both sides (values `x`, slopes `v`), refined by bisection.
-fn crossings(samples: &[(f64, f64, f64)]) -> Vec<f64> {
+pub(crate) fn crossings(samples: &[(f64, f64, f64)]) -> Vec<f64> {
     let mut out = Vec::new();
     for w in samples.windows(2) {
         let ((t0, x0, v0), (t1, x1, v1)) = (w[0], w[1]);

@@ -8,6 +8,7 @@ mod common;
 
 mod ball_on_sphere;
 mod batch;
+mod block_kernel;
 mod derivatives;
 mod emitted_vs_graph;
 mod energy_form;

@@ -42,6 +42,7 @@ use quote::{format_ident, quote};
 pub use diag::{Diagnostic, FileErrors};
 pub use emit::PIECE_OPS;
 pub use interp::GraphModel;
+pub use model::lower::scene_model_file;
 pub use model::ModelDef;
 pub use report::CheckReport;
 pub use stages::{load, Checked, Derived, Generated, Timings, Verified};

@@ -217,6 +217,18 @@ pub fn load_model(path: &str, source: &str) -> Result<ModelDef, FileErrors> {
     }
 }
 
+/// The model file a scene file (`path`, `source`) names, resolved as [`load_scene`] resolves it
+/// (relative to the scene file); `None` for a model file, or a scene file that does not parse
+/// (whose errors [`load_scene`] reports).
+pub fn scene_model_file(path: &str, source: &str) -> Option<std::path::PathBuf> {
+    if !raw::is_scene_file(source) {
+        return None;
+    }
+    let scene: raw::RawSceneFile = toml::from_str(source).ok()?;
+    let dir = std::path::Path::new(path).parent().unwrap_or(std::path::Path::new("."));
+    Some(dir.join(scene.model.get_ref()))
+}
+
 /// Reads a scene file (`path`, `source`): loads the model file it names, replaces that file's
 /// `[scene]` with the scene file's and its name with the scene's. Errors in the scene file are
 /// reported against it; errors in the model file against the model file.
@@ -233,10 +245,8 @@ pub fn load_scene(path: &str, source: &str) -> Result<ModelDef, FileErrors> {
         )
         .with_hint("a scene file has `name`, `model` (the model file) and a [scene] table")])
     })?;
-    let model_path = std::path::Path::new(path)
-        .parent()
-        .unwrap_or(std::path::Path::new("."))
-        .join(scene.model.get_ref());
+    let model_path =
+        scene_model_file(path, source).expect("a scene file that parses names its model");
     let model_source = crate::source_file::read(&model_path, &model_path.display().to_string())
         .map_err(|e| {
             let message = match e {

@@ -1,0 +1,214 @@
+//! The expansion of `model!`, on `proc_macro2` tokens, so that unit tests run it outside a
+//! compiler: the generator's public API ([`mechgen_codegen::generate`]) on the file or text,
+//! its module as tokens, or its diagnostics as `compile_error!`s.
+
+use std::path::Path;
+
+use mechgen_codegen::{Diagnostic, FileErrors};
+use proc_macro2::{Span, TokenStream};
+use quote::{quote, quote_spanned};
+
+/// The name a model's text given inline has in its diagnostics (`<model! text>:3:9`).
+pub(crate) const TEXT_NAME: &str = "<model! text>";
+
+/// What to say when the argument is not one string literal.
+const USAGE: &str = "model! takes one string literal: the path of a model file relative to \
+                     CARGO_MANIFEST_DIR, or a model's text (a literal of several lines)";
+
+/// The expansion of `model!(input)`, a path resolved against `manifest_dir`.
+pub(crate) fn model(input: TokenStream, manifest_dir: Option<&Path>) -> TokenStream {
+    let lit: syn::LitStr = match syn::parse2(input) {
+        Ok(lit) => lit,
+        Err(e) => return compile_error(e.span(), USAGE),
+    };
+    let span = lit.span();
+    let value = lit.value();
+    // The model's text, its name in messages, and the file to track.
+    let (source, name, tracked) = if value.contains('\n') {
+        (value, TEXT_NAME.to_string(), None)
+    } else {
+        let Some(dir) = manifest_dir else {
+            return compile_error(
+                span,
+                "model!: CARGO_MANIFEST_DIR is not set; the path is relative to it (build with cargo)",
+            );
+        };
+        let path = dir.join(&value);
+        let Some(absolute) = path.to_str().map(str::to_string) else {
+            return compile_error(
+                span,
+                &format!("model!: the path {} is not UTF-8", path.display()),
+            );
+        };
+        match mechgen_codegen::source_file::read(&path, &value) {
+            // Named by its absolute path, as the build script names it: a scene file's model
+            // file is found relative to it.
+            Ok(source) => (source, absolute.clone(), Some(absolute)),
+            Err(e) => {
+                let hint = "the path is relative to the directory of the crate's Cargo.toml";
+                return compile_error(span, &format!("{}\n  = hint: {hint}", e.message(&value)));
+            }
+        }
+    };
+    let generated = match generate(&name, &source) {
+        Ok(g) => g,
+        Err(errors) => return diagnostics(span, &errors),
+    };
+    let module: TokenStream = match generated.source.parse() {
+        Ok(module) => module,
+        Err(e) => {
+            return compile_error(
+                span,
+                &format!("model!: the generated module does not parse ({e}); a bug of mechgen"),
+            );
+        }
+    };
+    // `rustc` rebuilds the using crate when a file it included changes: the stable way to
+    // track a proc-macro's input. A scene file's model file is an input too.
+    let scene_model = tracked.as_deref().and_then(|path| {
+        let model = mechgen_codegen::scene_model_file(path, &source)?;
+        model.to_str().map(str::to_string)
+    });
+    let track = tracked
+        .iter()
+        .chain(&scene_model)
+        .map(|path| quote_spanned!(span=> const _: &[u8] = include_bytes!(#path);));
+    quote!(#(#track)* #module)
+}
+
+/// [`mechgen_codegen::generate`], which runs on a thread of its own (for its stack) and builds
+/// its tokens there with `proc_macro2`. The compiler's token API works only on the thread the
+/// compiler called the macro on, so while the generator runs `proc_macro2` is told to use its
+/// own implementation (`fallback::force`); what comes back is text. This thread is blocked
+/// meanwhile, so nothing of the macro's own tokens is made in that mode.
+fn generate(name: &str, source: &str) -> Result<mechgen_codegen::Generated, FileErrors> {
+    struct Unforce;
+    impl Drop for Unforce {
+        fn drop(&mut self) {
+            proc_macro2::fallback::unforce();
+        }
+    }
+    proc_macro2::fallback::force();
+    let _unforce = Unforce;
+    mechgen_codegen::generate(name, source)
+}
+
+/// One `compile_error!` per diagnostic of `errors`, each the message `mechgen check` prints for
+/// it (`file:line:col`, the line, a caret, the hint), all on the macro's literal.
+fn diagnostics(span: Span, errors: &FileErrors) -> TokenStream {
+    errors
+        .diagnostics
+        .iter()
+        .map(|d: &Diagnostic| {
+            let one = FileErrors {
+                path: errors.path.clone(),
+                source: errors.source.clone(),
+                diagnostics: vec![d.clone()],
+            };
+            // The compiler says "error:" itself, and counts the errors.
+            let text = one.to_string();
+            let text = text.strip_prefix("error: ").unwrap_or(&text);
+            let lines: Vec<&str> = text.lines().filter(|l| !l.starts_with("1 error in ")).collect();
+            compile_error(span, lines.join("\n").trim_end())
+        })
+        .collect()
+}
+
+fn compile_error(span: Span, message: &str) -> TokenStream {
+    quote_spanned!(span=> ::core::compile_error! { #message })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::PathBuf;
+
+    fn workspace() -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
+    }
+
+    fn lit(s: &str) -> TokenStream {
+        let lit = syn::LitStr::new(s, Span::call_site());
+        quote!(#lit)
+    }
+
+    /// The items of an expansion but its leading `include_bytes!` constants, and how many.
+    fn without_tracking(tokens: TokenStream) -> (String, usize) {
+        let file: syn::File = syn::parse2(tokens).expect("the expansion is items");
+        let tracks = |item: &syn::Item| matches!(item, syn::Item::Const(c) if quote!(#c).to_string().contains("include_bytes"));
+        let n = file.items.iter().take_while(|i| tracks(i)).count();
+        let items = &file.items[n..];
+        (quote!(#(#items)*).to_string(), n)
+    }
+
+    /// Every model file of `models/` expands to the build script's module for it, token for
+    /// token: `Config::compile` (what `models/build.rs` runs) writes the files into a scratch
+    /// directory, and each is compared with the macro's expansion of the same path.
+    #[test]
+    fn every_model_expands_to_the_build_scripts_module() {
+        let out = std::env::temp_dir().join(format!("mechgen-macros-{}", std::process::id()));
+        let built =
+            mechgen_codegen::Config::new().out_dir(&out).compile(workspace().join("models"));
+        let built = built.expect("models/ compiles");
+        assert!(built.len() >= 20, "{} models", built.len());
+        // `compile` takes the folder's files sorted by name, as here.
+        let mut files: Vec<PathBuf> = std::fs::read_dir(workspace().join("models"))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+            .filter(|p| p.file_name().is_some_and(|n| n != "Cargo.toml"))
+            .collect();
+        files.sort();
+        assert_eq!(files.len(), built.len());
+        for (g, file) in built.iter().zip(&files) {
+            let written = std::fs::read_to_string(out.join(format!("{}.rs", g.name))).unwrap();
+            // Both through `syn::File`, which keeps the tokens (not their spacing).
+            let build_script: syn::File = syn::parse_file(&written).unwrap();
+            let built_items = &build_script.items;
+            let relative = format!("models/{}", file.file_name().unwrap().to_str().unwrap());
+            let expanded = model(lit(&relative), Some(&workspace()));
+            let (items, tracked) = without_tracking(expanded);
+            // The file, and a scene file's model file.
+            let source = std::fs::read_to_string(file).unwrap();
+            let scene = mechgen_codegen::scene_model_file(file.to_str().unwrap(), &source);
+            assert_eq!(tracked, 1 + usize::from(scene.is_some()), "{}", g.name);
+            assert_eq!(
+                items,
+                quote!(#(#built_items)*).to_string(),
+                "{}: the macro's module differs from the build script's",
+                g.name
+            );
+        }
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+
+    /// A model text gives the module of the same text in a file, with nothing to track.
+    #[test]
+    fn a_model_text_expands_to_its_module() {
+        let text = std::fs::read_to_string(workspace().join("models/pendulum.toml")).unwrap();
+        let expanded = model(lit(&text), None).to_string();
+        let generated: TokenStream =
+            mechgen_codegen::generate(TEXT_NAME, &text).unwrap().source.parse().unwrap();
+        assert_eq!(expanded, generated.to_string());
+        assert!(!expanded.contains("include_bytes"));
+    }
+
+    /// Every diagnostic is a `compile_error!` of its own, located inside the text.
+    #[test]
+    fn diagnostics_become_located_compile_errors() {
+        let text = "[model]\nname = \"bad\"\n[coordinates]\nx = \"v\"\n[velocities]\nu = [\"v\"]\n\
+                    [dynamics]\nmass = \"diag(1)\"\nforce = [\"x ^ 2 + y\"]\n";
+        let out = model(lit(text), None).to_string();
+        assert!(out.contains("compile_error"), "{out}");
+        assert!(out.contains("<model! text>:9:"), "{out}");
+        assert!(out.contains('^'), "{out}");
+        let count = out.matches("compile_error").count();
+        assert!(count >= 1, "{out}");
+        // A missing file names the path and how it is resolved.
+        let out = model(lit("models/no_such_model.toml"), Some(&workspace())).to_string();
+        assert!(out.contains("no_such_model.toml") && out.contains("Cargo.toml"), "{out}");
+        // Not a string literal.
+        let out = model(quote!(pendulum), Some(&workspace())).to_string();
+        assert!(out.contains("one string literal"), "{out}");
+    }
+}

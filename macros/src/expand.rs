@@ -52,7 +52,7 @@ pub(crate) fn model(input: TokenStream, manifest_dir: Option<&Path>) -> TokenStr
     };
     let generated = match generate(&name, &source) {
         Ok(g) => g,
-        Err(errors) => return diagnostics(span, &errors),
+        Err(errors) => return diagnostics(span, &errors, manifest_dir),
     };
     let module: TokenStream = match generated.source.parse() {
         Ok(module) => module,
@@ -94,14 +94,17 @@ fn generate(name: &str, source: &str) -> Result<mechgen_codegen::Generated, File
 }
 
 /// One `compile_error!` per diagnostic of `errors`, each the message `mechgen check` prints for
-/// it (`file:line:col`, the line, a caret, the hint), all on the macro's literal.
-fn diagnostics(span: Span, errors: &FileErrors) -> TokenStream {
+/// it (`file:line:col`, the line, a caret, the hint), all on the macro's literal. A file is
+/// named relative to `manifest_dir`, as the macro's argument names it.
+fn diagnostics(span: Span, errors: &FileErrors, manifest_dir: Option<&Path>) -> TokenStream {
+    let path = Path::new(&errors.path);
+    let path = manifest_dir.and_then(|dir| path.strip_prefix(dir).ok()).unwrap_or(path);
     errors
         .diagnostics
         .iter()
         .map(|d: &Diagnostic| {
             let one = FileErrors {
-                path: errors.path.clone(),
+                path: path.display().to_string(),
                 source: errors.source.clone(),
                 diagnostics: vec![d.clone()],
             };
@@ -207,6 +210,14 @@ mod tests {
         // A missing file names the path and how it is resolved.
         let out = model(lit("models/no_such_model.toml"), Some(&workspace())).to_string();
         assert!(out.contains("no_such_model.toml") && out.contains("Cargo.toml"), "{out}");
+        // A model file's errors name it as the argument does, relative to the manifest.
+        let dir = std::env::temp_dir().join(format!("mechgen-macros-bad-{}", std::process::id()));
+        std::fs::create_dir_all(dir.join("models")).unwrap();
+        std::fs::write(dir.join("models/bad.toml"), text).unwrap();
+        let out = model(lit("models/bad.toml"), Some(&dir)).to_string();
+        assert!(out.contains("--> models/bad.toml:9:"), "{out}");
+        assert!(!out.contains(dir.to_str().unwrap()), "{out}");
+        std::fs::remove_dir_all(&dir).unwrap();
         // Not a string literal.
         let out = model(quote!(pendulum), Some(&workspace())).to_string();
         assert!(out.contains("one string literal"), "{out}");

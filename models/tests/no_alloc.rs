@@ -25,6 +25,11 @@ use mechgen_runtime::{
     Model, ModelAllocator, ProjectionOptions, Radau5, Rk4, StepObserver,
 };
 use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
+
+/// The sphere compiled by `mechgen_macros::model!` (the same module as the build script's).
+mod by_macro {
+    mechgen_macros::model!("sphere_skew_lines.toml");
+}
 use std::alloc::System;
 
 #[global_allocator]
@@ -149,6 +154,11 @@ fn evaluation_and_reaction_do_not_allocate() {
             (0, 0),
             "sphere {name}, generic reaction solve"
         );
+    }
+    let s = by_macro::sphere_skew_lines::Model::default();
+    for name in ["S1", "S2", "S4"] {
+        let mode = s.info().mode_index(name).unwrap();
+        assert_eq!(allocations(&s, mode), (0, 0), "sphere {name} compiled by model!");
     }
     assert_eq!(allocations(&pendulum::Model::default(), 0), (0, 0), "pendulum");
     assert_eq!(

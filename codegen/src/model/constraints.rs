@@ -161,7 +161,10 @@ impl Lowerer<'_> {
                     let names: Vec<String> = constraints.iter().map(|d| d.name.clone()).collect();
                     let hint = crate::expr::parse::did_you_mean(c.get_ref(), &names)
                         .map(|s| format!("did you mean `{s}`?"))
-                        .unwrap_or_else(|| format!("the constraints are: {}", names.join(", ")));
+                        .unwrap_or_else(|| match names.is_empty() {
+                            true => "the model declares no [[constraints]]".to_string(),
+                            false => format!("the constraints are: {}", names.join(", ")),
+                        });
                     self.error(
                         format!("{what} names an unknown constraint `{}`", c.get_ref()),
                         c.span(),

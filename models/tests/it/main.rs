@@ -17,6 +17,7 @@ mod impacts;
 mod interpreted_vs_generated;
 mod invariants;
 mod large_models;
+mod macro_model;
 mod nlink;
 mod parallelogram_redundant;
 mod pendulum_and_knife_edge;

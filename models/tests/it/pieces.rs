@@ -11,16 +11,16 @@ use mechgen_runtime::kernel::KernelContext;
 use mechgen_runtime::nalgebra::{DMatrix, DefaultAllocator, Dim, OMatrix, OVector, U1};
 use mechgen_runtime::{Model, ModelAllocator, ReactionOptions};
 
-fn same(what: &str, a: &[f64], b: &[f64]) {
+pub(crate) fn same(what: &str, a: &[f64], b: &[f64]) {
     assert_eq!(a.len(), b.len(), "{what}: lengths");
     for (i, (x, y)) in a.iter().zip(b).enumerate() {
-        assert_eq!(x.to_bits(), y.to_bits(), "{what}[{i}]: whole {x}, in pieces {y}");
+        assert_eq!(x.to_bits(), y.to_bits(), "{what}[{i}]: {x} against {y}");
     }
 }
 
-/// Compares `whole` and `pieces` (the same model) at `states` random states; returns the
-/// comparisons of per-mode functions made.
-fn compare<A, B>(whole: &A, pieces: &B, rng: &mut Rng, states: usize) -> usize
+/// Compares `whole` and `pieces` (the same model) at `states` random states, every function
+/// bit for bit; returns the comparisons of per-mode functions made.
+pub(crate) fn compare<A, B>(whole: &A, pieces: &B, rng: &mut Rng, states: usize) -> usize
 where
     A: Model,
     B: Model<Q = A::Q, U = A::U, C = A::C, X = A::X>,

@@ -1,0 +1,4 @@
+// The argument must be one string literal.
+mechgen_macros::model!(pendulum);
+
+fn main() {}

@@ -148,8 +148,9 @@ fn solve_block<const B: usize>(
     if options.method == ReactionMethod::Auto {
         let solved = match expected {
             Some((order, rank)) if memory.holds(order, rank) => in_order(g, c, tol, order, rank),
-            Some(_) => None,
-            None => {
+            // Another decision remembered, or none expected: the remembered one, as
+            // `solve_kernel` tries it.
+            _ => {
                 let (order, rank) = memory.recall(B);
                 let order: [usize; B] = std::array::from_fn(|i| usize::from(order[i]));
                 in_order(g, c, tol, &order, rank)

@@ -229,7 +229,7 @@ fn block_kernel_agrees_with_the_dense_kernel() {
             let mut c = [0.0; ROWS];
             for blk in 0..3 {
                 let rows = BLOCK_ROWS[blk];
-                for (p, &i) in rows.iter().enumerate() {
+                for &i in rows {
                     let mut s = b[i];
                     for &j in BLOCK_COLUMNS[blk] {
                         s -= a[(i, j)] * f[j];
@@ -242,7 +242,6 @@ fn block_kernel_agrees_with_the_dense_kernel() {
                         }
                         g[i][l] = s;
                     }
-                    let _ = p;
                 }
             }
             (g, c)

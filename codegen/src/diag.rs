@@ -74,33 +74,45 @@ fn window(text: &str, at: usize, width: usize) -> (String, usize, usize) {
     (shown, caret_at, width)
 }
 
+impl FileErrors {
+    /// One of the diagnostics as the file's errors show it, without the leading `error: `: its
+    /// message, then `--> path:line:col`, the line, a caret under the span and the hint, each
+    /// line ending in a newline (the form of a compiler's message, which says `error:` itself).
+    pub fn located(&self, d: &Diagnostic) -> String {
+        use std::fmt::Write;
+        let mut f = String::new();
+        let (line, col) = line_col(&self.source, d.span.start);
+        let _ = writeln!(f, "{}", d.message);
+        let gutter = line.to_string().len();
+        let _ = writeln!(f, "{:gutter$}--> {}:{}:{}", "", self.path, line, col);
+        let text = self.source.lines().nth(line - 1).unwrap_or("");
+        let _ = writeln!(f, "{:gutter$} |", "");
+        // Underline to the end of the span or of the line, whichever comes first.
+        let line_chars = text.chars().count();
+        let end = floor_char_boundary(&self.source, d.span.end.min(self.source.len()));
+        let (end_line, end_col) = line_col(&self.source, end);
+        let width = if end_line == line && end_col > col {
+            end_col - col
+        } else {
+            line_chars.saturating_sub(col - 1).max(1)
+        };
+        let (shown, caret_at, width) = window(text, col - 1, width.max(1));
+        let _ = writeln!(f, "{line} | {shown}");
+        let _ = writeln!(f, "{:gutter$} | {}{}", "", " ".repeat(caret_at), "^".repeat(width));
+        if let Some(h) = &d.hint {
+            let _ = writeln!(f, "{:gutter$} = hint: {h}", "");
+        }
+        f
+    }
+}
+
 impl fmt::Display for FileErrors {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         for (k, d) in self.diagnostics.iter().enumerate() {
             if k > 0 {
                 writeln!(f)?;
             }
-            let (line, col) = line_col(&self.source, d.span.start);
-            writeln!(f, "error: {}", d.message)?;
-            let gutter = line.to_string().len();
-            writeln!(f, "{:gutter$}--> {}:{}:{}", "", self.path, line, col)?;
-            let text = self.source.lines().nth(line - 1).unwrap_or("");
-            writeln!(f, "{:gutter$} |", "")?;
-            // Underline to the end of the span or of the line, whichever comes first.
-            let line_chars = text.chars().count();
-            let end = floor_char_boundary(&self.source, d.span.end.min(self.source.len()));
-            let (end_line, end_col) = line_col(&self.source, end);
-            let width = if end_line == line && end_col > col {
-                end_col - col
-            } else {
-                line_chars.saturating_sub(col - 1).max(1)
-            };
-            let (shown, caret_at, width) = window(text, col - 1, width.max(1));
-            writeln!(f, "{line} | {shown}")?;
-            writeln!(f, "{:gutter$} | {}{}", "", " ".repeat(caret_at), "^".repeat(width))?;
-            if let Some(h) = &d.hint {
-                writeln!(f, "{:gutter$} = hint: {h}", "")?;
-            }
+            write!(f, "error: {}", self.located(d))?;
         }
         let n = self.diagnostics.len();
         write!(f, "{} error{} in {}", n, if n == 1 { "" } else { "s" }, self.path)

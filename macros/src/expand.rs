@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use mechgen_codegen::{Diagnostic, FileErrors};
+use mechgen_codegen::FileErrors;
 use proc_macro2::{Span, TokenStream};
 use quote::{quote, quote_spanned};
 
@@ -99,22 +99,8 @@ fn generate(name: &str, source: &str) -> Result<mechgen_codegen::Generated, File
 fn diagnostics(span: Span, errors: &FileErrors, manifest_dir: Option<&Path>) -> TokenStream {
     let path = Path::new(&errors.path);
     let path = manifest_dir.and_then(|dir| path.strip_prefix(dir).ok()).unwrap_or(path);
-    errors
-        .diagnostics
-        .iter()
-        .map(|d: &Diagnostic| {
-            let one = FileErrors {
-                path: path.display().to_string(),
-                source: errors.source.clone(),
-                diagnostics: vec![d.clone()],
-            };
-            // The compiler says "error:" itself, and counts the errors.
-            let text = one.to_string();
-            let text = text.strip_prefix("error: ").unwrap_or(&text);
-            let lines: Vec<&str> = text.lines().filter(|l| !l.starts_with("1 error in ")).collect();
-            compile_error(span, lines.join("\n").trim_end())
-        })
-        .collect()
+    let errors = FileErrors { path: path.display().to_string(), ..errors.clone() };
+    errors.diagnostics.iter().map(|d| compile_error(span, errors.located(d).trim_end())).collect()
 }
 
 fn compile_error(span: Span, message: &str) -> TokenStream {

@@ -5,21 +5,74 @@
 use std::path::Path;
 
 use mechgen_codegen::FileErrors;
-use proc_macro2::{Span, TokenStream};
+use proc_macro2::{Span, TokenStream, TokenTree};
 use quote::{quote, quote_spanned};
 
 /// The name a model's text given inline has in its diagnostics (`<model! text>:3:9`).
 pub(crate) const TEXT_NAME: &str = "<model! text>";
 
-/// What to say when the argument is not one string literal.
-const USAGE: &str = "model! takes one string literal: the path of a model file relative to \
-                     CARGO_MANIFEST_DIR, or a model's text (a literal of several lines)";
+/// What to say when the first argument is not one string literal.
+const USAGE: &str = "model! takes a string literal: the path of a model file relative to \
+                     CARGO_MANIFEST_DIR, or a model's text (a literal of several lines); then, \
+                     optionally, `module = name` and `piece_ops = N`";
+
+/// The macro's arguments: the literal, then options as `key = value`, comma-separated.
+struct Args {
+    lit: syn::LitStr,
+    /// The name of the module (default: the model's `[model] name`).
+    module: Option<syn::Ident>,
+    /// [`mechgen_codegen::Config::piece_ops`] (default: the build script's).
+    piece_ops: Option<usize>,
+}
+
+impl syn::parse::Parse for Args {
+    fn parse(input: syn::parse::ParseStream) -> syn::Result<Args> {
+        let lit: syn::LitStr = input.parse().map_err(|e| syn::Error::new(e.span(), USAGE))?;
+        let mut args = Args { lit, module: None, piece_ops: None };
+        while !input.is_empty() {
+            input.parse::<syn::Token![,]>()?;
+            if input.is_empty() {
+                break;
+            }
+            let key: syn::Ident = input.parse()?;
+            input.parse::<syn::Token![=]>()?;
+            let twice =
+                || syn::Error::new(key.span(), format!("the option `{key}` is given twice"));
+            match key.to_string().as_str() {
+                "module" if args.module.is_some() => return Err(twice()),
+                // An identifier, not a keyword (`syn::Ident` refuses those).
+                "module" => args.module = Some(input.parse()?),
+                "piece_ops" if args.piece_ops.is_some() => return Err(twice()),
+                "piece_ops" => {
+                    let n: syn::LitInt = input.parse()?;
+                    match n.base10_parse::<usize>() {
+                        Ok(ops) if ops > 0 => args.piece_ops = Some(ops),
+                        _ => {
+                            let message = "piece_ops is a whole number of operations, at least 1";
+                            return Err(syn::Error::new(n.span(), message));
+                        }
+                    }
+                }
+                _ => {
+                    return Err(syn::Error::new(
+                        key.span(),
+                        format!(
+                            "model! has no option `{key}`; its options are `module = name` \
+                                 and `piece_ops = N`"
+                        ),
+                    ))
+                }
+            }
+        }
+        Ok(args)
+    }
+}
 
 /// The expansion of `model!(input)`, a path resolved against `manifest_dir`.
 pub(crate) fn model(input: TokenStream, manifest_dir: Option<&Path>) -> TokenStream {
-    let lit: syn::LitStr = match syn::parse2(input) {
-        Ok(lit) => lit,
-        Err(e) => return compile_error(e.span(), USAGE),
+    let Args { lit, module: module_name, piece_ops } = match syn::parse2(input) {
+        Ok(args) => args,
+        Err(e) => return e.to_compile_error(),
     };
     let span = lit.span();
     let value = lit.value();
@@ -50,12 +103,16 @@ pub(crate) fn model(input: TokenStream, manifest_dir: Option<&Path>) -> TokenStr
             }
         }
     };
-    let generated = match generate(&name, &source) {
+    let piece_ops = piece_ops.unwrap_or(mechgen_codegen::PIECE_OPS);
+    let generated = match generate(&name, &source, piece_ops) {
         Ok(g) => g,
         Err(errors) => return diagnostics(span, &errors, manifest_dir),
     };
     let module: TokenStream = match generated.source.parse() {
-        Ok(module) => module,
+        Ok(module) => match &module_name {
+            Some(ident) => renamed(module, ident),
+            None => module,
+        },
         Err(e) => {
             return compile_error(
                 span,
@@ -81,7 +138,11 @@ pub(crate) fn model(input: TokenStream, manifest_dir: Option<&Path>) -> TokenStr
 /// compiler called the macro on, so while the generator runs `proc_macro2` is told to use its
 /// own implementation (`fallback::force`); what comes back is text. This thread is blocked
 /// meanwhile, so nothing of the macro's own tokens is made in that mode.
-fn generate(name: &str, source: &str) -> Result<mechgen_codegen::Generated, FileErrors> {
+fn generate(
+    name: &str,
+    source: &str,
+    piece_ops: usize,
+) -> Result<mechgen_codegen::Generated, FileErrors> {
     struct Unforce;
     impl Drop for Unforce {
         fn drop(&mut self) {
@@ -90,7 +151,24 @@ fn generate(name: &str, source: &str) -> Result<mechgen_codegen::Generated, File
     }
     proc_macro2::fallback::force();
     let _unforce = Unforce;
-    mechgen_codegen::generate(name, source)
+    Ok(mechgen_codegen::load_verified(name, source)?.emit_with_pieces(piece_ops))
+}
+
+/// The generated `pub mod <model name> { ... }` as `pub mod <ident> { ... }`. The module's
+/// items never name the module itself, so its name is the one token after `mod` at the top.
+fn renamed(module: TokenStream, ident: &syn::Ident) -> TokenStream {
+    let mut after_mod = false;
+    module
+        .into_iter()
+        .map(|tree| {
+            let tree = match tree {
+                TokenTree::Ident(_) if after_mod => TokenTree::Ident(ident.clone()),
+                other => other,
+            };
+            after_mod = matches!(&tree, TokenTree::Ident(i) if i == "mod");
+            tree
+        })
+        .collect()
 }
 
 /// One `compile_error!` per diagnostic of `errors`, each the message `mechgen check` prints for
@@ -182,6 +260,44 @@ mod tests {
         assert!(!expanded.contains("include_bytes"));
     }
 
+    /// `module = name` renames the module and nothing else; `piece_ops = N` emits what the
+    /// build script's `Config::piece_ops(N)` emits.
+    #[test]
+    fn options_name_the_module_and_its_pieces() {
+        let path = workspace().join("models/pendulum.toml");
+        let text = std::fs::read_to_string(&path).unwrap();
+        let input = |options: TokenStream| {
+            let lit = lit("models/pendulum.toml");
+            model(quote!(#lit, #options), Some(&workspace()))
+        };
+        let (plain, _) = without_tracking(input(quote!()));
+        let (renamed, _) = without_tracking(input(quote!(module = renamed_module,)));
+        assert!(plain.contains("pub mod pendulum {"), "{plain}");
+        assert_eq!(renamed, plain.replacen("pub mod pendulum {", "pub mod renamed_module {", 1));
+        assert_eq!(renamed.matches("renamed_module").count(), 1);
+        let (pieces, _) = without_tracking(input(quote!(piece_ops = 3, module = renamed_module)));
+        let verified = mechgen_codegen::load_verified(path.to_str().unwrap(), &text).unwrap();
+        let expected: syn::File = syn::parse_file(&verified.emit_with_pieces(3).source).unwrap();
+        let expected = &expected.items;
+        let expected = quote!(#(#expected)*).to_string();
+        assert_ne!(expected, plain, "piece_ops = 3 makes pieces of the pendulum");
+        assert_eq!(pieces, expected.replacen("pub mod pendulum {", "pub mod renamed_module {", 1));
+        // Wrong options, each located on what is wrong.
+        for (options, message) in [
+            (quote!(modul = x), "no option `modul`"),
+            (quote!(module = x, module = y), "`module` is given twice"),
+            (quote!(module = self), "expected identifier"),
+            (quote!(piece_ops = 0), "at least 1"),
+            (quote!(piece_ops = -1), "at least 1"),
+            (quote!(piece_ops = 2.5), "expected integer literal"),
+            (quote!(module x), "expected `=`"),
+        ] {
+            let out = input(options.clone()).to_string();
+            assert!(out.contains("compile_error") && out.contains(message), "{options}: {out}");
+            assert!(!out.contains("pub mod"), "{options}: {out}");
+        }
+    }
+
     /// Every diagnostic is a `compile_error!` of its own, located inside the text.
     #[test]
     fn diagnostics_become_located_compile_errors() {
@@ -206,6 +322,6 @@ mod tests {
         std::fs::remove_dir_all(&dir).unwrap();
         // Not a string literal.
         let out = model(quote!(pendulum), Some(&workspace())).to_string();
-        assert!(out.contains("one string literal"), "{out}");
+        assert!(out.contains("a string literal"), "{out}");
     }
 }

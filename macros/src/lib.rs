@@ -11,9 +11,13 @@
 //!     ...
 //!     "#
 //! }
+//!
+//! mechgen_macros::model!("models/pendulum.toml", module = pendulum_2, piece_ops = 500);
 //! ```
 //!
-//! A literal of one line is a path; one of several lines is the model's text. The expansion is
+//! A literal of one line is a path; one of several lines is the model's text. Options follow
+//! it: `module = name` names the module (default: the model's `[model] name`), `piece_ops = N`
+//! is [`mechgen_codegen::Config::piece_ops`]. The expansion is
 //! what [`mechgen_codegen::generate`] emits for the file, the build script's module token for
 //! token, after an `include_bytes!` of the file that makes `rustc` rebuild the using crate when
 //! the file changes. Every diagnostic of the file becomes a `compile_error!` on the literal,

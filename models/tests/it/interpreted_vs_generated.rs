@@ -454,6 +454,24 @@ fn interpreted_backend_agrees_with_generated_code() {
     println!("largest difference over all models: {overall:.2e}");
 }
 
+/// The sphere compiled by `model!` (`tests/it/macro_model.rs`) against the interpreter, as every
+/// model the build script compiles is.
+#[test]
+fn interpreted_backend_agrees_with_the_macros_model() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/sphere_skew_lines.toml");
+    let source = std::fs::read_to_string(path).unwrap();
+    let tape = verified(path, &source).interpret();
+    let worst = Worst { value: 0.0, what: String::new() };
+    let compare = Compare { tape, worst, reactions: 0, forces: 0 };
+    let by_macro = crate::macro_model::by_macro::sphere_skew_lines::Model::default();
+    let (compared, samples, c) = compare.visit(by_macro);
+    println!(
+        "sphere by model!: {compared} mode evaluations, {samples} trajectory samples, {} reactions, {} force reports; largest difference {:.2e} ({})",
+        c.reactions, c.forces, c.worst.value, c.worst.what
+    );
+    assert!(compared >= 20 && samples >= 11 && c.reactions >= 4 && c.forces >= 4);
+}
+
 /// A model file through every stage of the generator up to its checks at the initial state.
 fn verified(path: &str, source: &str) -> Verified {
     mechgen_codegen::load_verified(path, source).unwrap_or_else(|e| panic!("{e}"))

@@ -7,7 +7,7 @@ use crate::common::Rng;
 use crate::pieces::compare;
 
 /// The module `model!` makes of the file (the path is relative to this crate's manifest).
-mod by_macro {
+pub(crate) mod by_macro {
     mechgen_macros::model!("sphere_skew_lines.toml");
     // The same file again, under a module name of its own and in pieces of a few operations.
     mechgen_macros::model!("sphere_skew_lines.toml", module = in_pieces, piece_ops = 8);

@@ -163,12 +163,10 @@ fn scratch_crate(
     dir
 }
 
-/// Keeps the mtime of a file that is already right, so that a second run of this program
-/// starts from built crates.
+/// [`mechgen_codegen::write_if_changed`]: a file that is already right keeps its mtime, so that a
+/// second run of this program starts from built crates.
 fn write_if_changed(path: &Path, content: &str) {
-    if std::fs::read_to_string(path).ok().as_deref() != Some(content) {
-        std::fs::write(path, content).unwrap();
-    }
+    mechgen_codegen::write_if_changed(path, content).expect("a scratch crate's file");
 }
 
 /// `cargo build --release` of the crate in `dir`, in the shared target directory; its seconds.

@@ -208,6 +208,13 @@ mod tests {
         (quote!(#(#items)*).to_string(), n)
     }
 
+    /// The items of a generated source, as [`without_tracking`] gives an expansion's: through
+    /// `syn::File`, which keeps the tokens (not their spacing).
+    fn items_of(source: &str) -> String {
+        let items = syn::parse_file(source).expect("the generated source parses").items;
+        quote!(#(#items)*).to_string()
+    }
+
     /// Every model file of `models/` expands to the build script's module for it, token for
     /// token: `Config::compile` (what `models/build.rs` runs) writes the files into a scratch
     /// directory, and each is compared with the macro's expansion of the same path.
@@ -229,9 +236,6 @@ mod tests {
         assert_eq!(files.len(), built.len());
         for (g, file) in built.iter().zip(&files) {
             let written = std::fs::read_to_string(out.join(format!("{}.rs", g.name))).unwrap();
-            // Both through `syn::File`, which keeps the tokens (not their spacing).
-            let build_script: syn::File = syn::parse_file(&written).unwrap();
-            let built_items = &build_script.items;
             let relative = format!("models/{}", file.file_name().unwrap().to_str().unwrap());
             let expanded = model(lit(&relative), Some(&workspace()));
             let (items, tracked) = without_tracking(expanded);
@@ -241,7 +245,7 @@ mod tests {
             assert_eq!(tracked, 1 + usize::from(scene.is_some()), "{}", g.name);
             assert_eq!(
                 items,
-                quote!(#(#built_items)*).to_string(),
+                items_of(&written),
                 "{}: the macro's module differs from the build script's",
                 g.name
             );
@@ -277,9 +281,7 @@ mod tests {
         assert_eq!(renamed.matches("renamed_module").count(), 1);
         let (pieces, _) = without_tracking(input(quote!(piece_ops = 3, module = renamed_module)));
         let verified = mechgen_codegen::load_verified(path.to_str().unwrap(), &text).unwrap();
-        let expected: syn::File = syn::parse_file(&verified.emit_with_pieces(3).source).unwrap();
-        let expected = &expected.items;
-        let expected = quote!(#(#expected)*).to_string();
+        let expected = items_of(&verified.emit_with_pieces(3).source);
         assert_ne!(expected, plain, "piece_ops = 3 makes pieces of the pendulum");
         assert_eq!(pieces, expected.replacen("pub mod pendulum {", "pub mod renamed_module {", 1));
         // Wrong options, each located on what is wrong.

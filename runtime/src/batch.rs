@@ -2,18 +2,20 @@
 //! values), run in parallel on a rayon pool, the results in case order whatever the number of
 //! threads and their timing ([`run_batch`]).
 //!
+//! The model is a `dyn DynModel` (a concrete model coerces to it at the call), so that the batch
+//! is compiled once, not once per model; each run is dispatched once and then runs on the
+//! concrete model, monomorphised ([`DynModel::simulate`]).
+//!
 //! Each worker thread clones the model once and reuses that copy for every case it takes: the
 //! parameters are reset to the model's and then set to the case's, so no case sees another's. A
 //! failing case is a result, never the end of the batch: [`CaseOutcome::Failed`] carries its
 //! error, and a panic inside a case (a defect, which the runtime should not have) is caught and
 //! becomes [`CaseOutcome::Panicked`], the worker's copy of the model replaced.
 
+use crate::dynamic::{DynModel, RunSummary};
 use crate::init::InitialOverrides;
 use crate::integrate::Control;
-use crate::mode_selection::select_mode_with;
-use crate::model::{Model, ModelAllocator};
-use crate::simulate::{simulate_with, SimError, SimOptions, Summary};
-use nalgebra::DefaultAllocator;
+use crate::simulate::{SimError, SimOptions};
 use rayon::prelude::*;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::Mutex;
@@ -62,17 +64,14 @@ pub struct BatchOptions {
 
 /// How one case ended.
 #[derive(Debug)]
-pub enum CaseOutcome<M: Model>
-where
-    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-{
+pub enum CaseOutcome {
     /// The run returned its summary (which may still say it stopped early or that an invariant
     /// failed: [`RunFigures::stopped_early`], [`RunFigures::invariants`]). `mode` is the mode it
     /// started in.
     ///
     /// [`RunFigures::stopped_early`]: crate::RunFigures
     /// [`RunFigures::invariants`]: crate::RunFigures
-    Ran { mode: usize, summary: Box<Summary<M>> },
+    Ran { mode: usize, summary: Box<RunSummary> },
     /// The run failed (initialization, the integrator, a reaction solve, an impact, …).
     Failed(SimError),
     /// The case panicked: its message.
@@ -80,14 +79,11 @@ where
 }
 
 /// One case as it ended, handed to the caller's `report`.
-pub struct CaseRun<'a, M: Model>
-where
-    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-{
+pub struct CaseRun<'a> {
     /// The index into the batch's cases.
     pub index: usize,
     pub case: &'a Case,
-    pub outcome: CaseOutcome<M>,
+    pub outcome: CaseOutcome,
     /// Wall time of the case (mode selection, initialization and run), seconds.
     pub wall_s: f64,
 }
@@ -98,23 +94,21 @@ where
 /// order.
 ///
 /// `report` is also where a caller counts progress: it is called once per case as it ends.
-pub fn run_batch<M, R, F>(
-    model: &M,
+pub fn run_batch<R, F>(
+    model: &dyn DynModel,
     cases: &[Case],
     options: &BatchOptions,
     report: F,
 ) -> Result<Vec<R>, rayon::ThreadPoolBuildError>
 where
-    M: Model,
-    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
     R: Send,
-    F: Fn(&M, CaseRun<'_, M>) -> R + Sync,
+    F: Fn(&dyn DynModel, CaseRun<'_>) -> R + Sync,
 {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(options.jobs).build()?;
     let base: Vec<f64> = (0..model.info().parameters.len()).map(|i| model.param(i)).collect();
     // A model need not be `Sync` (the interpreted one has scratch buffers in cells): the workers
     // clone it from behind a lock, once each.
-    let prototype = Mutex::new(model.clone());
+    let prototype = Mutex::new(model.boxed_clone());
     let fresh = || prototype.lock().unwrap_or_else(|e| e.into_inner()).clone();
     Ok(pool.install(|| {
         cases
@@ -128,7 +122,8 @@ where
                     worker.set_param(i, v);
                 }
                 let start = Instant::now();
-                let outcome = catch_unwind(AssertUnwindSafe(|| run_case(worker, case, options)))
+                let outcome =
+                    catch_unwind(AssertUnwindSafe(|| run_case(&**worker, case, options)))
                     .unwrap_or_else(|panic| {
                         *worker = fresh();
                         let message = panic
@@ -139,21 +134,17 @@ where
                         CaseOutcome::Panicked(message)
                     });
                 let wall_s = start.elapsed().as_secs_f64();
-                report(worker, CaseRun { index, case, outcome, wall_s })
+                report(&**worker, CaseRun { index, case, outcome, wall_s })
             })
             .collect()
     }))
 }
 
 /// One case on a model already set to its parameters.
-pub fn run_case<M: Model>(model: &M, case: &Case, options: &BatchOptions) -> CaseOutcome<M>
-where
-    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-{
+pub fn run_case(model: &dyn DynModel, case: &Case, options: &BatchOptions) -> CaseOutcome {
     let mut sim = options.sim;
     if options.start == StartMode::Auto {
-        match select_mode_with(
-            model,
+        match model.select_mode(
             sim.t0,
             &sim.init,
             case.overrides(),
@@ -164,7 +155,8 @@ where
             Err(e) => return CaseOutcome::Failed(e),
         }
     }
-    match simulate_with(model, &sim, case.overrides(), |_, _, _, _| Control::Continue) {
+    let mut observer = |_: f64, _: usize, _: &[f64], _: &[f64]| Control::Continue;
+    match model.simulate(&sim, case.overrides(), &mut observer) {
         Ok(summary) => CaseOutcome::Ran { mode: sim.mode, summary: Box::new(summary) },
         Err(e) => CaseOutcome::Failed(e),
     }

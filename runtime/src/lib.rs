@@ -29,6 +29,7 @@
 pub mod batch;
 pub mod contact_forces;
 pub mod defaults;
+pub mod dynamic;
 pub mod events;
 pub mod forces;
 pub mod generated;
@@ -47,6 +48,7 @@ pub mod simulate;
 pub mod stabilization;
 
 pub use contact_forces::ContactForces;
+pub use dynamic::{CompiledModel, Concrete, DynModel, Erased, RunSummary};
 pub use events::{locate_first, Crossing, Direction, EventLocator, LocateError, LocateOptions};
 pub use forces::{
     contact_active, evaluate_forces, evaluate_forces_with, ConditionValue, ForceError,
@@ -68,7 +70,7 @@ pub use mode_selection::{
 };
 pub use model::{
     ConstraintInfo, ConstraintKind, ContactInfo, Dims, EventInfo, InvariantInfo, ModeInfo, Model,
-    ModelAllocator, ModelInfo, ModelVisitor, ParamInfo, ReactionInfo, ReactionKind, RowBlock,
+    ModelAllocator, ModelInfo, ParamInfo, ReactionInfo, ReactionKind, RowBlock,
 };
 pub use nalgebra;
 pub use projection::{ManifoldProjection, ProjectionError, ProjectionOptions, ProjectionStats};

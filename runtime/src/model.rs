@@ -542,12 +542,3 @@ where
         None
     }
 }
-
-/// Calls [`ModelVisitor::visit`] with a concrete model type; lets a registry of compiled models
-/// hand each one to generic code (the CLI) without trait objects.
-pub trait ModelVisitor {
-    type Output;
-    fn visit<M: Model>(self, model: M) -> Self::Output
-    where
-        DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>;
-}

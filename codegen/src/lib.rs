@@ -288,7 +288,7 @@ pub fn fnv1a(bytes: &[u8]) -> u64 {
         .fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3))
 }
 
-/// `mechgen_models.rs`: includes every model module, `MODELS`, `MODEL_FILES` and `visit_model`.
+/// `mechgen_models.rs`: includes every model module and `models()`, the registry of them.
 /// `entries` are `(model name, absolute path of its file, FNV-1a hash of its text)`.
 fn registry(entries: &[(&str, String, u64)]) -> String {
     let names: Vec<&str> = entries.iter().map(|e| e.0).collect();
@@ -299,20 +299,22 @@ fn registry(entries: &[(&str, String, u64)]) -> String {
     let tokens = quote! {
         #(include!(concat!(env!("OUT_DIR"), #files));)*
 
-        /// Every compiled model, in file-name order.
-        pub static MODELS: &[&::mechgen_runtime::ModelInfo] = &[#(&#idents::INFO),*];
-
-        /// `(name, absolute path of the model file at build time, FNV-1a hash of its text)` of
-        /// every compiled model, in the order of `MODELS`: lets a program find and re-read the file
-        /// (e.g. to run it interpreted) and tell whether it changed since the build.
-        pub static MODEL_FILES: &[(&str, &str, u64)] = &[#((#names, #paths, #hashes)),*];
-
-        /// Hands the compiled model called `name`, with default parameters, to `visitor`.
-        pub fn visit_model<V: ::mechgen_runtime::ModelVisitor>(name: &str, visitor: V) -> Option<V::Output> {
-            match name {
-                #(#names => Some(visitor.visit(#idents::Model::default())),)*
-                _ => None,
-            }
+        /// Every compiled model, in file-name order: its description, the model file it was
+        /// built from (absolute path, FNV-1a hash of its text then) and its constructor behind
+        /// `dyn mechgen_runtime::DynModel`, so that a program can choose one by name at run time
+        /// (`mechgen_runtime::CompiledModel::find`). A function, not a static: a program that
+        /// never calls it does not compile its models' `DynModel` code.
+        #[allow(dead_code)]
+        pub fn models() -> &'static [::mechgen_runtime::CompiledModel] {
+            const MODELS: &[::mechgen_runtime::CompiledModel] = &[#(
+                ::mechgen_runtime::CompiledModel {
+                    info: &#idents::INFO,
+                    file: #paths,
+                    file_hash: #hashes,
+                    new: || ::mechgen_runtime::dynamic::boxed(#idents::Model::default()),
+                }
+            ),*];
+            MODELS
         }
     };
     let file: syn::File = syn::parse2(tokens).expect("registry is valid Rust syntax");

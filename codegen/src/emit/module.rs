@@ -48,7 +48,7 @@ pub(super) fn module_tokens(parts: ModuleParts) -> TokenStream {
     let (nk, nq, n, nc) = (idx(nk), idx(nq), idx(n), idx(nc));
     quote! {
         #[doc = #module_doc]
-        #[allow(clippy::all, unused_variables, unused_mut, unused_imports, unreachable_code, non_snake_case)]
+        #[allow(clippy::all, unused_variables, unused_mut, unused_imports, unreachable_code, non_snake_case, dead_code)]
         pub mod #name_ident {
             use ::mechgen_runtime::nalgebra::{Const, OMatrix, OVector};
             use ::mechgen_runtime::nalgebra::DMatrix;

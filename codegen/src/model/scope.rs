@@ -12,7 +12,7 @@ use crate::expr::{Graph, NodeId, Scope, Value, Var};
 /// Names of the model language itself; a model may not declare them. (Declared names never
 /// become identifiers of the generated code except as `Params` fields and the module name, so
 /// nothing else can clash.)
-const RESERVED: &[&str] = &["t", "PI", "E", "MODELS", "visit_model"];
+const RESERVED: &[&str] = &["t", "PI", "E"];
 const FUNCTIONS: &[&str] = &[
     "sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh", "exp", "ln",
     "sqrt", "abs", "powi", "powf", "min", "max", "dot", "cross", "norm", "diag",
@@ -163,7 +163,7 @@ impl Lowerer<'_> {
             return false;
         }
         if RESERVED.contains(&n) || FUNCTIONS.contains(&n) || n.starts_with("__") {
-            self.error(format!("`{n}` is reserved"), span, Some("`t` is time; function names, PI, E, MODELS and visit_model cannot be redeclared"));
+            self.error(format!("`{n}` is reserved"), span, Some("`t` is time; function names, PI and E cannot be redeclared"));
             return false;
         }
         true

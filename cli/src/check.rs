@@ -3,14 +3,39 @@
 //! are the generator's located diagnostics, exit code 2.
 
 #[cfg(feature = "check")]
+use mechgen_driver::model_file;
+use mechgen_driver::CliError;
+#[cfg(feature = "check")]
 use std::fmt::Write as _;
 
-use super::CliError;
+pub(crate) const CHECK_LONG_ABOUT: &str = "\
+Parses, derives and checks a model file (or a scene file) as the build does, without compiling
+anything: names, sizes and dependencies, then every declared mode at its consistent initial state
+with the runtime's own algorithms (M positive definite, the position constraints solvable from
+the guesses, the constraints consistent, nothing non-finite, the declared reactions able to
+produce the constraint force). Prints the sizes, each mode's rows and rank at the initial state,
+the sparsity of M and A, the reaction kernel, operation counts, generated lines and times.
+
+Errors are reported as file:line:col with the line, a caret under the offending text and a hint,
+all errors of the file together.";
+
+/// `mechgen check`.
+#[derive(clap::Args, Debug)]
+#[command(
+    after_help = "Exit codes: 0 the model passes, 2 bad input (errors in the file, or it cannot \
+                  be read)."
+)]
+pub(crate) struct CheckCli {
+    /// The model file; - reads the model from standard input (named <stdin>)
+    #[arg(value_name = "FILE")]
+    pub(crate) file: String,
+}
+
 
 #[cfg(feature = "check")]
 pub fn check(file: &str) -> Result<String, CliError> {
-    let source = super::model_file::read(file)?;
-    let file = super::model_file::display_name(file);
+    let source = model_file::read(file)?;
+    let file = model_file::display_name(file);
     let r = mechgen_codegen::check_model(file, &source)
         .map_err(|e| CliError::diagnostics(e.to_string()))?;
     let mut s = String::new();

@@ -1,7 +1,7 @@
 //! Temporary files that an interrupted `mechgen` removes: a process-wide registry of the live
 //! ones, and the handler of SIGINT, SIGTERM and SIGHUP that empties it before the process ends.
 //!
-//! Every temporary file the command writes (the CSV, reports and figures: [`super::files`]) is
+//! Every temporary file the command writes (the CSV, reports and figures: [`crate::files`]) is
 //! created by [`TempFile::create_new`] and leaves the registry when it is renamed onto its
 //! destination ([`TempFile::persist`]) or removed (dropped). Both happen under the registry's
 //! lock, as does the handler's removal, so a signal finds each file either still temporary (and

@@ -4,14 +4,14 @@
 //! - a symbolic link is followed, and its target is written (the link stays);
 //! - a regular file, or nothing yet, is written atomically: a temporary file beside it, created
 //!   new (`O_EXCL`) under a name no one can plant in advance (a random part), registered for
-//!   removal on SIGINT, SIGTERM and SIGHUP ([`super::cleanup`]), renamed onto the destination when
+//!   removal on SIGINT, SIGTERM and SIGHUP ([`crate::cleanup`]), renamed onto the destination when
 //!   complete, removed otherwise — an existing file stays untouched on failure;
 //! - a FIFO or a character device (a terminal, a pipe given as a path) is written directly;
 //! - a directory, or a file that must not be replaced (the model file being run), is refused:
 //!   [`Refused`], bad input (exit 2).
 
-use super::cleanup::TempFile;
-use super::CliError;
+use crate::cleanup::TempFile;
+use crate::error::CliError;
 use std::fmt;
 use std::fs::{self, File, OpenOptions};
 use std::io::{self, BufWriter, Write};

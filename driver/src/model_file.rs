@@ -9,7 +9,7 @@
 //! reading, so a file that grows meanwhile cannot exhaust memory.
 
 #[cfg(feature = "check")]
-use super::CliError;
+use crate::error::CliError;
 #[cfg(feature = "check")]
 use mechgen_codegen::source_file;
 use std::path::Path;

@@ -17,7 +17,7 @@
 //! runs the checks one after the other on its one thread, and nothing else runs while one counts.
 
 use mechgen_codegen::TapeModel;
-use mechgen_models::{pendulum, sphere_skew_lines as sphere, MODEL_FILES};
+use mechgen_models::{models, pendulum, sphere_skew_lines as sphere};
 use mechgen_runtime::nalgebra::{DefaultAllocator, OVector, U1};
 use mechgen_runtime::{
     consistent_initial_values, join_state, on_step, ContactForces, Control, Dop853, Dopri5,
@@ -36,7 +36,7 @@ use std::alloc::System;
 static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
 
 /// The checks, run in this order on the main thread; a failure panics (exit code 101).
-const CHECKS: [(&str, fn()); 5] = [
+const CHECKS: [(&str, fn()); 6] = [
     ("evaluation_and_reaction_do_not_allocate", evaluation_and_reaction_do_not_allocate),
     ("tracking_invariants_does_not_allocate", tracking_invariants_does_not_allocate),
     (
@@ -48,7 +48,33 @@ const CHECKS: [(&str, fn()); 5] = [
         every_integrator_with_stabilization_does_not_allocate,
     ),
     ("impact_jumps_do_not_allocate", impact_jumps_do_not_allocate),
+    ("timed_work_through_dyn_does_not_allocate", timed_work_through_dyn_does_not_allocate),
 ];
+
+/// What `mechgen bench` times through `dyn DynModel` (the registry's models, as the command line
+/// has them): the right-hand side, the model functions, the reaction solve and a step repeated
+/// by `Work::repeat` allocate nothing, so the loop it times is the hot path itself.
+fn timed_work_through_dyn_does_not_allocate() {
+    use mechgen_runtime::dynamic::Benchmark;
+    for name in ["sphere_skew_lines", "pendulums_40", "loop_chain_3"] {
+        let entry = mechgen_runtime::CompiledModel::find(models(), name).expect("compiled model");
+        let model = (entry.new)();
+        let mode = entry.info.default_mode;
+        for what in [
+            Benchmark::Rhs,
+            Benchmark::ModelFunctions,
+            Benchmark::Reaction,
+            Benchmark::Step { h: 1e-3 },
+        ] {
+            let mut work = model.benchmark(what, mode).unwrap();
+            work.repeat(10); // the first calls may still grow a buffer
+            let n = counted(|| {
+                work.repeat(1000);
+            });
+            assert_eq!(n, 0, "{name} {what:?}: {n} allocations in 1000 repetitions");
+        }
+    }
+}
 
 fn main() {
     // `cargo test -- FILTER` passes its arguments on: run the checks whose name contains one.
@@ -134,7 +160,7 @@ fn counted(mut f: impl FnMut()) -> usize {
 }
 
 fn tape_model(name: &str) -> TapeModel {
-    let &(_, path, _) = MODEL_FILES.iter().find(|f| f.0 == name).expect("compiled model");
+    let path = mechgen_runtime::CompiledModel::find(models(), name).expect("compiled model").file;
     let source = std::fs::read_to_string(path).unwrap();
     let verified = mechgen_codegen::load_verified(path, &source).unwrap_or_else(|e| panic!("{e}"));
     verified.interpret()

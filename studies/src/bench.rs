@@ -20,19 +20,32 @@
 //! (at least 3). Before its first measurement each backend runs its right-hand side untimed
 //! ([`warm_up`], [`WARM_UP_FACTOR`] times `--seconds`, at most 1 s).
 
-use mechgen_cli::{suggest, CliError};
-use mechgen_models::{visit_model, MODELS};
-use mechgen_runtime::nalgebra::{DefaultAllocator, OVector, U1};
-use mechgen_runtime::{
-    consistent_initial_values, join_state, on_step, simulate, Control, Dopri5, InitOptions,
-    Integrator, IntegratorOptions, ModeRhs, Model, ModelAllocator, ModelInfo, ModelVisitor,
-    ReactionInputs, ReactionOptions, ReactionSolver, SimOptions,
-};
+use mechgen_driver::models::{compiled, compiled_model};
+use mechgen_driver::CliError;
+use mechgen_runtime::dynamic::{Benchmark, Work};
+use mechgen_runtime::{DynModel, SimOptions};
 use std::fmt::Write as _;
-use std::hint::black_box;
 use std::time::{Duration, Instant};
 
-pub use mechgen_cli::study_args::{BenchArgs, DEFAULT_SECONDS};
+/// Default time per measurement and backend: 15 batches of about 20 ms.
+pub const DEFAULT_SECONDS: f64 = 0.3;
+
+/// `mechgen bench` options.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BenchArgs {
+    pub model: String,
+    /// `None`: the model's default mode.
+    pub mode: Option<String>,
+    pub json: bool,
+    /// Time per measurement and backend, seconds.
+    pub seconds: f64,
+}
+
+impl BenchArgs {
+    pub fn new(model: &str) -> Self {
+        Self { model: model.to_string(), mode: None, json: false, seconds: DEFAULT_SECONDS }
+    }
+}
 
 /// Batches per measurement (the median is taken over them).
 pub const REPS: usize = 15;
@@ -47,12 +60,13 @@ pub const SIM_RTOL: f64 = 1e-8;
 pub const SIM_ATOL: f64 = 1e-10;
 
 /// The measurements, in output order: JSON key and table label.
-pub const MEASUREMENTS: [(&str, &str); 5] = [
+pub const MEASUREMENTS: [(&str, &str); 6] = [
     ("rhs", "rhs (ModeRhs::eval)"),
     ("model_functions", "model_functions (q', M, F, A, b)"),
     ("reaction", "reaction (solve)"),
     ("step", "step (1 dopri5, h=1e-3)"),
     ("simulation", "simulation (t=1, 1e-8)"),
+    ("simulation_dyn", "simulation through dyn DynModel"),
 ];
 
 /// Median ns per call of each measurement, for one backend.
@@ -63,6 +77,9 @@ pub struct Medians {
     pub reaction: f64,
     pub step: f64,
     pub simulation: f64,
+    /// The same simulation through `dyn DynModel`, as the command line runs it: the cost of
+    /// choosing the model at run time is the difference.
+    pub simulation_dyn: f64,
     /// Whether `rhs` went through the model's build-time reaction kernel.
     pub kernel: bool,
 }
@@ -75,6 +92,7 @@ impl Medians {
             "reaction" => self.reaction,
             "step" => self.step,
             "simulation" => self.simulation,
+            "simulation_dyn" => self.simulation_dyn,
             _ => unreachable!("unknown measurement {key}"),
         }
     }
@@ -93,31 +111,26 @@ pub struct BenchReport {
     pub seconds: f64,
 }
 
-/// Calls `f` for `budget`, untimed. Without it the first measurement of a process (the generated
-/// backend's `rhs`) came out 30 … 70 % slow in some runs on the machine of BENCHMARKS.md,
-/// apparently while the core was still warming up: in 2 of 14 runs of a test driver the first
-/// of two consecutive medians was 128 and 138 ns where the later ones were about 98, and
-/// `mechgen bench` printed 130 … 146 ns in about half its runs. With 0.3 s of warm-up some runs
-/// were still 5 … 10 % slow (2 of 8); with 0.9 … 1 s, none of 16.
-pub fn warm_up(budget: Duration, mut f: impl FnMut()) {
+/// Repeats `work` for `budget`, untimed. Without it the first measurement of a process (the
+/// generated backend's `rhs`) came out 30 … 70 % slow in some runs on the machine of
+/// BENCHMARKS.md, apparently while the core was still warming up: in 2 of 14 runs of a test
+/// driver the first of two consecutive medians was 128 and 138 ns where the later ones were about
+/// 98, and `mechgen bench` printed 130 … 146 ns in about half its runs. With 0.3 s of warm-up
+/// some runs were still 5 … 10 % slow (2 of 8); with 0.9 … 1 s, none of 16.
+pub fn warm_up(budget: Duration, work: &mut Work<'_>) {
     let t0 = Instant::now();
     while t0.elapsed() < budget {
-        for _ in 0..64 {
-            f();
-        }
+        work.repeat(64);
     }
 }
 
-/// The median over batches of the time per call of `f`, in ns.
-pub fn median_ns(budget: Duration, mut f: impl FnMut()) -> f64 {
+/// The median over batches of the time per repetition of `work`, in ns (the repetitions of a
+/// batch run in one loop on the concrete model: [`Work::repeat`]).
+pub fn median_ns(budget: Duration, work: &mut Work<'_>) -> f64 {
     // Warm-up and calibration: double the batch until it takes ≥ 1 ms (or one call is slower).
     let mut n: u64 = 1;
     let per_call = loop {
-        let t0 = Instant::now();
-        for _ in 0..n {
-            f();
-        }
-        let e = t0.elapsed().as_secs_f64();
+        let e = work.repeat(n).as_secs_f64();
         if e >= 1e-3 || n >= 1 << 30 {
             break e / n as f64;
         }
@@ -128,13 +141,7 @@ pub fn median_ns(budget: Duration, mut f: impl FnMut()) -> f64 {
     let batch = ((per_batch / per_call).round() as u64).max(1);
     let reps = if batch == 1 { ((budget / per_call) as usize).clamp(3, REPS) } else { REPS };
     let mut times: Vec<f64> = (0..reps)
-        .map(|_| {
-            let t0 = Instant::now();
-            for _ in 0..batch {
-                f();
-            }
-            t0.elapsed().as_secs_f64() * 1e9 / batch as f64
-        })
+        .map(|_| work.repeat(batch).as_secs_f64() * 1e9 / batch as f64)
         .collect();
     times.sort_by(f64::total_cmp);
     let k = times.len();
@@ -145,113 +152,34 @@ pub fn median_ns(budget: Duration, mut f: impl FnMut()) -> f64 {
     }
 }
 
-/// The four measurements on `model` in `mode` (an index of its own `info()`).
-pub fn measure<M: Model>(model: &M, mode: usize, seconds: f64) -> Result<Medians, String>
-where
-    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-{
+/// The measurements on `model` in `mode` (an index of its own `info()`), each the median of
+/// [`Work`] the model sets up and repeats on its concrete type.
+pub fn measure(model: &dyn DynModel, mode: usize, seconds: f64) -> Result<Medians, String> {
     let budget = Duration::from_secs_f64(seconds);
-    let d = model.dims();
-    let init = consistent_initial_values(model, mode, 0.0, &InitOptions::default())
-        .map_err(|e| e.to_string())?;
-    let mut x = OVector::<f64, M::X>::zeros_generic(d.x, U1);
-    join_state(&init.q, &init.u, &mut x);
-    let mut xdot = OVector::<f64, M::X>::zeros_generic(d.x, U1);
-
-    // rhs
-    let mut rhs = ModeRhs::new(model, mode, ReactionOptions::default());
-    rhs.eval(0.0, &x, &mut xdot).map_err(|e| e.to_string())?;
-    warm_up(Duration::from_secs_f64((WARM_UP_FACTOR * seconds).min(1.0)), || {
-        let r = rhs.eval(black_box(0.0), black_box(&x), &mut xdot);
-        black_box((&r, &xdot));
-    });
-    let rhs_ns = median_ns(budget, || {
-        let r = rhs.eval(black_box(0.0), black_box(&x), &mut xdot);
-        black_box((&r, &xdot));
-    });
-
-    let kernel = rhs.used_kernel();
-
-    // the model functions alone, then the reaction on M, F, A, b at the same state, both as
-    // the right-hand side evaluates and solves them (`ReactionInputs`: a diagonal `M` as its
-    // diagonal and `A` over row patterns where the model has them)
-    let mut qdot = OVector::<f64, M::Q>::zeros_generic(d.q, U1);
-    let mut inputs = ReactionInputs::new(model, mode);
-    let model_ns = median_ns(budget, || {
-        let (t, q, u) = (black_box(0.0), black_box(&init.q), black_box(&init.u));
-        model.rates(t, q, u, &mut qdot);
-        let m = inputs.evaluate(model, t, q, u);
-        black_box((m, &qdot, &inputs));
-    });
-    inputs.evaluate(model, 0.0, &init.q, &init.u);
-    let mut solver = ReactionSolver::for_model(model, ReactionOptions::default());
-    inputs.solve(model, &mut solver).map_err(|e| e.to_string())?;
-    let reaction_ns = median_ns(budget, || {
-        let r = black_box(&inputs).solve(model, &mut solver);
-        black_box((&r, solver.udot()));
-    });
-
-    // step
-    let mut dp = Dopri5::new(d.x, IntegratorOptions::fixed_step(STEP_H));
-    let one_step = |dp: &mut Dopri5<M::X>, rhs: &mut ModeRhs<'_, M>| {
-        dp.integrate(
-            0.0,
-            black_box(&x),
-            STEP_H,
-            |t, x, xd| rhs.eval(t, x, xd),
-            on_step(|_| Control::Continue),
-        )
+    let sim =
+        SimOptions { t_end: SIM_T_END, rtol: SIM_RTOL, atol: SIM_ATOL, ..Default::default() };
+    let mut rhs = model.benchmark(Benchmark::Rhs, mode)?;
+    warm_up(Duration::from_secs_f64((WARM_UP_FACTOR * seconds).min(1.0)), &mut rhs);
+    let rhs_ns = median_ns(budget, &mut rhs);
+    let time = |what: Benchmark| -> Result<f64, String> {
+        Ok(median_ns(budget, &mut model.benchmark(what, mode)?))
     };
-    one_step(&mut dp, &mut rhs).map_err(|e| e.to_string())?;
-    let step_ns = median_ns(budget, || {
-        let r = one_step(&mut dp, &mut rhs);
-        black_box((&r, dp.state()));
-    });
-
-    // simulation
-    let opts =
-        SimOptions { mode, t_end: SIM_T_END, rtol: SIM_RTOL, atol: SIM_ATOL, ..Default::default() };
-    simulate(model, &opts, |_, _, _, _| Control::Continue).map_err(|e| e.to_string())?;
-    let simulation_ns = median_ns(budget, || {
-        let r = simulate(model, black_box(&opts), |_, _, _, _| Control::Continue);
-        black_box(&r);
-    });
-
     Ok(Medians {
         rhs: rhs_ns,
-        model_functions: model_ns,
-        reaction: reaction_ns,
-        step: step_ns,
-        simulation: simulation_ns,
-        kernel,
+        model_functions: time(Benchmark::ModelFunctions)?,
+        reaction: time(Benchmark::Reaction)?,
+        step: time(Benchmark::Step { h: STEP_H })?,
+        simulation: time(Benchmark::Simulation(sim))?,
+        simulation_dyn: time(Benchmark::SimulationDyn(sim))?,
+        kernel: rhs.used_kernel,
     })
-}
-
-/// Measures the generated model found by name (through `visit_model`).
-struct Generated<'a> {
-    mode: &'a str,
-    seconds: f64,
-}
-
-impl ModelVisitor for Generated<'_> {
-    type Output = Result<Medians, String>;
-    fn visit<M: Model>(self, model: M) -> Self::Output
-    where
-        DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-    {
-        let mode = model.info().mode_index(self.mode).ok_or("mode not found")?;
-        measure(&model, mode, self.seconds)
-    }
 }
 
 /// The model file of the compiled model `name` (`mechgen_models::MODEL_FILES`: its path at build
 /// time and the hash of its text then).
 #[cfg_attr(not(feature = "check"), allow(dead_code))]
 pub fn model_file(name: &str) -> Option<(&'static str, u64)> {
-    mechgen_models::MODEL_FILES
-        .iter()
-        .find(|(n, _, _)| *n == name)
-        .map(|&(_, path, hash)| (path, hash))
+    mechgen_runtime::CompiledModel::find(compiled(), name).map(|m| (m.file, m.file_hash))
 }
 
 /// Parses and derives the model file of `name` (a model or a scene file) and measures its
@@ -262,13 +190,13 @@ fn interpreted(name: &str, mode: &str, seconds: f64) -> Result<(Medians, String)
         model_file(name).ok_or_else(|| format!("no model file recorded for '{name}'"))?;
     let source = std::fs::read_to_string(path).map_err(|e| format!("cannot read {path}: {e}"))?;
     let mut note = format!("{INTERPRETER} of {path}");
-    if mechgen_codegen::fnv1a(source.as_bytes()) != hash {
+    if mechgen_driver::models::fnv1a(source.as_bytes()) != hash {
         note.push_str(" (CHANGED since the build: the backends do not compute the same model)");
     }
-    let verified = mechgen_codegen::load_verified(path, &source).map_err(|e| e.to_string())?;
-    let model = verified.interpret();
+    let model =
+        mechgen_driver::models::interpret_source(path, &source).map_err(|e| e.to_string())?;
     let mode = model.info().mode_index(mode).ok_or("mode not found in the model file")?;
-    Ok((measure(&model, mode, seconds)?, note))
+    Ok((measure(&*model, mode, seconds)?, note))
 }
 
 #[cfg(not(feature = "check"))]
@@ -285,15 +213,11 @@ pub fn has_hand_written(model: &str, mode: &str) -> bool {
     mode == "S2" && (model == "sphere_skew_lines" || model == "sphere_s2")
 }
 
-fn resolve(args: &BenchArgs) -> Result<(&'static ModelInfo, &'static str), CliError> {
-    let info = MODELS.iter().copied().find(|m| m.name == args.model).ok_or_else(|| {
-        CliError::usage(format!(
-            "unknown model '{}'{}; compiled models: {}",
-            args.model,
-            suggest(&args.model, MODELS.iter().map(|m| m.name)),
-            MODELS.iter().map(|m| m.name).collect::<Vec<_>>().join(", ")
-        ))
-    })?;
+fn resolve(
+    args: &BenchArgs,
+) -> Result<(&'static mechgen_runtime::CompiledModel, &'static str), CliError> {
+    let entry = compiled_model(&args.model)?;
+    let info = entry.info;
     let mode = match &args.mode {
         None => info.modes[info.default_mode].name,
         Some(name) => {
@@ -301,29 +225,26 @@ fn resolve(args: &BenchArgs) -> Result<(&'static ModelInfo, &'static str), CliEr
                 CliError::usage(format!(
                     "model '{}' has no mode '{name}'{}; modes: {}",
                     info.name,
-                    suggest(name, info.modes.iter().map(|m| m.name)),
+                    mechgen_driver::suggest(name, info.modes.iter().map(|m| m.name)),
                     info.modes.iter().map(|m| m.name).collect::<Vec<_>>().join(", ")
                 ))
             })?
         }
     };
-    Ok((info, mode))
+    Ok((entry, mode))
 }
 
 /// Runs the benchmark.
 pub fn bench(args: &BenchArgs) -> Result<BenchReport, CliError> {
-    let (info, mode) = resolve(args)?;
-    let generated = visit_model(info.name, Generated { mode, seconds: args.seconds })
-        .ok_or_else(|| {
-            CliError::failure(format!(
-                "internal: model '{}' is listed but cannot be dispatched",
-                info.name
-            ))
-        })?
+    let (entry, mode) = resolve(args)?;
+    let info = entry.info;
+    let model = (entry.new)();
+    let index = info.mode_index(mode).ok_or_else(|| CliError::usage("mode not found"))?;
+    let generated = measure(&*model, index, args.seconds)
         .map_err(|e| CliError::failure(format!("generated {}: {e}", info.name)))?;
     let interpreted = interpreted(info.name, mode, args.seconds);
     let hand_written = if has_hand_written(info.name, mode) {
-        let model = crate::reference::SphereS2::default();
+        let model = mechgen_runtime::Concrete(crate::reference::SphereS2::default());
         Some(
             measure(&model, 0, args.seconds)
                 .map_err(|e| CliError::failure(format!("hand-written sphere S2: {e}")))?,

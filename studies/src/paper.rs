@@ -7,12 +7,14 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
+use mechgen_driver::models::compiled_model;
+use mechgen_driver::CliError;
 use mechgen_models::sphere_skew_lines as sphere;
-use mechgen_runtime::nalgebra::SVector;
-use mechgen_runtime::{evaluate_forces, simulate, Control, Model, SimOptions, Summary};
+use mechgen_runtime::{
+    Control, DynModel, ForceOptions, InitialOverrides, ReactionOptions, RunSummary, SimOptions,
+};
 
 use crate::report::plot::{write_figure, Figure, Series};
-use mechgen_cli::CliError;
 
 /// Tolerance of every run: tight, so the figures and numbers are the equations', not the
 /// integrator's.
@@ -32,16 +34,16 @@ fn mode(name: &str) -> usize {
 struct Sample {
     t: f64,
     mode: usize,
-    q: SVector<f64, { sphere::NQ }>,
-    u: SVector<f64, { sphere::N }>,
+    q: Vec<f64>,
+    u: Vec<f64>,
     out: Vec<f64>,
 }
 
 fn run(
-    model: &sphere::Model,
+    model: &dyn DynModel,
     mode_name: &str,
     t_end: f64,
-) -> Result<(Vec<Sample>, Summary<sphere::Model>), CliError> {
+) -> Result<(Vec<Sample>, RunSummary), CliError> {
     let opts = SimOptions {
         mode: mode(mode_name),
         t_end,
@@ -51,13 +53,15 @@ fn run(
         ..Default::default()
     };
     let mut samples = Vec::new();
-    let summary = simulate(model, &opts, |t, m, q, u| {
+    let mut observer = |t: f64, m: usize, q: &[f64], u: &[f64]| {
         let mut out = vec![0.0; sphere::INFO.outputs.len()];
         model.outputs(t, q, u, &mut out);
-        samples.push(Sample { t, mode: m, q: *q, u: *u, out });
+        samples.push(Sample { t, mode: m, q: q.to_vec(), u: u.to_vec(), out });
         Control::Continue
-    })
-    .map_err(|e| CliError::failure(format!("{mode_name}: {e}")))?;
+    };
+    let summary = model
+        .simulate(&opts, InitialOverrides::default(), &mut observer)
+        .map_err(|e| CliError::failure(format!("{mode_name}: {e}")))?;
     Ok((samples, summary))
 }
 
@@ -77,15 +81,18 @@ fn turning_points(samples: &[Sample]) -> Vec<(f64, f64)> {
 
 /// A value of the physical reactions at a sample: a condition (`holds:NAME`, as `g ≥ 0`) or a
 /// multiplier.
-fn force_value(model: &sphere::Model, s: &Sample, what: &str) -> f64 {
-    let Ok(f) = evaluate_forces(model, s.mode, s.t, &s.q, &s.u) else { return f64::NAN };
+fn force_value(model: &dyn DynModel, s: &Sample, what: &str) -> f64 {
+    let (reaction, forces) = (ReactionOptions::default(), ForceOptions::default());
+    let Ok(f) = model.evaluate_forces(s.mode, s.t, &s.q, &s.u, &reaction, &forces) else {
+        return f64::NAN;
+    };
     match what.strip_prefix("holds:") {
         Some(r) => f.conditions.iter().find(|c| c.reaction == r).map_or(f64::NAN, |c| c.value),
         None => f.reactions.iter().find(|r| r.name == what).map_or(f64::NAN, |r| r.values[0]),
     }
 }
 
-fn events_table(s: &mut String, summary: &Summary<sphere::Model>) {
+fn events_table(s: &mut String, summary: &RunSummary) {
     if summary.events.is_empty() {
         let _ = writeln!(s, "| – | no event | | | |");
     }
@@ -110,13 +117,14 @@ fn events_table(s: &mut String, summary: &Summary<sphere::Model>) {
 pub fn paper(out: &Path) -> Result<String, CliError> {
     std::fs::create_dir_all(out)
         .map_err(|e| CliError::usage(format!("cannot create '{}': {e}", out.display())))?;
-    let model = sphere::Model::default();
+    let model = (compiled_model(sphere::INFO.name)?.new)();
+    let model = &*model;
     let io = |e: std::io::Error| {
-        mechgen_cli::files::cli_error(&format!("writing into '{}'", out.display()), &e)
+        mechgen_driver::files::cli_error(&format!("writing into '{}'", out.display()), &e)
     };
 
     // S1: one period (≈ 27 s, first stop at ≈ 3.7 s) and a bit, so that the curve of Fig. 1 closes.
-    let (s1, sum1) = run(&model, "S1", 31.0)?;
+    let (s1, sum1) = run(model, "S1", 31.0)?;
     let mut fig1 = Figure::new("Fig. 1 (S1): projection of ω on C₁C₂ against X", "X", "ω·e₁₂");
     fig1.series.push(Series::line(
         "ω·e₁₂",
@@ -133,7 +141,7 @@ pub fn paper(out: &Path) -> Result<String, CliError> {
     write_figure(&fig1, out, "fig1_s1_omega").map_err(io)?;
 
     // S2: rolling on line 1, sliding on line 2, until the contacts are lost.
-    let (s2, sum2) = run(&model, "S2", 6.0)?;
+    let (s2, sum2) = run(model, "S2", 6.0)?;
     let in_s2: Vec<&Sample> = s2.iter().filter(|s| s.mode == mode("S2")).collect();
     let mut fig2 =
         Figure::new("Fig. 2 (S2): velocities of the sphere's points at C₁ and C₂", "X", "velocity");
@@ -150,26 +158,26 @@ pub fn paper(out: &Path) -> Result<String, CliError> {
     let mut fig3 = Figure::new("Fig. 3 (S2): reactions of the lines", "X", "ρ₁·R₁,  μ₂");
     fig3.series.push(Series::line(
         "ρ₁·R₁",
-        in_s2.iter().map(|s| (s.q[0], -force_value(&model, s, "holds:R1"))).collect(),
+        in_s2.iter().map(|s| (s.q[0], -force_value(model, s, "holds:R1"))).collect(),
     ));
     fig3.series.push(Series::line(
         "μ₂",
-        in_s2.iter().map(|s| (s.q[0], force_value(&model, s, "mu2"))).collect(),
+        in_s2.iter().map(|s| (s.q[0], force_value(model, s, "mu2"))).collect(),
     ));
     fig3.hlines.push(0.0);
     write_figure(&fig3, out, "fig3_s2_reactions").map_err(io)?;
 
     // S4: sliding on both lines.
-    let (s4, sum4) = run(&model, "S4", 6.0)?;
+    let (s4, sum4) = run(model, "S4", 6.0)?;
     let in_s4: Vec<&Sample> = s4.iter().filter(|s| s.mode == mode("S4")).collect();
     let mut fig4 = Figure::new("Fig. 4 (S4): multipliers of the normal reactions", "X", "μ₁,  μ₂");
     fig4.series.push(Series::line(
         "μ₁",
-        in_s4.iter().map(|s| (s.q[0], force_value(&model, s, "mu1"))).collect(),
+        in_s4.iter().map(|s| (s.q[0], force_value(model, s, "mu1"))).collect(),
     ));
     fig4.series.push(Series::line(
         "μ₂",
-        in_s4.iter().map(|s| (s.q[0], force_value(&model, s, "mu2"))).collect(),
+        in_s4.iter().map(|s| (s.q[0], force_value(model, s, "mu2"))).collect(),
     ));
     fig4.hlines.push(0.0);
     write_figure(&fig4, out, "fig4_s4_multipliers").map_err(io)?;

@@ -7,8 +7,9 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use mechgen_cli::sweep::HeatMap;
-use mechgen_cli::CliError;
+use mechgen_driver::heat_map::HeatMap;
+use mechgen_driver::models::compiled_model;
+use mechgen_driver::CliError;
 use mechgen_models::sphere_skew_lines as sphere;
 use mechgen_runtime::batch::{run_batch, BatchOptions, Case, CaseOutcome, StartMode};
 use mechgen_runtime::{EventKind, SimOptions};
@@ -26,7 +27,7 @@ fn axis((a, b): (f64, f64)) -> Vec<f64> {
 /// Runs the grid in S2, writes `fig6_release_time` (.svg, .png) into `out`, returns the section
 /// of `paper.md` (Markdown).
 pub fn release_map(out: &Path) -> Result<String, CliError> {
-    let model = sphere::Model::default();
+    let model = (compiled_model(sphere::INFO.name)?.new)();
     let index = |name: &str| {
         sphere::INFO.parameters.iter().position(|p| p.name == name).expect("a parameter")
     };
@@ -46,7 +47,7 @@ pub fn release_map(out: &Path) -> Result<String, CliError> {
     };
     let options = BatchOptions { sim, start: StartMode::Given, jobs: 0 };
     // The first release: its time and line; `Err` for a run that failed.
-    let first = run_batch(&model, &cases, &options, |_, run| match run.outcome {
+    let first = run_batch(&*model, &cases, &options, |_, run| match run.outcome {
         CaseOutcome::Ran { summary, .. } => {
             Ok(summary.events.iter().find(|e| e.kind == EventKind::Release).map(|e| (e.t, e.name)))
         }

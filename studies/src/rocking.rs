@@ -5,9 +5,10 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use mechgen_cli::CliError;
+use mechgen_driver::models::compiled_model;
+use mechgen_driver::CliError;
 use mechgen_models::rocking_block as block;
-use mechgen_runtime::{simulate, Control, EventKind, Model, SimOptions};
+use mechgen_runtime::{Control, EventKind, InitialOverrides, SimOptions};
 
 use crate::report::plot::{write_panels, Figure, Series};
 
@@ -19,7 +20,7 @@ const T_END: f64 = 4.0;
 /// Runs the block, writes `fig5_rocking_block` (.svg, .png) into `out`, returns the section of
 /// `paper.md` (Markdown).
 pub fn rocking_block(out: &Path) -> Result<String, CliError> {
-    let model = block::Model::default();
+    let model = (compiled_model(block::INFO.name)?.new)();
     let info = model.info();
     let param = |name: &str| {
         let i = info.parameters.iter().position(|p| p.name == name).expect("a parameter");
@@ -37,12 +38,14 @@ pub fn rocking_block(out: &Path) -> Result<String, CliError> {
         ..Default::default()
     };
     let (mut theta, mut omega) = (Vec::new(), Vec::new());
-    let summary = simulate(&model, &opts, |t, _, q, u| {
+    let mut observer = |t: f64, _: usize, q: &[f64], u: &[f64]| {
         theta.push((t, q[2]));
         omega.push((t, u[2]));
         Control::Continue
-    })
-    .map_err(|e| CliError::failure(format!("rocking_block: {e}")))?;
+    };
+    let summary = model
+        .simulate(&opts, InitialOverrides::default(), &mut observer)
+        .map_err(|e| CliError::failure(format!("rocking_block: {e}")))?;
     let impacts: Vec<_> = summary.events.iter().filter(|e| e.impact.is_some()).collect();
 
     let mut angle = Figure::new("Housner's rocking block: angle", "t", "θ");
@@ -59,7 +62,7 @@ pub fn rocking_block(out: &Path) -> Result<String, CliError> {
     ));
     rate.hlines.push(0.0);
     let io = |e: std::io::Error| {
-        mechgen_cli::files::cli_error(&format!("writing into '{}'", out.display()), &e)
+        mechgen_driver::files::cli_error(&format!("writing into '{}'", out.display()), &e)
     };
     write_panels(&[angle, rate], out, "fig5_rocking_block").map_err(io)?;
 

@@ -52,7 +52,7 @@ fn list_shows_every_model_and_the_sphere_modes() {
     let o = mechgen(&["list"]);
     assert_eq!(o.status.code(), Some(0));
     let out = stdout(&o);
-    assert_eq!(out.lines().count(), mechgen_models::MODELS.len(), "{out}");
+    assert_eq!(out.lines().count(), mechgen_models::models().len(), "{out}");
     for name in [
         "disk_on_circle",
         "hostile_text",

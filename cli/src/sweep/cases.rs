@@ -7,7 +7,7 @@
 //! draws from its own ChaCha8 stream (`seed`, stream `i`), so that a shard computes its cases
 //! without the others and no list of a million cases is held.
 
-use crate::CliError;
+use mechgen_driver::CliError;
 use mechgen_runtime::batch::Case;
 use mechgen_runtime::ModelInfo;
 use rand::{Rng, SeedableRng};
@@ -194,7 +194,7 @@ fn target(info: &ModelInfo, name: &str) -> Result<Target, CliError> {
         CliError::usage(format!(
             "model '{}' has no {what} '{name}'{}; {what}s: {}",
             info.name,
-            crate::suggest(name, names.iter().map(String::as_str)),
+            mechgen_driver::suggest(name, names.iter().map(String::as_str)),
             names.join(", ")
         ))
     };
@@ -213,7 +213,7 @@ fn target(info: &ModelInfo, name: &str) -> Result<Target, CliError> {
             "model '{}' has no parameter '{name}'{}; vary a parameter ({}), an initial \
              coordinate q.NAME or an initial velocity u.NAME",
             info.name,
-            crate::suggest(name, info.parameters.iter().map(|p| p.name)),
+            mechgen_driver::suggest(name, info.parameters.iter().map(|p| p.name)),
             info.parameters.iter().map(|p| p.name).collect::<Vec<_>>().join(", ")
         ))
     })

@@ -8,8 +8,8 @@
 
 use super::cases::shard_range;
 use super::table::{read_header, write_header, Header};
-use crate::files::{cli_error, CreateError, OutFile};
-use crate::CliError;
+use mechgen_driver::files::{cli_error, CreateError, OutFile};
+use mechgen_driver::CliError;
 use std::fs::File;
 use std::io::BufReader;
 use std::path::{Path, PathBuf};
@@ -179,7 +179,7 @@ pub fn merge(args: &MergeArgs) -> Result<MergeReport, CliError> {
 /// Runs `mechgen sweep merge` and prints what it wrote.
 pub fn execute(args: &MergeArgs) -> Result<(), CliError> {
     let r = merge(args)?;
-    crate::emit(&format!(
+    mechgen_driver::emit(&format!(
         "merged {} shards of sweep {} into {} ({} rows)\n",
         r.shards, r.id, r.out, r.rows
     ))

@@ -6,20 +6,24 @@
 //! The runs go through [`mechgen_runtime::batch::run_batch`] in chunks of [`CHUNK`] cases, each
 //! chunk's rows written before the next starts, so that memory does not grow with the sweep.
 
+pub mod args;
 pub mod cases;
 pub mod merge;
 pub mod table;
 
-use crate::args::{Backend, RunArgs};
-use crate::files::{CreateError, OutFile};
-use crate::output::{self, h};
-use crate::run::{model_source, resolve_mode, resolve_params, sim_options, visit_resolved};
-use crate::{emit, emit_stderr, CliError};
-use cases::{CaseList, GridAxis, Source};
+use crate::run::args::RunArgs;
+use crate::run::csv::is_stdout;
+use crate::run::runner::sim_options;
+use args::{CaseSpec, SweepArgs};
+use cases::{CaseList, Source};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use mechgen_driver::files::{CreateError, OutFile};
+use mechgen_driver::heat_map::HeatMap;
+use mechgen_driver::models::{model_source, resolve, resolve_mode, resolve_params};
+use mechgen_driver::text::{h, stabilization_text};
+use mechgen_driver::{emit, emit_stderr, CliError};
 use mechgen_runtime::batch::{run_batch, BatchOptions, CaseOutcome, CaseRun, StartMode};
-use mechgen_runtime::nalgebra::DefaultAllocator;
-use mechgen_runtime::{Model, ModelAllocator, ModelVisitor};
+use mechgen_runtime::DynModel;
 use serde_json::json;
 use std::collections::BTreeMap;
 use std::io::{IsTerminal, Write};
@@ -30,55 +34,8 @@ use table::{Cell, CsvTable, Header, Kind};
 /// Cases run between two writes of the table.
 pub const CHUNK: usize = 4096;
 
-/// Where the cases come from, as the command line gives it.
-#[derive(Clone, Debug, PartialEq)]
-pub enum CaseSpec {
-    Grid(Vec<GridAxis>),
-    Random {
-        count: usize,
-        seed: u64,
-        dists: Vec<cases::Dist>,
-    },
-    /// `--cases FILE.csv`, read when the sweep starts.
-    File(PathBuf),
-}
-
-/// The options of `mechgen sweep`, checked for form.
-#[derive(Clone, Debug, PartialEq)]
-pub struct SweepArgs {
-    /// The model and the settings of every run (its `csv`, `sample` and `json` unused).
-    pub run: RunArgs,
-    pub cases: CaseSpec,
-    /// Worker threads; 0: one per core.
-    pub jobs: usize,
-    /// `(K, N)`: the K-th of N slices of the case list; `(1, 1)`, all of it.
-    pub shard: (usize, usize),
-    /// `None` or `-`: standard output.
-    pub out: Option<PathBuf>,
-    /// Events with their own columns.
-    pub events: usize,
-    /// `--plot COLUMN`: a heat map of the column over the two grid axes.
-    pub plot: Option<String>,
-    pub json: bool,
-}
-
-/// A heat map to draw: `values[i * ys.len() + j]` at `(xs[i], ys[j])` (the grid's case order),
-/// NaN where the case has no value.
-#[derive(Clone, Debug)]
-pub struct HeatMap {
-    pub x: String,
-    pub y: String,
-    pub column: String,
-    pub xs: Vec<f64>,
-    pub ys: Vec<f64>,
-    pub values: Vec<f64>,
-    /// The figure's files, without extension (`OUT-COLUMN`).
-    pub stem: PathBuf,
-    pub title: String,
-}
-
-/// Draws a heat map into `stem.svg` and `stem.png`, giving the files written: the study crate's
-/// figures, handed in by the `mechgen` binary.
+/// Draws a heat map into `stem.svg` and `stem.png`, giving the files written: the figures of the
+/// studies (`None` in a build without them).
 pub type Draw<'a> = &'a dyn Fn(&HeatMap) -> Result<Vec<PathBuf>, CliError>;
 
 /// What a sweep did.
@@ -104,6 +61,20 @@ pub struct SweepReport {
 impl SweepReport {
     pub fn failed(&self) -> usize {
         self.status.iter().filter(|(s, _)| *s != "ok").map(|(_, n)| n).sum()
+    }
+}
+
+/// Runs `mechgen sweep …`: a sweep, with the figures of the studies where this build has them, or
+/// the merge of its shards.
+pub fn execute_command(command: &args::SweepCommand) -> Result<(), CliError> {
+    match command {
+        args::SweepCommand::Merge(m) => merge::execute(m),
+        #[cfg(feature = "studies")]
+        args::SweepCommand::Sweep(s) => {
+            execute(s, Some(&mechgen_studies::report::heat_map::write_heat_map))
+        }
+        #[cfg(not(feature = "studies"))]
+        args::SweepCommand::Sweep(s) => execute(s, None),
     }
 }
 
@@ -137,7 +108,7 @@ pub fn execute(args: &SweepArgs, draw: Option<Draw<'_>>) -> Result<(), CliError>
 }
 
 fn to_stdout(out: &Option<PathBuf>) -> bool {
-    out.as_deref().is_none_or(output::is_stdout)
+    out.as_deref().is_none_or(is_stdout)
 }
 
 /// Runs the sweep and writes its table.
@@ -149,7 +120,7 @@ pub fn run(args: &SweepArgs) -> Result<SweepReport, CliError> {
         }
         CaseSpec::File(path) => cases::read_table(path)?,
     };
-    if let Some(out) = args.out.as_deref().filter(|o| !output::is_stdout(o)) {
+    if let Some(out) = args.out.as_deref().filter(|o| !is_stdout(o)) {
         if out.extension().is_some_and(|e| e == "parquet") {
             return Err(CliError::usage(format!(
                 "--out '{}': this mechgen writes CSV tables only (give FILE.csv)",
@@ -158,28 +129,29 @@ pub fn run(args: &SweepArgs) -> Result<SweepReport, CliError> {
         }
     }
     let run_args = &args.run;
-    visit_resolved(&run_args.model, run_args.backend, |info, backend| {
-        let list = CaseList::new(source, info)?;
-        let mode = resolve_mode(info, run_args.mode.as_deref())?;
-        let params = resolve_params(info, &run_args.sets)?;
-        let columns = table::columns(info, &list.names, args.events);
-        let plot = match &args.plot {
-            Some(column) => Some(plan_heat_map(args, &list, &columns, column)?),
-            None => None,
-        };
-        let range = cases::shard_range(list.len, args.shard);
-        let header = Header {
-            model: info.name.to_string(),
-            options: options_text(run_args, args.events),
-            cases: list.len,
-            id: sweep_id(run_args, args.events, &list),
-            shard: args.shard,
-            range: (range.start, range.end),
-        };
-        // Created last: an error above leaves no temporary file.
-        let out = Out::create(args.out.as_deref(), model_source(&run_args.model).as_deref())?;
-        Ok(Sweeper { args, list, mode, params, columns, header, out, backend, plot })
-    })?
+    let resolved = resolve(&run_args.model, run_args.backend)?;
+    let info = resolved.info();
+    let list = CaseList::new(source, info)?;
+    let mode = resolve_mode(info, run_args.mode.as_deref())?;
+    let params = resolve_params(info, &run_args.sets)?;
+    let columns = table::columns(info, &list.names, args.events);
+    let plot = match &args.plot {
+        Some(column) => Some(plan_heat_map(args, &list, &columns, column)?),
+        None => None,
+    };
+    let range = cases::shard_range(list.len, args.shard);
+    let header = Header {
+        model: info.name.to_string(),
+        options: options_text(run_args, args.events),
+        cases: list.len,
+        id: sweep_id(run_args, args.events, &list),
+        shard: args.shard,
+        range: (range.start, range.end),
+    };
+    // Created last: an error above leaves no temporary file.
+    let out = Out::create(args.out.as_deref(), model_source(&run_args.model).as_deref())?;
+    let sweep = Sweep { args, list, mode, params, columns, header, out, plot };
+    sweep.run(resolved.model, resolved.backend)
 }
 
 /// The settings of every run, as the table's header states them.
@@ -194,12 +166,9 @@ fn options_text(a: &RunArgs, events: usize) -> String {
         a.rtol,
         a.atol,
         a.dt.map_or("auto".into(), |d| format!("{d:?}")),
-        output::stabilization_text(&a.stabilization),
+        stabilization_text(&a.stabilization),
         sets.join(","),
-        match a.backend {
-            Backend::Generated => "generated",
-            Backend::Interpreted => "interpreted",
-        },
+        a.backend.name(),
         !a.no_switch,
         a.capture_velocity.map_or("none".into(), |v| format!("{v:?}")),
     )
@@ -209,11 +178,11 @@ fn options_text(a: &RunArgs, events: usize) -> String {
 /// list: the same for every shard of one sweep.
 fn sweep_id(a: &RunArgs, events: usize, list: &CaseList) -> String {
     let model_text = model_source(&a.model).and_then(|p| std::fs::read(p).ok()).unwrap_or_default();
-    let mut text = format!("{}\n{}\n{:?}\n", a.model, crate::run::fnv1a(&model_text), a);
+    let mut text = format!("{}\n{}\n{:?}\n", a.model, mechgen_driver::models::fnv1a(&model_text), a);
     text.push_str(&options_text(a, events));
     text.push('\n');
     text.push_str(&list.source.identity());
-    format!("{:016x}", crate::run::fnv1a(text.as_bytes()))
+    format!("{:016x}", mechgen_driver::models::fnv1a(text.as_bytes()))
 }
 
 /// Checks `--plot COLUMN` before the runs: a numeric column, a grid of two axes of at least two
@@ -253,13 +222,13 @@ fn plan_heat_map(
                 .collect();
             return Err(CliError::usage(format!(
                 "--plot: the table has no column '{column}'{}; numeric columns: {}",
-                crate::suggest(column, names.iter().copied()),
+                mechgen_driver::suggest(column, names.iter().copied()),
                 names.join(", ")
             )));
         }
         _ => {}
     }
-    let Some(out) = args.out.as_deref().filter(|o| !output::is_stdout(o)) else {
+    let Some(out) = args.out.as_deref().filter(|o| !is_stdout(o)) else {
         return Err(CliError::usage(
             "--plot writes its figure beside the table: give --out FILE.csv",
         ));
@@ -286,7 +255,7 @@ enum Out {
 
 impl Out {
     fn create(path: Option<&Path>, model_file: Option<&Path>) -> Result<Out, CliError> {
-        let Some(path) = path.filter(|p| !output::is_stdout(p)) else {
+        let Some(path) = path.filter(|p| !is_stdout(p)) else {
             return Ok(Out::Stdout);
         };
         let shown = path.display();
@@ -309,8 +278,8 @@ impl Out {
     }
 }
 
-/// The resolved sweep; visits the concrete model type.
-struct Sweeper<'a> {
+/// The resolved sweep, ready to run.
+struct Sweep<'a> {
     args: &'a SweepArgs,
     list: CaseList,
     /// `None`: `auto`, each case's own.
@@ -319,7 +288,6 @@ struct Sweeper<'a> {
     columns: Vec<(String, Kind)>,
     header: Header,
     out: Out,
-    backend: &'static str,
     plot: Option<HeatMap>,
 }
 
@@ -330,14 +298,14 @@ struct RowFigures {
     wall_s: f64,
 }
 
-impl ModelVisitor for Sweeper<'_> {
-    type Output = Result<SweepReport, CliError>;
-
-    fn visit<M: Model>(self, mut model: M) -> Self::Output
-    where
-        DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-    {
-        let Sweeper { args, list, mode, params, columns, header, out, backend, mut plot } = self;
+impl Sweep<'_> {
+    /// Runs the cases on `model` and writes their rows; `backend` names what evaluates it.
+    fn run(
+        self,
+        mut model: Box<dyn DynModel>,
+        backend: &'static str,
+    ) -> Result<SweepReport, CliError> {
+        let Sweep { args, list, mode, params, columns, header, out, mut plot } = self;
         for &(i, v) in &params {
             model.set_param(i, v);
         }
@@ -378,7 +346,7 @@ impl ModelVisitor for Sweeper<'_> {
                     case
                 })
                 .collect();
-            let rows = run_batch(&model, &cases, &options, |m, run| {
+            let rows = run_batch(&*model, &cases, &options, |m, run| {
                 let index = run.index;
                 let row = row(m, chunk_start + index, &values[index], run, args.events);
                 progress.inc(1);
@@ -444,16 +412,13 @@ fn progress_bar(len: u64) -> ProgressBar {
 }
 
 /// The row of one case.
-fn row<M: Model>(
-    model: &M,
+fn row(
+    model: &dyn DynModel,
     case: usize,
     varied: &[f64],
-    run: CaseRun<'_, M>,
+    run: CaseRun<'_>,
     events: usize,
-) -> (Vec<Cell>, RowFigures)
-where
-    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-{
+) -> (Vec<Cell>, RowFigures) {
     let info = model.info();
     let text = |s: &str| Cell::Text(s.to_string());
     let mut cells: Vec<Cell> = vec![Cell::Int(case as u64)];

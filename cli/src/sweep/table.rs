@@ -6,7 +6,7 @@
 //! polars' `comment_prefix="#"`, DuckDB's `comment = '#'`), then the column names, then the rows
 //! in case order.
 
-use crate::output::csv_number;
+use mechgen_driver::text::csv_number;
 use mechgen_runtime::ModelInfo;
 use std::io::{self, BufRead, Write};
 

@@ -8,8 +8,8 @@ use std::process::ExitCode;
 use mechgen_runtime::{evaluate_forces, simulate, Control, EventKind, Model, SimOptions};
 
 /// The generated code: one module per model file, here `models::particle`, and the registry
-/// (`MODELS`, `MODEL_FILES`, `visit_model`), which this program does not use.
-#[allow(dead_code)]
+/// `models()` (every model as a value, to choose one by name at run time), which this program
+/// does not use. Generated code does not warn about what a program leaves unused.
 mod models {
     include!(concat!(env!("OUT_DIR"), "/mechgen_models.rs"));
 }

@@ -3,7 +3,7 @@
 
 use mechgen_models::sphere_skew_lines::{Model, Params, INFO};
 use mechgen_runtime::batch::{run_batch, BatchOptions, Case, CaseOutcome, StartMode};
-use mechgen_runtime::{simulate, Control, SimOptions};
+use mechgen_runtime::{simulate, Concrete, Control, SimOptions};
 
 #[test]
 fn first_release_times_over_the_spin() -> Result<(), Box<dyn std::error::Error>> {
@@ -17,7 +17,7 @@ fn first_release_times_over_the_spin() -> Result<(), Box<dyn std::error::Error>>
     let options = BatchOptions { sim, start: StartMode::Given, jobs: 0 };
     // The first release time of each case, in case order (None: a failed run or no release).
     let first_release: Vec<Option<f64>> =
-        run_batch(&model, &cases, &options, |_model, run| match run.outcome {
+        run_batch(&Concrete(model), &cases, &options, |_model, run| match run.outcome {
             CaseOutcome::Ran { summary, .. } => summary.events.first().map(|e| e.t),
             _ => None,
         })?;

@@ -7,9 +7,9 @@
 //! column by column, and for position constraints `r = (∂φ/∂q) q̇ + ∂φ/∂t`.
 
 use crate::common::Rng;
-use mechgen_models::{visit_model, MODELS};
+use mechgen_models::models;
 use mechgen_runtime::nalgebra::{DefaultAllocator, OMatrix, OVector};
-use mechgen_runtime::{Model, ModelAllocator, ModelVisitor};
+use mechgen_runtime::{Erased, Model, ModelAllocator};
 
 const H: f64 = 1e-5;
 
@@ -19,9 +19,7 @@ fn close(fd: f64, exact: f64, scale: f64) -> bool {
 
 struct CheckDerivatives;
 
-impl ModelVisitor for CheckDerivatives {
-    type Output = usize;
-
+impl CheckDerivatives {
     fn visit<M: Model>(self, model: M) -> usize
     where
         DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
@@ -166,9 +164,10 @@ fn nalgebra_u1() -> mechgen_runtime::nalgebra::U1 {
 
 #[test]
 fn generated_derivatives_match_finite_differences() {
-    assert!(MODELS.len() >= 3);
-    for info in MODELS {
-        let checked = visit_model(info.name, CheckDerivatives).expect("a compiled model");
+    assert!(models().len() >= 3);
+    for entry in models() {
+        let info = entry.info;
+        let checked = CheckDerivatives.visit(Erased((entry.new)()));
         assert!(
             checked > 0 || info.modes.iter().all(|m| m.rows == 0),
             "{}: nothing checked",

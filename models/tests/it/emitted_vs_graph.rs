@@ -6,9 +6,9 @@
 
 use crate::common::Rng;
 use mechgen_codegen::GraphModel;
-use mechgen_models::{visit_model, MODELS, MODEL_FILES};
+use mechgen_models::models;
 use mechgen_runtime::nalgebra::{DMatrix, DVector, DefaultAllocator, Dim, OMatrix, OVector, U1};
-use mechgen_runtime::{Model, ModelAllocator, ModelVisitor};
+use mechgen_runtime::{Erased, Model, ModelAllocator};
 
 fn assert_close(what: &str, a: &[f64], b: &[f64]) {
     assert_eq!(a.len(), b.len(), "{what}: lengths");
@@ -23,9 +23,7 @@ struct Compare<'a> {
     graph: GraphModel<'a>,
 }
 
-impl ModelVisitor for Compare<'_> {
-    type Output = usize;
-
+impl Compare<'_> {
     fn visit<M: Model>(self, m: M) -> usize
     where
         DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
@@ -143,13 +141,13 @@ impl ModelVisitor for Compare<'_> {
 
 #[test]
 fn emitted_code_evaluates_the_graph() {
-    for (info, &(name, path, _)) in MODELS.iter().zip(MODEL_FILES) {
+    for entry in models() {
+        let (info, path) = (entry.info, entry.file);
         // The file the model was built from (a model file or a scene file).
-        assert_eq!(info.name, name);
         let source = std::fs::read_to_string(path).unwrap();
         let derived = mechgen_codegen::load(path, &source).unwrap().derive().unwrap();
         let graph = derived.graph_model();
-        let compared = visit_model(info.name, Compare { graph }).unwrap();
+        let compared = Compare { graph }.visit(Erased((entry.new)()));
         println!("{}: {compared} mode evaluations compared", info.name);
         assert!(compared >= 10);
     }

@@ -4,7 +4,7 @@
 //! two backends on every impact.
 
 use mechgen_codegen::TapeModel;
-use mechgen_models::{bouncing_ball as ball, rocking_block as block, MODEL_FILES};
+use mechgen_models::{bouncing_ball as ball, models, rocking_block as block};
 use mechgen_runtime::nalgebra::DefaultAllocator;
 use mechgen_runtime::{
     defaults, select_mode, simulate, Control, Event, EventKind, InitOptions, Model, ModelAllocator,
@@ -37,7 +37,7 @@ fn interpreted(name: &str, source: &str) -> TapeModel {
 
 /// The text of a compiled model's file.
 fn model_source(name: &str) -> String {
-    let (_, path, _) = MODEL_FILES.iter().find(|m| m.0 == name).unwrap();
+    let path = mechgen_runtime::CompiledModel::find(models(), name).unwrap().file;
     std::fs::read_to_string(path).unwrap()
 }
 

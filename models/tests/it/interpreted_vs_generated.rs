@@ -12,10 +12,10 @@
 
 use crate::common::Rng;
 use mechgen_codegen::{TapeModel, Verified};
-use mechgen_models::{visit_model, MODELS, MODEL_FILES};
+use mechgen_models::models;
 use mechgen_runtime::nalgebra::{DMatrix, DVector, DefaultAllocator, Dim, OMatrix, OVector, U1};
 use mechgen_runtime::{
-    evaluate_forces, evaluate_reaction, simulate, Control, Model, ModelAllocator, ModelVisitor,
+    evaluate_forces, evaluate_reaction, simulate, Control, Erased, Model, ModelAllocator,
     SimOptions,
 };
 
@@ -381,10 +381,8 @@ fn tape_forces(
     evaluate_forces(m, mode, t, q, u)
 }
 
-impl ModelVisitor for Compare {
-    type Output = (usize, usize, Compare);
-
-    fn visit<M: Model>(mut self, mut m: M) -> Self::Output
+impl Compare {
+    fn visit<M: Model>(mut self, mut m: M) -> (usize, usize, Compare)
     where
         DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
     {
@@ -431,16 +429,15 @@ impl ModelVisitor for Compare {
 
 #[test]
 fn interpreted_backend_agrees_with_generated_code() {
-    assert_eq!(MODELS.len(), MODEL_FILES.len());
     let mut overall: f64 = 0.0;
-    for (info, &(name, path, _)) in MODELS.iter().zip(MODEL_FILES) {
-        assert_eq!(info.name, name);
+    for entry in models() {
+        let (info, name, path) = (entry.info, entry.info.name, entry.file);
         let source = std::fs::read_to_string(path).unwrap();
         let tape = verified(path, &source).interpret();
         let has_contacts = !info.contacts.is_empty();
         let worst = Worst { value: 0.0, what: String::new() };
-        let (compared, samples, c) =
-            visit_model(name, Compare { tape, worst, reactions: 0, forces: 0 }).unwrap();
+        let compare = Compare { tape, worst, reactions: 0, forces: 0 };
+        let (compared, samples, c) = compare.visit(Erased((entry.new)()));
         let worst = c.worst;
         println!(
             "{name}: {compared} mode evaluations, {samples} trajectory samples, {} reactions, {} force reports; largest difference {:.2e} ({})",
@@ -464,7 +461,7 @@ fn interpreted_backend_agrees_with_the_macros_model() {
     let worst = Worst { value: 0.0, what: String::new() };
     let compare = Compare { tape, worst, reactions: 0, forces: 0 };
     let by_macro = crate::macro_model::by_macro::sphere_skew_lines::Model::default();
-    let (compared, samples, c) = compare.visit(by_macro);
+    let (compared, samples, c) = compare.visit(Erased(mechgen_runtime::dynamic::boxed(by_macro)));
     println!(
         "sphere by model!: {compared} mode evaluations, {samples} trajectory samples, {} reactions, {} force reports; largest difference {:.2e} ({})",
         c.reactions, c.forces, c.worst.value, c.worst.what

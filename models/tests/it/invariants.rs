@@ -7,7 +7,7 @@ use crate::common::Rng;
 use mechgen_models::{
     bouncing_ball, coupled_p_form, coupled_rates, disk_on_circle, double_pendulum,
     double_pendulum_cartesian, four_bar, knife_edge, knife_edge_heading, particle_on_circle,
-    pendulum, rolling_disk, sliding_pendulum, sphere_s2, sphere_skew_lines, MODELS,
+    models, pendulum, rolling_disk, sliding_pendulum, sphere_s2, sphere_skew_lines,
 };
 use mechgen_runtime::nalgebra::{DefaultAllocator, OVector, U1};
 use mechgen_runtime::{
@@ -115,7 +115,7 @@ fn the_energy_invariant_is_the_energy_output() {
         println!("{name}: largest difference {:.1e}", check());
     }
     // Every other compiled model declares no invariant.
-    for info in MODELS {
+    for info in models().iter().map(|m| m.info) {
         assert_eq!(
             !info.invariants.is_empty(),
             CONSERVATIVE.contains(&info.name),

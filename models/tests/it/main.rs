@@ -10,6 +10,7 @@ mod ball_on_sphere;
 mod batch;
 mod block_kernel;
 mod derivatives;
+mod dyn_model;
 mod emitted_vs_graph;
 mod energy_form;
 mod hostile_text;

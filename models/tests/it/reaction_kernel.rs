@@ -7,11 +7,11 @@
 //! is consistent only on the constraint manifold, and off it two correct solvers may return
 //! different basic solutions.
 
-use mechgen_models::{visit_model, MODELS};
+use mechgen_models::models;
 use mechgen_runtime::nalgebra::{DefaultAllocator, OMatrix, OVector, U1};
 use mechgen_runtime::{
-    consistent_initial_values, join_state, simulate, Control, InitOptions, ModeRhs, Model,
-    ModelAllocator, ModelVisitor, ReactionOptions, SimOptions,
+    Erased, consistent_initial_values, join_state, simulate, Control, InitOptions, ModeRhs, Model,
+    ModelAllocator, ReactionOptions, SimOptions,
 };
 
 fn close(what: &str, a: &[f64], b: &[f64], scale: f64) {
@@ -26,9 +26,7 @@ fn close(what: &str, a: &[f64], b: &[f64], scale: f64) {
 struct Compare;
 
 /// `(modes with a kernel, states compared)`.
-impl ModelVisitor for Compare {
-    type Output = (usize, usize);
-
+impl Compare {
     fn visit<M: Model>(self, model: M) -> (usize, usize)
     where
         DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
@@ -123,8 +121,9 @@ impl ModelVisitor for Compare {
 #[test]
 fn kernel_agrees_with_the_generic_solve_in_every_mode() {
     let mut total = 0;
-    for info in MODELS {
-        let (modes, states) = visit_model(info.name, Compare).unwrap();
+    for entry in models() {
+        let info = entry.info;
+        let (modes, states) = Compare.visit(Erased((entry.new)()));
         eprintln!("{:<24} modes with a kernel: {modes}, states compared: {states}", info.name);
         total += states;
     }
@@ -135,7 +134,7 @@ fn kernel_agrees_with_the_generic_solve_in_every_mode() {
 /// mode of every model has one; and the sphere's modes do (its `M` is `diag(m, m, m, I, I, I)`).
 #[test]
 fn modes_with_a_kernel() {
-    let sphere = MODELS.iter().find(|m| m.name == "sphere_skew_lines").unwrap();
+    let sphere = models().iter().map(|m| m.info).find(|m| m.name == "sphere_skew_lines").unwrap();
     assert!(sphere.modes.iter().all(|m| m.kernel));
     assert!(sphere.mass_diagonal);
 }

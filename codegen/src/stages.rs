@@ -13,6 +13,7 @@
 
 use std::time::Instant;
 
+use crate::budget::on_generator_stack;
 use crate::check::{self, RankDecision, ReactionFit};
 use crate::derive::{self, Derivatives, ModeRows};
 use crate::diag::{Diagnostic, FileErrors};
@@ -20,7 +21,6 @@ use crate::emit;
 use crate::interp::GraphModel;
 use crate::limits::MAX_EMITTED_ENTRIES;
 use crate::model::{self, ModelDef};
-use crate::on_generator_stack;
 use crate::report::{self, CheckReport};
 use crate::tape::TapeModel;
 
@@ -250,7 +250,7 @@ impl Verified {
 /// [`MAX_EMITTED_ENTRIES`].
 fn check_budget(model: &ModelDef, derivatives: &Derivatives) -> Result<(), Diagnostic> {
     if let Some(over) = model.graph.over_budget() {
-        return Err(crate::budget_diagnostic(over, "differentiating it"));
+        return Err(crate::budget::budget_diagnostic(over, "differentiating it"));
     }
     let entries = derivatives.emitted_entries(model);
     if entries > MAX_EMITTED_ENTRIES {

@@ -19,7 +19,7 @@ impl Lowerer<'_> {
         let within_budget = self.graph.over_budget().is_none();
         let result = parse_expr(&text, &mut self.graph, &mut scope);
         if let (true, Some(over)) = (within_budget, self.graph.over_budget()) {
-            self.error(format!("this expression is too large for the generator: it takes the model's expression graph to {}", over.describe()), e.span(), Some(crate::BUDGET_HINT));
+            self.error(format!("this expression is too large for the generator: it takes the model's expression graph to {}", over.describe()), e.span(), Some(crate::budget::BUDGET_HINT));
             return None;
         }
         let value = self.report(e, &text, allowed, result)?;

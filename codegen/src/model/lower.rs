@@ -206,7 +206,7 @@ pub fn load_model(path: &str, source: &str) -> Result<ModelDef, FileErrors> {
         // Past the budget, nodes are wrongly 0: errors but the budget's own are artefacts.
         l.diags.retain(|d| d.message.contains("too large for the generator"));
         if l.diags.is_empty() {
-            l.diags.push(crate::budget_diagnostic(over, "lowering it"));
+            l.diags.push(crate::budget::budget_diagnostic(over, "lowering it"));
         }
     }
     if l.diags.is_empty() {
@@ -389,7 +389,7 @@ impl Lowerer<'_> {
                     crate::limits::MAX_DIMENSION
                 ),
                 raw.coordinates.span(),
-                Some(crate::BUDGET_HINT),
+                Some(crate::budget::BUDGET_HINT),
             );
             return None;
         }

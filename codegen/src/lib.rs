@@ -26,6 +26,7 @@ mod diag;
 mod emit;
 mod expr;
 pub mod family;
+mod generated;
 mod interp;
 mod kernel;
 pub mod limits;
@@ -34,6 +35,7 @@ pub mod report;
 pub mod source_file;
 mod stages;
 mod tape;
+mod timings;
 
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -42,12 +44,14 @@ use quote::{format_ident, quote};
 
 pub use diag::{Diagnostic, FileErrors};
 pub use emit::PIECE_OPS;
+pub use generated::Generated;
 pub use interp::GraphModel;
 pub use model::lower::scene_model_file;
 pub use model::ModelDef;
 pub use report::CheckReport;
-pub use stages::{load, Checked, Derived, Generated, Timings, Verified};
+pub use stages::{load, Checked, Derived, Verified};
 pub use tape::TapeModel;
+pub use timings::Timings;
 
 /// One model file's text through the stages up to its checks at the initial state: [`load`],
 /// [`Checked::derive`], [`Derived::verify`]. `path` is used in messages.

@@ -2,8 +2,9 @@
 //! time of every stage ([`crate::Verified::report`]).
 
 use crate::derive::{Derivatives, ModeRows};
+use crate::generated::Generated;
 use crate::model::ModelDef;
-use crate::stages::{Generated, Timings};
+use crate::timings::Timings;
 
 pub use crate::check::{ModeCheck, RankDecision, ReactionFit, REACTION_FIT_TOL};
 pub use crate::expr::linsolve::Structure as PStructure;

@@ -18,30 +18,13 @@ use crate::check::{self, RankDecision, ReactionFit};
 use crate::derive::{self, Derivatives, ModeRows};
 use crate::diag::{Diagnostic, FileErrors};
 use crate::emit;
+use crate::generated::Generated;
 use crate::interp::GraphModel;
 use crate::limits::MAX_EMITTED_ENTRIES;
 use crate::model::{self, ModelDef};
 use crate::report::{self, CheckReport};
 use crate::tape::TapeModel;
-
-/// Wall time of each stage so far, in seconds (0 for a stage not run yet).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Timings {
-    /// Reading the TOML and checking the declarations ([`load`]).
-    pub parse: f64,
-    /// Differentiation and the per-mode rows ([`Checked::derive`]).
-    pub derive: f64,
-    /// The checks at the initial state ([`Derived::verify`]).
-    pub check: f64,
-    /// Emission of the Rust source ([`Verified::emit`]).
-    pub emit: f64,
-}
-
-impl Timings {
-    pub fn total(&self) -> f64 {
-        self.parse + self.derive + self.check + self.emit
-    }
-}
+use crate::timings::Timings;
 
 /// The file a model came from: its name in messages and its text (diagnostics quote it).
 #[derive(Clone, Debug)]
@@ -166,20 +149,6 @@ pub struct Verified {
     decisions: Vec<Option<RankDecision>>,
     /// Per mode with declared reactions: how well they produce the constraint force there.
     reaction_fits: Vec<ReactionFit>,
-}
-
-/// The generated source of one model, with figures about it.
-pub struct Generated {
-    pub name: String,
-    pub source: String,
-    /// Nodes in the expression graph (after sharing).
-    pub graph_nodes: usize,
-    /// Arithmetic operations per call over all emitted functions, after sharing.
-    pub ops: usize,
-    /// Parameter-only subexpressions hoisted out of the per-call functions.
-    pub hoisted: usize,
-    /// Every stage's time, emission included.
-    pub timings: Timings,
 }
 
 impl Verified {

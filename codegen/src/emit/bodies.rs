@@ -4,7 +4,7 @@ use proc_macro2::TokenStream;
 use quote::{format_ident, quote};
 
 use super::expr::Emitter;
-use super::idx;
+use super::literals::idx;
 use super::stores::{BodyWriter, Stores};
 use crate::check::RankDecision;
 use crate::derive::ModeRows;
@@ -14,34 +14,34 @@ use crate::model::ModelDef;
 
 /// One body per generated method. The per-mode methods are a `match` over the modes, each arm
 /// computing only that mode's rows and returning their count.
-pub(super) struct MethodBodies {
-    pub(super) rates: TokenStream,
-    pub(super) mass: TokenStream,
+pub(crate) struct MethodBodies {
+    pub(crate) rates: TokenStream,
+    pub(crate) mass: TokenStream,
     /// The diagonal of a diagonal `M` (`None` otherwise: the trait's default applies).
-    pub(super) diagonal_mass: Option<TokenStream>,
-    pub(super) force: TokenStream,
-    pub(super) constraint_accel: TokenStream,
+    pub(crate) diagonal_mass: Option<TokenStream>,
+    pub(crate) force: TokenStream,
+    pub(crate) constraint_accel: TokenStream,
     /// `None` when no mode has blocks (the trait's default, `None`, then applies).
-    pub(super) constraint_accel_packed: Option<TokenStream>,
+    pub(crate) constraint_accel_packed: Option<TokenStream>,
     /// The inherent functions behind the arms of both, one per mode with blocks
     /// ([`accel_rows`]), and the pieces of the large bodies (`Emitter::pieces`); the tables of
     /// slots of the former (module items).
-    pub(super) accel_rows: TokenStream,
-    pub(super) slot_tables: TokenStream,
-    pub(super) position_residual: TokenStream,
-    pub(super) position_jacobian: TokenStream,
-    pub(super) velocity_residual: TokenStream,
-    pub(super) outputs: TokenStream,
-    pub(super) reaction_basis: TokenStream,
-    pub(super) conditions: TokenStream,
-    pub(super) gaps: TokenStream,
-    pub(super) gap_rates: TokenStream,
-    pub(super) events: TokenStream,
-    pub(super) invariants: TokenStream,
-    pub(super) initial_coordinates: TokenStream,
-    pub(super) initial_velocities: TokenStream,
+    pub(crate) accel_rows: TokenStream,
+    pub(crate) slot_tables: TokenStream,
+    pub(crate) position_residual: TokenStream,
+    pub(crate) position_jacobian: TokenStream,
+    pub(crate) velocity_residual: TokenStream,
+    pub(crate) outputs: TokenStream,
+    pub(crate) reaction_basis: TokenStream,
+    pub(crate) conditions: TokenStream,
+    pub(crate) gaps: TokenStream,
+    pub(crate) gap_rates: TokenStream,
+    pub(crate) events: TokenStream,
+    pub(crate) invariants: TokenStream,
+    pub(crate) initial_coordinates: TokenStream,
+    pub(crate) initial_velocities: TokenStream,
     /// `None` when no mode has a reaction kernel (the trait's default, `None`, then applies).
-    pub(super) kernel_accel: Option<TokenStream>,
+    pub(crate) kernel_accel: Option<TokenStream>,
 }
 
 /// The `match` arms of the per-mode methods, one per mode in each.
@@ -60,7 +60,7 @@ struct ModeArms {
 }
 
 /// The method bodies, and the operations per call in them (for reports).
-pub(super) fn method_bodies(
+pub(crate) fn method_bodies(
     model: &ModelDef,
     modes: &[ModeRows],
     decisions: &[Option<RankDecision>],

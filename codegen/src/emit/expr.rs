@@ -7,7 +7,7 @@ use std::collections::HashMap;
 use proc_macro2::{Ident, Literal, Span, TokenStream};
 use quote::{format_ident, quote};
 
-use super::{idx, lit};
+use super::literals::{idx, lit};
 use crate::expr::{Graph, Node, NodeId, Var};
 
 /// Operator precedence of an emitted expression, to parenthesize only where needed.
@@ -21,20 +21,20 @@ enum Prec {
 
 /// Where parameters are read from: `self.p` in per-call functions, `p` in `refresh`.
 #[derive(Clone, Copy, PartialEq, Eq)]
-pub(super) enum ParamAccess {
+pub(crate) enum ParamAccess {
     SelfP,
     LocalP,
 }
 
 /// Emits expressions of one graph.
-pub(super) struct Emitter<'a> {
-    pub(super) g: &'a Graph,
-    pub(super) params: &'a [Ident],
+pub(crate) struct Emitter<'a> {
+    pub(crate) g: &'a Graph,
+    pub(crate) params: &'a [Ident],
     /// Hoisted node → index into `self.k`.
-    pub(super) hoisted: &'a HashMap<NodeId, usize>,
-    pub(super) access: ParamAccess,
+    pub(crate) hoisted: &'a HashMap<NodeId, usize>,
+    pub(crate) access: ParamAccess,
     /// Where the parameter-only parts of products go (per-call functions); `None` in `refresh`.
-    pub(super) products: Option<&'a RefCell<ParamProducts>>,
+    pub(crate) products: Option<&'a RefCell<ParamProducts>>,
 }
 
 /// The parameter-only parts of per-call products, each computed once by `refresh` into a slot of
@@ -44,7 +44,7 @@ pub(super) struct Emitter<'a> {
 /// absorbs nested products), so such a part is never a node of its own that `hoist` could find;
 /// it exists only while a product is written out. Slots are created as the bodies are emitted,
 /// and `refresh` is emitted after them.
-pub(super) struct ParamProducts {
+pub(crate) struct ParamProducts {
     /// Number of hoisted values: the first slot.
     first: usize,
     /// `(coefficient bits, parameter-only factors)` → slot.
@@ -56,17 +56,17 @@ pub(super) struct ParamProducts {
 }
 
 impl ParamProducts {
-    pub(super) fn new(first: usize) -> Self {
+    pub(crate) fn new(first: usize) -> Self {
         Self { first, index: HashMap::new(), order: Vec::new(), saved: 0 }
     }
 
     /// Number of parts (slots after the hoisted values).
-    pub(super) fn len(&self) -> usize {
+    pub(crate) fn len(&self) -> usize {
         self.order.len()
     }
 
     /// `(slot, coef, factors)` of every part, in slot order.
-    pub(super) fn slots(&self) -> impl Iterator<Item = (usize, f64, &[NodeId])> {
+    pub(crate) fn slots(&self) -> impl Iterator<Item = (usize, f64, &[NodeId])> {
         self.order
             .iter()
             .enumerate()
@@ -85,11 +85,11 @@ impl ParamProducts {
 }
 
 /// The statements of a function body and the expressions of its roots.
-pub(super) struct Body {
-    pub(super) lets: Vec<TokenStream>,
-    pub(super) roots: HashMap<NodeId, TokenStream>,
+pub(crate) struct Body {
+    pub(crate) lets: Vec<TokenStream>,
+    pub(crate) roots: HashMap<NodeId, TokenStream>,
     /// Operations (arithmetic and calls) in the body after sharing, for reports.
-    pub(super) ops: usize,
+    pub(crate) ops: usize,
 }
 
 fn wrap(t: (TokenStream, Prec), min: Prec) -> TokenStream {
@@ -104,11 +104,11 @@ fn wrap(t: (TokenStream, Prec), min: Prec) -> TokenStream {
 impl Emitter<'_> {
     /// Constants, variables and hoisted nodes are emitted as they are, never bound or descended
     /// into.
-    pub(super) fn is_leaf(&self, id: NodeId) -> bool {
+    pub(crate) fn is_leaf(&self, id: NodeId) -> bool {
         matches!(self.g.node(id), Node::Const(_) | Node::Var(_)) || self.hoisted.contains_key(&id)
     }
 
-    pub(super) fn children(&self, id: NodeId) -> Vec<NodeId> {
+    pub(crate) fn children(&self, id: NodeId) -> Vec<NodeId> {
         if self.is_leaf(id) {
             Vec::new()
         } else {
@@ -117,7 +117,7 @@ impl Emitter<'_> {
     }
 
     /// CSE over `roots`: bind nodes used twice or more, inline the rest.
-    pub(super) fn body(&self, roots: &[NodeId]) -> Body {
+    pub(crate) fn body(&self, roots: &[NodeId]) -> Body {
         let saved_before = self.products.map_or(0, |p| p.borrow().saved);
         let order = self.operands_first(roots);
         let uses = self.use_counts(&order, roots);
@@ -143,7 +143,7 @@ impl Emitter<'_> {
     }
 
     /// Reachable nodes, operands first, stopping at leaves and hoisted nodes.
-    pub(super) fn operands_first(&self, roots: &[NodeId]) -> Vec<NodeId> {
+    pub(crate) fn operands_first(&self, roots: &[NodeId]) -> Vec<NodeId> {
         let mut order = Vec::new();
         let mut seen = HashMap::new();
         let mut stack: Vec<(NodeId, bool)> = roots.iter().rev().map(|&r| (r, false)).collect();
@@ -164,7 +164,7 @@ impl Emitter<'_> {
     }
 
     /// How often each node is used by the nodes of `order` and by the roots themselves.
-    pub(super) fn use_counts(&self, order: &[NodeId], roots: &[NodeId]) -> HashMap<NodeId, usize> {
+    pub(crate) fn use_counts(&self, order: &[NodeId], roots: &[NodeId]) -> HashMap<NodeId, usize> {
         let mut uses: HashMap<NodeId, usize> = HashMap::new();
         for &id in order {
             for c in self.children(id) {
@@ -219,12 +219,12 @@ impl Emitter<'_> {
 
     /// Node `id` as an expression: its binding's name if it has one, else inlined.
     /// Multiplications saved so far by the parameter-only parts of products.
-    pub(super) fn saved(&self) -> usize {
+    pub(crate) fn saved(&self) -> usize {
         self.products.map_or(0, |p| p.borrow().saved)
     }
 
     /// [`Emitter::expr`]'s tokens.
-    pub(super) fn expr_tokens(&self, id: NodeId, names: &HashMap<NodeId, Ident>) -> TokenStream {
+    pub(crate) fn expr_tokens(&self, id: NodeId, names: &HashMap<NodeId, Ident>) -> TokenStream {
         self.expr(id, names).0
     }
 
@@ -360,7 +360,7 @@ impl Emitter<'_> {
     }
 
     /// `coef · Π factors` (`coef ≥ 0`) as an expression of its own, outside any body.
-    pub(super) fn product_expr(&self, coef: f64, factors: &[NodeId]) -> TokenStream {
+    pub(crate) fn product_expr(&self, coef: f64, factors: &[NodeId]) -> TokenStream {
         self.product(coef, factors, &HashMap::new()).0
     }
 

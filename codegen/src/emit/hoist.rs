@@ -8,27 +8,27 @@ use proc_macro2::{Ident, TokenStream};
 use quote::quote;
 
 use super::expr::{Emitter, ParamAccess, ParamProducts};
-use super::idx;
+use super::literals::idx;
 use crate::derive::ModeRows;
 use crate::expr::{Graph, Node, NodeId};
 use crate::model::ModelDef;
 
 /// The hoisted nodes, in the order of `self.k`.
-pub(super) struct Hoisted {
+pub(crate) struct Hoisted {
     /// Hoisted node → index into `self.k`.
-    pub(super) index: HashMap<NodeId, usize>,
-    pub(super) order: Vec<NodeId>,
+    pub(crate) index: HashMap<NodeId, usize>,
+    pub(crate) order: Vec<NodeId>,
 }
 
 impl Hoisted {
-    pub(super) fn len(&self) -> usize {
+    pub(crate) fn len(&self) -> usize {
         self.order.len()
     }
 }
 
 /// Every root of the per-call functions. Their order fixes the order of `self.k`, so it is part
 /// of the generated source.
-pub(super) fn per_call_roots(model: &ModelDef, modes: &[ModeRows]) -> Vec<NodeId> {
+pub(crate) fn per_call_roots(model: &ModelDef, modes: &[ModeRows]) -> Vec<NodeId> {
     // The invariants first: the search pops roots from the end, so their parameter-only parts
     // that nothing else has (usually none: an invariant such as the energy is mostly an output
     // too) come last in `self.k`, and declaring one leaves the other slots where they were.
@@ -67,7 +67,7 @@ pub(super) fn per_call_roots(model: &ModelDef, modes: &[ModeRows]) -> Vec<NodeId
 /// The maximal parameter-only subexpressions of `roots`: the search stops at the first such node
 /// on every path from a root. Bare parameters and constants stay where they are; a `self.k`
 /// slot would not save anything.
-pub(super) fn hoist(g: &Graph, roots: &[NodeId]) -> Hoisted {
+pub(crate) fn hoist(g: &Graph, roots: &[NodeId]) -> Hoisted {
     let mut index: HashMap<NodeId, usize> = HashMap::new();
     let mut order: Vec<NodeId> = Vec::new();
     let mut seen = HashSet::new();
@@ -92,7 +92,7 @@ pub(super) fn hoist(g: &Graph, roots: &[NodeId]) -> Hoisted {
 
 /// `fn refresh(&mut self)`, which computes the hoisted values from `self.p`, then the
 /// parameter-only parts of per-call products from them.
-pub(super) fn refresh_fn(
+pub(crate) fn refresh_fn(
     g: &Graph,
     params: &[Ident],
     hoisted: &Hoisted,

@@ -5,13 +5,13 @@
 use proc_macro2::TokenStream;
 use quote::quote;
 
-use super::{idx, lit};
+use super::literals::{idx, lit};
 use crate::derive::ModeRows;
 use crate::model::ModelDef;
 
 /// `pub static INFO: ModelInfo = ...;`. Names and the model's description reach it only as
 /// string literals.
-pub(super) fn model_info(model: &ModelDef, modes: &[ModeRows]) -> TokenStream {
+pub(crate) fn model_info(model: &ModelDef, modes: &[ModeRows]) -> TokenStream {
     let name = &model.name;
     let doc = &model.doc;
     let coords = &model.coordinates;

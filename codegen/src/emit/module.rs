@@ -5,26 +5,26 @@ use proc_macro2::{Ident, TokenStream};
 use quote::{format_ident, quote};
 
 use super::bodies::MethodBodies;
-use super::{idx, lit};
+use super::literals::{idx, lit};
 use crate::model::ModelDef;
 
 /// What the module is assembled from.
-pub(super) struct ModuleParts<'a> {
-    pub(super) model: &'a ModelDef,
+pub(crate) struct ModuleParts<'a> {
+    pub(crate) model: &'a ModelDef,
     /// Parameter names as identifiers, in the model's order.
-    pub(super) params: &'a [Ident],
+    pub(crate) params: &'a [Ident],
     /// Rows of the largest mode (at least 1): the `C` dimension of the constraint buffers.
-    pub(super) nc: usize,
+    pub(crate) nc: usize,
     /// Number of hoisted values, the length of `Model::k`.
-    pub(super) nk: usize,
+    pub(crate) nk: usize,
     /// `fn refresh`.
-    pub(super) refresh: TokenStream,
+    pub(crate) refresh: TokenStream,
     /// `pub static INFO`.
-    pub(super) info: TokenStream,
-    pub(super) bodies: MethodBodies,
+    pub(crate) info: TokenStream,
+    pub(crate) bodies: MethodBodies,
 }
 
-pub(super) fn module_tokens(parts: ModuleParts) -> TokenStream {
+pub(crate) fn module_tokens(parts: ModuleParts) -> TokenStream {
     let ModuleParts { model, params, nc, nk, refresh, info, bodies } = parts;
     let name_ident = format_ident!("{}", model.name);
     let (nq, n) = (model.coordinates.len(), model.velocities.len());

@@ -15,7 +15,7 @@ use proc_macro2::{Ident, TokenStream};
 use quote::{format_ident, quote};
 
 use super::expr::Emitter;
-use super::idx;
+use super::literals::idx;
 use crate::expr::{Node, NodeId, Var};
 
 /// Operations per piece (about), by default; a body of more than twice as many is emitted in
@@ -24,18 +24,18 @@ pub const PIECE_OPS: usize = 2_000;
 
 /// The most values passed between pieces: the local array `s` is on the calling thread's
 /// stack (128 KiB at most); a body that would need more is emitted whole.
-pub(super) const MAX_PASSED: usize = 16_384;
+pub(crate) const MAX_PASSED: usize = 16_384;
 
 /// A body in pieces.
-pub(super) struct Pieces {
+pub(crate) struct Pieces {
     /// The methods `piece_<k>`, for the model's inherent `impl`.
-    pub(super) methods: Vec<TokenStream>,
+    pub(crate) methods: Vec<TokenStream>,
     /// The calling body's statements: the array `s` and the calls.
-    pub(super) calls: TokenStream,
+    pub(crate) calls: TokenStream,
     /// Each root's expression in the calling body (a read of `s`, or a leaf).
-    pub(super) roots: HashMap<NodeId, TokenStream>,
+    pub(crate) roots: HashMap<NodeId, TokenStream>,
     /// Operations after sharing (as [`Emitter::body`] counts them).
-    pub(super) ops: usize,
+    pub(crate) ops: usize,
 }
 
 impl Emitter<'_> {
@@ -43,7 +43,7 @@ impl Emitter<'_> {
     /// many and reads nothing a method cannot (run-time inverses, reaction components); `first`
     /// numbers the pieces. `reads` are the inputs (`q`, `u`) the calling body has bound as
     /// slices.
-    pub(super) fn pieces(
+    pub(crate) fn pieces(
         &self,
         roots: &[NodeId],
         piece_ops: usize,

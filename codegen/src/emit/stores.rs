@@ -4,13 +4,13 @@ use proc_macro2::TokenStream;
 use quote::quote;
 
 use super::expr::Emitter;
-use super::{idx, lit};
+use super::literals::{idx, lit};
 use crate::expr::{Graph, NodeId};
 
 /// The stores of one function body: `(target, value)` pairs, zero fills, constants, symmetric
 /// mirrors, and the bindings of the function's output buffers.
 #[derive(Default)]
-pub(super) struct Stores {
+pub(crate) struct Stores {
     entries: Vec<(TokenStream, NodeId)>,
     /// Zero fills of a matrix, through its own methods (before the bindings).
     fills: Vec<TokenStream>,
@@ -29,12 +29,12 @@ pub(super) struct Stores {
 
 impl Stores {
     /// Stores whose matrix fills run only when the generated boolean `guard` is true.
-    pub(super) fn guarded(guard: TokenStream) -> Stores {
+    pub(crate) fn guarded(guard: TokenStream) -> Stores {
         Stores { fill_guard: Some(guard), ..Stores::default() }
     }
 
     /// Names of the output buffers bound by [`Stores::bind`] (not bound again as inputs).
-    pub(super) fn outputs(&self) -> &[String] {
+    pub(crate) fn outputs(&self) -> &[String] {
         &self.outputs
     }
 
@@ -53,7 +53,7 @@ impl Stores {
 
     /// Stores `xs` into `target[i]`; constants are filled, never computed. For a local array
     /// of the body; [`Stores::output`] for a buffer the function was given.
-    pub(super) fn vector(&mut self, g: &Graph, target: TokenStream, xs: &[NodeId]) {
+    pub(crate) fn vector(&mut self, g: &Graph, target: TokenStream, xs: &[NodeId]) {
         for (i, &x) in xs.iter().enumerate() {
             let i = idx(i);
             match g.as_const(x) {
@@ -67,14 +67,14 @@ impl Stores {
     }
 
     /// [`Stores::vector`] into the output buffer `target`, bound to its first `xs.len()` entries.
-    pub(super) fn output(&mut self, g: &Graph, target: TokenStream, xs: &[NodeId]) {
+    pub(crate) fn output(&mut self, g: &Graph, target: TokenStream, xs: &[NodeId]) {
         self.bind(&target, xs.len());
         self.vector(g, target, xs);
     }
 
     /// Stores `xs` into `target[slots[k]]` (`slots` a table of the generated code, so that one
     /// body serves two layouts); every entry is written, structural zeros as `0.0`.
-    pub(super) fn slots(
+    pub(crate) fn slots(
         &mut self,
         g: &Graph,
         target: TokenStream,
@@ -96,7 +96,7 @@ impl Stores {
     /// Rows of the output matrix `target`; with `symmetric`, only the upper triangle is
     /// computed. With `stride` (the rows of its storage, known at build time) the entries are
     /// stored at their column-major offsets into its bound storage; without, by `(i, j)`.
-    pub(super) fn matrix(
+    pub(crate) fn matrix(
         &mut self,
         g: &Graph,
         target: TokenStream,
@@ -160,7 +160,7 @@ impl Stores {
     /// Stores the structurally nonzero entries of `rows` into the local array `target[i][j]`
     /// (declared zero-filled by the caller); with `symmetric`, only the lower triangle is
     /// computed and mirrored.
-    pub(super) fn array2(
+    pub(crate) fn array2(
         &mut self,
         g: &Graph,
         target: TokenStream,
@@ -206,16 +206,16 @@ fn stores_statements(
 }
 
 /// Turns `Stores` into per-call function bodies, and counts their operations for reports.
-pub(super) struct BodyWriter<'a> {
-    pub(super) call: &'a Emitter<'a>,
+pub(crate) struct BodyWriter<'a> {
+    pub(crate) call: &'a Emitter<'a>,
     /// Coordinates and velocities of the model: the lengths of `q` and `u`.
-    pub(super) dims: (usize, usize),
+    pub(crate) dims: (usize, usize),
     /// Operations per piece of a large body, and the methods of the bodies written in pieces
     /// so far ([`Emitter::pieces`]).
-    pub(super) piece_ops: usize,
-    pub(super) pieces: Vec<TokenStream>,
+    pub(crate) piece_ops: usize,
+    pub(crate) pieces: Vec<TokenStream>,
     /// Operations in all bodies written so far.
-    pub(super) ops: usize,
+    pub(crate) ops: usize,
 }
 
 impl BodyWriter<'_> {
@@ -225,7 +225,7 @@ impl BodyWriter<'_> {
     ///
     /// A large body without run-time inverses is computed in pieces ([`Emitter::pieces`]), whose
     /// methods go to [`BodyWriter::pieces`].
-    pub(super) fn write(&mut self, stores: Stores) -> TokenStream {
+    pub(crate) fn write(&mut self, stores: Stores) -> TokenStream {
         let roots: Vec<NodeId> = stores.entries.iter().map(|e| e.1).collect();
         let (prelude, inverse_entries) = self.inverses_prelude(&roots);
         let (inputs, reads) = self.input_bindings(&[&roots, &inverse_entries], stores.outputs());
@@ -337,7 +337,7 @@ impl BodyWriter<'_> {
     }
 
     /// The body of a function that stores `xs` into its output vector `target`.
-    pub(super) fn vector(&mut self, target: TokenStream, xs: &[NodeId]) -> TokenStream {
+    pub(crate) fn vector(&mut self, target: TokenStream, xs: &[NodeId]) -> TokenStream {
         let mut s = Stores::default();
         s.output(self.call.g, target, xs);
         self.write(s)
@@ -345,7 +345,7 @@ impl BodyWriter<'_> {
 
     /// The body of a function that stores `rows` into its output matrix `target`
     /// ([`Stores::matrix`]).
-    pub(super) fn matrix(
+    pub(crate) fn matrix(
         &mut self,
         target: TokenStream,
         rows: &[Vec<NodeId>],

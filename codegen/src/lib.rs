@@ -46,7 +46,7 @@ pub use diag::{Diagnostic, FileErrors};
 pub use emit::PIECE_OPS;
 pub use generated::Generated;
 pub use interp::GraphModel;
-pub use model::lower::scene_model_file;
+pub use model::scene_model_file;
 pub use model::ModelDef;
 pub use report::CheckReport;
 pub use stages::{load, Checked, Derived, Verified};

@@ -11,7 +11,7 @@ pub use crate::expr::linsolve::Structure as PStructure;
 pub use crate::kernel::MassForm;
 pub use crate::kernel::KERNEL_MAX_ROWS;
 pub use crate::model::energy::WSolve;
-pub use crate::model::scene::Pruned;
+pub use crate::model::ir::Pruned;
 
 /// What `mechgen check` reports about a model file.
 pub struct CheckReport {

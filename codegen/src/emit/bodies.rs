@@ -9,7 +9,7 @@ use super::stores::{BodyWriter, Stores};
 use crate::check::RankDecision;
 use crate::derive::ModeRows;
 use crate::expr::NodeId;
-use crate::model::lower::ContactDef;
+use crate::model::ir::ContactDef;
 use crate::model::ModelDef;
 
 /// One body per generated method. The per-mode methods are a `match` over the modes, each arm

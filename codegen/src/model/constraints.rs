@@ -5,7 +5,8 @@ use std::ops::Range;
 
 use toml::Spanned;
 
-use super::lower::{ConstraintDef, Lowerer, ModeDef};
+use super::ir::{ConstraintDef, ModeDef};
+use super::lowerer::Lowerer;
 use super::raw::{Ordered, RawConstraint};
 use super::scope::Allowed;
 use crate::expr::NodeId;
@@ -13,7 +14,7 @@ use crate::expr::NodeId;
 impl Lowerer<'_> {
     /// The constraints, and per constraint the span of its expression (for errors found later by
     /// evaluating it).
-    pub(super) fn constraints(
+    pub(crate) fn constraints(
         &mut self,
         raw: &[Spanned<RawConstraint>],
     ) -> (Vec<ConstraintDef>, Vec<Range<usize>>) {
@@ -93,7 +94,7 @@ impl Lowerer<'_> {
 
     /// The declared modes, or one mode `all` with every constraint when there are none; and the
     /// index of the default mode (the first one unless `[model] default_mode` names another).
-    pub(super) fn modes(
+    pub(crate) fn modes(
         &mut self,
         raw: &Ordered<Spanned<Vec<Spanned<String>>>>,
         default_mode: Option<&Spanned<String>>,
@@ -144,7 +145,7 @@ impl Lowerer<'_> {
     }
 
     /// Indices of the named constraints; unknown or repeated names are errors.
-    pub(super) fn constraint_list(
+    pub(crate) fn constraint_list(
         &mut self,
         constraints: &[ConstraintDef],
         list: &[Spanned<String>],

@@ -5,7 +5,8 @@ use std::collections::HashMap;
 
 use toml::Spanned;
 
-use super::lower::{ConstraintDef, ContactDef, Lowerer, ReactionDef};
+use super::ir::{ConstraintDef, ContactDef, ReactionDef};
+use super::lowerer::Lowerer;
 use super::raw::{RawContact, RawReaction};
 use super::scope::Allowed;
 use crate::expr::{Value, Var};
@@ -20,7 +21,7 @@ struct ImpactLaw {
 impl Lowerer<'_> {
     /// The contacts; each constraint belongs to at most one, so that releasing a contact is
     /// well defined.
-    pub(super) fn contacts(
+    pub(crate) fn contacts(
         &mut self,
         raw: &[Spanned<RawContact>],
         constraints: &[ConstraintDef],
@@ -151,7 +152,7 @@ impl Lowerer<'_> {
     /// The reactions: the force of a contact while a given subset of its constraints is active.
     /// A reaction whose contact, `at` or `direction` has errors is left out: it cannot be built,
     /// and its errors already stop the model.
-    pub(super) fn reactions(
+    pub(crate) fn reactions(
         &mut self,
         raw: &[Spanned<RawReaction>],
         constraints: &[ConstraintDef],

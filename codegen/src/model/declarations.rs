@@ -1,24 +1,36 @@
 //! The sections that declare names: `[parameters]`, `[coordinates]`, `[velocities]` and
-//! `[definitions]`. Every later section reads its expressions over these names.
+//! `[definitions]`. Every later section reads its expressions over these names. Also the rules
+//! every name in the file must follow (of a declaration, a constraint, a contact, an event...).
+
+use std::ops::Range;
 
 use toml::Spanned;
 
-use super::lower::Lowerer;
+use super::lowerer::Lowerer;
 use super::raw::{Ordered, RawExpr, RawVelocities};
-
-/// The sections that declare the quasi-velocities (and, with `[quasi_velocities]`, the rate names
-/// in `[coordinates]`).
-pub(super) struct Velocities<'a> {
-    pub(super) coordinates: &'a Spanned<Ordered<Spanned<RawExpr>>>,
-    pub(super) velocities: &'a Option<Spanned<RawVelocities>>,
-    pub(super) quasi_velocities: &'a Option<Spanned<Ordered<Spanned<RawExpr>>>>,
-}
 use super::scope::{Allowed, Name};
 use crate::expr::Env;
 
+/// Names of the model language itself; a model may not declare them. (Declared names never
+/// become identifiers of the generated code except as `Params` fields and the module name, so
+/// nothing else can clash.)
+const RESERVED: &[&str] = &["t", "PI", "E", "MODELS", "visit_model"];
+const FUNCTIONS: &[&str] = &[
+    "sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh", "exp", "ln",
+    "sqrt", "abs", "powi", "powf", "min", "max", "dot", "cross", "norm", "diag",
+];
+
+/// The sections that declare the quasi-velocities (and, with `[quasi_velocities]`, the rate names
+/// in `[coordinates]`).
+pub(crate) struct Velocities<'a> {
+    pub(crate) coordinates: &'a Spanned<Ordered<Spanned<RawExpr>>>,
+    pub(crate) velocities: &'a Option<Spanned<RawVelocities>>,
+    pub(crate) quasi_velocities: &'a Option<Spanned<Ordered<Spanned<RawExpr>>>>,
+}
+
 impl Lowerer<'_> {
     /// `[parameters]`: names with defaults, which are constant expressions (evaluated here).
-    pub(super) fn parameters(&mut self, raw: &Ordered<Spanned<RawExpr>>) -> Vec<(String, f64)> {
+    pub(crate) fn parameters(&mut self, raw: &Ordered<Spanned<RawExpr>>) -> Vec<(String, f64)> {
         let mut params = Vec::new();
         for (k, v) in &raw.0 {
             let value = self
@@ -41,7 +53,7 @@ impl Lowerer<'_> {
     }
 
     /// Declares the coordinates (the keys of `[coordinates]`; their rates are read later).
-    pub(super) fn coordinates(&mut self, raw: &Spanned<Ordered<Spanned<RawExpr>>>) -> Vec<String> {
+    pub(crate) fn coordinates(&mut self, raw: &Spanned<Ordered<Spanned<RawExpr>>>) -> Vec<String> {
         let coords = &raw.get_ref().0;
         let mut coordinates = Vec::new();
         for (k, _) in coords {
@@ -63,7 +75,7 @@ impl Lowerer<'_> {
     /// `[quasi_velocities]` (exactly one of the two). In the second form the values of
     /// `[coordinates]` are the names of the coordinate rates, declared here too; they are visible
     /// in `[quasi_velocities]` only.
-    pub(super) fn velocities(&mut self, raw: Velocities) -> Vec<String> {
+    pub(crate) fn velocities(&mut self, raw: Velocities) -> Vec<String> {
         // The names to declare, where to report an empty list, and whether to (one error each).
         let (names, span, check_empty): (Vec<&Spanned<String>>, _, bool) = match (
             raw.velocities,
@@ -118,7 +130,7 @@ impl Lowerer<'_> {
 
     /// `[definitions]`, in order: each can use the ones before it. A definition with errors
     /// still gets a value (zero), so that its uses cause no further errors.
-    pub(super) fn definitions(&mut self, raw: &Ordered<Spanned<RawExpr>>) {
+    pub(crate) fn definitions(&mut self, raw: &Ordered<Spanned<RawExpr>>) {
         for (k, v) in &raw.0 {
             let value = self.expr(v, Allowed::All);
             // A definition with errors is declared without a value: its uses are error values
@@ -130,5 +142,56 @@ impl Lowerer<'_> {
                 }
             }
         }
+    }
+}
+
+impl Lowerer<'_> {
+    /// Declares `name`, which must be a valid identifier, unique among all declared names.
+    /// Returns `false` for a duplicate only: an invalid name is reported and still declared (and
+    /// kept in its list), so that it causes no further errors where it is used.
+    pub(crate) fn declare(&mut self, name: &Spanned<String>, kind: Name) -> bool {
+        let span = name.span();
+        let n = name.get_ref();
+        self.valid_identifier(n, span.clone());
+        if let Some((_, first)) = self.names.get(n) {
+            let (line, col) = crate::diag::line_col(self.source, first.start);
+            self.error(
+                format!("`{n}` is declared twice"),
+                span,
+                Some(&format!("first declared at line {line}, column {col}")),
+            );
+            return false;
+        }
+        self.names.insert(n.clone(), (kind, span));
+        true
+    }
+
+    /// Checks that `n` can be a name: a plain ASCII identifier, not a Rust keyword (names become
+    /// identifiers of the generated code), and not a name of the model language.
+    pub(crate) fn valid_identifier(&mut self, n: &str, span: Range<usize>) -> bool {
+        let plain = !n.is_empty()
+            && n.chars().next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+            && n.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+        if !plain {
+            self.error(
+                format!("`{n}` is not a plain identifier"),
+                span,
+                Some("use ASCII letters, digits and `_`, starting with a letter"),
+            );
+            return false;
+        }
+        if syn::parse_str::<syn::Ident>(n).is_err() || n == "_" {
+            self.error(
+                format!("`{n}` is a Rust keyword"),
+                span,
+                Some(&format!("choose another name, e.g. with a suffix: `{n}_`")),
+            );
+            return false;
+        }
+        if RESERVED.contains(&n) || FUNCTIONS.contains(&n) || n.starts_with("__") {
+            self.error(format!("`{n}` is reserved"), span, Some("`t` is time; function names, PI, E, MODELS and visit_model cannot be redeclared"));
+            return false;
+        }
+        true
     }
 }

@@ -6,20 +6,20 @@ use toml::Spanned;
 use std::ops::Range;
 
 use super::energy::{boltzmann_hamel, EnergyError, WSolve};
-use super::lower::Lowerer;
+use super::lowerer::Lowerer;
 use super::raw::{Ordered, RawDynamics, RawExpr, RawMatrix, RawVector};
 use super::scope::Allowed;
 use crate::expr::{NodeId, Value, Var};
 
 /// What `[dynamics]` gives: `M`, `F`, the spans checks point at for them, and (energy form) how
 /// `W' y = p` was solved.
-pub(super) type Dynamics =
+pub(crate) type Dynamics =
     (Option<Vec<Vec<NodeId>>>, Option<Vec<NodeId>>, (Range<usize>, Range<usize>), Option<WSolve>);
 
 impl Lowerer<'_> {
     /// The rate of each coordinate of `[coordinates]`, which must be linear in the `n`
     /// quasi-velocities (the generated code relies on `q̇ = W(t,q) u + w(t,q)`).
-    pub(super) fn rates(&mut self, coords: &Ordered<Spanned<RawExpr>>, n: usize) -> Vec<NodeId> {
+    pub(crate) fn rates(&mut self, coords: &Ordered<Spanned<RawExpr>>, n: usize) -> Vec<NodeId> {
         let mut rates = Vec::new();
         for (k, v) in &coords.0 {
             let Some(r) = self.scalar(v, Allowed::All, "a coordinate rate") else { continue };
@@ -43,7 +43,7 @@ impl Lowerer<'_> {
     }
 
     /// The mass matrix: `n × n`, symmetric, over `t` and `q` only.
-    pub(super) fn mass(&mut self, m: &Spanned<RawMatrix>, n: usize) -> Option<Vec<Vec<NodeId>>> {
+    pub(crate) fn mass(&mut self, m: &Spanned<RawMatrix>, n: usize) -> Option<Vec<Vec<NodeId>>> {
         let rows: Vec<Vec<NodeId>> = match m.get_ref() {
             RawMatrix::One(e) => {
                 match self.expr(&Spanned::new(m.span(), e.clone()), Allowed::NoVelocity)? {
@@ -102,7 +102,7 @@ impl Lowerer<'_> {
 
     /// The force vector: one entry per quasi-velocity. (A wrong length is reported but the
     /// vector kept; the error alone stops the model.)
-    pub(super) fn force(&mut self, f: &Spanned<RawVector>, n: usize) -> Option<Vec<NodeId>> {
+    pub(crate) fn force(&mut self, f: &Spanned<RawVector>, n: usize) -> Option<Vec<NodeId>> {
         let force = self.vector(f, Allowed::All, "force");
         if let Some(entries) = &force {
             if entries.len() != n {
@@ -121,7 +121,7 @@ impl Lowerer<'_> {
 
     /// `M` and `F` from `[dynamics]`, explicit or energy form; the byte spans that checks at the
     /// initial state point at for `M` and for `F`; how `W' y = p` was solved (energy form).
-    pub(super) fn dynamics(
+    pub(crate) fn dynamics(
         &mut self,
         d: &Spanned<RawDynamics>,
         rates: &[NodeId],

@@ -3,12 +3,13 @@
 
 use toml::Spanned;
 
-use super::lower::{EventDef, Lowerer};
+use super::ir::EventDef;
+use super::lowerer::Lowerer;
 use super::raw::RawEvent;
 use super::scope::Allowed;
 
 impl Lowerer<'_> {
-    pub(super) fn events(&mut self, raw: &[Spanned<RawEvent>]) -> Vec<EventDef> {
+    pub(crate) fn events(&mut self, raw: &[Spanned<RawEvent>]) -> Vec<EventDef> {
         let mut events = Vec::new();
         for e in raw {
             let e = e.get_ref();

@@ -5,7 +5,7 @@ use std::ops::Range;
 
 use toml::Spanned;
 
-use super::lower::Lowerer;
+use super::lowerer::Lowerer;
 use super::raw::{RawExpr, RawVector};
 use super::scope::{Allowed, ModelScope};
 use crate::diag::Diagnostic;
@@ -13,7 +13,7 @@ use crate::expr::{parse_expr, ExprError, NodeId, Value};
 
 impl Lowerer<'_> {
     /// Parses one expression, mapping its errors into the file.
-    pub(super) fn expr(&mut self, e: &Spanned<RawExpr>, allowed: Allowed) -> Option<Value> {
+    pub(crate) fn expr(&mut self, e: &Spanned<RawExpr>, allowed: Allowed) -> Option<Value> {
         let text = e.get_ref().text();
         let mut scope = ModelScope { names: &self.names, defs: &self.defs, allowed, extra: None };
         let within_budget = self.graph.over_budget().is_none();
@@ -44,7 +44,7 @@ impl Lowerer<'_> {
     }
 
     /// A unilateral condition `a <= b` as `g ≥ 0`, with `extra` naming the reaction itself.
-    pub(super) fn condition(
+    pub(crate) fn condition(
         &mut self,
         e: &Spanned<RawExpr>,
         extra: (&str, Value),
@@ -95,7 +95,7 @@ impl Lowerer<'_> {
     }
 
     /// An expression that must be a scalar; `what` names it in the error.
-    pub(super) fn scalar(
+    pub(crate) fn scalar(
         &mut self,
         e: &Spanned<RawExpr>,
         allowed: Allowed,
@@ -157,7 +157,7 @@ impl Lowerer<'_> {
 
     /// A vector given as one expression or an array of them; vector items are spliced in, so
     /// `[x, v]` with `v` a 2-vector has three entries. `what` names it in errors.
-    pub(super) fn vector(
+    pub(crate) fn vector(
         &mut self,
         v: &Spanned<RawVector>,
         allowed: Allowed,
@@ -192,7 +192,7 @@ impl Lowerer<'_> {
         ok.then_some(out)
     }
 
-    pub(super) fn depends_on_u(&self, id: NodeId) -> bool {
+    pub(crate) fn depends_on_u(&self, id: NodeId) -> bool {
         self.graph.depends(id).u
     }
 }

@@ -3,22 +3,22 @@
 
 use toml::Spanned;
 
-use super::lower::Lowerer;
+use super::lowerer::Lowerer;
 use super::raw::{self, RawInitial};
 use super::scope::Allowed;
 use crate::expr::NodeId;
 
 /// The initial state of a model, one entry per coordinate or quasi-velocity.
-pub(super) struct InitialValues {
+pub(crate) struct InitialValues {
     /// Over parameters only.
-    pub(super) q: Vec<NodeId>,
-    pub(super) fixed: Vec<bool>,
+    pub(crate) q: Vec<NodeId>,
+    pub(crate) fixed: Vec<bool>,
     /// Over `t`, `q` and parameters.
-    pub(super) u: Vec<NodeId>,
+    pub(crate) u: Vec<NodeId>,
 }
 
 impl Lowerer<'_> {
-    pub(super) fn initial(
+    pub(crate) fn initial(
         &mut self,
         raw: Option<&Spanned<RawInitial>>,
         coordinates: &[String],

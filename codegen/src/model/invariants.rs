@@ -5,12 +5,13 @@
 
 use toml::Spanned;
 
-use super::lower::{InvariantDef, Lowerer};
+use super::ir::InvariantDef;
+use super::lowerer::Lowerer;
 use super::raw::RawInvariant;
 use super::scope::Allowed;
 
 impl Lowerer<'_> {
-    pub(super) fn invariants(&mut self, raw: &[Spanned<RawInvariant>]) -> Vec<InvariantDef> {
+    pub(crate) fn invariants(&mut self, raw: &[Spanned<RawInvariant>]) -> Vec<InvariantDef> {
         let mut invariants: Vec<InvariantDef> = Vec::new();
         let mut names: Vec<&str> = Vec::new();
         for inv in raw {

@@ -1,181 +1,24 @@
-//! From the raw model file to a checked symbolic model: names resolved and validated,
-//! expressions parsed into the graph, sizes and dependencies checked. All errors of a file are
-//! collected and reported together.
+//! From the raw model file to a checked symbolic model ([`ModelDef`]): names resolved and
+//! validated, expressions parsed into the graph, sizes and dependencies checked. All errors of a
+//! file are collected and reported together.
 //!
-//! This module holds the checked model ([`ModelDef`]) and the driver, `Lowerer::lower`, which
-//! reads the sections in a fixed order. The sections themselves are read by the sibling modules:
-//! `declarations` (parameters, coordinates, velocities, definitions), `dynamics` (rates, mass,
-//! force), `constraints` (constraints, modes), `contacts` (contacts, reactions), `events`,
-//! `invariants`, `initial` and `outputs`; `release` adds the modes reached by releasing
-//! contacts. What names stand for and what an expression may use is in `scope`; reading one
-//! expression, in `expressions`.
-
-use std::collections::HashMap;
-use std::ops::Range;
+//! This module holds the entry points ([`load_model`], [`load_scene`]) and the driver,
+//! `Lowerer::lower`, which reads the sections in a fixed order. What it drives is the state of
+//! `lowerer`; what it produces, the types of `ir`. The sections themselves are read by the
+//! sibling modules: `declarations` (parameters, coordinates, velocities, definitions, and the
+//! rules a name follows), `dynamics` (rates, mass, force), `constraints` (constraints, modes),
+//! `contacts` (contacts, reactions), `events`, `invariants`, `initial` and `outputs`; `release`
+//! adds the modes reached by releasing contacts. What names stand for and what an expression may
+//! use is in `scope`; reading one expression, in `expressions`.
 
 use super::declarations::Velocities;
+use super::ir::{ModelDef, Spans};
+use super::lowerer::Lowerer;
 use super::prune::prune_coordinates;
 use super::raw;
 use super::release::close_modes;
 use super::scene::SceneModes;
-use super::scope::Name;
 use crate::diag::{Diagnostic, FileErrors};
-use crate::expr::{Graph, NodeId, Value};
-
-/// A constraint of the model file, as symbolic rows.
-#[derive(Clone, Debug)]
-pub struct ConstraintDef {
-    pub name: String,
-    /// `true`: `φ(t,q) = 0`; `false`: `a(t,q,u) = 0`.
-    pub position: bool,
-    pub rows: Vec<NodeId>,
-}
-
-#[derive(Clone, Debug)]
-pub struct ModeDef {
-    pub name: String,
-    /// Indices into [`ModelDef::constraints`].
-    pub constraints: Vec<usize>,
-    /// Added by the generator: a release leads here.
-    pub implicit: bool,
-    /// Active reactions (indices into [`ModelDef::reactions`]), in column order.
-    pub reactions: Vec<usize>,
-    /// `(contact, mode)`: releasing `contact` leads to `mode`.
-    pub releases: Vec<(usize, usize)>,
-    /// `(contact, mode)`: closing `contact` (open in this mode, with a gap) leads to `mode`.
-    pub closures: Vec<(usize, usize)>,
-}
-
-/// Constraints that hold or release together.
-#[derive(Clone, Debug)]
-pub struct ContactDef {
-    pub name: String,
-    pub constraints: Vec<usize>,
-    pub gap: Option<NodeId>,
-    /// `dg/dt = (∂g/∂q) q̇ + ∂g/∂t`, set by `derive` (the normal velocity of an impact).
-    pub gap_rate: Option<NodeId>,
-    /// Newton's `e`, in `[0, 1]`.
-    pub restitution: f64,
-    /// The constraints imposed at a closure (a non-empty subset of `constraints`).
-    pub closes: Vec<usize>,
-    /// Closures slower than this are captured (plastic); `None`: the run's setting.
-    pub capture_velocity: Option<f64>,
-}
-
-/// A physical reaction force acting where the velocity is `at` (docs/design/reactions.md#physical-reactions).
-#[derive(Clone, Debug)]
-pub struct ReactionDef {
-    pub name: String,
-    pub contact: usize,
-    pub constraints: Vec<usize>,
-    /// `v_P(t,q,u)`.
-    pub at: Vec<NodeId>,
-    /// `R = μ d`; `None`: free components.
-    pub direction: Option<Vec<NodeId>>,
-    /// `g ≥ 0` while the unilateral condition holds, over `Var::Reaction(j)` for its components.
-    pub condition: Option<NodeId>,
-}
-
-impl ReactionDef {
-    /// Unknown components.
-    pub fn columns(&self) -> usize {
-        if self.direction.is_some() {
-            1
-        } else {
-            self.at.len()
-        }
-    }
-}
-
-/// A user-declared event: a zero of `expr`.
-#[derive(Clone, Debug)]
-pub struct EventDef {
-    pub name: String,
-    pub expr: NodeId,
-    pub stop: bool,
-}
-
-/// A declared invariant: `expr` stays within `tolerance` of its initial value (relative to the
-/// initial magnitude unless `absolute`).
-#[derive(Clone, Debug)]
-pub struct InvariantDef {
-    pub name: String,
-    pub expr: NodeId,
-    /// Finite and `> 0`.
-    pub tolerance: f64,
-    pub absolute: bool,
-    /// The expression in the file (for errors found at the initial state).
-    pub span: Range<usize>,
-}
-
-/// A checked model: everything is a node of `graph`.
-pub struct ModelDef {
-    pub name: String,
-    pub doc: String,
-    /// The file it came from (for messages and the generated header).
-    pub path: String,
-    pub graph: Graph,
-    pub params: Vec<(String, f64)>,
-    pub coordinates: Vec<String>,
-    pub velocities: Vec<String>,
-    /// `q̇ = W u + w`, one expression per coordinate.
-    pub rates: Vec<NodeId>,
-    /// `M`, `n × n`, symmetric.
-    pub mass: Vec<Vec<NodeId>>,
-    /// `F`, length `n`.
-    pub force: Vec<NodeId>,
-    pub constraints: Vec<ConstraintDef>,
-    pub modes: Vec<ModeDef>,
-    pub default_mode: usize,
-    /// `default_mode = "auto"`: the run selects the starting mode from the initial state
-    /// (`default_mode` is then only the first mode).
-    pub default_auto: bool,
-    pub contacts: Vec<ContactDef>,
-    pub reactions: Vec<ReactionDef>,
-    pub events: Vec<EventDef>,
-    pub invariants: Vec<InvariantDef>,
-    /// Initial coordinates (over parameters), and which of them are prescribed.
-    pub initial_q: Vec<NodeId>,
-    pub fixed: Vec<bool>,
-    /// Initial velocities (over `t`, `q`, parameters).
-    pub initial_u: Vec<NodeId>,
-    pub outputs: Vec<(String, NodeId)>,
-    /// Where things are in the file, for errors found by evaluating the model.
-    pub spans: Spans,
-    /// What the `[scene]` left out.
-    pub pruned: super::scene::Pruned,
-    /// Energy form: how `W' y = p` was solved; `None`: explicit `mass` and `force`.
-    pub energy: Option<super::energy::WSolve>,
-    /// `[quasi_velocities]` (`u = P q̇ + h`): the structure and pivots of `P`; `None`: rates in
-    /// `[coordinates]`.
-    pub p_form: Option<super::quasi_velocities::PForm>,
-}
-
-impl ModelDef {
-    /// Whether `M` is diagonal by structure: every off-diagonal entry is symbolically zero.
-    pub fn mass_is_diagonal(&self) -> bool {
-        crate::kernel::is_diagonal(&self.graph, &self.mass)
-    }
-}
-
-/// Byte spans of the parts of a model file that checks at the initial state point at.
-#[derive(Clone, Debug, Default)]
-pub struct Spans {
-    pub name: Range<usize>,
-    pub mass: Range<usize>,
-    pub force: Range<usize>,
-    /// `[initial]`, or `[coordinates]` when there is none.
-    pub initial: Range<usize>,
-    /// Per coordinate: its expression in `[initial] q`, if it has one.
-    pub initial_q: Vec<Option<Range<usize>>>,
-    /// Per declared mode: its name in `[modes]` (the model's name for the default mode `all`).
-    pub modes: Vec<Range<usize>>,
-    /// Per constraint: its `position` or `velocity` expression.
-    pub constraints: Vec<Range<usize>>,
-    /// Per reaction (in [`ModelDef::reactions`] order): its `direction` if it has one, else its
-    /// `at`, what a reaction that cannot produce the constraint force points at.
-    pub reactions: Vec<Range<usize>>,
-}
 
 /// Reads, parses and checks the model file at `path`.
 pub fn load_model(path: &str, source: &str) -> Result<ModelDef, FileErrors> {
@@ -194,13 +37,7 @@ pub fn load_model(path: &str, source: &str) -> Result<ModelDef, FileErrors> {
             return Err(errors(vec![d]));
         }
     };
-    let mut l = Lowerer {
-        source,
-        graph: Graph::new(),
-        names: HashMap::new(),
-        defs: HashMap::new(),
-        diags: Vec::new(),
-    };
+    let mut l = Lowerer::new(source);
     let model = l.lower(raw, path);
     if let Some(over) = l.graph.over_budget() {
         // Past the budget, nodes are wrongly 0: errors but the budget's own are artefacts.
@@ -307,13 +144,7 @@ pub fn load_scene(path: &str, source: &str) -> Result<ModelDef, FileErrors> {
         raw_model.model.get_mut().doc = scene.doc.clone();
     }
     raw_model.scene = Some(scene.scene);
-    let mut l = Lowerer {
-        source: &model_source,
-        graph: Graph::new(),
-        names: HashMap::new(),
-        defs: HashMap::new(),
-        diags: Vec::new(),
-    };
+    let mut l = Lowerer::new(&model_source);
     let model = l.lower(raw_model, &model_path);
     let mut diagnostics = std::mem::take(&mut l.diags);
     drop(l);
@@ -336,30 +167,7 @@ fn toml_hint(message: &str) -> Option<String> {
     }
 }
 
-/// The state of checking one file. Errors are collected, not returned, so that a file reports
-/// all of them at once; a part with errors still yields a placeholder where later parts need one.
-pub(super) struct Lowerer<'s> {
-    pub(super) source: &'s str,
-    pub(super) graph: Graph,
-    /// Every declared name (parameters, coordinates, velocities, definitions) and where.
-    pub(super) names: HashMap<String, (Name, Range<usize>)>,
-    /// The values of the definitions read so far.
-    pub(super) defs: HashMap<String, Value>,
-    pub(super) diags: Vec<Diagnostic>,
-}
-
 impl Lowerer<'_> {
-    pub(super) fn error(
-        &mut self,
-        message: impl Into<String>,
-        span: Range<usize>,
-        hint: Option<&str>,
-    ) {
-        let mut d = Diagnostic::new(message, span);
-        d.hint = hint.map(str::to_string);
-        self.diags.push(d);
-    }
-
     /// Reads the sections in order; each can use what the ones before it declared. Errors are
     /// sorted by position afterwards, but those at the same position keep this order.
     fn lower(&mut self, raw: raw::RawFile, path: &str) -> Option<ModelDef> {

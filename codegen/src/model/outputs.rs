@@ -2,7 +2,7 @@
 
 use toml::Spanned;
 
-use super::lower::Lowerer;
+use super::lowerer::Lowerer;
 use super::raw::{Ordered, RawExpr};
 use super::scope::Allowed;
 use crate::expr::{NodeId, Value};
@@ -11,7 +11,7 @@ impl Lowerer<'_> {
     /// Outputs: scalars, or vectors written as `name[i]`. Their names become CSV and JSON column
     /// names, so they are plain identifiers too (no commas or quotes to escape), and distinct from
     /// the columns every trajectory has.
-    pub(super) fn outputs(
+    pub(crate) fn outputs(
         &mut self,
         raw: &Ordered<Spanned<RawExpr>>,
         coordinates: &[String],

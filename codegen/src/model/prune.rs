@@ -7,7 +7,7 @@
 
 use std::collections::{BTreeSet, HashMap};
 
-use super::lower::ModelDef;
+use super::ir::ModelDef;
 use crate::expr::{Graph, Node, NodeId, Var};
 
 /// Removes the coordinates of `model` that nothing it keeps depends on and records their names in
@@ -18,7 +18,7 @@ use crate::expr::{Graph, Node, NodeId, Var};
 /// or a reaction, a contact's gap, a reaction (`at`, `direction`, `condition`), an event, an
 /// invariant, an output or an initial velocity depends on it, or the rate of a needed coordinate does (a fixed
 /// point). A model has at least one coordinate: when none is needed, the first is kept.
-pub(super) fn prune_coordinates(model: &mut ModelDef) {
+pub(crate) fn prune_coordinates(model: &mut ModelDef) {
     let nq = model.coordinates.len();
     let used = used_constraints(model);
     let mut roots: Vec<NodeId> = model.mass.iter().flatten().chain(&model.force).copied().collect();

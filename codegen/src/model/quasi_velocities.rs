@@ -12,7 +12,7 @@ use std::ops::Range;
 
 use toml::Spanned;
 
-use super::lower::Lowerer;
+use super::lowerer::Lowerer;
 use super::raw::{Ordered, RawExpr};
 use super::scope::{Allowed, Name};
 use crate::expr::linsolve::{self, Structure};
@@ -33,7 +33,7 @@ pub struct PForm {
 
 impl Lowerer<'_> {
     /// The rates `q̇ = P⁻¹ (u − h)` from `[quasi_velocities]` (over `nq` coordinates).
-    pub(super) fn quasi_velocity_rates(
+    pub(crate) fn quasi_velocity_rates(
         &mut self,
         qv: &Spanned<Ordered<Spanned<RawExpr>>>,
         nq: usize,

@@ -1,6 +1,6 @@
 //! The modes a model can reach by releasing and closing contacts, added to the declared ones.
 
-use super::lower::{ConstraintDef, ContactDef, ModeDef, ReactionDef};
+use super::ir::{ConstraintDef, ContactDef, ModeDef, ReactionDef};
 use crate::limits::MAX_MODES;
 
 /// Adds the modes that releases and closures lead to, reusing a declared mode with the same set
@@ -14,7 +14,7 @@ use crate::limits::MAX_MODES;
 /// and lifts another) is reachable one at a time, so the modes an impact leads to are among them.
 ///
 /// `Err(count)` when they would be more than [`MAX_MODES`] (the closure stops there).
-pub(super) fn close_modes(
+pub(crate) fn close_modes(
     modes: &mut Vec<ModeDef>,
     constraints: &[ConstraintDef],
     contacts: &[ContactDef],

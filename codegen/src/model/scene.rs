@@ -7,28 +7,13 @@ use std::ops::Range;
 
 use toml::Spanned;
 
-use super::lower::{ContactDef, InvariantDef, Lowerer, ModeDef, ReactionDef};
+use super::ir::{ContactDef, InvariantDef, ModeDef, Pruned, ReactionDef};
+use super::lowerer::Lowerer;
 use super::raw::RawScene;
 use crate::expr::NodeId;
 
-/// What a scene left out, for `mechgen check`.
-#[derive(Clone, Debug, Default)]
-pub struct Pruned {
-    pub modes: Vec<String>,
-    pub outputs: Vec<String>,
-    /// Invariants left out (`[scene] invariants`).
-    pub invariants: Vec<String>,
-    /// Physical reactions, contacts (and so releases) left out.
-    pub reactions: bool,
-    /// Coordinates that nothing kept depends on: not integrated.
-    pub coordinates: Vec<String>,
-    /// Constraints that no kept mode, contact or reaction uses and that read a coordinate left
-    /// out.
-    pub constraints: Vec<String>,
-}
-
 /// The parts of a model whose modes a scene selects.
-pub(super) struct SceneModes<'a> {
+pub(crate) struct SceneModes<'a> {
     pub modes: &'a mut Vec<ModeDef>,
     pub mode_spans: &'a mut Vec<Range<usize>>,
     pub default_mode: &'a mut usize,
@@ -38,7 +23,7 @@ pub(super) struct SceneModes<'a> {
 
 impl Lowerer<'_> {
     /// Keeps the scene's modes (and drops reactions and contacts if it does not want them).
-    pub(super) fn scene_modes(&mut self, scene: Option<&RawScene>, s: SceneModes) -> Pruned {
+    pub(crate) fn scene_modes(&mut self, scene: Option<&RawScene>, s: SceneModes) -> Pruned {
         let mut pruned = Pruned::default();
         let Some(scene) = scene else { return pruned };
         if scene.reactions == Some(false) {
@@ -86,7 +71,7 @@ impl Lowerer<'_> {
     }
 
     /// Keeps the scene's outputs; returns the names of those left out.
-    pub(super) fn scene_outputs(
+    pub(crate) fn scene_outputs(
         &mut self,
         scene: Option<&RawScene>,
         outputs: &mut Vec<(String, NodeId)>,
@@ -116,7 +101,7 @@ impl Lowerer<'_> {
     /// Keeps the scene's invariants (default: all, like outputs); returns the names of those left
     /// out. An invariant is a root of coordinate pruning like an output, so a scene that wants
     /// fewer coordinates leaves out the invariants that read the others (`invariants = []`).
-    pub(super) fn scene_invariants(
+    pub(crate) fn scene_invariants(
         &mut self,
         scene: Option<&RawScene>,
         invariants: &mut Vec<InvariantDef>,

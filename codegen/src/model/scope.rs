@@ -1,26 +1,15 @@
-//! The names a model declares: what each stands for, which of them an expression may use
-//! ([`ModelScope`]), and the rules a declared name must follow.
+//! The names a model declares as its expressions see them: what each stands for ([`Name`]) and
+//! which of them an expression may use ([`ModelScope`]). The rules a declared name must follow
+//! are checked where names are declared (`declarations`).
 
 use std::collections::HashMap;
 use std::ops::Range;
 
-use toml::Spanned;
-
-use super::lower::Lowerer;
 use crate::expr::{Graph, NodeId, Scope, Value, Var};
-
-/// Names of the model language itself; a model may not declare them. (Declared names never
-/// become identifiers of the generated code except as `Params` fields and the module name, so
-/// nothing else can clash.)
-const RESERVED: &[&str] = &["t", "PI", "E", "MODELS", "visit_model"];
-const FUNCTIONS: &[&str] = &[
-    "sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh", "exp", "ln",
-    "sqrt", "abs", "powi", "powf", "min", "max", "dot", "cross", "norm", "diag",
-];
 
 /// What a declared name stands for.
 #[derive(Clone, Copy, Debug)]
-pub(super) enum Name {
+pub(crate) enum Name {
     Param(usize),
     Coordinate(usize),
     Velocity(usize),
@@ -32,7 +21,7 @@ pub(super) enum Name {
 
 /// What an expression may depend on.
 #[derive(Clone, Copy, PartialEq, Eq)]
-pub(super) enum Allowed {
+pub(crate) enum Allowed {
     /// Numbers only (parameter defaults).
     Constant,
     /// Parameters and constants (initial coordinates).
@@ -48,12 +37,12 @@ pub(super) enum Allowed {
 
 /// The declared names as an expression sees them: a name it may not depend on is unknown to it,
 /// so that the parser reports it where it is used.
-pub(super) struct ModelScope<'a> {
-    pub(super) names: &'a HashMap<String, (Name, Range<usize>)>,
-    pub(super) defs: &'a HashMap<String, Value>,
-    pub(super) allowed: Allowed,
+pub(crate) struct ModelScope<'a> {
+    pub(crate) names: &'a HashMap<String, (Name, Range<usize>)>,
+    pub(crate) defs: &'a HashMap<String, Value>,
+    pub(crate) allowed: Allowed,
     /// A name valid in this expression only (a reaction in its own condition).
-    pub(super) extra: Option<(&'a str, Value)>,
+    pub(crate) extra: Option<(&'a str, Value)>,
 }
 
 /// Whether every node of `v` is allowed by `allowed`.
@@ -116,56 +105,5 @@ impl Scope for ModelScope<'_> {
     /// A definition whose expression has errors has no value (`defs` leaves it out).
     fn failed(&self, name: &str) -> bool {
         matches!(self.names.get(name), Some((Name::Definition, _))) && !self.defs.contains_key(name)
-    }
-}
-
-impl Lowerer<'_> {
-    /// Declares `name`, which must be a valid identifier, unique among all declared names.
-    /// Returns `false` for a duplicate only: an invalid name is reported and still declared (and
-    /// kept in its list), so that it causes no further errors where it is used.
-    pub(super) fn declare(&mut self, name: &Spanned<String>, kind: Name) -> bool {
-        let span = name.span();
-        let n = name.get_ref();
-        self.valid_identifier(n, span.clone());
-        if let Some((_, first)) = self.names.get(n) {
-            let (line, col) = crate::diag::line_col(self.source, first.start);
-            self.error(
-                format!("`{n}` is declared twice"),
-                span,
-                Some(&format!("first declared at line {line}, column {col}")),
-            );
-            return false;
-        }
-        self.names.insert(n.clone(), (kind, span));
-        true
-    }
-
-    /// Checks that `n` can be a name: a plain ASCII identifier, not a Rust keyword (names become
-    /// identifiers of the generated code), and not a name of the model language.
-    pub(super) fn valid_identifier(&mut self, n: &str, span: Range<usize>) -> bool {
-        let plain = !n.is_empty()
-            && n.chars().next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
-            && n.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
-        if !plain {
-            self.error(
-                format!("`{n}` is not a plain identifier"),
-                span,
-                Some("use ASCII letters, digits and `_`, starting with a letter"),
-            );
-            return false;
-        }
-        if syn::parse_str::<syn::Ident>(n).is_err() || n == "_" {
-            self.error(
-                format!("`{n}` is a Rust keyword"),
-                span,
-                Some(&format!("choose another name, e.g. with a suffix: `{n}_`")),
-            );
-            return false;
-        }
-        if RESERVED.contains(&n) || FUNCTIONS.contains(&n) || n.starts_with("__") {
-            self.error(format!("`{n}` is reserved"), span, Some("`t` is time; function names, PI, E, MODELS and visit_model cannot be redeclared"));
-            return false;
-        }
-        true
     }
 }

@@ -1,6 +1,7 @@
 //! Symbolic differentiation on the graph, memoized per `(node, variable)`.
 
-use super::graph::{Func, Func2, Graph, Node, NodeId, Var};
+use super::graph::Graph;
+use super::node::{Func, Func2, Node, NodeId, Var, MAX_POWI_EXPONENT};
 
 impl Graph {
     /// `∂e/∂v`, simplified as it is built. An `e` that cannot depend on `v` (by its
@@ -77,7 +78,7 @@ impl Graph {
                 let kc = self.constant(k as f64);
                 // k − 1 may be one beyond the exponent bound (k = −MAX): then x^k · x^−1, which
                 // `mul` keeps as two factors.
-                let xk1 = if (k - 1).abs() <= super::graph::MAX_POWI_EXPONENT {
+                let xk1 = if (k - 1).abs() <= MAX_POWI_EXPONENT {
                     self.powi(x, k - 1)
                 } else {
                     let (xk, inv) = (self.powi(x, k), self.powi(x, -1));

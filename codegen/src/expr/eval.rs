@@ -1,7 +1,8 @@
 //! Numeric evaluation of graph nodes: an independent check of emitted code, and the way the
 //! generator evaluates constant expressions (parameter defaults) at build time.
 
-use super::graph::{Graph, Node, NodeId, Var};
+use super::graph::Graph;
+use super::node::{Node, NodeId, Var};
 
 /// Values of the inputs.
 pub struct Env<'a> {
@@ -74,7 +75,7 @@ impl Graph {
 
 #[cfg(test)]
 mod tests {
-    use super::super::graph::{Func, Func2};
+    use super::super::node::{Func, Func2};
     use super::*;
 
     /// Every derivative rule against a central finite difference at several points.

@@ -19,7 +19,8 @@
 // Index loops mirror the matrix algorithms (cofactors, elimination).
 #![allow(clippy::needless_range_loop)]
 
-use super::graph::{Graph, NodeId};
+use super::graph::Graph;
+use super::node::NodeId;
 
 /// The structure of a square matrix of nodes, for reports.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

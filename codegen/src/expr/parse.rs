@@ -10,7 +10,8 @@
 
 use std::ops::Range;
 
-use super::graph::{Func, Func2, Graph, NodeId, MAX_POWI_EXPONENT};
+use super::graph::Graph;
+use super::node::{Func, Func2, NodeId, MAX_POWI_EXPONENT};
 use super::syntax::{self, Ast, Kind};
 
 /// The value of an expression.
@@ -739,7 +740,7 @@ fn integer_literal(e: &Ast) -> Option<i64> {
 #[cfg(test)]
 mod tests {
     use super::super::eval::Env;
-    use super::super::graph::Var;
+    use super::super::node::Var;
     use super::*;
 
     struct Xy;

@@ -2,6 +2,7 @@
 //! square linear systems solved symbolically.
 
 mod algebra;
+mod calls;
 pub mod depends;
 pub mod diff;
 pub mod eval;
@@ -9,6 +10,7 @@ pub mod graph;
 pub mod linsolve;
 pub mod node;
 pub mod parse;
+pub mod suggest;
 pub mod syntax;
 
 pub use eval::Env;

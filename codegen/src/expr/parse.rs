@@ -1,8 +1,9 @@
 //! Model expressions (read by [`super::syntax`]) lowered into graph nodes.
 //!
-//! The language: numbers, `+ - * /`, unary `-`, parentheses, the functions of [`Func`] and
-//! [`Func2`] in both call and method form, `powi`, `PI`, `E`, vector literals `[x, y, z]`,
-//! `dot`, `cross`, `norm`, indexing `v[0]`, `diag(...)`, and the names of a [`Scope`].
+//! The language: numbers, `+ - * /`, unary `-`, parentheses, the functions of
+//! [`Func`](super::node::Func) and [`Func2`](super::node::Func2) in both call and method form,
+//! `powi`, `PI`, `E`, vector literals `[x, y, z]`, `dot`, `cross`, `norm`, indexing `v[0]`,
+//! `diag(...)`, and the names of a [`Scope`]. The functions are lowered in `calls`.
 //!
 //! Lowering recurses only where the text nests (bounded by [`super::syntax::MAX_NESTING`]): a
 //! sum's terms and a product's factors are lowered in a loop and combined by one call of
@@ -11,7 +12,8 @@
 use std::ops::Range;
 
 use super::graph::Graph;
-use super::node::{Func, Func2, NodeId, MAX_POWI_EXPONENT};
+use super::node::NodeId;
+use super::suggest::did_you_mean;
 use super::syntax::{self, Ast, Kind};
 
 /// The value of an expression.
@@ -156,9 +158,9 @@ pub fn parse_condition(
 /// (`this operator does not apply to a 3-vector and a scalar`) is about the placeholder, not the
 /// text. [`Lowering::faults`] counts the errors and the silent error values, so that an
 /// operation can tell whether one of its operands is one.
-struct Lowering<'a> {
+pub(crate) struct Lowering<'a> {
     text: &'a str,
-    graph: &'a mut Graph,
+    pub(crate) graph: &'a mut Graph,
     scope: &'a mut dyn Scope,
     errors: Vec<ExprError>,
     /// Uses of names whose declaration failed ([`Scope::failed`]): error values without a
@@ -168,49 +170,9 @@ struct Lowering<'a> {
     unlisted: usize,
 }
 
-/// The closest of `candidates` to `name`, if it is close enough to be a likely typo.
-pub fn did_you_mean(name: &str, candidates: &[String]) -> Option<String> {
-    let mut best: Option<(usize, &String)> = None;
-    for c in candidates {
-        let d = edit_distance(name, c);
-        if d <= (name.len().max(2) / 3).max(1)
-            && d < name.chars().count()
-            && best.is_none_or(|(bd, _)| d < bd)
-        {
-            best = Some((d, c));
-        }
-    }
-    best.map(|(_, c)| c.clone())
-}
-
-fn edit_distance(a: &str, b: &str) -> usize {
-    let a: Vec<char> = a.chars().collect();
-    let b: Vec<char> = b.chars().collect();
-    // Optimal string alignment: insertions, deletions, substitutions and transpositions of
-    // adjacent characters (`slto` is one edit from `slot`).
-    let (n, m) = (a.len(), b.len());
-    let mut d = vec![vec![0usize; m + 1]; n + 1];
-    for (i, row) in d.iter_mut().enumerate() {
-        row[0] = i;
-    }
-    for (j, cell) in d[0].iter_mut().enumerate() {
-        *cell = j;
-    }
-    for i in 1..=n {
-        for j in 1..=m {
-            let cost = usize::from(a[i - 1] != b[j - 1]);
-            d[i][j] = (d[i - 1][j] + 1).min(d[i][j - 1] + 1).min(d[i - 1][j - 1] + cost);
-            if i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1] {
-                d[i][j] = d[i][j].min(d[i - 2][j - 2] + 1);
-            }
-        }
-    }
-    d[n][m]
-}
-
 impl Lowering<'_> {
     /// Reports an error at the bytes `span`; returns the error value.
-    fn error(
+    pub(crate) fn error(
         &mut self,
         span: &Range<usize>,
         message: impl Into<String>,
@@ -226,14 +188,14 @@ impl Lowering<'_> {
     }
 
     /// Errors and error values so far.
-    fn faults(&self) -> usize {
+    pub(crate) fn faults(&self) -> usize {
         self.errors.len() + self.unlisted + self.silent
     }
 
     /// An operation does not apply to the types of its operands: an error, unless an operand
     /// is an error value (a fault since `before`, when the operands were not yet lowered), whose
     /// type says nothing about the text.
-    fn type_error(
+    pub(crate) fn type_error(
         &mut self,
         before: usize,
         span: &Range<usize>,
@@ -247,7 +209,7 @@ impl Lowering<'_> {
         }
     }
 
-    fn scalar(&mut self, e: &Ast) -> Option<NodeId> {
+    pub(crate) fn scalar(&mut self, e: &Ast) -> Option<NodeId> {
         let before = self.faults();
         match self.lower(e) {
             Value::Scalar(s) => Some(s),
@@ -263,7 +225,7 @@ impl Lowering<'_> {
         }
     }
 
-    fn lower(&mut self, e: &Ast) -> Value {
+    pub(crate) fn lower(&mut self, e: &Ast) -> Value {
         match &e.kind {
             Kind::Paren(x) => self.lower(x),
             Kind::Number { digits, int, suffix } => {
@@ -558,182 +520,6 @@ impl Lowering<'_> {
             None => Value::Scalar(s),
             Some(xs) => Value::Vector(xs.into_iter().map(|x| self.graph.mul(s, x)).collect()),
         }
-    }
-
-    fn call(
-        &mut self,
-        name: &str,
-        name_span: &Range<usize>,
-        args: &[&Ast],
-        span: &Range<usize>,
-    ) -> Value {
-        let arity = |n: usize, this: &mut Self| -> bool {
-            if args.len() != n {
-                this.error(
-                    span,
-                    format!(
-                        "`{name}` takes {n} argument{}, found {}",
-                        if n == 1 { "" } else { "s" },
-                        args.len()
-                    ),
-                    None,
-                );
-                false
-            } else {
-                true
-            }
-        };
-        if let Some(f) = Func::from_name(name) {
-            if !arity(1, self) {
-                return Value::Scalar(self.graph.zero());
-            }
-            let Some(x) = self.scalar(args[0]) else { return Value::Scalar(self.graph.zero()) };
-            return Value::Scalar(self.graph.call(f, x));
-        }
-        let f2 = match name {
-            "atan2" => Some(Func2::Atan2),
-            "powf" => Some(Func2::Powf),
-            "min" => Some(Func2::Min),
-            "max" => Some(Func2::Max),
-            _ => None,
-        };
-        if let Some(f2) = f2 {
-            if !arity(2, self) {
-                return Value::Scalar(self.graph.zero());
-            }
-            let (Some(x), Some(y)) = (self.scalar(args[0]), self.scalar(args[1])) else {
-                return Value::Scalar(self.graph.zero());
-            };
-            return Value::Scalar(self.graph.call2(f2, x, y));
-        }
-        match name {
-            "powi" => {
-                if !arity(2, self) {
-                    return Value::Scalar(self.graph.zero());
-                }
-                let Some(x) = self.scalar(args[0]) else { return Value::Scalar(self.graph.zero()) };
-                match integer_literal(args[1]) {
-                    Some(k) if k.abs() <= i64::from(MAX_POWI_EXPONENT) => Value::Scalar(self.graph.powi(x, k as i32)),
-                    Some(k) => self.error(
-                        &args[1].span,
-                        format!("the exponent of `powi` is {k}, beyond ±{MAX_POWI_EXPONENT}"),
-                        Some("a power that large over- or underflows f64 for every base but 0 and ±1".into()),
-                    ),
-                    None => self.error(&args[1].span, "the exponent of `powi` must be a whole number literal", Some("use `powf` for other exponents".into())),
-                }
-            }
-            "dot" | "cross" => {
-                if !arity(2, self) {
-                    return Value::Scalar(self.graph.zero());
-                }
-                let before = self.faults();
-                let (a, b) = (self.lower(args[0]), self.lower(args[1]));
-                let (Value::Vector(a), Value::Vector(b)) = (a, b) else {
-                    return self.type_error(
-                        before,
-                        span,
-                        format!("`{name}` takes two vectors"),
-                        None,
-                    );
-                };
-                if name == "dot" {
-                    if a.len() != b.len() {
-                        return self.error(
-                            span,
-                            format!("`dot` of a {}-vector and a {}-vector", a.len(), b.len()),
-                            None,
-                        );
-                    }
-                    let terms: Vec<NodeId> =
-                        a.iter().zip(&b).map(|(&x, &y)| self.graph.mul(x, y)).collect();
-                    Value::Scalar(self.graph.sum(&terms))
-                } else {
-                    if a.len() != 3 || b.len() != 3 {
-                        return self.error(span, "`cross` takes two 3-vectors", None);
-                    }
-                    let g = &mut *self.graph;
-                    let mut c = |i: usize, j: usize| {
-                        let p = g.mul(a[i], b[j]);
-                        let m = g.mul(a[j], b[i]);
-                        g.sub(p, m)
-                    };
-                    Value::Vector(vec![c(1, 2), c(2, 0), c(0, 1)])
-                }
-            }
-            "norm" => {
-                if !arity(1, self) {
-                    return Value::Scalar(self.graph.zero());
-                }
-                let before = self.faults();
-                match self.lower(args[0]) {
-                    Value::Vector(v) => {
-                        let sq: Vec<NodeId> = v.iter().map(|&x| self.graph.powi(x, 2)).collect();
-                        let s = self.graph.sum(&sq);
-                        Value::Scalar(self.graph.call(Func::Sqrt, s))
-                    }
-                    other => self.type_error(
-                        before,
-                        &args[0].span,
-                        format!("`norm` takes a vector, found {}", other.describe()),
-                        None,
-                    ),
-                }
-            }
-            "diag" => {
-                let mut d = Vec::with_capacity(args.len());
-                for a in args {
-                    match self.lower(a) {
-                        Value::Scalar(s) => d.push(s),
-                        Value::Vector(v) => d.extend(v),
-                        other => {
-                            return self.error(
-                                &a.span,
-                                format!("`diag` takes scalars, found {}", other.describe()),
-                                None,
-                            );
-                        }
-                    }
-                }
-                let zero = self.graph.zero();
-                let n = d.len();
-                Value::Matrix(
-                    (0..n)
-                        .map(|i| (0..n).map(|j| if i == j { d[i] } else { zero }).collect())
-                        .collect(),
-                )
-            }
-            "pow" => self.error(
-                name_span,
-                "unknown function `pow`",
-                Some("write `x.powi(2)` for an integer power or `x.powf(y)` otherwise".into()),
-            ),
-            _ => {
-                let known: Vec<String> = [
-                    "sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh",
-                    "exp", "ln", "sqrt", "abs", "powi", "powf", "min", "max", "dot", "cross",
-                    "norm", "diag",
-                ]
-                .iter()
-                .map(|s| s.to_string())
-                .collect();
-                let hint = did_you_mean(name, &known).map(|c| format!("did you mean `{c}`?"));
-                self.error(name_span, format!("unknown function `{name}`"), hint)
-            }
-        }
-    }
-}
-
-/// A whole number literal, possibly negated and parenthesized; `i64` so that `-2147483648` and
-/// larger magnitudes are read as what they are (and refused by their size, not their form). A
-/// literal beyond `i64` is `i64::MAX` (refused the same way).
-fn integer_literal(e: &Ast) -> Option<i64> {
-    match &e.kind {
-        Kind::Number { digits, int: true, suffix } if suffix.is_empty() || suffix == "i32" => {
-            Some(digits.parse::<i64>().unwrap_or(i64::MAX))
-        }
-        Kind::Neg(x) => integer_literal(x).map(|k| k.saturating_neg()),
-        Kind::Paren(x) => integer_literal(x),
-        _ => None,
     }
 }
 

@@ -160,7 +160,7 @@ impl Lowerer<'_> {
                 Some(i) => idx.push(i),
                 None => {
                     let names: Vec<String> = constraints.iter().map(|d| d.name.clone()).collect();
-                    let hint = crate::expr::parse::did_you_mean(c.get_ref(), &names)
+                    let hint = crate::expr::suggest::did_you_mean(c.get_ref(), &names)
                         .map(|s| format!("did you mean `{s}`?"))
                         .unwrap_or_else(|| match names.is_empty() {
                             true => "the model declares no [[constraints]]".to_string(),

@@ -3,16 +3,18 @@
 //! a model at its initial state before emitting code (the same runtime algorithms that will run
 //! the compiled model: consistent initialization, the reaction solver); it is slow (a graph walk
 //! per call) and meant for checks, not for simulation.
+//!
+//! Its [`ModelInfo`] is `'static`, as [`Model::info`] returns it and as the runtime's run reports
+//! need it (they carry the model's names as `&'static str`), and interned
+//! ([`crate::model_info`]): loading the same model again does not leak a second description.
 
 use mechgen_runtime::nalgebra::{DMatrix, Dyn, OMatrix, OVector};
-use mechgen_runtime::{
-    ConstraintInfo, ConstraintKind, ContactInfo, Dims, EventInfo, InvariantInfo, ModeInfo, Model,
-    ModelInfo, ParamInfo, ReactionInfo, ReactionKind, RowBlock,
-};
+use mechgen_runtime::{Dims, Model, ModelInfo};
 
 use crate::derive::ModeRows;
 use crate::expr::{Env, NodeId};
 use crate::model::ModelDef;
+use crate::model_info::model_info;
 
 /// A model evaluated by walking its graph.
 #[derive(Clone)]
@@ -22,132 +24,6 @@ pub struct GraphModel<'a> {
     params: Vec<f64>,
     info: &'static ModelInfo,
     nc: usize,
-}
-
-/// `'static` copies, as `ModelInfo` wants; a checked model lives as long as the process that
-/// checks it, so leaking its small description is the simple, honest choice.
-fn leak<T>(v: Vec<T>) -> &'static [T] {
-    Box::leak(v.into_boxed_slice())
-}
-
-fn leak_str(s: &str) -> &'static str {
-    Box::leak(s.to_string().into_boxed_str())
-}
-
-/// The [`ModelInfo`] of a model and its modes' rows (leaked: see [`leak`]); shared by the
-/// interpreted models ([`GraphModel`], [`crate::tape::TapeModel`]).
-pub fn model_info(def: &ModelDef, modes: &[ModeRows]) -> &'static ModelInfo {
-    let info = ModelInfo {
-        name: leak_str(&def.name),
-        doc: leak_str(&def.doc),
-        coordinates: leak(def.coordinates.iter().map(|s| leak_str(s)).collect()),
-        velocities: leak(def.velocities.iter().map(|s| leak_str(s)).collect()),
-        parameters: leak(
-            def.params.iter().map(|(n, v)| ParamInfo { name: leak_str(n), default: *v }).collect(),
-        ),
-        constraints: leak(
-            def.constraints
-                .iter()
-                .map(|c| ConstraintInfo {
-                    name: leak_str(&c.name),
-                    kind: if c.position {
-                        ConstraintKind::Position
-                    } else {
-                        ConstraintKind::Velocity
-                    },
-                    rows: c.rows.len(),
-                })
-                .collect(),
-        ),
-        modes: leak(
-            def.modes
-                .iter()
-                .zip(modes)
-                .map(|(m, r)| ModeInfo {
-                    name: leak_str(&m.name),
-                    constraints: leak(m.constraints.clone()),
-                    rows: r.b.len(),
-                    position_rows: r.phi.len(),
-                    reactions: leak(m.reactions.clone()),
-                    reaction_columns: r.h.first().map_or(0, |row| row.len()),
-                    conditions: leak(r.conditions.iter().map(|c| c.0).collect()),
-                    releases: leak(m.releases.clone()),
-                    closures: leak(m.closures.clone()),
-                    implicit: m.implicit,
-                    kernel: false,
-                    blocks: leak(
-                        r.solved_blocks()
-                            .iter()
-                            .map(|b| RowBlock {
-                                rows: leak(b.rows.clone()),
-                                columns: leak(b.columns.clone()),
-                                row_starts: leak(b.row_starts.clone()),
-                                row_columns: leak(b.row_columns.clone()),
-                                bandwidth: b.bandwidth,
-                            })
-                            .collect(),
-                    ),
-                })
-                .collect(),
-        ),
-        default_mode: def.default_mode,
-        default_mode_auto: def.default_auto,
-        outputs: leak(def.outputs.iter().map(|(n, _)| leak_str(n)).collect()),
-        fixed_coordinates: leak(def.fixed.clone()),
-        reactions: leak(
-            def.reactions
-                .iter()
-                .map(|r| ReactionInfo {
-                    name: leak_str(&r.name),
-                    contact: r.contact,
-                    kind: if r.direction.is_some() {
-                        ReactionKind::Direction
-                    } else {
-                        ReactionKind::Free
-                    },
-                    columns: r.columns(),
-                    constraints: leak(r.constraints.clone()),
-                    has_condition: r.condition.is_some(),
-                })
-                .collect(),
-        ),
-        contacts: leak(
-            def.contacts
-                .iter()
-                .map(|c| ContactInfo {
-                    name: leak_str(&c.name),
-                    constraints: leak(c.constraints.clone()),
-                    has_gap: c.gap.is_some(),
-                    restitution: c.restitution,
-                    closes: leak(c.closes.clone()),
-                    capture_velocity: c.capture_velocity,
-                })
-                .collect(),
-        ),
-        events: leak(
-            def.events
-                .iter()
-                .map(|e| EventInfo { name: leak_str(&e.name), stop: e.stop })
-                .collect(),
-        ),
-        invariants: leak(
-            def.invariants
-                .iter()
-                .map(|i| InvariantInfo {
-                    name: leak_str(&i.name),
-                    tolerance: i.tolerance,
-                    absolute: i.absolute,
-                })
-                .collect(),
-        ),
-        max_reaction_columns: modes
-            .iter()
-            .map(|m| m.h.first().map_or(0, |r| r.len()))
-            .max()
-            .unwrap_or(0),
-        mass_diagonal: def.mass_is_diagonal(),
-    };
-    Box::leak(Box::new(info))
 }
 
 impl<'a> GraphModel<'a> {

@@ -31,6 +31,7 @@ mod interp;
 mod kernel;
 pub mod limits;
 mod model;
+mod model_info;
 pub mod report;
 pub mod source_file;
 mod stages;

@@ -16,8 +16,8 @@ use mechgen_runtime::{Dims, ModeInfo, Model, ModelInfo};
 
 use crate::derive::ModeRows;
 use crate::expr::{Env, Func, Func2, Graph, Node, NodeId, Var};
-use crate::interp::model_info;
 use crate::model::ModelDef;
+use crate::model_info::model_info;
 
 /// One instruction; it writes slot `leaves + its index`.
 #[derive(Clone, Copy, Debug)]

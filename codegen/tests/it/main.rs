@@ -5,5 +5,6 @@ mod bad_models;
 mod diagnostics;
 mod fuzz;
 mod golden;
+mod interned_info;
 mod long_expressions;
 mod reaction_check;

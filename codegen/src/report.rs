@@ -2,15 +2,16 @@
 //! time of every stage ([`crate::Verified::report`]).
 
 use crate::derive::{Derivatives, ModeRows};
+use crate::generated::Generated;
 use crate::model::ModelDef;
-use crate::stages::{Generated, Timings};
+use crate::timings::Timings;
 
 pub use crate::check::{ModeCheck, RankDecision, ReactionFit, REACTION_FIT_TOL};
 pub use crate::expr::linsolve::Structure as PStructure;
 pub use crate::kernel::MassForm;
 pub use crate::kernel::KERNEL_MAX_ROWS;
 pub use crate::model::energy::WSolve;
-pub use crate::model::scene::Pruned;
+pub use crate::model::ir::Pruned;
 
 /// What `mechgen check` reports about a model file.
 pub struct CheckReport {

@@ -12,8 +12,7 @@
 //! same order, and the same substitutions; the terms it leaves out are products with exact
 //! zeros. On a finite matrix of full rank both give the same `λ` bit for bit.
 
-use super::pivoted_cholesky::{is_above, pivot_weight};
-use super::{LinalgError, PivotScale};
+use super::pivoted_cholesky::{is_above, pivot_weight, LinalgError, PivotScale};
 
 /// Band storage of a symmetric `m × m` matrix and its factor: row `i` holds the entries
 /// `(i, i − w) … (i, i)` (those left of column 0 are unused zeros).

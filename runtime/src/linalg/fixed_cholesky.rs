@@ -17,10 +17,10 @@
 // Index loops mirror the matrix algorithm, as in `pivoted_cholesky`.
 #![allow(clippy::needless_range_loop)]
 
+use super::finite::all_finite;
 use super::pivoted_cholesky::{
-    is_above, keeps_order, pivot_weight, prefer_pivot, PivotScale, KEEP_ORDER_REL,
+    is_above, keeps_order, pivot_weight, prefer_pivot, LinalgError, PivotScale, KEEP_ORDER_REL,
 };
-use super::{all_finite, LinalgError};
 
 /// A factorization `P' G P = L D L'` of a symmetric positive semi-definite `R × R` matrix.
 #[derive(Clone, Copy, Debug)]

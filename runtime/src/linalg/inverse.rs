@@ -66,8 +66,8 @@ pub fn inverse<const N: usize>(m: &[[f64; N]; N]) -> [[f64; N]; N] {
     a
 }
 
-#[cfg(test)]
 #[allow(clippy::needless_range_loop)]
+#[cfg(test)]
 mod tests {
     use super::*;
 

@@ -51,10 +51,10 @@
 //! type has; adaptive mode would reject the step).
 
 use super::step_control::{check_step_size, Attempts, StepControl};
-use super::{
-    check_input, report, DenseOutput, IntegrateError, IntegrationStats, Integrator,
-    IntegratorOptions, Outcome, Step, StepObserver,
+use super::interface::{
+    report, DenseOutput, IntegrationStats, Integrator, Outcome, Step, StepObserver,
 };
+use super::options::{check_input, IntegrateError, IntegratorOptions};
 use nalgebra::allocator::Allocator;
 use nalgebra::{Complex, DMatrix, DefaultAllocator, Dim, OVector, U1};
 
@@ -74,22 +74,22 @@ const BETA: f64 = 3.050_430_199_247_411;
 // Kept with all published digits (for comparison with the source; the compiler rounds).
 #[allow(clippy::excessive_precision)]
 mod transformation {
-    pub(super) const T11: f64 = 9.123_239_487_089_294_279_2e-2;
-    pub(super) const T12: f64 = -0.141_255_295_020_954_208_43;
-    pub(super) const T13: f64 = -3.002_919_410_514_742_449_2e-2;
-    pub(super) const T21: f64 = 0.241_717_932_707_107_018_96;
-    pub(super) const T22: f64 = 0.204_129_352_293_799_931_99;
-    pub(super) const T23: f64 = 0.382_942_112_757_261_937_79;
-    pub(super) const T31: f64 = 0.966_048_182_615_092_936_19;
-    pub(super) const TI11: f64 = 4.325_579_890_063_155_351_0;
-    pub(super) const TI12: f64 = 0.339_199_251_815_809_869_54;
-    pub(super) const TI13: f64 = 0.541_770_539_935_874_871_19;
-    pub(super) const TI21: f64 = -4.178_718_591_551_904_727_3;
-    pub(super) const TI22: f64 = -0.327_682_820_761_062_387_08;
-    pub(super) const TI23: f64 = 0.476_623_554_500_550_451_96;
-    pub(super) const TI31: f64 = -0.502_872_634_945_786_875_95;
-    pub(super) const TI32: f64 = 2.571_926_949_855_605_429_2;
-    pub(super) const TI33: f64 = -0.596_039_204_828_224_924_97;
+    pub const T11: f64 = 9.123_239_487_089_294_279_2e-2;
+    pub const T12: f64 = -0.141_255_295_020_954_208_43;
+    pub const T13: f64 = -3.002_919_410_514_742_449_2e-2;
+    pub const T21: f64 = 0.241_717_932_707_107_018_96;
+    pub const T22: f64 = 0.204_129_352_293_799_931_99;
+    pub const T23: f64 = 0.382_942_112_757_261_937_79;
+    pub const T31: f64 = 0.966_048_182_615_092_936_19;
+    pub const TI11: f64 = 4.325_579_890_063_155_351_0;
+    pub const TI12: f64 = 0.339_199_251_815_809_869_54;
+    pub const TI13: f64 = 0.541_770_539_935_874_871_19;
+    pub const TI21: f64 = -4.178_718_591_551_904_727_3;
+    pub const TI22: f64 = -0.327_682_820_761_062_387_08;
+    pub const TI23: f64 = 0.476_623_554_500_550_451_96;
+    pub const TI31: f64 = -0.502_872_634_945_786_875_95;
+    pub const TI32: f64 = 2.571_926_949_855_605_429_2;
+    pub const TI33: f64 = -0.596_039_204_828_224_924_97;
 }
 use transformation::*;
 
@@ -121,7 +121,7 @@ mod lu {
     use std::ops::{Div, Mul, Sub};
 
     /// Matrix entries: `f64` and `Complex<f64>`.
-    pub(super) trait Entry:
+    pub trait Entry:
         nalgebra::Scalar + Copy + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self>
     {
         /// Size for choosing pivots; `|re| + |im|` for complex numbers (no square root needed).
@@ -143,7 +143,7 @@ mod lu {
     /// Overwrites `a` (n×n) with `L` (unit lower, below the diagonal) and `U`, `P a = L U`;
     /// `piv[k]` is the row swapped with row `k` at elimination step `k`. `false` if a pivot is zero
     /// or not finite (the matrix is singular to working precision).
-    pub(super) fn factor<T: Entry>(a: &mut DMatrix<T>, piv: &mut [usize]) -> bool {
+    pub fn factor<T: Entry>(a: &mut DMatrix<T>, piv: &mut [usize]) -> bool {
         let n = a.nrows();
         for k in 0..n {
             let mut p = k;
@@ -179,7 +179,7 @@ mod lu {
     }
 
     /// Solves `a x = b` in place, with `lu, piv` from [`factor`].
-    pub(super) fn solve<T: Entry>(lu: &DMatrix<T>, piv: &[usize], b: &mut [T]) {
+    pub fn solve<T: Entry>(lu: &DMatrix<T>, piv: &[usize], b: &mut [T]) {
         let n = lu.nrows();
         for (k, &p) in piv[..n].iter().enumerate() {
             b.swap(k, p);

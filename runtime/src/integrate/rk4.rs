@@ -4,10 +4,10 @@
 //!
 //! No error control: the step size is the user's choice, as in a work-precision sweep over `h`.
 
-use super::{
-    check_input, project_state, report, DenseOutput, IntegrateError, IntegrationStats, Integrator,
-    IntegratorOptions, Outcome, Step, StepObserver,
+use super::interface::{
+    project_state, report, DenseOutput, IntegrationStats, Integrator, Outcome, Step, StepObserver,
 };
+use super::options::{check_input, IntegrateError, IntegratorOptions};
 use nalgebra::allocator::Allocator;
 use nalgebra::{DefaultAllocator, Dim, OVector, U1};
 

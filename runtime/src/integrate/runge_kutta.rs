@@ -25,10 +25,10 @@
 
 use super::step_control::{check_step_size, Attempts, StepControl};
 use super::tableau::{DenseForm, ErrorEstimate, Row, Tableau};
-use super::{
-    check_input, project_state, report, DenseOutput, IntegrateError, IntegrationStats, Integrator,
-    IntegratorOptions, Outcome, Step, StepObserver,
+use super::interface::{
+    project_state, report, DenseOutput, IntegrationStats, Integrator, Outcome, Step, StepObserver,
 };
+use super::options::{check_input, IntegrateError, IntegratorOptions};
 use nalgebra::allocator::Allocator;
 use nalgebra::{DefaultAllocator, Dim, OVector, U1};
 use std::marker::PhantomData;

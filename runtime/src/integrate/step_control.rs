@@ -2,7 +2,7 @@
 //! of the step size ratio, the PI formula of `dopri5.f`/`dop853.f`, the I formula of `radau5.f`),
 //! the count of attempted steps and the step size underflow check.
 
-use super::{IntegrateError, IntegratorOptions};
+use super::options::{IntegrateError, IntegratorOptions};
 
 /// Hairer's step size controller. A controller works with the quotient `q = h/h_new`, limited to
 /// `[1/fac_max, 1/fac_min]`, so that `h_new/h ∈ [fac_min, fac_max]`.

@@ -36,13 +36,11 @@ pub mod impact;
 pub mod init;
 pub mod integrate;
 pub mod invariants;
-pub mod kernel;
 pub mod linalg;
 pub mod mode_selection;
 pub mod model;
 pub mod projection;
 pub mod reaction;
-pub mod reaction_inputs;
 pub mod simulate;
 pub mod stabilization;
 
@@ -68,7 +66,8 @@ pub use mode_selection::{
 };
 pub use model::{
     ConstraintInfo, ConstraintKind, ContactInfo, Dims, EventInfo, InvariantInfo, ModeInfo, Model,
-    ModelAllocator, ModelInfo, ModelVisitor, ParamInfo, ReactionInfo, ReactionKind, RowBlock,
+    ModelAllocator, ModelInfo, ModelVisitor, ParamInfo, ReactionInfo, ReactionKind,
+    ReactionInputs, RowBlock,
 };
 pub use nalgebra;
 pub use projection::{ManifoldProjection, ProjectionError, ProjectionOptions, ProjectionStats};
@@ -76,10 +75,18 @@ pub use reaction::{
     takes_band, takes_band_shape, BackwardError, MassInput, ReactionError, ReactionMethod,
     ReactionOptions, ReactionSolver, ReactionStats, RowsInput, BAND_MIN_ROWS,
 };
-pub use reaction_inputs::ReactionInputs;
 pub use simulate::{
     evaluate_reaction, evaluate_reaction_with, join_state, simulate, simulate_with, split_state,
     ConstraintResidual, EarlyStop, Event, EventKind, Impact, ModeRhs, ReactionReport, RunFigures,
     SimError, SimOptions, StateReport, StopReason, Summary,
 };
 pub use stabilization::{Stabilization, AUTO_PROJECTION_TOL};
+
+/// The reaction kernel's run-time step, at the path generated code names today.
+#[doc(hidden)]
+pub mod kernel {
+    pub use crate::reaction::kernel::{
+        finish_kernel_blocks, solve_kernel, solve_kernel_block, solve_kernel_block_expecting,
+        solve_kernel_expecting, KernelBlocks, KernelContext,
+    };
+}

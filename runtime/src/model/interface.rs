@@ -14,6 +14,8 @@
 
 use super::dims::{Dims, ModelAllocator};
 use super::info::ModelInfo;
+use crate::reaction::kernel::KernelContext;
+use crate::reaction::{ReactionError, ReactionStats};
 use nalgebra::{DefaultAllocator, Dim, OMatrix, OVector};
 
 /// A mechanical system `M u̇ = F + A'λ`, `A u̇ = b`, `q̇ = W u + w`.
@@ -263,10 +265,10 @@ where
         t: f64,
         q: &OVector<f64, Self::Q>,
         u: &OVector<f64, Self::U>,
-        ctx: &mut crate::kernel::KernelContext,
+        ctx: &mut KernelContext,
         udot: &mut OVector<f64, Self::U>,
         reaction: &mut OVector<f64, Self::U>,
-    ) -> Option<Result<crate::ReactionStats, crate::ReactionError>> {
+    ) -> Option<Result<ReactionStats, ReactionError>> {
         let _ = (mode, t, q, u, ctx, udot, reaction);
         None
     }

@@ -6,11 +6,15 @@
 //!   ([`ModelAllocator`]);
 //! - `interface`: the [`Model`] trait the generated code implements, and [`ModelVisitor`]. The
 //!   trait names the reaction kernel's context and the reaction's figures, so it sits above the
-//!   reaction solve ([`crate::reaction`]), which itself reads only the description.
+//!   reaction solve ([`crate::reaction`]), which itself reads only the description;
+//! - `reaction_inputs`: the reaction solve on a model, above the trait:
+//!   [`ReactionSolver::for_model`](crate::reaction::ReactionSolver::for_model) and
+//!   [`ReactionInputs`] (`M`, `F`, `A`, `b` of one mode in the forms the solve reads).
 
 pub mod dims;
 pub mod info;
 mod interface;
+mod reaction_inputs;
 
 pub use dims::{Dims, ModelAllocator};
 pub use info::{
@@ -18,3 +22,4 @@ pub use info::{
     ParamInfo, ReactionInfo, ReactionKind, RowBlock,
 };
 pub use interface::{Model, ModelVisitor};
+pub use reaction_inputs::ReactionInputs;

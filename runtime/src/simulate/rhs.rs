@@ -2,10 +2,9 @@
 //! the check that redundant constraints stay consistent along the motion ([`ConsistencyCheck`]).
 
 use super::state::{join_state, split_state, SimError, StateReport};
-use crate::kernel::KernelContext;
-use crate::model::{Model, ModelAllocator};
+use crate::reaction::kernel::KernelContext;
+use crate::model::{Model, ModelAllocator, ReactionInputs};
 use crate::reaction::{ReactionOptions, ReactionSolver, ReactionStats};
-use crate::reaction_inputs::ReactionInputs;
 use nalgebra::{DefaultAllocator, OVector, U1};
 
 /// The right-hand side `ẋ = (q̇, u̇)` of one mode, with every buffer it needs; usable with

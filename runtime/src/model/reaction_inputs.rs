@@ -1,16 +1,43 @@
-//! `M`, `F`, `A`, `b` of one mode as the reaction solve reads them ([`ReactionInputs`]).
+//! What ties the reaction solve to a model: a solver sized for it
+//! ([`ReactionSolver::for_model`]) and `M`, `F`, `A`, `b` of one mode as the solve reads them
+//! ([`ReactionInputs`]). Here, above the [`Model`] trait, because the solver itself
+//! (`crate::reaction`) sits below the trait and reads only the model's description.
 //!
-//! Why a type of its own: a model of many bodies has `n²` entries of `M` and `m n` of `A`, of
-//! which it computes `O(n)`. Where the model provides them (generated and interpreted models
-//! do), a diagonal `M` is evaluated as its diagonal ([`Model::diagonal_mass`]) and the rows of
-//! a mode with blocks over their row patterns ([`Model::constraint_accel_packed`]), in the
-//! layout [`ReactionSolver::solve_from`] reads: the right-hand side then touches neither
-//! matrix, and their storage is never made. Otherwise the matrices are evaluated, with their
-//! structural zeros written once ([`Model::mass_nonzeros`]).
+//! Why the inputs are a type of their own: a model of many bodies has `n²` entries of `M` and
+//! `m n` of `A`, of which it computes `O(n)`. Where the model provides them (generated and
+//! interpreted models do), a diagonal `M` is evaluated as its diagonal ([`Model::diagonal_mass`])
+//! and the rows of a mode with blocks over their row patterns
+//! ([`Model::constraint_accel_packed`]), in the layout [`ReactionSolver::solve_from`] reads: the
+//! right-hand side then touches neither matrix, and their storage is never made. Otherwise the
+//! matrices are evaluated, with their structural zeros written once ([`Model::mass_nonzeros`]).
 
-use crate::model::{Model, ModelAllocator};
-use crate::reaction::{MassInput, ReactionError, ReactionSolver, ReactionStats, RowsInput};
-use nalgebra::{DefaultAllocator, OMatrix, OVector, U1};
+use super::dims::ModelAllocator;
+use super::interface::Model;
+use crate::reaction::{
+    MassInput, ReactionError, ReactionOptions, ReactionSolver, ReactionStats, RowsInput,
+};
+use nalgebra::allocator::Allocator;
+use nalgebra::{DefaultAllocator, Dim, OMatrix, OVector, U1};
+
+impl<U: Dim, C: Dim> ReactionSolver<U, C>
+where
+    DefaultAllocator: Allocator<U, U>
+        + Allocator<U>
+        + Allocator<C>
+        + Allocator<C, C>
+        + Allocator<U, C>
+        + Allocator<C, U>,
+{
+    /// A solver sized for `model`, using its structure (a diagonal `M` is divided, not factored).
+    pub fn for_model<M>(model: &M, options: ReactionOptions) -> Self
+    where
+        M: Model<U = U, C = C>,
+        DefaultAllocator: ModelAllocator<M::Q, U, C, M::X>,
+    {
+        let d = model.dims();
+        Self::for_info(d.u, d.c, model.info(), options)
+    }
+}
 
 /// The inputs of the reaction solve of one mode, evaluated in the cheapest form the model has
 /// ([`evaluate`](Self::evaluate)), and solved in that form ([`solve`](Self::solve)).

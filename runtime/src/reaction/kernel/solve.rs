@@ -1,78 +1,20 @@
-//! The run-time step of the reaction kernel: generated code that knows `M` is
-//! diagonal or constant forms `G = A M⁻¹ A'` and `c = b − A M⁻¹ F` symbolically (structural zeros
-//! of `A` never multiplied, `M⁻¹` never factorized per call) and hands them here, with the mode's
-//! row count `R` fixed, for the only step that needs a run-time decision: the rank of `G`.
-//!
-//! The decision and the numbers are those of [`ReactionSolver`](crate::ReactionSolver): the same
-//! [`ReactionOptions`], the same factorization pivot for pivot ([`FixedCholesky`]), the same basic
-//! solution and consistency residual. `λ` comes back to the generated code, which forms
-//! `u̇ = M⁻¹F + M⁻¹A'λ` and `A'λ` from the nonzeros of `M⁻¹A'` and `A` it already has.
+//! The run-time step of a kernel that solves all rows of a mode together
+//! ([`solve_kernel`], [`solve_kernel_expecting`]): the rank decision of `G λ = c` on arrays of
+//! the mode's size, with the remembered decision tried first on locals only, and the residual
+//! summed as the generic solver sums it.
 
-use crate::linalg::fixed_cholesky::solve_ordered;
-use crate::linalg::{all_finite, FixedCholesky, LinalgError, PivotScale};
-use crate::reaction::{
-    consistency, decide_rank, revisit_rank, PivotMemory, RankRevealing, ReactionError,
-    ReactionMethod, ReactionOptions, ReactionStats, ResidualSums, RANK_TOL_FLOOR, REMEMBERED_ROWS,
+use super::context::KernelContext;
+use crate::linalg::finite::all_finite;
+use crate::linalg::fixed_cholesky::{solve_ordered, FixedCholesky};
+use crate::linalg::pivoted_cholesky::{LinalgError, PivotScale};
+use crate::reaction::error::ReactionError;
+use crate::reaction::options::{ReactionMethod, ReactionOptions};
+use crate::reaction::rank::{
+    decide_rank, revisit_rank, PivotMemory, RankRevealing, RANK_TOL_FLOOR, REMEMBERED_ROWS,
 };
+use crate::reaction::residual::{consistency, ResidualSums};
+use crate::reaction::stats::ReactionStats;
 
-mod blocks;
-pub use blocks::{
-    finish_kernel_blocks, solve_kernel_block, solve_kernel_block_expecting, KernelBlocks,
-};
-
-/// What persists between calls of a kernel solve: the options and the previous rank decision
-/// ([`PivotMemory`], which [`ReactionMethod::Auto`] tries first).
-#[derive(Clone, Copy, Debug)]
-pub struct KernelContext {
-    pub options: ReactionOptions,
-    pub memory: PivotMemory,
-    /// Per block of a mode solved block by block ([`solve_kernel_block`]), its last rank
-    /// decision. A mode with a kernel has at most [`REMEMBERED_ROWS`] rows, so as many blocks.
-    pub block_memory: [PivotMemory; REMEMBERED_ROWS],
-    /// Solves in which a pivot below `rank_tol_rel` was kept (see `ReactionSolver::near_singular`).
-    pub near_singular: usize,
-    /// `λ` of the last successful solve, its first `lambda_rows` entries (`None`: no solve yet,
-    /// the last one failed, or it had more than [`REMEMBERED_ROWS`] rows). The run reads it at an
-    /// accepted state to split `A'λ` between the contacts without solving again.
-    lambda: [f64; REMEMBERED_ROWS],
-    lambda_rows: Option<usize>,
-}
-
-impl KernelContext {
-    pub fn new(options: ReactionOptions) -> Self {
-        Self {
-            options,
-            memory: PivotMemory::new(),
-            block_memory: [PivotMemory::new(); REMEMBERED_ROWS],
-            near_singular: 0,
-            lambda: [0.0; REMEMBERED_ROWS],
-            lambda_rows: None,
-        }
-    }
-
-    /// `λ` of the last successful solve (see the field).
-    pub fn lambda(&self) -> Option<&[f64]> {
-        self.lambda_rows.map(|r| &self.lambda[..r])
-    }
-
-    /// Records `λ` of all `R` rows of a solve, or (`None`) a failed one, as the last one.
-    fn remember_lambda(&mut self, lambda: Option<&[f64]>) {
-        self.lambda_rows = None;
-        if let Some(lambda) = lambda.filter(|l| l.len() <= REMEMBERED_ROWS) {
-            self.lambda[..lambda.len()].copy_from_slice(lambda);
-            self.lambda_rows = Some(lambda.len());
-        }
-    }
-
-    /// Records the outcome of a solve as the last one.
-    fn remember<const R: usize>(
-        &mut self,
-        out: Result<([f64; R], ReactionStats), ReactionError>,
-    ) -> Result<([f64; R], ReactionStats), ReactionError> {
-        self.remember_lambda(out.as_ref().ok().map(|(lambda, _)| &lambda[..]));
-        out
-    }
-}
 
 /// `λ` (a basic solution) of `G λ = c`, `G` symmetric positive semi-definite `R × R`, with the
 /// rank decision and consistency check of [`ReactionSolver::solve`](crate::ReactionSolver::solve).
@@ -376,7 +318,7 @@ mod tests {
             let mut lv = Vector5::zeros();
             generic.solve_basic(&cv, &mut lv);
             assert_eq!(lv.as_slice(), &lambda[..], "trial {trial}");
-            let theirs = crate::reaction::residual_sums(&gm, &lv, &cv, &generic, 5).finish();
+            let theirs = crate::reaction::residual::residual_sums(&gm, &lv, &cv, &generic, 5).finish();
             assert_eq!(ours, theirs, "trial {trial}, rank {rank}");
             checked[rank] += 1;
         }

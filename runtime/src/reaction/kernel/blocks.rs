@@ -15,13 +15,15 @@
 //! basic solution theirs. The cost is the blocks' (30 pendulums: 30 divisions, not a 30 × 30
 //! factorization), and a rank drop in one block leaves the others' decisions alone.
 
-use super::{deciding, in_order, KernelContext, Solved};
-use crate::linalg::all_finite;
-use crate::linalg::pivoted_cholesky::{is_above, pivot_weight};
-use crate::linalg::PivotScale;
-use crate::reaction::{
-    consistency, ReactionError, ReactionMethod, ReactionStats, ResidualSums, REMEMBERED_ROWS,
-};
+use super::context::KernelContext;
+use super::solve::{deciding, in_order, Solved};
+use crate::linalg::finite::all_finite;
+use crate::linalg::pivoted_cholesky::{is_above, pivot_weight, PivotScale};
+use crate::reaction::error::ReactionError;
+use crate::reaction::options::ReactionMethod;
+use crate::reaction::rank::REMEMBERED_ROWS;
+use crate::reaction::residual::{consistency, ResidualSums};
+use crate::reaction::stats::ReactionStats;
 
 /// The blocks of a mode solved so far: their ranks, whether any used formula (2.5), and their
 /// residual sums, for the consistency test over all rows ([`finish_kernel_blocks`]).

@@ -29,7 +29,7 @@
 use crate::forces::{ForceError, ForceOptions, ForceSolver, ForceStats};
 use crate::model::{Model, ModelAllocator, ModelInfo};
 use crate::reaction::{ReactionOptions, ReactionSolver};
-use crate::simulate::{SimError, StateReport};
+use crate::motion::{SimError, StateReport};
 use nalgebra::{DefaultAllocator, OMatrix, OVector, U1};
 
 /// Where a mode's contacts sit in `A` (rows) and `H` (columns).

@@ -28,7 +28,7 @@ use crate::contact_forces::ContactForces;
 use crate::linalg::{LinalgError, PivotedCholesky};
 use crate::model::{Model, ModelAllocator};
 use crate::reaction::{ReactionOptions, ReactionSolver};
-use crate::simulate::{SimError, StateReport};
+use crate::motion::{SimError, StateReport};
 use nalgebra::{DMatrix, DVector, DefaultAllocator, Dim, Dyn, OMatrix, OVector, U1};
 use std::fmt;
 

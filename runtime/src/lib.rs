@@ -39,6 +39,7 @@ pub mod invariants;
 pub mod linalg;
 pub mod mode_selection;
 pub mod model;
+pub mod motion;
 pub mod projection;
 pub mod reaction;
 pub mod simulate;
@@ -75,10 +76,11 @@ pub use reaction::{
     takes_band, takes_band_shape, BackwardError, MassInput, ReactionError, ReactionMethod,
     ReactionOptions, ReactionSolver, ReactionStats, RowsInput, BAND_MIN_ROWS,
 };
+pub use motion::{join_state, split_state, ModeRhs, SimError, StateReport};
 pub use simulate::{
-    evaluate_reaction, evaluate_reaction_with, join_state, simulate, simulate_with, split_state,
-    ConstraintResidual, EarlyStop, Event, EventKind, Impact, ModeRhs, ReactionReport, RunFigures,
-    SimError, SimOptions, StateReport, StopReason, Summary,
+    evaluate_reaction, evaluate_reaction_with, simulate, simulate_with, ConstraintResidual,
+    EarlyStop, Event, EventKind, Impact, ReactionReport, RunFigures, SimOptions, StopReason,
+    Summary,
 };
 pub use stabilization::{Stabilization, AUTO_PROJECTION_TOL};
 

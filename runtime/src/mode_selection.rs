@@ -19,7 +19,7 @@
 use crate::forces::{at_least, contact_active, evaluate_forces};
 use crate::init::{consistent_initial_values_with, InitOptions, InitialOverrides};
 use crate::model::{Model, ModelAllocator};
-use crate::simulate::SimError;
+use crate::motion::SimError;
 use nalgebra::{DefaultAllocator, OVector, U1};
 
 /// Largest move of an initial coordinate, relative to `1 + max |q|`, that consistent

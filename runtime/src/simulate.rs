@@ -16,8 +16,6 @@ mod event_functions;
 mod monitor;
 mod reaction_report;
 mod release;
-mod rhs;
-mod state;
 
 pub use closure::{Impact, IMPULSE_TOL_REL, MAX_IMPACT_CONTACTS};
 pub use release::GAP_ACCEL_TOL;
@@ -34,6 +32,9 @@ use crate::integrate::{
 };
 use crate::invariants::InvariantReport;
 use crate::model::{Model, ModelAllocator, ModelInfo};
+use crate::motion::{
+    join_state, split_state, ModeRhs, SimError, StateReport, CONSISTENCY_DRIFT_FACTOR,
+};
 use crate::projection::{ManifoldProjection, ProjectionOptions, ProjectionStats};
 use crate::reaction::{ReactionError, ReactionOptions, ReactionStats};
 use crate::stabilization::{Stabilization, AUTO_PROJECTION_TOL};
@@ -48,8 +49,6 @@ use std::time::Instant;
 // These lived here before the split into modules; re-exported so that `mechgen_runtime::simulate::…`
 // paths keep working.
 pub use reaction_report::{evaluate_reaction, evaluate_reaction_with, ReactionReport};
-pub use rhs::{ModeRhs, CONSISTENCY_DRIFT_FACTOR};
-pub use state::{join_state, split_state, SimError, StateReport};
 
 /// Settings of [`simulate`]. The defaults are those of [`crate::defaults`] (the integrator's step
 /// size control too: a segment's [`IntegratorOptions`] are the defaults with `rtol`, `atol`, `dt`

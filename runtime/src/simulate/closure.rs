@@ -27,11 +27,11 @@
 //! beyond the run's noise margin (the rebound before it was too small to resolve): this is what
 //! ends a Zeno sequence of bounces.
 
-use super::state::{SimError, StateReport};
 use super::SimOptions;
 use crate::forces::{at_least, contact_active, ForceSolver};
 use crate::impact::ImpactSolver;
 use crate::model::{Model, ModelAllocator, ModelInfo};
+use crate::motion::{SimError, StateReport, CONSISTENCY_DRIFT_FACTOR};
 use crate::reaction::{ReactionError, ReactionOptions};
 use nalgebra::{DMatrix, DVector, DefaultAllocator, Dyn, OMatrix, OVector, U1};
 
@@ -425,7 +425,7 @@ where
         consistency_tol_rel: options
             .reaction
             .consistency_tol_rel
-            .max(super::CONSISTENCY_DRIFT_FACTOR * options.rtol),
+            .max(CONSISTENCY_DRIFT_FACTOR * options.rtol),
         ..options.reaction
     };
     let mut solver = ImpactSolver::<Dyn, Dyn>::new(Dyn(n), Dyn(total.max(1)), reaction);

@@ -2,12 +2,11 @@
 //! `[conditions (max over modes) | gaps (one per contact) | user events]`, and the direction of
 //! crossing each one is watched for in a step.
 
-use super::rhs::ModeRhs;
-use super::state::{split_state, SimError};
 use crate::contact_forces::ContactForces;
 use crate::events::Direction;
 use crate::forces::ForceOptions;
 use crate::model::{Model, ModelAllocator, ModelInfo};
+use crate::motion::{split_state, ModeRhs, SimError};
 use crate::reaction::ReactionOptions;
 use nalgebra::{DefaultAllocator, OVector, U1};
 

@@ -5,8 +5,6 @@
 
 use super::closure::Closure;
 use super::event_functions::{set_directions, EventFns};
-use super::rhs::{ConsistencyCheck, ModeRhs};
-use super::state::{split_state, SimError, StateReport};
 use super::{release_of, ConstraintResidual, Event, EventKind, SimOptions};
 use crate::contact_forces::ReactionRecord;
 use crate::events::{Crossing, Direction, EventLocator, LocateError};
@@ -14,6 +12,7 @@ use crate::forces::contact_active;
 use crate::integrate::{Control, Step};
 use crate::invariants::InvariantCheck;
 use crate::model::{Model, ModelAllocator, ModelInfo};
+use crate::motion::{split_state, ConsistencyCheck, ModeRhs, SimError, StateReport};
 use nalgebra::{DefaultAllocator, OVector, U1};
 use std::cell::RefCell;
 use std::cmp::Ordering;

@@ -22,10 +22,9 @@
 //! first). If no mode qualifies the release is not admissible and the run fails with
 //! [`SimError::InadmissibleRelease`]: no continuation is consistent, and none is guessed.
 
-use super::rhs::ModeRhs;
-use super::state::{split_state, SimError, StateReport};
 use crate::contact_forces::ContactForces;
 use crate::model::{Model, ModelAllocator, ModelInfo};
+use crate::motion::{split_state, ModeRhs, SimError, StateReport};
 use crate::simulate::SimOptions;
 use nalgebra::{DefaultAllocator, OVector, U1};
 use std::cmp::Ordering;

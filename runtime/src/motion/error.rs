@@ -1,50 +1,14 @@
-//! The state vector `x = (q, u)` of the integrator, and what a failure reports about it: the state
-//! with the model's names ([`StateReport`]) inside a [`SimError`].
+//! What a failure of a run reports: the state with the model's names ([`StateReport`]) inside a
+//! [`SimError`], the error of every stage of a run (the reaction solve, the projection,
+//! consistent initial values, the contacts, the integration).
 
+use super::state::split_state;
 use crate::init::InitError;
 use crate::model::{Model, ModelAllocator};
 use crate::projection::ProjectionError;
 use crate::reaction::ReactionError;
 use nalgebra::{DefaultAllocator, OVector, U1};
 use std::fmt;
-
-/// `x = (q, u)` → `q`, `u`.
-pub fn split_state<Q: nalgebra::Dim, U: nalgebra::Dim, X: nalgebra::Dim>(
-    x: &OVector<f64, X>,
-    q: &mut OVector<f64, Q>,
-    u: &mut OVector<f64, U>,
-) where
-    DefaultAllocator: nalgebra::allocator::Allocator<Q>
-        + nalgebra::allocator::Allocator<U>
-        + nalgebra::allocator::Allocator<X>,
-{
-    let nq = q.nrows();
-    for i in 0..nq {
-        q[i] = x[i];
-    }
-    for i in 0..u.nrows() {
-        u[i] = x[nq + i];
-    }
-}
-
-/// `q`, `u` → `x = (q, u)`.
-pub fn join_state<Q: nalgebra::Dim, U: nalgebra::Dim, X: nalgebra::Dim>(
-    q: &OVector<f64, Q>,
-    u: &OVector<f64, U>,
-    x: &mut OVector<f64, X>,
-) where
-    DefaultAllocator: nalgebra::allocator::Allocator<Q>
-        + nalgebra::allocator::Allocator<U>
-        + nalgebra::allocator::Allocator<X>,
-{
-    let nq = q.nrows();
-    for i in 0..nq {
-        x[i] = q[i];
-    }
-    for i in 0..u.nrows() {
-        x[nq + i] = u[i];
-    }
-}
 
 /// The state at a failure, with names, for error messages.
 #[derive(Clone, Debug, PartialEq)]

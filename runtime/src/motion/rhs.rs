@@ -1,9 +1,10 @@
 //! The right-hand side `ẋ = (q̇, u̇)` of one mode ([`ModeRhs`]), `u̇` from the reaction formula, and
 //! the check that redundant constraints stay consistent along the motion ([`ConsistencyCheck`]).
 
-use super::state::{join_state, split_state, SimError, StateReport};
-use crate::reaction::kernel::KernelContext;
+use super::error::{SimError, StateReport};
+use super::state::{join_state, split_state};
 use crate::model::{Model, ModelAllocator, ReactionInputs};
+use crate::reaction::kernel::KernelContext;
 use crate::reaction::{ReactionOptions, ReactionSolver, ReactionStats};
 use nalgebra::{DefaultAllocator, OVector, U1};
 

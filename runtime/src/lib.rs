@@ -27,12 +27,10 @@
 #![forbid(unsafe_code)]
 
 pub mod batch;
-pub mod contact_forces;
+pub mod contact;
 pub mod defaults;
 pub mod events;
-pub mod forces;
 pub mod generated;
-pub mod impact;
 pub mod init;
 pub mod integrate;
 pub mod invariants;
@@ -45,13 +43,12 @@ pub mod reaction;
 pub mod simulate;
 pub mod stabilization;
 
-pub use contact_forces::ContactForces;
 pub use events::{locate_first, Crossing, Direction, EventLocator, LocateError, LocateOptions};
-pub use forces::{
-    contact_active, evaluate_forces, evaluate_forces_with, ConditionValue, ForceError,
-    ForceOptions, ForceSolver, ForceStats, ForcesReport, GapValue, ReactionValue,
+pub use contact::{
+    contact_active, evaluate_forces, evaluate_forces_with, ConditionValue, ContactForces,
+    ForceError, ForceOptions, ForceSolver, ForceStats, ForcesReport, GapValue, Impact,
+    ImpactSolver, ReactionValue,
 };
-pub use impact::ImpactSolver;
 pub use init::{
     consistent_initial_values, consistent_initial_values_with, InitError, InitOptions, InitReport,
     InitialOverrides, InitialValues,
@@ -79,7 +76,7 @@ pub use reaction::{
 pub use motion::{join_state, split_state, ModeRhs, SimError, StateReport};
 pub use simulate::{
     evaluate_reaction, evaluate_reaction_with, simulate, simulate_with, ConstraintResidual,
-    EarlyStop, Event, EventKind, Impact, ReactionReport, RunFigures, SimOptions, StopReason,
+    EarlyStop, Event, EventKind, ReactionReport, RunFigures, SimOptions, StopReason,
     Summary,
 };
 pub use stabilization::{Stabilization, AUTO_PROJECTION_TOL};

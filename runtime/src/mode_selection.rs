@@ -16,7 +16,7 @@
 //! The first that qualifies is the starting mode: where several would do (a block at rest on two
 //! corners qualifies for each corner alone too), the most constrained one is preferred.
 
-use crate::forces::{at_least, contact_active, evaluate_forces};
+use crate::contact::{at_least, contact_active, evaluate_forces};
 use crate::init::{consistent_initial_values_with, InitOptions, InitialOverrides};
 use crate::model::{Model, ModelAllocator};
 use crate::motion::SimError;

@@ -11,18 +11,15 @@
 //! `x = (q, u)` and the errors (`state`), the right-hand side (`rhs`), the event functions
 //! (`event_functions`).
 
-mod closure;
 mod event_functions;
 mod monitor;
 mod reaction_report;
-mod release;
-
-pub use closure::{Impact, IMPULSE_TOL_REL, MAX_IMPACT_CONTACTS};
-pub use release::GAP_ACCEL_TOL;
 
 use crate::defaults;
 use crate::events::LocateOptions;
-use crate::forces::ForceOptions;
+use crate::contact::closure::{self, Closure, GapState, Impact};
+use crate::contact::release::{self, release_of};
+use crate::contact::{ContactSettings, ForceOptions};
 use crate::init::{
     consistent_initial_values_with, InitOptions, InitReport, InitialOverrides, InitialValues,
 };
@@ -38,7 +35,6 @@ use crate::motion::{
 use crate::projection::{ManifoldProjection, ProjectionOptions, ProjectionStats};
 use crate::reaction::{ReactionError, ReactionOptions, ReactionStats};
 use crate::stabilization::{Stabilization, AUTO_PROJECTION_TOL};
-use closure::{Closure, GapState};
 use monitor::{Monitor, Pending, StepsOutcome};
 use nalgebra::{DefaultAllocator, OVector, U1};
 use std::cell::RefCell;
@@ -120,6 +116,20 @@ impl Default for SimOptions {
             condition_tol: defaults::CONDITION_TOL,
             gap_tol: defaults::GAP_TOL,
             capture_velocity: None,
+        }
+    }
+}
+
+impl SimOptions {
+    /// What the contact stages (a release, an impact) read of these settings.
+    pub(crate) fn contact_settings(&self) -> ContactSettings {
+        ContactSettings {
+            reaction: self.reaction,
+            forces: self.forces,
+            rtol: self.rtol,
+            condition_tol: self.condition_tol,
+            capture_velocity: self.capture_velocity,
+            span: self.t_end - self.t0,
         }
     }
 }
@@ -682,7 +692,7 @@ where
     fn switch_after_release(&mut self, contact: usize, target: usize) -> Result<(), SimError> {
         let choice = release::choose(
             self.model,
-            self.options,
+            &self.options.contact_settings(),
             self.mode,
             contact,
             target,
@@ -908,7 +918,15 @@ where
             bounces: &self.bounces,
         };
         let resolved =
-            closure::resolve(model, self.options, self.mode, &m.q, &m.u, closure, &state)?;
+            closure::resolve(
+                model,
+                &self.options.contact_settings(),
+                self.mode,
+                &m.q,
+                &m.u,
+                closure,
+                &state,
+            )?;
         let Some(r) = resolved else {
             // No mode to go on in: the run ends at the closure, unfinished.
             m.events.push(Event {
@@ -1191,25 +1209,4 @@ where
         },
         at: StateReport::from_state(model, mode, t, x),
     }
-}
-
-/// The target mode of releasing the contact of condition `cond` of `mode`, as
-/// `(reaction, contact, target)`.
-fn release_of(
-    info: &ModelInfo,
-    mode: usize,
-    cond: usize,
-) -> Result<(usize, usize, usize), SimError> {
-    let mi = &info.modes[mode];
-    let reaction = mi.conditions[cond];
-    let contact = info.reactions[reaction].contact;
-    let target =
-        mi.releases.iter().find(|(c, _)| *c == contact).map(|&(_, m)| m).ok_or_else(|| {
-            SimError::InvalidInput(format!(
-                "mode '{}' has no release for contact '{}'",
-                mi.name,
-                info.contacts.get(contact).map_or("?", |c| c.name)
-            ))
-        })?;
-    Ok((reaction, contact, target))
 }

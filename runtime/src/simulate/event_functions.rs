@@ -2,9 +2,8 @@
 //! `[conditions (max over modes) | gaps (one per contact) | user events]`, and the direction of
 //! crossing each one is watched for in a step.
 
-use crate::contact_forces::ContactForces;
+use crate::contact::{ContactForces, ForceOptions};
 use crate::events::Direction;
-use crate::forces::ForceOptions;
 use crate::model::{Model, ModelAllocator, ModelInfo};
 use crate::motion::{split_state, ModeRhs, SimError};
 use crate::reaction::ReactionOptions;

@@ -3,12 +3,12 @@
 //! functions and their earliest crossing on the dense output (a release, a re-contact, a user
 //! event), and the observer's times (every step, or the samples `t0 + k·sample`).
 
-use super::closure::Closure;
 use super::event_functions::{set_directions, EventFns};
-use super::{release_of, ConstraintResidual, Event, EventKind, SimOptions};
-use crate::contact_forces::ReactionRecord;
+use super::{ConstraintResidual, Event, EventKind, SimOptions};
+use crate::contact::closure::Closure;
+use crate::contact::release::release_of;
+use crate::contact::{contact_active, ReactionRecord};
 use crate::events::{Crossing, Direction, EventLocator, LocateError};
-use crate::forces::contact_active;
 use crate::integrate::{Control, Step};
 use crate::invariants::InvariantCheck;
 use crate::model::{Model, ModelAllocator, ModelInfo};

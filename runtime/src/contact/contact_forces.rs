@@ -26,7 +26,7 @@
 
 #![allow(clippy::needless_range_loop)] // index loops over rows and columns of several buffers
 
-use crate::forces::{ForceError, ForceOptions, ForceSolver, ForceStats};
+use super::forces::{ForceError, ForceOptions, ForceSolver, ForceStats};
 use crate::model::{Model, ModelAllocator, ModelInfo};
 use crate::reaction::{ReactionOptions, ReactionSolver};
 use crate::motion::{SimError, StateReport};

@@ -27,9 +27,9 @@
 //! beyond the run's noise margin (the rebound before it was too small to resolve): this is what
 //! ends a Zeno sequence of bounces.
 
-use super::SimOptions;
-use crate::forces::{at_least, contact_active, ForceSolver};
-use crate::impact::ImpactSolver;
+use super::forces::{at_least, contact_active, ForceSolver};
+use super::impact::ImpactSolver;
+use super::settings::ContactSettings;
 use crate::model::{Model, ModelAllocator, ModelInfo};
 use crate::motion::{SimError, StateReport, CONSISTENCY_DRIFT_FACTOR};
 use crate::reaction::{ReactionError, ReactionOptions};
@@ -82,30 +82,30 @@ pub struct Impact {
 
 /// The closure being resolved.
 #[derive(Clone, Copy, Debug)]
-pub(super) struct Closure {
-    pub(super) t: f64,
-    pub(super) contact: usize,
+pub(crate) struct Closure {
+    pub(crate) t: f64,
+    pub(crate) contact: usize,
     /// The gap closed before it had opened beyond its margin since the last segment start.
-    pub(super) unresolved: bool,
+    pub(crate) unresolved: bool,
 }
 
 /// What the run's monitor knows at the closure: per contact, whether its gap is watched and its
 /// margin, the approach rate that counts, and the bounces since it was last held.
-pub(super) struct GapState<'a> {
-    pub(super) watched: &'a [bool],
-    pub(super) margin: &'a [f64],
-    pub(super) rate_tol: f64,
-    pub(super) bounces: &'a [usize],
+pub(crate) struct GapState<'a> {
+    pub(crate) watched: &'a [bool],
+    pub(crate) margin: &'a [f64],
+    pub(crate) rate_tol: f64,
+    pub(crate) bounces: &'a [usize],
 }
 
 /// The outcome: the record, the mode after and `u⁺`.
-pub(super) struct Resolved<M: Model>
+pub(crate) struct Resolved<M: Model>
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
-    pub(super) impact: Impact,
-    pub(super) mode_after: usize,
-    pub(super) u_after: OVector<f64, M::U>,
+    pub(crate) impact: Impact,
+    pub(crate) mode_after: usize,
+    pub(crate) u_after: OVector<f64, M::U>,
 }
 
 /// The quantities at the closure that every candidate set uses.
@@ -139,9 +139,9 @@ struct Candidate {
 /// found and some candidate set has no mode in the model (a hand-written [`ModelInfo`] not closed
 /// under closures; generated models always are), so the run cannot go on.
 #[allow(clippy::too_many_arguments)]
-pub(super) fn resolve<M: Model>(
+pub(crate) fn resolve<M: Model>(
     model: &M,
-    options: &SimOptions,
+    settings: &ContactSettings,
     mode: usize,
     q: &OVector<f64, M::Q>,
     u: &OVector<f64, M::U>,
@@ -182,7 +182,7 @@ where
     let rate_tol = state.rate_tol.max(IMPULSE_TOL_REL * vscale);
     let closing = |k: usize| !c.active[k] && c.rate[k] < -rate_tol;
     let capture_velocity =
-        |k: usize| info.contacts[k].capture_velocity.or(options.capture_velocity).unwrap_or(0.0);
+        |k: usize| info.contacts[k].capture_velocity.or(settings.capture_velocity).unwrap_or(0.0);
     let captured: Vec<usize> = candidates
         .iter()
         .copied()
@@ -215,7 +215,7 @@ where
         } else {
             Vec::new()
         };
-        let cand = match solve_set(model, options, mode, t, q, u, &c, &candidates, &set, bouncing) {
+        let cand = match solve_set(model, settings, mode, t, q, u, &c, &candidates, &set, bouncing) {
             Ok(cand) => cand,
             Err(SetFailure::NoMode) => {
                 no_mode = true;
@@ -250,7 +250,7 @@ where
             rate_after,
             normal_impulses,
         };
-        return finish(model, options, t, q, u, u_after, &c, state, chosen).map(Some).map_err(fail);
+        return finish(model, settings, t, q, u, u_after, &c, state, chosen).map(Some).map_err(fail);
     }
     // A set without a mode might have been the admissible one: the model cannot say.
     match last_reason {
@@ -361,7 +361,7 @@ fn constraint_names(info: &ModelInfo, set: &[usize]) -> String {
 #[allow(clippy::too_many_arguments)]
 fn solve_set<M: Model>(
     model: &M,
-    options: &SimOptions,
+    settings: &ContactSettings,
     mode: usize,
     t: f64,
     q: &OVector<f64, M::Q>,
@@ -422,11 +422,11 @@ where
     }
     let reaction = ReactionOptions {
         // Redundant held rows agree only up to the drift of the motion, as along it.
-        consistency_tol_rel: options
+        consistency_tol_rel: settings
             .reaction
             .consistency_tol_rel
-            .max(CONSISTENCY_DRIFT_FACTOR * options.rtol),
-        ..options.reaction
+            .max(CONSISTENCY_DRIFT_FACTOR * settings.rtol),
+        ..settings.reaction
     };
     let mut solver = ImpactSolver::<Dyn, Dyn>::new(Dyn(n), Dyn(total.max(1)), reaction);
     let st = match solver.jump_by(total, &c.mass, &a, &dv) {
@@ -528,7 +528,7 @@ struct Finish<'a> {
 #[allow(clippy::too_many_arguments)]
 fn finish<M: Model>(
     model: &M,
-    options: &SimOptions,
+    settings: &ContactSettings,
     t: f64,
     q: &OVector<f64, M::Q>,
     u: &OVector<f64, M::U>,
@@ -562,7 +562,7 @@ where
     let mut reactions_indeterminate = false;
     let mi = &info.modes[cand.impact_mode];
     if !mi.reactions.is_empty() {
-        let mut solver = ForceSolver::new(model, options.forces);
+        let mut solver = ForceSolver::new(model, settings.forces);
         if let Ok(st) = solver.solve(model, cand.impact_mode, t, q, u, &y) {
             reactions_indeterminate = !st.determinate;
             let mut off = 0;

@@ -22,10 +22,10 @@
 //! first). If no mode qualifies the release is not admissible and the run fails with
 //! [`SimError::InadmissibleRelease`]: no continuation is consistent, and none is guessed.
 
-use crate::contact_forces::ContactForces;
+use super::contact_forces::ContactForces;
+use super::settings::ContactSettings;
 use crate::model::{Model, ModelAllocator, ModelInfo};
 use crate::motion::{split_state, ModeRhs, SimError, StateReport};
-use crate::simulate::SimOptions;
 use nalgebra::{DefaultAllocator, OVector, U1};
 use std::cmp::Ordering;
 
@@ -35,7 +35,7 @@ pub const GAP_ACCEL_TOL: f64 = 1e-6;
 
 /// The mode a release continues in.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub(super) struct ReleaseChoice {
+pub(crate) struct ReleaseChoice {
     pub mode: usize,
     /// The gap's acceleration in the mode without the contact (`NaN`: the contact has no gap).
     pub gap_accel: f64,
@@ -45,9 +45,9 @@ pub(super) struct ReleaseChoice {
 /// mode without the contact) if the contact's gap does not close there, else a mode keeping part
 /// of the contact, see the module documentation.
 #[allow(clippy::too_many_arguments)]
-pub(super) fn choose<M: Model>(
+pub(crate) fn choose<M: Model>(
     model: &M,
-    options: &SimOptions,
+    settings: &ContactSettings,
     from: usize,
     contact: usize,
     target: usize,
@@ -61,12 +61,12 @@ where
     if !info.contacts[contact].has_gap {
         return Ok(ReleaseChoice { mode: target, gap_accel: f64::NAN });
     }
-    let (gap_accel, scale) = gap_acceleration(model, options, target, contact, t, x)?;
+    let (gap_accel, scale) = gap_acceleration(model, settings, target, contact, t, x)?;
     if gap_accel.partial_cmp(&(-GAP_ACCEL_TOL * scale)) != Some(Ordering::Less) {
         return Ok(ReleaseChoice { mode: target, gap_accel });
     }
     for mode in partial_releases(info, from, contact) {
-        if conditions_hold(model, options, mode, t, x)? {
+        if conditions_hold(model, settings, mode, t, x)? {
             return Ok(ReleaseChoice { mode, gap_accel });
         }
     }
@@ -112,7 +112,7 @@ fn same_set(a: &[usize], b: &[usize]) -> bool {
 /// accelerations there: `(g(t+h) − 2 g(t) + g(t−h)) / h²` on one RK4 step each way.
 fn gap_acceleration<M: Model>(
     model: &M,
-    options: &SimOptions,
+    settings: &ContactSettings,
     mode: usize,
     contact: usize,
     t: f64,
@@ -122,11 +122,11 @@ where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
     let d = model.dims();
-    let mut rhs = rhs_at(model, options, mode, t, x)?;
+    let mut rhs = rhs_at(model, settings, mode, t, x)?;
     let scale = 1.0 + rhs.udot().iter().fold(0.0f64, |a, v| a.max(v.abs()));
     // A step short against the motion's own time scale (the run's span), so that the O(h²) error
     // of the difference is far below the tolerance.
-    let h = (1e-4 * (options.t_end - options.t0)).clamp(1e-7, 1e-3);
+    let h = (1e-4 * settings.span).clamp(1e-7, 1e-3);
     let mut gaps = vec![0.0; model.info().contacts.len()];
     let mut q = OVector::<f64, M::Q>::zeros_generic(d.q, U1);
     let mut u = OVector::<f64, M::U>::zeros_generic(d.u, U1);
@@ -146,7 +146,7 @@ where
 /// The right-hand side of `mode`, evaluated at `(t, x)` (its `u̇` and reaction are that state's).
 fn rhs_at<'m, M: Model>(
     model: &'m M,
-    options: &SimOptions,
+    settings: &ContactSettings,
     mode: usize,
     t: f64,
     x: &OVector<f64, M::X>,
@@ -154,7 +154,7 @@ fn rhs_at<'m, M: Model>(
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
-    let mut rhs = ModeRhs::new(model, mode, options.reaction);
+    let mut rhs = ModeRhs::new(model, mode, settings.reaction);
     let mut xdot = OVector::<f64, M::X>::zeros_generic(model.dims().x, U1);
     rhs.eval(t, x, &mut xdot)?;
     Ok(rhs)
@@ -188,7 +188,7 @@ where
 /// [`ForceSolver::checkable`]: crate::ForceSolver::checkable
 fn conditions_hold<M: Model>(
     model: &M,
-    options: &SimOptions,
+    settings: &ContactSettings,
     mode: usize,
     t: f64,
     x: &OVector<f64, M::X>,
@@ -197,19 +197,40 @@ where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
     let d = model.dims();
-    let rhs = rhs_at(model, options, mode, t, x)?;
+    let rhs = rhs_at(model, settings, mode, t, x)?;
     if model.info().modes[mode].conditions.is_empty() {
         return Ok(true);
     }
     let mut q = OVector::<f64, M::Q>::zeros_generic(d.q, U1);
     let mut u = OVector::<f64, M::U>::zeros_generic(d.u, U1);
     split_state(x, &mut q, &mut u);
-    let mut contact = ContactForces::new(model, options.reaction, options.forces);
+    let mut contact = ContactForces::new(model, settings.reaction, settings.forces);
     let Ok(st) = contact.solve(model, mode, t, &q, &u, rhs.reaction(), rhs.lambda(), false) else {
         return Ok(false);
     };
     let forces = &contact.forces;
     let scale = 1.0 + forces.x().iter().fold(0.0f64, |a, v| a.max(v.abs()));
     Ok(st.unchecked == 0
-        && forces.conditions().iter().all(|&g| g >= -options.condition_tol * scale))
+        && forces.conditions().iter().all(|&g| g >= -settings.condition_tol * scale))
+}
+
+/// The target mode of releasing the contact of condition `cond` of `mode`, as
+/// `(reaction, contact, target)`.
+pub(crate) fn release_of(
+    info: &ModelInfo,
+    mode: usize,
+    cond: usize,
+) -> Result<(usize, usize, usize), SimError> {
+    let mi = &info.modes[mode];
+    let reaction = mi.conditions[cond];
+    let contact = info.reactions[reaction].contact;
+    let target =
+        mi.releases.iter().find(|(c, _)| *c == contact).map(|&(_, m)| m).ok_or_else(|| {
+            SimError::InvalidInput(format!(
+                "mode '{}' has no release for contact '{}'",
+                mi.name,
+                info.contacts.get(contact).map_or("?", |c| c.name)
+            ))
+        })?;
+    Ok((reaction, contact, target))
 }

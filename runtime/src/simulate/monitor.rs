@@ -4,10 +4,12 @@
 //! event), and the observer's times (every step, or the samples `t0 + k·sample`).
 
 use super::event_functions::{set_directions, EventFns};
-use super::{ConstraintResidual, Event, EventKind, SimOptions};
+use super::gap_watch::{GapWatch, GAP_NOISE_FACTOR};
+use super::options::SimOptions;
+use super::summary::{ConstraintResidual, Event, EventKind};
 use crate::contact::closure::Closure;
 use crate::contact::release::release_of;
-use crate::contact::{contact_active, ReactionRecord};
+use crate::contact::ReactionRecord;
 use crate::events::{Crossing, Direction, EventLocator, LocateError};
 use crate::integrate::{Control, Step};
 use crate::invariants::InvariantCheck;
@@ -18,13 +20,13 @@ use std::cell::RefCell;
 use std::cmp::Ordering;
 
 /// The largest constraint violations seen, with the buffers to evaluate them.
-pub(super) struct Drift<M: Model>
+pub(crate) struct Drift<M: Model>
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
     phi: OVector<f64, M::C>,
     r: OVector<f64, M::C>,
-    pub(super) max: ConstraintResidual,
+    pub(crate) max: ConstraintResidual,
 }
 
 impl<M: Model> Drift<M>
@@ -41,7 +43,7 @@ where
     }
 
     /// The residuals at `(t, q, u)` (the maxima unchanged).
-    pub(super) fn at(
+    pub(crate) fn at(
         &mut self,
         model: &M,
         mode: usize,
@@ -56,7 +58,7 @@ where
     }
 
     /// Updates the maxima with the residuals at `(t, q, u)`.
-    pub(super) fn track(
+    pub(crate) fn track(
         &mut self,
         model: &M,
         mode: usize,
@@ -85,17 +87,17 @@ where
 /// What the accepted steps of a segment leave for its end: the integrator's step callback can only
 /// answer continue or stop.
 #[derive(Default)]
-pub(super) struct StepsOutcome {
-    pub(super) failure: Option<SimError>,
+pub(crate) struct StepsOutcome {
+    pub(crate) failure: Option<SimError>,
     /// A release or a closure to switch at.
-    pub(super) pending: Option<Pending>,
+    pub(crate) pending: Option<Pending>,
     /// The observer asked to stop.
-    pub(super) observer_stop: bool,
+    pub(crate) observer_stop: bool,
 }
 
 /// Where the segment ends to go on in another mode.
 #[derive(Clone, Copy, Debug)]
-pub(super) enum Pending {
+pub(crate) enum Pending {
     /// A release of `contact` at `t` towards `target`.
     Release { t: f64, contact: usize, target: usize },
     /// A closure, to resolve by the impact law.
@@ -103,7 +105,7 @@ pub(super) enum Pending {
 }
 
 /// The buffers and running results of the checks along the motion, kept across segments.
-pub(super) struct Monitor<'a, M: Model>
+pub(crate) struct Monitor<'a, M: Model>
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
@@ -112,31 +114,31 @@ where
     options: &'a SimOptions,
     /// `t_end − t0`, scale of the tolerance that keeps the last sample off `t_end`.
     span: f64,
-    pub(super) consistency: ConsistencyCheck,
-    pub(super) drift: Drift<M>,
+    pub(crate) consistency: ConsistencyCheck,
+    pub(crate) drift: Drift<M>,
     /// The model's declared invariants, at the initial and every accepted state.
-    pub(super) invariants: InvariantCheck,
-    pub(super) fns: EventFns<M>,
+    pub(crate) invariants: InvariantCheck,
+    pub(crate) fns: EventFns<M>,
     locator: EventLocator,
     /// Event function values at the start of the step, at its end, and at the start of the part
     /// of the step still to search.
-    pub(super) g_old: Vec<f64>,
+    pub(crate) g_old: Vec<f64>,
     g_new: Vec<f64>,
     g_from: Vec<f64>,
     dirs: Vec<Direction>,
     /// The gaps of the contacts that are not active in the mode, watched for closure.
-    pub(super) gaps: GapWatch,
+    pub(crate) gaps: GapWatch,
     /// Per condition of the mode: it could be checked ([`ForceSolver::checkable`]) at the start
     /// of the step, and at its end.
     ///
     /// [`ForceSolver::checkable`]: crate::ForceSolver::checkable
-    pub(super) checked_old: Vec<bool>,
+    pub(crate) checked_old: Vec<bool>,
     checked_new: Vec<bool>,
     /// The declared reactions at the checked states.
-    pub(super) reactions: ReactionRecord,
+    pub(crate) reactions: ReactionRecord,
     /// The state last checked or reported, as the observer gets it.
-    pub(super) q: OVector<f64, M::Q>,
-    pub(super) u: OVector<f64, M::U>,
+    pub(crate) q: OVector<f64, M::Q>,
+    pub(crate) u: OVector<f64, M::U>,
     /// Dense output at a sample or event time; at the root finder's trial times.
     x_out: OVector<f64, M::X>,
     xb: OVector<f64, M::X>,
@@ -144,17 +146,17 @@ where
     q_gap: OVector<f64, M::Q>,
     u_gap: OVector<f64, M::U>,
     /// The crossing that ended the segment: time and state.
-    pub(super) t_event: Option<f64>,
-    pub(super) x_event: OVector<f64, M::X>,
-    pub(super) events: Vec<Event>,
-    pub(super) stop_event: Option<usize>,
+    pub(crate) t_event: Option<f64>,
+    pub(crate) x_event: OVector<f64, M::X>,
+    pub(crate) events: Vec<Event>,
+    pub(crate) stop_event: Option<usize>,
     /// The rank of `A` at the last accepted state of the segment (a change is an event).
-    pub(super) rank: Option<usize>,
+    pub(crate) rank: Option<usize>,
     /// Right-hand sides evaluated at accepted states for the checks (integrators whose last
     /// evaluation is elsewhere), and the derivative they give.
-    pub(super) extra_evals: usize,
-    pub(super) xdot: OVector<f64, M::X>,
-    pub(super) last_reported: Option<f64>,
+    pub(crate) extra_evals: usize,
+    pub(crate) xdot: OVector<f64, M::X>,
+    pub(crate) last_reported: Option<f64>,
     /// Index `k` of the next sample time `t0 + k·sample`.
     k_sample: usize,
 }
@@ -163,7 +165,7 @@ impl<'a, M: Model> Monitor<'a, M>
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
-    pub(super) fn new(model: &'a M, options: &'a SimOptions) -> Self {
+    pub(crate) fn new(model: &'a M, options: &'a SimOptions) -> Self {
         let info = model.info();
         let d = model.dims();
         let fns = EventFns::<M>::new(model, options.reaction, options.forces);
@@ -212,19 +214,19 @@ where
     }
 
     /// `(self.q, self.u)` from `x`.
-    pub(super) fn set_state(&mut self, x: &OVector<f64, M::X>) {
+    pub(crate) fn set_state(&mut self, x: &OVector<f64, M::X>) {
         split_state(x, &mut self.q, &mut self.u);
     }
 
     /// `(q, u)` of the state `x`, as an [`Event`] stores them (allocates; only at events).
-    pub(super) fn event_state(&self, x: &OVector<f64, M::X>) -> (Vec<f64>, Vec<f64>) {
+    pub(crate) fn event_state(&self, x: &OVector<f64, M::X>) -> (Vec<f64>, Vec<f64>) {
         let (nq, nu) = (self.q.nrows(), self.u.nrows());
         (x.as_slice()[..nq].to_vec(), x.as_slice()[nq..nq + nu].to_vec())
     }
 
     /// At the segment start in `mode`: which gaps are watched, their margin against the run's
     /// noise, and which are already open beyond it (armed); `g_old` gets the margins added.
-    pub(super) fn arm_gaps(&mut self, mode: usize) {
+    pub(crate) fn arm_gaps(&mut self, mode: usize) {
         let o = self.options;
         let margin = o.gap_tol.max(GAP_NOISE_FACTOR * self.drift.max.position.max(o.atol));
         let rate_tol = GAP_NOISE_FACTOR * self.drift.max.velocity.max(o.atol);
@@ -234,7 +236,7 @@ where
 
     /// The integrator's callback after an accepted `step` of a segment in `mode`; `Stop` ends the
     /// segment (a failure is left in `out.failure`).
-    pub(super) fn accepted_step<O>(
+    pub(crate) fn accepted_step<O>(
         &mut self,
         mode: usize,
         step: &Step<'_, M::X>,
@@ -317,14 +319,14 @@ where
 
     /// At a segment start, after [`check_reactions`](Self::check_reactions) there: its flags are
     /// the first step's `checked_old`.
-    pub(super) fn start_checked(&mut self) {
+    pub(crate) fn start_checked(&mut self) {
         std::mem::swap(&mut self.checked_old, &mut self.checked_new);
     }
 
     /// The declared reactions at the state `fns` was last evaluated at (a segment start, an
     /// accepted state): recorded, which conditions could be checked there (`checked_new`), and
     /// a contact whose reactions cannot produce its constraint force fails the run.
-    pub(super) fn check_reactions(&mut self, mode: usize, t: f64) -> Result<(), SimError> {
+    pub(crate) fn check_reactions(&mut self, mode: usize, t: f64) -> Result<(), SimError> {
         let forces = &self.fns.contact.forces;
         let nc = self.info.modes[mode].conditions.len();
         for v in self.checked_new.iter_mut() {
@@ -345,7 +347,7 @@ where
 
     /// A change of the rank of `A` inside the mode (a singular configuration, or leaving one) is an
     /// event: [`EventKind::RankChange`] at the accepted state where it is first seen.
-    pub(super) fn record_rank(&mut self, mode: usize, t: f64, x: &OVector<f64, M::X>, rank: usize) {
+    pub(crate) fn record_rank(&mut self, mode: usize, t: f64, x: &OVector<f64, M::X>, rank: usize) {
         if let Some(before) = self.rank.filter(|&r| r != rank) {
             let (q, u) = self.event_state(x);
             let name = self.info.modes[mode].name;
@@ -699,90 +701,4 @@ enum CrossingOutcome {
     Recorded,
     /// An armed gap of `contact` touched 0 without approaching: not a closure.
     Graze { contact: usize },
-}
-
-/// The noise of a run that a gap must rise above before its return to 0 counts as a closure:
-/// a multiple of the largest constraint drift seen (and of `atol`), see [`GapWatch`].
-pub(super) const GAP_NOISE_FACTOR: f64 = 100.0;
-
-/// The gaps of contacts not active in a mode, watched for closure.
-///
-/// Why not simply a sign change of the gap: at a release where the normal reaction passes through
-/// zero, the gap opens only like `(t − t_r)³`, and for a while it is smaller than the run's own
-/// constraint drift (its value and rate at the release are the drift of the released constraint,
-/// of either sign). A sign change there is noise, not a closure (the seed's S2 at `g = 9.87` had a
-/// "re-contact" 9e-5 s after the release). So:
-///
-/// - **Margin.** At the segment start each watched gap gets a margin `ε = max(gap_tol,
-///   100 · max(drift, atol))`, `drift` the largest position residual of the run so far.
-/// - **Armed.** A gap is *armed* once it exceeds `ε`; an armed gap's fall through 0 is a closure
-///   only if it really approaches, `dg/dt < −100 · max(velocity drift, atol)` at the crossing;
-///   otherwise it is a *graze* (it touched 0 within round-off of the noise): counted, and the gap
-///   is watched as below again until it opens beyond `ε` once more.
-/// - **Not yet armed.** The gap is watched as `g + ε`: a fall below `−ε` (a penetration beyond the
-///   noise) is a closure too, so a contact that closes before it ever opened is never missed.
-pub(super) struct GapWatch {
-    /// Per contact: the gap is watched in this mode (declared, contact not active).
-    pub(super) watched: Vec<bool>,
-    /// Per contact: opened beyond its margin since the segment start (or the last graze).
-    pub(super) armed: Vec<bool>,
-    /// Per contact: `ε`.
-    pub(super) margin: Vec<f64>,
-    /// Approach rate a closure must exceed.
-    pub(super) rate_tol: f64,
-    /// Grazes counted over the run.
-    pub(super) grazes: usize,
-    /// Raw gap values at a trial state.
-    values: Vec<f64>,
-}
-
-#[allow(clippy::needless_range_loop)] // index loops over the per-contact buffers and `g` together
-impl GapWatch {
-    fn new(contacts: usize) -> Self {
-        Self {
-            watched: vec![false; contacts],
-            armed: vec![false; contacts],
-            margin: vec![0.0; contacts],
-            rate_tol: 0.0,
-            grazes: 0,
-            values: vec![0.0; contacts],
-        }
-    }
-
-    /// Segment start in `mode` with raw gaps `g` (shifted in place by the margins of the gaps
-    /// not yet open beyond them).
-    fn start(&mut self, info: &ModelInfo, mode: usize, margin: f64, rate_tol: f64, g: &mut [f64]) {
-        self.rate_tol = rate_tol;
-        for c in 0..self.watched.len() {
-            self.watched[c] = info.contacts[c].has_gap && !contact_active(info, mode, c);
-            self.margin[c] = margin;
-            self.armed[c] = self.watched[c] && g[c] > margin;
-        }
-        self.shift(g);
-    }
-
-    /// Adds the margins of the watched gaps that are not armed to the raw gaps `g`.
-    fn shift(&self, g: &mut [f64]) {
-        for c in 0..g.len() {
-            if self.watched[c] && !self.armed[c] {
-                g[c] += self.margin[c];
-            }
-        }
-    }
-
-    /// After a step: arms the gaps that opened beyond their margin (`g` shifted: its value loses
-    /// the margin as the gap is armed).
-    fn arm_opened(&mut self, g: &mut [f64]) {
-        for c in 0..g.len() {
-            if self.watched[c] && !self.armed[c] && g[c] - self.margin[c] > self.margin[c] {
-                self.armed[c] = true;
-                g[c] -= self.margin[c];
-            }
-        }
-    }
-
-    fn graze(&mut self, c: usize) {
-        self.armed[c] = false;
-        self.grazes += 1;
-    }
 }

@@ -1,0 +1,97 @@
+//! The settings of a run ([`SimOptions`]), and the few of them the contact stages read.
+
+use crate::contact::{ContactSettings, ForceOptions};
+use crate::defaults;
+use crate::events::LocateOptions;
+use crate::init::InitOptions;
+use crate::integrate::Method;
+use crate::reaction::ReactionOptions;
+use crate::stabilization::Stabilization;
+
+/// Settings of [`simulate`]. The defaults are those of [`crate::defaults`] (the integrator's step
+/// size control too: a segment's [`IntegratorOptions`] are the defaults with `rtol`, `atol`, `dt`
+/// and the steps left).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SimOptions {
+    /// Index into [`ModelInfo::modes`](crate::ModelInfo).
+    pub mode: usize,
+    /// The integrator. [`Method::Rk4`] takes fixed steps of `dt`, which it then requires.
+    pub method: Method,
+    /// How drift off the constraint manifold is controlled (it is reported in every case).
+    /// Default [`Stabilization::Auto`], as on the command line.
+    pub stabilization: Stabilization,
+    pub t0: f64,
+    pub t_end: f64,
+    /// Default [`defaults::RTOL`].
+    pub rtol: f64,
+    /// Default [`defaults::ATOL`].
+    pub atol: f64,
+    /// Initial step (the fixed step of RK4); `None`: the method's heuristic.
+    pub dt: Option<f64>,
+    /// Attempted steps allowed. Default [`defaults::MAX_STEPS`].
+    pub max_steps: usize,
+    /// Observer at `t0`, `t0 + k·sample` (dense output) and `t_end`; `None`: at `t0` and every
+    /// accepted step.
+    pub sample: Option<f64>,
+    pub reaction: ReactionOptions,
+    pub init: InitOptions,
+    /// On a failing unilateral condition: `true` continues in the mode without that contact
+    /// (`ModeInfo::releases`), `false` stops there (the release is still recorded).
+    pub switch: bool,
+    /// Rank decision of `H x = A'λ`.
+    pub forces: ForceOptions,
+    /// Root finding of events on the dense output.
+    pub locate: LocateOptions,
+    /// At the start of a segment a condition `g < −condition_tol · (1 + max_j |x_j|)` (beyond
+    /// round-off) releases at once; values between that and 0 count as 0 (holding, at the limit).
+    /// Default [`defaults::CONDITION_TOL`].
+    pub condition_tol: f64,
+    /// A gap of a contact that is not active in the mode is monitored for re-contact only after it
+    /// has exceeded `gap_tol` since the mode began (so a contact just released does not trigger at
+    /// gap = 0). Default [`defaults::GAP_TOL`] (units of the gap function).
+    pub gap_tol: f64,
+    /// A closure approaching slower than this (units of the gap per time) is captured: treated
+    /// as plastic, with every contact at zero gap held (docs/design/variable-structure.md#zeno).
+    /// A contact's own `capture_velocity` takes precedence. `None`: 0, so that only a rebound too
+    /// small to resolve is captured.
+    pub capture_velocity: Option<f64>,
+}
+
+impl Default for SimOptions {
+    fn default() -> Self {
+        Self {
+            mode: 0,
+            method: Method::Dopri5,
+            stabilization: Stabilization::Auto,
+            t0: defaults::T0,
+            t_end: defaults::T_END,
+            rtol: defaults::RTOL,
+            atol: defaults::ATOL,
+            dt: None,
+            max_steps: defaults::MAX_STEPS,
+            sample: None,
+            reaction: ReactionOptions::default(),
+            init: InitOptions::default(),
+            switch: true,
+            forces: ForceOptions::default(),
+            locate: LocateOptions::default(),
+            condition_tol: defaults::CONDITION_TOL,
+            gap_tol: defaults::GAP_TOL,
+            capture_velocity: None,
+        }
+    }
+}
+
+impl SimOptions {
+    /// What the contact stages (a release, an impact) read of these settings.
+    pub(crate) fn contact_settings(&self) -> ContactSettings {
+        ContactSettings {
+            reaction: self.reaction,
+            forces: self.forces,
+            rtol: self.rtol,
+            condition_tol: self.condition_tol,
+            capture_velocity: self.capture_velocity,
+            span: self.t_end - self.t0,
+        }
+    }
+}

@@ -3,7 +3,7 @@
 //! ([`SegmentObserver`]): the projection onto the constraint manifold where the run asks for
 //! one, then the checks of the monitor.
 
-use super::monitor::{Monitor, StepsOutcome};
+use super::monitor::{Monitor, Observer, StepsOutcome};
 use super::run::{inconsistent, Projections, Run, SegmentEnd};
 use crate::integrate::{
     Control, Dop853, Dopri5, IntegrateError, IntegrationStats, Integrator, IntegratorOptions,
@@ -24,32 +24,29 @@ where
 {
     /// Integrates the segment with a fresh integrator of `options.method`, then decides how it
     /// ended.
-    pub(crate) fn integrate_segment<O>(
+    pub(crate) fn integrate_segment(
         &mut self,
         rhs: ModeRhs<'a, M>,
-        observer: &mut O,
+        observer: &mut Observer<'_, M>,
     ) -> Result<SegmentEnd, SimError>
-    where
-        O: FnMut(f64, usize, &OVector<f64, M::Q>, &OVector<f64, M::U>) -> Control,
     {
         match self.options.method {
-            Method::Rk4 => self.integrate_with::<Rk4<M::X>, O>(rhs, observer),
-            Method::Dopri5 => self.integrate_with::<Dopri5<M::X>, O>(rhs, observer),
-            Method::Dop853 => self.integrate_with::<Dop853<M::X>, O>(rhs, observer),
-            Method::Radau5 => self.integrate_with::<Radau5<M::X>, O>(rhs, observer),
+            Method::Rk4 => self.integrate_with::<Rk4<M::X>>(rhs, observer),
+            Method::Dopri5 => self.integrate_with::<Dopri5<M::X>>(rhs, observer),
+            Method::Dop853 => self.integrate_with::<Dop853<M::X>>(rhs, observer),
+            Method::Radau5 => self.integrate_with::<Radau5<M::X>>(rhs, observer),
         }
     }
 
     /// The segment with integrator `I`: after every accepted step the projection (with
     /// [`Stabilization::Projection`]), then [`Monitor::accepted_step`].
-    fn integrate_with<I, O>(
+    fn integrate_with<I>(
         &mut self,
         rhs: ModeRhs<'a, M>,
-        observer: &mut O,
+        observer: &mut Observer<'_, M>,
     ) -> Result<SegmentEnd, SimError>
     where
         I: Integrator<M::X>,
-        O: FnMut(f64, usize, &OVector<f64, M::Q>, &OVector<f64, M::U>) -> Control,
     {
         let options = self.options;
         let (model, mode) = (self.model, self.mode);
@@ -183,7 +180,7 @@ where
 
 /// What the integrator calls after an accepted step of a segment: the projection onto the
 /// constraint manifold if there is one, then the checks and reports of [`Monitor`].
-struct SegmentObserver<'r, 'a, M: Model, O>
+struct SegmentObserver<'r, 'a, M: Model>
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
@@ -201,14 +198,13 @@ where
     projections: &'r mut Projections,
     monitor: &'r mut Monitor<'a, M>,
     rhs: &'r RefCell<ModeRhs<'a, M>>,
-    observer: &'r mut O,
+    observer: &'r mut Observer<'r, M>,
     steps: &'r mut StepsOutcome,
 }
 
-impl<M: Model, O> StepObserver<M::X, SimError> for SegmentObserver<'_, '_, M, O>
+impl<M: Model> StepObserver<M::X, SimError> for SegmentObserver<'_, '_, M>
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-    O: FnMut(f64, usize, &OVector<f64, M::Q>, &OVector<f64, M::U>) -> Control,
 {
     fn project(&mut self, t: f64, x: &mut OVector<f64, M::X>) -> Result<bool, SimError> {
         self.evaluated_here = false;

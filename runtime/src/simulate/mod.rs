@@ -39,6 +39,7 @@ use crate::integrate::{Control, Method};
 use crate::model::{Model, ModelAllocator, ModelInfo};
 use crate::motion::SimError;
 use nalgebra::{DefaultAllocator, OVector};
+use monitor::Observer;
 use run::{Run, SegmentEnd};
 use std::time::Instant;
 
@@ -83,13 +84,27 @@ where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
     O: FnMut(f64, usize, &OVector<f64, M::Q>, &OVector<f64, M::U>) -> Control,
 {
+    simulate_observed(model, options, overrides, &mut observer)
+}
+
+/// [`simulate_with`] with the observer as a trait object ([`Observer`]): what follows is
+/// instantiated once per model type, whatever closure the caller passes.
+fn simulate_observed<M: Model>(
+    model: &M,
+    options: &SimOptions,
+    overrides: InitialOverrides<'_>,
+    observer: &mut Observer<'_, M>,
+) -> Result<Summary<M>, SimError>
+where
+    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+{
     let start = Instant::now();
     let mode_name = check_input(model.info(), options)?;
     let init =
         consistent_initial_values_with(model, options.mode, options.t0, &options.init, overrides)?;
     let mut run = Run::new(model, options, &init);
     // One segment per mode visited, until one ends the run.
-    while let SegmentEnd::Switch = run.segment(&mut observer)? {}
+    while let SegmentEnd::Switch = run.segment(observer)? {}
     Ok(run.into_summary(mode_name, init, start))
 }
 

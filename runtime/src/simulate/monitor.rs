@@ -19,6 +19,18 @@ use nalgebra::{DefaultAllocator, OVector, U1};
 use std::cell::RefCell;
 use std::cmp::Ordering;
 
+/// The caller's observer of a run, `observer(t, mode, q, u)`, as a trait object: the run
+/// machinery (the segment loop, the monitor, the integrators) is then instantiated once per
+/// model type, not once more for every closure a caller passes to
+/// [`simulate`](super::simulate()).
+pub(crate) type Observer<'o, M> = dyn FnMut(
+        f64,
+        usize,
+        &OVector<f64, <M as Model>::Q>,
+        &OVector<f64, <M as Model>::U>,
+    ) -> Control
+    + 'o;
+
 /// The largest constraint violations seen, with the buffers to evaluate them.
 pub(crate) struct Drift<M: Model>
 where
@@ -236,16 +248,14 @@ where
 
     /// The integrator's callback after an accepted `step` of a segment in `mode`; `Stop` ends the
     /// segment (a failure is left in `out.failure`).
-    pub(crate) fn accepted_step<O>(
+    pub(crate) fn accepted_step(
         &mut self,
         mode: usize,
         step: &Step<'_, M::X>,
         rhs: &RefCell<ModeRhs<'_, M>>,
-        observer: &mut O,
+        observer: &mut Observer<'_, M>,
         out: &mut StepsOutcome,
     ) -> Control
-    where
-        O: FnMut(f64, usize, &OVector<f64, M::Q>, &OVector<f64, M::U>) -> Control,
     {
         match self.check_step(mode, step, rhs, observer, out) {
             Ok(control) => control,
@@ -258,16 +268,14 @@ where
 
     /// Consistency and drift at the accepted state, the event functions there, their crossings in
     /// the step, the observer, and the step's end values as the next step's start.
-    fn check_step<O>(
+    fn check_step(
         &mut self,
         mode: usize,
         step: &Step<'_, M::X>,
         rhs: &RefCell<ModeRhs<'_, M>>,
-        observer: &mut O,
+        observer: &mut Observer<'_, M>,
         out: &mut StepsOutcome,
     ) -> Result<Control, SimError>
-    where
-        O: FnMut(f64, usize, &OVector<f64, M::Q>, &OVector<f64, M::U>) -> Control,
     {
         // The reaction at the accepted state (the segment observer made sure `rhs` was last
         // evaluated there).
@@ -597,16 +605,14 @@ where
 
     /// The observer for the step: the samples up to its end (or up to the crossing `stop_at`), then
     /// that crossing, or without samples the accepted state. `Stop` ends the segment.
-    fn report<O>(
+    fn report(
         &mut self,
         mode: usize,
         step: &Step<'_, M::X>,
         stop_at: Option<f64>,
-        observer: &mut O,
+        observer: &mut Observer<'_, M>,
         out: &mut StepsOutcome,
     ) -> Control
-    where
-        O: FnMut(f64, usize, &OVector<f64, M::Q>, &OVector<f64, M::U>) -> Control,
     {
         if self.report_samples(mode, step, stop_at, observer) == Control::Stop {
             out.observer_stop = true;
@@ -628,15 +634,13 @@ where
 
     /// The sample times in the step, up to `stop_at` (excluded) or the step's end (included);
     /// `Stop` if the observer stopped.
-    fn report_samples<O>(
+    fn report_samples(
         &mut self,
         mode: usize,
         step: &Step<'_, M::X>,
         stop_at: Option<f64>,
-        observer: &mut O,
+        observer: &mut Observer<'_, M>,
     ) -> Control
-    where
-        O: FnMut(f64, usize, &OVector<f64, M::Q>, &OVector<f64, M::U>) -> Control,
     {
         let Some(dt) = self.options.sample else {
             return Control::Continue;
@@ -662,16 +666,14 @@ where
 
     /// The crossing at `t` ends the segment: its state is kept for what follows (`x_event`),
     /// tracked and reported, and the samples at or before it are skipped.
-    fn report_crossing<O>(
+    fn report_crossing(
         &mut self,
         mode: usize,
         step: &Step<'_, M::X>,
         t: f64,
-        observer: &mut O,
+        observer: &mut Observer<'_, M>,
         out: &mut StepsOutcome,
-    ) where
-        O: FnMut(f64, usize, &OVector<f64, M::Q>, &OVector<f64, M::U>) -> Control,
-    {
+    ) {
         step.interpolate(t, &mut self.x_out);
         self.x_event.copy_from(&self.x_out);
         self.t_event = Some(t);

@@ -3,7 +3,7 @@
 //! `t_end`), and the summary at the end of the run. Integrating a segment is in `integration.rs`,
 //! what happens after each accepted step in `monitor.rs`.
 
-use super::monitor::{Monitor, Pending};
+use super::monitor::{Monitor, Observer, Pending};
 use super::options::SimOptions;
 use super::summary::{EarlyStop, Event, EventKind, RunFigures, StopReason, Summary};
 use crate::contact::closure::{self, Closure, GapState};
@@ -101,9 +101,7 @@ where
     }
 
     /// One segment in `self.mode` from `(self.t_seg, self.x_seg)`.
-    pub(crate) fn segment<O>(&mut self, observer: &mut O) -> Result<SegmentEnd, SimError>
-    where
-        O: FnMut(f64, usize, &OVector<f64, M::Q>, &OVector<f64, M::U>) -> Control,
+    pub(crate) fn segment(&mut self, observer: &mut Observer<'_, M>) -> Result<SegmentEnd, SimError>
     {
         self.totals.segments += 1;
         let mut rhs = ModeRhs::new(self.model, self.mode, self.options.reaction);
@@ -118,13 +116,11 @@ where
 
     /// The checks at the segment start, then the observer there; `Some` if the segment ends before
     /// any step (a condition already failing, the observer stopping).
-    fn begin_segment<O>(
+    fn begin_segment(
         &mut self,
         rhs: &mut ModeRhs<'a, M>,
-        observer: &mut O,
+        observer: &mut Observer<'_, M>,
     ) -> Result<Option<SegmentEnd>, SimError>
-    where
-        O: FnMut(f64, usize, &OVector<f64, M::Q>, &OVector<f64, M::U>) -> Control,
     {
         let (model, mode, t) = (self.model, self.mode, self.t_seg);
         self.check_consistency_at_start(rhs)?;
@@ -187,13 +183,11 @@ where
     /// next segment starts here in the target mode (`Switch`), or, with `switch = false` or after
     /// more releases in a row than there are modes, the run stops (`Done`). Otherwise the
     /// conditions within round-off of the limit count as holding, at 0, and `None` is returned.
-    fn release_at_start<O>(
+    fn release_at_start(
         &mut self,
         nc: usize,
-        observer: &mut O,
+        observer: &mut Observer<'_, M>,
     ) -> Result<Option<SegmentEnd>, SimError>
-    where
-        O: FnMut(f64, usize, &OVector<f64, M::Q>, &OVector<f64, M::U>) -> Control,
     {
         let (info, mode, t) = (self.info, self.mode, self.t_seg);
         let m = &mut self.monitor;
@@ -264,15 +258,13 @@ where
 
     /// After the integration of a segment that ended at `t_end` (state `x_end`): switch at a
     /// `pending` release `(t, target)`, stop, or report `t_end`.
-    pub(crate) fn end_segment<O>(
+    pub(crate) fn end_segment(
         &mut self,
         pending: Option<Pending>,
         t_end: f64,
         x_end: &OVector<f64, M::X>,
-        observer: &mut O,
+        observer: &mut Observer<'_, M>,
     ) -> Result<SegmentEnd, SimError>
-    where
-        O: FnMut(f64, usize, &OVector<f64, M::Q>, &OVector<f64, M::U>) -> Control,
     {
         let m = &mut self.monitor;
         match pending {

@@ -43,12 +43,12 @@ pub mod reaction;
 pub mod simulate;
 pub mod stabilization;
 
-pub use events::{locate_first, Crossing, Direction, EventLocator, LocateError, LocateOptions};
 pub use contact::{
     contact_active, evaluate_forces, evaluate_forces_with, ConditionValue, ContactForces,
     ForceError, ForceOptions, ForceSolver, ForceStats, ForcesReport, GapValue, Impact,
     ImpactSolver, ReactionValue,
 };
+pub use events::{locate_first, Crossing, Direction, EventLocator, LocateError, LocateOptions};
 pub use init::{
     consistent_initial_values, consistent_initial_values_with, InitError, InitOptions, InitReport,
     InitialOverrides, InitialValues,
@@ -64,20 +64,19 @@ pub use mode_selection::{
 };
 pub use model::{
     ConstraintInfo, ConstraintKind, ContactInfo, Dims, EventInfo, InvariantInfo, ModeInfo, Model,
-    ModelAllocator, ModelInfo, ModelVisitor, ParamInfo, ReactionInfo, ReactionKind,
-    ReactionInputs, RowBlock,
+    ModelAllocator, ModelInfo, ModelVisitor, ParamInfo, ReactionInfo, ReactionInputs, ReactionKind,
+    RowBlock,
 };
+pub use motion::{join_state, split_state, ModeRhs, SimError, StateReport};
 pub use nalgebra;
 pub use projection::{ManifoldProjection, ProjectionError, ProjectionOptions, ProjectionStats};
 pub use reaction::{
     takes_band, takes_band_shape, BackwardError, MassInput, ReactionError, ReactionMethod,
     ReactionOptions, ReactionSolver, ReactionStats, RowsInput, BAND_MIN_ROWS,
 };
-pub use motion::{join_state, split_state, ModeRhs, SimError, StateReport};
 pub use simulate::{
     evaluate_reaction, evaluate_reaction_with, simulate, simulate_with, ConstraintResidual,
-    EarlyStop, Event, EventKind, ReactionReport, RunFigures, SimOptions, StopReason,
-    Summary,
+    EarlyStop, Event, EventKind, ReactionReport, RunFigures, SimOptions, StopReason, Summary,
 };
 pub use stabilization::{Stabilization, AUTO_PROJECTION_TOL};
 

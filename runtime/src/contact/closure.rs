@@ -215,7 +215,8 @@ where
         } else {
             Vec::new()
         };
-        let cand = match solve_set(model, settings, mode, t, q, u, &c, &candidates, &set, bouncing) {
+        let cand = match solve_set(model, settings, mode, t, q, u, &c, &candidates, &set, bouncing)
+        {
             Ok(cand) => cand,
             Err(SetFailure::NoMode) => {
                 no_mode = true;
@@ -250,7 +251,9 @@ where
             rate_after,
             normal_impulses,
         };
-        return finish(model, settings, t, q, u, u_after, &c, state, chosen).map(Some).map_err(fail);
+        return finish(model, settings, t, q, u, u_after, &c, state, chosen)
+            .map(Some)
+            .map_err(fail);
     }
     // A set without a mode might have been the admissible one: the model cannot say.
     match last_reason {

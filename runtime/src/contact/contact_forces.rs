@@ -28,8 +28,8 @@
 
 use super::forces::{ForceError, ForceOptions, ForceSolver, ForceStats};
 use crate::model::{Model, ModelAllocator, ModelInfo};
-use crate::reaction::{ReactionOptions, ReactionSolver};
 use crate::motion::{SimError, StateReport};
+use crate::reaction::{ReactionOptions, ReactionSolver};
 use nalgebra::{DefaultAllocator, OMatrix, OVector, U1};
 
 /// Where a mode's contacts sit in `A` (rows) and `H` (columns).

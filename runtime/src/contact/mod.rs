@@ -27,8 +27,8 @@ mod report;
 mod settings;
 
 pub use closure::{Impact, IMPULSE_TOL_REL, MAX_IMPACT_CONTACTS};
-pub(crate) use contact_forces::ReactionRecord;
 pub use contact_forces::ContactForces;
+pub(crate) use contact_forces::ReactionRecord;
 pub(crate) use forces::at_least;
 pub use forces::{
     contact_active, ForceError, ForceOptions, ForceSolver, ForceStats, CHECKABLE_TOL_REL,

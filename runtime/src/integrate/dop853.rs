@@ -30,9 +30,9 @@
 // with the source digit by digit; f64 rounds them.
 #![allow(clippy::excessive_precision)]
 
+use super::options::IntegratorOptions;
 use super::runge_kutta::{ExplicitMethod, RungeKutta};
 use super::tableau::{DenseForm, DenseTableau, ErrorEstimate, Tableau};
-use super::options::IntegratorOptions;
 
 /// `options` with `dop853.f`'s default step size control: safety 0.9, `h_new/h ∈ [0.333, 6]`,
 /// no PI term (β = 0).

@@ -50,11 +50,11 @@
 //! and the integration ends with [`IntegrateError::NonFinite`] (the fixed-step failure the error
 //! type has; adaptive mode would reject the step).
 
-use super::step_control::{check_step_size, Attempts, StepControl};
 use super::interface::{
     report, DenseOutput, IntegrationStats, Integrator, Outcome, Step, StepObserver,
 };
 use super::options::{check_input, IntegrateError, IntegratorOptions};
+use super::step_control::{check_step_size, Attempts, StepControl};
 use nalgebra::allocator::Allocator;
 use nalgebra::{Complex, DMatrix, DefaultAllocator, Dim, OVector, U1};
 

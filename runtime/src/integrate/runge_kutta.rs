@@ -23,12 +23,12 @@
 //! All stage vectors live in the workspace allocated by [`Integrator::new`], so
 //! [`Integrator::integrate`] does not allocate. Forward in time only.
 
-use super::step_control::{check_step_size, Attempts, StepControl};
-use super::tableau::{DenseForm, ErrorEstimate, Row, Tableau};
 use super::interface::{
     project_state, report, DenseOutput, IntegrationStats, Integrator, Outcome, Step, StepObserver,
 };
 use super::options::{check_input, IntegrateError, IntegratorOptions};
+use super::step_control::{check_step_size, Attempts, StepControl};
+use super::tableau::{DenseForm, ErrorEstimate, Row, Tableau};
 use nalgebra::allocator::Allocator;
 use nalgebra::{DefaultAllocator, Dim, OVector, U1};
 use std::marker::PhantomData;

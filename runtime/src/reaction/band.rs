@@ -102,7 +102,12 @@ where
             let (pi, oi) = (block.row_pattern(bi), block.pattern_start(bi));
             for bj in bi.saturating_sub(w)..=bi {
                 let (pj, oj) = (block.row_pattern(bj), block.pattern_start(bj));
-                let g = pattern_dot(pi, &self.blockwise.bt_packed[oi..], pj, &self.blockwise.bt_packed[oj..]);
+                let g = pattern_dot(
+                    pi,
+                    &self.blockwise.bt_packed[oi..],
+                    pj,
+                    &self.blockwise.bt_packed[oj..],
+                );
                 self.blockwise.band.set(bi, bj, g);
             }
         }
@@ -116,14 +121,20 @@ where
                 return Ok(BlockPath::DenseFromBand);
             }
         }
-        self.blockwise.band
-            .solve(&self.blockwise.c.as_slice()[..mb], &mut self.blockwise.lambda.as_mut_slice()[..mb]);
+        self.blockwise.band.solve(
+            &self.blockwise.c.as_slice()[..mb],
+            &mut self.blockwise.lambda.as_mut_slice()[..mb],
+        );
         self.memory.blocks[k].last_deficient = false;
         self.banded += 1;
         // `residual_sums` of a full-rank factorization in the identity order.
         let mut sums = ResidualSums::default();
         for bi in 0..mb {
-            sums.add_row(self.blockwise.c[bi], self.blockwise.band.g(bi, bi), self.blockwise.band.weight(bi));
+            sums.add_row(
+                self.blockwise.c[bi],
+                self.blockwise.band.g(bi, bi),
+                self.blockwise.band.weight(bi),
+            );
         }
         for bi in (0..mb).rev() {
             sums.add_pivot(self.blockwise.lambda[bi], self.blockwise.band.g(bi, bi));

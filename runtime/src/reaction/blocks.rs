@@ -109,8 +109,13 @@ where
                 let rank_b = decide_rank(method, &mut self.memory.blocks[k], mb, &mut rr)?;
                 self.gram.factor.solve_basic_leading(&self.blockwise.c, &mut self.blockwise.lambda);
                 // The block's own revisit: its rows, its backward error.
-                let block_sums =
-                    residual_sums(&self.gram.g, &self.blockwise.lambda, &self.blockwise.c, &self.gram.factor, mb);
+                let block_sums = residual_sums(
+                    &self.gram.g,
+                    &self.blockwise.lambda,
+                    &self.blockwise.c,
+                    &self.gram.factor,
+                    mb,
+                );
                 let (rank_b, block_sums) = Retry {
                     factor: &mut self.gram.factor,
                     factor_retry: &mut self.gram.factor_retry,
@@ -119,7 +124,14 @@ where
                     memory: &mut self.memory.blocks[k],
                     near_singular: &mut self.near_singular,
                 }
-                .revisit(method, &self.gram.g, &self.blockwise.c, mb, rank_b, block_sums)?;
+                .revisit(
+                    method,
+                    &self.gram.g,
+                    &self.blockwise.c,
+                    mb,
+                    rank_b,
+                    block_sums,
+                )?;
                 pivoted |= self.gram.factor.was_pivoted();
                 (rank_b, block_sums)
             };
@@ -192,7 +204,11 @@ where
     /// and sums). `None` for a longer block, or a row whose pivot is not above `tol` (zero:
     /// the general path decides it).
     #[inline(always)]
-    pub(crate) fn solve_single_row(&mut self, block: &RowBlock, tol: f64) -> Option<(usize, ResidualSums)> {
+    pub(crate) fn solve_single_row(
+        &mut self,
+        block: &RowBlock,
+        tol: f64,
+    ) -> Option<(usize, ResidualSums)> {
         if block.rows.len() != 1 {
             return None;
         }
@@ -225,7 +241,12 @@ where
                     self.blockwise.band.g(bi, bj)
                 } else {
                     let (pj, oj) = (block.row_pattern(bj), block.pattern_start(bj));
-                    pattern_dot(pi, &self.blockwise.bt_packed[oi..], pj, &self.blockwise.bt_packed[oj..])
+                    pattern_dot(
+                        pi,
+                        &self.blockwise.bt_packed[oi..],
+                        pj,
+                        &self.blockwise.bt_packed[oj..],
+                    )
                 };
                 self.gram.g[(bi, bj)] = gij;
                 self.gram.g[(bj, bi)] = gij;

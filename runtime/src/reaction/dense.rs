@@ -56,11 +56,22 @@ where
         }
 
         let tol = self.options.rank_tol_rel;
-        let mut rr =
-            GenericRank { factor: &mut self.gram.factor, g: &self.gram.g, order: &mut self.gram.order, m, tol };
+        let mut rr = GenericRank {
+            factor: &mut self.gram.factor,
+            g: &self.gram.g,
+            order: &mut self.gram.order,
+            m,
+            tol,
+        };
         let rank = decide_rank(self.options.method, &mut self.memory.all_rows, m, &mut rr)?;
         self.gram.factor.solve_basic(&self.solution.c, &mut self.solution.lambda);
-        let sums = residual_sums(&self.gram.g, &self.solution.lambda, &self.solution.c, &self.gram.factor, m);
+        let sums = residual_sums(
+            &self.gram.g,
+            &self.solution.lambda,
+            &self.solution.c,
+            &self.gram.factor,
+            m,
+        );
         let (rank, sums) = Retry {
             factor: &mut self.gram.factor,
             factor_retry: &mut self.gram.factor_retry,

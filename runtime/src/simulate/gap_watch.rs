@@ -54,7 +54,14 @@ impl GapWatch {
 
     /// Segment start in `mode` with raw gaps `g` (shifted in place by the margins of the gaps
     /// not yet open beyond them).
-    pub(crate) fn start(&mut self, info: &ModelInfo, mode: usize, margin: f64, rate_tol: f64, g: &mut [f64]) {
+    pub(crate) fn start(
+        &mut self,
+        info: &ModelInfo,
+        mode: usize,
+        margin: f64,
+        rate_tol: f64,
+        g: &mut [f64],
+    ) {
         self.rate_tol = rate_tol;
         for c in 0..self.watched.len() {
             self.watched[c] = info.contacts[c].has_gap && !contact_active(info, mode, c);

@@ -28,8 +28,7 @@ where
         &mut self,
         rhs: ModeRhs<'a, M>,
         observer: &mut Observer<'_, M>,
-    ) -> Result<SegmentEnd, SimError>
-    {
+    ) -> Result<SegmentEnd, SimError> {
         match self.options.method {
             Method::Rk4 => self.integrate_with::<Rk4<M::X>>(rhs, observer),
             Method::Dopri5 => self.integrate_with::<Dopri5<M::X>>(rhs, observer),

@@ -38,8 +38,8 @@ use crate::init::{consistent_initial_values_with, InitialOverrides};
 use crate::integrate::{Control, Method};
 use crate::model::{Model, ModelAllocator, ModelInfo};
 use crate::motion::SimError;
-use nalgebra::{DefaultAllocator, OVector};
 use monitor::Observer;
+use nalgebra::{DefaultAllocator, OVector};
 use run::{Run, SegmentEnd};
 use std::time::Instant;
 

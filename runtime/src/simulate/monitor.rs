@@ -23,12 +23,7 @@ use std::cmp::Ordering;
 /// machinery (the segment loop, the monitor, the integrators) is then instantiated once per
 /// model type, not once more for every closure a caller passes to
 /// [`simulate`](super::simulate()).
-pub(crate) type Observer<'o, M> = dyn FnMut(
-        f64,
-        usize,
-        &OVector<f64, <M as Model>::Q>,
-        &OVector<f64, <M as Model>::U>,
-    ) -> Control
+pub(crate) type Observer<'o, M> = dyn FnMut(f64, usize, &OVector<f64, <M as Model>::Q>, &OVector<f64, <M as Model>::U>) -> Control
     + 'o;
 
 /// The largest constraint violations seen, with the buffers to evaluate them.
@@ -255,8 +250,7 @@ where
         rhs: &RefCell<ModeRhs<'_, M>>,
         observer: &mut Observer<'_, M>,
         out: &mut StepsOutcome,
-    ) -> Control
-    {
+    ) -> Control {
         match self.check_step(mode, step, rhs, observer, out) {
             Ok(control) => control,
             Err(e) => {
@@ -275,8 +269,7 @@ where
         rhs: &RefCell<ModeRhs<'_, M>>,
         observer: &mut Observer<'_, M>,
         out: &mut StepsOutcome,
-    ) -> Result<Control, SimError>
-    {
+    ) -> Result<Control, SimError> {
         // The reaction at the accepted state (the segment observer made sure `rhs` was last
         // evaluated there).
         if let Some(st) = rhs.borrow().last {
@@ -612,8 +605,7 @@ where
         stop_at: Option<f64>,
         observer: &mut Observer<'_, M>,
         out: &mut StepsOutcome,
-    ) -> Control
-    {
+    ) -> Control {
         if self.report_samples(mode, step, stop_at, observer) == Control::Stop {
             out.observer_stop = true;
             return Control::Stop;
@@ -640,8 +632,7 @@ where
         step: &Step<'_, M::X>,
         stop_at: Option<f64>,
         observer: &mut Observer<'_, M>,
-    ) -> Control
-    {
+    ) -> Control {
         let Some(dt) = self.options.sample else {
             return Control::Continue;
         };

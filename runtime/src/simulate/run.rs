@@ -101,8 +101,10 @@ where
     }
 
     /// One segment in `self.mode` from `(self.t_seg, self.x_seg)`.
-    pub(crate) fn segment(&mut self, observer: &mut Observer<'_, M>) -> Result<SegmentEnd, SimError>
-    {
+    pub(crate) fn segment(
+        &mut self,
+        observer: &mut Observer<'_, M>,
+    ) -> Result<SegmentEnd, SimError> {
         self.totals.segments += 1;
         let mut rhs = ModeRhs::new(self.model, self.mode, self.options.reaction);
         if let Stabilization::Baumgarte { alpha, beta } = self.options.stabilization {
@@ -120,8 +122,7 @@ where
         &mut self,
         rhs: &mut ModeRhs<'a, M>,
         observer: &mut Observer<'_, M>,
-    ) -> Result<Option<SegmentEnd>, SimError>
-    {
+    ) -> Result<Option<SegmentEnd>, SimError> {
         let (model, mode, t) = (self.model, self.mode, self.t_seg);
         self.check_consistency_at_start(rhs)?;
         let m = &mut self.monitor;
@@ -187,8 +188,7 @@ where
         &mut self,
         nc: usize,
         observer: &mut Observer<'_, M>,
-    ) -> Result<Option<SegmentEnd>, SimError>
-    {
+    ) -> Result<Option<SegmentEnd>, SimError> {
         let (info, mode, t) = (self.info, self.mode, self.t_seg);
         let m = &mut self.monitor;
         let scale = 1.0 + m.fns.contact.forces.x().iter().fold(0.0f64, |a, v| a.max(v.abs()));
@@ -264,8 +264,7 @@ where
         t_end: f64,
         x_end: &OVector<f64, M::X>,
         observer: &mut Observer<'_, M>,
-    ) -> Result<SegmentEnd, SimError>
-    {
+    ) -> Result<SegmentEnd, SimError> {
         let m = &mut self.monitor;
         match pending {
             Some(Pending::Release { t, contact, target }) if !self.stopped => {
@@ -333,16 +332,15 @@ where
             rate_tol: m.gaps.rate_tol,
             bounces: &self.impacts.bounces,
         };
-        let resolved =
-            closure::resolve(
-                model,
-                &self.options.contact_settings(),
-                self.mode,
-                &m.q,
-                &m.u,
-                closure,
-                &state,
-            )?;
+        let resolved = closure::resolve(
+            model,
+            &self.options.contact_settings(),
+            self.mode,
+            &m.q,
+            &m.u,
+            closure,
+            &state,
+        )?;
         let Some(r) = resolved else {
             // No mode to go on in: the run ends at the closure, unfinished.
             m.events.push(Event {
@@ -398,8 +396,11 @@ where
         let mut q = OVector::<f64, M::Q>::zeros_generic(d.q, U1);
         let mut u = OVector::<f64, M::U>::zeros_generic(d.u, U1);
         split_state(&self.x_seg, &mut q, &mut u);
-        let (min_rank, max_rank) =
-            if self.totals.min_rank == usize::MAX { (0, 0) } else { (self.totals.min_rank, self.totals.max_rank) };
+        let (min_rank, max_rank) = if self.totals.min_rank == usize::MAX {
+            (0, 0)
+        } else {
+            (self.totals.min_rank, self.totals.max_rank)
+        };
         let mut m = self.monitor;
         let final_constraint_residual = m.drift.at(self.model, self.mode, self.t_seg, &q, &u);
         let reason = if self.stopped {

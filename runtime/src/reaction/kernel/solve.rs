@@ -15,7 +15,6 @@ use crate::reaction::rank::{
 use crate::reaction::residual::{consistency, ResidualSums};
 use crate::reaction::stats::ReactionStats;
 
-
 /// `λ` (a basic solution) of `G λ = c`, `G` symmetric positive semi-definite `R × R`, with the
 /// rank decision and consistency check of [`ReactionSolver::solve`](crate::ReactionSolver::solve).
 pub fn solve_kernel<const R: usize>(
@@ -318,7 +317,8 @@ mod tests {
             let mut lv = Vector5::zeros();
             generic.solve_basic(&cv, &mut lv);
             assert_eq!(lv.as_slice(), &lambda[..], "trial {trial}");
-            let theirs = crate::reaction::residual::residual_sums(&gm, &lv, &cv, &generic, 5).finish();
+            let theirs =
+                crate::reaction::residual::residual_sums(&gm, &lv, &cv, &generic, 5).finish();
             assert_eq!(ours, theirs, "trial {trial}, rank {rank}");
             checked[rank] += 1;
         }

@@ -1,5 +1,5 @@
 //! Every default setting of a run, in one place: [`SimOptions::default`](crate::SimOptions) and
-//! [`IntegratorOptions::default`](crate::IntegratorOptions) are made of these, and a front end
+//! [`IntegratorOptions::default`](crate::integrate::IntegratorOptions) are made of these, and a front end
 //! (the command line) should take its defaults from here too.
 //!
 //! The step size control settings are Hairer's (`dopri5.f`); Radau5 lowers `FAC_MAX` to its own

@@ -1,36 +1,50 @@
 //! Runtime of mechgen: what generated (or interpreted) models plug into.
 //!
-//! - [`model`]: the [`Model`] trait the generated code implements;
-//! - [`defaults`]: every default setting of a run (tolerances, step limits, step size control);
-//! - [`reaction`]: the reaction of ideal constraints, formulas (2.5)/(2.6) of the seed paper;
-//! - [`kernel`]: the run-time step of the reaction kernel (`G`, `c` formed at build time): the rank decision;
-//! - [`impact`]: the velocity jump of an ideal impact, formula (2.5) at impulse level;
-//! - [`forces`]: physical reactions `H x = A'λ` (minimum norm), their unilateral conditions;
-//! - [`contact_forces`]: the same as a run uses and checks them: the covered part of `A'λ`, the
-//!   fit of each contact's declared reactions, the conditions that can be checked;
-//! - [`events`]: locating the first zero crossing of event functions on dense output;
-//! - [`integrate`]: RK4, Dormand–Prince 5(4) and 8(5,3), Radau IIA (stiff), behind one
-//!   [`Integrator`] interface, with dense output;
-//! - [`stabilization`], [`projection`]: constraint drift control (Baumgarte, projection onto the
-//!   constraint manifold in the `M` metric);
-//! - [`init`]: consistent initial values;
-//! - [`batch`]: many runs of one model over cases (parameters, initial values), in parallel;
-//! - [`invariants`]: tracking the declared invariants (`[[invariants]]`) along a motion;
-//! - [`mod@simulate`]: the motion, switching modes when unilateral constraints release, with drift,
-//!   events and summary figures; its parts, private modules whose public items are re-exported:
-//!   - `state`: the state vector `x = (q, u)` ([`split_state`], [`join_state`]) and the failures
-//!     ([`SimError`], [`StateReport`]);
-//!   - `rhs`: the right-hand side of one mode ([`ModeRhs`]) and the consistency check;
-//!   - `event_functions`: the conditions, gaps and user events monitored along a segment;
-//!   - `reaction_report`: the reaction at one state as plain matrices ([`ReactionReport`],
-//!     [`evaluate_reaction`]).
+//! A model implements [`Model`] (generated code, or an interpreter); [`simulate()`] moves it from
+//! consistent initial values to the end of the run, through the modes its contacts select, and
+//! returns a [`Summary`]. The root of the crate exports that user API; the stages of a run are
+//! public modules for the advanced pieces ([`reaction::ReactionSolver`],
+//! [`integrate::Dopri5`], [`linalg::PivotedCholesky`], …).
+//!
+//! # Layout
+//!
+//! The modules are the stages of a run, bottom to top. A module imports only from the ones
+//! below it, and within a folder the files import each other by file, never through the
+//! folder's `mod.rs` (which declares, documents and re-exports them), so that no files form a
+//! circle (docs/design/runtime-layout.md).
+//!
+//! 1. The base: [`defaults`] (every default setting of a run), [`linalg`] (the factorizations
+//!    the reaction needs), the static description of a model ([`model::info`]: [`ModelInfo`],
+//!    its modes and their row blocks; [`model::dims`]) and the buffer access of generated
+//!    bodies (private, through `__private`).
+//! 2. [`reaction`]: the reaction of ideal constraints, `A'λ = A'(A M⁻¹A')⁺(b − A M⁻¹F)`: its
+//!    options, figures and errors, the rank decision, the residuals, the dense, block and band
+//!    solves ([`reaction::ReactionSolver`]), and the run-time step of the kernel formed at build
+//!    time. It reads the description of a model, not the trait.
+//! 3. [`model`]: the [`Model`] trait (it names the kernel's context and the reaction's
+//!    figures), and the reaction solve on a model ([`reaction::ReactionSolver::for_model`],
+//!    [`model::ReactionInputs`]).
+//! 4. What a motion is made of, each on a model or on `ẋ = f(t, x)` alone: [`integrate`]
+//!    (RK4, Dormand–Prince 5(4) and 8(5,3), Radau IIA, behind one
+//!    [`integrate::Integrator`] interface, with dense output), [`events`] (the first
+//!    zero crossing of event functions on dense output), [`init`] (consistent initial values),
+//!    [`projection`] and [`stabilization`] (drift control: projection onto the constraint
+//!    manifold, Baumgarte), [`invariants`] (the declared invariants along a motion).
+//! 5. [`motion`]: the base of a run: the state `x = (q, u)`, the right-hand side of one mode,
+//!    and the failures with the state where they happened ([`SimError`], [`StateReport`]).
+//! 6. [`contact`]: the physical reactions of the contacts and their conditions, the contact
+//!    forces a run checks, the impact law, what a release and a closure lead to.
+//! 7. [`mode_selection`]: the starting mode the initial state selects ([`select_mode`]).
+//! 8. [`mod@simulate`]: the orchestrator: the loop over segments, one per mode visited, the
+//!    integration of a segment and the checks after every accepted step.
+//! 9. [`batch`]: many runs of one model over cases, in parallel.
 #![forbid(unsafe_code)]
 
 pub mod batch;
+mod buffer_access;
 pub mod contact;
 pub mod defaults;
 pub mod events;
-pub mod generated;
 pub mod init;
 pub mod integrate;
 pub mod invariants;
@@ -43,47 +57,85 @@ pub mod reaction;
 pub mod simulate;
 pub mod stabilization;
 
-pub use contact::{
-    contact_active, evaluate_forces, evaluate_forces_with, ConditionValue, ContactForces,
-    ForceError, ForceOptions, ForceSolver, ForceStats, ForcesReport, GapValue, Impact,
-    ImpactSolver, ReactionValue,
-};
-pub use events::{locate_first, Crossing, Direction, EventLocator, LocateError, LocateOptions};
-pub use init::{
-    consistent_initial_values, consistent_initial_values_with, InitError, InitOptions, InitReport,
-    InitialOverrides, InitialValues,
-};
-pub use integrate::{
-    on_step, Control, DenseOutput, Dop853, Dopri5, IntegrateError, IntegrationStats, Integrator,
-    IntegratorOptions, Method, OnStep, Outcome, Radau5, Rk4, Step, StepObserver,
-};
-pub use invariants::{InvariantCheck, InvariantProblem, InvariantReport};
-pub use linalg::{LinalgError, PivotedCholesky};
-pub use mode_selection::{
-    select_mode, select_mode_with, ModeRejection, ModeSelection, AUTO_POSITION_TOL,
-};
+/// The linear algebra crate the runtime's vectors and matrices are from (`OVector`, `Const`,
+/// `Dyn`, …), so that models and callers use the same version.
+pub use nalgebra;
+
+// The model: the trait and its static description.
 pub use model::{
     ConstraintInfo, ConstraintKind, ContactInfo, Dims, EventInfo, InvariantInfo, ModeInfo, Model,
-    ModelAllocator, ModelInfo, ModelVisitor, ParamInfo, ReactionInfo, ReactionInputs, ReactionKind,
-    RowBlock,
+    ModelAllocator, ModelInfo, ModelVisitor, ParamInfo, ReactionInfo, ReactionKind, RowBlock,
 };
-pub use motion::{join_state, split_state, ModeRhs, SimError, StateReport};
-pub use nalgebra;
-pub use projection::{ManifoldProjection, ProjectionError, ProjectionOptions, ProjectionStats};
-pub use reaction::{
-    takes_band, takes_band_shape, BackwardError, MassInput, ReactionError, ReactionMethod,
-    ReactionOptions, ReactionSolver, ReactionStats, RowsInput, BAND_MIN_ROWS,
-};
-pub use simulate::{
-    evaluate_reaction, evaluate_reaction_with, simulate, simulate_with, ConstraintResidual,
-    EarlyStop, Event, EventKind, ReactionReport, RunFigures, SimOptions, StopReason, Summary,
-};
-pub use stabilization::{Stabilization, AUTO_PROJECTION_TOL};
 
-/// The reaction kernel's run-time step, at the path generated code names today.
+// A run: its settings, its results and its failures.
+pub use integrate::{Control, Method};
+pub use motion::{SimError, StateReport};
+pub use simulate::{
+    simulate, simulate_with, EarlyStop, Event, EventKind, RunFigures, SimOptions, StopReason,
+    Summary,
+};
+pub use stabilization::Stabilization;
+
+// Its start: consistent initial values and the starting mode.
+pub use init::{InitOptions, InitialOverrides};
+pub use mode_selection::{select_mode, select_mode_with, ModeSelection};
+
+// Reports at one state, and along a run.
+pub use contact::{
+    evaluate_forces, evaluate_forces_with, ConditionValue, ForcesReport, GapValue, ReactionValue,
+};
+pub use invariants::{InvariantProblem, InvariantReport};
+pub use simulate::{evaluate_reaction, evaluate_reaction_with, ReactionReport};
+
+/// What generated code calls besides the user API: the run-time step of the reaction kernel it
+/// forms, the access to its buffers and the inverse of a small matrix. No part of the user API
+/// (hidden, and free to change with the generator), after serde's `__private`.
+#[doc(hidden)]
+pub mod __private {
+    pub use crate::buffer_access::{entries, entries_mut, identity_slots, Entries};
+    pub use crate::linalg::inverse::inverse;
+    pub use crate::reaction::kernel::{
+        finish_kernel_blocks, solve_kernel, solve_kernel_block, solve_kernel_block_expecting,
+        solve_kernel_expecting, KernelBlocks, KernelContext,
+    };
+}
+
+// ---- Compatibility ----
+// Paths the crates above still use; removed when they move to the new ones (the section "Old
+// paths" of docs/design/runtime-layout.md gives each old path its new one). Hidden, no part of
+// the user API.
+#[doc(hidden)]
+pub use contact::{ContactForces, ForceOptions, ForceSolver, Impact, ImpactSolver};
+#[doc(hidden)]
+pub use init::{consistent_initial_values, InitError};
+#[doc(hidden)]
+pub use integrate::{
+    on_step, Dop853, Dopri5, Integrator, IntegratorOptions, Radau5, Rk4, Step, StepObserver,
+};
+#[doc(hidden)]
+pub use invariants::InvariantCheck;
+#[doc(hidden)]
+pub use model::ReactionInputs;
+#[doc(hidden)]
+pub use motion::{join_state, split_state, ModeRhs};
+#[doc(hidden)]
+pub use projection::{ManifoldProjection, ProjectionOptions};
+#[doc(hidden)]
+pub use reaction::{
+    takes_band, takes_band_shape, ReactionError, ReactionMethod, ReactionOptions, ReactionSolver,
+    ReactionStats,
+};
+#[doc(hidden)]
+pub use stabilization::AUTO_PROJECTION_TOL;
+/// `__private`'s buffer access at the path generated code names today.
+#[doc(hidden)]
+pub mod generated {
+    pub use crate::__private::{entries, entries_mut, identity_slots, Entries};
+}
+/// `__private`'s kernel step at the path generated code names today.
 #[doc(hidden)]
 pub mod kernel {
-    pub use crate::reaction::kernel::{
+    pub use crate::__private::{
         finish_kernel_blocks, solve_kernel, solve_kernel_block, solve_kernel_block_expecting,
         solve_kernel_expecting, KernelBlocks, KernelContext,
     };

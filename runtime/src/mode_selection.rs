@@ -4,7 +4,7 @@
 //! The declared modes are tried from the most constrained (most rows of `A u̇ = b`; in declaration
 //! order among equals) to the least. A mode qualifies at `t0` when
 //!
-//! 1. its consistent initial values exist ([`consistent_initial_values`]) and they leave the
+//! 1. its consistent initial values exist ([`consistent_initial_values`](crate::init::consistent_initial_values)) and they leave the
 //!    model file's initial coordinates where they are, to [`AUTO_POSITION_TOL`] relative: the
 //!    mode's contacts are closed at the initial state as given, not after moving a guess onto
 //!    them (a ball placed above the floor is not resting on it);

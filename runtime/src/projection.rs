@@ -15,7 +15,7 @@
 //!
 //! Every buffer lives in [`ManifoldProjection`]; projecting does not allocate.
 
-use crate::model::{ConstraintKind, Model, ModelAllocator};
+use crate::model::{ConstraintKind, Model, ModelAllocator, ModelInfo};
 use crate::reaction::{ReactionError, ReactionOptions, ReactionSolver};
 use nalgebra::{DefaultAllocator, OMatrix, OVector, U1};
 use std::fmt;
@@ -253,7 +253,7 @@ where
 
 /// For each row of `A` of `mode`: its row in `φ` if it belongs to a position constraint. Rows of
 /// `A` and of `φ` both follow the mode's constraints in order (`ModeInfo::constraints`).
-pub(crate) fn position_rows(info: &crate::ModelInfo, mode: usize) -> Vec<Option<usize>> {
+pub(crate) fn position_rows(info: &ModelInfo, mode: usize) -> Vec<Option<usize>> {
     let mut rows = Vec::new();
     let mut p = 0;
     for &c in info.modes[mode].constraints {

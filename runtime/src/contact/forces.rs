@@ -16,11 +16,11 @@
 //!   `x + N c`, with `N` an orthonormal basis of `null(H)` ([`ForceSolver::null_space`]).
 //! - `|H x − A'λ|` large: the declared forces cannot produce `A'λ` (a reaction missing from the
 //!   model file, a wrong `at` or `direction`); always reported, and a run fails on it
-//!   ([`ContactForces`](crate::ContactForces), per contact).
+//!   ([`ContactForces`](crate::contact::ContactForces), per contact).
 //! - Which conditions can be checked when `rank H < k`: those that do not change along
 //!   `null(H)` ([`ForceSolver::checkable`]).
 //!
-//! [`ReactionSolver::reaction`]: crate::ReactionSolver::reaction
+//! [`ReactionSolver::reaction`]: crate::reaction::ReactionSolver::reaction
 
 #![allow(clippy::needless_range_loop)] // index loops over several parallel buffers
 
@@ -33,12 +33,12 @@ use std::fmt;
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ForceOptions {
     /// Pivots of `H H'` below `rank_tol_rel · max_i (H H')_ii` count as zero (rank decision).
-    /// Default `1e-12`, the same reasoning as [`ReactionOptions::rank_tol_rel`]: a column whose
+    /// Default `1e-12`, the same reasoning as [`ReactionOptions::rank_tol_rel`](crate::reaction::ReactionOptions::rank_tol_rel): a column whose
     /// independent part is below about `1e-6` of the others is treated as dependent.
     pub rank_tol_rel: f64,
     /// A run fails when the declared reactions of a contact reproduce the constraint force that
     /// contact exerts worse than this, relative to it, at a checked state
-    /// ([`ContactForces`](crate::contact_forces)). Default `1e-6`: a right declaration fits to
+    /// ([`ContactForces`](crate::contact::ContactForces)). Default `1e-6`: a right declaration fits to
     /// round-off (measured below 1e-12 on every model in `models/`), a wrong `at` or `direction`
     /// to about 1e-2 … 1; the build rejects a declaration above 1e-8 at the initial states.
     pub fit_tol_rel: f64,
@@ -198,7 +198,7 @@ impl ForceSolver {
     /// `H` from `model.reaction_basis`, the minimum-norm `x`, then `model.conditions` at `x` and
     /// which of them can be checked ([`checkable`](Self::checkable)). `y` is the force of the same
     /// state the declared reactions stand for: `A'λ`, or its covered part
-    /// ([`ContactForces`](crate::ContactForces) gives it).
+    /// ([`ContactForces`](crate::contact::ContactForces) gives it).
     #[allow(clippy::too_many_arguments)]
     pub fn solve<M: Model>(
         &mut self,

@@ -185,7 +185,7 @@ where
 /// start), each of them checkable ([`ForceSolver::checkable`]); a mode without conditions
 /// qualifies.
 ///
-/// [`ForceSolver::checkable`]: crate::ForceSolver::checkable
+/// [`ForceSolver::checkable`]: crate::contact::ForceSolver::checkable
 fn conditions_hold<M: Model>(
     model: &M,
     settings: &ContactSettings,

@@ -27,7 +27,7 @@ pub struct ConditionValue {
     pub contact: &'static str,
     /// `≥ 0` while it holds.
     pub value: f64,
-    /// Whether it can be checked: it does not change along `null(H)` ([`ForceSolver::checkable`]).
+    /// Whether it can be checked: it does not change along `null(H)` ([`ForceSolver::checkable`](super::ForceSolver::checkable)).
     pub checkable: bool,
 }
 
@@ -62,11 +62,11 @@ pub struct ForcesReport {
     pub null_space: Vec<Vec<f64>>,
     /// `|H x − y|` and relative to `|y|`, `y` the part of `A'λ` the declared reactions stand for
     /// (all of it when every constraint of the mode belongs to a contact with a declared reaction;
-    /// see [`contact_forces`](crate::contact_forces)).
+    /// see [`contact_forces`](crate::contact::ContactForces)).
     pub residual: f64,
     pub residual_rel: f64,
     /// Per contact with a reaction active: the fit of its reactions to its own constraint force
-    /// ([`ContactForces::residual`](crate::ContactForces::residual)).
+    /// ([`ContactForces::residual`](crate::contact::ContactForces::residual)).
     pub contact_residuals: Vec<(&'static str, f64)>,
     pub conditions: Vec<ConditionValue>,
     pub gaps: Vec<GapValue>,

@@ -212,7 +212,7 @@ impl<const R: usize> FixedCholesky<R> {
         Ok(())
     }
 
-    /// As [`PivotedCholesky::factor_ordered`](crate::PivotedCholesky::factor_ordered): the
+    /// As [`PivotedCholesky::factor_ordered`](crate::linalg::PivotedCholesky::factor_ordered): the
     /// factorization in the order `order` with the rank `rank` of an earlier decision, accepted
     /// (`true`) or not. This is the path of a mode whose rank and pivot rows persist along the
     /// motion: no pivot search, no swap, every index a constant.
@@ -255,7 +255,7 @@ impl<const R: usize> FixedCholesky<R> {
         self.pivoted
     }
     /// The largest relative pivot the last pivoted factorization left out (0 if none was left
-    /// out); as [`PivotedCholesky::dropped_pivot`](crate::PivotedCholesky::dropped_pivot).
+    /// out); as [`PivotedCholesky::dropped_pivot`](crate::linalg::PivotedCholesky::dropped_pivot).
     #[inline(always)]
     pub fn dropped_pivot(&self) -> f64 {
         dropped_pivot(&self.a, &self.weight_perm, self.rank)

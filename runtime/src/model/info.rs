@@ -21,7 +21,7 @@ pub struct ConstraintInfo {
 /// Rows of a mode that `G = A M⁻¹A'` couples only among themselves: `G_ik = 0` for a row `i`
 /// of the block and a row `k` outside it, by the structure of `A` and `M` (for every state).
 /// Found at build time (docs/design/reactions.md#blocks);
-/// [`ReactionSolver::solve_in_blocks`](crate::ReactionSolver::solve_in_blocks) solves each by
+/// [`ReactionSolver::solve_in_blocks`](crate::reaction::ReactionSolver::solve_in_blocks) solves each by
 /// itself.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct RowBlock {
@@ -91,11 +91,11 @@ pub struct ModeInfo {
     /// Rows of `φ(t,q) = 0` (the position constraints of the mode only).
     pub position_rows: usize,
     /// Reactions whose constraints are exactly the mode's constraints of their contact, in the
-    /// column order of [`Model::reaction_basis`] (indices into [`ModelInfo::reactions`]).
+    /// column order of [`Model::reaction_basis`](super::Model::reaction_basis) (indices into [`ModelInfo::reactions`]).
     pub reactions: &'static [usize],
     /// Unknown reaction components of the mode: the sum of the reactions' `columns`.
     pub reaction_columns: usize,
-    /// One entry per unilateral condition of the mode, in the order of [`Model::conditions`]:
+    /// One entry per unilateral condition of the mode, in the order of [`Model::conditions`](super::Model::conditions):
     /// the index of the reaction (into [`ModelInfo::reactions`]) whose `holds` it is.
     pub conditions: &'static [usize],
     /// `(contact, mode)`: releasing `contact` (removing all its constraints) leads to `mode`.
@@ -106,7 +106,7 @@ pub struct ModeInfo {
     pub closures: &'static [(usize, usize)],
     /// `true` for a mode the generator added because a release or a closure leads to it.
     pub implicit: bool,
-    /// `true` if [`Model::kernel_accel`] has a kernel for this mode (generated code, `M`
+    /// `true` if [`Model::kernel_accel`](super::Model::kernel_accel) has a kernel for this mode (generated code, `M`
     /// diagonal or constant).
     pub kernel: bool,
     /// The blocks of the rows that `G` does not couple, ordered by their first row; empty
@@ -116,7 +116,7 @@ pub struct ModeInfo {
 
 impl ModeInfo {
     /// The entries of the mode's rows of `A` over its blocks' row patterns, all blocks together
-    /// ([`Model::constraint_accel_packed`]).
+    /// ([`Model::constraint_accel_packed`](super::Model::constraint_accel_packed)).
     pub fn packed_len(&self) -> usize {
         self.blocks.iter().map(|b| b.pattern_len()).sum()
     }
@@ -177,7 +177,7 @@ pub struct EventInfo {
 
 /// A quantity the model file declares must hold along the motion (`[[invariants]]`): its value
 /// may deviate from its initial value by at most `tolerance`, relative to the initial value's
-/// magnitude or, with `absolute`, in the quantity's own units. [`crate::InvariantCheck`] tracks it.
+/// magnitude or, with `absolute`, in the quantity's own units. [`crate::invariants::InvariantCheck`] tracks it.
 #[derive(Clone, Copy, Debug)]
 pub struct InvariantInfo {
     pub name: &'static str,
@@ -217,7 +217,7 @@ pub struct ModelInfo {
     pub reactions: &'static [ReactionInfo],
     pub contacts: &'static [ContactInfo],
     pub events: &'static [EventInfo],
-    /// The declared invariants, in the order of [`Model::invariants`].
+    /// The declared invariants, in the order of [`Model::invariants`](super::Model::invariants).
     pub invariants: &'static [InvariantInfo],
     /// The largest [`ModeInfo::reaction_columns`] of any mode.
     pub max_reaction_columns: usize,

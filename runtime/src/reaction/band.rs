@@ -27,7 +27,7 @@ pub(crate) enum BlockPath {
 
 /// Blocks of more rows than this take the band path when their bandwidth is small enough
 /// ([`takes_band`]). Smaller blocks keep the dense factorization with its remembered pivot
-/// order ([`PivotMemory`]), which the band path, unpivoted, does not have.
+/// order ([`PivotMemory`](super::PivotMemory)), which the band path, unpivoted, does not have.
 pub const BAND_MIN_ROWS: usize = REMEMBERED_ROWS;
 
 /// Whether `block` is factored in band storage: more than [`BAND_MIN_ROWS`] rows and a

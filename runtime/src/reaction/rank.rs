@@ -95,7 +95,7 @@ pub(crate) trait RankRevealing {
 }
 
 /// The rank decision of `method` on one matrix `G` of `rows` rows, shared by
-/// [`ReactionSolver::solve`] and the fixed-size [`solve_kernel`](crate::kernel::solve_kernel).
+/// [`ReactionSolver::solve`] and the fixed-size `solve_kernel` of the kernel.
 /// [`ReactionMethod::Auto`] tries the remembered decision first ([`PivotMemory`], updated here).
 pub(crate) fn decide_rank(
     method: ReactionMethod,

@@ -447,14 +447,14 @@ where
     pub fn g(&self) -> &OMatrix<f64, C, C> {
         &self.gram.g
     }
-    /// The rank decision [`ReactionMethod::Auto`] remembers from the last call.
+    /// The rank decision [`ReactionMethod::Auto`](super::ReactionMethod::Auto) remembers from the last call.
     pub fn pivot_memory(&self) -> &PivotMemory {
         &self.memory.all_rows
     }
     /// The rank decision block `k` of the last [`solve_in_blocks`](Self::solve_in_blocks)
     /// remembers: its pivot order (indices into the block's rows) and rank; `None` when it
     /// remembers none (a block of one row solved by division, or of more than
-    /// [`REMEMBERED_ROWS`] rows).
+    /// [`REMEMBERED_ROWS`](super::REMEMBERED_ROWS) rows).
     pub fn block_decision(&self, k: usize) -> Option<(Vec<usize>, usize)> {
         self.memory.blocks.get(k).and_then(PivotMemory::decision)
     }

@@ -138,7 +138,7 @@ where
     /// Per condition of the mode: it could be checked ([`ForceSolver::checkable`]) at the start
     /// of the step, and at its end.
     ///
-    /// [`ForceSolver::checkable`]: crate::ForceSolver::checkable
+    /// [`ForceSolver::checkable`]: crate::contact::ForceSolver::checkable
     pub(crate) checked_old: Vec<bool>,
     checked_new: Vec<bool>,
     /// The declared reactions at the checked states.

@@ -8,8 +8,8 @@ use crate::integrate::Method;
 use crate::reaction::ReactionOptions;
 use crate::stabilization::Stabilization;
 
-/// Settings of [`simulate`]. The defaults are those of [`crate::defaults`] (the integrator's step
-/// size control too: a segment's [`IntegratorOptions`] are the defaults with `rtol`, `atol`, `dt`
+/// Settings of [`simulate`](super::simulate()). The defaults are those of [`crate::defaults`] (the integrator's step
+/// size control too: a segment's [`IntegratorOptions`](crate::integrate::IntegratorOptions) are the defaults with `rtol`, `atol`, `dt`
 /// and the steps left).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SimOptions {

@@ -67,7 +67,7 @@ pub struct RunFigures {
     /// changes along the undetermined part of the reactions ([`ForceSolver::checkable`]), so no
     /// release was ever based on it there. Model order.
     ///
-    /// [`ForceSolver::checkable`]: crate::ForceSolver::checkable
+    /// [`ForceSolver::checkable`]: crate::contact::ForceSolver::checkable
     pub unchecked_conditions: Vec<&'static str>,
     /// Largest `|H x − y| / |y|` at the checked states: how well the declared reactions together
     /// produce the constraint force `y` they stand for (the covered part of `A'λ`; 0 without
@@ -77,8 +77,8 @@ pub struct RunFigures {
     /// constraint force ([`ContactForces::residual`]); a run fails above
     /// [`ForceOptions::fit_tol_rel`]. Model order.
     ///
-    /// [`ContactForces::residual`]: crate::ContactForces::residual
-    /// [`ForceOptions::fit_tol_rel`]: crate::ForceOptions
+    /// [`ContactForces::residual`]: crate::contact::ContactForces::residual
+    /// [`ForceOptions::fit_tol_rel`]: crate::contact::ForceOptions
     pub reaction_residuals: Vec<(&'static str, f64)>,
     /// Integration segments (one per mode visited).
     pub segments: usize,
@@ -121,7 +121,7 @@ pub struct RunFigures {
     /// Largest backward error of the reaction solve at the initial and the accepted states.
     pub max_consistency_residual_rel: f64,
     /// Largest `|Ĝ μ − ĉ| / |ĉ|` there: the constraint accelerations' error relative to
-    /// themselves ([`ReactionStats::residual_rhs_rel`]).
+    /// themselves ([`ReactionStats::residual_rhs_rel`](crate::reaction::ReactionStats::residual_rhs_rel)).
     pub max_consistency_residual_rhs_rel: f64,
     /// Right-hand-side evaluations whose reaction solve kept a pivot of `G` below
     /// `ReactionOptions::rank_tol_rel` (nearly dependent, not redundant, constraints: dropping the
@@ -180,7 +180,7 @@ pub enum StopReason {
     /// A contact closed with `switch = false` (`--no-switch`).
     Contact { contact: &'static str },
     /// A contact closed, and the model has no mode with the constraints the impact would impose
-    /// (a hand-written [`ModelInfo`] not closed under closures).
+    /// (a hand-written [`ModelInfo`](crate::model::ModelInfo) not closed under closures).
     Unclosed { contact: &'static str },
     /// A user event declared with `stop = true`.
     UserEvent { name: &'static str },
@@ -238,7 +238,7 @@ pub struct EarlyStop {
 /// A located event.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Event {
-    /// Time of the crossing (within [`LocateOptions::tol_rel`]` · max(1, |t|)`).
+    /// Time of the crossing (within [`LocateOptions::tol_rel`](crate::events::LocateOptions::tol_rel)` · max(1, |t|)`).
     pub t: f64,
     pub kind: EventKind,
     /// The contact (release, re-contact) or the user event's name.

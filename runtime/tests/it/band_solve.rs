@@ -6,9 +6,10 @@
 
 use crate::common::{pseudo_inverse_reaction, Rng};
 use mechgen_runtime::nalgebra::{DMatrix, DVector, Dyn};
-use mechgen_runtime::{
-    takes_band, MassInput, ReactionError, ReactionOptions, ReactionSolver, RowBlock, RowsInput,
+use mechgen_runtime::reaction::{
+    takes_band, MassInput, ReactionError, ReactionOptions, ReactionSolver, RowsInput,
 };
+use mechgen_runtime::RowBlock;
 
 /// Rows of the chain: row `i` uses the columns of bodies `i / 2` and `i / 2 + 1` (two rows per
 /// link, as the two rods of a ladder's bay), so that rows up to three apart share one.

@@ -4,7 +4,8 @@
 
 use crate::common::pendulum::{Pendulum, CONSTRAINED};
 use mechgen_runtime::batch::{run_batch, BatchOptions, Case, CaseOutcome, StartMode};
-use mechgen_runtime::{simulate_with, Control, InitError, Model, SimError, SimOptions};
+use mechgen_runtime::init::InitError;
+use mechgen_runtime::{simulate_with, Control, Model, SimError, SimOptions};
 
 fn options(jobs: usize) -> BatchOptions {
     let sim = SimOptions { mode: CONSTRAINED, t_end: 2.0, ..SimOptions::default() };

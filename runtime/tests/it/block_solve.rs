@@ -7,7 +7,8 @@
 
 use crate::common::{pseudo_inverse_reaction, Rng};
 use mechgen_runtime::nalgebra::{DMatrix, DVector, Dyn};
-use mechgen_runtime::{ReactionError, ReactionOptions, ReactionSolver, RowBlock};
+use mechgen_runtime::reaction::{ReactionError, ReactionOptions, ReactionSolver};
+use mechgen_runtime::RowBlock;
 
 const N: usize = 9;
 const COMPONENTS: usize = 3;

@@ -5,12 +5,12 @@
 //! the dense output's conditions — is checked by the unit tests in `src/integrate/dop853.rs`.)
 
 use mechgen_runtime::integrate::dop853::hairer_step_control;
+use mechgen_runtime::integrate::{
+    Dop853, IntegrateError, IntegrationStats, Integrator, IntegratorOptions, Step, StepObserver,
+};
 use mechgen_runtime::nalgebra::allocator::Allocator;
 use mechgen_runtime::nalgebra::{DefaultAllocator, Dim, Vector1, Vector2, U1, U2};
-use mechgen_runtime::{
-    Control, Dop853, IntegrateError, IntegrationStats, Integrator, IntegratorOptions, Step,
-    StepObserver,
-};
+use mechgen_runtime::Control;
 use std::convert::Infallible;
 
 type R = Result<(), Infallible>;

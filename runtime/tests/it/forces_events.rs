@@ -4,10 +4,9 @@
 use crate::common;
 
 use common::Rng;
+use mechgen_runtime::contact::{ForceOptions, ForceSolver};
+use mechgen_runtime::events::{locate_first, Direction, EventLocator, LocateError, LocateOptions};
 use mechgen_runtime::nalgebra::{DMatrix, DVector, SymmetricEigen};
-use mechgen_runtime::{
-    locate_first, Direction, EventLocator, ForceOptions, ForceSolver, LocateError, LocateOptions,
-};
 
 /// `H = B C` with `B` (n × r) and `C` (r × k) random: rank r (almost surely).
 fn structured(rng: &mut Rng, n: usize, k: usize, r: usize) -> DMatrix<f64> {

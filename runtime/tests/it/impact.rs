@@ -4,8 +4,9 @@
 //! independent minimum-energy solve on random systems.
 
 use crate::common::Rng;
+use mechgen_runtime::contact::ImpactSolver;
 use mechgen_runtime::nalgebra::{Matrix3, OMatrix, SMatrix, Vector3, U3, U4};
-use mechgen_runtime::{ImpactSolver, ReactionError, ReactionOptions};
+use mechgen_runtime::reaction::{ReactionError, ReactionOptions};
 
 fn solver() -> ImpactSolver<U3, U4> {
     ImpactSolver::new(U3, U4, ReactionOptions::default())

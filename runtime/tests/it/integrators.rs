@@ -1,11 +1,11 @@
 //! The same checks for every method through the [`Integrator`] interface: accuracy (pendulum
 //! energy, oscillator solution), landing on `t_end`, stopping, and the `project` hook.
 
-use mechgen_runtime::nalgebra::{Vector2, U2};
-use mechgen_runtime::{
-    Control, Dop853, Dopri5, Integrator, IntegratorOptions, Method, Outcome, Radau5, Rk4, Step,
-    StepObserver,
+use mechgen_runtime::integrate::{
+    Dop853, Dopri5, Integrator, IntegratorOptions, Outcome, Radau5, Rk4, Step, StepObserver,
 };
+use mechgen_runtime::nalgebra::{Vector2, U2};
+use mechgen_runtime::{Control, Method};
 use std::convert::Infallible;
 
 type R = Result<(), Infallible>;

@@ -4,10 +4,11 @@
 
 use crate::common;
 
+use mechgen_runtime::invariants::InvariantCheck;
 use mechgen_runtime::nalgebra::{DMatrix, OMatrix, OVector, Vector1, U1, U2};
 use mechgen_runtime::{
-    simulate, Control, Dims, InvariantCheck, InvariantInfo, InvariantProblem, ModeInfo, Model,
-    ModelInfo, ParamInfo, SimOptions,
+    simulate, Control, Dims, InvariantInfo, InvariantProblem, ModeInfo, Model, ModelInfo,
+    ParamInfo, SimOptions,
 };
 
 const ENERGY: usize = 0;

@@ -10,15 +10,16 @@
 //! in the same order, so the two block solves see the same numbers and must agree bit for bit:
 //! `λ`, the stats, the errors and the count of kept pivots, for all three methods.
 
-use mechgen_runtime::kernel::{
+use mechgen_runtime::__private::{
     finish_kernel_blocks, solve_kernel, solve_kernel_block, solve_kernel_block_expecting,
     KernelBlocks, KernelContext,
 };
 use mechgen_runtime::nalgebra::{DMatrix, DVector, Dyn};
-use mechgen_runtime::{
+use mechgen_runtime::reaction::{
     MassInput, ReactionError, ReactionMethod, ReactionOptions, ReactionSolver, ReactionStats,
-    RowBlock, RowsInput,
+    RowsInput,
 };
+use mechgen_runtime::RowBlock;
 
 const N: usize = 9;
 const ROWS: usize = 6;

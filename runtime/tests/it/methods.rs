@@ -5,12 +5,13 @@
 //! projection) and invalid input. A row gives a method the problem's settings and bounds it had
 //! in its own file; what only one method has stays in that method's module.
 
+use mechgen_runtime::integrate::{
+    Dop853, Dopri5, IntegrateError, IntegrationStats, Integrator, IntegratorOptions, Outcome,
+    Radau5, Rk4, Step, StepObserver,
+};
 use mechgen_runtime::nalgebra::allocator::Allocator;
 use mechgen_runtime::nalgebra::{DefaultAllocator, Dim, OVector, Vector1, Vector2, U1, U2};
-use mechgen_runtime::{
-    Control, Dop853, Dopri5, IntegrateError, IntegrationStats, Integrator, IntegratorOptions,
-    Method, Outcome, Radau5, Rk4, Step, StepObserver,
-};
+use mechgen_runtime::{Control, Method};
 use std::convert::Infallible;
 
 use Method::{Dop853 as DOP853, Dopri5 as DOPRI5, Radau5 as RADAU5, Rk4 as RK4};

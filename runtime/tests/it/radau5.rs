@@ -4,11 +4,12 @@
 //! failing with fixed steps. Order, dense output, adaptivity, stopping and the shared failures are
 //! checked for every method in `methods`.
 
-use mechgen_runtime::nalgebra::{DVector, Dyn, Vector1, Vector2, Vector3, U1, U2, U3};
-use mechgen_runtime::{
-    Control, Dopri5, IntegrateError, IntegrationStats, Integrator, IntegratorOptions, Radau5, Step,
+use mechgen_runtime::integrate::{
+    Dopri5, IntegrateError, IntegrationStats, Integrator, IntegratorOptions, Radau5, Step,
     StepObserver,
 };
+use mechgen_runtime::nalgebra::{DVector, Dyn, Vector1, Vector2, Vector3, U1, U2, U3};
+use mechgen_runtime::Control;
 use std::convert::Infallible;
 
 type R = Result<(), Infallible>;

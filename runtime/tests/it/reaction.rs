@@ -4,7 +4,7 @@ use crate::common;
 
 use common::Rng;
 use mechgen_runtime::nalgebra::{Matrix4, OMatrix, SMatrix, SVector, Vector4, U3, U4};
-use mechgen_runtime::{ReactionError, ReactionMethod, ReactionOptions, ReactionSolver};
+use mechgen_runtime::reaction::{ReactionError, ReactionMethod, ReactionOptions, ReactionSolver};
 
 type A3 = OMatrix<f64, U3, U4>;
 

@@ -3,12 +3,12 @@
 //! output (order 3, exact ends, midpoints along a run), stopping and the failures are checked for
 //! every method in `methods`.
 
+use mechgen_runtime::integrate::{
+    IntegrateError, IntegrationStats, Integrator, IntegratorOptions, Rk4, Step, StepObserver,
+};
 use mechgen_runtime::nalgebra::allocator::Allocator;
 use mechgen_runtime::nalgebra::{DefaultAllocator, Dim, Vector1, Vector2, U1, U2};
-use mechgen_runtime::{
-    Control, IntegrateError, IntegrationStats, Integrator, IntegratorOptions, Rk4, Step,
-    StepObserver,
-};
+use mechgen_runtime::Control;
 use std::convert::Infallible;
 
 type R = Result<(), Infallible>;

@@ -4,11 +4,13 @@
 use crate::common;
 
 use common::pendulum::{Pendulum, CONSTRAINED, FREE, REDUNDANT};
+use mechgen_runtime::init::{consistent_initial_values, InitError};
+use mechgen_runtime::integrate::{on_step, Dopri5, Integrator, IntegratorOptions};
+use mechgen_runtime::motion::ModeRhs;
 use mechgen_runtime::nalgebra::{Vector2, Vector4, U4};
+use mechgen_runtime::reaction::{ReactionError, ReactionMethod, ReactionOptions};
 use mechgen_runtime::{
-    consistent_initial_values, evaluate_reaction, on_step, simulate, Control, Dopri5, InitError,
-    InitOptions, Integrator, IntegratorOptions, ModeRhs, Model, ReactionError, ReactionMethod,
-    ReactionOptions, SimError, SimOptions,
+    evaluate_reaction, simulate, Control, InitOptions, Model, SimError, SimOptions,
 };
 
 const G: f64 = 9.81;

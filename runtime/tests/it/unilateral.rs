@@ -4,9 +4,10 @@
 use crate::common;
 
 use common::circle::{Circle, DOUBLED, FREE, ON_CIRCLE, TANGENTIAL};
+use mechgen_runtime::contact::ForceOptions;
 use mechgen_runtime::nalgebra::Vector2;
 use mechgen_runtime::{
-    evaluate_forces, simulate, Control, EventKind, ForceOptions, SimError, SimOptions, Summary,
+    evaluate_forces, simulate, Control, EventKind, SimError, SimOptions, Summary,
 };
 
 const G: f64 = 9.81;

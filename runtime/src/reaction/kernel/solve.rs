@@ -16,7 +16,7 @@ use crate::reaction::residual::{consistency, ResidualSums};
 use crate::reaction::stats::ReactionStats;
 
 /// `λ` (a basic solution) of `G λ = c`, `G` symmetric positive semi-definite `R × R`, with the
-/// rank decision and consistency check of [`ReactionSolver::solve`](crate::ReactionSolver::solve).
+/// rank decision and consistency check of [`ReactionSolver::solve`](crate::reaction::ReactionSolver::solve).
 pub fn solve_kernel<const R: usize>(
     g: &[[f64; R]; R],
     c: &[f64; R],

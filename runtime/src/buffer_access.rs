@@ -1,5 +1,5 @@
-//! What generated code calls besides the [`Model`](crate::Model) trait: its access to the
-//! buffers it reads and writes.
+//! The access of generated bodies to the buffers they read and write (through
+//! `crate::__private`, no part of the user API).
 //!
 //! Why: a generated body of a large model indexes its inputs and outputs at thousands of
 //! constant positions (`q[1999]`, `qdot[1999]`, an entry of `M` at its offset). On `Dyn`

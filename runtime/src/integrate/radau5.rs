@@ -55,6 +55,7 @@ use super::interface::{
 };
 use super::options::{check_input, IntegrateError, IntegratorOptions};
 use super::step_control::{check_step_size, Attempts, StepControl};
+use crate::linalg::lu;
 use nalgebra::allocator::Allocator;
 use nalgebra::{Complex, DMatrix, DefaultAllocator, Dim, OVector, U1};
 
@@ -113,92 +114,6 @@ const QUOT1: f64 = 1.0;
 const QUOT2: f64 = 1.2;
 /// radau5.f's upper limit of `h_new/h`.
 const FAC_MAX: f64 = 8.0;
-
-/// In-place LU factorization with partial pivoting, and solves, for the real and the complex
-/// Newton matrix. Written here (not `nalgebra::linalg::LU`) so that factoring allocates nothing.
-mod lu {
-    use nalgebra::{Complex, DMatrix};
-    use std::ops::{Div, Mul, Sub};
-
-    /// Matrix entries: `f64` and `Complex<f64>`.
-    pub trait Entry:
-        nalgebra::Scalar + Copy + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self>
-    {
-        /// Size for choosing pivots; `|re| + |im|` for complex numbers (no square root needed).
-        fn size(self) -> f64;
-    }
-
-    impl Entry for f64 {
-        fn size(self) -> f64 {
-            self.abs()
-        }
-    }
-
-    impl Entry for Complex<f64> {
-        fn size(self) -> f64 {
-            self.re.abs() + self.im.abs()
-        }
-    }
-
-    /// Overwrites `a` (n×n) with `L` (unit lower, below the diagonal) and `U`, `P a = L U`;
-    /// `piv[k]` is the row swapped with row `k` at elimination step `k`. `false` if a pivot is zero
-    /// or not finite (the matrix is singular to working precision).
-    pub fn factor<T: Entry>(a: &mut DMatrix<T>, piv: &mut [usize]) -> bool {
-        let n = a.nrows();
-        for k in 0..n {
-            let mut p = k;
-            let mut best = a[(k, k)].size();
-            for i in k + 1..n {
-                let s = a[(i, k)].size();
-                if s > best {
-                    best = s;
-                    p = i;
-                }
-            }
-            // `!(best > 0)` also catches NaN.
-            if !(best > 0.0 && best.is_finite()) {
-                return false;
-            }
-            piv[k] = p;
-            if p != k {
-                a.swap_rows(k, p);
-            }
-            let pivot = a[(k, k)];
-            for i in k + 1..n {
-                a[(i, k)] = a[(i, k)] / pivot;
-            }
-            // Column-major storage: update column by column.
-            for j in k + 1..n {
-                let akj = a[(k, j)];
-                for i in k + 1..n {
-                    a[(i, j)] = a[(i, j)] - a[(i, k)] * akj;
-                }
-            }
-        }
-        true
-    }
-
-    /// Solves `a x = b` in place, with `lu, piv` from [`factor`].
-    pub fn solve<T: Entry>(lu: &DMatrix<T>, piv: &[usize], b: &mut [T]) {
-        let n = lu.nrows();
-        for (k, &p) in piv[..n].iter().enumerate() {
-            b.swap(k, p);
-        }
-        for k in 0..n {
-            let bk = b[k];
-            for i in k + 1..n {
-                b[i] = b[i] - lu[(i, k)] * bk;
-            }
-        }
-        for k in (0..n).rev() {
-            b[k] = b[k] / lu[(k, k)];
-            let bk = b[k];
-            for i in 0..k {
-                b[i] = b[i] - lu[(i, k)] * bk;
-            }
-        }
-    }
-}
 
 /// The collocation polynomial of one step, in the form
 /// `u(θ) = x_old + θ·(Δ + (1 − θ)·(q₀ + θ·q₁))`, `θ = (t − t_old)/h`, `Δ = z₃`: at `θ = 0` it
@@ -893,42 +808,5 @@ mod tests {
         // Not on quartics (else the estimate were of higher order).
         let s: f64 = (0..3).map(|i| dd[i] * c[i].powi(4)).sum();
         assert!(s.abs() > 1e-3);
-    }
-
-    #[test]
-    fn lu_solves_real_and_complex_systems() {
-        let n = 4;
-        let a = DMatrix::from_fn(n, n, |i, j| {
-            if i == j {
-                0.0
-            } else {
-                1.0 / (1.0 + i as f64 + 2.0 * j as f64)
-            }
-        });
-        let x: Vec<f64> = (0..n).map(|i| i as f64 - 1.5).collect();
-        let mut b: Vec<f64> = (0..n).map(|i| (0..n).map(|j| a[(i, j)] * x[j]).sum()).collect();
-        let mut lu_a = a.clone();
-        let mut piv = vec![0; n];
-        assert!(lu::factor(&mut lu_a, &mut piv));
-        lu::solve(&lu_a, &piv, &mut b);
-        for i in 0..n {
-            assert!((b[i] - x[i]).abs() < 1e-13);
-        }
-
-        let ac = a.map(|v| Complex::new(v, 0.0))
-            + DMatrix::from_diagonal_element(n, n, Complex::new(0.5, -2.0));
-        let xc: Vec<Complex<f64>> =
-            (0..n).map(|i| Complex::new(i as f64, 1.0 - i as f64)).collect();
-        let mut bc: Vec<Complex<f64>> =
-            (0..n).map(|i| (0..n).map(|j| ac[(i, j)] * xc[j]).sum()).collect();
-        let mut lu_c = ac.clone();
-        assert!(lu::factor(&mut lu_c, &mut piv));
-        lu::solve(&lu_c, &piv, &mut bc);
-        for i in 0..n {
-            assert!((bc[i] - xc[i]).norm() < 1e-13);
-        }
-
-        let mut singular = DMatrix::from_element(2, 2, 1.0);
-        assert!(!lu::factor(&mut singular, &mut piv[..2]));
     }
 }

@@ -10,7 +10,9 @@
 //!   large blocks of chains (its failure on a small pivot sends the caller to the pivoted one).
 //! - [`inverse`](mod@inverse): the inverse of a small dense matrix (Gauss–Jordan, partial
 //!   pivoting), for the blocks of `P` the generator leaves to run time;
-//! - [`finite`](mod@finite): the vectorizable finiteness test of the hot path.
+//! - [`finite`](mod@finite): the vectorizable finiteness test of the hot path;
+//! - `lu`: the in-place LU factorization (partial pivoting) of a real or complex matrix, for the
+//!   Newton matrices of Radau IIA.
 //!
 //! The files import each other by file (`super::pivoted_cholesky::…`), never through this
 //! module's re-exports, so that no file depends on the folder it is part of.
@@ -19,6 +21,7 @@ pub mod band_cholesky;
 pub mod finite;
 pub mod fixed_cholesky;
 pub mod inverse;
+pub(crate) mod lu;
 pub mod pivoted_cholesky;
 
 pub use band_cholesky::BandCholesky;

@@ -1,6 +1,6 @@
 //! Every default setting of a run, in one place: [`SimOptions::default`](crate::SimOptions) and
-//! [`IntegratorOptions::default`](crate::integrate::IntegratorOptions) are made of these, and a front end
-//! (the command line) should take its defaults from here too.
+//! [`IntegratorOptions::default`](crate::integrate::IntegratorOptions) are made of these, and a
+//! front end (the command line) should take its defaults from here too.
 //!
 //! The step size control settings are Hairer's (`dopri5.f`); Radau5 lowers `FAC_MAX` to its own
 //! limit of 8 and ignores `BETA`, see [`integrate::radau5`](crate::integrate::radau5).

@@ -4,10 +4,11 @@
 //! The declared modes are tried from the most constrained (most rows of `A u̇ = b`; in declaration
 //! order among equals) to the least. A mode qualifies at `t0` when
 //!
-//! 1. its consistent initial values exist ([`consistent_initial_values`](crate::init::consistent_initial_values)) and they leave the
+//! 1. its consistent initial values exist
+//!    ([`consistent_initial_values`](crate::init::consistent_initial_values)) and they leave the
 //!    model file's initial coordinates where they are, to [`AUTO_POSITION_TOL`] relative: the
-//!    mode's contacts are closed at the initial state as given, not after moving a guess onto
-//!    them (a ball placed above the floor is not resting on it);
+//!    mode's contacts are closed at the initial state as given, not after moving a guess onto them
+//!    (a ball placed above the floor is not resting on it);
 //! 2. its unilateral conditions hold there (those that can be checked, beyond
 //!    [`SimOptions::condition_tol`](crate::SimOptions) of round-off);
 //! 3. no contact it leaves open has a negative gap (penetration beyond

@@ -33,13 +33,14 @@ use std::fmt;
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ForceOptions {
     /// Pivots of `H H'` below `rank_tol_rel · max_i (H H')_ii` count as zero (rank decision).
-    /// Default `1e-12`, the same reasoning as [`ReactionOptions::rank_tol_rel`](crate::reaction::ReactionOptions::rank_tol_rel): a column whose
-    /// independent part is below about `1e-6` of the others is treated as dependent.
+    /// Default `1e-12`, the same reasoning as
+    /// [`ReactionOptions::rank_tol_rel`](crate::reaction::ReactionOptions::rank_tol_rel): a column
+    /// whose independent part is below about `1e-6` of the others is treated as dependent.
     pub rank_tol_rel: f64,
     /// A run fails when the declared reactions of a contact reproduce the constraint force that
     /// contact exerts worse than this, relative to it, at a checked state
-    /// ([`ContactForces`](crate::contact::ContactForces)). Default `1e-6`: a right declaration fits to
-    /// round-off (measured below 1e-12 on every model in `models/`), a wrong `at` or `direction`
+    /// ([`ContactForces`](crate::contact::ContactForces)). Default `1e-6`: a right declaration fits
+    /// to round-off (measured below 1e-12 on every model in `models/`), a wrong `at` or `direction`
     /// to about 1e-2 … 1; the build rejects a declaration above 1e-8 at the initial states.
     pub fit_tol_rel: f64,
 }

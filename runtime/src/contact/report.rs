@@ -27,7 +27,8 @@ pub struct ConditionValue {
     pub contact: &'static str,
     /// `≥ 0` while it holds.
     pub value: f64,
-    /// Whether it can be checked: it does not change along `null(H)` ([`ForceSolver::checkable`](super::ForceSolver::checkable)).
+    /// Whether it can be checked: it does not change along `null(H)`
+    /// ([`ForceSolver::checkable`](super::ForceSolver::checkable)).
     pub checkable: bool,
 }
 

@@ -18,11 +18,11 @@ pub struct ConstraintInfo {
     pub rows: usize,
 }
 
-/// Rows of a mode that `G = A M⁻¹A'` couples only among themselves: `G_ik = 0` for a row `i`
-/// of the block and a row `k` outside it, by the structure of `A` and `M` (for every state).
-/// Found at build time (docs/design/reactions.md#blocks);
-/// [`ReactionSolver::solve_in_blocks`](crate::reaction::ReactionSolver::solve_in_blocks) solves each by
-/// itself.
+/// Rows of a mode that `G = A M⁻¹A'` couples only among themselves: `G_ik = 0` for a row `i` of the
+/// block and a row `k` outside it, by the structure of `A` and `M` (for every state). Found at
+/// build time (docs/design/reactions.md#blocks);
+/// [`ReactionSolver::solve_in_blocks`](crate::reaction::ReactionSolver::solve_in_blocks) solves
+/// each by itself.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct RowBlock {
     /// Indices into the mode's rows, ascending.
@@ -91,12 +91,14 @@ pub struct ModeInfo {
     /// Rows of `φ(t,q) = 0` (the position constraints of the mode only).
     pub position_rows: usize,
     /// Reactions whose constraints are exactly the mode's constraints of their contact, in the
-    /// column order of [`Model::reaction_basis`](super::Model::reaction_basis) (indices into [`ModelInfo::reactions`]).
+    /// column order of [`Model::reaction_basis`](super::Model::reaction_basis) (indices into
+    /// [`ModelInfo::reactions`]).
     pub reactions: &'static [usize],
     /// Unknown reaction components of the mode: the sum of the reactions' `columns`.
     pub reaction_columns: usize,
-    /// One entry per unilateral condition of the mode, in the order of [`Model::conditions`](super::Model::conditions):
-    /// the index of the reaction (into [`ModelInfo::reactions`]) whose `holds` it is.
+    /// One entry per unilateral condition of the mode, in the order of
+    /// [`Model::conditions`](super::Model::conditions): the index of the reaction (into
+    /// [`ModelInfo::reactions`]) whose `holds` it is.
     pub conditions: &'static [usize],
     /// `(contact, mode)`: releasing `contact` (removing all its constraints) leads to `mode`.
     /// One entry per contact that has constraints active in this mode.
@@ -106,8 +108,8 @@ pub struct ModeInfo {
     pub closures: &'static [(usize, usize)],
     /// `true` for a mode the generator added because a release or a closure leads to it.
     pub implicit: bool,
-    /// `true` if [`Model::kernel_accel`](super::Model::kernel_accel) has a kernel for this mode (generated code, `M`
-    /// diagonal or constant).
+    /// `true` if [`Model::kernel_accel`](super::Model::kernel_accel) has a kernel for this mode
+    /// (generated code, `M` diagonal or constant).
     pub kernel: bool,
     /// The blocks of the rows that `G` does not couple, ordered by their first row; empty
     /// when not known (a hand-written model): then all rows are solved together.
@@ -175,9 +177,10 @@ pub struct EventInfo {
     pub stop: bool,
 }
 
-/// A quantity the model file declares must hold along the motion (`[[invariants]]`): its value
-/// may deviate from its initial value by at most `tolerance`, relative to the initial value's
-/// magnitude or, with `absolute`, in the quantity's own units. [`crate::invariants::InvariantCheck`] tracks it.
+/// A quantity the model file declares must hold along the motion (`[[invariants]]`): its value may
+/// deviate from its initial value by at most `tolerance`, relative to the initial value's magnitude
+/// or, with `absolute`, in the quantity's own units. [`crate::invariants::InvariantCheck`] tracks
+/// it.
 #[derive(Clone, Copy, Debug)]
 pub struct InvariantInfo {
     pub name: &'static str,

@@ -97,12 +97,13 @@ where
     }
 
     /// `A` and `b` of `mode` as the block solve reads them
-    /// ([`ReactionSolver::solve_from`](crate::reaction::ReactionSolver::solve_from)): each block's rows
-    /// over their patterns, block after block ([`ModeInfo::blocks`](super::ModeInfo::blocks), [`RowBlock::pattern_start`](super::RowBlock::pattern_start)),
-    /// every one of the [`ModeInfo::packed_len`](super::ModeInfo::packed_len) entries written (structural zeros included), and
-    /// `b` as [`constraint_accel`](Self::constraint_accel) writes it; returns the rows. `None`
-    /// when the model does not provide it (the default, and a mode without blocks): then callers
-    /// use `constraint_accel`.
+    /// ([`ReactionSolver::solve_from`](crate::reaction::ReactionSolver::solve_from)): each block's
+    /// rows over their patterns, block after block ([`ModeInfo::blocks`](super::ModeInfo::blocks),
+    /// [`RowBlock::pattern_start`](super::RowBlock::pattern_start)), every one of the
+    /// [`ModeInfo::packed_len`](super::ModeInfo::packed_len) entries written (structural zeros
+    /// included), and `b` as [`constraint_accel`](Self::constraint_accel) writes it; returns the
+    /// rows. `None` when the model does not provide it (the default, and a mode without blocks):
+    /// then callers use `constraint_accel`.
     fn constraint_accel_packed(
         &self,
         mode: usize,
@@ -176,9 +177,9 @@ where
 
     /// `H`, whose columns are the generalized forces of the mode's unknown reaction components:
     /// `(∂v_P/∂u)'` (three columns) for a free reaction, `(∂v_P/∂u)' d` for one along `d`, in the
-    /// order of [`ModeInfo::reactions`](super::ModeInfo::reactions). `H x = A'λ` gives the physical reactions `x`. Writes the
-    /// first `n` rows of the first `reaction_columns` columns of `h` (at least `n × max columns`)
-    /// and returns the number of columns.
+    /// order of [`ModeInfo::reactions`](super::ModeInfo::reactions). `H x = A'λ` gives the physical
+    /// reactions `x`. Writes the first `n` rows of the first `reaction_columns` columns of `h` (at
+    /// least `n × max columns`) and returns the number of columns.
     fn reaction_basis(
         &self,
         mode: usize,
@@ -253,12 +254,12 @@ where
     fn initial_velocities(&self, t: f64, q: &OVector<f64, Self::Q>, u: &mut OVector<f64, Self::U>);
 
     /// `u̇` and `A'λ` of `mode` through a reaction kernel specialized at build time, where the
-    /// model has one ([`ModeInfo::kernel`](super::ModeInfo::kernel)): `G = A M⁻¹ A'` and `c = b − A M⁻¹ F` formed from
-    /// the structure of `A` and a diagonal or constant `M`, then the kernel's run-time step
-    /// (`solve_kernel`, which generated code reaches through `__private`). Same formula, options
-    /// and rank decision as [`ReactionSolver::solve`](crate::reaction::ReactionSolver::solve) on
-    /// `mass`, `force` and `constraint_accel`. `None`: no kernel for this mode (the default), use
-    /// the generic solver.
+    /// model has one ([`ModeInfo::kernel`](super::ModeInfo::kernel)): `G = A M⁻¹ A'` and
+    /// `c = b − A M⁻¹ F` formed from the structure of `A` and a diagonal or constant `M`, then the
+    /// kernel's run-time step (`solve_kernel`, which generated code reaches through `__private`).
+    /// Same formula, options and rank decision as
+    /// [`ReactionSolver::solve`](crate::reaction::ReactionSolver::solve) on `mass`, `force` and
+    /// `constraint_accel`. `None`: no kernel for this mode (the default), use the generic solver.
     #[allow(clippy::too_many_arguments)]
     fn kernel_accel(
         &self,

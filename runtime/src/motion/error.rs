@@ -140,7 +140,8 @@ pub enum SimError {
     },
     /// The declared reactions of `contact` cannot produce the constraint force it exerts: their
     /// best fit leaves `residual` of it (relative) at a checked state, above `tol`
-    /// ([`ForceOptions::fit_tol_rel`](crate::contact::ForceOptions)); `at` or `direction` is wrong there.
+    /// ([`ForceOptions::fit_tol_rel`](crate::contact::ForceOptions)); `at` or `direction` is wrong
+    /// there.
     ReactionFit {
         contact: &'static str,
         residual: f64,

@@ -3,8 +3,9 @@
 //! check that redundant constraints stay consistent (`rhs`), and the failures of a run with the
 //! state where they happened (`error`: [`SimError`], [`StateReport`]).
 //!
-//! The right-hand side is here, not in [`crate::simulate`](mod@crate::simulate), because the contacts need it too: a
-//! release integrates two short steps of the mode it leads to (`crate::contact`).
+//! The right-hand side is here, not in [`crate::simulate`](mod@crate::simulate), because the
+//! contacts need it too: a release integrates two short steps of the mode it leads to
+//! (`crate::contact`).
 
 mod error;
 mod rhs;

@@ -26,11 +26,11 @@ where
         + Allocator<U, C>
         + Allocator<C, U>,
 {
-    /// `λ` and `A'λ` (in `self.solution.reaction`, zero on entry) block by block. Each block's `G` is
-    /// formed in the leading entries of `self.gram.g` over the block's columns only, as the dense
-    /// solve forms it (`B' = L⁻¹A'` restricted to the block: `L` has no entry between
-    /// components of `M`, so the forward substitution over the block's columns in their order
-    /// is the dense one's, less its zero terms).
+    /// `λ` and `A'λ` (in `self.solution.reaction`, zero on entry) block by block. Each block's `G`
+    /// is formed in the leading entries of `self.gram.g` over the block's columns only, as the
+    /// dense solve forms it (`B' = L⁻¹A'` restricted to the block: `L` has no entry between
+    /// components of `M`, so the forward substitution over the block's columns in their order is
+    /// the dense one's, less its zero terms).
     pub(crate) fn solve_blocks(
         &mut self,
         blocks: &[RowBlock],

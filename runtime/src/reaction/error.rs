@@ -11,7 +11,8 @@ pub enum ReactionError {
     MassNotPositiveDefinite,
     /// `G λ = c` has no solution: the constraints at acceleration level contradict each other.
     Inconsistent { residual: f64, relative: f64, rank: usize, rows: usize },
-    /// [`ReactionMethod::FullRank`](super::ReactionMethod::FullRank) was asked for but `A` does not have full row rank.
+    /// [`ReactionMethod::FullRank`](super::ReactionMethod::FullRank) was asked for but `A` does not
+    /// have full row rank.
     RankDeficient { rank: usize, rows: usize },
 }
 

@@ -4,11 +4,13 @@
 /// Which formula to use for `λ`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum ReactionMethod {
-    /// The previous call's rank decision first ([`PivotMemory`](super::PivotMemory): the identity order at full rank,
-    /// (2.6), when there is none), the greedy pivoted factorization (2.5) when it no longer holds.
+    /// The previous call's rank decision first ([`PivotMemory`](super::PivotMemory): the identity
+    /// order at full rank, (2.6), when there is none), the greedy pivoted factorization (2.5) when
+    /// it no longer holds.
     #[default]
     Auto,
-    /// (2.6) only: an error ([`ReactionError::RankDeficient`](super::ReactionError::RankDeficient)) if `G` is (numerically) singular.
+    /// (2.6) only: an error ([`ReactionError::RankDeficient`](super::ReactionError::RankDeficient))
+    /// if `G` is (numerically) singular.
     FullRank,
     /// (2.5) always, through the pivoted Cholesky.
     PseudoInverse,
@@ -17,7 +19,8 @@ pub enum ReactionMethod {
 /// Tolerances and method of the reaction computation.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ReactionOptions {
-    /// Pivots of the equilibrated `G` (unit diagonal, [`PivotScale::Equilibrated`](crate::linalg::PivotScale::Equilibrated)) at or below
+    /// Pivots of the equilibrated `G` (unit diagonal,
+    /// [`PivotScale::Equilibrated`](crate::linalg::PivotScale::Equilibrated)) at or below
     /// `rank_tol_rel` are treated as zero (rank decision).
     ///
     /// Default `1e-12`. Why: forming `G = B B'` and eliminating costs a relative round-off of
@@ -27,8 +30,9 @@ pub struct ReactionOptions {
     /// to the others is below about `1e-6`: a constraint set that close to redundancy is redundant for
     /// all practical purposes, and treating it as independent would produce a `λ` amplified by 1e12.
     pub rank_tol_rel: f64,
-    /// A backward error of the solve ([`ReactionStats::residual_rel`](super::ReactionStats::residual_rel)) above this is reported as
-    /// [`ReactionError::Inconsistent`](super::ReactionError::Inconsistent). Default `1e-8`.
+    /// A backward error of the solve
+    /// ([`ReactionStats::residual_rel`](super::ReactionStats::residual_rel)) above this is reported
+    /// as [`ReactionError::Inconsistent`](super::ReactionError::Inconsistent). Default `1e-8`.
     pub consistency_tol_rel: f64,
     pub method: ReactionMethod,
 }

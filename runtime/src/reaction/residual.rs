@@ -18,9 +18,9 @@ use nalgebra::{DefaultAllocator, Dim, OMatrix, OVector};
 /// (a residual relative to `|c|` alone grows with it and flags consistent, ill-conditioned
 /// systems); an inconsistent one leaves the part of `ĉ` outside the range of `Ĝ`, O(1).
 ///
-/// With `tol_rel = ∞` (a [`ModeRhs`](crate::motion::ModeRhs), which never rejects a trial state) only
-/// a NaN fails the test, and that is told without the division
-/// ([`BackwardError::is_nan`]), so that the right-hand side does not wait for it.
+/// With `tol_rel = ∞` (a [`ModeRhs`](crate::motion::ModeRhs), which never rejects a trial state)
+/// only a NaN fails the test, and that is told without the division ([`BackwardError::is_nan`]), so
+/// that the right-hand side does not wait for it.
 #[inline(always)]
 pub(crate) fn consistency(
     res: &Residual2,

@@ -276,15 +276,15 @@ where
         self.solve_in_blocks(&[], m, mass, force, a_mat, b)
     }
 
-    /// [`solve`](Self::solve) for a mode whose rows fall into `blocks` that `G = A M⁻¹A'` does
-    /// not couple ([`ModeInfo::blocks`](crate::model::ModeInfo::blocks), found at build time from the
+    /// [`solve`](Self::solve) for a mode whose rows fall into `blocks` that `G = A M⁻¹A'` does not
+    /// couple ([`ModeInfo::blocks`](crate::model::ModeInfo::blocks), found at build time from the
     /// structure of `A` and `M`; docs/design/reactions.md#blocks). `G` is formed and factorized
-    /// block by block, each row over its own pattern, with the same rank rule, memory and
-    /// revisit per block, and one consistency test over all rows: the result is formula (2.5)
-    /// of the whole system, in time that grows with the blocks' sizes and bandwidths, not with
-    /// the mode's. A block of one row is a division; a large block of small bandwidth is
-    /// factored in band storage ([`BandCholesky`]) while its pivots stay above the tolerance.
-    /// With `blocks` empty (not known), the dense solve.
+    /// block by block, each row over its own pattern, with the same rank rule, memory and revisit
+    /// per block, and one consistency test over all rows: the result is formula (2.5) of the whole
+    /// system, in time that grows with the blocks' sizes and bandwidths, not with the mode's. A
+    /// block of one row is a division; a large block of small bandwidth is factored in band storage
+    /// ([`BandCholesky`]) while its pivots stay above the tolerance. With `blocks` empty (not
+    /// known), the dense solve.
     pub fn solve_in_blocks(
         &mut self,
         blocks: &[RowBlock],
@@ -447,7 +447,8 @@ where
     pub fn g(&self) -> &OMatrix<f64, C, C> {
         &self.gram.g
     }
-    /// The rank decision [`ReactionMethod::Auto`](super::ReactionMethod::Auto) remembers from the last call.
+    /// The rank decision [`ReactionMethod::Auto`](super::ReactionMethod::Auto) remembers from the
+    /// last call.
     pub fn pivot_memory(&self) -> &PivotMemory {
         &self.memory.all_rows
     }

@@ -65,8 +65,8 @@ impl ReactionStats {
     }
 }
 
-/// The backward error of the consistency test (`residual.rs`) as the squares of its numerator, `|Ĝ μ − ĉ|²`, and
-/// denominator, `(tr Ĝ)² |μ|² + |ĉ|²`.
+/// The backward error of the consistency test (`residual.rs`) as the squares of its numerator,
+/// `|Ĝ μ − ĉ|²`, and denominator, `(tr Ĝ)² |μ|² + |ĉ|²`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BackwardError {
     pub residual_sq: f64,

@@ -56,12 +56,12 @@ use std::time::Instant;
 /// After every accepted step the event functions are evaluated: the mode's unilateral conditions
 /// (from the minimum-norm physical reactions; where `H` is rank-deficient only those that do not
 /// change along `null(H)` are watched, the others are listed in
-/// [`RunFigures::unchecked_conditions`] and no release is based on them), the gaps of the contacts that
-/// are not active in the mode (once armed, see [`SimOptions::gap_tol`]) and the user events. The
-/// earliest crossing is located on the dense output ([`EventLocator`](crate::events::EventLocator)); a
-/// release continues, with a fresh integrator, from the interpolated state at the crossing in the
-/// target mode of [`ModeInfo::releases`](crate::ModeInfo) (or stops, with `switch = false`); a
-/// re-contact stops.
+/// [`RunFigures::unchecked_conditions`] and no release is based on them), the gaps of the contacts
+/// that are not active in the mode (once armed, see [`SimOptions::gap_tol`]) and the user events.
+/// The earliest crossing is located on the dense output
+/// ([`EventLocator`](crate::events::EventLocator)); a release continues, with a fresh integrator,
+/// from the interpolated state at the crossing in the target mode of
+/// [`ModeInfo::releases`](crate::ModeInfo) (or stops, with `switch = false`); a re-contact stops.
 pub fn simulate<M, O>(model: &M, options: &SimOptions, observer: O) -> Result<Summary<M>, SimError>
 where
     M: Model,

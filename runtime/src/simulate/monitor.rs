@@ -23,8 +23,12 @@ use std::cmp::Ordering;
 /// machinery (the segment loop, the monitor, the integrators) is then instantiated once per
 /// model type, not once more for every closure a caller passes to
 /// [`simulate`](super::simulate()).
-pub(crate) type Observer<'o, M> = dyn FnMut(f64, usize, &OVector<f64, <M as Model>::Q>, &OVector<f64, <M as Model>::U>) -> Control
-    + 'o;
+pub(crate) type Observer<'o, M> =
+    dyn FnMut(f64, usize, &Coordinates<M>, &Velocities<M>) -> Control + 'o;
+
+/// `q` and `u` of a model `M`, as the observer gets them.
+type Coordinates<M> = OVector<f64, <M as Model>::Q>;
+type Velocities<M> = OVector<f64, <M as Model>::U>;
 
 /// The largest constraint violations seen, with the buffers to evaluate them.
 pub(crate) struct Drift<M: Model>

@@ -8,9 +8,10 @@ use crate::integrate::Method;
 use crate::reaction::ReactionOptions;
 use crate::stabilization::Stabilization;
 
-/// Settings of [`simulate`](super::simulate()). The defaults are those of [`crate::defaults`] (the integrator's step
-/// size control too: a segment's [`IntegratorOptions`](crate::integrate::IntegratorOptions) are the defaults with `rtol`, `atol`, `dt`
-/// and the steps left).
+/// Settings of [`simulate`](super::simulate()). The defaults are those of [`crate::defaults`] (the
+/// integrator's step size control too: a segment's
+/// [`IntegratorOptions`](crate::integrate::IntegratorOptions) are the defaults with `rtol`, `atol`,
+/// `dt` and the steps left).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SimOptions {
     /// Index into [`ModelInfo::modes`](crate::ModelInfo).

@@ -120,8 +120,8 @@ pub struct RunFigures {
     pub max_consistency_residual: f64,
     /// Largest backward error of the reaction solve at the initial and the accepted states.
     pub max_consistency_residual_rel: f64,
-    /// Largest `|Ĝ μ − ĉ| / |ĉ|` there: the constraint accelerations' error relative to
-    /// themselves ([`ReactionStats::residual_rhs_rel`](crate::reaction::ReactionStats::residual_rhs_rel)).
+    /// Largest `|Ĝ μ − ĉ| / |ĉ|` there: the constraint accelerations' error relative to themselves
+    /// ([`ReactionStats::residual_rhs_rel`](crate::reaction::ReactionStats::residual_rhs_rel)).
     pub max_consistency_residual_rhs_rel: f64,
     /// Right-hand-side evaluations whose reaction solve kept a pivot of `G` below
     /// `ReactionOptions::rank_tol_rel` (nearly dependent, not redundant, constraints: dropping the
@@ -238,7 +238,8 @@ pub struct EarlyStop {
 /// A located event.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Event {
-    /// Time of the crossing (within [`LocateOptions::tol_rel`](crate::events::LocateOptions::tol_rel)` · max(1, |t|)`).
+    /// Time of the crossing (within
+    /// [`LocateOptions::tol_rel`](crate::events::LocateOptions::tol_rel)` · max(1, |t|)`).
     pub t: f64,
     pub kind: EventKind,
     /// The contact (release, re-contact) or the user event's name.

@@ -1,8 +1,8 @@
 //! The reaction kernel of a mode whose rows fall into blocks that `G = A M⁻¹ A'` does not couple
 //! (`ModeInfo::blocks`, found at build time): generated code forms each block's `G` and `c` in
 //! fixed-size arrays of the block's size and solves them here one after the other, as
-//! [`ReactionSolver::solve_in_blocks`](crate::reaction::ReactionSolver::solve_in_blocks) does from the
-//! numeric `A`:
+//! [`ReactionSolver::solve_in_blocks`](crate::reaction::ReactionSolver::solve_in_blocks) does from
+//! the numeric `A`:
 //!
 //! - a block of one row whose pivot is above the tolerance is a division;
 //! - any other block takes the rank decision of the dense kernel on its own rows, with its own
@@ -75,8 +75,8 @@ pub fn solve_kernel_block_expecting<const B: usize>(
     blocks.add(ctx, solved)
 }
 
-/// The stats of the mode whose blocks `blocks` holds, from one consistency test over all their
-/// rows ([`ReactionSolver::solve_in_blocks`](crate::reaction::ReactionSolver::solve_in_blocks) makes the
+/// The stats of the mode whose blocks `blocks` holds, from one consistency test over all their rows
+/// ([`ReactionSolver::solve_in_blocks`](crate::reaction::ReactionSolver::solve_in_blocks) makes the
 /// same), and `λ` of all of them (`lambda`, the mode's rows) kept as the last one.
 pub fn finish_kernel_blocks(
     blocks: &KernelBlocks,

@@ -6,13 +6,15 @@ use crate::reaction::rank::{PivotMemory, REMEMBERED_ROWS};
 use crate::reaction::{error::ReactionError, stats::ReactionStats};
 
 /// What persists between calls of a kernel solve: the options and the previous rank decision
-/// ([`PivotMemory`], which [`ReactionMethod::Auto`](crate::reaction::ReactionMethod::Auto) tries first).
+/// ([`PivotMemory`], which [`ReactionMethod::Auto`](crate::reaction::ReactionMethod::Auto) tries
+/// first).
 #[derive(Clone, Copy, Debug)]
 pub struct KernelContext {
     pub options: ReactionOptions,
     pub memory: PivotMemory,
-    /// Per block of a mode solved block by block ([`solve_kernel_block`](super::solve_kernel_block)), its last rank
-    /// decision. A mode with a kernel has at most [`REMEMBERED_ROWS`] rows, so as many blocks.
+    /// Per block of a mode solved block by block
+    /// ([`solve_kernel_block`](super::solve_kernel_block)), its last rank decision. A mode with a
+    /// kernel has at most [`REMEMBERED_ROWS`] rows, so as many blocks.
     pub block_memory: [PivotMemory; REMEMBERED_ROWS],
     /// Solves in which a pivot below `rank_tol_rel` was kept (see `ReactionSolver::near_singular`).
     pub near_singular: usize,

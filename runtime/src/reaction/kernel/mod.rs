@@ -3,9 +3,9 @@
 //! of `A` never multiplied, `M⁻¹` never factorized per call) and hands them here, with the mode's
 //! row count `R` fixed, for the only step that needs a run-time decision: the rank of `G`.
 //!
-//! The decision and the numbers are those of [`ReactionSolver`](crate::reaction::ReactionSolver): the same
-//! [`ReactionOptions`], the same factorization pivot for pivot ([`FixedCholesky`]), the same basic
-//! solution and consistency residual. `λ` comes back to the generated code, which forms
+//! The decision and the numbers are those of [`ReactionSolver`](crate::reaction::ReactionSolver):
+//! the same [`ReactionOptions`], the same factorization pivot for pivot ([`FixedCholesky`]), the
+//! same basic solution and consistency residual. `λ` comes back to the generated code, which forms
 //! `u̇ = M⁻¹F + M⁻¹A'λ` and `A'λ` from the nonzeros of `M⁻¹A'` and `A` it already has.
 //!
 //! - `context`: [`KernelContext`], what persists between calls;

@@ -15,8 +15,9 @@ use crate::reaction::rank::{
 use crate::reaction::residual::{consistency, ResidualSums};
 use crate::reaction::stats::ReactionStats;
 
-/// `λ` (a basic solution) of `G λ = c`, `G` symmetric positive semi-definite `R × R`, with the
-/// rank decision and consistency check of [`ReactionSolver::solve`](crate::reaction::ReactionSolver::solve).
+/// `λ` (a basic solution) of `G λ = c`, `G` symmetric positive semi-definite `R × R`, with the rank
+/// decision and consistency check of
+/// [`ReactionSolver::solve`](crate::reaction::ReactionSolver::solve).
 pub fn solve_kernel<const R: usize>(
     g: &[[f64; R]; R],
     c: &[f64; R],

@@ -15,7 +15,8 @@
 use crate::dynamic::{DynModel, RunSummary};
 use crate::init::InitialOverrides;
 use crate::integrate::Control;
-use crate::simulate::{SimError, SimOptions};
+use crate::motion::SimError;
+use crate::simulate::SimOptions;
 use rayon::prelude::*;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::Mutex;

@@ -6,10 +6,10 @@
 use super::dyn_model::DynModel;
 use crate::init::{consistent_initial_values, InitOptions, InitialOverrides};
 use crate::integrate::{on_step, Control, Dopri5, Integrator, IntegratorOptions};
-use crate::model::{Model, ModelAllocator};
+use crate::model::{Model, ModelAllocator, ReactionInputs};
+use crate::motion::{join_state, ModeRhs};
 use crate::reaction::{ReactionOptions, ReactionSolver};
-use crate::reaction_inputs::ReactionInputs;
-use crate::simulate::{join_state, simulate, ModeRhs, SimOptions};
+use crate::simulate::{simulate, SimOptions};
 use nalgebra::{DefaultAllocator, OVector, U1};
 use std::hint::black_box;
 use std::time::{Duration, Instant};

@@ -2,18 +2,18 @@
 //! [`Concrete`], which gives it to every [`Model`].
 
 use super::benchmark::{self, Benchmark, Work};
-use crate::forces::{evaluate_forces_with, ForceOptions, ForcesReport};
+use crate::contact::{evaluate_forces_with, ForceOptions, ForcesReport};
 use crate::init::{
     consistent_initial_values_with, InitError, InitOptions, InitReport, InitialOverrides,
 };
 use crate::integrate::Control;
-use crate::kernel::KernelContext;
 use crate::mode_selection::{select_mode_with, ModeSelection};
 use crate::model::{Dims, Model, ModelAllocator, ModelInfo};
+use crate::motion::{SimError, StateReport};
+use crate::reaction::kernel::KernelContext;
 use crate::reaction::{ReactionError, ReactionOptions, ReactionStats};
 use crate::simulate::{
-    evaluate_reaction_with, simulate_with, ReactionReport, RunFigures, SimError, SimOptions,
-    StateReport, Summary,
+    evaluate_reaction_with, simulate_with, ReactionReport, RunFigures, SimOptions, Summary,
 };
 use nalgebra::allocator::Allocator;
 use nalgebra::{DMatrix, DefaultAllocator, Dim, Dyn, OMatrix, OVector, U1};

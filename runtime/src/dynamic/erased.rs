@@ -8,7 +8,7 @@
 //! [`DynModel::simulate`], which runs on the concrete model.
 
 use super::dyn_model::DynModel;
-use crate::kernel::KernelContext;
+use crate::reaction::kernel::KernelContext;
 use crate::model::{Dims, Model, ModelInfo};
 use crate::reaction::{ReactionError, ReactionStats};
 use nalgebra::{DMatrix, DVector, Dyn};

@@ -26,10 +26,10 @@
 
 #![allow(clippy::needless_range_loop)] // index loops over rows and columns of several buffers
 
-use crate::forces::{ForceError, ForceOptions, ForceSolver, ForceStats};
+use super::forces::{ForceError, ForceOptions, ForceSolver, ForceStats};
 use crate::model::{Model, ModelAllocator, ModelInfo};
+use crate::motion::{SimError, StateReport};
 use crate::reaction::{ReactionOptions, ReactionSolver};
-use crate::simulate::{SimError, StateReport};
 use nalgebra::{DefaultAllocator, OMatrix, OVector, U1};
 
 /// Where a mode's contacts sit in `A` (rows) and `H` (columns).

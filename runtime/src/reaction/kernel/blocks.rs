@@ -1,8 +1,8 @@
 //! The reaction kernel of a mode whose rows fall into blocks that `G = A M⁻¹ A'` does not couple
 //! (`ModeInfo::blocks`, found at build time): generated code forms each block's `G` and `c` in
 //! fixed-size arrays of the block's size and solves them here one after the other, as
-//! [`ReactionSolver::solve_in_blocks`](crate::ReactionSolver::solve_in_blocks) does from the
-//! numeric `A`:
+//! [`ReactionSolver::solve_in_blocks`](crate::reaction::ReactionSolver::solve_in_blocks) does from
+//! the numeric `A`:
 //!
 //! - a block of one row whose pivot is above the tolerance is a division;
 //! - any other block takes the rank decision of the dense kernel on its own rows, with its own
@@ -15,13 +15,15 @@
 //! basic solution theirs. The cost is the blocks' (30 pendulums: 30 divisions, not a 30 × 30
 //! factorization), and a rank drop in one block leaves the others' decisions alone.
 
-use super::{deciding, in_order, KernelContext, Solved};
-use crate::linalg::all_finite;
-use crate::linalg::pivoted_cholesky::{is_above, pivot_weight};
-use crate::linalg::PivotScale;
-use crate::reaction::{
-    consistency, ReactionError, ReactionMethod, ReactionStats, ResidualSums, REMEMBERED_ROWS,
-};
+use super::context::KernelContext;
+use super::solve::{deciding, in_order, Solved};
+use crate::linalg::finite::all_finite;
+use crate::linalg::pivoted_cholesky::{is_above, pivot_weight, PivotScale};
+use crate::reaction::error::ReactionError;
+use crate::reaction::options::ReactionMethod;
+use crate::reaction::rank::REMEMBERED_ROWS;
+use crate::reaction::residual::{consistency, ResidualSums};
+use crate::reaction::stats::ReactionStats;
 
 /// The blocks of a mode solved so far: their ranks, whether any used formula (2.5), and their
 /// residual sums, for the consistency test over all rows ([`finish_kernel_blocks`]).
@@ -73,8 +75,8 @@ pub fn solve_kernel_block_expecting<const B: usize>(
     blocks.add(ctx, solved)
 }
 
-/// The stats of the mode whose blocks `blocks` holds, from one consistency test over all their
-/// rows ([`ReactionSolver::solve_in_blocks`](crate::ReactionSolver::solve_in_blocks) makes the
+/// The stats of the mode whose blocks `blocks` holds, from one consistency test over all their rows
+/// ([`ReactionSolver::solve_in_blocks`](crate::reaction::ReactionSolver::solve_in_blocks) makes the
 /// same), and `λ` of all of them (`lambda`, the mode's rows) kept as the last one.
 pub fn finish_kernel_blocks(
     blocks: &KernelBlocks,

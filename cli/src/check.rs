@@ -31,7 +31,6 @@ pub(crate) struct CheckCli {
     pub(crate) file: String,
 }
 
-
 #[cfg(feature = "check")]
 pub fn check(file: &str) -> Result<String, CliError> {
     let source = model_file::read(file)?;

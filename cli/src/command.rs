@@ -9,7 +9,6 @@
 
 use crate::check::{CheckCli, CHECK_LONG_ABOUT};
 use crate::run::args::{RunArgs, RunCli, DEFAULT_MODEL, RUN_LONG_ABOUT};
-use crate::sweep::args::{SweepCli, SweepCommand, SWEEP_LONG_ABOUT};
 #[cfg(feature = "studies")]
 use crate::study::{
     bench::{BenchCli, BENCH_LONG_ABOUT},
@@ -17,6 +16,7 @@ use crate::study::{
     stress::StressCli,
     work_precision::{WorkPrecisionCli, WORK_PRECISION_LONG_ABOUT},
 };
+use crate::sweep::args::{SweepCli, SweepCommand, SWEEP_LONG_ABOUT};
 use clap::{Args, CommandFactory, Parser, Subcommand};
 use clap_complete::Shell;
 use mechgen_driver::CliError;
@@ -226,7 +226,6 @@ struct CompletionsCli {
     #[arg(value_enum)]
     shell: Shell,
 }
-
 
 // The tests parse the study commands too.
 #[cfg(all(test, feature = "studies"))]
@@ -530,4 +529,3 @@ mod tests {
         assert_eq!(printed(&["help"]), printed(&["--help"]));
     }
 }
-

@@ -9,7 +9,8 @@
 
 use clap::ValueEnum;
 use mechgen_driver::CliError;
-use mechgen_runtime::{Method, ProjectionOptions, Stabilization};
+use mechgen_runtime::projection::ProjectionOptions;
+use mechgen_runtime::{Method, Stabilization};
 use std::path::PathBuf;
 
 /// Gain `α = β` of `--stabilization baumgarte` without `--baumgarte`, 1/time: the residuals then
@@ -26,8 +27,6 @@ pub const MIN_RTOL: f64 = 10.0 * f64::EPSILON;
 /// command takes, refused up front rather than run into: 10 million (a CSV of about 2 GB for the
 /// sphere; the runtime's own step cap, `SimOptions::max_steps`, is the same).
 pub const MAX_COUNT: f64 = 1e7;
-
-
 
 /// Integrators of `--method` and `--methods`: [`Method::ALL`] by their names.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]

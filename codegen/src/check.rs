@@ -6,11 +6,11 @@
 //! invariant that is not finite there, or 0 with a relative tolerance. Also the figures
 //! `mechgen check` prints.
 
+use mechgen_runtime::contact::{ForceOptions, ForceSolver};
+use mechgen_runtime::init::{consistent_initial_values, InitError};
 use mechgen_runtime::nalgebra::{Cholesky, DMatrix, DVector};
-use mechgen_runtime::{
-    consistent_initial_values, ForceOptions, ForceSolver, InitError, Model, ReactionError,
-    ReactionOptions, ReactionSolver,
-};
+use mechgen_runtime::reaction::{ReactionError, ReactionOptions, ReactionSolver};
+use mechgen_runtime::Model;
 
 use crate::derive::{Derivatives, ModeRows};
 use crate::diag::Diagnostic;

@@ -62,13 +62,12 @@ pub struct ModeRows {
 impl ModeRows {
     /// The blocks the runtime solves one by one (`ModeInfo::blocks`): all of them when there
     /// are two or more, or one the runtime factors in band storage (large, of small bandwidth:
-    /// `mechgen_runtime::takes_band`); none for another single block, which is the dense solve.
+    /// `mechgen_runtime::reaction::takes_band`); none for another single block, which is the dense solve.
     pub fn solved_blocks(&self) -> &[RowBlock] {
         if self.blocks.len() >= 2
-            || self
-                .blocks
-                .first()
-                .is_some_and(|b| mechgen_runtime::takes_band_shape(b.rows.len(), b.bandwidth))
+            || self.blocks.first().is_some_and(|b| {
+                mechgen_runtime::reaction::takes_band_shape(b.rows.len(), b.bandwidth)
+            })
         {
             &self.blocks
         } else {

@@ -10,7 +10,7 @@
 //!
 //! Structural zeros of `A` fold away as the nodes are built, so `G` costs only the products that
 //! can be nonzero. What is left for run time is the rank decision on `G`
-//! (`mechgen_runtime::kernel::solve_kernel`).
+//! (`mechgen_runtime::__private::solve_kernel`).
 
 // Index loops mirror the matrix algorithms (Cholesky, substitution).
 #![allow(clippy::needless_range_loop)]
@@ -162,7 +162,7 @@ pub fn mass_form(g: &Graph, mass: &[Vec<NodeId>]) -> Option<MassForm> {
 pub const KERNEL_MAX_ROWS: usize = 32;
 
 // A kernel mode's blocks each have a memory of their decision in the kernel's context, one per
-// block: at most one per row (`mechgen_runtime::kernel::KernelContext::block_memory`).
+// block: at most one per row (`mechgen_runtime::__private::KernelContext::block_memory`).
 const _: () = assert!(KERNEL_MAX_ROWS <= mechgen_runtime::reaction::REMEMBERED_ROWS);
 
 /// One mode's rows as the kernel takes them: `A`, `b` and the blocks of the rows.

@@ -102,7 +102,7 @@ pub(crate) fn report(
             band: r
                 .solved_blocks()
                 .iter()
-                .filter(|b| mechgen_runtime::takes_band_shape(b.rows.len(), b.bandwidth))
+                .filter(|b| mechgen_runtime::reaction::takes_band_shape(b.rows.len(), b.bandwidth))
                 .max_by_key(|b| b.rows.len())
                 .map(|b| b.bandwidth),
         })

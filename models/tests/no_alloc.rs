@@ -18,12 +18,16 @@
 
 use mechgen_codegen::TapeModel;
 use mechgen_models::{models, pendulum, sphere_skew_lines as sphere};
-use mechgen_runtime::nalgebra::{DefaultAllocator, OVector, U1};
-use mechgen_runtime::{
-    consistent_initial_values, join_state, on_step, ContactForces, Control, Dop853, Dopri5,
-    ImpactSolver, Integrator, IntegratorOptions, InvariantCheck, ManifoldProjection, ModeRhs,
-    Model, ModelAllocator, ProjectionOptions, Radau5, Rk4, StepObserver,
+use mechgen_runtime::contact::{ContactForces, ImpactSolver};
+use mechgen_runtime::init::consistent_initial_values;
+use mechgen_runtime::integrate::{
+    on_step, Dop853, Dopri5, Integrator, IntegratorOptions, Radau5, Rk4, StepObserver,
 };
+use mechgen_runtime::invariants::InvariantCheck;
+use mechgen_runtime::motion::{join_state, ModeRhs};
+use mechgen_runtime::nalgebra::{DefaultAllocator, OVector, U1};
+use mechgen_runtime::projection::{ManifoldProjection, ProjectionOptions};
+use mechgen_runtime::{Control, Model, ModelAllocator};
 use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
 
 /// The sphere compiled by `mechgen_macros::model!` (the same module as the build script's).
@@ -316,12 +320,12 @@ where
         t: f64,
         x: &mut OVector<f64, M::X>,
     ) -> Result<bool, mechgen_runtime::SimError> {
-        mechgen_runtime::split_state(x, self.q, self.u);
+        mechgen_runtime::motion::split_state(x, self.q, self.u);
         self.projection.project(self.model, t, self.q, self.u).unwrap();
         join_state(self.q, self.u, x);
         Ok(true)
     }
-    fn accepted(&mut self, _step: &mechgen_runtime::Step<'_, M::X>) -> Control {
+    fn accepted(&mut self, _step: &mechgen_runtime::integrate::Step<'_, M::X>) -> Control {
         self.steps += 1;
         Control::Continue
     }

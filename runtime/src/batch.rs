@@ -123,8 +123,7 @@ where
                     worker.set_param(i, v);
                 }
                 let start = Instant::now();
-                let outcome =
-                    catch_unwind(AssertUnwindSafe(|| run_case(&**worker, case, options)))
+                let outcome = catch_unwind(AssertUnwindSafe(|| run_case(&**worker, case, options)))
                     .unwrap_or_else(|panic| {
                         *worker = fresh();
                         let message = panic
@@ -145,13 +144,8 @@ where
 pub fn run_case(model: &dyn DynModel, case: &Case, options: &BatchOptions) -> CaseOutcome {
     let mut sim = options.sim;
     if options.start == StartMode::Auto {
-        match model.select_mode(
-            sim.t0,
-            &sim.init,
-            case.overrides(),
-            sim.condition_tol,
-            sim.gap_tol,
-        ) {
+        match model.select_mode(sim.t0, &sim.init, case.overrides(), sim.condition_tol, sim.gap_tol)
+        {
             Ok(selection) => sim.mode = selection.mode,
             Err(e) => return CaseOutcome::Failed(e),
         }

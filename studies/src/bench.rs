@@ -140,9 +140,8 @@ pub fn median_ns(budget: Duration, work: &mut Work<'_>) -> f64 {
     let per_batch = budget / REPS as f64;
     let batch = ((per_batch / per_call).round() as u64).max(1);
     let reps = if batch == 1 { ((budget / per_call) as usize).clamp(3, REPS) } else { REPS };
-    let mut times: Vec<f64> = (0..reps)
-        .map(|_| work.repeat(batch).as_secs_f64() * 1e9 / batch as f64)
-        .collect();
+    let mut times: Vec<f64> =
+        (0..reps).map(|_| work.repeat(batch).as_secs_f64() * 1e9 / batch as f64).collect();
     times.sort_by(f64::total_cmp);
     let k = times.len();
     if k % 2 == 1 {
@@ -156,8 +155,7 @@ pub fn median_ns(budget: Duration, work: &mut Work<'_>) -> f64 {
 /// [`Work`] the model sets up and repeats on its concrete type.
 pub fn measure(model: &dyn DynModel, mode: usize, seconds: f64) -> Result<Medians, String> {
     let budget = Duration::from_secs_f64(seconds);
-    let sim =
-        SimOptions { t_end: SIM_T_END, rtol: SIM_RTOL, atol: SIM_ATOL, ..Default::default() };
+    let sim = SimOptions { t_end: SIM_T_END, rtol: SIM_RTOL, atol: SIM_ATOL, ..Default::default() };
     let mut rhs = model.benchmark(Benchmark::Rhs, mode)?;
     warm_up(Duration::from_secs_f64((WARM_UP_FACTOR * seconds).min(1.0)), &mut rhs);
     let rhs_ns = median_ns(budget, &mut rhs);

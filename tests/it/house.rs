@@ -94,8 +94,8 @@ fn paths(tokens: TokenStream, children: &BTreeSet<String>, out: &mut Vec<Vec<Str
                 let first = id.to_string();
                 let starts = matches!(first.as_str(), "crate" | "super" | "self")
                     || children.contains(&first);
-                let after_colon = i >= 1
-                    && matches!(&tokens[i - 1], TokenTree::Punct(p) if p.as_char() == ':');
+                let after_colon =
+                    i >= 1 && matches!(&tokens[i - 1], TokenTree::Punct(p) if p.as_char() == ':');
                 if starts && !after_colon && is_path_sep(&tokens, i + 1) {
                     let (end, found) = path_at(&tokens, i);
                     out.extend(found);
@@ -137,8 +137,7 @@ fn path_at(tokens: &[TokenTree], mut i: usize) -> (usize, Vec<Vec<String>>) {
                     }
                     let (_, found) = path_at(&item, 0);
                     for tail in found {
-                        let tail: Vec<String> =
-                            tail.into_iter().filter(|s| s != "self").collect();
+                        let tail: Vec<String> = tail.into_iter().filter(|s| s != "self").collect();
                         all.push(prefix.iter().cloned().chain(tail).collect());
                     }
                 }
@@ -224,7 +223,9 @@ fn circles(src: &Path) -> Vec<Vec<String>> {
     strongly_connected(&modules.keys().cloned().collect::<Vec<_>>(), &edges)
         .into_iter()
         .filter(|c| c.len() > 1)
-        .map(|c| c.iter().map(|m| if m.is_empty() { "<root>".into() } else { m.join("/") }).collect())
+        .map(|c| {
+            c.iter().map(|m| if m.is_empty() { "<root>".into() } else { m.join("/") }).collect()
+        })
         .collect()
 }
 
@@ -329,13 +330,20 @@ fn no_file_over_the_limit() {
             }
         }
     }
-    assert!(long.is_empty(), "files over {MAX_LINES} lines before their tests:\n{}", long.join("\n"));
+    assert!(
+        long.is_empty(),
+        "files over {MAX_LINES} lines before their tests:\n{}",
+        long.join("\n")
+    );
 }
 
 #[test]
 fn no_issue_numbers_in_source_or_tests() {
     let mut files = Vec::new();
-    for dir in ["runtime", "codegen", "models", "driver", "cli", "studies", "macros", "src", "tests", "examples"] {
+    for dir in [
+        "runtime", "codegen", "models", "driver", "cli", "studies", "macros", "src", "tests",
+        "examples",
+    ] {
         collect_sources(&root().join(dir), &mut files);
     }
     let mut cited = Vec::new();

@@ -4,8 +4,8 @@
 //! together (rk4 needs `--dt`, `--sample` needs `--csv`, the number of rows) by `resolve`.
 
 use crate::values::{
-    count_within, csv_path, gains, non_negative, positive, rtol, set, stabilization, t_end,
-    value, Gains, MethodName, StabilizationName, MIN_RTOL,
+    count_within, csv_path, gains, non_negative, positive, rtol, set, stabilization, t_end, value,
+    Gains, MethodName, StabilizationName, MIN_RTOL,
 };
 use clap::{Args, ValueEnum};
 use mechgen_driver::models::Backend;
@@ -90,13 +90,10 @@ impl RunArgs {
 
 /// Parses the arguments after the program name. `completions SHELL` is answered here, as a
 
-
 pub(crate) const RUN_LONG_ABOUT: &str = "\
 Simulates a compiled model or a model file from its consistent initial state, with a choice of
 integrator (rk4, dopri5, dop853, radau5) and of constraint stabilization (auto, none, baumgarte,
 projection); prints a summary of the run (or --json) and can write its trajectory as CSV.";
-
-
 
 macro_rules! exit_codes_run {
     () => {
@@ -279,4 +276,3 @@ impl SimCli {
         Ok(run)
     }
 }
-

@@ -2,7 +2,8 @@
 
 use super::report::{Named, RunReport};
 use mechgen_driver::text::{h, stabilization_text};
-use mechgen_runtime::{Impact, Stabilization};
+use mechgen_runtime::contact::Impact;
+use mechgen_runtime::Stabilization;
 use std::fmt::Write as _;
 
 /// A residual or tolerance: 3 significant digits in scientific notation.

@@ -1,7 +1,8 @@
 //! The `--json` summary of a run (its keys: docs/cli.md, "--json").
 
 use super::report::{EventReport, Named, RunReport, StateValues};
-use mechgen_runtime::{Impact, InvariantProblem, InvariantReport, Stabilization};
+use mechgen_runtime::contact::Impact;
+use mechgen_runtime::{InvariantProblem, InvariantReport, Stabilization};
 use serde_json::{json, Map, Value};
 
 /// A JSON number, or `null` when not finite.

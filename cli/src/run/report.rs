@@ -103,8 +103,7 @@ pub struct EventReport {
     pub ranks: Option<(usize, usize)>,
     /// For an impact or a capture: what it did (velocities in the order of
     /// `ModelInfo::velocities`).
-    pub impact: Option<Box<mechgen_runtime::Impact>>,
+    pub impact: Option<Box<mechgen_runtime::contact::Impact>>,
     /// The impact mode's name (the constraints the impulse imposed).
     pub impact_mode: Option<&'static str>,
 }
-

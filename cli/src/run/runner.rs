@@ -5,12 +5,16 @@
 use super::args::RunArgs;
 use super::csv::CsvFile;
 use super::report::{EventReport, Named, RunReport, StateValues, StopReport};
-use mechgen_driver::models::{failure_message, model_source, resolve, resolve_mode, resolve_params};
+use mechgen_driver::models::{
+    failure_message, model_source, resolve, resolve_mode, resolve_params,
+};
 use mechgen_driver::text::csv_number;
 use mechgen_driver::CliError;
+use mechgen_runtime::contact::ForceOptions;
+use mechgen_runtime::reaction::ReactionOptions;
 use mechgen_runtime::{
-    defaults, Control, DynModel, ForceOptions, InitOptions, InitialOverrides, ModelInfo,
-    ReactionKind, ReactionOptions, SimError, SimOptions,
+    defaults, Control, DynModel, InitOptions, InitialOverrides, ModelInfo, ReactionKind, SimError,
+    SimOptions,
 };
 use std::io;
 

@@ -45,10 +45,14 @@ pub(crate) struct BenchCli {
     pub(crate) seconds: f64,
 }
 
-
 impl BenchCli {
     pub(crate) fn resolve(self) -> BenchArgs {
-        BenchArgs { mode: self.mode, json: self.json, seconds: self.seconds, ..BenchArgs::new(&self.model) }
+        BenchArgs {
+            mode: self.mode,
+            json: self.json,
+            seconds: self.seconds,
+            ..BenchArgs::new(&self.model)
+        }
     }
 }
 

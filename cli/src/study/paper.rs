@@ -15,7 +15,6 @@ pub(crate) struct PaperCli {
     pub(crate) out: PathBuf,
 }
 
-
 /// Writes the figures and the table into `dir`, and prints the table.
 pub fn execute(dir: &Path) -> Result<(), CliError> {
     emit(&mechgen_studies::paper::paper(dir)?)?;

@@ -20,7 +20,6 @@ pub(crate) struct StressCli {
     pub(crate) quick: bool,
 }
 
-
 impl StressCli {
     pub(crate) fn resolve(self) -> StressArgs {
         StressArgs { out: self.out, quick: self.quick }

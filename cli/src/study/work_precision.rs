@@ -3,8 +3,7 @@
 
 use super::values::{out_dir, positive_item, repeats, tol_item, ReferenceName, Trimmed};
 use crate::values::{
-    count_within, gains, positive, set, stabilization, value, Gains, MethodName,
-    StabilizationName,
+    count_within, gains, positive, set, stabilization, value, Gains, MethodName, StabilizationName,
 };
 use clap::builder::EnumValueParser;
 use clap::{ArgAction, Args};
@@ -138,7 +137,6 @@ impl WorkPrecisionCli {
         Ok(wp)
     }
 }
-
 
 /// Runs the study and prints its table.
 pub fn execute(args: &WorkPrecisionArgs) -> Result<(), CliError> {

@@ -229,4 +229,3 @@ fn event_count(s: &str) -> Result<usize, String> {
         _ => Err("needs a whole number from 0 to 64".into()),
     }
 }
-

@@ -178,7 +178,8 @@ fn options_text(a: &RunArgs, events: usize) -> String {
 /// list: the same for every shard of one sweep.
 fn sweep_id(a: &RunArgs, events: usize, list: &CaseList) -> String {
     let model_text = model_source(&a.model).and_then(|p| std::fs::read(p).ok()).unwrap_or_default();
-    let mut text = format!("{}\n{}\n{:?}\n", a.model, mechgen_driver::models::fnv1a(&model_text), a);
+    let mut text =
+        format!("{}\n{}\n{:?}\n", a.model, mechgen_driver::models::fnv1a(&model_text), a);
     text.push_str(&options_text(a, events));
     text.push('\n');
     text.push_str(&list.source.identity());

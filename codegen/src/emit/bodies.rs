@@ -219,7 +219,7 @@ fn accel_rows(
     });
     arms.slot_tables.push(quote! {
         static #dense: [usize; #len] = [#(#offsets),*];
-        static #packed: [usize; #len] = ::mechgen_runtime::generated::identity_slots::<#len>();
+        static #packed: [usize; #len] = ::mechgen_runtime::__private::identity_slots::<#len>();
     });
     let fill = m.a.iter().flatten().any(|&x| g.is_zero(x)).then(|| {
         let n = idx(n);
@@ -300,7 +300,7 @@ fn kernel_arm(w: &mut BodyWriter, m: &ModeRows, decision: Option<&RankDecision>)
     let np = idx(r.pivots.len());
     let mass_check = quote! {
         if !mp.iter().all(|&x| x > 0.0) {
-            return Some(Err(::mechgen_runtime::ReactionError::MassNotPositiveDefinite));
+            return Some(Err(::mechgen_runtime::reaction::ReactionError::MassNotPositiveDefinite));
         }
     };
     let (solve, order) = if blocks.is_empty() {
@@ -309,12 +309,12 @@ fn kernel_arm(w: &mut BodyWriter, m: &ModeRows, decision: Option<&RankDecision>)
         let solve = match expected {
             Some((order, rank)) => {
                 let (order, rank) = (order.iter().map(|&o| idx(o)), idx(rank));
-                quote!(match ::mechgen_runtime::kernel::solve_kernel_expecting::<#tr>(&gm, &c, ctx, &[#(#order),*], #rank) {
+                quote!(match ::mechgen_runtime::__private::solve_kernel_expecting::<#tr>(&gm, &c, ctx, &[#(#order),*], #rank) {
                     Ok(solved) => solved,
                     Err(e) => return Some(Err(e)),
                 })
             }
-            _ => quote!(match ::mechgen_runtime::kernel::solve_kernel::<#tr>(&gm, &c, ctx) {
+            _ => quote!(match ::mechgen_runtime::__private::solve_kernel::<#tr>(&gm, &c, ctx) {
                 Ok(solved) => solved,
                 Err(e) => return Some(Err(e)),
             }),
@@ -344,8 +344,8 @@ fn kernel_arm(w: &mut BodyWriter, m: &ModeRows, decision: Option<&RankDecision>)
         quote!(reaction[#tj] = #(#terms)+*;)
     });
     let outs = quote! {
-        let udot = ::mechgen_runtime::generated::entries_mut(udot, #tn);
-        let reaction = ::mechgen_runtime::generated::entries_mut(reaction, #tn);
+        let udot = ::mechgen_runtime::__private::entries_mut(udot, #tn);
+        let reaction = ::mechgen_runtime::__private::entries_mut(reaction, #tn);
     };
     if rows == 0 {
         return quote!({
@@ -356,7 +356,7 @@ fn kernel_arm(w: &mut BodyWriter, m: &ModeRows, decision: Option<&RankDecision>)
             #outs
             #(#udot)*
             #(#reaction)*
-            Some(Ok(::mechgen_runtime::ReactionStats::UNCONSTRAINED))
+            Some(Ok(::mechgen_runtime::reaction::ReactionStats::UNCONSTRAINED))
         });
     }
     quote!({
@@ -378,7 +378,7 @@ fn kernel_arm(w: &mut BodyWriter, m: &ModeRows, decision: Option<&RankDecision>)
 /// The solve of a kernel mode with blocks: block `k`'s `G` and `c` (the arrays `g<k>`, `c<k>`)
 /// go to `solve_kernel_block::<B>` (`_expecting` its decision at the initial state, when there
 /// is one), its `λ` into the mode's, and `finish_kernel_blocks` makes the one consistency test
-/// over all rows (`mechgen_runtime::kernel::blocks`). An expression for `(lambda, stats)`, and
+/// over all rows (the runtime's kernel step, `mechgen_runtime::__private`). An expression for `(lambda, stats)`, and
 /// the order in which `λ`'s rows arrive (block after block, each as [`arrival_order`]).
 fn kernel_solve_in_blocks(
     m: &ModeRows,
@@ -395,9 +395,9 @@ fn kernel_solve_in_blocks(
         let call = match expected {
             Some((o, rank)) => {
                 let (o, rank) = (o.iter().map(|&x| idx(x)), idx(rank));
-                quote!(::mechgen_runtime::kernel::solve_kernel_block_expecting::<#tb>(&#gk, &#ck, ctx, #tk, &mut blocks, &[#(#o),*], #rank))
+                quote!(::mechgen_runtime::__private::solve_kernel_block_expecting::<#tb>(&#gk, &#ck, ctx, #tk, &mut blocks, &[#(#o),*], #rank))
             }
-            None => quote!(::mechgen_runtime::kernel::solve_kernel_block::<#tb>(&#gk, &#ck, ctx, #tk, &mut blocks)),
+            None => quote!(::mechgen_runtime::__private::solve_kernel_block::<#tb>(&#gk, &#ck, ctx, #tk, &mut blocks)),
         };
         let scatter = block.rows.iter().enumerate().map(|(p, &i)| {
             let (tp, ti) = (idx(p), idx(i));
@@ -413,10 +413,10 @@ fn kernel_solve_in_blocks(
     });
     let solves: Vec<TokenStream> = solves.collect();
     let solve = quote!({
-        let mut blocks = ::mechgen_runtime::kernel::KernelBlocks::new();
+        let mut blocks = ::mechgen_runtime::__private::KernelBlocks::new();
         let mut lambda = [0.0f64; #tr];
         #(#solves)*
-        match ::mechgen_runtime::kernel::finish_kernel_blocks(&blocks, &lambda, ctx) {
+        match ::mechgen_runtime::__private::finish_kernel_blocks(&blocks, &lambda, ctx) {
             Ok(stats) => (lambda, stats),
             Err(e) => return Some(Err(e)),
         }
@@ -481,7 +481,7 @@ fn gaps_body(
         );
     let (ng, nc) = (idx(with_gap.len()), idx(model.contacts.len()));
     let bind = (!model.contacts.is_empty())
-        .then(|| quote!(let #out = ::mechgen_runtime::generated::entries_mut(#out, #nc);));
+        .then(|| quote!(let #out = ::mechgen_runtime::__private::entries_mut(#out, #nc);));
     quote! {
         let mut #dense = [0.0f64; #ng];
         #stores
@@ -503,7 +503,7 @@ fn initial_coordinates_body(call: &Emitter, model: &ModelDef) -> TokenStream {
     let nq = idx(model.initial_q.len());
     quote! {
         #(#lets)*
-        let q = ::mechgen_runtime::generated::entries_mut(q, #nq);
+        let q = ::mechgen_runtime::__private::entries_mut(q, #nq);
         #(#stores)*
     }
 }

@@ -245,10 +245,10 @@ fn evaluation_methods(
                 t: f64,
                 q: &OVector<f64, Self::Q>,
                 u: &OVector<f64, Self::U>,
-                ctx: &mut ::mechgen_runtime::kernel::KernelContext,
+                ctx: &mut ::mechgen_runtime::__private::KernelContext,
                 udot: &mut OVector<f64, Self::U>,
                 reaction: &mut OVector<f64, Self::U>,
-            ) -> Option<Result<::mechgen_runtime::ReactionStats, ::mechgen_runtime::ReactionError>> {
+            ) -> Option<Result<::mechgen_runtime::reaction::ReactionStats, ::mechgen_runtime::reaction::ReactionError>> {
                 #body
             }
         }

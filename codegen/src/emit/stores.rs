@@ -21,7 +21,7 @@ pub(crate) struct Stores {
     /// always.
     fill_guard: Option<TokenStream>,
     /// `let out = entries_mut(out, len);` for each output buffer of the function
-    /// (`mechgen_runtime::generated`: one bounds check for the body, not one per store), and
+    /// (`mechgen_runtime::__private::entries`: one bounds check for the body, not one per store), and
     /// the names so bound.
     bindings: Vec<TokenStream>,
     outputs: Vec<String>,
@@ -47,7 +47,7 @@ impl Stores {
         }
         let len = idx(len);
         self.bindings
-            .push(quote!(let #target = ::mechgen_runtime::generated::entries_mut(#target, #len);));
+            .push(quote!(let #target = ::mechgen_runtime::__private::entries_mut(#target, #len);));
         self.outputs.push(name);
     }
 
@@ -268,7 +268,7 @@ impl BodyWriter<'_> {
         {
             if reads && len > 0 && !outputs.iter().any(|o| o == name) {
                 let (name, len) = (quote::format_ident!("{}", name), idx(len));
-                out.extend(quote!(let #name = ::mechgen_runtime::generated::entries(#name, #len);));
+                out.extend(quote!(let #name = ::mechgen_runtime::__private::entries(#name, #len);));
                 bound[k] = true;
             }
         }
@@ -329,7 +329,7 @@ impl BodyWriter<'_> {
                 let #name = {
                     let mut m = [[0.0f64; #n]; #n];
                     #body
-                    ::mechgen_runtime::linalg::inverse::<#n>(&m)
+                    ::mechgen_runtime::__private::inverse::<#n>(&m)
                 };
             });
         }

@@ -189,7 +189,11 @@ impl Lowerer<'_> {
             return false;
         }
         if RESERVED.contains(&n) || FUNCTIONS.contains(&n) || n.starts_with("__") {
-            self.error(format!("`{n}` is reserved"), span, Some("`t` is time; function names, PI and E cannot be redeclared"));
+            self.error(
+                format!("`{n}` is reserved"),
+                span,
+                Some("`t` is time; function names, PI and E cannot be redeclared"),
+            );
             return false;
         }
         true

@@ -7,11 +7,11 @@
 
 use crate::large_models::{crossings, period};
 use mechgen_models::{double_pendulum_cartesian, side_by_side_pendulums};
-use mechgen_runtime::kernel::KernelContext;
+use mechgen_runtime::__private::KernelContext;
+use mechgen_runtime::init::consistent_initial_values;
 use mechgen_runtime::nalgebra::{OVector, U1};
-use mechgen_runtime::{
-    consistent_initial_values, simulate, Control, InitOptions, Model, ReactionOptions, SimOptions,
-};
+use mechgen_runtime::reaction::ReactionOptions;
+use mechgen_runtime::{simulate, Control, InitOptions, Model, SimOptions};
 
 #[test]
 fn the_kernel_keeps_a_decision_per_block() {

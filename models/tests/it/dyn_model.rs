@@ -47,11 +47,7 @@ fn dyn_run(model: &dyn DynModel, options: &SimOptions) -> (Trace, String) {
     let figures = format!("{:?}", summary.figures.events)
         + &format!(
             "{} {} {} {:?} {:?}",
-            summary.steps,
-            summary.rhs_evals,
-            summary.t,
-            summary.max_constraint_residual,
-            summary.q
+            summary.steps, summary.rhs_evals, summary.t, summary.max_constraint_residual, summary.q
         );
     (trace, figures)
 }
@@ -71,11 +67,8 @@ fn a_run_through_dyn_is_the_concrete_run_bit_for_bit() {
     {
         let concrete = M::default();
         let info = concrete.info();
-        let options = SimOptions {
-            mode: info.mode_index(mode).unwrap(),
-            t_end,
-            ..SimOptions::default()
-        };
+        let options =
+            SimOptions { mode: info.mode_index(mode).unwrap(), t_end, ..SimOptions::default() };
         let dynamic = (entry(info.name).new)();
         let (a, fa) = concrete_run(&concrete, &options);
         let (b, fb) = dyn_run(&*dynamic, &options);

@@ -367,7 +367,7 @@ fn tape_reaction(
     t: f64,
     q: &DVector<f64>,
     u: &DVector<f64>,
-) -> Result<mechgen_runtime::ReactionReport, mechgen_runtime::ReactionError> {
+) -> Result<mechgen_runtime::ReactionReport, mechgen_runtime::reaction::ReactionError> {
     evaluate_reaction(m, mode, t, q, u)
 }
 

@@ -8,11 +8,10 @@
 use std::f64::consts::PI;
 
 use mechgen_models::{loop_chain_3, pendulums_3, pendulums_40, redundant_pendulum_40};
+use mechgen_runtime::motion::{join_state, ModeRhs};
 use mechgen_runtime::nalgebra::{DefaultAllocator, OVector, U1};
-use mechgen_runtime::{
-    join_state, simulate, takes_band, Control, ModeRhs, Model, ModelAllocator, ReactionOptions,
-    SimOptions, Summary,
-};
+use mechgen_runtime::reaction::{takes_band, ReactionOptions};
+use mechgen_runtime::{simulate, Control, Model, ModelAllocator, SimOptions, Summary};
 
 /// The complete elliptic integral of the first kind `K(k)`, by the arithmetic-geometric mean:
 /// `K = π / (2 AGM(1, √(1 − k²)))`.

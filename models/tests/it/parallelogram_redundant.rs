@@ -85,8 +85,9 @@ fn run(model: &linkage::Model, opts: &SimOptions) -> (Watch, Result<Summary, Sim
 fn starts_on_the_linkage_with_the_pendulum_energy() {
     for theta0 in [1.0f64, 2.5] {
         let model = model_with(&[("theta0", theta0)]);
-        let init = mechgen_runtime::consistent_initial_values(&model, 0, 0.0, &Default::default())
-            .unwrap();
+        let init =
+            mechgen_runtime::init::consistent_initial_values(&model, 0, 0.0, &Default::default())
+                .unwrap();
         assert_eq!(init.u, Vector3::zeros());
         assert_eq!(init.q[2], 0.0);
         assert_eq!((init.report.position_iterations, init.report.velocity_iterations), (0, 0));

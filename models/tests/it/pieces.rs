@@ -7,9 +7,10 @@
 
 use crate::common::Rng;
 use mechgen_models::{in_pieces, loop_chain_3, nlink_5, pendulums_3, sphere_skew_lines};
-use mechgen_runtime::kernel::KernelContext;
+use mechgen_runtime::__private::KernelContext;
 use mechgen_runtime::nalgebra::{DMatrix, DefaultAllocator, Dim, OMatrix, OVector, U1};
-use mechgen_runtime::{Model, ModelAllocator, ReactionOptions};
+use mechgen_runtime::reaction::ReactionOptions;
+use mechgen_runtime::{Model, ModelAllocator};
 
 pub(crate) fn same(what: &str, a: &[f64], b: &[f64]) {
     assert_eq!(a.len(), b.len(), "{what}: lengths");

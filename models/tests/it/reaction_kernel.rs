@@ -8,11 +8,11 @@
 //! different basic solutions.
 
 use mechgen_models::models;
+use mechgen_runtime::init::consistent_initial_values;
+use mechgen_runtime::motion::{join_state, ModeRhs};
 use mechgen_runtime::nalgebra::{DefaultAllocator, OMatrix, OVector, U1};
-use mechgen_runtime::{
-    Erased, consistent_initial_values, join_state, simulate, Control, InitOptions, ModeRhs, Model,
-    ModelAllocator, ReactionOptions, SimOptions,
-};
+use mechgen_runtime::reaction::ReactionOptions;
+use mechgen_runtime::{simulate, Control, Erased, InitOptions, Model, ModelAllocator, SimOptions};
 
 fn close(what: &str, a: &[f64], b: &[f64], scale: f64) {
     for (i, (x, y)) in a.iter().zip(b).enumerate() {
@@ -145,8 +145,8 @@ fn modes_with_a_kernel() {
 #[test]
 fn kernel_refuses_a_mass_matrix_that_is_not_positive_definite() {
     use mechgen_models::{knife_edge, sliding_pendulum};
-    use mechgen_runtime::kernel::KernelContext;
-    use mechgen_runtime::ReactionError;
+    use mechgen_runtime::__private::KernelContext;
+    use mechgen_runtime::reaction::ReactionError;
 
     fn refused<M: Model>(model: &M)
     where

@@ -2,9 +2,9 @@
 
 use mechgen_models::sphere_skew_lines as sphere;
 use mechgen_runtime::nalgebra::{DMatrix, DVector, SVector, SymmetricEigen};
+use mechgen_runtime::reaction::{ReactionMethod, ReactionOptions};
 use mechgen_runtime::{
-    evaluate_reaction, evaluate_reaction_with, simulate, Control, Model, ReactionMethod,
-    ReactionOptions, SimOptions,
+    evaluate_reaction, evaluate_reaction_with, simulate, Control, Model, SimOptions,
 };
 
 /// Indices of the model's outputs.
@@ -85,9 +85,13 @@ fn run(mode_name: &str, t_end: f64, tol: f64, sample: f64) -> Run {
 #[test]
 fn initial_state_is_the_papers() {
     let model = sphere::Model::default();
-    let init =
-        mechgen_runtime::consistent_initial_values(&model, mode("S1"), 0.0, &Default::default())
-            .unwrap();
+    let init = mechgen_runtime::init::consistent_initial_values(
+        &model,
+        mode("S1"),
+        0.0,
+        &Default::default(),
+    )
+    .unwrap();
     let (q, u) = (init.q, init.u);
     assert_eq!(q[0], 2.5);
     // On top of both lines: the solution with the larger Z.

@@ -4,11 +4,14 @@
 
 use crate::common::Rng;
 use mechgen_models::{pendulum, sliding_pendulum, sphere_skew_lines};
+use mechgen_runtime::init::consistent_initial_values;
 use mechgen_runtime::nalgebra::DefaultAllocator;
 use mechgen_runtime::nalgebra::{DMatrix, DVector, Dim, OMatrix, OVector, U1};
+use mechgen_runtime::projection::{ManifoldProjection, ProjectionOptions};
+use mechgen_runtime::reaction::ReactionOptions;
 use mechgen_runtime::{
-    consistent_initial_values, simulate, Control, InitOptions, ManifoldProjection, Method, Model,
-    ModelAllocator, ProjectionOptions, ReactionOptions, SimError, SimOptions, Stabilization,
+    simulate, Control, InitOptions, Method, Model, ModelAllocator, SimError, SimOptions,
+    Stabilization,
 };
 
 /// Residuals `max |φ|`, `max |r|` of `mode` at `(q, u)`.

@@ -17,10 +17,8 @@
 use crate::common::Rng;
 use mechgen_models::{double_pendulum, double_pendulum_cartesian, four_bar, stiff_spring_pendulum};
 use mechgen_runtime::nalgebra::{Matrix4, Vector3, Vector4};
-use mechgen_runtime::{
-    simulate, Control, InitOptions, Model, ModelInfo, ReactionError, ReactionOptions, SimError,
-    SimOptions,
-};
+use mechgen_runtime::reaction::{ReactionError, ReactionOptions};
+use mechgen_runtime::{simulate, Control, InitOptions, Model, ModelInfo, SimError, SimOptions};
 use std::f64::consts::PI;
 
 fn param(info: &ModelInfo, name: &str) -> usize {
@@ -495,8 +493,9 @@ fn four_bar_starts_on_the_parallelogram_branch() {
     let mut model = four_bar::Model::default();
     let (th, w0) = (1.0f64, 6.0);
     model.set_param(param(info, "w0"), w0);
-    let init = mechgen_runtime::consistent_initial_values(&model, 0, 0.0, &InitOptions::default())
-        .unwrap();
+    let init =
+        mechgen_runtime::init::consistent_initial_values(&model, 0, 0.0, &InitOptions::default())
+            .unwrap();
     assert_eq!(init.q, Vector3::new(th, 0.0, th));
     assert_eq!(init.u, Vector3::new(w0, 0.0, w0));
     assert_eq!((init.report.position_iterations, init.report.velocity_iterations), (0, 0));

@@ -77,8 +77,9 @@ fn min_gap_line1(
     u: &[f64],
     span: f64,
 ) -> f64 {
+    use mechgen_runtime::motion::ModeRhs;
     use mechgen_runtime::nalgebra::SVector;
-    use mechgen_runtime::{ModeRhs, ReactionOptions};
+    use mechgen_runtime::reaction::ReactionOptions;
     let mut rhs =
         ModeRhs::new(model, sphere::INFO.mode_index(mode).unwrap(), ReactionOptions::default());
     let mut x = SVector::<f64, 9>::from_iterator(q.iter().chain(u).copied());

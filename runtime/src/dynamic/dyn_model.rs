@@ -171,11 +171,16 @@ pub trait DynModel: Send {
     ) -> Option<usize>;
     fn position_residual(&self, mode: usize, t: f64, q: &[f64], phi: &mut [f64]) -> usize;
     fn position_jacobian(&self, mode: usize, t: f64, q: &[f64], jac: &mut [f64]) -> usize;
-    fn velocity_residual(&self, mode: usize, t: f64, q: &[f64], u: &[f64], r: &mut [f64])
-        -> usize;
+    fn velocity_residual(&self, mode: usize, t: f64, q: &[f64], u: &[f64], r: &mut [f64]) -> usize;
     fn outputs(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]);
-    fn reaction_basis(&self, mode: usize, t: f64, q: &[f64], u: &[f64], h: &mut DMatrix<f64>)
-        -> usize;
+    fn reaction_basis(
+        &self,
+        mode: usize,
+        t: f64,
+        q: &[f64],
+        u: &[f64],
+        h: &mut DMatrix<f64>,
+    ) -> usize;
     #[allow(clippy::too_many_arguments)]
     fn conditions(
         &self,
@@ -426,14 +431,7 @@ where
         through(d.c, d.q, jac, |jac| self.0.position_jacobian(mode, t, &vector(d.q, q), jac))
     }
 
-    fn velocity_residual(
-        &self,
-        mode: usize,
-        t: f64,
-        q: &[f64],
-        u: &[f64],
-        r: &mut [f64],
-    ) -> usize {
+    fn velocity_residual(&self, mode: usize, t: f64, q: &[f64], u: &[f64], r: &mut [f64]) -> usize {
         let d = self.0.dims();
         let (q, u) = (vector(d.q, q), vector(d.u, u));
         through(d.c, U1, r, |r| self.0.velocity_residual(mode, t, &q, &u, r))

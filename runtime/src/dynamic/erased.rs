@@ -8,8 +8,8 @@
 //! [`DynModel::simulate`], which runs on the concrete model.
 
 use super::dyn_model::DynModel;
-use crate::reaction::kernel::KernelContext;
 use crate::model::{Dims, Model, ModelInfo};
+use crate::reaction::kernel::KernelContext;
 use crate::reaction::{ReactionError, ReactionStats};
 use nalgebra::{DMatrix, DVector, Dyn};
 

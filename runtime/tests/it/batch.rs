@@ -5,7 +5,7 @@
 use crate::common::pendulum::{Pendulum, CONSTRAINED};
 use mechgen_runtime::batch::{run_batch, BatchOptions, Case, CaseOutcome, StartMode};
 use mechgen_runtime::init::InitError;
-use mechgen_runtime::{simulate_with, Control, Model, SimError, SimOptions};
+use mechgen_runtime::{simulate_with, Concrete, Control, DynModel, Model, SimError, SimOptions};
 
 fn options(jobs: usize) -> BatchOptions {
     let sim = SimOptions { mode: CONSTRAINED, t_end: 2.0, ..SimOptions::default() };
@@ -31,11 +31,9 @@ fn cases() -> Vec<Case> {
 /// `(t, q, u)` at the end of a case, or its error.
 type End = Result<(f64, Vec<f64>, Vec<f64>), String>;
 
-fn end(outcome: CaseOutcome<Pendulum>) -> End {
+fn end(outcome: CaseOutcome) -> End {
     match outcome {
-        CaseOutcome::Ran { summary, .. } => {
-            Ok((summary.t, summary.q.as_slice().to_vec(), summary.u.as_slice().to_vec()))
-        }
+        CaseOutcome::Ran { summary, .. } => Ok((summary.t, summary.q.clone(), summary.u.clone())),
         CaseOutcome::Failed(e) => Err(e.to_string()),
         CaseOutcome::Panicked(m) => Err(format!("panic: {m}")),
     }
@@ -44,11 +42,12 @@ fn end(outcome: CaseOutcome<Pendulum>) -> End {
 #[test]
 fn results_come_in_case_order_and_equal_the_runs_alone() {
     let model = Pendulum::horizontal(1.0, 9.81, 1.0);
+    let batch = Concrete(model.clone());
     let cases = cases();
     let one =
-        run_batch(&model, &cases, &options(1), |_, run| (run.index, end(run.outcome))).unwrap();
+        run_batch(&batch, &cases, &options(1), |_, run| (run.index, end(run.outcome))).unwrap();
     let three =
-        run_batch(&model, &cases, &options(3), |_, run| (run.index, end(run.outcome))).unwrap();
+        run_batch(&batch, &cases, &options(3), |_, run| (run.index, end(run.outcome))).unwrap();
     assert_eq!(one, three, "the number of threads changed the results");
     for (i, (index, result)) in one.iter().enumerate() {
         assert_eq!(*index, i);
@@ -67,7 +66,7 @@ fn results_come_in_case_order_and_equal_the_runs_alone() {
     // A case that sets nothing runs with the model's parameters, although its worker ran cases
     // that set them before (one worker: in order). Case 3 sets nothing; case 4 sets both, then
     // case 5 sets g only, so its m is the model's 1; case 6 sets m only.
-    let params = run_batch(&model, &cases, &options(1), |m, _| (m.param(1), m.param(0))).unwrap();
+    let params = run_batch(&batch, &cases, &options(1), |m, _| (m.param(1), m.param(0))).unwrap();
     assert_eq!(params[3], (9.81, 1.0));
     assert_eq!(params[4], (9.0 + 4.0 * 0.1, 0.5 + 4.0 * 0.05));
     assert_eq!(params[5], (9.0 + 5.0 * 0.1, 1.0));
@@ -83,10 +82,15 @@ fn prescribed_initial_values_are_held_or_refused() {
         Case { q: vec![(0, 0.8)], u: vec![(0, 0.6 * 1.5), (1, 0.8 * 1.5)], ..Case::default() };
     // A radial velocity: the projection would remove it.
     let radial = Case { q: vec![(0, 0.8)], u: vec![(0, 0.8)], ..Case::default() };
-    let results = run_batch(&model, &[held, radial], &options(2), |m, run| match run.outcome {
+    // The worker's copy of the model, behind the vtable: its parameters m (0) and g (1).
+    let energy = |m: &dyn DynModel, q: &[f64], u: &[f64]| {
+        0.5 * m.param(0) * (u[0] * u[0] + u[1] * u[1]) + m.param(0) * m.param(1) * q[1]
+    };
+    let batch = Concrete(model);
+    let results = run_batch(&batch, &[held, radial], &options(2), |m, run| match run.outcome {
         CaseOutcome::Ran { summary, .. } => {
-            let (q0, u0) = (&summary.init.q, &summary.init.u);
-            Ok((q0[0], q0[1], u0[0], u0[1], m.energy(q0, u0), m.energy(&summary.q, &summary.u)))
+            let (q0, u0) = (&summary.initial_q, &summary.initial_u);
+            Ok((q0[0], q0[1], u0[0], u0[1], energy(m, q0, u0), energy(m, &summary.q, &summary.u)))
         }
         CaseOutcome::Failed(e) => Err(e),
         CaseOutcome::Panicked(m) => panic!("{m}"),

@@ -62,7 +62,8 @@ pub fn work_precision(args: &WorkPrecisionArgs) -> Result<String, CliError> {
     // Before the runs, so that an unusable directory does not cost a sweep.
     std::fs::create_dir_all(&dir)
         .map_err(|e| CliError::usage(format!("cannot create '{}': {e}", dir.display())))?;
-    let sweep = runs::Sweep { args, plan: &plan, mode, params, backend: resolved.backend, stem, dir };
+    let sweep =
+        runs::Sweep { args, plan: &plan, mode, params, backend: resolved.backend, stem, dir };
     let m = sweep.run(resolved.model)?;
     let written = output::write_outputs(&m)?;
     Ok(output::table(args, &m, &written))

@@ -213,5 +213,4 @@ mod tests {
         c.steps = Some(vec![0.1]);
         assert_eq!(plan(&c).unwrap_err().code, 2);
     }
-
 }

@@ -404,7 +404,6 @@ impl Sweep<'_> {
     }
 }
 
-
 #[cfg(test)]
 mod tests {
     use super::*;

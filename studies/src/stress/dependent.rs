@@ -6,7 +6,8 @@
 //! - the accuracy of the reaction from (2.4), (2.5) and (2.6) against the condition number of
 //!   `G = A M⁻¹ A'`, against a double-double reference ([`crate::report::conditioning`]).
 
-use super::{e2, output_index, table, Section};
+use super::by_name::output_index;
+use super::markdown::{e2, failure_text, png, table, Section};
 use crate::report::conditioning;
 use crate::report::plot::{Figure, Series};
 use mechgen_cli::CliError;
@@ -153,7 +154,7 @@ fn four_bar_passages(quick: bool) -> Result<(String, Figure), CliError> {
             ],
             Err(e) => vec![
                 name.to_string(),
-                format!("failed: {}", super::failure_text(&e)),
+                format!("failed: {}", failure_text(&e)),
                 passages.to_string(),
                 e2(min_gram),
                 String::new(),
@@ -183,7 +184,7 @@ fn four_bar_passages(quick: bool) -> Result<(String, Figure), CliError> {
         ],
         &rows,
     ));
-    md.push_str(&format!("\n{}\n\n", super::png("four-bar-gram")));
+    md.push_str(&format!("\n{}\n\n", png("four-bar-gram")));
     Ok((md, fig))
 }
 

@@ -2,7 +2,7 @@
 //! Baumgarte and projection after every step over 1e4 periods of the Cartesian pendulum
 //! (`models/pendulum.toml`, released from the horizontal; one holonomic constraint).
 
-use super::{e2, png, table, Section};
+use super::markdown::{e2, failure_text, png, table, Section};
 use crate::report::plot::{Figure, Series};
 use mechgen_cli::CliError;
 use mechgen_models::pendulum;
@@ -68,7 +68,7 @@ fn run(
         }
         Control::Continue
     })
-    .map_err(|e| super::failure_text(&e))?;
+    .map_err(|e| failure_text(&e))?;
     let wall_s = start.elapsed().as_secs_f64();
     Ok(Drift {
         energy: rec.last().map_or(f64::NAN, |s| s.3),

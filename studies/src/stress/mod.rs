@@ -16,28 +16,27 @@
 //!
 //! `--quick` runs fewer and shorter cases with the same layout (for the test suite); its numbers
 //! are not the report's.
+//!
+//! What the cases share is in files of their own, which the cases and this driver both import: the
+//! report's pieces (`markdown.rs`: a section, tables, numbers, figure links) and a model's
+//! parameters and outputs by name (`by_name.rs`).
 
+mod by_name;
 mod dependent;
 mod drift;
+mod markdown;
 mod scales;
 mod singular;
 mod stiff;
 
-use crate::report::plot::{write_atomic, write_figure, Figure};
+use crate::report::plot::{write_atomic, write_figure};
+use markdown::Section;
 use mechgen_cli::files::cli_error;
 use mechgen_cli::CliError;
-use mechgen_runtime::nalgebra::DefaultAllocator;
-use mechgen_runtime::{Model, ModelAllocator, SimError};
 use std::io::IsTerminal;
 use std::time::Instant;
 
 pub use mechgen_cli::study_args::StressArgs;
-
-/// One section of the report: its markdown and the figures it refers to.
-pub(crate) struct Section {
-    pub markdown: String,
-    pub figures: Vec<(Figure, String)>,
-}
 
 /// Runs the suite and writes the report; prints the path written.
 pub fn run(args: &StressArgs) -> Result<(), CliError> {
@@ -88,80 +87,4 @@ fn header(quick: bool, wall: f64) -> String {
          right-hand-side evaluation counts are exact.\n\n",
         if quick { " --quick" } else { "" }
     )
-}
-
-/// Sets the parameter called `name`.
-pub(crate) fn set_param<M: Model>(model: &mut M, name: &str, value: f64)
-where
-    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-{
-    let i = model
-        .info()
-        .parameters
-        .iter()
-        .position(|p| p.name == name)
-        .unwrap_or_else(|| panic!("model {} has no parameter {name}", model.info().name));
-    model.set_param(i, value);
-}
-
-/// The value of the parameter called `name`.
-pub(crate) fn param<M: Model>(model: &M, name: &str) -> f64
-where
-    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-{
-    let i = model
-        .info()
-        .parameters
-        .iter()
-        .position(|p| p.name == name)
-        .unwrap_or_else(|| panic!("model {} has no parameter {name}", model.info().name));
-    model.param(i)
-}
-
-/// The index of the output called `name`.
-pub(crate) fn output_index<M: Model>(model: &M, name: &str) -> usize
-where
-    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-{
-    model
-        .info()
-        .outputs
-        .iter()
-        .position(|o| *o == name)
-        .unwrap_or_else(|| panic!("model {} has no output {name}", model.info().name))
-}
-
-/// A markdown table.
-pub(crate) fn table(headers: &[&str], rows: &[Vec<String>]) -> String {
-    let mut s = format!(
-        "| {} |\n|{}\n",
-        headers.join(" | "),
-        headers.iter().map(|_| " ---: |").collect::<String>()
-    );
-    for r in rows {
-        s.push_str(&format!("| {} |\n", r.join(" | ")));
-    }
-    s
-}
-
-/// `1.2e-5`, or `0` for zero, `—` for NaN.
-pub(crate) fn e2(x: f64) -> String {
-    if x == 0.0 {
-        "0".into()
-    } else if x.is_nan() {
-        "—".into()
-    } else {
-        format!("{x:.1e}")
-    }
-}
-
-/// A figure's file name as the report links it.
-pub(crate) fn png(stem: &str) -> String {
-    format!("![{stem}]({stem}.png) ([SVG]({stem}.svg))")
-}
-
-/// The error text of a failed run, shortened to its first line.
-pub(crate) fn failure_text(e: &SimError) -> String {
-    let s = e.to_string();
-    s.lines().next().unwrap_or("").chars().take(160).collect()
 }

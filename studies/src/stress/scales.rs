@@ -6,7 +6,8 @@
 //!   system in angles (`models/double_pendulum.toml`, no constraints, no reaction), so that what is
 //!   measured is the accuracy of the constrained formulation where `G = A M⁻¹ A'` is ill-conditioned.
 
-use super::{e2, output_index, param, set_param, table, Section};
+use super::by_name::{output_index, param, set_param};
+use super::markdown::{e2, failure_text, table, Section};
 use mechgen_cli::CliError;
 use mechgen_models::{double_pendulum, double_pendulum_cartesian};
 use mechgen_runtime::{simulate, Control, InitOptions, Model, SimOptions};
@@ -50,7 +51,7 @@ fn run_cartesian(
         last = (out[ie], out[i1], out[i2]);
         Control::Continue
     })
-    .map_err(|e| super::failure_text(&e))?;
+    .map_err(|e| failure_text(&e))?;
     Ok(Outcome {
         th: (last.1, last.2),
         energy: (last.0 - first.unwrap_or(last.0)).abs() / energy_scale,
@@ -66,8 +67,8 @@ fn run_angles(m1: f64, m2: f64, t_end: f64, rtol: f64) -> Result<(f64, f64), Str
     set_param(&mut model, "m1", m1);
     set_param(&mut model, "m2", m2);
     let opts = SimOptions { t_end, rtol, atol: rtol, ..Default::default() };
-    let s = simulate(&model, &opts, |_, _, _, _| Control::Continue)
-        .map_err(|e| super::failure_text(&e))?;
+    let s =
+        simulate(&model, &opts, |_, _, _, _| Control::Continue).map_err(|e| failure_text(&e))?;
     Ok((s.q[0], s.q[1]))
 }
 

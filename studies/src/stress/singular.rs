@@ -9,7 +9,8 @@
 //! singular configuration. A finer sweep of the amplitudes above π/2 counts the passages that
 //! succeed.
 
-use super::{e2, failure_text, output_index, param, set_param, table, Section};
+use super::by_name::{output_index, param, set_param};
+use super::markdown::{e2, failure_text, table, Section};
 use mechgen_cli::CliError;
 use mechgen_models::parallelogram_redundant as linkage;
 use mechgen_runtime::{

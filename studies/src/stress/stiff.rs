@@ -7,7 +7,8 @@
 //! given error of the positions at `t_end`.
 
 #![allow(clippy::op_ref)] // `&a - &b` on generic vectors: the operands are not Copy there
-use super::{e2, png, set_param, table, Section};
+use super::by_name::set_param;
+use super::markdown::{e2, failure_text, png, table, Section};
 use crate::report::plot::{Figure, Series};
 use mechgen_cli::CliError;
 use mechgen_models::{spring_mounted_pendulum, stiff_spring_pendulum};
@@ -64,7 +65,7 @@ where
     let start = Instant::now();
     let s =
         mechgen_runtime::simulate(model, &opts, |_, _, _, _| mechgen_runtime::Control::Continue)
-            .map_err(|e| super::failure_text(&e))?;
+            .map_err(|e| failure_text(&e))?;
     Ok((s, start.elapsed().as_secs_f64()))
 }
 

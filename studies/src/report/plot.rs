@@ -909,7 +909,7 @@ mod tests {
         assert_eq!(names(&dir.0), ["f.svg"]);
     }
 
-    /// Reports and figures are written like the CSV (issue 16): the old predictable temporary
+    /// Reports and figures are written by the same rule as the CSV: the old predictable temporary
     /// name `.NAME.tmp-PID-N` let anyone plant a link there, on which `create_new` failed (the
     /// report could not be written); a link at the report's own name was replaced by a file.
     #[cfg(unix)]

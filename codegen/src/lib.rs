@@ -281,8 +281,12 @@ fn registry(entries: &[(&str, String, u64)]) -> String {
         /// built from (absolute path, FNV-1a hash of its text then) and its constructor behind
         /// `dyn mechgen_runtime::DynModel`, so that a program can choose one by name at run time
         /// (`mechgen_runtime::CompiledModel::find`). A function, not a static: a program that
-        /// never calls it does not compile its models' `DynModel` code.
+        /// never calls it does not compile its models' `DynModel` code; never inlined, so that
+        /// a library crate of models compiles that code once, for every crate that uses it (a
+        /// function this small would otherwise be compiled again in each caller's crate, and its
+        /// models' runs with it).
         #[allow(dead_code)]
+        #[inline(never)]
         pub fn models() -> &'static [::mechgen_runtime::CompiledModel] {
             const MODELS: &[::mechgen_runtime::CompiledModel] = &[#(
                 ::mechgen_runtime::CompiledModel {

@@ -6,11 +6,11 @@
 
 use divan::black_box;
 use mechgen_models::sphere_skew_lines as generated;
+use mechgen_runtime::init::consistent_initial_values;
+use mechgen_runtime::motion::{join_state, ModeRhs};
 use mechgen_runtime::nalgebra::{DefaultAllocator, OVector, U1};
-use mechgen_runtime::{
-    consistent_initial_values, join_state, InitOptions, ModeRhs, Model, ModelAllocator,
-    ReactionOptions,
-};
+use mechgen_runtime::reaction::ReactionOptions;
+use mechgen_runtime::{InitOptions, Model, ModelAllocator};
 use mechgen_studies::reference::SphereS2;
 
 fn main() {
@@ -50,10 +50,9 @@ fn sphere_s2_generated(bencher: divan::Bencher) {
 
 #[divan::bench(sample_count = SAMPLES, sample_size = ITERS)]
 fn sphere_s2_interpreted(bencher: divan::Bencher) {
-    let (_, path, _) = mechgen_models::MODEL_FILES
-        .iter()
-        .find(|(n, _, _)| *n == "sphere_skew_lines")
-        .expect("model file");
+    let path = mechgen_runtime::CompiledModel::find(mechgen_models::models(), "sphere_skew_lines")
+        .expect("a compiled model")
+        .file;
     let source = std::fs::read_to_string(path).expect("read the model file");
     let verified = mechgen_codegen::load_verified(path, &source).expect("model file");
     bench_rhs(bencher, &verified.interpret(), "S2");

@@ -10,9 +10,9 @@ use std::path::Path;
 use mechgen_driver::models::compiled_model;
 use mechgen_driver::CliError;
 use mechgen_models::sphere_skew_lines as sphere;
-use mechgen_runtime::{
-    Control, DynModel, ForceOptions, InitialOverrides, ReactionOptions, RunSummary, SimOptions,
-};
+use mechgen_runtime::contact::ForceOptions;
+use mechgen_runtime::reaction::ReactionOptions;
+use mechgen_runtime::{Control, DynModel, InitialOverrides, RunSummary, SimOptions};
 
 use crate::report::plot::{write_figure, Figure, Series};
 

@@ -71,7 +71,7 @@ pub fn rocking_block(out: &Path) -> Result<String, CliError> {
     let _ = writeln!(
         s,
         "A block 2b × 2h = {:.1} × {:.1} (α = atan(b/h) = {alpha:.4}), released from rest tilted by θ₀ = {theta0} on corner A, rocks on its \
-         corners with plastic, sticking impacts (`models/rocking_block.toml`, issue 18). Each impact multiplies θ̇ by 1 − (3/2) sin²α = {ratio:.6} \
+         corners with plastic, sticking impacts (`models/rocking_block.toml`). Each impact multiplies θ̇ by 1 − (3/2) sin²α = {ratio:.6} \
          (Housner 1963). Dormand–Prince 5(4), rtol = atol = {TOL:e}, to t = {T_END}.\n",
         2.0 * b,
         2.0 * h

@@ -678,7 +678,7 @@ fn paper_writes_the_six_figures_and_the_table() {
     assert_bad_input(&["paper", "--outt", "x"]);
 }
 
-/// The files of `mechgen paper` are written like the CSV (issue 16): a symbolic link at a file's
+/// The files of `mechgen paper` are written like the CSV: a symbolic link at a file's
 /// name is followed (its target written, the link kept; it was replaced by a regular file), a
 /// directory there is bad input (exit 2; it was exit 1 after a failed rename), and no temporary
 /// file is left.
@@ -907,7 +907,7 @@ fn the_summary_reports_invariants_and_the_consistency_relative_to_c() {
     assert_eq!(v["stabilization"]["name"], "auto");
 }
 
-/// The declared reactions are checked at every accepted state (issue 15, part 3). A particle off a
+/// The declared reactions are checked at every accepted state. A particle off a
 /// sphere whose normal force is declared along a direction tilted by the parameter `tilt`: at the
 /// default (0) the build accepts it, the run reports the fit (summary, JSON, CSV) and releases at
 /// the closed form; the plane's force (a constraint of no contact) is not the sphere's to produce
@@ -1155,7 +1155,7 @@ fn hostile_values_are_refused_with_exit_2() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// Options whose values cannot work are refused before anything runs (issue 16): exit 2, one
+/// Options whose values cannot work are refused before anything runs: exit 2, one
 /// line, no panic, nothing written.
 #[cfg(feature = "studies")]
 #[test]
@@ -1214,7 +1214,7 @@ fn option_values_that_cannot_work_are_refused_up_front() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// A reader that goes away does not make the tool panic (issue 16): `mechgen run … | head -1`.
+/// A reader that goes away does not make the tool panic: `mechgen run … | head -1`.
 /// The summary of a model with a long doc string is longer than a pipe's buffer, so the write
 /// meets the closed pipe for certain.
 #[test]
@@ -1260,7 +1260,7 @@ fn a_closed_pipe_ends_the_output_quietly() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// What a model path is, decided once for `run` and `check` (issue 16): a path that is not a
+/// What a model path is, decided once for `run` and `check`: a path that is not a
 /// regular file is refused with what it is, before a byte is read (a FIFO without a writer would
 /// block; a device like `/dev/zero` never ends, and is refused the same way, untested here so as
 /// not to touch `/dev`); a file beyond 16 MiB is refused by its size; a file that is
@@ -1306,7 +1306,7 @@ fn model_paths_that_are_not_model_files_are_refused_with_what_they_are() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// Where `--csv` writes (issue 16): a symbolic link is followed and stays a link, a FIFO is
+/// Where `--csv` writes: a symbolic link is followed and stays a link, a FIFO is
 /// written as it is (not replaced by a regular file), the model file being run is refused, a
 /// name near the 255-byte limit still gets its temporary file, and no temporary file is left.
 #[cfg(unix)]
@@ -1383,7 +1383,7 @@ fn csv_destinations_are_never_clobbered() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// The signals of `mechgen` (issue 16): SIGTERM, SIGINT and SIGHUP during a long `--csv` run
+/// The signals of `mechgen`: SIGTERM, SIGINT and SIGHUP during a long `--csv` run
 /// remove the temporary file (which was left behind, 25-62 MB) and end the process by the
 /// signal (status 128 + N in a shell); the destination is not created. A signal this test
 /// process ignores (it would be inherited, and `mechgen` keeps it ignored) is skipped.
@@ -1462,7 +1462,7 @@ fn signals_remove_the_temporary_files() {
     }
 }
 
-/// `--csv -` (issue 16): the CSV on standard output, header first and nothing else; the summary
+/// `--csv -`: the CSV on standard output, header first and nothing else; the summary
 /// (or `--json`) on standard error. A reader that goes away stops the run quietly, exit 0.
 #[test]
 fn csv_to_stdout_and_the_summary_to_stderr() {
@@ -1544,7 +1544,7 @@ fn mechgen_with_stdin(args: &[&str], input: Vec<u8>) -> Output {
     o
 }
 
-/// A model read from standard input, `-` (issue 16): `check -` and `run -` read the text with
+/// A model read from standard input, `-`: `check -` and `run -` read the text with
 /// the bounds of a model file (16 MiB, UTF-8) and name it `<stdin>` in their diagnostics.
 #[test]
 fn models_read_from_stdin() {

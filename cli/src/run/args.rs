@@ -88,8 +88,7 @@ impl RunArgs {
     }
 }
 
-/// Parses the arguments after the program name. `completions SHELL` is answered here, as a
-
+/// The long help of `mechgen run`.
 pub(crate) const RUN_LONG_ABOUT: &str = "\
 Simulates a compiled model or a model file from its consistent initial state, with a choice of
 integrator (rk4, dopri5, dop853, radau5) and of constraint stabilization (auto, none, baumgarte,

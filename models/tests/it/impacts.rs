@@ -1,4 +1,4 @@
-//! Impacts, capture and the starting mode (issue 18): contacts that close, by the seed's formula
+//! Impacts, capture and the starting mode: contacts that close, by the seed's formula
 //! at impulse level, against closed forms (the bouncing ball, Housner's rocking block), an
 //! independent integration of the pivoted block, redundant impacts and the elastic limit; and the
 //! two backends on every impact.

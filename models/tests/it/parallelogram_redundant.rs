@@ -233,7 +233,7 @@ fn crank_forces_sum_to_the_pendulum_tension() {
 /// 1e-6 and the coupler not turning. Radau IIA's Newton iteration at the singular configuration
 /// turns the coupler (w ≈ 0.1, a direction the constraints hold only to second order there), and
 /// the run must then fail with [`SimError::SingularConfiguration`], never go on with the energy
-/// gone (before issue 15 both methods returned Ok with the energy at 0.3 % of its value).
+/// gone (before the per-step checks, both methods returned Ok with the energy at 0.3 % of its value).
 #[test]
 fn swings_through_the_horizontal() {
     let model = model_with(&[("theta0", 2.5)]);

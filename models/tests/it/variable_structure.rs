@@ -1,4 +1,4 @@
-//! Systems of variable structure (issue 4): physical reactions, unilateral conditions, release
+//! Systems of variable structure: physical reactions, unilateral conditions, release
 //! events and mode switching, on the seed's sphere and on two problems with known answers.
 
 use mechgen_models::{disk_on_circle, particle_on_circle, sphere_skew_lines as sphere};
@@ -235,7 +235,7 @@ fn disk_leaves_the_circle_at_cos_four_sevenths() {
 }
 
 /// The seed's sphere over a sweep of `g` in S2 and S4, at the default tolerances and at tight
-/// ones: no contact event (before issue 15 about a third of the S2 runs at default tolerances
+/// ones: no contact event (before the per-step checks, about a third of the S2 runs at default tolerances
 /// "re-contacted" line 1 within 1e-4 s of its release, drift taken for a closure, and ended there
 /// with success), every run reaches `t_end`, the same sequence of events as at tight tolerances,
 /// and the event times within the integration error of them.

@@ -3,8 +3,7 @@
 //! through `dyn DynModel` times the work itself, not its dispatch (one virtual call per batch of
 //! repetitions, not per repetition).
 
-use super::dyn_model::DynModel;
-use crate::init::{consistent_initial_values, InitOptions, InitialOverrides};
+use crate::init::{consistent_initial_values, InitOptions};
 use crate::integrate::{on_step, Control, Dopri5, Integrator, IntegratorOptions};
 use crate::model::{Model, ModelAllocator, ReactionInputs};
 use crate::motion::{join_state, ModeRhs};
@@ -63,11 +62,11 @@ fn timed<'a>(mut f: impl FnMut() + 'a, used_kernel: bool) -> Work<'a> {
     Work { repeat: Box::new(repeat), used_kernel }
 }
 
-/// [`DynModel::benchmark`] for a concrete model, `dynamic` being the same model behind the
-/// vtable.
+/// [`DynModel::benchmark`](super::DynModel::benchmark) for a concrete model; `through_dyn` runs
+/// a simulation of the same model through the vtable (for [`Benchmark::SimulationDyn`]).
 pub(super) fn work<'a, M>(
-    dynamic: &'a dyn DynModel,
     model: &'a M,
+    through_dyn: impl FnMut(&SimOptions) -> Result<(), String> + 'a,
     what: Benchmark,
     mode: usize,
 ) -> Result<Work<'a>, String>
@@ -155,14 +154,12 @@ where
         }
         Benchmark::SimulationDyn(options) => {
             let options = SimOptions { mode, ..options };
-            let run = move || {
-                let mut observer = |_: f64, _: usize, _: &[f64], _: &[f64]| Control::Continue;
-                dynamic.simulate(black_box(&options), InitialOverrides::default(), &mut observer)
-            };
-            run().map_err(|e| e.to_string())?;
+            let mut run = through_dyn;
+            run(&options)?;
             Ok(timed(
                 move || {
-                    black_box(&run());
+                    let r = run(black_box(&options));
+                    black_box(&r);
                 },
                 false,
             ))

@@ -347,7 +347,17 @@ where
     }
 
     fn benchmark(&self, what: Benchmark, mode: usize) -> Result<Work<'_>, String> {
-        benchmark::work(self, &self.0, what, mode)
+        // The simulation as a program that chose the model at run time has it: through the
+        // vtable, with an observer behind one too.
+        let dynamic: &dyn DynModel = self;
+        let through_dyn = move |options: &SimOptions| {
+            let mut observer = |_: f64, _: usize, _: &[f64], _: &[f64]| Control::Continue;
+            dynamic
+                .simulate(options, InitialOverrides::default(), &mut observer)
+                .map(drop)
+                .map_err(|e| e.to_string())
+        };
+        benchmark::work(&self.0, through_dyn, what, mode)
     }
 
     fn rates(&self, t: f64, q: &[f64], u: &[f64], qdot: &mut [f64]) {

@@ -434,10 +434,12 @@ impl Model for SphereS2 {
         t: f64,
         q: &V3,
         u: &V6,
-        ctx: &mut mechgen_runtime::kernel::KernelContext,
+        ctx: &mut mechgen_runtime::__private::KernelContext,
         udot: &mut V6,
         reaction: &mut V6,
-    ) -> Option<Result<mechgen_runtime::ReactionStats, mechgen_runtime::ReactionError>> {
+    ) -> Option<
+        Result<mechgen_runtime::reaction::ReactionStats, mechgen_runtime::reaction::ReactionError>,
+    > {
         let mut a = OMatrix::<f64, Const<5>, Const<6>>::zeros();
         let mut b = OVector::<f64, Const<5>>::zeros();
         self.constraint_accel(mode, t, q, u, &mut a, &mut b);
@@ -455,11 +457,12 @@ impl Model for SphereS2 {
             c[i] = b[i] - a[(i, 0)] * af[0] - a[(i, 2)] * af[2];
         }
         let (order, rank) = S2_DECISION;
-        let (lambda, stats) =
-            match mechgen_runtime::kernel::solve_kernel_expecting::<5>(&g, &c, ctx, &order, rank) {
-                Ok(solved) => solved,
-                Err(e) => return Some(Err(e)),
-            };
+        let (lambda, stats) = match mechgen_runtime::__private::solve_kernel_expecting::<5>(
+            &g, &c, ctx, &order, rank,
+        ) {
+            Ok(solved) => solved,
+            Err(e) => return Some(Err(e)),
+        };
         // λ in the order the solve produces it: the row left out (λ = 0) first, then the pivot
         // rows in reverse pivot order (the back substitution's), so that each sum waits for the
         // last λ_i only. With rank 4 of 5 that is the decision's order reversed.

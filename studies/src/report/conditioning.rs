@@ -32,9 +32,9 @@
 //! runtime) and `prose.rs` (the table and the findings); the linear algebra they run in both
 //! precisions is `report/linalg.rs`.
 //!
-//! [`ReactionSolver`]: mechgen_runtime::ReactionSolver
-//! [`ReactionMethod::Auto`]: mechgen_runtime::ReactionMethod::Auto
-//! [`ReactionMethod::PseudoInverse`]: mechgen_runtime::ReactionMethod::PseudoInverse
+//! [`ReactionSolver`]: mechgen_runtime::reaction::ReactionSolver
+//! [`ReactionMethod::Auto`]: mechgen_runtime::reaction::ReactionMethod::Auto
+//! [`ReactionMethod::PseudoInverse`]: mechgen_runtime::reaction::ReactionMethod::PseudoInverse
 //! [`Dd`]: super::double_double::Dd
 
 // `mechgen stress` runs this study (its section "Dependent constraint gradients", through

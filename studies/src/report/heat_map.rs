@@ -5,8 +5,8 @@
 //! atomically.
 
 use super::plot::{ensure_font, to_io, FIGURE_SIZE, FONT_FAMILY};
-use mechgen_cli::sweep::HeatMap;
-use mechgen_cli::CliError;
+use mechgen_driver::heat_map::HeatMap;
+use mechgen_driver::CliError;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::RGBColor;
@@ -144,13 +144,13 @@ fn render_png(map: &HeatMap) -> io::Result<Vec<u8>> {
 
 /// Writes `STEM.svg` and `STEM.png` of the heat map, giving their paths.
 pub fn write_heat_map(map: &HeatMap) -> Result<Vec<PathBuf>, CliError> {
-    let fail = |e: io::Error| mechgen_cli::files::cli_error("writing the heat map", &e);
+    let fail = |e: io::Error| mechgen_driver::files::cli_error("writing the heat map", &e);
     let svg = render_svg(map).map_err(fail)?;
     let png = render_png(map).map_err(fail)?;
     let mut written = Vec::new();
     for (ext, bytes) in [("svg", svg.as_bytes()), ("png", &png[..])] {
         let path = PathBuf::from(format!("{}.{ext}", map.stem.display()));
-        mechgen_cli::files::write_atomic(&path, bytes).map_err(fail)?;
+        mechgen_driver::files::write_atomic(&path, bytes).map_err(fail)?;
         written.push(path);
     }
     Ok(written)

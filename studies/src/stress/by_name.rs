@@ -1,15 +1,19 @@
-//! A model's parameters and outputs by name, as the cases of the suite address them (the models
-//! differ in their parameter and output lists, the names are what the cases know). A file of its
-//! own so that the cases need not import from the suite's driver (`stress/mod.rs`).
+//! A compiled model by name, and its parameters and outputs by name, as the cases of the suite
+//! address them (the models differ in their parameter and output lists, the names are what the
+//! cases know). A file of its own so that the cases need not import from the suite's driver
+//! (`stress/mod.rs`).
 
-use mechgen_runtime::nalgebra::DefaultAllocator;
-use mechgen_runtime::{Model, ModelAllocator};
+use mechgen_driver::models::compiled_model;
+use mechgen_driver::CliError;
+use mechgen_runtime::DynModel;
+
+/// The compiled model called `name`, as a value (its runs are compiled once, with the models).
+pub(crate) fn model(name: &str) -> Result<Box<dyn DynModel>, CliError> {
+    Ok((compiled_model(name)?.new)())
+}
 
 /// Sets the parameter called `name`.
-pub(crate) fn set_param<M: Model>(model: &mut M, name: &str, value: f64)
-where
-    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-{
+pub(crate) fn set_param(model: &mut dyn DynModel, name: &str, value: f64) {
     let i = model
         .info()
         .parameters
@@ -20,10 +24,7 @@ where
 }
 
 /// The value of the parameter called `name`.
-pub(crate) fn param<M: Model>(model: &M, name: &str) -> f64
-where
-    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-{
+pub(crate) fn param(model: &dyn DynModel, name: &str) -> f64 {
     let i = model
         .info()
         .parameters
@@ -34,10 +35,7 @@ where
 }
 
 /// The index of the output called `name`.
-pub(crate) fn output_index<M: Model>(model: &M, name: &str) -> usize
-where
-    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-{
+pub(crate) fn output_index(model: &dyn DynModel, name: &str) -> usize {
     model
         .info()
         .outputs

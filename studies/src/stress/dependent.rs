@@ -10,11 +10,9 @@ use super::by_name::output_index;
 use super::markdown::{e2, failure_text, png, table, Section};
 use crate::report::conditioning;
 use crate::report::plot::{Figure, Series};
-use mechgen_cli::CliError;
-use mechgen_models::{four_bar, sphere_skew_lines};
-use mechgen_runtime::{
-    simulate, Control, Method, Model, ProjectionOptions, SimOptions, Stabilization,
-};
+use mechgen_driver::CliError;
+use mechgen_runtime::projection::ProjectionOptions;
+use mechgen_runtime::{Control, InitialOverrides, Method, SimOptions, Stabilization};
 
 pub(super) fn section(quick: bool) -> Result<Section, CliError> {
     let mut md = String::from("## 4. Dependent constraint gradients\n\n");
@@ -27,10 +25,10 @@ pub(super) fn section(quick: bool) -> Result<Section, CliError> {
 
 /// S1 at several tolerances: rank, consistency residual, drift, energy.
 fn redundant_sphere(quick: bool) -> Result<String, CliError> {
-    let model = sphere_skew_lines::Model::default();
+    let model = super::by_name::model("sphere_skew_lines")?;
     let mode = model.info().mode_index("S1").expect("sphere_skew_lines has mode S1");
     let t_end = if quick { 3.0 } else { 30.0 };
-    let ie = output_index(&model, "energy");
+    let ie = output_index(&*model, "energy");
     let mut rows = Vec::new();
     let cases: &[(f64, Stabilization)] = &[
         (1e-6, Stabilization::None),
@@ -43,13 +41,18 @@ fn redundant_sphere(quick: bool) -> Result<String, CliError> {
             SimOptions { mode, t_end, rtol, atol: rtol, stabilization, ..Default::default() };
         let mut out = vec![0.0; model.info().outputs.len()];
         let (mut e0, mut e1) = (None, 0.0);
-        let s = simulate(&model, &opts, |t, _, q, u| {
-            model.outputs(t, q, u, &mut out);
-            e0.get_or_insert(out[ie]);
-            e1 = out[ie];
-            Control::Continue
-        })
-        .map_err(|e| CliError::failure(format!("S1 at rtol {rtol:e}: {e}")))?;
+        let s = model
+            .simulate(
+                &opts,
+                InitialOverrides::default(),
+                &mut |t: f64, _: usize, q: &[f64], u: &[f64]| {
+                    model.outputs(t, q, u, &mut out);
+                    e0.get_or_insert(out[ie]);
+                    e1 = out[ie];
+                    Control::Continue
+                },
+            )
+            .map_err(|e| CliError::failure(format!("S1 at rtol {rtol:e}: {e}")))?;
         rows.push(vec![
             format!("{rtol:e}"),
             stabilization.name().to_string(),
@@ -93,9 +96,9 @@ fn redundant_sphere(quick: bool) -> Result<String, CliError> {
 
 /// The four-bar through its collinear configurations, with and without projection.
 fn four_bar_passages(quick: bool) -> Result<(String, Figure), CliError> {
-    let model = four_bar::Model::default();
+    let model = super::by_name::model("four_bar")?;
     let t_end = if quick { 2.0 } else { 10.0 };
-    let (ig, ie) = (output_index(&model, "gram_det"), output_index(&model, "energy"));
+    let (ig, ie) = (output_index(&*model, "gram_det"), output_index(&*model, "energy"));
     let mut rows = Vec::new();
     let mut fig = Figure::new(
         format!("four-bar: det(J J') along the motion, t_end = {t_end} s"),
@@ -128,13 +131,17 @@ fn four_bar_passages(quick: bool) -> Result<(String, Figure), CliError> {
         let mut out = vec![0.0; model.info().outputs.len()];
         let mut gram = Vec::new();
         let (mut e0, mut e1) = (None, 0.0);
-        let result = simulate(&model, &opts, |t, _, q, u| {
-            model.outputs(t, q, u, &mut out);
-            gram.push((t, out[ig]));
-            e0.get_or_insert(out[ie]);
-            e1 = out[ie];
-            Control::Continue
-        });
+        let result = model.simulate(
+            &opts,
+            InitialOverrides::default(),
+            &mut |t: f64, _: usize, q: &[f64], u: &[f64]| {
+                model.outputs(t, q, u, &mut out);
+                gram.push((t, out[ig]));
+                e0.get_or_insert(out[ie]);
+                e1 = out[ie];
+                Control::Continue
+            },
+        );
         let min_gram = gram.iter().map(|g| g.1).fold(f64::INFINITY, f64::min);
         let passages = gram
             .windows(3)

@@ -2,14 +2,12 @@
 //! Baumgarte and projection after every step over 1e4 periods of the Cartesian pendulum
 //! (`models/pendulum.toml`, released from the horizontal; one holonomic constraint).
 
+use super::by_name;
 use super::markdown::{e2, failure_text, png, table, Section};
 use crate::report::plot::{Figure, Series};
-use mechgen_cli::CliError;
-use mechgen_models::pendulum;
-use mechgen_runtime::nalgebra::Vector1;
-use mechgen_runtime::{
-    simulate, Control, Method, Model, ProjectionOptions, SimOptions, Stabilization,
-};
+use mechgen_driver::CliError;
+use mechgen_runtime::projection::ProjectionOptions;
+use mechgen_runtime::{Control, DynModel, InitialOverrides, Method, SimOptions, Stabilization};
 use std::time::Instant;
 
 /// The period of the pendulum released from the horizontal with l = 1 m, g = 9.81 m/s²:
@@ -30,7 +28,7 @@ struct Drift {
 }
 
 fn run(
-    model: &pendulum::Model,
+    model: &dyn DynModel,
     method: Method,
     stabilization: Stabilization,
     rtol: f64,
@@ -52,12 +50,12 @@ fn run(
     let mut out = [0.0; 2];
     let mut e0 = None;
     let mut rec = Vec::new();
-    let (mut phi, mut r) = (Vector1::zeros(), Vector1::zeros());
+    let (mut phi, mut r) = ([0.0; 1], [0.0; 1]);
     let mgl = 9.81;
     let every = t_end / samples as f64;
     let mut next = 0.0;
     let start = Instant::now();
-    let s = simulate(model, &opts, |t, mode, q, u| {
+    let mut observer = |t: f64, mode: usize, q: &[f64], u: &[f64]| {
         model.outputs(t, q, u, &mut out);
         let e0 = *e0.get_or_insert(out[0]);
         if t >= next || t == t_end {
@@ -67,8 +65,10 @@ fn run(
             next = t + every;
         }
         Control::Continue
-    })
-    .map_err(|e| failure_text(&e))?;
+    };
+    let s = model
+        .simulate(&opts, InitialOverrides::default(), &mut observer)
+        .map_err(|e| failure_text(&e))?;
     let wall_s = start.elapsed().as_secs_f64();
     Ok(Drift {
         energy: rec.last().map_or(f64::NAN, |s| s.3),
@@ -83,7 +83,8 @@ fn run(
 }
 
 pub(super) fn section(quick: bool) -> Result<Section, CliError> {
-    let model = pendulum::Model::default();
+    let model = by_name::model("pendulum")?;
+    let model = &*model;
     let mut md = String::from("## 2. Constraint drift: Baumgarte's gains, and projection\n\n");
 
     // (a) Baumgarte's gains from low to high.
@@ -94,8 +95,8 @@ pub(super) fn section(quick: bool) -> Result<Section, CliError> {
     let mut rows = Vec::new();
     for &gain in gains {
         let stab = if gain == 0.0 { Stabilization::None } else { Stabilization::baumgarte(gain) };
-        let explicit = run(&model, Method::Dopri5, stab, rtol, gain_periods, 10);
-        let implicit = run(&model, Method::Radau5, stab, rtol, gain_periods, 10);
+        let explicit = run(model, Method::Dopri5, stab, rtol, gain_periods, 10);
+        let implicit = run(model, Method::Radau5, stab, rtol, gain_periods, 10);
         let mut row = vec![if gain == 0.0 { "none".to_string() } else { format!("{gain:.0e}") }];
         match &explicit {
             Ok(d) => row.extend([
@@ -155,7 +156,7 @@ pub(super) fn section(quick: bool) -> Result<Section, CliError> {
     .log_y();
     let mut fig_e = Figure::new("energy error", "t (s)", "|E - E0| / (m g l)").log_y();
     for (name, stab) in cases {
-        let d = run(&model, Method::Dopri5, stab, rtol, periods, samples)
+        let d = run(model, Method::Dopri5, stab, rtol, periods, samples)
             .map_err(|e| CliError::failure(format!("drift, {name}: {e}")))?;
         rows.push(vec![
             name.to_string(),

@@ -31,12 +31,20 @@ mod stiff;
 
 use crate::report::plot::{write_atomic, write_figure};
 use markdown::Section;
-use mechgen_cli::files::cli_error;
-use mechgen_cli::CliError;
+use mechgen_driver::files::cli_error;
+use mechgen_driver::CliError;
 use std::io::IsTerminal;
+use std::path::PathBuf;
 use std::time::Instant;
 
-pub use mechgen_cli::study_args::StressArgs;
+/// The options of `mechgen stress`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StressArgs {
+    /// Where the report and its figures go (default `docs/stress`).
+    pub out: PathBuf,
+    /// Fewer and shorter cases (for tests), same report layout.
+    pub quick: bool,
+}
 
 /// Runs the suite and writes the report; prints the path written.
 pub fn run(args: &StressArgs) -> Result<(), CliError> {
@@ -74,7 +82,7 @@ pub fn run(args: &StressArgs) -> Result<(), CliError> {
     }
     write_atomic(&args.out, "REPORT.md", report.as_bytes())
         .map_err(|e| cli_error("cannot write REPORT.md", &e))?;
-    mechgen_cli::emit(&format!("wrote {}\n", args.out.join("REPORT.md").display()))
+    mechgen_driver::emit(&format!("wrote {}\n", args.out.join("REPORT.md").display()))
 }
 
 fn header(quick: bool, wall: f64) -> String {

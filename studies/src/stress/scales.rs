@@ -6,13 +6,15 @@
 //!   system in angles (`models/double_pendulum.toml`, no constraints, no reaction), so that what is
 //!   measured is the accuracy of the constrained formulation where `G = A M⁻¹ A'` is ill-conditioned.
 
-use super::by_name::{output_index, param, set_param};
+use super::by_name::{model, output_index, param, set_param};
 use super::markdown::{e2, failure_text, table, Section};
-use mechgen_cli::CliError;
-use mechgen_models::{double_pendulum, double_pendulum_cartesian};
-use mechgen_runtime::{simulate, Control, InitOptions, Model, SimOptions};
+use mechgen_driver::CliError;
+use mechgen_runtime::{Control, DynModel, InitOptions, InitialOverrides, SimOptions};
 
-type Cart = double_pendulum_cartesian::Model;
+/// The double pendulum in Cartesian coordinates, with its file's parameters.
+fn cart() -> Result<Box<dyn DynModel>, CliError> {
+    model("double_pendulum_cartesian")
+}
 
 /// The angles `(θ1, θ2)` at `t_end`, the relative energy error, and the run's figures.
 struct Outcome {
@@ -26,7 +28,7 @@ struct Outcome {
 /// `length` scales the absolute tolerances of the consistent initialization (positions in units of
 /// `length`, velocities of `√length`; its defaults are absolute, for unit-sized systems).
 fn run_cartesian(
-    model: &Cart,
+    model: &dyn DynModel,
     t_end: f64,
     rtol: f64,
     atol: f64,
@@ -45,13 +47,18 @@ fn run_cartesian(
     let mut out = vec![0.0; model.info().outputs.len()];
     let mut first = None;
     let mut last = (0.0, 0.0, 0.0);
-    let s = simulate(model, &opts, |t, _, q, u| {
-        model.outputs(t, q, u, &mut out);
-        first.get_or_insert(out[ie]);
-        last = (out[ie], out[i1], out[i2]);
-        Control::Continue
-    })
-    .map_err(|e| failure_text(&e))?;
+    let s = model
+        .simulate(
+            &opts,
+            InitialOverrides::default(),
+            &mut |t: f64, _: usize, q: &[f64], u: &[f64]| {
+                model.outputs(t, q, u, &mut out);
+                first.get_or_insert(out[ie]);
+                last = (out[ie], out[i1], out[i2]);
+                Control::Continue
+            },
+        )
+        .map_err(|e| failure_text(&e))?;
     Ok(Outcome {
         th: (last.1, last.2),
         energy: (last.0 - first.unwrap_or(last.0)).abs() / energy_scale,
@@ -63,12 +70,14 @@ fn run_cartesian(
 
 /// The angles at `t_end` of the same system in angle coordinates.
 fn run_angles(m1: f64, m2: f64, t_end: f64, rtol: f64) -> Result<(f64, f64), String> {
-    let mut model = double_pendulum::Model::default();
-    set_param(&mut model, "m1", m1);
-    set_param(&mut model, "m2", m2);
+    let mut model = model("double_pendulum").map_err(|e| e.to_string())?;
+    set_param(&mut *model, "m1", m1);
+    set_param(&mut *model, "m2", m2);
     let opts = SimOptions { t_end, rtol, atol: rtol, ..Default::default() };
-    let s =
-        simulate(&model, &opts, |_, _, _, _| Control::Continue).map_err(|e| failure_text(&e))?;
+    let mut observer = |_: f64, _: usize, _: &[f64], _: &[f64]| Control::Continue;
+    let s = model
+        .simulate(&opts, InitialOverrides::default(), &mut observer)
+        .map_err(|e| failure_text(&e))?;
     Ok((s.q[0], s.q[1]))
 }
 
@@ -83,11 +92,11 @@ pub(super) fn section(quick: bool) -> Result<Section, CliError> {
     let t_end = if quick { 1.0 } else { 5.0 };
     let rtol = 1e-10;
     let fail = |what: &str, e: String| CliError::failure(format!("scales, {what}: {e}"));
-    let base_model = Cart::default();
-    let p = |name| param(&base_model, name);
+    let base_model = cart()?;
+    let p = |name| param(&*base_model, name);
     let (m1, m2, l1, l2, g) = (p("m1"), p("m2"), p("l1"), p("l2"), p("g"));
     let energy_scale = |m: f64, l: f64| (m1 + m2) * m * g * (l1 + l2) * l;
-    let base = run_cartesian(&base_model, t_end, rtol, rtol, energy_scale(1.0, 1.0), 1.0)
+    let base = run_cartesian(&*base_model, t_end, rtol, rtol, energy_scale(1.0, 1.0), 1.0)
         .map_err(|e| fail("reference", e))?;
 
     let mut md = String::from("## 3. Mass ratios and length scales\n\n");
@@ -101,17 +110,17 @@ pub(super) fn section(quick: bool) -> Result<Section, CliError> {
     // (a) masses and (b) lengths scaled together.
     let mut rows = Vec::new();
     for &s in scales {
-        let mut mm = Cart::default();
-        set_param(&mut mm, "m1", m1 * s);
-        set_param(&mut mm, "m2", m2 * s);
-        let a = run_cartesian(&mm, t_end, rtol, rtol, energy_scale(s, 1.0), 1.0)
+        let mut mm = cart()?;
+        set_param(&mut *mm, "m1", m1 * s);
+        set_param(&mut *mm, "m2", m2 * s);
+        let a = run_cartesian(&*mm, t_end, rtol, rtol, energy_scale(s, 1.0), 1.0)
             .map_err(|e| fail("masses", e))?;
-        let mut ml = Cart::default();
-        set_param(&mut ml, "l1", l1 * s);
-        set_param(&mut ml, "l2", l2 * s);
+        let mut ml = cart()?;
+        set_param(&mut *ml, "l1", l1 * s);
+        set_param(&mut *ml, "l2", l2 * s);
         // Positions scale with s, velocities with √s: an absolute tolerance of the smaller scale.
         let b = run_cartesian(
-            &ml,
+            &*ml,
             t_end * s.sqrt(),
             rtol,
             rtol * s.min(s.sqrt()),
@@ -156,11 +165,11 @@ pub(super) fn section(quick: bool) -> Result<Section, CliError> {
         if quick { &[1e-6, 1.0, 1e6] } else { &[1e-6, 1e-4, 1e-2, 1.0, 1e2, 1e4, 1e6] };
     let mut rows = Vec::new();
     for &r in ratios {
-        let mut mm = Cart::default();
-        set_param(&mut mm, "m1", 1.0);
-        set_param(&mut mm, "m2", r);
+        let mut mm = cart()?;
+        set_param(&mut *mm, "m1", 1.0);
+        set_param(&mut *mm, "m2", r);
         let escale = (1.0 + r) * g * (l1 + l2);
-        let a = run_cartesian(&mm, t_end, rtol, rtol, escale, 1.0);
+        let a = run_cartesian(&*mm, t_end, rtol, rtol, escale, 1.0);
         let angles = run_angles(1.0, r, t_end, rtol);
         rows.push(match (a, angles) {
             (Ok(a), Ok(th)) => vec![

@@ -9,17 +9,16 @@
 //! singular configuration. A finer sweep of the amplitudes above π/2 counts the passages that
 //! succeed.
 
-use super::by_name::{output_index, param, set_param};
+use super::by_name::{model, output_index, param, set_param};
 use super::markdown::{e2, failure_text, table, Section};
-use mechgen_cli::CliError;
-use mechgen_models::parallelogram_redundant as linkage;
+use mechgen_driver::CliError;
 use mechgen_runtime::{
-    simulate, Control, EventKind, Method, Model, SimError, SimOptions, Stabilization,
+    Control, EventKind, InitialOverrides, Method, RunSummary, SimError, SimOptions, Stabilization,
 };
 use std::f64::consts::FRAC_PI_2;
 use std::time::Instant;
 
-type Summary = mechgen_runtime::Summary<linkage::Model>;
+type Summary = RunSummary;
 
 /// Release amplitudes (rad) of the main table: below π/2 the cranks never reach the horizontal,
 /// above it they pass it twice per period.
@@ -121,12 +120,13 @@ impl Run {
 }
 
 fn release(theta0: f64, method: Method) -> Run {
-    let mut model = linkage::Model::default();
-    set_param(&mut model, "theta0", theta0);
-    let (l, g) = (param(&model, "l"), param(&model, "g"));
-    let mgl = param(&model, "m") * g * l;
+    let mut model = model("parallelogram_redundant").expect("a compiled model of this build");
+    set_param(&mut *model, "theta0", theta0);
+    let model = &*model;
+    let (l, g) = (param(model, "l"), param(model, "g"));
+    let mgl = param(model, "m") * g * l;
     let period_exact = 4.0 * (l / g).sqrt() * ellip_k((theta0 / 2.0).sin());
-    let (ie, ip) = (output_index(&model, "energy"), output_index(&model, "phi_dev"));
+    let (ie, ip) = (output_index(model, "energy"), output_index(model, "phi_dev"));
     let iw = model
         .info()
         .velocities
@@ -143,21 +143,25 @@ fn release(theta0: f64, method: Method) -> Run {
     let (mut e0, mut de, mut phi, mut w) = (None, 0.0, 0.0, 0.0);
     let (mut t_prev, mut steps_seen, mut h_min) = (None::<f64>, 0usize, f64::INFINITY);
     let start = Instant::now();
-    let result = simulate(&model, &opts, |t, _, q, u| {
-        model.outputs(t, q, u, &mut out);
-        let e0 = *e0.get_or_insert(out[ie]);
-        de = nan_max(de, (out[ie] - e0).abs() / mgl);
-        phi = nan_max(phi, out[ip].abs());
-        w = nan_max(w, u[iw].abs());
-        if let Some(tp) = t_prev {
-            steps_seen += 1;
-            if steps_seen > 1 && t < T_END {
-                h_min = h_min.min(t - tp);
+    let result = model.simulate(
+        &opts,
+        InitialOverrides::default(),
+        &mut |t: f64, _: usize, q: &[f64], u: &[f64]| {
+            model.outputs(t, q, u, &mut out);
+            let e0 = *e0.get_or_insert(out[ie]);
+            de = nan_max(de, (out[ie] - e0).abs() / mgl);
+            phi = nan_max(phi, out[ip].abs());
+            w = nan_max(w, u[iw].abs());
+            if let Some(tp) = t_prev {
+                steps_seen += 1;
+                if steps_seen > 1 && t < T_END {
+                    h_min = h_min.min(t - tp);
+                }
             }
-        }
-        t_prev = Some(t);
-        Control::Continue
-    });
+            t_prev = Some(t);
+            Control::Continue
+        },
+    );
     let wall_s = start.elapsed().as_secs_f64();
     // No step to measure (a run failing at once): NaN, printed as "—".
     let h_min = if h_min.is_finite() { h_min } else { f64::NAN };
@@ -313,7 +317,7 @@ pub(super) fn section(quick: bool) -> Result<Section, CliError> {
          is measured between the located crossings of the downward vertical (event `bottom`).\n\n",
         defaults.rtol,
         defaults.atol,
-        mechgen_runtime::AUTO_PROJECTION_TOL,
+        mechgen_runtime::stabilization::AUTO_PROJECTION_TOL,
     );
     md.push_str(&table(
         &[

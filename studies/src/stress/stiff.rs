@@ -6,27 +6,25 @@
 //! right-hand-side evaluations (for Radau IIA including the finite-difference Jacobians) at a
 //! given error of the positions at `t_end`.
 
-#![allow(clippy::op_ref)] // `&a - &b` on generic vectors: the operands are not Copy there
-use super::by_name::set_param;
+use super::by_name::{model, set_param};
 use super::markdown::{e2, failure_text, png, table, Section};
 use crate::report::plot::{Figure, Series};
-use mechgen_cli::CliError;
-use mechgen_models::{spring_mounted_pendulum, stiff_spring_pendulum};
-use mechgen_runtime::nalgebra::DefaultAllocator;
-use mechgen_runtime::{Method, SimOptions, Summary};
-use mechgen_runtime::{Model, ModelAllocator};
+use mechgen_driver::CliError;
+use mechgen_runtime::{Control, DynModel, InitialOverrides, Method, RunSummary, SimOptions};
 use std::time::Instant;
 
 /// One stiff model of the sweep.
 struct Case {
+    /// The compiled model.
+    model: &'static str,
     /// Stem of the figure files.
     stem: &'static str,
     /// The mass the spring acts on, for ω = √(k/m) and the damping c = 2ζ√(k m).
     mass: f64,
 }
 
-const ROTATING: Case = Case { stem: "stiff-spring", mass: 1.0 };
-const FIXED: Case = Case { stem: "spring-mount", mass: 3.0 };
+const ROTATING: Case = Case { model: "stiff_spring_pendulum", stem: "stiff-spring", mass: 1.0 };
+const FIXED: Case = Case { model: "spring_mounted_pendulum", stem: "spring-mount", mass: 3.0 };
 
 /// The error of the positions at `t_end` that both methods are asked to reach (metres; the rod is
 /// 1 m long). Above the fast mode's amplitude (≈ m₂g/k) for every stiffness, which the implicit
@@ -45,15 +43,12 @@ struct Run {
     wall_s: f64,
 }
 
-fn simulate<M: Model>(
-    model: &M,
+fn simulate(
+    model: &dyn DynModel,
     method: Method,
     tol: f64,
     t_end: f64,
-) -> Result<(Summary<M>, f64), String>
-where
-    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-{
+) -> Result<(RunSummary, f64), String> {
     let opts = SimOptions {
         t_end,
         rtol: tol,
@@ -63,9 +58,10 @@ where
         ..Default::default()
     };
     let start = Instant::now();
-    let s =
-        mechgen_runtime::simulate(model, &opts, |_, _, _, _| mechgen_runtime::Control::Continue)
-            .map_err(|e| failure_text(&e))?;
+    let mut observer = |_: f64, _: usize, _: &[f64], _: &[f64]| Control::Continue;
+    let s = model
+        .simulate(&opts, InitialOverrides::default(), &mut observer)
+        .map_err(|e| failure_text(&e))?;
     Ok((s, start.elapsed().as_secs_f64()))
 }
 
@@ -89,7 +85,7 @@ pub(super) fn section(quick: bool) -> Result<Section, CliError> {
         tols(quick).iter().map(|t| format!("{t:e}")).collect::<Vec<_>>().join(", ")
     ));
     for damped in [false, true] {
-        let (text, fig) = sweep::<stiff_spring_pendulum::Model>(&ROTATING, quick, damped)?;
+        let (text, fig) = sweep(&ROTATING, quick, damped)?;
         md.push_str(&format!(
             "### Spring turning with the swing (`stiff_spring_pendulum`){}\n\n{text}",
             if damped { ", damped" } else { "" }
@@ -97,7 +93,7 @@ pub(super) fn section(quick: bool) -> Result<Section, CliError> {
         figures.extend(fig);
     }
     for damped in [false, true] {
-        let (text, fig) = sweep::<spring_mounted_pendulum::Model>(&FIXED, quick, damped)?;
+        let (text, fig) = sweep(&FIXED, quick, damped)?;
         md.push_str(&format!(
             "### Spring along a fixed direction (`spring_mounted_pendulum`){}\n\n{text}",
             if damped { ", damped" } else { "" }
@@ -131,14 +127,11 @@ fn tols(quick: bool) -> &'static [f64] {
 }
 
 /// One sweep over the stiffness of `case`, undamped or with damping ratio [`ZETA`].
-fn sweep<M: Model + Default>(
+fn sweep(
     case: &Case,
     quick: bool,
     damped: bool,
-) -> Result<(String, Option<(Figure, String)>), CliError>
-where
-    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-{
+) -> Result<(String, Option<(Figure, String)>), CliError> {
     let ks: &[f64] = if quick { &[1e4, 1e6] } else { &[1e4, 1e5, 1e6, 1e7, 1e8] };
     let tols = tols(quick);
     let t_end = if quick { 0.2 } else { 2.0 };
@@ -149,21 +142,26 @@ where
     let mut figure = None;
     let mut detail = String::new();
     for &k in ks {
-        let mut model = M::default();
-        set_param(&mut model, "k", k);
+        let mut model = model(case.model)?;
+        set_param(&mut *model, "k", k);
         let c = if damped { 2.0 * ZETA * (k * case.mass).sqrt() } else { 0.0 };
-        set_param(&mut model, "c", c);
-        let (reference, _) = simulate(&model, Method::Dop853, ref_tol, t_end).map_err(|e| {
+        set_param(&mut *model, "c", c);
+        let (reference, _) = simulate(&*model, Method::Dop853, ref_tol, t_end).map_err(|e| {
             CliError::failure(format!("stiff spring k = {k:e}: reference failed: {e}"))
         })?;
         let mut runs = Vec::new();
         for method in methods {
             for &tol in tols {
-                runs.push(match simulate(&model, method, tol, t_end) {
+                runs.push(match simulate(&*model, method, tol, t_end) {
                     Ok((s, wall_s)) => Run {
                         method,
                         tol,
-                        error: Some((&s.q - &reference.q).amax()),
+                        error: Some(
+                            s.q.iter()
+                                .zip(&reference.q)
+                                .map(|(a, b)| (a - b).abs())
+                                .fold(0.0, f64::max),
+                        ),
                         rhs_evals: s.rhs_evals,
                         jacobians: s.jacobians,
                         steps: s.steps,
@@ -210,7 +208,7 @@ where
             let stem =
                 format!("{}{}-work-precision", case.stem, if damped { "-damped" } else { "" });
             let what = if damped { format!(", ζ = {ZETA}") } else { String::new() };
-            let name = M::default().info().name;
+            let name = case.model;
             let mut fig = Figure::new(
                 format!("{name}, k = {k:.0e}{what}: error vs cost"),
                 "right-hand-side evaluations",

@@ -7,8 +7,10 @@
 
 use crate::common::Rng;
 use mechgen_models::sphere_skew_lines as gen;
+use mechgen_runtime::motion::{join_state, ModeRhs};
 use mechgen_runtime::nalgebra::{DMatrix, OMatrix, OVector};
-use mechgen_runtime::{join_state, simulate, Control, ModeRhs, Model, ReactionOptions, SimOptions};
+use mechgen_runtime::reaction::ReactionOptions;
+use mechgen_runtime::{simulate, Control, Model, SimOptions};
 use mechgen_studies::reference::SphereS2;
 
 const TOL: f64 = 1e-12;
@@ -89,8 +91,9 @@ fn right_hand_side_functions_equal_the_generated_ones() {
 /// both run the solve in the order they expect (and the benchmark compares like with like).
 #[test]
 fn both_kernels_take_the_expected_decision_at_the_initial_state() {
-    use mechgen_runtime::kernel::KernelContext;
-    use mechgen_runtime::{consistent_initial_values, InitOptions};
+    use mechgen_runtime::__private::KernelContext;
+    use mechgen_runtime::init::consistent_initial_values;
+    use mechgen_runtime::InitOptions;
     use mechgen_studies::reference::S2_DECISION;
     let (h, g) = (SphereS2::default(), gen::Model::default());
     let init = consistent_initial_values(&g, s2_generated(), 0.0, &InitOptions::default()).unwrap();

@@ -4,7 +4,7 @@
 //! reaction_conditioning -- --nocapture` prints the table and the findings.
 
 use mechgen_runtime::nalgebra::{DMatrix, DVector};
-use mechgen_runtime::{ReactionOptions, ReactionSolver};
+use mechgen_runtime::reaction::{ReactionOptions, ReactionSolver};
 use mechgen_studies::report::conditioning::{
     markdown_table, reference_reaction, study, ConditioningRow, Problem, EPS,
 };

@@ -4,7 +4,7 @@
 
 use std::fmt::Write as _;
 
-use mechgen_runtime::ReactionOptions;
+use mechgen_runtime::reaction::ReactionOptions;
 
 use super::formulas::{relative_error, B_RANK_TOL};
 use super::study::{ConditioningRow, RuntimeOutcome};

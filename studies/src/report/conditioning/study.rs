@@ -3,7 +3,7 @@
 //! pseudo-inverse forced), one [`ConditioningRow`] per input; where the runtime's rank decision
 //! switches inside a grid, the switch is bracketed by bisection and both values added as rows.
 
-use mechgen_runtime::{ReactionError, ReactionMethod, ReactionOptions, ReactionSolver};
+use mechgen_runtime::reaction::{ReactionError, ReactionMethod, ReactionOptions, ReactionSolver};
 use nalgebra::Dyn;
 
 use super::families::{
@@ -13,7 +13,7 @@ use super::formulas::{formula_24, formula_26, prepare, relative_error, to_f64s, 
 use crate::report::double_double::Dd;
 use crate::report::linalg::{gram, smallest_pivot_ratio, squared_condition, unit_columns};
 
-/// What `mechgen_runtime::ReactionSolver` did with one input.
+/// What `mechgen_runtime::reaction::ReactionSolver` did with one input.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RuntimeOutcome {
     /// The rank it decided (`None` if it failed before deciding).

@@ -34,12 +34,12 @@ pub fn write_panels(figs: &[Figure], dir: &Path, stem: &str) -> io::Result<()> {
 }
 
 /// Writes `bytes` to `dir/name` by the rule of every file `mechgen` writes
-/// ([`mechgen_cli::files`]): a symbolic link is followed, a FIFO or device written directly,
+/// ([`mechgen_driver::files`]): a symbolic link is followed, a FIFO or device written directly,
 /// anything else through an unguessable temporary file in the same directory that is synced,
 /// then renamed (removed on any error, or on SIGINT, SIGTERM, SIGHUP: `dir/name` is left as it
-/// was). A directory at `dir/name` is refused ([`mechgen_cli::files::cli_error`]: exit 2).
+/// was). A directory at `dir/name` is refused ([`mechgen_driver::files::cli_error`]: exit 2).
 pub fn write_atomic(dir: &Path, name: &str, bytes: &[u8]) -> io::Result<()> {
-    mechgen_cli::files::write_atomic(&dir.join(name), bytes)
+    mechgen_driver::files::write_atomic(&dir.join(name), bytes)
 }
 
 #[cfg(test)]

@@ -4,7 +4,8 @@
 //! 2 and 5 always (the tests use them), 10, 20 and 50 with the feature `nlink-large` (for
 //! `mechgen bench nlink_N`), and members of the constraint families (`pendulums`, `loop_chain`,
 //! `redundant_pendulum`). Their model files are written to `OUT_DIR` too, never into the
-//! repository.
+//! repository. (Large models that only the tests need, and models emitted in pieces, are
+//! mechgen-test-models'.)
 #![forbid(unsafe_code)]
 fn main() {
     let mut sizes = vec![1, 2, 5];
@@ -34,34 +35,6 @@ fn main() {
     }
     if let Err(e) = config.compile(env!("CARGO_MANIFEST_DIR")) {
         // Cargo shows a failing build script's stderr: every diagnostic, located.
-        eprintln!("{e}");
-        std::process::exit(1);
-    }
-    in_pieces();
-}
-
-/// A few of the models again, with every body of more than 16 operations emitted in pieces of
-/// about 8 (`Config::piece_ops`), into `OUT_DIR/in_pieces` (`mechgen_models::in_pieces`):
-/// tests/it/pieces.rs compares them with the whole bodies, bit for bit.
-fn in_pieces() {
-    let out = std::path::PathBuf::from(std::env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"));
-    // A folder without model files: only the texts given here are compiled.
-    let none = out.join("in_pieces_no_files");
-    let seed = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sphere_skew_lines.toml");
-    let seed = std::fs::read_to_string(&seed).expect("models/sphere_skew_lines.toml");
-    let result = std::fs::create_dir_all(&none).map_err(|e| e.to_string()).and_then(|()| {
-        mechgen_codegen::Config::new()
-            .out_dir(out.join("in_pieces"))
-            .piece_ops(8)
-            .model_source("nlink_5", mechgen_codegen::family::n_link_cart(5))
-            .model_source("pendulums_3", mechgen_codegen::family::pendulums(3))
-            .model_source("loop_chain_3", mechgen_codegen::family::loop_chain(3))
-            .model_source("sphere_skew_lines", seed)
-            .compile(&none)
-            .map(drop)
-            .map_err(|e| e.to_string())
-    });
-    if let Err(e) = result {
         eprintln!("{e}");
         std::process::exit(1);
     }

@@ -11,7 +11,7 @@
 //! The modules are the stages of a run, bottom to top. A module imports only from the ones
 //! below it, and within a folder the files import each other by file, never through the
 //! folder's `mod.rs` (which declares, documents and re-exports them), so that no files form a
-//! circle (docs/design/runtime-layout.md).
+//! circle (docs/design/layout.md).
 //!
 //! 1. The base: [`defaults`] (every default setting of a run), [`linalg`] (the factorizations
 //!    the reaction needs), the static description of a model ([`model::info`]: [`ModelInfo`],

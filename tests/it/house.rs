@@ -20,6 +20,7 @@ const CRATES: &[&str] = &[
     "runtime/src",
     "codegen/src",
     "models/src",
+    "test-models/src",
     "driver/src",
     "cli/src",
     "studies/src",
@@ -341,7 +342,16 @@ fn no_file_over_the_limit() {
 fn no_issue_numbers_in_source_or_tests() {
     let mut files = Vec::new();
     for dir in [
-        "runtime", "codegen", "models", "driver", "cli", "studies", "macros", "src", "tests",
+        "runtime",
+        "codegen",
+        "models",
+        "test-models",
+        "driver",
+        "cli",
+        "studies",
+        "macros",
+        "src",
+        "tests",
         "examples",
     ] {
         collect_sources(&root().join(dir), &mut files);

@@ -22,3 +22,9 @@ impl Rng {
         lo + (hi - lo) * self.next_f64()
     }
 }
+
+/// Every compiled model: the command line's (`mechgen_models::models()`) and those only the tests
+/// need (`mechgen_test_models::models()`).
+pub fn every_model() -> impl Iterator<Item = &'static mechgen_runtime::CompiledModel> {
+    mechgen_models::models().iter().chain(mechgen_test_models::models())
+}

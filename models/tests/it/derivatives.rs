@@ -7,7 +7,6 @@
 //! column by column, and for position constraints `r = (∂φ/∂q) q̇ + ∂φ/∂t`.
 
 use crate::common::Rng;
-use mechgen_models::models;
 use mechgen_runtime::nalgebra::{DefaultAllocator, OMatrix, OVector};
 use mechgen_runtime::{Erased, Model, ModelAllocator};
 
@@ -164,8 +163,8 @@ fn nalgebra_u1() -> mechgen_runtime::nalgebra::U1 {
 
 #[test]
 fn generated_derivatives_match_finite_differences() {
-    assert!(models().len() >= 3);
-    for entry in models() {
+    assert!(crate::common::every_model().count() >= 3);
+    for entry in crate::common::every_model() {
         let info = entry.info;
         let checked = CheckDerivatives.visit(Erased((entry.new)()));
         assert!(

@@ -6,7 +6,6 @@
 
 use crate::common::Rng;
 use mechgen_codegen::GraphModel;
-use mechgen_models::models;
 use mechgen_runtime::nalgebra::{DMatrix, DVector, DefaultAllocator, Dim, OMatrix, OVector, U1};
 use mechgen_runtime::{Erased, Model, ModelAllocator};
 
@@ -141,7 +140,7 @@ impl Compare<'_> {
 
 #[test]
 fn emitted_code_evaluates_the_graph() {
-    for entry in models() {
+    for entry in crate::common::every_model() {
         let (info, path) = (entry.info, entry.file);
         // The file the model was built from (a model file or a scene file).
         let source = std::fs::read_to_string(path).unwrap();

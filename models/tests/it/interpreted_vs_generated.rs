@@ -12,7 +12,6 @@
 
 use crate::common::Rng;
 use mechgen_codegen::{TapeModel, Verified};
-use mechgen_models::models;
 use mechgen_runtime::nalgebra::{DMatrix, DVector, DefaultAllocator, Dim, OMatrix, OVector, U1};
 use mechgen_runtime::{
     evaluate_forces, evaluate_reaction, simulate, Control, Erased, Model, ModelAllocator,
@@ -430,7 +429,7 @@ impl Compare {
 #[test]
 fn interpreted_backend_agrees_with_generated_code() {
     let mut overall: f64 = 0.0;
-    for entry in models() {
+    for entry in crate::common::every_model() {
         let (info, name, path) = (entry.info, entry.info.name, entry.file);
         let source = std::fs::read_to_string(path).unwrap();
         let tape = verified(path, &source).interpret();

@@ -5,13 +5,14 @@
 
 use crate::common::Rng;
 use mechgen_models::{
-    bouncing_ball, coupled_p_form, coupled_rates, disk_on_circle, double_pendulum,
-    double_pendulum_cartesian, four_bar, knife_edge, knife_edge_heading, models,
-    particle_on_circle, pendulum, rolling_disk, sliding_pendulum, sphere_s2, sphere_skew_lines,
+    bouncing_ball, disk_on_circle, double_pendulum, double_pendulum_cartesian, four_bar,
+    knife_edge, knife_edge_heading, models, particle_on_circle, pendulum, rolling_disk,
+    sliding_pendulum, sphere_s2, sphere_skew_lines,
 };
 use mechgen_runtime::invariants::InvariantCheck;
 use mechgen_runtime::nalgebra::{DefaultAllocator, OVector, U1};
 use mechgen_runtime::{simulate, Control, InvariantReport, Model, ModelAllocator, SimOptions};
+use mechgen_test_models::{coupled_p_form, coupled_rates};
 
 /// The models that declare the energy invariant. Not declared: `moving_support_pendulum`
 /// (rheonomic: the support's work changes the energy), `spring_mounted_pendulum` and

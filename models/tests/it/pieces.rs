@@ -2,15 +2,16 @@
 //! emitted whole: every function of the `Model` trait, in every mode, at random states, bit
 //! for bit. The pieces compute the same bindings with the same operations in the same order
 //! and pass them through a local array, so nothing may differ, not even round-off.
-//! `mechgen_models::in_pieces` has the models emitted with pieces of about 8 operations, so
+//! `mechgen_test_models::in_pieces` has the models emitted with pieces of about 8 operations, so
 //! that nearly every body of them is cut.
 
 use crate::common::Rng;
-use mechgen_models::{in_pieces, loop_chain_3, nlink_5, pendulums_3, sphere_skew_lines};
+use mechgen_models::{loop_chain_3, nlink_5, pendulums_3, sphere_skew_lines};
 use mechgen_runtime::__private::KernelContext;
 use mechgen_runtime::nalgebra::{DMatrix, DefaultAllocator, Dim, OMatrix, OVector, U1};
 use mechgen_runtime::reaction::ReactionOptions;
 use mechgen_runtime::{Model, ModelAllocator};
+use mechgen_test_models::in_pieces;
 
 pub(crate) fn same(what: &str, a: &[f64], b: &[f64]) {
     assert_eq!(a.len(), b.len(), "{what}: lengths");
@@ -159,13 +160,7 @@ fn pieces_in(source: &str) -> usize {
 #[test]
 fn bodies_in_pieces_compute_what_whole_bodies_do() {
     let mut rng = Rng::new(21);
-    let sources = [
-        include_str!(concat!(env!("OUT_DIR"), "/in_pieces/nlink_5.rs")),
-        include_str!(concat!(env!("OUT_DIR"), "/in_pieces/pendulums_3.rs")),
-        include_str!(concat!(env!("OUT_DIR"), "/in_pieces/loop_chain_3.rs")),
-        include_str!(concat!(env!("OUT_DIR"), "/in_pieces/sphere_skew_lines.rs")),
-    ];
-    for s in sources {
+    for s in in_pieces::SOURCES {
         assert!(pieces_in(s) >= 3, "the models of in_pieces are cut: {} pieces", pieces_in(s));
     }
     let mut compared = 0;

@@ -121,7 +121,7 @@ impl Compare {
 #[test]
 fn kernel_agrees_with_the_generic_solve_in_every_mode() {
     let mut total = 0;
-    for entry in models() {
+    for entry in crate::common::every_model() {
         let info = entry.info;
         let (modes, states) = Compare.visit(Erased((entry.new)()));
         eprintln!("{:<24} modes with a kernel: {modes}, states compared: {states}", info.name);

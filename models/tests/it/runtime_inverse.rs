@@ -5,9 +5,9 @@
 //! instead), against a numeric inverse computed here, and energy conservation.
 
 use crate::common::Rng;
-use mechgen_models::{coupled_p_form, coupled_rates};
 use mechgen_runtime::nalgebra::{SMatrix, SVector};
 use mechgen_runtime::{simulate, Control, Model, SimOptions};
+use mechgen_test_models::{coupled_p_form, coupled_rates};
 
 type V9 = SVector<f64, 9>;
 type M9 = SMatrix<f64, 9, 9>;

@@ -115,7 +115,7 @@ where
             Some(h) if h > 0.0 && h.is_finite() => h,
             _ => {
                 return Err(IntegrateError::InvalidInput(
-                    "rk4 takes fixed steps: give a positive step size h0 (--dt)",
+                    "rk4 takes fixed steps: give a positive step size h0",
                 ))
             }
         };

@@ -202,7 +202,7 @@ impl fmt::Display for SimError {
                 "the motion reached a singular configuration of the constraints: the constraint accelerations are wrong by \
                  {residual_rhs_rel:.3e} of themselves (backward error {backward:.1e}: the reaction is amplified by nearly dependent rows), \
                  rank of A {rank} of {rows} rows, {rank_at_start} at the start of the mode; the method cannot carry the motion through \
-                 this configuration (try --method dop853 or dopri5 with --stabilization projection, or a smaller --rtol) {at}"
+                 this configuration (try the method dop853, or dopri5 with projection as the stabilization, or a smaller rtol) {at}"
             ),
             SimError::Impact { contact, reason, at } => {
                 write!(f, "no admissible impact at the closure of contact {contact}: {reason} {at}")

@@ -126,7 +126,7 @@ fn check_input(info: &ModelInfo, options: &SimOptions) -> Result<&'static str, S
     }
     if options.method == Method::Rk4 && !options.dt.is_some_and(|h| h > 0.0 && h.is_finite()) {
         return Err(SimError::InvalidInput(
-            "rk4 takes fixed steps: give a positive step size dt (--dt)".into(),
+            "rk4 takes fixed steps: give a positive step size dt".into(),
         ));
     }
     let (t0, t_end) = (options.t0, options.t_end);

@@ -19,12 +19,13 @@ fn main() {
 
 fn in_pieces(here: &Path) -> Result<(), String> {
     let out = PathBuf::from(std::env::var_os("OUT_DIR").ok_or("cargo sets OUT_DIR")?);
-    // A folder without model files: only the texts given here are compiled.
-    let none = out.join("in_pieces_no_files");
+    // A folder of the source tree without model files, so that only the texts given here are
+    // compiled. (Not one this script makes: `compile` has cargo watch the folder, and a folder
+    // made during the run is newer than the run, which would run the script again next time.)
+    let none = here.join("src");
     let seed = here.join("../models/sphere_skew_lines.toml");
     println!("cargo:rerun-if-changed={}", seed.display());
     let seed = std::fs::read_to_string(&seed).map_err(|e| format!("{}: {e}", seed.display()))?;
-    std::fs::create_dir_all(&none).map_err(|e| e.to_string())?;
     mechgen_codegen::Config::new()
         .out_dir(out.join("in_pieces"))
         .piece_ops(8)

@@ -7,6 +7,10 @@
 //! - [`in_pieces`]: some of the models again, emitted with every body of more than 16 operations
 //!   in pieces of about 8, for the test that the pieces compute what the whole bodies do.
 #![forbid(unsafe_code)]
+// All generated code: clippy's lints allowed for the whole crate do not run at all (allowed only
+// per module, as the generated modules do, they still run, and took over 3 minutes of
+// `cargo clippy` on the 31,000 lines of `coupled_p_form`).
+#![allow(clippy::all)]
 
 include!(concat!(env!("OUT_DIR"), "/mechgen_models.rs"));
 

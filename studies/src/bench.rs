@@ -66,7 +66,7 @@ pub const MEASUREMENTS: [(&str, &str); 6] = [
     ("reaction", "reaction (solve)"),
     ("step", "step (1 dopri5, h=1e-3)"),
     ("simulation", "simulation (t=1, 1e-8)"),
-    ("simulation_dyn", "simulation through dyn DynModel"),
+    ("simulation_dyn", "simulation_dyn (through dyn)"),
 ];
 
 /// Median ns per call of each measurement, for one backend.
@@ -345,6 +345,13 @@ pub fn human(r: &BenchReport) -> String {
         kernel(Some(&r.generated)),
         kernel(r.interpreted.as_ref().ok().map(|(m, _)| m)),
         kernel(r.hand_written.as_ref())
+    );
+    // What choosing the model at run time costs a whole simulation (as `mechgen run` has it).
+    let g = &r.generated;
+    let _ = writeln!(
+        s,
+        "dispatch      generated simulation through dyn DynModel: {:+.1} % of the concrete one",
+        100.0 * (g.simulation_dyn / g.simulation - 1.0)
     );
     let _ = writeln!(s, "generated     compiled model mechgen_models::{}", r.model);
     match &r.interpreted {

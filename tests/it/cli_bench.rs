@@ -4,7 +4,8 @@
 use crate::common::cli::mechgen;
 use serde_json::Value;
 
-const MEASUREMENTS: [&str; 5] = ["rhs", "model_functions", "reaction", "step", "simulation"];
+const MEASUREMENTS: [&str; 6] =
+    ["rhs", "model_functions", "reaction", "step", "simulation", "simulation_dyn"];
 
 fn positive(v: &Value, what: &str) -> f64 {
     let x = v.as_f64().unwrap_or_else(|| panic!("{what}: not a number: {v}"));

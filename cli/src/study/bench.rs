@@ -15,6 +15,8 @@ Times, for the compiled MODEL (generated code), its model file evaluated by the 
   reaction         one reaction solve (ReactionSolver::solve) on precomputed M, F, A, b
   step             one Dormand-Prince step of fixed size 1e-3 (7 right-hand sides)
   simulation       a whole simulate to t_end = 1 at rtol 1e-8, atol 1e-10
+  simulation_dyn   the same through dyn DynModel, as 'mechgen run' runs it (the cost of
+                   choosing the model at run time is the difference)
 at the mode's consistent initial state; prints the median ns per call over 15 batches and the
 ratios interpreted/generated and generated/hand-written. Numbers are from one run: they vary
 with the machine and its load; nothing is asserted about them.";
@@ -35,8 +37,8 @@ pub(crate) struct BenchCli {
     ///
     /// One JSON object: {"model", "mode", "rhs": {"generated_ns", "interpreted_ns",
     /// "hand_written_ns", "interpreted_over_generated", "generated_over_hand_written"},
-    /// "model_functions": {..}, "reaction": {..}, "step": {..}, "simulation": {..}}; null where a
-    /// backend is absent
+    /// "model_functions": {..}, "reaction": {..}, "step": {..}, "simulation": {..},
+    /// "simulation_dyn": {..}}; null where a backend is absent
     #[arg(long)]
     pub(crate) json: bool,
     /// Time per measurement and backend, > 0 and at most 3600 (an hour)

@@ -15,7 +15,8 @@
 //! ```
 //! Every `*.toml` in the folder becomes a module named after its `[model] name`, with a
 //! `Params` struct, a `Model` type implementing `mechgen_runtime::Model`, and a static `INFO`;
-//! `MODELS` lists them all and `visit_model` hands one, by name, to generic code.
+//! `models()` lists them all as values (`mechgen_runtime::CompiledModel`), to choose one by name at
+//! run time.
 #![forbid(unsafe_code)]
 
 mod blocks;
@@ -143,7 +144,7 @@ impl Config {
 
     /// Also compiles the model text `source` (one made by a program, such as
     /// [`family::n_link_cart`]), after the folder's files and in the order given. [`compile`]
-    /// writes it to `<out dir>/<file_stem>.toml` (only if it changed), the file `MODEL_FILES`
+    /// writes it to `<out dir>/<file_stem>.toml` (only if it changed), the file the registry
     /// then records; no `cargo:rerun-if-changed` is printed for it (the build script that made
     /// it decides when to run again).
     ///
@@ -259,7 +260,7 @@ pub fn write_if_changed(path: &Path, content: &str) -> std::io::Result<()> {
     std::fs::rename(&tmp, path)
 }
 
-/// The 64-bit FNV-1a hash of `bytes`: how `MODEL_FILES` records the text a model was built from.
+/// The 64-bit FNV-1a hash of `bytes`: how the registry (`CompiledModel::file_hash`) records the text a model was built from.
 pub fn fnv1a(bytes: &[u8]) -> u64 {
     bytes
         .iter()

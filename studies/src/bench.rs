@@ -173,8 +173,8 @@ pub fn measure(model: &dyn DynModel, mode: usize, seconds: f64) -> Result<Median
     })
 }
 
-/// The model file of the compiled model `name` (`mechgen_models::MODEL_FILES`: its path at build
-/// time and the hash of its text then).
+/// The model file of the compiled model `name` (its entry in `mechgen_models::models()`: its path
+/// at build time and the hash of its text then).
 #[cfg_attr(not(feature = "check"), allow(dead_code))]
 pub fn model_file(name: &str) -> Option<(&'static str, u64)> {
     mechgen_runtime::CompiledModel::find(compiled(), name).map(|m| (m.file, m.file_hash))

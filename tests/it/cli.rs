@@ -807,7 +807,7 @@ fn a_model_file_runs_interpreted_like_the_compiled_model() {
 }
 
 /// `--backend interpreted` on a compiled model's name runs the file it was built from (recorded
-/// in `MODEL_FILES`, unchanged since the build) on the interpreted backend, with the results of
+/// in the registry, `models()`, unchanged since the build) on the interpreted backend, with the results of
 /// the generated code to round-off.
 #[test]
 fn backend_interpreted_runs_a_compiled_models_file() {

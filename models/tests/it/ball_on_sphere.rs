@@ -7,28 +7,12 @@
 //! (0, 0, 1), and today the release is never decided. `ball_on_sphere_split` writes the same force
 //! as a normal and a tangential reaction (full rank), and releases.
 
-use mechgen_models::{ball_on_sphere as ball, ball_on_sphere_split as split};
-use mechgen_runtime::{
-    evaluate_forces, simulate, Control, EventKind, Model, ModelInfo, SimOptions,
-};
+use crate::common::{evaluate_forces, model, output, set_param, simulate};
+use mechgen_runtime::{Control, DynModel, EventKind, SimOptions};
 
 const G: f64 = 9.81;
 const RS: f64 = 1.0;
 const R: f64 = 0.25;
-
-fn param(info: &ModelInfo, name: &str) -> usize {
-    info.parameters
-        .iter()
-        .position(|p| p.name == name)
-        .unwrap_or_else(|| panic!("{}: no parameter {name}", info.name))
-}
-
-fn output(info: &ModelInfo, name: &str) -> usize {
-    info.outputs
-        .iter()
-        .position(|o| *o == name)
-        .unwrap_or_else(|| panic!("{}: no output {name}", info.name))
-}
 
 fn cos_release(v0: f64) -> f64 {
     (10.0 + 7.0 * v0 * v0 / (G * (RS + R))) / 17.0
@@ -39,11 +23,11 @@ fn cos_release(v0: f64) -> f64 {
 /// null direction, the rolling constraint holds and the energy is conserved.
 #[test]
 fn normal_force_rolling_and_energy_before_the_release() {
-    let mut model = ball::Model::default();
+    let mut model = model("ball_on_sphere");
     let (m, v0) = (1.0, 0.5);
-    model.set_param(param(&ball::INFO, "v0"), v0);
-    let info = &ball::INFO;
-    let (ie, ic) = (output(info, "energy"), output(info, "cos_theta"));
+    set_param(&mut *model, "v0", v0);
+    let info = model.info();
+    let (ie, ic) = (output(&*model, "energy"), output(&*model, "cos_theta"));
     let c_rel = cos_release(v0);
     let mut out = vec![0.0; info.outputs.len()];
     let mut states = Vec::new();
@@ -55,21 +39,21 @@ fn normal_force_rolling_and_energy_before_the_release() {
         sample: Some(0.002),
         ..Default::default()
     };
-    let s = simulate(&model, &opts, |t, _, q, u| {
+    let s = simulate(&*model, &opts, |t, _, q, u| {
         model.outputs(t, q, u, &mut out);
         if out[ic] < c_rel + 2e-3 {
             return Control::Stop; // the closed form holds up to the release
         }
         let e = *e0.get_or_insert(out[ie]);
         de = de.max((out[ie] - e).abs());
-        states.push((t, *q, *u));
+        states.push((t, q.to_vec(), u.to_vec()));
         Control::Continue
     })
     .unwrap();
     let e0 = e0.unwrap();
     let (mut worst_n, mut worst_roll, mut worst_rz) = (0.0f64, 0.0f64, 0.0f64);
     for (t, q, u) in &states {
-        let f = evaluate_forces(&model, 0, *t, q, u).unwrap();
+        let f = evaluate_forces(&*model, 0, *t, q, u).unwrap();
         assert_eq!((f.columns, f.rank, f.determinate), (3, 2, false), "t = {t}");
         assert_eq!(f.null_space.len(), 1);
         let nz = &f.null_space[0];
@@ -131,15 +115,11 @@ fn normal_force_rolling_and_energy_before_the_release() {
 
 /// Runs `model` (a ball with parameter `v0`) from the top with tight tolerances and returns the
 /// cos θ of its first release, or `None` with what the run gave.
-fn release_cos<M: Model>(mut model: M, v0: f64) -> (Option<f64>, String)
-where
-    mechgen_runtime::nalgebra::DefaultAllocator:
-        mechgen_runtime::ModelAllocator<M::Q, M::U, M::C, M::X>,
-{
+fn release_cos(mut model: Box<dyn DynModel>, v0: f64) -> (Option<f64>, String) {
     let info = model.info();
-    model.set_param(param(info, "v0"), v0);
+    set_param(&mut *model, "v0", v0);
     let opts = SimOptions { t_end: 4.0, rtol: 1e-12, atol: 1e-12, ..Default::default() };
-    let s = simulate(&model, &opts, |_, _, _, _| Control::Continue)
+    let s = simulate(&*model, &opts, |_, _, _, _| Control::Continue)
         .unwrap_or_else(|e| panic!("{}: {e}", info.name));
     let q = s.q.as_slice();
     let what = format!(
@@ -170,7 +150,7 @@ fn ball_leaves_the_sphere_at_the_closed_form() {
     let mut failures = Vec::new();
     for v0 in [0.01, 0.5, 1.0] {
         let exact = cos_release(v0);
-        let (cos, what) = release_cos(ball::Model::default(), v0);
+        let (cos, what) = release_cos(model("ball_on_sphere"), v0);
         println!("{what}; release at cos θ = {cos:?}, exact {exact:.12}");
         match cos {
             None => failures.push(format!("v0 = {v0}: no release decided ({what})")),
@@ -189,7 +169,7 @@ fn ball_leaves_the_sphere_at_the_closed_form() {
 fn split_ball_leaves_the_sphere_at_the_closed_form() {
     for v0 in [0.01, 0.5, 1.0] {
         let exact = cos_release(v0);
-        let (cos, what) = release_cos(split::Model::default(), v0);
+        let (cos, what) = release_cos(model("ball_on_sphere_split"), v0);
         let cos = cos.unwrap_or_else(|| panic!("no release decided: {what}"));
         println!("{what}; release at cos θ = {cos:.12}, exact {exact:.12}, error {:.1e} (10/17 = {:.12})", (cos - exact).abs(), 10.0 / 17.0);
         assert!((cos - exact).abs() < 1e-9, "v0 = {v0}: cos θ = {cos}, exact {exact}");
@@ -199,8 +179,8 @@ fn split_ball_leaves_the_sphere_at_the_closed_form() {
 /// The split ball's normal force along the motion is the closed form too, and its H is determinate.
 #[test]
 fn split_ball_normal_force() {
-    let mut model = split::Model::default();
-    model.set_param(param(&split::INFO, "v0"), 0.5);
+    let mut model = model("ball_on_sphere_split");
+    set_param(&mut *model, "v0", 0.5);
     let c_rel = cos_release(0.5);
     let mut states = Vec::new();
     let opts = SimOptions {
@@ -211,16 +191,16 @@ fn split_ball_normal_force() {
         switch: false,
         ..Default::default()
     };
-    simulate(&model, &opts, |t, mode, q, u| {
+    simulate(&*model, &opts, |t, mode, q, u| {
         if mode == 0 && q[1] / q[0].hypot(q[1]) > c_rel {
-            states.push((t, *q, *u));
+            states.push((t, q.to_vec(), u.to_vec()));
         }
         Control::Continue
     })
     .unwrap();
     let mut worst = 0.0f64;
     for (t, q, u) in &states {
-        let f = evaluate_forces(&model, 0, *t, q, u).unwrap();
+        let f = evaluate_forces(&*model, 0, *t, q, u).unwrap();
         assert_eq!((f.columns, f.rank, f.determinate), (2, 2, true), "t = {t}");
         let ny = q[1] / q[0].hypot(q[1]);
         let exact = G * ny - (u[0] * u[0] + u[1] * u[1]) / (RS + R);

@@ -3,32 +3,31 @@
 //! independent integration of the pivoted block, redundant impacts and the elastic limit; and the
 //! two backends on every impact.
 
+use crate::common::{model, set_param, simulate};
 use mechgen_codegen::TapeModel;
-use mechgen_models::{bouncing_ball as ball, models, rocking_block as block};
-use mechgen_runtime::nalgebra::DefaultAllocator;
+use mechgen_models::models;
 use mechgen_runtime::{
-    defaults, select_mode, simulate, Control, Event, EventKind, InitOptions, Model, ModelAllocator,
-    SimOptions, Summary,
+    defaults, Control, DynModel, Event, EventKind, InitOptions, InitialOverrides, Model, ModelInfo,
+    RunSummary, SimOptions, Summary,
 };
 
-fn run<M: Model>(model: &M, mode: &str, t_end: f64, rtol: f64, atol: f64) -> Summary<M>
-where
-    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-{
-    let opts = SimOptions {
-        mode: model.info().mode_index(mode).unwrap(),
-        t_end,
-        rtol,
-        atol,
-        ..Default::default()
-    };
+fn options(info: &ModelInfo, mode: &str, t_end: f64, rtol: f64, atol: f64) -> SimOptions {
+    SimOptions { mode: info.mode_index(mode).unwrap(), t_end, rtol, atol, ..Default::default() }
+}
+
+fn run(model: &dyn DynModel, mode: &str, t_end: f64, rtol: f64, atol: f64) -> RunSummary {
+    let opts = options(model.info(), mode, t_end, rtol, atol);
     simulate(model, &opts, |_, _, _, _| Control::Continue)
         .unwrap_or_else(|e| panic!("{}: {e}", model.info().name))
 }
 
-// Non-generic: inside a generic function the bounds of `M` hide those of `TapeModel`.
+/// The interpreter's model runs as itself, a concrete `Model`: it has no registry entry behind
+/// `dyn DynModel`, and it is one type whatever its model file, so its run machinery is compiled
+/// once in this binary.
 fn run_tape(model: &TapeModel, mode: &str, t_end: f64, rtol: f64, atol: f64) -> Summary<TapeModel> {
-    run(model, mode, t_end, rtol, atol)
+    let opts = options(model.info(), mode, t_end, rtol, atol);
+    mechgen_runtime::simulate(model, &opts, |_, _, _, _| Control::Continue)
+        .unwrap_or_else(|e| panic!("{}: {e}", model.info().name))
 }
 
 fn interpreted(name: &str, source: &str) -> TapeModel {
@@ -57,8 +56,7 @@ fn change(e: &Event, name: &str) -> (f64, f64) {
 /// captures the ball (a rebound too small to resolve), and it rests on the floor to `t_end`.
 #[test]
 fn a_bouncing_ball_lands_at_the_closed_form_times_and_comes_to_rest() {
-    let model = ball::Model::default();
-    let s = run(&model, "flight", 6.0, 1e-10, 1e-12);
+    let s = run(&*model("bouncing_ball"), "flight", 6.0, 1e-10, 1e-12);
     let (g, h, e, vx) = (9.81f64, 1.0f64, 0.8f64, 0.5);
     let t1 = (2.0 * h / g).sqrt();
     let v1 = g * t1;
@@ -280,8 +278,7 @@ energy = "m * (vx.powi(2) + vy.powi(2)) / 2.0 + I * w.powi(2) / 2.0 + m * g * y"
 /// at rest on both corners, a redundant mode (4 rows, rank 3), to `t_end`.
 #[test]
 fn housner_block_rocks_with_the_closed_form_ratio_and_comes_to_rest_on_both_corners() {
-    let model = block::Model::default();
-    let s = run(&model, "on_A", 6.0, 1e-10, 1e-12);
+    let s = run(&*model("rocking_block"), "on_A", 6.0, 1e-10, 1e-12);
     let (b, h, theta0) = (0.2f64, 0.6f64, 0.15f64);
     let alpha = (b / h).atan();
     let ratio = 1.0 - 1.5 * alpha.sin().powi(2);
@@ -421,13 +418,13 @@ fn interpreted_and_generated_backends_agree_on_every_impact() {
     };
     let tape = interpreted("bouncing_ball.toml", &model_source("bouncing_ball"));
     let (a, b) = (
-        run(&ball::Model::default(), "flight", 5.0, 1e-8, 1e-10),
+        run(&*model("bouncing_ball"), "flight", 5.0, 1e-8, 1e-10),
         run_tape(&tape, "flight", 5.0, 1e-8, 1e-10),
     );
     check("bouncing_ball", &a.events, &b.events);
     let tape = interpreted("rocking_block.toml", &model_source("rocking_block"));
     let (a, b) = (
-        run(&block::Model::default(), "on_A", 5.0, 1e-8, 1e-10),
+        run(&*model("rocking_block"), "on_A", 5.0, 1e-8, 1e-10),
         run_tape(&tape, "on_A", 5.0, 1e-8, 1e-10),
     );
     check("rocking_block", &a.events, &b.events);
@@ -437,31 +434,25 @@ fn interpreted_and_generated_backends_agree_on_every_impact() {
 /// tilted on one corner, or flat on both; the ball in the air, or resting on the floor.
 #[test]
 fn auto_selects_the_starting_mode_from_the_initial_state() {
-    let mut b = block::Model::default();
-    assert_eq!(auto(&b), "on_A");
-    b.set_param(param(&block::INFO, "theta0"), 0.0);
-    assert_eq!(auto(&b), "resting");
-    let mut ball = ball::Model::default();
-    assert_eq!(auto(&ball), "flight");
-    ball.set_param(param(&ball::INFO, "h"), 0.0);
-    assert_eq!(auto(&ball), "resting");
+    let mut b = model("rocking_block");
+    assert_eq!(auto(&*b), "on_A");
+    set_param(&mut *b, "theta0", 0.0);
+    assert_eq!(auto(&*b), "resting");
+    let mut ball = model("bouncing_ball");
+    assert_eq!(auto(&*ball), "flight");
+    set_param(&mut *ball, "h", 0.0);
+    assert_eq!(auto(&*ball), "resting");
 }
 
-fn auto<M: Model>(model: &M) -> &'static str
-where
-    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-{
-    let sel = select_mode(
-        model,
-        0.0,
-        &InitOptions::default(),
-        defaults::CONDITION_TOL,
-        defaults::GAP_TOL,
-    )
-    .unwrap_or_else(|e| panic!("{e}"));
+fn auto(model: &dyn DynModel) -> &'static str {
+    let sel = model
+        .select_mode(
+            0.0,
+            &InitOptions::default(),
+            InitialOverrides::default(),
+            defaults::CONDITION_TOL,
+            defaults::GAP_TOL,
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
     model.info().modes[sel.mode].name
-}
-
-fn param(info: &mechgen_runtime::ModelInfo, name: &str) -> usize {
-    info.parameters.iter().position(|p| p.name == name).unwrap()
 }

@@ -4,13 +4,9 @@
 //! three crank forces only their sum (the pendulum's tension `m v²/l + m g cos θ`) and `f0 = f2`
 //! are determined: `H` has rank 2 of 3 columns, null direction `(1, −2, 1)/√6`.
 
+use crate::common::{consistent_initial_values, evaluate_forces, simulate};
 use mechgen_models::parallelogram_redundant as linkage;
-use mechgen_runtime::nalgebra::Vector3;
-use mechgen_runtime::{
-    evaluate_forces, simulate, Control, EventKind, Method, Model, SimError, SimOptions,
-};
-
-type Summary = mechgen_runtime::Summary<linkage::Model>;
+use mechgen_runtime::{Control, DynModel, EventKind, Method, RunSummary, SimError, SimOptions};
 
 /// Complete elliptic integral of the first kind `K(k)` by the arithmetic–geometric mean.
 fn ellip_k(k: f64) -> f64 {
@@ -21,14 +17,6 @@ fn ellip_k(k: f64) -> f64 {
     std::f64::consts::PI / (2.0 * a)
 }
 
-fn param(name: &str) -> usize {
-    linkage::INFO
-        .parameters
-        .iter()
-        .position(|p| p.name == name)
-        .unwrap_or_else(|| panic!("no parameter {name}"))
-}
-
 fn output(name: &str) -> usize {
     linkage::INFO
         .outputs
@@ -37,12 +25,8 @@ fn output(name: &str) -> usize {
         .unwrap_or_else(|| panic!("no output {name}"))
 }
 
-fn model_with(values: &[(&str, f64)]) -> linkage::Model {
-    let mut model = linkage::Model::default();
-    for &(name, v) in values {
-        model.set_param(param(name), v);
-    }
-    model
+fn model_with(values: &[(&str, f64)]) -> Box<dyn DynModel> {
+    crate::common::model_with("parallelogram_redundant", values)
 }
 
 /// What a run saw at its reported states.
@@ -61,7 +45,7 @@ struct Watch {
     e_last: f64,
 }
 
-fn run(model: &linkage::Model, opts: &SimOptions) -> (Watch, Result<Summary, SimError>) {
+fn run(model: &dyn DynModel, opts: &SimOptions) -> (Watch, Result<RunSummary, SimError>) {
     let mut out = vec![0.0; linkage::INFO.outputs.len()];
     let (ie, it, ip) = (output("energy"), output("theta"), output("phi_dev"));
     let mut wt = Watch { theta_min: f64::MAX, theta_max: f64::MIN, ..Default::default() };
@@ -85,14 +69,13 @@ fn run(model: &linkage::Model, opts: &SimOptions) -> (Watch, Result<Summary, Sim
 fn starts_on_the_linkage_with_the_pendulum_energy() {
     for theta0 in [1.0f64, 2.5] {
         let model = model_with(&[("theta0", theta0)]);
-        let init =
-            mechgen_runtime::init::consistent_initial_values(&model, 0, 0.0, &Default::default())
-                .unwrap();
-        assert_eq!(init.u, Vector3::zeros());
-        assert_eq!(init.q[2], 0.0);
-        assert_eq!((init.report.position_iterations, init.report.velocity_iterations), (0, 0));
+        let (q, u, report) =
+            consistent_initial_values(&*model, 0, 0.0, &Default::default()).unwrap();
+        assert_eq!(u, [0.0; 3]);
+        assert_eq!(q[2], 0.0);
+        assert_eq!((report.position_iterations, report.velocity_iterations), (0, 0));
         let mut out = vec![0.0; linkage::INFO.outputs.len()];
-        model.outputs(0.0, &init.q, &init.u, &mut out);
+        model.outputs(0.0, &q, &u, &mut out);
         let e = -9.81 * theta0.cos();
         assert!(
             (out[output("energy")] - e).abs() < 1e-12,
@@ -102,12 +85,7 @@ fn starts_on_the_linkage_with_the_pendulum_energy() {
         assert!((out[output("theta")] - theta0).abs() < 1e-14, "θ = {}", out[output("theta")]);
     }
     let mut out = vec![0.0; linkage::INFO.outputs.len()];
-    model_with(&[]).outputs(
-        0.0,
-        &Vector3::new(1.0 + 2.5f64.sin(), -2.5f64.cos(), 0.0),
-        &Vector3::zeros(),
-        &mut out,
-    );
+    model_with(&[]).outputs(0.0, &[1.0 + 2.5f64.sin(), -2.5f64.cos(), 0.0], &[0.0; 3], &mut out);
     assert!((out[output("energy")] - 7.859).abs() < 5e-4, "{}", out[output("energy")]);
 }
 
@@ -122,7 +100,7 @@ fn period_is_the_pendulums() {
         let t_exact = 4.0 * (l / g).sqrt() * ellip_k((theta0 / 2.0).sin());
         let opts =
             SimOptions { t_end: 2.3 * t_exact, rtol: 1e-12, atol: 1e-12, ..Default::default() };
-        let (wt, s) = run(&model, &opts);
+        let (wt, s) = run(&*model, &opts);
         let s = s.unwrap_or_else(|e| panic!("θ0 = {theta0}: {e}"));
         let crossings: Vec<f64> = s
             .events
@@ -183,8 +161,8 @@ fn crank_forces_sum_to_the_pendulum_tension() {
         ..Default::default()
     };
     let mut states = Vec::new();
-    simulate(&model, &opts, |t, _, q, u| {
-        states.push((t, *q, *u));
+    simulate(&*model, &opts, |t, _, q, u| {
+        states.push((t, q.to_vec(), u.to_vec()));
         Control::Continue
     })
     .unwrap();
@@ -192,7 +170,7 @@ fn crank_forces_sum_to_the_pendulum_tension() {
     let (mut worst_sum, mut worst_f02, mut worst_null, mut worst_res) =
         (0.0f64, 0.0f64, 0.0f64, 0.0f64);
     for (t, q, u) in &states {
-        let f = evaluate_forces(&model, 0, *t, q, u).unwrap();
+        let f = evaluate_forces(&*model, 0, *t, q, u).unwrap();
         assert_eq!((f.columns, f.rank, f.determinate), (3, 2, false), "t = {t}");
         assert_eq!(f.null_space.len(), 1, "t = {t}");
         let n = &f.null_space[0];
@@ -247,7 +225,7 @@ fn swings_through_the_horizontal() {
             stabilization: mechgen_runtime::Stabilization::Auto,
             ..Default::default()
         };
-        let (wt, s) = run(&model, &opts);
+        let (wt, s) = run(&*model, &opts);
         let e0 = wt.e0.unwrap();
         let s = match s {
             Err(e @ SimError::SingularConfiguration { .. }) if method == Method::Radau5 => {
@@ -304,7 +282,7 @@ fn without_stabilization_the_singular_configuration_is_a_failure_not_a_wrong_ans
             stabilization: Stabilization::None,
             ..Default::default()
         };
-        let (wt, s) = run(&model, &opts);
+        let (wt, s) = run(&*model, &opts);
         match s {
             Err(e @ SimError::SingularConfiguration { .. }) => println!("{method:?}: {e}"),
             Err(e) => {

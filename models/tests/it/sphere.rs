@@ -1,11 +1,15 @@
 //! The seed paper's example (docs/validation.md, "The seed's sphere"): a heavy sphere on two skew lines, in modes S1, S2, S4.
 
+use crate::common::{consistent_initial_values, evaluate_reaction, model, simulate};
 use mechgen_models::sphere_skew_lines as sphere;
 use mechgen_runtime::nalgebra::{DMatrix, DVector, SVector, SymmetricEigen};
 use mechgen_runtime::reaction::{ReactionMethod, ReactionOptions};
-use mechgen_runtime::{
-    evaluate_reaction, evaluate_reaction_with, simulate, Control, Model, SimOptions,
-};
+use mechgen_runtime::{Control, DynModel, SimOptions};
+
+/// The sphere, compiled, through the registry.
+fn sphere() -> Box<dyn DynModel> {
+    model("sphere_skew_lines")
+}
 
 /// Indices of the model's outputs.
 fn output(name: &str) -> usize {
@@ -17,7 +21,7 @@ fn mode(name: &str) -> usize {
 }
 
 /// A state along the motion: (t, q, u).
-type State = (f64, SVector<f64, { sphere::NQ }>, SVector<f64, { sphere::N }>);
+type State = (f64, Vec<f64>, Vec<f64>);
 
 struct Run {
     states: Vec<State>,
@@ -31,7 +35,7 @@ struct Run {
 }
 
 fn run(mode_name: &str, t_end: f64, tol: f64, sample: f64) -> Run {
-    let model = sphere::Model::default();
+    let model = sphere();
     // In one mode: a release stops the run (tests/variable_structure.rs follows the switches).
     let opts = SimOptions {
         mode: mode(mode_name),
@@ -46,12 +50,12 @@ fn run(mode_name: &str, t_end: f64, tol: f64, sample: f64) -> Run {
     let mut states: Vec<State> = Vec::new();
     let mut e0 = None;
     let mut max_err: f64 = 0.0;
-    let s = simulate(&model, &opts, |t, _, q, u| {
+    let s = simulate(&*model, &opts, |t, _, q, u| {
         model.outputs(t, q, u, &mut out);
         let e = out[output("energy")];
         let e0 = *e0.get_or_insert(e);
         max_err = max_err.max(((e - e0) / e0).abs());
-        states.push((t, *q, *u));
+        states.push((t, q.to_vec(), u.to_vec()));
         Control::Continue
     })
     .unwrap_or_else(|e| panic!("{e}"));
@@ -84,15 +88,9 @@ fn run(mode_name: &str, t_end: f64, tol: f64, sample: f64) -> Run {
 
 #[test]
 fn initial_state_is_the_papers() {
-    let model = sphere::Model::default();
-    let init = mechgen_runtime::init::consistent_initial_values(
-        &model,
-        mode("S1"),
-        0.0,
-        &Default::default(),
-    )
-    .unwrap();
-    let (q, u) = (init.q, init.u);
+    let model = sphere();
+    let (q, u, report) =
+        consistent_initial_values(&*model, mode("S1"), 0.0, &Default::default()).unwrap();
     assert_eq!(q[0], 2.5);
     // On top of both lines: the solution with the larger Z.
     assert!((q[1] - 1.985238360653).abs() < 1e-9 && (q[2] - 1.723443882263).abs() < 1e-9, "{q:?}");
@@ -104,9 +102,9 @@ fn initial_state_is_the_papers() {
     let w = [u[3], u[4], u[5]];
     assert!(w[1] < 0.0 && w[1].abs() > w[0].abs() && w[1].abs() > w[2].abs());
     assert!(
-        init.report.velocity_change < 1e-12,
+        report.velocity_change < 1e-12,
         "the paper's velocities already satisfy S1: {}",
-        init.report.velocity_change
+        report.velocity_change
     );
 }
 
@@ -192,11 +190,11 @@ fn independent_reactions(
 
 #[test]
 fn s1_reaction_equals_minimum_norm_computation() {
-    let model = sphere::Model::default();
+    let model = sphere();
     let r = run("S1", 12.0, 1e-11, 0.5);
     let (mut worst, mut svd_failures) = (0.0f64, 0);
     for (t, q, u) in &r.states {
-        let rep = evaluate_reaction(&model, mode("S1"), *t, q, u).unwrap();
+        let rep = evaluate_reaction(&*model, mode("S1"), *t, q, u).unwrap();
         assert_eq!((rep.rows, rep.rank), (8, 5));
         let (eig, svd) = independent_reactions(&rep.a, &rep.b, &rep.mass, &rep.force);
         let scale = rep.reaction.norm().max(1.0);
@@ -225,27 +223,27 @@ fn s1_reaction_equals_minimum_norm_computation() {
 
 #[test]
 fn s4_formulas_2_5_and_2_6_agree() {
-    let model = sphere::Model::default();
+    let model = sphere();
     let r = run("S4", 8.0, 1e-10, 0.25);
     for (t, q, u) in &r.states {
-        let pinv = evaluate_reaction_with(
-            &model,
-            mode("S4"),
-            *t,
-            q,
-            u,
-            &ReactionOptions { method: ReactionMethod::PseudoInverse, ..Default::default() },
-        )
-        .unwrap();
-        let full = evaluate_reaction_with(
-            &model,
-            mode("S4"),
-            *t,
-            q,
-            u,
-            &ReactionOptions { method: ReactionMethod::FullRank, ..Default::default() },
-        )
-        .unwrap();
+        let pinv = model
+            .evaluate_reaction(
+                mode("S4"),
+                *t,
+                q,
+                u,
+                &ReactionOptions { method: ReactionMethod::PseudoInverse, ..Default::default() },
+            )
+            .unwrap();
+        let full = model
+            .evaluate_reaction(
+                mode("S4"),
+                *t,
+                q,
+                u,
+                &ReactionOptions { method: ReactionMethod::FullRank, ..Default::default() },
+            )
+            .unwrap();
         assert_eq!((full.rows, full.rank), (2, 2));
         let d = (&pinv.reaction - &full.reaction).norm() / full.reaction.norm().max(1.0);
         assert!(d < 1e-12, "t = {t}: (2.5) and (2.6) differ by {d:e}");
@@ -255,7 +253,7 @@ fn s4_formulas_2_5_and_2_6_agree() {
 /// S2: no slip at C1 throughout; the first stop near the paper's X = 1.25.
 #[test]
 fn s2_rolls_on_line_one_and_turns_near_1_25() {
-    let model = sphere::Model::default();
+    let model = sphere();
     let r = run("S2", 6.0, 1e-11, 1e-3);
     assert_eq!((r.min_rank, r.max_rank), (4, 4), "touch1 is implied by roll1: 5 equations, rank 4");
     let mut out = vec![0.0; sphere::INFO.outputs.len()];
@@ -273,7 +271,7 @@ fn s2_rolls_on_line_one_and_turns_near_1_25() {
 #[test]
 fn reaction_basis_is_the_papers_3_3() {
     use mechgen_runtime::nalgebra::{DMatrix, Vector3};
-    let model = sphere::Model::default();
+    let model = sphere();
     let mut h = DMatrix::zeros(sphere::N, sphere::INFO.max_reaction_columns);
     let mut seed = 1u64;
     let mut rnd = || {
@@ -291,7 +289,7 @@ fn reaction_basis_is_the_papers_3_3() {
         for (name, free1, free2) in [("S1", true, true), ("S2", true, false), ("S4", false, false)]
         {
             let k = mode(name);
-            let cols = model.reaction_basis(k, 0.0, &q, &u, &mut h);
+            let cols = model.reaction_basis(k, 0.0, q.as_slice(), u.as_slice(), &mut h);
             assert_eq!(cols, sphere::INFO.modes[k].reaction_columns);
             let x: Vec<f64> = (0..cols).map(|_| rnd()).collect();
             let hx = h.columns(0, cols) * DVector::from_column_slice(&x);

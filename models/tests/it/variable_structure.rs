@@ -1,17 +1,12 @@
 //! Systems of variable structure: physical reactions, unilateral conditions, release
 //! events and mode switching, on the seed's sphere and on two problems with known answers.
 
+use crate::common::{evaluate_forces, model, simulate};
 use mechgen_models::{disk_on_circle, particle_on_circle, sphere_skew_lines as sphere};
 use mechgen_runtime::nalgebra::Vector3;
-use mechgen_runtime::{
-    evaluate_forces, simulate, Control, EventKind, Model, ModelInfo, SimOptions, Summary,
-};
+use mechgen_runtime::{Control, DynModel, EventKind, ModelInfo, RunSummary, SimOptions};
 
-fn run<M: Model>(model: &M, mode: &str, t_end: f64, tol: f64) -> Summary<M>
-where
-    mechgen_runtime::nalgebra::DefaultAllocator:
-        mechgen_runtime::ModelAllocator<M::Q, M::U, M::C, M::X>,
-{
+fn run(model: &dyn DynModel, mode: &str, t_end: f64, tol: f64) -> RunSummary {
     let opts = SimOptions {
         mode: model.info().mode_index(mode).unwrap(),
         t_end,
@@ -29,7 +24,7 @@ fn param(info: &ModelInfo, name: &str) -> usize {
 /// S1: the forces of the two lines are known only up to `k·C1C2` (the paper, after (3.4)).
 #[test]
 fn s1_reactions_are_indeterminate_along_c1c2() {
-    let model = sphere::Model::default();
+    let model = model("sphere_skew_lines");
     let s1 = sphere::INFO.mode_index("S1").unwrap();
     let mut states = Vec::new();
     let opts = SimOptions {
@@ -40,8 +35,8 @@ fn s1_reactions_are_indeterminate_along_c1c2() {
         sample: Some(0.5),
         ..Default::default()
     };
-    let summary = simulate(&model, &opts, |t, _, q, u| {
-        states.push((t, *q, *u));
+    let summary = simulate(&*model, &opts, |t, _, q, u| {
+        states.push((t, q.to_vec(), u.to_vec()));
         Control::Continue
     })
     .unwrap();
@@ -52,7 +47,7 @@ fn s1_reactions_are_indeterminate_along_c1c2() {
     let beta = std::f64::consts::PI / 6.0;
     let d1 = Vector3::new(beta.cos(), 0.0, beta.sin());
     for (t, q, u) in &states {
-        let f = evaluate_forces(&model, s1, *t, q, u).unwrap();
+        let f = evaluate_forces(&*model, s1, *t, q, u).unwrap();
         assert_eq!((f.columns, f.rank, f.determinate), (6, 5, false), "t = {t}");
         assert_eq!(f.null_space.len(), 1);
         let n = &f.null_space[0];
@@ -68,23 +63,20 @@ fn s1_reactions_are_indeterminate_along_c1c2() {
 }
 
 /// The gap of line 1 along `mode` from `(t, q, u)` for `span` seconds, by a plain RK4 loop in the
-/// test (independent of the runtime's integrators): its smallest value.
-fn min_gap_line1(
-    model: &sphere::Model,
-    mode: &str,
-    t: f64,
-    q: &[f64],
-    u: &[f64],
-    span: f64,
-) -> f64 {
+/// test (independent of the runtime's integrators): its smallest value. The right-hand side
+/// (`ModeRhs`, generic over `Model`) takes the model through `Erased`, compiled once whatever the
+/// model: its functions by slices, its state of `Dyn` size.
+fn min_gap_line1(model: &dyn DynModel, mode: &str, t: f64, q: &[f64], u: &[f64], span: f64) -> f64 {
     use mechgen_runtime::motion::ModeRhs;
-    use mechgen_runtime::nalgebra::SVector;
+    use mechgen_runtime::nalgebra::DVector;
     use mechgen_runtime::reaction::ReactionOptions;
+    use mechgen_runtime::Erased;
+    let erased = Erased(model.boxed_clone());
     let mut rhs =
-        ModeRhs::new(model, sphere::INFO.mode_index(mode).unwrap(), ReactionOptions::default());
-    let mut x = SVector::<f64, 9>::from_iterator(q.iter().chain(u).copied());
-    let f = |rhs: &mut ModeRhs<'_, sphere::Model>, t: f64, x: &SVector<f64, 9>| {
-        let mut d = SVector::<f64, 9>::zeros();
+        ModeRhs::new(&erased, sphere::INFO.mode_index(mode).unwrap(), ReactionOptions::default());
+    let mut x = DVector::<f64>::from_iterator(9, q.iter().chain(u).copied());
+    let f = |rhs: &mut ModeRhs<'_, Erased>, t: f64, x: &DVector<f64>| {
+        let mut d = DVector::<f64>::zeros(9);
         rhs.eval(t, x, &mut d).unwrap();
         d
     };
@@ -93,12 +85,12 @@ fn min_gap_line1(
     let mut gaps = [0.0; 2];
     for _ in 0..n {
         let k1 = f(&mut rhs, t, &x);
-        let k2 = f(&mut rhs, t + h / 2.0, &(x + k1 * (h / 2.0)));
-        let k3 = f(&mut rhs, t + h / 2.0, &(x + k2 * (h / 2.0)));
-        let k4 = f(&mut rhs, t + h, &(x + k3 * h));
+        let k2 = f(&mut rhs, t + h / 2.0, &(&x + &k1 * (h / 2.0)));
+        let k3 = f(&mut rhs, t + h / 2.0, &(&x + &k2 * (h / 2.0)));
+        let k4 = f(&mut rhs, t + h, &(&x + &k3 * h));
         x += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
         t += h;
-        model.gaps(t, &SVector::<f64, 3>::from_column_slice(&x.as_slice()[..3]), &mut gaps);
+        model.gaps(t, &x.as_slice()[..3], &mut gaps);
         min = min.min(gaps[0]);
     }
     min
@@ -112,8 +104,8 @@ fn min_gap_line1(
 /// where the gap then opens; the sphere slides on line 2 alone until it leaves it and falls freely.
 #[test]
 fn s2_loses_line_one_first_and_continues_on_line_two() {
-    let model = sphere::Model::default();
-    let s = run(&model, "S2", 6.0, 1e-10);
+    let model = model("sphere_skew_lines");
+    let s = run(&*model, "S2", 6.0, 1e-10);
     let mode = |name: &str| sphere::INFO.mode_index(name).unwrap();
     println!(
         "S2 events: {:?}",
@@ -132,18 +124,17 @@ fn s2_loses_line_one_first_and_continues_on_line_two() {
         "rolling on line 1 turns into sliding"
     );
     // At the release ρ1·R1 = 0 while μ2 < 0 (line 2 still pushes).
-    let q = mechgen_runtime::nalgebra::SVector::<f64, 3>::from_column_slice(&first.q);
-    let u = mechgen_runtime::nalgebra::SVector::<f64, 6>::from_column_slice(&first.u);
-    let f = evaluate_forces(&model, mode("S2"), first.t, &q, &u).unwrap();
+    let (q, u) = (&first.q, &first.u);
+    let f = evaluate_forces(&*model, mode("S2"), first.t, q, u).unwrap();
     let rho1_r1 = f.conditions.iter().find(|c| c.reaction == "R1").unwrap().value;
     let mu2 = f.reactions.iter().find(|r| r.name == "mu2").unwrap().values[0];
     assert!(rho1_r1.abs() < 1e-7, "ρ1·R1 at the release: {rho1_r1}");
     assert!(mu2 < 0.0, "μ2 = {mu2}");
     // Why not `touch2`: without line 1 the sphere passes through it.
-    let through = min_gap_line1(&model, "touch2", first.t, &first.q, &first.u, 0.1);
+    let through = min_gap_line1(&*model, "touch2", first.t, &first.q, &first.u, 0.1);
     assert!(through < -5e-4, "the gap of line 1 without the contact: min {through}");
     // In S4 both lines push.
-    let f4 = evaluate_forces(&model, mode("S4"), first.t, &q, &u).unwrap();
+    let f4 = evaluate_forces(&*model, mode("S4"), first.t, q, u).unwrap();
     assert!(
         f4.determinate && f4.conditions.iter().all(|c| c.value > 0.0),
         "S4 admissible: {:?}",
@@ -155,7 +146,7 @@ fn s2_loses_line_one_first_and_continues_on_line_two() {
         (EventKind::Release, "line1", Some("mu1"))
     );
     assert_eq!((second.from_mode, second.to_mode), (mode("S4"), mode("touch2")));
-    let opens = min_gap_line1(&model, "touch2", second.t, &second.q, &second.u, 0.1);
+    let opens = min_gap_line1(&*model, "touch2", second.t, &second.q, &second.u, 0.1);
     assert!(opens > -1e-9, "after the release from S4 the gap of line 1 opens: min {opens}");
     assert_eq!(
         (third.kind, third.name, third.from_mode, third.to_mode),
@@ -166,9 +157,9 @@ fn s2_loses_line_one_first_and_continues_on_line_two() {
 /// S4: the contact with line 1 is lost at a larger X than in S2.
 #[test]
 fn s4_loses_line_one_at_a_larger_x_than_s2() {
-    let model = sphere::Model::default();
-    let s2 = run(&model, "S2", 6.0, 1e-10);
-    let s4 = run(&model, "S4", 6.0, 1e-10);
+    let model = model("sphere_skew_lines");
+    let s2 = run(&*model, "S2", 6.0, 1e-10);
+    let s4 = run(&*model, "S4", 6.0, 1e-10);
     let (x2, x4) = (s2.events[0].q[0], s4.events[0].q[0]);
     println!(
         "line 1 lost at X = {x2} (S2, t = {}), X = {x4} (S4, t = {})",
@@ -184,11 +175,11 @@ fn s4_loses_line_one_at_a_larger_x_than_s2() {
 /// time by 0.3–4.0·tol (measured, S2 and S4, tol = 1e-8 … 1e-11), not always by less than `tol`.
 #[test]
 fn release_times_converge() {
-    let model = sphere::Model::default();
+    let model = model("sphere_skew_lines");
     for mode in ["S2", "S4"] {
         for tol in [1e-8, 1e-9, 1e-10, 1e-11] {
-            let t1 = run(&model, mode, 5.0, tol).events[0].t;
-            let t2 = run(&model, mode, 5.0, tol / 2.0).events[0].t;
+            let t1 = run(&*model, mode, 5.0, tol).events[0].t;
+            let t2 = run(&*model, mode, 5.0, tol / 2.0).events[0].t;
             let change = (t1 - t2).abs();
             println!("{mode}: tol {tol:e} → {:e}: release at t = {t2:.13}, change {change:.1e} = {:.2} tol", tol / 2.0, change / tol);
             assert!(change < 5.0 * tol, "{mode}: halving {tol:e} moved the release by {change:e}");
@@ -201,9 +192,9 @@ fn release_times_converge() {
 #[test]
 fn particle_leaves_the_circle_at_cos_two_thirds() {
     for v0 in [1e-3, 0.5] {
-        let mut model = particle_on_circle::Model::default();
+        let mut model = model("particle_on_circle");
         model.set_param(param(&particle_on_circle::INFO, "v0"), v0);
-        let s = run(&model, "sliding", 10.0, 1e-12);
+        let s = run(&*model, "sliding", 10.0, 1e-12);
         let e = &s.events[0];
         assert_eq!((e.kind, e.name), (EventKind::Release, "circle"));
         let cos = e.q[1] / e.q[0].hypot(e.q[1]);
@@ -222,9 +213,9 @@ fn particle_leaves_the_circle_at_cos_two_thirds() {
 #[test]
 fn disk_leaves_the_circle_at_cos_four_sevenths() {
     for v0 in [1e-3, 0.5] {
-        let mut model = disk_on_circle::Model::default();
+        let mut model = model("disk_on_circle");
         model.set_param(param(&disk_on_circle::INFO, "v0"), v0);
-        let s = run(&model, "rolling", 10.0, 1e-12);
+        let s = run(&*model, "rolling", 10.0, 1e-12);
         let e = &s.events[0];
         assert_eq!((e.kind, e.name), (EventKind::Release, "circle"));
         let cos = e.q[1] / e.q[0].hypot(e.q[1]);
@@ -246,13 +237,13 @@ fn releases_over_a_sweep_of_g_reach_t_end_with_the_tight_tolerance_events() {
     for mode in ["S2", "S4"] {
         for k in 0..=200 {
             let g = 5.0 + 0.05 * k as f64;
-            let mut model = sphere::Model::default();
+            let mut model = model("sphere_skew_lines");
             model.set_param(g_index, g);
             let mode_index = sphere::INFO.mode_index(mode).unwrap();
             let runs = [(1e-8, 1e-10), (1e-11, 1e-13)].map(|(rtol, atol)| {
                 let opts =
                     SimOptions { mode: mode_index, t_end: 10.0, rtol, atol, ..Default::default() };
-                simulate(&model, &opts, |_, _, _, _| Control::Continue)
+                simulate(&*model, &opts, |_, _, _, _| Control::Continue)
                     .unwrap_or_else(|e| panic!("{mode}, g = {g}, rtol {rtol:e}: {e}"))
             });
             for (s, what) in runs.iter().zip(["default", "tight"]) {

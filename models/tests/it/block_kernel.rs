@@ -5,13 +5,12 @@
 //! pendulum as `double_pendulum_cartesian` (the same parameters), the other two with their exact
 //! periods.
 
+use crate::common::{consistent_initial_values, model, param, simulate};
 use crate::large_models::{crossings, period};
-use mechgen_models::{double_pendulum_cartesian, side_by_side_pendulums};
+use mechgen_models::side_by_side_pendulums;
 use mechgen_runtime::__private::KernelContext;
-use mechgen_runtime::init::consistent_initial_values;
-use mechgen_runtime::nalgebra::{OVector, U1};
 use mechgen_runtime::reaction::ReactionOptions;
-use mechgen_runtime::{simulate, Control, InitOptions, Model, SimOptions};
+use mechgen_runtime::{Control, InitOptions, SimOptions};
 
 #[test]
 fn the_kernel_keeps_a_decision_per_block() {
@@ -21,15 +20,14 @@ fn the_kernel_keeps_a_decision_per_block() {
     let rows: Vec<&[usize]> = mode.blocks.iter().map(|b| b.rows).collect();
     assert_eq!(rows, [&[0usize, 3][..], &[1, 4], &[2]], "redundant, double, simple");
 
-    let model = side_by_side_pendulums::Model::default();
-    let init = consistent_initial_values(&model, 0, 0.0, &InitOptions::default()).unwrap();
-    let d = model.dims();
-    let (mut udot, mut reaction) =
-        (OVector::zeros_generic(d.u, U1), OVector::zeros_generic(d.u, U1));
+    let model = model("side_by_side_pendulums");
+    let (q, u, _) = consistent_initial_values(&*model, 0, 0.0, &InitOptions::default()).unwrap();
+    let n = model.dims().u.0;
+    let (mut udot, mut reaction) = (vec![0.0; n], vec![0.0; n]);
     let mut ctx = KernelContext::new(ReactionOptions::default());
     for _ in 0..2 {
         let stats = model
-            .kernel_accel(0, 0.0, &init.q, &init.u, &mut ctx, &mut udot, &mut reaction)
+            .kernel_accel(0, 0.0, &q, &u, &mut ctx, &mut udot, &mut reaction)
             .expect("a kernel")
             .expect("solved");
         assert_eq!((stats.rows, stats.rank, stats.pivoted), (5, 4, true));
@@ -56,11 +54,11 @@ fn each_pendulum_moves_as_it_does_alone() {
         ..Default::default()
     };
     let t_end = 2.5;
-    let model = side_by_side_pendulums::Model::default();
+    let model = model("side_by_side_pendulums");
     // (t, x1, y1, x2, y2) of the double pendulum, (t, x, vx) of the simple and the redundant one.
     let mut double = Vec::new();
     let (mut simple, mut redundant) = (Vec::new(), Vec::new());
-    let summary = simulate(&model, &options(t_end), |t, _, q, u| {
+    let summary = simulate(&*model, &options(t_end), |t, _, q, u| {
         double.push([t, q[0], q[1], q[2], q[3]]);
         simple.push((t, q[4], u[4]));
         redundant.push((t, q[6], u[6]));
@@ -74,9 +72,9 @@ fn each_pendulum_moves_as_it_does_alone() {
         summary.max_constraint_residual
     );
 
-    let alone = double_pendulum_cartesian::Model::default();
+    let alone = crate::common::model("double_pendulum_cartesian");
     let mut reference = Vec::new();
-    simulate(&alone, &options(t_end), |t, _, q, _| {
+    simulate(&*alone, &options(t_end), |t, _, q, _| {
         reference.push([t, q[0], q[1], q[2], q[3]]);
         Control::Continue
     })
@@ -91,10 +89,7 @@ fn each_pendulum_moves_as_it_does_alone() {
     }
     assert!(largest < 1e-9, "the double pendulum departs from itself alone by {largest:e}");
 
-    let p = |name: &str| {
-        let i = side_by_side_pendulums::INFO.parameters.iter().position(|p| p.name == name);
-        model.param(i.unwrap())
-    };
+    let p = |name: &str| param(&*model, name);
     let g = p("g");
     for (what, samples, l, theta0) in
         [("simple", &simple, p("ls"), p("ths_0")), ("redundant", &redundant, p("lr"), p("thr_0"))]

@@ -5,12 +5,9 @@
 //! (`[quasi_velocities]`, `u = P q̇`) against the same quasi-velocities given by their rates; and
 //! one system in two choices of quasi-velocities (body frame, lab frame), the same motion.
 
-use crate::common::Rng;
-use mechgen_models::{
-    double_pendulum, unicycle_energy, unicycle_explicit, unicycle_lab, unicycle_p_form,
-};
+use crate::common::{model, output, simulate, Rng};
 use mechgen_runtime::nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
-use mechgen_runtime::{simulate, Control, Model, SimOptions};
+use mechgen_runtime::{Control, SimOptions};
 
 fn close(what: &str, a: &[f64], b: &[f64]) {
     for (i, (x, y)) in a.iter().zip(b).enumerate() {
@@ -20,19 +17,20 @@ fn close(what: &str, a: &[f64], b: &[f64]) {
 
 #[test]
 fn unicycle_energy_form_equals_the_hand_derived_explicit_form() {
-    let (e, h) = (unicycle_energy::Model::default(), unicycle_explicit::Model::default());
+    let (e, h) = (model("unicycle_energy"), model("unicycle_explicit"));
     let mut rng = Rng::new(5);
     for _ in 0..50 {
         let t = rng.uniform(0.0, 3.0);
         let q = Vector3::from_fn(|_, _| rng.uniform(-3.0, 3.0));
         let u = Vector3::from_fn(|_, _| rng.uniform(-2.0, 2.0));
+        let (q, u) = (q.as_slice(), u.as_slice());
         let (mut me, mut mh) = (Matrix3::zeros(), Matrix3::zeros());
-        e.mass(t, &q, &mut me);
-        h.mass(t, &q, &mut mh);
+        e.mass(t, q, me.as_mut_slice());
+        h.mass(t, q, mh.as_mut_slice());
         close("M", me.as_slice(), mh.as_slice());
         let (mut fe, mut fh) = (Vector3::zeros(), Vector3::zeros());
-        e.force(t, &q, &u, &mut fe);
-        h.force(t, &q, &u, &mut fh);
+        e.force(t, q, u, fe.as_mut_slice());
+        h.force(t, q, u, fh.as_mut_slice());
         close("F", fe.as_slice(), fh.as_slice());
     }
     // And the same motion.
@@ -44,13 +42,14 @@ fn unicycle_energy_form_equals_the_hand_derived_explicit_form() {
         ..Default::default()
     };
     let mut a = Vec::new();
-    simulate(&e, &opts, |t, _, q, u| {
-        a.push((t, *q, *u));
+    simulate(&*e, &opts, |t, _, q, u| {
+        a.push((t, Vector3::from_column_slice(q), Vector3::from_column_slice(u)));
         Control::Continue
     })
     .unwrap();
     let mut k = 0;
-    simulate(&h, &opts, |t, _, q, u| {
+    simulate(&*h, &opts, |t, _, q, u| {
+        let (q, u) = (Vector3::from_column_slice(q), Vector3::from_column_slice(u));
         let (ta, qa, ua) = &a[k];
         assert_eq!(*ta, t);
         assert!((qa - q).amax() < 1e-9 && (ua - u).amax() < 1e-9, "t = {t}: {qa} {q} {ua} {u}");
@@ -63,7 +62,7 @@ fn unicycle_energy_form_equals_the_hand_derived_explicit_form() {
 
 #[test]
 fn double_pendulum_matches_its_lagrange_equations_and_conserves_energy() {
-    let model = double_pendulum::Model::default();
+    let model = model("double_pendulum");
     let (m1, m2, l1, l2, g) = (1.0, 0.5, 1.0, 0.7, 9.81);
     let mut rng = Rng::new(8);
     for _ in 0..50 {
@@ -78,12 +77,12 @@ fn double_pendulum_matches_its_lagrange_equations_and_conserves_energy() {
             s12 * u[0] * u[0] - m2 * g * l2 * q[1].sin(),
         );
         let (mut mm, mut f) = (Matrix2::zeros(), Vector2::zeros());
-        model.mass(0.0, &q, &mut mm);
-        model.force(0.0, &q, &u, &mut f);
+        model.mass(0.0, q.as_slice(), mm.as_mut_slice());
+        model.force(0.0, q.as_slice(), u.as_slice(), f.as_mut_slice());
         close("M", mm.as_slice(), mh.as_slice());
         close("F", f.as_slice(), fh.as_slice());
     }
-    let energy = double_pendulum::INFO.outputs.iter().position(|o| *o == "energy").unwrap();
+    let energy = output(&*model, "energy");
     let opts = SimOptions {
         t_end: 20.0,
         rtol: 1e-12,
@@ -93,7 +92,7 @@ fn double_pendulum_matches_its_lagrange_equations_and_conserves_energy() {
     };
     let mut out = vec![0.0; 1];
     let (mut e0, mut de) = (None, 0.0f64);
-    simulate(&model, &opts, |t, _, q, u| {
+    simulate(&*model, &opts, |t, _, q, u| {
         model.outputs(t, q, u, &mut out);
         let e = *e0.get_or_insert(out[energy]);
         de = de.max((out[energy] - e).abs());
@@ -109,7 +108,7 @@ fn double_pendulum_matches_its_lagrange_equations_and_conserves_energy() {
 /// `cos θ` would divide by zero.
 #[test]
 fn p_form_equals_the_same_velocities_given_by_their_rates() {
-    let (p, e) = (unicycle_p_form::Model::default(), unicycle_energy::Model::default());
+    let (p, e) = (model("unicycle_p_form"), model("unicycle_energy"));
     let mut rng = Rng::new(21);
     for k in 0..50 {
         let t = rng.uniform(0.0, 3.0);
@@ -118,17 +117,18 @@ fn p_form_equals_the_same_velocities_given_by_their_rates() {
             q[2] = std::f64::consts::FRAC_PI_2;
         }
         let u = Vector3::from_fn(|_, _| rng.uniform(-2.0, 2.0));
+        let (q, u) = (q.as_slice(), u.as_slice());
         let (mut rp, mut re) = (Vector3::zeros(), Vector3::zeros());
-        p.rates(t, &q, &u, &mut rp);
-        e.rates(t, &q, &u, &mut re);
+        p.rates(t, q, u, rp.as_mut_slice());
+        e.rates(t, q, u, re.as_mut_slice());
         close("q̇", rp.as_slice(), re.as_slice());
         let (mut mp, mut me) = (Matrix3::zeros(), Matrix3::zeros());
-        p.mass(t, &q, &mut mp);
-        e.mass(t, &q, &mut me);
+        p.mass(t, q, mp.as_mut_slice());
+        e.mass(t, q, me.as_mut_slice());
         close("M", mp.as_slice(), me.as_slice());
         let (mut fp, mut fe) = (Vector3::zeros(), Vector3::zeros());
-        p.force(t, &q, &u, &mut fp);
-        e.force(t, &q, &u, &mut fe);
+        p.force(t, q, u, fp.as_mut_slice());
+        e.force(t, q, u, fe.as_mut_slice());
         close("F", fp.as_slice(), fe.as_slice());
     }
 }
@@ -138,7 +138,7 @@ fn p_form_equals_the_same_velocities_given_by_their_rates() {
 /// the body ones, over a run in which θ turns through several multiples of π/2.
 #[test]
 fn body_and_lab_frame_velocities_give_the_same_motion() {
-    let (body, lab) = (unicycle_energy::Model::default(), unicycle_lab::Model::default());
+    let (body, lab) = (model("unicycle_energy"), model("unicycle_lab"));
     let opts = SimOptions {
         t_end: 10.0,
         rtol: 1e-11,
@@ -147,13 +147,14 @@ fn body_and_lab_frame_velocities_give_the_same_motion() {
         ..Default::default()
     };
     let mut a = Vec::new();
-    simulate(&body, &opts, |t, _, q, u| {
-        a.push((t, *q, *u));
+    simulate(&*body, &opts, |t, _, q, u| {
+        a.push((t, Vector3::from_column_slice(q), Vector3::from_column_slice(u)));
         Control::Continue
     })
     .unwrap();
     let (mut k, mut worst, mut theta_end) = (0, 0.0f64, 0.0);
-    simulate(&lab, &opts, |t, _, q, v| {
+    simulate(&*lab, &opts, |t, _, q, v| {
+        let q = Vector3::from_column_slice(q);
         let (tb, qb, ub) = &a[k];
         assert_eq!(*tb, t);
         let (c, s) = (q[2].cos(), q[2].sin());

@@ -7,11 +7,14 @@
 
 use std::f64::consts::PI;
 
-use mechgen_models::{loop_chain_3, pendulums_3, pendulums_40, redundant_pendulum_40};
+use crate::common::{model, simulate};
+use mechgen_models::{pendulums_3, pendulums_40, redundant_pendulum_40};
 use mechgen_runtime::motion::{join_state, ModeRhs};
 use mechgen_runtime::nalgebra::{DefaultAllocator, OVector, U1};
 use mechgen_runtime::reaction::{takes_band, ReactionOptions};
-use mechgen_runtime::{simulate, Control, Model, ModelAllocator, SimOptions, Summary};
+use mechgen_runtime::{
+    Control, DynModel, Erased, Model, ModelAllocator, ModelInfo, RunFigures, SimOptions,
+};
 
 /// The complete elliptic integral of the first kind `K(k)`, by the arithmetic-geometric mean:
 /// `K = π / (2 AGM(1, √(1 − k²)))`.
@@ -33,12 +36,9 @@ pub(crate) fn period(l: f64, g: f64, theta: f64) -> f64 {
     4.0 * (l / g).sqrt() * elliptic_k((theta / 2.0).sin())
 }
 
-fn options<M: Model>(model: &M, t_end: f64) -> SimOptions
-where
-    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-{
+fn options(info: &ModelInfo, t_end: f64) -> SimOptions {
     SimOptions {
-        mode: model.info().default_mode,
+        mode: info.default_mode,
         t_end,
         rtol: 1e-11,
         atol: 1e-12,
@@ -80,12 +80,9 @@ pub(crate) fn crossings(samples: &[(f64, f64, f64)]) -> Vec<f64> {
 
 /// Runs `model` (every bob `k` of `n` at `(q[2k], q[2k+1])`) and returns each bob's period
 /// measured from the crossings of `x = 0` (two crossings half a period apart).
-fn measured_periods<M: Model>(model: &M, n: usize, t_end: f64) -> Vec<f64>
-where
-    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-{
+fn measured_periods(model: &dyn DynModel, n: usize, t_end: f64) -> Vec<f64> {
     let mut samples: Vec<Vec<(f64, f64, f64)>> = vec![Vec::new(); n];
-    let summary = simulate(model, &options(model, t_end), |t, _, q, u| {
+    let summary = simulate(model, &options(model.info(), t_end), |t, _, q, u| {
         for (k, s) in samples.iter_mut().enumerate() {
             s.push((t, q[2 * k], u[2 * k]));
         }
@@ -128,9 +125,9 @@ fn every_pendulum_keeps_its_own_period() {
     assert!(!pendulums_40::INFO.modes[0].kernel, "beyond the kernel's rows");
     assert!(pendulums_3::INFO.modes[0].kernel, "3 rows: a reaction kernel");
     // The largest amplitude (1 rad) has the longest period, 2.1 s; two crossings by 1.7 s.
-    let p3 = measured_periods(&pendulums_3::Model::default(), 3, 1.8);
+    let p3 = measured_periods(&*model("pendulums_3"), 3, 1.8);
     assert_periods("pendulums_3", 3, &p3);
-    let p40 = measured_periods(&pendulums_40::Model::default(), 40, 1.8);
+    let p40 = measured_periods(&*model("pendulums_40"), 40, 1.8);
     assert_periods("pendulums_40", 40, &p40);
 }
 
@@ -138,9 +135,9 @@ fn every_pendulum_keeps_its_own_period() {
 fn forty_copies_of_a_rod_move_the_bob_as_one() {
     let info = &redundant_pendulum_40::INFO;
     assert_eq!(info.modes[0].rows, 40);
-    let model = redundant_pendulum_40::Model::default();
+    let model = model("redundant_pendulum_40");
     let mut samples = Vec::new();
-    let summary = simulate(&model, &options(&model, 1.8), |t, _, q, u| {
+    let summary = simulate(&*model, &options(info, 1.8), |t, _, q, u| {
         samples.push((t, q[0], u[0]));
         Control::Continue
     })
@@ -152,11 +149,8 @@ fn forty_copies_of_a_rod_move_the_bob_as_one() {
 }
 
 /// A ladder's run kept its energy to 1e-8 (relative), its rods (`|φ|`, `|Ȧ|` below 1e-8) and
-/// the rank of its `rods` independent rows.
-fn assert_ladder_holds<M: Model>(what: &str, summary: &Summary<M>, rods: usize)
-where
-    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-{
+/// the rank of its `rods` independent rows (`summary`: a run's figures, of either summary).
+fn assert_ladder_holds(what: &str, summary: &RunFigures, rods: usize) {
     let energy = summary.invariants.iter().find(|i| i.name == "energy").unwrap();
     let residual = &summary.max_constraint_residual;
     println!(
@@ -171,10 +165,10 @@ where
 
 #[test]
 fn the_ladder_of_loops_keeps_its_energy_and_its_rods() {
-    let model = loop_chain_3::Model::default();
-    let opts = SimOptions { sample: Some(0.05), ..options(&model, 5.0) };
+    let model = model("loop_chain_3");
+    let opts = SimOptions { sample: Some(0.05), ..options(model.info(), 5.0) };
     let mut lowest_x = f64::INFINITY;
-    let summary = simulate(&model, &opts, |_, _, q, _| {
+    let summary = simulate(&*model, &opts, |_, _, q, _| {
         lowest_x = lowest_x.min(q[0]);
         Control::Continue
     })
@@ -194,8 +188,10 @@ fn a_long_ladder_is_solved_in_band_storage() {
     assert_eq!((mode.rows, mode.blocks.len()), (36, 1));
     assert_eq!(mode.blocks[0].bandwidth, 3);
     assert!(takes_band(&mode.blocks[0]), "36 rows of bandwidth 3 take the band path");
-    let opts = SimOptions { sample: Some(0.05), ..options(&model, 2.0) };
-    let summary = simulate(&model, &opts, |_, _, _, _| Control::Continue).unwrap();
+    let opts = SimOptions { sample: Some(0.05), ..options(model.info(), 2.0) };
+    // The interpreter's model runs as itself: it has no registry entry behind `dyn DynModel`
+    // (and is one type whatever its file, so its run machinery is compiled once here).
+    let summary = mechgen_runtime::simulate(&model, &opts, |_, _, _, _| Control::Continue).unwrap();
     assert_ladder_holds("loop_chain_12 (interpreted) over t = 0..2", &summary, 36);
 }
 
@@ -206,22 +202,24 @@ fn a_long_ladder_is_solved_in_band_storage() {
 /// (interpreted: one block in band storage), at the initial state and after half a second.
 #[test]
 fn packed_inputs_give_the_matrices_right_hand_side_bit_for_bit() {
-    fn compare<M: Model>(what: &str, model: &M)
+    /// `ModeRhs` needs the `Model` trait: the generated model goes through [`Erased`] (its
+    /// functions by slices, the same values; `pendulums_40` has `Dyn` sizes of its own), the
+    /// interpreter's as itself. `states`: `(t, q, u)` of the run, at its start and its end.
+    fn compare<M: Model>(what: &str, model: &M, states: [(f64, Vec<f64>, Vec<f64>); 2])
     where
         DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
     {
         let mode = model.info().default_mode;
-        let summary =
-            simulate(model, &options(model, 0.5), |_, _, _, _| Control::Continue).unwrap();
         let options = ReactionOptions::default();
         let (mut packed, mut dense) =
             (ModeRhs::new(model, mode, options), ModeRhs::new(model, mode, options));
         dense.inputs.use_packed = false;
         let d = model.dims();
-        let states = [(0.0, &summary.init.q, &summary.init.u), (summary.t, &summary.q, &summary.u)];
         for (t, q, u) in states {
+            let q = OVector::<f64, M::Q>::from_column_slice_generic(d.q, U1, &q);
+            let u = OVector::<f64, M::U>::from_column_slice_generic(d.u, U1, &u);
             let mut x = OVector::<f64, M::X>::zeros_generic(d.x, U1);
-            join_state(q, u, &mut x);
+            join_state(&q, &u, &mut x);
             let (mut xp, mut xd) = (x.clone(), x.clone());
             packed.eval(t, &x, &mut xp).unwrap();
             dense.eval(t, &x, &mut xd).unwrap();
@@ -235,8 +233,23 @@ fn packed_inputs_give_the_matrices_right_hand_side_bit_for_bit() {
         }
         assert_eq!(packed.solver.banded, dense.solver.banded, "{what}: band solves");
     }
-    compare("pendulums_40", &pendulums_40::Model::default());
+    let forty = model("pendulums_40");
+    let summary =
+        simulate(&*forty, &options(forty.info(), 0.5), |_, _, _, _| Control::Continue).unwrap();
+    let states =
+        [(0.0, summary.initial_q, summary.initial_u), (summary.figures.t, summary.q, summary.u)];
+    compare("pendulums_40", &Erased(forty), states);
     let source = mechgen_codegen::family::loop_chain(12);
     let ladder = mechgen_codegen::load_verified("loop_chain_12.toml", &source).unwrap().interpret();
-    compare("loop_chain_12 (interpreted)", &ladder);
+    let summary = mechgen_runtime::simulate(&ladder, &options(ladder.info(), 0.5), |_, _, _, _| {
+        Control::Continue
+    })
+    .unwrap();
+    let init = (summary.init.q.as_slice().to_vec(), summary.init.u.as_slice().to_vec());
+    let end = (summary.q.as_slice().to_vec(), summary.u.as_slice().to_vec());
+    compare(
+        "loop_chain_12 (interpreted)",
+        &ladder,
+        [(0.0, init.0, init.1), (summary.t, end.0, end.1)],
+    );
 }

@@ -4,25 +4,14 @@
 //! cart with two constraints, here in the cart position and the angle with none); the members
 //! conserve energy; and the generated `M` of `nlink_2` is the one derived by hand.
 
-use crate::common::Rng;
-use mechgen_models::{nlink_1, nlink_2, nlink_5, sliding_pendulum};
-use mechgen_runtime::nalgebra::{DefaultAllocator, Matrix3, Vector3};
-use mechgen_runtime::{simulate, Control, Model, ModelAllocator, ModelInfo, SimOptions};
+use crate::common::{model, output, set_param, simulate, Rng};
+use mechgen_models::{nlink_1, sliding_pendulum};
+use mechgen_runtime::nalgebra::{Matrix3, Vector3};
+use mechgen_runtime::{Control, DynModel, ModelInfo, SimOptions};
 
-fn param(info: &ModelInfo, name: &str) -> usize {
-    info.parameters
-        .iter()
-        .position(|p| p.name == name)
-        .unwrap_or_else(|| panic!("{}: no parameter {name}", info.name))
-}
-
-fn set_params<M: Model>(model: &mut M, values: &[(&str, f64)])
-where
-    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-{
+fn set_params(model: &mut dyn DynModel, values: &[(&str, f64)]) {
     for &(name, v) in values {
-        let i = param(model.info(), name);
-        model.set_param(i, v);
+        set_param(model, name, v);
     }
 }
 
@@ -30,9 +19,9 @@ const SAME: [(&str, f64); 5] = [("M0", 2.0), ("m", 1.0), ("l", 1.0), ("g", 9.81)
 
 #[test]
 fn one_link_is_the_sliding_pendulum() {
-    let (mut cart, mut sliding) = (nlink_1::Model::default(), sliding_pendulum::Model::default());
-    set_params(&mut cart, &SAME);
-    set_params(&mut sliding, &SAME);
+    let (mut cart, mut sliding) = (model("nlink_1"), model("sliding_pendulum"));
+    set_params(&mut *cart, &SAME);
+    set_params(&mut *sliding, &SAME);
     assert!(nlink_1::INFO.modes.iter().all(|m| m.rows == 0), "no constraints");
     let opts = |info: &ModelInfo| SimOptions {
         mode: info.default_mode,
@@ -44,13 +33,13 @@ fn one_link_is_the_sliding_pendulum() {
     };
     // (t, x, th1, vx, w1)
     let mut a: Vec<[f64; 5]> = Vec::new();
-    simulate(&cart, &opts(&nlink_1::INFO), |t, _, q, u| {
+    simulate(&*cart, &opts(&nlink_1::INFO), |t, _, q, u| {
         a.push([t, q[0], q[1], u[0], u[1]]);
         Control::Continue
     })
     .unwrap();
     let mut b: Vec<[f64; 5]> = Vec::new();
-    simulate(&sliding, &opts(&sliding_pendulum::INFO), |t, _, q, u| {
+    simulate(&*sliding, &opts(&sliding_pendulum::INFO), |t, _, q, u| {
         // q = (X, Y, rx, ry), u = (VX, VY, wx, wy)
         let (rx, ry, wx, wy) = (q[2], q[3], u[2], u[3]);
         let theta = rx.atan2(-ry);
@@ -79,12 +68,9 @@ fn one_link_is_the_sliding_pendulum() {
     assert!(a.iter().any(|s| s[1].abs() > 0.05) && a.iter().any(|s| s[2] < -0.3));
 }
 
-fn energy_drift<M: Model>(model: &M) -> (f64, f64)
-where
-    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-{
+fn energy_drift(model: &dyn DynModel) -> (f64, f64) {
     let info = model.info();
-    let energy = info.outputs.iter().position(|o| *o == "energy").unwrap();
+    let energy = output(model, "energy");
     let opts = SimOptions {
         mode: info.default_mode,
         t_end: 10.0,
@@ -107,8 +93,8 @@ where
 
 #[test]
 fn two_and_five_links_conserve_energy() {
-    let (e2, d2) = energy_drift(&nlink_2::Model::default());
-    let (e5, d5) = energy_drift(&nlink_5::Model::default());
+    let (e2, d2) = energy_drift(&*model("nlink_2"));
+    let (e5, d5) = energy_drift(&*model("nlink_5"));
     println!(
         "nlink_2: E0 = {e2}, max |ΔE| / |E0| = {:e}; nlink_5: E0 = {e5}, max |ΔE| / |E0| = {:e}",
         d2 / e2.abs(),
@@ -133,19 +119,19 @@ fn hand_mass(m0: f64, m: f64, l: f64, q: &Vector3<f64>) -> Matrix3<f64> {
 #[test]
 fn two_link_mass_matrix_is_the_hand_derived_one() {
     let mut rng = Rng::new(42);
-    let mut model = nlink_2::Model::default();
+    let mut model = model("nlink_2");
     for set in 0..5 {
         let (m0, m, l) = if set == 0 {
             (2.0, 1.0, 1.0)
         } else {
             (rng.uniform(0.5, 5.0), rng.uniform(0.1, 3.0), rng.uniform(0.2, 2.0))
         };
-        set_params(&mut model, &[("M0", m0), ("m", m), ("l", l)]);
+        set_params(&mut *model, &[("M0", m0), ("m", m), ("l", l)]);
         for _ in 0..20 {
             let t = rng.uniform(0.0, 3.0);
             let q = Vector3::from_fn(|_, _| rng.uniform(-4.0, 4.0));
             let mut mm = Matrix3::zeros();
-            model.mass(t, &q, &mut mm);
+            model.mass(t, q.as_slice(), mm.as_mut_slice());
             let expected = hand_mass(m0, m, l, &q);
             for (i, (x, y)) in mm.iter().zip(expected.iter()).enumerate() {
                 assert!(

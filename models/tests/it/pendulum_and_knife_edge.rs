@@ -1,8 +1,10 @@
 //! The generated planar pendulum against the exact period, the small-angle period and the rod
 //! tension; the generated knife edge against its closed-form solution.
 
-use mechgen_models::{knife_edge, pendulum};
-use mechgen_runtime::{evaluate_reaction, simulate, Control, Model, SimOptions};
+use crate::common::{evaluate_reaction, model, set_param, simulate};
+use mechgen_models::knife_edge;
+use mechgen_runtime::nalgebra::Vector2;
+use mechgen_runtime::{Control, SimOptions};
 
 /// Complete elliptic integral of the first kind `K(k)` by the arithmetic–geometric mean.
 fn ellip_k(k: f64) -> f64 {
@@ -14,15 +16,11 @@ fn ellip_k(k: f64) -> f64 {
     std::f64::consts::PI / (2.0 * a)
 }
 
-fn param(info: &mechgen_runtime::ModelInfo, name: &str) -> usize {
-    info.parameters.iter().position(|p| p.name == name).unwrap()
-}
-
 /// The period from successive upward zero crossings of `x`, located on 1e-4-spaced dense samples
 /// by linear interpolation refined with the neighbouring samples' cubic through four points.
 fn period(theta0: f64) -> f64 {
-    let mut model = pendulum::Model::default();
-    model.set_param(param(&pendulum::INFO, "theta0"), theta0);
+    let mut model = model("pendulum");
+    set_param(&mut *model, "theta0", theta0);
     let (l, g) = (1.0f64, 9.81f64);
     let t_exact = 4.0 * (l / g).sqrt() * ellip_k((theta0 / 2.0).sin());
     let opts = SimOptions {
@@ -33,7 +31,7 @@ fn period(theta0: f64) -> f64 {
         ..Default::default()
     };
     let mut xs: Vec<(f64, f64)> = Vec::new();
-    simulate(&model, &opts, |t, _, q, _| {
+    simulate(&*model, &opts, |t, _, q, _| {
         xs.push((t, q[0]));
         Control::Continue
     })
@@ -90,9 +88,9 @@ fn period_matches_elliptic_integral_and_small_angle_limit() {
 /// The rod force `A'λ` equals `−(m v²/l + m g cos θ) r̂` (toward the pivot) along the motion.
 #[test]
 fn rod_tension_matches_analytic_value() {
-    let mut model = pendulum::Model::default();
-    model.set_param(param(&pendulum::INFO, "m"), 1.7);
-    model.set_param(param(&pendulum::INFO, "l"), 0.8);
+    let mut model = model("pendulum");
+    set_param(&mut *model, "m", 1.7);
+    set_param(&mut *model, "l", 0.8);
     let opts = SimOptions {
         t_end: 3.0,
         rtol: 1e-11,
@@ -101,14 +99,15 @@ fn rod_tension_matches_analytic_value() {
         ..Default::default()
     };
     let mut states = Vec::new();
-    simulate(&model, &opts, |t, _, q, u| {
-        states.push((t, *q, *u));
+    simulate(&*model, &opts, |t, _, q, u| {
+        // As vectors, for the norms below.
+        states.push((t, Vector2::from_column_slice(q), Vector2::from_column_slice(u)));
         Control::Continue
     })
     .unwrap();
     let (m, l, g) = (1.7, 0.8, 9.81);
     for (t, q, u) in &states {
-        let rep = evaluate_reaction(&model, 0, *t, q, u).unwrap();
+        let rep = evaluate_reaction(&*model, 0, *t, q.as_slice(), u.as_slice()).unwrap();
         let r = q.norm();
         let cos_theta = -q[1] / r;
         let tension = m * u.norm_squared() / l + m * g * cos_theta;
@@ -123,7 +122,8 @@ fn rod_tension_matches_analytic_value() {
     }
     // Released from the horizontal at rest: tension 3 m g at the bottom.
     let bottom = states.iter().min_by(|a, b| a.1[1].partial_cmp(&b.1[1]).unwrap()).unwrap();
-    let rep = evaluate_reaction(&model, 0, bottom.0, &bottom.1, &bottom.2).unwrap();
+    let rep =
+        evaluate_reaction(&*model, 0, bottom.0, bottom.1.as_slice(), bottom.2.as_slice()).unwrap();
     assert!(
         (rep.reaction.norm() / (3.0 * m * g) - 1.0).abs() < 1e-3,
         "{}",
@@ -135,7 +135,7 @@ fn rod_tension_matches_analytic_value() {
 /// stays constant, the blade never slips sideways, and energy is conserved.
 #[test]
 fn knife_edge_follows_closed_form() {
-    let model = knife_edge::Model::default();
+    let model = model("knife_edge");
     let out_index = |n: &str| knife_edge::INFO.outputs.iter().position(|&o| o == n).unwrap();
     let opts = SimOptions {
         t_end: 20.0,
@@ -147,7 +147,7 @@ fn knife_edge_follows_closed_form() {
     let mut out = vec![0.0; knife_edge::INFO.outputs.len()];
     let mut worst = 0.0f64;
     let mut e0 = None;
-    let s = simulate(&model, &opts, |t, _, q, u| {
+    let s = simulate(&*model, &opts, |t, _, q, u| {
         model.outputs(t, q, u, &mut out);
         worst = worst
             .max((q[0] - out[out_index("x_exact")]).abs())

@@ -9,14 +9,20 @@
 //!   `F_rod = m a_bob − m g⃗` (Newton for the bob), `a_bob` from the state and the hand-derived
 //!   `l ẇ = −g sin θ − ẍ_s cos θ`, integrated by composite Simpson on dense-output samples.
 
-use crate::common::Rng;
-use mechgen_models::moving_support_pendulum::{self as msp, Params};
+use crate::common::{model, model_with, output, simulate, Rng};
+use mechgen_models::moving_support_pendulum::Params;
 use mechgen_runtime::nalgebra::{Matrix1, Vector1};
-use mechgen_runtime::{simulate, Control, Model, SimOptions};
+use mechgen_runtime::{Control, DynModel, SimOptions};
 
-/// The parameters the tests use: the model file's defaults.
+/// The parameters the tests use: the model file's defaults (those of the registry's model), as
+/// plain numbers for the equations by hand.
 fn params() -> Params {
     Params::default()
+}
+
+/// The model with the model file's parameters, as [`params`] has them.
+fn msp() -> Box<dyn DynModel> {
+    model("moving_support_pendulum")
 }
 
 /// The support's prescribed velocity and acceleration, by hand.
@@ -52,11 +58,11 @@ fn energy(p: &Params, t: f64, th: f64, w: f64) -> f64 {
 }
 
 /// `(t, θ, w, E from the model's output)` at `t = k·dt` over `[0, t_end]`, rtol = atol = 1e-12.
-fn samples(model: &msp::Model, t_end: f64, dt: f64) -> Vec<(f64, f64, f64, f64)> {
-    let ie = msp::INFO.outputs.iter().position(|o| *o == "energy").unwrap();
+fn samples(model: &dyn DynModel, t_end: f64, dt: f64) -> Vec<(f64, f64, f64, f64)> {
+    let ie = output(model, "energy");
     let opts =
         SimOptions { t_end, rtol: 1e-12, atol: 1e-12, sample: Some(dt), ..Default::default() };
-    let mut out = vec![0.0; msp::INFO.outputs.len()];
+    let mut out = vec![0.0; model.info().outputs.len()];
     let mut s = Vec::new();
     simulate(model, &opts, |t, _, q, u| {
         model.outputs(t, q, u, &mut out);
@@ -70,7 +76,7 @@ fn samples(model: &msp::Model, t_end: f64, dt: f64) -> Vec<(f64, f64, f64, f64)>
 #[test]
 fn mass_and_force_equal_the_hand_derived_equation() {
     let p = params();
-    let model = msp::Model::new(p);
+    let model = msp();
     let mut rng = Rng::new(31);
     let mut worst = 0.0f64;
     for _ in 0..50 {
@@ -78,8 +84,8 @@ fn mass_and_force_equal_the_hand_derived_equation() {
         let q = Vector1::new(rng.uniform(-3.0, 3.0));
         let u = Vector1::new(rng.uniform(-4.0, 4.0));
         let (mut m, mut f) = (Matrix1::zeros(), Vector1::zeros());
-        model.mass(t, &q, &mut m);
-        model.force(t, &q, &u, &mut f);
+        model.mass(t, q.as_slice(), m.as_mut_slice());
+        model.force(t, q.as_slice(), u.as_slice(), f.as_mut_slice());
         let (_, xs_dd) = support(&p, t);
         let mh = p.m * p.l * p.l;
         let fh = -p.m * p.l * (p.g * q[0].sin() + xs_dd * q[0].cos());
@@ -114,8 +120,8 @@ fn the_hand_rod_force_is_along_the_rod() {
 #[test]
 fn energy_is_not_conserved_but_is_with_the_support_at_rest() {
     let p = params();
-    let model = msp::Model::new(p);
-    let s = samples(&model, 10.0, 1e-2);
+    let model = msp();
+    let s = samples(&*model, 10.0, 1e-2);
     let e0 = s[0].3;
     let (mut max_dev, mut out_vs_hand) = (0.0f64, 0.0f64);
     for &(t, th, w, e) in &s {
@@ -136,8 +142,8 @@ fn energy_is_not_conserved_but_is_with_the_support_at_rest() {
 
     // The same pendulum with the support at rest (a = 0) is conservative: the change above is
     // the support's doing, not the integrator's.
-    let fixed = msp::Model::new(Params { a: 0.0, ..p });
-    let s = samples(&fixed, 10.0, 1e-2);
+    let fixed = model_with("moving_support_pendulum", &[("a", 0.0)]);
+    let s = samples(&*fixed, 10.0, 1e-2);
     let drift = s.iter().map(|x| (x.3 - s[0].3).abs()).fold(0.0, f64::max);
     println!("support at rest: max |E − E0| over 10 s = {drift:e}");
     assert!(drift < 1e-9 * p.m * p.g * p.l, "energy drift {drift} with the support at rest");
@@ -146,9 +152,9 @@ fn energy_is_not_conserved_but_is_with_the_support_at_rest() {
 #[test]
 fn energy_change_equals_the_work_of_the_support() {
     let p = params();
-    let model = msp::Model::new(p);
+    let model = msp();
     let h = 1e-3;
-    let s = samples(&model, 10.0, h);
+    let s = samples(&*model, 10.0, h);
     // Uniform samples, an even number of intervals (composite Simpson).
     let n = s.len() - 1;
     assert_eq!(n, 10_000, "sample count");

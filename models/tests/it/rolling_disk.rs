@@ -13,8 +13,9 @@
 //! spin (a quadratic in Ω, the root of smaller |Ω|), from Lagrange's equations of its `T` and `V`;
 //! the tests check that the two agree and that the motion stays steady for 100 revolutions.
 
+use crate::common::{model_with, simulate, zero_state};
 use mechgen_models::rolling_disk;
-use mechgen_runtime::{simulate, Control, Model, SimOptions};
+use mechgen_runtime::{Control, DynModel, SimOptions};
 use std::f64::consts::PI;
 
 const M: f64 = 1.0;
@@ -23,10 +24,6 @@ const G: f64 = 9.81;
 const THETA0: f64 = 0.3;
 /// Radius of the contact point's circle.
 const RC: f64 = 0.5;
-
-fn param(name: &str) -> usize {
-    rolling_disk::INFO.parameters.iter().position(|p| p.name == name).unwrap()
-}
 
 fn output(name: &str) -> usize {
     rolling_disk::INFO.outputs.iter().position(|&o| o == name).unwrap()
@@ -42,15 +39,10 @@ fn steady(theta0: f64, rc: f64) -> (f64, f64) {
 }
 
 /// The disk with tilt θ0, spin `s0` and relative spin error `err` at t = 0.
-fn disk(s0: f64, err: f64) -> rolling_disk::Model {
-    let mut model = rolling_disk::Model::default();
-    model.set_param(param("m"), M);
-    model.set_param(param("r"), R);
-    model.set_param(param("g"), G);
-    model.set_param(param("theta0"), THETA0);
-    model.set_param(param("s0"), s0);
-    model.set_param(param("spin_error"), err);
-    model
+fn disk(s0: f64, err: f64) -> Box<dyn DynModel> {
+    let values =
+        [("m", M), ("r", R), ("g", G), ("theta0", THETA0), ("s0", s0), ("spin_error", err)];
+    model_with("rolling_disk", &values)
 }
 
 #[derive(Debug, Default)]
@@ -67,7 +59,7 @@ struct Drift {
 /// deviations from the steady values, the final heading, the run's largest velocity residual and
 /// the tilt at every accepted step.
 fn run(
-    model: &rolling_disk::Model,
+    model: &dyn DynModel,
     omega: f64,
     s: f64,
     revs: f64,
@@ -112,7 +104,7 @@ fn steady_circular_rolling_holds_for_100_revolutions() {
     let (omega, s) = steady(THETA0, RC);
     let model = disk(s, 0.0);
     // The model's Ω (its root of the quadratic in Ω for θ0 and s) is the test's (from θ0 and Rc).
-    let (mut q, mut u) = (Default::default(), Default::default());
+    let (mut q, mut u) = zero_state(&*model);
     model.initial_coordinates(&mut q);
     model.initial_velocities(0.0, &q, &mut u);
     println!(
@@ -133,7 +125,7 @@ fn steady_circular_rolling_holds_for_100_revolutions() {
     model.outputs(0.0, &q, &u, &mut out);
     assert!(out[output("steady_residual")].abs() < 1e-14, "{}", out[output("steady_residual")]);
 
-    let (d, psi_end, vres, _) = run(&model, omega, s, 100.0, 1e-12);
+    let (d, psi_end, vres, _) = run(&*model, omega, s, 100.0, 1e-12);
     println!("100 revolutions, rtol = atol = 1e-12: max deviations {d:?}, ψ(t_end) − 200π = {:e}, max velocity residual {vres:e}", psi_end - 200.0 * PI);
     // On the steady motion the tilt, heading rate and spin are a fixed point of the equations
     // (the model's F vanishes in those rows up to round-off), so the integrator leaves them
@@ -165,7 +157,7 @@ fn wrong_spin_makes_the_tilt_oscillate() {
     let (omega, s) = steady(THETA0, RC);
     let model = disk(s, 0.1);
     let mut out = vec![0.0; rolling_disk::INFO.outputs.len()];
-    let (mut q, mut u) = (Default::default(), Default::default());
+    let (mut q, mut u) = zero_state(&*model);
     model.initial_coordinates(&mut q);
     model.initial_velocities(0.0, &q, &mut u);
     model.outputs(0.0, &q, &u, &mut out);
@@ -174,7 +166,7 @@ fn wrong_spin_makes_the_tilt_oscillate() {
         "spin 10% high: steady-relation residual at t = 0: {:e}",
         out[output("steady_residual")]
     );
-    let (d, _, _, tilts) = run(&model, omega, 1.1 * s, 5.0, 1e-10);
+    let (d, _, _, tilts) = run(&*model, omega, 1.1 * s, 5.0, 1e-10);
     // Oscillation, not drift: the tilt returns to θ0 (within 1e-3 of the swing) after each dip.
     let (lo, hi) = (THETA0 - d.tilt, THETA0 - 1e-3 * d.tilt);
     let (mut dips, mut returns, mut below) = (0, 0, false);

@@ -4,24 +4,35 @@
 //! whose coordinates are needed only through another coordinate's rate keeps them (the fixed
 //! point), renumbered.
 
+use crate::common::{model, simulate};
+use mechgen_codegen::GraphModel;
 use mechgen_models::{knife_edge, knife_edge_heading};
-use mechgen_runtime::nalgebra::DefaultAllocator;
-use mechgen_runtime::{simulate, Control, Model, ModelAllocator, SimOptions, Summary};
+use mechgen_runtime::{Control, DynModel, Model, ModelInfo, RunSummary, SimOptions, Summary};
 
-fn run<M: Model>(model: &M, mode: &str, t_end: f64) -> Summary<M>
-where
-    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-{
+fn options(info: &ModelInfo, mode: &str, t_end: f64) -> SimOptions {
     // Tight tolerances: the two models' error norms differ (the scene has fewer components), so
     // their step sequences do too; both must then be far more accurate than the comparison.
-    let opts = SimOptions {
-        mode: model.info().mode_index(mode).unwrap(),
+    SimOptions {
+        mode: info.mode_index(mode).unwrap(),
         t_end,
         rtol: 1e-12,
         atol: 1e-12,
         ..Default::default()
-    };
+    }
+}
+
+fn run(model: &dyn DynModel, mode: &str, t_end: f64) -> RunSummary {
+    let opts = options(model.info(), mode, t_end);
     simulate(model, &opts, |_, _, _, _| Control::Continue).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// A model's expression graph, evaluated directly, runs as itself (a concrete `Model`): it has
+/// no registry entry behind `dyn DynModel`, and it is one type whatever the model file, so its
+/// run machinery is compiled once in this binary.
+fn run_graph<'a>(model: &GraphModel<'a>, mode: &str, t_end: f64) -> Summary<GraphModel<'a>> {
+    let opts = options(model.info(), mode, t_end);
+    mechgen_runtime::simulate(model, &opts, |_, _, _, _| Control::Continue)
+        .unwrap_or_else(|e| panic!("{e}"))
 }
 
 fn file(rel: &str) -> String {
@@ -44,8 +55,8 @@ fn knife_edge_heading_integrates_theta_only() {
 
 #[test]
 fn knife_edge_heading_moves_like_the_knife_edge() {
-    let full = run(&knife_edge::Model::default(), "all", 2.0);
-    let heading = run(&knife_edge_heading::Model::default(), "all", 2.0);
+    let full = run(&*model("knife_edge"), "all", 2.0);
+    let heading = run(&*model("knife_edge_heading"), "all", 2.0);
     assert_eq!((full.t, heading.t), (2.0, 2.0));
     let theta = full.q[knife_edge::INFO.coordinates.iter().position(|&c| c == "theta").unwrap()];
     println!(
@@ -168,7 +179,7 @@ fn coordinates_needed_through_rates_are_kept_and_renumbered() {
 
     let (full_derived, scene_derived) = (full.derive().unwrap(), scene.derive().unwrap());
     let (full_model, scene_model) = (full_derived.graph_model(), scene_derived.graph_model());
-    let (f, s) = (run(&full_model, "moving", 2.0), run(&scene_model, "moving", 2.0));
+    let (f, s) = (run_graph(&full_model, "moving", 2.0), run_graph(&scene_model, "moving", 2.0));
     println!(
         "full q {:?} u {:?}; scene q {:?} u {:?}",
         f.q.as_slice(),

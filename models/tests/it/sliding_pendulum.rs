@@ -4,8 +4,9 @@
 //! against what such a system must do: conserve horizontal momentum and energy, and oscillate
 //! with the small-amplitude period `2π √(M0 l / (g (M0 + m)))`.
 
+use crate::common::{model, set_param, simulate};
 use mechgen_models::sliding_pendulum;
-use mechgen_runtime::{simulate, Control, Model, SimOptions};
+use mechgen_runtime::{Control, SimOptions};
 
 fn output(name: &str) -> usize {
     sliding_pendulum::INFO.outputs.iter().position(|o| *o == name).unwrap()
@@ -20,7 +21,7 @@ fn constant_mass_uses_the_build_time_factor() {
 
 #[test]
 fn momentum_and_energy_are_conserved() {
-    let model = sliding_pendulum::Model::default();
+    let model = model("sliding_pendulum");
     let opts = SimOptions {
         t_end: 20.0,
         rtol: 1e-12,
@@ -31,7 +32,7 @@ fn momentum_and_energy_are_conserved() {
     let (e, p) = (output("energy"), output("momentum_x"));
     let mut out = vec![0.0; sliding_pendulum::INFO.outputs.len()];
     let (mut e0, mut de, mut dp, mut x_range) = (None, 0.0f64, 0.0f64, (0.0f64, 0.0f64));
-    simulate(&model, &opts, |t, _, q, u| {
+    simulate(&*model, &opts, |t, _, q, u| {
         model.outputs(t, q, u, &mut out);
         let e_start = *e0.get_or_insert(out[e]);
         de = de.max((out[e] - e_start).abs());
@@ -53,9 +54,8 @@ fn momentum_and_energy_are_conserved() {
 
 #[test]
 fn small_oscillation_period() {
-    let mut model = sliding_pendulum::Model::default();
-    let theta0 = sliding_pendulum::INFO.parameters.iter().position(|p| p.name == "theta0").unwrap();
-    model.set_param(theta0, 1e-3);
+    let mut model = model("sliding_pendulum");
+    set_param(&mut *model, "theta0", 1e-3);
     let (m0, m, l, g) = (2.0f64, 1.0f64, 1.0f64, 9.81f64);
     let expected = 2.0 * std::f64::consts::PI * (m0 * l / (g * (m0 + m))).sqrt();
     let opts = SimOptions {
@@ -66,7 +66,7 @@ fn small_oscillation_period() {
         ..Default::default()
     };
     let mut samples: Vec<(f64, f64)> = Vec::new();
-    simulate(&model, &opts, |t, _, q, _| {
+    simulate(&*model, &opts, |t, _, q, _| {
         samples.push((t, q[2]));
         Control::Continue
     })

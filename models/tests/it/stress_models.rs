@@ -14,11 +14,13 @@
 //!   ("inconsistent constraints", rank 1 of 2); without the rank threshold it switches branch too. Recorded by tests below; the checks it
 //!   should pass are in an ignored test.
 
-use crate::common::Rng;
-use mechgen_models::{double_pendulum, double_pendulum_cartesian, four_bar, stiff_spring_pendulum};
+use crate::common::{consistent_initial_values, model, simulate, Rng};
+use mechgen_models::{double_pendulum_cartesian, four_bar, stiff_spring_pendulum};
 use mechgen_runtime::nalgebra::{Matrix4, Vector3, Vector4};
 use mechgen_runtime::reaction::{ReactionError, ReactionOptions};
-use mechgen_runtime::{simulate, Control, InitOptions, Model, ModelInfo, SimError, SimOptions};
+use mechgen_runtime::{
+    Control, DynModel, InitOptions, ModelInfo, RunSummary, SimError, SimOptions,
+};
 use std::f64::consts::PI;
 
 fn param(info: &ModelInfo, name: &str) -> usize {
@@ -48,11 +50,7 @@ fn angle_diff(a: f64, b: f64) -> f64 {
 // ---------------------------------------------------------------------------------------------
 // stiff_spring_pendulum
 
-fn param_set<M: Model>(model: &mut M, values: &[(&str, f64)])
-where
-    mechgen_runtime::nalgebra::DefaultAllocator:
-        mechgen_runtime::ModelAllocator<M::Q, M::U, M::C, M::X>,
-{
+fn param_set(model: &mut dyn DynModel, values: &[(&str, f64)]) {
     for &(name, v) in values {
         model.set_param(param(model.info(), name), v);
     }
@@ -63,7 +61,7 @@ where
 #[test]
 fn stiff_spring_pendulum_mass_and_force_by_hand() {
     let info = &stiff_spring_pendulum::INFO;
-    let mut model = stiff_spring_pendulum::Model::default();
+    let mut model = model("stiff_spring_pendulum");
     let mut rng = Rng::new(31);
     let mut worst = 0.0f64;
     for &(m1, m2, l2, k, c, g) in &[
@@ -86,8 +84,8 @@ fn stiff_spring_pendulum_mass_and_force_by_hand() {
             let fh = Vector4::new(fx, -m1 * g + fy, -fx, -m2 * g - fy);
             let mh = Matrix4::from_diagonal(&Vector4::new(m1, m1, m2, m2));
             let (mut mm, mut f) = (Matrix4::zeros(), Vector4::zeros());
-            model.mass(0.0, &q, &mut mm);
-            model.force(0.0, &q, &u, &mut f);
+            model.mass(0.0, q.as_slice(), mm.as_mut_slice());
+            model.force(0.0, q.as_slice(), u.as_slice(), f.as_mut_slice());
             assert_eq!(mm, mh, "M at q = {q}");
             // Relative to the largest force component: the spring term is k·(L − l2), up to 1e8.
             let scale = fh.amax().max(1.0);
@@ -96,7 +94,7 @@ fn stiff_spring_pendulum_mass_and_force_by_hand() {
             worst = worst.max(d);
             // The outputs: energy and stretch.
             let mut out = [0.0f64; 2];
-            model.outputs(0.0, &q, &u, &mut out);
+            model.outputs(0.0, q.as_slice(), u.as_slice(), &mut out);
             let e = 0.5 * m1 * (u[0] * u[0] + u[1] * u[1])
                 + 0.5 * m2 * (u[2] * u[2] + u[3] * u[3])
                 + m1 * g * q[1]
@@ -122,7 +120,7 @@ fn stiff_spring_pendulum_mass_and_force_by_hand() {
 #[test]
 fn stiff_spring_pendulum_conserves_energy_and_keeps_the_rod() {
     let info = &stiff_spring_pendulum::INFO;
-    let model = stiff_spring_pendulum::Model::default();
+    let model = model("stiff_spring_pendulum");
     let (m1, m2, g, k, l1, theta0) = (1.0, 1.0, 9.81, 1e4, 1.0, 1.0f64);
     // The tension of a rigid rod in the spring's place, at rest at theta0 (the model's T0).
     let t0 = m1 * m2 * g * theta0.cos().powi(2) / (m1 + m2 * theta0.sin().powi(2));
@@ -132,7 +130,7 @@ fn stiff_spring_pendulum_conserves_energy_and_keeps_the_rod() {
     let mut out = [0.0f64; 2];
     let (mut e0, mut de, mut max_stretch, mut min_stretch, mut rod) =
         (None, 0.0f64, f64::MIN, f64::MAX, 0.0f64);
-    let s = simulate(&model, &opts, |t, _, q, u| {
+    let s = simulate(&*model, &opts, |t, _, q, u| {
         model.outputs(t, q, u, &mut out);
         let e = *e0.get_or_insert(out[ie]);
         de = de.max((out[ie] - e).abs());
@@ -189,19 +187,19 @@ fn stiff_spring_pendulum_tends_to_the_rigid_double_pendulum() {
         sample: Some(0.01),
         ..Default::default()
     };
-    let mut rigid = double_pendulum_cartesian::Model::default();
+    let mut rigid = model("double_pendulum_cartesian");
     param_set(
-        &mut rigid,
+        &mut *rigid,
         &[("m1", 1.0), ("m2", 1.0), ("l1", 1.0), ("l2", 0.5), ("th1_0", 1.0), ("th2_0", 0.0)],
     );
-    let (reference, _) = cartesian_states(&rigid, &opts);
+    let (reference, _) = cartesian_states(&*rigid, &opts);
     let mut diffs = Vec::new();
     for k in [1e4, 1e6] {
-        let mut model = stiff_spring_pendulum::Model::default();
-        param_set(&mut model, &[("k", k)]);
+        let mut model = model("stiff_spring_pendulum");
+        param_set(&mut *model, &[("k", k)]);
         let mut qs = Vec::new();
-        let s = simulate(&model, &opts, |t, _, q, _| {
-            qs.push((t, *q));
+        let s = simulate(&*model, &opts, |t, _, q, _| {
+            qs.push((t, Vector4::from_column_slice(q)));
             Control::Continue
         })
         .unwrap();
@@ -226,10 +224,7 @@ fn stiff_spring_pendulum_tends_to_the_rigid_double_pendulum() {
 // double_pendulum_cartesian
 
 /// Samples `(t, th1, th2)` of the Cartesian model (outputs) under `opts`.
-fn cartesian_angles(
-    model: &double_pendulum_cartesian::Model,
-    opts: &SimOptions,
-) -> (Vec<(f64, f64, f64)>, usize) {
+fn cartesian_angles(model: &dyn DynModel, opts: &SimOptions) -> (Vec<(f64, f64, f64)>, usize) {
     let info = &double_pendulum_cartesian::INFO;
     let (i1, i2) = (output(info, "th1"), output(info, "th2"));
     let mut out = vec![0.0f64; info.outputs.len()];
@@ -254,14 +249,14 @@ fn double_pendulum_cartesian_moves_like_the_angle_form() {
         sample: Some(0.01),
         ..Default::default()
     };
-    let angles = double_pendulum::Model::default();
+    let angles = model("double_pendulum");
     let mut a = Vec::new();
-    simulate(&angles, &opts, |t, _, q, _| {
+    simulate(&*angles, &opts, |t, _, q, _| {
         a.push((t, q[0], q[1]));
         Control::Continue
     })
     .unwrap();
-    let (c, steps) = cartesian_angles(&double_pendulum_cartesian::Model::default(), &opts);
+    let (c, steps) = cartesian_angles(&*model("double_pendulum_cartesian"), &opts);
     assert_eq!(a.len(), c.len());
     assert_eq!(a.len(), 501);
     let mut worst = 0.0f64;
@@ -280,7 +275,7 @@ fn double_pendulum_cartesian_moves_like_the_angle_form() {
 #[test]
 fn double_pendulum_cartesian_conserves_energy() {
     let info = &double_pendulum_cartesian::INFO;
-    let model = double_pendulum_cartesian::Model::default();
+    let model = model("double_pendulum_cartesian");
     let ie = output(info, "energy");
     let opts = SimOptions {
         t_end: 20.0,
@@ -291,7 +286,7 @@ fn double_pendulum_cartesian_conserves_energy() {
     };
     let mut out = vec![0.0f64; info.outputs.len()];
     let (mut e0, mut de) = (None, 0.0f64);
-    let s = simulate(&model, &opts, |t, _, q, u| {
+    let s = simulate(&*model, &opts, |t, _, q, u| {
         model.outputs(t, q, u, &mut out);
         let e = *e0.get_or_insert(out[ie]);
         de = de.max((out[ie] - e).abs());
@@ -319,13 +314,10 @@ fn double_pendulum_cartesian_conserves_energy() {
 type State4 = (f64, Vector4<f64>, Vector4<f64>);
 
 /// Sampled `(t, q, u)` of the Cartesian model, and its step count.
-fn cartesian_states(
-    model: &double_pendulum_cartesian::Model,
-    opts: &SimOptions,
-) -> (Vec<State4>, usize) {
+fn cartesian_states(model: &dyn DynModel, opts: &SimOptions) -> (Vec<State4>, usize) {
     let mut v = Vec::new();
     let s = simulate(model, opts, |t, _, q, u| {
-        v.push((t, *q, *u));
+        v.push((t, Vector4::from_column_slice(q), Vector4::from_column_slice(u)));
         Control::Continue
     })
     .unwrap_or_else(|e| panic!("double_pendulum_cartesian: {e}"));
@@ -343,13 +335,13 @@ fn double_pendulum_cartesian_mass_scaling_leaves_the_motion_unchanged() {
         sample: Some(0.01),
         ..Default::default()
     };
-    let (base, base_steps) = cartesian_states(&double_pendulum_cartesian::Model::default(), &opts);
+    let (base, base_steps) = cartesian_states(&*model("double_pendulum_cartesian"), &opts);
     let vmax = base.iter().fold(0.0f64, |m, (_, _, u)| m.max(u.amax()));
     for s in [1e-6, 1e6] {
-        let mut model = double_pendulum_cartesian::Model::default();
+        let mut model = model("double_pendulum_cartesian");
         model.set_param(param(info, "m1"), 1.0 * s);
         model.set_param(param(info, "m2"), 0.5 * s);
-        let (run, steps) = cartesian_states(&model, &opts);
+        let (run, steps) = cartesian_states(&*model, &opts);
         assert_eq!(run.len(), base.len());
         let (mut dq, mut du) = (0.0f64, 0.0f64);
         for ((tb, qb, ub), (t, q, u)) in base.iter().zip(&run) {
@@ -376,7 +368,7 @@ fn double_pendulum_cartesian_mass_scaling_leaves_the_motion_unchanged() {
 fn double_pendulum_cartesian_length_scaling_leaves_the_angles_unchanged() {
     let info = &double_pendulum_cartesian::INFO;
     let run = |s: f64| {
-        let mut model = double_pendulum_cartesian::Model::default();
+        let mut model = model("double_pendulum_cartesian");
         model.set_param(param(info, "l1"), 1.0 * s);
         model.set_param(param(info, "l2"), 0.7 * s);
         let ts = s.sqrt();
@@ -393,7 +385,7 @@ fn double_pendulum_cartesian_length_scaling_leaves_the_angles_unchanged() {
             },
             ..Default::default()
         };
-        cartesian_angles(&model, &opts)
+        cartesian_angles(&*model, &opts)
     };
     let (base, base_steps) = run(1.0);
     assert_eq!(base.len(), 501);
@@ -440,9 +432,9 @@ fn run_four_bar(
     t_end: f64,
     rtol: f64,
     reaction: ReactionOptions,
-) -> (FourBarRun, Result<mechgen_runtime::Summary<four_bar::Model>, SimError>) {
+) -> (FourBarRun, Result<RunSummary, SimError>) {
     let info = &four_bar::INFO;
-    let mut model = four_bar::Model::default();
+    let mut model = model("four_bar");
     model.set_param(param(info, "w0"), w0);
     let (ie, ig) = (output(info, "energy"), output(info, "gram_det"));
     let opts = SimOptions { t_end, rtol, atol: rtol * 1e-2, reaction, ..Default::default() };
@@ -459,7 +451,7 @@ fn run_four_bar(
         last: (0.0, Vector3::zeros(), Vector3::zeros()),
     };
     let mut first = true;
-    let result = simulate(&model, &opts, |t, _, q, u| {
+    let result = simulate(&*model, &opts, |t, _, q, u| {
         model.outputs(t, q, u, &mut out);
         if first {
             r.e0 = out[ie];
@@ -478,7 +470,7 @@ fn run_four_bar(
         if r.departure.is_none() && r.off_branch_velocity > 1e-2 {
             r.departure = Some((t, q[0], out[ig]));
         }
-        r.last = (t, *q, *u);
+        r.last = (t, Vector3::from_column_slice(q), Vector3::from_column_slice(u));
         Control::Continue
     });
     (r, result)
@@ -490,17 +482,16 @@ fn run_four_bar(
 #[test]
 fn four_bar_starts_on_the_parallelogram_branch() {
     let info = &four_bar::INFO;
-    let mut model = four_bar::Model::default();
+    let mut model = model("four_bar");
     let (th, w0) = (1.0f64, 6.0);
     model.set_param(param(info, "w0"), w0);
-    let init =
-        mechgen_runtime::init::consistent_initial_values(&model, 0, 0.0, &InitOptions::default())
-            .unwrap();
-    assert_eq!(init.q, Vector3::new(th, 0.0, th));
-    assert_eq!(init.u, Vector3::new(w0, 0.0, w0));
-    assert_eq!((init.report.position_iterations, init.report.velocity_iterations), (0, 0));
+    let (q0, u0, report) =
+        consistent_initial_values(&*model, 0, 0.0, &InitOptions::default()).unwrap();
+    assert_eq!(q0, [th, 0.0, th]);
+    assert_eq!(u0, [w0, 0.0, w0]);
+    assert_eq!((report.position_iterations, report.velocity_iterations), (0, 0));
     let mut out = vec![0.0f64; info.outputs.len()];
-    model.outputs(0.0, &init.q, &init.u, &mut out);
+    model.outputs(0.0, &q0, &u0, &mut out);
     let (inertia, k) = (1.0 / 3.0 + 1.0 / 3.0 + 1.0, 0.5 + 1.0 + 0.5);
     let e = inertia * w0 * w0 / 2.0 + 9.81 * k * th.sin();
     assert!(
@@ -517,8 +508,8 @@ fn four_bar_starts_on_the_parallelogram_branch() {
     // gram_det against J J' formed here, J = [[−a s1, −b s2, c s3], [a c1, b c2, −c c3]]; on the
     // branch (th2 = 0, th3 = th1 = θ) it is 2 a² b² sin²θ = 8 sin²θ.
     for &theta in &[0.0, 1e-3, 0.5, 1.0, PI / 2.0, PI - 1e-3, PI] {
-        let q = Vector3::new(theta, 0.0, theta);
-        model.outputs(0.0, &q, &init.u, &mut out);
+        let q = [theta, 0.0, theta];
+        model.outputs(0.0, &q, &u0, &mut out);
         let (s, c) = (theta.sin(), theta.cos());
         let j = [[-s, 0.0, s], [c, 2.0, -c]];
         let g11: f64 = j[0].iter().map(|x| x * x).sum();
@@ -531,7 +522,7 @@ fn four_bar_starts_on_the_parallelogram_branch() {
             "gram_det at θ = {theta}: {got} vs {det}, 8 sin²θ"
         );
     }
-    model.outputs(0.0, &Vector3::new(PI, 0.0, PI), &init.u, &mut out);
+    model.outputs(0.0, &[PI, 0.0, PI], &u0, &mut out);
     assert!(
         out[output(info, "gram_det")].abs() < 1e-28,
         "rank 1 at the folded collinear configuration"

@@ -180,8 +180,8 @@ fn generated_derivatives_match_finite_differences() {
 /// `A = q'/r`, `b = −|v|²/r + (q·v)²/r³`.
 #[test]
 fn pendulum_matches_hand_derivation() {
-    use mechgen_models::pendulum;
-    let model = pendulum::Model::default();
+    // The model functions by slices (through `dyn DynModel`) are the concrete ones, bit for bit.
+    let model = crate::common::model("pendulum");
     let mut rng = Rng::new(3);
     for _ in 0..50 {
         let q = mechgen_runtime::nalgebra::SVector::<f64, 2>::from([
@@ -192,12 +192,12 @@ fn pendulum_matches_hand_derivation() {
             rng.uniform(-2.0, 2.0),
             rng.uniform(-2.0, 2.0),
         ]);
-        let mut a = mechgen_runtime::nalgebra::SMatrix::<f64, 1, 2>::zeros();
-        let mut b = mechgen_runtime::nalgebra::SVector::<f64, 1>::zeros();
-        assert_eq!(model.constraint_accel(0, 0.0, &q, &u, &mut a, &mut b), 1);
+        // `A` (1 × 2) column-major: `a[k]` is `A[(0, k)]`.
+        let (mut a, mut b) = ([0.0; 2], [0.0; 1]);
+        assert_eq!(model.constraint_accel(0, 0.0, q.as_slice(), u.as_slice(), &mut a, &mut b), 1);
         let r = q.norm();
         let qv = q.dot(&u);
-        assert!((a[(0, 0)] - q[0] / r).abs() < 1e-14 && (a[(0, 1)] - q[1] / r).abs() < 1e-14);
+        assert!((a[0] - q[0] / r).abs() < 1e-14 && (a[1] - q[1] / r).abs() < 1e-14);
         let b_hand = -u.norm_squared() / r + qv * qv / r.powi(3);
         assert!((b[0] - b_hand).abs() < 1e-12 * (1.0 + b_hand.abs()), "{} vs {b_hand}", b[0]);
     }

@@ -3,16 +3,11 @@
 //! settings (dopri5, rtol 1e-8, atol 1e-10) the tracker's largest deviation stays below the
 //! declared tolerance. `-- --nocapture` prints the measured deviations.
 
-use crate::common::Rng;
-use mechgen_models::{
-    bouncing_ball, disk_on_circle, double_pendulum, double_pendulum_cartesian, four_bar,
-    knife_edge, knife_edge_heading, models, particle_on_circle, pendulum, rolling_disk,
-    sliding_pendulum, sphere_s2, sphere_skew_lines,
-};
+use crate::common::{model, simulate, Rng};
+use mechgen_models::{knife_edge_heading, models};
 use mechgen_runtime::invariants::InvariantCheck;
-use mechgen_runtime::nalgebra::{DefaultAllocator, OVector, U1};
-use mechgen_runtime::{simulate, Control, InvariantReport, Model, ModelAllocator, SimOptions};
-use mechgen_test_models::{coupled_p_form, coupled_rates};
+use mechgen_runtime::nalgebra::DVector;
+use mechgen_runtime::{Control, Erased, InvariantReport, SimOptions};
 
 /// The models that declare the energy invariant. Not declared: `moving_support_pendulum`
 /// (rheonomic: the support's work changes the energy), `spring_mounted_pendulum` and
@@ -51,27 +46,24 @@ fn index(names: &[&str], name: &str, model: &str) -> usize {
         .unwrap_or_else(|| panic!("{model} has no `{name}` among {names:?}"))
 }
 
-/// `invariants()[energy]` against `outputs()[energy]` at random states near the initial one.
-fn same_as_output<M: Model + Default>() -> f64
-where
-    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-{
-    let m = M::default();
+/// `invariants()[energy]` against `outputs()[energy]` at random states near the initial one, for
+/// the compiled model `name` (the model functions by slices, through `dyn DynModel`).
+fn same_as_output(name: &str) -> f64 {
+    let m = model(name);
     let info = m.info();
     let d = m.dims();
     let (io, ii) = (
         index(info.outputs, "energy", info.name),
         index(&info.invariants.iter().map(|i| i.name).collect::<Vec<_>>(), "energy", info.name),
     );
-    let mut q0 = OVector::<f64, M::Q>::zeros_generic(d.q, U1);
+    let mut q0 = vec![0.0; d.q.0];
     m.initial_coordinates(&mut q0);
     let mut rng = Rng::new(7);
     let mut worst: f64 = 0.0;
     for _ in 0..20 {
         let t = rng.uniform(0.0, 2.0);
-        let q =
-            OVector::<f64, M::Q>::from_fn_generic(d.q, U1, |i, _| q0[i] + rng.uniform(-0.5, 0.5));
-        let u = OVector::<f64, M::U>::from_fn_generic(d.u, U1, |_, _| rng.uniform(-2.0, 2.0));
+        let q: Vec<f64> = (0..d.q.0).map(|i| q0[i] + rng.uniform(-0.5, 0.5)).collect();
+        let u: Vec<f64> = (0..d.u.0).map(|_| rng.uniform(-2.0, 2.0)).collect();
         let mut out = vec![0.0; info.outputs.len()];
         let mut inv = vec![f64::NAN; info.invariants.len()];
         m.outputs(t, &q, &u, &mut out);
@@ -84,35 +76,33 @@ where
     worst
 }
 
-/// A model's name and a check of it returning the largest difference found.
-type NamedCheck = (&'static str, fn() -> f64);
-
 #[test]
 fn the_energy_invariant_is_the_energy_output() {
-    let checks: &[NamedCheck] = &[
-        ("pendulum", same_as_output::<pendulum::Model>),
-        ("double_pendulum", same_as_output::<double_pendulum::Model>),
-        ("double_pendulum_cartesian", same_as_output::<double_pendulum_cartesian::Model>),
-        ("four_bar", same_as_output::<four_bar::Model>),
-        ("particle_on_circle", same_as_output::<particle_on_circle::Model>),
-        ("disk_on_circle", same_as_output::<disk_on_circle::Model>),
-        ("sliding_pendulum", same_as_output::<sliding_pendulum::Model>),
-        ("rolling_disk", same_as_output::<rolling_disk::Model>),
-        ("sphere_skew_lines", same_as_output::<sphere_skew_lines::Model>),
-        ("sphere_s2", same_as_output::<sphere_s2::Model>),
-        ("knife_edge", same_as_output::<knife_edge::Model>),
-        ("coupled_p_form", same_as_output::<coupled_p_form::Model>),
-        ("coupled_rates", same_as_output::<coupled_rates::Model>),
-        ("bouncing_ball", same_as_output::<bouncing_ball::Model>),
-        ("pendulums_3", same_as_output::<mechgen_models::pendulums_3::Model>),
-        ("pendulums_40", same_as_output::<mechgen_models::pendulums_40::Model>),
-        ("loop_chain_3", same_as_output::<mechgen_models::loop_chain_3::Model>),
-        ("redundant_pendulum_40", same_as_output::<mechgen_models::redundant_pendulum_40::Model>),
-        ("side_by_side_pendulums", same_as_output::<mechgen_models::side_by_side_pendulums::Model>),
+    // The models checked, by the name `same_as_output` finds each by in the registries.
+    let checks: &[&str] = &[
+        "pendulum",
+        "double_pendulum",
+        "double_pendulum_cartesian",
+        "four_bar",
+        "particle_on_circle",
+        "disk_on_circle",
+        "sliding_pendulum",
+        "rolling_disk",
+        "sphere_skew_lines",
+        "sphere_s2",
+        "knife_edge",
+        "coupled_p_form",
+        "coupled_rates",
+        "bouncing_ball",
+        "pendulums_3",
+        "pendulums_40",
+        "loop_chain_3",
+        "redundant_pendulum_40",
+        "side_by_side_pendulums",
     ];
-    assert_eq!(checks.iter().map(|c| c.0).collect::<Vec<_>>(), CONSERVATIVE);
-    for (name, check) in checks {
-        println!("{name}: largest difference {:.1e}", check());
+    assert_eq!(checks, CONSERVATIVE);
+    for name in checks {
+        println!("{name}: largest difference {:.1e}", same_as_output(name));
     }
     // Every other compiled model declares no invariant.
     for info in models().iter().map(|m| m.info) {
@@ -127,13 +117,10 @@ fn the_energy_invariant_is_the_energy_output() {
     assert!(knife_edge_heading::INFO.invariants.is_empty());
 }
 
-/// Runs `M` in `mode` (default: the model's default mode) to `t_end` with the default settings, tracking the invariants at every
+/// Runs the compiled model `name` in `mode` (default: the model's default mode) to `t_end` with the default settings, tracking the invariants at every
 /// accepted step; returns the energy's report.
-fn run<M: Model + Default>(mode: Option<&str>, t_end: f64) -> InvariantReport
-where
-    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-{
-    let m = M::default();
+fn run(name: &str, mode: Option<&str>, t_end: f64) -> InvariantReport {
+    let m = model(name);
     let info = m.info();
     let mode = mode.unwrap_or(info.modes[info.default_mode].name);
     let options = SimOptions {
@@ -141,11 +128,15 @@ where
         t_end,
         ..SimOptions::default()
     };
-    let mut check = InvariantCheck::new(&m);
+    // The tracker is generic over `Model`: it evaluates the invariants through `Erased` (the
+    // model functions by slices), compiled once whatever the model.
+    let erased = Erased(m.clone());
+    let mut check = InvariantCheck::new(&erased);
     let mut failed = None;
     // The observer's first call, at the consistent initial state, starts the tracker.
-    let summary = simulate(&m, &options, |t, _mode, q, u| {
-        if let Some(i) = check.track(&m, t, q, u) {
+    let summary = simulate(&*m, &options, |t, _mode, q, u| {
+        let (q, u) = (DVector::from_column_slice(q), DVector::from_column_slice(u));
+        if let Some(i) = check.track(&erased, t, &q, &u) {
             failed.get_or_insert((i, t));
         }
         Control::Continue
@@ -177,19 +168,19 @@ where
 
 #[test]
 fn the_energy_holds_along_the_motion() {
-    run::<pendulum::Model>(None, 10.0);
-    run::<double_pendulum::Model>(None, 10.0);
-    run::<double_pendulum_cartesian::Model>(None, 10.0);
-    run::<four_bar::Model>(None, 1.0);
-    run::<particle_on_circle::Model>(None, 10.0);
-    run::<disk_on_circle::Model>(None, 10.0);
-    run::<sliding_pendulum::Model>(None, 10.0);
-    run::<rolling_disk::Model>(None, 10.0);
+    run("pendulum", None, 10.0);
+    run("double_pendulum", None, 10.0);
+    run("double_pendulum_cartesian", None, 10.0);
+    run("four_bar", None, 1.0);
+    run("particle_on_circle", None, 10.0);
+    run("disk_on_circle", None, 10.0);
+    run("sliding_pendulum", None, 10.0);
+    run("rolling_disk", None, 10.0);
     for mode in ["S1", "S2", "S4"] {
-        run::<sphere_skew_lines::Model>(Some(mode), 10.0);
+        run("sphere_skew_lines", Some(mode), 10.0);
     }
-    run::<sphere_s2::Model>(None, 10.0);
-    run::<knife_edge::Model>(None, 10.0);
-    run::<coupled_p_form::Model>(None, 10.0);
-    run::<coupled_rates::Model>(None, 10.0);
+    run("sphere_s2", None, 10.0);
+    run("knife_edge", None, 10.0);
+    run("coupled_p_form", None, 10.0);
+    run("coupled_rates", None, 10.0);
 }

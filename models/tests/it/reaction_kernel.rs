@@ -144,18 +144,18 @@ fn modes_with_a_kernel() {
 /// `M`) and the sliding pendulum with a negative cart mass (constant `M`, a negative Cholesky pivot).
 #[test]
 fn kernel_refuses_a_mass_matrix_that_is_not_positive_definite() {
-    use mechgen_models::{knife_edge, sliding_pendulum};
+    use crate::common::model_with;
     use mechgen_runtime::__private::KernelContext;
+    use mechgen_runtime::nalgebra::DVector;
     use mechgen_runtime::reaction::ReactionError;
 
-    fn refused<M: Model>(model: &M)
-    where
-        DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-    {
+    /// `ModeRhs` needs the `Model` trait: the compiled model goes through `Erased` (its functions
+    /// by slices), compiled once whatever the model.
+    fn refused(model: &Erased) {
         let d = model.dims();
-        let mut q = OVector::<f64, M::Q>::zeros_generic(d.q, U1);
+        let mut q = DVector::zeros(d.q.0);
         model.initial_coordinates(&mut q);
-        let u = OVector::<f64, M::U>::zeros_generic(d.u, U1);
+        let u = DVector::zeros(d.u.0);
         let (mut udot, mut reaction) = (u.clone(), u.clone());
         let mut ctx = KernelContext::new(ReactionOptions::default());
         let r = model.kernel_accel(0, 0.0, &q, &u, &mut ctx, &mut udot, &mut reaction);
@@ -165,7 +165,7 @@ fn kernel_refuses_a_mass_matrix_that_is_not_positive_definite() {
             model.info().name
         );
         // Through ModeRhs the generic solve then names the same failure.
-        let mut x = OVector::<f64, M::X>::zeros_generic(d.x, U1);
+        let mut x = DVector::zeros(d.x.0);
         join_state(&q, &u, &mut x);
         let mut xdot = x.clone();
         let err = ModeRhs::new(model, 0, ReactionOptions::default())
@@ -174,13 +174,6 @@ fn kernel_refuses_a_mass_matrix_that_is_not_positive_definite() {
         assert!(err.to_string().contains("not positive definite"), "{err}");
     }
 
-    let mut k = knife_edge::Model::default();
-    k.set_param(knife_edge::INFO.parameters.iter().position(|p| p.name == "J").unwrap(), 0.0);
-    refused(&k);
-    let mut s = sliding_pendulum::Model::default();
-    s.set_param(
-        sliding_pendulum::INFO.parameters.iter().position(|p| p.name == "M0").unwrap(),
-        -1.5,
-    );
-    refused(&s);
+    refused(&Erased(model_with("knife_edge", &[("J", 0.0)])));
+    refused(&Erased(model_with("sliding_pendulum", &[("M0", -1.5)])));
 }

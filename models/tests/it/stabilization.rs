@@ -2,34 +2,21 @@
 //! metric, mixed position and velocity rows), and the drift of a long run without stabilization,
 //! with Baumgarte's and with projection after every step.
 
-use crate::common::Rng;
-use mechgen_models::{pendulum, sliding_pendulum, sphere_skew_lines};
-use mechgen_runtime::init::consistent_initial_values;
-use mechgen_runtime::nalgebra::DefaultAllocator;
-use mechgen_runtime::nalgebra::{DMatrix, DVector, Dim, OMatrix, OVector, U1};
+use crate::common::{consistent_initial_values, model, simulate, Rng};
+use mechgen_runtime::nalgebra::{DMatrix, DVector};
 use mechgen_runtime::projection::{ManifoldProjection, ProjectionOptions};
 use mechgen_runtime::reaction::ReactionOptions;
 use mechgen_runtime::{
-    simulate, Control, InitOptions, Method, Model, ModelAllocator, SimError, SimOptions,
-    Stabilization,
+    Control, DynModel, Erased, InitOptions, Method, SimError, SimOptions, Stabilization,
 };
 
 /// Residuals `max |φ|`, `max |r|` of `mode` at `(q, u)`.
-fn residuals<M: Model>(
-    model: &M,
-    mode: usize,
-    q: &OVector<f64, M::Q>,
-    u: &OVector<f64, M::U>,
-) -> (f64, f64)
-where
-    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-{
-    let d = model.dims();
-    let mut phi = OVector::<f64, M::C>::zeros_generic(d.c, U1);
-    let mut r = OVector::<f64, M::C>::zeros_generic(d.c, U1);
+fn residuals(model: &dyn DynModel, mode: usize, q: &[f64], u: &[f64]) -> (f64, f64) {
+    let c = model.dims().c.0;
+    let (mut phi, mut r) = (vec![0.0; c], vec![0.0; c]);
     let mp = model.position_residual(mode, 0.0, q, &mut phi);
     let mr = model.velocity_residual(mode, 0.0, q, u, &mut r);
-    let max = |v: &OVector<f64, M::C>, m: usize| (0..m).map(|i| v[i].abs()).fold(0.0, f64::max);
+    let max = |v: &[f64], m: usize| (0..m).map(|i| v[i].abs()).fold(0.0, f64::max);
     (max(&phi, mp), max(&r, mr))
 }
 
@@ -52,51 +39,50 @@ fn null_space(a: DMatrix<f64>) -> DMatrix<f64> {
 /// Projects perturbed consistent states of `mode` and checks: on the manifold to round-off, and
 /// the velocity correction `Δu` M-orthogonal to the null space of `A` (least change in the `M`
 /// metric), the coordinate correction so to first order in the perturbation.
-fn check_projection<M: Model>(model: &M, mode: usize, size: f64, seed: u64)
-where
-    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-{
-    let d = model.dims();
-    let init = consistent_initial_values(model, mode, 0.0, &InitOptions::default()).unwrap();
+fn check_projection(model: &dyn DynModel, mode: usize, size: f64, seed: u64) {
+    let (nq, n, nc) = (model.dims().q.0, model.dims().u.0, model.dims().c.0);
+    let (q0, u0, _) = consistent_initial_values(model, mode, 0.0, &InitOptions::default()).unwrap();
+    // The projection is generic over `Model`: it takes the model through `Erased` (its functions
+    // by slices, `Dyn` sizes), compiled once whatever the model.
+    let erased = Erased(model.boxed_clone());
     let mut p = ManifoldProjection::new(
-        model,
+        &erased,
         mode,
         ProjectionOptions::default(),
         ReactionOptions::default(),
     );
     let mut rng = Rng::new(seed);
     for _ in 0..20 {
-        let mut q = init.q.clone();
-        let mut u = init.u.clone();
+        let mut q = DVector::from_column_slice(&q0);
+        let mut u = DVector::from_column_slice(&u0);
         q.iter_mut().for_each(|v| *v += size * rng.uniform(-1.0, 1.0));
         let q_off = q.clone();
         // Velocity part: project positions first with the exact u, then perturb u and look at Δu.
-        p.project(model, 0.0, &mut q, &mut u).unwrap();
-        let (rp, _) = residuals(model, mode, &q, &u);
+        p.project(&erased, 0.0, &mut q, &mut u).unwrap();
+        let (rp, _) = residuals(model, mode, q.as_slice(), u.as_slice());
         assert!(rp <= 1e-13, "position residual after projection {rp:e}");
         u.iter_mut().for_each(|v| *v += size * rng.uniform(-1.0, 1.0));
         let u_off = u.clone();
-        let st = p.project(model, 0.0, &mut q, &mut u).unwrap();
-        let (rp, rv) = residuals(model, mode, &q, &u);
+        let st = p.project(&erased, 0.0, &mut q, &mut u).unwrap();
+        let (rp, rv) = residuals(model, mode, q.as_slice(), u.as_slice());
         assert!(rp <= 1e-13 && rv <= 1e-12, "after projection: φ {rp:e}, r {rv:e} ({st:?})");
 
-        let mut mass = OMatrix::<f64, M::U, M::U>::zeros_generic(d.u, d.u);
-        let mut a = OMatrix::<f64, M::C, M::U>::zeros_generic(d.c, d.u);
-        let mut b = OVector::<f64, M::C>::zeros_generic(d.c, U1);
-        model.mass(0.0, &q, &mut mass);
-        let m = model.constraint_accel(mode, 0.0, &q, &u, &mut a, &mut b);
-        let mass = DMatrix::from_fn(d.u.value(), d.u.value(), |i, j| mass[(i, j)]);
-        let a = DMatrix::from_fn(m, d.u.value(), |i, j| a[(i, j)]);
+        // `M` (n × n) and `A` (nc × n), column-major.
+        let (mut mass, mut a, mut b) = (vec![0.0; n * n], vec![0.0; nc * n], vec![0.0; nc]);
+        model.mass(0.0, q.as_slice(), &mut mass);
+        let m = model.constraint_accel(mode, 0.0, q.as_slice(), u.as_slice(), &mut a, &mut b);
+        let mass = DMatrix::from_column_slice(n, n, &mass);
+        let a = DMatrix::from_fn(m, n, |i, j| a[i + nc * j]);
         let null = null_space(a);
-        let du = DVector::from_fn(d.u.value(), |i, _| u[i] - u_off[i]);
-        let dq = DVector::from_fn(d.q.value(), |i, _| q[i] - q_off[i]);
+        let du = DVector::from_fn(n, |i, _| u[i] - u_off[i]);
+        let dq = DVector::from_fn(nq, |i, _| q[i] - q_off[i]);
         for k in 0..null.ncols() {
             let v = null.column(k).into_owned();
             let v_m = (v.transpose() * &mass * &v)[(0, 0)].sqrt();
             let du_m = (du.transpose() * &mass * &du)[(0, 0)].sqrt();
             let cos = (v.transpose() * &mass * &du)[(0, 0)] / (v_m * du_m);
             assert!(cos.abs() < 1e-6, "Δu not M-orthogonal to the tangent space: cos = {cos:e}");
-            if d.q.value() == d.u.value() {
+            if nq == n {
                 // u = q̇ in these models: Δq is M-orthogonal to first order (linearization error).
                 let dq_m = (dq.transpose() * &mass * &dq)[(0, 0)].sqrt();
                 let cos = (v.transpose() * &mass * &dq)[(0, 0)] / (v_m * dq_m);
@@ -109,23 +95,23 @@ where
 #[test]
 fn projection_is_the_least_change_in_the_mass_metric() {
     // Constant, non-diagonal M: the M metric differs from the Euclidean one.
-    check_projection(&sliding_pendulum::Model::default(), 0, 1e-4, 1);
-    check_projection(&pendulum::Model::default(), 0, 1e-3, 2);
+    check_projection(&*model("sliding_pendulum"), 0, 1e-4, 1);
+    check_projection(&*model("pendulum"), 0, 1e-3, 2);
 }
 
 #[test]
 fn projection_handles_mixed_and_redundant_rows_of_the_sphere() {
-    let model = sphere_skew_lines::Model::default();
+    let model = model("sphere_skew_lines");
     let info = model.info();
     // S2: position rows (touch1, touch2) and velocity rows (roll1); S1: 8 rows of rank 5.
     for name in ["S2", "S1", "S4"] {
-        check_projection(&model, info.mode_index(name).unwrap(), 1e-5, 3);
+        check_projection(&*model, info.mode_index(name).unwrap(), 1e-5, 3);
     }
 }
 
 /// The drift of the pendulum over `periods` periods of the swing at `rtol`.
 fn pendulum_drift(stabilization: Stabilization, periods: f64, rtol: f64) -> (f64, f64, f64) {
-    let model = pendulum::Model::default();
+    let model = model("pendulum");
     // θ0 = π/2 and l = 1, g = 9.81: period 2.3678 s.
     let t_end = periods * 2.3678;
     let opts = SimOptions {
@@ -137,7 +123,7 @@ fn pendulum_drift(stabilization: Stabilization, periods: f64, rtol: f64) -> (f64
         ..Default::default()
     };
     let mut energy = Vec::new();
-    let s = simulate(&model, &opts, |t, _, q, u| {
+    let s = simulate(&*model, &opts, |t, _, q, u| {
         let mut out = [0.0; 2];
         model.outputs(t, q, u, &mut out);
         energy.push(out[0]);
@@ -166,9 +152,9 @@ fn projection_holds_the_manifold_where_no_stabilization_drifts() {
 
 #[test]
 fn every_method_and_stabilization_reaches_the_same_state() {
-    let model = pendulum::Model::default();
+    let model = model("pendulum");
     let reference = simulate(
-        &model,
+        &*model,
         &SimOptions { t_end: 2.0, rtol: 1e-12, atol: 1e-12, ..Default::default() },
         |_, _, _, _| Control::Continue,
     )
@@ -189,9 +175,10 @@ fn every_method_and_stabilization_reaches_the_same_state() {
                 stabilization,
                 ..Default::default()
             };
-            let s = simulate(&model, &opts, |_, _, _, _| Control::Continue)
+            let s = simulate(&*model, &opts, |_, _, _, _| Control::Continue)
                 .unwrap_or_else(|e| panic!("{method} {stabilization}: {e}"));
-            let err = (s.q - reference.q).amax().max((s.u - reference.u).amax());
+            let v = |x: &[f64]| DVector::from_column_slice(x);
+            let err = (v(&s.q) - v(&reference.q)).amax().max((v(&s.u) - v(&reference.u)).amax());
             eprintln!(
                 "{method:7} {:11} error {err:.1e}, rhs {}, projections {}",
                 stabilization.name(),
@@ -207,9 +194,9 @@ fn every_method_and_stabilization_reaches_the_same_state() {
 
 #[test]
 fn rk4_needs_a_step_size() {
-    let model = pendulum::Model::default();
+    let model = model("pendulum");
     let opts = SimOptions { method: Method::Rk4, dt: None, ..Default::default() };
-    match simulate(&model, &opts, |_, _, _, _| Control::Continue) {
+    match simulate(&*model, &opts, |_, _, _, _| Control::Continue) {
         Err(SimError::InvalidInput(s)) => assert!(s.contains("dt"), "{s}"),
         other => panic!("expected InvalidInput, got {:?}", other.map(|s| s.t)),
     }

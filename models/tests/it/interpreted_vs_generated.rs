@@ -459,6 +459,8 @@ fn interpreted_backend_agrees_with_the_macros_model() {
     let tape = verified(path, &source).interpret();
     let worst = Worst { value: 0.0, what: String::new() };
     let compare = Compare { tape, worst, reactions: 0, forces: 0 };
+    // The point is the macro's own type: boxed here, its `DynModel` code is compiled in this
+    // binary (it is in no registry).
     let by_macro = crate::macro_model::by_macro::sphere_skew_lines::Model::default();
     let (compared, samples, c) = compare.visit(Erased(mechgen_runtime::dynamic::boxed(by_macro)));
     println!(

@@ -22,6 +22,10 @@ pub(crate) fn same(what: &str, a: &[f64], b: &[f64]) {
 
 /// Compares `whole` and `pieces` (the same model) at `states` random states, every function
 /// bit for bit; returns the comparisons of per-mode functions made.
+///
+/// On the concrete types, and so compiled for each pair: the point is the generated code of
+/// each model at its own sizes, and the models in pieces (`in_pieces`, `model!`'s) are in no
+/// registry. Only the model functions are called here, not the run machinery.
 pub(crate) fn compare<A, B>(whole: &A, pieces: &B, rng: &mut Rng, states: usize) -> usize
 where
     A: Model,

@@ -52,7 +52,7 @@ fn editing_the_model_file_rebuilds_the_crate() {
              [initial]\nfixed = [\"x\"]\nq = {{ x = 1 }}\nu = {{ v = 0 }}\n"
         )
     };
-    let check = || Checked::of(&dir, &tmp.join("macro-rebuild-target"));
+    let check = || Checked::of(&dir);
     let file = dir.join("oscillator.toml");
     std::fs::write(&file, model("-k * x")).unwrap();
     let first = check();
@@ -71,6 +71,10 @@ fn editing_the_model_file_rebuilds_the_crate() {
     assert!(right.success && !right.fresh, "the mended file: {right:?}");
 }
 
+/// The flags trybuild (1.0) compiles its test crates with, in its own target folder.
+const TRYBUILD_RUSTFLAGS: &str =
+    r#"["--cfg", "trybuild", "--verbose", "--diagnostic-width=140", "-A", "dead_code"]"#;
+
 /// What one `cargo check --message-format=json` of the scratch crate said.
 #[derive(Debug)]
 struct Checked {
@@ -82,11 +86,20 @@ struct Checked {
 }
 
 impl Checked {
-    fn of(dir: &Path, target: &Path) -> Checked {
+    /// Checks the crate in `dir` in trybuild's target folder, with trybuild's flags: the
+    /// macro's own build (syn, the generator, the runtime, nalgebra) is then shared with `ui`'s
+    /// instead of made a second time in a folder of its own. Should trybuild's flags change, the
+    /// check still works; it only builds its own copy again.
+    fn of(dir: &Path) -> Checked {
+        let target =
+            Path::new(env!("CARGO_TARGET_TMPDIR")).parent().unwrap().join("tests/trybuild");
         let out = std::process::Command::new(env!("CARGO"))
             .args(["check", "--quiet", "--offline", "--message-format=json"])
+            .arg(format!("--config=build.rustflags={TRYBUILD_RUSTFLAGS}"))
             .current_dir(dir)
             .env("CARGO_TARGET_DIR", target)
+            .env("CARGO_INCREMENTAL", "0")
+            .env_remove("RUSTFLAGS")
             .output()
             .unwrap();
         let (mut fresh, mut errors) = (false, Vec::new());

@@ -145,6 +145,19 @@ pub(crate) fn non_negative(s: &str) -> Result<f64, String> {
     Ok(x)
 }
 
+/// `--growth-limit`: a number `>= 1`, or `inf` (no blow-up check).
+pub(crate) fn growth_limit(s: &str) -> Result<f64, String> {
+    value(s)?;
+    if s == "inf" {
+        return Ok(f64::INFINITY);
+    }
+    let g = number(s)?;
+    if g < 1.0 {
+        return Err("must be >= 1 (or inf: no blow-up check)".into());
+    }
+    Ok(g)
+}
+
 /// `run --t-end`: `> 0`.
 pub(crate) fn t_end(s: &str) -> Result<f64, String> {
     let t = number(s)?;

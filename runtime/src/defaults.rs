@@ -23,6 +23,12 @@ pub const FAC_MIN: f64 = 0.2;
 pub const FAC_MAX: f64 = 10.0;
 /// PI control exponent (Hairer's `BETA`).
 pub const BETA: f64 = 0.04;
+/// How far beyond the image of the tolerances a constraint residual may grow over a run before
+/// the run stops as off the manifold ([`SimOptions::drift_limit`](crate::SimOptions::drift_limit)).
+pub const DRIFT_LIMIT: f64 = 1e3;
+/// How far a run's state may grow beyond what the motion at its start explains before the run
+/// stops as blown up ([`SimOptions::growth_limit`](crate::SimOptions::growth_limit)).
+pub const GROWTH_LIMIT: f64 = 1e6;
 /// Start of a run.
 pub const T0: f64 = 0.0;
 /// End of a run.

@@ -75,8 +75,8 @@ pub use model::{
 pub use integrate::{Control, Method};
 pub use motion::{SimError, StateReport};
 pub use simulate::{
-    simulate, simulate_with, EarlyStop, Event, EventKind, RunFigures, SimOptions, StopReason,
-    Summary,
+    simulate, simulate_reporting, simulate_with, EarlyStop, Event, EventKind, RunFailure,
+    RunFigures, SimOptions, StopReason, Summary,
 };
 pub use stabilization::Stabilization;
 

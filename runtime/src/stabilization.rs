@@ -8,7 +8,9 @@
 //!   (`ReactionStats::residual_rhs_rel`). That happens near a singular configuration of redundant
 //!   constraints, where `λ` along a nearly dependent row is the drift divided by a vanishing
 //!   pivot; on the manifold the same solve is exact, so projecting there carries the motion
-//!   through the rank drop (the redundant parallelogram through its horizontal).
+//!   through the rank drop (the redundant parallelogram through its horizontal); and where the
+//!   drift has grown to [`AUTO_DRIFT_PROJECTION`] of the bound a run may not exceed (the slow,
+//!   secular drift of a long run; `simulate/drift.rs`).
 //! - [`Stabilization::None`]: the drift is only tracked (every run summary reports it).
 //! - [`Stabilization::Baumgarte`]: the acceleration-level constraints are replaced by stable
 //!   linear differential equations of the residuals, `φ̈ + 2α φ̇ + β² φ = 0` for position
@@ -29,6 +31,11 @@ use std::fmt;
 /// and S2 at default tolerances: 2e-10 and 3e-10, see `CONSISTENCY_RHS_TOL`); a drift amplified
 /// near a singular configuration reaches O(1).
 pub const AUTO_PROJECTION_TOL: f64 = 1e-6;
+
+/// `Stabilization::Auto` also projects an accepted state once the drift at the last one passed
+/// this fraction of the bound a run may not exceed (`simulate/drift.rs`): the secular drift of a
+/// long run is then taken back long before it could stop the run.
+pub const AUTO_DRIFT_PROJECTION: f64 = 0.1;
 
 /// How the drift off the constraint manifold is controlled.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

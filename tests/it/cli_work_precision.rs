@@ -181,7 +181,7 @@ fn long_runs_sample_energy_and_drift() {
 }
 
 /// A run that fails is a row, not an abort: RK4 with a step far outside its stability region on
-/// the stiff spring overflows.
+/// the stiff spring blows up (the run's growth check stops it before it overflows).
 #[test]
 fn a_failing_run_is_a_row() {
     let dir = tmpdir("fail");
@@ -203,7 +203,7 @@ fn a_failing_run_is_a_row() {
     let (_, rows) = read_csv(&dir.join("stiff_spring_pendulum.csv"));
     assert_eq!(rows.len(), 2);
     assert_eq!(rows[0][10], "failed", "{:?}", rows[0]);
-    assert!(rows[0][11].contains("non-finite"), "{:?}", rows[0]);
+    assert!(rows[0][11].contains("the state blew up"), "{:?}", rows[0]);
     assert!(rows[0][3..10].iter().all(String::is_empty), "{:?}", rows[0]);
     assert_eq!(rows[1][10], "ok", "{:?}", rows[1]);
     assert!(stdout(&o).contains("failed: "), "{}", stdout(&o));

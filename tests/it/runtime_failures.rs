@@ -3,6 +3,7 @@
 //! file in tests/fixtures/ runs interpreted (`mechgen run FILE`): exit code 1, a message with
 //! the time, the mode and the state, and no CSV.
 
+use serde_json::Value;
 use std::path::Path;
 use std::process::Command;
 
@@ -47,4 +48,80 @@ fn a_singularity_ends_in_step_size_underflow() {
 #[test]
 fn constraints_that_become_inconsistent_are_an_error() {
     run_failing("inconsistent_later", "inconsistent constraints");
+}
+
+/// `mechgen run ARGS` in the repository's root: (exit code, stdout, stderr).
+fn mechgen(args: &[&str]) -> (Option<i32>, String, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_mechgen"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(args)
+        .output()
+        .unwrap();
+    let text = |b: &[u8]| String::from_utf8_lossy(b).into_owned();
+    (o.status.code(), text(&o.stdout), text(&o.stderr))
+}
+
+/// A divergent integration (a tolerance far too loose for a stiff system) is a failure with the
+/// reason, not a summary of residuals of 1e69 with exit 0.
+#[test]
+fn a_divergent_run_is_a_failure() {
+    for (model, rtol) in [("spring_mounted_pendulum", "0.5"), ("stiff_spring_pendulum", "0.1")] {
+        let (code, out, err) = mechgen(&["run", model, "--rtol", rtol]);
+        assert_eq!(code, Some(1), "{model}: {err}");
+        assert!(
+            err.contains("the state blew up") || err.contains("left the constraint manifold"),
+            "{model}: {err}"
+        );
+        assert!(out.contains("stopped") && out.contains("NOT at t_end"), "{model}: {out}");
+        assert!(!err.contains("panicked"));
+    }
+}
+
+/// `--json` writes the report of every run that started, with its status and why it stopped:
+/// failures of the run (the fixtures above), a declared invariant that failed, and a run that
+/// completed. A run that never started (a usage error) writes none.
+#[test]
+fn every_run_that_started_writes_its_json_report() {
+    for fixture in ["nan_force", "singular_force", "inconsistent_later"] {
+        let file = format!("tests/fixtures/{fixture}.toml");
+        let (code, out, err) = mechgen(&["run", &file, "--t-end", "3", "--json"]);
+        assert_eq!(code, Some(1), "{fixture}: {err}");
+        let v: serde_json::Value = serde_json::from_str(&out).expect(&out);
+        assert_eq!(v["status"], "failed", "{fixture}: {out}");
+        let stop = &v["stopped_early"];
+        assert!(stop["failure"].is_string() && stop["requested"] == false, "{fixture}: {out}");
+        assert!(v["failure"].as_str().is_some_and(|f| err.contains(f)), "{fixture}: {out}");
+        assert!(stop["t"].as_f64().is_some_and(|t| t > 0.0 && t < 3.0), "{fixture}: {out}");
+        assert_eq!(v["final"]["t"], stop["t"], "{fixture}: {out}");
+    }
+    let (code, out, _) = mechgen(&["run", "spring_mounted_pendulum", "--rtol", "0.5", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&out).expect(&out);
+    assert_eq!((code, &v["status"]), (Some(1), &"failed".into()));
+    assert!(["blow_up", "drift"].contains(&v["stopped_early"]["failure"].as_str().unwrap()));
+    // The shipped four_bar at its defaults fails its energy invariant (docs/validation.md).
+    let (code, out, _) = mechgen(&["run", "four_bar", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&out).expect(&out);
+    assert_eq!((code, &v["status"]), (Some(1), &"invariant_failed".into()), "{out}");
+    assert!(v["failure"].as_str().unwrap().contains("invariant energy"));
+    let (code, out, _) = mechgen(&["run", "pendulum", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&out).expect(&out);
+    assert_eq!((code, &v["status"], &v["failure"]), (Some(0), &"completed".into(), &Value::Null));
+    let (code, out, _) = mechgen(&["run", "pendulum", "--mode", "nope", "--json"]);
+    assert_eq!((code, out.as_str()), (Some(2), ""));
+}
+
+/// A contact that penetrates without an impact (here: an initial state inside the floor, in the
+/// mode of flight) fails the run at once, interpreted and compiled; the run's `--json` report
+/// says so. (A gap that cannot close at all, one without coordinates, is refused by `check`:
+/// `codegen/tests/bad_models/92_gap_without_coordinates.toml`.)
+#[test]
+fn a_contact_that_penetrates_without_an_impact_is_a_failure() {
+    for model in ["bouncing_ball", "tests/fixtures/drop_onto_floor.toml"] {
+        let (code, out, err) = mechgen(&["run", model, "--set", "h=-0.5", "--json"]);
+        assert_eq!(code, Some(1), "{model}: {err}");
+        assert!(err.contains("penetrates without an impact"), "{model}: {err}");
+        assert!(err.contains("gap is -5.000e-1"), "{model}: {err}");
+        let v: Value = serde_json::from_str(&out).expect(&out);
+        assert_eq!(v["stopped_early"]["failure"], "penetration", "{model}: {out}");
+    }
 }

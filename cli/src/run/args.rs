@@ -4,8 +4,8 @@
 //! together (rk4 needs `--dt`, `--sample` needs `--csv`, the number of rows) by `resolve`.
 
 use crate::values::{
-    count_within, csv_path, gains, non_negative, positive, rtol, set, stabilization, t_end, value,
-    Gains, MethodName, StabilizationName, MIN_RTOL,
+    count_within, csv_path, gains, growth_limit, non_negative, positive, rtol, set, stabilization,
+    t_end, value, Gains, MethodName, StabilizationName, MIN_RTOL,
 };
 use clap::{Args, ValueEnum};
 use mechgen_driver::models::Backend;
@@ -60,6 +60,8 @@ pub struct RunArgs {
     pub no_switch: bool,
     /// `--capture-velocity V`: closures approaching slower than this are captured.
     pub capture_velocity: Option<f64>,
+    /// `--growth-limit G`: the blow-up check's factor (`SimOptions::growth_limit`).
+    pub growth_limit: f64,
     pub csv: Option<PathBuf>,
     pub sample: Option<f64>,
     pub json: bool,
@@ -81,6 +83,7 @@ impl RunArgs {
             backend: Backend::Generated,
             no_switch: false,
             capture_velocity: None,
+            growth_limit: mechgen_runtime::defaults::GROWTH_LIMIT,
             csv: None,
             sample: None,
             json: false,
@@ -234,6 +237,12 @@ pub(crate) struct SimCli {
     /// capture_velocity wins [default: 0: only a rebound too small to resolve is captured]
     #[arg(long, value_name = "V", value_parser = non_negative, allow_hyphen_values = true)]
     capture_velocity: Option<f64>,
+    /// Stop the run as blown up where a coordinate or velocity exceeds G times what the motion at
+    /// its start explains (its initial values, rates and accelerations carried over the time
+    /// run); inf turns the check off, for a motion that grows exponentially by design [default:
+    /// 1e6]
+    #[arg(long, value_name = "G", value_parser = growth_limit, allow_hyphen_values = true)]
+    growth_limit: Option<f64>,
 }
 
 impl SimCli {
@@ -251,6 +260,7 @@ impl SimCli {
             backend: self.backend.map_or(Backend::Generated, Backend::from),
             no_switch: self.no_switch,
             capture_velocity: self.capture_velocity,
+            growth_limit: self.growth_limit.unwrap_or(mechgen_runtime::defaults::GROWTH_LIMIT),
             ..RunArgs::new(model)
         };
         if run.method == Method::Rk4 && run.dt.is_none() {

@@ -154,11 +154,13 @@ pub fn human(r: &RunReport) -> String {
         &mut s,
         "constraint residual",
         format!(
-            "position {}, velocity {} (max over the run); position {}, velocity {} at the end",
+            "position {}, velocity {} (max over the run); position {}, velocity {} at the end; \
+             at most {} of the bound",
             e3(r.run.max_constraint_residual.position),
             e3(r.run.max_constraint_residual.velocity),
             e3(r.run.final_constraint_residual.position),
-            e3(r.run.final_constraint_residual.velocity)
+            e3(r.run.final_constraint_residual.velocity),
+            e3(r.run.drift_bound_ratio)
         ),
     );
     line(

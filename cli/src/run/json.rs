@@ -85,6 +85,7 @@ pub fn json(r: &RunReport) -> String {
         "drift": {
             "max": { "position": num(r.run.max_constraint_residual.position), "velocity": num(r.run.max_constraint_residual.velocity) },
             "final": { "position": num(r.run.final_constraint_residual.position), "velocity": num(r.run.final_constraint_residual.velocity) },
+            "bound_ratio": num(r.run.drift_bound_ratio),
         },
         "rank": { "min": r.run.min_rank, "max": r.run.max_rank, "rows": r.mode_rows },
         "consistency_residual": num(r.run.max_consistency_residual),
@@ -106,7 +107,10 @@ pub fn json(r: &RunReport) -> String {
             "t": num(s.t),
             "reason": s.reason,
             "requested": s.requested,
+            "failure": s.failure,
         })),
+        "status": r.status(),
+        "failure": r.failure(),
         "gap_grazes": r.run.gap_grazes,
         "invariants": r.run.invariants.iter().map(invariant_json).collect::<Vec<_>>(),
         "csv": r.csv.as_ref().map_or(Value::Null, |(path, rows)| json!({ "path": path, "rows": rows })),

@@ -66,6 +66,9 @@ pub struct StopReport {
     pub reason: String,
     /// Asked for (`--no-switch`, a user event with `stop = true`): not a failure.
     pub requested: bool,
+    /// The run failed there: the class of the failure (`drift`, `step_size_underflow`, …,
+    /// `SimError::class`), and `reason` is its message.
+    pub failure: Option<&'static str>,
 }
 
 impl RunReport {
@@ -73,6 +76,9 @@ impl RunReport {
     /// asked for, a declared invariant that failed. The command prints the report, then exits 1
     /// with this message.
     pub fn failure(&self) -> Option<String> {
+        if let Some(stop) = self.stopped_early.as_ref().filter(|s| s.failure.is_some()) {
+            return Some(stop.reason.clone());
+        }
         let mut why = Vec::new();
         if let Some(stop) = self.stopped_early.as_ref().filter(|s| !s.requested) {
             why.push(format!(
@@ -84,6 +90,17 @@ impl RunReport {
         }
         why.extend(self.run.invariants.iter().filter(|i| !i.ok).map(|i| format!("invariant {i}")));
         (!why.is_empty()).then(|| why.join("; "))
+    }
+
+    /// `completed` (at `t_end`, or stopped where asked), `stopped` (before `t_end`, not asked
+    /// for), `failed` (the run failed), or `invariant_failed`.
+    pub fn status(&self) -> &'static str {
+        match &self.stopped_early {
+            Some(s) if s.failure.is_some() => "failed",
+            Some(s) if !s.requested => "stopped",
+            _ if self.run.invariants.iter().any(|i| !i.ok) => "invariant_failed",
+            _ => "completed",
+        }
     }
 }
 

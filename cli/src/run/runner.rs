@@ -107,6 +107,7 @@ pub fn sim_options(args: &RunArgs, mode: usize) -> SimOptions {
         sample: args.sample,
         switch: !args.no_switch,
         capture_velocity: args.capture_velocity,
+        growth_limit: args.growth_limit,
         ..SimOptions::default()
     }
 }
@@ -217,17 +218,29 @@ impl Runner<'_> {
             }
             Control::Continue
         };
-        let result = model.simulate(&options, InitialOverrides::default(), &mut observer);
+        let result = model.simulate_reporting(&options, InitialOverrides::default(), &mut observer);
 
-        let summary = match result {
-            Ok(s) => s,
-            Err(e) => {
-                // Dropping the CSV removes its temporary file.
-                drop(csv);
-                return Err(match e {
-                    SimError::InvalidInput(_) => CliError::usage(e.to_string()),
-                    _ => CliError::failure(failure_message(model, mode, options.t0, &e)),
-                });
+        // A run that failed after it started is reported as far as it went, with the failure as
+        // the reason it stopped (and exits 1 after the report); one that never started is only
+        // an error.
+        let (summary, failure) = match result {
+            Ok(s) => (s, None),
+            Err(f) => {
+                // Dropping the CSV removes its temporary file: a failed run leaves none.
+                csv = None;
+                let e = f.error;
+                match f.partial {
+                    Some(partial) => {
+                        let message = failure_message(model, mode, options.t0, &e);
+                        (*partial, Some((e.class(), message)))
+                    }
+                    None => {
+                        return Err(match e {
+                            SimError::InvalidInput(_) => CliError::usage(e.to_string()),
+                            _ => CliError::failure(failure_message(model, mode, options.t0, &e)),
+                        })
+                    }
+                }
             }
         };
         // `--csv -` read by a reader that went away (`| head`): the run stopped, quietly.
@@ -299,12 +312,15 @@ impl Runner<'_> {
             reaction_fit_tol: options.forces.fit_tol_rel,
             stopped_early: summary.stopped_early.map(|s| StopReport {
                 t: s.t,
-                reason: if reader_gone {
-                    "the reader of the CSV on standard output went away".into()
-                } else {
-                    s.reason.to_string()
+                reason: match &failure {
+                    Some((_, message)) => message.clone(),
+                    None if reader_gone => {
+                        "the reader of the CSV on standard output went away".into()
+                    }
+                    None => s.reason.to_string(),
                 },
                 requested: s.reason.requested(),
+                failure: failure.as_ref().map(|(class, _)| *class),
             }),
             run: summary.figures,
         })

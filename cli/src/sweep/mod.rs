@@ -159,7 +159,7 @@ fn options_text(a: &RunArgs, events: usize) -> String {
     let sets: Vec<String> = a.sets.iter().map(|(n, v)| format!("{n}={v:?}")).collect();
     format!(
         "mode={} t_end={:?} method={} rtol={:?} atol={:?} dt={} stabilization={} set=[{}] \
-         backend={} switch={} capture_velocity={} events={events}",
+         backend={} switch={} capture_velocity={} growth_limit={:?} events={events}",
         a.mode.as_deref().unwrap_or("(default)"),
         a.t_end,
         a.method,
@@ -171,6 +171,7 @@ fn options_text(a: &RunArgs, events: usize) -> String {
         a.backend.name(),
         !a.no_switch,
         a.capture_velocity.map_or("none".into(), |v| format!("{v:?}")),
+        a.growth_limit,
     )
 }
 

@@ -54,6 +54,24 @@ impl Lowerer<'_> {
             }
             let gap =
                 c.gap.as_ref().and_then(|g| self.scalar(g, Allowed::NoVelocity, "a gap function"));
+            if let (Some(id), Some(g)) = (gap, &c.gap) {
+                // Such a gap never closes with the motion: its contact cannot act, and a body
+                // would pass through where the contact was meant to stop it.
+                if !self.graph.depends(id).q {
+                    self.error(
+                        format!(
+                            "the gap of contact `{cname}` does not depend on the coordinates: it \
+                             cannot close or open as the system moves"
+                        ),
+                        g.span(),
+                        Some(
+                            "a gap is the distance between the contact's surfaces as a function \
+                             of the coordinates, e.g. `y - r` for a ball of radius r above the \
+                             floor y = 0",
+                        ),
+                    );
+                }
+            }
             let impact = self.impact_law(c, &cname, &idx, constraints);
             contacts.push(ContactDef {
                 name: cname,

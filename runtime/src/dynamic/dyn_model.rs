@@ -13,7 +13,8 @@ use crate::motion::{SimError, StateReport};
 use crate::reaction::kernel::KernelContext;
 use crate::reaction::{ReactionError, ReactionOptions, ReactionStats};
 use crate::simulate::{
-    evaluate_reaction_with, simulate_with, ReactionReport, RunFigures, SimOptions, Summary,
+    evaluate_reaction_with, simulate_reporting, ReactionReport, RunFailure, RunFigures, SimOptions,
+    Summary,
 };
 use nalgebra::allocator::Allocator;
 use nalgebra::{DMatrix, DefaultAllocator, Dim, Dyn, OMatrix, OVector, U1};
@@ -83,7 +84,20 @@ pub trait DynModel: Send {
         options: &SimOptions,
         overrides: InitialOverrides<'_>,
         observer: &mut StateObserver<'_>,
-    ) -> Result<RunSummary, SimError>;
+    ) -> Result<RunSummary, SimError> {
+        self.simulate_reporting(options, overrides, observer).map_err(|f| f.error)
+    }
+
+    /// [`simulate_reporting`]: [`simulate`](Self::simulate), with the summary of a run that
+    /// failed after it started.
+    // One failure per run, off the hot path: its error is not worth a box of its own.
+    #[allow(clippy::result_large_err)]
+    fn simulate_reporting(
+        &self,
+        options: &SimOptions,
+        overrides: InitialOverrides<'_>,
+        observer: &mut StateObserver<'_>,
+    ) -> Result<RunSummary, RunFailure<RunSummary>>;
 
     /// [`select_mode_with`]: the starting mode that the initial state fits.
     fn select_mode(
@@ -282,16 +296,20 @@ where
         Box::new(Concrete(self.0.clone()))
     }
 
-    fn simulate(
+    fn simulate_reporting(
         &self,
         options: &SimOptions,
         overrides: InitialOverrides<'_>,
         observer: &mut StateObserver<'_>,
-    ) -> Result<RunSummary, SimError> {
-        simulate_with(&self.0, options, overrides, |t, mode, q, u| {
+    ) -> Result<RunSummary, RunFailure<RunSummary>> {
+        simulate_reporting(&self.0, options, overrides, |t, mode, q, u| {
             observer(t, mode, q.as_slice(), u.as_slice())
         })
         .map(RunSummary::from)
+        .map_err(|f| RunFailure {
+            error: f.error,
+            partial: f.partial.map(|s| Box::new(RunSummary::from(*s))),
+        })
     }
 
     fn select_mode(

@@ -156,11 +156,59 @@ pub enum SimError {
         reason: String,
         at: StateReport,
     },
+    /// A constraint residual beyond the bound the run's tolerances allow (`simulate/drift.rs`):
+    /// the motion left the constraint manifold. `level` is `"position"` (`φ`) or `"velocity"`
+    /// (`r`).
+    Drift {
+        level: &'static str,
+        constraint: &'static str,
+        residual: f64,
+        bound: f64,
+        at: StateReport,
+    },
+    /// The gap of `contact`, not active in the mode, is `gap`, below `−margin` (the run's noise),
+    /// and no impact took it: the contact passes through where it should act (it started so, or
+    /// its closure was not seen).
+    Penetration {
+        contact: &'static str,
+        gap: f64,
+        margin: f64,
+        at: StateReport,
+    },
+    /// The coordinate or velocity `name` grew to `value`, beyond `bound`: `limit` times what the
+    /// motion at the run's start explains (`simulate/growth.rs`).
+    BlowUp {
+        name: &'static str,
+        value: f64,
+        bound: f64,
+        limit: f64,
+        at: StateReport,
+    },
     Init(InitError),
     InvalidInput(String),
 }
 
 impl SimError {
+    /// The state the run failed at; `None` for a failure before the run started (its input,
+    /// its initial values).
+    pub fn state(&self) -> Option<&StateReport> {
+        match self {
+            SimError::NonFinite { at, .. }
+            | SimError::StepSizeUnderflow { at, .. }
+            | SimError::TooManySteps { at, .. }
+            | SimError::Reaction { at, .. }
+            | SimError::Projection { at, .. }
+            | SimError::InadmissibleRelease { at, .. }
+            | SimError::SingularConfiguration { at, .. }
+            | SimError::ReactionFit { at, .. }
+            | SimError::Impact { at, .. }
+            | SimError::Drift { at, .. }
+            | SimError::Penetration { at, .. }
+            | SimError::BlowUp { at, .. } => Some(at),
+            SimError::Init(_) | SimError::InvalidInput(_) => None,
+        }
+    }
+
     /// A short name of the kind of failure (`too_many_steps`, `init`, …): a sweep's `status`.
     pub fn class(&self) -> &'static str {
         match self {
@@ -173,6 +221,9 @@ impl SimError {
             SimError::SingularConfiguration { .. } => "singular_configuration",
             SimError::ReactionFit { .. } => "reaction_fit",
             SimError::Impact { .. } => "impact",
+            SimError::Drift { .. } => "drift",
+            SimError::BlowUp { .. } => "blow_up",
+            SimError::Penetration { .. } => "penetration",
             SimError::Init(_) => "init",
             SimError::InvalidInput(_) => "invalid_input",
         }
@@ -207,6 +258,24 @@ impl fmt::Display for SimError {
             SimError::Impact { contact, reason, at } => {
                 write!(f, "no admissible impact at the closure of contact {contact}: {reason} {at}")
             }
+            SimError::Drift { level, constraint, residual, bound, at } => write!(
+                f,
+                "the motion left the constraint manifold: the {level} residual of constraint {constraint} is {residual:.3e}, \
+                 beyond the {bound:.3e} the tolerances allow (a diverging integration, or a tolerance too loose for this \
+                 motion: try a smaller rtol, or projection as the stabilization) {at}"
+            ),
+            SimError::Penetration { contact, gap, margin, at } => write!(
+                f,
+                "contact {contact} penetrates without an impact: its gap is {gap:.3e}, below -{margin:.1e} (the run's \
+                 noise), in a mode where the contact is not active (an initial state inside the contact: start in a mode \
+                 that holds it, or move the initial values) {at}"
+            ),
+            SimError::BlowUp { name, value, bound, limit, at } => write!(
+                f,
+                "the state blew up: {name} = {value:.3e}, beyond {bound:.3e} ({limit:e} times what the motion at the start \
+                 explains; a diverging integration, or a tolerance too loose for a stiff system: try a smaller rtol or the \
+                 method radau5; a motion that grows exponentially by design needs a larger growth limit) {at}"
+            ),
             SimError::Init(e) => write!(f, "{e}"),
             SimError::InvalidInput(s) => write!(f, "invalid input: {s}"),
         }

@@ -24,6 +24,9 @@ pub(crate) const GAP_NOISE_FACTOR: f64 = 100.0;
 ///   is watched as below again until it opens beyond `ε` once more.
 /// - **Not yet armed.** The gap is watched as `g + ε`: a fall below `−ε` (a penetration beyond the
 ///   noise) is a closure too, so a contact that closes before it ever opened is never missed.
+/// - **Penetration.** A watched gap below `−ε` that no closure took (at a segment start, or
+///   after a step without a crossing) is a contact passing through where it should act: the run
+///   fails ([`SimError::Penetration`](crate::SimError::Penetration)).
 pub(crate) struct GapWatch {
     /// Per contact: the gap is watched in this mode (declared, contact not active).
     pub(crate) watched: Vec<bool>,
@@ -89,6 +92,16 @@ impl GapWatch {
                 g[c] -= self.margin[c];
             }
         }
+    }
+
+    /// The first watched contact whose gap is below `−ε` in the shifted values `g`: one that
+    /// penetrates without a closure (it started so, or no crossing was found as it went there),
+    /// with its raw gap.
+    pub(crate) fn penetrating(&self, g: &[f64]) -> Option<(usize, f64)> {
+        (0..g.len()).filter(|&c| self.watched[c]).find_map(|c| {
+            let raw = if self.armed[c] { g[c] } else { g[c] - self.margin[c] };
+            (raw < -self.margin[c]).then_some((c, raw))
+        })
     }
 
     pub(crate) fn graze(&mut self, c: usize) {

@@ -13,7 +13,7 @@ use crate::model::{Model, ModelAllocator};
 use crate::motion::{join_state, ModeRhs, SimError, StateReport};
 use crate::projection::{ManifoldProjection, ProjectionOptions};
 use crate::reaction::ReactionStats;
-use crate::stabilization::{Stabilization, AUTO_PROJECTION_TOL};
+use crate::stabilization::{Stabilization, AUTO_DRIFT_PROJECTION, AUTO_PROJECTION_TOL};
 use nalgebra::{DefaultAllocator, OVector};
 use std::cell::RefCell;
 use std::cmp::Ordering;
@@ -224,7 +224,8 @@ where
                 )
             };
             let amplified = self.rhs.borrow().last.is_some_and(|st| !within(st));
-            if !amplified {
+            let drifted = m.drift.last_ratio > AUTO_DRIFT_PROJECTION;
+            if !amplified && !drifted {
                 return Ok(false);
             }
             self.evaluated_here = false;

@@ -19,8 +19,10 @@
 //!   `event_functions` (all event functions in one slice);
 //! - `reaction_report`: the reaction at one state as plain matrices ([`evaluate_reaction`]).
 
+mod drift;
 mod event_functions;
 mod gap_watch;
+mod growth;
 mod integration;
 mod monitor;
 mod options;
@@ -71,6 +73,34 @@ where
     simulate_with(model, options, InitialOverrides::default(), observer)
 }
 
+/// A run that failed: why, and, if it had started (past its consistent initial values), its
+/// summary up to the failure: the figures so far, the events, the state it failed at as the final
+/// state, and [`StopReason::Failed`] as the reason it stopped early.
+#[derive(Clone, Debug)]
+pub struct RunFailure<S> {
+    pub error: SimError,
+    /// Boxed: a summary is large, and a failure the rare case.
+    pub partial: Option<Box<S>>,
+}
+
+/// [`simulate_with`], with the summary of a run that failed after it started
+/// ([`RunFailure::partial`]): for a front end that reports every run (`mechgen run --json`).
+// One failure per run, off the hot path: its error is not worth a box of its own.
+#[allow(clippy::result_large_err)]
+pub fn simulate_reporting<M, O>(
+    model: &M,
+    options: &SimOptions,
+    overrides: InitialOverrides<'_>,
+    mut observer: O,
+) -> Result<Summary<M>, RunFailure<Summary<M>>>
+where
+    M: Model,
+    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
+    O: FnMut(f64, usize, &OVector<f64, M::Q>, &OVector<f64, M::U>) -> Control,
+{
+    simulate_observed(model, options, overrides, &mut observer)
+}
+
 /// [`simulate`] from the model's initial values with `overrides` in place of some of them (a
 /// case of a sweep, [`crate::batch`]).
 pub fn simulate_with<M, O>(
@@ -84,28 +114,40 @@ where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
     O: FnMut(f64, usize, &OVector<f64, M::Q>, &OVector<f64, M::U>) -> Control,
 {
-    simulate_observed(model, options, overrides, &mut observer)
+    simulate_observed(model, options, overrides, &mut observer).map_err(|f| f.error)
 }
 
 /// [`simulate_with`] with the observer as a trait object ([`Observer`]): what follows is
 /// instantiated once per model type, whatever closure the caller passes.
+// One failure per run, off the hot path: its error is not worth a box of its own.
+#[allow(clippy::result_large_err)]
 fn simulate_observed<M: Model>(
     model: &M,
     options: &SimOptions,
     overrides: InitialOverrides<'_>,
     observer: &mut Observer<'_, M>,
-) -> Result<Summary<M>, SimError>
+) -> Result<Summary<M>, RunFailure<Summary<M>>>
 where
     DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
 {
     let start = Instant::now();
-    let mode_name = check_input(model.info(), options)?;
+    let not_started = |error: SimError| RunFailure { error, partial: None };
+    let mode_name = check_input(model.info(), options).map_err(not_started)?;
     let init =
-        consistent_initial_values_with(model, options.mode, options.t0, &options.init, overrides)?;
+        consistent_initial_values_with(model, options.mode, options.t0, &options.init, overrides)
+            .map_err(|e| not_started(e.into()))?;
     let mut run = Run::new(model, options, &init);
     // One segment per mode visited, until one ends the run.
-    while let SegmentEnd::Switch = run.segment(observer)? {}
-    Ok(run.into_summary(mode_name, init, start))
+    loop {
+        match run.segment(observer) {
+            Ok(SegmentEnd::Switch) => {}
+            Ok(SegmentEnd::Done) => return Ok(run.into_summary(mode_name, init, start)),
+            Err(error) => {
+                let partial = run.into_failed_summary(mode_name, init, start, &error);
+                return Err(RunFailure { error, partial: Some(Box::new(partial)) });
+            }
+        }
+    }
 }
 
 /// The name of the starting mode, after checking the mode index, the sample interval and the span.

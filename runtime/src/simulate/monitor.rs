@@ -3,15 +3,17 @@
 //! functions and their earliest crossing on the dense output (a release, a re-contact, a user
 //! event), and the observer's times (every step, or the samples `t0 + k·sample`).
 
+use super::drift::Drift;
 use super::event_functions::{set_directions, EventFns};
 use super::gap_watch::{GapWatch, GAP_NOISE_FACTOR};
+use super::growth::Growth;
 use super::options::SimOptions;
-use super::summary::{ConstraintResidual, Event, EventKind};
+use super::summary::{Event, EventKind};
 use crate::contact::closure::Closure;
 use crate::contact::release::release_of;
 use crate::contact::ReactionRecord;
 use crate::events::{Crossing, Direction, EventLocator, LocateError};
-use crate::integrate::{Control, Step};
+use crate::integrate::{Control, Method, Step};
 use crate::invariants::InvariantCheck;
 use crate::model::{Model, ModelAllocator, ModelInfo};
 use crate::motion::{split_state, ConsistencyCheck, ModeRhs, SimError, StateReport};
@@ -29,71 +31,6 @@ pub(crate) type Observer<'o, M> =
 /// `q` and `u` of a model `M`, as the observer gets them.
 type Coordinates<M> = OVector<f64, <M as Model>::Q>;
 type Velocities<M> = OVector<f64, <M as Model>::U>;
-
-/// The largest constraint violations seen, with the buffers to evaluate them.
-pub(crate) struct Drift<M: Model>
-where
-    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-{
-    phi: OVector<f64, M::C>,
-    r: OVector<f64, M::C>,
-    pub(crate) max: ConstraintResidual,
-}
-
-impl<M: Model> Drift<M>
-where
-    DefaultAllocator: ModelAllocator<M::Q, M::U, M::C, M::X>,
-{
-    fn new(model: &M) -> Self {
-        let d = model.dims();
-        Self {
-            phi: OVector::zeros_generic(d.c, U1),
-            r: OVector::zeros_generic(d.c, U1),
-            max: ConstraintResidual::default(),
-        }
-    }
-
-    /// The residuals at `(t, q, u)` (the maxima unchanged).
-    pub(crate) fn at(
-        &mut self,
-        model: &M,
-        mode: usize,
-        t: f64,
-        q: &OVector<f64, M::Q>,
-        u: &OVector<f64, M::U>,
-    ) -> ConstraintResidual {
-        let saved = self.max;
-        self.max = ConstraintResidual::default();
-        self.track(model, mode, t, q, u);
-        std::mem::replace(&mut self.max, saved)
-    }
-
-    /// Updates the maxima with the residuals at `(t, q, u)`.
-    pub(crate) fn track(
-        &mut self,
-        model: &M,
-        mode: usize,
-        t: f64,
-        q: &OVector<f64, M::Q>,
-        u: &OVector<f64, M::U>,
-    ) {
-        let mp = model.position_residual(mode, t, q, &mut self.phi);
-        let mr = model.velocity_residual(mode, t, q, u, &mut self.r);
-        // NaN-propagating max: a NaN residual must not be hidden by f64::max.
-        for i in 0..mp {
-            let v = self.phi[i].abs();
-            if v > self.max.position || v.is_nan() {
-                self.max.position = v;
-            }
-        }
-        for i in 0..mr {
-            let v = self.r[i].abs();
-            if v > self.max.velocity || v.is_nan() {
-                self.max.velocity = v;
-            }
-        }
-    }
-}
 
 /// What the accepted steps of a segment leave for its end: the integrator's step callback can only
 /// answer continue or stop.
@@ -127,6 +64,8 @@ where
     span: f64,
     pub(crate) consistency: ConsistencyCheck,
     pub(crate) drift: Drift<M>,
+    /// The envelope of the state (set at the run's start).
+    pub(crate) growth: Growth,
     /// The model's declared invariants, at the initial and every accepted state.
     pub(crate) invariants: InvariantCheck,
     pub(crate) fns: EventFns<M>,
@@ -195,6 +134,7 @@ where
                 failed: None,
             },
             drift: Drift::new(model),
+            growth: Growth::off(),
             invariants: InvariantCheck::new(model),
             fns,
             locator: EventLocator::new(nf, options.locate),
@@ -237,12 +177,30 @@ where
 
     /// At the segment start in `mode`: which gaps are watched, their margin against the run's
     /// noise, and which are already open beyond it (armed); `g_old` gets the margins added.
-    pub(crate) fn arm_gaps(&mut self, mode: usize) {
+    /// A watched gap already below its margin there is a contact that penetrates without an
+    /// impact: [`SimError::Penetration`].
+    pub(crate) fn arm_gaps(&mut self, mode: usize, t: f64) -> Result<(), SimError> {
         let o = self.options;
         let margin = o.gap_tol.max(GAP_NOISE_FACTOR * self.drift.max.position.max(o.atol));
         let rate_tol = GAP_NOISE_FACTOR * self.drift.max.velocity.max(o.atol);
         let g = &mut self.g_old[self.fns.gap_off..self.fns.ev_off];
         self.gaps.start(self.info, mode, margin, rate_tol, g);
+        self.check_penetration(mode, t, false)
+    }
+
+    /// [`SimError::Penetration`] for a watched gap below its margin in `g_old` (`new`: `g_new`)
+    /// at `(t, self.q, self.u)`.
+    fn check_penetration(&self, mode: usize, t: f64, new: bool) -> Result<(), SimError> {
+        let g = if new { &self.g_new } else { &self.g_old };
+        let Some((c, gap)) = self.gaps.penetrating(&g[self.fns.gap_off..self.fns.ev_off]) else {
+            return Ok(());
+        };
+        Err(SimError::Penetration {
+            contact: self.info.contacts[c].name,
+            gap,
+            margin: self.gaps.margin[c],
+            at: StateReport::new(self.model, mode, t, &self.q, &self.u),
+        })
     }
 
     /// The integrator's callback after an accepted `step` of a segment in `mode`; `Stop` ends the
@@ -285,6 +243,13 @@ where
         }
         self.set_state(step.x_new);
         self.drift.track(self.model, mode, step.t_new, &self.q, &self.u);
+        let o = self.options;
+        // RK4 has no error control, so its run is held only to the manifold itself: the loosest
+        // bound, a residual as large as the coordinates (`simulate/drift.rs`).
+        let rtol = if o.method == Method::Rk4 { 1.0 } else { o.rtol };
+        let tolerances = (rtol, o.atol, o.drift_limit);
+        self.drift.check(self.model, mode, step.t_new, &self.q, &self.u, tolerances)?;
+        self.growth.check(self.model, mode, step.t_new, &self.q, &self.u)?;
         self.invariants.track(self.model, step.t_new, &self.q, &self.u);
 
         // Event functions at the new state.
@@ -312,6 +277,9 @@ where
             &mut self.dirs,
         );
         let stop_at = self.locate_ending_crossing(mode, step, rhs, out)?;
+        if stop_at.is_none() {
+            self.check_penetration(mode, step.t_new, true)?;
+        }
 
         if self.report(mode, step, stop_at, observer, out) == Control::Stop {
             return Ok(Control::Stop);

@@ -56,6 +56,19 @@ pub struct SimOptions {
     /// A contact's own `capture_velocity` takes precedence. `None`: 0, so that only a rebound too
     /// small to resolve is captured.
     pub capture_velocity: Option<f64>,
+    /// `G` of the blow-up check: the run stops ([`SimError::BlowUp`]) where a coordinate or
+    /// velocity exceeds `G` times the envelope of the motion at its start (see
+    /// `simulate/growth.rs`). Default [`defaults::GROWTH_LIMIT`]; `f64::INFINITY` turns the
+    /// check off (a motion that grows exponentially by design).
+    ///
+    /// [`SimError::BlowUp`]: crate::SimError::BlowUp
+    pub growth_limit: f64,
+    /// `K` of the drift check: the run stops ([`SimError::Drift`]) where a constraint residual
+    /// exceeds `K` times the image of the tolerances through the constraint's derivatives (see
+    /// `simulate/drift.rs`). Default [`defaults::DRIFT_LIMIT`].
+    ///
+    /// [`SimError::Drift`]: crate::SimError::Drift
+    pub drift_limit: f64,
 }
 
 impl Default for SimOptions {
@@ -79,6 +92,8 @@ impl Default for SimOptions {
             condition_tol: defaults::CONDITION_TOL,
             gap_tol: defaults::GAP_TOL,
             capture_velocity: None,
+            growth_limit: defaults::GROWTH_LIMIT,
+            drift_limit: defaults::DRIFT_LIMIT,
         }
     }
 }

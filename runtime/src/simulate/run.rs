@@ -3,6 +3,7 @@
 //! `t_end`), and the summary at the end of the run. Integrating a segment is in `integration.rs`,
 //! what happens after each accepted step in `monitor.rs`.
 
+use super::growth::Growth;
 use super::monitor::{Monitor, Observer, Pending};
 use super::options::SimOptions;
 use super::summary::{EarlyStop, Event, EventKind, RunFigures, StopReason, Summary};
@@ -128,8 +129,16 @@ where
         let m = &mut self.monitor;
         m.set_state(&self.x_seg);
         m.drift.track(model, mode, t, &m.q, &m.u);
+        m.drift.start_segment(model, mode, t, &m.q, &m.u);
         if self.totals.segments == 1 {
             m.invariants.start(model, t, &m.q, &m.u);
+            m.growth = Growth::start(
+                self.options,
+                t,
+                m.q.as_slice(),
+                m.u.as_slice(),
+                self.xdot.as_slice(),
+            );
         }
 
         // Event functions at the segment start.
@@ -145,7 +154,7 @@ where
         self.first = false;
         self.immediate_switches = 0;
         let m = &mut self.monitor;
-        m.arm_gaps(mode);
+        m.arm_gaps(mode, t)?;
 
         if observer(t, mode, &m.q, &m.u) == Control::Stop {
             self.stopped = true;
@@ -386,6 +395,30 @@ where
         Ok(true)
     }
 
+    /// The summary of a run that failed with `error`: the state it failed at as the final state
+    /// (the segment's start where the error names none), and [`StopReason::Failed`].
+    pub(crate) fn into_failed_summary(
+        mut self,
+        mode_name: &'static str,
+        init: InitialValues<M>,
+        start: Instant,
+        error: &SimError,
+    ) -> Summary<M> {
+        if let Some(at) = error.state() {
+            let (nq, nu) = (at.q.len(), at.u.len());
+            if nq + nu == self.x_seg.len() {
+                self.t_seg = at.t;
+                for (i, (_, v)) in at.q.iter().chain(&at.u).enumerate() {
+                    self.x_seg[i] = *v;
+                }
+            }
+        }
+        let mut summary = self.into_summary(mode_name, init, start);
+        let reason = StopReason::Failed { class: error.class() };
+        summary.figures.stopped_early = Some(EarlyStop { t: summary.figures.t, reason });
+        summary
+    }
+
     pub(crate) fn into_summary(
         self,
         mode_name: &'static str,
@@ -472,6 +505,7 @@ where
                 invariants: m.invariants.report(self.info),
                 max_constraint_residual: m.drift.max,
                 final_constraint_residual,
+                drift_bound_ratio: m.drift.max_ratio,
                 max_consistency_residual: m.consistency.max,
                 max_consistency_residual_rel: m.consistency.max_rel,
                 max_consistency_residual_rhs_rel: m.consistency.max_rhs_rel,

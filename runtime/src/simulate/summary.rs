@@ -116,6 +116,10 @@ pub struct RunFigures {
     pub max_constraint_residual: ConstraintResidual,
     /// The residuals at the final state.
     pub final_constraint_residual: ConstraintResidual,
+    /// The largest residual relative to the bound the tolerances allow it
+    /// ([`SimOptions::drift_limit`](crate::SimOptions::drift_limit), `simulate/drift.rs`), over the checked
+    /// states; a run stops when it exceeds 1, so it is at most 1 in a summary.
+    pub drift_bound_ratio: f64,
     /// Largest `|G λ − c|` at the initial and the accepted states.
     pub max_consistency_residual: f64,
     /// Largest backward error of the reaction solve at the initial and the accepted states.
@@ -190,6 +194,9 @@ pub enum StopReason {
     ReleaseChain { contact: &'static str },
     /// The observer asked to stop.
     Observer,
+    /// The run failed ([`RunFailure`](super::RunFailure)): `class` is its
+    /// [`SimError::class`](crate::SimError::class). Only in the partial summary of a failed run.
+    Failed { class: &'static str },
 }
 
 impl StopReason {
@@ -224,6 +231,7 @@ impl fmt::Display for StopReason {
                 write!(f, "releases in a row at one instant, more than the model has modes (last: {contact})")
             }
             StopReason::Observer => write!(f, "the observer asked to stop"),
+            StopReason::Failed { class } => write!(f, "the run failed ({class})"),
         }
     }
 }

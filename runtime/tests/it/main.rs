@@ -18,5 +18,6 @@ mod pivoted_cholesky;
 mod radau5;
 mod reaction;
 mod rk4;
+mod self_checks;
 mod simulate;
 mod unilateral;

@@ -23,9 +23,12 @@ use std::fmt;
 pub struct InitOptions {
     /// Newton iterations allowed (position and velocity stage each).
     pub max_iterations: usize,
-    /// Converged when `max |φ_i| ≤ position_tol` (absolute, in the units of `φ`).
+    /// Converged when every `|φ_i| ≤ position_tol · ‖∂φ_i/∂q‖₁ · max_j |q_j|`: relative to the
+    /// size of the row's terms at `q`, so that a model converges alike at every length scale
+    /// (`φ` of a rod at 1e6 m cannot be below one rounding unit of 1e6).
     pub position_tol: f64,
-    /// Converged when `max |r_i| ≤ velocity_tol` (absolute, in the units of the velocity residual).
+    /// Converged when every `|r_i| ≤ velocity_tol · ‖A_i‖₁ · max_j |u_j|` (relative in the same
+    /// way; a state at rest with `r = 0` converges at once).
     pub velocity_tol: f64,
     /// Relative pivot tolerance for the rank decisions (as [`ReactionOptions::rank_tol_rel`]).
     pub rank_tol_rel: f64,
@@ -33,7 +36,7 @@ pub struct InitOptions {
 
 impl Default for InitOptions {
     fn default() -> Self {
-        Self { max_iterations: 50, position_tol: 1e-10, velocity_tol: 1e-10, rank_tol_rel: 1e-12 }
+        Self { max_iterations: 50, position_tol: 1e-12, velocity_tol: 1e-12, rank_tol_rel: 1e-12 }
     }
 }
 
@@ -105,6 +108,21 @@ pub struct InitReport {
     pub velocity_iterations: usize,
     /// `|Δu|_M = sqrt(Δu' M Δu)` of the total velocity change made by the projection.
     pub velocity_change: f64,
+}
+
+/// Every `|v_i| ≤ tol · ‖J_i‖₁ · scale` over the first `m` rows of `v` and `j` (the relative
+/// convergence test of [`InitOptions`]).
+fn within<C: Dim, N: Dim>(
+    v: &OVector<f64, C>,
+    j: &OMatrix<f64, C, N>,
+    m: usize,
+    scale: f64,
+    tol: f64,
+) -> bool
+where
+    DefaultAllocator: nalgebra::allocator::Allocator<C> + nalgebra::allocator::Allocator<C, N>,
+{
+    (0..m).all(|i| v[i].abs() <= tol * scale * j.row(i).iter().map(|x| x.abs()).sum::<f64>())
 }
 
 fn max_abs<C: nalgebra::Dim>(v: &OVector<f64, C>, m: usize) -> f64
@@ -193,16 +211,22 @@ where
     let mut residual = max_abs(&phi, mp);
     let mut iterations = 0;
     let mut position_rank = 0;
-    while residual > options.position_tol {
-        if iterations >= options.max_iterations {
-            return Err(InitError::PositionNotConverged { residual, iterations });
-        }
-        iterations += 1;
+    // The last Newton step was too short to make progress.
+    let mut stalled = false;
+    loop {
         let mj = model.position_jacobian(mode, t, &q, &mut jac);
         debug_assert_eq!(
             mj, mp,
             "position_jacobian and position_residual disagree on the row count"
         );
+        if within(&phi, &jac, mp, q.amax(), options.position_tol) {
+            break;
+        }
+        if iterations >= options.max_iterations || stalled {
+            // No progress possible (singular point or no solution with these fixed coordinates).
+            return Err(InitError::PositionNotConverged { residual, iterations });
+        }
+        iterations += 1;
         for j in 0..nq {
             if !is_free(j) {
                 for i in 0..mp {
@@ -249,10 +273,7 @@ where
             return Err(InitError::NonFinite { quantity: "φ" });
         }
         residual = max_abs(&phi, mp);
-        if residual > options.position_tol && step <= 1e-15 * (1.0 + q.amax()) {
-            // No progress possible (singular point or no solution with these fixed coordinates).
-            return Err(InitError::PositionNotConverged { residual, iterations });
-        }
+        stalled = step <= 1e-15 * (1.0 + q.amax());
     }
 
     // --- Velocity stage.
@@ -273,17 +294,21 @@ where
     let mut velocity_residual = velocity_residual_before;
     let mut velocity_iterations = 0;
     let mut velocity_change = 0.0;
-    if velocity_residual > options.velocity_tol {
+    let mut a = OMatrix::<f64, M::C, M::U>::zeros_generic(dims.c, dims.u);
+    let mut b = OVector::<f64, M::C>::zeros_generic(dims.c, U1);
+    model.constraint_accel(mode, t, &q, &u, &mut a, &mut b);
+    if !within(&r, &a, mr, u.amax(), options.velocity_tol) {
         let u0 = u.clone();
         let mut mass = OMatrix::<f64, M::U, M::U>::zeros_generic(dims.u, dims.u);
-        let mut a = OMatrix::<f64, M::C, M::U>::zeros_generic(dims.c, dims.u);
-        let mut b = OVector::<f64, M::C>::zeros_generic(dims.c, U1);
         let zero_force = OVector::<f64, M::U>::zeros_generic(dims.u, U1);
         let ropts =
             ReactionOptions { rank_tol_rel: options.rank_tol_rel, ..ReactionOptions::default() };
         let mut solver = ReactionSolver::for_model(model, ropts);
         model.mass(t, &q, &mut mass);
-        while velocity_residual > options.velocity_tol {
+        loop {
+            if velocity_iterations > 0 && within(&r, &a, mr, u.amax(), options.velocity_tol) {
+                break;
+            }
             if velocity_iterations >= options.max_iterations {
                 return Err(InitError::VelocityNotConverged {
                     residual: velocity_residual,

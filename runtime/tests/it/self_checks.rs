@@ -130,3 +130,24 @@ fn a_run_that_fails_after_it_started_gives_its_summary_so_far() {
             .unwrap_err();
     assert!(f.partial.is_none() && matches!(f.error, SimError::InvalidInput(_)));
 }
+
+#[test]
+fn consistent_initial_values_converge_alike_at_every_scale() {
+    // The pendulum (φ = x² + y² − l², x fixed) at 1e-6, 1 and 1e6 m from a guess y0 = −l/2:
+    // Newton reaches the root y = −l cos 1 to a rounding unit of l² (1e-4 at 1e6 m), which an
+    // absolute tolerance of 1e-10 never accepts. The tolerance is relative to the row's terms,
+    // so it converges alike at every scale, in as many iterations.
+    let mut iterations = Vec::new();
+    for s in [1e-6, 1.0, 1e6] {
+        let p =
+            Pendulum { x0: s * 1f64.sin(), y0: -0.5 * s, ..Pendulum::horizontal(1.0, G * s, s) };
+        let o =
+            SimOptions { mode: CONSTRAINED, t_end: 1.0, atol: 1e-10 * s, ..SimOptions::default() };
+        let r = simulate(&p, &o, |_, _, _, _| Control::Continue)
+            .unwrap_or_else(|e| panic!("scale {s}: {e}"));
+        let y = r.init.q[1];
+        assert!((y + s * 1f64.cos()).abs() <= 1e-12 * s, "scale {s}: y = {y}");
+        iterations.push(r.init.report.position_iterations);
+    }
+    assert!(iterations.iter().all(|&k| k == iterations[0]), "{iterations:?}");
+}

@@ -9,7 +9,7 @@
 use super::by_name::{model, output_index, param, set_param};
 use super::markdown::{e2, failure_text, table, Section};
 use mechgen_driver::CliError;
-use mechgen_runtime::{Control, DynModel, InitOptions, InitialOverrides, SimOptions};
+use mechgen_runtime::{Control, DynModel, InitialOverrides, SimOptions};
 
 /// The double pendulum in Cartesian coordinates, with its file's parameters.
 fn cart() -> Result<Box<dyn DynModel>, CliError> {
@@ -25,23 +25,16 @@ struct Outcome {
     rhs_evals: usize,
 }
 
-/// `length` scales the absolute tolerances of the consistent initialization (positions in units of
-/// `length`, velocities of `√length`; its defaults are absolute, for unit-sized systems).
+/// The run of `model` (its consistent initialization needs no scale of its own: its tolerances
+/// are relative to the size of each constraint's terms).
 fn run_cartesian(
     model: &dyn DynModel,
     t_end: f64,
     rtol: f64,
     atol: f64,
     energy_scale: f64,
-    length: f64,
 ) -> Result<Outcome, String> {
-    let d = InitOptions::default();
-    let init = InitOptions {
-        position_tol: d.position_tol * length,
-        velocity_tol: d.velocity_tol * length.sqrt(),
-        ..d
-    };
-    let opts = SimOptions { t_end, rtol, atol, init, ..Default::default() };
+    let opts = SimOptions { t_end, rtol, atol, ..Default::default() };
     let (ie, i1, i2) =
         (output_index(model, "energy"), output_index(model, "th1"), output_index(model, "th2"));
     let mut out = vec![0.0; model.info().outputs.len()];
@@ -96,7 +89,7 @@ pub(super) fn section(quick: bool) -> Result<Section, CliError> {
     let p = |name| param(&*base_model, name);
     let (m1, m2, l1, l2, g) = (p("m1"), p("m2"), p("l1"), p("l2"), p("g"));
     let energy_scale = |m: f64, l: f64| (m1 + m2) * m * g * (l1 + l2) * l;
-    let base = run_cartesian(&*base_model, t_end, rtol, rtol, energy_scale(1.0, 1.0), 1.0)
+    let base = run_cartesian(&*base_model, t_end, rtol, rtol, energy_scale(1.0, 1.0))
         .map_err(|e| fail("reference", e))?;
 
     let mut md = String::from("## 3. Mass ratios and length scales\n\n");
@@ -113,7 +106,7 @@ pub(super) fn section(quick: bool) -> Result<Section, CliError> {
         let mut mm = cart()?;
         set_param(&mut *mm, "m1", m1 * s);
         set_param(&mut *mm, "m2", m2 * s);
-        let a = run_cartesian(&*mm, t_end, rtol, rtol, energy_scale(s, 1.0), 1.0)
+        let a = run_cartesian(&*mm, t_end, rtol, rtol, energy_scale(s, 1.0))
             .map_err(|e| fail("masses", e))?;
         let mut ml = cart()?;
         set_param(&mut *ml, "l1", l1 * s);
@@ -125,7 +118,6 @@ pub(super) fn section(quick: bool) -> Result<Section, CliError> {
             rtol,
             rtol * s.min(s.sqrt()),
             energy_scale(1.0, s),
-            s,
         )
         .map_err(|e| fail("lengths", e))?;
         rows.push(vec![
@@ -169,7 +161,7 @@ pub(super) fn section(quick: bool) -> Result<Section, CliError> {
         set_param(&mut *mm, "m1", 1.0);
         set_param(&mut *mm, "m2", r);
         let escale = (1.0 + r) * g * (l1 + l2);
-        let a = run_cartesian(&*mm, t_end, rtol, rtol, escale, 1.0);
+        let a = run_cartesian(&*mm, t_end, rtol, rtol, escale);
         let angles = run_angles(1.0, r, t_end, rtol);
         rows.push(match (a, angles) {
             (Ok(a), Ok(th)) => vec![

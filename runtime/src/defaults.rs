@@ -9,6 +9,10 @@
 pub const RTOL: f64 = 1e-8;
 /// Absolute tolerance of the adaptive methods.
 pub const ATOL: f64 = 1e-10;
+/// With `atol = 0` (pure relative control), the fraction of the run's largest coordinate (or
+/// velocity) below which a component's error is controlled absolutely: `atol / rtol` of the
+/// defaults, so that at unit scale `atol = 0` and the defaults agree.
+pub const RELATIVE_FLOOR: f64 = ATOL / RTOL;
 /// Attempted steps (accepted and rejected) allowed for a whole run.
 pub const MAX_STEPS: usize = 10_000_000;
 /// Largest step: none (the whole interval).

@@ -125,3 +125,16 @@ fn a_contact_that_penetrates_without_an_impact_is_a_failure() {
         assert_eq!(v["stopped_early"]["failure"], "penetration", "{model}: {out}");
     }
 }
+
+/// `--atol 0`, which `help run` allows, is pure relative control (it failed at t = 0 with a step
+/// size underflow): the pendulum runs with each method, the seed's sphere gives its releases.
+#[test]
+fn atol_zero_runs() {
+    for method in ["dopri5", "dop853", "radau5"] {
+        let (code, _, err) = mechgen(&["run", "pendulum", "--atol", "0", "--method", method]);
+        assert_eq!(code, Some(0), "{method}: {err}");
+    }
+    let (code, out, err) = mechgen(&["run", "sphere_skew_lines", "--atol", "0"]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(out.contains("t = 3.6555692"), "{out}");
+}

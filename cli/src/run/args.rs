@@ -206,7 +206,9 @@ pub(crate) struct SimCli {
                           not used by rk4 [default: {DEFAULT_RTOL:e}]"))]
     rtol: Option<f64>,
     #[arg(long, value_name = "A", value_parser = non_negative, allow_hyphen_values = true,
-          help = format!("Absolute tolerance, >= 0; not used by rk4 [default: {DEFAULT_ATOL:e}]"))]
+          help = format!("Absolute tolerance, >= 0; 0: pure relative control (each component \
+                          relative to the largest coordinate, or velocity, of the run); not used \
+                          by rk4 [default: {DEFAULT_ATOL:e}]"))]
     atol: Option<f64>,
     /// Initial step of the adaptive methods, > 0 [default: chosen automatically]; the fixed step
     /// of rk4, which needs it (at most 1e7 steps)

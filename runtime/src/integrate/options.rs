@@ -16,6 +16,9 @@ pub struct IntegratorOptions {
     pub rtol: f64,
     /// Default [`defaults::ATOL`].
     pub atol: f64,
+    /// `Some((k, a))`: components `k..` have the absolute tolerance `a` instead of `atol` (a
+    /// run's velocities, whose scale is not that of its coordinates). Default `None`.
+    pub atol_tail: Option<(usize, f64)>,
     /// Initial step; `None` (default): Hairer's heuristic (`HINIT`).
     pub h0: Option<f64>,
     /// Largest step (default [`defaults::H_MAX`]: the whole interval).
@@ -45,6 +48,7 @@ impl Default for IntegratorOptions {
         Self {
             rtol: defaults::RTOL,
             atol: defaults::ATOL,
+            atol_tail: None,
             h0: None,
             h_max: defaults::H_MAX,
             h_min: defaults::H_MIN,
@@ -63,6 +67,14 @@ impl IntegratorOptions {
     pub fn with_tolerances(rtol: f64, atol: f64) -> Self {
         Self { rtol, atol, ..Self::default() }
     }
+    /// The absolute tolerance of component `i`.
+    pub fn atol_of(&self, i: usize) -> f64 {
+        match self.atol_tail {
+            Some((k, a)) if i >= k => a,
+            _ => self.atol,
+        }
+    }
+
     /// Fixed steps of size `h`.
     pub fn fixed_step(h: f64) -> Self {
         Self { h0: Some(h), adaptive: false, ..Self::default() }

@@ -552,11 +552,17 @@ where
         let n = self.x.nrows();
 
         // Scaled tolerances of the norms (module docs); with fixed steps only Newton uses them.
-        let (rtol, atol) = if opt.adaptive {
+        // Per component: `atol'_i = rtol'·(atol_i/rtol)` (`IntegratorOptions::atol_of`).
+        let (rtol, atol, atol_tail) = if opt.adaptive {
             let rtol = 0.1 * opt.rtol.powf(2.0 / 3.0);
-            (rtol, rtol * (opt.atol / opt.rtol))
+            let tail = opt.atol_tail.map(|(k, a)| (k, rtol * (a / opt.rtol)));
+            (rtol, rtol * (opt.atol / opt.rtol), tail)
         } else {
-            (FIXED_NEWTON_TOL, FIXED_NEWTON_TOL)
+            (FIXED_NEWTON_TOL, FIXED_NEWTON_TOL, None)
+        };
+        let atol_of = |i: usize| match atol_tail {
+            Some((k, a)) if i >= k => a,
+            _ => atol,
         };
         let settings = NewtonSettings {
             fnewt: (10.0 * f64::EPSILON / rtol).max(0.03f64.min(rtol.sqrt())),
@@ -631,7 +637,7 @@ where
                 !ok
             };
             for i in 0..n {
-                self.scal[i] = atol + rtol * self.x[i].abs();
+                self.scal[i] = atol_of(i) + rtol * self.x[i].abs();
             }
 
             let newton = if singular {

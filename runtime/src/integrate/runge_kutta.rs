@@ -207,10 +207,10 @@ where
     F: FnMut(f64, &OVector<f64, X>, &mut OVector<f64, X>) -> Result<(), E>,
 {
     let n = x.nrows();
-    let (atol, rtol) = (options.atol, options.rtol);
+    let rtol = options.rtol;
     let (mut dnf, mut dny) = (0.0, 0.0);
     for i in 0..n {
-        let sk = atol + rtol * x[i].abs();
+        let sk = options.atol_of(i) + rtol * x[i].abs();
         dnf += (f0[i] / sk).powi(2);
         dny += (x[i] / sk).powi(2);
     }
@@ -223,7 +223,7 @@ where
     rhs(t + h, stage, f1)?;
     let mut der2: f64 = 0.0;
     for i in 0..n {
-        let sk = atol + rtol * x[i].abs();
+        let sk = options.atol_of(i) + rtol * x[i].abs();
         der2 += ((f1[i] - f0[i]) / sk).powi(2);
     }
     der2 = der2.sqrt() / h;
@@ -300,7 +300,7 @@ where
         let opt = &self.options;
         let n = self.x.nrows();
         let (x, x_new, work) = (&self.x, &self.x_new, &mut self.work);
-        let sk = |i: usize| opt.atol + opt.rtol * x[i].abs().max(x_new[i].abs());
+        let sk = |i: usize| opt.atol_of(i) + opt.rtol * x[i].abs().max(x_new[i].abs());
         match M::TABLEAU.error {
             ErrorEstimate::Embedded(e) => {
                 // RMS of err_i / (atol + rtol·max(|x_i|, |x_new_i|)).

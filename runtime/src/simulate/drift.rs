@@ -96,6 +96,13 @@ where
         self.norm_q.fill(0.0);
         self.norm_u.fill(0.0);
         self.refresh_norms(model, mode, t, q, u);
+        self.scale_q = q.iter().fold(self.scale_q, |m, v| m.max(v.abs()));
+        self.scale_u = u.iter().fold(self.scale_u, |m, v| m.max(v.abs()));
+    }
+
+    /// The largest `|q_j|` and `|u_j|` of the run so far (the checked states).
+    pub(crate) fn scales(&self) -> (f64, f64) {
+        (self.scale_q, self.scale_u)
     }
 
     /// The row norms at `(t, q, u)`, kept where larger than those seen.

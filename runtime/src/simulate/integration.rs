@@ -5,6 +5,7 @@
 
 use super::monitor::{Monitor, Observer, StepsOutcome};
 use super::run::{inconsistent, Projections, Run, SegmentEnd};
+use crate::defaults::RELATIVE_FLOOR;
 use crate::integrate::{
     Control, Dop853, Dopri5, IntegrateError, IntegrationStats, Integrator, IntegratorOptions,
     Method, Radau5, Rk4, Step, StepObserver,
@@ -14,7 +15,7 @@ use crate::motion::{join_state, ModeRhs, SimError, StateReport};
 use crate::projection::{ManifoldProjection, ProjectionOptions};
 use crate::reaction::ReactionStats;
 use crate::stabilization::{Stabilization, AUTO_DRIFT_PROJECTION, AUTO_PROJECTION_TOL};
-use nalgebra::{DefaultAllocator, OVector};
+use nalgebra::{DefaultAllocator, Dim, OVector};
 use std::cell::RefCell;
 use std::cmp::Ordering;
 
@@ -49,11 +50,26 @@ where
     {
         let options = self.options;
         let (model, mode) = (self.model, self.mode);
+        // `atol = 0`: pure relative control, an absolute tolerance per group from the run's scale
+        // (`SimOptions::atol`). A run that starts at rest has no velocity scale yet: the one its
+        // accelerations give over its coordinates' size, `√(|u̇| · |q|)` (a pendulum's `√(g l)`),
+        // stands in; the last floor keeps the tolerance positive for a run at rest at the origin.
+        let (atol, atol_tail) = if options.atol == 0.0 {
+            let (sq, su) = self.monitor.drift.scales();
+            let nq = model.dims().q.value();
+            let accel = self.xdot.as_slice()[nq..].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let su = su.max((accel * sq).sqrt());
+            let floor = |s: f64| options.rtol * RELATIVE_FLOOR * s.max(f64::MIN_POSITIVE.sqrt());
+            (floor(sq), Some((nq, floor(su))))
+        } else {
+            (options.atol, None)
+        };
         let mut integrator = I::new(
             model.dims().x,
             IntegratorOptions {
                 rtol: options.rtol,
-                atol: options.atol,
+                atol,
+                atol_tail,
                 h0: options.dt,
                 max_steps: options
                     .max_steps

@@ -25,7 +25,10 @@ pub struct SimOptions {
     pub t_end: f64,
     /// Default [`defaults::RTOL`].
     pub rtol: f64,
-    /// Default [`defaults::ATOL`].
+    /// Default [`defaults::ATOL`]. `0`: pure relative control: a segment's absolute tolerance is
+    /// `rtol ·` [`defaults::RELATIVE_FLOOR`] `·` the largest `|q_j|` of the run so far for the
+    /// coordinates, and the same of the `|u_j|` for the velocities (`atol / rtol` of the
+    /// defaults at unit scale, so that a model runs alike at every scale).
     pub atol: f64,
     /// Initial step (the fixed step of RK4); `None`: the method's heuristic.
     pub dt: Option<f64>,

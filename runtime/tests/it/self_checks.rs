@@ -151,3 +151,38 @@ fn consistent_initial_values_converge_alike_at_every_scale() {
     }
     assert!(iterations.iter().all(|&k| k == iterations[0]), "{iterations:?}");
 }
+
+/// `K(k)` by the arithmetic-geometric mean.
+fn elliptic_k(k: f64) -> f64 {
+    let (mut a, mut b) = (1.0f64, (1.0 - k * k).sqrt());
+    // Quadratic convergence: a few iterations reach the rounding of a and b.
+    for _ in 0..10 {
+        (a, b) = (0.5 * (a + b), (a * b).sqrt());
+    }
+    std::f64::consts::PI / (2.0 * a)
+}
+
+#[test]
+fn atol_zero_is_pure_relative_control_and_runs_alike_at_every_scale() {
+    // The pendulum from the horizontal at rest, lengths scaled by s (g too, so time is not):
+    // its exact period is T = 4 √(l/g) K(sin 45°) at every scale. At t = T it is back at rest at
+    // the horizontal, where a timing error δ shows as vy = −g δ: δ/T is the relative error of
+    // the period. With atol = 0 it is the same at 1e-6, 1 and 1e6 m; with the default absolute
+    // atol = 1e-10 it is not (too loose at 1e-6 m, which is the model's own size there).
+    let period = 4.0 / G.sqrt() * elliptic_k(std::f64::consts::FRAC_1_SQRT_2);
+    let error = |s: f64, atol: f64| {
+        let p = Pendulum::horizontal(1.0, G * s, s);
+        let o = SimOptions { mode: CONSTRAINED, t_end: period, atol, ..SimOptions::default() };
+        let r = simulate(&p, &o, |_, _, _, _| Control::Continue)
+            .unwrap_or_else(|e| panic!("scale {s}, atol {atol}: {e}"));
+        assert!(r.stopped_early.is_none());
+        (r.u[1] / (G * s)).abs() / period
+    };
+    let relative: Vec<f64> = [1e-6, 1.0, 1e6].iter().map(|&s| error(s, 0.0)).collect();
+    eprintln!("period error with atol = 0 at 1e-6, 1, 1e6 m: {relative:?}");
+    let (lo, hi) = relative.iter().fold((f64::MAX, 0.0f64), |(a, b), &e| (a.min(e), b.max(e)));
+    assert!(hi < 1e-7 && hi <= 3.0 * lo, "{relative:?}");
+    let absolute = error(1e-6, 1e-10);
+    eprintln!("at 1e-6 m with atol = 1e-10: {absolute:e}");
+    assert!(absolute > 10.0 * hi, "{absolute:e} against {relative:?}");
+}

@@ -122,7 +122,7 @@ fn within<C: Dim, N: Dim>(
 where
     DefaultAllocator: nalgebra::allocator::Allocator<C> + nalgebra::allocator::Allocator<C, N>,
 {
-    (0..m).all(|i| v[i].abs() <= tol * scale * j.row(i).iter().map(|x| x.abs()).sum::<f64>())
+    (0..m).all(|i| v[i].abs() <= tol * scale * j.row(i).lp_norm(1))
 }
 
 fn max_abs<C: nalgebra::Dim>(v: &OVector<f64, C>, m: usize) -> f64

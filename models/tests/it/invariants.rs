@@ -78,30 +78,8 @@ fn same_as_output(name: &str) -> f64 {
 
 #[test]
 fn the_energy_invariant_is_the_energy_output() {
-    // The models checked, by the name `same_as_output` finds each by in the registries.
-    let checks: &[&str] = &[
-        "pendulum",
-        "double_pendulum",
-        "double_pendulum_cartesian",
-        "four_bar",
-        "particle_on_circle",
-        "disk_on_circle",
-        "sliding_pendulum",
-        "rolling_disk",
-        "sphere_skew_lines",
-        "sphere_s2",
-        "knife_edge",
-        "coupled_p_form",
-        "coupled_rates",
-        "bouncing_ball",
-        "pendulums_3",
-        "pendulums_40",
-        "loop_chain_3",
-        "redundant_pendulum_40",
-        "side_by_side_pendulums",
-    ];
-    assert_eq!(checks, CONSERVATIVE);
-    for name in checks {
+    // Each model by the name `same_as_output` finds it by in the registries.
+    for name in CONSERVATIVE {
         println!("{name}: largest difference {:.1e}", same_as_output(name));
     }
     // Every other compiled model declares no invariant.

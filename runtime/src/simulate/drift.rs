@@ -116,13 +116,11 @@ where
     ) {
         let mp = model.position_jacobian(mode, t, q, &mut self.jac);
         for i in 0..mp {
-            let n = self.jac.row(i).iter().map(|v| v.abs()).sum::<f64>();
-            self.norm_q[i] = self.norm_q[i].max(n);
+            self.norm_q[i] = self.norm_q[i].max(self.jac.row(i).lp_norm(1));
         }
         let m = model.constraint_accel(mode, t, q, u, &mut self.a, &mut self.b);
         for i in 0..m {
-            let n = self.a.row(i).iter().map(|v| v.abs()).sum::<f64>();
-            self.norm_u[i] = self.norm_u[i].max(n);
+            self.norm_u[i] = self.norm_u[i].max(self.a.row(i).lp_norm(1));
         }
     }
 

@@ -13,7 +13,7 @@ use crate::contact::closure::Closure;
 use crate::contact::release::release_of;
 use crate::contact::ReactionRecord;
 use crate::events::{Crossing, Direction, EventLocator, LocateError};
-use crate::integrate::{Control, Method, Step};
+use crate::integrate::{Control, Step};
 use crate::invariants::InvariantCheck;
 use crate::model::{Model, ModelAllocator, ModelInfo};
 use crate::motion::{split_state, ConsistencyCheck, ModeRhs, SimError, StateReport};
@@ -244,9 +244,9 @@ where
         self.set_state(step.x_new);
         self.drift.track(self.model, mode, step.t_new, &self.q, &self.u);
         let o = self.options;
-        // RK4 has no error control, so its run is held only to the manifold itself: the loosest
-        // bound, a residual as large as the coordinates (`simulate/drift.rs`).
-        let rtol = if o.method == Method::Rk4 { 1.0 } else { o.rtol };
+        // A fixed-step method (RK4) has no error control, so its run is held only to the manifold
+        // itself: the loosest bound, a residual as large as the coordinates (`simulate/drift.rs`).
+        let rtol = if o.method.adaptive() { o.rtol } else { 1.0 };
         let tolerances = (rtol, o.atol, o.drift_limit);
         self.drift.check(self.model, mode, step.t_new, &self.q, &self.u, tolerances)?;
         self.growth.check(self.model, mode, step.t_new, &self.q, &self.u)?;
